@@ -1,0 +1,64 @@
+"""``ribbonopt`` command line: parse, load, call one stage, write, report.
+
+Exit status: 0 success, 1 a design goal was not met, 2 bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+
+from ribbonopt import __version__
+from ribbonopt.errors import DesignGoalError, ProblemError
+
+__all__ = ["main"]
+
+
+def _commands():
+    from ribbonopt.cli import model_cmd
+
+    return [model_cmd]
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # argparse's own exit code is 2 already; keep the one-liner
+        self.print_usage(sys.stderr)
+        print(f"ribbonopt: error: {message}", file=sys.stderr)
+        raise SystemExit(2)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(
+        prog="ribbonopt",
+        description="Design active vibration control for stress ribbon footbridges.",
+    )
+    parser.add_argument("--version", action="version", version=f"ribbonopt {__version__}")
+    parser.add_argument("-v", "--verbose", action="store_true", help="log progress of the solvers")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    sub.required = True
+    for mod in _commands():
+        mod.register(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
+                        format="%(levelname)s %(name)s: %(message)s")
+    try:
+        return int(args.run(args) or 0)
+    except ProblemError as exc:
+        print(f"ribbonopt: error: {exc}", file=sys.stderr)
+        return 2
+    except DesignGoalError as exc:
+        print(f"ribbonopt: design goal not met: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("ribbonopt: interrupted; no partial results were written", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

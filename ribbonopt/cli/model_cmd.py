@@ -1,0 +1,68 @@
+"""``ribbonopt model PROBLEM.toml``: operating point, modes, participation, state space."""
+
+from __future__ import annotations
+
+from ribbonopt.cli.common import add_common, console, emit_json, results_dir
+
+__all__ = ["register", "run"]
+
+
+def register(sub) -> None:
+    p = sub.add_parser("model", help="build the plate-chain model: sag, modes, actuator participation")
+    p.add_argument("problem", help="problem file (TOML)")
+    p.add_argument("--scenario", help="pedestrian scenario by name (default: the first one)")
+    add_common(p)
+    p.set_defaults(run=run)
+
+
+def run(args) -> int:
+    from ribbonopt.io.atomic import save_figure, write_json
+    from ribbonopt.model.analysis import analyse_model
+    from ribbonopt.problem.loader import load_problem
+    from ribbonopt.report.model_figures import mode_shape_figure
+
+    problem = load_problem(args.problem)
+    res = analyse_model(problem, args.scenario)
+    out = results_dir(args, problem.name)
+    data = res.to_json()
+    fig = mode_shape_figure(res)
+    save_figure(out / "mode_shapes.png", fig)
+    write_json(out / "model.json", data)
+    if args.json:
+        emit_json(data)
+    else:
+        _print_table(res, out)
+    return 0
+
+
+def _print_table(res, out) -> None:
+    from rich.table import Table
+
+    cmp = res.comparison()
+    t = Table(title=f"{res.problem.name} — scenario {res.scenario.name!r}")
+    for c in ("mode", "type", "model (Hz)"):
+        t.add_column(c, justify="right" if c != "type" else "left")
+    if cmp:
+        t.add_column(f"{cmp['configuration']} (Hz)", justify="right")
+        t.add_column("deviation", justify="right")
+    t.add_column("modal mass (kg)", justify="right")
+    t.add_column("ζ (%)", justify="right")
+    names = [a.name for a in res.problem.actuators]
+    for n in names:
+        t.add_column(f"Γ {n} (N/N)", justify="right")
+    m = res.modes
+    for i, f in enumerate(m.frequencies_hz):
+        row = [str(i + 1), m.types[i], f"{f:.3f}"]
+        if cmp:
+            if i < len(cmp["values_hz"]):
+                row += [f"{cmp['values_hz'][i]:.2f}", f"{cmp['deviation_percent'][i]:+.1f} %"]
+            else:
+                row += ["–", "–"]
+        row += [f"{m.modal_masses_kg[i]:.0f}", f"{100 * res.damping_ratios[i]:.2f}"]
+        row += [f"{m.participation[i, j]:+.3f}" for j in range(len(names))]
+        t.add_row(*row)
+    c = console()
+    c.print(t)
+    c.print(f"midspan sag {res.op.midspan_sag_m:.4f} m, horizontal force {res.op.horizontal_force_N / 1e3:.1f} kN, "
+            f"chain shortening {1e3 * res.op.shortening_m:.2f} mm")
+    c.print(f"wrote {out / 'model.json'} and {out / 'mode_shapes.png'}")

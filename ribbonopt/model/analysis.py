@@ -1,0 +1,123 @@
+"""The model stage: problem → chain → operating point → linear model → modes → state space."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ribbonopt.errors import ProblemError
+from ribbonopt.model.chain import PARAMETER_NAMES, PlateChain, nominal_parameters, plate_chain
+from ribbonopt.model.equilibrium import OperatingPoint, operating_point
+from ribbonopt.model.linear import LinearModel, Modes, StateSpace, damping_matrix, linearise, modal_analysis, state_space
+from ribbonopt.model.pedestrians import pedestrian_moments
+from ribbonopt.problem.schema import PedestrianScenario, Problem
+
+__all__ = ["ModelResult", "build_chain", "analyse_model", "scenario_moments"]
+
+
+@dataclass(frozen=True)
+class ModelResult:
+    """Everything the model stage knows about one pedestrian scenario."""
+
+    problem: Problem
+    chain: PlateChain
+    scenario: PedestrianScenario
+    p: np.ndarray
+    op: OperatingPoint
+    linear: LinearModel
+    modes: Modes
+    damping_ratios: np.ndarray
+    C: np.ndarray
+    state_space: StateSpace
+
+    def comparison(self, configuration: str | None = None) -> dict | None:
+        """Model against a frequency configuration, mode by mode (by index)."""
+        conf = configuration or self.problem.compare_with
+        if conf is None:
+            return None
+        meas = self.problem.measurement(conf)
+        f = self.modes.frequencies_hz
+        n = min(len(meas.values_hz), len(f))
+        dev = [100 * (f[i] - meas.values_hz[i]) / meas.values_hz[i] for i in range(n)]
+        return {"configuration": conf, "kind": meas.kind, "values_hz": list(meas.values_hz[:n]),
+                "deviation_percent": dev, "source": meas.source}
+
+    def to_json(self) -> dict:
+        names = [a.name for a in self.problem.actuators]
+        ss = self.state_space
+        return {
+            "problem": self.problem.name,
+            "scenario": self.scenario.name,
+            "plate_count": self.problem.bridge.plate_count,
+            "geometry": self.problem.bridge.geometry,
+            "parameters": dict(zip(PARAMETER_NAMES, map(float, self.p))),
+            "frequencies_hz": self.modes.frequencies_hz.tolist(),
+            "mode_types": list(self.modes.types),
+            "modal_masses_kg": self.modes.modal_masses_kg.tolist(),
+            "damping_ratios": self.damping_ratios.tolist(),
+            "midspan_sag_m": self.op.midspan_sag_m,
+            "horizontal_force_N": self.op.horizontal_force_N,
+            "shortening_m": self.op.shortening_m,
+            "operating_point_q_m": self.op.q.tolist(),
+            "actuator_participation": {
+                n: self.modes.participation[:, j].tolist() for j, n in enumerate(names)
+            },
+            "actuator_participation_unit": "modal force (N) per newton of pair tension, unit-peak mode shapes",
+            "comparison": self.comparison(),
+            "state_space": {
+                "A": ss.A.tolist(), "B": ss.B.tolist(), "C": ss.C.tolist(), "D": ss.D.tolist(),
+                "states": list(ss.state_names), "inputs": list(ss.input_names), "outputs": list(ss.output_names),
+            },
+        }
+
+
+def build_chain(problem: Problem) -> PlateChain:
+    try:
+        return plate_chain(problem.bridge, problem.handrail, problem.actuators, problem.sensors)
+    except ValueError as exc:  # geometry that the loader could not check alone
+        raise ProblemError(str(exc), file=problem.source_file) from None
+
+
+def scenario_moments(problem: Problem, chain: PlateChain, scenario: PedestrianScenario) -> np.ndarray:
+    return pedestrian_moments(chain.layout, scenario.masses_kg, scenario.positions_m)
+
+
+def _scenario(problem: Problem, name: str | None) -> PedestrianScenario:
+    if name is None:
+        return problem.scenarios[0] if problem.scenarios else PedestrianScenario("empty")
+    for s in problem.scenarios:
+        if s.name == name:
+            return s
+    allowed = [s.name for s in problem.scenarios]
+    raise ProblemError(f"scenario {name!r} not defined; allowed: {allowed}", file=problem.source_file, key="scenarios")
+
+
+def analyse_model(
+    problem: Problem,
+    scenario: str | PedestrianScenario | None = None,
+    *,
+    chain: PlateChain | None = None,
+    p: np.ndarray | None = None,
+) -> ModelResult:
+    """Run the model stage for one scenario (default: the first, usually the empty deck)."""
+    chain = chain or build_chain(problem)
+    sc = scenario if isinstance(scenario, PedestrianScenario) else _scenario(problem, scenario)
+    p = nominal_parameters(problem.bridge) if p is None else np.asarray(p, float)
+    m_ped = scenario_moments(problem, chain, sc)
+    u0 = np.array([a.pretension_N for a in problem.actuators])
+    op = operating_point(chain, p, m_ped, u0)
+    lin = linearise(chain, op)
+    modes = modal_analysis(lin)
+    n = lin.M.shape[0]
+    dspec = problem.damping
+    C = damping_matrix(lin, modes, dspec.ratios, dspec.model, dspec.rayleigh_modes)
+    Phi = modes.mass_normalised
+    zeta = np.diag(Phi.T @ C @ Phi) / (2 * modes.omega_rad_s)
+    ss = state_space(
+        lin, C,
+        sensor_names=tuple(s.name for s in problem.sensors),
+        sensor_kinds=tuple(s.kind for s in problem.sensors),
+        actuator_names=tuple(a.name for a in problem.actuators),
+    )
+    return ModelResult(problem, chain, sc, p, op, lin, modes, zeta[:n], C, ss)

@@ -1,0 +1,249 @@
+"""Load and validate a problem file (TOML) into a frozen :class:`Problem`.
+
+All checks live here; the stages downstream trust what they get.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+
+from ribbonopt.errors import ProblemError
+from ribbonopt.problem.reader import TableReader
+from ribbonopt.problem.schema import (
+    ActuatorSpec,
+    BridgeSpec,
+    DampingSpec,
+    FrequencyMeasurement,
+    HandrailSpec,
+    PedestrianScenario,
+    Problem,
+    SensorSpec,
+)
+
+__all__ = ["load_problem", "parse_problem"]
+
+
+
+def load_problem(path: str | Path) -> Problem:
+    """Read and validate ``path``; raises :class:`ProblemError` on any bad input."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ProblemError("problem file not found", file=str(path)) from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ProblemError(f"cannot read problem file: {exc}", file=str(path)) from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ProblemError(f"not valid TOML: {exc}", file=str(path)) from None
+    return parse_problem(data, file=str(path), default_name=path.stem)
+
+
+def _bridge(r: TableReader) -> BridgeSpec:
+    if r.has("plate_lengths_m"):
+        lengths = r.numbers("plate_lengths_m", positive=True)
+        if len(lengths) < 2:
+            raise r.error("plate_lengths_m", f"{len(lengths)} plates given; a chain needs at least 2")
+        count = r.raw("plate_count", None)
+        if count is not None and count != len(lengths):
+            raise r.error("plate_count", f"value {count!r} contradicts the {len(lengths)} plate_lengths_m given")
+        r.raw("length_m", None)
+        r.raw("plate_length_m", None)
+    else:
+        n = r.integer("plate_count")
+        if n < 2:
+            raise r.error("plate_count", f"value {n} is too small; a chain needs at least 2 plates")
+        if r.has("plate_length_m"):
+            lengths = (r.number("plate_length_m", positive=True),) * n
+            r.raw("length_m", None)
+        else:
+            lengths = (r.number("length_m", positive=True) / n,) * n
+    n = len(lengths)
+    total_length = sum(lengths)
+    if r.has("plate_masses_kg"):
+        masses = r.number_or_list("plate_masses_kg", n, positive=True)
+        r.raw("total_mass_kg", None)
+    else:
+        total = r.number("total_mass_kg", positive=True)
+        masses = tuple(total * L / total_length for L in lengths)
+    thickness = r.number("thickness_m", positive=True)
+    if r.has("plate_inertias_kgm2"):
+        inertias = r.number_or_list("plate_inertias_kgm2", n, positive=True)
+    else:
+        r.raw("plate_inertias_kgm2", None)
+        inertias = tuple(m * (L**2 + thickness**2) / 12 for m, L in zip(masses, lengths))
+    prestress = r.number("prestress_N", positive=True)
+    has_k, has_ea = r.has("bearing_stiffness_N_per_m"), r.has("ribbon_EA_N")
+    if has_k == has_ea:
+        raise r.error(
+            "bearing_stiffness_N_per_m",
+            "give exactly one of bearing_stiffness_N_per_m or ribbon_EA_N "
+            "(k = EA / (L_T / 2), the paper's eq. 3)",
+        )
+    if has_k:
+        k = r.number("bearing_stiffness_N_per_m", positive=True)
+        r.raw("ribbon_EA_N", None)
+    else:
+        k = r.number("ribbon_EA_N", positive=True) / (total_length / 2)
+        r.raw("bearing_stiffness_N_per_m", None)
+    bridge = BridgeSpec(
+        plate_lengths_m=tuple(lengths),
+        plate_masses_kg=tuple(masses),
+        plate_inertias_kgm2=tuple(inertias),
+        thickness_m=thickness,
+        prestress_N=prestress,
+        bearing_stiffness_N_per_m=k,
+        gravity_m_per_s2=r.number("gravity_m_per_s2", 9.81, positive=True),
+        geometry=r.string("geometry", "small_angle", choices=("small_angle", "exact")),
+        railing_stiffness_Nm_per_rad=r.number("railing_stiffness_Nm_per_rad", 0.0, minimum=0.0),
+    )
+    r.finish()
+    return bridge
+
+
+def _damping(r: TableReader, n_modes: int) -> DampingSpec:
+    model = r.string("model", "modal", choices=("modal", "rayleigh"))
+    ratios = tuple(x / 100 for x in r.numbers("ratios_percent", [], minimum=0.0, maximum=100.0))
+    modes = r.numbers("rayleigh_modes", [1, 3], length=2)
+    if any(m != int(m) or not (1 <= m <= n_modes) for m in modes) or modes[0] == modes[1]:
+        raise r.error("rayleigh_modes", f"value {list(modes)} must be two different mode numbers 1..{n_modes}")
+    if model == "rayleigh" and len(ratios) < max(modes):
+        raise r.error("ratios_percent", f"Rayleigh damping needs ratios for modes {int(modes[0])} and {int(modes[1])}")
+    spec = DampingSpec(model=model, ratios=ratios, rayleigh_modes=(int(modes[0]), int(modes[1])),
+                       source=r.string("source", ""))
+    r.finish()
+    return spec
+
+
+def _handrail(r: TableReader) -> HandrailSpec:
+    spec = HandrailSpec(
+        height_m=r.number("height_m", 1.0, positive=True),
+        post_fractions=r.numbers("post_fractions", [0.5], minimum=0.0, maximum=1.0),
+    )
+    if not spec.post_fractions or list(spec.post_fractions) != sorted(set(spec.post_fractions)):
+        raise r.error("post_fractions", f"value {list(spec.post_fractions)} must be a non-empty increasing list in [0, 1]")
+    r.finish()
+    return spec
+
+
+def _within_deck(r: TableReader, name: str, value: float, length: float) -> float:
+    if not (0.0 <= value <= length):
+        raise r.error(name, f"value {value:g} m is off the deck; allowed 0 to {length:.4g} m")
+    return value
+
+
+def _names_unique(items, file: str, key: str) -> None:
+    names = [i.name for i in items]
+    for n in names:
+        if names.count(n) > 1:
+            raise ProblemError(f"name {n!r} is used twice; names must be unique", file=file, key=key)
+
+
+def parse_problem(data: dict, *, file: str = "<problem>", default_name: str = "problem") -> Problem:
+    """Validate a parsed TOML document (see ``docs/problem-format.md``)."""
+    top = TableReader(data, file, "")
+    name = top.string("name", default_name)
+    if not name or any(c in name for c in "/\\") or name.startswith("."):
+        raise top.error("name", f"value {name!r} must be a plain name usable as a folder")
+    bridge = _bridge(top.sub("bridge", default_empty=False))
+    L = bridge.length_m
+    damping = _damping(top.sub("damping"), bridge.plate_count - 1)
+    handrail = _handrail(top.sub("handrail"))
+
+    actuators = []
+    for r in top.tables("actuators"):
+        anchors = r.raw("anchors_m", None)
+        if anchors is not None:
+            anchors = r.numbers("anchors_m", length=2)
+            for a in anchors:
+                _within_deck(r, "anchors_m", a, L)
+        act = ActuatorSpec(
+            name=r.string("name"),
+            position_m=_within_deck(r, "position_m", r.number("position_m"), L),
+            transmission=r.string("transmission", "handrail", choices=("handrail", "local")),
+            anchors_m=anchors,
+            pretension_N=r.number("pretension_N", 0.0, minimum=0.0),
+        )
+        r.finish()
+        actuators.append(act)
+    _names_unique(actuators, file, "actuators")
+
+    sensors = []
+    for r in top.tables("sensors"):
+        s = SensorSpec(
+            name=r.string("name"),
+            position_m=_within_deck(r, "position_m", r.number("position_m"), L),
+            kind=r.string("kind", "acceleration", choices=("acceleration", "velocity", "displacement")),
+        )
+        r.finish()
+        sensors.append(s)
+    _names_unique(sensors, file, "sensors")
+
+    meas = top.sub("measurements")
+    freqs = []
+    for r in meas.tables("frequencies"):
+        vals = r.numbers("values_hz", positive=True)
+        if list(vals) != sorted(vals):
+            raise r.error("values_hz", f"values {list(vals)} must be in increasing order (mode 1 first)")
+        if len(vals) > bridge.plate_count - 1:
+            raise r.error("values_hz", f"{len(vals)} frequencies given but the model has only {bridge.plate_count - 1} modes")
+        freqs.append(FrequencyMeasurement(
+            configuration=r.string("configuration"),
+            values_hz=vals,
+            kind=r.string("kind", "measured", choices=("measured", "reference_model")),
+            source=r.string("source", ""),
+        ))
+        r.finish()
+    configs = [f.configuration for f in freqs]
+    compare = meas.raw("compare_with", None)
+    if compare is not None:
+        compare = meas.string("compare_with")
+        if compare not in configs:
+            raise meas.error("compare_with", f"value {compare!r} is not a configuration given here; allowed: {configs}")
+    meas.finish()
+
+    scenarios = []
+    for r in top.tables("scenarios"):
+        masses = r.numbers("masses_kg", [], positive=True)
+        positions = r.numbers("positions_m", [])
+        if len(masses) != len(positions):
+            raise r.error("positions_m", f"{len(positions)} positions for {len(masses)} masses; give one per pedestrian")
+        for x in positions:
+            _within_deck(r, "positions_m", x, L)
+        scenarios.append(PedestrianScenario(name=r.string("name"), masses_kg=masses, positions_m=positions))
+        r.finish()
+    _names_unique(scenarios, file, "scenarios")
+
+    problem = Problem(
+        name=name,
+        source_file=file,
+        bridge=bridge,
+        damping=damping,
+        handrail=handrail,
+        actuators=tuple(actuators),
+        sensors=tuple(sensors),
+        frequency_measurements=tuple(freqs),
+        compare_with=compare,
+        scenarios=tuple(scenarios),
+        description=top.string("description", ""),
+        raw=data,
+    )
+    top.finish()
+    _check_geometry(problem)
+    return problem
+
+
+def _check_geometry(problem: Problem) -> None:
+    """Build-free checks that need the chain layout (actuator between posts, etc.)."""
+    from ribbonopt.model.chain import _tendon_members
+    from ribbonopt.model.layout import ChainLayout
+
+    layout = ChainLayout(problem.bridge.plate_lengths_m)
+    posts = layout.post_positions_m(problem.handrail.post_fractions)
+    for i, act in enumerate(problem.actuators):
+        try:
+            _tendon_members(posts, act, layout.length_m)
+        except ValueError as exc:
+            raise ProblemError(str(exc), file=problem.source_file, key=f"actuators[{i}].position_m") from None

@@ -1,0 +1,132 @@
+"""Frozen descriptions of a problem, validated once by :mod:`ribbonopt.problem.loader`.
+
+Units are in the field names. Deck positions ``*_position_m`` are measured along the
+unstrained, straight reference chain from the left bearing.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+__all__ = [
+    "BridgeSpec",
+    "DampingSpec",
+    "HandrailSpec",
+    "ActuatorSpec",
+    "SensorSpec",
+    "FrequencyMeasurement",
+    "PedestrianScenario",
+    "Problem",
+]
+
+Geometry = Literal["small_angle", "exact"]
+Transmission = Literal["handrail", "local"]
+SensorKind = Literal["acceleration", "velocity", "displacement"]
+
+
+@dataclass(frozen=True)
+class BridgeSpec:
+    """The plate chain: N rigid plates, pin-jointed, elastic horizontal bearings."""
+
+    plate_lengths_m: tuple[float, ...]
+    plate_masses_kg: tuple[float, ...]
+    plate_inertias_kgm2: tuple[float, ...]
+    thickness_m: float
+    prestress_N: float
+    bearing_stiffness_N_per_m: float
+    gravity_m_per_s2: float = 9.81
+    geometry: Geometry = "small_angle"
+    railing_stiffness_Nm_per_rad: float = 0.0
+
+    @property
+    def plate_count(self) -> int:
+        return len(self.plate_lengths_m)
+
+    @property
+    def length_m(self) -> float:
+        return float(sum(self.plate_lengths_m))
+
+    @property
+    def total_mass_kg(self) -> float:
+        return float(sum(self.plate_masses_kg))
+
+
+@dataclass(frozen=True)
+class DampingSpec:
+    """Structural damping: modal ratios (paper eq. 5) or Rayleigh fitted to two modes."""
+
+    model: Literal["modal", "rayleigh"] = "modal"
+    ratios: tuple[float, ...] = ()  # fraction of critical, per mode; the last repeats
+    rayleigh_modes: tuple[int, int] = (1, 3)  # 1-based modes the Rayleigh fit matches
+    source: str = ""
+
+
+@dataclass(frozen=True)
+class HandrailSpec:
+    """Handrail at height h above the deck, carried by posts rigid with the plates."""
+
+    height_m: float = 1.0
+    post_fractions: tuple[float, ...] = (0.5,)  # post positions along each plate, 0..1
+
+
+@dataclass(frozen=True)
+class ActuatorSpec:
+    """One actuator pair (a muscle on each side of the deck, their sum in the plane).
+
+    ``transmission = "handrail"``: the tension runs along the handrail between the posts
+    at ``anchors_m`` (default the whole handrail); ``"local"``: only between the two
+    posts either side of ``position_m``.
+    """
+
+    name: str
+    position_m: float
+    transmission: Transmission = "handrail"
+    anchors_m: tuple[float, float] | None = None
+    pretension_N: float = 0.0
+
+
+@dataclass(frozen=True)
+class SensorSpec:
+    name: str
+    position_m: float
+    kind: SensorKind = "acceleration"
+
+
+@dataclass(frozen=True)
+class FrequencyMeasurement:
+    """Measured (or reference) natural frequencies of one configuration."""
+
+    configuration: str
+    values_hz: tuple[float, ...]
+    kind: Literal["measured", "reference_model"] = "measured"
+    source: str = ""
+
+
+@dataclass(frozen=True)
+class PedestrianScenario:
+    name: str
+    masses_kg: tuple[float, ...] = ()
+    positions_m: tuple[float, ...] = ()
+
+
+@dataclass(frozen=True)
+class Problem:
+    name: str
+    source_file: str
+    bridge: BridgeSpec
+    damping: DampingSpec
+    handrail: HandrailSpec
+    actuators: tuple[ActuatorSpec, ...]
+    sensors: tuple[SensorSpec, ...]
+    frequency_measurements: tuple[FrequencyMeasurement, ...] = ()
+    compare_with: str | None = None  # configuration shown beside the model
+    scenarios: tuple[PedestrianScenario, ...] = ()
+    description: str = ""
+    raw: dict = field(default_factory=dict, compare=False, repr=False)
+
+    def measurement(self, configuration: str) -> FrequencyMeasurement:
+        for m in self.frequency_measurements:
+            if m.configuration == configuration:
+                return m
+        raise KeyError(configuration)

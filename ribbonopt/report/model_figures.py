@@ -1,0 +1,40 @@
+"""Figures of the model stage."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ribbonopt.model.analysis import ModelResult
+
+__all__ = ["mode_shape_figure"]
+
+
+def mode_shape_figure(res: ModelResult, n_modes: int = 7):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    x = res.chain.layout.joint_positions_m
+    n = min(n_modes, res.modes.shapes.shape[1])
+    fig, axes = plt.subplots(n + 1, 1, figsize=(7, 1.3 * (n + 1)), sharex=True)
+    z0 = np.concatenate([[0], res.op.q, [0]])
+    axes[0].plot(x, z0, "k-o", ms=3)
+    axes[0].set_ylabel("z (m)")
+    axes[0].set_title(f"{res.problem.name}: operating point (midspan sag {res.op.midspan_sag_m:.3f} m)", fontsize=9)
+    for a in res.problem.actuators:
+        axes[0].axvline(a.position_m, color="tab:red", lw=0.8, ls="--")
+    for s in res.problem.sensors:
+        axes[0].plot([s.position_m], [np.interp(s.position_m, x, z0)], "v", color="tab:blue")
+    f = res.modes.frequencies_hz
+    for j in range(n):
+        phi = np.concatenate([[0], res.modes.shapes[:, j], [0]])
+        ax = axes[j + 1]
+        ax.plot(x, phi, "-o", ms=3, color="tab:blue" if res.modes.types[j] == "symmetric" else "tab:orange")
+        ax.axhline(0, color="0.7", lw=0.5)
+        ax.set_ylim(-1.15, 1.15)
+        ax.text(0.01, 0.95, f"mode {j+1}: {f[j]:.3f} Hz, {res.modes.types[j]}", transform=ax.transAxes,
+                va="top", fontsize=8)
+    axes[-1].set_xlabel("deck position (m)")
+    fig.tight_layout()
+    return fig
