@@ -8,6 +8,9 @@ from __future__ import annotations
 import tomllib
 from pathlib import Path
 
+from ribbonopt.actuator.force_control import ForceControlSpec
+from ribbonopt.actuator.forcemap import PhysicsMap, SarosiMap
+from ribbonopt.actuator.pneumatics import MuscleSpec
 from ribbonopt.errors import ProblemError
 from ribbonopt.problem.reader import TableReader
 from ribbonopt.problem.schema import (
@@ -16,6 +19,7 @@ from ribbonopt.problem.schema import (
     DampingSpec,
     FrequencyMeasurement,
     HandrailSpec,
+    MuscleSetup,
     PedestrianScenario,
     Problem,
     SensorSpec,
@@ -128,6 +132,54 @@ def _handrail(r: TableReader) -> HandrailSpec:
     return spec
 
 
+def _muscle(r: TableReader, rc: TableReader) -> MuscleSetup:
+    from dataclasses import fields
+
+    from ribbonopt.actuator.data import published_sarosi_dmsp20
+
+    family = r.string("family", "sarosi", choices=("sarosi", "physics"))
+    if r.has("coefficients"):
+        c = r.sub("coefficients")
+        if family == "sarosi":
+            fm = SarosiMap(*(c.number(k) for k in "abcdef"))
+        else:
+            fm = PhysicsMap(c.number("A_m2", positive=True), c.number("B_m2", positive=True), c.number("k", positive=True))
+        c.finish()
+        source = r.string("source", f"{r.file}")
+    elif family == "sarosi":
+        fm, source = published_sarosi_dmsp20(), r.string("source", "published Sárosi DMSP-20 coefficients")
+    else:
+        raise r.error("coefficients", "the physics family needs coefficients A_m2, B_m2, k (fit them with 'ribbonopt actuator fit')")
+    kw = {}
+    for f in fields(MuscleSpec):
+        if r.has(f.name):
+            lim = {"minimum": 0.0} if f.name == "braid_angle_deg" else {"positive": True}
+            kw[f.name] = r.number(f.name, **lim)
+        else:
+            r.raw(f.name, None)
+    muscle = MuscleSpec(**kw)
+    if not 0 < muscle.braid_angle_deg < 54.7:
+        raise r.error("braid_angle_deg", f"value {muscle.braid_angle_deg:g} must lie in (0, 54.7)°: a braided muscle contracts only below the neutral angle")
+    if muscle.supply_pressure_bar < muscle.max_pressure_bar:
+        raise r.error("supply_pressure_bar", f"value {muscle.supply_pressure_bar:g} bar is below max_pressure_bar {muscle.max_pressure_bar:g} bar")
+    kappa0 = r.number("operating_contraction_pct", 10.0, minimum=0.0, maximum=35.0)
+    fmax = float(fm.force(muscle.max_pressure_bar, kappa0))
+    if fmax <= 0:
+        raise r.error("operating_contraction_pct", f"value {kappa0:g} % is beyond the muscle's reach at {muscle.max_pressure_bar:g} bar (no force)")
+    r.finish()
+    control = ForceControlSpec(
+        sample_time_s=rc.number("sample_time_s", 1e-3, positive=True, maximum=0.1),
+        bandwidth_hz=rc.number("bandwidth_hz", 20.0, positive=True),
+        integral_time_s=rc.number("integral_time_s", 0.05, positive=True),
+        feedforward=bool(rc.raw("feedforward", True)),
+        min_force_N=rc.number("min_force_N", 30.0, minimum=0.0),
+    )
+    if not isinstance(rc.raw("feedforward", True), bool):
+        raise rc.error("feedforward", "expected true or false")
+    rc.finish()
+    return MuscleSetup(fm, muscle, control, kappa0, source)
+
+
 def _within_deck(r: TableReader, name: str, value: float, length: float) -> float:
     if not (0.0 <= value <= length):
         raise r.error(name, f"value {value:g} m is off the deck; allowed 0 to {length:.4g} m")
@@ -216,8 +268,10 @@ def parse_problem(data: dict, *, file: str = "<problem>", default_name: str = "p
         r.finish()
     _names_unique(scenarios, file, "scenarios")
 
+    muscle = _muscle(top.sub("muscle"), top.sub("force_control"))
     problem = Problem(
         name=name,
+        muscle=muscle,
         source_file=file,
         bridge=bridge,
         damping=damping,
@@ -247,3 +301,11 @@ def _check_geometry(problem: Problem) -> None:
             _tendon_members(posts, act, layout.length_m)
         except ValueError as exc:
             raise ProblemError(str(exc), file=problem.source_file, key=f"actuators[{i}].position_m") from None
+    from ribbonopt.actuator.pair import MusclePair
+
+    m = problem.muscle
+    for i, act in enumerate(problem.actuators):
+        pair = MusclePair(m.force_map, m.muscle, act.pretension_N, m.operating_contraction_pct, m.control.min_force_N)
+        problems = pair.check() if act.pretension_N > 0 else []
+        if problems:
+            raise ProblemError(problems[0], file=problem.source_file, key=f"actuators[{i}].pretension_N")

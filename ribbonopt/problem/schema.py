@@ -9,6 +9,10 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Literal
 
+from ribbonopt.actuator.force_control import ForceControlSpec
+from ribbonopt.actuator.forcemap import PhysicsMap, SarosiMap
+from ribbonopt.actuator.pneumatics import MuscleSpec
+
 __all__ = [
     "BridgeSpec",
     "DampingSpec",
@@ -17,6 +21,7 @@ __all__ = [
     "SensorSpec",
     "FrequencyMeasurement",
     "PedestrianScenario",
+    "MuscleSetup",
     "Problem",
 ]
 
@@ -111,6 +116,17 @@ class PedestrianScenario:
 
 
 @dataclass(frozen=True)
+class MuscleSetup:
+    """The muscles of every actuator pair: static map, air and valve, force loop."""
+
+    force_map: SarosiMap | PhysicsMap
+    muscle: MuscleSpec = field(default_factory=MuscleSpec)
+    control: ForceControlSpec = field(default_factory=ForceControlSpec)
+    operating_contraction_pct: float = 10.0
+    source: str = ""
+
+
+@dataclass(frozen=True)
 class Problem:
     name: str
     source_file: str
@@ -122,6 +138,7 @@ class Problem:
     frequency_measurements: tuple[FrequencyMeasurement, ...] = ()
     compare_with: str | None = None  # configuration shown beside the model
     scenarios: tuple[PedestrianScenario, ...] = ()
+    muscle: MuscleSetup | None = None
     description: str = ""
     raw: dict = field(default_factory=dict, compare=False, repr=False)
 
