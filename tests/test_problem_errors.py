@@ -30,6 +30,10 @@ CASES = {
                       "bridge.bearing_stiffness_N_per_m", "exactly one"),
     "pedestrian_count_mismatch": (("masses_kg = [75.0]", "masses_kg = [75.0, 80.0]"), "scenarios[1].positions_m", "one per pedestrian"),
     "bad_toml": (("[bridge]", "[bridge"), None, "not valid TOML"),
+    "pretension_slack": (("pretension_N = 600.0", "pretension_N = 10.0"), "actuators[0].pretension_N", "go slack"),
+    "contraction_beyond_reach": (("operating_contraction_pct = 10.0", "operating_contraction_pct = 34.0"),
+                                 "muscle.operating_contraction_pct", "beyond the muscle's reach"),
+    "unknown_muscle_family": (('family = "sarosi"', 'family = "mckibben"'), "muscle.family", "not one of"),
 }
 
 

@@ -22,7 +22,7 @@ import numpy as np
 from ribbonopt.actuator.forcemap import PhysicsMap, SarosiMap
 from ribbonopt.actuator.pneumatics import (
     R_AIR,
-    FirstOrderDeadTime,
+    LoopModel,
     MuscleSpec,
     dvolume_dkappa_m3_per_pct,
     max_mass_flow_kg_s,
@@ -183,7 +183,7 @@ class ForceLoopResponse:
     gain: np.ndarray
     phase_deg: np.ndarray
     bandwidth_hz: float  # -3 dB; inf if not reached in the band
-    equivalent: FirstOrderDeadTime
+    equivalent: LoopModel
     operating_force_N: float
     operating_contraction_pct: float
     amplitude_N: float
@@ -194,8 +194,9 @@ class ForceLoopResponse:
     def to_json(self) -> dict:
         return {"frequencies_hz": self.frequencies_hz.tolist(), "gain": self.gain.tolist(),
                 "phase_deg": self.phase_deg.tolist(), "bandwidth_hz": self.bandwidth_hz,
-                "equivalent_time_constant_s": self.equivalent.time_constant_s,
-                "equivalent_delay_s": self.equivalent.delay_s, "operating_force_N": self.operating_force_N,
+                "equivalent_model": "(1 + a s) / (1 + b s + c s^2) exp(-s delay)",
+                "equivalent_a_s": self.equivalent.a_s, "equivalent_b_s": self.equivalent.b_s,
+                "equivalent_c_s2": self.equivalent.c_s2, "equivalent_delay_s": self.equivalent.delay_s, "operating_force_N": self.operating_force_N,
                 "operating_contraction_pct": self.operating_contraction_pct, "amplitude_N": self.amplitude_N}
 
 
@@ -214,7 +215,7 @@ def _crossing_hz(f: np.ndarray, gain: np.ndarray, level: float) -> float:
 def force_loop_response(ctrl: ForceController, F0_N: float, kappa_pct: float, amplitude_N: float = 20.0,
                         frequencies_hz=None, duration_s: float = 4.0) -> ForceLoopResponse:
     """Sine tracking at each frequency (one batched simulation), gain and phase by
-    least squares over the settled second half, then a first-order-plus-delay fit."""
+    least squares over the settled second half, then a fit of :class:`LoopModel`."""
     from scipy.optimize import least_squares
 
     f = np.asarray(frequencies_hz if frequencies_hz is not None else np.geomspace(0.5, 80.0, 22), float)
@@ -234,9 +235,11 @@ def force_loop_response(ctrl: ForceController, F0_N: float, kappa_pct: float, am
     band = gain > 0.5  # fit the reduced model where the loop still passes the signal
 
     def resid(x):
-        m = FirstOrderDeadTime(x[0], x[1]).response(f[band])
+        m = LoopModel(*x).response(f[band])
         return np.r_[(m - G[band]).real, (m - G[band]).imag]
 
-    fit = least_squares(resid, [0.005, 0.001], bounds=([0, 0], [1, 0.1]))
-    return ForceLoopResponse(f, gain, phase, bw, FirstOrderDeadTime(float(fit.x[0]), float(fit.x[1])),
+    k_p, tv = ctrl.spec.k_p, ctrl.muscle.valve_time_constant_s
+    x0 = [1 / k_p if ctrl.spec.feedforward else 0.0, 1 / k_p, tv / k_p, Ts / 2]
+    fit = least_squares(resid, x0, bounds=([0, 0, 0, 0], [1, 1, 1, 0.1]), x_scale=np.maximum(x0, 1e-5))
+    return ForceLoopResponse(f, gain, phase, bw, LoopModel(*map(float, fit.x)),
                              F0_N, kappa_pct, amplitude_N)

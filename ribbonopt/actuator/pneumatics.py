@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 __all__ = ["MuscleSpec", "volume_m3", "dvolume_dkappa_m3_per_pct", "valve_mass_flow_kg_s",
-           "max_mass_flow_kg_s", "pressure_rate_Pa_s", "FirstOrderDeadTime"]
+           "max_mass_flow_kg_s", "pressure_rate_Pa_s", "LoopModel", "first_order_dead_time"]
 
 def _is_symbolic(*xs) -> bool:
     import casadi as ca
@@ -131,15 +131,26 @@ def pressure_rate_Pa_s(spec: MuscleSpec, p_abs, mdot_kg_s, kappa_pct, kappa_rate
 
 
 @dataclass(frozen=True)
-class FirstOrderDeadTime:
-    """Reduced model: y = e^{-sθ} / (1 + s T) u (gain 1)."""
+class LoopModel:
+    """Reduced closed-loop model F/F_ref = (1 + a s) / (1 + b s + c s²) · e^{-sθ}.
 
-    time_constant_s: float
+    First order plus dead time is the case a = c = 0 (b = time constant). The zero and
+    the second-order pole are what feedforward of Ḟ_ref and the valve spool lag give an
+    exactly linearised muscle loop: a = 1/k_p, b = 1/k_p, c = τ_valve/k_p.
+    """
+
+    a_s: float
+    b_s: float
+    c_s2: float
     delay_s: float
 
     def response(self, f_hz):
         s = 2j * np.pi * np.asarray(f_hz)
-        return np.exp(-s * self.delay_s) / (1 + s * self.time_constant_s)
+        return (1 + self.a_s * s) / (1 + self.b_s * s + self.c_s2 * s**2) * np.exp(-s * self.delay_s)
 
     def phase_lag_deg(self, f_hz):
         return -np.degrees(np.unwrap(np.angle(self.response(f_hz))))
+
+
+def first_order_dead_time(time_constant_s: float, delay_s: float) -> LoopModel:
+    return LoopModel(0.0, time_constant_s, 0.0, delay_s)
