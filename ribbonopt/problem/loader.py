@@ -20,6 +20,7 @@ from ribbonopt.problem.schema import (
     FrequencyMeasurement,
     HandrailSpec,
     MuscleSetup,
+    TuningSpec,
     PedestrianScenario,
     Problem,
     SensorSpec,
@@ -180,6 +181,48 @@ def _muscle(r: TableReader, rc: TableReader) -> MuscleSetup:
     return MuscleSetup(fm, muscle, control, kappa0, source)
 
 
+def _pair(r: TableReader, name: str, default, **limits) -> tuple[float, float]:
+    v = r.numbers(name, list(default), length=2, **limits)
+    return (v[0], v[1])
+
+
+def _tuning(r: TableReader, problem_actuators, problem_sensors) -> TuningSpec:
+    acts = [a.name for a in problem_actuators]
+    sens = [s.name for s in problem_sensors]
+    act = r.raw("actuator", None)
+    if act is not None:
+        r.string("actuator", choices=tuple(acts))
+    sen = r.raw("sensor", None)
+    if sen is not None:
+        r.string("sensor", choices=tuple(sens))
+    margin = r.raw("other_mode_margin_percent", None)
+    spec = TuningSpec(
+        variant=r.string("variant", "auto", choices=("velocity", "acceleration", "auto")),
+        actuator=act, sensor=sen,
+        sample_time_s=r.number("sample_time_s", 1e-3, positive=True, maximum=0.05),
+        highpass_hz=r.number("highpass_hz", 0.2, positive=True),
+        gain_bounds_Ns_per_m=_pair(r, "gain_bounds_Ns_per_m", (0.0, 15000.0), minimum=0.0),
+        delay_bounds_s=_pair(r, "delay_bounds_s", (0.0, 0.4), minimum=0.0, maximum=2.0),
+        lowpass_bounds_hz=_pair(r, "lowpass_bounds_hz", (1.0, 30.0), positive=True),
+        min_other_damping=r.number("min_other_damping_percent", 0.1, minimum=0.0, maximum=100.0) / 100,
+        other_mode_margin=None if margin is None else r.number("other_mode_margin_percent", minimum=0.0) / 100,
+        design_acceleration_m_per_s2=r.number("design_acceleration_m_per_s2", 1.0, positive=True),
+        max_pedestrians=r.integer("max_pedestrians", 15, minimum=0),
+        pedestrian_mass_range_kg=_pair(r, "pedestrian_mass_range_kg", (70.0, 80.0), positive=True),
+        random_scenarios=r.integer("random_scenarios", 20, minimum=0),
+        heldout_scenarios=r.integer("heldout_scenarios", 200, minimum=0),
+        adversarial_rounds=r.integer("adversarial_rounds", 6, minimum=0),
+        adversarial_samples=r.integer("adversarial_samples", 60, minimum=1),
+        adversarial_tolerance=r.number("adversarial_tolerance_percent", 0.05, positive=True) / 100,
+        seed=r.integer("seed", 1, minimum=0),
+    )
+    lo, hi = spec.pedestrian_mass_range_kg
+    if lo > hi:
+        raise r.error("pedestrian_mass_range_kg", f"value {[lo, hi]} must be [lighter, heavier]")
+    r.finish()
+    return spec
+
+
 def _within_deck(r: TableReader, name: str, value: float, length: float) -> float:
     if not (0.0 <= value <= length):
         raise r.error(name, f"value {value:g} m is off the deck; allowed 0 to {length:.4g} m")
@@ -269,9 +312,11 @@ def parse_problem(data: dict, *, file: str = "<problem>", default_name: str = "p
     _names_unique(scenarios, file, "scenarios")
 
     muscle = _muscle(top.sub("muscle"), top.sub("force_control"))
+    tuning = _tuning(top.sub("tuning"), actuators, sensors)
     problem = Problem(
         name=name,
         muscle=muscle,
+        tuning=tuning,
         source_file=file,
         bridge=bridge,
         damping=damping,

@@ -22,6 +22,7 @@ __all__ = [
     "FrequencyMeasurement",
     "PedestrianScenario",
     "MuscleSetup",
+    "TuningSpec",
     "Problem",
 ]
 
@@ -127,6 +128,31 @@ class MuscleSetup:
 
 
 @dataclass(frozen=True)
+class TuningSpec:
+    """Robust tuning of the delayed feedback (see docs/control.md)."""
+
+    variant: Literal["velocity", "acceleration", "auto"] = "auto"
+    actuator: str | None = None  # default: the first actuator
+    sensor: str | None = None  # default: the first sensor
+    sample_time_s: float = 1e-3
+    highpass_hz: float = 0.2
+    gain_bounds_Ns_per_m: tuple[float, float] = (0.0, 15000.0)
+    delay_bounds_s: tuple[float, float] = (0.0, 0.4)
+    lowpass_bounds_hz: tuple[float, float] = (1.0, 30.0)
+    min_other_damping: float = 0.001  # fraction; floor for every other mode (or its open-loop value if lower)
+    other_mode_margin: float | None = None  # fraction; if set, floor = open loop − margin
+    design_acceleration_m_per_s2: float = 1.0
+    max_pedestrians: int = 15
+    pedestrian_mass_range_kg: tuple[float, float] = (70.0, 80.0)
+    random_scenarios: int = 20
+    heldout_scenarios: int = 200
+    adversarial_rounds: int = 6
+    adversarial_samples: int = 60
+    adversarial_tolerance: float = 0.0005  # fraction of critical damping
+    seed: int = 1
+
+
+@dataclass(frozen=True)
 class Problem:
     name: str
     source_file: str
@@ -139,6 +165,7 @@ class Problem:
     compare_with: str | None = None  # configuration shown beside the model
     scenarios: tuple[PedestrianScenario, ...] = ()
     muscle: MuscleSetup | None = None
+    tuning: TuningSpec = field(default_factory=TuningSpec)
     description: str = ""
     raw: dict = field(default_factory=dict, compare=False, repr=False)
 

@@ -1,0 +1,42 @@
+"""Build the sampled plants of a set of pedestrian scenarios for one loop."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ribbonopt.actuator.pneumatics import LoopModel
+from ribbonopt.control.evaluate import PlantBank
+from ribbonopt.control.loop_tf import residue_plant
+from ribbonopt.control.plant import SampledPlant, continuous_plant, sample_plant
+from ribbonopt.model.analysis import analyse_model, build_chain
+from ribbonopt.problem.schema import PedestrianScenario, Problem
+
+__all__ = ["ScenarioPlants", "build_plants"]
+
+
+@dataclass(frozen=True)
+class ScenarioPlants:
+    scenarios: tuple[PedestrianScenario, ...]
+    sampled: tuple[SampledPlant, ...]
+    bank: PlantBank
+    open_loop_zeta: np.ndarray  # (S, n_modes)
+    open_loop_hz: np.ndarray  # (S, n_modes)
+    mode_types: tuple[str, ...]
+
+
+def build_plants(problem: Problem, scenarios, loop: LoopModel, Ts: float, actuator: int = 0,
+                 sensor: int = 0, chain=None) -> ScenarioPlants:
+    chain = chain or build_chain(problem)
+    sampled, residues, zeta, hz = [], [], [], []
+    for sc in scenarios:
+        res = analyse_model(problem, sc, chain=chain)
+        sp = sample_plant(continuous_plant(res, loop), Ts)
+        sampled.append(sp)
+        residues.append(residue_plant(sp, actuator, sensor))
+        s = sp.cont.open_loop_poles
+        zeta.append(-s.real / np.abs(s))
+        hz.append(np.abs(s) / (2 * np.pi))
+    return ScenarioPlants(tuple(scenarios), tuple(sampled), PlantBank.stack(residues), np.array(zeta),
+                          np.array(hz), res.modes.types)

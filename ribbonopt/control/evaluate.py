@@ -1,0 +1,140 @@
+"""Fast damping of every structural mode in every scenario, by root continuation.
+
+For one loop, the closed-loop structural poles are the roots of
+f(z) = 1/P(z) + σ g K(z), which at g = 0 are exactly the open-loop structural poles
+(the poles of P). Each root is followed by Newton from g = 0 to the design gain in a
+few steps, so it is the continuation of a structural mode by construction. No
+nearest-frequency matching is involved. Modes the loop cannot see (zero residue, e.g.
+antisymmetric modes in a symmetric loop) keep their open-loop poles. All scenarios are
+evaluated at once (stacked residues). The full-eigenvalue check is in
+:mod:`ribbonopt.control.certify`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ribbonopt.control.loop_tf import ResiduePlant, loop_at
+from ribbonopt.control.structure import ControllerParams
+
+__all__ = ["Evaluation", "PlantBank", "evaluate", "evaluate_batch", "evaluate_from"]
+
+
+@dataclass(frozen=True)
+class PlantBank:
+    """Residue plants of many scenarios stacked: arrays (S, n_poles) and (S, n_modes)."""
+
+    poles: np.ndarray
+    r0: np.ndarray
+    r1: np.ndarray
+    m: int
+    Ts: float
+    structural_z: np.ndarray
+    coupled: np.ndarray
+
+    @staticmethod
+    def stack(plants: list[ResiduePlant]) -> "PlantBank":
+        ms = {p.m for p in plants}
+        if len(ms) != 1:
+            raise ValueError("all scenarios must share the plant's input delay")
+        return PlantBank(np.array([p.poles for p in plants]), np.array([p.r0 for p in plants]),
+                         np.array([p.r1 for p in plants]), plants[0].m, plants[0].Ts,
+                         np.array([p.structural_z for p in plants]), np.array([p.coupled for p in plants]))
+
+    def __len__(self) -> int:
+        return self.poles.shape[0]
+
+    def value_and_derivative(self, z):
+        zz = z[..., None]  # (..., S, modes, 1) against (S, 1, poles)
+        pol, r0, r1 = self.poles[:, None, :], self.r0[:, None, :], self.r1[:, None, :]
+        num = r0 + r1 / zz
+        den = zz - pol
+        base = (num / den).sum(-1)
+        dbase = (-(r1 / zz**2) / den - num / den**2).sum(-1)
+        zm = z ** (-self.m)
+        return base * zm, dbase * zm - self.m * base * zm / z
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    z: np.ndarray  # (n_scenarios, n_modes) closed-loop structural poles
+    zeta: np.ndarray
+    frequency_hz: np.ndarray
+    converged: np.ndarray
+
+
+def evaluate(bank: PlantBank, params: ControllerParams, steps: int = 6, newton: int = 5) -> Evaluation:
+    """Structural poles of one design in every scenario; arrays (S, n_modes)."""
+    ev = evaluate_batch(bank, params, [params.gains_Ns_per_m[0]], [params.delay_s], [params.lowpass_hz], steps, newton)
+    return Evaluation(ev.z[0], ev.zeta[0], ev.frequency_hz[0], ev.converged[0])
+
+
+def evaluate_from(bank: PlantBank, params: ControllerParams, z_prev: np.ndarray, newton: int = 8) -> Evaluation:
+    """Newton at ``params`` from the poles of a nearby design; falls back to continuation
+    from g = 0 when a pole does not converge or moves more than a quarter of the gap to
+    its neighbouring modes (so a pole can never be exchanged for another root)."""
+    with np.errstate(all="ignore"):
+        g = params.gains_Ns_per_m[0] * params.signs[0]
+        d = params.delay_s / params.sample_time_s
+        z = z_prev.copy()
+        live = bank.coupled
+        for _ in range(newton):
+            P, dP = bank.value_and_derivative(z)
+            K, dK = loop_at(params, z, d)
+            f = 1 / P + g * K
+            dz = np.where(live, f / (-dP / P**2 + g * dK), 0.0)
+            z = z - dz
+        w = np.log(bank.structural_z).imag
+        gap = np.full(w.shape, np.inf)
+        gap[:, :-1] = np.minimum(gap[:, :-1], np.diff(w, axis=1))
+        gap[:, 1:] = np.minimum(gap[:, 1:], np.diff(w, axis=1))
+        moved = np.abs(np.log(z) - np.log(z_prev)) > 0.25 * gap
+        ok = ~live | ((np.abs(dz) <= 1e-9 * np.abs(z)) & (np.abs(f) <= 1e-6 * (np.abs(1 / P) + np.abs(g * K))))
+        if not np.all(ok & ~moved & np.isfinite(z)):
+            return evaluate(bank, params)
+        s = np.log(z) / bank.Ts
+        return Evaluation(z, -s.real / np.abs(s), np.abs(s) / (2 * np.pi), np.ones(z.shape, bool))
+
+
+def evaluate_batch(bank: PlantBank, params: ControllerParams, gains, delays_s, lowpass_hz, steps: int = 6,
+                   newton: int = 5) -> Evaluation:
+    """Many designs at once (same variant, sign, high-pass): arrays (B, S, n_modes)."""
+    with np.errstate(all="ignore"):  # runaway roots are caught below, not warned about
+        return _evaluate(bank, params, np.asarray(gains, float), np.asarray(delays_s, float),
+                         np.asarray(lowpass_hz, float), steps, newton)
+
+
+def _evaluate(bank: PlantBank, params: ControllerParams, gains, delays_s, lowpass_hz, steps: int,
+              newton: int) -> Evaluation:
+    B = len(gains)
+    col = lambda v: v.reshape(B, 1, 1)  # noqa: E731
+    g = col(gains) * params.signs[0]
+    d = col(delays_s) / params.sample_time_s
+    lp = col(lowpass_hz)
+    z0 = np.broadcast_to(bank.structural_z, (B,) + bank.structural_z.shape)
+    z = z0.copy()
+    live = np.broadcast_to(bank.coupled, z.shape).copy()
+    lost_any = np.zeros(z.shape, bool)
+    for k in range(1, steps + 1):
+        gk = g * k / steps
+        for _ in range(newton + (4 if k == steps else 0)):
+            P, dP = bank.value_and_derivative(z)
+            K, dK = loop_at(params, z, d, lp)
+            f = 1 / P + gk * K
+            df = -dP / P**2 + gk * dK
+            dz = np.where(live, f / df, 0.0)
+            lim = 0.3 * np.abs(1 - np.abs(z)) + 0.02 * np.abs(np.angle(z)) + 1e-12
+            dz = np.where(np.abs(dz) > lim, dz / np.maximum(np.abs(dz), 1e-300) * lim, dz)
+            z = z - dz
+            lost = ~np.isfinite(z) | (np.abs(z) > 1.5) | (np.abs(z) < 0.5)
+            if lost.any():  # a root ran away: park it (it is reported as not converged)
+                live &= ~lost
+                lost_any |= lost
+                z = np.where(lost, z0, z)
+    # converged: the last Newton step was tiny and the residual small against its terms
+    ok = ~live | ((np.abs(dz) <= 1e-9 * np.abs(z)) & (np.abs(f) <= 1e-6 * (np.abs(1 / P) + np.abs(gk * K) + 1e-300)))
+    ok &= ~lost_any
+    s = np.log(z) / bank.Ts
+    return Evaluation(z, -s.real / np.abs(s), np.abs(s) / (2 * np.pi), ok)

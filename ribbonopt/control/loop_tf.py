@@ -1,0 +1,88 @@
+"""Scalar loop transfer functions of one actuator–sensor loop, evaluated at any z.
+
+The plant P(z) = z^{-m} c (zI − A_d)⁻¹ (G₀ + G₁ z⁻¹) is kept as poles and residues, so it
+and its derivative cost O(n) at any point. The filter H(z) is the Tustin image of H(s),
+evaluated as H(s(z)) with s(z) = (2/Ts)(z − 1)/(z + 1) (identical to the discretised filter).
+The delay is the ideal fractional delay z^{-d}: smooth in d, and indistinguishable at the
+bridge's frequencies from the Lagrange line the controller runs (< 1e-9 at 10 Hz, 1 kHz).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ribbonopt.control.plant import SampledPlant
+from ribbonopt.control.structure import ControllerParams
+
+__all__ = ["ResiduePlant", "residue_plant", "filter_at", "loop_at"]
+
+
+@dataclass(frozen=True)
+class ResiduePlant:
+    poles: np.ndarray  # eigenvalues of A_d
+    r0: np.ndarray  # residues of the G₀ part
+    r1: np.ndarray  # residues of the G₁ part (times z⁻¹)
+    m: int
+    Ts: float
+    structural_z: np.ndarray  # open-loop structural poles (upper half plane), sorted by frequency
+    coupled: np.ndarray  # bool per structural mode: the loop sees it (non-zero residue)
+
+    def value(self, z):
+        z = np.asarray(z, complex)
+        zz = z[..., None]
+        terms = (self.r0 + self.r1 / zz) / (zz - self.poles)
+        return terms.sum(-1) * z ** (-self.m)
+
+    def derivative(self, z):
+        z = np.asarray(z, complex)
+        zz = z[..., None]
+        base = ((self.r0 + self.r1 / zz) / (zz - self.poles)).sum(-1)
+        dbase = (-(self.r1 / zz**2) / (zz - self.poles) - (self.r0 + self.r1 / zz) / (zz - self.poles) ** 2).sum(-1)
+        return dbase * z ** (-self.m) - self.m * base * z ** (-self.m - 1)
+
+
+def residue_plant(plant: SampledPlant, actuator: int, sensor: int) -> ResiduePlant:
+    lam, V = np.linalg.eig(plant.Ad)
+    Vi = np.linalg.inv(V)
+    c = plant.C[sensor] @ V
+    b0 = Vi @ plant.G0[:, actuator]
+    b1 = Vi @ plant.G1[:, actuator]
+    zs = np.exp(plant.cont.open_loop_poles * plant.Ts)
+    r0, r1 = c * b0, c * b1
+    res = np.abs(r0 + r1 / lam)
+    idx = [int(np.argmin(np.abs(lam - z))) for z in zs]
+    coupled = res[idx] > 1e-9 * res.max()  # e.g. antisymmetric modes in a symmetric loop
+    return ResiduePlant(lam, r0, r1, plant.m, plant.Ts, zs, coupled)
+
+
+def _s_of_z(z, Ts):
+    return 2 / Ts * (z - 1) / (z + 1)
+
+
+def filter_at(params: ControllerParams, z, lowpass_hz=None):
+    """H(z) and dH/dz of the Tustin-discretised filter (closed forms of H(s(z))).
+
+    ``lowpass_hz`` may be an array broadcasting against ``z`` (a batch of designs)."""
+    Ts = params.sample_time_s
+    s = 2 / Ts * (z - 1) / (z + 1)
+    ds_dz = 4 / Ts / (z + 1) ** 2
+    wh = 2 * np.pi * params.highpass_hz
+    wl = 2 * np.pi * (params.lowpass_hz if lowpass_hz is None else lowpass_hz)
+    if params.variant == "velocity":  # s ω_l / ((s + ω_h)² (s + ω_l))
+        H = wl * s / ((s + wh) ** 2 * (s + wl))
+        dlog = 1 / s - 2 / (s + wh) - 1 / (s + wl)
+    else:  # (ω_l/ω_ref) s / ((s + ω_h)(s + ω_l))
+        H = wl / (2 * np.pi * params.reference_hz) * s / ((s + wh) * (s + wl))
+        dlog = 1 / s - 1 / (s + wh) - 1 / (s + wl)
+    return H, H * dlog * ds_dz
+
+
+def loop_at(params: ControllerParams, z, delay_samples=None, lowpass_hz=None):
+    """K(z) = H(z) z^{-d} (without the gain) and its derivative; batchable like filter_at."""
+    z = np.asarray(z, complex)
+    d = params.delay_s / params.sample_time_s if delay_samples is None else delay_samples
+    H, dH = filter_at(params, z, lowpass_hz)
+    zd = z ** (-d)
+    return H * zd, dH * zd - d * H * zd / z

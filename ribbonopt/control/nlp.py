@@ -1,0 +1,174 @@
+"""Robust tuning as a smooth NLP in CasADi, solved by IPOPT.
+
+    maximise t  over θ = (g, d, f_lp), t
+    subject to  ζ_{s,1}(θ) ≥ t,  ζ_{s,j}(θ) ≥ bound_j (j ≥ 2),  for every scenario s,
+                g |H(iω₁ₛ)| a_design ≤ F_available,  bounds on θ.
+
+The damping ratios and their exact gradients come from root continuation plus implicit
+differentiation (:mod:`ribbonopt.control.sensitivity`). They enter IPOPT as a CasADi
+Callback with its Jacobian; the Hessian is L-BFGS. Because every evaluation re-tracks
+the poles from g = 0, a pole cannot be swapped for another root during the iterations.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from ribbonopt.control.evaluate import PlantBank
+from ribbonopt.control.sensitivity import damping_gradient
+from ribbonopt.control.structure import ControllerParams, filter_tf
+
+__all__ = ["NlpSolution", "solve_tuning_nlp", "force_amplitude_N"]
+
+
+@dataclass(frozen=True)
+class NlpSolution:
+    params: ControllerParams
+    t: float
+    status: str
+    iterations: int
+    evaluations: int
+    success: bool
+
+
+def force_amplitude_N(params: ControllerParams, omega1: np.ndarray, design_acc: float) -> np.ndarray:
+    """Force command amplitude at a harmonic response of ``design_acc`` at ω₁ (per scenario)."""
+    num, den = filter_tf(params)
+    H = np.polyval(num, 1j * omega1) / np.polyval(den, 1j * omega1)
+    return params.gains_Ns_per_m[0] * np.abs(H) * design_acc
+
+
+class _Constraints:
+    """c(x) and its Jacobian with a one-point cache (IPOPT asks for both at the same x)."""
+
+    def __init__(self, bank, base: ControllerParams, scale, mode_bounds, omega1, design_acc, f_avail):
+        self.bank, self.base, self.scale = bank, base, np.asarray(scale, float)
+        self.mb, self.w1, self.acc, self.fa = mode_bounds, omega1, design_acc, f_avail
+        self.live = bank.coupled
+        self.first = np.zeros_like(self.live)
+        self.first[:, 0] = True
+        self._key, self._val = None, None
+        self._z = None  # poles of the last good design, to warm-start the next
+        self.count = 0
+
+    def params(self, x) -> ControllerParams:
+        g, d, lp = x[:3] * self.scale
+        return self.base.with_(gains_Ns_per_m=(float(g),), delay_s=float(d) * self.base.sample_time_s,
+                               lowpass_hz=float(lp))
+
+    def compute(self, x):
+        key = np.asarray(x, float).tobytes()
+        if key == self._key:
+            return self._val
+        self.count += 1
+        p = self.params(x)
+        with np.errstate(all="ignore"):
+            ev, dz = damping_gradient(self.bank, p, z_prev=self._z)
+        if ev.converged.all():
+            self._z = ev.z
+        t = x[3]
+        c1 = ev.zeta[:, 0] - t
+        J1 = np.hstack([dz[:, 0, :] * self.scale, -np.ones((len(c1), 1))])
+        mask = self.live & ~self.first
+        c2 = (ev.zeta - self.mb[None, :])[mask]
+        J2 = np.hstack([dz[mask] * self.scale, np.zeros((int(mask.sum()), 1))])
+        # force demand, normalised: g |H(iω₁)| a / F_avail - 1 ≤ 0 → written as 1 - (...) ≥ 0
+        F = force_amplitude_N(p, self.w1, self.acc) / self.fa
+        h = 1e-6
+        Fp = force_amplitude_N(p.with_(lowpass_hz=p.lowpass_hz * (1 + h)), self.w1, self.acc) / self.fa
+        dF = np.column_stack([F / max(x[0], 1e-12), np.zeros_like(F), (Fp - F) / (p.lowpass_hz * h) * self.scale[2],
+                              np.zeros_like(F)])
+        c = np.concatenate([c1, c2, 1 - F])
+        J = np.vstack([J1, J2, -dF])
+        ok = bool(ev.converged.all()) and np.all(np.isfinite(c)) and np.all(np.isfinite(J))
+        if not ok:  # a root that ran away counts as a violated constraint
+            c = np.where(np.isfinite(c), np.minimum(c, -1.0), -1.0)
+            J = np.where(np.isfinite(J), J, 0.0)
+        self._key, self._val = key, (c, J, ev)
+        return self._val
+
+
+def _callbacks(con: _Constraints, nx: int, nc: int, keep: list):
+    """CasADi callbacks for c(x) and its Jacobian; ``keep`` holds them alive (SWIG
+    proxies handed to CasADi are otherwise collected while IPOPT still calls them)."""
+    class Jac(ca.Callback):
+        def __init__(self):
+            ca.Callback.__init__(self)
+            self.construct("tuning_constraints_jac", {})
+
+        def get_n_in(self):
+            return 2
+
+        def get_n_out(self):
+            return 1
+
+        def get_sparsity_in(self, i):
+            return ca.Sparsity.dense(nx, 1) if i == 0 else ca.Sparsity.dense(nc, 1)
+
+        def get_sparsity_out(self, i):
+            return ca.Sparsity.dense(nc, nx)
+
+        def eval(self, arg):
+            return [con.compute(np.asarray(arg[0]).ravel())[1]]
+
+    class Cons(ca.Callback):
+        def __init__(self):
+            ca.Callback.__init__(self)
+            self.construct("tuning_constraints", {})
+
+        def get_n_in(self):
+            return 1
+
+        def get_n_out(self):
+            return 1
+
+        def get_sparsity_in(self, i):
+            return ca.Sparsity.dense(nx, 1)
+
+        def get_sparsity_out(self, i):
+            return ca.Sparsity.dense(nc, 1)
+
+        def eval(self, arg):
+            return [con.compute(np.asarray(arg[0]).ravel())[0]]
+
+        def has_jacobian(self):
+            return True
+
+        def get_jacobian(self, name, inames, onames, opts):
+            jac = Jac()
+            keep.append(jac)
+            return jac
+
+    cons = Cons()
+    keep.append(cons)
+    return cons
+
+
+def solve_tuning_nlp(bank: PlantBank, base: ControllerParams, *, bounds: dict, mode_bounds: np.ndarray,
+                     omega1: np.ndarray, force_available_N: float, design_acc: float,
+                     max_iter: int = 40) -> NlpSolution:
+    """``base`` carries the start point and the fixed parts (variant, sign, high-pass, Ts)."""
+    x0g, x0d, x0l = base.gains_Ns_per_m[0], base.delay_s / base.sample_time_s, base.lowpass_hz
+    scale = (max(abs(x0g), 100.0), max(x0d, 10.0), max(x0l, 1.0))
+    con = _Constraints(bank, base, scale, mode_bounds, omega1, design_acc, force_available_N)
+    nc = len(con.compute(np.r_[x0g / scale[0], x0d / scale[1], x0l / scale[2], 0.0])[0])
+    keep: list = []
+    cb = _callbacks(con, 4, nc, keep)
+    x = ca.MX.sym("x", 4)
+    solver = ca.nlpsol("robust_tuning", "ipopt", {"x": x, "f": -100 * x[3], "g": cb(x)},
+                       {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
+                        "ipopt.hessian_approximation": "limited-memory", "ipopt.max_iter": max_iter,
+                        "ipopt.tol": 1e-7, "ipopt.acceptable_tol": 1e-5, "ipopt.acceptable_iter": 3})
+    lbx = [bounds["gain"][0] / scale[0], bounds["delay_samples"][0] / scale[1], bounds["lowpass_hz"][0] / scale[2], -1.0]
+    ubx = [bounds["gain"][1] / scale[0], bounds["delay_samples"][1] / scale[1], bounds["lowpass_hz"][1] / scale[2], 1.0]
+    c0, _, ev0 = con.compute(np.r_[x0g / scale[0], x0d / scale[1], x0l / scale[2], 0.0])
+    t0 = float(ev0.zeta[:, 0].min())
+    xinit = np.r_[x0g / scale[0], x0d / scale[1], x0l / scale[2], t0]
+    sol = solver(x0=xinit, lbx=lbx, ubx=ubx, lbg=0.0, ubg=np.inf)
+    st = solver.stats()
+    xv = np.asarray(sol["x"]).ravel()
+    return NlpSolution(con.params(xv), float(xv[3]), st["return_status"], int(st["iter_count"]), con.count,
+                       bool(st["success"]))

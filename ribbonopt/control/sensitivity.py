@@ -1,0 +1,48 @@
+"""Damping of the tracked poles and its exact gradient with respect to the parameters.
+
+Each pole solves f(z; θ) = 1/P(z) + σ g H(z; ω_l) z^{-d} = 0. The implicit function
+theorem gives dz/dθ = −(∂f/∂θ)/(∂f/∂z) exactly (the analytic eigenvalue derivative
+of the closed loop). With L = ln z = u + i v and ζ = −u/|L|:
+∂ζ/∂u = −v²/|L|³ and ∂ζ/∂v = u v/|L|³. θ = (g, d, f_lp): gain (N s/m), delay (samples),
+low-pass corner (Hz).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ribbonopt.control.evaluate import Evaluation, PlantBank, evaluate, evaluate_from
+from ribbonopt.control.loop_tf import filter_at
+from ribbonopt.control.structure import ControllerParams
+
+__all__ = ["damping_gradient"]
+
+
+def damping_gradient(bank: PlantBank, params: ControllerParams, ev: Evaluation | None = None,
+                     z_prev: np.ndarray | None = None):
+    """Returns (evaluation, dζ/dθ with shape (S, n_modes, 3)); ``z_prev`` warm-starts."""
+    if ev is None:
+        ev = evaluate(bank, params) if z_prev is None else evaluate_from(bank, params, z_prev)
+    z = ev.z
+    sg = params.signs[0]
+    g = params.gains_Ns_per_m[0]
+    d = params.delay_s / params.sample_time_s
+    P, dP = bank.value_and_derivative(z)
+    H, dH = filter_at(params, z)
+    zd = z ** (-d)
+    K = H * zd
+    dK = dH * zd - d * K / z
+    df_dz = -dP / P**2 + sg * g * dK
+    Ts = params.sample_time_s
+    s = 2 / Ts * (z - 1) / (z + 1)
+    wl = 2 * np.pi * params.lowpass_hz
+    dH_dwl = H * (1 / wl - 1 / (s + wl))
+    df = np.stack([sg * K, -sg * g * K * np.log(z), sg * g * zd * dH_dwl * 2 * np.pi], axis=-1)
+    dz = -df / df_dz[..., None]
+    dz = np.where(bank.coupled[..., None], dz, 0.0)
+    L = np.log(z)
+    u, v = L.real, L.imag
+    n3 = np.abs(L) ** 3
+    dL = dz / z[..., None]
+    dzeta = (-(v**2) / n3)[..., None] * dL.real + (u * v / n3)[..., None] * dL.imag
+    return ev, dzeta

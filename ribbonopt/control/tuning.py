@@ -1,0 +1,416 @@
+"""The tuning stage: robust delayed feedback over pedestrian scenarios.
+
+1. Scenario design set (problem scenarios + corners + seeded random), their sampled
+   plants with the actuator's equivalent force loop.
+2. Coarse scan on the corner scenarios for start points (both signs, both variants when
+   ``variant = "auto"``).
+3. IPOPT from the best starts on the whole set (:mod:`ribbonopt.control.nlp`).
+4. Adversarial rounds: search the continuous scenario space for the scenario that
+   violates the design most; add it and re-tune until none is worse than the tolerance.
+5. Certificates (:mod:`ribbonopt.control.certify`): exact closed loop with full
+   eigenvalues on design and held-out scenarios, and absolute stability under saturation.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import minimize
+
+from ribbonopt.actuator.pair import MusclePair
+from ribbonopt.actuator.pneumatics import LoopModel
+from ribbonopt.control.bank import ScenarioPlants, build_plants
+from ribbonopt.control.certify import SectorCertificate, Verification, circle_certificate, verify_design
+from ribbonopt.control.evaluate import PlantBank, evaluate, evaluate_batch
+from ribbonopt.control.nlp import NlpSolution, force_amplitude_N, solve_tuning_nlp
+from ribbonopt.control.scenarios import ScenarioSpace, design_scenarios, group_scenario, random_scenarios
+from ribbonopt.control.structure import ControllerParams
+from ribbonopt.errors import DesignGoalError
+from ribbonopt.model.analysis import build_chain
+from ribbonopt.problem.schema import PedestrianScenario, Problem, TuningSpec
+
+__all__ = ["TuningResult", "tune", "mode_floors", "available_force_N", "scan_plane"]
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class TuningResult:
+    params: ControllerParams
+    worst_case_zeta1: float
+    nominal_zeta1: float
+    open_loop_zeta1: float
+    min_other_zeta: float
+    worst_scenario: PedestrianScenario
+    scenario_names: tuple[str, ...]
+    zeta: np.ndarray  # (S, modes) final design, by continuation
+    open_loop_zeta: np.ndarray
+    mode_types: tuple[str, ...]
+    floors: np.ndarray
+    force_amplitude_N: float
+    force_available_N: float
+    heldout: Verification | None
+    design_check: Verification | None
+    heldout_ok: bool
+    certificate: SectorCertificate | None
+    nominal_design: ControllerParams | None
+    nominal_score: dict | None
+    loop: LoopModel
+    stats: dict = field(default_factory=dict)
+    plants: ScenarioPlants | None = field(default=None, repr=False, compare=False)
+
+    def to_json(self) -> dict:
+        p = self.params
+        w = self.worst_scenario
+        js = {
+            "gain_Ns_per_m": p.gains_Ns_per_m[0],
+            "sign": p.signs[0],
+            "delay_s": p.delay_s,
+            "variant": p.variant,
+            "filter": {"variant": p.variant, "highpass_hz": p.highpass_hz, "lowpass_hz": p.lowpass_hz,
+                       "reference_hz": p.reference_hz, "discretisation": "tustin"},
+            "sample_time_s": p.sample_time_s,
+            "worst_case_zeta1": self.worst_case_zeta1,
+            "nominal_zeta1": self.nominal_zeta1,
+            "open_loop_zeta1": self.open_loop_zeta1,
+            "min_other_zeta": self.min_other_zeta,
+            "worst_scenario": {"name": w.name, "masses_kg": list(w.masses_kg), "positions_m": list(w.positions_m)},
+            "certified_sector": None if self.certificate is None else self.certificate.certified_sector,
+            "certificate": None if self.certificate is None else self.certificate.to_json(),
+            "force_amplitude_at_design_response_N": self.force_amplitude_N,
+            "force_available_N": self.force_available_N,
+            "mode_types": list(self.mode_types),
+            "mode_floors": self.floors.tolist(),
+            "scenarios": list(self.scenario_names),
+            "zeta_per_scenario": self.zeta.tolist(),
+            "open_loop_zeta_per_scenario": self.open_loop_zeta.tolist(),
+            "heldout": None if self.heldout is None else {
+                "count": int(self.heldout.zeta.shape[0]),
+                "worst_zeta1": float(self.heldout.zeta[:, 0].min()),
+                "min_margin_other_modes": float((self.heldout.zeta[:, 1:] - self.floors[None, 1:]).min()),
+                "max_spectral_radius": float(self.heldout.spectral_radius.max()),
+                "max_tracking_mismatch": self.heldout.max_mismatch,
+                "all_constraints_hold": self.heldout_ok},
+            "nominal_tuned": None if self.nominal_design is None else {
+                "gain_Ns_per_m": self.nominal_design.gains_Ns_per_m[0], "delay_s": self.nominal_design.delay_s,
+                "lowpass_hz": self.nominal_design.lowpass_hz, "variant": self.nominal_design.variant,
+                **(self.nominal_score or {})},
+            "force_loop_model": {"a_s": self.loop.a_s, "b_s": self.loop.b_s, "c_s2": self.loop.c_s2,
+                                 "delay_s": self.loop.delay_s},
+            "solver": self.stats,
+        }
+        return js
+
+
+def available_force_N(problem: Problem, actuator: int) -> float:
+    m = problem.muscle
+    act = problem.actuators[actuator]
+    pair = MusclePair(m.force_map, m.muscle, act.pretension_N, m.operating_contraction_pct, m.control.min_force_N)
+    lo, hi = pair.control_range_N()
+    return float(min(-lo, hi))
+
+
+def mode_floors(spec: TuningSpec, open_loop_zeta: np.ndarray) -> np.ndarray:
+    """Per mode: the damping no scenario may fall below (mode 1 is the objective)."""
+    ol = open_loop_zeta.min(axis=0)
+    if spec.other_mode_margin is not None:
+        return np.maximum(ol - spec.other_mode_margin, 0.0)
+    return np.minimum(ol, spec.min_other_damping)
+
+
+def _index(names, name, what):
+    if name is None:
+        return 0
+    return names.index(name)
+
+
+def _check_bounds(spec: TuningSpec) -> None:
+    for key, (lo, hi) in (("gain_bounds_Ns_per_m", spec.gain_bounds_Ns_per_m), ("delay_bounds_s", spec.delay_bounds_s),
+                          ("lowpass_bounds_hz", spec.lowpass_bounds_hz)):
+        if lo > hi:
+            raise DesignGoalError(f"contradictory bounds: tuning.{key} = [{lo:g}, {hi:g}] has lower > upper")
+    if spec.lowpass_bounds_hz[0] <= spec.highpass_hz:
+        raise DesignGoalError(f"contradictory bounds: tuning.lowpass_bounds_hz starts at {spec.lowpass_bounds_hz[0]:g} Hz, "
+                              f"not above highpass_hz = {spec.highpass_hz:g} Hz")
+
+
+@dataclass
+class _Problem:
+    """Everything the inner solves share."""
+
+    spec: TuningSpec
+    plants: ScenarioPlants
+    floors: np.ndarray
+    omega1: np.ndarray
+    f_avail: float
+
+    def score(self, params: ControllerParams, bank: PlantBank | None = None, omega1=None):
+        """(worst ζ1, worst margin of the other modes, force ratio, evaluation)."""
+        bank = bank or self.plants.bank
+        ev = evaluate(bank, params)
+        live = bank.coupled.copy()
+        live[:, 0] = False
+        marg = (ev.zeta - self.floors[None, :])[live].min() if live.any() else np.inf
+        fr = float(np.max(force_amplitude_N(params, self.omega1 if omega1 is None else omega1,
+                                            self.spec.design_acceleration_m_per_s2))) / self.f_avail
+        if not ev.converged.all():
+            return -np.inf, -np.inf, fr, ev
+        return float(ev.zeta[:, 0].min()), float(marg), fr, ev
+
+
+def _subbank(bank: PlantBank, idx: np.ndarray) -> PlantBank:
+    return PlantBank(bank.poles[idx], bank.r0[idx], bank.r1[idx], bank.m, bank.Ts, bank.structural_z[idx],
+                     bank.coupled[idx])
+
+
+def _starts(P: _Problem, corner_idx: np.ndarray, variants, n_best: int = 3) -> list[ControllerParams]:
+    """Coarse scan of (variant, sign, low-pass, delay, gain) on a few scenarios, batched."""
+    sub = _subbank(P.plants.bank, corner_idx)
+    w1 = P.omega1[corner_idx]
+    sp = P.spec
+    live = sub.coupled.copy()
+    live[:, 0] = False
+    found = []
+    delays = np.linspace(*sp.delay_bounds_s, 13)
+    for variant in variants:
+        for sign in (-1.0, 1.0):
+            base = ControllerParams((1.0,), 0.0, sp.highpass_hz, 1.0, variant=variant, signs=(sign,),
+                                    sample_time_s=sp.sample_time_s)
+            G, D, L = [], [], []
+            for lp in np.geomspace(*sp.lowpass_bounds_hz, 3):
+                unit = float(np.max(force_amplitude_N(base.with_(lowpass_hz=float(lp)), w1, sp.design_acceleration_m_per_s2)))
+                g_hi = min(sp.gain_bounds_Ns_per_m[1], P.f_avail / unit)
+                g_lo = max(sp.gain_bounds_Ns_per_m[0], 0.05 * g_hi)
+                if g_hi <= 0:
+                    continue
+                for tau in delays:
+                    for g in np.geomspace(max(g_lo, 1e-9), g_hi, 5):
+                        G.append(g), D.append(tau), L.append(lp)
+            if not G:
+                continue
+            ev = evaluate_batch(sub, base, G, D, L, steps=4, newton=3)  # start points only: IPOPT refines
+            marg = np.where(live[None], ev.zeta - P.floors[None, None, :], np.inf).min(axis=(1, 2))
+            z1 = ev.zeta[:, :, 0].min(axis=1)
+            good = ev.converged.all(axis=(1, 2)) & (marg >= 0)
+            for i in np.nonzero(good)[0]:
+                found.append((float(z1[i]), base.with_(gains_Ns_per_m=(float(G[i]),), delay_s=float(D[i]),
+                                                       lowpass_hz=float(L[i]))))
+    found.sort(key=lambda t: -t[0])
+    found = _rerank(P, found[:40])
+    picks: list[ControllerParams] = []
+    for z1, p in found:
+        if all(abs(p.delay_s - q.delay_s) > 0.03 or p.variant != q.variant or p.signs != q.signs for q in picks):
+            picks.append(p)
+        if len(picks) >= n_best:
+            break
+    return picks
+
+
+def _rerank(P: _Problem, found):
+    """Score scan candidates on every design scenario; feasible ones first, best ζ1 first."""
+    out = []
+    live = P.plants.bank.coupled.copy()
+    live[:, 0] = False
+    for z1, p in found:
+        ev = evaluate(P.plants.bank, p, steps=4, newton=3)
+        marg = float(np.where(live, ev.zeta - P.floors[None, :], np.inf).min())
+        ok = bool(ev.converged.all())
+        out.append(((ok and marg >= 0), float(ev.zeta[:, 0].min()) if ok else -np.inf, p))
+    out.sort(key=lambda t: (not t[0], -t[1]))
+    return [(z, p) for _, z, p in out]
+
+
+def _solve(P: _Problem, starts: list[ControllerParams]) -> tuple[ControllerParams, float, list[NlpSolution]]:
+    sp = P.spec
+    bounds = {"gain": sp.gain_bounds_Ns_per_m,
+              "delay_samples": tuple(b / sp.sample_time_s for b in sp.delay_bounds_s),
+              "lowpass_hz": sp.lowpass_bounds_hz}
+    best, best_z, sols = None, -np.inf, []
+    for st in starts:
+        sol = solve_tuning_nlp(P.plants.bank, st, bounds=bounds, mode_bounds=P.floors, omega1=P.omega1,
+                               force_available_N=P.f_avail, design_acc=sp.design_acceleration_m_per_s2)
+        sols.append(sol)
+        for cand in (sol.params, st):  # the start is feasible: never return worse than it
+            z1, marg, fr, _ = P.score(cand)
+            if marg >= -1e-7 and fr <= 1 + 1e-7 and z1 > best_z:
+                best, best_z = cand, z1
+    return best, best_z, sols
+
+
+def _adversary(P: _Problem, problem: Problem, chain, params: ControllerParams, target: float, rng, loop):
+    """Search the scenario space for the worst violation of the design's guarantees."""
+    sp = P.spec
+    space = ScenarioSpace(problem.bridge.length_m, sp.max_pedestrians, sp.pedestrian_mass_range_kg)
+    lo, hi = sp.pedestrian_mass_range_kg
+
+    def margin_of(scs):
+        pl = build_plants(problem, scs, loop, sp.sample_time_s, P.actuator, P.sensor, chain=chain)
+        ev = evaluate(pl.bank, params)
+        live = pl.bank.coupled.copy()
+        live[:, 0] = False
+        m1 = ev.zeta[:, 0] - target
+        mo = np.where(live, ev.zeta - P.floors[None, :], np.inf).min(axis=1)
+        return np.minimum(m1, mo), pl
+
+    cands = []
+    for _ in range(sp.adversarial_samples):
+        n = int(rng.integers(1, max(sp.max_pedestrians, 1) + 1)) if sp.max_pedestrians else 0
+        cands.append((n, float(rng.uniform(lo, hi)), float(rng.uniform(0, space.deck_length_m)),
+                      float(rng.uniform(0, space.deck_length_m))))
+    scs = [group_scenario(space, *c) for c in cands]
+    m, _ = margin_of(scs)
+    order = np.argsort(m)[:2]
+    worst = [(float(m[i]), scs[i], cands[i]) for i in order]
+    refined = []
+    for m0, sc, (n, mass, c, w) in worst:
+        def f(x, n=n):
+            s = group_scenario(space, n, float(np.clip(x[0], lo, hi)), x[1], x[2])
+            return float(margin_of([s])[0][0])
+        r = minimize(f, [mass, c, w], method="Nelder-Mead", options={"maxfev": 30, "xatol": 0.01, "fatol": 1e-6})
+        s = group_scenario(space, n, float(np.clip(r.x[0], lo, hi)), r.x[1], r.x[2], name=f"adversarial_{n}p")
+        refined.append((min(m0, float(r.fun)), s if r.fun <= m0 else sc))
+    refined.sort(key=lambda t: t[0])
+    return refined
+
+
+def tune(problem: Problem, loop: LoopModel, *, progress=None, compare_nominal: bool = True,
+         certify: bool = True) -> TuningResult:
+    """Run the tuning stage; ``progress(stage: str)`` is called as each stage starts."""
+    say = progress or (lambda s: None)
+    sp = problem.tuning
+    _check_bounds(sp)
+    t0 = time.perf_counter()
+    acts, sens = [a.name for a in problem.actuators], [s.name for s in problem.sensors]
+    if not acts or not sens:
+        raise DesignGoalError("tuning needs at least one actuator and one sensor in the problem")
+    ia, isen = _index(acts, sp.actuator, "actuator"), _index(sens, sp.sensor, "sensor")
+    chain = build_chain(problem)
+    say("scenarios")
+    space = ScenarioSpace(problem.bridge.length_m, sp.max_pedestrians, sp.pedestrian_mass_range_kg)
+    scs = design_scenarios(space, tuple(problem.scenarios), seed=sp.seed, n_random=sp.random_scenarios)
+    plants = build_plants(problem, scs, loop, sp.sample_time_s, ia, isen, chain=chain)
+    f_avail = available_force_N(problem, ia)
+    floors = mode_floors(sp, plants.open_loop_zeta)
+    P = _Problem(sp, plants, floors, 2 * np.pi * plants.open_loop_hz[:, 0], f_avail)
+    P.actuator, P.sensor = ia, isen
+    variants = ("velocity", "acceleration") if sp.variant == "auto" else (sp.variant,)
+    n = len(scs)
+    corners = np.unique(np.r_[0, np.argsort(plants.open_loop_hz[:, 0])[:2], np.arange(1, min(n, 5))])
+    say("scan")
+    t_scan = time.perf_counter()
+    starts = _starts(P, corners, variants, n_best=2)
+    t_scan = time.perf_counter() - t_scan
+    if not starts:
+        raise DesignGoalError(_infeasible_reason(P, variants))
+    nominal_design, nominal_score = None, None
+    if compare_nominal:
+        say("nominal comparison")
+        nominal_design = _nominal_only(P, problem, loop, chain, ia, isen, variants)
+        if nominal_design is not None:
+            starts = starts + [nominal_design]
+    say("optimise")
+    best, best_z, sols = _solve(P, starts)
+    if best is None:
+        raise DesignGoalError(_infeasible_reason(P, variants))
+    rng = np.random.default_rng(sp.seed + 7)
+    rounds, added = 0, []
+    for rounds in range(1, sp.adversarial_rounds + 1):
+        say(f"adversarial search (round {rounds})")
+        worst = _adversary(P, problem, chain, best, best_z, rng, loop)
+        bad = [s for m, s in worst if m < -sp.adversarial_tolerance]
+        if not bad:
+            rounds -= 1
+            break
+        added += bad
+        scs = scs + bad
+        plants = build_plants(problem, scs, loop, sp.sample_time_s, ia, isen, chain=chain)
+        P.plants, P.omega1 = plants, 2 * np.pi * plants.open_loop_hz[:, 0]
+        P.floors = floors = mode_floors(sp, plants.open_loop_zeta)
+        say("optimise")
+        best2, z2, more = _solve(P, [best])
+        sols += more
+        if best2 is not None:
+            best, best_z = best2, z2
+    t_opt = time.perf_counter() - t0
+    z1, marg, fr, ev = P.score(best)
+    i_worst = int(np.argmin(ev.zeta[:, 0]))
+    live = plants.bank.coupled.copy()
+    live[:, 0] = False
+    if nominal_design is not None:
+        nz1, nmarg, nfr, _ = P.score(nominal_design)
+        nominal_score = {"worst_case_zeta1": nz1, "min_margin_other_modes": nmarg, "force_ratio": nfr,
+                         "meets_constraints": bool(nmarg >= -1e-7 and nfr <= 1 + 1e-7)}
+    heldout = design_check = cert = None
+    ok = True
+    if certify:
+        say("certificates")
+        design_check = verify_design(list(plants.sampled), best, (isen,))
+        if sp.heldout_scenarios:
+            ho = random_scenarios(space, sp.heldout_scenarios, seed=sp.seed + 1000)
+            hp = build_plants(problem, ho, loop, sp.sample_time_s, ia, isen, chain=chain)
+            heldout = verify_design(list(hp.sampled), best, (isen,))
+            hfloors = np.minimum(floors, hp.open_loop_zeta.min(axis=0))
+            ok = bool(np.all(heldout.spectral_radius < 1) and np.all(heldout.zeta[:, 1:] >= hfloors[None, 1:] - 1e-6)
+                      and heldout.max_mismatch < 1e-6)
+        cert = circle_certificate(plants.sampled[0], best, sensor=isen)
+    stats = {"scenarios": len(scs), "adversarial_added": [s.name for s in added], "adversarial_rounds": rounds,
+             "starts": len(starts), "ipopt": [{"status": s.status, "iterations": s.iterations, "evaluations": s.evaluations}
+                                              for s in sols],
+             "time_scan_s": t_scan, "time_optimisation_s": t_opt, "time_total_s": time.perf_counter() - t0}
+    return TuningResult(
+        params=best, worst_case_zeta1=z1, nominal_zeta1=float(ev.zeta[0, 0]),
+        open_loop_zeta1=float(plants.open_loop_zeta[0, 0]),
+        min_other_zeta=float(np.where(live, ev.zeta, np.inf).min()), worst_scenario=scs[i_worst],
+        scenario_names=tuple(s.name for s in scs), zeta=ev.zeta, open_loop_zeta=plants.open_loop_zeta,
+        mode_types=plants.mode_types, floors=floors,
+        force_amplitude_N=float(np.max(force_amplitude_N(best, P.omega1, sp.design_acceleration_m_per_s2))),
+        force_available_N=f_avail, heldout=heldout, design_check=design_check, heldout_ok=ok, certificate=cert,
+        nominal_design=nominal_design, nominal_score=nominal_score, loop=loop, stats=stats, plants=plants)
+
+
+def _nominal_only(P: _Problem, problem, loop, chain, ia, isen, variants):
+    """Tune on the empty bridge alone, then judge that design on all scenarios."""
+    nom = build_plants(problem, [PedestrianScenario("empty")], loop, P.spec.sample_time_s, ia, isen, chain=chain)
+    Q = _Problem(P.spec, nom, mode_floors(P.spec, nom.open_loop_zeta), 2 * np.pi * nom.open_loop_hz[:, 0], P.f_avail)
+    st = _starts(Q, np.array([0]), variants, n_best=2)
+    if not st:
+        return None
+    best, _, _ = _solve(Q, st)
+    return best
+
+
+def _infeasible_reason(P: _Problem, variants) -> str:
+    sp = P.spec
+    base = ControllerParams((1.0,), 0.0, sp.highpass_hz, sp.lowpass_bounds_hz[1], variant=variants[0],
+                            sample_time_s=sp.sample_time_s)
+    per_gain = float(np.max(force_amplitude_N(base, P.omega1, sp.design_acceleration_m_per_s2)))
+    g_force = P.f_avail / per_gain if per_gain > 0 else np.inf
+    if P.f_avail <= 0:
+        return (f"the muscle pair has no force range left around its pre-tension (available {P.f_avail:.4g} N): "
+                "the binding constraint is the actuator force limit")
+    if g_force < 0.02 * max(sp.gain_bounds_Ns_per_m[1], 1.0):
+        return (f"the binding constraint is the force demand: at {sp.design_acceleration_m_per_s2:g} m/s² the pair "
+                f"can give {P.f_avail:.4g} N, which allows gains up to {g_force:.3g} N s/m only")
+    return ("no design in the bounds keeps every other mode above its floor "
+            f"({100 * sp.min_other_damping:g} %); the binding constraint is spillover into the other modes")
+
+
+def scan_plane(P_plants: ScenarioPlants, params: ControllerParams, floors, gains, delays, omega1=None,
+               f_avail=None, design_acc=1.0):
+    """Worst-case ζ1 over a (g, τ) grid (NaN where another mode or the force limit fails)."""
+    out = np.full((len(delays), len(gains)), np.nan)
+    live = P_plants.bank.coupled.copy()
+    live[:, 0] = False
+    for i, tau in enumerate(delays):
+        for j, g in enumerate(gains):
+            p = params.with_(gains_Ns_per_m=(float(g),), delay_s=float(tau))
+            ev = evaluate(P_plants.bank, p)
+            okf = True
+            if omega1 is not None and f_avail is not None:
+                okf = float(np.max(force_amplitude_N(p, omega1, design_acc))) <= f_avail
+            if ev.converged.all() and (ev.zeta - floors[None, :])[live].min() >= 0 and okf:
+                out[i, j] = ev.zeta[:, 0].min()
+    return out
