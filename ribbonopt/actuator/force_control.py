@@ -32,7 +32,7 @@ from ribbonopt.actuator.pneumatics import (
 )
 
 __all__ = ["ForceControlSpec", "ForceController", "ControllerState", "MusclePlant", "simulate_force_loop",
-           "ForceLoopResponse", "force_loop_response"]
+           "ForceLoopResponse", "force_loop_response", "equivalent_loop"]
 
 
 @dataclass(frozen=True)
@@ -243,3 +243,12 @@ def force_loop_response(ctrl: ForceController, F0_N: float, kappa_pct: float, am
     fit = least_squares(resid, x0, bounds=([0, 0, 0, 0], [1, 1, 1, 0.1]), x_scale=np.maximum(x0, 1e-5))
     return ForceLoopResponse(f, gain, phase, bw, LoopModel(*map(float, fit.x)),
                              F0_N, kappa_pct, amplitude_N)
+
+
+def equivalent_loop(problem) -> ForceLoopResponse:
+    """The force loop of a problem's muscles at the pair pre-tension (what tuning uses)."""
+    ms = problem.muscle
+    ctrl = ForceController(ms.force_map, ms.muscle, ms.control)
+    F0 = max(a.pretension_N for a in problem.actuators) / 2 if problem.actuators else 300.0
+    F0 = max(F0, ms.control.min_force_N + 50.0)
+    return force_loop_response(ctrl, F0, ms.operating_contraction_pct)

@@ -189,11 +189,12 @@ class _KypLmi:
     """KYP LMI of V(x+) − V(x) + 2 w (y − w/k) < 0, y = C x, compiled once; 1/k is a
     parameter so a bisection re-solves without re-canonicalising."""
 
-    def __init__(self, A, B, C):
+    def __init__(self, A, B, C, modal: bool = True):
         import scipy.sparse as sps
 
-        A, B, C = _real_modal(A, B, C)
-        A = sps.csr_matrix(A)
+        if modal:  # sparse and fast, but only as well conditioned as the eigenvectors
+            A, B, C = _real_modal(A, B, C)
+            A = sps.csr_matrix(A)
         n = A.shape[0]
         self.P = cp.Variable((n, n), symmetric=True)
         self.inv_k = cp.Parameter(nonneg=True)
@@ -241,15 +242,26 @@ def circle_certificate(sp: SampledPlant, params: ControllerParams, order: int = 
     Aa = np.block([[Ar, np.zeros((n, 1))], [Cr, np.zeros((1, 1))]])
     Ba = np.vstack([Br, [[0.0]]])
     Ca = np.hstack([(1 + eta) * Cr, [[-eta]]])
-    lmi = _KypLmi(Aa, Ba, Ca)
-    k_try = min(1.0, 0.999 * k_freq)
-    ok = lmi.feasible(1 / k_try - delta)
+    lmis = [_KypLmi(Aa, Ba, Ca, modal=True)]
+
+    def feasible(inv_k: float) -> bool:
+        """Fast modal form first; balanced (dense, well conditioned) when it says no."""
+        if lmis[0].feasible(inv_k):
+            return True
+        if len(lmis) == 1:
+            lmis.append(_KypLmi(Aa, Ba, Ca, modal=False))
+        return lmis[1].feasible(inv_k)
+
+    # G_r must satisfy Re[M G_r] < 1/k − δ, while max Re[M G_r] can be max Re[M G] + δ:
+    # aim at a sector with room for both
+    k_try = min(1.0, 1 / (1 / k_freq + 2.5 * delta) if np.isfinite(k_freq) else 1.0)
+    ok = feasible(1 / k_try - delta)
     k_cert = k_try if ok else 0.0
     if not ok:  # a smaller sector, then, by a short bisection
         lo, hi = 0.0, k_try
-        for _ in range(4):
+        for _ in range(3):
             mid = 0.5 * (lo + hi)
-            lo, hi = (mid, hi) if lmi.feasible(1 / mid - delta) else (lo, mid)
+            lo, hi = (mid, hi) if feasible(1 / mid - delta) else (lo, mid)
         k_cert = lo
     certified = k_cert >= 1.0
     msg = (f"certified: absolutely stable for every monotone force nonlinearity in [0, {k_cert:.3g}], the "

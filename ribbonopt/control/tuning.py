@@ -343,6 +343,7 @@ def tune(problem: Problem, loop: LoopModel, *, progress=None, compare_nominal: b
         nz1, nmarg, nfr, _ = P.score(nominal_design)
         nominal_score = {"worst_case_zeta1": nz1, "min_margin_other_modes": nmarg, "force_ratio": nfr,
                          "meets_constraints": bool(nmarg >= -1e-7 and nfr <= 1 + 1e-7)}
+        nominal_score.update(_scaled_to_feasible(P, nominal_design))
     heldout = design_check = cert = None
     ok = True
     if certify:
@@ -369,6 +370,23 @@ def tune(problem: Problem, loop: LoopModel, *, progress=None, compare_nominal: b
         force_amplitude_N=float(np.max(force_amplitude_N(best, P.omega1, sp.design_acceleration_m_per_s2))),
         force_available_N=f_avail, heldout=heldout, design_check=design_check, heldout_ok=ok, certificate=cert,
         nominal_design=nominal_design, nominal_score=nominal_score, loop=loop, stats=stats, plants=plants)
+
+
+def _scaled_to_feasible(P: _Problem, design: ControllerParams) -> dict:
+    """The largest fraction of a design's gain that meets every constraint on the set."""
+    def feasible(f):
+        z1, marg, fr, _ = P.score(design.with_(gains_Ns_per_m=(design.gains_Ns_per_m[0] * f,)))
+        return marg >= -1e-7 and fr <= 1 + 1e-7, z1
+
+    ok, z1 = feasible(1.0)
+    lo, z_lo = (1.0, z1) if ok else (0.0, P.score(design.with_(gains_Ns_per_m=(0.0,)))[0])
+    hi = 1.0
+    if not ok:
+        for _ in range(20):
+            mid = 0.5 * (lo + hi)
+            okm, zm = feasible(mid)
+            lo, hi, z_lo = (mid, hi, zm) if okm else (lo, mid, z_lo)
+    return {"feasible_gain_fraction": lo, "feasible_worst_case_zeta1": z_lo}
 
 
 def _nominal_only(P: _Problem, problem, loop, chain, ia, isen, variants):

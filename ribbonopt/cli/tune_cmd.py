@@ -1,0 +1,66 @@
+"""``ribbonopt tune PROBLEM.toml``: robust tuning of the delayed feedback."""
+
+from __future__ import annotations
+
+from ribbonopt.cli.common import add_common, console, emit_json, results_dir
+
+__all__ = ["register"]
+
+
+def register(sub) -> None:
+    p = sub.add_parser("tune", help="robust tuning of gain, delay and filter over pedestrian scenarios")
+    p.add_argument("problem")
+    p.add_argument("--no-certify", action="store_true", help="skip held-out verification and the LMI certificate")
+    p.add_argument("--no-figures", action="store_true")
+    add_common(p)
+    p.set_defaults(run=run)
+
+
+def run(args) -> int:
+    from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
+
+    from ribbonopt.actuator.force_control import equivalent_loop
+    from ribbonopt.control.continuous_check import continuous_mode1
+    from ribbonopt.control.tuning import tune
+    from ribbonopt.io.atomic import save_figure, write_json
+    from ribbonopt.problem.loader import load_problem
+
+    problem = load_problem(args.problem)
+    con = console()
+    with Progress(SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(), console=con,
+                  transient=True, disable=args.json) as prog:
+        task = prog.add_task("force loop of the muscles", total=None)
+        loop = equivalent_loop(problem).equivalent
+        res = tune(problem, loop, progress=lambda s: prog.update(task, description=s), certify=not args.no_certify)
+        prog.update(task, description="continuous-time check")
+        cc = continuous_mode1(res.plants.sampled[0].cont, res.params)
+        figs = {}
+        if not args.no_figures:
+            from ribbonopt.report.tuning_figures import damping_figure, plane_figure, root_locus_figure
+
+            prog.update(task, description="figures")
+            figs = {"tuning_plane.png": plane_figure(res), "root_locus.png": root_locus_figure(res),
+                    "damping_per_mode.png": damping_figure(res)}
+    js = {"problem": problem.name, **res.to_json(), "continuous_check": {**cc, "zeta1_discrete": res.nominal_zeta1}}
+    out = results_dir(args, problem.name)
+    for name, fig in figs.items():
+        save_figure(out / name, fig)
+    write_json(out / "tuning.json", js)
+    if args.json:
+        emit_json(js)
+        return 0
+    p = res.params
+    con.print(f"[bold]{p.variant} feedback[/bold]: gain {p.gains_Ns_per_m[0]:.0f} N s/m (sign {p.signs[0]:+.0f}), "
+              f"delay {1e3 * p.delay_s:.1f} ms, filter {p.highpass_hz:g}–{p.lowpass_hz:.2f} Hz")
+    con.print(f"mode-1 damping: open loop {100 * res.open_loop_zeta1:.2f} %, nominal {100 * res.nominal_zeta1:.2f} %, "
+              f"worst case {100 * res.worst_case_zeta1:.2f} % ({res.worst_scenario.name}) over {len(res.scenario_names)} scenarios")
+    con.print(f"other modes ≥ {100 * res.min_other_zeta:.3f} %; force {res.force_amplitude_N:.0f} N of {res.force_available_N:.0f} N "
+              "at the design response")
+    if res.heldout is not None:
+        con.print(f"held-out: {res.heldout.zeta.shape[0]} random scenarios, worst ζ₁ {100 * res.heldout.zeta[:, 0].min():.2f} %, "
+                  f"constraints {'hold' if res.heldout_ok else 'VIOLATED'}")
+    if res.certificate is not None:
+        con.print(f"saturation: {res.certificate.message}")
+    con.print(f"continuous loop with exact delay: ζ₁ {100 * cc['zeta1_continuous']:.3f} % (discrete {100 * res.nominal_zeta1:.3f} %)")
+    con.print(f"wrote {out / 'tuning.json'}")
+    return 0

@@ -1,0 +1,105 @@
+"""Figures of the tuning stage."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ribbonopt.control.closed_loop import closed_loop, z_to_s
+from ribbonopt.control.evaluate import PlantBank, evaluate_batch
+
+__all__ = ["plane_figure", "root_locus_figure", "damping_figure", "worst_case_plane"]
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def worst_case_plane(res, n: int = 25, n_scenarios: int = 10):
+    """Worst-case ζ1 (%) on a (g, τ) grid at the design's filter, over the scenarios that
+    bind (lowest ζ1 or margin at the optimum); NaN where another mode falls below its floor."""
+    pl = res.plants
+    order = np.argsort(res.zeta[:, 0])[:n_scenarios]
+    bank = PlantBank(pl.bank.poles[order], pl.bank.r0[order], pl.bank.r1[order], pl.bank.m, pl.bank.Ts,
+                     pl.bank.structural_z[order], pl.bank.coupled[order])
+    p = res.params
+    sp_lo, sp_hi = 0.0, 2 * p.gains_Ns_per_m[0]
+    gains = np.linspace(sp_hi / n, sp_hi, n)
+    delays = np.linspace(max(0.0, p.delay_s - 0.15), p.delay_s + 0.15, n)
+    G, D = np.meshgrid(gains, delays)
+    ev = evaluate_batch(bank, p, G.ravel(), D.ravel(), np.full(G.size, p.lowpass_hz), steps=4, newton=3)
+    live = bank.coupled.copy()
+    live[:, 0] = False
+    marg = np.where(live[None], ev.zeta - res.floors[None, None, :], np.inf).min(axis=(1, 2))
+    z1 = ev.zeta[:, :, 0].min(axis=1)
+    z1 = np.where(ev.converged.all(axis=(1, 2)) & (marg >= 0), z1, np.nan)
+    return gains, delays, 100 * z1.reshape(G.shape)
+
+
+def plane_figure(res):
+    plt = _plt()
+    g, d, Z = worst_case_plane(res)
+    fig, ax = plt.subplots(figsize=(6.5, 4.5))
+    m = ax.pcolormesh(g / 1e3, d * 1e3, Z, shading="auto", cmap="viridis")
+    fig.colorbar(m, ax=ax, label="worst-case ζ₁ (%)")
+    ax.plot(res.params.gains_Ns_per_m[0] / 1e3, res.params.delay_s * 1e3, "r*", ms=14, label="robust optimum")
+    g_force = res.params.gains_Ns_per_m[0] * res.force_available_N / max(res.force_amplitude_N, 1e-9)
+    ax.axvline(g_force / 1e3, color="w", ls="--", lw=1, label="force limit at design response")
+    ax.set_xlabel("gain g (kN s/m)")
+    ax.set_ylabel("delay τ (ms)")
+    ax.set_title(f"worst-case mode-1 damping, low-pass {res.params.lowpass_hz:.2f} Hz (white: another mode too low)",
+                 fontsize=8)
+    ax.legend(fontsize=7, loc="lower right")
+    fig.tight_layout()
+    return fig
+
+
+def root_locus_figure(res, n: int = 40):
+    plt = _plt()
+    sp = res.plants.sampled[0]
+    p = res.params
+    fig, ax = plt.subplots(figsize=(6.5, 5))
+    g_design = p.gains_Ns_per_m[0]
+    cols = plt.cm.plasma(np.linspace(0, 1, n))
+    for c, g in zip(cols, np.linspace(0, 1.5 * g_design, n)):
+        s = z_to_s(np.linalg.eigvals(closed_loop(sp, p.with_(gains_Ns_per_m=(g,)), (0,)).A), sp.Ts)
+        keep = (s.imag > 0) & (s.imag < 2 * np.pi * 12) & (s.real > -15)
+        ax.plot(s.real[keep], s.imag[keep] / (2 * np.pi), ".", color=c, ms=3)
+    s = z_to_s(np.linalg.eigvals(closed_loop(sp, p, (0,)).A), sp.Ts)
+    keep = (s.imag > 0) & (s.imag < 2 * np.pi * 12) & (s.real > -15)
+    ax.plot(s.real[keep], s.imag[keep] / (2 * np.pi), "kx", ms=8, label=f"design gain {g_design:.0f} N s/m")
+    for zeta in (0.01, 0.05, 0.1):
+        w = np.linspace(0, 2 * np.pi * 12, 50)
+        ax.plot(-zeta * w / np.sqrt(1 - zeta**2), w / (2 * np.pi), ":", color="0.6", lw=0.8)
+        ax.text(-zeta * w[-1] / np.sqrt(1 - zeta**2), 12, f"ζ={zeta:g}", fontsize=7, color="0.4")
+    ax.axvline(0, color="k", lw=0.6)
+    ax.set_xlabel("Re s (1/s)")
+    ax.set_ylabel("Im s / 2π (Hz)")
+    ax.set_title("root locus of the empty bridge, gain 0 → 1.5 × design (dark → bright)", fontsize=9)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    return fig
+
+
+def damping_figure(res):
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(7, 4))
+    nm = res.zeta.shape[1]
+    rng = np.random.default_rng(0)
+    for j in range(nm):
+        x = j + 1 + 0.12 * rng.standard_normal(res.zeta.shape[0])
+        ax.plot(x, 100 * res.zeta[:, j], ".", color="tab:blue", ms=3, alpha=0.6, label="closed loop" if j == 0 else None)
+        ax.plot(x, 100 * res.open_loop_zeta[:, j], ".", color="0.6", ms=3, alpha=0.6, label="open loop" if j == 0 else None)
+        ax.hlines(100 * res.floors[j], j + 0.6, j + 1.4, color="tab:red", lw=1, label="floor" if j == 1 else None)
+    ax.set_yscale("log")
+    ax.set_xticks(range(1, nm + 1), [f"{j+1}\\n{t[:4]}" for j, t in enumerate(res.mode_types)])
+    ax.set_ylabel("damping ratio (%)")
+    ax.set_title(f"damping per mode, {res.zeta.shape[0]} scenarios: worst ζ₁ {100*res.worst_case_zeta1:.2f} % "
+                 f"(open loop {100*res.open_loop_zeta1:.2f} %)", fontsize=9)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    return fig
