@@ -7,7 +7,7 @@ import importlib
 import sys
 import time
 
-MODULES = ["bench_model"]
+MODULES = ["bench_model", "bench_tuning"]
 
 
 def main(argv=None) -> int:

@@ -1,11 +1,14 @@
 """The exact discrete-time closed loop, its eigenvalues, and mode tracking by eigenvector.
 
-Mode tracking: an open-loop structural mode j is matched to the closed-loop eigenvalue i
-maximising MAC(φ_j, v_i,bridge) · P_i, where P_i = Σ_{k ∈ bridge} |w_ki v_ki| is the
-bridge states' participation in eigenvalue i (left/right eigenvectors, so independent
-of state scaling). A filter or delay-line pole near a mode's frequency has a
-bridge-like eigenvector but little bridge participation. Nearest-frequency matching
-confuses the two; this does not. Assignment is one-to-one (Hungarian).
+Mode tracking follows each structural mode along the gain path g = 0 → design. At
+g = 0 the loop is open: a structural eigenvalue's eigenvector is the open-loop bridge
+mode (MAC = 1). From one gain step to the next, each tracked mode takes the
+eigenvalue whose full-state eigenvector has the largest MAC with its previous one
+(one-to-one, Hungarian). A filter or delay-line pole near a mode's frequency has an
+unrelated eigenvector, so it cannot take the mode's place. The MAC uses the plant's
+states (bridge and force loop): in the delay line every eigenvector has the same
+z^-j pattern. Nearest-frequency matching
+would confuse them (see the tests).
 """
 
 from __future__ import annotations
@@ -13,7 +16,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg as sla
 from scipy.optimize import linear_sum_assignment
 
 from ribbonopt.control.plant import SampledPlant
@@ -92,30 +94,56 @@ class ModeDamping:
     s: np.ndarray  # continuous-equivalent pole of each structural mode (tracked)
     zeta: np.ndarray
     frequency_hz: np.ndarray
-    all_s: np.ndarray  # every closed-loop pole
+    all_s: np.ndarray  # every closed-loop pole at the design gain
     spectral_radius: float
-    mac: np.ndarray
-    participation: np.ndarray
+    mac: np.ndarray  # smallest step-to-step MAC along the path, per mode
 
 
-def track_modes(cl: ClosedLoop, plant: SampledPlant) -> ModeDamping:
-    lam, W, V = sla.eig(cl.A, left=True, right=True)
-    nb = cl.n_bridge
-    scale = np.sum(np.conj(W) * V, axis=0)
-    ok = np.abs(scale) > 1e-12  # defective eigenvalues (the delay line's z = 0) have none
-    P = np.where(ok, np.abs(np.conj(W[:nb]) * V[:nb] / np.where(ok, scale, 1.0)).sum(axis=0), 0.0)
-    phi = plant.cont.modal_basis  # (nb, n_modes) continuous-time bridge eigenvectors
-    vb = V[:nb]
-    num = np.abs(phi.conj().T @ vb) ** 2
-    den = np.outer(np.sum(np.abs(phi) ** 2, axis=0), np.sum(np.abs(vb) ** 2, axis=0))
-    mac = num / np.maximum(den, 1e-300)
-    upper = lam.imag > 0
-    score = np.where(upper[None, :], mac * P[None, :], -1.0)
-    rows, cols = linear_sum_assignment(-score)
-    order = np.argsort(rows)
-    cols = cols[order]
+def _mac(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    num = np.abs(a.conj().T @ b) ** 2
+    return num / np.outer(np.sum(np.abs(a) ** 2, axis=0), np.sum(np.abs(b) ** 2, axis=0))
+
+
+def track_modes(plant: SampledPlant, params: ControllerParams, sensor_of_actuator: tuple[int, ...] = (0,),
+                steps: int = 40, min_step_mac: float = 0.95) -> ModeDamping:
+    """Structural poles of the exact closed loop at ``params``, tracked by eigenvector
+    along the gain path (see the module docstring). A step whose matches fall below
+    ``min_step_mac`` is halved, down to 1/4096 of the gain."""
+    g = params.gains_Ns_per_m
+    nb = plant.cont.n_bridge
+    phi = plant.cont.modal_basis
+
+    def eig_at(frac):
+        cl = closed_loop(plant, params.with_(gains_Ns_per_m=tuple(x * frac for x in g)), sensor_of_actuator)
+        lam, V = np.linalg.eig(cl.A)
+        return cl, lam, V
+
+    cl, lam, V = eig_at(0.0)
+    with np.errstate(all="ignore"):  # the delay line's eigenvectors have no bridge part
+        m = np.nan_to_num(_mac(phi, V[:nb]))
+    m[:, lam.imag <= 0] = -1.0
+    rows, cols = linear_sum_assignment(-m)
+    cols = cols[np.argsort(rows)]
+    prev_v, tracked = V[:, cols], lam[cols]
+    min_mac = m[np.arange(len(cols)), cols]
+    frac, h = 0.0, 1.0 / steps
+    while frac < 1.0 - 1e-12:
+        h = min(h, 1.0 - frac)
+        cl, lam, V = eig_at(frac + h)
+        # plant states only: the delay line's z^-j pattern says nothing about the mode
+        with np.errstate(all="ignore"):
+            m = np.nan_to_num(_mac(prev_v[: cl.n_plant], V[: cl.n_plant]))
+        rows, cols = linear_sum_assignment(-m)
+        cols = cols[np.argsort(rows)]
+        step_mac = m[np.arange(len(cols)), cols]
+        if step_mac.min() < min_step_mac and h > 1.0 / 4096:
+            h /= 2
+            continue
+        frac += h
+        prev_v, tracked = V[:, cols], lam[cols]
+        min_mac = np.minimum(min_mac, step_mac)
+        h = min(2 * h, 1.0 / steps)
     s_all = z_to_s(lam, cl.Ts)
-    s = s_all[cols]
+    s = z_to_s(tracked, cl.Ts)
     return ModeDamping(s=s, zeta=damping_of(s), frequency_hz=np.abs(s) / (2 * np.pi), all_s=s_all,
-                       spectral_radius=float(np.max(np.abs(lam))), mac=mac[np.arange(len(cols)), cols],
-                       participation=P[cols])
+                       spectral_radius=float(np.max(np.abs(lam))), mac=min_mac)

@@ -46,6 +46,10 @@ class PlantBank:
     def __len__(self) -> int:
         return self.poles.shape[0]
 
+    def subset(self, idx) -> "PlantBank":
+        return PlantBank(self.poles[idx], self.r0[idx], self.r1[idx], self.m, self.Ts, self.structural_z[idx],
+                         self.coupled[idx])
+
     def value_and_derivative(self, z):
         zz = z[..., None]  # (..., S, modes, 1) against (S, 1, poles)
         pol, r0, r1 = self.poles[:, None, :], self.r0[:, None, :], self.r1[:, None, :]
@@ -99,15 +103,18 @@ def evaluate_from(bank: PlantBank, params: ControllerParams, z_prev: np.ndarray,
 
 
 def evaluate_batch(bank: PlantBank, params: ControllerParams, gains, delays_s, lowpass_hz, steps: int = 6,
-                   newton: int = 5) -> Evaluation:
+                   newton: int = 5, refinements: int = 2) -> Evaluation:
     """Many designs at once (same variant, sign, high-pass): arrays (B, S, n_modes)."""
     with np.errstate(all="ignore"):  # runaway roots are caught below, not warned about
         return _evaluate(bank, params, np.asarray(gains, float), np.asarray(delays_s, float),
-                         np.asarray(lowpass_hz, float), steps, newton)
+                         np.asarray(lowpass_hz, float), steps, newton, refinements)
 
 
 def _evaluate(bank: PlantBank, params: ControllerParams, gains, delays_s, lowpass_hz, steps: int,
-              newton: int) -> Evaluation:
+              newton: int, refinements: int = 2) -> Evaluation:
+    """Predictor–corrector continuation in g. A root whose corrector had to move it far
+    from the tangent prediction (or that hit the step limiter) may have jumped to a
+    neighbouring root: those designs are recomputed with 4× the steps."""
     B = len(gains)
     col = lambda v: v.reshape(B, 1, 1)  # noqa: E731
     g = col(gains) * params.signs[0]
@@ -117,24 +124,51 @@ def _evaluate(bank: PlantBank, params: ControllerParams, gains, delays_s, lowpas
     z = z0.copy()
     live = np.broadcast_to(bank.coupled, z.shape).copy()
     lost_any = np.zeros(z.shape, bool)
+    suspect = np.zeros(z.shape, bool)
+    gk_prev = 0.0 * g
+    zs = bank.structural_z
+    dist = np.where(np.eye(zs.shape[1], dtype=bool), np.inf, np.abs(zs[:, :, None] - zs[:, None, :]))
+    gap = np.minimum(dist.min(axis=2), np.abs(zs - np.conj(zs)))  # its own mirror image too
     for k in range(1, steps + 1):
         gk = g * k / steps
-        for _ in range(newton + (4 if k == steps else 0)):
+        # tangent predictor: dz/dg = -K / f_z at the previous point
+        P, dP = bank.value_and_derivative(z)
+        K, dK = loop_at(params, z, d, lp)
+        fz = -dP / P**2 + gk_prev * dK
+        pred = np.where(live, -K / fz * (gk - gk_prev), 0.0)
+        z_pred = z + pred
+        z = z_pred
+        for it in range(newton + (4 if k == steps else 0)):
             P, dP = bank.value_and_derivative(z)
             K, dK = loop_at(params, z, d, lp)
             f = 1 / P + gk * K
             df = -dP / P**2 + gk * dK
             dz = np.where(live, f / df, 0.0)
             lim = 0.3 * np.abs(1 - np.abs(z)) + 0.02 * np.abs(np.angle(z)) + 1e-12
-            dz = np.where(np.abs(dz) > lim, dz / np.maximum(np.abs(dz), 1e-300) * lim, dz)
+            limited = np.abs(dz) > lim
+            suspect |= limited & live & (it > 0)
+            dz = np.where(limited, dz / np.maximum(np.abs(dz), 1e-300) * lim, dz)
             z = z - dz
             lost = ~np.isfinite(z) | (np.abs(z) > 1.5) | (np.abs(z) < 0.5)
             if lost.any():  # a root ran away: park it (it is reported as not converged)
                 live &= ~lost
                 lost_any |= lost
                 z = np.where(lost, z0, z)
+        # a jump to another root moves about one gap between neighbouring poles; a bend
+        # the tangent did not foresee means another root (the delay's) is close
+        corr = np.abs(z - z_pred)
+        suspect |= live & ((corr > 0.05 * gap) | (np.abs(pred) > 0.25 * gap)
+                           | ((corr > 0.5 * np.abs(pred)) & (np.abs(pred) > 1e-3 * gap)))
+        gk_prev = gk
     # converged: the last Newton step was tiny and the residual small against its terms
     ok = ~live | ((np.abs(dz) <= 1e-9 * np.abs(z)) & (np.abs(f) <= 1e-6 * (np.abs(1 / P) + np.abs(gk * K) + 1e-300)))
     ok &= ~lost_any
+    flag = suspect | ~ok
+    redo = np.nonzero(flag.any(axis=(1, 2)))[0]
+    if refinements and redo.size:  # only the designs and scenarios that need it
+        sc = np.nonzero(flag[redo].any(axis=(0, 2)))[0]
+        sub = _evaluate(bank.subset(sc), params, gains[redo], delays_s[redo], lowpass_hz[redo], 4 * steps,
+                        newton, refinements - 1)
+        z[np.ix_(redo, sc)], ok[np.ix_(redo, sc)] = sub.z, sub.converged
     s = np.log(z) / bank.Ts
     return Evaluation(z, -s.real / np.abs(s), np.abs(s) / (2 * np.pi), ok)

@@ -149,7 +149,7 @@ def _callbacks(con: _Constraints, nx: int, nc: int, keep: list):
 
 def solve_tuning_nlp(bank: PlantBank, base: ControllerParams, *, bounds: dict, mode_bounds: np.ndarray,
                      omega1: np.ndarray, force_available_N: float, design_acc: float,
-                     max_iter: int = 40) -> NlpSolution:
+                     max_iter: int = 40, max_cpu_s: float = 1.5) -> NlpSolution:
     """``base`` carries the start point and the fixed parts (variant, sign, high-pass, Ts)."""
     x0g, x0d, x0l = base.gains_Ns_per_m[0], base.delay_s / base.sample_time_s, base.lowpass_hz
     scale = (max(abs(x0g), 100.0), max(x0d, 10.0), max(x0l, 1.0))
@@ -161,7 +161,8 @@ def solve_tuning_nlp(bank: PlantBank, base: ControllerParams, *, bounds: dict, m
     solver = ca.nlpsol("robust_tuning", "ipopt", {"x": x, "f": -100 * x[3], "g": cb(x)},
                        {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
                         "ipopt.hessian_approximation": "limited-memory", "ipopt.max_iter": max_iter,
-                        "ipopt.tol": 1e-7, "ipopt.acceptable_tol": 1e-5, "ipopt.acceptable_iter": 3})
+                        "ipopt.tol": 1e-7, "ipopt.acceptable_tol": 1e-5, "ipopt.acceptable_iter": 3,
+                        "ipopt.max_cpu_time": max_cpu_s})
     lbx = [bounds["gain"][0] / scale[0], bounds["delay_samples"][0] / scale[1], bounds["lowpass_hz"][0] / scale[2], -1.0]
     ubx = [bounds["gain"][1] / scale[0], bounds["delay_samples"][1] / scale[1], bounds["lowpass_hz"][1] / scale[2], 1.0]
     c0, _, ev0 = con.compute(np.r_[x0g / scale[0], x0d / scale[1], x0l / scale[2], 0.0])

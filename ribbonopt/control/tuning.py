@@ -36,6 +36,9 @@ __all__ = ["TuningResult", "tune", "mode_floors", "available_force_N", "scan_pla
 
 log = logging.getLogger(__name__)
 
+#: A design must add at least this much worst-case damping to mode 1 to count as useful.
+MIN_USEFUL_GAIN_IN_DAMPING = 0.002
+
 
 @dataclass(frozen=True)
 class TuningResult:
@@ -113,6 +116,16 @@ def available_force_N(problem: Problem, actuator: int) -> float:
     return float(min(-lo, hi))
 
 
+#: Design the other modes this far above their floors (capped at their open-loop damping):
+#: the optimum sits on the floors of the design set, and unseen scenarios must not cross them.
+FLOOR_BACKOFF = 0.001
+
+
+def design_floors(spec: TuningSpec, open_loop_zeta: np.ndarray) -> np.ndarray:
+    f = mode_floors(spec, open_loop_zeta)
+    return np.minimum(f + FLOOR_BACKOFF, np.maximum(f, open_loop_zeta.min(axis=0)))
+
+
 def mode_floors(spec: TuningSpec, open_loop_zeta: np.ndarray) -> np.ndarray:
     """Per mode: the damping no scenario may fall below (mode 1 is the objective)."""
     ol = open_loop_zeta.min(axis=0)
@@ -161,14 +174,9 @@ class _Problem:
         return float(ev.zeta[:, 0].min()), float(marg), fr, ev
 
 
-def _subbank(bank: PlantBank, idx: np.ndarray) -> PlantBank:
-    return PlantBank(bank.poles[idx], bank.r0[idx], bank.r1[idx], bank.m, bank.Ts, bank.structural_z[idx],
-                     bank.coupled[idx])
-
-
 def _starts(P: _Problem, corner_idx: np.ndarray, variants, n_best: int = 3) -> list[ControllerParams]:
     """Coarse scan of (variant, sign, low-pass, delay, gain) on a few scenarios, batched."""
-    sub = _subbank(P.plants.bank, corner_idx)
+    sub = P.plants.bank.subset(corner_idx)
     w1 = P.omega1[corner_idx]
     sp = P.spec
     live = sub.coupled.copy()
@@ -191,7 +199,8 @@ def _starts(P: _Problem, corner_idx: np.ndarray, variants, n_best: int = 3) -> l
                         G.append(g), D.append(tau), L.append(lp)
             if not G:
                 continue
-            ev = evaluate_batch(sub, base, G, D, L, steps=4, newton=3)  # start points only: IPOPT refines
+            # start points only: IPOPT refines and every result is re-verified
+            ev = evaluate_batch(sub, base, G, D, L, steps=4, newton=3, refinements=0)
             marg = np.where(live[None], ev.zeta - P.floors[None, None, :], np.inf).min(axis=(1, 2))
             z1 = ev.zeta[:, :, 0].min(axis=1)
             good = ev.converged.all(axis=(1, 2)) & (marg >= 0)
@@ -261,15 +270,19 @@ def _adversary(P: _Problem, problem: Problem, chain, params: ControllerParams, t
         cands.append((n, float(rng.uniform(lo, hi)), float(rng.uniform(0, space.deck_length_m)),
                       float(rng.uniform(0, space.deck_length_m))))
     scs = [group_scenario(space, *c) for c in cands]
-    m, _ = margin_of(scs)
-    order = np.argsort(m)[:2]
-    worst = [(float(m[i]), scs[i], cands[i]) for i in order]
+    # and individuals at random places, as the held-out check draws them
+    loose = random_scenarios(space, sp.adversarial_samples, int(rng.integers(1 << 30)))
+    m, _ = margin_of(scs + loose)
     refined = []
+    i_loose = len(scs) + int(np.argmin(m[len(scs):]))
+    refined.append((float(m[i_loose]), loose[i_loose - len(scs)]))
+    order = np.argsort(m[:len(scs)])[:1]
+    worst = [(float(m[i]), scs[i], cands[i]) for i in order]
     for m0, sc, (n, mass, c, w) in worst:
         def f(x, n=n):
             s = group_scenario(space, n, float(np.clip(x[0], lo, hi)), x[1], x[2])
             return float(margin_of([s])[0][0])
-        r = minimize(f, [mass, c, w], method="Nelder-Mead", options={"maxfev": 30, "xatol": 0.01, "fatol": 1e-6})
+        r = minimize(f, [mass, c, w], method="Nelder-Mead", options={"maxfev": 24, "xatol": 0.01, "fatol": 1e-6})
         s = group_scenario(space, n, float(np.clip(r.x[0], lo, hi)), r.x[1], r.x[2], name=f"adversarial_{n}p")
         refined.append((min(m0, float(r.fun)), s if r.fun <= m0 else sc))
     refined.sort(key=lambda t: t[0])
@@ -294,7 +307,7 @@ def tune(problem: Problem, loop: LoopModel, *, progress=None, compare_nominal: b
     plants = build_plants(problem, scs, loop, sp.sample_time_s, ia, isen, chain=chain)
     f_avail = available_force_N(problem, ia)
     floors = mode_floors(sp, plants.open_loop_zeta)
-    P = _Problem(sp, plants, floors, 2 * np.pi * plants.open_loop_hz[:, 0], f_avail)
+    P = _Problem(sp, plants, design_floors(sp, plants.open_loop_zeta), 2 * np.pi * plants.open_loop_hz[:, 0], f_avail)
     P.actuator, P.sensor = ia, isen
     variants = ("velocity", "acceleration") if sp.variant == "auto" else (sp.variant,)
     n = len(scs)
@@ -328,7 +341,8 @@ def tune(problem: Problem, loop: LoopModel, *, progress=None, compare_nominal: b
         scs = scs + bad
         plants = build_plants(problem, scs, loop, sp.sample_time_s, ia, isen, chain=chain)
         P.plants, P.omega1 = plants, 2 * np.pi * plants.open_loop_hz[:, 0]
-        P.floors = floors = mode_floors(sp, plants.open_loop_zeta)
+        floors = mode_floors(sp, plants.open_loop_zeta)
+        P.floors = design_floors(sp, plants.open_loop_zeta)
         say("optimise")
         best2, z2, more = _solve(P, [best])
         sols += more
@@ -336,6 +350,12 @@ def tune(problem: Problem, loop: LoopModel, *, progress=None, compare_nominal: b
             best, best_z = best2, z2
     t_opt = time.perf_counter() - t0
     z1, marg, fr, ev = P.score(best)
+    z_ol = float(plants.open_loop_zeta[:, 0].min())
+    if z1 - z_ol < MIN_USEFUL_GAIN_IN_DAMPING:
+        binding = ("the force demand (the pair's force range at the design response)" if fr > 0.99 else
+                   "spillover: another mode at its damping floor" if marg < 1e-4 else "the parameter bounds")
+        raise DesignGoalError(f"no useful design: worst-case ζ1 {100 * z1:.3f} % against {100 * z_ol:.3f} % open loop; "
+                              f"the binding constraint is {binding}")
     i_worst = int(np.argmin(ev.zeta[:, 0]))
     live = plants.bank.coupled.copy()
     live[:, 0] = False
@@ -392,7 +412,7 @@ def _scaled_to_feasible(P: _Problem, design: ControllerParams) -> dict:
 def _nominal_only(P: _Problem, problem, loop, chain, ia, isen, variants):
     """Tune on the empty bridge alone, then judge that design on all scenarios."""
     nom = build_plants(problem, [PedestrianScenario("empty")], loop, P.spec.sample_time_s, ia, isen, chain=chain)
-    Q = _Problem(P.spec, nom, mode_floors(P.spec, nom.open_loop_zeta), 2 * np.pi * nom.open_loop_hz[:, 0], P.f_avail)
+    Q = _Problem(P.spec, nom, design_floors(P.spec, nom.open_loop_zeta), 2 * np.pi * nom.open_loop_hz[:, 0], P.f_avail)
     st = _starts(Q, np.array([0]), variants, n_best=2)
     if not st:
         return None
@@ -406,7 +426,7 @@ def _infeasible_reason(P: _Problem, variants) -> str:
                             sample_time_s=sp.sample_time_s)
     per_gain = float(np.max(force_amplitude_N(base, P.omega1, sp.design_acceleration_m_per_s2)))
     g_force = P.f_avail / per_gain if per_gain > 0 else np.inf
-    if P.f_avail <= 0:
+    if P.f_avail <= 1.0:
         return (f"the muscle pair has no force range left around its pre-tension (available {P.f_avail:.4g} N): "
                 "the binding constraint is the actuator force limit")
     if g_force < 0.02 * max(sp.gain_bounds_Ns_per_m[1], 1.0):

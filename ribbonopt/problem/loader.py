@@ -212,7 +212,7 @@ def _tuning(r: TableReader, problem_actuators, problem_sensors) -> TuningSpec:
         random_scenarios=r.integer("random_scenarios", 20, minimum=0),
         heldout_scenarios=r.integer("heldout_scenarios", 200, minimum=0),
         adversarial_rounds=r.integer("adversarial_rounds", 6, minimum=0),
-        adversarial_samples=r.integer("adversarial_samples", 60, minimum=1),
+        adversarial_samples=r.integer("adversarial_samples", 40, minimum=1),
         adversarial_tolerance=r.number("adversarial_tolerance_percent", 0.05, positive=True) / 100,
         seed=r.integer("seed", 1, minimum=0),
     )

@@ -147,7 +147,7 @@ class TuningSpec:
     random_scenarios: int = 20
     heldout_scenarios: int = 200
     adversarial_rounds: int = 6
-    adversarial_samples: int = 60
+    adversarial_samples: int = 40
     adversarial_tolerance: float = 0.0005  # fraction of critical damping
     seed: int = 1
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ribbonopt.control.closed_loop import closed_loop, z_to_s
-from ribbonopt.control.evaluate import PlantBank, evaluate_batch
+from ribbonopt.control.evaluate import evaluate_batch
 
 __all__ = ["plane_figure", "root_locus_figure", "damping_figure", "worst_case_plane"]
 
@@ -24,8 +24,7 @@ def worst_case_plane(res, n: int = 25, n_scenarios: int = 10):
     bind (lowest ζ1 or margin at the optimum); NaN where another mode falls below its floor."""
     pl = res.plants
     order = np.argsort(res.zeta[:, 0])[:n_scenarios]
-    bank = PlantBank(pl.bank.poles[order], pl.bank.r0[order], pl.bank.r1[order], pl.bank.m, pl.bank.Ts,
-                     pl.bank.structural_z[order], pl.bank.coupled[order])
+    bank = pl.bank.subset(order)
     p = res.params
     sp_lo, sp_hi = 0.0, 2 * p.gains_Ns_per_m[0]
     gains = np.linspace(sp_hi / n, sp_hi, n)

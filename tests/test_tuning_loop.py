@@ -1,0 +1,98 @@
+"""The exact closed loop: against an independent characteristic-equation solve,
+continuous vs discrete, and mode tracking that a filter pole cannot fool."""
+
+import numpy as np
+import pytest
+from scipy.optimize import fsolve
+
+from ribbonopt.actuator.pneumatics import LoopModel
+from ribbonopt.control.bank import build_plants
+from ribbonopt.control.closed_loop import track_modes
+from ribbonopt.control.continuous import dde_roots
+from ribbonopt.control.continuous_check import continuous_mode1
+from ribbonopt.control.evaluate import evaluate
+from ribbonopt.control.plant import sample_plant
+from ribbonopt.control.structure import ControllerParams, lagrange_taps
+from ribbonopt.problem.schema import PedestrianScenario
+
+LOOP = LoopModel(0.008, 0.008, 2.4e-5, 0.002)
+
+
+def _newton_root(m, c, k, g, tau, s0):
+    f = lambda x: [np.real(ch(x[0] + 1j * x[1])), np.imag(ch(x[0] + 1j * x[1]))]  # noqa: E731
+    ch = lambda s: m * s**2 + c * s + k + g * s * np.exp(-s * tau)  # noqa: E731
+    x = fsolve(f, [s0.real, s0.imag], xtol=1e-12)
+    return x[0] + 1j * x[1]
+
+
+@pytest.mark.parametrize("g,tau", [(200.0, 0.01), (800.0, 0.05), (-300.0, 0.2)])
+def test_single_mode_delay_equation_against_newton(g, tau):
+    """m s² + c s + k + g s e^{-sτ} = 0: spectral DDE roots against Newton, to 1e-6."""
+    m, c, k = 2000.0, 2 * 0.0022 * 2000 * 8.36, 2000 * 8.36**2
+    A0 = np.array([[0, 1], [-k / m, -c / m]])
+    A1 = np.array([[0, 0], [0, -g / m]])
+    roots = dde_roots(A0, A1, tau, N=40)
+    s0 = -0.0022 * 8.36 + 1j * 8.36
+    s_dde = roots[np.argmin(np.abs(roots - s0))]
+    s_newton = _newton_root(m, c, k, g, tau, s_dde)
+    zeta = lambda s: -s.real / abs(s)  # noqa: E731
+    assert abs(zeta(s_dde) - zeta(s_newton)) < 1e-6
+    assert abs(s_dde - s_newton) < 1e-6 * abs(s_newton)
+
+
+def test_lagrange_line_is_exact_at_nodes_and_continuous():
+    for d in (3.0, 3.5, 4.0 - 1e-12):
+        n0, w = lagrange_taps(d)
+        assert w.sum() == pytest.approx(1.0)
+        assert (n0 + np.arange(4)) @ w == pytest.approx(d)  # reproduces a ramp exactly
+    n0, w = lagrange_taps(4.0)
+    full = np.zeros(10)
+    full[n0:n0 + 4] = w
+    assert full[4] == pytest.approx(1.0) and np.allclose(np.delete(full, 4), 0)
+
+
+@pytest.fixture(scope="module")
+def nominal(default_problem):
+    return build_plants(default_problem, [PedestrianScenario("empty")], LOOP, 1e-3)
+
+
+DESIGN = ControllerParams((5500.0,), 0.16, 0.2, 1.8, variant="acceleration", signs=(-1,))
+
+
+def test_continuation_equals_full_eigenvalues(nominal):
+    """Root continuation (ideal fractional delay) against LAPACK on the exact loop."""
+    sp = nominal.sampled[0]
+    for p in (DESIGN, DESIGN.with_(delay_s=0.1634), DESIGN.with_(variant="velocity", lowpass_hz=4.0, delay_s=0.01)):
+        ev = evaluate(nominal.bank, p)
+        md = track_modes(sp, p)
+        np.testing.assert_allclose(ev.zeta[0], md.zeta, atol=2e-8)
+        assert md.mac.min() > 0.9
+
+
+def test_discrete_approaches_continuous_as_Ts_shrinks(default_problem):
+    errs = []
+    for Ts in (2e-3, 1e-3, 5e-4):
+        pl = build_plants(default_problem, [PedestrianScenario("empty")], LOOP, Ts)
+        p = DESIGN.with_(sample_time_s=Ts)
+        z_d = evaluate(pl.bank, p).zeta[0, 0]
+        z_c = continuous_mode1(pl.sampled[0].cont, p)["zeta1_continuous"]
+        errs.append(abs(z_d - z_c))
+    assert errs[0] > errs[1] > errs[2]
+    assert errs[2] < 0.3 * errs[0]  # about first order in Ts
+    assert errs[1] < 2e-3  # at the default 1 kHz within 0.2 percentage points
+
+
+def test_filter_pole_near_mode1_does_not_fool_tracking(nominal):
+    """A low-pass corner just above mode 1 puts a real filter pole at |s| ≈ ω₁: matching
+    by nearest frequency takes it for mode 1; tracking by eigenvector does not."""
+    sp = nominal.sampled[0]
+    w1 = abs(sp.cont.open_loop_poles[0])
+    p = ControllerParams((6000.0,), 0.0, 0.2, 1.1 * w1 / (2 * np.pi), variant="acceleration", signs=(1,))
+    md = track_modes(sp, p)
+    ev = evaluate(nominal.bank, p)
+    assert abs(md.s[0] - np.log(ev.z[0, 0]) / 1e-3) < 1e-6 * w1  # the two trackers agree
+    assert abs(md.s[0].imag) > 0.9 * w1  # and what they follow is still an oscillating mode
+    cand = md.all_s[md.all_s.imag >= 0]
+    nearest = cand[np.argmin(np.abs(np.abs(cand) - w1))]
+    assert abs(nearest - md.s[0]) > 0.5 * w1  # nearest frequency picks another pole …
+    assert abs(nearest.imag) < 1e-6 * w1  # … the filter's real one

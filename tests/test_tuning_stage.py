@@ -1,0 +1,110 @@
+"""The tuning stage on the default problem: optimum against an exhaustive grid,
+held-out scenarios, robust against nominal, infeasible requests."""
+
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+
+from conftest import PROBLEMS
+from ribbonopt.actuator.pneumatics import LoopModel
+from ribbonopt.cli.main import main
+from ribbonopt.control.evaluate import evaluate_batch
+from ribbonopt.control.nlp import force_amplitude_N
+from ribbonopt.control.tuning import tune
+from ribbonopt.errors import DesignGoalError
+
+LOOP = LoopModel(0.008, 0.008, 2.4e-5, 0.002)  # a reduced force loop like the default muscles'
+
+
+@pytest.fixture(scope="module")
+def result(default_problem):
+    return tune(default_problem, LOOP)
+
+
+def test_optimum_beats_exhaustive_grid(result):
+    p, pl = result.params, result.plants
+    live = pl.bank.coupled.copy()
+    live[:, 0] = False
+    w1 = 2 * np.pi * pl.open_loop_hz[:, 0]
+    sp = result.params
+    G, D, L = np.meshgrid(np.linspace(500, 15000, 12), np.linspace(0.0, 0.4, 12), np.geomspace(1.0, 30.0, 4))
+    best = -np.inf
+    for chunk in np.array_split(np.arange(G.size), 12):
+        ev = evaluate_batch(pl.bank, p, G.ravel()[chunk], D.ravel()[chunk], L.ravel()[chunk])
+        marg = np.where(live[None], ev.zeta - result.floors[None, None, :], np.inf).min(axis=(1, 2))
+        for i, c in enumerate(chunk):
+            q = sp.with_(gains_Ns_per_m=(G.ravel()[c],), delay_s=D.ravel()[c], lowpass_hz=L.ravel()[c])
+            force_ok = np.max(force_amplitude_N(q, w1, 1.0)) <= result.force_available_N
+            if ev.converged[i].all() and marg[i] >= 0 and force_ok:
+                best = max(best, float(ev.zeta[i, :, 0].min()))
+    assert np.isfinite(best)
+    assert result.worst_case_zeta1 >= best - 0.0005
+
+
+def test_constraints_hold_on_heldout_scenarios(result):
+    assert result.heldout is not None and result.heldout.zeta.shape[0] == 200
+    assert result.heldout_ok
+    assert np.all(result.heldout.spectral_radius < 1)
+    assert result.heldout.max_mismatch < 1e-6  # every tracked pole is a LAPACK eigenvalue
+    assert result.design_check.max_mismatch < 1e-6
+
+
+def test_design_adds_real_damping_within_force_limit(result):
+    assert result.worst_case_zeta1 > 10 * result.open_loop_zeta1
+    assert result.force_amplitude_N <= result.force_available_N * (1 + 1e-6)
+    assert result.min_other_zeta >= result.floors[1:].min() - 1e-7
+
+
+def test_robust_beats_nominal_tuning(result):
+    ns = result.nominal_score
+    assert result.nominal_design is not None
+    # the empty-bridge design is better on the empty bridge …
+    # … but on the scenario set it either breaks a constraint or, scaled down until it
+    # does not, gives less worst-case damping than the robust design
+    assert (not ns["meets_constraints"]) or ns["worst_case_zeta1"] < result.worst_case_zeta1
+    assert ns["feasible_worst_case_zeta1"] < result.worst_case_zeta1
+
+
+def test_certificate_is_reported(result):
+    c = result.certificate
+    assert c is not None and c.certified_sector >= 0
+    assert c.certified == (c.certified_sector >= 1.0)
+    assert c.certified_sector <= c.frequency_check_sector * (1 + 1e-9)  # the LMI is never optimistic
+
+
+def test_force_range_too_small_is_a_clear_failure(default_problem):
+    acts = tuple(dataclasses.replace(a, pretension_N=61.0) for a in default_problem.actuators)  # 1 N of range
+    prob = dataclasses.replace(default_problem, actuators=acts)
+    with pytest.raises(DesignGoalError, match="force"):
+        tune(prob, LOOP, compare_nominal=False, certify=False)
+
+
+def _write(tmp_path, old, new):
+    text = (PROBLEMS / "tub_setup_a.toml").read_text()
+    if "[tuning]" not in text:
+        text += "\n[tuning]\n"
+    f = tmp_path / "p.toml"
+    f.write_text(text.replace(old, new, 1))
+    return f
+
+
+def test_contradictory_bounds_exit_1(tmp_path, capsys):
+    f = _write(tmp_path, "[tuning]\n", "[tuning]\ndelay_bounds_s = [0.3, 0.1]\n")
+    assert main(["tune", str(f), "--results", str(tmp_path / "out"), "--no-figures"]) == 1
+    err = capsys.readouterr().err
+    assert "delay_bounds_s" in err and "lower > upper" in err and "Traceback" not in err
+
+
+def test_tune_cli_json(tmp_path, capsys):
+    rc = main(["tune", str(PROBLEMS / "tub_setup_a.toml"), "--json", "--results", str(tmp_path), "--no-certify"])
+    assert rc == 0
+    js = json.loads(capsys.readouterr().out)
+    for k in ("gain_Ns_per_m", "delay_s", "filter", "worst_case_zeta1", "nominal_zeta1", "open_loop_zeta1",
+              "min_other_zeta", "worst_scenario", "certified_sector"):
+        assert k in js
+    assert js["worst_case_zeta1"] > 0.02 and js["open_loop_zeta1"] == pytest.approx(0.0022, rel=1e-6)
+    assert abs(js["continuous_check"]["zeta1_continuous"] - js["nominal_zeta1"]) < 2e-3
+    for f in ("tuning.json", "tuning_plane.png", "root_locus.png", "damping_per_mode.png"):
+        assert (tmp_path / "tub_setup_a" / f).exists()
