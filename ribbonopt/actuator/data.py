@@ -15,6 +15,7 @@ import numpy as np
 
 from ribbonopt.actuator.forcemap import SarosiMap
 from ribbonopt.errors import ProblemError
+from ribbonopt.io.read import read_user_text
 
 __all__ = ["StaticMapData", "read_static_map_csv", "parse_static_map_csv", "published_sarosi_dmsp20",
            "published_dmsp20_points", "PRESSURE_RANGE_BAR", "CONTRACTION_RANGE_PCT"]
@@ -120,13 +121,7 @@ def parse_static_map_csv(text: str, *, file: str = "<csv>", nominal_length_m: fl
 
 
 def read_static_map_csv(path: str | Path, nominal_length_m: float | None = None) -> StaticMapData:
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ProblemError("data file not found", file=str(path)) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ProblemError(f"cannot read data file: {exc}", file=str(path)) from None
+    text = read_user_text(path, "data file")
     return parse_static_map_csv(text, file=str(path), nominal_length_m=nominal_length_m)
 
 

@@ -35,13 +35,6 @@ class ResiduePlant:
         terms = (self.r0 + self.r1 / zz) / (zz - self.poles)
         return terms.sum(-1) * z ** (-self.m)
 
-    def derivative(self, z):
-        z = np.asarray(z, complex)
-        zz = z[..., None]
-        base = ((self.r0 + self.r1 / zz) / (zz - self.poles)).sum(-1)
-        dbase = (-(self.r1 / zz**2) / (zz - self.poles) - (self.r0 + self.r1 / zz) / (zz - self.poles) ** 2).sum(-1)
-        return dbase * z ** (-self.m) - self.m * base * z ** (-self.m - 1)
-
 
 def residue_plant(plant: SampledPlant, actuator: int, sensor: int) -> ResiduePlant:
     lam, V = np.linalg.eig(plant.Ad)

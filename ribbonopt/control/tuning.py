@@ -32,7 +32,7 @@ from ribbonopt.errors import DesignGoalError
 from ribbonopt.model.analysis import build_chain
 from ribbonopt.problem.schema import PedestrianScenario, Problem, TuningSpec
 
-__all__ = ["TuningResult", "tune", "mode_floors", "available_force_N", "scan_plane"]
+__all__ = ["TuningResult", "tune", "mode_floors", "design_floors", "available_force_N"]
 
 log = logging.getLogger(__name__)
 
@@ -434,21 +434,3 @@ def _infeasible_reason(P: _Problem, variants) -> str:
                 f"can give {P.f_avail:.4g} N, which allows gains up to {g_force:.3g} N s/m only")
     return ("no design in the bounds keeps every other mode above its floor "
             f"({100 * sp.min_other_damping:g} %); the binding constraint is spillover into the other modes")
-
-
-def scan_plane(P_plants: ScenarioPlants, params: ControllerParams, floors, gains, delays, omega1=None,
-               f_avail=None, design_acc=1.0):
-    """Worst-case ζ1 over a (g, τ) grid (NaN where another mode or the force limit fails)."""
-    out = np.full((len(delays), len(gains)), np.nan)
-    live = P_plants.bank.coupled.copy()
-    live[:, 0] = False
-    for i, tau in enumerate(delays):
-        for j, g in enumerate(gains):
-            p = params.with_(gains_Ns_per_m=(float(g),), delay_s=float(tau))
-            ev = evaluate(P_plants.bank, p)
-            okf = True
-            if omega1 is not None and f_avail is not None:
-                okf = float(np.max(force_amplitude_N(p, omega1, design_acc))) <= f_avail
-            if ev.converged.all() and (ev.zeta - floors[None, :])[live].min() >= 0 and okf:
-                out[i, j] = ev.zeta[:, 0].min()
-    return out

@@ -12,6 +12,7 @@ from ribbonopt.actuator.force_control import ForceControlSpec
 from ribbonopt.actuator.forcemap import PhysicsMap, SarosiMap
 from ribbonopt.actuator.pneumatics import MuscleSpec
 from ribbonopt.errors import ProblemError
+from ribbonopt.io.read import read_user_text
 from ribbonopt.problem.reader import TableReader
 from ribbonopt.problem.schema import (
     ActuatorSpec,
@@ -33,12 +34,7 @@ __all__ = ["load_problem", "parse_problem"]
 def load_problem(path: str | Path) -> Problem:
     """Read and validate ``path``; raises :class:`ProblemError` on any bad input."""
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ProblemError("problem file not found", file=str(path)) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ProblemError(f"cannot read problem file: {exc}", file=str(path)) from None
+    text = read_user_text(path, "problem file")
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:

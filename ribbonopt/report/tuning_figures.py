@@ -26,7 +26,7 @@ def worst_case_plane(res, n: int = 25, n_scenarios: int = 10):
     order = np.argsort(res.zeta[:, 0])[:n_scenarios]
     bank = pl.bank.subset(order)
     p = res.params
-    sp_lo, sp_hi = 0.0, 2 * p.gains_Ns_per_m[0]
+    sp_hi = 2 * p.gains_Ns_per_m[0]
     gains = np.linspace(sp_hi / n, sp_hi, n)
     delays = np.linspace(max(0.0, p.delay_s - 0.15), p.delay_s + 0.15, n)
     G, D = np.meshgrid(gains, delays)
