@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from ribbonopt.actuator.data import StaticMapData, published_dmsp20_points, published_sarosi_dmsp20
+from ribbonopt.actuator.data import published_dmsp20_points, published_sarosi_dmsp20
 from ribbonopt.actuator.fitting import fit_static_map, shape_violation
 from ribbonopt.actuator.forcemap import PhysicsMap
 from ribbonopt.actuator.synthetic import synthetic_static_map

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from conftest import HandrailSpec, midspan_actuator, uniform_bridge
+from conftest import HandrailSpec, uniform_bridge
 from ribbonopt.model.chain import nominal_parameters, plate_chain
 from ribbonopt.model.equilibrium import operating_point
 from ribbonopt.model.linear import linearise, modal_analysis

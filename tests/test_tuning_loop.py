@@ -11,7 +11,6 @@ from ribbonopt.control.closed_loop import track_modes
 from ribbonopt.control.continuous import dde_roots
 from ribbonopt.control.continuous_check import continuous_mode1
 from ribbonopt.control.evaluate import evaluate
-from ribbonopt.control.plant import sample_plant
 from ribbonopt.control.structure import ControllerParams, lagrange_taps
 from ribbonopt.problem.schema import PedestrianScenario
 
