@@ -32,7 +32,8 @@ from ribbonopt.actuator.pneumatics import (
 )
 
 __all__ = ["ForceControlSpec", "ForceController", "ControllerState", "MusclePlant", "simulate_force_loop",
-           "ForceLoopResponse", "force_loop_response", "equivalent_loop"]
+           "ForceLoopResponse", "force_loop_response", "equivalent_loop",
+           "operating_force_N"]
 
 
 @dataclass(frozen=True)
@@ -245,10 +246,16 @@ def force_loop_response(ctrl: ForceController, F0_N: float, kappa_pct: float, am
                              F0_N, kappa_pct, amplitude_N)
 
 
+def operating_force_N(problem) -> float:
+    """One muscle's force at the operating point: half the largest pair pre-tension,
+    kept clear of the minimum force so the loop is linearised where it works."""
+    ms = problem.muscle
+    F0 = max(a.pretension_N for a in problem.actuators) / 2 if problem.actuators else 300.0
+    return max(F0, ms.control.min_force_N + 50.0)
+
+
 def equivalent_loop(problem) -> ForceLoopResponse:
     """The force loop of a problem's muscles at the pair pre-tension (what tuning uses)."""
     ms = problem.muscle
     ctrl = ForceController(ms.force_map, ms.muscle, ms.control)
-    F0 = max(a.pretension_N for a in problem.actuators) / 2 if problem.actuators else 300.0
-    F0 = max(F0, ms.control.min_force_N + 50.0)
-    return force_loop_response(ctrl, F0, ms.operating_contraction_pct)
+    return force_loop_response(ctrl, operating_force_N(problem), ms.operating_contraction_pct)

@@ -65,7 +65,8 @@ def run_fit(args) -> int:
 def run_response(args) -> int:
     import numpy as np
 
-    from ribbonopt.actuator.force_control import ForceController, force_loop_response, simulate_force_loop
+    from ribbonopt.actuator.force_control import (ForceController, force_loop_response, operating_force_N,
+                                                  simulate_force_loop)
     from ribbonopt.io.atomic import save_figure, write_json
     from ribbonopt.model.analysis import analyse_model
     from ribbonopt.problem.loader import load_problem
@@ -74,8 +75,7 @@ def run_response(args) -> int:
     problem = load_problem(args.problem)
     ms = problem.muscle
     ctrl = ForceController(ms.force_map, ms.muscle, ms.control)
-    F0 = max(a.pretension_N for a in problem.actuators) / 2 if problem.actuators else 300.0
-    F0 = max(F0, ms.control.min_force_N + 50.0)
+    F0 = operating_force_N(problem)
     k0 = ms.operating_contraction_pct
     modes = analyse_model(problem).modes.frequencies_hz
     with console().status("simulating the force loop …"):

@@ -134,7 +134,7 @@ def mode_floors(spec: TuningSpec, open_loop_zeta: np.ndarray) -> np.ndarray:
     return np.minimum(ol, spec.min_other_damping)
 
 
-def _index(names, name, what):
+def _index(names, name):
     if name is None:
         return 0
     return names.index(name)
@@ -159,6 +159,8 @@ class _Problem:
     floors: np.ndarray
     omega1: np.ndarray
     f_avail: float
+    actuator: int = 0
+    sensor: int = 0
 
     def score(self, params: ControllerParams, bank: PlantBank | None = None, omega1=None):
         """(worst ζ1, worst margin of the other modes, force ratio, evaluation)."""
@@ -299,7 +301,7 @@ def tune(problem: Problem, loop: LoopModel, *, progress=None, compare_nominal: b
     acts, sens = [a.name for a in problem.actuators], [s.name for s in problem.sensors]
     if not acts or not sens:
         raise DesignGoalError("tuning needs at least one actuator and one sensor in the problem")
-    ia, isen = _index(acts, sp.actuator, "actuator"), _index(sens, sp.sensor, "sensor")
+    ia, isen = _index(acts, sp.actuator), _index(sens, sp.sensor)
     chain = build_chain(problem)
     say("scenarios")
     space = ScenarioSpace(problem.bridge.length_m, sp.max_pedestrians, sp.pedestrian_mass_range_kg)
@@ -307,8 +309,8 @@ def tune(problem: Problem, loop: LoopModel, *, progress=None, compare_nominal: b
     plants = build_plants(problem, scs, loop, sp.sample_time_s, ia, isen, chain=chain)
     f_avail = available_force_N(problem, ia)
     floors = mode_floors(sp, plants.open_loop_zeta)
-    P = _Problem(sp, plants, design_floors(sp, plants.open_loop_zeta), 2 * np.pi * plants.open_loop_hz[:, 0], f_avail)
-    P.actuator, P.sensor = ia, isen
+    P = _Problem(sp, plants, design_floors(sp, plants.open_loop_zeta), 2 * np.pi * plants.open_loop_hz[:, 0], f_avail,
+                 ia, isen)
     variants = ("velocity", "acceleration") if sp.variant == "auto" else (sp.variant,)
     n = len(scs)
     corners = np.unique(np.r_[0, np.argsort(plants.open_loop_hz[:, 0])[:2], np.arange(1, min(n, 5))])
@@ -412,7 +414,8 @@ def _scaled_to_feasible(P: _Problem, design: ControllerParams) -> dict:
 def _nominal_only(P: _Problem, problem, loop, chain, ia, isen, variants):
     """Tune on the empty bridge alone, then judge that design on all scenarios."""
     nom = build_plants(problem, [PedestrianScenario("empty")], loop, P.spec.sample_time_s, ia, isen, chain=chain)
-    Q = _Problem(P.spec, nom, design_floors(P.spec, nom.open_loop_zeta), 2 * np.pi * nom.open_loop_hz[:, 0], P.f_avail)
+    Q = _Problem(P.spec, nom, design_floors(P.spec, nom.open_loop_zeta), 2 * np.pi * nom.open_loop_hz[:, 0], P.f_avail,
+                 P.actuator, P.sensor)
     st = _starts(Q, np.array([0]), variants, n_best=2)
     if not st:
         return None
