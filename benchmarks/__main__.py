@@ -7,7 +7,7 @@ import importlib
 import sys
 import time
 
-MODULES = ["bench_model", "bench_tuning"]
+MODULES = ["bench_model", "bench_tuning", "bench_codegen"]
 
 
 def main(argv=None) -> int:

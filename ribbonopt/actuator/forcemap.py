@@ -22,12 +22,11 @@ __all__ = ["SarosiMap", "PhysicsMap", "ForceMap", "InverseResult", "clip_tension
 
 
 def _exp(x):
-    try:
-        return np.exp(x)
-    except TypeError:  # CasADi symbol
-        import casadi as ca
+    import casadi as ca
 
+    if isinstance(x, (ca.SX, ca.MX, ca.DM)):
         return ca.exp(x)
+    return np.exp(x)
 
 
 def clip_tension(F):

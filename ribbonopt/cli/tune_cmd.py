@@ -41,7 +41,12 @@ def run(args) -> int:
             prog.update(task, description="figures")
             figs = {"tuning_plane.png": plane_figure(res), "root_locus.png": root_locus_figure(res),
                     "damping_per_mode.png": damping_figure(res)}
-    js = {"problem": problem.name, **res.to_json(), "continuous_check": {**cc, "zeta1_discrete": res.nominal_zeta1}}
+    from ribbonopt.codegen.config import problem_hash
+
+    acts, sens = problem.actuators, problem.sensors
+    js = {"problem": problem.name, "problem_sha256": problem_hash(problem),
+          "actuator": problem.tuning.actuator or acts[0].name, "sensor": problem.tuning.sensor or sens[0].name,
+          **res.to_json(), "continuous_check": {**cc, "zeta1_discrete": res.nominal_zeta1}}
     out = results_dir(args, problem.name)
     for name, fig in figs.items():
         save_figure(out / name, fig)

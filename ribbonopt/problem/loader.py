@@ -21,6 +21,7 @@ from ribbonopt.problem.schema import (
     FrequencyMeasurement,
     HandrailSpec,
     MuscleSetup,
+    RuntimeSpec,
     TuningSpec,
     PedestrianScenario,
     Problem,
@@ -219,6 +220,26 @@ def _tuning(r: TableReader, problem_actuators, problem_sensors) -> TuningSpec:
     return spec
 
 
+def _runtime(r: TableReader, tuning: TuningSpec) -> RuntimeSpec:
+    spec = RuntimeSpec(
+        acceleration_limit_m_per_s2=r.number("acceleration_limit_m_per_s2", 30.0, positive=True),
+        stuck_samples=r.integer("stuck_samples", 500, minimum=2),
+        settle_samples=r.integer("settle_samples", 200, minimum=1),
+        force_rate_limit_N_per_s=r.number("force_rate_limit_N_per_s", 20000.0, positive=True),
+        kappa_rate_filter_hz=r.number("kappa_rate_filter_hz", 100.0, positive=True),
+        max_delay_s=r.number("max_delay_s", None, minimum=0.0, maximum=2.0),
+        max_force_margin=r.number("max_force_margin", 1.5, minimum=1.0),
+    )
+    if spec.max_delay_s is not None and spec.max_delay_s < tuning.delay_bounds_s[1]:
+        raise r.error("max_delay_s", f"value {spec.max_delay_s:g} s is below the tuning's delay bound "
+                      f"{tuning.delay_bounds_s[1]:g} s; the delay line must hold every delay the tuner may choose")
+    nyq = 0.5 / tuning.sample_time_s
+    if spec.kappa_rate_filter_hz >= nyq:
+        raise r.error("kappa_rate_filter_hz", f"value {spec.kappa_rate_filter_hz:g} Hz is not below the Nyquist frequency {nyq:g} Hz")
+    r.finish()
+    return spec
+
+
 def _within_deck(r: TableReader, name: str, value: float, length: float) -> float:
     if not (0.0 <= value <= length):
         raise r.error(name, f"value {value:g} m is off the deck; allowed 0 to {length:.4g} m")
@@ -309,10 +330,12 @@ def parse_problem(data: dict, *, file: str = "<problem>", default_name: str = "p
 
     muscle = _muscle(top.sub("muscle"), top.sub("force_control"))
     tuning = _tuning(top.sub("tuning"), actuators, sensors)
+    runtime = _runtime(top.sub("runtime"), tuning)
     problem = Problem(
         name=name,
         muscle=muscle,
         tuning=tuning,
+        runtime=runtime,
         source_file=file,
         bridge=bridge,
         damping=damping,

@@ -22,7 +22,7 @@ __all__ = [
     "FrequencyMeasurement",
     "PedestrianScenario",
     "MuscleSetup",
-    "TuningSpec",
+    "TuningSpec", "RuntimeSpec",
     "Problem",
 ]
 
@@ -153,6 +153,19 @@ class TuningSpec:
 
 
 @dataclass(frozen=True)
+class RuntimeSpec:
+    """The real-time controller's safety and conditioning settings (docs/codegen.md)."""
+
+    acceleration_limit_m_per_s2: float = 30.0  # plausibility: beyond this a reading is a fault
+    stuck_samples: int = 500  # this many bit-identical readings in a row: a stuck sensor
+    settle_samples: int = 200  # samples averaged for the offset after start and after a fault
+    force_rate_limit_N_per_s: float = 20000.0  # per muscle, on the force reference
+    kappa_rate_filter_hz: float = 100.0  # first-order low-pass on the contraction rate estimate
+    max_delay_s: float | None = None  # sizes the delay line; default: the tuning's delay bound
+    max_force_margin: float = 1.5  # force readings above this times F(p_max) are implausible
+
+
+@dataclass(frozen=True)
 class Problem:
     name: str
     source_file: str
@@ -166,6 +179,7 @@ class Problem:
     scenarios: tuple[PedestrianScenario, ...] = ()
     muscle: MuscleSetup | None = None
     tuning: TuningSpec = field(default_factory=TuningSpec)
+    runtime: RuntimeSpec = field(default_factory=RuntimeSpec)
     description: str = ""
     raw: dict = field(default_factory=dict, compare=False, repr=False)
 

@@ -1,0 +1,79 @@
+"""``ribbonopt export PROBLEM.toml``: the C controller package for the real-time target."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from ribbonopt.cli.common import add_common, console, emit_json, results_dir
+
+__all__ = ["register", "load_controller_choice"]
+
+
+def register(sub) -> None:
+    p = sub.add_parser("export", help="write the controller as a self-contained C99 package")
+    p.add_argument("problem")
+    p.add_argument("--tuning", metavar="JSON", help="tuning result (default: results/<problem>/tuning.json)")
+    p.add_argument("--passive", action="store_true", help="no vibration feedback: a controller that only holds the pre-tension")
+    p.add_argument("--out", metavar="DIR", help="output folder (default: results/<problem>/controller)")
+    p.add_argument("--no-compile-check", action="store_true", help="skip compiling the package once after writing it")
+    add_common(p)
+    p.set_defaults(run=run)
+
+
+def load_controller_choice(problem, tuning_path: str | None, results_base: str):
+    """(ControllerChoice, sha256 of the tuning file) from an explicit or the default tuning.json."""
+    import hashlib
+    import json
+
+    from ribbonopt.codegen.config import params_from_tuning
+    from ribbonopt.errors import ProblemError
+
+    path = Path(tuning_path) if tuning_path else Path(results_base) / problem.name / "tuning.json"
+    try:
+        raw = path.read_bytes()
+    except FileNotFoundError:
+        hint = "" if tuning_path else f"; run 'ribbonopt tune {problem.source_file}' first, or pass --tuning or --passive"
+        raise ProblemError(f"tuning file not found{hint}", file=str(path)) from None
+    except OSError as exc:
+        raise ProblemError(f"cannot read: {exc.strerror}", file=str(path)) from None
+    try:
+        js = json.loads(raw)
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise ProblemError(f"not valid JSON: {exc}", file=str(path)) from None
+    return params_from_tuning(problem, js, str(path)), hashlib.sha256(raw).hexdigest()
+
+
+def run(args) -> int:
+    from ribbonopt.codegen.build import CompileError, compile_shared
+    from ribbonopt.codegen.export import export_controller
+    from ribbonopt.codegen.render import write_package
+    from ribbonopt.errors import ProblemError
+    from ribbonopt.problem.loader import load_problem
+
+    problem = load_problem(args.problem)
+    choice, tsha = (None, None) if args.passive else load_controller_choice(problem, args.tuning, args.results)
+    res = export_controller(problem, choice, tsha)
+    if not args.no_compile_check:
+        try:
+            compile_shared(res.files)
+        except CompileError as exc:  # a generator defect, not a user error: say so plainly
+            raise RuntimeError(f"the generated controller does not compile: {exc}") from None
+    out = Path(args.out) if args.out else results_dir(args, problem.name) / "controller"
+    try:
+        written = write_package(res.files, out)
+    except OSError as exc:
+        raise ProblemError(f"cannot write the package: {exc.strerror}", file=str(out)) from None
+    summary = {"out": str(out), "files": [p.name for p in written], "state_bytes_double": res.manifest["state_bytes_double"],
+               "state_bytes_float": res.manifest["state_bytes_float"], "ring_length": res.config.ring_length,
+               "problem_sha256": res.manifest["problem_sha256"], "tuning_sha256": tsha}
+    if args.json:
+        emit_json(summary)
+        return 0
+    con = console()
+    kind = "passive (pre-tension only)" if choice is None else (
+        f"{choice.params.variant} feedback, gain {choice.params.gains_Ns_per_m[0]:.0f} N s/m, delay {1e3 * choice.params.delay_s:.1f} ms")
+    con.print(f"[bold]C controller[/bold] for {problem.name}: {kind}")
+    con.print(f"state {res.manifest['state_bytes_double']} B (double), {res.manifest['state_bytes_float']} B (float); "
+              f"delay line {res.config.ring_length} samples")
+    con.print(f"wrote {len(written)} files to {out}")
+    return 0

@@ -1,0 +1,194 @@
+"""Everything the sampled controller needs, as plain numbers: the seam between design
+(problem + tuning) and the two implementations (the Python twin and the C code).
+
+``runtime_config(problem, params, loop)`` is pure; ``params_from_tuning`` checks a
+``tuning.json`` against the problem it is applied to and refuses what does not fit.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ribbonopt.actuator.pneumatics import R_AIR
+from ribbonopt.control.structure import LAGRANGE_ORDER, ControllerParams, filter_discrete, lagrange_taps
+from ribbonopt.errors import ProblemError
+from ribbonopt.problem.schema import Problem
+
+__all__ = ["RuntimeConfig", "runtime_config", "problem_hash", "params_from_tuning", "ControllerChoice",
+           "STATUS_BITS"]
+
+#: Status word bits, shared by the twin, the C header and the docs.
+STATUS_BITS = {
+    "ACC_INVALID": 1 << 0,     # an acceleration reading is NaN, ±Inf or beyond the plausible range
+    "ACC_STUCK": 1 << 1,       # an acceleration reading has not changed for stuck_samples steps
+    "MUSCLE_INVALID": 1 << 2,  # a force, pressure or contraction reading is NaN, ±Inf or implausible
+    "MISSED_STEP": 1 << 3,     # the tick did not advance by exactly one
+    "SAFE_STATE": 1 << 4,      # vibration feedback off: holding the pre-tension
+    "SETTLING": 1 << 5,        # measuring the sensor offsets (after start and after a fault)
+    "FORCE_LIMITED": 1 << 6,   # a force reference was clipped to [F_min, F(p_max, κ)]
+    "RATE_LIMITED": 1 << 7,    # a force reference was rate limited
+    "VALVE_SATURATED": 1 << 8,  # a spool command reached ±1
+    "NUMERIC": 1 << 9,         # a non-finite intermediate was replaced by the safe command
+}
+FAULT_MASK = STATUS_BITS["ACC_INVALID"] | STATUS_BITS["ACC_STUCK"] | STATUS_BITS["MUSCLE_INVALID"] | STATUS_BITS["MISSED_STEP"]
+
+
+@dataclass(frozen=True)
+class ControllerChoice:
+    """A designed controller and the loop it closes (actuator pair ← sensor)."""
+
+    params: ControllerParams
+    actuator: int
+    sensor: int
+    source: str  # where the numbers came from (a tuning.json or the problem)
+
+
+@dataclass(frozen=True)
+class RuntimeConfig:
+    """Numbers of one controller instance. Units in the names; arrays are tuples."""
+
+    sample_time_s: float
+    n_sensors: int
+    n_pairs: int
+    filter_b: tuple[float, float, float, float]  # in powers of z⁻¹, zero padded
+    filter_a: tuple[float, float, float, float]  # a[0] = 1
+    delay_n0: int
+    delay_weights: tuple[float, float, float, float]
+    ring_length: int  # delay line length (compile-time constant of the C code)
+    gain_Ns_per_m: tuple[tuple[float, ...], ...]  # (n_pairs, n_sensors): δF_pair = −K v̂
+    pretension_pair_N: tuple[float, ...]
+    min_force_N: float
+    force_rate_limit_N_per_s: float
+    k_p_per_s: float
+    k_i_per_s2: float
+    feedforward: bool
+    kappa_rate_alpha: float
+    max_pressure_abs_Pa: float
+    polytropic_index: float
+    gas_RT_J_per_kg: float
+    acceleration_limit_m_per_s2: float
+    force_range_N: tuple[float, float]
+    pressure_range_abs_Pa: tuple[float, float]
+    contraction_range_pct: tuple[float, float]
+    stuck_samples: int
+    settle_samples: int
+
+    @property
+    def n_muscles(self) -> int:
+        return 2 * self.n_pairs
+
+    def to_json(self) -> dict:
+        from dataclasses import asdict
+
+        return asdict(self)
+
+
+def problem_hash(problem: Problem) -> str:
+    """SHA-256 of the problem's parsed content (formatting and comments do not count)."""
+    text = json.dumps(problem.raw, sort_keys=True, separators=(",", ":"), default=str)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def _pad4(x) -> tuple[float, float, float, float]:
+    x = [float(v) for v in x]
+    if len(x) > 4:
+        raise ValueError(f"filter of order {len(x) - 1} exceeds the runtime's order 3")
+    return tuple(x + [0.0] * (4 - len(x)))  # type: ignore[return-value]
+
+
+def ring_length(problem: Problem, Ts: float) -> int:
+    max_delay = problem.runtime.max_delay_s
+    if max_delay is None:
+        max_delay = problem.tuning.delay_bounds_s[1]
+    return int(math.floor(max_delay / Ts + 1e-9)) + LAGRANGE_ORDER + 2
+
+
+def runtime_config(problem: Problem, choice: ControllerChoice | None) -> RuntimeConfig:
+    """The controller's numbers; ``choice=None`` gives the passive controller (holds the
+    pre-tension, no vibration feedback)."""
+    if problem.muscle is None:
+        raise ProblemError("the problem has no [muscle] section; the controller drives muscles", file=problem.source_file)
+    ms, rt = problem.muscle, problem.runtime
+    Ts = ms.control.sample_time_s
+    n_s, n_a = len(problem.sensors), len(problem.actuators)
+    K = np.zeros((n_a, n_s))
+    if choice is None:
+        b, a, n0, w = (0.0,), (1.0,), 0, (1.0, 0.0, 0.0, 0.0)
+    else:
+        p = choice.params
+        if abs(p.sample_time_s - Ts) > 1e-12:
+            raise ProblemError(f"the controller was tuned at Ts = {p.sample_time_s:g} s but the force loop runs at "
+                               f"{Ts:g} s; re-tune with force_control.sample_time_s = tuning.sample_time_s",
+                               file=choice.source, key="sample_time_s")
+        b, a = filter_discrete(p)
+        n0, w = lagrange_taps(p.delay_s / Ts)
+        K[choice.actuator, choice.sensor] = p.signs[0] * p.gains_Ns_per_m[0]
+    L = ring_length(problem, Ts)
+    if n0 + LAGRANGE_ORDER >= L:
+        raise ProblemError(f"delay {choice.params.delay_s:g} s does not fit the delay line of {L} samples; "
+                           "raise runtime.max_delay_s", file=choice.source, key="delay_s")
+    a0 = float(np.asarray(a, float)[0])
+    a, b = np.asarray(a, float) / a0, np.asarray(b, float) / a0
+    m = ms.muscle
+    fmax0 = float(ms.force_map.force(m.max_pressure_bar, 0.0))
+    return RuntimeConfig(
+        sample_time_s=Ts, n_sensors=n_s, n_pairs=n_a,
+        filter_b=_pad4(b), filter_a=_pad4(a), delay_n0=int(n0), delay_weights=_pad4(w), ring_length=L,
+        gain_Ns_per_m=tuple(tuple(float(v) for v in row) for row in K),
+        pretension_pair_N=tuple(float(x.pretension_N) for x in problem.actuators),
+        min_force_N=ms.control.min_force_N, force_rate_limit_N_per_s=rt.force_rate_limit_N_per_s,
+        k_p_per_s=ms.control.k_p, k_i_per_s2=ms.control.k_i, feedforward=bool(ms.control.feedforward),
+        kappa_rate_alpha=math.exp(-2 * math.pi * rt.kappa_rate_filter_hz * Ts),
+        max_pressure_abs_Pa=m.max_pressure_bar * 1e5 + m.atmosphere_Pa,
+        polytropic_index=m.polytropic_index, gas_RT_J_per_kg=R_AIR * m.temperature_K,
+        acceleration_limit_m_per_s2=rt.acceleration_limit_m_per_s2,
+        force_range_N=(-0.05 * fmax0, rt.max_force_margin * fmax0),
+        pressure_range_abs_Pa=(0.5 * m.atmosphere_Pa, m.supply_pressure_bar * 1e5 + m.atmosphere_Pa + 0.5e5),
+        contraction_range_pct=(-5.0, 40.0),
+        stuck_samples=rt.stuck_samples, settle_samples=rt.settle_samples,
+    )
+
+
+_REQUIRED = ("gain_Ns_per_m", "sign", "delay_s", "filter", "sample_time_s", "problem_sha256", "actuator", "sensor")
+
+
+def params_from_tuning(problem: Problem, tuning: dict, source: str) -> ControllerChoice:
+    """Read a tuning.json (already parsed) for ``problem``; ProblemError if it does not fit."""
+    if not isinstance(tuning, dict):
+        raise ProblemError("expected a JSON object", file=source)
+    missing = [k for k in _REQUIRED if k not in tuning]
+    if missing:
+        raise ProblemError(f"missing field(s) {', '.join(missing)}; re-run 'ribbonopt tune'", file=source, key=missing[0])
+    want = problem_hash(problem)
+    if tuning["problem_sha256"] != want:
+        raise ProblemError(f"tuned for a different problem (hash {str(tuning['problem_sha256'])[:12]}…, "
+                           f"{problem.source_file} has {want[:12]}…); re-run 'ribbonopt tune {problem.source_file}'",
+                           file=source, key="problem_sha256")
+    acts, sens = [a.name for a in problem.actuators], [s.name for s in problem.sensors]
+    if tuning["actuator"] not in acts:
+        raise ProblemError(f"actuator {tuning['actuator']!r} is not in the problem; allowed: {', '.join(acts)}", file=source, key="actuator")
+    if tuning["sensor"] not in sens:
+        raise ProblemError(f"sensor {tuning['sensor']!r} is not in the problem; allowed: {', '.join(sens)}", file=source, key="sensor")
+    f = tuning["filter"]
+    try:
+        num = {k: float(tuning[k]) for k in ("gain_Ns_per_m", "sign", "delay_s", "sample_time_s")}
+        num.update({k: float(f[k]) for k in ("highpass_hz", "lowpass_hz", "reference_hz")})
+        variant = str(f["variant"])
+    except (KeyError, TypeError, ValueError) as exc:
+        raise ProblemError(f"bad or missing controller field: {exc}", file=source, key="filter") from None
+    bad = [k for k, v in num.items() if not math.isfinite(v)]
+    if bad:
+        raise ProblemError(f"value {num[bad[0]]} is not finite", file=source, key=bad[0])
+    if variant not in ("velocity", "acceleration"):
+        raise ProblemError(f"value {variant!r} is not one of 'velocity', 'acceleration'", file=source, key="filter.variant")
+    if num["gain_Ns_per_m"] < 0 or num["delay_s"] < 0 or num["sign"] not in (-1.0, 1.0):
+        raise ProblemError("gain and delay must be ≥ 0 and sign ±1", file=source, key="gain_Ns_per_m")
+    params = ControllerParams(gains_Ns_per_m=(num["gain_Ns_per_m"],), delay_s=num["delay_s"],
+                              highpass_hz=num["highpass_hz"], lowpass_hz=num["lowpass_hz"], variant=variant,
+                              reference_hz=num["reference_hz"], signs=(num["sign"],), sample_time_s=num["sample_time_s"])
+    return ControllerChoice(params, acts.index(tuning["actuator"]), sens.index(tuning["sensor"]), source)

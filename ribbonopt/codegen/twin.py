@@ -1,0 +1,218 @@
+"""The Python twin of the generated C controller: the same sampled algorithm, operation
+for operation, on Python floats (IEEE double, like the C double build).
+
+This is the controller the simulator runs, so design, simulation and target share one
+behaviour. One step, per sample (docs/codegen.md has the same list for the C side):
+
+1. check the tick (missed steps), the readings (NaN, ±Inf, out of range) and whether an
+   accelerometer is stuck; any fault resets the vibration path and starts settling;
+2. settle: average ``settle_samples`` readings as the accelerometer offsets;
+3. velocity estimate: the tuned filter (direct form II transposed) of the offset-free
+   acceleration;
+4. delay line: a ring buffer of the filter outputs, read with 4-tap Lagrange weights;
+5. pair force change δF = −K v̂ (zero in the safe state), each muscle takes half;
+6. per muscle: rate limit, then clip to [F_min, F(p_max, κ)];
+7. force loop by exact linearisation (Ḟ = ν), inverse valve map, relief at p_max,
+   conditional integration as anti-windup; spool command in [−1, 1].
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from ribbonopt.codegen.config import FAULT_MASK, STATUS_BITS, RuntimeConfig
+from ribbonopt.codegen.muscle_terms import muscle_terms_function
+from ribbonopt.codegen.sx_emit import python_function
+
+__all__ = ["ControllerTwin", "TwinOutput"]
+
+_B = STATUS_BITS
+
+
+@dataclass(frozen=True)
+class TwinOutput:
+    spool: tuple[float, ...]  # valve command per muscle, [-1, 1]
+    force_ref_N: tuple[float, ...]  # force reference per muscle
+    status: int
+
+
+def _sgn(x: float) -> int:
+    return (x > 0) - (x < 0)
+
+
+class ControllerTwin:
+    """One controller instance. ``step`` mutates this instance's state only."""
+
+    def __init__(self, cfg: RuntimeConfig, muscle_setup):
+        self.cfg = cfg
+        self._terms = python_function(muscle_terms_function(muscle_setup), "muscle_terms")
+        self.reset()
+
+    def reset(self) -> None:
+        c = self.cfg
+        S, M, L = c.n_sensors, c.n_muscles, c.ring_length
+        self.z = [[0.0, 0.0, 0.0] for _ in range(S)]
+        self.ring = [[0.0] * L for _ in range(S)]
+        self.head = 0
+        self.offset = [0.0] * S
+        self.offset_sum = [0.0] * S
+        self.settle_count = 0
+        self.prev_acc = [0.0] * S
+        self.same_count = [0] * S
+        self.integral = [0.0] * M
+        self.prev_ref = [0.5 * c.pretension_pair_N[m // 2] for m in range(M)]
+        self.kappa_prev = [0.0] * M
+        self.kappa_rate = [0.0] * M
+        self.kappa_valid = [False] * M
+        self.last_tick = 0
+        self.started = False
+
+    def _reset_vibration_path(self) -> None:
+        S, L = self.cfg.n_sensors, self.cfg.ring_length
+        for s in range(S):
+            self.z[s] = [0.0, 0.0, 0.0]
+            self.ring[s] = [0.0] * L
+            self.offset_sum[s] = 0.0
+        self.head = 0
+        self.settle_count = 0
+
+    def step(self, tick: int, acc, force_N, pressure_abs_Pa, contraction_pct) -> TwinOutput:
+        c = self.cfg
+        S, M = c.n_sensors, c.n_muscles
+        status = 0
+        tick &= 0xFFFFFFFF
+        if self.started and tick != ((self.last_tick + 1) & 0xFFFFFFFF):
+            status |= _B["MISSED_STEP"]
+        self.last_tick, self.started = tick, True
+        acc = [float(a) for a in acc]
+        for s in range(S):
+            a = acc[s]
+            if not math.isfinite(a) or abs(a) > c.acceleration_limit_m_per_s2:
+                status |= _B["ACC_INVALID"]
+                self.same_count[s] = 0
+                continue
+            if a == self.prev_acc[s]:
+                if self.same_count[s] < c.stuck_samples:
+                    self.same_count[s] += 1
+            else:
+                self.same_count[s] = 0
+                self.prev_acc[s] = a
+            if self.same_count[s] >= c.stuck_samples:
+                status |= _B["ACC_STUCK"]
+        ok = []
+        for m in range(M):
+            F, p, k = float(force_N[m]), float(pressure_abs_Pa[m]), float(contraction_pct[m])
+            good = (math.isfinite(F) and math.isfinite(p) and math.isfinite(k)
+                    and c.force_range_N[0] <= F <= c.force_range_N[1]
+                    and c.pressure_range_abs_Pa[0] <= p <= c.pressure_range_abs_Pa[1]
+                    and c.contraction_range_pct[0] <= k <= c.contraction_range_pct[1])
+            ok.append(good)
+            if not good:
+                status |= _B["MUSCLE_INVALID"]
+        fault = (status & FAULT_MASK) != 0
+        if fault:
+            self._reset_vibration_path()
+        vd = [0.0] * S
+        active = False
+        if not fault:
+            if self.settle_count < c.settle_samples:
+                for s in range(S):
+                    self.offset_sum[s] += acc[s]
+                self.settle_count += 1
+                if self.settle_count == c.settle_samples:
+                    for s in range(S):
+                        self.offset[s] = self.offset_sum[s] / c.settle_samples
+                status |= _B["SETTLING"]
+            else:
+                active = True
+                b, a, w, n0, L = c.filter_b, c.filter_a, c.delay_weights, c.delay_n0, c.ring_length
+                for s in range(S):
+                    x = acc[s] - self.offset[s]
+                    z = self.z[s]
+                    y = b[0] * x + z[0]
+                    z[0] = b[1] * x - a[1] * y + z[1]
+                    z[1] = b[2] * x - a[2] * y + z[2]
+                    z[2] = b[3] * x - a[3] * y
+                    ring = self.ring[s]
+                    ring[self.head] = y
+                    v = 0.0
+                    for j in range(4):
+                        idx = self.head - (n0 + j)
+                        if idx < 0:
+                            idx += L
+                        v += w[j] * ring[idx]
+                    vd[s] = v
+                self.head += 1
+                if self.head == L:
+                    self.head = 0
+        if not active:
+            status |= _B["SAFE_STATE"]
+        dF = [0.0] * c.n_pairs
+        if active:
+            for i in range(c.n_pairs):
+                acc_sum = 0.0
+                row = c.gain_Ns_per_m[i]
+                for s in range(S):
+                    acc_sum += row[s] * vd[s]
+                dF[i] = -acc_sum
+        Ts = c.sample_time_s
+        spools, refs = [0.0] * M, [0.0] * M
+        for m in range(M):
+            if not ok[m]:
+                self.kappa_valid[m] = False
+                self.kappa_rate[m] = 0.0
+                spools[m], refs[m] = 0.0, self.prev_ref[m]
+                continue
+            F, p, k = float(force_N[m]), float(pressure_abs_Pa[m]), float(contraction_pct[m])
+            t = self._terms(p, k)
+            if self.kappa_valid[m]:
+                self.kappa_rate[m] = c.kappa_rate_alpha * self.kappa_rate[m] + (1.0 - c.kappa_rate_alpha) * ((k - self.kappa_prev[m]) / Ts)
+            else:
+                self.kappa_rate[m] = 0.0
+            self.kappa_prev[m], self.kappa_valid[m] = k, True
+            kd = self.kappa_rate[m]
+            prev = self.prev_ref[m]
+            target = 0.5 * c.pretension_pair_N[m // 2] + 0.5 * dF[m // 2]
+            step = c.force_rate_limit_N_per_s * Ts
+            if target > prev + step:
+                target = prev + step
+                status |= _B["RATE_LIMITED"]
+            elif target < prev - step:
+                target = prev - step
+                status |= _B["RATE_LIMITED"]
+            hi = t[1] if t[1] > c.min_force_N else c.min_force_N
+            if target > hi:
+                target = hi
+                status |= _B["FORCE_LIMITED"]
+            if target < c.min_force_N:
+                target = c.min_force_N
+                status |= _B["FORCE_LIMITED"]
+            e = target - F
+            dref = (target - prev) / Ts if c.feedforward else 0.0
+            nu = dref + c.k_p_per_s * e + c.k_i_per_s2 * self.integral[m]
+            Fp = t[2] if t[2] > 1e-9 else 1e-9
+            pdot = (nu - t[3] * kd) / Fp
+            Vd = t[5] * kd
+            mdot = t[4] / (c.polytropic_index * c.gas_RT_J_per_kg) * (pdot + c.polytropic_index * p * Vd / t[4])
+            if mdot >= 0:
+                spool = mdot / (t[6] if t[6] > 1e-12 else 1e-12)
+            else:
+                spool = mdot / (t[7] if t[7] > 1e-12 else 1e-12)
+            if p >= c.max_pressure_abs_Pa and spool > 0:
+                spool = 0.0
+            if not math.isfinite(spool):
+                spool = 0.0
+                status |= _B["NUMERIC"]
+            sat = abs(spool) >= 1.0
+            if spool > 1.0:
+                spool = 1.0
+            elif spool < -1.0:
+                spool = -1.0
+            if sat:
+                status |= _B["VALVE_SATURATED"]
+            if not (sat and _sgn(spool) == _sgn(e)):
+                self.integral[m] += e * Ts
+            self.prev_ref[m] = target
+            spools[m], refs[m] = spool, target
+        return TwinOutput(tuple(spools), tuple(refs), status)
