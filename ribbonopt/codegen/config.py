@@ -88,9 +88,15 @@ class RuntimeConfig:
         return asdict(self)
 
 
+#: Sections that do not change the designed controller (so editing them keeps a tuning valid).
+HASH_EXCLUDED = ("simulation", "description")
+
+
 def problem_hash(problem: Problem) -> str:
-    """SHA-256 of the problem's parsed content (formatting and comments do not count)."""
-    text = json.dumps(problem.raw, sort_keys=True, separators=(",", ":"), default=str)
+    """SHA-256 of the problem's parsed content without :data:`HASH_EXCLUDED` (formatting
+    and comments do not count)."""
+    raw = {k: v for k, v in problem.raw.items() if k not in HASH_EXCLUDED}
+    text = json.dumps(raw, sort_keys=True, separators=(",", ":"), default=str)
     return hashlib.sha256(text.encode()).hexdigest()
 
 

@@ -21,7 +21,9 @@ from ribbonopt.problem.schema import (
     FrequencyMeasurement,
     HandrailSpec,
     MuscleSetup,
+    ManualController,
     RuntimeSpec,
+    SimulationSpec,
     TuningSpec,
     PedestrianScenario,
     Problem,
@@ -240,6 +242,43 @@ def _runtime(r: TableReader, tuning: TuningSpec) -> RuntimeSpec:
     return spec
 
 
+def _controller(r: TableReader, acts, sens) -> ManualController | None:
+    if not r.table:
+        return None
+    act, sen = r.raw("actuator", None), r.raw("sensor", None)
+    if act is not None:
+        r.string("actuator", choices=tuple(a.name for a in acts))
+    if sen is not None:
+        r.string("sensor", choices=tuple(s.name for s in sens))
+    spec = ManualController(
+        gain_Ns_per_m=r.number("gain_Ns_per_m", minimum=0.0),
+        delay_s=r.number("delay_s", minimum=0.0, maximum=2.0),
+        variant=r.string("variant", "velocity", choices=("velocity", "acceleration")),
+        highpass_hz=r.number("highpass_hz", 0.2, positive=True),
+        lowpass_hz=r.number("lowpass_hz", 5.0, positive=True),
+        sign=r.number("sign", 1.0),
+        actuator=act, sensor=sen,
+    )
+    if spec.sign not in (-1.0, 1.0):
+        raise r.error("sign", f"value {spec.sign:g} must be 1 or -1")
+    if spec.highpass_hz >= spec.lowpass_hz:
+        raise r.error("lowpass_hz", f"value {spec.lowpass_hz:g} Hz must exceed highpass_hz {spec.highpass_hz:g} Hz")
+    r.finish()
+    return spec
+
+
+def _simulation(r: TableReader) -> SimulationSpec:
+    spec = SimulationSpec(
+        deck_width_m=r.number("deck_width_m", 1.2, positive=True, maximum=20.0),
+        sensor_noise_m_per_s2=r.number("sensor_noise_m_per_s2", 0.0, minimum=0.0, maximum=1.0),
+        pedestrian_mass_kg=r.number("pedestrian_mass_kg", 75.0, minimum=20.0, maximum=200.0),
+        duration_s=r.number("duration_s", None, positive=True, maximum=3600.0),
+        seed=r.integer("seed", 0, minimum=0),
+    )
+    r.finish()
+    return spec
+
+
 def _within_deck(r: TableReader, name: str, value: float, length: float) -> float:
     if not (0.0 <= value <= length):
         raise r.error(name, f"value {value:g} m is off the deck; allowed 0 to {length:.4g} m")
@@ -331,11 +370,15 @@ def parse_problem(data: dict, *, file: str = "<problem>", default_name: str = "p
     muscle = _muscle(top.sub("muscle"), top.sub("force_control"))
     tuning = _tuning(top.sub("tuning"), actuators, sensors)
     runtime = _runtime(top.sub("runtime"), tuning)
+    controller = _controller(top.sub("controller"), actuators, sensors)
+    simulation = _simulation(top.sub("simulation"))
     problem = Problem(
         name=name,
         muscle=muscle,
         tuning=tuning,
         runtime=runtime,
+        controller=controller,
+        simulation=simulation,
         source_file=file,
         bridge=bridge,
         damping=damping,

@@ -22,7 +22,7 @@ __all__ = [
     "FrequencyMeasurement",
     "PedestrianScenario",
     "MuscleSetup",
-    "TuningSpec", "RuntimeSpec",
+    "TuningSpec", "RuntimeSpec", "ManualController", "SimulationSpec",
     "Problem",
 ]
 
@@ -166,6 +166,31 @@ class RuntimeSpec:
 
 
 @dataclass(frozen=True)
+class ManualController:
+    """A controller given by hand in the problem file (used when no tuning result exists)."""
+
+    gain_Ns_per_m: float
+    delay_s: float
+    variant: Literal["velocity", "acceleration"] = "velocity"
+    highpass_hz: float = 0.2
+    lowpass_hz: float = 5.0
+    sign: float = 1.0
+    actuator: str | None = None
+    sensor: str | None = None
+
+
+@dataclass(frozen=True)
+class SimulationSpec:
+    """Defaults of the simulation stage (docs/simulate.md)."""
+
+    deck_width_m: float = 1.2  # reconstructed: the paper gives no width; sets the HiVoSS deck area
+    sensor_noise_m_per_s2: float = 0.0  # rms of white noise on the accelerometers
+    pedestrian_mass_kg: float = 75.0
+    duration_s: float | None = None  # default per load: crossing time + 10 s, or 30 s
+    seed: int = 0
+
+
+@dataclass(frozen=True)
 class Problem:
     name: str
     source_file: str
@@ -180,6 +205,8 @@ class Problem:
     muscle: MuscleSetup | None = None
     tuning: TuningSpec = field(default_factory=TuningSpec)
     runtime: RuntimeSpec = field(default_factory=RuntimeSpec)
+    controller: ManualController | None = None
+    simulation: SimulationSpec = field(default_factory=SimulationSpec)
     description: str = ""
     raw: dict = field(default_factory=dict, compare=False, repr=False)
 

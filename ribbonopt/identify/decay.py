@@ -1,0 +1,218 @@
+"""Modal frequency and damping from a free-decay record.
+
+Two estimators, each with an uncertainty:
+
+* :func:`log_decrement` — the paper's method: band-pass around the mode, logarithmic
+  decrement Λ of successive peaks (a straight-line fit of ln|peak| against the peak
+  count), ζ = Λ / 2π (the small-damping form the paper uses).
+* :func:`damped_sine_fit` — a nonlinear least-squares fit, in CasADi (exact Jacobian by
+  algorithmic differentiation, Levenberg–Marquardt), of a sum of damped sinusoids to the
+  low-passed record; the covariance σ²(JᵀJ)⁻¹ gives the confidence intervals.
+
+:func:`analysis_window` chooses where to look: from the envelope's maximum (the impact or
+release) to where the envelope sinks to three times the noise floor.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+import scipy.signal as sig
+
+__all__ = ["ModalEstimate", "analysis_window", "log_decrement", "damped_sine_fit", "DecayError", "bandpass"]
+
+Z95 = 1.959963984540054
+
+
+class DecayError(ValueError):
+    """The record cannot give the estimate asked for (too short, no decay, ...)."""
+
+
+@dataclass(frozen=True)
+class ModalEstimate:
+    method: str
+    frequency_hz: float
+    frequency_ci95_hz: tuple[float, float]
+    zeta: float
+    zeta_ci95: tuple[float, float]
+    window_s: tuple[float, float]
+    amplitude: float
+    n_cycles: float
+    rms_residual: float = float("nan")
+
+    def to_json(self) -> dict:
+        from dataclasses import asdict
+
+        d = asdict(self)
+        return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in d.items()}
+
+
+def bandpass(y: np.ndarray, fs: float, f0: float, rel_width: float = 0.25, order: int = 4) -> np.ndarray:
+    lo, hi = f0 * (1 - rel_width), f0 * (1 + rel_width)
+    if hi >= 0.5 * fs:
+        raise DecayError(f"the band around {f0:g} Hz reaches the Nyquist frequency {0.5 * fs:g} Hz")
+    sos = sig.butter(order, [lo, hi], btype="bandpass", fs=fs, output="sos")
+    return sig.sosfiltfilt(sos, y)
+
+
+def _envelope(y: np.ndarray) -> np.ndarray:
+    return np.abs(sig.hilbert(y))
+
+
+def analysis_window(y_band: np.ndarray, fs: float, f0: float, *, floor_factor: float = 3.0) -> tuple[int, int]:
+    """(start, stop) sample indices: from the envelope's maximum to where the smoothed
+    envelope falls below ``floor_factor`` × the noise floor (the envelope's 5th
+    percentile over the record's last fifth, or the global one)."""
+    env = _envelope(y_band)
+    w = max(1, int(round(fs / f0)))
+    smooth = np.convolve(env, np.ones(w) / w, mode="same")
+    cycle = int(round(fs / f0))
+    start = int(np.argmax(smooth[: max(1, len(smooth) - 2 * cycle)]))
+    start = min(start + cycle // 2, len(y_band) - 1)  # skip the filter's rise at the peak
+    tail = smooth[int(0.8 * len(smooth)):]
+    floor = float(np.percentile(tail if tail.size > cycle else smooth, 5))
+    below = np.nonzero(smooth[start:] < floor_factor * floor)[0]
+    stop = start + (int(below[0]) if below.size else len(smooth) - start)
+    stop = min(stop, len(y_band) - cycle // 2)  # and the filter's edge at the end
+    return start, stop
+
+
+def log_decrement(t: np.ndarray, y: np.ndarray, f0_hz: float, *, window: tuple[int, int] | None = None) -> ModalEstimate:
+    """The paper's estimator around the mode near ``f0_hz``."""
+    fs = 1.0 / float(np.median(np.diff(t)))
+    yb = bandpass(y, fs, f0_hz)
+    i0, i1 = window or analysis_window(yb, fs, f0_hz)
+    seg = yb[i0:i1]
+    pk, _ = sig.find_peaks(seg, distance=max(1, int(0.6 * fs / f0_hz)))
+    if pk.size < 3:
+        raise DecayError(f"only {pk.size} peaks of the {f0_hz:g} Hz mode in the window "
+                         f"{t[i0]:.2f}–{t[min(i1, len(t) - 1)]:.2f} s; at least 3 are needed")
+    # refine each peak by a parabola through its neighbours
+    amp, tp = [], []
+    for p in pk:
+        if 0 < p < len(seg) - 1:
+            a, b, c = seg[p - 1], seg[p], seg[p + 1]
+            d = 0.5 * (a - c) / (a - 2 * b + c) if (a - 2 * b + c) != 0 else 0.0
+            amp.append(b - 0.25 * (a - c) * d)
+            tp.append(t[i0 + p] + d / fs)
+    amp, tp = np.array(amp), np.array(tp)
+    keep = amp > 0
+    amp, tp = amp[keep], tp[keep]
+    if amp.size < 3:
+        raise DecayError("fewer than 3 positive peaks in the window")
+    k = np.arange(amp.size)
+    A = np.column_stack([np.ones_like(k, dtype=float), k])
+    coef, res, *_ = np.linalg.lstsq(A, np.log(amp), rcond=None)
+    dof = max(1, amp.size - 2)
+    s2 = float(np.sum((np.log(amp) - A @ coef) ** 2)) / dof
+    cov = s2 * np.linalg.inv(A.T @ A)
+    lam, s_lam = -coef[1], math.sqrt(cov[1, 1])
+    zeta, s_zeta = lam / (2 * math.pi), s_lam / (2 * math.pi)
+    period = np.diff(tp)
+    f = 1.0 / float(np.mean(period))
+    s_f = f * float(np.std(period, ddof=1) / np.mean(period) / math.sqrt(period.size)) if period.size > 1 else float("nan")
+    return ModalEstimate("log_decrement", f, (f - Z95 * s_f, f + Z95 * s_f), zeta,
+                         (zeta - Z95 * s_zeta, zeta + Z95 * s_zeta), (float(t[i0]), float(t[min(i1, len(t) - 1)])),
+                         float(amp[0]), float(amp.size - 1))
+
+
+def _decimate(t: np.ndarray, y: np.ndarray, f_max: float) -> tuple[np.ndarray, np.ndarray]:
+    fs = 1.0 / float(np.median(np.diff(t)))
+    q = max(1, int(fs // (8 * f_max)))
+    if q == 1:
+        return t, y
+    sos = sig.butter(8, min(0.8 * fs / (2 * q), 3 * f_max), fs=fs, output="sos")
+    yf = sig.sosfiltfilt(sos, y)
+    return t[::q], yf[::q]
+
+
+def _residual_function(n_modes: int) -> ca.Function:
+    th = ca.SX.sym("theta", 4 * n_modes + 1)  # per mode: log-amplitude-free (a, b), f, zeta; then offset
+    tt, yy = ca.SX.sym("t"), ca.SX.sym("y")
+    model = th[-1]
+    for m in range(n_modes):
+        a, b, f, z = th[4 * m], th[4 * m + 1], th[4 * m + 2], th[4 * m + 3]
+        w = 2 * math.pi * f
+        wd = w * ca.sqrt(1 - z**2)
+        model += ca.exp(-z * w * tt) * (a * ca.cos(wd * tt) + b * ca.sin(wd * tt))
+    return ca.Function("r", [th, tt, yy], [model - yy])
+
+
+def damped_sine_fit(t: np.ndarray, y: np.ndarray, f0_hz, *, window: tuple[int, int] | None = None,
+                    zeta0=None, max_iter: int = 60) -> list[ModalEstimate]:
+    """Fit damped sinusoids near the frequencies ``f0_hz`` (one or several) in the window
+    (default: chosen on the first mode). Returns one estimate per mode."""
+    f0 = np.atleast_1d(np.asarray(f0_hz, float))
+    fs = 1.0 / float(np.median(np.diff(t)))
+    if window is None:
+        window = analysis_window(bandpass(y, fs, float(f0[0])), fs, float(f0[0]))
+    i0, i1 = window
+    tw, yw = t[i0:i1] - t[i0], y[i0:i1]
+    if tw.size < 8 or tw[-1] * f0.min() < 1.0:
+        raise DecayError(f"the window {t[i0]:.2f}–{t[min(i1, len(t) - 1)]:.2f} s holds less than one period of {f0.min():g} Hz")
+    td, yd = _decimate(tw, yw, float(f0.max()) * 1.3)
+    nm = f0.size
+    # start: log decrement per mode for ζ, a linear least-squares fit for the amplitudes
+    z0 = np.atleast_1d(zeta0) if zeta0 is not None else np.array(
+        [max(1e-4, _safe_logdec(t, y, fm, window)) for fm in f0])
+    cols = []
+    for fm, zm in zip(f0, z0):
+        w = 2 * math.pi * fm
+        e = np.exp(-zm * w * td)
+        cols += [e * np.cos(w * td), e * np.sin(w * td)]
+    cols.append(np.ones_like(td))
+    ab = np.linalg.lstsq(np.column_stack(cols), yd, rcond=None)[0]
+    th = np.concatenate([np.r_[ab[2 * m], ab[2 * m + 1], f0[m], z0[m]] for m in range(nm)] + [[ab[-1]]])
+    r_fn = _residual_function(nm)
+    R = r_fn.map(td.size)
+    J = ca.Function("J", [r_fn.sx_in(0)], [ca.jacobian(R(r_fn.sx_in(0), td[None, :], yd[None, :]).T, r_fn.sx_in(0))])
+    Rf = ca.Function("R", [r_fn.sx_in(0)], [R(r_fn.sx_in(0), td[None, :], yd[None, :]).T])
+    lam = 1e-3
+    cost = float(np.sum(np.asarray(Rf(th)) ** 2))
+    for _ in range(max_iter):
+        r = np.asarray(Rf(th)).ravel()
+        Jm = np.asarray(J(th))
+        H = Jm.T @ Jm
+        g = Jm.T @ r
+        improved = False
+        for _ in range(12):
+            step = np.linalg.solve(H + lam * np.diag(np.diag(H) + 1e-12), -g)
+            th_try = th + step
+            if np.all(np.abs(th_try[3:-1:4]) < 0.9):
+                c_try = float(np.sum(np.asarray(Rf(th_try)) ** 2))
+                if c_try < cost:
+                    th, lam, improved = th_try, max(lam / 3, 1e-9), True
+                    done = cost - c_try <= 1e-12 * cost
+                    cost = c_try
+                    break
+            lam *= 4
+        if not improved or done:
+            break
+    r = np.asarray(Rf(th)).ravel()
+    Jm = np.asarray(J(th))
+    dof = max(1, r.size - th.size)
+    s2 = float(r @ r) / dof
+    # the decimated samples are correlated by the anti-alias filter; scale by the
+    # effective number of independent samples (one per filter correlation length)
+    fsd = 1.0 / float(np.median(np.diff(td)))
+    corr = max(1.0, fsd / (2 * 3 * float(f0.max()) * 1.3))
+    cov = s2 * corr * np.linalg.pinv(Jm.T @ Jm)
+    out = []
+    for m in range(nm):
+        f, z = th[4 * m + 2], th[4 * m + 3]
+        sf, sz = math.sqrt(max(cov[4 * m + 2, 4 * m + 2], 0)), math.sqrt(max(cov[4 * m + 3, 4 * m + 3], 0))
+        amp = math.hypot(th[4 * m], th[4 * m + 1])
+        out.append(ModalEstimate("damped_sine_fit", float(f), (f - Z95 * sf, f + Z95 * sf), float(z),
+                                 (z - Z95 * sz, z + Z95 * sz), (float(t[i0]), float(t[min(i1, len(t) - 1)])),
+                                 amp, float(f * td[-1]), math.sqrt(s2)))
+    return out
+
+
+def _safe_logdec(t, y, f, window) -> float:
+    try:
+        return log_decrement(t, y, f).zeta
+    except DecayError:
+        return 0.01

@@ -1,0 +1,134 @@
+"""Run the closed loop: plant + sampled controller, sample by sample.
+
+Two back ends with one behaviour: ``python`` (CasADi's virtual machine for the plant,
+the Python twin for the controller) and ``c`` (the CasADi-generated plant and the
+generated C controller in one compiled loop, built once per problem and cached). The
+tests hold them to each other; the C one is what makes design studies affordable.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import subprocess
+import tempfile
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from ribbonopt.codegen.build import CompileError, compiler
+from ribbonopt.codegen.twin import ControllerTwin
+from ribbonopt.simulate.plant import BridgePlant
+
+__all__ = ["TimeSeries", "run_python", "run_compiled", "CompiledLoop"]
+
+
+@dataclass(frozen=True)
+class TimeSeries:
+    t_s: np.ndarray  # (n,)
+    y: np.ndarray  # (n, ny) plant outputs read at each sample (before noise)
+    spool: np.ndarray  # (n, M)
+    force_ref_N: np.ndarray  # (n, M)
+    status: np.ndarray  # (n,) uint32
+    x_final: np.ndarray
+    acc_measured: np.ndarray  # (n, S) what the controller read (with noise)
+    completed: bool = True  # False: the state stopped being finite; the series ends there
+
+
+def _truncate(ts: TimeSeries, k: int) -> TimeSeries:
+    if k >= ts.t_s.size:
+        return ts
+    return TimeSeries(ts.t_s[:k], ts.y[:k], ts.spool[:k], ts.force_ref_N[:k], ts.status[:k], ts.x_final,
+                      ts.acc_measured[:k], False)
+
+
+def run_python(plant: BridgePlant, twin: ControllerTwin | None, x0, load, noise: np.ndarray, tick0: int = 0) -> TimeSeries:
+    n = load.force.shape[0]
+    S, M = plant.n_sensors, plant.n_muscles
+    ny = plant.outputs.size1_out(0)
+    x = np.asarray(x0, float).copy()
+    Y, U, R = np.empty((n, ny)), np.zeros((n, M)), np.zeros((n, M))
+    ST = np.zeros(n, np.uint32)
+    u = np.zeros(M)
+    sl = plant.y_slices()
+    for k in range(n):
+        fk, mk = load.force[k], load.m_ped_at(k)
+        y = np.asarray(plant.outputs(x, u, fk, mk)).ravel()
+        Y[k] = y
+        if twin is not None:
+            o = twin.step(tick0 + k, y[sl["acc"]] + noise[k], y[sl["force"]], y[sl["pressure"]], y[sl["kappa"]])
+            u = np.array(o.spool)
+            U[k], R[k], ST[k] = u, o.force_ref_N, o.status
+        x = np.asarray(plant.step(x, u, fk, mk)).ravel()
+        if not np.isfinite(x).all():
+            t = np.arange(n) * plant.sample_time_s
+            return _truncate(TimeSeries(t, Y, U, R, ST, x, Y[:, sl["acc"]] + noise), k + 1)
+    t = np.arange(n) * plant.sample_time_s
+    return TimeSeries(t, Y, U, R, ST, x, Y[:, sl["acc"]] + noise)
+
+
+class CompiledLoop:
+    """The compiled closed loop of one plant and one controller package."""
+
+    def __init__(self, plant: BridgePlant, ctrl_files: dict[str, str], cache_dir: Path | None = None):
+        self.plant = plant
+        base = Path(cache_dir or Path(tempfile.gettempdir()) / "ribbonopt-build")
+        base.mkdir(parents=True, exist_ok=True)
+        work = Path(tempfile.mkdtemp(prefix="sim-", dir=base))
+        cg = ca.CodeGenerator("plant.c", {"with_header": False})
+        cg.add(plant.step)
+        cg.add(plant.outputs)
+        plant_c = cg.dump()
+        driver = resources.files("ribbonopt.simulate").joinpath("sim_driver.c").read_text()
+        key = hashlib.sha256("\0".join([plant_c, driver, ctrl_files["ribbonopt_ctrl.c"], ctrl_files["ribbonopt_ctrl.h"]])
+                             .encode()).hexdigest()[:16]
+        lib = base / f"libsim_{key}.so"
+        if not lib.exists():
+            (work / "plant.c").write_text(plant_c)
+            (work / "sim_driver.c").write_text(driver)
+            for k in ("ribbonopt_ctrl.c", "ribbonopt_ctrl.h"):
+                (work / k).write_text(ctrl_files[k])
+            tmp = work / lib.name
+            r = subprocess.run([compiler(), "-O2", "-fPIC", "-shared", "-std=c99", "-ffp-contract=off",
+                                str(work / "plant.c"), str(work / "sim_driver.c"), str(work / "ribbonopt_ctrl.c"),
+                                "-o", str(tmp), "-lm"], capture_output=True, text=True)
+            if r.returncode != 0:
+                raise CompileError(f"compiling the closed loop failed:\n{r.stderr[-3000:]}")
+            tmp.replace(lib)
+        self.lib = ctypes.CDLL(str(lib))
+        self.lib.ro_sim_state_size.restype = ctypes.c_size_t
+        d = np.ctypeslib.ndpointer(np.float64, flags="C_CONTIGUOUS")
+        u32 = np.ctypeslib.ndpointer(np.uint32, flags="C_CONTIGUOUS")
+        i64 = ctypes.c_int64
+        self.lib.ro_sim_run.argtypes = [ctypes.c_void_p, i64, i64, i64, i64, i64, i64, d, d, d, d, i64, d, d, d, u32]
+        self.lib.ro_sim_run.restype = ctypes.c_int
+
+    def new_state(self):
+        st = ctypes.create_string_buffer(self.lib.ro_sim_state_size())
+        self.lib.ro_sim_init(st)
+        return st
+
+    def run(self, x0, load, noise: np.ndarray, state=None, tick0: int = 0) -> TimeSeries:
+        pl = self.plant
+        n = load.force.shape[0]
+        ny = pl.outputs.size1_out(0)
+        st = state if state is not None else self.new_state()
+        x = np.ascontiguousarray(np.asarray(x0, float).copy())
+        F = np.ascontiguousarray(load.force, float)
+        mp = np.ascontiguousarray(load.m_ped, float)
+        nz = np.ascontiguousarray(np.asarray(noise, float).reshape(n, pl.n_sensors))
+        Y, U, R = np.empty((n, ny)), np.empty((n, pl.n_muscles)), np.empty((n, pl.n_muscles))
+        ST = np.empty(n, np.uint32)
+        rc = self.lib.ro_sim_run(ctypes.addressof(st), n, x.size, F.shape[1], mp.shape[1], ny, mp.shape[0],
+                                 x, F, mp, nz, tick0, Y, U, R, ST)
+        if rc < 0:
+            raise MemoryError("the compiled loop could not allocate its work arrays")
+        t = np.arange(n) * pl.sample_time_s
+        return _truncate(TimeSeries(t, Y, U, R, ST, x, Y[:, :pl.n_sensors] + nz), rc)
+
+
+def run_compiled(loop: CompiledLoop, x0, load, noise) -> TimeSeries:
+    return loop.run(x0, load, noise)

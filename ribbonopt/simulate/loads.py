@@ -1,0 +1,205 @@
+"""Pedestrian loads as sampled histories: generalised forces and moving masses.
+
+Every load returns a :class:`LoadHistory` at the controller's sample times:
+``force`` (n_samples, n_dof), the generalised vertical load on the joints (N), and
+``m_ped`` (n_samples, 3 N), the mass moments of the people on the deck (their weight
+and inertia; see :mod:`ribbonopt.model.pedestrians`). The static weight therefore lives
+in ``m_ped``; ``force`` carries the dynamic part only.
+
+Models (numbers in ../shared/reference, section 4):
+
+* walk / run / jump: Bachmann & Ammann Fourier series F(t) = G Σ αᵢ sin(2π i f t − φᵢ),
+  φ₁ = 0, φ₂ = φ₃ = π/2, moving at ``speed`` (0: on the spot). The series is used as
+  published; for running and jumping it dips below −G in part of the cycle (a pull),
+  which the design codes accept as the harmonic equivalent of the contact pulses.
+* jump: a group of ``group_size`` people jumping in phase at one place.
+* crowd: HiVoSS p(t) = P cos(2π f t) n′ ψ(f) per m² over the deck, signed with the
+  mode shape, with the crowd's mass spread evenly.
+* free: no load (the initial condition carries the motion).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+from ribbonopt.errors import ProblemError
+from ribbonopt.model.pedestrians import pedestrian_moments
+
+__all__ = ["LoadCase", "LoadHistory", "load_history", "hivoss_psi", "equivalent_pedestrians",
+           "TRAFFIC_CLASSES", "PACING_RANGES_HZ", "DLF"]
+
+LoadKind = Literal["free", "walk", "run", "jump", "crowd"]
+
+#: Bachmann & Ammann dynamic load factors (vertical) for harmonics 1–3.
+DLF = {"walk": (0.4, 0.1, 0.1), "run": (1.6, 0.7, 0.2), "jump": (1.8, 1.3, 0.7)}
+PHASES = (0.0, math.pi / 2, math.pi / 2)
+#: Documented pacing ranges (Hz); they include the resonant cases of this bridge
+#: (walking at 1.33 Hz, running at 2.66 Hz) below the codes' usual ranges.
+PACING_RANGES_HZ = {"walk": (1.0, 2.6), "run": (1.9, 3.5), "jump": (1.0, 3.5), "crowd": (1.0, 4.6)}
+STEP_LENGTH_M = {"walk": 0.75, "run": 1.2}
+#: HiVoSS traffic classes: persons on the deck (TC1) or density (P/m²).
+TRAFFIC_CLASSES = {"TC1": ("persons", 15.0), "TC2": ("density", 0.2), "TC3": ("density", 0.5),
+                   "TC4": ("density", 1.0), "TC5": ("density", 1.5)}
+HIVOSS_P_N = 280.0
+DEFAULT_JUMP_HZ = 2.0
+
+
+@dataclass(frozen=True)
+class LoadCase:
+    kind: LoadKind
+    duration_s: float
+    pacing_hz: float | None = None  # default: walk/crowd at f1, run at 2 f1, jump at 2.0 Hz
+    speed_m_per_s: float | None = None  # default: step length × pacing frequency; 0 = on the spot
+    position_m: float | None = None  # start (speed > 0) or place (speed 0, jump); default 0 / midspan
+    pedestrian_mass_kg: float = 75.0
+    group_size: int = 2
+    traffic_class: str = "TC3"
+    initial_mode: int = 1  # free: which mode
+    initial_amplitude_m: float = 0.01  # free: midspan amplitude of the initial deflection
+    name: str = ""
+
+    @property
+    def label(self) -> str:
+        return self.name or self.kind
+
+
+def _err(field: str, msg: str, source: str) -> ProblemError:
+    return ProblemError(msg, file=source, key=field)
+
+
+def validate(case: LoadCase, length_m: float, source: str = "load") -> None:
+    """Refuse what cannot be simulated, naming the field, value and what is allowed."""
+    if not (math.isfinite(case.duration_s) and case.duration_s > 0):
+        raise _err("duration_s", f"value {case.duration_s:g} s must be > 0", source)
+    if case.duration_s > 3600:
+        raise _err("duration_s", f"value {case.duration_s:g} s is above the allowed maximum 3600 s", source)
+    if case.kind not in ("free", "walk", "run", "jump", "crowd"):
+        raise _err("kind", f"value {case.kind!r} is not one of free, walk, run, jump, crowd", source)
+    if case.pacing_hz is not None and case.kind in PACING_RANGES_HZ:
+        lo, hi = PACING_RANGES_HZ[case.kind]
+        if not (lo <= case.pacing_hz <= hi):
+            raise _err("pacing_hz", f"value {case.pacing_hz:g} Hz is outside the documented range for {case.kind} "
+                       f"({lo:g} to {hi:g} Hz)", source)
+    if case.speed_m_per_s is not None and not (case.speed_m_per_s >= 0 and math.isfinite(case.speed_m_per_s)):
+        raise _err("speed_m_per_s", f"value {case.speed_m_per_s:g} m/s must be ≥ 0 (0 = on the spot)", source)
+    if case.speed_m_per_s is not None and case.speed_m_per_s > 10:
+        raise _err("speed_m_per_s", f"value {case.speed_m_per_s:g} m/s is above the allowed maximum 10 m/s", source)
+    if case.position_m is not None and not (0 <= case.position_m <= length_m):
+        raise _err("position_m", f"value {case.position_m:g} m is off the deck; allowed 0 to {length_m:.4g} m", source)
+    if not (20 <= case.pedestrian_mass_kg <= 200):
+        raise _err("pedestrian_mass_kg", f"value {case.pedestrian_mass_kg:g} kg is outside 20 to 200 kg", source)
+    if case.group_size < 1 or case.group_size > 100:
+        raise _err("group_size", f"value {case.group_size} must be between 1 and 100", source)
+    if case.traffic_class not in TRAFFIC_CLASSES:
+        raise _err("traffic_class", f"value {case.traffic_class!r} is not one of {', '.join(TRAFFIC_CLASSES)}", source)
+    if case.initial_mode < 1:
+        raise _err("initial_mode", f"value {case.initial_mode} must be ≥ 1", source)
+    if not (0 <= abs(case.initial_amplitude_m) <= 0.5):
+        raise _err("initial_amplitude_m", f"value {case.initial_amplitude_m:g} m is outside −0.5 to 0.5 m", source)
+
+
+def hivoss_psi(f_hz: float) -> float:
+    """HiVoSS reduction coefficient ψ (vertical) at frequency f."""
+    pts = [(1.25, 0.0), (1.7, 1.0), (2.1, 1.0), (2.3, 0.0), (2.5, 0.0), (3.4, 0.25), (4.2, 0.25), (4.6, 0.0)]
+    if f_hz <= pts[0][0] or f_hz >= pts[-1][0]:
+        return 0.0
+    xs, ys = zip(*pts)
+    return float(np.interp(f_hz, xs, ys))
+
+
+def equivalent_pedestrians(traffic_class: str, area_m2: float, zeta: float) -> tuple[float, float]:
+    """(persons on the deck n, equivalent number per m² n′) of a traffic class (HiVoSS)."""
+    kind, v = TRAFFIC_CLASSES[traffic_class]
+    n = v if kind == "persons" else v * area_m2
+    d = n / area_m2
+    n_eq = 10.8 * math.sqrt(zeta * n) / area_m2 if d < 1.0 else 1.85 * math.sqrt(n) / area_m2
+    return n, n_eq
+
+
+@dataclass(frozen=True)
+class LoadHistory:
+    force: np.ndarray  # (n_samples, n_dof), N
+    m_ped: np.ndarray  # (n_samples, 3 N) or (1, 3 N) if constant
+    description: dict
+    pacing_hz: float | None
+
+    def m_ped_at(self, k: int) -> np.ndarray:
+        return self.m_ped[k if self.m_ped.shape[0] > 1 else 0]
+
+
+def _moving_moments(layout, mass_kg: float, x: np.ndarray, on: np.ndarray) -> np.ndarray:
+    """Per-sample mass moments of one person at x(t) (zero while off the deck)."""
+    xj = layout.joint_positions_m
+    xc = np.clip(x, 0, xj[-1])
+    i = np.clip(np.searchsorted(xj, xc, side="right") - 1, 0, layout.n_plates - 1)
+    xi = (xc - xj[i]) / np.asarray(layout.plate_lengths_m)[i]
+    out = np.zeros((x.size, layout.n_plates, 3))
+    k = np.arange(x.size)
+    out[k, i] = mass_kg * np.column_stack([np.ones_like(xi), xi, xi**2]) * on[:, None]
+    return out.reshape(x.size, -1)
+
+
+def _fourier(kind: str, f: float, t: np.ndarray) -> np.ndarray:
+    return sum(a * np.sin(2 * np.pi * (i + 1) * f * t - PHASES[i]) for i, a in enumerate(DLF[kind]))
+
+
+def load_history(case: LoadCase, layout, Ts: float, *, f1_hz: float, mode1_deck=None, zeta1: float = 0.005,
+                 deck_width_m: float = 1.0, gravity: float = 9.81) -> LoadHistory:
+    """Sampled load of a case on the chain ``layout``. ``mode1_deck(x)`` gives mode 1's
+    vertical deck shape at positions x (for the crowd's signs)."""
+    n_s = int(round(case.duration_s / Ts))
+    t = np.arange(n_s) * Ts
+    L = layout.length_m
+    nd = layout.n_plates - 1
+    F = np.zeros((n_s, nd))
+    none = np.zeros((1, 3 * layout.n_plates))
+    G = case.pedestrian_mass_kg * gravity
+    if case.kind == "free":
+        return LoadHistory(F, none, {"kind": "free", "initial_mode": case.initial_mode,
+                                     "initial_amplitude_m": case.initial_amplitude_m}, None)
+    # jumping in resonance with mode 1 (1.33 Hz, α₁ = 1.8) drives this bridge far past any
+    # valid amplitude within seconds; the default is a typical jumping rate instead
+    f = case.pacing_hz or {"run": 2 * f1_hz, "jump": DEFAULT_JUMP_HZ}.get(case.kind, f1_hz)
+    if case.kind in ("walk", "run"):
+        v = STEP_LENGTH_M[case.kind] * f if case.speed_m_per_s is None else case.speed_m_per_s
+        x0 = (0.0 if v > 0 else 0.5 * L) if case.position_m is None else case.position_m
+        x = x0 + v * t
+        on = (x >= 0) & (x <= L)
+        dyn = G * _fourier(case.kind, f, t)
+        rows = layout.interpolation_matrix(np.clip(x, 0, L))  # (n_s, nd)
+        F = rows * (dyn * on)[:, None]
+        if v > 0:
+            m_ped = _moving_moments(layout, case.pedestrian_mass_kg, x, on)
+        else:
+            m_ped = pedestrian_moments(layout, [case.pedestrian_mass_kg], [x0])[None, :]
+        desc = {"kind": case.kind, "pacing_hz": f, "speed_m_per_s": v, "start_m": x0,
+                "time_on_deck_s": float(on.sum() * Ts), "weight_N": G, "dlf": DLF[case.kind]}
+        return LoadHistory(F, m_ped, desc, f)
+    if case.kind == "jump":
+        x0 = 0.5 * L if case.position_m is None else case.position_m
+        row = layout.interpolation_matrix([x0])[0]
+        dyn = case.group_size * G * _fourier("jump", f, t)
+        F = dyn[:, None] * row[None, :]
+        m_ped = pedestrian_moments(layout, [case.pedestrian_mass_kg] * case.group_size, [x0] * case.group_size)[None, :]
+        return LoadHistory(F, m_ped, {"kind": "jump", "pacing_hz": f, "group_size": case.group_size, "position_m": x0,
+                                      "weight_N": G, "dlf": DLF["jump"]}, f)
+    # crowd (HiVoSS)
+    area = L * deck_width_m
+    n_p, n_eq = equivalent_pedestrians(case.traffic_class, area, zeta1)
+    psi = hivoss_psi(f)
+    xs = (np.arange(200) + 0.5) * L / 200
+    sign = np.sign(mode1_deck(xs)) if mode1_deck is not None else np.ones_like(xs)
+    rows = layout.interpolation_matrix(xs)
+    w_vec = (rows * (sign * deck_width_m * L / 200)[:, None]).sum(axis=0)  # N per (N/m²)
+    p_t = HIVOSS_P_N * np.cos(2 * np.pi * f * t) * n_eq * psi
+    F = p_t[:, None] * w_vec[None, :]
+    n_int = max(1, int(round(n_p)))
+    pos = (np.arange(n_int) + 0.5) * L / n_int
+    m_ped = pedestrian_moments(layout, [case.pedestrian_mass_kg * n_p / n_int] * n_int, list(pos))[None, :]
+    return LoadHistory(F, m_ped, {"kind": "crowd", "traffic_class": case.traffic_class, "pacing_hz": f,
+                                  "persons": n_p, "equivalent_per_m2": n_eq, "psi": psi, "deck_area_m2": area,
+                                  "load_amplitude_N_per_m2": HIVOSS_P_N * n_eq * psi}, f)

@@ -1,0 +1,155 @@
+"""The nonlinear bridge with its muscles, one sample (Ts) at a time, in CasADi.
+
+State x = [q (n), q̇ (n), p_abs (M), spool (M)] with M = 2 muscles per actuator pair;
+with ``muscles=False`` the pairs pull a constant pre-tension and x = [q, q̇].
+
+Inputs, held over the sample (zero-order hold): the muscles' spool commands (M), the
+generalised load f (n, N; see :mod:`ribbonopt.simulate.loads`) and the pedestrian mass
+moments (3 N). ``step`` integrates RK4 with ``substeps`` per sample; ``outputs`` gives
+what the controller's sensors read at the start of the sample plus the midspan
+acceleration: y = [a_sensors (S), F (M), p_abs (M), κ (M), a_midspan].
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from ribbonopt.actuator.pneumatics import pressure_rate_Pa_s, valve_mass_flow_kg_s
+
+__all__ = ["BridgePlant", "bridge_plant"]
+
+
+@dataclass(frozen=True)
+class BridgePlant:
+    step: ca.Function  # (x, u, f, m_ped) -> x_next
+    outputs: ca.Function  # (x, u, f, m_ped) -> y
+    energy: ca.Function  # (x, m_ped) -> mechanical energy T + V (J), constant-tension model
+    xdot: ca.Function  # (x, u, f, m_ped) -> dx/dt, the unsplit continuous model (reference integrators)
+    n_dof: int
+    n_sensors: int
+    n_muscles: int
+    muscles: bool
+    sample_time_s: float
+    substeps: int
+
+    @property
+    def n_state(self) -> int:
+        return 2 * self.n_dof + (2 * self.n_muscles if self.muscles else 0)
+
+    def y_slices(self) -> dict[str, slice]:
+        S, M = self.n_sensors, self.n_muscles
+        return {"acc": slice(0, S), "force": slice(S, S + M), "pressure": slice(S + M, S + 2 * M),
+                "kappa": slice(S + 2 * M, S + 3 * M), "midspan": slice(S + 3 * M, S + 3 * M + 1)}
+
+
+def bridge_plant(problem, chain, C_damp: np.ndarray, p_nominal: np.ndarray, q0: np.ndarray, *,
+                 muscles: bool = True, substeps: int = 4, structure_substeps: int = 1,
+                 damping: bool = True) -> BridgePlant:
+    """Build the sampled plant. ``q0``: the operating point whose handrail lengths define κ₀."""
+    n, A = chain.n_dof, chain.n_actuators
+    M_ = 2 * A
+    Ts = problem.muscle.control.sample_time_s if problem.muscle else problem.tuning.sample_time_s
+    ms = problem.muscle
+    q, qd = ca.SX.sym("q", n), ca.SX.sym("qd", n)
+    f, mp = ca.SX.sym("f", n), ca.SX.sym("m_ped", 3 * chain.layout.n_plates)
+    u = ca.SX.sym("u", M_)
+    pr = ca.SX.sym("p_abs", M_) if muscles else ca.SX(0, 1)
+    sp = ca.SX.sym("spool", M_) if muscles else ca.SX(0, 1)
+    x = ca.vertcat(q, qd, pr, sp)
+    mass = chain.mass_matrix.expand()
+    rhs = chain.rhs.expand() if hasattr(chain.rhs, "expand") else chain.rhs
+    ell = chain.handrail_length.expand() if hasattr(chain.handrail_length, "expand") else chain.handrail_length
+    jac = chain.handrail_jacobian.expand() if hasattr(chain.handrail_jacobian, "expand") else chain.handrail_jacobian
+    ell0 = np.asarray(chain.handrail_length(q0)).ravel()
+    pre = np.array([a.pretension_N for a in problem.actuators], float)
+    Cd = ca.DM(C_damp if damping else np.zeros((n, n)))
+
+    def forces(qq, qqd, pp):
+        """Pair tensions (N), per-muscle contraction (%) and its rate (%/s), per-muscle forces."""
+        if not muscles:
+            return ca.DM(pre), None, None, None
+        L0 = ms.muscle.nominal_length_m
+        kap_pair = ms.operating_contraction_pct + 100 * (ell0 - ell(qq)) / L0
+        kd_pair = -100 * ca.mtimes(jac(qq), qqd) / L0
+        kap = ca.vertcat(*[kap_pair[i // 2] for i in range(M_)])
+        kd = ca.vertcat(*[kd_pair[i // 2] for i in range(M_)])
+        Fm = ca.vertcat(*[ms.force_map.force((pp[i] - ms.muscle.atmosphere_Pa) * 1e-5, kap[i]) for i in range(M_)])
+        pair = ca.vertcat(*[Fm[2 * i] + Fm[2 * i + 1] for i in range(A)])
+        return pair, kap, kd, Fm
+
+    def accel(qq, qqd, pair, ff, mm):
+        b = rhs(qq, qqd, pair, p_nominal, mm) + ff - ca.mtimes(Cd, qqd)
+        return ca.solve(mass(qq, p_nominal, mm), b)
+
+    # Split step: the air (fast, cheap) takes RK4 substeps with the contraction and its rate
+    # frozen at the start of the sample; the structure takes RK4 steps in which each
+    # muscle's force follows the stage's contraction and a pressure interpolated linearly
+    # between the sample's start and end. Coupling error O(Ts²); the bridge sees the air
+    # spring's stiffness through F(p, κ(q)) within the step.
+    qq0, qqd0 = x[:n], x[n:2 * n]
+    if muscles:
+        _, kap0, kd0, _ = forces(qq0, qqd0, pr)
+        ha = Ts / substeps
+        air = ca.vertcat(pr, sp)
+
+        def air_rate(z):
+            pp, ss = z[:M_], z[M_:]
+            mdot = ca.vertcat(*[valve_mass_flow_kg_s(ms.muscle, ss[i], pp[i]) for i in range(M_)])
+            pdot = ca.vertcat(*[pressure_rate_Pa_s(ms.muscle, pp[i], mdot[i], kap0[i], kd0[i]) for i in range(M_)])
+            return ca.vertcat(pdot, (u - ss) / ms.muscle.valve_time_constant_s)
+
+        for _ in range(substeps):
+            k1 = air_rate(air)
+            k2 = air_rate(air + ha / 2 * k1)
+            k3 = air_rate(air + ha / 2 * k2)
+            k4 = air_rate(air + ha * k3)
+            air = air + ha / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        air = ca.vertcat(ca.fmax(air[:M_], ms.muscle.atmosphere_Pa), air[M_:])  # vents to atmosphere, not below
+        p_end = air[:M_]
+    hs = Ts / structure_substeps
+    z = ca.vertcat(qq0, qqd0)
+
+    def mech_rate(zz, frac):
+        qq, qqd = zz[:n], zz[n:]
+        pp = pr + frac * (p_end - pr) if muscles else None
+        pair, _, _, _ = forces(qq, qqd, pp)
+        return ca.vertcat(qqd, accel(qq, qqd, pair, f, mp))
+
+    for j in range(structure_substeps):
+        t0 = j / structure_substeps
+        dt = 1.0 / structure_substeps
+        k1 = mech_rate(z, t0)
+        k2 = mech_rate(z + hs / 2 * k1, t0 + dt / 2)
+        k3 = mech_rate(z + hs / 2 * k2, t0 + dt / 2)
+        k4 = mech_rate(z + hs * k3, t0 + dt)
+        z = z + hs / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    xs = ca.vertcat(z, air) if muscles else z
+    # common subexpressions across the RK stages: about a fifth fewer operations
+    step = ca.Function("plant_step", [x, u, f, mp], [ca.cse(xs)], ["x", "u", "f", "m_ped"], ["x_next"])
+    qq, qqd = x[:n], x[n:2 * n]
+    pp = x[2 * n:2 * n + M_] if muscles else None
+    pair, kap, _, Fm = forces(qq, qqd, pp)
+    a = accel(qq, qqd, pair, f, mp)
+    rows = ca.DM(np.asarray(chain.sensor_rows).reshape(len(problem.sensors), n))
+    mid = ca.DM(np.asarray(chain.midspan_row).reshape(1, n))
+    if muscles:
+        y = ca.vertcat(ca.mtimes(rows, a), Fm, pp, kap, ca.mtimes(mid, a))
+    else:
+        z = ca.DM.zeros(M_)
+        y = ca.vertcat(ca.mtimes(rows, a), ca.DM(np.repeat(pre / 2, 2)), z, z, ca.mtimes(mid, a))
+    outputs = ca.Function("plant_outputs", [x, u, f, mp], [ca.cse(y)], ["x", "u", "f", "m_ped"], ["y"])
+    T = chain.kinetic(qq, qqd, p_nominal, mp)
+    V = chain.potential(qq, ca.DM(pre), p_nominal, mp)
+    energy = ca.Function("energy", [x, mp], [T + V], ["x", "m_ped"], ["E"])
+    parts = [qqd, a]
+    if muscles:
+        _, kapc, kdc, _ = forces(qq, qqd, pp)
+        ss = x[2 * n + M_:]
+        mdot = ca.vertcat(*[valve_mass_flow_kg_s(ms.muscle, ss[i], pp[i]) for i in range(M_)])
+        parts += [ca.vertcat(*[pressure_rate_Pa_s(ms.muscle, pp[i], mdot[i], kapc[i], kdc[i]) for i in range(M_)]),
+                  (u - ss) / ms.muscle.valve_time_constant_s]
+    xdot = ca.Function("plant_xdot", [x, u, f, mp], [ca.vertcat(*parts)], ["x", "u", "f", "m_ped"], ["xdot"])
+    return BridgePlant(step, outputs, energy, xdot, n, len(problem.sensors), M_, muscles, Ts, substeps)

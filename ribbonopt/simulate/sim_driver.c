@@ -1,0 +1,91 @@
+/* Host-side closed-loop driver: the CasADi-generated plant and the generated controller,
+ * one sample at a time, in one compiled loop. Not target code. */
+#include <math.h>
+#include <stdint.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "ribbonopt_ctrl.h"
+
+typedef long long int casadi_int;
+int plant_step(const double **arg, double **res, casadi_int *iw, double *w, int mem);
+int plant_step_work(casadi_int *sz_arg, casadi_int *sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int plant_outputs(const double **arg, double **res, casadi_int *iw, double *w, int mem);
+int plant_outputs_work(casadi_int *sz_arg, casadi_int *sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+
+size_t ro_sim_state_size(void)
+{
+    return sizeof(ro_state);
+}
+
+int ro_sim_init(ro_state *st)
+{
+    ro_params par;
+    ro_default_params(&par);
+    return ro_init(st, &par);
+}
+
+/* x: (nx) in/out. f: (n, nd). mped: (n_mped, nm) with n_mped 1 or n. noise: (n, S).
+ * y_out: (n, ny); spool_out, ref_out: (n, M); status_out: (n). Returns the number of samples
+ * completed (n, or fewer if the state stopped being finite), or -1 on no memory. */
+int ro_sim_run(ro_state *st, int64_t n, int64_t nx, int64_t nd, int64_t nm, int64_t ny, int64_t n_mped,
+               double *x, const double *f, const double *mped, const double *noise, int64_t tick0,
+               double *y_out, double *spool_out, double *ref_out, uint32_t *status_out)
+{
+    casadi_int a1, r1, i1, w1, a2, r2, i2, w2;
+    double *w, *xn, *y;
+    casadi_int *iw;
+    const double *arg[8];
+    double *res[4];
+    double u[RO_N_MUSCLES];
+    int64_t k;
+    int64_t j;
+    ro_inputs in;
+    ro_outputs out;
+    plant_step_work(&a1, &r1, &i1, &w1);
+    plant_outputs_work(&a2, &r2, &i2, &w2);
+    w = (double *)malloc(sizeof(double) * (size_t)(w1 > w2 ? w1 : w2) + 8);
+    iw = (casadi_int *)malloc(sizeof(casadi_int) * (size_t)(i1 > i2 ? i1 : i2) + 8);
+    xn = (double *)malloc(sizeof(double) * (size_t)nx);
+    y = (double *)malloc(sizeof(double) * (size_t)ny);
+    if (w == NULL || iw == NULL || xn == NULL || y == NULL) {
+        free(w); free(iw); free(xn); free(y);
+        return -1;
+    }
+    memset(u, 0, sizeof u);
+    for (k = 0; k < n; ++k) {
+        const double *fk = f + k * nd;
+        const double *mk = mped + (n_mped > 1 ? k : 0) * nm;
+        arg[0] = x; arg[1] = u; arg[2] = fk; arg[3] = mk;
+        res[0] = y;
+        plant_outputs(arg, res, iw, w, 0);
+        in.tick = (uint32_t)(tick0 + k);
+        for (j = 0; j < RO_N_SENSORS; ++j) {
+            in.acceleration[j] = (ro_real)(y[j] + noise[k * RO_N_SENSORS + j]);
+        }
+        for (j = 0; j < RO_N_MUSCLES; ++j) {
+            in.force_N[j] = (ro_real)y[RO_N_SENSORS + j];
+            in.pressure_abs_Pa[j] = (ro_real)y[RO_N_SENSORS + RO_N_MUSCLES + j];
+            in.contraction_pct[j] = (ro_real)y[RO_N_SENSORS + 2 * RO_N_MUSCLES + j];
+        }
+        status_out[k] = ro_step(st, &in, &out);
+        for (j = 0; j < RO_N_MUSCLES; ++j) {
+            u[j] = (double)out.spool[j];
+            spool_out[k * RO_N_MUSCLES + j] = u[j];
+            ref_out[k * RO_N_MUSCLES + j] = (double)out.force_ref_N[j];
+        }
+        memcpy(y_out + k * ny, y, sizeof(double) * (size_t)ny);
+        arg[0] = x; arg[1] = u; arg[2] = fk; arg[3] = mk;
+        res[0] = xn;
+        plant_step(arg, res, iw, w, 0);
+        for (j = 0; j < nx; ++j) {
+            if (!isfinite(xn[j])) {
+                free(w); free(iw); free(xn); free(y);
+                return k + 1;
+            }
+        }
+        memcpy(x, xn, sizeof(double) * (size_t)nx);
+    }
+    free(w); free(iw); free(xn); free(y);
+    return n;
+}
