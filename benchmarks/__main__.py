@@ -7,7 +7,7 @@ import importlib
 import sys
 import time
 
-MODULES = ["bench_model", "bench_tuning", "bench_codegen", "bench_simulate"]
+MODULES = ["bench_model", "bench_identify", "bench_tuning", "bench_codegen", "bench_simulate"]
 
 
 def main(argv=None) -> int:

@@ -89,7 +89,7 @@ class RuntimeConfig:
 
 
 #: Sections that do not change the designed controller (so editing them keeps a tuning valid).
-HASH_EXCLUDED = ("simulation", "description")
+HASH_EXCLUDED = ("simulation", "identification", "description")
 
 
 def problem_hash(problem: Problem) -> str:

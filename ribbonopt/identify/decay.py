@@ -17,12 +17,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import casadi as ca
 import numpy as np
 import scipy.signal as sig
 
-__all__ = ["ModalEstimate", "analysis_window", "log_decrement", "damped_sine_fit", "DecayError", "bandpass"]
+__all__ = ["ModalEstimate", "analysis_window", "noise_in_band_rms", "log_decrement", "damped_sine_fit", "DecayError", "bandpass"]
 
 Z95 = 1.959963984540054
 
@@ -50,8 +51,9 @@ class ModalEstimate:
         return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in d.items()}
 
 
-def bandpass(y: np.ndarray, fs: float, f0: float, rel_width: float = 0.25, order: int = 4) -> np.ndarray:
-    lo, hi = f0 * (1 - rel_width), f0 * (1 + rel_width)
+def bandpass(y: np.ndarray, fs: float, f0: float, rel_width: float = 0.25, order: int = 4,
+             band: tuple[float, float] | None = None) -> np.ndarray:
+    lo, hi = band or (f0 * (1 - rel_width), f0 * (1 + rel_width))
     if hi >= 0.5 * fs:
         raise DecayError(f"the band around {f0:g} Hz reaches the Nyquist frequency {0.5 * fs:g} Hz")
     sos = sig.butter(order, [lo, hi], btype="bandpass", fs=fs, output="sos")
@@ -62,29 +64,43 @@ def _envelope(y: np.ndarray) -> np.ndarray:
     return np.abs(sig.hilbert(y))
 
 
-def analysis_window(y_band: np.ndarray, fs: float, f0: float, *, floor_factor: float = 3.0) -> tuple[int, int]:
+def noise_in_band_rms(y: np.ndarray, fs: float, f0: float, rel_width: float = 0.25) -> float:
+    """RMS of the broadband noise inside the band around f0: the median of the record's
+    power spectral density (peaks occupy few bins) times the band's width."""
+    f, P = sig.welch(y, fs=fs, nperseg=min(y.size, int(fs * 4)))
+    keep = (f > 0.3) & (f < 0.45 * fs)
+    return float(np.sqrt(np.median(P[keep]) * 2 * rel_width * f0)) if keep.any() else 0.0
+
+
+def analysis_window(y_band: np.ndarray, fs: float, f0: float, *, noise_rms: float = 0.0,
+                    floor_factor: float = 3.0) -> tuple[int, int]:
     """(start, stop) sample indices: from the envelope's maximum to where the smoothed
-    envelope falls below ``floor_factor`` × the noise floor (the envelope's 5th
-    percentile over the record's last fifth, or the global one)."""
+    envelope falls below ``floor_factor`` × the noise in the band (or the record's end),
+    four periods clear of the band-pass filter's edges."""
     env = _envelope(y_band)
     w = max(1, int(round(fs / f0)))
     smooth = np.convolve(env, np.ones(w) / w, mode="same")
     cycle = int(round(fs / f0))
-    start = int(np.argmax(smooth[: max(1, len(smooth) - 2 * cycle)]))
-    start = min(start + cycle // 2, len(y_band) - 1)  # skip the filter's rise at the peak
-    tail = smooth[int(0.8 * len(smooth)):]
-    floor = float(np.percentile(tail if tail.size > cycle else smooth, 5))
-    below = np.nonzero(smooth[start:] < floor_factor * floor)[0]
+    # the zero-phase band-pass rings for a few of its time constants at both ends of the
+    # record (about 1/bandwidth = 2/f0 each way): stay four periods clear of them
+    edge = 4 * cycle
+    if len(y_band) <= 2 * edge + 3 * cycle:
+        edge = max(cycle // 2, (len(y_band) - 3 * cycle) // 2)
+    start = edge + int(np.argmax(smooth[edge: max(edge + 1, len(smooth) - edge)]))
+    start = min(start + cycle // 2, len(y_band) - 1)  # skip the filter's rise at an impact
+    # the envelope of band-limited noise averages about 1.25 × its rms
+    below = np.nonzero(smooth[start:] < floor_factor * 1.25 * noise_rms)[0]
     stop = start + (int(below[0]) if below.size else len(smooth) - start)
-    stop = min(stop, len(y_band) - cycle // 2)  # and the filter's edge at the end
+    stop = min(stop, len(y_band) - edge)
     return start, stop
 
 
-def log_decrement(t: np.ndarray, y: np.ndarray, f0_hz: float, *, window: tuple[int, int] | None = None) -> ModalEstimate:
-    """The paper's estimator around the mode near ``f0_hz``."""
+def log_decrement(t: np.ndarray, y: np.ndarray, f0_hz: float, *, window: tuple[int, int] | None = None,
+                  band: tuple[float, float] | None = None) -> ModalEstimate:
+    """The paper's estimator around the mode near ``f0_hz`` (band: the band-pass edges, Hz)."""
     fs = 1.0 / float(np.median(np.diff(t)))
-    yb = bandpass(y, fs, f0_hz)
-    i0, i1 = window or analysis_window(yb, fs, f0_hz)
+    yb = bandpass(y, fs, f0_hz, band=band)
+    i0, i1 = window or analysis_window(yb, fs, f0_hz, noise_rms=noise_in_band_rms(y, fs, f0_hz))
     seg = yb[i0:i1]
     pk, _ = sig.find_peaks(seg, distance=max(1, int(0.6 * fs / f0_hz)))
     if pk.size < 3:
@@ -105,10 +121,13 @@ def log_decrement(t: np.ndarray, y: np.ndarray, f0_hz: float, *, window: tuple[i
         raise DecayError("fewer than 3 positive peaks in the window")
     k = np.arange(amp.size)
     A = np.column_stack([np.ones_like(k, dtype=float), k])
-    coef, res, *_ = np.linalg.lstsq(A, np.log(amp), rcond=None)
+    # var(ln a) ≈ σ²/a²: weight each peak by its amplitude, or the noisy tail flattens the line
+    wts = amp / amp.max()
+    Aw, bw = A * wts[:, None], np.log(amp) * wts
+    coef, *_ = np.linalg.lstsq(Aw, bw, rcond=None)
     dof = max(1, amp.size - 2)
-    s2 = float(np.sum((np.log(amp) - A @ coef) ** 2)) / dof
-    cov = s2 * np.linalg.inv(A.T @ A)
+    s2 = float(np.sum((bw - Aw @ coef) ** 2)) / dof
+    cov = s2 * np.linalg.inv(Aw.T @ Aw)
     lam, s_lam = -coef[1], math.sqrt(cov[1, 1])
     zeta, s_zeta = lam / (2 * math.pi), s_lam / (2 * math.pi)
     period = np.diff(tp)
@@ -127,6 +146,15 @@ def _decimate(t: np.ndarray, y: np.ndarray, f_max: float) -> tuple[np.ndarray, n
     sos = sig.butter(8, min(0.8 * fs / (2 * q), 3 * f_max), fs=fs, output="sos")
     yf = sig.sosfiltfilt(sos, y)
     return t[::q], yf[::q]
+
+
+@lru_cache(maxsize=16)
+def _residual_jacobian(n_modes: int) -> ca.Function:
+    """Per sample: (θ, t, y) → (r, ∂r/∂θ), the symbolic Jacobian of the residual."""
+    r = _residual_function(n_modes)
+    th, tt, yy = r.sx_in()
+    e = r(th, tt, yy)
+    return ca.Function("rj", [th, tt, yy], [e, ca.jacobian(e, th)])
 
 
 def _residual_function(n_modes: int) -> ca.Function:
@@ -148,12 +176,15 @@ def damped_sine_fit(t: np.ndarray, y: np.ndarray, f0_hz, *, window: tuple[int, i
     f0 = np.atleast_1d(np.asarray(f0_hz, float))
     fs = 1.0 / float(np.median(np.diff(t)))
     if window is None:
-        window = analysis_window(bandpass(y, fs, float(f0[0])), fs, float(f0[0]))
+        window = analysis_window(bandpass(y, fs, float(f0[0])), fs, float(f0[0]),
+                                 noise_rms=noise_in_band_rms(y, fs, float(f0[0])))
     i0, i1 = window
-    tw, yw = t[i0:i1] - t[i0], y[i0:i1]
-    if tw.size < 8 or tw[-1] * f0.min() < 1.0:
+    if i1 - i0 < 8 or (t[min(i1, len(t) - 1)] - t[i0]) * f0.min() < 1.0:
         raise DecayError(f"the window {t[i0]:.2f}–{t[min(i1, len(t) - 1)]:.2f} s holds less than one period of {f0.min():g} Hz")
-    td, yd = _decimate(tw, yw, float(f0.max()) * 1.3)
+    # low-pass the whole record, then cut the window: the filter's edges stay outside it
+    tdec, ydec = _decimate(t, y, float(f0.max()) * 1.3)
+    keep = (tdec >= t[i0]) & (tdec <= t[min(i1, len(t) - 1)])
+    td, yd = tdec[keep] - t[i0], ydec[keep]
     nm = f0.size
     # start: log decrement per mode for ζ, a linear least-squares fit for the amplitudes
     z0 = np.atleast_1d(zeta0) if zeta0 is not None else np.array(
@@ -166,10 +197,15 @@ def damped_sine_fit(t: np.ndarray, y: np.ndarray, f0_hz, *, window: tuple[int, i
     cols.append(np.ones_like(td))
     ab = np.linalg.lstsq(np.column_stack(cols), yd, rcond=None)[0]
     th = np.concatenate([np.r_[ab[2 * m], ab[2 * m + 1], f0[m], z0[m]] for m in range(nm)] + [[ab[-1]]])
-    r_fn = _residual_function(nm)
-    R = r_fn.map(td.size)
-    J = ca.Function("J", [r_fn.sx_in(0)], [ca.jacobian(R(r_fn.sx_in(0), td[None, :], yd[None, :]).T, r_fn.sx_in(0))])
-    Rf = ca.Function("R", [r_fn.sx_in(0)], [R(r_fn.sx_in(0), td[None, :], yd[None, :]).T])
+    rj = _residual_jacobian(nm).map(td.size)
+    r_only = _residual_function(nm).map(td.size)
+    trow, yrow = td[None, :], yd[None, :]
+
+    def Rf(theta):
+        return np.asarray(r_only(theta, trow, yrow)).ravel()
+
+    def J(theta):
+        return np.asarray(rj(theta, trow, yrow)[1]).reshape(td.size, th.size)  # 1×p blocks side by side
     lam = 1e-3
     cost = float(np.sum(np.asarray(Rf(th)) ** 2))
     for _ in range(max_iter):
@@ -182,8 +218,9 @@ def damped_sine_fit(t: np.ndarray, y: np.ndarray, f0_hz, *, window: tuple[int, i
             step = np.linalg.solve(H + lam * np.diag(np.diag(H) + 1e-12), -g)
             th_try = th + step
             if np.all(np.abs(th_try[3:-1:4]) < 0.9):
-                c_try = float(np.sum(np.asarray(Rf(th_try)) ** 2))
-                if c_try < cost:
+                with np.errstate(over="ignore", invalid="ignore"):
+                    c_try = float(np.sum(np.asarray(Rf(th_try)) ** 2))
+                if np.isfinite(c_try) and c_try < cost:
                     th, lam, improved = th_try, max(lam / 3, 1e-9), True
                     done = cost - c_try <= 1e-12 * cost
                     cost = c_try
@@ -195,11 +232,7 @@ def damped_sine_fit(t: np.ndarray, y: np.ndarray, f0_hz, *, window: tuple[int, i
     Jm = np.asarray(J(th))
     dof = max(1, r.size - th.size)
     s2 = float(r @ r) / dof
-    # the decimated samples are correlated by the anti-alias filter; scale by the
-    # effective number of independent samples (one per filter correlation length)
-    fsd = 1.0 / float(np.median(np.diff(td)))
-    corr = max(1.0, fsd / (2 * 3 * float(f0.max()) * 1.3))
-    cov = s2 * corr * np.linalg.pinv(Jm.T @ Jm)
+    cov = _hac_covariance(Jm, r, dof)
     out = []
     for m in range(nm):
         f, z = th[4 * m + 2], th[4 * m + 3]
@@ -209,6 +242,29 @@ def damped_sine_fit(t: np.ndarray, y: np.ndarray, f0_hz, *, window: tuple[int, i
                                  (z - Z95 * sz, z + Z95 * sz), (float(t[i0]), float(t[min(i1, len(t) - 1)])),
                                  amp, float(f * td[-1]), math.sqrt(s2)))
     return out
+
+
+def _hac_covariance(J: np.ndarray, r: np.ndarray, dof: int) -> np.ndarray:
+    """Parameter covariance robust to correlated residuals (Newey–West, Bartlett weights).
+
+    Filtering and decimation colour the noise, so σ²(JᵀJ)⁻¹ would be too optimistic. The
+    lag window reaches twice the lag where the residuals' autocorrelation first falls
+    below 0.05.
+    """
+    n = r.size
+    rc = r - r.mean()
+    ac = np.correlate(rc, rc, mode="full")[n - 1:] / (rc @ rc if rc @ rc > 0 else 1.0)
+    small = np.nonzero(np.abs(ac[1:]) < 0.05)[0]
+    L = int(min(n // 4, 2 * (int(small[0]) + 1 if small.size else n // 4)))
+    g = J * r[:, None]
+    S = g.T @ g
+    for lag in range(1, L + 1):
+        w = 1.0 - lag / (L + 1)
+        G = g[lag:].T @ g[:-lag]
+        S += w * (G + G.T)
+    S *= n / dof
+    Hinv = np.linalg.pinv(J.T @ J)
+    return Hinv @ S @ Hinv
 
 
 def _safe_logdec(t, y, f, window) -> float:

@@ -21,6 +21,7 @@ from ribbonopt.problem.schema import (
     FrequencyMeasurement,
     HandrailSpec,
     MuscleSetup,
+    IdentificationSpec,
     ManualController,
     RuntimeSpec,
     SimulationSpec,
@@ -267,6 +268,32 @@ def _controller(r: TableReader, acts, sens) -> ManualController | None:
     return spec
 
 
+def _identification(r: TableReader, configs: list[str]) -> IdentificationSpec:
+    from ribbonopt.model.chain import PARAMETER_NAMES
+
+    conf = r.raw("configuration", None)
+    if conf is not None:
+        r.string("configuration", choices=tuple(configs) or ("(no measurements given)",))
+    fit = r.raw("fit", ["prestress_N", "bearing_stiffness_N_per_m"])
+    if not isinstance(fit, list) or not fit or any(not isinstance(x, str) or x not in PARAMETER_NAMES for x in fit):
+        raise r.error("fit", f"value {fit!r} must be a non-empty list of {', '.join(PARAMETER_NAMES)}")
+    modes = r.raw("modes", None)
+    if modes is not None and (not isinstance(modes, list) or not modes
+                              or any(isinstance(m, bool) or not isinstance(m, int) or m < 1 for m in modes)):
+        raise r.error("modes", f"value {modes!r} must be a list of mode numbers ≥ 1")
+    types = r.raw("mode_types", None)
+    if types is not None and (not isinstance(types, list) or any(t not in ("symmetric", "antisymmetric") for t in types)):
+        raise r.error("mode_types", f"value {types!r} must list 'symmetric' or 'antisymmetric' per measured mode")
+    spec = IdentificationSpec(
+        configuration=conf, fit=tuple(fit), modes=None if modes is None else tuple(modes),
+        mode_types=None if types is None else tuple(types),
+        max_frequency_hz=r.number("max_frequency_hz", 12.0, positive=True),
+        mains_hz=r.number("mains_hz", None, positive=True),
+    )
+    r.finish()
+    return spec
+
+
 def _simulation(r: TableReader) -> SimulationSpec:
     spec = SimulationSpec(
         deck_width_m=r.number("deck_width_m", 1.2, positive=True, maximum=20.0),
@@ -372,6 +399,7 @@ def parse_problem(data: dict, *, file: str = "<problem>", default_name: str = "p
     runtime = _runtime(top.sub("runtime"), tuning)
     controller = _controller(top.sub("controller"), actuators, sensors)
     simulation = _simulation(top.sub("simulation"))
+    identification = _identification(top.sub("identification"), [m.configuration for m in freqs])
     problem = Problem(
         name=name,
         muscle=muscle,
@@ -379,6 +407,7 @@ def parse_problem(data: dict, *, file: str = "<problem>", default_name: str = "p
         runtime=runtime,
         controller=controller,
         simulation=simulation,
+        identification=identification,
         source_file=file,
         bridge=bridge,
         damping=damping,

@@ -22,7 +22,7 @@ __all__ = [
     "FrequencyMeasurement",
     "PedestrianScenario",
     "MuscleSetup",
-    "TuningSpec", "RuntimeSpec", "ManualController", "SimulationSpec",
+    "TuningSpec", "RuntimeSpec", "ManualController", "SimulationSpec", "IdentificationSpec",
     "Problem",
 ]
 
@@ -191,6 +191,18 @@ class SimulationSpec:
 
 
 @dataclass(frozen=True)
+class IdentificationSpec:
+    """What the identification stage fits (docs/identify.md)."""
+
+    configuration: str | None = None  # measured frequencies to fit; default: compare_with
+    fit: tuple[str, ...] = ("prestress_N", "bearing_stiffness_N_per_m")
+    modes: tuple[int, ...] | None = None  # 1-based measured modes used in the fit; default all
+    mode_types: tuple[str, ...] | None = None  # symmetric/antisymmetric per measured mode, if known
+    max_frequency_hz: float = 12.0  # decay analysis looks for modes up to here
+    mains_hz: float | None = None  # None: look for 50 and 60 Hz
+
+
+@dataclass(frozen=True)
 class Problem:
     name: str
     source_file: str
@@ -207,6 +219,7 @@ class Problem:
     runtime: RuntimeSpec = field(default_factory=RuntimeSpec)
     controller: ManualController | None = None
     simulation: SimulationSpec = field(default_factory=SimulationSpec)
+    identification: IdentificationSpec = field(default_factory=IdentificationSpec)
     description: str = ""
     raw: dict = field(default_factory=dict, compare=False, repr=False)
 

@@ -1,0 +1,77 @@
+"""``ribbonopt identify PROBLEM.toml [--decay FILE ...]``: fit the model to measurements."""
+
+from __future__ import annotations
+
+from ribbonopt.cli.common import add_common, console, emit_json, results_dir
+
+__all__ = ["register"]
+
+
+def register(sub) -> None:
+    p = sub.add_parser("identify", help="fit stiffness to measured frequencies and damping to free-decay records")
+    p.add_argument("problem")
+    p.add_argument("--decay", nargs="+", default=[], metavar="FILE", help="free-decay records (.csv, .lvm, .uff)")
+    p.add_argument("--configuration", help="measured frequencies to fit (default: [identification] or compare_with)")
+    p.add_argument("--channel", help="analyse only this channel of each record")
+    p.add_argument("--no-figures", action="store_true")
+    add_common(p)
+    p.set_defaults(run=run)
+
+
+def run(args) -> int:
+    from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
+
+    from ribbonopt.identify.stage import identify
+    from ribbonopt.io.atomic import save_figure, write_json, write_text
+    from ribbonopt.problem.loader import load_problem
+
+    problem = load_problem(args.problem)
+    con = console()
+    with Progress(SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(), console=con,
+                  transient=True, disable=args.json) as prog:
+        task = prog.add_task("identification", total=None)
+        res = identify(problem, args.decay, configuration=args.configuration, channel=args.channel,
+                       progress=lambda s: prog.update(task, description=s))
+        figs = {}
+        html = None
+        if not args.no_figures:
+            from ribbonopt.report.identification_report import identification_figures, identification_html
+
+            prog.update(task, description="figures and report")
+            figs = identification_figures(res)
+            out = results_dir(args, problem.name) / "identification"
+            for name, fig in figs.items():
+                save_figure(out / name, fig)
+            html = identification_html(res, figs)
+    out = results_dir(args, problem.name) / "identification"
+    js = res.to_json()
+    write_text(out / f"{problem.name}_identified.toml", res.updated_toml)
+    if html is not None:
+        write_text(out / "report.html", html)
+    write_json(out / "identification.json", js)
+    if args.json:
+        emit_json(js)
+        return 0
+    from rich.table import Table
+
+    fit = res.frequency_fit
+    if fit is not None:
+        t = Table(title=f"stiffness fitted to '{fit.configuration}'")
+        for c in ("parameter", "start", "fitted", "95 % interval"):
+            t.add_column(c, justify="left" if c == "parameter" else "right")
+        for k, s, v, (lo, hi) in zip(fit.parameters, fit.start, fit.values, fit.ci95):
+            t.add_row(k, f"{s:.5g}", f"{v:.5g}", f"[{lo:.5g}, {hi:.5g}]")
+        con.print(t)
+        con.print("residuals (model − measured, %): " + ", ".join(f"{r:+.2f}" for r in fit.residual_percent))
+    if res.modal_damping:
+        t = Table(title="modal damping from the decay records")
+        for c in ("mode", "f (Hz)", "ζ (%)", "95 % interval", "estimates"):
+            t.add_column(c, justify="right")
+        for k, v in res.modal_damping.items():
+            t.add_row(str(k), f"{v['frequency_hz']:.4f}", f"{100 * v['zeta']:.3f}",
+                      f"[{100 * v['ci95'][0]:.3f}, {100 * v['ci95'][1]:.3f}]", str(v["estimates"]))
+        con.print(t)
+    for w in res.warnings:
+        con.print(f"[yellow]warning[/yellow]: {w}")
+    con.print(f"wrote {out}")
+    return 0

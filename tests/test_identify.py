@@ -1,0 +1,220 @@
+"""Identification: stiffness from frequencies, damping from decay records, bad records."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from ribbonopt.errors import ProblemError
+from ribbonopt.identify.damping import identify_damping
+from ribbonopt.identify.frequencies import ParameterSensitivity, fit_frequencies
+from ribbonopt.identify.records import clean_record, read_record
+from ribbonopt.identify.synthetic import add_noise, synthetic_decay
+from ribbonopt.model.analysis import build_chain
+from ribbonopt.model.chain import nominal_parameters
+
+MID = 1  # channel index of the midspan record
+
+
+@pytest.fixture(scope="module")
+def decay(default_problem):
+    return synthetic_decay(default_problem)  # 60 s, 1 kHz, quarter, mid and three-quarter span
+
+
+@pytest.fixture(scope="module")
+def chain(default_problem):
+    return build_chain(default_problem)
+
+
+def _estimates(decay, snr, seed):
+    rng = np.random.default_rng(seed)
+    rec = clean_record("synthetic", decay.t_s, add_noise(decay.data, snr, rng), list(decay.channels), ["m/s^2"] * 3)
+    return {m.mode: m for m in identify_damping(rec, decay.true_hz, channel=decay.channels[MID])[0].modes}
+
+
+@pytest.mark.parametrize("snr, zeta_tol", [(40, 0.02), (20, 0.05), (10, 0.15)])
+def test_decay_estimates_meet_the_accuracy_targets(decay, snr, zeta_tol):
+    """Symmetric modes 1, 3, 5, 7 at midspan: f within 0.1 % at every SNR; ζ within 5 %
+    at 20 dB (the target), 2 % at 40 dB, 15 % at 10 dB (measured: ≤ 11 %)."""
+    for seed in range(3):
+        est = _estimates(decay, snr, seed)
+        for mode in (1, 3, 5):
+            e = est[mode].fit
+            assert e is not None, est[mode].problem
+            assert abs(e.frequency_hz / decay.true_hz[mode - 1] - 1) < 1e-3
+            assert abs(e.zeta / decay.true_zeta[mode - 1] - 1) < zeta_tol
+
+
+def test_confidence_intervals_cover_the_truth(decay):
+    hits = []
+    for seed in range(12):
+        est = _estimates(decay, 20, 100 + seed)
+        for mode in (1, 3, 5):
+            lo, hi = est[mode].fit.zeta_ci95
+            hits.append(lo <= decay.true_zeta[mode - 1] <= hi)
+            flo, fhi = est[mode].fit.frequency_ci95_hz
+            hits.append(flo <= decay.true_hz[mode - 1] <= fhi)
+    rate = np.mean(hits)
+    assert 0.85 <= rate <= 1.0, rate  # nominal 0.95 over 72 intervals
+
+
+def test_paper_method_and_fit_agree_clean_and_fit_wins_when_noisy(decay):
+    rec = clean_record("clean", decay.t_s, decay.data, list(decay.channels), ["m/s^2"] * 3)
+    for m in identify_damping(rec, decay.true_hz, channel=decay.channels[MID])[0].modes:
+        if m.fit is not None and m.mode in (1, 3, 5):
+            assert m.log_decrement.zeta == pytest.approx(m.fit.zeta, rel=0.03)
+            assert m.fit.zeta == pytest.approx(decay.true_zeta[m.mode - 1], rel=2e-3)
+    err_fit, err_ld = [], []
+    for seed in range(6):
+        est = _estimates(decay, 10, 200 + seed)
+        for mode in (1, 3, 5):
+            z = decay.true_zeta[mode - 1]
+            err_fit.append(abs(est[mode].fit.zeta / z - 1))
+            err_ld.append(abs(est[mode].log_decrement.zeta / z - 1))
+    assert np.mean(err_fit) < np.mean(err_ld)
+
+
+def test_stiffness_recovered_from_model_frequencies(default_problem, chain):
+    p0 = nominal_parameters(default_problem.bridge)
+    truth = p0.copy()
+    truth[0] *= 1.12
+    truth[1] *= 0.8
+    u0, m0 = np.array([600.0]), np.zeros(3 * chain.layout.n_plates)
+    f_true = ParameterSensitivity(chain, u0, m0).evaluate(truth)[0]
+    fit = fit_frequencies(chain, p0, u0, m0, f_true)
+    np.testing.assert_allclose(fit.values, truth[:2], rtol=1e-6)
+    assert np.max(np.abs(fit.residual_percent)) < 1e-6
+
+
+def test_pairing_is_by_mode_type_not_by_index(default_problem, chain):
+    """Only the symmetric modes 1, 3, 5 are 'measured': typed pairing recovers P and k,
+    index pairing (against modes 1, 2, 3) cannot."""
+    p0 = nominal_parameters(default_problem.bridge)
+    truth = p0.copy()
+    truth[0] *= 0.9
+    truth[1] *= 1.3
+    u0, m0 = np.array([600.0]), np.zeros(3 * chain.layout.n_plates)
+    f_true = ParameterSensitivity(chain, u0, m0).evaluate(truth)[0][[0, 2, 4]]
+    typed = fit_frequencies(chain, p0, u0, m0, f_true, measured_types=["symmetric"] * 3)
+    np.testing.assert_allclose(typed.values, truth[:2], rtol=1e-6)
+    assert typed.paired_modes == (0, 2, 4)
+    by_index = fit_frequencies(chain, p0, u0, m0, f_true)
+    assert np.max(np.abs(by_index.residual_percent)) > 5
+
+
+@pytest.mark.parametrize("configuration", ["bridge_without_railing", "set_up_a", "set_up_b", "paper_eight_plate_model"])
+def test_fit_to_the_papers_frequencies(default_problem, chain, configuration):
+    p0 = nominal_parameters(default_problem.bridge)
+    meas = default_problem.measurement(configuration).values_hz
+    fit = fit_frequencies(chain, p0, np.array([600.0]), np.zeros(3 * chain.layout.n_plates), meas,
+                          configuration=configuration, modes=[1, 2, 3])
+    assert fit.converged
+    # the paper's model deviations without railing, modes 1-3 (Table 3)
+    assert np.all(np.abs(fit.residual_percent[:3]) <= np.array([0.8, 2.4, 2.6]))
+    assert np.all(fit.ci95[:, 0] < fit.values) and np.all(fit.values < fit.ci95[:, 1])
+    assert abs(fit.correlation[0, 1]) <= 1.0 and np.isfinite(fit.condition_number)
+
+
+def _write_csv(path, t, cols, names, units):
+    hdr = "time [s]," + ",".join(f"{n} [{u}]" for n, u in zip(names, units))
+    np.savetxt(path, np.column_stack([t, *cols]), delimiter=",", header=hdr, comments="", fmt="%.10g")
+
+
+def test_readers_agree_csv_lvm_uff(decay, tmp_path):
+    t, y = decay.t_s[:20000], decay.data[:20000]
+    _write_csv(tmp_path / "r.csv", t, [y[:, 0] / 9.80665, y[:, 1]], ["a", "b"], ["g", "m/s^2"])
+    lvm = ["LabVIEW Measurement", "Writer_Version\t2", "Separator\tTab", "***End_of_Header***", "",
+           "Channels\t2\t", "Samples\t20000\t20000", "Y_Unit_Label\tm/s^2\tm/s^2", "X_Dimension\tTime\tTime",
+           "Delta_X\t0.001\t0.001", "***End_of_Header***", "X_Value\ta\tb\tComment"]
+    lvm += [f"{ti:.6f}\t{a:.10g}\t{b:.10g}" for ti, a, b in zip(t, y[:, 0], y[:, 1])]
+    (tmp_path / "r.lvm").write_text("\n".join(lvm) + "\n")
+    pyuff = pytest.importorskip("pyuff")
+    uff = pyuff.UFF(str(tmp_path / "r.uff"))
+    for name, col in (("a", y[:, 0]), ("b", y[:, 1])):
+        uff.write_sets(pyuff.prepare_58(
+            binary=0, id1=name, id2="NONE", id3="NONE", id4="NONE", id5="NONE", func_type=1, ver_num=0,
+            load_case_id=0, rsp_ent_name="NONE", rsp_node=1, rsp_dir=3, ref_ent_name="NONE", ref_node=0, ref_dir=0,
+            ord_data_type=4, num_pts=t.size, abscissa_spacing=1, abscissa_min=0.0, abscissa_inc=1e-3, z_axis_value=0.0,
+            abscissa_spec_data_type=17, abscissa_len_unit_exp=0, abscissa_force_unit_exp=0, abscissa_temp_unit_exp=0,
+            abscissa_axis_units_lab="s", ordinate_spec_data_type=12, ordinate_len_unit_exp=1,
+            ordinate_force_unit_exp=0, ordinate_temp_unit_exp=0, ordinate_axis_units_lab="m/s^2",
+            orddenom_spec_data_type=0, orddenom_len_unit_exp=0, orddenom_force_unit_exp=0, orddenom_temp_unit_exp=0,
+            orddenom_axis_units_lab="NONE", z_axis_spec_data_type=0, z_axis_len_unit_exp=0, z_axis_force_unit_exp=0,
+            z_axis_temp_unit_exp=0, z_axis_axis_units_lab="NONE", data=col, x=t, spec_data_type=12, byte_ordering=1,
+            fp_format=2, n_ascii_lines=11, n_bytes=0), mode="add")
+    recs = [read_record(tmp_path / f) for f in ("r.csv", "r.lvm", "r.uff")]
+    for r in recs:
+        assert r.channels == ("a", "b") and r.t_s.size == 20000
+        np.testing.assert_allclose(r.data[:, 1], recs[0].data[:, 1], atol=1e-6)
+    assert any("converted from g" in n for n in recs[0].notes)
+
+
+def test_mess_is_cleaned_and_noted(decay):
+    rng = np.random.default_rng(5)
+    t = decay.t_s + 3e-6 * rng.standard_normal(decay.t_s.size)
+    y = decay.data[:, MID] + 0.03 + 0.002 * t + 0.02 * np.sin(2 * np.pi * 50 * t)
+    y[[1000, 30000]] = np.nan
+    c = 0.8 * np.nanmax(np.abs(y[:2000]))
+    y = np.clip(y, -c + 0.03, c + 0.03)  # an amplifier that clipped right after the release
+    rec = clean_record("messy", t, y[:, None], ["mid"], ["m/s^2"])
+    notes = " ".join(rec.notes)
+    for words in ("offset", "resampled", "mains hum removed at 50", "NaN/Inf samples interpolated", "clipped"):
+        assert words in notes
+    est = {m.mode: m for m in identify_damping(rec, decay.true_hz)[0].modes}
+    assert est[1].fit.zeta == pytest.approx(decay.true_zeta[0], rel=0.05)
+
+
+@pytest.mark.parametrize("kind, words", [
+    ("empty", "empty"), ("one", "single sample"), ("nan", "NaN or Inf"), ("backwards", "backwards"),
+    ("unit", "unknown unit"), ("zero", "every channel is zero"), ("short", "shorter than one period"),
+])
+def test_bad_records_are_refused(tmp_path, capsys, kind, words):
+    from ribbonopt.cli.main import main
+
+    f = tmp_path / "bad.csv"
+    t = np.arange(0, 30, 1e-3)
+    y = np.exp(-0.02 * t) * np.sin(2 * np.pi * 1.33 * t)
+    if kind == "empty":
+        f.write_text("")
+    elif kind == "one":
+        f.write_text("time [s],a [m/s^2]\n0,1\n")
+    elif kind == "nan":
+        y[::20] = np.nan
+        _write_csv(f, t, [y], ["a"], ["m/s^2"])
+    elif kind == "backwards":
+        t[500] = t[400]
+        _write_csv(f, t, [y], ["a"], ["m/s^2"])
+    elif kind == "unit":
+        _write_csv(f, t, [y], ["a"], ["furlong/fortnight^2"])
+    elif kind == "zero":
+        _write_csv(f, t, [0 * y], ["a"], ["m/s^2"])
+    elif kind == "short":
+        ts = np.arange(0, 0.5, 1e-3)
+        _write_csv(f, ts, [np.sin(2 * np.pi * 1.33 * ts) + 0.01 * np.sin(2 * np.pi * 40 * ts)], ["a"], ["m/s^2"])
+    rc = main(["identify", "problems/tub_setup_a.toml", "--decay", str(f), "--results", str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert rc == 2 and words in err and "Traceback" not in err, err
+    assert not (tmp_path / "out").exists()
+
+
+def test_identify_cli_writes_report_and_updated_problem(decay, tmp_path, capsys):
+    from ribbonopt.cli.main import main
+    from ribbonopt.problem.loader import load_problem
+
+    rng = np.random.default_rng(9)
+    _write_csv(tmp_path / "decay.csv", decay.t_s, list(add_noise(decay.data, 30, rng).T), decay.channels, ["m/s^2"] * 3)
+    rc = main(["identify", "problems/tub_setup_a.toml", "--decay", str(tmp_path / "decay.csv"),
+               "--configuration", "bridge_without_railing", "--results", str(tmp_path / "out"), "--json"])
+    assert rc == 0
+    out = tmp_path / "out" / "tub_setup_a" / "identification"
+    js = json.loads((out / "identification.json").read_text())
+    assert js["frequency_fit"]["converged"]
+    assert abs(js["modal_damping"]["1"]["zeta"] / 0.0022 - 1) < 0.05
+    html = (out / "report.html").read_text()
+    assert html.count("data:image/png;base64,") >= 4 and "Data provenance" in html
+    upd = load_problem(out / "tub_setup_a_identified.toml")
+    fit = js["frequency_fit"]["values"]
+    assert upd.bridge.prestress_N == pytest.approx(fit["prestress_N"])
+    assert upd.damping.ratios[0] == pytest.approx(js["modal_damping"]["1"]["zeta"], rel=1e-3)
