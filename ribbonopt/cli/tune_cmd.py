@@ -45,7 +45,8 @@ def run(args) -> int:
 
     acts, sens = problem.actuators, problem.sensors
     js = {"problem": problem.name, "problem_sha256": problem_hash(problem),
-          "actuator": problem.tuning.actuator or acts[0].name, "sensor": problem.tuning.sensor or sens[0].name,
+          "actuator": "modal" if problem.tuning.loop == "modal" else problem.tuning.actuator or acts[0].name,
+          "sensor": "modal" if problem.tuning.loop == "modal" else problem.tuning.sensor or sens[0].name,
           **res.to_json(), "continuous_check": {**cc, "zeta1_discrete": res.nominal_zeta1}}
     out = results_dir(args, problem.name)
     for name, fig in figs.items():

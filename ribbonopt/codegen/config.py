@@ -46,6 +46,17 @@ class ControllerChoice:
     actuator: int
     sensor: int
     source: str  # where the numbers came from (a tuning.json or the problem)
+    input_weights: tuple[float, ...] | None = None  # modal loop: force distribution b over the pairs
+    output_weights: tuple[float, ...] | None = None  # modal loop: modal filter w over the sensors
+
+    def gain_matrix(self, n_pairs: int, n_sensors: int) -> np.ndarray:
+        """K (pairs × sensors) with δF_pair = −K v̂: σ g b wᵀ."""
+        p = self.params
+        if self.input_weights is not None:
+            return p.signs[0] * p.gains_Ns_per_m[0] * np.outer(self.input_weights, self.output_weights)
+        K = np.zeros((n_pairs, n_sensors))
+        K[self.actuator, self.sensor] = p.signs[0] * p.gains_Ns_per_m[0]
+        return K
 
 
 @dataclass(frozen=True)
@@ -133,7 +144,7 @@ def runtime_config(problem: Problem, choice: ControllerChoice | None) -> Runtime
                                file=choice.source, key="sample_time_s")
         b, a = filter_discrete(p)
         n0, w = lagrange_taps(p.delay_s / Ts)
-        K[choice.actuator, choice.sensor] = p.signs[0] * p.gains_Ns_per_m[0]
+        K = choice.gain_matrix(n_a, n_s)
     L = ring_length(problem, Ts)
     if n0 + LAGRANGE_ORDER >= L:
         raise ProblemError(f"delay {choice.params.delay_s:g} s does not fit the delay line of {L} samples; "
@@ -176,6 +187,20 @@ def params_from_tuning(problem: Problem, tuning: dict, source: str) -> Controlle
                            f"{problem.source_file} has {want[:12]}…); re-run 'ribbonopt tune {problem.source_file}'",
                            file=source, key="problem_sha256")
     acts, sens = [a.name for a in problem.actuators], [s.name for s in problem.sensors]
+    loop = tuning.get("loop") or {"kind": "single"}
+    weights = (None, None)
+    if isinstance(loop, dict) and loop.get("kind") == "modal":
+        b, w = loop.get("input_weights"), loop.get("output_weights")
+        if not (isinstance(b, list) and isinstance(w, list) and len(b) == len(acts) and len(w) == len(sens)):
+            raise ProblemError(f"a modal loop needs input_weights for the {len(acts)} pairs and output_weights for the "
+                               f"{len(sens)} sensors of the problem", file=source, key="loop")
+        try:
+            weights = (tuple(float(x) for x in b), tuple(float(x) for x in w))
+        except (TypeError, ValueError):
+            raise ProblemError("loop weights must be numbers", file=source, key="loop") from None
+        if not all(math.isfinite(x) for x in weights[0] + weights[1]):
+            raise ProblemError("loop weights must be finite", file=source, key="loop")
+        tuning = {**tuning, "actuator": acts[0], "sensor": sens[0]}
     if tuning["actuator"] not in acts:
         raise ProblemError(f"actuator {tuning['actuator']!r} is not in the problem; allowed: {', '.join(acts)}", file=source, key="actuator")
     if tuning["sensor"] not in sens:
@@ -197,4 +222,4 @@ def params_from_tuning(problem: Problem, tuning: dict, source: str) -> Controlle
     params = ControllerParams(gains_Ns_per_m=(num["gain_Ns_per_m"],), delay_s=num["delay_s"],
                               highpass_hz=num["highpass_hz"], lowpass_hz=num["lowpass_hz"], variant=variant,
                               reference_hz=num["reference_hz"], signs=(num["sign"],), sample_time_s=num["sample_time_s"])
-    return ControllerChoice(params, acts.index(tuning["actuator"]), sens.index(tuning["sensor"]), source)
+    return ControllerChoice(params, acts.index(tuning["actuator"]), sens.index(tuning["sensor"]), source, *weights)

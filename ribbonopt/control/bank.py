@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ribbonopt.actuator.pneumatics import LoopModel
+from ribbonopt.control.directions import LoopDirections, reduce_continuous
 from ribbonopt.control.evaluate import PlantBank
 from ribbonopt.control.loop_tf import residue_plant
 from ribbonopt.control.plant import SampledPlant, continuous_plant, sample_plant
@@ -27,14 +28,19 @@ class ScenarioPlants:
 
 
 def build_plants(problem: Problem, scenarios, loop: LoopModel, Ts: float, actuator: int = 0,
-                 sensor: int = 0, chain=None) -> ScenarioPlants:
+                 sensor: int = 0, chain=None, directions: LoopDirections | None = None) -> ScenarioPlants:
+    """With ``directions`` the plants are reduced to that single loop (one input, one
+    output; ``actuator``/``sensor`` are then ignored)."""
     chain = chain or build_chain(problem)
     sampled, residues, zeta, hz = [], [], [], []
     for sc in scenarios:
         res = analyse_model(problem, sc, chain=chain)
-        sp = sample_plant(continuous_plant(res, loop), Ts)
+        cont = continuous_plant(res, loop)
+        if directions is not None:
+            cont = reduce_continuous(cont, directions)
+        sp = sample_plant(cont, Ts)
         sampled.append(sp)
-        residues.append(residue_plant(sp, actuator, sensor))
+        residues.append(residue_plant(sp, 0, 0) if directions is not None else residue_plant(sp, actuator, sensor))
         s = sp.cont.open_loop_poles
         zeta.append(-s.real / np.abs(s))
         hz.append(np.abs(s) / (2 * np.pi))

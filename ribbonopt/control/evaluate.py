@@ -53,12 +53,13 @@ class PlantBank:
     def value_and_derivative(self, z):
         zz = z[..., None]  # (..., S, modes, 1) against (S, 1, poles)
         pol, r0, r1 = self.poles[:, None, :], self.r0[:, None, :], self.r1[:, None, :]
-        num = r0 + r1 / zz
-        den = zz - pol
-        base = (num / den).sum(-1)
-        dbase = (-(r1 / zz**2) / den - num / den**2).sum(-1)
+        inv_den = 1.0 / (zz - pol)
+        r1z = r1 / zz
+        q = (r0 + r1z) * inv_den  # the terms of P(z)
+        base = q.sum(-1)
+        dbase = -((r1z / zz + q) * inv_den).sum(-1)  # d/dz of (r0 + r1/z)/(z − p)
         zm = z ** (-self.m)
-        return base * zm, dbase * zm - self.m * base * zm / z
+        return base * zm, (dbase - self.m * base / z) * zm
 
 
 @dataclass(frozen=True)

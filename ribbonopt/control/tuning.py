@@ -23,13 +23,14 @@ from scipy.optimize import minimize
 from ribbonopt.actuator.pair import MusclePair
 from ribbonopt.actuator.pneumatics import LoopModel
 from ribbonopt.control.bank import ScenarioPlants, build_plants
+from ribbonopt.control.directions import LoopDirections, modal_loop, single_loop
 from ribbonopt.control.certify import SectorCertificate, Verification, circle_certificate, verify_design
 from ribbonopt.control.evaluate import PlantBank, evaluate, evaluate_batch
 from ribbonopt.control.nlp import NlpSolution, force_amplitude_N, solve_tuning_nlp
 from ribbonopt.control.scenarios import ScenarioSpace, design_scenarios, group_scenario, random_scenarios
 from ribbonopt.control.structure import ControllerParams
 from ribbonopt.errors import DesignGoalError
-from ribbonopt.model.analysis import build_chain
+from ribbonopt.model.analysis import analyse_model, build_chain
 from ribbonopt.problem.schema import PedestrianScenario, Problem, TuningSpec
 
 __all__ = ["TuningResult", "tune", "mode_floors", "design_floors", "available_force_N"]
@@ -64,6 +65,7 @@ class TuningResult:
     loop: LoopModel
     stats: dict = field(default_factory=dict)
     plants: ScenarioPlants | None = field(default=None, repr=False, compare=False)
+    directions: LoopDirections | None = None
 
     def to_json(self) -> dict:
         p = self.params
@@ -104,6 +106,7 @@ class TuningResult:
             "force_loop_model": {"a_s": self.loop.a_s, "b_s": self.loop.b_s, "c_s2": self.loop.c_s2,
                                  "delay_s": self.loop.delay_s},
             "solver": self.stats,
+            "loop": None if self.directions is None else self.directions.to_json(),
         }
         return js
 
@@ -161,6 +164,7 @@ class _Problem:
     f_avail: float
     actuator: int = 0
     sensor: int = 0
+    directions: LoopDirections | None = None
 
     def score(self, params: ControllerParams, bank: PlantBank | None = None, omega1=None):
         """(worst ζ1, worst margin of the other modes, force ratio, evaluation)."""
@@ -257,9 +261,10 @@ def _adversary(P: _Problem, problem: Problem, chain, params: ControllerParams, t
     space = ScenarioSpace(problem.bridge.length_m, sp.max_pedestrians, sp.pedestrian_mass_range_kg)
     lo, hi = sp.pedestrian_mass_range_kg
 
-    def margin_of(scs):
-        pl = build_plants(problem, scs, loop, sp.sample_time_s, P.actuator, P.sensor, chain=chain)
-        ev = evaluate(pl.bank, params)
+    def margin_of(scs, quick=False):
+        pl = build_plants(problem, scs, loop, sp.sample_time_s, chain=chain, directions=P.directions)
+        # screening many candidates needs ranks, not digits: a shorter continuation
+        ev = evaluate(pl.bank, params, steps=4, newton=3) if quick else evaluate(pl.bank, params)
         live = pl.bank.coupled.copy()
         live[:, 0] = False
         m1 = ev.zeta[:, 0] - target
@@ -274,7 +279,10 @@ def _adversary(P: _Problem, problem: Problem, chain, params: ControllerParams, t
     scs = [group_scenario(space, *c) for c in cands]
     # and individuals at random places, as the held-out check draws them
     loose = random_scenarios(space, sp.adversarial_samples, int(rng.integers(1 << 30)))
-    m, _ = margin_of(scs + loose)
+    m, _ = margin_of(scs + loose, quick=True)
+    m = m.copy()
+    i_l, i_g = len(scs) + int(np.argmin(m[len(scs):])), int(np.argmin(m[:len(scs)]))
+    m[[i_l, i_g]] = margin_of([loose[i_l - len(scs)], scs[i_g]])[0]  # the two that matter, in full
     refined = []
     i_loose = len(scs) + int(np.argmin(m[len(scs):]))
     refined.append((float(m[i_loose]), loose[i_loose - len(scs)]))
@@ -283,10 +291,11 @@ def _adversary(P: _Problem, problem: Problem, chain, params: ControllerParams, t
     for m0, sc, (n, mass, c, w) in worst:
         def f(x, n=n):
             s = group_scenario(space, n, float(np.clip(x[0], lo, hi)), x[1], x[2])
-            return float(margin_of([s])[0][0])
+            return float(margin_of([s], quick=True)[0][0])
         r = minimize(f, [mass, c, w], method="Nelder-Mead", options={"maxfev": 24, "xatol": 0.01, "fatol": 1e-6})
         s = group_scenario(space, n, float(np.clip(r.x[0], lo, hi)), r.x[1], r.x[2], name=f"adversarial_{n}p")
-        refined.append((min(m0, float(r.fun)), s if r.fun <= m0 else sc))
+        m_s = float(margin_of([s])[0][0])  # the search ranked; the verdict is computed in full
+        refined.append((min(m0, m_s), s if m_s <= m0 else sc))
     refined.sort(key=lambda t: t[0])
     return refined
 
@@ -303,14 +312,15 @@ def tune(problem: Problem, loop: LoopModel, *, progress=None, compare_nominal: b
         raise DesignGoalError("tuning needs at least one actuator and one sensor in the problem")
     ia, isen = _index(acts, sp.actuator), _index(sens, sp.sensor)
     chain = build_chain(problem)
+    dirs = _directions(problem, chain, ia, isen)
     say("scenarios")
     space = ScenarioSpace(problem.bridge.length_m, sp.max_pedestrians, sp.pedestrian_mass_range_kg)
     scs = design_scenarios(space, tuple(problem.scenarios), seed=sp.seed, n_random=sp.random_scenarios)
-    plants = build_plants(problem, scs, loop, sp.sample_time_s, ia, isen, chain=chain)
-    f_avail = available_force_N(problem, ia)
+    plants = build_plants(problem, scs, loop, sp.sample_time_s, chain=chain, directions=dirs)
+    f_avail = _available_force_along(problem, dirs)
     floors = mode_floors(sp, plants.open_loop_zeta)
     P = _Problem(sp, plants, design_floors(sp, plants.open_loop_zeta), 2 * np.pi * plants.open_loop_hz[:, 0], f_avail,
-                 ia, isen)
+                 ia, isen, dirs)
     variants = ("velocity", "acceleration") if sp.variant == "auto" else (sp.variant,)
     n = len(scs)
     corners = np.unique(np.r_[0, np.argsort(plants.open_loop_hz[:, 0])[:2], np.arange(1, min(n, 5))])
@@ -341,7 +351,7 @@ def tune(problem: Problem, loop: LoopModel, *, progress=None, compare_nominal: b
             break
         added += bad
         scs = scs + bad
-        plants = build_plants(problem, scs, loop, sp.sample_time_s, ia, isen, chain=chain)
+        plants = build_plants(problem, scs, loop, sp.sample_time_s, chain=chain, directions=dirs)
         P.plants, P.omega1 = plants, 2 * np.pi * plants.open_loop_hz[:, 0]
         floors = mode_floors(sp, plants.open_loop_zeta)
         P.floors = design_floors(sp, plants.open_loop_zeta)
@@ -370,15 +380,15 @@ def tune(problem: Problem, loop: LoopModel, *, progress=None, compare_nominal: b
     ok = True
     if certify:
         say("certificates")
-        design_check = verify_design(list(plants.sampled), best, (isen,))
+        design_check = verify_design(list(plants.sampled), best, (0,))
         if sp.heldout_scenarios:
             ho = random_scenarios(space, sp.heldout_scenarios, seed=sp.seed + 1000)
-            hp = build_plants(problem, ho, loop, sp.sample_time_s, ia, isen, chain=chain)
-            heldout = verify_design(list(hp.sampled), best, (isen,))
+            hp = build_plants(problem, ho, loop, sp.sample_time_s, chain=chain, directions=dirs)
+            heldout = verify_design(list(hp.sampled), best, (0,))
             hfloors = np.minimum(floors, hp.open_loop_zeta.min(axis=0))
             ok = bool(np.all(heldout.spectral_radius < 1) and np.all(heldout.zeta[:, 1:] >= hfloors[None, 1:] - 1e-6)
                       and heldout.max_mismatch < 1e-6)
-        cert = circle_certificate(plants.sampled[0], best, sensor=isen)
+        cert = circle_certificate(plants.sampled[0], best, sensor=0)
     stats = {"scenarios": len(scs), "adversarial_added": [s.name for s in added], "adversarial_rounds": rounds,
              "starts": len(starts), "ipopt": [{"status": s.status, "iterations": s.iterations, "evaluations": s.evaluations}
                                               for s in sols],
@@ -391,7 +401,22 @@ def tune(problem: Problem, loop: LoopModel, *, progress=None, compare_nominal: b
         mode_types=plants.mode_types, floors=floors,
         force_amplitude_N=float(np.max(force_amplitude_N(best, P.omega1, sp.design_acceleration_m_per_s2))),
         force_available_N=f_avail, heldout=heldout, design_check=design_check, heldout_ok=ok, certificate=cert,
-        nominal_design=nominal_design, nominal_score=nominal_score, loop=loop, stats=stats, plants=plants)
+        nominal_design=nominal_design, nominal_score=nominal_score, loop=loop, stats=stats, plants=plants,
+        directions=dirs)
+
+
+def _directions(problem: Problem, chain, ia: int, isen: int) -> LoopDirections:
+    if problem.tuning.loop == "single":
+        return single_loop(len(problem.actuators), len(problem.sensors), ia, isen)
+    try:
+        return modal_loop(analyse_model(problem, PedestrianScenario("empty"), chain=chain))
+    except ValueError as exc:
+        raise DesignGoalError(f"tuning.loop = 'modal': {exc}") from None
+
+
+def _available_force_along(problem: Problem, d: LoopDirections) -> float:
+    """The virtual command's range: the pair that reaches its limit first decides."""
+    return float(min(available_force_N(problem, a) / abs(b) for a, b in enumerate(d.input_weights) if b != 0))
 
 
 def _scaled_to_feasible(P: _Problem, design: ControllerParams) -> dict:
@@ -401,7 +426,8 @@ def _scaled_to_feasible(P: _Problem, design: ControllerParams) -> dict:
         return marg >= -1e-7 and fr <= 1 + 1e-7, z1
 
     ok, z1 = feasible(1.0)
-    lo, z_lo = (1.0, z1) if ok else (0.0, P.score(design.with_(gains_Ns_per_m=(0.0,)))[0])
+    z_open = float(P.plants.open_loop_zeta[:, 0].min())  # zero gain: the open loop
+    lo, z_lo = (1.0, z1) if ok else (0.0, z_open)
     hi = 1.0
     if not ok:
         for _ in range(20):
@@ -413,9 +439,10 @@ def _scaled_to_feasible(P: _Problem, design: ControllerParams) -> dict:
 
 def _nominal_only(P: _Problem, problem, loop, chain, ia, isen, variants):
     """Tune on the empty bridge alone, then judge that design on all scenarios."""
-    nom = build_plants(problem, [PedestrianScenario("empty")], loop, P.spec.sample_time_s, ia, isen, chain=chain)
+    nom = build_plants(problem, [PedestrianScenario("empty")], loop, P.spec.sample_time_s, chain=chain,
+                       directions=P.directions)
     Q = _Problem(P.spec, nom, design_floors(P.spec, nom.open_loop_zeta), 2 * np.pi * nom.open_loop_hz[:, 0], P.f_avail,
-                 P.actuator, P.sensor)
+                 P.actuator, P.sensor, P.directions)
     st = _starts(Q, np.array([0]), variants, n_best=2)
     if not st:
         return None

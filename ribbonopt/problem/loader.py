@@ -198,6 +198,7 @@ def _tuning(r: TableReader, problem_actuators, problem_sensors) -> TuningSpec:
     margin = r.raw("other_mode_margin_percent", None)
     spec = TuningSpec(
         variant=r.string("variant", "auto", choices=("velocity", "acceleration", "auto")),
+        loop=r.string("loop", "single", choices=("single", "modal")),
         actuator=act, sensor=sen,
         sample_time_s=r.number("sample_time_s", 1e-3, positive=True, maximum=0.05),
         highpass_hz=r.number("highpass_hz", 0.2, positive=True),

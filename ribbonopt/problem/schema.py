@@ -132,6 +132,7 @@ class TuningSpec:
     """Robust tuning of the delayed feedback (see docs/control.md)."""
 
     variant: Literal["velocity", "acceleration", "auto"] = "auto"
+    loop: Literal["single", "modal"] = "single"  # modal: all sensors (modal filter) and all pairs
     actuator: str | None = None  # default: the first actuator
     sensor: str | None = None  # default: the first sensor
     sample_time_s: float = 1e-3
