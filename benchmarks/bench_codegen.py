@@ -38,13 +38,12 @@ def _twin_step_ns(problem, cfg) -> float:
 def run() -> list[Row]:
     problem = load_problem(Path(__file__).parents[1] / "problems" / "tub_setup_a.toml")
     pkg = export_controller(problem, ControllerChoice(PARAMS, 0, 0, "benchmark"), None)
+    from ribbonopt.codegen.timing import median_step_ns
+
+    step_ns = median_step_ns(pkg.files)
     with tempfile.TemporaryDirectory() as d:
         d = Path(d)
         write_package(pkg.files, d)
-        exe = d / "bench"
-        subprocess.run([compiler(), *STRICT_FLAGS, "-O2", f"-I{d}", str(Path(__file__).parent / "c" / "step_bench.c"),
-                        str(d / "ribbonopt_ctrl.c"), "-o", str(exe), "-lm"], check=True)
-        step_ns = float(subprocess.run([str(exe)], capture_output=True, text=True, check=True).stdout)
         subprocess.run([compiler(), *STRICT_FLAGS, "-O2", "-c", str(d / "ribbonopt_ctrl.c"), "-o", str(d / "c.o")], check=True)
         size = subprocess.run(["size", str(d / "c.o")], capture_output=True, text=True, check=True).stdout.splitlines()[1].split()
     text_b = int(size[0])

@@ -71,7 +71,9 @@ def run(args) -> int:
             t.add_row(str(k), f"{v['frequency_hz']:.4f}", f"{100 * v['zeta']:.3f}",
                       f"[{100 * v['ci95'][0]:.3f}, {100 * v['ci95'][1]:.3f}]", str(v["estimates"]))
         con.print(t)
+    from rich.markup import escape
+
     for w in res.warnings:
-        con.print(f"[yellow]warning[/yellow]: {w}")
+        con.print(f"[yellow]warning[/yellow]: {escape(w)}")
     con.print(f"wrote {out}")
     return 0

@@ -16,9 +16,10 @@ __all__ = ["main"]
 
 
 def _commands():
-    from ribbonopt.cli import actuator_cmd, export_cmd, identify_cmd, model_cmd, simulate_cmd, tune_cmd
+    from ribbonopt.cli import (actuator_cmd, export_cmd, identify_cmd, model_cmd, simulate_cmd, study_cmd, sweep_cmd,
+                               tune_cmd)
 
-    return [model_cmd, identify_cmd, actuator_cmd, tune_cmd, simulate_cmd, export_cmd]
+    return [model_cmd, identify_cmd, actuator_cmd, tune_cmd, simulate_cmd, export_cmd, study_cmd, sweep_cmd]
 
 
 class _Parser(argparse.ArgumentParser):

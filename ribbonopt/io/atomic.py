@@ -51,4 +51,7 @@ def write_json(path: str | Path, obj) -> Path:
 def save_figure(path: str | Path, fig, dpi: int = 120) -> Path:
     buf = io.BytesIO()
     fig.savefig(buf, format=Path(path).suffix.lstrip(".") or "png", dpi=dpi, bbox_inches="tight")
+    import matplotlib.pyplot as plt
+
+    plt.close(fig)  # a figure is written once; keeping it open only holds memory
     return write_bytes(path, buf.getvalue())

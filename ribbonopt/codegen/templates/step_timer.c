@@ -1,4 +1,4 @@
-/* Median time of one ro_step: 201 batches of 1000 steps on realistic inputs. */
+/* Median time of one ro_step: 201 batches of 1000 steps on realistic inputs (host timing tool). */
 #define _POSIX_C_SOURCE 199309L
 #include <math.h>
 #include <stdio.h>

@@ -1,0 +1,87 @@
+"""``ribbonopt study PROBLEM.toml``: the whole chain into results/<problem>/, resumable."""
+
+from __future__ import annotations
+
+from ribbonopt.cli.common import add_common, console, emit_json
+
+__all__ = ["register"]
+
+
+def register(sub) -> None:
+    p = sub.add_parser("study", help="model → identify → actuator → tune → simulate → export → report, cached")
+    p.add_argument("problem")
+    p.add_argument("--decay", nargs="+", default=[], metavar="FILE", help="free-decay records for the identification")
+    p.add_argument("--force", action="store_true", help="recompute every stage, cached or not")
+    add_common(p)
+    p.set_defaults(run=run)
+
+
+def run(args) -> int:
+    import sys
+
+    from rich.console import Console
+    from rich.table import Table
+
+    from ribbonopt.study.pipeline import STAGES, run_study
+
+    err = Console(stderr=True, highlight=False)
+    status = {"stage": None}
+
+    def progress(stage, state):
+        if args.json:
+            return
+        if state == "running":
+            status["ctx"] = err.status(f"[bold]{stage}[/bold] …")
+            status["ctx"].__enter__()
+        else:
+            if status.get("ctx") is not None and state == "done":
+                status["ctx"].__exit__(None, None, None)
+                status["ctx"] = None
+            err.print(f"{stage:9s} {'[green]computed[/green]' if state == 'done' else '[dim]cached[/dim]'}")
+
+    try:
+        res = run_study(args.problem, args.results, decay_files=args.decay, force=args.force, progress=progress)
+    finally:
+        if status.get("ctx") is not None:
+            status["ctx"].__exit__(*sys.exc_info())
+    if args.json:
+        emit_json(res.to_json())
+        return 0
+    s = res.summary
+    con = console()
+    t = Table(title=f"study {res.problem}")
+    t.add_column("stage")
+    t.add_column("status")
+    t.add_column("result", overflow="fold")
+    for st in STAGES:
+        if st not in res.stages:
+            continue
+        info = res.stages[st]
+        t.add_row(st, info["status"] + (f" ({info['seconds']:.1f} s)" if info["status"] == "computed" else ""),
+                  _describe(st, s.get(st, {})))
+    con.print(t)
+    con.print(f"report: {res.folder / 'report.html'}")
+    return 0
+
+
+def _describe(stage: str, d: dict) -> str:
+    if not d:
+        return ""
+    if stage == "model":
+        return "f = " + ", ".join(f"{f:.3f}" for f in (d.get("frequencies_hz") or [])[:4]) + " … Hz"
+    if stage == "identify":
+        fit = d.get("fitted") or {}
+        md = d.get("modal_damping") or {}
+        out = ", ".join(f"{k} = {v:.4g}" for k, v in fit.items())
+        if md:
+            out += "; ζ " + ", ".join(f"mode {k}: {100 * v['zeta']:.3f} %" for k, v in md.items())
+        return out
+    if stage == "tune":
+        return (f"{d.get('variant')} g = {d.get('gain_Ns_per_m', 0):.0f} N s/m, τ = {1e3 * d.get('delay_s', 0):.0f} ms; "
+                f"ζ₁ {100 * d.get('open_loop_zeta1', 0):.2f} % → {100 * d.get('nominal_zeta1', 0):.2f} % "
+                f"(worst {100 * d.get('worst_case_zeta1', 0):.2f} %)")
+    if stage == "simulate":
+        return "; ".join(f"{c}: {v['uncontrolled']}→{v['controlled']}" for c, v in (d.get("cases") or {}).items())
+    if stage == "export":
+        return f"C step {d.get('median_step_ns', float('nan')):.0f} ns, state {d.get('state_bytes_double')} B, twin diff {d.get('max_spool_difference', 0):.1g}"
+    return ""

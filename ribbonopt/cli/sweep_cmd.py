@@ -1,0 +1,114 @@
+"""``ribbonopt sweep PROBLEM.toml --over key=values ...``: many cases, one table."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+
+from ribbonopt.cli.common import add_common, console, emit_json, results_dir
+
+__all__ = ["register"]
+
+
+def register(sub) -> None:
+    p = sub.add_parser("sweep", help="run many variants of a problem in parallel (process pool or Dask)")
+    p.add_argument("problem")
+    p.add_argument("--over", action="append", required=True, metavar="KEY=VALUES",
+                   help="dotted key and comma-separated values (or a:b for integers); repeat for a product")
+    p.add_argument("--stage", choices=("model", "tune", "simulate"), default="model", help="what each case runs")
+    p.add_argument("--load", default="walk", choices=("free", "walk", "run", "jump", "crowd"), help="--stage simulate")
+    p.add_argument("--class", dest="traffic_class", default="TC3", help="--stage simulate --load crowd")
+    p.add_argument("--duration", type=float, default=30.0, help="--stage simulate: seconds per case")
+    p.add_argument("--controller", metavar="JSON", help="--stage simulate: the tuning to apply to every case")
+    p.add_argument("--workers", type=int, help="local processes (default: one per core)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="run on this Dask scheduler instead (tcp://host:port)")
+    p.add_argument("--name", help="sweep folder name (default: a hash of the overrides)")
+    add_common(p)
+    p.set_defaults(run=run)
+
+
+def run(args) -> int:
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from ribbonopt.errors import ProblemError
+    from ribbonopt.io.atomic import save_figure, write_json, write_text
+    from ribbonopt.problem.loader import load_problem
+    from ribbonopt.study.sweep import expand_cases, parse_override, run_sweep
+
+    problem = load_problem(args.problem)
+    overrides = [parse_override(o) for o in args.over]
+    options = {"load": args.load, "traffic_class": args.traffic_class, "duration_s": args.duration}
+    if args.stage == "simulate":
+        path = args.controller
+        if path is None:
+            raise ProblemError("--stage simulate needs --controller results/<problem>/tuning.json (one controller for all cases)",
+                               key="--controller")
+        try:
+            t = json.loads(open(path).read())
+            options["controller"] = {"gain_Ns_per_m": float(t["gain_Ns_per_m"]), "delay_s": float(t["delay_s"]),
+                                     "sign": float(t["sign"]), **{k: t["filter"][k] for k in ("highpass_hz", "lowpass_hz", "reference_hz", "variant")}}
+        except FileNotFoundError:
+            raise ProblemError("tuning file not found", file=path) from None
+        except (KeyError, TypeError, ValueError, json.JSONDecodeError) as exc:
+            raise ProblemError(f"not a usable tuning result ({exc})", file=path) from None
+    if args.workers is not None and args.workers < 1:
+        raise ProblemError(f"value {args.workers} must be ≥ 1", key="--workers")
+    n = len(expand_cases(overrides))
+    name = args.name or hashlib.sha256(json.dumps([args.stage, args.over]).encode()).hexdigest()[:10]
+    out = results_dir(args, problem.name) / "sweep" / name
+    with Progress(TextColumn("sweep"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), console=console(),
+                  transient=True, disable=args.json) as prog:
+        task = prog.add_task("cases", total=n)
+        res = run_sweep(problem.raw, problem.source_file, overrides, args.stage, options, workers=args.workers,
+                        scheduler=args.scheduler, progress=lambda d, tot: prog.update(task, completed=d))
+    write_text(out / "table.csv", res.to_csv())
+    write_json(out / "sweep.json", {"problem": problem.name, "stage": args.stage, "options": options, **res.to_json()})
+    fig = _figure(res)
+    if fig is not None:
+        save_figure(out / "sweep.png", fig)
+    if args.json:
+        emit_json({"folder": str(out), **res.to_json()})
+        return 0
+    from rich.markup import escape
+    from rich.table import Table
+
+    h, body = res.table()
+    t = Table(title=f"{problem.name}: sweep of {', '.join(res.keys)} ({res.engine})")
+    for c in h:
+        t.add_column(c, overflow="fold")
+    for row in body:
+        t.add_row(*["" if v is None else (f"{v:.5g}" if isinstance(v, float) else escape(str(v))) for v in row])
+    con = console()
+    con.print(t)
+    if res.failed:
+        con.print(f"[yellow]{len(res.failed)} of {len(res.rows)} cases failed[/yellow]; the others are complete")
+    con.print(f"wrote {out}")
+    return 0
+
+
+def _figure(res):
+    ok = [r for r in res.rows if r["ok"]]
+    if not ok:
+        return None
+    key = res.keys[0]
+    xs = [r["case"][key] for r in ok]
+    if not all(isinstance(x, (int, float)) for x in xs):
+        return None
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    metrics = [m for m in ok[0]["metrics"] if isinstance(ok[0]["metrics"][m], (int, float))][:4]
+    fig, axes = plt.subplots(len(metrics), 1, figsize=(6.5, 1.9 * len(metrics)), sharex=True, squeeze=False)
+    for m, ax in zip(metrics, axes[:, 0]):
+        ax.plot(xs, [r["metrics"][m] for r in ok], "o-", ms=4)
+        ax.set_ylabel(m, fontsize=8)
+        ax.grid(alpha=0.3)
+    axes[-1, 0].set_xlabel(key)
+    bad = [r["case"][key] for r in res.rows if not r["ok"] and isinstance(r["case"][key], (int, float))]
+    for x in bad:
+        for ax in axes[:, 0]:
+            ax.axvline(x, color="C3", ls=":", lw=1)
+    fig.tight_layout()
+    return fig

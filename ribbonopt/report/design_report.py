@@ -1,0 +1,122 @@
+"""The design report of a study: one self-contained HTML from the files under
+``results/<problem>/`` (the figures embedded), readable without running anything."""
+
+from __future__ import annotations
+
+import base64
+import json
+from pathlib import Path
+
+from ribbonopt.report.html import esc, page, table
+
+__all__ = ["design_report"]
+
+
+def _img(path: Path, caption: str) -> str:
+    if not path.exists():
+        return ""
+    data = base64.b64encode(path.read_bytes()).decode()
+    return (f'<figure><img alt="{esc(caption)}" src="data:image/png;base64,{data}">'
+            f"<figcaption>{esc(caption)}</figcaption></figure>")
+
+
+def _js(path: Path) -> dict:
+    try:
+        return json.loads(path.read_text())
+    except (FileNotFoundError, json.JSONDecodeError):
+        return {}
+
+
+def design_report(problem, folder: Path) -> str:
+    folder = Path(folder)
+    secs = []
+    m = _js(folder / "model.json")
+    b = problem.bridge
+    secs.append(("The bridge and its model", (
+        f"<p>{esc(problem.description)}</p>"
+        f"<p>{b.plate_count} rigid plates, span {b.length_m:.2f} m, mass {b.total_mass_kg:.0f} kg, prestress "
+        f"{b.prestress_N / 1e3:.1f} kN, bearing stiffness {b.bearing_stiffness_N_per_m / 1e6:.3g} MN/m; midspan sag "
+        f"{m.get('midspan_sag_m', float('nan')):.4f} m. Problem file <code>{esc(problem.source_file)}</code>.</p>"
+        + table(["mode", "type", "frequency (Hz)", "modal mass (kg)", "damping (%)"],
+                [[i + 1, t, f"{f:.3f}", f"{mm:.0f}", f"{100 * z:.2f}"] for i, (f, t, mm, z) in
+                 enumerate(zip(m.get("frequencies_hz", []), m.get("mode_types", []), m.get("modal_masses_kg", []),
+                               m.get("damping_ratios", [])))])
+        + _img(folder / "mode_shapes.png", "mode shapes"))))
+    ident = _js(folder / "identification" / "identification.json")
+    if ident:
+        ff = ident.get("frequency_fit") or {}
+        rows = [[k, f"{v:.6g}", "[{:.4g}, {:.4g}]".format(*ff["ci95"][k])] for k, v in (ff.get("values") or {}).items()]
+        md = ident.get("modal_damping") or {}
+        secs.append(("Identification", (
+            (f"<p>Fitted to the measured frequencies '{esc(ff.get('configuration'))}'.</p>" + table(["parameter", "fitted", "95 % interval"], rows)
+             + table(["mode", "measured (Hz)", "fitted model (Hz)", "residual (%)"],
+                     [[x["mode"], f"{x['measured_hz']:.3f}", f"{x['fitted_hz']:.3f}", f"{x['residual_percent']:+.2f}"]
+                      for x in ff.get("modes", [])]) if ff else "<p>No frequency fit.</p>")
+            + (table(["mode", "ζ (%)", "95 % interval (%)"], [[k, f"{100 * v['zeta']:.3f}",
+                                                              f"[{100 * v['ci95'][0]:.3f}, {100 * v['ci95'][1]:.3f}]"]
+                                                             for k, v in md.items()]) if md else "")
+            + "".join(f"<p class='warn'>{esc(w)}</p>" for w in ident.get("warnings", []))
+            + _img(folder / "identification" / "frequencies.png", "measured and model frequencies")
+            + "<p>The full identification report: <code>identification/report.html</code>.</p>")))
+    act = _js(folder / "actuator" / "response.json")
+    if act:
+        secs.append(("The actuator", (
+            f"<p>Two pneumatic muscles per pair, exact-linearisation force loop: −3 dB bandwidth "
+            f"{act.get('bandwidth_hz', float('nan')):.1f} Hz; reduced model (1 + a s)/(1 + b s + c s²)·e^(−sθ) with "
+            f"a = {1e3 * act['equivalent_a_s']:.2f} ms, b = {1e3 * act['equivalent_b_s']:.2f} ms, "
+            f"c = {1e6 * act['equivalent_c_s2']:.1f} ms², θ = {1e3 * act['equivalent_delay_s']:.2f} ms; maximum muscle force "
+            f"{act.get('max_muscle_force_N', float('nan')):.0f} N.</p>"
+            + _img(folder / "actuator" / "force_loop_frf.png", "force-loop frequency response"))))
+    tun = _js(folder / "tuning.json")
+    if tun:
+        cert = tun.get("certificate") or {}
+        ho = tun.get("heldout") or {}
+        secs.append(("The tuned controller and its certificates", (
+            table(["quantity", "value"], [
+                ["variant", tun["variant"]], ["gain", f"{tun['gain_Ns_per_m']:.0f} N s/m (sign {tun['sign']:+.0f})"],
+                ["delay", f"{1e3 * tun['delay_s']:.1f} ms"],
+                ["filter", f"{tun['filter']['highpass_hz']:g}–{tun['filter']['lowpass_hz']:.3g} Hz"],
+                ["loop", (tun.get("loop") or {}).get("kind", "single")],
+                ["mode-1 damping, open loop", f"{100 * tun['open_loop_zeta1']:.2f} %"],
+                ["mode-1 damping, empty bridge", f"{100 * tun['nominal_zeta1']:.2f} %"],
+                ["mode-1 damping, worst case", f"{100 * tun['worst_case_zeta1']:.2f} % ({esc(tun['worst_scenario']['name'])})"],
+                ["other modes, lowest", f"{100 * tun['min_other_zeta']:.3f} %"],
+                ["force at the design response", f"{tun['force_amplitude_at_design_response_N']:.0f} of {tun['force_available_N']:.0f} N"],
+                ["held-out scenarios", f"{ho.get('count', 0)}, constraints {'hold' if ho.get('all_constraints_hold') else 'VIOLATED'}"
+                 if ho else "not checked"],
+                ["saturation certificate", esc(cert.get("message", "not computed"))],
+            ])
+            + _img(folder / "tuning_plane.png", "worst-case mode-1 damping over gain and delay")
+            + _img(folder / "damping_per_mode.png", "damping of every mode in every scenario"))))
+    sim = _js(folder / "simulation" / "summary.json")
+    if sim:
+        rows = []
+        for c in sim.get("cases", []):
+            u, k = c["runs"]["uncontrolled"], c["runs"]["controlled"]
+            rows.append([c["case"], f"{u['peak_acceleration_m_per_s2']:.3f}", f"{k['peak_acceleration_m_per_s2']:.3f}",
+                         f"{c.get('reduction_peak_percent', 0):.0f} %", f"{u['comfort_class']} → {k['comfort_class']}",
+                         f"{k['muscle_force_min_N']:.0f}–{k['muscle_force_max_N']:.0f}",
+                         "yes" if k.get("within_model_range", True) and u.get("within_model_range", True) else "no"])
+        verdict = all(c["runs"]["controlled"]["comfort_class"] <= c["runs"]["uncontrolled"]["comfort_class"]
+                      for c in sim.get("cases", []))
+        secs.append(("Simulation and comfort", (
+            "<p>Nonlinear plate chain with the muscles, their air and valves, and the generated controller at 1 kHz "
+            "(docs/simulate.md). Peak midspan acceleration (m/s²) and HiVoSS comfort classes:</p>"
+            + table(["load case", "uncontrolled", "controlled", "reduction", "class", "muscle force (N)", "within model range"], rows)
+            + f"<p class='{'ok' if verdict else 'warn'}'>Comfort verdict: the controller "
+            + ("never worsens the comfort class" if verdict else "worsens the comfort class in at least one case") + ".</p>"
+            + _img(folder / "simulation" / "comfort_summary.png", "peak acceleration per load case")
+            + "".join(_img(folder / "simulation" / c["case"] / "acceleration.png", f"{c['case']}: midspan acceleration")
+                      for c in sim.get("cases", [])))))
+    man = _js(folder / "controller" / "manifest.json")
+    if man:
+        hc = _js(folder / "controller" / "host_check.json")
+        secs.append(("Generated code", (
+            table(["item", "value"], [["generator", man["generator"]], ["problem SHA-256", man["problem_sha256"]],
+                                      ["tuning SHA-256", man.get("tuning_sha256") or "–"],
+                                      ["state (double / float)", f"{man['state_bytes_double']} / {man['state_bytes_float']} B"],
+                                      ["median step (host)", f"{hc.get('median_step_ns', float('nan')):.0f} ns"],
+                                      ["C vs Python twin", f"{hc.get('twin_steps', 0)} steps, max spool difference "
+                                                           f"{hc.get('max_spool_difference', float('nan')):.2g}"]])
+            + table(["file", "SHA-256"], [[k, v] for k, v in man["files"].items()]))))
+    return page(f"Design report: {problem.name}", secs, subtitle=f"Problem file {problem.source_file}.")

@@ -1,0 +1,248 @@
+"""``ribbonopt study``: the whole chain, stage by stage, resumable.
+
+model → identify (when the problem carries measured frequencies or decay records are
+given) → actuator → tune → simulate (the standard load cases) → export → report.
+
+Every stage is the corresponding ``ribbonopt`` command, run in-process with its output
+captured, so a study writes exactly what the single commands write. After
+identification the later stages work on the identified problem
+(``study/<name>.identified.toml``, the original name kept so that everything lands in
+``results/<name>/``).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ribbonopt.errors import ProblemError
+from ribbonopt.io.atomic import write_text
+from ribbonopt.study.cache import StageCache, file_digest, stage_key
+
+__all__ = ["StudyResult", "run_study", "STAGES"]
+
+STAGES = ("model", "identify", "actuator", "tune", "simulate", "export", "report")
+
+#: Problem sections each stage reads (besides the stages upstream of it).
+_READS = {
+    "model": ("bridge", "damping", "handrail", "actuators", "sensors", "measurements", "scenarios", "muscle"),
+    "identify": ("bridge", "damping", "handrail", "actuators", "sensors", "measurements", "identification", "muscle"),
+    "actuator": ("muscle", "force_control", "actuators", "bridge", "damping", "handrail", "sensors"),
+    "tune": None,  # the whole design problem (its hash, as tuning.json records it)
+    "simulate": ("simulation", "runtime", "controller"),
+    "export": ("runtime",),
+    "report": (),
+}
+
+
+@dataclass
+class StudyResult:
+    problem: str
+    folder: Path
+    stages: dict = field(default_factory=dict)  # stage → {"status": computed|cached|skipped, "seconds": …}
+    summary: dict = field(default_factory=dict)
+
+    def to_json(self) -> dict:
+        return {"problem": self.problem, "folder": str(self.folder), "stages": self.stages, "summary": self.summary}
+
+
+def _sections(raw: dict, names) -> dict:
+    return {k: raw.get(k) for k in names}
+
+
+def _run_command(argv: list[str]) -> str:
+    """Run one ``ribbonopt`` command in-process; its terminal output is returned, errors propagate."""
+    from ribbonopt.cli.main import build_parser
+
+    args = build_parser().parse_args(argv)
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        rc = int(args.run(args) or 0)
+    if rc != 0:
+        raise RuntimeError(f"'ribbonopt {' '.join(argv)}' ended with status {rc}")
+    return buf.getvalue()
+
+
+def _outputs(folder: Path, sub: str | None, names: list[str] | None = None) -> list[str]:
+    base = folder / sub if sub else folder
+    if names is not None:
+        return [str(Path(sub or "") / n) if sub else n for n in names]
+    return sorted(str(p.relative_to(folder)) for p in base.rglob("*") if p.is_file())
+
+
+def run_study(problem_path: str, results_base: str = "results", *, decay_files=(), force: bool = False,
+              progress=None) -> StudyResult:
+    from ribbonopt.codegen.config import problem_hash
+    from ribbonopt.problem.loader import load_problem
+
+    say = progress or (lambda stage, status: None)
+    problem = load_problem(problem_path)
+    folder = Path(results_base) / problem.name
+    folder.mkdir(parents=True, exist_ok=True)
+    cache = StageCache(folder)
+    res = StudyResult(problem.name, folder)
+    log = []
+    common = ["--results", str(results_base)]
+    keys: dict[str, str] = {}
+
+    def stage(name: str, key: str, action, outputs_of) -> None:
+        keys[name] = key
+        if not force and cache.fresh(name, key):
+            res.stages[name] = {"status": "cached", "seconds": 0.0}
+            say(name, "cached")
+            return
+        say(name, "running")
+        t0 = time.perf_counter()
+        out = action()
+        log.append(f"$ ribbonopt {name}\n{out}")
+        summary = _summarise(name, folder)
+        cache.record(name, key, outputs_of(), summary)
+        res.stages[name] = {"status": "computed", "seconds": time.perf_counter() - t0}
+        say(name, "done")
+
+    raw = problem.raw
+    for f in decay_files:
+        if not Path(f).is_file():
+            raise ProblemError("decay record not found", file=str(f))
+    decay_digests = [file_digest(f) for f in decay_files]
+
+    stage("model", stage_key("model", _sections(raw, _READS["model"])),
+          lambda: _run_command(["model", problem_path, *common]), lambda: ["model.json", "mode_shapes.png"])
+
+    design_path = problem_path
+    if problem.frequency_measurements or decay_files:
+        conf = problem.identification.configuration or problem.compare_with
+        if conf is not None or decay_files:
+            key = stage_key("identify", _sections(raw, _READS["identify"]), decay_digests)
+            ident_toml = folder / "study" / f"{problem.name}.identified.toml"
+
+            def do_identify():
+                argv = ["identify", problem_path, *common] + (["--decay", *map(str, decay_files)] if decay_files else [])
+                out = _run_command(argv)
+                text = (folder / "identification" / f"{problem.name}_identified.toml").read_text()
+                text = text.replace(f'name = "{problem.name}_identified"', f'name = "{problem.name}"', 1)
+                write_text(ident_toml, text)
+                return out
+
+            stage("identify", key, do_identify,
+                  lambda: _outputs(folder, "identification") + [str(ident_toml.relative_to(folder))])
+            # the design problem: today's problem file with the identified bridge and damping
+            # (so editing e.g. [simulation] later reaches the later stages without re-identifying)
+            import tomllib
+
+            from ribbonopt.io.toml_write import dumps
+
+            ident = tomllib.loads(ident_toml.read_text())
+            merged = {**raw, "bridge": ident["bridge"], "damping": ident["damping"]}
+            design_file = folder / "study" / f"{problem.name}.design.toml"
+            text = dumps(merged, f"{problem.name}: {problem.source_file} with the identified [bridge] and [damping] "
+                                 "(written by 'ribbonopt study')")
+            if not design_file.exists() or design_file.read_text() != text:
+                write_text(design_file, text)
+            design_path = str(design_file)
+    design = load_problem(design_path)
+    draw = design.raw
+
+    stage("actuator", stage_key("actuator", _sections(draw, _READS["actuator"])),
+          lambda: _run_command(["actuator", "response", design_path, *common]), lambda: _outputs(folder, "actuator"))
+    stage("tune", stage_key("tune", problem_hash(design), keys["actuator"]),
+          lambda: _run_command(["tune", design_path, *common]),
+          lambda: ["tuning.json", "tuning_plane.png", "root_locus.png", "damping_per_mode.png"])
+    stage("simulate", stage_key("simulate", keys["tune"], _sections(draw, _READS["simulate"])),
+          lambda: _run_command(["simulate", design_path, "--load", "all", *common]),
+          lambda: _outputs(folder, "simulation"))
+    stage("export", stage_key("export", keys["tune"], _sections(draw, _READS["export"])),
+          lambda: _export_and_time(design_path, common, folder), lambda: _outputs(folder, "controller"))
+    stage("report", stage_key("report", *[keys[k] for k in keys]),
+          lambda: _write_report(design, folder), lambda: ["report.html"])
+    if log:
+        write_text(folder / "study" / "study.log", "\n".join(log))
+    res.summary = _final_summary(problem, design, folder, cache)
+    from ribbonopt.io.atomic import write_json
+
+    write_json(folder / "study" / "summary.json", res.to_json())
+    return res
+
+
+def _export_and_time(design_path: str, common: list[str], folder: Path) -> str:
+    """Export, then compile the package and hold it against its twin and time its step."""
+    out = _run_command(["export", design_path, *common])
+    from ribbonopt.codegen.build import HostController, compile_shared
+    from ribbonopt.codegen.timing import median_step_ns
+    from ribbonopt.codegen.twin import ControllerTwin
+    from ribbonopt.codegen.config import RuntimeConfig
+    from ribbonopt.problem.loader import load_problem
+    from ribbonopt.io.atomic import write_json
+    import numpy as np
+
+    files = {p.name: p.read_text() for p in (folder / "controller").iterdir() if p.is_file()}
+    man = json.loads(files["manifest.json"])
+    cfg = RuntimeConfig(**{k: (tuple(tuple(r) for r in v) if k == "gain_Ns_per_m" else tuple(v) if isinstance(v, list) else v)
+                           for k, v in man["runtime"].items()})
+    design = load_problem(design_path)
+    twin = ControllerTwin(cfg, design.muscle)
+    host = HostController(compile_shared(files), cfg.n_sensors, cfg.n_muscles)
+    n = 20000
+    rng = np.random.default_rng(0)
+    t = np.arange(n) * cfg.sample_time_s
+    acc = 0.5 * np.sin(2 * np.pi * 1.33 * t)[:, None] + 0.01 * rng.standard_normal((n, cfg.n_sensors))
+    F = np.full((n, cfg.n_muscles), 0.5 * cfg.pretension_pair_N[0]) + rng.standard_normal((n, cfg.n_muscles))
+    P = np.full((n, cfg.n_muscles), 2.4e5) + 100 * rng.standard_normal((n, cfg.n_muscles))
+    K = np.full((n, cfg.n_muscles), design.muscle.operating_contraction_pct)
+    tick = np.arange(n, dtype=np.uint32)
+    s_c, r_c, st_c = host.run(tick, acc, F, P, K)
+    worst = 0.0
+    for k in range(n):
+        o = twin.step(int(tick[k]), acc[k], F[k], P[k], K[k])
+        worst = max(worst, float(np.max(np.abs(np.array(o.spool) - s_c[k]))))
+        if o.status != st_c[k]:
+            raise RuntimeError(f"the C controller and its twin disagree on the status at step {k}")
+    if worst > 1e-12:
+        raise RuntimeError(f"the C controller and its twin differ by {worst:.3g} on the spool")
+    write_json(folder / "controller" / "host_check.json",
+               {"twin_steps": n, "max_spool_difference": worst, "median_step_ns": median_step_ns(files),
+                "state_bytes_double": man["state_bytes_double"]})
+    return out
+
+
+def _summarise(stage: str, folder: Path) -> dict:
+    def js(p):
+        try:
+            return json.loads((folder / p).read_text())
+        except (FileNotFoundError, json.JSONDecodeError):
+            return {}
+    if stage == "model":
+        m = js("model.json")
+        return {"frequencies_hz": m.get("frequencies_hz"), "midspan_sag_m": m.get("midspan_sag_m")}
+    if stage == "identify":
+        i = js("identification/identification.json")
+        ff = i.get("frequency_fit") or {}
+        return {"fitted": ff.get("values"), "ci95": ff.get("ci95"), "modal_damping": i.get("modal_damping")}
+    if stage == "tune":
+        t = js("tuning.json")
+        return {k: t.get(k) for k in ("gain_Ns_per_m", "delay_s", "variant", "open_loop_zeta1", "nominal_zeta1",
+                                       "worst_case_zeta1", "certified_sector")}
+    if stage == "simulate":
+        s = js("simulation/summary.json")
+        return {"cases": {c["case"]: {r: c["runs"][r]["comfort_class"] for r in c["runs"]} |
+                          {"peak_uncontrolled": c["runs"]["uncontrolled"]["peak_acceleration_m_per_s2"],
+                           "peak_controlled": c["runs"]["controlled"]["peak_acceleration_m_per_s2"]}
+                          for c in s.get("cases", [])}}
+    if stage == "export":
+        return js("controller/host_check.json")
+    return {}
+
+
+def _final_summary(problem, design, folder: Path, cache: StageCache) -> dict:
+    return {s: cache.summary(s) for s in STAGES if s in cache.entries}
+
+
+def _write_report(design, folder: Path) -> str:
+    from ribbonopt.report.design_report import design_report
+
+    write_text(folder / "report.html", design_report(design, folder))
+    return "report written"

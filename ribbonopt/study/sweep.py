@@ -1,0 +1,228 @@
+"""Parameter sweeps: many variants of one problem, in parallel, failures contained.
+
+A case is the problem with some values overridden (dotted keys into the problem file:
+``bridge.prestress_N``, ``actuators[0].pretension_N``, ``simulation.pedestrian_mass_kg``
+…). Each case runs one stage and returns its figures of merit; a case that fails
+(bad value, no convergence, anything) returns its error instead, and the sweep goes on.
+Cases run on a local process pool, or on an existing Dask cluster.
+"""
+
+from __future__ import annotations
+
+import copy
+import itertools
+import math
+import re
+import tomllib
+from dataclasses import dataclass
+
+from ribbonopt.errors import ProblemError
+
+__all__ = ["Override", "parse_override", "expand_cases", "run_case", "run_sweep", "SweepResult", "SWEEP_STAGES"]
+
+SWEEP_STAGES = ("model", "tune", "simulate")
+_PART = re.compile(r"^(?P<key>[A-Za-z_][A-Za-z0-9_]*)(\[(?P<idx>\d+)\])?$")
+
+
+@dataclass(frozen=True)
+class Override:
+    key: str
+    values: tuple
+
+
+def _parse_value(text: str):
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text  # a bare word: a string
+
+
+def parse_override(spec: str) -> Override:
+    """``key=v1,v2,…`` or ``key=a:b`` (integers a … b−1)."""
+    if "=" not in spec:
+        raise ProblemError(f"override {spec!r} is not key=values (e.g. bridge.prestress_N=2.8e5,3e5)", key="--over")
+    key, vals = spec.split("=", 1)
+    key = key.strip()
+    for part in key.split("."):
+        if not _PART.match(part):
+            raise ProblemError(f"override key {key!r}: {part!r} is not a name or name[index]", key="--over")
+    m = re.fullmatch(r"\s*(-?\d+)\s*:\s*(-?\d+)\s*", vals)
+    if m:
+        a, b = int(m.group(1)), int(m.group(2))
+        if b <= a:
+            raise ProblemError(f"override {spec!r}: empty range {a}:{b}", key="--over")
+        values = tuple(range(a, b))
+    else:
+        values = tuple(_parse_value(v.strip()) for v in vals.split(",") if v.strip())
+    if not values:
+        raise ProblemError(f"override {spec!r} has no values", key="--over")
+    return Override(key, values)
+
+
+def apply_override(raw: dict, key: str, value, source: str) -> dict:
+    out = copy.deepcopy(raw)
+    node = out
+    parts = key.split(".")
+    for i, part in enumerate(parts):
+        m = _PART.match(part)
+        name, idx = m.group("key"), m.group("idx")
+        last = i == len(parts) - 1
+        if idx is None:
+            if last:
+                node[name] = value
+            else:
+                if name not in node or not isinstance(node[name], (dict, list)):
+                    node[name] = {}
+                node = node[name]
+        else:
+            seq = node.get(name)
+            if not isinstance(seq, list) or int(idx) >= len(seq):
+                n = len(seq) if isinstance(seq, list) else 0
+                raise ProblemError(f"override {key}: {name} has {n} entries, no [{idx}]", file=source, key=key)
+            if last:
+                seq[int(idx)] = value
+            else:
+                node = seq[int(idx)]
+    return out
+
+
+def expand_cases(overrides: list[Override]) -> list[dict]:
+    """The Cartesian product of the overrides: a list of {key: value}."""
+    keys = [o.key for o in overrides]
+    return [dict(zip(keys, combo)) for combo in itertools.product(*(o.values for o in overrides))]
+
+
+def _finite(x):
+    return x if not (isinstance(x, float) and not math.isfinite(x)) else None
+
+
+def run_case(raw: dict, source: str, case: dict, stage: str, options: dict) -> dict:
+    """One case, in a worker: never raises; {"case", "ok", "metrics" | "error"}."""
+    try:
+        from ribbonopt.problem.loader import parse_problem
+
+        r = raw
+        for k, v in case.items():
+            r = apply_override(r, k, v, source)
+        problem = parse_problem(r, file=source, default_name=r.get("name", "problem"))
+        return {"case": case, "ok": True, "metrics": {k: _finite(v) for k, v in _metrics(problem, stage, options).items()}}
+    except Exception as exc:  # a failed case is a result, not the end of the sweep
+        return {"case": case, "ok": False, "error": f"{type(exc).__name__}: {exc}"}
+
+
+def _metrics(problem, stage: str, options: dict) -> dict:
+    from ribbonopt.model.analysis import analyse_model
+
+    if stage == "model":
+        res = analyse_model(problem)
+        f = res.modes.frequencies_hz
+        return {"f1_hz": float(f[0]), "f2_hz": float(f[1]), "f3_hz": float(f[2]),
+                "midspan_sag_m": float(res.op.midspan_sag_m), "zeta1": float(res.damping_ratios[0])}
+    if stage == "tune":
+        from ribbonopt.actuator.force_control import equivalent_loop
+        from ribbonopt.control.tuning import tune
+
+        r = tune(problem, equivalent_loop(problem).equivalent, compare_nominal=False, certify=False)
+        return {"worst_case_zeta1": r.worst_case_zeta1, "nominal_zeta1": r.nominal_zeta1,
+                "gain_Ns_per_m": r.params.gains_Ns_per_m[0], "delay_s": r.params.delay_s}
+    if stage == "simulate":
+        from ribbonopt.codegen.config import ControllerChoice
+        from ribbonopt.control.structure import ControllerParams
+        from ribbonopt.simulate.case import Simulator
+        from ribbonopt.simulate.loads import LoadCase
+
+        c = options["controller"]
+        params = ControllerParams((c["gain_Ns_per_m"],), c["delay_s"], c["highpass_hz"], c["lowpass_hz"], c["variant"],
+                                  c["reference_hz"], (c["sign"],), problem.muscle.control.sample_time_s)
+        sim = Simulator(problem, ControllerChoice(params, 0, 0, "sweep"), noise_rms_m_per_s2=problem.simulation.sensor_noise_m_per_s2,
+                        seed=problem.simulation.seed)
+        case = LoadCase(options.get("load", "walk"), float(options.get("duration_s", 30.0)),
+                        traffic_class=options.get("traffic_class", "TC3"),
+                        pedestrian_mass_kg=problem.simulation.pedestrian_mass_kg)
+        js = sim.simulate(case).to_json()
+        u, k = js["runs"]["uncontrolled"], js["runs"]["controlled"]
+        return {"peak_uncontrolled_m_per_s2": u["peak_acceleration_m_per_s2"],
+                "peak_controlled_m_per_s2": k["peak_acceleration_m_per_s2"],
+                "class_uncontrolled": u["comfort_class"], "class_controlled": k["comfort_class"],
+                "reduction_percent": js["reduction_peak_percent"]}
+    raise ValueError(f"unknown sweep stage {stage!r}")
+
+
+@dataclass(frozen=True)
+class SweepResult:
+    keys: tuple[str, ...]
+    rows: tuple[dict, ...]  # in case order
+    engine: str
+
+    @property
+    def failed(self) -> list[dict]:
+        return [r for r in self.rows if not r["ok"]]
+
+    def table(self) -> tuple[list[str], list[list]]:
+        metrics = sorted({k for r in self.rows if r["ok"] for k in r["metrics"]})
+        header = list(self.keys) + metrics + ["error"]
+        body = []
+        for r in self.rows:
+            body.append([r["case"][k] for k in self.keys] + [r.get("metrics", {}).get(m) for m in metrics]
+                        + [r.get("error", "")])
+        return header, body
+
+    def to_csv(self) -> str:
+        import csv
+        import io
+
+        h, b = self.table()
+        buf = io.StringIO()
+        w = csv.writer(buf)
+        w.writerow(h)
+        for row in b:
+            w.writerow(["" if v is None else v for v in row])
+        return buf.getvalue()
+
+    def to_json(self) -> dict:
+        return {"keys": list(self.keys), "engine": self.engine, "rows": list(self.rows),
+                "failed": len(self.failed), "total": len(self.rows)}
+
+
+def run_sweep(raw: dict, source: str, overrides: list[Override], stage: str, options: dict | None = None, *,
+              workers: int | None = None, scheduler: str | None = None, progress=None) -> SweepResult:
+    """All cases, in parallel; ``progress(done, total)`` after each."""
+    options = options or {}
+    cases = expand_cases(overrides)
+    say = progress or (lambda done, total: None)
+    rows: list[dict | None] = [None] * len(cases)
+    if scheduler:
+        try:
+            from dask.distributed import Client, as_completed
+        except ImportError:
+            raise ProblemError("--scheduler needs Dask: pip install 'ribbonopt[dask]'", key="--scheduler") from None
+        try:
+            client = Client(scheduler, timeout="10s")
+        except Exception as exc:  # OSError, TimeoutError, … from the connection
+            raise ProblemError(f"cannot reach the Dask scheduler at {scheduler}: {exc}", key="--scheduler") from None
+        try:
+            futs = {client.submit(run_case, raw, source, c, stage, options, pure=False): i for i, c in enumerate(cases)}
+            for done, fut in enumerate(as_completed(futs), 1):
+                i = futs[fut]
+                try:
+                    rows[i] = fut.result()
+                except Exception as exc:  # the worker itself died
+                    rows[i] = {"case": cases[i], "ok": False, "error": f"worker failed: {exc}"}
+                say(done, len(cases))
+        finally:
+            client.close()
+        engine = f"dask {scheduler}"
+    else:
+        from concurrent.futures import ProcessPoolExecutor, as_completed as done_futures
+
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            futs = {pool.submit(run_case, raw, source, c, stage, options): i for i, c in enumerate(cases)}
+            for done, fut in enumerate(done_futures(futs), 1):
+                i = futs[fut]
+                try:
+                    rows[i] = fut.result()
+                except Exception as exc:  # BrokenProcessPool and the like
+                    rows[i] = {"case": cases[i], "ok": False, "error": f"worker failed: {exc}"}
+                say(done, len(cases))
+        engine = f"local process pool ({workers or 'all'} workers)"
+    return SweepResult(tuple(o.key for o in overrides), tuple(rows), engine)

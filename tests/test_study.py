@@ -1,0 +1,163 @@
+"""End to end: ribbonopt study, its cache, interruption, and sweeps (process pool and Dask)."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from ribbonopt.cli.main import main
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _study(problem, results, capsys=None):
+    rc = main(["study", str(problem), "--results", str(results), "--json"])
+    out = capsys.readouterr().out if capsys else ""
+    return rc, (json.loads(out) if out else None)
+
+
+@pytest.fixture(scope="module")
+def study_a(tmp_path_factory):
+    base = tmp_path_factory.mktemp("study")
+    prob = base / "tub_setup_a.toml"
+    shutil.copy(ROOT / "problems" / "tub_setup_a.toml", prob)
+    rc = main(["study", str(prob), "--results", str(base / "results")])
+    assert rc == 0
+    return prob, base / "results", base / "results" / "tub_setup_a"
+
+
+def test_study_produces_report_and_c_code_that_passes_its_twin(study_a, tmp_path):
+    prob, results, folder = study_a
+    html = (folder / "report.html").read_text()
+    for words in ("The bridge and its model", "Identification", "The tuned controller", "Comfort verdict", "Generated code"):
+        assert words in html
+    assert html.count("data:image/png;base64,") >= 8
+    check = json.loads((folder / "controller" / "host_check.json").read_text())
+    assert check["max_spool_difference"] == 0.0 and check["twin_steps"] >= 20000
+    pkg = tmp_path / "pkg"
+    shutil.copytree(folder / "controller", pkg)
+    r = subprocess.run(["make", "-C", str(pkg), "all", "float"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    summary = json.loads((folder / "study" / "summary.json").read_text())
+    assert set(summary["stages"]) == {"model", "identify", "actuator", "tune", "simulate", "export", "report"}
+    sim = summary["summary"]["simulate"]["cases"]
+    assert sim["walk"]["peak_controlled"] < 0.5 * sim["walk"]["peak_uncontrolled"]
+
+
+def test_second_run_recomputes_nothing_and_a_change_only_downstream(study_a, capsys):
+    prob, results, folder = study_a
+    rc, js = _study(prob, results, capsys)
+    assert rc == 0 and all(v["status"] == "cached" for v in js["stages"].values())
+    text = prob.read_text().replace("sensor_noise_m_per_s2 = 0.002", "sensor_noise_m_per_s2 = 0.003")
+    assert text != prob.read_text()
+    prob.write_text(text)
+    rc, js = _study(prob, results, capsys)
+    status = {k: v["status"] for k, v in js["stages"].items()}
+    assert status == {"model": "cached", "identify": "cached", "actuator": "cached", "tune": "cached",
+                      "simulate": "computed", "export": "cached", "report": "computed"}
+
+
+def _complete(path: Path) -> bool:
+    data = path.read_bytes()
+    if path.suffix == ".json":
+        json.loads(data)
+    elif path.suffix == ".png":
+        return data.startswith(b"\x89PNG") and data.rstrip().endswith(b"\xaeB`\x82")
+    elif path.suffix == ".npz":
+        import numpy as np
+
+        with np.load(path) as z:
+            list(z.keys())
+    return True
+
+
+def test_ctrl_c_leaves_only_complete_files(tmp_path):
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    proc = subprocess.Popen([sys.executable, "-m", "ribbonopt.cli.main", "study", str(ROOT / "problems" / "tub_setup_a.toml"),
+                             "--results", str(tmp_path)], cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    deadline = time.time() + 120
+    while time.time() < deadline and not (tmp_path / "tub_setup_a" / "actuator").exists():
+        time.sleep(0.2)
+    time.sleep(1.5)  # now inside the actuator or tuning stage
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err.decode()[-2000:]
+    assert b"interrupted" in err
+    files = [p for p in tmp_path.rglob("*") if p.is_file()]
+    assert files
+    assert not [p for p in files if p.name.endswith(".tmp")]
+    for p in files:
+        assert _complete(p), p
+    # and it resumes: the stages that finished are not recomputed
+    cache = json.loads((tmp_path / "tub_setup_a" / "study_cache.json").read_text())
+    assert "model" in cache
+
+
+@pytest.mark.slow
+def test_study_of_setup_b(tmp_path):
+    assert main(["study", str(ROOT / "problems" / "tub_setup_b.toml"), "--results", str(tmp_path)]) == 0
+    folder = tmp_path / "tub_setup_b"
+    assert (folder / "report.html").exists()
+    tun = json.loads((folder / "tuning.json").read_text())
+    assert tun["loop"]["kind"] == "modal" and len(tun["loop"]["output_weights"]) == 3
+    check = json.loads((folder / "controller" / "host_check.json").read_text())
+    assert check["max_spool_difference"] == 0.0
+
+
+SWEEP = ["--over", "bridge.prestress_N=2.6e5,-1,3e5,3.4e5", "--stage", "model", "--name", "t", "--json"]
+
+
+def test_sweep_contains_a_failing_case_and_dask_agrees(tmp_path, capsys):
+    rc = main(["sweep", str(ROOT / "problems" / "tub_setup_a.toml"), *SWEEP, "--workers", "2", "--results", str(tmp_path / "pool")])
+    pool = json.loads(capsys.readouterr().out)
+    assert rc == 0 and pool["total"] == 4 and pool["failed"] == 1
+    bad = [r for r in pool["rows"] if not r["ok"]][0]
+    assert bad["case"]["bridge.prestress_N"] == -1 and "must be > 0" in bad["error"]
+    f1 = [r["metrics"]["f1_hz"] for r in pool["rows"] if r["ok"]]
+    assert f1 == sorted(f1)  # more prestress, higher frequency
+    distributed = pytest.importorskip("dask.distributed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        rc = main(["sweep", str(ROOT / "problems" / "tub_setup_a.toml"), *SWEEP, "--scheduler", cluster.scheduler_address,
+                   "--results", str(tmp_path / "dask")])
+    dask_js = json.loads(capsys.readouterr().out)
+    assert rc == 0
+    table_pool = (tmp_path / "pool" / "tub_setup_a" / "sweep" / "t" / "table.csv").read_text()
+    table_dask = (tmp_path / "dask" / "tub_setup_a" / "sweep" / "t" / "table.csv").read_text()
+    assert table_pool == table_dask
+    assert dask_js["engine"].startswith("dask")
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["study", "problems/missing.toml"], "not found"),
+    (["study", "problems/tub_setup_a.toml", "--decay", "nowhere.csv"], "decay record not found"),
+    (["sweep", "problems/tub_setup_a.toml", "--over", "bridge.prestress_N"], "not key=values"),
+    (["sweep", "problems/tub_setup_a.toml", "--over", "bridge..x=1"], "is not a name"),
+    (["sweep", "problems/tub_setup_a.toml", "--over", "bridge.prestress_N=1", "--scheduler", "tcp://127.0.0.1:9"],
+     "cannot reach the Dask scheduler"),
+])
+def test_study_and_sweep_errors_are_one_line(tmp_path, capsys, argv, words):
+    rc = main([*argv, "--results", str(tmp_path)])
+    err = capsys.readouterr().err
+    assert rc == 2 and words in err and "Traceback" not in err and len(err.strip().splitlines()) <= 2, err
+
+
+def test_unwritable_output_folder(tmp_path, capsys):
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    ro.chmod(0o500)
+    try:
+        if os.access(ro, os.W_OK):
+            pytest.skip("running as a user who can write anywhere")
+        rc = main(["model", "problems/tub_setup_a.toml", "--results", str(ro)])
+        err = capsys.readouterr().err
+        assert rc == 2 and "cannot create output folder" in err
+    finally:
+        ro.chmod(0o700)
