@@ -14,6 +14,10 @@ def register(sub) -> None:
     p.add_argument("--configuration", help="measured frequencies to fit (default: [identification] or compare_with)")
     p.add_argument("--channel", help="analyse only this channel of each record")
     p.add_argument("--no-figures", action="store_true")
+    p.add_argument("--synthetic-decay", metavar="OUT.csv",
+                   help="instead: write a synthetic free-decay record of the problem's model (60 s, 3 channels) and stop")
+    p.add_argument("--snr", type=float, default=30.0, help="signal-to-noise ratio (dB) of --synthetic-decay")
+    p.add_argument("--seed", type=int, default=0, help="noise seed of --synthetic-decay")
     add_common(p)
     p.set_defaults(run=run)
 
@@ -26,6 +30,8 @@ def run(args) -> int:
     from ribbonopt.problem.loader import load_problem
 
     problem = load_problem(args.problem)
+    if args.synthetic_decay:
+        return _write_synthetic(problem, args)
     con = console()
     with Progress(SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(), console=con,
                   transient=True, disable=args.json) as prog:
@@ -76,4 +82,27 @@ def run(args) -> int:
     for w in res.warnings:
         con.print(f"[yellow]warning[/yellow]: {escape(w)}")
     con.print(f"wrote {out}")
+    return 0
+
+
+def _write_synthetic(problem, args) -> int:
+    import io
+
+    import numpy as np
+
+    from ribbonopt.errors import ProblemError
+    from ribbonopt.identify.synthetic import add_noise, synthetic_decay
+    from ribbonopt.io.atomic import write_text
+
+    if not (-20 <= args.snr <= 120):
+        raise ProblemError(f"value {args.snr:g} dB is outside -20 to 120 dB", key="--snr")
+    L = problem.bridge.length_m
+    sd = synthetic_decay(problem, positions_m=(0.25 * L, 0.5 * L, 0.75 * L))
+    y = add_noise(sd.data, args.snr, np.random.default_rng(args.seed))
+    buf = io.StringIO()
+    np.savetxt(buf, np.column_stack([sd.t_s, y]), delimiter=",", fmt="%.9g",
+               header="time [s]," + ",".join(f"{c} [m/s^2]" for c in sd.channels), comments="")
+    write_text(args.synthetic_decay, buf.getvalue())
+    console().print(f"wrote {args.synthetic_decay}: {sd.t_s.size} samples × {len(sd.channels)} channels, "
+                    f"SNR {args.snr:g} dB, model modes " + ", ".join(f"{f:.3f}" for f in sd.true_hz[:4]) + " … Hz")
     return 0

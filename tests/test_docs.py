@@ -1,0 +1,70 @@
+"""Every command shown in the docs runs, and the CLI reference is up to date.
+
+Runnable examples are the ``$ ribbonopt …`` lines of ```console blocks in docs/*.md
+and README.md. Each document's commands run in order in one fresh folder (with
+``problems/`` linked in), as a user would type them; documents with long commands
+(tune, study) are marked slow.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shlex
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+DOCS = sorted((ROOT / "docs").glob("*.md")) + [ROOT / "README.md"]
+SLOW = re.compile(r"^ribbonopt (study|tune)\b")
+
+
+def doc_commands(path: Path) -> list[str]:
+    out, inside = [], False
+    for line in path.read_text().splitlines():
+        if line.startswith("```"):
+            inside = line.strip() == "```console"
+            continue
+        if inside and line.startswith("$ ribbonopt "):
+            out.append(line[2:].strip())
+    return out
+
+
+CASES = [(p, doc_commands(p)) for p in DOCS if doc_commands(p)]
+
+
+@pytest.mark.parametrize("path, commands", [
+    pytest.param(p, c, id=p.name, marks=[pytest.mark.slow] if any(SLOW.match(x) for x in c) else [])
+    for p, c in CASES])
+def test_documented_commands_run(path, commands, tmp_path, monkeypatch, capsys):
+    from ribbonopt.cli.main import main
+
+    (tmp_path / "problems").symlink_to(ROOT / "problems")
+    monkeypatch.chdir(tmp_path)
+    for cmd in commands:
+        argv = shlex.split(cmd)[1:]
+        rc = main(argv)
+        out = capsys.readouterr()
+        assert rc == 0, f"{path.name}: '{cmd}' ended with {rc}: {out.err[-1500:]}"
+
+
+def test_some_documents_carry_runnable_examples():
+    names = {p.name for p, _ in CASES}
+    assert {"getting-started.md", "study.md", "example-setup-b.md"} <= names
+
+
+def test_cli_reference_is_current():
+    from ribbonopt.cli.reference import cli_reference
+
+    assert (ROOT / "docs" / "cli.md").read_text() == cli_reference(), \
+        "docs/cli.md is stale: python -m ribbonopt.cli.reference > docs/cli.md"
+
+
+def test_readme_keeps_exactly_two_setup_commands():
+    text = (ROOT / "README.md").read_text()
+    setup = text.split("## Set-up", 1)[1].split("\n## ", 1)[0]
+    blocks = re.findall(r"```\n(.*?)\n```", setup, flags=re.S)
+    assert blocks == ["pip install -e '.[test]' && ribbonopt model problems/tub_setup_a.toml", "python3 -m pytest -q"]
+    ci = (ROOT / ".ci" / "run").read_text()
+    assert "python3 -m pytest -q\n" in ci
