@@ -15,7 +15,6 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from benchmarks.common import Row
-from ribbonopt.cli.simulate_cmd import resolve_controller
 from ribbonopt.codegen.config import ControllerChoice
 from ribbonopt.codegen.twin import ControllerTwin
 from ribbonopt.control.structure import ControllerParams

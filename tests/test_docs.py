@@ -8,7 +8,6 @@ and README.md. Each document's commands run in order in one fresh folder (with
 
 from __future__ import annotations
 
-import os
 import re
 import shlex
 from pathlib import Path

@@ -7,7 +7,6 @@ import json
 import numpy as np
 import pytest
 
-from ribbonopt.errors import ProblemError
 from ribbonopt.identify.damping import identify_damping
 from ribbonopt.identify.frequencies import ParameterSensitivity, fit_frequencies
 from ribbonopt.identify.records import clean_record, read_record

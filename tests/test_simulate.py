@@ -32,9 +32,6 @@ def sim(default_problem):
 
 
 def _free_run(plant, x0, n):
-    F = ca_zero = np.zeros(plant.n_dof)
-    xs = [x0]
-    x = x0
     fn = plant.step.mapaccum(n)
     X = np.asarray(fn(x0, np.zeros((plant.n_muscles, n)), np.zeros((plant.n_dof, n)),
                       np.zeros((3 * (plant.n_dof + 1), n))))

@@ -150,14 +150,9 @@ def test_study_and_sweep_errors_are_one_line(tmp_path, capsys, argv, words):
 
 
 def test_unwritable_output_folder(tmp_path, capsys):
-    ro = tmp_path / "ro"
-    ro.mkdir()
-    ro.chmod(0o500)
-    try:
-        if os.access(ro, os.W_OK):
-            pytest.skip("running as a user who can write anywhere")
-        rc = main(["model", "problems/tub_setup_a.toml", "--results", str(ro)])
+    blocker = tmp_path / "a_file"
+    blocker.write_text("not a folder")  # even root cannot make a folder inside a file
+    for argv in (["model", "problems/tub_setup_a.toml"], ["study", "problems/tub_setup_a.toml"]):
+        rc = main([*argv, "--results", str(blocker / "results")])
         err = capsys.readouterr().err
-        assert rc == 2 and "cannot create output folder" in err
-    finally:
-        ro.chmod(0o700)
+        assert rc == 2 and "cannot create" in err and "Traceback" not in err, err

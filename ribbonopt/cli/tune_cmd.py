@@ -44,10 +44,13 @@ def run(args) -> int:
     from ribbonopt.codegen.config import problem_hash
 
     acts, sens = problem.actuators, problem.sensors
+    from ribbonopt.io.atomic import json_safe
+
     js = {"problem": problem.name, "problem_sha256": problem_hash(problem),
           "actuator": "modal" if problem.tuning.loop == "modal" else problem.tuning.actuator or acts[0].name,
           "sensor": "modal" if problem.tuning.loop == "modal" else problem.tuning.sensor or sens[0].name,
           **res.to_json(), "continuous_check": {**cc, "zeta1_discrete": res.nominal_zeta1}}
+    js = json_safe(js)  # a score that could not be computed (e.g. −inf) is written as null
     out = results_dir(args, problem.name)
     for name, fig in figs.items():
         save_figure(out / name, fig)

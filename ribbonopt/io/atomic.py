@@ -8,7 +8,7 @@ import os
 import tempfile
 from pathlib import Path
 
-__all__ = ["write_bytes", "write_text", "write_json", "save_figure"]
+__all__ = ["write_bytes", "write_text", "write_json", "save_figure", "json_safe"]
 
 
 def write_bytes(path: str | Path, data: bytes) -> Path:
@@ -49,6 +49,23 @@ def _jsonable(o):
     if isinstance(o, (np.floating, np.integer)):
         return o.item()
     raise TypeError(f"not JSON serialisable: {type(o).__name__}")
+
+
+def json_safe(obj):
+    """A copy with non-finite floats as None (JSON has no inf/NaN; None reads "not available")."""
+    import math
+
+    import numpy as np
+
+    if isinstance(obj, dict):
+        return {k: json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [json_safe(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return json_safe(obj.tolist())
+    if isinstance(obj, (float, np.floating)):
+        return float(obj) if math.isfinite(obj) else None
+    return obj
 
 
 def write_json(path: str | Path, obj) -> Path:

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import logging
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -23,7 +23,7 @@ from ribbonopt.problem.schema import PedestrianScenario
 from ribbonopt.simulate.assess import assess
 from ribbonopt.simulate.engine import CompiledLoop, TimeSeries, run_python
 from ribbonopt.simulate.loads import LoadCase, LoadHistory, load_history, validate
-from ribbonopt.simulate.plant import BridgePlant, bridge_plant
+from ribbonopt.simulate.plant import bridge_plant
 
 __all__ = ["SimulationResult", "CaseRun", "simulate_case", "Simulator"]
 

@@ -47,7 +47,7 @@ def _truncate(ts: TimeSeries, k: int) -> TimeSeries:
 
 def run_python(plant: BridgePlant, twin: ControllerTwin | None, x0, load, noise: np.ndarray, tick0: int = 0) -> TimeSeries:
     n = load.force.shape[0]
-    S, M = plant.n_sensors, plant.n_muscles
+    M = plant.n_muscles
     ny = plant.outputs.size1_out(0)
     x = np.asarray(x0, float).copy()
     Y, U, R = np.empty((n, ny)), np.zeros((n, M)), np.zeros((n, M))

@@ -82,7 +82,10 @@ def run_study(problem_path: str, results_base: str = "results", *, decay_files=(
     say = progress or (lambda stage, status: None)
     problem = load_problem(problem_path)
     folder = Path(results_base) / problem.name
-    folder.mkdir(parents=True, exist_ok=True)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ProblemError(f"cannot create output folder {folder}: {exc.strerror}") from None
     cache = StageCache(folder)
     res = StudyResult(problem.name, folder)
     log = []
