@@ -36,7 +36,7 @@ def _solve_ivp_time(sim: Simulator, case: LoadCase, seconds: float) -> float:
     t0 = time.perf_counter()
     for k in range(n):
         fk, mk = load.force[k], load.m_ped_at(k)
-        y = np.asarray(pl.outputs(x, 0, fk, mk)).ravel()
+        y = np.asarray(pl.outputs(x, 0, fk, mk)[0]).ravel()
         o = twin.step(k, y[sl["acc"]], y[sl["force"]], y[sl["pressure"]], y[sl["kappa"]])
         u = np.array(o.spool)
         sol = solve_ivp(lambda t, z: np.asarray(f(z, u, fk, mk)).ravel(), (0.0, sim.Ts), x, method="RK45",
@@ -49,9 +49,14 @@ def run() -> list[Row]:
     problem = load_problem(Path(__file__).parents[1] / "problems" / "tub_setup_a.toml")
     sim = Simulator(problem, ControllerChoice(PARAMS, 0, 0, "benchmark"))
     case = LoadCase("walk", 60.0, pacing_hz=1.33)
-    t0 = time.perf_counter()
-    sim.loop("controlled")
-    compile_s = time.perf_counter() - t0
+    import tempfile
+
+    from ribbonopt.simulate.engine import CompiledLoop
+
+    with tempfile.TemporaryDirectory() as cache:  # a cold build, not the cached library
+        t0 = time.perf_counter()
+        CompiledLoop(sim.plant, sim.packages["controlled"], cache_dir=cache)
+        compile_s = time.perf_counter() - t0
     load = sim.load(case)
     x0 = sim.initial_state(case, load)
     noise = np.zeros((load.force.shape[0], 1))

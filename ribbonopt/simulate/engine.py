@@ -56,13 +56,14 @@ def run_python(plant: BridgePlant, twin: ControllerTwin | None, x0, load, noise:
     sl = plant.y_slices()
     for k in range(n):
         fk, mk = load.force[k], load.m_ped_at(k)
-        y = np.asarray(plant.outputs(x, u, fk, mk)).ravel()
+        yv, qdd = plant.outputs(x, u, fk, mk)
+        y = np.asarray(yv).ravel()
         Y[k] = y
         if twin is not None:
             o = twin.step(tick0 + k, y[sl["acc"]] + noise[k], y[sl["force"]], y[sl["pressure"]], y[sl["kappa"]])
             u = np.array(o.spool)
             U[k], R[k], ST[k] = u, o.force_ref_N, o.status
-        x = np.asarray(plant.step(x, u, fk, mk)).ravel()
+        x = np.asarray(plant.step_given_qdd(x, u, fk, mk, qdd)).ravel()
         if not np.isfinite(x).all():
             t = np.arange(n) * plant.sample_time_s
             return _truncate(TimeSeries(t, Y, U, R, ST, x, Y[:, sl["acc"]] + noise), k + 1)
@@ -79,7 +80,7 @@ class CompiledLoop:
         base.mkdir(parents=True, exist_ok=True)
         work = Path(tempfile.mkdtemp(prefix="sim-", dir=base))
         cg = ca.CodeGenerator("plant.c", {"with_header": False})
-        cg.add(plant.step)
+        cg.add(plant.step_given_qdd)
         cg.add(plant.outputs)
         plant_c = cg.dump()
         driver = resources.files("ribbonopt.simulate").joinpath("sim_driver.c").read_text()
@@ -92,7 +93,7 @@ class CompiledLoop:
             for k in ("ribbonopt_ctrl.c", "ribbonopt_ctrl.h"):
                 (work / k).write_text(ctrl_files[k])
             tmp = work / lib.name
-            r = subprocess.run([compiler(), "-O2", "-fPIC", "-shared", "-std=c99", "-ffp-contract=off",
+            r = subprocess.run([compiler(), "-O3", "-march=native", "-fPIC", "-shared", "-std=c99", "-ffp-contract=off",
                                 str(work / "plant.c"), str(work / "sim_driver.c"), str(work / "ribbonopt_ctrl.c"),
                                 "-o", str(tmp), "-lm"], capture_output=True, text=True)
             if r.returncode != 0:

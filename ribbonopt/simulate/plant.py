@@ -34,6 +34,7 @@ class BridgePlant:
     muscles: bool
     sample_time_s: float
     substeps: int
+    step_given_qdd: ca.Function  # (x, u, f, m_ped, qdd0) -> x_next, reusing the outputs' accelerations
 
     @property
     def n_state(self) -> int:
@@ -118,17 +119,26 @@ def bridge_plant(problem, chain, C_damp: np.ndarray, p_nominal: np.ndarray, q0: 
         pair, _, _, _ = forces(qq, qqd, pp)
         return ca.vertcat(qqd, accel(qq, qqd, pair, f, mp))
 
-    for j in range(structure_substeps):
-        t0 = j / structure_substeps
-        dt = 1.0 / structure_substeps
-        k1 = mech_rate(z, t0)
-        k2 = mech_rate(z + hs / 2 * k1, t0 + dt / 2)
-        k3 = mech_rate(z + hs / 2 * k2, t0 + dt / 2)
-        k4 = mech_rate(z + hs * k3, t0 + dt)
-        z = z + hs / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    xs = ca.vertcat(z, air) if muscles else z
+    qdd_given = ca.SX.sym("qdd0", n)
+
+    def mech_steps(first_given: bool):
+        zz = z
+        for j in range(structure_substeps):
+            t0 = j / structure_substeps
+            dt = 1.0 / structure_substeps
+            # the first stage's acceleration is what the sensors read: the loop passes it in
+            k1 = ca.vertcat(zz[n:], qdd_given) if (first_given and j == 0) else mech_rate(zz, t0)
+            k2 = mech_rate(zz + hs / 2 * k1, t0 + dt / 2)
+            k3 = mech_rate(zz + hs / 2 * k2, t0 + dt / 2)
+            k4 = mech_rate(zz + hs * k3, t0 + dt)
+            zz = zz + hs / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        return ca.vertcat(zz, air) if muscles else zz
+
+    xs, xs_given = mech_steps(False), mech_steps(True)
     # common subexpressions across the RK stages: about a fifth fewer operations
     step = ca.Function("plant_step", [x, u, f, mp], [ca.cse(xs)], ["x", "u", "f", "m_ped"], ["x_next"])
+    step_given = ca.Function("plant_step_qdd", [x, u, f, mp, qdd_given], [ca.cse(xs_given)],
+                             ["x", "u", "f", "m_ped", "qdd0"], ["x_next"])
     qq, qqd = x[:n], x[n:2 * n]
     pp = x[2 * n:2 * n + M_] if muscles else None
     pair, kap, _, Fm = forces(qq, qqd, pp)
@@ -140,7 +150,8 @@ def bridge_plant(problem, chain, C_damp: np.ndarray, p_nominal: np.ndarray, q0: 
     else:
         z = ca.DM.zeros(M_)
         y = ca.vertcat(ca.mtimes(rows, a), ca.DM(np.repeat(pre / 2, 2)), z, z, ca.mtimes(mid, a))
-    outputs = ca.Function("plant_outputs", [x, u, f, mp], [ca.cse(y)], ["x", "u", "f", "m_ped"], ["y"])
+    y, a_out = ca.cse([y, a])
+    outputs = ca.Function("plant_outputs", [x, u, f, mp], [y, a_out], ["x", "u", "f", "m_ped"], ["y", "qdd"])
     T = chain.kinetic(qq, qqd, p_nominal, mp)
     V = chain.potential(qq, ca.DM(pre), p_nominal, mp)
     energy = ca.Function("energy", [x, mp], [T + V], ["x", "m_ped"], ["E"])
@@ -152,4 +163,4 @@ def bridge_plant(problem, chain, C_damp: np.ndarray, p_nominal: np.ndarray, q0: 
         parts += [ca.vertcat(*[pressure_rate_Pa_s(ms.muscle, pp[i], mdot[i], kapc[i], kdc[i]) for i in range(M_)]),
                   (u - ss) / ms.muscle.valve_time_constant_s]
     xdot = ca.Function("plant_xdot", [x, u, f, mp], [ca.vertcat(*parts)], ["x", "u", "f", "m_ped"], ["xdot"])
-    return BridgePlant(step, outputs, energy, xdot, n, len(problem.sensors), M_, muscles, Ts, substeps)
+    return BridgePlant(step, outputs, energy, xdot, n, len(problem.sensors), M_, muscles, Ts, substeps, step_given)

@@ -8,8 +8,8 @@
 #include "ribbonopt_ctrl.h"
 
 typedef long long int casadi_int;
-int plant_step(const double **arg, double **res, casadi_int *iw, double *w, int mem);
-int plant_step_work(casadi_int *sz_arg, casadi_int *sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int plant_step_qdd(const double **arg, double **res, casadi_int *iw, double *w, int mem);
+int plant_step_qdd_work(casadi_int *sz_arg, casadi_int *sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 int plant_outputs(const double **arg, double **res, casadi_int *iw, double *w, int mem);
 int plant_outputs_work(casadi_int *sz_arg, casadi_int *sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 
@@ -33,7 +33,7 @@ int ro_sim_run(ro_state *st, int64_t n, int64_t nx, int64_t nd, int64_t nm, int6
                double *y_out, double *spool_out, double *ref_out, uint32_t *status_out)
 {
     casadi_int a1, r1, i1, w1, a2, r2, i2, w2;
-    double *w, *xn, *y;
+    double *w, *xn, *y, *qdd;
     casadi_int *iw;
     const double *arg[8];
     double *res[4];
@@ -42,14 +42,18 @@ int ro_sim_run(ro_state *st, int64_t n, int64_t nx, int64_t nd, int64_t nm, int6
     int64_t j;
     ro_inputs in;
     ro_outputs out;
-    plant_step_work(&a1, &r1, &i1, &w1);
+    plant_step_qdd_work(&a1, &r1, &i1, &w1);
     plant_outputs_work(&a2, &r2, &i2, &w2);
+    if (a1 > 8 || a2 > 8 || r1 > 4 || r2 > 4) {
+        return -1; /* the generated functions need more argument slots than this driver has */
+    }
     w = (double *)malloc(sizeof(double) * (size_t)(w1 > w2 ? w1 : w2) + 8);
     iw = (casadi_int *)malloc(sizeof(casadi_int) * (size_t)(i1 > i2 ? i1 : i2) + 8);
     xn = (double *)malloc(sizeof(double) * (size_t)nx);
     y = (double *)malloc(sizeof(double) * (size_t)ny);
-    if (w == NULL || iw == NULL || xn == NULL || y == NULL) {
-        free(w); free(iw); free(xn); free(y);
+    qdd = (double *)malloc(sizeof(double) * (size_t)nx);
+    if (w == NULL || iw == NULL || xn == NULL || y == NULL || qdd == NULL) {
+        free(w); free(iw); free(xn); free(y); free(qdd);
         return -1;
     }
     memset(u, 0, sizeof u);
@@ -58,6 +62,7 @@ int ro_sim_run(ro_state *st, int64_t n, int64_t nx, int64_t nd, int64_t nm, int6
         const double *mk = mped + (n_mped > 1 ? k : 0) * nm;
         arg[0] = x; arg[1] = u; arg[2] = fk; arg[3] = mk;
         res[0] = y;
+        res[1] = qdd; /* the accelerations the sensors read are the step's first RK stage */
         plant_outputs(arg, res, iw, w, 0);
         in.tick = (uint32_t)(tick0 + k);
         for (j = 0; j < RO_N_SENSORS; ++j) {
@@ -75,17 +80,17 @@ int ro_sim_run(ro_state *st, int64_t n, int64_t nx, int64_t nd, int64_t nm, int6
             ref_out[k * RO_N_MUSCLES + j] = (double)out.force_ref_N[j];
         }
         memcpy(y_out + k * ny, y, sizeof(double) * (size_t)ny);
-        arg[0] = x; arg[1] = u; arg[2] = fk; arg[3] = mk;
+        arg[0] = x; arg[1] = u; arg[2] = fk; arg[3] = mk; arg[4] = qdd;
         res[0] = xn;
-        plant_step(arg, res, iw, w, 0);
+        plant_step_qdd(arg, res, iw, w, 0);
         for (j = 0; j < nx; ++j) {
             if (!isfinite(xn[j])) {
-                free(w); free(iw); free(xn); free(y);
+                free(w); free(iw); free(xn); free(y); free(qdd);
                 return k + 1;
             }
         }
         memcpy(x, xn, sizeof(double) * (size_t)nx);
     }
-    free(w); free(iw); free(xn); free(y);
+    free(w); free(iw); free(xn); free(y); free(qdd);
     return n;
 }
