@@ -250,7 +250,9 @@ def _solve(P: _Problem, starts: list[ControllerParams]) -> tuple[ControllerParam
         sols.append(sol)
         for cand in (sol.params, st):  # the start is feasible: never return worse than it
             z1, marg, fr, _ = P.score(cand)
-            if marg >= -1e-7 and fr <= 1 + 1e-7 and z1 > best_z:
+            # mode 1 must stay damped in every scenario: a candidate that drives it unstable
+            # somewhere is no design, however its other constraints look
+            if marg >= -1e-7 and fr <= 1 + 1e-7 and z1 > 0 and z1 > best_z:
                 best, best_z = cand, z1
     return best, best_z, sols
 
@@ -358,6 +360,14 @@ def tune(problem: Problem, loop: LoopModel, *, progress=None, compare_nominal: b
         say("optimise")
         best2, z2, more = _solve(P, [best])
         sols += more
+        if best2 is None:  # the old design cannot be repaired on the larger set: start afresh on it
+            n = len(scs)
+            corners = np.unique(np.r_[0, np.argsort(plants.open_loop_hz[:, 0])[:2], np.arange(1, min(n, 5)),
+                                      np.arange(n - len(bad), n)])
+            fresh = _starts(P, corners, variants, n_best=2)
+            if fresh:
+                best2, z2, more = _solve(P, fresh)
+                sols += more
         if best2 is not None:
             best, best_z = best2, z2
     t_opt = time.perf_counter() - t0
