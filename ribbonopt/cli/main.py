@@ -48,6 +48,17 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
                         format="%(levelname)s %(name)s: %(message)s")
+    interrupted = []
+
+    def on_sigint(signum, frame):
+        interrupted.append(True)
+        raise KeyboardInterrupt
+
+    import signal
+
+    # CasADi turns an interrupt inside a native call into an unrelated error; the flag
+    # tells main that whatever was raised after Ctrl-C was the interruption
+    previous = signal.signal(signal.SIGINT, on_sigint) if _main_thread() else None
     try:
         return int(args.run(args) or 0)
     except ProblemError as exc:
@@ -59,6 +70,20 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("ribbonopt: interrupted; no partial results were written", file=sys.stderr)
         return 130
+    except Exception:
+        if interrupted:
+            print("ribbonopt: interrupted; no partial results were written", file=sys.stderr)
+            return 130
+        raise
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGINT, previous)
+
+
+def _main_thread() -> bool:
+    import threading
+
+    return threading.current_thread() is threading.main_thread()
 
 
 if __name__ == "__main__":
