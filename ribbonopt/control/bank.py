@@ -14,7 +14,7 @@ from ribbonopt.control.plant import SampledPlant, continuous_plant, sample_plant
 from ribbonopt.model.analysis import analyse_model, build_chain
 from ribbonopt.problem.schema import PedestrianScenario, Problem
 
-__all__ = ["ScenarioPlants", "build_plants"]
+__all__ = ["ScenarioPlants", "build_plants", "extend_plants"]
 
 
 @dataclass(frozen=True)
@@ -46,3 +46,12 @@ def build_plants(problem: Problem, scenarios, loop: LoopModel, Ts: float, actuat
         hz.append(np.abs(s) / (2 * np.pi))
     return ScenarioPlants(tuple(scenarios), tuple(sampled), PlantBank.stack(residues), np.array(zeta),
                           np.array(hz), res.modes.types)
+
+
+def extend_plants(plants: ScenarioPlants, problem: Problem, scenarios, loop: LoopModel, Ts: float, chain=None,
+                  directions: LoopDirections | None = None) -> ScenarioPlants:
+    """``plants`` with more scenarios; only the new ones are built."""
+    new = build_plants(problem, scenarios, loop, Ts, chain=chain, directions=directions)
+    return ScenarioPlants(plants.scenarios + new.scenarios, plants.sampled + new.sampled, plants.bank.concat(new.bank),
+                          np.vstack([plants.open_loop_zeta, new.open_loop_zeta]),
+                          np.vstack([plants.open_loop_hz, new.open_loop_hz]), plants.mode_types)

@@ -43,6 +43,13 @@ class PlantBank:
                          np.array([p.r1 for p in plants]), plants[0].m, plants[0].Ts,
                          np.array([p.structural_z for p in plants]), np.array([p.coupled for p in plants]))
 
+    def concat(self, other: "PlantBank") -> "PlantBank":
+        if other.m != self.m or other.poles.shape[1:] != self.poles.shape[1:]:
+            raise ValueError("banks of different loops cannot be joined")
+        return PlantBank(*(np.concatenate([getattr(self, k), getattr(other, k)]) for k in ("poles", "r0", "r1")),
+                         self.m, self.Ts, np.concatenate([self.structural_z, other.structural_z]),
+                         np.concatenate([self.coupled, other.coupled]))
+
     def __len__(self) -> int:
         return self.poles.shape[0]
 

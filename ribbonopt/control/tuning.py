@@ -22,7 +22,7 @@ from scipy.optimize import minimize
 
 from ribbonopt.actuator.pair import MusclePair
 from ribbonopt.actuator.pneumatics import LoopModel
-from ribbonopt.control.bank import ScenarioPlants, build_plants
+from ribbonopt.control.bank import ScenarioPlants, build_plants, extend_plants
 from ribbonopt.control.directions import LoopDirections, modal_loop, single_loop
 from ribbonopt.control.certify import SectorCertificate, Verification, circle_certificate, verify_design
 from ribbonopt.control.evaluate import PlantBank, evaluate, evaluate_batch
@@ -353,7 +353,7 @@ def tune(problem: Problem, loop: LoopModel, *, progress=None, compare_nominal: b
             break
         added += bad
         scs = scs + bad
-        plants = build_plants(problem, scs, loop, sp.sample_time_s, chain=chain, directions=dirs)
+        plants = extend_plants(plants, problem, bad, loop, sp.sample_time_s, chain=chain, directions=dirs)
         P.plants, P.omega1 = plants, 2 * np.pi * plants.open_loop_hz[:, 0]
         floors = mode_floors(sp, plants.open_loop_zeta)
         P.floors = design_floors(sp, plants.open_loop_zeta)
