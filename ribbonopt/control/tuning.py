@@ -37,6 +37,11 @@ __all__ = ["TuningResult", "tune", "mode_floors", "design_floors", "available_fo
 
 log = logging.getLogger(__name__)
 
+#: The start scan: delays per variant, sign and low-pass corner, and how many of the
+#: best candidates are re-ranked on every scenario (IPOPT refines the starts).
+SCAN_DELAYS = 13
+SCAN_RERANK = 40
+
 #: A design must add at least this much worst-case damping to mode 1 to count as useful.
 MIN_USEFUL_GAIN_IN_DAMPING = 0.002
 
@@ -188,7 +193,7 @@ def _starts(P: _Problem, corner_idx: np.ndarray, variants, n_best: int = 3) -> l
     live = sub.coupled.copy()
     live[:, 0] = False
     found = []
-    delays = np.linspace(*sp.delay_bounds_s, 9)
+    delays = np.linspace(*sp.delay_bounds_s, SCAN_DELAYS)
     for variant in variants:
         for sign in (-1.0, 1.0):
             base = ControllerParams((1.0,), 0.0, sp.highpass_hz, 1.0, variant=variant, signs=(sign,),
@@ -214,7 +219,7 @@ def _starts(P: _Problem, corner_idx: np.ndarray, variants, n_best: int = 3) -> l
                 found.append((float(z1[i]), base.with_(gains_Ns_per_m=(float(G[i]),), delay_s=float(D[i]),
                                                        lowpass_hz=float(L[i]))))
     found.sort(key=lambda t: -t[0])
-    found = _rerank(P, found[:24])
+    found = _rerank(P, found[:SCAN_RERANK])
     picks: list[ControllerParams] = []
     for z1, p in found:
         if all(abs(p.delay_s - q.delay_s) > 0.03 or p.variant != q.variant or p.signs != q.signs for q in picks):
