@@ -30,6 +30,7 @@ from ribbonopt.actuator.pneumatics import (
     valve_mass_flow_kg_s,
     volume_m3,
 )
+from ribbonopt.integrate import rk4_step
 
 __all__ = ["ForceControlSpec", "ForceController", "ControllerState", "MusclePlant", "simulate_force_loop",
            "ForceLoopResponse", "force_loop_response", "equivalent_loop",
@@ -112,7 +113,7 @@ class MusclePlant:
         u = ca.SX.sym("u")
         k, kd = ca.SX.sym("kappa"), ca.SX.sym("kappa_rate")
 
-        def f(xx):
+        def f(xx, _t):
             mdot = valve_mass_flow_kg_s(muscle, xx[1], xx[0])
             return ca.vertcat(pressure_rate_Pa_s(muscle, xx[0], mdot, k, kd),
                               (u - xx[1]) / muscle.valve_time_constant_s)
@@ -120,11 +121,7 @@ class MusclePlant:
         h = sample_time_s / substeps
         xs = x
         for _ in range(substeps):
-            k1 = f(xs)
-            k2 = f(xs + h / 2 * k1)
-            k3 = f(xs + h / 2 * k2)
-            k4 = f(xs + h * k3)
-            xs = xs + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+            xs = rk4_step(f, xs, h)
         pa = muscle.atmosphere_Pa
         xs = ca.vertcat(ca.fmax(xs[0], pa), xs[1])  # a muscle vents to atmosphere, not below
         self.step_fn = ca.Function("muscle_step", [x, u, k, kd], [xs], ["x", "u", "kappa", "kappa_rate"], ["xf"])

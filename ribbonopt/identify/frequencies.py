@@ -24,7 +24,7 @@ from scipy.optimize import least_squares, linear_sum_assignment
 from scipy.stats import t as student_t
 
 from ribbonopt.errors import DesignGoalError, ProblemError
-from ribbonopt.model.chain import PARAMETER_NAMES, nominal_parameters
+from ribbonopt.model.chain import PARAMETER_NAMES
 from ribbonopt.model.equilibrium import EquilibriumError, operating_point
 from ribbonopt.model.linear import _mode_type
 
@@ -225,7 +225,3 @@ def fit_frequencies(chain, p0: np.ndarray, u0: np.ndarray, m_ped: np.ndarray, me
     return FrequencyFit(configuration, tuple(fit), vals, p0[idx], ci, std, corr, cond, meas,
                         f_init[pair0], f_fit, tuple(int(j) for j in pair0),
                         tuple(types0[j] for j in pair0), tuple(warnings), state["iters"], bool(sol.success), p_fit)
-
-
-def nominal(problem):
-    return nominal_parameters(problem.bridge)

@@ -164,11 +164,12 @@ def _read_uff(path: Path) -> tuple[np.ndarray, np.ndarray, list[str], list[str]]
     except ImportError:
         raise ProblemError("reading UFF needs the optional package pyuff: pip install 'ribbonopt[uff]'", file=str(path)) from None
     try:
-        sets = [s for s in pyuff.UFF(str(path)).read_sets() if s.get("type") == 58] if True else []
+        sets = pyuff.UFF(str(path)).read_sets()
     except Exception as exc:  # pyuff raises bare exceptions on malformed files
         raise ProblemError(f"not a readable UFF file ({exc})", file=str(path)) from None
-    if isinstance(sets, dict):
+    if isinstance(sets, dict):  # pyuff returns a lone set unwrapped
         sets = [sets]
+    sets = [s for s in sets if s.get("type") == 58]
     if not sets:
         raise ProblemError("no UFF 58 (function at nodal DOF) data set in the file", file=str(path))
     n = min(len(s["data"]) for s in sets)

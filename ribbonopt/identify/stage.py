@@ -19,7 +19,7 @@ from ribbonopt.identify.frequencies import FrequencyFit, fit_frequencies
 from ribbonopt.identify.records import Record, read_record
 from ribbonopt.io.toml_write import dumps
 from ribbonopt.model.analysis import analyse_model, build_chain
-from ribbonopt.model.chain import PARAMETER_NAMES, nominal_parameters
+from ribbonopt.model.chain import nominal_parameters
 from ribbonopt.problem.schema import PedestrianScenario, Problem
 
 __all__ = ["IdentificationResult", "identify", "combine_damping", "updated_problem"]
@@ -163,5 +163,3 @@ def identify(problem: Problem, decay_files=(), *, configuration: str | None = No
 def _missing_channel(rec: Record, channel: str):
     raise ProblemError(f"no channel {channel!r}; channels: {', '.join(rec.channels)}", file=rec.source, key="channel")
 
-
-PARAMETERS = PARAMETER_NAMES

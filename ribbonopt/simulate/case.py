@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ribbonopt.actuator.force_control import _equilibrium_pressure
-from ribbonopt.codegen.config import ControllerChoice, runtime_config
+from ribbonopt.codegen.config import ControllerChoice
 from ribbonopt.codegen.export import export_controller
 from ribbonopt.codegen.twin import ControllerTwin
 from ribbonopt.errors import ProblemError
@@ -25,7 +25,7 @@ from ribbonopt.simulate.engine import CompiledLoop, TimeSeries, run_python
 from ribbonopt.simulate.loads import LoadCase, LoadHistory, load_history, validate
 from ribbonopt.simulate.plant import bridge_plant
 
-__all__ = ["SimulationResult", "CaseRun", "simulate_case", "Simulator"]
+__all__ = ["SimulationResult", "CaseRun", "Simulator"]
 
 log = logging.getLogger(__name__)
 
@@ -76,11 +76,11 @@ class Simulator:
         self.model = analyse_model(problem, PedestrianScenario("empty"))
         self.Ts = problem.muscle.control.sample_time_s
         self.plant = bridge_plant(problem, self.model.chain, self.model.C, self.model.p, self.model.op.q)
-        self.configs = {"uncontrolled": runtime_config(problem, None)}
-        self.packages = {"uncontrolled": export_controller(problem, None, None).files}
+        exports = {"uncontrolled": export_controller(problem, None, None)}
         if choice is not None:
-            self.configs["controlled"] = runtime_config(problem, choice)
-            self.packages["controlled"] = export_controller(problem, choice, None).files
+            exports["controlled"] = export_controller(problem, choice, None)
+        self.configs = {k: e.config for k, e in exports.items()}
+        self.packages = {k: e.files for k, e in exports.items()}
         self._loops: dict[str, CompiledLoop] = {}
 
     def loop(self, label: str) -> CompiledLoop:
@@ -177,6 +177,3 @@ class Simulator:
         })
         return m
 
-
-def simulate_case(problem, choice, case: LoadCase, **kw) -> SimulationResult:
-    return Simulator(problem, choice, **kw).simulate(case)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import ctypes
 import hashlib
+import shutil
 import subprocess
 import tempfile
 from dataclasses import dataclass
@@ -23,7 +24,7 @@ from ribbonopt.codegen.build import CompileError, compiler
 from ribbonopt.codegen.twin import ControllerTwin
 from ribbonopt.simulate.plant import BridgePlant
 
-__all__ = ["TimeSeries", "run_python", "run_compiled", "CompiledLoop"]
+__all__ = ["TimeSeries", "run_python", "CompiledLoop"]
 
 
 @dataclass(frozen=True)
@@ -78,7 +79,6 @@ class CompiledLoop:
         self.plant = plant
         base = Path(cache_dir or Path(tempfile.gettempdir()) / "ribbonopt-build")
         base.mkdir(parents=True, exist_ok=True)
-        work = Path(tempfile.mkdtemp(prefix="sim-", dir=base))
         cg = ca.CodeGenerator("plant.c", {"with_header": False})
         cg.add(plant.step_given_qdd)
         cg.add(plant.outputs)
@@ -88,6 +88,7 @@ class CompiledLoop:
                              .encode()).hexdigest()[:16]
         lib = base / f"libsim_{key}.so"
         if not lib.exists():
+            work = Path(tempfile.mkdtemp(prefix="sim-", dir=base))
             (work / "plant.c").write_text(plant_c)
             (work / "sim_driver.c").write_text(driver)
             for k in ("ribbonopt_ctrl.c", "ribbonopt_ctrl.h"):
@@ -97,8 +98,10 @@ class CompiledLoop:
                                 str(work / "plant.c"), str(work / "sim_driver.c"), str(work / "ribbonopt_ctrl.c"),
                                 "-o", str(tmp), "-lm"], capture_output=True, text=True)
             if r.returncode != 0:
+                shutil.rmtree(work, ignore_errors=True)
                 raise CompileError(f"compiling the closed loop failed:\n{r.stderr[-3000:]}")
             tmp.replace(lib)
+            shutil.rmtree(work, ignore_errors=True)
         self.lib = ctypes.CDLL(str(lib))
         self.lib.ro_sim_state_size.restype = ctypes.c_size_t
         d = np.ctypeslib.ndpointer(np.float64, flags="C_CONTIGUOUS")
@@ -130,6 +133,3 @@ class CompiledLoop:
         t = np.arange(n) * pl.sample_time_s
         return _truncate(TimeSeries(t, Y, U, R, ST, x, Y[:, :pl.n_sensors] + nz), rc)
 
-
-def run_compiled(loop: CompiledLoop, x0, load, noise) -> TimeSeries:
-    return loop.run(x0, load, noise)

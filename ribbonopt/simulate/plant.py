@@ -18,6 +18,7 @@ import casadi as ca
 import numpy as np
 
 from ribbonopt.actuator.pneumatics import pressure_rate_Pa_s, valve_mass_flow_kg_s
+from ribbonopt.integrate import rk4_step
 
 __all__ = ["BridgePlant", "bridge_plant"]
 
@@ -96,18 +97,14 @@ def bridge_plant(problem, chain, C_damp: np.ndarray, p_nominal: np.ndarray, q0: 
         ha = Ts / substeps
         air = ca.vertcat(pr, sp)
 
-        def air_rate(z):
+        def air_rate(z, _t):
             pp, ss = z[:M_], z[M_:]
             mdot = ca.vertcat(*[valve_mass_flow_kg_s(ms.muscle, ss[i], pp[i]) for i in range(M_)])
             pdot = ca.vertcat(*[pressure_rate_Pa_s(ms.muscle, pp[i], mdot[i], kap0[i], kd0[i]) for i in range(M_)])
             return ca.vertcat(pdot, (u - ss) / ms.muscle.valve_time_constant_s)
 
         for _ in range(substeps):
-            k1 = air_rate(air)
-            k2 = air_rate(air + ha / 2 * k1)
-            k3 = air_rate(air + ha / 2 * k2)
-            k4 = air_rate(air + ha * k3)
-            air = air + ha / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+            air = rk4_step(air_rate, air, ha)
         air = ca.vertcat(ca.fmax(air[:M_], ms.muscle.atmosphere_Pa), air[M_:])  # vents to atmosphere, not below
         p_end = air[:M_]
     hs = Ts / structure_substeps
@@ -127,11 +124,8 @@ def bridge_plant(problem, chain, C_damp: np.ndarray, p_nominal: np.ndarray, q0: 
             t0 = j / structure_substeps
             dt = 1.0 / structure_substeps
             # the first stage's acceleration is what the sensors read: the loop passes it in
-            k1 = ca.vertcat(zz[n:], qdd_given) if (first_given and j == 0) else mech_rate(zz, t0)
-            k2 = mech_rate(zz + hs / 2 * k1, t0 + dt / 2)
-            k3 = mech_rate(zz + hs / 2 * k2, t0 + dt / 2)
-            k4 = mech_rate(zz + hs * k3, t0 + dt)
-            zz = zz + hs / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+            k1 = ca.vertcat(zz[n:], qdd_given) if (first_given and j == 0) else None
+            zz = rk4_step(mech_rate, zz, hs, t0, dt, k1)
         return ca.vertcat(zz, air) if muscles else zz
 
     xs, xs_given = mech_steps(False), mech_steps(True)

@@ -67,10 +67,9 @@ def _run_command(argv: list[str]) -> str:
     return buf.getvalue()
 
 
-def _outputs(folder: Path, sub: str | None, names: list[str] | None = None) -> list[str]:
-    base = folder / sub if sub else folder
-    if names is not None:
-        return [str(Path(sub or "") / n) if sub else n for n in names]
+def _outputs(folder: Path, sub: str) -> list[str]:
+    """Every file a stage wrote under ``results/<problem>/<sub>/``."""
+    base = folder / sub
     return sorted(str(p.relative_to(folder)) for p in base.rglob("*") if p.is_file())
 
 
@@ -164,7 +163,7 @@ def run_study(problem_path: str, results_base: str = "results", *, decay_files=(
           lambda: _write_report(design, folder), lambda: ["report.html"])
     if log:
         write_text(folder / "study" / "study.log", "\n".join(log))
-    res.summary = _final_summary(problem, design, folder, cache)
+    res.summary = {s: cache.summary(s) for s in STAGES if s in cache.entries}
     from ribbonopt.io.atomic import write_json
 
     write_json(folder / "study" / "summary.json", res.to_json())
@@ -238,10 +237,6 @@ def _summarise(stage: str, folder: Path) -> dict:
     if stage == "export":
         return js("controller/host_check.json")
     return {}
-
-
-def _final_summary(problem, design, folder: Path, cache: StageCache) -> dict:
-    return {s: cache.summary(s) for s in STAGES if s in cache.entries}
 
 
 def _write_report(design, folder: Path) -> str:
