@@ -36,6 +36,10 @@ class ResiduePlant:
         return terms.sum(-1) * z ** (-self.m)
 
 
+#: Residue (relative to the strongest) below which the loop is taken not to see a mode.
+COUPLING_THRESHOLD = 1e-6
+
+
 def residue_plant(plant: SampledPlant, actuator: int, sensor: int) -> ResiduePlant:
     lam, V = np.linalg.eig(plant.Ad)
     Vi = np.linalg.inv(V)
@@ -46,7 +50,11 @@ def residue_plant(plant: SampledPlant, actuator: int, sensor: int) -> ResiduePla
     r0, r1 = c * b0, c * b1
     res = np.abs(r0 + r1 / lam)
     idx = [int(np.argmin(np.abs(lam - z))) for z in zs]
-    coupled = res[idx] > 1e-9 * res.max()  # e.g. antisymmetric modes in a symmetric loop
+    # e.g. antisymmetric modes in a symmetric loop, or modes a modal filter removes. A mode
+    # 1e-6 below the strongest moves by ~1e-9 in z (ζ by ~1e-7): it keeps its open-loop
+    # pole. Tracking it would put the root within round-off of the plant pole, where the
+    # residual test fails by chance (set-up B's mode 4 at 1e-9) and a good design is lost.
+    coupled = res[idx] > COUPLING_THRESHOLD * res.max()
     return ResiduePlant(lam, r0, r1, plant.m, plant.Ts, zs, coupled)
 
 
