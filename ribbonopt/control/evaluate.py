@@ -83,31 +83,67 @@ def evaluate(bank: PlantBank, params: ControllerParams, steps: int = 6, newton: 
     return Evaluation(ev.z[0], ev.zeta[0], ev.frequency_hz[0], ev.converged[0])
 
 
-def evaluate_from(bank: PlantBank, params: ControllerParams, z_prev: np.ndarray, newton: int = 8) -> Evaluation:
-    """Newton at ``params`` from the poles of a nearby design; falls back to continuation
-    from g = 0 when a pole does not converge or moves more than a quarter of the gap to
-    its neighbouring modes (so a pole can never be exchanged for another root)."""
+def evaluate_from(bank: PlantBank, params: ControllerParams, z_prev: np.ndarray, newton: int = 8,
+                  params_prev: ControllerParams | None = None) -> Evaluation:
+    """Newton at ``params`` from the poles ``z_prev`` of a nearby design.
+
+    A pole that does not converge, or that moves more than a quarter of the gap to its
+    neighbouring modes (so it could have been exchanged for another root), rejects the
+    jump. With ``params_prev`` (the design ``z_prev`` belongs to) the jump is then made
+    in 4, then 16 steps along the straight line in (g, τ, f_lp), each step held to the
+    same test; only if that fails too do the poles start again from g = 0.
+    """
     with np.errstate(all="ignore"):
-        g = params.gains_Ns_per_m[0] * params.signs[0]
-        d = params.delay_s / params.sample_time_s
-        z = z_prev.copy()
-        live = bank.coupled
-        for _ in range(newton):
-            P, dP = bank.value_and_derivative(z)
-            K, dK = loop_at(params, z, d)
-            f = 1 / P + g * K
-            dz = np.where(live, f / (-dP / P**2 + g * dK), 0.0)
-            z = z - dz
-        w = np.log(bank.structural_z).imag
-        gap = np.full(w.shape, np.inf)
-        gap[:, :-1] = np.minimum(gap[:, :-1], np.diff(w, axis=1))
-        gap[:, 1:] = np.minimum(gap[:, 1:], np.diff(w, axis=1))
-        moved = np.abs(np.log(z) - np.log(z_prev)) > 0.25 * gap
-        ok = ~live | ((np.abs(dz) <= 1e-9 * np.abs(z)) & (np.abs(f) <= 1e-6 * (np.abs(1 / P) + np.abs(g * K))))
-        if not np.all(ok & ~moved & np.isfinite(z)):
+        z = _newton_jump(bank, params, z_prev, newton)
+        if z is None and params_prev is not None and _same_structure(params, params_prev):
+            for n_steps in (4, 16):
+                z = z_prev
+                for k in range(1, n_steps + 1):
+                    z = _newton_jump(bank, _between(params_prev, params, k / n_steps), z, newton)
+                    if z is None:
+                        break
+                if z is not None:
+                    break
+        if z is None:
             return evaluate(bank, params)
         s = np.log(z) / bank.Ts
         return Evaluation(z, -s.real / np.abs(s), np.abs(s) / (2 * np.pi), np.ones(z.shape, bool))
+
+
+def _same_structure(a: ControllerParams, b: ControllerParams) -> bool:
+    return (a.variant, a.signs, a.highpass_hz, a.sample_time_s, a.reference_hz) == \
+        (b.variant, b.signs, b.highpass_hz, b.sample_time_s, b.reference_hz)
+
+
+def _between(a: ControllerParams, b: ControllerParams, t: float) -> ControllerParams:
+    return b.with_(gains_Ns_per_m=((1 - t) * a.gains_Ns_per_m[0] + t * b.gains_Ns_per_m[0],),
+                   delay_s=(1 - t) * a.delay_s + t * b.delay_s, lowpass_hz=(1 - t) * a.lowpass_hz + t * b.lowpass_hz)
+
+
+def _newton_jump(bank: PlantBank, params: ControllerParams, z_prev: np.ndarray, newton: int):
+    """The poles at ``params`` by Newton from ``z_prev``, or None when the test fails."""
+    g = params.gains_Ns_per_m[0] * params.signs[0]
+    d = params.delay_s / params.sample_time_s
+    z = z_prev.copy()
+    live = bank.coupled
+    for _ in range(newton):
+        P, dP = bank.value_and_derivative(z)
+        K, dK = loop_at(params, z, d)
+        f = 1 / P + g * K
+        dz = np.where(live, f / (-dP / P**2 + g * dK), 0.0)
+        z = z - dz
+        if np.all(~live | (np.abs(dz) <= 1e-12 * np.abs(z))):
+            break
+    P, dP = bank.value_and_derivative(z)
+    K, dK = loop_at(params, z, d)
+    f = 1 / P + g * K
+    w = np.log(bank.structural_z).imag
+    gap = np.full(w.shape, np.inf)
+    gap[:, :-1] = np.minimum(gap[:, :-1], np.diff(w, axis=1))
+    gap[:, 1:] = np.minimum(gap[:, 1:], np.diff(w, axis=1))
+    moved = np.abs(np.log(z) - np.log(z_prev)) > 0.25 * gap
+    ok = ~live | ((np.abs(dz) <= 1e-9 * np.abs(z)) & (np.abs(f) <= 1e-6 * (np.abs(1 / P) + np.abs(g * K))))
+    return z if np.all(ok & ~moved & np.isfinite(z)) else None
 
 
 def evaluate_batch(bank: PlantBank, params: ControllerParams, gains, delays_s, lowpass_hz, steps: int = 6,

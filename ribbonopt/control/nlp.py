@@ -23,6 +23,11 @@ from ribbonopt.control.structure import ControllerParams, filter_tf
 
 __all__ = ["NlpSolution", "solve_tuning_nlp", "force_amplitude_N"]
 
+#: The objective is −OBJECTIVE_SCALE·t. The constraints' gradients are O(0.1) in the
+#: scaled variables; a weight near theirs keeps the multipliers O(1). With 100 the L-BFGS
+#: model was so poor that one re-solve took 111 evaluations; with 3 it takes 21.
+OBJECTIVE_SCALE = 3.0
+
 
 @dataclass(frozen=True)
 class NlpSolution:
@@ -51,7 +56,7 @@ class _Constraints:
         self.first = np.zeros_like(self.live)
         self.first[:, 0] = True
         self._key, self._val = None, None
-        self._z = None  # poles of the last good design, to warm-start the next
+        self._z, self._p = None, None  # the last good design and its poles, to warm-start the next
         self.count = 0
 
     def params(self, x) -> ControllerParams:
@@ -66,9 +71,9 @@ class _Constraints:
         self.count += 1
         p = self.params(x)
         with np.errstate(all="ignore"):
-            ev, dz = damping_gradient(self.bank, p, z_prev=self._z)
+            ev, dz = damping_gradient(self.bank, p, z_prev=self._z, params_prev=self._p)
         if ev.converged.all():
-            self._z = ev.z
+            self._z, self._p = ev.z, p
         t = x[3]
         c1 = ev.zeta[:, 0] - t
         J1 = np.hstack([dz[:, 0, :] * self.scale, -np.ones((len(c1), 1))])
@@ -149,7 +154,7 @@ def _callbacks(con: _Constraints, nx: int, nc: int, keep: list):
 
 def solve_tuning_nlp(bank: PlantBank, base: ControllerParams, *, bounds: dict, mode_bounds: np.ndarray,
                      omega1: np.ndarray, force_available_N: float, design_acc: float,
-                     max_iter: int = 40, max_cpu_s: float = 1.5) -> NlpSolution:
+                     max_iter: int = 40) -> NlpSolution:
     """``base`` carries the start point and the fixed parts (variant, sign, high-pass, Ts)."""
     x0g, x0d, x0l = base.gains_Ns_per_m[0], base.delay_s / base.sample_time_s, base.lowpass_hz
     scale = (max(abs(x0g), 100.0), max(x0d, 10.0), max(x0l, 1.0))
@@ -158,11 +163,10 @@ def solve_tuning_nlp(bank: PlantBank, base: ControllerParams, *, bounds: dict, m
     keep: list = []
     cb = _callbacks(con, 4, nc, keep)
     x = ca.MX.sym("x", 4)
-    solver = ca.nlpsol("robust_tuning", "ipopt", {"x": x, "f": -100 * x[3], "g": cb(x)},
+    solver = ca.nlpsol("robust_tuning", "ipopt", {"x": x, "f": -OBJECTIVE_SCALE * x[3], "g": cb(x)},
                        {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
                         "ipopt.hessian_approximation": "limited-memory", "ipopt.max_iter": max_iter,
-                        "ipopt.tol": 1e-7, "ipopt.acceptable_tol": 1e-5, "ipopt.acceptable_iter": 3,
-                        "ipopt.max_cpu_time": max_cpu_s})
+                        "ipopt.tol": 1e-7, "ipopt.acceptable_tol": 1e-5, "ipopt.acceptable_iter": 3})
     lbx = [bounds["gain"][0] / scale[0], bounds["delay_samples"][0] / scale[1], bounds["lowpass_hz"][0] / scale[2], -1.0]
     ubx = [bounds["gain"][1] / scale[0], bounds["delay_samples"][1] / scale[1], bounds["lowpass_hz"][1] / scale[2], 1.0]
     c0, _, ev0 = con.compute(np.r_[x0g / scale[0], x0d / scale[1], x0l / scale[2], 0.0])

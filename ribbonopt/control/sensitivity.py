@@ -19,10 +19,12 @@ __all__ = ["damping_gradient"]
 
 
 def damping_gradient(bank: PlantBank, params: ControllerParams, ev: Evaluation | None = None,
-                     z_prev: np.ndarray | None = None):
-    """Returns (evaluation, dζ/dθ with shape (S, n_modes, 3)); ``z_prev`` warm-starts."""
+                     z_prev: np.ndarray | None = None, params_prev: ControllerParams | None = None):
+    """Returns (evaluation, dζ/dθ with shape (S, n_modes, 3)); ``z_prev`` (the poles of
+    the design ``params_prev``) warm-starts."""
     if ev is None:
-        ev = evaluate(bank, params) if z_prev is None else evaluate_from(bank, params, z_prev)
+        ev = evaluate(bank, params) if z_prev is None else evaluate_from(bank, params, z_prev,
+                                                                             params_prev=params_prev)
     z = ev.z
     sg = params.signs[0]
     g = params.gains_Ns_per_m[0]
