@@ -95,3 +95,21 @@ def test_filter_pole_near_mode1_does_not_fool_tracking(nominal):
     nearest = cand[np.argmin(np.abs(np.abs(cand) - w1))]
     assert abs(nearest - md.s[0]) > 0.5 * w1  # nearest frequency picks another pole …
     assert abs(nearest.imag) < 1e-6 * w1  # … the filter's real one
+
+
+def test_warm_start_along_parameter_path_equals_continuation(default_problem, monkeypatch):
+    """When IPOPT's trial point is too far for one Newton jump, the poles follow the
+    line in (g, τ, f_lp) in checked steps, and land on the continuation's poles."""
+    import ribbonopt.control.evaluate as E
+    from ribbonopt.control.scenarios import ScenarioSpace, random_scenarios
+
+    space = ScenarioSpace(default_problem.bridge.length_m, 15, (70.0, 80.0))
+    pl = build_plants(default_problem, [PedestrianScenario("empty")] + random_scenarios(space, 4, 5), LOOP, 1e-3)
+    z_from = evaluate(pl.bank, DESIGN).z
+    for far in (DESIGN.with_(gains_Ns_per_m=(8000.0,)), DESIGN.with_(gains_Ns_per_m=(2000.0,), delay_s=0.2, lowpass_hz=3.0)):
+        assert E._newton_jump(pl.bank, far, z_from, 8) is None  # one jump is refused …
+        full = evaluate(pl.bank, far)
+        with monkeypatch.context() as m:  # … and the path, not a restart from g = 0, gets there
+            m.setattr(E, "evaluate", lambda *a, **k: pytest.fail("fell back to the continuation from g = 0"))
+            warm = E.evaluate_from(pl.bank, far, z_from, params_prev=DESIGN)
+        np.testing.assert_allclose(warm.z, full.z, rtol=0, atol=1e-12)

@@ -55,3 +55,28 @@ def test_runtime_gain_matrix_is_sigma_g_b_w(setup_b):
     K = np.asarray(cfg.gain_Ns_per_m)
     np.testing.assert_allclose(K, -4000.0 * np.outer(d.input_weights, d.output_weights), rtol=1e-15)
     assert K.shape == (3, 3)
+
+
+def test_nearly_uncoupled_mode_does_not_break_the_continuation(setup_b):
+    """With one walker at 9.78 m the modal filter leaves mode 4 a residue 1e-9 of the
+    strongest. Tracked, its root sat within round-off of the plant pole and the
+    continuation reported a good design as not converged; it keeps its open-loop pole."""
+    from ribbonopt.control.bank import build_plants
+    from ribbonopt.control.evaluate import evaluate
+    from ribbonopt.control.loop_tf import COUPLING_THRESHOLD
+
+    pr, res = setup_b
+    d = modal_loop(res)
+    scs = [PedestrianScenario("empty"), PedestrianScenario("walker", (70.0,), (9.78,))]
+    pl = build_plants(pr, scs, LOOP, 1e-3, directions=d)
+    design = ControllerParams((4350.0,), 0.296, pr.tuning.highpass_hz, 1.03, variant="velocity", signs=(-1,))
+    ev = evaluate(pl.bank, design)
+    assert ev.converged.all()
+    assert not pl.bank.coupled[1, 3] and pl.bank.coupled[1, 0]
+    np.testing.assert_allclose(ev.z[1, 3], pl.bank.structural_z[1, 3])  # the open-loop pole
+    sp = pl.sampled[1]
+    from ribbonopt.control.loop_tf import residue_plant
+    rp = residue_plant(sp, 0, 0)
+    res_all = np.abs(rp.r0 + rp.r1 / rp.poles)
+    i4 = int(np.argmin(np.abs(rp.poles - rp.structural_z[3])))
+    assert res_all[i4] < COUPLING_THRESHOLD * res_all.max()
