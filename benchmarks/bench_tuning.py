@@ -37,7 +37,7 @@ def run() -> list[Row]:
             ev = evaluate(pl.bank, q)
             if not ev.converged.all():
                 continue
-            if np.where(live, ev.zeta - res.floors[None, :], np.inf).min() < 0:
+            if np.where(live, ev.zeta - res.design_floors[None, :], np.inf).min() < 0:
                 continue
             if np.max(force_amplitude_N(q, w1, 1.0)) > res.force_available_N:
                 continue

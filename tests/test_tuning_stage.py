@@ -33,7 +33,7 @@ def test_optimum_beats_exhaustive_grid(result):
     best = -np.inf
     for chunk in np.array_split(np.arange(G.size), 12):
         ev = evaluate_batch(pl.bank, p, G.ravel()[chunk], D.ravel()[chunk], L.ravel()[chunk])
-        marg = np.where(live[None], ev.zeta - result.floors[None, None, :], np.inf).min(axis=(1, 2))
+        marg = np.where(live[None], ev.zeta - result.design_floors[None, None, :], np.inf).min(axis=(1, 2))
         for i, c in enumerate(chunk):
             q = sp.with_(gains_Ns_per_m=(G.ravel()[c],), delay_s=D.ravel()[c], lowpass_hz=L.ravel()[c])
             force_ok = np.max(force_amplitude_N(q, w1, 1.0)) <= result.force_available_N
@@ -108,3 +108,20 @@ def test_tune_cli_json(tmp_path, capsys):
     assert abs(js["continuous_check"]["zeta1_continuous"] - js["nominal_zeta1"]) < 2e-3
     for f in ("tuning.json", "tuning_plane.png", "root_locus.png", "damping_per_mode.png"):
         assert (tmp_path / "tub_setup_a" / f).exists()
+
+
+def test_incremental_evaluation_equals_a_fresh_one(result, default_problem):
+    """Scores are kept per design and extended to appended scenarios only: the result
+    must be the continuation on the whole set."""
+    from ribbonopt.control.evaluate import evaluate
+    from ribbonopt.control.tuning import _Problem
+
+    pl = result.plants
+    first = dataclasses.replace(pl, bank=pl.bank.subset(np.arange(len(pl.bank) - 3)))
+    P = _Problem(default_problem.tuning, first, result.design_floors, np.ones(len(pl.bank)), 1.0)
+    part = P.evaluation(result.params)
+    P.plants = pl
+    whole = P.evaluation(result.params)
+    assert len(part.z) == len(pl.bank) - 3 and len(whole.z) == len(pl.bank)
+    np.testing.assert_array_equal(whole.z[: len(part.z)], part.z)
+    np.testing.assert_allclose(whole.z, evaluate(pl.bank, result.params).z, rtol=0, atol=1e-13)

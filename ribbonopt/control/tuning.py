@@ -25,7 +25,7 @@ from ribbonopt.actuator.pneumatics import LoopModel
 from ribbonopt.control.bank import ScenarioPlants, build_plants, extend_plants
 from ribbonopt.control.directions import LoopDirections, modal_loop, single_loop
 from ribbonopt.control.certify import SectorCertificate, Verification, circle_certificate, verify_design
-from ribbonopt.control.evaluate import PlantBank, evaluate, evaluate_batch
+from ribbonopt.control.evaluate import Evaluation, PlantBank, evaluate, evaluate_batch
 from ribbonopt.control.nlp import NlpSolution, force_amplitude_N, solve_tuning_nlp
 from ribbonopt.control.scenarios import ScenarioSpace, design_scenarios, group_scenario, random_scenarios
 from ribbonopt.control.structure import ControllerParams
@@ -39,8 +39,8 @@ log = logging.getLogger(__name__)
 
 #: The start scan: delays per variant, sign and low-pass corner, and how many of the
 #: best candidates are re-ranked on every scenario (IPOPT refines the starts).
-SCAN_DELAYS = 13
-SCAN_RERANK = 40
+SCAN_DELAYS = 9
+SCAN_RERANK = 24
 
 #: A design must add at least this much worst-case damping to mode 1 to count as useful.
 MIN_USEFUL_GAIN_IN_DAMPING = 0.002
@@ -71,6 +71,9 @@ class TuningResult:
     stats: dict = field(default_factory=dict)
     plants: ScenarioPlants | None = field(default=None, repr=False, compare=False)
     directions: LoopDirections | None = None
+    #: the floors the optimiser designed to: ``floors`` plus FLOOR_BACKOFF (capped at the
+    #: open-loop damping), so unseen scenarios do not cross the real ones
+    design_floors: np.ndarray | None = None
 
     def to_json(self) -> dict:
         p = self.params
@@ -94,6 +97,7 @@ class TuningResult:
             "force_available_N": self.force_available_N,
             "mode_types": list(self.mode_types),
             "mode_floors": self.floors.tolist(),
+            "mode_design_floors": None if self.design_floors is None else self.design_floors.tolist(),
             "scenarios": list(self.scenario_names),
             "zeta_per_scenario": self.zeta.tolist(),
             "open_loop_zeta_per_scenario": self.open_loop_zeta.tolist(),
@@ -171,10 +175,27 @@ class _Problem:
     sensor: int = 0
     directions: LoopDirections | None = None
 
+    _evaluations: dict = field(default_factory=dict)
+
+    def evaluation(self, params: ControllerParams) -> Evaluation:
+        """Full continuation on the design set. Scenarios are only ever appended and each is
+        evaluated on its own, so a design seen before is evaluated on the new ones only."""
+        n = len(self.plants.bank)
+        old = self._evaluations.get(params)
+        if old is not None and len(old.z) == n:
+            return old
+        n0 = 0 if old is None else len(old.z)
+        ev = evaluate(self.plants.bank.subset(np.arange(n0, n)), params)
+        if old is not None:
+            ev = Evaluation(*(np.concatenate([getattr(old, k), getattr(ev, k)])
+                              for k in ("z", "zeta", "frequency_hz", "converged")))
+        self._evaluations[params] = ev
+        return ev
+
     def score(self, params: ControllerParams, bank: PlantBank | None = None, omega1=None):
         """(worst ζ1, worst margin of the other modes, force ratio, evaluation)."""
+        ev = evaluate(bank, params) if bank is not None else self.evaluation(params)
         bank = bank or self.plants.bank
-        ev = evaluate(bank, params)
         live = bank.coupled.copy()
         live[:, 0] = False
         marg = (ev.zeta - self.floors[None, :])[live].min() if live.any() else np.inf
@@ -262,47 +283,67 @@ def _solve(P: _Problem, starts: list[ControllerParams]) -> tuple[ControllerParam
     return best, best_z, sols
 
 
-def _adversary(P: _Problem, problem: Problem, chain, params: ControllerParams, target: float, rng, loop):
+@dataclass(frozen=True)
+class _ScreeningPool:
+    """The adversary's candidates, drawn and built once: every round screens the same
+    scenarios against its own design, so only the local searches build plants."""
+
+    groups: tuple  # (n, mass, start, width) per group candidate
+    scenarios: tuple[PedestrianScenario, ...]  # the groups, then loose individuals
+    plants: ScenarioPlants
+
+
+def _screening_pool(P: _Problem, problem: Problem, chain, rng, loop) -> _ScreeningPool:
+    sp = P.spec
+    space = ScenarioSpace(problem.bridge.length_m, sp.max_pedestrians, sp.pedestrian_mass_range_kg)
+    lo, hi = sp.pedestrian_mass_range_kg
+    groups = []
+    for _ in range(sp.adversarial_samples):
+        n = int(rng.integers(1, max(sp.max_pedestrians, 1) + 1)) if sp.max_pedestrians else 0
+        groups.append((n, float(rng.uniform(lo, hi)), float(rng.uniform(0, space.deck_length_m)),
+                       float(rng.uniform(0, space.deck_length_m))))
+    scs = [group_scenario(space, *c) for c in groups]
+    # and individuals at random places, as the held-out check draws them
+    scs += random_scenarios(space, sp.adversarial_samples, int(rng.integers(1 << 30)))
+    pl = build_plants(problem, scs, loop, sp.sample_time_s, chain=chain, directions=P.directions)
+    return _ScreeningPool(tuple(groups), tuple(scs), pl)
+
+
+def _adversary(P: _Problem, problem: Problem, chain, params: ControllerParams, target: float, pool: _ScreeningPool,
+               loop):
     """Search the scenario space for the worst violation of the design's guarantees."""
     sp = P.spec
     space = ScenarioSpace(problem.bridge.length_m, sp.max_pedestrians, sp.pedestrian_mass_range_kg)
     lo, hi = sp.pedestrian_mass_range_kg
 
-    def margin_of(scs, quick=False):
-        pl = build_plants(problem, scs, loop, sp.sample_time_s, chain=chain, directions=P.directions)
+    def margin_on(bank, quick=False):
         # screening many candidates needs ranks, not digits: a shorter continuation
-        ev = evaluate(pl.bank, params, steps=4, newton=3) if quick else evaluate(pl.bank, params)
-        live = pl.bank.coupled.copy()
+        ev = evaluate(bank, params, steps=4, newton=3) if quick else evaluate(bank, params)
+        live = bank.coupled.copy()
         live[:, 0] = False
         m1 = ev.zeta[:, 0] - target
         mo = np.where(live, ev.zeta - P.floors[None, :], np.inf).min(axis=1)
-        return np.minimum(m1, mo), pl
+        return np.minimum(m1, mo)
 
-    cands = []
-    for _ in range(sp.adversarial_samples):
-        n = int(rng.integers(1, max(sp.max_pedestrians, 1) + 1)) if sp.max_pedestrians else 0
-        cands.append((n, float(rng.uniform(lo, hi)), float(rng.uniform(0, space.deck_length_m)),
-                      float(rng.uniform(0, space.deck_length_m))))
-    scs = [group_scenario(space, *c) for c in cands]
-    # and individuals at random places, as the held-out check draws them
-    loose = random_scenarios(space, sp.adversarial_samples, int(rng.integers(1 << 30)))
-    m, _ = margin_of(scs + loose, quick=True)
-    m = m.copy()
-    i_l, i_g = len(scs) + int(np.argmin(m[len(scs):])), int(np.argmin(m[:len(scs)]))
-    m[[i_l, i_g]] = margin_of([loose[i_l - len(scs)], scs[i_g]])[0]  # the two that matter, in full
-    refined = []
-    i_loose = len(scs) + int(np.argmin(m[len(scs):]))
-    refined.append((float(m[i_loose]), loose[i_loose - len(scs)]))
-    order = np.argsort(m[:len(scs)])[:1]
-    worst = [(float(m[i]), scs[i], cands[i]) for i in order]
-    for m0, sc, (n, mass, c, w) in worst:
-        def f(x, n=n):
-            s = group_scenario(space, n, float(np.clip(x[0], lo, hi)), x[1], x[2])
-            return float(margin_of([s], quick=True)[0][0])
-        r = minimize(f, [mass, c, w], method="Nelder-Mead", options={"maxfev": 24, "xatol": 0.01, "fatol": 1e-6})
-        s = group_scenario(space, n, float(np.clip(r.x[0], lo, hi)), r.x[1], r.x[2], name=f"adversarial_{n}p")
-        m_s = float(margin_of([s])[0][0])  # the search ranked; the verdict is computed in full
-        refined.append((min(m0, m_s), s if m_s <= m0 else sc))
+    def margin_of(scs, quick=False):
+        pl = build_plants(problem, scs, loop, sp.sample_time_s, chain=chain, directions=P.directions)
+        return margin_on(pl.bank, quick)
+
+    ng = len(pool.groups)
+    m = margin_on(pool.plants.bank, quick=True)
+    i_l, i_g = ng + int(np.argmin(m[ng:])), int(np.argmin(m[:ng]))
+    m[[i_l, i_g]] = margin_on(pool.plants.bank.subset([i_l, i_g]))  # the two that matter, in full
+    refined = [(float(m[i_l]), pool.scenarios[i_l])]
+    n, mass, c, w = pool.groups[i_g]
+
+    def f(x):
+        s = group_scenario(space, n, float(np.clip(x[0], lo, hi)), x[1], x[2])
+        return float(margin_of([s], quick=True)[0])
+
+    r = minimize(f, [mass, c, w], method="Nelder-Mead", options={"maxfev": 24, "xatol": 0.01, "fatol": 1e-6})
+    s = group_scenario(space, n, float(np.clip(r.x[0], lo, hi)), r.x[1], r.x[2], name=f"adversarial_{n}p")
+    m_s = float(margin_of([s])[0])  # the search ranked; the verdict is computed in full
+    refined.append((min(float(m[i_g]), m_s), s if m_s <= m[i_g] else pool.scenarios[i_g]))
     refined.sort(key=lambda t: t[0])
     return refined
 
@@ -348,10 +389,11 @@ def tune(problem: Problem, loop: LoopModel, *, progress=None, compare_nominal: b
     if best is None:
         raise DesignGoalError(_infeasible_reason(P, variants))
     rng = np.random.default_rng(sp.seed + 7)
-    rounds, added = 0, []
+    rounds, added, pool = 0, [], None
     for rounds in range(1, sp.adversarial_rounds + 1):
         say(f"adversarial search (round {rounds})")
-        worst = _adversary(P, problem, chain, best, best_z, rng, loop)
+        pool = pool or _screening_pool(P, problem, chain, rng, loop)
+        worst = _adversary(P, problem, chain, best, best_z, pool, loop)
         bad = [s for m, s in worst if m < -sp.adversarial_tolerance]
         if not bad:
             rounds -= 1
@@ -417,7 +459,7 @@ def tune(problem: Problem, loop: LoopModel, *, progress=None, compare_nominal: b
         force_amplitude_N=float(np.max(force_amplitude_N(best, P.omega1, sp.design_acceleration_m_per_s2))),
         force_available_N=f_avail, heldout=heldout, design_check=design_check, heldout_ok=ok, certificate=cert,
         nominal_design=nominal_design, nominal_score=nominal_score, loop=loop, stats=stats, plants=plants,
-        directions=dirs)
+        directions=dirs, design_floors=P.floors.copy())
 
 
 def _directions(problem: Problem, chain, ia: int, isen: int) -> LoopDirections:
