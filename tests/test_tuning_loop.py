@@ -113,3 +113,23 @@ def test_warm_start_along_parameter_path_equals_continuation(default_problem, mo
             m.setattr(E, "evaluate", lambda *a, **k: pytest.fail("fell back to the continuation from g = 0"))
             warm = E.evaluate_from(pl.bank, far, z_from, params_prev=DESIGN)
         np.testing.assert_allclose(warm.z, full.z, rtol=0, atol=1e-12)
+
+
+def test_antinode_crowd_lowers_its_mode_below_random_crowds(default_problem):
+    """The adversary's antinode crowds: for modes 2–7, the heaviest full crowd at a mode's
+    antinodes lowers that mode's frequency below 100 random full crowds (seeded)."""
+    from ribbonopt.control.scenarios import ScenarioSpace
+    from ribbonopt.control.tuning import _antinode_crowds
+    from ribbonopt.model.analysis import analyse_model, build_chain
+
+    chain = build_chain(default_problem)
+    space = ScenarioSpace(default_problem.bridge.length_m, 15, (70.0, 80.0))
+    crowds = _antinode_crowds(default_problem, chain, space)
+    assert all(len(c.masses_kg) == 15 and set(c.masses_kg) == {80.0} for c in crowds)
+    f_anti = np.array([analyse_model(default_problem, c, chain=chain).modes.frequencies_hz for c in crowds])
+    rng = np.random.default_rng(0)
+    f_rand = np.array([analyse_model(default_problem, PedestrianScenario("r", (80.0,) * 15,
+                                                                          tuple(np.sort(rng.uniform(0.05, 12.95, 15)))),
+                                     chain=chain).modes.frequencies_hz for _ in range(100)])
+    for j in range(1, min(7, len(crowds))):
+        assert f_anti[j, j] < f_rand[:, j].min(), f"mode {j + 1}"

@@ -14,7 +14,7 @@ import numpy as np
 
 from ribbonopt.problem.schema import PedestrianScenario
 
-__all__ = ["ScenarioSpace", "design_scenarios", "random_scenarios", "group_scenario"]
+__all__ = ["ScenarioSpace", "design_scenarios", "random_scenarios", "group_scenario", "antinode_scenario"]
 
 
 @dataclass(frozen=True)
@@ -74,3 +74,30 @@ def random_scenarios(space: ScenarioSpace, n: int, seed: int) -> list[Pedestrian
         xs = np.sort(rng.uniform(0.05, space.deck_length_m - 0.05, k))
         out.append(PedestrianScenario(f"random{seed}_{i}", tuple(map(float, masses)), tuple(map(float, xs))))
     return out
+
+
+def antinode_scenario(space: ScenarioSpace, positions_m: np.ndarray, amplitude: np.ndarray, mass_kg: float,
+                      spacing_m: float | None = None, name: str = "antinodes") -> PedestrianScenario:
+    """The full crowd where a mode moves most, which lowers that mode's frequency most.
+
+    ``amplitude`` is the mode's vertical deck displacement at ``positions_m`` (a fine
+    grid). Pedestrians go one by one to the free place of largest amplitude², at least
+    ``spacing_m`` apart (default: the deck shared out two per place). On the default
+    bridge this puts modes 2–7 lower than 100 random full crowds do (mode 1 not: there
+    the crowd's weight also raises the tension). Such a crowd is rare among random
+    placements, so neither the design set nor a random pool need contain it, yet it can
+    decide a high mode's damping (set-up B's mode 7, unstable in one held-out scenario).
+    """
+    L, n = space.deck_length_m, space.max_count
+    gap = L / (2 * max(n, 1)) if spacing_m is None else spacing_m
+    weight = np.asarray(amplitude, float) ** 2
+    free = np.ones(weight.shape, bool)
+    xs = []
+    for _ in range(n):
+        if not free.any():
+            break
+        i = int(np.argmax(np.where(free, weight, -np.inf)))
+        xs.append(float(positions_m[i]))
+        free &= np.abs(positions_m - positions_m[i]) >= gap
+    xs.sort()
+    return PedestrianScenario(name, tuple([float(mass_kg)] * len(xs)), tuple(xs))

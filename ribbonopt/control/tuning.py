@@ -27,7 +27,8 @@ from ribbonopt.control.directions import LoopDirections, modal_loop, single_loop
 from ribbonopt.control.certify import SectorCertificate, Verification, circle_certificate, verify_design
 from ribbonopt.control.evaluate import Evaluation, PlantBank, evaluate, evaluate_batch
 from ribbonopt.control.nlp import NlpSolution, force_amplitude_N, solve_tuning_nlp
-from ribbonopt.control.scenarios import ScenarioSpace, design_scenarios, group_scenario, random_scenarios
+from ribbonopt.control.scenarios import (ScenarioSpace, antinode_scenario, design_scenarios, group_scenario,
+                                        random_scenarios)
 from ribbonopt.control.structure import ControllerParams
 from ribbonopt.errors import DesignGoalError
 from ribbonopt.model.analysis import analyse_model, build_chain
@@ -271,8 +272,10 @@ def _solve(P: _Problem, starts: list[ControllerParams]) -> tuple[ControllerParam
               "lowpass_hz": sp.lowpass_bounds_hz}
     best, best_z, sols = None, -np.inf, []
     for st in starts:
+        ev = P.evaluation(st)  # needed below anyway, and it spares the NLP its first continuation
         sol = solve_tuning_nlp(P.plants.bank, st, bounds=bounds, mode_bounds=P.floors, omega1=P.omega1,
-                               force_available_N=P.f_avail, design_acc=sp.design_acceleration_m_per_s2)
+                               force_available_N=P.f_avail, design_acc=sp.design_acceleration_m_per_s2,
+                               start_poles=ev.z if ev.converged.all() else None)
         sols.append(sol)
         for cand in (sol.params, st):  # the start is feasible: never return worse than it
             z1, marg, fr, _ = P.score(cand)
@@ -289,8 +292,19 @@ class _ScreeningPool:
     scenarios against its own design, so only the local searches build plants."""
 
     groups: tuple  # (n, mass, start, width) per group candidate
-    scenarios: tuple[PedestrianScenario, ...]  # the groups, then loose individuals
+    scenarios: tuple[PedestrianScenario, ...]  # the groups, then the others
     plants: ScenarioPlants
+
+
+def _antinode_crowds(problem: Problem, chain, space: ScenarioSpace) -> list[PedestrianScenario]:
+    """Per structural mode, the heaviest full crowd at that mode's antinodes."""
+    if space.max_count == 0:
+        return []
+    modes = analyse_model(problem, PedestrianScenario("empty"), chain=chain).modes
+    xs = np.linspace(0.02, space.deck_length_m - 0.02, 521)
+    amp = chain.layout.interpolation_matrix(xs) @ modes.shapes
+    hi = space.mass_range_kg[1]
+    return [antinode_scenario(space, xs, amp[:, j], hi, name=f"antinodes_mode{j + 1}") for j in range(amp.shape[1])]
 
 
 def _screening_pool(P: _Problem, problem: Problem, chain, rng, loop) -> _ScreeningPool:
@@ -305,6 +319,7 @@ def _screening_pool(P: _Problem, problem: Problem, chain, rng, loop) -> _Screeni
     scs = [group_scenario(space, *c) for c in groups]
     # and individuals at random places, as the held-out check draws them
     scs += random_scenarios(space, sp.adversarial_samples, int(rng.integers(1 << 30)))
+    scs += _antinode_crowds(problem, chain, space)
     pl = build_plants(problem, scs, loop, sp.sample_time_s, chain=chain, directions=P.directions)
     return _ScreeningPool(tuple(groups), tuple(scs), pl)
 
