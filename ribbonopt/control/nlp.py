@@ -154,11 +154,14 @@ def _callbacks(con: _Constraints, nx: int, nc: int, keep: list):
 
 def solve_tuning_nlp(bank: PlantBank, base: ControllerParams, *, bounds: dict, mode_bounds: np.ndarray,
                      omega1: np.ndarray, force_available_N: float, design_acc: float,
-                     max_iter: int = 40) -> NlpSolution:
-    """``base`` carries the start point and the fixed parts (variant, sign, high-pass, Ts)."""
+                     max_iter: int = 40, start_poles: np.ndarray | None = None) -> NlpSolution:
+    """``base`` carries the start point and the fixed parts (variant, sign, high-pass, Ts);
+    ``start_poles``, the continuation's poles at ``base``, spare the first evaluation's."""
     x0g, x0d, x0l = base.gains_Ns_per_m[0], base.delay_s / base.sample_time_s, base.lowpass_hz
     scale = (max(abs(x0g), 100.0), max(x0d, 10.0), max(x0l, 1.0))
     con = _Constraints(bank, base, scale, mode_bounds, omega1, design_acc, force_available_N)
+    if start_poles is not None:
+        con._z, con._p = start_poles, base
     nc = len(con.compute(np.r_[x0g / scale[0], x0d / scale[1], x0l / scale[2], 0.0])[0])
     keep: list = []
     cb = _callbacks(con, 4, nc, keep)
