@@ -21,7 +21,9 @@ def _plt():
 
 def worst_case_plane(res, n: int = 25, n_scenarios: int = 10):
     """Worst-case ζ1 (%) on a (g, τ) grid at the design's filter, over the scenarios that
-    bind (lowest ζ1 or margin at the optimum); NaN where another mode falls below its floor."""
+    bind (lowest ζ1 or margin at the optimum); NaN where another mode falls below the floor
+    the optimiser designed to (so no feasible point looks better than the optimum for a
+    looser constraint)."""
     pl = res.plants
     order = np.argsort(res.zeta[:, 0])[:n_scenarios]
     bank = pl.bank.subset(order)
@@ -33,7 +35,8 @@ def worst_case_plane(res, n: int = 25, n_scenarios: int = 10):
     ev = evaluate_batch(bank, p, G.ravel(), D.ravel(), np.full(G.size, p.lowpass_hz), steps=4, newton=3)
     live = bank.coupled.copy()
     live[:, 0] = False
-    marg = np.where(live[None], ev.zeta - res.floors[None, None, :], np.inf).min(axis=(1, 2))
+    floors = res.floors if res.design_floors is None else res.design_floors
+    marg = np.where(live[None], ev.zeta - floors[None, None, :], np.inf).min(axis=(1, 2))
     z1 = ev.zeta[:, :, 0].min(axis=1)
     z1 = np.where(ev.converged.all(axis=(1, 2)) & (marg >= 0), z1, np.nan)
     return gains, delays, 100 * z1.reshape(G.shape)
