@@ -119,12 +119,12 @@ def test_antinode_crowd_lowers_its_mode_below_random_crowds(default_problem):
     """The adversary's antinode crowds: for modes 2–7, the heaviest full crowd at a mode's
     antinodes lowers that mode's frequency below 100 random full crowds (seeded)."""
     from ribbonopt.control.scenarios import ScenarioSpace
-    from ribbonopt.control.tuning import _antinode_crowds
+    from ribbonopt.control.adversary import antinode_crowds
     from ribbonopt.model.analysis import analyse_model, build_chain
 
     chain = build_chain(default_problem)
     space = ScenarioSpace(default_problem.bridge.length_m, 15, (70.0, 80.0))
-    crowds = _antinode_crowds(default_problem, chain, space)
+    crowds = antinode_crowds(default_problem, chain, space)
     assert all(len(c.masses_kg) == 15 and set(c.masses_kg) == {80.0} for c in crowds)
     f_anti = np.array([analyse_model(default_problem, c, chain=chain).modes.frequencies_hz for c in crowds])
     rng = np.random.default_rng(0)

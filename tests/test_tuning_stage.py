@@ -114,11 +114,11 @@ def test_incremental_evaluation_equals_a_fresh_one(result, default_problem):
     """Scores are kept per design and extended to appended scenarios only: the result
     must be the continuation on the whole set."""
     from ribbonopt.control.evaluate import evaluate
-    from ribbonopt.control.tuning import _Problem
+    from ribbonopt.control.design_set import DesignSet
 
     pl = result.plants
     first = dataclasses.replace(pl, bank=pl.bank.subset(np.arange(len(pl.bank) - 3)))
-    P = _Problem(default_problem.tuning, first, result.design_floors, np.ones(len(pl.bank)), 1.0)
+    P = DesignSet(default_problem.tuning, first, result.design_floors, np.ones(len(pl.bank)), 1.0)
     part = P.evaluation(result.params)
     P.plants = pl
     whole = P.evaluation(result.params)

@@ -5,8 +5,9 @@
 2. Coarse scan on the corner scenarios for start points (both signs, both variants when
    ``variant = "auto"``).
 3. IPOPT from the best starts on the whole set (:mod:`ribbonopt.control.nlp`).
-4. Adversarial rounds: search the continuous scenario space for the scenario that
-   violates the design most; add it and re-tune until none is worse than the tolerance.
+4. Adversarial rounds (:mod:`ribbonopt.control.adversary`): search the scenario space
+   for the scenario that violates the design most; add it and re-tune until none is
+   worse than the tolerance.
 5. Certificates (:mod:`ribbonopt.control.certify`): exact closed loop with full
    eigenvalues on design and held-out scenarios, and absolute stability under saturation.
 """
@@ -18,17 +19,17 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.optimize import minimize
 
 from ribbonopt.actuator.pair import MusclePair
 from ribbonopt.actuator.pneumatics import LoopModel
 from ribbonopt.control.bank import ScenarioPlants, build_plants, extend_plants
 from ribbonopt.control.directions import LoopDirections, modal_loop, single_loop
 from ribbonopt.control.certify import SectorCertificate, Verification, circle_certificate, verify_design
-from ribbonopt.control.evaluate import Evaluation, PlantBank, evaluate, evaluate_batch
+from ribbonopt.control.adversary import adversary, screening_pool
+from ribbonopt.control.design_set import DesignSet
+from ribbonopt.control.evaluate import evaluate, evaluate_batch
 from ribbonopt.control.nlp import NlpSolution, force_amplitude_N, solve_tuning_nlp
-from ribbonopt.control.scenarios import (ScenarioSpace, antinode_scenario, design_scenarios, group_scenario,
-                                        random_scenarios)
+from ribbonopt.control.scenarios import ScenarioSpace, design_scenarios, random_scenarios
 from ribbonopt.control.structure import ControllerParams
 from ribbonopt.errors import DesignGoalError
 from ribbonopt.model.analysis import analyse_model, build_chain
@@ -163,51 +164,7 @@ def _check_bounds(spec: TuningSpec) -> None:
                               f"not above highpass_hz = {spec.highpass_hz:g} Hz")
 
 
-@dataclass
-class _Problem:
-    """Everything the inner solves share."""
-
-    spec: TuningSpec
-    plants: ScenarioPlants
-    floors: np.ndarray
-    omega1: np.ndarray
-    f_avail: float
-    actuator: int = 0
-    sensor: int = 0
-    directions: LoopDirections | None = None
-
-    _evaluations: dict = field(default_factory=dict)
-
-    def evaluation(self, params: ControllerParams) -> Evaluation:
-        """Full continuation on the design set. Scenarios are only ever appended and each is
-        evaluated on its own, so a design seen before is evaluated on the new ones only."""
-        n = len(self.plants.bank)
-        old = self._evaluations.get(params)
-        if old is not None and len(old.z) == n:
-            return old
-        n0 = 0 if old is None else len(old.z)
-        ev = evaluate(self.plants.bank.subset(np.arange(n0, n)), params)
-        if old is not None:
-            ev = Evaluation(*(np.concatenate([getattr(old, k), getattr(ev, k)])
-                              for k in ("z", "zeta", "frequency_hz", "converged")))
-        self._evaluations[params] = ev
-        return ev
-
-    def score(self, params: ControllerParams, bank: PlantBank | None = None, omega1=None):
-        """(worst ζ1, worst margin of the other modes, force ratio, evaluation)."""
-        ev = evaluate(bank, params) if bank is not None else self.evaluation(params)
-        bank = bank or self.plants.bank
-        live = bank.coupled.copy()
-        live[:, 0] = False
-        marg = (ev.zeta - self.floors[None, :])[live].min() if live.any() else np.inf
-        fr = float(np.max(force_amplitude_N(params, self.omega1 if omega1 is None else omega1,
-                                            self.spec.design_acceleration_m_per_s2))) / self.f_avail
-        if not ev.converged.all():
-            return -np.inf, -np.inf, fr, ev
-        return float(ev.zeta[:, 0].min()), float(marg), fr, ev
-
-
-def _starts(P: _Problem, corner_idx: np.ndarray, variants, n_best: int = 3) -> list[ControllerParams]:
+def _starts(P: DesignSet, corner_idx: np.ndarray, variants, n_best: int = 3) -> list[ControllerParams]:
     """Coarse scan of (variant, sign, low-pass, delay, gain) on a few scenarios, batched."""
     sub = P.plants.bank.subset(corner_idx)
     w1 = P.omega1[corner_idx]
@@ -251,7 +208,7 @@ def _starts(P: _Problem, corner_idx: np.ndarray, variants, n_best: int = 3) -> l
     return picks
 
 
-def _rerank(P: _Problem, found):
+def _rerank(P: DesignSet, found):
     """Score scan candidates on every design scenario; feasible ones first, best ζ1 first."""
     out = []
     live = P.plants.bank.coupled.copy()
@@ -265,7 +222,7 @@ def _rerank(P: _Problem, found):
     return [(z, p) for _, z, p in out]
 
 
-def _solve(P: _Problem, starts: list[ControllerParams]) -> tuple[ControllerParams, float, list[NlpSolution]]:
+def _solve(P: DesignSet, starts: list[ControllerParams]) -> tuple[ControllerParams, float, list[NlpSolution]]:
     sp = P.spec
     bounds = {"gain": sp.gain_bounds_Ns_per_m,
               "delay_samples": tuple(b / sp.sample_time_s for b in sp.delay_bounds_s),
@@ -284,83 +241,6 @@ def _solve(P: _Problem, starts: list[ControllerParams]) -> tuple[ControllerParam
             if marg >= -1e-7 and fr <= 1 + 1e-7 and z1 > 0 and z1 > best_z:
                 best, best_z = cand, z1
     return best, best_z, sols
-
-
-@dataclass(frozen=True)
-class _ScreeningPool:
-    """The adversary's candidates, drawn and built once: every round screens the same
-    scenarios against its own design, so only the local searches build plants."""
-
-    groups: tuple  # (n, mass, start, width) per group candidate
-    scenarios: tuple[PedestrianScenario, ...]  # the groups, then the others
-    plants: ScenarioPlants
-
-
-def _antinode_crowds(problem: Problem, chain, space: ScenarioSpace) -> list[PedestrianScenario]:
-    """Per structural mode, the heaviest full crowd at that mode's antinodes."""
-    if space.max_count == 0:
-        return []
-    modes = analyse_model(problem, PedestrianScenario("empty"), chain=chain).modes
-    xs = np.linspace(0.02, space.deck_length_m - 0.02, 521)
-    amp = chain.layout.interpolation_matrix(xs) @ modes.shapes
-    hi = space.mass_range_kg[1]
-    return [antinode_scenario(space, xs, amp[:, j], hi, name=f"antinodes_mode{j + 1}") for j in range(amp.shape[1])]
-
-
-def _screening_pool(P: _Problem, problem: Problem, chain, rng, loop) -> _ScreeningPool:
-    sp = P.spec
-    space = ScenarioSpace(problem.bridge.length_m, sp.max_pedestrians, sp.pedestrian_mass_range_kg)
-    lo, hi = sp.pedestrian_mass_range_kg
-    groups = []
-    for _ in range(sp.adversarial_samples):
-        n = int(rng.integers(1, max(sp.max_pedestrians, 1) + 1)) if sp.max_pedestrians else 0
-        groups.append((n, float(rng.uniform(lo, hi)), float(rng.uniform(0, space.deck_length_m)),
-                       float(rng.uniform(0, space.deck_length_m))))
-    scs = [group_scenario(space, *c) for c in groups]
-    # and individuals at random places, as the held-out check draws them
-    scs += random_scenarios(space, sp.adversarial_samples, int(rng.integers(1 << 30)))
-    scs += _antinode_crowds(problem, chain, space)
-    pl = build_plants(problem, scs, loop, sp.sample_time_s, chain=chain, directions=P.directions)
-    return _ScreeningPool(tuple(groups), tuple(scs), pl)
-
-
-def _adversary(P: _Problem, problem: Problem, chain, params: ControllerParams, target: float, pool: _ScreeningPool,
-               loop):
-    """Search the scenario space for the worst violation of the design's guarantees."""
-    sp = P.spec
-    space = ScenarioSpace(problem.bridge.length_m, sp.max_pedestrians, sp.pedestrian_mass_range_kg)
-    lo, hi = sp.pedestrian_mass_range_kg
-
-    def margin_on(bank, quick=False):
-        # screening many candidates needs ranks, not digits: a shorter continuation
-        ev = evaluate(bank, params, steps=4, newton=3) if quick else evaluate(bank, params)
-        live = bank.coupled.copy()
-        live[:, 0] = False
-        m1 = ev.zeta[:, 0] - target
-        mo = np.where(live, ev.zeta - P.floors[None, :], np.inf).min(axis=1)
-        return np.minimum(m1, mo)
-
-    def margin_of(scs, quick=False):
-        pl = build_plants(problem, scs, loop, sp.sample_time_s, chain=chain, directions=P.directions)
-        return margin_on(pl.bank, quick)
-
-    ng = len(pool.groups)
-    m = margin_on(pool.plants.bank, quick=True)
-    i_l, i_g = ng + int(np.argmin(m[ng:])), int(np.argmin(m[:ng]))
-    m[[i_l, i_g]] = margin_on(pool.plants.bank.subset([i_l, i_g]))  # the two that matter, in full
-    refined = [(float(m[i_l]), pool.scenarios[i_l])]
-    n, mass, c, w = pool.groups[i_g]
-
-    def f(x):
-        s = group_scenario(space, n, float(np.clip(x[0], lo, hi)), x[1], x[2])
-        return float(margin_of([s], quick=True)[0])
-
-    r = minimize(f, [mass, c, w], method="Nelder-Mead", options={"maxfev": 24, "xatol": 0.01, "fatol": 1e-6})
-    s = group_scenario(space, n, float(np.clip(r.x[0], lo, hi)), r.x[1], r.x[2], name=f"adversarial_{n}p")
-    m_s = float(margin_of([s])[0])  # the search ranked; the verdict is computed in full
-    refined.append((min(float(m[i_g]), m_s), s if m_s <= m[i_g] else pool.scenarios[i_g]))
-    refined.sort(key=lambda t: t[0])
-    return refined
 
 
 def tune(problem: Problem, loop: LoopModel, *, progress=None, compare_nominal: bool = True,
@@ -382,7 +262,7 @@ def tune(problem: Problem, loop: LoopModel, *, progress=None, compare_nominal: b
     plants = build_plants(problem, scs, loop, sp.sample_time_s, chain=chain, directions=dirs)
     f_avail = _available_force_along(problem, dirs)
     floors = mode_floors(sp, plants.open_loop_zeta)
-    P = _Problem(sp, plants, design_floors(sp, plants.open_loop_zeta), 2 * np.pi * plants.open_loop_hz[:, 0], f_avail,
+    P = DesignSet(sp, plants, design_floors(sp, plants.open_loop_zeta), 2 * np.pi * plants.open_loop_hz[:, 0], f_avail,
                  ia, isen, dirs)
     variants = ("velocity", "acceleration") if sp.variant == "auto" else (sp.variant,)
     n = len(scs)
@@ -407,8 +287,8 @@ def tune(problem: Problem, loop: LoopModel, *, progress=None, compare_nominal: b
     rounds, added, pool = 0, [], None
     for rounds in range(1, sp.adversarial_rounds + 1):
         say(f"adversarial search (round {rounds})")
-        pool = pool or _screening_pool(P, problem, chain, rng, loop)
-        worst = _adversary(P, problem, chain, best, best_z, pool, loop)
+        pool = pool or screening_pool(P, problem, chain, rng, loop)
+        worst = adversary(P, problem, chain, best, best_z, pool, loop)
         bad = [s for m, s in worst if m < -sp.adversarial_tolerance]
         if not bad:
             rounds -= 1
@@ -491,7 +371,7 @@ def _available_force_along(problem: Problem, d: LoopDirections) -> float:
     return float(min(available_force_N(problem, a) / abs(b) for a, b in enumerate(d.input_weights) if b != 0))
 
 
-def _scaled_to_feasible(P: _Problem, design: ControllerParams) -> dict:
+def _scaled_to_feasible(P: DesignSet, design: ControllerParams) -> dict:
     """The largest fraction of a design's gain that meets every constraint on the set."""
     def feasible(f):
         z1, marg, fr, _ = P.score(design.with_(gains_Ns_per_m=(design.gains_Ns_per_m[0] * f,)))
@@ -509,11 +389,11 @@ def _scaled_to_feasible(P: _Problem, design: ControllerParams) -> dict:
     return {"feasible_gain_fraction": lo, "feasible_worst_case_zeta1": z_lo}
 
 
-def _nominal_only(P: _Problem, problem, loop, chain, ia, isen, variants):
+def _nominal_only(P: DesignSet, problem, loop, chain, ia, isen, variants):
     """Tune on the empty bridge alone, then judge that design on all scenarios."""
     nom = build_plants(problem, [PedestrianScenario("empty")], loop, P.spec.sample_time_s, chain=chain,
                        directions=P.directions)
-    Q = _Problem(P.spec, nom, design_floors(P.spec, nom.open_loop_zeta), 2 * np.pi * nom.open_loop_hz[:, 0], P.f_avail,
+    Q = DesignSet(P.spec, nom, design_floors(P.spec, nom.open_loop_zeta), 2 * np.pi * nom.open_loop_hz[:, 0], P.f_avail,
                  P.actuator, P.sensor, P.directions)
     st = _starts(Q, np.array([0]), variants, n_best=2)
     if not st:
@@ -522,7 +402,7 @@ def _nominal_only(P: _Problem, problem, loop, chain, ia, isen, variants):
     return best
 
 
-def _infeasible_reason(P: _Problem, variants) -> str:
+def _infeasible_reason(P: DesignSet, variants) -> str:
     sp = P.spec
     base = ControllerParams((1.0,), 0.0, sp.highpass_hz, sp.lowpass_bounds_hz[1], variant=variants[0],
                             sample_time_s=sp.sample_time_s)

@@ -1,0 +1,97 @@
+"""The adversarial scenario search: a screening pool and a local search for the scenario
+that violates a design's guarantees most (mode-1 damping below the achieved worst case,
+or another mode below its floor)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import minimize
+
+from ribbonopt.control.bank import ScenarioPlants, build_plants
+from ribbonopt.control.design_set import DesignSet
+from ribbonopt.control.evaluate import evaluate
+from ribbonopt.control.scenarios import ScenarioSpace, antinode_scenario, group_scenario, random_scenarios
+from ribbonopt.control.structure import ControllerParams
+from ribbonopt.model.analysis import analyse_model
+from ribbonopt.problem.schema import PedestrianScenario, Problem
+
+__all__ = ["ScreeningPool", "antinode_crowds", "screening_pool", "adversary"]
+
+
+@dataclass(frozen=True)
+class ScreeningPool:
+    """The adversary's candidates, drawn and built once: every round screens the same
+    scenarios against its own design, so only the local searches build plants."""
+
+    groups: tuple  # (count, mass, centre, width) per group candidate
+    scenarios: tuple[PedestrianScenario, ...]  # the groups, then the others
+    plants: ScenarioPlants
+
+
+def antinode_crowds(problem: Problem, chain, space: ScenarioSpace) -> list[PedestrianScenario]:
+    """Per structural mode, the heaviest full crowd at that mode's antinodes."""
+    if space.max_count == 0:
+        return []
+    modes = analyse_model(problem, PedestrianScenario("empty"), chain=chain).modes
+    xs = np.linspace(0.02, space.deck_length_m - 0.02, 521)
+    amp = chain.layout.interpolation_matrix(xs) @ modes.shapes
+    hi = space.mass_range_kg[1]
+    return [antinode_scenario(space, xs, amp[:, j], hi, name=f"antinodes_mode{j + 1}") for j in range(amp.shape[1])]
+
+
+def screening_pool(P: DesignSet, problem: Problem, chain, rng, loop) -> ScreeningPool:
+    sp = P.spec
+    space = ScenarioSpace(problem.bridge.length_m, sp.max_pedestrians, sp.pedestrian_mass_range_kg)
+    lo, hi = sp.pedestrian_mass_range_kg
+    groups = []
+    for _ in range(sp.adversarial_samples):
+        n = int(rng.integers(1, max(sp.max_pedestrians, 1) + 1)) if sp.max_pedestrians else 0
+        groups.append((n, float(rng.uniform(lo, hi)), float(rng.uniform(0, space.deck_length_m)),
+                       float(rng.uniform(0, space.deck_length_m))))
+    scs = [group_scenario(space, *c) for c in groups]
+    # and individuals at random places, as the held-out check draws them
+    scs += random_scenarios(space, sp.adversarial_samples, int(rng.integers(1 << 30)))
+    scs += antinode_crowds(problem, chain, space)
+    pl = build_plants(problem, scs, loop, sp.sample_time_s, chain=chain, directions=P.directions)
+    return ScreeningPool(tuple(groups), tuple(scs), pl)
+
+
+def adversary(P: DesignSet, problem: Problem, chain, params: ControllerParams, target: float, pool: ScreeningPool,
+               loop):
+    """Search the scenario space for the worst violation of the design's guarantees."""
+    sp = P.spec
+    space = ScenarioSpace(problem.bridge.length_m, sp.max_pedestrians, sp.pedestrian_mass_range_kg)
+    lo, hi = sp.pedestrian_mass_range_kg
+
+    def margin_on(bank, quick=False):
+        # screening many candidates needs ranks, not digits: a shorter continuation
+        ev = evaluate(bank, params, steps=4, newton=3) if quick else evaluate(bank, params)
+        live = bank.coupled.copy()
+        live[:, 0] = False
+        m1 = ev.zeta[:, 0] - target
+        mo = np.where(live, ev.zeta - P.floors[None, :], np.inf).min(axis=1)
+        return np.minimum(m1, mo)
+
+    def margin_of(scs, quick=False):
+        pl = build_plants(problem, scs, loop, sp.sample_time_s, chain=chain, directions=P.directions)
+        return margin_on(pl.bank, quick)
+
+    ng = len(pool.groups)
+    m = margin_on(pool.plants.bank, quick=True)
+    i_l, i_g = ng + int(np.argmin(m[ng:])), int(np.argmin(m[:ng]))
+    m[[i_l, i_g]] = margin_on(pool.plants.bank.subset([i_l, i_g]))  # the two that matter, in full
+    refined = [(float(m[i_l]), pool.scenarios[i_l])]
+    n, mass, c, w = pool.groups[i_g]
+
+    def f(x):
+        s = group_scenario(space, n, float(np.clip(x[0], lo, hi)), x[1], x[2])
+        return float(margin_of([s], quick=True)[0])
+
+    r = minimize(f, [mass, c, w], method="Nelder-Mead", options={"maxfev": 24, "xatol": 0.01, "fatol": 1e-6})
+    s = group_scenario(space, n, float(np.clip(r.x[0], lo, hi)), r.x[1], r.x[2], name=f"adversarial_{n}p")
+    m_s = float(margin_of([s])[0])  # the search ranked; the verdict is computed in full
+    refined.append((min(float(m[i_g]), m_s), s if m_s <= m[i_g] else pool.scenarios[i_g]))
+    refined.sort(key=lambda t: t[0])
+    return refined

@@ -1,0 +1,62 @@
+"""The design set the tuner's inner solves share: plants, floors, force range, scores."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ribbonopt.control.bank import ScenarioPlants
+from ribbonopt.control.directions import LoopDirections
+from ribbonopt.control.evaluate import Evaluation, PlantBank, evaluate
+from ribbonopt.control.nlp import force_amplitude_N
+from ribbonopt.control.structure import ControllerParams
+from ribbonopt.problem.schema import TuningSpec
+
+__all__ = ["DesignSet"]
+
+
+@dataclass
+class DesignSet:
+    """Everything the inner solves share: the design scenarios' plants, the floors the
+    other modes must keep, ω₁ per scenario and the force range; and the full scores of
+    the designs seen so far."""
+
+    spec: TuningSpec
+    plants: ScenarioPlants
+    floors: np.ndarray
+    omega1: np.ndarray
+    f_avail: float
+    actuator: int = 0
+    sensor: int = 0
+    directions: LoopDirections | None = None
+
+    _evaluations: dict = field(default_factory=dict)
+
+    def evaluation(self, params: ControllerParams) -> Evaluation:
+        """Full continuation on the design set. Scenarios are only ever appended and each is
+        evaluated on its own, so a design seen before is evaluated on the new ones only."""
+        n = len(self.plants.bank)
+        old = self._evaluations.get(params)
+        if old is not None and len(old.z) == n:
+            return old
+        n0 = 0 if old is None else len(old.z)
+        ev = evaluate(self.plants.bank.subset(np.arange(n0, n)), params)
+        if old is not None:
+            ev = Evaluation(*(np.concatenate([getattr(old, k), getattr(ev, k)])
+                              for k in ("z", "zeta", "frequency_hz", "converged")))
+        self._evaluations[params] = ev
+        return ev
+
+    def score(self, params: ControllerParams, bank: PlantBank | None = None, omega1=None):
+        """(worst ζ1, worst margin of the other modes, force ratio, evaluation)."""
+        ev = evaluate(bank, params) if bank is not None else self.evaluation(params)
+        bank = bank or self.plants.bank
+        live = bank.coupled.copy()
+        live[:, 0] = False
+        marg = (ev.zeta - self.floors[None, :])[live].min() if live.any() else np.inf
+        fr = float(np.max(force_amplitude_N(params, self.omega1 if omega1 is None else omega1,
+                                            self.spec.design_acceleration_m_per_s2))) / self.f_avail
+        if not ev.converged.all():
+            return -np.inf, -np.inf, fr, ev
+        return float(ev.zeta[:, 0].min()), float(marg), fr, ev
