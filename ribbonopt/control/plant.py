@@ -49,9 +49,9 @@ def continuous_plant(res: ModelResult, loop: LoopModel | None) -> ContinuousPlan
     else:
         Al, Bl, Cl, Dl = _loop_ss(loop)
         nl = Al.shape[0]
-        Aa = sla.block_diag(*([Al] * na))
-        Ba = sla.block_diag(*([Bl] * na))
-        Ca = sla.block_diag(*([Cl] * na))
+        Aa = np.kron(np.eye(na), Al)  # block-diagonal, one force loop per pair
+        Ba = np.kron(np.eye(na), Bl)
+        Ca = np.kron(np.eye(na), Cl)
         Da = np.kron(np.eye(na), Dl)
         A = np.block([[Ab, Bb @ Ca], [np.zeros((nl * na, nb)), Aa]])
         B = np.vstack([Bb @ Da, Ba])

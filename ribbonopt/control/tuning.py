@@ -265,8 +265,7 @@ def tune(problem: Problem, loop: LoopModel, *, progress=None, compare_nominal: b
     P = DesignSet(sp, plants, design_floors(sp, plants.open_loop_zeta), 2 * np.pi * plants.open_loop_hz[:, 0], f_avail,
                  ia, isen, dirs)
     variants = ("velocity", "acceleration") if sp.variant == "auto" else (sp.variant,)
-    n = len(scs)
-    corners = np.unique(np.r_[0, np.argsort(plants.open_loop_hz[:, 0])[:2], np.arange(1, min(n, 5))])
+    corners = _scan_scenarios(plants)
     say("scan")
     t_scan = time.perf_counter()
     starts = _starts(P, corners, variants, n_best=2)
@@ -304,9 +303,7 @@ def tune(problem: Problem, loop: LoopModel, *, progress=None, compare_nominal: b
         sols += more
         if best2 is None:  # the old design cannot be repaired on the larger set: start afresh on it
             n = len(scs)
-            corners = np.unique(np.r_[0, np.argsort(plants.open_loop_hz[:, 0])[:2], np.arange(1, min(n, 5)),
-                                      np.arange(n - len(bad), n)])
-            fresh = _starts(P, corners, variants, n_best=2)
+            fresh = _starts(P, _scan_scenarios(plants, np.arange(n - len(bad), n)), variants, n_best=2)
             if fresh:
                 best2, z2, more = _solve(P, fresh)
                 sols += more
@@ -355,6 +352,14 @@ def tune(problem: Problem, loop: LoopModel, *, progress=None, compare_nominal: b
         force_available_N=f_avail, heldout=heldout, design_check=design_check, heldout_ok=ok, certificate=cert,
         nominal_design=nominal_design, nominal_score=nominal_score, loop=loop, stats=stats, plants=plants,
         directions=dirs, design_floors=P.floors.copy())
+
+
+def _scan_scenarios(plants: ScenarioPlants, extra=()) -> np.ndarray:
+    """The start scan's scenarios: the empty deck, the two lowest mode-1 frequencies (the
+    heaviest crowds) and the first corner (one light walker at midspan). The re-ranking
+    on every scenario catches what these miss; more of them only slowed the scan."""
+    return np.unique(np.r_[0, np.argsort(plants.open_loop_hz[:, 0])[:2], 1 if len(plants.bank) > 1 else 0,
+                           np.asarray(extra, int)]).astype(int)
 
 
 def _directions(problem: Problem, chain, ia: int, isen: int) -> LoopDirections:
