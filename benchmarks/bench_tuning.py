@@ -30,8 +30,7 @@ def run() -> list[Row]:
         times.append(time.perf_counter() - t0)
     t_first, t_opt = times[0], float(np.median(times))
     p, pl = res.params, res.plants
-    live = pl.bank.coupled.copy()
-    live[:, 0] = False
+    live = pl.bank.other_modes
     w1 = 2 * np.pi * pl.open_loop_hz[:, 0]
     t0 = time.perf_counter()
     best = -np.inf

@@ -68,10 +68,8 @@ def adversary(P: DesignSet, problem: Problem, chain, params: ControllerParams, t
     def margin_on(bank, quick=False):
         # screening many candidates needs ranks, not digits: a shorter continuation
         ev = evaluate(bank, params, steps=4, newton=3) if quick else evaluate(bank, params)
-        live = bank.coupled.copy()
-        live[:, 0] = False
         m1 = ev.zeta[:, 0] - target
-        mo = np.where(live, ev.zeta - P.floors[None, :], np.inf).min(axis=1)
+        mo = np.where(bank.other_modes, ev.zeta - P.floors[None, :], np.inf).min(axis=1)
         return np.minimum(m1, mo)
 
     def margin_of(scs, quick=False):

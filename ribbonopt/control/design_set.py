@@ -8,7 +8,7 @@ import numpy as np
 
 from ribbonopt.control.bank import ScenarioPlants
 from ribbonopt.control.directions import LoopDirections
-from ribbonopt.control.evaluate import Evaluation, PlantBank, evaluate
+from ribbonopt.control.evaluate import Evaluation, evaluate
 from ribbonopt.control.nlp import force_amplitude_N
 from ribbonopt.control.structure import ControllerParams
 from ribbonopt.problem.schema import TuningSpec
@@ -48,15 +48,12 @@ class DesignSet:
         self._evaluations[params] = ev
         return ev
 
-    def score(self, params: ControllerParams, bank: PlantBank | None = None, omega1=None):
-        """(worst ζ1, worst margin of the other modes, force ratio, evaluation)."""
-        ev = evaluate(bank, params) if bank is not None else self.evaluation(params)
-        bank = bank or self.plants.bank
-        live = bank.coupled.copy()
-        live[:, 0] = False
+    def score(self, params: ControllerParams):
+        """(worst ζ1, worst margin of the other modes, force ratio, evaluation) on the set."""
+        ev = self.evaluation(params)
+        live = self.plants.bank.other_modes
         marg = (ev.zeta - self.floors[None, :])[live].min() if live.any() else np.inf
-        fr = float(np.max(force_amplitude_N(params, self.omega1 if omega1 is None else omega1,
-                                            self.spec.design_acceleration_m_per_s2))) / self.f_avail
+        fr = float(np.max(force_amplitude_N(params, self.omega1, self.spec.design_acceleration_m_per_s2))) / self.f_avail
         if not ev.converged.all():
             return -np.inf, -np.inf, fr, ev
         return float(ev.zeta[:, 0].min()), float(marg), fr, ev

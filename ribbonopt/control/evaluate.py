@@ -13,6 +13,7 @@ evaluated at once (stacked residues). The full-eigenvalue check is in
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -52,6 +53,22 @@ class PlantBank:
 
     def __len__(self) -> int:
         return self.poles.shape[0]
+
+    @property
+    def other_modes(self) -> np.ndarray:
+        """The coupled modes that are constrained, not optimised: all but mode 1, (S, n_modes)."""
+        live = self.coupled.copy()
+        live[:, 0] = False
+        return live
+
+    @cached_property
+    def frequency_gap(self) -> np.ndarray:
+        """Per mode, the distance in ω·Ts to the nearest neighbouring mode, (S, n_modes)."""
+        w = np.log(self.structural_z).imag
+        gap = np.full(w.shape, np.inf)
+        gap[:, :-1] = np.minimum(gap[:, :-1], np.diff(w, axis=1))
+        gap[:, 1:] = np.minimum(gap[:, 1:], np.diff(w, axis=1))
+        return gap
 
     def subset(self, idx) -> "PlantBank":
         return PlantBank(self.poles[idx], self.r0[idx], self.r1[idx], self.m, self.Ts, self.structural_z[idx],
@@ -137,11 +154,7 @@ def _newton_jump(bank: PlantBank, params: ControllerParams, z_prev: np.ndarray, 
     P, dP = bank.value_and_derivative(z)
     K, dK = loop_at(params, z, d)
     f = 1 / P + g * K
-    w = np.log(bank.structural_z).imag
-    gap = np.full(w.shape, np.inf)
-    gap[:, :-1] = np.minimum(gap[:, :-1], np.diff(w, axis=1))
-    gap[:, 1:] = np.minimum(gap[:, 1:], np.diff(w, axis=1))
-    moved = np.abs(np.log(z) - np.log(z_prev)) > 0.25 * gap
+    moved = np.abs(np.log(z) - np.log(z_prev)) > 0.25 * bank.frequency_gap
     ok = ~live | ((np.abs(dz) <= 1e-9 * np.abs(z)) & (np.abs(f) <= 1e-6 * (np.abs(1 / P) + np.abs(g * K))))
     return z if np.all(ok & ~moved & np.isfinite(z)) else None
 

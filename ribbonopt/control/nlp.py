@@ -49,14 +49,16 @@ def force_amplitude_N(params: ControllerParams, omega1: np.ndarray, design_acc: 
 class _Constraints:
     """c(x) and its Jacobian with a one-point cache (IPOPT asks for both at the same x)."""
 
-    def __init__(self, bank, base: ControllerParams, scale, mode_bounds, omega1, design_acc, f_avail):
+    def __init__(self, bank, base: ControllerParams, scale, mode_bounds, omega1, design_acc, f_avail,
+                 start_poles: np.ndarray | None = None):
         self.bank, self.base, self.scale = bank, base, np.asarray(scale, float)
         self.mb, self.w1, self.acc, self.fa = mode_bounds, omega1, design_acc, f_avail
         self.live = bank.coupled
         self.first = np.zeros_like(self.live)
         self.first[:, 0] = True
         self._key, self._val = None, None
-        self._z, self._p = None, None  # the last good design and its poles, to warm-start the next
+        # the last good design and its poles, to warm-start the next
+        self._z, self._p = (None, None) if start_poles is None else (start_poles, base)
         self.count = 0
 
     def params(self, x) -> ControllerParams:
@@ -159,9 +161,7 @@ def solve_tuning_nlp(bank: PlantBank, base: ControllerParams, *, bounds: dict, m
     ``start_poles``, the continuation's poles at ``base``, spare the first evaluation's."""
     x0g, x0d, x0l = base.gains_Ns_per_m[0], base.delay_s / base.sample_time_s, base.lowpass_hz
     scale = (max(abs(x0g), 100.0), max(x0d, 10.0), max(x0l, 1.0))
-    con = _Constraints(bank, base, scale, mode_bounds, omega1, design_acc, force_available_N)
-    if start_poles is not None:
-        con._z, con._p = start_poles, base
+    con = _Constraints(bank, base, scale, mode_bounds, omega1, design_acc, force_available_N, start_poles)
     nc = len(con.compute(np.r_[x0g / scale[0], x0d / scale[1], x0l / scale[2], 0.0])[0])
     keep: list = []
     cb = _callbacks(con, 4, nc, keep)

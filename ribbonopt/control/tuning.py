@@ -169,8 +169,7 @@ def _starts(P: DesignSet, corner_idx: np.ndarray, variants, n_best: int = 3) -> 
     sub = P.plants.bank.subset(corner_idx)
     w1 = P.omega1[corner_idx]
     sp = P.spec
-    live = sub.coupled.copy()
-    live[:, 0] = False
+    live = sub.other_modes
     found = []
     delays = np.linspace(*sp.delay_bounds_s, SCAN_DELAYS)
     for variant in variants:
@@ -211,8 +210,7 @@ def _starts(P: DesignSet, corner_idx: np.ndarray, variants, n_best: int = 3) -> 
 def _rerank(P: DesignSet, found):
     """Score scan candidates on every design scenario; feasible ones first, best ζ1 first."""
     out = []
-    live = P.plants.bank.coupled.copy()
-    live[:, 0] = False
+    live = P.plants.bank.other_modes
     for z1, p in found:
         ev = evaluate(P.plants.bank, p, steps=4, newton=3)
         marg = float(np.where(live, ev.zeta - P.floors[None, :], np.inf).min())
@@ -318,8 +316,7 @@ def tune(problem: Problem, loop: LoopModel, *, progress=None, compare_nominal: b
         raise DesignGoalError(f"no useful design: worst-case ζ1 {100 * z1:.3f} % against {100 * z_ol:.3f} % open loop; "
                               f"the binding constraint is {binding}")
     i_worst = int(np.argmin(ev.zeta[:, 0]))
-    live = plants.bank.coupled.copy()
-    live[:, 0] = False
+    live = plants.bank.other_modes
     if nominal_design is not None:
         nz1, nmarg, nfr, _ = P.score(nominal_design)
         nominal_score = {"worst_case_zeta1": nz1, "min_margin_other_modes": nmarg, "force_ratio": nfr,

@@ -33,8 +33,7 @@ def worst_case_plane(res, n: int = 25, n_scenarios: int = 10):
     delays = np.linspace(max(0.0, p.delay_s - 0.15), p.delay_s + 0.15, n)
     G, D = np.meshgrid(gains, delays)
     ev = evaluate_batch(bank, p, G.ravel(), D.ravel(), np.full(G.size, p.lowpass_hz), steps=4, newton=3)
-    live = bank.coupled.copy()
-    live[:, 0] = False
+    live = bank.other_modes
     floors = res.floors if res.design_floors is None else res.design_floors
     marg = np.where(live[None], ev.zeta - floors[None, None, :], np.inf).min(axis=(1, 2))
     z1 = ev.zeta[:, :, 0].min(axis=1)
