@@ -1,4 +1,4 @@
-"""``ribbonopt identify PROBLEM.toml [--decay FILE ...]``: fit the model to measurements."""
+"""``ribbonopt identify PROBLEM.toml [--record FILE ...]``: fit the model to measurements."""
 
 from __future__ import annotations
 
@@ -10,7 +10,12 @@ __all__ = ["register"]
 def register(sub) -> None:
     p = sub.add_parser("identify", help="fit stiffness to measured frequencies and damping to free-decay records")
     p.add_argument("problem")
-    p.add_argument("--decay", nargs="+", default=[], metavar="FILE", help="free-decay records (.csv, .lvm, .uff)")
+    p.add_argument("--record", "--decay", dest="decay", nargs="+", default=[], metavar="FILE",
+                   help="measurement records: hammer, release or ambient (CSV, LabVIEW .lvm/.tdms, UFF 58)")
+    p.add_argument("--band", metavar="LOW:HIGH", type=_band,
+                   help="band (Hz) the modes are looked for in (default: [identification] band_hz, 0.5:40)")
+    p.add_argument("--method", choices=("auto", "decay", "ssi"),
+                   help="decay analysis, SSI-cov, or auto: decay where the record holds one (default: [identification])")
     p.add_argument("--configuration", help="measured frequencies to fit (default: [identification] or compare_with)")
     p.add_argument("--channel", help="analyse only this channel of each record")
     p.add_argument("--no-figures", action="store_true")
@@ -26,7 +31,7 @@ def run(args) -> int:
     from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
 
     from ribbonopt.identify.stage import identify
-    from ribbonopt.io.atomic import save_figure, write_json, write_text
+    from ribbonopt.io.atomic import json_safe, save_figure, write_json, write_text
     from ribbonopt.problem.loader import load_problem
 
     problem = load_problem(args.problem)
@@ -36,8 +41,8 @@ def run(args) -> int:
     with Progress(SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(), console=con,
                   transient=True, disable=args.json) as prog:
         task = prog.add_task("identification", total=None)
-        res = identify(problem, args.decay, configuration=args.configuration, channel=args.channel,
-                       progress=lambda s: prog.update(task, description=s))
+        res = identify(problem, args.decay, configuration=args.configuration, channel=args.channel, band_hz=args.band,
+                       method=args.method, progress=lambda s: prog.update(task, description=s))
         figs = {}
         html = None
         if not args.no_figures:
@@ -50,14 +55,15 @@ def run(args) -> int:
                 save_figure(out / name, fig)
             html = identification_html(res, figs)
     out = results_dir(args, problem.name) / "identification"
-    js = res.to_json()
+    js = json_safe(res.to_json())
     write_text(out / f"{problem.name}_identified.toml", res.updated_toml)
     if html is not None:
         write_text(out / "report.html", html)
     write_json(out / "identification.json", js)
     if args.json:
         emit_json(js)
-        return 0
+        return _missing(res)
+    from rich.markup import escape
     from rich.table import Table
 
     fit = res.frequency_fit
@@ -69,20 +75,51 @@ def run(args) -> int:
             t.add_row(k, f"{s:.5g}", f"{v:.5g}", f"[{lo:.5g}, {hi:.5g}]")
         con.print(t)
         con.print("residuals (model − measured, %): " + ", ".join(f"{r:+.2f}" for r in fit.residual_percent))
+    for an, pr in zip(res.analyses, res.pairings):
+        t = Table(title=f"{escape(an.record.source)}: {an.kind} record, {an.method} analysis, "
+                        f"{an.band_hz[0]:g}–{an.band_hz[1]:g} Hz")
+        for c in ("f (Hz)", "95 % interval", "ζ (%)", "95 % interval", "method", "model mode"):
+            t.add_column(c, justify="right")
+        for m, p in zip(an.modes, pr):
+            zeta = "–" if not m.estimated else f"{100 * m.zeta:.3f}"
+            zci = "–" if not m.estimated else f"[{100 * m.zeta_ci95[0]:.3f}, {100 * m.zeta_ci95[1]:.3f}]"
+            t.add_row(f"{m.frequency_hz:.4f}", f"[{m.frequency_ci95_hz[0]:.4f}, {m.frequency_ci95_hz[1]:.4f}]", zeta, zci,
+                      m.method, "unpaired" if p.model_mode is None else str(p.model_mode))
+        con.print(t)
     if res.modal_damping:
-        t = Table(title="modal damping from the decay records")
+        t = Table(title="modal damping written into the problem file")
         for c in ("mode", "f (Hz)", "ζ (%)", "95 % interval", "estimates"):
             t.add_column(c, justify="right")
         for k, v in res.modal_damping.items():
             t.add_row(str(k), f"{v['frequency_hz']:.4f}", f"{100 * v['zeta']:.3f}",
                       f"[{100 * v['ci95'][0]:.3f}, {100 * v['ci95'][1]:.3f}]", str(v["estimates"]))
         con.print(t)
-    from rich.markup import escape
-
     for w in res.warnings:
         con.print(f"[yellow]warning[/yellow]: {escape(w)}")
-    con.print(f"wrote {out}")
-    return 0
+    con.print(f"wrote {escape(str(out))}")
+    return _missing(res)
+
+
+def _missing(res) -> int:
+    if not res.missing:
+        return 0
+    import sys
+
+    for m in res.missing:
+        print(f"ribbonopt identify: {m}", file=sys.stderr)
+    return 1
+
+
+def _band(text: str):
+    import argparse
+
+    try:
+        lo, hi = (float(v) for v in text.split(":"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not LOW:HIGH in Hz (for example 0.5:40)") from None
+    if not (0 < lo < hi < 1e5):
+        raise argparse.ArgumentTypeError(f"{text!r}: need 0 < LOW < HIGH (Hz)")
+    return (lo, hi)
 
 
 def _write_synthetic(problem, args) -> int:

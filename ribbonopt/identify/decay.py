@@ -5,9 +5,9 @@ Two estimators, each with an uncertainty:
 * :func:`log_decrement` — the paper's method: band-pass around the mode, logarithmic
   decrement Λ of successive peaks (a straight-line fit of ln|peak| against the peak
   count), ζ = Λ / 2π (the small-damping form the paper uses).
-* :func:`damped_sine_fit` — a nonlinear least-squares fit, in CasADi (exact Jacobian by
-  algorithmic differentiation, Levenberg–Marquardt), of a sum of damped sinusoids to the
-  low-passed record; the covariance σ²(JᵀJ)⁻¹ gives the confidence intervals.
+* :func:`damped_sine_fit` — a nonlinear least-squares fit (Levenberg–Marquardt, exact
+  Jacobian in closed form) of a sum of damped sinusoids to the low-passed record; a
+  covariance robust to correlated residuals (Newey–West) gives the confidence intervals.
 
 :func:`analysis_window` chooses where to look: from the envelope's maximum (the impact or
 release) to where the envelope sinks to three times the noise floor.
@@ -19,7 +19,6 @@ import math
 from dataclasses import dataclass
 from functools import lru_cache
 
-import casadi as ca
 import numpy as np
 import scipy.signal as sig
 
@@ -56,8 +55,13 @@ def bandpass(y: np.ndarray, fs: float, f0: float, rel_width: float = 0.25, order
     lo, hi = band or (f0 * (1 - rel_width), f0 * (1 + rel_width))
     if hi >= 0.5 * fs:
         raise DecayError(f"the band around {f0:g} Hz reaches the Nyquist frequency {0.5 * fs:g} Hz")
-    sos = sig.butter(order, [lo, hi], btype="bandpass", fs=fs, output="sos")
-    return sig.sosfiltfilt(sos, y)
+    return sig.sosfiltfilt(_butter_bandpass(order, float(lo), float(hi), float(fs)), y)
+
+
+@lru_cache(maxsize=256)
+def _butter_bandpass(order: int, lo: float, hi: float, fs: float) -> np.ndarray:
+    # the design costs as much as the filtering of a few thousand samples; modes reuse bands
+    return sig.butter(order, [lo, hi], btype="bandpass", fs=fs, output="sos")
 
 
 def _envelope(y: np.ndarray) -> np.ndarray:
@@ -148,25 +152,29 @@ def _decimate(t: np.ndarray, y: np.ndarray, f_max: float) -> tuple[np.ndarray, n
     return t[::q], yf[::q]
 
 
-@lru_cache(maxsize=16)
-def _residual_jacobian(n_modes: int) -> ca.Function:
-    """Per sample: (θ, t, y) → (r, ∂r/∂θ), the symbolic Jacobian of the residual."""
-    r = _residual_function(n_modes)
-    th, tt, yy = r.sx_in()
-    e = r(th, tt, yy)
-    return ca.Function("rj", [th, tt, yy], [e, ca.jacobian(e, th)])
-
-
-def _residual_function(n_modes: int) -> ca.Function:
-    th = ca.SX.sym("theta", 4 * n_modes + 1)  # per mode: log-amplitude-free (a, b), f, zeta; then offset
-    tt, yy = ca.SX.sym("t"), ca.SX.sym("y")
-    model = th[-1]
-    for m in range(n_modes):
-        a, b, f, z = th[4 * m], th[4 * m + 1], th[4 * m + 2], th[4 * m + 3]
+def _model_and_jacobian(th: np.ndarray, t: np.ndarray, jacobian: bool = True):
+    """Sum of damped sinusoids and offset, θ = (a, b, f, ζ) per mode then the offset; the
+    Jacobian in closed form (exact, no differencing), (samples, parameters)."""
+    nm = (th.size - 1) // 4
+    y = np.full(t.size, th[-1])
+    J = np.empty((t.size, th.size)) if jacobian else None
+    for m in range(nm):
+        a, b, f, z = th[4 * m:4 * m + 4]
         w = 2 * math.pi * f
-        wd = w * ca.sqrt(1 - z**2)
-        model += ca.exp(-z * w * tt) * (a * ca.cos(wd * tt) + b * ca.sin(wd * tt))
-    return ca.Function("r", [th, tt, yy], [model - yy])
+        r = math.sqrt(max(1 - z * z, 1e-12))
+        wd = w * r
+        E = np.exp(-z * w * t)
+        C, S = np.cos(wd * t), np.sin(wd * t)
+        P, Q = a * C + b * S, b * C - a * S  # the oscillation and its quadrature
+        y += E * P
+        if jacobian:
+            J[:, 4 * m] = E * C
+            J[:, 4 * m + 1] = E * S
+            J[:, 4 * m + 2] = 2 * math.pi * t * E * (-z * P + r * Q)
+            J[:, 4 * m + 3] = w * t * E * (-P - (z / r) * Q)
+    if jacobian:
+        J[:, -1] = 1.0
+    return y, J
 
 
 def damped_sine_fit(t: np.ndarray, y: np.ndarray, f0_hz, *, window: tuple[int, int] | None = None,
@@ -197,15 +205,11 @@ def damped_sine_fit(t: np.ndarray, y: np.ndarray, f0_hz, *, window: tuple[int, i
     cols.append(np.ones_like(td))
     ab = np.linalg.lstsq(np.column_stack(cols), yd, rcond=None)[0]
     th = np.concatenate([np.r_[ab[2 * m], ab[2 * m + 1], f0[m], z0[m]] for m in range(nm)] + [[ab[-1]]])
-    rj = _residual_jacobian(nm).map(td.size)
-    r_only = _residual_function(nm).map(td.size)
-    trow, yrow = td[None, :], yd[None, :]
-
     def Rf(theta):
-        return np.asarray(r_only(theta, trow, yrow)).ravel()
+        return _model_and_jacobian(theta, td, jacobian=False)[0] - yd
 
     def J(theta):
-        return np.asarray(rj(theta, trow, yrow)[1]).reshape(td.size, th.size)  # 1×p blocks side by side
+        return _model_and_jacobian(theta, td)[1]
     lam = 1e-3
     cost = float(np.sum(np.asarray(Rf(th)) ** 2))
     for _ in range(max_iter):

@@ -1,4 +1,4 @@
-"""Measured acceleration records: reading CSV, LabVIEW .lvm and UFF 58, and cleaning them.
+"""Measured acceleration records: reading them (:mod:`ribbonopt.identify.readers`) and cleaning them.
 
 ``read_record(path)`` returns a :class:`Record` in SI units on a uniform time base, with
 a list of what was cleaned (``notes``, shown in the report). What is safe to fix is
@@ -17,10 +17,7 @@ naming the file, the channel and the problem:
 
 from __future__ import annotations
 
-import csv
-import io
 import math
-import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -28,8 +25,9 @@ import numpy as np
 import scipy.signal as sig
 
 from ribbonopt.errors import ProblemError
+from ribbonopt.identify.readers import printable, read_raw
 
-__all__ = ["Record", "read_record", "clean_record", "UNIT_FACTORS", "parse_unit"]
+__all__ = ["Record", "read_record", "read_records", "clean_record", "UNIT_FACTORS", "parse_unit"]
 
 G0 = 9.80665
 #: Accepted units of acceleration and their factor to m/s².
@@ -46,6 +44,7 @@ class Record:
     units_in: tuple[str, ...]
     notes: tuple[str, ...] = field(default=())
     clipped: tuple[np.ndarray, ...] = field(default=())  # per channel: boolean mask of clipped samples
+    format: str = ""  # what the reader found: "csv (semicolon-separated)", "lvm (X_Columns=Multi, …)", …
 
     @property
     def sample_rate_hz(self) -> float:
@@ -62,7 +61,7 @@ class Record:
 
     def provenance(self) -> dict:
         return {"file": self.source, "channels": list(self.channels), "units_in": list(self.units_in),
-                "samples": int(self.t_s.size), "sample_rate_hz": self.sample_rate_hz, "duration_s": self.duration_s,
+                "format": self.format, "samples": int(self.t_s.size), "sample_rate_hz": self.sample_rate_hz, "duration_s": self.duration_s,
                 "cleaning": list(self.notes)}
 
 
@@ -71,134 +70,41 @@ def parse_unit(label: str, source: str, channel: str) -> float:
     for k, v in UNIT_FACTORS.items():
         if u == k.replace(" ", ""):
             return v
-    raise ProblemError(f"unknown unit {label!r} of channel {channel!r}; allowed: {', '.join(UNIT_FACTORS)}",
-                       file=source, key=channel)
+    raise ProblemError(f"unknown unit {printable(label)!r} of channel {printable(channel)!r}; allowed: "
+                       f"{', '.join(UNIT_FACTORS)}", file=source, key=printable(channel))
 
 
-_HEAD = re.compile(r"^\s*(?P<name>[^\[\(]+?)\s*[\[\(](?P<unit>[^\]\)]*)[\]\)]\s*$")
-
-
-def _split_header(h: str, source: str, default_unit: str | None) -> tuple[str, str]:
-    m = _HEAD.match(h)
-    if m:
-        return m.group("name").strip(), m.group("unit").strip()
-    if default_unit is None:
-        raise ProblemError(f"column {h!r} has no unit; write it as 'name [m/s^2]' or 'name [g]'", file=source, key=h)
-    return h.strip(), default_unit
-
-
-def _read_csv(path: Path, text: str) -> tuple[np.ndarray, np.ndarray, list[str], list[str]]:
-    lines = [ln for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
-    if not lines:
-        raise ProblemError("the record is empty", file=str(path))
-    dialect = csv.Sniffer().sniff(lines[0], delimiters=",;\t ") if len(lines[0]) > 0 else csv.excel
-    rows = list(csv.reader(io.StringIO("\n".join(lines)), dialect))
-    header = [h.strip() for h in rows[0]]
-    body = rows[1:]
-    if not body:
-        raise ProblemError("the record has a header but no samples", file=str(path))
-    tname, tunit = _split_header(header[0], str(path), "s")
-    if tunit not in ("s", "ms"):
-        raise ProblemError(f"unknown time unit {tunit!r}; allowed: s, ms", file=str(path), key=header[0])
-    names, units = [], []
-    for h in header[1:]:
-        n, u = _split_header(h, str(path), None)
-        names.append(n)
-        units.append(u)
-    try:
-        arr = np.array([[float(v) if v.strip() else math.nan for v in r] for r in body], float)
-    except ValueError as exc:
-        raise ProblemError(f"a value is not a number ({exc})", file=str(path)) from None
-    if arr.ndim != 2 or arr.shape[1] != len(header):
-        raise ProblemError(f"rows have different lengths; the header has {len(header)} columns", file=str(path))
-    t = arr[:, 0] * (1e-3 if tunit == "ms" else 1.0)
-    return t, arr[:, 1:], names, units
-
-
-def _read_lvm(path: Path, text: str) -> tuple[np.ndarray, np.ndarray, list[str], list[str]]:
-    """LabVIEW measurement text: a file header and a channel header, each ending with
-    ***End_of_Header***, then a tab-separated block whose first column is X_Value."""
-    if not text.startswith("LabVIEW Measurement"):
-        raise ProblemError("not a LabVIEW .lvm file (no 'LabVIEW Measurement' first line)", file=str(path))
-    parts = text.split("***End_of_Header***")
-    if len(parts) < 3:
-        raise ProblemError("the .lvm file has no channel header (two ***End_of_Header*** lines expected)", file=str(path))
-    head = parts[1]
-    sep = "\t"
-    units, names, dt = [], [], None
-    for ln in head.splitlines():
-        cells = [c.strip() for c in ln.split(sep)]
-        if not cells or not cells[0]:
-            continue
-        key = cells[0]
-        if key == "Delta_X":
-            dt = [float(c) for c in cells[1:] if c]
-        elif key == "Y_Unit_Label":
-            units = [c for c in cells[1:] if c]
-    block = [ln for ln in parts[2].splitlines() if ln.strip()]
-    if not block:
-        raise ProblemError("the record is empty", file=str(path))
-    cols = [c.strip() for c in block[0].split(sep)]
-    if cols[0] != "X_Value":
-        raise ProblemError(f"expected the column header 'X_Value …', got {cols[0]!r}", file=str(path))
-    names = [c for c in cols[1:] if c and c != "Comment"]
-    try:
-        arr = np.array([[float(c) for c in ln.split(sep)[: 1 + len(names)]] for ln in block[1:]], float)
-    except ValueError as exc:
-        raise ProblemError(f"a value is not a number ({exc})", file=str(path)) from None
-    if arr.size == 0:
-        raise ProblemError("the record has a header but no samples", file=str(path))
-    if not units:
-        raise ProblemError("no Y_Unit_Label line in the channel header: the unit is unknown", file=str(path))
-    if len(units) < len(names):
-        units += [units[-1]] * (len(names) - len(units))
-    t = arr[:, 0]
-    if np.all(t == t[0]) and dt:  # LabVIEW writes X_Value only for the first row of some exports
-        t = t[0] + dt[0] * np.arange(arr.shape[0])
-    return t, arr[:, 1:], names, units[: len(names)]
-
-
-def _read_uff(path: Path) -> tuple[np.ndarray, np.ndarray, list[str], list[str]]:
-    try:
-        import pyuff
-    except ImportError:
-        raise ProblemError("reading UFF needs the optional package pyuff: pip install 'ribbonopt[uff]'", file=str(path)) from None
-    try:
-        sets = pyuff.UFF(str(path)).read_sets()
-    except Exception as exc:  # pyuff raises bare exceptions on malformed files
-        raise ProblemError(f"not a readable UFF file ({exc})", file=str(path)) from None
-    if isinstance(sets, dict):  # pyuff returns a lone set unwrapped
-        sets = [sets]
-    sets = [s for s in sets if s.get("type") == 58]
-    if not sets:
-        raise ProblemError("no UFF 58 (function at nodal DOF) data set in the file", file=str(path))
-    n = min(len(s["data"]) for s in sets)
-    t = np.asarray(sets[0]["x"], float)[:n]
-    data = np.column_stack([np.asarray(s["data"], float)[:n].real for s in sets])
-    names = [str(s.get("id1") or f"node{s.get('rsp_node')}") .strip() for s in sets]
-    units = [str(s.get("ordinate_axis_units_lab") or "").strip() for s in sets]
-    return t, data, names, units
+def read_records(path: str | Path, *, mains_hz: float | None = None) -> list[Record]:
+    """Every record in a file (an .lvm file may hold several segments), cleaned."""
+    out = []
+    raws = read_raw(path)
+    for k, r in enumerate(raws):
+        src = str(path) if len(raws) == 1 else f"{path}#segment{k + 1}"
+        out.append(clean_record(src, r.t_s, r.data, list(r.channels), list(r.units), mains_hz=mains_hz,
+                                time_resolution_s=r.time_resolution_s, format=r.format, notes=r.notes))
+    return out
 
 
 def read_record(path: str | Path, *, mains_hz: float | None = None) -> Record:
-    path = Path(path)
-    try:
-        if path.suffix.lower() in (".uff", ".unv"):
-            t, data, names, units = _read_uff(path)
-        else:
-            text = path.read_text(encoding="utf-8", errors="replace")
-            t, data, names, units = (_read_lvm if path.suffix.lower() == ".lvm" else _read_csv)(path, text)
-    except FileNotFoundError:
-        raise ProblemError("file not found", file=str(path)) from None
-    except IsADirectoryError:
-        raise ProblemError("is a folder, not a record", file=str(path)) from None
-    return clean_record(str(path), t, data, names, units, mains_hz=mains_hz)
+    """The file's one record; a file with several (non-contiguous .lvm segments) is refused here."""
+    recs = read_records(path, mains_hz=mains_hz)
+    if len(recs) > 1:
+        raise ProblemError(f"the file holds {len(recs)} records (segments that do not continue in time); "
+                           "read them with read_records", file=str(path))
+    return recs[0]
 
 
-def clean_record(source: str, t, data, names, units, *, mains_hz: float | None = None) -> Record:
+def clean_record(source: str, t, data, names, units, *, mains_hz: float | None = None, time_resolution_s: float = 0.0,
+                 format: str = "", notes=()) -> Record:
+    """A record in m/s² on a uniform time base; what was repaired is noted, what cannot be is refused.
+
+    ``time_resolution_s`` is the rounding of the file's time values: deviations from a
+    uniform grid within it are rounding (the step is then taken from the first and last
+    sample), larger ones are jitter (resampled).
+    """
     t = np.asarray(t, float)
     data = np.asarray(data, float).reshape(t.size, -1) if t.size else np.zeros((0, len(names)))
-    notes: list[str] = []
+    notes: list[str] = list(notes)
     if t.size == 0 or data.shape[1] == 0:
         raise ProblemError("the record is empty", file=source)
     if t.size < 2:
@@ -211,6 +117,17 @@ def clean_record(source: str, t, data, names, units, *, mains_hz: float | None =
         raise ProblemError(f"time goes backwards or stands still at sample {i + 1} "
                            f"({t[i]:.6g} s → {t[i + 1]:.6g} s)", file=source, key="time")
     step = float(np.median(dt))
+    mean_step = float((t[-1] - t[0]) / (t.size - 1))
+    off_grid = float(np.max(np.abs(t - (t[0] + mean_step * np.arange(t.size)))))
+    # rounding moves each sample by half a digit, and the first and last sample tilt the grid by as much
+    if time_resolution_s > 0 and off_grid <= 1.5 * time_resolution_s + 1e-9 * mean_step:
+        # the file rounds its time values: the step is what first and last sample say
+        if abs(step / mean_step - 1) > 1e-6:
+            notes.append(f"time values rounded to {time_resolution_s:.1g} s: step {mean_step * 1e3:.7g} ms from the "
+                         "first and last sample")
+        t = t[0] + mean_step * np.arange(t.size)
+        dt = np.diff(t)
+        step = mean_step
     if np.max(dt) > 5 * step:
         i = int(np.argmax(dt))
         raise ProblemError(f"a gap of {dt[i]:.4g} s (median step {step:.4g} s) at {t[i]:.6g} s; "
@@ -274,27 +191,33 @@ def clean_record(source: str, t, data, names, units, *, mains_hz: float | None =
     # mains hum
     fs = 1.0 / step
     for j, n in enumerate(names):
+        fr, P = _psd_for_lines(data[:, j], fs)
+        removed = []
         for base in ((mains_hz,) if mains_hz else (50.0, 60.0)):
-            removed = []
             for h in range(1, 6):
                 f = base * h
                 if f >= 0.45 * fs:
                     break
-                if _has_line(data[:, j], fs, f):
+                if _has_line(fr, P, f):
                     b, a = sig.iirnotch(f, 30.0, fs)
                     data[:, j] = sig.filtfilt(b, a, data[:, j])
                     removed.append(f)
-            if removed:
-                notes.append(f"channel {n}: mains hum removed at {', '.join(f'{f:g}' for f in removed)} Hz")
-    return Record(source, t, data, tuple(names), tuple(units), tuple(notes), tuple(clipped))
+        if removed:
+            notes.append(f"channel {n}: mains hum removed at {', '.join(f'{f:g}' for f in removed)} Hz")
+    return Record(source, t, data, tuple(names), tuple(units), tuple(notes), tuple(clipped), format)
 
 
-def _has_line(x: np.ndarray, fs: float, f: float) -> bool:
-    """A narrow spectral line at f standing 20 dB above its neighbourhood."""
+def _psd_for_lines(x: np.ndarray, fs: float) -> tuple[np.ndarray, np.ndarray]:
+    """Welch spectrum of the last 20 s at about 0.25 Hz resolution (a power-of-two segment)."""
     n = min(x.size, int(fs * 20))
-    if n < int(4 * fs / f):
+    nper = min(n, 1 << int(math.ceil(math.log2(max(fs * 4, 8)))))
+    return sig.welch(x[-n:], fs=fs, nperseg=nper)
+
+
+def _has_line(fr: np.ndarray, P: np.ndarray, f: float) -> bool:
+    """A narrow spectral line at f standing 20 dB above its neighbourhood."""
+    if fr.size < 8 or fr[1] - fr[0] > 0.25 * f:
         return False
-    fr, P = sig.welch(x[-n:], fs=fs, nperseg=min(n, int(fs * 4)))
     k = int(np.argmin(np.abs(fr - f)))
     band = (np.abs(fr - f) > 1.5) & (np.abs(fr - f) < 6)
     return bool(band.any() and P[max(0, k - 1):k + 2].max() > 100 * np.median(P[band]))

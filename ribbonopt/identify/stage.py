@@ -1,8 +1,10 @@
-"""The identification stage: stiffness from frequencies, damping from decay records,
-and the problem updated with both.
+"""The identification stage: stiffness from frequencies, modes and damping from
+measurement records, and the problem updated with what pairs with the model.
 
-``identify(problem, decay_files)`` reads nothing but the records it is given, prints
-nothing, and returns an :class:`IdentificationResult`; the CLI writes it.
+``identify(problem, record_files)`` reads nothing but the records it is given, prints
+nothing, and returns an :class:`IdentificationResult`; the CLI writes it. Modes are found
+in each record first (:mod:`ribbonopt.identify.survey`), then paired with the model's
+(:mod:`ribbonopt.identify.pairing`); only paired modes reach the problem file.
 """
 
 from __future__ import annotations
@@ -14,61 +16,104 @@ from dataclasses import dataclass
 import numpy as np
 
 from ribbonopt.errors import ProblemError
-from ribbonopt.identify.damping import ChannelDamping, identify_damping
 from ribbonopt.identify.frequencies import FrequencyFit, fit_frequencies
-from ribbonopt.identify.records import Record, read_record
+from ribbonopt.identify.pairing import Pairing, pair_modes
+from ribbonopt.identify.records import Record, read_records
+from ribbonopt.identify.survey import MeasuredMode, RecordAnalysis, analyse_record
 from ribbonopt.io.toml_write import dumps
 from ribbonopt.model.analysis import analyse_model, build_chain
 from ribbonopt.model.chain import nominal_parameters
 from ribbonopt.problem.schema import PedestrianScenario, Problem
 
-__all__ = ["IdentificationResult", "identify", "combine_damping", "updated_problem"]
+__all__ = ["IdentificationResult", "identify", "combine_modes", "updated_problem", "UnpairedMode"]
+
+
+@dataclass(frozen=True)
+class UnpairedMode:
+    source: str
+    mode: MeasuredMode
+    reason: str
+
+    def to_json(self) -> dict:
+        return {"file": self.source, "frequency_hz": self.mode.frequency_hz,
+                "zeta": None if not math.isfinite(self.mode.zeta) else self.mode.zeta,
+                "shape": self.mode.shape.tolist(), "reason": self.reason}
 
 
 @dataclass(frozen=True)
 class IdentificationResult:
+    """Everything the stage found.
+
+    ``modal_damping`` maps a model mode (1-based) to its combined estimate
+    ``{"zeta", "ci95", "frequency_hz", "frequency_ci95_hz", "estimates", "spread", "methods"}``.
+    ``missing`` lists what was asked for and not estimated (the CLI exits 1 then).
+    """
+
     problem: Problem
     frequency_fit: FrequencyFit | None
-    records: tuple[Record, ...]
-    damping: tuple[ChannelDamping, ...]
-    modal_damping: dict  # mode → {"zeta", "ci95", "estimates"}
+    analyses: tuple[RecordAnalysis, ...]
+    pairings: tuple[tuple[Pairing, ...], ...]  # per analysis, per measured mode
+    modal_damping: dict
+    unpaired: tuple[UnpairedMode, ...]
     model_hz: np.ndarray
     model_types: tuple[str, ...]
     warnings: tuple[str, ...]
+    missing: tuple[str, ...]
     updated_toml: str
+
+    @property
+    def records(self) -> tuple[Record, ...]:
+        return tuple(a.record for a in self.analyses)
 
     def to_json(self) -> dict:
         return {
             "problem": self.problem.name,
             "frequency_fit": None if self.frequency_fit is None else self.frequency_fit.to_json(),
-            "records": [r.provenance() for r in self.records],
-            "damping": [d.to_json() for d in self.damping],
+            "records": [dict(a.record.provenance(), analysis=a.to_json(),
+                             pairing=[{"measured": p.measured + 1, "model_mode": p.model_mode,
+                                       "frequency_error": None if not math.isfinite(p.frequency_error) else p.frequency_error,
+                                       "mac": None if not math.isfinite(p.mac) else p.mac, "reason": p.reason}
+                                      for p in pr])
+                        for a, pr in zip(self.analyses, self.pairings)],
             "modal_damping": {str(k): v for k, v in self.modal_damping.items()},
+            "unpaired_modes": [u.to_json() for u in self.unpaired],
             "model_frequencies_hz": self.model_hz.tolist(),
             "model_mode_types": list(self.model_types),
             "warnings": list(self.warnings),
+            "missing": list(self.missing),
         }
 
 
-def combine_damping(channels: list[ChannelDamping]) -> dict:
-    """Per mode: the inverse-variance mean of the damped-sine estimates over channels and
-    records, with its 95 % interval."""
-    by_mode: dict[int, list] = {}
-    for ch in channels:
-        for m in ch.modes:
-            if m.fit is not None:
-                by_mode.setdefault(m.mode, []).append((ch, m))
+def combine_modes(items: list[tuple[int, MeasuredMode]]) -> dict:
+    """Per model mode: the inverse-variance mean over records of the paired estimates."""
+    by_mode: dict[int, list[MeasuredMode]] = {}
+    for k, m in items:
+        if m.estimated:
+            by_mode.setdefault(k, []).append(m)
     out = {}
-    for mode, items in sorted(by_mode.items()):
-        z = np.array([m.fit.zeta for _, m in items])
-        sd = np.array([max((m.fit.zeta_ci95[1] - m.fit.zeta_ci95[0]) / (2 * 1.96), 1e-12) for _, m in items])
-        f = np.array([m.fit.frequency_hz for _, m in items])
-        w = 1 / sd**2
-        zbar, s = float(np.sum(w * z) / np.sum(w)), float(1 / math.sqrt(np.sum(w)))
-        out[mode] = {"zeta": zbar, "ci95": [zbar - 1.96 * s, zbar + 1.96 * s], "frequency_hz": float(np.sum(w * f) / np.sum(w)),
-                     "estimates": len(items),
-                     "spread": float(np.ptp(z)) if len(items) > 1 else 0.0}
+    for mode, ms in sorted(by_mode.items()):
+        z = np.array([m.zeta for m in ms])
+        f = np.array([m.frequency_hz for m in ms])
+        sz = np.array([_sd(m.zeta_ci95, m.zeta) for m in ms])
+        sf = np.array([_sd(m.frequency_ci95_hz, m.frequency_hz) for m in ms])
+        wz, wf = 1 / sz**2, 1 / sf**2
+        zbar, s = float(np.sum(wz * z) / wz.sum()), float(1 / math.sqrt(wz.sum()))
+        fbar, sfb = float(np.sum(wf * f) / wf.sum()), float(1 / math.sqrt(wf.sum()))
+        if len(ms) == 1:  # keep a single record's own (possibly drift-widened, asymmetric) interval
+            zci, fci = list(ms[0].zeta_ci95), list(ms[0].frequency_ci95_hz)
+        else:
+            zci, fci = [zbar - 1.96 * s, zbar + 1.96 * s], [fbar - 1.96 * sfb, fbar + 1.96 * sfb]
+        out[mode] = {"zeta": zbar, "ci95": zci, "frequency_hz": fbar, "frequency_ci95_hz": fci, "estimates": len(ms),
+                     "spread": float(np.ptp(z)) if len(ms) > 1 else 0.0,
+                     "methods": sorted({m.method for m in ms})}
     return out
+
+
+def _sd(ci, v) -> float:
+    lo, hi = ci
+    if not (math.isfinite(lo) and math.isfinite(hi)) or hi <= lo:
+        return max(abs(v), 1e-12)  # no interval: the estimate counts, with little weight
+    return (hi - lo) / (2 * 1.96)
 
 
 def updated_problem(problem: Problem, fit: FrequencyFit | None, modal: dict) -> str:
@@ -99,9 +144,10 @@ def updated_problem(problem: Problem, fit: FrequencyFit | None, modal: dict) -> 
             for mode, v in modal.items():
                 ratios[mode - 1] = round(100 * v["zeta"], 5)
             dm["ratios_percent"] = ratios
-            dm["source"] = "ribbonopt identify: damped-sine fits of free-decay records (modes " + \
-                ", ".join(str(m) for m in sorted(modal)) + "), the rest as before"
-            notes.append("modal damping from free-decay records")
+            methods = sorted({x for v in modal.values() for x in v.get("methods", [])})
+            dm["source"] = (f"ribbonopt identify: {', '.join(methods) or 'records'} (modes "
+                            + ", ".join(str(m) for m in sorted(modal)) + " paired with the model), the rest as before")
+            notes.append("modal damping from measurement records")
     raw["name"] = f"{problem.name}_identified"
     header = (f"{problem.name} with identified parameters, written by 'ribbonopt identify'.\n"
               f"From {problem.source_file}: " + "; ".join(notes or ["nothing identified"]) + ".\n"
@@ -109,10 +155,36 @@ def updated_problem(problem: Problem, fit: FrequencyFit | None, modal: dict) -> 
     return dumps(raw, header)
 
 
-def identify(problem: Problem, decay_files=(), *, configuration: str | None = None, channel: str | None = None,
-             progress=None) -> IdentificationResult:
+def _channel_positions(problem: Problem, rec: Record) -> list[float] | None:
+    known = dict(problem.identification.channel_positions_m)
+    known.update({sn.name: sn.position_m for sn in problem.sensors if sn.name not in known})
+    pos = [known.get(c) for c in rec.channels]
+    return None if any(p is None for p in pos) else pos
+
+
+def identify(problem: Problem, record_files=(), *, configuration: str | None = None, channel: str | None = None,
+             band_hz=None, method: str | None = None, progress=None) -> IdentificationResult:
+    """Fit stiffness to the problem's measured frequencies and find, estimate and pair
+    the modes of every record.
+
+    Parameters
+    ----------
+    problem : Problem
+    record_files : sequence of path
+        Measurement records (CSV, LabVIEW .lvm/.tdms, UFF 58), hammer, release or ambient.
+    configuration : str, optional
+        Which measured frequencies to fit (default ``[identification] configuration``).
+    channel : str, optional
+        Analyse only this channel of each record.
+    band_hz : (float, float), optional
+        Band (Hz) the modes are looked for in (default ``[identification] band_hz``).
+    method : {"auto", "decay", "ssi"}, optional
+    progress : callable(str), optional
+    """
     say = progress or (lambda s: None)
     spec = problem.identification
+    band = tuple(band_hz or spec.band_hz)
+    how = method or spec.method
     warnings: list[str] = []
     chain = build_chain(problem)
     u0 = np.array([a.pretension_N for a in problem.actuators], float)
@@ -131,35 +203,60 @@ def identify(problem: Problem, decay_files=(), *, configuration: str | None = No
         fit = fit_frequencies(chain, p0, u0, m0, meas.values_hz, configuration=conf, fit=spec.fit,
                               measured_types=spec.mode_types, modes=spec.modes)
         warnings += [f"frequency fit: {w}" for w in fit.warnings]
-    elif not decay_files:
-        raise ProblemError("nothing to identify: no measured frequencies in the problem and no --decay records",
+    elif not record_files:
+        raise ProblemError("nothing to identify: no measured frequencies in the problem and no records",
                            file=problem.source_file, key="measurements")
     p_fit = fit.p_full if fit is not None else p0
     res = analyse_model(problem, PedestrianScenario("empty"), chain=chain, p=p_fit)
-    model_hz = res.modes.frequencies_hz
-    records, damping = [], []
-    for path in decay_files:
+    model_hz = np.asarray(res.modes.frequencies_hz, float)
+    analyses, pairings, paired_items, unpaired, missing = [], [], [], [], []
+    for path in record_files:
         say(f"reading {path}")
-        rec = read_record(path, mains_hz=spec.mains_hz)
-        records.append(rec)
-        warnings += [f"{rec.source}: {n}" for n in rec.notes]
-        say(f"decay analysis of {path}")
-        chans = identify_damping(rec, model_hz, channel=channel if channel in rec.channels or channel is None else
-                                 _missing_channel(rec, channel), f_max=spec.max_frequency_hz)
-        for ch in chans:
-            for m in ch.modes:
-                if m.problem:
-                    warnings.append(f"{rec.source} {ch.channel} mode {m.mode}: {m.problem}")
-        damping += chans
-    modal = combine_damping(damping)
+        for rec in read_records(path, mains_hz=spec.mains_hz):
+            if channel is not None and channel not in rec.channels:
+                raise ProblemError(f"no channel {channel!r}; channels: {', '.join(rec.channels)}", file=rec.source,
+                                   key="channel")
+            warnings += [f"{rec.source}: {n}" for n in rec.notes]
+            say(f"finding the modes of {rec.source}")
+            an = analyse_record(rec, band_hz=band, method=how, mains_hz=spec.mains_hz,
+                                channels=[channel] if channel else None)
+            analyses.append(an)
+            warnings += [f"{rec.source}: {n}" for n in an.notes]
+            pos = _channel_positions(problem, rec)
+            names = [channel] if channel else list(rec.channels)
+            shapes = None
+            if pos is not None and len(names) >= 2:
+                rows = res.chain.layout.interpolation_matrix([pos[rec.channels.index(c)] for c in names])
+                shapes = rows @ res.modes.shapes
+            mf = [m.frequency_hz for m in an.modes]
+            ms = np.column_stack([m.shape for m in an.modes]) if an.modes else None
+            pr = tuple(pair_modes(mf, model_hz, measured_shapes=ms, model_shapes=shapes,
+                                  tolerance=spec.pairing_tolerance, tolerance_with_shape=spec.pairing_tolerance_with_shape,
+                                  min_mac=spec.min_mac))
+            pairings.append(pr)
+            for p, m in zip(pr, an.modes):
+                if p.model_mode is None:
+                    unpaired.append(UnpairedMode(rec.source, m, p.reason))
+                    warnings.append(f"{rec.source}: a mode at {m.frequency_hz:.4g} Hz"
+                                    + (f" (ζ {100 * m.zeta:.3g} %)" if math.isfinite(m.zeta) else "")
+                                    + f" is not in the model: {p.reason}; not written into the problem file")
+                elif not m.estimated:
+                    missing.append(f"{rec.source}: model mode {p.model_mode} ({m.frequency_hz:.4g} Hz) was found but "
+                                   f"not estimated: {m.problem}")
+                else:
+                    paired_items.append((p.model_mode, m))
+            if not an.modes:
+                missing.append(f"{rec.source}: no mode found in {band[0]:g}–{band[1]:g} Hz ({an.kind} record)")
+    modal = combine_modes(paired_items)
+    if record_files and analyses and not paired_items and not missing:
+        missing.append("no mode found in the records pairs with a model mode (see the unpaired modes): nothing "
+                       "was identified from the records")
+    for k in spec.damping_modes or ():
+        if record_files and k not in modal:
+            missing.append(f"model mode {k} ([identification] damping_modes) got no damping estimate from the records")
     for mode, v in modal.items():
         if v["estimates"] > 1 and v["spread"] > 0.3 * v["zeta"]:
             warnings.append(f"mode {mode}: the estimates of ζ spread by {100 * v['spread']:.3g} % of critical across "
-                            "channels and records (more than 30 % of the mean)")
-    return IdentificationResult(problem, fit, tuple(records), tuple(damping), modal, model_hz, res.modes.types,
-                                tuple(warnings), updated_problem(problem, fit, modal))
-
-
-def _missing_channel(rec: Record, channel: str):
-    raise ProblemError(f"no channel {channel!r}; channels: {', '.join(rec.channels)}", file=rec.source, key="channel")
-
+                            "records (more than 30 % of the mean)")
+    return IdentificationResult(problem, fit, tuple(analyses), tuple(pairings), modal, tuple(unpaired), model_hz,
+                                res.modes.types, tuple(warnings), tuple(missing), updated_problem(problem, fit, modal))

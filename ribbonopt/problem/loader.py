@@ -21,6 +21,7 @@ from ribbonopt.problem.schema import (
     FrequencyMeasurement,
     HandrailSpec,
     MuscleSetup,
+    IDENTIFICATION_METHODS,
     IdentificationSpec,
     ManualController,
     RuntimeSpec,
@@ -285,11 +286,29 @@ def _identification(r: TableReader, configs: list[str]) -> IdentificationSpec:
     types = r.raw("mode_types", None)
     if types is not None and (not isinstance(types, list) or any(t not in ("symmetric", "antisymmetric") for t in types)):
         raise r.error("mode_types", f"value {types!r} must list 'symmetric' or 'antisymmetric' per measured mode")
+    if r.has("max_frequency_hz"):
+        raise r.error("max_frequency_hz", "replaced by band_hz = [low, high] (Hz): the band records are searched in")
+    band = r.numbers("band_hz", [0.5, 40.0], length=2, positive=True, maximum=1e5)
+    if not band[0] < band[1]:
+        raise r.error("band_hz", f"value {list(band)} must be [low, high] with low < high")
+    cp = r.sub("channel_positions_m")
+    positions = tuple((name, cp.number(name, minimum=0.0, maximum=1e4)) for name in list(cp.table))
+    cp.finish()
+    dmodes = r.raw("damping_modes", None)
+    if dmodes is not None and (not isinstance(dmodes, list) or not dmodes
+                               or any(isinstance(m, bool) or not isinstance(m, int) or m < 1 for m in dmodes)):
+        raise r.error("damping_modes", f"value {dmodes!r} must be a list of mode numbers ≥ 1")
     spec = IdentificationSpec(
         configuration=conf, fit=tuple(fit), modes=None if modes is None else tuple(modes),
         mode_types=None if types is None else tuple(types),
-        max_frequency_hz=r.number("max_frequency_hz", 12.0, positive=True),
-        mains_hz=r.number("mains_hz", None, positive=True),
+        band_hz=(band[0], band[1]),
+        method=r.string("method", "auto", choices=IDENTIFICATION_METHODS),
+        mains_hz=r.number("mains_hz", None, positive=True, maximum=1000.0),
+        pairing_tolerance=r.number("pairing_tolerance", 0.05, positive=True, maximum=1.0),
+        pairing_tolerance_with_shape=r.number("pairing_tolerance_with_shape", 0.15, positive=True, maximum=1.0),
+        min_mac=r.number("min_mac", 0.8, minimum=0.0, maximum=1.0),
+        channel_positions_m=positions,
+        damping_modes=None if dmodes is None else tuple(dmodes),
     )
     r.finish()
     return spec

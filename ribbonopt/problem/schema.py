@@ -22,7 +22,7 @@ __all__ = [
     "FrequencyMeasurement",
     "PedestrianScenario",
     "MuscleSetup",
-    "TuningSpec", "RuntimeSpec", "ManualController", "SimulationSpec", "IdentificationSpec",
+    "TuningSpec", "RuntimeSpec", "ManualController", "SimulationSpec", "IdentificationSpec", "IDENTIFICATION_METHODS",
     "Problem",
 ]
 
@@ -191,16 +191,26 @@ class SimulationSpec:
     seed: int = 0
 
 
+#: How records are analysed: ``auto`` (a decay where the record holds one, SSI where it is ambient).
+IDENTIFICATION_METHODS = ("auto", "decay", "ssi")
+
+
 @dataclass(frozen=True)
 class IdentificationSpec:
-    """What the identification stage fits (docs/identify.md)."""
+    """What the identification stage fits and how it reads records (docs/identify.md)."""
 
     configuration: str | None = None  # measured frequencies to fit; default: compare_with
     fit: tuple[str, ...] = ("prestress_N", "bearing_stiffness_N_per_m")
     modes: tuple[int, ...] | None = None  # 1-based measured modes used in the fit; default all
     mode_types: tuple[str, ...] | None = None  # symmetric/antisymmetric per measured mode, if known
-    max_frequency_hz: float = 12.0  # decay analysis looks for modes up to here
+    band_hz: tuple[float, float] = (0.5, 40.0)  # records: modes are looked for in this band
+    method: str = "auto"  # records: auto (decay where there is one, else SSI), decay, ssi
     mains_hz: float | None = None  # None: look for 50 and 60 Hz
+    pairing_tolerance: float = 0.05  # measured ↔ model frequency, relative, on frequency alone
+    pairing_tolerance_with_shape: float = 0.15  # … where the shapes agree (MAC ≥ min_mac)
+    min_mac: float = 0.8
+    channel_positions_m: tuple[tuple[str, float], ...] = ()  # record channel → deck position (m)
+    damping_modes: tuple[int, ...] | None = None  # model modes whose damping must be estimated (else exit 1)
 
 
 @dataclass(frozen=True)

@@ -1,44 +1,107 @@
-"""The identification report: one self-contained HTML an engineer can hand on."""
+"""The identification report: one self-contained HTML an engineer can sign and hand on."""
 
 from __future__ import annotations
+
+import math
 
 from ribbonopt.report.html import esc, figure_tag, page, table
 
 __all__ = ["identification_html", "identification_figures"]
 
 
+def _safe(name: str) -> str:
+    return "".join(c if c.isalnum() or c in "-_" else "_" for c in name)[:60]
+
+
 def identification_figures(res) -> dict:
-    from ribbonopt.report.identification_figures import correlation_figure, decay_figure, estimates_figure, frequency_figure
+    """name.png → Figure, for every figure of the report."""
+    from ribbonopt.report.identification_figures import (amplitude_figure, correlation_figure, decay_figure,
+                                                         estimates_figure, frequency_figure, spectrum_figure,
+                                                         stabilisation_figure)
 
     figs = {}
     if res.frequency_fit is not None:
         figs["frequencies.png"] = frequency_figure(res.frequency_fit)
         if len(res.frequency_fit.parameters) > 1:
             figs["correlation.png"] = correlation_figure(res.frequency_fit)
-    recs = {r.source: r for r in res.records}
-    for i, ch in enumerate(res.damping):
-        figs[f"decay_{i + 1}_{ch.channel}.png"] = decay_figure(recs[ch.source], ch)
-    if res.damping:
+    for i, (an, pr) in enumerate(zip(res.analyses, res.pairings), start=1):
+        figs[f"record{i}_spectrum.png"] = spectrum_figure(an, res.model_hz, pr)
+        figs[f"record{i}_stabilisation.png"] = stabilisation_figure(an)
+        d = decay_figure(an) if an.method == "decay" else None
+        if d is not None:
+            figs[f"record{i}_decays.png"] = d
+        a = amplitude_figure(an) if an.method == "decay" else None
+        if a is not None:
+            figs[f"record{i}_amplitude.png"] = a
+    if res.modal_damping:
         figs["damping_estimates.png"] = estimates_figure(res)
     return figs
+
+
+def _ci(ci, scale=1.0, digits=4) -> str:
+    lo, hi = ci
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        return "–"
+    return f"[{scale * lo:.{digits}g}, {scale * hi:.{digits}g}]"
+
+
+def _record_section(i, an, pr, figs) -> str:
+    rec = an.record
+    kind = {"hammer": f"hammer test, {len(an.excitation.onsets)} impact(s) at "
+                      + ", ".join(f"{t:.3f} s" for t in an.excitation.times_s)
+                      + " (peaks " + ", ".join(f"{p:.3g}" for p in an.excitation.peaks_m_per_s2) + " m/s²)",
+            "release": f"free decay after a release at {an.excitation.times_s[0]:.2f} s",
+            "ambient": "ambient (operational) record: no free decay"}[an.kind]
+    method = ("decay analysis: per mode, channel and impact, the paper's log decrement and a damped-sine fit in the "
+              "mode's own band and window; SSI-cov found the modes" if an.method == "decay" else
+              f"SSI-cov (intervals from {an.ssi.blocks} blocks of the record) with FDD as a second opinion")
+    head = (f"<p><code>{esc(rec.source)}</code> ({esc(rec.format or 'synthetic')}): {esc(kind)}. Band "
+            f"{an.band_hz[0]:g}–{an.band_hz[1]:g} Hz; {esc(method)}."
+            + (f" Noise floor in each mode's band taken from {esc(an.noise_source)}." if an.noise_source else "")
+            + "</p>")
+    rows = []
+    for k, (m, p) in enumerate(zip(an.modes, pr), start=1):
+        rows.append([k, f"{m.frequency_hz:.4f}", _ci(m.frequency_ci95_hz, 1, 6),
+                     "–" if not m.estimated else f"{100 * m.zeta:.3f}", _ci(m.zeta_ci95, 100, 3), m.method,
+                     "–" if m.ssi is None else f"{m.ssi.frequency_hz:.4f} / {100 * m.ssi.zeta:.3f}",
+                     "–" if m.fdd_hz is None else f"{m.fdd_hz:.4f}",
+                     "yes" if (m.amplitude is not None and (m.amplitude.frequency_drifts or m.amplitude.zeta_drifts)) else "no",
+                     "unpaired" if p.model_mode is None else f"mode {p.model_mode}", p.reason, m.problem or "ok"])
+    tab = table(["#", "f (Hz)", "f 95 %", "ζ (%)", "ζ 95 % (%)", "estimator", "SSI f / ζ (%)", "FDD f", "drifts",
+                 "model", "pairing", "status"], rows)
+    caps = {"spectrum": "Singular values of the spectral matrix (all channels): FDD peaks (triangles), the modes found "
+                        "(dashed: red paired with a model mode, orange not in the model), the model's modes (dotted), "
+                        "mains lines (dash-dot).",
+            "stabilisation": "SSI-cov stabilisation diagram: poles per model order, stable ones circled, selected modes "
+                             "as red lines; the first singular value behind it.",
+            "decays": "Each mode's band-passed decay in the channel that carried it best: the band and window analysed "
+                      "(shaded) and the fitted envelope.",
+            "amplitude": "Frequency and damping in sliding six-period windows against amplitude; where they drift the "
+                         "reported interval (shaded) is widened to cover the drift."}
+    figs_html = "".join(figure_tag(figs[f"record{i}_{k}.png"], f"Figure: {c}") for k, c in caps.items()
+                        if f"record{i}_{k}.png" in figs)
+    notes = "<p>Cleaning: " + esc("; ".join(rec.notes) or "nothing") + "</p>"
+    return head + notes + tab + figs_html
 
 
 def identification_html(res, figs: dict) -> str:
     p = res.problem
     secs = []
     secs.append(("What was identified", f"<p>Problem <code>{esc(p.source_file)}</code> ({esc(p.description)}). "
-                 "Stiffness parameters are fitted to measured natural frequencies; modal damping and frequencies are "
-                 "estimated from free-decay records. The updated problem file "
-                 f"<code>{esc(p.name)}_identified.toml</code> carries both to the later stages.</p>"))
-    if res.warnings:
-        secs.append(("Warnings", "<div class='warn'><ul>" + "".join(f"<li>{esc(w)}</li>" for w in res.warnings) + "</ul></div>"))
-    else:
-        secs.append(("Warnings", "<div class='ok'>None.</div>"))
-    if res.records:
-        rows = [[r.source, ", ".join(r.channels), ", ".join(r.units_in), r.t_s.size, f"{r.sample_rate_hz:.6g}",
-                 f"{r.duration_s:.4g}", "; ".join(r.notes) or "nothing"] for r in res.records]
-        secs.append(("Data provenance", table(["file", "channels", "units in file", "samples", "rate (Hz)", "duration (s)",
-                                               "cleaning"], rows)))
+                 "Stiffness parameters are fitted to measured natural frequencies. Modes are found in each record "
+                 "(all channels together), estimated, and only then paired with the model's; the updated problem file "
+                 f"<code>{esc(p.name)}_identified.toml</code> carries the fitted stiffness and the damping of the "
+                 "paired modes to the later stages.</p>"))
+    if res.missing:
+        secs.append(("Not identified", "<div class='warn'><ul>" + "".join(f"<li>{esc(m)}</li>" for m in res.missing)
+                     + "</ul></div>"))
+    secs.append(("Warnings", "<div class='warn'><ul>" + "".join(f"<li>{esc(w)}</li>" for w in res.warnings) + "</ul></div>"
+                 if res.warnings else "<div class='ok'>None.</div>"))
+    if res.analyses:
+        rows = [[r.source, r.format or "–", ", ".join(r.channels), ", ".join(r.units_in), r.t_s.size,
+                 f"{r.sample_rate_hz:.6g}", f"{r.duration_s:.4g}"] for r in res.records]
+        secs.append(("Data provenance", table(["file", "format", "channels", "units in file", "samples", "rate (Hz)",
+                                               "duration (s)"], rows)))
     fit = res.frequency_fit
     if fit is not None:
         meas = p.measurement(fit.configuration)
@@ -59,33 +122,23 @@ def identification_html(res, figs: dict) -> str:
                      f"Solver: {fit.iterations} residual evaluations, {'converged' if fit.converged else 'NOT converged'}.</p>" +
                      table(["mode", "type", "measured (Hz)", "model start (Hz)", "model fitted (Hz)", "start (%)",
                             "fitted (%)", "in fit"], mode_rows) +
-                     "".join(figure_tag(figs[k], c) for k, c in (("frequencies.png", "measured and model frequencies"),
-                                                                 ("correlation.png", "correlation of the fitted parameters"))
+                     "".join(figure_tag(figs[k], c) for k, c in (("frequencies.png", "Figure: measured and model frequencies"),
+                                                                 ("correlation.png", "Figure: correlation of the fitted parameters"))
                              if k in figs)))
-    if res.damping:
-        rows = []
-        for ch in res.damping:
-            for m in ch.modes:
-                ld, ft = m.log_decrement, m.fit
-                rows.append([f"{ch.source} / {ch.channel}", m.mode, f"{m.peak_hz:.3f}",
-                             "–" if ft is None else f"{ft.frequency_hz:.4f} [{ft.frequency_ci95_hz[0]:.4f}, {ft.frequency_ci95_hz[1]:.4f}]",
-                             "–" if ft is None else f"{100 * ft.zeta:.3f} [{100 * ft.zeta_ci95[0]:.3f}, {100 * ft.zeta_ci95[1]:.3f}]",
-                             "–" if ld is None else f"{100 * ld.zeta:.3f} [{100 * ld.zeta_ci95[0]:.3f}, {100 * ld.zeta_ci95[1]:.3f}]",
-                             "–" if (ft or ld) is None else f"{(ft or ld).window_s[0]:.2f}–{(ft or ld).window_s[1]:.2f}",
-                             m.problem or "ok"])
-        comb = [[k, f"{v['frequency_hz']:.4f}", f"{100 * v['zeta']:.3f}", f"[{100 * v['ci95'][0]:.3f}, {100 * v['ci95'][1]:.3f}]",
-                 v["estimates"]] for k, v in res.modal_damping.items()]
-        method = ("<p>Per channel, the modes of the model that stand out of the spectrum are analysed twice: "
-                  "(a) the paper's method — band-pass around the mode, logarithmic decrement Λ of the peaks "
-                  "(amplitude-weighted straight-line fit of ln|peak|), ζ = Λ/2π; (b) a nonlinear least-squares fit of "
-                  "a sum of damped sinusoids (all detected modes at once) to the low-passed record, with a covariance "
-                  "robust to correlated residuals (Newey–West). The window starts after the impact or release and ends "
-                  "where the mode's envelope sinks to three times the noise in its band.</p>")
-        secs.append(("Damping from free-decay records", method +
-                     table(["record / channel", "mode", "peak (Hz)", "f fit (Hz) [95 %]", "ζ fit (%) [95 %]",
-                            "ζ log-dec (%) [95 %]", "window (s)", "status"], rows) +
-                     "<p>Combined per mode (inverse-variance mean of the fits):</p>" +
-                     table(["mode", "f (Hz)", "ζ (%)", "95 % interval (%)", "estimates"], comb) +
-                     "".join(figure_tag(v, k) for k, v in figs.items() if k.startswith("decay_") or k == "damping_estimates.png")))
+    for i, (an, pr) in enumerate(zip(res.analyses, res.pairings), start=1):
+        secs.append((f"Record {i}: modes found", _record_section(i, an, pr, figs)))
+    if res.unpaired:
+        rows = [[u.source, f"{u.mode.frequency_hz:.4f}", "–" if not math.isfinite(u.mode.zeta) else f"{100 * u.mode.zeta:.3f}",
+                 ", ".join(f"{v:+.2f}" for v in u.mode.shape), u.reason] for u in res.unpaired]
+        secs.append(("Modes not in the model (unpaired, not written into the problem file)",
+                     table(["record", "f (Hz)", "ζ (%)", "shape at the channels", "why unpaired"], rows)))
+    if res.modal_damping:
+        comb = [[k, f"{v['frequency_hz']:.4f}", _ci(v["frequency_ci95_hz"], 1, 6), f"{100 * v['zeta']:.3f}",
+                 _ci(v["ci95"], 100, 3), v["estimates"], ", ".join(v["methods"])] for k, v in res.modal_damping.items()]
+        secs.append(("Modal damping written into the problem file",
+                     "<p>Per model mode, the inverse-variance mean over the records of the paired estimates.</p>" +
+                     table(["model mode", "f (Hz)", "f 95 %", "ζ (%)", "ζ 95 % (%)", "records", "estimators"], comb) +
+                     (figure_tag(figs["damping_estimates.png"], "Figure: damping estimates per record and combined")
+                      if "damping_estimates.png" in figs else "")))
     secs.append(("Updated problem file", f"<pre>{esc(res.updated_toml)}</pre>"))
     return page(f"Parameter identification: {p.name}", secs, subtitle=f"Problem file {p.source_file}.")

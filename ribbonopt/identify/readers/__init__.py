@@ -1,0 +1,72 @@
+"""Readers of measurement files, chosen by what the file holds, not by its name.
+
+``read_raw(path)`` returns one :class:`RawRecord` per record in the file (an .lvm file
+may hold several). The format is recognised from the content: the TDMS magic bytes, the
+``LabVIEW Measurement`` first line, the UFF ``-1`` delimiter; anything else is read as
+delimited text.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from ribbonopt.errors import ProblemError
+from ribbonopt.identify.readers.delimited import read_delimited
+from ribbonopt.identify.readers.lvm import is_lvm, read_lvm
+from ribbonopt.identify.readers.raw import RawRecord, printable, split_header
+from ribbonopt.identify.readers.tdms import is_tdms, read_tdms
+from ribbonopt.identify.readers.uff import is_uff, read_uff58
+
+__all__ = ["RawRecord", "read_raw", "printable", "split_header", "detect_format"]
+
+
+def _bytes(path: Path) -> bytes:
+    try:
+        return path.read_bytes()
+    except FileNotFoundError:
+        raise ProblemError("file not found", file=str(path)) from None
+    except IsADirectoryError:
+        raise ProblemError("is a folder, not a record", file=str(path)) from None
+    except PermissionError:
+        raise ProblemError("cannot read the record: permission denied", file=str(path)) from None
+    except OSError as exc:
+        raise ProblemError(f"cannot read the record: {exc.strerror or exc}", file=str(path)) from None
+
+
+def _text(raw: bytes) -> str:
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError:
+        return raw.decode("cp1252", errors="replace")  # LabVIEW on Windows writes the system code page
+
+
+def detect_format(raw: bytes) -> str:
+    if is_tdms(raw):
+        return "tdms"
+    head = _text(raw[:4096])
+    if is_lvm(head):
+        return "lvm"
+    if is_uff(head):
+        return "uff"
+    if b"\x00" in raw[:4096]:
+        return "binary"
+    return "text"
+
+
+def read_raw(path: str | Path) -> list[RawRecord]:
+    path = Path(path)
+    src = str(path)
+    raw = _bytes(path)
+    kind = detect_format(raw)
+    if kind == "tdms":
+        return [read_tdms(src, src)]
+    if kind == "uff":
+        return [read_uff58(src, src)]
+    if kind == "binary":
+        raise ProblemError("a binary file that is neither TDMS nor text; records are CSV, LabVIEW .lvm or .tdms, "
+                           "or UFF 58", file=src)
+    text = _text(raw)
+    del raw  # the text is all that is needed now; a large record should not be held twice
+    if kind == "lvm":
+        return read_lvm(text, src)
+    return [read_delimited(text, src)]

@@ -1,0 +1,301 @@
+"""Modes found in a record, then estimated: the analysis of one measurement file.
+
+1. The record is band-limited: baseline drift and DC steps far below the band are
+   removed by a zero-phase high-pass at a quarter of the band's lower edge, and the record is
+   decimated to about four times the band's upper edge.
+2. Its excitation is recognised (:mod:`~ribbonopt.identify.impacts`): hammer impacts,
+   a release, or ambient.
+3. **Modes are found in the data**, all channels together, never by looking where the
+   model expects them: SSI-cov with automatic selection of the stable poles
+   (:mod:`~ribbonopt.identify.ssi`) on the free part of a decay or on the whole ambient
+   record; the singular values of the spectral matrix (FDD) as a second opinion.
+4. **Estimates.** Decay records: every mode in every impact and every channel where it
+   stands 10 × above the noise gets the paper's log decrement and a damped-sine fit in
+   its own band and window (from three periods after the impact to where its envelope
+   meets the in-band noise floor, or the next impact); the fits combine by inverse
+   variance over channels and impacts. Where f or ζ drift with amplitude, f(a) and ζ(a)
+   are reported and the intervals widened to the drift. Ambient records: the SSI
+   estimates, with intervals from the spread over blocks of the record.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.signal as sig
+
+from ribbonopt.errors import ProblemError
+from ribbonopt.identify.amplitude import AmplitudeDependence, amplitude_dependence
+from ribbonopt.identify.decay import DecayError, ModalEstimate, bandpass, damped_sine_fit, log_decrement
+from ribbonopt.identify.impacts import Excitation, detect_excitation, noise_floor
+from ribbonopt.identify.records import Record
+from ribbonopt.identify.spectra import SpectralMatrix, SpectralPeak, decimate_to_band, fdd_peaks, mains_lines, spectral_matrix
+from ribbonopt.identify.ssi import SSIMode, SSIResult, ssi_cov
+from ribbonopt.problem.schema import IDENTIFICATION_METHODS, IdentificationSpec
+
+__all__ = ["mode_band", "DecayEstimate", "MeasuredMode", "RecordAnalysis", "analyse_record", "METHODS", "DEFAULT_BAND_HZ"]
+
+METHODS = IDENTIFICATION_METHODS
+#: Footbridge vibration that people feel and that loads excite lies below 40 Hz, and
+#: 40 Hz stays clear of 50/60 Hz mains; the default does not depend on the model.
+DEFAULT_BAND_HZ = IdentificationSpec().band_hz
+
+
+@dataclass(frozen=True)
+class DecayEstimate:
+    impact: int  # 1-based
+    channel: str
+    log_decrement: ModalEstimate | None
+    fit: ModalEstimate | None
+    problem: str = ""
+
+    def to_json(self) -> dict:
+        return {"impact": self.impact, "channel": self.channel,
+                "log_decrement": None if self.log_decrement is None else self.log_decrement.to_json(),
+                "damped_sine_fit": None if self.fit is None else self.fit.to_json(), "problem": self.problem}
+
+
+@dataclass(frozen=True)
+class MeasuredMode:
+    """One mode found in a record, with its estimates.
+
+    ``frequency_hz``, ``zeta`` and their 95 % intervals are the mode's final estimate
+    (``method`` says which estimator); ``shape`` is real, one value per channel, largest
+    +1. ``problem`` is non-empty when no estimate could be made.
+    """
+
+    frequency_hz: float
+    zeta: float
+    frequency_ci95_hz: tuple[float, float]
+    zeta_ci95: tuple[float, float]
+    method: str
+    shape: np.ndarray
+    ssi: SSIMode | None
+    fdd_hz: float | None
+    decays: tuple[DecayEstimate, ...] = field(default=())
+    amplitude: AmplitudeDependence | None = None
+    problem: str = ""
+
+    @property
+    def estimated(self) -> bool:
+        return not self.problem and math.isfinite(self.zeta)
+
+    def to_json(self) -> dict:
+        f = lambda v: None if not math.isfinite(v) else v  # noqa: E731
+        return {"frequency_hz": f(self.frequency_hz), "zeta": f(self.zeta),
+                "frequency_ci95_hz": [f(v) for v in self.frequency_ci95_hz], "zeta_ci95": [f(v) for v in self.zeta_ci95],
+                "method": self.method, "shape": self.shape.tolist(), "ssi": None if self.ssi is None else self.ssi.to_json(),
+                "fdd_hz": self.fdd_hz, "decays": [d.to_json() for d in self.decays],
+                "amplitude_dependence": None if self.amplitude is None else self.amplitude.to_json(),
+                "problem": self.problem}
+
+
+@dataclass(frozen=True)
+class RecordAnalysis:
+    record: Record
+    kind: str  # hammer / release / ambient
+    method: str  # decay / ssi
+    band_hz: tuple[float, float]
+    excitation: Excitation
+    analysed_from_s: float
+    spectrum: SpectralMatrix
+    fdd: tuple[SpectralPeak, ...]
+    ssi: SSIResult
+    modes: tuple[MeasuredMode, ...]
+    mains_hz: tuple[float, ...]
+    noise_source: str
+    notes: tuple[str, ...]
+
+    def to_json(self) -> dict:
+        return {"file": self.record.source, "kind": self.kind, "method": self.method, "band_hz": list(self.band_hz),
+                "impacts_s": list(self.excitation.times_s) if self.kind == "hammer" else [],
+                "impact_peaks_m_per_s2": list(self.excitation.peaks_m_per_s2) if self.kind == "hammer" else [],
+                "analysed_from_s": self.analysed_from_s, "noise_floor_from": self.noise_source,
+                "fdd_peaks_hz": [p.frequency_hz for p in self.fdd], "ssi_block_rows": self.ssi.block_rows,
+                "modes": [m.to_json() for m in self.modes], "notes": list(self.notes)}
+
+
+def _check_band(band, fs, source):
+    lo, hi = band
+    if not (0 < lo < hi):
+        raise ProblemError(f"band {lo:g}:{hi:g} Hz must have 0 < low < high", key="band_hz")
+    if lo >= 0.4 * fs:
+        raise ProblemError(f"band {lo:g}:{hi:g} Hz starts above 0.4 × the sample rate ({fs:.4g} Hz)", file=source,
+                           key="band_hz")
+    return lo, min(hi, 0.4 * fs)
+
+
+def analyse_record(rec: Record, *, band_hz=DEFAULT_BAND_HZ, method: str = "auto", mains_hz: float | None = None,
+                   channels=None) -> RecordAnalysis:
+    """Find and estimate the modes of one record (see the module's description)."""
+    if method not in METHODS:
+        raise ProblemError(f"method {method!r}; allowed: {', '.join(METHODS)}", key="method")
+    names = list(channels or rec.channels)
+    y = np.column_stack([rec.channel(c) for c in names])
+    fs = rec.sample_rate_hz
+    lo, hi = _check_band(band_hz, fs, rec.source)
+    notes = []
+    if hi < band_hz[1]:
+        notes.append(f"band cut to {hi:.4g} Hz (0.4 × the sample rate)")
+    if rec.duration_s < 10 / lo:
+        notes.append(f"the record ({rec.duration_s:.3g} s) is shorter than ten periods of the band's lower edge: "
+                     "the lowest modes may be missed")
+    # drift and DC steps far below the band, then the band only
+    sos = sig.butter(2, 0.25 * lo, btype="highpass", fs=fs, output="sos")
+    y = sig.sosfiltfilt(sos, y, axis=0)
+    exc = detect_excitation(y, fs, (lo, hi))
+    kind = exc.kind
+    if method == "decay" and kind == "ambient":
+        raise ProblemError("the record holds no free decay (no impact, no release; its response is stationary): "
+                           "analyse it as an ambient record with --method ssi", file=rec.source, key="method")
+    use = "ssi" if (method == "ssi" or (method == "auto" and kind == "ambient")) else "decay"
+    # the free part: from just after the first impact (or the release) on
+    start = 0
+    if use == "decay" and exc.onsets:
+        start = min(exc.onsets[0] + int(max(0.05, 2.0 / lo) * fs) if kind == "hammer" else exc.onsets[0],
+                    y.shape[0] - int(fs))
+    yd, fsd = decimate_to_band(y[start:], fs, hi)
+    T = yd.shape[0] / fsd
+    res = 16.0 / T if use == "ssi" else 1.0 / T  # ambient: average; a decay's periodogram is smooth already
+    spec = spectral_matrix(yd, fsd, (lo, hi), resolution_hz=res)
+    mains = tuple(mains_lines(lo, hi, mains_hz))
+    peaks = tuple(fdd_peaks(spec, min_prominence_db=6.0 if use == "ssi" else 10.0, exclude_hz=mains))
+    ssi = ssi_cov(yd, fsd, band_hz=(lo, hi), blocks=8 if use == "ssi" else 0)
+    ssi_modes = [m for m in ssi.modes if not any(abs(m.frequency_hz - e) < 0.2 for e in mains) or m.zeta > 5e-4]
+    if len(ssi_modes) < len(ssi.modes):
+        notes.append("SSI poles at mains frequencies with no damping were taken for hum, not modes")
+    modes = []
+    for m in ssi_modes:
+        near = [p.frequency_hz for p in peaks if abs(p.frequency_hz - m.frequency_hz) <= max(2 * spec.resolution_hz,
+                                                                                               0.02 * m.frequency_hz)]
+        modes.append((m.frequency_hz, m, near[0] if near else None, m.shape))
+    if use == "decay":
+        # a clear spectral peak that SSI did not keep is still analysed as a decay
+        for p in peaks:
+            if p.prominence_db >= 15 and not any(abs(p.frequency_hz - m[0]) <= 0.02 * p.frequency_hz for m in modes):
+                modes.append((p.frequency_hz, None, p.frequency_hz, p.shape))
+    modes.sort(key=lambda m: m[0])
+    noise_src = ""
+    if use == "ssi":
+        out = [MeasuredMode(m.frequency_hz, m.zeta, m.frequency_ci95_hz, m.zeta_ci95, "ssi_cov", m.shape, m, fdd,
+                            problem="" if math.isfinite(m.zeta_ci95[0]) else "")
+               for _, m, fdd, _ in modes]
+    else:
+        out, noise_src = _decay_estimates(rec, y, names, exc, modes, (lo, hi))
+    return RecordAnalysis(rec, kind, use, (lo, hi), exc, start / fs, spec, peaks, ssi, tuple(out), mains, noise_src,
+                          tuple(notes))
+
+
+def mode_band(f: float, freqs: list[float]) -> tuple[float, float]:
+    """The band a mode at f is analysed in: ±25 %, and no further than half-way to its
+    neighbours, so a neighbour never leaks in."""
+    lower = [x for x in freqs if x < f]
+    upper = [x for x in freqs if x > f]
+    lo = max(0.75 * f, 0.5 * (f + lower[-1]) if lower else 0.0)
+    hi = min(1.25 * f, 0.5 * (f + upper[0]) if upper else math.inf)
+    return lo, hi
+
+
+def _decay_estimates(rec, y, names, exc: Excitation, modes, band):
+    # decays are estimated at about eight times the band's top, not at the hammer's kHz
+    fs0 = rec.sample_rate_hz
+    y, fs = decimate_to_band(y, fs0, 2 * band[1])
+    q = int(round(fs0 / fs))
+    t = rec.t_s[0] + np.arange(y.shape[0]) / fs
+    n = y.shape[0]
+    exc = Excitation(exc.kind, tuple(i // q for i in exc.onsets), exc.peaks_m_per_s2, fs)
+    freqs = [m[0] for m in modes]
+    clipped_until = 0
+    if rec.clipped:
+        for c in names:
+            mask = rec.clipped[rec.channels.index(c)]
+            if mask.any():
+                clipped_until = max(clipped_until, int(np.flatnonzero(mask).max()) // q + int(0.05 * fs))
+    out = []
+    noise_src = ""
+    onsets = list(exc.onsets) or [0]
+    for f0, ssim, fdd, shape in modes:
+        mb = mode_band(f0, freqs)
+        if mb[1] >= 0.45 * fs:
+            continue
+        period = 1.0 / f0
+        ests: list[DecayEstimate] = []
+        best_amp = None
+        for k, on in enumerate(onsets):
+            nxt = onsets[k + 1] if k + 1 < len(onsets) else n
+            for j, c in enumerate(names):
+                xb = bandpass(y[:, j], fs, f0, band=mb)
+                floor, noise_src = noise_floor(xb, fs, exc, mb[1] - mb[0])
+                i0 = on + int(max(0.02, 3 * period) * fs) if exc.kind == "hammer" else on + int(period * fs)
+                i0 = max(i0, clipped_until if clipped_until > on else 0)
+                edge = int(4 * period * fs)
+                env = np.abs(sig.hilbert(xb[i0:min(nxt, n)])) if i0 < min(nxt, n) - 8 else np.zeros(0)
+                if env.size == 0:
+                    continue
+                w = max(1, int(round(fs / f0)))
+                smooth = np.convolve(env, np.ones(w) / w, mode="same")
+                if smooth[: w * 2].max() < 10 * floor:
+                    continue  # the mode is not in this channel, or too weak after this impact
+                below = np.flatnonzero(smooth < 3 * 1.25 * floor)
+                i1 = i0 + (int(below[0]) if below.size else env.size)
+                i1 = min(i1, nxt - int(2 * period * fs), n - edge)
+                if i1 - i0 < 3 * period * fs:
+                    ests.append(DecayEstimate(k + 1, c, None, None,
+                                              f"the decay window ({max(i1 - i0, 0) / fs:.2f} s) holds fewer than 3 periods"))
+                    continue
+                ld = ft = None
+                prob = ""
+                try:
+                    ld = log_decrement(t, xb, f0, window=(i0, i1), band=mb)
+                except DecayError as exc_:
+                    prob = str(exc_)
+                try:
+                    ft = damped_sine_fit(t, xb, [f0], window=(i0, i1), zeta0=[max(ld.zeta if ld else 0.01, 1e-4)])[0]
+                    if not (0 < ft.zeta < 0.5) or not (mb[0] < ft.frequency_hz < mb[1]):
+                        prob, ft = f"the damped-sine fit gave f = {ft.frequency_hz:.4g} Hz, ζ = {ft.zeta:.3g}", None
+                except DecayError as exc_:
+                    prob = str(exc_)
+                ests.append(DecayEstimate(k + 1, c, ld, ft, prob))
+                amp = float(smooth[0])
+                if ft is not None and (best_amp is None or amp > best_amp[0]):
+                    best_amp = (amp, j, (i0, i1), floor)
+        out.append(_combine(f0, ssim, fdd, shape, ests, best_amp, t, y, fs, mb))
+    return out, noise_src
+
+
+def _combine(f0, ssim, fdd, shape, ests, best_amp, t, y, fs, mb) -> MeasuredMode:
+    fits = [e.fit for e in ests if e.fit is not None]
+    if not fits:
+        why = next((e.problem for e in ests if e.problem), "no channel carries the mode 10 × above its noise after an impact")
+        if ssim is not None:
+            return MeasuredMode(ssim.frequency_hz, ssim.zeta, ssim.frequency_ci95_hz, ssim.zeta_ci95, "ssi_cov", shape,
+                                ssim, fdd, tuple(ests), None, "")
+        return MeasuredMode(f0, math.nan, (math.nan, math.nan), (math.nan, math.nan), "none", shape, ssim, fdd,
+                            tuple(ests), None, f"no estimate: {why}")
+    z = np.array([e.zeta for e in fits])
+    f = np.array([e.frequency_hz for e in fits])
+    sz = np.array([max((e.zeta_ci95[1] - e.zeta_ci95[0]) / (2 * 1.96), 1e-9) for e in fits])
+    sf = np.array([max((e.frequency_ci95_hz[1] - e.frequency_ci95_hz[0]) / (2 * 1.96), 1e-12) for e in fits])
+    wz, wf = 1 / sz**2, 1 / sf**2
+    zbar, fbar = float(np.sum(wz * z) / wz.sum()), float(np.sum(wf * f) / wf.sum())
+    hz, hf = 1.96 / math.sqrt(wz.sum()), 1.96 / math.sqrt(wf.sum())
+    # estimates that disagree beyond their intervals: the interval covers their spread
+    if len(fits) > 1:
+        hz = max(hz, 1.96 * float(np.std(z, ddof=1)) / math.sqrt(len(fits)))
+        hf = max(hf, 1.96 * float(np.std(f, ddof=1)) / math.sqrt(len(fits)))
+    fci, zci = (fbar - hf, fbar + hf), (zbar - hz, zbar + hz)
+    amp = None
+    if best_amp is not None:
+        _, j, win, floor = best_amp
+        xb = bandpass(y[:, j], fs, f0, band=mb)
+        amp = amplitude_dependence(t, xb, fbar, win, noise_rms=floor)
+        if amp is not None:
+            if amp.frequency_drifts:
+                a, b = amp.frequency_range_hz
+                fci = (min(fci[0], a), max(fci[1], b))
+            if amp.zeta_drifts:
+                a, b = amp.zeta_range
+                zci = (min(zci[0], a), max(zci[1], b))
+    return MeasuredMode(fbar, zbar, fci, zci, "damped_sine_fit", shape, ssim, fdd, tuple(ests), amp, "")
