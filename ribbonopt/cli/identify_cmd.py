@@ -128,7 +128,7 @@ def _write_synthetic(problem, args) -> int:
     import numpy as np
 
     from ribbonopt.errors import ProblemError
-    from ribbonopt.identify.synthetic import add_noise, synthetic_decay
+    from ribbonopt.labdata.release import add_noise, synthetic_decay
     from ribbonopt.io.atomic import write_text
 
     if not (-20 <= args.snr <= 120):

@@ -142,12 +142,13 @@ def log_decrement(t: np.ndarray, y: np.ndarray, f0_hz: float, *, window: tuple[i
                          float(amp[0]), float(amp.size - 1))
 
 
-def _decimate(t: np.ndarray, y: np.ndarray, f_max: float) -> tuple[np.ndarray, np.ndarray]:
+def _decimate(t: np.ndarray, y: np.ndarray, f_max: float, cutoff_hz: float | None = None) -> tuple[np.ndarray, np.ndarray]:
     fs = 1.0 / float(np.median(np.diff(t)))
     q = max(1, int(fs // (8 * f_max)))
-    if q == 1:
+    if q == 1 and cutoff_hz is None:
         return t, y
-    sos = sig.butter(8, min(0.8 * fs / (2 * q), 3 * f_max), fs=fs, output="sos")
+    cut = min(0.8 * fs / (2 * q), cutoff_hz or 3 * f_max, 0.45 * fs)
+    sos = sig.butter(8, cut, fs=fs, output="sos")
     yf = sig.sosfiltfilt(sos, y)
     return t[::q], yf[::q]
 
@@ -178,9 +179,10 @@ def _model_and_jacobian(th: np.ndarray, t: np.ndarray, jacobian: bool = True):
 
 
 def damped_sine_fit(t: np.ndarray, y: np.ndarray, f0_hz, *, window: tuple[int, int] | None = None,
-                    zeta0=None, max_iter: int = 60) -> list[ModalEstimate]:
+                    zeta0=None, max_iter: int = 60, lowpass_hz: float | None = None) -> list[ModalEstimate]:
     """Fit damped sinusoids near the frequencies ``f0_hz`` (one or several) in the window
-    (default: chosen on the first mode). Returns one estimate per mode."""
+    (default: chosen on the first mode) of the record low-passed (zero phase, 8th order)
+    at ``lowpass_hz`` (default 3 × the highest frequency). Returns one estimate per mode."""
     f0 = np.atleast_1d(np.asarray(f0_hz, float))
     fs = 1.0 / float(np.median(np.diff(t)))
     if window is None:
@@ -190,7 +192,7 @@ def damped_sine_fit(t: np.ndarray, y: np.ndarray, f0_hz, *, window: tuple[int, i
     if i1 - i0 < 8 or (t[min(i1, len(t) - 1)] - t[i0]) * f0.min() < 1.0:
         raise DecayError(f"the window {t[i0]:.2f}–{t[min(i1, len(t) - 1)]:.2f} s holds less than one period of {f0.min():g} Hz")
     # low-pass the whole record, then cut the window: the filter's edges stay outside it
-    tdec, ydec = _decimate(t, y, float(f0.max()) * 1.3)
+    tdec, ydec = _decimate(t, y, float(f0.max()) * 1.3, lowpass_hz)
     keep = (tdec >= t[i0]) & (tdec <= t[min(i1, len(t) - 1)])
     td, yd = tdec[keep] - t[i0], ydec[keep]
     nm = f0.size
@@ -226,7 +228,7 @@ def damped_sine_fit(t: np.ndarray, y: np.ndarray, f0_hz, *, window: tuple[int, i
                     c_try = float(np.sum(np.asarray(Rf(th_try)) ** 2))
                 if np.isfinite(c_try) and c_try < cost:
                     th, lam, improved = th_try, max(lam / 3, 1e-9), True
-                    done = cost - c_try <= 1e-12 * cost
+                    done = cost - c_try <= 1e-11 * cost  # parameters then settled to ~3e-6 relative
                     cost = c_try
                     break
             lam *= 4

@@ -9,9 +9,9 @@
 * **Release**: no impact, but the record starts vibrating and its band envelope falls by
   10 dB or more (a sandbag released, a person stopping).
 * **Ambient**: neither; the response is stationary, and the record holds no free decay.
-* **Noise floor in a band**: the band-passed rms before the first impact (ending six
-  time constants of the band-pass before it) where at least 0.5 s of it exists, else over the last tenth of the record (which may still hold some
-  ringing: the floor is then an upper bound and the windows end early, never late).
+* **Noise floor in a band**: the band-passed rms before the first impact where 0.5 s of
+  quiet exists; else the noise density of the record's last quarter around the band,
+  the found modes' spectral lines taken out (:func:`noise_floor`).
 """
 
 from __future__ import annotations
@@ -91,14 +91,29 @@ def detect_excitation(y: np.ndarray, fs: float, band: tuple[float, float]) -> Ex
     return Excitation("ambient", (), (), fs)
 
 
-def noise_floor(x_band: np.ndarray, fs: float, exc: Excitation, bandwidth_hz: float) -> tuple[float, str]:
-    """RMS of the band-passed channel where nothing rings (m/s²) and where it was taken.
+def noise_floor(x: np.ndarray, x_band: np.ndarray, fs: float, exc: Excitation, band: tuple[float, float],
+                mode_hz=()) -> tuple[float, str]:
+    """RMS of the noise in a band (m/s²) and where it was taken.
 
-    The zero-phase band-pass smears an impact backwards by a few of its time constants
-    (about 1/bandwidth): the pre-impact part ends 6/bandwidth before the impact."""
+    Before the first impact where 0.5 s of quiet exists: the band-passed rms there. The
+    zero-phase band-pass smears an impact backwards by a few of its time constants (about
+    1/bandwidth), so that part ends 6/bandwidth before the impact. Otherwise from the
+    record's last quarter, where lightly damped modes still ring: its spectrum with the
+    found modes' lines taken out gives the noise density around the band, times the band's
+    width.
+    """
+    bw = band[1] - band[0]
     if exc.onsets:
-        first = exc.onsets[0] - int(max(0.05, 6.0 / bandwidth_hz) * fs)
+        first = exc.onsets[0] - int(max(0.05, 6.0 / bw) * fs)
         if first >= 0.6 * fs:
             return float(np.sqrt(np.mean(x_band[int(0.1 * fs):first] ** 2))), "before the first impact"
-    tail = x_band[-max(int(0.1 * x_band.size), 8):]
-    return float(np.sqrt(np.mean(tail**2))), "the record's last tenth"
+    tail = x[-max(int(0.25 * x.size), 16):]
+    nper = max(16, tail.size // 4)
+    f, P = sig.welch(tail, fs=fs, nperseg=nper)
+    df = f[1] - f[0]
+    near = (f >= 0.5 * band[0]) & (f <= min(2 * band[1], 0.45 * fs))
+    for fm in mode_hz:
+        near &= np.abs(f - fm) > 3 * df
+    if near.sum() < 3:
+        near = f > 0
+    return float(np.sqrt(np.median(P[near]) * bw)), "the record's last quarter (spectrum without the modes' lines)"

@@ -235,6 +235,9 @@ def identify(problem: Problem, record_files=(), *, configuration: str | None = N
                                   min_mac=spec.min_mac))
             pairings.append(pr)
             for p, m in zip(pr, an.modes):
+                if not m.estimated and p.model_mode is None:
+                    missing.append(f"{rec.source}: a mode at {m.frequency_hz:.4g} Hz was found (stable in SSI) but not "
+                                   f"estimated: {m.problem}")
                 if p.model_mode is None:
                     unpaired.append(UnpairedMode(rec.source, m, p.reason))
                     warnings.append(f"{rec.source}: a mode at {m.frequency_hz:.4g} Hz"

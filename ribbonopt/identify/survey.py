@@ -8,9 +8,10 @@
 3. **Modes are found in the data**, all channels together, never by looking where the
    model expects them: SSI-cov with automatic selection of the stable poles
    (:mod:`~ribbonopt.identify.ssi`) on the free part of a decay or on the whole ambient
-   record; the singular values of the spectral matrix (FDD) as a second opinion.
-4. **Estimates.** Decay records: every mode in every impact and every channel where it
-   stands 10 × above the noise gets the paper's log decrement and a damped-sine fit in
+   record; the singular values of the spectral matrix (FDD) as a second opinion beside
+   each mode, and the picture in the report.
+4. **Estimates.** Decay records: every mode in every impact and every channel where its
+   shape is at least 0.2 of its largest value and it stands 10 × above the noise gets the paper's log decrement and a damped-sine fit in
    its own band and window (from three periods after the impact to where its envelope
    meets the in-band noise floor, or the next impact); the fits combine by inverse
    variance over channels and impacts. Where f or ζ drift with amplitude, f(a) and ζ(a)
@@ -136,6 +137,10 @@ def analyse_record(rec: Record, *, band_hz=DEFAULT_BAND_HZ, method: str = "auto"
     y = np.column_stack([rec.channel(c) for c in names])
     fs = rec.sample_rate_hz
     lo, hi = _check_band(band_hz, fs, rec.source)
+    if rec.duration_s < 3 / lo:
+        raise ProblemError(f"the record ({rec.duration_s:.3g} s) is shorter than three periods of the band's lower edge "
+                           f"({lo:g} Hz: {3 / lo:.3g} s); give a longer record or raise the band's lower edge (--band)",
+                           file=rec.source, key="band_hz")
     notes = []
     if hi < band_hz[1]:
         notes.append(f"band cut to {hi:.4g} Hz (0.4 × the sample rate)")
@@ -171,11 +176,6 @@ def analyse_record(rec: Record, *, band_hz=DEFAULT_BAND_HZ, method: str = "auto"
         near = [p.frequency_hz for p in peaks if abs(p.frequency_hz - m.frequency_hz) <= max(2 * spec.resolution_hz,
                                                                                                0.02 * m.frequency_hz)]
         modes.append((m.frequency_hz, m, near[0] if near else None, m.shape))
-    if use == "decay":
-        # a clear spectral peak that SSI did not keep is still analysed as a decay
-        for p in peaks:
-            if p.prominence_db >= 15 and not any(abs(p.frequency_hz - m[0]) <= 0.02 * p.frequency_hz for m in modes):
-                modes.append((p.frequency_hz, None, p.frequency_hz, p.shape))
     modes.sort(key=lambda m: m[0])
     noise_src = ""
     if use == "ssi":
@@ -207,71 +207,118 @@ def _decay_estimates(rec, y, names, exc: Excitation, modes, band):
     n = y.shape[0]
     exc = Excitation(exc.kind, tuple(i // q for i in exc.onsets), exc.peaks_m_per_s2, fs)
     freqs = [m[0] for m in modes]
+    shapes = [m[3] for m in modes]
     clipped_until = 0
     if rec.clipped:
         for c in names:
             mask = rec.clipped[rec.channels.index(c)]
             if mask.any():
                 clipped_until = max(clipped_until, int(np.flatnonzero(mask).max()) // q + int(0.05 * fs))
-    out = []
     noise_src = ""
     onsets = list(exc.onsets) or [0]
-    for f0, ssim, fdd, shape in modes:
-        mb = mode_band(f0, freqs)
-        if mb[1] >= 0.45 * fs:
-            continue
-        period = 1.0 / f0
-        ests: list[DecayEstimate] = []
-        best_amp = None
-        for k, on in enumerate(onsets):
-            nxt = onsets[k + 1] if k + 1 < len(onsets) else n
-            for j, c in enumerate(names):
-                xb = bandpass(y[:, j], fs, f0, band=mb)
-                floor, noise_src = noise_floor(xb, fs, exc, mb[1] - mb[0])
-                i0 = on + int(max(0.02, 3 * period) * fs) if exc.kind == "hammer" else on + int(period * fs)
-                i0 = max(i0, clipped_until if clipped_until > on else 0)
-                edge = int(4 * period * fs)
-                env = np.abs(sig.hilbert(xb[i0:min(nxt, n)])) if i0 < min(nxt, n) - 8 else np.zeros(0)
-                if env.size == 0:
+    ests: list[list[DecayEstimate]] = [[] for _ in modes]
+    best_amp: list = [None] * len(modes)
+    analysable = [i for i, f0 in enumerate(freqs) if mode_band(f0, freqs)[1] < 0.45 * fs]
+    for k, on in enumerate(onsets):
+        nxt = onsets[k + 1] if k + 1 < len(onsets) else n
+        for j, c in enumerate(names):
+            found = {}
+            for i in analysable:
+                if abs(shapes[i][j]) < 0.2:
+                    continue  # near a node of the mode: its band there holds mostly the neighbours' leakage
+                got = _mode_window(t, y[:, j], fs, exc, on, nxt, freqs, i, clipped_until)
+                if got is None:
                     continue
-                w = max(1, int(round(fs / f0)))
-                smooth = np.convolve(env, np.ones(w) / w, mode="same")
-                if smooth[: w * 2].max() < 10 * floor:
-                    continue  # the mode is not in this channel, or too weak after this impact
-                below = np.flatnonzero(smooth < 3 * 1.25 * floor)
-                i1 = i0 + (int(below[0]) if below.size else env.size)
-                i1 = min(i1, nxt - int(2 * period * fs), n - edge)
-                if i1 - i0 < 3 * period * fs:
-                    ests.append(DecayEstimate(k + 1, c, None, None,
-                                              f"the decay window ({max(i1 - i0, 0) / fs:.2f} s) holds fewer than 3 periods"))
+                if isinstance(got, str):
+                    ests[i].append(DecayEstimate(k + 1, c, None, None, got))
                     continue
-                ld = ft = None
-                prob = ""
-                try:
-                    ld = log_decrement(t, xb, f0, window=(i0, i1), band=mb)
-                except DecayError as exc_:
-                    prob = str(exc_)
-                try:
-                    ft = damped_sine_fit(t, xb, [f0], window=(i0, i1), zeta0=[max(ld.zeta if ld else 0.01, 1e-4)])[0]
-                    if not (0 < ft.zeta < 0.5) or not (mb[0] < ft.frequency_hz < mb[1]):
-                        prob, ft = f"the damped-sine fit gave f = {ft.frequency_hz:.4g} Hz, ζ = {ft.zeta:.3g}", None
-                except DecayError as exc_:
-                    prob = str(exc_)
-                ests.append(DecayEstimate(k + 1, c, ld, ft, prob))
-                amp = float(smooth[0])
-                if ft is not None and (best_amp is None or amp > best_amp[0]):
-                    best_amp = (amp, j, (i0, i1), floor)
-        out.append(_combine(f0, ssim, fdd, shape, ests, best_amp, t, y, fs, mb))
+                found[i] = got
+                noise_src = got[5]
+            if found:
+                _joint_fit(t, y[:, j], found, freqs, shapes, j, band, k, c, ests, best_amp)
+    out = [_combine(f0, ssim, fdd, shape, ests[i], best_amp[i], t, y, fs, mode_band(f0, freqs))
+           for i, (f0, ssim, fdd, shape) in enumerate(modes) if i in analysable]
     return out, noise_src
+
+
+def _mode_window(t, x, fs, exc, on, nxt, freqs, i, clipped_until):
+    """(i0, i1, floor, log decrement or problem, start amplitude, floor source) of mode i
+    after one impact in one channel; a string when the window is too short; None when
+    the mode does not stand 10 × above the noise there."""
+    f0 = freqs[i]
+    mb = mode_band(f0, freqs)
+    period = 1.0 / f0
+    n = x.size
+    xb = bandpass(x, fs, f0, band=mb)
+    floor, src = noise_floor(x, xb, fs, exc, mb, freqs)
+    i0 = on + int(max(0.02, 3 * period) * fs) if exc.kind == "hammer" else on + int(period * fs)
+    i0 = max(i0, clipped_until if clipped_until > on else 0)
+    edge = int(max(4 * period, 4 / (mb[1] - mb[0])) * fs)  # the zero-phase band-pass rings ~1/bandwidth at the end
+    if i0 >= min(nxt, n) - 8:
+        return None
+    env = np.abs(sig.hilbert(xb[i0:min(nxt, n)]))
+    w = max(1, int(round(fs / f0)))
+    smooth = np.convolve(env, np.ones(w) / w, mode="same")
+    if smooth[: w * 2].max() < 10 * floor:
+        return None
+    below = np.flatnonzero(smooth < 3 * 1.25 * floor)
+    i1 = i0 + (int(below[0]) if below.size else env.size)
+    i1 = min(i1, nxt - int(2 * period * fs), n - edge)
+    if i1 - i0 < 3 * period * fs:
+        return f"the decay window ({max(i1 - i0, 0) / fs:.2f} s) holds fewer than 3 periods"
+    # the narrow band-pass rings for about 4/bandwidth after the impact: the peaks the log
+    # decrement reads start after that (the fit's wider band needs no such wait)
+    i0_ld = max(i0, on + int(4 / (mb[1] - mb[0]) * fs))
+    try:
+        ld = log_decrement(t, xb, f0, window=(i0_ld if i1 - i0_ld >= 3 * period * fs else i0, i1), band=mb)
+    except DecayError as e:
+        ld = str(e)
+    return i0, i1, floor, ld, float(smooth[0]), src
+
+
+def _joint_fit(t, x, found, freqs, shapes, j, band, k, c, ests, best_amp):
+    """Per mode, a damped-sine fit on the record band-passed over [0.6 f, 1.8 f], of the
+    mode and of every found neighbour the channel carries in that band.
+
+    The band is wide so that the band-pass's own transient after an impact (about four
+    of its time constants, 4/bandwidth) dies within the three periods the window skips;
+    the mode's narrow analysis band would distort the first seconds of a low mode's
+    decay (−3 % in ζ₁ of the model's release). The neighbours are fitted, not filtered."""
+    fs = 1.0 / float(t[1] - t[0])
+    for i in sorted(found):
+        f0 = freqs[i]
+        lo, hi = 0.6 * f0, 1.8 * f0
+        # no neighbour on a band edge, half in and half out: the edge moves past it
+        for fm in sorted(freqs):
+            if hi / 1.25 < fm < 1.25 * hi:
+                hi = 1.25 * fm
+            if lo / 1.25 < fm < 1.25 * lo:
+                lo = fm / 1.25
+        lo, hi = max(lo, 0.5 * band[0]), min(hi, 0.45 * fs)
+        ids = [m for m in range(len(freqs)) if lo < freqs[m] < hi and (m == i or abs(shapes[m][j]) >= 0.1)]
+        i0, i1, floor, ld, amp, _ = found[i]
+        mb = mode_band(f0, freqs)
+        try:
+            xw = bandpass(x, fs, f0, band=(lo, hi))
+            z0 = [max(ld.zeta, 1e-4) if (m == i and not isinstance(ld, str)) else 0.01 for m in ids]
+            fits = damped_sine_fit(t, xw, [freqs[m] for m in ids], window=(i0, i1), zeta0=z0)
+            ft = fits[ids.index(i)]
+            prob = ld if isinstance(ld, str) else ""
+            if not (0 < ft.zeta < 0.5) or not (mb[0] < ft.frequency_hz < mb[1]):
+                prob, ft = f"the damped-sine fit gave f = {ft.frequency_hz:.4g} Hz, ζ = {ft.zeta:.3g}", None
+        except DecayError as e:
+            prob, ft = str(e), None
+        ests[i].append(DecayEstimate(k + 1, c, None if isinstance(ld, str) else ld, ft, prob))
+        if ft is not None and (best_amp[i] is None or amp > best_amp[i][0]):
+            best_amp[i] = (amp, j, (i0, i1), floor)
 
 
 def _combine(f0, ssim, fdd, shape, ests, best_amp, t, y, fs, mb) -> MeasuredMode:
     fits = [e.fit for e in ests if e.fit is not None]
     if not fits:
+        # SSI's damping of a decay that has not died out is biased (the correlations of a
+        # decaying signal over a finite record are not those of the system): no fallback
         why = next((e.problem for e in ests if e.problem), "no channel carries the mode 10 × above its noise after an impact")
-        if ssim is not None:
-            return MeasuredMode(ssim.frequency_hz, ssim.zeta, ssim.frequency_ci95_hz, ssim.zeta_ci95, "ssi_cov", shape,
-                                ssim, fdd, tuple(ests), None, "")
         return MeasuredMode(f0, math.nan, (math.nan, math.nan), (math.nan, math.nan), "none", shape, ssim, fdd,
                             tuple(ests), None, f"no estimate: {why}")
     z = np.array([e.zeta for e in fits])

@@ -1,4 +1,4 @@
-"""Synthetic free-decay records from the model (for tests, benchmarks and demos).
+"""Synthetic free-decay records from the nonlinear model (a release from a small deflection).
 
 The nonlinear plate chain (constant pre-tension, modal damping), released from a small
 deflection that mixes the modes, recorded as vertical accelerations at deck positions.
