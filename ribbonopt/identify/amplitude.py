@@ -7,7 +7,8 @@ windows of ``cycles`` periods (half overlapping); in each, straight lines throug
 unwrapped phase and the log envelope give ω and σ, so f = ω/2π and ζ = σ/√(σ² + ω²), at
 the window's mean amplitude a. A trend of f (or ζ) against a is significant when the
 straight line through (a, f) has a slope t-statistic above 4 and changes f by more than
-0.3 % (ζ by more than 15 %) over the amplitudes seen.
+0.3 % (ζ by more than 15 %) over the amplitudes seen; each window is weighted by its
+amplitude, since noise moves a window's estimate by about σ_noise / a.
 """
 
 from __future__ import annotations
@@ -47,9 +48,10 @@ class AmplitudeDependence:
 def _trend(a: np.ndarray, v: np.ndarray, rel: float) -> bool:
     if a.size < 4 or np.ptp(a) == 0:
         return False
-    A = np.column_stack([np.ones_like(a), a])
-    coef, res, *_ = np.linalg.lstsq(A, v, rcond=None)
-    r = v - A @ coef
+    # noise moves a window's estimate by about σ/a: weight each window by its amplitude
+    A = np.column_stack([np.ones_like(a), a]) * a[:, None]
+    coef, *_ = np.linalg.lstsq(A, v * a, rcond=None)
+    r = v * a - A @ coef
     s2 = float(r @ r) / max(1, a.size - 2)
     cov = s2 * np.linalg.inv(A.T @ A)
     tstat = abs(coef[1]) / math.sqrt(cov[1, 1]) if cov[1, 1] > 0 else math.inf
@@ -70,11 +72,12 @@ def amplitude_dependence(t: np.ndarray, x_band: np.ndarray, f0_hz: float, window
     if w < 8:
         return None
     rows = []
-    for s in range(0, env.size - w + 1, max(1, w // 2)):
+    # the analytic signal is unreliable within half a window of the segment's end
+    for s in range(0, env.size - w - w // 2 + 1, max(1, w // 2)):
         e = env[s:s + w]
         a = float(np.exp(np.mean(np.log(np.maximum(e, 1e-300)))))
-        if a < 10 * noise_rms:
-            break
+        if a < 10 * noise_rms or (rows and a > 1.1 * rows[-1][0]):
+            break  # into the noise, or something else (the next impact) arrives
         tt = (np.arange(w) - 0.5 * w) / fs
         om = np.polyfit(tt, ph[s:s + w], 1)[0]
         sg = -np.polyfit(tt, np.log(np.maximum(e, 1e-300)), 1)[0]

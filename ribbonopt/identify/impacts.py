@@ -6,8 +6,9 @@
   band-limited level before. Hits closer than 0.25 s (a bouncing hammer) are one impact.
   A DC step is broadband too, but excites nothing in the band, so the second test
   refuses it.
-* **Release**: no impact, but the record starts vibrating and its band envelope falls by
-  10 dB or more (a sandbag released, a person stopping).
+* **Release**: no impact, but the band level peaks in the first 30 % of the record and
+  the tenth after the peak stands 10 dB above the last quarter (a sandbag released, a
+  person stopping).
 * **Ambient**: neither; the response is stationary, and the record holds no free decay.
 * **Noise floor in a band**: the band-passed rms before the first impact where 0.5 s of
   quiet exists; else the noise density of the record's last quarter around the band,
@@ -81,13 +82,18 @@ def detect_excitation(y: np.ndarray, fs: float, band: tuple[float, float]) -> Ex
         peaks.append(float(np.max(np.abs(y[s:min(n, s + int(0.02 * fs))]))))
     if onsets:
         return Excitation("hammer", tuple(onsets), tuple(peaks), fs)
-    # a release: the band envelope (1 s) peaks early and falls by 10 dB
+    # a release: the band level peaks early, and the tenth of the record after the peak
+    # stands 10 dB above its last quarter (single 1 s windows of a stationary response
+    # scatter by more than 10 dB, so whole stretches are compared)
     env1 = np.sqrt(np.sum(band_rms_envelope(yh, fs, band, 1.0) ** 2, axis=1))
     edge = int(min(1.0 * fs, n // 10))
     body = env1[edge:n - edge] if n > 2 * edge + 2 else env1
     kmax = int(np.argmax(body)) + (edge if n > 2 * edge + 2 else 0)
-    if kmax < 0.3 * n and np.min(env1[kmax:n - edge if n > 2 * edge + 2 else n]) < env1[kmax] / 10 ** (10 / 20):
-        return Excitation("release", (kmax,), (float(np.max(np.abs(y[kmax]))),), fs)
+    if kmax < 0.3 * n:
+        early = np.sqrt(np.mean(env1[kmax:kmax + max(1, n // 10)] ** 2))
+        late = np.sqrt(np.mean(env1[-max(1, n // 4):] ** 2))
+        if early > 10 ** (10 / 20) * late:
+            return Excitation("release", (kmax,), (float(np.max(np.abs(y[kmax]))),), fs)
     return Excitation("ambient", (), (), fs)
 
 

@@ -31,6 +31,8 @@ __all__ = ["Record", "read_record", "read_records", "clean_record", "UNIT_FACTOR
 
 G0 = 9.80665
 #: Accepted units of acceleration and their factor to m/s².
+#: Quality factor of the mains notches: −3 dB width f/Q (1.7 Hz at 50 Hz).
+NOTCH_Q = 30.0
 UNIT_FACTORS = {"m/s^2": 1.0, "m/s2": 1.0, "m/s²": 1.0, "ms-2": 1.0, "m s-2": 1.0, "g": G0, "mm/s^2": 1e-3,
                 "mm/s2": 1e-3, "mm/s²": 1e-3, "mg": G0 * 1e-3}
 
@@ -45,6 +47,7 @@ class Record:
     notes: tuple[str, ...] = field(default=())
     clipped: tuple[np.ndarray, ...] = field(default=())  # per channel: boolean mask of clipped samples
     format: str = ""  # what the reader found: "csv (semicolon-separated)", "lvm (X_Columns=Multi, …)", …
+    notched_hz: tuple[float, ...] = field(default=())  # mains lines notched out of some channel (Q = NOTCH_Q)
 
     @property
     def sample_rate_hz(self) -> float:
@@ -190,6 +193,7 @@ def clean_record(source: str, t, data, names, units, *, mains_hz: float | None =
         data[:, j] = x - A @ c
     # mains hum
     fs = 1.0 / step
+    notched: set[float] = set()
     for j, n in enumerate(names):
         fr, P = _psd_for_lines(data[:, j], fs)
         removed = []
@@ -199,12 +203,14 @@ def clean_record(source: str, t, data, names, units, *, mains_hz: float | None =
                 if f >= 0.45 * fs:
                     break
                 if _has_line(fr, P, f):
-                    b, a = sig.iirnotch(f, 30.0, fs)
+                    b, a = sig.iirnotch(f, NOTCH_Q, fs)
                     data[:, j] = sig.filtfilt(b, a, data[:, j])
                     removed.append(f)
+                    notched.add(f)
         if removed:
             notes.append(f"channel {n}: mains hum removed at {', '.join(f'{f:g}' for f in removed)} Hz")
-    return Record(source, t, data, tuple(names), tuple(units), tuple(notes), tuple(clipped), format)
+    return Record(source, t, data, tuple(names), tuple(units), tuple(notes), tuple(clipped), format,
+                  tuple(sorted(notched)))
 
 
 def _psd_for_lines(x: np.ndarray, fs: float) -> tuple[np.ndarray, np.ndarray]:

@@ -3,8 +3,9 @@ diagram and automatic selection of the stable poles.
 
 Steps (Peeters & De Roeck 1999):
 
-1. Output correlations R_k = E[y_{t+k} y_tᵀ] for k = 0 … 2i, all channel pairs at once
-   by FFT (O(N log N), not the O(i² N) product of stacked data).
+1. Output correlations R_k = E[y_{t+k} y_tᵀ] for k = 0 … 2i, over the same samples t
+   for every lag, all channel pairs at once by FFT (O(N log N), not the O(i² N) product
+   of stacked data).
 2. The block Toeplitz matrix T = [R_{i+p−q}] (p, q = 0 … i−1) and its SVD T = U S Vᵀ.
 3. For every order n: the state matrix from the shift of the observability matrix,
    A_n = (U_up,n)⁺ U_down,n, computed for all orders from one QR decomposition of U_up
@@ -83,13 +84,18 @@ def mac(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def correlations(y: np.ndarray, max_lag: int) -> np.ndarray:
     """R_k (k = 0 … max_lag) of zero-mean outputs y (n, l): array (max_lag + 1, l, l),
-    R_k[a, b] = Σ_t y_a(t + k) y_b(t) / (n − k)."""
+    R_k[a, b] = Σ_{t < n − max_lag} y_a(t + k) y_b(t) / (n − max_lag).
+
+    Every lag sums over the same samples t: with n − k terms per lag instead, a record
+    that decays (a hammer test) weighs its quiet end differently at every lag, which
+    biases the damping (by −13 % and −24 % on a 12 s hammer record's first two modes)."""
     n, _ = y.shape
+    m = n - max_lag
     nfft = 1 << int(math.ceil(math.log2(n + max_lag + 1)))
     Y = np.fft.rfft(y, nfft, axis=0)
-    S = Y[:, :, None] * Y[:, None, :].conj()
-    r = np.fft.irfft(S, nfft, axis=0)[: max_lag + 1]
-    return r / (n - np.arange(max_lag + 1))[:, None, None]
+    Yt = np.fft.rfft(y[:m], nfft, axis=0)
+    S = Y[:, :, None] * Yt[:, None, :].conj()
+    return np.fft.irfft(S, nfft, axis=0)[: max_lag + 1] / m
 
 
 def _toeplitz(R: np.ndarray, i: int) -> np.ndarray:

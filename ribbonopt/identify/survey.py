@@ -31,7 +31,7 @@ from ribbonopt.errors import ProblemError
 from ribbonopt.identify.amplitude import AmplitudeDependence, amplitude_dependence
 from ribbonopt.identify.decay import DecayError, ModalEstimate, bandpass, damped_sine_fit, log_decrement
 from ribbonopt.identify.impacts import Excitation, detect_excitation, noise_floor
-from ribbonopt.identify.records import Record
+from ribbonopt.identify.records import NOTCH_Q, Record
 from ribbonopt.identify.spectra import SpectralMatrix, SpectralPeak, decimate_to_band, fdd_peaks, mains_lines, spectral_matrix
 from ribbonopt.identify.ssi import SSIMode, SSIResult, ssi_cov
 from ribbonopt.problem.schema import IDENTIFICATION_METHODS, IdentificationSpec
@@ -168,9 +168,18 @@ def analyse_record(rec: Record, *, band_hz=DEFAULT_BAND_HZ, method: str = "auto"
     mains = tuple(mains_lines(lo, hi, mains_hz))
     peaks = tuple(fdd_peaks(spec, min_prominence_db=6.0 if use == "ssi" else 10.0, exclude_hz=mains))
     ssi = ssi_cov(yd, fsd, band_hz=(lo, hi), blocks=8 if use == "ssi" else 0)
-    ssi_modes = [m for m in ssi.modes if not any(abs(m.frequency_hz - e) < 0.2 for e in mains) or m.zeta > 5e-4]
-    if len(ssi_modes) < len(ssi.modes):
-        notes.append("SSI poles at mains frequencies with no damping were taken for hum, not modes")
+    ssi_modes = []
+    for m in ssi.modes:
+        hum = [e for e in mains if abs(m.frequency_hz - e) < 0.2 and m.zeta <= 5e-4]
+        cut = [e for e in rec.notched_hz if abs(m.frequency_hz - e) < 2 * e / NOTCH_Q]
+        if hum:
+            notes.append(f"an undamped SSI pole at {m.frequency_hz:.4g} Hz is mains hum ({hum[0]:g} Hz), not a mode")
+        elif cut:
+            # the notch took this part of the spectrum out: what SSI finds there is the notch
+            notes.append(f"an SSI pole at {m.frequency_hz:.4g} Hz lies in the notch of the mains line at {cut[0]:g} Hz: "
+                         "not taken as a mode (a mode there cannot be identified from this record)")
+        else:
+            ssi_modes.append(m)
     modes = []
     for m in ssi_modes:
         near = [p.frequency_hz for p in peaks if abs(p.frequency_hz - m.frequency_hz) <= max(2 * spec.resolution_hz,
@@ -263,7 +272,8 @@ def _mode_window(t, x, fs, exc, on, nxt, freqs, i, clipped_until):
         return None
     below = np.flatnonzero(smooth < 3 * 1.25 * floor)
     i1 = i0 + (int(below[0]) if below.size else env.size)
-    i1 = min(i1, nxt - int(2 * period * fs), n - edge)
+    # the zero-phase band-pass also smears the next impact backwards by about 4/bandwidth
+    i1 = min(i1, nxt - int(max(2 * period, 4 / (mb[1] - mb[0])) * fs), n - edge)
     if i1 - i0 < 3 * period * fs:
         return f"the decay window ({max(i1 - i0, 0) / fs:.2f} s) holds fewer than 3 periods"
     # the narrow band-pass rings for about 4/bandwidth after the impact: the peaks the log

@@ -35,7 +35,7 @@ def _bytes(path: Path) -> bytes:
 
 def _text(raw: bytes) -> str:
     try:
-        return raw.decode("utf-8")
+        return raw.decode("utf-8-sig")  # a byte-order mark (Excel writes one) is not text
     except UnicodeDecodeError:
         return raw.decode("cp1252", errors="replace")  # LabVIEW on Windows writes the system code page
 
