@@ -23,6 +23,7 @@ def main(argv=None) -> int:
     for c in ("figure", "value", "baseline (same run)", "ratio", "target", "met"):
         t.add_column(c, justify="left" if c in ("figure", "target") else "right")
     t0 = time.perf_counter()
+    missed = []
     for name in mods:
         mod = importlib.import_module(f"benchmarks.{name}")
         with console.status(f"running {name} …"):
@@ -33,10 +34,14 @@ def main(argv=None) -> int:
                 base += f" ({r.baseline_what})"
             ratio = "–" if r.ratio is None else f"{r.ratio:.3g}×"
             met = "–" if r.met is None else ("yes" if r.met else "NO")
+            if r.met is False:
+                missed.append(r.figure)
             t.add_row(r.figure, f"{r.value:.4g} {r.unit}".strip(), base, ratio, r.target, met)
     console.print(t)
     console.print(f"total {time.perf_counter() - t0:.1f} s")
-    return 0
+    for m in missed:
+        console.print(f"target missed: {m}")
+    return 1 if missed else 0
 
 
 if __name__ == "__main__":

@@ -1,67 +1,129 @@
-"""Identification speed (issue: identification).
+"""Identification speed (issue 13), both sides in the same run, alternating.
 
-* a 60 s, 3-channel, 1 kHz free-decay record (all modes below 12 Hz): reading-free
-  cleaning + both estimators on every channel; target < 2 s. Baseline, same run: the
-  same fit with scipy's least_squares and finite-difference Jacobian on one channel.
-* the stiffness fit of prestress and bearing stiffness to 7 frequencies; target < 1 s.
+* ``ribbonopt identify --no-figures`` on a 12 s × 3 channel × 7.3 kHz hammer record
+  (LabVIEW .lvm) and on a 10 min × 3 channel × 200 Hz ambient record (CSV): the stage
+  in-process (read, find, estimate, pair; target ≤ 3 s each) and the whole command as a
+  subprocess (its Python start and imports measured separately beside it).
+* SSI-cov against pyOMA2's SSI-cov on the ambient record at the same block rows (60)
+  and orders (2 … 80): poles of every order and the stabilisation check; target ≥ 3×.
+* A 600 000 × 3 CSV (semicolon, decimal comma): ≤ 2 s and ≤ 100 MB, pandas' read_csv
+  of the same file beside it.
+* The stiffness fit of prestress and bearing stiffness to 7 frequencies; target < 1 s.
 """
 
 from __future__ import annotations
 
+import logging
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
 import time
+import tracemalloc
 from pathlib import Path
 
 import numpy as np
 
-from benchmarks.common import Row
-from ribbonopt.identify.damping import identify_damping
+os.environ.setdefault("TQDM_DISABLE", "1")  # pyOMA2's progress bars
+
+from benchmarks.common import Row, alternate, spread
 from ribbonopt.identify.frequencies import fit_frequencies
-from ribbonopt.identify.records import clean_record
-from ribbonopt.identify.synthetic import add_noise, synthetic_decay
+from ribbonopt.identify.records import read_record
+from ribbonopt.identify.ssi import ssi_cov
+from ribbonopt.identify.stage import identify
+from ribbonopt.labdata.accuracy import ambient_case, hammer_case, small_system
+from ribbonopt.labdata.files import write_record
 from ribbonopt.model.analysis import build_chain
 from ribbonopt.model.chain import nominal_parameters
 from ribbonopt.problem.loader import load_problem
 
+ROOT = Path(__file__).parents[1]
+PROBLEM = ROOT / "problems" / "tub_setup_a.toml"
 
-def _scipy_fit(t, y, f0, z0):
-    from scipy.optimize import least_squares
 
-    keep = t > 1.0
-    tt, yy = t[keep] - t[keep][0], y[keep]
+def _command(record: Path, out: Path) -> float:
+    t0 = time.perf_counter()
+    subprocess.run([sys.executable, "-m", "ribbonopt.cli.main", "identify", str(PROBLEM), "--record", str(record),
+                    "--no-figures", "--results", str(out)], capture_output=True, check=False)
+    return time.perf_counter() - t0
 
-    def r(th):
-        out = -yy.copy()
-        for m in range(len(f0)):
-            a, b, f, z = th[4 * m:4 * m + 4]
-            w = 2 * np.pi * f
-            out += np.exp(-z * w * tt) * (a * np.cos(w * np.sqrt(1 - z * z) * tt) + b * np.sin(w * np.sqrt(1 - z * z) * tt))
-        return out
 
-    th0 = np.concatenate([[0.1, 0.1, f, z] for f, z in zip(f0, z0)])
-    return least_squares(r, th0, method="lm")
+def _imports() -> float:
+    t0 = time.perf_counter()
+    subprocess.run([sys.executable, "-c", "import ribbonopt.identify.stage, ribbonopt.problem.loader"], check=True)
+    return time.perf_counter() - t0
+
+
+def _pyoma(y, fs, br, ordmax):
+    logging.getLogger("pyoma2").setLevel(logging.ERROR)
+    from pyoma2.algorithms import SSI
+    from pyoma2.setup import SingleSetup
+
+    ss = SingleSetup(y, fs=fs)
+    alg = SSI(name="ssicov", method="cov", br=br, ordmax=ordmax, step=2)
+    ss.add_algorithms(alg)
+    ss.run_by_name("ssicov")
+    return alg.result
 
 
 def run() -> list[Row]:
-    problem = load_problem(Path(__file__).parents[1] / "problems" / "tub_setup_a.toml")
-    sd = synthetic_decay(problem)
-    rng = np.random.default_rng(0)
-    noisy = add_noise(sd.data, 20, rng)
-    t0 = time.perf_counter()
-    rec = clean_record("benchmark", sd.t_s, noisy, list(sd.channels), ["m/s^2"] * 3)
-    res = identify_damping(rec, sd.true_hz)
-    t_id = time.perf_counter() - t0
-    n_modes = sum(1 for ch in res for m in ch.modes if m.fit is not None)
-    t0 = time.perf_counter()
-    _scipy_fit(sd.t_s, noisy[:, 1], sd.true_hz[[0, 2, 4, 6]], sd.true_zeta[[0, 2, 4, 6]])
-    t_sp = time.perf_counter() - t0
+    rows = []
+    problem = load_problem(PROBLEM)
+    s = small_system()
+    with tempfile.TemporaryDirectory() as d:
+        d = Path(d)
+        hammer = hammer_case(s, 20, 0)
+        fh = write_record(d / "hammer.lvm", hammer.t_s, hammer.data, hammer.channels, "lvm-comma-one")
+        amb = ambient_case(s, 20, 0)
+        fa = write_record(d / "ambient.csv", amb.t_s, amb.data, amb.channels, "csv-semicolon-decimal-comma")
+        imp = statistics.median(_imports() for _ in range(3))
+        for name, f in (("hammer 12 s × 3 ch × 7.3 kHz (.lvm)", fh), ("ambient 10 min × 3 ch × 200 Hz (CSV)", fa)):
+            stage, cmd = alternate(lambda: identify(problem, [f]), lambda: _command(f, d / "out"), repeat=3)
+            st, cm = statistics.median(stage), statistics.median(cmd)
+            rows.append(Row(f"identify stage, {name} ({spread(stage)} s)", st, "s", cm,
+                            f"the whole command, {spread(cmd)} s; Python start + imports alone {imp:.2f} s", "≤ 3 s",
+                            st <= 3.0))
+        # SSI-cov against pyOMA2, same block rows and orders
+        y = np.column_stack([amb.channel(c) for c in amb.channels])
+        try:
+            import pyoma2  # noqa: F401
+        except ImportError:
+            rows.append(Row("SSI-cov vs pyOMA2 (not installed: pip install pyoma-2)", float("nan"), "s", None, "", "≥ 3×",
+                            None))
+        else:
+            ours, peer = alternate(lambda: ssi_cov(y, 200.0, band_hz=(0.5, 40.0), block_rows=60, orders=range(2, 81, 2),
+                                                   blocks=0),
+                                   lambda: _pyoma(y, 200.0, 60, 80), repeat=3)
+            o, p = statistics.median(ours), statistics.median(peer)
+            rows.append(Row(f"SSI-cov, 120 000 × 3, 60 block rows, orders 2–80 ({spread(ours)} s)", o, "s", p,
+                            f"pyOMA2 SSI-cov, {spread(peer)} s", "≥ 3×", p / o >= 3.0))
+        # large CSV
+        n = 600_000
+        t = np.arange(n) / 7300.0
+        big = write_record(d / "big.csv", t, np.column_stack([np.sin(2 * np.pi * f * t) for f in (1.0, 2.0, 3.0)]),
+                           ["a", "b", "c"], "csv-semicolon-decimal-comma")
+        tracemalloc.start()
+        read_record(big)
+        peak = tracemalloc.get_traced_memory()[1] / 1e6
+        tracemalloc.stop()
+        try:
+            import pandas as pd
+
+            baseline = lambda: pd.read_csv(big, sep=";", decimal=",", comment="#")  # noqa: E731
+            what = "pandas.read_csv"
+        except ImportError:
+            baseline, what = (lambda: np.genfromtxt(big, delimiter=";", skip_header=2)), "np.genfromtxt (no pandas)"
+        ours, base = alternate(lambda: read_record(big), baseline, repeat=3)
+        o = statistics.median(ours)
+        rows.append(Row(f"read 600 000 × 3 CSV, decimal comma ({spread(ours)} s)", o, "s", statistics.median(base),
+                        f"{what}, {spread(base)} s", "≤ 2 s", o <= 2.0))
+        rows.append(Row("  … peak memory of that read (tracemalloc)", peak, "MB", None, "", "≤ 100 MB", peak <= 100))
     chain = build_chain(problem)
     p0 = nominal_parameters(problem.bridge)
     meas = problem.measurement("bridge_without_railing").values_hz
     t0 = time.perf_counter()
     fit_frequencies(chain, p0, np.array([600.0]), np.zeros(3 * chain.layout.n_plates), meas)
     t_fit = time.perf_counter() - t0
-    return [
-        Row(f"identify 60 s × 3 ch × 1 kHz record ({n_modes} mode estimates)", t_id, "s", 3 * t_sp,
-            "scipy LM, FD Jacobian, ×3 channels", "< 2 s", t_id < 2.0),
-        Row("stiffness fit, P and k to 7 frequencies", t_fit, "s", None, "", "< 1 s", t_fit < 1.0),
-    ]
+    rows.append(Row("stiffness fit, P and k to 7 frequencies", t_fit, "s", None, "", "< 1 s", t_fit < 1.0))
+    return rows

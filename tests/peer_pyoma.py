@@ -8,8 +8,11 @@ the model orders (pyOMA2 clusters noise poles too, in smaller clusters).
 from __future__ import annotations
 
 import logging
+import os
 
 import numpy as np
+
+os.environ.setdefault("TQDM_DISABLE", "1")  # pyOMA2's progress bars
 
 
 def pyoma_ssi_modes(y: np.ndarray, fs: float, *, block_rows: int, max_order: int, band_hz, min_fraction: float = 0.75):

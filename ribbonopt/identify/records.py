@@ -81,8 +81,11 @@ def read_records(path: str | Path, *, mains_hz: float | None = None) -> list[Rec
     """Every record in a file (an .lvm file may hold several segments), cleaned."""
     out = []
     raws = read_raw(path)
-    for k, r in enumerate(raws):
-        src = str(path) if len(raws) == 1 else f"{path}#segment{k + 1}"
+    count = len(raws)
+    for k in range(count):
+        r = raws[k]
+        raws[k] = None  # a large record is not held twice while it is cleaned
+        src = str(path) if count == 1 else f"{path}#segment{k + 1}"
         out.append(clean_record(src, r.t_s, r.data, list(r.channels), list(r.units), mains_hz=mains_hz,
                                 time_resolution_s=r.time_resolution_s, format=r.format, notes=r.notes))
     return out
@@ -136,7 +139,8 @@ def clean_record(source: str, t, data, names, units, *, mains_hz: float | None =
         raise ProblemError(f"a gap of {dt[i]:.4g} s (median step {step:.4g} s) at {t[i]:.6g} s; "
                            "split the record at the gap", file=source, key="time")
     factors = [parse_unit(u, source, n) for n, u in zip(names, units)]
-    data = data * np.asarray(factors)[None, :]
+    data = np.array(data, float)  # one contiguous copy, converted in place
+    data *= np.asarray(factors)[None, :]
     for n, u in zip(names, units):
         if parse_unit(u, source, n) != 1.0:
             notes.append(f"channel {n}: converted from {u} to m/s²")
@@ -185,12 +189,13 @@ def clean_record(source: str, t, data, names, units, *, mains_hz: float | None =
     # offset and linear trend
     for j, n in enumerate(names):
         x = data[:, j]
-        A = np.column_stack([np.ones_like(t), t - t.mean()])
-        c = np.linalg.lstsq(A, x, rcond=None)[0]
+        tc = t - t.mean()
+        c0, c1 = float(x.mean()), float(tc @ x / (tc @ tc))  # least-squares line, in closed form
         rms = float(np.std(x)) or 1.0
-        if abs(c[0]) > 1e-3 * rms or abs(c[1]) * (t[-1] - t[0]) > 1e-3 * rms:
-            notes.append(f"channel {n}: offset {c[0]:.3g} m/s² and trend {c[1]:.3g} m/s³ removed")
-        data[:, j] = x - A @ c
+        if abs(c0) > 1e-3 * rms or abs(c1) * (t[-1] - t[0]) > 1e-3 * rms:
+            notes.append(f"channel {n}: offset {c0:.3g} m/s² and trend {c1:.3g} m/s³ removed")
+        x -= c0
+        x -= c1 * tc
     # mains hum
     fs = 1.0 / step
     notched: set[float] = set()

@@ -74,14 +74,12 @@ def read_delimited(text: str, source: str) -> RawRecord:
         names.append(n)
         units.append(u)
     body_start = _offset_after_line(text, hline_no)
-    if decimal_comma:
-        text = text.replace(",", ".")
-    arr = _parse_numbers(text, body_start, sep, len(cols), source)
+    arr = _parse_numbers(text, body_start, sep, len(cols), source, decimal_comma)
     notes = []
     if decimal_comma:
         notes.append("decimal comma read as a decimal point")
     t = arr[:, 0] * (1e-3 if tunit == "ms" else 1.0)
-    last = _last_line(text)
+    last = _last_line(text).replace(",", ".")
     # %g-style writers print fewer decimals as time grows: the coarsest of first and last row
     res = max(_resolution(row.split(sep)[0].strip().replace(",", ".")), _resolution(last.split(sep)[0].strip()))
     return RawRecord(t, arr[:, 1:], tuple(names), tuple(units), f"csv ({_SEPARATORS[sep]}-separated)", tuple(notes),
@@ -103,13 +101,13 @@ def _last_line(text: str) -> str:
     return text[text.rfind("\n", 0, end) + 1:end]
 
 
-def _parse_numbers(text: str, start: int, sep: str, ncols: int, source: str) -> np.ndarray:
+def _parse_numbers(text: str, start: int, sep: str, ncols: int, source: str, decimal_comma: bool) -> np.ndarray:
     try:
-        arr = np.loadtxt(text_lines(text, start), delimiter=sep, comments=None, dtype=float, ndmin=2)
+        arr = np.loadtxt(text_lines(text, start, decimal_comma), delimiter=sep, comments=None, dtype=float, ndmin=2)
     except ValueError:
         # empty cells (a missing sample) are not numbers to the fast reader: read again,
         # slowly, with empty meaning NaN, and name the first cell that is not a number
-        arr = _parse_slowly(text[start:], sep, ncols, source)
+        arr = _parse_slowly(text[start:].replace(",", ".") if decimal_comma else text[start:], sep, ncols, source)
     if arr.size == 0:
         raise ProblemError("the record has a header but no samples", file=source)
     if arr.shape[1] != ncols:

@@ -63,15 +63,17 @@ def split_header(h: str, source: str, default_unit: str | None) -> tuple[str, st
     return printable(h.strip()), default_unit
 
 
-def text_lines(s: str, start: int = 0):
-    """The lines of a text one at a time, for numpy's C reader: io.StringIO would hold
-    the whole text again at four bytes a character (600 000 rows: 146 MB instead of 23)."""
-    p, n, find = start, len(s), s.find
+def text_lines(s: str, start: int = 0, decimal_comma: bool = False, chunk: int = 1 << 21):
+    """The non-blank lines of a text, for numpy's C reader, a few megabytes at a time:
+    io.StringIO would hold the whole text again at four bytes a character (600 000 rows:
+    146 MB instead of 23), and a decimal comma becomes a point chunk by chunk, not in a
+    copy of the whole text."""
+    p, n = start, len(s)
     while p < n:
-        q = find("\n", p)
-        if q < 0:
-            q = n
-        line = s[p:q]
-        if line.strip():
-            yield line
-        p = q + 1
+        q = s.find("\n", min(p + chunk, n))
+        q = n if q < 0 else q + 1
+        part = s[p:q]
+        if decimal_comma:
+            part = part.replace(",", ".")
+        yield from (ln for ln in part.splitlines() if ln.strip())
+        p = q
