@@ -53,10 +53,11 @@ def bridge_system(default_problem):
 @pytest.mark.parametrize("seed", [1, 2])
 def test_ambient_ssi_finds_all_seven_bridge_modes(bridge_system, seed):
     """The issue's target: ambient SSI on the default bridge at 20 dB finds all 7 modes,
-    frequency within 0.1 %, damping within 15 %. Two hours at 50 Hz: mode 7 has
-    ζ = 0.04 %, and a record of T seconds scatters its damping by about 1/√(2πζfT) —
-    10 % in one hour, 7 % in two."""
-    rec = ambient_case(bridge_system, 20, seed, fs=50.0, duration_s=7200.0)
+    frequency within 0.1 %, damping within 15 %. Four hours at 50 Hz: a record of T
+    seconds scatters a mode's damping by about 1/√(2πζfT), for mode 1 (ζ 0.22 % at
+    1.33 Hz) 12 % in one hour, 9 % in two (one of two seeds then misses by 15.0 %), 6 %
+    in four."""
+    rec = ambient_case(bridge_system, 20, seed, fs=50.0, duration_s=14400.0)
     an = analyse_record(rec, band_hz=(0.5, 12.0))
     assert an.kind == "ambient" and an.method == "ssi"
     for f, z in zip(bridge_system.frequencies_hz, bridge_system.damping_ratios):

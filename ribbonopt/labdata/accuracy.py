@@ -5,8 +5,8 @@ Two systems: a small one whose modes are nowhere near the default bridge (11.9, 
 31 Hz, three channels: the kind of record a hammer test on another footbridge gives) and
 the default bridge's model (seven modes, four channels). Hammer records: 12 s at 7.3 kHz,
 two impacts, with mains hum, DC steps and baseline drift; ambient records: white-noise
-excitation, 10 min at 200 Hz (small system) or 60 min at 100 Hz (the bridge, whose
-mode 1 needs the hour: about 10/(ζ f) seconds).
+excitation, 10 min at 200 Hz (small system) or 4 h at 50 Hz (the bridge: the damping of a
+record of T seconds scatters by about 1/√(2πζfT), 6 % for its mode 1 in four hours).
 """
 
 from __future__ import annotations
@@ -86,6 +86,16 @@ def main() -> None:
             a = accuracy(kind, sysm, snr)
             print(f"| {kind}, 11.9/17/31 Hz | {snr} | {a.seeds} | {100 * a.max_f_error:.3f} % | "
                   f"{100 * a.max_zeta_error:.1f} % | {a.found}/{a.expected} | {a.extra} |")
+    from ribbonopt.problem.loader import load_problem
+    from ribbonopt.labdata.modal import system_from_problem
+    from pathlib import Path
+
+    bridge = system_from_problem(load_problem(Path(__file__).parents[2] / "problems" / "tub_setup_a.toml"),
+                                 (2.3, 4.9, 8.1, 10.9))
+    for snr in (40, 20, 10):
+        a = accuracy("ambient", bridge, snr, seeds=range(1, 3), band=(0.5, 12.0), fs=50.0, duration_s=14400.0)
+        print(f"| ambient, default bridge (4 h, 4 ch) | {snr} | {a.seeds} | {100 * a.max_f_error:.3f} % | "
+              f"{100 * a.max_zeta_error:.1f} % | {a.found}/{a.expected} | {a.extra} |")
 
 
 if __name__ == "__main__":

@@ -88,7 +88,8 @@ def spectrum_figure(an, model_hz, pairing) -> Figure:
     if an.mains_hz:
         ax.plot([], [], "-.", color="m", label="mains lines")
     ax.set_xlim(an.band_hz)
-    ax.set_ylim(top * 1e-6, top * 30)
+    floor = float(np.percentile(sp.singular_values[:, -1], 5)) if sp.f_hz.size else top * 1e-6
+    ax.set_ylim(max(0.3 * floor, top * 1e-10), top * 30)
     ax.set_xlabel("frequency (Hz)")
     ax.set_ylabel("singular value ((m/s²)²/Hz)")
     ax.set_title(f"{_short(an.record.source)}: spectral matrix, {an.kind} record", fontsize=9)
