@@ -12,6 +12,7 @@ from ribbonopt.actuator.force_control import ForceControlSpec
 from ribbonopt.actuator.forcemap import PhysicsMap, SarosiMap
 from ribbonopt.actuator.pneumatics import MuscleSpec
 from ribbonopt.errors import ProblemError
+from ribbonopt.io.names import check_identifier, check_plain_name
 from ribbonopt.io.read import read_user_text
 from ribbonopt.problem.reader import TableReader
 from ribbonopt.problem.schema import (
@@ -332,6 +333,20 @@ def _within_deck(r: TableReader, name: str, value: float, length: float) -> floa
     return value
 
 
+def _identifier(r: TableReader, key: str) -> str:
+    v = r.string(key)
+    if (why := check_identifier(v)) is not None:
+        raise r.error(key, why)
+    return v
+
+
+def _plain(r: TableReader, key: str) -> str:
+    v = r.string(key)
+    if (why := check_plain_name(v)) is not None:
+        raise r.error(key, why)
+    return v
+
+
 def _names_unique(items, file: str, key: str) -> None:
     names = [i.name for i in items]
     for n in names:
@@ -343,8 +358,8 @@ def parse_problem(data: dict, *, file: str = "<problem>", default_name: str = "p
     """Validate a parsed TOML document (see ``docs/problem-format.md``)."""
     top = TableReader(data, file, "")
     name = top.string("name", default_name)
-    if not name or any(c in name for c in "/\\") or name.startswith("."):
-        raise top.error("name", f"value {name!r} must be a plain name usable as a folder")
+    if (why := check_plain_name(name)) is not None:
+        raise top.error("name", why)
     bridge = _bridge(top.sub("bridge", default_empty=False))
     L = bridge.length_m
     damping = _damping(top.sub("damping"), bridge.plate_count - 1)
@@ -358,7 +373,7 @@ def parse_problem(data: dict, *, file: str = "<problem>", default_name: str = "p
             for a in anchors:
                 _within_deck(r, "anchors_m", a, L)
         act = ActuatorSpec(
-            name=r.string("name"),
+            name=_identifier(r, "name"),
             position_m=_within_deck(r, "position_m", r.number("position_m"), L),
             transmission=r.string("transmission", "handrail", choices=("handrail", "local")),
             anchors_m=anchors,
@@ -371,7 +386,7 @@ def parse_problem(data: dict, *, file: str = "<problem>", default_name: str = "p
     sensors = []
     for r in top.tables("sensors"):
         s = SensorSpec(
-            name=r.string("name"),
+            name=_identifier(r, "name"),
             position_m=_within_deck(r, "position_m", r.number("position_m"), L),
             kind=r.string("kind", "acceleration", choices=("acceleration", "velocity", "displacement")),
         )
@@ -410,7 +425,7 @@ def parse_problem(data: dict, *, file: str = "<problem>", default_name: str = "p
             raise r.error("positions_m", f"{len(positions)} positions for {len(masses)} masses; give one per pedestrian")
         for x in positions:
             _within_deck(r, "positions_m", x, L)
-        scenarios.append(PedestrianScenario(name=r.string("name"), masses_kg=masses, positions_m=positions))
+        scenarios.append(PedestrianScenario(name=_plain(r, "name"), masses_kg=masses, positions_m=positions))
         r.finish()
     _names_unique(scenarios, file, "scenarios")
 
