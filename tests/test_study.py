@@ -117,8 +117,11 @@ SWEEP = ["--over", "bridge.prestress_N=2.6e5,-1,3e5,3.4e5", "--stage", "model", 
 
 def test_sweep_contains_a_failing_case_and_dask_agrees(tmp_path, capsys):
     rc = main(["sweep", str(ROOT / "problems" / "tub_setup_a.toml"), *SWEEP, "--workers", "2", "--results", str(tmp_path / "pool")])
-    pool = json.loads(capsys.readouterr().out)
-    assert rc == 0 and pool["total"] == 4 and pool["failed"] == 1
+    out = capsys.readouterr()
+    pool = json.loads(out.out)
+    # a failed case makes the sweep exit 1, naming the case, and keeps the others
+    assert rc == 1 and pool["total"] == 4 and pool["failed"] == 1
+    assert "1 of 4 cases failed" in out.err and '"bridge.prestress_N": -1' in out.err
     bad = [r for r in pool["rows"] if not r["ok"]][0]
     assert bad["case"]["bridge.prestress_N"] == -1 and "must be > 0" in bad["error"]
     f1 = [r["metrics"]["f1_hz"] for r in pool["rows"] if r["ok"]]
@@ -128,7 +131,7 @@ def test_sweep_contains_a_failing_case_and_dask_agrees(tmp_path, capsys):
         rc = main(["sweep", str(ROOT / "problems" / "tub_setup_a.toml"), *SWEEP, "--scheduler", cluster.scheduler_address,
                    "--results", str(tmp_path / "dask")])
     dask_js = json.loads(capsys.readouterr().out)
-    assert rc == 0
+    assert rc == 1
     table_pool = (tmp_path / "pool" / "tub_setup_a" / "sweep" / "t" / "table.csv").read_text()
     table_dask = (tmp_path / "dask" / "tub_setup_a" / "sweep" / "t" / "table.csv").read_text()
     assert table_pool == table_dask
@@ -142,6 +145,8 @@ def test_sweep_contains_a_failing_case_and_dask_agrees(tmp_path, capsys):
     (["sweep", "problems/tub_setup_a.toml", "--over", "bridge..x=1"], "is not a name"),
     (["sweep", "problems/tub_setup_a.toml", "--over", "bridge.prestress_N=1", "--scheduler", "tcp://127.0.0.1:9"],
      "cannot reach the Dask scheduler"),
+    (["sweep", "problems/tub_setup_a.toml", "--over", "bridge.prestress_N=3e5", "--name", "../../x"], "plain name"),
+    (["sweep", "problems/tub_setup_a.toml", "--over", "bridge.prestress_N=3e5", "--name", "/tmp/x"], "plain name"),
 ])
 def test_study_and_sweep_errors_are_one_line(tmp_path, capsys, argv, words):
     rc = main([*argv, "--results", str(tmp_path)])

@@ -31,6 +31,7 @@ def run(args) -> int:
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
     from ribbonopt.errors import ProblemError
+    from ribbonopt.io.names import check_plain_name
     from ribbonopt.io.atomic import save_figure, write_json, write_text
     from ribbonopt.problem.loader import load_problem
     from ribbonopt.study.sweep import expand_cases, parse_override, run_sweep
@@ -54,6 +55,8 @@ def run(args) -> int:
     if args.workers is not None and args.workers < 1:
         raise ProblemError(f"value {args.workers} must be ≥ 1", key="--workers")
     n = len(expand_cases(overrides))
+    if args.name is not None and (why := check_plain_name(args.name)) is not None:
+        raise ProblemError(why + " (the sweep folder stays inside results/<problem>/sweep/)", key="--name")
     name = args.name or hashlib.sha256(json.dumps([args.stage, args.over]).encode()).hexdigest()[:10]
     out = results_dir(args, problem.name) / "sweep" / name
     with Progress(TextColumn("sweep"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), console=console(),
@@ -68,7 +71,7 @@ def run(args) -> int:
         save_figure(out / "sweep.png", fig)
     if args.json:
         emit_json({"folder": str(out), **res.to_json()})
-        return 0
+        return _failed(res)
     from rich.markup import escape
     from rich.table import Table
 
@@ -80,9 +83,24 @@ def run(args) -> int:
         t.add_row(*["" if v is None else (f"{v:.5g}" if isinstance(v, float) else escape(str(v))) for v in row])
     con = console()
     con.print(t)
+    con.print(f"wrote {escape(str(out))}")
+    return _failed(res)
+
+
+def _failed(res) -> int:
+    """Exit 1 when any case failed, one line per failed case (a typo in an --over key
+    fails every case and must not pass as a finished sweep)."""
+    import sys
+
+    from ribbonopt.io.names import printable
+
+    for r in res.failed:
+        print(f"ribbonopt sweep: case {printable(json.dumps(r['case']), 200)} failed: {printable(r.get('error', ''), 300)}",
+              file=sys.stderr)
     if res.failed:
-        con.print(f"[yellow]{len(res.failed)} of {len(res.rows)} cases failed[/yellow]; the others are complete")
-    con.print(f"wrote {out}")
+        print(f"ribbonopt sweep: {len(res.failed)} of {len(res.rows)} cases failed; the others are complete",
+              file=sys.stderr)
+        return 1
     return 0
 
 

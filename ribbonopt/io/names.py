@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import re
 
-__all__ = ["C_IDENTIFIER", "PLAIN_NAME", "check_identifier", "check_plain_name", "emit_identifier"]
+__all__ = ["printable", "C_IDENTIFIER", "PLAIN_NAME", "check_identifier", "check_plain_name", "emit_identifier"]
 
 #: A C identifier of at most 63 characters: sensor and actuator names go into C comments
 #: and may one day become symbols.
@@ -15,9 +15,17 @@ C_IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]{0,62}")
 PLAIN_NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.+-]{0,63}")
 
 
+_CONTROL = re.compile(r"[\x00-\x1f\x7f-\x9f]")
+
+
+def printable(s, limit: int = 60) -> str:
+    """A file's or user's text made safe to echo: control characters shown as '?', long text cut."""
+    s = _CONTROL.sub("?", str(s))
+    return s if len(s) <= limit else s[: limit - 1] + "…"
+
+
 def _shown(v) -> str:
-    s = re.sub(r"[\x00-\x1f\x7f-\x9f]", "?", repr(v))
-    return s if len(s) <= 70 else s[:69] + "…"
+    return printable(repr(v), 70)
 
 
 def check_identifier(value) -> str | None:

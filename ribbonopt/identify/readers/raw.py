@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ribbonopt.errors import ProblemError
+from ribbonopt.io.names import printable
 
 __all__ = ["RawRecord", "split_header", "printable", "text_lines"]
 
@@ -43,15 +44,6 @@ class RawRecord:
 
 
 _HEAD = re.compile(r"^\s*(?P<name>[^\[\(]+?)\s*[\[\(](?P<unit>[^\]\)]*)[\]\)]\s*$")
-_CONTROL = re.compile(r"[\x00-\x1f\x7f-\x9f]")
-
-
-def printable(s: str, limit: int = 60) -> str:
-    """A file's text made safe to echo: control characters shown as '?', long text cut."""
-    s = _CONTROL.sub("?", str(s))
-    return s if len(s) <= limit else s[: limit - 1] + "…"
-
-
 def split_header(h: str, source: str, default_unit: str | None) -> tuple[str, str]:
     """'name [unit]' or 'name (unit)' → (name, unit)."""
     m = _HEAD.match(h)
