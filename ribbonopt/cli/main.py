@@ -50,8 +50,13 @@ def main(argv: list[str] | None = None) -> int:
                         format="%(levelname)s %(name)s: %(message)s")
     interrupted = []
 
+    from ribbonopt import interrupt
+
+    interrupt.clear()
+
     def on_sigint(signum, frame):
         interrupted.append(True)
+        interrupt.request()  # for the loops inside native calls, which swallow the exception
         raise KeyboardInterrupt
 
     import signal

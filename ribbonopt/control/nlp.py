@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from ribbonopt import interrupt
 from ribbonopt.control.evaluate import PlantBank
 from ribbonopt.control.sensitivity import damping_gradient
 from ribbonopt.control.structure import ControllerParams, filter_tf
@@ -119,6 +120,8 @@ def _callbacks(con: _Constraints, nx: int, nc: int, keep: list):
             return ca.Sparsity.dense(nc, nx)
 
         def eval(self, arg):
+            if interrupt.requested.is_set():
+                return [np.full((nc, nx), np.nan)]
             return [con.compute(np.asarray(arg[0]).ravel())[1]]
 
     class Cons(ca.Callback):
@@ -139,6 +142,8 @@ def _callbacks(con: _Constraints, nx: int, nc: int, keep: list):
             return ca.Sparsity.dense(nc, 1)
 
         def eval(self, arg):
+            if interrupt.requested.is_set():  # IPOPT cannot be told otherwise: NaN ends its line search
+                return [np.full(nc, np.nan)]
             return [con.compute(np.asarray(arg[0]).ravel())[0]]
 
         def has_jacobian(self):
@@ -175,7 +180,9 @@ def solve_tuning_nlp(bank: PlantBank, base: ControllerParams, *, bounds: dict, m
     c0, _, ev0 = con.compute(np.r_[x0g / scale[0], x0d / scale[1], x0l / scale[2], 0.0])
     t0 = float(ev0.zeta[:, 0].min())
     xinit = np.r_[x0g / scale[0], x0d / scale[1], x0l / scale[2], t0]
+    interrupt.check()
     sol = solver(x0=xinit, lbx=lbx, ubx=ubx, lbg=0.0, ubg=np.inf)
+    interrupt.check()  # Ctrl-C inside IPOPT ended it early: the tune ends, nothing is kept
     st = solver.stats()
     xv = np.asarray(sol["x"]).ravel()
     return NlpSolution(con.params(xv), float(xv[3]), st["return_status"], int(st["iter_count"]), con.count,

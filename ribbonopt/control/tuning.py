@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ribbonopt import interrupt
 from ribbonopt.actuator.pair import MusclePair
 from ribbonopt.actuator.pneumatics import LoopModel
 from ribbonopt.control.bank import ScenarioPlants, build_plants, extend_plants
@@ -184,6 +185,7 @@ def _starts(P: DesignSet, corner_idx: np.ndarray, variants, n_best: int = 3) -> 
                 if g_hi <= 0:
                     continue
                 for tau in delays:
+                    interrupt.check()
                     for g in np.geomspace(max(g_lo, 1e-9), g_hi, 5):
                         G.append(g), D.append(tau), L.append(lp)
             if not G:
@@ -283,6 +285,7 @@ def tune(problem: Problem, loop: LoopModel, *, progress=None, compare_nominal: b
     rng = np.random.default_rng(sp.seed + 7)
     rounds, added, pool = 0, [], None
     for rounds in range(1, sp.adversarial_rounds + 1):
+        interrupt.check()
         say(f"adversarial search (round {rounds})")
         pool = pool or screening_pool(P, problem, chain, rng, loop)
         worst = adversary(P, problem, chain, best, best_z, pool, loop)

@@ -1,0 +1,59 @@
+"""Ctrl-C is honoured inside IPOPT and ends a tune with exit 130, writing nothing (issue 14, part 4)."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from ribbonopt import interrupt
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_an_interrupt_inside_ipopt_ends_the_tune(default_problem, monkeypatch):
+    """The flag is raised from inside IPOPT's constraint evaluation (as the signal handler
+    does); the tune must end with KeyboardInterrupt after at most a few more evaluations,
+    not carry on to a result."""
+    from ribbonopt.actuator.pneumatics import LoopModel
+    from ribbonopt.control import nlp
+    from ribbonopt.control.tuning import tune
+
+    calls = {"n": 0, "after": 0}
+    real = nlp._Constraints.compute
+
+    def counting(self, x):
+        calls["n"] += 1
+        if interrupt.requested.is_set():
+            calls["after"] += 1
+        if calls["n"] == 6:  # inside the first IPOPT solve
+            interrupt.request()
+        return real(self, x)
+
+    monkeypatch.setattr(nlp._Constraints, "compute", counting)
+    interrupt.clear()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            tune(default_problem, LoopModel(0.008, 0.008, 2.4e-5, 0.002), compare_nominal=False, certify=False)
+    finally:
+        interrupt.clear()
+    assert calls["after"] <= 2, calls
+
+
+@pytest.mark.slow
+def test_ctrl_c_during_tune_exits_130_and_writes_no_tuning(tmp_path):
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    p = subprocess.Popen([sys.executable, "-m", "ribbonopt.cli.main", "tune", str(ROOT / "problems" / "tub_setup_a.toml"),
+                          "--results", str(tmp_path)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
+    time.sleep(6.0)  # past the imports and the model, inside the scan or IPOPT
+    t0 = time.perf_counter()
+    p.send_signal(signal.SIGINT)
+    out, err = p.communicate(timeout=60)
+    assert time.perf_counter() - t0 < 2.0
+    assert p.returncode == 130, err.decode()[-2000:]
+    assert not list(tmp_path.rglob("tuning.json"))
