@@ -7,13 +7,13 @@ compiled back end. Compiles with argument lists, never shell strings.
 from __future__ import annotations
 
 import ctypes
-import hashlib
 import shutil
 import subprocess
-import tempfile
 from pathlib import Path
 
 import numpy as np
+
+from ribbonopt.io.build_cache import cached_library
 
 __all__ = ["CompileError", "compile_shared", "HostController", "compiler", "STRICT_FLAGS"]
 
@@ -33,27 +33,20 @@ def compiler() -> str:
 
 def compile_shared(files: dict[str, str], *, use_float: bool = False, extra_flags=(), cache_dir: Path | None = None,
                    opt: str = "-O2") -> Path:
-    """Build ribbonopt_ctrl.c + ribbonopt_host.c into a shared library; cached by content."""
-    key = hashlib.sha256(("\0".join(files[k] for k in ("ribbonopt_ctrl.h", "ribbonopt_ctrl.c", "ribbonopt_host.c"))
-                          + repr((use_float, tuple(extra_flags), opt))).encode()).hexdigest()[:16]
-    base = Path(cache_dir or Path(tempfile.gettempdir()) / "ribbonopt-build")
-    out = base / f"libro_{key}.so"
-    if out.exists():
-        return out
-    base.mkdir(parents=True, exist_ok=True)
-    work = Path(tempfile.mkdtemp(prefix="build-", dir=base))
-    for k in ("ribbonopt_ctrl.h", "ribbonopt_ctrl.c", "ribbonopt_host.c"):
-        (work / k).write_text(files[k])
+    """Build ribbonopt_ctrl.c + ribbonopt_host.c into a shared library, kept in the
+    private verified cache (:mod:`ribbonopt.io.build_cache`)."""
+    cc = compiler()
     flags = [*STRICT_FLAGS, opt, "-fPIC", "-shared", *(["-DRIBBONOPT_USE_FLOAT", "-Wconversion"] if use_float else []),
              *extra_flags]
-    tmp = work / out.name
-    run = subprocess.run([compiler(), *flags, str(work / "ribbonopt_ctrl.c"), str(work / "ribbonopt_host.c"),
-                          "-o", str(tmp), "-lm"], capture_output=True, text=True)
-    if run.returncode != 0:
-        raise CompileError(f"compiling the controller failed:\n{run.stderr}")
-    tmp.replace(out)
-    shutil.rmtree(work, ignore_errors=True)
-    return out
+    sources = {k: files[k] for k in ("ribbonopt_ctrl.h", "ribbonopt_ctrl.c", "ribbonopt_host.c")}
+
+    def build(work: Path, out: Path) -> None:
+        run = subprocess.run([cc, *flags, str(work / "ribbonopt_ctrl.c"), str(work / "ribbonopt_host.c"),
+                              "-o", str(out), "-lm"], capture_output=True, text=True)
+        if run.returncode != 0:
+            raise CompileError(f"compiling the controller failed:\n{run.stderr}")
+
+    return cached_library("libro", sources, build, cc=cc, flags=flags, root=cache_dir)
 
 
 class HostController:

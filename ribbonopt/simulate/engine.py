@@ -9,10 +9,7 @@ tests hold them to each other; the C one is what makes design studies affordable
 from __future__ import annotations
 
 import ctypes
-import hashlib
-import shutil
 import subprocess
-import tempfile
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -22,6 +19,7 @@ import numpy as np
 
 from ribbonopt.codegen.build import CompileError, compiler
 from ribbonopt.codegen.twin import ControllerTwin
+from ribbonopt.io.build_cache import cached_library
 from ribbonopt.simulate.plant import BridgePlant
 
 __all__ = ["TimeSeries", "run_python", "CompiledLoop"]
@@ -77,31 +75,22 @@ class CompiledLoop:
 
     def __init__(self, plant: BridgePlant, ctrl_files: dict[str, str], cache_dir: Path | None = None):
         self.plant = plant
-        base = Path(cache_dir or Path(tempfile.gettempdir()) / "ribbonopt-build")
-        base.mkdir(parents=True, exist_ok=True)
         cg = ca.CodeGenerator("plant.c", {"with_header": False})
         cg.add(plant.step_given_qdd)
         cg.add(plant.outputs)
-        plant_c = cg.dump()
-        driver = resources.files("ribbonopt.simulate").joinpath("sim_driver.c").read_text()
-        key = hashlib.sha256("\0".join([plant_c, driver, ctrl_files["ribbonopt_ctrl.c"], ctrl_files["ribbonopt_ctrl.h"]])
-                             .encode()).hexdigest()[:16]
-        lib = base / f"libsim_{key}.so"
-        if not lib.exists():
-            work = Path(tempfile.mkdtemp(prefix="sim-", dir=base))
-            (work / "plant.c").write_text(plant_c)
-            (work / "sim_driver.c").write_text(driver)
-            for k in ("ribbonopt_ctrl.c", "ribbonopt_ctrl.h"):
-                (work / k).write_text(ctrl_files[k])
-            tmp = work / lib.name
-            r = subprocess.run([compiler(), "-O3", "-march=native", "-fPIC", "-shared", "-std=c99", "-ffp-contract=off",
-                                str(work / "plant.c"), str(work / "sim_driver.c"), str(work / "ribbonopt_ctrl.c"),
-                                "-o", str(tmp), "-lm"], capture_output=True, text=True)
+        sources = {"plant.c": cg.dump(), "sim_driver.c": resources.files("ribbonopt.simulate").joinpath("sim_driver.c").read_text(),
+                   "ribbonopt_ctrl.c": ctrl_files["ribbonopt_ctrl.c"], "ribbonopt_ctrl.h": ctrl_files["ribbonopt_ctrl.h"]}
+        cc = compiler()
+        # -march=native is safe here: the cache key holds the CPU (ribbonopt.io.build_cache)
+        flags = ["-O3", "-march=native", "-fPIC", "-shared", "-std=c99", "-ffp-contract=off"]
+
+        def build(work: Path, out: Path) -> None:
+            r = subprocess.run([cc, *flags, str(work / "plant.c"), str(work / "sim_driver.c"), str(work / "ribbonopt_ctrl.c"),
+                                "-o", str(out), "-lm"], capture_output=True, text=True)
             if r.returncode != 0:
-                shutil.rmtree(work, ignore_errors=True)
                 raise CompileError(f"compiling the closed loop failed:\n{r.stderr[-3000:]}")
-            tmp.replace(lib)
-            shutil.rmtree(work, ignore_errors=True)
+
+        lib = cached_library("libsim", sources, build, cc=cc, flags=flags, root=cache_dir)
         self.lib = ctypes.CDLL(str(lib))
         self.lib.ro_sim_state_size.restype = ctypes.c_size_t
         d = np.ctypeslib.ndpointer(np.float64, flags="C_CONTIGUOUS")
