@@ -21,7 +21,8 @@ def register(sub) -> None:
 
 
 def load_controller_choice(problem, tuning_path: str | None, results_base: str):
-    """(ControllerChoice, sha256 of the tuning file) from an explicit or the default tuning.json."""
+    """(ControllerChoice, sha256 of the tuning file) from an explicit or the default tuning.json,
+    its content checked and its closed loop rebuilt and compared (:mod:`ribbonopt.codegen.verify`)."""
     import hashlib
     import json
 
@@ -40,7 +41,12 @@ def load_controller_choice(problem, tuning_path: str | None, results_base: str):
         js = json.loads(raw)
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise ProblemError(f"not valid JSON: {exc}", file=str(path)) from None
-    return params_from_tuning(problem, js, str(path)), hashlib.sha256(raw).hexdigest()
+    from ribbonopt.codegen.verify import check_tuning_content, reverify
+
+    choice = params_from_tuning(problem, js, str(path))
+    check_tuning_content(problem, js, str(path))
+    reverify(problem, js, choice, str(path))
+    return choice, hashlib.sha256(raw).hexdigest()
 
 
 def run(args) -> int:

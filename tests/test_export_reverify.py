@@ -1,0 +1,72 @@
+"""Export re-verifies the tuning it is given (issue 14, part 2): every tampered file is
+refused with exit 2 naming the field; an untouched one exports and its rebuilt loop
+reproduces the recorded ζ₁ within 1 %."""
+
+from __future__ import annotations
+
+import copy
+import json
+
+import pytest
+
+from ribbonopt.cli.main import main
+
+pytestmark = pytest.mark.slow  # one full tune (about a minute) feeds every case
+
+
+@pytest.fixture(scope="module")
+def tuned(tmp_path_factory):
+    d = tmp_path_factory.mktemp("tuned")
+    assert main(["tune", "problems/tub_setup_a.toml", "--results", str(d), "--no-figures"]) == 0
+    return json.loads((d / "tub_setup_a" / "tuning.json").read_text())
+
+
+def _set(js, path, value):
+    js = copy.deepcopy(js)
+    d = js
+    keys = path.split(".")
+    for k in keys[:-1]:
+        d = d[k]
+    d[keys[-1]] = value(d[keys[-1]]) if callable(value) else value
+    return js
+
+
+TAMPER = {
+    "reference_hz negated": ("filter.reference_hz", lambda v: -v, "reference_hz"),
+    "negative low-pass": ("filter.lowpass_hz", lambda v: -v, "filter"),
+    "negative high-pass": ("filter.highpass_hz", lambda v: -v, "filter"),
+    "gain 1e300": ("gain_Ns_per_m", 1e300, "gain_Ns_per_m"),
+    "gain true": ("gain_Ns_per_m", True, "gain_Ns_per_m"),
+    "high-pass above low-pass": ("filter.highpass_hz", 50.0, "filter"),
+    "low-pass above Nyquist": ("filter.lowpass_hz", 900.0, "filter"),
+    "loop as a string": ("loop", "modal", "loop"),
+    "sign flipped": ("sign", lambda v: -v, "undamped"),
+    "gain doubled": ("gain_Ns_per_m", lambda v: 2 * v, "re-verification"),
+    "sample time": ("sample_time_s", 2e-3, "sample_time_s"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(TAMPER))
+def test_a_tampered_tuning_is_refused(tuned, tmp_path, capsys, case):
+    path, value, words = TAMPER[case]
+    f = tmp_path / "tuning.json"
+    f.write_text(json.dumps(_set(tuned, path, value)))
+    rc = main(["export", "problems/tub_setup_a.toml", "--tuning", str(f), "--out", str(tmp_path / "pkg"),
+               "--no-compile-check"])
+    err = capsys.readouterr().err
+    assert rc == 2 and words in err and "Traceback" not in err and len(err.strip().splitlines()) == 1, err
+    assert not (tmp_path / "pkg").exists()
+
+
+def test_an_untouched_tuning_exports_and_reproduces_its_damping(tuned, tmp_path, default_problem):
+    from ribbonopt.codegen.config import params_from_tuning
+    from ribbonopt.codegen.verify import reverify
+
+    f = tmp_path / "tuning.json"
+    f.write_text(json.dumps(tuned))
+    assert main(["export", "problems/tub_setup_a.toml", "--tuning", str(f), "--out", str(tmp_path / "pkg"),
+                 "--no-compile-check"]) == 0
+    got = reverify(default_problem, tuned, params_from_tuning(default_problem, tuned, str(f)), str(f))
+    assert got["zeta1_worst"] == pytest.approx(tuned["worst_case_zeta1"], rel=0.01)
+    empty = tuned["zeta_per_scenario"][tuned["scenarios"].index("empty")][0]
+    assert got["zeta1_empty"] == pytest.approx(empty, rel=0.01)
