@@ -51,3 +51,23 @@ def test_hammer_record_agrees_with_pyoma2():
     peer = pyoma_ssi_modes(yd, fsd, block_rows=an.ssi.block_rows, max_order=80, band_hz=an.band_hz)
     both, _ = _compare(an, peer, s.frequencies_hz)
     assert both == 3
+
+
+def test_the_models_own_release_agrees_with_pyoma2(default_problem):
+    """The issue's case: the synthetic free decay of the default bridge at 30 dB (channels
+    at the quarter points and midspan, where mode 4 has its nodes: neither finds it)."""
+    from ribbonopt.identify.records import clean_record
+    from ribbonopt.labdata.release import add_noise, synthetic_decay
+
+    L = default_problem.bridge.length_m
+    d = synthetic_decay(default_problem, positions_m=(0.25 * L, 0.5 * L, 0.75 * L))
+    rec = clean_record("release", d.t_s, add_noise(d.data, 30, np.random.default_rng(0)), list(d.channels),
+                       ["m/s^2"] * 3)
+    an = analyse_record(rec, band_hz=(0.5, 12.0))
+    k0 = int(an.analysed_from_s * rec.sample_rate_hz)
+    y = np.column_stack([rec.channel(c) for c in rec.channels])[k0:]
+    yd, fsd = decimate_to_band(y, rec.sample_rate_hz, an.band_hz[1])
+    peer = pyoma_ssi_modes(yd, fsd, block_rows=an.ssi.block_rows, max_order=80, band_hz=an.band_hz)
+    truth = [f for k, f in enumerate(d.true_hz) if k != 3]
+    both, _ = _compare(an, peer, truth)
+    assert both == 6
