@@ -188,8 +188,7 @@ def analyse_record(rec: Record, *, band_hz=DEFAULT_BAND_HZ, method: str = "auto"
     modes.sort(key=lambda m: m[0])
     noise_src = ""
     if use == "ssi":
-        out = [MeasuredMode(m.frequency_hz, m.zeta, m.frequency_ci95_hz, m.zeta_ci95, "ssi_cov", m.shape, m, fdd,
-                            problem="" if math.isfinite(m.zeta_ci95[0]) else "")
+        out = [MeasuredMode(m.frequency_hz, m.zeta, m.frequency_ci95_hz, m.zeta_ci95, "ssi_cov", m.shape, m, fdd)
                for _, m, fdd, _ in modes]
     else:
         out, noise_src = _decay_estimates(rec, y, names, exc, modes, (lo, hi))
