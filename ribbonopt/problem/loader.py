@@ -48,40 +48,63 @@ def load_problem(path: str | Path) -> Problem:
     return parse_problem(data, file=str(path), default_name=path.stem)
 
 
+#: Upper bounds of the bridge's inputs: each far above any stress ribbon built (the
+#: longest spans are about 200 m, prestress about 100 MN), so only a slip or a unit
+#: error meets them (docs/problem-format.md).
+MAX_PLATES = 256  # N = 64 is tested; the symbolic chain grows as N², and a typo must not hang the loader
+BRIDGE_LIMITS = {"plate_length_m": 100.0, "length_m": 2000.0, "total_mass_kg": 1e8, "plate_masses_kg": 1e7,
+                 "thickness_m": 2.0, "plate_inertias_kgm2": 1e9, "prestress_N": 1e9, "bearing_stiffness_N_per_m": 1e13,
+                 "ribbon_EA_N": 1e13, "gravity_m_per_s2": 30.0, "railing_stiffness_Nm_per_rad": 1e10,
+                 "plate_lengths_m": 100.0}
+
+
+def _one_of(r: TableReader, keys: tuple[str, ...]) -> None:
+    given = [k for k in keys if r.has(k)]
+    if len(given) > 1:
+        raise r.error(given[1], f"{given[0]} and {given[1]} say the same thing; give only one of {', '.join(keys)}")
+
+
 def _bridge(r: TableReader) -> BridgeSpec:
+    _one_of(r, ("plate_lengths_m", "plate_length_m", "length_m"))
+    _one_of(r, ("total_mass_kg", "plate_masses_kg"))
+    lim = BRIDGE_LIMITS
+    if r.has("plate_count"):
+        n0 = r.raw("plate_count")
+        if isinstance(n0, int) and not isinstance(n0, bool) and n0 > MAX_PLATES:
+            raise r.error("plate_count", f"value {n0} is above the limit of {MAX_PLATES} plates")
     if r.has("plate_lengths_m"):
-        lengths = r.numbers("plate_lengths_m", positive=True)
+        lengths = r.numbers("plate_lengths_m", positive=True, maximum=lim["plate_lengths_m"])
+        if len(lengths) > MAX_PLATES:
+            raise r.error("plate_lengths_m", f"{len(lengths)} plates are above the limit of {MAX_PLATES}")
         if len(lengths) < 2:
             raise r.error("plate_lengths_m", f"{len(lengths)} plates given; a chain needs at least 2")
         count = r.raw("plate_count", None)
         if count is not None and count != len(lengths):
             raise r.error("plate_count", f"value {count!r} contradicts the {len(lengths)} plate_lengths_m given")
-        r.raw("length_m", None)
-        r.raw("plate_length_m", None)
     else:
         n = r.integer("plate_count")
         if n < 2:
             raise r.error("plate_count", f"value {n} is too small; a chain needs at least 2 plates")
         if r.has("plate_length_m"):
-            lengths = (r.number("plate_length_m", positive=True),) * n
-            r.raw("length_m", None)
+            lengths = (r.number("plate_length_m", positive=True, maximum=lim["plate_length_m"]),) * n
         else:
-            lengths = (r.number("length_m", positive=True) / n,) * n
+            lengths = (r.number("length_m", positive=True, maximum=lim["length_m"]) / n,) * n
     n = len(lengths)
     total_length = sum(lengths)
+    if total_length > lim["length_m"]:
+        raise r.error("plate_count", f"the chain is {total_length:.4g} m long, above the limit of {lim['length_m']:g} m")
     if r.has("plate_masses_kg"):
-        masses = r.number_or_list("plate_masses_kg", n, positive=True)
-        r.raw("total_mass_kg", None)
+        masses = r.number_or_list("plate_masses_kg", n, positive=True, maximum=lim["plate_masses_kg"])
     else:
-        total = r.number("total_mass_kg", positive=True)
+        total = r.number("total_mass_kg", positive=True, maximum=lim["total_mass_kg"])
         masses = tuple(total * L / total_length for L in lengths)
-    thickness = r.number("thickness_m", positive=True)
+    thickness = r.number("thickness_m", positive=True, maximum=lim["thickness_m"])
     if r.has("plate_inertias_kgm2"):
-        inertias = r.number_or_list("plate_inertias_kgm2", n, positive=True)
+        inertias = r.number_or_list("plate_inertias_kgm2", n, positive=True, maximum=lim["plate_inertias_kgm2"])
     else:
         r.raw("plate_inertias_kgm2", None)
         inertias = tuple(m * (L**2 + thickness**2) / 12 for m, L in zip(masses, lengths))
-    prestress = r.number("prestress_N", positive=True)
+    prestress = r.number("prestress_N", positive=True, maximum=lim["prestress_N"])
     has_k, has_ea = r.has("bearing_stiffness_N_per_m"), r.has("ribbon_EA_N")
     if has_k == has_ea:
         raise r.error(
@@ -90,10 +113,10 @@ def _bridge(r: TableReader) -> BridgeSpec:
             "(k = EA / (L_T / 2), the paper's eq. 3)",
         )
     if has_k:
-        k = r.number("bearing_stiffness_N_per_m", positive=True)
+        k = r.number("bearing_stiffness_N_per_m", positive=True, maximum=lim["bearing_stiffness_N_per_m"])
         r.raw("ribbon_EA_N", None)
     else:
-        k = r.number("ribbon_EA_N", positive=True) / (total_length / 2)
+        k = r.number("ribbon_EA_N", positive=True, maximum=lim["ribbon_EA_N"]) / (total_length / 2)
         r.raw("bearing_stiffness_N_per_m", None)
     bridge = BridgeSpec(
         plate_lengths_m=tuple(lengths),
@@ -102,9 +125,10 @@ def _bridge(r: TableReader) -> BridgeSpec:
         thickness_m=thickness,
         prestress_N=prestress,
         bearing_stiffness_N_per_m=k,
-        gravity_m_per_s2=r.number("gravity_m_per_s2", 9.81, positive=True),
+        gravity_m_per_s2=r.number("gravity_m_per_s2", 9.81, positive=True, maximum=lim["gravity_m_per_s2"]),
         geometry=r.string("geometry", "small_angle", choices=("small_angle", "exact")),
-        railing_stiffness_Nm_per_rad=r.number("railing_stiffness_Nm_per_rad", 0.0, minimum=0.0),
+        railing_stiffness_Nm_per_rad=r.number("railing_stiffness_Nm_per_rad", 0.0, minimum=0.0,
+                                              maximum=lim["railing_stiffness_Nm_per_rad"]),
     )
     r.finish()
     return bridge
