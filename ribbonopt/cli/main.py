@@ -1,6 +1,7 @@
 """``ribbonopt`` command line: parse, load, call one stage, write, report.
 
-Exit status: 0 success, 1 a design goal was not met, 2 bad input.
+Exit status: 0 success, 1 a design goal was not met, 2 bad input, 3 an internal error
+(one line pointing to the saved traceback; ``-v`` prints it), 130 interrupted.
 """
 
 from __future__ import annotations
@@ -79,10 +80,41 @@ def main(argv: list[str] | None = None) -> int:
         if interrupted:
             print("ribbonopt: interrupted; no partial results were written", file=sys.stderr)
             return 130
-        raise
+        if args.verbose:
+            raise
+        return _internal_error(args)
     finally:
         if previous is not None:
             signal.signal(signal.SIGINT, previous)
+
+
+def _internal_error(args) -> int:
+    """A defect of ribbonopt, not of the input: the traceback goes to a log file, the
+    terminal gets one line (with control characters of any echoed text removed)."""
+    import os
+    import tempfile
+    import traceback
+    from datetime import datetime
+
+    from ribbonopt.io.names import printable
+
+    exc = sys.exc_info()[1]
+    text = traceback.format_exc()
+    try:
+        folder = os.path.join(os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"), "ribbonopt", "logs")
+        os.makedirs(folder, mode=0o700, exist_ok=True)
+    except OSError:
+        folder = tempfile.gettempdir()
+    name = os.path.join(folder, f"crash-{datetime.now():%Y%m%d-%H%M%S}-{os.getpid()}.log")
+    try:
+        with open(name, "w", encoding="utf-8") as fh:
+            fh.write(f"ribbonopt {__version__}: {' '.join(map(repr, sys.argv))}\n{text}")
+        where = f"; the traceback is in {name}"
+    except OSError:
+        where = "; run again with -v for the traceback"
+    print(f"ribbonopt: internal error ({type(exc).__name__}: {printable(exc, 200)}){where}. "
+          "Please report it with that file.", file=sys.stderr)
+    return 3
 
 
 def _main_thread() -> bool:
