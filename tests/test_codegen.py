@@ -11,6 +11,8 @@ import subprocess
 import numpy as np
 import pytest
 
+from tuning_files import tuning_json
+
 from ribbonopt.codegen.build import STRICT_FLAGS, HostController, compile_shared, compiler
 from ribbonopt.codegen.config import STATUS_BITS, ControllerChoice, problem_hash
 from ribbonopt.codegen.export import export_controller
@@ -239,11 +241,7 @@ def test_state_size_meets_the_target(package, lib):
 
 
 def _tuning_json(problem, **over):
-    js = {"gain_Ns_per_m": 6800.0, "sign": -1.0, "delay_s": 0.157, "sample_time_s": 1e-3,
-          "filter": {"variant": "acceleration", "highpass_hz": 0.2, "lowpass_hz": 1.0, "reference_hz": 1.33},
-          "problem_sha256": problem_hash(problem), "actuator": "midspan", "sensor": "acc_midspan"}
-    js.update(over)
-    return {k: v for k, v in js.items() if v is not None}
+    return tuning_json(problem, PARAMS, **over)
 
 
 @pytest.mark.parametrize("over, words", [
@@ -251,7 +249,7 @@ def _tuning_json(problem, **over):
     ({"delay_s": None}, "missing field(s) delay_s"),
     ({"sensor": "nowhere"}, "sensor 'nowhere'"),
     ({"gain_Ns_per_m": "lots"}, "bad or missing"),
-    ({"delay_s": 5.0}, "does not fit the delay line"),
+    ({"delay_s": 5.0}, "outside the problem's bounds"),
 ])
 def test_export_refuses_inconsistent_tuning(default_problem, tmp_path, capsys, over, words):
     from ribbonopt.cli.main import main

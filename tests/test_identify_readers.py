@@ -183,6 +183,7 @@ def test_uff_holding_an_frf_is_refused_naming_its_function_type(tmp_path):
         read_record(f)
 
 
+@pytest.mark.slow  # the benchmark measures this read's speed and memory; here the numbers
 def test_large_csv_reads_within_memory(tmp_path):
     """600 000 rows × 3 channels: the numbers come back exactly as printed (speed and
     memory are measured by ``python -m benchmarks bench_identify``)."""

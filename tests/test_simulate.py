@@ -166,12 +166,13 @@ def test_bad_load_definitions_exit_2(tmp_path, capsys, argv, words):
 def test_cli_writes_summary_series_and_figures(tmp_path, default_problem):
     from ribbonopt.cli.main import main
 
-    t = tmp_path / "t.json"
-    from ribbonopt.codegen.config import problem_hash
+    from tuning_files import tuning_json
 
-    t.write_text(json.dumps({"gain_Ns_per_m": 6800.0, "sign": -1.0, "delay_s": 0.157, "sample_time_s": 1e-3,
-                             "filter": {"variant": "acceleration", "highpass_hz": 0.2, "lowpass_hz": 1.0, "reference_hz": 1.33},
-                             "problem_sha256": problem_hash(default_problem), "actuator": "midspan", "sensor": "acc_midspan"}))
+    from ribbonopt.control.structure import ControllerParams
+
+    t = tmp_path / "t.json"
+    params = ControllerParams((6800.0,), 0.157, 0.2, 1.0, "acceleration", 1.33, (-1.0,), 1e-3)
+    t.write_text(json.dumps(tuning_json(default_problem, params)))
     rc = main(["simulate", "problems/tub_setup_a.toml", "--load", "crowd", "--class", "TC2", "--duration", "8",
                "--controller", str(t), "--results", str(tmp_path), "--json"])
     assert rc == 0
