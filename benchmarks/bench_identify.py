@@ -13,6 +13,7 @@
 
 from __future__ import annotations
 
+import importlib.util
 import logging
 import os
 import statistics
@@ -86,9 +87,7 @@ def run() -> list[Row]:
                             st <= 3.0))
         # SSI-cov against pyOMA2, same block rows and orders
         y = np.column_stack([amb.channel(c) for c in amb.channels])
-        try:
-            import pyoma2  # noqa: F401
-        except ImportError:
+        if importlib.util.find_spec("pyoma2") is None:
             rows.append(Row("SSI-cov vs pyOMA2 (not installed: pip install pyoma-2)", float("nan"), "s", None, "", "≥ 3×",
                             None))
         else:

@@ -9,10 +9,6 @@ from ribbonopt.report.html import esc, figure_tag, page, table
 __all__ = ["identification_html", "identification_figures"]
 
 
-def _safe(name: str) -> str:
-    return "".join(c if c.isalnum() or c in "-_" else "_" for c in name)[:60]
-
-
 def identification_figures(res) -> dict:
     """name.png → Figure, for every figure of the report."""
     from ribbonopt.report.identification_figures import (amplitude_figure, correlation_figure, decay_figure,
