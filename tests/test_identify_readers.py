@@ -56,7 +56,7 @@ def test_every_variant_reads_to_the_same_record(written, signal, variant):
     assert r.sample_rate_hz == pytest.approx(FS, rel=tol)
     if variant == "lvm-tab-no":
         assert any("no time column" in n for n in r.notes)
-    assert all("converted from g" in " ".join(r.notes) for _ in [0])
+    assert "converted from g" in " ".join(r.notes)
 
 
 def test_format_is_recognised_by_content_not_name(written):

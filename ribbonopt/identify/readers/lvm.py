@@ -91,7 +91,7 @@ def read_lvm(text: str, source: str) -> list[RawRecord]:
     if not segments:
         raise ProblemError("the .lvm file has no data segment (a channel header ending in ***End_of_Header***, "
                            "a column line and rows)", file=source)
-    return _join_contiguous(segments, dec, sep)
+    return _join_contiguous(segments)
 
 
 def _file_header(lines: list[str], source: str, offset: int = 0) -> tuple[dict, int]:
@@ -264,7 +264,7 @@ def _numbers(block: str, sep: str, use: list[int], source: str, number: int, fir
     return arr
 
 
-def _join_contiguous(segs: list[RawRecord], dec: str, sep: str) -> list[RawRecord]:
+def _join_contiguous(segs: list[RawRecord]) -> list[RawRecord]:
     out = [segs[0]]
     for s in segs[1:]:
         p = out[-1]
