@@ -40,9 +40,16 @@ TAMPER = {
     "high-pass above low-pass": ("filter.highpass_hz", 50.0, "filter"),
     "low-pass above Nyquist": ("filter.lowpass_hz", 900.0, "filter"),
     "loop as a string": ("loop", "modal", "loop"),
-    "sign flipped": ("sign", lambda v: -v, "undamped"),
+    "sign flipped": ("sign", lambda v: -v, "unstable"),
     "gain doubled": ("gain_Ns_per_m", lambda v: 2 * v, "re-verification"),
     "sample time": ("sample_time_s", 2e-3, "sample_time_s"),
+    "one design scenario's record": ("zeta_per_scenario", lambda v: v[:5] + [[1.05 * v[5][0]] + v[5][1:]] + v[6:],
+                                     "zeta_per_scenario[5]"),
+    "a design pedestrian off the deck": ("design_scenarios", lambda v: v[:-1] + [{**v[-1], "positions_m": [40.0]
+                                                                                   * len(v[-1]["positions_m"])}],
+                                          "off the deck"),
+    "worst case pasted from elsewhere": ("worst_case_zeta1", lambda v: 1.2 * v, "worst_case_zeta1"),
+    "force-loop delay": ("force_loop_model.delay_s", 5.0, "force_loop_model"),
 }
 
 
@@ -66,7 +73,20 @@ def test_an_untouched_tuning_exports_and_reproduces_its_damping(tuned, tmp_path,
     f.write_text(json.dumps(tuned))
     assert main(["export", "problems/tub_setup_a.toml", "--tuning", str(f), "--out", str(tmp_path / "pkg"),
                  "--no-compile-check"]) == 0
-    got = reverify(default_problem, tuned, params_from_tuning(default_problem, tuned, str(f)), str(f))
-    assert got["zeta1_worst"] == pytest.approx(tuned["worst_case_zeta1"], rel=0.01)
-    empty = tuned["zeta_per_scenario"][tuned["scenarios"].index("empty")][0]
-    assert got["zeta1_empty"] == pytest.approx(empty, rel=0.01)
+    got = reverify(default_problem, tuned, params_from_tuning(default_problem, tuned, str(f)), str(f))["scenarios"]
+    # every design scenario and the worst case, each rebuilt from the runtime numbers
+    assert len(got) == len(tuned["design_scenarios"]) + 1
+    for row, recorded in zip(got, tuned["zeta_per_scenario"]):
+        assert row["zeta1"] == pytest.approx(recorded[0], rel=0.01) and row["spectral_radius"] < 1
+    assert got[-1]["zeta1"] == pytest.approx(tuned["worst_case_zeta1"], rel=0.01)
+
+
+def test_a_package_binds_the_tuning_content(tuned, tmp_path):
+    import hashlib
+
+    f = tmp_path / "tuning.json"
+    f.write_text(json.dumps(tuned))
+    assert main(["export", "problems/tub_setup_a.toml", "--tuning", str(f), "--out", str(tmp_path / "pkg"),
+                 "--no-compile-check"]) == 0
+    manifest = json.loads((tmp_path / "pkg" / "manifest.json").read_text())
+    assert manifest["tuning_sha256"] == hashlib.sha256(f.read_bytes()).hexdigest()

@@ -40,7 +40,7 @@ def register(sub) -> None:
     p.set_defaults(run=run)
 
 
-def resolve_controller(problem, path: str | None, results_base: str):
+def resolve_controller(problem, path: str | None, results_base: str, show_progress: bool = True):
     """(ControllerChoice, description): explicit tuning file, default tuning.json, or [controller]."""
     from ribbonopt.cli.export_cmd import load_controller_choice
     from ribbonopt.codegen.config import ControllerChoice
@@ -49,7 +49,7 @@ def resolve_controller(problem, path: str | None, results_base: str):
 
     default = Path(results_base) / problem.name / "tuning.json"
     if path or default.exists():
-        choice, _ = load_controller_choice(problem, path, results_base)
+        choice, _ = load_controller_choice(problem, path, results_base, show_progress)
         return choice, f"tuning {path or default}"
     mc = problem.controller
     if mc is None:
@@ -105,7 +105,7 @@ def run(args) -> int:
     cases = _cases(args, problem)
     for c in cases:  # every load is checked before anything runs or is written
         validate(c, problem.bridge.length_m, source="command line")
-    choice, where = resolve_controller(problem, args.controller, args.results)
+    choice, where = resolve_controller(problem, args.controller, args.results, not args.json)
     out_base = results_dir(args, problem.name) / "simulation"
     con = console()
     summaries = []

@@ -4,15 +4,13 @@
    table, 0 < high-pass < low-pass < Nyquist, gain, delay and low-pass inside the
    problem's ``[tuning]`` bounds, the sample time the problem's, the sign ±1, the
    acceleration variant's reference frequency the one the tuner designs with.
-2. **The closed loop again:** the plants of the empty deck and of the recorded worst
-   scenario are rebuilt from the problem with the recorded force-loop model, closed with
-   the controller as it will be exported, and every mode must be damped and ζ₁ equal the
-   tuning's recorded values within 1 %. A one-character edit that flips the feedback
-   sign, or a gain pasted from elsewhere, fails here with exit 2.
-
-The check works on the controller's parameters; the runtime coefficients (Tustin filter,
-Lagrange delay taps, gain matrix) are derived from them by :func:`runtime_config` and
-checked against the Python twin by the tests.
+2. **The closed loop again, from the numbers that will be written:** the runtime
+   configuration (Tustin filter coefficients, Lagrange delay taps, gain matrix) is closed
+   around the sampled plant of every design scenario the tuning file records (all
+   sensors and pairs, the recorded force-loop model), and each loop must be stable and
+   its ζ₁ equal the tuning's record within 1 %. A one-character edit that flips the
+   feedback sign, a gain pasted from elsewhere, or a defect between the tuner's
+   parameters and the runtime numbers fails here with exit 2.
 """
 
 from __future__ import annotations
@@ -24,7 +22,7 @@ import numpy as np
 from ribbonopt.errors import ProblemError
 from ribbonopt.problem.schema import PedestrianScenario, Problem
 
-__all__ = ["check_tuning_content", "reverify", "REVERIFY_TOLERANCE"]
+__all__ = ["check_tuning_content", "reverify", "recorded_scenarios", "REVERIFY_TOLERANCE"]
 
 #: ζ₁ of the rebuilt loop against the tuning's record, relative.
 REVERIFY_TOLERANCE = 0.01
@@ -82,50 +80,93 @@ def check_tuning_content(problem: Problem, tuning: dict, source: str) -> None:
         _num(fl, k, source, "force_loop_model.")
 
 
-def reverify(problem: Problem, tuning: dict, choice, source: str) -> dict:
-    """ζ of the empty deck and of the recorded worst scenario, rebuilt; ProblemError when
-    the loop is unstable or ζ₁ differs from the record by more than 1 %."""
+#: More design scenarios than this in a tuning file are refused (the tuner writes tens).
+MAX_DESIGN_SCENARIOS = 2000
+
+
+def _scenario(d, L: float, source: str, key: str) -> PedestrianScenario:
+    ok = (isinstance(d, dict) and isinstance(d.get("masses_kg"), list) and isinstance(d.get("positions_m"), list)
+          and len(d["masses_kg"]) == len(d["positions_m"])
+          and all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+                  for x in d["masses_kg"] + d["positions_m"]))
+    if not ok:
+        raise ProblemError("a scenario must hold masses_kg and positions_m, lists of finite numbers of one length",
+                           file=source, key=key)
+    if any(not (0 <= x <= L) for x in d["positions_m"]) or any(not (0 <= m <= 1000) for m in d["masses_kg"]):
+        raise ProblemError(f"a pedestrian is off the deck (0 … {L:g} m) or has a mass outside 0 … 1000 kg",
+                           file=source, key=key)
+    return PedestrianScenario(str(d.get("name", "worst")), tuple(map(float, d["masses_kg"])),
+                              tuple(map(float, d["positions_m"])))
+
+
+def recorded_scenarios(problem: Problem, tuning: dict, source: str) -> list[tuple[PedestrianScenario, float, str]]:
+    """(scenario, recorded ζ₁, key of the record) for every design scenario the tuning
+    file describes in full, and its worst case. Files without ``design_scenarios`` give
+    the empty deck (when recorded) and the worst case."""
+    L = problem.bridge.length_m
+    names, zs = tuning.get("scenarios"), tuning.get("zeta_per_scenario")
+    out = []
+    design = tuning.get("design_scenarios")
+    if design is not None:
+        if not (isinstance(design, list) and 0 < len(design) <= MAX_DESIGN_SCENARIOS):
+            raise ProblemError(f"design_scenarios must be a list of 1 … {MAX_DESIGN_SCENARIOS} scenarios", file=source,
+                               key="design_scenarios")
+        if not (isinstance(zs, list) and len(zs) == len(design)):
+            raise ProblemError("zeta_per_scenario must have one row per design scenario", file=source,
+                               key="zeta_per_scenario")
+        for i, d in enumerate(design):
+            sc = _scenario(d, L, source, f"design_scenarios[{i}]")
+            try:
+                z1 = float(zs[i][0])
+            except (TypeError, ValueError, IndexError):
+                raise ProblemError(f"row {i} is not a list of numbers", file=source, key="zeta_per_scenario") from None
+            out.append((sc, z1, f"zeta_per_scenario[{i}]"))
+    elif isinstance(names, list) and "empty" in names and isinstance(zs, list):
+        try:
+            out.append((PedestrianScenario("empty"), float(zs[names.index("empty")][0]), "zeta_per_scenario"))
+        except (TypeError, ValueError, IndexError):
+            raise ProblemError("zeta_per_scenario does not match scenarios", file=source,
+                               key="zeta_per_scenario") from None
+    out.append((_scenario(tuning["worst_scenario"], L, source, "worst_scenario"), float(tuning["worst_case_zeta1"]),
+                "worst_case_zeta1"))
+    return out
+
+
+def reverify(problem: Problem, tuning: dict, choice, source: str, progress=None) -> dict:
+    """Close every recorded design scenario's sampled plant with the controller exactly
+    as it will be written (:func:`~ribbonopt.codegen.config.runtime_config`, through
+    :mod:`ribbonopt.codegen.runtime_loop`); ProblemError when a loop is unstable or its ζ₁
+    differs from the tuning's record by more than 1 %. ``progress(done, total)`` is
+    called after each scenario."""
     from ribbonopt.actuator.pneumatics import LoopModel
-    from ribbonopt.control.bank import build_plants
-    from ribbonopt.control.directions import LoopDirections, single_loop
-    from ribbonopt.control.evaluate import evaluate
+    from ribbonopt.codegen.config import runtime_config
+    from ribbonopt.codegen.runtime_loop import runtime_loop_poles
+    from ribbonopt.control.plant import continuous_plant, sample_plant
+    from ribbonopt.model.analysis import analyse_model, build_chain
 
     fl = tuning["force_loop_model"]
     loop = LoopModel(float(fl["a_s"]), float(fl["b_s"]), float(fl["c_s2"]), float(fl["delay_s"]))
-    na, ns = len(problem.actuators), len(problem.sensors)
-    if choice.input_weights is not None:
-        dirs = LoopDirections("modal", tuple(choice.input_weights), tuple(choice.output_weights))
-    else:
-        dirs = single_loop(na, ns, choice.actuator, choice.sensor)
-    w = tuning["worst_scenario"]
-    L = problem.bridge.length_m
-    if any(not (0 <= x <= L) for x in w["positions_m"]) or any(m < 0 for m in w["masses_kg"]):
-        raise ProblemError("worst_scenario has a pedestrian off the deck or a negative mass", file=source,
-                           key="worst_scenario")
-    scs = [PedestrianScenario("empty"), PedestrianScenario(str(w.get("name", "worst")), tuple(map(float, w["masses_kg"])),
-                                                         tuple(map(float, w["positions_m"])))]
-    plants = build_plants(problem, scs, loop, choice.params.sample_time_s, directions=dirs)
-    ev = evaluate(plants.bank, choice.params)
-    z = np.asarray(ev.zeta)
-    recorded = {}
-    names = tuning.get("scenarios")
-    zs = tuning.get("zeta_per_scenario")
-    if isinstance(names, list) and "empty" in names and isinstance(zs, list):
-        try:
-            recorded["empty"] = float(zs[names.index("empty")][0])
-        except (TypeError, ValueError, IndexError):
-            raise ProblemError("zeta_per_scenario does not match scenarios", file=source, key="zeta_per_scenario") from None
-    recorded["worst"] = float(tuning["worst_case_zeta1"])
-    got = {"empty": float(z[0, 0]), "worst": float(z[1, 0])}
-    if not np.all(z > 0):
-        i, j = np.unravel_index(int(np.argmin(z)), z.shape)
-        raise ProblemError(f"the exported loop would leave mode {j + 1} undamped on the {('empty deck', 'worst scenario')[i]} "
-                           f"(ζ = {100 * z[i, j]:.3g} %): the tuning does not describe a stable design", file=source,
-                           key="gain_Ns_per_m")
-    for k, v in recorded.items():
-        if abs(got[k] - v) > REVERIFY_TOLERANCE * abs(v):
-            raise ProblemError(f"re-verification: the exported loop gives ζ₁ = {100 * got[k]:.4g} % on the "
-                               f"{'empty deck' if k == 'empty' else 'worst scenario'}, the tuning records {100 * v:.4g} % "
-                               f"(allowed {100 * REVERIFY_TOLERANCE:g} %): the file was changed or is not this design",
-                               file=source, key="zeta_per_scenario" if k == "empty" else "worst_case_zeta1")
-    return {"zeta1_empty": got["empty"], "zeta1_worst": got["worst"], "recorded": recorded}
+    if not (0 <= loop.delay_s <= 1 and loop.b_s > 0 and loop.c_s2 >= 0 and abs(loop.a_s) <= 10):
+        raise ProblemError("force_loop_model is not a plausible force loop (delay 0 … 1 s, b_s > 0, c_s2 ≥ 0)",
+                           file=source, key="force_loop_model")
+    cfg = runtime_config(problem, choice)
+    chain = build_chain(problem)
+    checked = []
+    todo = recorded_scenarios(problem, tuning, source)
+    for sc, recorded, key in todo:
+        plant = sample_plant(continuous_plant(analyse_model(problem, sc, chain=chain), loop), cfg.sample_time_s)
+        poles = runtime_loop_poles(plant, cfg)
+        where = "the empty deck" if not sc.masses_kg else f"scenario {sc.name!r}"
+        if not poles.spectral_radius < 1:
+            raise ProblemError(f"the exported loop would be unstable on {where} (spectral radius "
+                               f"{poles.spectral_radius:.6f}): the tuning does not describe a stable design",
+                               file=source, key="gain_Ns_per_m")
+        if abs(poles.zeta1 - recorded) > REVERIFY_TOLERANCE * abs(recorded):
+            raise ProblemError(f"re-verification: the exported loop gives ζ₁ = {100 * poles.zeta1:.4g} % on {where}, "
+                               f"the tuning records {100 * recorded:.4g} % (allowed {100 * REVERIFY_TOLERANCE:g} %): "
+                               "the file was changed or is not this design", file=source, key=key)
+        checked.append({"scenario": sc.name, "zeta1": poles.zeta1, "recorded_zeta1": recorded,
+                        "spectral_radius": poles.spectral_radius})
+        if progress is not None:
+            progress(len(checked), len(todo))
+    return {"scenarios": checked}

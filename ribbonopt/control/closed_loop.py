@@ -21,7 +21,7 @@ from scipy.optimize import linear_sum_assignment
 from ribbonopt.control.plant import SampledPlant
 from ribbonopt.control.structure import ControllerParams, controller_ss
 
-__all__ = ["ClosedLoop", "closed_loop", "ModeDamping", "track_modes", "z_to_s", "damping_of"]
+__all__ = ["ClosedLoop", "closed_loop", "close_loop", "ModeDamping", "track_modes", "z_to_s", "damping_of"]
 
 
 def z_to_s(z, Ts):
@@ -44,15 +44,22 @@ class ClosedLoop:
 
 def closed_loop(plant: SampledPlant, params: ControllerParams, sensor_of_actuator: tuple[int, ...],
                 n_taps: int | None = None) -> ClosedLoop:
-    Ac, Bc, Cc, Dc = controller_ss(params, n_taps)
+    """The loop of one controller per actuator, each reading its own sensor."""
+    S = np.zeros((plant.G0.shape[1], plant.C.shape[0]))
+    for a, s in enumerate(sensor_of_actuator):
+        S[a, s] = 1.0
+    return close_loop(plant, controller_ss(params, n_taps), S)
+
+
+def close_loop(plant: SampledPlant, controller, S: np.ndarray) -> ClosedLoop:
+    """The plant closed by a discrete controller ``(Ac, Bc, Cc, Dc)`` whose inputs are
+    ``S @ y`` (the selected sensor readings) and whose outputs are the pairs' δF_ref."""
+    Ac, Bc, Cc, Dc = controller
     n, na = plant.Ad.shape[0], plant.G0.shape[1]
     nc = Ac.shape[0]
     m = plant.m
     frac = plant.cont.delay_s / plant.Ts - m > 1e-12
     M = m + 1  # stored past inputs u_{k-1} … u_{k-M}
-    S = np.zeros((na, plant.C.shape[0]))
-    for a, s in enumerate(sensor_of_actuator):
-        S[a, s] = 1.0
     Cy, Dy = S @ plant.C, S @ plant.D  # the controller's inputs
     N = n + nc + M * na
     ix, ic = slice(0, n), slice(n, n + nc)

@@ -32,7 +32,7 @@ from ribbonopt.control.evaluate import evaluate, evaluate_batch
 from ribbonopt.control.nlp import NlpSolution, force_amplitude_N, solve_tuning_nlp
 from ribbonopt.control.scenarios import ScenarioSpace, design_scenarios, random_scenarios
 from ribbonopt.control.structure import ControllerParams
-from ribbonopt.errors import DesignGoalError
+from ribbonopt.errors import DesignGoalError, ProblemError
 from ribbonopt.model.analysis import analyse_model, build_chain
 from ribbonopt.problem.schema import PedestrianScenario, Problem, TuningSpec
 
@@ -102,6 +102,10 @@ class TuningResult:
             "mode_floors": self.floors.tolist(),
             "mode_design_floors": None if self.design_floors is None else self.design_floors.tolist(),
             "scenarios": list(self.scenario_names),
+            # every design scenario in full, so export can rebuild each one and re-verify it
+            "design_scenarios": None if self.plants is None else [
+                {"name": sc.name, "masses_kg": list(sc.masses_kg), "positions_m": list(sc.positions_m)}
+                for sc in self.plants.scenarios],
             "zeta_per_scenario": self.zeta.tolist(),
             "open_loop_zeta_per_scenario": self.open_loop_zeta.tolist(),
             "heldout": None if self.heldout is None else {
@@ -252,7 +256,9 @@ def tune(problem: Problem, loop: LoopModel, *, progress=None, compare_nominal: b
     t0 = time.perf_counter()
     acts, sens = [a.name for a in problem.actuators], [s.name for s in problem.sensors]
     if not acts or not sens:
-        raise DesignGoalError("tuning needs at least one actuator and one sensor in the problem")
+        raise ProblemError(f"tuning needs at least one actuator and one sensor; the problem has {len(acts)} "
+                           f"actuator(s) and {len(sens)} sensor(s)", file=problem.source_file,
+                           key="actuators" if not acts else "sensors")
     ia, isen = _index(acts, sp.actuator), _index(sens, sp.sensor)
     chain = build_chain(problem)
     dirs = _directions(problem, chain, ia, isen)

@@ -1,0 +1,99 @@
+"""The linear part of the controller exactly as it will be written, as a state space.
+
+Built from :class:`~ribbonopt.codegen.config.RuntimeConfig` alone (the filter
+coefficients, delay taps and gain matrix that go into ``ribbonopt_ctrl.c``), not from the
+tuner's parameters, so a defect between the design and the runtime numbers (a shifted
+tap, a sign, a filter coefficient) changes the poles of this loop. Per sensor, in the
+order the twin and the C code run them (steps 3–5 of :mod:`ribbonopt.codegen.twin`):
+
+* the filter in direct form II transposed: y = b0 x + z0; z0' = b1 x − a1 y + z1;
+  z1' = b2 x − a2 y + z2; z2' = b3 x − a3 y;
+* the delay line v̂ = Σ_j w_j y_{k−n0−j}, j = 0 … 3;
+* δF_pair = −K v̂ (pairs × sensors).
+
+Offsets, rate and force limits and the force loop are outside: near the operating
+point they are inactive or modelled by the sampled plant's force-loop model.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ribbonopt.codegen.config import RuntimeConfig
+from ribbonopt.control.closed_loop import close_loop, damping_of, z_to_s
+from ribbonopt.control.plant import SampledPlant
+
+__all__ = ["runtime_controller_ss", "runtime_loop_poles", "RuntimeLoopPoles"]
+
+
+def runtime_controller_ss(cfg: RuntimeConfig):
+    """(A, B, C, D): sensor accelerations (m/s²) in, pair force changes δF (N) out.
+
+    Every sensor runs the same filter and delay line F, so −K F(y) = −U Σ F(Vᵀ y) with
+    K = U Σ Vᵀ: only rank(K) channels are built (one for the single and the modal
+    loop), which is exact and keeps the loop small. The delay line is as long as the
+    taps reach (n0 + 3), not the ring's length: the unread part only adds poles at 0.
+    """
+    S, P = cfg.n_sensors, cfg.n_pairs
+    K = np.asarray(cfg.gain_Ns_per_m, float).reshape(P, S)
+    U, sv, Vt = np.linalg.svd(K)
+    r = int(np.sum(sv > 1e-12 * max(sv.max(initial=0.0), 1e-300)))
+    b, a = np.asarray(cfg.filter_b, float), np.asarray(cfg.filter_a, float)
+    Af = np.array([[-a[1], 1.0, 0.0], [-a[2], 0.0, 1.0], [-a[3], 0.0, 0.0]])
+    Bf = np.array([b[1] - a[1] * b[0], b[2] - a[2] * b[0], b[3] - a[3] * b[0]])
+    Cf = np.array([1.0, 0.0, 0.0])
+    Df = b[0]
+    n0, w = cfg.delay_n0, np.asarray(cfg.delay_weights, float)
+    L = n0 + len(w) - 1  # past filter outputs y_{k-1} … y_{k-L} kept
+    nc = 3 + L  # states per channel
+    A = np.zeros((r * nc, r * nc))
+    B = np.zeros((r * nc, r))
+    Cv = np.zeros((r, r * nc))  # delayed filter output per channel
+    Dv = np.zeros((r, r))
+    for c in range(r):
+        o = c * nc
+        A[o:o + 3, o:o + 3], B[o:o + 3, c] = Af, Bf
+        if L > 0:  # y_k enters the line
+            A[o + 3, o:o + 3], B[o + 3, c] = Cf, Df
+            for i in range(1, L):
+                A[o + 3 + i, o + 3 + i - 1] = 1.0
+        for j, wj in enumerate(w):
+            lag = n0 + j
+            if lag == 0:
+                Cv[c, o:o + 3] += wj * Cf
+                Dv[c, c] += wj * Df
+            else:
+                Cv[c, o + 3 + lag - 1] += wj
+    mix_out = U[:, :r] * sv[:r]  # P × r
+    return A, B @ Vt[:r], -mix_out @ Cv, -mix_out @ Dv @ Vt[:r]
+
+
+@dataclass(frozen=True)
+class RuntimeLoopPoles:
+    spectral_radius: float  # of the whole closed loop; < 1 is stable
+    zeta1: float
+    mode1_hz: float
+    mode1_mac: float  # of the pole taken as mode 1 with the open-loop mode-1 shape
+
+
+def runtime_loop_poles(plant: SampledPlant, cfg: RuntimeConfig) -> RuntimeLoopPoles:
+    """Poles of one sampled plant closed by the runtime controller, and mode 1 among them.
+
+    Mode 1 is the closed-loop pole whose eigenvector, over the bridge states, has the
+    largest MAC with the open-loop mode-1 shape (one eigen-decomposition, no tracking:
+    design gains of a few per cent of damping leave the shape nearly unchanged).
+    """
+    cl = close_loop(plant, runtime_controller_ss(cfg), np.eye(cfg.n_sensors))
+    lam, V = np.linalg.eig(cl.A)
+    nb = plant.cont.n_bridge
+    phi = plant.cont.modal_basis[:, 0]
+    Vb = V[:nb]
+    with np.errstate(all="ignore"):  # delay-line eigenvectors have no bridge part
+        mac = np.abs(phi.conj() @ Vb) ** 2 / (np.vdot(phi, phi).real * np.sum(np.abs(Vb) ** 2, axis=0))
+    mac = np.nan_to_num(mac)
+    mac[lam.imag <= 0] = -1.0
+    i = int(np.argmax(mac))
+    s = complex(z_to_s(lam[i], plant.Ts))
+    return RuntimeLoopPoles(float(np.max(np.abs(lam))), float(damping_of(s)), abs(s) / (2 * np.pi), float(mac[i]))
