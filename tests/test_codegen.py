@@ -17,7 +17,7 @@ from ribbonopt.codegen.build import STRICT_FLAGS, HostController, compile_shared
 from ribbonopt.codegen.config import STATUS_BITS, ControllerChoice, problem_hash
 from ribbonopt.codegen.export import export_controller
 from ribbonopt.codegen.muscle_terms import muscle_terms_function
-from ribbonopt.codegen.render import write_package
+from ribbonopt.codegen.package import write_package
 from ribbonopt.codegen.sx_emit import python_function
 from ribbonopt.codegen.twin import ControllerTwin
 from ribbonopt.control.structure import ControllerParams

@@ -16,11 +16,14 @@ def register(sub) -> None:
     p.add_argument("--passive", action="store_true", help="no vibration feedback: a controller that only holds the pre-tension")
     p.add_argument("--out", metavar="DIR", help="output folder (default: results/<problem>/controller)")
     p.add_argument("--no-compile-check", action="store_true", help="skip compiling the package once after writing it")
+    p.add_argument("--check", action="store_true",
+                   help="write nothing: check the package in --out against its manifest and against what this "
+                        "problem and tuning generate (exit 2 naming the first file that differs)")
     add_common(p)
     p.set_defaults(run=run)
 
 
-def load_controller_choice(problem, tuning_path: str | None, results_base: str):
+def load_controller_choice(problem, tuning_path: str | None, results_base: str, show_progress: bool = True):
     """(ControllerChoice, sha256 of the tuning file) from an explicit or the default tuning.json,
     its content checked and its closed loop rebuilt and compared (:mod:`ribbonopt.codegen.verify`)."""
     import hashlib
@@ -43,32 +46,38 @@ def load_controller_choice(problem, tuning_path: str | None, results_base: str):
         raise ProblemError(f"not valid JSON: {exc}", file=str(path)) from None
     from ribbonopt.codegen.verify import check_tuning_content, reverify
 
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
+
     choice = params_from_tuning(problem, js, str(path))
     check_tuning_content(problem, js, str(path))
-    reverify(problem, js, choice, str(path))
+    with Progress(TextColumn("re-verifying the design scenarios"), BarColumn(), MofNCompleteColumn(),
+                  console=console(), transient=True, disable=not show_progress) as prog:
+        task = prog.add_task("", total=None)
+        reverify(problem, js, choice, str(path), progress=lambda i, n: prog.update(task, completed=i, total=n))
     return choice, hashlib.sha256(raw).hexdigest()
 
 
 def run(args) -> int:
     from ribbonopt.codegen.build import CompileError, compile_shared
     from ribbonopt.codegen.export import export_controller
-    from ribbonopt.codegen.render import write_package
-    from ribbonopt.errors import ProblemError
+    from ribbonopt.codegen.package import check_package, write_package
     from ribbonopt.problem.loader import load_problem
 
     problem = load_problem(args.problem)
-    choice, tsha = (None, None) if args.passive else load_controller_choice(problem, args.tuning, args.results)
+    choice, tsha = (None, None) if args.passive else load_controller_choice(problem, args.tuning, args.results, not args.json)
     res = export_controller(problem, choice, tsha)
+    out = Path(args.out) if args.out else Path(args.results) / problem.name / "controller"
+    if args.check:
+        return _check(args, out, res)
     if not args.no_compile_check:
         try:
             compile_shared(res.files)
         except CompileError as exc:  # a generator defect, not a user error: say so plainly
             raise RuntimeError(f"the generated controller does not compile: {exc}") from None
-    out = Path(args.out) if args.out else results_dir(args, problem.name) / "controller"
-    try:
-        written = write_package(res.files, out)
-    except OSError as exc:
-        raise ProblemError(f"cannot write the package: {exc.strerror}", file=str(out)) from None
+    if not args.out:
+        results_dir(args, problem.name)  # the checks of the results folder
+    written = write_package(res.files, out)
+    check_package(out, res.files)  # what is on disk is what was generated
     summary = {"out": str(out), "files": [p.name for p in written], "state_bytes_double": res.manifest["state_bytes_double"],
                "state_bytes_float": res.manifest["state_bytes_float"], "ring_length": res.config.ring_length,
                "problem_sha256": res.manifest["problem_sha256"], "tuning_sha256": tsha}
@@ -82,4 +91,18 @@ def run(args) -> int:
     con.print(f"state {res.manifest['state_bytes_double']} B (double), {res.manifest['state_bytes_float']} B (float); "
               f"delay line {res.config.ring_length} samples")
     con.print(f"wrote {len(written)} files to {out}")
+    return 0
+
+
+def _check(args, out: Path, res) -> int:
+    from ribbonopt.codegen.package import check_package
+
+    chk = check_package(out, res.files)
+    summary = {"package": str(out), "files_checked": list(chk.files), "matches_manifest": True,
+               "matches_design": True, "problem_sha256": chk.manifest.get("problem_sha256"),
+               "tuning_sha256": chk.manifest.get("tuning_sha256")}
+    if args.json:
+        emit_json(summary)
+    else:
+        console().print(f"{out}: {len(chk.files)} files match manifest.json and what this problem and tuning generate")
     return 0

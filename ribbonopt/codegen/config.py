@@ -133,6 +133,10 @@ def runtime_config(problem: Problem, choice: ControllerChoice | None) -> Runtime
     ms, rt = problem.muscle, problem.runtime
     Ts = ms.control.sample_time_s
     n_s, n_a = len(problem.sensors), len(problem.actuators)
+    if n_s == 0 or n_a == 0:
+        raise ProblemError(f"the controller needs at least one sensor and one actuator pair; the problem has {n_s} "
+                           f"sensor(s) and {n_a} actuator(s)", file=problem.source_file,
+                           key="sensors" if n_s == 0 else "actuators")
     K = np.zeros((n_a, n_s))
     if choice is None:
         b, a, n0, w = (0.0,), (1.0,), 0, (1.0, 0.0, 0.0, 0.0)

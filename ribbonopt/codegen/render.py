@@ -1,7 +1,7 @@
 """Render the C package of a controller: pure, returns ``{file name: text}``.
 
-:func:`write_package` is the one place that touches the disk (atomically, file by file,
-then the manifest last, so a package with a manifest is complete).
+:func:`ribbonopt.codegen.package.write_package` is the one place that touches the disk
+(the whole folder at once).
 """
 
 from __future__ import annotations
@@ -9,7 +9,6 @@ from __future__ import annotations
 import hashlib
 import json
 from importlib import resources
-from pathlib import Path
 from string import Template
 
 from ribbonopt import __version__
@@ -18,7 +17,7 @@ from ribbonopt.codegen.muscle_terms import muscle_terms_function
 from ribbonopt.codegen.sx_emit import emit_c
 from ribbonopt.io.names import emit_identifier
 
-__all__ = ["render_package", "write_package", "SOURCE_FILES"]
+__all__ = ["render_package", "SOURCE_FILES"]
 
 SOURCE_FILES = ("ribbonopt_ctrl.h", "ribbonopt_ctrl.c", "example_main.c", "ribbonopt_host.c", "Makefile", "CMakeLists.txt")
 
@@ -140,12 +139,3 @@ def render_package(problem, cfg: RuntimeConfig, manifest: dict) -> dict[str, str
     manifest = {**manifest, "files": {k: hashlib.sha256(v.encode()).hexdigest() for k, v in sorted(files.items())}}
     files["manifest.json"] = json.dumps(manifest, indent=2, sort_keys=True) + "\n"
     return files
-
-
-def write_package(files: dict[str, str], outdir: Path) -> list[Path]:
-    from ribbonopt.io.atomic import write_text
-
-    outdir = Path(outdir)
-    written = [write_text(outdir / k, v) for k, v in files.items() if k != "manifest.json"]
-    written.append(write_text(outdir / "manifest.json", files["manifest.json"]))
-    return written

@@ -8,7 +8,7 @@ from importlib import resources
 from pathlib import Path
 
 from ribbonopt.codegen.build import STRICT_FLAGS, compiler
-from ribbonopt.codegen.render import write_package
+from ribbonopt.codegen.package import write_package
 
 __all__ = ["median_step_ns"]
 
