@@ -57,3 +57,32 @@ def test_ctrl_c_during_tune_exits_130_and_writes_no_tuning(tmp_path):
     assert time.perf_counter() - t0 < 2.0
     assert p.returncode == 130, err.decode()[-2000:]
     assert not list(tmp_path.rglob("tuning.json"))
+
+
+@pytest.mark.slow
+def test_ctrl_c_on_a_sweep_cancels_the_rest_and_keeps_the_finished_rows(tmp_path):
+    """Ctrl-C at the terminal reaches the whole process group: the workers leave it to the
+    parent, which cancels the pending cases, writes the finished rows and exits 130."""
+    import csv
+    import json
+
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    values = ",".join(str(2.5e5 + 1e3 * i) for i in range(400))
+    p = subprocess.Popen([sys.executable, "-m", "ribbonopt.cli.main", "sweep", str(ROOT / "problems" / "tub_setup_a.toml"),
+                          "--over", f"bridge.prestress_N={values}", "--stage", "model", "--workers", "1",
+                          "--name", "s", "--results", str(tmp_path)],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env, start_new_session=True)
+    folder = tmp_path / "tub_setup_a" / "sweep" / "s"
+    time.sleep(15.0)  # past the imports of parent and worker: some cases are done, most are not
+    t0 = time.perf_counter()
+    os.killpg(p.pid, signal.SIGINT)
+    out, err = p.communicate(timeout=60)
+    waited = time.perf_counter() - t0
+    assert p.returncode == 130, err.decode()[-2000:]
+    assert waited < 5.0  # not after the remaining cases
+    summary = json.loads((folder / "sweep.json").read_text())
+    rows = list(csv.reader((folder / "table.csv").open()))[1:]
+    assert summary["interrupted"] and summary["total"] == 400
+    assert 0 < summary["finished"] < 400 and len(rows) == summary["finished"]
+    assert all(r["ok"] for r in summary["rows"])  # the finished ones are complete, not marked failed
+    assert "cancelled" in err.decode() and len(err.decode().strip().splitlines()) == 1

@@ -5,7 +5,7 @@ from __future__ import annotations
 import hashlib
 import json
 
-from ribbonopt.cli.common import add_common, console, emit_json, results_dir
+from ribbonopt.cli.common import add_common, console, emit_json, number_in, results_dir
 
 __all__ = ["register"]
 
@@ -20,7 +20,7 @@ def register(sub) -> None:
     p.add_argument("--class", dest="traffic_class", default="TC3", help="--stage simulate --load crowd")
     p.add_argument("--duration", type=float, default=30.0, help="--stage simulate: seconds per case")
     p.add_argument("--controller", metavar="JSON", help="--stage simulate: the tuning to apply to every case")
-    p.add_argument("--workers", type=int, help="local processes (default: one per core)")
+    p.add_argument("--workers", type=number_in(1, 1024, integer=True), help="local processes (default: one per core)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="run on this Dask scheduler instead (tcp://host:port)")
     p.add_argument("--name", help="sweep folder name (default: a hash of the overrides)")
     add_common(p)
@@ -31,7 +31,7 @@ def run(args) -> int:
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
     from ribbonopt.errors import ProblemError
-    from ribbonopt.io.names import check_plain_name
+    from ribbonopt.io.names import check_plain_name, printable
     from ribbonopt.io.atomic import save_figure, write_json, write_text
     from ribbonopt.problem.loader import load_problem
     from ribbonopt.study.sweep import expand_cases, parse_override, run_sweep
@@ -66,6 +66,12 @@ def run(args) -> int:
                         scheduler=args.scheduler, progress=lambda d, tot: prog.update(task, completed=d))
     write_text(out / "table.csv", res.to_csv())
     write_json(out / "sweep.json", {"problem": problem.name, "stage": args.stage, "options": options, **res.to_json()})
+    if res.interrupted:
+        import sys
+
+        print(f"ribbonopt sweep: interrupted; {len(res.rows)} of {res.total} cases finished and are in "
+              f"{printable(out / 'table.csv', 300)}; the rest were cancelled", file=sys.stderr)
+        return 130
     fig = _figure(res)
     if fig is not None:
         save_figure(out / "sweep.png", fig)

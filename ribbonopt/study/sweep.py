@@ -151,8 +151,10 @@ def _metrics(problem, stage: str, options: dict) -> dict:
 @dataclass(frozen=True)
 class SweepResult:
     keys: tuple[str, ...]
-    rows: tuple[dict, ...]  # in case order
+    rows: tuple[dict, ...]  # in case order; the finished ones when interrupted
     engine: str
+    interrupted: bool = False
+    total: int = 0  # cases asked for (more than rows when interrupted)
 
     @property
     def failed(self) -> list[dict]:
@@ -181,16 +183,36 @@ class SweepResult:
 
     def to_json(self) -> dict:
         return {"keys": list(self.keys), "engine": self.engine, "rows": list(self.rows),
-                "failed": len(self.failed), "total": len(self.rows)}
+                "failed": len(self.failed), "total": self.total or len(self.rows), "finished": len(self.rows),
+                "interrupted": self.interrupted}
+
+
+def _ignore_sigint() -> None:
+    """Workers leave Ctrl-C to the parent, which cancels what is pending and stops them."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _stop_local_pool(pool) -> None:
+    # the running cases would otherwise finish first (minutes); their rows are dropped anyway
+    procs = list((getattr(pool, "_processes", None) or {}).values())  # shutdown forgets them
+    pool.shutdown(wait=False, cancel_futures=True)
+    for proc in procs:
+        proc.terminate()
 
 
 def run_sweep(raw: dict, source: str, overrides: list[Override], stage: str, options: dict | None = None, *,
               workers: int | None = None, scheduler: str | None = None, progress=None) -> SweepResult:
-    """All cases, in parallel; ``progress(done, total)`` after each."""
+    """All cases, in parallel; ``progress(done, total)`` after each. On Ctrl-C the pending
+    cases are cancelled and the result holds the finished rows, with ``interrupted`` set."""
+    from ribbonopt import interrupt
+
     options = options or {}
     cases = expand_cases(overrides)
     say = progress or (lambda done, total: None)
     rows: list[dict | None] = [None] * len(cases)
+    interrupted = False
     if scheduler:
         try:
             from dask.distributed import Client, as_completed
@@ -202,20 +224,26 @@ def run_sweep(raw: dict, source: str, overrides: list[Override], stage: str, opt
             raise ProblemError(f"cannot reach the Dask scheduler at {scheduler}: {exc}", key="--scheduler") from None
         try:
             futs = {client.submit(run_case, raw, source, c, stage, options, pure=False): i for i, c in enumerate(cases)}
-            for done, fut in enumerate(as_completed(futs), 1):
-                i = futs[fut]
-                try:
-                    rows[i] = fut.result()
-                except Exception as exc:  # the worker itself died
-                    rows[i] = {"case": cases[i], "ok": False, "error": f"worker failed: {exc}"}
-                say(done, len(cases))
+            try:
+                for done, fut in enumerate(as_completed(futs), 1):
+                    i = futs[fut]
+                    try:
+                        rows[i] = fut.result()
+                    except Exception as exc:  # the worker itself died
+                        rows[i] = {"case": cases[i], "ok": False, "error": f"worker failed: {exc}"}
+                    say(done, len(cases))
+                    interrupt.check()
+            except KeyboardInterrupt:
+                interrupted = True
+                client.cancel(list(futs))
         finally:
             client.close()
         engine = f"dask {scheduler}"
     else:
         from concurrent.futures import ProcessPoolExecutor, as_completed as done_futures
 
-        with ProcessPoolExecutor(max_workers=workers) as pool:
+        pool = ProcessPoolExecutor(max_workers=workers, initializer=_ignore_sigint)
+        try:
             futs = {pool.submit(run_case, raw, source, c, stage, options): i for i, c in enumerate(cases)}
             for done, fut in enumerate(done_futures(futs), 1):
                 i = futs[fut]
@@ -224,5 +252,12 @@ def run_sweep(raw: dict, source: str, overrides: list[Override], stage: str, opt
                 except Exception as exc:  # BrokenProcessPool and the like
                     rows[i] = {"case": cases[i], "ok": False, "error": f"worker failed: {exc}"}
                 say(done, len(cases))
+                interrupt.check()
+        except KeyboardInterrupt:
+            interrupted = True
+            _stop_local_pool(pool)
+        else:
+            pool.shutdown(wait=True)
         engine = f"local process pool ({workers or 'all'} workers)"
-    return SweepResult(tuple(o.key for o in overrides), tuple(rows), engine)
+    finished = tuple(r for r in rows if r is not None)
+    return SweepResult(tuple(o.key for o in overrides), finished, engine, interrupted, len(cases))
