@@ -53,15 +53,31 @@ def _num(s: str, file: str, line: int, col: str) -> float:
     return v
 
 
+#: Forces above this are not a pneumatic muscle's (the largest Festo muscle, DMSP-40,
+#: gives about 6 kN): a value like 1e303 is a unit or file error.
+MAX_FORCE_N = 1e5
+
+
+def _nominal_length(text: str, file: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        v = math.nan
+    if not (math.isfinite(v) and 0 < v <= 10):
+        raise ProblemError(f"the comment '# nominal_length_m = {text}' needs a length in (0, 10] m", file=file,
+                           key="nominal_length_m")
+    return v
+
+
 def parse_static_map_csv(text: str, *, file: str = "<csv>", nominal_length_m: float | None = None) -> StaticMapData:
     """Parse CSV text with columns pressure_bar|pressure_kPa|pressure_Pa,
     contraction_pct|length_m, force_N; ``# nominal_length_m = L`` in a comment or the
     argument gives the nominal length needed for ``length_m``."""
     body = []
     for ln in text.splitlines():
-        m = re.match(r"\s*#\s*nominal_length_m\s*[=:]\s*([0-9.eE+-]+)", ln)
+        m = re.match(r"\s*#\s*nominal_length_m\s*[=:]\s*(\S*)", ln)
         if m and nominal_length_m is None:
-            nominal_length_m = float(m.group(1))
+            nominal_length_m = _nominal_length(m.group(1), file)
         if not ln.lstrip().startswith("#"):
             body.append(ln)
     rows = list(csv.reader(io.StringIO("\n".join(body))))
@@ -103,6 +119,11 @@ def parse_static_map_csv(text: str, *, file: str = "<csv>", nominal_length_m: fl
         raise ProblemError(f"contraction {bad:.4g} % is out of range; allowed {lo:g} to {hi:g} %", file=file, key=kcol)
     if np.any(F < 0):
         raise ProblemError(f"force {F[F < 0][0]:g} N is negative; a muscle only pulls", file=file, key="force_N")
+    if np.any(F > MAX_FORCE_N):
+        raise ProblemError(f"force {F[F > MAX_FORCE_N][0]:g} N is above {MAX_FORCE_N:g} N, more than any pneumatic "
+                           "muscle gives; check the unit (N) and the column", file=file, key="force_N")
+    if not np.any(F > 0):
+        raise ProblemError("every force is 0 N: there is no map to fit", file=file, key="force_N")
     keys = list(zip(np.round(P, 9), np.round(K, 9)))
     if len(set(keys)) != len(keys):
         dup = next(k for k in keys if keys.count(k) > 1)

@@ -21,11 +21,14 @@ from scipy import stats
 
 from ribbonopt.actuator.data import StaticMapData
 from ribbonopt.actuator.forcemap import PhysicsMap, SarosiMap
+from ribbonopt.errors import ProblemError
 
 __all__ = ["FitResult", "ShapeGrid", "fit_static_map", "shape_grid", "shape_violation"]
 
 log = logging.getLogger(__name__)
 FAMILIES = ("sarosi", "physics")
+#: Free parameters of each family (the physics map fits three).
+FAMILY_PARAMETERS = {"sarosi": 6, "physics": 3}
 
 
 @dataclass(frozen=True)
@@ -224,6 +227,10 @@ def fit_static_map(data: StaticMapData, family: str = "sarosi") -> FitResult:
     """Fit ``family`` ("sarosi" or "physics") to ``data``; see the module docstring."""
     if family not in FAMILIES:
         raise ValueError(f"unknown family {family!r}; allowed: {FAMILIES}")
+    k = FAMILY_PARAMETERS[family]
+    if len(data) < k:  # k points fit exactly, without an uncertainty (a note says so)
+        raise ProblemError(f"{len(data)} point(s) cannot fit the {k} parameters of the {family} map; measure at least "
+                           f"{k} points ({k + 1} or more for an uncertainty), at two pressures or more", file=data.source)
     grid = shape_grid(data)
     bounds = (-1.5, -0.005) if family == "sarosi" else (0.2, 4.0)
     convex = _ConvexFit(family, data, grid)
@@ -241,7 +248,8 @@ def fit_static_map(data: StaticMapData, family: str = "sarosi") -> FitResult:
     x_best = 0.5 * (lo + hi)
     cost0, lin = convex.solve(x_best)
     if not np.isfinite(cost0):
-        raise ValueError("the constrained least-squares fit has no feasible point on this data")
+        raise ProblemError("no map of this family fits these points and keeps its shape (force falling with "
+                           "contraction, rising with pressure)", file=data.source)
     theta, J, solver = _polish(family, data, grid, _full(family, x_best, lin), bounds)
     model = _model(family, theta[2], np.delete(theta, 2))
     names = model.parameter_names

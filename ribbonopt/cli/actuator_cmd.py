@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ribbonopt.cli.common import add_common, console, emit_json, results_dir
+from ribbonopt.cli.common import add_common, console, emit_json, number_in, results_dir
 
 __all__ = ["register"]
 
@@ -16,7 +16,8 @@ def register(sub) -> None:
     f = verbs.add_parser("fit", help="fit a static force map to measured points (CSV)")
     f.add_argument("data", help="CSV with pressure_bar|pressure_kPa|pressure_Pa, contraction_pct|length_m, force_N")
     f.add_argument("--model", choices=("sarosi", "physics"), default="sarosi")
-    f.add_argument("--nominal-length-m", type=float, default=None, help="needed when the CSV gives length_m")
+    f.add_argument("--nominal-length-m", type=number_in(0, 10, lo_open=True), default=None,
+                   help="needed when the CSV gives length_m")
     add_common(f)
     f.set_defaults(run=run_fit)
     r = verbs.add_parser("response", help="force-loop frequency and step response for a problem's muscles")
@@ -24,8 +25,9 @@ def register(sub) -> None:
     add_common(r)
     r.set_defaults(run=run_response)
     s = verbs.add_parser("synth", help="write a seeded synthetic multi-pressure dataset from the published map")
-    s.add_argument("--seed", type=int, default=1)
-    s.add_argument("--noise-N", type=float, default=10.0)
+    s.add_argument("--seed", type=number_in(0, 2**63 - 1, integer=True), default=1, help="random seed, ≥ 0")
+    s.add_argument("--noise-N", type=number_in(0, 1e4), default=10.0, metavar="NEWTONS",
+                   help="standard deviation of the force noise (N)")
     s.add_argument("--out", required=True, help="CSV file to write")
     s.set_defaults(run=run_synth)
 
@@ -33,15 +35,18 @@ def register(sub) -> None:
 def run_fit(args) -> int:
     from ribbonopt.actuator.data import read_static_map_csv
     from ribbonopt.actuator.fitting import fit_static_map
-    from ribbonopt.io.atomic import save_figure, write_json
+    from ribbonopt.io.atomic import json_safe, save_figure, write_json
     from ribbonopt.report.actuator_figures import fit_figure
 
     data = read_static_map_csv(args.data, args.nominal_length_m)
     fit = fit_static_map(data, args.model)
-    out = results_dir(args, f"actuator_fit_{Path(args.data).stem}")
-    js = {"data": str(args.data), "points": len(data), "pressures_bar": data.pressure_levels_bar.tolist(), **fit.to_json()}
-    save_figure(out / f"fit_{args.model}.png", fit_figure(data, fit))
+    out = results_dir(args, _fit_folder(args.data))
+    # everything is computed before anything is written, so a failure leaves neither file
+    js = json_safe({"data": str(args.data), "points": len(data), "pressures_bar": data.pressure_levels_bar.tolist(),
+                    **fit.to_json()})
+    fig = fit_figure(data, fit)
     write_json(out / f"fit_{args.model}.json", js)
+    save_figure(out / f"fit_{args.model}.png", fig)
     if args.json:
         emit_json(js)
         return 0
@@ -60,6 +65,14 @@ def run_fit(args) -> int:
         con.print(f"[yellow]warning:[/yellow] {w}")
     con.print(f"wrote {out}")
     return 0
+
+
+def _fit_folder(data_path: str) -> str:
+    """results/actuator_fit_<stem>: the stem of a user's file name, reduced to a plain name."""
+    import re
+
+    stem = re.sub(r"[^A-Za-z0-9_.+-]", "_", Path(data_path).stem).lstrip(".+-")[:48] or "data"
+    return f"actuator_fit_{stem}"
 
 
 def run_response(args) -> int:

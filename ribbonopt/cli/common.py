@@ -10,7 +10,7 @@ from pathlib import Path
 from ribbonopt.errors import ProblemError
 from ribbonopt.io.atomic import _jsonable
 
-__all__ = ["add_common", "results_dir", "emit_json", "console"]
+__all__ = ["add_common", "results_dir", "emit_json", "console", "number_in"]
 
 
 def add_common(p) -> None:
@@ -20,6 +20,8 @@ def add_common(p) -> None:
 
 
 def results_dir(args, problem_name: str) -> Path:
+    if not str(args.results).strip():
+        raise ProblemError("--results '' names no folder; give one (default: results)")
     base = Path(args.results)
     out = base / problem_name
     try:
@@ -40,3 +42,25 @@ def console():
     from rich.console import Console
 
     return Console(stderr=False, highlight=False, width=None if sys.stdout.isatty() else 140)
+
+
+def number_in(lo: float, hi: float, *, integer: bool = False, lo_open: bool = False):
+    """An argparse ``type``: a finite number (an integer if asked) in [lo, hi] (or (lo, hi]),
+    so '--seed -1' or '--nominal-length-m inf' is a one-line usage error, not a traceback."""
+    import argparse
+    import math
+
+    def parse(text: str):
+        try:
+            v = int(text) if integer else float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not {'an integer' if integer else 'a number'}") from None
+        ok = math.isfinite(v) and (lo < v if lo_open else lo <= v) and v <= hi
+        if not ok:
+            fmt = (lambda x: str(int(x))) if integer else (lambda x: f"{x:g}")
+            raise argparse.ArgumentTypeError(
+                f"{text!r} is outside the allowed range {'(' if lo_open else '['}{fmt(lo)}, {fmt(hi)}]")
+        return v
+
+    parse.__name__ = "integer" if integer else "number"  # argparse names the type in its message
+    return parse

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from ribbonopt.cli.common import add_common, console, emit_json, results_dir
+from ribbonopt.cli.common import add_common, console, emit_json, number_in, results_dir
 
 __all__ = ["register"]
 
@@ -21,8 +21,8 @@ def register(sub) -> None:
     p.add_argument("--no-figures", action="store_true")
     p.add_argument("--synthetic-decay", metavar="OUT.csv",
                    help="instead: write a synthetic free-decay record of the problem's model (60 s, 3 channels) and stop")
-    p.add_argument("--snr", type=float, default=30.0, help="signal-to-noise ratio (dB) of --synthetic-decay")
-    p.add_argument("--seed", type=int, default=0, help="noise seed of --synthetic-decay")
+    p.add_argument("--snr", type=number_in(-20, 200), default=30.0, help="signal-to-noise ratio (dB) of --synthetic-decay")
+    p.add_argument("--seed", type=number_in(0, 2**63 - 1, integer=True), default=0, help="noise seed of --synthetic-decay")
     add_common(p)
     p.set_defaults(run=run)
 

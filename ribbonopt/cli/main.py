@@ -12,6 +12,7 @@ import sys
 
 from ribbonopt import __version__
 from ribbonopt.errors import DesignGoalError, ProblemError
+from ribbonopt.io.atomic import OutputError
 
 __all__ = ["main"]
 
@@ -24,9 +25,10 @@ def _commands():
 
 
 class _Parser(argparse.ArgumentParser):
-    def error(self, message):  # argparse's own exit code is 2 already; keep the one-liner
-        self.print_usage(sys.stderr)
-        print(f"ribbonopt: error: {message}", file=sys.stderr)
+    def error(self, message):  # argparse's own exit code is 2 already; one line, as for every bad input
+        from ribbonopt.io.names import printable
+
+        print(f"ribbonopt: error: {printable(message, 2000)} (see '{self.prog} --help')", file=sys.stderr)
         raise SystemExit(2)
 
 
@@ -68,17 +70,20 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return int(args.run(args) or 0)
     except ProblemError as exc:
-        print(f"ribbonopt: error: {exc}", file=sys.stderr)
+        print(f"ribbonopt: error: {_echo(exc)}", file=sys.stderr)
+        return 2
+    except OutputError as exc:
+        print(f"ribbonopt: error: {_echo(exc)}", file=sys.stderr)
         return 2
     except DesignGoalError as exc:
-        print(f"ribbonopt: design goal not met: {exc}", file=sys.stderr)
+        print(f"ribbonopt: design goal not met: {_echo(exc)}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
-        print("ribbonopt: interrupted; no partial results were written", file=sys.stderr)
+        print(f"ribbonopt: interrupted; {_INTERRUPTED}", file=sys.stderr)
         return 130
     except Exception:
         if interrupted:
-            print("ribbonopt: interrupted; no partial results were written", file=sys.stderr)
+            print(f"ribbonopt: interrupted; {_INTERRUPTED}", file=sys.stderr)
             return 130
         if args.verbose:
             raise
@@ -86,6 +91,19 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         if previous is not None:
             signal.signal(signal.SIGINT, previous)
+
+
+#: What an interruption leaves: files are written atomically, and a study keeps the
+#: stages it finished (its cache), a sweep the rows it finished.
+_INTERRUPTED = "no file was left half-written (finished study stages and sweep rows are kept)"
+
+
+def _echo(exc) -> str:
+    """A message for the terminal: whatever a file or the user put into it, without
+    control characters (an escape sequence in a column header must not reach the terminal)."""
+    from ribbonopt.io.names import printable
+
+    return printable(exc, 2000)
 
 
 def _internal_error(args) -> int:

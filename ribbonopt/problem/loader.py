@@ -58,6 +58,28 @@ BRIDGE_LIMITS = {"plate_length_m": 100.0, "length_m": 2000.0, "total_mass_kg": 1
                  "plate_lengths_m": 100.0}
 
 
+#: Upper bounds of the other sections (docs/problem-format.md gives each reason): far
+#: beyond any footbridge, muscle or controller, so only a slip or a unit error meets them.
+LIMITS = {
+    "handrail.height_m": 5.0,
+    "force_control.bandwidth_hz": 500.0,  # a pneumatic force loop reaches tens of Hz
+    "force_N": 1e5,  # more than any pneumatic muscle pair pulls
+    "filter_hz": 1000.0,  # the controller runs at ≥ 1 ms; Nyquist is checked separately
+    "gain_Ns_per_m": 1e7,  # 1000× the shipped designs' 6–7 kN s/m
+    "pedestrians": 1000,  # 13 m × 1.2 m holds about 30 people; 1000 covers a 200 m bridge at TC5
+    "pedestrian_kg": 200.0,
+    "point_mass_kg": 1e5,  # a scenario mass may be a vehicle or a ballast block, not a building
+    "scenarios": 100000,
+    "samples": 10**7,
+    "seed": 2**63 - 1,
+}
+#: Per muscle field (MuscleSpec): a muscle metres long, 100 bar or a vacuum are slips.
+MUSCLE_LIMITS = {"nominal_length_m": 10.0, "radius_m": 0.5, "braid_angle_deg": 54.7, "dead_volume_m3": 0.1,
+                 "max_pressure_bar": 100.0, "supply_pressure_bar": 100.0, "atmosphere_Pa": 2e5, "temperature_K": 400.0,
+                 "polytropic_index": 1.67, "valve_conductance_m3_per_s_Pa": 1e-5, "valve_critical_ratio": 1.0,
+                 "valve_time_constant_s": 1.0}
+
+
 def _one_of(r: TableReader, keys: tuple[str, ...]) -> None:
     given = [k for k in keys if r.has(k)]
     if len(given) > 1:
@@ -150,7 +172,7 @@ def _damping(r: TableReader, n_modes: int) -> DampingSpec:
 
 def _handrail(r: TableReader) -> HandrailSpec:
     spec = HandrailSpec(
-        height_m=r.number("height_m", 1.0, positive=True),
+        height_m=r.number("height_m", 1.0, positive=True, maximum=LIMITS["handrail.height_m"]),
         post_fractions=r.numbers("post_fractions", [0.5], minimum=0.0, maximum=1.0),
     )
     if not spec.post_fractions or list(spec.post_fractions) != sorted(set(spec.post_fractions)):
@@ -181,7 +203,7 @@ def _muscle(r: TableReader, rc: TableReader) -> MuscleSetup:
     for f in fields(MuscleSpec):
         if r.has(f.name):
             lim = {"minimum": 0.0} if f.name == "braid_angle_deg" else {"positive": True}
-            kw[f.name] = r.number(f.name, **lim)
+            kw[f.name] = r.number(f.name, **lim, maximum=MUSCLE_LIMITS[f.name])
         else:
             r.raw(f.name, None)
     muscle = MuscleSpec(**kw)
@@ -196,10 +218,10 @@ def _muscle(r: TableReader, rc: TableReader) -> MuscleSetup:
     r.finish()
     control = ForceControlSpec(
         sample_time_s=rc.number("sample_time_s", 1e-3, positive=True, maximum=0.1),
-        bandwidth_hz=rc.number("bandwidth_hz", 20.0, positive=True),
-        integral_time_s=rc.number("integral_time_s", 0.05, positive=True),
+        bandwidth_hz=rc.number("bandwidth_hz", 20.0, positive=True, maximum=LIMITS["force_control.bandwidth_hz"]),
+        integral_time_s=rc.number("integral_time_s", 0.05, positive=True, maximum=100.0),
         feedforward=bool(rc.raw("feedforward", True)),
-        min_force_N=rc.number("min_force_N", 30.0, minimum=0.0),
+        min_force_N=rc.number("min_force_N", 30.0, minimum=0.0, maximum=LIMITS["force_N"]),
     )
     if not isinstance(rc.raw("feedforward", True), bool):
         raise rc.error("feedforward", "expected true or false")
@@ -227,21 +249,21 @@ def _tuning(r: TableReader, problem_actuators, problem_sensors) -> TuningSpec:
         loop=r.string("loop", "single", choices=("single", "modal")),
         actuator=act, sensor=sen,
         sample_time_s=r.number("sample_time_s", 1e-3, positive=True, maximum=0.05),
-        highpass_hz=r.number("highpass_hz", 0.2, positive=True),
-        gain_bounds_Ns_per_m=_pair(r, "gain_bounds_Ns_per_m", (0.0, 15000.0), minimum=0.0),
+        highpass_hz=r.number("highpass_hz", 0.2, positive=True, maximum=LIMITS["filter_hz"]),
+        gain_bounds_Ns_per_m=_pair(r, "gain_bounds_Ns_per_m", (0.0, 15000.0), minimum=0.0, maximum=LIMITS["gain_Ns_per_m"]),
         delay_bounds_s=_pair(r, "delay_bounds_s", (0.0, 0.4), minimum=0.0, maximum=2.0),
-        lowpass_bounds_hz=_pair(r, "lowpass_bounds_hz", (1.0, 30.0), positive=True),
+        lowpass_bounds_hz=_pair(r, "lowpass_bounds_hz", (1.0, 30.0), positive=True, maximum=LIMITS["filter_hz"]),
         min_other_damping=r.number("min_other_damping_percent", 0.1, minimum=0.0, maximum=100.0) / 100,
-        other_mode_margin=None if margin is None else r.number("other_mode_margin_percent", minimum=0.0) / 100,
-        design_acceleration_m_per_s2=r.number("design_acceleration_m_per_s2", 1.0, positive=True),
-        max_pedestrians=r.integer("max_pedestrians", 15, minimum=0),
-        pedestrian_mass_range_kg=_pair(r, "pedestrian_mass_range_kg", (70.0, 80.0), positive=True),
-        random_scenarios=r.integer("random_scenarios", 20, minimum=0),
-        heldout_scenarios=r.integer("heldout_scenarios", 200, minimum=0),
-        adversarial_rounds=r.integer("adversarial_rounds", 6, minimum=0),
-        adversarial_samples=r.integer("adversarial_samples", 40, minimum=1),
-        adversarial_tolerance=r.number("adversarial_tolerance_percent", 0.05, positive=True) / 100,
-        seed=r.integer("seed", 1, minimum=0),
+        other_mode_margin=None if margin is None else r.number("other_mode_margin_percent", minimum=0.0, maximum=100.0) / 100,
+        design_acceleration_m_per_s2=r.number("design_acceleration_m_per_s2", 1.0, positive=True, maximum=100.0),
+        max_pedestrians=r.integer("max_pedestrians", 15, minimum=0, maximum=LIMITS["pedestrians"]),
+        pedestrian_mass_range_kg=_pair(r, "pedestrian_mass_range_kg", (70.0, 80.0), positive=True, maximum=LIMITS["pedestrian_kg"]),
+        random_scenarios=r.integer("random_scenarios", 20, minimum=0, maximum=LIMITS["scenarios"]),
+        heldout_scenarios=r.integer("heldout_scenarios", 200, minimum=0, maximum=LIMITS["scenarios"]),
+        adversarial_rounds=r.integer("adversarial_rounds", 6, minimum=0, maximum=100),
+        adversarial_samples=r.integer("adversarial_samples", 40, minimum=1, maximum=LIMITS["scenarios"]),
+        adversarial_tolerance=r.number("adversarial_tolerance_percent", 0.05, positive=True, maximum=10.0) / 100,
+        seed=r.integer("seed", 1, minimum=0, maximum=LIMITS["seed"]),
     )
     lo, hi = spec.pedestrian_mass_range_kg
     if lo > hi:
@@ -252,13 +274,13 @@ def _tuning(r: TableReader, problem_actuators, problem_sensors) -> TuningSpec:
 
 def _runtime(r: TableReader, tuning: TuningSpec) -> RuntimeSpec:
     spec = RuntimeSpec(
-        acceleration_limit_m_per_s2=r.number("acceleration_limit_m_per_s2", 30.0, positive=True),
-        stuck_samples=r.integer("stuck_samples", 500, minimum=2),
-        settle_samples=r.integer("settle_samples", 200, minimum=1),
-        force_rate_limit_N_per_s=r.number("force_rate_limit_N_per_s", 20000.0, positive=True),
-        kappa_rate_filter_hz=r.number("kappa_rate_filter_hz", 100.0, positive=True),
+        acceleration_limit_m_per_s2=r.number("acceleration_limit_m_per_s2", 30.0, positive=True, maximum=1000.0),
+        stuck_samples=r.integer("stuck_samples", 500, minimum=2, maximum=LIMITS["samples"]),
+        settle_samples=r.integer("settle_samples", 200, minimum=1, maximum=LIMITS["samples"]),
+        force_rate_limit_N_per_s=r.number("force_rate_limit_N_per_s", 20000.0, positive=True, maximum=1e8),
+        kappa_rate_filter_hz=r.number("kappa_rate_filter_hz", 100.0, positive=True, maximum=LIMITS["filter_hz"]),
         max_delay_s=r.number("max_delay_s", None, minimum=0.0, maximum=2.0),
-        max_force_margin=r.number("max_force_margin", 1.5, minimum=1.0),
+        max_force_margin=r.number("max_force_margin", 1.5, minimum=1.0, maximum=10.0),
     )
     if spec.max_delay_s is not None and spec.max_delay_s < tuning.delay_bounds_s[1]:
         raise r.error("max_delay_s", f"value {spec.max_delay_s:g} s is below the tuning's delay bound "
@@ -279,11 +301,11 @@ def _controller(r: TableReader, acts, sens) -> ManualController | None:
     if sen is not None:
         r.string("sensor", choices=tuple(s.name for s in sens))
     spec = ManualController(
-        gain_Ns_per_m=r.number("gain_Ns_per_m", minimum=0.0),
+        gain_Ns_per_m=r.number("gain_Ns_per_m", minimum=0.0, maximum=LIMITS["gain_Ns_per_m"]),
         delay_s=r.number("delay_s", minimum=0.0, maximum=2.0),
         variant=r.string("variant", "velocity", choices=("velocity", "acceleration")),
-        highpass_hz=r.number("highpass_hz", 0.2, positive=True),
-        lowpass_hz=r.number("lowpass_hz", 5.0, positive=True),
+        highpass_hz=r.number("highpass_hz", 0.2, positive=True, maximum=LIMITS["filter_hz"]),
+        lowpass_hz=r.number("lowpass_hz", 5.0, positive=True, maximum=LIMITS["filter_hz"]),
         sign=r.number("sign", 1.0),
         actuator=act, sensor=sen,
     )
@@ -345,7 +367,7 @@ def _simulation(r: TableReader) -> SimulationSpec:
         sensor_noise_m_per_s2=r.number("sensor_noise_m_per_s2", 0.0, minimum=0.0, maximum=1.0),
         pedestrian_mass_kg=r.number("pedestrian_mass_kg", 75.0, minimum=20.0, maximum=200.0),
         duration_s=r.number("duration_s", None, positive=True, maximum=3600.0),
-        seed=r.integer("seed", 0, minimum=0),
+        seed=r.integer("seed", 0, minimum=0, maximum=LIMITS["seed"]),
     )
     r.finish()
     return spec
@@ -401,7 +423,7 @@ def parse_problem(data: dict, *, file: str = "<problem>", default_name: str = "p
             position_m=_within_deck(r, "position_m", r.number("position_m"), L),
             transmission=r.string("transmission", "handrail", choices=("handrail", "local")),
             anchors_m=anchors,
-            pretension_N=r.number("pretension_N", 0.0, minimum=0.0),
+            pretension_N=r.number("pretension_N", 0.0, minimum=0.0, maximum=LIMITS["force_N"]),
         )
         r.finish()
         actuators.append(act)
@@ -443,7 +465,7 @@ def parse_problem(data: dict, *, file: str = "<problem>", default_name: str = "p
 
     scenarios = []
     for r in top.tables("scenarios"):
-        masses = r.numbers("masses_kg", [], positive=True)
+        masses = r.numbers("masses_kg", [], positive=True, maximum=LIMITS["point_mass_kg"])
         positions = r.numbers("positions_m", [])
         if len(masses) != len(positions):
             raise r.error("positions_m", f"{len(positions)} positions for {len(masses)} masses; give one per pedestrian")

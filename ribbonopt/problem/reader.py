@@ -75,12 +75,15 @@ class TableReader:
             return None
         return self._check_number(name, v, **limits)
 
-    def integer(self, name: str, default: Any = _MISSING, *, minimum: int | None = None) -> int:
+    def integer(self, name: str, default: Any = _MISSING, *, minimum: int | None = None,
+                maximum: int | None = None) -> int:
         v = self.raw(name, default)
         if isinstance(v, bool) or not isinstance(v, int):
             raise self.error(name, f"expected an integer, got {_type_name(v)} {v!r}")
         if minimum is not None and v < minimum:
             raise self.error(name, f"value {v} is below the allowed minimum {minimum}")
+        if maximum is not None and v > maximum:
+            raise self.error(name, f"value {v} is above the allowed maximum {maximum}")
         return v
 
     def string(self, name: str, default: Any = _MISSING, *, choices: tuple[str, ...] | None = None) -> str:
