@@ -15,6 +15,7 @@ import numpy as np
 
 from ribbonopt.actuator.forcemap import SarosiMap
 from ribbonopt.errors import ProblemError
+from ribbonopt.io.names import printable
 from ribbonopt.io.read import read_user_text
 
 __all__ = ["StaticMapData", "read_static_map_csv", "parse_static_map_csv", "published_sarosi_dmsp20",
@@ -87,12 +88,12 @@ def parse_static_map_csv(text: str, *, file: str = "<csv>", nominal_length_m: fl
     header = [h.strip().lower() for h in rows[0]]
     pcol = next((c for c in header if c in _PRESSURE_COLS), None)
     if pcol is None:
-        raise ProblemError(f"missing pressure column; need one of pressure_bar, pressure_kPa, pressure_Pa (have {rows[0]})", file=file)
+        raise ProblemError(f"missing pressure column; need one of pressure_bar, pressure_kPa, pressure_Pa (have {printable(rows[0], 160)})", file=file)
     kcol = "contraction_pct" if "contraction_pct" in header else ("length_m" if "length_m" in header else None)
     if kcol is None:
-        raise ProblemError(f"missing column contraction_pct or length_m (have {rows[0]})", file=file)
+        raise ProblemError(f"missing column contraction_pct or length_m (have {printable(rows[0], 160)})", file=file)
     if "force_n" not in header:
-        raise ProblemError(f"missing column force_N (have {rows[0]})", file=file)
+        raise ProblemError(f"missing column force_N (have {printable(rows[0], 160)})", file=file)
     if kcol == "length_m" and (nominal_length_m is None or not nominal_length_m > 0):
         raise ProblemError("column length_m needs the nominal length: add '# nominal_length_m = 0.3' "
                            "or pass --nominal-length-m", file=file)

@@ -27,26 +27,20 @@ def load_controller_choice(problem, tuning_path: str | None, results_base: str, 
     """(ControllerChoice, sha256 of the tuning file) from an explicit or the default tuning.json,
     its content checked and its closed loop rebuilt and compared (:mod:`ribbonopt.codegen.verify`)."""
     import hashlib
-    import json
 
     from ribbonopt.codegen.config import params_from_tuning
     from ribbonopt.errors import ProblemError
+    from ribbonopt.io.read import parse_user_json, read_user_bytes
 
     path = Path(tuning_path) if tuning_path else Path(results_base) / problem.name / "tuning.json"
-    try:
-        raw = path.read_bytes()
-    except FileNotFoundError:
-        hint = "" if tuning_path else f"; run 'ribbonopt tune {problem.source_file}' first, or pass --tuning or --passive"
-        raise ProblemError(f"tuning file not found{hint}", file=str(path)) from None
-    except OSError as exc:
-        raise ProblemError(f"cannot read: {exc.strerror}", file=str(path)) from None
-    try:
-        js = json.loads(raw)
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise ProblemError(f"not valid JSON: {exc}", file=str(path)) from None
-    from ribbonopt.codegen.verify import check_tuning_content, reverify
-
+    if not path.exists() and not tuning_path:
+        raise ProblemError(f"tuning file not found; run 'ribbonopt tune {problem.source_file}' first, or pass --tuning "
+                           "or --passive", file=str(path))
+    raw = read_user_bytes(path, "tuning file")
+    js = parse_user_json(raw, path, "tuning file")
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
+
+    from ribbonopt.codegen.verify import check_tuning_content, reverify
 
     choice = params_from_tuning(problem, js, str(path))
     check_tuning_content(problem, js, str(path))

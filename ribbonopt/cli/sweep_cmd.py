@@ -44,13 +44,13 @@ def run(args) -> int:
         if path is None:
             raise ProblemError("--stage simulate needs --controller results/<problem>/tuning.json (one controller for all cases)",
                                key="--controller")
+        from ribbonopt.io.read import parse_user_json, read_user_bytes
+
+        t = parse_user_json(read_user_bytes(path, "tuning file"), path, "tuning file")
         try:
-            t = json.loads(open(path).read())
             options["controller"] = {"gain_Ns_per_m": float(t["gain_Ns_per_m"]), "delay_s": float(t["delay_s"]),
                                      "sign": float(t["sign"]), **{k: t["filter"][k] for k in ("highpass_hz", "lowpass_hz", "reference_hz", "variant")}}
-        except FileNotFoundError:
-            raise ProblemError("tuning file not found", file=path) from None
-        except (KeyError, TypeError, ValueError, json.JSONDecodeError) as exc:
+        except (KeyError, TypeError, ValueError) as exc:
             raise ProblemError(f"not a usable tuning result ({exc})", file=path) from None
     if args.workers is not None and args.workers < 1:
         raise ProblemError(f"value {args.workers} must be ≥ 1", key="--workers")

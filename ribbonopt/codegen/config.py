@@ -17,6 +17,7 @@ import numpy as np
 from ribbonopt.actuator.pneumatics import R_AIR
 from ribbonopt.control.structure import LAGRANGE_ORDER, ControllerParams, filter_discrete, lagrange_taps
 from ribbonopt.errors import ProblemError
+from ribbonopt.io.names import printable
 from ribbonopt.problem.schema import Problem
 
 __all__ = ["RuntimeConfig", "runtime_config", "problem_hash", "params_from_tuning", "ControllerChoice",
@@ -175,6 +176,14 @@ def runtime_config(problem: Problem, choice: ControllerChoice | None) -> Runtime
     )
 
 
+def _finite(d: dict, key: str, source: str, prefix: str = "") -> float:
+    """A number of a tuning file, exactly typed: a boolean, string, list or null is not one."""
+    v = d.get(key)
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        raise ProblemError(f"value {printable(repr(v))} must be a finite number", file=source, key=prefix + key)
+    return float(v)
+
+
 _REQUIRED = ("gain_Ns_per_m", "sign", "delay_s", "filter", "sample_time_s", "problem_sha256", "actuator", "sensor")
 
 
@@ -198,31 +207,27 @@ def params_from_tuning(problem: Problem, tuning: dict, source: str) -> Controlle
         if not (isinstance(b, list) and isinstance(w, list) and len(b) == len(acts) and len(w) == len(sens)):
             raise ProblemError(f"a modal loop needs input_weights for the {len(acts)} pairs and output_weights for the "
                                f"{len(sens)} sensors of the problem", file=source, key="loop")
-        try:
-            weights = (tuple(float(x) for x in b), tuple(float(x) for x in w))
-        except (TypeError, ValueError):
-            raise ProblemError("loop weights must be numbers", file=source, key="loop") from None
-        if not all(math.isfinite(x) for x in weights[0] + weights[1]):
-            raise ProblemError("loop weights must be finite", file=source, key="loop")
+        if not all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in b + w):
+            raise ProblemError("loop weights must be finite numbers", file=source, key="loop")
+        weights = (tuple(float(x) for x in b), tuple(float(x) for x in w))
         tuning = {**tuning, "actuator": acts[0], "sensor": sens[0]}
     if tuning["actuator"] not in acts:
         raise ProblemError(f"actuator {tuning['actuator']!r} is not in the problem; allowed: {', '.join(acts)}", file=source, key="actuator")
     if tuning["sensor"] not in sens:
         raise ProblemError(f"sensor {tuning['sensor']!r} is not in the problem; allowed: {', '.join(sens)}", file=source, key="sensor")
     f = tuning["filter"]
-    try:
-        num = {k: float(tuning[k]) for k in ("gain_Ns_per_m", "sign", "delay_s", "sample_time_s")}
-        num.update({k: float(f[k]) for k in ("highpass_hz", "lowpass_hz", "reference_hz")})
-        variant = str(f["variant"])
-    except (KeyError, TypeError, ValueError) as exc:
-        raise ProblemError(f"bad or missing controller field: {exc}", file=source, key="filter") from None
-    bad = [k for k, v in num.items() if not math.isfinite(v)]
-    if bad:
-        raise ProblemError(f"value {num[bad[0]]} is not finite", file=source, key=bad[0])
+    if not isinstance(f, dict):
+        raise ProblemError(f"value {printable(repr(f))} must be a table", file=source, key="filter")
+    num = {k: _finite(tuning, k, source) for k in ("gain_Ns_per_m", "sign", "delay_s", "sample_time_s")}
+    num.update({k: _finite(f, k, source, "filter.") for k in ("highpass_hz", "lowpass_hz", "reference_hz")})
+    variant = f.get("variant")
     if variant not in ("velocity", "acceleration"):
-        raise ProblemError(f"value {variant!r} is not one of 'velocity', 'acceleration'", file=source, key="filter.variant")
-    if num["gain_Ns_per_m"] < 0 or num["delay_s"] < 0 or num["sign"] not in (-1.0, 1.0):
-        raise ProblemError("gain and delay must be ≥ 0 and sign ±1", file=source, key="gain_Ns_per_m")
+        raise ProblemError(f"value {printable(repr(variant))} is not one of 'velocity', 'acceleration'", file=source, key="filter.variant")
+    for k in ("gain_Ns_per_m", "delay_s"):
+        if num[k] < 0:
+            raise ProblemError(f"value {num[k]:g} must be ≥ 0", file=source, key=k)
+    if num["sign"] not in (-1.0, 1.0):
+        raise ProblemError(f"value {num['sign']:g} must be 1 or -1", file=source, key="sign")
     params = ControllerParams(gains_Ns_per_m=(num["gain_Ns_per_m"],), delay_s=num["delay_s"],
                               highpass_hz=num["highpass_hz"], lowpass_hz=num["lowpass_hz"], variant=variant,
                               reference_hz=num["reference_hz"], signs=(num["sign"],), sample_time_s=num["sample_time_s"])

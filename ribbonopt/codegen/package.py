@@ -98,8 +98,8 @@ def check_package(folder: str | Path, expected: dict[str, str] | None = None) ->
         manifest = json.loads(mpath.read_bytes())
     except FileNotFoundError:
         raise ProblemError("no manifest.json: not a ribbonopt package", file=str(folder)) from None
-    except (OSError, ValueError) as exc:
-        raise ProblemError(f"manifest.json cannot be read: {exc}", file=str(folder)) from None
+    except (OSError, ValueError, RecursionError) as exc:
+        raise ProblemError(f"manifest.json cannot be read: {type(exc).__name__}", file=str(folder)) from None
     listed = manifest.get("files") if isinstance(manifest, dict) else None
     if not isinstance(listed, dict) or not listed or not all(isinstance(v, str) for v in listed.values()):
         raise ProblemError("manifest.json lists no files with their SHA-256", file=str(mpath), key="files")

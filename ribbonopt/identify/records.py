@@ -138,6 +138,11 @@ def clean_record(source: str, t, data, names, units, *, mains_hz: float | None =
         i = int(np.argmax(dt))
         raise ProblemError(f"a gap of {dt[i]:.4g} s (median step {step:.4g} s) at {t[i]:.6g} s; "
                            "split the record at the gap", file=source, key="time")
+    seen = set()
+    for n in names:
+        if n in seen:  # results, pairing and the report are per channel name
+            raise ProblemError(f"channel name {n!r} appears twice; give each column its own name", file=source, key=n)
+        seen.add(n)
     factors = [parse_unit(u, source, n) for n, u in zip(names, units)]
     data = np.array(data, float)  # one contiguous copy, converted in place
     data *= np.asarray(factors)[None, :]

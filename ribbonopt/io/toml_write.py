@@ -11,8 +11,26 @@ import math
 __all__ = ["dumps"]
 
 
+def _string(s: str) -> str:
+    """A TOML basic string: quotes and backslashes escaped, every control character as
+    \\uXXXX (TOML forbids them raw, so a copied escape sequence would make the file unreadable)."""
+    out = []
+    for ch in s:
+        if ch in ('"', "\\"):
+            out.append("\\" + ch)
+        elif ch == "\n":
+            out.append("\\n")
+        elif ch == "\t":
+            out.append("\\t")
+        elif ord(ch) < 0x20 or 0x7F <= ord(ch) <= 0x9F:
+            out.append(f"\\u{ord(ch):04X}")
+        else:
+            out.append(ch)
+    return '"' + "".join(out) + '"'
+
+
 def _key(k: str) -> str:
-    return k if k.replace("_", "").replace("-", "").isalnum() else '"' + k.replace('"', '\\"') + '"'
+    return k if k.isascii() and k.replace("_", "").replace("-", "").isalnum() else _string(k)
 
 
 def _value(v) -> str:
@@ -25,7 +43,7 @@ def _value(v) -> str:
             raise ValueError("TOML problem files hold finite numbers only")
         return repr(v)
     if isinstance(v, str):
-        return '"' + v.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n") + '"'
+        return _string(v)
     if isinstance(v, (list, tuple)):
         return "[" + ", ".join(_value(x) for x in v) + "]"
     raise TypeError(f"cannot write {type(v).__name__} to TOML")

@@ -71,7 +71,7 @@ class TableReader:
 
     def number(self, name: str, default: Any = _MISSING, **limits) -> float:
         v = self.raw(name, default)
-        if v is None:
+        if v is None and name not in self.table:  # an absent optional key; a present null is not a number
             return None
         return self._check_number(name, v, **limits)
 

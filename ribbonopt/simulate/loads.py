@@ -74,7 +74,7 @@ def _err(field: str, msg: str, source: str) -> ProblemError:
 def validate(case: LoadCase, length_m: float, source: str = "load") -> None:
     """Refuse what cannot be simulated, naming the field, value and what is allowed."""
     if not (math.isfinite(case.duration_s) and case.duration_s > 0):
-        raise _err("duration_s", f"value {case.duration_s:g} s must be > 0", source)
+        raise _err("duration_s", f"value {case.duration_s:g} s must be a finite number > 0", source)
     if case.duration_s > 3600:
         raise _err("duration_s", f"value {case.duration_s:g} s is above the allowed maximum 3600 s", source)
     if case.kind not in ("free", "walk", "run", "jump", "crowd"):

@@ -33,7 +33,12 @@ def _bytes(path: Path) -> bytes:
         raise ProblemError(f"cannot read the record: {exc.strerror or exc}", file=str(path)) from None
 
 
+_UTF16_BOMS = (b"\xff\xfe", b"\xfe\xff")
+
+
 def _text(raw: bytes) -> str:
+    if raw[:2] in _UTF16_BOMS:  # Excel's "Unicode text" and some Windows loggers
+        return raw.decode("utf-16", errors="replace")
     try:
         return raw.decode("utf-8-sig")  # a byte-order mark (Excel writes one) is not text
     except UnicodeDecodeError:
@@ -43,6 +48,9 @@ def _text(raw: bytes) -> str:
 def detect_format(raw: bytes) -> str:
     if is_tdms(raw):
         return "tdms"
+    if raw[:2] in _UTF16_BOMS:
+        head = _text(raw[:8192])
+        return "lvm" if is_lvm(head) else ("uff" if is_uff(head) else "text")
     head = _text(raw[:4096])
     if is_lvm(head):
         return "lvm"

@@ -199,7 +199,9 @@ def _segment(L: _Lines, i: int, sep: str, dec: str, xcols: str, source: str, num
                                    key="X_Value")
         if dx_text and dx_text[0]:
             dx_head = _number(dx_text, 0, dec, "Delta_X", source, number, default=None)
-            if dx_head and data.shape[0] > 2:
+            if dx_head is not None and dx_head <= 0:
+                notes.append(f"the header's Delta_X ({dx_text[0]} s) is not a positive step; the time column was used")
+            elif dx_head and data.shape[0] > 2:
                 step = (t[-1] - t[0]) / (t.size - 1)
                 if abs(dx_head / step - 1) > 1e-4:
                     notes.append(f"the header's Delta_X ({dx_text[0]} s) is {100 * (dx_head / step - 1):+.2g} % off the "
