@@ -14,7 +14,7 @@ from pathlib import Path
 
 from benchmarks.common import Row
 from ribbonopt.codegen.build import STRICT_FLAGS, compiler
-from ribbonopt.codegen.config import ControllerChoice
+from ribbonopt.control.tuned_controller import ControllerChoice
 from ribbonopt.codegen.export import export_controller
 from ribbonopt.codegen.render import write_package
 from ribbonopt.codegen.twin import ControllerTwin

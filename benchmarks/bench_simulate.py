@@ -15,7 +15,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from benchmarks.common import Row
-from ribbonopt.codegen.config import ControllerChoice
+from ribbonopt.control.tuned_controller import ControllerChoice
 from ribbonopt.codegen.twin import ControllerTwin
 from ribbonopt.control.structure import ControllerParams
 from ribbonopt.problem.loader import load_problem

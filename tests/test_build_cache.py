@@ -19,7 +19,7 @@ pytestmark = pytest.mark.skipif(shutil.which("gcc") is None and shutil.which("cc
 
 @pytest.fixture(scope="module")
 def package(default_problem):
-    from ribbonopt.codegen.config import ControllerChoice
+    from ribbonopt.control.tuned_controller import ControllerChoice
     from ribbonopt.codegen.export import export_controller
     from ribbonopt.control.structure import ControllerParams
 

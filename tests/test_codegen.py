@@ -14,7 +14,9 @@ import pytest
 from tuning_files import tuning_json
 
 from ribbonopt.codegen.build import STRICT_FLAGS, HostController, compile_shared, compiler
-from ribbonopt.codegen.config import STATUS_BITS, ControllerChoice, problem_hash
+from ribbonopt.codegen.config import STATUS_BITS
+from ribbonopt.control.tuned_controller import ControllerChoice
+from ribbonopt.problem.hashing import problem_hash
 from ribbonopt.codegen.export import export_controller
 from ribbonopt.codegen.muscle_terms import muscle_terms_function
 from ribbonopt.codegen.package import write_package

@@ -66,14 +66,14 @@ def test_a_tampered_tuning_is_refused(tuned, tmp_path, capsys, case):
 
 
 def test_an_untouched_tuning_exports_and_reproduces_its_damping(tuned, tmp_path, default_problem):
-    from ribbonopt.codegen.config import params_from_tuning
+    from ribbonopt.control.tuned_controller import controller_for
     from ribbonopt.codegen.verify import reverify
 
     f = tmp_path / "tuning.json"
     f.write_text(json.dumps(tuned))
     assert main(["export", "problems/tub_setup_a.toml", "--tuning", str(f), "--out", str(tmp_path / "pkg"),
                  "--no-compile-check"]) == 0
-    got = reverify(default_problem, tuned, params_from_tuning(default_problem, tuned, str(f)), str(f))["scenarios"]
+    got = reverify(default_problem, tuned, controller_for(default_problem, tuned, str(f)), str(f))["scenarios"]
     # every design scenario and the worst case, each rebuilt from the runtime numbers
     assert len(got) == len(tuned["design_scenarios"]) + 1
     for row, recorded in zip(got, tuned["zeta_per_scenario"]):

@@ -184,12 +184,12 @@ def tuning(default_problem):
 def test_tuning_reader_gives_a_controller_or_a_problem_error(default_problem, tuning, data):
     """The reader and the content check; the re-verification (which builds plants) is
     exercised by test_fuzz and test_export_reverify."""
-    from ribbonopt.codegen.config import params_from_tuning
+    from ribbonopt.control.tuned_controller import controller_for
     from ribbonopt.codegen.verify import check_tuning_content
 
     js = data.draw(mutated(tuning))
     try:
-        choice = params_from_tuning(default_problem, js, "t.json")
+        choice = controller_for(default_problem, js, "t.json")
         check_tuning_content(default_problem, js, "t.json")
     except ProblemError as exc:
         assert str(exc).startswith("t.json")

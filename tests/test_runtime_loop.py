@@ -14,7 +14,8 @@ import numpy as np
 import pytest
 
 from ribbonopt.actuator.pneumatics import LoopModel
-from ribbonopt.codegen.config import ControllerChoice, runtime_config
+from ribbonopt.codegen.config import runtime_config
+from ribbonopt.control.tuned_controller import ControllerChoice
 from ribbonopt.codegen.runtime_loop import runtime_controller_ss, runtime_loop_poles
 from ribbonopt.control.bank import build_plants
 from ribbonopt.control.directions import single_loop

@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 import scipy.linalg as sla
 
-from ribbonopt.codegen.config import STATUS_BITS, ControllerChoice
+from ribbonopt.codegen.config import STATUS_BITS
+from ribbonopt.control.tuned_controller import ControllerChoice
 from ribbonopt.codegen.twin import ControllerTwin
 from ribbonopt.control.structure import ControllerParams
 from ribbonopt.model.analysis import analyse_model

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from ribbonopt.actuator.pneumatics import LoopModel
-from ribbonopt.codegen.config import ControllerChoice, runtime_config
+from ribbonopt.codegen.config import runtime_config
+from ribbonopt.control.tuned_controller import ControllerChoice
 from ribbonopt.control.directions import modal_loop, reduce_sampled
 from ribbonopt.control.plant import continuous_plant, sample_plant
 from ribbonopt.control.structure import ControllerParams

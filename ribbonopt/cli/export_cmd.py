@@ -26,29 +26,25 @@ def register(sub) -> None:
 def load_controller_choice(problem, tuning_path: str | None, results_base: str, show_progress: bool = True):
     """(ControllerChoice, sha256 of the tuning file) from an explicit or the default tuning.json,
     its content checked and its closed loop rebuilt and compared (:mod:`ribbonopt.codegen.verify`)."""
-    import hashlib
-
-    from ribbonopt.codegen.config import params_from_tuning
-    from ribbonopt.errors import ProblemError
-    from ribbonopt.io.read import parse_user_json, read_user_bytes
-
-    path = Path(tuning_path) if tuning_path else Path(results_base) / problem.name / "tuning.json"
-    if not path.exists() and not tuning_path:
-        raise ProblemError(f"tuning file not found; run 'ribbonopt tune {problem.source_file}' first, or pass --tuning "
-                           "or --passive", file=str(path))
-    raw = read_user_bytes(path, "tuning file")
-    js = parse_user_json(raw, path, "tuning file")
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
 
     from ribbonopt.codegen.verify import check_tuning_content, reverify
+    from ribbonopt.control.tuned_controller import TUNING_FILE, read_tuned_controller
+    from ribbonopt.errors import ProblemError
 
-    choice = params_from_tuning(problem, js, str(path))
-    check_tuning_content(problem, js, str(path))
+    path = Path(tuning_path) if tuning_path else Path(results_base) / problem.name / TUNING_FILE
+    if not path.exists() and not tuning_path:
+        raise ProblemError(f"tuning file not found; run 'ribbonopt tune {problem.source_file}' first, or pass --tuning "
+                           "or --passive", file=str(path))
+    tc, sha = read_tuned_controller(path)
+    tc.check_problem(problem)
+    choice = tc.choice(problem)
+    check_tuning_content(problem, tc.document, str(path))
     with Progress(TextColumn("re-verifying the design scenarios"), BarColumn(), MofNCompleteColumn(),
                   console=console(), transient=True, disable=not show_progress) as prog:
         task = prog.add_task("", total=None)
-        reverify(problem, js, choice, str(path), progress=lambda i, n: prog.update(task, completed=i, total=n))
-    return choice, hashlib.sha256(raw).hexdigest()
+        reverify(problem, tc.document, choice, str(path), progress=lambda i, n: prog.update(task, completed=i, total=n))
+    return choice, sha
 
 
 def run(args) -> int:

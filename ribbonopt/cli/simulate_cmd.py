@@ -43,7 +43,7 @@ def register(sub) -> None:
 def resolve_controller(problem, path: str | None, results_base: str, show_progress: bool = True):
     """(ControllerChoice, description): explicit tuning file, default tuning.json, or [controller]."""
     from ribbonopt.cli.export_cmd import load_controller_choice
-    from ribbonopt.codegen.config import ControllerChoice
+    from ribbonopt.control.tuned_controller import ControllerChoice
     from ribbonopt.control.structure import ControllerParams
     from ribbonopt.errors import ProblemError
 

@@ -44,14 +44,11 @@ def run(args) -> int:
         if path is None:
             raise ProblemError("--stage simulate needs --controller results/<problem>/tuning.json (one controller for all cases)",
                                key="--controller")
-        from ribbonopt.io.read import parse_user_json, read_user_bytes
+        from ribbonopt.control.tuned_controller import read_tuned_controller
 
-        t = parse_user_json(read_user_bytes(path, "tuning file"), path, "tuning file")
-        try:
-            options["controller"] = {"gain_Ns_per_m": float(t["gain_Ns_per_m"]), "delay_s": float(t["delay_s"]),
-                                     "sign": float(t["sign"]), **{k: t["filter"][k] for k in ("highpass_hz", "lowpass_hz", "reference_hz", "variant")}}
-        except (KeyError, TypeError, ValueError) as exc:
-            raise ProblemError(f"not a usable tuning result ({exc})", file=path) from None
+        tc, _ = read_tuned_controller(path)
+        tc.choice(problem)  # its names and weights fit the problem the variants start from
+        options["tuning"], options["tuning_source"] = tc.document, str(path)
     if args.workers is not None and args.workers < 1:
         raise ProblemError(f"value {args.workers} must be ≥ 1", key="--workers")
     n = len(expand_cases(overrides))
@@ -65,7 +62,8 @@ def run(args) -> int:
         res = run_sweep(problem.raw, problem.source_file, overrides, args.stage, options, workers=args.workers,
                         scheduler=args.scheduler, progress=lambda d, tot: prog.update(task, completed=d))
     write_text(out / "table.csv", res.to_csv())
-    write_json(out / "sweep.json", {"problem": problem.name, "stage": args.stage, "options": options, **res.to_json()})
+    shown = {k: v for k, v in options.items() if k != "tuning"}  # the controller is named by its file
+    write_json(out / "sweep.json", {"problem": problem.name, "stage": args.stage, "options": shown, **res.to_json()})
     if res.interrupted:
         import sys
 

@@ -41,20 +41,13 @@ def run(args) -> int:
             prog.update(task, description="figures")
             figs = {"tuning_plane.png": plane_figure(res), "root_locus.png": root_locus_figure(res),
                     "damping_per_mode.png": damping_figure(res)}
-    from ribbonopt.codegen.config import problem_hash
+    from ribbonopt.control.tuned_controller import TUNING_FILE, tuning_document
 
-    acts, sens = problem.actuators, problem.sensors
-    from ribbonopt.io.atomic import json_safe
-
-    js = {"problem": problem.name, "problem_sha256": problem_hash(problem),
-          "actuator": "modal" if problem.tuning.loop == "modal" else problem.tuning.actuator or acts[0].name,
-          "sensor": "modal" if problem.tuning.loop == "modal" else problem.tuning.sensor or sens[0].name,
-          **res.to_json(), "continuous_check": {**cc, "zeta1_discrete": res.nominal_zeta1}}
-    js = json_safe(js)  # a score that could not be computed (e.g. −inf) is written as null
+    js = tuning_document(problem, res, cc)
     out = results_dir(args, problem.name)
     for name, fig in figs.items():
         save_figure(out / name, fig)
-    write_json(out / "tuning.json", js)
+    write_json(out / TUNING_FILE, js)
     if args.json:
         emit_json(js)
         return 0

@@ -1,27 +1,24 @@
 """Everything the sampled controller needs, as plain numbers: the seam between design
-(problem + tuning) and the two implementations (the Python twin and the C code).
+(problem + tuned controller) and the two implementations (the Python twin and the C code).
 
-``runtime_config(problem, params, loop)`` is pure; ``params_from_tuning`` checks a
-``tuning.json`` against the problem it is applied to and refuses what does not fit.
+``runtime_config(problem, choice)`` is pure. The tuning file is read by
+:mod:`ribbonopt.control.tuned_controller`, nowhere else.
 """
 
 from __future__ import annotations
 
-import hashlib
-import json
 import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from ribbonopt.actuator.pneumatics import R_AIR
-from ribbonopt.control.structure import LAGRANGE_ORDER, ControllerParams, filter_discrete, lagrange_taps
+from ribbonopt.control.structure import LAGRANGE_ORDER, filter_discrete, lagrange_taps
+from ribbonopt.control.tuned_controller import ControllerChoice
 from ribbonopt.errors import ProblemError
-from ribbonopt.io.names import printable
 from ribbonopt.problem.schema import Problem
 
-__all__ = ["RuntimeConfig", "runtime_config", "problem_hash", "params_from_tuning", "ControllerChoice",
-           "STATUS_BITS"]
+__all__ = ["RuntimeConfig", "runtime_config", "ring_length", "STATUS_BITS"]
 
 #: Status word bits, shared by the twin, the C header and the docs.
 STATUS_BITS = {
@@ -37,27 +34,6 @@ STATUS_BITS = {
     "NUMERIC": 1 << 9,         # a non-finite intermediate was replaced by the safe command
 }
 FAULT_MASK = STATUS_BITS["ACC_INVALID"] | STATUS_BITS["ACC_STUCK"] | STATUS_BITS["MUSCLE_INVALID"] | STATUS_BITS["MISSED_STEP"]
-
-
-@dataclass(frozen=True)
-class ControllerChoice:
-    """A designed controller and the loop it closes (actuator pair ← sensor)."""
-
-    params: ControllerParams
-    actuator: int
-    sensor: int
-    source: str  # where the numbers came from (a tuning.json or the problem)
-    input_weights: tuple[float, ...] | None = None  # modal loop: force distribution b over the pairs
-    output_weights: tuple[float, ...] | None = None  # modal loop: modal filter w over the sensors
-
-    def gain_matrix(self, n_pairs: int, n_sensors: int) -> np.ndarray:
-        """K (pairs × sensors) with δF_pair = −K v̂: σ g b wᵀ."""
-        p = self.params
-        if self.input_weights is not None:
-            return p.signs[0] * p.gains_Ns_per_m[0] * np.outer(self.input_weights, self.output_weights)
-        K = np.zeros((n_pairs, n_sensors))
-        K[self.actuator, self.sensor] = p.signs[0] * p.gains_Ns_per_m[0]
-        return K
 
 
 @dataclass(frozen=True)
@@ -98,18 +74,6 @@ class RuntimeConfig:
         from dataclasses import asdict
 
         return asdict(self)
-
-
-#: Sections that do not change the designed controller (so editing them keeps a tuning valid).
-HASH_EXCLUDED = ("simulation", "identification", "description")
-
-
-def problem_hash(problem: Problem) -> str:
-    """SHA-256 of the problem's parsed content without :data:`HASH_EXCLUDED` (formatting
-    and comments do not count)."""
-    raw = {k: v for k, v in problem.raw.items() if k not in HASH_EXCLUDED}
-    text = json.dumps(raw, sort_keys=True, separators=(",", ":"), default=str)
-    return hashlib.sha256(text.encode()).hexdigest()
 
 
 def _pad4(x) -> tuple[float, float, float, float]:
@@ -174,61 +138,3 @@ def runtime_config(problem: Problem, choice: ControllerChoice | None) -> Runtime
         contraction_range_pct=(-5.0, 40.0),
         stuck_samples=rt.stuck_samples, settle_samples=rt.settle_samples,
     )
-
-
-def _finite(d: dict, key: str, source: str, prefix: str = "") -> float:
-    """A number of a tuning file, exactly typed: a boolean, string, list or null is not one."""
-    v = d.get(key)
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-        raise ProblemError(f"value {printable(repr(v))} must be a finite number", file=source, key=prefix + key)
-    return float(v)
-
-
-_REQUIRED = ("gain_Ns_per_m", "sign", "delay_s", "filter", "sample_time_s", "problem_sha256", "actuator", "sensor")
-
-
-def params_from_tuning(problem: Problem, tuning: dict, source: str) -> ControllerChoice:
-    """Read a tuning.json (already parsed) for ``problem``; ProblemError if it does not fit."""
-    if not isinstance(tuning, dict):
-        raise ProblemError("expected a JSON object", file=source)
-    missing = [k for k in _REQUIRED if k not in tuning]
-    if missing:
-        raise ProblemError(f"missing field(s) {', '.join(missing)}; re-run 'ribbonopt tune'", file=source, key=missing[0])
-    want = problem_hash(problem)
-    if tuning["problem_sha256"] != want:
-        raise ProblemError(f"tuned for a different problem (hash {str(tuning['problem_sha256'])[:12]}…, "
-                           f"{problem.source_file} has {want[:12]}…); re-run 'ribbonopt tune {problem.source_file}'",
-                           file=source, key="problem_sha256")
-    acts, sens = [a.name for a in problem.actuators], [s.name for s in problem.sensors]
-    loop = tuning.get("loop") or {"kind": "single"}
-    weights = (None, None)
-    if isinstance(loop, dict) and loop.get("kind") == "modal":
-        b, w = loop.get("input_weights"), loop.get("output_weights")
-        if not (isinstance(b, list) and isinstance(w, list) and len(b) == len(acts) and len(w) == len(sens)):
-            raise ProblemError(f"a modal loop needs input_weights for the {len(acts)} pairs and output_weights for the "
-                               f"{len(sens)} sensors of the problem", file=source, key="loop")
-        if not all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in b + w):
-            raise ProblemError("loop weights must be finite numbers", file=source, key="loop")
-        weights = (tuple(float(x) for x in b), tuple(float(x) for x in w))
-        tuning = {**tuning, "actuator": acts[0], "sensor": sens[0]}
-    if tuning["actuator"] not in acts:
-        raise ProblemError(f"actuator {tuning['actuator']!r} is not in the problem; allowed: {', '.join(acts)}", file=source, key="actuator")
-    if tuning["sensor"] not in sens:
-        raise ProblemError(f"sensor {tuning['sensor']!r} is not in the problem; allowed: {', '.join(sens)}", file=source, key="sensor")
-    f = tuning["filter"]
-    if not isinstance(f, dict):
-        raise ProblemError(f"value {printable(repr(f))} must be a table", file=source, key="filter")
-    num = {k: _finite(tuning, k, source) for k in ("gain_Ns_per_m", "sign", "delay_s", "sample_time_s")}
-    num.update({k: _finite(f, k, source, "filter.") for k in ("highpass_hz", "lowpass_hz", "reference_hz")})
-    variant = f.get("variant")
-    if variant not in ("velocity", "acceleration"):
-        raise ProblemError(f"value {printable(repr(variant))} is not one of 'velocity', 'acceleration'", file=source, key="filter.variant")
-    for k in ("gain_Ns_per_m", "delay_s"):
-        if num[k] < 0:
-            raise ProblemError(f"value {num[k]:g} must be ≥ 0", file=source, key=k)
-    if num["sign"] not in (-1.0, 1.0):
-        raise ProblemError(f"value {num['sign']:g} must be 1 or -1", file=source, key="sign")
-    params = ControllerParams(gains_Ns_per_m=(num["gain_Ns_per_m"],), delay_s=num["delay_s"],
-                              highpass_hz=num["highpass_hz"], lowpass_hz=num["lowpass_hz"], variant=variant,
-                              reference_hz=num["reference_hz"], signs=(num["sign"],), sample_time_s=num["sample_time_s"])
-    return ControllerChoice(params, acts.index(tuning["actuator"]), sens.index(tuning["sensor"]), source, *weights)

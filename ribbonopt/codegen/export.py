@@ -7,7 +7,9 @@ import math
 from dataclasses import dataclass
 
 from ribbonopt import __version__
-from ribbonopt.codegen.config import ControllerChoice, RuntimeConfig, problem_hash, runtime_config
+from ribbonopt.codegen.config import RuntimeConfig, runtime_config
+from ribbonopt.control.tuned_controller import ControllerChoice
+from ribbonopt.problem.hashing import problem_hash
 from ribbonopt.codegen.render import render_package
 
 __all__ = ["ExportResult", "export_controller", "state_bytes"]

@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 
 from ribbonopt.errors import ProblemError
 from ribbonopt.problem.schema import PedestrianScenario, Problem

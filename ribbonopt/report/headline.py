@@ -14,7 +14,7 @@ __all__ = ["headline_figure"]
 
 def headline_figure(problem_path: str = "problems/tub_setup_a.toml"):
     from ribbonopt.actuator.force_control import equivalent_loop
-    from ribbonopt.codegen.config import ControllerChoice
+    from ribbonopt.control.tuned_controller import TunedController, tuning_document
     from ribbonopt.control.tuning import tune
     from ribbonopt.problem.loader import load_problem
     from ribbonopt.report.simulation_figures import acceleration_figure
@@ -23,7 +23,8 @@ def headline_figure(problem_path: str = "problems/tub_setup_a.toml"):
 
     problem = load_problem(problem_path)
     res = tune(problem, equivalent_loop(problem).equivalent, compare_nominal=False, certify=False)
-    sim = Simulator(problem, ControllerChoice(res.params, 0, 0, "headline"),
+    choice = TunedController.from_json(tuning_document(problem, res), "headline").choice(problem)
+    sim = Simulator(problem, choice,
                     noise_rms_m_per_s2=problem.simulation.sensor_noise_m_per_s2)
     out = sim.simulate(LoadCase("walk", 30.0, name=f"{problem.name}: a pedestrian walking across, controlled by delayed "
                                                     f"{res.params.variant} feedback,"))

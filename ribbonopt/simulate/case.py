@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ribbonopt.actuator.force_control import _equilibrium_pressure
-from ribbonopt.codegen.config import ControllerChoice
+from ribbonopt.control.tuned_controller import ControllerChoice
 from ribbonopt.codegen.export import export_controller
 from ribbonopt.codegen.twin import ControllerTwin
 from ribbonopt.errors import ProblemError

@@ -75,7 +75,7 @@ def _outputs(folder: Path, sub: str) -> list[str]:
 
 def run_study(problem_path: str, results_base: str = "results", *, decay_files=(), force: bool = False,
               progress=None) -> StudyResult:
-    from ribbonopt.codegen.config import problem_hash
+    from ribbonopt.problem.hashing import problem_hash
     from ribbonopt.problem.loader import load_problem
 
     say = progress or (lambda stage, status: None)

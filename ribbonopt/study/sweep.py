@@ -126,15 +126,13 @@ def _metrics(problem, stage: str, options: dict) -> dict:
         return {"worst_case_zeta1": r.worst_case_zeta1, "nominal_zeta1": r.nominal_zeta1,
                 "gain_Ns_per_m": r.params.gains_Ns_per_m[0], "delay_s": r.params.delay_s}
     if stage == "simulate":
-        from ribbonopt.codegen.config import ControllerChoice
-        from ribbonopt.control.structure import ControllerParams
+        from ribbonopt.control.tuned_controller import TunedController
         from ribbonopt.simulate.case import Simulator
         from ribbonopt.simulate.loads import LoadCase
 
-        c = options["controller"]
-        params = ControllerParams((c["gain_Ns_per_m"],), c["delay_s"], c["highpass_hz"], c["lowpass_hz"], c["variant"],
-                                  c["reference_hz"], (c["sign"],), problem.muscle.control.sample_time_s)
-        sim = Simulator(problem, ControllerChoice(params, 0, 0, "sweep"), noise_rms_m_per_s2=problem.simulation.sensor_noise_m_per_s2,
+        # one controller for every variant: its hash is the base problem's, so it is not checked here
+        choice = TunedController.from_json(options["tuning"], options.get("tuning_source", "tuning")).choice(problem)
+        sim = Simulator(problem, choice, noise_rms_m_per_s2=problem.simulation.sensor_noise_m_per_s2,
                         seed=problem.simulation.seed)
         case = LoadCase(options.get("load", "walk"), float(options.get("duration_s", 30.0)),
                         traffic_class=options.get("traffic_class", "TC3"),

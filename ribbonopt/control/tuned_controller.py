@@ -1,0 +1,197 @@
+"""The tuned controller as one artefact: what ``tune`` writes to ``tuning.json`` and what
+export, simulate, sweep, study and the headline script read, through :meth:`from_json`
+only.
+
+A :class:`TunedController` holds the controller (gain, sign, delay, filter, the loop's
+actuator and sensor or its modal weights, sample time), the hash of the problem it was
+tuned for, and the design record (worst case, ζ per design scenario, force-loop model)
+that export re-verifies. :meth:`TunedController.choice` maps it onto a problem's pairs
+and sensors as a :class:`ControllerChoice`, the form the runtime, the twin and the
+simulator use.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ribbonopt.control.structure import ControllerParams
+from ribbonopt.errors import ProblemError
+from ribbonopt.io.names import printable
+
+__all__ = ["ControllerChoice", "TunedController", "read_tuned_controller", "tuning_document", "controller_for",
+           "TUNING_FILE"]
+
+#: Where the tune stage's artefact lives in results/<problem>/.
+TUNING_FILE = "tuning.json"
+
+
+@dataclass(frozen=True)
+class ControllerChoice:
+    """A designed controller and the loop it closes (actuator pair ← sensor), by index."""
+
+    params: ControllerParams
+    actuator: int
+    sensor: int
+    source: str  # where the numbers came from (a tuning.json or the problem)
+    input_weights: tuple[float, ...] | None = None  # modal loop: force distribution b over the pairs
+    output_weights: tuple[float, ...] | None = None  # modal loop: modal filter w over the sensors
+
+    def gain_matrix(self, n_pairs: int, n_sensors: int) -> np.ndarray:
+        """K (pairs × sensors) with δF_pair = −K v̂: σ g b wᵀ."""
+        p = self.params
+        if self.input_weights is not None:
+            return p.signs[0] * p.gains_Ns_per_m[0] * np.outer(self.input_weights, self.output_weights)
+        K = np.zeros((n_pairs, n_sensors))
+        K[self.actuator, self.sensor] = p.signs[0] * p.gains_Ns_per_m[0]
+        return K
+
+
+def _finite(d: dict, key: str, source: str, prefix: str = "") -> float:
+    """A number of a tuning file, exactly typed: a boolean, string, list or null is not one."""
+    v = d.get(key)
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        raise ProblemError(f"value {printable(repr(v))} must be a finite number", file=source, key=prefix + key)
+    return float(v)
+
+
+_REQUIRED = ("gain_Ns_per_m", "sign", "delay_s", "filter", "sample_time_s", "problem_sha256", "actuator", "sensor")
+
+
+@dataclass(frozen=True)
+class TunedController:
+    params: ControllerParams
+    actuator: str | None  # None for a modal loop (it drives every pair)
+    sensor: str | None  # None for a modal loop (it reads every sensor)
+    input_weights: tuple[float, ...] | None
+    output_weights: tuple[float, ...] | None
+    problem_sha256: str
+    source: str
+    #: the whole file as read: the design record that export re-verifies
+    document: dict = field(default_factory=dict, repr=False, compare=False)
+
+    @property
+    def content_sha256(self) -> str:
+        """SHA-256 of the controller itself (not of the design record or the formatting)."""
+        p = self.params
+        core = {"gain_Ns_per_m": p.gains_Ns_per_m[0], "sign": p.signs[0], "delay_s": p.delay_s,
+                "highpass_hz": p.highpass_hz, "lowpass_hz": p.lowpass_hz, "variant": p.variant,
+                "reference_hz": p.reference_hz, "sample_time_s": p.sample_time_s, "actuator": self.actuator,
+                "sensor": self.sensor, "input_weights": self.input_weights, "output_weights": self.output_weights,
+                "problem_sha256": self.problem_sha256}
+        return hashlib.sha256(json.dumps(core, sort_keys=True).encode()).hexdigest()
+
+    @staticmethod
+    def from_json(js, source: str) -> "TunedController":
+        """The controller of a parsed ``tuning.json``; ProblemError naming the field for
+        anything missing, mistyped or not a controller."""
+        if not isinstance(js, dict):
+            raise ProblemError("expected a JSON object", file=source)
+        missing = [k for k in _REQUIRED if k not in js]
+        if missing:
+            raise ProblemError(f"missing field(s) {', '.join(missing)}; re-run 'ribbonopt tune'", file=source,
+                               key=missing[0])
+        f = js["filter"]
+        if not isinstance(f, dict):
+            raise ProblemError(f"value {printable(repr(f))} must be a table", file=source, key="filter")
+        num = {k: _finite(js, k, source) for k in ("gain_Ns_per_m", "sign", "delay_s", "sample_time_s")}
+        num.update({k: _finite(f, k, source, "filter.") for k in ("highpass_hz", "lowpass_hz", "reference_hz")})
+        variant = f.get("variant")
+        if variant not in ("velocity", "acceleration"):
+            raise ProblemError(f"value {printable(repr(variant))} is not one of 'velocity', 'acceleration'",
+                               file=source, key="filter.variant")
+        for k in ("gain_Ns_per_m", "delay_s"):
+            if num[k] < 0:
+                raise ProblemError(f"value {num[k]:g} must be ≥ 0", file=source, key=k)
+        if num["sign"] not in (-1.0, 1.0):
+            raise ProblemError(f"value {num['sign']:g} must be 1 or -1", file=source, key="sign")
+        if not isinstance(js["problem_sha256"], str):
+            raise ProblemError("must be the problem's SHA-256 as text", file=source, key="problem_sha256")
+        loop = js.get("loop") or {"kind": "single"}
+        if not (isinstance(loop, dict) and loop.get("kind") in ("single", "modal")):
+            raise ProblemError(f"value {printable(repr(loop))} must be a table with kind 'single' or 'modal'",
+                               file=source, key="loop")
+        weights = (None, None)
+        actuator, sensor = js["actuator"], js["sensor"]
+        if loop["kind"] == "modal":
+            b, w = loop.get("input_weights"), loop.get("output_weights")
+            if not (isinstance(b, list) and isinstance(w, list) and b and w and all(
+                    isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in b + w)):
+                raise ProblemError("a modal loop needs input_weights and output_weights, lists of finite numbers",
+                                   file=source, key="loop")
+            weights = (tuple(float(x) for x in b), tuple(float(x) for x in w))
+            actuator = sensor = None
+        else:
+            for k, v in (("actuator", actuator), ("sensor", sensor)):
+                if not isinstance(v, str):
+                    raise ProblemError(f"value {printable(repr(v))} must be a name", file=source, key=k)
+        params = ControllerParams(gains_Ns_per_m=(num["gain_Ns_per_m"],), delay_s=num["delay_s"],
+                                  highpass_hz=num["highpass_hz"], lowpass_hz=num["lowpass_hz"], variant=variant,
+                                  reference_hz=num["reference_hz"], signs=(num["sign"],),
+                                  sample_time_s=num["sample_time_s"])
+        return TunedController(params, actuator, sensor, *weights, js["problem_sha256"], source, js)
+
+    def check_problem(self, problem) -> None:
+        """ProblemError unless this controller was tuned for ``problem`` (its content hash)."""
+        from ribbonopt.problem.hashing import problem_hash
+
+        want = problem_hash(problem)
+        if self.problem_sha256 != want:
+            raise ProblemError(f"tuned for a different problem (hash {printable(self.problem_sha256, 14)}, "
+                               f"{problem.source_file} has {want[:12]}…); re-run 'ribbonopt tune {problem.source_file}'",
+                               file=self.source, key="problem_sha256")
+
+    def choice(self, problem) -> ControllerChoice:
+        """This controller on ``problem``'s pairs and sensors (names must exist, modal
+        weights must have one entry per pair and per sensor). The problem's hash is not
+        checked here: a sweep applies one controller to variants of its problem."""
+        acts, sens = [a.name for a in problem.actuators], [s.name for s in problem.sensors]
+        if self.input_weights is not None:
+            if len(self.input_weights) != len(acts) or len(self.output_weights) != len(sens):
+                raise ProblemError(f"a modal loop needs input_weights for the {len(acts)} pairs and output_weights "
+                                   f"for the {len(sens)} sensors of the problem", file=self.source, key="loop")
+            return ControllerChoice(self.params, 0, 0, self.source, self.input_weights, self.output_weights)
+        if self.actuator not in acts:
+            raise ProblemError(f"actuator {printable(repr(self.actuator))} is not in the problem; allowed: "
+                               f"{', '.join(acts)}", file=self.source, key="actuator")
+        if self.sensor not in sens:
+            raise ProblemError(f"sensor {printable(repr(self.sensor))} is not in the problem; allowed: "
+                               f"{', '.join(sens)}", file=self.source, key="sensor")
+        return ControllerChoice(self.params, acts.index(self.actuator), sens.index(self.sensor), self.source)
+
+
+def read_tuned_controller(path: str | Path) -> tuple[TunedController, str]:
+    """(controller, SHA-256 of the file's bytes) of a tuning file."""
+    from ribbonopt.io.read import parse_user_json, read_user_bytes
+
+    raw = read_user_bytes(path, "tuning file")
+    return TunedController.from_json(parse_user_json(raw, path, "tuning file"), str(path)), \
+        hashlib.sha256(raw).hexdigest()
+
+
+def tuning_document(problem, result, continuous_check: dict | None = None) -> dict:
+    """The tune stage's file: the controller with the problem's hash and the design record."""
+    from ribbonopt.io.atomic import json_safe
+    from ribbonopt.problem.hashing import problem_hash
+
+    acts, sens = problem.actuators, problem.sensors
+    modal = problem.tuning.loop == "modal"
+    js = {"problem": problem.name, "problem_sha256": problem_hash(problem),
+          "actuator": "modal" if modal else problem.tuning.actuator or acts[0].name,
+          "sensor": "modal" if modal else problem.tuning.sensor or sens[0].name,
+          **result.to_json()}
+    if continuous_check is not None:
+        js["continuous_check"] = {**continuous_check, "zeta1_discrete": result.nominal_zeta1}
+    return json_safe(js)  # a score that could not be computed (e.g. −inf) is written as null
+
+
+def controller_for(problem, js, source: str) -> ControllerChoice:
+    """A parsed tuning file on the problem it was tuned for (hash checked)."""
+    tc = TunedController.from_json(js, source)
+    tc.check_problem(problem)
+    return tc.choice(problem)

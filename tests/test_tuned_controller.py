@@ -1,0 +1,71 @@
+"""The tuned controller is one artefact (issue 15, part 2): tune writes it, and export,
+simulate, sweep and the headline read it through TunedController.from_json only, so a
+modal loop reaches every one of them with its gain matrix."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from conftest import PROBLEMS
+from ribbonopt.cli.main import main
+from ribbonopt.control.structure import ControllerParams
+from ribbonopt.control.tuned_controller import TunedController
+from ribbonopt.problem.loader import load_problem
+
+B_PARAMS = ControllerParams((2900.0,), 0.0358, 0.2, 7.88, "velocity", 1.33, (1.0,), 1e-3)
+
+
+@pytest.fixture(scope="module")
+def setup_b():
+    return load_problem(PROBLEMS / "tub_setup_b.toml")
+
+
+@pytest.fixture(scope="module")
+def b_tuning(setup_b):
+    from tuning_files import modal_tuning_json
+
+    return modal_tuning_json(setup_b, B_PARAMS)
+
+
+def test_a_modal_tuning_gives_the_modal_gain_matrix(setup_b, b_tuning):
+    choice = TunedController.from_json(b_tuning, "t.json").choice(setup_b)
+    K = choice.gain_matrix(3, 3)
+    b, w = (np.array(b_tuning["loop"][k]) for k in ("input_weights", "output_weights"))
+    assert np.allclose(K, 2900.0 * np.outer(b, w), rtol=1e-15)
+    assert np.count_nonzero(K) == 9  # every pair reads every sensor, not pair 0 ← sensor 0
+
+
+def test_content_hash_sees_the_controller_not_the_record(b_tuning):
+    a = TunedController.from_json(b_tuning, "t.json")
+    same = TunedController.from_json({**b_tuning, "worst_case_zeta1": 0.5}, "t.json")
+    other = TunedController.from_json({**b_tuning, "delay_s": 0.0359}, "t.json")
+    assert a.content_sha256 == same.content_sha256 != other.content_sha256
+
+
+def test_a_set_up_b_sweep_simulates_with_the_modal_loop(tmp_path, capsys, setup_b, b_tuning):
+    """The sweep's row equals 'ribbonopt simulate' on the same tuning, and differs from
+    the single midspan loop the sweep used to build (pair 0 ← sensor 0)."""
+    t = tmp_path / "t.json"
+    t.write_text(json.dumps(b_tuning))
+    prob = str(PROBLEMS / "tub_setup_b.toml")
+    assert main(["sweep", prob, "--over", "simulation.sensor_noise_m_per_s2=0.0", "--stage", "simulate",
+                 "--load", "walk", "--duration", "6", "--controller", str(t), "--workers", "1", "--name", "m",
+                 "--results", str(tmp_path / "sw")]) == 0
+    row = json.loads((tmp_path / "sw" / "tub_setup_b" / "sweep" / "m" / "sweep.json").read_text())["rows"][0]
+    capsys.readouterr()
+    assert main(["simulate", prob, "--load", "walk", "--duration", "6", "--no-noise", "--controller", str(t),
+                 "--no-figures", "--json", "--results", str(tmp_path / "sim")]) == 0
+    js = json.loads(capsys.readouterr().out)
+    peak = js["runs"]["controlled"]["peak_acceleration_m_per_s2"]
+    assert row["metrics"]["peak_controlled_m_per_s2"] == pytest.approx(peak, rel=1e-9)
+
+    from ribbonopt.control.tuned_controller import ControllerChoice
+    from ribbonopt.simulate.case import Simulator
+    from ribbonopt.simulate.loads import LoadCase
+
+    single = Simulator(setup_b, ControllerChoice(B_PARAMS, 0, 0, "old sweep"), noise_rms_m_per_s2=0.0)
+    old = single.simulate(LoadCase("walk", 6.0)).run("controlled").metrics["peak_acceleration_m_per_s2"]
+    assert abs(old - peak) > 0.01 * peak
