@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ribbonopt.cli.common import add_common, console, emit_json, number_in, results_dir
+from ribbonopt.cli.common import add_common, console, emit_json, number_in, results_dir, results_path
 
 __all__ = ["register"]
 
@@ -78,44 +78,25 @@ def _fit_folder(data_path: str) -> str:
 def run_response(args) -> int:
     import numpy as np
 
-    from ribbonopt.actuator.force_control import (ForceController, force_loop_response, operating_force_N,
-                                                  simulate_force_loop)
-    from ribbonopt.io.atomic import save_figure, write_json
-    from ribbonopt.model.analysis import analyse_model
     from ribbonopt.problem.loader import load_problem
-    from ribbonopt.report.actuator_figures import response_figure, step_figure
+    from ribbonopt.stages.actuator import write_force_loop_response
 
     problem = load_problem(args.problem)
-    ms = problem.muscle
-    ctrl = ForceController(ms.force_map, ms.muscle, ms.control)
-    F0 = operating_force_N(problem)
-    k0 = ms.operating_contraction_pct
-    modes = analyse_model(problem).modes.frequencies_hz
     with console().status("simulating the force loop …"):
-        resp = force_loop_response(ctrl, F0, k0)
-        t = np.arange(0, 1.0, ms.control.sample_time_s)
-        f_max = float(ms.force_map.force(ms.muscle.max_pressure_bar, k0))
-        cases = []
-        for name, F1 in (("step +200 N", F0 + 200.0), (f"step to 2× the maximum ({2 * f_max:.0f} N): saturation", 2 * f_max)):
-            ref = np.where(t >= 0.1, F1, F0)
-            cases.append((name, ref, simulate_force_loop(ctrl, t, ref, np.full(len(t), k0))))
-    lag = resp.phase_lag_at(modes)
-    out = results_dir(args, problem.name) / "actuator"
-    js = {"problem": problem.name, **resp.to_json(),
-          "mode_frequencies_hz": modes.tolist(), "phase_lag_at_modes_deg": lag.tolist(),
-          "max_muscle_force_N": f_max, "step_overshoot_N": float(cases[0][2]["force_N"][:, 0].max() - (F0 + 200.0))}
-    save_figure(out / "force_loop_frf.png", response_figure(resp, modes[:3]))
-    save_figure(out / "force_loop_steps.png", step_figure(t, cases))
-    write_json(out / "response.json", js)
+        js = write_force_loop_response(problem, results_path(args, problem.name))
+    out = results_path(args, problem.name) / "actuator"
     if args.json:
         emit_json(js)
         return 0
     con = console()
-    bw = "above 80 Hz" if not np.isfinite(resp.bandwidth_hz) else f"{resp.bandwidth_hz:.1f} Hz"
-    eq = resp.equivalent
-    con.print(f"force loop at {F0:g} N, κ = {k0:g} %: −3 dB bandwidth {bw}; reduced model (1 + a s)/(1 + b s + c s²)·e^(−sθ) "
-              f"with a = {1e3 * eq.a_s:.2f} ms, b = {1e3 * eq.b_s:.2f} ms, c = {1e6 * eq.c_s2:.1f} ms², θ = {1e3 * eq.delay_s:.2f} ms")
-    con.print("phase lag at the model's modes: " + ", ".join(f"{f:.2f} Hz: {l:.1f}°" for f, l in zip(modes, lag)))
+    bw = js["bandwidth_hz"]
+    bw = "above 80 Hz" if bw is None or not np.isfinite(bw) else f"{bw:.1f} Hz"
+    eq = {k: js[f"equivalent_{k}"] for k in ("a_s", "b_s", "c_s2", "delay_s")}
+    con.print(f"force loop at {js['operating_force_N']:g} N, κ = {js['operating_contraction_pct']:g} %: −3 dB bandwidth "
+              f"{bw}; reduced model (1 + a s)/(1 + b s + c s²)·e^(−sθ) with a = {1e3 * eq['a_s']:.2f} ms, "
+              f"b = {1e3 * eq['b_s']:.2f} ms, c = {1e6 * eq['c_s2']:.1f} ms², θ = {1e3 * eq['delay_s']:.2f} ms")
+    con.print("phase lag at the model's modes: " + ", ".join(
+        f"{f:.2f} Hz: {lag:.1f}°" for f, lag in zip(js["mode_frequencies_hz"], js["phase_lag_at_modes_deg"])))
     con.print(f"wrote {out}")
     return 0
 

@@ -10,13 +10,29 @@ from pathlib import Path
 from ribbonopt.errors import ProblemError
 from ribbonopt.io.atomic import _jsonable
 
-__all__ = ["add_common", "results_dir", "emit_json", "console", "number_in"]
+__all__ = ["add_common", "results_dir", "results_path", "emit_json", "console", "number_in"]
 
 
 def add_common(p) -> None:
     p.add_argument("--json", action="store_true", help="print the result as JSON on stdout")
     p.add_argument("--results", default="results", metavar="DIR",
                    help="folder under which results/<problem>/ is written (default: results)")
+
+
+def results_path(args, problem_name: str) -> Path:
+    """results/<problem> as a path, checked but not created (a stage creates what it writes,
+    so a stage that fails on its input leaves no empty folder)."""
+    if not str(args.results).strip():
+        raise ProblemError("--results '' names no folder; give one (default: results)")
+    out = Path(args.results) / problem_name
+    first = out
+    while not first.exists() and first != first.parent:
+        first = first.parent  # the nearest folder that exists: the stage creates the rest
+    if not first.is_dir():
+        raise ProblemError(f"cannot create output folder {out}: {first} is a file, not a folder")
+    if not os.access(first, os.W_OK | os.X_OK):
+        raise ProblemError(f"cannot create output folder {out}: {first} is not writable")
+    return out
 
 
 def results_dir(args, problem_name: str) -> Path:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ribbonopt.cli.common import add_common, console, emit_json, results_dir
+from ribbonopt.cli.common import add_common, console, emit_json, results_path
 
 __all__ = ["register", "load_controller_choice"]
 
@@ -28,46 +28,32 @@ def load_controller_choice(problem, tuning_path: str | None, results_base: str, 
     its content checked and its closed loop rebuilt and compared (:mod:`ribbonopt.codegen.verify`)."""
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
 
-    from ribbonopt.codegen.verify import check_tuning_content, reverify
-    from ribbonopt.control.tuned_controller import TUNING_FILE, read_tuned_controller
+    from ribbonopt.codegen.verify import load_verified_controller
+    from ribbonopt.control.tuned_controller import TUNING_FILE
     from ribbonopt.errors import ProblemError
 
     path = Path(tuning_path) if tuning_path else Path(results_base) / problem.name / TUNING_FILE
     if not path.exists() and not tuning_path:
         raise ProblemError(f"tuning file not found; run 'ribbonopt tune {problem.source_file}' first, or pass --tuning "
                            "or --passive", file=str(path))
-    tc, sha = read_tuned_controller(path)
-    tc.check_problem(problem)
-    choice = tc.choice(problem)
-    check_tuning_content(problem, tc.document, str(path))
     with Progress(TextColumn("re-verifying the design scenarios"), BarColumn(), MofNCompleteColumn(),
                   console=console(), transient=True, disable=not show_progress) as prog:
         task = prog.add_task("", total=None)
-        reverify(problem, tc.document, choice, str(path), progress=lambda i, n: prog.update(task, completed=i, total=n))
-    return choice, sha
+        return load_verified_controller(problem, path, progress=lambda i, n: prog.update(task, completed=i, total=n))
 
 
 def run(args) -> int:
-    from ribbonopt.codegen.build import CompileError, compile_shared
     from ribbonopt.codegen.export import export_controller
-    from ribbonopt.codegen.package import check_package, write_package
     from ribbonopt.problem.loader import load_problem
+    from ribbonopt.stages.export import write_export
 
     problem = load_problem(args.problem)
     choice, tsha = (None, None) if args.passive else load_controller_choice(problem, args.tuning, args.results, not args.json)
-    res = export_controller(problem, choice, tsha)
-    out = Path(args.out) if args.out else Path(args.results) / problem.name / "controller"
+    out = Path(args.out) if args.out else results_path(args, problem.name) / "controller"
     if args.check:
-        return _check(args, out, res)
-    if not args.no_compile_check:
-        try:
-            compile_shared(res.files)
-        except CompileError as exc:  # a generator defect, not a user error: say so plainly
-            raise RuntimeError(f"the generated controller does not compile: {exc}") from None
-    if not args.out:
-        results_dir(args, problem.name)  # the checks of the results folder
-    written = write_package(res.files, out)
-    check_package(out, res.files)  # what is on disk is what was generated
+        return _check(args, out, export_controller(problem, choice, tsha))
+    res = write_export(problem, out, choice, tsha, compile_check=not args.no_compile_check)
+    written = [out / name for name in res.files]
     summary = {"out": str(out), "files": [p.name for p in written], "state_bytes_double": res.manifest["state_bytes_double"],
                "state_bytes_float": res.manifest["state_bytes_float"], "ring_length": res.config.ring_length,
                "problem_sha256": res.manifest["problem_sha256"], "tuning_sha256": tsha}

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from ribbonopt.cli.common import add_common, console, emit_json, number_in, results_dir
+from ribbonopt.cli.common import add_common, console, emit_json, number_in, results_path
 
 __all__ = ["register"]
 
@@ -30,36 +30,23 @@ def register(sub) -> None:
 def run(args) -> int:
     from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
 
-    from ribbonopt.identify.stage import identify
-    from ribbonopt.io.atomic import json_safe, save_figure, write_json, write_text
+    from ribbonopt.io.atomic import json_safe
     from ribbonopt.problem.loader import load_problem
+    from ribbonopt.stages.identify import write_identification
 
     problem = load_problem(args.problem)
     if args.synthetic_decay:
         return _write_synthetic(problem, args)
     con = console()
+    folder = results_path(args, problem.name)
     with Progress(SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(), console=con,
                   transient=True, disable=args.json) as prog:
         task = prog.add_task("identification", total=None)
-        res = identify(problem, args.decay, configuration=args.configuration, channel=args.channel, band_hz=args.band,
-                       method=args.method, progress=lambda s: prog.update(task, description=s))
-        figs = {}
-        html = None
-        if not args.no_figures:
-            from ribbonopt.report.identification_report import identification_figures, identification_html
-
-            prog.update(task, description="figures and report")
-            figs = identification_figures(res)
-            out = results_dir(args, problem.name) / "identification"
-            for name, fig in figs.items():
-                save_figure(out / name, fig)
-            html = identification_html(res, figs)
-    out = results_dir(args, problem.name) / "identification"
+        res = write_identification(problem, folder, args.decay, figures=not args.no_figures,
+                                   progress=lambda s: prog.update(task, description=s), configuration=args.configuration,
+                                   channel=args.channel, band_hz=args.band, method=args.method)
+    out = folder / "identification"
     js = json_safe(res.to_json())
-    write_text(out / f"{problem.name}_identified.toml", res.updated_toml)
-    if html is not None:
-        write_text(out / "report.html", html)
-    write_json(out / "identification.json", js)
     if args.json:
         emit_json(js)
         return _missing(res)

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from ribbonopt.cli.common import add_common, console, emit_json, results_dir
+from ribbonopt.cli.common import add_common, console, emit_json, results_path
 
 __all__ = ["register", "run"]
 
@@ -16,20 +16,14 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from ribbonopt.io.atomic import save_figure, write_json
-    from ribbonopt.model.analysis import analyse_model
     from ribbonopt.problem.loader import load_problem
-    from ribbonopt.report.model_figures import mode_shape_figure
+    from ribbonopt.stages.model import write_model
 
     problem = load_problem(args.problem)
-    res = analyse_model(problem, args.scenario)
-    out = results_dir(args, problem.name)
-    data = res.to_json()
-    fig = mode_shape_figure(res)
-    save_figure(out / "mode_shapes.png", fig)
-    write_json(out / "model.json", data)
+    out = results_path(args, problem.name)
+    res = write_model(problem, out, args.scenario)
     if args.json:
-        emit_json(data)
+        emit_json(res.to_json())
     else:
         _print_table(res, out)
     return 0

@@ -2,28 +2,23 @@
 
 from __future__ import annotations
 
-import io
 from pathlib import Path
 
-from ribbonopt.cli.common import add_common, console, emit_json, results_dir
+from ribbonopt.cli.common import add_common, console, emit_json, results_path
 
-__all__ = ["register", "resolve_controller", "STANDARD_CASES"]
+__all__ = ["register", "resolve_controller"]
 
-LOADS = ("free", "walk", "run", "jump", "crowd", "all")
-#: What ``--load all`` runs: the paper's free decay and the resonant pedestrian cases.
-STANDARD_CASES = (
-    ("free", {}),
-    ("walk", {"pacing_hz": None}),
-    ("run", {"pacing_hz": None}),
-    ("jump", {"pacing_hz": None}),
-    ("crowd", {}),
-)
+
+def _loads():
+    from ribbonopt.simulate.loads import STANDARD_LOADS
+
+    return (*STANDARD_LOADS, "all")
 
 
 def register(sub) -> None:
     p = sub.add_parser("simulate", help="nonlinear closed-loop simulation under pedestrian loading")
     p.add_argument("problem")
-    p.add_argument("--load", required=True, choices=LOADS, help="load case ('all': the standard set)")
+    p.add_argument("--load", required=True, choices=_loads(), help="load case ('all': the standard set)")
     p.add_argument("--class", dest="traffic_class", default="TC3", help="HiVoSS traffic class for --load crowd (TC1…TC5)")
     p.add_argument("--pacing-hz", type=float, help="pacing frequency (default: resonance with mode 1 or its second harmonic)")
     p.add_argument("--speed", type=float, help="walking/running speed in m/s (0: on the spot)")
@@ -70,77 +65,35 @@ def sign_ref_hz(problem) -> float:
 
 
 def _cases(args, problem):
-    from ribbonopt.simulate.loads import LoadCase
+    from ribbonopt.simulate.loads import STANDARD_LOADS, load_cases
 
-    sim = problem.simulation
-    kinds = [k for k, _ in STANDARD_CASES] if args.load == "all" else [args.load]
-    out = []
-    for k in kinds:
-        dur = args.duration if args.duration is not None else sim.duration_s or {"free": 20.0, "walk": 40.0, "run": 25.0, "jump": 20.0, "crowd": 40.0}[k]
-        out.append(LoadCase(kind=k, duration_s=dur, pacing_hz=args.pacing_hz, speed_m_per_s=args.speed,
-                            position_m=args.position, pedestrian_mass_kg=sim.pedestrian_mass_kg,
-                            group_size=args.group_size, traffic_class=args.traffic_class,
-                            initial_mode=args.mode, initial_amplitude_m=args.amplitude,
-                            name=k if k != "crowd" else f"crowd_{args.traffic_class}"))
-    return out
-
-
-def _npz(series) -> bytes:
-    import numpy as np
-
-    buf = io.BytesIO()
-    np.savez_compressed(buf, **series)
-    return buf.getvalue()
+    return load_cases(problem, STANDARD_LOADS if args.load == "all" else (args.load,), duration_s=args.duration,
+                      traffic_class=args.traffic_class, pacing_hz=args.pacing_hz, speed_m_per_s=args.speed,
+                      position_m=args.position, group_size=args.group_size, initial_mode=args.mode,
+                      initial_amplitude_m=args.amplitude)
 
 
 def run(args) -> int:
     from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
 
-    from ribbonopt.io.atomic import save_figure, write_bytes, write_json
     from ribbonopt.problem.loader import load_problem
-    from ribbonopt.simulate.case import Simulator
     from ribbonopt.simulate.loads import validate
+    from ribbonopt.stages.simulate import write_simulations
 
     problem = load_problem(args.problem)
     cases = _cases(args, problem)
     for c in cases:  # every load is checked before anything runs or is written
         validate(c, problem.bridge.length_m, source="command line")
     choice, where = resolve_controller(problem, args.controller, args.results, not args.json)
-    out_base = results_dir(args, problem.name) / "simulation"
+    folder = results_path(args, problem.name)
+    out_base = folder / "simulation"
     con = console()
-    summaries = []
     with Progress(SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(), console=con,
                   transient=True, disable=args.json) as prog:
         task = prog.add_task("compiling the closed loop", total=None)
-        noise = 0.0 if args.no_noise else problem.simulation.sensor_noise_m_per_s2
-        sim = Simulator(problem, choice, backend=args.backend, noise_rms_m_per_s2=noise, seed=problem.simulation.seed)
-        for case in cases:
-            res = sim.simulate(case, progress=lambda s: prog.update(task, description=s))
-            js = {"problem": problem.name, "controller": where, **res.to_json()}
-            d = out_base / case.label
-            series = {"t_s": res.runs[0].series.t_s}
-            for r in res.runs:
-                for k, (lo, hi) in res.slices.items():
-                    series[f"{r.label}_{k}"] = r.series.y[:, lo:hi]
-                series[f"{r.label}_spool"] = r.series.spool
-                series[f"{r.label}_force_ref_N"] = r.series.force_ref_N
-                series[f"{r.label}_status"] = r.series.status
-            if not args.no_figures:
-                from ribbonopt.report.simulation_figures import acceleration_figure, actuator_figure, spectrum_figure
-
-                prog.update(task, description=f"{case.label}: figures")
-                save_figure(d / "acceleration.png", acceleration_figure(res))
-                save_figure(d / "spectrum.png", spectrum_figure(res))
-                save_figure(d / "actuator.png", actuator_figure(res, problem))
-            write_bytes(d / "timeseries.npz", _npz(series))
-            write_json(d / "simulation.json", js)
-            summaries.append({**js, "case": case.label})
-    if len(summaries) > 1:
-        if not args.no_figures:
-            from ribbonopt.report.simulation_figures import comfort_figure
-
-            save_figure(out_base / "comfort_summary.png", comfort_figure(summaries))
-        write_json(out_base / "summary.json", {"problem": problem.name, "cases": summaries})
+        summaries = write_simulations(problem, folder, cases, choice, where, backend=args.backend,
+                                      noise_rms_m_per_s2=0.0 if args.no_noise else None, figures=not args.no_figures,
+                                      progress=lambda s: prog.update(task, description=s))
     if args.json:
         emit_json(summaries[0] if len(summaries) == 1 else {"problem": problem.name, "cases": summaries})
         return 0

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from ribbonopt.cli.common import add_common, console, emit_json, results_dir
+from ribbonopt.cli.common import add_common, console, emit_json, results_path
 
 __all__ = ["register"]
 
@@ -19,35 +19,17 @@ def register(sub) -> None:
 def run(args) -> int:
     from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
 
-    from ribbonopt.actuator.force_control import equivalent_loop
-    from ribbonopt.control.continuous_check import continuous_mode1
-    from ribbonopt.control.tuning import tune
-    from ribbonopt.io.atomic import save_figure, write_json
     from ribbonopt.problem.loader import load_problem
+    from ribbonopt.stages.tune import write_tuning
 
     problem = load_problem(args.problem)
     con = console()
     with Progress(SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(), console=con,
                   transient=True, disable=args.json) as prog:
-        task = prog.add_task("force loop of the muscles", total=None)
-        loop = equivalent_loop(problem).equivalent
-        res = tune(problem, loop, progress=lambda s: prog.update(task, description=s), certify=not args.no_certify)
-        prog.update(task, description="continuous-time check")
-        cc = continuous_mode1(res.plants.sampled[0].cont, res.params)
-        figs = {}
-        if not args.no_figures:
-            from ribbonopt.report.tuning_figures import damping_figure, plane_figure, root_locus_figure
-
-            prog.update(task, description="figures")
-            figs = {"tuning_plane.png": plane_figure(res), "root_locus.png": root_locus_figure(res),
-                    "damping_per_mode.png": damping_figure(res)}
-    from ribbonopt.control.tuned_controller import TUNING_FILE, tuning_document
-
-    js = tuning_document(problem, res, cc)
-    out = results_dir(args, problem.name)
-    for name, fig in figs.items():
-        save_figure(out / name, fig)
-    write_json(out / TUNING_FILE, js)
+        task = prog.add_task("tuning", total=None)
+        res, js = write_tuning(problem, results_path(args, problem.name), figures=not args.no_figures,
+                               certify=not args.no_certify, progress=lambda s: prog.update(task, description=s))
+    out = results_path(args, problem.name)
     if args.json:
         emit_json(js)
         return 0
@@ -63,6 +45,7 @@ def run(args) -> int:
                   f"constraints {'hold' if res.heldout_ok else 'VIOLATED'}")
     if res.certificate is not None:
         con.print(f"saturation: {res.certificate.message}")
+    cc = js["continuous_check"]
     con.print(f"continuous loop with exact delay: ζ₁ {100 * cc['zeta1_continuous']:.3f} % (discrete {100 * res.nominal_zeta1:.3f} %)")
     con.print(f"wrote {out / 'tuning.json'}")
     return 0

@@ -21,7 +21,7 @@ import math
 from ribbonopt.errors import ProblemError
 from ribbonopt.problem.schema import PedestrianScenario, Problem
 
-__all__ = ["check_tuning_content", "reverify", "recorded_scenarios", "REVERIFY_TOLERANCE"]
+__all__ = ["check_tuning_content", "reverify", "recorded_scenarios", "load_verified_controller", "REVERIFY_TOLERANCE"]
 
 #: ζ₁ of the rebuilt loop against the tuning's record, relative.
 REVERIFY_TOLERANCE = 0.01
@@ -169,3 +169,17 @@ def reverify(problem: Problem, tuning: dict, choice, source: str, progress=None)
         if progress is not None:
             progress(len(checked), len(todo))
     return {"scenarios": checked}
+
+
+def load_verified_controller(problem: Problem, path, progress=None):
+    """(ControllerChoice, SHA-256 of the file) of a tuning file for ``problem``: read
+    through its one reader, tuned for this problem, its content checked and every
+    recorded design scenario re-verified (``progress(done, total)``)."""
+    from ribbonopt.control.tuned_controller import read_tuned_controller
+
+    tc, sha = read_tuned_controller(path)
+    tc.check_problem(problem)
+    choice = tc.choice(problem)
+    check_tuning_content(problem, tc.document, str(path))
+    reverify(problem, tc.document, choice, str(path), progress=progress)
+    return choice, sha

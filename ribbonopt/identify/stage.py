@@ -59,7 +59,14 @@ class IdentificationResult:
     model_types: tuple[str, ...]
     warnings: tuple[str, ...]
     missing: tuple[str, ...]
-    updated_toml: str
+    #: the problem with what was identified, as parsed TOML (named ``<name>_identified``)
+    updated_raw: dict
+    updated_header: str = ""
+
+    @property
+    def updated_toml(self) -> str:
+        """The identified problem file's text (comments of the original are not kept)."""
+        return dumps(self.updated_raw, self.updated_header)
 
     @property
     def records(self) -> tuple[Record, ...]:
@@ -116,7 +123,8 @@ def _sd(ci, v) -> float:
     return (hi - lo) / (2 * 1.96)
 
 
-def updated_problem(problem: Problem, fit: FrequencyFit | None, modal: dict) -> str:
+def updated_problem(problem: Problem, fit: FrequencyFit | None, modal: dict) -> tuple[dict, str]:
+    """(parsed TOML, header) of the problem with the fitted stiffness and the modal damping."""
     raw = copy.deepcopy(problem.raw)
     br = raw.setdefault("bridge", {})
     notes = []
@@ -152,7 +160,7 @@ def updated_problem(problem: Problem, fit: FrequencyFit | None, modal: dict) -> 
     header = (f"{problem.name} with identified parameters, written by 'ribbonopt identify'.\n"
               f"From {problem.source_file}: " + "; ".join(notes or ["nothing identified"]) + ".\n"
               "Comments of the original file are not carried over.")
-    return dumps(raw, header)
+    return raw, header
 
 
 def _channel_positions(problem: Problem, rec: Record) -> list[float] | None:
@@ -262,4 +270,4 @@ def identify(problem: Problem, record_files=(), *, configuration: str | None = N
             warnings.append(f"mode {mode}: the estimates of ζ spread by {100 * v['spread']:.3g} % of critical across "
                             "records (more than 30 % of the mean)")
     return IdentificationResult(problem, fit, tuple(analyses), tuple(pairings), modal, tuple(unpaired), model_hz,
-                                res.modes.types, tuple(warnings), tuple(missing), updated_problem(problem, fit, modal))
+                                res.modes.types, tuple(warnings), tuple(missing), *updated_problem(problem, fit, modal))

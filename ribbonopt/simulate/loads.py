@@ -29,7 +29,7 @@ import numpy as np
 from ribbonopt.errors import ProblemError
 from ribbonopt.model.pedestrians import pedestrian_moments
 
-__all__ = ["LoadCase", "LoadHistory", "load_history", "hivoss_psi", "equivalent_pedestrians",
+__all__ = ["LoadCase", "load_cases", "STANDARD_LOADS", "DEFAULT_DURATION_S", "LoadHistory", "load_history", "hivoss_psi", "equivalent_pedestrians",
            "TRAFFIC_CLASSES", "PACING_RANGES_HZ", "DLF"]
 
 LoadKind = Literal["free", "walk", "run", "jump", "crowd"]
@@ -65,6 +65,24 @@ class LoadCase:
     @property
     def label(self) -> str:
         return self.name or self.kind
+
+
+#: The standard set ('--load all', the study): the paper's free decay and the resonant
+#: pedestrian cases, with their default simulated time (s).
+STANDARD_LOADS = ("free", "walk", "run", "jump", "crowd")
+DEFAULT_DURATION_S = {"free": 20.0, "walk": 40.0, "run": 25.0, "jump": 20.0, "crowd": 40.0}
+
+
+def load_cases(problem, kinds=STANDARD_LOADS, *, duration_s: float | None = None, traffic_class: str = "TC3",
+               **options) -> list["LoadCase"]:
+    """One LoadCase per kind with the problem's pedestrian mass and the default durations
+    (the problem's ``[simulation] duration_s`` or :data:`DEFAULT_DURATION_S`);
+    ``options`` are LoadCase fields (pacing_hz, speed_m_per_s, position_m, group_size, …)."""
+    sim = problem.simulation
+    return [LoadCase(kind=k, duration_s=duration_s if duration_s is not None else sim.duration_s or DEFAULT_DURATION_S[k],
+                     pedestrian_mass_kg=sim.pedestrian_mass_kg, traffic_class=traffic_class,
+                     name=k if k != "crowd" else f"crowd_{traffic_class}", **options)
+            for k in kinds]
 
 
 def _err(field: str, msg: str, source: str) -> ProblemError:

@@ -3,17 +3,15 @@
 model → identify (when the problem carries measured frequencies or decay records are
 given) → actuator → tune → simulate (the standard load cases) → export → report.
 
-Every stage is the corresponding ``ribbonopt`` command, run in-process with its output
-captured, so a study writes exactly what the single commands write. After
-identification the later stages work on the identified problem
+Every stage is the stage function the corresponding ``ribbonopt`` command calls
+(:mod:`ribbonopt.stages`), so a study writes exactly what the single commands write.
+After identification the later stages work on the identified problem
 (``study/<name>.identified.toml``, the original name kept so that everything lands in
 ``results/<name>/``).
 """
 
 from __future__ import annotations
 
-import contextlib
-import io
 import json
 import time
 from dataclasses import dataclass, field
@@ -54,19 +52,6 @@ def _sections(raw: dict, names) -> dict:
     return {k: raw.get(k) for k in names}
 
 
-def _run_command(argv: list[str]) -> str:
-    """Run one ``ribbonopt`` command in-process; its terminal output is returned, errors propagate."""
-    from ribbonopt.cli.main import build_parser
-
-    args = build_parser().parse_args(argv)
-    buf = io.StringIO()
-    with contextlib.redirect_stdout(buf):
-        rc = int(args.run(args) or 0)
-    if rc != 0:
-        raise RuntimeError(f"'ribbonopt {' '.join(argv)}' ended with status {rc}")
-    return buf.getvalue()
-
-
 def _outputs(folder: Path, sub: str) -> list[str]:
     """Every file a stage wrote under ``results/<problem>/<sub>/``."""
     base = folder / sub
@@ -88,7 +73,6 @@ def run_study(problem_path: str, results_base: str = "results", *, decay_files=(
     cache = StageCache(folder)
     res = StudyResult(problem.name, folder)
     log = []
-    common = ["--results", str(results_base)]
     keys: dict[str, str] = {}
 
     def stage(name: str, key: str, action, outputs_of) -> None:
@@ -99,9 +83,9 @@ def run_study(problem_path: str, results_base: str = "results", *, decay_files=(
             return
         say(name, "running")
         t0 = time.perf_counter()
-        out = action()
-        log.append(f"$ ribbonopt {name}\n{out}")
+        action()
         summary = _summarise(name, folder)
+        log.append(f"{name}: computed in {time.perf_counter() - t0:.1f} s; {json.dumps(summary, default=str)[:2000]}")
         cache.record(name, key, outputs_of(), summary)
         res.stages[name] = {"status": "computed", "seconds": time.perf_counter() - t0}
         say(name, "done")
@@ -112,10 +96,16 @@ def run_study(problem_path: str, results_base: str = "results", *, decay_files=(
             raise ProblemError("decay record not found", file=str(f))
     decay_digests = [file_digest(f) for f in decay_files]
 
-    stage("model", stage_key("model", _sections(raw, _READS["model"])),
-          lambda: _run_command(["model", problem_path, *common]), lambda: ["model.json", "mode_shapes.png"])
+    from ribbonopt.stages.actuator import write_force_loop_response
+    from ribbonopt.stages.identify import write_identification
+    from ribbonopt.stages.model import MODEL_FILES, write_model
+    from ribbonopt.stages.simulate import write_simulations
+    from ribbonopt.stages.tune import TUNING_FIGURES, write_tuning
 
-    design_path = problem_path
+    stage("model", stage_key("model", _sections(raw, _READS["model"])), lambda: write_model(problem, folder),
+          lambda: list(MODEL_FILES))
+
+    design = problem
     if problem.frequency_measurements or decay_files:
         conf = problem.identification.configuration or problem.compare_with
         if conf is not None or decay_files:
@@ -123,12 +113,11 @@ def run_study(problem_path: str, results_base: str = "results", *, decay_files=(
             ident_toml = folder / "study" / f"{problem.name}.identified.toml"
 
             def do_identify():
-                argv = ["identify", problem_path, *common] + (["--decay", *map(str, decay_files)] if decay_files else [])
-                out = _run_command(argv)
-                text = (folder / "identification" / f"{problem.name}_identified.toml").read_text()
-                text = text.replace(f'name = "{problem.name}_identified"', f'name = "{problem.name}"', 1)
-                write_text(ident_toml, text)
-                return out
+                from ribbonopt.io.toml_write import dumps
+
+                ident = write_identification(problem, folder, decay_files)
+                # the later stages keep the problem's name, so everything lands in results/<name>/
+                write_text(ident_toml, dumps({**ident.updated_raw, "name": problem.name}, ident.updated_header))
 
             stage("identify", key, do_identify,
                   lambda: _outputs(folder, "identification") + [str(ident_toml.relative_to(folder))])
@@ -145,24 +134,30 @@ def run_study(problem_path: str, results_base: str = "results", *, decay_files=(
                                  "(written by 'ribbonopt study')")
             if not design_file.exists() or design_file.read_text() != text:
                 write_text(design_file, text)
-            design_path = str(design_file)
-    design = load_problem(design_path)
+            design = load_problem(design_file)
     draw = design.raw
 
+    def do_simulate():
+        from ribbonopt.codegen.verify import load_verified_controller
+        from ribbonopt.control.tuned_controller import TUNING_FILE
+        from ribbonopt.simulate.loads import load_cases
+
+        path = folder / TUNING_FILE
+        choice, _ = load_verified_controller(design, path)
+        write_simulations(design, folder, load_cases(design), choice, f"tuning {path}")
+
     stage("actuator", stage_key("actuator", _sections(draw, _READS["actuator"])),
-          lambda: _run_command(["actuator", "response", design_path, *common]), lambda: _outputs(folder, "actuator"))
-    stage("tune", stage_key("tune", problem_hash(design), keys["actuator"]),
-          lambda: _run_command(["tune", design_path, *common]),
-          lambda: ["tuning.json", "tuning_plane.png", "root_locus.png", "damping_per_mode.png"])
-    stage("simulate", stage_key("simulate", keys["tune"], _sections(draw, _READS["simulate"])),
-          lambda: _run_command(["simulate", design_path, "--load", "all", *common]),
+          lambda: write_force_loop_response(design, folder), lambda: _outputs(folder, "actuator"))
+    stage("tune", stage_key("tune", problem_hash(design), keys["actuator"]), lambda: write_tuning(design, folder),
+          lambda: ["tuning.json", *TUNING_FIGURES])
+    stage("simulate", stage_key("simulate", keys["tune"], _sections(draw, _READS["simulate"])), do_simulate,
           lambda: _outputs(folder, "simulation"))
     stage("export", stage_key("export", keys["tune"], _sections(draw, _READS["export"])),
-          lambda: _export_and_time(design_path, common, folder), lambda: _outputs(folder, "controller"))
+          lambda: _export_and_time(design, folder), lambda: _outputs(folder, "controller"))
     stage("report", stage_key("report", *[keys[k] for k in keys]),
           lambda: _write_report(design, folder), lambda: ["report.html"])
     if log:
-        write_text(folder / "study" / "study.log", "\n".join(log))
+        write_text(folder / "study" / "study.log", "\n".join(log) + "\n")
     res.summary = {s: cache.summary(s) for s in STAGES if s in cache.entries}
     from ribbonopt.io.atomic import write_json
 
@@ -170,22 +165,21 @@ def run_study(problem_path: str, results_base: str = "results", *, decay_files=(
     return res
 
 
-def _export_and_time(design_path: str, common: list[str], folder: Path) -> str:
+def _export_and_time(design, folder: Path) -> None:
     """Export, then compile the package and hold it against its twin and time its step."""
-    out = _run_command(["export", design_path, *common])
+    import numpy as np
+
     from ribbonopt.codegen.build import HostController, compile_shared
     from ribbonopt.codegen.timing import median_step_ns
     from ribbonopt.codegen.twin import ControllerTwin
-    from ribbonopt.codegen.config import RuntimeConfig
-    from ribbonopt.problem.loader import load_problem
+    from ribbonopt.codegen.verify import load_verified_controller
+    from ribbonopt.control.tuned_controller import TUNING_FILE
     from ribbonopt.io.atomic import write_json
-    import numpy as np
+    from ribbonopt.stages.export import write_export
 
-    files = {p.name: p.read_text() for p in (folder / "controller").iterdir() if p.is_file()}
-    man = json.loads(files["manifest.json"])
-    cfg = RuntimeConfig(**{k: (tuple(tuple(r) for r in v) if k == "gain_Ns_per_m" else tuple(v) if isinstance(v, list) else v)
-                           for k, v in man["runtime"].items()})
-    design = load_problem(design_path)
+    choice, sha = load_verified_controller(design, folder / TUNING_FILE)
+    exp = write_export(design, folder / "controller", choice, sha)
+    files, cfg, man = exp.files, exp.config, exp.manifest
     twin = ControllerTwin(cfg, design.muscle)
     host = HostController(compile_shared(files), cfg.n_sensors, cfg.n_muscles)
     n = 20000
@@ -208,7 +202,6 @@ def _export_and_time(design_path: str, common: list[str], folder: Path) -> str:
     write_json(folder / "controller" / "host_check.json",
                {"twin_steps": n, "max_spool_difference": worst, "median_step_ns": median_step_ns(files),
                 "state_bytes_double": man["state_bytes_double"]})
-    return out
 
 
 def _summarise(stage: str, folder: Path) -> dict:
@@ -239,8 +232,7 @@ def _summarise(stage: str, folder: Path) -> dict:
     return {}
 
 
-def _write_report(design, folder: Path) -> str:
+def _write_report(design, folder: Path) -> None:
     from ribbonopt.report.design_report import design_report
 
     write_text(folder / "report.html", design_report(design, folder))
-    return "report written"

@@ -1,0 +1,58 @@
+"""The simulate stage: per load case ``simulation/<case>/`` (summary, time series, figures),
+and ``simulation/summary.json`` over several cases."""
+
+from __future__ import annotations
+
+import io
+from pathlib import Path
+
+__all__ = ["write_simulations"]
+
+
+def _npz(series) -> bytes:
+    import numpy as np
+
+    buf = io.BytesIO()
+    np.savez_compressed(buf, **series)
+    return buf.getvalue()
+
+
+def write_simulations(problem, folder: Path, cases, choice, controller_label: str, *, backend: str = "c",
+                      noise_rms_m_per_s2: float | None = None, figures: bool = True, progress=None) -> list[dict]:
+    """One summary per load case (what ``simulation.json`` holds, with ``case``)."""
+    from ribbonopt.io.atomic import save_figure, write_bytes, write_json
+    from ribbonopt.simulate.case import Simulator
+
+    say = progress or (lambda s: None)
+    out_base = Path(folder) / "simulation"
+    noise = problem.simulation.sensor_noise_m_per_s2 if noise_rms_m_per_s2 is None else noise_rms_m_per_s2
+    sim = Simulator(problem, choice, backend=backend, noise_rms_m_per_s2=noise, seed=problem.simulation.seed)
+    summaries = []
+    for case in cases:
+        res = sim.simulate(case, progress=say)
+        js = {"problem": problem.name, "controller": controller_label, **res.to_json()}
+        d = out_base / case.label
+        series = {"t_s": res.runs[0].series.t_s}
+        for r in res.runs:
+            for k, (lo, hi) in res.slices.items():
+                series[f"{r.label}_{k}"] = r.series.y[:, lo:hi]
+            series[f"{r.label}_spool"] = r.series.spool
+            series[f"{r.label}_force_ref_N"] = r.series.force_ref_N
+            series[f"{r.label}_status"] = r.series.status
+        if figures:
+            from ribbonopt.report.simulation_figures import acceleration_figure, actuator_figure, spectrum_figure
+
+            say(f"{case.label}: figures")
+            save_figure(d / "acceleration.png", acceleration_figure(res))
+            save_figure(d / "spectrum.png", spectrum_figure(res))
+            save_figure(d / "actuator.png", actuator_figure(res, problem))
+        write_bytes(d / "timeseries.npz", _npz(series))
+        write_json(d / "simulation.json", js)
+        summaries.append({**js, "case": case.label})
+    if len(summaries) > 1:
+        if figures:
+            from ribbonopt.report.simulation_figures import comfort_figure
+
+            save_figure(out_base / "comfort_summary.png", comfort_figure(summaries))
+        write_json(out_base / "summary.json", {"problem": problem.name, "cases": summaries})
+    return summaries

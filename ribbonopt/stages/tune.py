@@ -1,0 +1,37 @@
+"""The tune stage: ``tuning.json`` (the tuned controller, :mod:`ribbonopt.control.tuned_controller`)
+and its figures."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+__all__ = ["write_tuning", "TUNING_FIGURES"]
+
+TUNING_FIGURES = ("tuning_plane.png", "root_locus.png", "damping_per_mode.png")
+
+
+def write_tuning(problem, folder: Path, *, figures: bool = True, certify: bool = True, progress=None):
+    """(:class:`~ribbonopt.control.tuning.TuningResult`, the document written to tuning.json)."""
+    from ribbonopt.actuator.force_control import equivalent_loop
+    from ribbonopt.control.continuous_check import continuous_mode1
+    from ribbonopt.control.tuned_controller import TUNING_FILE, tuning_document
+    from ribbonopt.control.tuning import tune
+    from ribbonopt.io.atomic import save_figure, write_json
+
+    say = progress or (lambda s: None)
+    say("force loop of the muscles")
+    loop = equivalent_loop(problem).equivalent
+    res = tune(problem, loop, progress=say, certify=certify)
+    say("continuous-time check")
+    cc = continuous_mode1(res.plants.sampled[0].cont, res.params)
+    figs = {}
+    if figures:
+        from ribbonopt.report.tuning_figures import damping_figure, plane_figure, root_locus_figure
+
+        say("figures")
+        figs = dict(zip(TUNING_FIGURES, (plane_figure(res), root_locus_figure(res), damping_figure(res))))
+    js = tuning_document(problem, res, cc)
+    for name, fig in figs.items():
+        save_figure(Path(folder) / name, fig)
+    write_json(Path(folder) / TUNING_FILE, js)
+    return res, js
