@@ -65,7 +65,7 @@ def test_pedestrian_kinetic_energy_is_that_of_a_point_on_the_plate(bare, rng):
 
 
 def test_pedestrian_moments_exact_for_point_mass():
-    from ribbonopt.model.layout import ChainLayout
+    from ribbonopt.geometry.layout import ChainLayout
 
     lay = ChainLayout((2.0, 2.0))
     mom = pedestrian_moments(lay, [70.0], [3.0])  # plate 2 at xi = 0.5

@@ -32,7 +32,7 @@ from ribbonopt.actuator.pneumatics import (
 )
 from ribbonopt.integrate import rk4_step
 
-__all__ = ["ForceControlSpec", "ForceController", "ControllerState", "MusclePlant", "simulate_force_loop",
+__all__ = ["equilibrium_pressure", "ForceControlSpec", "ForceController", "ControllerState", "MusclePlant", "simulate_force_loop",
            "ForceLoopResponse", "force_loop_response", "equivalent_loop",
            "operating_force_N"]
 
@@ -137,7 +137,7 @@ class MusclePlant:
         return np.asarray(fn(x, bc(u), bc(kappa), bc(kappa_rate)))
 
 
-def _equilibrium_pressure(fm, muscle: MuscleSpec, F: np.ndarray, kappa) -> np.ndarray:
+def equilibrium_pressure(fm, muscle: MuscleSpec, F: np.ndarray, kappa) -> np.ndarray:
     a = np.asarray(fm.alpha(kappa), float)
     b = np.asarray(fm.beta(kappa), float)
     return (F - b) / a * 1e5 + muscle.atmosphere_Pa
@@ -160,7 +160,7 @@ def simulate_force_loop(ctrl: ForceController, t_s: np.ndarray, F_ref: np.ndarra
     fm, m = ctrl.force_map, ctrl.muscle
     lo, hi = ctrl.reference_limits(kap[0])
     F0 = np.clip(F_ref[0], lo, hi)
-    x = np.vstack([_equilibrium_pressure(fm, m, F0, kap[0]), np.zeros(B)])
+    x = np.vstack([equilibrium_pressure(fm, m, F0, kap[0]), np.zeros(B)])
     st = ctrl.initial_state((B,), 0.0)
     st = ControllerState(st.integral_Ns, F0.copy(), st.saturated)
     out = {k: np.empty((n, B)) for k in ("force_N", "pressure_bar", "spool", "command", "saturated")}

@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 from ribbonopt.errors import ProblemError
-from ribbonopt.io.atomic import _jsonable
+from ribbonopt.io.atomic import jsonable
 
 __all__ = ["add_common", "results_dir", "results_path", "emit_json", "console", "number_in"]
 
@@ -50,7 +50,7 @@ def results_dir(args, problem_name: str) -> Path:
 
 
 def emit_json(obj) -> None:
-    json.dump(obj, sys.stdout, indent=2, default=_jsonable)
+    json.dump(obj, sys.stdout, indent=2, default=jsonable)
     sys.stdout.write("\n")
 
 

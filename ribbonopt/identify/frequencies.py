@@ -24,9 +24,9 @@ from scipy.optimize import least_squares, linear_sum_assignment
 from scipy.stats import t as student_t
 
 from ribbonopt.errors import DesignGoalError, ProblemError
-from ribbonopt.model.chain import PARAMETER_NAMES
+from ribbonopt.geometry.parameters import PARAMETER_NAMES
 from ribbonopt.model.equilibrium import EquilibriumError, operating_point
-from ribbonopt.model.linear import _mode_type
+from ribbonopt.model.linear import mode_type
 
 __all__ = ["FrequencyFit", "fit_frequencies", "model_frequencies", "ParameterSensitivity", "DEFAULT_FIT"]
 
@@ -68,7 +68,7 @@ class ParameterSensitivity:
         f = np.sqrt(lam) / (2 * np.pi)
         dlam = np.einsum("im,ijk,jm->mk", V, dK, V) - lam[:, None] * np.einsum("im,ijk,jm->mk", V, dM, V)
         df = dlam / (8 * np.pi**2 * f[:, None])
-        types = tuple(_mode_type(self.fwd, self.back, V[:, j]) for j in range(n))
+        types = tuple(mode_type(self.fwd, self.back, V[:, j]) for j in range(n))
         return f, df, V, M, types
 
 

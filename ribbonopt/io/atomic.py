@@ -8,7 +8,7 @@ import os
 import tempfile
 from pathlib import Path
 
-__all__ = ["OutputError", "write_bytes", "write_text", "write_json", "save_figure", "json_safe"]
+__all__ = ["OutputError", "write_bytes", "write_text", "write_json", "save_figure", "json_safe", "jsonable"]
 
 
 class OutputError(OSError):
@@ -53,7 +53,7 @@ def write_text(path: str | Path, text: str) -> Path:
     return write_bytes(path, text.encode("utf-8"))
 
 
-def _jsonable(o):
+def jsonable(o):
     import numpy as np
 
     if isinstance(o, np.ndarray):
@@ -81,7 +81,7 @@ def json_safe(obj):
 
 
 def write_json(path: str | Path, obj) -> Path:
-    return write_text(path, json.dumps(obj, indent=2, default=_jsonable, allow_nan=False) + "\n")
+    return write_text(path, json.dumps(obj, indent=2, default=jsonable, allow_nan=False) + "\n")
 
 
 def save_figure(path: str | Path, fig, dpi: int = 120) -> Path:

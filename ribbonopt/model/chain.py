@@ -30,19 +30,12 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from ribbonopt.model.layout import ChainLayout
+from ribbonopt.geometry.layout import ChainLayout
+from ribbonopt.geometry.parameters import PARAMETER_NAMES
+from ribbonopt.geometry.tendons import tendon_members
 from ribbonopt.problem.schema import ActuatorSpec, BridgeSpec, HandrailSpec, SensorSpec
 
 __all__ = ["PARAMETER_NAMES", "PlateChain", "plate_chain", "nominal_parameters"]
-
-#: Order of the entries of the parameter input ``p``.
-PARAMETER_NAMES = (
-    "prestress_N",
-    "bearing_stiffness_N_per_m",
-    "mass_scale",
-    "railing_stiffness_Nm_per_rad",
-)
-
 
 def nominal_parameters(bridge: BridgeSpec) -> np.ndarray:
     """The parameter vector ``p`` of a bridge description, shape (4,)."""
@@ -121,40 +114,6 @@ def _plate_kinematics(dz: ca.SX, L: np.ndarray, geometry: str):
         c = 1 - theta**2 / 2
     shortening = L * (1 - c)
     return theta, s, c, shortening
-
-
-def _tendon_members(post_x: np.ndarray, act: ActuatorSpec, length_m: float) -> range:
-    """Indices of the handrail members (post k to post k+1) one actuator's tension runs along."""
-    n_members = len(post_x) - 1
-
-    def member_at(x: float) -> int:
-        if np.any(np.isclose(post_x, x, atol=1e-9)):
-            raise ValueError(
-                f"position {x} m coincides with a handrail post; an actuator must lie "
-                "between two posts"
-            )
-        k = int(np.searchsorted(post_x, x) - 1)
-        if k < 0 or k >= n_members:
-            raise ValueError(
-                f"position {x} m is outside the handrail (posts from {post_x[0]:.4g} "
-                f"to {post_x[-1]:.4g} m)"
-            )
-        return k
-
-    k_act = member_at(act.position_m)
-    if act.transmission == "local":
-        return range(k_act, k_act + 1)
-    if act.anchors_m is None:
-        return range(0, n_members)
-    a, b = sorted(act.anchors_m)
-    # anchor at the posts nearest to the given positions
-    ia = int(np.argmin(np.abs(post_x - a)))
-    ib = int(np.argmin(np.abs(post_x - b)))
-    if not (ia <= k_act < ib):
-        raise ValueError(
-            f"anchors {act.anchors_m} m must enclose the actuator position {act.position_m} m"
-        )
-    return range(ia, ib)
 
 
 def plate_chain(
@@ -238,7 +197,7 @@ def plate_chain(
     ]
     lengths = []
     for act in actuators:
-        members = _tendon_members(post_x0, act, layout.length_m)
+        members = tendon_members(post_x0, act, layout.length_m)
         lengths.append(sum(member_len[k] for k in members))
     ell = ca.vertcat(*lengths) if lengths else ca.SX(0, 1)
     dl_dq = ca.jacobian(ell, q)

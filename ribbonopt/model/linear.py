@@ -12,6 +12,7 @@ from ribbonopt.model.chain import PlateChain
 from ribbonopt.model.equilibrium import OperatingPoint
 
 __all__ = [
+    "mode_type",
     "LinearModel",
     "Modes",
     "StateSpace",
@@ -79,7 +80,7 @@ def linearise(chain: PlateChain, op: OperatingPoint) -> LinearModel:
     )
 
 
-def _mode_type(fwd: np.ndarray, back: np.ndarray, phi: np.ndarray) -> str:
+def mode_type(fwd: np.ndarray, back: np.ndarray, phi: np.ndarray) -> str:
     a, b = fwd @ phi, back @ phi
     return "symmetric" if float(a @ b) >= 0 else "antisymmetric"
 
@@ -95,7 +96,7 @@ def modal_analysis(lin: LinearModel) -> Modes:
         k = int(np.argmax(np.abs(phi)))
         shapes[:, j] = phi / phi[k]
     mm = np.einsum("ij,ik,kj->j", shapes, lin.M, shapes)
-    types = tuple(_mode_type(fwd, back, shapes[:, j]) for j in range(V.shape[1]))
+    types = tuple(mode_type(fwd, back, shapes[:, j]) for j in range(V.shape[1]))
     return Modes(
         omega_rad_s=np.sqrt(w2),
         shapes=shapes,

@@ -6,7 +6,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ribbonopt.model.layout import ChainLayout
+from ribbonopt.geometry.layout import ChainLayout
 
 __all__ = ["pedestrian_moments", "no_pedestrians"]
 

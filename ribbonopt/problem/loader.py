@@ -318,7 +318,7 @@ def _controller(r: TableReader, acts, sens) -> ManualController | None:
 
 
 def _identification(r: TableReader, configs: list[str]) -> IdentificationSpec:
-    from ribbonopt.model.chain import PARAMETER_NAMES
+    from ribbonopt.geometry.parameters import PARAMETER_NAMES
 
     conf = r.raw("configuration", None)
     if conf is not None:
@@ -508,14 +508,14 @@ def parse_problem(data: dict, *, file: str = "<problem>", default_name: str = "p
 
 def _check_geometry(problem: Problem) -> None:
     """Build-free checks that need the chain layout (actuator between posts, etc.)."""
-    from ribbonopt.model.chain import _tendon_members
-    from ribbonopt.model.layout import ChainLayout
+    from ribbonopt.geometry.layout import ChainLayout
+    from ribbonopt.geometry.tendons import tendon_members
 
     layout = ChainLayout(problem.bridge.plate_lengths_m)
     posts = layout.post_positions_m(problem.handrail.post_fractions)
     for i, act in enumerate(problem.actuators):
         try:
-            _tendon_members(posts, act, layout.length_m)
+            tendon_members(posts, act, layout.length_m)
         except ValueError as exc:
             raise ProblemError(str(exc), file=problem.source_file, key=f"actuators[{i}].position_m") from None
     from ribbonopt.actuator.pair import MusclePair

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ribbonopt.actuator.force_control import _equilibrium_pressure
+from ribbonopt.actuator.force_control import equilibrium_pressure
 from ribbonopt.control.tuned_controller import ControllerChoice
 from ribbonopt.codegen.export import export_controller
 from ribbonopt.codegen.twin import ControllerTwin
@@ -107,7 +107,7 @@ class Simulator:
                                                      - np.asarray(ch.handrail_length(q)).ravel()) / ms.muscle.nominal_length_m
         kap = np.repeat(kap0, 2)
         F0 = np.repeat(u0 / 2, 2)
-        p0 = _equilibrium_pressure(ms.force_map, ms.muscle, F0, kap)
+        p0 = equilibrium_pressure(ms.force_map, ms.muscle, F0, kap)
         return np.concatenate([q, np.zeros(ch.n_dof), p0, np.zeros(2 * len(u0))])
 
     def load(self, case: LoadCase) -> LoadHistory:
