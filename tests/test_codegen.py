@@ -250,7 +250,7 @@ def _tuning_json(problem, **over):
     ({"problem_sha256": "0" * 64}, "different problem"),
     ({"delay_s": None}, "missing field(s) delay_s"),
     ({"sensor": "nowhere"}, "sensor 'nowhere'"),
-    ({"gain_Ns_per_m": "lots"}, "bad or missing"),
+    ({"gain_Ns_per_m": "lots"}, "[gain_Ns_per_m] value 'lots' must be a finite number"),
     ({"delay_s": 5.0}, "outside the problem's bounds"),
 ])
 def test_export_refuses_inconsistent_tuning(default_problem, tmp_path, capsys, over, words):

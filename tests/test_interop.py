@@ -1,0 +1,51 @@
+"""python-control and MATLAB interop (issue 15, part 7): the exported loop, rebuilt as
+control.StateSpace objects and closed with control.feedback, has the tuner's ζ₁."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ribbonopt.actuator.pneumatics import LoopModel
+from ribbonopt.control.bank import build_plants
+from ribbonopt.control.directions import single_loop
+from ribbonopt.control.evaluate import evaluate
+from ribbonopt.control.structure import ControllerParams
+from ribbonopt.control.tuned_controller import ControllerChoice
+from ribbonopt.problem.schema import PedestrianScenario
+
+control = pytest.importorskip("control", reason="python-control is the optional extra 'control'")
+
+LOOP = LoopModel(0.008, 0.008, 2.4e-5, 0.0023)
+PARAMS = ControllerParams((6800.0,), 0.1573, 0.2, 1.0, "acceleration", 1.33, (-1.0,), 1e-3)
+SCENARIOS = [PedestrianScenario("empty"), PedestrianScenario("worst", (80.0,) * 5, (5.0, 5.8, 6.5, 7.2, 8.0))]
+
+
+def test_control_feedback_of_the_exported_loop_gives_the_tuners_damping(default_problem):
+    from ribbonopt.interop.python_control import control_loops
+
+    ev = evaluate(build_plants(default_problem, SCENARIOS, LOOP, 1e-3, directions=single_loop(1, 1, 0, 0)).bank, PARAMS)
+    for i, sc in enumerate(SCENARIOS):
+        loops = control_loops(default_problem, ControllerChoice(PARAMS, 0, 0, "test"), LOOP, sc)
+        assert loops.closed.dt == pytest.approx(1e-3) and loops.plant.input_labels == ["dF_midspan"]
+        assert loops.controller.input_labels == ["acc_midspan"]
+        z = loops.closed.poles()
+        j = int(np.argmin(np.abs(z - ev.z[i, 0])))  # the pole nearest the tuner's mode-1 pole
+        s = np.log(z[j]) / 1e-3
+        assert -s.real / abs(s) == pytest.approx(ev.zeta[i, 0], rel=1e-6)
+        assert np.max(np.abs(z)) < 1  # and the whole loop is stable, as the tuner says
+
+
+def test_the_mat_file_holds_the_same_matrices(default_problem, tmp_path):
+    from scipy.io import loadmat
+
+    from ribbonopt.interop.matlab import write_mat
+    from ribbonopt.interop.python_control import loop_matrices
+
+    m = loop_matrices(default_problem, ControllerChoice(PARAMS, 0, 0, "test"), LOOP)
+    f = write_mat(tmp_path / "loops.mat", m)
+    back = loadmat(f, squeeze_me=True, struct_as_record=False)
+    for key, sys in m.items():
+        got = back[key]
+        assert np.array_equal(np.atleast_2d(got.A), sys.A) and float(got.Ts) == sys.dt
+    assert list(np.atleast_1d(back["controller"].InputName)) == ["acc_midspan"]
