@@ -1,6 +1,21 @@
-"""ribbonopt: model-based active vibration control design for stress ribbon footbridges."""
+"""ribbonopt: model-based active vibration control design for stress ribbon footbridges.
 
-from ribbonopt.errors import ProblemError
+``import ribbonopt as ro`` gives the Python API (:mod:`ribbonopt.api`): ``ro.load_problem``,
+``ro.analyse``, ``ro.identify``, ``ro.tune``, ``ro.tuned_controller``, ``ro.simulate``,
+``ro.export``, ``ro.control_loops``. They are imported on first use, so ``import
+ribbonopt`` stays light.
+"""
 
-__all__ = ["ProblemError", "__version__"]
-__version__ = "0.1.0"
+from ribbonopt.errors import DesignGoalError, ProblemError
+
+from ribbonopt.version import __version__
+_API = ("load_problem", "analyse", "identify", "tune", "tuned_controller", "simulate", "export", "control_loops")
+__all__ = ["ProblemError", "DesignGoalError", "__version__", *_API]
+
+
+def __getattr__(name):
+    if name in _API:
+        from ribbonopt import api
+
+        return getattr(api, name)
+    raise AttributeError(f"module 'ribbonopt' has no attribute {name!r}")

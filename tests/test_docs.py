@@ -67,3 +67,31 @@ def test_readme_keeps_exactly_two_setup_commands():
     assert blocks == ["pip install -e '.[test]' && ribbonopt model problems/tub_setup_a.toml", "python3 -m pytest -q"]
     ci = (ROOT / ".ci" / "run").read_text()
     assert "python3 -m pytest -q\n" in ci
+
+
+def doc_python(path: Path) -> list[str]:
+    out, block, inside = [], [], False
+    for line in path.read_text().splitlines():
+        if line.startswith("```"):
+            if inside:
+                out.append("\n".join(block))
+                block = []
+            inside = line.strip() == "```python"
+            continue
+        if inside:
+            block.append(line)
+    return out
+
+
+PY_DOCS = [p for p in DOCS if doc_python(p)]
+
+
+@pytest.mark.slow  # docs/python-api.md tunes
+@pytest.mark.parametrize("path", PY_DOCS, ids=[p.name for p in PY_DOCS])
+def test_documented_python_runs(path, monkeypatch, capsys):
+    """The ```python blocks of a document run in order in one namespace, from the repository root."""
+    monkeypatch.chdir(ROOT)
+    ns: dict = {}
+    for code in doc_python(path):
+        exec(compile(code, str(path), "exec"), ns)  # noqa: S102 (our own documentation)
+    assert capsys.readouterr().out  # each walk prints what it shows

@@ -10,7 +10,7 @@ import argparse
 import logging
 import sys
 
-from ribbonopt import __version__
+from ribbonopt.version import __version__
 from ribbonopt.errors import DesignGoalError, ProblemError
 from ribbonopt.io.atomic import OutputError
 

@@ -6,7 +6,7 @@ import json
 import math
 from dataclasses import dataclass
 
-from ribbonopt import __version__
+from ribbonopt.version import __version__
 from ribbonopt.codegen.config import RuntimeConfig, runtime_config
 from ribbonopt.control.tuned_controller import ControllerChoice
 from ribbonopt.problem.hashing import problem_hash

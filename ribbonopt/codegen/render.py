@@ -11,7 +11,7 @@ import json
 from importlib import resources
 from string import Template
 
-from ribbonopt import __version__
+from ribbonopt.version import __version__
 from ribbonopt.codegen.config import FAULT_MASK, STATUS_BITS, RuntimeConfig
 from ribbonopt.codegen.muscle_terms import muscle_terms_function
 from ribbonopt.codegen.sx_emit import emit_c

@@ -6,7 +6,9 @@ All checks live here; the stages downstream trust what they get.
 from __future__ import annotations
 
 import tomllib
+from dataclasses import MISSING
 from pathlib import Path
+from typing import get_args, get_type_hints
 
 from ribbonopt.actuator.force_control import ForceControlSpec
 from ribbonopt.actuator.forcemap import PhysicsMap, SarosiMap
@@ -34,7 +36,6 @@ from ribbonopt.problem.schema import (
 )
 
 __all__ = ["load_problem", "parse_problem"]
-
 
 
 def load_problem(path: str | Path) -> Problem:
@@ -78,6 +79,22 @@ MUSCLE_LIMITS = {"nominal_length_m": 10.0, "radius_m": 0.5, "braid_angle_deg": 5
                  "max_pressure_bar": 100.0, "supply_pressure_bar": 100.0, "atmosphere_Pa": 2e5, "temperature_K": 400.0,
                  "polytropic_index": 1.67, "valve_conductance_m3_per_s_Pa": 1e-5, "valve_critical_ratio": 1.0,
                  "valve_time_constant_s": 1.0}
+
+
+def _d(spec, name: str, scale: float = 1.0):
+    """The default of ``spec.name`` as the schema declares it (one source for every
+    default; the loader never restates one), as a list where the reader takes lists and
+    scaled where the file's unit differs (percent)."""
+    f = spec.__dataclass_fields__[name]
+    v = f.default if f.default is not MISSING else f.default_factory()
+    if isinstance(v, tuple):
+        return [x * scale if scale != 1.0 else x for x in v]
+    return v * scale if (scale != 1.0 and v is not None) else v
+
+
+def _kinds(spec, name: str) -> tuple[str, ...]:
+    """The allowed values of a ``Literal`` field of the schema (one list of kinds)."""
+    return get_args(get_type_hints(spec)[name])
 
 
 def _one_of(r: TableReader, keys: tuple[str, ...]) -> None:
@@ -148,7 +165,7 @@ def _bridge(r: TableReader) -> BridgeSpec:
         prestress_N=prestress,
         bearing_stiffness_N_per_m=k,
         gravity_m_per_s2=r.number("gravity_m_per_s2", 9.81, positive=True, maximum=lim["gravity_m_per_s2"]),
-        geometry=r.string("geometry", "small_angle", choices=("small_angle", "exact")),
+        geometry=r.string("geometry", _d(BridgeSpec, "geometry"), choices=_kinds(BridgeSpec, "geometry")),
         railing_stiffness_Nm_per_rad=r.number("railing_stiffness_Nm_per_rad", 0.0, minimum=0.0,
                                               maximum=lim["railing_stiffness_Nm_per_rad"]),
     )
@@ -157,23 +174,23 @@ def _bridge(r: TableReader) -> BridgeSpec:
 
 
 def _damping(r: TableReader, n_modes: int) -> DampingSpec:
-    model = r.string("model", "modal", choices=("modal", "rayleigh"))
+    model = r.string("model", _d(DampingSpec, "model"), choices=_kinds(DampingSpec, "model"))
     ratios = tuple(x / 100 for x in r.numbers("ratios_percent", [], minimum=0.0, maximum=100.0))
-    modes = r.numbers("rayleigh_modes", [1, 3], length=2)
+    modes = r.numbers("rayleigh_modes", _d(DampingSpec, "rayleigh_modes"), length=2)
     if any(m != int(m) or not (1 <= m <= n_modes) for m in modes) or modes[0] == modes[1]:
         raise r.error("rayleigh_modes", f"value {list(modes)} must be two different mode numbers 1..{n_modes}")
     if model == "rayleigh" and len(ratios) < max(modes):
         raise r.error("ratios_percent", f"Rayleigh damping needs ratios for modes {int(modes[0])} and {int(modes[1])}")
     spec = DampingSpec(model=model, ratios=ratios, rayleigh_modes=(int(modes[0]), int(modes[1])),
-                       source=r.string("source", ""))
+                       source=r.string("source", _d(DampingSpec, "source")))
     r.finish()
     return spec
 
 
 def _handrail(r: TableReader) -> HandrailSpec:
     spec = HandrailSpec(
-        height_m=r.number("height_m", 1.0, positive=True, maximum=LIMITS["handrail.height_m"]),
-        post_fractions=r.numbers("post_fractions", [0.5], minimum=0.0, maximum=1.0),
+        height_m=r.number("height_m", _d(HandrailSpec, "height_m"), positive=True, maximum=LIMITS["handrail.height_m"]),
+        post_fractions=r.numbers("post_fractions", _d(HandrailSpec, "post_fractions"), minimum=0.0, maximum=1.0),
     )
     if not spec.post_fractions or list(spec.post_fractions) != sorted(set(spec.post_fractions)):
         raise r.error("post_fractions", f"value {list(spec.post_fractions)} must be a non-empty increasing list in [0, 1]")
@@ -211,19 +228,19 @@ def _muscle(r: TableReader, rc: TableReader) -> MuscleSetup:
         raise r.error("braid_angle_deg", f"value {muscle.braid_angle_deg:g} must lie in (0, 54.7)°: a braided muscle contracts only below the neutral angle")
     if muscle.supply_pressure_bar < muscle.max_pressure_bar:
         raise r.error("supply_pressure_bar", f"value {muscle.supply_pressure_bar:g} bar is below max_pressure_bar {muscle.max_pressure_bar:g} bar")
-    kappa0 = r.number("operating_contraction_pct", 10.0, minimum=0.0, maximum=35.0)
+    kappa0 = r.number("operating_contraction_pct", _d(MuscleSetup, "operating_contraction_pct"), minimum=0.0, maximum=35.0)
     fmax = float(fm.force(muscle.max_pressure_bar, kappa0))
     if fmax <= 0:
         raise r.error("operating_contraction_pct", f"value {kappa0:g} % is beyond the muscle's reach at {muscle.max_pressure_bar:g} bar (no force)")
     r.finish()
     control = ForceControlSpec(
-        sample_time_s=rc.number("sample_time_s", 1e-3, positive=True, maximum=0.1),
-        bandwidth_hz=rc.number("bandwidth_hz", 20.0, positive=True, maximum=LIMITS["force_control.bandwidth_hz"]),
-        integral_time_s=rc.number("integral_time_s", 0.05, positive=True, maximum=100.0),
-        feedforward=bool(rc.raw("feedforward", True)),
-        min_force_N=rc.number("min_force_N", 30.0, minimum=0.0, maximum=LIMITS["force_N"]),
+        sample_time_s=rc.number("sample_time_s", _d(ForceControlSpec, "sample_time_s"), positive=True, maximum=0.1),
+        bandwidth_hz=rc.number("bandwidth_hz", _d(ForceControlSpec, "bandwidth_hz"), positive=True, maximum=LIMITS["force_control.bandwidth_hz"]),
+        integral_time_s=rc.number("integral_time_s", _d(ForceControlSpec, "integral_time_s"), positive=True, maximum=100.0),
+        feedforward=bool(rc.raw("feedforward", _d(ForceControlSpec, "feedforward"))),
+        min_force_N=rc.number("min_force_N", _d(ForceControlSpec, "min_force_N"), minimum=0.0, maximum=LIMITS["force_N"]),
     )
-    if not isinstance(rc.raw("feedforward", True), bool):
+    if not isinstance(rc.raw("feedforward", _d(ForceControlSpec, "feedforward")), bool):
         raise rc.error("feedforward", "expected true or false")
     rc.finish()
     return MuscleSetup(fm, muscle, control, kappa0, source)
@@ -245,25 +262,25 @@ def _tuning(r: TableReader, problem_actuators, problem_sensors) -> TuningSpec:
         r.string("sensor", choices=tuple(sens))
     margin = r.raw("other_mode_margin_percent", None)
     spec = TuningSpec(
-        variant=r.string("variant", "auto", choices=("velocity", "acceleration", "auto")),
-        loop=r.string("loop", "single", choices=("single", "modal")),
+        variant=r.string("variant", _d(TuningSpec, "variant"), choices=_kinds(TuningSpec, "variant")),
+        loop=r.string("loop", _d(TuningSpec, "loop"), choices=_kinds(TuningSpec, "loop")),
         actuator=act, sensor=sen,
-        sample_time_s=r.number("sample_time_s", 1e-3, positive=True, maximum=0.05),
-        highpass_hz=r.number("highpass_hz", 0.2, positive=True, maximum=LIMITS["filter_hz"]),
-        gain_bounds_Ns_per_m=_pair(r, "gain_bounds_Ns_per_m", (0.0, 15000.0), minimum=0.0, maximum=LIMITS["gain_Ns_per_m"]),
-        delay_bounds_s=_pair(r, "delay_bounds_s", (0.0, 0.4), minimum=0.0, maximum=2.0),
-        lowpass_bounds_hz=_pair(r, "lowpass_bounds_hz", (1.0, 30.0), positive=True, maximum=LIMITS["filter_hz"]),
-        min_other_damping=r.number("min_other_damping_percent", 0.1, minimum=0.0, maximum=100.0) / 100,
+        sample_time_s=r.number("sample_time_s", _d(TuningSpec, "sample_time_s"), positive=True, maximum=0.05),
+        highpass_hz=r.number("highpass_hz", _d(TuningSpec, "highpass_hz"), positive=True, maximum=LIMITS["filter_hz"]),
+        gain_bounds_Ns_per_m=_pair(r, "gain_bounds_Ns_per_m", _d(TuningSpec, "gain_bounds_Ns_per_m"), minimum=0.0, maximum=LIMITS["gain_Ns_per_m"]),
+        delay_bounds_s=_pair(r, "delay_bounds_s", _d(TuningSpec, "delay_bounds_s"), minimum=0.0, maximum=2.0),
+        lowpass_bounds_hz=_pair(r, "lowpass_bounds_hz", _d(TuningSpec, "lowpass_bounds_hz"), positive=True, maximum=LIMITS["filter_hz"]),
+        min_other_damping=r.number("min_other_damping_percent", _d(TuningSpec, "min_other_damping", 100), minimum=0.0, maximum=100.0) / 100,
         other_mode_margin=None if margin is None else r.number("other_mode_margin_percent", minimum=0.0, maximum=100.0) / 100,
-        design_acceleration_m_per_s2=r.number("design_acceleration_m_per_s2", 1.0, positive=True, maximum=100.0),
-        max_pedestrians=r.integer("max_pedestrians", 15, minimum=0, maximum=LIMITS["pedestrians"]),
-        pedestrian_mass_range_kg=_pair(r, "pedestrian_mass_range_kg", (70.0, 80.0), positive=True, maximum=LIMITS["pedestrian_kg"]),
-        random_scenarios=r.integer("random_scenarios", 20, minimum=0, maximum=LIMITS["scenarios"]),
-        heldout_scenarios=r.integer("heldout_scenarios", 200, minimum=0, maximum=LIMITS["scenarios"]),
-        adversarial_rounds=r.integer("adversarial_rounds", 6, minimum=0, maximum=100),
-        adversarial_samples=r.integer("adversarial_samples", 40, minimum=1, maximum=LIMITS["scenarios"]),
-        adversarial_tolerance=r.number("adversarial_tolerance_percent", 0.05, positive=True, maximum=10.0) / 100,
-        seed=r.integer("seed", 1, minimum=0, maximum=LIMITS["seed"]),
+        design_acceleration_m_per_s2=r.number("design_acceleration_m_per_s2", _d(TuningSpec, "design_acceleration_m_per_s2"), positive=True, maximum=100.0),
+        max_pedestrians=r.integer("max_pedestrians", _d(TuningSpec, "max_pedestrians"), minimum=0, maximum=LIMITS["pedestrians"]),
+        pedestrian_mass_range_kg=_pair(r, "pedestrian_mass_range_kg", _d(TuningSpec, "pedestrian_mass_range_kg"), positive=True, maximum=LIMITS["pedestrian_kg"]),
+        random_scenarios=r.integer("random_scenarios", _d(TuningSpec, "random_scenarios"), minimum=0, maximum=LIMITS["scenarios"]),
+        heldout_scenarios=r.integer("heldout_scenarios", _d(TuningSpec, "heldout_scenarios"), minimum=0, maximum=LIMITS["scenarios"]),
+        adversarial_rounds=r.integer("adversarial_rounds", _d(TuningSpec, "adversarial_rounds"), minimum=0, maximum=100),
+        adversarial_samples=r.integer("adversarial_samples", _d(TuningSpec, "adversarial_samples"), minimum=1, maximum=LIMITS["scenarios"]),
+        adversarial_tolerance=r.number("adversarial_tolerance_percent", _d(TuningSpec, "adversarial_tolerance", 100), positive=True, maximum=10.0) / 100,
+        seed=r.integer("seed", _d(TuningSpec, "seed"), minimum=0, maximum=LIMITS["seed"]),
     )
     lo, hi = spec.pedestrian_mass_range_kg
     if lo > hi:
@@ -274,13 +291,13 @@ def _tuning(r: TableReader, problem_actuators, problem_sensors) -> TuningSpec:
 
 def _runtime(r: TableReader, tuning: TuningSpec) -> RuntimeSpec:
     spec = RuntimeSpec(
-        acceleration_limit_m_per_s2=r.number("acceleration_limit_m_per_s2", 30.0, positive=True, maximum=1000.0),
-        stuck_samples=r.integer("stuck_samples", 500, minimum=2, maximum=LIMITS["samples"]),
-        settle_samples=r.integer("settle_samples", 200, minimum=1, maximum=LIMITS["samples"]),
-        force_rate_limit_N_per_s=r.number("force_rate_limit_N_per_s", 20000.0, positive=True, maximum=1e8),
-        kappa_rate_filter_hz=r.number("kappa_rate_filter_hz", 100.0, positive=True, maximum=LIMITS["filter_hz"]),
-        max_delay_s=r.number("max_delay_s", None, minimum=0.0, maximum=2.0),
-        max_force_margin=r.number("max_force_margin", 1.5, minimum=1.0, maximum=10.0),
+        acceleration_limit_m_per_s2=r.number("acceleration_limit_m_per_s2", _d(RuntimeSpec, "acceleration_limit_m_per_s2"), positive=True, maximum=1000.0),
+        stuck_samples=r.integer("stuck_samples", _d(RuntimeSpec, "stuck_samples"), minimum=2, maximum=LIMITS["samples"]),
+        settle_samples=r.integer("settle_samples", _d(RuntimeSpec, "settle_samples"), minimum=1, maximum=LIMITS["samples"]),
+        force_rate_limit_N_per_s=r.number("force_rate_limit_N_per_s", _d(RuntimeSpec, "force_rate_limit_N_per_s"), positive=True, maximum=1e8),
+        kappa_rate_filter_hz=r.number("kappa_rate_filter_hz", _d(RuntimeSpec, "kappa_rate_filter_hz"), positive=True, maximum=LIMITS["filter_hz"]),
+        max_delay_s=r.number("max_delay_s", _d(RuntimeSpec, "max_delay_s"), minimum=0.0, maximum=2.0),
+        max_force_margin=r.number("max_force_margin", _d(RuntimeSpec, "max_force_margin"), minimum=1.0, maximum=10.0),
     )
     if spec.max_delay_s is not None and spec.max_delay_s < tuning.delay_bounds_s[1]:
         raise r.error("max_delay_s", f"value {spec.max_delay_s:g} s is below the tuning's delay bound "
@@ -303,10 +320,10 @@ def _controller(r: TableReader, acts, sens) -> ManualController | None:
     spec = ManualController(
         gain_Ns_per_m=r.number("gain_Ns_per_m", minimum=0.0, maximum=LIMITS["gain_Ns_per_m"]),
         delay_s=r.number("delay_s", minimum=0.0, maximum=2.0),
-        variant=r.string("variant", "velocity", choices=("velocity", "acceleration")),
-        highpass_hz=r.number("highpass_hz", 0.2, positive=True, maximum=LIMITS["filter_hz"]),
-        lowpass_hz=r.number("lowpass_hz", 5.0, positive=True, maximum=LIMITS["filter_hz"]),
-        sign=r.number("sign", 1.0),
+        variant=r.string("variant", _d(ManualController, "variant"), choices=_kinds(ManualController, "variant")),
+        highpass_hz=r.number("highpass_hz", _d(ManualController, "highpass_hz"), positive=True, maximum=LIMITS["filter_hz"]),
+        lowpass_hz=r.number("lowpass_hz", _d(ManualController, "lowpass_hz"), positive=True, maximum=LIMITS["filter_hz"]),
+        sign=r.number("sign", _d(ManualController, "sign")),
         actuator=act, sensor=sen,
     )
     if spec.sign not in (-1.0, 1.0):
@@ -323,7 +340,7 @@ def _identification(r: TableReader, configs: list[str]) -> IdentificationSpec:
     conf = r.raw("configuration", None)
     if conf is not None:
         r.string("configuration", choices=tuple(configs) or ("(no measurements given)",))
-    fit = r.raw("fit", ["prestress_N", "bearing_stiffness_N_per_m"])
+    fit = r.raw("fit", _d(IdentificationSpec, "fit"))
     if not isinstance(fit, list) or not fit or any(not isinstance(x, str) or x not in PARAMETER_NAMES for x in fit):
         raise r.error("fit", f"value {fit!r} must be a non-empty list of {', '.join(PARAMETER_NAMES)}")
     modes = r.raw("modes", None)
@@ -335,7 +352,7 @@ def _identification(r: TableReader, configs: list[str]) -> IdentificationSpec:
         raise r.error("mode_types", f"value {types!r} must list 'symmetric' or 'antisymmetric' per measured mode")
     if r.has("max_frequency_hz"):
         raise r.error("max_frequency_hz", "replaced by band_hz = [low, high] (Hz): the band records are searched in")
-    band = r.numbers("band_hz", [0.5, 40.0], length=2, positive=True, maximum=1e5)
+    band = r.numbers("band_hz", _d(IdentificationSpec, "band_hz"), length=2, positive=True, maximum=1e5)
     if not band[0] < band[1]:
         raise r.error("band_hz", f"value {list(band)} must be [low, high] with low < high")
     cp = r.sub("channel_positions_m")
@@ -349,11 +366,11 @@ def _identification(r: TableReader, configs: list[str]) -> IdentificationSpec:
         configuration=conf, fit=tuple(fit), modes=None if modes is None else tuple(modes),
         mode_types=None if types is None else tuple(types),
         band_hz=(band[0], band[1]),
-        method=r.string("method", "auto", choices=IDENTIFICATION_METHODS),
-        mains_hz=r.number("mains_hz", None, positive=True, maximum=1000.0),
-        pairing_tolerance=r.number("pairing_tolerance", 0.05, positive=True, maximum=1.0),
-        pairing_tolerance_with_shape=r.number("pairing_tolerance_with_shape", 0.15, positive=True, maximum=1.0),
-        min_mac=r.number("min_mac", 0.8, minimum=0.0, maximum=1.0),
+        method=r.string("method", _d(IdentificationSpec, "method"), choices=IDENTIFICATION_METHODS),
+        mains_hz=r.number("mains_hz", _d(IdentificationSpec, "mains_hz"), positive=True, maximum=1000.0),
+        pairing_tolerance=r.number("pairing_tolerance", _d(IdentificationSpec, "pairing_tolerance"), positive=True, maximum=1.0),
+        pairing_tolerance_with_shape=r.number("pairing_tolerance_with_shape", _d(IdentificationSpec, "pairing_tolerance_with_shape"), positive=True, maximum=1.0),
+        min_mac=r.number("min_mac", _d(IdentificationSpec, "min_mac"), minimum=0.0, maximum=1.0),
         channel_positions_m=positions,
         damping_modes=None if dmodes is None else tuple(dmodes),
     )
@@ -363,11 +380,11 @@ def _identification(r: TableReader, configs: list[str]) -> IdentificationSpec:
 
 def _simulation(r: TableReader) -> SimulationSpec:
     spec = SimulationSpec(
-        deck_width_m=r.number("deck_width_m", 1.2, positive=True, maximum=20.0),
-        sensor_noise_m_per_s2=r.number("sensor_noise_m_per_s2", 0.0, minimum=0.0, maximum=1.0),
-        pedestrian_mass_kg=r.number("pedestrian_mass_kg", 75.0, minimum=20.0, maximum=200.0),
-        duration_s=r.number("duration_s", None, positive=True, maximum=3600.0),
-        seed=r.integer("seed", 0, minimum=0, maximum=LIMITS["seed"]),
+        deck_width_m=r.number("deck_width_m", _d(SimulationSpec, "deck_width_m"), positive=True, maximum=20.0),
+        sensor_noise_m_per_s2=r.number("sensor_noise_m_per_s2", _d(SimulationSpec, "sensor_noise_m_per_s2"), minimum=0.0, maximum=1.0),
+        pedestrian_mass_kg=r.number("pedestrian_mass_kg", _d(SimulationSpec, "pedestrian_mass_kg"), minimum=20.0, maximum=200.0),
+        duration_s=r.number("duration_s", _d(SimulationSpec, "duration_s"), positive=True, maximum=3600.0),
+        seed=r.integer("seed", _d(SimulationSpec, "seed"), minimum=0, maximum=LIMITS["seed"]),
     )
     r.finish()
     return spec
@@ -421,9 +438,9 @@ def parse_problem(data: dict, *, file: str = "<problem>", default_name: str = "p
         act = ActuatorSpec(
             name=_identifier(r, "name"),
             position_m=_within_deck(r, "position_m", r.number("position_m"), L),
-            transmission=r.string("transmission", "handrail", choices=("handrail", "local")),
+            transmission=r.string("transmission", _d(ActuatorSpec, "transmission"), choices=_kinds(ActuatorSpec, "transmission")),
             anchors_m=anchors,
-            pretension_N=r.number("pretension_N", 0.0, minimum=0.0, maximum=LIMITS["force_N"]),
+            pretension_N=r.number("pretension_N", _d(ActuatorSpec, "pretension_N"), minimum=0.0, maximum=LIMITS["force_N"]),
         )
         r.finish()
         actuators.append(act)
@@ -434,7 +451,7 @@ def parse_problem(data: dict, *, file: str = "<problem>", default_name: str = "p
         s = SensorSpec(
             name=_identifier(r, "name"),
             position_m=_within_deck(r, "position_m", r.number("position_m"), L),
-            kind=r.string("kind", "acceleration", choices=("acceleration", "velocity", "displacement")),
+            kind=r.string("kind", _d(SensorSpec, "kind"), choices=_kinds(SensorSpec, "kind")),
         )
         r.finish()
         sensors.append(s)
@@ -451,7 +468,7 @@ def parse_problem(data: dict, *, file: str = "<problem>", default_name: str = "p
         freqs.append(FrequencyMeasurement(
             configuration=r.string("configuration"),
             values_hz=vals,
-            kind=r.string("kind", "measured", choices=("measured", "reference_model")),
+            kind=r.string("kind", _d(FrequencyMeasurement, "kind"), choices=_kinds(FrequencyMeasurement, "kind")),
             source=r.string("source", ""),
         ))
         r.finish()
@@ -465,8 +482,8 @@ def parse_problem(data: dict, *, file: str = "<problem>", default_name: str = "p
 
     scenarios = []
     for r in top.tables("scenarios"):
-        masses = r.numbers("masses_kg", [], positive=True, maximum=LIMITS["point_mass_kg"])
-        positions = r.numbers("positions_m", [])
+        masses = r.numbers("masses_kg", _d(PedestrianScenario, "masses_kg"), positive=True, maximum=LIMITS["point_mass_kg"])
+        positions = r.numbers("positions_m", _d(PedestrianScenario, "positions_m"))
         if len(masses) != len(positions):
             raise r.error("positions_m", f"{len(positions)} positions for {len(masses)} masses; give one per pedestrian")
         for x in positions:

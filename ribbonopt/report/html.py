@@ -43,7 +43,7 @@ def table(header, rows) -> str:
 
 
 def page(title: str, sections: list[tuple[str, str]], subtitle: str = "") -> str:
-    from ribbonopt import __version__
+    from ribbonopt.version import __version__
 
     when = datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
     body = "".join(f"<h2>{esc(h)}</h2>\n{content}\n" for h, content in sections)

@@ -16,7 +16,7 @@ import hashlib
 import json
 from pathlib import Path
 
-from ribbonopt import __version__
+from ribbonopt.version import __version__
 from ribbonopt.io.atomic import write_json
 
 __all__ = ["StageCache", "stage_key", "file_digest", "code_fingerprint", "STAGE_CODE"]

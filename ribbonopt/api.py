@@ -1,0 +1,213 @@
+"""The Python API: the whole chain without the command line.
+
+>>> import ribbonopt as ro
+>>> problem = ro.load_problem("problems/tub_setup_a.toml")       # doctest: +SKIP
+>>> model = ro.analyse(problem)                                    # doctest: +SKIP
+>>> design = ro.tune(problem)                                      # doctest: +SKIP
+>>> controller = ro.tuned_controller(problem, design)              # doctest: +SKIP
+>>> walk = ro.simulate(problem, controller, "walk", duration_s=20) # doctest: +SKIP
+>>> package = ro.export(problem, controller)                       # doctest: +SKIP
+
+Every function takes a loaded :class:`~ribbonopt.problem.schema.Problem` and returns a
+typed, frozen result; none of them writes a file unless asked to (``export(out=…)``),
+and none prints. The stage functions of :mod:`ribbonopt.stages` write the files the CLI
+writes.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+__all__ = ["load_problem", "analyse", "identify", "tune", "tuned_controller", "simulate", "export", "control_loops"]
+
+
+def load_problem(path: str | Path):
+    """Read and validate a problem file.
+
+    Parameters
+    ----------
+    path : str or Path
+        A TOML problem file (docs/problem-format.md).
+
+    Returns
+    -------
+    Problem
+        Frozen, validated; ``problem.raw`` is the parsed TOML.
+
+    Raises
+    ------
+    ProblemError
+        Naming the file, the key, the value and what is allowed.
+    """
+    from ribbonopt.problem.loader import load_problem as _load
+
+    return _load(path)
+
+
+def analyse(problem, scenario: str | None = None):
+    """The sagged operating point, the linearisation and the modes of one scenario.
+
+    Parameters
+    ----------
+    problem : Problem
+    scenario : str, optional
+        A ``[[scenarios]]`` name; default the first (usually the empty deck).
+
+    Returns
+    -------
+    ModelResult
+        ``.modes.frequencies_hz`` (n,), ``.modes.shapes`` (n, n) over the plate angles,
+        ``.damping_ratios`` (n,), ``.state_space`` (A: 2n × 2n, B: 2n × pairs in N,
+        C: sensors × 2n in SI units), ``.op.midspan_sag_m``.
+    """
+    from ribbonopt.model.analysis import analyse_model
+
+    return analyse_model(problem, scenario)
+
+
+def identify(problem, records=(), **options):
+    """Fit stiffness to the problem's measured frequencies and find, estimate and pair the
+    modes of measurement records.
+
+    Parameters
+    ----------
+    problem : Problem
+    records : sequence of str or Path
+        Hammer, release or ambient records (CSV, LabVIEW .lvm/.tdms, UFF 58).
+    **options
+        ``configuration``, ``channel``, ``band_hz`` (low, high) in Hz, ``method``
+        ("auto", "decay" or "ssi"), ``progress`` (callable taking a str).
+
+    Returns
+    -------
+    IdentificationResult
+        ``.frequency_fit``, ``.modal_damping`` (model mode → ζ with its 95 % interval),
+        ``.updated_raw`` (the problem with what was identified), ``.missing``.
+    """
+    from ribbonopt.identify.stage import identify as _identify
+
+    return _identify(problem, list(records), **options)
+
+
+def tune(problem, *, certify: bool = True, progress=None):
+    """Robust tuning of gain, delay and filter over the problem's pedestrian scenarios.
+
+    Parameters
+    ----------
+    problem : Problem
+    certify : bool
+        Also run the held-out verification and the saturation (LMI) certificate.
+    progress : callable, optional
+        Called with the name of each stage as it starts.
+
+    Returns
+    -------
+    TuningResult
+        ``.params`` (gain N s/m, delay s, filter corners Hz), ``.worst_case_zeta1``,
+        ``.zeta`` (scenarios × modes), ``.worst_scenario``, ``.loop`` (the force-loop model).
+    """
+    from ribbonopt.actuator.force_control import equivalent_loop
+    from ribbonopt.control.tuning import tune as _tune
+
+    return _tune(problem, equivalent_loop(problem).equivalent, progress=progress, certify=certify)
+
+
+def tuned_controller(problem, result):
+    """The tuned controller artefact of a :func:`tune` result (what ``tuning.json`` holds).
+
+    Returns
+    -------
+    TunedController
+        ``.choice(problem)`` gives the loop on the problem's pairs and sensors;
+        ``.document`` is the JSON written to tuning.json; ``.content_sha256``.
+    """
+    from ribbonopt.control.tuned_controller import TunedController, tuning_document
+
+    return TunedController.from_json(tuning_document(problem, result), "ribbonopt.api")
+
+
+def simulate(problem, controller=None, load: str = "walk", *, backend: str = "c", noise_rms_m_per_s2: float | None = None,
+             **case):
+    """Nonlinear closed-loop simulation of one load case, uncontrolled and controlled.
+
+    Parameters
+    ----------
+    problem : Problem
+    controller : TunedController or ControllerChoice or None
+        None simulates the passive controller (pre-tension only) as "controlled".
+    load : {"free", "walk", "run", "jump", "crowd"}
+    backend : {"c", "python"}
+        The compiled loop (needs a C compiler) or the Python reference.
+    noise_rms_m_per_s2 : float, optional
+        Accelerometer noise; default the problem's ``[simulation]``.
+    **case
+        LoadCase fields: ``duration_s``, ``pacing_hz``, ``speed_m_per_s``, ``position_m``,
+        ``traffic_class``, ``group_size``, ``initial_mode``, ``initial_amplitude_m``.
+
+    Returns
+    -------
+    SimulationResult
+        ``.run("uncontrolled")`` and ``.run("controlled")`` with ``.metrics``
+        (peak acceleration m/s², comfort class, muscle force range) and ``.series``.
+    """
+    from ribbonopt.control.tuned_controller import TunedController
+    from ribbonopt.simulate.case import Simulator
+    from ribbonopt.simulate.loads import load_cases, validate
+
+    choice = controller.choice(problem) if isinstance(controller, TunedController) else controller
+    duration = case.pop("duration_s", None)
+    lc = load_cases(problem, (load,), duration_s=duration, **case)[0]
+    validate(lc, problem.bridge.length_m, source="ribbonopt.api.simulate")
+    noise = problem.simulation.sensor_noise_m_per_s2 if noise_rms_m_per_s2 is None else noise_rms_m_per_s2
+    return Simulator(problem, choice, backend=backend, noise_rms_m_per_s2=noise,
+                     seed=problem.simulation.seed).simulate(lc)
+
+
+def export(problem, controller=None, *, out: str | Path | None = None, verify: bool = True):
+    """The C controller package.
+
+    Parameters
+    ----------
+    problem : Problem
+    controller : TunedController or None
+        None exports the passive controller.
+    out : str or Path, optional
+        Write the package there (one folder swap, checked against its manifest).
+    verify : bool
+        Re-verify the tuned controller first, as ``ribbonopt export`` does.
+
+    Returns
+    -------
+    ExportResult
+        ``.files`` (name → text), ``.config`` (the runtime numbers), ``.manifest``.
+    """
+    from ribbonopt.codegen.export import export_controller
+
+    choice = None
+    if controller is not None:
+        choice = controller.choice(problem)
+        if verify:
+            from ribbonopt.codegen.verify import check_tuning_content, reverify
+
+            controller.check_problem(problem)
+            check_tuning_content(problem, controller.document, controller.source)
+            reverify(problem, controller.document, choice, controller.source)
+    if out is None:
+        return export_controller(problem, choice, None)
+    from ribbonopt.stages.export import write_export
+
+    return write_export(problem, Path(out), choice, None)
+
+
+def control_loops(problem, controller, scenario: str | None = None):
+    """The bridge, the sampled plant, the controller and the open and closed loops of one
+    scenario as python-control ``StateSpace`` objects (delays as states, ``dt`` = Ts).
+
+    Needs the optional extra: ``pip install 'ribbonopt[control]'``.
+    """
+    from ribbonopt.actuator.pneumatics import LoopModel
+    from ribbonopt.interop.python_control import control_loops as _loops
+
+    fl = controller.document["force_loop_model"]
+    loop = LoopModel(fl["a_s"], fl["b_s"], fl["c_s2"], fl["delay_s"])
+    return _loops(problem, controller.choice(problem), loop, scenario)
