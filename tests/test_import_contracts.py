@@ -32,6 +32,6 @@ def test_no_private_names_cross_packages():
         here = f.relative_to(ROOT / "ribbonopt").parts[0]
         for m in pattern.finditer(f.read_text()):
             names = [n.strip().split(" as ")[0] for n in m.group(2).split(",")]
-            if m.group(1) != here and any(n.startswith("_") for n in names):
+            if m.group(1) != here and any(n.startswith("_") and not n.startswith("__") for n in names):
                 bad.append(f"{f.relative_to(ROOT)}: {m.group(0)}")
     assert not bad, bad

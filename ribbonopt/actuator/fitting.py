@@ -20,15 +20,14 @@ import numpy as np
 from scipy import stats
 
 from ribbonopt.actuator.data import StaticMapData
+from ribbonopt.actuator.families import FAMILIES as _REGISTRY
 from ribbonopt.actuator.forcemap import PhysicsMap, SarosiMap
 from ribbonopt.errors import ProblemError
 
 __all__ = ["FitResult", "ShapeGrid", "fit_static_map", "shape_grid", "shape_violation"]
 
 log = logging.getLogger(__name__)
-FAMILIES = ("sarosi", "physics")
-#: Free parameters of each family (the physics map fits three).
-FAMILY_PARAMETERS = {"sarosi": 6, "physics": 3}
+FAMILIES = tuple(_REGISTRY)
 
 
 @dataclass(frozen=True)
@@ -227,7 +226,7 @@ def fit_static_map(data: StaticMapData, family: str = "sarosi") -> FitResult:
     """Fit ``family`` ("sarosi" or "physics") to ``data``; see the module docstring."""
     if family not in FAMILIES:
         raise ValueError(f"unknown family {family!r}; allowed: {FAMILIES}")
-    k = FAMILY_PARAMETERS[family]
+    k = _REGISTRY[family].fitted_parameters
     if len(data) < k:  # k points fit exactly, without an uncertainty (a note says so)
         raise ProblemError(f"{len(data)} point(s) cannot fit the {k} parameters of the {family} map; measure at least "
                            f"{k} points ({k + 1} or more for an uncertainty), at two pressures or more", file=data.source)

@@ -9,13 +9,19 @@ from ribbonopt.cli.common import add_common, console, emit_json, number_in, resu
 __all__ = ["register"]
 
 
+def _families():
+    from ribbonopt.actuator.families import FAMILIES
+
+    return tuple(FAMILIES)
+
+
 def register(sub) -> None:
     p = sub.add_parser("actuator", help="pneumatic muscle: fit a force map, force-loop response, synthetic data")
     verbs = p.add_subparsers(dest="verb", metavar="VERB")
     verbs.required = True
     f = verbs.add_parser("fit", help="fit a static force map to measured points (CSV)")
     f.add_argument("data", help="CSV with pressure_bar|pressure_kPa|pressure_Pa, contraction_pct|length_m, force_N")
-    f.add_argument("--model", choices=("sarosi", "physics"), default="sarosi")
+    f.add_argument("--model", choices=_families(), default="sarosi")
     f.add_argument("--nominal-length-m", type=number_in(0, 10, lo_open=True), default=None,
                    help="needed when the CSV gives length_m")
     add_common(f)

@@ -7,6 +7,12 @@ from ribbonopt.cli.common import add_common, console, emit_json, number_in, resu
 __all__ = ["register"]
 
 
+def _methods():
+    from ribbonopt.problem.schema import IDENTIFICATION_METHODS
+
+    return IDENTIFICATION_METHODS
+
+
 def register(sub) -> None:
     p = sub.add_parser("identify", help="fit stiffness to measured frequencies and damping to free-decay records")
     p.add_argument("problem")
@@ -14,7 +20,7 @@ def register(sub) -> None:
                    help="measurement records: hammer, release or ambient (CSV, LabVIEW .lvm/.tdms, UFF 58)")
     p.add_argument("--band", metavar="LOW:HIGH", type=_band,
                    help="band (Hz) the modes are looked for in (default: [identification] band_hz, 0.5:40)")
-    p.add_argument("--method", choices=("auto", "decay", "ssi"),
+    p.add_argument("--method", choices=_methods(),
                    help="decay analysis, SSI-cov, or auto: decay where the record holds one (default: [identification])")
     p.add_argument("--configuration", help="measured frequencies to fit (default: [identification] or compare_with)")
     p.add_argument("--channel", help="analyse only this channel of each record")

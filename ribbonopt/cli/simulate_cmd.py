@@ -10,9 +10,9 @@ __all__ = ["register", "resolve_controller"]
 
 
 def _loads():
-    from ribbonopt.simulate.loads import STANDARD_LOADS
+    from ribbonopt.simulate.loads import LOAD_KINDS
 
-    return (*STANDARD_LOADS, "all")
+    return (*LOAD_KINDS, "all")
 
 
 def register(sub) -> None:

@@ -10,13 +10,19 @@ from ribbonopt.cli.common import add_common, console, emit_json, number_in, resu
 __all__ = ["register"]
 
 
+def _loads():
+    from ribbonopt.simulate.loads import LOAD_KINDS
+
+    return LOAD_KINDS
+
+
 def register(sub) -> None:
     p = sub.add_parser("sweep", help="run many variants of a problem in parallel (process pool or Dask)")
     p.add_argument("problem")
     p.add_argument("--over", action="append", required=True, metavar="KEY=VALUES",
                    help="dotted key and comma-separated values (or a:b for integers); repeat for a product")
     p.add_argument("--stage", choices=("model", "tune", "simulate"), default="model", help="what each case runs")
-    p.add_argument("--load", default="walk", choices=("free", "walk", "run", "jump", "crowd"), help="--stage simulate")
+    p.add_argument("--load", default="walk", choices=_loads(), help="--stage simulate")
     p.add_argument("--class", dest="traffic_class", default="TC3", help="--stage simulate --load crowd")
     p.add_argument("--duration", type=float, default=30.0, help="--stage simulate: seconds per case")
     p.add_argument("--controller", metavar="JSON", help="--stage simulate: the tuning to apply to every case")

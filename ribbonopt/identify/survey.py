@@ -97,7 +97,7 @@ class MeasuredMode:
 class RecordAnalysis:
     record: Record
     kind: str  # hammer / release / ambient
-    method: str  # decay / ssi
+    method: str  # decay / ssi / fdd
     band_hz: tuple[float, float]
     excitation: Excitation
     analysed_from_s: float
@@ -155,7 +155,7 @@ def analyse_record(rec: Record, *, band_hz=DEFAULT_BAND_HZ, method: str = "auto"
     if method == "decay" and kind == "ambient":
         raise ProblemError("the record holds no free decay (no impact, no release; its response is stationary): "
                            "analyse it as an ambient record with --method ssi", file=rec.source, key="method")
-    use = "ssi" if (method == "ssi" or (method == "auto" and kind == "ambient")) else "decay"
+    use = method if method in ("ssi", "fdd") else ("ssi" if kind == "ambient" else "decay")
     # the free part: from just after the first impact (or the release) on
     start = 0
     if use == "decay" and exc.onsets:
@@ -163,11 +163,18 @@ def analyse_record(rec: Record, *, band_hz=DEFAULT_BAND_HZ, method: str = "auto"
                     y.shape[0] - int(fs))
     yd, fsd = decimate_to_band(y[start:], fs, hi)
     T = yd.shape[0] / fsd
-    res = 16.0 / T if use == "ssi" else 1.0 / T  # ambient: average; a decay's periodogram is smooth already
+    res = 16.0 / T if use != "decay" else 1.0 / T  # ambient: average; a decay's periodogram is smooth already
     spec = spectral_matrix(yd, fsd, (lo, hi), resolution_hz=res)
     mains = tuple(mains_lines(lo, hi, mains_hz))
-    peaks = tuple(fdd_peaks(spec, min_prominence_db=6.0 if use == "ssi" else 10.0, exclude_hz=mains))
+    peaks = tuple(fdd_peaks(spec, min_prominence_db=10.0 if use == "decay" else 6.0, exclude_hz=mains))
     ssi = ssi_cov(yd, fsd, band_hz=(lo, hi), blocks=8 if use == "ssi" else 0)
+    if use == "fdd":  # the SSI above stays for the stabilisation diagram of the report
+        from ribbonopt.identify.half_power import half_power_modes
+
+        out = [MeasuredMode(m.frequency_hz, m.zeta, m.frequency_ci95_hz, m.zeta_ci95, "fdd_half_power", m.shape, None,
+                            m.frequency_hz, problem=m.problem) for m in half_power_modes(spec, list(peaks))]
+        return RecordAnalysis(rec, kind, use, (lo, hi), exc, start / fs, spec, peaks, ssi, tuple(out), mains, "",
+                              tuple(notes))
     ssi_modes = []
     for m in ssi.modes:
         hum = [e for e in mains if abs(m.frequency_hz - e) < 0.2 and m.zeta <= 5e-4]

@@ -11,7 +11,7 @@ from pathlib import Path
 from typing import get_args, get_type_hints
 
 from ribbonopt.actuator.force_control import ForceControlSpec
-from ribbonopt.actuator.forcemap import PhysicsMap, SarosiMap
+from ribbonopt.actuator.families import FAMILIES as FORCE_MAP_FAMILIES
 from ribbonopt.actuator.pneumatics import MuscleSpec
 from ribbonopt.errors import ProblemError
 from ribbonopt.io.names import check_identifier, check_plain_name
@@ -203,19 +203,18 @@ def _muscle(r: TableReader, rc: TableReader) -> MuscleSetup:
 
     from ribbonopt.actuator.data import published_sarosi_dmsp20
 
-    family = r.string("family", "sarosi", choices=("sarosi", "physics"))
+    family = r.string("family", "sarosi", choices=tuple(FORCE_MAP_FAMILIES))
     if r.has("coefficients"):
         c = r.sub("coefficients")
-        if family == "sarosi":
-            fm = SarosiMap(*(c.number(k) for k in "abcdef"))
-        else:
-            fm = PhysicsMap(c.number("A_m2", positive=True), c.number("B_m2", positive=True), c.number("k", positive=True))
+        fam = FORCE_MAP_FAMILIES[family]
+        fm = fam.map_class(*(c.number(k, positive=fam.positive_coefficients) for k in fam.coefficient_keys))
         c.finish()
         source = r.string("source", f"{r.file}")
     elif family == "sarosi":
         fm, source = published_sarosi_dmsp20(), r.string("source", "published Sárosi DMSP-20 coefficients")
     else:
-        raise r.error("coefficients", "the physics family needs coefficients A_m2, B_m2, k (fit them with 'ribbonopt actuator fit')")
+        keys = ", ".join(FORCE_MAP_FAMILIES[family].coefficient_keys)
+        raise r.error("coefficients", f"the {family} family needs coefficients {keys} (fit them with 'ribbonopt actuator fit')")
     kw = {}
     for f in fields(MuscleSpec):
         if r.has(f.name):

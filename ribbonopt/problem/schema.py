@@ -192,7 +192,7 @@ class SimulationSpec:
 
 
 #: How records are analysed: ``auto`` (a decay where the record holds one, SSI where it is ambient).
-IDENTIFICATION_METHODS = ("auto", "decay", "ssi")
+IDENTIFICATION_METHODS = ("auto", "decay", "ssi", "fdd")
 
 
 @dataclass(frozen=True)

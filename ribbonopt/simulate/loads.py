@@ -22,17 +22,19 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, get_args
 
 import numpy as np
 
 from ribbonopt.errors import ProblemError
 from ribbonopt.model.pedestrians import pedestrian_moments
 
-__all__ = ["LoadCase", "load_cases", "STANDARD_LOADS", "DEFAULT_DURATION_S", "LoadHistory", "load_history", "hivoss_psi", "equivalent_pedestrians",
+__all__ = ["LoadCase", "load_cases", "LOAD_KINDS", "STANDARD_LOADS", "DEFAULT_DURATION_S", "LoadHistory", "load_history", "hivoss_psi", "equivalent_pedestrians",
            "TRAFFIC_CLASSES", "PACING_RANGES_HZ", "DLF"]
 
 LoadKind = Literal["free", "walk", "run", "jump", "crowd"]
+#: Every load kind (the CLI, the sweep and the validation read this).
+LOAD_KINDS: tuple[str, ...] = get_args(LoadKind)
 
 #: Bachmann & Ammann dynamic load factors (vertical) for harmonics 1–3.
 DLF = {"walk": (0.4, 0.1, 0.1), "run": (1.6, 0.7, 0.2), "jump": (1.8, 1.3, 0.7)}
@@ -69,7 +71,7 @@ class LoadCase:
 
 #: The standard set ('--load all', the study): the paper's free decay and the resonant
 #: pedestrian cases, with their default simulated time (s).
-STANDARD_LOADS = ("free", "walk", "run", "jump", "crowd")
+STANDARD_LOADS = LOAD_KINDS
 DEFAULT_DURATION_S = {"free": 20.0, "walk": 40.0, "run": 25.0, "jump": 20.0, "crowd": 40.0}
 
 
@@ -95,8 +97,8 @@ def validate(case: LoadCase, length_m: float, source: str = "load") -> None:
         raise _err("duration_s", f"value {case.duration_s:g} s must be a finite number > 0", source)
     if case.duration_s > 3600:
         raise _err("duration_s", f"value {case.duration_s:g} s is above the allowed maximum 3600 s", source)
-    if case.kind not in ("free", "walk", "run", "jump", "crowd"):
-        raise _err("kind", f"value {case.kind!r} is not one of free, walk, run, jump, crowd", source)
+    if case.kind not in LOAD_KINDS:
+        raise _err("kind", f"value {case.kind!r} is not one of {', '.join(LOAD_KINDS)}", source)
     if case.pacing_hz is not None and case.kind in PACING_RANGES_HZ:
         lo, hi = PACING_RANGES_HZ[case.kind]
         if not (lo <= case.pacing_hz <= hi):
