@@ -24,7 +24,7 @@ from ribbonopt.control.structure import ControllerParams
 from ribbonopt.errors import ProblemError
 from ribbonopt.io.names import printable
 
-__all__ = ["ControllerChoice", "TunedController", "read_tuned_controller", "tuning_document", "controller_for",
+__all__ = ["ControllerChoice", "TunedController", "TUNING_SCHEMA", "read_tuned_controller", "tuning_document", "controller_for",
            "TUNING_FILE"]
 
 #: Where the tune stage's artefact lives in results/<problem>/.
@@ -61,6 +61,52 @@ def _finite(d: dict, key: str, source: str, prefix: str = "") -> float:
 
 
 _REQUIRED = ("gain_Ns_per_m", "sign", "delay_s", "filter", "sample_time_s", "problem_sha256", "actuator", "sensor")
+
+_NUMBER = {"type": "number"}
+_NUMBERS = {"type": "array", "items": _NUMBER}
+_SCENARIO = {"type": "object", "required": ["masses_kg", "positions_m"],
+             "properties": {"name": {"type": "string"}, "masses_kg": _NUMBERS, "positions_m": _NUMBERS}}
+
+#: JSON Schema (draft 2020-12) of ``tuning.json``: what :meth:`TunedController.from_json`
+#: and the re-verification read (the file holds more: solver statistics, certificates,
+#: held-out results). docs/schemas/tuning.schema.json is written from it
+#: (``python -m ribbonopt.control.tuned_controller``) and a test keeps the two equal.
+TUNING_SCHEMA = {
+    "$schema": "https://json-schema.org/draft/2020-12/schema",
+    "$id": "https://ribbonopt.invalid/schemas/tuning.schema.json",
+    "title": "ribbonopt tuned controller (tuning.json)",
+    "type": "object",
+    "required": list(_REQUIRED),
+    "properties": {
+        "problem": {"type": "string", "description": "the problem's name"},
+        "problem_sha256": {"type": "string", "pattern": "^[0-9a-f]{64}$",
+                           "description": "SHA-256 of the problem's design content (ribbonopt.problem.hashing)"},
+        "gain_Ns_per_m": {"type": "number", "minimum": 0, "description": "g (N s/m)"},
+        "sign": {"enum": [-1, 1, -1.0, 1.0], "description": "σ: +1 or −1, whichever adds damping to mode 1"},
+        "delay_s": {"type": "number", "minimum": 0, "description": "τ (s)"},
+        "sample_time_s": {"type": "number", "exclusiveMinimum": 0},
+        "filter": {"type": "object", "required": ["variant", "highpass_hz", "lowpass_hz", "reference_hz"],
+                   "properties": {"variant": {"enum": ["velocity", "acceleration"]},
+                                  "highpass_hz": {"type": "number", "exclusiveMinimum": 0},
+                                  "lowpass_hz": {"type": "number", "exclusiveMinimum": 0},
+                                  "reference_hz": {"type": "number", "exclusiveMinimum": 0},
+                                  "discretisation": {"const": "tustin"}}},
+        "actuator": {"type": "string", "description": "the pair driven, or 'modal'"},
+        "sensor": {"type": "string", "description": "the sensor read, or 'modal'"},
+        "loop": {"anyOf": [{"type": "null"}, {
+            "type": "object", "required": ["kind"],
+            "properties": {"kind": {"enum": ["single", "modal"]}, "input_weights": _NUMBERS,
+                           "output_weights": _NUMBERS}}]},
+        "worst_case_zeta1": {"type": "number"},
+        "worst_scenario": _SCENARIO,
+        "scenarios": {"type": "array", "items": {"type": "string"}},
+        "zeta_per_scenario": {"type": "array", "items": _NUMBERS, "description": "ζ per design scenario and mode"},
+        "design_scenarios": {"anyOf": [{"type": "null"}, {"type": "array", "items": _SCENARIO}]},
+        "force_loop_model": {"type": "object", "required": ["a_s", "b_s", "c_s2", "delay_s"],
+                             "properties": {k: _NUMBER for k in ("a_s", "b_s", "c_s2", "delay_s")},
+                             "description": "(1 + a s)/(1 + b s + c s²) e^(−s delay)"},
+    },
+}
 
 
 @dataclass(frozen=True)
@@ -195,3 +241,7 @@ def controller_for(problem, js, source: str) -> ControllerChoice:
     tc = TunedController.from_json(js, source)
     tc.check_problem(problem)
     return tc.choice(problem)
+
+
+if __name__ == "__main__":  # python -m ribbonopt.control.tuned_controller > docs/schemas/tuning.schema.json
+    print(json.dumps(TUNING_SCHEMA, indent=2, sort_keys=True))
