@@ -555,3 +555,19 @@ def test_two_runs_into_one_folder_leave_complete_files(tmp_path):
     assert model["frequencies_hz"][0] == pytest.approx(1.33, abs=0.05)
     assert (out / "mode_shapes.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert not [p for p in tmp_path.rglob("*") if p.name.endswith(".tmp")]
+
+
+def test_control_characters_in_the_description_survive_identification(tmp_path, capsys, monkeypatch):
+    """The identified problem file used to copy them raw (TOML forbids that), so 'model'
+    then refused the file identify had written."""
+    from ribbonopt.problem.loader import load_problem
+
+    f = tmp_path / "p.toml"
+    f.write_text(BASE.replace('description = "TU', 'description = "\\u001b[2J\\u0007 TU'))
+    rec = tmp_path / "rec.csv"
+    rec.write_text(GOOD)
+    rc, err, _, _ = _run(["identify", str(f), "--record", str(rec), "--no-figures", "--results", "results"],
+                         tmp_path, capsys, monkeypatch)
+    assert rc in (0, 1), err
+    ident = load_problem(tmp_path / "results" / "tub_setup_a" / "identification" / "tub_setup_a_identified.toml")
+    assert ident.description.startswith("\x1b[2J\x07 TU")  # kept exactly, escaped in the file
