@@ -16,7 +16,7 @@ from benchmarks.common import Row
 from ribbonopt.codegen.build import STRICT_FLAGS, compiler
 from ribbonopt.control.tuned_controller import ControllerChoice
 from ribbonopt.codegen.export import export_controller
-from ribbonopt.codegen.render import write_package
+from ribbonopt.codegen.package import write_package
 from ribbonopt.codegen.twin import ControllerTwin
 from ribbonopt.control.structure import ControllerParams
 from ribbonopt.problem.loader import load_problem
