@@ -34,6 +34,7 @@ def study_a(tmp_path_factory):
     return prob, base / "results", base / "results" / "tub_setup_a"
 
 
+@pytest.mark.slow  # a whole study (about four minutes on two cores)
 def test_study_produces_report_and_c_code_that_passes_its_twin(study_a, tmp_path):
     prob, results, folder = study_a
     html = (folder / "report.html").read_text()
@@ -52,6 +53,7 @@ def test_study_produces_report_and_c_code_that_passes_its_twin(study_a, tmp_path
     assert sim["walk"]["peak_controlled"] < 0.5 * sim["walk"]["peak_uncontrolled"]
 
 
+@pytest.mark.slow  # a whole study (about four minutes on two cores)
 def test_second_run_recomputes_nothing_and_a_change_only_downstream(study_a, capsys):
     prob, results, folder = study_a
     rc, js = _study(prob, results, capsys)
@@ -79,6 +81,7 @@ def _complete(path: Path) -> bool:
     return True
 
 
+@pytest.mark.slow  # a whole study (about four minutes on two cores)
 def test_ctrl_c_leaves_only_complete_files(tmp_path):
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
     proc = subprocess.Popen([sys.executable, "-m", "ribbonopt.cli.main", "study", str(ROOT / "problems" / "tub_setup_a.toml"),
