@@ -127,7 +127,9 @@ def test_fit_to_the_papers_frequencies(default_problem, chain, configuration):
     # the paper's model deviations without railing, modes 1-3 (Table 3)
     assert np.all(np.abs(fit.residual_percent[:3]) <= np.array([0.8, 2.4, 2.6]))
     assert np.all(fit.ci95[:, 0] < fit.values) and np.all(fit.values < fit.ci95[:, 1])
-    assert abs(fit.correlation[0, 1]) <= 1.0 and np.isfinite(fit.condition_number)
+    R = np.asarray(fit.correlation)  # a correlation matrix: symmetric, unit diagonal, positive semidefinite
+    assert np.allclose(R, R.T) and np.allclose(np.diag(R), 1.0) and np.linalg.eigvalsh(R).min() > -1e-12
+    assert np.isfinite(fit.condition_number)
 
 
 def _write_csv(path, t, cols, names, units):

@@ -69,7 +69,8 @@ def test_robust_beats_nominal_tuning(result):
 
 def test_certificate_is_reported(result):
     c = result.certificate
-    assert c is not None and c.certified_sector >= 0
+    # the linear loop is stable, so some sector [0, k] with k > 0 is certified (0 would mean the LMI failed)
+    assert c is not None and c.certified_sector > 0
     assert c.certified == (c.certified_sector >= 1.0)
     assert c.certified_sector <= c.frequency_check_sector * (1 + 1e-9)  # the LMI is never optimistic
 

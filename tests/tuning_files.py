@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 
-def tuning_json(problem, params, **over):
+def tuning_json(problem, params, loop_model=None, **over):
     """A tuning file for ``params`` (single loop, midspan pair and sensor) as the tuner
     writes it, with the design record that export re-verifies (ζ₁ of the empty deck and
     of the worst scenario)."""
@@ -14,7 +14,7 @@ def tuning_json(problem, params, **over):
     from ribbonopt.control.evaluate import evaluate
     from ribbonopt.problem.schema import PedestrianScenario
 
-    loop = LoopModel(0.008, 0.008, 2.4e-5, 0.002)
+    loop = loop_model or LoopModel(0.008, 0.008, 2.4e-5, 0.002)
     worst = PedestrianScenario("one_walker", (75.0,), (6.52,))
     plants = build_plants(problem, [PedestrianScenario("empty"), worst], loop, 1e-3, directions=single_loop(1, 1, 0, 0))
     z = evaluate(plants.bank, params).zeta

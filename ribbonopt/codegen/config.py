@@ -75,6 +75,16 @@ class RuntimeConfig:
 
         return asdict(self)
 
+    @staticmethod
+    def from_json(js: dict) -> "RuntimeConfig":
+        """The configuration as a package's ``manifest.json`` records it (``runtime``)."""
+        from dataclasses import fields
+
+        def tup(v):
+            return tuple(tup(x) for x in v) if isinstance(v, list) else v
+
+        return RuntimeConfig(**{f.name: tup(js[f.name]) for f in fields(RuntimeConfig)})
+
 
 def _pad4(x) -> tuple[float, float, float, float]:
     x = [float(v) for v in x]

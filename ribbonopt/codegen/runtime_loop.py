@@ -25,7 +25,7 @@ from ribbonopt.codegen.config import RuntimeConfig
 from ribbonopt.control.closed_loop import close_loop, damping_of, z_to_s
 from ribbonopt.control.plant import SampledPlant
 
-__all__ = ["runtime_controller_ss", "runtime_loop_poles", "RuntimeLoopPoles"]
+__all__ = ["runtime_controller_ss", "runtime_loop_poles", "RuntimeLoopPoles", "runtime_mode_damping"]
 
 
 def runtime_controller_ss(cfg: RuntimeConfig):
@@ -97,3 +97,27 @@ def runtime_loop_poles(plant: SampledPlant, cfg: RuntimeConfig) -> RuntimeLoopPo
     i = int(np.argmax(mac))
     s = complex(z_to_s(lam[i], plant.Ts))
     return RuntimeLoopPoles(float(np.max(np.abs(lam))), float(damping_of(s)), abs(s) / (2 * np.pi), float(mac[i]))
+
+
+def runtime_mode_damping(plant: SampledPlant, cfg: RuntimeConfig) -> tuple[np.ndarray, np.ndarray]:
+    """(ζ, MAC) of every structural mode of the loop closed by the runtime controller.
+
+    Each open-loop mode takes the closed-loop pole whose eigenvector (bridge states)
+    has the largest MAC with its shape, one-to-one (Hungarian): the eigenvalue check of
+    all modes at once, where :func:`runtime_loop_poles` looks at mode 1 only.
+    """
+    from scipy.optimize import linear_sum_assignment
+
+    cl = close_loop(plant, runtime_controller_ss(cfg), np.eye(cfg.n_sensors))
+    lam, V = np.linalg.eig(cl.A)
+    nb = plant.cont.n_bridge
+    Phi = plant.cont.modal_basis  # (nb, modes)
+    Vb = V[:nb]
+    with np.errstate(all="ignore"):
+        mac = np.abs(Phi.conj().T @ Vb) ** 2 / np.outer(np.sum(np.abs(Phi) ** 2, axis=0), np.sum(np.abs(Vb) ** 2, axis=0))
+    mac = np.nan_to_num(mac)
+    mac[:, lam.imag <= 0] = -1.0
+    rows, cols = linear_sum_assignment(-mac)
+    cols = cols[np.argsort(rows)]
+    s = z_to_s(lam[cols], plant.Ts)
+    return damping_of(s), mac[np.arange(len(cols)), cols]
