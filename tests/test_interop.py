@@ -49,3 +49,16 @@ def test_the_mat_file_holds_the_same_matrices(default_problem, tmp_path):
         got = back[key]
         assert np.array_equal(np.atleast_2d(got.A), sys.A) and float(got.Ts) == sys.dt
     assert list(np.atleast_1d(back["controller"].InputName)) == ["acc_midspan"]
+
+
+def test_ro_simulate_and_identify_stay_functions_after_their_packages_are_imported():
+    """Importing ribbonopt.simulate binds the package to ro.simulate; the package is
+    callable and calls the API function, so the documented calls work either way."""
+    import ribbonopt as ro
+    import ribbonopt.identify.stage  # noqa: F401
+    import ribbonopt.simulate.case  # noqa: F401
+
+    assert callable(ro.simulate) and callable(ro.identify)
+    assert ro.simulate.case.Simulator is not None  # and still the package
+    with pytest.raises(AttributeError):
+        ro.simulate(None)  # reaches ribbonopt.api.simulate, which needs a problem
