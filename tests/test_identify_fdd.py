@@ -33,6 +33,9 @@ def test_half_power_damping_of_a_well_resolved_mode(ambient):
     assert m5.frequency_ci95_hz[1] - m5.frequency_ci95_hz[0] < 0.02 * 5.0
     assert m5.zeta_ci95[1] - m5.zeta_ci95[0] < 0.02
     assert abs(m5.shape[1] / m5.shape[0] - (-1.0 / 0.6)) < 0.2 or abs(m5.shape[0] / m5.shape[1] - (-0.6)) < 0.1
+    # the figures docs/identify.md quotes for this seeded record, at the digits it gives
+    assert round(m5.frequency_hz, 3) == 5.018 and round(100 * m5.zeta, 2) == 1.93
+    assert (round(100 * m5.zeta_ci95[0], 2), round(100 * m5.zeta_ci95[1], 2)) == (0.97, 2.89)
 
 
 def test_a_peak_the_record_cannot_resolve_gets_no_damping(ambient):
