@@ -75,6 +75,28 @@ def test_confidence_intervals_cover_the_truth(decay):
     assert np.mean(hits_narrow) < np.mean(hits)
 
 
+@pytest.mark.slow  # 200 seeds, about five minutes
+def test_interval_coverage_detects_a_15_percent_narrowing(decay):
+    """1200 intervals (200 seeds × modes 1, 3, 5 × f and ζ) of the decay fit at 20 dB.
+    A correct 95 % interval covers the truth at 0.95; with 1200 intervals the rate
+    scatters by about 0.006, so the bound 0.935 is 2.5 σ below it. Intervals 15 % too
+    narrow (as the Newey–West lags dropped would give, 17 %) cover about 0.90 for a
+    Gaussian error, and fail the bound: the same intervals narrowed by 15 % show it.
+    Measured: 0.9625, narrowed 0.918."""
+    hits, narrow = [], []
+    for seed in range(200):
+        an = _analyse(decay, 20, 100 + seed)
+        for mode, m in zip((1, 3, 5), _match(an, decay.true_hz[[0, 2, 4]])):
+            for (lo, hi), v, truth in ((m.zeta_ci95, m.zeta, decay.true_zeta[mode - 1]),
+                                       (m.frequency_ci95_hz, m.frequency_hz, decay.true_hz[mode - 1])):
+                hits.append(lo <= truth <= hi)
+                half = 0.85 * (hi - lo) / 2
+                narrow.append(v - half <= truth <= v + half)
+    assert len(hits) == 1200
+    assert np.mean(hits) >= 0.935, np.mean(hits)
+    assert np.mean(narrow) < 0.935, np.mean(narrow)
+
+
 def test_paper_method_and_fit_agree_on_a_clean_decay(decay):
     """At midspan (where the antisymmetric neighbours have a node) the log decrement and
     the fit agree within 3 %; at the quarter points mode 2 leaks through the band-pass
