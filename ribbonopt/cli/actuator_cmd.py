@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ribbonopt.cli.common import add_common, console, emit_json, number_in, results_dir, results_path
+from ribbonopt.cli.common import add_common, add_verbose, console, emit_json, number_in, results_dir, results_path
 
 __all__ = ["register"]
 
@@ -35,6 +35,8 @@ def register(sub) -> None:
     s.add_argument("--noise-N", type=number_in(0, 1e4), default=10.0, metavar="NEWTONS",
                    help="standard deviation of the force noise (N)")
     s.add_argument("--out", required=True, help="CSV file to write")
+    s.add_argument("--json", action="store_true", help="print what was written as JSON on stdout")
+    add_verbose(s)
     s.set_defaults(run=run_synth)
 
 
@@ -117,5 +119,9 @@ def run_synth(args) -> int:
         raise ProblemError(f"--noise-N {args.noise_N} must be ≥ 0")
     data = synthetic_static_map(published_sarosi_dmsp20(), seed=args.seed, noise_N=args.noise_N)
     write_text(args.out, to_csv(data))
+    if args.json:
+        emit_json({"out": str(args.out), "points": len(data), "pressures_bar": data.pressure_levels_bar.tolist(),
+                   "seed": args.seed, "noise_N": args.noise_N, "source": data.source})
+        return 0
     console().print(f"wrote {len(data)} points to {args.out}")
     return 0

@@ -10,10 +10,19 @@ from pathlib import Path
 from ribbonopt.errors import ProblemError
 from ribbonopt.io.atomic import jsonable
 
-__all__ = ["add_common", "results_dir", "results_path", "emit_json", "console", "number_in"]
+__all__ = ["add_common", "add_verbose", "results_dir", "results_path", "emit_json", "console", "number_in"]
+
+
+def add_verbose(p) -> None:
+    """``-v`` after the command as well as before it (SUPPRESS: not given here keeps the top level's)."""
+    import argparse
+
+    p.add_argument("-v", "--verbose", action="store_true", default=argparse.SUPPRESS,
+                   help="log progress of the solvers (also before the command)")
 
 
 def add_common(p) -> None:
+    add_verbose(p)
     p.add_argument("--json", action="store_true", help="print the result as JSON on stdout")
     p.add_argument("--results", default="results", metavar="DIR",
                    help="folder under which results/<problem>/ is written (default: results)")

@@ -24,7 +24,7 @@ def register(sub) -> None:
                    help="decay analysis, SSI-cov, or auto: decay where the record holds one (default: [identification])")
     p.add_argument("--configuration", help="measured frequencies to fit (default: [identification] or compare_with)")
     p.add_argument("--channel", help="analyse only this channel of each record")
-    p.add_argument("--no-figures", action="store_true")
+    p.add_argument("--no-figures", action="store_true", help="write no figures (the JSON results only; faster)")
     p.add_argument("--synthetic-decay", metavar="OUT.csv",
                    help="instead: write a synthetic free-decay record of the problem's model (60 s, 3 channels) and stop")
     p.add_argument("--snr", type=number_in(-20, 200), default=30.0, help="signal-to-noise ratio (dB) of --synthetic-decay")

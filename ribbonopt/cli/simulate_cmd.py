@@ -30,7 +30,7 @@ def register(sub) -> None:
     p.add_argument("--controller", metavar="JSON", help="tuning result (default: results/<problem>/tuning.json, else [controller])")
     p.add_argument("--no-noise", action="store_true", help="switch the accelerometer noise off")
     p.add_argument("--backend", choices=("c", "python"), default="c", help="compiled loop (default) or the Python reference")
-    p.add_argument("--no-figures", action="store_true")
+    p.add_argument("--no-figures", action="store_true", help="write no figures (the JSON results only; faster)")
     add_common(p)
     p.set_defaults(run=run)
 

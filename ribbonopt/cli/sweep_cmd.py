@@ -122,9 +122,6 @@ def _figure(res):
     xs = [r["case"][key] for r in ok]
     if not all(isinstance(x, (int, float)) for x in xs):
         return None
-    import matplotlib
-
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     metrics = [m for m in ok[0]["metrics"] if isinstance(ok[0]["metrics"][m], (int, float))][:4]

@@ -11,7 +11,7 @@ def register(sub) -> None:
     p = sub.add_parser("tune", help="robust tuning of gain, delay and filter over pedestrian scenarios")
     p.add_argument("problem")
     p.add_argument("--no-certify", action="store_true", help="skip held-out verification and the LMI certificate")
-    p.add_argument("--no-figures", action="store_true")
+    p.add_argument("--no-figures", action="store_true", help="write no figures (the JSON results only; faster)")
     add_common(p)
     p.set_defaults(run=run)
 

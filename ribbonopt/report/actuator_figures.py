@@ -8,9 +8,6 @@ __all__ = ["fit_figure", "response_figure", "step_figure"]
 
 
 def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     return plt

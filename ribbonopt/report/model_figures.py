@@ -10,9 +10,6 @@ __all__ = ["mode_shape_figure"]
 
 
 def mode_shape_figure(res: ModelResult, n_modes: int = 7):
-    import matplotlib
-
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     x = res.chain.layout.joint_positions_m

@@ -12,9 +12,6 @@ _COLORS = {"uncontrolled": "0.55", "controlled": "C3"}
 
 
 def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     return plt

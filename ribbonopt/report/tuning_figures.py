@@ -11,9 +11,6 @@ __all__ = ["plane_figure", "root_locus_figure", "damping_figure", "worst_case_pl
 
 
 def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     return plt
