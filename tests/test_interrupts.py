@@ -67,7 +67,7 @@ def test_ctrl_c_on_a_sweep_cancels_the_rest_and_keeps_the_finished_rows(tmp_path
     import json
 
     env = dict(os.environ, PYTHONUNBUFFERED="1")
-    values = ",".join(str(2.5e5 + 1e3 * i) for i in range(400))
+    values = ",".join(str(2.5e5 + 10.0 * i) for i in range(4000))  # minutes of work: never done in 15 s
     p = subprocess.Popen([sys.executable, "-m", "ribbonopt.cli.main", "sweep", str(ROOT / "problems" / "tub_setup_a.toml"),
                           "--over", f"bridge.prestress_N={values}", "--stage", "model", "--workers", "1",
                           "--name", "s", "--results", str(tmp_path)],
@@ -82,7 +82,7 @@ def test_ctrl_c_on_a_sweep_cancels_the_rest_and_keeps_the_finished_rows(tmp_path
     assert waited < 5.0  # not after the remaining cases
     summary = json.loads((folder / "sweep.json").read_text())
     rows = list(csv.reader((folder / "table.csv").open()))[1:]
-    assert summary["interrupted"] and summary["total"] == 400
-    assert 0 < summary["finished"] < 400 and len(rows) == summary["finished"]
+    assert summary["interrupted"] and summary["total"] == 4000
+    assert 0 < summary["finished"] < 4000 and len(rows) == summary["finished"]
     assert all(r["ok"] for r in summary["rows"])  # the finished ones are complete, not marked failed
     assert "cancelled" in err.decode() and len(err.decode().strip().splitlines()) == 1
