@@ -185,13 +185,9 @@ def export(problem, controller=None, *, out: str | Path | None = None, verify: b
 
     choice = None
     if controller is not None:
-        choice = controller.choice(problem)
-        if verify:
-            from ribbonopt.codegen.verify import check_tuning_content, reverify
+        from ribbonopt.codegen.verify import verified_choice
 
-            controller.check_problem(problem)
-            check_tuning_content(problem, controller.document, controller.source)
-            reverify(problem, controller.document, choice, controller.source)
+        choice = verified_choice(problem, controller) if verify else controller.choice(problem)
     if out is None:
         return export_controller(problem, choice, None)
     from ribbonopt.stages.export import write_export

@@ -523,6 +523,7 @@ def test_bad_command_line(tmp_path, capsys, monkeypatch, case):
     argv = CLI_CASES[case]
     monkeypatch.chdir(tmp_path)
     before = set(tmp_path.rglob("*"))
+    outside = Path("/tmp/x").exists()
     try:
         rc = main(argv)
     except SystemExit as exc:  # argparse's own refusals
@@ -530,7 +531,7 @@ def test_bad_command_line(tmp_path, capsys, monkeypatch, case):
     _, err = capsys.readouterr()
     created = sorted(p for p in tmp_path.rglob("*") if p not in before)
     _assert_refused(rc, [ln for ln in err.strip().splitlines() if ln], created, tmp_path)
-    assert not Path("/tmp/x").exists() or Path("/tmp/x").stat().st_mtime < 0  # nothing written outside
+    assert Path("/tmp/x").exists() == outside  # nothing written outside (an absolute --name)
 
 
 def test_tune_without_sensors_is_bad_input(tmp_path, capsys, monkeypatch):

@@ -57,20 +57,27 @@ def test_release_decay_of_the_model_meets_the_accuracy_targets(decay, snr, zeta_
             assert abs(m.zeta / decay.true_zeta[mode - 1] - 1) < zeta_tol
 
 
-def test_confidence_intervals_cover_the_truth(decay):
-    """95 % intervals over 16 seeds × 3 modes × (f, ζ) = 96 intervals: the coverage must
-    be at least 0.85 and the intervals no wider than needed (coverage ≤ 1 with the
-    width checked): a 15 % narrowing of the intervals lowers the measured rate below
-    the bound (shown by the second assertion)."""
-    hits, hits_narrow = [], []
-    for seed in range(16):
+def _coverage(decay, seeds: int):
+    """Per interval (seed × modes 1, 3, 5 × ζ and f at 20 dB): does it hold the truth, and
+    would it with 15 % less width."""
+    hits, narrow = [], []
+    for seed in range(seeds):
         an = _analyse(decay, 20, 100 + seed)
         for mode, m in zip((1, 3, 5), _match(an, decay.true_hz[[0, 2, 4]])):
             for (lo, hi), v, truth in ((m.zeta_ci95, m.zeta, decay.true_zeta[mode - 1]),
                                        (m.frequency_ci95_hz, m.frequency_hz, decay.true_hz[mode - 1])):
                 hits.append(lo <= truth <= hi)
                 half = 0.85 * (hi - lo) / 2
-                hits_narrow.append(v - half <= truth <= v + half)
+                narrow.append(v - half <= truth <= v + half)
+    return hits, narrow
+
+
+def test_confidence_intervals_cover_the_truth(decay):
+    """95 % intervals over 16 seeds × 3 modes × (f, ζ) = 96 intervals: the coverage must
+    be at least 0.85 and the intervals no wider than needed (coverage ≤ 1 with the
+    width checked): a 15 % narrowing of the intervals lowers the measured rate below
+    the bound (shown by the second assertion)."""
+    hits, hits_narrow = _coverage(decay, 16)
     assert np.mean(hits) >= 0.85, np.mean(hits)
     assert np.mean(hits_narrow) < np.mean(hits)
 
@@ -83,15 +90,7 @@ def test_interval_coverage_detects_a_15_percent_narrowing(decay):
     narrow (as the Newey–West lags dropped would give, 17 %) cover about 0.90 for a
     Gaussian error, and fail the bound: the same intervals narrowed by 15 % show it.
     Measured: 0.9625, narrowed 0.918."""
-    hits, narrow = [], []
-    for seed in range(200):
-        an = _analyse(decay, 20, 100 + seed)
-        for mode, m in zip((1, 3, 5), _match(an, decay.true_hz[[0, 2, 4]])):
-            for (lo, hi), v, truth in ((m.zeta_ci95, m.zeta, decay.true_zeta[mode - 1]),
-                                       (m.frequency_ci95_hz, m.frequency_hz, decay.true_hz[mode - 1])):
-                hits.append(lo <= truth <= hi)
-                half = 0.85 * (hi - lo) / 2
-                narrow.append(v - half <= truth <= v + half)
+    hits, narrow = _coverage(decay, 200)
     assert len(hits) == 1200
     assert np.mean(hits) >= 0.935, np.mean(hits)
     assert np.mean(narrow) < 0.935, np.mean(narrow)

@@ -45,10 +45,8 @@ def results_path(args, problem_name: str) -> Path:
 
 
 def results_dir(args, problem_name: str) -> Path:
-    if not str(args.results).strip():
-        raise ProblemError("--results '' names no folder; give one (default: results)")
-    base = Path(args.results)
-    out = base / problem_name
+    """:func:`results_path`, created."""
+    out = results_path(args, problem_name)
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:

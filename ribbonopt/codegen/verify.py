@@ -21,7 +21,8 @@ import math
 from ribbonopt.errors import ProblemError
 from ribbonopt.problem.schema import PedestrianScenario, Problem
 
-__all__ = ["check_tuning_content", "reverify", "recorded_scenarios", "load_verified_controller", "REVERIFY_TOLERANCE"]
+__all__ = ["check_tuning_content", "reverify", "recorded_scenarios", "load_verified_controller", "verified_choice",
+           "REVERIFY_TOLERANCE"]
 
 #: ζ₁ of the rebuilt loop against the tuning's record, relative.
 REVERIFY_TOLERANCE = 0.01
@@ -178,8 +179,14 @@ def load_verified_controller(problem: Problem, path, progress=None):
     from ribbonopt.control.tuned_controller import read_tuned_controller
 
     tc, sha = read_tuned_controller(path)
+    return verified_choice(problem, tc, progress), sha
+
+
+def verified_choice(problem: Problem, tc, progress=None):
+    """The ControllerChoice of a TunedController on ``problem``, after the hash, the
+    content and every recorded design scenario are checked."""
     tc.check_problem(problem)
     choice = tc.choice(problem)
-    check_tuning_content(problem, tc.document, str(path))
-    reverify(problem, tc.document, choice, str(path), progress=progress)
-    return choice, sha
+    check_tuning_content(problem, tc.document, tc.source)
+    reverify(problem, tc.document, choice, tc.source, progress=progress)
+    return choice

@@ -200,12 +200,25 @@ def _stop_local_pool(pool) -> None:
         proc.terminate()
 
 
+def _collect(completed, futs, cases, rows, say) -> None:
+    """Rows in case order as the futures complete; a worker that died is a failed row.
+    Raises KeyboardInterrupt between cases when an interrupt was requested."""
+    from ribbonopt import interrupt
+
+    for done, fut in enumerate(completed, 1):
+        i = futs[fut]
+        try:
+            rows[i] = fut.result()
+        except Exception as exc:  # the worker itself died (BrokenProcessPool and the like)
+            rows[i] = {"case": cases[i], "ok": False, "error": f"worker failed: {exc}"}
+        say(done, len(cases))
+        interrupt.check()
+
+
 def run_sweep(raw: dict, source: str, overrides: list[Override], stage: str, options: dict | None = None, *,
               workers: int | None = None, scheduler: str | None = None, progress=None) -> SweepResult:
     """All cases, in parallel; ``progress(done, total)`` after each. On Ctrl-C the pending
     cases are cancelled and the result holds the finished rows, with ``interrupted`` set."""
-    from ribbonopt import interrupt
-
     options = options or {}
     cases = expand_cases(overrides)
     say = progress or (lambda done, total: None)
@@ -223,14 +236,7 @@ def run_sweep(raw: dict, source: str, overrides: list[Override], stage: str, opt
         try:
             futs = {client.submit(run_case, raw, source, c, stage, options, pure=False): i for i, c in enumerate(cases)}
             try:
-                for done, fut in enumerate(as_completed(futs), 1):
-                    i = futs[fut]
-                    try:
-                        rows[i] = fut.result()
-                    except Exception as exc:  # the worker itself died
-                        rows[i] = {"case": cases[i], "ok": False, "error": f"worker failed: {exc}"}
-                    say(done, len(cases))
-                    interrupt.check()
+                _collect(as_completed(futs), futs, cases, rows, say)
             except KeyboardInterrupt:
                 interrupted = True
                 client.cancel(list(futs))
@@ -243,14 +249,7 @@ def run_sweep(raw: dict, source: str, overrides: list[Override], stage: str, opt
         pool = ProcessPoolExecutor(max_workers=workers, initializer=_ignore_sigint)
         try:
             futs = {pool.submit(run_case, raw, source, c, stage, options): i for i, c in enumerate(cases)}
-            for done, fut in enumerate(done_futures(futs), 1):
-                i = futs[fut]
-                try:
-                    rows[i] = fut.result()
-                except Exception as exc:  # BrokenProcessPool and the like
-                    rows[i] = {"case": cases[i], "ok": False, "error": f"worker failed: {exc}"}
-                say(done, len(cases))
-                interrupt.check()
+            _collect(done_futures(futs), futs, cases, rows, say)
         except KeyboardInterrupt:
             interrupted = True
             _stop_local_pool(pool)
