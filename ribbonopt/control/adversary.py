@@ -1,6 +1,6 @@
 """The adversarial scenario search: a screening pool and a local search for the scenario
-that violates a design's guarantees most (mode-1 damping below the achieved worst case,
-or another mode below its floor)."""
+that violates a design's guarantees most (the objective, mode-1 damping by default,
+below the achieved worst case, or another mode below its floor)."""
 
 from __future__ import annotations
 
@@ -68,7 +68,7 @@ def adversary(P: DesignSet, problem: Problem, chain, params: ControllerParams, t
     def margin_on(bank, quick=False):
         # screening many candidates needs ranks, not digits: a shorter continuation
         ev = evaluate(bank, params, steps=4, newton=3) if quick else evaluate(bank, params)
-        m1 = ev.zeta[:, 0] - target
+        m1 = P.objective.of(ev) - target
         mo = np.where(bank.other_modes, ev.zeta - P.floors[None, :], np.inf).min(axis=1)
         return np.minimum(m1, mo)
 

@@ -10,6 +10,7 @@ from ribbonopt.control.bank import ScenarioPlants
 from ribbonopt.control.directions import LoopDirections
 from ribbonopt.control.evaluate import Evaluation, evaluate
 from ribbonopt.control.nlp import force_amplitude_N
+from ribbonopt.control.objectives import BoundObjective, objective_for
 from ribbonopt.control.structure import ControllerParams
 from ribbonopt.problem.schema import TuningSpec
 
@@ -30,8 +31,14 @@ class DesignSet:
     actuator: int = 0
     sensor: int = 0
     directions: LoopDirections | None = None
+    #: what is maximised (default: the problem's ``tuning.objective``)
+    objective: BoundObjective | None = None
 
     _evaluations: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        if self.objective is None:
+            self.objective = objective_for(self.spec, self.plants)
 
     def evaluation(self, params: ControllerParams) -> Evaluation:
         """Full continuation on the design set. Scenarios are only ever appended and each is
@@ -49,11 +56,17 @@ class DesignSet:
         return ev
 
     def score(self, params: ControllerParams):
-        """(worst ζ1, worst margin of the other modes, force ratio, evaluation) on the set."""
+        """(worst objective, worst margin of the other modes, force ratio, evaluation) on
+        the set; the objective is ζ₁ unless the problem names another."""
         ev = self.evaluation(params)
         live = self.plants.bank.other_modes
         marg = (ev.zeta - self.floors[None, :])[live].min() if live.any() else np.inf
         fr = float(np.max(force_amplitude_N(params, self.omega1, self.spec.design_acceleration_m_per_s2))) / self.f_avail
         if not ev.converged.all():
             return -np.inf, -np.inf, fr, ev
-        return float(ev.zeta[:, 0].min()), float(marg), fr, ev
+        return float(self.objective.of(ev).min()), float(marg), fr, ev
+
+    @staticmethod
+    def worst_zeta1(ev: Evaluation) -> float:
+        """Worst ζ₁ of an evaluation (−inf when a pole was lost), whatever the objective."""
+        return float(ev.zeta[:, 0].min()) if ev.converged.all() else -np.inf

@@ -1,7 +1,8 @@
 """Robust tuning as a smooth NLP in CasADi, solved by IPOPT.
 
     maximise t  over θ = (g, d, f_lp), t
-    subject to  ζ_{s,1}(θ) ≥ t,  ζ_{s,j}(θ) ≥ bound_j (j ≥ 2),  for every scenario s,
+    subject to  J_s(θ) ≥ t (the objective: ζ₁ by default, see control/objectives.py),
+                ζ_{s,j}(θ) ≥ bound_j (j ≥ 2),  for every scenario s,
                 g |H(iω₁ₛ)| a_design ≤ F_available,  bounds on θ.
 
 The damping ratios and their exact gradients come from root continuation plus implicit
@@ -19,7 +20,8 @@ import numpy as np
 
 from ribbonopt import interrupt
 from ribbonopt.control.evaluate import PlantBank
-from ribbonopt.control.sensitivity import damping_gradient
+from ribbonopt.control.objectives import OBJECTIVES, BoundObjective
+from ribbonopt.control.sensitivity import pole_gradient
 from ribbonopt.control.structure import ControllerParams, filter_tf
 
 __all__ = ["NlpSolution", "solve_tuning_nlp", "force_amplitude_N"]
@@ -51,8 +53,9 @@ class _Constraints:
     """c(x) and its Jacobian with a one-point cache (IPOPT asks for both at the same x)."""
 
     def __init__(self, bank, base: ControllerParams, scale, mode_bounds, omega1, design_acc, f_avail,
-                 start_poles: np.ndarray | None = None):
+                 start_poles: np.ndarray | None = None, objective: BoundObjective | None = None):
         self.bank, self.base, self.scale = bank, base, np.asarray(scale, float)
+        self.objective = objective or OBJECTIVES["worst_zeta1"].bind(bank.structural_z[0, 0], base.sample_time_s)
         self.mb, self.w1, self.acc, self.fa = mode_bounds, omega1, design_acc, f_avail
         self.live = bank.coupled
         self.first = np.zeros_like(self.live)
@@ -74,12 +77,12 @@ class _Constraints:
         self.count += 1
         p = self.params(x)
         with np.errstate(all="ignore"):
-            ev, dz = damping_gradient(self.bank, p, z_prev=self._z, params_prev=self._p)
+            ev, dpole, dz = pole_gradient(self.bank, p, z_prev=self._z, params_prev=self._p)
         if ev.converged.all():
             self._z, self._p = ev.z, p
         t = x[3]
-        c1 = ev.zeta[:, 0] - t
-        J1 = np.hstack([dz[:, 0, :] * self.scale, -np.ones((len(c1), 1))])
+        c1 = self.objective.of(ev) - t
+        J1 = np.hstack([self.objective.gradient(ev, dz, dpole) * self.scale, -np.ones((len(c1), 1))])
         mask = self.live & ~self.first
         c2 = (ev.zeta - self.mb[None, :])[mask]
         J2 = np.hstack([dz[mask] * self.scale, np.zeros((int(mask.sum()), 1))])
@@ -161,12 +164,14 @@ def _callbacks(con: _Constraints, nx: int, nc: int, keep: list):
 
 def solve_tuning_nlp(bank: PlantBank, base: ControllerParams, *, bounds: dict, mode_bounds: np.ndarray,
                      omega1: np.ndarray, force_available_N: float, design_acc: float,
-                     max_iter: int = 40, start_poles: np.ndarray | None = None) -> NlpSolution:
+                     max_iter: int = 40, start_poles: np.ndarray | None = None,
+                     objective: BoundObjective | None = None) -> NlpSolution:
     """``base`` carries the start point and the fixed parts (variant, sign, high-pass, Ts);
-    ``start_poles``, the continuation's poles at ``base``, spare the first evaluation's."""
+    ``start_poles``, the continuation's poles at ``base``, spare the first evaluation's;
+    ``objective`` is what t bounds (default: ζ₁)."""
     x0g, x0d, x0l = base.gains_Ns_per_m[0], base.delay_s / base.sample_time_s, base.lowpass_hz
     scale = (max(abs(x0g), 100.0), max(x0d, 10.0), max(x0l, 1.0))
-    con = _Constraints(bank, base, scale, mode_bounds, omega1, design_acc, force_available_N, start_poles)
+    con = _Constraints(bank, base, scale, mode_bounds, omega1, design_acc, force_available_N, start_poles, objective)
     nc = len(con.compute(np.r_[x0g / scale[0], x0d / scale[1], x0l / scale[2], 0.0])[0])
     keep: list = []
     cb = _callbacks(con, 4, nc, keep)
@@ -178,7 +183,7 @@ def solve_tuning_nlp(bank: PlantBank, base: ControllerParams, *, bounds: dict, m
     lbx = [bounds["gain"][0] / scale[0], bounds["delay_samples"][0] / scale[1], bounds["lowpass_hz"][0] / scale[2], -1.0]
     ubx = [bounds["gain"][1] / scale[0], bounds["delay_samples"][1] / scale[1], bounds["lowpass_hz"][1] / scale[2], 1.0]
     c0, _, ev0 = con.compute(np.r_[x0g / scale[0], x0d / scale[1], x0l / scale[2], 0.0])
-    t0 = float(ev0.zeta[:, 0].min())
+    t0 = float(con.objective.of(ev0).min())
     xinit = np.r_[x0g / scale[0], x0d / scale[1], x0l / scale[2], t0]
     interrupt.check()
     sol = solver(x0=xinit, lbx=lbx, ubx=ubx, lbg=0.0, ubg=np.inf)

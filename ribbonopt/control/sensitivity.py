@@ -15,13 +15,20 @@ from ribbonopt.control.evaluate import Evaluation, PlantBank, evaluate, evaluate
 from ribbonopt.control.loop_tf import filter_at
 from ribbonopt.control.structure import ControllerParams
 
-__all__ = ["damping_gradient"]
+__all__ = ["damping_gradient", "pole_gradient"]
 
 
 def damping_gradient(bank: PlantBank, params: ControllerParams, ev: Evaluation | None = None,
                      z_prev: np.ndarray | None = None, params_prev: ControllerParams | None = None):
     """Returns (evaluation, dζ/dθ with shape (S, n_modes, 3)); ``z_prev`` (the poles of
     the design ``params_prev``) warm-starts."""
+    ev, _, dzeta = pole_gradient(bank, params, ev, z_prev, params_prev)
+    return ev, dzeta
+
+
+def pole_gradient(bank: PlantBank, params: ControllerParams, ev: Evaluation | None = None,
+                  z_prev: np.ndarray | None = None, params_prev: ControllerParams | None = None):
+    """Returns (evaluation, dz/dθ, dζ/dθ), the derivatives with shape (S, n_modes, 3)."""
     if ev is None:
         ev = evaluate(bank, params) if z_prev is None else evaluate_from(bank, params, z_prev,
                                                                              params_prev=params_prev)
@@ -47,4 +54,4 @@ def damping_gradient(bank: PlantBank, params: ControllerParams, ev: Evaluation |
     n3 = np.abs(L) ** 3
     dL = dz / z[..., None]
     dzeta = (-(v**2) / n3)[..., None] * dL.real + (u * v / n3)[..., None] * dL.imag
-    return ev, dzeta
+    return ev, dz, dzeta

@@ -77,6 +77,11 @@ class TuningResult:
     #: the floors the optimiser designed to: ``floors`` plus FLOOR_BACKOFF (capped at the
     #: open-loop damping), so unseen scenarios do not cross the real ones
     design_floors: np.ndarray | None = None
+    #: what was maximised (control/objectives.py), its worst value over the design set,
+    #: and the reference frequency it is measured against
+    objective: str = "worst_zeta1"
+    worst_case_objective: float | None = None
+    objective_reference_rad_s: float | None = None
 
     def to_json(self) -> dict:
         p = self.params
@@ -123,6 +128,8 @@ class TuningResult:
                                  "delay_s": self.loop.delay_s},
             "solver": self.stats,
             "loop": None if self.directions is None else self.directions.to_json(),
+            "objective": {"kind": self.objective, "worst_value": self.worst_case_objective,
+                          "reference_rad_s": self.objective_reference_rad_s},
         }
         return js
 
@@ -197,7 +204,7 @@ def _starts(P: DesignSet, corner_idx: np.ndarray, variants, n_best: int = 3) -> 
             # start points only: IPOPT refines and every result is re-verified
             ev = evaluate_batch(sub, base, G, D, L, steps=4, newton=3, refinements=0)
             marg = np.where(live[None], ev.zeta - P.floors[None, None, :], np.inf).min(axis=(1, 2))
-            z1 = ev.zeta[:, :, 0].min(axis=1)
+            z1 = P.objective.of(ev).min(axis=1)
             good = ev.converged.all(axis=(1, 2)) & (marg >= 0)
             for i in np.nonzero(good)[0]:
                 found.append((float(z1[i]), base.with_(gains_Ns_per_m=(float(G[i]),), delay_s=float(D[i]),
@@ -221,7 +228,7 @@ def _rerank(P: DesignSet, found):
         ev = evaluate(P.plants.bank, p, steps=4, newton=3)
         marg = float(np.where(live, ev.zeta - P.floors[None, :], np.inf).min())
         ok = bool(ev.converged.all())
-        out.append(((ok and marg >= 0), float(ev.zeta[:, 0].min()) if ok else -np.inf, p))
+        out.append(((ok and marg >= 0), float(P.objective.of(ev).min()) if ok else -np.inf, p))
     out.sort(key=lambda t: (not t[0], -t[1]))
     return [(z, p) for _, z, p in out]
 
@@ -236,13 +243,13 @@ def _solve(P: DesignSet, starts: list[ControllerParams]) -> tuple[ControllerPara
         ev = P.evaluation(st)  # needed below anyway, and it spares the NLP its first continuation
         sol = solve_tuning_nlp(P.plants.bank, st, bounds=bounds, mode_bounds=P.floors, omega1=P.omega1,
                                force_available_N=P.f_avail, design_acc=sp.design_acceleration_m_per_s2,
-                               start_poles=ev.z if ev.converged.all() else None)
+                               start_poles=ev.z if ev.converged.all() else None, objective=P.objective)
         sols.append(sol)
         for cand in (sol.params, st):  # the start is feasible: never return worse than it
-            z1, marg, fr, _ = P.score(cand)
+            z1, marg, fr, ev = P.score(cand)
             # mode 1 must stay damped in every scenario: a candidate that drives it unstable
             # somewhere is no design, however its other constraints look
-            if marg >= -1e-7 and fr <= 1 + 1e-7 and z1 > 0 and z1 > best_z:
+            if marg >= -1e-7 and fr <= 1 + 1e-7 and P.worst_zeta1(ev) > 0 and z1 > best_z:
                 best, best_z = cand, z1
     return best, best_z, sols
 
@@ -317,7 +324,8 @@ def tune(problem: Problem, loop: LoopModel, *, progress=None, compare_nominal: b
         if best2 is not None:
             best, best_z = best2, z2
     t_opt = time.perf_counter() - t0
-    z1, marg, fr, ev = P.score(best)
+    j_worst, marg, fr, ev = P.score(best)
+    z1 = P.worst_zeta1(ev)
     z_ol = float(plants.open_loop_zeta[:, 0].min())
     if z1 - z_ol < MIN_USEFUL_GAIN_IN_DAMPING:
         binding = ("the force demand (the pair's force range at the design response)" if fr > 0.99 else
@@ -327,8 +335,8 @@ def tune(problem: Problem, loop: LoopModel, *, progress=None, compare_nominal: b
     i_worst = int(np.argmin(ev.zeta[:, 0]))
     live = plants.bank.other_modes
     if nominal_design is not None:
-        nz1, nmarg, nfr, _ = P.score(nominal_design)
-        nominal_score = {"worst_case_zeta1": nz1, "min_margin_other_modes": nmarg, "force_ratio": nfr,
+        _, nmarg, nfr, nev = P.score(nominal_design)
+        nominal_score = {"worst_case_zeta1": P.worst_zeta1(nev), "min_margin_other_modes": nmarg, "force_ratio": nfr,
                          "meets_constraints": bool(nmarg >= -1e-7 and nfr <= 1 + 1e-7)}
         nominal_score.update(_scaled_to_feasible(P, nominal_design))
     heldout = design_check = cert = None
@@ -357,7 +365,8 @@ def tune(problem: Problem, loop: LoopModel, *, progress=None, compare_nominal: b
         force_amplitude_N=float(np.max(force_amplitude_N(best, P.omega1, sp.design_acceleration_m_per_s2))),
         force_available_N=f_avail, heldout=heldout, design_check=design_check, heldout_ok=ok, certificate=cert,
         nominal_design=nominal_design, nominal_score=nominal_score, loop=loop, stats=stats, plants=plants,
-        directions=dirs, design_floors=P.floors.copy())
+        directions=dirs, design_floors=P.floors.copy(), objective=P.objective.name, worst_case_objective=j_worst,
+        objective_reference_rad_s=P.objective.w_ref_rad_s)
 
 
 def _scan_scenarios(plants: ScenarioPlants, extra=()) -> np.ndarray:
@@ -385,8 +394,8 @@ def _available_force_along(problem: Problem, d: LoopDirections) -> float:
 def _scaled_to_feasible(P: DesignSet, design: ControllerParams) -> dict:
     """The largest fraction of a design's gain that meets every constraint on the set."""
     def feasible(f):
-        z1, marg, fr, _ = P.score(design.with_(gains_Ns_per_m=(design.gains_Ns_per_m[0] * f,)))
-        return marg >= -1e-7 and fr <= 1 + 1e-7, z1
+        _, marg, fr, ev = P.score(design.with_(gains_Ns_per_m=(design.gains_Ns_per_m[0] * f,)))
+        return marg >= -1e-7 and fr <= 1 + 1e-7, P.worst_zeta1(ev)
 
     ok, z1 = feasible(1.0)
     z_open = float(P.plants.open_loop_zeta[:, 0].min())  # zero gain: the open loop

@@ -262,6 +262,7 @@ def _tuning(r: TableReader, problem_actuators, problem_sensors) -> TuningSpec:
     margin = r.raw("other_mode_margin_percent", None)
     spec = TuningSpec(
         variant=r.string("variant", _d(TuningSpec, "variant"), choices=_kinds(TuningSpec, "variant")),
+        objective=r.string("objective", _d(TuningSpec, "objective"), choices=_kinds(TuningSpec, "objective")),
         loop=r.string("loop", _d(TuningSpec, "loop"), choices=_kinds(TuningSpec, "loop")),
         actuator=act, sensor=sen,
         sample_time_s=r.number("sample_time_s", _d(TuningSpec, "sample_time_s"), positive=True, maximum=0.05),

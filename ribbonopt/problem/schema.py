@@ -132,6 +132,8 @@ class TuningSpec:
     """Robust tuning of the delayed feedback (see docs/control.md)."""
 
     variant: Literal["velocity", "acceleration", "auto"] = "auto"
+    #: what the tuner maximises in the worst case (control/objectives.py has one entry per kind)
+    objective: Literal["worst_zeta1", "worst_decay_rate"] = "worst_zeta1"
     loop: Literal["single", "modal"] = "single"  # modal: all sensors (modal filter) and all pairs
     actuator: str | None = None  # default: the first actuator
     sensor: str | None = None  # default: the first sensor

@@ -77,6 +77,7 @@ def design_report(problem, folder: Path) -> str:
                 ["delay", f"{1e3 * tun['delay_s']:.1f} ms"],
                 ["filter", f"{tun['filter']['highpass_hz']:g}–{tun['filter']['lowpass_hz']:.3g} Hz"],
                 ["loop", (tun.get("loop") or {}).get("kind", "single")],
+                ["objective", _objective_text(tun.get("objective"))],
                 ["mode-1 damping, open loop", f"{100 * tun['open_loop_zeta1']:.2f} %"],
                 ["mode-1 damping, empty bridge", f"{100 * tun['nominal_zeta1']:.2f} %"],
                 ["mode-1 damping, worst case", f"{100 * tun['worst_case_zeta1']:.2f} % ({esc(tun['worst_scenario']['name'])})"],
@@ -120,3 +121,13 @@ def design_report(problem, folder: Path) -> str:
                                                            f"{hc.get('max_spool_difference', float('nan')):.2g}"]])
             + table(["file", "SHA-256"], [[k, v] for k, v in man["files"].items()]))))
     return page(f"Design report: {problem.name}", secs, subtitle=f"Problem file {problem.source_file}.")
+
+
+def _objective_text(obj) -> str:
+    """What the tuner maximised, and its worst value when it is not ζ₁ itself."""
+    if not obj or obj.get("kind", "worst_zeta1") == "worst_zeta1":
+        return "worst-case mode-1 damping ratio"
+    v, w = obj.get("worst_value"), obj.get("reference_rad_s")
+    if v is None or w is None:
+        return esc(str(obj.get("kind")))
+    return f"worst-case mode-1 decay rate {v * w:.3f} 1/s (= {100 * v:.2f} % at ω₁ = {w:.3f} rad/s)"

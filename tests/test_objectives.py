@@ -1,0 +1,112 @@
+"""Tuning objectives: one registry, exact gradients, and each design best for its own objective."""
+
+from __future__ import annotations
+
+import dataclasses
+import typing
+
+import numpy as np
+import pytest
+
+from ribbonopt.actuator.force_control import equivalent_loop
+from ribbonopt.control.bank import build_plants
+from ribbonopt.control.design_set import DesignSet
+from ribbonopt.control.evaluate import evaluate
+from ribbonopt.control.objectives import OBJECTIVES
+from ribbonopt.control.scenarios import ScenarioSpace, design_scenarios
+from ribbonopt.control.sensitivity import pole_gradient
+from ribbonopt.control.structure import ControllerParams
+from ribbonopt.control.tuning import _available_force_along, _directions, _solve, design_floors
+from ribbonopt.model.analysis import build_chain
+from ribbonopt.problem.schema import TuningSpec
+
+# set-up A's shipped design (docs/control.md)
+DESIGN = ControllerParams((6403.053,), 0.15774, 0.2, 1.0, variant="acceleration", signs=(-1.0,), sample_time_s=1e-3)
+
+
+def test_the_registry_and_the_schema_name_the_same_objectives():
+    hints = typing.get_type_hints(TuningSpec)
+    assert set(typing.get_args(hints["objective"])) == set(OBJECTIVES)
+    assert TuningSpec().objective == "worst_zeta1"
+
+
+@pytest.fixture(scope="module")
+def design_set(default_problem):
+    p = default_problem
+    chain = build_chain(p)
+    dirs = _directions(p, chain, 0, 0)
+    space = ScenarioSpace(p.bridge.length_m, p.tuning.max_pedestrians, p.tuning.pedestrian_mass_range_kg)
+    scs = design_scenarios(space, n_random=4, seed=3)
+    plants = build_plants(p, scs, equivalent_loop(p).equivalent, p.tuning.sample_time_s, chain=chain, directions=dirs)
+
+    def make(objective: str) -> DesignSet:
+        spec = dataclasses.replace(p.tuning, objective=objective)
+        return DesignSet(spec, plants, design_floors(spec, plants.open_loop_zeta), 2 * np.pi * plants.open_loop_hz[:, 0],
+                         _available_force_along(p, dirs), 0, 0, dirs)
+
+    return make
+
+
+def test_decay_rate_is_zeta_times_omega_over_the_reference(design_set):
+    P = design_set("worst_decay_rate")
+    ev = evaluate(P.plants.bank, DESIGN)
+    s = np.log(ev.z[:, 0]) / DESIGN.sample_time_s
+    w_ref = abs(np.log(P.plants.bank.structural_z[0, 0])) / DESIGN.sample_time_s
+    np.testing.assert_allclose(P.objective.of(ev), ev.zeta[:, 0] * np.abs(s) / w_ref, rtol=1e-12)
+    # on the empty deck (scenario 0) the decay objective is within the frequency shift of ζ₁
+    assert abs(P.objective.of(ev)[0] / ev.zeta[0, 0] - np.abs(s[0]) / w_ref) < 1e-12
+
+
+@pytest.mark.parametrize("name", sorted(OBJECTIVES))
+def test_objective_gradient_matches_finite_differences(design_set, name):
+    P = design_set(name)
+    bank = P.plants.bank.subset([0, 1, 2])
+    ev, dz, dzeta = pole_gradient(bank, DESIGN)
+    grad = P.objective.gradient(ev, dzeta, dz)
+    for k, (field, h) in enumerate((("gain", 1e-3), ("delay", 1e-3), ("lowpass", 1e-5))):
+        def at(step):
+            if field == "gain":
+                q = DESIGN.with_(gains_Ns_per_m=(DESIGN.gains_Ns_per_m[0] * (1 + step),))
+                dx = DESIGN.gains_Ns_per_m[0] * step
+            elif field == "delay":
+                q = DESIGN.with_(delay_s=DESIGN.delay_s + step * DESIGN.sample_time_s)
+                dx = step  # θ counts the delay in samples
+            else:
+                q = DESIGN.with_(lowpass_hz=DESIGN.lowpass_hz * (1 + step))
+                dx = DESIGN.lowpass_hz * step
+            return P.objective.of(evaluate(bank, q, steps=12, newton=8)), dx
+        (jp, dx), (jm, _) = at(h), at(-h)
+        fd = (jp - jm) / (2 * dx)
+        np.testing.assert_allclose(grad[:, k], fd, rtol=2e-4, atol=1e-9 * np.abs(fd).max())
+
+
+def test_each_design_is_the_better_one_for_its_own_objective(design_set):
+    Pz, Pd = design_set("worst_zeta1"), design_set("worst_decay_rate")
+    best_z, jz, _ = _solve(Pz, [DESIGN])
+    best_d, jd, _ = _solve(Pd, [DESIGN])
+    assert best_z is not None and best_d is not None
+    # both meet every floor and the force range on the same scenarios
+    for P, b in ((Pz, best_z), (Pd, best_d)):
+        _, marg, fr, _ = P.score(b)
+        assert marg >= -1e-7 and fr <= 1 + 1e-7
+    # each wins on its own objective, by more than IPOPT's tolerance (1e-7 on the scaled
+    # problem, 1e-6 allowed): the crowds lower ω₁, so the decay objective weighs them more
+    assert Pz.score(best_z)[0] - Pz.score(best_d)[0] > 1e-5
+    assert Pd.score(best_d)[0] - Pd.score(best_z)[0] > 1e-5
+
+
+def test_the_problem_file_names_the_objective(tmp_path, default_problem):
+    from ribbonopt.errors import ProblemError
+    from ribbonopt.problem.loader import load_problem
+
+    text = open(default_problem.source_file, encoding="utf-8").read()
+    assert "[tuning]" not in text  # the shipped problem takes the defaults
+    bad = tmp_path / "bad.toml"
+    bad.write_text(text + '\n[tuning]\nobjective = "fastest"\n', encoding="utf-8")
+    with pytest.raises(ProblemError) as err:
+        load_problem(bad)
+    msg = str(err.value)
+    assert "objective" in msg and "fastest" in msg and "worst_decay_rate" in msg
+    good = tmp_path / "good.toml"
+    good.write_text(text + '\n[tuning]\nobjective = "worst_decay_rate"\n', encoding="utf-8")
+    assert load_problem(good).tuning.objective == "worst_decay_rate"
