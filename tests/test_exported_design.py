@@ -14,7 +14,7 @@ import pytest
 
 from ribbonopt.actuator.pneumatics import LoopModel
 from ribbonopt.cli.main import main
-from ribbonopt.codegen.config import RuntimeConfig
+from ribbonopt.codegen.manifest import read_manifest
 from ribbonopt.codegen.runtime_loop import runtime_mode_damping
 from ribbonopt.control.plant import continuous_plant, sample_plant
 from ribbonopt.control.structure import ControllerParams
@@ -38,8 +38,7 @@ def exported(default_problem, tmp_path_factory):
     (d / "t.json").write_text(json.dumps(tuning))
     assert main(["export", str(default_problem.source_file), "--tuning", str(d / "t.json"), "--out", str(d / "pkg"),
                  "--no-compile-check"]) == 0
-    manifest = json.loads((d / "pkg" / "manifest.json").read_text())
-    return tuning, manifest
+    return tuning, read_manifest(d / "pkg")  # the package read back, through its one reader
 
 
 def _plants(problem, tuning):
@@ -63,14 +62,14 @@ def _worst_deviation(problem, tuning, cfg) -> float:
 
 def test_the_package_has_the_designed_damping_in_every_mode(default_problem, exported):
     tuning, manifest = exported
-    cfg = RuntimeConfig.from_json(manifest["runtime"])
+    cfg = manifest.runtime()
     assert _worst_deviation(default_problem, tuning, cfg) < TOLERANCE
 
 
 @pytest.mark.parametrize("defect", ["delay one sample late", "gain 2 % high"])
 def test_a_defect_in_the_package_fails_the_check(default_problem, exported, defect):
     tuning, manifest = exported
-    cfg = RuntimeConfig.from_json(manifest["runtime"])
+    cfg = manifest.runtime()
     if defect.startswith("delay"):
         bad = replace(cfg, delay_n0=cfg.delay_n0 + 1)
     else:

@@ -72,17 +72,12 @@ def test_a_set_up_b_sweep_simulates_with_the_modal_loop(tmp_path, capsys, setup_
 
 
 def test_the_published_schema_is_current_and_the_tuning_files_follow_it(b_tuning):
-    import subprocess
-    import sys
-
     from conftest import ROOT
     from ribbonopt.control.tuned_controller import TUNING_SCHEMA
 
     jsonschema = pytest.importorskip("jsonschema")
     doc = ROOT / "docs" / "schemas" / "tuning.schema.json"
-    out = subprocess.run([sys.executable, "-m", "ribbonopt.control.tuned_controller"], capture_output=True, text=True,
-                         check=True).stdout
-    assert json.loads(doc.read_text()) == json.loads(out), "regenerate docs/schemas/tuning.schema.json"
+    assert json.loads(doc.read_text()) == TUNING_SCHEMA, "regenerate: python -m ribbonopt.stages.schemas"
     jsonschema.validate(b_tuning, TUNING_SCHEMA)
     with pytest.raises(jsonschema.ValidationError):
         jsonschema.validate({**b_tuning, "gain_Ns_per_m": True}, TUNING_SCHEMA)

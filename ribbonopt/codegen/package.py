@@ -21,6 +21,7 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
+from ribbonopt.codegen.manifest import load_manifest
 from ribbonopt.errors import ProblemError
 
 __all__ = ["write_package", "check_package", "PackageCheck"]
@@ -94,15 +95,8 @@ def check_package(folder: str | Path, expected: dict[str, str] | None = None) ->
     with ``expected`` (the files the design generates now) also every byte."""
     folder = Path(folder)
     mpath = folder / "manifest.json"
-    try:
-        manifest = json.loads(mpath.read_bytes())
-    except FileNotFoundError:
-        raise ProblemError("no manifest.json: not a ribbonopt package", file=str(folder)) from None
-    except (OSError, ValueError, RecursionError) as exc:
-        raise ProblemError(f"manifest.json cannot be read: {type(exc).__name__}", file=str(folder)) from None
-    listed = manifest.get("files") if isinstance(manifest, dict) else None
-    if not isinstance(listed, dict) or not listed or not all(isinstance(v, str) for v in listed.values()):
-        raise ProblemError("manifest.json lists no files with their SHA-256", file=str(mpath), key="files")
+    manifest = load_manifest(folder)
+    listed = manifest["files"]
     for name in sorted(listed):
         if Path(name).name != name or name in (".", ".."):
             raise ProblemError(f"the manifest lists {name!r}, which is not a plain file name", file=str(mpath),

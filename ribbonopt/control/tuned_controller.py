@@ -70,7 +70,7 @@ _SCENARIO = {"type": "object", "required": ["masses_kg", "positions_m"],
 #: JSON Schema (draft 2020-12) of ``tuning.json``: what :meth:`TunedController.from_json`
 #: and the re-verification read (the file holds more: solver statistics, certificates,
 #: held-out results). docs/schemas/tuning.schema.json is written from it
-#: (``python -m ribbonopt.control.tuned_controller``) and a test keeps the two equal.
+#: (``python -m ribbonopt.stages.schemas``) and a test keeps the two equal.
 TUNING_SCHEMA = {
     "$schema": "https://json-schema.org/draft/2020-12/schema",
     "$id": "https://ribbonopt.invalid/schemas/tuning.schema.json",
@@ -247,7 +247,3 @@ def controller_for(problem, js, source: str) -> ControllerChoice:
     tc = TunedController.from_json(js, source)
     tc.check_problem(problem)
     return tc.choice(problem)
-
-
-if __name__ == "__main__":  # python -m ribbonopt.control.tuned_controller > docs/schemas/tuning.schema.json
-    print(json.dumps(TUNING_SCHEMA, indent=2, sort_keys=True))

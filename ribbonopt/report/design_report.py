@@ -7,7 +7,13 @@ import base64
 import json
 from pathlib import Path
 
+from ribbonopt.actuator.artefact import read_force_loop_response
+from ribbonopt.codegen.manifest import read_manifest
+from ribbonopt.control.tuned_controller import read_tuned_controller
+from ribbonopt.identify.artefact import read_identification_record
+from ribbonopt.model.artefact import read_model_record
 from ribbonopt.report.html import esc, page, table
+from ribbonopt.simulate.artefact import read_simulation_summary
 
 __all__ = ["design_report"]
 
@@ -20,6 +26,11 @@ def _img(path: Path, caption: str) -> str:
             f"<figcaption>{esc(caption)}</figcaption></figure>")
 
 
+def _doc(record) -> dict:
+    """A stage's document as its one reader checked it ({} when the stage did not run)."""
+    return {} if record is None else record.document
+
+
 def _js(path: Path) -> dict:
     try:
         return json.loads(path.read_text())
@@ -30,7 +41,7 @@ def _js(path: Path) -> dict:
 def design_report(problem, folder: Path) -> str:
     folder = Path(folder)
     secs = []
-    m = _js(folder / "model.json")
+    m = _doc(read_model_record(folder, missing_ok=True))
     b = problem.bridge
     secs.append(("The bridge and its model", (
         f"<p>{esc(problem.description)}</p>"
@@ -42,7 +53,7 @@ def design_report(problem, folder: Path) -> str:
                  enumerate(zip(m.get("frequencies_hz", []), m.get("mode_types", []), m.get("modal_masses_kg", []),
                                m.get("damping_ratios", [])))])
         + _img(folder / "mode_shapes.png", "mode shapes"))))
-    ident = _js(folder / "identification" / "identification.json")
+    ident = _doc(read_identification_record(folder, missing_ok=True))
     if ident:
         ff = ident.get("frequency_fit") or {}
         rows = [[k, f"{v:.6g}", "[{:.4g}, {:.4g}]".format(*ff["ci95"][k])] for k, v in (ff.get("values") or {}).items()]
@@ -58,7 +69,7 @@ def design_report(problem, folder: Path) -> str:
             + "".join(f"<p class='warn'>{esc(w)}</p>" for w in ident.get("warnings", []))
             + _img(folder / "identification" / "frequencies.png", "measured and model frequencies")
             + "<p>The full identification report: <code>identification/report.html</code>.</p>")))
-    act = _js(folder / "actuator" / "response.json")
+    act = read_force_loop_response(folder, missing_ok=True) or {}
     if act:
         secs.append(("The actuator", (
             f"<p>Two pneumatic muscles per pair, exact-linearisation force loop: −3 dB bandwidth "
@@ -67,7 +78,7 @@ def design_report(problem, folder: Path) -> str:
             f"c = {1e6 * act['equivalent_c_s2']:.1f} ms², θ = {1e3 * act['equivalent_delay_s']:.2f} ms; maximum muscle force "
             f"{act.get('max_muscle_force_N', float('nan')):.0f} N.</p>"
             + _img(folder / "actuator" / "force_loop_frf.png", "force-loop frequency response"))))
-    tun = _js(folder / "tuning.json")
+    tun = _doc(read_tuned_controller(folder / "tuning.json")[0]) if (folder / "tuning.json").is_file() else {}
     if tun:
         cert = tun.get("certificate") or {}
         ho = tun.get("heldout") or {}
@@ -89,7 +100,7 @@ def design_report(problem, folder: Path) -> str:
             ])
             + _img(folder / "tuning_plane.png", "worst-case mode-1 damping over gain and delay")
             + _img(folder / "damping_per_mode.png", "damping of every mode in every scenario"))))
-    sim = _js(folder / "simulation" / "summary.json")
+    sim = _doc(read_simulation_summary(folder, missing_ok=True))
     if sim:
         rows = []
         for c in sim.get("cases", []):
@@ -109,7 +120,7 @@ def design_report(problem, folder: Path) -> str:
             + _img(folder / "simulation" / "comfort_summary.png", "peak acceleration per load case")
             + "".join(_img(folder / "simulation" / c["case"] / "acceleration.png", f"{c['case']}: midspan acceleration")
                       for c in sim.get("cases", [])))))
-    man = _js(folder / "controller" / "manifest.json")
+    man = _doc(read_manifest(folder / "controller", missing_ok=True))
     if man:
         hc = _js(folder / "controller" / "host_check.json")
         secs.append(("Generated code", (

@@ -17,8 +17,12 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from ribbonopt.control.tuned_controller import read_tuned_controller
 from ribbonopt.errors import ProblemError
+from ribbonopt.identify.artefact import read_identification_record
 from ribbonopt.io.atomic import write_text
+from ribbonopt.model.artefact import read_model_record
+from ribbonopt.simulate.artefact import read_simulation_summary
 from ribbonopt.study.cache import StageCache, file_digest, stage_key
 
 __all__ = ["StudyResult", "run_study", "STAGES"]
@@ -205,31 +209,38 @@ def _export_and_time(design, folder: Path) -> None:
 
 
 def _summarise(stage: str, folder: Path) -> dict:
-    def js(p):
-        try:
-            return json.loads((folder / p).read_text())
-        except (FileNotFoundError, json.JSONDecodeError):
-            return {}
+    """The headline of a stage's artefact, read through that artefact's one reader."""
     if stage == "model":
-        m = js("model.json")
-        return {"frequencies_hz": m.get("frequencies_hz"), "midspan_sag_m": m.get("midspan_sag_m")}
+        m = read_model_record(folder, missing_ok=True)
+        return {} if m is None else {"frequencies_hz": list(m.frequencies_hz), "midspan_sag_m": m.midspan_sag_m}
     if stage == "identify":
-        i = js("identification/identification.json")
-        ff = i.get("frequency_fit") or {}
-        return {"fitted": ff.get("values"), "ci95": ff.get("ci95"), "modal_damping": i.get("modal_damping")}
+        i = read_identification_record(folder, missing_ok=True)
+        return {} if i is None else {"fitted": i.fitted or None, "ci95": {k: list(v) for k, v in i.ci95.items()} or None,
+                                     "modal_damping": {str(k): v for k, v in i.modal_damping.items()}}
     if stage == "tune":
-        t = js("tuning.json")
+        if not (folder / "tuning.json").is_file():
+            return {}
+        t = read_tuned_controller(folder / "tuning.json")[0].document
         return {k: t.get(k) for k in ("gain_Ns_per_m", "delay_s", "variant", "open_loop_zeta1", "nominal_zeta1",
                                        "worst_case_zeta1", "certified_sector")}
     if stage == "simulate":
-        s = js("simulation/summary.json")
-        return {"cases": {c["case"]: {r: c["runs"][r]["comfort_class"] for r in c["runs"]} |
-                          {"peak_uncontrolled": c["runs"]["uncontrolled"]["peak_acceleration_m_per_s2"],
-                           "peak_controlled": c["runs"]["controlled"]["peak_acceleration_m_per_s2"]}
-                          for c in s.get("cases", [])}}
+        s = read_simulation_summary(folder, missing_ok=True)
+        if s is None:
+            return {"cases": {}}
+        return {"cases": {c: {r: s.comfort_class(c, r) for r in s.cases[c]["runs"]} |
+                          {"peak_uncontrolled": s.peak(c, "uncontrolled"), "peak_controlled": s.peak(c, "controlled")}
+                          for c in s.cases}}
     if stage == "export":
-        return js("controller/host_check.json")
+        return _host_check(folder)
     return {}
+
+
+def _host_check(folder: Path) -> dict:
+    """The study's own record of the C-against-twin run (controller/host_check.json)."""
+    try:
+        return json.loads((folder / "controller" / "host_check.json").read_text())
+    except (FileNotFoundError, json.JSONDecodeError):
+        return {}
 
 
 def _write_report(design, folder: Path) -> None:

@@ -1,0 +1,75 @@
+"""``simulation/<case>/simulation.json`` and ``simulation/summary.json``: their schemas and
+their one reader (written by ``CaseResult.to_json`` through the simulate stage)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ribbonopt.io.artefact import NUMBER, NUMBERS, STRING, closed, open_object, read_artefact, schema_document
+
+__all__ = ["SIMULATION_FILE", "SUMMARY_FILE", "SIMULATION_SCHEMA", "SUMMARY_SCHEMA", "RUN_SCHEMA",
+           "SimulationSummary", "read_simulation_summary"]
+
+SIMULATION_FILE = "simulation.json"  # in simulation/<case>/
+SUMMARY_FILE = "summary.json"  # in simulation/, when more than one case ran
+
+RUN_SCHEMA = {
+    "type": "object", "description": "one run (uncontrolled or controlled) of a load case",
+    "required": ["peak_acceleration_m_per_s2", "max_rms_1s_m_per_s2", "comfort_class", "within_model_range"],
+    "properties": {
+        "peak_acceleration_m_per_s2": {**NUMBER, "minimum": 0, "description": "peak |a| at midspan (m/s²)"},
+        "max_rms_1s_m_per_s2": {**NUMBER, "minimum": 0},
+        "comfort_class": {"enum": ["CL1", "CL2", "CL3", "CL4"]},
+        "time_above_threshold_s": NUMBER, "threshold_m_per_s2": NUMBER,
+        "within_model_range": {"type": "boolean"}, "valid_until_s": NUMBER,
+        "muscle_force_min_N": NUMBER, "muscle_force_max_N": NUMBER, "muscle_force_limit_N": NUMBER,
+        "min_force_N": NUMBER, "pressure_max_bar": NUMBER, "pressure_limit_bar": NUMBER,
+        "contraction_range_pct": NUMBERS, "valve_saturated_s": NUMBER, "force_limited_s": NUMBER,
+        "safe_state_s": NUMBER, "final_pair_tension_N": NUMBERS},
+    "additionalProperties": False,
+}
+
+_CASE_BODY = {
+    "problem": STRING, "controller": {**STRING, "description": "where the controller came from"},
+    "load": open_object("the load as generated: kind, pacing, speed, weight, load factors …"),
+    "sample_time_s": NUMBER, "wall_time_s": NUMBER, "backend": {"enum": ["c", "python"]},
+    "runs": open_object("per run label", RUN_SCHEMA),
+    "reduction_peak_percent": NUMBER, "reduction_rms_percent": NUMBER,
+}
+_REQUIRED = ["problem", "controller", "case", "load", "runs"]
+
+SIMULATION_SCHEMA = schema_document(SIMULATION_FILE, "ribbonopt simulation of one load case (simulation.json)", closed(
+    _REQUIRED, {**_CASE_BODY, "case": open_object("the load case's settings (LoadCase fields)")}))
+
+SUMMARY_SCHEMA = schema_document(SUMMARY_FILE, "ribbonopt simulations of several load cases (simulation/summary.json)",
+                                 closed(["problem", "cases"], {
+                                     "problem": STRING,
+                                     "cases": {"type": "array", "items": closed(
+                                         _REQUIRED, {**_CASE_BODY, "case": {**STRING, "description": "the case's label"}})}}))
+
+
+@dataclass(frozen=True)
+class SimulationSummary:
+    """Per load case (by label): the runs' metrics and the reductions."""
+
+    problem: str
+    cases: dict  # label → {"runs": {label: metrics}, "reduction_peak_percent": …}
+    document: dict = field(default_factory=dict, repr=False, compare=False)
+
+    @staticmethod
+    def from_json(doc: dict) -> "SimulationSummary":
+        return SimulationSummary(str(doc["problem"]), {str(c["case"]): c for c in doc["cases"]}, doc)
+
+    def peak(self, case: str, run: str) -> float:
+        return float(self.cases[case]["runs"][run]["peak_acceleration_m_per_s2"])
+
+    def comfort_class(self, case: str, run: str) -> str:
+        return str(self.cases[case]["runs"][run]["comfort_class"])
+
+
+def read_simulation_summary(folder: str | Path, *, missing_ok: bool = False) -> SimulationSummary | None:
+    """From a results folder (the file is ``simulation/summary.json`` in it)."""
+    doc = read_artefact(Path(folder) / "simulation" / SUMMARY_FILE, SUMMARY_SCHEMA,
+                        "simulation summary (summary.json)", missing_ok=missing_ok)
+    return None if doc is None else SimulationSummary.from_json(doc)

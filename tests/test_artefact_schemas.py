@@ -1,0 +1,103 @@
+"""Every stage artefact has a published JSON Schema, its files follow it, and its one
+reader refuses a file that lacks what it needs."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from conftest import ROOT
+from ribbonopt.errors import ProblemError
+from ribbonopt.stages.schemas import ARTEFACT_SCHEMAS, schema_text
+
+jsonschema = pytest.importorskip("jsonschema")
+
+
+def test_docs_hold_the_current_schemas_and_each_is_a_valid_schema():
+    folder = ROOT / "docs" / "schemas"
+    assert sorted(p.name for p in folder.glob("*.schema.json")) == sorted(ARTEFACT_SCHEMAS)
+    for name, schema in ARTEFACT_SCHEMAS.items():
+        assert (folder / name).read_text(encoding="utf-8") == schema_text(schema), \
+            f"regenerate docs/schemas/{name}: python -m ribbonopt.stages.schemas"
+        jsonschema.Draft202012Validator.check_schema(schema)
+
+
+@pytest.fixture(scope="module")
+def artefacts(default_problem, tmp_path_factory):
+    """Each stage run once on the shipped problem (short loads, no figures)."""
+    from ribbonopt.codegen.export import export_controller
+    from ribbonopt.control.structure import ControllerParams
+    from ribbonopt.control.tuned_controller import ControllerChoice
+    from ribbonopt.simulate.loads import LoadCase
+    from ribbonopt.stages.actuator import write_force_loop_response
+    from ribbonopt.stages.identify import write_identification
+    from ribbonopt.stages.model import write_model
+    from ribbonopt.stages.simulate import write_simulations
+
+    d = tmp_path_factory.mktemp("artefacts")
+    p = default_problem
+    write_model(p, d, figures=False)
+    write_force_loop_response(p, d, figures=False)
+    write_identification(p, d, figures=False)
+    design = ControllerParams((6403.053,), 0.15774, 0.2, 1.0, variant="acceleration", signs=(-1.0,), sample_time_s=1e-3)
+    write_simulations(p, d, [LoadCase("free", 2.0), LoadCase("walk", 2.0)], ControllerChoice(design, 0, 0, "test"),
+                      "test", backend="python", figures=False)
+    (d / "controller").mkdir()
+    (d / "controller" / "manifest.json").write_text(export_controller(p, None, None).files["manifest.json"])
+    return d
+
+
+FILES = {"model.schema.json": "model.json", "actuator-response.schema.json": "actuator/response.json",
+         "identification.schema.json": "identification/identification.json",
+         "simulation.schema.json": "simulation/walk/simulation.json",
+         "simulation-summary.schema.json": "simulation/summary.json",
+         "manifest.schema.json": "controller/manifest.json"}
+
+
+@pytest.mark.parametrize("schema_name", sorted(FILES))
+def test_each_stage_writes_what_its_schema_says(artefacts, schema_name):
+    schema = ARTEFACT_SCHEMAS[schema_name]
+    doc = json.loads((artefacts / FILES[schema_name]).read_text())
+    jsonschema.validate(doc, schema)
+    # the top level is closed: a key the serialiser adds must be added to the schema too
+    with pytest.raises(jsonschema.ValidationError):
+        jsonschema.validate({**doc, "not_in_the_schema": 1}, schema)
+
+
+def test_the_readers_give_the_numbers_the_stages_computed(artefacts, default_problem):
+    from ribbonopt.codegen.manifest import read_manifest
+    from ribbonopt.identify.artefact import read_identification_record
+    from ribbonopt.model.analysis import analyse_model
+    from ribbonopt.model.artefact import read_model_record
+    from ribbonopt.simulate.artefact import read_simulation_summary
+
+    m = read_model_record(artefacts)
+    res = analyse_model(default_problem)
+    assert m.frequencies_hz == tuple(res.modes.frequencies_hz.tolist())
+    assert m.midspan_sag_m == res.op.midspan_sag_m
+    i = read_identification_record(artefacts)
+    assert set(i.fitted) == set(default_problem.identification.fit) and all(lo < i.fitted[k] < hi for k, (lo, hi) in i.ci95.items())
+    s = read_simulation_summary(artefacts)
+    assert set(s.cases) == {"free", "walk"}
+    walk = json.loads((artefacts / "simulation" / "walk" / "simulation.json").read_text())
+    assert s.peak("walk", "controlled") == walk["runs"]["controlled"]["peak_acceleration_m_per_s2"]
+    assert s.comfort_class("walk", "uncontrolled") == walk["runs"]["uncontrolled"]["comfort_class"]
+    man = read_manifest(artefacts / "controller")
+    assert man.runtime().n_sensors == len(default_problem.sensors)
+
+
+@pytest.mark.parametrize("damage, message", [
+    (lambda d: {k: v for k, v in d.items() if k != "frequencies_hz"}, "no 'frequencies_hz'"),
+    (lambda d: {**d, "midspan_sag_m": "0.21"}, "'midspan_sag_m' is str"),
+    (lambda d: [d], "top level is list"),
+])
+def test_a_damaged_model_file_is_refused_naming_the_key(artefacts, tmp_path, damage, message):
+    from ribbonopt.model.artefact import read_model_record
+
+    doc = json.loads((artefacts / "model.json").read_text())
+    (tmp_path / "model.json").write_text(json.dumps(damage(doc)))
+    with pytest.raises(ProblemError) as err:
+        read_model_record(tmp_path)
+    assert message in str(err.value) and "model.json" in str(err.value)
+    assert read_model_record(tmp_path / "absent", missing_ok=True) is None
