@@ -115,6 +115,13 @@ def tune(problem, *, certify: bool = True, progress=None):
 def tuned_controller(problem, result):
     """The tuned controller artefact of a :func:`tune` result (what ``tuning.json`` holds).
 
+    Parameters
+    ----------
+    problem : Problem
+        The problem the result was tuned on (its hash goes into the artefact).
+    result : TuningResult
+        What :func:`tune` returned.
+
     Returns
     -------
     TunedController
@@ -200,6 +207,22 @@ def control_loops(problem, controller, scenario: str | None = None):
     scenario as python-control ``StateSpace`` objects (delays as states, ``dt`` = Ts).
 
     Needs the optional extra: ``pip install 'ribbonopt[control]'``.
+
+    Parameters
+    ----------
+    problem : Problem
+    controller : TunedController
+        From :func:`tuned_controller` or ``read_tuned_controller(path)[0]``; its force-loop
+        model and loop weights are used.
+    scenario : str, optional
+        A scenario of the problem by name; default the empty deck.
+
+    Returns
+    -------
+    ControlLoops
+        ``.bridge`` (continuous, pair tension N → sensor accelerations m/s²), ``.plant``
+        (sampled at Ts with the force loop), ``.controller`` (filter and delay line as
+        states), ``.open`` and ``.closed``; discrete systems carry ``dt`` = Ts s.
     """
     from ribbonopt.actuator.pneumatics import LoopModel
     from ribbonopt.interop.python_control import control_loops as _loops

@@ -95,3 +95,14 @@ def test_documented_python_runs(path, monkeypatch, capsys):
     for code in doc_python(path):
         exec(compile(code, str(path), "exec"), ns)  # noqa: S102 (our own documentation)
     assert capsys.readouterr().out  # each walk prints what it shows
+
+
+def test_every_public_api_function_has_numpydoc_parameters_and_returns():
+    import inspect
+
+    import ribbonopt.api as api
+
+    for name in api.__all__:
+        doc = inspect.getdoc(getattr(api, name)) or ""
+        for section in ("Parameters\n----------", "Returns\n-------"):
+            assert section in doc, f"ro.{name} lacks a numpydoc '{section.splitlines()[0]}' section"
