@@ -185,3 +185,27 @@ def test_cli_writes_summary_series_and_figures(tmp_path, default_problem):
         assert z["controlled_midspan"].shape == (8000, 1)
     for png in ("acceleration.png", "spectrum.png", "actuator.png"):
         assert (d / png).stat().st_size > 5000
+
+
+def test_people_standing_through_a_free_decay_lower_f1_as_the_tuner_says(default_problem):
+    """``standing_count`` people at midspan during a free decay: the nonlinear simulator's
+    mode-1 frequency equals the tuner's for that scenario within 0.2 % (both add the mass
+    through the same per-plate moments; the sag they add changes the tension too)."""
+    from scipy.signal import butter, find_peaks, sosfiltfilt
+
+    from ribbonopt.actuator.force_control import equivalent_loop
+    from ribbonopt.control.bank import build_plants
+
+    p = default_problem
+    n, mass, x = 10, 80.0, p.bridge.length_m / 2
+    crowd = PedestrianScenario("crowd", (mass,) * n, (x,) * n)
+    f_tuner = build_plants(p, [crowd], equivalent_loop(p).equivalent, p.tuning.sample_time_s).open_loop_hz[0, 0]
+    out = Simulator(p, None).simulate(LoadCase("free", 30.0, initial_mode=1, initial_amplitude_m=0.005,
+                                               standing_count=n, pedestrian_mass_kg=mass, position_m=x))
+    run = out.run("uncontrolled")
+    t, a = run.series.t_s, run.series.y[:, out.slices["midspan"][0]]
+    band = sosfiltfilt(butter(4, (0.7, 1.8), "bandpass", fs=1 / (t[1] - t[0]), output="sos"), a)
+    pk, _ = find_peaks(band * ((t > 5) & (t < t[-1] - 5)))
+    f_sim = 1 / np.mean(np.diff(t[pk]))
+    assert f_sim == pytest.approx(f_tuner, rel=0.002)
+    assert f_tuner < 0.95 * analyse_model(p).modes.frequencies_hz[0]  # 800 kg lower f1 by more than 5 %

@@ -15,7 +15,8 @@ Models (numbers in ../shared/reference, section 4):
 * jump: a group of ``group_size`` people jumping in phase at one place.
 * crowd: HiVoSS p(t) = P cos(2π f t) n′ ψ(f) per m² over the deck, signed with the
   mode shape, with the crowd's mass spread evenly.
-* free: no load (the initial condition carries the motion).
+* free: no load (the initial condition carries the motion); optionally
+  ``standing_count`` people standing still at ``position_m`` (their mass only).
 """
 
 from __future__ import annotations
@@ -62,6 +63,7 @@ class LoadCase:
     traffic_class: str = "TC3"
     initial_mode: int = 1  # free: which mode
     initial_amplitude_m: float = 0.01  # free: midspan amplitude of the initial deflection
+    standing_count: int = 0  # free: people standing still at position_m (default midspan) during the decay
     name: str = ""
 
     @property
@@ -116,6 +118,8 @@ def validate(case: LoadCase, length_m: float, source: str = "load") -> None:
         raise _err("group_size", f"value {case.group_size} must be between 1 and 100", source)
     if case.traffic_class not in TRAFFIC_CLASSES:
         raise _err("traffic_class", f"value {case.traffic_class!r} is not one of {', '.join(TRAFFIC_CLASSES)}", source)
+    if not (0 <= case.standing_count <= 1000):
+        raise _err("standing_count", f"value {case.standing_count} must be between 0 and 1000", source)
     if case.initial_mode < 1:
         raise _err("initial_mode", f"value {case.initial_mode} must be ≥ 1", source)
     if not (0 <= abs(case.initial_amplitude_m) <= 0.5):
@@ -179,8 +183,12 @@ def load_history(case: LoadCase, layout, Ts: float, *, f1_hz: float, mode1_deck=
     none = np.zeros((1, 3 * layout.n_plates))
     G = case.pedestrian_mass_kg * gravity
     if case.kind == "free":
-        return LoadHistory(F, none, {"kind": "free", "initial_mode": case.initial_mode,
-                                     "initial_amplitude_m": case.initial_amplitude_m}, None)
+        x0 = 0.5 * L if case.position_m is None else case.position_m
+        m_ped = none if case.standing_count == 0 else pedestrian_moments(
+            layout, [case.pedestrian_mass_kg] * case.standing_count, [x0] * case.standing_count)[None, :]
+        return LoadHistory(F, m_ped, {"kind": "free", "initial_mode": case.initial_mode,
+                                      "initial_amplitude_m": case.initial_amplitude_m,
+                                      "standing_count": case.standing_count, "standing_at_m": x0}, None)
     # jumping in resonance with mode 1 (1.33 Hz, α₁ = 1.8) drives this bridge far past any
     # valid amplitude within seconds; the default is a typical jumping rate instead
     f = case.pacing_hz or {"run": 2 * f1_hz, "jump": DEFAULT_JUMP_HZ}.get(case.kind, f1_hz)
