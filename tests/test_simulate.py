@@ -209,3 +209,40 @@ def test_people_standing_through_a_free_decay_lower_f1_as_the_tuner_says(default
     f_sim = 1 / np.mean(np.diff(t[pk]))
     assert f_sim == pytest.approx(f_tuner, rel=0.002)
     assert f_tuner < 0.95 * analyse_model(p).modes.frequencies_hz[0]  # 800 kg lower f1 by more than 5 %
+
+
+@pytest.mark.parametrize("convention", ["keep_ratios", "mass_only"])
+def test_tuner_and_simulator_damp_a_loaded_deck_alike(default_problem, convention):
+    """One convention for pedestrians and damping (``[damping] pedestrians``, docs/model.md)
+    in both: the open-loop ζ₁ the tuner uses for 10 × 80 kg standing at midspan equals the
+    nonlinear simulator's free decay with them standing there, within 2 % (issue 16).
+    Under keep_ratios both give the listed 0.22 %; under mass_only less, as 1/(m ω)."""
+    from dataclasses import replace
+
+    from scipy.signal import butter, find_peaks, sosfiltfilt
+
+    from ribbonopt.actuator.force_control import equivalent_loop
+    from ribbonopt.control.bank import build_plants
+
+    p = replace(default_problem, damping=replace(default_problem.damping, pedestrians=convention))
+    n, mass, x = 10, 80.0, p.bridge.length_m / 2
+    crowd = PedestrianScenario("crowd", (mass,) * n, (x,) * n)
+    tuner = build_plants(p, [crowd], equivalent_loop(p).equivalent, p.tuning.sample_time_s).open_loop_zeta[0, 0]
+    out = Simulator(p, None).simulate(LoadCase("free", 60.0, initial_mode=1, initial_amplitude_m=0.005,
+                                               standing_count=n, pedestrian_mass_kg=mass, position_m=x))
+    run = out.run("uncontrolled")
+    t, a = run.series.t_s, run.series.y[:, out.slices["midspan"][0]]
+    # mode 1 alone (band-pass, zero phase), then the envelope's slope: ln|peak| = c − ζ ω_n t
+    band = sosfiltfilt(butter(4, (0.7, 1.8), "bandpass", fs=1 / (t[1] - t[0]), output="sos"), a)
+    pk, _ = find_peaks(band * ((t > 5) & (t < t[-1] - 5)))
+    wd = 2 * np.pi / np.mean(np.diff(t[pk]))
+    slope = np.polyfit(t[pk], np.log(band[pk]), 1)[0]
+    zeta = -slope / np.hypot(wd, slope)
+    assert zeta == pytest.approx(tuner, rel=0.02)
+    listed = p.damping.ratios[0]
+    if convention == "keep_ratios":
+        assert tuner == pytest.approx(listed, rel=0.01)
+        assert round(100 * zeta, 2) == 0.22  # docs/model.md
+    else:
+        assert tuner < 0.9 * listed  # 800 kg on a 2083 kg modal mass
+        assert (round(100 * tuner, 3), round(100 * zeta, 3)) == (0.173, 0.172)  # docs/model.md

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass
 
 import numpy as np
@@ -13,7 +14,7 @@ from ribbonopt.model.linear import LinearModel, Modes, StateSpace, damping_matri
 from ribbonopt.model.pedestrians import pedestrian_moments
 from ribbonopt.problem.schema import PedestrianScenario, Problem
 
-__all__ = ["ModelResult", "build_chain", "analyse_model", "scenario_moments"]
+__all__ = ["ModelResult", "build_chain", "analyse_model", "scenario_moments", "structural_damping"]
 
 
 @dataclass(frozen=True)
@@ -93,6 +94,48 @@ def _scenario(problem: Problem, name: str | None) -> PedestrianScenario:
     raise ProblemError(f"scenario {name!r} not defined; allowed: {allowed}", file=problem.source_file, key="scenarios")
 
 
+#: per chain (by identity, dropped with the chain; a chain holds arrays and is not
+#: hashable), the empty deck's damping matrix for each parameter vector and pre-tension
+_DAMPING: dict[int, dict] = {}
+
+
+def structural_damping(problem: Problem, chain: PlateChain, p: np.ndarray, m_ped: np.ndarray, u0: np.ndarray,
+                       lin: LinearModel | None = None, modes: Modes | None = None) -> np.ndarray:
+    """The structure's damping matrix with the pedestrians ``m_ped`` standing on the deck.
+
+    The one convention for pedestrians and damping, ``[damping] pedestrians``, used by the
+    tuner's scenarios (through :func:`analyse_model`) and the simulator's load cases:
+
+    * ``keep_ratios`` (default): the listed modal ratios hold for the modes of the loaded
+      deck (people bring the damping that keeps them; a standing person damps more than
+      that, Shahabpoor, Pavic & Racic 2016);
+    * ``mass_only``: the empty deck's damping matrix, people adding mass only, so a crowd
+      that lowers ω₁ lowers ζ₁ too (ζ = c/(2 m ω)); the conservative bound.
+
+    ``lin``/``modes``, the loaded deck's linear model, spare a linearisation.
+    """
+    d = problem.damping
+    if np.any(m_ped) and d.pedestrians == "keep_ratios":
+        if lin is None or modes is None:
+            lin = linearise(chain, operating_point(chain, p, np.asarray(m_ped, float), u0))
+            modes = modal_analysis(lin)
+        return damping_matrix(lin, modes, d.ratios, d.model, d.rayleigh_modes)
+    if not np.any(m_ped) and lin is not None and modes is not None:
+        return damping_matrix(lin, modes, d.ratios, d.model, d.rayleigh_modes)
+    # the empty deck's matrix, for a loaded deck under mass_only: built once per chain and p
+    key = (np.asarray(p, float).tobytes(), np.asarray(u0, float).tobytes(), d)
+    if id(chain) not in _DAMPING:
+        _DAMPING[id(chain)] = {}
+        weakref.finalize(chain, _DAMPING.pop, id(chain), None)
+    cache = _DAMPING[id(chain)]
+    if key not in cache:
+        lin = linearise(chain, operating_point(chain, p, scenario_moments(problem, chain, PedestrianScenario("empty")), u0))
+        if len(cache) > 64:  # an identification tries many p: keep memory bounded
+            cache.clear()
+        cache[key] = damping_matrix(lin, modal_analysis(lin), d.ratios, d.model, d.rayleigh_modes)
+    return cache[key]
+
+
 def analyse_model(
     problem: Problem,
     scenario: str | PedestrianScenario | None = None,
@@ -110,8 +153,7 @@ def analyse_model(
     lin = linearise(chain, op)
     modes = modal_analysis(lin)
     n = lin.M.shape[0]
-    dspec = problem.damping
-    C = damping_matrix(lin, modes, dspec.ratios, dspec.model, dspec.rayleigh_modes)
+    C = structural_damping(problem, chain, p, m_ped, u0, lin, modes)
     Phi = modes.mass_normalised
     zeta = np.diag(Phi.T @ C @ Phi) / (2 * modes.omega_rad_s)
     ss = state_space(

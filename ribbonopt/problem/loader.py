@@ -182,6 +182,8 @@ def _damping(r: TableReader, n_modes: int) -> DampingSpec:
     if model == "rayleigh" and len(ratios) < max(modes):
         raise r.error("ratios_percent", f"Rayleigh damping needs ratios for modes {int(modes[0])} and {int(modes[1])}")
     spec = DampingSpec(model=model, ratios=ratios, rayleigh_modes=(int(modes[0]), int(modes[1])),
+                       pedestrians=r.string("pedestrians", _d(DampingSpec, "pedestrians"),
+                                            choices=_kinds(DampingSpec, "pedestrians")),
                        source=r.string("source", _d(DampingSpec, "source")))
     r.finish()
     return spec

@@ -64,6 +64,10 @@ class DampingSpec:
 
     model: Literal["modal", "rayleigh"] = "modal"
     ratios: tuple[float, ...] = ()  # fraction of critical, per mode; the last repeats
+    #: how pedestrians change the structural damping, in the tuner and the simulator alike
+    #: (docs/model.md): "keep_ratios" — the listed ratios hold for the loaded deck's modes;
+    #: "mass_only" — the empty deck's damping matrix, people add mass only (conservative)
+    pedestrians: Literal["keep_ratios", "mass_only"] = "keep_ratios"
     rayleigh_modes: tuple[int, int] = (1, 3)  # 1-based modes the Rayleigh fit matches
     source: str = ""
 

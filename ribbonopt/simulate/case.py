@@ -18,7 +18,7 @@ from ribbonopt.control.tuned_controller import ControllerChoice
 from ribbonopt.codegen.export import export_controller
 from ribbonopt.codegen.twin import ControllerTwin
 from ribbonopt.errors import ProblemError
-from ribbonopt.model.analysis import analyse_model
+from ribbonopt.model.analysis import analyse_model, structural_damping
 from ribbonopt.problem.schema import PedestrianScenario
 from ribbonopt.simulate.assess import assess
 from ribbonopt.simulate.engine import CompiledLoop, TimeSeries, run_python
@@ -81,12 +81,35 @@ class Simulator:
             exports["controlled"] = export_controller(problem, choice, None)
         self.configs = {k: e.config for k, e in exports.items()}
         self.packages = {k: e.files for k, e in exports.items()}
-        self._loops: dict[str, CompiledLoop] = {}
+        self._loops: dict[tuple, CompiledLoop] = {}
+        self._plants: dict[bytes, object] = {}
 
-    def loop(self, label: str) -> CompiledLoop:
-        if label not in self._loops:
-            self._loops[label] = CompiledLoop(self.plant, self.packages[label])
-        return self._loops[label]
+    def loop(self, label: str, plant=None) -> CompiledLoop:
+        plant = plant or self.plant
+        key = (label, id(plant))
+        if key not in self._loops:
+            self._loops[key] = CompiledLoop(plant, self.packages[label])
+        return self._loops[key]
+
+    def plant_for(self, load: LoadHistory):
+        """The plant damped as ``[damping] pedestrians`` says for the case's pedestrians.
+
+        People who stay where they are (a free decay with people standing, a jumping
+        group, a crowd) under ``keep_ratios`` get the damping matrix of the deck loaded by
+        them, as the tuner's scenarios do. A single walker or runner moves, and keeps the
+        empty deck's matrix: their ≤ 80 kg on mode 1's 2083 kg changes ζ₁ by at most
+        m/(2 M₁) ≈ 2 % (docs/model.md).
+        """
+        m = load.m_ped
+        if m.shape[0] != 1 or not np.any(m) or self.problem.damping.pedestrians == "mass_only":
+            return self.plant
+        key = m.tobytes()
+        if key not in self._plants:
+            md = self.model
+            u0 = np.array([a.pretension_N for a in self.problem.actuators])
+            C = structural_damping(self.problem, md.chain, md.p, m[0], u0)
+            self._plants[key] = bridge_plant(self.problem, md.chain, C, md.p, md.op.q)
+        return self._plants[key]
 
     def initial_state(self, case: LoadCase, load: LoadHistory) -> np.ndarray:
         """Static equilibrium with the people on the deck at t = 0 (plus the free-vibration deflection)."""
@@ -123,9 +146,10 @@ class Simulator:
     def run_one(self, label: str, x0, load: LoadHistory) -> TimeSeries:
         rng = np.random.default_rng(self.seed)
         noise = self.noise_rms * rng.standard_normal((load.force.shape[0], self.plant.n_sensors))
+        plant = self.plant_for(load)
         if self.backend == "python":
-            return run_python(self.plant, ControllerTwin(self.configs[label], self.problem.muscle), x0, load, noise)
-        return self.loop(label).run(x0, load, noise)
+            return run_python(plant, ControllerTwin(self.configs[label], self.problem.muscle), x0, load, noise)
+        return self.loop(label, plant).run(x0, load, noise)
 
     def simulate(self, case: LoadCase, *, controlled_only: bool = False, progress=None) -> SimulationResult:
         say = progress or (lambda s: None)
