@@ -41,8 +41,13 @@ def run(args) -> int:
     con.print(f"other modes ≥ {100 * res.min_other_zeta:.3f} %; force {res.force_amplitude_N:.0f} N of {res.force_available_N:.0f} N "
               "at the design response")
     if res.heldout is not None:
-        con.print(f"held-out: {res.heldout.zeta.shape[0]} random scenarios, worst ζ₁ {100 * res.heldout.zeta[:, 0].min():.2f} %, "
-                  f"constraints {'hold' if res.heldout_ok else 'VIOLATED'}")
+        con.print(f"held-out: {res.heldout.zeta.shape[0]} random scenarios (half of them groups), worst ζ₁ "
+                  f"{100 * res.heldout.zeta[:, 0].min():.2f} %, constraints {'hold' if res.heldout_ok else 'VIOLATED'}")
+    ev = res.evidence
+    if ev.get("count"):
+        con.print(f"closing scan: {ev['count']} scenarios ({ev['method']}), worst ζ₁ {100 * ev['worst_zeta1']:.2f} %; "
+                  + ("none below the reported worst case" if ev["shortfall_pp"] == 0 else
+                     f"[yellow]{ev['shortfall_pp']:.3f} pp below the reported worst case[/yellow]"))
     if res.certificate is not None:
         con.print(f"saturation: {res.certificate.message}")
     cc = js["continuous_check"]

@@ -12,12 +12,17 @@ from scipy.optimize import minimize
 from ribbonopt.control.bank import ScenarioPlants, build_plants
 from ribbonopt.control.design_set import DesignSet
 from ribbonopt.control.evaluate import evaluate
-from ribbonopt.control.scenarios import ScenarioSpace, antinode_scenario, group_scenario, random_scenarios
+from ribbonopt.control.scenarios import (ScenarioSpace, antinode_scenario, densest_groups, group_scenario,
+                                         random_scenarios, scenario_space, two_groups)
 from ribbonopt.control.structure import ControllerParams
 from ribbonopt.model.analysis import analyse_model
 from ribbonopt.problem.schema import PedestrianScenario, Problem
 
-__all__ = ["ScreeningPool", "antinode_crowds", "screening_pool", "adversary"]
+__all__ = ["ScreeningPool", "antinode_crowds", "screening_pool", "adversary", "structured_extremes", "EXTREME_POSITIONS"]
+
+#: The densest groups are slid along the deck in this many steps (L/16 = 0.82 m on the
+#: default bridge); the refinement closes the gaps between them.
+EXTREME_POSITIONS = 17
 
 
 @dataclass(frozen=True)
@@ -32,7 +37,7 @@ class ScreeningPool:
 
 def antinode_crowds(problem: Problem, chain, space: ScenarioSpace) -> list[PedestrianScenario]:
     """Per structural mode, the heaviest full crowd at that mode's antinodes."""
-    if space.max_count == 0:
+    if space.max_count_admissible == 0:
         return []
     modes = analyse_model(problem, PedestrianScenario("empty"), chain=chain).modes
     xs = np.linspace(0.02, space.deck_length_m - 0.02, 521)
@@ -41,19 +46,43 @@ def antinode_crowds(problem: Problem, chain, space: ScenarioSpace) -> list[Pedes
     return [antinode_scenario(space, xs, amp[:, j], hi, name=f"antinodes_mode{j + 1}") for j in range(amp.shape[1])]
 
 
+def structured_extremes(space: ScenarioSpace, positions: int = EXTREME_POSITIONS):
+    """The declared space's extremes: each of a few head-counts packed as densely as
+    admitted, at the heaviest mass, slid along the deck; and two groups (quarter points,
+    sixths, quarter and midspan). Returns (group parameters, group scenarios, others)."""
+    n = space.max_count_admissible
+    if n == 0:
+        return [], [], []
+    hi = space.mass_range_kg[1]
+    counts = sorted({1, max(1, n // 3), max(1, (2 * n) // 3), n})
+    centres = np.linspace(0, space.deck_length_m, positions)
+    groups, scs, seen = [], [], set()
+    for k in counts:
+        for sc in densest_groups(space, [k], centres, hi):
+            if sc.positions_m not in seen:  # a wide group's centres clip to the same place
+                seen.add(sc.positions_m)
+                c = 0.5 * (sc.positions_m[0] + sc.positions_m[-1])
+                groups.append((k, hi, c, sc.positions_m[-1] - sc.positions_m[0]))
+                scs.append(sc)
+    return groups, scs, two_groups(space, hi)
+
+
 def screening_pool(P: DesignSet, problem: Problem, chain, rng, loop) -> ScreeningPool:
     sp = P.spec
-    space = ScenarioSpace(problem.bridge.length_m, sp.max_pedestrians, sp.pedestrian_mass_range_kg)
+    space = scenario_space(problem)
     lo, hi = sp.pedestrian_mass_range_kg
+    nmax = space.max_count_admissible
     groups = []
     for _ in range(sp.adversarial_samples):
-        n = int(rng.integers(1, max(sp.max_pedestrians, 1) + 1)) if sp.max_pedestrians else 0
+        n = int(rng.integers(1, max(nmax, 1) + 1)) if nmax else 0
         groups.append((n, float(rng.uniform(lo, hi)), float(rng.uniform(0, space.deck_length_m)),
                        float(rng.uniform(0, space.deck_length_m))))
-    scs = [group_scenario(space, *c) for c in groups]
+    ext_groups, ext_scs, others = structured_extremes(space)
+    scs = [group_scenario(space, *c) for c in groups] + ext_scs
+    groups += ext_groups
     # and individuals at random places, as the held-out check draws them
     scs += random_scenarios(space, sp.adversarial_samples, int(rng.integers(1 << 30)))
-    scs += antinode_crowds(problem, chain, space)
+    scs += others + antinode_crowds(problem, chain, space)
     pl = build_plants(problem, scs, loop, sp.sample_time_s, chain=chain, directions=P.directions)
     return ScreeningPool(tuple(groups), tuple(scs), pl)
 
@@ -62,7 +91,7 @@ def adversary(P: DesignSet, problem: Problem, chain, params: ControllerParams, t
                loop):
     """Search the scenario space for the worst violation of the design's guarantees."""
     sp = P.spec
-    space = ScenarioSpace(problem.bridge.length_m, sp.max_pedestrians, sp.pedestrian_mass_range_kg)
+    space = scenario_space(problem)
     lo, hi = sp.pedestrian_mass_range_kg
 
     def margin_on(bank, quick=False):
@@ -88,7 +117,15 @@ def adversary(P: DesignSet, problem: Problem, chain, params: ControllerParams, t
         return float(margin_of([s], quick=True)[0])
 
     r = minimize(f, [mass, c, w], method="Nelder-Mead", options={"maxfev": 24, "xatol": 0.01, "fatol": 1e-6})
-    s = group_scenario(space, n, float(np.clip(r.x[0], lo, hi)), r.x[1], r.x[2], name=f"adversarial_{n}p")
+    m_best, x_best = float(r.fun), r.x
+    # the head-count is an integer: its neighbours at the refined place and stretch
+    near = [k for k in (n - 2, n - 1, n + 1, n + 2) if 1 <= k <= space.max_count_admissible]
+    if near:
+        cand = [group_scenario(space, k, float(np.clip(x_best[0], lo, hi)), x_best[1], x_best[2]) for k in near]
+        mk = margin_of(cand, quick=True)
+        if mk.min() < m_best:
+            n = near[int(np.argmin(mk))]
+    s = group_scenario(space, n, float(np.clip(x_best[0], lo, hi)), x_best[1], x_best[2], name=f"adversarial_{n}p")
     m_s = float(margin_of([s])[0])  # the search ranked; the verdict is computed in full
     refined.append((min(float(m[i_g]), m_s), s if m_s <= m[i_g] else pool.scenarios[i_g]))
     refined.sort(key=lambda t: t[0])

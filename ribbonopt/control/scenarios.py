@@ -1,9 +1,12 @@
-"""Pedestrian scenarios for robust tuning: a seeded design set and random held-out ones.
+"""Pedestrian scenarios for robust tuning: the declared space, a seeded design set,
+structured extremes and random held-out ones.
 
 A scenario is a group of n pedestrians (0 … n_max), each of mass in [m_lo, m_hi],
-spread evenly over a stretch [centre − width/2, centre + width/2] of the deck (width 0:
-all standing at one point). The design set covers the corners: empty deck, full deck
-spread, groups on each quarter and at midspan, at the lightest and heaviest masses.
+spread evenly over a stretch [centre − width/2, centre + width/2] of the deck. The
+problem declares the densest crowd (``max_crowd_density_per_m2`` on ``deck_width_m``):
+neighbours stand at least 1/(ρ w) apart along the deck, so a group of n occupies at
+least (n − 1)/(ρ w). The design set covers the corners: empty deck, full deck spread,
+groups on each quarter and at midspan, at the lightest and heaviest masses.
 """
 
 from __future__ import annotations
@@ -14,7 +17,8 @@ import numpy as np
 
 from ribbonopt.problem.schema import PedestrianScenario
 
-__all__ = ["ScenarioSpace", "design_scenarios", "random_scenarios", "group_scenario", "antinode_scenario"]
+__all__ = ["ScenarioSpace", "scenario_space", "design_scenarios", "random_scenarios", "random_groups",
+           "group_scenario", "antinode_scenario", "densest_groups", "two_groups"]
 
 
 @dataclass(frozen=True)
@@ -22,17 +26,37 @@ class ScenarioSpace:
     deck_length_m: float
     max_count: int = 15
     mass_range_kg: tuple[float, float] = (70.0, 80.0)
+    #: the closest two people stand along the deck (m): 1/(density × deck width); 0: any
+    min_spacing_m: float = 0.0
 
-    def clip(self, centre: float, width: float) -> tuple[float, float]:
+    def min_width_m(self, n: int) -> float:
+        """The shortest stretch a group of n can occupy."""
+        return min(max(n - 1, 0) * self.min_spacing_m, self.deck_length_m)
+
+    def clip(self, centre: float, width: float, n: int = 1) -> tuple[float, float]:
         L = self.deck_length_m
-        width = float(np.clip(width, 0.0, L))
+        width = float(np.clip(width, self.min_width_m(n), L))
         centre = float(np.clip(centre, width / 2, L - width / 2))
         return centre, width
+
+    @property
+    def max_count_admissible(self) -> int:
+        """How many people the deck holds at the declared density (the head-count's cap)."""
+        if self.min_spacing_m <= 0:
+            return self.max_count
+        return min(self.max_count, int(np.floor(self.deck_length_m / self.min_spacing_m + 1e-9)) + 1)
+
+
+def scenario_space(problem) -> ScenarioSpace:
+    """The space a problem's ``[tuning]`` declares, on its bridge."""
+    sp, b = problem.tuning, problem.bridge
+    return ScenarioSpace(b.length_m, sp.max_pedestrians, sp.pedestrian_mass_range_kg,
+                         1.0 / (sp.max_crowd_density_per_m2 * b.deck_width_m))
 
 
 def group_scenario(space: ScenarioSpace, n: int, mass_kg: float, centre_m: float, width_m: float,
                    name: str | None = None) -> PedestrianScenario:
-    c, w = space.clip(centre_m, width_m)
+    c, w = space.clip(centre_m, width_m, n)
     if n == 0:
         return PedestrianScenario(name or "empty")
     xs = np.full(n, c) if w == 0 or n == 1 else np.linspace(c - w / 2, c + w / 2, n)
@@ -46,6 +70,7 @@ def design_scenarios(space: ScenarioSpace, extra: tuple[PedestrianScenario, ...]
     L, nmax = space.deck_length_m, space.max_count
     lo, hi = space.mass_range_kg
     out = [PedestrianScenario("empty")]
+    nmax = space.max_count_admissible
     counts = sorted({1, max(1, nmax // 3), max(1, (2 * nmax) // 3), nmax})
     for n in counts:
         for m in (lo, hi):
@@ -65,14 +90,64 @@ def design_scenarios(space: ScenarioSpace, extra: tuple[PedestrianScenario, ...]
 
 
 def random_scenarios(space: ScenarioSpace, n: int, seed: int) -> list[PedestrianScenario]:
+    """Individuals at random places: uniform over the configurations that keep the
+    declared spacing (positions drawn on the deck shortened by the gaps, then spread)."""
+    rng = np.random.default_rng(seed)
+    lo, hi = space.mass_range_kg
+    s, L = space.min_spacing_m, space.deck_length_m
+    out = []
+    for i in range(n):
+        k = int(rng.integers(0, space.max_count_admissible + 1))
+        masses = rng.uniform(lo, hi, k)
+        free = max(L - 0.1 - max(k - 1, 0) * s, 0.0)
+        xs = 0.05 + np.sort(rng.uniform(0.0, free, k)) + s * np.arange(k)
+        out.append(PedestrianScenario(f"random{seed}_{i}", tuple(map(float, masses)), tuple(map(float, xs))))
+    return out
+
+
+def random_groups(space: ScenarioSpace, n: int, seed: int, name: str = "group") -> list[PedestrianScenario]:
+    """Clustered groups at random: head-count, mass, centre and stretch (at least the
+    densest admissible one) uniform; what the held-out check draws beside individuals."""
     rng = np.random.default_rng(seed)
     lo, hi = space.mass_range_kg
     out = []
     for i in range(n):
-        k = int(rng.integers(0, space.max_count + 1))
-        masses = rng.uniform(lo, hi, k)
-        xs = np.sort(rng.uniform(0.05, space.deck_length_m - 0.05, k))
-        out.append(PedestrianScenario(f"random{seed}_{i}", tuple(map(float, masses)), tuple(map(float, xs))))
+        k = int(rng.integers(1, max(space.max_count_admissible, 1) + 1))
+        w = float(rng.uniform(space.min_width_m(k), space.deck_length_m))
+        out.append(group_scenario(space, k, float(rng.uniform(lo, hi)), float(rng.uniform(0, space.deck_length_m)), w,
+                                  name=f"{name}{seed}_{i}"))
+    return out
+
+
+def densest_groups(space: ScenarioSpace, counts, centres_m, mass_kg: float) -> list[PedestrianScenario]:
+    """Each head-count packed as densely as declared, slid along the deck."""
+    out = []
+    for n in counts:
+        for c in centres_m:
+            out.append(group_scenario(space, n, mass_kg, c, 0.0, name=f"dense_{n}x{mass_kg:.0f}kg@{c:.2f}m"))
+    return out
+
+
+def two_groups(space: ScenarioSpace, mass_kg: float) -> list[PedestrianScenario]:
+    """Two dense groups of half the crowd each, centred at two places (both quarter
+    points, both sixths, a quarter point and midspan). Where the two would overlap, the
+    second starts one spacing after the first, and both shift to stay on the deck."""
+    n = space.max_count_admissible
+    if n < 2:
+        return []
+    L, s, a, b = space.deck_length_m, space.min_spacing_m, n // 2, n - n // 2
+    out = []
+    for x1, x2, tag in ((L / 4, 3 * L / 4, "quarters"), (L / 6, 5 * L / 6, "sixths"), (L / 4, L / 2, "quarter_mid")):
+        p1 = np.asarray(group_scenario(space, a, mass_kg, x1, 0.0).positions_m)
+        p2 = np.asarray(group_scenario(space, b, mass_kg, x2, 0.0).positions_m)
+        if p2[0] < p1[-1] + s:
+            p2 = p2 + (p1[-1] + s - p2[0])
+        xs = np.concatenate([p1, p2])
+        xs = xs - max(0.0, xs[-1] - (L - 1e-6))  # back onto the deck
+        if xs[0] < 0:  # the two together are longer than the deck
+            continue
+        out.append(PedestrianScenario(f"two_groups_{tag}_{n}x{mass_kg:.0f}kg", tuple([float(mass_kg)] * n),
+                                      tuple(map(float, xs))))
     return out
 
 
@@ -88,8 +163,8 @@ def antinode_scenario(space: ScenarioSpace, positions_m: np.ndarray, amplitude: 
     placements, so neither the design set nor a random pool need contain it, yet it can
     decide a high mode's damping (set-up B's mode 7, unstable in one held-out scenario).
     """
-    L, n = space.deck_length_m, space.max_count
-    gap = L / (2 * max(n, 1)) if spacing_m is None else spacing_m
+    L, n = space.deck_length_m, space.max_count_admissible
+    gap = max(L / (2 * max(n, 1)), space.min_spacing_m) if spacing_m is None else spacing_m
     weight = np.asarray(amplitude, float) ** 2
     free = np.ones(weight.shape, bool)
     xs = []

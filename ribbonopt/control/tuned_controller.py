@@ -99,6 +99,16 @@ TUNING_SCHEMA = {
                            "output_weights": _NUMBERS}}]},
         "worst_case_zeta1": {"type": "number"},
         "worst_scenario": _SCENARIO,
+        "scenario_space": {"type": "object", "description": "the declared pedestrian space the tuner searched",
+                           "properties": {"max_count": {"type": "integer"}, "mass_range_kg": _NUMBERS,
+                                          "min_spacing_m": _NUMBER, "max_crowd_density_per_m2": _NUMBER,
+                                          "deck_width_m": _NUMBER}},
+        "worst_case_evidence": {"anyOf": [{"type": "null"}, {
+            "type": "object", "description": "how far below the reported worst case the closing scan and the "
+                                             "held-out check found ζ₁ (shortfall_pp = 0: nowhere)",
+            "properties": {"method": {"type": "string"}, "count": {"type": "integer"}, "worst_zeta1": _NUMBER,
+                           "worst_scenario": _SCENARIO, "worst_seen_outside_design_set_zeta1": _NUMBER,
+                           "shortfall_pp": {"type": "number", "minimum": 0}}}]},
         "objective": {"type": "object", "required": ["kind"],
                       "description": "what the tuner maximised in the worst case (control/objectives.py)",
                       "properties": {"kind": {"enum": ["worst_zeta1", "worst_decay_rate"]},

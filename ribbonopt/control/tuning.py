@@ -30,7 +30,8 @@ from ribbonopt.control.adversary import adversary, screening_pool
 from ribbonopt.control.design_set import DesignSet
 from ribbonopt.control.evaluate import evaluate, evaluate_batch
 from ribbonopt.control.nlp import NlpSolution, force_amplitude_N, solve_tuning_nlp
-from ribbonopt.control.scenarios import ScenarioSpace, design_scenarios, random_scenarios
+from ribbonopt.control.scenarios import (ScenarioSpace, densest_groups, design_scenarios, random_groups,
+                                         random_scenarios, scenario_space)
 from ribbonopt.control.structure import ControllerParams
 from ribbonopt.errors import DesignGoalError, ProblemError
 from ribbonopt.model.analysis import analyse_model, build_chain
@@ -82,6 +83,10 @@ class TuningResult:
     objective: str = "worst_zeta1"
     worst_case_objective: float | None = None
     objective_reference_rad_s: float | None = None
+    #: the declared scenario space searched, and the evidence for the reported worst case
+    #: (the closing scan and the held-out check: how far below it they found ζ₁)
+    scenario_space: dict = field(default_factory=dict)
+    evidence: dict = field(default_factory=dict)
 
     def to_json(self) -> dict:
         p = self.params
@@ -130,6 +135,8 @@ class TuningResult:
             "loop": None if self.directions is None else self.directions.to_json(),
             "objective": {"kind": self.objective, "worst_value": self.worst_case_objective,
                           "reference_rad_s": self.objective_reference_rad_s},
+            "scenario_space": self.scenario_space,
+            "worst_case_evidence": self.evidence or None,
         }
         return js
 
@@ -270,7 +277,7 @@ def tune(problem: Problem, loop: LoopModel, *, progress=None, compare_nominal: b
     chain = build_chain(problem)
     dirs = _directions(problem, chain, ia, isen)
     say("scenarios")
-    space = ScenarioSpace(problem.bridge.length_m, sp.max_pedestrians, sp.pedestrian_mass_range_kg)
+    space = scenario_space(problem)
     scs = design_scenarios(space, tuple(problem.scenarios), seed=sp.seed, n_random=sp.random_scenarios)
     plants = build_plants(problem, scs, loop, sp.sample_time_s, chain=chain, directions=dirs)
     f_avail = _available_force_along(problem, dirs)
@@ -340,22 +347,33 @@ def tune(problem: Problem, loop: LoopModel, *, progress=None, compare_nominal: b
                          "meets_constraints": bool(nmarg >= -1e-7 and nfr <= 1 + 1e-7)}
         nominal_score.update(_scaled_to_feasible(P, nominal_design))
     heldout = design_check = cert = None
+    evidence: dict = {}
     ok = True
     if certify:
         say("certificates")
         design_check = verify_design(list(plants.sampled), best, (0,))
         if sp.heldout_scenarios:
-            ho = random_scenarios(space, sp.heldout_scenarios, seed=sp.seed + 1000)
+            ho = heldout_scenarios(space, sp.heldout_scenarios, sp.seed)
             hp = build_plants(problem, ho, loop, sp.sample_time_s, chain=chain, directions=dirs)
             heldout = verify_design(list(hp.sampled), best, (0,))
             hfloors = np.minimum(floors, hp.open_loop_zeta.min(axis=0))
             ok = bool(np.all(heldout.spectral_radius < 1) and np.all(heldout.zeta[:, 1:] >= hfloors[None, 1:] - 1e-6)
                       and heldout.max_mismatch < 1e-6)
         cert = circle_certificate(plants.sampled[0], best, sensor=0)
+        say("closing scan of the scenario space")
+        evidence = evidence_scan(problem, space, best, loop, chain, dirs)
+        found = [evidence.get("worst_zeta1", np.inf)]
+        if heldout is not None:
+            found.append(float(heldout.zeta[:, 0].min()))
+        evidence["worst_seen_outside_design_set_zeta1"] = float(min(found))
+        evidence["shortfall_pp"] = float(max(0.0, 100 * (z1 - min(found))))
     stats = {"scenarios": len(scs), "adversarial_added": [s.name for s in added], "adversarial_rounds": rounds,
              "starts": len(starts), "ipopt": [{"status": s.status, "iterations": s.iterations, "evaluations": s.evaluations}
                                               for s in sols],
              "time_scan_s": t_scan, "time_optimisation_s": t_opt, "time_total_s": time.perf_counter() - t0}
+    declared = {"max_count": space.max_count_admissible, "mass_range_kg": list(space.mass_range_kg),
+                "min_spacing_m": space.min_spacing_m, "max_crowd_density_per_m2": sp.max_crowd_density_per_m2,
+                "deck_width_m": problem.bridge.deck_width_m}
     return TuningResult(
         params=best, worst_case_zeta1=z1, nominal_zeta1=float(ev.zeta[0, 0]),
         open_loop_zeta1=float(plants.open_loop_zeta[0, 0]),
@@ -366,7 +384,40 @@ def tune(problem: Problem, loop: LoopModel, *, progress=None, compare_nominal: b
         force_available_N=f_avail, heldout=heldout, design_check=design_check, heldout_ok=ok, certificate=cert,
         nominal_design=nominal_design, nominal_score=nominal_score, loop=loop, stats=stats, plants=plants,
         directions=dirs, design_floors=P.floors.copy(), objective=P.objective.name, worst_case_objective=j_worst,
-        objective_reference_rad_s=P.objective.w_ref_rad_s)
+        objective_reference_rad_s=P.objective.w_ref_rad_s, scenario_space=declared, evidence=evidence)
+
+
+def heldout_scenarios(space: ScenarioSpace, count: int, seed: int) -> list[PedestrianScenario]:
+    """Half individuals at random places, half clustered groups, from the declared space."""
+    return random_scenarios(space, count - count // 2, seed=seed + 1000) + random_groups(space, count // 2, seed + 2000)
+
+
+#: The closing scan: the densest group of every admissible head-count slid along the
+#: deck in steps of this length (m); its worst case bounds what the search missed.
+EVIDENCE_STEP_M = 0.5
+
+
+def evidence_scan(problem: Problem, space: ScenarioSpace, params: ControllerParams, loop, chain, dirs) -> dict:
+    """ζ₁ of the design over a structured scan of the declared space (every head-count,
+    packed as densely as declared, at the heaviest mass, every EVIDENCE_STEP_M)."""
+    n = space.max_count_admissible
+    if n == 0:
+        return {"method": "none: the scenario space holds the empty deck only", "count": 0}
+    L = space.deck_length_m
+    centres = np.linspace(0, L, int(np.ceil(L / EVIDENCE_STEP_M)) + 1)
+    seen, scs = set(), []
+    for sc in densest_groups(space, range(1, n + 1), centres, space.mass_range_kg[1]):
+        if sc.positions_m not in seen:
+            seen.add(sc.positions_m)
+            scs.append(sc)
+    pl = build_plants(problem, scs, loop, problem.tuning.sample_time_s, chain=chain, directions=dirs)
+    ev = evaluate(pl.bank, params)
+    z1 = np.where(ev.converged[:, 0], ev.zeta[:, 0], -np.inf)  # a lost mode-1 pole counts as the worst
+    i = int(np.argmin(z1))
+    return {"method": f"densest group of every head-count 1..{n} at {space.mass_range_kg[1]:g} kg, "
+                      f"centres every {EVIDENCE_STEP_M:g} m", "count": len(scs),
+            "worst_zeta1": float(z1[i]), "worst_scenario": {"name": scs[i].name, "masses_kg": list(scs[i].masses_kg),
+                                                              "positions_m": list(scs[i].positions_m)}}
 
 
 def _scan_scenarios(plants: ScenarioPlants, extra=()) -> np.ndarray:

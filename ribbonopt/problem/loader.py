@@ -168,6 +168,7 @@ def _bridge(r: TableReader) -> BridgeSpec:
         geometry=r.string("geometry", _d(BridgeSpec, "geometry"), choices=_kinds(BridgeSpec, "geometry")),
         railing_stiffness_Nm_per_rad=r.number("railing_stiffness_Nm_per_rad", 0.0, minimum=0.0,
                                               maximum=lim["railing_stiffness_Nm_per_rad"]),
+        deck_width_m=r.number("deck_width_m", _d(BridgeSpec, "deck_width_m"), positive=True, maximum=20.0),
     )
     r.finish()
     return bridge
@@ -277,6 +278,7 @@ def _tuning(r: TableReader, problem_actuators, problem_sensors) -> TuningSpec:
         design_acceleration_m_per_s2=r.number("design_acceleration_m_per_s2", _d(TuningSpec, "design_acceleration_m_per_s2"), positive=True, maximum=100.0),
         max_pedestrians=r.integer("max_pedestrians", _d(TuningSpec, "max_pedestrians"), minimum=0, maximum=LIMITS["pedestrians"]),
         pedestrian_mass_range_kg=_pair(r, "pedestrian_mass_range_kg", _d(TuningSpec, "pedestrian_mass_range_kg"), positive=True, maximum=LIMITS["pedestrian_kg"]),
+        max_crowd_density_per_m2=r.number("max_crowd_density_per_m2", _d(TuningSpec, "max_crowd_density_per_m2"), positive=True, maximum=10.0),
         random_scenarios=r.integer("random_scenarios", _d(TuningSpec, "random_scenarios"), minimum=0, maximum=LIMITS["scenarios"]),
         heldout_scenarios=r.integer("heldout_scenarios", _d(TuningSpec, "heldout_scenarios"), minimum=0, maximum=LIMITS["scenarios"]),
         adversarial_rounds=r.integer("adversarial_rounds", _d(TuningSpec, "adversarial_rounds"), minimum=0, maximum=100),

@@ -44,6 +44,9 @@ class BridgeSpec:
     gravity_m_per_s2: float = 9.81
     geometry: Geometry = "small_angle"
     railing_stiffness_Nm_per_rad: float = 0.0
+    #: walkable width (m); with the crowd density it sets how close people can stand, and
+    #: the HiVoSS deck area. Reconstructed for the TU Berlin bridge: the paper gives none.
+    deck_width_m: float = 1.2
 
     @property
     def plate_count(self) -> int:
@@ -151,6 +154,9 @@ class TuningSpec:
     design_acceleration_m_per_s2: float = 1.0
     max_pedestrians: int = 15
     pedestrian_mass_range_kg: tuple[float, float] = (70.0, 80.0)
+    #: the densest crowd the scenario space admits (persons/m²; HiVoSS TC5 by default):
+    #: with [bridge] deck_width_m it sets the shortest stretch a group of n can occupy
+    max_crowd_density_per_m2: float = 1.5
     random_scenarios: int = 20
     heldout_scenarios: int = 200
     adversarial_rounds: int = 6
@@ -190,7 +196,7 @@ class ManualController:
 class SimulationSpec:
     """Defaults of the simulation stage (docs/simulate.md)."""
 
-    deck_width_m: float = 1.2  # reconstructed: the paper gives no width; sets the HiVoSS deck area
+    deck_width_m: float | None = None  # the HiVoSS deck area's width; default: [bridge] deck_width_m
     sensor_noise_m_per_s2: float = 0.0  # rms of white noise on the accelerometers
     pedestrian_mass_kg: float = 75.0
     duration_s: float | None = None  # default per load: crossing time + 10 s, or 30 s

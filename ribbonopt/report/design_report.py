@@ -92,6 +92,8 @@ def design_report(problem, folder: Path) -> str:
                 ["mode-1 damping, open loop", f"{100 * tun['open_loop_zeta1']:.2f} %"],
                 ["mode-1 damping, empty bridge", f"{100 * tun['nominal_zeta1']:.2f} %"],
                 ["mode-1 damping, worst case", f"{100 * tun['worst_case_zeta1']:.2f} % ({esc(tun['worst_scenario']['name'])})"],
+                ["scenario space", _space_text(tun.get("scenario_space"))],
+                ["evidence for the worst case", _evidence_text(tun.get("worst_case_evidence"), ho)],
                 ["other modes, lowest", f"{100 * tun['min_other_zeta']:.3f} %"],
                 ["force at the design response", f"{tun['force_amplitude_at_design_response_N']:.0f} of {tun['force_available_N']:.0f} N"],
                 ["held-out scenarios", f"{ho.get('count', 0)}, constraints {'hold' if ho.get('all_constraints_hold') else 'VIOLATED'}"
@@ -142,3 +144,22 @@ def _objective_text(obj) -> str:
     if v is None or w is None:
         return esc(str(obj.get("kind")))
     return f"worst-case mode-1 decay rate {v * w:.3f} 1/s (= {100 * v:.2f} % at ω₁ = {w:.3f} rad/s)"
+
+
+def _space_text(space) -> str:
+    if not space:
+        return "–"
+    lo, hi = space["mass_range_kg"]
+    return (f"up to {space['max_count']} persons of {lo:g}–{hi:g} kg, at most {space['max_crowd_density_per_m2']:g} P/m² "
+            f"on {space['deck_width_m']:g} m (neighbours ≥ {space['min_spacing_m']:.2f} m apart)")
+
+
+def _evidence_text(ev, ho) -> str:
+    """How the worst case was found and how much worse an unseen scenario came out."""
+    if not ev or not ev.get("count"):
+        return "adversarial search only (no closing scan)"
+    tail = ("nowhere below the reported worst case" if ev["shortfall_pp"] == 0 else
+            f"{ev['shortfall_pp']:.3f} pp below the reported worst case")
+    n_ho = ho.get("count", 0) if ho else 0
+    return esc(f"adversarial search over the declared space; then a closing scan of {ev['count']} scenarios "
+               f"({ev['method']}: worst ζ₁ {100 * ev['worst_zeta1']:.2f} %) and {n_ho} held-out ones: {tail}")

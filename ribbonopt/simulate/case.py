@@ -136,7 +136,7 @@ class Simulator:
     def load(self, case: LoadCase) -> LoadHistory:
         validate(case, self.model.chain.layout.length_m, source="load")
         md = self.model
-        width = self.problem.simulation.deck_width_m
+        width = self.problem.simulation.deck_width_m or self.problem.bridge.deck_width_m
         phi = md.modes.shapes[:, 0]
         layout = md.chain.layout
         return load_history(case, layout, self.Ts, f1_hz=float(md.modes.frequencies_hz[0]),

@@ -1,0 +1,71 @@
+"""The reported worst case is the worst of the declared space (issue 16, slow): a dense
+scan (centres every 0.25 m × group lengths × every head-count) finds no scenario more
+than 0.05 pp (the adversary's tolerance) below it, on set-ups A and B."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import ribbonopt as ro
+from conftest import ROOT
+from ribbonopt.actuator.force_control import equivalent_loop
+from ribbonopt.control.bank import build_plants
+from ribbonopt.control.closed_loop import closed_loop
+from ribbonopt.control.evaluate import evaluate
+from ribbonopt.control.scenarios import group_scenario, scenario_space
+from ribbonopt.control.tuning import _directions
+from ribbonopt.model.analysis import build_chain
+
+pytestmark = pytest.mark.slow
+
+
+def _dense_scan(problem, space):
+    L = space.deck_length_m
+    lo, hi = space.mass_range_kg
+    seen, out = set(), []
+    for n in range(1, space.max_count_admissible + 1):
+        w0 = space.min_width_m(n)
+        for w in sorted({w0, w0 + 1.0, w0 + 2.0, max(w0, L / 2), L}):
+            for c in np.arange(0.0, L + 1e-9, 0.25):
+                for m in ((lo, hi) if w == w0 else (hi,)):
+                    sc = group_scenario(space, n, m, float(c), float(w))
+                    if (sc.masses_kg, sc.positions_m) not in seen:
+                        seen.add((sc.masses_kg, sc.positions_m))
+                        out.append(sc)
+    return out
+
+
+#: what docs/control.md and docs/example-setup-b.md quote (%): reported worst case, the
+#: closing scan's worst, the held-out worst
+DOCUMENTED = {"tub_setup_a.toml": (4.76, 4.77, 5.12), "tub_setup_b.toml": (6.77, 6.77, 7.16)}
+
+
+@pytest.mark.parametrize("name", ["tub_setup_a.toml", "tub_setup_b.toml"])
+def test_no_scenario_of_the_declared_space_is_worse_than_reported(name):
+    problem = ro.load_problem(ROOT / "problems" / name)
+    res = ro.tune(problem)
+    assert res.heldout_ok and res.evidence["shortfall_pp"] == 0
+    assert (round(100 * res.worst_case_zeta1, 2), round(100 * res.evidence["worst_zeta1"], 2),
+            round(100 * float(res.heldout.zeta[:, 0].min()), 2)) == DOCUMENTED[name]
+    space = scenario_space(problem)
+    scs = _dense_scan(problem, space)
+    chain = build_chain(problem)
+    dirs = _directions(problem, chain, 0, 0)
+    worst, where = np.inf, None
+    for i in range(0, len(scs), 400):  # in blocks: a bank of every scenario at once is large
+        part = scs[i:i + 400]
+        pl = build_plants(problem, part, equivalent_loop(problem).equivalent, problem.tuning.sample_time_s,
+                          chain=chain, directions=dirs)
+        ev = evaluate(pl.bank, res.params)
+        assert ev.converged[:, 0].all()  # mode 1 tracked everywhere
+        # where another mode's continuation gave up, the loop's eigenvalues say it is stable
+        for k in np.nonzero(~ev.converged.all(axis=1))[0]:
+            lam = np.linalg.eigvals(closed_loop(pl.sampled[k], res.params, (0,)).A)
+            assert np.abs(lam).max() < 1, part[k].name
+        j = int(np.argmin(ev.zeta[:, 0]))
+        if ev.zeta[j, 0] < worst:
+            worst, where = float(ev.zeta[j, 0]), part[j].name
+    print(f"{name}: {len(scs)} scenarios, worst ζ1 {100 * worst:.3f} % ({where}); reported {100 * res.worst_case_zeta1:.3f} %")
+    assert len(scs) > 2000
+    assert worst >= res.worst_case_zeta1 - problem.tuning.adversarial_tolerance
