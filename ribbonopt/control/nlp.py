@@ -189,6 +189,12 @@ def solve_tuning_nlp(bank: PlantBank, base: ControllerParams, *, bounds: dict, m
     sol = solver(x0=xinit, lbx=lbx, ubx=ubx, lbg=0.0, ubg=np.inf)
     interrupt.check()  # Ctrl-C inside IPOPT ended it early: the tune ends, nothing is kept
     st = solver.stats()
+    # IPOPT relaxes bounds by 1e-8 relative (bound_relax_factor): a design on its bound
+    # can come back a hair outside it, which export rightly refuses; put it on the bound
     xv = np.asarray(sol["x"]).ravel()
-    return NlpSolution(con.params(xv), float(xv[3]), st["return_status"], int(st["iter_count"]), con.count,
-                       bool(st["success"]))
+    p = con.params(xv)
+    Ts = p.sample_time_s
+    p = p.with_(gains_Ns_per_m=(float(np.clip(p.gains_Ns_per_m[0], *bounds["gain"])),),
+                delay_s=float(np.clip(p.delay_s / Ts, *bounds["delay_samples"])) * Ts,
+                lowpass_hz=float(np.clip(p.lowpass_hz, *bounds["lowpass_hz"])))
+    return NlpSolution(p, float(xv[3]), st["return_status"], int(st["iter_count"]), con.count, bool(st["success"]))

@@ -67,10 +67,9 @@ def group_scenario(space: ScenarioSpace, n: int, mass_kg: float, centre_m: float
 
 def design_scenarios(space: ScenarioSpace, extra: tuple[PedestrianScenario, ...] = (), seed: int = 1,
                      n_random: int = 20) -> list[PedestrianScenario]:
-    L, nmax = space.deck_length_m, space.max_count
+    L, nmax = space.deck_length_m, space.max_count_admissible
     lo, hi = space.mass_range_kg
     out = [PedestrianScenario("empty")]
-    nmax = space.max_count_admissible
     counts = sorted({1, max(1, nmax // 3), max(1, (2 * nmax) // 3), nmax})
     for n in counts:
         for m in (lo, hi):
