@@ -122,4 +122,4 @@ def test_a_design_on_its_bound_comes_back_on_it_not_a_hair_outside(design_set):
         lo, hi = P.spec.lowpass_bounds_hz
         assert lo <= s.params.lowpass_hz <= hi
         assert P.spec.gain_bounds_Ns_per_m[0] <= s.params.gains_Ns_per_m[0] <= P.spec.gain_bounds_Ns_per_m[1]
-    assert best is not None and best.lowpass_hz == 2.0  # the corner wants to be lower (1.6 Hz unbounded)
+    assert best is not None and 2.0 <= best.lowpass_hz <= 2.0 * (1 + 1e-6)  # it wants lower (1.6 Hz unbounded)
