@@ -123,3 +123,14 @@ def test_a_design_on_its_bound_comes_back_on_it_not_a_hair_outside(design_set):
         assert lo <= s.params.lowpass_hz <= hi
         assert P.spec.gain_bounds_Ns_per_m[0] <= s.params.gains_Ns_per_m[0] <= P.spec.gain_bounds_Ns_per_m[1]
     assert best is not None and 2.0 <= best.lowpass_hz <= 2.0 * (1 + 1e-6)  # it wants lower (1.6 Hz unbounded)
+
+
+def test_on_bounds_puts_a_hair_outside_back_on_the_bound():
+    """What IPOPT's bound relaxation returned for set-up B's identified bridge (0.99999999 Hz)."""
+    from ribbonopt.control.nlp import on_bounds
+
+    bounds = {"gain": (0.0, 15000.0), "delay_samples": (0.0, 400.0), "lowpass_hz": (1.0, 30.0)}
+    p = on_bounds(DESIGN.with_(lowpass_hz=0.9999999901366093, gains_Ns_per_m=(15000.0000001,), delay_s=0.4000000001),
+                  bounds)
+    assert (p.lowpass_hz, p.gains_Ns_per_m[0], p.delay_s) == (1.0, 15000.0, 0.4)
+    assert on_bounds(DESIGN, bounds) == DESIGN

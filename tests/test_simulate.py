@@ -187,25 +187,34 @@ def test_cli_writes_summary_series_and_figures(tmp_path, default_problem):
         assert (d / png).stat().st_size > 5000
 
 
-def test_people_standing_through_a_free_decay_lower_f1_as_the_tuner_says(default_problem):
-    """``standing_count`` people at midspan during a free decay: the nonlinear simulator's
-    mode-1 frequency equals the tuner's for that scenario within 0.2 % (both add the mass
-    through the same per-plate moments; the sag they add changes the tension too)."""
+def _standing_crowd_decay(problem, duration_s: float, n: int = 10, mass: float = 80.0):
+    """(the tuner's plant of n × mass standing at midspan, t, the band-passed mode-1 midspan
+    acceleration of the nonlinear free decay with them standing there, its peak indices)."""
     from scipy.signal import butter, find_peaks, sosfiltfilt
 
     from ribbonopt.actuator.force_control import equivalent_loop
     from ribbonopt.control.bank import build_plants
 
-    p = default_problem
-    n, mass, x = 10, 80.0, p.bridge.length_m / 2
+    x = problem.bridge.length_m / 2
     crowd = PedestrianScenario("crowd", (mass,) * n, (x,) * n)
-    f_tuner = build_plants(p, [crowd], equivalent_loop(p).equivalent, p.tuning.sample_time_s).open_loop_hz[0, 0]
-    out = Simulator(p, None).simulate(LoadCase("free", 30.0, initial_mode=1, initial_amplitude_m=0.005,
-                                               standing_count=n, pedestrian_mass_kg=mass, position_m=x))
+    plants = build_plants(problem, [crowd], equivalent_loop(problem).equivalent, problem.tuning.sample_time_s)
+    out = Simulator(problem, None).simulate(LoadCase("free", duration_s, initial_mode=1, initial_amplitude_m=0.005,
+                                                     standing_count=n, pedestrian_mass_kg=mass, position_m=x))
     run = out.run("uncontrolled")
     t, a = run.series.t_s, run.series.y[:, out.slices["midspan"][0]]
+    # mode 1 alone (band-pass, zero phase); peaks away from the filter's ends
     band = sosfiltfilt(butter(4, (0.7, 1.8), "bandpass", fs=1 / (t[1] - t[0]), output="sos"), a)
     pk, _ = find_peaks(band * ((t > 5) & (t < t[-1] - 5)))
+    return plants, t, band, pk
+
+
+def test_people_standing_through_a_free_decay_lower_f1_as_the_tuner_says(default_problem):
+    """``standing_count`` people at midspan during a free decay: the nonlinear simulator's
+    mode-1 frequency equals the tuner's for that scenario within 0.2 % (both add the mass
+    through the same per-plate moments; the sag they add changes the tension too)."""
+    p = default_problem
+    plants, t, band, pk = _standing_crowd_decay(p, 30.0)
+    f_tuner = plants.open_loop_hz[0, 0]
     f_sim = 1 / np.mean(np.diff(t[pk]))
     assert f_sim == pytest.approx(f_tuner, rel=0.002)
     assert f_tuner < 0.95 * analyse_model(p).modes.frequencies_hz[0]  # 800 kg lower f1 by more than 5 %
@@ -219,22 +228,10 @@ def test_tuner_and_simulator_damp_a_loaded_deck_alike(default_problem, conventio
     Under keep_ratios both give the listed 0.22 %; under mass_only less, as 1/(m ω)."""
     from dataclasses import replace
 
-    from scipy.signal import butter, find_peaks, sosfiltfilt
-
-    from ribbonopt.actuator.force_control import equivalent_loop
-    from ribbonopt.control.bank import build_plants
-
     p = replace(default_problem, damping=replace(default_problem.damping, pedestrians=convention))
-    n, mass, x = 10, 80.0, p.bridge.length_m / 2
-    crowd = PedestrianScenario("crowd", (mass,) * n, (x,) * n)
-    tuner = build_plants(p, [crowd], equivalent_loop(p).equivalent, p.tuning.sample_time_s).open_loop_zeta[0, 0]
-    out = Simulator(p, None).simulate(LoadCase("free", 60.0, initial_mode=1, initial_amplitude_m=0.005,
-                                               standing_count=n, pedestrian_mass_kg=mass, position_m=x))
-    run = out.run("uncontrolled")
-    t, a = run.series.t_s, run.series.y[:, out.slices["midspan"][0]]
-    # mode 1 alone (band-pass, zero phase), then the envelope's slope: ln|peak| = c − ζ ω_n t
-    band = sosfiltfilt(butter(4, (0.7, 1.8), "bandpass", fs=1 / (t[1] - t[0]), output="sos"), a)
-    pk, _ = find_peaks(band * ((t > 5) & (t < t[-1] - 5)))
+    plants, t, band, pk = _standing_crowd_decay(p, 60.0)
+    tuner = plants.open_loop_zeta[0, 0]
+    # the envelope's slope: ln|peak| = c − ζ ω_n t
     wd = 2 * np.pi / np.mean(np.diff(t[pk]))
     slope = np.polyfit(t[pk], np.log(band[pk]), 1)[0]
     zeta = -slope / np.hypot(wd, slope)

@@ -56,14 +56,9 @@ def structured_extremes(space: ScenarioSpace, positions: int = EXTREME_POSITIONS
     hi = space.mass_range_kg[1]
     counts = sorted({1, max(1, n // 3), max(1, (2 * n) // 3), n})
     centres = np.linspace(0, space.deck_length_m, positions)
-    groups, scs, seen = [], [], set()
-    for k in counts:
-        for sc in densest_groups(space, [k], centres, hi):
-            if sc.positions_m not in seen:  # a wide group's centres clip to the same place
-                seen.add(sc.positions_m)
-                c = 0.5 * (sc.positions_m[0] + sc.positions_m[-1])
-                groups.append((k, hi, c, sc.positions_m[-1] - sc.positions_m[0]))
-                scs.append(sc)
+    scs = densest_groups(space, counts, centres, hi)
+    groups = [(len(sc.masses_kg), hi, 0.5 * (sc.positions_m[0] + sc.positions_m[-1]),
+               sc.positions_m[-1] - sc.positions_m[0]) for sc in scs]
     return groups, scs, two_groups(space, hi)
 
 

@@ -24,7 +24,7 @@ from ribbonopt.control.objectives import OBJECTIVES, BoundObjective
 from ribbonopt.control.sensitivity import pole_gradient
 from ribbonopt.control.structure import ControllerParams, filter_tf
 
-__all__ = ["NlpSolution", "solve_tuning_nlp", "force_amplitude_N"]
+__all__ = ["NlpSolution", "solve_tuning_nlp", "force_amplitude_N", "on_bounds"]
 
 #: The objective is −OBJECTIVE_SCALE·t. The constraints' gradients are O(0.1) in the
 #: scaled variables; a weight near theirs keeps the multipliers O(1). With 100 the L-BFGS
@@ -192,9 +192,13 @@ def solve_tuning_nlp(bank: PlantBank, base: ControllerParams, *, bounds: dict, m
     # IPOPT relaxes bounds by 1e-8 relative (bound_relax_factor): a design on its bound
     # can come back a hair outside it, which export rightly refuses; put it on the bound
     xv = np.asarray(sol["x"]).ravel()
-    p = con.params(xv)
+    return NlpSolution(on_bounds(con.params(xv), bounds), float(xv[3]), st["return_status"], int(st["iter_count"]),
+                       con.count, bool(st["success"]))
+
+
+def on_bounds(p: ControllerParams, bounds: dict) -> ControllerParams:
+    """``p`` with gain, delay (in samples) and low-pass corner clipped to ``bounds``."""
     Ts = p.sample_time_s
-    p = p.with_(gains_Ns_per_m=(float(np.clip(p.gains_Ns_per_m[0], *bounds["gain"])),),
-                delay_s=float(np.clip(p.delay_s / Ts, *bounds["delay_samples"])) * Ts,
-                lowpass_hz=float(np.clip(p.lowpass_hz, *bounds["lowpass_hz"])))
-    return NlpSolution(p, float(xv[3]), st["return_status"], int(st["iter_count"]), con.count, bool(st["success"]))
+    return p.with_(gains_Ns_per_m=(float(np.clip(p.gains_Ns_per_m[0], *bounds["gain"])),),
+                   delay_s=float(np.clip(p.delay_s / Ts, *bounds["delay_samples"])) * Ts,
+                   lowpass_hz=float(np.clip(p.lowpass_hz, *bounds["lowpass_hz"])))

@@ -76,11 +76,6 @@ class BoundObjective:
     def of(self, ev) -> np.ndarray:
         return self.kind.value(ev.z[..., 0], ev.zeta[..., 0], self.Ts, self.w_ref_rad_s)
 
-    def of_poles(self, z: np.ndarray) -> np.ndarray:
-        """From mode-1 poles alone (the open loop's structural poles, for instance)."""
-        s = np.log(z) / self.Ts
-        return self.kind.value(z, -s.real / np.abs(s), self.Ts, self.w_ref_rad_s)
-
     def gradient(self, ev, dzeta: np.ndarray, dz: np.ndarray) -> np.ndarray:
         """(S, n_params) from dζ/dθ and dz/dθ, both (S, n_modes, n_params)."""
         return self.kind.gradient(ev.z[:, 0], dzeta[:, 0, :], dz[:, 0, :], self.Ts, self.w_ref_rad_s)

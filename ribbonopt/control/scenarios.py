@@ -119,11 +119,15 @@ def random_groups(space: ScenarioSpace, n: int, seed: int, name: str = "group") 
 
 
 def densest_groups(space: ScenarioSpace, counts, centres_m, mass_kg: float) -> list[PedestrianScenario]:
-    """Each head-count packed as densely as declared, slid along the deck."""
-    out = []
+    """Each head-count packed as densely as declared, slid along the deck; a wide group's
+    centres clip to the same place near the ends, and each place is kept once."""
+    out, seen = [], set()
     for n in counts:
         for c in centres_m:
-            out.append(group_scenario(space, n, mass_kg, c, 0.0, name=f"dense_{n}x{mass_kg:.0f}kg@{c:.2f}m"))
+            sc = group_scenario(space, n, mass_kg, c, 0.0, name=f"dense_{n}x{mass_kg:.0f}kg@{c:.2f}m")
+            if sc.positions_m not in seen:
+                seen.add(sc.positions_m)
+                out.append(sc)
     return out
 
 

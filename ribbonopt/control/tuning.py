@@ -405,11 +405,7 @@ def evidence_scan(problem: Problem, space: ScenarioSpace, params: ControllerPara
         return {"method": "none: the scenario space holds the empty deck only", "count": 0}
     L = space.deck_length_m
     centres = np.linspace(0, L, int(np.ceil(L / EVIDENCE_STEP_M)) + 1)
-    seen, scs = set(), []
-    for sc in densest_groups(space, range(1, n + 1), centres, space.mass_range_kg[1]):
-        if sc.positions_m not in seen:
-            seen.add(sc.positions_m)
-            scs.append(sc)
+    scs = densest_groups(space, range(1, n + 1), centres, space.mass_range_kg[1])
     pl = build_plants(problem, scs, loop, problem.tuning.sample_time_s, chain=chain, directions=dirs)
     ev = evaluate(pl.bank, params)
     z1 = np.where(ev.converged[:, 0], ev.zeta[:, 0], -np.inf)  # a lost mode-1 pole counts as the worst
