@@ -15,11 +15,19 @@ def _loads():
     return (*LOAD_KINDS, "all")
 
 
+def _codes():
+    from ribbonopt.simulate.design_codes import DESIGN_CODES
+
+    return DESIGN_CODES
+
+
 def register(sub) -> None:
     p = sub.add_parser("simulate", help="nonlinear closed-loop simulation under pedestrian loading")
     p.add_argument("problem")
-    p.add_argument("--load", required=True, choices=_loads(), help="load case ('all': the standard set)")
-    p.add_argument("--class", dest="traffic_class", default="TC3", help="HiVoSS traffic class for --load crowd (TC1…TC5)")
+    p.add_argument("--load", required=True, choices=_loads(), help="load case ('all': every kind the design code defines)")
+    p.add_argument("--class", dest="traffic_class", default=None, help="HiVoSS traffic class for --load crowd (TC1…TC5; default: the problem's [simulation] hivoss_traffic_class)")
+    p.add_argument("--design-code", choices=_codes(), help="loads and verdicts by this code (default: the problem's "
+                   "[simulation] design_code)")
     p.add_argument("--pacing-hz", type=float, help="pacing frequency (default: resonance with mode 1 or its second harmonic)")
     p.add_argument("--speed", type=float, help="walking/running speed in m/s (0: on the spot)")
     p.add_argument("--position", type=float, help="start or standing position in m")
@@ -65,9 +73,9 @@ def sign_ref_hz(problem) -> float:
 
 
 def _cases(args, problem):
-    from ribbonopt.simulate.loads import STANDARD_LOADS, load_cases
+    from ribbonopt.simulate.loads import load_cases
 
-    return load_cases(problem, STANDARD_LOADS if args.load == "all" else (args.load,), duration_s=args.duration,
+    return load_cases(problem, None if args.load == "all" else (args.load,), duration_s=args.duration,
                       traffic_class=args.traffic_class, pacing_hz=args.pacing_hz, speed_m_per_s=args.speed,
                       position_m=args.position, group_size=args.group_size, initial_mode=args.mode,
                       initial_amplitude_m=args.amplitude)
@@ -81,6 +89,11 @@ def run(args) -> int:
     from ribbonopt.stages.simulate import write_simulations
 
     problem = load_problem(args.problem)
+    if args.design_code:
+        import dataclasses
+
+        problem = dataclasses.replace(problem, simulation=dataclasses.replace(problem.simulation,
+                                                                              design_code=args.design_code))
     cases = _cases(args, problem)
     for c in cases:  # every load is checked before anything runs or is written
         validate(c, problem.bridge.length_m, source="command line")
@@ -99,13 +112,16 @@ def run(args) -> int:
         return 0
     from rich.table import Table
 
-    t = Table(title=f"{problem.name}: simulation ({where})")
-    for c in ("case", "peak uncontrolled", "peak controlled", "reduction", "class before → after", "muscle force range", "wall time"):
+    code = problem.simulation.design_code
+    t = Table(title=f"{problem.name}: simulation ({where}; loads and verdicts: {code})")
+    for c in ("case", "peak uncontrolled", "peak controlled", "reduction", f"{code} class before → after",
+              "controlled meets", "muscle force range", "wall time"):
         t.add_column(c, justify="left" if c == "case" else "right")
     for s in summaries:
         u, c = s["runs"]["uncontrolled"], s["runs"]["controlled"]
         t.add_row(s["case"], f"{u['peak_acceleration_m_per_s2']:.3f} m/s²", f"{c['peak_acceleration_m_per_s2']:.3f} m/s²",
-                  f"{s['reduction_peak_percent']:.0f} %", f"{u['comfort_class']} → {c['comfort_class']}",
+                  f"{s['reduction_peak_percent']:.0f} %", f"{u['verdict']['class']} → {c['verdict']['class']}",
+                  ("yes" if c["verdict"]["passes"] else "no") + f" (limit {c['verdict']['limit_m_per_s2']:g} m/s²)",
                   f"{c['muscle_force_min_N']:.0f}–{c['muscle_force_max_N']:.0f} N", f"{s['wall_time_s']:.2f} s")
     con.print(t)
     con.print(f"wrote {out_base}")

@@ -23,7 +23,7 @@ def register(sub) -> None:
                    help="dotted key and comma-separated values (or a:b for integers); repeat for a product")
     p.add_argument("--stage", choices=("model", "tune", "simulate"), default="model", help="what each case runs")
     p.add_argument("--load", default="walk", choices=_loads(), help="--stage simulate")
-    p.add_argument("--class", dest="traffic_class", default="TC3", help="--stage simulate --load crowd")
+    p.add_argument("--class", dest="traffic_class", default=None, help="--stage simulate --load crowd: HiVoSS traffic class (default: the problem's)")
     p.add_argument("--duration", type=float, default=30.0, help="--stage simulate: seconds per case")
     p.add_argument("--controller", metavar="JSON", help="--stage simulate: the tuning to apply to every case")
     p.add_argument("--workers", type=number_in(1, 1024, integer=True), help="local processes (default: one per core)")

@@ -18,6 +18,13 @@ from ribbonopt.io.names import check_identifier, check_plain_name
 from ribbonopt.io.read import read_user_text
 from ribbonopt.problem.reader import TableReader
 from ribbonopt.problem.schema import (
+    DESIGN_CODES,
+    HIVOSS_COMFORT_CLASSES,
+    HIVOSS_TRAFFIC_CLASSES,
+    SETRA_CLASSES,
+    SETRA_COMFORT_LEVELS,
+    UK_BRIDGE_CLASSES,
+    YOUNG_COEFFICIENTS,
     ActuatorSpec,
     BridgeSpec,
     DampingSpec,
@@ -383,12 +390,28 @@ def _identification(r: TableReader, configs: list[str]) -> IdentificationSpec:
 
 
 def _simulation(r: TableReader) -> SimulationSpec:
+
     spec = SimulationSpec(
         deck_width_m=r.number("deck_width_m", _d(SimulationSpec, "deck_width_m"), positive=True, maximum=20.0),
         sensor_noise_m_per_s2=r.number("sensor_noise_m_per_s2", _d(SimulationSpec, "sensor_noise_m_per_s2"), minimum=0.0, maximum=1.0),
         pedestrian_mass_kg=r.number("pedestrian_mass_kg", _d(SimulationSpec, "pedestrian_mass_kg"), minimum=20.0, maximum=200.0),
         duration_s=r.number("duration_s", _d(SimulationSpec, "duration_s"), positive=True, maximum=3600.0),
         seed=r.integer("seed", _d(SimulationSpec, "seed"), minimum=0, maximum=LIMITS["seed"]),
+        design_code=r.string("design_code", _d(SimulationSpec, "design_code"), choices=DESIGN_CODES),
+        hivoss_traffic_class=r.string("hivoss_traffic_class", _d(SimulationSpec, "hivoss_traffic_class"),
+                                      choices=HIVOSS_TRAFFIC_CLASSES),
+        hivoss_required_class=r.string("hivoss_required_class", _d(SimulationSpec, "hivoss_required_class"),
+                                       choices=HIVOSS_COMFORT_CLASSES),
+        setra_class=r.string("setra_class", _d(SimulationSpec, "setra_class"), choices=SETRA_CLASSES),
+        setra_required_comfort=r.string("setra_required_comfort", _d(SimulationSpec, "setra_required_comfort"),
+                                        choices=SETRA_COMFORT_LEVELS),
+        uk_bridge_class=r.string("uk_bridge_class", _d(SimulationSpec, "uk_bridge_class"),
+                                 choices=UK_BRIDGE_CLASSES),
+        # Table NA.9 ranges k1 0.6–1.6, k2 0.7–1.6, k3 0.7–1.1; k4 (exposure) is the designer's
+        uk_site_factors=r.numbers("uk_site_factors", list(_d(SimulationSpec, "uk_site_factors")), length=4,
+                                  positive=True, maximum=2.0),
+        young_coefficients=r.string("young_coefficients", _d(SimulationSpec, "young_coefficients"),
+                                    choices=YOUNG_COEFFICIENTS),
     )
     r.finish()
     return spec

@@ -20,7 +20,12 @@ RUN_SCHEMA = {
     "properties": {
         "peak_acceleration_m_per_s2": {**NUMBER, "minimum": 0, "description": "peak |a| at midspan (m/s²)"},
         "max_rms_1s_m_per_s2": {**NUMBER, "minimum": 0},
-        "comfort_class": {"enum": ["CL1", "CL2", "CL3", "CL4"]},
+        "comfort_class": {"enum": ["CL1", "CL2", "CL3", "CL4"], "description": "HiVoSS class, under every code"},
+        "verdict": {"type": "object", "description": "the problem's design code on the peak",
+                    "required": ["design_code", "class", "required", "limit_m_per_s2", "passes"],
+                    "properties": {"design_code": STRING, "class": STRING, "required": STRING,
+                                   "limit_m_per_s2": NUMBER, "passes": {"type": "boolean"}},
+                    "additionalProperties": False},
         "time_above_threshold_s": NUMBER, "threshold_m_per_s2": NUMBER,
         "within_model_range": {"type": "boolean"}, "valid_until_s": NUMBER,
         "muscle_force_min_N": NUMBER, "muscle_force_max_N": NUMBER, "muscle_force_limit_N": NUMBER,

@@ -141,7 +141,17 @@ class Simulator:
         layout = md.chain.layout
         return load_history(case, layout, self.Ts, f1_hz=float(md.modes.frequencies_hz[0]),
                             mode1_deck=lambda xs: layout.interpolation_matrix(xs) @ phi,
-                            zeta1=float(md.damping_ratios[0]), deck_width_m=width, gravity=self.problem.bridge.gravity_m_per_s2)
+                            zeta1=float(md.damping_ratios[0]), deck_width_m=width, gravity=self.problem.bridge.gravity_m_per_s2,
+                            code=self.problem.simulation.code_options(), loaded_f1_hz=self.loaded_f1_hz)
+
+    def loaded_f1_hz(self, m_ped: np.ndarray) -> float:
+        """Mode 1's frequency (Hz) with the people ``m_ped`` standing on the deck."""
+        from ribbonopt.model.equilibrium import operating_point
+        from ribbonopt.model.linear import linearise, modal_analysis
+
+        md = self.model
+        u0 = np.array([a.pretension_N for a in self.problem.actuators])
+        return float(modal_analysis(linearise(md.chain, operating_point(md.chain, md.p, m_ped, u0))).frequencies_hz[0])
 
     def run_one(self, label: str, x0, load: LoadHistory) -> TimeSeries:
         rng = np.random.default_rng(self.seed)
@@ -180,7 +190,7 @@ class Simulator:
                         ts.force_ref_N[:max(valid, 1)], ts.status[:max(valid, 1)], ts.x_final,
                         ts.acc_measured[:max(valid, 1)], ts.completed)
         a_mid = ts.y[:, sl["midspan"]][:, 0]
-        m = assess(ts.t_s, a_mid, self.Ts)
+        m = assess(ts.t_s, a_mid, self.Ts, code=self.problem.simulation.code_options())
         m["within_model_range"] = bool(valid == inside.size and ts.completed)
         m["valid_until_s"] = float(valid * self.Ts)
         ms = self.problem.muscle

@@ -6,15 +6,17 @@ Every load returns a :class:`LoadHistory` at the controller's sample times:
 and inertia; see :mod:`ribbonopt.model.pedestrians`). The static weight therefore lives
 in ``m_ped``; ``force`` carries the dynamic part only.
 
-Models (numbers in ../shared/reference, section 4):
+Which load a kind is follows the problem's design code (:mod:`ribbonopt.simulate.design_codes`,
+sources in docs/simulate.md); here is how each is placed on the chain:
 
-* walk / run / jump: Bachmann & Ammann Fourier series F(t) = G Σ αᵢ sin(2π i f t − φᵢ),
-  φ₁ = 0, φ₂ = φ₃ = π/2, moving at ``speed`` (0: on the spot). The series is used as
-  published; for running and jumping it dips below −G in part of the cycle (a pull),
-  which the design codes accept as the harmonic equivalent of the contact pulses.
-* jump: a group of ``group_size`` people jumping in phase at one place.
-* crowd: HiVoSS p(t) = P cos(2π f t) n′ ψ(f) per m² over the deck, signed with the
-  mode shape, with the crowd's mass spread evenly.
+* walk / run: a pulsating point load F(t) = Σ A_h sin(2π h f t − φ_h) moving at
+  ``speed`` (default: the code's speed, else step length × pacing; 0: on the spot), with
+  the mass of the person or the code's group moving along. Under Bachmann & Ammann the
+  series is used as published; for running it dips below −G in part of the cycle (a
+  pull), which the codes accept as the harmonic equivalent of the contact pulses.
+* jump (Bachmann & Ammann only): ``group_size`` people jumping in phase at one place.
+* crowd: a load per m² p(t) = p₀ cos(2π f t) over the deck, signed with mode 1's shape,
+  with the crowd's mass spread evenly.
 * free: no load (the initial condition carries the motion); optionally
   ``standing_count`` people standing still at ``position_m`` (their mass only).
 """
@@ -22,15 +24,17 @@ Models (numbers in ../shared/reference, section 4):
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Literal, get_args
 
 import numpy as np
 
 from ribbonopt.errors import ProblemError
 from ribbonopt.model.pedestrians import pedestrian_moments
+from ribbonopt.simulate.design_codes import (BACHMANN_DLF, CODE_KINDS, TRAFFIC_CLASSES, CodeOptions, crowd_load,
+                                             effective_span_m, equivalent_pedestrians, hivoss_psi, person_load)
 
-__all__ = ["LoadCase", "load_cases", "LOAD_KINDS", "STANDARD_LOADS", "DEFAULT_DURATION_S", "LoadHistory", "load_history", "hivoss_psi", "equivalent_pedestrians",
+__all__ = ["LoadCase", "load_cases", "LOAD_KINDS", "STANDARD_LOADS", "DEFAULT_DURATION_S", "LoadHistory", "load_history", "standard_loads", "crowd_label", "hivoss_psi", "equivalent_pedestrians",
            "TRAFFIC_CLASSES", "PACING_RANGES_HZ", "DLF"]
 
 LoadKind = Literal["free", "walk", "run", "jump", "crowd"]
@@ -38,16 +42,12 @@ LoadKind = Literal["free", "walk", "run", "jump", "crowd"]
 LOAD_KINDS: tuple[str, ...] = get_args(LoadKind)
 
 #: Bachmann & Ammann dynamic load factors (vertical) for harmonics 1–3.
-DLF = {"walk": (0.4, 0.1, 0.1), "run": (1.6, 0.7, 0.2), "jump": (1.8, 1.3, 0.7)}
-PHASES = (0.0, math.pi / 2, math.pi / 2)
+DLF = BACHMANN_DLF
 #: Documented pacing ranges (Hz); they include the resonant cases of this bridge
-#: (walking at 1.33 Hz, running at 2.66 Hz) below the codes' usual ranges.
-PACING_RANGES_HZ = {"walk": (1.0, 2.6), "run": (1.9, 3.5), "jump": (1.0, 3.5), "crowd": (1.0, 4.6)}
+#: (walking at 1.33 Hz, running at 2.66 Hz) below the codes' usual ranges. A crowd's
+#: upper end is Sétra's range 3 (second harmonic, to 5 Hz).
+PACING_RANGES_HZ = {"walk": (1.0, 2.6), "run": (1.9, 3.5), "jump": (1.0, 3.5), "crowd": (1.0, 5.0)}
 STEP_LENGTH_M = {"walk": 0.75, "run": 1.2}
-#: HiVoSS traffic classes: persons on the deck (TC1) or density (P/m²).
-TRAFFIC_CLASSES = {"TC1": ("persons", 15.0), "TC2": ("density", 0.2), "TC3": ("density", 0.5),
-                   "TC4": ("density", 1.0), "TC5": ("density", 1.5)}
-HIVOSS_P_N = 280.0
 DEFAULT_JUMP_HZ = 2.0
 
 
@@ -60,7 +60,7 @@ class LoadCase:
     position_m: float | None = None  # start (speed > 0) or place (speed 0, jump); default 0 / midspan
     pedestrian_mass_kg: float = 75.0
     group_size: int = 2
-    traffic_class: str = "TC3"
+    traffic_class: str | None = None  # HiVoSS crowd: default the problem's [simulation] hivoss_traffic_class
     initial_mode: int = 1  # free: which mode
     initial_amplitude_m: float = 0.01  # free: midspan amplitude of the initial deflection
     standing_count: int = 0  # free: people standing still at position_m (default midspan) during the decay
@@ -71,21 +71,39 @@ class LoadCase:
         return self.name or self.kind
 
 
-#: The standard set ('--load all', the study): the paper's free decay and the resonant
-#: pedestrian cases, with their default simulated time (s).
+#: The standard set ('--load all', the study) under Bachmann & Ammann: the paper's free
+#: decay and the resonant pedestrian cases, with their default simulated time (s). Under
+#: another code, the kinds that code defines (:func:`standard_loads`).
 STANDARD_LOADS = LOAD_KINDS
 DEFAULT_DURATION_S = {"free": 20.0, "walk": 40.0, "run": 25.0, "jump": 20.0, "crowd": 40.0}
 
 
-def load_cases(problem, kinds=STANDARD_LOADS, *, duration_s: float | None = None, traffic_class: str = "TC3",
+def standard_loads(code: CodeOptions) -> tuple[str, ...]:
+    """The standard set under a design code: the kinds it defines, in :data:`LOAD_KINDS` order."""
+    return tuple(k for k in LOAD_KINDS if k in CODE_KINDS[code.code])
+
+
+def crowd_label(code: CodeOptions, traffic_class: str | None = None) -> str:
+    """A crowd case's name: its class under the code (crowd_TC3, crowd_setra_II, crowd_uk_na_B)."""
+    if code.code == "setra":
+        return f"crowd_setra_{code.setra_class}"
+    if code.code == "uk_na":
+        return f"crowd_uk_na_{code.uk_bridge_class}"
+    return f"crowd_{traffic_class or code.hivoss_traffic_class}"
+
+
+def load_cases(problem, kinds=None, *, duration_s: float | None = None, traffic_class: str | None = None,
                **options) -> list["LoadCase"]:
-    """One LoadCase per kind with the problem's pedestrian mass and the default durations
-    (the problem's ``[simulation] duration_s`` or :data:`DEFAULT_DURATION_S`);
-    ``options`` are LoadCase fields (pacing_hz, speed_m_per_s, position_m, group_size, …)."""
+    """One LoadCase per kind (default: :func:`standard_loads` of the problem's code) with the
+    problem's pedestrian mass and the default durations (the problem's ``[simulation]
+    duration_s`` or :data:`DEFAULT_DURATION_S`); ``options`` are LoadCase fields
+    (pacing_hz, speed_m_per_s, position_m, group_size, …)."""
     sim = problem.simulation
+    code = sim.code_options()
+    kinds = standard_loads(code) if kinds is None else kinds
     return [LoadCase(kind=k, duration_s=duration_s if duration_s is not None else sim.duration_s or DEFAULT_DURATION_S[k],
                      pedestrian_mass_kg=sim.pedestrian_mass_kg, traffic_class=traffic_class,
-                     name=k if k != "crowd" else f"crowd_{traffic_class}", **options)
+                     name=k if k != "crowd" else crowd_label(code, traffic_class), **options)
             for k in kinds]
 
 
@@ -116,7 +134,7 @@ def validate(case: LoadCase, length_m: float, source: str = "load") -> None:
         raise _err("pedestrian_mass_kg", f"value {case.pedestrian_mass_kg:g} kg is outside 20 to 200 kg", source)
     if case.group_size < 1 or case.group_size > 100:
         raise _err("group_size", f"value {case.group_size} must be between 1 and 100", source)
-    if case.traffic_class not in TRAFFIC_CLASSES:
+    if case.traffic_class is not None and case.traffic_class not in TRAFFIC_CLASSES:
         raise _err("traffic_class", f"value {case.traffic_class!r} is not one of {', '.join(TRAFFIC_CLASSES)}", source)
     if not (0 <= case.standing_count <= 1000):
         raise _err("standing_count", f"value {case.standing_count} must be between 0 and 1000", source)
@@ -124,24 +142,6 @@ def validate(case: LoadCase, length_m: float, source: str = "load") -> None:
         raise _err("initial_mode", f"value {case.initial_mode} must be ≥ 1", source)
     if not (0 <= abs(case.initial_amplitude_m) <= 0.5):
         raise _err("initial_amplitude_m", f"value {case.initial_amplitude_m:g} m is outside −0.5 to 0.5 m", source)
-
-
-def hivoss_psi(f_hz: float) -> float:
-    """HiVoSS reduction coefficient ψ (vertical) at frequency f."""
-    pts = [(1.25, 0.0), (1.7, 1.0), (2.1, 1.0), (2.3, 0.0), (2.5, 0.0), (3.4, 0.25), (4.2, 0.25), (4.6, 0.0)]
-    if f_hz <= pts[0][0] or f_hz >= pts[-1][0]:
-        return 0.0
-    xs, ys = zip(*pts)
-    return float(np.interp(f_hz, xs, ys))
-
-
-def equivalent_pedestrians(traffic_class: str, area_m2: float, zeta: float) -> tuple[float, float]:
-    """(persons on the deck n, equivalent number per m² n′) of a traffic class (HiVoSS)."""
-    kind, v = TRAFFIC_CLASSES[traffic_class]
-    n = v if kind == "persons" else v * area_m2
-    d = n / area_m2
-    n_eq = 10.8 * math.sqrt(zeta * n) / area_m2 if d < 1.0 else 1.85 * math.sqrt(n) / area_m2
-    return n, n_eq
 
 
 @dataclass(frozen=True)
@@ -167,14 +167,19 @@ def _moving_moments(layout, mass_kg: float, x: np.ndarray, on: np.ndarray) -> np
     return out.reshape(x.size, -1)
 
 
-def _fourier(kind: str, f: float, t: np.ndarray) -> np.ndarray:
-    return sum(a * np.sin(2 * np.pi * (i + 1) * f * t - PHASES[i]) for i, a in enumerate(DLF[kind]))
+def _series(harmonics, f: float, t: np.ndarray) -> np.ndarray:
+    return sum(a * np.sin(2 * np.pi * h * f * t - phi) for h, a, phi in harmonics)
 
 
 def load_history(case: LoadCase, layout, Ts: float, *, f1_hz: float, mode1_deck=None, zeta1: float = 0.005,
-                 deck_width_m: float = 1.0, gravity: float = 9.81) -> LoadHistory:
-    """Sampled load of a case on the chain ``layout``. ``mode1_deck(x)`` gives mode 1's
-    vertical deck shape at positions x (for the crowd's signs)."""
+                 deck_width_m: float = 1.0, gravity: float = 9.81, code: CodeOptions = CodeOptions(),
+                 loaded_f1_hz=None) -> LoadHistory:
+    """Sampled load of a case on the chain ``layout`` under the design ``code``.
+    ``mode1_deck(x)`` gives mode 1's vertical deck shape at positions x (the crowd's
+    signs and the UK NA's effective span); ``loaded_f1_hz(m_ped)``, mode 1's frequency
+    with the people ``m_ped`` standing on the deck: a crowd's default pacing, as the codes
+    load at the natural frequency of the occupied bridge (a crowd of TC3 lowers this
+    bridge's f₁ by 3.5 %, sixteen times its damping ratio)."""
     n_s = int(round(case.duration_s / Ts))
     t = np.arange(n_s) * Ts
     L = layout.length_m
@@ -192,42 +197,49 @@ def load_history(case: LoadCase, layout, Ts: float, *, f1_hz: float, mode1_deck=
     # jumping in resonance with mode 1 (1.33 Hz, α₁ = 1.8) drives this bridge far past any
     # valid amplitude within seconds; the default is a typical jumping rate instead
     f = case.pacing_hz or {"run": 2 * f1_hz, "jump": DEFAULT_JUMP_HZ}.get(case.kind, f1_hz)
+    xs = (np.arange(200) + 0.5) * L / 200
+    shape = mode1_deck(xs) if mode1_deck is not None else np.ones_like(xs)
+    s_eff = effective_span_m(shape, xs)
     if case.kind in ("walk", "run"):
-        v = STEP_LENGTH_M[case.kind] * f if case.speed_m_per_s is None else case.speed_m_per_s
+        pl = person_load(code, case.kind, f, G, zeta=zeta1, effective_span=s_eff)
+        v_default = pl.speed_m_per_s if pl.speed_m_per_s is not None else STEP_LENGTH_M[case.kind] * f
+        v = v_default if case.speed_m_per_s is None else case.speed_m_per_s
         x0 = (0.0 if v > 0 else 0.5 * L) if case.position_m is None else case.position_m
         x = x0 + v * t
         on = (x >= 0) & (x <= L)
-        dyn = G * _fourier(case.kind, f, t)
+        dyn = _series(pl.harmonics, f, t)
         rows = layout.interpolation_matrix(np.clip(x, 0, L))  # (n_s, nd)
         F = rows * (dyn * on)[:, None]
+        mass = case.pedestrian_mass_kg * pl.persons
         if v > 0:
-            m_ped = _moving_moments(layout, case.pedestrian_mass_kg, x, on)
+            m_ped = _moving_moments(layout, mass, x, on)
         else:
-            m_ped = pedestrian_moments(layout, [case.pedestrian_mass_kg], [x0])[None, :]
+            m_ped = pedestrian_moments(layout, [case.pedestrian_mass_kg] * pl.persons, [x0] * pl.persons)[None, :]
         desc = {"kind": case.kind, "pacing_hz": f, "speed_m_per_s": v, "start_m": x0,
-                "time_on_deck_s": float(on.sum() * Ts), "weight_N": G, "dlf": DLF[case.kind]}
+                "time_on_deck_s": float(on.sum() * Ts), "weight_N": G, "persons": pl.persons, **pl.description}
         return LoadHistory(F, m_ped, desc, f)
     if case.kind == "jump":
+        pl = person_load(code, "jump", f, G, zeta=zeta1, effective_span=s_eff)
         x0 = 0.5 * L if case.position_m is None else case.position_m
         row = layout.interpolation_matrix([x0])[0]
-        dyn = case.group_size * G * _fourier("jump", f, t)
+        dyn = case.group_size * _series(pl.harmonics, f, t)
         F = dyn[:, None] * row[None, :]
         m_ped = pedestrian_moments(layout, [case.pedestrian_mass_kg] * case.group_size, [x0] * case.group_size)[None, :]
         return LoadHistory(F, m_ped, {"kind": "jump", "pacing_hz": f, "group_size": case.group_size, "position_m": x0,
-                                      "weight_N": G, "dlf": DLF["jump"]}, f)
-    # crowd (HiVoSS)
+                                      "weight_N": G, **pl.description}, f)
+    if case.traffic_class is not None:
+        code = replace(code, hivoss_traffic_class=case.traffic_class)
     area = L * deck_width_m
-    n_p, n_eq = equivalent_pedestrians(case.traffic_class, area, zeta1)
-    psi = hivoss_psi(f)
-    xs = (np.arange(200) + 0.5) * L / 200
-    sign = np.sign(mode1_deck(xs)) if mode1_deck is not None else np.ones_like(xs)
-    rows = layout.interpolation_matrix(xs)
-    w_vec = (rows * (sign * deck_width_m * L / 200)[:, None]).sum(axis=0)  # N per (N/m²)
-    p_t = HIVOSS_P_N * np.cos(2 * np.pi * f * t) * n_eq * psi
-    F = p_t[:, None] * w_vec[None, :]
-    n_int = max(1, int(round(n_p)))
+    cl = crowd_load(code, f, area_m2=area, zeta=zeta1, span_m=L, effective_span=s_eff)
+    n_int = max(1, int(round(cl.persons)))
     pos = (np.arange(n_int) + 0.5) * L / n_int
-    m_ped = pedestrian_moments(layout, [case.pedestrian_mass_kg * n_p / n_int] * n_int, list(pos))[None, :]
-    return LoadHistory(F, m_ped, {"kind": "crowd", "traffic_class": case.traffic_class, "pacing_hz": f,
-                                  "persons": n_p, "equivalent_per_m2": n_eq, "psi": psi, "deck_area_m2": area,
-                                  "load_amplitude_N_per_m2": HIVOSS_P_N * n_eq * psi}, f)
+    m_ped = pedestrian_moments(layout, [case.pedestrian_mass_kg * cl.persons / n_int] * n_int, list(pos))[None, :]
+    if case.pacing_hz is None and loaded_f1_hz is not None:
+        f = float(loaded_f1_hz(m_ped[0]))
+        cl = crowd_load(code, f, area_m2=area, zeta=zeta1, span_m=L, effective_span=s_eff)
+    rows = layout.interpolation_matrix(xs)
+    w_vec = (rows * (np.sign(shape) * deck_width_m * L / 200)[:, None]).sum(axis=0)  # N per (N/m²)
+    p_t = cl.amplitude_N_per_m2 * np.cos(2 * np.pi * f * t)
+    F = p_t[:, None] * w_vec[None, :]
+    return LoadHistory(F, m_ped, {"kind": "crowd", "pacing_hz": f, "deck_area_m2": area,
+                                  "load_amplitude_N_per_m2": cl.amplitude_N_per_m2, **cl.description}, f)

@@ -135,13 +135,14 @@ def _metrics(problem, stage: str, options: dict) -> dict:
         sim = Simulator(problem, choice, noise_rms_m_per_s2=problem.simulation.sensor_noise_m_per_s2,
                         seed=problem.simulation.seed)
         case = LoadCase(options.get("load", "walk"), float(options.get("duration_s", 30.0)),
-                        traffic_class=options.get("traffic_class", "TC3"),
+                        traffic_class=options.get("traffic_class"),
                         pedestrian_mass_kg=problem.simulation.pedestrian_mass_kg)
         js = sim.simulate(case).to_json()
         u, k = js["runs"]["uncontrolled"], js["runs"]["controlled"]
         return {"peak_uncontrolled_m_per_s2": u["peak_acceleration_m_per_s2"],
                 "peak_controlled_m_per_s2": k["peak_acceleration_m_per_s2"],
                 "class_uncontrolled": u["comfort_class"], "class_controlled": k["comfort_class"],
+                "code_verdict_controlled": k["verdict"]["class"], "code_passes_controlled": k["verdict"]["passes"],
                 "reduction_percent": js["reduction_peak_percent"]}
     raise ValueError(f"unknown sweep stage {stage!r}")
 
