@@ -75,6 +75,66 @@ def test_certificate_is_reported(result):
     assert c.certified_sector <= c.frequency_check_sector * (1 + 1e-9)  # the LMI is never optimistic
 
 
+def _lapack_zeta(result, s: int, mode: int, shift_samples: int):
+    from ribbonopt.control.certify import verify_design
+
+    p = result.params
+    v = verify_design([result.plants.sampled[s]], p.with_(delay_s=p.delay_s + shift_samples * p.sample_time_s))
+    assert v.max_mismatch < 1e-6  # the continued pole is an eigenvalue of the full loop
+    return float(v.zeta[0, mode]), float(v.spectral_radius[0])
+
+
+def test_delay_margins_are_where_the_eigenvalues_cross_the_floors(result):
+    """Per mode, the worst scenario's reported extra delay to its floor (and to zero) lies
+    between two whole-sample shifts, 1 ms apart, at which the closed loop's LAPACK
+    eigenvalues put that mode above and below the floor (and inside and outside the unit
+    circle)."""
+    m = result.margins
+    Ts = result.params.sample_time_s
+    checked = 0
+    for j in range(1, m.floors.size):
+        for arr, level in ((m.extra_delay_to_floor_s, m.floors[j]), (m.extra_delay_to_zero_s, 0.0)):
+            if not np.isfinite(arr[:, j]).any():
+                continue
+            s = int(np.argmin(arr[:, j]))
+            d = float(arr[s, j]) / Ts
+            lo, hi = int(np.floor(d)), int(np.floor(d)) + 1
+            z_lo, r_lo = _lapack_zeta(result, s, j, lo)
+            z_hi, r_hi = _lapack_zeta(result, s, j, hi)
+            assert z_lo >= level - 1e-9 and z_hi < level + 1e-9, (j, s, d)
+            if level == 0.0:
+                assert r_hi > 1.0
+            checked += 1
+    assert checked >= 6
+
+
+def test_gain_margin_is_where_the_eigenvalues_cross_the_floor(result):
+    from ribbonopt.control.certify import verify_design
+
+    m, p = result.margins, result.params
+    s, j = np.unravel_index(int(np.argmin(m.gain_up_to_floor)), m.gain_up_to_floor.shape)
+    k = float(m.gain_up_to_floor[s, j])
+    g = p.gains_Ns_per_m[0]
+    z = [float(verify_design([result.plants.sampled[s]], p.with_(gains_Ns_per_m=(g * f,))).zeta[0, j])
+         for f in (k / 1.03, k * 1.03)]  # the scan's points are 3 % apart
+    assert z[0] >= m.floors[j] - 1e-9 and z[1] < m.floors[j] + 1e-9
+
+
+def test_margins_name_what_binds(result, default_problem):
+    """The default design's tolerance is reported with the mode and scenario that bind it;
+    where it is short of ±20 ms or ±30 % (issue: robustness), that is what the report says."""
+    from ribbonopt.control.tuned_controller import tuning_document
+
+    tol = tuning_document(default_problem, result)["margins"]["tolerated"]
+    for key, bind in (("extra_delay_ms", "extra_delay_binding"), ("less_delay_ms", "less_delay_binding"),
+                      ("gain_up_factor", "gain_up_binding")):
+        if tol[key] is not None:
+            assert tol[bind]["mode"] in range(1, 8) and tol[bind]["scenario"] in result.scenario_names
+    m = result.margins
+    assert tol["extra_delay_ms"] == pytest.approx(1e3 * m.extra_delay_to_floor_s.min())
+    assert tol["gain_up_factor"] == pytest.approx(m.gain_up_to_floor.min())
+
+
 def test_force_range_too_small_is_a_clear_failure(default_problem):
     acts = tuple(dataclasses.replace(a, pretension_N=61.0) for a in default_problem.actuators)  # 1 N of range
     prob = dataclasses.replace(default_problem, actuators=acts)

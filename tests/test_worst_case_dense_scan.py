@@ -39,6 +39,8 @@ def _dense_scan(problem, space):
 #: what docs/control.md and docs/example-setup-b.md quote (%): reported worst case, the
 #: closing scan's worst, the held-out worst
 DOCUMENTED = {"tub_setup_a.toml": (4.76, 4.77, 5.12), "tub_setup_b.toml": (6.77, 6.77, 7.16)}
+#: docs/control.md's margins: extra and less delay (ms), gain factor up, the binding mode
+MARGINS = {"tub_setup_a.toml": (1.7, 5.3, 1.07, 6), "tub_setup_b.toml": (2.6, 5.6, 1.17, 5)}
 
 
 @pytest.mark.parametrize("name", ["tub_setup_a.toml", "tub_setup_b.toml"])
@@ -48,6 +50,9 @@ def test_no_scenario_of_the_declared_space_is_worse_than_reported(name):
     assert res.heldout_ok and res.evidence["shortfall_pp"] == 0
     assert (round(100 * res.worst_case_zeta1, 2), round(100 * res.evidence["worst_zeta1"], 2),
             round(100 * float(res.heldout.zeta[:, 0].min()), 2)) == DOCUMENTED[name]
+    tol = res.margins.to_json()["tolerated"]
+    assert (round(tol["extra_delay_ms"], 1), round(tol["less_delay_ms"], 1), round(tol["gain_up_factor"], 2),
+            tol["extra_delay_binding"]["mode"]) == MARGINS[name]
     space = scenario_space(problem)
     scs = _dense_scan(problem, space)
     chain = build_chain(problem)

@@ -50,6 +50,10 @@ def run(args) -> int:
                      f"[yellow]{ev['shortfall_pp']:.3f} pp below the reported worst case[/yellow]"))
     if res.certificate is not None:
         con.print(f"saturation: {res.certificate.message}")
+    if js.get("margins"):
+        from ribbonopt.control.margins import describe_tolerance
+
+        con.print(f"margins: {describe_tolerance(js['margins'])}")
     cc = js["continuous_check"]
     con.print(f"continuous loop with exact delay: ζ₁ {100 * cc['zeta1_continuous']:.3f} % (discrete {100 * res.nominal_zeta1:.3f} %)")
     con.print(f"wrote {out / 'tuning.json'}")

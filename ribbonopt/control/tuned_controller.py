@@ -115,6 +115,16 @@ TUNING_SCHEMA = {
                                      "worst_value": {"type": ["number", "null"]},
                                      "reference_rad_s": {"type": ["number", "null"],
                                                          "description": "the empty deck's ω₁ the decay rate is divided by"}}},
+        "margins": {"anyOf": [{"type": "null"}, {
+            "type": "object", "description": "how much extra or less loop delay, or gain, the design bears before a "
+                                             "mode reaches its floor or zero damping (control/margins.py; null "
+                                             "entries: no crossing within the scan)",
+            "required": ["tolerated", "per_mode_worst", "per_scenario"],
+            "properties": {"method": {"type": "string"}, "scan": {"type": "object"},
+                           "tolerated": {"type": "object", "properties": {
+                               k: {"type": ["number", "null"]} for k in
+                               ("extra_delay_ms", "less_delay_ms", "gain_up_factor", "gain_down_factor")}},
+                           "per_mode_worst": {"type": "object"}, "per_scenario": {"type": "object"}}}]},
         "scenarios": {"type": "array", "items": {"type": "string"}},
         "zeta_per_scenario": {"type": "array", "items": _NUMBERS, "description": "ζ per design scenario and mode"},
         "design_scenarios": {"anyOf": [{"type": "null"}, {"type": "array", "items": _SCENARIO}]},

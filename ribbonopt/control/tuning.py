@@ -29,6 +29,7 @@ from ribbonopt.control.certify import SectorCertificate, Verification, circle_ce
 from ribbonopt.control.adversary import adversary, screening_pool
 from ribbonopt.control.design_set import DesignSet
 from ribbonopt.control.evaluate import evaluate, evaluate_batch
+from ribbonopt.control.margins import Margins, design_margins
 from ribbonopt.control.nlp import NlpSolution, force_amplitude_N, solve_tuning_nlp
 from ribbonopt.control.scenarios import (ScenarioSpace, densest_groups, design_scenarios, random_groups,
                                          random_scenarios, scenario_space)
@@ -87,6 +88,8 @@ class TuningResult:
     #: (the closing scan and the held-out check: how far below it they found ζ₁)
     scenario_space: dict = field(default_factory=dict)
     evidence: dict = field(default_factory=dict)
+    #: delay and gain margins of the final design per scenario and mode (with the certificates)
+    margins: Margins | None = field(default=None, repr=False, compare=False)
 
     def to_json(self) -> dict:
         p = self.params
@@ -137,6 +140,7 @@ class TuningResult:
                           "reference_rad_s": self.objective_reference_rad_s},
             "scenario_space": self.scenario_space,
             "worst_case_evidence": self.evidence or None,
+            "margins": None if self.margins is None else self.margins.to_json(),
         }
         return js
 
@@ -346,7 +350,7 @@ def tune(problem: Problem, loop: LoopModel, *, progress=None, compare_nominal: b
         nominal_score = {"worst_case_zeta1": P.worst_zeta1(nev), "min_margin_other_modes": nmarg, "force_ratio": nfr,
                          "meets_constraints": bool(nmarg >= -1e-7 and nfr <= 1 + 1e-7)}
         nominal_score.update(_scaled_to_feasible(P, nominal_design))
-    heldout = design_check = cert = None
+    heldout = design_check = cert = margins = None
     evidence: dict = {}
     ok = True
     if certify:
@@ -367,6 +371,8 @@ def tune(problem: Problem, loop: LoopModel, *, progress=None, compare_nominal: b
             found.append(float(heldout.zeta[:, 0].min()))
         evidence["worst_seen_outside_design_set_zeta1"] = float(min(found))
         evidence["shortfall_pp"] = float(max(0.0, 100 * (z1 - min(found))))
+        say("delay and gain margins")
+        margins = design_margins(plants.bank, best, floors, tuple(s.name for s in scs))
     stats = {"scenarios": len(scs), "adversarial_added": [s.name for s in added], "adversarial_rounds": rounds,
              "starts": len(starts), "ipopt": [{"status": s.status, "iterations": s.iterations, "evaluations": s.evaluations}
                                               for s in sols],
@@ -384,7 +390,8 @@ def tune(problem: Problem, loop: LoopModel, *, progress=None, compare_nominal: b
         force_available_N=f_avail, heldout=heldout, design_check=design_check, heldout_ok=ok, certificate=cert,
         nominal_design=nominal_design, nominal_score=nominal_score, loop=loop, stats=stats, plants=plants,
         directions=dirs, design_floors=P.floors.copy(), objective=P.objective.name, worst_case_objective=j_worst,
-        objective_reference_rad_s=P.objective.w_ref_rad_s, scenario_space=declared, evidence=evidence)
+        objective_reference_rad_s=P.objective.w_ref_rad_s, scenario_space=declared, evidence=evidence,
+        margins=margins)
 
 
 def heldout_scenarios(space: ScenarioSpace, count: int, seed: int) -> list[PedestrianScenario]:

@@ -9,6 +9,7 @@ from pathlib import Path
 
 from ribbonopt.actuator.artefact import read_force_loop_response
 from ribbonopt.codegen.manifest import read_manifest
+from ribbonopt.control.margins import describe_tolerance
 from ribbonopt.control.tuned_controller import read_tuned_controller
 from ribbonopt.identify.artefact import read_identification_record
 from ribbonopt.model.artefact import read_model_record
@@ -99,8 +100,10 @@ def design_report(problem, folder: Path) -> str:
                 ["held-out scenarios", f"{ho.get('count', 0)}, constraints {'hold' if ho.get('all_constraints_hold') else 'VIOLATED'}"
                  if ho else "not checked"],
                 ["saturation certificate", esc(cert.get("message", "not computed"))],
+                ["delay and gain margins", esc(describe_tolerance(tun.get("margins")))],
             ])
             + _img(folder / "tuning_plane.png", "worst-case mode-1 damping over gain and delay")
+            + _img(folder / "margins.png", "each mode's worst damping against extra loop delay and gain")
             + _img(folder / "damping_per_mode.png", "damping of every mode in every scenario"))))
     sim = _doc(read_simulation_summary(folder, missing_ok=True))
     if sim:

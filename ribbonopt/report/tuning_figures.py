@@ -101,3 +101,43 @@ def damping_figure(res):
     ax.legend(fontsize=7)
     fig.tight_layout()
     return fig
+
+
+def margins_figure(res):
+    """Each mode's worst damping over the design scenarios against extra loop delay and
+    against a gain factor, with its floor: where a curve meets its floor is the margin."""
+    plt = _plt()
+    m = res.margins
+    fig, (ax_d, ax_g) = plt.subplots(1, 2, figsize=(10, 4), sharey=True)
+    live = m.coupled.any(axis=0)
+    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for j in np.nonzero(live)[0]:
+        c = colours[j % len(colours)]
+        zd = np.where(m.coupled[None, :, j], m.zeta_over_delay[:, :, j], np.inf).min(axis=1)
+        zg = np.where(m.coupled[None, :, j], m.zeta_over_gain[:, :, j], np.inf).min(axis=1)
+        ax_d.plot(1e3 * m.delay_scan_s, 100 * np.maximum(zd, -1.0), color=c, lw=1.2, label=f"mode {j + 1}")
+        ax_g.plot(m.gain_scan, 100 * np.maximum(zg, -1.0), color=c, lw=1.2)
+        for ax in (ax_d, ax_g):
+            ax.axhline(100 * m.floors[j], color=c, lw=0.7, ls="--")
+    tol = m.to_json()["tolerated"]
+    for ax in (ax_d, ax_g):
+        ax.axhline(0, color="k", lw=0.8)
+        ax.grid(alpha=0.3)
+    ax_d.axvline(0, color="0.4", lw=0.8)
+    ax_g.axvline(1, color="0.4", lw=0.8)
+    ax_g.set_xscale("log")
+    ax_d.set_xlabel("extra loop delay (ms); negative: less")
+    ax_g.set_xlabel("gain factor on the design gain")
+    ax_d.set_ylabel("worst ζ over the design scenarios (%)")
+    ax_d.set_yscale("symlog", linthresh=0.5, linscale=1.5)  # the floors sit at a few tenths of a per cent
+    ax_d.set_ylim(-1.0, None)
+    ed, bd = tol["extra_delay_ms"], tol["extra_delay_binding"]
+    ax_d.set_title("tolerates " + ("more than the scan" if ed is None else f"+{ed:.1f} ms (mode {bd['mode']}, "
+                                                                            f"{bd['scenario']})") + "; floors dashed",
+                   fontsize=9)
+    gu, bg = tol["gain_up_factor"], tol["gain_up_binding"]
+    ax_g.set_title("tolerates " + ("more than the scan" if gu is None else f"× {gu:.2f} (mode {bg['mode']}, "
+                                                                          f"{bg['scenario']})"), fontsize=9)
+    ax_d.legend(fontsize=7, ncol=2)
+    fig.tight_layout()
+    return fig
