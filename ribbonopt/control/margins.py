@@ -21,12 +21,13 @@ import numpy as np
 from ribbonopt.control.evaluate import PlantBank, evaluate, evaluate_from
 from ribbonopt.control.structure import LAGRANGE_ORDER, ControllerParams
 
-__all__ = ["Margins", "design_margins", "DELAY_SCAN_S", "GAIN_SCAN"]
+__all__ = ["Margins", "design_margins", "describe_tolerance", "DELAY_SCAN_S", "GAIN_SCAN", "GAIN_STEP"]
 
-#: How far the scans look: ±0.1 s of loop delay, gain × 0.1 … × 10.
-DELAY_SCAN_S = 0.1
-GAIN_SCAN = (0.1, 10.0)
-_GAIN_POINTS = 161  # 3 % apart
+#: How far the scans look: ±60 ms of loop delay (beyond what a muscle loop could be
+#: misjudged by), gain × 0.3 … × 10, 3 % apart.
+DELAY_SCAN_S = 0.06
+GAIN_SCAN = (0.3, 10.0)
+GAIN_STEP = 1.03
 
 
 @dataclass(frozen=True)
@@ -149,8 +150,10 @@ def design_margins(bank: PlantBank, params: ControllerParams, floors: np.ndarray
     with np.errstate(all="ignore"):
         up_z = _walk(bank, [params.with_(delay_s=tau + k * Ts) for k in range(n_up + 1)])
         dn_z = _walk(bank, [params.with_(delay_s=tau - k * Ts) for k in range(n_dn + 1)])
-        up_g = np.geomspace(1.0, GAIN_SCAN[1], _GAIN_POINTS // 2 + 1)
-        dn_g = np.geomspace(1.0, GAIN_SCAN[0], _GAIN_POINTS // 2 + 1)
+        n_gu = int(np.ceil(np.log(GAIN_SCAN[1]) / np.log(GAIN_STEP)))
+        n_gd = int(np.ceil(-np.log(GAIN_SCAN[0]) / np.log(GAIN_STEP)))
+        up_g = np.geomspace(1.0, GAIN_SCAN[1], n_gu + 1)
+        dn_g = np.geomspace(1.0, GAIN_SCAN[0], n_gd + 1)
         gu_z = _walk(bank, [params.with_(gains_Ns_per_m=(g0 * f,)) for f in up_g])
         gd_z = _walk(bank, [params.with_(gains_Ns_per_m=(g0 * f,)) for f in dn_g])
     live = bank.coupled
@@ -189,4 +192,4 @@ def describe_tolerance(doc: dict | None) -> str:
             + part("extra_delay_ms", "extra_delay_binding", "+{:.1f} ms", f"more than +{reach[1]:g} ms") + " and "
             + part("less_delay_ms", "less_delay_binding", "−{:.1f} ms", f"more than {reach[0]:g} ms")
             + " of loop delay, and gain × " + part("gain_up_factor", "gain_up_binding", "{:.2f}", "more than 10")
-            + " up, × " + part("gain_down_factor", "gain_down_binding", "{:.2f}", "0.1 or less") + " down")
+            + " up, × " + part("gain_down_factor", "gain_down_binding", "{:.2f}", f"{GAIN_SCAN[0]:g} or less") + " down")
