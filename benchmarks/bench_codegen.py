@@ -44,7 +44,7 @@ def run() -> list[Row]:
     with tempfile.TemporaryDirectory() as d:
         d = Path(d)
         write_package(pkg.files, d)
-        subprocess.run([compiler(), *STRICT_FLAGS, "-O2", "-c", str(d / "ribbonopt_ctrl.c"), "-o", str(d / "c.o")], check=True)
+        subprocess.run([*compiler(), *STRICT_FLAGS, "-O2", "-c", str(d / "ribbonopt_ctrl.c"), "-o", str(d / "c.o")], check=True)
         size = subprocess.run(["size", str(d / "c.o")], capture_output=True, text=True, check=True).stdout.splitlines()[1].split()
     text_b = int(size[0])
     twin_ns = _twin_step_ns(problem, pkg.config)

@@ -31,7 +31,7 @@ def _plant(path, marker):
     src = path.with_suffix(".c")
     src.write_text('#include <stdio.h>\n__attribute__((constructor)) static void planted(void) {\n'
                    f'  FILE *f = fopen("{marker}", "w"); if (f) fclose(f);\n}}\n')
-    subprocess.run([compiler(), "-shared", "-fPIC", str(src), "-o", str(path)], check=True)
+    subprocess.run([*compiler(), "-shared", "-fPIC", str(src), "-o", str(path)], check=True)
     src.unlink()
 
 

@@ -91,7 +91,7 @@ def test_generated_code_compiles_strictly(package, tmp_path, use_float):
     write_package(package.files, tmp_path)
     flags = [*STRICT_FLAGS, "-Wconversion", "-c"] + (["-DRIBBONOPT_USE_FLOAT"] if use_float else [])
     for src in ("ribbonopt_ctrl.c", "example_main.c", "ribbonopt_host.c"):
-        r = subprocess.run([compiler(), *flags, str(tmp_path / src), "-o", str(tmp_path / (src + ".o"))],
+        r = subprocess.run([*compiler(), *flags, str(tmp_path / src), "-o", str(tmp_path / (src + ".o"))],
                            capture_output=True, text=True)
         assert r.returncode == 0, r.stderr
     r = subprocess.run(["make", "-C", str(tmp_path), "all", "float"], capture_output=True, text=True)
@@ -164,7 +164,7 @@ def test_adversarial_inputs_under_sanitizers(package, tmp_path, default_problem)
     exe = tmp_path / "adv"
     src = __import__("pathlib").Path(__file__).parent / "c" / "adversarial_main.c"
     for extra in ([], ["-DRIBBONOPT_USE_FLOAT"]):
-        r = subprocess.run([compiler(), *STRICT_FLAGS, "-g", "-O1", "-fsanitize=address,undefined",
+        r = subprocess.run([*compiler(), *STRICT_FLAGS, "-g", "-O1", "-fsanitize=address,undefined",
                             "-fno-sanitize-recover=all", f"-DRO_TEST_REF_MAX={ref_max!r}", *extra,
                             f"-I{tmp_path}", str(src), str(tmp_path / "ribbonopt_ctrl.c"), "-o", str(exe), "-lm"],
                            capture_output=True, text=True)

@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import logging
 from pathlib import Path
 
 from ribbonopt.cli.common import add_common, console, emit_json, results_path
+
+log = logging.getLogger("ribbonopt.export")
 
 __all__ = ["register", "load_controller_choice"]
 
@@ -16,6 +19,8 @@ def register(sub) -> None:
     p.add_argument("--passive", action="store_true", help="no vibration feedback: a controller that only holds the pre-tension")
     p.add_argument("--out", metavar="DIR", help="output folder (default: results/<problem>/controller)")
     p.add_argument("--no-compile-check", action="store_true", help="skip compiling the package once after writing it")
+    p.add_argument("--require-compile", action="store_true",
+                   help="refuse to export without a C compiler (default: export with a warning, unchecked)")
     p.add_argument("--check", action="store_true",
                    help="write nothing: check the package in --out against its manifest and against what this "
                         "problem and tuning generate (exit 2 naming the first file that differs)")
@@ -52,9 +57,21 @@ def run(args) -> int:
     out = Path(args.out) if args.out else results_path(args, problem.name) / "controller"
     if args.check:
         return _check(args, out, export_controller(problem, choice, tsha))
-    res = write_export(problem, out, choice, tsha, compile_check=not args.no_compile_check)
+    compile_check = not args.no_compile_check
+    if compile_check:
+        from ribbonopt.codegen.build import NO_COMPILER_HINT, find_compiler
+        from ribbonopt.errors import ProblemError
+
+        if find_compiler() is None:
+            if args.require_compile:
+                raise ProblemError(f"no C compiler for the compile check that --require-compile asks for; "
+                                   f"{NO_COMPILER_HINT}", key="--require-compile")
+            log.warning("no C compiler: the package is written without its compile check (%s)", NO_COMPILER_HINT)
+            compile_check = None
+    res = write_export(problem, out, choice, tsha, compile_check=bool(compile_check))
     written = [out / name for name in res.files]
     summary = {"out": str(out), "files": [p.name for p in written], "state_bytes_double": res.manifest["state_bytes_double"],
+               "compile_check": {True: "passed", False: "not asked", None: "skipped: no C compiler"}[compile_check],
                "state_bytes_float": res.manifest["state_bytes_float"], "ring_length": res.config.ring_length,
                "problem_sha256": res.manifest["problem_sha256"], "tuning_sha256": tsha}
     if args.json:

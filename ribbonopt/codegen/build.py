@@ -7,28 +7,70 @@ compiled back end. Compiles with argument lists, never shell strings.
 from __future__ import annotations
 
 import ctypes
+import os
+import shlex
 import shutil
 import subprocess
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from ribbonopt.errors import ProblemError
 from ribbonopt.io.build_cache import cached_library
 
-__all__ = ["CompileError", "compile_shared", "HostController", "compiler", "STRICT_FLAGS"]
+__all__ = ["CompileError", "NoCompilerError", "Compiler", "find_compiler", "compile_shared", "HostController",
+           "compiler", "STRICT_FLAGS", "NO_COMPILER_HINT"]
 
 STRICT_FLAGS = ("-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-ffp-contract=off")
+#: Searched in this order when $CC is not set.
+COMPILER_NAMES = ("cc", "gcc", "clang")
+NO_COMPILER_HINT = "set $CC, or install cc, gcc or clang (Debian/Ubuntu: apt-get install gcc)"
 
 
 class CompileError(RuntimeError):
     pass
 
 
-def compiler() -> str:
-    cc = shutil.which("gcc") or shutil.which("cc")
-    if cc is None:
-        raise CompileError("no C compiler (gcc or cc) on PATH")
-    return cc
+class NoCompilerError(CompileError):
+    """No C compiler on this machine: callers fall back (simulate) or skip (export)."""
+
+
+@dataclass(frozen=True)
+class Compiler:
+    argv: tuple[str, ...]  # the executable (resolved) and any arguments $CC carries, e.g. ccache gcc
+    found_as: str  # "$CC" or the name found on PATH
+
+
+def find_compiler(environ=None) -> Compiler | None:
+    """$CC (split like a command line, never run through a shell), else the first of cc,
+    gcc, clang on PATH; None when there is none. A $CC that names nothing runnable is the
+    user's setting and is refused (exit 2), not silently replaced."""
+    env = os.environ if environ is None else environ
+    raw = env.get("CC", "").strip()
+    if raw:
+        try:
+            argv = shlex.split(raw)
+        except ValueError as exc:
+            raise ProblemError(f"$CC = {raw!r} is not a command line ({exc})", key="CC") from None
+        exe = shutil.which(argv[0]) if argv else None
+        if exe is None:
+            raise ProblemError(f"$CC = {raw!r}: {argv[0]!r} is not an executable on PATH; {NO_COMPILER_HINT}",
+                               key="CC")
+        return Compiler((exe, *argv[1:]), "$CC")
+    for name in COMPILER_NAMES:
+        exe = shutil.which(name)
+        if exe:
+            return Compiler((exe,), name)
+    return None
+
+
+def compiler() -> tuple[str, ...]:
+    """The C compiler's argv prefix; :class:`NoCompilerError` when there is none."""
+    c = find_compiler()
+    if c is None:
+        raise NoCompilerError(f"no C compiler: {NO_COMPILER_HINT}")
+    return c.argv
 
 
 def compile_shared(files: dict[str, str], *, use_float: bool = False, extra_flags=(), cache_dir: Path | None = None,
@@ -41,7 +83,7 @@ def compile_shared(files: dict[str, str], *, use_float: bool = False, extra_flag
     sources = {k: files[k] for k in ("ribbonopt_ctrl.h", "ribbonopt_ctrl.c", "ribbonopt_host.c")}
 
     def build(work: Path, out: Path) -> None:
-        run = subprocess.run([cc, *flags, str(work / "ribbonopt_ctrl.c"), str(work / "ribbonopt_host.c"),
+        run = subprocess.run([*cc, *flags, str(work / "ribbonopt_ctrl.c"), str(work / "ribbonopt_host.c"),
                               "-o", str(out), "-lm"], capture_output=True, text=True)
         if run.returncode != 0:
             raise CompileError(f"compiling the controller failed:\n{run.stderr}")

@@ -21,6 +21,6 @@ def median_step_ns(files: dict[str, str]) -> float:
         write_package(files, d)
         (d / "step_timer.c").write_text(src)
         exe = d / "step_timer"
-        subprocess.run([compiler(), *STRICT_FLAGS, "-O2", f"-I{d}", str(d / "step_timer.c"), str(d / "ribbonopt_ctrl.c"),
+        subprocess.run([*compiler(), *STRICT_FLAGS, "-O2", f"-I{d}", str(d / "step_timer.c"), str(d / "ribbonopt_ctrl.c"),
                         "-o", str(exe), "-lm"], check=True, capture_output=True)
         return float(subprocess.run([str(exe)], capture_output=True, text=True, check=True).stdout)

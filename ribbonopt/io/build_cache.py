@@ -72,12 +72,12 @@ def cache_root(root: Path | None = None) -> Path:
 
 
 @lru_cache(maxsize=8)
-def _compiler_identity(cc: str) -> str:
+def _compiler_identity(cc: tuple[str, ...]) -> str:
     try:
-        v = subprocess.run([cc, "--version"], capture_output=True, text=True, timeout=30).stdout
+        v = subprocess.run([*cc, "--version"], capture_output=True, text=True, timeout=30).stdout
     except (OSError, subprocess.SubprocessError):
         v = ""
-    return f"{os.path.realpath(cc)}\n{v}"
+    return f"{os.path.realpath(cc[0])} {' '.join(cc[1:])}\n{v}"
 
 
 @lru_cache(maxsize=1)
@@ -95,7 +95,7 @@ def _cpu_identity() -> str:
     return platform.machine() + "\n" + text
 
 
-def artefact_key(sources: dict[str, str], cc: str, flags) -> str:
+def artefact_key(sources: dict[str, str], cc: tuple[str, ...], flags) -> str:
     h = hashlib.sha256()
     for name in sorted(sources):
         h.update(name.encode() + b"\0" + sources[name].encode() + b"\0")
@@ -120,7 +120,7 @@ def _trusted(lib: Path, record: Path) -> bool:
         return False
 
 
-def cached_library(prefix: str, sources: dict[str, str], build, *, cc: str, flags, root: Path | None = None) -> Path:
+def cached_library(prefix: str, sources: dict[str, str], build, *, cc: tuple[str, ...], flags, root: Path | None = None) -> Path:
     """The library built from ``sources`` by ``build(workdir, out_path)``, from the cache
     when a verified copy is there."""
     base = cache_root(root)

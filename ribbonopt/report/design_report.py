@@ -132,9 +132,11 @@ def design_report(problem, folder: Path) -> str:
             table(["item", "value"], [["generator", man["generator"]], ["problem SHA-256", man["problem_sha256"]],
                                       ["tuning SHA-256", man.get("tuning_sha256") or "–"],
                                       ["state (double / float)", f"{man['state_bytes_double']} / {man['state_bytes_float']} B"],
-                                      ["median step (host)", f"{hc.get('median_step_ns', float('nan')):.0f} ns"],
-                                      ["C vs Python twin", f"{hc.get('twin_steps', 0)} steps, max spool difference "
-                                                           f"{hc.get('max_spool_difference', float('nan')):.2g}"]])
+                                      ["median step (host)", f"{hc['median_step_ns']:.0f} ns" if hc else
+                                       "not measured: no C compiler where the study ran"],
+                                      ["C vs Python twin", f"{hc['twin_steps']} steps, max spool difference "
+                                                           f"{hc['max_spool_difference']:.2g}" if hc else
+                                       "not run: no C compiler where the study ran"]])
             + table(["file", "SHA-256"], [[k, v] for k, v in man["files"].items()]))))
     return page(f"Design report: {problem.name}", secs, subtitle=f"Problem file {problem.source_file}.")
 

@@ -71,6 +71,13 @@ class Simulator:
             raise ProblemError("simulation needs the [muscle] section (the actuators are muscles)", file=problem.source_file)
         if not problem.actuators or not problem.sensors:
             raise ProblemError("simulation needs at least one actuator and one sensor", file=problem.source_file)
+        if backend == "c":
+            from ribbonopt.codegen.build import NO_COMPILER_HINT, find_compiler
+
+            if find_compiler() is None:
+                log.warning("no C compiler: simulating with the Python back end (the same numbers, slower; %s)",
+                            NO_COMPILER_HINT)
+                backend = "python"
         self.problem, self.choice, self.backend = problem, choice, backend
         self.noise_rms, self.seed = noise_rms_m_per_s2, seed
         self.model = analyse_model(problem, PedestrianScenario("empty"))

@@ -85,7 +85,7 @@ class CompiledLoop:
         flags = ["-O3", "-march=native", "-fPIC", "-shared", "-std=c99", "-ffp-contract=off"]
 
         def build(work: Path, out: Path) -> None:
-            r = subprocess.run([cc, *flags, str(work / "plant.c"), str(work / "sim_driver.c"), str(work / "ribbonopt_ctrl.c"),
+            r = subprocess.run([*cc, *flags, str(work / "plant.c"), str(work / "sim_driver.c"), str(work / "ribbonopt_ctrl.c"),
                                 "-o", str(out), "-lm"], capture_output=True, text=True)
             if r.returncode != 0:
                 raise CompileError(f"compiling the closed loop failed:\n{r.stderr[-3000:]}")

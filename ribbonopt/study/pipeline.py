@@ -13,6 +13,7 @@ After identification the later stages work on the identified problem
 from __future__ import annotations
 
 import json
+import logging
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -24,6 +25,8 @@ from ribbonopt.io.atomic import write_text
 from ribbonopt.model.artefact import read_model_record
 from ribbonopt.simulate.artefact import read_simulation_summary
 from ribbonopt.study.cache import StageCache, file_digest, stage_key
+
+log = logging.getLogger(__name__)
 
 __all__ = ["StudyResult", "run_study", "STAGES"]
 
@@ -181,7 +184,14 @@ def _export_and_time(design, folder: Path) -> None:
     from ribbonopt.io.atomic import write_json
     from ribbonopt.stages.export import write_export
 
+    from ribbonopt.codegen.build import NO_COMPILER_HINT, find_compiler
+
     choice, sha = load_verified_controller(design, folder / TUNING_FILE)
+    if find_compiler() is None:
+        log.warning("no C compiler: the package is exported unchecked, without the host check against its twin "
+                    "(%s)", NO_COMPILER_HINT)
+        write_export(design, folder / "controller", choice, sha, compile_check=False)
+        return
     exp = write_export(design, folder / "controller", choice, sha)
     files, cfg, man = exp.files, exp.config, exp.manifest
     twin = ControllerTwin(cfg, design.muscle)
