@@ -1,5 +1,6 @@
-"""The C toolchain: $CC honoured and checked, and without any compiler the simulator falls
-back to its Python back end and export writes the package unchecked (or refuses)."""
+"""The C toolchain: $CC honoured (and passed over with a warning when it names nothing),
+and without any compiler the model and tuning need none, the simulator falls back to its
+Python back end and export writes the package unchecked (or refuses)."""
 
 from __future__ import annotations
 
@@ -11,7 +12,6 @@ import stat
 import pytest
 
 from ribbonopt.codegen.build import find_compiler
-from ribbonopt.errors import ProblemError
 
 GCC = shutil.which("gcc") or shutil.which("cc")
 needs_cc = pytest.mark.skipif(GCC is None, reason="no C compiler on this machine")
@@ -23,12 +23,12 @@ def test_cc_is_split_like_a_command_line_and_resolved():
     assert c.argv == (GCC, "-O0") and c.found_as == "$CC"
 
 
-@pytest.mark.parametrize("cc, words", [("no-such-compiler-xyz", "'no-such-compiler-xyz' is not an executable on PATH"),
+@pytest.mark.parametrize("cc, words", [("no-such-compiler-xyz", "'no-such-compiler-xyz', which is not an executable"),
                                        ("'unterminated", "is not a command line")])
-def test_a_cc_that_names_nothing_runnable_is_refused(cc, words):
-    with pytest.raises(ProblemError, match=words) as e:
-        find_compiler({"CC": cc})
-    assert "$CC" in str(e.value)
+def test_a_cc_that_names_nothing_runnable_is_passed_over_with_a_warning(cc, words, caplog, monkeypatch, tmp_path):
+    monkeypatch.setenv("PATH", str(tmp_path))
+    assert find_compiler({"CC": cc}) is None
+    assert any(words in r.getMessage() and "$CC" in r.getMessage() for r in caplog.records)
 
 
 def test_without_cc_the_search_is_cc_gcc_clang(monkeypatch, tmp_path):
@@ -58,7 +58,7 @@ def test_export_compiles_with_the_compiler_cc_names(tmp_path, monkeypatch, capsy
 def test_export_without_a_compiler_warns_or_refuses(tmp_path, monkeypatch, capsys, caplog):
     from ribbonopt.cli.main import main
 
-    monkeypatch.delenv("CC", raising=False)
+    monkeypatch.setenv("CC", str(tmp_path / "nowhere" / "cc"))  # a stale $CC as well
     monkeypatch.setenv("PATH", str(tmp_path / "empty"))
     rc = main(["export", "problems/tub_setup_a.toml", "--passive", "--out", str(tmp_path / "pkg"), "--json"])
     out = capsys.readouterr()
@@ -75,10 +75,19 @@ def test_simulation_without_a_compiler_runs_on_the_python_back_end(default_probl
     from ribbonopt.simulate.case import Simulator
     from ribbonopt.simulate.loads import LoadCase
 
-    monkeypatch.delenv("CC", raising=False)
+    monkeypatch.setenv("CC", "gcc-that-is-not-there")
     monkeypatch.setenv("PATH", str(tmp_path))
     sim = Simulator(default_problem, None)
     assert sim.backend == "python"
     assert any("no C compiler" in r.getMessage() for r in caplog.records)
     res = sim.simulate(LoadCase("walk", 0.2))
     assert res.backend == "python" and res.run("uncontrolled").series.t_s.size == 200
+
+
+def test_model_and_tune_need_no_compiler(tmp_path, monkeypatch, capsys):
+    from ribbonopt.cli.main import main
+
+    monkeypatch.setenv("CC", str(tmp_path / "nowhere"))
+    monkeypatch.setenv("PATH", str(tmp_path))
+    assert main(["model", "problems/tub_setup_a.toml", "--results", str(tmp_path), "--json"]) == 0
+    assert (tmp_path / "tub_setup_a" / "model.json").is_file()

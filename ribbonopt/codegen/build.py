@@ -7,6 +7,7 @@ compiled back end. Compiles with argument lists, never shell strings.
 from __future__ import annotations
 
 import ctypes
+import logging
 import os
 import shlex
 import shutil
@@ -16,8 +17,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ribbonopt.errors import ProblemError
 from ribbonopt.io.build_cache import cached_library
+
+log = logging.getLogger(__name__)
 
 __all__ = ["CompileError", "NoCompilerError", "Compiler", "find_compiler", "compile_shared", "HostController",
            "compiler", "STRICT_FLAGS", "NO_COMPILER_HINT"]
@@ -44,25 +46,35 @@ class Compiler:
 
 def find_compiler(environ=None) -> Compiler | None:
     """$CC (split like a command line, never run through a shell), else the first of cc,
-    gcc, clang on PATH; None when there is none. A $CC that names nothing runnable is the
-    user's setting and is refused (exit 2), not silently replaced."""
+    gcc, clang on PATH; None when there is none. A $CC that names nothing runnable is
+    warned about once and passed over, so a stale setting does not stop the work."""
     env = os.environ if environ is None else environ
     raw = env.get("CC", "").strip()
     if raw:
         try:
             argv = shlex.split(raw)
         except ValueError as exc:
-            raise ProblemError(f"$CC = {raw!r} is not a command line ({exc})", key="CC") from None
+            argv, why = [], f"is not a command line ({exc})"
+        else:
+            why = f"names {argv[0]!r}, which is not an executable on PATH" if argv else "is empty"
         exe = shutil.which(argv[0]) if argv else None
-        if exe is None:
-            raise ProblemError(f"$CC = {raw!r}: {argv[0]!r} is not an executable on PATH; {NO_COMPILER_HINT}",
-                               key="CC")
-        return Compiler((exe, *argv[1:]), "$CC")
+        if exe is not None:
+            return Compiler((exe, *argv[1:]), "$CC")
+        _warn_once(f"$CC = {raw!r} {why}; looking for {', '.join(COMPILER_NAMES)} instead")
     for name in COMPILER_NAMES:
         exe = shutil.which(name)
         if exe:
             return Compiler((exe,), name)
     return None
+
+
+_WARNED: set[str] = set()
+
+
+def _warn_once(message: str) -> None:
+    if message not in _WARNED:
+        _WARNED.add(message)
+        log.warning("%s", message)
 
 
 def compiler() -> tuple[str, ...]:
