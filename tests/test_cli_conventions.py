@@ -17,6 +17,52 @@ def test_verbose_before_or_after_the_command(argv, verbose):
     assert build_parser().parse_args(argv).verbose is verbose
 
 
+@pytest.mark.parametrize("argv, quiet", [(["-q", "model", "p.toml"], True), (["model", "p.toml", "-q"], True),
+                                         (["model", "p.toml"], False), (["tune", "p.toml", "--quiet"], True)])
+def test_quiet_before_or_after_the_command(argv, quiet):
+    assert build_parser().parse_args(argv).quiet is quiet
+
+
+def test_verbose_and_quiet_together_is_a_usage_error(capsys):
+    with pytest.raises(SystemExit) as e:
+        main(["-v", "model", "problems/tub_setup_a.toml", "-q"])
+    assert e.value.code == 2 and "-v and -q" in capsys.readouterr().err
+
+
+def test_progress_goes_to_stderr_and_quiet_switches_it_off(tmp_path, capsys, monkeypatch):
+    """A tuning result exists; simulate draws its progress on stderr (stdout: results only),
+    and -q draws none."""
+    import rich.console
+
+    from ribbonopt.cli import common
+    from ribbonopt.control.structure import ControllerParams
+    from ribbonopt.problem.loader import load_problem
+    from tuning_files import tuning_json
+
+    made = []
+    real = common.progress_console
+
+    def spy():
+        c = real()
+        made.append(c)
+        return c
+
+    monkeypatch.setattr(common, "progress_console", spy)
+    import ribbonopt.cli.simulate_cmd as sc
+
+    monkeypatch.setattr(sc, "progress_console", spy)
+    t = tmp_path / "t.json"
+    t.write_text(json.dumps(tuning_json(load_problem("problems/tub_setup_a.toml"),
+                                        ControllerParams((6800.0,), 0.157, 0.2, 1.0, "acceleration", 1.33, (-1.0,), 1e-3))))
+    argv = ["simulate", "problems/tub_setup_a.toml", "--load", "free", "--duration", "1", "--controller", str(t),
+            "--results", str(tmp_path), "--no-figures"]
+    assert main(argv) == 0
+    assert made and all(isinstance(c, rich.console.Console) and c.stderr for c in made)
+    out = capsys.readouterr().out
+    assert "simulation" in out and "compiling" not in out  # the spinner's text is not in the results
+    assert main([*argv, "-q"]) == 0
+
+
 def test_actuator_synth_json(tmp_path, capsys):
     out = tmp_path / "s.csv"
     assert main(["actuator", "synth", "--seed", "3", "--out", str(out), "--json"]) == 0

@@ -19,6 +19,8 @@ def add_verbose(p) -> None:
 
     p.add_argument("-v", "--verbose", action="store_true", default=argparse.SUPPRESS,
                    help="log progress of the solvers (also before the command)")
+    p.add_argument("-q", "--quiet", action="store_true", default=argparse.SUPPRESS,
+                   help="no progress display and no warnings; results and errors still print (also before the command)")
 
 
 def add_common(p) -> None:
@@ -65,6 +67,17 @@ def console():
     from rich.console import Console
 
     return Console(stderr=False, highlight=False, width=None if sys.stdout.isatty() else 140)
+
+
+def progress_console():
+    """Where progress is drawn: stderr, so stdout holds results only (and --json parses)."""
+    from rich.console import Console
+
+    return Console(stderr=True, highlight=False)
+
+
+def progress_off(args) -> bool:
+    return bool(getattr(args, "json", False) or getattr(args, "quiet", False))
 
 
 def number_in(lo: float, hi: float, *, integer: bool = False, lo_open: bool = False):

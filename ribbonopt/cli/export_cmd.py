@@ -5,7 +5,7 @@ from __future__ import annotations
 import logging
 from pathlib import Path
 
-from ribbonopt.cli.common import add_common, console, emit_json, results_path
+from ribbonopt.cli.common import add_common, console, emit_json, results_path, progress_console, progress_off
 
 log = logging.getLogger("ribbonopt.export")
 
@@ -42,7 +42,7 @@ def load_controller_choice(problem, tuning_path: str | None, results_base: str, 
         raise ProblemError(f"tuning file not found; run 'ribbonopt tune {problem.source_file}' first, or pass --tuning "
                            "or --passive", file=str(path))
     with Progress(TextColumn("re-verifying the design scenarios"), BarColumn(), MofNCompleteColumn(),
-                  console=console(), transient=True, disable=not show_progress) as prog:
+                  console=progress_console(), transient=True, disable=not show_progress) as prog:
         task = prog.add_task("", total=None)
         return load_verified_controller(problem, path, progress=lambda i, n: prog.update(task, completed=i, total=n))
 
@@ -53,7 +53,7 @@ def run(args) -> int:
     from ribbonopt.stages.export import write_export
 
     problem = load_problem(args.problem)
-    choice, tsha = (None, None) if args.passive else load_controller_choice(problem, args.tuning, args.results, not args.json)
+    choice, tsha = (None, None) if args.passive else load_controller_choice(problem, args.tuning, args.results, not progress_off(args))
     out = Path(args.out) if args.out else results_path(args, problem.name) / "controller"
     if args.check:
         return _check(args, out, export_controller(problem, choice, tsha))

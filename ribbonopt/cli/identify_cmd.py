@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from ribbonopt.cli.common import add_common, console, emit_json, number_in, results_path
+from ribbonopt.cli.common import add_common, console, emit_json, number_in, results_path, progress_console, progress_off
 
 __all__ = ["register"]
 
@@ -45,8 +45,8 @@ def run(args) -> int:
         return _write_synthetic(problem, args)
     con = console()
     folder = results_path(args, problem.name)
-    with Progress(SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(), console=con,
-                  transient=True, disable=args.json) as prog:
+    with Progress(SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(), console=progress_console(),
+                  transient=True, disable=progress_off(args)) as prog:
         task = prog.add_task("identification", total=None)
         res = write_identification(problem, folder, args.decay, figures=not args.no_figures,
                                    progress=lambda s: prog.update(task, description=s), configuration=args.configuration,

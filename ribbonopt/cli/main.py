@@ -39,6 +39,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"ribbonopt {__version__}")
     parser.add_argument("-v", "--verbose", action="store_true", help="log progress of the solvers")
+    parser.add_argument("-q", "--quiet", action="store_true", help="no progress display and no warnings")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
     for mod in _commands():
@@ -53,7 +54,9 @@ def main(argv: list[str] | None = None) -> int:
     os.environ.setdefault("MPLBACKEND", "Agg")
     parser = build_parser()
     args = parser.parse_args(argv)
-    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
+    if args.verbose and args.quiet:
+        parser.error("-v and -q ask for opposite things; give one")
+    logging.basicConfig(level=logging.INFO if args.verbose else logging.ERROR if args.quiet else logging.WARNING,
                         format="%(levelname)s %(name)s: %(message)s")
     interrupted = []
 

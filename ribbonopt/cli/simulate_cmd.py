@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ribbonopt.cli.common import add_common, console, emit_json, results_path
+from ribbonopt.cli.common import add_common, console, emit_json, results_path, progress_console, progress_off
 
 __all__ = ["register", "resolve_controller"]
 
@@ -97,12 +97,12 @@ def run(args) -> int:
     cases = _cases(args, problem)
     for c in cases:  # every load is checked before anything runs or is written
         validate(c, problem.bridge.length_m, source="command line")
-    choice, where = resolve_controller(problem, args.controller, args.results, not args.json)
+    choice, where = resolve_controller(problem, args.controller, args.results, not progress_off(args))
     folder = results_path(args, problem.name)
     out_base = folder / "simulation"
     con = console()
-    with Progress(SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(), console=con,
-                  transient=True, disable=args.json) as prog:
+    with Progress(SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(), console=progress_console(),
+                  transient=True, disable=progress_off(args)) as prog:
         task = prog.add_task("compiling the closed loop", total=None)
         summaries = write_simulations(problem, folder, cases, choice, where, backend=args.backend,
                                       noise_rms_m_per_s2=0.0 if args.no_noise else None, figures=not args.no_figures,

@@ -28,7 +28,7 @@ def run(args) -> int:
     status = {"stage": None}
 
     def progress(stage, state):
-        if args.json:
+        if args.json or getattr(args, "quiet", False):
             return
         if state == "running":
             status["ctx"] = err.status(f"[bold]{stage}[/bold] …")

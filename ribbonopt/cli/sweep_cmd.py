@@ -5,7 +5,7 @@ from __future__ import annotations
 import hashlib
 import json
 
-from ribbonopt.cli.common import add_common, console, emit_json, number_in, results_dir
+from ribbonopt.cli.common import add_common, console, emit_json, number_in, results_dir, progress_console, progress_off
 
 __all__ = ["register"]
 
@@ -62,8 +62,8 @@ def run(args) -> int:
         raise ProblemError(why + " (the sweep folder stays inside results/<problem>/sweep/)", key="--name")
     name = args.name or hashlib.sha256(json.dumps([args.stage, args.over]).encode()).hexdigest()[:10]
     out = results_dir(args, problem.name) / "sweep" / name
-    with Progress(TextColumn("sweep"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), console=console(),
-                  transient=True, disable=args.json) as prog:
+    with Progress(TextColumn("sweep"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), console=progress_console(),
+                  transient=True, disable=progress_off(args)) as prog:
         task = prog.add_task("cases", total=n)
         res = run_sweep(problem.raw, problem.source_file, overrides, args.stage, options, workers=args.workers,
                         scheduler=args.scheduler, progress=lambda d, tot: prog.update(task, completed=d))

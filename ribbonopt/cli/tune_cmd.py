@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from ribbonopt.cli.common import add_common, console, emit_json, results_path
+from ribbonopt.cli.common import add_common, console, emit_json, results_path, progress_console, progress_off
 
 __all__ = ["register"]
 
@@ -24,8 +24,8 @@ def run(args) -> int:
 
     problem = load_problem(args.problem)
     con = console()
-    with Progress(SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(), console=con,
-                  transient=True, disable=args.json) as prog:
+    with Progress(SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(), console=progress_console(),
+                  transient=True, disable=progress_off(args)) as prog:
         task = prog.add_task("tuning", total=None)
         res, js = write_tuning(problem, results_path(args, problem.name), figures=not args.no_figures,
                                certify=not args.no_certify, progress=lambda s: prog.update(task, description=s))
