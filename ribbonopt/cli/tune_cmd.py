@@ -50,6 +50,13 @@ def run(args) -> int:
                      f"[yellow]{ev['shortfall_pp']:.3f} pp below the reported worst case[/yellow]"))
     if res.certificate is not None:
         con.print(f"saturation: {res.certificate.message}")
+    unc = js.get("uncertainty")
+    if unc:
+        bc = unc.get("box_check") or {}
+        d, g = unc["extra_loop_delay_ms"], unc["actuator_gain_range"]
+        con.print(f"declared uncertainty: loop delay {d[0]:+g} … {d[1]:+g} ms, gain × {g[0]:g} … {g[1]:g}; "
+                  f"{len(unc['corners'])} corners" + (f", {bc['checks']} checks of every design scenario at every "
+                  f"corner: floors {'hold' if bc['all_floors_hold'] else '[red]VIOLATED[/red]'}" if bc else ""))
     if js.get("margins"):
         from ribbonopt.control.margins import describe_tolerance
 

@@ -15,6 +15,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import math
 
 
@@ -99,6 +101,17 @@ def _scenario(d, L: float, source: str, key: str) -> PedestrianScenario:
                               tuple(map(float, d["positions_m"])))
 
 
+def _corner(d: dict, source: str, key: str) -> tuple[int, float]:
+    """A design row's uncertainty corner: (extra loop delay in samples, gain factor)."""
+    k, g = d.get("extra_delay_samples", 0), d.get("gain_factor", 1.0)
+    if not (isinstance(k, int) and not isinstance(k, bool) and -1000 <= k <= 1000):
+        raise ProblemError(f"extra_delay_samples {k!r} must be a whole number of samples within ±1000", file=source,
+                           key=key)
+    if not (isinstance(g, (int, float)) and not isinstance(g, bool) and 0.1 <= g <= 10):
+        raise ProblemError(f"gain_factor {g!r} must be a number in 0.1 … 10", file=source, key=key)
+    return int(k), float(g)
+
+
 def recorded_scenarios(problem: Problem, tuning: dict, source: str) -> list[tuple[PedestrianScenario, float, str]]:
     """(scenario, recorded ζ₁, key of the record) for every design scenario the tuning
     file describes in full, and its worst case. Files without ``design_scenarios`` give
@@ -120,15 +133,15 @@ def recorded_scenarios(problem: Problem, tuning: dict, source: str) -> list[tupl
                 z1 = float(zs[i][0])
             except (TypeError, ValueError, IndexError):
                 raise ProblemError(f"row {i} is not a list of numbers", file=source, key="zeta_per_scenario") from None
-            out.append((sc, z1, f"zeta_per_scenario[{i}]"))
+            out.append((sc, z1, f"zeta_per_scenario[{i}]", _corner(d, source, f"design_scenarios[{i}]")))
     elif isinstance(names, list) and "empty" in names and isinstance(zs, list):
         try:
-            out.append((PedestrianScenario("empty"), float(zs[names.index("empty")][0]), "zeta_per_scenario"))
+            out.append((PedestrianScenario("empty"), float(zs[names.index("empty")][0]), "zeta_per_scenario", (0, 1.0)))
         except (TypeError, ValueError, IndexError):
             raise ProblemError("zeta_per_scenario does not match scenarios", file=source,
                                key="zeta_per_scenario") from None
     out.append((_scenario(tuning["worst_scenario"], L, source, "worst_scenario"), float(tuning["worst_case_zeta1"]),
-                "worst_case_zeta1"))
+                "worst_case_zeta1", _corner(tuning["worst_scenario"], source, "worst_scenario")))
     return out
 
 
@@ -149,13 +162,18 @@ def reverify(problem: Problem, tuning: dict, choice, source: str, progress=None)
     if not (0 <= loop.delay_s <= 1 and loop.b_s > 0 and loop.c_s2 >= 0 and abs(loop.a_s) <= 10):
         raise ProblemError("force_loop_model is not a plausible force loop (delay 0 … 1 s, b_s > 0, c_s2 ≥ 0)",
                            file=source, key="force_loop_model")
+    from ribbonopt.control.certify import at_corner
+
     cfg = runtime_config(problem, choice)
     chain = build_chain(problem)
     checked = []
     todo = recorded_scenarios(problem, tuning, source)
-    for sc, recorded, key in todo:
+    for sc, recorded, key, (k, g) in todo:
         plant = sample_plant(continuous_plant(analyse_model(problem, sc, chain=chain), loop), cfg.sample_time_s)
-        poles = runtime_loop_poles(plant, cfg)
+        # a row at an uncertainty corner: the same controller with its loop shifted, as the tuner did
+        c = cfg if (k, g) == (0, 1.0) else runtime_config(problem, dataclasses.replace(
+            choice, params=at_corner(choice.params, k, g)))
+        poles = runtime_loop_poles(plant, c)
         where = "the empty deck" if not sc.masses_kg else f"scenario {sc.name!r}"
         if not poles.spectral_radius < 1:
             raise ProblemError(f"the exported loop would be unstable on {where} (spectral radius "

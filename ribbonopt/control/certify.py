@@ -27,7 +27,7 @@ from ribbonopt.control.plant import SampledPlant
 from ribbonopt.control.structure import ControllerParams, controller_ss
 
 __all__ = ["Verification", "verify_design", "SectorCertificate", "circle_certificate", "loop_realisation",
-           "loop_frequency_response"]
+           "loop_frequency_response", "at_corner"]
 
 log = logging.getLogger(__name__)
 
@@ -41,17 +41,33 @@ class Verification:
     max_mismatch: float  # largest |λ − z_tracked| / |z_tracked| (continuation vs LAPACK)
 
 
-def verify_design(plants: list[SampledPlant], params: ControllerParams, sensor_of_actuator=(0,)) -> Verification:
+def at_corner(params: ControllerParams, shift_samples: int, gain: float) -> ControllerParams:
+    """The controller that closes the nominal plant into the loop of an uncertainty corner:
+    its delay longer by the corner's samples (its Lagrange weights unchanged), its gain
+    times the corner's factor."""
+    return params.with_(delay_s=params.delay_s + int(shift_samples) * params.sample_time_s,
+                        gains_Ns_per_m=tuple(gain * g for g in params.gains_Ns_per_m))
+
+
+def verify_design(plants: list[SampledPlant], params: ControllerParams, sensor_of_actuator=(0,),
+                  corners=None) -> Verification:
     """Every closed-loop eigenvalue (numpy/LAPACK) of the exact sampled loop with the
-    Lagrange delay line; each structural pole found by continuation must be one of them."""
+    Lagrange delay line; each structural pole found by continuation must be one of them.
+    With ``corners`` ((extra delay samples, gain factor) per plant) the continuation runs on
+    the shifted plant (:meth:`PlantBank.at_corners`) and LAPACK on the nominal plant closed
+    by the shifted controller (:func:`at_corner`): two independent routes to one loop."""
     from ribbonopt.control.evaluate import PlantBank, evaluate
     from ribbonopt.control.loop_tf import residue_plant
 
     bank = PlantBank.stack([residue_plant(sp, 0, sensor_of_actuator[0]) for sp in plants])
+    if corners is not None:
+        c = np.asarray(corners, float).reshape(-1, 2)
+        bank = bank.at_corners(np.arange(len(plants)), c[:, 0].astype(int), c[:, 1])
     ev = evaluate(bank, params)
     Z, R, mis = [], [], 0.0
     for i, sp in enumerate(plants):
-        lam = np.linalg.eigvals(closed_loop(sp, params, sensor_of_actuator).A)
+        p_i = params if corners is None else at_corner(params, int(c[i, 0]), float(c[i, 1]))
+        lam = np.linalg.eigvals(closed_loop(sp, p_i, sensor_of_actuator).A)
         R.append(float(np.max(np.abs(lam))))
         zt = ev.z[i]
         j = np.argmin(np.abs(lam[None, :] - zt[:, None]), axis=1)

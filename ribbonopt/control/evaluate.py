@@ -34,6 +34,9 @@ class PlantBank:
     Ts: float
     structural_z: np.ndarray
     coupled: np.ndarray
+    #: per scenario, whole samples of loop delay beyond the plant's (an uncertainty corner;
+    #: may be negative down to −m − the controller's delay); None: all zero
+    extra_delay: np.ndarray | None = None
 
     @staticmethod
     def stack(plants: list[ResiduePlant]) -> "PlantBank":
@@ -44,12 +47,28 @@ class PlantBank:
                          np.array([p.r1 for p in plants]), plants[0].m, plants[0].Ts,
                          np.array([p.structural_z for p in plants]), np.array([p.coupled for p in plants]))
 
+    @property
+    def delay_shift(self) -> np.ndarray:
+        return np.zeros(len(self), int) if self.extra_delay is None else self.extra_delay
+
     def concat(self, other: "PlantBank") -> "PlantBank":
         if other.m != self.m or other.poles.shape[1:] != self.poles.shape[1:]:
             raise ValueError("banks of different loops cannot be joined")
+        extra = None if self.extra_delay is None and other.extra_delay is None else \
+            np.concatenate([self.delay_shift, other.delay_shift])
         return PlantBank(*(np.concatenate([getattr(self, k), getattr(other, k)]) for k in ("poles", "r0", "r1")),
                          self.m, self.Ts, np.concatenate([self.structural_z, other.structural_z]),
-                         np.concatenate([self.coupled, other.coupled]))
+                         np.concatenate([self.coupled, other.coupled]), extra)
+
+    def at_corners(self, rows, shifts, gains) -> "PlantBank":
+        """Rows ``rows`` again with ``shifts`` more samples of loop delay and the plant's gain
+        times ``gains``: exact, as a pure delay multiplies P by z^−k and a gain scales its
+        residues."""
+        rows = np.asarray(rows, int)
+        g = np.asarray(gains, float)[:, None]
+        return PlantBank(self.poles[rows], self.r0[rows] * g, self.r1[rows] * g, self.m, self.Ts,
+                         self.structural_z[rows], self.coupled[rows],
+                         self.delay_shift[rows] + np.asarray(shifts, int))
 
     def __len__(self) -> int:
         return self.poles.shape[0]
@@ -72,7 +91,7 @@ class PlantBank:
 
     def subset(self, idx) -> "PlantBank":
         return PlantBank(self.poles[idx], self.r0[idx], self.r1[idx], self.m, self.Ts, self.structural_z[idx],
-                         self.coupled[idx])
+                         self.coupled[idx], None if self.extra_delay is None else self.extra_delay[idx])
 
     def value_and_derivative(self, z):
         zz = z[..., None]  # (..., S, modes, 1) against (S, 1, poles)
@@ -82,8 +101,9 @@ class PlantBank:
         q = (r0 + r1z) * inv_den  # the terms of P(z)
         base = q.sum(-1)
         dbase = -((r1z / zz + q) * inv_den).sum(-1)  # d/dz of (r0 + r1/z)/(z − p)
-        zm = z ** (-self.m)
-        return base * zm, (dbase - self.m * base / z) * zm
+        m = self.m if self.extra_delay is None else (self.m + self.extra_delay)[:, None]
+        zm = z ** (-m)
+        return base * zm, (dbase - m * base / z) * zm
 
 
 @dataclass(frozen=True)

@@ -65,7 +65,10 @@ _REQUIRED = ("gain_Ns_per_m", "sign", "delay_s", "filter", "sample_time_s", "pro
 _NUMBER = {"type": "number"}
 _NUMBERS = {"type": "array", "items": _NUMBER}
 _SCENARIO = {"type": "object", "required": ["masses_kg", "positions_m"],
-             "properties": {"name": {"type": "string"}, "masses_kg": _NUMBERS, "positions_m": _NUMBERS}}
+             "properties": {"name": {"type": "string"}, "masses_kg": _NUMBERS, "positions_m": _NUMBERS,
+                            "extra_delay_samples": {"type": "integer", "description": "a row at an uncertainty "
+                                                    "corner: this many samples more loop delay"},
+                            "gain_factor": {"type": "number", "description": "… and the plant's gain times this"}}}
 
 #: JSON Schema (draft 2020-12) of ``tuning.json``: what :meth:`TunedController.from_json`
 #: and the re-verification read (the file holds more: solver statistics, certificates,
@@ -125,6 +128,11 @@ TUNING_SCHEMA = {
                                k: {"type": ["number", "null"]} for k in
                                ("extra_delay_ms", "less_delay_ms", "gain_up_factor", "gain_down_factor")}},
                            "per_mode_worst": {"type": "object"}, "per_scenario": {"type": "object"}}}]},
+        "uncertainty": {"anyOf": [{"type": "null"}, {
+            "type": "object", "description": "the declared loop uncertainty, its corners and the LAPACK check of "
+                                             "every design scenario at every corner",
+            "properties": {"extra_loop_delay_ms": _NUMBERS, "actuator_gain_range": _NUMBERS,
+                           "corners": {"type": "array"}, "box_check": {"type": ["object", "null"]}}}]},
         "scenarios": {"type": "array", "items": {"type": "string"}},
         "zeta_per_scenario": {"type": "array", "items": _NUMBERS, "description": "ζ per design scenario and mode"},
         "design_scenarios": {"anyOf": [{"type": "null"}, {"type": "array", "items": _SCENARIO}]},

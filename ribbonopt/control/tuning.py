@@ -23,13 +23,16 @@ import numpy as np
 from ribbonopt import interrupt
 from ribbonopt.actuator.pair import MusclePair
 from ribbonopt.actuator.pneumatics import LoopModel
-from ribbonopt.control.bank import ScenarioPlants, build_plants, extend_plants
+from ribbonopt.control.bank import ScenarioPlants, at_corners, build_plants, extend_plants
 from ribbonopt.control.directions import LoopDirections, modal_loop, single_loop
 from ribbonopt.control.certify import SectorCertificate, Verification, circle_certificate, verify_design
 from ribbonopt.control.adversary import adversary, screening_pool
 from ribbonopt.control.design_set import DesignSet
 from ribbonopt.control.evaluate import evaluate, evaluate_batch
 from ribbonopt.control.margins import Margins, design_margins
+from ribbonopt.control.uncertainty import (corner_box_check, corner_violations, random_corners, uncertainty_corners,
+                                           uncertainty_record as _uncertainty_record,
+                                           with_realisable_delay as _with_realisable_delay)
 from ribbonopt.control.nlp import NlpSolution, force_amplitude_N, solve_tuning_nlp
 from ribbonopt.control.scenarios import (ScenarioSpace, densest_groups, design_scenarios, random_groups,
                                          random_scenarios, scenario_space)
@@ -90,6 +93,19 @@ class TuningResult:
     evidence: dict = field(default_factory=dict)
     #: delay and gain margins of the final design per scenario and mode (with the certificates)
     margins: Margins | None = field(default=None, repr=False, compare=False)
+    #: the declared uncertainty box, its corners and the LAPACK check over all of them
+    uncertainty: dict = field(default_factory=dict)
+
+    @property
+    def worst_row(self) -> int | None:
+        return None if self.plants is None else int(np.argmin(self.zeta[:, 0]))
+
+    def _corner_fields(self, row: int | None) -> dict:
+        """A row at an uncertainty corner says which (the nominal rows say nothing)."""
+        if row is None or self.plants is None or self.plants.corners is None:
+            return {}
+        k, g = self.plants.corners[row]
+        return {} if (k, g) == (0, 1) else {"extra_delay_samples": int(k), "gain_factor": float(g)}
 
     def to_json(self) -> dict:
         p = self.params
@@ -106,7 +122,8 @@ class TuningResult:
             "nominal_zeta1": self.nominal_zeta1,
             "open_loop_zeta1": self.open_loop_zeta1,
             "min_other_zeta": self.min_other_zeta,
-            "worst_scenario": {"name": w.name, "masses_kg": list(w.masses_kg), "positions_m": list(w.positions_m)},
+            "worst_scenario": {"name": w.name, "masses_kg": list(w.masses_kg), "positions_m": list(w.positions_m),
+                               **self._corner_fields(self.worst_row)},
             "certified_sector": None if self.certificate is None else self.certificate.certified_sector,
             "certificate": None if self.certificate is None else self.certificate.to_json(),
             "force_amplitude_at_design_response_N": self.force_amplitude_N,
@@ -117,8 +134,8 @@ class TuningResult:
             "scenarios": list(self.scenario_names),
             # every design scenario in full, so export can rebuild each one and re-verify it
             "design_scenarios": None if self.plants is None else [
-                {"name": sc.name, "masses_kg": list(sc.masses_kg), "positions_m": list(sc.positions_m)}
-                for sc in self.plants.scenarios],
+                {"name": sc.name, "masses_kg": list(sc.masses_kg), "positions_m": list(sc.positions_m),
+                 **self._corner_fields(i)} for i, sc in enumerate(self.plants.scenarios)],
             "zeta_per_scenario": self.zeta.tolist(),
             "open_loop_zeta_per_scenario": self.open_loop_zeta.tolist(),
             "heldout": None if self.heldout is None else {
@@ -141,6 +158,7 @@ class TuningResult:
             "scenario_space": self.scenario_space,
             "worst_case_evidence": self.evidence or None,
             "margins": None if self.margins is None else self.margins.to_json(),
+            "uncertainty": self.uncertainty or None,
         }
         return js
 
@@ -283,7 +301,12 @@ def tune(problem: Problem, loop: LoopModel, *, progress=None, compare_nominal: b
     say("scenarios")
     space = scenario_space(problem)
     scs = design_scenarios(space, tuple(problem.scenarios), seed=sp.seed, n_random=sp.random_scenarios)
+    sp = _with_realisable_delay(sp, problem)
+    box = uncertainty_corners(sp)
     plants = build_plants(problem, scs, loop, sp.sample_time_s, chain=chain, directions=dirs)
+    if box:  # the empty deck (the first scenario) at every corner of the declared box, from the start
+        plants = plants.join(at_corners(plants, [0] * len(box), box))
+        scs = list(plants.scenarios)
     f_avail = _available_force_along(problem, dirs)
     floors = mode_floors(sp, plants.open_loop_zeta)
     P = DesignSet(sp, plants, design_floors(sp, plants.open_loop_zeta), 2 * np.pi * plants.open_loop_hz[:, 0], f_avail,
@@ -314,12 +337,18 @@ def tune(problem: Problem, loop: LoopModel, *, progress=None, compare_nominal: b
         pool = pool or screening_pool(P, problem, chain, rng, loop)
         worst = adversary(P, problem, chain, best, best_z, pool, loop)
         bad = [s for m, s in worst if m < -sp.adversarial_tolerance]
-        if not bad:
+        bad_rows, bad_corners = corner_violations(P, best, best_z, box, sp.adversarial_tolerance) if box else ([], [])
+        if not bad and not bad_rows:
             rounds -= 1
             break
+        if bad_rows:
+            more = at_corners(plants, bad_rows, bad_corners)
+            added += list(more.scenarios)
+            plants = plants.join(more)
         added += bad
-        scs = scs + bad
-        plants = extend_plants(plants, problem, bad, loop, sp.sample_time_s, chain=chain, directions=dirs)
+        if bad:
+            plants = extend_plants(plants, problem, bad, loop, sp.sample_time_s, chain=chain, directions=dirs)
+        scs = list(plants.scenarios)
         P.plants, P.omega1 = plants, 2 * np.pi * plants.open_loop_hz[:, 0]
         floors = mode_floors(sp, plants.open_loop_zeta)
         P.floors = design_floors(sp, plants.open_loop_zeta)
@@ -328,7 +357,7 @@ def tune(problem: Problem, loop: LoopModel, *, progress=None, compare_nominal: b
         sols += more
         if best2 is None:  # the old design cannot be repaired on the larger set: start afresh on it
             n = len(scs)
-            fresh = _starts(P, _scan_scenarios(plants, np.arange(n - len(bad), n)), variants, n_best=2)
+            fresh = _starts(P, _scan_scenarios(plants, np.arange(n - len(bad) - len(bad_rows), n)), variants, n_best=2)
             if fresh:
                 best2, z2, more = _solve(P, fresh)
                 sols += more
@@ -350,19 +379,24 @@ def tune(problem: Problem, loop: LoopModel, *, progress=None, compare_nominal: b
         nominal_score = {"worst_case_zeta1": P.worst_zeta1(nev), "min_margin_other_modes": nmarg, "force_ratio": nfr,
                          "meets_constraints": bool(nmarg >= -1e-7 and nfr <= 1 + 1e-7)}
         nominal_score.update(_scaled_to_feasible(P, nominal_design))
-    heldout = design_check = cert = margins = None
+    heldout = design_check = cert = margins = box_check = None
     evidence: dict = {}
     ok = True
     if certify:
         say("certificates")
-        design_check = verify_design(list(plants.sampled), best, (0,))
+        design_check = verify_design(list(plants.sampled), best, (0,), corners=plants.corners)
         if sp.heldout_scenarios:
             ho = heldout_scenarios(space, sp.heldout_scenarios, sp.seed)
             hp = build_plants(problem, ho, loop, sp.sample_time_s, chain=chain, directions=dirs)
-            heldout = verify_design(list(hp.sampled), best, (0,))
+            ho_corners = random_corners(sp, len(ho), sp.seed + 11) if box else None
+            heldout = verify_design(list(hp.sampled), best, (0,), corners=ho_corners)
             hfloors = np.minimum(floors, hp.open_loop_zeta.min(axis=0))
             ok = bool(np.all(heldout.spectral_radius < 1) and np.all(heldout.zeta[:, 1:] >= hfloors[None, 1:] - 1e-6)
                       and heldout.max_mismatch < 1e-6)
+        if box:
+            say("every corner of the declared uncertainty")
+            box_check = corner_box_check(plants, best, box, floors)
+            ok = ok and box_check["all_floors_hold"]
         cert = circle_certificate(plants.sampled[0], best, sensor=0)
         say("closing scan of the scenario space")
         evidence = evidence_scan(problem, space, best, loop, chain, dirs)
@@ -372,7 +406,8 @@ def tune(problem: Problem, loop: LoopModel, *, progress=None, compare_nominal: b
         evidence["worst_seen_outside_design_set_zeta1"] = float(min(found))
         evidence["shortfall_pp"] = float(max(0.0, 100 * (z1 - min(found))))
         say("delay and gain margins")
-        margins = design_margins(plants.bank, best, floors, tuple(s.name for s in scs))
+        nom = plants.subset(plants.nominal_rows)
+        margins = design_margins(nom.bank, best, floors, tuple(s.name for s in nom.scenarios))
     stats = {"scenarios": len(scs), "adversarial_added": [s.name for s in added], "adversarial_rounds": rounds,
              "starts": len(starts), "ipopt": [{"status": s.status, "iterations": s.iterations, "evaluations": s.evaluations}
                                               for s in sols],
@@ -383,7 +418,7 @@ def tune(problem: Problem, loop: LoopModel, *, progress=None, compare_nominal: b
     return TuningResult(
         params=best, worst_case_zeta1=z1, nominal_zeta1=float(ev.zeta[0, 0]),
         open_loop_zeta1=float(plants.open_loop_zeta[0, 0]),
-        min_other_zeta=float(np.where(live, ev.zeta, np.inf).min()), worst_scenario=scs[i_worst],
+        min_other_zeta=float(np.where(live, ev.zeta, np.inf).min()), worst_scenario=plants.scenarios[i_worst],
         scenario_names=tuple(s.name for s in scs), zeta=ev.zeta, open_loop_zeta=plants.open_loop_zeta,
         mode_types=plants.mode_types, floors=floors,
         force_amplitude_N=float(np.max(force_amplitude_N(best, P.omega1, sp.design_acceleration_m_per_s2))),
@@ -391,7 +426,7 @@ def tune(problem: Problem, loop: LoopModel, *, progress=None, compare_nominal: b
         nominal_design=nominal_design, nominal_score=nominal_score, loop=loop, stats=stats, plants=plants,
         directions=dirs, design_floors=P.floors.copy(), objective=P.objective.name, worst_case_objective=j_worst,
         objective_reference_rad_s=P.objective.w_ref_rad_s, scenario_space=declared, evidence=evidence,
-        margins=margins)
+        margins=margins, uncertainty=_uncertainty_record(sp, box, box_check))
 
 
 def heldout_scenarios(space: ScenarioSpace, count: int, seed: int) -> list[PedestrianScenario]:

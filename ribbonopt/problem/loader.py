@@ -292,10 +292,22 @@ def _tuning(r: TableReader, problem_actuators, problem_sensors) -> TuningSpec:
         adversarial_samples=r.integer("adversarial_samples", _d(TuningSpec, "adversarial_samples"), minimum=1, maximum=LIMITS["scenarios"]),
         adversarial_tolerance=r.number("adversarial_tolerance_percent", _d(TuningSpec, "adversarial_tolerance", 100), positive=True, maximum=10.0) / 100,
         seed=r.integer("seed", _d(TuningSpec, "seed"), minimum=0, maximum=LIMITS["seed"]),
+        # a muscle loop misjudged by more than 0.1 s, or a gain off by more than 3×, is another design
+        extra_loop_delay_s=tuple(v / 1000 for v in _pair(r, "extra_loop_delay_ms", (0.0, 0.0), minimum=-100.0,
+                                                         maximum=100.0)),
+        actuator_gain_range=_pair(r, "actuator_gain_range", _d(TuningSpec, "actuator_gain_range"), minimum=0.3,
+                                  maximum=3.0),
     )
     lo, hi = spec.pedestrian_mass_range_kg
     if lo > hi:
         raise r.error("pedestrian_mass_range_kg", f"value {[lo, hi]} must be [lighter, heavier]")
+    dlo, dhi = spec.extra_loop_delay_s
+    if not dlo <= 0 <= dhi:
+        raise r.error("extra_loop_delay_ms", f"value {[1e3 * dlo, 1e3 * dhi]} must be [less ≤ 0, more ≥ 0] ms "
+                                             "around the modelled loop")
+    glo, ghi = spec.actuator_gain_range
+    if not glo <= 1 <= ghi:
+        raise r.error("actuator_gain_range", f"value {[glo, ghi]} must be [low ≤ 1, high ≥ 1] around the modelled gain")
     r.finish()
     return spec
 

@@ -163,6 +163,15 @@ class TuningSpec:
     adversarial_samples: int = 40
     adversarial_tolerance: float = 0.0005  # fraction of critical damping
     seed: int = 1
+    #: declared uncertainty of the loop (docs/control.md): extra loop delay [less, more] (s,
+    #: rounded to whole samples) and the actuator's gain factor [low, high]; every floor must
+    #: hold over the box × the scenario space. Default: none declared.
+    extra_loop_delay_s: tuple[float, float] = (0.0, 0.0)
+    actuator_gain_range: tuple[float, float] = (1.0, 1.0)
+
+    @property
+    def uncertain(self) -> bool:
+        return self.extra_loop_delay_s != (0.0, 0.0) or self.actuator_gain_range != (1.0, 1.0)
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,80 @@
+"""What robustness to loop delay costs: ``python -m ribbonopt.report.robustness_tradeoff``.
+
+Tunes the default problem with a declared loop-delay uncertainty of ±0, 10, 20 and 40 ms
+(``[tuning] extra_loop_delay_ms``) and prints one Markdown row per box: the design, its
+worst-case ζ₁ over scenarios × box and its ζ₁ on the empty deck at the nominal loop, or
+why no useful design exists. With a path to a PNG, also draws it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+
+__all__ = ["tradeoff_rows", "markdown_table", "tradeoff_figure", "DELAYS_MS"]
+
+DELAYS_MS = (0.0, 10.0, 20.0, 40.0)
+
+
+def tradeoff_rows(problem_path: str = "problems/tub_setup_a.toml", delays_ms=DELAYS_MS) -> list[dict]:
+    from ribbonopt.actuator.force_control import equivalent_loop
+    from ribbonopt.control.tuning import tune
+    from ribbonopt.errors import DesignGoalError
+    from ribbonopt.problem.loader import load_problem
+
+    problem = load_problem(problem_path)
+    loop = equivalent_loop(problem).equivalent
+    rows = []
+    for d in delays_ms:
+        p = dataclasses.replace(problem, tuning=dataclasses.replace(problem.tuning,
+                                                                    extra_loop_delay_s=(-d / 1e3, d / 1e3)))
+        try:
+            r = tune(p, loop, compare_nominal=False, certify=False)
+        except DesignGoalError as exc:
+            rows.append({"delay_ms": d, "feasible": False, "reason": str(exc)})
+            continue
+        rows.append({"delay_ms": d, "feasible": True, "gain_Ns_per_m": r.params.gains_Ns_per_m[0],
+                     "delay_s": r.params.delay_s, "lowpass_hz": r.params.lowpass_hz,
+                     "worst_case_zeta1": r.worst_case_zeta1, "nominal_zeta1": r.nominal_zeta1,
+                     "worst_scenario": r.worst_scenario.name, "rows": len(r.scenario_names)})
+    return rows
+
+
+def markdown_table(rows: list[dict]) -> str:
+    out = ["| declared loop delay | gain | delay | low-pass | worst-case ζ₁ | empty deck ζ₁ (nominal loop) | binding row |",
+           "|---|---|---|---|---|---|---|"]
+    for r in rows:
+        if not r["feasible"]:
+            out.append(f"| ±{r['delay_ms']:g} ms | – | – | – | no useful design | – | {r['reason']} |")
+            continue
+        out.append(f"| ±{r['delay_ms']:g} ms | {r['gain_Ns_per_m']:.0f} N s/m | {1e3 * r['delay_s']:.1f} ms | "
+                   f"{r['lowpass_hz']:.2f} Hz | {100 * r['worst_case_zeta1']:.2f} % | {100 * r['nominal_zeta1']:.2f} % | "
+                   f"{r['worst_scenario']} |")
+    return "\n".join(out)
+
+
+def tradeoff_figure(rows: list[dict]):
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(5.5, 3.5))
+    ax = fig.add_subplot()
+    ok = [r for r in rows if r["feasible"]]
+    ax.plot([r["delay_ms"] for r in ok], [100 * r["worst_case_zeta1"] for r in ok], "o-", label="worst case over scenarios × box")
+    ax.plot([r["delay_ms"] for r in ok], [100 * r["nominal_zeta1"] for r in ok], "s--", label="empty deck, nominal loop")
+    ax.set_xlabel("declared loop-delay uncertainty ± (ms)")
+    ax.set_ylabel("mode-1 damping ζ₁ (%)")
+    ax.set_ylim(0, None)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+if __name__ == "__main__":
+    rows = tradeoff_rows(sys.argv[1] if len(sys.argv) > 1 and sys.argv[1].endswith(".toml") else "problems/tub_setup_a.toml")
+    print(markdown_table(rows))
+    png = [a for a in sys.argv[1:] if a.endswith(".png")]
+    if png:
+        from ribbonopt.io.atomic import save_figure
+
+        save_figure(png[0], tradeoff_figure(rows))
