@@ -23,6 +23,7 @@ def result(default_problem):
     return tune(default_problem, LOOP)
 
 
+@pytest.mark.slow  # 2 min: 576 designs on every scenario; the benchmark makes the same comparison
 def test_optimum_beats_exhaustive_grid(result):
     p, pl = result.params, result.plants
     live = pl.bank.coupled.copy()
