@@ -121,6 +121,21 @@ def test_gain_margin_is_where_the_eigenvalues_cross_the_floor(result):
     assert z[0] >= m.floors[j] - 1e-9 and z[1] < m.floors[j] + 1e-9
 
 
+def test_nyquist_margins_are_the_eigenvalue_margins(result):
+    """The Bode/Nyquist margins of the empty deck's and the worst scenario's loop are the
+    first crossings of the eigenvalue scans: the gain margin within the scan's 3 %
+    interpolation (measured 0.01 %), the delay margins within 1 ms."""
+    m = result.margins
+    names = list(m.scenario_names)
+    assert result.loop_margins
+    for label, lm in result.loop_margins.items():
+        s = names.index(label.removeprefix("worst: "))
+        assert lm.gain_margin_up == pytest.approx(np.min(m.gain_up_to_zero[s]), rel=0.01)
+        assert abs(lm.min_delay_margin_s - np.min(m.extra_delay_to_zero_s[s])) < 1e-3
+        if np.isfinite(np.min(m.less_delay_to_zero_s[s])):
+            assert abs(lm.min_less_delay_margin_s - np.min(m.less_delay_to_zero_s[s])) < 1e-3
+
+
 def test_margins_name_what_binds(result, default_problem):
     """The default design's tolerance is reported with the mode and scenario that bind it;
     where it is short of ±20 ms or ±30 % (issue: robustness), that is what the report says."""

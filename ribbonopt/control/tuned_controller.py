@@ -133,6 +133,11 @@ TUNING_SCHEMA = {
                                              "every design scenario at every corner",
             "properties": {"extra_loop_delay_ms": _NUMBERS, "actuator_gain_range": _NUMBERS,
                            "corners": {"type": "array"}, "box_check": {"type": ["object", "null"]}}}]},
+        "loop_margins": {"anyOf": [{"type": "null"}, {
+            "type": "object", "description": "classical margins of the sampled loop from its frequency response, "
+                                             "per scenario (the empty deck, the worst): gain margins at phase "
+                                             "crossovers, phase and delay margins at gain crossovers",
+            "additionalProperties": {"type": "object"}}]},
         "scenarios": {"type": "array", "items": {"type": "string"}},
         "zeta_per_scenario": {"type": "array", "items": _NUMBERS, "description": "ζ per design scenario and mode"},
         "design_scenarios": {"anyOf": [{"type": "null"}, {"type": "array", "items": _SCENARIO}]},

@@ -29,6 +29,7 @@ from ribbonopt.control.certify import SectorCertificate, Verification, circle_ce
 from ribbonopt.control.adversary import adversary, screening_pool
 from ribbonopt.control.design_set import DesignSet
 from ribbonopt.control.evaluate import evaluate, evaluate_batch
+from ribbonopt.control.loop_margins import loop_margins
 from ribbonopt.control.margins import Margins, design_margins
 from ribbonopt.control.uncertainty import (corner_box_check, corner_violations, random_corners, uncertainty_corners,
                                            uncertainty_record as _uncertainty_record,
@@ -95,6 +96,8 @@ class TuningResult:
     margins: Margins | None = field(default=None, repr=False, compare=False)
     #: the declared uncertainty box, its corners and the LAPACK check over all of them
     uncertainty: dict = field(default_factory=dict)
+    #: classical margins of the sampled loop (Bode, Nyquist) on the empty deck and the worst scenario
+    loop_margins: dict = field(default_factory=dict, repr=False, compare=False)
 
     @property
     def worst_row(self) -> int | None:
@@ -159,6 +162,7 @@ class TuningResult:
             "worst_case_evidence": self.evidence or None,
             "margins": None if self.margins is None else self.margins.to_json(),
             "uncertainty": self.uncertainty or None,
+            "loop_margins": {k: v.to_json() for k, v in self.loop_margins.items()} or None,
         }
         return js
 
@@ -380,6 +384,7 @@ def tune(problem: Problem, loop: LoopModel, *, progress=None, compare_nominal: b
                          "meets_constraints": bool(nmarg >= -1e-7 and nfr <= 1 + 1e-7)}
         nominal_score.update(_scaled_to_feasible(P, nominal_design))
     heldout = design_check = cert = margins = box_check = None
+    loop_m: dict = {}
     evidence: dict = {}
     ok = True
     if certify:
@@ -408,6 +413,10 @@ def tune(problem: Problem, loop: LoopModel, *, progress=None, compare_nominal: b
         say("delay and gain margins")
         nom = plants.subset(plants.nominal_rows)
         margins = design_margins(nom.bank, best, floors, tuple(s.name for s in nom.scenarios))
+        i_nom = int(np.argmin(P.evaluation(best).zeta[plants.nominal_rows, 0]))
+        loop_m = {f"{nom.scenarios[0].name}": loop_margins(nom.sampled[0], best)}
+        if i_nom != 0:
+            loop_m[f"worst: {nom.scenarios[i_nom].name}"] = loop_margins(nom.sampled[i_nom], best)
     stats = {"scenarios": len(scs), "adversarial_added": [s.name for s in added], "adversarial_rounds": rounds,
              "starts": len(starts), "ipopt": [{"status": s.status, "iterations": s.iterations, "evaluations": s.evaluations}
                                               for s in sols],
@@ -426,7 +435,7 @@ def tune(problem: Problem, loop: LoopModel, *, progress=None, compare_nominal: b
         nominal_design=nominal_design, nominal_score=nominal_score, loop=loop, stats=stats, plants=plants,
         directions=dirs, design_floors=P.floors.copy(), objective=P.objective.name, worst_case_objective=j_worst,
         objective_reference_rad_s=P.objective.w_ref_rad_s, scenario_space=declared, evidence=evidence,
-        margins=margins, uncertainty=_uncertainty_record(sp, box, box_check))
+        margins=margins, uncertainty=_uncertainty_record(sp, box, box_check), loop_margins=loop_m)
 
 
 def heldout_scenarios(space: ScenarioSpace, count: int, seed: int) -> list[PedestrianScenario]:

@@ -141,3 +141,55 @@ def margins_figure(res):
     ax_d.legend(fontsize=7, ncol=2)
     fig.tight_layout()
     return fig
+
+
+def loop_figure(res):
+    """The loop L = −G of the empty deck and of the worst scenario: Bode with its gain and
+    delay margins marked, and the Nyquist plot of G with the critical point +1 and the
+    saturation certificate's sector line Re G = 1/k (circle criterion; the Tsypkin curve
+    with the certificate's multiplier η beside it)."""
+    plt = _plt()
+    fig, (ax_m, ax_p, ax_n) = plt.subplots(1, 3, figsize=(13, 4))
+    for (label, lm), c in zip(res.loop_margins.items(), ("tab:blue", "tab:red")):
+        f = lm.w_rad_per_sample / (2 * np.pi * lm.Ts)
+        L = -lm.G
+        band = (f >= 0.3) & (f <= 30.0)  # the structural modes; the delay line winds the phase beyond
+        ax_m.semilogx(f[band], 20 * np.log10(np.abs(L[band])), color=c, lw=1, label=label)
+        ax_p.semilogx(f[band], np.degrees(np.angle(L[band])), ".", color=c, ms=0.8)
+        for h, pm in zip(lm.gain_crossover_hz, lm.phase_margin_deg):
+            ax_m.plot(h, 0.0, "o", color=c, ms=3)
+            ax_p.plot(h, pm - 180.0 if pm > 0 else pm + 180.0, "o", color=c, ms=3)
+        gm, dm = lm.gain_margin_up, lm.min_delay_margin_s
+        ax_m.text(0.02, 0.04 if c == "tab:blue" else 0.12, f"{label}: gain margin × {gm:.2f}, delay margin "
+                  f"+{1e3 * dm:.1f} / −{1e3 * lm.min_less_delay_margin_s:.1f} ms", transform=ax_m.transAxes,
+                  fontsize=7, color=c)
+        ax_n.plot(lm.G.real, lm.G.imag, color=c, lw=0.8, label=f"G, {label}")
+        cert = res.certificate
+        if cert is not None and cert.multiplier_eta > 0 and c == "tab:blue":
+            Gt = (1 + cert.multiplier_eta * (1 - np.exp(-1j * lm.w_rad_per_sample))) * lm.G
+            ax_n.plot(Gt.real, lm.G.imag, color=c, lw=0.6, ls=":", label=f"Tsypkin curve, η = {cert.multiplier_eta:.3g}")
+    ax_m.axhline(0, color="k", lw=0.7)
+    ax_m.set_ylabel("|L| (dB)")
+    ax_m.set_xlabel("frequency (Hz)")
+    ax_m.legend(fontsize=7, loc="upper right")
+    ax_m.set_ylim(-60, 40)
+    ax_p.set_ylabel("∠L (deg, wrapped); gain crossovers marked")
+    ax_p.set_xlabel("frequency (Hz)")
+    ax_p.set_ylim(-180, 180)
+    ax_p.set_yticks([-180, -90, 0, 90, 180])
+    ax_n.plot([1], [0], "kx", ms=8, label="critical point +1")
+    cert = res.certificate
+    if cert is not None and cert.certified_sector > 0:
+        ax_n.axvline(1 / cert.certified_sector, color="tab:green", lw=1,
+                     label=f"sector line Re = 1/k, k = {cert.certified_sector:.2f}")
+    ax_n.set_xlim(-2.5, 2.5)
+    ax_n.set_ylim(-2.5, 2.5)
+    ax_n.set_aspect("equal")
+    ax_n.set_xlabel("Re G")
+    ax_n.set_ylabel("Im G")
+    ax_n.legend(fontsize=6, loc="lower left")
+    for ax in (ax_m, ax_p, ax_n):
+        ax.grid(alpha=0.3)
+    fig.suptitle("the sampled loop: Bode of L = −G (margins), Nyquist of G (positive feedback)", fontsize=9)
+    fig.tight_layout()
+    return fig

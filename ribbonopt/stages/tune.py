@@ -5,10 +5,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
-__all__ = ["write_tuning", "TUNING_FIGURES", "MARGINS_FIGURE"]
+__all__ = ["write_tuning", "TUNING_FIGURES", "MARGINS_FIGURE", "LOOP_FIGURE"]
 
 TUNING_FIGURES = ("tuning_plane.png", "root_locus.png", "damping_per_mode.png")
 MARGINS_FIGURE = "margins.png"  # with the certificates only
+LOOP_FIGURE = "loop_margins.png"  # with the certificates only
 
 
 def write_tuning(problem, folder: Path, *, figures: bool = True, certify: bool = True, progress=None):
@@ -27,12 +28,15 @@ def write_tuning(problem, folder: Path, *, figures: bool = True, certify: bool =
     cc = continuous_mode1(res.plants.sampled[0].cont, res.params)
     figs = {}
     if figures:
-        from ribbonopt.report.tuning_figures import damping_figure, margins_figure, plane_figure, root_locus_figure
+        from ribbonopt.report.tuning_figures import (damping_figure, loop_figure, margins_figure, plane_figure,
+                                                     root_locus_figure)
 
         say("figures")
         figs = dict(zip(TUNING_FIGURES, (plane_figure(res), root_locus_figure(res), damping_figure(res))))
         if res.margins is not None:
             figs[MARGINS_FIGURE] = margins_figure(res)
+        if res.loop_margins:
+            figs[LOOP_FIGURE] = loop_figure(res)
     js = tuning_document(problem, res, cc)
     for name, fig in figs.items():
         save_figure(Path(folder) / name, fig)

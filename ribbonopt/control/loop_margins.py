@@ -1,0 +1,100 @@
+"""Classical margins of the sampled loop from its frequency response (Bode, Nyquist).
+
+The loop is G(e^{iω}): applied force change → commanded force change, positive feedback
+(:func:`~ribbonopt.control.certify.loop_frequency_response`); the closed loop is unstable
+where 1 − γ e^{−iωΔ} G = 0. Plotted as L = −G, the usual negative-feedback loop, so the
+critical point is −1 and the phase margin is measured from −180°:
+
+* a **gain margin** at every phase crossover (G real and positive): γ = 1/G there, the
+  factor on the gain that puts a pole on the unit circle (> 1: an increase; < 1: the
+  gain may not fall that far);
+* a **phase margin** and **delay margins** at every gain crossover (|G| = 1): the extra
+  loop delay Δ⁺ = (∠G mod 2π)/ω and the reduction Δ⁻ = (−∠G mod 2π)/ω that rotate G
+  onto +1.
+
+The eigenvalue scans of :mod:`ribbonopt.control.margins` give the same first crossings
+by another route (tested).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ribbonopt.control.certify import _grid, loop_frequency_response
+from ribbonopt.control.plant import SampledPlant
+from ribbonopt.control.structure import ControllerParams
+
+__all__ = ["LoopMargins", "loop_margins"]
+
+
+@dataclass(frozen=True)
+class LoopMargins:
+    w_rad_per_sample: np.ndarray
+    G: np.ndarray  # positive-feedback loop on the grid
+    Ts: float
+    gain_crossover_hz: np.ndarray
+    phase_margin_deg: np.ndarray  # 180° + ∠L at each gain crossover, in (−180, 180]
+    delay_margin_s: np.ndarray  # extra delay to instability from each gain crossover
+    less_delay_margin_s: np.ndarray
+    phase_crossover_hz: np.ndarray
+    gain_margin: np.ndarray  # 1/G at each phase crossover
+
+    @property
+    def min_delay_margin_s(self) -> float:
+        return float(self.delay_margin_s.min()) if self.delay_margin_s.size else float("inf")
+
+    @property
+    def min_less_delay_margin_s(self) -> float:
+        return float(self.less_delay_margin_s.min()) if self.less_delay_margin_s.size else float("inf")
+
+    @property
+    def gain_margin_up(self) -> float:
+        up = self.gain_margin[self.gain_margin > 1]
+        return float(up.min()) if up.size else float("inf")
+
+    @property
+    def gain_margin_down(self) -> float:
+        dn = self.gain_margin[self.gain_margin < 1]
+        return float(dn.max()) if dn.size else 0.0
+
+    def to_json(self) -> dict:
+        f = lambda v: None if not np.isfinite(v) else float(v)  # noqa: E731
+        return {"gain_margin_up": f(self.gain_margin_up), "gain_margin_down": f(self.gain_margin_down) or None,
+                "delay_margin_ms": f(1e3 * self.min_delay_margin_s),
+                "less_delay_margin_ms": f(1e3 * self.min_less_delay_margin_s),
+                "gain_crossovers": [{"hz": float(h), "phase_margin_deg": float(p), "delay_margin_ms": 1e3 * float(d),
+                                     "less_delay_margin_ms": 1e3 * float(e)}
+                                    for h, p, d, e in zip(self.gain_crossover_hz, self.phase_margin_deg,
+                                                          self.delay_margin_s, self.less_delay_margin_s)],
+                "phase_crossovers": [{"hz": float(h), "gain_margin": float(g)}
+                                     for h, g in zip(self.phase_crossover_hz, self.gain_margin)]}
+
+
+def _crossings(w, y):
+    """Where y changes sign between grid points: (i, t) with the zero at w[i] + t (w[i+1] − w[i])."""
+    i = np.nonzero(np.sign(y[:-1]) * np.sign(y[1:]) < 0)[0]
+    t = y[i] / (y[i] - y[i + 1])
+    return i, t
+
+
+def loop_margins(sp: SampledPlant, params: ControllerParams, n: int = 20000) -> LoopMargins:
+    w = _grid(sp, n)
+    G = loop_frequency_response(sp, params, w)
+    Ts = sp.Ts
+    # gain crossovers: |G| = 1
+    i, t = _crossings(w, np.log(np.abs(G)))
+    wc = w[i] + t * (w[i + 1] - w[i])
+    Gc = np.exp(np.log(G[i]) + t * (np.log(G[i + 1]) - np.log(G[i])))  # log-linear between the points
+    ang = np.angle(Gc)
+    omega = wc / Ts
+    delay = np.mod(ang, 2 * np.pi) / omega
+    less = np.mod(-ang, 2 * np.pi) / omega
+    pm = np.degrees(ang)  # 180° + ∠L with L = −G: the angle of G itself
+    # phase crossovers: G real positive (Im G changes sign where Re G > 0)
+    j, s = _crossings(w, G.imag)
+    re = G.real[j] + s * (G.real[j + 1] - G.real[j])
+    keep = re > 0
+    wp = (w[j] + s * (w[j + 1] - w[j]))[keep]
+    return LoopMargins(w, G, Ts, wc / (2 * np.pi * Ts), pm, delay, less, wp / (2 * np.pi * Ts), 1.0 / re[keep])
