@@ -26,7 +26,8 @@ def _bands(ax):
     prev = 0.0
     for (name, lim), c in zip(COMFORT_LIMITS_M_PER_S2[:3], ("#e8f5e9", "#fffde7", "#fff3e0")):
         ax.axhspan(prev, lim, color=c, zorder=0)
-        ax.text(1.001, (prev + lim) / 2, name, transform=ax.get_yaxis_transform(), fontsize=7, va="center")
+        mid = np.sqrt(prev * lim) if ax.get_yscale() == "log" and prev > 0 else (prev + lim) / 2
+        ax.text(1.001, mid, name, transform=ax.get_yaxis_transform(), fontsize=7, va="center")
         prev = lim
 
 
@@ -92,20 +93,28 @@ def actuator_figure(res, problem):
 
 
 def comfort_figure(summary: list[dict]):
-    """Peak midspan acceleration per load case, uncontrolled vs controlled, on the comfort bands."""
+    """Peak midspan acceleration per load case, uncontrolled vs controlled, on the comfort
+    bands; a log axis, so a 30 m/s² case leaves CL1–CL3 readable beside it."""
     plt = _plt()
     fig, ax = plt.subplots(figsize=(max(5, 1.3 * len(summary)), 3.8))
     names = [s["case"] for s in summary]
     x = np.arange(len(names))
+    peaks = [s["runs"].get(lb, {}).get("peak_acceleration_m_per_s2", np.nan) for s in summary
+             for lb in ("uncontrolled", "controlled")]
+    pos = [v for v in peaks if np.isfinite(v) and v > 0]
+    bottom = min([0.05] + [0.5 * v for v in pos])
+    ax.set_yscale("log")
     for off, label in ((-0.2, "uncontrolled"), (0.2, "controlled")):
         vals = [s["runs"].get(label, {}).get("peak_acceleration_m_per_s2", np.nan) for s in summary]
-        ax.bar(x + off, vals, width=0.38, color=_COLORS[label], label=label, zorder=2)
+        ax.bar(x + off, [max(v, bottom) - bottom if np.isfinite(v) else np.nan for v in vals], bottom=bottom,
+               width=0.38, color=_COLORS[label], label=label, zorder=2)
         for xi, v, s in zip(x + off, vals, summary):
             if np.isfinite(v):
                 ax.text(xi, v, s["runs"][label]["comfort_class"], ha="center", va="bottom", fontsize=7)
     _bands(ax)
+    ax.set_ylim(bottom, max([2.0 * v for v in pos] + [3.0]))
     ax.set_xticks(x, names, rotation=20)
-    ax.set_ylabel("peak midspan acceleration (m/s²)")
+    ax.set_ylabel("peak midspan acceleration (m/s², log)")
     ax.legend(fontsize=8)
     fig.tight_layout()
     return fig
