@@ -5,15 +5,9 @@ from __future__ import annotations
 import numpy as np
 
 from ribbonopt.simulate.design_codes import COMFORT_LIMITS_M_PER_S2, CodeOptions, verdict
+from ribbonopt.simulate.design_codes import hivoss_class as comfort_class
 
 __all__ = ["comfort_class", "running_rms", "assess", "COMFORT_LIMITS_M_PER_S2"]
-
-
-def comfort_class(peak_m_per_s2: float) -> str:
-    for name, lim in COMFORT_LIMITS_M_PER_S2:
-        if peak_m_per_s2 < lim:
-            return name
-    return "CL4"
 
 
 def running_rms(a: np.ndarray, window_samples: int) -> np.ndarray:

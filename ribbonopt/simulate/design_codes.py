@@ -26,20 +26,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Literal, get_args
-
 import numpy as np
 
 from ribbonopt.errors import ProblemError
-from ribbonopt.problem.schema import CodeOptions
+from ribbonopt.problem.schema import DESIGN_CODES, CodeOptions
 
-__all__ = ["DesignCodeName", "DESIGN_CODES", "CodeOptions", "PersonLoad", "CrowdLoad", "person_load", "crowd_load",
+__all__ = ["DESIGN_CODES", "hivoss_class", "CodeOptions", "PersonLoad", "CrowdLoad", "person_load", "crowd_load",
            "verdict", "CODE_KINDS", "hivoss_psi", "setra_psi", "uk_k_factor", "uk_gamma_group", "uk_gamma_crowd", "young_alpha",
            "equivalent_pedestrians", "effective_span_m", "TRAFFIC_CLASSES", "SETRA_CLASSES", "UK_BRIDGE_CLASSES",
            "COMFORT_LIMITS_M_PER_S2", "SETRA_LEVELS_M_PER_S2", "EN1990_LIMIT_M_PER_S2", "BACHMANN_DLF"]
-
-DesignCodeName = Literal["bachmann_ammann", "hivoss", "setra", "uk_na", "young"]
-DESIGN_CODES: tuple[str, ...] = get_args(DesignCodeName)
 
 # --- Bachmann & Ammann -------------------------------------------------------------------
 #: Vertical load factors of harmonics 1–3, and their phases (rad).
@@ -134,6 +129,11 @@ def _trapezoid(points, f_hz: float) -> float:
     if f_hz <= xs[0] or f_hz >= xs[-1]:
         return 0.0
     return float(np.interp(f_hz, xs, ys))
+
+
+def hivoss_class(peak_m_per_s2: float) -> str:
+    """The HiVoSS comfort class CL1–CL4 of a peak vertical acceleration."""
+    return next(n for n, lim in COMFORT_LIMITS_M_PER_S2 if peak_m_per_s2 < lim)
 
 
 def hivoss_psi(f_hz: float) -> float:
@@ -288,9 +288,8 @@ def verdict(opts: CodeOptions, peak_m_per_s2: float) -> dict:
     """The code's class of a peak vertical acceleration, its limit and whether it is met."""
     code = opts.code
     if code in ("bachmann_ammann", "hivoss"):
-        cls = next(n for n, lim in COMFORT_LIMITS_M_PER_S2 if peak_m_per_s2 < lim)
         limit = dict(COMFORT_LIMITS_M_PER_S2)[opts.hivoss_required_class]
-        return {"design_code": code, "class": cls, "required": opts.hivoss_required_class, "limit_m_per_s2": limit,
+        return {"design_code": code, "class": hivoss_class(peak_m_per_s2), "required": opts.hivoss_required_class, "limit_m_per_s2": limit,
                 "passes": bool(peak_m_per_s2 < limit)}
     if code == "setra":
         cls = next(n for n, lim in SETRA_LEVELS_M_PER_S2 if peak_m_per_s2 < lim)
