@@ -93,17 +93,27 @@ class PlantBank:
         return PlantBank(self.poles[idx], self.r0[idx], self.r1[idx], self.m, self.Ts, self.structural_z[idx],
                          self.coupled[idx], None if self.extra_delay is None else self.extra_delay[idx])
 
-    def value_and_derivative(self, z):
-        zz = z[..., None]  # (..., S, modes, 1) against (S, 1, poles)
-        pol, r0, r1 = self.poles[:, None, :], self.r0[:, None, :], self.r1[:, None, :]
-        inv_den = 1.0 / (zz - pol)
-        r1z = r1 / zz
-        q = (r0 + r1z) * inv_den  # the terms of P(z)
-        base = q.sum(-1)
-        dbase = -((r1z / zz + q) * inv_den).sum(-1)  # d/dz of (r0 + r1/z)/(z − p)
+    @cached_property
+    def _partial_fractions(self):
+        # (r0 + r1/z)/(z − p) = a/(z − p) − (r1/p)/z with a = r0 + r1/p: one division per
+        # pole instead of three, which is most of the tuner's time (p ≠ 0: A_d = e^{A Ts})
+        r1p = self.r1 / self.poles
         m = self.m if self.extra_delay is None else (self.m + self.extra_delay)[:, None]
+        return (self.r0 + r1p)[:, None, :], r1p.sum(-1)[:, None], self.poles[:, None, :], m
+
+    def value_and_derivative(self, z):
+        """P(z) and dP/dz for z of shape (..., S, modes)."""
+        a, c, pol, m = self._partial_fractions
+        inv_den = 1.0 / (z[..., None] - pol)
+        t = a * inv_den
+        iz = 1.0 / z
+        ciz = c * iz
+        base = t.sum(-1) - ciz
+        dbase = ciz * iz - (t * inv_den).sum(-1)
+        if np.isscalar(m) and m == 0:
+            return base, dbase
         zm = z ** (-m)
-        return base * zm, (dbase - m * base / z) * zm
+        return base * zm, (dbase - m * base * iz) * zm
 
 
 @dataclass(frozen=True)
@@ -189,9 +199,11 @@ def evaluate_batch(bank: PlantBank, params: ControllerParams, gains, delays_s, l
 
 def _evaluate(bank: PlantBank, params: ControllerParams, gains, delays_s, lowpass_hz, steps: int,
               newton: int, refinements: int = 2) -> Evaluation:
-    """Predictor–corrector continuation in g. A root whose corrector had to move it far
-    from the tangent prediction (or that hit the step limiter) may have jumped to a
-    neighbouring root: those designs are recomputed with 4× the steps."""
+    """Predictor–corrector continuation in g with step control. A step in which a root's
+    corrector had to move it far from the tangent prediction (or hit the step limiter, or
+    lost the root) may have jumped to a neighbouring root: that step is taken again in
+    quarters, down to 4^-refinements of the initial step, then the step grows back.
+    Redoing one step rather than the whole path costs a few evaluations, not 4× them."""
     B = len(gains)
     col = lambda v: v.reshape(B, 1, 1)  # noqa: E731
     g = col(gains) * params.signs[0]
@@ -201,51 +213,60 @@ def _evaluate(bank: PlantBank, params: ControllerParams, gains, delays_s, lowpas
     z = z0.copy()
     live = np.broadcast_to(bank.coupled, z.shape).copy()
     lost_any = np.zeros(z.shape, bool)
-    suspect = np.zeros(z.shape, bool)
-    gk_prev = 0.0 * g
     zs = bank.structural_z
     dist = np.where(np.eye(zs.shape[1], dtype=bool), np.inf, np.abs(zs[:, :, None] - zs[:, None, :]))
     gap = np.minimum(dist.min(axis=2), np.abs(zs - np.conj(zs)))  # its own mirror image too
-    for k in range(1, steps + 1):
-        gk = g * k / steps
-        # tangent predictor: dz/dg = -K / f_z at the previous point
-        P, dP = bank.value_and_derivative(z)
-        K, dK = loop_at(params, z, d, lp)
+    h_max = 1.0 / steps
+    h_min = h_max / 4 ** refinements
+    t, h = 0.0, h_max
+    P, dP = bank.value_and_derivative(z)
+    K, dK = loop_at(params, z, d, lp)
+    while t < 1.0:
+        t_new = min(1.0, t + h)
+        if 1.0 - t_new < 1e-9:
+            t_new = 1.0
+        gk_prev, gk = g * t, g * t_new
+        # tangent predictor: dz/dg = -K / f_z at the last accepted point
         fz = -dP / P**2 + gk_prev * dK
         pred = np.where(live, -K / fz * (gk - gk_prev), 0.0)
         z_pred = z + pred
-        z = z_pred
-        for it in range(newton + (4 if k == steps else 0)):
-            P, dP = bank.value_and_derivative(z)
-            K, dK = loop_at(params, z, d, lp)
+        zt, live_t, lost_t, suspect = z_pred, live.copy(), np.zeros(z.shape, bool), np.zeros(z.shape, bool)
+        for it in range(newton + (4 if t_new == 1.0 else 0)):
+            P, dP = bank.value_and_derivative(zt)
+            K, dK = loop_at(params, zt, d, lp)
             f = 1 / P + gk * K
             df = -dP / P**2 + gk * dK
-            dz = np.where(live, f / df, 0.0)
-            lim = 0.3 * np.abs(1 - np.abs(z)) + 0.02 * np.abs(np.angle(z)) + 1e-12
+            dz = np.where(live_t, f / df, 0.0)
+            lim = 0.3 * np.abs(1 - np.abs(zt)) + 0.02 * np.abs(np.angle(zt)) + 1e-12
             limited = np.abs(dz) > lim
-            suspect |= limited & live & (it > 0)
+            suspect |= limited & live_t & (it > 0)
             dz = np.where(limited, dz / np.maximum(np.abs(dz), 1e-300) * lim, dz)
-            z = z - dz
-            lost = ~np.isfinite(z) | (np.abs(z) > 1.5) | (np.abs(z) < 0.5)
+            zt = zt - dz
+            lost = ~np.isfinite(zt) | (np.abs(zt) > 1.5) | (np.abs(zt) < 0.5)
             if lost.any():  # a root ran away: park it (it is reported as not converged)
-                live &= ~lost
-                lost_any |= lost
-                z = np.where(lost, z0, z)
+                live_t &= ~lost
+                lost_t |= lost
+                zt = np.where(lost, z0, zt)
+            elif np.all(np.abs(dz) <= 1e-13 * np.abs(zt)):  # Newton converges quadratically: done
+                break
         # a jump to another root moves about one gap between neighbouring poles; a bend
         # the tangent did not foresee means another root (the delay's) is close
-        corr = np.abs(z - z_pred)
-        suspect |= live & ((corr > 0.05 * gap) | (np.abs(pred) > 0.25 * gap)
-                           | ((corr > 0.5 * np.abs(pred)) & (np.abs(pred) > 1e-3 * gap)))
-        gk_prev = gk
+        corr = np.abs(zt - z_pred)
+        suspect |= live_t & ((corr > 0.05 * gap) | (np.abs(pred) > 0.25 * gap)
+                             | ((corr > 0.5 * np.abs(pred)) & (np.abs(pred) > 1e-3 * gap)))
+        if (suspect.any() or lost_t.any()) and h > h_min * 1.000001:
+            h /= 4
+            P, dP = bank.value_and_derivative(z)  # back to the accepted point's derivatives
+            K, dK = loop_at(params, z, d, lp)
+            continue
+        z, live, t = zt, live_t, t_new
+        lost_any |= lost_t
+        h = min(h_max, 2 * h)
+        if t < 1.0:  # the predictor's derivatives at the accepted point
+            P, dP = bank.value_and_derivative(z)
+            K, dK = loop_at(params, z, d, lp)
     # converged: the last Newton step was tiny and the residual small against its terms
     ok = ~live | ((np.abs(dz) <= 1e-9 * np.abs(z)) & (np.abs(f) <= 1e-6 * (np.abs(1 / P) + np.abs(gk * K) + 1e-300)))
     ok &= ~lost_any
-    flag = suspect | ~ok
-    redo = np.nonzero(flag.any(axis=(1, 2)))[0]
-    if refinements and redo.size:  # only the designs and scenarios that need it
-        sc = np.nonzero(flag[redo].any(axis=(0, 2)))[0]
-        sub = _evaluate(bank.subset(sc), params, gains[redo], delays_s[redo], lowpass_hz[redo], 4 * steps,
-                        newton, refinements - 1)
-        z[np.ix_(redo, sc)], ok[np.ix_(redo, sc)] = sub.z, sub.converged
     s = np.log(z) / bank.Ts
     return Evaluation(z, -s.real / np.abs(s), np.abs(s) / (2 * np.pi), ok)
