@@ -7,6 +7,7 @@ the left bearing (m).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -33,10 +34,11 @@ class ChainLayout:
     def length_m(self) -> float:
         return float(sum(self.plate_lengths_m))
 
-    @property
+    @cached_property
     def joint_positions_m(self) -> np.ndarray:
-        """Joint abscissae x_0 = 0 … x_N = L_T, shape (N+1,)."""
-        return np.concatenate([[0.0], np.cumsum(self.plate_lengths_m)])
+        """Joint abscissae x_0 = 0 … x_N = L_T, shape (N+1,); read-only (it is cached, and
+        every scenario's model locates its people on it)."""
+        return _read_only(np.concatenate([[0.0], np.cumsum(self.plate_lengths_m)]))
 
     def locate(self, position_m: float) -> DeckPoint:
         """Plate and fraction of a deck position; raises ``ValueError`` off the deck."""
@@ -67,12 +69,27 @@ class ChainLayout:
         return self.interpolation_matrix(position_m)[0]
 
     def mirror_rows(self, n_samples: int = 201) -> tuple[np.ndarray, np.ndarray]:
-        """Interpolation matrices at sample points and at their mirror images."""
+        """Interpolation matrices at sample points and at their mirror images (read-only)."""
+        if n_samples == 201:
+            return self._mirror_rows_201
+        return self._mirror_rows(n_samples)
+
+    def _mirror_rows(self, n_samples: int) -> tuple[np.ndarray, np.ndarray]:
         s = np.linspace(0.0, self.length_m, n_samples)
-        return self.interpolation_matrix(s), self.interpolation_matrix(self.length_m - s)
+        return _read_only(self.interpolation_matrix(s)), _read_only(self.interpolation_matrix(self.length_m - s))
+
+    @cached_property
+    def _mirror_rows_201(self) -> tuple[np.ndarray, np.ndarray]:
+        # every modal analysis types its modes with these: build them once per layout
+        return self._mirror_rows(201)
 
     def post_positions_m(self, post_fractions: tuple[float, ...]) -> np.ndarray:
         x = self.joint_positions_m
         return np.array(
             [x[i] + f * self.plate_lengths_m[i] for i in range(self.n_plates) for f in post_fractions]
         )
+
+
+def _read_only(a: np.ndarray) -> np.ndarray:
+    a.flags.writeable = False
+    return a

@@ -26,6 +26,7 @@ is added on the linear level, see :mod:`ribbonopt.model.linear`).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import casadi as ca
 import numpy as np
@@ -82,6 +83,9 @@ class PlateChain:
     forward_dynamics: ca.Function
     gradient: ca.Function
     stiffness: ca.Function
+    #: (q, u, p, m_ped) → (∂V/∂q, K) in one call: the equilibrium's Newton needs both at
+    #: every iterate, and a call's overhead is most of its cost at this size
+    gradient_and_stiffness: ca.Function
     handrail_length: ca.Function
     handrail_jacobian: ca.Function
     horizontal_force: ca.Function
@@ -97,9 +101,11 @@ class PlateChain:
     def n_actuators(self) -> int:
         return len(self.actuators)
 
-    @property
+    @cached_property
     def midspan_row(self) -> np.ndarray:
-        return self.layout.interpolation_row(0.5 * self.layout.length_m)
+        row = self.layout.interpolation_row(0.5 * self.layout.length_m)
+        row.flags.writeable = False  # cached: shared by every scenario's model
+        return row
 
 
 def _plate_kinematics(dz: ca.SX, L: np.ndarray, geometry: str):
@@ -242,6 +248,8 @@ def plate_chain(
         forward_dynamics=forward,
         gradient=ca.Function("gradient", [q, u, p, m_ped], [grad], ["q", "u", "p", "m_ped"], ["g"]),
         stiffness=ca.Function("stiffness", [q, u, p, m_ped], [K], ["q", "u", "p", "m_ped"], ["K"]),
+        gradient_and_stiffness=ca.Function("gradient_and_stiffness", [q, u, p, m_ped], [grad, K],
+                                           ["q", "u", "p", "m_ped"], ["g", "K"]),
         handrail_length=ca.Function("handrail_length", [q], [ell], ["q"], ["l"]),
         handrail_jacobian=ca.Function("handrail_jacobian", [q], [dl_dq], ["q"], ["dl_dq"]),
         horizontal_force=ca.Function(

@@ -68,22 +68,22 @@ def operating_point(
     q = _initial_guess(chain, p, m_ped)
     scale = max(1.0, chain.bridge.total_mass_kg * chain.bridge.gravity_m_per_s2)
 
-    def residual(qv):
-        return np.asarray(chain.gradient(qv, u, p, m_ped)).ravel()
+    def residual_and_stiffness(qv):
+        g, K = chain.gradient_and_stiffness(qv, u, p, m_ped)
+        return np.asarray(g).ravel(), np.asarray(K)
 
-    r = residual(q)
+    r, K = residual_and_stiffness(q)
     it = 0
     for it in range(1, max_iter + 1):
-        K = np.asarray(chain.stiffness(q, u, p, m_ped))
         step = np.linalg.solve(K, -r)
         t, rn = 1.0, np.linalg.norm(r)
         while t > 1e-6:
             q_try = q + t * step
-            r_try = residual(q_try)
+            r_try, K_try = residual_and_stiffness(q_try)
             if np.linalg.norm(r_try) < rn or np.linalg.norm(r_try) <= tol_N * scale:
                 break
             t *= 0.5
-        q, r = q_try, r_try
+        q, r, K = q_try, r_try, K_try
         if np.linalg.norm(r) <= tol_N * scale or np.linalg.norm(t * step) <= 1e-14 * (1 + np.linalg.norm(q)):
             break
     else:
