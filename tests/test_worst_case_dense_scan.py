@@ -38,9 +38,9 @@ def _dense_scan(problem, space):
 
 #: what docs/control.md and docs/example-setup-b.md quote (%): reported worst case, the
 #: closing scan's worst, the held-out worst
-DOCUMENTED = {"tub_setup_a.toml": (4.76, 4.77, 5.12), "tub_setup_b.toml": (6.77, 6.77, 7.16)}
+DOCUMENTED = {"tub_setup_a.toml": (4.76, 4.77, 5.12), "tub_setup_b.toml": (6.77, 6.77, 7.17)}
 #: docs/control.md's margins: extra and less delay (ms), gain factor up, the binding mode
-MARGINS = {"tub_setup_a.toml": (1.7, 5.3, 1.07, 6), "tub_setup_b.toml": (2.6, 5.6, 1.17, 5)}
+MARGINS = {"tub_setup_a.toml": (1.7, 5.0, 1.08, 6), "tub_setup_b.toml": (2.8, 5.5, 1.17, 5)}
 
 
 @pytest.mark.parametrize("name", ["tub_setup_a.toml", "tub_setup_b.toml"])

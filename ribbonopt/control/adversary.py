@@ -7,7 +7,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import minimize
 
 from ribbonopt.control.bank import ScenarioPlants, build_plants
 from ribbonopt.control.design_set import DesignSet
@@ -18,7 +17,12 @@ from ribbonopt.control.structure import ControllerParams
 from ribbonopt.model.analysis import analyse_model
 from ribbonopt.problem.schema import PedestrianScenario, Problem
 
-__all__ = ["ScreeningPool", "antinode_crowds", "screening_pool", "adversary", "structured_extremes", "EXTREME_POSITIONS"]
+__all__ = ["ScreeningPool", "antinode_crowds", "screening_pool", "adversary", "structured_extremes", "EXTREME_POSITIONS",
+           "pattern_search", "REFINE_POLLS"]
+
+#: Polls of the worst group's local search (6 candidates each, built and evaluated as one
+#: batch: the cost of one candidate, as array sizes go here, not of six).
+REFINE_POLLS = 4
 
 #: The densest groups are slid along the deck in this many steps (L/16 = 0.82 m on the
 #: default bridge); the refinement closes the gaps between them.
@@ -107,12 +111,14 @@ def adversary(P: DesignSet, problem: Problem, chain, params: ControllerParams, t
     refined = [(float(m[i_l]), pool.scenarios[i_l])]
     n, mass, c, w = pool.groups[i_g]
 
-    def f(x):
-        s = group_scenario(space, n, float(np.clip(x[0], lo, hi)), x[1], x[2])
-        return float(margin_of([s], quick=True)[0])
+    L = space.deck_length_m
 
-    r = minimize(f, [mass, c, w], method="Nelder-Mead", options={"maxfev": 24, "xatol": 0.01, "fatol": 1e-6})
-    m_best, x_best = float(r.fun), r.x
+    def poll(xs):
+        scs = [group_scenario(space, n, float(np.clip(x[0], lo, hi)), x[1], x[2]) for x in xs]
+        return margin_of(scs, quick=True)
+
+    x_best, m_best = pattern_search(poll, np.array([mass, c, w]), float(m[i_g]),
+                                    np.array([max(0.25 * (hi - lo), 1e-9), L / 16, L / 16]), polls=REFINE_POLLS)
     # the head-count is an integer: its neighbours at the refined place and stretch
     near = [k for k in (n - 2, n - 1, n + 1, n + 2) if 1 <= k <= space.max_count_admissible]
     if near:
@@ -125,3 +131,26 @@ def adversary(P: DesignSet, problem: Problem, chain, params: ControllerParams, t
     refined.append((min(float(m[i_g]), m_s), s if m_s <= m[i_g] else pool.scenarios[i_g]))
     refined.sort(key=lambda t: t[0])
     return refined
+
+
+def pattern_search(f_batch, x0: np.ndarray, f0: float, steps: np.ndarray, polls: int):
+    """Minimise ``f_batch`` (candidates (k, d) → values (k,)) by compass search from x0.
+
+    Each poll tries x ± step along every axis at once; the best improvement moves x (and
+    the next poll reaches twice as far along that axis, a pattern move), no improvement
+    halves every step. Batched polls, because the adversary's cost is per call: a plant
+    built and a continuation run for six scenarios costs little more than for one, where
+    Nelder–Mead asks for one point at a time."""
+    x, fx, h = np.asarray(x0, float), float(f0), np.asarray(steps, float).copy()
+    d = x.size
+    for _ in range(polls):
+        E = np.vstack([np.diag(h), -np.diag(h)])
+        cand = x[None, :] + E
+        fc = np.asarray(f_batch(cand), float)
+        j = int(np.argmin(fc))
+        if fc[j] < fx:
+            x, fx = cand[j], float(fc[j])
+            h[j % d] *= 2
+        else:
+            h /= 2
+    return x, fx

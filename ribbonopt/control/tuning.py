@@ -51,6 +51,10 @@ log = logging.getLogger(__name__)
 SCAN_DELAYS = 9
 SCAN_RERANK = 24
 
+#: A repair that keeps less than this fraction of the previous round's worst case is
+#: checked against fresh starts: a new scenario rarely costs more than a tenth of it.
+REPAIR_KEEPS = 0.9
+
 #: A design must add at least this much worst-case damping to mode 1 to count as useful.
 MIN_USEFUL_GAIN_IN_DAMPING = 0.002
 
@@ -330,6 +334,7 @@ def tune(problem: Problem, loop: LoopModel, *, progress=None, compare_nominal: b
         if nominal_design is not None:
             starts = starts + [nominal_design]
     say("optimise")
+    first_starts = list(starts)
     best, best_z, sols = _solve(P, starts)
     if best is None:
         raise DesignGoalError(_infeasible_reason(P, variants))
@@ -359,12 +364,16 @@ def tune(problem: Problem, loop: LoopModel, *, progress=None, compare_nominal: b
         say("optimise")
         best2, z2, more = _solve(P, [best])
         sols += more
-        if best2 is None:  # the old design cannot be repaired on the larger set: start afresh on it
+        if best2 is None or not more[0].success or z2 < REPAIR_KEEPS * best_z:
+            # the old design was not repaired on the larger set (IPOPT from an infeasible
+            # start can wander to a poor corner of the plane: set-up B once went from
+            # 7.07 % to 2.76 % so): start afresh on it, and from the first round's starts
             n = len(scs)
             fresh = _starts(P, _scan_scenarios(plants, np.arange(n - len(bad) - len(bad_rows), n)), variants, n_best=2)
-            if fresh:
-                best2, z2, more = _solve(P, fresh)
-                sols += more
+            b3, z3, more = _solve(P, fresh + first_starts)
+            sols += more
+            if b3 is not None and (best2 is None or z3 > z2):
+                best2, z2 = b3, z3
         if best2 is not None:
             best, best_z = best2, z2
     t_opt = time.perf_counter() - t0
