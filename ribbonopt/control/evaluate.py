@@ -17,7 +17,7 @@ from functools import cached_property
 
 import numpy as np
 
-from ribbonopt.control.loop_tf import ResiduePlant, loop_at
+from ribbonopt.control.loop_tf import ResiduePlant, loop_at, power
 from ribbonopt.control.structure import ControllerParams
 
 __all__ = ["Evaluation", "PlantBank", "evaluate", "evaluate_batch", "evaluate_from"]
@@ -112,7 +112,7 @@ class PlantBank:
         dbase = ciz * iz - (t * inv_den).sum(-1)
         if np.isscalar(m) and m == 0:
             return base, dbase
-        zm = z ** (-m)
+        zm = power(z, m)
         return base * zm, (dbase - m * base * iz) * zm
 
 
@@ -237,17 +237,24 @@ def _evaluate(bank: PlantBank, params: ControllerParams, gains, delays_s, lowpas
             f = 1 / P + gk * K
             df = -dP / P**2 + gk * dK
             dz = np.where(live_t, f / df, 0.0)
-            lim = 0.3 * np.abs(1 - np.abs(zt)) + 0.02 * np.abs(np.angle(zt)) + 1e-12
-            limited = np.abs(dz) > lim
-            suspect |= limited & live_t & (it > 0)
-            dz = np.where(limited, dz / np.maximum(np.abs(dz), 1e-300) * lim, dz)
+            az = np.abs(zt)
+            # the step limit: a fraction of the distance to the unit circle and of the
+            # angle (|Im z| for it: the same to 1e-4 below 10 Hz at 1 kHz, and cheaper)
+            lim = 0.3 * np.abs(1 - az) + 0.02 * np.abs(zt.imag) + 1e-12
+            adz = np.abs(dz)
+            limited = adz > lim
+            if it > 0:
+                suspect |= limited & live_t
+            if limited.any():
+                dz = np.where(limited, dz / np.maximum(adz, 1e-300) * lim, dz)
             zt = zt - dz
-            lost = ~np.isfinite(zt) | (np.abs(zt) > 1.5) | (np.abs(zt) < 0.5)
+            az = np.abs(zt)
+            lost = ~np.isfinite(zt) | (az > 1.5) | (az < 0.5)
             if lost.any():  # a root ran away: park it (it is reported as not converged)
                 live_t &= ~lost
                 lost_t |= lost
                 zt = np.where(lost, z0, zt)
-            elif np.all(np.abs(dz) <= 1e-13 * np.abs(zt)):  # Newton converges quadratically: done
+            elif np.all(adz <= 1e-13 * az):  # Newton converges quadratically: done
                 break
         # a jump to another root moves about one gap between neighbouring poles; a bend
         # the tangent did not foresee means another root (the delay's) is close

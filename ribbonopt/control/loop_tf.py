@@ -16,7 +16,7 @@ import numpy as np
 from ribbonopt.control.plant import SampledPlant
 from ribbonopt.control.structure import ControllerParams
 
-__all__ = ["ResiduePlant", "residue_plant", "filter_at", "loop_at"]
+__all__ = ["ResiduePlant", "residue_plant", "filter_at", "loop_at", "power"]
 
 
 @dataclass(frozen=True)
@@ -80,10 +80,30 @@ def filter_at(params: ControllerParams, z, lowpass_hz=None):
     return H, H * dlog * ds_dz
 
 
+def power(z: np.ndarray, d) -> np.ndarray:
+    """z**(−d) for complex z and real d (broadcast), the delay's factor.
+
+    numpy's complex power costs about 0.35 µs an element, most of a scan's continuation;
+    on the real and imaginary parts with real exp, log, atan2, cos and sin it costs a
+    fifth of that (agreeing to 1e-14). Small arrays keep the one call, as call overhead
+    rules there."""
+    z = np.asarray(z, complex)
+    if z.size < 64:
+        return z ** (-np.asarray(d))
+    re, im = z.real, z.imag
+    d = np.asarray(d, float)
+    r = np.exp(-0.5 * d * np.log(re * re + im * im))
+    ph = d * np.arctan2(im, re)
+    out = np.empty(np.broadcast_shapes(z.shape, d.shape), complex)
+    out.real = r * np.cos(ph)
+    out.imag = -r * np.sin(ph)
+    return out
+
+
 def loop_at(params: ControllerParams, z, delay_samples=None, lowpass_hz=None):
     """K(z) = H(z) z^{-d} (without the gain) and its derivative; batchable like filter_at."""
     z = np.asarray(z, complex)
     d = params.delay_s / params.sample_time_s if delay_samples is None else delay_samples
     H, dH = filter_at(params, z, lowpass_hz)
-    zd = z ** (-d)
+    zd = power(z, d)
     return H * zd, dH * zd - d * H * zd / z

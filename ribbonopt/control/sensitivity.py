@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from ribbonopt.control.evaluate import Evaluation, PlantBank, evaluate, evaluate_from
-from ribbonopt.control.loop_tf import filter_at
+from ribbonopt.control.loop_tf import filter_at, power
 from ribbonopt.control.structure import ControllerParams
 
 __all__ = ["damping_gradient", "pole_gradient"]
@@ -38,7 +38,7 @@ def pole_gradient(bank: PlantBank, params: ControllerParams, ev: Evaluation | No
     d = params.delay_s / params.sample_time_s
     P, dP = bank.value_and_derivative(z)
     H, dH = filter_at(params, z)
-    zd = z ** (-d)
+    zd = power(z, d)
     K = H * zd
     dK = dH * zd - d * K / z
     df_dz = -dP / P**2 + sg * g * dK

@@ -1,0 +1,19 @@
+"""The loop's transfer-function pieces against their plain definitions."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ribbonopt.control.loop_tf import power
+
+
+@pytest.mark.parametrize("shape", [(7,), (1, 150, 7), (135, 4, 7)])
+def test_the_delay_factor_equals_complex_power_on_both_paths(shape):
+    rng = np.random.default_rng(5)
+    # poles inside and outside the unit circle, every angle but the negative real axis
+    z = rng.uniform(0.5, 1.5, shape) * np.exp(1j * rng.uniform(-3.1, 3.1, shape))
+    for d in (159.4, 0.0, -3.0, rng.uniform(-60, 400, shape[:1] + (1,) * (len(shape) - 1))):
+        want = z ** (-np.asarray(d, float))
+        # the two paths round differently: relative to the value, a few ulps of d·|ln z|
+        assert np.allclose(power(z, d), want, rtol=1e-12 * (1 + np.max(np.abs(d))), atol=0)
