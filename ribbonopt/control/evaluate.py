@@ -199,11 +199,12 @@ def evaluate_batch(bank: PlantBank, params: ControllerParams, gains, delays_s, l
 
 def _evaluate(bank: PlantBank, params: ControllerParams, gains, delays_s, lowpass_hz, steps: int,
               newton: int, refinements: int = 2) -> Evaluation:
-    """Predictor–corrector continuation in g with step control. A step in which a root's
-    corrector had to move it far from the tangent prediction (or hit the step limiter, or
-    lost the root) may have jumped to a neighbouring root: that step is taken again in
-    quarters, down to 4^-refinements of the initial step, then the step grows back.
-    Redoing one step rather than the whole path costs a few evaluations, not 4× them."""
+    """Predictor–corrector continuation in g with step control per design. A step in
+    which a root's corrector had to move it far from the tangent prediction (or hit the
+    step limiter, or lost the root) may have jumped to a neighbouring root: that design's
+    step is taken again in quarters, down to 4^-refinements of the initial step, then it
+    grows back. Redoing one step of one design, rather than the whole path (or the whole
+    batch), costs a few evaluations."""
     B = len(gains)
     col = lambda v: v.reshape(B, 1, 1)  # noqa: E731
     g = col(gains) * params.signs[0]
@@ -218,25 +219,32 @@ def _evaluate(bank: PlantBank, params: ControllerParams, gains, delays_s, lowpas
     gap = np.minimum(dist.min(axis=2), np.abs(zs - np.conj(zs)))  # its own mirror image too
     h_max = 1.0 / steps
     h_min = h_max / 4 ** refinements
-    t, h = 0.0, h_max
-    P, dP = bank.value_and_derivative(z)
-    K, dK = loop_at(params, z, d, lp)
-    while t < 1.0:
-        t_new = min(1.0, t + h)
-        if 1.0 - t_new < 1e-9:
-            t_new = 1.0
-        gk_prev, gk = g * t, g * t_new
+    t, h = np.zeros(B), np.full(B, h_max)
+    # the last corrector iteration of each design, for the convergence test
+    dz_end = np.zeros(z.shape, complex)
+    f_end, scale_end = np.zeros(z.shape, complex), np.ones(z.shape)
+    while True:
+        act = np.nonzero(t < 1.0)[0]
+        if act.size == 0:
+            break
+        za, ta, ha = z[act], t[act], h[act]
+        tn = np.minimum(1.0, ta + ha)
+        tn[1.0 - tn < 1e-9] = 1.0
+        ga, da, lpa = g[act], d[act], lp[act]
+        gk_prev, gk = ga * ta[:, None, None], ga * tn[:, None, None]
         # tangent predictor: dz/dg = -K / f_z at the last accepted point
-        fz = -dP / P**2 + gk_prev * dK
-        pred = np.where(live, -K / fz * (gk - gk_prev), 0.0)
-        z_pred = z + pred
-        zt, live_t, lost_t, suspect = z_pred, live.copy(), np.zeros(z.shape, bool), np.zeros(z.shape, bool)
-        for it in range(newton + (4 if t_new == 1.0 else 0)):
+        P, dP = bank.value_and_derivative(za)
+        K, dK = loop_at(params, za, da, lpa)
+        live_t = live[act]
+        pred = np.where(live_t, -K / (-dP / P**2 + gk_prev * dK) * (gk - gk_prev), 0.0)
+        z_pred = za + pred
+        zt = z_pred
+        lost_t, suspect = np.zeros(za.shape, bool), np.zeros(za.shape, bool)
+        for it in range(newton + (4 if np.any(tn == 1.0) else 0)):
             P, dP = bank.value_and_derivative(zt)
-            K, dK = loop_at(params, zt, d, lp)
+            K, dK = loop_at(params, zt, da, lpa)
             f = 1 / P + gk * K
-            df = -dP / P**2 + gk * dK
-            dz = np.where(live_t, f / df, 0.0)
+            dz = np.where(live_t, f / (-dP / P**2 + gk * dK), 0.0)
             az = np.abs(zt)
             # the step limit: a fraction of the distance to the unit circle and of the
             # angle (|Im z| for it: the same to 1e-4 below 10 Hz at 1 kHz, and cheaper)
@@ -251,9 +259,9 @@ def _evaluate(bank: PlantBank, params: ControllerParams, gains, delays_s, lowpas
             az = np.abs(zt)
             lost = ~np.isfinite(zt) | (az > 1.5) | (az < 0.5)
             if lost.any():  # a root ran away: park it (it is reported as not converged)
-                live_t &= ~lost
+                live_t = live_t & ~lost
                 lost_t |= lost
-                zt = np.where(lost, z0, zt)
+                zt = np.where(lost, z0[act], zt)
             elif np.all(adz <= 1e-13 * az):  # Newton converges quadratically: done
                 break
         # a jump to another root moves about one gap between neighbouring poles; a bend
@@ -261,19 +269,20 @@ def _evaluate(bank: PlantBank, params: ControllerParams, gains, delays_s, lowpas
         corr = np.abs(zt - z_pred)
         suspect |= live_t & ((corr > 0.05 * gap) | (np.abs(pred) > 0.25 * gap)
                              | ((corr > 0.5 * np.abs(pred)) & (np.abs(pred) > 1e-3 * gap)))
-        if (suspect.any() or lost_t.any()) and h > h_min * 1.000001:
-            h /= 4
-            P, dP = bank.value_and_derivative(z)  # back to the accepted point's derivatives
-            K, dK = loop_at(params, z, d, lp)
-            continue
-        z, live, t = zt, live_t, t_new
-        lost_any |= lost_t
-        h = min(h_max, 2 * h)
-        if t < 1.0:  # the predictor's derivatives at the accepted point
-            P, dP = bank.value_and_derivative(z)
-            K, dK = loop_at(params, z, d, lp)
+        retry = (suspect | lost_t).any(axis=(1, 2)) & (ha > h_min * 1.000001)
+        h[act[retry]] = ha[retry] / 4
+        ok_step = ~retry
+        acc = act[ok_step]
+        z[acc], live[acc], t[acc] = zt[ok_step], live_t[ok_step], tn[ok_step]
+        lost_any[acc] |= lost_t[ok_step]
+        h[acc] = np.minimum(h_max, 2 * ha[ok_step])
+        fin = ok_step & (tn == 1.0)
+        if fin.any():
+            done = act[fin]
+            dz_end[done], f_end[done] = dz[fin], f[fin]
+            scale_end[done] = np.abs(1 / P[fin]) + np.abs((gk * K)[fin]) + 1e-300
     # converged: the last Newton step was tiny and the residual small against its terms
-    ok = ~live | ((np.abs(dz) <= 1e-9 * np.abs(z)) & (np.abs(f) <= 1e-6 * (np.abs(1 / P) + np.abs(gk * K) + 1e-300)))
+    ok = ~live | ((np.abs(dz_end) <= 1e-9 * np.abs(z)) & (np.abs(f_end) <= 1e-6 * scale_end))
     ok &= ~lost_any
     s = np.log(z) / bank.Ts
     return Evaluation(z, -s.real / np.abs(s), np.abs(s) / (2 * np.pi), ok)
