@@ -1,46 +1,87 @@
-"""Run every benchmark and print: figure, value, baseline, ratio, target, met."""
+"""Run every benchmark and print: figure, value, baseline, ratio, target, met.
+
+Exit status 1 when a target is missed. ``--json PATH`` writes the figures as JSON as
+well (atomically). ``--smoke`` runs every module on its smallest work, once: it checks
+the harness and the code paths (CI runs it), not the speed, so targets are not judged
+and the exit status is 0 unless a benchmark fails.
+"""
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import inspect
+import json
+import math
+import os
 import sys
+import tempfile
 import time
+from pathlib import Path
 
 MODULES = ["bench_model", "bench_identify", "bench_tuning", "bench_codegen", "bench_simulate"]
 
 
+def _num(v):
+    return None if v is None or (isinstance(v, float) and not math.isfinite(v)) else v
+
+
+def write_json(path: Path, records: list[dict], smoke: bool, total_s: float) -> None:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    doc = {"smoke": smoke, "total_s": total_s, "figures": records,
+           "missed": [r["figure"] for r in records if r["met"] is False]}
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    with os.fdopen(fd, "w") as fh:
+        json.dump(doc, fh, indent=2, ensure_ascii=False)
+        fh.write("\n")
+    os.replace(tmp, path)
+
+
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m benchmarks")
-    ap.add_argument("only", nargs="*", help="module names to run (default: all)")
+    ap = argparse.ArgumentParser(prog="python -m benchmarks", description=__doc__.splitlines()[0])
+    ap.add_argument("only", nargs="*", help=f"module names to run (default: all of {', '.join(MODULES)})")
+    ap.add_argument("--json", type=Path, metavar="PATH", help="also write the figures to PATH as JSON")
+    ap.add_argument("--smoke", action="store_true", help="smallest work, once; targets are not judged")
     args = ap.parse_args(argv)
     mods = args.only or MODULES
+    unknown = [m for m in mods if m not in MODULES]
+    if unknown:
+        ap.error(f"unknown benchmark {', '.join(unknown)}; choose from {', '.join(MODULES)}")
     from rich.console import Console
     from rich.table import Table
 
     console = Console(width=160 if not sys.stdout.isatty() else None)
-    t = Table(title="ribbonopt benchmarks")
+    t = Table(title="ribbonopt benchmarks" + (" (smoke: targets not judged)" if args.smoke else ""))
     for c in ("figure", "value", "baseline (same run)", "ratio", "target", "met"):
         t.add_column(c, justify="left" if c in ("figure", "target") else "right")
     t0 = time.perf_counter()
-    missed = []
+    missed, records = [], []
     for name in mods:
         mod = importlib.import_module(f"benchmarks.{name}")
+        kw = {"smoke": True} if args.smoke and "smoke" in inspect.signature(mod.run).parameters else {}
         with console.status(f"running {name} …"):
-            rows = mod.run()
+            rows = mod.run(**kw)
         for r in rows:
+            met_val = None if args.smoke else r.met
             base = "–" if r.baseline is None else f"{r.baseline:.4g} {r.unit}"
             if r.baseline_what and r.baseline is not None:
                 base += f" ({r.baseline_what})"
             ratio = "–" if r.ratio is None else f"{r.ratio:.3g}×"
-            met = "–" if r.met is None else ("yes" if r.met else "NO")
-            if r.met is False:
+            met = "–" if met_val is None else ("yes" if met_val else "NO")
+            if met_val is False:
                 missed.append(r.figure)
             t.add_row(r.figure, f"{r.value:.4g} {r.unit}".strip(), base, ratio, r.target, met)
+            records.append({"module": name, "figure": r.figure, "value": _num(r.value), "unit": r.unit,
+                            "baseline": _num(r.baseline), "baseline_what": r.baseline_what, "ratio": _num(r.ratio),
+                            "target": r.target, "met": met_val})
+    total = time.perf_counter() - t0
     console.print(t)
-    console.print(f"total {time.perf_counter() - t0:.1f} s")
+    console.print(f"total {total:.1f} s")
     for m in missed:
         console.print(f"target missed: {m}")
+    if args.json:
+        write_json(args.json, records, args.smoke, total)
     return 1 if missed else 0
 
 

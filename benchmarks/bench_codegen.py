@@ -35,7 +35,7 @@ def _twin_step_ns(problem, cfg) -> float:
     return (time.perf_counter() - t0) / n * 1e9
 
 
-def run() -> list[Row]:
+def run(smoke: bool = False) -> list[Row]:  # already small: smoke runs it whole
     problem = load_problem(Path(__file__).parents[1] / "problems" / "tub_setup_a.toml")
     pkg = export_controller(problem, ControllerChoice(PARAMS, 0, 0, "benchmark"), None)
     from ribbonopt.codegen.timing import median_step_ns

@@ -68,7 +68,8 @@ def _pyoma(y, fs, br, ordmax):
     return alg.result
 
 
-def run() -> list[Row]:
+def run(smoke: bool = False) -> list[Row]:
+    """``smoke``: the hammer record and a 20 000-row CSV once each; no ambient record, no pyOMA2."""
     rows = []
     problem = load_problem(PROBLEM)
     s = small_system()
@@ -78,16 +79,19 @@ def run() -> list[Row]:
         fh = write_record(d / "hammer.lvm", hammer.t_s, hammer.data, hammer.channels, "lvm-comma-one")
         amb = ambient_case(s, 20, 0)
         fa = write_record(d / "ambient.csv", amb.t_s, amb.data, amb.channels, "csv-semicolon-decimal-comma")
-        imp = statistics.median(_imports() for _ in range(3))
-        for name, f in (("hammer 12 s × 3 ch × 7.3 kHz (.lvm)", fh), ("ambient 10 min × 3 ch × 200 Hz (CSV)", fa)):
-            stage, cmd = alternate(lambda: identify(problem, [f]), lambda: _command(f, d / "out"), repeat=3)
+        imp = statistics.median(_imports() for _ in range(1 if smoke else 3))
+        cases = [("hammer 12 s × 3 ch × 7.3 kHz (.lvm)", fh), ("ambient 10 min × 3 ch × 200 Hz (CSV)", fa)]
+        for name, f in cases[:1] if smoke else cases:
+            stage, cmd = alternate(lambda: identify(problem, [f]), lambda: _command(f, d / "out"), repeat=1 if smoke else 3)
             st, cm = statistics.median(stage), statistics.median(cmd)
             rows.append(Row(f"identify stage, {name} ({spread(stage)} s)", st, "s", cm,
                             f"the whole command, {spread(cmd)} s; Python start + imports alone {imp:.2f} s", "≤ 3 s",
                             st <= 3.0))
         # SSI-cov against pyOMA2, same block rows and orders
         y = np.column_stack([amb.channel(c) for c in amb.channels])
-        if importlib.util.find_spec("pyoma2") is None:
+        if smoke:
+            pass
+        elif importlib.util.find_spec("pyoma2") is None:
             rows.append(Row("SSI-cov vs pyOMA2 (not installed: pip install pyoma-2)", float("nan"), "s", None, "", "≥ 3×",
                             None))
         else:
@@ -98,7 +102,7 @@ def run() -> list[Row]:
             rows.append(Row(f"SSI-cov, 120 000 × 3, 60 block rows, orders 2–80 ({spread(ours)} s)", o, "s", p,
                             f"pyOMA2 SSI-cov, {spread(peer)} s", "≥ 3×", p / o >= 3.0))
         # large CSV
-        n = 600_000
+        n = 20_000 if smoke else 600_000
         t = np.arange(n) / 7300.0
         big = write_record(d / "big.csv", t, np.column_stack([np.sin(2 * np.pi * f * t) for f in (1.0, 2.0, 3.0)]),
                            ["a", "b", "c"], "csv-semicolon-decimal-comma")
@@ -113,9 +117,9 @@ def run() -> list[Row]:
             what = "pandas.read_csv"
         except ImportError:
             baseline, what = (lambda: np.genfromtxt(big, delimiter=";", skip_header=2)), "np.genfromtxt (no pandas)"
-        ours, base = alternate(lambda: read_record(big), baseline, repeat=3)
+        ours, base = alternate(lambda: read_record(big), baseline, repeat=1 if smoke else 3)
         o = statistics.median(ours)
-        rows.append(Row(f"read 600 000 × 3 CSV, decimal comma ({spread(ours)} s)", o, "s", statistics.median(base),
+        rows.append(Row(f"read {n:,} × 3 CSV, decimal comma ({spread(ours)} s)", o, "s", statistics.median(base),
                         f"{what}, {spread(base)} s", "≤ 2 s", o <= 2.0))
         rows.append(Row("  … peak memory of that read (tracemalloc)", peak, "MB", None, "", "≤ 100 MB", peak <= 100))
     chain = build_chain(problem)

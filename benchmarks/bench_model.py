@@ -42,12 +42,13 @@ def _textbook(n: int):
     return ca.Function("textbook", [q, qd], [M, K])
 
 
-def run() -> list[Row]:
+def run(smoke: bool = False) -> list[Row]:
     rows = []
     times = {}
-    for n in (8, 16, 32, 64, 128):
+    sizes = (8, 16) if smoke else (8, 16, 32, 64, 128)
+    for n in sizes:
         _pipeline(n)  # warm caches of CasADi's first use
-        times[n] = best_time_s(lambda: _pipeline(n), repeat=3 if n >= 64 else 5)
+        times[n] = best_time_s(lambda: _pipeline(n), repeat=1 if smoke else 3 if n >= 64 else 5)
         base = best_time_s(lambda: _textbook(n), repeat=1) if n <= 64 else None  # N=128 takes minutes
         target = TARGETS_MS.get(n)
         rows.append(Row(
@@ -58,6 +59,8 @@ def run() -> list[Row]:
             target=f"< {target:g} ms" if target else "",
             met=None if target is None else 1e3 * times[n] < target,
         ))
+    if smoke:
+        return rows
     slope = np.polyfit(np.log([16, 32, 64, 128]), np.log([times[n] for n in (16, 32, 64, 128)]), 1)[0]
     rows.append(Row("model growth exponent (N=16..128)", float(slope), "", target="<= 2", met=slope <= 2.0))
     return rows

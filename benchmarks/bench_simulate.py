@@ -45,10 +45,10 @@ def _solve_ivp_time(sim: Simulator, case: LoadCase, seconds: float) -> float:
     return (time.perf_counter() - t0) * 60.0 / seconds
 
 
-def run() -> list[Row]:
+def run(smoke: bool = False) -> list[Row]:
     problem = load_problem(Path(__file__).parents[1] / "problems" / "tub_setup_a.toml")
     sim = Simulator(problem, ControllerChoice(PARAMS, 0, 0, "benchmark"))
-    case = LoadCase("walk", 60.0, pacing_hz=1.33)
+    case = LoadCase("walk", 2.0 if smoke else 60.0, pacing_hz=1.33)
     import tempfile
 
     from ribbonopt.simulate.engine import CompiledLoop
@@ -60,8 +60,10 @@ def run() -> list[Row]:
     load = sim.load(case)
     x0 = sim.initial_state(case, load)
     noise = np.zeros((load.force.shape[0], 1))
-    best = min(_timed(lambda: sim.loop("controlled").run(x0, load, noise)) for _ in range(3))
-    base = _solve_ivp_time(sim, case, 1.0)
+    best = min(_timed(lambda: sim.loop("controlled").run(x0, load, noise)) for _ in range(1 if smoke else 3))
+    base = _solve_ivp_time(sim, case, 0.02 if smoke else 1.0)
+    if smoke:  # 2 s simulated: the figures are per 60 s as in the full run
+        best *= 30.0
     return [
         Row("simulate 60 s (nonlinear + muscles + 1 kHz controller)", best, "s", base, "solve_ivp RK45 1e-8, scaled",
             "≤ 0.3 s (≥ 200× real time)", best <= 0.3),

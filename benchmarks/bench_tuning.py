@@ -1,9 +1,15 @@
-"""Robust tuning of the default problem against a 50 × 50 grid over (g, τ) (issue: tuning).
+"""Robust tuning of the default problem against a 50 × 50 grid over (g, τ) (issues 16, 17).
 
-Both use the same scenario set, the same evaluator (root continuation) and the same
-constraints (the design floors): the grid with the filter fixed at the optimiser's
-corner, one design at a time, as a designer scanning by hand would. The tuning is
-timed three times and the median kept, since single runs on this machine vary by ±20 %.
+Both use the same scenario set, the same evaluator (root continuation, full accuracy:
+6 steps, Newton to 1e-9) and the same constraints (the design floors and the force
+range): the grid with the filter fixed at the optimiser's corner, one design at a time,
+as a designer scanning by hand would. One design at a time is the grid's faster path
+here: evaluated 10 or 50 designs to a batch, a design costs 58–74 ms against 21 ms alone
+(the batch arrays leave numpy's overhead-bound regime). The two sides run alternately,
+three times each, so a change in the machine's speed (this one varies by 1.5× within
+minutes) hits both alike. The tuning target is the optimisation the issue names (scan,
+IPOPT, adversarial rounds); the run as ``ribbonopt tune`` does it, with certificates,
+held-out check, closing scan and margins, is timed once beside it.
 """
 
 from __future__ import annotations
@@ -12,7 +18,7 @@ import time
 
 import numpy as np
 
-from benchmarks.common import Row
+from benchmarks.common import Row, alternate, spread
 from ribbonopt.actuator.force_control import equivalent_loop
 from ribbonopt.control.evaluate import evaluate
 from ribbonopt.control.nlp import force_amplitude_N
@@ -20,22 +26,13 @@ from ribbonopt.control.tuning import tune
 from ribbonopt.problem.loader import load_problem
 
 
-def run() -> list[Row]:
-    problem = load_problem("problems/tub_setup_a.toml")
-    loop = equivalent_loop(problem).equivalent
-    times = []
-    for _ in range(3):  # the first in a fresh process, then two more: this machine varies by ±20 %
-        t0 = time.perf_counter()
-        res = tune(problem, loop, compare_nominal=False, certify=False)
-        times.append(time.perf_counter() - t0)
-    t_first, t_opt = times[0], float(np.median(times))
+def _grid(problem, res, n: int) -> float:
     p, pl = res.params, res.plants
     live = pl.bank.other_modes
     w1 = 2 * np.pi * pl.open_loop_hz[:, 0]
-    t0 = time.perf_counter()
     best = -np.inf
-    for tau in np.linspace(*problem.tuning.delay_bounds_s, 50):
-        for g in np.linspace(problem.tuning.gain_bounds_Ns_per_m[0] + 1.0, problem.tuning.gain_bounds_Ns_per_m[1], 50):
+    for tau in np.linspace(*problem.tuning.delay_bounds_s, n):
+        for g in np.linspace(problem.tuning.gain_bounds_Ns_per_m[0] + 1.0, problem.tuning.gain_bounds_Ns_per_m[1], n):
             q = p.with_(gains_Ns_per_m=(float(g),), delay_s=float(tau))
             ev = evaluate(pl.bank, q)
             if not ev.converged.all():
@@ -45,13 +42,38 @@ def run() -> list[Row]:
             if np.max(force_amplitude_N(q, w1, 1.0)) > res.force_available_N:
                 continue
             best = max(best, float(ev.zeta[:, 0].min()))
-    t_grid = time.perf_counter() - t0
-    return [
-        Row("robust tuning, default problem (scan+IPOPT+adversarial), median of 3", t_opt, "s", baseline=t_grid,
-            baseline_what="50×50 (g, τ) grid, same scenarios, evaluator and constraints", target="< 5 s and ≥ 20× faster",
-            met=t_opt < 5 and t_grid / t_opt >= 20),
-        Row("  the first of the 3, in a fresh process", t_first, "s", target="< 5 s", met=t_first < 5),
+    return best
+
+
+def run(smoke: bool = False) -> list[Row]:
+    problem = load_problem("problems/tub_setup_a.toml")
+    loop = equivalent_loop(problem).equivalent
+    n_grid, repeat = (5, 1) if smoke else (50, 3)
+    out: dict = {}
+
+    def tuning():
+        out["res"] = tune(problem, loop, compare_nominal=False, certify=False)
+
+    def grid():
+        out["grid"] = _grid(problem, out["res"], n_grid)
+
+    t_tune, t_grid = alternate(tuning, grid, repeat=repeat)
+    res, best = out["res"], out["grid"]
+    t_opt, t_base = float(np.median(t_tune)), float(np.median(t_grid))
+    grid_what = f"{n_grid}×{n_grid} (g, τ) grid, same scenarios, evaluator and constraints ({spread(t_grid)})"
+    rows = [
+        Row(f"robust tuning, default problem (scan+IPOPT+adversarial), {spread(t_tune)}", t_opt, "s",
+            baseline=t_base, baseline_what=grid_what, target="< 5 s and ≥ 20× faster",
+            met=t_opt < 5 and t_base / t_opt >= 20),
+        Row("  the first of them, in a fresh process", t_tune[0], "s", target="< 5 s", met=t_tune[0] < 5),
         Row(f"worst-case ζ1 over {len(res.scenario_names)} scenarios", 100 * res.worst_case_zeta1, "%",
-            baseline=100 * best, baseline_what="best on the 50×50 grid", target="≥ grid − 0.05 pp",
+            baseline=100 * best, baseline_what=f"best on the {n_grid}×{n_grid} grid", target="≥ grid − 0.05 pp",
             met=res.worst_case_zeta1 >= best - 0.0005),
     ]
+    if not smoke:  # a minute of certificates: not what a smoke run is for
+        t0 = time.perf_counter()
+        full = tune(problem, loop)
+        rows += [Row("  as `ribbonopt tune` runs it (certificates, held-out, closing scan, margins)",
+                     time.perf_counter() - t0, "s"),
+                 Row("    its worst-case ζ1 (the same design)", 100 * full.worst_case_zeta1, "%")]
+    return rows
