@@ -15,6 +15,7 @@ held-out check, closing scan and margins, is timed once beside it.
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 
 import numpy as np
 
@@ -70,6 +71,14 @@ def run(smoke: bool = False) -> list[Row]:
             baseline=100 * best, baseline_what=f"best on the {n_grid}×{n_grid} grid", target="≥ grid − 0.05 pp",
             met=res.worst_case_zeta1 >= best - 0.0005),
     ]
+    # issue 21: the same tuning with a declared box (−5 … +10 ms of loop delay, gain 0.8–1.2)
+    boxed = replace(problem, tuning=replace(problem.tuning, extra_loop_delay_s=(-0.005, 0.010),
+                                            actuator_gain_range=(0.8, 1.2)))
+    t0 = time.perf_counter()
+    res_box = tune(boxed, loop, compare_nominal=False, certify=False)
+    t_box = time.perf_counter() - t0
+    rows.append(Row(f"  with a declared box (−5 … +10 ms, gain 0.8–1.2; worst ζ1 {100 * res_box.worst_case_zeta1:.2f} %)",
+                    t_box, "s", target="< 10 s", met=t_box < 10))
     if not smoke:  # a minute of certificates: not what a smoke run is for
         t0 = time.perf_counter()
         full = tune(problem, loop)
