@@ -164,3 +164,49 @@ def test_unwritable_output_folder(tmp_path, capsys):
         rc = main([*argv, "--results", str(blocker / "results")])
         err = capsys.readouterr().err
         assert rc == 2 and "cannot create" in err and "Traceback" not in err, err
+
+
+def test_a_sweep_journals_each_row_and_resume_runs_only_what_is_missing(tmp_path, capsys, monkeypatch):
+    import ribbonopt.study.sweep as sweep_mod
+
+    args = ["sweep", str(ROOT / "problems" / "tub_setup_a.toml"), "--over", "bridge.prestress_N=2.6e5,-1,3e5",
+            "--stage", "model", "--name", "j", "--workers", "1", "--results", str(tmp_path), "--json"]
+    assert main(args) == 1  # the -1 case fails
+    first = json.loads(capsys.readouterr().out)
+    folder = tmp_path / "tub_setup_a" / "sweep" / "j"
+    lines = (folder / "rows.jsonl").read_text().splitlines()
+    assert json.loads(lines[0])["header"]["stage"] == "model" and len(lines) == 1 + 3
+    # a run killed while writing its last line: the torn line is skipped, the rest kept
+    with open(folder / "rows.jsonl", "a") as fh:
+        fh.write('{"case": {"bridge.prestress_N": 3')
+    ran = []
+    real = sweep_mod.run_case
+
+    def counting(raw, source, case, stage, options):
+        ran.append(case["bridge.prestress_N"])
+        return real(raw, source, case, stage, options)
+
+    import concurrent.futures as cf
+
+    class Inline:  # the cases run in this process, so the test sees which were run
+        def __init__(self, *a, **k):
+            pass
+
+        def submit(self, fn, *a):
+            f = cf.Future()
+            f.set_result(counting(*a))
+            return f
+
+        def shutdown(self, **k):
+            pass
+
+    monkeypatch.setattr(cf, "ProcessPoolExecutor", Inline)
+    assert main([*args, "--resume"]) == 1
+    again = json.loads(capsys.readouterr().out)
+    assert ran == [-1]  # the two that succeeded were kept, only the failed one ran again
+    assert [r["metrics"] for r in again["rows"] if r["ok"]] == [r["metrics"] for r in first["rows"] if r["ok"]]
+    assert (folder / "table.csv").read_text().count("\n") == 1 + 3
+    # another sweep's journal is refused for --resume, naming the file
+    other = [a if a != "model" else "tune" for a in args]
+    assert main([*other, "--resume"]) == 2
+    assert "rows.jsonl was written by another sweep" in capsys.readouterr().err

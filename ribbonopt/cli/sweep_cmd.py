@@ -29,6 +29,8 @@ def register(sub) -> None:
     p.add_argument("--workers", type=number_in(1, 1024, integer=True), help="local processes (default: one per core)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="run on this Dask scheduler instead (tcp://host:port)")
     p.add_argument("--name", help="sweep folder name (default: a hash of the overrides)")
+    p.add_argument("--resume", action="store_true",
+                   help="keep the cases that succeeded in the folder's rows.jsonl and run only the rest")
     add_common(p)
     p.set_defaults(run=run)
 
@@ -40,7 +42,7 @@ def run(args) -> int:
     from ribbonopt.io.names import check_plain_name, printable
     from ribbonopt.io.atomic import save_figure, write_json, write_text
     from ribbonopt.problem.loader import load_problem
-    from ribbonopt.study.sweep import expand_cases, parse_override, run_sweep
+    from ribbonopt.study.sweep import SweepResult, expand_cases, parse_override, run_sweep
 
     problem = load_problem(args.problem)
     overrides = [parse_override(o) for o in args.over]
@@ -62,13 +64,35 @@ def run(args) -> int:
         raise ProblemError(why + " (the sweep folder stays inside results/<problem>/sweep/)", key="--name")
     name = args.name or hashlib.sha256(json.dumps([args.stage, args.over]).encode()).hexdigest()[:10]
     out = results_dir(args, problem.name) / "sweep" / name
-    with Progress(TextColumn("sweep"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), console=progress_console(),
-                  transient=True, disable=progress_off(args)) as prog:
-        task = prog.add_task("cases", total=n)
-        res = run_sweep(problem.raw, problem.source_file, overrides, args.stage, options, workers=args.workers,
-                        scheduler=args.scheduler, progress=lambda d, tot: prog.update(task, completed=d))
-    write_text(out / "table.csv", res.to_csv())
     shown = {k: v for k, v in options.items() if k != "tuning"}  # the controller is named by its file
+    header = {"problem": problem.name, "stage": args.stage, "over": list(args.over), "options": shown}
+    journal = out / "rows.jsonl"
+    finished = read_journal(journal, header) if args.resume else {}
+    keys = tuple(o.key for o in overrides)
+    live: dict[int, dict] = {}
+    out.mkdir(parents=True, exist_ok=True)
+    with open(journal, "w", encoding="utf-8") as fh:
+        # the journal: the header, then each finished case as one line, flushed as it comes,
+        # so a sweep killed outright (not only by Ctrl-C) keeps its rows for --resume
+        fh.write(json.dumps({"header": header}) + "\n")
+        for row in finished.values():
+            fh.write(json.dumps(row) + "\n")
+        fh.flush()
+
+        def on_row(i: int, row: dict) -> None:
+            fh.write(json.dumps(row) + "\n")
+            fh.flush()
+            live[i] = row
+            partial = SweepResult(keys, tuple(r for _, r in sorted(live.items())), "partial", True, n)
+            write_text(out / "table.csv", partial.to_csv())  # atomically: whole rows so far
+
+        with Progress(TextColumn("sweep"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                      console=progress_console(), transient=True, disable=progress_off(args)) as prog:
+            task = prog.add_task("cases", total=n)
+            res = run_sweep(problem.raw, problem.source_file, overrides, args.stage, options, workers=args.workers,
+                            scheduler=args.scheduler, progress=lambda d, tot: prog.update(task, completed=d),
+                            on_row=on_row, finished=finished)
+    write_text(out / "table.csv", res.to_csv())
     write_json(out / "sweep.json", {"problem": problem.name, "stage": args.stage, "options": shown, **res.to_json()})
     if res.interrupted:
         import sys
@@ -95,6 +119,38 @@ def run(args) -> int:
     con.print(t)
     con.print(f"wrote {escape(str(out))}")
     return _failed(res)
+
+
+def read_journal(path, header: dict) -> dict[str, dict]:
+    """The rows that succeeded in an earlier run's journal, by case key; an empty dict when
+    there is none. A journal of another sweep (other stage, overrides or options) is
+    refused; a torn last line (the run was killed while writing it) is skipped."""
+    from ribbonopt.errors import ProblemError
+    from ribbonopt.study.sweep import case_key
+
+    if not path.exists():
+        return {}
+    lines = path.read_text(encoding="utf-8").splitlines()
+    try:
+        first = json.loads(lines[0])["header"] if lines else None
+    except (ValueError, KeyError, TypeError):
+        first = None
+    if first != json.loads(json.dumps(header)):
+        raise ProblemError(f"{path} was written by another sweep (stage, --over or options differ); "
+                           "run without --resume to start afresh, or choose another --name", key="--resume")
+    out = {}
+    for k, line in enumerate(lines[1:], 2):
+        try:
+            row = json.loads(line)
+            ok = bool(row["ok"]) and isinstance(row["case"], dict)
+        except (ValueError, KeyError, TypeError):
+            if k == len(lines):
+                continue
+            raise ProblemError(f"{path}, line {k}: not a sweep row; run without --resume to start afresh",
+                               key="--resume") from None
+        if ok:
+            out[case_key(row["case"])] = row
+    return out
 
 
 def _failed(res) -> int:

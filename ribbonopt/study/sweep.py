@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import copy
 import itertools
+import json
 import math
 import re
 import tomllib
@@ -18,7 +19,7 @@ from dataclasses import dataclass
 
 from ribbonopt.errors import ProblemError
 
-__all__ = ["Override", "parse_override", "expand_cases", "run_case", "run_sweep", "SweepResult", "SWEEP_STAGES"]
+__all__ = ["Override", "parse_override", "expand_cases", "run_case", "run_sweep", "SweepResult", "SWEEP_STAGES", "case_key"]
 
 SWEEP_STAGES = ("model", "tune", "simulate")
 _PART = re.compile(r"^(?P<key>[A-Za-z_][A-Za-z0-9_]*)(\[(?P<idx>\d+)\])?$")
@@ -201,30 +202,52 @@ def _stop_local_pool(pool) -> None:
         proc.terminate()
 
 
-def _collect(completed, futs, cases, rows, say) -> None:
+def case_key(case: dict) -> str:
+    """The identity of a case, for resuming: its values by key, order-free."""
+    return json.dumps(case, sort_keys=True)
+
+
+def _collect(completed, futs, cases, rows, say, on_row, done0: int = 0) -> None:
     """Rows in case order as the futures complete; a worker that died is a failed row.
     Raises KeyboardInterrupt between cases when an interrupt was requested."""
     from ribbonopt import interrupt
 
-    for done, fut in enumerate(completed, 1):
+    for done, fut in enumerate(completed, done0 + 1):
         i = futs[fut]
         try:
             rows[i] = fut.result()
         except Exception as exc:  # the worker itself died (BrokenProcessPool and the like)
             rows[i] = {"case": cases[i], "ok": False, "error": f"worker failed: {exc}"}
+        on_row(i, rows[i])
         say(done, len(cases))
         interrupt.check()
 
 
 def run_sweep(raw: dict, source: str, overrides: list[Override], stage: str, options: dict | None = None, *,
-              workers: int | None = None, scheduler: str | None = None, progress=None) -> SweepResult:
+              workers: int | None = None, scheduler: str | None = None, progress=None, on_row=None,
+              finished: dict[str, dict] | None = None) -> SweepResult:
     """All cases, in parallel; ``progress(done, total)`` after each. On Ctrl-C the pending
-    cases are cancelled and the result holds the finished rows, with ``interrupted`` set."""
+    cases are cancelled and the result holds the finished rows, with ``interrupted`` set.
+
+    ``on_row(index, row)`` is called as each case finishes (the CLI journals it, so a
+    sweep killed outright keeps its rows). ``finished`` maps :func:`case_key` to rows of
+    an earlier run of the same sweep: those cases are not run again (resume); only rows
+    that succeeded should be passed."""
     options = options or {}
     cases = expand_cases(overrides)
     say = progress or (lambda done, total: None)
+    on_row = on_row or (lambda i, row: None)
     rows: list[dict | None] = [None] * len(cases)
+    for i, c in enumerate(cases):
+        if finished and case_key(c) in finished:
+            rows[i] = finished[case_key(c)]
+    todo = [i for i, r in enumerate(rows) if r is None]
+    reused = len(cases) - len(todo)
+    if reused:
+        say(reused, len(cases))
     interrupted = False
+    if not todo:
+        return SweepResult(tuple(o.key for o in overrides), tuple(rows), "resumed: nothing left to run", False, len(cases))
     if scheduler:
         try:
             from dask.distributed import Client, as_completed
@@ -235,9 +258,9 @@ def run_sweep(raw: dict, source: str, overrides: list[Override], stage: str, opt
         except Exception as exc:  # OSError, TimeoutError, … from the connection
             raise ProblemError(f"cannot reach the Dask scheduler at {scheduler}: {exc}", key="--scheduler") from None
         try:
-            futs = {client.submit(run_case, raw, source, c, stage, options, pure=False): i for i, c in enumerate(cases)}
+            futs = {client.submit(run_case, raw, source, cases[i], stage, options, pure=False): i for i in todo}
             try:
-                _collect(as_completed(futs), futs, cases, rows, say)
+                _collect(as_completed(futs), futs, cases, rows, say, on_row, reused)
             except KeyboardInterrupt:
                 interrupted = True
                 client.cancel(list(futs))
@@ -249,8 +272,8 @@ def run_sweep(raw: dict, source: str, overrides: list[Override], stage: str, opt
 
         pool = ProcessPoolExecutor(max_workers=workers, initializer=_ignore_sigint)
         try:
-            futs = {pool.submit(run_case, raw, source, c, stage, options): i for i, c in enumerate(cases)}
-            _collect(done_futures(futs), futs, cases, rows, say)
+            futs = {pool.submit(run_case, raw, source, cases[i], stage, options): i for i in todo}
+            _collect(done_futures(futs), futs, cases, rows, say, on_row, reused)
         except KeyboardInterrupt:
             interrupted = True
             _stop_local_pool(pool)
