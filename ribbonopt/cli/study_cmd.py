@@ -21,6 +21,7 @@ def run(args) -> int:
 
     from rich.console import Console
     from rich.table import Table
+    from rich.markup import escape
 
     from ribbonopt.study.pipeline import STAGES, run_study
 
@@ -33,6 +34,9 @@ def run(args) -> int:
         if state == "running":
             status["ctx"] = err.status(f"[bold]{stage}[/bold] …")
             status["ctx"].__enter__()
+        elif state.startswith("running: "):  # a long stage's own progress
+            if status.get("ctx") is not None:
+                status["ctx"].update(f"[bold]{stage}[/bold] {escape(state[len('running: '):])}")
         else:
             if status.get("ctx") is not None and state == "done":
                 status["ctx"].__exit__(None, None, None)

@@ -17,18 +17,27 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
+    from rich.progress import BarColumn, Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
 
+    from ribbonopt.control.tuning import StageCounter
     from ribbonopt.problem.loader import load_problem
-    from ribbonopt.stages.tune import write_tuning
+    from ribbonopt.stages.tune import tuning_plan, write_tuning
 
     problem = load_problem(args.problem)
     con = console()
-    with Progress(SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(), console=progress_console(),
+    figures, certify = not args.no_figures, not args.no_certify
+    counter = StageCounter(tuning_plan(problem, figures=figures, certify=certify))
+    with Progress(SpinnerColumn(), TextColumn("stage {task.completed:.0f} of {task.total:.0f}"), BarColumn(),
+                  TextColumn("{task.description}"), TimeElapsedColumn(), console=progress_console(),
                   transient=True, disable=progress_off(args)) as prog:
-        task = prog.add_task("tuning", total=None)
-        res, js = write_tuning(problem, results_path(args, problem.name), figures=not args.no_figures,
-                               certify=not args.no_certify, progress=lambda s: prog.update(task, description=s))
+        task = prog.add_task("tuning", total=len(counter.plan), completed=0)
+
+        def say(stage: str) -> None:
+            k, n = counter(stage)
+            prog.update(task, description=stage, completed=k, total=n)
+
+        res, js = write_tuning(problem, results_path(args, problem.name), figures=figures, certify=certify,
+                               progress=say)
     out = results_path(args, problem.name)
     if args.json:
         emit_json(js)

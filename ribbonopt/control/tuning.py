@@ -42,7 +42,7 @@ from ribbonopt.errors import DesignGoalError, ProblemError
 from ribbonopt.model.analysis import analyse_model, build_chain
 from ribbonopt.problem.schema import PedestrianScenario, Problem, TuningSpec
 
-__all__ = ["TuningResult", "tune", "mode_floors", "design_floors", "available_force_N"]
+__all__ = ["TuningResult", "tune", "mode_floors", "design_floors", "available_force_N", "stage_plan", "StageCounter"]
 
 log = logging.getLogger(__name__)
 
@@ -289,6 +289,34 @@ def _solve(P: DesignSet, starts: list[ControllerParams]) -> tuple[ControllerPara
             if marg >= -1e-7 and fr <= 1 + 1e-7 and P.worst_zeta1(ev) > 0 and z1 > best_z:
                 best, best_z = cand, z1
     return best, best_z, sols
+
+
+def stage_plan(spec: TuningSpec, *, certify: bool = True, compare_nominal: bool = True) -> tuple[str, ...]:
+    """The stages ``tune`` announces through ``progress``, in order, for a progress bar.
+
+    The adversarial rounds are planned at their maximum; a tuning that needs fewer skips
+    ahead (the names after the rounds are unique, so a display can jump to them)."""
+    plan = ["scenarios", "scan"] + (["nominal comparison"] if compare_nominal else []) + ["optimise"]
+    for r in range(1, spec.adversarial_rounds + 1):
+        plan += [f"adversarial search (round {r})", "optimise"]
+    if certify:
+        plan += ["certificates"] + (["every corner of the declared uncertainty"] if spec.uncertain else [])
+        plan += ["closing scan of the scenario space", "delay and gain margins"]
+    return tuple(plan)
+
+
+class StageCounter:
+    """Maps the stage names ``tune`` announces to (index, count) in its plan: a repeated
+    name ("optimise") is the next one after the current stage, a unique one jumps."""
+
+    def __init__(self, plan: tuple[str, ...]):
+        self.plan, self.at = plan, -1
+
+    def __call__(self, stage: str) -> tuple[int, int]:
+        later = [i for i in range(self.at + 1, len(self.plan)) if self.plan[i] == stage]
+        if later:
+            self.at = later[0]
+        return self.at + 1, len(self.plan)
 
 
 def tune(problem: Problem, loop: LoopModel, *, progress=None, compare_nominal: bool = True,

@@ -12,6 +12,14 @@ MARGINS_FIGURE = "margins.png"  # with the certificates only
 LOOP_FIGURE = "loop_margins.png"  # with the certificates only
 
 
+def tuning_plan(problem, *, figures: bool = True, certify: bool = True) -> tuple[str, ...]:
+    """The stages :func:`write_tuning` announces through ``progress``, in order."""
+    from ribbonopt.control.tuning import stage_plan
+
+    return (("force loop of the muscles",) + stage_plan(problem.tuning, certify=certify) + ("continuous-time check",)
+            + (("figures",) if figures else ()))
+
+
 def write_tuning(problem, folder: Path, *, figures: bool = True, certify: bool = True, progress=None):
     """(:class:`~ribbonopt.control.tuning.TuningResult`, the document written to tuning.json)."""
     from ribbonopt.actuator.force_control import equivalent_loop

@@ -155,7 +155,17 @@ def run_study(problem_path: str, results_base: str = "results", *, decay_files=(
 
     stage("actuator", stage_key("actuator", _sections(draw, _READS["actuator"])),
           lambda: write_force_loop_response(design, folder), lambda: _outputs(folder, "actuator"))
-    stage("tune", stage_key("tune", problem_hash(design), keys["actuator"]), lambda: write_tuning(design, folder),
+    from ribbonopt.control.tuning import StageCounter
+    from ribbonopt.stages.tune import tuning_plan
+
+    tune_counter = StageCounter(tuning_plan(design))
+
+    def tune_progress(inner: str) -> None:  # the tune stage takes minutes: say where it is
+        k, n = tune_counter(inner)
+        say("tune", f"running: {inner} ({k} of {n})")
+
+    stage("tune", stage_key("tune", problem_hash(design), keys["actuator"]),
+          lambda: write_tuning(design, folder, progress=tune_progress),
           lambda: ["tuning.json", *TUNING_FIGURES])
     stage("simulate", stage_key("simulate", keys["tune"], _sections(draw, _READS["simulate"])), do_simulate,
           lambda: _outputs(folder, "simulation"))

@@ -1,0 +1,37 @@
+"""The tuning's progress: every stage it announces is in its plan, in order (issue 18)."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+from ribbonopt.actuator.force_control import equivalent_loop
+from ribbonopt.control.tuning import StageCounter, stage_plan, tune
+from ribbonopt.stages.tune import tuning_plan
+
+
+def test_the_counter_follows_repeats_and_jumps_over_rounds_not_needed(default_problem):
+    plan = stage_plan(replace(default_problem.tuning, adversarial_rounds=3), certify=True, compare_nominal=False)
+    c = StageCounter(plan)
+    seen = [c(s)[0] for s in ("scenarios", "scan", "optimise", "adversarial search (round 1)", "optimise",
+                              "certificates", "closing scan of the scenario space", "delay and gain margins")]
+    # the rounds 2 and 3 were not needed: certificates jumps over their four stages
+    assert seen == [1, 2, 3, 4, 5, 10, 11, 12] and c("delay and gain margins") == (12, len(plan)) == (12, 12)
+
+
+def test_a_tuning_announces_only_planned_stages_in_plan_order(default_problem):
+    said = []
+    tune(default_problem, equivalent_loop(default_problem).equivalent, compare_nominal=False, certify=False,
+         progress=said.append)
+    c = StageCounter(stage_plan(default_problem.tuning, certify=False, compare_nominal=False))
+    idx = [c(s)[0] for s in said]
+    assert all(s in c.plan for s in said)
+    assert idx == sorted(idx) and len(set(idx)) == len(idx)  # each stage found, strictly forward
+    assert said[:2] == ["scenarios", "scan"]
+
+
+def test_the_stage_plan_names_the_write_stage_around_the_tuner(default_problem):
+    plan = tuning_plan(default_problem, figures=True, certify=True)
+    assert plan[0] == "force loop of the muscles" and plan[-2:] == ("continuous-time check", "figures")
+    assert "every corner of the declared uncertainty" not in plan  # the default declares no box
+    boxed = replace(default_problem, tuning=replace(default_problem.tuning, extra_loop_delay_s=(-0.005, 0.01)))
+    assert "every corner of the declared uncertainty" in tuning_plan(boxed)
