@@ -79,6 +79,20 @@ def run(smoke: bool = False) -> list[Row]:
     t_box = time.perf_counter() - t0
     rows.append(Row(f"  with a declared box (−5 … +10 ms, gain 0.8–1.2; worst ζ1 {100 * res_box.worst_case_zeta1:.2f} %)",
                     t_box, "s", target="< 10 s", met=t_box < 10))
+    if not smoke:  # issue 18: what one BLAS thread (ribbonopt/threads.py) is worth, alternating
+        import os
+
+        def unlimited():
+            os.environ["RIBBONOPT_BLAS_THREADS"] = "0"
+            try:
+                tune(problem, loop, compare_nominal=False, certify=False)
+            finally:
+                os.environ.pop("RIBBONOPT_BLAS_THREADS")
+
+        one, many = alternate(lambda: tune(problem, loop, compare_nominal=False, certify=False), unlimited, repeat=3)
+        rows.append(Row(f"  the tuning with one BLAS thread, the default ({spread(one)})", float(np.median(one)), "s",
+                        baseline=float(np.median(many)),
+                        baseline_what=f"BLAS threads unlimited, RIBBONOPT_BLAS_THREADS=0 ({spread(many)})"))
     if not smoke:  # a minute of certificates: not what a smoke run is for
         t0 = time.perf_counter()
         full = tune(problem, loop)

@@ -74,8 +74,11 @@ def main(argv: list[str] | None = None) -> int:
     # CasADi turns an interrupt inside a native call into an unrelated error; the flag
     # tells main that whatever was raised after Ctrl-C was the interruption
     previous = signal.signal(signal.SIGINT, on_sigint) if _main_thread() else None
+    from ribbonopt.threads import limit_blas_threads
+
     try:
-        return int(args.run(args) or 0)
+        with limit_blas_threads():
+            return int(args.run(args) or 0)
     except ProblemError as exc:
         print(f"ribbonopt: error: {_echo(exc)}", file=sys.stderr)
         return 2

@@ -41,6 +41,7 @@ from ribbonopt.control.structure import ControllerParams
 from ribbonopt.errors import DesignGoalError, ProblemError
 from ribbonopt.model.analysis import analyse_model, build_chain
 from ribbonopt.problem.schema import PedestrianScenario, Problem, TuningSpec
+from ribbonopt.threads import with_blas_limit
 
 __all__ = ["TuningResult", "tune", "mode_floors", "design_floors", "available_force_N", "stage_plan", "StageCounter"]
 
@@ -319,6 +320,7 @@ class StageCounter:
         return self.at + 1, len(self.plan)
 
 
+@with_blas_limit
 def tune(problem: Problem, loop: LoopModel, *, progress=None, compare_nominal: bool = True,
          certify: bool = True) -> TuningResult:
     """Run the tuning stage; ``progress(stage: str)`` is called as each stage starts."""

@@ -188,10 +188,14 @@ class SweepResult:
 
 
 def _ignore_sigint() -> None:
-    """Workers leave Ctrl-C to the parent, which cancels what is pending and stops them."""
+    """Workers leave Ctrl-C to the parent, which cancels what is pending and stops them;
+    and each uses one BLAS thread (ribbonopt/threads.py), for the rest of its life."""
     import signal
 
+    from ribbonopt.threads import limit_blas_threads
+
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    limit_blas_threads().__enter__()
 
 
 def _stop_local_pool(pool) -> None:
