@@ -65,8 +65,16 @@ class IdentificationResult:
 
     @property
     def updated_toml(self) -> str:
-        """The identified problem file's text (comments of the original are not kept)."""
-        return dumps(self.updated_raw, self.updated_header)
+        """The identified problem file's text: the original file with the identified values
+        put in, its comments and layout kept (tomlkit); written afresh, without comments,
+        only when the original cannot be read or edited faithfully."""
+        if self.problem.source_file:
+            from ribbonopt.io.toml_edit import edited_toml
+
+            text = edited_toml(self.problem.source_file, self.problem.raw, self.updated_raw, self.updated_header)
+            if text is not None:
+                return text
+        return dumps(self.updated_raw, self.updated_header + "\nComments of the original file are not carried over.")
 
     @property
     def records(self) -> tuple[Record, ...]:
@@ -158,8 +166,7 @@ def updated_problem(problem: Problem, fit: FrequencyFit | None, modal: dict) -> 
             notes.append("modal damping from measurement records")
     raw["name"] = f"{problem.name}_identified"
     header = (f"{problem.name} with identified parameters, written by 'ribbonopt identify'.\n"
-              f"From {problem.source_file}: " + "; ".join(notes or ["nothing identified"]) + ".\n"
-              "Comments of the original file are not carried over.")
+              f"From {problem.source_file}: " + "; ".join(notes or ["nothing identified"]) + ".")
     return raw, header
 
 
