@@ -210,3 +210,17 @@ def test_a_sweep_journals_each_row_and_resume_runs_only_what_is_missing(tmp_path
     other = [a if a != "model" else "tune" for a in args]
     assert main([*other, "--resume"]) == 2
     assert "rows.jsonl was written by another sweep" in capsys.readouterr().err
+
+
+def test_workers_without_ribbonopt_or_with_another_version_are_refused_in_one_line():
+    from ribbonopt.errors import ProblemError
+    from ribbonopt.study.sweep import check_worker_versions
+    from ribbonopt.version import __version__
+
+    check_worker_versions({"tcp://a:1": __version__, "tcp://b:1": __version__})  # the same everywhere: fine
+    with pytest.raises(ProblemError, match=r"1 of 2 Dask workers .* tcp://b:1 has ribbonopt 0\.0\.1"):
+        check_worker_versions({"tcp://a:1": __version__, "tcp://b:1": "0.0.1"})
+    with pytest.raises(ProblemError, match="tcp://b:1 has no ribbonopt"):
+        check_worker_versions({"tcp://a:1": __version__, "tcp://b:1": ModuleNotFoundError("ribbonopt")})
+    with pytest.raises(ProblemError, match="no workers"):
+        check_worker_versions({})

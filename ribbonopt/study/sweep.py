@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 from ribbonopt.errors import ProblemError
 
-__all__ = ["Override", "parse_override", "expand_cases", "run_case", "run_sweep", "SweepResult", "SWEEP_STAGES", "case_key"]
+__all__ = ["Override", "parse_override", "expand_cases", "run_case", "run_sweep", "SweepResult", "SWEEP_STAGES", "case_key", "check_worker_versions"]
 
 SWEEP_STAGES = ("model", "tune", "simulate")
 _PART = re.compile(r"^(?P<key>[A-Za-z_][A-Za-z0-9_]*)(\[(?P<idx>\d+)\])?$")
@@ -206,6 +206,34 @@ def _stop_local_pool(pool) -> None:
         proc.terminate()
 
 
+def _worker_versions(client) -> dict:
+    """ribbonopt's version on each Dask worker, or the error that asking raised there.
+    importlib.metadata.version travels by reference: a worker without ribbonopt can run it."""
+    import importlib.metadata
+
+    try:
+        return client.run(importlib.metadata.version, "ribbonopt", on_error="return")
+    except Exception as exc:  # noqa: BLE001 - the cluster itself failed to answer
+        raise ProblemError(f"cannot ask the Dask workers for their ribbonopt version: {exc}", key="--scheduler") from None
+
+
+def check_worker_versions(versions: dict) -> None:
+    """Refuse, in one line, a cluster whose workers lack ribbonopt or run another version:
+    otherwise every row of the sweep would fail with 'worker failed'."""
+    from ribbonopt.version import __version__
+
+    if not versions:
+        raise ProblemError("the Dask scheduler has no workers; start some (dask worker ADDRESS) and retry",
+                           key="--scheduler")
+    bad = {w: v for w, v in versions.items() if v != __version__}
+    if bad:
+        w, v = sorted(bad.items())[0]
+        what = f"ribbonopt {v}" if isinstance(v, str) else "no ribbonopt"
+        raise ProblemError(f"{len(bad)} of {len(versions)} Dask workers cannot run these cases (e.g. {w} has {what}, "
+                           f"this machine ribbonopt {__version__}); install the same ribbonopt on every worker",
+                           key="--scheduler")
+
+
 def case_key(case: dict) -> str:
     """The identity of a case, for resuming: its values by key, order-free."""
     return json.dumps(case, sort_keys=True)
@@ -262,6 +290,7 @@ def run_sweep(raw: dict, source: str, overrides: list[Override], stage: str, opt
         except Exception as exc:  # OSError, TimeoutError, … from the connection
             raise ProblemError(f"cannot reach the Dask scheduler at {scheduler}: {exc}", key="--scheduler") from None
         try:
+            check_worker_versions(_worker_versions(client))
             futs = {client.submit(run_case, raw, source, cases[i], stage, options, pure=False): i for i in todo}
             try:
                 _collect(as_completed(futs), futs, cases, rows, say, on_row, reused)
