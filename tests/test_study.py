@@ -224,3 +224,31 @@ def test_workers_without_ribbonopt_or_with_another_version_are_refused_in_one_li
         check_worker_versions({"tcp://a:1": __version__, "tcp://b:1": ModuleNotFoundError("ribbonopt")})
     with pytest.raises(ProblemError, match="no workers"):
         check_worker_versions({})
+
+
+def test_a_sweep_runs_on_an_executor_the_caller_owns_and_on_a_scheduler_file(tmp_path, capsys):
+    from concurrent.futures import ThreadPoolExecutor
+
+    from ribbonopt.problem.loader import load_problem
+    from ribbonopt.study.sweep import parse_override, run_sweep
+
+    problem = load_problem(ROOT / "problems" / "tub_setup_a.toml")
+    over = [parse_override("bridge.prestress_N=2.6e5,3e5")]
+    with ThreadPoolExecutor(2) as ex:
+        res = run_sweep(problem.raw, problem.source_file, over, "model", executor=ex)
+        assert not ex._shutdown  # the caller's executor is left running
+    assert res.engine == "executor ThreadPoolExecutor" and [r["ok"] for r in res.rows] == [True, True]
+    f1 = [r["metrics"]["f1_hz"] for r in res.rows]
+    assert f1[0] < f1[1]  # more prestress, higher frequency
+    # a scheduler file that is not there: exit 2 naming it
+    missing = tmp_path / "scheduler.json"
+    args = ["sweep", str(ROOT / "problems" / "tub_setup_a.toml"), "--over", "bridge.prestress_N=3e5",
+            "--scheduler-file", str(missing), "--results", str(tmp_path)]
+    assert main(args) == 2 and "scheduler file not found" in capsys.readouterr().err
+    distributed = pytest.importorskip("dask.distributed")
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        missing.write_text(json.dumps({"address": cluster.scheduler_address, "type": "Scheduler", "id": "x",
+                                       "services": {}, "started": 0, "workers": {}}))
+        assert main([*args, "--json"]) == 0
+    js = json.loads(capsys.readouterr().out)
+    assert js["engine"] == f"dask {cluster.scheduler_address}" and js["rows"][0]["ok"]

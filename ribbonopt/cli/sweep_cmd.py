@@ -27,7 +27,10 @@ def register(sub) -> None:
     p.add_argument("--duration", type=float, default=30.0, help="--stage simulate: seconds per case")
     p.add_argument("--controller", metavar="JSON", help="--stage simulate: the tuning to apply to every case")
     p.add_argument("--workers", type=number_in(1, 1024, integer=True), help="local processes (default: one per core)")
-    p.add_argument("--scheduler", metavar="ADDRESS", help="run on this Dask scheduler instead (tcp://host:port)")
+    sched = p.add_mutually_exclusive_group()
+    sched.add_argument("--scheduler", metavar="ADDRESS", help="run on this Dask scheduler instead (tcp://host:port)")
+    sched.add_argument("--scheduler-file", metavar="PATH",
+                       help="run on the Dask scheduler this file describes (dask scheduler --scheduler-file, dask-jobqueue)")
     p.add_argument("--name", help="sweep folder name (default: a hash of the overrides)")
     p.add_argument("--resume", action="store_true",
                    help="keep the cases that succeeded in the folder's rows.jsonl and run only the rest")
@@ -90,7 +93,8 @@ def run(args) -> int:
                       console=progress_console(), transient=True, disable=progress_off(args)) as prog:
             task = prog.add_task("cases", total=n)
             res = run_sweep(problem.raw, problem.source_file, overrides, args.stage, options, workers=args.workers,
-                            scheduler=args.scheduler, progress=lambda d, tot: prog.update(task, completed=d),
+                            scheduler=args.scheduler, scheduler_file=args.scheduler_file,
+                            progress=lambda d, tot: prog.update(task, completed=d),
                             on_row=on_row, finished=finished)
     write_text(out / "table.csv", res.to_csv())
     write_json(out / "sweep.json", {"problem": problem.name, "stage": args.stage, "options": shown, **res.to_json()})

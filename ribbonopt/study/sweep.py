@@ -16,6 +16,7 @@ import math
 import re
 import tomllib
 from dataclasses import dataclass
+from pathlib import Path
 
 from ribbonopt.errors import ProblemError
 
@@ -256,15 +257,21 @@ def _collect(completed, futs, cases, rows, say, on_row, done0: int = 0) -> None:
 
 
 def run_sweep(raw: dict, source: str, overrides: list[Override], stage: str, options: dict | None = None, *,
-              workers: int | None = None, scheduler: str | None = None, progress=None, on_row=None,
-              finished: dict[str, dict] | None = None) -> SweepResult:
+              workers: int | None = None, scheduler: str | None = None, scheduler_file: str | None = None,
+              executor=None, progress=None, on_row=None, finished: dict[str, dict] | None = None) -> SweepResult:
     """All cases, in parallel; ``progress(done, total)`` after each. On Ctrl-C the pending
     cases are cancelled and the result holds the finished rows, with ``interrupted`` set.
 
     ``on_row(index, row)`` is called as each case finishes (the CLI journals it, so a
     sweep killed outright keeps its rows). ``finished`` maps :func:`case_key` to rows of
     an earlier run of the same sweep: those cases are not run again (resume); only rows
-    that succeeded should be passed."""
+    that succeeded should be passed.
+
+    Where the cases run: ``executor``, any :class:`concurrent.futures.Executor` the caller
+    owns (Dask's ``client.get_executor()``, ``mpi4py.futures.MPIPoolExecutor``, a process
+    pool; it is not shut down here); else the Dask scheduler at ``scheduler`` (an address)
+    or described by ``scheduler_file`` (what ``dask scheduler --scheduler-file`` and
+    dask-jobqueue write); else a local process pool of ``workers``."""
     options = options or {}
     cases = expand_cases(overrides)
     say = progress or (lambda done, total: None)
@@ -280,15 +287,33 @@ def run_sweep(raw: dict, source: str, overrides: list[Override], stage: str, opt
     interrupted = False
     if not todo:
         return SweepResult(tuple(o.key for o in overrides), tuple(rows), "resumed: nothing left to run", False, len(cases))
-    if scheduler:
+    if executor is not None:
+        from concurrent.futures import as_completed as done_futures
+
+        futs = {executor.submit(run_case, raw, source, cases[i], stage, options): i for i in todo}
+        try:
+            _collect(done_futures(futs), futs, cases, rows, say, on_row, reused)
+        except KeyboardInterrupt:
+            interrupted = True
+            for f in futs:
+                f.cancel()
+        engine = f"executor {type(executor).__name__}"
+    elif scheduler or scheduler_file:
+        key = "--scheduler" if scheduler else "--scheduler-file"
         try:
             from dask.distributed import Client, as_completed
         except ImportError:
-            raise ProblemError("--scheduler needs Dask: pip install 'ribbonopt[dask]'", key="--scheduler") from None
+            raise ProblemError(f"{key} needs Dask: pip install 'ribbonopt[dask]'", key=key) from None
+        where = scheduler or f"the scheduler file {scheduler_file}"
+        if scheduler_file is not None and not Path(scheduler_file).is_file():
+            raise ProblemError("scheduler file not found (dask scheduler --scheduler-file PATH writes it)",
+                               file=str(scheduler_file), key=key)
         try:
-            client = Client(scheduler, timeout="10s")
-        except Exception as exc:  # OSError, TimeoutError, … from the connection
-            raise ProblemError(f"cannot reach the Dask scheduler at {scheduler}: {exc}", key="--scheduler") from None
+            client = Client(scheduler, timeout="10s") if scheduler else Client(scheduler_file=str(scheduler_file),
+                                                                             timeout="10s")
+        except Exception as exc:  # OSError, TimeoutError, a malformed file … from the connection
+            raise ProblemError(f"cannot reach the Dask scheduler at {where}: {exc}", key=key) from None
+        address = scheduler or getattr(client.scheduler, "address", where)
         try:
             check_worker_versions(_worker_versions(client))
             futs = {client.submit(run_case, raw, source, cases[i], stage, options, pure=False): i for i in todo}
@@ -299,7 +324,7 @@ def run_sweep(raw: dict, source: str, overrides: list[Override], stage: str, opt
                 client.cancel(list(futs))
         finally:
             client.close()
-        engine = f"dask {scheduler}"
+        engine = f"dask {address}"
     else:
         from concurrent.futures import ProcessPoolExecutor, as_completed as done_futures
 
