@@ -1,7 +1,9 @@
 """Build + operating point + modes for N = 8 … 128 plates (issue: foundation).
 
 Baseline: the textbook symbolic route, M = ∂²T/∂q̇² and the Hessian of V formed by
-CasADi on the full kinetic energy expression, same N, same run.
+CasADi on the full kinetic energy expression, same N, same run, the two sides
+alternating (medians with min–max). At N = 128 the textbook route takes minutes, so
+that size has no baseline; the growth exponent over N = 16 … 128 stands in for it.
 """
 
 from __future__ import annotations
@@ -9,7 +11,9 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from benchmarks.common import Row, best_time_s
+import statistics
+
+from benchmarks.common import Row, alternate, best_time_s, spread
 from ribbonopt.model.chain import nominal_parameters, plate_chain
 from ribbonopt.model.equilibrium import operating_point
 from ribbonopt.model.linear import linearise, modal_analysis
@@ -48,11 +52,16 @@ def run(smoke: bool = False) -> list[Row]:
     sizes = (8, 16) if smoke else (8, 16, 32, 64, 128)
     for n in sizes:
         _pipeline(n)  # warm caches of CasADi's first use
-        times[n] = best_time_s(lambda: _pipeline(n), repeat=1 if smoke else 3 if n >= 64 else 5)
-        base = best_time_s(lambda: _textbook(n), repeat=1) if n <= 64 else None  # N=128 takes minutes
+        reps = 1 if smoke else 3
+        if n <= 64:
+            ours, theirs = alternate(lambda: _pipeline(n), lambda: _textbook(n), repeat=reps)
+            times[n], base = statistics.median(ours), statistics.median(theirs)
+            label = f"{spread([1e3 * t for t in ours])} ms"
+        else:  # N=128: the textbook route takes minutes
+            times[n], base, label = best_time_s(lambda: _pipeline(n), repeat=reps), None, "best of 3"
         target = TARGETS_MS.get(n)
         rows.append(Row(
-            figure=f"model build+equilibrium+modes, N={n}",
+            figure=f"model build+equilibrium+modes, N={n} ({label})",
             value=1e3 * times[n], unit="ms",
             baseline=None if base is None else 1e3 * base,
             baseline_what="chain + textbook ∂²T/∂q̇², ∂²V/∂q²",
