@@ -11,31 +11,19 @@ from __future__ import annotations
 import argparse
 import importlib
 import inspect
-import json
-import math
-import os
 import sys
-import tempfile
 import time
 from pathlib import Path
 
 MODULES = ["bench_model", "bench_identify", "bench_tuning", "bench_codegen", "bench_simulate"]
 
 
-def _num(v):
-    return None if v is None or (isinstance(v, float) and not math.isfinite(v)) else v
+def write_figures(path: Path, records: list[dict], smoke: bool, total_s: float) -> None:
+    """The figures as JSON, atomically, non-finite values as null."""
+    from ribbonopt.io.atomic import json_safe, write_json
 
-
-def write_json(path: Path, records: list[dict], smoke: bool, total_s: float) -> None:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    doc = {"smoke": smoke, "total_s": total_s, "figures": records,
-           "missed": [r["figure"] for r in records if r["met"] is False]}
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    with os.fdopen(fd, "w") as fh:
-        json.dump(doc, fh, indent=2, ensure_ascii=False)
-        fh.write("\n")
-    os.replace(tmp, path)
+    write_json(path, json_safe({"smoke": smoke, "total_s": total_s, "figures": records,
+                                "missed": [r["figure"] for r in records if r["met"] is False]}))
 
 
 def main(argv=None) -> int:
@@ -72,8 +60,8 @@ def main(argv=None) -> int:
             if met_val is False:
                 missed.append(r.figure)
             t.add_row(r.figure, f"{r.value:.4g} {r.unit}".strip(), base, ratio, r.target, met)
-            records.append({"module": name, "figure": r.figure, "value": _num(r.value), "unit": r.unit,
-                            "baseline": _num(r.baseline), "baseline_what": r.baseline_what, "ratio": _num(r.ratio),
+            records.append({"module": name, "figure": r.figure, "value": r.value, "unit": r.unit,
+                            "baseline": r.baseline, "baseline_what": r.baseline_what, "ratio": r.ratio,
                             "target": r.target, "met": met_val})
     total = time.perf_counter() - t0
     console.print(t)
@@ -81,7 +69,7 @@ def main(argv=None) -> int:
     for m in missed:
         console.print(f"target missed: {m}")
     if args.json:
-        write_json(args.json, records, args.smoke, total)
+        write_figures(args.json, records, args.smoke, total)
     return 1 if missed else 0
 
 

@@ -89,12 +89,10 @@ def run(smoke: bool = False) -> list[Row]:
                             st <= 3.0))
         # SSI-cov against pyOMA2, same block rows and orders
         y = np.column_stack([amb.channel(c) for c in amb.channels])
-        if smoke:
-            pass
-        elif importlib.util.find_spec("pyoma2") is None:
+        if not smoke and importlib.util.find_spec("pyoma2") is None:
             rows.append(Row("SSI-cov vs pyOMA2 (not installed: pip install pyoma-2)", float("nan"), "s", None, "", "≥ 3×",
                             None))
-        else:
+        elif not smoke:
             ours, peer = alternate(lambda: ssi_cov(y, 200.0, band_hz=(0.5, 40.0), block_rows=60, orders=range(2, 81, 2),
                                                    blocks=0),
                                    lambda: _pyoma(y, 200.0, 60, 80), repeat=3)

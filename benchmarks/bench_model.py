@@ -8,10 +8,10 @@ that size has no baseline; the growth exponent over N = 16 … 128 stands in for
 
 from __future__ import annotations
 
+import statistics
+
 import casadi as ca
 import numpy as np
-
-import statistics
 
 from benchmarks.common import Row, alternate, best_time_s, spread
 from ribbonopt.model.chain import nominal_parameters, plate_chain

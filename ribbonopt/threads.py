@@ -2,8 +2,9 @@
 
 Every matrix here is small (the plate chain has N − 1 ≤ a few hundred degrees of
 freedom; most are 7 × 7 to 30 × 30). OpenBLAS nevertheless starts a thread per core for
-them, and on a shared or loaded machine those threads wait for each other: a closed-loop
-scan ran about 70× slower so, and in a sweep every worker process multiplies the threads.
+them, and on a shared or loaded machine those threads wait for each other (issue 18
+reports a closed-loop scan about 70× slower so; here the tuning took 13.8 s against 8.0 s
+with one thread, both cores busy), and in a sweep every worker process multiplies them.
 One BLAS thread is the default; ``RIBBONOPT_BLAS_THREADS=n`` sets another number, and 0
 leaves BLAS alone.
 """

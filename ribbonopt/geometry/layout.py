@@ -68,20 +68,15 @@ class ChainLayout:
         """Row r with z(position) = r @ q, shape (N-1,)."""
         return self.interpolation_matrix(position_m)[0]
 
-    def mirror_rows(self, n_samples: int = 201) -> tuple[np.ndarray, np.ndarray]:
-        """Interpolation matrices at sample points and at their mirror images (read-only)."""
-        if n_samples == 201:
-            return self._mirror_rows_201
-        return self._mirror_rows(n_samples)
-
-    def _mirror_rows(self, n_samples: int) -> tuple[np.ndarray, np.ndarray]:
-        s = np.linspace(0.0, self.length_m, n_samples)
-        return _read_only(self.interpolation_matrix(s)), _read_only(self.interpolation_matrix(self.length_m - s))
+    def mirror_rows(self) -> tuple[np.ndarray, np.ndarray]:
+        """Interpolation matrices at 201 sample points and at their mirror images (read-only)."""
+        return self._mirror_rows
 
     @cached_property
-    def _mirror_rows_201(self) -> tuple[np.ndarray, np.ndarray]:
+    def _mirror_rows(self) -> tuple[np.ndarray, np.ndarray]:
         # every modal analysis types its modes with these: build them once per layout
-        return self._mirror_rows(201)
+        s = np.linspace(0.0, self.length_m, 201)
+        return _read_only(self.interpolation_matrix(s)), _read_only(self.interpolation_matrix(self.length_m - s))
 
     def post_positions_m(self, post_fractions: tuple[float, ...]) -> np.ndarray:
         x = self.joint_positions_m

@@ -20,7 +20,8 @@ from pathlib import Path
 
 from ribbonopt.errors import ProblemError
 
-__all__ = ["Override", "parse_override", "expand_cases", "run_case", "run_sweep", "SweepResult", "SWEEP_STAGES", "case_key", "check_worker_versions"]
+__all__ = ["Override", "parse_override", "expand_cases", "run_case", "run_sweep", "SweepResult", "SWEEP_STAGES",
+           "case_key", "check_worker_versions"]
 
 SWEEP_STAGES = ("model", "tune", "simulate")
 _PART = re.compile(r"^(?P<key>[A-Za-z_][A-Za-z0-9_]*)(\[(?P<idx>\d+)\])?$")
