@@ -21,7 +21,7 @@ import numpy as np
 from ribbonopt.control.loop_tf import ResiduePlant, loop_at, power
 from ribbonopt.control.structure import ControllerParams
 
-__all__ = ["Evaluation", "PlantBank", "evaluate", "evaluate_batch", "evaluate_from"]
+__all__ = ["Evaluation", "PlantBank", "evaluate", "evaluate_batch", "evaluate_from", "evaluate_near"]
 
 
 @dataclass(frozen=True)
@@ -193,6 +193,13 @@ def _between(a: ControllerParams, b: ControllerParams, t: float) -> ControllerPa
 
 def _newton_jump(bank: PlantBank, params: ControllerParams, z_prev: np.ndarray, newton: int):
     """The poles at ``params`` by Newton from ``z_prev``, or None when the test fails."""
+    z, ok = _newton_rows(bank, params, z_prev, newton)
+    return z if ok.all() else None
+
+
+def _newton_rows(bank: PlantBank, params: ControllerParams, z_prev: np.ndarray, newton: int):
+    """Newton at ``params`` from ``z_prev``: the poles and, per scenario row, whether every
+    live pole converged without moving a quarter of the gap to its neighbours."""
     g = params.gains_Ns_per_m[0] * params.signs[0]
     d = params.delay_s / params.sample_time_s
     z = z_prev.copy()
@@ -210,7 +217,28 @@ def _newton_jump(bank: PlantBank, params: ControllerParams, z_prev: np.ndarray, 
     f = 1 / P + g * K
     moved = np.abs(np.log(z) - np.log(z_prev)) > 0.25 * bank.frequency_gap
     ok = ~live | ((np.abs(dz) <= 1e-9 * np.abs(z)) & (np.abs(f) <= 1e-6 * (np.abs(1 / P) + np.abs(g * K))))
-    return z if np.all(ok & ~moved & np.isfinite(z)) else None
+    return z, np.all(ok & ~moved & np.isfinite(z), axis=-1)
+
+
+def evaluate_near(bank: PlantBank, params: ControllerParams, z_near: np.ndarray, newton: int = 8) -> Evaluation:
+    """The poles of ``params`` on ``bank`` from ``z_near``, poles of a nearby problem (the
+    same design on the nominal rows, before a corner of the loop box moved them), row by
+    row: a row whose jump passes :func:`evaluate_from`'s test keeps it, the others (and
+    rows with a non-finite ``z_near``) are continued from g = 0 as :func:`evaluate` does."""
+    z_near = np.asarray(z_near, complex)
+    finite = np.all(np.isfinite(z_near), axis=-1)
+    with np.errstate(all="ignore"):
+        z, ok = _newton_rows(bank, params, np.where(finite[:, None], z_near, bank.structural_z), newton)
+    ok &= finite
+    s = np.log(z) / bank.Ts
+    out = {"z": z, "zeta": -s.real / np.abs(s), "frequency_hz": np.abs(s) / (2 * np.pi),
+           "converged": np.ones(z.shape, bool)}
+    bad = np.nonzero(~ok)[0]
+    if bad.size:
+        rest = evaluate(bank.subset(bad), params)
+        for k, v in out.items():
+            v[bad] = getattr(rest, k)
+    return Evaluation(**out)
 
 
 def evaluate_batch(bank: PlantBank, params: ControllerParams, gains, delays_s, lowpass_hz, steps: int = 6,

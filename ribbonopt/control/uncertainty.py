@@ -18,7 +18,7 @@ import numpy as np
 
 from ribbonopt.control.bank import ScenarioPlants, corner_label
 from ribbonopt.control.design_set import DesignSet
-from ribbonopt.control.evaluate import evaluate
+from ribbonopt.control.evaluate import evaluate, evaluate_near
 from ribbonopt.control.structure import LAGRANGE_ORDER, ControllerParams
 from ribbonopt.errors import ProblemError
 from ribbonopt.problem.schema import Problem, TuningSpec
@@ -81,7 +81,11 @@ def corner_violations(P: DesignSet, params: ControllerParams, target: float, box
     rows = np.repeat(nom, len(box))
     cs = np.tile(np.asarray(box, float), (len(nom), 1))
     bank = pl.bank.at_corners(rows, cs[:, 0].astype(int), cs[:, 1])
-    m = _margins(P, evaluate(bank, params), bank, target)
+    # from the design's poles on the nominal rows: a corner moves them little, and a row
+    # whose jump is refused is continued from g = 0 (evaluate_near)
+    nominal = P.evaluation(params)
+    z_near = np.where(nominal.converged[rows], nominal.z[rows], np.nan)
+    m = _margins(P, evaluate_near(bank, params, z_near), bank, target)
     v = pl.variant_of
     have = {(pl.scenarios[i].masses_kg, pl.scenarios[i].positions_m, tuple(pl.corner_of[i]), v[i])
             for i in range(len(pl.scenarios))}

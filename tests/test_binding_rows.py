@@ -1,0 +1,133 @@
+"""IPOPT on the rows that can bind (control/binding_rows.py) and the corners' warm start
+(evaluate_near): each must give what the whole computation gives. The NLP posed on a
+few rows, with the rows its answer breaks added pass by pass, reaches the design and the
+bound of the NLP over every row; the corners' poles from the nominal ones are the poles a
+continuation from g = 0 finds."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from test_plant_uncertainty import DESIGN
+
+import ribbonopt.control.binding_rows as BR
+from ribbonopt.actuator.force_control import equivalent_loop
+from ribbonopt.control.bank import at_corners, build_plants
+from ribbonopt.control.design_set import DesignSet
+from ribbonopt.control.evaluate import evaluate, evaluate_near
+from ribbonopt.control.scenarios import ScenarioSpace, design_scenarios
+from ribbonopt.control.tuning import _available_force_along, _directions, design_floors
+from ribbonopt.model.analysis import build_chain
+
+#: The loop box of the benchmark, in samples of 1 ms and gain factors.
+BOX = [(-5, 0.8), (-5, 1.0), (-5, 1.2), (0, 0.8), (0, 1.2), (10, 0.8), (10, 1.0), (10, 1.2)]
+
+
+@pytest.fixture(scope="module")
+def design_set(default_problem):
+    """Eight pedestrian scenarios and the empty deck at every corner of the loop box."""
+    p = default_problem
+    chain = build_chain(p)
+    dirs = _directions(p, chain, 0, 0)
+    space = ScenarioSpace(p.bridge.length_m, p.tuning.max_pedestrians, p.tuning.pedestrian_mass_range_kg)
+    plants = build_plants(p, design_scenarios(space, n_random=4, seed=3), equivalent_loop(p).equivalent,
+                          p.tuning.sample_time_s, chain=chain, directions=dirs)
+    plants = plants.join(at_corners(plants, [0] * len(BOX), BOX))
+
+    def make() -> DesignSet:
+        return DesignSet(p.tuning, plants, design_floors(p.tuning, plants.open_loop_zeta),
+                         2 * np.pi * plants.open_loop_hz[:, 0], _available_force_along(p, dirs), 0, 0, dirs)
+    return make
+
+
+BOUNDS = {"gain": (0.0, 20000.0), "delay_samples": (20.0, 400.0), "lowpass_hz": (1.4, 10.0)}
+
+
+def _meets_every_row(P: DesignSet, params, t: float) -> None:
+    z1, marg, fr, ev = P.score(params)
+    assert ev.converged.all()
+    assert marg >= -BR.SLACK and fr <= 1 + BR.SLACK
+    assert z1 >= t - BR.SLACK  # the bound IPOPT reports holds on the rows it did not see
+
+
+def test_posed_on_the_binding_rows_the_nlp_gives_what_it_gives_on_every_row(design_set, monkeypatch):
+    P = design_set()
+    ev = P.evaluation(DESIGN)
+    posed = BR.binding_rows(P, ev, DESIGN)
+    assert 0 < len(posed) < len(P.plants.bank)  # some rows are left out, or this tests nothing
+    few = BR.solve_on_binding_rows(P, DESIGN, BOUNDS)
+    _meets_every_row(P, few.params, few.t)
+    monkeypatch.setattr(BR, "OBJECTIVE_BAND", np.inf)  # every row posed: the plain NLP
+    whole = BR.solve_on_binding_rows(design_set(), DESIGN, BOUNDS)
+    # IPOPT's tolerance (1e-7 on the scaled problem, 1e-5 acceptable) and not the code's
+    assert abs(few.t - whole.t) < 1e-5
+    np.testing.assert_allclose(P.score(few.params)[0], P.score(whole.params)[0], atol=1e-5)
+
+
+def test_rows_the_answer_breaks_are_added_until_it_breaks_none(design_set, monkeypatch):
+    """With no band, only the worst row and the largest force demand are posed: the first
+    answer breaks rows it never saw, and the passes must find and add them."""
+    monkeypatch.setattr(BR, "OBJECTIVE_BAND", 0.0)
+    monkeypatch.setattr(BR, "OBJECTIVE_BAND_MIN", 0.0)
+    monkeypatch.setattr(BR, "FLOOR_BAND", -np.inf)
+    P = design_set()
+    seen = []
+    real = BR.solve_tuning_nlp
+
+    def spy(bank, *a, **k):
+        seen.append(len(bank))
+        return real(bank, *a, **k)
+
+    monkeypatch.setattr(BR, "solve_tuning_nlp", spy)
+    sol = BR.solve_on_binding_rows(P, DESIGN, BOUNDS)
+    assert seen[0] <= 2 and len(seen) >= 2 and seen == sorted(seen)  # rows were added, never removed
+    _meets_every_row(P, sol.params, sol.t)
+    assert sol.evaluations >= 2 * len(seen)  # every pass counted (each evaluates at least twice)
+    monkeypatch.undo()
+    whole = BR.solve_on_binding_rows(design_set(), DESIGN, BOUNDS)
+    assert abs(P.score(sol.params)[0] - design_set().score(whole.params)[0]) < 1e-4
+
+
+def test_a_lost_pole_poses_every_row(design_set):
+    P = design_set()
+    ev = P.evaluation(DESIGN)
+    lost = dataclasses.replace(ev, converged=np.zeros_like(ev.converged))
+    assert len(BR.binding_rows(P, lost, DESIGN)) == len(P.plants.bank)
+
+
+def test_the_corners_from_the_nominal_poles_are_the_corners_from_zero_gain(design_set):
+    P = design_set()
+    nominal = P.evaluation(DESIGN)
+    base = P.plants.base_rows
+    rows = np.repeat(base, len(BOX))
+    cs = np.tile(np.asarray(BOX, float), (len(base), 1))
+    bank = P.plants.bank.at_corners(rows, cs[:, 0].astype(int), cs[:, 1])
+    fresh = evaluate(bank, DESIGN)
+    assert fresh.converged.all()
+    import ribbonopt.control.evaluate as E
+    _, jumped = E._newton_rows(bank, DESIGN, nominal.z[rows], 8)
+    # both paths are taken: most corners jump, some move too far and are continued
+    assert 0 < jumped.sum() < len(rows)
+    near = evaluate_near(bank, DESIGN, nominal.z[rows])
+    assert near.converged.all()
+    np.testing.assert_allclose(near.z, fresh.z, rtol=0, atol=1e-10)
+    np.testing.assert_allclose(near.zeta, fresh.zeta, rtol=0, atol=1e-8)
+    # a row without poles to start from is continued from g = 0 too
+    z0 = nominal.z[rows].copy()
+    z0[0, 0] = np.nan
+    np.testing.assert_allclose(evaluate_near(bank, DESIGN, z0).z, fresh.z, rtol=0, atol=1e-10)
+
+
+def test_a_row_below_the_bound_is_reported_as_broken(design_set):
+    """The bound t holds only where it was posed: the row with the lowest ζ₁, left out,
+    is below the t of the others and must come back, and nothing else (DESIGN keeps every
+    floor and the force range on this set)."""
+    P = design_set()
+    J = P.objective.of(P.evaluation(DESIGN))
+    worst = int(np.argmin(J))
+    posed = np.setdiff1d(np.arange(len(J)), [worst])
+    assert list(BR._violated_rows(P, DESIGN, float(J[posed].min()), posed)) == [worst]
+    assert BR._violated_rows(P, DESIGN, float(J.min()), posed).size == 0
