@@ -26,6 +26,7 @@ from ribbonopt.control.bank import ScenarioPlants, at_corners, build_plants, ext
 from ribbonopt.control.directions import LoopDirections, modal_loop, single_loop
 from ribbonopt.control.certify import circle_certificate, verify_design
 from ribbonopt.control.adversary import adversary, screening_pool
+from ribbonopt.control.binding_rows import solve_on_binding_rows
 from ribbonopt.control.design_set import DesignSet
 from ribbonopt.control.evaluate import evaluate, evaluate_batch
 from ribbonopt.control.loop_margins import loop_margins
@@ -38,7 +39,7 @@ from ribbonopt.control.uncertainty import (VariantPool, corner_box_check, corner
                                            random_corners, uncertainty_corners, variant_violations,
                                            uncertainty_record as _uncertainty_record,
                                            with_realisable_delay as _with_realisable_delay)
-from ribbonopt.control.nlp import NlpSolution, force_amplitude_N, solve_tuning_nlp
+from ribbonopt.control.nlp import NlpSolution, force_amplitude_N
 from ribbonopt.control.scenarios import design_scenarios, scenario_space
 from ribbonopt.control.structure import ControllerParams
 from ribbonopt.errors import DesignGoalError, ProblemError
@@ -61,6 +62,11 @@ SCAN_RERANK = 24
 #: A repair that keeps less than this fraction of the previous round's worst case is
 #: checked against fresh starts: a new scenario rarely costs more than a tenth of it.
 REPAIR_KEEPS = 0.9
+
+#: The fresh scan after a round adds the round's rows that break the design most, this many.
+FRESH_SCAN_NEW_ROWS = 2
+#: … and re-ranks this many of its best on every scenario.
+FRESH_SCAN_RERANK = 12
 
 #: A design must add at least this much worst-case damping to mode 1 to count as useful.
 MIN_USEFUL_GAIN_IN_DAMPING = 0.002
@@ -108,7 +114,8 @@ def _check_bounds(spec: TuningSpec) -> None:
                               f"not above highpass_hz = {spec.highpass_hz:g} Hz")
 
 
-def _starts(P: DesignSet, corner_idx: np.ndarray, variants, n_best: int = 3, say=None) -> list[ControllerParams]:
+def _starts(P: DesignSet, corner_idx: np.ndarray, variants, n_best: int = 3, say=None,
+            rerank: int = SCAN_RERANK) -> list[ControllerParams]:
     """Coarse scan of (variant, sign, low-pass, delay, gain) on a few scenarios, batched;
     ``say(text)`` is told how many of the scan's designs are done (a detail of the stage)."""
     sub = P.plants.bank.subset(corner_idx)
@@ -149,8 +156,8 @@ def _starts(P: DesignSet, corner_idx: np.ndarray, variants, n_best: int = 3, say
                                                        lowpass_hz=float(L[i]))))
     found.sort(key=lambda t: -t[0])
     if say is not None and found:
-        say(f"scan: the best {min(len(found), SCAN_RERANK)} of {done} on all {P.plants.bank.poles.shape[0]} design scenarios")
-    found = _rerank(P, found[:SCAN_RERANK])
+        say(f"scan: the best {min(len(found), rerank)} of {done} on all {P.plants.bank.poles.shape[0]} design scenarios")
+    found = _rerank(P, found[:rerank])
     picks: list[ControllerParams] = []
     for z1, p in found:
         if all(_distinct(p, q) for q in picks):
@@ -188,13 +195,9 @@ def _solve(P: DesignSet, starts: list[ControllerParams], say=None) -> tuple[Cont
               "lowpass_hz": sp.lowpass_bounds_hz}
     best, best_z, sols = None, -np.inf, []
     for i, st in enumerate(starts):
-        ev = P.evaluation(st)  # needed below anyway, and it spares the NLP its first continuation
         tell = None if say is None else \
             (lambda k, i=i: say(f"optimise: start {i + 1} of {len(starts)}, IPOPT evaluation {k}"))
-        sol = solve_tuning_nlp(P.plants.bank, st, bounds=bounds, mode_bounds=P.floors, omega1=P.omega1,
-                               force_available_N=P.f_avail, design_acc=sp.design_acceleration_m_per_s2,
-                               start_poles=ev.z if ev.converged.all() else None, objective=P.objective,
-                               on_evaluation=tell)
+        sol = solve_on_binding_rows(P, st, bounds, on_evaluation=tell)
         sols.append(sol)
         for cand in (sol.params, st):  # the start is feasible: never return worse than it
             z1, marg, fr, ev = P.score(cand)
@@ -268,9 +271,11 @@ def tune(problem: Problem, loop: LoopModel, *, progress=None, compare_nominal: b
         bad = [s for m, s in worst if m < -sp.adversarial_tolerance]
         bad_rows, bad_corners = corner_violations(P, best, best_z, box, sp.adversarial_tolerance) if box else ([], [])
         bad_plants = variant_violations(P, best, best_z, plant_box, sp.adversarial_tolerance, plant_pool) if plant_box else None
-        # and between the vertices: the plants the compass searches reach (plant_refine.py)
+        # and between the vertices: the plants the compass searches reach (plant_refine.py),
+        # once the vertices hold (a round that adds vertices re-solves anyway, and the
+        # search from their least-margin rows is only meaningful for a design they accept)
         inside = interior_violations(plants, best, plant_box, sp, problem.bridge, P.floors,
-                                     plant_pool) if plant_box else None
+                                     plant_pool) if plant_box and bad_plants is None else None
         if inside is not None:
             bad_plants = inside if bad_plants is None else bad_plants.join(inside)
         if not bad and not bad_rows and bad_plants is None:
@@ -300,7 +305,8 @@ def tune(problem: Problem, loop: LoopModel, *, progress=None, compare_nominal: b
             # start can wander to a poor corner of the plane: set-up B once went from
             # 7.07 % to 2.76 % so): start afresh on it, and from the first round's starts
             n = len(scs)
-            fresh = _starts(P, _scan_scenarios(plants, np.arange(n - len(bad) - len(bad_rows), n)), variants, n_best=2)
+            fresh = _starts(P, _scan_scenarios(plants, _worst_new_rows(P, best, best_z, n - len(bad) - len(bad_rows))),
+                            variants, n_best=2, rerank=FRESH_SCAN_RERANK)
             again = fresh + [q for q in first_starts if all(_distinct(q, f) for f in fresh)]
             if repaired:
                 # repaired, but the worst case fell by more than a tenth (a box's corners do
@@ -398,6 +404,20 @@ def tune(problem: Problem, loop: LoopModel, *, progress=None, compare_nominal: b
         objective_reference_rad_s=P.objective.w_ref_rad_s, scenario_space=declared, evidence=evidence,
         margins=margins, uncertainty=_uncertainty_record(sp, box, box_check, plant_box, plant_check),
         loop_margins=loop_m, jitter=jitter)
+
+
+def _worst_new_rows(P: DesignSet, design: ControllerParams, target: float, first_new: int) -> np.ndarray:
+    """Of the rows from ``first_new`` on (a round's additions), the :data:`FRESH_SCAN_NEW_ROWS`
+    that ``design`` breaks most (objective below ``target`` or another mode below its floor):
+    the fresh scan's extra scenarios. The scan's cost grows faster than its row count, and
+    the re-ranking on every scenario judges what the scan found."""
+    ev = P.evaluation(design)
+    new = np.arange(first_new, len(P.plants.bank))
+    live = P.plants.bank.other_modes[new]
+    margin = np.minimum(P.objective.of(ev)[new] - target,
+                        np.where(live, ev.zeta[new] - P.floors[None, :], np.inf).min(axis=1))
+    margin = np.where(ev.converged[new].all(axis=1), margin, -np.inf)
+    return new[np.argsort(margin, kind="stable")[:FRESH_SCAN_NEW_ROWS]]
 
 
 def _scan_scenarios(plants: ScenarioPlants, extra=()) -> np.ndarray:
