@@ -71,24 +71,33 @@ def run(smoke: bool = False) -> list[Row]:
             baseline=100 * best, baseline_what=f"best on the {n_grid}×{n_grid} grid", target="≥ grid − 0.05 pp",
             met=res.worst_case_zeta1 >= best - 0.0005),
     ]
-    # issue 21: the same tuning with a declared box (−5 … +10 ms of loop delay, gain 0.8–1.2)
+    # issue 21: the same tuning with a declared box (−5 … +10 ms of loop delay, gain 0.8–1.2),
+    # and with docs/control.md's box of plants (16 rebuilt vertices), alternating
     boxed = replace(problem, tuning=replace(problem.tuning, extra_loop_delay_s=(-0.005, 0.010),
                                             actuator_gain_range=(0.8, 1.2)))
-    t0 = time.perf_counter()
-    res_box = tune(boxed, loop, compare_nominal=False, certify=False)
-    t_box = time.perf_counter() - t0
-    rows.append(Row(f"  with a declared box (−5 … +10 ms, gain 0.8–1.2; worst ζ1 {100 * res_box.worst_case_zeta1:.2f} %)",
-                    t_box, "s", target="< 10 s", met=t_box < 10))
-    if not smoke:  # and with the plant declared (docs/control.md's box: 16 rebuilt vertices)
-        plants = replace(problem, tuning=replace(problem.tuning, prestress_range_N=(270e3, 330e3),
-                                                 mass_scale_range=(0.95, 1.05), force_loop_time_scale=(0.8, 1.5),
-                                                 sample_jitter_s=2e-4))
-        t0 = time.perf_counter()
-        res_pl = tune(plants, loop, compare_nominal=False, certify=False)
-        t_pl = time.perf_counter() - t0
+    plants = replace(problem, tuning=replace(problem.tuning, prestress_range_N=(270e3, 330e3),
+                                             mass_scale_range=(0.95, 1.05), force_loop_time_scale=(0.8, 1.5),
+                                             sample_jitter_s=2e-4))
+
+    def box_tuning():
+        out["box"] = tune(boxed, loop, compare_nominal=False, certify=False)
+
+    def plant_tuning():
+        out["plants"] = tune(plants, loop, compare_nominal=False, certify=False)
+
+    if smoke:
+        t_box, t_pl = alternate(box_tuning, lambda: None, repeat=1)[0], None
+    else:
+        t_box, t_pl = alternate(box_tuning, plant_tuning, repeat=3)
+    per_nominal = f"the nominal tuning of this run, {t_opt:.3g} s"
+    rows.append(Row(f"  with a declared box (−5 … +10 ms, gain 0.8–1.2; worst ζ1 {100 * out['box'].worst_case_zeta1:.2f} %), "
+                    f"{spread(t_box)}", float(np.median(t_box)), "s", baseline=t_opt, baseline_what=per_nominal,
+                    target="< 10 s", met=float(np.median(t_box)) < 10))
+    if t_pl is not None:
         rows.append(Row("  with a declared box of plants (prestress ±10 %, mass ±5 %, force loop ×0.8–1.5, "
-                        f"±0.2 ms jitter; worst ζ1 {100 * res_pl.worst_case_zeta1:.2f} %)", t_pl, "s",
-                        target="< 10 s", met=t_pl < 10))
+                        f"±0.2 ms jitter; worst ζ1 {100 * out['plants'].worst_case_zeta1:.2f} %), {spread(t_pl)}",
+                        float(np.median(t_pl)), "s", baseline=t_opt, baseline_what=per_nominal,
+                        target="< 10 s", met=float(np.median(t_pl)) < 10))
     if not smoke:  # issue 18: what one BLAS thread (ribbonopt/threads.py) is worth, alternating
         import os
 

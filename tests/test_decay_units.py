@@ -157,3 +157,43 @@ def test_coarse_sampling_leans_on_the_peak_interpolation():
     assert est.n_cycles == pytest.approx((window[1] - window[0]) / fs * fd, abs=2.0)  # partial ends
     lo, hi = est.frequency_ci95_hz
     assert lo < fd < hi and hi - lo < 2e-3 * F
+
+
+@pytest.mark.parametrize("modes, noise", [(((F, ZETA, 1.0),), 0.01), (((F, ZETA, 1.0), (1.45, 0.008, 0.5)), 0.02)])
+def test_the_damped_sine_fit_is_the_least_squares_minimum(modes, noise):
+    """The Levenberg–Marquardt loop must end at the least-squares minimum of its own data,
+    not merely near the truth: scipy's MINPACK (an independent implementation) from the
+    true parameters on the same window and samples reaches the same minimum. Its stopping
+    test claims the parameters settled to about 3e-6 relative; 1e-5 is that claim."""
+    from scipy.optimize import least_squares
+
+    from ribbonopt.identify.decay import _decimate
+
+    rng = np.random.default_rng(11)
+    t = np.arange(0, 30.0, 1 / FS)
+    y = 0.003 + noise * rng.standard_normal(t.size)
+    truth = []
+    for f, z, a in modes:
+        w = 2 * math.pi * f
+        y = y + a * np.exp(-z * w * t) * np.cos(w * math.sqrt(1 - z * z) * t)
+        truth += [a, 0.0, f * 1.0002, z * 1.05]  # a start off the truth: the minimum is elsewhere anyway
+    window = (int(1.0 * FS), int(25.0 * FS))
+    fit = damped_sine_fit(t, y, [m[0] for m in modes], window=window)
+    # the fit's data, as damped_sine_fit makes it: low-passed at 3 × the highest frequency,
+    # decimated, cut to the window, time from the window's start
+    fmax = max(m[0] for m in modes)
+    td, yd = _decimate(t, y, fmax * 1.3)
+    keep = (td >= t[window[0]]) & (td <= t[window[1]])
+    td, yd = td[keep] - t[window[0]], yd[keep]
+    # the window starts at 1 s: the amplitudes there are the truth's decayed, in phase
+    x0 = np.array(truth + [0.0])
+    ref = least_squares(lambda th: _model_and_jacobian(th, td, jacobian=False)[0] - yd, x0,
+                        jac=lambda th: _model_and_jacobian(th, td)[1], method="lm", xtol=1e-15, ftol=1e-15,
+                        gtol=1e-15, max_nfev=10000)
+    assert ref.success
+    for m, est in enumerate(fit):
+        assert est.frequency_hz == pytest.approx(ref.x[4 * m + 2], rel=1e-5)
+        assert est.zeta == pytest.approx(ref.x[4 * m + 3], rel=1e-5)
+        assert est.amplitude == pytest.approx(math.hypot(ref.x[4 * m], ref.x[4 * m + 1]), rel=1e-5)
+    # the residual RMS the fit reports is that of the minimum
+    assert fit[0].rms_residual == pytest.approx(math.sqrt(2 * ref.cost / (td.size - x0.size)), rel=1e-6)
