@@ -197,3 +197,13 @@ def test_the_damped_sine_fit_is_the_least_squares_minimum(modes, noise):
         assert est.amplitude == pytest.approx(math.hypot(ref.x[4 * m], ref.x[4 * m + 1]), rel=1e-5)
     # the residual RMS the fit reports is that of the minimum
     assert fit[0].rms_residual == pytest.approx(math.sqrt(2 * ref.cost / (td.size - x0.size)), rel=1e-6)
+    # and its 95 % intervals are ±1.96 σ of the Newey–West covariance there, per mode
+    # (the covariance's own tests are above; here, which of its entries each interval takes)
+    r = _model_and_jacobian(ref.x, td, jacobian=False)[0] - yd
+    cov = _hac_covariance(_model_and_jacobian(ref.x, td)[1], r, td.size - x0.size)
+    for m, est in enumerate(fit):
+        sf, sz = math.sqrt(cov[4 * m + 2, 4 * m + 2]), math.sqrt(cov[4 * m + 3, 4 * m + 3])
+        for (lo, hi), centre, sigma in ((est.frequency_ci95_hz, est.frequency_hz, sf), (est.zeta_ci95, est.zeta, sz)):
+            assert (lo + hi) / 2 == pytest.approx(centre, rel=1e-12)
+            # the half-width to 1e-3: the fit's minimum and MINPACK's differ by 1e-5
+            assert (hi - lo) / 2 == pytest.approx(1.959964 * sigma, rel=1e-3)

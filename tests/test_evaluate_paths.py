@@ -102,3 +102,56 @@ def test_rows_with_different_transport_delays_keep_them_when_stacked_and_subset(
         np.testing.assert_allclose(z_mixed[i], z_alone, rtol=0, atol=1e-9)
         np.testing.assert_allclose(evaluate(mixed.bank.subset([i]), DESIGN).zeta[0], z_alone, rtol=0, atol=1e-9)
     assert abs(z_mixed[0, 0] - z_mixed[1, 0]) > 1e-5  # a sample more of delay is another loop (9e-5 here)
+
+
+#: Designs on set-up B whose continuation, without the step control (no step taken again
+#: after a suspect corrector), converges on another root: found by a seeded search of 800
+#: designs over the tuning bounds, (variant, sign, gain N s/m, delay s, low-pass Hz).
+JUMPING_DESIGNS_B = [
+    ("velocity", -1.0, 11847.59, 0.309558, 1.140067),
+    ("velocity", 1.0, 12582.44, 0.384989, 27.66945),
+    ("acceleration", -1.0, 6746.089, 0.0225372, 22.48618),
+    ("acceleration", -1.0, 11314.33, 0.224684, 4.182519),
+    ("acceleration", -1.0, 12993.85, 0.120599, 29.36838),
+]
+
+
+@pytest.fixture(scope="module")
+def bank_b():
+    from ribbonopt.actuator.force_control import equivalent_loop
+    from ribbonopt.control.bank import build_plants
+    from ribbonopt.control.scenarios import ScenarioSpace, design_scenarios
+    from ribbonopt.control.tuning import _directions
+    from ribbonopt.model.analysis import build_chain
+    from ribbonopt.problem.loader import load_problem
+
+    from conftest import DEFAULT_PROBLEM
+
+    p = load_problem(DEFAULT_PROBLEM.parent / "tub_setup_b.toml")
+    ch = build_chain(p)
+    space = ScenarioSpace(p.bridge.length_m, p.tuning.max_pedestrians, p.tuning.pedestrian_mass_range_kg)
+    return p.tuning, build_plants(p, design_scenarios(space, n_random=4, seed=3), equivalent_loop(p).equivalent,
+                                  p.tuning.sample_time_s, chain=ch, directions=_directions(p, ch, 0, 0)).bank
+
+
+@pytest.mark.parametrize("variant, sign, gain, delay, lowpass", JUMPING_DESIGNS_B)
+def test_the_step_control_keeps_each_pole_on_its_own_root(bank_b, variant, sign, gain, delay, lowpass):
+    """Set-up B's close modes: six steps without the step control end on another root (a
+    converged one: the residual test cannot tell), the tuner's continuation does not. The
+    reference is the same path in 240 steps without step control, where no step comes
+    near another root (it agrees with 120 steps to 1e-12)."""
+    from ribbonopt.control.evaluate import evaluate_batch
+    from ribbonopt.control.structure import ControllerParams
+
+    spec, bank = bank_b
+    base = ControllerParams((1.0,), 0.1, spec.highpass_hz, 2.0, variant=variant, signs=(sign,),
+                            sample_time_s=spec.sample_time_s)
+    args = (bank, base, [gain], [delay], [lowpass])
+    fine = evaluate_batch(*args, steps=240, newton=8, refinements=0)
+    assert fine.converged.all()
+    np.testing.assert_allclose(evaluate_batch(*args, steps=120, newton=8, refinements=0).z, fine.z, rtol=0, atol=1e-12)
+    bare = evaluate_batch(*args, refinements=0)
+    assert np.abs(bare.z - fine.z).max() > 1e-3  # without the step control it does jump (or this tests nothing)
+    tuned = evaluate_batch(*args)
+    assert tuned.converged.all()
+    np.testing.assert_allclose(tuned.z, fine.z, rtol=0, atol=1e-10)
