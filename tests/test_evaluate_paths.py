@@ -113,6 +113,10 @@ JUMPING_DESIGNS_B = [
     ("acceleration", -1.0, 6746.089, 0.0225372, 22.48618),
     ("acceleration", -1.0, 11314.33, 0.224684, 4.182519),
     ("acceleration", -1.0, 12993.85, 0.120599, 29.36838),
+    # … and two on which only the bend test (a corrector far off a short tangent step)
+    # sees it: each of the other safeguards alone let no design of the 800 jump
+    ("acceleration", 1.0, 14132.16, 0.164868, 18.22336),
+    ("acceleration", 1.0, 10331.6, 0.286376, 27.34177),
 ]
 
 
