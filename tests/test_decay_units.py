@@ -207,3 +207,57 @@ def test_the_damped_sine_fit_is_the_least_squares_minimum(modes, noise):
             assert (lo + hi) / 2 == pytest.approx(centre, rel=1e-12)
             # the half-width to 1e-3: the fit's minimum and MINPACK's differ by 1e-5
             assert (hi - lo) / 2 == pytest.approx(1.959964 * sigma, rel=1e-3)
+
+
+def test_hac_covariance_is_the_bartlett_newey_west_estimator_its_docstring_states():
+    """By value, written out the textbook way: residual autocorrelation ρ_k; the lag
+    window L = min(n/4, 2 × (first k ≥ 1 with |ρ_k| < 0.05)); S = Σ_{|l| ≤ L} (1 − |l|/(L+1))
+    Σ_i g_i g_{i−l}ᵀ with g_i = J_i r_i, scaled by n/dof; cov = H⁻¹ S H⁻¹, H = JᵀJ. The
+    AR(1) residual with ρ = 0.9 falls below 0.05 near k = 28 and below 0.07 a few lags
+    earlier, so the threshold decides L."""
+    rng = np.random.default_rng(21)
+    n = 6000
+    J = np.column_stack([np.ones(n), np.linspace(-1, 1, n), np.sin(np.linspace(0, 9, n))])
+    e = np.empty(n)
+    e[0] = rng.standard_normal()
+    for k in range(1, n):
+        e[k] = 0.9 * e[k - 1] + rng.standard_normal()
+    dof = n - 3
+    rc = e - e.mean()
+    rho = [float(rc[k:] @ rc[:n - k] / (rc @ rc)) for k in range(200)]
+    first = next(k for k in range(1, 200) if abs(rho[k]) < 0.05)
+    assert next(k for k in range(1, 200) if abs(rho[k]) < 0.07) < first  # the threshold matters here
+    L = min(n // 4, 2 * first)
+    g = J * e[:, None]
+
+    def lagged(lag):  # Σ_i g_i g_{i−lag}ᵀ over the i where both exist
+        return g[lag:].T @ g[:n - lag] if lag >= 0 else lagged(-lag).T
+
+    S = sum((1 - abs(lag) / (L + 1)) * lagged(lag) for lag in range(-L, L + 1))
+    Hinv = np.linalg.inv(J.T @ J)
+    np.testing.assert_allclose(_hac_covariance(J, e, dof), Hinv @ (S * n / dof) @ Hinv, rtol=1e-10)
+
+
+def test_the_log_decrement_interval_is_the_weighted_line_fit_s(monkeypatch):
+    """Peaks whose amplitudes alternate ±1 % about e^{−ζω t}: the line through ln a_k,
+    weighted by a_k/max a, and its covariance scaled by the residuals on n − 2 degrees of
+    freedom (numpy's polyfit, an independent implementation) give ζ and its interval. The
+    band-pass is taken out (so the peaks are the record's samples: 160 a period, one at
+    each crest)."""
+    import ribbonopt.identify.decay as D
+
+    monkeypatch.setattr(D, "bandpass", lambda y, fs, f0, band=None: y)
+    f, zeta = 1.25, 0.005
+    t = np.arange(0, 24.0, 1 / FS)
+    w = 2 * math.pi * f
+    y = np.exp(-zeta * w * t) * (1 + 0.01 * np.cos(math.pi * f * t)) * np.cos(w * t)
+    est = log_decrement(t, y, f, window=(int(0.5 * FS), int(23.7 * FS)))
+    k = np.arange(1, 24 * 1.25 - 0.5)  # the crests at t = k / f inside the window: k = 1 … 29
+    k = k[(k / f >= 0.5) & (k / f <= 23.7 - 1 / FS)]
+    amp = np.exp(-zeta * w * k / f) * (1 + 0.01 * np.cos(math.pi * k))
+    coef, cov = np.polyfit(np.arange(k.size), np.log(amp), 1, w=amp / amp.max(), cov=True)
+    assert est.n_cycles == k.size - 1
+    assert est.zeta == pytest.approx(-coef[0] / (2 * math.pi), rel=1e-4)
+    half = 1.959964 * math.sqrt(cov[0, 0]) / (2 * math.pi)
+    assert (est.zeta_ci95[1] - est.zeta_ci95[0]) / 2 == pytest.approx(half, rel=1e-3)
+    assert est.frequency_hz == pytest.approx(f, rel=1e-6)
