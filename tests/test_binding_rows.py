@@ -115,6 +115,7 @@ def test_the_corners_from_the_nominal_poles_are_the_corners_from_zero_gain(desig
     assert near.converged.all()
     np.testing.assert_allclose(near.z, fresh.z, rtol=0, atol=1e-10)
     np.testing.assert_allclose(near.zeta, fresh.zeta, rtol=0, atol=1e-8)
+    np.testing.assert_allclose(near.frequency_hz, fresh.frequency_hz, rtol=1e-9)
     # a row without poles to start from is continued from g = 0 too
     z0 = nominal.z[rows].copy()
     z0[0, 0] = np.nan
