@@ -60,7 +60,7 @@ def test_release_decay_of_the_model_meets_the_accuracy_targets(decay, snr, zeta_
 def _coverage(decay, seeds: int):
     """Per interval (seed × modes 1, 3, 5 × ζ and f at 20 dB): does it hold the truth, and
     would it with 15 % less width."""
-    hits, narrow = [], []
+    hits, narrow, wide = [], [], []
     for seed in range(seeds):
         an = _analyse(decay, 20, 100 + seed)
         for mode, m in zip((1, 3, 5), _match(an, decay.true_hz[[0, 2, 4]])):
@@ -69,7 +69,9 @@ def _coverage(decay, seeds: int):
                 hits.append(lo <= truth <= hi)
                 half = 0.85 * (hi - lo) / 2
                 narrow.append(v - half <= truth <= v + half)
-    return hits, narrow
+                half = 1.15 * (hi - lo) / 2
+                wide.append(v - half <= truth <= v + half)
+    return hits, narrow, wide
 
 
 def test_confidence_intervals_cover_the_truth(decay):
@@ -77,7 +79,7 @@ def test_confidence_intervals_cover_the_truth(decay):
     be at least 0.85 and the intervals no wider than needed (coverage ≤ 1 with the
     width checked): a 15 % narrowing of the intervals lowers the measured rate below
     the bound (shown by the second assertion)."""
-    hits, hits_narrow = _coverage(decay, 16)
+    hits, hits_narrow, _ = _coverage(decay, 16)
     assert np.mean(hits) >= 0.85, np.mean(hits)
     assert np.mean(hits_narrow) < np.mean(hits)
 
@@ -89,11 +91,14 @@ def test_interval_coverage_detects_a_15_percent_narrowing(decay):
     scatters by about 0.006, so the bound 0.935 is 2.5 σ below it. Intervals 15 % too
     narrow (as the Newey–West lags dropped would give, 17 %) cover about 0.90 for a
     Gaussian error, and fail the bound: the same intervals narrowed by 15 % show it.
+    Intervals wider than they need be are held too: 0.975 is 4 σ above 0.95, and
+    intervals 15 % too wide cover about 0.976 (as the same intervals widened show).
     Measured: 0.9625, narrowed 0.918."""
-    hits, narrow = _coverage(decay, 200)
+    hits, narrow, wide = _coverage(decay, 200)
     assert len(hits) == 1200
-    assert np.mean(hits) >= 0.935, np.mean(hits)
+    assert 0.935 <= np.mean(hits) <= 0.975, np.mean(hits)
     assert np.mean(narrow) < 0.935, np.mean(narrow)
+    assert np.mean(wide) > 0.975, np.mean(wide)
 
 
 def test_paper_method_and_fit_agree_on_a_clean_decay(decay):
