@@ -132,3 +132,18 @@ def test_a_row_below_the_bound_is_reported_as_broken(design_set):
     posed = np.setdiff1d(np.arange(len(J)), [worst])
     assert list(BR._violated_rows(P, DESIGN, float(J[posed].min()), posed)) == [worst]
     assert BR._violated_rows(P, DESIGN, float(J.min()), posed).size == 0
+
+
+def test_a_jump_that_has_not_converged_is_refused(design_set):
+    """One Newton step from poles 1e-7 off moves them by about 1e-7: not the 1e-9 the
+    acceptance asks, so every row must be refused and left to the continuation, even
+    though the step took the residual close to zero (Newton squares the error)."""
+    import ribbonopt.control.evaluate as E
+
+    P = design_set()
+    nominal = P.evaluation(DESIGN)
+    bank = P.plants.bank
+    _, ok = E._newton_rows(bank, DESIGN, nominal.z * (1 + 1e-7), 1)
+    assert not ok.any()
+    _, ok = E._newton_rows(bank, DESIGN, nominal.z, 1)  # from the poles themselves: every row
+    assert ok.all()
