@@ -11,16 +11,14 @@ import dataclasses
 import numpy as np
 import pytest
 
+from test_objectives import design_set_on, seeded_design_plants
 from test_plant_uncertainty import DESIGN
 
 import ribbonopt.control.binding_rows as BR
-from ribbonopt.actuator.force_control import equivalent_loop
-from ribbonopt.control.bank import at_corners, build_plants
+import ribbonopt.control.evaluate as E
+from ribbonopt.control.bank import at_corners
 from ribbonopt.control.design_set import DesignSet
 from ribbonopt.control.evaluate import evaluate, evaluate_near
-from ribbonopt.control.scenarios import ScenarioSpace, design_scenarios
-from ribbonopt.control.tuning import _available_force_along, _directions, design_floors
-from ribbonopt.model.analysis import build_chain
 
 #: The loop box of the benchmark, in samples of 1 ms and gain factors.
 BOX = [(-5, 0.8), (-5, 1.0), (-5, 1.2), (0, 0.8), (0, 1.2), (10, 0.8), (10, 1.0), (10, 1.2)]
@@ -29,18 +27,9 @@ BOX = [(-5, 0.8), (-5, 1.0), (-5, 1.2), (0, 0.8), (0, 1.2), (10, 0.8), (10, 1.0)
 @pytest.fixture(scope="module")
 def design_set(default_problem):
     """Eight pedestrian scenarios and the empty deck at every corner of the loop box."""
-    p = default_problem
-    chain = build_chain(p)
-    dirs = _directions(p, chain, 0, 0)
-    space = ScenarioSpace(p.bridge.length_m, p.tuning.max_pedestrians, p.tuning.pedestrian_mass_range_kg)
-    plants = build_plants(p, design_scenarios(space, n_random=4, seed=3), equivalent_loop(p).equivalent,
-                          p.tuning.sample_time_s, chain=chain, directions=dirs)
+    plants, dirs = seeded_design_plants(default_problem)
     plants = plants.join(at_corners(plants, [0] * len(BOX), BOX))
-
-    def make() -> DesignSet:
-        return DesignSet(p.tuning, plants, design_floors(p.tuning, plants.open_loop_zeta),
-                         2 * np.pi * plants.open_loop_hz[:, 0], _available_force_along(p, dirs), 0, 0, dirs)
-    return make
+    return lambda: design_set_on(default_problem, plants, dirs)
 
 
 BOUNDS = {"gain": (0.0, 20000.0), "delay_samples": (20.0, 400.0), "lowpass_hz": (1.4, 10.0)}
@@ -74,18 +63,20 @@ def test_rows_the_answer_breaks_are_added_until_it_breaks_none(design_set, monke
     monkeypatch.setattr(BR, "OBJECTIVE_BAND_MIN", 0.0)
     monkeypatch.setattr(BR, "FLOOR_BAND", -np.inf)
     P = design_set()
-    seen = []
+    seen, passes = [], []
     real = BR.solve_tuning_nlp
 
     def spy(bank, *a, **k):
         seen.append(len(bank))
-        return real(bank, *a, **k)
+        passes.append(real(bank, *a, **k))
+        return passes[-1]
 
     monkeypatch.setattr(BR, "solve_tuning_nlp", spy)
     sol = BR.solve_on_binding_rows(P, DESIGN, BOUNDS)
     assert seen[0] <= 2 and len(seen) >= 2 and seen == sorted(seen)  # rows were added, never removed
     _meets_every_row(P, sol.params, sol.t)
-    assert sol.evaluations >= 2 * len(seen)  # every pass counted (each evaluates at least twice)
+    # every pass counted
+    assert (sol.iterations, sol.evaluations) == (sum(q.iterations for q in passes), sum(q.evaluations for q in passes))
     monkeypatch.undo()
     whole = BR.solve_on_binding_rows(design_set(), DESIGN, BOUNDS)
     assert abs(P.score(sol.params)[0] - design_set().score(whole.params)[0]) < 1e-4
@@ -107,7 +98,6 @@ def test_the_corners_from_the_nominal_poles_are_the_corners_from_zero_gain(desig
     bank = P.plants.bank.at_corners(rows, cs[:, 0].astype(int), cs[:, 1])
     fresh = evaluate(bank, DESIGN)
     assert fresh.converged.all()
-    import ribbonopt.control.evaluate as E
     _, jumped = E._newton_rows(bank, DESIGN, nominal.z[rows], 8)
     # both paths are taken: most corners jump, some move too far and are continued
     assert 0 < jumped.sum() < len(rows)
@@ -138,7 +128,6 @@ def test_a_jump_that_has_not_converged_is_refused(design_set):
     """One Newton step from poles 1e-7 off moves them by about 1e-7: not the 1e-9 the
     acceptance asks, so every row must be refused and left to the continuation, even
     though the step took the residual close to zero (Newton squares the error)."""
-    import ribbonopt.control.evaluate as E
 
     P = design_set()
     nominal = P.evaluation(DESIGN)

@@ -172,11 +172,11 @@ def test_the_damped_sine_fit_is_the_least_squares_minimum(modes, noise):
     rng = np.random.default_rng(11)
     t = np.arange(0, 30.0, 1 / FS)
     y = 0.003 + noise * rng.standard_normal(t.size)
-    truth = []
+    start = []
     for f, z, a in modes:
         w = 2 * math.pi * f
         y = y + a * np.exp(-z * w * t) * np.cos(w * math.sqrt(1 - z * z) * t)
-        truth += [a, 0.0, f * 1.0002, z * 1.05]  # a start off the truth: the minimum is elsewhere anyway
+        start += [a, 0.0, f * 1.0002, z * 1.05]  # off the truth: the noise moves the minimum anyway
     window = (int(1.0 * FS), int(25.0 * FS))
     fit = damped_sine_fit(t, y, [m[0] for m in modes], window=window)
     # the fit's data, as damped_sine_fit makes it: low-passed at 3 × the highest frequency,
@@ -185,8 +185,7 @@ def test_the_damped_sine_fit_is_the_least_squares_minimum(modes, noise):
     td, yd = _decimate(t, y, fmax * 1.3)
     keep = (td >= t[window[0]]) & (td <= t[window[1]])
     td, yd = td[keep] - t[window[0]], yd[keep]
-    # the window starts at 1 s: the amplitudes there are the truth's decayed, in phase
-    x0 = np.array(truth + [0.0])
+    x0 = np.array(start + [0.0])
     ref = least_squares(lambda th: _model_and_jacobian(th, td, jacobian=False)[0] - yd, x0,
                         jac=lambda th: _model_and_jacobian(th, td)[1], method="lm", xtol=1e-15, ftol=1e-15,
                         gtol=1e-15, max_nfev=10000)

@@ -30,19 +30,31 @@ def test_the_registry_and_the_schema_name_the_same_objectives():
     assert TuningSpec().objective == "worst_zeta1"
 
 
-@pytest.fixture(scope="module")
-def design_set(default_problem):
-    p = default_problem
+def seeded_design_plants(p):
+    """The plants of eight design scenarios of ``p`` (the seeded draw the tuner makes with
+    seed 3 and 4 random ones) and the loop's directions."""
     chain = build_chain(p)
     dirs = _directions(p, chain, 0, 0)
     space = ScenarioSpace(p.bridge.length_m, p.tuning.max_pedestrians, p.tuning.pedestrian_mass_range_kg)
     scs = design_scenarios(space, n_random=4, seed=3)
-    plants = build_plants(p, scs, equivalent_loop(p).equivalent, p.tuning.sample_time_s, chain=chain, directions=dirs)
+    return build_plants(p, scs, equivalent_loop(p).equivalent, p.tuning.sample_time_s, chain=chain,
+                        directions=dirs), dirs
+
+
+def design_set_on(p, plants, dirs, spec=None) -> DesignSet:
+    """The tuner's design set of ``plants`` (floors, ω₁, force range as tune makes them)."""
+    spec = spec or p.tuning
+    return DesignSet(spec, plants, design_floors(spec, plants.open_loop_zeta), 2 * np.pi * plants.open_loop_hz[:, 0],
+                     _available_force_along(p, dirs), 0, 0, dirs)
+
+
+@pytest.fixture(scope="module")
+def design_set(default_problem):
+    p = default_problem
+    plants, dirs = seeded_design_plants(p)
 
     def make(objective: str) -> DesignSet:
-        spec = dataclasses.replace(p.tuning, objective=objective)
-        return DesignSet(spec, plants, design_floors(spec, plants.open_loop_zeta), 2 * np.pi * plants.open_loop_hz[:, 0],
-                         _available_force_along(p, dirs), 0, 0, dirs)
+        return design_set_on(p, plants, dirs, dataclasses.replace(p.tuning, objective=objective))
 
     return make
 

@@ -97,7 +97,7 @@ def adversary(P: DesignSet, problem: Problem, chain, params: ControllerParams, t
         # screening many candidates needs ranks, not digits: a shorter continuation
         ev = evaluate(bank, params, steps=4, newton=3) if quick else evaluate(bank, params)
         m1 = P.objective.of(ev) - target
-        mo = np.where(bank.other_modes, ev.zeta - P.floors[None, :], np.inf).min(axis=1)
+        mo = P.floor_margins(ev, bank)
         return np.minimum(m1, mo)
 
     def margin_of(scs, quick=False):

@@ -19,7 +19,7 @@ import numpy as np
 
 from ribbonopt.control.design_set import DesignSet
 from ribbonopt.control.evaluate import Evaluation
-from ribbonopt.control.nlp import NlpSolution, force_amplitude_N, solve_tuning_nlp
+from ribbonopt.control.nlp import NlpSolution, solve_tuning_nlp
 from ribbonopt.control.structure import ControllerParams
 
 __all__ = ["binding_rows", "solve_on_binding_rows", "OBJECTIVE_BAND", "OBJECTIVE_BAND_MIN", "FLOOR_BAND", "MAX_PASSES"]
@@ -48,15 +48,9 @@ def binding_rows(P: DesignSet, ev: Evaluation, params: ControllerParams) -> np.n
         return np.arange(n)
     J = P.objective.of(ev)
     near = J <= J.min() + max(OBJECTIVE_BAND * abs(J.min()), OBJECTIVE_BAND_MIN)
-    live = P.plants.bank.other_modes
-    margin = np.where(live, ev.zeta - P.floors[None, :], np.inf).min(axis=1)
-    near |= margin <= FLOOR_BAND
-    near[int(np.argmax(_force_ratio(P, params)))] = True
+    near |= P.floor_margins(ev) <= FLOOR_BAND
+    near[int(np.argmax(P.force_ratios(params)))] = True
     return np.nonzero(near)[0]
-
-
-def _force_ratio(P: DesignSet, params: ControllerParams) -> np.ndarray:
-    return force_amplitude_N(params, P.omega1, P.spec.design_acceleration_m_per_s2) / P.f_avail
 
 
 def _violated_rows(P: DesignSet, params: ControllerParams, t: float, posed: np.ndarray) -> np.ndarray:
@@ -67,10 +61,9 @@ def _violated_rows(P: DesignSet, params: ControllerParams, t: float, posed: np.n
     if not ev.converged.all():
         out |= ~ev.converged.all(axis=1)
     else:
-        live = P.plants.bank.other_modes
         out |= P.objective.of(ev) < t - SLACK
-        out |= np.where(live, ev.zeta - P.floors[None, :], np.inf).min(axis=1) < -SLACK
-    out |= _force_ratio(P, params) > 1 + SLACK
+        out |= P.floor_margins(ev) < -SLACK
+    out |= P.force_ratios(params) > 1 + SLACK
     out[posed] = False
     return np.nonzero(out)[0]
 

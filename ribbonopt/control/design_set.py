@@ -55,13 +55,22 @@ class DesignSet:
         self._evaluations[params] = ev
         return ev
 
+    def floor_margins(self, ev: Evaluation, bank=None) -> np.ndarray:
+        """Per row of ``ev``, the least margin of another mode to its floor (inf where no
+        other mode is constrained); ``bank`` the rows ``ev`` is of (default: the set's)."""
+        live = (self.plants.bank if bank is None else bank).other_modes
+        return np.where(live, ev.zeta - self.floors[None, :], np.inf).min(axis=1)
+
+    def force_ratios(self, params: ControllerParams) -> np.ndarray:
+        """Per row, the force demand at the design response over the force range."""
+        return force_amplitude_N(params, self.omega1, self.spec.design_acceleration_m_per_s2) / self.f_avail
+
     def score(self, params: ControllerParams):
         """(worst objective, worst margin of the other modes, force ratio, evaluation) on
         the set; the objective is ζ₁ unless the problem names another."""
         ev = self.evaluation(params)
-        live = self.plants.bank.other_modes
-        marg = (ev.zeta - self.floors[None, :])[live].min() if live.any() else np.inf
-        fr = float(np.max(force_amplitude_N(params, self.omega1, self.spec.design_acceleration_m_per_s2))) / self.f_avail
+        marg = self.floor_margins(ev).min()
+        fr = float(np.max(self.force_ratios(params)))
         if not ev.converged.all():
             return -np.inf, -np.inf, fr, ev
         return float(self.objective.of(ev).min()), float(marg), fr, ev

@@ -176,10 +176,9 @@ def _distinct(p: ControllerParams, q: ControllerParams) -> bool:
 def _rerank(P: DesignSet, found):
     """Score scan candidates on every design scenario; feasible ones first, best ζ1 first."""
     out = []
-    live = P.plants.bank.other_modes
     for z1, p in found:
         ev = evaluate(P.plants.bank, p, steps=4, newton=3)
-        marg = float(np.where(live, ev.zeta - P.floors[None, :], np.inf).min())
+        marg = float(P.floor_margins(ev).min())
         ok = bool(ev.converged.all())
         out.append(((ok and marg >= 0), float(P.objective.of(ev).min()) if ok else -np.inf, p))
     out.sort(key=lambda t: (not t[0], -t[1]))
@@ -413,9 +412,7 @@ def _worst_new_rows(P: DesignSet, design: ControllerParams, target: float, first
     the re-ranking on every scenario judges what the scan found."""
     ev = P.evaluation(design)
     new = np.arange(first_new, len(P.plants.bank))
-    live = P.plants.bank.other_modes[new]
-    margin = np.minimum(P.objective.of(ev)[new] - target,
-                        np.where(live, ev.zeta[new] - P.floors[None, :], np.inf).min(axis=1))
+    margin = np.minimum(P.objective.of(ev)[new] - target, P.floor_margins(ev)[new])
     margin = np.where(ev.converged[new].all(axis=1), margin, -np.inf)
     return new[np.argsort(margin, kind="stable")[:FRESH_SCAN_NEW_ROWS]]
 

@@ -68,7 +68,7 @@ def with_realisable_delay(spec: TuningSpec, problem: Problem) -> TuningSpec:
 
 def _margins(P: DesignSet, ev, bank, target: float) -> np.ndarray:
     m1 = P.objective.of(ev) - target
-    mo = np.where(bank.other_modes, ev.zeta - P.floors[None, :], np.inf).min(axis=1)
+    mo = P.floor_margins(ev, bank)
     return np.where(ev.converged.all(axis=1), np.minimum(m1, mo), -np.inf)
 
 
