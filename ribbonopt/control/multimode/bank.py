@@ -1,0 +1,90 @@
+"""The sampled multi-input multi-output plants of many scenarios, stacked, as the
+multivariable evaluation needs them: reduced to the controller's channels.
+
+Per scenario x_{k+1} = A_d x_k + G₀ u_{k−m} + G₁ u_{k−m−1}, y_k = C x_k + D u_{k−j}
+(:mod:`ribbonopt.control.plant`; j = m + 1 when the loop delay has a fractional part).
+With the channels' modal filter W and force distribution B the loop sees the c × c
+transfer matrix from the channels' outputs to their inputs,
+
+    M(z) = W C (zI − A_d)⁻¹ (G₀ B z^{−m} + G₁ B z^{−m−1}) + W D B z^{−j}
+         = z^{−m} (Σ_k a_k / (z − λ_k) − c₀ / z) + Q z^{−j},
+
+kept as poles λ_k of A_d and c × c residues (a_k = A0_k + A1_k / λ_k, c₀ = Σ A1_k / λ_k
+from the partial fractions of (A0_k + A1_k z⁻¹)/(z − λ_k)), so M and M' cost O(n c²)
+at any point. The state matrices are kept too, for the full-eigenvalue check.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+
+from ribbonopt.control.plant import SampledPlant
+
+__all__ = ["ChannelBank", "channel_bank"]
+
+
+@dataclass(frozen=True)
+class ChannelBank:
+    Ad: np.ndarray  # (S, n, n)
+    Gb0: np.ndarray  # (S, n, c)
+    Gb1: np.ndarray  # (S, n, c)
+    Cw: np.ndarray  # (S, c, n)
+    Q: np.ndarray  # (S, c, c)
+    m: int
+    j_d: int  # the output's feedthrough sees u_{k − j_d}
+    Ts: float
+    structural_z: np.ndarray  # (S, n_modes) open-loop structural poles, by frequency
+    lam: np.ndarray  # (S, n) eigenvalues of A_d
+    a: np.ndarray  # (S, n, c, c) residues
+    c0: np.ndarray  # (S, c, c)
+    struct_index: np.ndarray  # (S, n_modes): which λ each structural pole is
+
+    def __len__(self) -> int:
+        return self.Ad.shape[0]
+
+    def subset(self, rows) -> "ChannelBank":
+        r = np.asarray(rows, int)
+        return ChannelBank(self.Ad[r], self.Gb0[r], self.Gb1[r], self.Cw[r], self.Q[r], self.m, self.j_d, self.Ts,
+                           self.structural_z[r], self.lam[r], self.a[r], self.c0[r], self.struct_index[r])
+
+    def concat(self, other: "ChannelBank") -> "ChannelBank":
+        if (other.m, other.j_d, other.Ts) != (self.m, self.j_d, self.Ts) or other.Ad.shape[1:] != self.Ad.shape[1:]:
+            raise ValueError("banks of different loops cannot be joined")
+        cat = lambda k: np.concatenate([getattr(self, k), getattr(other, k)])  # noqa: E731
+        return ChannelBank(cat("Ad"), cat("Gb0"), cat("Gb1"), cat("Cw"), cat("Q"), self.m, self.j_d, self.Ts,
+                           cat("structural_z"), cat("lam"), cat("a"), cat("c0"), cat("struct_index"))
+
+    @cached_property
+    def frequency_gap(self) -> np.ndarray:
+        """Per mode, the distance in ω·Ts to the nearest neighbouring mode, (S, n_modes)."""
+        w = np.log(self.structural_z).imag
+        gap = np.full(w.shape, np.inf)
+        gap[:, :-1] = np.minimum(gap[:, :-1], np.diff(w, axis=1))
+        gap[:, 1:] = np.minimum(gap[:, 1:], np.diff(w, axis=1))
+        return gap
+
+
+def channel_bank(sampled: list[SampledPlant] | tuple[SampledPlant, ...], W: np.ndarray, B: np.ndarray) -> ChannelBank:
+    """``W`` channels × sensors, ``B`` pairs × channels."""
+    sp0 = sampled[0]
+    m = sp0.m
+    frac = sp0.cont.delay_s / sp0.Ts - m > 1e-12
+    if any(s.m != m or (s.cont.delay_s / s.Ts - s.m > 1e-12) != frac or s.Ad.shape != sp0.Ad.shape for s in sampled):
+        raise ValueError("every scenario's plant must have the same loop delay and size")
+    Ad = np.array([s.Ad for s in sampled])
+    Gb0, Gb1 = np.array([s.G0 @ B for s in sampled]), np.array([s.G1 @ B for s in sampled])
+    Cw = np.array([W @ s.C for s in sampled])
+    zs = np.array([np.exp(s.cont.open_loop_poles * s.Ts) for s in sampled])
+    lam, V = np.linalg.eig(Ad)
+    Vi = np.linalg.inv(V)
+    Cv = Cw @ V  # (S, c, n)
+    V0, V1 = Vi @ Gb0, Vi @ Gb1  # (S, n, c)
+    A1 = np.einsum("sik,skj->skij", Cv, V1)
+    a = np.einsum("sik,skj->skij", Cv, V0) + A1 / lam[:, :, None, None]  # A_d = e^{A Ts}: λ ≠ 0
+    c0 = (A1 / lam[:, :, None, None]).sum(axis=1)
+    idx = np.abs(zs[:, :, None] - lam[:, None, :]).argmin(axis=2)
+    return ChannelBank(Ad, Gb0, Gb1, Cw, np.array([W @ s.D @ B for s in sampled]), m, m + 1 if frac else m, sp0.Ts,
+                       zs, lam, a, c0, idx)

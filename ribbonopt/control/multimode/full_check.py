@@ -1,0 +1,49 @@
+"""The multivariable design checked the independent way: the exact closed loop with the
+controller as it runs (Lagrange delay lines, every channel's filter), all its
+eigenvalues by LAPACK, against the continuation's structural poles."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+from ribbonopt.control.closed_loop import close_loop, damping_of, z_to_s
+from ribbonopt.control.evaluate import Evaluation
+from ribbonopt.control.multimode.structure import MultiModeController
+
+__all__ = ["FullCheck", "full_check"]
+
+
+@dataclass(frozen=True)
+class FullCheck:
+    scenarios: int
+    spectral_radius: float  # the largest over the scenarios; < 1 is stable
+    largest_pole_distance: float  # |z_continuation − z_eig|, the largest
+    zeta_difference: float  # largest |ζ_continuation − ζ_eig|
+    controller_states: int
+
+    @property
+    def stable(self) -> bool:
+        return self.spectral_radius < 1.0
+
+    def to_json(self) -> dict:
+        return {"scenarios": self.scenarios, "spectral_radius": self.spectral_radius, "stable": self.stable,
+                "largest_pole_distance": self.largest_pole_distance, "zeta_difference": self.zeta_difference,
+                "controller_states": self.controller_states}
+
+
+def full_check(sampled, ctrl: MultiModeController, ev: Evaluation) -> FullCheck:
+    ss = ctrl.state_space()
+    n_sens = ss[1].shape[1]
+    rho, dist, dzeta = 0.0, 0.0, 0.0
+    for i, sp in enumerate(sampled):
+        cl = close_loop(sp, ss, np.eye(n_sens))
+        lam = np.linalg.eigvals(cl.A)
+        rho = max(rho, float(np.abs(lam).max()))
+        cost = np.abs(ev.z[i][:, None] - lam[None, :])
+        r, c = linear_sum_assignment(cost)
+        dist = max(dist, float(cost[r, c].max()))
+        dzeta = max(dzeta, float(np.abs(damping_of(z_to_s(lam[c], sp.Ts)) - ev.zeta[i][r]).max()))
+    return FullCheck(len(sampled), rho, dist, dzeta, int(ss[0].shape[0]))

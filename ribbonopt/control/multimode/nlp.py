@@ -1,0 +1,139 @@
+"""The joint solve: SLSQP on the epigraph of the worst weighted target damping.
+
+    max t   over θ = (g_j, τ_j, f_lp,j) per channel and t
+    s.t.    w_j ζ_{j,s}(θ) ≥ t        every target mode j, scenario s
+            ζ_{k,s}(θ) ≥ floor_k      every constrained mode k, scenario s
+            F_{a,s}(θ) ≤ F_avail,a    every pair a, scenario s
+
+with the exact gradients of :func:`~ribbonopt.control.multimode.evaluate.multi_gradient`.
+Each new θ warm-starts its poles from the last design (Newton, rejected and continued
+from zero gain where a pole would have jumped). With ``shared_delay`` one delay is tuned
+for every channel. ``extra_floors`` (mode → floor) adds floors on target modes (the
+Pareto front's ε-constraints).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import minimize
+
+from ribbonopt.control.multimode.design import MultiDesignSet
+from ribbonopt.control.multimode.structure import MultiModeController
+
+__all__ = ["JointSolution", "solve_joint"]
+
+#: constraint rows in percent of critical damping, the force in per cent of the range:
+#: SLSQP's tolerances are absolute
+PCT = 100.0
+
+
+@dataclass(frozen=True)
+class JointSolution:
+    controller: MultiModeController
+    objective: float
+    success: bool
+    iterations: int
+    evaluations: int
+    message: str
+
+
+class _Problem:
+    def __init__(self, P: MultiDesignSet, start: MultiModeController, bounds, shared_delay: bool, floors: np.ndarray,
+                 objective_modes: list[int], objective_weights: np.ndarray):
+        self.P, self.start, self.shared = P, start, shared_delay
+        c = len(start.channels)
+        self.c = c
+        (glo, ghi), (dlo, dhi), (llo, lhi) = bounds
+        self.scale = np.tile([max(ghi, 1.0), 0.1, 10.0], c)
+        lo = np.tile([glo, dlo, llo], c) / self.scale
+        hi = np.tile([ghi, dhi, lhi], c) / self.scale
+        # θ = M y: with a shared delay, every channel's τ is one variable
+        cols = [("delay",) if (k == 1 and shared_delay) else (j, k) for j in range(c) for k in range(3)]
+        keys = list(dict.fromkeys(cols))
+        self.M = np.zeros((3 * c, len(keys)))
+        for r, key in enumerate(cols):
+            self.M[r, keys.index(key)] = 1.0
+        self.ylo = np.array([lo[cols.index(k)] for k in keys])
+        self.yhi = np.array([hi[cols.index(k)] for k in keys])
+        self.floors = floors
+        self.obj_modes, self.wts = objective_modes, objective_weights
+        self.z = None
+        self.key, self.val = None, None
+        self.evals = 0
+
+    def ctrl(self, y) -> MultiModeController:
+        return self.start.with_vector(self.M @ y[:-1] * self.scale)
+
+    def y0(self) -> np.ndarray:
+        th = self.start.vector() / self.scale
+        y = np.linalg.lstsq(self.M, th, rcond=None)[0]
+        return np.clip(y, self.ylo, self.yhi)
+
+    def _rows(self, y):
+        k = y.tobytes()
+        if k == self.key:
+            return self.val
+        P = self.P
+        ctrl = self.ctrl(y)
+        ev = P.evaluation(ctrl, self.z)
+        self.evals += 1
+        t = y[-1]
+        if not ev.converged.all():
+            n = self._n_rows()
+            self.key, self.val = k, (-np.ones(n), np.zeros((n, len(y))))
+            return self.val
+        self.z = ev.z
+        _, dzeta = P.gradient(ctrl, ev)  # (S, modes, 3c)
+        dzeta = dzeta @ (self.M * self.scale[:, None])  # per y
+        tg = self.obj_modes
+        obj = PCT * ev.zeta[:, tg] * self.wts[None, :] - t
+        dobj = PCT * dzeta[:, tg, :] * self.wts[None, :, None]
+        live = np.isfinite(self.floors)
+        fl = PCT * (ev.zeta[:, live] - self.floors[None, live])
+        dfl = PCT * dzeta[:, live, :]
+        F, dF = P.channel_forces(ctrl)
+        absB = np.abs(P.B)
+        fr = F @ absB.T / P.f_avail_N[None, :]
+        dfr = np.einsum("sjp,aj->sap", dF, absB) / P.f_avail_N[None, :, None] @ (self.M * self.scale[:, None])
+        val = np.concatenate([obj.ravel(), fl.ravel(), PCT * (1 - fr).ravel()])
+        S = ev.zeta.shape[0]
+        jac = np.concatenate([np.concatenate([dobj.reshape(-1, dobj.shape[-1]), -np.ones((obj.size, 1))], 1),
+                              np.concatenate([dfl.reshape(-1, dfl.shape[-1]), np.zeros((fl.size, 1))], 1),
+                              np.concatenate([-PCT * dfr.reshape(-1, dfr.shape[-1]), np.zeros((S * absB.shape[0], 1))],
+                                             1)])
+        self.key, self.val = k, (val, jac)
+        return self.val
+
+    def _n_rows(self):
+        S = len(self.P.bank)
+        return S * len(self.obj_modes) + S * int(np.isfinite(self.floors).sum()) + S * self.P.B.shape[0]
+
+
+def solve_joint(P: MultiDesignSet, start: MultiModeController, bounds, *, shared_delay: bool = False,
+                extra_floors: dict[int, float] | None = None, objective_weights=None, max_iter: int = 80,
+                ) -> JointSolution:
+    """``bounds`` ((g_lo, g_hi), (τ_lo, τ_hi), (f_lo, f_hi)); ``objective_weights`` per
+    target (default the set's weights; a zero drops a target from the objective, which
+    the Pareto front uses with ``extra_floors``)."""
+    floors = P.floors.copy()
+    for k, f in (extra_floors or {}).items():
+        floors[k] = max(f, floors[k]) if np.isfinite(floors[k]) else f
+    wts = P.weights if objective_weights is None else np.asarray(objective_weights, float)
+    keep = wts > 0
+    modes = [t for t, k in zip(P.targets, keep) if k]
+    wts = wts[keep]
+    prob = _Problem(P, start, bounds, shared_delay, floors, modes, wts)
+    y0 = prob.y0()
+    ev0 = P.evaluation(prob.ctrl(np.r_[y0, 0.0]))
+    t0 = PCT * float((ev0.zeta[:, modes] * wts).min()) if ev0.converged.all() else 0.0
+    x0 = np.r_[y0, t0 - 0.01]
+    bnds = list(zip(prob.ylo, prob.yhi)) + [(-PCT, PCT)]
+    res = minimize(lambda x: (-x[-1], np.r_[np.zeros(len(x) - 1), -1.0]), x0, jac=True, method="SLSQP",
+                   bounds=bnds, constraints=[{"type": "ineq", "fun": lambda x: prob._rows(x)[0],
+                                              "jac": lambda x: prob._rows(x)[1]}],
+                   options={"maxiter": max_iter, "ftol": 1e-7})
+    ctrl = prob.ctrl(res.x)
+    return JointSolution(ctrl, float(res.x[-1]) / PCT, bool(res.success), int(res.nit), prob.evals, str(res.message))
+

@@ -1,0 +1,85 @@
+"""The trade-off between mode 1 and mode 2: a front of worst-case ζ₁ against
+worst-case ζ₂ by ε-constraints.
+
+The ends: the design that maximises ζ₁ alone and the one that maximises ζ₂ alone (every
+other target mode at the floor the non-target modes keep). Between them, for each ε on
+an even grid of ζ₂, the design that maximises ζ₁ with ζ₂ ≥ ε in every scenario, each
+solve started from its neighbour. So each point is a solved design, not an
+interpolation, and what mode 2's damping costs mode 1 can be read off the table.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ribbonopt.control.multimode.design import MultiDesignSet
+from ribbonopt.control.multimode.nlp import solve_joint
+from ribbonopt.control.multimode.structure import MultiModeController
+
+__all__ = ["ParetoFront", "ParetoPoint", "pareto_front"]
+
+
+@dataclass(frozen=True)
+class ParetoPoint:
+    epsilon_zeta2: float | None  # the ε-constraint on worst ζ₂ (None: an end)
+    zeta1: float  # worst-case ζ₁ of the design
+    zeta2: float
+    feasible: bool
+    controller: MultiModeController
+
+    def to_json(self) -> dict:
+        return {"epsilon_zeta2": self.epsilon_zeta2, "worst_zeta1": self.zeta1, "worst_zeta2": self.zeta2,
+                "feasible": self.feasible, "controller": self.controller.to_json()}
+
+
+@dataclass(frozen=True)
+class ParetoFront:
+    points: tuple[ParetoPoint, ...]  # by increasing ζ₂
+    design: tuple[float, float]  # (ζ₁, ζ₂) of the tuned design
+
+    def to_json(self) -> dict:
+        return {"points": [p.to_json() for p in self.points], "design": {"worst_zeta1": self.design[0],
+                                                                          "worst_zeta2": self.design[1]}}
+
+
+def _worst(P: MultiDesignSet, ctrl) -> tuple[float, float, bool]:
+    sc = P.score(ctrl)
+    z = sc.evaluation.zeta
+    return float(z[:, 0].min()), float(z[:, 1].min()), sc.feasible
+
+
+def pareto_front(P: MultiDesignSet, design: MultiModeController, bounds, n: int, *,
+                 shared_delay: bool = False, target_floor: float = 0.0) -> ParetoFront:
+    """``n`` points (ends included) for the set's first two target modes, which must be
+    modes 1 and 2; the other target modes keep ``target_floor`` (default: stable)."""
+    t = list(P.targets)
+    i1, i2 = t.index(0), t.index(1)
+    others = {m: target_floor for m in t if m not in (0, 1)}
+
+    def solve(start, w, floor1, floor2):
+        extra = dict(others)
+        extra[0], extra[1] = floor1, floor2
+        return solve_joint(P, start, bounds, shared_delay=shared_delay, extra_floors=extra,
+                           objective_weights=w).controller
+
+    w1 = np.zeros(len(t))
+    w1[i1] = 1.0
+    w2 = np.zeros(len(t))
+    w2[i2] = 1.0
+    tf = target_floor
+    a = solve(design, w1, tf, tf)
+    b = solve(design, w2, tf, tf)
+    za, zb = _worst(P, a), _worst(P, b)
+    points = [ParetoPoint(None, *za, a)]
+    prev = a
+    for eps in np.linspace(za[1], zb[1], n)[1:-1]:
+        c = solve(prev, w1, tf, float(eps))
+        zc = _worst(P, c)
+        points.append(ParetoPoint(float(eps), *zc, c))
+        if zc[2]:
+            prev = c
+    points.append(ParetoPoint(None, *zb, b))
+    d = _worst(P, design)
+    return ParetoFront(tuple(points), (d[0], d[1]))

@@ -1,0 +1,101 @@
+"""The multivariable controller: one channel per target mode.
+
+Channel j reads the modal estimate y_j = w_j · a (a row of the modal filter over the
+sensors), runs its own velocity-estimate filter, delay and gain, and drives the pairs
+with the force distribution b_j:
+
+    δF_ref = −Σ_j b_j σ_j g_j H_j(z) z^{−d_j} (w_j · a).
+
+So the controller is K(z) = −B diag(σ_j g_j H_j z^{−d_j}) W, pairs × sensors. With one
+channel it is the modal loop of :mod:`ribbonopt.control.directions`. Every channel
+shares the high-pass corner and the sample time; each has its own variant, sign,
+gain, delay and low-pass corner.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+import scipy.linalg as sla
+
+from ribbonopt.control.structure import ControllerParams, controller_ss
+
+__all__ = ["Channel", "MultiModeController", "PARAMS_PER_CHANNEL"]
+
+#: gain (N s/m), delay (s), low-pass corner (Hz)
+PARAMS_PER_CHANNEL = 3
+
+
+@dataclass(frozen=True)
+class Channel:
+    mode: int  # the target mode, 1-based
+    gain_Ns_per_m: float
+    delay_s: float
+    lowpass_hz: float
+    variant: str = "velocity"
+    sign: float = 1.0
+    reference_hz: float = 1.33  # ω_ref of the acceleration variant (the mode's frequency)
+
+
+@dataclass(frozen=True)
+class MultiModeController:
+    channels: tuple[Channel, ...]
+    modal_filter: tuple[tuple[float, ...], ...]  # W: per channel, a weight per sensor
+    force_distribution: tuple[tuple[float, ...], ...]  # Bᵀ: per channel, a weight per pair
+    highpass_hz: float
+    sample_time_s: float
+
+    @property
+    def W(self) -> np.ndarray:
+        return np.array(self.modal_filter, float)
+
+    @property
+    def B(self) -> np.ndarray:
+        """pairs × channels"""
+        return np.array(self.force_distribution, float).T
+
+    @property
+    def modes(self) -> tuple[int, ...]:
+        return tuple(c.mode for c in self.channels)
+
+    def channel_params(self, j: int) -> ControllerParams:
+        """Channel j as a single loop's parameters (its sign and gain included)."""
+        c = self.channels[j]
+        return ControllerParams((c.gain_Ns_per_m,), c.delay_s, self.highpass_hz, c.lowpass_hz, variant=c.variant,
+                                reference_hz=c.reference_hz, signs=(c.sign,), sample_time_s=self.sample_time_s)
+
+    def vector(self) -> np.ndarray:
+        """(g_1, τ_1, f_1, g_2, …): the tuned parameters, channel by channel."""
+        return np.array([v for c in self.channels for v in (c.gain_Ns_per_m, c.delay_s, c.lowpass_hz)], float)
+
+    def with_vector(self, x) -> "MultiModeController":
+        x = np.asarray(x, float).reshape(len(self.channels), PARAMS_PER_CHANNEL)
+        return replace(self, channels=tuple(replace(c, gain_Ns_per_m=float(g), delay_s=float(d), lowpass_hz=float(f))
+                                            for c, (g, d, f) in zip(self.channels, x)))
+
+    def scaled(self, t: float) -> "MultiModeController":
+        """Every gain times ``t`` (the continuation's path)."""
+        return replace(self, channels=tuple(replace(c, gain_Ns_per_m=c.gain_Ns_per_m * t) for c in self.channels))
+
+    def gain_matrix(self) -> np.ndarray:
+        """The static part −K at the channels' DC-free gains: Σ_j σ_j g_j b_j w_jᵀ (pairs × sensors)."""
+        g = np.array([c.sign * c.gain_Ns_per_m for c in self.channels])
+        return self.B @ np.diag(g) @ self.W
+
+    def state_space(self):
+        """Discrete (A, B, C, D) of the whole controller with its Lagrange delay lines:
+        sensor accelerations in, the pairs' δF_ref out (for the full-eigenvalue check)."""
+        parts = [controller_ss(self.channel_params(j)) for j in range(len(self.channels))]
+        A = sla.block_diag(*[p[0] for p in parts])
+        Bc = sla.block_diag(*[p[1] for p in parts]) @ self.W
+        Cc = self.B @ sla.block_diag(*[p[2] for p in parts])
+        Dc = self.B @ sla.block_diag(*[p[3] for p in parts]) @ self.W
+        return A, Bc, Cc, Dc
+
+    def to_json(self) -> dict:
+        return {"highpass_hz": self.highpass_hz, "sample_time_s": self.sample_time_s,
+                "channels": [{"mode": c.mode, "gain_Ns_per_m": c.gain_Ns_per_m, "delay_s": c.delay_s,
+                              "lowpass_hz": c.lowpass_hz, "variant": c.variant, "sign": c.sign,
+                              "reference_hz": c.reference_hz, "modal_filter": list(w), "force_distribution": list(b)}
+                             for c, w, b in zip(self.channels, self.modal_filter, self.force_distribution)]}

@@ -1,0 +1,272 @@
+"""Tune the multivariable controller: several target modes, one channel each.
+
+1. channels from the empty bridge (modal-filter rows, force distributions);
+2. the design scenarios of the declared space (as the single loop's tuner), their
+   plants with every pair and sensor;
+3. each channel scanned alone on its own loop (:mod:`.starts`), then every channel
+   solved jointly (:mod:`.nlp`) with exact delays, spillover floors and every pair's
+   force range;
+4. screening rounds: scenarios drawn from the space (individuals and clustered groups);
+   those that break the design join the design set and the design is solved again;
+5. held-out verification on a separate draw, the full-eigenvalue check (the exact
+   closed loop with the Lagrange delay lines, every pole of it), and the Pareto front
+   between mode 1's and mode 2's worst-case damping (:mod:`.pareto`).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from ribbonopt import interrupt
+from ribbonopt.control.bank import build_plants
+from ribbonopt.control.directions import LoopDirections
+from ribbonopt.control.final_checks import heldout_scenarios
+from ribbonopt.control.multimode.bank import channel_bank
+from ribbonopt.control.multimode.channels import modal_channels
+from ribbonopt.control.multimode.design import MultiDesignSet, Score
+from ribbonopt.control.multimode.evaluate import evaluate_multi
+from ribbonopt.control.multimode.full_check import FullCheck, full_check
+from ribbonopt.control.multimode.nlp import solve_joint
+from ribbonopt.control.multimode.pareto import ParetoFront, pareto_front
+from ribbonopt.control.multimode.starts import scan_channel
+from ribbonopt.control.multimode.structure import MultiModeController
+from ribbonopt.control.scenarios import (densest_groups, design_scenarios, random_groups, random_scenarios,
+                                        scenario_space)
+from ribbonopt.control.tuning import available_force_N, design_floors, mode_floors
+from ribbonopt.errors import DesignGoalError
+from ribbonopt.model.analysis import analyse_model, build_chain
+from ribbonopt.problem.schema import PedestrianScenario, Problem
+
+__all__ = ["MultiModeResult", "tune_multimode"]
+
+#: scenarios of the screening rounds that break the design most, added per round
+ADD_PER_ROUND = 4
+
+
+@dataclass(frozen=True)
+class MultiModeResult:
+    controller: MultiModeController
+    design: MultiDesignSet
+    score: Score
+    worst_per_mode: np.ndarray  # every mode's worst ζ over the design set
+    worst_scenario_per_mode: tuple[str, ...]
+    open_loop_worst: np.ndarray
+    binding: tuple[str, ...]
+    heldout: dict
+    full: FullCheck
+    pareto: ParetoFront | None
+    rounds: int
+    added: tuple[str, ...]
+    starts: tuple[dict, ...]
+    solver: dict
+    seconds: float
+
+
+def tune_multimode(problem: Problem, loop, *, progress=None, pareto: bool = True,
+                   heldout: bool = True) -> MultiModeResult:
+    say = progress or (lambda s: None)
+    t0 = time.perf_counter()
+    sp = problem.tuning
+    targets = tuple(m - 1 for m in sp.target_modes)
+    c = len(targets)
+    chain = build_chain(problem)
+    try:
+        ch = modal_channels(analyse_model(problem, PedestrianScenario("empty"), chain=chain), sp.target_modes)
+    except ValueError as exc:
+        raise DesignGoalError(f"tuning.target_modes = {list(sp.target_modes)}: {exc}") from None
+    W, B = np.array(ch.modal_filter), np.array(ch.force_distribution).T
+    say("scenarios")
+    space = scenario_space(problem)
+    scs = design_scenarios(space, tuple(problem.scenarios), seed=sp.seed, n_random=sp.random_scenarios)
+    Ts = sp.sample_time_s
+    plants = build_plants(problem, scs, loop, Ts, chain=chain)
+    n_modes = plants.open_loop_zeta.shape[1]
+    if max(targets) >= n_modes:
+        raise DesignGoalError(f"tuning.target_modes = {list(sp.target_modes)}: the model has {n_modes} modes")
+    floors = _floors(sp, plants.open_loop_zeta, targets, design=True)
+    f_avail = np.array([available_force_N(problem, a) for a in range(len(problem.actuators))])
+    weights = np.ones(c) if sp.target_mode_weights is None else np.asarray(sp.target_mode_weights, float)
+    P = MultiDesignSet(channel_bank(plants.sampled, W, B), targets, weights, floors,
+                       2 * np.pi * plants.open_loop_hz, f_avail, B, sp.design_acceleration_m_per_s2,
+                       [s.name for s in plants.scenarios])
+    say("scan")
+    starts = _channel_starts(problem, P, plants, ch, loop, chain)
+    start = MultiModeController(tuple(s.channel for s in starts), ch.modal_filter, ch.force_distribution,
+                                sp.highpass_hz, Ts)
+    start = _within_force(P, start)
+    bounds = (sp.gain_bounds_Ns_per_m, sp.delay_bounds_s, sp.lowpass_bounds_hz)
+    say("optimise")
+    sols = [solve_joint(P, start, bounds, shared_delay=sp.shared_delay)]
+    best = _best(P, sols, start)
+    rng_seed = sp.seed + 7
+    rounds, added = 0, []
+    for rounds in range(1, sp.adversarial_rounds + 1):
+        interrupt.check()
+        say(f"adversarial search (round {rounds})")
+        pool = _screening_pool(space, sp.adversarial_samples, rng_seed, rounds)
+        bad = _violators(problem, P, best, pool, loop, chain, W, B, sp.adversarial_tolerance)
+        if not bad:
+            rounds -= 1
+            break
+        more = build_plants(problem, bad, loop, Ts, chain=chain)
+        plants = plants.join(more)
+        added += [s.name for s in bad]
+        P = MultiDesignSet(P.bank.concat(channel_bank(more.sampled, W, B)), targets, weights,
+                           _floors(sp, plants.open_loop_zeta, targets, design=True), 2 * np.pi * plants.open_loop_hz,
+                           f_avail, B, P.design_acc, [s.name for s in plants.scenarios])
+        say("optimise")
+        sols.append(solve_joint(P, best, bounds, shared_delay=sp.shared_delay))
+        best = _best(P, sols[-1:], best)
+    sc = P.score(best)
+    if not sc.feasible:
+        raise DesignGoalError(f"no admissible multivariable design for target modes {list(sp.target_modes)}: "
+                              f"{_binding_text(P, best, sc)}")
+    ev = sc.evaluation
+    z_ol = plants.open_loop_zeta
+    out = {}
+    if heldout and sp.heldout_scenarios:
+        say("held-out scenarios")
+        out = _heldout(problem, P, best, space, loop, chain, W, B, floors=_floors(sp, z_ol, targets, design=False))
+    say("full-eigenvalue check")
+    full = full_check(plants.sampled, best, ev)
+    front = None
+    if pareto and sp.pareto_points and 0 in targets and 1 in targets:
+        say("pareto front")
+        front = pareto_front(P, best, bounds, sp.pareto_points, shared_delay=sp.shared_delay)
+    worst_idx = ev.zeta.argmin(axis=0)
+    return MultiModeResult(
+        best, P, sc, ev.zeta.min(axis=0), tuple(P.scenario_names[i] for i in worst_idx), z_ol.min(axis=0),
+        _binding(P, best, sc), out, full, front, rounds, tuple(added),
+        tuple({"mode": s.channel.mode, "zeta_alone": s.zeta, "designs": s.designs} for s in starts),
+        {"solves": len(sols), "iterations": sum(s.iterations for s in sols),
+         "evaluations": sum(s.evaluations for s in sols), "messages": [s.message for s in sols]},
+        time.perf_counter() - t0)
+
+
+def _floors(sp, open_loop_zeta: np.ndarray, targets, design: bool) -> np.ndarray:
+    """Per mode: the non-target modes' floors (the single loop's rule, backed off in the
+    design set), a target mode's declared floor, −inf where a mode is free."""
+    f = (design_floors if design else mode_floors)(sp, open_loop_zeta).astype(float)
+    for k, t in enumerate(targets):
+        f[t] = -np.inf if sp.target_mode_floors is None or sp.target_mode_floors[k] <= 0 else sp.target_mode_floors[k]
+    return f
+
+
+def _channel_starts(problem, P: MultiDesignSet, plants, ch, loop, chain):
+    sp = problem.tuning
+    rows = np.unique(np.r_[0, np.argsort(plants.open_loop_hz[:, 0])[:2], 1 if len(plants.scenarios) > 1 else 0])
+    variants = ("velocity", "acceleration") if sp.variant == "auto" else (sp.variant,)
+    free = P.floors.copy()
+    free[list(P.targets)] = -np.inf
+    out = []
+    for j, t in enumerate(P.targets):
+        d = LoopDirections("modal", ch.force_distribution[j], ch.modal_filter[j])
+        sub = build_plants(problem, [plants.scenarios[i] for i in rows], loop, sp.sample_time_s, chain=chain,
+                           directions=d)
+        b = np.abs(np.asarray(ch.force_distribution[j]))
+        share = float(min(P.f_avail_N[a] / b[a] for a in range(len(b)) if b[a] > 0)) / len(P.targets)
+        st = scan_channel(sub.bank, t, free, share, P.omega[rows, t], variants, sp.highpass_hz, sp.sample_time_s,
+                          sp.gain_bounds_Ns_per_m, sp.delay_bounds_s, sp.lowpass_bounds_hz,
+                          float(round(plants.open_loop_hz[0, t], 2)), sp.design_acceleration_m_per_s2)
+        if st is None:
+            raise DesignGoalError(f"no design of channel {t + 1} alone keeps every other mode above its floor "
+                                  f"({100 * sp.min_other_damping:g} %): the binding constraint is spillover")
+        out.append(st)
+    return out
+
+
+def _within_force(P: MultiDesignSet, ctrl: MultiModeController) -> MultiModeController:
+    fr = float(P.force_ratios(ctrl).max())
+    return ctrl if fr <= 1 else ctrl.scaled(0.999 / fr)
+
+
+def _best(P: MultiDesignSet, sols, fallback: MultiModeController) -> MultiModeController:
+    """The best feasible answer of the solves, or the fallback when none is."""
+    cand = [(P.score(s.controller), s.controller) for s in sols] + [(P.score(fallback), fallback)]
+    feas = [(sc.objective, c) for sc, c in cand if sc.feasible]
+    if feas:
+        return max(feas, key=lambda t: t[0])[1]
+    return max(cand, key=lambda t: min(t[0].floor_margin, 1 - t[0].force_ratio))[1]
+
+
+#: how far below its floor a screened scenario may put a mode (the held-out check's 1e-6)
+FLOOR_TOLERANCE = 1e-6
+#: a screening round draws this many times ``adversarial_samples`` (the multivariable
+#: evaluation costs about 1.2 ms a scenario on 200, plant included: a wide net is cheap)
+SCREEN_FACTOR = 5
+#: the first round also slides the densest group of every head-count along the deck, this step (m)
+SCREEN_STEP_M = 1.0
+
+
+def _screening_pool(space, samples: int, seed: int, round_no: int) -> list[PedestrianScenario]:
+    n = SCREEN_FACTOR * samples
+    pool = random_scenarios(space, n - n // 2, seed=seed + round_no) + random_groups(space, n // 2, seed + 100 + round_no)
+    if round_no == 1 and space.max_count_admissible:
+        L = space.deck_length_m
+        centres = np.linspace(0, L, int(np.ceil(L / SCREEN_STEP_M)) + 1)
+        pool += densest_groups(space, range(1, space.max_count_admissible + 1), centres, space.mass_range_kg[1])
+    return pool
+
+
+def _violators(problem, P: MultiDesignSet, ctrl, pool, loop, chain, W, B, tol: float):
+    """The pool's scenarios whose objective falls more than ``tol`` below the design
+    set's worst case or whose constrained modes break their floors (worst first)."""
+    pl = build_plants(problem, pool, loop, P.bank.Ts, chain=chain)
+    bank = channel_bank(pl.sampled, W, B)
+    ev = evaluate_multi(bank, ctrl)
+    j_set = P.score(ctrl).objective
+    obj = (ev.zeta[:, list(P.targets)] * P.weights[None, :]).min(axis=1) - j_set
+    fl = np.where(np.isfinite(P.floors)[None, :], ev.zeta - P.floors[None, :], np.inf).min(axis=1)
+    # the objective may fall short by the tolerance; a floor is a hard constraint
+    m = np.where(ev.converged.all(axis=1), np.minimum(obj + tol, fl + FLOOR_TOLERANCE), -np.inf)
+    order = np.argsort(m)
+    return [pool[i] for i in order[:ADD_PER_ROUND] if m[i] < 0]
+
+
+def _heldout(problem, P: MultiDesignSet, ctrl, space, loop, chain, W, B, floors) -> dict:
+    sp = problem.tuning
+    scs = heldout_scenarios(space, sp.heldout_scenarios, sp.seed)
+    pl = build_plants(problem, scs, loop, P.bank.Ts, chain=chain)
+    ev = evaluate_multi(channel_bank(pl.sampled, W, B), ctrl)
+    zt = np.where(ev.converged, ev.zeta, -np.inf)
+    obj = (zt[:, list(P.targets)] * P.weights[None, :]).min(axis=1)
+    fl = np.where(np.isfinite(floors)[None, :], zt - floors[None, :], np.inf).min(axis=1)
+    i = int(np.argmin(obj))
+    fr = (P.__class__(P.bank, P.targets, P.weights, P.floors, 2 * np.pi * pl.open_loop_hz, P.f_avail_N, P.B,
+                      P.design_acc, [s.name for s in scs]).force_ratios(ctrl)).max()
+    return {"count": len(scs), "worst_objective": float(obj[i]), "worst_scenario": scs[i].name,
+            "worst_per_mode": [float(v) for v in zt.min(axis=0)], "least_floor_margin": float(fl.min()),
+            "floors_hold": bool(fl.min() >= 0), "all_converged": bool(ev.converged.all()),
+            "largest_force_ratio": float(fr)}
+
+
+def _binding(P: MultiDesignSet, ctrl: MultiModeController, sc: Score) -> tuple[str, ...]:
+    """What holds the design where it is: floors within 0.01 pp, forces within 0.1 %,
+    the parameter bounds, and the target mode(s) that set the objective."""
+    out = []
+    ev = sc.evaluation
+    fr = P.force_ratios(ctrl).max(axis=0)
+    for a, r in enumerate(fr):
+        if r > 0.999:
+            out.append(f"force range of pair {a + 1} ({100 * r:.1f} %)")
+    fl = P.floor_rows(ev).min(axis=0)
+    for k, m in enumerate(fl):
+        if np.isfinite(m) and m < 1e-4:
+            out.append(f"mode {k + 1} at its floor ({100 * P.floors[k]:.3f} %)")
+    rows = P.objective_rows(ev).min(axis=0)
+    for j, t in enumerate(P.targets):
+        if rows[j] <= sc.objective + 1e-5:
+            out.append(f"target mode {t + 1} sets the objective (weighted ζ {100 * rows[j]:.3f} %)")
+    return tuple(out)
+
+
+def _binding_text(P, ctrl, sc) -> str:
+    b = _binding(P, ctrl, sc)
+    if sc.floor_margin < -1e-7:
+        return f"spillover: a mode {100 * -sc.floor_margin:.3f} pp below its floor"
+    if sc.force_ratio > 1 + 1e-7:
+        return f"the force demand ({100 * sc.force_ratio:.1f} % of a pair's range)"
+    return "; ".join(b) or "a pole lost in the continuation"
