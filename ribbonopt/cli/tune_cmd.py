@@ -53,6 +53,9 @@ def run(args) -> int:
     if args.json:
         emit_json(js)
         return 0
+    if problem.tuning.multimode:
+        _print_multimode(con, res, js, out)
+        return 0
     p = res.params
     con.print(f"[bold]{p.variant} feedback[/bold]: gain {p.gains_Ns_per_m[0]:.0f} N s/m (sign {p.signs[0]:+.0f}), "
               f"delay {1e3 * p.delay_s:.1f} ms, filter {p.highpass_hz:g}–{p.lowpass_hz:.2f} Hz")
@@ -102,3 +105,28 @@ def run(args) -> int:
     con.print(f"continuous loop with exact delay: ζ₁ {100 * cc['zeta1_continuous']:.3f} % (discrete {100 * res.nominal_zeta1:.3f} %)")
     con.print(f"wrote {out / 'tuning.json'}")
     return 0
+
+
+def _print_multimode(con, res, js, out) -> None:
+    for c in res.controller.channels:
+        con.print(f"[bold]mode {c.mode}[/bold]: {c.variant} feedback, gain {c.gain_Ns_per_m:.0f} N s/m (sign "
+                  f"{c.sign:+.0f}), delay {1e3 * c.delay_s:.1f} ms, filter {res.controller.highpass_hz:g}–"
+                  f"{c.lowpass_hz:.2f} Hz")
+    wc = js["worst_case"]
+    per = ", ".join(f"ζ{m} {100 * wc['per_mode'][m - 1]:.2f} % (open loop {100 * wc['open_loop_per_mode'][m - 1]:.2f} %)"
+                    for m in res.controller.modes)
+    con.print(f"worst case over {len(js['scenarios'])} design scenarios: {per}")
+    con.print("binding: " + "; ".join(js["binding"]))
+    forces = ", ".join(f"{100 * r:.0f} %" for r in js["force_ratio_per_pair"])
+    con.print(f"force demand per pair at the design response: {forces} of the range")
+    ho = js.get("heldout") or {}
+    if ho:
+        con.print(f"held-out: {ho['count']} scenarios (half of them groups), worst target-mode ζ "
+                  f"{100 * ho['worst_objective']:.2f} %, floors {'hold' if ho['floors_hold'] else '[red]VIOLATED[/red]'}")
+    fc = js.get("full_eigenvalue_check")
+    if fc:
+        con.print(f"full eigenvalues of the exact closed loop ({fc['controller_states']} controller states): "
+                  f"spectral radius {fc['spectral_radius']:.6f}, poles agree to {fc['largest_pole_distance']:.1e}")
+    if js.get("pareto"):
+        con.print(f"Pareto front ζ1 / ζ2: {len(js['pareto']['points'])} designs, see {out / 'pareto.md'}")
+    con.print(f"wrote {out / 'tuning.json'}")

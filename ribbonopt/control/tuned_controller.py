@@ -17,10 +17,14 @@ import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ribbonopt.control.structure import ControllerParams
+
+if TYPE_CHECKING:
+    from ribbonopt.control.multimode.structure import MultiModeController
 from ribbonopt.errors import ProblemError
 from ribbonopt.io.names import printable
 
@@ -41,10 +45,15 @@ class ControllerChoice:
     source: str  # where the numbers came from (a tuning.json or the problem)
     input_weights: tuple[float, ...] | None = None  # modal loop: force distribution b over the pairs
     output_weights: tuple[float, ...] | None = None  # modal loop: modal filter w over the sensors
+    #: several target modes: one channel each (control/multimode); ``params`` is then its first channel
+    multimode: "MultiModeController | None" = None
 
     def gain_matrix(self, n_pairs: int, n_sensors: int) -> np.ndarray:
-        """K (pairs × sensors) with δF_pair = −K v̂: σ g b wᵀ."""
+        """K (pairs × sensors) with δF_pair = −K v̂: σ g b wᵀ (the static part Σ_j σ_j g_j b_j w_jᵀ
+        for several channels)."""
         p = self.params
+        if self.multimode is not None:
+            return self.multimode.gain_matrix()
         if self.input_weights is not None:
             return p.signs[0] * p.gains_Ns_per_m[0] * np.outer(self.input_weights, self.output_weights)
         K = np.zeros((n_pairs, n_sensors))
@@ -86,7 +95,12 @@ TUNING_SCHEMA = {
     "$id": "https://ribbonopt.invalid/schemas/tuning.schema.json",
     "title": "ribbonopt tuned controller (tuning.json)",
     "type": "object",
-    "required": list(_REQUIRED),
+    "required": ["problem_sha256", "sample_time_s"],
+    # a multimode tuning (control/multimode/document.py) holds its channels under controller
+    "if": {"required": ["loop"], "properties": {"loop": {"type": "object", "required": ["kind"],
+                                                         "properties": {"kind": {"const": "multimode"}}}}},
+    "then": {"required": ["loop", "controller"]},
+    "else": {"required": list(_REQUIRED)},
     "properties": {
         "problem": {"type": "string", "description": "the problem's name"},
         "problem_sha256": {"type": "string", "pattern": "^[0-9a-f]{64}$",
@@ -105,8 +119,28 @@ TUNING_SCHEMA = {
         "sensor": {"type": "string", "description": "the sensor read, or 'modal'"},
         "loop": {"anyOf": [{"type": "null"}, {
             "type": "object", "required": ["kind"],
-            "properties": {"kind": {"enum": ["single", "modal"]}, "input_weights": _NUMBERS,
-                           "output_weights": _NUMBERS}}]},
+            "properties": {"kind": {"enum": ["single", "modal", "multimode"]}, "input_weights": _NUMBERS,
+                           "output_weights": _NUMBERS,
+                           "target_modes": {"type": "array", "items": {"type": "integer", "minimum": 1}},
+                           "weights": _NUMBERS, "shared_delay": {"type": "boolean"}}}]},
+        "controller": {"type": "object", "description": "multimode: one channel per target mode "
+                                                        "(control/multimode/structure.py)",
+                       "required": ["highpass_hz", "sample_time_s", "channels"],
+                       "properties": {"highpass_hz": {"type": "number", "exclusiveMinimum": 0},
+                                      "sample_time_s": {"type": "number", "exclusiveMinimum": 0},
+                                      "channels": {"type": "array", "minItems": 1, "maxItems": 6, "items": {
+                                          "type": "object",
+                                          "required": ["mode", "gain_Ns_per_m", "delay_s", "lowpass_hz", "variant",
+                                                       "sign", "reference_hz", "modal_filter", "force_distribution"],
+                                          "properties": {"mode": {"type": "integer", "minimum": 1},
+                                                         "gain_Ns_per_m": {"type": "number", "minimum": 0},
+                                                         "delay_s": {"type": "number", "minimum": 0},
+                                                         "lowpass_hz": {"type": "number", "exclusiveMinimum": 0},
+                                                         "variant": {"enum": ["velocity", "acceleration"]},
+                                                         "sign": {"enum": [-1, 1, -1.0, 1.0]},
+                                                         "reference_hz": {"type": "number", "exclusiveMinimum": 0},
+                                                         "modal_filter": _NUMBERS,
+                                                         "force_distribution": _NUMBERS}}}}},
         "worst_case_zeta1": {"type": "number"},
         "worst_scenario": _SCENARIO,
         "scenario_space": {"type": "object", "description": "the declared pedestrian space the tuner searched",
@@ -180,10 +214,14 @@ class TunedController:
     source: str
     #: the whole file as read: the design record that export re-verifies
     document: dict = field(default_factory=dict, repr=False, compare=False)
+    multimode: "MultiModeController | None" = None
 
     @property
     def content_sha256(self) -> str:
         """SHA-256 of the controller itself (not of the design record or the formatting)."""
+        if self.multimode is not None:
+            core = {"multimode": self.multimode.to_json(), "problem_sha256": self.problem_sha256}
+            return hashlib.sha256(json.dumps(core, sort_keys=True).encode()).hexdigest()
         p = self.params
         core = {"gain_Ns_per_m": p.gains_Ns_per_m[0], "sign": p.signs[0], "delay_s": p.delay_s,
                 "highpass_hz": p.highpass_hz, "lowpass_hz": p.lowpass_hz, "variant": p.variant,
@@ -198,6 +236,8 @@ class TunedController:
         anything missing, mistyped or not a controller."""
         if not isinstance(js, dict):
             raise ProblemError("expected a JSON object", file=source)
+        if isinstance(js.get("loop"), dict) and js["loop"].get("kind") == "multimode":
+            return TunedController._multimode(js, source)
         missing = [k for k in _REQUIRED if k not in js]
         if missing:
             raise ProblemError(f"missing field(s) {', '.join(missing)}; re-run 'ribbonopt tune'", file=source,
@@ -242,6 +282,15 @@ class TunedController:
                                   sample_time_s=num["sample_time_s"])
         return TunedController(params, actuator, sensor, *weights, js["problem_sha256"], source, js)
 
+    @staticmethod
+    def _multimode(js: dict, source: str) -> "TunedController":
+        from ribbonopt.control.multimode.document import parse_multimode
+
+        if not isinstance(js.get("problem_sha256"), str):
+            raise ProblemError("must be the problem's SHA-256 as text", file=source, key="problem_sha256")
+        mm = parse_multimode(js, source)
+        return TunedController(mm.channel_params(0), None, None, None, None, js["problem_sha256"], source, js, mm)
+
     def check_problem(self, problem) -> None:
         """ProblemError unless this controller was tuned for ``problem`` (its content hash)."""
         from ribbonopt.problem.hashing import problem_hash
@@ -257,6 +306,13 @@ class TunedController:
         weights must have one entry per pair and per sensor). The problem's hash is not
         checked here: a sweep applies one controller to variants of its problem."""
         acts, sens = [a.name for a in problem.actuators], [s.name for s in problem.sensors]
+        if self.multimode is not None:
+            mm = self.multimode
+            if len(mm.modal_filter[0]) != len(sens) or len(mm.force_distribution[0]) != len(acts):
+                raise ProblemError(f"the channels need a modal_filter entry for each of the {len(sens)} sensors and a "
+                                   f"force_distribution entry for each of the {len(acts)} pairs of the problem",
+                                   file=self.source, key="controller.channels")
+            return ControllerChoice(self.params, 0, 0, self.source, multimode=mm)
         if self.input_weights is not None:
             if len(self.input_weights) != len(acts) or len(self.output_weights) != len(sens):
                 raise ProblemError(f"a modal loop needs input_weights for the {len(acts)} pairs and output_weights "

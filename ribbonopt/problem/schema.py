@@ -177,6 +177,19 @@ class TuningSpec:
     mass_scale_range: tuple[float, float] = (1.0, 1.0)
     force_loop_time_scale: tuple[float, float] = (1.0, 1.0)
     sample_jitter_s: float = 0.0
+    #: the modes the controller damps (1-based; docs/multimode.md): (1,) is the single
+    #: mode-1 loop of today; more build one channel per mode over every pair and sensor
+    target_modes: tuple[int, ...] = (1,)
+    #: per target mode, w_j in the objective min_s min_j w_j ζ_j (None: all 1)
+    target_mode_weights: tuple[float, ...] | None = None
+    #: per target mode, a damping floor (fraction; 0: none) it must keep in every scenario
+    target_mode_floors: tuple[float, ...] | None = None
+    shared_delay: bool = False  # one delay for every channel
+    pareto_points: int = 7  # points of the mode-1 / mode-2 front (0: none)
+
+    @property
+    def multimode(self) -> bool:
+        return self.target_modes != (1,)
 
     @property
     def loop_uncertain(self) -> bool:

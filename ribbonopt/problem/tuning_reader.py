@@ -20,6 +20,7 @@ def read_tuning(r: TableReader, problem_actuators, problem_sensors, bridge) -> T
     if sen is not None:
         r.string("sensor", choices=tuple(sens))
     margin = r.raw("other_mode_margin_percent", None)
+    targets, weights, tfloors = _targets(r)
     spec = TuningSpec(
         variant=r.string("variant", _d(TuningSpec, "variant"), choices=_kinds(TuningSpec, "variant")),
         objective=r.string("objective", _d(TuningSpec, "objective"), choices=_kinds(TuningSpec, "objective")),
@@ -58,7 +59,17 @@ def read_tuning(r: TableReader, problem_actuators, problem_sensors, bridge) -> T
         force_loop_time_scale=_pair(r, "force_loop_time_scale", _d(TuningSpec, "force_loop_time_scale"),
                                     minimum=0.2, maximum=5.0),
         sample_jitter_s=r.number("sample_jitter_ms", _d(TuningSpec, "sample_jitter_s", 1000), minimum=0.0, maximum=20.0) / 1000,
+        target_modes=targets, target_mode_weights=weights, target_mode_floors=tfloors,
+        shared_delay=_flag(r, "shared_delay", _d(TuningSpec, "shared_delay")),
+        pareto_points=r.integer("pareto_points", _d(TuningSpec, "pareto_points"), minimum=0, maximum=50),
     )
+    if spec.multimode and spec.loop != "single":
+        raise r.error("loop", f"value {spec.loop!r}: with target_modes = {list(targets)} every pair and sensor is "
+                              "used, one channel per mode; leave loop out (or 'single')")
+    if spec.multimode and spec.uncertain:
+        raise r.error("target_modes", f"value {list(targets)}: the multivariable tuning does not yet take the "
+                                      "declared loop or plant uncertainty (extra_loop_delay_ms, actuator_gain_range, "
+                                      "*_range*, sample_jitter_ms); tune for mode 1 alone, or remove them")
     lo, hi = spec.pedestrian_mass_range_kg
     if lo > hi:
         raise r.error("pedestrian_mass_range_kg", f"value {[lo, hi]} must be [lighter, heavier]")
@@ -83,3 +94,27 @@ def read_tuning(r: TableReader, problem_actuators, problem_sensors, bridge) -> T
                                           "in extra_loop_delay_ms")
     r.finish()
     return spec
+
+
+def _flag(r: TableReader, key: str, default: bool) -> bool:
+    v = r.raw(key, default)
+    if not isinstance(v, bool):
+        raise r.error(key, f"value {v!r} must be true or false")
+    return v
+
+
+def _targets(r: TableReader):
+    """target_modes (distinct mode numbers ≥ 1, mode 1 alone by default) and the optional
+    per-mode weights and floors, one per target mode."""
+    modes = r.raw("target_modes", [1])
+    if (not isinstance(modes, list) or not modes or len(set(map(repr, modes))) != len(modes)
+            or any(isinstance(m, bool) or not isinstance(m, int) or m < 1 for m in modes)):
+        raise r.error("target_modes", f"value {modes!r} must be a list of distinct mode numbers ≥ 1, e.g. [1, 2, 3]")
+    if len(modes) > 6:
+        raise r.error("target_modes", f"value {modes!r}: at most 6 target modes")
+    n = len(modes)
+    weights = r.numbers("target_mode_weights", length=n, positive=True, maximum=100.0) \
+        if r.has("target_mode_weights") else None
+    floors = tuple(f / 100 for f in r.numbers("target_mode_floors_percent", length=n, minimum=0.0, maximum=50.0)) \
+        if r.has("target_mode_floors_percent") else None
+    return tuple(modes), weights, floors

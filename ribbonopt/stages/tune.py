@@ -16,6 +16,12 @@ def tuning_plan(problem, *, figures: bool = True, certify: bool = True) -> tuple
     """The stages :func:`write_tuning` announces through ``progress``, in order."""
     from ribbonopt.control.progress import stage_plan
 
+    if problem.tuning.multimode:
+        from ribbonopt.control.multimode.tuning import stage_plan_multimode
+
+        return ("force loop of the muscles",) + stage_plan_multimode(problem.tuning, certify=certify) + \
+            (("figures",) if figures else ())
+
     return (("force loop of the muscles",) + stage_plan(problem.tuning, certify=certify) + ("continuous-time check",)
             + (("figures",) if figures else ()))
 
@@ -38,6 +44,8 @@ def write_tuning(problem, folder: Path, *, figures: bool = True, certify: bool =
     say = progress or (lambda s: None)
     say("force loop of the muscles")
     loop = equivalent_loop(problem).equivalent
+    if problem.tuning.multimode:
+        return _write_multimode(problem, Path(folder), loop, figures=figures, certify=certify, say=say)
     res = tune(problem, loop, progress=say, certify=certify)
     say("continuous-time check")
     cc = continuous_mode1(res.plants.sampled[0].cont, res.params)
@@ -56,4 +64,32 @@ def write_tuning(problem, folder: Path, *, figures: bool = True, certify: bool =
     for name, fig in figs.items():
         save_figure(Path(folder) / name, fig)
     write_json(Path(folder) / TUNING_FILE, js)
+    return res, js
+
+
+PARETO_FIGURE, PARETO_TABLE, MULTIMODE_DAMPING_FIGURE = "pareto.png", "pareto.md", "damping_per_mode.png"
+
+
+def _write_multimode(problem, folder: Path, loop, *, figures: bool, certify: bool, say):
+    """Several target modes (control/multimode): tuning.json with loop.kind = multimode,
+    the Pareto front as a figure and a table, and the damping of every mode."""
+    from ribbonopt.control.multimode.document import multimode_document
+    from ribbonopt.control.multimode.tuning import tune_multimode
+    from ribbonopt.control.tuned_controller import TUNING_FILE
+    from ribbonopt.io.atomic import save_figure, write_json, write_text
+
+    res = tune_multimode(problem, loop, progress=say, pareto=True, heldout=True, full_check=certify)
+    js = multimode_document(problem, res, loop)
+    if figures:
+        from ribbonopt.report.multimode_figures import multimode_damping_figure, pareto_figure
+
+        say("figures")
+        save_figure(folder / MULTIMODE_DAMPING_FIGURE, multimode_damping_figure(res))
+        if res.pareto is not None:
+            save_figure(folder / PARETO_FIGURE, pareto_figure(res))
+    if res.pareto is not None:
+        from ribbonopt.report.multimode_figures import pareto_table
+
+        write_text(folder / PARETO_TABLE, pareto_table(res))
+    write_json(folder / TUNING_FILE, js)
     return res, js

@@ -69,15 +69,40 @@ class _Loop:
         dM = (dbase - m * base / zz) * zm - jd * Q * zz ** (-jd - 1.0)
         R = I_c - lam[..., :, None] * self.M
         dR = -dlam[..., :, None] * self.M - lam[..., :, None] * dM
-        self.Rinv = np.linalg.inv(R)
-        self.trace = inv.sum(-1) + np.einsum("rmij,rmji->rm", self.Rinv, dR)
+        # R is singular at a root (that is what a root is): the adjugate instead of the
+        # inverse, f'/f = Σ 1/(z − λ_k) + tr(adj R R')/det R multiplied through by det R
+        self.adj = _adjugate(R)
+        self.det = np.einsum("...ij,...ji->...", R[..., :1, :], self.adj[..., :, :1]) if c > 1 else R[..., 0, 0]
+        self.dlog_scaled = self.det * inv.sum(-1) + np.einsum("rmij,rmji->rm", self.adj, dR)  # det R · f'/f
 
     def newton_step(self) -> np.ndarray:
-        return 1.0 / self.trace
+        return self.det / self.dlog_scaled
 
     def dz_dlambda(self) -> np.ndarray:
         """(R, M, c): dz/dΛ_jj."""
-        return np.diagonal(self.M @ self.Rinv, axis1=-2, axis2=-1) / self.trace[..., None]
+        return np.diagonal(self.M @ self.adj, axis1=-2, axis2=-1) / self.dlog_scaled[..., None]
+
+
+def _adjugate(R: np.ndarray) -> np.ndarray:
+    """adj R over the last two axes by cofactors (c ≤ 6 channels: c² small determinants),
+    finite where R is singular."""
+    c = R.shape[-1]
+    if c == 1:
+        return np.ones_like(R)
+    if c == 2:
+        return np.stack([np.stack([R[..., 1, 1], -R[..., 0, 1]], -1), np.stack([-R[..., 1, 0], R[..., 0, 0]], -1)], -2)
+    if c == 3:  # the cofactors written out: the common case (three target modes), a third of the time
+        a = [[R[..., i, j] for j in range(3)] for i in range(3)]
+        cof = [[a[(i + 1) % 3][(j + 1) % 3] * a[(i + 2) % 3][(j + 2) % 3]
+                - a[(i + 1) % 3][(j + 2) % 3] * a[(i + 2) % 3][(j + 1) % 3] for j in range(3)] for i in range(3)]
+        return np.stack([np.stack([cof[j][i] for j in range(3)], -1) for i in range(3)], -2)
+    out = np.empty_like(R)
+    idx = np.arange(c)
+    for i in range(c):
+        for j in range(c):
+            minor = R[..., idx != j, :][..., :, idx != i]
+            out[..., i, j] = (-1) ** (i + j) * np.linalg.det(minor)
+    return out
 
 
 def _leaving_open_loop(bank: ChannelBank, ctrl: MultiModeController, rows) -> np.ndarray:

@@ -1,10 +1,11 @@
 """The trade-off between mode 1 and mode 2: a front of worst-case ζ₁ against
 worst-case ζ₂ by ε-constraints.
 
-The ends: the design that maximises ζ₁ alone and the one that maximises ζ₂ alone (every
-other target mode at the floor the non-target modes keep). Between them, for each ε on
-an even grid of ζ₂, the design that maximises ζ₁ with ζ₂ ≥ ε in every scenario, each
-solve started from its neighbour. So each point is a solved design, not an
+Every other target mode keeps the worst-case damping the tuned design gives it, and
+every other mode its floor, so the tuned design lies on or under the front. The ends:
+the design that maximises ζ₁ (ζ₂ only kept stable) and the one that maximises ζ₂ (ζ₁
+only kept stable). Between them, for each ε on an even grid of ζ₂, the design that
+maximises ζ₁ with ζ₂ ≥ ε in every scenario, each solve started from its neighbour. So each point is a solved design, not an
 interpolation, and what mode 2's damping costs mode 1 can be read off the table.
 """
 
@@ -52,11 +53,12 @@ def _worst(P: MultiDesignSet, ctrl) -> tuple[float, float, bool]:
 
 def pareto_front(P: MultiDesignSet, design: MultiModeController, bounds, n: int, *,
                  shared_delay: bool = False, target_floor: float = 0.0) -> ParetoFront:
-    """``n`` points (ends included) for the set's first two target modes, which must be
-    modes 1 and 2; the other target modes keep ``target_floor`` (default: stable)."""
+    """``n`` points (ends included) between modes 1 and 2, which must be target modes;
+    ``target_floor`` is what the mode that is not maximised keeps at the ends."""
     t = list(P.targets)
     i1, i2 = t.index(0), t.index(1)
-    others = {m: target_floor for m in t if m not in (0, 1)}
+    held = P.score(design).evaluation.zeta.min(axis=0)
+    others = {m: float(held[m]) for m in t if m not in (0, 1)}
 
     def solve(start, w, floor1, floor2):
         extra = dict(others)

@@ -28,7 +28,7 @@ from ribbonopt.control.multimode.bank import channel_bank
 from ribbonopt.control.multimode.channels import modal_channels
 from ribbonopt.control.multimode.design import MultiDesignSet, Score
 from ribbonopt.control.multimode.evaluate import evaluate_multi
-from ribbonopt.control.multimode.full_check import FullCheck, full_check
+from ribbonopt.control.multimode.full_check import FullCheck, full_check as check_all_poles
 from ribbonopt.control.multimode.nlp import solve_joint
 from ribbonopt.control.multimode.pareto import ParetoFront, pareto_front
 from ribbonopt.control.multimode.starts import scan_channel
@@ -40,7 +40,7 @@ from ribbonopt.errors import DesignGoalError
 from ribbonopt.model.analysis import analyse_model, build_chain
 from ribbonopt.problem.schema import PedestrianScenario, Problem
 
-__all__ = ["MultiModeResult", "tune_multimode"]
+__all__ = ["MultiModeResult", "tune_multimode", "stage_plan_multimode"]
 
 #: scenarios of the screening rounds that break the design most, added per round
 ADD_PER_ROUND = 4
@@ -56,17 +56,33 @@ class MultiModeResult:
     open_loop_worst: np.ndarray
     binding: tuple[str, ...]
     heldout: dict
-    full: FullCheck
+    full: FullCheck | None
     pareto: ParetoFront | None
     rounds: int
     added: tuple[str, ...]
     starts: tuple[dict, ...]
     solver: dict
     seconds: float
+    scenarios: tuple[PedestrianScenario, ...] = ()  # the design set's, as built
 
 
-def tune_multimode(problem: Problem, loop, *, progress=None, pareto: bool = True,
-                   heldout: bool = True) -> MultiModeResult:
+def stage_plan_multimode(spec, *, certify: bool = True) -> tuple[str, ...]:
+    """The stages :func:`tune_multimode` announces, in order (rounds at their maximum)."""
+    plan = ["scenarios", "scan", "optimise"]
+    for r in range(1, spec.adversarial_rounds + 1):
+        plan += [f"adversarial search (round {r})", "optimise"]
+    if certify and spec.heldout_scenarios:
+        plan.append("held-out scenarios")
+    if certify:
+        plan.append("full-eigenvalue check")
+    if spec.pareto_points:
+        plan.append("pareto front")
+    return tuple(plan)
+
+
+def tune_multimode(problem: Problem, loop, *, progress=None, pareto: bool = True, heldout: bool = True,
+                   full_check: bool = True) -> MultiModeResult:
+    """``full_check`` and ``heldout`` off leave those records empty (a study's quick run)."""
     say = progress or (lambda s: None)
     t0 = time.perf_counter()
     sp = problem.tuning
@@ -127,15 +143,18 @@ def tune_multimode(problem: Problem, loop, *, progress=None, pareto: bool = True
     ev = sc.evaluation
     z_ol = plants.open_loop_zeta
     out = {}
-    if heldout and sp.heldout_scenarios:
+    if heldout and full_check and sp.heldout_scenarios:
         say("held-out scenarios")
         out = _heldout(problem, P, best, space, loop, chain, W, B, floors=_floors(sp, z_ol, targets, design=False))
-    say("full-eigenvalue check")
-    full = full_check(plants.sampled, best, ev)
+    full = None
+    if full_check:
+        say("full-eigenvalue check")
+        full = check_all_poles(plants.sampled, best, ev)
     front = None
     if pareto and sp.pareto_points and 0 in targets and 1 in targets:
         say("pareto front")
-        front = pareto_front(P, best, bounds, sp.pareto_points, shared_delay=sp.shared_delay)
+        front = pareto_front(P, best, bounds, sp.pareto_points, shared_delay=sp.shared_delay,
+                             target_floor=float(min(design_floors(sp, z_ol)[list(targets)])))
     worst_idx = ev.zeta.argmin(axis=0)
     return MultiModeResult(
         best, P, sc, ev.zeta.min(axis=0), tuple(P.scenario_names[i] for i in worst_idx), z_ol.min(axis=0),
@@ -143,7 +162,7 @@ def tune_multimode(problem: Problem, loop, *, progress=None, pareto: bool = True
         tuple({"mode": s.channel.mode, "zeta_alone": s.zeta, "designs": s.designs} for s in starts),
         {"solves": len(sols), "iterations": sum(s.iterations for s in sols),
          "evaluations": sum(s.evaluations for s in sols), "messages": [s.message for s in sols]},
-        time.perf_counter() - t0)
+        time.perf_counter() - t0, tuple(plants.scenarios))
 
 
 def _floors(sp, open_loop_zeta: np.ndarray, targets, design: bool) -> np.ndarray:
