@@ -7,6 +7,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -52,7 +53,7 @@ class RuntimeConfig:
     delay_n0: int
     delay_weights: tuple[float, float, float, float]
     ring_length: int  # delay line length (compile-time constant of the C code)
-    gain_Ns_per_m: tuple[tuple[float, ...], ...]  # (n_pairs, n_sensors): δF_pair = −K v̂
+    gain_Ns_per_m: tuple[tuple[float, ...], ...]  # (n_pairs, n_channels): δF_pair = −K v̂
     pretension_pair_N: tuple[float, ...]
     min_force_N: float
     force_rate_limit_N_per_s: float
@@ -72,11 +73,35 @@ class RuntimeConfig:
     #: how the delay line stores the filter's output: "real" (ro_real) or "q15" (int16_t,
     #: value = ring_quantum[s] × q, |q| ≤ 32767; half the memory, see :func:`q15_quanta`)
     ring_format: str = "real"
-    ring_quantum: tuple[float, ...] = ()  # per sensor, in the filter output's unit (q15 only)
+    ring_quantum: tuple[float, ...] = ()  # per channel, in the filter output's unit (q15 only)
+    #: several target modes (control/multimode): channel c reads Σ_s W[c][s] (a_s − offset_s) and
+    #: has its own filter and delay taps. Empty: one channel per sensor, reading it alone, every
+    #: channel with filter_b/filter_a and delay_n0/delay_weights (the single and the modal loop)
+    channel_input: tuple[tuple[float, ...], ...] = ()
+    channel_filter_b: tuple[tuple[float, float, float, float], ...] = ()
+    channel_filter_a: tuple[tuple[float, float, float, float], ...] = ()
+    channel_delay_n0: tuple[int, ...] = ()
+    channel_delay_weights: tuple[tuple[float, float, float, float], ...] = ()
 
     @property
     def n_muscles(self) -> int:
         return 2 * self.n_pairs
+
+    @property
+    def mixed(self) -> bool:
+        """Channels that mix the sensors (several target modes)."""
+        return bool(self.channel_input)
+
+    @property
+    def n_channels(self) -> int:
+        return len(self.channel_input) if self.mixed else self.n_sensors
+
+    def channel(self, c: int):
+        """(filter b, filter a, delay n0, delay weights) of channel c."""
+        if self.mixed:
+            return (self.channel_filter_b[c], self.channel_filter_a[c], self.channel_delay_n0[c],
+                    self.channel_delay_weights[c])
+        return self.filter_b, self.filter_a, self.delay_n0, self.delay_weights
 
     @property
     def ring_inv_quantum(self) -> tuple[float, ...]:
@@ -91,8 +116,8 @@ class RuntimeConfig:
         of its pair's change. 0 for the real format."""
         if self.ring_format != "q15":
             return 0.0
-        wsum = sum(abs(w) for w in self.delay_weights)
-        return max(0.5 * sum(abs(k) * 0.5 * q * wsum for k, q in zip(row, self.ring_quantum))
+        wsum = [sum(abs(w) for w in self.channel(c)[3]) for c in range(self.n_channels)]
+        return max(0.5 * sum(abs(k) * 0.5 * q * ws for k, q, ws in zip(row, self.ring_quantum, wsum))
                    for row in self.gain_Ns_per_m)
 
     def to_json(self) -> dict:
@@ -130,7 +155,7 @@ def ring_length(problem: Problem, Ts: float) -> int:
 
 
 def q15_quanta(gain_Ns_per_m, pretension_pair_N, min_force_N: float, max_force_N: float) -> tuple[float, ...]:
-    """Per sensor, the quantum of the 16-bit delay line: its full scale (32767 quanta) is
+    """Per channel (a sensor, or a target mode's channel), the quantum of the 16-bit delay line: its full scale (32767 quanta) is
     the filter output at which that sensor's term alone asks every pair it drives for twice
     the largest force change the pair can make (from the pre-tension to 2 F_min or to
     2 F(p_max, 0)), so a sample that saturates asked for a clipped force anyway. A sensor
@@ -153,7 +178,7 @@ def runtime_config(problem: Problem, choice: ControllerChoice | None, ring_forma
                            key="ring_format")
     if problem.muscle is None:
         raise ProblemError("the problem has no [muscle] section; the controller drives muscles", file=problem.source_file)
-    ms, rt = problem.muscle, problem.runtime
+    ms = problem.muscle
     Ts = ms.control.sample_time_s
     n_s, n_a = len(problem.sensors), len(problem.actuators)
     if n_s == 0 or n_a == 0:
@@ -161,6 +186,8 @@ def runtime_config(problem: Problem, choice: ControllerChoice | None, ring_forma
                            f"sensor(s) and {n_a} actuator(s)", file=problem.source_file,
                            key="sensors" if n_s == 0 else "actuators")
     K = np.zeros((n_a, n_s))
+    if choice is not None and choice.multimode is not None:
+        return _multimode_config(problem, choice, ring_format)
     if choice is None:
         b, a, n0, w = (0.0,), (1.0,), 0, (1.0, 0.0, 0.0, 0.0)
     else:
@@ -176,16 +203,53 @@ def runtime_config(problem: Problem, choice: ControllerChoice | None, ring_forma
     if n0 + LAGRANGE_ORDER >= L:
         raise ProblemError(f"delay {choice.params.delay_s:g} s does not fit the delay line of {L} samples; "
                            "raise runtime.max_delay_s", file=choice.source, key="delay_s")
+    b, a = _normalised(b, a)
+    return _config(problem, ring_format, K, _pad4(b), _pad4(a), int(n0), _pad4(w), L)
+
+
+def _normalised(b, a):
     a0 = float(np.asarray(a, float)[0])
-    a, b = np.asarray(a, float) / a0, np.asarray(b, float) / a0
+    return np.asarray(b, float) / a0, np.asarray(a, float) / a0
+
+
+def _multimode_config(problem: Problem, choice: ControllerChoice, ring_format: str) -> RuntimeConfig:
+    """One channel per target mode: its modal-filter row, filter, delay taps, and the
+    gain matrix K[:, j] = σ_j g_j b_j (pairs × channels)."""
+    mm = choice.multimode
+    Ts = problem.muscle.control.sample_time_s
+    if abs(mm.sample_time_s - Ts) > 1e-12:
+        raise ProblemError(f"the controller was tuned at Ts = {mm.sample_time_s:g} s but the force loop runs at "
+                           f"{Ts:g} s; re-tune with force_control.sample_time_s = tuning.sample_time_s",
+                           file=choice.source, key="controller.sample_time_s")
+    L = ring_length(problem, Ts)
+    bs, as_, n0s, ws = [], [], [], []
+    for j, ch in enumerate(mm.channels):
+        p = mm.channel_params(j)
+        b, a = _normalised(*filter_discrete(p))
+        n0, w = lagrange_taps(p.delay_s / Ts)
+        if n0 + LAGRANGE_ORDER >= L:
+            raise ProblemError(f"delay {p.delay_s:g} s of channel {j} (mode {ch.mode}) does not fit the delay line "
+                               f"of {L} samples; raise runtime.max_delay_s", file=choice.source,
+                               key=f"controller.channels[{j}].delay_s")
+        bs.append(_pad4(b)), as_.append(_pad4(a)), n0s.append(int(n0)), ws.append(_pad4(w))
+    K = mm.B * np.array([c.sign * c.gain_Ns_per_m for c in mm.channels])[None, :]
+    cfg = _config(problem, ring_format, K, bs[0], as_[0], n0s[0], ws[0], L)
+    return dataclasses.replace(cfg, channel_input=tuple(tuple(float(v) for v in row) for row in mm.W),
+                               channel_filter_b=tuple(bs), channel_filter_a=tuple(as_),
+                               channel_delay_n0=tuple(n0s), channel_delay_weights=tuple(ws))
+
+
+def _config(problem: Problem, ring_format: str, K, b, a, n0: int, w, L: int) -> RuntimeConfig:
+    ms, rt = problem.muscle, problem.runtime
+    Ts = ms.control.sample_time_s
     m = ms.muscle
     fmax0 = float(ms.force_map.force(m.max_pressure_bar, 0.0))
     pret = tuple(float(x.pretension_N) for x in problem.actuators)
     quanta = q15_quanta(K, pret, ms.control.min_force_N, fmax0) if ring_format == "q15" else ()
     return RuntimeConfig(
-        sample_time_s=Ts, n_sensors=n_s, n_pairs=n_a,
-        filter_b=_pad4(b), filter_a=_pad4(a), delay_n0=int(n0), delay_weights=_pad4(w), ring_length=L,
-        gain_Ns_per_m=tuple(tuple(float(v) for v in row) for row in K),
+        sample_time_s=Ts, n_sensors=len(problem.sensors), n_pairs=len(problem.actuators),
+        filter_b=b, filter_a=a, delay_n0=n0, delay_weights=w, ring_length=L,
+        gain_Ns_per_m=tuple(tuple(float(v) for v in row) for row in np.asarray(K, float)),
         pretension_pair_N=pret,
         min_force_N=ms.control.min_force_N, force_rate_limit_N_per_s=rt.force_rate_limit_N_per_s,
         k_p_per_s=ms.control.k_p, k_i_per_s2=ms.control.k_i, feedforward=bool(ms.control.feedforward),

@@ -30,14 +30,15 @@ def state_bytes(cfg: RuntimeConfig, real_bytes: int) -> int:
 
     R = ctypes.c_double if real_bytes == 8 else ctypes.c_float
     i32, u32 = ctypes.c_int32, ctypes.c_uint32
-    S, M, P, L = cfg.n_sensors, cfg.n_muscles, cfg.n_pairs, cfg.ring_length
+    S, M, P, L, C = cfg.n_sensors, cfg.n_muscles, cfg.n_pairs, cfg.ring_length, cfg.n_channels
     q15 = cfg.ring_format == "q15"
-    params = [("sample_time_s", R), ("filter_b", R * 4), ("filter_a", R * 4), ("delay_n0", i32), ("delay_w", R * 4),
-              ("gain", R * S * P), ("pretension", R * P), ("reals", R * 9), ("feedforward", i32),
-              ("ranges", R * 6), ("counts", i32 * 2)] + ([("quanta", R * S * 2)] if q15 else [])
+    params = [("sample_time_s", R), ("filter_b", R * 4 * C), ("filter_a", R * 4 * C), ("delay_n0", i32 * C),
+              ("delay_w", R * 4 * C), ("gain", R * C * P), ("pretension", R * P), ("reals", R * 9),
+              ("feedforward", i32), ("ranges", R * 6), ("counts", i32 * 2)] + \
+        ([("quanta", R * C * 2)] if q15 else []) + ([("channel_input", R * S * C)] if cfg.mixed else [])
     ring = ctypes.c_int16 if q15 else R
-    state = [("par", type("ro_params", (ctypes.Structure,), {"_fields_": params})), ("z", R * 3 * S),
-             ("ring", ring * L * S), ("head", i32), ("offset", R * S), ("offset_sum", R * S), ("settle_count", i32),
+    state = [("par", type("ro_params", (ctypes.Structure,), {"_fields_": params})), ("z", R * 3 * C),
+             ("ring", ring * L * C), ("head", i32), ("offset", R * S), ("offset_sum", R * S), ("settle_count", i32),
              ("prev_acc", R * S), ("same_count", i32 * S), ("integral", R * M), ("prev_ref", R * M),
              ("kappa_prev", R * M), ("kappa_rate", R * M), ("kappa_valid", i32 * M), ("last_tick", u32),
              ("started", i32)]
@@ -52,6 +53,7 @@ def export_controller(problem, choice: ControllerChoice | None, tuning_sha256: s
     tgt = target_named(target)
     cfg = runtime_config(problem, choice, ring_format or tgt.ring_format)
     p = None if choice is None else choice.params
+    mm = None if choice is None else choice.multimode
     manifest = {
         "generator": f"ribbonopt {__version__}",
         "problem": problem.name,
@@ -65,12 +67,13 @@ def export_controller(problem, choice: ControllerChoice | None, tuning_sha256: s
             "highpass_hz": 0.0 if p is None else p.highpass_hz,
             "lowpass_hz": 0.0 if p is None else p.lowpass_hz,
             "sample_time_s": cfg.sample_time_s,
+            **({} if mm is None else {"target_modes": list(mm.modes), "channels": mm.to_json()["channels"]}),
         },
         "runtime": json.loads(json.dumps(cfg.to_json())),
         "state_bytes_double": state_bytes(cfg, 8),
         "state_bytes_float": state_bytes(cfg, 4),
         "delay_line": {"format": cfg.ring_format, "samples": cfg.ring_length,
-                       "quantum_per_sensor": list(cfg.ring_quantum),
+                       "quantum_per_sensor": list(cfg.ring_quantum),  # per channel: a sensor's, or a mode's
                        "force_error_bound_N": cfg.ring_force_error_bound_N},
         "target": {"name": tgt.name, "compiler": tgt.compiler, "cflags": list(tgt.cflags),
                    "qemu_machine": tgt.qemu_machine, "figures": figures},

@@ -90,11 +90,15 @@ def _lit(x: float) -> str:
 
 def _assignments(cfg: RuntimeConfig) -> str:
     out = [f"    par->sample_time_s = {_lit(cfg.sample_time_s)};"]
-    for j in range(4):
-        out.append(f"    par->filter_b[{j}] = {_lit(cfg.filter_b[j])};")
-        out.append(f"    par->filter_a[{j}] = {_lit(cfg.filter_a[j])};")
-        out.append(f"    par->delay_w[{j}] = {_lit(cfg.delay_weights[j])};")
-    out.append(f"    par->delay_n0 = {int(cfg.delay_n0)};")
+    for c in range(cfg.n_channels):
+        b, a, n0, w = cfg.channel(c)
+        for j in range(4):
+            out.append(f"    par->filter_b[{c}][{j}] = {_lit(b[j])};")
+            out.append(f"    par->filter_a[{c}][{j}] = {_lit(a[j])};")
+            out.append(f"    par->delay_w[{c}][{j}] = {_lit(w[j])};")
+        out.append(f"    par->delay_n0[{c}] = {int(n0)};")
+        for s, v in enumerate(cfg.channel_input[c] if cfg.mixed else ()):
+            out.append(f"    par->channel_input[{c}][{s}] = {_lit(v)};")
     for i, row in enumerate(cfg.gain_Ns_per_m):
         for s, g in enumerate(row):
             out.append(f"    par->gain_Ns_per_m[{i}][{s}] = {_lit(g)};")
@@ -120,7 +124,7 @@ def _ring_words(cfg: RuntimeConfig) -> str:
     if cfg.ring_format != "q15":
         return ""
     q = ", ".join(f"{v:.4g}" for v in cfg.ring_quantum)
-    return (f" in 16-bit fixed point (quantum {q} per sensor, in the filter output's unit); it moves a "
+    return (f" in 16-bit fixed point (quantum {q} per channel, in the filter output's unit); it moves a "
             f"muscle's force reference by at most {cfg.ring_force_error_bound_N:.3g} N from a delay line of reals")
 
 
@@ -202,6 +206,9 @@ def render_package(problem, cfg: RuntimeConfig, manifest: dict, target=None) -> 
     subs = {"problem_name": emit_identifier(problem.name, "the problem name"), "version": __version__, "sample_time_s": repr(cfg.sample_time_s),
             "n_sensors": cfg.n_sensors, "n_pairs": cfg.n_pairs, "n_muscles": cfg.n_muscles,
             "ring_length": cfg.ring_length, "ring_q15": 1 if cfg.ring_format == "q15" else 0,
+            "n_channels": cfg.n_channels, "channel_mix": 1 if cfg.mixed else 0,
+            "channel_words": (f"one per target mode ({', '.join(str(m) for m in manifest['controller']['target_modes'])})"
+                              if cfg.mixed else "one per sensor"),
             "status_defines": _status_defines(),
             "sensor_names": ", ".join(emit_identifier(s.name, "a sensor name") for s in problem.sensors) or "(none)",
             "pair_names": ", ".join(emit_identifier(a.name, "an actuator name") for a in problem.actuators) or "(none)",

@@ -36,6 +36,8 @@ def runtime_controller_ss(cfg: RuntimeConfig):
     loop), which is exact and keeps the loop small. The delay line is as long as the
     taps reach (n0 + 3), not the ring's length: the unread part only adds poles at 0.
     """
+    if cfg.mixed:
+        return _mixed_controller_ss(cfg)
     S, P = cfg.n_sensors, cfg.n_pairs
     K = np.asarray(cfg.gain_Ns_per_m, float).reshape(P, S)
     U, sv, Vt = np.linalg.svd(K)
@@ -68,6 +70,43 @@ def runtime_controller_ss(cfg: RuntimeConfig):
                 Cv[c, o + 3 + lag - 1] += wj
     mix_out = U[:, :r] * sv[:r]  # P × r
     return A, B @ Vt[:r], -mix_out @ Cv, -mix_out @ Dv @ Vt[:r]
+
+
+def _channel_ss(b, a, n0: int, w):
+    """One channel's filter (direct form II transposed) and delay line: (A, B, C, D), one in, one out."""
+    b, a, w = np.asarray(b, float), np.asarray(a, float), np.asarray(w, float)
+    L = n0 + len(w) - 1
+    n = 3 + L
+    A, B, C, D = np.zeros((n, n)), np.zeros((n, 1)), np.zeros((1, n)), np.zeros((1, 1))
+    A[:3, :3] = [[-a[1], 1.0, 0.0], [-a[2], 0.0, 1.0], [-a[3], 0.0, 0.0]]
+    B[:3, 0] = [b[1] - a[1] * b[0], b[2] - a[2] * b[0], b[3] - a[3] * b[0]]
+    if L > 0:
+        A[3, 0], B[3, 0] = 1.0, b[0]
+        for i in range(1, L):
+            A[3 + i, 3 + i - 1] = 1.0
+    for j, wj in enumerate(w):
+        lag = n0 + j
+        if lag == 0:
+            C[0, 0] += wj
+            D[0, 0] += wj * b[0]
+        else:
+            C[0, 3 + lag - 1] += wj
+    return A, B, C, D
+
+
+def _mixed_controller_ss(cfg: RuntimeConfig):
+    """Channels that mix the sensors (several target modes): channel c reads
+    channel_input[c] · a through its own filter and delay line; δF = −K v̂ (pairs × channels)."""
+    import scipy.linalg as sla
+
+    parts = [_channel_ss(*cfg.channel(c)) for c in range(cfg.n_channels)]
+    W = np.asarray(cfg.channel_input, float)
+    K = np.asarray(cfg.gain_Ns_per_m, float)
+    A = sla.block_diag(*[p[0] for p in parts])
+    B = sla.block_diag(*[p[1] for p in parts]) @ W
+    C = -K @ sla.block_diag(*[p[2] for p in parts])
+    D = -K @ sla.block_diag(*[p[3] for p in parts]) @ W
+    return A, B, C, D
 
 
 @dataclass(frozen=True)

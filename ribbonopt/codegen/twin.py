@@ -10,6 +10,9 @@ behaviour. One step, per sample (docs/codegen.md has the same list for the C sid
 3. velocity estimate: the tuned filter (direct form II transposed) of the offset-free
    acceleration;
 4. delay line: a ring buffer of the filter outputs, read with 4-tap Lagrange weights;
+   (steps 3–4 run per channel: one per sensor, or with several target modes one per
+   mode, reading its modal-filter row of the offset-free accelerations, with its own
+   filter and delay taps);
 5. pair force change δF = −K v̂ (zero in the safe state), each muscle takes half;
 6. per muscle: rate limit, then clip to [F_min, F(p_max, κ)];
 7. force loop by exact linearisation (Ḟ = ν), inverse valve map, relief at p_max,
@@ -60,13 +63,14 @@ class ControllerTwin:
         self.cfg = cfg
         self._terms = python_function(muscle_terms_function(muscle_setup), "muscle_terms")
         self._ring_inv = cfg.ring_inv_quantum  # derived once, not per sample
+        self._channels = [cfg.channel(ch) for ch in range(cfg.n_channels)]
         self.reset()
 
     def reset(self) -> None:
         c = self.cfg
-        S, M, L = c.n_sensors, c.n_muscles, c.ring_length
-        self.z = [[0.0, 0.0, 0.0] for _ in range(S)]
-        self.ring = [[0.0] * L for _ in range(S)]
+        S, M, L, C = c.n_sensors, c.n_muscles, c.ring_length, c.n_channels
+        self.z = [[0.0, 0.0, 0.0] for _ in range(C)]
+        self.ring = [[0.0] * L for _ in range(C)]
         self.head = 0
         self.offset = [0.0] * S
         self.offset_sum = [0.0] * S
@@ -83,9 +87,10 @@ class ControllerTwin:
 
     def _reset_vibration_path(self) -> None:
         S, L = self.cfg.n_sensors, self.cfg.ring_length
+        for ch in range(self.cfg.n_channels):
+            self.z[ch] = [0.0, 0.0, 0.0]
+            self.ring[ch] = [0.0] * L
         for s in range(S):
-            self.z[s] = [0.0, 0.0, 0.0]
-            self.ring[s] = [0.0] * L
             self.offset_sum[s] = 0.0
         self.head = 0
         self.settle_count = 0
@@ -126,7 +131,8 @@ class ControllerTwin:
         fault = (status & FAULT_MASK) != 0
         if fault:
             self._reset_vibration_path()
-        vd = [0.0] * S
+        C = c.n_channels
+        vd = [0.0] * C
         active = False
         if not fault:
             if self.settle_count < c.settle_samples:
@@ -139,10 +145,17 @@ class ControllerTwin:
                 status |= _B["SETTLING"]
             else:
                 active = True
-                b, a, w, n0, L = c.filter_b, c.filter_a, c.delay_weights, c.delay_n0, c.ring_length
+                L = c.ring_length
                 q15 = c.ring_format == "q15"
-                for s in range(S):
-                    x = acc[s] - self.offset[s]
+                for s in range(C):
+                    b, a, n0, w = self._channels[s]
+                    if c.mixed:  # the channel's modal-filter row, summed in sensor order (as the C code)
+                        x = 0.0
+                        row = c.channel_input[s]
+                        for k in range(S):
+                            x += row[k] * (acc[k] - self.offset[k])
+                    else:
+                        x = acc[s] - self.offset[s]
                     z = self.z[s]
                     y = b[0] * x + z[0]
                     z[0] = b[1] * x - a[1] * y + z[1]
@@ -168,7 +181,7 @@ class ControllerTwin:
             for i in range(c.n_pairs):
                 acc_sum = 0.0
                 row = c.gain_Ns_per_m[i]
-                for s in range(S):
+                for s in range(C):
                     acc_sum += row[s] * vd[s]
                 dF[i] = -acc_sum
         Ts = c.sample_time_s

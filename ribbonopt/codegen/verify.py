@@ -211,6 +211,12 @@ def verified_choice(problem: Problem, tc, progress=None):
     content and every recorded design scenario are checked."""
     tc.check_problem(problem)
     choice = tc.choice(problem)
+    if choice.multimode is not None:
+        from ribbonopt.codegen.verify_multimode import check_multimode_content, reverify_multimode
+
+        check_multimode_content(problem, tc.document, choice.multimode, tc.source)
+        reverify_multimode(problem, tc.document, choice, tc.source, progress=progress)
+        return choice
     check_tuning_content(problem, tc.document, tc.source)
     reverify(problem, tc.document, choice, tc.source, progress=progress)
     return choice

@@ -58,11 +58,14 @@ class MultiDesignSet:
     scenario_names: list[str]
     _cache: dict = field(default_factory=dict)
 
-    def evaluation(self, ctrl: MultiModeController, z_near: np.ndarray | None = None) -> Evaluation:
+    def evaluation(self, ctrl: MultiModeController, z_near: np.ndarray | None = None,
+                   ctrl_near: MultiModeController | None = None) -> Evaluation:
+        """Cached; ``z_near`` the poles of a nearby design ``ctrl_near`` (a warm start)."""
         key = ctrl
         ev = self._cache.get(key)
         if ev is None:
-            ev = evaluate_multi(self.bank, ctrl) if z_near is None else evaluate_multi_from(self.bank, ctrl, z_near)
+            ev = evaluate_multi(self.bank, ctrl) if z_near is None else \
+                evaluate_multi_from(self.bank, ctrl, z_near, ctrl_prev=ctrl_near)
             if len(self._cache) > 256:
                 self._cache.clear()
             self._cache[key] = ev

@@ -27,7 +27,7 @@ from __future__ import annotations
 import numpy as np
 
 from ribbonopt.control.evaluate import Evaluation
-from ribbonopt.control.loop_tf import loop_at
+from ribbonopt.control.loop_tf import power
 from ribbonopt.control.multimode.bank import ChannelBank
 from ribbonopt.control.multimode.structure import PARAMS_PER_CHANNEL, MultiModeController
 
@@ -35,9 +35,25 @@ __all__ = ["evaluate_multi", "evaluate_multi_from", "multi_gradient", "to_evalua
 
 
 def _channel_terms(ctrl: MultiModeController, z):
-    """K_j(z) = H_j z^{−d_j} and its z-derivative, stacked on a last channel axis."""
-    parts = [loop_at(ctrl.channel_params(j), z) for j in range(len(ctrl.channels))]
-    return np.stack([p[0] for p in parts], -1), np.stack([p[1] for p in parts], -1)
+    """K_j(z) = H_j z^{−d_j} and its z-derivative, stacked on a last channel axis: every
+    channel at once, the filters H(s(z)) of :func:`ribbonopt.control.loop_tf.filter_at`
+    (the tests hold the two equal)."""
+    Ts = ctrl.sample_time_s
+    zc = np.asarray(z, complex)[..., None]
+    s = 2 / Ts * (zc - 1) / (zc + 1)
+    ds_dz = 4 / Ts / (zc + 1) ** 2
+    wh = 2 * np.pi * ctrl.highpass_hz
+    ch = ctrl.channels
+    wl = 2 * np.pi * np.array([c.lowpass_hz for c in ch])
+    vel = np.array([c.variant == "velocity" for c in ch])
+    w0 = 2 * np.pi * np.array([c.reference_hz for c in ch])
+    d = np.array([c.delay_s for c in ch]) / Ts
+    sh, sl = s + wh, s + wl
+    H = np.where(vel, wl * s / (sh * sh * sl), wl / w0 * s / (sh * sl))
+    dlog = 1 / s - np.where(vel, 2.0, 1.0) / sh - 1 / sl
+    zd = power(zc, d)
+    K = H * zd
+    return K, (H * dlog * ds_dz) * zd - d * K / zc
 
 
 def _signed_gains(ctrl: MultiModeController) -> np.ndarray:
@@ -196,24 +212,45 @@ def evaluate_multi(bank: ChannelBank, ctrl: MultiModeController, steps: int = 6,
         return to_evaluation(z, bank.Ts, conv)
 
 
-def evaluate_multi_from(bank: ChannelBank, ctrl: MultiModeController, z_prev: np.ndarray,
-                        newton: int = 8) -> Evaluation:
+def evaluate_multi_from(bank: ChannelBank, ctrl: MultiModeController, z_prev: np.ndarray, newton: int = 8,
+                        ctrl_prev: MultiModeController | None = None) -> Evaluation:
     """Newton at ``ctrl`` from the poles of a nearby design, row by row: a scenario whose
     poles do not all converge, or one of which moves more than a quarter of the gap to
-    its neighbouring modes (it could have been exchanged for another root), is continued
-    from zero gain instead."""
+    its neighbouring modes (it could have been exchanged for another root), is taken
+    along the straight line from ``ctrl_prev`` (the design ``z_prev`` belongs to) in 4,
+    then 16 steps held to the same test, and only then continued from zero gain."""
     z_prev = np.asarray(z_prev, complex)
-    with np.errstate(all="ignore"):
-        z, adz, _ = _correct(bank, ctrl, z_prev.copy(), 1.0, newton)
-        moved = np.abs(np.log(z) - np.log(z_prev)) > 0.25 * bank.frequency_gap
-        ok = (np.isfinite(z) & (adz <= 1e-9 * np.abs(z)) & ~moved).all(axis=1)
-    out = to_evaluation(z, bank.Ts, np.ones(z.shape, bool))
+    z, ok = _jump(bank, ctrl, z_prev, newton)
     bad = np.nonzero(~ok)[0]
+    if bad.size and ctrl_prev is not None:
+        x0, x1 = ctrl_prev.vector(), ctrl.vector()
+        for n_steps in (4, 16):
+            if not bad.size:
+                break
+            zb = z_prev[bad]
+            alive = np.ones(bad.size, bool)
+            for k in range(1, n_steps + 1):
+                zk, okk = _jump(bank.subset(bad), ctrl.with_vector(x0 + (x1 - x0) * k / n_steps), zb, newton)
+                alive &= okk
+                zb = np.where(alive[:, None], zk, zb)
+            z[bad[alive]] = zb[alive]
+            bad = bad[~alive]
+    out = to_evaluation(z, bank.Ts, np.ones(z.shape, bool))
     if bad.size:
         rest = evaluate_multi(bank.subset(bad), ctrl)
         for k in ("z", "zeta", "frequency_hz", "converged"):
             getattr(out, k)[bad] = getattr(rest, k)
     return out
+
+
+def _jump(bank: ChannelBank, ctrl: MultiModeController, z_prev: np.ndarray, newton: int):
+    """Newton at ``ctrl`` from ``z_prev``: (poles, per row whether every pole converged
+    without moving a quarter of the gap to its neighbours)."""
+    with np.errstate(all="ignore"):
+        z, adz, _ = _correct(bank, ctrl, z_prev.copy(), 1.0, newton)
+        moved = np.abs(np.log(z) - np.log(z_prev)) > 0.25 * bank.frequency_gap
+        ok = (np.isfinite(z) & (adz <= 1e-9 * np.abs(z)) & ~moved).all(axis=1)
+    return z, ok
 
 
 def multi_gradient(bank: ChannelBank, ctrl: MultiModeController, ev: Evaluation):

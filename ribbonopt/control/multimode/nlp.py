@@ -59,7 +59,7 @@ class _Problem:
         self.yhi = np.array([hi[cols.index(k)] for k in keys])
         self.floors = floors
         self.obj_modes, self.wts = objective_modes, objective_weights
-        self.z = None
+        self.z, self.z_ctrl = None, None  # the last good design's poles, to warm-start the next
         self.key, self.val = None, None
         self.evals = 0
 
@@ -77,14 +77,14 @@ class _Problem:
             return self.val
         P = self.P
         ctrl = self.ctrl(y)
-        ev = P.evaluation(ctrl, self.z)
+        ev = P.evaluation(ctrl, self.z, self.z_ctrl)
         self.evals += 1
         t = y[-1]
         if not ev.converged.all():
             n = self._n_rows()
             self.key, self.val = k, (-np.ones(n), np.zeros((n, len(y))))
             return self.val
-        self.z = ev.z
+        self.z, self.z_ctrl = ev.z, ctrl
         _, dzeta = P.gradient(ctrl, ev)  # (S, modes, 3c)
         dzeta = dzeta @ (self.M * self.scale[:, None])  # per y
         tg = self.obj_modes

@@ -43,7 +43,7 @@ from ribbonopt.problem.schema import PedestrianScenario, Problem
 __all__ = ["MultiModeResult", "tune_multimode", "stage_plan_multimode"]
 
 #: scenarios of the screening rounds that break the design most, added per round
-ADD_PER_ROUND = 4
+ADD_PER_ROUND = 8
 
 
 @dataclass(frozen=True)
@@ -112,11 +112,12 @@ def tune_multimode(problem: Problem, loop, *, progress=None, pareto: bool = True
     starts = _channel_starts(problem, P, plants, ch, loop, chain)
     start = MultiModeController(tuple(s.channel for s in starts), ch.modal_filter, ch.force_distribution,
                                 sp.highpass_hz, Ts)
-    start = _within_force(P, start)
+    fr = float(P.force_ratios(start).max())
+    start = start if fr <= 1 else start.scaled(0.999 / fr)
     bounds = (sp.gain_bounds_Ns_per_m, sp.delay_bounds_s, sp.lowpass_bounds_hz)
     say("optimise")
-    sols = [solve_joint(P, start, bounds, shared_delay=sp.shared_delay)]
-    best = _best(P, sols, start)
+    sols = _solve(P, start, bounds, sp.shared_delay)
+    best = _best(P, sols, lambda: _within_force(P, start))
     rng_seed = sp.seed + 7
     rounds, added = 0, []
     for rounds in range(1, sp.adversarial_rounds + 1):
@@ -134,8 +135,9 @@ def tune_multimode(problem: Problem, loop, *, progress=None, pareto: bool = True
                            _floors(sp, plants.open_loop_zeta, targets, design=True), 2 * np.pi * plants.open_loop_hz,
                            f_avail, B, P.design_acc, [s.name for s in plants.scenarios])
         say("optimise")
-        sols.append(solve_joint(P, best, bounds, shared_delay=sp.shared_delay))
-        best = _best(P, sols[-1:], best)
+        more = _solve(P, best, bounds, sp.shared_delay)
+        sols += more
+        best = _best(P, more, lambda: _within_force(P, best))
     sc = P.score(best)
     if not sc.feasible:
         raise DesignGoalError(f"no admissible multivariable design for target modes {list(sp.target_modes)}: "
@@ -197,15 +199,53 @@ def _channel_starts(problem, P: MultiDesignSet, plants, ch, loop, chain):
     return out
 
 
+def _solve(P: MultiDesignSet, start: MultiModeController, bounds, shared_delay: bool) -> list:
+    """SLSQP from ``start``; an answer that stopped at the iteration limit short of
+    feasibility goes on from where it stopped, once; one that found the constraints
+    incompatible starts again from the feasible fraction of the start's gains."""
+    sols = [solve_joint(P, start, bounds, shared_delay=shared_delay)]
+    if P.score(sols[-1].controller).feasible:
+        return sols
+    if sols[-1].iterations >= ITERATION_LIMIT:
+        sols.append(solve_joint(P, sols[-1].controller, bounds, shared_delay=shared_delay))
+    else:
+        sols.append(solve_joint(P, _within_force(P, start), bounds, shared_delay=shared_delay))
+    return sols
+
+
+#: SLSQP's iterations per solve (nlp.solve_joint's default)
+ITERATION_LIMIT = 80
+
+
 def _within_force(P: MultiDesignSet, ctrl: MultiModeController) -> MultiModeController:
+    """The start within the force range, then at the largest fraction of its gains that
+    keeps every floor (bisection; at zero gain the loop is open and the design floors,
+    capped at the open-loop damping, hold): SLSQP started from an infeasible point
+    reported 'inequality constraints incompatible' when every floor sat at its open loop."""
     fr = float(P.force_ratios(ctrl).max())
-    return ctrl if fr <= 1 else ctrl.scaled(0.999 / fr)
+    ctrl = ctrl if fr <= 1 else ctrl.scaled(0.999 / fr)
+    if P.score(ctrl).feasible:
+        return ctrl
+    lo, hi = 0.0, 1.0
+    for _ in range(FEASIBLE_BISECTIONS):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if P.score(ctrl.scaled(mid)).feasible else (lo, mid)
+    return ctrl.scaled(lo)
 
 
-def _best(P: MultiDesignSet, sols, fallback: MultiModeController) -> MultiModeController:
-    """The best feasible answer of the solves, or the fallback when none is."""
-    cand = [(P.score(s.controller), s.controller) for s in sols] + [(P.score(fallback), fallback)]
+#: bisections of the start's gain fraction (2^-10 of the gains)
+FEASIBLE_BISECTIONS = 10
+
+
+def _best(P: MultiDesignSet, sols, fallback) -> MultiModeController:
+    """The best feasible answer of the solves, else ``fallback()`` (a design) if it is
+    feasible, else the answer that breaks its constraints least."""
+    cand = [(P.score(s.controller), s.controller) for s in sols]
     feas = [(sc.objective, c) for sc, c in cand if sc.feasible]
+    if not feas:
+        f = fallback()
+        cand.append((P.score(f), f))
+        feas = [(sc.objective, c) for sc, c in cand[-1:] if sc.feasible]
     if feas:
         return max(feas, key=lambda t: t[0])[1]
     return max(cand, key=lambda t: min(t[0].floor_margin, 1 - t[0].force_ratio))[1]
@@ -215,7 +255,7 @@ def _best(P: MultiDesignSet, sols, fallback: MultiModeController) -> MultiModeCo
 FLOOR_TOLERANCE = 1e-6
 #: a screening round draws this many times ``adversarial_samples`` (the multivariable
 #: evaluation costs about 1.2 ms a scenario on 200, plant included: a wide net is cheap)
-SCREEN_FACTOR = 5
+SCREEN_FACTOR = 10
 #: the first round also slides the densest group of every head-count along the deck, this step (m)
 SCREEN_STEP_M = 1.0
 
