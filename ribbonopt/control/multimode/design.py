@@ -42,7 +42,7 @@ class Score:
 
     @property
     def feasible(self) -> bool:
-        return self.floor_margin >= -1e-7 and self.force_ratio <= 1 + 1e-7 and np.isfinite(self.objective)
+        return bool(self.floor_margin >= -1e-7 and self.force_ratio <= 1 + 1e-7 and np.isfinite(self.objective))
 
 
 @dataclass

@@ -19,7 +19,11 @@ from ribbonopt.control.multimode.design import MultiDesignSet
 from ribbonopt.control.multimode.nlp import solve_joint
 from ribbonopt.control.multimode.structure import MultiModeController
 
-__all__ = ["ParetoFront", "ParetoPoint", "pareto_front"]
+__all__ = ["ParetoFront", "ParetoPoint", "pareto_front", "EPSILON_TOLERANCE"]
+
+#: how far below its ε a point's ζ₂ may end and still count (SLSQP stops within its
+#: tolerance of a constraint, not on it): 0.005 pp; the table prints the ζ₂ reached
+EPSILON_TOLERANCE = 5e-5
 
 
 @dataclass(frozen=True)
@@ -79,8 +83,10 @@ def pareto_front(P: MultiDesignSet, design: MultiModeController, bounds, n: int,
     for eps in np.linspace(za[1], zb[1], n)[1:-1]:
         c = solve(prev, w1, tf, float(eps))
         zc = _worst(P, c)
-        points.append(ParetoPoint(float(eps), *zc, c))
-        if zc[2]:
+        # admissible: the design's own constraints, and the ε-constraint to what a table shows
+        ok = zc[2] and zc[1] >= eps - EPSILON_TOLERANCE
+        points.append(ParetoPoint(float(eps), zc[0], zc[1], bool(ok), c))
+        if ok:
             prev = c
     points.append(ParetoPoint(None, *zb, b))
     d = _worst(P, design)

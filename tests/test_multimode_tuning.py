@@ -1,0 +1,183 @@
+"""Several target modes: the problem keys, the joint tuner on set-up B, its Pareto front,
+its file and the re-verification of that file before export."""
+
+from __future__ import annotations
+
+import copy
+import json
+import tomllib
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ribbonopt.actuator.pneumatics import LoopModel
+from ribbonopt.control.multimode.document import multimode_document
+from ribbonopt.control.multimode.tuning import tune_multimode
+from ribbonopt.control.tuned_controller import TUNING_SCHEMA, TunedController
+from ribbonopt.errors import DesignGoalError, ProblemError
+from ribbonopt.problem.loader import parse_problem
+
+ROOT = Path(__file__).resolve().parents[1]
+LOOP = LoopModel(0.008, 0.008, 2.4e-5, 0.002)
+
+
+def _raw(name="tub_setup_b.toml"):
+    return tomllib.loads((ROOT / "problems" / name).read_text())
+
+
+def _problem(tuning: dict, name="tub_setup_b.toml"):
+    raw = _raw(name)
+    raw["tuning"] = tuning
+    return parse_problem(raw, file="t.toml", default_name="t")
+
+
+@pytest.mark.parametrize("value, says", [
+    (2, "list of distinct mode numbers"), ([], "list of distinct mode numbers"), ([1, 1], "distinct"),
+    ([1, 0], "≥ 1"), ([1, 2.0], "mode numbers"), ([1, True], "mode numbers"), (list(range(1, 9)), "at most 6")])
+def test_bad_target_modes_are_refused_naming_the_key(value, says):
+    with pytest.raises(ProblemError, match="target_modes") as e:
+        _problem({"target_modes": value})
+    assert says in str(e.value)
+
+
+def test_weights_and_floors_need_one_entry_per_target_mode():
+    with pytest.raises(ProblemError, match=r"target_mode_weights.*expected 3 values"):
+        _problem({"target_modes": [1, 2, 3], "target_mode_weights": [1, 2]})
+    with pytest.raises(ProblemError, match="target_mode_floors_percent"):
+        _problem({"target_modes": [1, 2], "target_mode_floors_percent": [1, 60]})
+    with pytest.raises(ProblemError, match="shared_delay"):
+        _problem({"target_modes": [1, 2], "shared_delay": "yes"})
+
+
+def test_the_modal_loop_key_and_declared_uncertainty_are_refused_with_several_modes():
+    with pytest.raises(ProblemError, match=r"\[tuning.loop\].*one channel per mode"):
+        _problem({"target_modes": [1, 2], "loop": "modal"})
+    with pytest.raises(ProblemError, match="uncertainty"):
+        _problem({"target_modes": [1, 2], "extra_loop_delay_ms": [0, 5]})
+
+
+def test_mode_1_alone_is_the_single_loop_of_today():
+    """``target_modes = [1]`` is the default: the same specification, so the same tuner
+    and the same designs (the multivariable tuner is used for anything else only)."""
+    for name in ("tub_setup_a.toml", "tub_setup_b.toml"):
+        raw = _raw(name)
+        base = parse_problem(copy.deepcopy(raw), file="t.toml").tuning
+        raw.setdefault("tuning", {})["target_modes"] = [1]
+        same = parse_problem(raw, file="t.toml").tuning
+        assert same == base and not same.multimode
+    assert _problem({"target_modes": [1, 2]}).tuning.multimode
+
+
+def test_more_target_modes_than_the_sensors_separate_is_a_design_goal_error():
+    with pytest.raises(DesignGoalError, match="3 sensor"):
+        tune_multimode(_problem({"target_modes": [1, 5]}), LOOP)
+
+
+@pytest.fixture(scope="module")
+def quick():
+    """A short tuning of set-up B for modes 1, 2, 3 (few scenarios and rounds)."""
+    pr = _problem({"target_modes": [1, 2, 3], "random_scenarios": 4, "adversarial_rounds": 2,
+                   "adversarial_samples": 10, "heldout_scenarios": 20, "pareto_points": 4})
+    return pr, tune_multimode(pr, LOOP)
+
+
+def test_the_joint_design_damps_every_target_mode_and_keeps_the_floors(quick):
+    pr, r = quick
+    assert r.score.feasible
+    z = r.score.evaluation.zeta
+    # the objective is the worst weighted target damping, and it is what the record says
+    assert r.score.objective == pytest.approx(z[:, :3].min(), abs=1e-12)
+    np.testing.assert_allclose(r.worst_per_mode, z.min(axis=0))
+    # each target mode five times its open-loop damping or more (0.22, 0.40, 0.66 %)
+    assert (r.worst_per_mode[:3] > 5 * r.open_loop_worst[:3]).all()
+    fl = r.design.floors
+    live = np.isfinite(fl)
+    assert (z[:, live] >= fl[live] - 1e-7).all()
+    assert r.design.force_ratios(r.controller).max() <= 1 + 1e-7
+    assert r.binding  # something holds the design where it is, and it is named
+
+
+def test_the_full_eigenvalue_check_agrees_with_the_continuation(quick):
+    _, r = quick
+    assert r.full.stable and r.full.largest_pole_distance < 1e-7 and r.full.zeta_difference < 1e-6
+    assert r.heldout["count"] == 20 and r.heldout["all_converged"]
+
+
+def test_the_pareto_front_trades_mode_1_for_mode_2(quick):
+    """Each point a solved design: along increasing ε on ζ₂ the best ζ₁ does not rise, the
+    ends are the best of each mode alone, and the tuned design lies on or under it."""
+    _, r = quick
+    pts = r.pareto.points
+    z1 = np.array([p.zeta1 for p in pts])
+    z2 = np.array([p.zeta2 for p in pts])
+    assert all(p.feasible for p in pts)
+    assert np.all(np.diff(z2) > 0) and np.all(np.diff(z1) <= 1e-4)
+    from ribbonopt.control.multimode.pareto import EPSILON_TOLERANCE
+
+    for p in pts[1:-1]:
+        assert p.zeta2 >= p.epsilon_zeta2 - EPSILON_TOLERANCE
+    d1, d2 = r.pareto.design
+    assert z1[0] >= d1 - 1e-4 and z2[-1] >= d2 - 1e-4
+    # at the design's own ζ₂ the front offers at least its ζ₁ (interpolated between solved points)
+    assert np.interp(d2, z2, z1) >= d1 - 1e-3
+
+
+def test_the_file_follows_its_schema_and_reads_back(quick):
+    jsonschema = pytest.importorskip("jsonschema")
+    pr, r = quick
+    js = json.loads(json.dumps(multimode_document(pr, r, LOOP)))
+    jsonschema.validate(js, TUNING_SCHEMA)
+    tc = TunedController.from_json(js, "tuning.json")
+    assert tc.multimode == r.controller
+    tc.check_problem(pr)
+    # the single loop's required keys are not asked of a multimode file, and vice versa
+    with pytest.raises(jsonschema.ValidationError):
+        jsonschema.validate({k: v for k, v in js.items() if k != "controller"}, TUNING_SCHEMA)
+
+
+@pytest.mark.parametrize("path, value, says", [
+    (("controller", "channels", 0, "sign"), 0.5, "1 or -1"),
+    (("controller", "channels", 1, "variant"), "pid", "velocity"),
+    (("controller", "channels", 2, "gain_Ns_per_m"), True, "finite number"),
+    (("controller", "channels", 0, "lowpass_hz"), 900.0, "Nyquist"),
+    (("controller", "channels", 0, "modal_filter"), [1.0, "x", 2.0], "finite numbers"),
+    (("controller", "channels"), [], "1 … 6 channels")])
+def test_a_damaged_file_is_refused_naming_the_field(quick, path, value, says):
+    pr, r = quick
+    js = json.loads(json.dumps(multimode_document(pr, r, LOOP)))
+    d = js
+    for k in path[:-1]:
+        d = d[k]
+    d[path[-1]] = value
+    with pytest.raises(ProblemError, match=says) as e:
+        TunedController.from_json(js, "tuning.json")
+    assert str(path[-2]) in str(e.value) or "channels" in str(e.value)
+
+
+def test_export_re_verifies_the_file_and_refuses_an_edited_gain(quick):
+    from ribbonopt.codegen.verify import verified_choice
+
+    pr, r = quick
+    js = json.loads(json.dumps(multimode_document(pr, r, LOOP)))
+    choice = verified_choice(pr, TunedController.from_json(js, "tuning.json"))
+    assert choice.multimode == r.controller
+    bad = copy.deepcopy(js)
+    bad["controller"]["channels"][1]["gain_Ns_per_m"] *= 1.3
+    with pytest.raises(ProblemError, match="re-verification|unstable"):
+        verified_choice(pr, TunedController.from_json(bad, "tuning.json"))
+    wrong = copy.deepcopy(js)
+    wrong["controller"]["channels"][0]["gain_Ns_per_m"] = 1e9
+    with pytest.raises(ProblemError, match="outside the problem's bounds"):
+        verified_choice(pr, TunedController.from_json(wrong, "tuning.json"))
+
+
+def test_a_shared_delay_is_one_delay(quick):
+    pr, _ = quick
+    pr2 = replace(pr, tuning=replace(pr.tuning, shared_delay=True, pareto_points=0, adversarial_rounds=0,
+                                     heldout_scenarios=0))
+    r = tune_multimode(pr2, LOOP, pareto=False, full_check=False)
+    d = {c.delay_s for c in r.controller.channels}
+    assert len(d) == 1
+    assert r.score.feasible
