@@ -6,8 +6,10 @@
 3. each channel scanned alone on its own loop (:mod:`.starts`), then every channel
    solved jointly (:mod:`.nlp`) with exact delays, spillover floors and every pair's
    force range;
-4. screening rounds: scenarios drawn from the space (individuals and clustered groups);
-   those that break the design join the design set and the design is solved again;
+4. screening rounds: a pool drawn from the space once (individuals, clustered groups,
+   the densest group of every head-count slid along the deck), screened against each
+   round's design; the scenarios that break it most join the design set and the design
+   is solved again;
 5. held-out verification on a separate draw, the full-eigenvalue check (the exact
    closed loop with the Lagrange delay lines, every pole of it), and the Pareto front
    between mode 1's and mode 2's worst-case damping (:mod:`.pareto`).
@@ -27,7 +29,7 @@ from ribbonopt.control.final_checks import heldout_scenarios
 from ribbonopt.control.multimode.bank import channel_bank
 from ribbonopt.control.multimode.channels import modal_channels
 from ribbonopt.control.multimode.design import MultiDesignSet, Score
-from ribbonopt.control.multimode.evaluate import evaluate_multi
+from ribbonopt.control.multimode.evaluate import evaluate_multi, evaluate_multi_from
 from ribbonopt.control.multimode.full_check import FullCheck, full_check as check_all_poles
 from ribbonopt.control.multimode.nlp import solve_joint
 from ribbonopt.control.multimode.pareto import ParetoFront, pareto_front
@@ -120,17 +122,21 @@ def tune_multimode(problem: Problem, loop, *, progress=None, pareto: bool = True
     best = _best(P, sols, lambda: _within_force(P, start))
     rng_seed = sp.seed + 7
     rounds, added = 0, []
+    screen = None
     for rounds in range(1, sp.adversarial_rounds + 1):
         interrupt.check()
         say(f"adversarial search (round {rounds})")
-        pool = _screening_pool(space, sp.adversarial_samples, rng_seed, rounds)
-        bad = _violators(problem, P, best, pool, loop, chain, W, B, sp.adversarial_tolerance)
-        if not bad:
+        if screen is None:  # built once: each round screens the whole pool against its design
+            screen = _Screen(build_plants(problem, _screening_pool(space, sp.adversarial_samples, rng_seed), loop, Ts,
+                                          chain=chain), W, B)
+        rows = screen.violators(P, best, sp.adversarial_tolerance)
+        if rows.size == 0:
             rounds -= 1
             break
-        more = build_plants(problem, bad, loop, Ts, chain=chain)
+        more = screen.plants.subset(rows)
+        screen.drop(rows)
         plants = plants.join(more)
-        added += [s.name for s in bad]
+        added += [s.name for s in more.scenarios]
         P = MultiDesignSet(P.bank.concat(channel_bank(more.sampled, W, B)), targets, weights,
                            _floors(sp, plants.open_loop_zeta, targets, design=True), 2 * np.pi * plants.open_loop_hz,
                            f_avail, B, P.design_acc, [s.name for s in plants.scenarios])
@@ -253,36 +259,51 @@ def _best(P: MultiDesignSet, sols, fallback) -> MultiModeController:
 
 #: how far below its floor a screened scenario may put a mode (the held-out check's 1e-6)
 FLOOR_TOLERANCE = 1e-6
-#: a screening round draws this many times ``adversarial_samples`` (the multivariable
-#: evaluation costs about 1.2 ms a scenario on 200, plant included: a wide net is cheap)
-SCREEN_FACTOR = 10
-#: the first round also slides the densest group of every head-count along the deck, this step (m)
+#: the screening pool holds this many times ``adversarial_samples`` drawn scenarios (half
+#: individuals, half clustered groups), plus the densest group of every head-count slid
+#: along the deck; it is built once (about 4 ms a scenario) and screened every round
+SCREEN_FACTOR = 40
+#: … the densest groups' centres, this far apart (m)
 SCREEN_STEP_M = 1.0
 
 
-def _screening_pool(space, samples: int, seed: int, round_no: int) -> list[PedestrianScenario]:
+def _screening_pool(space, samples: int, seed: int) -> list[PedestrianScenario]:
     n = SCREEN_FACTOR * samples
-    pool = random_scenarios(space, n - n // 2, seed=seed + round_no) + random_groups(space, n // 2, seed + 100 + round_no)
-    if round_no == 1 and space.max_count_admissible:
+    pool = random_scenarios(space, n - n // 2, seed=seed) + random_groups(space, n // 2, seed + 100)
+    if space.max_count_admissible:
         L = space.deck_length_m
         centres = np.linspace(0, L, int(np.ceil(L / SCREEN_STEP_M)) + 1)
         pool += densest_groups(space, range(1, space.max_count_admissible + 1), centres, space.mass_range_kg[1])
     return pool
 
 
-def _violators(problem, P: MultiDesignSet, ctrl, pool, loop, chain, W, B, tol: float):
-    """The pool's scenarios whose objective falls more than ``tol`` below the design
-    set's worst case or whose constrained modes break their floors (worst first)."""
-    pl = build_plants(problem, pool, loop, P.bank.Ts, chain=chain)
-    bank = channel_bank(pl.sampled, W, B)
-    ev = evaluate_multi(bank, ctrl)
-    j_set = P.score(ctrl).objective
-    obj = (ev.zeta[:, list(P.targets)] * P.weights[None, :]).min(axis=1) - j_set
-    fl = np.where(np.isfinite(P.floors)[None, :], ev.zeta - P.floors[None, :], np.inf).min(axis=1)
-    # the objective may fall short by the tolerance; a floor is a hard constraint
-    m = np.where(ev.converged.all(axis=1), np.minimum(obj + tol, fl + FLOOR_TOLERANCE), -np.inf)
-    order = np.argsort(m)
-    return [pool[i] for i in order[:ADD_PER_ROUND] if m[i] < 0]
+class _Screen:
+    """The screening pool's plants and, from one round to the next, its poles (the next
+    round's design is near the last, so Newton from them is a warm start)."""
+
+    def __init__(self, plants, W, B):
+        self.plants, self.bank = plants, channel_bank(plants.sampled, W, B)
+        self.z, self.ctrl = None, None
+
+    def violators(self, P: MultiDesignSet, ctrl, tol: float) -> np.ndarray:
+        """Rows whose objective falls more than ``tol`` below the design set's worst case
+        or whose constrained modes break their floors (the worst ADD_PER_ROUND of them)."""
+        ev = evaluate_multi(self.bank, ctrl) if self.z is None else \
+            evaluate_multi_from(self.bank, ctrl, self.z, ctrl_prev=self.ctrl)
+        self.z, self.ctrl = ev.z, ctrl
+        j_set = P.score(ctrl).objective
+        obj = (ev.zeta[:, list(P.targets)] * P.weights[None, :]).min(axis=1) - j_set
+        fl = np.where(np.isfinite(P.floors)[None, :], ev.zeta - P.floors[None, :], np.inf).min(axis=1)
+        # the objective may fall short by the tolerance; a floor is a hard constraint
+        m = np.where(ev.converged.all(axis=1), np.minimum(obj + tol, fl + FLOOR_TOLERANCE), -np.inf)
+        order = np.argsort(m)[:ADD_PER_ROUND]
+        return order[m[order] < 0]
+
+    def drop(self, rows) -> None:
+        """The rows moved into the design set leave the pool."""
+        keep = np.setdiff1d(np.arange(len(self.bank)), rows)
+        self.plants, self.bank = self.plants.subset(keep), self.bank.subset(keep)
+        self.z = None if self.z is None else self.z[keep]
 
 
 def _heldout(problem, P: MultiDesignSet, ctrl, space, loop, chain, W, B, floors) -> dict:
