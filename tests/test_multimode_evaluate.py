@@ -157,3 +157,57 @@ def test_state_space_is_the_channels_transfer_matrix(setup_b):
         lam = [-c.sign * c.gain_Ns_per_m * loop_at(ctrl.channel_params(j), np.array([z]))[0][0]
                for j, c in enumerate(ctrl.channels)]
         np.testing.assert_allclose(G, ctrl.B @ np.diag(lam) @ ctrl.W, rtol=1e-8)
+
+
+def test_channel_terms_are_the_single_loops_filters(setup_b):
+    """All channels at once (vectorised) against loop_at channel by channel."""
+    *_, ch, _ = setup_b
+    from ribbonopt.control.multimode.evaluate import _channel_terms
+
+    ctrl = _controller(ch)
+    z = np.exp((-0.3 + 2j * np.pi * np.array([[1.3, 2.5], [3.9, 0.4]])) * TS)
+    K, dK = _channel_terms(ctrl, z)
+    for j in range(3):
+        k, dk = loop_at(ctrl.channel_params(j), z)
+        np.testing.assert_allclose(K[..., j], k, rtol=1e-13)
+        np.testing.assert_allclose(dK[..., j], dk, rtol=1e-12)
+
+
+def test_adjugate_is_det_times_inverse_and_finite_where_singular():
+    from ribbonopt.control.multimode.evaluate import _adjugate
+
+    rng = np.random.default_rng(5)
+    for c in (1, 2, 3, 4):
+        R = rng.standard_normal((6, c, c)) + 1j * rng.standard_normal((6, c, c))
+        np.testing.assert_allclose(_adjugate(R), np.linalg.det(R)[:, None, None] * np.linalg.inv(R), atol=1e-12)
+    S = np.array([[[1.0, 2.0, 3.0], [2.0, 4.0, 6.0], [0.0, 1.0, 5.0]]])  # rank 2
+    adj = _adjugate(S)
+    assert np.all(np.isfinite(adj)) and np.abs(S @ adj).max() < 1e-12 and np.abs(adj).max() > 1
+
+
+def test_continuous_loop_with_exact_delays_agrees_with_the_sampled_design(setup_b):
+    """As Ts → 0 the sampled loop tends to the continuous one with the exact delays. The
+    sample-and-hold adds half a sample of lag, a phase of ω Ts / 2 at the mode, so the
+    target modes' damping agrees within ζ ω Ts (0.2 pp at 3.9 Hz and 1 kHz)."""
+    from ribbonopt.control.multimode.continuous import continuous_check_multi
+
+    *_, ch, plants = setup_b
+    ctrl = _controller(ch)
+    ev = evaluate_multi(channel_bank(plants.sampled[:1], ctrl.W, ctrl.B), ctrl)
+    s = np.log(ev.z[0, :3]) / TS
+    out = continuous_check_multi(plants.sampled[0].cont, ctrl, s)
+    for m in out["modes"]:
+        w = 2 * np.pi * m["frequency_hz"]
+        assert abs(m["zeta_continuous"] - m["zeta_discrete"]) < m["zeta_discrete"] * w * TS, m
+        assert m["distance_rad_s"] < 0.05 * abs(s).max()
+    # this controller destabilises a root that is no structural mode (3.4 ± 51 i rad/s):
+    # the continuation does not follow it, LAPACK on the sampled loop finds it, and the
+    # continuous loop has it too
+    from ribbonopt.control.multimode.continuous import multi_dde, multi_dde_roots
+
+    lam = np.linalg.eigvals(close_loop(plants.sampled[0], ctrl.state_space(), np.eye(3)).A)
+    sd = z_to_s(lam[np.argmax(np.abs(lam))], TS)
+    r = multi_dde_roots(*multi_dde(plants.sampled[0].cont, ctrl))
+    sc = r[np.argmin(np.abs(r - sd))]
+    assert sd.real > 0 and out["rightmost_real_part"] == pytest.approx(sc.real, rel=1e-9)
+    assert abs(sc - sd) < abs(sd) * abs(sd) * TS  # within ω Ts of each other, relative

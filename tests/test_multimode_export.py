@@ -174,3 +174,30 @@ def test_a_channel_delay_beyond_the_line_is_refused(problem, controller):
     long = replace(controller, channels=(replace(controller.channels[0], delay_s=0.6),) + controller.channels[1:])
     with pytest.raises(ProblemError, match=r"channels\[0\]\.delay_s|delay line"):
         runtime_config(problem, ControllerChoice(long.channel_params(0), 0, 0, "t.json", multimode=long))
+
+
+def test_a_weak_enough_loop_is_certified_for_the_saturations(problem, controller):
+    """A thousandth of the gains: the circle criterion's Re G stays far below 1."""
+    from ribbonopt.control.multimode.certify import multi_circle_certificate
+
+    sp = build_plants(problem, [PedestrianScenario("empty")], LOOP, 1e-3).sampled[0]
+    weak = multi_circle_certificate(sp, controller.scaled(1e-3))
+    assert weak.certified and weak.certified_sector >= 1 and weak.message.startswith("certified")
+
+
+@pytest.mark.slow
+def test_saturation_certificate_scales_with_the_loop_gain(problem, controller):
+    """The circle criterion's sector of a linear loop G is inversely proportional to its
+    gain: half every channel's gain, twice the sector (to the bisection's 1 % in log k).
+    Set-up B's loop is not certified for the saturations, as its single loop is not
+    (docs/control.md: [0, 0.007]); the sector proven is reported."""
+    from ribbonopt.control.multimode.certify import multi_circle_certificate
+
+    sp = build_plants(problem, [PedestrianScenario("empty")], LOOP, 1e-3).sampled[0]
+    full = multi_circle_certificate(sp, controller)
+    half = multi_circle_certificate(sp, controller.scaled(0.5))
+    assert not full.certified and 0 < full.certified_sector < 1
+    assert half.certified_sector / full.certified_sector == pytest.approx(2.0, rel=0.02)
+    # the optimised multiplier proves at least what Λ = I shows on the same grid
+    assert full.certified_sector >= 0.98 * full.unit_multiplier_sector
+    assert "not certified" in full.message and f"{full.certified_sector:.3g}" in full.message

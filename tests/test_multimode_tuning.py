@@ -80,7 +80,7 @@ def quick():
     """A short tuning of set-up B for modes 1, 2, 3 (few scenarios and rounds)."""
     pr = _problem({"target_modes": [1, 2, 3], "random_scenarios": 4, "adversarial_rounds": 2,
                    "adversarial_samples": 10, "heldout_scenarios": 20, "pareto_points": 4})
-    return pr, tune_multimode(pr, LOOP)
+    return pr, tune_multimode(pr, LOOP, saturation=False)
 
 
 def test_the_joint_design_damps_every_target_mode_and_keeps_the_floors(quick):

@@ -95,8 +95,15 @@ def run(args) -> int:
         emit_json(summary)
         return 0
     con = console()
-    kind = "passive (pre-tension only)" if choice is None else (
-        f"{choice.params.variant} feedback, gain {choice.params.gains_Ns_per_m[0]:.0f} N s/m, delay {1e3 * choice.params.delay_s:.1f} ms")
+    if choice is None:
+        kind = "passive (pre-tension only)"
+    elif choice.multimode is not None:
+        kind = f"{len(choice.multimode.channels)} channels, " + "; ".join(
+            f"mode {c.mode}: {c.variant}, {c.gain_Ns_per_m:.0f} N s/m, {1e3 * c.delay_s:.1f} ms"
+            for c in choice.multimode.channels)
+    else:
+        kind = (f"{choice.params.variant} feedback, gain {choice.params.gains_Ns_per_m[0]:.0f} N s/m, delay "
+                f"{1e3 * choice.params.delay_s:.1f} ms")
     con.print(f"[bold]C controller[/bold] for {problem.name}: {kind}")
     con.print(f"state {res.manifest['state_bytes_double']} B (double), {res.manifest['state_bytes_float']} B (float); "
               f"delay line {res.config.ring_length} samples")

@@ -127,6 +127,13 @@ def _print_multimode(con, res, js, out) -> None:
     if fc:
         con.print(f"full eigenvalues of the exact closed loop ({fc['controller_states']} controller states): "
                   f"spectral radius {fc['spectral_radius']:.6f}, poles agree to {fc['largest_pole_distance']:.1e}")
+    cc = js.get("continuous_check")
+    if cc:
+        per = ", ".join(f"ζ{m} {100 * c['zeta_continuous']:.3f} % (discrete {100 * c['zeta_discrete']:.3f} %)"
+                        for m, c in zip(res.controller.modes, cc["modes"]))
+        con.print(f"continuous loop with exact delays, empty deck: {per}")
+    if js.get("certificate"):
+        con.print(f"saturation: {js['certificate']['message']}")
     if js.get("pareto"):
         con.print(f"Pareto front ζ1 / ζ2: {len(js['pareto']['points'])} designs, see {out / 'pareto.md'}")
     con.print(f"wrote {out / 'tuning.json'}")

@@ -31,7 +31,8 @@ STAGE_SECONDS = {"force loop of the muscles": 3.5, "scenarios": 0.2, "scan": 0.6
                  "optimise": 1.0, "adversarial search": 1.0, "closing scan of the scenario space": 2.0,
                  "delay and gain margins": 3.6, "continuous-time check": 8.0, "figures": 5.7,
                  # set-up B with target modes [1, 2, 3] (control/multimode), the same machine
-                 "held-out scenarios": 1.5, "full-eigenvalue check": 11.0, "pareto front": 20.0}
+                 "held-out scenarios": 1.5, "full-eigenvalue check": 11.0, "saturation certificate": 32.0,
+                 "pareto front": 20.0}
 #: … per LAPACK check of a closed loop (the certificates: the design set and the held-out
 #: scenarios; 24 s for about 260 of them)
 SECONDS_PER_LAPACK_CHECK = 0.09

@@ -10,24 +10,25 @@ from ribbonopt.report.figure import subplots
 __all__ = ["pareto_figure", "multimode_damping_figure", "pareto_table"]
 
 
-def pareto_figure(res):
-    """Worst-case ζ₁ against worst-case ζ₂: the solved front, the tuned design, and the
-    open loop."""
-    f = res.pareto
+def pareto_figure(js: dict):
+    """Worst-case ζ₁ against worst-case ζ₂ from a multimode ``tuning.json``: the solved
+    front, the tuned design, and the open loop."""
+    f = js["pareto"]
     fig, ax = subplots(figsize=(6, 4.5))
-    z1 = np.array([p.zeta1 for p in f.points])
-    z2 = np.array([p.zeta2 for p in f.points])
-    ok = np.array([p.feasible for p in f.points])
+    z1 = np.array([p["worst_zeta1"] for p in f["points"]])
+    z2 = np.array([p["worst_zeta2"] for p in f["points"]])
+    ok = np.array([p["feasible"] for p in f["points"]])
     ax.plot(100 * z2[ok], 100 * z1[ok], "o-", color="tab:blue", label="front (each point a solved design)")
     if (~ok).any():
-        ax.plot(100 * z2[~ok], 100 * z1[~ok], "x", color="tab:red", label="no admissible design")
-    ax.plot([100 * f.design[1]], [100 * f.design[0]], "*", ms=12, color="tab:orange",
-            label=f"tuned: max–min over modes {', '.join(str(m) for m in res.controller.modes)}")
-    ax.plot([100 * res.open_loop_worst[1]], [100 * res.open_loop_worst[0]], "s", color="0.5", label="open loop")
+        ax.plot(100 * z2[~ok], 100 * z1[~ok], "x", color="tab:red", label="not admissible")
+    modes = ", ".join(str(m) for m in js["loop"]["target_modes"])
+    ax.plot([100 * f["design"]["worst_zeta2"]], [100 * f["design"]["worst_zeta1"]], "*", ms=12, color="tab:orange",
+            label=f"tuned: the largest smallest ζ of modes {modes}")
+    ol = js["worst_case"]["open_loop_per_mode"]
+    ax.plot([100 * ol[1]], [100 * ol[0]], "s", color="0.5", label="open loop")
     ax.set_xlabel("worst-case ζ₂ (%)")
     ax.set_ylabel("worst-case ζ₁ (%)")
-    ax.set_title(f"what mode 2's damping costs mode 1 ({len(res.design.scenario_names)} design scenarios)",
-                 fontsize=9)
+    ax.set_title(f"what mode 2's damping costs mode 1 ({len(js['scenarios'])} design scenarios)", fontsize=9)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7)
     fig.tight_layout()
@@ -61,11 +62,34 @@ def multimode_damping_figure(res):
     return fig
 
 
-def pareto_table(res) -> str:
+def pareto_table(js: dict) -> str:
     """The front as a Markdown table (what the figure shows, in numbers)."""
     rows = ["| ε on worst ζ₂ | worst ζ₁ | worst ζ₂ | admissible |", "|---|---|---|---|"]
-    for p in res.pareto.points:
-        eps = "— (max ζ₁)" if p.epsilon_zeta2 is None and p is res.pareto.points[0] else \
-            "— (max ζ₂)" if p.epsilon_zeta2 is None else f"{100 * p.epsilon_zeta2:.3f} %"
-        rows.append(f"| {eps} | {100 * p.zeta1:.3f} % | {100 * p.zeta2:.3f} % | {'yes' if p.feasible else 'no'} |")
+    pts = js["pareto"]["points"]
+    for i, p in enumerate(pts):
+        eps = p["epsilon_zeta2"]
+        label = ("— (max ζ₁)" if i == 0 else "— (max ζ₂)") if eps is None else f"{100 * eps:.3f} %"
+        rows.append(f"| {label} | {100 * p['worst_zeta1']:.3f} % | {100 * p['worst_zeta2']:.3f} % | "
+                    f"{'yes' if p['feasible'] else 'no'} |")
     return "\n".join(rows) + "\n"
+
+
+def main(argv=None) -> int:
+    """``python -m ribbonopt.report.multimode_figures [TUNING.json] OUT.png``: the Pareto
+    figure of a multimode tuning (default: the shipped set-up B problem's results)."""
+    import json
+    import sys
+    from pathlib import Path
+
+    from ribbonopt.io.atomic import save_figure
+
+    args = list(sys.argv[1:] if argv is None else argv)
+    src = Path(args[0]) if len(args) > 1 else Path("results/tub_setup_b_three_modes/tuning.json")
+    out = Path(args[-1]) if args else Path("docs/img/pareto_setup_b.png")
+    save_figure(out, pareto_figure(json.loads(src.read_text())))
+    print(f"wrote {out} from {src}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

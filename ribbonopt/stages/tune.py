@@ -86,10 +86,10 @@ def _write_multimode(problem, folder: Path, loop, *, figures: bool, certify: boo
         say("figures")
         save_figure(folder / MULTIMODE_DAMPING_FIGURE, multimode_damping_figure(res))
         if res.pareto is not None:
-            save_figure(folder / PARETO_FIGURE, pareto_figure(res))
+            save_figure(folder / PARETO_FIGURE, pareto_figure(js))
     if res.pareto is not None:
         from ribbonopt.report.multimode_figures import pareto_table
 
-        write_text(folder / PARETO_TABLE, pareto_table(res))
+        write_text(folder / PARETO_TABLE, pareto_table(js))
     write_json(folder / TUNING_FILE, js)
     return res, js

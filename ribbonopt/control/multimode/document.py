@@ -44,6 +44,8 @@ def multimode_document(problem, result, loop) -> dict:
           "force_available_per_pair_N": list(P.f_avail_N),
           "scenarios": names, "design_scenarios": scen, "zeta_per_scenario": ev.zeta.tolist(),
           "heldout": result.heldout, "full_eigenvalue_check": None if result.full is None else result.full.to_json(),
+          "certificate": None if result.certificate is None else result.certificate.to_json(),
+          "continuous_check": result.continuous,
           "pareto": None if result.pareto is None else result.pareto.to_json(),
           "rounds": result.rounds, "added_scenarios": list(result.added), "starts": list(result.starts),
           "solver": result.solver, "seconds": result.seconds,

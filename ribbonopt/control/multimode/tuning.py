@@ -11,7 +11,8 @@
    round's design; the scenarios that break it most join the design set and the design
    is solved again;
 5. held-out verification on a separate draw, the full-eigenvalue check (the exact
-   closed loop with the Lagrange delay lines, every pole of it), and the Pareto front
+   closed loop with the Lagrange delay lines, every pole of it), the multivariable
+   circle criterion for the pairs' saturations (:mod:`.certify`), and the Pareto front
    between mode 1's and mode 2's worst-case damping (:mod:`.pareto`).
 """
 
@@ -30,6 +31,8 @@ from ribbonopt.control.multimode.bank import channel_bank
 from ribbonopt.control.multimode.channels import modal_channels
 from ribbonopt.control.multimode.design import MultiDesignSet, Score
 from ribbonopt.control.multimode.evaluate import evaluate_multi, evaluate_multi_from
+from ribbonopt.control.multimode.certify import MultiSectorCertificate, multi_circle_certificate
+from ribbonopt.control.multimode.continuous import continuous_check_multi
 from ribbonopt.control.multimode.full_check import FullCheck, full_check as check_all_poles
 from ribbonopt.control.multimode.nlp import solve_joint
 from ribbonopt.control.multimode.pareto import ParetoFront, pareto_front
@@ -59,6 +62,8 @@ class MultiModeResult:
     binding: tuple[str, ...]
     heldout: dict
     full: FullCheck | None
+    certificate: MultiSectorCertificate | None  # the pairs' saturations, on the empty deck
+    continuous: dict | None  # the target modes on the empty deck, continuous with exact delays
     pareto: ParetoFront | None
     rounds: int
     added: tuple[str, ...]
@@ -76,15 +81,16 @@ def stage_plan_multimode(spec, *, certify: bool = True) -> tuple[str, ...]:
     if certify and spec.heldout_scenarios:
         plan.append("held-out scenarios")
     if certify:
-        plan.append("full-eigenvalue check")
+        plan += ["full-eigenvalue check", "continuous-time check", "saturation certificate"]
     if spec.pareto_points:
         plan.append("pareto front")
     return tuple(plan)
 
 
 def tune_multimode(problem: Problem, loop, *, progress=None, pareto: bool = True, heldout: bool = True,
-                   full_check: bool = True) -> MultiModeResult:
-    """``full_check`` and ``heldout`` off leave those records empty (a study's quick run)."""
+                   full_check: bool = True, saturation: bool = True) -> MultiModeResult:
+    """``full_check``, ``heldout`` and ``saturation`` (the certificate, with the full check) off
+    leave those records empty (a quick run)."""
     say = progress or (lambda s: None)
     t0 = time.perf_counter()
     sp = problem.tuning
@@ -154,10 +160,22 @@ def tune_multimode(problem: Problem, loop, *, progress=None, pareto: bool = True
     if heldout and full_check and sp.heldout_scenarios:
         say("held-out scenarios")
         out = _heldout(problem, P, best, space, loop, chain, W, B, floors=_floors(sp, z_ol, targets, design=False))
-    full = None
+    full = cert = None
     if full_check:
         say("full-eigenvalue check")
         full = check_all_poles(plants.sampled, best, ev)
+        if not full.stable:  # a root that is no structural mode, which the continuation does not follow
+            raise DesignGoalError(f"the exact closed loop of the design has a pole outside the unit circle "
+                                  f"(spectral radius {full.spectral_radius:.6f}) that is no structural mode: "
+                                  "narrow tuning.lowpass_bounds_hz or tuning.delay_bounds_s")
+    cont = None
+    if full_check:
+        say("continuous-time check")
+        s_disc = np.log(ev.z[0, list(targets)]) / Ts
+        cont = continuous_check_multi(plants.sampled[0].cont, best, s_disc)
+    if full_check and saturation:
+        say("saturation certificate")
+        cert = multi_circle_certificate(plants.sampled[0], best, scenario=plants.scenarios[0].name)
     front = None
     if pareto and sp.pareto_points and 0 in targets and 1 in targets:
         say("pareto front")
@@ -166,7 +184,7 @@ def tune_multimode(problem: Problem, loop, *, progress=None, pareto: bool = True
     worst_idx = ev.zeta.argmin(axis=0)
     return MultiModeResult(
         best, P, sc, ev.zeta.min(axis=0), tuple(P.scenario_names[i] for i in worst_idx), z_ol.min(axis=0),
-        _binding(P, best, sc), out, full, front, rounds, tuple(added),
+        _binding(P, best, sc), out, full, cert, cont, front, rounds, tuple(added),
         tuple({"mode": s.channel.mode, "zeta_alone": s.zeta, "designs": s.designs} for s in starts),
         {"solves": len(sols), "iterations": sum(s.iterations for s in sols),
          "evaluations": sum(s.evaluations for s in sols), "messages": [s.message for s in sols]},
