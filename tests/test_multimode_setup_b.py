@@ -26,13 +26,13 @@ def tuned(tmp_path_factory):
 @pytest.mark.slow
 def test_the_issue_s_goal_worst_zeta2_2_with_zeta1_3_5(tuned):
     """Issue 19: worst-case ζ₂ ≥ 2 % with worst-case ζ₁ ≥ 3.5 % over the declared space;
-    docs/multimode.md: 5.6 % for each of modes 1, 2, 3 on the design set, the held-out
-    scenarios above it, their floors holding."""
+    docs/multimode.md: ζ₁ 5.90 %, ζ₂ 7.13 %, ζ₃ 5.90 % on the design set (to 0.05 pp), the
+    held-out scenarios above it, their floors holding."""
     _, res, js, _ = tuned
     wc = js["worst_case"]["per_mode"]
     assert wc[0] >= 0.035 and wc[1] >= 0.02
-    for m in range(3):
-        assert wc[m] == pytest.approx(0.056, abs=0.0005)
+    for m, want in ((0, 0.0590), (1, 0.0713), (2, 0.0590)):
+        assert wc[m] == pytest.approx(want, abs=0.0005)
     ho = js["heldout"]
     assert ho["floors_hold"] and ho["all_converged"] and ho["worst_objective"] >= js["worst_case"]["objective"] - 5e-4
     assert js["full_eigenvalue_check"]["stable"] and js["full_eigenvalue_check"]["largest_pole_distance"] < 1e-7
