@@ -181,3 +181,23 @@ def test_a_shared_delay_is_one_delay(quick):
     d = {c.delay_s for c in r.controller.channels}
     assert len(d) == 1
     assert r.score.feasible
+
+
+def test_the_study_refuses_several_target_modes_with_exit_2(tmp_path, capsys):
+    from ribbonopt.cli.main import main
+
+    rc = main(["study", str(ROOT / "problems" / "tub_setup_b_three_modes.toml"), "--results", str(tmp_path)])
+    assert rc == 2
+    err = capsys.readouterr().err
+    assert "target_modes" in err and "Traceback" not in err
+
+
+def test_a_sweep_tunes_several_target_modes_with_the_joint_tuner():
+    from ribbonopt.study.sweep import _metrics
+
+    pr = _problem({"target_modes": [1, 2], "random_scenarios": 2, "adversarial_rounds": 0, "heldout_scenarios": 0,
+                   "pareto_points": 0})
+    m = _metrics(pr, "tune", {})
+    assert set(m) == {"worst_objective", "worst_case_zeta1", "worst_case_zeta2"}
+    assert m["worst_objective"] == pytest.approx(min(m["worst_case_zeta1"], m["worst_case_zeta2"]), abs=1e-12)
+    assert m["worst_objective"] > 0.02

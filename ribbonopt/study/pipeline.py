@@ -72,6 +72,11 @@ def run_study(problem_path: str, results_base: str = "results", *, decay_files=(
 
     say = progress or (lambda stage, status: None)
     problem = load_problem(problem_path)
+    if problem.tuning.multimode:
+        raise ProblemError(f"value {list(problem.tuning.target_modes)}: the study does not yet run several target "
+                           "modes (its report is the single loop's); run 'ribbonopt tune', 'ribbonopt export' and "
+                           "'ribbonopt simulate' on it (docs/multimode.md)", file=problem.source_file,
+                           key="tuning.target_modes")
     folder = Path(results_base) / problem.name
     try:
         folder.mkdir(parents=True, exist_ok=True)

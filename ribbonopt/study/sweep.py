@@ -143,6 +143,13 @@ def _metrics(problem, stage: str, options: dict) -> dict:
         from ribbonopt.actuator.force_control import equivalent_loop
         from ribbonopt.control.tuning import tune
 
+        if problem.tuning.multimode:  # several target modes: the joint tuner (docs/multimode.md)
+            from ribbonopt.control.multimode.tuning import tune_multimode
+
+            m = tune_multimode(problem, equivalent_loop(problem).equivalent, pareto=False, heldout=False,
+                               full_check=False)
+            return {"worst_objective": m.score.objective,
+                    **{f"worst_case_zeta{k}": float(m.worst_per_mode[k - 1]) for k in m.controller.modes}}
         r = tune(problem, equivalent_loop(problem).equivalent, compare_nominal=False, certify=False)
         return {"worst_case_zeta1": r.worst_case_zeta1, "nominal_zeta1": r.nominal_zeta1,
                 "gain_Ns_per_m": r.params.gains_Ns_per_m[0], "delay_s": r.params.delay_s}
