@@ -20,6 +20,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.linalg as sla
 
 from ribbonopt.codegen.config import RuntimeConfig
 from ribbonopt.control.closed_loop import close_loop, damping_of, z_to_s
@@ -42,34 +43,14 @@ def runtime_controller_ss(cfg: RuntimeConfig):
     K = np.asarray(cfg.gain_Ns_per_m, float).reshape(P, S)
     U, sv, Vt = np.linalg.svd(K)
     r = int(np.sum(sv > 1e-12 * max(sv.max(initial=0.0), 1e-300)))
-    b, a = np.asarray(cfg.filter_b, float), np.asarray(cfg.filter_a, float)
-    Af = np.array([[-a[1], 1.0, 0.0], [-a[2], 0.0, 1.0], [-a[3], 0.0, 0.0]])
-    Bf = np.array([b[1] - a[1] * b[0], b[2] - a[2] * b[0], b[3] - a[3] * b[0]])
-    Cf = np.array([1.0, 0.0, 0.0])
-    Df = b[0]
-    n0, w = cfg.delay_n0, np.asarray(cfg.delay_weights, float)
-    L = n0 + len(w) - 1  # past filter outputs y_{k-1} … y_{k-L} kept
-    nc = 3 + L  # states per channel
-    A = np.zeros((r * nc, r * nc))
-    B = np.zeros((r * nc, r))
-    Cv = np.zeros((r, r * nc))  # delayed filter output per channel
-    Dv = np.zeros((r, r))
-    for c in range(r):
-        o = c * nc
-        A[o:o + 3, o:o + 3], B[o:o + 3, c] = Af, Bf
-        if L > 0:  # y_k enters the line
-            A[o + 3, o:o + 3], B[o + 3, c] = Cf, Df
-            for i in range(1, L):
-                A[o + 3 + i, o + 3 + i - 1] = 1.0
-        for j, wj in enumerate(w):
-            lag = n0 + j
-            if lag == 0:
-                Cv[c, o:o + 3] += wj * Cf
-                Dv[c, c] += wj * Df
-            else:
-                Cv[c, o + 3 + lag - 1] += wj
+    if r == 0:  # no feedback: no channel
+        return np.zeros((0, 0)), np.zeros((0, S)), np.zeros((P, 0)), np.zeros((P, S))
+    parts = [_channel_ss(cfg.filter_b, cfg.filter_a, cfg.delay_n0, cfg.delay_weights)] * r
     mix_out = U[:, :r] * sv[:r]  # P × r
-    return A, B @ Vt[:r], -mix_out @ Cv, -mix_out @ Dv @ Vt[:r]
+    Cv = sla.block_diag(*[p[2] for p in parts])  # delayed filter output per channel
+    Dv = sla.block_diag(*[p[3] for p in parts])
+    return (sla.block_diag(*[p[0] for p in parts]), sla.block_diag(*[p[1] for p in parts]) @ Vt[:r],
+            -mix_out @ Cv, -mix_out @ Dv @ Vt[:r])
 
 
 def _channel_ss(b, a, n0: int, w):
@@ -97,8 +78,6 @@ def _channel_ss(b, a, n0: int, w):
 def _mixed_controller_ss(cfg: RuntimeConfig):
     """Channels that mix the sensors (several target modes): channel c reads
     channel_input[c] · a through its own filter and delay line; δF = −K v̂ (pairs × channels)."""
-    import scipy.linalg as sla
-
     parts = [_channel_ss(*cfg.channel(c)) for c in range(cfg.n_channels)]
     W = np.asarray(cfg.channel_input, float)
     K = np.asarray(cfg.gain_Ns_per_m, float)

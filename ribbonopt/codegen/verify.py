@@ -149,23 +149,31 @@ def recorded_scenarios(problem: Problem, tuning: dict, source: str) -> list[tupl
     return out
 
 
-def reverify(problem: Problem, tuning: dict, choice, source: str, progress=None) -> dict:
-    """Close every recorded design scenario's sampled plant with the controller exactly
-    as it will be written (:func:`~ribbonopt.codegen.config.runtime_config`, through
-    :mod:`ribbonopt.codegen.runtime_loop`); ProblemError when a loop is unstable or its ζ₁
-    differs from the tuning's record by more than 1 %. ``progress(done, total)`` is
-    called after each scenario."""
+def recorded_force_loop(tuning: dict, source: str):
+    """The tuning file's force-loop model (its numbers checked by the content check), if
+    it is a plausible force loop; ProblemError otherwise."""
     from ribbonopt.actuator.pneumatics import LoopModel
-    from ribbonopt.codegen.config import runtime_config
-    from ribbonopt.codegen.runtime_loop import runtime_loop_poles
-    from ribbonopt.control.plant import continuous_plant, sample_plant
-    from ribbonopt.model.analysis import analyse_model, build_chain
 
     fl = tuning["force_loop_model"]
     loop = LoopModel(float(fl["a_s"]), float(fl["b_s"]), float(fl["c_s2"]), float(fl["delay_s"]))
     if not (0 <= loop.delay_s <= 1 and loop.b_s > 0 and loop.c_s2 >= 0 and abs(loop.a_s) <= 10):
         raise ProblemError("force_loop_model is not a plausible force loop (delay 0 … 1 s, b_s > 0, c_s2 ≥ 0)",
                            file=source, key="force_loop_model")
+    return loop
+
+
+def reverify(problem: Problem, tuning: dict, choice, source: str, progress=None) -> dict:
+    """Close every recorded design scenario's sampled plant with the controller exactly
+    as it will be written (:func:`~ribbonopt.codegen.config.runtime_config`, through
+    :mod:`ribbonopt.codegen.runtime_loop`); ProblemError when a loop is unstable or its ζ₁
+    differs from the tuning's record by more than 1 %. ``progress(done, total)`` is
+    called after each scenario."""
+    from ribbonopt.codegen.config import runtime_config
+    from ribbonopt.codegen.runtime_loop import runtime_loop_poles
+    from ribbonopt.control.plant import continuous_plant, sample_plant
+    from ribbonopt.model.analysis import analyse_model, build_chain
+
+    loop = recorded_force_loop(tuning, source)
     from ribbonopt.control.certify import at_corner
 
     cfg = runtime_config(problem, choice)

@@ -56,19 +56,14 @@ def check_multimode_content(problem, tuning: dict, mm, source: str) -> None:
 def reverify_multimode(problem, tuning: dict, choice, source: str, progress=None) -> dict:
     from scipy.optimize import linear_sum_assignment
 
-    from ribbonopt.actuator.pneumatics import LoopModel
     from ribbonopt.codegen.config import runtime_config
     from ribbonopt.codegen.runtime_loop import runtime_controller_ss
-    from ribbonopt.codegen.verify import REVERIFY_TOLERANCE, _scenario
+    from ribbonopt.codegen.verify import REVERIFY_TOLERANCE, _scenario, recorded_force_loop
     from ribbonopt.control.closed_loop import close_loop, damping_of, z_to_s
     from ribbonopt.control.plant import continuous_plant, sample_plant
     from ribbonopt.model.analysis import analyse_model, build_chain
 
-    fl = tuning["force_loop_model"]
-    loop = LoopModel(float(fl["a_s"]), float(fl["b_s"]), float(fl["c_s2"]), float(fl["delay_s"]))
-    if not (0 <= loop.delay_s <= 1 and loop.b_s > 0 and loop.c_s2 >= 0 and abs(loop.a_s) <= 10):
-        raise ProblemError("force_loop_model is not a plausible force loop (delay 0 … 1 s, b_s > 0, c_s2 ≥ 0)",
-                           file=source, key="force_loop_model")
+    loop = recorded_force_loop(tuning, source)
     cfg = runtime_config(problem, choice)
     ctrl = runtime_controller_ss(cfg)
     chain = build_chain(problem)

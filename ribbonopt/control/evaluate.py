@@ -24,6 +24,16 @@ from ribbonopt.control.structure import ControllerParams
 __all__ = ["Evaluation", "PlantBank", "evaluate", "evaluate_batch", "evaluate_from", "evaluate_near"]
 
 
+def frequency_gap(structural_z: np.ndarray) -> np.ndarray:
+    """Per mode, the distance in ω·Ts to the nearest neighbouring mode, (S, n_modes), of
+    open-loop structural poles (S, n_modes) sorted by frequency."""
+    w = np.log(structural_z).imag
+    gap = np.full(w.shape, np.inf)
+    gap[:, :-1] = np.minimum(gap[:, :-1], np.diff(w, axis=1))
+    gap[:, 1:] = np.minimum(gap[:, 1:], np.diff(w, axis=1))
+    return gap
+
+
 @dataclass(frozen=True)
 class PlantBank:
     """Residue plants of many scenarios stacked: arrays (S, n_poles) and (S, n_modes)."""
@@ -107,11 +117,7 @@ class PlantBank:
     @cached_property
     def frequency_gap(self) -> np.ndarray:
         """Per mode, the distance in ω·Ts to the nearest neighbouring mode, (S, n_modes)."""
-        w = np.log(self.structural_z).imag
-        gap = np.full(w.shape, np.inf)
-        gap[:, :-1] = np.minimum(gap[:, :-1], np.diff(w, axis=1))
-        gap[:, 1:] = np.minimum(gap[:, 1:], np.diff(w, axis=1))
-        return gap
+        return frequency_gap(self.structural_z)
 
     def subset(self, idx) -> "PlantBank":
         return PlantBank(self.poles[idx], self.r0[idx], self.r1[idx], self.m, self.Ts, self.structural_z[idx],

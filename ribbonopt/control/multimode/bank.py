@@ -21,6 +21,7 @@ from functools import cached_property
 
 import numpy as np
 
+from ribbonopt.control.evaluate import frequency_gap
 from ribbonopt.control.plant import SampledPlant
 
 __all__ = ["ChannelBank", "channel_bank"]
@@ -60,11 +61,7 @@ class ChannelBank:
     @cached_property
     def frequency_gap(self) -> np.ndarray:
         """Per mode, the distance in ω·Ts to the nearest neighbouring mode, (S, n_modes)."""
-        w = np.log(self.structural_z).imag
-        gap = np.full(w.shape, np.inf)
-        gap[:, :-1] = np.minimum(gap[:, :-1], np.diff(w, axis=1))
-        gap[:, 1:] = np.minimum(gap[:, 1:], np.diff(w, axis=1))
-        return gap
+        return frequency_gap(self.structural_z)
 
 
 def channel_bank(sampled: list[SampledPlant] | tuple[SampledPlant, ...], W: np.ndarray, B: np.ndarray) -> ChannelBank:

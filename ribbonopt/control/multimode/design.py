@@ -105,6 +105,3 @@ class MultiDesignSet:
 
     def gradient(self, ctrl: MultiModeController, ev: Evaluation):
         return multi_gradient(self.bank, ctrl, ev)
-
-    def worst_per_target(self, ev: Evaluation) -> np.ndarray:
-        return ev.zeta[:, list(self.targets)].min(axis=0)

@@ -29,7 +29,7 @@ import numpy as np
 from ribbonopt.control.evaluate import Evaluation
 from ribbonopt.control.loop_tf import power
 from ribbonopt.control.multimode.bank import ChannelBank
-from ribbonopt.control.multimode.structure import PARAMS_PER_CHANNEL, MultiModeController
+from ribbonopt.control.multimode.structure import MultiModeController
 
 __all__ = ["evaluate_multi", "evaluate_multi_from", "multi_gradient", "to_evaluation"]
 
@@ -271,7 +271,6 @@ def multi_gradient(bank: ChannelBank, ctrl: MultiModeController, ev: Evaluation)
                     -sg * c.gain_Ns_per_m * K * (1 / wl - 1 / (s + wl)) * 2 * np.pi)
             cols += [dzl[..., j] * d for d in dlam]
         dz = np.stack(cols, -1)
-    assert dz.shape[-1] == PARAMS_PER_CHANNEL * len(ctrl.channels)
     L = np.log(z)
     u, v = L.real, L.imag
     n3 = np.abs(L) ** 3

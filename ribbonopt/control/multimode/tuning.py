@@ -19,7 +19,7 @@
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -333,8 +333,8 @@ def _heldout(problem, P: MultiDesignSet, ctrl, space, loop, chain, W, B, floors)
     obj = (zt[:, list(P.targets)] * P.weights[None, :]).min(axis=1)
     fl = np.where(np.isfinite(floors)[None, :], zt - floors[None, :], np.inf).min(axis=1)
     i = int(np.argmin(obj))
-    fr = (P.__class__(P.bank, P.targets, P.weights, P.floors, 2 * np.pi * pl.open_loop_hz, P.f_avail_N, P.B,
-                      P.design_acc, [s.name for s in scs]).force_ratios(ctrl)).max()
+    # the force demand at the held-out scenarios' own frequencies (no loop evaluation: no cache)
+    fr = replace(P, omega=2 * np.pi * pl.open_loop_hz, _cache={}).force_ratios(ctrl).max()
     return {"count": len(scs), "worst_objective": float(obj[i]), "worst_scenario": scs[i].name,
             "worst_per_mode": [float(v) for v in zt.min(axis=0)], "least_floor_margin": float(fl.min()),
             "floors_hold": bool(fl.min() >= 0), "all_converged": bool(ev.converged.all()),
