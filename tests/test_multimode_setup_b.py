@@ -46,6 +46,9 @@ def test_the_pareto_table_is_written_and_monotone(tuned):
     z1 = np.array([p["worst_zeta1"] for p in pts])
     z2 = np.array([p["worst_zeta2"] for p in pts])
     assert np.all(np.diff(z2) > 0) and np.all(np.diff(z1) <= 1e-4)
+    # every point a design that keeps its constraints (swept upwards only, two of five
+    # inner points were left inadmissible on this problem)
+    assert all(p["feasible"] for p in pts)
     assert (d / "pareto.md").read_text().count("\n") == len(pts) + 2
 
 

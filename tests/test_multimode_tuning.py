@@ -201,3 +201,38 @@ def test_a_sweep_tunes_several_target_modes_with_the_joint_tuner():
     assert set(m) == {"worst_objective", "worst_case_zeta1", "worst_case_zeta2"}
     assert m["worst_objective"] == pytest.approx(min(m["worst_case_zeta1"], m["worst_case_zeta2"]), abs=1e-12)
     assert m["worst_objective"] > 0.02
+
+
+def test_a_start_that_breaks_a_floor_is_restored_not_scaled_to_zero_gain(monkeypatch):
+    """Each channel admissible alone, together they broke mode 7's floor, which sits at its
+    open-loop damping (0.04 %, no slack): SLSQP from there went to zero gain and the tuner
+    wrote an open loop (ζ = 0.22/0.40/0.66 %) as its design (lowpass_bounds_hz [1, 4.5],
+    the centred pretension). Phase one moves the start's delays and low-passes at its gains
+    until every floor holds; the joint solve goes on from there."""
+    import ribbonopt.control.multimode.tuning as mt
+
+    raw = _raw("tub_setup_b_three_modes.toml")
+    raw["tuning"].update({"adversarial_rounds": 0, "heldout_scenarios": 0, "pareto_points": 0,
+                          "lowpass_bounds_hz": [1.0, 4.5]})
+    for a in raw["actuators"]:
+        a["pretension_N"] = 964.0
+    pr = parse_problem(raw, file="t.toml", default_name="t")
+    seen = []
+    real = mt.restore_floors
+
+    def spy(P, start, *a, **k):
+        sol = real(P, start, *a, **k)
+        seen.append((P, start, sol))
+        return sol
+
+    monkeypatch.setattr(mt, "restore_floors", spy)
+    r = tune_multimode(pr, LOOP, pareto=False, heldout=False, full_check=False)
+    assert seen, "the joint start of this case breaks a floor: phase one must run"
+    P, start, sol = seen[0]
+    assert not P.score(start).feasible and P.score(sol.controller).feasible
+    # at the start's gains (only delays and low-passes move), within their bounds
+    np.testing.assert_allclose([c.gain_Ns_per_m for c in sol.controller.channels],
+                               [c.gain_Ns_per_m for c in start.channels], rtol=1e-12)
+    assert all(1.0 - 1e-9 <= c.lowpass_hz <= 4.5 + 1e-9 for c in sol.controller.channels)
+    assert r.score.feasible
+    assert (r.worst_per_mode[:3] > 5 * r.open_loop_worst[:3]).all()

@@ -6,6 +6,8 @@
             F_{a,s}(θ) ≤ F_avail,a    every pair a, scenario s
 
 with the exact gradients of :func:`~ribbonopt.control.multimode.evaluate.multi_gradient`.
+:func:`restore_floors` is its phase one: at the start's gains, the delays and low-passes
+that raise the least floor or force margin to zero.
 Each new θ warm-starts its poles from the last design (Newton, rejected and continued
 from zero gain where a pole would have jumped). With ``shared_delay`` one delay is tuned
 for every channel. ``extra_floors`` (mode → floor) adds floors on target modes (the
@@ -22,7 +24,7 @@ from scipy.optimize import minimize
 from ribbonopt.control.multimode.design import MultiDesignSet
 from ribbonopt.control.multimode.structure import MultiModeController
 
-__all__ = ["JointSolution", "solve_joint"]
+__all__ = ["JointSolution", "restore_floors", "solve_joint"]
 
 #: constraint rows in percent of critical damping, the force in per cent of the range:
 #: SLSQP's tolerances are absolute
@@ -41,7 +43,7 @@ class JointSolution:
 
 class _Problem:
     def __init__(self, P: MultiDesignSet, start: MultiModeController, bounds, shared_delay: bool, floors: np.ndarray,
-                 objective_modes: list[int], objective_weights: np.ndarray):
+                 objective_modes: list[int], objective_weights: np.ndarray, restore: bool = False):
         self.P, self.start, self.shared = P, start, shared_delay
         c = len(start.channels)
         self.c = c
@@ -49,12 +51,18 @@ class _Problem:
         self.scale = np.tile([max(ghi, 1.0), 0.1, 10.0], c)
         lo = np.tile([glo, dlo, llo], c) / self.scale
         hi = np.tile([ghi, dhi, lhi], c) / self.scale
-        # θ = M y: with a shared delay, every channel's τ is one variable
+        # θ = M y + θ_fixed: with a shared delay, every channel's τ is one variable; in
+        # the restoration the gains are fixed (free, they would fall to zero, where the
+        # delays and low-passes no longer act and the target modes are open loop)
         cols = [("delay",) if (k == 1 and shared_delay) else (j, k) for j in range(c) for k in range(3)]
-        keys = list(dict.fromkeys(cols))
+        fixed = [restore and k == 0 for j in range(c) for k in range(3)]
+        keys = list(dict.fromkeys(col for col, f in zip(cols, fixed) if not f))
         self.M = np.zeros((3 * c, len(keys)))
+        self.theta_fixed = np.where(fixed, start.vector() / self.scale, 0.0)
         for r, key in enumerate(cols):
-            self.M[r, keys.index(key)] = 1.0
+            if not fixed[r]:
+                self.M[r, keys.index(key)] = 1.0
+        self.restore = restore
         self.ylo = np.array([lo[cols.index(k)] for k in keys])
         self.yhi = np.array([hi[cols.index(k)] for k in keys])
         self.floors = floors
@@ -64,10 +72,10 @@ class _Problem:
         self.evals = 0
 
     def ctrl(self, y) -> MultiModeController:
-        return self.start.with_vector(self.M @ y[:-1] * self.scale)
+        return self.start.with_vector((self.M @ y[:-1] + self.theta_fixed) * self.scale)
 
     def y0(self) -> np.ndarray:
-        th = self.start.vector() / self.scale
+        th = self.start.vector() / self.scale - self.theta_fixed
         y = np.linalg.lstsq(self.M, th, rcond=None)[0]
         return np.clip(y, self.ylo, self.yhi)
 
@@ -97,12 +105,14 @@ class _Problem:
         absB = np.abs(P.B)
         fr = F @ absB.T / P.f_avail_N[None, :]
         dfr = np.einsum("sjp,aj->sap", dF, absB) / P.f_avail_N[None, :, None] @ (self.M * self.scale[:, None])
-        val = np.concatenate([obj.ravel(), fl.ravel(), PCT * (1 - fr).ravel()])
         S = ev.zeta.shape[0]
+        # restoring, t is the least floor and force margin (its rows are margin − t)
+        r = -1.0 if self.restore else 0.0
+        val = np.concatenate([obj.ravel(), fl.ravel() + r * t, PCT * (1 - fr).ravel() + r * t])
         jac = np.concatenate([np.concatenate([dobj.reshape(-1, dobj.shape[-1]), -np.ones((obj.size, 1))], 1),
-                              np.concatenate([dfl.reshape(-1, dfl.shape[-1]), np.zeros((fl.size, 1))], 1),
-                              np.concatenate([-PCT * dfr.reshape(-1, dfr.shape[-1]), np.zeros((S * absB.shape[0], 1))],
-                                             1)])
+                              np.concatenate([dfl.reshape(-1, dfl.shape[-1]), np.full((fl.size, 1), r)], 1),
+                              np.concatenate([-PCT * dfr.reshape(-1, dfr.shape[-1]),
+                                              np.full((S * absB.shape[0], 1), r)], 1)])
         self.key, self.val = k, (val, jac)
         return self.val
 
@@ -137,3 +147,26 @@ def solve_joint(P: MultiDesignSet, start: MultiModeController, bounds, *, shared
     ctrl = prob.ctrl(res.x)
     return JointSolution(ctrl, float(res.x[-1]) / PCT, bool(res.success), int(res.nit), prob.evals, str(res.message))
 
+
+
+def restore_floors(P: MultiDesignSet, start: MultiModeController, bounds, *, shared_delay: bool = False,
+                   max_iter: int = 80) -> JointSolution:
+    """Phase one of :func:`solve_joint` from a start that breaks a floor or a force range:
+    max s over the delays and low-passes at the start's gains, every floor and force
+    margin ≥ s, s ≤ 0. Its ``objective`` is the least margin reached (0: feasible), in
+    fractions as the floors. The start's joint combination of channels, each admissible
+    alone, can break a floor that leaves no slack (a mode whose open-loop damping is its
+    floor); scaling every gain down then ends at zero gain, an open loop from which SLSQP
+    does not move (the delays and low-passes have no effect there)."""
+    prob = _Problem(P, start, bounds, shared_delay, P.floors.copy(), [], np.ones(0), restore=True)
+    y0 = prob.y0()
+    rows = prob._rows(np.r_[y0, 0.0])[0]
+    s0 = float(rows.min()) if rows.size else 0.0
+    x0 = np.r_[y0, max(min(s0, 0.0), -PCT) - 0.01]
+    bnds = list(zip(prob.ylo, prob.yhi)) + [(-PCT, 0.0)]
+    res = minimize(lambda x: (-x[-1], np.r_[np.zeros(len(x) - 1), -1.0]), x0, jac=True, method="SLSQP",
+                   bounds=bnds, constraints=[{"type": "ineq", "fun": lambda x: prob._rows(x)[0],
+                                              "jac": lambda x: prob._rows(x)[1]}],
+                   options={"maxiter": max_iter, "ftol": 1e-9})
+    return JointSolution(prob.ctrl(res.x), float(res.x[-1]) / PCT, bool(res.success), int(res.nit), prob.evals,
+                         str(res.message))

@@ -5,8 +5,9 @@ Every other target mode keeps the worst-case damping the tuned design gives it, 
 every other mode its floor, so the tuned design lies on or under the front. The ends:
 the design that maximises ζ₁ (ζ₂ only kept stable) and the one that maximises ζ₂ (ζ₁
 only kept stable). Between them, for each ε on an even grid of ζ₂, the design that
-maximises ζ₁ with ζ₂ ≥ ε in every scenario, each solve started from its neighbour. So each point is a solved design, not an
-interpolation, and what mode 2's damping costs mode 1 can be read off the table.
+maximises ζ₁ with ζ₂ ≥ ε in every scenario, solved from its neighbour on either side
+(the better kept). So each point is a solved design, not an interpolation, and what mode 2's
+damping costs mode 1 can be read off the table.
 """
 
 from __future__ import annotations
@@ -78,16 +79,28 @@ def pareto_front(P: MultiDesignSet, design: MultiModeController, bounds, n: int,
     a = solve(design, w1, tf, tf)
     b = solve(design, w2, tf, tf)
     za, zb = _worst(P, a), _worst(P, b)
-    points = [ParetoPoint(None, *za, a)]
-    prev = a
-    for eps in np.linspace(za[1], zb[1], n)[1:-1]:
-        c = solve(prev, w1, tf, float(eps))
+    def point(start, eps):
+        c = solve(start, w1, tf, float(eps))
         zc = _worst(P, c)
         # admissible: the design's own constraints, and the ε-constraint to what a table shows
-        ok = zc[2] and zc[1] >= eps - EPSILON_TOLERANCE
-        points.append(ParetoPoint(float(eps), zc[0], zc[1], bool(ok), c))
-        if ok:
-            prev = c
-    points.append(ParetoPoint(None, *zb, b))
+        return ParetoPoint(float(eps), zc[0], zc[1], bool(zc[2] and zc[1] >= eps - EPSILON_TOLERANCE), c)
+
+    def better(p, q):
+        return q if (q.feasible, q.zeta1) > (p.feasible, p.zeta1) else p
+
+    grid = np.linspace(za[1], zb[1], n)[1:-1]
+    # from the ζ₂ end down, each admissible point keeps the next, smaller ε, so every
+    # solve starts feasible (only upwards from the ζ₁ end, each start broke its new ε and
+    # SLSQP left two of set-up B's five inner points inadmissible); then upwards from the
+    # ζ₁ end, keeping per ε the better of the two (SLSQP's optima are local)
+    down, prev = [], b
+    for eps in grid[::-1]:
+        down.append(point(prev, eps))
+        prev = down[-1].controller if down[-1].feasible else prev
+    inner, prev = [], a
+    for eps, d in zip(grid, down[::-1]):
+        inner.append(better(d, point(prev, eps)))
+        prev = inner[-1].controller if inner[-1].feasible else prev
+    points = [ParetoPoint(None, *za, a), *inner, ParetoPoint(None, *zb, b)]
     d = _worst(P, design)
     return ParetoFront(tuple(points), (d[0], d[1]))

@@ -34,7 +34,7 @@ from ribbonopt.control.multimode.evaluate import evaluate_multi, evaluate_multi_
 from ribbonopt.control.multimode.certify import MultiSectorCertificate, multi_circle_certificate
 from ribbonopt.control.multimode.continuous import continuous_check_multi
 from ribbonopt.control.multimode.full_check import FullCheck, full_check as check_all_poles
-from ribbonopt.control.multimode.nlp import solve_joint
+from ribbonopt.control.multimode.nlp import restore_floors, solve_joint
 from ribbonopt.control.multimode.pareto import ParetoFront, pareto_front
 from ribbonopt.control.multimode.starts import scan_channel
 from ribbonopt.control.multimode.structure import MultiModeController
@@ -224,10 +224,21 @@ def _channel_starts(problem, P: MultiDesignSet, plants, ch, loop, chain):
 
 
 def _solve(P: MultiDesignSet, start: MultiModeController, bounds, shared_delay: bool) -> list:
-    """SLSQP from ``start``; an answer that stopped at the iteration limit short of
-    feasibility goes on from where it stopped, once; one that found the constraints
-    incompatible starts again from the feasible fraction of the start's gains."""
-    sols = [solve_joint(P, start, bounds, shared_delay=shared_delay)]
+    """SLSQP from ``start``, first moved where every floor and force range holds if it
+    does not (:func:`.nlp.restore_floors`: its delays and low-passes, at its gains);
+    SLSQP from a start that broke a floor with no slack went to zero gain and stayed
+    there (set-up B three modes, lowpass_bounds_hz [1, 4.5]). An answer that stopped at
+    the iteration limit short of feasibility goes on from where it stopped, once; one
+    that found the constraints incompatible starts again from the feasible fraction of
+    the start's gains."""
+    sols = []
+    if not P.score(start).feasible:
+        fr = float(P.force_ratios(start).max())
+        sols.append(restore_floors(P, start if fr <= 1 else start.scaled(0.999 / fr), bounds,
+                                   shared_delay=shared_delay))
+        if P.score(sols[-1].controller).feasible:
+            start = sols[-1].controller
+    sols.append(solve_joint(P, start, bounds, shared_delay=shared_delay))
     if P.score(sols[-1].controller).feasible:
         return sols
     if sols[-1].iterations >= ITERATION_LIMIT:
