@@ -236,3 +236,17 @@ def test_a_start_that_breaks_a_floor_is_restored_not_scaled_to_zero_gain(monkeyp
     assert all(1.0 - 1e-9 <= c.lowpass_hz <= 4.5 + 1e-9 for c in sol.controller.channels)
     assert r.score.feasible
     assert (r.worst_per_mode[:3] > 5 * r.open_loop_worst[:3]).all()
+
+
+def test_a_design_no_better_than_the_open_loop_is_refused_not_written():
+    """Mode 4's floor at its open-loop damping (min_other_damping_percent 0.5 is above
+    it: the floor is capped there) leaves no room: the best admissible design reached
+    ζ₁ 0.222 % against 0.220 % open loop and was written as the tuned controller."""
+    raw = _raw("tub_setup_b_three_modes.toml")
+    raw["tuning"].update({"adversarial_rounds": 0, "heldout_scenarios": 0, "pareto_points": 0,
+                          "min_other_damping_percent": 0.5})
+    for a in raw["actuators"]:
+        a["pretension_N"] = 600.0
+    pr = parse_problem(raw, file="t.toml", default_name="t")
+    with pytest.raises(DesignGoalError, match=r"beyond their open loop.*mode 4 at its floor.*min_other_damping_percent"):
+        tune_multimode(pr, LOOP, pareto=False, heldout=False, full_check=False)

@@ -156,6 +156,13 @@ def tune_multimode(problem: Problem, loop, *, progress=None, pareto: bool = True
                               f"{_binding_text(P, best, sc)}")
     ev = sc.evaluation
     z_ol = plants.open_loop_zeta
+    ol_objective = float((z_ol[:, list(targets)] * P.weights[None, :]).min())
+    if sc.objective < NEGLIGIBLE_RATIO * ol_objective:
+        raise DesignGoalError(
+            f"no design damps target modes {list(sp.target_modes)} beyond their open loop (worst weighted ζ "
+            f"{100 * sc.objective:.3f} % against {100 * ol_objective:.3f} % open loop): {_binding_text(P, best, sc)}; "
+            "the floors of tuning.min_other_damping_percent or tuning.other_mode_margin_percent, or the bounds, "
+            "leave no room")
     out = {}
     if heldout and full_check and sp.heldout_scenarios:
         say("held-out scenarios")
@@ -247,6 +254,10 @@ def _solve(P: MultiDesignSet, start: MultiModeController, bounds, shared_delay: 
         sols.append(solve_joint(P, _within_force(P, start), bounds, shared_delay=shared_delay))
     return sols
 
+
+#: a design whose worst weighted target damping is below this multiple of the open loop's
+#: is refused, not written: 10 % more damping is within what one free-decay record resolves
+NEGLIGIBLE_RATIO = 1.1
 
 #: SLSQP's iterations per solve (nlp.solve_joint's default)
 ITERATION_LIMIT = 80
