@@ -181,6 +181,9 @@ def test_cli_writes_summary_series_and_figures(tmp_path, default_problem):
     js = json.loads((d / "simulation.json").read_text())
     assert js["runs"]["uncontrolled"]["comfort_class"] in ("CL1", "CL2", "CL3", "CL4")
     assert js["load"]["traffic_class"] == "TC2" and js["load"]["psi"] > 0
+    # set-up A's one sensor sits at midspan: its reduction is the midspan's
+    assert js["reduction_peak_by_sensor_percent"]["acc_midspan"] == pytest.approx(js["reduction_peak_percent"],
+                                                                                 abs=1e-6)
     with np.load(d / "timeseries.npz") as z:
         assert z["controlled_midspan"].shape == (8000, 1)
     for png in ("acceleration.png", "spectrum.png", "actuator.png"):
@@ -243,3 +246,22 @@ def test_tuner_and_simulator_damp_a_loaded_deck_alike(default_problem, conventio
     else:
         assert tuner < 0.9 * listed  # 800 kg on a 2083 kg modal mass
         assert (round(100 * tuner, 3), round(100 * zeta, 3)) == (0.173, 0.172)  # docs/model.md
+
+
+def test_each_sensor_s_peak_is_recorded_and_mode_2_peaks_off_midspan():
+    """Set-up B, mode 2 released (antisymmetric: a node at midspan): the quarter points
+    carry the response and the midspan next to none, so the midspan figure alone would
+    call it quiet. The midspan sensor's peak is the midspan output's (a separate row of
+    the plant), and the two quarter points peak alike (a symmetric deck)."""
+    from ribbonopt.problem.loader import load_problem
+
+    pr = load_problem("problems/tub_setup_b.toml")
+    out = Simulator(pr, None).simulate(LoadCase("free", 3.0, initial_mode=2, initial_amplitude_m=0.005))
+    m = out.run("uncontrolled").metrics
+    pk = m["peak_by_sensor_m_per_s2"]
+    assert set(pk) == {s.name for s in pr.sensors}
+    assert pk["acc_midspan"] == pytest.approx(m["peak_acceleration_m_per_s2"], rel=1e-9)
+    assert pk["acc_midspan"] < 0.05 * pk["acc_quarter_left"]
+    assert pk["acc_quarter_left"] == pytest.approx(pk["acc_quarter_right"], rel=0.05)
+    js = out.to_json()
+    assert "reduction_peak_by_sensor_percent" not in js  # one run: nothing to compare

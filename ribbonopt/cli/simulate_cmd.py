@@ -124,5 +124,13 @@ def run(args) -> int:
                   ("yes" if c["verdict"]["passes"] else "no") + f" (limit {c['verdict']['limit_m_per_s2']:g} m/s²)",
                   f"{c['muscle_force_min_N']:.0f}–{c['muscle_force_max_N']:.0f} N", f"{s['wall_time_s']:.2f} s")
     con.print(t)
+    if len(problem.sensors) > 1:  # the table's peak is the midspan's; a mode with a node there peaks elsewhere
+        for s in summaries:
+            u, c = (s["runs"][k].get("peak_by_sensor_m_per_s2") or {} for k in ("uncontrolled", "controlled"))
+            if u and c:
+                each = ", ".join(f"{k} {u[k]:.2f} → {c[k]:.2f} ({-s['reduction_peak_by_sensor_percent'][k]:+.0f} %)"
+                                 for k in u)
+                con.print(f"{s['case']}: peak at the sensors, m/s²: {each}; the largest {max(u.values()):.2f} → "
+                          f"{max(c.values()):.2f} ({-s['reduction_peak_over_sensors_percent']:+.0f} %)")
     con.print(f"wrote {out_base}")
     return 0

@@ -31,7 +31,9 @@ RUN_SCHEMA = {
         "muscle_force_min_N": NUMBER, "muscle_force_max_N": NUMBER, "muscle_force_limit_N": NUMBER,
         "min_force_N": NUMBER, "pressure_max_bar": NUMBER, "pressure_limit_bar": NUMBER,
         "contraction_range_pct": NUMBERS, "valve_saturated_s": NUMBER, "force_limited_s": NUMBER,
-        "safe_state_s": NUMBER, "final_pair_tension_N": NUMBERS},
+        "safe_state_s": NUMBER, "final_pair_tension_N": NUMBERS,
+        "peak_by_sensor_m_per_s2": open_object("peak |a| at each sensor, by its name (m/s²): a mode with a node at "
+                                               "midspan peaks elsewhere", {**NUMBER, "minimum": 0})},
     "additionalProperties": False,
 }
 
@@ -41,6 +43,8 @@ _CASE_BODY = {
     "sample_time_s": NUMBER, "wall_time_s": NUMBER, "backend": {"enum": ["c", "python"]},
     "runs": open_object("per run label", RUN_SCHEMA),
     "reduction_peak_percent": NUMBER, "reduction_rms_percent": NUMBER,
+    "reduction_peak_by_sensor_percent": open_object("per sensor, by its name", NUMBER),
+    "reduction_peak_over_sensors_percent": {**NUMBER, "description": "of the largest peak of any sensor"},
 }
 _REQUIRED = ["problem", "controller", "case", "load", "runs"]
 

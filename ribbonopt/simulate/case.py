@@ -59,7 +59,15 @@ class SimulationResult:
             pu, pc = u["peak_acceleration_m_per_s2"], c["peak_acceleration_m_per_s2"]
             js["reduction_peak_percent"] = 100 * (1 - pc / pu) if pu > 0 else 0.0
             js["reduction_rms_percent"] = 100 * (1 - c["max_rms_1s_m_per_s2"] / u["max_rms_1s_m_per_s2"]) if u["max_rms_1s_m_per_s2"] > 0 else 0.0
+            su, sc = u.get("peak_by_sensor_m_per_s2"), c.get("peak_by_sensor_m_per_s2")
+            if su and sc:
+                js["reduction_peak_by_sensor_percent"] = {k: _reduction(su[k], sc[k]) for k in su}
+                js["reduction_peak_over_sensors_percent"] = _reduction(max(su.values()), max(sc.values()))
         return js
+
+
+def _reduction(before: float, after: float) -> float:
+    return 100 * (1 - after / before) if before > 0 else 0.0
 
 
 class Simulator:
@@ -215,6 +223,8 @@ class Simulator:
             "force_limited_s": float(np.sum((ts.status & B["FORCE_LIMITED"]) != 0) * self.Ts),
             "safe_state_s": float(np.sum((ts.status & B["SAFE_STATE"]) != 0) * self.Ts),
             "final_pair_tension_N": [float(F[-1, 2 * i] + F[-1, 2 * i + 1]) for i in range(F.shape[1] // 2)],
+            "peak_by_sensor_m_per_s2": {sn.name: float(np.max(np.abs(a))) if a.size else 0.0
+                                        for sn, a in zip(self.problem.sensors, ts.y[:, sl["acc"]].T)},
         })
         return m
 

@@ -48,5 +48,9 @@ def write_schemas(folder: Path) -> list[Path]:
 
 
 if __name__ == "__main__":  # python -m ribbonopt.stages.schemas [docs/schemas]
+    if len(sys.argv) > 2 or (len(sys.argv) == 2 and sys.argv[1].startswith("-")):
+        print("usage: python -m ribbonopt.stages.schemas [FOLDER]  (writes every artefact schema; "
+              "default docs/schemas)", file=sys.stderr)
+        sys.exit(0 if sys.argv[1:] in (["-h"], ["--help"]) else 2)
     for p in write_schemas(Path(sys.argv[1] if len(sys.argv) > 1 else "docs/schemas")):
         print(p)
