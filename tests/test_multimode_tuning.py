@@ -181,6 +181,9 @@ def test_a_shared_delay_is_one_delay(quick):
     d = {c.delay_s for c in r.controller.channels}
     assert len(d) == 1
     assert r.score.feasible
+    # one delay for 1.3, 2.5 and 3.9 Hz still damps all three (from the mean of the
+    # channels' delays alone, the solve ended at zero gain; it is also started from each)
+    assert (r.worst_per_mode[:3] > 5 * r.open_loop_worst[:3]).all()
 
 
 def test_the_study_refuses_several_target_modes_with_exit_2(tmp_path, capsys):

@@ -231,13 +231,29 @@ def _channel_starts(problem, P: MultiDesignSet, plants, ch, loop, chain):
 
 
 def _solve(P: MultiDesignSet, start: MultiModeController, bounds, shared_delay: bool) -> list:
+    """The joint solve from ``start``. With a shared delay, from each of the channels'
+    own delays and from their mean as the one delay (on set-up B the mean and two of the
+    three ended at zero gain; the third gave 4.1 %), every answer kept."""
+    if not shared_delay:
+        return _solve_from(P, start, bounds, False)
+    taus = dict.fromkeys(round(t, 12) for t in [c.delay_s for c in start.channels] +
+                         [float(np.mean([c.delay_s for c in start.channels]))])
+    sols = []
+    for tau in taus:
+        sols += _solve_from(P, replace(start, channels=tuple(replace(c, delay_s=tau) for c in start.channels)),
+                            bounds, True)
+    return sols
+
+
+def _solve_from(P: MultiDesignSet, start: MultiModeController, bounds, shared_delay: bool) -> list:
     """SLSQP from ``start``, first moved where every floor and force range holds if it
-    does not (:func:`.nlp.restore_floors`: its delays and low-passes, at its gains);
-    SLSQP from a start that broke a floor with no slack went to zero gain and stayed
-    there (set-up B three modes, lowpass_bounds_hz [1, 4.5]). An answer that stopped at
-    the iteration limit short of feasibility goes on from where it stopped, once; one
-    that found the constraints incompatible starts again from the feasible fraction of
-    the start's gains."""
+    does not (:func:`.nlp.restore_floors`: its delays and low-passes, at its gains); if
+    that falls short, from the start as it is and from the largest fraction of the moved
+    start's gains that holds them. SLSQP from a start that broke a floor with no slack
+    went to zero gain and stayed there, reporting success (set-up B three modes,
+    lowpass_bounds_hz [1, 4.5]). An answer that stopped at the iteration
+    limit short of feasibility goes on from where it stopped, once; one that found the
+    constraints incompatible starts again from the feasible fraction of the start's gains."""
     sols = []
     if not P.score(start).feasible:
         fr = float(P.force_ratios(start).max())
@@ -245,6 +261,8 @@ def _solve(P: MultiDesignSet, start: MultiModeController, bounds, shared_delay: 
                                    shared_delay=shared_delay))
         if P.score(sols[-1].controller).feasible:
             start = sols[-1].controller
+        else:  # each of these two has ended at zero gain where the other did not
+            sols.append(solve_joint(P, _within_force(P, sols[-1].controller), bounds, shared_delay=shared_delay))
     sols.append(solve_joint(P, start, bounds, shared_delay=shared_delay))
     if P.score(sols[-1].controller).feasible:
         return sols
