@@ -58,7 +58,8 @@ def _worst(P: MultiDesignSet, ctrl) -> tuple[float, float, bool]:
 
 def pareto_front(P: MultiDesignSet, design: MultiModeController, bounds, n: int, *,
                  shared_delay: bool = False, target_floor: float = 0.0) -> ParetoFront:
-    """``n`` points (ends included) between modes 1 and 2, which must be target modes;
+    """``n`` points (ends included) between modes 1 and 2, which must be target modes, and
+    one more at the tuned design's ζ₂ when it lies between the ends and off the grid;
     ``target_floor`` is what the mode that is not maximised keeps at the ends."""
     t = list(P.targets)
     i1, i2 = t.index(0), t.index(1)
@@ -79,6 +80,7 @@ def pareto_front(P: MultiDesignSet, design: MultiModeController, bounds, n: int,
     a = solve(design, w1, tf, tf)
     b = solve(design, w2, tf, tf)
     za, zb = _worst(P, a), _worst(P, b)
+
     def point(start, eps):
         c = solve(start, w1, tf, float(eps))
         zc = _worst(P, c)
@@ -88,7 +90,12 @@ def pareto_front(P: MultiDesignSet, design: MultiModeController, bounds, n: int,
     def better(p, q):
         return q if (q.feasible, q.zeta1) > (p.feasible, p.zeta1) else p
 
+    # the tuned design's own ζ₂ among the ε, solved from the design too: the front then
+    # passes on or above it (between grid points the drawn line is only a chord)
+    d = _worst(P, design)
     grid = np.linspace(za[1], zb[1], n)[1:-1]
+    if za[1] < d[1] < zb[1] and (grid.size == 0 or np.abs(grid - d[1]).min() > EPSILON_TOLERANCE):
+        grid = np.sort(np.r_[grid, d[1]])
     # from the ζ₂ end down, each admissible point keeps the next, smaller ε, so every
     # solve starts feasible (only upwards from the ζ₁ end, each start broke its new ε and
     # SLSQP left two of set-up B's five inner points inadmissible); then upwards from the
@@ -98,9 +105,11 @@ def pareto_front(P: MultiDesignSet, design: MultiModeController, bounds, n: int,
         down.append(point(prev, eps))
         prev = down[-1].controller if down[-1].feasible else prev
     inner, prev = [], a
-    for eps, d in zip(grid, down[::-1]):
-        inner.append(better(d, point(prev, eps)))
+    for eps, dn in zip(grid, down[::-1]):
+        best = better(dn, point(prev, eps))
+        if eps == d[1]:
+            best = better(best, point(design, eps))
+        inner.append(best)
         prev = inner[-1].controller if inner[-1].feasible else prev
     points = [ParetoPoint(None, *za, a), *inner, ParetoPoint(None, *zb, b)]
-    d = _worst(P, design)
     return ParetoFront(tuple(points), (d[0], d[1]))
