@@ -57,8 +57,8 @@ class SimulationResult:
         if len(self.runs) == 2:
             u, c = self.run("uncontrolled").metrics, self.run("controlled").metrics
             pu, pc = u["peak_acceleration_m_per_s2"], c["peak_acceleration_m_per_s2"]
-            js["reduction_peak_percent"] = 100 * (1 - pc / pu) if pu > 0 else 0.0
-            js["reduction_rms_percent"] = 100 * (1 - c["max_rms_1s_m_per_s2"] / u["max_rms_1s_m_per_s2"]) if u["max_rms_1s_m_per_s2"] > 0 else 0.0
+            js["reduction_peak_percent"] = _reduction(pu, pc)
+            js["reduction_rms_percent"] = _reduction(u["max_rms_1s_m_per_s2"], c["max_rms_1s_m_per_s2"])
             su, sc = u.get("peak_by_sensor_m_per_s2"), c.get("peak_by_sensor_m_per_s2")
             if su and sc:
                 js["reduction_peak_by_sensor_percent"] = {k: _reduction(su[k], sc[k]) for k in su}

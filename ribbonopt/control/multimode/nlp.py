@@ -138,15 +138,18 @@ def solve_joint(P: MultiDesignSet, start: MultiModeController, bounds, *, shared
     y0 = prob.y0()
     ev0 = P.evaluation(prob.ctrl(np.r_[y0, 0.0]))
     t0 = PCT * float((ev0.zeta[:, modes] * wts).min()) if ev0.converged.all() else 0.0
-    x0 = np.r_[y0, t0 - 0.01]
-    bnds = list(zip(prob.ylo, prob.yhi)) + [(-PCT, PCT)]
+    return _maximise_t(prob, np.r_[y0, t0 - 0.01], (-PCT, PCT), max_iter, 1e-7)
+
+
+def _maximise_t(prob: _Problem, x0: np.ndarray, t_bounds, max_iter: int, ftol: float) -> JointSolution:
+    """SLSQP on (y, t): max t subject to ``prob``'s rows ≥ 0."""
+    bnds = list(zip(prob.ylo, prob.yhi)) + [t_bounds]
     res = minimize(lambda x: (-x[-1], np.r_[np.zeros(len(x) - 1), -1.0]), x0, jac=True, method="SLSQP",
                    bounds=bnds, constraints=[{"type": "ineq", "fun": lambda x: prob._rows(x)[0],
                                               "jac": lambda x: prob._rows(x)[1]}],
-                   options={"maxiter": max_iter, "ftol": 1e-7})
-    ctrl = prob.ctrl(res.x)
-    return JointSolution(ctrl, float(res.x[-1]) / PCT, bool(res.success), int(res.nit), prob.evals, str(res.message))
-
+                   options={"maxiter": max_iter, "ftol": ftol})
+    return JointSolution(prob.ctrl(res.x), float(res.x[-1]) / PCT, bool(res.success), int(res.nit), prob.evals,
+                         str(res.message))
 
 
 def restore_floors(P: MultiDesignSet, start: MultiModeController, bounds, *, shared_delay: bool = False,
@@ -162,11 +165,4 @@ def restore_floors(P: MultiDesignSet, start: MultiModeController, bounds, *, sha
     y0 = prob.y0()
     rows = prob._rows(np.r_[y0, 0.0])[0]
     s0 = float(rows.min()) if rows.size else 0.0
-    x0 = np.r_[y0, max(min(s0, 0.0), -PCT) - 0.01]
-    bnds = list(zip(prob.ylo, prob.yhi)) + [(-PCT, 0.0)]
-    res = minimize(lambda x: (-x[-1], np.r_[np.zeros(len(x) - 1), -1.0]), x0, jac=True, method="SLSQP",
-                   bounds=bnds, constraints=[{"type": "ineq", "fun": lambda x: prob._rows(x)[0],
-                                              "jac": lambda x: prob._rows(x)[1]}],
-                   options={"maxiter": max_iter, "ftol": 1e-9})
-    return JointSolution(prob.ctrl(res.x), float(res.x[-1]) / PCT, bool(res.success), int(res.nit), prob.evals,
-                         str(res.message))
+    return _maximise_t(prob, np.r_[y0, max(min(s0, 0.0), -PCT) - 0.01], (-PCT, 0.0), max_iter, 1e-9)

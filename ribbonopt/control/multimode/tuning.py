@@ -120,8 +120,7 @@ def tune_multimode(problem: Problem, loop, *, progress=None, pareto: bool = True
     starts = _channel_starts(problem, P, plants, ch, loop, chain)
     start = MultiModeController(tuple(s.channel for s in starts), ch.modal_filter, ch.force_distribution,
                                 sp.highpass_hz, Ts)
-    fr = float(P.force_ratios(start).max())
-    start = start if fr <= 1 else start.scaled(0.999 / fr)
+    start = _within_range(P, start)
     bounds = (sp.gain_bounds_Ns_per_m, sp.delay_bounds_s, sp.lowpass_bounds_hz)
     say("optimise")
     sols = _solve(P, start, bounds, sp.shared_delay)
@@ -256,9 +255,7 @@ def _solve_from(P: MultiDesignSet, start: MultiModeController, bounds, shared_de
     constraints incompatible starts again from the feasible fraction of the start's gains."""
     sols = []
     if not P.score(start).feasible:
-        fr = float(P.force_ratios(start).max())
-        sols.append(restore_floors(P, start if fr <= 1 else start.scaled(0.999 / fr), bounds,
-                                   shared_delay=shared_delay))
+        sols.append(restore_floors(P, _within_range(P, start), bounds, shared_delay=shared_delay))
         if P.score(sols[-1].controller).feasible:
             start = sols[-1].controller
         else:  # each of these two has ended at zero gain where the other did not
@@ -281,13 +278,18 @@ NEGLIGIBLE_RATIO = 1.1
 ITERATION_LIMIT = 80
 
 
+def _within_range(P: MultiDesignSet, ctrl: MultiModeController) -> MultiModeController:
+    """Every gain scaled down, if need be, until each pair's demand is inside its range."""
+    fr = float(P.force_ratios(ctrl).max())
+    return ctrl if fr <= 1 else ctrl.scaled(0.999 / fr)
+
+
 def _within_force(P: MultiDesignSet, ctrl: MultiModeController) -> MultiModeController:
     """The start within the force range, then at the largest fraction of its gains that
     keeps every floor (bisection; at zero gain the loop is open and the design floors,
     capped at the open-loop damping, hold): SLSQP started from an infeasible point
     reported 'inequality constraints incompatible' when every floor sat at its open loop."""
-    fr = float(P.force_ratios(ctrl).max())
-    ctrl = ctrl if fr <= 1 else ctrl.scaled(0.999 / fr)
+    ctrl = _within_range(P, ctrl)
     if P.score(ctrl).feasible:
         return ctrl
     lo, hi = 0.0, 1.0
