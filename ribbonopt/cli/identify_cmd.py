@@ -24,6 +24,9 @@ def register(sub) -> None:
                    help="decay analysis, SSI-cov, or auto: decay where the record holds one (default: [identification])")
     p.add_argument("--configuration", help="measured frequencies to fit (default: [identification] or compare_with)")
     p.add_argument("--channel", help="analyse only this channel of each record")
+    p.add_argument("--modes", metavar="LIST",
+                   help="the modes to identify, like 1,2,3 or 1-3: the measured frequencies fitted and the model modes "
+                        "whose damping is written (default: [identification] modes, else all)")
     p.add_argument("--no-figures", action="store_true", help="write no figures (the JSON results only; faster)")
     p.add_argument("--synthetic-decay", metavar="OUT.csv",
                    help="instead: write a synthetic free-decay record of the problem's model (60 s, 3 channels) and stop")
@@ -40,7 +43,10 @@ def run(args) -> int:
     from ribbonopt.problem.loader import load_problem
     from ribbonopt.stages.identify import write_identification
 
+    from ribbonopt.identify.stage import parse_modes
+
     problem = load_problem(args.problem)
+    modes = None if args.modes is None else parse_modes(args.modes)
     if args.synthetic_decay:
         return _write_synthetic(problem, args)
     con = console()
@@ -50,7 +56,8 @@ def run(args) -> int:
         task = prog.add_task("identification", total=None)
         res = write_identification(problem, folder, args.decay, figures=not args.no_figures,
                                    progress=lambda s: prog.update(task, description=s), configuration=args.configuration,
-                                   channel=args.channel, band_hz=args.band, method=args.method)
+                                   channel=args.channel, band_hz=args.band, method=args.method,
+                                   modes=modes)
     out = folder / "identification"
     js = json_safe(res.to_json())
     if args.json:
@@ -61,14 +68,15 @@ def run(args) -> int:
 
     fit = res.frequency_fit
     if fit is not None:
-        t = Table(title=f"stiffness fitted to '{fit.configuration}'")
-        for c in ("parameter", "start", "fitted", "95 % interval"):
+        t = Table(title=f"stiffness fitted to '{fit.configuration}' (priors: the problem's values)")
+        for c in ("parameter", "prior", "posterior", "95 % interval", "identified", "written"):
             t.add_column(c, justify="left" if c == "parameter" else "right")
-        for k, s, v, (lo, hi) in zip(fit.parameters, fit.start, fit.values, fit.ci95):
-            t.add_row(k, f"{s:.5g}", f"{v:.5g}", f"[{lo:.5g}, {hi:.5g}]")
+        for q in res.parameters:
+            t.add_row(q.name, f"{q.prior:.5g}", f"{q.posterior:.5g}", f"[{q.ci95[0]:.5g}, {q.ci95[1]:.5g}]",
+                      "yes" if q.identified else "[yellow]no: prior kept[/yellow]", f"{q.written:.5g}")
         con.print(t)
         con.print("residuals (model − measured, %): " + ", ".join(f"{r:+.2f}" for r in fit.residual_percent))
-    for an, pr in zip(res.analyses, res.pairings):
+    for an, pr, mt in zip(res.analyses, res.pairings, res.matches):
         t = Table(title=f"{escape(an.record.source)}: {an.kind} record, {an.method} analysis, "
                         f"{an.band_hz[0]:g}–{an.band_hz[1]:g} Hz")
         for c in ("f (Hz)", "95 % interval", "ζ (%)", "95 % interval", "method", "model mode"):
@@ -79,6 +87,8 @@ def run(args) -> int:
             t.add_row(f"{m.frequency_hz:.4f}", f"[{m.frequency_ci95_hz[0]:.4f}, {m.frequency_ci95_hz[1]:.4f}]", zeta, zci,
                       m.method, "unpaired" if p.model_mode is None else str(p.model_mode))
         con.print(t)
+        con.print(("matches the model: " if mt.matches else "[red]does not match this model[/red]: ")
+                  + escape(mt.reason))
     if res.modal_damping:
         t = Table(title="modal damping written into the problem file")
         for c in ("mode", "f (Hz)", "ζ (%)", "95 % interval", "estimates"):
@@ -89,7 +99,10 @@ def run(args) -> int:
         con.print(t)
     for w in res.warnings:
         con.print(f"[yellow]warning[/yellow]: {escape(w)}")
-    con.print(f"wrote {escape(str(out))}")
+    if res.refused:
+        con.print(f"wrote {escape(str(out))}: the report and identification.json only, no identified problem file")
+    else:
+        con.print(f"wrote {escape(str(out))}")
     return _missing(res)
 
 

@@ -26,7 +26,9 @@ _FREQUENCY_FIT = closed(
      "ci95": open_object("95 % interval per parameter", {"type": "array", "items": NUMBER, "minItems": 2, "maxItems": 2}),
      "std": open_object("standard deviation per parameter", NUMBER),
      "correlation": array(NUMBERS), "condition_number": NUMBER, "modes": array(_FIT_MODE),
-     "warnings": STRINGS, "iterations": {"type": "integer"}, "converged": {"type": "boolean"}},
+     "warnings": STRINGS, "iterations": {"type": "integer"}, "converged": {"type": "boolean"},
+     "prior_sd": nullable(open_object("prior standard deviation per parameter (SI units; null: none)", nullable(NUMBER))),
+     "frequency_sd": nullable(NUMBER), "covariance_scale": NUMBER},
     "stiffness (and mass) fitted to measured natural frequencies")
 
 _DAMPING = closed(["zeta"], {
@@ -40,7 +42,17 @@ IDENTIFICATION_SCHEMA = schema_document(
         {"problem": STRING,
          "frequency_fit": nullable(_FREQUENCY_FIT),
          "records": array(open_object("one record: provenance, cleaning, analysis and pairing")),
+         "parameters": array(closed(["name", "prior", "posterior", "ci95", "identified", "written"], {
+             "name": STRING, "prior": NUMBER, "prior_sd": nullable(NUMBER), "posterior": NUMBER,
+             "ci95": {"type": "array", "items": nullable(NUMBER)}, "identified": {"type": "boolean"},
+             "why_not_identified": STRING, "written": NUMBER},
+             "a fitted parameter: prior, posterior, whether the data identify it, the value written")),
+         "declared_uncertainty": open_object("[tuning] range key → the identified parameters' 95 % interval",
+                                             {"type": "array", "items": NUMBER, "minItems": 2, "maxItems": 2}),
+         "refused": {"type": "boolean", "description": "a record does not match the model: no identified problem"},
+         "asked_modes": nullable({"type": "array", "items": {"type": "integer"}}),
          "modal_damping": open_object("per model mode (1-based, as a string)", _DAMPING),
+         "rejected_damping": open_object("per model mode: an estimate not written (interval too wide)", {"type": "object"}),
          "unpaired_modes": array(open_object("a mode found in a record that pairs with no model mode")),
          "model_frequencies_hz": NUMBERS, "model_mode_types": STRINGS,
          "warnings": STRINGS, "missing": {**STRINGS, "description": "what was asked for and not estimated"}}))

@@ -11,6 +11,16 @@ reflective solver (scipy ``least_squares``, method ``trf``) fed those derivative
 Modes are paired by type (symmetric/antisymmetric) when the measurement gives types, then
 tracked through the iterations by MAC against the starting model's shapes (Hungarian
 assignment), never by index: a crossing of two modes does not swap the residuals.
+
+**Priors.** With ``prior_sd`` the problem's values are Gaussian priors: each fitted
+parameter adds a residual row (p − p₀)/σ_p to the relative frequency residuals, which are
+weighted by 1/σ_f (``frequency_sd``: measurement and model error of a frequency, relative).
+The posterior covariance is (JᵀJ)⁻¹ of that stacked, weighted Jacobian; where the
+weighted residuals exceed what σ_f and the priors allow (χ²/m > 1, m frequencies), it is
+scaled by χ²/m and the intervals take Student's t on m degrees of freedom (Birge ratio),
+so a model that misfits more than declared never gets narrower intervals for it. Three
+frequencies cannot separate two correlated parameters by themselves; with priors the
+fit says what the data add to them.
 """
 
 from __future__ import annotations
@@ -27,10 +37,14 @@ from ribbonopt.errors import DesignGoalError, ProblemError
 from ribbonopt.geometry.parameters import PARAMETER_NAMES
 from ribbonopt.model.equilibrium import EquilibriumError, operating_point
 from ribbonopt.model.linear import mode_type
+from ribbonopt.problem.schema import FREQUENCY_SD_DEFAULT, PRIOR_SD_DEFAULT
 
-__all__ = ["FrequencyFit", "fit_frequencies", "model_frequencies", "ParameterSensitivity", "DEFAULT_FIT"]
+__all__ = ["FrequencyFit", "fit_frequencies", "model_frequencies", "ParameterSensitivity", "DEFAULT_FIT",
+           "DEFAULT_PRIOR_SD", "DEFAULT_FREQUENCY_SD"]
 
 DEFAULT_FIT = ("prestress_N", "bearing_stiffness_N_per_m")
+DEFAULT_PRIOR_SD = PRIOR_SD_DEFAULT  # the reasons are beside them
+DEFAULT_FREQUENCY_SD = FREQUENCY_SD_DEFAULT
 BOUNDS = {"prestress_N": (1e3, 5e7), "bearing_stiffness_N_per_m": (1e4, 1e10), "mass_scale": (0.5, 2.0),
           "railing_stiffness_Nm_per_rad": (0.0, 1e8)}
 
@@ -95,6 +109,23 @@ class FrequencyFit:
     iterations: int
     converged: bool
     p_full: np.ndarray
+    #: prior standard deviation per parameter (SI units), NaN where there is none
+    prior_sd: np.ndarray | None = None
+    #: relative standard deviation the frequency residuals were weighted with (None: estimated from them)
+    frequency_sd: float | None = None
+    #: the factor the posterior covariance was scaled by (χ²/m where above 1, else 1)
+    covariance_scale: float = 1.0
+    used_modes: tuple[int, ...] = ()  # 1-based measured modes the fit used
+
+    @property
+    def has_priors(self) -> bool:
+        return self.prior_sd is not None and bool(np.any(np.isfinite(self.prior_sd)))
+
+    @property
+    def prior_ci95(self) -> np.ndarray:
+        """(n_fit, 2): the priors' own 95 % intervals (NaN where there is no prior)."""
+        sd = np.full(self.start.shape, np.nan) if self.prior_sd is None else np.asarray(self.prior_sd, float)
+        return np.column_stack([self.start - 1.96 * sd, self.start + 1.96 * sd])
 
     @property
     def residual_percent(self) -> np.ndarray:
@@ -117,14 +148,31 @@ class FrequencyFit:
                        "fitted_hz": float(self.fitted_hz[i]), "initial_residual_percent": float(self.initial_residual_percent[i]),
                        "residual_percent": float(self.residual_percent[i])} for i in range(self.measured_hz.size)],
             "warnings": list(self.warnings), "iterations": self.iterations, "converged": self.converged,
+            "prior_sd": None if self.prior_sd is None else
+            {k: (float(v) if np.isfinite(v) else None) for k, v in zip(self.parameters, self.prior_sd)},
+            "frequency_sd": self.frequency_sd, "covariance_scale": self.covariance_scale,
         }
 
 
 def fit_frequencies(chain, p0: np.ndarray, u0: np.ndarray, m_ped: np.ndarray, measured_hz, *,
                     configuration: str = "", fit: tuple[str, ...] = DEFAULT_FIT, measured_types=None,
-                    modes=None) -> FrequencyFit:
+                    modes=None, prior_sd: dict | None = None, frequency_sd: float | None = None) -> FrequencyFit:
     """Fit the named entries of the parameter vector to ``measured_hz`` (mode order of
-    the measurement). ``modes``: 1-based measured modes to use (default all)."""
+    the measurement).
+
+    Parameters
+    ----------
+    modes : sequence of int, optional
+        1-based measured modes to use (default all).
+    prior_sd : dict, optional
+        Parameter name → relative standard deviation of a Gaussian prior about ``p0``
+        (missing names: :data:`DEFAULT_PRIOR_SD`). A parameter whose ``p0`` is 0 gets no
+        prior (a relative spread of 0 is none). Without ``prior_sd`` the data alone
+        decide, with the residual variance as the frequencies' spread.
+    frequency_sd : float, optional
+        Relative standard deviation of a measured frequency (default
+        :data:`DEFAULT_FREQUENCY_SD`); used with ``prior_sd``.
+    """
     meas = np.asarray(measured_hz, float)
     use = np.arange(meas.size) if modes is None else np.asarray(modes, int) - 1
     if np.any(use < 0) or np.any(use >= meas.size):
@@ -133,7 +181,7 @@ def fit_frequencies(chain, p0: np.ndarray, u0: np.ndarray, m_ped: np.ndarray, me
     if unknown:
         raise ProblemError(f"cannot fit {unknown[0]!r}; allowed: {', '.join(PARAMETER_NAMES)}", key="fit")
     idx = [PARAMETER_NAMES.index(k) for k in fit]
-    if len(idx) > use.size:
+    if prior_sd is None and len(idx) > use.size:
         raise ProblemError(f"{len(idx)} parameters cannot be fitted to {use.size} frequencies", key="fit")
     sens = ParameterSensitivity(chain, u0, m_ped)
     p0 = np.asarray(p0, float)
@@ -165,6 +213,21 @@ def fit_frequencies(chain, p0: np.ndarray, u0: np.ndarray, m_ped: np.ndarray, me
         sel = perm[pair0]
         return f[sel], df[sel], types, mac[np.arange(mac.shape[0]), perm].min()
 
+    bayes = prior_sd is not None
+    sd_f = float(DEFAULT_FREQUENCY_SD if frequency_sd is None else frequency_sd) if bayes else 1.0
+    sd_p = np.full(len(idx), np.nan)  # prior sd per fitted parameter, SI units
+    if bayes:
+        for k, i in enumerate(idx):
+            rel = float(prior_sd.get(PARAMETER_NAMES[i], DEFAULT_PRIOR_SD[PARAMETER_NAMES[i]]))
+            if p0[i] != 0 and rel > 0:
+                sd_p[k] = rel * abs(p0[i])
+            else:
+                warnings.append(f"{PARAMETER_NAMES[i]} is {p0[i]:g} in the problem: no relative prior about it, "
+                                "the data alone decide")
+    has_p = np.isfinite(sd_p)
+    th_prior = p0[idx] / scale
+    w_p = np.where(has_p, scale / np.where(has_p, sd_p, 1.0), 0.0)  # 1/σ in θ units
+
     def resid(th):
         p = p0.copy()
         p[idx] = th * scale
@@ -173,13 +236,15 @@ def fit_frequencies(chain, p0: np.ndarray, u0: np.ndarray, m_ped: np.ndarray, me
             f, _, _, _ = tracked(p)
         except EquilibriumError as exc:
             raise DesignGoalError(f"the frequency fit left the model's range: {exc}") from None
-        return ((f - meas) / meas)[use]
+        r = ((f - meas) / meas)[use] / sd_f
+        return np.concatenate([r, (w_p * (th - th_prior))[has_p]]) if bayes else r
 
     def jac(th):
         p = p0.copy()
         p[idx] = th * scale
         f, df, _, _ = tracked(p)
-        return (df[:, idx] * scale[None, :] / meas[:, None])[use]
+        J = (df[:, idx] * scale[None, :] / meas[:, None])[use] / sd_f
+        return np.vstack([J, np.diag(w_p)[has_p]]) if bayes else J
 
     lo = np.array([BOUNDS[PARAMETER_NAMES[i]][0] for i in idx]) / scale
     hi = np.array([BOUNDS[PARAMETER_NAMES[i]][1] for i in idx]) / scale
@@ -193,10 +258,21 @@ def fit_frequencies(chain, p0: np.ndarray, u0: np.ndarray, m_ped: np.ndarray, me
         warnings.append(f"a fitted mode shape changed much from the start (MAC {mac_min:.2f}); check the pairing")
     J = sol.jac
     r = sol.fun
-    dof = use.size - len(idx)
-    U, s, Vt = np.linalg.svd(J, full_matrices=False)
-    cond = float(s[0] / s[-1]) if s[-1] > 0 else math.inf
-    if dof > 0:
+    # the conditioning the frequencies alone give (the priors would hide it)
+    J_data = J[: use.size]
+    s = np.linalg.svd(J_data, compute_uv=False) if J_data.size else np.zeros(1)
+    cond = float(s[0] / s[-1]) if s.size >= len(idx) and s[-1] > 0 else math.inf
+    birge = 1.0
+    if bayes:
+        chi2 = float(r @ r)
+        birge = max(1.0, chi2 / use.size)
+        cov_th = birge * np.linalg.pinv(J.T @ J)
+        tq = float(student_t.ppf(0.975, use.size)) if birge > 1 else 1.959963984540054
+        if birge > 1:
+            warnings.append(f"the frequencies misfit by more than ±{100 * sd_f:g} % and the priors allow "
+                            f"(χ²/{use.size} = {birge:.3g}): the intervals are widened by √{birge:.3g} = "
+                            f"{math.sqrt(birge):.2f}, Student t on {use.size} degrees of freedom")
+    elif (dof := use.size - len(idx)) > 0:
         s2 = float(r @ r) / dof
         cov_th = s2 * np.linalg.pinv(J.T @ J)
         tq = float(student_t.ppf(0.975, dof))
@@ -224,4 +300,5 @@ def fit_frequencies(chain, p0: np.ndarray, u0: np.ndarray, m_ped: np.ndarray, me
     ci = np.column_stack([vals - tq * std, vals + tq * std])
     return FrequencyFit(configuration, tuple(fit), vals, p0[idx], ci, std, corr, cond, meas,
                         f_init[pair0], f_fit, tuple(int(j) for j in pair0),
-                        tuple(types0[j] for j in pair0), tuple(warnings), state["iters"], bool(sol.success), p_fit)
+                        tuple(types0[j] for j in pair0), tuple(warnings), state["iters"], bool(sol.success), p_fit,
+                        sd_p if bayes else None, sd_f if bayes else None, birge, tuple(int(i) + 1 for i in use))

@@ -4,21 +4,28 @@ measurement records, and the problem updated with what pairs with the model.
 ``identify(problem, record_files)`` reads nothing but the records it is given, prints
 nothing, and returns an :class:`IdentificationResult`; the CLI writes it. Modes are found
 in each record first (:mod:`ribbonopt.identify.survey`), then paired with the model's
-(:mod:`ribbonopt.identify.pairing`); only paired modes reach the problem file.
+(:mod:`ribbonopt.identify.pairing`); only paired modes reach the problem file, and
+only from records that match the model as a set. A record that does not match refuses
+the whole identification: nothing of it is written (``IdentificationResult.refused``).
+The fitted stiffness takes the problem's values as priors; what the data do not
+identify keeps its prior (:mod:`ribbonopt.identify.parameters`).
 """
 
 from __future__ import annotations
 
 import copy
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 
 from ribbonopt.errors import ProblemError
+from ribbonopt.geometry.parameters import PARAMETER_NAMES
+from ribbonopt.identify.determined import why_undetermined
 from ribbonopt.identify.frequencies import FrequencyFit, fit_frequencies
-from ribbonopt.identify.pairing import Pairing, pair_modes
+from ribbonopt.identify.pairing import Pairing, RecordMatch, match_record, pair_modes
+from ribbonopt.identify.parameters import FittedParameter, declared_uncertainty, judge_parameters
 from ribbonopt.identify.records import Record, read_records
 from ribbonopt.identify.survey import MeasuredMode, RecordAnalysis, analyse_record
 from ribbonopt.io.toml_write import dumps
@@ -26,7 +33,7 @@ from ribbonopt.model.analysis import analyse_model, build_chain
 from ribbonopt.model.chain import nominal_parameters
 from ribbonopt.problem.schema import PedestrianScenario, Problem
 
-__all__ = ["IdentificationResult", "identify", "combine_modes", "updated_problem", "UnpairedMode"]
+__all__ = ["IdentificationResult", "identify", "combine_modes", "updated_problem", "UnpairedMode", "parse_modes"]
 
 
 @dataclass(frozen=True)
@@ -48,6 +55,10 @@ class IdentificationResult:
     ``modal_damping`` maps a model mode (1-based) to its combined estimate
     ``{"zeta", "ci95", "frequency_hz", "frequency_ci95_hz", "estimates", "spread", "methods"}``.
     ``missing`` lists what was asked for and not estimated (the CLI exits 1 then).
+    ``matches`` holds the verdict on each record against the model as a set; when any
+    record does not match, the identification is ``refused`` and no identified problem
+    is written. ``rejected_damping`` maps a model mode to the combined estimate that was
+    not written because its interval is too wide.
     """
 
     problem: Problem
@@ -63,6 +74,17 @@ class IdentificationResult:
     #: the problem with what was identified, as parsed TOML (named ``<name>_identified``)
     updated_raw: dict
     updated_header: str = ""
+    parameters: tuple[FittedParameter, ...] = ()
+    matches: tuple[RecordMatch, ...] = ()  # per analysis
+    rejected_damping: dict = field(default_factory=dict)
+    asked_modes: tuple[int, ...] | None = None  # model modes asked for; None: all
+    #: posterior intervals of the identified parameters as [tuning] keys (declared or not)
+    declared: dict = field(default_factory=dict)
+
+    @property
+    def refused(self) -> bool:
+        """A record does not match the model: nothing may be written from it."""
+        return any(not m.matches for m in self.matches)
 
     @property
     def updated_toml(self) -> str:
@@ -92,13 +114,20 @@ class IdentificationResult:
         return {
             "problem": self.problem.name,
             "frequency_fit": None if self.frequency_fit is None else self.frequency_fit.to_json(),
+            "parameters": [q.to_json() for q in self.parameters],
+            "declared_uncertainty": self.declared,
             "records": [dict(a.record.provenance(), analysis=a.to_json(),
                              pairing=[{"measured": p.measured + 1, "model_mode": p.model_mode,
                                        "frequency_error": None if not math.isfinite(p.frequency_error) else p.frequency_error,
                                        "mac": None if not math.isfinite(p.mac) else p.mac, "reason": p.reason}
-                                      for p in pr])
-                        for a, pr in zip(self.analyses, self.pairings)],
+                                      for p in pr],
+                             **({"match": mt.to_json()} if mt is not None else {}))
+                        for a, pr, mt in zip(self.analyses, self.pairings,
+                                             self.matches or (None,) * len(self.analyses))],
+            "refused": self.refused,
+            "asked_modes": None if self.asked_modes is None else list(self.asked_modes),
             "modal_damping": {str(k): v for k, v in self.modal_damping.items()},
+            "rejected_damping": {str(k): v for k, v in self.rejected_damping.items()},
             "unpaired_modes": [u.to_json() for u in self.unpaired],
             "model_frequencies_hz": self.model_hz.tolist(),
             "model_mode_types": list(self.model_types),
@@ -139,63 +168,43 @@ def _sd(ci, v) -> float:
     return (hi - lo) / (2 * 1.96)
 
 
-#: A fitted parameter whose 95 % interval reaches further than this fraction of its value
-#: either way was not identified by the data: it is not declared as plant uncertainty
-#: (a controller for a bridge known that poorly is no design), and the header says so.
-MAX_DECLARED_HALF_WIDTH = 0.5
-
-
-def _declared_intervals(fit: FrequencyFit) -> tuple[dict, list[str]]:
-    """(``[tuning]`` keys that declare the fitted parameters' 95 % intervals as the plant
-    uncertainty the controller must bear (control/plant_variants.py), the parameters left
-    out because their interval is wider than :data:`MAX_DECLARED_HALF_WIDTH`)."""
-    out, wide = {}, []
-    for name, v, (lo, hi) in zip(fit.parameters, fit.values, fit.ci95):
-        v, lo, hi = float(v), float(lo), float(hi)
-        if name not in ("prestress_N", "bearing_stiffness_N_per_m", "mass_scale"):
-            continue
-        if not (math.isfinite(lo) and math.isfinite(hi)) or v <= 0 or \
-                max(v - lo, hi - v) > MAX_DECLARED_HALF_WIDTH * v:
-            wide.append(f"{name} [{lo:.4g}, {hi:.4g}]")
-            continue
-        lo, hi = min(lo, v), max(hi, v)
-        if name == "prestress_N":
-            out["prestress_range_N"] = [lo, hi]
-        elif name == "bearing_stiffness_N_per_m":
-            out["bearing_stiffness_range_N_per_m"] = [lo, hi]
-        elif name == "mass_scale":  # the masses are written scaled: the factor is relative to them
-            out["mass_scale_range"] = [lo / v, hi / v]
-    return out, wide
-
-
-def updated_problem(problem: Problem, fit: FrequencyFit | None, modal: dict) -> tuple[dict, str]:
-    """(parsed TOML, header) of the problem with the fitted stiffness and the modal damping."""
+def updated_problem(problem: Problem, params, modal: dict, *, configuration: str | None = None,
+                    declared: dict | None = None, declare_note: str = "") -> tuple[dict, str]:
+    """(parsed TOML, header) of the problem with the written parameter values
+    (:class:`~ribbonopt.identify.parameters.FittedParameter`), the modal damping and the
+    ``declared`` ``[tuning]`` ranges (``declare_note``: why some were not declared)."""
     raw = copy.deepcopy(problem.raw)
     br = raw.setdefault("bridge", {})
     notes = []
-    if fit is not None:
-        vals = dict(zip(fit.parameters, fit.values))
-        if "prestress_N" in vals:
-            br["prestress_N"] = float(vals["prestress_N"])
-        if "bearing_stiffness_N_per_m" in vals:
+    params = tuple(params or ())
+    changed = [q for q in params if q.identified]
+    for q in changed:
+        if q.name == "prestress_N":
+            br["prestress_N"] = float(q.written)
+        elif q.name == "bearing_stiffness_N_per_m":
             br.pop("ribbon_EA_N", None)
-            br["bearing_stiffness_N_per_m"] = float(vals["bearing_stiffness_N_per_m"])
-        if "railing_stiffness_Nm_per_rad" in vals:
-            br["railing_stiffness_Nm_per_rad"] = float(vals["railing_stiffness_Nm_per_rad"])
-        if "mass_scale" in vals:
-            s = float(vals["mass_scale"])
+            br["bearing_stiffness_N_per_m"] = float(q.written)
+        elif q.name == "railing_stiffness_Nm_per_rad":
+            br["railing_stiffness_Nm_per_rad"] = float(q.written)
+        elif q.name == "mass_scale":
+            s = float(q.written)
             for key in ("total_mass_kg", "plate_masses_kg", "plate_inertias_kgm2"):
                 if key in br:
                     br[key] = [v * s for v in br[key]] if isinstance(br[key], list) else br[key] * s
-        notes.append(f"stiffness fitted to '{fit.configuration}' ({', '.join(fit.parameters)})")
-        declared, wide = _declared_intervals(fit)
+    if params:
+        if changed:
+            notes.append(f"stiffness fitted to '{configuration}' with the problem's values as priors ("
+                         + ", ".join(q.name for q in changed) + ")")
+        kept = [q for q in params if not q.identified]
+        if kept:
+            notes.append("not identified by the data, kept at the problem's value: " + ", ".join(
+                f"{q.name} (posterior 95 % [{q.ci95[0]:.4g}, {q.ci95[1]:.4g}]: {q.why_not_identified})" for q in kept))
         if declared:
             raw.setdefault("tuning", {}).update(declared)
             notes.append("their 95 % intervals declared as the tuning's plant uncertainty ("
                          + ", ".join(declared) + ")")
-        if wide:
-            notes.append("not identified well enough to declare (95 % interval wider than "
-                         f"±{100 * MAX_DECLARED_HALF_WIDTH:g} %): " + ", ".join(wide))
+        if declare_note:
+            notes.append(declare_note)
     if modal:
         dm = raw.setdefault("damping", {})
         if dm.get("model", "modal") == "modal":
@@ -215,6 +224,40 @@ def updated_problem(problem: Problem, fit: FrequencyFit | None, modal: dict) -> 
     return raw, header
 
 
+def parse_modes(text: str) -> tuple[int, ...]:
+    """``"1,2,5"`` or ``"1-3,5"`` → (1, 2, 3, 5) (for ``--modes``); ProblemError otherwise."""
+    out: list[int] = []
+    try:
+        for part in str(text).split(","):
+            a, _, b = part.strip().partition("-")
+            lo, hi = int(a), int(b) if b else int(a)
+            if lo < 1 or hi < lo:
+                raise ValueError
+            out += range(lo, hi + 1)
+    except ValueError:
+        raise ProblemError(f"value {text!r} must list mode numbers ≥ 1, like 1,2,3 or 1-3", key="--modes") from None
+    return tuple(sorted(set(out)))
+
+
+def _asked_modes(problem: Problem, modes, key: str, n_measured: int | None, n_model: int) -> tuple[int, ...] | None:
+    """The modes asked for, checked against what exists (measured modes where there is a fit)."""
+    if modes is None:
+        return None
+    modes = tuple(int(m) for m in modes)
+    top, what = (n_measured, f"measured mode (1–{n_measured})") if n_measured else (n_model, f"model mode (1–{n_model})")
+    bad = [m for m in modes if not 1 <= m <= top]
+    if bad or not modes:
+        raise ProblemError(f"value {list(modes)}: mode {bad[0] if bad else '(none)'} is not a {what}; allowed: "
+                           f"mode numbers 1 to {top}", file=problem.source_file if key != "--modes" else None, key=key)
+    return modes
+
+
+def _visibility(layout, shapes_at_channels: np.ndarray, all_shapes: np.ndarray) -> np.ndarray:
+    """Per mode: largest |value| at the channels over the largest on the deck."""
+    deck = layout.mirror_rows()[0] @ all_shapes
+    return np.max(np.abs(shapes_at_channels), axis=0) / np.maximum(np.max(np.abs(deck), axis=0), 1e-300)
+
+
 def _channel_positions(problem: Problem, rec: Record) -> list[float] | None:
     known = dict(problem.identification.channel_positions_m)
     known.update({sn.name: sn.position_m for sn in problem.sensors if sn.name not in known})
@@ -223,7 +266,7 @@ def _channel_positions(problem: Problem, rec: Record) -> list[float] | None:
 
 
 def identify(problem: Problem, record_files=(), *, configuration: str | None = None, channel: str | None = None,
-             band_hz=None, method: str | None = None, progress=None) -> IdentificationResult:
+             band_hz=None, method: str | None = None, modes=None, progress=None) -> IdentificationResult:
     """Fit stiffness to the problem's measured frequencies and find, estimate and pair
     the modes of every record.
 
@@ -239,6 +282,9 @@ def identify(problem: Problem, record_files=(), *, configuration: str | None = N
     band_hz : (float, float), optional
         Band (Hz) the modes are looked for in (default ``[identification] band_hz``).
     method : {"auto", "decay", "ssi"}, optional
+    modes : sequence of int, optional
+        The modes to identify (``--modes``; default ``[identification] modes``, else all):
+        the measured frequencies fitted, and the model modes whose damping is written.
     progress : callable(str), optional
     """
     say = progress or (lambda s: None)
@@ -251,7 +297,9 @@ def identify(problem: Problem, record_files=(), *, configuration: str | None = N
     m0 = np.zeros(3 * chain.layout.n_plates)
     p0 = nominal_parameters(problem.bridge)
     conf = configuration or spec.configuration or problem.compare_with
-    fit = None
+    key = "--modes" if modes is not None else "identification.modes"
+    modes = modes if modes is not None else spec.modes
+    fit, params = None, ()
     if conf is not None:
         try:
             meas = problem.measurement(conf)
@@ -259,17 +307,47 @@ def identify(problem: Problem, record_files=(), *, configuration: str | None = N
             allowed = ", ".join(m.configuration for m in problem.frequency_measurements) or "(none)"
             raise ProblemError(f"configuration {conf!r} has no measured frequencies; allowed: {allowed}",
                                file=problem.source_file, key="identification.configuration") from None
+        asked = _asked_modes(problem, modes, key, len(meas.values_hz), chain.n_dof)
         say(f"fitting {', '.join(spec.fit)} to '{conf}'")
-        fit = fit_frequencies(chain, p0, u0, m0, meas.values_hz, configuration=conf, fit=spec.fit,
-                              measured_types=spec.mode_types, modes=spec.modes)
+        kw = dict(configuration=conf, measured_types=spec.mode_types, modes=asked, prior_sd=dict(spec.prior_sd),
+                  frequency_sd=spec.frequency_sd)
+        fit = fit_frequencies(chain, p0, u0, m0, meas.values_hz, fit=spec.fit, **kw)
         warnings += [f"frequency fit: {w}" for w in fit.warnings]
+        params = judge_parameters(fit)
+        held = [q for q in params if not q.identified]
+        for q in held:
+            warnings.append(f"{q.name} is not identified by the data ({q.why_not_identified}: posterior "
+                            f"{q.posterior:.4g}, 95 % [{q.ci95[0]:.4g}, {q.ci95[1]:.4g}]); it keeps its prior value "
+                            f"{q.prior:.4g} in the identified problem, and no uncertainty is declared for it")
+        for q in params:
+            if q.identified and math.isfinite(q.narrowing) and q.narrowing > 0.9:
+                warnings.append(f"{q.name}: the data barely narrow its prior (posterior interval {100 * q.narrowing:.0f} % "
+                                "of the prior's): its value and interval are mostly the prior's")
+        free = tuple(q.name for q in params if q.identified)
+        if held and free:  # the identified ones refitted with the others held at their prior
+            cond = fit_frequencies(chain, p0, u0, m0, meas.values_hz, fit=free, **kw)
+            written = dict(zip(cond.parameters, cond.values))
+            params = tuple(q if not q.identified else replace(q, written=float(written[q.name])) for q in params)
+        # the model the records are paired with is the one written
+        p_fit = p0.copy()
+        for q in params:
+            p_fit[PARAMETER_NAMES.index(q.name)] = q.written
+        # model mode numbers asked for: the partners of the measured modes asked for
+        asked_model = None if asked is None else tuple(sorted(fit.paired_modes[m - 1] + 1 for m in asked))
     elif not record_files:
         raise ProblemError("nothing to identify: no measured frequencies in the problem and no records",
                            file=problem.source_file, key="measurements")
-    p_fit = fit.p_full if fit is not None else p0
+    else:
+        asked_model = _asked_modes(problem, modes, key, None, chain.n_dof)
+        p_fit = p0
     res = analyse_model(problem, PedestrianScenario("empty"), chain=chain, p=p_fit)
     model_hz = np.asarray(res.modes.frequencies_hz, float)
-    analyses, pairings, paired_items, unpaired, missing = [], [], [], [], []
+    for k in spec.damping_modes or ():
+        if asked_model is not None and k not in asked_model:
+            raise ProblemError(f"value {list(spec.damping_modes)}: mode {k} is not among the modes asked for "
+                               f"{list(asked_model)}; allowed: those", file=problem.source_file,
+                               key="identification.damping_modes")
+    analyses, pairings, matches, paired_items, unpaired, missing = [], [], [], [], [], []
     for path in record_files:
         say(f"reading {path}")
         for rec in read_records(path, mains_hz=spec.mains_hz):
@@ -284,16 +362,26 @@ def identify(problem: Problem, record_files=(), *, configuration: str | None = N
             warnings += [f"{rec.source}: {n}" for n in an.notes]
             pos = _channel_positions(problem, rec)
             names = [channel] if channel else list(rec.channels)
-            shapes = None
-            if pos is not None and len(names) >= 2:
+            shapes, visibility = None, None
+            if pos is not None:
                 rows = res.chain.layout.interpolation_matrix([pos[rec.channels.index(c)] for c in names])
-                shapes = rows @ res.modes.shapes
+                visibility = _visibility(res.chain.layout, rows @ res.modes.shapes, res.modes.shapes)
+                if len(names) >= 2:
+                    shapes = rows @ res.modes.shapes
             mf = [m.frequency_hz for m in an.modes]
             ms = np.column_stack([m.shape for m in an.modes]) if an.modes else None
             pr = tuple(pair_modes(mf, model_hz, measured_shapes=ms, model_shapes=shapes,
                                   tolerance=spec.pairing_tolerance, tolerance_with_shape=spec.pairing_tolerance_with_shape,
                                   min_mac=spec.min_mac))
             pairings.append(pr)
+            # the free vibration starts at the first impact (each later one starts another)
+            start = min([an.analysed_from_s, *an.excitation.times_s[:1]])
+            verdict = match_record(pr, model_hz, band_hz=an.band_hz, length_s=rec.duration_s - start,
+                                   asked=asked_model, visibility=visibility)
+            matches.append(verdict)
+            if not verdict.matches:
+                missing.append(f"{rec.source} does not match this model: {verdict.reason}; nothing is written from "
+                               "the identification (no identified problem file)")
             for p, m in zip(pr, an.modes):
                 if not m.estimated and p.model_mode is None:
                     missing.append(f"{rec.source}: a mode at {m.frequency_hz:.4g} Hz was found (stable in SSI) but not "
@@ -306,20 +394,42 @@ def identify(problem: Problem, record_files=(), *, configuration: str | None = N
                 elif not m.estimated:
                     missing.append(f"{rec.source}: model mode {p.model_mode} ({m.frequency_hz:.4g} Hz) was found but "
                                    f"not estimated: {m.problem}")
-                else:
+                elif verdict.matches and (asked_model is None or p.model_mode in asked_model):
                     paired_items.append((p.model_mode, m))
             if not an.modes:
                 missing.append(f"{rec.source}: no mode found in {band[0]:g}–{band[1]:g} Hz ({an.kind} record)")
-    modal = combine_modes(paired_items)
+    combined = combine_modes(paired_items)
+    modal, rejected = {}, {}
+    for mode, v in combined.items():
+        why = why_undetermined(v["zeta"], v["ci95"])
+        if why:
+            rejected[mode] = dict(v, why_not_written=why)
+            lo, hi = v["ci95"]
+            warnings.append(f"mode {mode}: damping ζ = {100 * v['zeta']:.3g} % with 95 % interval "
+                            f"[{100 * lo:.3g}, {100 * hi:.3g}] % is not written ({why})")
+        else:
+            modal[mode] = v
     if record_files and analyses and not paired_items and not missing:
         missing.append("no mode found in the records pairs with a model mode (see the unpaired modes): nothing "
                        "was identified from the records")
     for k in spec.damping_modes or ():
         if record_files and k not in modal:
-            missing.append(f"model mode {k} ([identification] damping_modes) got no damping estimate from the records")
+            missing.append(f"model mode {k} ([identification] damping_modes) got no damping estimate from the records"
+                           + (f" that could be written ({rejected[k]['why_not_written']})" if k in rejected else ""))
     for mode, v in modal.items():
         if v["estimates"] > 1 and v["spread"] > 0.3 * v["zeta"]:
             warnings.append(f"mode {mode}: the estimates of ζ spread by {100 * v['spread']:.3g} % of critical across "
                             "records (more than 30 % of the mean)")
+    declared = declared_uncertainty(params, problem.tuning)
+    declare_note = ""
+    if declared and problem.tuning.multimode:
+        # the multivariable tuning refuses declared plant uncertainty (problem/tuning_reader.py)
+        declare_note = ("the identified parameters' 95 % intervals (" + ", ".join(f"{k} {v}" for k, v in declared.items())
+                        + ") are not declared: the multivariable tuning (target_modes) does not yet take plant "
+                        "uncertainty")
+        warnings.append(declare_note)
+    raw, header = updated_problem(problem, params, modal, configuration=conf,
+                                  declared=None if declare_note else declared, declare_note=declare_note)
     return IdentificationResult(problem, fit, tuple(analyses), tuple(pairings), modal, tuple(unpaired), model_hz,
-                                res.modes.types, tuple(warnings), tuple(missing), *updated_problem(problem, fit, modal))
+                                res.modes.types, tuple(warnings), tuple(missing), raw, header, params, tuple(matches),
+                                rejected, asked_model, declared)

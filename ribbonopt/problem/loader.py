@@ -275,8 +275,20 @@ def _identification(r: TableReader, configs: list[str]) -> IdentificationSpec:
     if dmodes is not None and (not isinstance(dmodes, list) or not dmodes
                                or any(isinstance(m, bool) or not isinstance(m, int) or m < 1 for m in dmodes)):
         raise r.error("damping_modes", f"value {dmodes!r} must be a list of mode numbers ≥ 1")
+    pr = r.sub("priors")
+    priors = []
+    for name in PARAMETER_NAMES:  # a Gaussian about the problem's value, sd relative to it
+        one = pr.sub(name)
+        sd = one.number("sd_percent", round(100 * dict(_d(IdentificationSpec, "prior_sd"))[name], 9), positive=True,
+                        maximum=1000.0)
+        one.finish()
+        priors.append((name, sd / 100))
+    pr.finish()
+    fsd = r.number("frequency_sd_percent", round(100 * _d(IdentificationSpec, "frequency_sd"), 9), positive=True,
+                   maximum=50.0)
     spec = IdentificationSpec(
         configuration=conf, fit=tuple(fit), modes=None if modes is None else tuple(modes),
+        prior_sd=tuple(priors), frequency_sd=fsd / 100,
         mode_types=None if types is None else tuple(types),
         band_hz=(band[0], band[1]),
         method=r.string("method", _d(IdentificationSpec, "method"), choices=IDENTIFICATION_METHODS),

@@ -288,6 +288,20 @@ class SimulationSpec:
 IDENTIFICATION_METHODS = ("auto", "decay", "ssi", "fdd")
 
 
+#: Relative standard deviation of each fitted parameter's prior about the problem's value.
+#: A stress ribbon's prestress is set at erection and moves with temperature and creep;
+#: a bearing's stiffness is the least known part of the chain; a deck's mass is weighed
+#: or computed to about a tenth; a railing's rotational stiffness is a guess. All but
+#: the mass are wide enough that the prior alone never counts as identified
+#: (1.96 σ > 50 %, ribbonopt/identify/determined.py).
+PRIOR_SD_DEFAULT = {"prestress_N": 0.3, "bearing_stiffness_N_per_m": 0.5, "mass_scale": 0.1,
+                    "railing_stiffness_Nm_per_rad": 1.0}
+#: Relative standard deviation of a measured frequency about the model's: the paper's
+#: eight-plate chain misses the measured modes 1-3 by 0.8-2.6 % (Bleicher et al. 2011,
+#: Table 3), far more than a frequency is measured to.
+FREQUENCY_SD_DEFAULT = 0.02
+
+
 @dataclass(frozen=True)
 class IdentificationSpec:
     """What the identification stage fits and how it reads records (docs/identify.md)."""
@@ -304,6 +318,11 @@ class IdentificationSpec:
     min_mac: float = 0.8
     channel_positions_m: tuple[tuple[str, float], ...] = ()  # record channel → deck position (m)
     damping_modes: tuple[int, ...] | None = None  # model modes whose damping must be estimated (else exit 1)
+    #: Gaussian priors of the fit: parameter → relative standard deviation about the
+    #: problem's value (``[identification.priors]``; docs/identify.md)
+    prior_sd: tuple[tuple[str, float], ...] = tuple(PRIOR_SD_DEFAULT.items())
+    #: relative standard deviation of a measured frequency about the model's
+    frequency_sd: float = FREQUENCY_SD_DEFAULT
 
 
 @dataclass(frozen=True)

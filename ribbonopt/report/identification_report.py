@@ -80,11 +80,77 @@ def _record_section(i, an, pr, figs) -> str:
     return head + notes + tab + figs_html
 
 
+def pairing_rows(an, pr, match, model_hz) -> list[list]:
+    """The record against the model, one row per found mode and per model mode not found:
+    found (Hz), model mode, Δf (%), MAC, verdict."""
+    rows = []
+    by_model = {p.model_mode: p for p in pr if p.model_mode is not None}
+    checks = {c.mode: c for c in (match.checks if match is not None else ())}
+    for m, p in zip(an.modes, pr):
+        if p.model_mode is None:
+            rows.append([f"{m.frequency_hz:.4f}", "–", "–", "–", f"not in the model: {p.reason}"])
+            continue
+        c = checks.get(p.model_mode)
+        how = "by frequency and shape" if math.isfinite(p.mac) else "by frequency alone"
+        v = f"paired {how}"
+        if c is not None and not c.asked:
+            v += "; not asked for (not written)"
+        rows.append([f"{m.frequency_hz:.4f}", f"{p.model_mode} ({model_hz[p.model_mode - 1]:.4f} Hz)",
+                     f"{100 * p.frequency_error:+.2f}", "–" if not math.isfinite(p.mac) else f"{p.mac:.2f}", v])
+    for k, c in checks.items():
+        if k in by_model:
+            continue
+        if not c.asked:
+            v = "not asked for"
+        elif c.resolvable:
+            v = "MISSING: the record could resolve it"
+        else:
+            v = f"not expected: {c.why_not_resolvable}"
+        rows.append(["–", f"{k} ({c.frequency_hz:.4f} Hz)", "–", "–", v])
+    return rows
+
+
+def _pairing_section(res) -> str:
+    out = []
+    for i, (an, pr, mt) in enumerate(zip(res.analyses, res.pairings, res.matches or (None,) * len(res.analyses)),
+                                     start=1):
+        head = f"<p>Record {i}, <code>{esc(an.record.source)}</code>: "
+        if mt is not None:
+            head += (("<strong>matches the model</strong>: " if mt.matches else
+                      "<strong>does not match this model</strong>: ") + esc(mt.reason) + ".")
+        out.append(head + "</p>" + table(["found (Hz)", "model mode", "Δf (%)", "MAC", "verdict"],
+                                         pairing_rows(an, pr, mt, res.model_hz)))
+    asked = ("all model modes" if res.asked_modes is None else
+             "model modes " + ", ".join(str(m) for m in res.asked_modes) + " ([identification] modes or --modes)")
+    return ("<p>Each record is compared with the model as a set. The modes it could resolve are those inside its "
+            "band, with at least ten periods in its analysed length, two over that length apart from the next model "
+            "mode, and (where the channels' deck positions are known) not at a node of every channel; only the modes "
+            f"asked for count ({esc(asked)}). Fewer than half of them found, or a single mode paired by frequency "
+            "alone, and the record does not match: nothing is written.</p>" + "".join(out))
+
+
+def _parameter_rows(res) -> list[list]:
+    rows = []
+    for q in res.parameters:
+        prior = f"{q.prior:.6g}" + (f" ± {q.prior_sd:.3g}" if math.isfinite(q.prior_sd) else " (none)")
+        status = "identified" if q.identified else f"NOT identified ({q.why_not_identified}): kept at its prior"
+        rows.append([q.name, prior, f"{q.posterior:.6g}", _ci(q.ci95, 1, 6),
+                     "–" if not math.isfinite(q.narrowing) else f"{q.narrowing:.2f}", status, f"{q.written:.6g}"])
+    return rows
+
+
 def identification_html(res, figs: dict, updated_toml: str | None = None) -> str:
     """The report; ``updated_toml``: the identified file's text as written (default: as if
     beside the original)."""
     p = res.problem
     secs = []
+    if res.refused:
+        secs.append(("Refused: a record does not match this model", "<div class='warn'><p>"
+                     + "".join(f"<code>{esc(an.record.source)}</code> does not match: {esc(mt.reason)}.<br>"
+                               for an, mt in zip(res.analyses, res.matches) if not mt.matches)
+                     + f"</p><p>No identified problem file (<code>{esc(p.name)}_identified.toml</code>) was written; "
+                       "this report and identification.json say why. Remove the record, or ask for the modes it "
+                       "shows (<code>--modes</code>).</p></div>"))
     secs.append(("What was identified", f"<p>Problem <code>{esc(p.source_file)}</code> ({esc(p.description)}). "
                  "Stiffness parameters are fitted to measured natural frequencies. Modes are found in each record "
                  "(all channels together), estimated, and only then paired with the model's; the updated problem file "
@@ -103,19 +169,33 @@ def identification_html(res, figs: dict, updated_toml: str | None = None) -> str
     fit = res.frequency_fit
     if fit is not None:
         meas = p.measurement(fit.configuration)
-        rows = [[k, f"{s:.6g}", f"{v:.6g}", f"[{lo:.6g}, {hi:.6g}]", f"{100 * sd / abs(v):.2g} %" if v else "–"]
-                for k, s, v, (lo, hi), sd in zip(fit.parameters, fit.start, fit.values, fit.ci95, fit.std)]
+        used = set(fit.used_modes) if fit.used_modes else set(range(1, fit.measured_hz.size + 1))
         mode_rows = [[i + 1, fit.mode_types[i], f"{fit.measured_hz[i]:.3f}", f"{fit.initial_hz[i]:.3f}",
                       f"{fit.fitted_hz[i]:.3f}", f"{fit.initial_residual_percent[i]:+.2f}", f"{fit.residual_percent[i]:+.2f}",
-                      "yes" if (p.identification.modes is None or i + 1 in p.identification.modes) else "no"]
+                      "yes" if i + 1 in used else "no"]
                      for i in range(fit.measured_hz.size)]
+        if fit.has_priors:
+            unc = (f"The problem's values are Gaussian priors (the spreads of [identification.priors]); the frequency "
+                   f"residuals are weighted by ±{100 * fit.frequency_sd:g} % (frequency_sd_percent). 95 % posterior "
+                   "intervals from the stacked Jacobian"
+                   + (f", widened by √{fit.covariance_scale:.3g} where the residuals exceed that spread (Student t "
+                      f"with {len(used)} degrees of freedom)" if fit.covariance_scale > 1 else "") + ". ")
+        else:
+            unc = ("95 % intervals from the Jacobian and the residual variance (Student t with "
+                   f"{max(0, len(used) - len(fit.parameters))} degrees of freedom). ")
         method = ("<p>Nonlinear least squares on the relative frequency residuals, Jacobian from the symbolic model "
                   "(implicit differentiation of the sagged equilibrium and eigenvalue derivatives), bounds by a trust-region "
-                  "reflective solver. 95 % intervals from the Jacobian and the residual variance (Student t with "
-                  f"{max(0, (len(p.identification.modes or fit.measured_hz)) - len(fit.parameters))} degrees of freedom). "
-                  f"Modes paired by type and tracked by MAC. Measured data: {esc(meas.source)}.</p>")
+                  "reflective solver. " + esc(unc) + "A parameter whose interval includes 0 or reaches further than "
+                  "±50 % of its value is not identified: it keeps its prior in the identified problem, the others are "
+                  "refitted with it held there (the 'written' column), and only the identified ones' intervals are "
+                  f"declared as [tuning] plant uncertainty. Modes paired by type and tracked by MAC. Measured data: "
+                  f"{esc(meas.source)}.</p>")
+        decl = ("<p>Declared in the identified problem's [tuning]: " + esc(", ".join(
+            f"{k} = [{v[0]:.6g}, {v[1]:.6g}]" for k, v in res.declared.items())) + ".</p>") if res.declared else \
+            "<p>No plant uncertainty declared from the fit.</p>"
         secs.append(("Stiffness from natural frequencies", method +
-                     table(["parameter", "start", "fitted", "95 % interval", "rel. std"], rows) +
+                     table(["parameter", "prior ± sd", "posterior", "95 % interval", "posterior/prior width", "status",
+                            "written"], _parameter_rows(res)) + decl +
                      f"<p>Condition number of the scaled Jacobian: {fit.condition_number:.3g}. "
                      f"Solver: {fit.iterations} residual evaluations, {'converged' if fit.converged else 'NOT converged'}.</p>" +
                      table(["mode", "type", "measured (Hz)", "model start (Hz)", "model fitted (Hz)", "start (%)",
@@ -125,6 +205,8 @@ def identification_html(res, figs: dict, updated_toml: str | None = None) -> str
                              if k in figs)))
     for i, (an, pr) in enumerate(zip(res.analyses, res.pairings), start=1):
         secs.append((f"Record {i}: modes found", _record_section(i, an, pr, figs)))
+    if res.analyses:
+        secs.append(("Pairing with the model", _pairing_section(res)))
     if res.unpaired:
         rows = [[u.source, f"{u.mode.frequency_hz:.4f}", "–" if not math.isfinite(u.mode.zeta) else f"{100 * u.mode.zeta:.3f}",
                  ", ".join(f"{v:+.2f}" for v in u.mode.shape), u.reason] for u in res.unpaired]
@@ -138,5 +220,15 @@ def identification_html(res, figs: dict, updated_toml: str | None = None) -> str
                      table(["model mode", "f (Hz)", "f 95 %", "ζ (%)", "ζ 95 % (%)", "records", "estimators"], comb) +
                      (figure_tag(figs["damping_estimates.png"], "Figure: damping estimates per record and combined")
                       if "damping_estimates.png" in figs else "")))
-    secs.append(("Updated problem file", f"<pre>{esc(res.updated_toml if updated_toml is None else updated_toml)}</pre>"))
+    if res.rejected_damping:
+        rows = [[k, f"{100 * v['zeta']:.3f}", _ci(v["ci95"], 100, 3), v["why_not_written"]]
+                for k, v in res.rejected_damping.items()]
+        secs.append(("Damping estimates not written", "<p>A damping whose 95 % interval includes 0 or reaches further "
+                     "than ±50 % of its value is never written; the problem's value stays.</p>"
+                     + table(["model mode", "ζ (%)", "ζ 95 % (%)", "why"], rows)))
+    if res.refused:
+        secs.append(("Updated problem file", "<p>Not written: a record does not match this model.</p>"))
+    else:
+        secs.append(("Updated problem file",
+                     f"<pre>{esc(res.updated_toml if updated_toml is None else updated_toml)}</pre>"))
     return page(f"Parameter identification: {p.name}", secs, subtitle=f"Problem file {p.source_file}.")

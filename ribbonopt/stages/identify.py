@@ -1,4 +1,10 @@
-"""The identification stage: ``identification/`` with the report and the identified problem."""
+"""The identification stage: ``identification/`` with the report and the identified problem.
+
+When a record does not match the model (``IdentificationResult.refused``), the report and
+``identification.json`` are written, so the refusal is explained with its pairing table,
+but no identified problem file: one left from an earlier run in the same folder is
+removed, so nothing downstream designs on it.
+"""
 
 from __future__ import annotations
 
@@ -16,7 +22,7 @@ def write_identification(problem, folder: Path, records=(), *, figures: bool = T
     say = progress or (lambda s: None)
     res = identify(problem, list(records or ()), progress=say, **options)
     out = Path(folder) / "identification"
-    text = res.updated_toml_in(out)
+    text = None if res.refused else res.updated_toml_in(out)
     html = None
     if figures:
         from ribbonopt.report.identification_report import identification_figures, identification_html
@@ -26,7 +32,11 @@ def write_identification(problem, folder: Path, records=(), *, figures: bool = T
         for name, fig in figs.items():
             save_figure(out / name, fig)
         html = identification_html(res, figs, updated_toml=text)
-    write_text(out / f"{problem.name}_identified.toml", text)
+    identified = out / f"{problem.name}_identified.toml"
+    if res.refused:
+        identified.unlink(missing_ok=True)
+    else:
+        write_text(identified, text)
     if html is not None:
         write_text(out / "report.html", html)
     write_json(out / "identification.json", json_safe(res.to_json()))
