@@ -150,20 +150,25 @@ def test_problem_file_declares_the_box_of_plants(tmp_path):
 
 def test_narrow_identified_intervals_are_declared_in_the_identified_file(default_problem):
     """A fit that pins the prestress to ±5 % and the mass to ±2 % declares both; the
-    bearing stiffness, known to ±80 %, is left out and named."""
+    bearing stiffness, known to ±80 %, keeps its prior value, is not declared, and is named."""
+    from ribbonopt.identify.parameters import declared_uncertainty, judge_parameters
     from ribbonopt.identify.stage import updated_problem
 
     fit = type("Fit", (), {})()
     fit.parameters = ("prestress_N", "bearing_stiffness_N_per_m", "mass_scale")
+    fit.start = np.array([3e5, 7.356e6, 1.0])
+    fit.prior_sd = np.array([9e4, 3.678e6, 0.1])
     fit.values = np.array([2.9e5, 7e6, 1.1])
     fit.ci95 = np.array([[2.9e5 * 0.95, 2.9e5 * 1.05], [7e6 * 0.2, 7e6 * 1.8], [1.1 * 0.98, 1.1 * 1.02]])
-    fit.configuration = "test"
-    raw, header = updated_problem(default_problem, fit, {})
+    params = judge_parameters(fit)
+    declared = declared_uncertainty(params, default_problem.tuning)
+    raw, header = updated_problem(default_problem, params, {}, configuration="test", declared=declared)
     t = raw["tuning"]
     assert t["prestress_range_N"] == pytest.approx([2.755e5, 3.045e5])
     assert t["mass_scale_range"] == pytest.approx([0.98, 1.02])  # relative to the masses written scaled
     assert "bearing_stiffness_range_N_per_m" not in t
-    assert "not identified well enough to declare" in header and "bearing_stiffness_N_per_m" in header
+    assert raw["bridge"]["bearing_stiffness_N_per_m"] == 7.356e6 and raw["bridge"]["prestress_N"] == 2.9e5
+    assert "not identified by the data" in header and "bearing_stiffness_N_per_m" in header
 
 
 # the jitter margin -------------------------------------------------------------------

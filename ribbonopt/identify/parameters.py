@@ -21,7 +21,7 @@ import numpy as np
 
 from ribbonopt.identify.determined import why_undetermined
 
-__all__ = ["FittedParameter", "judge_parameters", "declared_uncertainty", "RANGE_KEYS"]
+__all__ = ["FittedParameter", "judge_parameters", "declared_uncertainty", "join_ranges", "RANGE_KEYS"]
 
 #: fitted parameter → the [tuning] key that declares its uncertainty (docs/control.md)
 RANGE_KEYS = {"prestress_N": "prestress_range_N", "bearing_stiffness_N_per_m": "bearing_stiffness_range_N_per_m",
@@ -69,20 +69,35 @@ def judge_parameters(fit) -> tuple[FittedParameter, ...]:
     return tuple(out)
 
 
-def declared_uncertainty(params, existing) -> dict:
+def declared_uncertainty(params, existing=None) -> dict:
     """``[tuning]`` range keys for the identified parameters: the posterior interval,
     widened to hold the written value and joined with ``existing`` (the problem's
-    :class:`~ribbonopt.problem.schema.TuningSpec`) where it declares the same key."""
+    :class:`~ribbonopt.problem.schema.TuningSpec`, or a ``[tuning]`` table) where it
+    declares the same key."""
     out = {}
     for p in params:
         key = RANGE_KEYS.get(p.name)
         if key is None or not p.identified:
             continue
         lo, hi = min(p.ci95[0], p.written), max(p.ci95[1], p.written)
-        had = getattr(existing, key, None)
+        had = existing.get(key) if isinstance(existing, dict) else getattr(existing, key, None)
         if had is not None and not (key == "mass_scale_range" and tuple(had) == (1.0, 1.0)):
             lo, hi = min(lo, had[0]), max(hi, had[1])
         if p.name == "mass_scale":  # the masses are written scaled: the factor is relative to them
             lo, hi = lo / p.written, hi / p.written
         out[key] = [float(lo), float(hi)]
+    return out
+
+
+def join_ranges(declared: dict, tuning: dict) -> dict:
+    """``tuning`` (a ``[tuning]`` table) with the ``declared`` posterior ranges joined in:
+    each range key becomes the hull of both. Used where the study designs on an
+    identified bridge with today's ``[tuning]``."""
+    out = dict(tuning)
+    for key, (lo, hi) in declared.items():
+        if key == "mass_scale_range":  # relative to the identified masses: the problem's own cannot be joined
+            out[key] = [lo, hi]
+            continue
+        had = out.get(key)
+        out[key] = [min(lo, had[0]), max(hi, had[1])] if had else [lo, hi]
     return out

@@ -420,7 +420,7 @@ def identify(problem: Problem, record_files=(), *, configuration: str | None = N
         if v["estimates"] > 1 and v["spread"] > 0.3 * v["zeta"]:
             warnings.append(f"mode {mode}: the estimates of ζ spread by {100 * v['spread']:.3g} % of critical across "
                             "records (more than 30 % of the mean)")
-    declared = declared_uncertainty(params, problem.tuning)
+    declared = declared_uncertainty(params)  # the data's own; the problem's ranges are joined when written
     declare_note = ""
     if declared and problem.tuning.multimode:
         # the multivariable tuning refuses declared plant uncertainty (problem/tuning_reader.py)
@@ -429,7 +429,8 @@ def identify(problem: Problem, record_files=(), *, configuration: str | None = N
                         "uncertainty")
         warnings.append(declare_note)
     raw, header = updated_problem(problem, params, modal, configuration=conf,
-                                  declared=None if declare_note else declared, declare_note=declare_note)
+                                  declared=None if declare_note else declared_uncertainty(params, problem.tuning),
+                                  declare_note=declare_note)
     return IdentificationResult(problem, fit, tuple(analyses), tuple(pairings), modal, tuple(unpaired), model_hz,
                                 res.modes.types, tuple(warnings), tuple(missing), raw, header, params, tuple(matches),
                                 rejected, asked_model, declared)

@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ribbonopt.control.tuned_controller import read_tuned_controller
-from ribbonopt.errors import ProblemError
+from ribbonopt.errors import DesignGoalError, ProblemError
 from ribbonopt.identify.artefact import read_identification_record
 from ribbonopt.io.atomic import write_text
 from ribbonopt.model.artefact import read_model_record
@@ -128,6 +128,8 @@ def run_study(problem_path: str, results_base: str = "results", *, decay_files=(
                 from ribbonopt.io.toml_write import dumps
 
                 ident = write_identification(problem, folder, decay_files)
+                if ident.refused:
+                    raise DesignGoalError("identification refused: " + "; ".join(ident.missing))
                 # the later stages keep the problem's name, so everything lands in results/<name>/
                 write_text(ident_toml, dumps({**ident.updated_raw, "name": problem.name}, ident.updated_header))
 
@@ -140,7 +142,8 @@ def run_study(problem_path: str, results_base: str = "results", *, decay_files=(
             from ribbonopt.io.toml_write import dumps
 
             ident = tomllib.loads(ident_toml.read_text())
-            merged = {**raw, "bridge": ident["bridge"], "damping": ident["damping"]}
+            record = read_identification_record(folder, missing_ok=True)
+            merged = design_raw(raw, ident, {} if record is None else record.document.get("declared_uncertainty") or {})
             design_file = folder / "study" / f"{problem.name}.design.toml"
             text = dumps(merged, f"{problem.name}: {problem.source_file} with the identified [bridge] and [damping] "
                                  "(written by 'ribbonopt study')")
@@ -231,6 +234,21 @@ def _export_and_time(design, folder: Path) -> None:
     write_json(folder / "controller" / "host_check.json",
                {"twin_steps": n, "max_spool_difference": worst, "median_step_ns": median_step_ns(files),
                 "state_bytes_double": man["state_bytes_double"]})
+
+
+def design_raw(raw: dict, identified: dict, declared: dict) -> dict:
+    """The problem the study designs on: today's file (``raw``) with the identified
+    ``[bridge]`` and ``[damping]``, and the identified parameters' posterior intervals
+    (``declared``, from identification.json) joined into today's ``[tuning]`` ranges, so
+    the controller is tuned for what the data leave open. The multivariable tuning does
+    not take plant uncertainty yet: there the ranges are left out."""
+    from ribbonopt.identify.parameters import join_ranges
+
+    merged = {**raw, "bridge": identified["bridge"], "damping": identified["damping"]}
+    tuning = dict(raw.get("tuning") or {})
+    if declared and list(tuning.get("target_modes", [1])) == [1]:
+        merged["tuning"] = join_ranges(declared, tuning)
+    return merged
 
 
 def _summarise(stage: str, folder: Path) -> dict:
