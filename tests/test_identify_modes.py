@@ -144,27 +144,24 @@ def test_another_bridge_against_the_default_problem_is_unpaired_and_exit_1(tmp_p
     found, reported unpaired with its frequency, damping and shape, nothing reaches the
     problem file, and the command exits 1 naming why."""
     from ribbonopt.cli.main import main
-    from ribbonopt.problem.loader import load_problem
 
     rec = hammer_case(small_system(), 30, 0)
     f = write_record(tmp_path / "other.lvm", rec.t_s, rec.data, rec.channels, "lvm-comma-one")
     out = tmp_path / "out"
     rc = main(["identify", "problems/tub_setup_a.toml", "--record", str(f), "--results", str(out), "--no-figures"])
     err = capsys.readouterr().err
-    assert rc == 1 and "pairs with a model mode" in err and "Traceback" not in err, err
+    assert rc == 1 and "does not match this model" in err and "Traceback" not in err, err
     js = json.loads((out / "tub_setup_a" / "identification" / "identification.json").read_text())
     assert sorted(round(u["frequency_hz"]) for u in js["unpaired_modes"]) == [12, 17, 31]
     assert all(u["zeta"] > 0 and len(u["shape"]) == 3 for u in js["unpaired_modes"])
-    assert js["modal_damping"] == {}
-    shipped = load_problem("problems/tub_setup_a.toml")
-    upd = load_problem(out / "tub_setup_a" / "identification" / "tub_setup_a_identified.toml")
-    assert upd.damping.ratios == shipped.damping.ratios
+    assert js["modal_damping"] == {} and js["refused"]
+    assert not (out / "tub_setup_a" / "identification" / "tub_setup_a_identified.toml").exists()
 
 
 def test_a_mode_the_model_lacks_is_unpaired_beside_paired_ones(default_problem, tmp_path):
     """The bridge with a torsional mode at 7.7 Hz the plate chain does not have: with the
-    channels' deck positions the model modes pair by frequency and MAC and get their
-    damping; the extra mode is reported, not written."""
+    channels' deck positions the model modes pair by frequency and MAC, and those asked
+    for get their damping; the extra mode is reported, not written."""
     from ribbonopt.identify.stage import identify
     from ribbonopt.problem.loader import load_problem
 
@@ -180,7 +177,8 @@ def test_a_mode_the_model_lacks_is_unpaired_beside_paired_ones(default_problem, 
     text.write_text(src)
     res = identify(load_problem(text), [f])
     assert [round(u.mode.frequency_hz, 1) for u in res.unpaired] == [7.7]
-    assert set(res.modal_damping) == set(range(1, 8))
+    assert {p.model_mode for p in res.pairings[0]} - {None} == set(range(1, 8))
+    assert set(res.modal_damping) == {1, 2, 3}  # the problem's [identification] modes: the rest not written
     for k, v in res.modal_damping.items():
         assert abs(v["zeta"] / res.problem.damping.ratios[k - 1] - 1) < 0.2
     assert not res.missing
