@@ -76,13 +76,17 @@ def identify(problem, records=(), **options):
         Hammer, release or ambient records (CSV, LabVIEW .lvm/.tdms, UFF 58).
     **options
         ``configuration``, ``channel``, ``band_hz`` (low, high) in Hz, ``method``
-        ("auto", "decay" or "ssi"), ``progress`` (callable taking a str).
+        ("auto", "decay" or "ssi"), ``modes`` (the modes identified, 1-based),
+        ``progress`` (callable taking a str).
 
     Returns
     -------
     IdentificationResult
-        ``.frequency_fit``, ``.modal_damping`` (model mode → ζ with its 95 % interval),
-        ``.updated_raw`` (the problem with what was identified), ``.missing``.
+        ``.frequency_fit``, ``.parameters`` (prior, posterior, identified or not, the
+        value written), ``.modal_damping`` (model mode → ζ with its 95 % interval),
+        ``.matches`` (each record against the model), ``.refused`` (a record does not
+        match: write nothing), ``.updated_raw`` (the problem with what was identified),
+        ``.missing``.
     """
     from ribbonopt.identify.stage import identify as _identify
 

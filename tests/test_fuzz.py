@@ -565,10 +565,10 @@ def test_control_characters_in_the_description_survive_identification(tmp_path, 
 
     f = tmp_path / "p.toml"
     f.write_text(BASE.replace('description = "TU', 'description = "\\u001b[2J\\u0007 TU'))
-    rec = tmp_path / "rec.csv"
-    rec.write_text(GOOD)
-    rc, err, _, _ = _run(["identify", str(f), "--record", str(rec), "--no-figures", "--results", "results"],
+    # no record: a ten-second single-channel record matches no three modes of the model,
+    # and then no identified problem is written at all
+    rc, err, _, _ = _run(["identify", str(f), "--no-figures", "--results", "results"],
                          tmp_path, capsys, monkeypatch)
-    assert rc in (0, 1), err
+    assert rc == 0, err
     ident = load_problem(tmp_path / "results" / "tub_setup_a" / "identification" / "tub_setup_a_identified.toml")
     assert ident.description.startswith("\x1b[2J\x07 TU")  # kept exactly, escaped in the file

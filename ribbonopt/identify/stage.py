@@ -201,7 +201,7 @@ def updated_problem(problem: Problem, params, modal: dict, *, configuration: str
                 f"{q.name} (posterior 95 % [{q.ci95[0]:.4g}, {q.ci95[1]:.4g}]: {q.why_not_identified})" for q in kept))
         if declared:
             raw.setdefault("tuning", {}).update(declared)
-            notes.append("their 95 % intervals declared as the tuning's plant uncertainty ("
+            notes.append("the identified parameters' 95 % intervals declared as the tuning's plant uncertainty ("
                          + ", ".join(declared) + ")")
         if declare_note:
             notes.append(declare_note)
