@@ -265,15 +265,16 @@ def seven_modes(tmp_path_factory, default_problem):
              + ", ".join(f"{v:.5f}" for v in f) + "]\nsource = \"synthetic, seeded\"\n\n")
     assert '[[scenarios]]\nname = "empty"' in text
     (tmp / "seven.toml").write_text(text.replace('[[scenarios]]\nname = "empty"', block + '[[scenarios]]\nname = "empty"', 1))
-    return load_problem(tmp / "seven.toml"), truth, tmp
+    from ribbonopt.stages.identify import write_identification
+
+    problem = load_problem(tmp / "seven.toml")
+    return problem, truth, tmp, write_identification(problem, tmp / "out", figures=False)
 
 
 def test_seven_modes_give_posterior_intervals_that_the_identified_file_declares(seven_modes):
     from ribbonopt.control.plant_variants import declared_ranges
-    from ribbonopt.stages.identify import write_identification
 
-    problem, truth, tmp = seven_modes
-    res = write_identification(problem, tmp / "out", figures=False)
+    problem, truth, tmp, res = seven_modes
     assert not res.refused
     par = {q.name: q for q in res.parameters}
     for k, name in enumerate(("prestress_N", "bearing_stiffness_N_per_m")):
@@ -297,8 +298,9 @@ def test_the_study_designs_on_the_identified_intervals(seven_modes):
     from ribbonopt.problem.loader import parse_problem
     from ribbonopt.study.pipeline import design_raw
 
-    problem, truth, tmp = seven_modes
     import tomllib
+
+    problem, truth, tmp, _ = seven_modes
 
     folder = tmp / "out"
     ident = tomllib.loads((folder / "identification" / f"{problem.name}_identified.toml").read_text())
@@ -311,3 +313,14 @@ def test_the_study_designs_on_the_identified_intervals(seven_modes):
         "_N_per_m", "_range_N_per_m")])
     multi = dict(problem.raw, tuning={"target_modes": [1, 2]})
     assert "prestress_range_N" not in design_raw(multi, ident, declared)["tuning"]
+
+
+def test_a_study_with_a_foreign_record_stops_at_identify(tmp_path, capsys):
+    """Nothing is designed on a record that does not match: exit 1 after the identify
+    stage, no design problem, no tuning."""
+    rec = hammer_case(small_system(), 30, 1)
+    f = write_record(tmp_path / "other.csv", rec.t_s, rec.data, rec.channels, "csv-tab")
+    rc, _, err = _run(["study", str(SHIPPED), "--decay", str(f), "--results", str(tmp_path / "r")], capsys)
+    assert rc == 1 and "identification refused" in err and "does not match this model" in err, err
+    folder = tmp_path / "r" / "tub_setup_a"
+    assert not (folder / "study" / "tub_setup_a.design.toml").exists() and not (folder / "tuning.json").exists()

@@ -146,6 +146,7 @@ def run_study(problem_path: str, results_base: str = "results", *, decay_files=(
             merged = design_raw(raw, ident, {} if record is None else record.document.get("declared_uncertainty") or {})
             design_file = folder / "study" / f"{problem.name}.design.toml"
             text = dumps(merged, f"{problem.name}: {problem.source_file} with the identified [bridge] and [damping] "
+                                 "and the identified parameters' intervals in [tuning] "
                                  "(written by 'ribbonopt study')")
             if not design_file.exists() or design_file.read_text() != text:
                 write_text(design_file, text)
