@@ -256,17 +256,19 @@ def test_identify_cli_writes_report_and_updated_problem(decay, tmp_path, capsys)
     html = (out / "report.html").read_text()
     assert html.count("data:image/png;base64,") >= 6 and "Data provenance" in html and "stabilisation" in html
     upd = load_problem(out / "tub_setup_a_identified.toml")
-    fit = js["frequency_fit"]["values"]
-    assert upd.bridge.prestress_N == pytest.approx(fit["prestress_N"])
-    # a fitted parameter's 95 % interval becomes the tuning's declared plant uncertainty
-    # when the data pin it down to ±50 %; three frequencies for two parameters (a
-    # t-quantile of 12.7) pin neither here, and the file says so
-    ci = js["frequency_fit"]["ci95"]
-    for name, declared in (("prestress_N", upd.tuning.prestress_range_N),
-                           ("bearing_stiffness_N_per_m", upd.tuning.bearing_stiffness_range_N_per_m)):
-        (lo, hi), v = ci[name], fit[name]
-        if max(v - lo, hi - v) <= 0.5 * v:
-            assert declared == pytest.approx((lo, hi))
+    # a fitted parameter the data identify (its 95 % interval clear of 0 and within ±50 %)
+    # is written and its interval declared as the tuning's plant uncertainty; one they do
+    # not identify keeps the problem's value, declares nothing, and the file says so
+    par = {q["name"]: q for q in js["parameters"]}
+    shipped = load_problem("problems/tub_setup_a.toml").bridge
+    for name, declared, written in (
+            ("prestress_N", upd.tuning.prestress_range_N, upd.bridge.prestress_N),
+            ("bearing_stiffness_N_per_m", upd.tuning.bearing_stiffness_range_N_per_m, upd.bridge.bearing_stiffness_N_per_m)):
+        q = par[name]
+        (lo, hi), v = q["ci95"], q["posterior"]
+        if 0 < lo and max(v - lo, hi - v) <= 0.5 * v:
+            assert q["identified"] and declared == pytest.approx((lo, hi)) and written == pytest.approx(q["written"])
         else:
-            assert declared is None and name in (out / "tub_setup_a_identified.toml").read_text().split("[bridge]")[0]
+            assert not q["identified"] and declared is None and written == getattr(shipped, name)
+            assert name in (out / "tub_setup_a_identified.toml").read_text().split("[bridge]")[0]
     assert upd.damping.ratios[0] == pytest.approx(js["modal_damping"]["1"]["zeta"], rel=1e-3)

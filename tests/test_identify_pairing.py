@@ -93,14 +93,14 @@ def test_a_monitoring_record_with_one_mode_near_a_model_mode_is_refused(tmp_path
     a = ambient_record(s, fs=100.0, duration_s=600.0, seed=5)
     y = add_mess(a.t_s, a.data, Mess(snr_db=30, seed=5))
     f = write_record(tmp_path / "monitoring.csv", a.t_s, y, s.channels, "csv-tab", unit="g")
-    res = identify(problem, [f])
-    pr = res.pairings[0]
-    assert [p.model_mode for p in pr if p.model_mode is not None] == [7]  # the coincidence pairs...
-    assert res.refused and not res.matches[0].matches  # ...and does not make a match
-    assert res.matches[0].missing == (1, 2, 3, 4, 5, 6) and res.modal_damping == {}
-    rc, _, err = _run(["identify", str(prob), "--record", str(f), "--results", str(tmp_path / "out"), "--no-figures"],
-                      capsys)
+    rc, out, err = _run(["identify", str(prob), "--record", str(f), "--results", str(tmp_path / "out"), "--no-figures",
+                         "--json"], capsys)
     assert rc == 1 and "does not match this model" in err
+    js = json.loads(out)
+    r = js["records"][0]
+    assert [p["model_mode"] for p in r["pairing"] if p["model_mode"] is not None] == [7]  # the coincidence pairs...
+    assert js["refused"] and not r["match"]["matches"]  # ...and does not make a match
+    assert r["match"]["missing_modes"] == [1, 2, 3, 4, 5, 6] and js["modal_damping"] == {}
     assert not list((tmp_path / "out").rglob("*_identified.toml"))
 
 
@@ -151,13 +151,12 @@ def test_a_damping_whose_interval_crosses_zero_is_never_written(bridge_record, m
     import ribbonopt.identify.stage as stage
 
     problem, f = bridge_record
-    res0 = stage.identify(problem, [f])
-    assert not res0.refused and 1 in res0.modal_damping, res0.matches[0].reason
+    mode1_hz = stage.identify(problem).model_hz[0]  # the model the record is paired with
     real = stage.analyse_record
 
     def widened(*a, **kw):
         an = real(*a, **kw)
-        k = int(np.argmin([abs(m.frequency_hz - res0.modal_damping[1]["frequency_hz"]) for m in an.modes]))
+        k = int(np.argmin([abs(m.frequency_hz - mode1_hz) for m in an.modes]))
         m = an.modes[k]
         modes = list(an.modes)
         modes[k] = dataclasses.replace(m, zeta_ci95=(-0.5 * m.zeta, 2.5 * m.zeta))
@@ -165,8 +164,8 @@ def test_a_damping_whose_interval_crosses_zero_is_never_written(bridge_record, m
 
     monkeypatch.setattr(stage, "analyse_record", widened)
     res = stage.identify(problem, [f])
-    assert not res.refused and 1 not in res.modal_damping and 1 in res.rejected_damping
-    assert set(res.modal_damping) == set(res0.modal_damping) - {1}
+    assert not res.refused, res.matches[0].reason
+    assert 1 not in res.modal_damping and 1 in res.rejected_damping and {2, 3} <= set(res.modal_damping)
     z = res.rejected_damping[1]["zeta"]
     assert any(w.startswith("mode 1: damping") and "includes 0" in w and f"{100 * z:.3g}" in w for w in res.warnings)
     assert res.updated_raw["damping"]["ratios_percent"][0] == problem.raw["damping"]["ratios_percent"][0]
