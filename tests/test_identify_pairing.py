@@ -323,3 +323,24 @@ def test_a_study_with_a_foreign_record_stops_at_identify(tmp_path, capsys):
     assert rc == 1 and "identification refused" in err and "does not match this model" in err, err
     folder = tmp_path / "r" / "tub_setup_a"
     assert not (folder / "study" / "tub_setup_a.design.toml").exists() and not (folder / "tuning.json").exists()
+
+
+def test_priors_are_read_checked_and_change_what_is_identified(tmp_path):
+    """A spread of 0 or an unknown parameter is refused naming the key; a bearing
+    stiffness known to ±5 % beforehand is then determined (by its prior mostly), and the
+    data barely narrowing it is a warning."""
+    from ribbonopt.errors import ProblemError
+    from ribbonopt.identify.stage import identify
+
+    for extra, words in (("priors = { prestress_N = { sd_percent = 0 } }\n", "sd_percent"),
+                         ("priors = { prestress = { sd_percent = 30 } }\n", "prestress"),
+                         ("frequency_sd_percent = 80\n", "frequency_sd_percent")):
+        with pytest.raises(ProblemError, match=words) as e:
+            load_problem(_problem(tmp_path, extra))
+        assert "p.toml" in str(e.value)
+    tight = load_problem(_problem(tmp_path, "priors = { bearing_stiffness_N_per_m = { sd_percent = 5 } }\n"))
+    assert dict(tight.identification.prior_sd)["bearing_stiffness_N_per_m"] == 0.05
+    res = identify(tight)
+    k = {q.name: q for q in res.parameters}["bearing_stiffness_N_per_m"]
+    assert k.identified and abs(k.written / 7.356e6 - 1) < 0.1 and k.narrowing > 0.9
+    assert any("barely narrow its prior" in w and "bearing_stiffness_N_per_m" in w for w in res.warnings)
