@@ -170,8 +170,10 @@ def identification_html(res, figs: dict, updated_toml: str | None = None) -> str
     if fit is not None:
         meas = p.measurement(fit.configuration)
         used = set(fit.used_modes) if fit.used_modes else set(range(1, fit.measured_hz.size + 1))
+        written_hz = [res.model_hz[j] if j < len(res.model_hz) else math.nan for j in fit.paired_modes]
         mode_rows = [[i + 1, fit.mode_types[i], f"{fit.measured_hz[i]:.3f}", f"{fit.initial_hz[i]:.3f}",
-                      f"{fit.fitted_hz[i]:.3f}", f"{fit.initial_residual_percent[i]:+.2f}", f"{fit.residual_percent[i]:+.2f}",
+                      f"{fit.fitted_hz[i]:.3f}", f"{written_hz[i]:.3f}", f"{fit.initial_residual_percent[i]:+.2f}",
+                      f"{fit.residual_percent[i]:+.2f}", f"{100 * (written_hz[i] / fit.measured_hz[i] - 1):+.2f}",
                       "yes" if i + 1 in used else "no"]
                      for i in range(fit.measured_hz.size)]
         if fit.has_priors:
@@ -198,8 +200,8 @@ def identification_html(res, figs: dict, updated_toml: str | None = None) -> str
                             "written"], _parameter_rows(res)) + decl +
                      f"<p>Condition number of the scaled Jacobian: {fit.condition_number:.3g}. "
                      f"Solver: {fit.iterations} residual evaluations, {'converged' if fit.converged else 'NOT converged'}.</p>" +
-                     table(["mode", "type", "measured (Hz)", "model start (Hz)", "model fitted (Hz)", "start (%)",
-                            "fitted (%)", "in fit"], mode_rows) +
+                     table(["mode", "type", "measured (Hz)", "model start (Hz)", "posterior (Hz)", "written (Hz)",
+                            "start (%)", "posterior (%)", "written (%)", "in fit"], mode_rows) +
                      "".join(figure_tag(figs[k], c) for k, c in (("frequencies.png", "Figure: measured and model frequencies"),
                                                                  ("correlation.png", "Figure: correlation of the fitted parameters"))
                              if k in figs)))
