@@ -344,3 +344,24 @@ def test_priors_are_read_checked_and_change_what_is_identified(tmp_path):
     k = {q.name: q for q in res.parameters}["bearing_stiffness_N_per_m"]
     assert k.identified and abs(k.written / 7.356e6 - 1) < 0.1 and k.narrowing > 0.9
     assert any("barely narrow its prior" in w and "bearing_stiffness_N_per_m" in w for w in res.warnings)
+
+
+# docs/identify.md, "Measured on the shipped data": P (kN) and k (MN/m), posterior and 95 %
+DOCUMENTED = {"set_up_a": ((371, 310, 432), (4.61, -4.16, 13.4), (True, False)),
+              "bridge_without_railing": ((286, 256, 315), (8.12, 4.95, 11.3), (True, True)),
+              "set_up_b": ((286, 257, 315), (7.25, 4.17, 10.3), (True, True))}
+
+
+@pytest.mark.parametrize("configuration", sorted(DOCUMENTED))
+def test_the_documented_posteriors_of_the_shipped_data(default_problem, configuration):
+    from ribbonopt.identify.stage import identify
+
+    res = identify(default_problem, configuration=configuration)
+    (P, k, ok) = DOCUMENTED[configuration]
+    got = {q.name: q for q in res.parameters}
+    for (v, lo, hi), name, scale, identified in ((P, "prestress_N", 1e3, ok[0]),
+                                                  (k, "bearing_stiffness_N_per_m", 1e6, ok[1])):
+        q = got[name]
+        for doc, val in ((v, q.posterior), (lo, q.ci95[0]), (hi, q.ci95[1])):  # to the table's three figures
+            assert abs(val / scale - doc) <= 0.5 * 10 ** (math.floor(math.log10(abs(doc))) - 2) + 1e-9, (name, doc, val)
+        assert q.identified == identified
