@@ -41,13 +41,22 @@ def _ci(ci, scale=1.0, digits=4) -> str:
     return f"[{scale * lo:.{digits}g}, {scale * hi:.{digits}g}]"
 
 
+def _excitation_wording(kind: str, exc) -> str:
+    """What excited the record, in words; only the kind's own wording is built (an
+    ambient record has no onset to quote, and a kind added later gets its name)."""
+    if kind == "hammer":
+        return (f"hammer test, {len(exc.onsets)} impact(s) at " + ", ".join(f"{t:.3f} s" for t in exc.times_s)
+                + " (peaks " + ", ".join(f"{p:.3g}" for p in exc.peaks_m_per_s2) + " m/s²)")
+    if kind == "release":
+        return f"free decay after a release at {exc.times_s[0]:.2f} s" if exc.times_s else "free decay after a release"
+    if kind == "ambient":
+        return "ambient (operational) record: no free decay"
+    return f"{kind} record"
+
+
 def _record_section(i, an, pr, figs) -> str:
     rec = an.record
-    kind = {"hammer": f"hammer test, {len(an.excitation.onsets)} impact(s) at "
-                      + ", ".join(f"{t:.3f} s" for t in an.excitation.times_s)
-                      + " (peaks " + ", ".join(f"{p:.3g}" for p in an.excitation.peaks_m_per_s2) + " m/s²)",
-            "release": f"free decay after a release at {an.excitation.times_s[0]:.2f} s",
-            "ambient": "ambient (operational) record: no free decay"}[an.kind]
+    kind = _excitation_wording(an.kind, an.excitation)
     method = ("decay analysis: per mode, channel and impact, the paper's log decrement and a damped-sine fit in the "
               "mode's own band and window; SSI-cov found the modes" if an.method == "decay" else
               f"SSI-cov (intervals from {an.ssi.blocks} blocks of the record) with FDD as a second opinion")

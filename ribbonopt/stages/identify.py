@@ -23,9 +23,9 @@ def write_identification(problem, folder: Path, records=(), *, figures: bool = T
 
         say("figures and report")
         figs = identification_figures(res)
+        html = identification_html(res, figs, updated_toml=text)  # before any file: a report that fails leaves none
         for name, fig in figs.items():
             save_figure(out / name, fig)
-        html = identification_html(res, figs, updated_toml=text)
     write_text(out / f"{problem.name}_identified.toml", text)
     if html is not None:
         write_text(out / "report.html", html)
