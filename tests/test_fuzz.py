@@ -39,11 +39,19 @@ def _run(argv, tmp_path, capsys, monkeypatch):
     return rc, [ln for ln in err.strip().splitlines() if ln], out, created
 
 
+def _hidden(line: str) -> list[str]:
+    """Characters of ``line`` that can hide or reorder text (controls, bidi and other format
+    characters, line separators), found by category independently of the escaping code."""
+    import unicodedata
+
+    return [c for c in line if unicodedata.category(c) in ("Cc", "Cf", "Zl", "Zp", "Cs")]
+
+
 def _assert_refused(rc, err, created, tmp_path, *, status=2, words=()):
     assert rc == status, err
     assert len(err) == 1, err  # one line
     assert "Traceback" not in err[0]
-    assert not re.search(r"[\x00-\x08\x0b-\x1f\x7f]", err[0]), repr(err[0])  # no control characters echoed
+    assert not _hidden(err[0]), repr(err[0])  # nothing echoed that could hide or reorder the line
     for w in words:
         assert w in err[0], (w, err[0])
     stray = [p for p in created if p.is_file()]
@@ -572,3 +580,44 @@ def test_control_characters_in_the_description_survive_identification(tmp_path, 
     assert rc in (0, 1), err
     ident = load_problem(tmp_path / "results" / "tub_setup_a" / "identification" / "tub_setup_a_identified.toml")
     assert ident.description.startswith("\x1b[2J\x07 TU")  # kept exactly, escaped in the file
+
+
+# ---------------------------------------------------------------- Unicode controls (issue 34)
+
+#: Every class of character that can reorder or hide text: a bidi override, embedding,
+#: isolate and mark, the Arabic letter mark, zero-width space/joiner, word joiner, BOM,
+#: a tag character, a line separator, a C1 control, and a Hangul filler (renders blank).
+HIDING = {"RLO U+202E": "\u202e", "LRE U+202A": "\u202a", "PDF U+202C": "\u202c", "RLI U+2067": "\u2067",
+          "PDI U+2069": "\u2069", "RLM U+200F": "\u200f", "LRM U+200E": "\u200e", "ALM U+061C": "\u061c",
+          "ZWSP U+200B": "\u200b", "ZWJ U+200D": "\u200d", "WJ U+2060": "\u2060", "BOM U+FEFF": "\ufeff",
+          "tag U+E0041": "\U000e0041", "LS U+2028": "\u2028", "CSI U+009B": "\u009b", "filler U+3164": "\u3164"}
+
+
+@pytest.mark.parametrize("label", sorted(HIDING))
+def test_a_hiding_character_in_a_channel_header_is_escaped(tmp_path, capsys, monkeypatch, label):
+    """The issue's case: a header without a unit is echoed as the message's [key]."""
+    c = HIDING[label]
+    f = tmp_path / "rec.csv"
+    f.write_text(GOOD.replace("acc_midspan [g]", f"acc{c}_mid{c}span"))
+    rc, err, _, created = _run(["identify", str(DEFAULT_PROBLEM), "--record", str(f), "--no-figures",
+                                "--results", "results"], tmp_path, capsys, monkeypatch)
+    _assert_refused(rc, err, created, tmp_path, words=("rec.csv", "has no unit"))
+    shown = f"\\u{ord(c):04x}" if ord(c) < 0x10000 else f"\\U{ord(c):08x}"
+    assert f"[acc{shown}_mid{shown}span]" in err[0].replace("\\x9b", "\\u009b")  # escaped, not dropped
+
+
+@pytest.mark.parametrize("label", ["RLO U+202E", "RLI U+2067", "ZWSP U+200B", "LS U+2028"])
+def test_a_hiding_character_in_a_problem_key_or_name_is_escaped(tmp_path, capsys, monkeypatch, label):
+    c = HIDING[label]
+    for text, key in ((f'"colour{c}" = 1\n' + BASE, "colour"),
+                      (_rename('name = "acc_midspan"', f"acc{c}"), "sensors[0].name")):
+        f = tmp_path / "p.toml"
+        f.write_text(text)
+        rc, err, _, created = _run(["model", str(f), "--results", "results"], tmp_path, capsys, monkeypatch)
+        _assert_refused(rc, err, created, tmp_path, words=("p.toml", key))
+
+
+def test_the_report_escapes_hiding_characters():
+    from ribbonopt.report.html import esc
+
+    assert esc("a\u202eb\nc<") == "a\\u202eb\nc&lt;"  # line breaks kept in a report, the override shown

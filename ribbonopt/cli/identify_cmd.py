@@ -59,6 +59,8 @@ def run(args) -> int:
     from rich.markup import escape
     from rich.table import Table
 
+    from ribbonopt.io.names import printable
+
     fit = res.frequency_fit
     if fit is not None:
         t = Table(title=f"stiffness fitted to '{fit.configuration}'")
@@ -69,7 +71,7 @@ def run(args) -> int:
         con.print(t)
         con.print("residuals (model − measured, %): " + ", ".join(f"{r:+.2f}" for r in fit.residual_percent))
     for an, pr in zip(res.analyses, res.pairings):
-        t = Table(title=f"{escape(an.record.source)}: {an.kind} record, {an.method} analysis, "
+        t = Table(title=f"{escape(printable(an.record.source, 300))}: {an.kind} record, {an.method} analysis, "
                         f"{an.band_hz[0]:g}–{an.band_hz[1]:g} Hz")
         for c in ("f (Hz)", "95 % interval", "ζ (%)", "95 % interval", "method", "model mode"):
             t.add_column(c, justify="right")
@@ -88,7 +90,7 @@ def run(args) -> int:
                       f"[{100 * v['ci95'][0]:.3f}, {100 * v['ci95'][1]:.3f}]", str(v["estimates"]))
         con.print(t)
     for w in res.warnings:
-        con.print(f"[yellow]warning[/yellow]: {escape(w)}")
+        con.print(f"[yellow]warning[/yellow]: {escape(printable(w, 2000))}")
     con.print(f"wrote {escape(str(out))}")
     return _missing(res)
 

@@ -22,7 +22,11 @@ code{background:#f4f4f4;padding:0 .2em}.meta{color:#666;font-size:.9em}
 
 
 def esc(x) -> str:
-    return html.escape(str(x))
+    """``x`` as HTML text; a file's or user's characters that could hide or reorder the
+    report's text (bidirectional overrides, zero-width characters) shown as escapes."""
+    from ribbonopt.io.names import escape_hidden
+
+    return html.escape(escape_hidden(x, keep="\n\t"))
 
 
 def figure_tag(fig, caption: str = "", dpi: int = 110) -> str:
