@@ -91,6 +91,8 @@ PROBLEM_CASES.update({
                                            "542.0, 542.0, 542.0, 542.0]\n"), "plate_masses_kg"),
     "thickness 1e6": (lambda: _set_key(BASE, "thickness_m", "1e6"), "thickness_m"),
     "prestress 1e300": (lambda: _set_key(BASE, "prestress_N", "1e300"), "prestress_N"),
+    "prestress 1e-3 on soft bearings": (lambda: _set_key(_set_key(BASE, "prestress_N", "1e-3"),
+                                                         "bearing_stiffness_N_per_m", "1000"), "prestress_N"),
     "unknown top key": (lambda: "colour = 'red'\n" + BASE, "colour"),
     "unknown section": (lambda: BASE + "\n[extras]\na = 1\n", "extras"),
     "duplicate key": (lambda: BASE.replace("[bridge]\n", "[bridge]\nprestress_N = 1\n"), "TOML"),

@@ -42,11 +42,16 @@ class OperatingPoint:
 
 
 def _initial_guess(chain: PlateChain, p: np.ndarray, m_ped: np.ndarray) -> np.ndarray:
-    """Parabolic sag of a string under its weight at tension P (m)."""
+    """Parabolic sag of a string under its weight (m), at the horizontal force the prestress
+    and the stretched bearings give together: from the prestress alone, a small prestress
+    started Newton metres (at 1 mN, 10⁷ m) from the equilibrium."""
+    from ribbonopt.problem.sag import parabolic_tension_N
+
     x = chain.layout.joint_positions_m[1:-1]
     Lt = chain.layout.length_m
-    w = (sum(chain.bridge.plate_masses_kg) * p[2] + m_ped[0::3].sum()) * chain.bridge.gravity_m_per_s2 / Lt
-    return -w * x * (Lt - x) / (2 * p[0])
+    weight = (sum(chain.bridge.plate_masses_kg) * p[2] + m_ped[0::3].sum()) * chain.bridge.gravity_m_per_s2
+    h = parabolic_tension_N(float(weight), Lt, float(p[0]), float(p[1]))
+    return -weight / Lt * x * (Lt - x) / (2 * h)
 
 
 def operating_point(

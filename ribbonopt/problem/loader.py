@@ -111,6 +111,8 @@ def _bridge(r: TableReader) -> BridgeSpec:
     else:
         k = r.number("ribbon_EA_N", positive=True, maximum=lim["ribbon_EA_N"]) / (total_length / 2)
         r.raw("bearing_stiffness_N_per_m", None)
+    gravity = r.number("gravity_m_per_s2", 9.81, positive=True, maximum=lim["gravity_m_per_s2"])
+    _check_sag(r, prestress, k, sum(masses) * gravity, total_length)
     bridge = BridgeSpec(
         plate_lengths_m=tuple(lengths),
         plate_masses_kg=tuple(masses),
@@ -118,7 +120,7 @@ def _bridge(r: TableReader) -> BridgeSpec:
         thickness_m=thickness,
         prestress_N=prestress,
         bearing_stiffness_N_per_m=k,
-        gravity_m_per_s2=r.number("gravity_m_per_s2", 9.81, positive=True, maximum=lim["gravity_m_per_s2"]),
+        gravity_m_per_s2=gravity,
         geometry=r.string("geometry", _d(BridgeSpec, "geometry"), choices=_kinds(BridgeSpec, "geometry")),
         railing_stiffness_Nm_per_rad=r.number("railing_stiffness_Nm_per_rad", 0.0, minimum=0.0,
                                               maximum=lim["railing_stiffness_Nm_per_rad"]),
@@ -126,6 +128,18 @@ def _bridge(r: TableReader) -> BridgeSpec:
     )
     r.finish()
     return bridge
+
+
+def _check_sag(r: TableReader, prestress_N: float, k_N_per_m: float, weight_N: float, span_m: float) -> None:
+    """The prestress must hold the deck within the sag the model describes (problem/sag.py)."""
+    from ribbonopt.problem.sag import MAX_SAG_RATIO, minimum_prestress_N, parabolic_tension_N
+
+    least = minimum_prestress_N(weight_N, span_m, k_N_per_m)
+    if prestress_N < least:
+        ratio = weight_N / (8 * parabolic_tension_N(weight_N, span_m, prestress_N, k_N_per_m))
+        raise r.error("prestress_N", f"value {prestress_N:g} N lets the deck ({weight_N:.4g} N) sag by {ratio:.3g} of "
+                      f"its span with bearings of {k_N_per_m:.4g} N/m; the model holds sag ratios up to "
+                      f"{MAX_SAG_RATIO:g}: allowed from {least:.4g} N up to {BRIDGE_LIMITS['prestress_N']:g} N")
 
 
 def _damping(r: TableReader, n_modes: int) -> DampingSpec:
