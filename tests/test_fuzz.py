@@ -623,3 +623,20 @@ def test_the_report_escapes_hiding_characters():
     from ribbonopt.report.html import esc
 
     assert esc("a\u202eb\nc<") == "a\\u202eb\nc&lt;"  # line breaks kept in a report, the override shown
+
+
+# ---------------------------------------------------------------- non-physical magnitudes (issue 34)
+
+@pytest.mark.parametrize("value", ["1e306", "-1.7e308", "1e7"])
+def test_a_record_beyond_any_accelerometer_is_refused_without_warnings(tmp_path, capsys, monkeypatch, value):
+    """Values near 1e306 overflowed the unit conversion, the spectra and the SVD: fourteen
+    RuntimeWarnings, then exit 3. Refused where the record is cleaned, before any arithmetic."""
+    import warnings
+
+    f = tmp_path / "rec.csv"
+    f.write_text("\n".join(GOOD_LINES[:700] + [f"1.398000,{value}"] + GOOD_LINES[701:]) + "\n")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a RuntimeWarning on the way fails the test
+        rc, err, _, created = _run(["identify", str(DEFAULT_PROBLEM), "--record", str(f), "--no-figures",
+                                    "--results", "results"], tmp_path, capsys, monkeypatch)
+    _assert_refused(rc, err, created, tmp_path, words=("rec.csv", "[acc_midspan]", "sample 700", "1e+06 m/s²"))

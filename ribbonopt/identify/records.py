@@ -12,7 +12,8 @@ naming the file, the channel and the problem:
   an all-zero channel when other channels carry data (it is dropped);
 * refused: an empty record or a single sample, time going backwards or standing still,
   gaps of more than five steps, an unknown unit, more than 1 % non-finite samples, a
-  record where every channel is zero.
+  value beyond any accelerometer (MAX_ACCELERATION_M_PER_S2), a record where every
+  channel is zero.
 """
 
 from __future__ import annotations
@@ -31,6 +32,9 @@ __all__ = ["Record", "read_record", "read_records", "clean_record", "UNIT_FACTOR
 
 G0 = 9.80665
 #: Accepted units of acceleration and their factor to m/s².
+#: The largest |acceleration| a record may hold: shock accelerometers reach 10⁵ g, so a
+#: larger value is a unit slip, a wrong column or garbage, not a measurement.
+MAX_ACCELERATION_M_PER_S2 = 1e6
 #: Quality factor of the mains notches: −3 dB width f/Q (1.7 Hz at 50 Hz).
 NOTCH_Q = 30.0
 UNIT_FACTORS = {"m/s^2": 1.0, "m/s2": 1.0, "m/s²": 1.0, "ms-2": 1.0, "m s-2": 1.0, "g": G0, "mm/s^2": 1e-3,
@@ -144,6 +148,7 @@ def clean_record(source: str, t, data, names, units, *, mains_hz: float | None =
             raise ProblemError(f"channel name {n!r} appears twice; give each column its own name", file=source, key=n)
         seen.add(n)
     factors = [parse_unit(u, source, n) for n, u in zip(names, units)]
+    _check_magnitudes(data, factors, names, units, t, source)
     data = np.array(data, float)  # one contiguous copy, converted in place
     data *= np.asarray(factors)[None, :]
     for n, u in zip(names, units):
@@ -221,6 +226,21 @@ def clean_record(source: str, t, data, names, units, *, mains_hz: float | None =
             notes.append(f"channel {n}: mains hum removed at {', '.join(f'{f:g}' for f in removed)} Hz")
     return Record(source, t, data, tuple(names), tuple(units), tuple(notes), tuple(clipped), format,
                   tuple(sorted(notched)))
+
+
+def _check_magnitudes(data: np.ndarray, factors, names, units, t: np.ndarray, source: str) -> None:
+    """Refuse an acceleration no sensor measures, before any arithmetic on it: a value near
+    1e306 overflows the unit conversion, the squares of the spectra and the SVD (which then
+    fails), with a screenful of RuntimeWarnings on the way."""
+    for j, (n, f) in enumerate(zip(names, factors)):
+        x = data[:, j]
+        too_big = np.abs(x) > MAX_ACCELERATION_M_PER_S2 / f  # NaN compares False: left to the repair below
+        if too_big.any():
+            i = int(np.argmax(too_big))
+            raise ProblemError(f"sample {i + 1} (at {t[i]:.6g} s) is {x[i]:.4g} {printable(units[j])}, beyond any "
+                               f"accelerometer; allowed |a| up to {MAX_ACCELERATION_M_PER_S2:g} m/s² "
+                               f"({int(too_big.sum())} samples beyond it): check the unit and the column",
+                               file=source, key=n)
 
 
 def _psd_for_lines(x: np.ndarray, fs: float) -> tuple[np.ndarray, np.ndarray]:
