@@ -31,7 +31,7 @@ def register(sub) -> None:
     p.add_argument("--pacing-hz", type=float, help="pacing frequency (default: resonance with mode 1 or its second harmonic)")
     p.add_argument("--speed", type=float, help="walking/running speed in m/s (0: on the spot)")
     p.add_argument("--position", type=float, help="start or standing position in m")
-    p.add_argument("--duration", type=float, help="simulated time in s")
+    p.add_argument("--duration", type=float, help="simulated time in s, 1 to 3600 (the codes' running rms is over 1 s)")
     p.add_argument("--group-size", type=int, default=2, help="people jumping together (--load jump; default 2)")
     p.add_argument("--mode", type=int, default=1, help="mode of the initial deflection (--load free)")
     p.add_argument("--amplitude", type=float, default=0.01, help="midspan amplitude of the initial deflection in m (--load free)")

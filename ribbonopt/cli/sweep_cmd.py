@@ -24,7 +24,7 @@ def register(sub) -> None:
     p.add_argument("--stage", choices=("model", "tune", "simulate"), default="model", help="what each case runs")
     p.add_argument("--load", default="walk", choices=_loads(), help="--stage simulate")
     p.add_argument("--class", dest="traffic_class", default=None, help="--stage simulate --load crowd: HiVoSS traffic class (default: the problem's)")
-    p.add_argument("--duration", type=float, default=30.0, help="--stage simulate: seconds per case")
+    p.add_argument("--duration", type=float, default=30.0, help="--stage simulate: seconds per case, 1 to 3600")
     p.add_argument("--controller", metavar="JSON", help="--stage simulate: the tuning to apply to every case")
     p.add_argument("--workers", type=number_in(1, 1024, integer=True), help="local processes (default: one per core)")
     sched = p.add_mutually_exclusive_group()
@@ -61,6 +61,10 @@ def run(args) -> int:
                                key="--controller")
         from ribbonopt.control.tuned_controller import read_tuned_controller
 
+        from ribbonopt.simulate.loads import LoadCase, validate
+
+        validate(LoadCase(args.load, args.duration, traffic_class=args.traffic_class), problem.bridge.length_m,
+                 source="command line")  # before a single case runs, not once per case
         tc, _ = read_tuned_controller(path)
         tc.choice(problem)  # its names and weights fit the problem the variants start from
         options["tuning"], options["tuning_source"] = tc.document, str(path)

@@ -149,7 +149,7 @@ class Simulator:
         return np.concatenate([q, np.zeros(ch.n_dof), p0, np.zeros(2 * len(u0))])
 
     def load(self, case: LoadCase) -> LoadHistory:
-        validate(case, self.model.chain.layout.length_m, source="load")
+        validate(case, self.model.chain.layout.length_m, source="load", min_duration_s=self.Ts)
         md = self.model
         width = self.problem.simulation.deck_width_m or self.problem.bridge.deck_width_m
         phi = md.modes.shapes[:, 0]

@@ -34,7 +34,7 @@ from ribbonopt.model.pedestrians import pedestrian_moments
 from ribbonopt.simulate.design_codes import (BACHMANN_DLF, CODE_KINDS, TRAFFIC_CLASSES, CodeOptions, crowd_load,
                                              effective_span_m, equivalent_pedestrians, hivoss_psi, person_load)
 
-__all__ = ["LoadCase", "load_cases", "LOAD_KINDS", "STANDARD_LOADS", "DEFAULT_DURATION_S", "LoadHistory", "load_history", "standard_loads", "crowd_label", "hivoss_psi", "equivalent_pedestrians",
+__all__ = ["LoadCase", "load_cases", "LOAD_KINDS", "MIN_DURATION_S", "STANDARD_LOADS", "DEFAULT_DURATION_S", "LoadHistory", "load_history", "standard_loads", "crowd_label", "hivoss_psi", "equivalent_pedestrians",
            "TRAFFIC_CLASSES", "PACING_RANGES_HZ", "DLF"]
 
 LoadKind = Literal["free", "walk", "run", "jump", "crowd"]
@@ -75,6 +75,9 @@ class LoadCase:
 #: decay and the resonant pedestrian cases, with their default simulated time (s). Under
 #: another code, the kinds that code defines (:func:`standard_loads`).
 STANDARD_LOADS = LOAD_KINDS
+#: The shortest simulation a user may ask for: the comfort codes' running rms is over 1 s,
+#: so a shorter run has no rms and no verdict (the engine itself runs anything of a sample).
+MIN_DURATION_S = 1.0
 DEFAULT_DURATION_S = {"free": 20.0, "walk": 40.0, "run": 25.0, "jump": 20.0, "crowd": 40.0}
 
 
@@ -111,10 +114,16 @@ def _err(field: str, msg: str, source: str) -> ProblemError:
     return ProblemError(msg, file=source, key=field)
 
 
-def validate(case: LoadCase, length_m: float, source: str = "load") -> None:
-    """Refuse what cannot be simulated, naming the field, value and what is allowed."""
+def validate(case: LoadCase, length_m: float, source: str = "load", *, min_duration_s: float = MIN_DURATION_S) -> None:
+    """Refuse what cannot be simulated, naming the field, value and what is allowed;
+    ``min_duration_s``: what a user may ask for (the engine passes its sample time)."""
     if not (math.isfinite(case.duration_s) and case.duration_s > 0):
         raise _err("duration_s", f"value {case.duration_s:g} s must be a finite number > 0", source)
+    if case.duration_s < min_duration_s:
+        why = ("the comfort codes' running rms is over 1 s" if min_duration_s == MIN_DURATION_S
+               else "shorter than one sample")
+        raise _err("duration_s", f"value {case.duration_s:g} s is too short ({why}); allowed {min_duration_s:g} "
+                   "to 3600 s", source)
     if case.duration_s > 3600:
         raise _err("duration_s", f"value {case.duration_s:g} s is above the allowed maximum 3600 s", source)
     if case.kind not in LOAD_KINDS:
