@@ -314,10 +314,14 @@ def test_an_unreadable_record(tmp_path, capsys, monkeypatch):
     f = tmp_path / "rec.csv"
     f.write_text(GOOD)
 
-    def denied(self):
-        raise PermissionError(13, "Permission denied", str(self))
+    real_open = os.open
 
-    monkeypatch.setattr(Path, "read_bytes", denied)
+    def denied(path, *args, **kw):
+        if str(path) == str(f):
+            raise PermissionError(13, "Permission denied", str(path))
+        return real_open(path, *args, **kw)
+
+    monkeypatch.setattr(os, "open", denied)
     rc, err, _, created = _run(["identify", str(DEFAULT_PROBLEM), "--record", str(f), "--no-figures",
                                 "--results", "results"], tmp_path, capsys, monkeypatch)
     _assert_refused(rc, err, created, tmp_path, words=("permission denied",))
@@ -644,3 +648,112 @@ def test_a_record_beyond_any_accelerometer_is_refused_without_warnings(tmp_path,
         rc, err, _, created = _run(["identify", str(DEFAULT_PROBLEM), "--record", str(f), "--no-figures",
                                     "--results", "results"], tmp_path, capsys, monkeypatch)
     _assert_refused(rc, err, created, tmp_path, words=("rec.csv", "[acc_midspan]", "sample 700", "1e+06 m/s²"))
+
+
+# ---------------------------------------------------------------- special, huge and sparse files (issue 34)
+
+def _special_files(tmp_path) -> dict:
+    """Every kind of path that is not a regular file: each must be refused before a byte
+    is read (a FIFO with no writer blocked the open for ever; /dev/zero was read until
+    memory ran out)."""
+    import socket
+
+    fifo = tmp_path / "fifo"
+    os.mkfifo(fifo)
+    sock = tmp_path / "sock"
+    s = socket.socket(socket.AF_UNIX)
+    s.bind(str(sock))
+    s.close()
+    folder = tmp_path / "folder.csv"
+    folder.mkdir()
+    return {"FIFO": fifo, "/dev/zero": Path("/dev/zero"), "/dev/null": Path("/dev/null"),
+            "/dev/urandom": Path("/dev/urandom"), "socket": sock, "folder": folder}
+
+
+SPECIAL_KINDS = ["FIFO", "/dev/zero", "/dev/null", "/dev/urandom", "socket", "folder"]
+SPECIAL_ROLES = {
+    "problem": lambda f: ["model", str(f)],
+    "record": lambda f: ["identify", str(DEFAULT_PROBLEM), "--record", str(f), "--no-figures"],
+    "tuning": lambda f: ["export", str(DEFAULT_PROBLEM), "--tuning", str(f), "--no-compile-check"],
+    "controller": lambda f: ["simulate", str(DEFAULT_PROBLEM), "--load", "free", "--controller", str(f)],
+    "muscle data": lambda f: ["actuator", "fit", str(f)],
+}
+
+
+@pytest.fixture
+def no_hang():
+    """A read that blocks fails the test instead of hanging the suite (SIGALRM in 30 s)."""
+    import signal
+
+    def fire(signum, frame):
+        raise TimeoutError("blocked reading a special file")
+
+    old = signal.signal(signal.SIGALRM, fire)
+    signal.alarm(30)
+    yield
+    signal.alarm(0)
+    signal.signal(signal.SIGALRM, old)
+
+
+@pytest.mark.parametrize("role", sorted(SPECIAL_ROLES))
+@pytest.mark.parametrize("kind", SPECIAL_KINDS)
+def test_a_special_file_is_refused_before_it_is_read(tmp_path, capsys, monkeypatch, no_hang, role, kind):
+    target = _special_files(tmp_path)[kind]
+    rc, err, _, created = _run(SPECIAL_ROLES[role](target) + ["--results", "results"], tmp_path, capsys, monkeypatch)
+    words = {"FIFO": "FIFO", "socket": "cannot read", "folder": "is a folder"}.get(kind, "character device")
+    _assert_refused(rc, err, created, tmp_path, words=(str(target), words))
+
+
+def _sparse(path: Path, head: bytes, size: int) -> Path:
+    """``head``, then zeros to ``size`` bytes without writing them (a sparse file)."""
+    path.write_bytes(head)
+    os.truncate(path, size)
+    return path
+
+
+def test_a_2_gib_record_whose_first_rows_are_valid_is_refused_by_its_size(tmp_path, capsys, monkeypatch):
+    """The issue's case took 64 s and 14.8 GB before it was refused; the size is read from
+    the open file, so nothing of it is read (it is sparse here: no disk is used)."""
+    from ribbonopt.io.read import MAX_RECORD_BYTES
+
+    f = _sparse(tmp_path / "rec.csv", GOOD.encode(), 2 << 30)
+    rc, err, _, created = _run(["identify", str(DEFAULT_PROBLEM), "--record", str(f), "--no-figures",
+                                "--results", "results"], tmp_path, capsys, monkeypatch)
+    _assert_refused(rc, err, created, tmp_path, words=("rec.csv", "2 GiB", f"{MAX_RECORD_BYTES >> 20} MiB"))
+
+
+def test_valid_rows_then_zeros_are_refused_at_the_first_zero_byte(tmp_path, capsys, monkeypatch):
+    """A preallocated or truncated logger file under the cap: valid rows, then NUL bytes."""
+    f = _sparse(tmp_path / "rec.csv", GOOD.encode(), 64 << 20)
+    rc, err, _, created = _run(["identify", str(DEFAULT_PROBLEM), "--record", str(f), "--no-figures",
+                                "--results", "results"], tmp_path, capsys, monkeypatch)
+    _assert_refused(rc, err, created, tmp_path, words=("rec.csv", f"NUL bytes from byte {len(GOOD.encode())}",
+                                                       f"line {len(GOOD_LINES) + 1}"))
+
+
+@pytest.mark.parametrize("role", ["problem", "tuning", "muscle data"])
+def test_a_document_above_its_cap_is_refused_by_its_size(tmp_path, capsys, monkeypatch, role):
+    from ribbonopt.io.read import MAX_DOCUMENT_BYTES
+
+    f = _sparse(tmp_path / "doc.txt", BASE.encode(), MAX_DOCUMENT_BYTES + 1)
+    rc, err, _, created = _run(SPECIAL_ROLES[role](f) + ["--results", "results"], tmp_path, capsys, monkeypatch)
+    _assert_refused(rc, err, created, tmp_path, words=("doc.txt", f"above the {MAX_DOCUMENT_BYTES >> 20} MiB"))
+
+
+def test_a_file_that_grows_while_it_is_read_stops_at_the_cap(tmp_path, monkeypatch):
+    """fstat gave the size; the read goes on to the cap, not beyond (a log still written)."""
+    from ribbonopt.errors import ProblemError
+    from ribbonopt.io import read
+
+    f = tmp_path / "log.csv"
+    f.write_bytes(b"x" * 1000)
+    real_fstat = os.fstat
+
+    def stale(fd):  # the size of the file when it was smaller
+        st = real_fstat(fd)
+        return os.stat_result((st.st_mode, *tuple(st)[1:6], 10, *tuple(st)[7:]))
+
+    monkeypatch.setattr(read.os, "fstat", stale)
+    assert read.read_user_bytes(f, "record", max_bytes=1000) == b"x" * 1000
+    with pytest.raises(ProblemError, match="grew above"):
+        read.read_user_bytes(f, "record", max_bytes=999)

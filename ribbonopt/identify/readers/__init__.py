@@ -11,6 +11,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from ribbonopt.errors import ProblemError
+from ribbonopt.io.read import MAX_RECORD_BYTES, read_user_bytes
 from ribbonopt.identify.readers.delimited import read_delimited
 from ribbonopt.identify.readers.lvm import is_lvm, read_lvm
 from ribbonopt.identify.readers.raw import RawRecord, printable, split_header
@@ -21,16 +22,9 @@ __all__ = ["RawRecord", "read_raw", "printable", "split_header", "detect_format"
 
 
 def _bytes(path: Path) -> bytes:
-    try:
-        return path.read_bytes()
-    except FileNotFoundError:
-        raise ProblemError("file not found", file=str(path)) from None
-    except IsADirectoryError:
-        raise ProblemError("is a folder, not a record", file=str(path)) from None
-    except PermissionError:
-        raise ProblemError("cannot read the record: permission denied", file=str(path)) from None
-    except OSError as exc:
-        raise ProblemError(f"cannot read the record: {exc.strerror or exc}", file=str(path)) from None
+    """A regular file of at most MAX_RECORD_BYTES (ribbonopt.io.read: a FIFO, /dev/zero or a
+    2 GiB file is refused before it is read)."""
+    return read_user_bytes(path, "record", max_bytes=MAX_RECORD_BYTES)
 
 
 _UTF16_BOMS = (b"\xff\xfe", b"\xfe\xff")
@@ -61,6 +55,19 @@ def detect_format(raw: bytes) -> str:
     return "text"
 
 
+def _refuse_nul_bytes(raw: bytes, src: str) -> None:
+    """Text in one byte per character never holds a NUL byte; a file that does from some row
+    on was preallocated, truncated or damaged (a sparse file of zeros after valid rows). One
+    memchr over the bytes, before they are decoded and parsed at seven times their size."""
+    if raw[:2] in _UTF16_BOMS:
+        return
+    i = raw.find(b"\x00")
+    if i >= 0:
+        row = raw.count(b"\n", 0, i) + 1
+        raise ProblemError(f"NUL bytes from byte {i} (line {row}) on: not text there (a damaged, truncated or "
+                           "preallocated file?); records are CSV, LabVIEW .lvm or .tdms, or UFF 58", file=src)
+
+
 def read_raw(path: str | Path) -> list[RawRecord]:
     path = Path(path)
     src = str(path)
@@ -73,6 +80,7 @@ def read_raw(path: str | Path) -> list[RawRecord]:
     if kind == "binary":
         raise ProblemError("a binary file that is neither TDMS nor text; records are CSV, LabVIEW .lvm or .tdms, "
                            "or UFF 58", file=src)
+    _refuse_nul_bytes(raw, src)
     text = _text(raw)
     del raw  # the text is all that is needed now; a large record should not be held twice
     if kind == "lvm":
