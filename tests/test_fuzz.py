@@ -532,6 +532,9 @@ CLI_CASES = {
     "sweep over junk": ["sweep", P, "--over", "nonsense"],
     "sweep workers 0": ["sweep", P, "--over", "bridge.prestress_N=3e5", "--workers", "0"],
     "sweep empty range": ["sweep", P, "--over", "bridge.plate_count=5:5"],
+    "sweep range of 10^8": ["sweep", P, "--over", "bridge.prestress_N=1:100000000"],
+    "sweep range of 10^23": ["sweep", P, "--over", "bridge.prestress_N=-99999999999999999999999:99999999999999999999999"],
+    "sweep product of 4e5": ["sweep", P, "--over", "bridge.plate_count=2:400", "--over", "bridge.prestress_N=1:1000"],
     "tune no such file": ["tune", "nothere.toml"],
 }
 
@@ -757,3 +760,16 @@ def test_a_file_that_grows_while_it_is_read_stops_at_the_cap(tmp_path, monkeypat
     assert read.read_user_bytes(f, "record", max_bytes=1000) == b"x" * 1000
     with pytest.raises(ProblemError, match="grew above"):
         read.read_user_bytes(f, "record", max_bytes=999)
+
+
+def test_a_sweep_is_checked_for_its_size_before_it_is_built():
+    """At the limit the cases are built; one past it, the range or the product is refused
+    naming the limit (a range of 10⁸ was built in memory first, exit 3)."""
+    from ribbonopt.errors import ProblemError
+    from ribbonopt.study.sweep import MAX_CASES, expand_cases, parse_override
+
+    assert len(expand_cases([parse_override(f"bridge.plate_count=0:{MAX_CASES}")])) == MAX_CASES
+    with pytest.raises(ProblemError, match=f"at most {MAX_CASES}"):
+        parse_override(f"bridge.plate_count=0:{MAX_CASES + 1}")
+    with pytest.raises(ProblemError, match=f"make {2 * (MAX_CASES // 2 + 1)} cases"):
+        expand_cases([parse_override("bridge.plate_count=2,3"), parse_override(f"x=0:{MAX_CASES // 2 + 1}")])

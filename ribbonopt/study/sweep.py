@@ -21,11 +21,16 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ribbonopt.errors import ProblemError
+from ribbonopt.io.names import printable
 
 __all__ = ["Override", "parse_override", "expand_cases", "run_case", "run_sweep", "SweepResult", "SWEEP_STAGES",
-           "case_key", "check_worker_versions"]
+           "case_key", "check_worker_versions", "MAX_CASES"]
 
 SWEEP_STAGES = ("model", "tune", "simulate")
+#: The most cases a sweep may have (one override's values, and their product): 10⁵ model
+#: cases are a day on two cores, and the table, journal and figures stay readable. A range
+#: or product beyond it is refused before it is built (1:100000000 took all memory).
+MAX_CASES = 100_000
 _PART = re.compile(r"^(?P<key>[A-Za-z_][A-Za-z0-9_]*)(\[(?P<idx>\d+)\])?$")
 
 
@@ -56,6 +61,9 @@ def parse_override(spec: str) -> Override:
         a, b = int(m.group(1)), int(m.group(2))
         if b <= a:
             raise ProblemError(f"override {spec!r}: empty range {a}:{b}", key="--over")
+        if b - a > MAX_CASES:
+            raise ProblemError(f"override {printable(spec, 80)}: the range holds {b - a} values; a sweep has at most "
+                               f"{MAX_CASES} cases", key="--over")
         values = tuple(range(a, b))
     else:
         values = tuple(_parse_value(v.strip()) for v in vals.split(",") if v.strip())
@@ -94,6 +102,10 @@ def apply_override(raw: dict, key: str, value, source: str) -> dict:
 def expand_cases(overrides: list[Override]) -> list[dict]:
     """The Cartesian product of the overrides: a list of {key: value}."""
     keys = [o.key for o in overrides]
+    n = math.prod(len(o.values) for o in overrides)
+    if n > MAX_CASES:
+        raise ProblemError(f"the overrides make {n} cases ({' x '.join(str(len(o.values)) for o in overrides)}); a "
+                           f"sweep has at most {MAX_CASES}", key="--over")
     return [dict(zip(keys, combo)) for combo in itertools.product(*(o.values for o in overrides))]
 
 
