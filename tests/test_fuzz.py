@@ -96,6 +96,8 @@ PROBLEM_CASES.update({
     "unknown top key": (lambda: "colour = 'red'\n" + BASE, "colour"),
     "unknown section": (lambda: BASE + "\n[extras]\na = 1\n", "extras"),
     "duplicate key": (lambda: BASE.replace("[bridge]\n", "[bridge]\nprestress_N = 1\n"), "TOML"),
+    "scenario name twice": (lambda: BASE + '\n[[scenarios]]\nname = "one_pedestrian_midspan"\nmasses_kg = [75.0]\n'
+                            'positions_m = [3.0]\n', "scenarios"),
     "scenario masses vs positions": (lambda: BASE.replace("masses_kg = [75.0]", "masses_kg = [75.0, 75.0]"),
                                      "positions_m"),
     "scenario off the deck": (lambda: BASE.replace("positions_m = [6.52]", "positions_m = [99.0]"), "positions_m"),
@@ -773,3 +775,20 @@ def test_a_sweep_is_checked_for_its_size_before_it_is_built():
         parse_override(f"bridge.plate_count=0:{MAX_CASES + 1}")
     with pytest.raises(ProblemError, match=f"make {2 * (MAX_CASES // 2 + 1)} cases"):
         expand_cases([parse_override("bridge.plate_count=2,3"), parse_override(f"x=0:{MAX_CASES // 2 + 1}")])
+
+
+def test_five_thousand_scenarios_load_and_a_repeated_name_among_them_is_found(tmp_path):
+    """The duplicate-name check is one pass (it was list.count per name: 30 000 scenarios
+    took 13.5 s); the last of 5000 repeating the first is still refused (the speed is
+    measured, not timed here: docs/testing.md)."""
+    from ribbonopt.errors import ProblemError
+    from ribbonopt.problem.loader import load_problem
+
+    many = "".join(f'\n[[scenarios]]\nname = "s{i}"\nmasses_kg = [75.0]\npositions_m = [{1 + i % 11}.0]\n'
+                   for i in range(5000))
+    f = tmp_path / "p.toml"
+    f.write_text(BASE + many)
+    assert len(load_problem(f).scenarios) == 5000 + BASE.count("[[scenarios]]")
+    f.write_text(BASE + many + '\n[[scenarios]]\nname = "s0"\nmasses_kg = [75.0]\npositions_m = [2.0]\n')
+    with pytest.raises(ProblemError, match="'s0' is used twice"):
+        load_problem(f)
