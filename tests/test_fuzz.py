@@ -792,3 +792,76 @@ def test_five_thousand_scenarios_load_and_a_repeated_name_among_them_is_found(tm
     f.write_text(BASE + many + '\n[[scenarios]]\nname = "s0"\nmasses_kg = [75.0]\npositions_m = [2.0]\n')
     with pytest.raises(ProblemError, match="'s0' is used twice"):
         load_problem(f)
+
+
+# ---------------------------------------------------------------- non-finite blocks (issue 34)
+
+def _decay_record(tmp_path, name, gap=None, *, fs=500.0, duration_s=24.0):
+    """A hammer test of the default bridge at midspan (40 dB), optionally with samples
+    ``gap`` = (start, count) missing (NaN)."""
+    from ribbonopt.labdata import Mess, add_mess, hammer_record, system_from_problem
+    from ribbonopt.labdata.files import write_record
+    from ribbonopt.problem.loader import load_problem
+
+    s = system_from_problem(load_problem(DEFAULT_PROBLEM), (6.52,))
+    a = hammer_record(s, fs=fs, duration_s=duration_s, impacts_s=(1.0,), force_N=500.0)
+    y = add_mess(a.t_s, a.data, Mess(snr_db=40, seed=2))
+    if gap is not None:
+        y[gap[0]:gap[0] + gap[1]] = np.nan
+    return write_record(tmp_path / name, a.t_s, y, s.channels, "csv-comma", unit="m/s^2"), s
+
+
+def _mode1(out):
+    js = json.loads(out)
+    rec = js["records"][0]
+    m = min(rec["analysis"]["modes"], key=lambda m: abs(m["frequency_hz"] - 1.334))
+    assert abs(m["frequency_hz"] - 1.334) < 0.01, rec["analysis"]["modes"]
+    return m, rec["cleaning"]
+
+
+def test_a_block_of_missing_samples_splits_the_record_instead_of_damping_it(tmp_path, capsys, monkeypatch):
+    """The issue's case: 108 NaN samples (0.9 % of the record) in the decay were interpolated,
+    and ζ₁ came out 1.340 % against the clean record's 0.176 %. The block is longer than a
+    tenth of the shortest period analysed (2.5 ms at 40 Hz), so the record is split and its
+    longer piece analysed: the clean record's ζ₁ lies in that piece's 95 % interval."""
+    clean, s = _decay_record(tmp_path, "clean.csv")
+    gapped, _ = _decay_record(tmp_path, "gap.csv", gap=(6000, 108))
+    runs = {}
+    for f in (clean, gapped):
+        rc, err, out, _ = _run(["identify", str(DEFAULT_PROBLEM), "--record", str(f), "--no-figures", "--json",
+                                "--results", f"results_{f.stem}"], tmp_path, capsys, monkeypatch)
+        assert rc in (0, 1), err
+        runs[f.stem] = _mode1(out)
+    (m_clean, _), (m_gap, notes) = runs["clean"], runs["gap"]
+    assert m_clean["zeta"] == pytest.approx(s.damping_ratios[0], rel=0.05)  # the clean record is right to begin with
+    lo, hi = m_gap["zeta_ci95"]
+    assert lo <= m_clean["zeta"] <= hi, (lo, m_clean["zeta"], hi)
+    assert hi - lo < 0.5 * m_clean["zeta"]  # an interval that says something
+    note = next(n for n in notes if n.startswith("missing samples"))
+    assert "108 samples" in note and "split" in note and "0–11.998 s" in note
+    assert not any("interpolated" in n and "NaN" in n for n in notes)
+
+
+def test_a_short_block_of_missing_samples_is_still_interpolated_with_a_note(tmp_path, capsys, monkeypatch):
+    """At 5 kHz a tenth of the 40 Hz period is 12 samples: a block of 12 is interpolated."""
+    f, s = _decay_record(tmp_path, "rec.csv", gap=(30000, 12), fs=5000.0, duration_s=12.0)
+    rc, err, out, _ = _run(["identify", str(DEFAULT_PROBLEM), "--record", str(f), "--no-figures", "--json",
+                            "--results", "results"], tmp_path, capsys, monkeypatch)
+    assert rc in (0, 1), err
+    m, notes = _mode1(out)
+    assert any("12 NaN/Inf samples interpolated" in n for n in notes), notes
+    assert not any(n.startswith("missing samples") for n in notes)
+    lo, hi = m["zeta_ci95"]
+    assert lo <= s.damping_ratios[0] <= hi
+
+
+def test_the_longest_clean_piece():
+    from ribbonopt.identify.gaps import longest_clean_piece
+
+    miss = np.zeros((100, 2), bool)
+    miss[10, 0] = True  # a single sample: interpolated
+    miss[30:34, 1] = True  # 4 samples in one channel: a long gap with limit 3
+    miss[50:60, 0] = True
+    assert longest_clean_piece(miss, 3) == ((60, 100), [(30, 34), (50, 60)])
+    assert longest_clean_piece(miss, 10) == ((0, 100), [])
+    assert longest_clean_piece(np.zeros((5, 1), bool), 1) == ((0, 5), [])

@@ -6,7 +6,9 @@ fixed and noted; what is not is refused with :class:`ribbonopt.errors.ProblemErr
 naming the file, the channel and the problem:
 
 * fixed and noted: offset and linear trend; a jittery time column (resampled onto the
-  mean step); a few isolated NaN/Inf samples (interpolated); mains hum at 50/60 Hz and
+  mean step); a few isolated NaN/Inf samples (interpolated); a block of them longer than a
+  tenth of the shortest period analysed (the record is split there, its longest piece kept:
+  identify/gaps.py); mains hum at 50/60 Hz and
   its harmonics (notched); channels in g or mm/s² (converted to m/s²);
 * noted: clipped samples (runs at the channel's extreme; the decay window avoids them);
   an all-zero channel when other channels carry data (it is dropped);
@@ -26,6 +28,7 @@ import numpy as np
 import scipy.signal as sig
 
 from ribbonopt.errors import ProblemError
+from ribbonopt.identify.gaps import MAX_GAP_PERIODS, longest_clean_piece, longest_gap_s
 from ribbonopt.identify.readers import printable, read_raw
 
 __all__ = ["Record", "read_record", "read_records", "clean_record", "UNIT_FACTORS", "parse_unit"]
@@ -81,8 +84,9 @@ def parse_unit(label: str, source: str, channel: str) -> float:
                        f"{', '.join(UNIT_FACTORS)}", file=source, key=printable(channel))
 
 
-def read_records(path: str | Path, *, mains_hz: float | None = None) -> list[Record]:
-    """Every record in a file (an .lvm file may hold several segments), cleaned."""
+def read_records(path: str | Path, *, mains_hz: float | None = None, max_frequency_hz: float | None = None) -> list[Record]:
+    """Every record in a file (an .lvm file may hold several segments), cleaned
+    (``max_frequency_hz``: see :func:`clean_record`)."""
     out = []
     raws = read_raw(path)
     count = len(raws)
@@ -91,13 +95,14 @@ def read_records(path: str | Path, *, mains_hz: float | None = None) -> list[Rec
         raws[k] = None  # a large record is not held twice while it is cleaned
         src = str(path) if count == 1 else f"{path}#segment{k + 1}"
         out.append(clean_record(src, r.t_s, r.data, list(r.channels), list(r.units), mains_hz=mains_hz,
-                                time_resolution_s=r.time_resolution_s, format=r.format, notes=r.notes))
+                                time_resolution_s=r.time_resolution_s, format=r.format, notes=r.notes,
+                                max_frequency_hz=max_frequency_hz))
     return out
 
 
-def read_record(path: str | Path, *, mains_hz: float | None = None) -> Record:
+def read_record(path: str | Path, *, mains_hz: float | None = None, max_frequency_hz: float | None = None) -> Record:
     """The file's one record; a file with several (non-contiguous .lvm segments) is refused here."""
-    recs = read_records(path, mains_hz=mains_hz)
+    recs = read_records(path, mains_hz=mains_hz, max_frequency_hz=max_frequency_hz)
     if len(recs) > 1:
         raise ProblemError(f"the file holds {len(recs)} records (segments that do not continue in time); "
                            "read them with read_records", file=str(path))
@@ -105,12 +110,14 @@ def read_record(path: str | Path, *, mains_hz: float | None = None) -> Record:
 
 
 def clean_record(source: str, t, data, names, units, *, mains_hz: float | None = None, time_resolution_s: float = 0.0,
-                 format: str = "", notes=()) -> Record:
+                 format: str = "", notes=(), max_frequency_hz: float | None = None) -> Record:
     """A record in m/s² on a uniform time base; what was repaired is noted, what cannot be is refused.
 
     ``time_resolution_s`` is the rounding of the file's time values: deviations from a
     uniform grid within it are rounding (the step is then taken from the first and last
-    sample), larger ones are jitter (resampled).
+    sample), larger ones are jitter (resampled). ``max_frequency_hz``: the upper edge of the
+    band to be analysed, which sets the longest gap of missing samples that is interpolated
+    (identify/gaps.py; default: 0.45 of the sample rate).
     """
     t = np.asarray(t, float)
     data = np.asarray(data, float).reshape(t.size, -1) if t.size else np.zeros((0, len(names)))
@@ -154,6 +161,7 @@ def clean_record(source: str, t, data, names, units, *, mains_hz: float | None =
     for n, u in zip(names, units):
         if parse_unit(u, source, n) != 1.0:
             notes.append(f"channel {n}: converted from {u} to m/s²")
+    t, data = _split_at_long_gaps(t, data, step, max_frequency_hz, names, source, notes)
     # non-finite samples: a few isolated ones are interpolated
     for j, n in enumerate(names):
         bad = ~np.isfinite(data[:, j])
@@ -226,6 +234,29 @@ def clean_record(source: str, t, data, names, units, *, mains_hz: float | None =
             notes.append(f"channel {n}: mains hum removed at {', '.join(f'{f:g}' for f in removed)} Hz")
     return Record(source, t, data, tuple(names), tuple(units), tuple(notes), tuple(clipped), format,
                   tuple(sorted(notched)))
+
+
+def _split_at_long_gaps(t, data, step, max_frequency_hz, names, source, notes):
+    """The record's longest piece free of gaps too long to interpolate (identify/gaps.py);
+    what was dropped is noted."""
+    missing = ~np.isfinite(data)
+    if not missing.any():
+        return t, data
+    f_hi = min(max_frequency_hz or math.inf, 0.45 / step)  # the band's upper edge, at most what the rate resolves
+    limit = max(1, int(math.floor(longest_gap_s(f_hi) / step + 1e-9)))
+    (a, b), long = longest_clean_piece(missing, limit)
+    if not long:
+        return t, data
+    if b - a < 2:
+        raise ProblemError("every stretch between the blocks of missing samples is a sample or less", file=source)
+    gaps = "; ".join(f"{t[i]:.6g}–{t[j - 1]:.6g} s ({j - i} samples in "
+                     + ", ".join(names[c] for c in np.flatnonzero(missing[i:j].any(axis=0))) + ")" for i, j in long[:3])
+    more = f" and {len(long) - 3} more" if len(long) > 3 else ""
+    notes.append(f"missing samples {gaps}{more}: longer than {MAX_GAP_PERIODS:g} of the shortest period analysed "
+                 f"({1e3 * longest_gap_s(f_hi):.3g} ms at {f_hi:.4g} Hz; at most {limit} sample{'s' * (limit > 1)} "
+                 "interpolated), so not interpolated; the record is split there and its longest "
+                 f"piece, {t[a]:.6g}–{t[b - 1]:.6g} s, analysed ({t.size - (b - a)} samples left out)")
+    return t[a:b], data[a:b]
 
 
 def _check_magnitudes(data: np.ndarray, factors, names, units, t: np.ndarray, source: str) -> None:

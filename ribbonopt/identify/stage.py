@@ -272,7 +272,7 @@ def identify(problem: Problem, record_files=(), *, configuration: str | None = N
     analyses, pairings, paired_items, unpaired, missing = [], [], [], [], []
     for path in record_files:
         say(f"reading {path}")
-        for rec in read_records(path, mains_hz=spec.mains_hz):
+        for rec in read_records(path, mains_hz=spec.mains_hz, max_frequency_hz=band[1]):
             if channel is not None and channel not in rec.channels:
                 raise ProblemError(f"no channel {channel!r}; channels: {', '.join(rec.channels)}", file=rec.source,
                                    key="channel")
