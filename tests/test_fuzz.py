@@ -682,6 +682,7 @@ SPECIAL_ROLES = {
     "tuning": lambda f: ["export", str(DEFAULT_PROBLEM), "--tuning", str(f), "--no-compile-check"],
     "controller": lambda f: ["simulate", str(DEFAULT_PROBLEM), "--load", "free", "--controller", str(f)],
     "muscle data": lambda f: ["actuator", "fit", str(f)],
+    "study record": lambda f: ["study", str(DEFAULT_PROBLEM), "--decay", str(f)],
 }
 
 

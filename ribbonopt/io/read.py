@@ -14,7 +14,7 @@ from pathlib import Path
 
 from ribbonopt.errors import ProblemError
 
-__all__ = ["read_user_text", "read_user_bytes", "parse_user_json", "MAX_DOCUMENT_BYTES", "MAX_RECORD_BYTES"]
+__all__ = ["read_user_text", "read_user_bytes", "check_user_file", "parse_user_json", "MAX_DOCUMENT_BYTES", "MAX_RECORD_BYTES"]
 
 #: The largest problem, tuning, muscle-data or other text document read: a problem with
 #: the 100 000 scenarios the loader allows is about 10 MB.
@@ -59,6 +59,12 @@ def _open_regular(path: str | Path, what: str, max_bytes: int) -> tuple[int, int
         os.close(fd)
         raise ProblemError(why, file=src)
     return fd, st.st_size
+
+
+def check_user_file(path: str | Path, what: str, *, max_bytes: int = MAX_DOCUMENT_BYTES) -> None:
+    """Refuse, as :func:`read_user_bytes` would, what is not a regular file of at most
+    ``max_bytes``, without reading it (for a file that is hashed or read later)."""
+    os.close(_open_regular(path, what, max_bytes)[0])
 
 
 def read_user_bytes(path: str | Path, what: str, *, max_bytes: int = MAX_DOCUMENT_BYTES) -> bytes:

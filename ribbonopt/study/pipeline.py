@@ -103,9 +103,10 @@ def run_study(problem_path: str, results_base: str = "results", *, decay_files=(
         say(name, "done")
 
     raw = problem.raw
-    for f in decay_files:
-        if not Path(f).is_file():
-            raise ProblemError("decay record not found", file=str(f))
+    from ribbonopt.io.read import MAX_RECORD_BYTES, check_user_file
+
+    for f in decay_files:  # before they are hashed: a FIFO would block the hash
+        check_user_file(f, "decay record", max_bytes=MAX_RECORD_BYTES)
     decay_digests = [file_digest(f) for f in decay_files]
 
     from ribbonopt.stages.actuator import write_force_loop_response
