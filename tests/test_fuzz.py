@@ -706,7 +706,7 @@ def no_hang():
 def test_a_special_file_is_refused_before_it_is_read(tmp_path, capsys, monkeypatch, no_hang, role, kind):
     target = _special_files(tmp_path)[kind]
     rc, err, _, created = _run(SPECIAL_ROLES[role](target) + ["--results", "results"], tmp_path, capsys, monkeypatch)
-    words = {"FIFO": "FIFO", "socket": "cannot read", "folder": "is a folder"}.get(kind, "character device")
+    words = {"FIFO": "FIFO", "socket": "is a socket", "folder": "is a folder"}.get(kind, "character device")
     _assert_refused(rc, err, created, tmp_path, words=(str(target), words))
 
 

@@ -45,6 +45,12 @@ def _open_regular(path: str | Path, what: str, max_bytes: int) -> tuple[int, int
     except PermissionError:
         raise ProblemError(f"cannot read the {what}: permission denied", file=src) from None
     except OSError as exc:
+        try:  # a socket cannot be opened (ENXIO): say what it is
+            if stat.S_ISSOCK(os.stat(src).st_mode):
+                raise ProblemError(f"is a socket, not a file: a {what} is read from a regular file only",
+                                   file=src) from None
+        except OSError:
+            pass
         raise ProblemError(f"cannot read the {what}: {exc.strerror or exc}", file=src) from None
     st = os.fstat(fd)
     why = None
