@@ -866,3 +866,15 @@ def test_the_longest_clean_piece():
     assert longest_clean_piece(miss, 3) == ((60, 100), [(30, 34), (50, 60)])
     assert longest_clean_piece(miss, 10) == ((0, 100), [])
     assert longest_clean_piece(np.zeros((5, 1), bool), 1) == ((0, 5), [])
+
+
+def test_log_lines_escape_hiding_characters():
+    """A warning that quotes a channel name or a path is escaped like an error line."""
+    import logging
+
+    from ribbonopt.cli.main import _EscapingFormatter
+
+    rec = logging.LogRecord("ribbonopt.identify", logging.WARNING, __file__, 1, "channel %s: %s", ("a\u202eb", "x\u2066y"),
+                            None)
+    line = _EscapingFormatter("%(levelname)s %(name)s: %(message)s").format(rec)
+    assert line == "WARNING ribbonopt.identify: channel a\\u202eb: x\\u2066y" and not _hidden(line)

@@ -56,8 +56,10 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.verbose and args.quiet:
         parser.error("-v and -q ask for opposite things; give one")
+    handler = logging.StreamHandler()
+    handler.setFormatter(_EscapingFormatter("%(levelname)s %(name)s: %(message)s"))
     logging.basicConfig(level=logging.INFO if args.verbose else logging.ERROR if args.quiet else logging.WARNING,
-                        format="%(levelname)s %(name)s: %(message)s")
+                        handlers=[handler])
     interrupted = []
 
     from ribbonopt import interrupt
@@ -106,6 +108,16 @@ def main(argv: list[str] | None = None) -> int:
 #: What an interruption leaves: files are written atomically, and a study keeps the
 #: stages it finished (its cache), a sweep the rows it finished.
 _INTERRUPTED = "no file was left half-written (finished study stages and sweep rows are kept)"
+
+
+class _EscapingFormatter(logging.Formatter):
+    """Log lines as the terminal may show them: a file's or user's text in a message (a
+    channel name, a path) cannot hide or reorder the line (io.names.escape_hidden)."""
+
+    def format(self, record) -> str:
+        from ribbonopt.io.names import escape_hidden
+
+        return escape_hidden(super().format(record), keep="\n")  # a traceback keeps its lines
 
 
 def _echo(exc) -> str:
