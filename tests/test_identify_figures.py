@@ -49,12 +49,13 @@ def _release(problem):
     return t, q @ s.shapes.T / np.abs(s.shapes).max(), s.channels
 
 
-def _ambient(problem):
-    a = ambient_record(system_from_problem(problem, POSITIONS_M), fs=50.0, duration_s=120.0, seed=1)
+def _ambient(problem, positions_m=POSITIONS_M):
+    a = ambient_record(system_from_problem(problem, positions_m), fs=50.0, duration_s=120.0, seed=1)
     return a.t_s, a.data, a.channels
 
 
 RECORDS = {"hammer": (_hammer, "hammer"), "release": (_release, "release"), "ambient": (_ambient, "ambient"),
+           "ambient_one_channel": (lambda p: _ambient(p, (6.52,)), "ambient"),  # the real record was one
            "forced": (_forced, None)}  # what a forced record is taken for is the classifier's business
 
 

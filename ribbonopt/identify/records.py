@@ -34,12 +34,12 @@ from ribbonopt.identify.readers import printable, read_raw
 __all__ = ["Record", "read_record", "read_records", "clean_record", "UNIT_FACTORS", "parse_unit"]
 
 G0 = 9.80665
-#: Accepted units of acceleration and their factor to m/s².
 #: The largest |acceleration| a record may hold: shock accelerometers reach 10⁵ g, so a
 #: larger value is a unit slip, a wrong column or garbage, not a measurement.
 MAX_ACCELERATION_M_PER_S2 = 1e6
 #: Quality factor of the mains notches: −3 dB width f/Q (1.7 Hz at 50 Hz).
 NOTCH_Q = 30.0
+#: Accepted units of acceleration and their factor to m/s².
 UNIT_FACTORS = {"m/s^2": 1.0, "m/s2": 1.0, "m/s²": 1.0, "ms-2": 1.0, "m s-2": 1.0, "g": G0, "mm/s^2": 1e-3,
                 "mm/s2": 1e-3, "mm/s²": 1e-3, "mg": G0 * 1e-3}
 
