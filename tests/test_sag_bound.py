@@ -62,3 +62,14 @@ def test_a_prestress_that_cannot_hold_the_deck_is_refused(tmp_path):
     assert "p.toml" in msg and "[bridge.prestress_N]" in msg and "0.001" in msg
     assert f"{minimum_prestress_N(W_N, L_M, 1000.0):.4g} N" in msg
     load_problem(_problem(tmp_path, prestress=f"{1.001 * minimum_prestress_N(W_N, L_M, 1000.0)}", k="1000"))
+
+
+def test_at_the_least_prestress_the_model_sags_by_the_limit(tmp_path):
+    """The bound is the model's own: at the least prestress on soft bearings, the chain's
+    equilibrium sags by 1/8 of its span to the few per cent a chain differs from a string."""
+    from ribbonopt.model.analysis import analyse_model
+    from ribbonopt.problem.loader import load_problem
+
+    least = minimum_prestress_N(W_N, L_M, 1000.0)
+    res = analyse_model(load_problem(_problem(tmp_path, prestress=f"{1.001 * least}", k="1000")))
+    assert res.op.midspan_sag_m / L_M == pytest.approx(MAX_SAG_RATIO, rel=0.03)
