@@ -90,7 +90,11 @@ def test_handrail_force_is_virtual_work_of_its_length(bare, rng):
     eps = 1e-6
     fd = np.array([(float(ch.handrail_length(q + eps * e)) - float(ch.handrail_length(q - eps * e))) / (2 * eps)
                    for e in np.eye(ch.n_dof)])
-    np.testing.assert_allclose(lin.B[:, 0], -fd, rtol=1e-6, atol=1e-9)
+    # the difference of two lengths of about 13 m is rounded to a few ulp of 13 m: that over
+    # 2 eps is the central difference's own noise (3e-9; its asymmetry between mirrored
+    # joints shows it), which bounds the absolute agreement
+    noise = 4 * np.finfo(float).eps * float(ch.handrail_length(q)) / (2 * eps)
+    np.testing.assert_allclose(lin.B[:, 0], -fd, rtol=1e-6, atol=noise)
 
 
 def test_handrail_force_first_order_is_moments_at_end_plates():
