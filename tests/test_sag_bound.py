@@ -51,6 +51,13 @@ def test_a_tiny_prestress_on_the_shipped_bearings_is_a_sagged_bridge(tmp_path):
     assert res.op.horizontal_force_N == pytest.approx(h, rel=0.02)
     assert res.op.midspan_sag_m == pytest.approx(W_N * L_M / (8 * h), rel=0.03)
     assert res.op.midspan_sag_m / L_M < MAX_SAG_RATIO
+    # docs/problem-format.md quotes these
+    assert res.op.midspan_sag_m == pytest.approx(0.455, abs=5e-4)
+    assert res.op.horizontal_force_N == pytest.approx(153.9e3, abs=50)
+    assert L_M / res.op.midspan_sag_m == pytest.approx(29, abs=0.5)
+    shipped = analyse_model(load_problem(DEFAULT_PROBLEM))
+    assert L_M / shipped.op.midspan_sag_m == pytest.approx(62, abs=0.5)
+    assert minimum_prestress_N(W_N, L_M, 1000.0) == pytest.approx(42.3e3, abs=50)
 
 
 def test_a_prestress_that_cannot_hold_the_deck_is_refused(tmp_path):
