@@ -24,6 +24,8 @@ MAX_DOCUMENT_BYTES = 64 << 20
 #: seven times the file's size in memory, so a longer recording is split into files.
 MAX_RECORD_BYTES = 512 << 20
 
+#: Non-blocking, so opening a FIFO with no writer returns at once (POSIX); binary on Windows.
+_OPEN_FLAGS = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0) | getattr(os, "O_BINARY", 0)
 _KINDS = ((stat.S_ISFIFO, "a FIFO (named pipe)"), (stat.S_ISCHR, "a character device"),
           (stat.S_ISBLK, "a block device"), (stat.S_ISSOCK, "a socket"))
 
@@ -37,7 +39,7 @@ def _open_regular(path: str | Path, what: str, max_bytes: int) -> tuple[int, int
     non-blocking, so a FIFO with no writer does not hang the open."""
     src = str(path)
     try:
-        fd = os.open(src, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
+        fd = os.open(src, _OPEN_FLAGS)
     except FileNotFoundError:
         raise ProblemError(f"{what} not found", file=src) from None
     except IsADirectoryError:
