@@ -6,13 +6,16 @@ fixed and noted; what is not is refused with :class:`ribbonopt.errors.ProblemErr
 naming the file, the channel and the problem:
 
 * fixed and noted: offset and linear trend; a jittery time column (resampled onto the
-  mean step); a few isolated NaN/Inf samples (interpolated); mains hum at 50/60 Hz and
+  mean step); a few isolated NaN/Inf samples (interpolated); a block of them longer than a
+  tenth of the shortest period analysed (the record is split there, its longest piece kept:
+  identify/gaps.py); mains hum at 50/60 Hz and
   its harmonics (notched); channels in g or mm/s² (converted to m/s²);
 * noted: clipped samples (runs at the channel's extreme; the decay window avoids them);
   an all-zero channel when other channels carry data (it is dropped);
 * refused: an empty record or a single sample, time going backwards or standing still,
   gaps of more than five steps, an unknown unit, more than 1 % non-finite samples, a
-  record where every channel is zero.
+  value beyond any accelerometer (MAX_ACCELERATION_M_PER_S2), a record where every
+  channel is zero.
 """
 
 from __future__ import annotations
@@ -25,14 +28,18 @@ import numpy as np
 import scipy.signal as sig
 
 from ribbonopt.errors import ProblemError
+from ribbonopt.identify.gaps import MAX_GAP_PERIODS, longest_clean_piece, longest_gap_s
 from ribbonopt.identify.readers import printable, read_raw
 
 __all__ = ["Record", "read_record", "read_records", "clean_record", "UNIT_FACTORS", "parse_unit"]
 
 G0 = 9.80665
-#: Accepted units of acceleration and their factor to m/s².
+#: The largest |acceleration| a record may hold: shock accelerometers reach 10⁵ g, so a
+#: larger value is a unit slip, a wrong column or garbage, not a measurement.
+MAX_ACCELERATION_M_PER_S2 = 1e6
 #: Quality factor of the mains notches: −3 dB width f/Q (1.7 Hz at 50 Hz).
 NOTCH_Q = 30.0
+#: Accepted units of acceleration and their factor to m/s².
 UNIT_FACTORS = {"m/s^2": 1.0, "m/s2": 1.0, "m/s²": 1.0, "ms-2": 1.0, "m s-2": 1.0, "g": G0, "mm/s^2": 1e-3,
                 "mm/s2": 1e-3, "mm/s²": 1e-3, "mg": G0 * 1e-3}
 
@@ -77,8 +84,9 @@ def parse_unit(label: str, source: str, channel: str) -> float:
                        f"{', '.join(UNIT_FACTORS)}", file=source, key=printable(channel))
 
 
-def read_records(path: str | Path, *, mains_hz: float | None = None) -> list[Record]:
-    """Every record in a file (an .lvm file may hold several segments), cleaned."""
+def read_records(path: str | Path, *, mains_hz: float | None = None, max_frequency_hz: float | None = None) -> list[Record]:
+    """Every record in a file (an .lvm file may hold several segments), cleaned
+    (``max_frequency_hz``: see :func:`clean_record`)."""
     out = []
     raws = read_raw(path)
     count = len(raws)
@@ -87,13 +95,14 @@ def read_records(path: str | Path, *, mains_hz: float | None = None) -> list[Rec
         raws[k] = None  # a large record is not held twice while it is cleaned
         src = str(path) if count == 1 else f"{path}#segment{k + 1}"
         out.append(clean_record(src, r.t_s, r.data, list(r.channels), list(r.units), mains_hz=mains_hz,
-                                time_resolution_s=r.time_resolution_s, format=r.format, notes=r.notes))
+                                time_resolution_s=r.time_resolution_s, format=r.format, notes=r.notes,
+                                max_frequency_hz=max_frequency_hz))
     return out
 
 
-def read_record(path: str | Path, *, mains_hz: float | None = None) -> Record:
+def read_record(path: str | Path, *, mains_hz: float | None = None, max_frequency_hz: float | None = None) -> Record:
     """The file's one record; a file with several (non-contiguous .lvm segments) is refused here."""
-    recs = read_records(path, mains_hz=mains_hz)
+    recs = read_records(path, mains_hz=mains_hz, max_frequency_hz=max_frequency_hz)
     if len(recs) > 1:
         raise ProblemError(f"the file holds {len(recs)} records (segments that do not continue in time); "
                            "read them with read_records", file=str(path))
@@ -101,12 +110,14 @@ def read_record(path: str | Path, *, mains_hz: float | None = None) -> Record:
 
 
 def clean_record(source: str, t, data, names, units, *, mains_hz: float | None = None, time_resolution_s: float = 0.0,
-                 format: str = "", notes=()) -> Record:
+                 format: str = "", notes=(), max_frequency_hz: float | None = None) -> Record:
     """A record in m/s² on a uniform time base; what was repaired is noted, what cannot be is refused.
 
     ``time_resolution_s`` is the rounding of the file's time values: deviations from a
     uniform grid within it are rounding (the step is then taken from the first and last
-    sample), larger ones are jitter (resampled).
+    sample), larger ones are jitter (resampled). ``max_frequency_hz``: the upper edge of the
+    band to be analysed, which sets the longest gap of missing samples that is interpolated
+    (identify/gaps.py; default: 0.45 of the sample rate).
     """
     t = np.asarray(t, float)
     data = np.asarray(data, float).reshape(t.size, -1) if t.size else np.zeros((0, len(names)))
@@ -144,11 +155,13 @@ def clean_record(source: str, t, data, names, units, *, mains_hz: float | None =
             raise ProblemError(f"channel name {n!r} appears twice; give each column its own name", file=source, key=n)
         seen.add(n)
     factors = [parse_unit(u, source, n) for n, u in zip(names, units)]
+    _check_magnitudes(data, factors, names, units, t, source)
     data = np.array(data, float)  # one contiguous copy, converted in place
     data *= np.asarray(factors)[None, :]
     for n, u in zip(names, units):
         if parse_unit(u, source, n) != 1.0:
             notes.append(f"channel {n}: converted from {u} to m/s²")
+    t, data = _split_at_long_gaps(t, data, step, max_frequency_hz, names, source, notes)
     # non-finite samples: a few isolated ones are interpolated
     for j, n in enumerate(names):
         bad = ~np.isfinite(data[:, j])
@@ -221,6 +234,44 @@ def clean_record(source: str, t, data, names, units, *, mains_hz: float | None =
             notes.append(f"channel {n}: mains hum removed at {', '.join(f'{f:g}' for f in removed)} Hz")
     return Record(source, t, data, tuple(names), tuple(units), tuple(notes), tuple(clipped), format,
                   tuple(sorted(notched)))
+
+
+def _split_at_long_gaps(t, data, step, max_frequency_hz, names, source, notes):
+    """The record's longest piece free of gaps too long to interpolate (identify/gaps.py);
+    what was dropped is noted."""
+    missing = ~np.isfinite(data)
+    if not missing.any():
+        return t, data
+    f_hi = min(max_frequency_hz or math.inf, 0.45 / step)  # the band's upper edge, at most what the rate resolves
+    limit = max(1, int(math.floor(longest_gap_s(f_hi) / step + 1e-9)))
+    (a, b), long = longest_clean_piece(missing, limit)
+    if not long:
+        return t, data
+    if b - a < 2:
+        raise ProblemError("every stretch between the blocks of missing samples is a sample or less", file=source)
+    gaps = "; ".join(f"{t[i]:.6g}–{t[j - 1]:.6g} s ({j - i} samples in "
+                     + ", ".join(names[c] for c in np.flatnonzero(missing[i:j].any(axis=0))) + ")" for i, j in long[:3])
+    more = f" and {len(long) - 3} more" if len(long) > 3 else ""
+    notes.append(f"missing samples {gaps}{more}: longer than {MAX_GAP_PERIODS:g} of the shortest period analysed "
+                 f"({1e3 * longest_gap_s(f_hi):.3g} ms at {f_hi:.4g} Hz; at most {limit} sample{'s' * (limit > 1)} "
+                 "interpolated), so not interpolated; the record is split there and its longest "
+                 f"piece, {t[a]:.6g}–{t[b - 1]:.6g} s, analysed ({t.size - (b - a)} samples left out)")
+    return t[a:b], data[a:b]
+
+
+def _check_magnitudes(data: np.ndarray, factors, names, units, t: np.ndarray, source: str) -> None:
+    """Refuse an acceleration no sensor measures, before any arithmetic on it: a value near
+    1e306 overflows the unit conversion, the squares of the spectra and the SVD (which then
+    fails), with a screenful of RuntimeWarnings on the way."""
+    for j, (n, f) in enumerate(zip(names, factors)):
+        x = data[:, j]
+        too_big = np.abs(x) > MAX_ACCELERATION_M_PER_S2 / f  # NaN compares False: left to the repair below
+        if too_big.any():
+            i = int(np.argmax(too_big))
+            raise ProblemError(f"sample {i + 1} (at {t[i]:.6g} s) is {x[i]:.4g} {printable(units[j])}, beyond any "
+                               f"accelerometer; allowed |a| up to {MAX_ACCELERATION_M_PER_S2:g} m/s² "
+                               f"({int(too_big.sum())} samples beyond it): check the unit and the column",
+                               file=source, key=n)
 
 
 def _psd_for_lines(x: np.ndarray, fs: float) -> tuple[np.ndarray, np.ndarray]:
