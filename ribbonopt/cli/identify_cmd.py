@@ -13,15 +13,24 @@ def _methods():
     return IDENTIFICATION_METHODS
 
 
+def _kinds():
+    from ribbonopt.identify.classify import KINDS
+
+    return tuple(KINDS)
+
+
 def register(sub) -> None:
     p = sub.add_parser("identify", help="fit stiffness to measured frequencies and damping to free-decay records")
     p.add_argument("problem")
     p.add_argument("--record", "--decay", dest="decay", nargs="+", default=[], metavar="FILE",
-                   help="measurement records: hammer, release or ambient (CSV, LabVIEW .lvm/.tdms, UFF 58)")
+                   help="measurement records: hammer, release, forced or ambient (CSV, LabVIEW .lvm/.tdms, UFF 58)")
     p.add_argument("--band", metavar="LOW:HIGH", type=_band,
                    help="band (Hz) the modes are looked for in (default: [identification] band_hz, 0.5:40)")
     p.add_argument("--method", choices=_methods(),
-                   help="decay analysis, SSI-cov, or auto: decay where the record holds one (default: [identification])")
+                   help="decay analysis, SSI-cov, or auto: both where both apply, per mode the one the record's kind calls for "
+                        "(default: [identification])")
+    p.add_argument("--kind", choices=("auto", *_kinds()), default="auto",
+                   help="record kind: told from the signal (auto, the default), or hammer, release, forced, ambient")
     p.add_argument("--configuration", help="measured frequencies to fit (default: [identification] or compare_with)")
     p.add_argument("--channel", help="analyse only this channel of each record")
     p.add_argument("--no-figures", action="store_true", help="write no figures (the JSON results only; faster)")
@@ -50,7 +59,8 @@ def run(args) -> int:
         task = prog.add_task("identification", total=None)
         res = write_identification(problem, folder, args.decay, figures=not args.no_figures,
                                    progress=lambda s: prog.update(task, description=s), configuration=args.configuration,
-                                   channel=args.channel, band_hz=args.band, method=args.method)
+                                   channel=args.channel, band_hz=args.band, method=args.method,
+                                   kind=args.kind)
     out = folder / "identification"
     js = json_safe(res.to_json())
     if args.json:
@@ -79,6 +89,9 @@ def run(args) -> int:
             t.add_row(f"{m.frequency_hz:.4f}", f"[{m.frequency_ci95_hz[0]:.4f}, {m.frequency_ci95_hz[1]:.4f}]", zeta, zci,
                       m.method, "unpaired" if p.model_mode is None else str(p.model_mode))
         con.print(t)
+        if an.classification is not None:
+            con.print(f"  kind: {an.kind} ({'given' if an.classification.source == 'given' else 'from the signal'}): "
+                      f"{escape(an.classification.reason)}")
     if res.modal_damping:
         t = Table(title="modal damping written into the problem file")
         for c in ("mode", "f (Hz)", "ζ (%)", "95 % interval", "estimates"):

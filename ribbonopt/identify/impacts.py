@@ -1,4 +1,5 @@
-"""What kind of record it is, where its impacts are, and how loud its noise is.
+"""Where a record's impacts are, whether it starts with a release, and how loud its noise is
+(what kind of record it is: :mod:`~ribbonopt.identify.classify`).
 
 * **Impacts** (hammer, heel drop): the high-passed record, each channel scaled by its
   median level, jumps within 10 ms to at least six times its rms over the preceding
@@ -9,7 +10,6 @@
 * **Release**: no impact, but the band level peaks in the first 30 % of the record and
   the tenth after the peak stands 10 dB above the last quarter (a sandbag released, a
   person stopping).
-* **Ambient**: neither; the response is stationary, and the record holds no free decay.
 * **Noise floor in a band**: the band-passed rms before the first impact where 0.5 s of
   quiet exists; else the noise density of the record's last quarter around the band,
   the found modes' spectral lines taken out (:func:`noise_floor`).
@@ -23,12 +23,12 @@ import numpy as np
 import scipy.signal as sig
 from scipy.ndimage import maximum_filter1d, uniform_filter1d
 
-__all__ = ["Excitation", "detect_excitation", "noise_floor", "band_rms_envelope"]
+__all__ = ["Excitation", "detect_impacts", "detect_release", "noise_floor", "band_rms_envelope"]
 
 
 @dataclass(frozen=True)
 class Excitation:
-    kind: str  # "hammer", "release" or "ambient"
+    kind: str  # "hammer", "release", "forced" (a free tail may follow) or "ambient"
     onsets: tuple[int, ...]  # sample index of each impact (or the release)
     peaks_m_per_s2: tuple[float, ...]  # largest |acceleration| over the channels within 20 ms of each onset
     fs: float
@@ -51,8 +51,8 @@ def band_rms_envelope(x: np.ndarray, fs: float, band: tuple[float, float], windo
     return np.sqrt(uniform_filter1d(xb**2, w, axis=0, mode="nearest"))
 
 
-def detect_excitation(y: np.ndarray, fs: float, band: tuple[float, float]) -> Excitation:
-    """Impacts, a release, or neither, in a record y (n, channels) in m/s²."""
+def detect_impacts(y: np.ndarray, fs: float, band: tuple[float, float]) -> tuple[list[int], list[float]]:
+    """Sample index and peak |acceleration| (within 20 ms) of every impulse in y (n, channels)."""
     n = y.shape[0]
     yh = _highpass(y, fs, max(0.5 * band[0], 0.05))
     scale = np.median(np.abs(yh), axis=0)
@@ -80,11 +80,16 @@ def detect_excitation(y: np.ndarray, fs: float, band: tuple[float, float]) -> Ex
             continue  # broadband but nothing rings in the band: a DC step or a spike
         onsets.append(int(s))
         peaks.append(float(np.max(np.abs(y[s:min(n, s + int(0.02 * fs))]))))
-    if onsets:
-        return Excitation("hammer", tuple(onsets), tuple(peaks), fs)
-    # a release: the band level peaks early, and the tenth of the record after the peak
-    # stands 10 dB above its last quarter (single 1 s windows of a stationary response
-    # scatter by more than 10 dB, so whole stretches are compared)
+    return onsets, peaks
+
+
+def detect_release(y: np.ndarray, fs: float, band: tuple[float, float]) -> tuple[int, float] | None:
+    """(sample, peak) of a release: the band level peaks in the first 30 % of the record and
+    the tenth of the record after the peak stands 10 dB above its last quarter (single 1 s
+    windows of a stationary response scatter by more than 10 dB, so whole stretches are
+    compared); None otherwise."""
+    n = y.shape[0]
+    yh = _highpass(y, fs, max(0.5 * band[0], 0.05))
     env1 = np.sqrt(np.sum(band_rms_envelope(yh, fs, band, 1.0) ** 2, axis=1))
     edge = int(min(1.0 * fs, n // 10))
     body = env1[edge:n - edge] if n > 2 * edge + 2 else env1
@@ -93,8 +98,8 @@ def detect_excitation(y: np.ndarray, fs: float, band: tuple[float, float]) -> Ex
         early = np.sqrt(np.mean(env1[kmax:kmax + max(1, n // 10)] ** 2))
         late = np.sqrt(np.mean(env1[-max(1, n // 4):] ** 2))
         if early > 10 ** (10 / 20) * late:
-            return Excitation("release", (kmax,), (float(np.max(np.abs(y[kmax]))),), fs)
-    return Excitation("ambient", (), (), fs)
+            return kmax, float(np.max(np.abs(y[kmax])))
+    return None
 
 
 def noise_floor(x: np.ndarray, x_band: np.ndarray, fs: float, exc: Excitation, band: tuple[float, float],

@@ -223,7 +223,7 @@ def _channel_positions(problem: Problem, rec: Record) -> list[float] | None:
 
 
 def identify(problem: Problem, record_files=(), *, configuration: str | None = None, channel: str | None = None,
-             band_hz=None, method: str | None = None, progress=None) -> IdentificationResult:
+             band_hz=None, method: str | None = None, progress=None, kind: str = "auto") -> IdentificationResult:
     """Fit stiffness to the problem's measured frequencies and find, estimate and pair
     the modes of every record.
 
@@ -240,6 +240,8 @@ def identify(problem: Problem, record_files=(), *, configuration: str | None = N
         Band (Hz) the modes are looked for in (default ``[identification] band_hz``).
     method : {"auto", "decay", "ssi"}, optional
     progress : callable(str), optional
+    kind : {"auto", "hammer", "release", "forced", "ambient"}, optional
+        The records' kind; "auto" tells it from each record's signal.
     """
     say = progress or (lambda s: None)
     spec = problem.identification
@@ -279,7 +281,7 @@ def identify(problem: Problem, record_files=(), *, configuration: str | None = N
             warnings += [f"{rec.source}: {n}" for n in rec.notes]
             say(f"finding the modes of {rec.source}")
             an = analyse_record(rec, band_hz=band, method=how, mains_hz=spec.mains_hz,
-                                channels=[channel] if channel else None)
+                                channels=[channel] if channel else None, kind=kind)
             analyses.append(an)
             warnings += [f"{rec.source}: {n}" for n in an.notes]
             pos = _channel_positions(problem, rec)

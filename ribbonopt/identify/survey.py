@@ -3,26 +3,35 @@
 1. The record is band-limited: baseline drift and DC steps far below the band are
    removed by a zero-phase high-pass at a quarter of the band's lower edge, and the record is
    decimated to about four times the band's upper edge.
-2. Its excitation is recognised (:mod:`~ribbonopt.identify.impacts`): hammer impacts,
-   a release, or ambient.
+2. Its kind is told from the signal (:mod:`~ribbonopt.identify.classify`: hammer,
+   release, forced, ambient, from impulsiveness, the envelope's decay after each impulse
+   and stationarity), or given (``kind``); with it, the stretches where the structure
+   vibrates freely. A decay estimate comes from those stretches only.
 3. **Modes are found in the data**, all channels together, never by looking where the
    model expects them: SSI-cov with automatic selection of the stable poles
-   (:mod:`~ribbonopt.identify.ssi`) on the free part of a decay or on the whole ambient
-   record; the singular values of the spectral matrix (FDD) as a second opinion beside
-   each mode, and the picture in the report.
-4. **Estimates.** Decay records: every mode in every impact and every channel where its
-   shape is at least 0.2 of its largest value and it stands 10 × above the noise gets the paper's log decrement and a damped-sine fit in
-   its own band and window (from three periods after the impact to where its envelope
-   meets the in-band noise floor, or the next impact); the fits combine by inverse
-   variance over channels and impacts. Where f or ζ drift with amplitude, f(a) and ζ(a)
-   are reported and the intervals widened to the drift. Ambient records: the SSI
-   estimates, with intervals from the spread over blocks of the record.
+   (:mod:`~ribbonopt.identify.ssi`) on the whole record and on the free part; the
+   singular values of the spectral matrix (FDD) as a second opinion beside each mode,
+   and the picture in the report. Lightly damped poles on the harmonics of one
+   fundamental are the excitation's lines (a motor, a roller, a pacing), not modes.
+4. **Estimates.** Free stretches: every mode in every stretch and every channel where its
+   shape is at least 0.2 of its largest value and it stands 10 × above the noise gets
+   the paper's log decrement and a damped-sine fit in its own band and window (from
+   three periods after the impact to where its envelope meets the in-band noise floor,
+   or the next impact); the fits combine by inverse variance over channels and impacts.
+   Where f or ζ drift with amplitude, f(a) and ζ(a) are reported and the intervals
+   widened to the drift. SSI-cov over the whole record: intervals from the spread over
+   blocks of the record.
+5. **Both, per mode** (``method="auto"``): where both analyses apply, each mode carries
+   the estimate the record's kind calls for (decay on hammer and release records, SSI-cov
+   on forced and ambient ones), the other's figure and the reason
+   (:func:`merge_estimates`); a mode SSI-cov finds stable that the decay analysis misses
+   or cannot estimate is reported from SSI-cov, marked ``ssi_only``.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import scipy.signal as sig
@@ -30,15 +39,19 @@ import scipy.signal as sig
 from ribbonopt.errors import ProblemError
 from ribbonopt.identify.amplitude import AmplitudeDependence, amplitude_dependence
 from ribbonopt.identify.decay import DecayError, ModalEstimate, bandpass, damped_sine_fit, log_decrement
-from ribbonopt.identify.impacts import Excitation, detect_excitation, noise_floor
+from ribbonopt.identify.classify import KINDS, RecordKind, classify_record
+from ribbonopt.identify.impacts import Excitation, noise_floor
 from ribbonopt.identify.records import NOTCH_Q, Record
 from ribbonopt.identify.spectra import SpectralMatrix, SpectralPeak, decimate_to_band, fdd_peaks, mains_lines, spectral_matrix
-from ribbonopt.identify.ssi import SSIMode, SSIResult, ssi_cov
+from ribbonopt.identify.ssi import SSIMode, SSIResult, mac, ssi_cov
 from ribbonopt.problem.schema import IDENTIFICATION_METHODS, IdentificationSpec
 
-__all__ = ["mode_band", "DecayEstimate", "MeasuredMode", "RecordAnalysis", "analyse_record", "METHODS", "DEFAULT_BAND_HZ"]
+__all__ = ["mode_band", "DecayEstimate", "MeasuredMode", "RecordAnalysis", "analyse_record", "METHODS", "DEFAULT_BAND_HZ",
+           "KINDS", "merge_estimates", "excitation_lines"]
 
 METHODS = IDENTIFICATION_METHODS
+#: Record kinds whose free vibration the decay analysis is made for.
+FREE_KINDS = ("hammer", "release")
 #: Footbridge vibration that people feel and that loads excite lies below 40 Hz, and
 #: 40 Hz stays clear of 50/60 Hz mains; the default does not depend on the model.
 DEFAULT_BAND_HZ = IdentificationSpec().band_hz
@@ -78,6 +91,9 @@ class MeasuredMode:
     decays: tuple[DecayEstimate, ...] = field(default=())
     amplitude: AmplitudeDependence | None = None
     problem: str = ""
+    other: dict | None = None  # the other analysis's estimate of the same mode (method, f, ζ, intervals)
+    reason: str = ""  # why this estimate is the one used
+    ssi_only: bool = False  # found stable by SSI-cov and not estimated by the decay analysis
 
     @property
     def estimated(self) -> bool:
@@ -90,14 +106,14 @@ class MeasuredMode:
                 "method": self.method, "shape": self.shape.tolist(), "ssi": None if self.ssi is None else self.ssi.to_json(),
                 "fdd_hz": self.fdd_hz, "decays": [d.to_json() for d in self.decays],
                 "amplitude_dependence": None if self.amplitude is None else self.amplitude.to_json(),
-                "problem": self.problem}
+                "problem": self.problem, "other_method": self.other, "reason": self.reason, "ssi_only": self.ssi_only}
 
 
 @dataclass(frozen=True)
 class RecordAnalysis:
     record: Record
-    kind: str  # hammer / release / ambient
-    method: str  # decay / ssi / fdd
+    kind: str  # hammer / release / forced / ambient (classify.KINDS)
+    method: str  # the analysis the record's kind calls for: decay / ssi / fdd
     band_hz: tuple[float, float]
     excitation: Excitation
     analysed_from_s: float
@@ -108,9 +124,15 @@ class RecordAnalysis:
     mains_hz: tuple[float, ...]
     noise_source: str
     notes: tuple[str, ...]
+    classification: RecordKind | None = None
+    methods: tuple[str, ...] = ()  # the analyses run: decay and/or ssi (auto: both where both apply)
+    ssi_other: SSIResult | None = None  # auto: the SSI-cov run that is not ``ssi`` (whole record or free part)
 
     def to_json(self) -> dict:
-        return {"file": self.record.source, "kind": self.kind, "method": self.method, "band_hz": list(self.band_hz),
+        cls = self.classification
+        return {"file": self.record.source, "kind": self.kind, "method": self.method, "methods": list(self.methods),
+                "kind_from": None if cls is None else cls.to_json(self.record.sample_rate_hz),
+                "band_hz": list(self.band_hz),
                 "impacts_s": list(self.excitation.times_s) if self.kind == "hammer" else [],
                 "impact_peaks_m_per_s2": list(self.excitation.peaks_m_per_s2) if self.kind == "hammer" else [],
                 "analysed_from_s": self.analysed_from_s, "noise_floor_from": self.noise_source,
@@ -129,8 +151,11 @@ def _check_band(band, fs, source):
 
 
 def analyse_record(rec: Record, *, band_hz=DEFAULT_BAND_HZ, method: str = "auto", mains_hz: float | None = None,
-                   channels=None) -> RecordAnalysis:
-    """Find and estimate the modes of one record (see the module's description)."""
+                   channels=None, kind: str = "auto") -> RecordAnalysis:
+    """Find and estimate the modes of one record (see the module's description).
+
+    ``kind``: "auto" (told from the signal, :mod:`~ribbonopt.identify.classify`) or one
+    of :data:`~ribbonopt.identify.classify.KINDS`."""
     if method not in METHODS:
         raise ProblemError(f"method {method!r}; allowed: {', '.join(METHODS)}", key="method")
     names = list(channels or rec.channels)
@@ -150,57 +175,188 @@ def analyse_record(rec: Record, *, band_hz=DEFAULT_BAND_HZ, method: str = "auto"
     # drift and DC steps far below the band, then the band only
     sos = sig.butter(2, 0.25 * lo, btype="highpass", fs=fs, output="sos")
     y = sig.sosfiltfilt(sos, y, axis=0)
-    exc = detect_excitation(y, fs, (lo, hi))
-    kind = exc.kind
-    if method == "decay" and kind == "ambient":
-        raise ProblemError("the record holds no free decay (no impact, no release; its response is stationary): "
-                           "analyse it as an ambient record with --method ssi", file=rec.source, key="method")
-    use = method if method in ("ssi", "fdd") else ("ssi" if kind == "ambient" else "decay")
-    # the free part: from just after the first impact (or the release) on
-    start = 0
-    if use == "decay" and exc.onsets:
-        start = min(exc.onsets[0] + int(max(0.05, 2.0 / lo) * fs) if kind == "hammer" else exc.onsets[0],
-                    y.shape[0] - int(fs))
-    yd, fsd = decimate_to_band(y[start:], fs, hi)
-    T = yd.shape[0] / fsd
-    res = 16.0 / T if use != "decay" else 1.0 / T  # ambient: average; a decay's periodogram is smooth already
-    spec = spectral_matrix(yd, fsd, (lo, hi), resolution_hz=res)
+    cls = classify_record(y, fs, (lo, hi), kind=kind, source=rec.source)
+    notes += cls.notes
+    exc, kind, free = cls.excitation, cls.kind, cls.free
+    if method == "decay" and not free:
+        raise ProblemError(f"the record holds no free decay (a {kind} record: {cls.reason}): analyse it with "
+                           "--method ssi", file=rec.source, key="method")
     mains = tuple(mains_lines(lo, hi, mains_hz))
-    peaks = tuple(fdd_peaks(spec, min_prominence_db=10.0 if use == "decay" else 6.0, exclude_hz=mains))
-    ssi = ssi_cov(yd, fsd, band_hz=(lo, hi), blocks=8 if use == "ssi" else 0)
-    if use == "fdd":  # the SSI above stays for the stabilisation diagram of the report
+    run_decay = method == "decay" or (method == "auto" and bool(free))
+    primary = "decay" if (method == "decay" or (method == "auto" and kind in FREE_KINDS and free)) else \
+        ("fdd" if method == "fdd" else "ssi")
+    whole = None
+    if method in ("ssi", "fdd", "auto"):
+        yd, fsd = decimate_to_band(y, fs, hi)
+        spec_w = spectral_matrix(yd, fsd, (lo, hi), resolution_hz=16.0 * fsd / yd.shape[0])
+        peaks_w = tuple(fdd_peaks(spec_w, min_prominence_db=6.0, exclude_hz=mains))
+        ssi_w = ssi_cov(yd, fsd, band_hz=(lo, hi), blocks=8)
+        whole = (spec_w, peaks_w, ssi_w, _modes_of(ssi_w, mains, rec, notes, spec_w, peaks_w))
+    if method == "fdd":  # the SSI above stays for the stabilisation diagram of the report
         from ribbonopt.identify.half_power import half_power_modes
 
+        spec, peaks, ssi, _ = whole
         out = [MeasuredMode(m.frequency_hz, m.zeta, m.frequency_ci95_hz, m.zeta_ci95, "fdd_half_power", m.shape, None,
                             m.frequency_hz, problem=m.problem) for m in half_power_modes(spec, list(peaks))]
-        return RecordAnalysis(rec, kind, use, (lo, hi), exc, start / fs, spec, peaks, ssi, tuple(out), mains, "",
-                              tuple(notes))
-    ssi_modes = []
+        return RecordAnalysis(rec, kind, "fdd", (lo, hi), exc, 0.0, spec, peaks, ssi, tuple(out), mains, "",
+                              tuple(notes), cls, ("fdd",))
+    decay_out, noise_src, part = [], "", None
+    if run_decay:
+        start = min(free[0][0] + (int(max(0.05, 2.0 / lo) * fs) if exc.kind == "hammer" else 0), y.shape[0] - int(fs))
+        yf, fsf = decimate_to_band(y[start:], fs, hi)
+        spec_f = spectral_matrix(yf, fsf, (lo, hi), resolution_hz=fsf / yf.shape[0])  # a decay's periodogram is smooth
+        peaks_f = tuple(fdd_peaks(spec_f, min_prominence_db=10.0, exclude_hz=mains))
+        ssi_f = ssi_cov(yf, fsf, band_hz=(lo, hi), blocks=0)
+        cands = _modes_of(ssi_f, mains, rec, notes, spec_f, peaks_f)
+        if whole is not None:  # the decay analysis also tries every mode SSI finds in the whole record
+            cands += [c for c in whole[3] if all(abs(c[0] / d[0] - 1) > 0.02 for d in cands)]
+            cands.sort(key=lambda c: c[0])
+        decay_out, noise_src = _decay_estimates(rec, y, names, exc, free, cands, (lo, hi))
+        part = (spec_f, peaks_f, ssi_f, start)
+    if method == "decay":
+        spec, peaks, ssi, start = part
+        out = decay_out
+    elif method == "ssi" or not run_decay:
+        spec, peaks, ssi, _ = whole
+        start = 0
+        out = [_from_ssi(m, fdd) for _, m, fdd, _ in whole[3]]
+    else:
+        out = merge_estimates(kind, decay_out, [_from_ssi(m, fdd) for _, m, fdd, _ in whole[3]], len(names), notes)
+        spec, peaks, ssi, start = part if primary == "decay" else (*whole[:3], 0)
+    methods = tuple(x for x, on in (("decay", run_decay), ("ssi", whole is not None)) if on)
+    return RecordAnalysis(rec, kind, primary, (lo, hi), exc, start / fs, spec, peaks, ssi, tuple(out), mains, noise_src,
+                          tuple(notes), cls, methods, None if part is None or whole is None else
+                          (whole[2] if primary == "decay" else part[2]))
+
+
+def _from_ssi(m: SSIMode, fdd) -> MeasuredMode:
+    return MeasuredMode(m.frequency_hz, m.zeta, m.frequency_ci95_hz, m.zeta_ci95, "ssi_cov", m.shape, m, fdd)
+
+
+def _modes_of(ssi: SSIResult, mains, rec, notes, spec, peaks) -> list:
+    """(frequency, SSI mode, FDD peak or None, shape) of the SSI modes that are modes: not
+    mains hum, not in a mains notch, not a harmonic of the excitation."""
+    kept = []
     for m in ssi.modes:
         hum = [e for e in mains if abs(m.frequency_hz - e) < 0.2 and m.zeta <= 5e-4]
         cut = [e for e in rec.notched_hz if abs(m.frequency_hz - e) < 2 * e / NOTCH_Q]
         if hum:
-            notes.append(f"an undamped SSI pole at {m.frequency_hz:.4g} Hz is mains hum ({hum[0]:g} Hz), not a mode")
+            _note(notes, f"an undamped SSI pole at {m.frequency_hz:.4g} Hz is mains hum ({hum[0]:g} Hz), not a mode")
         elif cut:
             # the notch took this part of the spectrum out: what SSI finds there is the notch
-            notes.append(f"an SSI pole at {m.frequency_hz:.4g} Hz lies in the notch of the mains line at {cut[0]:g} Hz: "
-                         "not taken as a mode (a mode there cannot be identified from this record)")
+            _note(notes, f"an SSI pole at {m.frequency_hz:.4g} Hz lies in the notch of the mains line at {cut[0]:g} Hz: "
+                  "not taken as a mode (a mode there cannot be identified from this record)")
         else:
-            ssi_modes.append(m)
-    modes = []
-    for m in ssi_modes:
+            kept.append(m)
+    lines = excitation_lines([m.frequency_hz for m in kept], [m.zeta for m in kept])
+    if lines:
+        f0, idx = lines
+        _note(notes, f"SSI poles at {', '.join(f'{kept[i].frequency_hz:.4g}' for i in idx)} Hz (ζ under "
+              f"{100 * LINE_ZETA:g} %) are harmonics of {f0:.4g} Hz: lines of the excitation, not modes")
+        kept = [m for i, m in enumerate(kept) if i not in idx]
+    out = []
+    for m in kept:
         near = [p.frequency_hz for p in peaks if abs(p.frequency_hz - m.frequency_hz) <= max(2 * spec.resolution_hz,
-                                                                                               0.02 * m.frequency_hz)]
-        modes.append((m.frequency_hz, m, near[0] if near else None, m.shape))
-    modes.sort(key=lambda m: m[0])
-    noise_src = ""
-    if use == "ssi":
-        out = [MeasuredMode(m.frequency_hz, m.zeta, m.frequency_ci95_hz, m.zeta_ci95, "ssi_cov", m.shape, m, fdd)
-               for _, m, fdd, _ in modes]
+                                                                                              0.02 * m.frequency_hz)]
+        out.append((m.frequency_hz, m, near[0] if near else None, m.shape))
+    out.sort(key=lambda m: m[0])
+    return out
+
+
+def _note(notes: list, text: str) -> None:
+    if text not in notes:
+        notes.append(text)
+
+
+#: Poles this lightly damped that fall on the harmonics of one fundamental are excitation.
+LINE_ZETA = 0.005
+
+
+def excitation_lines(freqs_hz, zetas, *, tol: float = 0.005, max_harmonic: int = 8, min_lines: int = 3):
+    """(fundamental Hz, indices) of the lightly damped poles (ζ < :data:`LINE_ZETA`) that sit
+    within ``tol`` of integer multiples of one fundamental (at least 1 Hz, ``min_lines``
+    or more of them): a rotating machine's, a roller's or a pacing's harmonics; None if none."""
+    low = [i for i, z in enumerate(zetas) if z < LINE_ZETA]
+    best = None
+    for i in low:
+        for h in range(1, max_harmonic + 1):
+            f0 = freqs_hz[i] / h
+            if f0 < 1.0:
+                break
+            on = [j for j in low if abs(freqs_hz[j] / f0 - round(freqs_hz[j] / f0)) * f0 < tol * freqs_hz[j]
+                  and 1 <= round(freqs_hz[j] / f0) <= max_harmonic]
+            if len(on) >= min_lines and (best is None or len(on) > len(best[1])):
+                best = (f0, on)
+    return best
+
+
+def merge_estimates(kind: str, decay: list, ssi: list, channels: int, notes: list | None = None) -> list:
+    """Per mode, the decay analysis's and SSI-cov's estimates side by side, one of them used.
+
+    Modes pair one to one, closest first (within 2 % and, with two channels or more, MAC
+    above 0.8). A mode both give: where their damping intervals overlap, the one the
+    record's kind calls for (decay on hammer and release records, SSI on forced and
+    ambient ones); where they do not, the same, with both figures and the reason. A mode
+    only SSI finds stable (or the decay analysis could not estimate) is reported from
+    SSI, marked. A mode only the decay analysis finds within 3 % of a paired one is that
+    mode at another amplitude (a drifting mode splits into poles in the free part's
+    SSI): it is left out, with a note."""
+    pairs = []
+    for i, d in enumerate(decay):
+        for j, s in enumerate(ssi):
+            df = abs(s.frequency_hz / d.frequency_hz - 1)
+            if df < 0.02 and (channels < 2 or float(mac(s.shape[:, None], d.shape[:, None])[0, 0]) > 0.8):
+                pairs.append((df, i, j))
+    match: dict[int, int] = {}
+    for _, i, j in sorted(pairs):
+        if i not in match and j not in match.values():
+            match[i] = j
+    out = [_choose(kind, decay[i], ssi[j]) for i, j in sorted(match.items())]
+    paired_hz = [d.frequency_hz for d in out]
+    for i, d in enumerate(decay):
+        if i in match:
+            continue
+        near = [f for f in paired_hz if abs(d.frequency_hz / f - 1) < 0.03]
+        if near:
+            if notes is not None:
+                notes.append(f"the decay analysis's pole at {d.frequency_hz:.4g} Hz is the mode at {near[0]:.4g} Hz at "
+                             "another amplitude (SSI-cov over the whole record has one pole there): not a mode of its own")
+            continue
+        out.append(replace(d, reason="found by the decay analysis only; SSI-cov over the whole record has no stable "
+                                     "pole there"))
+    for j, s in enumerate(ssi):
+        if j not in match.values():
+            out.append(replace(s, reason="stable in SSI-cov; the decay analysis did not find it", ssi_only=True))
+    return sorted(out, key=lambda m: m.frequency_hz)
+
+
+def _figure(m: MeasuredMode) -> dict:
+    f = lambda v: None if not math.isfinite(v) else v  # noqa: E731
+    return {"method": m.method, "frequency_hz": f(m.frequency_hz), "zeta": f(m.zeta),
+            "frequency_ci95_hz": [f(v) for v in m.frequency_ci95_hz], "zeta_ci95": [f(v) for v in m.zeta_ci95]}
+
+
+def _choose(kind: str, d: MeasuredMode, s: MeasuredMode) -> MeasuredMode:
+    if not d.estimated:
+        return replace(s, decays=d.decays, reason=f"from SSI-cov: the decay analysis gave no estimate ({d.problem})",
+                       ssi_only=True)
+    use_decay = kind in FREE_KINDS
+    assumption = ("the structure vibrates freely after the impulses or the release, as the decay analysis assumes; "
+                  "SSI-cov assumes a stationary broadband excitation" if use_decay else
+                  "the excitation is sustained, as SSI-cov assumes; the decay analysis had only a free tail")
+    (a, b), (c, e) = d.zeta_ci95, s.zeta_ci95
+    if not all(math.isfinite(v) for v in (a, b, c, e)):
+        why = ("SSI-cov has no interval here (the record is too short for its estimate over blocks)"
+               if math.isfinite(a) and math.isfinite(b) else "the decay analysis has no interval")
+    elif b >= c and e >= a:
+        why = "the two agree within their 95 % intervals"
     else:
-        out, noise_src = _decay_estimates(rec, y, names, exc, modes, (lo, hi))
-    return RecordAnalysis(rec, kind, use, (lo, hi), exc, start / fs, spec, peaks, ssi, tuple(out), mains, noise_src,
-                          tuple(notes))
+        why = (f"the two disagree beyond their 95 % intervals (decay ζ {100 * d.zeta:.3g} %, SSI-cov ζ "
+               f"{100 * s.zeta:.3g} %)")
+    chosen, other = (d, s) if use_decay else (s, d)
+    reason = f"{why}; {'decay analysis' if use_decay else 'SSI-cov'} used on a {kind} record: {assumption}"
+    return replace(chosen, ssi=s.ssi, fdd_hz=d.fdd_hz if d.fdd_hz is not None else s.fdd_hz, decays=d.decays,
+                   amplitude=d.amplitude, other=_figure(other), reason=reason)
 
 
 def mode_band(f: float, freqs: list[float]) -> tuple[float, float]:
@@ -213,7 +369,7 @@ def mode_band(f: float, freqs: list[float]) -> tuple[float, float]:
     return lo, hi
 
 
-def _decay_estimates(rec, y, names, exc: Excitation, modes, band):
+def _decay_estimates(rec, y, names, exc: Excitation, free, modes, band):
     # decays are estimated at about eight times the band's top, not at the hammer's kHz
     fs0 = rec.sample_rate_hz
     y, fs = decimate_to_band(y, fs0, 2 * band[1])
@@ -221,6 +377,9 @@ def _decay_estimates(rec, y, names, exc: Excitation, modes, band):
     t = rec.t_s[0] + np.arange(y.shape[0]) / fs
     n = y.shape[0]
     exc = Excitation(exc.kind, tuple(i // q for i in exc.onsets), exc.peaks_m_per_s2, fs)
+    # free stretches only, each numbered by its impulse (or 1: the release, the free tail)
+    stretches = [(exc.onsets.index(a // q) + 1 if a // q in exc.onsets else k + 1, a // q, min(b // q, n))
+                 for k, (a, b) in enumerate(free)]
     freqs = [m[0] for m in modes]
     shapes = [m[3] for m in modes]
     clipped_until = 0
@@ -230,12 +389,10 @@ def _decay_estimates(rec, y, names, exc: Excitation, modes, band):
             if mask.any():
                 clipped_until = max(clipped_until, int(np.flatnonzero(mask).max()) // q + int(0.05 * fs))
     noise_src = ""
-    onsets = list(exc.onsets) or [0]
     ests: list[list[DecayEstimate]] = [[] for _ in modes]
     best_amp: list = [None] * len(modes)
     analysable = [i for i, f0 in enumerate(freqs) if mode_band(f0, freqs)[1] < 0.45 * fs]
-    for k, on in enumerate(onsets):
-        nxt = onsets[k + 1] if k + 1 < len(onsets) else n
+    for k, on, nxt in stretches:
         for j, c in enumerate(names):
             found = {}
             for i in analysable:
@@ -245,7 +402,7 @@ def _decay_estimates(rec, y, names, exc: Excitation, modes, band):
                 if got is None:
                     continue
                 if isinstance(got, str):
-                    ests[i].append(DecayEstimate(k + 1, c, None, None, got))
+                    ests[i].append(DecayEstimate(k, c, None, None, got))
                     continue
                 found[i] = got
                 noise_src = got[5]
@@ -266,7 +423,7 @@ def _mode_window(t, x, fs, exc, on, nxt, freqs, i, clipped_until):
     n = x.size
     xb = bandpass(x, fs, f0, band=mb)
     floor, src = noise_floor(x, xb, fs, exc, mb, freqs)
-    i0 = on + int(max(0.02, 3 * period) * fs) if exc.kind == "hammer" else on + int(period * fs)
+    i0 = on + int(max(0.02, 3 * period) * fs) if exc.kind in ("hammer", "forced") else on + int(period * fs)
     i0 = max(i0, clipped_until if clipped_until > on else 0)
     edge = int(max(4 * period, 4 / (mb[1] - mb[0])) * fs)  # the zero-phase band-pass rings ~1/bandwidth at the end
     if i0 >= min(nxt, n) - 8:
@@ -324,7 +481,7 @@ def _joint_fit(t, x, found, freqs, shapes, j, band, k, c, ests, best_amp):
                 prob, ft = f"the damped-sine fit gave f = {ft.frequency_hz:.4g} Hz, ζ = {ft.zeta:.3g}", None
         except DecayError as e:
             prob, ft = str(e), None
-        ests[i].append(DecayEstimate(k + 1, c, None if isinstance(ld, str) else ld, ft, prob))
+        ests[i].append(DecayEstimate(k, c, None if isinstance(ld, str) else ld, ft, prob))
         if ft is not None and (best_amp[i] is None or amp > best_amp[i][0]):
             best_amp[i] = (amp, j, (i0, i1), floor)
 

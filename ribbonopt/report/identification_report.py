@@ -41,16 +41,40 @@ def _ci(ci, scale=1.0, digits=4) -> str:
     return f"[{scale * lo:.{digits}g}, {scale * hi:.{digits}g}]"
 
 
+def _kind_words(an) -> str:
+    """The record's kind, where it was told from, and the figures that told it."""
+    exc = an.excitation
+    what = {"hammer": f"hammer test, {len(exc.onsets)} impact(s) at " + ", ".join(f"{t:.3f} s" for t in exc.times_s)
+                      + " (peaks " + ", ".join(f"{p:.3g}" for p in exc.peaks_m_per_s2) + " m/s²)",
+            "release": "free decay after a release" + (f" at {exc.times_s[0]:.2f} s" if exc.onsets else ""),
+            "forced": "forced vibration (sustained excitation)",
+            "ambient": "ambient (operational) record: no free decay"}.get(an.kind, an.kind)
+    cls = an.classification
+    if cls is None:
+        return what
+    fs = an.record.sample_rate_hz
+    free = "; ".join(f"{a:.2f}–{b:.2f} s" for a, b in cls.free_s(fs)) or "none"
+    return (f"{what}; kind {'given (--kind)' if cls.source == 'given' else 'told from the signal'}: {cls.reason}. "
+            f"Free vibration (where decay estimates may come from): {free}")
+
+
+def _other(m) -> str:
+    o = m.other
+    if not o or o.get("zeta") is None:
+        return "–"
+    return f"{o['method']}: {o['frequency_hz']:.4f} / {100 * o['zeta']:.3f}"
+
+
 def _record_section(i, an, pr, figs) -> str:
     rec = an.record
-    kind = {"hammer": f"hammer test, {len(an.excitation.onsets)} impact(s) at "
-                      + ", ".join(f"{t:.3f} s" for t in an.excitation.times_s)
-                      + " (peaks " + ", ".join(f"{p:.3g}" for p in an.excitation.peaks_m_per_s2) + " m/s²)",
-            "release": f"free decay after a release at {an.excitation.times_s[0]:.2f} s",
-            "ambient": "ambient (operational) record: no free decay"}[an.kind]
-    method = ("decay analysis: per mode, channel and impact, the paper's log decrement and a damped-sine fit in the "
-              "mode's own band and window; SSI-cov found the modes" if an.method == "decay" else
-              f"SSI-cov (intervals from {an.ssi.blocks} blocks of the record) with FDD as a second opinion")
+    kind = _kind_words(an)
+    method = {"decay": "decay analysis: per mode, channel and free stretch, the paper's log decrement and a damped-sine "
+                       "fit in the mode's own band and window",
+              "ssi": f"SSI-cov (intervals from {an.ssi.blocks} blocks of the record) with FDD as a second opinion",
+              "fdd": "FDD half-power bandwidth"}[an.method]
+    if len(an.methods) > 1:
+        method += ("; both analyses ran (decay on the free stretches, SSI-cov on the whole record), per mode the one "
+                   "the record's kind calls for is used and the other's figure shown beside it")
     head = (f"<p><code>{esc(rec.source)}</code> ({esc(rec.format or 'synthetic')}): {esc(kind)}. Band "
             f"{an.band_hz[0]:g}–{an.band_hz[1]:g} Hz; {esc(method)}."
             + (f" Noise floor in each mode's band taken from {esc(an.noise_source)}." if an.noise_source else "")
@@ -58,12 +82,14 @@ def _record_section(i, an, pr, figs) -> str:
     rows = []
     for k, (m, p) in enumerate(zip(an.modes, pr), start=1):
         rows.append([k, f"{m.frequency_hz:.4f}", _ci(m.frequency_ci95_hz, 1, 6),
-                     "–" if not m.estimated else f"{100 * m.zeta:.3f}", _ci(m.zeta_ci95, 100, 3), m.method,
+                     "–" if not m.estimated else f"{100 * m.zeta:.3f}", _ci(m.zeta_ci95, 100, 3),
+                     m.method + (" (SSI only)" if m.ssi_only else ""), _other(m), m.reason or "–",
                      "–" if m.ssi is None else f"{m.ssi.frequency_hz:.4f} / {100 * m.ssi.zeta:.3f}",
                      "–" if m.fdd_hz is None else f"{m.fdd_hz:.4f}",
                      "yes" if (m.amplitude is not None and (m.amplitude.frequency_drifts or m.amplitude.zeta_drifts)) else "no",
                      "unpaired" if p.model_mode is None else f"mode {p.model_mode}", p.reason, m.problem or "ok"])
-    tab = table(["#", "f (Hz)", "f 95 %", "ζ (%)", "ζ 95 % (%)", "estimator", "SSI f / ζ (%)", "FDD f", "drifts",
+    tab = table(["#", "f (Hz)", "f 95 %", "ζ (%)", "ζ 95 % (%)", "estimator", "other method f / ζ (%)", "why this one",
+                 "SSI f / ζ (%)", "FDD f", "drifts",
                  "model", "pairing", "status"], rows)
     caps = {"spectrum": "Singular values of the spectral matrix (all channels): FDD peaks (triangles), the modes found "
                         "(dashed: red paired with a model mode, orange not in the model), the model's modes (dotted), "

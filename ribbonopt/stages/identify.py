@@ -9,7 +9,7 @@ __all__ = ["write_identification"]
 
 def write_identification(problem, folder: Path, records=(), *, figures: bool = True, progress=None, **options):
     """:class:`~ribbonopt.identify.stage.IdentificationResult`; ``options`` go to
-    :func:`ribbonopt.identify.stage.identify` (configuration, channel, band_hz, method)."""
+    :func:`ribbonopt.identify.stage.identify` (configuration, channel, band_hz, method, kind)."""
     from ribbonopt.identify.stage import identify
     from ribbonopt.io.atomic import json_safe, save_figure, write_json, write_text
 
