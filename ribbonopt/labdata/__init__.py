@@ -3,7 +3,9 @@
 Not a stage: nothing in the stages imports it. :mod:`~ribbonopt.labdata.modal` makes the
 physics (hammer tests, releases, ambient excitation of a modal system, modes that drift
 with amplitude), :mod:`~ribbonopt.labdata.mess` what laboratories add to it (noise, mains
-hum, DC steps, baseline drift, clipping), and :mod:`~ribbonopt.labdata.files` writes the
+hum, DC steps, baseline drift, clipping), :mod:`~ribbonopt.labdata.hard` the records real
+footbridges give that simple analyses get wrong (short drifting hammer tests, a shaker with a
+free tail, one-channel ambient, strain gauges), and :mod:`~ribbonopt.labdata.files` writes the
 result the way laboratories write files (CSV dialects, every LabVIEW .lvm layout, UFF 58,
 TDMS).
 """

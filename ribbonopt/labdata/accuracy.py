@@ -21,7 +21,7 @@ from ribbonopt.identify.survey import analyse_record
 from ribbonopt.labdata.mess import Mess, add_mess
 from ribbonopt.labdata.modal import ModalSystem, ambient_record, hammer_record
 
-__all__ = ["small_system", "hammer_case", "ambient_case", "Accuracy", "accuracy", "main"]
+__all__ = ["small_system", "hammer_case", "ambient_case", "Accuracy", "accuracy", "HardRow", "hard_accuracy", "main"]
 
 SHAPES = np.array([[1.0, 0.6, 0.3], [0.7, -0.8, 0.9], [0.4, 0.5, -1.0]])
 
@@ -77,7 +77,111 @@ def accuracy(kind: str, system: ModalSystem, snr_db: float, seeds=range(3), band
                     n * system.n_modes, extra)
 
 
-def main() -> None:
+@dataclass(frozen=True)
+class HardRow:
+    """One row of the hard-case table (:mod:`~ribbonopt.labdata.hard`) over seeds.
+
+    kinds_right : records whose kind was told right; needed : true modes that SSI-cov or
+    the decay analysis alone finds (within 1 % of the mode's frequency range); found :
+    of those, how many ``auto`` reports within 0.5 % in frequency and the case's
+    damping tolerance; errors are relative, the frequency's to the nearest point of the
+    true range; forced_decays : decay estimates whose window starts before the
+    excitation ended (must be 0); auto_worse : modes where auto's damping error exceeds
+    the better of the two single methods' by more than 1 % of ζ.
+    """
+
+    case: str
+    snr_db: float
+    seeds: int
+    kinds_right: int
+    needed: int
+    found: int
+    max_f_error: float
+    max_zeta_error: float
+    zeta_tolerance: float
+    forced_decays: int
+    auto_worse: int
+
+
+def _nearest(an, lo_hz, hi_hz):
+    near = [m for m in an.modes if m.estimated and 0.99 * lo_hz <= m.frequency_hz <= 1.01 * hi_hz]
+    mid = 0.5 * (lo_hz + hi_hz)
+    return min(near, key=lambda m: abs(m.frequency_hz - mid)) if near else None
+
+
+def _errors(m, f0, rng_hz, z0):
+    lo, hi = rng_hz
+    fe = max(0.0, lo - m.frequency_hz, m.frequency_hz - hi) / f0
+    return fe, abs(m.zeta / z0 - 1)
+
+
+def hard_accuracy(name: str, snr_db: float, seeds=range(3)) -> HardRow:
+    from ribbonopt.errors import ProblemError
+    from ribbonopt.labdata.hard import hard_case
+
+    kinds = needed = found = forced = worse = 0
+    fe_all, ze_all, tol, label = [], [], 0.2, name
+    for seed in seeds:
+        case = hard_case(name, snr_db, seed)
+        tol, label = case.zeta_tolerance, case.name
+        auto = analyse_record(case.record, band_hz=case.band_hz)
+        kinds += auto.kind == case.kind
+        single = []
+        for how in ("ssi", "decay"):
+            try:
+                single.append(analyse_record(case.record, band_hz=case.band_hz, method=how))
+            except ProblemError:
+                pass  # no free decay: the decay analysis refuses the record
+        for k, (f0, z0, rng_hz) in enumerate(zip(case.truth_hz, case.truth_zeta, case.truth_range_hz)):
+            by = [m for m in (_nearest(a, *rng_hz) for a in single) if m is not None]
+            if not by:
+                continue
+            needed += 1
+            m = _nearest(auto, *rng_hz)
+            if m is None:
+                continue
+            fe, ze = _errors(m, f0, rng_hz, z0)
+            fe_all.append(fe)
+            ze_all.append(ze)
+            found += fe <= 0.005 and ze <= case.zeta_tolerance
+            best = min(_errors(x, f0, rng_hz, z0)[1] for x in by)
+            worse += ze > best + 0.01
+        if case.free_from_s > 0:
+            forced += sum(1 for m in auto.modes for d in m.decays
+                          if d.fit is not None and d.fit.window_s[0] < case.free_from_s)
+    n = len(seeds)
+    return HardRow(label, snr_db, n, kinds, needed, found, max(fe_all, default=math.nan), max(ze_all, default=math.nan),
+                   tol, forced, worse)
+
+
+def hard_table(names=None, snrs=(40, 20, 10), seeds=range(3)) -> list[HardRow]:
+    from ribbonopt.labdata.hard import HARD_CASES
+
+    return [hard_accuracy(n, s, seeds) for n in (names or HARD_CASES) for s in snrs]
+
+
+def hard_markdown(rows) -> str:
+    out = ["| record | SNR (dB) | seeds | kind right | modes found / needed | max f error | max ζ error (allowed) "
+           "| decays from a forced stretch | auto worse than the better method |",
+           "|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        out.append(f"| {r.case} | {r.snr_db:g} | {r.seeds} | {r.kinds_right}/{r.seeds} | {r.found}/{r.needed} | "
+                   f"{100 * r.max_f_error:.3f} % | {100 * r.max_zeta_error:.1f} % ({100 * r.zeta_tolerance:.0f} %) | "
+                   f"{r.forced_decays} | {r.auto_worse} |")
+    return "\n".join(out)
+
+
+def main(argv=None) -> None:
+    import sys
+
+    args = sys.argv[1:] if argv is None else argv
+    if "--hard" in args:
+        print(hard_markdown(hard_table()))
+        return
+    _main_simple()
+
+
+def _main_simple() -> None:
     print("| record | SNR (dB) | seeds | max frequency error | max damping error | modes found | extra modes |")
     print("|---|---|---|---|---|---|---|")
     sysm = small_system()

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.signal as sig
 
-__all__ = ["ModalSystem", "SyntheticRecord", "hammer_record", "ambient_record", "system_from_problem"]
+__all__ = ["ModalSystem", "SyntheticRecord", "hammer_record", "ambient_record", "forced_response", "system_from_problem"]
 
 
 @dataclass(frozen=True)
@@ -71,6 +71,12 @@ def _response(system: ModalSystem, forces: np.ndarray, fs: float, modes=None) ->
         q = sig.lfilter(b, a, gen)
         out += np.outer(q, system.shapes[:, r])
     return out
+
+
+def forced_response(system: ModalSystem, forces_N: np.ndarray, fs: float) -> np.ndarray:
+    """Channel accelerations (n, channels), m/s², of the linear modes to forces (n, inputs)
+    at the system's input points: a shaker, a roller, traffic."""
+    return _response(system, np.asarray(forces_N, float).reshape(len(forces_N), -1), fs)
 
 
 def _half_sine(fs: float, duration_s: float) -> np.ndarray:
