@@ -37,6 +37,14 @@ def test_a_short_hammer_record_is_a_hammer_record_with_both_analyses(hammer):
         assert m.other is not None or m.ssi_only, m
     js = an.to_json()
     assert js["kind_from"]["kind"] == "hammer" and js["kind_from"]["figures"]["impulses"] == 3
+    assert all(m["reason"] and "other_method" in m for m in js["modes"])
+    # the report says the kind, where it was told from, why, and where the free stretches are
+    from ribbonopt.report.identification_report import _kind_words, _other
+
+    words = _kind_words(an)
+    assert "hammer test, 3 impact(s)" in words and "told from the signal" in words and "decays freely" in words
+    assert "0.60–3.40 s" in words
+    assert any(_other(m).startswith("ssi_cov: ") for m in an.modes)
 
 
 def test_a_forced_record_is_forced_and_its_decay_comes_from_the_free_tail_only(forced):
@@ -59,6 +67,9 @@ def test_a_one_channel_ambient_record_with_glitches_is_ambient():
     an = analyse_record(c.record)
     assert an.kind == "ambient" and an.method == "ssi" and an.methods == ("ssi",)
     assert "stationary" in an.classification.reason
+    from ribbonopt.report.identification_report import _kind_words
+
+    assert "no free decay" in _kind_words(an) and "come from): none" in _kind_words(an)
     strongest = max(an.modes, key=lambda m: m.frequency_hz if abs(m.frequency_hz - 33) < 0.5 else 0)
     assert abs(strongest.frequency_hz - 33.0) < 0.2
 
