@@ -266,7 +266,8 @@ def _channel_positions(problem: Problem, rec: Record) -> list[float] | None:
 
 
 def identify(problem: Problem, record_files=(), *, configuration: str | None = None, channel: str | None = None,
-             band_hz=None, method: str | None = None, modes=None, progress=None) -> IdentificationResult:
+             band_hz=None, method: str | None = None, modes=None, progress=None,
+             kind: str = "auto") -> IdentificationResult:
     """Fit stiffness to the problem's measured frequencies and find, estimate and pair
     the modes of every record.
 
@@ -286,6 +287,8 @@ def identify(problem: Problem, record_files=(), *, configuration: str | None = N
         The modes to identify (``--modes``; default ``[identification] modes``, else all):
         the measured frequencies fitted, and the model modes whose damping is written.
     progress : callable(str), optional
+    kind : {"auto", "hammer", "release", "forced", "ambient"}, optional
+        The records' kind; "auto" tells it from each record's signal.
     """
     say = progress or (lambda s: None)
     spec = problem.identification
@@ -357,7 +360,7 @@ def identify(problem: Problem, record_files=(), *, configuration: str | None = N
             warnings += [f"{rec.source}: {n}" for n in rec.notes]
             say(f"finding the modes of {rec.source}")
             an = analyse_record(rec, band_hz=band, method=how, mains_hz=spec.mains_hz,
-                                channels=[channel] if channel else None)
+                                channels=[channel] if channel else None, kind=kind)
             analyses.append(an)
             warnings += [f"{rec.source}: {n}" for n in an.notes]
             pos = _channel_positions(problem, rec)
