@@ -201,7 +201,7 @@ def test_mess_is_cleaned_and_noted(decay):
     y = np.clip(y, -c + 0.03, c + 0.03)  # an amplifier that clipped right after the release
     rec = clean_record("messy", t, y[:, None], ["mid"], ["m/s^2"])
     notes = " ".join(rec.notes)
-    for words in ("offset", "resampled", "mains hum removed at 50", "NaN/Inf samples interpolated", "clipped"):
+    for words in ("offset", "jitter", "mains hum removed at 50", "NaN/Inf samples interpolated", "clipped"):
         assert words in notes
     m1 = _match(analyse_record(rec, band_hz=(0.5, 12.0)), [decay.true_hz[0]])[0]
     assert m1.zeta == pytest.approx(decay.true_zeta[0], rel=0.05)

@@ -5,14 +5,19 @@ a list of what was cleaned (``notes``, shown in the report). What is safe to fix
 fixed and noted; what is not is refused with :class:`ribbonopt.errors.ProblemError`
 naming the file, the channel and the problem:
 
-* fixed and noted: offset and linear trend; a jittery time column (resampled onto the
-  mean step); a few isolated NaN/Inf samples (interpolated); mains hum at 50/60 Hz and
-  its harmonics (notched); channels in g or mm/s² (converted to m/s²);
+* fixed and noted: offset and linear trend; a few isolated NaN/Inf samples
+  (interpolated); mains hum at 50/60 Hz and its harmonics (notched); every channel
+  converted to the SI unit of its quantity (:mod:`~ribbonopt.identify.quantities`: g or
+  mm/s² to m/s², µm/m to m/m, kN to N, deg to rad …);
+* the time column (:mod:`~ribbonopt.identify.timebase`): gaps, repeated stamps and jitter
+  noted; the record split at gaps; samples taken as uniform, or interpolated from their
+  stamps when ``resample`` is asked;
 * noted: clipped samples (runs at the channel's extreme; the decay window avoids them);
-  an all-zero channel when other channels carry data (it is dropped);
+  an all-zero channel when other channels carry data (it is dropped); channels that are
+  not acceleration (skipped unless named);
 * refused: an empty record or a single sample, time going backwards or standing still,
-  gaps of more than five steps, an unknown unit, more than 1 % non-finite samples, a
-  record where every channel is zero.
+  an unknown unit, more than 1 % non-finite samples, a record where every channel is
+  zero, a record without an acceleration channel when none is named.
 """
 
 from __future__ import annotations
@@ -25,16 +30,17 @@ import numpy as np
 import scipy.signal as sig
 
 from ribbonopt.errors import ProblemError
+from ribbonopt.identify.quantities import G0, QUANTITIES, unit_of
 from ribbonopt.identify.readers import printable, read_raw
+from ribbonopt.identify.timebase import TimeBase, regularise
 
-__all__ = ["Record", "read_record", "read_records", "clean_record", "UNIT_FACTORS", "parse_unit"]
+__all__ = ["Record", "read_record", "read_records", "clean_record", "UNIT_FACTORS", "parse_unit", "G0"]
 
-G0 = 9.80665
-#: Accepted units of acceleration and their factor to m/s².
 #: Quality factor of the mains notches: −3 dB width f/Q (1.7 Hz at 50 Hz).
 NOTCH_Q = 30.0
-UNIT_FACTORS = {"m/s^2": 1.0, "m/s2": 1.0, "m/s²": 1.0, "ms-2": 1.0, "m s-2": 1.0, "g": G0, "mm/s^2": 1e-3,
-                "mm/s2": 1e-3, "mm/s²": 1e-3, "mg": G0 * 1e-3}
+#: Accepted units of acceleration and their factor to m/s² (the other quantities:
+#: :data:`ribbonopt.identify.quantities.QUANTITIES`).
+UNIT_FACTORS = dict(QUANTITIES[0].units)
 
 
 @dataclass(frozen=True)
@@ -48,6 +54,12 @@ class Record:
     clipped: tuple[np.ndarray, ...] = field(default=())  # per channel: boolean mask of clipped samples
     format: str = ""  # what the reader found: "csv (semicolon-separated)", "lvm (X_Columns=Multi, …)", …
     notched_hz: tuple[float, ...] = field(default=())  # mains lines notched out of some channel (Q = NOTCH_Q)
+    quantities: tuple[str, ...] = field(default=())  # per channel: acceleration, strain … (empty: all acceleration)
+    skipped: tuple[str, ...] = field(default=())  # channels of the file not analysed: "name [unit] (quantity)"
+    time_base: TimeBase | None = None
+
+    def quantity(self, name: str) -> str:
+        return self.quantities[self.channels.index(name)] if self.quantities else "acceleration"
 
     @property
     def sample_rate_hz(self) -> float:
@@ -65,35 +77,86 @@ class Record:
     def provenance(self) -> dict:
         return {"file": self.source, "channels": list(self.channels), "units_in": list(self.units_in),
                 "format": self.format, "samples": int(self.t_s.size), "sample_rate_hz": self.sample_rate_hz, "duration_s": self.duration_s,
-                "cleaning": list(self.notes)}
+                "cleaning": list(self.notes), "quantities": list(self.quantities or ["acceleration"] * len(self.channels)),
+                "skipped_channels": list(self.skipped),
+                "time_base": None if self.time_base is None else self.time_base.to_json(),
+                "warnings": [n for n in self.notes if _is_warning(n)]}
+
+
+def _is_warning(note: str) -> bool:
+    """Notes that say the file is not what it should be (the rest record routine repairs)."""
+    return any(w in note for w in ("gap", "repeated", "jitter", "written twice", "left out", "skipped", "clipped",
+                                   "NaN/Inf"))
 
 
 def parse_unit(label: str, source: str, channel: str) -> float:
-    u = label.strip().lower().replace(" ", "").replace("**", "^")
-    for k, v in UNIT_FACTORS.items():
-        if u == k.replace(" ", ""):
-            return v
-    raise ProblemError(f"unknown unit {printable(label)!r} of channel {printable(channel)!r}; allowed: "
-                       f"{', '.join(UNIT_FACTORS)}", file=source, key=printable(channel))
+    """The factor from ``label`` to the SI unit of its quantity (m/s² for acceleration)."""
+    return unit_of(label, source, channel).factor
 
 
-def read_records(path: str | Path, *, mains_hz: float | None = None) -> list[Record]:
-    """Every record in a file (an .lvm file may hold several segments), cleaned."""
+def _select(raw, src: str, channels) -> tuple[list[int], list[str], list[str]]:
+    """(columns analysed, their quantities, the skipped channels described)."""
+    kinds = [unit_of(u, src, c).quantity.name for c, u in zip(raw.channels, raw.units)]
+    desc = [f"{c} [{u}] ({k})" for c, u, k in zip(raw.channels, raw.units, kinds)]
+    if channels:
+        missing = [c for c in channels if c not in raw.channels]
+        if missing:
+            raise ProblemError(f"no channel {missing[0]!r}; channels: {', '.join(desc)}", file=src, key="channel")
+        cols = [raw.channels.index(c) for c in channels]
+    else:
+        cols = [j for j, k in enumerate(kinds) if k == "acceleration"]
+        if not cols:
+            raise ProblemError("no acceleration channel (m/s², g, mg …); the record's channels: " + ", ".join(desc)
+                               + "; name the one to analyse with --channel (it is analysed by SSI)", file=src,
+                               key="channel")
+    skipped = [desc[j] for j in range(len(kinds)) if j not in cols]
+    return cols, [kinds[j] for j in cols], skipped
+
+
+def read_records(path: str | Path, *, mains_hz: float | None = None, channels=None, units=None,
+                 resample: bool = False) -> list[Record]:
+    """Every record in a file, cleaned: an .lvm file may hold several segments, and a
+    record with gaps in its time column is split at them (:mod:`~ribbonopt.identify.timebase`).
+
+    Parameters
+    ----------
+    channels : sequence of str, optional
+        The channels to analyse, of any quantity; default every acceleration channel
+        (the others are named in the notes as skipped).
+    units : sequence of str, optional
+        The unit of every column, time first, for delimited text without a header
+        (``["s", "g", "g"]``); with a header, they replace the header's.
+    resample : bool
+        Interpolate jittered samples from their time stamps onto a uniform grid (and
+        over gaps of up to :data:`~ribbonopt.identify.timebase.FILL_MAX_SAMPLES`
+        samples); by default they are taken as uniform.
+    """
     out = []
-    raws = read_raw(path)
+    raws = read_raw(path, units=units)
     count = len(raws)
     for k in range(count):
         r = raws[k]
         raws[k] = None  # a large record is not held twice while it is cleaned
         src = str(path) if count == 1 else f"{path}#segment{k + 1}"
-        out.append(clean_record(src, r.t_s, r.data, list(r.channels), list(r.units), mains_hz=mains_hz,
-                                time_resolution_s=r.time_resolution_s, format=r.format, notes=r.notes))
+        cols, kinds, skipped = _select(r, src, channels)
+        notes = list(r.notes)
+        if skipped:
+            notes.append("channels skipped (not acceleration; --channel NAME analyses one by SSI): " + ", ".join(skipped))
+        data = r.data if len(cols) == r.data.shape[1] else r.data[:, cols]
+        parts = regularise(r.t_s, data, source=src, resolution_s=r.time_resolution_s, resample=resample,
+                           start=r.start_time)
+        for p in parts:
+            psrc = src if not p.index else f"{src}#part{p.index}"
+            out.append(clean_record(psrc, p.t_s, p.data, [r.channels[j] for j in cols], [r.units[j] for j in cols],
+                                    mains_hz=mains_hz, format=r.format, notes=notes + list(p.notes),
+                                    time_base=p.time_base, skipped=skipped, uniform=True))
     return out
 
 
-def read_record(path: str | Path, *, mains_hz: float | None = None) -> Record:
-    """The file's one record; a file with several (non-contiguous .lvm segments) is refused here."""
-    recs = read_records(path, mains_hz=mains_hz)
+def read_record(path: str | Path, *, mains_hz: float | None = None, **options) -> Record:
+    """The file's one record; a file with several (non-contiguous .lvm segments, a record
+    split at a gap) is refused here. ``options`` as :func:`read_records`."""
+    recs = read_records(path, mains_hz=mains_hz, **options)
     if len(recs) > 1:
         raise ProblemError(f"the file holds {len(recs)} records (segments that do not continue in time); "
                            "read them with read_records", file=str(path))
@@ -101,12 +164,15 @@ def read_record(path: str | Path, *, mains_hz: float | None = None) -> Record:
 
 
 def clean_record(source: str, t, data, names, units, *, mains_hz: float | None = None, time_resolution_s: float = 0.0,
-                 format: str = "", notes=()) -> Record:
-    """A record in m/s² on a uniform time base; what was repaired is noted, what cannot be is refused.
+                 format: str = "", notes=(), resample: bool = False, time_base: TimeBase | None = None, skipped=(),
+                 uniform: bool = False) -> Record:
+    """A record in SI units on a uniform time base; what was repaired is noted, what cannot be is refused.
 
     ``time_resolution_s`` is the rounding of the file's time values: deviations from a
     uniform grid within it are rounding (the step is then taken from the first and last
-    sample), larger ones are jitter (resampled).
+    sample), larger ones are jitter (:func:`~ribbonopt.identify.timebase.regularise`;
+    ``resample`` as there). A gap is refused here: :func:`read_records` splits a record
+    at its gaps. ``uniform``: ``t`` is already regular (from ``regularise``).
     """
     t = np.asarray(t, float)
     data = np.asarray(data, float).reshape(t.size, -1) if t.size else np.zeros((0, len(names)))
@@ -115,40 +181,31 @@ def clean_record(source: str, t, data, names, units, *, mains_hz: float | None =
         raise ProblemError("the record is empty", file=source)
     if t.size < 2:
         raise ProblemError("the record has a single sample; a decay needs many periods", file=source)
-    if not np.all(np.isfinite(t)):
-        raise ProblemError("the time column has non-finite values", file=source, key="time")
-    dt = np.diff(t)
-    if np.any(dt <= 0):
-        i = int(np.argmax(dt <= 0))
-        raise ProblemError(f"time goes backwards or stands still at sample {i + 1} "
-                           f"({t[i]:.6g} s → {t[i + 1]:.6g} s)", file=source, key="time")
-    step = float(np.median(dt))
-    mean_step = float((t[-1] - t[0]) / (t.size - 1))
-    off_grid = float(np.max(np.abs(t - (t[0] + mean_step * np.arange(t.size)))))
-    # rounding moves each sample by half a digit, and the first and last sample tilt the grid by as much
-    if time_resolution_s > 0 and off_grid <= 1.5 * time_resolution_s + 1e-9 * mean_step:
-        # the file rounds its time values: the step is what first and last sample say
-        if abs(step / mean_step - 1) > 1e-6:
-            notes.append(f"time values rounded to {time_resolution_s:.1g} s: step {mean_step * 1e3:.7g} ms from the "
-                         "first and last sample")
-        t = t[0] + mean_step * np.arange(t.size)
-        dt = np.diff(t)
-        step = mean_step
-    if np.max(dt) > 5 * step:
-        i = int(np.argmax(dt))
-        raise ProblemError(f"a gap of {dt[i]:.4g} s (median step {step:.4g} s) at {t[i]:.6g} s; "
-                           "split the record at the gap", file=source, key="time")
+    if not uniform:
+        parts = regularise(t, data, source=source, resolution_s=time_resolution_s, resample=resample)
+        if len(parts) > 1 or parts[0].t_s.size < t.size - parts[0].time_base.duplicate_rows:
+            g = parts[0].time_base.gaps[0]
+            raise ProblemError(f"a gap of {g.length_s:.4g} s (median step {parts[0].time_base.step_s:.4g} s) at "
+                               f"{g.at_s:.6g} s; split the record at the gap (read_records does)", file=source,
+                               key="time")
+        t, data, time_base = parts[0].t_s, parts[0].data, parts[0].time_base
+        notes += [n for n in parts[0].notes if n not in notes]
+    step = float((t[-1] - t[0]) / (t.size - 1))
     seen = set()
     for n in names:
         if n in seen:  # results, pairing and the report are per channel name
             raise ProblemError(f"channel name {n!r} appears twice; give each column its own name", file=source, key=n)
         seen.add(n)
-    factors = [parse_unit(u, source, n) for n, u in zip(names, units)]
-    data = np.array(data, float)  # one contiguous copy, converted in place
-    data *= np.asarray(factors)[None, :]
-    for n, u in zip(names, units):
-        if parse_unit(u, source, n) != 1.0:
-            notes.append(f"channel {n}: converted from {u} to m/s²")
+    matches = [unit_of(u, source, n) for n, u in zip(names, units)]
+    si = [m.quantity.si_unit for m in matches]
+    # one copy, column by column contiguous (a strided column makes every dot product slow)
+    data = np.array(data, float, order="F")
+    for j, (n, u, m) in enumerate(zip(names, units, matches)):
+        if m.factor != 1.0 or m.offset:
+            data[:, j] *= m.factor
+            if m.offset:
+                data[:, j] += m.offset
+            notes.append(f"channel {n}: converted from {u} to {m.quantity.si_unit}")
     # non-finite samples: a few isolated ones are interpolated
     for j, n in enumerate(names):
         bad = ~np.isfinite(data[:, j])
@@ -168,6 +225,7 @@ def clean_record(source: str, t, data, names, units, *, mains_hz: float | None =
             notes.append(f"channel {names[j]}: all zero, dropped")
         keep = [j for j in range(data.shape[1]) if j not in zero]
         data, names, units = data[:, keep], [names[j] for j in keep], [units[j] for j in keep]
+        matches, si = [matches[j] for j in keep], [si[j] for j in keep]
     # clipping: runs of ≥ 3 samples at the channel's extreme
     clipped = []
     for j, n in enumerate(names):
@@ -179,26 +237,19 @@ def clean_record(source: str, t, data, names, units, *, mains_hz: float | None =
                 run = np.convolve(at.astype(int), np.ones(3, int), mode="same") >= 2
                 mask |= at & run
         if mask.sum() >= 3:
-            notes.append(f"channel {n}: {int(mask.sum())} clipped samples (at {x[mask][0]:.4g} m/s²); "
+            notes.append(f"channel {n}: {int(mask.sum())} clipped samples (at {x[mask][0]:.4g} {si[j]}); "
                          "the analysis window starts after them")
         clipped.append(mask)
-    # jitter: resample onto the mean step
-    jitter = float(np.max(np.abs(dt - step)) / step)
-    if jitter > 1e-6:
-        tu = t[0] + step * np.arange(int(math.floor((t[-1] - t[0]) / step + 1e-9)) + 1)
-        data = np.column_stack([np.interp(tu, t, data[:, j]) for j in range(data.shape[1])])
-        clipped = [np.interp(tu, t, m.astype(float)) > 0 for m in clipped]
-        notes.append(f"time column not uniform (max deviation {100 * jitter:.2g} % of the step): "
-                     f"resampled onto {step * 1e3:.6g} ms")
-        t = tu
     # offset and linear trend
+    tc = t - t.mean()
+    tt = float(np.sum(tc * tc))
     for j, n in enumerate(names):
         x = data[:, j]
-        tc = t - t.mean()
-        c0, c1 = float(x.mean()), float(tc @ x / (tc @ tc))  # least-squares line, in closed form
+        # least-squares line, in closed form (a plain sum: a BLAS dot on a busy machine waits for its threads)
+        c0, c1 = float(x.mean()), float(np.sum(tc * x) / tt)
         rms = float(np.std(x)) or 1.0
         if abs(c0) > 1e-3 * rms or abs(c1) * (t[-1] - t[0]) > 1e-3 * rms:
-            notes.append(f"channel {n}: offset {c0:.3g} m/s² and trend {c1:.3g} m/s³ removed")
+            notes.append(f"channel {n}: offset {c0:.3g} {si[j]} and trend {c1:.3g} {matches[j].quantity.rate_unit} removed")
         x -= c0
         x -= c1 * tc
     # mains hum
@@ -220,7 +271,7 @@ def clean_record(source: str, t, data, names, units, *, mains_hz: float | None =
         if removed:
             notes.append(f"channel {n}: mains hum removed at {', '.join(f'{f:g}' for f in removed)} Hz")
     return Record(source, t, data, tuple(names), tuple(units), tuple(notes), tuple(clipped), format,
-                  tuple(sorted(notched)))
+                  tuple(sorted(notched)), tuple(m.quantity.name for m in matches), tuple(skipped), time_base)
 
 
 def _psd_for_lines(x: np.ndarray, fs: float) -> tuple[np.ndarray, np.ndarray]:

@@ -61,11 +61,16 @@ def detect_format(raw: bytes) -> str:
     return "text"
 
 
-def read_raw(path: str | Path) -> list[RawRecord]:
+def read_raw(path: str | Path, *, units=None) -> list[RawRecord]:
+    """``units``: the unit of every column, time first, for delimited text (a headerless
+    file needs them); refused for the formats that carry their own."""
     path = Path(path)
     src = str(path)
     raw = _bytes(path)
     kind = detect_format(raw)
+    if units is not None and kind != "text":
+        raise ProblemError(f"--units is for delimited text records; this one is {kind}, which names its own units",
+                           file=src, key="units")
     if kind == "tdms":
         return [read_tdms(src, src)]
     if kind == "uff":
@@ -73,8 +78,11 @@ def read_raw(path: str | Path) -> list[RawRecord]:
     if kind == "binary":
         raise ProblemError("a binary file that is neither TDMS nor text; records are CSV, LabVIEW .lvm or .tdms, "
                            "or UFF 58", file=src)
+    if kind == "text" and raw[:2] not in _UTF16_BOMS:
+        # the numbers are ASCII whatever the encoding: only the header lines are decoded
+        return [read_delimited(raw, src, units=units, decode=_text)]
     text = _text(raw)
     del raw  # the text is all that is needed now; a large record should not be held twice
     if kind == "lvm":
         return read_lvm(text, src)
-    return [read_delimited(text, src)]
+    return [read_delimited(text, src, units=units)]

@@ -1,26 +1,50 @@
 """Delimited text (CSV): comma, semicolon or tab, decimal point or decimal comma.
 
-The layout: optional ``#`` comment lines, one header line ``time [s], name [unit], …``
-(time in s or ms), then one row per sample. The separator is the one that splits the
-header and the first data row into the same number of cells; a decimal comma is taken
-when the separator is not a comma and the numbers carry commas. Parsing is numpy's C
-reader (``np.loadtxt``), so 600 000 rows × 3 channels read in under a second.
+The layout: optional ``#`` comment lines, one header line ``time, name [unit], …``, then
+one row per sample. The separator is the one that splits the header and the first data
+row into the same number of cells; a decimal comma is taken when the separator is not a
+comma and the numbers carry commas. Cells may be quoted, lines may end in CRLF.
+
+The first column is time, under any header (``time [s]``, ``Time (-)``, ``timestamp``,
+``Datetime``, ``Date/Time`` …), as
+
+* ISO 8601 date-times (``T`` or a space, fractional seconds of any length, ``Z``, an
+  offset ``±hh:mm``/``±hhmm`` or no zone) or ``dd.mm.yyyy hh:mm:ss``: read as seconds
+  from the first (offsets applied; without a zone, the clock as written);
+* numbers in the header's unit (s, ms, µs, min); without one, seconds, or milliseconds
+  when the header says ms or the values are at least 1e11 (epoch milliseconds: a count
+  of seconds that large would be the year 5138). Values of at least 1e8 are epoch time
+  (after 1973): the record then counts from its first sample.
+
+A file whose first line is numbers has no header: its units are given with ``units``
+(``--units s,g,g,g``), its channels are named ch1, ch2 … The cells are read by
+:mod:`~ribbonopt.identify.readers.cells` (vectorised: 72 000 rows × 5 columns in tens
+of milliseconds).
 """
 
 from __future__ import annotations
 
-import math
 import re
 
 import numpy as np
 
 from ribbonopt.errors import ProblemError
-from ribbonopt.identify.readers.raw import RawRecord, printable, text_lines, split_header
+from ribbonopt.identify.readers.cells import (fraction_digits, looks_like_datetime, parse_datetimes, parse_numbers,
+                                              split_cells)
+from ribbonopt.identify.readers.raw import RawRecord, printable, split_header
 
-__all__ = ["read_delimited"]
+__all__ = ["read_delimited", "TIME_UNITS"]
 
 _SEPARATORS = {",": "comma", ";": "semicolon", "\t": "tab"}
-_NUMBER_COMMA = re.compile(r"^\s*[-+]?\d+,\d*([eE][-+]?\d+)?\s*$")
+_NUMBER_COMMA = re.compile(r"^\s*\"?[-+]?\d+,\d*([eE][-+]?\d+)?\"?\s*$")
+_NUMBER = re.compile(r"^\s*\"?\s*[-+]?(\d+[.,]?\d*|[.,]\d+)([eE][-+]?\d+)?\s*\"?\s*$|^\s*\"?(nan|NaN|-?inf)\"?\s*$")
+#: Units of a numeric time column and their factor to seconds.
+TIME_UNITS = {"s": 1.0, "sec": 1.0, "ms": 1e-3, "us": 1e-6, "µs": 1e-6, "μs": 1e-6, "ns": 1e-9, "min": 60.0}
+#: Labels that say "no unit" (the column's content says what it is).
+_NO_UNIT = {"", "-", "1", "utc", "local", "iso", "iso8601", "iso 8601", "datetime", "date-time", "date/time"}
+_EPOCH_S = 1e8  # 1973-03-03: a time column that large counts from 1970
+_EPOCH_MS = 1e11  # as seconds, the year 5138: milliseconds
+_MS_NAME = re.compile(r"(^|[^a-z])(ms|msec|millis|milliseconds?)($|[^a-z])", re.I)
 
 
 def _first_lines(text: str, count: int) -> list[tuple[int, str]]:
@@ -54,92 +78,122 @@ def _choose_separator(header: str, row: str, source: str) -> str:
     return fits[0]
 
 
-def read_delimited(text: str, source: str) -> RawRecord:
+def _is_data(cells: list[str]) -> bool:
+    """A line of numbers (the first may be a date-time): a file without a header."""
+    return bool(cells) and (looks_like_datetime(cells[0]) or bool(_NUMBER.match(cells[0]))) and \
+        all(_NUMBER.match(c) or not c.strip() for c in cells[1:])
+
+
+def _unquote(h: str) -> str:
+    h = h.strip()
+    return h[1:-1].strip() if len(h) >= 2 and h[0] == h[-1] == '"' else h
+
+
+def read_delimited(content: str | bytes, source: str, units=None, decode=None) -> RawRecord:
+    """The record in ``content``: text, or the file's bytes (``decode`` turns its first
+    lines into text; the body is read as bytes, its numbers being ASCII)."""
+    if isinstance(content, bytes):
+        cut = content.find(b"\n", min(len(content), 1 << 16))
+        text = decode(content[:len(content) if cut < 0 else cut])
+        bom = 3 if content[:3] == b"\xef\xbb\xbf" else 0
+    else:
+        text = content
     head = _first_lines(text, 3)
     if not head:
         raise ProblemError("the record is empty", file=source)
-    if len(head) < 2:
+    (hline_no, header) = head[0]
+    guess = [c for c in re.split("[,;\t]", header)]
+    headerless = _is_data(guess) or _is_data(header.split(";")) or _is_data(header.split("\t"))
+    if not headerless and len(head) < 2:
         raise ProblemError("the record has a header but no samples", file=source)
-    (hline_no, header), (_, row) = head[0], head[1]
+    row = header if headerless else head[1][1]
     sep = _choose_separator(header, row, source)
-    cells = [c.strip() for c in row.split(sep)]
+    cells = [_unquote(c) for c in row.split(sep)]
     decimal_comma = sep != "," and any(_NUMBER_COMMA.match(c) for c in cells)
-    cols = [h.strip() for h in header.split(sep)]
-    tname, tunit = split_header(cols[0], source, "s")
-    if tunit not in ("s", "ms"):
-        raise ProblemError(f"unknown time unit {printable(tunit)!r}; allowed: s, ms", file=source, key=printable(cols[0]))
-    names, units = [], []
-    for h in cols[1:]:
-        n, u = split_header(h, source, None)
-        names.append(n)
-        units.append(u)
-    body_start = _offset_after_line(text, hline_no)
-    arr = _parse_numbers(text, body_start, sep, len(cols), source, decimal_comma)
+    ncols = len(cells)
     notes = []
+    if headerless:
+        if units is None:
+            raise ProblemError(f"the file has no header line (its first line is numbers: {printable(header[:60])!r}); "
+                               "give the unit of every column, time first, with --units (for example --units "
+                               f"s,{','.join(['g'] * max(1, ncols - 1))}), or write a header line such as "
+                               f"'time [s]{sep}a1 [g]'", file=source, key="units")
+        cols = ["time"] + [f"ch{j}" for j in range(1, ncols)]
+        notes.append(f"no header line: columns named {', '.join(cols)}, units from --units")
+    else:
+        cols = [_unquote(h) for h in header.split(sep)]
+    if units is not None:
+        units = [str(u).strip() for u in units]
+        if len(units) != ncols:
+            raise ProblemError(f"--units gives {len(units)} units ({', '.join(units)}); the file has {ncols} columns, "
+                               "time first", file=source, key="units")
+    tname, tunit = split_header(cols[0], source, "")
+    if units is not None:
+        tunit = units[0]
+    names, chan_units = [], []
+    for j, h in enumerate(cols[1:], start=1):
+        if units is not None:
+            n = split_header(h, source, "")[0]
+            u = units[j]
+        else:
+            n, u = split_header(h, source, None)
+        names.append(n)
+        chan_units.append(u)
+    if not headerless and units is not None:
+        notes.append("units from --units: " + ", ".join(f"{n} [{u}]" for n, u in zip(names, chan_units)))
+    body_start = hline_no - 1 if headerless else hline_no
+    if isinstance(content, bytes):
+        body = content[_offset_after_line(content, body_start, b"\n") if body_start else bom:]
+    else:
+        body = text[_offset_after_line(text, body_start):].encode("utf-8")
     if decimal_comma:
+        body = body.replace(b",", b".")
         notes.append("decimal comma read as a decimal point")
-    t = arr[:, 0] * (1e-3 if tunit == "ms" else 1.0)
-    last = _last_line(text).replace(",", ".")
-    # %g-style writers print fewer decimals as time grows: the coarsest of first and last row
-    res = max(_resolution(row.split(sep)[0].strip().replace(",", ".")), _resolution(last.split(sep)[0].strip()))
-    return RawRecord(t, arr[:, 1:], tuple(names), tuple(units), f"csv ({_SEPARATORS[sep]}-separated)", tuple(notes),
-                     res * (1e-3 if tunit == "ms" else 1.0))
+    cl = split_cells(body, sep, ncols, body_start + 1, source)
+    data = parse_numbers(cl, range(1, ncols), source, [tname] + names)
+    t, res, start, tnote = _time_column(cl, tname, tunit, source)
+    notes.append(tnote) if tnote else None
+    return RawRecord(t, data, tuple(names), tuple(chan_units), f"csv ({_SEPARATORS[sep]}-separated)", tuple(notes),
+                     res, start)
 
 
-def _offset_after_line(text: str, lineno: int) -> int:
+def _time_column(cl, name: str, unit: str, source: str):
+    """(seconds, resolution, first sample as ISO 8601 or "", a note) of the first column."""
+    first = cl.buf[cl.start[0, 0]:cl.end[0, 0]].tobytes().decode("utf-8", "replace")
+    if looks_like_datetime(first):
+        dt = parse_datetimes(cl, 0, source, name)
+        zone = "UTC offsets applied" if dt.zone == "UTC" else "no zone given: the clock as written"
+        return dt.seconds, 10.0 ** -dt.fraction_digits, dt.start_iso, \
+            f"time column {printable(name)!r}: ISO 8601 date-times ({zone}), from {dt.start_iso}"
+    u = unit.strip()
+    if u.lower() not in _NO_UNIT and u not in TIME_UNITS:
+        raise ProblemError(f"unknown time unit {printable(u)!r}; allowed: {', '.join(TIME_UNITS)}, none ('-'), or "
+                           "ISO 8601 date-times in the column", file=source, key=printable(name))
+    t = parse_numbers(cl, [0], source, [name])[:, 0]
+    if not np.isfinite(t[0]):
+        raise ProblemError(f"line {int(cl.line[0])}: the time column {printable(name)!r} is empty", file=source,
+                           key=printable(name))
+    # %g writers print fewer decimals as time grows: the coarsest of first and last row
+    res = max((10.0 ** -d for d in fraction_digits(cl, 0, [0, t.size - 1]) if d > 0), default=0.0)
+    if u in TIME_UNITS:
+        scale, how = TIME_UNITS[u], u
+    elif _MS_NAME.search(name) or abs(t[0]) >= _EPOCH_MS:
+        scale, how = 1e-3, "ms"
+    else:
+        scale, how = 1.0, "s"
+    t0 = float(t[0]) * scale
+    if abs(t0) < _EPOCH_S:
+        return t * scale if scale != 1.0 else t, res * scale, "", ""
+    start = np.datetime_as_string(np.datetime64(int(round(t0 * 1e6)), "us"), unit="us") + "Z"
+    return (t - t[0]) * scale, res * scale, start, \
+        f"time column {printable(name)!r}: epoch {'milliseconds' if how == 'ms' else how} (UTC), from {start}"
+
+
+def _offset_after_line(text, lineno: int, newline="\n") -> int:
     pos = 0
     for _ in range(lineno):
-        nxt = text.find("\n", pos)
+        nxt = text.find(newline, pos)
         if nxt < 0:
             return len(text)
         pos = nxt + 1
     return pos
-
-
-def _last_line(text: str) -> str:
-    end = len(text.rstrip())
-    return text[text.rfind("\n", 0, end) + 1:end]
-
-
-def _parse_numbers(text: str, start: int, sep: str, ncols: int, source: str, decimal_comma: bool) -> np.ndarray:
-    try:
-        arr = np.loadtxt(text_lines(text, start, decimal_comma), delimiter=sep, comments=None, dtype=float, ndmin=2)
-    except ValueError:
-        # empty cells (a missing sample) are not numbers to the fast reader: read again,
-        # slowly, with empty meaning NaN, and name the first cell that is not a number
-        arr = _parse_slowly(text[start:].replace(",", ".") if decimal_comma else text[start:], sep, ncols, source)
-    if arr.size == 0:
-        raise ProblemError("the record has a header but no samples", file=source)
-    if arr.shape[1] != ncols:
-        raise ProblemError(f"rows have {arr.shape[1]} columns; the header has {ncols}", file=source)
-    return arr
-
-
-def _parse_slowly(body: str, sep: str, ncols: int, source: str) -> np.ndarray:
-    rows = []
-    for i, line in enumerate(body.splitlines()):
-        if not line.strip() or line.lstrip().startswith("#"):
-            continue
-        cells = line.split(sep)
-        if len(cells) != ncols:
-            raise ProblemError(f"data row {i + 1} has {len(cells)} columns; the header has {ncols}", file=source)
-        row = []
-        for c in cells:
-            c = c.strip()
-            if not c:
-                row.append(math.nan)
-                continue
-            try:
-                row.append(float(c))
-            except ValueError:
-                raise ProblemError(f"data row {i + 1}: {printable(c)!r} is not a number", file=source) from None
-        rows.append(row)
-    if not rows:
-        raise ProblemError("the record has a header but no samples", file=source)
-    return np.array(rows, float)
-
-
-def _resolution(cell: str) -> float:
-    """The size of the last printed digit of a number such as '0.000137' (1e-6)."""
-    m = re.match(r"^[-+]?\d*\.(\d+)$", cell)
-    return 10.0 ** -len(m.group(1)) if m else 0.0

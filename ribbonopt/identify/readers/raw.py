@@ -32,6 +32,9 @@ class RawRecord:
     time_resolution_s : float
         The rounding of the time values in the file (0 where exact or unknown); lets the
         cleaning tell rounding from jitter.
+    start_time : str
+        The first sample as an ISO 8601 date-time, where the file gives date-times or
+        epoch time (``t_s`` then counts from it); empty otherwise.
     """
 
     t_s: np.ndarray
@@ -41,6 +44,7 @@ class RawRecord:
     format: str
     notes: tuple[str, ...] = field(default=())
     time_resolution_s: float = 0.0
+    start_time: str = ""
 
 
 _HEAD = re.compile(r"^\s*(?P<name>[^\[\(]+?)\s*[\[\(](?P<unit>[^\]\)]*)[\]\)]\s*$")
