@@ -75,8 +75,11 @@ def identify(problem, records=(), **options):
     records : sequence of str or Path
         Hammer, release or ambient records (CSV, LabVIEW .lvm/.tdms, UFF 58).
     **options
-        ``configuration``, ``channel``, ``band_hz`` (low, high) in Hz, ``method``
-        ("auto", "decay" or "ssi"), ``progress`` (callable taking a str).
+        ``configuration``, ``channel`` (any quantity: a strain channel is analysed by
+        SSI), ``band_hz`` (low, high) in Hz, ``method`` ("auto", "decay" or "ssi"),
+        ``units`` (every column's unit, time first, for headerless text records),
+        ``resample`` (interpolate jittered time stamps onto a uniform grid; default
+        ``[identification] resample``), ``progress`` (callable taking a str).
 
     Returns
     -------

@@ -23,7 +23,13 @@ def register(sub) -> None:
     p.add_argument("--method", choices=_methods(),
                    help="decay analysis, SSI-cov, or auto: decay where the record holds one (default: [identification])")
     p.add_argument("--configuration", help="measured frequencies to fit (default: [identification] or compare_with)")
-    p.add_argument("--channel", help="analyse only this channel of each record")
+    p.add_argument("--channel", help="analyse only this channel of each record (any quantity: a strain, force or "
+                                     "inclination channel is analysed by SSI)")
+    p.add_argument("--units", type=_units, metavar="U,U,…",
+                   help="the unit of every column, time first, for text records without a header line (s,g,g,g)")
+    p.add_argument("--resample", action="store_true", default=None,
+                   help="interpolate jittered time stamps onto a uniform grid and over gaps of up to 5 samples "
+                        "(default: [identification] resample; otherwise the samples are taken as uniform)")
     p.add_argument("--no-figures", action="store_true", help="write no figures (the JSON results only; faster)")
     p.add_argument("--synthetic-decay", metavar="OUT.csv",
                    help="instead: write a synthetic free-decay record of the problem's model (60 s, 3 channels) and stop")
@@ -50,7 +56,8 @@ def run(args) -> int:
         task = prog.add_task("identification", total=None)
         res = write_identification(problem, folder, args.decay, figures=not args.no_figures,
                                    progress=lambda s: prog.update(task, description=s), configuration=args.configuration,
-                                   channel=args.channel, band_hz=args.band, method=args.method)
+                                   channel=args.channel, band_hz=args.band, method=args.method, units=args.units,
+                                   resample=args.resample)
     out = folder / "identification"
     js = json_safe(res.to_json())
     if args.json:
@@ -101,6 +108,15 @@ def _missing(res) -> int:
     for m in res.missing:
         print(f"ribbonopt identify: {m}", file=sys.stderr)
     return 1
+
+
+def _units(text: str):
+    import argparse
+
+    units = [u.strip() for u in text.split(",")]
+    if len(units) < 2 or any(not u for u in units):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a list of units, time first (for example s,g,g,g)")
+    return units
 
 
 def _band(text: str):

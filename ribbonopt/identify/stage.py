@@ -223,7 +223,8 @@ def _channel_positions(problem: Problem, rec: Record) -> list[float] | None:
 
 
 def identify(problem: Problem, record_files=(), *, configuration: str | None = None, channel: str | None = None,
-             band_hz=None, method: str | None = None, progress=None) -> IdentificationResult:
+             band_hz=None, method: str | None = None, units=None, resample: bool | None = None,
+             progress=None) -> IdentificationResult:
     """Fit stiffness to the problem's measured frequencies and find, estimate and pair
     the modes of every record.
 
@@ -235,10 +236,15 @@ def identify(problem: Problem, record_files=(), *, configuration: str | None = N
     configuration : str, optional
         Which measured frequencies to fit (default ``[identification] configuration``).
     channel : str, optional
-        Analyse only this channel of each record.
+        Analyse only this channel of each record; of any quantity (a strain, force or
+        displacement channel is analysed by SSI under ``method="auto"``).
     band_hz : (float, float), optional
         Band (Hz) the modes are looked for in (default ``[identification] band_hz``).
     method : {"auto", "decay", "ssi"}, optional
+    units : sequence of str, optional
+        Every column's unit, time first, for text records without a header line.
+    resample : bool, optional
+        Interpolate jittered time stamps onto a uniform grid (default ``[identification] resample``).
     progress : callable(str), optional
     """
     say = progress or (lambda s: None)
@@ -272,13 +278,16 @@ def identify(problem: Problem, record_files=(), *, configuration: str | None = N
     analyses, pairings, paired_items, unpaired, missing = [], [], [], [], []
     for path in record_files:
         say(f"reading {path}")
-        for rec in read_records(path, mains_hz=spec.mains_hz):
+        for rec in read_records(path, mains_hz=spec.mains_hz, channels=[channel] if channel else None, units=units,
+                                resample=spec.resample if resample is None else resample):
             if channel is not None and channel not in rec.channels:
                 raise ProblemError(f"no channel {channel!r}; channels: {', '.join(rec.channels)}", file=rec.source,
                                    key="channel")
             warnings += [f"{rec.source}: {n}" for n in rec.notes]
             say(f"finding the modes of {rec.source}")
-            an = analyse_record(rec, band_hz=band, method=how, mains_hz=spec.mains_hz,
+            # a strain (force, displacement …) channel shows the modes, not free-decay accelerations: SSI
+            how_rec = "ssi" if how == "auto" and channel and rec.quantity(channel) != "acceleration" else how
+            an = analyse_record(rec, band_hz=band, method=how_rec, mains_hz=spec.mains_hz,
                                 channels=[channel] if channel else None)
             analyses.append(an)
             warnings += [f"{rec.source}: {n}" for n in an.notes]

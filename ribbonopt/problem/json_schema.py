@@ -150,6 +150,8 @@ BY_HAND = {
                            "prestress_N", "bearing_stiffness_N_per_m", "mass_scale", "railing_stiffness_Nm_per_rad"]},
                                "default": ["prestress_N", "bearing_stiffness_N_per_m"]},
                        "modes": _MODE_NUMBERS, "damping_modes": _MODE_NUMBERS,
+                       "resample": {"type": "boolean", "default": False,
+                                    "description": "interpolate jittered record time stamps onto a uniform grid"},
                        "mode_types": {"type": "array", "items": {"enum": ["symmetric", "antisymmetric"]}},
                        "channel_positions_m": {"type": "object", "additionalProperties": {"type": "number",
                                                                                           "minimum": 0}}},

@@ -275,7 +275,11 @@ def _identification(r: TableReader, configs: list[str]) -> IdentificationSpec:
     if dmodes is not None and (not isinstance(dmodes, list) or not dmodes
                                or any(isinstance(m, bool) or not isinstance(m, int) or m < 1 for m in dmodes)):
         raise r.error("damping_modes", f"value {dmodes!r} must be a list of mode numbers ≥ 1")
+    resample = r.raw("resample", _d(IdentificationSpec, "resample"))
+    if not isinstance(resample, bool):
+        raise r.error("resample", f"value {resample!r} must be true or false")
     spec = IdentificationSpec(
+        resample=resample,
         configuration=conf, fit=tuple(fit), modes=None if modes is None else tuple(modes),
         mode_types=None if types is None else tuple(types),
         band_hz=(band[0], band[1]),

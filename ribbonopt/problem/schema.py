@@ -304,6 +304,7 @@ class IdentificationSpec:
     min_mac: float = 0.8
     channel_positions_m: tuple[tuple[str, float], ...] = ()  # record channel → deck position (m)
     damping_modes: tuple[int, ...] | None = None  # model modes whose damping must be estimated (else exit 1)
+    resample: bool = False  # records: interpolate jittered time stamps onto a uniform grid (else taken as uniform)
 
 
 @dataclass(frozen=True)

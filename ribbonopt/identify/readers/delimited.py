@@ -164,7 +164,7 @@ def _time_column(cl, name: str, unit: str, source: str):
         dt = parse_datetimes(cl, 0, source, name)
         zone = "UTC offsets applied" if dt.zone == "UTC" else "no zone given: the clock as written"
         return dt.seconds, 10.0 ** -dt.fraction_digits, dt.start_iso, \
-            f"time column {printable(name)!r}: ISO 8601 date-times ({zone}), from {dt.start_iso}"
+            f"time column {printable(name)!r}: date-times ({zone}), from {dt.start_iso}"
     u = unit.strip()
     if u.lower() not in _NO_UNIT and u not in TIME_UNITS:
         raise ProblemError(f"unknown time unit {printable(u)!r}; allowed: {', '.join(TIME_UNITS)}, none ('-'), or "
