@@ -8,6 +8,10 @@
   and orders (2 … 80): poles of every order and the stabilisation check; target ≥ 3×.
 * A 600 000 × 3 CSV (semicolon, decimal comma): ≤ 2 s and ≤ 100 MB, pandas' read_csv
   of the same file beside it.
+* A monitoring export (issue 33): 12 min × 4 channels (g, µm/m, kN, deg) × 100 Hz with
+  an ISO 8601 time column, read and cleaned (every channel named, so all four are
+  converted and cleaned) within 2× of ``pandas.read_csv(..., parse_dates=[0])`` on the
+  same file, which only parses it.
 * The stiffness fit of prestress and bearing stiffness to 7 frequencies, with its
   intervals; target < 1 s. Beside it the plain way to the same answer: scipy's
   least_squares with a finite-difference Jacobian, each frequency from the model stage,
@@ -33,11 +37,12 @@ os.environ.setdefault("TQDM_DISABLE", "1")  # pyOMA2's progress bars
 
 from benchmarks.common import Row, alternate, spread
 from ribbonopt.identify.frequencies import fit_frequencies
-from ribbonopt.identify.records import read_record
+from ribbonopt.identify.records import read_record, read_records
 from ribbonopt.identify.ssi import ssi_cov
 from ribbonopt.identify.stage import identify
 from ribbonopt.labdata.accuracy import ambient_case, hammer_case, small_system
 from ribbonopt.labdata.files import write_record
+from ribbonopt.labdata.monitoring import monitoring_record, write_monitoring
 from ribbonopt.model.analysis import build_chain
 from ribbonopt.model.chain import nominal_parameters
 from ribbonopt.problem.loader import load_problem
@@ -123,6 +128,7 @@ def run(smoke: bool = False) -> list[Row]:
         rows.append(Row(f"read {n:,} × 3 CSV, decimal comma ({spread(ours)} s)", o, "s", statistics.median(base),
                         f"{what}, {spread(base)} s", "≤ 2 s", o <= 2.0))
         rows.append(Row("  … peak memory of that read (tracemalloc)", peak, "MB", None, "", "≤ 100 MB", peak <= 100))
+        rows.append(_monitoring(d, smoke))
     chain = build_chain(problem)
     p0 = nominal_parameters(problem.bridge)
     meas = np.asarray(problem.measurement("bridge_without_railing").values_hz)
@@ -143,6 +149,24 @@ def run(smoke: bool = False) -> list[Row]:
                     f"least_squares with a 2-point Jacobian on the model stage, {spread(t_plain)} s; "
                     f"the two agree to {diff:.1e}", "< 1 s", statistics.median(t_ours) < 1.0))
     return rows
+
+
+def _monitoring(d: Path, smoke: bool) -> Row:
+    """The monitoring export read and cleaned, against pandas parsing it (same file, alternating)."""
+    minutes = 1 if smoke else 12
+    mon = monitoring_record(duration_s=60.0 * minutes, fs=100.0, seed=0)
+    f = write_monitoring(d / "monitoring.csv", mon, time="iso-t", dialect="comma")
+    names = [c[0] for c in mon.columns]
+    what = f"monitoring export, {minutes} min × 4 ch × 100 Hz, ISO time column, read and cleaned"
+    try:
+        import pandas as pd
+    except ImportError:
+        return Row(f"{what} (pandas not installed)", float("nan"), "s", None, "", "≤ 2× pandas", None)
+    ours, base = alternate(lambda: read_records(f, channels=names), lambda: pd.read_csv(f, parse_dates=[0]),
+                           repeat=1 if smoke else 7)
+    o, b = statistics.median(ours), statistics.median(base)
+    return Row(f"{what} ({spread(ours)} s)", o, "s", b, f"pandas.read_csv(parse_dates=[0]), {spread(base)} s",
+               "≤ 2× pandas", o <= 2.0 * b)
 
 
 def _plain_fit(chain, p0, u0, m0, meas, paired):

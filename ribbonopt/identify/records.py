@@ -255,10 +255,13 @@ def clean_record(source: str, t, data, names, units, *, mains_hz: float | None =
     # mains hum
     fs = 1.0 / step
     notched: set[float] = set()
+    bases = (mains_hz,) if mains_hz else (50.0, 60.0)
     for j, n in enumerate(names):
+        if min(bases) >= 0.45 * fs:  # no mains line below the band edge (100 Hz sampling): nothing to look at
+            break
         fr, P = _psd_for_lines(data[:, j], fs)
         removed = []
-        for base in ((mains_hz,) if mains_hz else (50.0, 60.0)):
+        for base in bases:
             for h in range(1, 6):
                 f = base * h
                 if f >= 0.45 * fs:

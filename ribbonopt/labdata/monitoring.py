@@ -106,9 +106,10 @@ def write_monitoring(path, rec: MonitoringRecord, *, time: str = "iso-t", dialec
     comma = dialect in ("semicolon-decimal-comma", "excel")
     quote = '"' if dialect == "excel" else ""
     tcol = iso_times(t, time, digits=digits)
-    if comma:
-        tcol = np.char.replace(tcol, ".", ",") if dialect == "excel" or time.startswith("epoch") or time == "day-first" \
-            else tcol
+    if comma and (dialect == "excel" or time.startswith("epoch") or time == "day-first"):
+        # the decimal sign of the seconds only (a day-first date keeps its points)
+        tcol = np.array([c[:19] + c[19:].replace(".", ",") if not time.startswith("epoch") else c.replace(".", ",")
+                         for c in tcol.tolist()])
     cells = [tcol]
     for _, _, v in rec.columns:
         c = np.char.mod("%.7g", v[: t.size])

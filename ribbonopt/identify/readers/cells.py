@@ -53,100 +53,117 @@ _PAD[[_SP, _QUOTE, _CR, 9]] = True  # blanks, quotes and CR around a cell are no
 
 
 def _trim(buf: np.ndarray, start: np.ndarray, end: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Cells without the blanks, quotes and CR around them (one look-up per cell and pass)."""
-    for _ in range(4):  # buf ends in a newline: start is inside it, end - 1 too (or -1, the newline)
-        move = (start < end) & _PAD[buf[start]]
-        if not move.any():
-            break
-        start = start + move
-    for _ in range(4):
-        move = (end > start) & _PAD[buf[end - 1]]
-        if not move.any():
-            break
-        end = end - move
+    """Cells without the blanks, quotes and CR around them (one look-up per cell; only
+    the cells that have them go round again)."""
+    for side in (0, 1):
+        while True:
+            pos = start if side == 0 else np.maximum(end - 1, 0)
+            move = _PAD[buf[pos]] & (start < end)
+            if not move.any():
+                break
+            if side == 0:
+                start = np.where(move, start + 1, start)
+            else:
+                end = np.where(move, end - 1, end)
     return start, end
 
 
-def split_cells(text_bytes: bytes, sep: str, ncols: int, first_line: int, source: str) -> Cells:
-    """The cells of ``text_bytes`` (the body after the header), ``ncols`` per line.
+def split_cells(text_bytes: bytes, sep: str, ncols: int, first_line: int, source: str, offset: int = 0) -> Cells:
+    """The cells of ``text_bytes[offset:]`` (the body after the header), ``ncols`` per line.
 
     ``first_line`` is the file's line number of the body's first line (for messages).
-    Blank lines, lines of separators only and ``#`` comments are no rows.
+    Blank lines, lines of separators only and ``#`` comments are no rows. The bytes are
+    not copied (a file that does not end in a newline excepted).
     """
-    buf = np.frombuffer(text_bytes, np.uint8)
-    if buf.size == 0 or buf[-1] != _NL:
-        buf = np.concatenate([buf, np.array([_NL], np.uint8)])
-    marks = np.flatnonzero((buf == _NL) | (buf == ord(sep)))  # one pass over the bytes for both
+    buf = np.frombuffer(text_bytes if text_bytes.endswith(b"\n") else text_bytes + b"\n", np.uint8)
+    pos_t = np.int32 if buf.size < 2**31 - 1 else np.int64  # byte offsets: half the memory where they fit
+    parts = []
+    for a in range(offset, buf.size, 1 << 22):  # a few megabytes at a time: no text-sized temporaries
+        c = buf[a:a + (1 << 22)]
+        parts.append((np.flatnonzero((c == _NL) | (c == ord(sep))) + a).astype(pos_t))
+    marks = np.concatenate(parts) if parts else np.zeros(0, pos_t)
     is_nl = buf[marks] == _NL
-    nl, sep_pos = marks[is_nl], marks[~is_nl]
-    line_start = np.concatenate([[0], nl[:-1] + 1])
-    per_line = np.diff(np.concatenate([[0], np.searchsorted(sep_pos, nl)]))
+    at_nl = np.flatnonzero(is_nl).astype(pos_t)
+    del is_nl
+    nl = marks[at_nl]
+    per_line = np.diff(at_nl, prepend=pos_t(-1)) - 1  # separators on each line
+    del at_nl
+    line_start = np.concatenate([np.array([offset], pos_t), nl[:-1] + 1])
     length = nl - line_start
-    first = buf[np.minimum(line_start, buf.size - 1)]
+    first = buf[line_start]
     # a line no longer than its separators (and a CR) holds nothing; a short one may be blanks
-    empty = (length <= per_line + 1) & ((length == per_line) | (buf[np.maximum(nl - 1, 0)] == _CR)
-                                        | _PAD[first] | (first == ord(sep)))
+    empty = (length <= per_line + 1) & ((length == per_line) | (buf[nl - 1] == _CR) | _PAD[first]
+                                        | (first == ord(sep)))
     for i in np.flatnonzero(~empty & (length <= per_line + 8)):
         empty[i] = not buf[line_start[i]:nl[i]].tobytes().decode("latin-1").replace(sep, "").strip(" \t\r\"")
     keep = ~empty & (first != _HASH)
+    del empty, first, length
     bad = keep & (per_line != ncols - 1)
     if bad.any():
         i = int(np.argmax(bad))
         raise ProblemError(f"line {first_line + i} has {int(per_line[i]) + 1} columns; the header has {ncols}",
                            file=source)
-    ls, le = line_start[keep], nl[keep]
-    if ls.size == 0:
+    if not keep.any():
         raise ProblemError("the record has a header but no samples", file=source)
     lineno = first_line + np.flatnonzero(keep)
-    if ncols > 1:
-        sep_kept = sep_pos[np.repeat(keep, per_line)].reshape(-1, ncols - 1)
-        start = np.column_stack([ls, sep_kept + 1])
-        end = np.column_stack([sep_kept, le])
+    # a cell ends at a mark and starts after the mark before it (a dropped line's newline too)
+    starts = np.concatenate([np.array([offset], pos_t), marks[:-1] + 1])
+    if keep.all():
+        start, end = starts.reshape(-1, ncols), marks.reshape(-1, ncols)
     else:
-        start, end = ls[:, None], le[:, None]
-    st, en = _trim(buf, start.ravel(), end.ravel())
-    return Cells(buf, st.reshape(start.shape), en.reshape(end.shape), lineno)
+        mk = np.repeat(keep, per_line + 1)
+        start, end = starts[mk].reshape(-1, ncols), marks[mk].reshape(-1, ncols)
+    start, end = _trim(buf, start, end)
+    return Cells(buf, start, end, lineno)
 
 
 _P10 = 10.0 ** np.arange(23)
 _CHUNK = 1 << 14  # cells per pass: the working set stays in the cache
 
 
-def parse_numbers(cells: Cells, cols, source: str, names) -> np.ndarray:
+def parse_numbers(cells: Cells, cols, source: str, names, point: str = ".") -> np.ndarray:
     """The cells of columns ``cols`` as float, (n_rows, len(cols)); an empty cell is NaN.
 
-    A cell that is not a number is refused naming its line, column and text.
+    ``point`` is the decimal sign ("," for a decimal comma). A cell that is not a number
+    is refused naming its line, column and text.
     """
     cols = list(cols)
+    nrows = cells.start.shape[0]
     if not cols:
-        return np.zeros((cells.start.shape[0], 0))
-    s = cells.start[:, cols].ravel()
-    e = cells.end[:, cols].ravel()
-    length = e - s
-    width = int(length.max()) if length.size else 0
-    out = np.empty(s.size)
-    bad = np.zeros(s.size, bool)
-    if width:
-        # every cell right-aligned in a row of ``width`` bytes: a view, gathered a row at a time
-        padded = np.concatenate([np.full(width, _SP, np.uint8), cells.buf])
-        windows = np.lib.stride_tricks.sliding_window_view(padded, width)
-        for a in range(0, s.size, _CHUNK):
-            b = min(a + _CHUNK, s.size)
-            out[a:b], bad[a:b] = _decimals(windows[e[a:b]], length[a:b], width, cells.buf[s[a:b]])
-    out[length == 0] = np.nan
-    for i in np.flatnonzero(bad & (length > 0)):  # the few cells that are not plain decimals
-        txt = cells.buf[s[i]:e[i]].tobytes().decode("utf-8", "replace")
-        try:
-            out[i] = float(txt)
-        except ValueError:
-            row, c = divmod(int(i), len(cols))
-            raise ProblemError(f"line {int(cells.line[row])}, column {printable(names[cols[c]])!r}: {printable(txt)!r} "
-                               "is not a number", file=source) from None
-    return out.reshape(-1, len(cols))
+        return np.zeros((nrows, 0))
+    out = np.empty((nrows, len(cols)))
+    width = max(int((cells.end[:, c] - cells.start[:, c]).max()) for c in cols)
+    if not width:
+        out[:] = np.nan
+        return out
+    # every cell right-aligned in a row of ``width`` bytes: a view, gathered a row at a time
+    # (what lies before a cell is masked out in _decimals); the header keeps the body's first
+    # cells clear of the buffer's start, else it is padded
+    pad = 0 if int(cells.end[0, cols].min()) >= width else width
+    src = cells.buf if not pad else np.concatenate([np.full(pad, _SP, np.uint8), cells.buf])
+    windows = np.lib.stride_tricks.sliding_window_view(src, width)
+    step = max(1, _CHUNK // len(cols))
+    for a in range(0, nrows, step):  # a block of rows at a time: no file-sized index arrays
+        s = cells.start[a:a + step, cols].ravel()
+        e = cells.end[a:a + step, cols].ravel()
+        length = e - s
+        val, bad = _decimals(windows[e - width + pad].T, length, width, cells.buf[s], ord(point))
+        val[length == 0] = np.nan
+        for i in np.flatnonzero(bad & (length > 0)):  # the few cells that are not plain decimals
+            txt = cells.buf[s[i]:e[i]].tobytes().decode("utf-8", "replace")
+            try:
+                val[i] = float(txt.replace(point, ".") if point != "." else txt)
+            except ValueError:
+                row, c = divmod(int(i), len(cols))
+                raise ProblemError(f"line {int(cells.line[a + row])}, column {printable(names[cols[c]])!r}: "
+                                   f"{printable(txt)!r} is not a number", file=source) from None
+        out[a:a + step] = val.reshape(-1, len(cols))
+    return out
 
 
-def _decimals(m: np.ndarray, length: np.ndarray, width: int, first: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Values of right-aligned cells ``m`` (n, width) and which are not plain decimals.
+def _decimals(m: np.ndarray, length: np.ndarray, width: int, first: np.ndarray,
+              point: int = 46) -> tuple[np.ndarray, np.ndarray]:
+    """Values of right-aligned cells ``m`` (width, n) and which are not plain decimals.
 
     The mantissa is accumulated digit by digit (Horner) as an exact integer; the value is
     that integer times a power of ten, one correctly rounded operation (Clinger's fast
@@ -155,17 +172,51 @@ def _decimals(m: np.ndarray, length: np.ndarray, width: int, first: np.ndarray) 
     long rows, slow at reducing short ones.
     """
     inside = np.arange(width, 0, -1, dtype=np.int16)[:, None] <= length.astype(np.int16)[None, :]
-    m = np.where(inside, m.T, np.uint8(0))  # (width, n); what lies before a cell is no part of it
+    m = np.where(inside, m, np.uint8(0))  # what lies before a cell is no part of it
+    if point != 46:
+        m[m == point] = 46
     d = m - np.uint8(48)
     dig = d < 10
     dot = m == 46
     minus = m == 45
-    known = (dig | dot | minus).sum(axis=0, dtype=np.int16)
+    u8 = np.uint8
+    known = (dig | dot | minus).view(u8).sum(axis=0, dtype=u8)
     plain = known == length  # digits, point and minus only
-    val, bad = _plain(d, dig, dot, minus, width, first)
-    bad |= ~plain
-    if not plain.all():  # exponents and plus signs: the general rules, on these cells only
-        rest = np.flatnonzero(~plain)
+    if plain.all():
+        return _plain(d, dig, dot, minus, width, first)
+    val = np.empty(m.shape[1])
+    bad = np.ones(m.shape[1], bool)
+    if plain.any():
+        k = np.flatnonzero(plain)
+        val[k], bad[k] = _plain(d[:, k], dig[:, k], dot[:, k], minus[:, k], width, first[k])
+    rest = np.flatnonzero(~plain)
+    # the printf %e layout: a mantissa, then e, a sign and two or three digits, at the end
+    for ne in (2, 3):
+        w = width - ne - 2
+        if w < 1 or not rest.size:
+            continue
+        every = rest.size == m.shape[1]  # all cells in this layout (a %e file): views, not copies
+        sub = (lambda a: a) if every else (lambda a: a[..., rest])  # noqa: E731
+        me, de = sub(m), sub(d)
+        ok = (((me[w] | np.uint8(32)) == 101) & ((me[w + 1] == 45) | (me[w + 1] == 43))
+              & (de[w + 2:] < 10).all(axis=0) & (sub(length) > ne + 2))
+        if not ok.any():
+            continue
+        if every and ok.all():
+            k, mk, dk, gk = rest, m[:w], d[:w], dig[:w]
+        else:
+            k = rest[ok]
+            mk, dk, gk = m[:w, k], d[:w, k], dig[:w, k]
+        dot_k, minus_k = mk == 46, mk == 45
+        known_k = (gk | dot_k | minus_k).view(u8).sum(axis=0, dtype=u8)
+        ex = np.zeros(k.size, np.int64)
+        for j in range(w + 2, width):
+            ex = ex * 10 + (d[j] if k is rest and every else d[j, k])
+        ex = np.where((m[w + 1] if k is rest and every else m[w + 1, k]) == 45, -ex, ex)
+        v, b = _plain(dk, gk, dot_k, minus_k, w, first[k], exp=ex)
+        val[k], bad[k] = v, b | (known_k != length[k] - ne - 2)
+        rest = rest[~ok]
+    if rest.size:  # plus signs, other exponents: the general rules, on these cells only
         val[rest], bad[rest] = _general(m[:, rest], d[:, rest], dig[:, rest], inside[:, rest], width, first[rest])
     return val, bad
 
@@ -181,25 +232,35 @@ def _horner(digits: np.ndarray, d: np.ndarray) -> np.ndarray:
     return mant
 
 
-def _plain(d, dig, dot, minus, width, first):
+def _plain(d, dig, dot, minus, width, first, exp=None):
     """Cells of digits, at most one point and a leading minus. Every byte but the point
     counts as a digit (those before the first digit add nothing); the point's place is
     then taken out: X = A·10^(f+1) + B for integer part A and f fraction digits B."""
     n = d.shape[1]
+    u8 = np.uint8
     dz = d * dig
     x = np.zeros(n)
+    frac = np.zeros(n, u8)  # bytes after the point: counted as the point passes
+    seen = np.zeros(n, bool)
     for j in range(width):
         x *= 10.0
         x += dz[j]
-    n_dot = dot.sum(axis=0, dtype=np.int16)
-    frac = np.where(n_dot > 0, width - 1 - (dot * np.arange(width, dtype=np.int16)[:, None]).sum(axis=0), 0)
+        frac += seen
+        seen |= dot[j]
+    n_dot = dot.view(u8).sum(axis=0, dtype=u8)
     p = _P10[np.minimum(frac, 22)]
     b = np.fmod(x, p)
     mant = np.where(n_dot > 0, (x - b) / 10.0 + b, x)
-    n_mant = dig.sum(axis=0, dtype=np.int16)
-    val = mant / p
+    n_mant = dig.view(u8).sum(axis=0, dtype=u8)
     neg = first == 45
-    bad = (n_dot > 1) | (n_mant == 0) | (n_mant > 14) | (frac > 22) | (minus.sum(axis=0, dtype=np.int16) != neg)
+    bad = (n_dot > 1) | (n_mant == 0) | (n_mant > 14) | (frac > 22) | (minus.view(u8).sum(axis=0, dtype=u8) != neg)
+    if exp is None:
+        val = mant / p
+    else:  # mantissa × 10^(exponent − fraction digits): still one rounding
+        k = exp - frac.astype(np.int64)
+        q = _P10[np.minimum(np.abs(k), 22)]
+        val = np.where(k < 0, mant / q, mant * q)
+        bad |= np.abs(k) > 22
     return np.where(neg, -val, val), bad
 
 
@@ -274,31 +335,37 @@ def parse_datetimes(cells: Cells, col: int, source: str, name: str) -> DateTimes
     n = s.size
     length = e - s
     width = max(int(length.max()), 19)
-    padded = np.concatenate([cells.buf, np.full(width, _SP, np.uint8)])
-    m = np.lib.stride_tricks.sliding_window_view(padded, width)[s].T.copy()  # (width, n), left-aligned
+    buf = cells.buf if int(s.max()) + width <= cells.buf.size else np.concatenate([cells.buf,
+                                                                                  np.full(width, _SP, np.uint8)])
+    m = np.lib.stride_tricks.sliding_window_view(buf, width)[s].T.copy()  # (width, n), left-aligned
     for j in range(19, width):  # what lies beyond a cell is no part of it
-        m[j][length <= j] = _SP
+        if (length <= j).any():
+            m[j] = np.where(length <= j, np.uint8(_SP), m[j])
     rows = np.arange(n)
 
     def digit(c):
         return m[c].astype(np.int64) - 48
 
     day_first = bool(m[2, 0] == 46)  # dd.mm.yyyy
-    layout = {"Y": (6, 4), "M": (3, 2), "D": (0, 2)} if day_first else {"Y": (0, 4), "M": (5, 2), "D": (8, 2)}
-    seps = ({2: (46,), 5: (46,)} if day_first else {4: (45,), 7: (45,)}) | {10: (84, 32, 116), 13: (58,), 16: (58,)}
-    ok = length >= 19
-    fields = {}
-    for k, (p, w) in list(layout.items()) + [("h", (11, 2)), ("m", (14, 2)), ("s", (17, 2))]:
-        v = np.zeros(n, np.int64)
-        for c in range(p, p + w):
-            dc = digit(c)
-            ok &= (dc >= 0) & (dc <= 9)
-            v = v * 10 + dc
-        fields[k] = v
-    for c, allowed in seps.items():
-        ok &= np.isin(m[c], allowed)
-    Y, Mo, D, hh, mm, ss = (fields[k] for k in ("Y", "M", "D", "h", "m", "s"))
-    ok &= (Mo >= 1) & (Mo <= 12) & (D >= 1) & (D <= 31) & (hh <= 24) & (mm <= 59) & (ss <= 60)
+    ymd_cols = [6, 7, 8, 9, 3, 4, 0, 1] if day_first else [0, 1, 2, 3, 5, 6, 8, 9]
+    seps = ((2, 46), (5, 46)) if day_first else ((4, 45), (7, 45))
+    dcols = ymd_cols + [11, 12, 14, 15, 17, 18]
+    dd = m[dcols] - np.uint8(48)  # the fixed digits, all rows at once
+    ok = (length >= 19) & (dd <= 9).all(axis=0)
+    for c, allowed in seps + ((13, 58), (16, 58)):
+        ok &= m[c] == allowed
+    ok &= (m[10] == 84) | (m[10] == 32) | (m[10] == 116)  # T, t or a space
+    di = dd.astype(np.int32)
+    ymd = di[0] * 10000000 + di[1] * 1000000 + di[2] * 100000 + di[3] * 10000 + di[4] * 1000 + di[5] * 100 \
+        + di[6] * 10 + di[7]
+    hh, mm, ss = di[8] * 10 + di[9], di[10] * 10 + di[11], di[12] * 10 + di[13]
+    # the date changes a few times in a record at most: its day number only where it does
+    change = np.concatenate([[0], np.flatnonzero(np.diff(ymd)) + 1])
+    yc = ymd[change].astype(np.int64)
+    Y, Mo, D = yc // 10000, yc // 100 % 100, yc % 100
+    okd = (Mo >= 1) & (Mo <= 12) & (D >= 1) & (D <= 31)
+    days = np.repeat(_days_from_civil(Y, Mo, D), np.diff(np.concatenate([change, [n]])))
+    ok &= np.repeat(okd, np.diff(np.concatenate([change, [n]]))) & (hh <= 24) & (mm <= 59) & (ss <= 60)
     # fractional seconds: a point or comma at 19, then a run of digits
     has_frac = ((m[19] == 46) | (m[19] == 44)) if width > 19 else np.zeros(n, bool)
     run = has_frac.copy()
@@ -347,7 +414,7 @@ def parse_datetimes(cells: Cells, col: int, source: str, name: str) -> DateTimes
         i = int(np.argmin(zoned)) if zoned[0] else int(np.argmax(zoned))
         raise ProblemError(f"line {int(cells.line[i])}: the time column {printable(name)!r} mixes date-times with and "
                            "without a zone; give every one a zone (Z, ±hh:mm) or none", file=source, key=printable(name))
-    whole = _days_from_civil(Y, Mo, D) * 86400 + hh * 3600 + mm * 60 + ss - off_sign * (oh * 3600 + om * 60)
+    whole = days * 86400 + (hh * 3600 + mm * 60 + ss).astype(np.int64) - off_sign * (oh * 3600 + om * 60)
     seconds = (whole - whole[0]).astype(float) + (frac - frac[0])
     first = np.datetime64(int(whole[0]), "s") + np.timedelta64(int(round(frac[0] * 1e6)), "us")
     iso = np.datetime_as_string(first, unit="us" if nfrac.max() > 0 else "s") + ("Z" if zoned[0] else "")

@@ -143,21 +143,21 @@ def read_delimited(content: str | bytes, source: str, units=None, decode=None) -
         notes.append("units from --units: " + ", ".join(f"{n} [{u}]" for n, u in zip(names, chan_units)))
     body_start = hline_no - 1 if headerless else hline_no
     if isinstance(content, bytes):
-        body = content[_offset_after_line(content, body_start, b"\n") if body_start else bom:]
+        raw, at = content, (_offset_after_line(content, body_start, b"\n") if body_start else bom)
     else:
-        body = text[_offset_after_line(text, body_start):].encode("utf-8")
+        raw, at = text[_offset_after_line(text, body_start):].encode("utf-8"), 0
+    point = "," if decimal_comma else "."
     if decimal_comma:
-        body = body.replace(b",", b".")
         notes.append("decimal comma read as a decimal point")
-    cl = split_cells(body, sep, ncols, body_start + 1, source)
-    data = parse_numbers(cl, range(1, ncols), source, [tname] + names)
-    t, res, start, tnote = _time_column(cl, tname, tunit, source)
+    cl = split_cells(raw, sep, ncols, body_start + 1, source, offset=at)
+    data = parse_numbers(cl, range(1, ncols), source, [tname] + names, point=point)
+    t, res, start, tnote = _time_column(cl, tname, tunit, source, point)
     notes.append(tnote) if tnote else None
     return RawRecord(t, data, tuple(names), tuple(chan_units), f"csv ({_SEPARATORS[sep]}-separated)", tuple(notes),
                      res, start)
 
 
-def _time_column(cl, name: str, unit: str, source: str):
+def _time_column(cl, name: str, unit: str, source: str, point: str = "."):
     """(seconds, resolution, first sample as ISO 8601 or "", a note) of the first column."""
     first = cl.buf[cl.start[0, 0]:cl.end[0, 0]].tobytes().decode("utf-8", "replace")
     if looks_like_datetime(first):
@@ -169,7 +169,7 @@ def _time_column(cl, name: str, unit: str, source: str):
     if u.lower() not in _NO_UNIT and u not in TIME_UNITS:
         raise ProblemError(f"unknown time unit {printable(u)!r}; allowed: {', '.join(TIME_UNITS)}, none ('-'), or "
                            "ISO 8601 date-times in the column", file=source, key=printable(name))
-    t = parse_numbers(cl, [0], source, [name])[:, 0]
+    t = parse_numbers(cl, [0], source, [name], point=point)[:, 0]
     if not np.isfinite(t[0]):
         raise ProblemError(f"line {int(cl.line[0])}: the time column {printable(name)!r} is empty", file=source,
                            key=printable(name))
