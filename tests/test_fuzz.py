@@ -224,7 +224,6 @@ RECORD_CASES = {
     "no units": GOOD.replace("time [s],acc_midspan [g]", "time,acc").encode(),
     "unknown unit": GOOD.replace("[g]", "[furlong]").encode(),
     "time not increasing": ("\n".join(GOOD_LINES[:100] + GOOD_LINES[50:]) + "\n").encode(),
-    "time repeated": ("\n".join(GOOD_LINES[:100] + [GOOD_LINES[99]] + GOOD_LINES[100:]) + "\n").encode(),
     "text in a cell": ("\n".join(GOOD_LINES[:500] + ["0.999,abc"] + GOOD_LINES[501:]) + "\n").encode(),
     "short row": ("\n".join(GOOD_LINES[:500] + ["0.998000"] + GOOD_LINES[501:]) + "\n").encode(),
     "too short a record": _hammer_csv(n=200).encode(),
@@ -267,6 +266,9 @@ ACCEPTED_RECORDS = {
     "one NaN sample": (("\n".join(GOOD_LINES[:500] + ["0.998000,nan"] + GOOD_LINES[501:]) + "\n").encode(),
                        "1 NaN/Inf samples interpolated"),
     "semicolon and decimal comma": (_hammer_csv(sep=";", dec=",").encode(), None),
+    # a logger that wrote a row twice (the same stamp, the same sample): dropped and said (issue 33)
+    "a row written twice": (("\n".join(GOOD_LINES[:100] + [GOOD_LINES[99]] + GOOD_LINES[100:]) + "\n").encode(),
+                            "rows written twice"),
     "UTF-16 with BOM (Excel Unicode text)": (GOOD.encode("utf-16"), None),
     "CRLF and BOM": (("\ufeff" + GOOD.replace("\n", "\r\n")).encode(), None),
     "lvm Delta_X 0 (the X column rules)": (_lvm(delta="0").encode(), "not a positive step"),

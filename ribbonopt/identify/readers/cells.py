@@ -118,7 +118,7 @@ def split_cells(text_bytes: bytes, sep: str, ncols: int, first_line: int, source
 
 
 _P10 = 10.0 ** np.arange(23)
-_CHUNK = 1 << 14  # cells per pass: the working set stays in the cache
+_CHUNK = 1 << 15  # cells per pass: the working set stays in the cache
 
 
 def parse_numbers(cells: Cells, cols, source: str, names, point: str = ".") -> np.ndarray:
@@ -368,18 +368,34 @@ def parse_datetimes(cells: Cells, col: int, source: str, name: str) -> DateTimes
     ok &= np.repeat(okd, np.diff(np.concatenate([change, [n]]))) & (hh <= 24) & (mm <= 59) & (ss <= 60)
     # fractional seconds: a point or comma at 19, then a run of digits
     has_frac = ((m[19] == 46) | (m[19] == 44)) if width > 19 else np.zeros(n, bool)
-    run = has_frac.copy()
-    nfrac = np.zeros(n, np.int64)
-    frac = np.zeros(n)
-    for j in range(20, width):
-        dj = digit(j)
-        run &= (dj >= 0) & (dj <= 9)
-        if not run.any():
-            break
-        nfrac += run
-        frac += np.where(run, dj, 0) * 10.0 ** (19 - j)
-    ok &= ~has_frac | (nfrac > 0)
-    z = np.where(has_frac, 20 + nfrac, 19)  # where a zone would start
+    L0 = int(length[0])
+    if bool(np.all(length == L0)) and (has_frac.all() or not has_frac.any()):
+        # one layout for every row (a fixed-width writer, the usual case): the fraction's
+        # digits and the zone sit at the same place in every row
+        nf = 0
+        if has_frac[0]:
+            while 20 + nf < L0 and 48 <= int(m[20 + nf, 0]) <= 57:
+                nf += 1
+        fd = m[20:20 + nf] - np.uint8(48)
+        ok &= (fd <= 9).all(axis=0) if nf else ~has_frac
+        frac = np.zeros(n)
+        for k in range(nf):
+            frac += fd[k] * 10.0 ** -(k + 1)
+        nfrac = np.full(n, nf)
+        z = np.full(n, 20 + nf if nf else 19)
+    else:
+        run = has_frac.copy()
+        nfrac = np.zeros(n, np.int64)
+        frac = np.zeros(n)
+        for j in range(20, width):
+            dj = digit(j)
+            run &= (dj >= 0) & (dj <= 9)
+            if not run.any():
+                break
+            nfrac += run
+            frac += np.where(run, dj, 0) * 10.0 ** (19 - j)
+        ok &= ~has_frac | (nfrac > 0)
+        z = np.where(has_frac, 20 + nfrac, 19)  # where a zone would start
 
     z0 = int(z[0])
     same_z = bool(np.all(z == z0))  # one layout for every row (the usual case): plain slices
@@ -389,20 +405,29 @@ def parse_datetimes(cells: Cells, col: int, source: str, name: str) -> DateTimes
             return m[z0 + k] if z0 + k < width else np.full(n, _SP, np.uint8)
         return np.where(z + k < width, m[np.minimum(z + k, width - 1), rows], _SP)
 
-    def zdig(k):
-        v = at(k).astype(np.int64) - 48
-        return v, (v >= 0) & (v <= 9)
+    if same_z and bool(np.all(length == z0)):  # no zone in any row: the clock as written
+        utc = np.zeros(n, bool)
+        off_sign = np.zeros(n, np.int64)
+        oh = om = 0
+    elif same_z and bool(np.all(length == z0 + 1)) and bool(np.all(m[z0] == 90)):  # Z on every row
+        utc = np.ones(n, bool)
+        off_sign = np.zeros(n, np.int64)
+        oh = om = 0
+    else:
+        def zdig(k):
+            v = at(k).astype(np.int64) - 48
+            return v, (v >= 0) & (v <= 9)
 
-    c0 = at(0)
-    utc = c0 == 90  # Z
-    off_sign = np.where(c0 == 43, 1, np.where(c0 == 45, -1, 0))
-    colon = at(3) == 58
-    (h1, g1), (h2, g2), (a3, g3), (a4, g4), (a5, g5) = (zdig(k) for k in (1, 2, 3, 4, 5))
-    oh = h1 * 10 + h2
-    om = np.where(colon, a4 * 10 + a5, a3 * 10 + a4)
-    zlen = np.where(utc, 1, np.where(off_sign != 0, np.where(colon, 6, 5), 0))
-    offset_ok = (off_sign == 0) | (g1 & g2 & np.where(colon, g4 & g5, g3 & g4) & (oh <= 14) & (om <= 59))
-    ok &= offset_ok & (z + zlen == length)  # nothing after the zone
+        c0 = at(0)
+        utc = c0 == 90  # Z
+        off_sign = np.where(c0 == 43, 1, np.where(c0 == 45, -1, 0))
+        colon = at(3) == 58
+        (h1, g1), (h2, g2), (a3, g3), (a4, g4), (a5, g5) = (zdig(k) for k in (1, 2, 3, 4, 5))
+        oh = h1 * 10 + h2
+        om = np.where(colon, a4 * 10 + a5, a3 * 10 + a4)
+        zlen = np.where(utc, 1, np.where(off_sign != 0, np.where(colon, 6, 5), 0))
+        offset_ok = (off_sign == 0) | (g1 & g2 & np.where(colon, g4 & g5, g3 & g4) & (oh <= 14) & (om <= 59))
+        ok &= offset_ok & (z + zlen == length)  # nothing after the zone
     if not ok.all():
         i = int(np.argmin(ok))
         txt = cells.buf[s[i]:e[i]].tobytes().decode("utf-8", "replace")
