@@ -128,7 +128,7 @@ def run(smoke: bool = False) -> list[Row]:
         rows.append(Row(f"read {n:,} × 3 CSV, decimal comma ({spread(ours)} s)", o, "s", statistics.median(base),
                         f"{what}, {spread(base)} s", "≤ 2 s", o <= 2.0))
         rows.append(Row("  … peak memory of that read (tracemalloc)", peak, "MB", None, "", "≤ 100 MB", peak <= 100))
-        rows.append(_monitoring(d, smoke))
+        rows += _monitoring(d, smoke)
     chain = build_chain(problem)
     p0 = nominal_parameters(problem.bridge)
     meas = np.asarray(problem.measurement("bridge_without_railing").values_hz)
@@ -151,7 +151,7 @@ def run(smoke: bool = False) -> list[Row]:
     return rows
 
 
-def _monitoring(d: Path, smoke: bool) -> Row:
+def _monitoring(d: Path, smoke: bool) -> list[Row]:
     """The monitoring export read and cleaned, against pandas parsing it (same file, alternating)."""
     minutes = 1 if smoke else 12
     mon = monitoring_record(duration_s=60.0 * minutes, fs=100.0, seed=0)
@@ -161,12 +161,25 @@ def _monitoring(d: Path, smoke: bool) -> Row:
     try:
         import pandas as pd
     except ImportError:
-        return Row(f"{what} (pandas not installed)", float("nan"), "s", None, "", "≤ 2× pandas", None)
-    ours, base = alternate(lambda: read_records(f, channels=names), lambda: pd.read_csv(f, parse_dates=[0]),
-                           repeat=1 if smoke else 7)
+        return [Row(f"{what} (pandas not installed)", float("nan"), "s", None, "", "≤ 2× pandas", None)]
+    cpu = {"ours": [], "pandas": []}
+
+    def timed(key, fn):
+        def run():
+            c0 = time.process_time()
+            fn()
+            cpu[key].append(time.process_time() - c0)
+        return run
+
+    ours, base = alternate(timed("ours", lambda: read_records(f, channels=names)),
+                           timed("pandas", lambda: pd.read_csv(f, parse_dates=[0])), repeat=1 if smoke else 7)
     o, b = statistics.median(ours), statistics.median(base)
-    return Row(f"{what} ({spread(ours)} s)", o, "s", b, f"pandas.read_csv(parse_dates=[0]), {spread(base)} s",
-               "≤ 2× pandas", o <= 2.0 * b)
+    co, cb = statistics.median(cpu["ours"]), statistics.median(cpu["pandas"])
+    return [Row(f"{what} ({spread(ours)} s)", o, "s", b, f"pandas.read_csv(parse_dates=[0]), {spread(base)} s",
+                "≤ 2× pandas", o <= 2.0 * b),
+            # the same calls in CPU time: what a loaded machine's waiting leaves out (not judged)
+            Row(f"  … the same in CPU time ({spread(cpu['ours'])} s)", co, "s", cb,
+                f"pandas, {spread(cpu['pandas'])} s", "", None)]
 
 
 def _plain_fit(chain, p0, u0, m0, meas, paired):
