@@ -78,9 +78,22 @@ def split_cells(text_bytes: bytes, sep: str, ncols: int, first_line: int, source
     buf = np.frombuffer(text_bytes if text_bytes.endswith(b"\n") else text_bytes + b"\n", np.uint8)
     pos_t = np.int32 if buf.size < 2**31 - 1 else np.int64  # byte offsets: half the memory where they fit
     parts = []
+    sp = ord(sep)
+    pads = False  # whether any cell may have blanks, quotes or a CR around it
     for a in range(offset, buf.size, 1 << 22):  # a few megabytes at a time: no text-sized temporaries
         c = buf[a:a + (1 << 22)]
-        parts.append((np.flatnonzero((c == _NL) | (c == ord(sep))) + a).astype(pos_t))
+        if sp <= 44:
+            # comma and tab sort below every digit, point, sign and letter: one comparison finds
+            # the few candidate bytes (with blanks, quotes and CR among them), then their kind
+            cand = np.flatnonzero(c <= 44)
+            b = c[cand]
+            pads = pads or bool((_PAD[b] & (b != sp)).any())
+            parts.append((cand[(b == _NL) | (b == sp)] + a).astype(pos_t))
+        else:
+            small = np.count_nonzero(c < 35)  # newlines, CR, tabs, blanks and quotes sort below '#'
+            at = np.flatnonzero((c == _NL) | (c == sp))
+            pads = pads or small > np.count_nonzero(c[at] == _NL)
+            parts.append((at + a).astype(pos_t))
     marks = np.concatenate(parts) if parts else np.zeros(0, pos_t)
     is_nl = buf[marks] == _NL
     at_nl = np.flatnonzero(is_nl).astype(pos_t)
@@ -113,7 +126,8 @@ def split_cells(text_bytes: bytes, sep: str, ncols: int, first_line: int, source
     else:
         mk = np.repeat(keep, per_line + 1)
         start, end = starts[mk].reshape(-1, ncols), marks[mk].reshape(-1, ncols)
-    start, end = _trim(buf, start, end)
+    if pads:
+        start, end = _trim(buf, start, end)
     return Cells(buf, start, end, lineno)
 
 
