@@ -153,18 +153,26 @@ def parse_numbers(cells: Cells, cols, source: str, names, point: str = ".") -> n
     # every cell right-aligned in a row of ``width`` bytes: a view, gathered a row at a time
     # (what lies before a cell is masked out in _decimals); the header keeps the body's first
     # cells clear of the buffer's start, else it is padded
-    pad = 0 if int(cells.end[0, cols].min()) >= width else width
-    src = cells.buf if not pad else np.concatenate([np.full(pad, _SP, np.uint8), cells.buf])
-    windows = np.lib.stride_tricks.sliding_window_view(src, width)
     step = max(1, _CHUNK // len(cols))
+    # a cell at the very start of the text (a headerless file) has no byte before it: one is put there
+    lead = 1 if int(cells.start[0, cols].min()) == 0 else 0
+    src = cells.buf if not lead else np.concatenate([np.array([_NL], np.uint8), cells.buf])
     for a in range(0, nrows, step):  # a block of rows at a time: no file-sized index arrays
-        s = cells.start[a:a + step, cols].ravel()
-        e = cells.end[a:a + step, cols].ravel()
+        s = cells.start[a:a + step, cols].ravel() + lead
+        e = cells.end[a:a + step, cols].ravel() + lead
         length = e - s
-        val, bad = _decimals(windows[e - width + pad].T, length, width, cells.buf[s], ord(point))
+        # every cell right-aligned in ``width`` bytes, a byte position at a time; the places
+        # before a cell read the byte before it (a separator, newline, blank or quote: no
+        # digit, point or sign), so nothing outside a cell needs masking
+        before = s - 1
+        base = e - width
+        m = np.empty((width, s.size), np.uint8)
+        for k in range(width):
+            np.take(src, np.maximum(base + k, before), out=m[k])
+        val, bad = _decimals(m, length, width, src[s], ord(point))
         val[length == 0] = np.nan
         for i in np.flatnonzero(bad & (length > 0)):  # the few cells that are not plain decimals
-            txt = cells.buf[s[i]:e[i]].tobytes().decode("utf-8", "replace")
+            txt = src[s[i]:e[i]].tobytes().decode("utf-8", "replace")
             try:
                 val[i] = float(txt.replace(point, ".") if point != "." else txt)
             except ValueError:
@@ -185,8 +193,6 @@ def _decimals(m: np.ndarray, length: np.ndarray, width: int, first: np.ndarray,
     done a byte position at a time over all cells (rows of ``m.T``): numpy is fast along
     long rows, slow at reducing short ones.
     """
-    inside = np.arange(width, 0, -1, dtype=np.int16)[:, None] <= length.astype(np.int16)[None, :]
-    m = np.where(inside, m, np.uint8(0))  # what lies before a cell is no part of it
     if point != 46:
         m[m == point] = 46
     d = m - np.uint8(48)
@@ -231,7 +237,8 @@ def _decimals(m: np.ndarray, length: np.ndarray, width: int, first: np.ndarray,
         val[k], bad[k] = v, b | (known_k != length[k] - ne - 2)
         rest = rest[~ok]
     if rest.size:  # plus signs, other exponents: the general rules, on these cells only
-        val[rest], bad[rest] = _general(m[:, rest], d[:, rest], dig[:, rest], inside[:, rest], width, first[rest])
+        inside = np.arange(width, 0, -1)[:, None] <= length[rest][None, :]
+        val[rest], bad[rest] = _general(m[:, rest], d[:, rest], dig[:, rest], inside, width, first[rest])
     return val, bad
 
 
