@@ -21,7 +21,6 @@ from ribbonopt.errors import ProblemError
 from ribbonopt.identify.quantities import G0, match_unit
 from ribbonopt.identify.readers.cells import parse_numbers, split_cells
 from ribbonopt.identify.records import read_record, read_records
-from ribbonopt.identify.survey import analyse_record
 from ribbonopt.labdata.monitoring import DIALECTS, MonitoringRecord, monitoring_record, write_monitoring
 
 FS = 100.0

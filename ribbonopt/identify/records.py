@@ -31,7 +31,7 @@ import scipy.signal as sig
 
 from ribbonopt.errors import ProblemError
 from ribbonopt.identify.quantities import G0, QUANTITIES, unit_of
-from ribbonopt.identify.readers import printable, read_raw
+from ribbonopt.identify.readers import read_raw
 from ribbonopt.identify.timebase import TimeBase, regularise
 
 __all__ = ["Record", "read_record", "read_records", "clean_record", "UNIT_FACTORS", "parse_unit", "G0"]
@@ -183,7 +183,7 @@ def clean_record(source: str, t, data, names, units, *, mains_hz: float | None =
         raise ProblemError("the record has a single sample; a decay needs many periods", file=source)
     if not uniform:
         parts = regularise(t, data, source=source, resolution_s=time_resolution_s, resample=resample)
-        if len(parts) > 1 or parts[0].t_s.size < t.size - parts[0].time_base.duplicate_rows:
+        if len(parts) > 1:
             g = parts[0].time_base.gaps[0]
             raise ProblemError(f"a gap of {g.length_s:.4g} s (median step {parts[0].time_base.step_s:.4g} s) at "
                                f"{g.at_s:.6g} s; split the record at the gap (read_records does)", file=source,

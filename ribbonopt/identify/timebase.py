@@ -26,8 +26,7 @@ Everything found is a note (a warning of the identification) and a figure of
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
