@@ -300,7 +300,11 @@ def _identification(r: TableReader, configs: list[str]) -> IdentificationSpec:
     pr.finish()
     fsd = r.number("frequency_sd_percent", round(100 * _d(IdentificationSpec, "frequency_sd"), 9), positive=True,
                    maximum=50.0)
+    resample = r.raw("resample", _d(IdentificationSpec, "resample"))
+    if not isinstance(resample, bool):
+        raise r.error("resample", f"value {resample!r} must be true or false")
     spec = IdentificationSpec(
+        resample=resample,
         configuration=conf, fit=tuple(fit), modes=None if modes is None else tuple(modes),
         prior_sd=tuple(priors), frequency_sd=fsd / 100,
         mode_types=None if types is None else tuple(types),

@@ -323,6 +323,7 @@ class IdentificationSpec:
     prior_sd: tuple[tuple[str, float], ...] = tuple(PRIOR_SD_DEFAULT.items())
     #: relative standard deviation of a measured frequency about the model's
     frequency_sd: float = FREQUENCY_SD_DEFAULT
+    resample: bool = False  # records: interpolate jittered time stamps onto a uniform grid (else taken as uniform)
 
 
 @dataclass(frozen=True)
