@@ -30,17 +30,21 @@ def study_a(tmp_path_factory):
     prob = base / "tub_setup_a.toml"
     shutil.copy(ROOT / "problems" / "tub_setup_a.toml", prob)
     rc = main(["study", str(prob), "--results", str(base / "results")])
-    assert rc == 0
+    assert rc == 1  # walking and running stay above HiVoSS CL2's 1 m/s² (test below)
     return prob, base / "results", base / "results" / "tub_setup_a"
 
 
 @pytest.mark.slow  # a whole study (about four minutes on two cores)
 def test_study_produces_report_and_c_code_that_passes_its_twin(study_a, tmp_path):
+    from report_check import check_report, section_headings
+
     prob, results, folder = study_a
     html = (folder / "report.html").read_text()
-    for words in ("The bridge and its model", "Identification", "The tuned controller", "Comfort verdict", "Generated code"):
-        assert words in html
+    assert section_headings(html) == ["Verdict: is the bridge comfortable?", "The bridge and its model",
+                                      "Identification", "The actuator", "The tuned controller and its certificates",
+                                      "Simulation and comfort", "Generated code"]
     assert html.count("data:image/png;base64,") >= 8
+    assert check_report(html, folder) == []
     check = json.loads((folder / "controller" / "host_check.json").read_text())
     assert check["max_spool_difference"] == 0.0 and check["twin_steps"] >= 20000
     pkg = tmp_path / "pkg"
@@ -57,7 +61,7 @@ def test_study_produces_report_and_c_code_that_passes_its_twin(study_a, tmp_path
 def test_second_run_recomputes_nothing_and_a_change_only_downstream(study_a, capsys):
     prob, results, folder = study_a
     rc, js = _study(prob, results, capsys)
-    assert rc == 0 and all(v["status"] == "cached" for v in js["stages"].values())
+    assert rc == 1 and all(v["status"] == "cached" for v in js["stages"].values())
     text = prob.read_text().replace("sensor_noise_m_per_s2 = 0.002", "sensor_noise_m_per_s2 = 0.003")
     assert text != prob.read_text()
     prob.write_text(text)
@@ -65,6 +69,40 @@ def test_second_run_recomputes_nothing_and_a_change_only_downstream(study_a, cap
     status = {k: v["status"] for k, v in js["stages"].items()}
     assert status == {"model": "cached", "identify": "cached", "actuator": "cached", "tune": "cached",
                       "simulate": "computed", "export": "cached", "report": "computed"}
+
+
+@pytest.mark.slow  # a whole study (about four minutes on two cores)
+def test_the_study_exits_1_because_walking_is_above_1_m_per_s2_with_every_file_written(study_a, capsys):
+    """The numbers docs/study.md quotes, at its two decimals."""
+    prob, results, folder = study_a
+    rc, js = _study(prob, results, capsys)
+    assert rc == 1 and list(js)[0] == "verdict"
+    v = js["verdict"]
+    assert v["design_code"] == "bachmann_ammann" and v["goal"]["name"] == "HiVoSS CL2"
+    assert v["goal"]["limit_m_per_s2"] == 1.0 and v["passes"] is False
+    cases = {c["case"]: c for c in v["cases"]}
+    assert list(cases) == ["free", "walk", "run", "jump", "crowd_TC3"]  # every kind Bachmann & Ammann defines
+    assert list(v["failures"]) == ["walk", "run", "jump"]
+    walk, run, jump = cases["walk"], cases["run"], cases["jump"]
+    assert walk["peak_uncontrolled_m_per_s2"] == pytest.approx(4.74, abs=0.01)
+    assert walk["peak_controlled_m_per_s2"] == pytest.approx(1.46, abs=0.01)
+    assert (walk["class_uncontrolled"], walk["class_controlled"]) == ("CL4", "CL3")
+    assert run["peak_uncontrolled_m_per_s2"] == pytest.approx(4.41, abs=0.01)
+    assert run["peak_controlled_m_per_s2"] == pytest.approx(3.01, abs=0.01)
+    a = jump["actuator"]
+    assert a["force_max_N"] == pytest.approx(1821, abs=10) and a["force_limit_N"] == pytest.approx(934, abs=1)
+    assert a["pressure_max_bar"] == pytest.approx(6.25, abs=0.01) and not a["within_stroke"]
+    assert a["contraction_range_pct"][1] == pytest.approx(27.6, abs=0.1)
+    assert cases["crowd_TC3"]["passes"] and cases["free"]["meets_goal"] is None
+    # every file written: the report, the package, each case's results
+    assert json.loads((folder / "study" / "summary.json").read_text())["verdict"] == v
+    for f in ("report.html", "tuning.json", "controller/manifest.json", "controller/host_check.json"):
+        assert (folder / f).is_file(), f
+    for c in cases:
+        assert (folder / "simulation" / c / "simulation.json").is_file()
+    html = (folder / "report.html").read_text()
+    verdict = html[:html.index("<h2>The bridge")]
+    assert "bachmann_ammann" in verdict and "below 1 m/s²" in verdict and verdict.count("<td>FAIL</td>") == 3
 
 
 def _complete(path: Path) -> bool:
@@ -106,8 +144,9 @@ def test_ctrl_c_leaves_only_complete_files(tmp_path):
 
 @pytest.mark.slow
 def test_study_of_setup_b(tmp_path):
-    assert main(["study", str(ROOT / "problems" / "tub_setup_b.toml"), "--results", str(tmp_path)]) == 0
+    rc = main(["study", str(ROOT / "problems" / "tub_setup_b.toml"), "--results", str(tmp_path)])
     folder = tmp_path / "tub_setup_b"
+    assert rc == (0 if json.loads((folder / "study" / "summary.json").read_text())["verdict"]["passes"] else 1)
     assert (folder / "report.html").exists()
     tun = json.loads((folder / "tuning.json").read_text())
     assert tun["loop"]["kind"] == "modal" and len(tun["loop"]["output_weights"]) == 3

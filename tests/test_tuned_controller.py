@@ -56,9 +56,10 @@ def test_a_set_up_b_sweep_simulates_with_the_modal_loop(tmp_path, capsys, setup_
                  "--results", str(tmp_path / "sw")]) == 0
     row = json.loads((tmp_path / "sw" / "tub_setup_b" / "sweep" / "m" / "sweep.json").read_text())["rows"][0]
     capsys.readouterr()
-    assert main(["simulate", prob, "--load", "walk", "--duration", "6", "--no-noise", "--controller", str(t),
-                 "--no-figures", "--json", "--results", str(tmp_path / "sim")]) == 0
+    rc = main(["simulate", prob, "--load", "walk", "--duration", "6", "--no-noise", "--controller", str(t),
+               "--no-figures", "--json", "--results", str(tmp_path / "sim")])
     js = json.loads(capsys.readouterr().out)
+    assert rc == (0 if js["verdict"]["passes"] else 1)  # 1: the walker is above the code's goal
     peak = js["runs"]["controlled"]["peak_acceleration_m_per_s2"]
     assert row["metrics"]["peak_controlled_m_per_s2"] == pytest.approx(peak, rel=1e-9)
 

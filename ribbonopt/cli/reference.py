@@ -7,7 +7,27 @@ import sys
 
 from ribbonopt.cli.main import build_parser
 
-__all__ = ["cli_reference"]
+__all__ = ["cli_reference", "EXIT_STATUSES"]
+
+#: Every exit status of every command (ribbonopt.cli.main sets them); a test holds each
+#: to a run that ends with it.
+EXIT_STATUSES = (
+    "Exit statuses, the same for every command:",
+    "",
+    "| status | meaning |",
+    "|---|---|",
+    "| 0 | done, and every design goal met. |",
+    "| 1 | a design goal was not met, after everything was written: `study` and `simulate` when a load case of the "
+    "design code misses the comfort goal (`[study] comfort_goal`, default the code's own requirement) or the actuator "
+    "went beyond its force, pressure or stroke limit (the line on stderr names each case and why); `tune` when no "
+    "design beats the open loop; `identify` when a mode in `damping_modes` could not be estimated; `sweep` when a "
+    "case failed. |",
+    "| 2 | bad input: one line naming the file, the key, the value and what is allowed; nothing is written. |",
+    "| 3 | an internal error (a defect of ribbonopt): one line on stderr, the traceback in a crash log under "
+    "`~/.cache/ribbonopt/logs/` (run with `-v` to see it). |",
+    "| 130 | interrupted (Ctrl-C): no file is left half-written; a study keeps the stages it finished, a sweep its "
+    "finished rows. |",
+)
 
 
 def _subparsers(p: argparse.ArgumentParser):
@@ -48,9 +68,8 @@ def cli_reference() -> str:
     sub = _subparsers(root)
     out = ["# CLI reference", "", "Generated from the argument parser by `python -m ribbonopt.cli.reference > docs/cli.md`;",
            "a test fails when this file is out of date.", "",
-           "Every command exits with 0 (done), 1 (a design goal was not met) or 2 (bad input: one line naming the",
-           "file, the key and what is allowed). `--json` prints the result as JSON; `--results DIR` chooses the",
-           "folder under which `results/<problem>/` is written.", ""]
+           "`--json` prints the result as JSON; `--results DIR` chooses the folder under which",
+           "`results/<problem>/` is written.", "", *EXIT_STATUSES, ""]
     helps = {a.dest: a.help for a in sub._choices_actions}
     for name, p in sub.choices.items():
         out += _section(name, p, 2, helps.get(name, ""))

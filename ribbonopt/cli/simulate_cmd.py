@@ -107,9 +107,14 @@ def run(args) -> int:
         summaries = write_simulations(problem, folder, cases, choice, where, backend=args.backend,
                                       noise_rms_m_per_s2=0.0 if args.no_noise else None, figures=not args.no_figures,
                                       progress=lambda s: prog.update(task, description=s))
+    from ribbonopt.cli.verdict_out import print_verdict, verdict_status
+    from ribbonopt.simulate.verdict import study_verdict
+
+    verdict = study_verdict(summaries, problem.simulation.code_options(), problem.study.comfort_goal)
     if args.json:
-        emit_json(summaries[0] if len(summaries) == 1 else {"problem": problem.name, "cases": summaries})
-        return 0
+        v = {"verdict": verdict.to_json()}
+        emit_json({**v, **summaries[0]} if len(summaries) == 1 else {**v, "problem": problem.name, "cases": summaries})
+        return verdict_status(verdict)
     from rich.table import Table
 
     code = problem.simulation.design_code
@@ -132,5 +137,6 @@ def run(args) -> int:
                                  for k in u)
                 con.print(f"{s['case']}: peak at the sensors, m/s²: {each}; the largest {max(u.values()):.2f} → "
                           f"{max(c.values()):.2f} ({-s['reduction_peak_over_sensors_percent']:+.0f} %)")
+    print_verdict(con, verdict)
     con.print(f"wrote {out_base}")
-    return 0
+    return verdict_status(verdict)

@@ -48,9 +48,11 @@ def run(args) -> int:
     finally:
         if status.get("ctx") is not None:
             status["ctx"].__exit__(*sys.exc_info())
+    from ribbonopt.cli.verdict_out import print_verdict, verdict_status
+
     if args.json:
         emit_json(res.to_json())
-        return 0
+        return verdict_status(res.verdict)
     s = res.summary
     con = console()
     t = Table(title=f"study {res.problem}")
@@ -64,8 +66,10 @@ def run(args) -> int:
         t.add_row(st, info["status"] + (f" ({info['seconds']:.1f} s)" if info["status"] == "computed" else ""),
                   _describe(st, s.get(st, {})))
     con.print(t)
+    if res.verdict is not None:
+        print_verdict(con, res.verdict)
     con.print(f"report: {res.folder / 'report.html'}")
-    return 0
+    return verdict_status(res.verdict)
 
 
 def _describe(stage: str, d: dict) -> str:

@@ -8,7 +8,7 @@ import json
 __all__ = ["problem_hash", "HASH_EXCLUDED"]
 
 #: Sections that do not change the designed controller (so editing them keeps a tuning valid).
-HASH_EXCLUDED = ("simulation", "identification", "description")
+HASH_EXCLUDED = ("simulation", "identification", "study", "description")
 
 
 def problem_hash(problem) -> str:

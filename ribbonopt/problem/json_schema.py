@@ -163,6 +163,13 @@ BY_HAND = {
     "controller": {"actuator": {"type": "string", "description": "one of the problem's [[actuators]] names"},
                    "sensor": {"type": "string", "description": "one of the problem's [[sensors]] names"}},
     "measurements": {"compare_with": {"type": "string", "description": "a [[measurements.frequencies]] configuration"}},
+    "study": {"comfort_goal": {"anyOf": [{"type": "string", "description": "a class of the design code: CL1-CL3 "
+                                                                          "(bachmann_ammann, hivoss), maximum/mean/"
+                                                                          "minimum (setra)"},
+                                         {"type": "number", "exclusiveMinimum": 0, "maximum": 10,
+                                          "description": "a peak acceleration limit (m/s²)"}],
+                               "description": "what the controlled bridge must meet in every load case; default the "
+                                              "design code's own requirement"}},
     "muscle": {"coefficients": {"type": "object", "additionalProperties": {"type": "number"},
                                 "description": "the force map's coefficients, the family's keys"}},
 }

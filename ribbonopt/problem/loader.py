@@ -19,6 +19,7 @@ from ribbonopt.problem.limits import (BRIDGE_LIMITS, LIMITS, MAX_PLATES, MUSCLE_
 from ribbonopt.problem.reader import TableReader
 from ribbonopt.problem.tuning_reader import read_tuning as _tuning
 from ribbonopt.problem.schema import (
+    CODE_GOAL_CLASSES,
     DESIGN_CODES,
     HIVOSS_COMFORT_CLASSES,
     HIVOSS_TRAFFIC_CLASSES,
@@ -27,6 +28,7 @@ from ribbonopt.problem.schema import (
     UK_BRIDGE_CLASSES,
     YOUNG_COEFFICIENTS,
     ActuatorSpec,
+    StudySpec,
     BridgeSpec,
     DampingSpec,
     FrequencyMeasurement,
@@ -319,6 +321,23 @@ def _simulation(r: TableReader) -> SimulationSpec:
     return spec
 
 
+def _study(r: TableReader, simulation: SimulationSpec) -> StudySpec:
+    goal = r.raw("comfort_goal", None)
+    if goal is not None:
+        code = simulation.design_code
+        classes = CODE_GOAL_CLASSES[code]
+        if isinstance(goal, str):
+            if goal not in classes:
+                allowed = (f"a class of {code} ({', '.join(classes)}) or " if classes else "") + "a peak limit in m/s²"
+                raise r.error("comfort_goal", f"value {goal!r} is not a goal under design_code {code!r}; allowed: "
+                                              f"{allowed}")
+        else:
+            goal = r.number("comfort_goal", positive=True, maximum=10.0)
+    spec = StudySpec(comfort_goal=goal)
+    r.finish()
+    return spec
+
+
 def _within_deck(r: TableReader, name: str, value: float, length: float) -> float:
     if not (0.0 <= value <= length):
         raise r.error(name, f"value {value:g} m is off the deck; allowed 0 to {length:.4g} m")
@@ -427,6 +446,7 @@ def parse_problem(data: dict, *, file: str = "<problem>", default_name: str = "p
     controller = _controller(top.sub("controller"), actuators, sensors)
     simulation = _simulation(top.sub("simulation"))
     identification = _identification(top.sub("identification"), [m.configuration for m in freqs])
+    study = _study(top.sub("study"), simulation)
     problem = Problem(
         name=name,
         muscle=muscle,
@@ -435,6 +455,7 @@ def parse_problem(data: dict, *, file: str = "<problem>", default_name: str = "p
         controller=controller,
         simulation=simulation,
         identification=identification,
+        study=study,
         source_file=file,
         bridge=bridge,
         damping=damping,

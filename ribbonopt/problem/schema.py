@@ -243,6 +243,10 @@ SETRA_CLASSES = ("I", "II", "III")  # class IV needs no calculation
 SETRA_COMFORT_LEVELS = ("maximum", "mean", "minimum")
 UK_BRIDGE_CLASSES = ("A", "B", "C", "D")
 YOUNG_COEFFICIENTS = ("mean", "design")
+#: The classes a ``[study] comfort_goal`` may name under each code (the UK NA and EN 1990
+#: give a limit, not classes: a goal there is a number).
+CODE_GOAL_CLASSES = {"bachmann_ammann": HIVOSS_COMFORT_CLASSES, "hivoss": HIVOSS_COMFORT_CLASSES,
+                     "setra": SETRA_COMFORT_LEVELS, "uk_na": (), "young": ()}
 
 
 @dataclass(frozen=True)
@@ -282,6 +286,19 @@ class SimulationSpec:
         return CodeOptions(self.design_code, self.hivoss_traffic_class, self.hivoss_required_class, self.setra_class,
                            self.setra_required_comfort, self.uk_bridge_class, self.uk_site_factors,
                            self.young_coefficients)
+
+
+@dataclass(frozen=True)
+class StudySpec:
+    """What the study (and ``simulate``) holds the controlled bridge to (docs/study.md).
+
+    ``comfort_goal`` is a class of the design code (HiVoSS CL1–CL3 under ``bachmann_ammann``
+    and ``hivoss``, a Sétra level under ``setra``) or a peak limit in m/s²; None: the code's
+    own requirement ([simulation] hivoss_required_class, setra_required_comfort, the UK
+    a_lim, EN 1990's 0.7 m/s²).
+    """
+
+    comfort_goal: str | float | None = None
 
 
 #: How records are analysed: ``auto`` (a decay where the record holds one, SSI where it is ambient).
@@ -324,6 +341,7 @@ class Problem:
     controller: ManualController | None = None
     simulation: SimulationSpec = field(default_factory=SimulationSpec)
     identification: IdentificationSpec = field(default_factory=IdentificationSpec)
+    study: StudySpec = field(default_factory=StudySpec)
     description: str = ""
     raw: dict = field(default_factory=dict, compare=False, repr=False)
 

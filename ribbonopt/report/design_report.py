@@ -69,7 +69,9 @@ def design_report(problem, folder: Path) -> str:
                                                              for k, v in md.items()]) if md else "")
             + "".join(f"<p class='warn'>{esc(w)}</p>" for w in ident.get("warnings", []))
             + _img(folder / "identification" / "frequencies.png", "measured and model frequencies")
-            + "<p>The full identification report: <code>identification/report.html</code>.</p>")))
+            + ("<p>The full identification report: <a href='identification/report.html'>"
+               "<code>identification/report.html</code></a>.</p>"
+               if (folder / "identification" / "report.html").is_file() else ""))))
     act = read_force_loop_response(folder, missing_ok=True) or {}
     if act:
         secs.append(("The actuator", (
@@ -113,6 +115,11 @@ def design_report(problem, folder: Path) -> str:
             + _img(folder / "damping_per_mode.png", "damping of every mode in every scenario"))))
     sim = _doc(read_simulation_summary(folder, missing_ok=True))
     if sim:
+        from ribbonopt.report.verdict_section import verdict_section
+        from ribbonopt.simulate.verdict import study_verdict
+
+        secs.insert(0, verdict_section(study_verdict(sim["cases"], problem.simulation.code_options(),
+                                                     problem.study.comfort_goal)))
         rows = []
         for c in sim.get("cases", []):
             u, k = c["runs"]["uncontrolled"], c["runs"]["controlled"]
@@ -120,14 +127,16 @@ def design_report(problem, folder: Path) -> str:
                          f"{c.get('reduction_peak_percent', 0):.0f} %", f"{u['comfort_class']} → {k['comfort_class']}",
                          f"{k['muscle_force_min_N']:.0f}–{k['muscle_force_max_N']:.0f}",
                          "yes" if k.get("within_model_range", True) and u.get("within_model_range", True) else "no"])
-        verdict = all(c["runs"]["controlled"]["comfort_class"] <= c["runs"]["uncontrolled"]["comfort_class"]
-                      for c in sim.get("cases", []))
+        from ribbonopt.simulate.design_codes import CODE_TITLES
+
+        code = problem.simulation.design_code
         secs.append(("Simulation and comfort", (
             "<p>Nonlinear plate chain with the muscles, their air and valves, and the generated controller at 1 kHz "
-            "(docs/simulate.md). Peak midspan acceleration (m/s²) and HiVoSS comfort classes:</p>"
-            + table(["load case", "uncontrolled", "controlled", "reduction", "class", "muscle force (N)", "within model range"], rows)
-            + f"<p class='{'ok' if verdict else 'warn'}'>Comfort verdict: the controller "
-            + ("never worsens the comfort class" if verdict else "worsens the comfort class in at least one case") + ".</p>"
+            f"(docs/simulate.md); loads and verdicts by <code>{esc(code)}</code>: {esc(CODE_TITLES[code])}. Peak "
+            "midspan acceleration (m/s²) and HiVoSS comfort classes (shown under every code, for comparison; the "
+            "verdict above is the code's):</p>"
+            + table(["load case", "uncontrolled", "controlled", "reduction", "HiVoSS class", "muscle force (N)",
+                     "within model range"], rows)
             + _img(folder / "simulation" / "comfort_summary.png", "peak acceleration per load case")
             + "".join(_img(folder / "simulation" / c["case"] / "acceleration.png", f"{c['case']}: midspan acceleration")
                       for c in sim.get("cases", [])))))

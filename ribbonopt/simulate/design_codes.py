@@ -32,7 +32,7 @@ from ribbonopt.errors import ProblemError
 from ribbonopt.problem.schema import DESIGN_CODES, CodeOptions
 
 __all__ = ["DESIGN_CODES", "hivoss_class", "CodeOptions", "PersonLoad", "CrowdLoad", "person_load", "crowd_load",
-           "verdict", "CODE_KINDS", "hivoss_psi", "setra_psi", "uk_k_factor", "uk_gamma_group", "uk_gamma_crowd", "young_alpha",
+           "verdict", "CODE_KINDS", "CODE_TITLES", "hivoss_psi", "setra_psi", "uk_k_factor", "uk_gamma_group", "uk_gamma_crowd", "young_alpha",
            "equivalent_pedestrians", "effective_span_m", "TRAFFIC_CLASSES", "SETRA_CLASSES", "UK_BRIDGE_CLASSES",
            "COMFORT_LIMITS_M_PER_S2", "SETRA_LEVELS_M_PER_S2", "EN1990_LIMIT_M_PER_S2", "BACHMANN_DLF"]
 
@@ -99,6 +99,13 @@ _YOUNG = {"mean": ((0.37, 0.5), (0.054, 0.0044), (0.026, 0.0050), (0.010, 0.0051
 YOUNG_PACING_HZ = (1.0, 2.8)
 
 EN1990_LIMIT_M_PER_S2 = 0.7  # EN 1990 Annex A2, A2.4.3.2: vertical, any part of the deck
+
+#: What each code is, in a report's words: whose loads, whose verdicts.
+CODE_TITLES = {"bachmann_ammann": "Bachmann & Ammann (1987) loads, HiVoSS (2008) comfort classes",
+               "hivoss": "HiVoSS (2008) loads and comfort classes",
+               "setra": "Sétra (2006) crowd cases and comfort levels",
+               "uk_na": "UK National Annex to BS EN 1991-2 (NA.2.44) loads and limit a_lim",
+               "young": "Young (2001) walking loads, EN 1990 Annex A2 limit"}
 
 #: The load kinds each code defines ('free' is no load and always there).
 CODE_KINDS = {"bachmann_ammann": ("free", "walk", "run", "jump", "crowd"), "hivoss": ("free", "walk", "crowd"),

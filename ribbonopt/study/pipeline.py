@@ -24,6 +24,7 @@ from ribbonopt.identify.artefact import read_identification_record
 from ribbonopt.io.atomic import write_text
 from ribbonopt.model.artefact import read_model_record
 from ribbonopt.simulate.artefact import read_simulation_summary
+from ribbonopt.simulate.verdict import Verdict, study_verdict
 from ribbonopt.study.cache import StageCache, file_digest, stage_key
 
 log = logging.getLogger(__name__)
@@ -40,7 +41,7 @@ _READS = {
     "tune": None,  # the whole design problem (its hash, as tuning.json records it)
     "simulate": ("simulation", "runtime", "controller"),
     "export": ("runtime",),
-    "report": (),
+    "report": ("study",),  # the comfort goal the verdict holds the cases to
 }
 
 
@@ -50,9 +51,13 @@ class StudyResult:
     folder: Path
     stages: dict = field(default_factory=dict)  # stage → {"status": computed|cached|skipped, "seconds": …}
     summary: dict = field(default_factory=dict)
+    #: per load case of the design code: limit, peaks, classes, pass/fail, actuator limits
+    #: (ribbonopt.simulate.verdict); None when nothing was simulated
+    verdict: Verdict | None = None
 
     def to_json(self) -> dict:
-        return {"problem": self.problem, "folder": str(self.folder), "stages": self.stages, "summary": self.summary}
+        return {"verdict": None if self.verdict is None else self.verdict.to_json(), "problem": self.problem,
+                "folder": str(self.folder), "stages": self.stages, "summary": self.summary}
 
 
 def _sections(raw: dict, names) -> dict:
@@ -176,11 +181,15 @@ def run_study(problem_path: str, results_base: str = "results", *, decay_files=(
           lambda: _outputs(folder, "simulation"))
     stage("export", stage_key("export", keys["tune"], _sections(draw, _READS["export"])),
           lambda: _export_and_time(design, folder), lambda: _outputs(folder, "controller"))
-    stage("report", stage_key("report", *[keys[k] for k in keys]),
+    stage("report", stage_key("report", *[keys[k] for k in keys], _sections(draw, _READS["report"])),
           lambda: _write_report(design, folder), lambda: ["report.html"])
     if log:
         write_text(folder / "study" / "study.log", "\n".join(log) + "\n")
     res.summary = {s: cache.summary(s) for s in STAGES if s in cache.entries}
+    sim = read_simulation_summary(folder, missing_ok=True)
+    if sim is not None:
+        res.verdict = study_verdict(list(sim.cases.values()), design.simulation.code_options(),
+                                    design.study.comfort_goal)
     from ribbonopt.io.atomic import write_json
 
     write_json(folder / "study" / "summary.json", res.to_json())

@@ -1,0 +1,216 @@
+"""Is the bridge comfortable, and did the actuator stay within its limits: the verdict.
+
+One row per simulated load case of the problem's design code: the limit the goal sets,
+the uncontrolled and controlled peaks, the code's class of each, whether the controlled
+peak meets the goal, and whether the muscles stayed within their force, pressure and
+stroke limits (a muscle pulls only: one that goes slack, 0 N, is beyond its force
+range; a dip under the force loop's floor ``min_force_N`` in a transient is shown, not
+failed). The study's report opens with it, ``study --json`` and ``simulate --json``
+carry it, and both commands exit 1 when a case fails it (:func:`failures`).
+
+The goal (``[study] comfort_goal``) is a class of the code or a peak limit in m/s²; by
+default the code's own requirement (:func:`ribbonopt.simulate.design_codes.verdict`). A
+class is a half-open band (HiVoSS CL2 is 0.5 ≤ a < 1.0 m/s²), so a class goal needs a
+peak below its upper end; a limit in m/s² (the UK a_lim, EN 1990's 0.7 m/s², a number
+given by the user) is met at equality.
+
+The free decay is no load of any code (a 10 mm initial deflection, the paper's test):
+its comfort is not judged, its actuator is.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+from ribbonopt.problem.schema import CodeOptions
+from ribbonopt.simulate.design_codes import COMFORT_LIMITS_M_PER_S2, SETRA_LEVELS_M_PER_S2, verdict
+
+__all__ = ["ComfortGoal", "comfort_goal", "ActuatorCheck", "actuator_check", "CaseVerdict", "Verdict",
+           "study_verdict", "STROKE_RANGE_PCT"]
+
+#: The muscle's usable stroke as contraction of its nominal length (%): the Festo DMSP
+#: contracts by up to about 25 % and may be pre-stretched by up to about 5 %
+#: (manufacturer figures; /work/shared/reference, docs/simulate.md).
+STROKE_RANGE_PCT = (-5.0, 25.0)
+
+#: Load kinds that are no code's load (their comfort is not judged).
+_UNJUDGED = ("free",)
+
+
+@dataclass(frozen=True)
+class ComfortGoal:
+    """A peak limit and how it was named."""
+
+    limit_m_per_s2: float
+    name: str  # "HiVoSS CL2", "Sétra mean", "UK NA a_lim", "1.2 m/s²", …
+    inclusive: bool  # a peak equal to the limit meets it (a limit), or not (a class's upper end)
+    source: str  # "design code" | "[study] comfort_goal"
+
+    def met_by(self, peak_m_per_s2: float) -> bool:
+        return peak_m_per_s2 <= self.limit_m_per_s2 if self.inclusive else peak_m_per_s2 < self.limit_m_per_s2
+
+
+def comfort_goal(code: CodeOptions, goal: str | float | None = None) -> ComfortGoal:
+    """The goal under ``code``: ``goal`` a class of the code, a limit in m/s², or None (the code's own)."""
+    if goal is None:
+        v = verdict(code, 0.0)
+        inclusive = code.code in ("uk_na", "young")
+        where = {"bachmann_ammann": "HiVoSS", "hivoss": "HiVoSS", "setra": "Sétra", "uk_na": "UK NA"}.get(code.code, "")
+        name = f"{where} {v['required']}".strip()
+        return ComfortGoal(float(v["limit_m_per_s2"]), name, inclusive, "design code")
+    if isinstance(goal, str):
+        bands = dict(SETRA_LEVELS_M_PER_S2) if code.code == "setra" else dict(COMFORT_LIMITS_M_PER_S2)
+        where = "Sétra" if code.code == "setra" else "HiVoSS"
+        return ComfortGoal(float(bands[goal]), f"{where} {goal}", False, "[study] comfort_goal")
+    return ComfortGoal(float(goal), f"{float(goal):g} m/s²", True, "[study] comfort_goal")
+
+
+@dataclass(frozen=True)
+class ActuatorCheck:
+    """The muscles' extremes in one run against their limits."""
+
+    force_max_N: float
+    force_limit_N: float  # at the muscle's maximum pressure and operating contraction
+    force_min_N: float
+    min_force_N: float  # the force loop's reference floor; a transient dip under it is shown, not failed
+    pressure_max_bar: float
+    pressure_limit_bar: float
+    contraction_range_pct: tuple[float, float]
+    stroke_range_pct: tuple[float, float]
+
+    @property
+    def within_force(self) -> bool:
+        return self.force_min_N > 0.0 and self.force_max_N <= self.force_limit_N
+
+    @property
+    def within_pressure(self) -> bool:
+        return self.pressure_max_bar <= self.pressure_limit_bar
+
+    @property
+    def within_stroke(self) -> bool:
+        lo, hi = self.contraction_range_pct
+        return self.stroke_range_pct[0] <= lo and hi <= self.stroke_range_pct[1]
+
+    @property
+    def within(self) -> bool:
+        return self.within_force and self.within_pressure and self.within_stroke
+
+    def exceeded(self) -> list[str]:
+        """What went beyond a limit, in words with the numbers."""
+        out = []
+        if self.force_max_N > self.force_limit_N:
+            out.append(f"muscle force {self.force_max_N:.0f} N above its {self.force_limit_N:.0f} N maximum")
+        if self.force_min_N <= 0.0:
+            out.append("a muscle went slack (0 N; it pulls only)")
+        if not self.within_pressure:
+            out.append(f"pressure {self.pressure_max_bar:.2f} bar above its {self.pressure_limit_bar:g} bar maximum")
+        if not self.within_stroke:
+            lo, hi = self.contraction_range_pct
+            out.append(f"contraction {lo:.1f}…{hi:.1f} % outside the stroke {self.stroke_range_pct[0]:g}…"
+                       f"{self.stroke_range_pct[1]:g} %")
+        return out
+
+    def to_json(self) -> dict:
+        return {**asdict(self), "within_force": self.within_force, "within_pressure": self.within_pressure,
+                "within_stroke": self.within_stroke, "within_limits": self.within}
+
+
+def actuator_check(run: dict) -> ActuatorCheck:
+    """From one run's metrics (``simulation.json`` runs.controlled)."""
+    k = run.get("contraction_range_pct") or [math.nan, math.nan]
+    return ActuatorCheck(float(run["muscle_force_max_N"]), float(run["muscle_force_limit_N"]),
+                         float(run["muscle_force_min_N"]), float(run["min_force_N"]), float(run["pressure_max_bar"]),
+                         float(run["pressure_limit_bar"]), (float(k[0]), float(k[1])), STROKE_RANGE_PCT)
+
+
+@dataclass(frozen=True)
+class CaseVerdict:
+    case: str
+    kind: str
+    judged: bool  # a code's load (False: the free decay)
+    limit_m_per_s2: float
+    peak_uncontrolled_m_per_s2: float
+    peak_controlled_m_per_s2: float
+    class_uncontrolled: str  # the design code's class
+    class_controlled: str
+    meets_goal: bool | None  # None: not judged
+    meets_goal_uncontrolled: bool | None
+    actuator: ActuatorCheck
+    within_model_range: bool
+    #: (low, high) of each peak over the declared uncertainty's corners, when simulated
+    peak_range_uncontrolled_m_per_s2: tuple[float, float] | None = None
+    peak_range_controlled_m_per_s2: tuple[float, float] | None = None
+
+    @property
+    def passes(self) -> bool:
+        return self.meets_goal is not False and self.actuator.within
+
+    def reasons(self, goal: ComfortGoal) -> list[str]:
+        out = []
+        if self.meets_goal is False:
+            limit = f"{goal.limit_m_per_s2:g} m/s²"
+            out.append(f"controlled peak {self.peak_controlled_m_per_s2:.2f} m/s² "
+                       f"{'above' if goal.inclusive else 'not below'} {limit}"
+                       + (f" ({goal.name})" if goal.name != limit else ""))
+        return out + self.actuator.exceeded()
+
+    def to_json(self) -> dict:
+        js = {k: v for k, v in asdict(self).items() if k != "actuator"}
+        return {**js, "actuator": self.actuator.to_json(), "passes": self.passes}
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """Every case of a study or a ``simulate`` run against one goal."""
+
+    design_code: str
+    goal: ComfortGoal
+    cases: tuple[CaseVerdict, ...]
+
+    @property
+    def passes(self) -> bool:
+        return all(c.passes for c in self.cases)
+
+    def failures(self) -> dict[str, list[str]]:
+        """Case → why it fails (empty when every case passes)."""
+        return {c.case: c.reasons(self.goal) for c in self.cases if not c.passes}
+
+    def message(self) -> str:
+        """One line naming every failing case and why."""
+        return "; ".join(f"{case}: {', '.join(why)}" for case, why in self.failures().items())
+
+    def to_json(self) -> dict:
+        return {"design_code": self.design_code, "goal": asdict(self.goal), "passes": self.passes,
+                "failures": self.failures(), "cases": [c.to_json() for c in self.cases]}
+
+
+def _kind(summary: dict) -> str:
+    case = summary.get("case")
+    if isinstance(case, dict):
+        return str(case.get("kind"))
+    return str((summary.get("load") or {}).get("kind") or str(case).split("_")[0])
+
+
+def study_verdict(summaries: list[dict], code: CodeOptions, goal: str | float | None = None) -> Verdict:
+    """The verdict of simulated cases (what ``write_simulations`` returns, or
+    ``simulation/summary.json``'s cases) under ``code`` and ``goal``."""
+    g = comfort_goal(code, goal)
+    rows = []
+    for s in summaries:
+        u, c = s["runs"]["uncontrolled"], s["runs"]["controlled"]
+        kind = _kind(s)
+        judged = kind not in _UNJUDGED
+        pu, pc = float(u["peak_acceleration_m_per_s2"]), float(c["peak_acceleration_m_per_s2"])
+        label = s["case"]["name"] or kind if isinstance(s["case"], dict) else str(s["case"])
+        rows.append(CaseVerdict(
+            label, kind, judged, g.limit_m_per_s2, pu, pc, verdict(code, pu)["class"], verdict(code, pc)["class"],
+            g.met_by(pc) if judged else None, g.met_by(pu) if judged else None, actuator_check(c),
+            bool(u.get("within_model_range", True) and c.get("within_model_range", True)),
+            _range(s, "uncontrolled"), _range(s, "controlled")))
+    return Verdict(code.code, g, tuple(rows))
+
+
+def _range(summary: dict, run: str):
+    r = (summary.get("uncertainty") or {}).get(f"peak_range_{run}_m_per_s2")
+    return None if r is None else (float(r[0]), float(r[1]))
