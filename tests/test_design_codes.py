@@ -222,10 +222,17 @@ def test_problem_file_choices_are_the_codes_tables():
 
 
 def test_standard_set_is_what_the_code_defines(default_problem):
-    kinds = {c: [lc.label for lc in load_cases(_with_code(default_problem, c))] for c in dc.DESIGN_CODES}
-    assert kinds == {"bachmann_ammann": ["free", "walk", "run", "jump", "crowd_TC3"],
-                     "hivoss": ["free", "walk", "crowd_TC3"], "setra": ["free", "crowd_setra_II"],
-                     "uk_na": ["free", "walk", "run", "crowd_uk_na_B"], "young": ["free", "walk"]}
+    cases = {c: load_cases(_with_code(default_problem, c)) for c in dc.DESIGN_CODES}
+    kinds = {c: [lc.kind for lc in v] for c, v in cases.items()}
+    assert kinds == {"bachmann_ammann": ["free", "walk", "run", "jump", "crowd"], "hivoss": ["free", "walk", "crowd"],
+                     "setra": ["free", "crowd"], "uk_na": ["free", "walk", "run", "crowd"], "young": ["free", "walk"]}
+    # each case's folder names its code, so '--load all --design-code X' never replaces another code's cases;
+    # the bare names are the default code's, and HiVoSS crowds are the same load under both HiVoSS codes
+    labels = {c: [lc.label for lc in v] for c, v in cases.items()}
+    assert labels == {"bachmann_ammann": ["free", "walk", "run", "jump", "crowd_TC3"],
+                      "hivoss": ["free", "walk_hivoss", "crowd_TC3"], "setra": ["free", "crowd_setra_II"],
+                      "uk_na": ["free", "walk_uk_na_B", "run_uk_na_B", "crowd_uk_na_B"],
+                      "young": ["free", "walk_young_mean"]}
 
 
 def test_problem_file_names_the_code_and_bad_values_are_refused(tmp_path):

@@ -34,6 +34,11 @@ def study_a(tmp_path_factory):
     return prob, base / "results", base / "results" / "tub_setup_a"
 
 
+def _design(folder: Path) -> Path:
+    """The study's design folder beside its own (results/<name>_study/: it identified the bridge)."""
+    return folder.parent / f"{folder.name}_study"
+
+
 @pytest.mark.slow  # a whole study (about four minutes on two cores)
 def test_study_produces_report_and_c_code_that_passes_its_twin(study_a, tmp_path):
     from report_check import check_report, section_headings
@@ -45,10 +50,10 @@ def test_study_produces_report_and_c_code_that_passes_its_twin(study_a, tmp_path
                                       "Simulation and comfort", "Generated code"]
     assert html.count("data:image/png;base64,") >= 8
     assert check_report(html, folder) == []
-    check = json.loads((folder / "controller" / "host_check.json").read_text())
+    check = json.loads((_design(folder) / "controller" / "host_check.json").read_text())
     assert check["max_spool_difference"] == 0.0 and check["twin_steps"] >= 20000
     pkg = tmp_path / "pkg"
-    shutil.copytree(folder / "controller", pkg)
+    shutil.copytree(_design(folder) / "controller", pkg)
     r = subprocess.run(["make", "-C", str(pkg), "all", "float"], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     summary = json.loads((folder / "study" / "summary.json").read_text())
@@ -96,13 +101,38 @@ def test_the_study_exits_1_because_walking_is_above_1_m_per_s2_with_every_file_w
     assert cases["crowd_TC3"]["passes"] and cases["free"]["meets_goal"] is None
     # every file written: the report, the package, each case's results
     assert json.loads((folder / "study" / "summary.json").read_text())["verdict"] == v
-    for f in ("report.html", "tuning.json", "controller/manifest.json", "controller/host_check.json"):
-        assert (folder / f).is_file(), f
+    assert (folder / "report.html").is_file()
+    for f in ("tuning.json", "controller/manifest.json", "controller/host_check.json"):
+        assert (_design(folder) / f).is_file(), f
     for c in cases:
-        assert (folder / "simulation" / c / "simulation.json").is_file()
+        assert (_design(folder) / "simulation" / c / "simulation.json").is_file()
     html = (folder / "report.html").read_text()
     verdict = html[:html.index("<h2>The bridge")]
     assert "bachmann_ammann" in verdict and "below 1 m/s²" in verdict and verdict.count("<td>FAIL</td>") == 3
+
+
+@pytest.mark.slow  # a whole study, then a tuning of the original problem (about a minute)
+def test_after_a_study_the_stage_commands_on_the_original_work_and_leave_its_design_intact(study_a, capsys):
+    prob, results, folder = study_a
+    design = _design(folder)
+    kept = {p: p.read_bytes() for p in design.rglob("*") if p.is_file()}
+    design_file = folder / "study" / "tub_setup_a.design.toml"
+    base = ["--results", str(results)]
+    # pointed at the study's design, the stage commands find its tuning and package
+    assert main(["export", str(design_file), "--check", *base]) == 0
+    # the original has no tuning of its own yet: the refusal points at the design, not at re-tuning over it
+    assert main(["simulate", str(prob), "--load", "free", "--duration", "1", "--no-figures", *base]) == 2
+    assert str(design_file) in capsys.readouterr().err
+    assert main(["tune", str(prob), *base, "--json"]) == 0
+    assert main(["export", str(prob), *base]) == 0
+    assert main(["export", str(prob), "--check", *base]) == 0
+    rc = main(["simulate", str(prob), "--load", "free", "--duration", "2", "--no-figures", *base, "--json"])
+    assert rc in (0, 1) and json.loads(capsys.readouterr().out)["runs"]["controlled"]
+    assert (folder / "tuning.json").is_file() and (folder / "controller" / "manifest.json").is_file()
+    assert {p: p.read_bytes() for p in design.rglob("*") if p.is_file()} == kept
+    # and the study still finds everything cached
+    rc, js = _study(prob, results, capsys)
+    assert rc == 1 and {v["status"] for v in js["stages"].values()} == {"cached"}
 
 
 def _complete(path: Path) -> bool:
@@ -125,7 +155,7 @@ def test_ctrl_c_leaves_only_complete_files(tmp_path):
     proc = subprocess.Popen([sys.executable, "-m", "ribbonopt.cli.main", "study", str(ROOT / "problems" / "tub_setup_a.toml"),
                              "--results", str(tmp_path)], cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     deadline = time.time() + 120
-    while time.time() < deadline and not (tmp_path / "tub_setup_a" / "actuator").exists():
+    while time.time() < deadline and not (tmp_path / "tub_setup_a_study" / "actuator").exists():
         time.sleep(0.2)
     time.sleep(1.5)  # now inside the actuator or tuning stage
     proc.send_signal(signal.SIGINT)
@@ -148,9 +178,9 @@ def test_study_of_setup_b(tmp_path):
     folder = tmp_path / "tub_setup_b"
     assert rc == (0 if json.loads((folder / "study" / "summary.json").read_text())["verdict"]["passes"] else 1)
     assert (folder / "report.html").exists()
-    tun = json.loads((folder / "tuning.json").read_text())
+    tun = json.loads((_design(folder) / "tuning.json").read_text())
     assert tun["loop"]["kind"] == "modal" and len(tun["loop"]["output_weights"]) == 3
-    check = json.loads((folder / "controller" / "host_check.json").read_text())
+    check = json.loads((_design(folder) / "controller" / "host_check.json").read_text())
     assert check["max_spool_difference"] == 0.0
     # the loop's figures are in the report, and the margins they mark (tuning.json's
     # loop_margins, read off the frequency response) are the eigenvalue scans' first

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ribbonopt.cli.common import add_common, add_verbose, console, emit_json, number_in, results_dir, results_path
+from ribbonopt.cli.common import add_common, add_verbose, console, emit_json, number_in, results_dir, problem_results, results_path
 
 __all__ = ["register"]
 
@@ -91,8 +91,8 @@ def run_response(args) -> int:
 
     problem = load_problem(args.problem)
     with console().status("simulating the force loop …"):
-        js = write_force_loop_response(problem, results_path(args, problem.name))
-    out = results_path(args, problem.name) / "actuator"
+        js = write_force_loop_response(problem, problem_results(args, problem))
+    out = problem_results(args, problem) / "actuator"
     if args.json:
         emit_json(js)
         return 0

@@ -10,7 +10,7 @@ from pathlib import Path
 from ribbonopt.errors import ProblemError
 from ribbonopt.io.atomic import jsonable
 
-__all__ = ["add_common", "add_verbose", "results_dir", "results_path", "emit_json", "console", "number_in"]
+__all__ = ["add_common", "add_verbose", "results_dir", "results_path", "problem_results", "claim_results", "study_design_hint", "emit_json", "console", "number_in"]
 
 
 def add_verbose(p) -> None:
@@ -44,6 +44,41 @@ def results_path(args, problem_name: str) -> Path:
     if not os.access(first, os.W_OK | os.X_OK):
         raise ProblemError(f"cannot create output folder {out}: {first} is not writable")
     return out
+
+
+def problem_results(args, problem) -> Path:
+    """results/<problem.name> (:func:`results_path`), refused when it belongs to another
+    problem file of the same name; the folder is recorded as this problem's once the
+    command has run (ribbonopt.io.results_owner, by :func:`claim_results`)."""
+    from ribbonopt.io.results_owner import check_owner
+
+    out = results_path(args, problem.name)
+    check_owner(out, problem.name, problem.source_file)
+    claims = getattr(args, "_results_claims", None)
+    if claims is None:
+        claims = []
+        setattr(args, "_results_claims", claims)
+    claims.append((out, problem.name, problem.source_file))
+    return out
+
+
+def study_design_hint(results_base, problem) -> str:
+    """A sentence pointing at the study's design of ``problem``, if a study made one ('' if not)."""
+    from ribbonopt.study.pipeline import design_name
+
+    f = Path(results_base) / problem.name / "study" / f"{problem.name}.design.toml"
+    if not f.is_file():
+        return ""
+    return (f"; the study's design (the identified bridge) is {f}, tuned in "
+            f"{Path(results_base) / design_name(problem.name)}: give that file to use it")
+
+
+def claim_results(args) -> None:
+    """Record every folder :func:`problem_results` handed out as its problem's (after the command ran)."""
+    from ribbonopt.io.results_owner import claim
+
+    for folder, name, source in getattr(args, "_results_claims", None) or ():
+        claim(folder, name, source)
 
 
 def results_dir(args, problem_name: str) -> Path:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import logging
 from pathlib import Path
 
-from ribbonopt.cli.common import add_common, console, emit_json, results_path, progress_console, progress_off
+from ribbonopt.cli.common import add_common, console, emit_json, problem_results, results_path, progress_console, progress_off
 from ribbonopt.codegen.targets import TARGETS as TARGET_NAMES
 
 log = logging.getLogger("ribbonopt.export")
@@ -47,8 +47,10 @@ def load_controller_choice(problem, tuning_path: str | None, results_base: str, 
 
     path = Path(tuning_path) if tuning_path else Path(results_base) / problem.name / TUNING_FILE
     if not path.exists() and not tuning_path:
+        from ribbonopt.cli.common import study_design_hint
+
         raise ProblemError(f"tuning file not found; run 'ribbonopt tune {problem.source_file}' first, or pass --tuning "
-                           "or --passive", file=str(path))
+                           f"or --passive{study_design_hint(results_base, problem)}", file=str(path))
     with Progress(TextColumn("re-verifying the design scenarios"), BarColumn(), MofNCompleteColumn(),
                   console=progress_console(), transient=True, disable=not show_progress) as prog:
         task = prog.add_task("", total=None)
@@ -60,8 +62,8 @@ def run(args) -> int:
     from ribbonopt.stages.export import write_export
 
     problem = load_problem(args.problem)
+    out = Path(args.out) if args.out else problem_results(args, problem) / "controller"
     choice, tsha = (None, None) if args.passive else load_controller_choice(problem, args.tuning, args.results, not progress_off(args))
-    out = Path(args.out) if args.out else results_path(args, problem.name) / "controller"
     if args.check:
         return _check(args, out, problem, choice, tsha)
     from ribbonopt.codegen.targets import target_named

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from ribbonopt.cli.common import add_common, console, emit_json, number_in, results_path, progress_console, progress_off
+from ribbonopt.cli.common import add_common, console, emit_json, number_in, problem_results, results_path, progress_console, progress_off
 
 __all__ = ["register"]
 
@@ -44,7 +44,7 @@ def run(args) -> int:
     if args.synthetic_decay:
         return _write_synthetic(problem, args)
     con = console()
-    folder = results_path(args, problem.name)
+    folder = problem_results(args, problem)
     with Progress(SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(), console=progress_console(),
                   transient=True, disable=progress_off(args)) as prog:
         task = prog.add_task("identification", total=None)

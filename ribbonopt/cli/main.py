@@ -78,7 +78,11 @@ def main(argv: list[str] | None = None) -> int:
 
     try:
         with limit_blas_threads():
-            return int(args.run(args) or 0)
+            rc = int(args.run(args) or 0)
+            from ribbonopt.cli.common import claim_results
+
+            claim_results(args)  # the folders it wrote are this problem file's now
+            return rc
     except ProblemError as exc:
         print(f"ribbonopt: error: {_echo(exc)}", file=sys.stderr)
         return 2

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from ribbonopt.cli.common import add_common, console, emit_json, results_path
+from ribbonopt.cli.common import add_common, console, emit_json, problem_results, results_path
 
 __all__ = ["register", "run"]
 
@@ -20,7 +20,7 @@ def run(args) -> int:
     from ribbonopt.stages.model import write_model
 
     problem = load_problem(args.problem)
-    out = results_path(args, problem.name)
+    out = problem_results(args, problem)
     res = write_model(problem, out, args.scenario)
     if args.json:
         emit_json(res.to_json())

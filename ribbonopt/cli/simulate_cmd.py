@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ribbonopt.cli.common import add_common, console, emit_json, results_path, progress_console, progress_off
+from ribbonopt.cli.common import add_common, console, emit_json, problem_results, results_path, progress_console, progress_off
 
 __all__ = ["register", "resolve_controller"]
 
@@ -56,8 +56,11 @@ def resolve_controller(problem, path: str | None, results_base: str, show_progre
         return choice, f"tuning {path or default}"
     mc = problem.controller
     if mc is None:
+        from ribbonopt.cli.common import study_design_hint
+
         raise ProblemError(f"no controller: run 'ribbonopt tune {problem.source_file}', pass --controller, "
-                           "or give a [controller] section", file=problem.source_file, key="controller")
+                           f"or give a [controller] section{study_design_hint(results_base, problem)}",
+                           file=problem.source_file, key="controller")
     names_a, names_s = [a.name for a in problem.actuators], [s.name for s in problem.sensors]
     params = ControllerParams((mc.gain_Ns_per_m,), mc.delay_s, mc.highpass_hz, mc.lowpass_hz, mc.variant,
                               sign_ref_hz(problem), (mc.sign,), problem.muscle.control.sample_time_s)
@@ -97,8 +100,8 @@ def run(args) -> int:
     cases = _cases(args, problem)
     for c in cases:  # every load is checked before anything runs or is written
         validate(c, problem.bridge.length_m, source="command line")
+    folder = problem_results(args, problem)
     choice, where = resolve_controller(problem, args.controller, args.results, not progress_off(args))
-    folder = results_path(args, problem.name)
     out_base = folder / "simulation"
     con = console()
     with Progress(SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(), console=progress_console(),

@@ -5,7 +5,7 @@ from __future__ import annotations
 import hashlib
 import json
 
-from ribbonopt.cli.common import add_common, console, emit_json, number_in, results_dir, progress_console, progress_off
+from ribbonopt.cli.common import add_common, console, emit_json, number_in, problem_results, results_dir, progress_console, progress_off
 
 __all__ = ["register"]
 
@@ -70,6 +70,7 @@ def run(args) -> int:
     if args.name is not None and (why := check_plain_name(args.name)) is not None:
         raise ProblemError(why + " (the sweep folder stays inside results/<problem>/sweep/)", key="--name")
     name = args.name or hashlib.sha256(json.dumps([args.stage, args.over]).encode()).hexdigest()[:10]
+    problem_results(args, problem)  # refused when another problem file of this name owns the folder
     out = results_dir(args, problem.name) / "sweep" / name
     shown = {k: v for k, v in options.items() if k != "tuning"}  # the controller is named by its file
     header = {"problem": problem.name, "stage": args.stage, "over": list(args.over), "options": shown}

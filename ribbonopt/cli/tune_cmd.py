@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from ribbonopt.cli.common import add_common, console, emit_json, results_path, progress_console, progress_off
+from ribbonopt.cli.common import add_common, console, emit_json, problem_results, results_path, progress_console, progress_off
 
 __all__ = ["register"]
 
@@ -47,9 +47,9 @@ def run(args) -> int:
             prog.update(task, description=stage, completed=counter.done_weight, total=counter.total_weight, k=k, n=n,
                         eta="" if left is None else f"about {_duration(left)} left")
 
-        res, js = write_tuning(problem, results_path(args, problem.name), figures=figures, certify=certify,
+        res, js = write_tuning(problem, problem_results(args, problem), figures=figures, certify=certify,
                                progress=say)
-    out = results_path(args, problem.name)
+    out = problem_results(args, problem)
     if args.json:
         emit_json(js)
         return 0

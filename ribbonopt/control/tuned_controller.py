@@ -297,8 +297,19 @@ class TunedController:
 
         want = problem_hash(problem)
         if self.problem_sha256 != want:
+            from pathlib import Path
+
+            from ribbonopt.io.results_owner import owner_of
+
+            owner = owner_of(Path(self.source).parent)
+            if owner is not None and Path(owner).is_file() and Path(owner).resolve() != Path(problem.source_file).resolve():
+                # the tuning belongs to another problem file: re-tuning this one would not repair it
+                advice = (f"it was tuned for {owner}: give that problem file, or tune this one with "
+                          f"'ribbonopt tune {problem.source_file}' (into its own results folder)")
+            else:
+                advice = f"re-run 'ribbonopt tune {problem.source_file}'"
             raise ProblemError(f"tuned for a different problem (hash {printable(self.problem_sha256, 14)}, "
-                               f"{problem.source_file} has {want[:12]}…); re-run 'ribbonopt tune {problem.source_file}'",
+                               f"{problem.source_file} has {want[:12]}…); {advice}",
                                file=self.source, key="problem_sha256")
 
     def choice(self, problem) -> ControllerChoice:

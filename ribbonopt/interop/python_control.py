@@ -60,4 +60,6 @@ def control_loops(problem, choice, loop_model, scenario=None) -> ControlLoops:
     ct = _control()
     m = loop_matrices(problem, choice, loop_model, scenario)
     bridge, plant, ctrl = (to_statespace(m[k]) for k in ("bridge", "plant", "controller"))
-    return ControlLoops(bridge, plant, ctrl, ct.series(plant, ctrl), ct.feedback(plant, ctrl, sign=1))
+    # the runtime applies +K·v̂ on top of the plant (positive feedback); python-control, like
+    # the textbooks, closes L under negative feedback: the open loop is therefore −K∘P
+    return ControlLoops(bridge, plant, ctrl, -ct.series(plant, ctrl), ct.feedback(plant, ctrl, sign=1))

@@ -39,10 +39,15 @@ def _js(path: Path) -> dict:
         return {}
 
 
-def design_report(problem, folder: Path) -> str:
+def design_report(problem, folder: Path, *, study_folder: Path | None = None) -> str:
+    """The report of ``problem``'s results in ``folder``; a study that identified the bridge
+    passes its own folder as ``study_folder`` (the identification and the model as first
+    built are there; ``folder`` holds the design's: the fitted model, tuning, simulations,
+    package)."""
     folder = Path(folder)
+    home = Path(study_folder) if study_folder is not None else folder
     secs = []
-    m = _doc(read_model_record(folder, missing_ok=True))
+    m = _doc(read_model_record(folder, missing_ok=True)) or _doc(read_model_record(home, missing_ok=True))
     b = problem.bridge
     secs.append(("The bridge and its model", (
         f"<p>{esc(problem.description)}</p>"
@@ -53,8 +58,9 @@ def design_report(problem, folder: Path) -> str:
                 [[i + 1, t, f"{f:.3f}", f"{mm:.0f}", f"{100 * z:.2f}"] for i, (f, t, mm, z) in
                  enumerate(zip(m.get("frequencies_hz", []), m.get("mode_types", []), m.get("modal_masses_kg", []),
                                m.get("damping_ratios", [])))])
-        + _img(folder / "mode_shapes.png", "mode shapes"))))
-    ident = _doc(read_identification_record(folder, missing_ok=True))
+        + _img(folder / "mode_shapes.png" if (folder / "mode_shapes.png").exists() else home / "mode_shapes.png",
+               "mode shapes"))))
+    ident = _doc(read_identification_record(home, missing_ok=True))
     if ident:
         ff = ident.get("frequency_fit") or {}
         rows = [[k, f"{v:.6g}", "[{:.4g}, {:.4g}]".format(*ff["ci95"][k])] for k, v in (ff.get("values") or {}).items()]
@@ -68,10 +74,10 @@ def design_report(problem, folder: Path) -> str:
                                                               f"[{100 * v['ci95'][0]:.3f}, {100 * v['ci95'][1]:.3f}]"]
                                                              for k, v in md.items()]) if md else "")
             + "".join(f"<p class='warn'>{esc(w)}</p>" for w in ident.get("warnings", []))
-            + _img(folder / "identification" / "frequencies.png", "measured and model frequencies")
+            + _img(home / "identification" / "frequencies.png", "measured and model frequencies")
             + ("<p>The full identification report: <a href='identification/report.html'>"
                "<code>identification/report.html</code></a>.</p>"
-               if (folder / "identification" / "report.html").is_file() else ""))))
+               if (home / "identification" / "report.html").is_file() else ""))))
     act = read_force_loop_response(folder, missing_ok=True) or {}
     if act:
         secs.append(("The actuator", (
@@ -153,7 +159,8 @@ def design_report(problem, folder: Path) -> str:
                                                            f"{hc['max_spool_difference']:.2g}" if hc else
                                        "not run: no C compiler where the study ran"]])
             + table(["file", "SHA-256"], [[k, v] for k, v in man["files"].items()]))))
-    return page(f"Design report: {problem.name}", secs, subtitle=f"Problem file {problem.source_file}.")
+    where = f" Its results: {folder}." if study_folder is not None and home != folder else ""
+    return page(f"Design report: {problem.name}", secs, subtitle=f"Problem file {problem.source_file}.{where}")
 
 
 def _objective_text(obj) -> str:

@@ -34,7 +34,7 @@ from ribbonopt.model.pedestrians import pedestrian_moments
 from ribbonopt.simulate.design_codes import (BACHMANN_DLF, CODE_KINDS, TRAFFIC_CLASSES, CodeOptions, crowd_load,
                                              effective_span_m, equivalent_pedestrians, hivoss_psi, person_load)
 
-__all__ = ["LoadCase", "load_cases", "LOAD_KINDS", "STANDARD_LOADS", "DEFAULT_DURATION_S", "LoadHistory", "load_history", "standard_loads", "crowd_label", "hivoss_psi", "equivalent_pedestrians",
+__all__ = ["LoadCase", "load_cases", "LOAD_KINDS", "STANDARD_LOADS", "DEFAULT_DURATION_S", "LoadHistory", "load_history", "standard_loads", "crowd_label", "case_label", "hivoss_psi", "equivalent_pedestrians",
            "TRAFFIC_CLASSES", "PACING_RANGES_HZ", "DLF"]
 
 LoadKind = Literal["free", "walk", "run", "jump", "crowd"]
@@ -92,6 +92,23 @@ def crowd_label(code: CodeOptions, traffic_class: str | None = None) -> str:
     return f"crowd_{traffic_class or code.hivoss_traffic_class}"
 
 
+def case_label(code: CodeOptions, kind: str, traffic_class: str | None = None) -> str:
+    """A case's name, and its folder under ``simulation/``: the load and the code that
+    defined it, so cases of two codes never share a folder. Bachmann & Ammann's, the
+    default code's, are the bare kind (walk, run, jump); the others say their code and
+    what sets their load (walk_hivoss, walk_uk_na_B, run_uk_na_C, walk_young_mean). The
+    free decay is no code's; a crowd is named by :func:`crowd_label`."""
+    if kind == "crowd":
+        return crowd_label(code, traffic_class)
+    if kind == "free" or code.code == "bachmann_ammann":
+        return kind
+    if code.code == "uk_na":
+        return f"{kind}_uk_na_{code.uk_bridge_class}"
+    if code.code == "young":
+        return f"{kind}_young_{code.young_values}"
+    return f"{kind}_{code.code}"
+
+
 def load_cases(problem, kinds=None, *, duration_s: float | None = None, traffic_class: str | None = None,
                **options) -> list["LoadCase"]:
     """One LoadCase per kind (default: :func:`standard_loads` of the problem's code) with the
@@ -103,7 +120,7 @@ def load_cases(problem, kinds=None, *, duration_s: float | None = None, traffic_
     kinds = standard_loads(code) if kinds is None else kinds
     return [LoadCase(kind=k, duration_s=duration_s if duration_s is not None else sim.duration_s or DEFAULT_DURATION_S[k],
                      pedestrian_mass_kg=sim.pedestrian_mass_kg, traffic_class=traffic_class,
-                     name=k if k != "crowd" else crowd_label(code, traffic_class), **options)
+                     name=case_label(code, k, traffic_class), **options)
             for k in kinds]
 
 

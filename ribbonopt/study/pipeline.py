@@ -5,15 +5,19 @@ given) → actuator → tune → simulate (the standard load cases) → export �
 
 Every stage is the stage function the corresponding ``ribbonopt`` command calls
 (:mod:`ribbonopt.stages`), so a study writes exactly what the single commands write.
-After identification the later stages work on the identified problem
-(``study/<name>.identified.toml``, the original name kept so that everything lands in
-``results/<name>/``).
+After identification the later stages work on the design: the problem with the
+identified bridge (``study/<name>.design.toml``, named ``<name>_study``), whose results
+(actuator, tuning, simulations, package) go to its own folder ``results/<name>_study/``,
+so the problem's own stage commands (``ribbonopt tune`` on the problem file, which write
+``results/<name>/``) and the study never overwrite each other. The study's model,
+identification, cache, summary and report stay in ``results/<name>/``.
 """
 
 from __future__ import annotations
 
 import json
 import logging
+import os
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -54,24 +58,54 @@ class StudyResult:
     #: per load case of the design code: limit, peaks, classes, pass/fail, actuator limits
     #: (ribbonopt.simulate.verdict); None when nothing was simulated
     verdict: Verdict | None = None
+    design_folder: Path | None = None  # the design's results (the study's folder unless it identified)
+    design_file: str | None = None  # the problem file the design stages ran on
 
     def to_json(self) -> dict:
         return {"verdict": None if self.verdict is None else self.verdict.to_json(), "problem": self.problem,
-                "folder": str(self.folder), "stages": self.stages, "summary": self.summary}
+                "folder": str(self.folder), "design_folder": str(self.design_folder or self.folder),
+                "design_file": self.design_file, "stages": self.stages, "summary": self.summary}
 
 
 def _sections(raw: dict, names) -> dict:
     return {k: raw.get(k) for k in names}
 
 
-def _outputs(folder: Path, sub: str) -> list[str]:
-    """Every file a stage wrote under ``results/<problem>/<sub>/``."""
+def _outputs(folder: Path, sub: str, relative_to: Path | None = None) -> list[str]:
+    """Every file a stage wrote under ``<folder>/<sub>/``, relative to the study's folder."""
     base = folder / sub
-    return sorted(str(p.relative_to(folder)) for p in base.rglob("*") if p.is_file())
+    rel = relative_to or folder
+    return sorted(os.path.relpath(p, rel) for p in base.rglob("*") if p.is_file())
+
+
+#: [tuning] keys the identification declares from its intervals (identify/stage.py): the
+#: design carries them, so the tuner bears the identified uncertainty
+IDENTIFIED_TUNING_KEYS = ("prestress_range_N", "bearing_stiffness_range_N_per_m", "mass_scale_range")
+
+
+def design_name(problem_name: str) -> str:
+    """The name, and results folder, of a study's design (the problem with the identified
+    bridge): apart from the problem's own ``results/<name>/`` and from the
+    ``<name>_identified`` that ``ribbonopt identify`` writes."""
+    return f"{problem_name}_study"
+
+
+def design_raw(raw: dict, identified: dict) -> dict:
+    """The design problem: today's problem file with the identified ``[bridge]``, ``[damping]``
+    and the uncertainty the identification declared (so editing e.g. ``[simulation]`` later
+    reaches the later stages without re-identifying)."""
+    tuning = dict(raw.get("tuning") or {})
+    tuning.update({k: v for k, v in (identified.get("tuning") or {}).items() if k in IDENTIFIED_TUNING_KEYS})
+    out = {**raw, "name": design_name(str(raw.get("name", "problem"))), "bridge": identified["bridge"],
+           "damping": identified["damping"]}
+    if tuning:
+        out["tuning"] = tuning
+    return out
 
 
 def run_study(problem_path: str, results_base: str = "results", *, decay_files=(), force: bool = False,
               progress=None) -> StudyResult:
+    from ribbonopt.io.results_owner import check_owner, claim
     from ribbonopt.problem.hashing import problem_hash
     from ribbonopt.problem.loader import load_problem
 
@@ -83,6 +117,7 @@ def run_study(problem_path: str, results_base: str = "results", *, decay_files=(
                            "'ribbonopt simulate' on it (docs/multimode.md)", file=problem.source_file,
                            key="tuning.target_modes")
     folder = Path(results_base) / problem.name
+    check_owner(folder, problem.name, problem.source_file)
     try:
         folder.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -91,6 +126,7 @@ def run_study(problem_path: str, results_base: str = "results", *, decay_files=(
     res = StudyResult(problem.name, folder)
     log = []
     keys: dict[str, str] = {}
+    where = {"folder": folder}  # the design's results folder, once known
 
     def stage(name: str, key: str, action, outputs_of) -> None:
         keys[name] = key
@@ -101,7 +137,7 @@ def run_study(problem_path: str, results_base: str = "results", *, decay_files=(
         say(name, "running")
         t0 = time.perf_counter()
         action()
-        summary = _summarise(name, folder)
+        summary = _summarise(name, folder if name in ("model", "identify") else where["folder"])
         log.append(f"{name}: computed in {time.perf_counter() - t0:.1f} s; {json.dumps(summary, default=str)[:2000]}")
         cache.record(name, key, outputs_of(), summary)
         res.stages[name] = {"status": "computed", "seconds": time.perf_counter() - t0}
@@ -122,7 +158,7 @@ def run_study(problem_path: str, results_base: str = "results", *, decay_files=(
     stage("model", stage_key("model", _sections(raw, _READS["model"])), lambda: write_model(problem, folder),
           lambda: list(MODEL_FILES))
 
-    design = problem
+    design, dfolder = problem, folder
     if problem.frequency_measurements or decay_files:
         conf = problem.identification.configuration or problem.compare_with
         if conf is not None or decay_files:
@@ -133,38 +169,43 @@ def run_study(problem_path: str, results_base: str = "results", *, decay_files=(
                 from ribbonopt.io.toml_write import dumps
 
                 ident = write_identification(problem, folder, decay_files)
-                # the later stages keep the problem's name, so everything lands in results/<name>/
-                write_text(ident_toml, dumps({**ident.updated_raw, "name": problem.name}, ident.updated_header))
+                write_text(ident_toml, dumps(ident.updated_raw, ident.updated_header))
 
             stage("identify", key, do_identify,
                   lambda: _outputs(folder, "identification") + [str(ident_toml.relative_to(folder))])
-            # the design problem: today's problem file with the identified bridge and damping
-            # (so editing e.g. [simulation] later reaches the later stages without re-identifying)
             import tomllib
 
             from ribbonopt.io.toml_write import dumps
 
-            ident = tomllib.loads(ident_toml.read_text())
-            merged = {**raw, "bridge": ident["bridge"], "damping": ident["damping"]}
             design_file = folder / "study" / f"{problem.name}.design.toml"
-            text = dumps(merged, f"{problem.name}: {problem.source_file} with the identified [bridge] and [damping] "
-                                 "(written by 'ribbonopt study')")
+            text = dumps(design_raw(raw, tomllib.loads(ident_toml.read_text())),
+                         f"{design_name(problem.name)}: {problem.source_file} with the identified [bridge] and "
+                         f"[damping] (written by 'ribbonopt study'; its results are in {design_name(problem.name)}/)")
+            dfolder = Path(results_base) / design_name(problem.name)
+            check_owner(dfolder, design_name(problem.name), str(design_file))
             if not design_file.exists() or design_file.read_text() != text:
                 write_text(design_file, text)
             design = load_problem(design_file)
+    where["folder"] = dfolder
     draw = design.raw
+    rel = (lambda names: [os.path.relpath(dfolder / n, folder) for n in names])
 
     def do_simulate():
         from ribbonopt.codegen.verify import load_verified_controller
         from ribbonopt.control.tuned_controller import TUNING_FILE
         from ribbonopt.simulate.loads import load_cases
 
-        path = folder / TUNING_FILE
+        path = dfolder / TUNING_FILE
         choice, _ = load_verified_controller(design, path)
-        write_simulations(design, folder, load_cases(design), choice, f"tuning {path}")
+        write_simulations(design, dfolder, load_cases(design), choice, f"tuning {path}")
+
+    def do_tune():
+        if design is not problem:  # the report shows the fitted model's modes
+            write_model(design, dfolder)
+        write_tuning(design, dfolder, progress=tune_progress)
 
     stage("actuator", stage_key("actuator", _sections(draw, _READS["actuator"])),
-          lambda: write_force_loop_response(design, folder), lambda: _outputs(folder, "actuator"))
+          lambda: write_force_loop_response(design, dfolder), lambda: _outputs(dfolder, "actuator", folder))
     from ribbonopt.control.progress import StageCounter
     from ribbonopt.stages.tune import tuning_plan
 
@@ -174,25 +215,28 @@ def run_study(problem_path: str, results_base: str = "results", *, decay_files=(
         k, n = tune_counter(inner)
         say("tune", f"running: {inner} ({k} of {n})")
 
-    stage("tune", stage_key("tune", problem_hash(design), keys["actuator"]),
-          lambda: write_tuning(design, folder, progress=tune_progress),
-          lambda: ["tuning.json", *TUNING_FIGURES])
+    stage("tune", stage_key("tune", problem_hash(design), keys["actuator"]), do_tune,
+          lambda: rel(["tuning.json", *TUNING_FIGURES, *(MODEL_FILES if design is not problem else ())]))
     stage("simulate", stage_key("simulate", keys["tune"], _sections(draw, _READS["simulate"])), do_simulate,
-          lambda: _outputs(folder, "simulation"))
+          lambda: _outputs(dfolder, "simulation", folder))
     stage("export", stage_key("export", keys["tune"], _sections(draw, _READS["export"])),
-          lambda: _export_and_time(design, folder), lambda: _outputs(folder, "controller"))
+          lambda: _export_and_time(design, dfolder), lambda: _outputs(dfolder, "controller", folder))
     stage("report", stage_key("report", *[keys[k] for k in keys], _sections(draw, _READS["report"])),
-          lambda: _write_report(design, folder), lambda: ["report.html"])
+          lambda: _write_report(design, dfolder, folder), lambda: ["report.html"])
     if log:
         write_text(folder / "study" / "study.log", "\n".join(log) + "\n")
     res.summary = {s: cache.summary(s) for s in STAGES if s in cache.entries}
-    sim = read_simulation_summary(folder, missing_ok=True)
+    sim = read_simulation_summary(dfolder, missing_ok=True)
     if sim is not None:
         res.verdict = study_verdict(list(sim.cases.values()), design.simulation.code_options(),
                                     design.study.comfort_goal)
+    res.design_folder = dfolder
+    res.design_file = design.source_file
     from ribbonopt.io.atomic import write_json
 
     write_json(folder / "study" / "summary.json", res.to_json())
+    claim(folder, problem.name, problem.source_file)
+    claim(dfolder, design.name, design.source_file)
     return res
 
 
@@ -277,7 +321,7 @@ def _host_check(folder: Path) -> dict:
         return {}
 
 
-def _write_report(design, folder: Path) -> None:
+def _write_report(design, design_folder: Path, folder: Path) -> None:
     from ribbonopt.report.design_report import design_report
 
-    write_text(folder / "report.html", design_report(design, folder))
+    write_text(folder / "report.html", design_report(design, design_folder, study_folder=folder))
