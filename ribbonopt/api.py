@@ -228,7 +228,11 @@ def control_loops(problem, controller, scenario: str | None = None):
     ControlLoops
         ``.bridge`` (continuous, pair tension N → sensor accelerations m/s²), ``.plant``
         (sampled at Ts with the force loop), ``.controller`` (filter and delay line as
-        states), ``.open`` and ``.closed``; discrete systems carry ``dt`` = Ts s.
+        states), ``.closed`` (the runtime's loop); the open loop L = −K∘P in python-control's
+        negative-feedback convention as ``.open_ss`` (StateSpace: ``control.feedback(open_ss,
+        1)`` is ``.closed``) and ``.open`` (FrequencyResponseData on the tuner's grid, which
+        ``control.margin`` reads as tuning.json's margins to instability); discrete systems
+        carry ``dt`` = Ts s.
     """
     from ribbonopt.actuator.pneumatics import LoopModel
     from ribbonopt.interop.python_control import control_loops as _loops

@@ -36,6 +36,42 @@ def test_control_feedback_of_the_exported_loop_gives_the_tuners_damping(default_
         assert np.max(np.abs(z)) < 1  # and the whole loop is stable, as the tuner says
 
 
+def test_control_margin_of_the_open_loop_gives_the_reported_margins_to_instability(default_problem):
+    """python-control's negative-feedback convention: feedback(open_ss, 1) is the closed loop,
+    and control.margin(open) the loop_margins that tuning.json reports, within 1 %."""
+    import warnings
+
+    from ribbonopt.control.loop_margins import loop_margins
+
+    plants = build_plants(default_problem, SCENARIOS, LOOP, 1e-3, directions=single_loop(1, 1, 0, 0))
+    for i, sc in enumerate(SCENARIOS):
+        loops = control_loops_of(default_problem, sc)
+        z_closed = np.sort_complex(loops.closed.poles())
+        z_fb = np.sort_complex(control.feedback(loops.open_ss, 1).poles())
+        assert np.max(np.abs(np.abs(z_closed) - np.abs(z_fb))) < 1e-9 and np.max(np.abs(z_fb)) < 1
+        lm = loop_margins(plants.sampled[i], PARAMS)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # python-control notes the FRD's spline smoothing
+            gm, pm, wcg, wcp = control.margin(loops.open)
+        (gm_r, gm_hz), (pm_r, pm_hz) = lm.nearest_gain_margin(), lm.nearest_phase_margin()
+        assert gm == pytest.approx(gm_r, rel=0.01) and pm == pytest.approx(pm_r, rel=0.01)
+        assert wcg / (2 * np.pi) == pytest.approx(gm_hz, rel=0.01) and wcp / (2 * np.pi) == pytest.approx(pm_hz, rel=0.01)
+        assert gm == pytest.approx(lm.to_json()["gain_margin"], rel=0.01) and pm > 0  # a stable loop: positive
+        # the frequency response data are the state-space loop's (another route: the runtime's
+        # matrices), at a handful of frequencies around mode 1 and across the band
+        k = np.searchsorted(loops.open.omega, [2 * np.pi * f for f in (0.9, 1.3, 1.35, 2.5, 7.0, 30.0)])
+        w = loops.open.omega[k]
+        ss = np.array([complex(loops.open_ss(np.exp(1j * wk * 1e-3))) for wk in w])
+        frd = np.array([complex(loops.open.eval(wk)) for wk in w])
+        assert np.max(np.abs(frd - ss) / np.abs(ss)) < 1e-6
+
+
+def control_loops_of(problem, scenario):
+    from ribbonopt.interop.python_control import control_loops
+
+    return control_loops(problem, ControllerChoice(PARAMS, 0, 0, "test"), LOOP, scenario)
+
+
 def test_the_mat_file_holds_the_same_matrices(default_problem, tmp_path):
     from scipy.io import loadmat
 

@@ -97,10 +97,12 @@ def run(args) -> int:
                   + (f"; declared jitter ±{jm['declared_jitter_ms']:g} ms "
                      f"{'covered' if jm['declared_jitter_covered'] else '[red]NOT covered[/red]'}"
                      if jm["declared_jitter_ms"] else ""))
-    if js.get("margins"):
-        from ribbonopt.control.margins import describe_tolerance
+    from ribbonopt.control.margins import describe_instability_margins, describe_tolerance
 
-        con.print(f"margins: {describe_tolerance(js['margins'])}")
+    if js.get("margins"):
+        con.print(f"margin to the floor: {describe_tolerance(js['margins'])}")
+    if js.get("loop_margins"):
+        con.print(f"margin to instability: {describe_instability_margins(js['loop_margins'])}")
     cc = js["continuous_check"]
     con.print(f"continuous loop with exact delay: ζ₁ {100 * cc['zeta1_continuous']:.3f} % (discrete {100 * res.nominal_zeta1:.3f} %)")
     con.print(f"wrote {out / 'tuning.json'}")

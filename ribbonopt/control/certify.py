@@ -26,7 +26,7 @@ from ribbonopt.control.closed_loop import closed_loop
 from ribbonopt.control.plant import SampledPlant
 from ribbonopt.control.structure import ControllerParams, controller_ss
 
-__all__ = ["Verification", "verify_design", "SectorCertificate", "circle_certificate", "loop_realisation",
+__all__ = ["Verification", "channel_controller_response", "frequency_grid", "verify_design", "SectorCertificate", "circle_certificate", "loop_realisation",
            "loop_frequency_response", "at_corner"]
 
 log = logging.getLogger(__name__)
@@ -110,17 +110,22 @@ def loop_frequency_response(sp: SampledPlant, params: ControllerParams, w_rad_pe
     """G(e^{iω}) from transfer functions: the controller (filter, exact Lagrange line,
     gain) times the plant's residue form. Cheap and free of the delay line's Jordan block."""
     from ribbonopt.control.loop_tf import residue_plant
-    from ribbonopt.control.structure import filter_discrete, lagrange_taps
 
     z = np.exp(1j * np.asarray(w_rad_per_sample))
-    rp = residue_plant(sp, 0, sensor)
-    P = rp.value(z)
+    return channel_controller_response(params, z) * residue_plant(sp, 0, sensor).value(z)
+
+
+def channel_controller_response(params: ControllerParams, z: np.ndarray) -> np.ndarray:
+    """−σ g H(z) D(z): the channel's filter, exact Lagrange delay line and signed gain at z, so
+    that the positive-feedback loop is this times the plant's channel response."""
+    from ribbonopt.control.structure import filter_discrete, lagrange_taps
+
     bz, az = filter_discrete(params)
     zi = 1 / z
     H = np.polyval(bz[::-1], zi) / np.polyval(az[::-1], zi)
     n0, wts = lagrange_taps(params.delay_s / params.sample_time_s)
     D = sum(wj * zi ** (n0 + j) for j, wj in enumerate(wts))
-    return -params.signs[0] * params.gains_Ns_per_m[0] * H * D * P
+    return -params.signs[0] * params.gains_Ns_per_m[0] * H * D
 
 
 def _balanced_truncation(A, B, C, order):
@@ -151,7 +156,7 @@ class SectorCertificate:
         return {k: (float(v) if isinstance(v, (float, np.floating)) else v) for k, v in self.__dict__.items()}
 
 
-def _grid(sp: SampledPlant, n: int = 6000) -> np.ndarray:
+def frequency_grid(sp: SampledPlant, n: int = 6000) -> np.ndarray:
     """Frequencies (rad/sample): uniform plus dense bands at every structural mode."""
     w = [np.linspace(1e-5, np.pi, n)]
     for s in sp.cont.open_loop_poles:
@@ -244,7 +249,7 @@ def circle_certificate(sp: SampledPlant, params: ControllerParams, order: int = 
     if np.max(np.abs(np.linalg.eigvals(A))) >= 1:
         return SectorCertificate(0.0, False, method, 0.0, 0, np.inf, 0.0,
                                  "not certified: the loop with the saturation removed (open) is not stable")
-    w = _grid(sp)
+    w = frequency_grid(sp)
     G = loop_frequency_response(sp, params, w, sensor)
     eta, k_freq = _tsypkin_sector(G, w)
     Ar, Br, Cr, _, _ = _balanced_truncation(A, B, C, order)

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import minimize_scalar
 
-from ribbonopt.control.certify import _grid, loop_frequency_response
+from ribbonopt.control.certify import frequency_grid, loop_frequency_response
 from ribbonopt.control.plant import SampledPlant
 from ribbonopt.control.structure import ControllerParams
 
@@ -67,7 +67,7 @@ def _level(sp, params, w):
 def jitter_margin(sp: SampledPlant, params: ControllerParams, n: int = 20000) -> JitterMargin:
     """The margin of one scenario's closed loop (which must be stable: the criterion
     perturbs a stable loop)."""
-    w = _grid(sp, n)
+    w = frequency_grid(sp, n)
     y = _level(sp, params, w)
     i = int(np.argmax(y))
     lo, hi = w[max(i - 1, 0)], w[min(i + 1, len(w) - 1)]

@@ -12,8 +12,12 @@ critical point is −1 and the phase margin is measured from −180°:
   loop delay Δ⁺ = (∠G mod 2π)/ω and the reduction Δ⁻ = (−∠G mod 2π)/ω that rotate G
   onto +1.
 
-The eigenvalue scans of :mod:`ribbonopt.control.margins` give the same first crossings
-by another route (tested).
+These are the **margins to instability** (a pole on the unit circle); the margins of
+:mod:`ribbonopt.control.margins` are the **margins to the floor** (every mode's damping
+kept above its floor), the smaller of the two. Its eigenvalue scans to zero damping give
+the same first crossings as this frequency response by another route (tested), and
+python-control's ``margin`` of ``ro.control_loops(...).open`` gives :meth:`LoopMargins.
+nearest_gain_margin` and :meth:`~LoopMargins.nearest_phase_margin` (tested).
 """
 
 from __future__ import annotations
@@ -22,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ribbonopt.control.certify import _grid, loop_frequency_response
+from ribbonopt.control.certify import frequency_grid, loop_frequency_response
 from ribbonopt.control.plant import SampledPlant
 from ribbonopt.control.structure import ControllerParams
 
@@ -59,9 +63,27 @@ class LoopMargins:
         dn = self.gain_margin[self.gain_margin < 1]
         return float(dn.max()) if dn.size else 0.0
 
+    def nearest_gain_margin(self) -> tuple[float, float]:
+        """(γ, Hz) of the phase crossover whose gain margin is nearest 1 (up or down): the
+        least change of gain that destabilises; python-control's ``margin`` reports it."""
+        if not self.gain_margin.size:
+            return float("inf"), float("nan")
+        i = int(np.argmin(np.abs(np.log(self.gain_margin))))
+        return float(self.gain_margin[i]), float(self.phase_crossover_hz[i])
+
+    def nearest_phase_margin(self) -> tuple[float, float]:
+        """(degrees, Hz) of the gain crossover whose phase margin is nearest 0° (python-control's)."""
+        if not self.phase_margin_deg.size:
+            return float("inf"), float("nan")
+        i = int(np.argmin(np.abs(self.phase_margin_deg)))
+        return float(self.phase_margin_deg[i]), float(self.gain_crossover_hz[i])
+
     def to_json(self) -> dict:
         f = lambda v: None if not np.isfinite(v) else float(v)  # noqa: E731
-        return {"gain_margin_up": f(self.gain_margin_up), "gain_margin_down": f(self.gain_margin_down) or None,
+        (gm, gm_hz), (pm, pm_hz) = self.nearest_gain_margin(), self.nearest_phase_margin()
+        return {"gain_margin": f(gm), "gain_margin_hz": f(gm_hz), "phase_margin_deg": f(pm),
+                "phase_margin_hz": f(pm_hz),
+                "gain_margin_up": f(self.gain_margin_up), "gain_margin_down": f(self.gain_margin_down) or None,
                 "delay_margin_ms": f(1e3 * self.min_delay_margin_s),
                 "less_delay_margin_ms": f(1e3 * self.min_less_delay_margin_s),
                 "gain_crossovers": [{"hz": float(h), "phase_margin_deg": float(p), "delay_margin_ms": 1e3 * float(d),
@@ -80,7 +102,7 @@ def _crossings(w, y):
 
 
 def loop_margins(sp: SampledPlant, params: ControllerParams, n: int = 20000) -> LoopMargins:
-    w = _grid(sp, n)
+    w = frequency_grid(sp, n)
     G = loop_frequency_response(sp, params, w)
     Ts = sp.Ts
     # gain crossovers: |G| = 1

@@ -21,7 +21,7 @@ import numpy as np
 from ribbonopt.control.evaluate import PlantBank, evaluate, evaluate_from
 from ribbonopt.control.structure import LAGRANGE_ORDER, ControllerParams
 
-__all__ = ["Margins", "design_margins", "describe_tolerance", "DELAY_SCAN_S", "GAIN_SCAN", "GAIN_STEP"]
+__all__ = ["describe_instability_margins", "Margins", "design_margins", "describe_tolerance", "DELAY_SCAN_S", "GAIN_SCAN", "GAIN_STEP"]
 
 #: How far the scans look: ±60 ms of loop delay (beyond what a muscle loop could be
 #: misjudged by), gain × 0.3 … × 10, 3 % apart.
@@ -174,8 +174,25 @@ def design_margins(bank: PlantBank, params: ControllerParams, floors: np.ndarray
         less_delay_reach_s=n_dn * Ts)
 
 
+def describe_instability_margins(loop_margins: dict | None) -> str:
+    """One line from ``tuning.json``'s ``loop_margins``: per loop, the gain and delay that
+    put a pole on the unit circle (the margins to instability)."""
+    if not loop_margins:
+        return "not computed"
+    out = []
+    for label, lm in loop_margins.items():
+        up, dn, dm = lm.get("gain_margin_up"), lm.get("gain_margin_down"), lm.get("delay_margin_ms")
+        out.append(f"{label}: gain × {up:.2f}" if up is not None else f"{label}: gain × more than any")
+        if dn:
+            out[-1] += f" up, × {dn:.2f} down"
+        if dm is not None:
+            out[-1] += f", delay +{dm:.1f} ms"
+    return "; ".join(out)
+
+
 def describe_tolerance(doc: dict | None) -> str:
-    """One line from ``tuning.json``'s ``margins``: what the design bears, and what binds."""
+    """One line from ``tuning.json``'s ``margins`` (the margins to the floor): what the
+    design bears with every mode above its floor, and what binds."""
     if not doc:
         return "not computed"
     t = doc["tolerated"]

@@ -49,17 +49,60 @@ def loop_matrices(problem, choice, loop_model, scenario=None) -> dict[str, Matri
 
 @dataclass(frozen=True)
 class ControlLoops:
+    """The loops of one scenario in python-control's negative-feedback convention.
+
+    The runtime applies ``+δF`` from the controller on top of the plant (positive
+    feedback, docs/control.md); python-control, like the textbooks, closes ``L`` as
+    ``L / (1 + L)``. So ``open`` is ``L = −K∘P``: ``control.feedback(open_ss, 1)`` has the
+    poles of ``closed``, and ``control.margin(open)`` gives the margins to instability
+    that ribbonopt reports (tuning.json ``loop_margins``: the gain margin nearest 1, the
+    phase margin nearest 0°, at the same frequencies; tests/test_interop.py).
+    """
+
     bridge: object  # control.StateSpace, continuous
     plant: object  # discrete, dt = Ts: bridge, force loops and their delay
     controller: object  # discrete: filter, delay line, gain matrix
-    open: object  # controller ∘ plant, the loop broken at the pairs' force command
-    closed: object  # the plant under feedback of the controller (δF = −K v̂ is inside it: sign +1)
+    #: L = −K∘P broken at the controller's channel, as FrequencyResponseData on the tuner's
+    #: grid (dense at every mode), computed from the factored loop: a state space with the
+    #: delay line, turned into a transfer function as control.margin does, loses all
+    #: precision (a 150-sample shift register's characteristic polynomial), and evaluating
+    #: it point by point takes minutes. None for several target modes (a MIMO loop).
+    open: object
+    open_ss: object  # L = −K∘P as a discrete StateSpace (poles, feedback, simulation)
+    closed: object  # the plant under the controller, as the runtime closes it
+
+
+def _channel_response(plant, choice, w_rad_per_sample):
+    """G(e^{iω}) of the loop broken at the controller's one channel (positive feedback):
+    −σ g H(z) D(z) wᵀP(z)b, the single loop being b = e_pair, w = e_sensor."""
+    import numpy as np
+
+    from ribbonopt.control.certify import channel_controller_response
+    from ribbonopt.control.loop_tf import residue_plant
+
+    n_p, n_s = plant.G0.shape[1], plant.C.shape[0]
+    b = np.eye(n_p)[choice.actuator] if choice.input_weights is None else np.asarray(choice.input_weights, float)
+    wt = np.eye(n_s)[choice.sensor] if choice.output_weights is None else np.asarray(choice.output_weights, float)
+    z = np.exp(1j * np.asarray(w_rad_per_sample))
+    P = sum(b[i] * wt[j] * residue_plant(plant, i, j).value(z) for i in range(n_p) for j in range(n_s)
+            if b[i] != 0 and wt[j] != 0)
+    return channel_controller_response(choice.params, z) * P
 
 
 def control_loops(problem, choice, loop_model, scenario=None) -> ControlLoops:
+    from ribbonopt.codegen.config import runtime_config
+    from ribbonopt.control.certify import frequency_grid
+    from ribbonopt.control.plant import continuous_plant, sample_plant
+    from ribbonopt.model.analysis import analyse_model
+
     ct = _control()
     m = loop_matrices(problem, choice, loop_model, scenario)
     bridge, plant, ctrl = (to_statespace(m[k]) for k in ("bridge", "plant", "controller"))
-    # the runtime applies +K·v̂ on top of the plant (positive feedback); python-control, like
-    # the textbooks, closes L under negative feedback: the open loop is therefore −K∘P
-    return ControlLoops(bridge, plant, ctrl, -ct.series(plant, ctrl), ct.feedback(plant, ctrl, sign=1))
+    open_ss = -ct.series(plant, ctrl)
+    frd = None
+    if choice.multimode is None:
+        sp = sample_plant(continuous_plant(analyse_model(problem, scenario), loop_model),
+                          runtime_config(problem, choice).sample_time_s)
+        w = frequency_grid(sp, 20000)  # the grid of tuning.json's loop_margins
+        frd = ct.frd(-_channel_response(sp, choice, w), w / sp.Ts, name="open_loop")
+    return ControlLoops(bridge, plant, ctrl, frd, open_ss, ct.feedback(plant, ctrl, sign=1))

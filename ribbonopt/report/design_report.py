@@ -9,7 +9,7 @@ from pathlib import Path
 
 from ribbonopt.actuator.artefact import read_force_loop_response
 from ribbonopt.codegen.manifest import read_manifest
-from ribbonopt.control.margins import describe_tolerance
+from ribbonopt.control.margins import describe_instability_margins, describe_tolerance
 from ribbonopt.control.tuned_controller import read_tuned_controller
 from ribbonopt.identify.artefact import read_identification_record
 from ribbonopt.model.artefact import read_model_record
@@ -108,14 +108,16 @@ def design_report(problem, folder: Path, *, study_folder: Path | None = None) ->
                 ["held-out scenarios", f"{ho.get('count', 0)}, constraints {'hold' if ho.get('all_constraints_hold') else 'VIOLATED'}"
                  if ho else "not checked"],
                 ["saturation certificate", esc(cert.get("message", "not computed"))],
-                ["delay and gain margins", esc(describe_tolerance(tun.get("margins")))],
+                ["margin to the floor", esc(describe_tolerance(tun.get("margins")))],
+                ["margin to instability", esc(describe_instability_margins(tun.get("loop_margins")))],
                 ["declared uncertainty", esc(_uncertainty_text(tun.get("uncertainty")))],
                 ["jitter margin", esc(_jitter_text(tun.get("jitter_margin")))],
             ])
             + _img(folder / "tuning_plane.png", "worst-case mode-1 damping over gain and delay")
-            + _img(folder / "margins.png", "each mode's worst damping against extra loop delay and gain")
-            + _img(folder / "loop_margins.png", "the loop's Bode plot with its margins, and its Nyquist plot with "
-                                                "the saturation certificate's sector line")
+            + _img(folder / "loop_margins.png", "the loop's Bode plot with its margins to instability, and its "
+                                                "Nyquist plot with the saturation certificate's sector line")
+            + _img(folder / "margins.png", "each mode's worst damping against extra loop delay and gain: the "
+                                           "margins to the floor")
             + _img(folder / "root_locus.png", "root locus across the empty deck, the worst scenario and the "
                                               "scenarios whose other modes bind")
             + _img(folder / "damping_per_mode.png", "damping of every mode in every scenario"))))

@@ -156,11 +156,11 @@ def margins_figure(res):
     ax_d.set_yscale("symlog", linthresh=0.5, linscale=1.5)  # the floors sit at a few tenths of a per cent
     ax_d.set_ylim(-1.0, None)
     ed, bd = tol["extra_delay_ms"], tol["extra_delay_binding"]
-    ax_d.set_title("tolerates " + ("more than the scan" if ed is None else f"+{ed:.1f} ms (mode {bd['mode']}, "
+    ax_d.set_title("margin to the floor: " + ("more than the scan" if ed is None else f"+{ed:.1f} ms (mode {bd['mode']}, "
                                                                             f"{bd['scenario']})") + "; floors dashed",
                    fontsize=9)
     gu, bg = tol["gain_up_factor"], tol["gain_up_binding"]
-    ax_g.set_title("tolerates " + ("more than the scan" if gu is None else f"× {gu:.2f} (mode {bg['mode']}, "
+    ax_g.set_title("margin to the floor: " + ("more than the scan" if gu is None else f"× {gu:.2f} (mode {bg['mode']}, "
                                                                           f"{bg['scenario']})"), fontsize=9)
     ax_d.legend(fontsize=7, ncol=2)
     fig.tight_layout()
@@ -183,7 +183,7 @@ def loop_figure(res):
             ax_m.plot(h, 0.0, "o", color=c, ms=3)
             ax_p.plot(h, pm - 180.0 if pm > 0 else pm + 180.0, "o", color=c, ms=3)
         gm, dm = lm.gain_margin_up, lm.min_delay_margin_s
-        ax_m.text(0.02, 0.04 if c == "tab:blue" else 0.12, f"{label}: gain margin × {gm:.2f}, delay margin "
+        ax_m.text(0.02, 0.04 if c == "tab:blue" else 0.12, f"{label}: margin to instability: gain × {gm:.2f}, delay "
                   f"+{1e3 * dm:.1f} / −{1e3 * lm.min_less_delay_margin_s:.1f} ms", transform=ax_m.transAxes,
                   fontsize=7, color=c)
         ax_n.plot(lm.G.real, lm.G.imag, color=c, lw=0.8, label=f"G, {label}")
