@@ -2,14 +2,16 @@
 
 ``import ribbonopt as ro`` gives the Python API (:mod:`ribbonopt.api`): ``ro.load_problem``,
 ``ro.analyse``, ``ro.identify``, ``ro.tune``, ``ro.tuned_controller``, ``ro.simulate``,
-``ro.export``, ``ro.control_loops``. They are imported on first use, so ``import
-ribbonopt`` stays light.
+``ro.read_tuning``, ``ro.export``, ``ro.control_loops``, ``ro.write_mat``. They are
+imported on first use, so ``import ribbonopt`` stays light; ``dir(ro)`` and tab
+completion list them all the same.
 """
 
 from ribbonopt.errors import DesignGoalError, ProblemError
 
 from ribbonopt.version import __version__
-_API = ("load_problem", "analyse", "identify", "tune", "tuned_controller", "simulate", "export", "control_loops")
+_API = ("load_problem", "analyse", "identify", "tune", "tuned_controller", "read_tuning", "simulate", "export",
+        "control_loops", "write_mat")
 __all__ = ["ProblemError", "DesignGoalError", "__version__", *_API]
 
 
@@ -19,3 +21,7 @@ def __getattr__(name):
 
         return getattr(api, name)
     raise AttributeError(f"module 'ribbonopt' has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted({*globals(), *_API})

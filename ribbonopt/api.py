@@ -18,7 +18,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-__all__ = ["load_problem", "analyse", "identify", "tune", "tuned_controller", "simulate", "export", "control_loops"]
+__all__ = ["load_problem", "analyse", "identify", "tune", "tuned_controller", "read_tuning", "simulate", "export",
+           "control_loops", "write_mat"]
 
 
 def load_problem(path: str | Path):
@@ -133,6 +134,26 @@ def tuned_controller(problem, result):
     return TunedController.from_json(tuning_document(problem, result), "ribbonopt.api")
 
 
+def read_tuning(path: str | Path):
+    """A tuning file (``tuning.json``, as ``ribbonopt tune`` or a study writes it), checked
+    against its schema.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file, e.g. ``results/tub_setup_a/tuning.json``.
+
+    Returns
+    -------
+    TunedController
+        As :func:`tuned_controller` returns it; ``.check_problem(problem)`` says whether it
+        was tuned for ``problem``, ``.document`` holds every figure the file records.
+    """
+    from ribbonopt.control.tuned_controller import read_tuned_controller
+
+    return read_tuned_controller(path)[0]
+
+
 def simulate(problem, controller=None, load: str = "walk", *, backend: str = "c", noise_rms_m_per_s2: float | None = None,
              **case):
     """Nonlinear closed-loop simulation of one load case, uncontrolled and controlled.
@@ -234,9 +255,39 @@ def control_loops(problem, controller, scenario: str | None = None):
         ``control.margin`` reads as tuning.json's margins to instability); discrete systems
         carry ``dt`` = Ts s.
     """
-    from ribbonopt.actuator.pneumatics import LoopModel
     from ribbonopt.interop.python_control import control_loops as _loops
 
+    return _loops(problem, controller.choice(problem), _force_loop_model(controller), scenario)
+
+
+def _force_loop_model(controller):
+    """The force-loop model a tuning was designed with (tuning.json's force_loop_model)."""
+    from ribbonopt.actuator.pneumatics import LoopModel
+
     fl = controller.document["force_loop_model"]
-    loop = LoopModel(fl["a_s"], fl["b_s"], fl["c_s2"], fl["delay_s"])
-    return _loops(problem, controller.choice(problem), loop, scenario)
+    return LoopModel(fl["a_s"], fl["b_s"], fl["c_s2"], fl["delay_s"])
+
+
+def write_mat(path: str | Path, problem, controller, scenario: str | None = None) -> Path:
+    """The matrices of :func:`control_loops` (bridge, sampled plant, controller) as a MATLAB
+    ``.mat`` file: ``ss(s.A, s.B, s.C, s.D, s.Ts)`` rebuilds each, with its signal names.
+
+    Parameters
+    ----------
+    path : str or Path
+        Where to write (atomically).
+    problem : Problem
+    controller : TunedController
+        From :func:`tuned_controller` or :func:`read_tuning`.
+    scenario : str, optional
+        A scenario of the problem by name; default the empty deck.
+
+    Returns
+    -------
+    Path
+        The file written.
+    """
+    from ribbonopt.interop.matlab import write_mat as _write
+    from ribbonopt.interop.python_control import loop_matrices
+
+    return _write(path, loop_matrices(problem, controller.choice(problem), _force_loop_model(controller), scenario))

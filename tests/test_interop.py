@@ -87,6 +87,25 @@ def test_the_mat_file_holds_the_same_matrices(default_problem, tmp_path):
     assert list(np.atleast_1d(back["controller"].InputName)) == ["acc_midspan"]
 
 
+def test_the_api_is_listed_and_reads_and_writes_without_internal_imports(tmp_path, default_problem):
+    """dir(ro) lists the lazily imported API; a tuning file is read and its loops written for MATLAB."""
+    import json
+
+    from scipy.io import loadmat
+
+    import ribbonopt as ro
+    from tuning_files import tuning_json
+
+    assert set(ro.__all__) <= set(dir(ro)) and {"read_tuning", "write_mat", "control_loops"} <= set(dir(ro))
+    t = tmp_path / "tuning.json"
+    t.write_text(json.dumps(tuning_json(default_problem, PARAMS, loop_model=LOOP)))
+    c = ro.read_tuning(t)
+    c.check_problem(default_problem)
+    assert c.choice(default_problem).params.gains_Ns_per_m == PARAMS.gains_Ns_per_m
+    back = loadmat(ro.write_mat(tmp_path / "loops.mat", default_problem, c), squeeze_me=True, struct_as_record=False)
+    assert float(back["controller"].Ts) == 1e-3 and list(np.atleast_1d(back["controller"].InputName)) == ["acc_midspan"]
+
+
 def test_ro_simulate_and_identify_stay_functions_after_their_packages_are_imported():
     """Importing ribbonopt.simulate binds the package to ro.simulate; the package is
     callable and calls the API function, so the documented calls work either way."""

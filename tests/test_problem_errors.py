@@ -79,3 +79,26 @@ def test_console_script_reports_without_traceback(tmp_path):
     r = subprocess.run([sys.executable, "-m", "ribbonopt.cli.main", "model", str(f)], capture_output=True, text=True)
     assert r.returncode == 2
     assert "Traceback" not in r.stderr and re.search(r"prestress_N.*> 0", r.stderr)
+
+
+@pytest.mark.parametrize("edit, words", [
+    (("prestress_N = 300000", "prestress_N = 300"), ["bridge.prestress_N = 300 N", "likely kN typed as N",
+                                                     "300000 N would sag 1.8 %"]),
+    (("prestress_N = 300000", "prestress_N = 3e8"), ["bridge.prestress_N = 3e+08 N", "likely mN typed as N"]),
+    (("ratios_percent = [0.22,", "ratios_percent = [0.0022,"), ["damping.ratios_percent[0] = 0.0022 %",
+                                                                 "fraction typed as a percentage", "0.22 %"])])
+def test_a_value_far_outside_its_physical_range_warns_with_the_key_and_the_likely_slip(tmp_path, caplog, edit,
+                                                                                       words):
+    p = tmp_path / "p.toml"
+    text = DEFAULT_PROBLEM.read_text()
+    assert edit[0] in text
+    p.write_text(text.replace(edit[0], edit[1]))
+    with caplog.at_level("WARNING", logger="ribbonopt.problem.plausibility"):
+        load_problem(p)  # loads: an unusual bridge may be meant
+    text = " ".join(r.getMessage() for r in caplog.records)
+    for w in words:
+        assert w in text, (w, text)
+    caplog.clear()
+    with caplog.at_level("WARNING", logger="ribbonopt.problem.plausibility"):
+        load_problem(DEFAULT_PROBLEM)  # the shipped problem (sag 1.8 %, damping 0.04-0.81 %) is quiet
+    assert not caplog.records

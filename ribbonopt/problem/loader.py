@@ -56,7 +56,11 @@ def load_problem(path: str | Path) -> Problem:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ProblemError(f"not valid TOML: {exc}", file=str(path)) from None
-    return parse_problem(data, file=str(path), default_name=path.stem)
+    problem = parse_problem(data, file=str(path), default_name=path.stem)
+    from ribbonopt.problem.plausibility import warn_implausible
+
+    warn_implausible(problem)  # a unit slip loads, but is named (a file a person wrote)
+    return problem
 
 
 def _bridge(r: TableReader) -> BridgeSpec:
