@@ -78,3 +78,17 @@ def test_every_option_has_a_help_text():
     text = cli_reference()
     bare = re.findall(r"^\| `--([a-z-]+)[^`]*` \| ([a-z_]+)\. \|$", text, re.M)
     assert not [(opt, h) for opt, h in bare if h == opt.replace("-", "_")], bare
+
+
+def test_one_flag_name_for_the_tuning_file_and_for_the_records_the_old_kept():
+    from ribbonopt.cli.main import build_parser
+
+    p = build_parser()
+    for cmd in (["simulate", "x.toml", "--load", "walk"], ["sweep", "x.toml", "--over", "a=1"]):
+        for flag in ("--tuning", "--controller"):
+            assert p.parse_args([*cmd, flag, "t.json"]).controller == "t.json"
+    assert p.parse_args(["export", "x.toml", "--tuning", "t.json"]).tuning == "t.json"
+    for flag in ("--record", "--decay"):
+        a = p.parse_args(["study", "x.toml", flag, "a.csv", "b.csv", "--no-figures"])
+        assert a.decay == ["a.csv", "b.csv"] and a.no_figures
+        assert p.parse_args(["identify", "x.toml", flag, "a.csv"]).decay == ["a.csv"]

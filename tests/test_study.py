@@ -50,7 +50,7 @@ def test_study_produces_report_and_c_code_that_passes_its_twin(study_a, tmp_path
                                       "Simulation and comfort", "Generated code"]
     assert html.count("data:image/png;base64,") >= 8
     assert check_report(html, folder) == []
-    check = json.loads((_design(folder) / "controller" / "host_check.json").read_text())
+    check = json.loads((_design(folder) / "host_check.json").read_text())
     assert check["max_spool_difference"] == 0.0 and check["twin_steps"] >= 20000
     pkg = tmp_path / "pkg"
     shutil.copytree(_design(folder) / "controller", pkg)
@@ -102,7 +102,7 @@ def test_the_study_exits_1_because_walking_is_above_1_m_per_s2_with_every_file_w
     # every file written: the report, the package, each case's results
     assert json.loads((folder / "study" / "summary.json").read_text())["verdict"] == v
     assert (folder / "report.html").is_file()
-    for f in ("tuning.json", "controller/manifest.json", "controller/host_check.json"):
+    for f in ("tuning.json", "controller/manifest.json", "host_check.json"):
         assert (_design(folder) / f).is_file(), f
     for c in cases:
         assert (_design(folder) / "simulation" / c / "simulation.json").is_file()
@@ -180,7 +180,7 @@ def test_study_of_setup_b(tmp_path):
     assert (folder / "report.html").exists()
     tun = json.loads((_design(folder) / "tuning.json").read_text())
     assert tun["loop"]["kind"] == "modal" and len(tun["loop"]["output_weights"]) == 3
-    check = json.loads((_design(folder) / "controller" / "host_check.json").read_text())
+    check = json.loads((_design(folder) / "host_check.json").read_text())
     assert check["max_spool_difference"] == 0.0
     # the loop's figures are in the report, and the margins they mark (tuning.json's
     # loop_margins, read off the frequency response) are the eigenvalue scans' first

@@ -35,7 +35,9 @@ def register(sub) -> None:
     p.add_argument("--group-size", type=int, default=2, help="people jumping together (--load jump; default 2)")
     p.add_argument("--mode", type=int, default=1, help="mode of the initial deflection (--load free)")
     p.add_argument("--amplitude", type=float, default=0.01, help="midspan amplitude of the initial deflection in m (--load free)")
-    p.add_argument("--controller", metavar="JSON", help="tuning result (default: results/<problem>/tuning.json, else [controller])")
+    p.add_argument("--tuning", "--controller", dest="controller", metavar="JSON",
+                   help="tuning result, as export's --tuning (default: results/<problem>/tuning.json, else "
+                        "[controller]; --controller is the older name)")
     p.add_argument("--no-noise", action="store_true", help="switch the accelerometer noise off")
     p.add_argument("--backend", choices=("c", "python"), default="c", help="compiled loop (default) or the Python reference")
     p.add_argument("--no-figures", action="store_true", help="write no figures (the JSON results only; faster)")

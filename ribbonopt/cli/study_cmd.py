@@ -10,7 +10,11 @@ __all__ = ["register"]
 def register(sub) -> None:
     p = sub.add_parser("study", help="model → identify → actuator → tune → simulate → export → report, cached")
     p.add_argument("problem")
-    p.add_argument("--decay", nargs="+", default=[], metavar="FILE", help="free-decay records for the identification")
+    p.add_argument("--record", "--decay", dest="decay", nargs="+", default=[], metavar="FILE",
+                   help="measurement records for the identification, as identify's --record (--decay is the older "
+                        "name)")
+    p.add_argument("--no-figures", action="store_true",
+                   help="write no figures (the JSON results and a report without them; faster)")
     p.add_argument("--force", action="store_true", help="recompute every stage, cached or not")
     add_common(p)
     p.set_defaults(run=run)
@@ -44,7 +48,8 @@ def run(args) -> int:
             err.print(f"{stage:9s} {'[green]computed[/green]' if state == 'done' else '[dim]cached[/dim]'}")
 
     try:
-        res = run_study(args.problem, args.results, decay_files=args.decay, force=args.force, progress=progress)
+        res = run_study(args.problem, args.results, decay_files=args.decay, force=args.force, progress=progress,
+                        figures=not args.no_figures)
     finally:
         if status.get("ctx") is not None:
             status["ctx"].__exit__(*sys.exc_info())

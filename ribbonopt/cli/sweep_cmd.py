@@ -25,7 +25,8 @@ def register(sub) -> None:
     p.add_argument("--load", default="walk", choices=_loads(), help="--stage simulate")
     p.add_argument("--class", dest="traffic_class", default=None, help="--stage simulate --load crowd: HiVoSS traffic class (default: the problem's)")
     p.add_argument("--duration", type=float, default=30.0, help="--stage simulate: seconds per case")
-    p.add_argument("--controller", metavar="JSON", help="--stage simulate: the tuning to apply to every case")
+    p.add_argument("--tuning", "--controller", dest="controller", metavar="JSON",
+                   help="--stage simulate: the tuning to apply to every case (--controller is the older name)")
     p.add_argument("--workers", type=number_in(1, 1024, integer=True), help="local processes (default: one per core)")
     sched = p.add_mutually_exclusive_group()
     sched.add_argument("--scheduler", metavar="ADDRESS", help="run on this Dask scheduler instead (tcp://host:port)")
@@ -57,8 +58,8 @@ def run(args) -> int:
     if args.stage == "simulate":
         path = args.controller
         if path is None:
-            raise ProblemError("--stage simulate needs --controller results/<problem>/tuning.json (one controller for all cases)",
-                               key="--controller")
+            raise ProblemError("--stage simulate needs --tuning results/<problem>/tuning.json (one controller for all cases)",
+                               key="--tuning")
         from ribbonopt.control.tuned_controller import read_tuned_controller
 
         tc, _ = read_tuned_controller(path)

@@ -150,7 +150,7 @@ def design_report(problem, folder: Path, *, study_folder: Path | None = None) ->
                       for c in sim.get("cases", [])))))
     man = _doc(read_manifest(folder / "controller", missing_ok=True))
     if man:
-        hc = _js(folder / "controller" / "host_check.json")
+        hc = _js(folder / "host_check.json")  # the study's C-against-twin run (study/pipeline.py)
         secs.append(("Generated code", (
             table(["item", "value"], [["generator", man["generator"]], ["problem SHA-256", man["problem_sha256"]],
                                       ["tuning SHA-256", man.get("tuning_sha256") or "–"],

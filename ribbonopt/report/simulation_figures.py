@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+from scipy.ndimage import maximum_filter1d
 
 from ribbonopt.simulate.assess import COMFORT_LIMITS_M_PER_S2, running_rms
 from ribbonopt.report.figure import subplots
@@ -33,12 +34,18 @@ def acceleration_figure(res):
     for r in res.runs:
         a = _mid(r, res)
         ax.plot(r.series.t_s, a, lw=0.6, color=_COLORS.get(r.label), label=f"{r.label}: peak {np.abs(a).max():.2f} m/s²")
-        ax2.plot(r.series.t_s, running_rms(a, int(round(1 / res.sample_time_s))), color=_COLORS.get(r.label), label=r.label)
+        n = int(round(1 / res.sample_time_s))
+        # the comfort classes are limits on the peak: their bands go behind the peak envelope
+        ax2.plot(r.series.t_s, maximum_filter1d(np.abs(a), size=n, mode="nearest"), color=_COLORS.get(r.label),
+                 label=f"{r.label}: peak |a| over 1 s")
+        ax2.plot(r.series.t_s, running_rms(a, n), color=_COLORS.get(r.label), lw=0.6, ls=":",
+                 label=f"{r.label}: 1 s running RMS")
     ax.set_ylabel("midspan acceleration (m/s²)")
     ax.legend(loc="upper right", fontsize=8)
     ax.set_title(f"{res.case.label}" + (f" at {res.load['pacing_hz']:.2f} Hz" if res.load.get("pacing_hz") else ""))
     _bands(ax2)
-    ax2.set_ylabel("1 s running RMS (m/s²)")
+    ax2.legend(loc="upper right", fontsize=7)
+    ax2.set_ylabel("peak |a| over 1 s (m/s²);\nHiVoSS classes are peak limits")
     ax2.set_xlabel("time (s)")
     ax2.set_ylim(bottom=0)
     fig.tight_layout()

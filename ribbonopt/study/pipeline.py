@@ -33,7 +33,10 @@ from ribbonopt.study.cache import StageCache, file_digest, stage_key
 
 log = logging.getLogger(__name__)
 
-__all__ = ["StudyResult", "run_study", "STAGES"]
+__all__ = ["StudyResult", "run_study", "STAGES", "design_name", "design_raw", "IDENTIFIED_TUNING_KEYS", "HOST_CHECK_FILE"]
+
+#: The study's record of the exported C run against its twin (beside controller/, not in the package).
+HOST_CHECK_FILE = "host_check.json"
 
 STAGES = ("model", "identify", "actuator", "tune", "simulate", "export", "report")
 
@@ -104,7 +107,7 @@ def design_raw(raw: dict, identified: dict) -> dict:
 
 
 def run_study(problem_path: str, results_base: str = "results", *, decay_files=(), force: bool = False,
-              progress=None) -> StudyResult:
+              progress=None, figures: bool = True) -> StudyResult:
     from ribbonopt.io.results_owner import check_owner, claim
     from ribbonopt.problem.hashing import problem_hash
     from ribbonopt.problem.loader import load_problem
@@ -129,6 +132,8 @@ def run_study(problem_path: str, results_base: str = "results", *, decay_files=(
     where = {"folder": folder}  # the design's results folder, once known
 
     def stage(name: str, key: str, action, outputs_of) -> None:
+        if not figures:  # a figure-less run is cached apart, so the next full run draws them
+            key = stage_key(name, key, "no figures")
         keys[name] = key
         if not force and cache.fresh(name, key):
             res.stages[name] = {"status": "cached", "seconds": 0.0}
@@ -155,8 +160,8 @@ def run_study(problem_path: str, results_base: str = "results", *, decay_files=(
     from ribbonopt.stages.simulate import write_simulations
     from ribbonopt.stages.tune import TUNING_FIGURES, write_tuning
 
-    stage("model", stage_key("model", _sections(raw, _READS["model"])), lambda: write_model(problem, folder),
-          lambda: list(MODEL_FILES))
+    stage("model", stage_key("model", _sections(raw, _READS["model"])), lambda: write_model(problem, folder, figures=figures),
+          lambda: [f for f in MODEL_FILES if (folder / f).is_file()])
 
     design, dfolder = problem, folder
     if problem.frequency_measurements or decay_files:
@@ -168,7 +173,7 @@ def run_study(problem_path: str, results_base: str = "results", *, decay_files=(
             def do_identify():
                 from ribbonopt.io.toml_write import dumps
 
-                ident = write_identification(problem, folder, decay_files)
+                ident = write_identification(problem, folder, decay_files, figures=figures)
                 write_text(ident_toml, dumps(ident.updated_raw, ident.updated_header))
 
             stage("identify", key, do_identify,
@@ -188,7 +193,7 @@ def run_study(problem_path: str, results_base: str = "results", *, decay_files=(
             design = load_problem(design_file)
     where["folder"] = dfolder
     draw = design.raw
-    rel = (lambda names: [os.path.relpath(dfolder / n, folder) for n in names])
+    rel = (lambda names: [os.path.relpath(dfolder / n, folder) for n in names if (dfolder / n).is_file()])
 
     def do_simulate():
         from ribbonopt.codegen.verify import load_verified_controller
@@ -197,15 +202,15 @@ def run_study(problem_path: str, results_base: str = "results", *, decay_files=(
 
         path = dfolder / TUNING_FILE
         choice, _ = load_verified_controller(design, path)
-        write_simulations(design, dfolder, load_cases(design), choice, f"tuning {path}")
+        write_simulations(design, dfolder, load_cases(design), choice, f"tuning {path}", figures=figures)
 
     def do_tune():
         if design is not problem:  # the report shows the fitted model's modes
-            write_model(design, dfolder)
-        write_tuning(design, dfolder, progress=tune_progress)
+            write_model(design, dfolder, figures=figures)
+        write_tuning(design, dfolder, progress=tune_progress, figures=figures)
 
     stage("actuator", stage_key("actuator", _sections(draw, _READS["actuator"])),
-          lambda: write_force_loop_response(design, dfolder), lambda: _outputs(dfolder, "actuator", folder))
+          lambda: write_force_loop_response(design, dfolder, figures=figures), lambda: _outputs(dfolder, "actuator", folder))
     from ribbonopt.control.progress import StageCounter
     from ribbonopt.stages.tune import tuning_plan
 
@@ -220,7 +225,8 @@ def run_study(problem_path: str, results_base: str = "results", *, decay_files=(
     stage("simulate", stage_key("simulate", keys["tune"], _sections(draw, _READS["simulate"])), do_simulate,
           lambda: _outputs(dfolder, "simulation", folder))
     stage("export", stage_key("export", keys["tune"], _sections(draw, _READS["export"])),
-          lambda: _export_and_time(design, dfolder), lambda: _outputs(dfolder, "controller", folder))
+          lambda: _export_and_time(design, dfolder),
+          lambda: _outputs(dfolder, "controller", folder) + rel([HOST_CHECK_FILE]))
     stage("report", stage_key("report", *[keys[k] for k in keys], _sections(draw, _READS["report"])),
           lambda: _write_report(design, dfolder, folder), lambda: ["report.html"])
     if log:
@@ -281,7 +287,8 @@ def _export_and_time(design, folder: Path) -> None:
             raise RuntimeError(f"the C controller and its twin disagree on the status at step {k}")
     if worst > 1e-12:
         raise RuntimeError(f"the C controller and its twin differ by {worst:.3g} on the spool")
-    write_json(folder / "controller" / "host_check.json",
+    # beside the package, not in it: export --check holds the package to its manifest
+    write_json(folder / HOST_CHECK_FILE,
                {"twin_steps": n, "max_spool_difference": worst, "median_step_ns": median_step_ns(files),
                 "state_bytes_double": man["state_bytes_double"]})
 
@@ -314,9 +321,9 @@ def _summarise(stage: str, folder: Path) -> dict:
 
 
 def _host_check(folder: Path) -> dict:
-    """The study's own record of the C-against-twin run (controller/host_check.json)."""
+    """The study's own record of the C-against-twin run (host_check.json beside controller/)."""
     try:
-        return json.loads((folder / "controller" / "host_check.json").read_text())
+        return json.loads((folder / HOST_CHECK_FILE).read_text())
     except (FileNotFoundError, json.JSONDecodeError):
         return {}
 
