@@ -92,3 +92,15 @@ def test_one_flag_name_for_the_tuning_file_and_for_the_records_the_old_kept():
         a = p.parse_args(["study", "x.toml", flag, "a.csv", "b.csv", "--no-figures"])
         assert a.decay == ["a.csv", "b.csv"] and a.no_figures
         assert p.parse_args(["identify", "x.toml", flag, "a.csv"]).decay == ["a.csv"]
+
+
+def test_a_pipe_gets_one_line_per_stage_and_json_none(capsys):
+    """Through a pipe no progress bar is drawn: tune says each stage on its own line instead."""
+    from argparse import Namespace
+
+    from ribbonopt.cli.common import stage_line
+
+    stage_line(Namespace(json=False, quiet=False), "tune", 2, 9, "adversarial round 1")
+    stage_line(Namespace(json=True, quiet=False), "tune", 3, 9, "held-out check")  # stdout is the JSON's
+    stage_line(Namespace(json=False, quiet=True), "tune", 4, 9, "figures")
+    assert capsys.readouterr().err == "tune: stage 2 of 9: adversarial round 1\n"

@@ -10,7 +10,7 @@ from pathlib import Path
 from ribbonopt.errors import ProblemError
 from ribbonopt.io.atomic import jsonable
 
-__all__ = ["add_common", "add_verbose", "results_dir", "results_path", "problem_results", "claim_results", "study_design_hint", "emit_json", "console", "number_in"]
+__all__ = ["add_common", "add_verbose", "results_dir", "results_path", "problem_results", "claim_results", "study_design_hint", "stage_line", "emit_json", "console", "number_in"]
 
 
 def add_verbose(p) -> None:
@@ -91,6 +91,14 @@ def results_dir(args, problem_name: str) -> Path:
     if not os.access(out, os.W_OK):
         raise ProblemError(f"output folder {out} is not writable")
     return out
+
+
+def stage_line(args, command: str, k: int, n: int, stage: str) -> None:
+    """One line per stage on stderr when it is not a terminal (a pipe, a log file, CI), where
+    no progress bar is drawn and a long command would otherwise say nothing for a minute."""
+    if progress_off(args) or sys.stderr.isatty():
+        return
+    print(f"{command}: stage {k} of {n}: {stage}", file=sys.stderr, flush=True)
 
 
 def emit_json(obj) -> None:

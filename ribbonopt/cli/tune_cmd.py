@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from ribbonopt.cli.common import add_common, console, emit_json, problem_results, results_path, progress_console, progress_off
+from ribbonopt.cli.common import add_common, console, emit_json, stage_line, problem_results, results_path, progress_console, progress_off
 
 __all__ = ["register"]
 
@@ -43,6 +43,7 @@ def run(args) -> int:
 
         def say(stage: str) -> None:
             k, n = counter(stage)
+            stage_line(args, "tune", k, n, stage)
             left = remaining_estimate_s(time.perf_counter() - t0, counter.done_weight, counter.total_weight)
             prog.update(task, description=stage, completed=counter.done_weight, total=counter.total_weight, k=k, n=n,
                         eta="" if left is None else f"about {_duration(left)} left")
