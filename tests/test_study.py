@@ -126,6 +126,7 @@ def test_after_a_study_the_stage_commands_on_the_original_work_and_leave_its_des
     assert main(["tune", str(prob), *base, "--json"]) == 0
     assert main(["export", str(prob), *base]) == 0
     assert main(["export", str(prob), "--check", *base]) == 0
+    capsys.readouterr()
     rc = main(["simulate", str(prob), "--load", "free", "--duration", "2", "--no-figures", *base, "--json"])
     assert rc in (0, 1) and json.loads(capsys.readouterr().out)["runs"]["controlled"]
     assert (folder / "tuning.json").is_file() and (folder / "controller" / "manifest.json").is_file()
