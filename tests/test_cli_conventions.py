@@ -104,3 +104,17 @@ def test_a_pipe_gets_one_line_per_stage_and_json_none(capsys):
     stage_line(Namespace(json=True, quiet=False), "tune", 3, 9, "held-out check")  # stdout is the JSON's
     stage_line(Namespace(json=False, quiet=True), "tune", 4, 9, "figures")
     assert capsys.readouterr().err == "tune: stage 2 of 9: adversarial round 1\n"
+
+
+def test_sweep_tables_speak_in_the_units_the_rest_uses():
+    """The console table: ζ in per cent with its symbol, units in brackets, no snake_case;
+    the swept problem key stays as typed (the CSV and JSON keep the raw keys and fractions)."""
+    from ribbonopt.cli.sweep_cmd import display_value, readable_header
+
+    assert readable_header("worst_case_zeta1") == "worst-case ζ₁ (%)" and readable_header("zeta1") == "ζ₁ (%)"
+    assert display_value("worst_case_zeta1", 0.0483) == pytest.approx(4.83)
+    assert readable_header("f1_hz") == "f1 (Hz)" and readable_header("midspan_sag_m") == "midspan sag (m)"
+    assert readable_header("peak_controlled_m_per_s2") == "peak controlled (m/s²)"
+    assert readable_header("gain_Ns_per_m") == "gain (N s/m)" and readable_header("delay_s") == "delay (s)"
+    assert readable_header("reduction_peak_percent") == "reduction peak (%)"
+    assert readable_header("bridge.prestress_N") == "bridge.prestress_N" and display_value("bridge.prestress_N", 3e5) == 3e5

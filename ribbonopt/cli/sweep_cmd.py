@@ -7,7 +7,7 @@ import json
 
 from ribbonopt.cli.common import add_common, console, emit_json, number_in, problem_results, results_dir, progress_console, progress_off
 
-__all__ = ["register"]
+__all__ = ["register", "readable_header", "display_value"]
 
 
 def _loads():
@@ -123,13 +123,37 @@ def run(args) -> int:
     h, body = res.table()
     t = Table(title=f"{problem.name}: sweep of {', '.join(res.keys)} ({res.engine})")
     for c in h:
-        t.add_column(c, overflow="fold")
+        t.add_column(readable_header(c), overflow="fold")
     for row in body:
-        t.add_row(*["" if v is None else (f"{v:.5g}" if isinstance(v, float) else escape(str(v))) for v in row])
+        t.add_row(*["" if v is None else (f"{display_value(c, v):.5g}" if isinstance(v, float) else escape(str(v)))
+                    for c, v in zip(h, row)])
     con = console()
     con.print(t)
     con.print(f"wrote {escape(str(out))}")
     return _failed(res)
+
+
+#: unit suffixes of the metric names, as the console writes the unit
+_UNITS = (("_m_per_s2", "m/s²"), ("_Ns_per_m", "N s/m"), ("_percent", "%"), ("_hz", "Hz"), ("_ms", "ms"), ("_s", "s"), ("_m", "m"),
+          ("_N", "N"), ("_kg", "kg"))
+
+
+def readable_header(column: str) -> str:
+    """A console header for a sweep column: words and a unit (the CSV and JSON keep the key);
+    damping ratios, fractions in the files, are shown in per cent as everywhere else."""
+    if "." in column or "[" in column:  # a problem key swept over: as typed
+        return column
+    if "zeta" in column:
+        name = column.replace("zeta1", "ζ₁").replace("zeta", "ζ").replace("_case", "-case").replace("_", " ")
+        return f"{name} (%)"
+    for suffix, unit in _UNITS:
+        if column.endswith(suffix):
+            return f"{column[:-len(suffix)].replace('_', ' ')} ({unit})"
+    return column.replace("_", " ")
+
+
+def display_value(column: str, value: float) -> float:
+    return 100 * value if "zeta" in column and "." not in column else value
 
 
 def read_journal(path, header: dict) -> dict[str, dict]:
