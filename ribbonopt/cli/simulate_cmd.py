@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ribbonopt.cli.common import add_common, console, emit_json, results_path, progress_console, progress_off
+from ribbonopt.cli.common import add_common, console, emit_json, problem_results, results_path, progress_console, progress_off
 
 __all__ = ["register", "resolve_controller"]
 
@@ -35,7 +35,9 @@ def register(sub) -> None:
     p.add_argument("--group-size", type=int, default=2, help="people jumping together (--load jump; default 2)")
     p.add_argument("--mode", type=int, default=1, help="mode of the initial deflection (--load free)")
     p.add_argument("--amplitude", type=float, default=0.01, help="midspan amplitude of the initial deflection in m (--load free)")
-    p.add_argument("--controller", metavar="JSON", help="tuning result (default: results/<problem>/tuning.json, else [controller])")
+    p.add_argument("--tuning", "--controller", dest="controller", metavar="JSON",
+                   help="tuning result, as export's --tuning (default: results/<problem>/tuning.json, else "
+                        "[controller]; --controller is the older name)")
     p.add_argument("--no-noise", action="store_true", help="switch the accelerometer noise off")
     p.add_argument("--backend", choices=("c", "python"), default="c", help="compiled loop (default) or the Python reference")
     p.add_argument("--no-figures", action="store_true", help="write no figures (the JSON results only; faster)")
@@ -56,8 +58,11 @@ def resolve_controller(problem, path: str | None, results_base: str, show_progre
         return choice, f"tuning {path or default}"
     mc = problem.controller
     if mc is None:
+        from ribbonopt.cli.common import study_design_hint
+
         raise ProblemError(f"no controller: run 'ribbonopt tune {problem.source_file}', pass --controller, "
-                           "or give a [controller] section", file=problem.source_file, key="controller")
+                           f"or give a [controller] section{study_design_hint(results_base, problem)}",
+                           file=problem.source_file, key="controller")
     names_a, names_s = [a.name for a in problem.actuators], [s.name for s in problem.sensors]
     params = ControllerParams((mc.gain_Ns_per_m,), mc.delay_s, mc.highpass_hz, mc.lowpass_hz, mc.variant,
                               sign_ref_hz(problem), (mc.sign,), problem.muscle.control.sample_time_s)
@@ -97,8 +102,8 @@ def run(args) -> int:
     cases = _cases(args, problem)
     for c in cases:  # every load is checked before anything runs or is written
         validate(c, problem.bridge.length_m, source="command line")
+    folder = problem_results(args, problem)
     choice, where = resolve_controller(problem, args.controller, args.results, not progress_off(args))
-    folder = results_path(args, problem.name)
     out_base = folder / "simulation"
     con = console()
     with Progress(SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(), console=progress_console(),
@@ -107,9 +112,14 @@ def run(args) -> int:
         summaries = write_simulations(problem, folder, cases, choice, where, backend=args.backend,
                                       noise_rms_m_per_s2=0.0 if args.no_noise else None, figures=not args.no_figures,
                                       progress=lambda s: prog.update(task, description=s))
+    from ribbonopt.cli.verdict_out import print_verdict, verdict_status
+    from ribbonopt.simulate.verdict import study_verdict
+
+    verdict = study_verdict(summaries, problem.simulation.code_options(), problem.study.comfort_goal)
     if args.json:
-        emit_json(summaries[0] if len(summaries) == 1 else {"problem": problem.name, "cases": summaries})
-        return 0
+        v = {"verdict": verdict.to_json()}
+        emit_json({**v, **summaries[0]} if len(summaries) == 1 else {**v, "problem": problem.name, "cases": summaries})
+        return verdict_status(verdict)
     from rich.table import Table
 
     code = problem.simulation.design_code
@@ -132,5 +142,6 @@ def run(args) -> int:
                                  for k in u)
                 con.print(f"{s['case']}: peak at the sensors, m/s²: {each}; the largest {max(u.values()):.2f} → "
                           f"{max(c.values()):.2f} ({-s['reduction_peak_over_sensors_percent']:+.0f} %)")
+    print_verdict(con, verdict)
     con.print(f"wrote {out_base}")
-    return 0
+    return verdict_status(verdict)

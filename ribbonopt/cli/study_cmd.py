@@ -10,7 +10,11 @@ __all__ = ["register"]
 def register(sub) -> None:
     p = sub.add_parser("study", help="model → identify → actuator → tune → simulate → export → report, cached")
     p.add_argument("problem")
-    p.add_argument("--decay", nargs="+", default=[], metavar="FILE", help="free-decay records for the identification")
+    p.add_argument("--record", "--decay", dest="decay", nargs="+", default=[], metavar="FILE",
+                   help="measurement records for the identification, as identify's --record (--decay is the older "
+                        "name)")
+    p.add_argument("--no-figures", action="store_true",
+                   help="write no figures (the JSON results and a report without them; faster)")
     p.add_argument("--force", action="store_true", help="recompute every stage, cached or not")
     add_common(p)
     p.set_defaults(run=run)
@@ -44,13 +48,16 @@ def run(args) -> int:
             err.print(f"{stage:9s} {'[green]computed[/green]' if state == 'done' else '[dim]cached[/dim]'}")
 
     try:
-        res = run_study(args.problem, args.results, decay_files=args.decay, force=args.force, progress=progress)
+        res = run_study(args.problem, args.results, decay_files=args.decay, force=args.force, progress=progress,
+                        figures=not args.no_figures)
     finally:
         if status.get("ctx") is not None:
             status["ctx"].__exit__(*sys.exc_info())
+    from ribbonopt.cli.verdict_out import print_verdict, verdict_status
+
     if args.json:
         emit_json(res.to_json())
-        return 0
+        return verdict_status(res.verdict)
     s = res.summary
     con = console()
     t = Table(title=f"study {res.problem}")
@@ -64,8 +71,10 @@ def run(args) -> int:
         t.add_row(st, info["status"] + (f" ({info['seconds']:.1f} s)" if info["status"] == "computed" else ""),
                   _describe(st, s.get(st, {})))
     con.print(t)
+    if res.verdict is not None:
+        print_verdict(con, res.verdict)
     con.print(f"report: {res.folder / 'report.html'}")
-    return 0
+    return verdict_status(res.verdict)
 
 
 def _describe(stage: str, d: dict) -> str:

@@ -5,9 +5,9 @@ from __future__ import annotations
 import hashlib
 import json
 
-from ribbonopt.cli.common import add_common, console, emit_json, number_in, results_dir, progress_console, progress_off
+from ribbonopt.cli.common import add_common, console, emit_json, number_in, problem_results, results_dir, progress_console, progress_off
 
-__all__ = ["register"]
+__all__ = ["register", "readable_header", "display_value"]
 
 
 def _loads():
@@ -25,7 +25,8 @@ def register(sub) -> None:
     p.add_argument("--load", default="walk", choices=_loads(), help="--stage simulate")
     p.add_argument("--class", dest="traffic_class", default=None, help="--stage simulate --load crowd: HiVoSS traffic class (default: the problem's)")
     p.add_argument("--duration", type=float, default=30.0, help="--stage simulate: seconds per case, 1 to 3600")
-    p.add_argument("--controller", metavar="JSON", help="--stage simulate: the tuning to apply to every case")
+    p.add_argument("--tuning", "--controller", dest="controller", metavar="JSON",
+                   help="--stage simulate: the tuning to apply to every case (--controller is the older name)")
     p.add_argument("--workers", type=number_in(1, 1024, integer=True), help="local processes (default: one per core)")
     sched = p.add_mutually_exclusive_group()
     sched.add_argument("--scheduler", metavar="ADDRESS", help="run on this Dask scheduler instead (tcp://host:port)")
@@ -57,8 +58,8 @@ def run(args) -> int:
     if args.stage == "simulate":
         path = args.controller
         if path is None:
-            raise ProblemError("--stage simulate needs --controller results/<problem>/tuning.json (one controller for all cases)",
-                               key="--controller")
+            raise ProblemError("--stage simulate needs --tuning results/<problem>/tuning.json (one controller for all cases)",
+                               key="--tuning")
         from ribbonopt.control.tuned_controller import read_tuned_controller
 
         from ribbonopt.simulate.loads import LoadCase, validate
@@ -74,6 +75,7 @@ def run(args) -> int:
     if args.name is not None and (why := check_plain_name(args.name)) is not None:
         raise ProblemError(why + " (the sweep folder stays inside results/<problem>/sweep/)", key="--name")
     name = args.name or hashlib.sha256(json.dumps([args.stage, args.over]).encode()).hexdigest()[:10]
+    problem_results(args, problem)  # refused when another problem file of this name owns the folder
     out = results_dir(args, problem.name) / "sweep" / name
     shown = {k: v for k, v in options.items() if k != "tuning"}  # the controller is named by its file
     header = {"problem": problem.name, "stage": args.stage, "over": list(args.over), "options": shown}
@@ -125,13 +127,37 @@ def run(args) -> int:
     h, body = res.table()
     t = Table(title=f"{problem.name}: sweep of {', '.join(res.keys)} ({res.engine})")
     for c in h:
-        t.add_column(c, overflow="fold")
+        t.add_column(readable_header(c), overflow="fold")
     for row in body:
-        t.add_row(*["" if v is None else (f"{v:.5g}" if isinstance(v, float) else escape(str(v))) for v in row])
+        t.add_row(*["" if v is None else (f"{display_value(c, v):.5g}" if isinstance(v, float) else escape(str(v)))
+                    for c, v in zip(h, row)])
     con = console()
     con.print(t)
     con.print(f"wrote {escape(str(out))}")
     return _failed(res)
+
+
+#: unit suffixes of the metric names, as the console writes the unit
+_UNITS = (("_m_per_s2", "m/s²"), ("_Ns_per_m", "N s/m"), ("_percent", "%"), ("_hz", "Hz"), ("_ms", "ms"), ("_s", "s"), ("_m", "m"),
+          ("_N", "N"), ("_kg", "kg"))
+
+
+def readable_header(column: str) -> str:
+    """A console header for a sweep column: words and a unit (the CSV and JSON keep the key);
+    damping ratios, fractions in the files, are shown in per cent as everywhere else."""
+    if "." in column or "[" in column:  # a problem key swept over: as typed
+        return column
+    if "zeta" in column:
+        name = column.replace("zeta1", "ζ₁").replace("zeta", "ζ").replace("_case", "-case").replace("_", " ")
+        return f"{name} (%)"
+    for suffix, unit in _UNITS:
+        if column.endswith(suffix):
+            return f"{column[:-len(suffix)].replace('_', ' ')} ({unit})"
+    return column.replace("_", " ")
+
+
+def display_value(column: str, value: float) -> float:
+    return 100 * value if "zeta" in column and "." not in column else value
 
 
 def read_journal(path, header: dict) -> dict[str, dict]:

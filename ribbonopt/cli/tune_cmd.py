@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from ribbonopt.cli.common import add_common, console, emit_json, results_path, progress_console, progress_off
+from ribbonopt.cli.common import add_common, console, emit_json, stage_line, problem_results, results_path, progress_console, progress_off
 
 __all__ = ["register"]
 
@@ -43,13 +43,14 @@ def run(args) -> int:
 
         def say(stage: str) -> None:
             k, n = counter(stage)
+            stage_line(args, "tune", k, n, stage)
             left = remaining_estimate_s(time.perf_counter() - t0, counter.done_weight, counter.total_weight)
             prog.update(task, description=stage, completed=counter.done_weight, total=counter.total_weight, k=k, n=n,
                         eta="" if left is None else f"about {_duration(left)} left")
 
-        res, js = write_tuning(problem, results_path(args, problem.name), figures=figures, certify=certify,
+        res, js = write_tuning(problem, problem_results(args, problem), figures=figures, certify=certify,
                                progress=say)
-    out = results_path(args, problem.name)
+    out = problem_results(args, problem)
     if args.json:
         emit_json(js)
         return 0
@@ -97,10 +98,12 @@ def run(args) -> int:
                   + (f"; declared jitter ±{jm['declared_jitter_ms']:g} ms "
                      f"{'covered' if jm['declared_jitter_covered'] else '[red]NOT covered[/red]'}"
                      if jm["declared_jitter_ms"] else ""))
-    if js.get("margins"):
-        from ribbonopt.control.margins import describe_tolerance
+    from ribbonopt.control.margins import describe_instability_margins, describe_tolerance
 
-        con.print(f"margins: {describe_tolerance(js['margins'])}")
+    if js.get("margins"):
+        con.print(f"margin to the floor: {describe_tolerance(js['margins'])}")
+    if js.get("loop_margins"):
+        con.print(f"margin to instability: {describe_instability_margins(js['loop_margins'])}")
     cc = js["continuous_check"]
     con.print(f"continuous loop with exact delay: ζ₁ {100 * cc['zeta1_continuous']:.3f} % (discrete {100 * res.nominal_zeta1:.3f} %)")
     con.print(f"wrote {out / 'tuning.json'}")

@@ -9,7 +9,7 @@ from pathlib import Path
 
 from ribbonopt.actuator.artefact import read_force_loop_response
 from ribbonopt.codegen.manifest import read_manifest
-from ribbonopt.control.margins import describe_tolerance
+from ribbonopt.control.margins import describe_instability_margins, describe_tolerance
 from ribbonopt.control.tuned_controller import read_tuned_controller
 from ribbonopt.identify.artefact import read_identification_record
 from ribbonopt.model.artefact import read_model_record
@@ -39,10 +39,15 @@ def _js(path: Path) -> dict:
         return {}
 
 
-def design_report(problem, folder: Path) -> str:
+def design_report(problem, folder: Path, *, study_folder: Path | None = None) -> str:
+    """The report of ``problem``'s results in ``folder``; a study that identified the bridge
+    passes its own folder as ``study_folder`` (the identification and the model as first
+    built are there; ``folder`` holds the design's: the fitted model, tuning, simulations,
+    package)."""
     folder = Path(folder)
+    home = Path(study_folder) if study_folder is not None else folder
     secs = []
-    m = _doc(read_model_record(folder, missing_ok=True))
+    m = _doc(read_model_record(folder, missing_ok=True)) or _doc(read_model_record(home, missing_ok=True))
     b = problem.bridge
     secs.append(("The bridge and its model", (
         f"<p>{esc(problem.description)}</p>"
@@ -53,8 +58,9 @@ def design_report(problem, folder: Path) -> str:
                 [[i + 1, t, f"{f:.3f}", f"{mm:.0f}", f"{100 * z:.2f}"] for i, (f, t, mm, z) in
                  enumerate(zip(m.get("frequencies_hz", []), m.get("mode_types", []), m.get("modal_masses_kg", []),
                                m.get("damping_ratios", [])))])
-        + _img(folder / "mode_shapes.png", "mode shapes"))))
-    ident = _doc(read_identification_record(folder, missing_ok=True))
+        + _img(folder / "mode_shapes.png" if (folder / "mode_shapes.png").exists() else home / "mode_shapes.png",
+               "mode shapes"))))
+    ident = _doc(read_identification_record(home, missing_ok=True))
     if ident:
         ff = ident.get("frequency_fit") or {}
         rows = [[k, f"{v:.6g}", "[{:.4g}, {:.4g}]".format(*ff["ci95"][k])] for k, v in (ff.get("values") or {}).items()]
@@ -68,8 +74,10 @@ def design_report(problem, folder: Path) -> str:
                                                               f"[{100 * v['ci95'][0]:.3f}, {100 * v['ci95'][1]:.3f}]"]
                                                              for k, v in md.items()]) if md else "")
             + "".join(f"<p class='warn'>{esc(w)}</p>" for w in ident.get("warnings", []))
-            + _img(folder / "identification" / "frequencies.png", "measured and model frequencies")
-            + "<p>The full identification report: <code>identification/report.html</code>.</p>")))
+            + _img(home / "identification" / "frequencies.png", "measured and model frequencies")
+            + ("<p>The full identification report: <a href='identification/report.html'>"
+               "<code>identification/report.html</code></a>.</p>"
+               if (home / "identification" / "report.html").is_file() else ""))))
     act = read_force_loop_response(folder, missing_ok=True) or {}
     if act:
         secs.append(("The actuator", (
@@ -100,19 +108,26 @@ def design_report(problem, folder: Path) -> str:
                 ["held-out scenarios", f"{ho.get('count', 0)}, constraints {'hold' if ho.get('all_constraints_hold') else 'VIOLATED'}"
                  if ho else "not checked"],
                 ["saturation certificate", esc(cert.get("message", "not computed"))],
-                ["delay and gain margins", esc(describe_tolerance(tun.get("margins")))],
+                ["margin to the floor", esc(describe_tolerance(tun.get("margins")))],
+                ["margin to instability", esc(describe_instability_margins(tun.get("loop_margins")))],
                 ["declared uncertainty", esc(_uncertainty_text(tun.get("uncertainty")))],
                 ["jitter margin", esc(_jitter_text(tun.get("jitter_margin")))],
             ])
             + _img(folder / "tuning_plane.png", "worst-case mode-1 damping over gain and delay")
-            + _img(folder / "margins.png", "each mode's worst damping against extra loop delay and gain")
-            + _img(folder / "loop_margins.png", "the loop's Bode plot with its margins, and its Nyquist plot with "
-                                                "the saturation certificate's sector line")
+            + _img(folder / "loop_margins.png", "the loop's Bode plot with its margins to instability, and its "
+                                                "Nyquist plot with the saturation certificate's sector line")
+            + _img(folder / "margins.png", "each mode's worst damping against extra loop delay and gain: the "
+                                           "margins to the floor")
             + _img(folder / "root_locus.png", "root locus across the empty deck, the worst scenario and the "
                                               "scenarios whose other modes bind")
             + _img(folder / "damping_per_mode.png", "damping of every mode in every scenario"))))
     sim = _doc(read_simulation_summary(folder, missing_ok=True))
     if sim:
+        from ribbonopt.report.verdict_section import verdict_section
+        from ribbonopt.simulate.verdict import study_verdict
+
+        secs.insert(0, verdict_section(study_verdict(sim["cases"], problem.simulation.code_options(),
+                                                     problem.study.comfort_goal)))
         rows = []
         for c in sim.get("cases", []):
             u, k = c["runs"]["uncontrolled"], c["runs"]["controlled"]
@@ -120,20 +135,22 @@ def design_report(problem, folder: Path) -> str:
                          f"{c.get('reduction_peak_percent', 0):.0f} %", f"{u['comfort_class']} → {k['comfort_class']}",
                          f"{k['muscle_force_min_N']:.0f}–{k['muscle_force_max_N']:.0f}",
                          "yes" if k.get("within_model_range", True) and u.get("within_model_range", True) else "no"])
-        verdict = all(c["runs"]["controlled"]["comfort_class"] <= c["runs"]["uncontrolled"]["comfort_class"]
-                      for c in sim.get("cases", []))
+        from ribbonopt.simulate.design_codes import CODE_TITLES
+
+        code = problem.simulation.design_code
         secs.append(("Simulation and comfort", (
             "<p>Nonlinear plate chain with the muscles, their air and valves, and the generated controller at 1 kHz "
-            "(docs/simulate.md). Peak midspan acceleration (m/s²) and HiVoSS comfort classes:</p>"
-            + table(["load case", "uncontrolled", "controlled", "reduction", "class", "muscle force (N)", "within model range"], rows)
-            + f"<p class='{'ok' if verdict else 'warn'}'>Comfort verdict: the controller "
-            + ("never worsens the comfort class" if verdict else "worsens the comfort class in at least one case") + ".</p>"
+            f"(docs/simulate.md); loads and verdicts by <code>{esc(code)}</code>: {esc(CODE_TITLES[code])}. Peak "
+            "midspan acceleration (m/s²) and HiVoSS comfort classes (shown under every code, for comparison; the "
+            "verdict above is the code's):</p>"
+            + table(["load case", "uncontrolled", "controlled", "reduction", "HiVoSS class", "muscle force (N)",
+                     "within model range"], rows)
             + _img(folder / "simulation" / "comfort_summary.png", "peak acceleration per load case")
             + "".join(_img(folder / "simulation" / c["case"] / "acceleration.png", f"{c['case']}: midspan acceleration")
                       for c in sim.get("cases", [])))))
     man = _doc(read_manifest(folder / "controller", missing_ok=True))
     if man:
-        hc = _js(folder / "controller" / "host_check.json")
+        hc = _js(folder / "host_check.json")  # the study's C-against-twin run (study/pipeline.py)
         secs.append(("Generated code", (
             table(["item", "value"], [["generator", man["generator"]], ["problem SHA-256", man["problem_sha256"]],
                                       ["tuning SHA-256", man.get("tuning_sha256") or "–"],
@@ -144,7 +161,8 @@ def design_report(problem, folder: Path) -> str:
                                                            f"{hc['max_spool_difference']:.2g}" if hc else
                                        "not run: no C compiler where the study ran"]])
             + table(["file", "SHA-256"], [[k, v] for k, v in man["files"].items()]))))
-    return page(f"Design report: {problem.name}", secs, subtitle=f"Problem file {problem.source_file}.")
+    where = f" Its results: {folder}." if study_folder is not None and home != folder else ""
+    return page(f"Design report: {problem.name}", secs, subtitle=f"Problem file {problem.source_file}.{where}")
 
 
 def _objective_text(obj) -> str:

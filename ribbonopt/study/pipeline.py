@@ -5,15 +5,19 @@ given) → actuator → tune → simulate (the standard load cases) → export �
 
 Every stage is the stage function the corresponding ``ribbonopt`` command calls
 (:mod:`ribbonopt.stages`), so a study writes exactly what the single commands write.
-After identification the later stages work on the identified problem
-(``study/<name>.identified.toml``, the original name kept so that everything lands in
-``results/<name>/``).
+After identification the later stages work on the design: the problem with the
+identified bridge (``study/<name>.design.toml``, named ``<name>_study``), whose results
+(actuator, tuning, simulations, package) go to its own folder ``results/<name>_study/``,
+so the problem's own stage commands (``ribbonopt tune`` on the problem file, which write
+``results/<name>/``) and the study never overwrite each other. The study's model,
+identification, cache, summary and report stay in ``results/<name>/``.
 """
 
 from __future__ import annotations
 
 import json
 import logging
+import os
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -24,11 +28,15 @@ from ribbonopt.identify.artefact import read_identification_record
 from ribbonopt.io.atomic import write_text
 from ribbonopt.model.artefact import read_model_record
 from ribbonopt.simulate.artefact import read_simulation_summary
+from ribbonopt.simulate.verdict import Verdict, study_verdict
 from ribbonopt.study.cache import StageCache, file_digest, stage_key
 
 log = logging.getLogger(__name__)
 
-__all__ = ["StudyResult", "run_study", "STAGES"]
+__all__ = ["StudyResult", "run_study", "STAGES", "design_name", "design_raw", "IDENTIFIED_TUNING_KEYS", "HOST_CHECK_FILE"]
+
+#: The study's record of the exported C run against its twin (beside controller/, not in the package).
+HOST_CHECK_FILE = "host_check.json"
 
 STAGES = ("model", "identify", "actuator", "tune", "simulate", "export", "report")
 
@@ -40,7 +48,7 @@ _READS = {
     "tune": None,  # the whole design problem (its hash, as tuning.json records it)
     "simulate": ("simulation", "runtime", "controller"),
     "export": ("runtime",),
-    "report": (),
+    "report": ("study",),  # the comfort goal the verdict holds the cases to
 }
 
 
@@ -50,23 +58,70 @@ class StudyResult:
     folder: Path
     stages: dict = field(default_factory=dict)  # stage → {"status": computed|cached|skipped, "seconds": …}
     summary: dict = field(default_factory=dict)
+    #: per load case of the design code: limit, peaks, classes, pass/fail, actuator limits
+    #: (ribbonopt.simulate.verdict); None when nothing was simulated
+    verdict: Verdict | None = None
+    design_folder: Path | None = None  # the design's results (the study's folder unless it identified)
+    design_file: str | None = None  # the problem file the design stages ran on
 
     def to_json(self) -> dict:
-        return {"problem": self.problem, "folder": str(self.folder), "stages": self.stages, "summary": self.summary}
+        return {"verdict": None if self.verdict is None else self.verdict.to_json(), "problem": self.problem,
+                "folder": str(self.folder), "design_folder": str(self.design_folder or self.folder),
+                "design_file": self.design_file, "stages": self.stages, "summary": self.summary}
 
 
 def _sections(raw: dict, names) -> dict:
     return {k: raw.get(k) for k in names}
 
 
-def _outputs(folder: Path, sub: str) -> list[str]:
-    """Every file a stage wrote under ``results/<problem>/<sub>/``."""
+def _outputs(folder: Path, sub: str, relative_to: Path | None = None) -> list[str]:
+    """Every file a stage wrote under ``<folder>/<sub>/``, relative to the study's folder."""
     base = folder / sub
-    return sorted(str(p.relative_to(folder)) for p in base.rglob("*") if p.is_file())
+    rel = relative_to or folder
+    return sorted(os.path.relpath(p, rel) for p in base.rglob("*") if p.is_file())
+
+
+#: [tuning] keys the identification declares from its intervals (identify/stage.py): the
+#: design carries them, so the tuner bears the identified uncertainty
+IDENTIFIED_TUNING_KEYS = ("prestress_range_N", "bearing_stiffness_range_N_per_m", "mass_scale_range")
+
+
+def design_name(problem_name: str) -> str:
+    """The name, and results folder, of a study's design (the problem with the identified
+    bridge): apart from the problem's own ``results/<name>/`` and from the
+    ``<name>_identified`` that ``ribbonopt identify`` writes."""
+    return f"{problem_name}_study"
+
+
+def design_raw(raw: dict, identified: dict, declared: dict | None = None) -> dict:
+    """The problem the study designs on: today's file (``raw``) with the identified
+    ``[bridge]`` and ``[damping]``, named apart (:func:`design_name`), and the identified
+    parameters' posterior intervals in today's ``[tuning]`` ranges, so the controller is
+    tuned for what the data leave open (editing e.g. ``[simulation]`` later reaches the
+    later stages without re-identifying).
+
+    ``declared``: the posterior ranges (identification.json ``declared_uncertainty``),
+    each joined with the range today's file declares; without it, the ranges the
+    identified file carries (identify joined them already). The multivariable tuning does
+    not take plant uncertainty yet: there the ranges are left out."""
+    from ribbonopt.identify.parameters import join_ranges
+
+    tuning = dict(raw.get("tuning") or {})
+    if list(tuning.get("target_modes", [1])) == [1]:
+        if declared is None:
+            tuning.update({k: v for k, v in (identified.get("tuning") or {}).items() if k in IDENTIFIED_TUNING_KEYS})
+        else:
+            tuning = join_ranges(declared, tuning)
+    out = {**raw, "name": design_name(str(raw.get("name", "problem"))), "bridge": identified["bridge"],
+           "damping": identified["damping"]}
+    if tuning:
+        out["tuning"] = tuning
+    return out
 
 
 def run_study(problem_path: str, results_base: str = "results", *, decay_files=(), force: bool = False,
-              progress=None) -> StudyResult:
+              progress=None, figures: bool = True) -> StudyResult:
+    from ribbonopt.io.results_owner import check_owner, claim
     from ribbonopt.problem.hashing import problem_hash
     from ribbonopt.problem.loader import load_problem
 
@@ -78,6 +133,7 @@ def run_study(problem_path: str, results_base: str = "results", *, decay_files=(
                            "'ribbonopt simulate' on it (docs/multimode.md)", file=problem.source_file,
                            key="tuning.target_modes")
     folder = Path(results_base) / problem.name
+    check_owner(folder, problem.name, problem.source_file)
     try:
         folder.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -86,8 +142,11 @@ def run_study(problem_path: str, results_base: str = "results", *, decay_files=(
     res = StudyResult(problem.name, folder)
     log = []
     keys: dict[str, str] = {}
+    where = {"folder": folder}  # the design's results folder, once known
 
     def stage(name: str, key: str, action, outputs_of) -> None:
+        if not figures:  # a figure-less run is cached apart, so the next full run draws them
+            key = stage_key(name, key, "no figures")
         keys[name] = key
         if not force and cache.fresh(name, key):
             res.stages[name] = {"status": "cached", "seconds": 0.0}
@@ -96,7 +155,7 @@ def run_study(problem_path: str, results_base: str = "results", *, decay_files=(
         say(name, "running")
         t0 = time.perf_counter()
         action()
-        summary = _summarise(name, folder)
+        summary = _summarise(name, folder if name in ("model", "identify") else where["folder"])
         log.append(f"{name}: computed in {time.perf_counter() - t0:.1f} s; {json.dumps(summary, default=str)[:2000]}")
         cache.record(name, key, outputs_of(), summary)
         res.stages[name] = {"status": "computed", "seconds": time.perf_counter() - t0}
@@ -115,10 +174,10 @@ def run_study(problem_path: str, results_base: str = "results", *, decay_files=(
     from ribbonopt.stages.simulate import write_simulations
     from ribbonopt.stages.tune import TUNING_FIGURES, write_tuning
 
-    stage("model", stage_key("model", _sections(raw, _READS["model"])), lambda: write_model(problem, folder),
-          lambda: list(MODEL_FILES))
+    stage("model", stage_key("model", _sections(raw, _READS["model"])), lambda: write_model(problem, folder, figures=figures),
+          lambda: [f for f in MODEL_FILES if (folder / f).is_file()])
 
-    design = problem
+    design, dfolder = problem, folder
     if problem.frequency_measurements or decay_files:
         conf = problem.identification.configuration or problem.compare_with
         if conf is not None or decay_files:
@@ -128,43 +187,49 @@ def run_study(problem_path: str, results_base: str = "results", *, decay_files=(
             def do_identify():
                 from ribbonopt.io.toml_write import dumps
 
-                ident = write_identification(problem, folder, decay_files)
+                ident = write_identification(problem, folder, decay_files, figures=figures)
                 if ident.refused:
                     raise DesignGoalError("identification refused: " + "; ".join(ident.missing))
-                # the later stages keep the problem's name, so everything lands in results/<name>/
-                write_text(ident_toml, dumps({**ident.updated_raw, "name": problem.name}, ident.updated_header))
+                write_text(ident_toml, dumps(ident.updated_raw, ident.updated_header))
 
             stage("identify", key, do_identify,
                   lambda: _outputs(folder, "identification") + [str(ident_toml.relative_to(folder))])
-            # the design problem: today's problem file with the identified bridge and damping
-            # (so editing e.g. [simulation] later reaches the later stages without re-identifying)
             import tomllib
 
             from ribbonopt.io.toml_write import dumps
 
-            ident = tomllib.loads(ident_toml.read_text())
             record = read_identification_record(folder, missing_ok=True)
-            merged = design_raw(raw, ident, {} if record is None else record.document.get("declared_uncertainty") or {})
+            declared = None if record is None else record.document.get("declared_uncertainty") or {}
             design_file = folder / "study" / f"{problem.name}.design.toml"
-            text = dumps(merged, f"{problem.name}: {problem.source_file} with the identified [bridge] and [damping] "
-                                 "and the identified parameters' intervals in [tuning] "
-                                 "(written by 'ribbonopt study')")
+            text = dumps(design_raw(raw, tomllib.loads(ident_toml.read_text()), declared),
+                         f"{design_name(problem.name)}: {problem.source_file} with the identified [bridge] and "
+                         "[damping] and the identified parameters' intervals in [tuning] (written by 'ribbonopt "
+                         f"study'; its results are in {design_name(problem.name)}/)")
+            dfolder = Path(results_base) / design_name(problem.name)
+            check_owner(dfolder, design_name(problem.name), str(design_file))
             if not design_file.exists() or design_file.read_text() != text:
                 write_text(design_file, text)
             design = load_problem(design_file)
+    where["folder"] = dfolder
     draw = design.raw
+    rel = (lambda names: [os.path.relpath(dfolder / n, folder) for n in names if (dfolder / n).is_file()])
 
     def do_simulate():
         from ribbonopt.codegen.verify import load_verified_controller
         from ribbonopt.control.tuned_controller import TUNING_FILE
         from ribbonopt.simulate.loads import load_cases
 
-        path = folder / TUNING_FILE
+        path = dfolder / TUNING_FILE
         choice, _ = load_verified_controller(design, path)
-        write_simulations(design, folder, load_cases(design), choice, f"tuning {path}")
+        write_simulations(design, dfolder, load_cases(design), choice, f"tuning {path}", figures=figures)
+
+    def do_tune():
+        if design is not problem:  # the report shows the fitted model's modes
+            write_model(design, dfolder, figures=figures)
+        write_tuning(design, dfolder, progress=tune_progress, figures=figures)
 
     stage("actuator", stage_key("actuator", _sections(draw, _READS["actuator"])),
-          lambda: write_force_loop_response(design, folder), lambda: _outputs(folder, "actuator"))
+          lambda: write_force_loop_response(design, dfolder, figures=figures), lambda: _outputs(dfolder, "actuator", folder))
     from ribbonopt.control.progress import StageCounter
     from ribbonopt.stages.tune import tuning_plan
 
@@ -174,21 +239,29 @@ def run_study(problem_path: str, results_base: str = "results", *, decay_files=(
         k, n = tune_counter(inner)
         say("tune", f"running: {inner} ({k} of {n})")
 
-    stage("tune", stage_key("tune", problem_hash(design), keys["actuator"]),
-          lambda: write_tuning(design, folder, progress=tune_progress),
-          lambda: ["tuning.json", *TUNING_FIGURES])
+    stage("tune", stage_key("tune", problem_hash(design), keys["actuator"]), do_tune,
+          lambda: rel(["tuning.json", *TUNING_FIGURES, *(MODEL_FILES if design is not problem else ())]))
     stage("simulate", stage_key("simulate", keys["tune"], _sections(draw, _READS["simulate"])), do_simulate,
-          lambda: _outputs(folder, "simulation"))
+          lambda: _outputs(dfolder, "simulation", folder))
     stage("export", stage_key("export", keys["tune"], _sections(draw, _READS["export"])),
-          lambda: _export_and_time(design, folder), lambda: _outputs(folder, "controller"))
-    stage("report", stage_key("report", *[keys[k] for k in keys]),
-          lambda: _write_report(design, folder), lambda: ["report.html"])
+          lambda: _export_and_time(design, dfolder),
+          lambda: _outputs(dfolder, "controller", folder) + rel([HOST_CHECK_FILE]))
+    stage("report", stage_key("report", *[keys[k] for k in keys], _sections(draw, _READS["report"])),
+          lambda: _write_report(design, dfolder, folder), lambda: ["report.html"])
     if log:
         write_text(folder / "study" / "study.log", "\n".join(log) + "\n")
     res.summary = {s: cache.summary(s) for s in STAGES if s in cache.entries}
+    sim = read_simulation_summary(dfolder, missing_ok=True)
+    if sim is not None:
+        res.verdict = study_verdict(list(sim.cases.values()), design.simulation.code_options(),
+                                    design.study.comfort_goal)
+    res.design_folder = dfolder
+    res.design_file = design.source_file
     from ribbonopt.io.atomic import write_json
 
     write_json(folder / "study" / "summary.json", res.to_json())
+    claim(folder, problem.name, problem.source_file)
+    claim(dfolder, design.name, design.source_file)
     return res
 
 
@@ -233,24 +306,10 @@ def _export_and_time(design, folder: Path) -> None:
             raise RuntimeError(f"the C controller and its twin disagree on the status at step {k}")
     if worst > 1e-12:
         raise RuntimeError(f"the C controller and its twin differ by {worst:.3g} on the spool")
-    write_json(folder / "controller" / "host_check.json",
+    # beside the package, not in it: export --check holds the package to its manifest
+    write_json(folder / HOST_CHECK_FILE,
                {"twin_steps": n, "max_spool_difference": worst, "median_step_ns": median_step_ns(files),
                 "state_bytes_double": man["state_bytes_double"]})
-
-
-def design_raw(raw: dict, identified: dict, declared: dict) -> dict:
-    """The problem the study designs on: today's file (``raw``) with the identified
-    ``[bridge]`` and ``[damping]``, and the identified parameters' posterior intervals
-    (``declared``, from identification.json) joined into today's ``[tuning]`` ranges, so
-    the controller is tuned for what the data leave open. The multivariable tuning does
-    not take plant uncertainty yet: there the ranges are left out."""
-    from ribbonopt.identify.parameters import join_ranges
-
-    merged = {**raw, "bridge": identified["bridge"], "damping": identified["damping"]}
-    tuning = dict(raw.get("tuning") or {})
-    if declared and list(tuning.get("target_modes", [1])) == [1]:
-        merged["tuning"] = join_ranges(declared, tuning)
-    return merged
 
 
 def _summarise(stage: str, folder: Path) -> dict:
@@ -281,14 +340,14 @@ def _summarise(stage: str, folder: Path) -> dict:
 
 
 def _host_check(folder: Path) -> dict:
-    """The study's own record of the C-against-twin run (controller/host_check.json)."""
+    """The study's own record of the C-against-twin run (host_check.json beside controller/)."""
     try:
-        return json.loads((folder / "controller" / "host_check.json").read_text())
+        return json.loads((folder / HOST_CHECK_FILE).read_text())
     except (FileNotFoundError, json.JSONDecodeError):
         return {}
 
 
-def _write_report(design, folder: Path) -> None:
+def _write_report(design, design_folder: Path, folder: Path) -> None:
     from ribbonopt.report.design_report import design_report
 
-    write_text(folder / "report.html", design_report(design, folder))
+    write_text(folder / "report.html", design_report(design, design_folder, study_folder=folder))
