@@ -1,9 +1,18 @@
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
-import numpy as np
-import pytest
+# Every matrix in this suite is small: one BLAS thread each, for the tests that call the
+# solvers directly (the stages limit themselves, ribbonopt/threads.py) and for the
+# processes they start (CLI runs, sweep pools, Dask workers). With a thread per core, two
+# test processes, or one beside another job, spend their time waiting for each other's
+# BLAS threads (issue 35: minutes in eigvals under a shared machine).
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import numpy as np  # noqa: E402  (after the thread counts, which BLAS reads when it loads)
+import pytest  # noqa: E402
 
 from ribbonopt.problem.schema import ActuatorSpec, BridgeSpec, HandrailSpec, SensorSpec
 
@@ -30,6 +39,14 @@ def uniform_bridge(n: int, *, length=13.04, mass=4336.0, thickness=0.10, prestre
 def midspan_actuator(n: int, length=13.04, transmission="handrail") -> ActuatorSpec:
     # between the two posts either side of midspan (posts at plate centres)
     return ActuatorSpec("mid", length / 2 + (0.0 if n % 2 == 0 else 0.25 * length / n), transmission)
+
+
+def pytest_configure(config):
+    # numpy may be loaded before this file (by a plugin): limit the loaded BLAS too, for
+    # the whole session; tests/test_threads.py raises it locally where it needs to
+    from threadpoolctl import threadpool_limits
+
+    config._ribbonopt_blas_limit = threadpool_limits(limits=1, user_api="blas")
 
 
 @pytest.fixture(scope="session")

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from threadpoolctl import threadpool_info
+from threadpoolctl import threadpool_info, threadpool_limits
 
 from ribbonopt.threads import blas_threads, limit_blas_threads, with_blas_limit
 
@@ -29,19 +29,31 @@ def test_the_limit_comes_from_the_environment(monkeypatch, env, want):
     assert blas_threads() == want
 
 
-def test_a_decorated_stage_runs_with_one_thread_and_restores_the_caller_s(monkeypatch):
+@pytest.fixture
+def two_threads():
+    """The caller's BLAS at two threads (the session runs at one, tests/conftest.py), so
+    that a limit and its restoring are seen."""
+    with threadpool_limits(limits=2, user_api="blas"):
+        if _blas_threads_now() != {2}:
+            pytest.skip("this BLAS does not take a second thread")
+        yield
+
+
+def test_a_decorated_stage_runs_with_one_thread_and_restores_the_caller_s(monkeypatch, two_threads):
     monkeypatch.delenv("RIBBONOPT_BLAS_THREADS", raising=False)
-    before = _blas_threads_now()
     inside = with_blas_limit(_blas_threads_now)()
     assert inside == {1}
-    assert _blas_threads_now() == before
+    assert _blas_threads_now() == {2}
 
 
-def test_zero_leaves_blas_alone(monkeypatch):
+def test_zero_leaves_blas_alone(monkeypatch, two_threads):
     monkeypatch.setenv("RIBBONOPT_BLAS_THREADS", "0")
-    before = _blas_threads_now()
     with limit_blas_threads():
-        assert _blas_threads_now() == before
+        assert _blas_threads_now() == {2}
+
+
+def test_the_test_session_runs_blas_on_one_thread():
+    assert _blas_threads_now() == {1}
 
 
 def test_tune_is_a_limited_stage():
