@@ -1,18 +1,9 @@
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
-# Every matrix in this suite is small: one BLAS thread each, for the tests that call the
-# solvers directly (the stages limit themselves, ribbonopt/threads.py) and for the
-# processes they start (CLI runs, sweep pools, Dask workers). With a thread per core, two
-# test processes, or one beside another job, spend their time waiting for each other's
-# BLAS threads (issue 35: minutes in eigvals under a shared machine).
-for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
-    os.environ.setdefault(_var, "1")
-
-import numpy as np  # noqa: E402  (after the thread counts, which BLAS reads when it loads)
-import pytest  # noqa: E402
+import numpy as np
+import pytest
 
 from ribbonopt.problem.schema import ActuatorSpec, BridgeSpec, HandrailSpec, SensorSpec
 
@@ -41,12 +32,25 @@ def midspan_actuator(n: int, length=13.04, transmission="handrail") -> ActuatorS
     return ActuatorSpec("mid", length / 2 + (0.0 if n % 2 == 0 else 0.25 * length / n), transmission)
 
 
-def pytest_configure(config):
-    # numpy may be loaded before this file (by a plugin): limit the loaded BLAS too, for
-    # the whole session; tests/test_threads.py raises it locally where it needs to
+@pytest.fixture(scope="session", autouse=True)
+def _one_blas_thread():
+    """One BLAS thread for the whole session, as every stage runs (ribbonopt/threads.py).
+
+    Tests that call the solvers directly ran with a thread per core; with two test
+    processes, or one beside another job, they spent minutes waiting for each other's
+    threads (issue 35: eigvals under ``dde_roots``). Set after collection, so that every
+    BLAS the test modules load is seen (numpy and scipy each carry their own), and through
+    threadpoolctl, as the stages set it, not by OPENBLAS_NUM_THREADS before loading: a
+    BLAS started on one thread rounds differently, and the joint tuner on set-up B then
+    ends at another design (``test_a_sweep_tunes_several_target_modes...`` failed). The
+    processes the tests start run stages, which limit themselves. tests/test_threads.py
+    raises the limit locally where it needs to.
+    """
+    import scipy.linalg  # noqa: F401  (its own BLAS, loaded before the limit is set)
     from threadpoolctl import threadpool_limits
 
-    config._ribbonopt_blas_limit = threadpool_limits(limits=1, user_api="blas")
+    with threadpool_limits(limits=1, user_api="blas"):
+        yield
 
 
 @pytest.fixture(scope="session")

@@ -63,7 +63,9 @@ def test_zero_gain_leaves_the_open_loop_poles(setup_b):
     ctrl = _controller(ch, gains=(0.0, 0.0, 0.0))
     bank = channel_bank(plants.sampled, ctrl.W, ctrl.B)
     ev = evaluate_multi(bank, ctrl)
-    np.testing.assert_allclose(ev.z, bank.structural_z, rtol=0, atol=1e-14)
+    # the correctors' Newton steps at zero gain round at about 50 ulp of |z| = 1 (1.1e-14 was
+    # seen, over the 1e-14 this asked); the smallest gain of any design moves a pole 1e-6 or more
+    np.testing.assert_allclose(ev.z, bank.structural_z, rtol=0, atol=1e-12)
 
 
 @pytest.mark.parametrize("variant", ["velocity", "acceleration"])

@@ -31,28 +31,30 @@ def test_the_limit_comes_from_the_environment(monkeypatch, env, want):
 
 @pytest.fixture
 def two_threads():
-    """The caller's BLAS at two threads (the session runs at one, tests/conftest.py), so
-    that a limit and its restoring are seen."""
+    """The caller's BLAS at two threads where it takes them (the session runs at one,
+    tests/conftest.py), so that a limit and its restoring are seen; its thread counts."""
     with threadpool_limits(limits=2, user_api="blas"):
-        if _blas_threads_now() != {2}:
+        caller = _blas_threads_now()
+        if 2 not in caller:
             pytest.skip("this BLAS does not take a second thread")
-        yield
+        yield caller
 
 
 def test_a_decorated_stage_runs_with_one_thread_and_restores_the_caller_s(monkeypatch, two_threads):
     monkeypatch.delenv("RIBBONOPT_BLAS_THREADS", raising=False)
     inside = with_blas_limit(_blas_threads_now)()
     assert inside == {1}
-    assert _blas_threads_now() == {2}
+    assert _blas_threads_now() == two_threads
 
 
 def test_zero_leaves_blas_alone(monkeypatch, two_threads):
     monkeypatch.setenv("RIBBONOPT_BLAS_THREADS", "0")
     with limit_blas_threads():
-        assert _blas_threads_now() == {2}
+        assert _blas_threads_now() == two_threads
 
 
 def test_the_test_session_runs_blas_on_one_thread():
+    """Every BLAS loaded by now (numpy's, scipy's, the solvers'), limited by tests/conftest.py."""
     assert _blas_threads_now() == {1}
 
 
