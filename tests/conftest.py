@@ -1,5 +1,6 @@
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -73,3 +74,24 @@ def rng():
 
 
 __all__ = ["uniform_bridge", "midspan_actuator", "HandrailSpec", "SensorSpec", "DEFAULT_PROBLEM", "PROBLEMS", "ROOT"]
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_protocol(item, nextitem):
+    """With RIBBONOPT_TEST_CPU=FILE, append each test's CPU seconds (setup, call and
+    teardown; this process and the children it waited for) to FILE: on a shared machine
+    the wall-clock durations measure the neighbours as much as the test (docs/testing.md)."""
+    out = os.environ.get("RIBBONOPT_TEST_CPU")
+    if not out:
+        yield
+        return
+    import resource
+
+    def cpu():
+        own, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+        return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
+
+    t0 = cpu()
+    yield
+    with open(out, "a", encoding="utf-8") as f:
+        f.write(f"{cpu() - t0:.2f}\t{item.nodeid}\n")

@@ -122,8 +122,7 @@ def test_embedded_rules_hold_in_the_source(package):
         assert re.fullmatch(r"\d+|RO_[A-Z_]+", bound.strip()), bound
 
 
-def test_c_matches_the_twin_over_a_million_steps(default_problem, package, lib):
-    n = 500_000
+def _c_against_twin(default_problem, package, lib, n):
     host = HostController(lib, 1, 2)
     twin = ControllerTwin(package.config, default_problem.muscle)
     worst, seen = 0.0, []
@@ -139,6 +138,16 @@ def test_c_matches_the_twin_over_a_million_steps(default_problem, package, lib):
     assert ((st & B["SAFE_STATE"]) == 0).sum() > n // 2
     for flag in ("SAFE_STATE", "ACC_INVALID", "MUSCLE_INVALID", "MISSED_STEP", "FORCE_LIMITED", "VALVE_SATURATED"):
         assert (st & B[flag]).any(), flag
+
+
+def test_c_matches_the_twin(default_problem, package, lib):
+    """10^5 steps (half realistic, half random readings), every status path included."""
+    _c_against_twin(default_problem, package, lib, 50_000)
+
+
+@pytest.mark.slow  # the Python twin steps 10^6 times (20 s); the default run takes 10^5
+def test_c_matches_the_twin_over_a_million_steps(default_problem, package, lib):
+    _c_against_twin(default_problem, package, lib, 500_000)
 
 
 def test_float_build_stays_within_its_documented_tolerance(default_problem, package):
