@@ -64,9 +64,11 @@ def test_readme_keeps_exactly_two_setup_commands():
     text = (ROOT / "README.md").read_text()
     setup = text.split("## Set-up", 1)[1].split("\n## ", 1)[0]
     blocks = re.findall(r"```\n(.*?)\n```", setup, flags=re.S)
-    assert blocks == ["pip install -e '.[test]' && ribbonopt model problems/tub_setup_a.toml", "python3 -m pytest -q"]
+    assert blocks == ["pip install -e '.[test]' && ribbonopt model problems/tub_setup_a.toml",
+                      "python3 -m pytest -q -n auto --dist loadfile"]
     ci = (ROOT / ".ci" / "run").read_text()
-    assert "python3 -m pytest -q\n" in ci
+    assert f'TESTS="{blocks[1]}"\n' in ci  # CI runs the README's command, both sets
+    assert ci.count("$TESTS --durations=10") == 1 and 'run_set "default set"\n' in ci and 'run_set "slow set" -m slow\n' in ci
 
 
 def doc_python(path: Path) -> list[str]:
