@@ -126,7 +126,12 @@ def _c_against_twin(default_problem, package, lib, n):
     host = HostController(lib, 1, 2)
     twin = ControllerTwin(package.config, default_problem.muscle)
     worst, seen = 0.0, []
-    for inputs in (realistic_inputs(n, 1), random_inputs(n, 2)):
+    real = realistic_inputs(n, 1)
+    # a stuck accelerometer: one reading held 50 samples past the stuck count (no random
+    # or noisy reading repeats, and a count one sample late passed both replays)
+    k0, held = n // 3, package.config.stuck_samples + 50
+    real[1][k0:k0 + held] = real[1][k0]
+    for inputs in (real, random_inputs(n, 2)):
         s_c, r_c, st_c = host.run(*inputs)
         s_p, r_p, st_p = run_twin(twin, *inputs)
         np.testing.assert_array_equal(st_c, st_p)
@@ -136,7 +141,8 @@ def _c_against_twin(default_problem, package, lib, n):
     st = np.concatenate(seen)
     # every path was exercised: feedback active and off, limits, saturation and each fault
     assert ((st & B["SAFE_STATE"]) == 0).sum() > n // 2
-    for flag in ("SAFE_STATE", "ACC_INVALID", "MUSCLE_INVALID", "MISSED_STEP", "FORCE_LIMITED", "VALVE_SATURATED"):
+    for flag in ("SAFE_STATE", "ACC_INVALID", "ACC_STUCK", "MUSCLE_INVALID", "MISSED_STEP", "FORCE_LIMITED",
+                 "VALVE_SATURATED"):
         assert (st & B[flag]).any(), flag
 
 
