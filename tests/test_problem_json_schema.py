@@ -60,6 +60,7 @@ def _numeric_bounds(schema):
 
 def test_a_value_past_a_bound_of_the_schema_is_refused_by_the_loader_naming_the_key(schema):
     base = shipped_bases()[0]
+    validator = jsonschema.Draft202012Validator(schema)  # checked once (jsonschema.validate checks it every call)
     checked = 0
     for section, key, s in _numeric_bounds(schema):
         bad = []
@@ -75,7 +76,7 @@ def test_a_value_past_a_bound_of_the_schema_is_refused_by_the_loader_naming_the_
             if section == "controller":
                 raw["controller"] = {"gain_Ns_per_m": 1000.0, "delay_s": 0.1, key: raw["controller"][key]}
             with pytest.raises(jsonschema.ValidationError):
-                jsonschema.validate(raw, schema)
+                validator.validate(raw)
             with pytest.raises(ProblemError) as e:
                 parse_problem(raw, file="t.toml", default_name="t")
             assert key in str(e.value), (section, key, v, str(e.value))
