@@ -1,5 +1,6 @@
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -32,6 +33,27 @@ def midspan_actuator(n: int, length=13.04, transmission="handrail") -> ActuatorS
     return ActuatorSpec("mid", length / 2 + (0.0 if n % 2 == 0 else 0.25 * length / n), transmission)
 
 
+@pytest.fixture(scope="session", autouse=True)
+def _one_blas_thread():
+    """One BLAS thread for the whole session, as every stage runs (ribbonopt/threads.py).
+
+    Tests that call the solvers directly ran with a thread per core; with two test
+    processes, or one beside another job, they spent minutes waiting for each other's
+    threads (issue 35: eigvals under ``dde_roots``). Set after collection, so that every
+    BLAS the test modules load is seen (numpy and scipy each carry their own), and through
+    threadpoolctl, as the stages set it, not by OPENBLAS_NUM_THREADS before loading: a
+    BLAS started on one thread rounds differently, and the joint tuner on set-up B then
+    ends at another design (``test_a_sweep_tunes_several_target_modes...`` failed). The
+    processes the tests start run stages, which limit themselves. tests/test_threads.py
+    raises the limit locally where it needs to.
+    """
+    import scipy.linalg  # noqa: F401  (its own BLAS, loaded before the limit is set)
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=1, user_api="blas"):
+        yield
+
+
 @pytest.fixture(scope="session")
 def default_problem():
     from ribbonopt.problem.loader import load_problem
@@ -52,3 +74,24 @@ def rng():
 
 
 __all__ = ["uniform_bridge", "midspan_actuator", "HandrailSpec", "SensorSpec", "DEFAULT_PROBLEM", "PROBLEMS", "ROOT"]
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_protocol(item, nextitem):
+    """With RIBBONOPT_TEST_CPU=FILE, append each test's CPU seconds (setup, call and
+    teardown; this process and the children it waited for) to FILE: on a shared machine
+    the wall-clock durations measure the neighbours as much as the test (docs/testing.md)."""
+    out = os.environ.get("RIBBONOPT_TEST_CPU")
+    if not out:
+        yield
+        return
+    import resource
+
+    def cpu():
+        own, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+        return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
+
+    t0 = cpu()
+    yield
+    with open(out, "a", encoding="utf-8") as f:
+        f.write(f"{cpu() - t0:.2f}\t{item.nodeid}\n")
