@@ -47,8 +47,13 @@ def _hidden(line: str) -> list[str]:
     return [c for c in line if unicodedata.category(c) in ("Cc", "Cf", "Zl", "Zp", "Cs")]
 
 
+#: A stage announced to a non-terminal (cli/common.py): progress, not part of the refusal.
+_PROGRESS_LINE = re.compile(r"^[a-z]+: stage \d+ of \d+: ")
+
+
 def _assert_refused(rc, err, created, tmp_path, *, status=2, words=()):
     assert rc == status, err
+    err = [e for e in err if not _PROGRESS_LINE.match(e)]
     assert len(err) == 1, err  # one line
     assert "Traceback" not in err[0]
     assert not _hidden(err[0]), repr(err[0])  # nothing echoed that could hide or reorder the line

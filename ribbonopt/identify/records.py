@@ -328,7 +328,8 @@ def _check_magnitudes(data: np.ndarray, matches, names, units, t: np.ndarray, so
         x = data[:, j]
         accel = m.quantity.name == "acceleration"
         limit = MAX_ACCELERATION_M_PER_S2 if accel else MAX_SI_MAGNITUDE
-        too_big = np.abs(x * m.factor + m.offset) > limit  # NaN compares False: left to the repair below
+        # in the file's unit, so that the test itself cannot overflow; NaN compares False (repaired below)
+        too_big = np.abs(x) > (limit + abs(m.offset)) / m.factor
         if too_big.any():
             i = int(np.argmax(too_big))
             sensor = "accelerometer" if accel else f"{m.quantity.name} sensor"
