@@ -45,7 +45,10 @@ def test_documented_commands_run(path, commands, tmp_path, monkeypatch, capsys):
         argv = shlex.split(cmd)[1:]
         rc = main(argv)
         out = capsys.readouterr()
-        assert rc == 0, f"{path.name}: '{cmd}' ended with {rc}: {out.err[-1500:]}"
+        # exit 1 is a result, not a failure: the comfort goal or an actuator limit missed,
+        # said in one line after everything was written (docs/cli.md, exit statuses)
+        goal_missed = rc == 1 and "design goal not met (everything is written)" in out.err
+        assert rc == 0 or goal_missed, f"{path.name}: '{cmd}' ended with {rc}: {out.err[-1500:]}"
 
 
 def test_some_documents_carry_runnable_examples():

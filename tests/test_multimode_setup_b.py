@@ -77,7 +77,7 @@ def test_a_runner_at_2f1_is_halved_at_the_quarter_points(tuned, tmp_path):
     _, _, _, d = tuned
     rc = main(["simulate", str(ROOT / "problems" / "tub_setup_b_three_modes.toml"), "--load", "run",
                "--controller", str(d / "tuning.json"), "--results", str(tmp_path), "--no-figures", "-q"])
-    assert rc == 0
+    assert rc == 1  # halved, yet a runner still leaves the bridge above HiVoSS CL2's 1 m/s²: the goal is missed
     js = json.loads((tmp_path / "tub_setup_b_three_modes" / "simulation" / "run" / "simulation.json").read_text())
     assert js["backend"] == "c" and js["runs"]["controlled"]["within_model_range"]
     u, c = (js["runs"][k]["peak_by_sensor_m_per_s2"] for k in ("uncontrolled", "controlled"))

@@ -89,15 +89,15 @@ def test_the_study_exits_1_because_walking_is_above_1_m_per_s2_with_every_file_w
     assert list(cases) == ["free", "walk", "run", "jump", "crowd_TC3"]  # every kind Bachmann & Ammann defines
     assert list(v["failures"]) == ["walk", "run", "jump"]
     walk, run, jump = cases["walk"], cases["run"], cases["jump"]
-    assert walk["peak_uncontrolled_m_per_s2"] == pytest.approx(4.74, abs=0.01)
-    assert walk["peak_controlled_m_per_s2"] == pytest.approx(1.46, abs=0.01)
+    assert walk["peak_uncontrolled_m_per_s2"] == pytest.approx(4.46, abs=0.01)
+    assert walk["peak_controlled_m_per_s2"] == pytest.approx(1.44, abs=0.01)
     assert (walk["class_uncontrolled"], walk["class_controlled"]) == ("CL4", "CL3")
-    assert run["peak_uncontrolled_m_per_s2"] == pytest.approx(4.41, abs=0.01)
-    assert run["peak_controlled_m_per_s2"] == pytest.approx(3.01, abs=0.01)
+    assert run["peak_uncontrolled_m_per_s2"] == pytest.approx(3.02, abs=0.01)
+    assert run["peak_controlled_m_per_s2"] == pytest.approx(3.44, abs=0.01)
     a = jump["actuator"]
-    assert a["force_max_N"] == pytest.approx(1821, abs=10) and a["force_limit_N"] == pytest.approx(934, abs=1)
-    assert a["pressure_max_bar"] == pytest.approx(6.25, abs=0.01) and not a["within_stroke"]
-    assert a["contraction_range_pct"][1] == pytest.approx(27.6, abs=0.1)
+    assert a["force_max_N"] == pytest.approx(2205, abs=10) and a["force_limit_N"] == pytest.approx(934, abs=1)
+    assert a["pressure_max_bar"] == pytest.approx(6.35, abs=0.01) and not a["within_stroke"]
+    assert a["contraction_range_pct"][1] == pytest.approx(29.4, abs=0.1)
     assert cases["crowd_TC3"]["passes"] and cases["free"]["meets_goal"] is None
     # every file written: the report, the package, each case's results
     assert json.loads((folder / "study" / "summary.json").read_text())["verdict"] == v

@@ -31,7 +31,7 @@ def _case(label, kind, pu, pc, **controlled):
             "runs": {"uncontrolled": _run(pu), "controlled": _run(pc, **controlled)}}
 
 
-#: set-up A's study as it came out (docs/study.md): walk and run above CL2, the jump beyond
+#: shaped like set-up A's study (docs/study.md quotes the real one): walk and run above CL2, the jump beyond
 #: the muscles' force, pressure and stroke
 STUDY_A = [_case("free", "free", 5.0, 5.0), _case("walk", "walk", 4.74, 1.46, fmin=25.0),
            _case("run", "run", 4.41, 3.01), _case("jump", "jump", 30.1, 23.0, fmin=0.0, fmax=1821.0, p=6.25,

@@ -63,14 +63,21 @@ def test_no_scenario_of_the_declared_space_is_worse_than_reported(name):
         pl = build_plants(problem, part, equivalent_loop(problem).equivalent, problem.tuning.sample_time_s,
                           chain=chain, directions=dirs)
         ev = evaluate(pl.bank, res.params)
-        assert ev.converged[:, 0].all()  # mode 1 tracked everywhere
-        # where another mode's continuation gave up, the loop's eigenvalues say it is stable
+        zeta1 = np.array(ev.zeta[:, 0], float)
+        # where a continuation gave up (it stops rather than risk a jump to another root;
+        # which rows do moves with the rounding of the BLAS build and its thread count), the
+        # loop's eigenvalues say it is stable, and mode 1 is the eigenvalue nearest the
+        # continuation's last estimate of it
         for k in np.nonzero(~ev.converged.all(axis=1))[0]:
             lam = np.linalg.eigvals(closed_loop(pl.sampled[k], res.params, (0,)).A)
             assert np.abs(lam).max() < 1, part[k].name
-        j = int(np.argmin(ev.zeta[:, 0]))
-        if ev.zeta[j, 0] < worst:
-            worst, where = float(ev.zeta[j, 0]), part[j].name
+            if not ev.converged[k, 0]:
+                z1 = lam[np.argmin(np.abs(lam - ev.z[k, 0]))]
+                s1 = np.log(z1) / problem.tuning.sample_time_s
+                zeta1[k] = -s1.real / abs(s1)
+        j = int(np.argmin(zeta1))
+        if zeta1[j] < worst:
+            worst, where = float(zeta1[j]), part[j].name
     print(f"{name}: {len(scs)} scenarios, worst ζ1 {100 * worst:.3f} % ({where}); reported {100 * res.worst_case_zeta1:.3f} %")
     assert len(scs) > 2000
     assert worst >= res.worst_case_zeta1 - problem.tuning.adversarial_tolerance

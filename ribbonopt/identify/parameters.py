@@ -21,11 +21,18 @@ import numpy as np
 
 from ribbonopt.identify.determined import why_undetermined
 
-__all__ = ["FittedParameter", "judge_parameters", "declared_uncertainty", "join_ranges", "RANGE_KEYS"]
+__all__ = ["FittedParameter", "judge_parameters", "declared_uncertainty", "too_wide_to_declare", "join_ranges",
+           "RANGE_KEYS", "MAX_DECLARED_HALF_WIDTH"]
 
 #: fitted parameter → the [tuning] key that declares its uncertainty (docs/control.md)
 RANGE_KEYS = {"prestress_N": "prestress_range_N", "bearing_stiffness_N_per_m": "bearing_stiffness_range_N_per_m",
               "mass_scale": "mass_scale_range"}
+#: The widest posterior interval declared as plant uncertainty, as a half-width relative
+#: to the posterior: the tuner's box of plants starts every vertex's poles from the
+#: nominal design's, and on set-up B a bearing stiffness of ±43 % (4.1–10.1 MN/m) left
+#: the closing scan with a continuation that did not converge and no design; ±10 % of
+#: prestress tuned as before. A wider interval is a warning and is not declared.
+MAX_DECLARED_HALF_WIDTH = 0.25
 
 
 @dataclass(frozen=True)
@@ -77,7 +84,7 @@ def declared_uncertainty(params, existing=None) -> dict:
     out = {}
     for p in params:
         key = RANGE_KEYS.get(p.name)
-        if key is None or not p.identified:
+        if key is None or not p.identified or too_wide_to_declare(p):
             continue
         lo, hi = min(p.ci95[0], p.written), max(p.ci95[1], p.written)
         had = existing.get(key) if isinstance(existing, dict) else getattr(existing, key, None)
@@ -87,6 +94,12 @@ def declared_uncertainty(params, existing=None) -> dict:
             lo, hi = lo / p.written, hi / p.written
         out[key] = [float(lo), float(hi)]
     return out
+
+
+def too_wide_to_declare(p: FittedParameter) -> bool:
+    """An identified parameter whose 95 % interval is wider than ±MAX_DECLARED_HALF_WIDTH."""
+    half = 0.5 * (p.ci95[1] - p.ci95[0])
+    return bool(p.identified and half > MAX_DECLARED_HALF_WIDTH * abs(p.posterior))
 
 
 def join_ranges(declared: dict, tuning: dict) -> dict:
