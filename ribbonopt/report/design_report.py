@@ -227,8 +227,14 @@ def _evidence_text(ev, ho) -> str:
     """How the worst case was found and how much worse an unseen scenario came out."""
     if not ev or not ev.get("count"):
         return "adversarial search only (no closing scan)"
-    tail = ("nowhere below the reported worst case" if ev["shortfall_pp"] == 0 else
+    # a scenario whose mode-1 pole the continuation did not converge on has ζ₁ = −inf in the
+    # scan, which the JSON holds as null: said as such, not as a number
+    unconverged = ev.get("shortfall_pp") is None or ev.get("worst_zeta1") is None
+    tail = ("on at least one scenario the continuation did not converge on mode 1, so its damping is unknown "
+            "(VIOLATED until shown otherwise)" if unconverged else
+            "nowhere below the reported worst case" if ev["shortfall_pp"] == 0 else
             f"{ev['shortfall_pp']:.3f} pp below the reported worst case")
+    worst = "not computed" if unconverged else f"{100 * ev['worst_zeta1']:.2f} %"
     n_ho = ho.get("count", 0) if ho else 0
     return esc(f"adversarial search over the declared space; then a closing scan of {ev['count']} scenarios "
-               f"({ev['method']}: worst ζ₁ {100 * ev['worst_zeta1']:.2f} %) and {n_ho} held-out ones: {tail}")
+               f"({ev['method']}: worst ζ₁ {worst}) and {n_ho} held-out ones: {tail}")
