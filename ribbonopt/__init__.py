@@ -2,26 +2,25 @@
 
 ``import ribbonopt as ro`` gives the Python API (:mod:`ribbonopt.api`): ``ro.load_problem``,
 ``ro.analyse``, ``ro.identify``, ``ro.tune``, ``ro.tuned_controller``, ``ro.simulate``,
-``ro.read_tuning``, ``ro.export``, ``ro.control_loops``, ``ro.write_mat``. They are
-imported on first use, so ``import ribbonopt`` stays light; ``dir(ro)`` and tab
-completion list them all the same.
+``ro.read_tuning``, ``ro.export``, ``ro.control_loops``, ``ro.write_mat``: plain functions,
+listed in ``__all__`` (so ``dir(ro)`` and tab completion show them). :mod:`ribbonopt.api`
+imports the heavy layers (CasADi, cvxpy) inside each function, so ``import ribbonopt``
+stays light.
+
+Two API functions share their names with subpackages (``ribbonopt.identify``,
+``ribbonopt.simulate``). Python binds a subpackage to its parent's attribute only when the
+subpackage is first loaded, so both are loaded here, before the functions are bound over
+them: ``ro.identify`` is then the function for good, whatever is imported later, and the
+packages stay reachable by every ``from ribbonopt.identify... import`` and through
+``sys.modules`` (docs/python-api.md, "Names").
 """
 
+import ribbonopt.identify  # noqa: F401  (loaded before the function of the same name is bound)
+import ribbonopt.simulate  # noqa: F401
+from ribbonopt.api import (analyse, control_loops, export, identify, load_problem, read_tuning, simulate, tune,
+                           tuned_controller, write_mat)
 from ribbonopt.errors import DesignGoalError, ProblemError
-
 from ribbonopt.version import __version__
-_API = ("load_problem", "analyse", "identify", "tune", "tuned_controller", "read_tuning", "simulate", "export",
-        "control_loops", "write_mat")
-__all__ = ["ProblemError", "DesignGoalError", "__version__", *_API]
 
-
-def __getattr__(name):
-    if name in _API:
-        from ribbonopt import api
-
-        return getattr(api, name)
-    raise AttributeError(f"module 'ribbonopt' has no attribute {name!r}")
-
-
-def __dir__():
-    return sorted({*globals(), *_API})
+__all__ = ["ProblemError", "DesignGoalError", "__version__", "load_problem", "analyse", "identify", "tune",
+           "tuned_controller", "read_tuning", "simulate", "export", "control_loops", "write_mat"]

@@ -243,7 +243,7 @@ def test_the_log_decrement_interval_is_the_weighted_line_fit_s(monkeypatch):
     freedom (numpy's polyfit, an independent implementation) give ζ and its interval. The
     band-pass is taken out (so the peaks are the record's samples: 160 a period, one at
     each crest)."""
-    import ribbonopt.identify.decay as D
+    from ribbonopt.identify import decay as D
 
     monkeypatch.setattr(D, "bandpass", lambda y, fs, f0, band=None: y)
     f, zeta = 1.25, 0.005

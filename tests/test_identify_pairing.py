@@ -148,7 +148,7 @@ def test_a_damping_whose_interval_crosses_zero_is_never_written(bridge_record, m
     """The record matches; mode 1's estimate is given an interval reaching below zero (as
     a short record of a lightly damped mode gives): it is listed with its figures, not
     written, and the problem's value stays."""
-    import ribbonopt.identify.stage as stage
+    from ribbonopt.identify import stage
 
     problem, f = bridge_record
     mode1_hz = stage.identify(problem).model_hz[0]  # the model the record is paired with

@@ -107,13 +107,21 @@ def test_the_api_is_listed_and_reads_and_writes_without_internal_imports(tmp_pat
 
 
 def test_ro_simulate_and_identify_stay_functions_after_their_packages_are_imported():
-    """Importing ribbonopt.simulate binds the package to ro.simulate; the package is
-    callable and calls the API function, so the documented calls work either way."""
+    """The API functions named like the subpackages ribbonopt.identify and ribbonopt.simulate
+    are the functions of ribbonopt.api whatever is imported afterwards, and the packages
+    stay importable by name (docs/python-api.md, "Names")."""
+    import importlib
+    import sys
+
     import ribbonopt as ro
+    import ribbonopt.api as api
     import ribbonopt.identify.stage  # noqa: F401
     import ribbonopt.simulate.case  # noqa: F401
+    from ribbonopt.simulate import case
 
-    assert callable(ro.simulate) and callable(ro.identify)
-    assert ro.simulate.case.Simulator is not None  # and still the package
+    assert ro.simulate is api.simulate and ro.identify is api.identify
+    assert sys.modules["ribbonopt.simulate"].case is case
+    assert importlib.import_module("ribbonopt.identify.stage").identify is not api.identify
+    assert {"identify", "simulate", "tune", "export"} <= set(dir(ro)) and set(ro.__all__) <= set(dir(ro))
     with pytest.raises(AttributeError):
         ro.simulate(None)  # reaches ribbonopt.api.simulate, which needs a problem

@@ -1,5 +1,1 @@
-"""Identification from measured frequencies and records (``ro.identify(...)`` calls :func:`ribbonopt.api.identify`)."""
-
-from ribbonopt.callable_package import make_callable
-
-make_callable(__name__, "identify")
+"""Identification from measured frequencies and records; ``ro.identify(...)`` is :func:`ribbonopt.api.identify`."""

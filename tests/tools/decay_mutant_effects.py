@@ -17,7 +17,7 @@ import types
 
 import numpy as np
 
-import ribbonopt.identify.decay as D
+from ribbonopt.identify import decay as D
 
 MUTANTS = {
     "log decrement: n − 3 degrees of freedom": ("dof = max(1, amp.size - 2)", "dof = max(1, amp.size - 3)"),
