@@ -1,6 +1,6 @@
 """The import graph points down only (issue 15, part 5): the contracts in pyproject.toml
 (layers, and identification without the simulator) are checked by import-linter, and
-no module uses another package's private names."""
+no module imports another module's private names, and no import cycle (issue 37)."""
 
 from __future__ import annotations
 
@@ -24,17 +24,34 @@ def test_import_contracts_hold():
     assert "0 broken" in r.stdout
 
 
-def test_no_private_names_cross_packages():
-    """``from ribbonopt.<pkg>.<mod> import _name`` from outside <pkg> is a private name crossing over."""
-    bad = []
-    pattern = re.compile(r"from ribbonopt\.(\w+)[\w.]* import ([^\n(]+)")
-    for f in (ROOT / "ribbonopt").rglob("*.py"):
-        here = f.relative_to(ROOT / "ribbonopt").parts[0]
-        for m in pattern.finditer(f.read_text()):
-            names = [n.strip().split(" as ")[0] for n in m.group(2).split(",")]
-            if m.group(1) != here and any(n.startswith("_") and not n.startswith("__") for n in names):
-                bad.append(f"{f.relative_to(ROOT)}: {m.group(0)}")
+def _graph():
+    sys.path.insert(0, str(ROOT / "tests" / "tools"))
+    try:
+        import import_graph
+    finally:
+        sys.path.pop(0)
+    return import_graph
+
+
+def test_no_import_cycle_inside_ribbonopt():
+    """No two modules import each other, directly or round a longer way, counting the
+    imports inside functions too (issue 37: codegen.verify and codegen.verify_multimode
+    did)."""
+    g = _graph()
+    edges, _ = g.module_imports()
+    assert len(edges) > 100 and "ribbonopt.codegen.recorded" in edges["ribbonopt.codegen.verify_multimode"]
+    assert g.cycles(edges) == []
+    # the detector sees a cycle when there is one, also a long one
+    assert g.cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
+
+
+def test_no_private_name_imported_across_modules():
+    """``from ribbonopt.x.y import _name`` takes another module's private name: share it
+    through a public name of a module both import instead."""
+    _, names = _graph().module_imports()
+    bad = [f"{m}: from {base} import {n}" for m, base, n in names if n.startswith("_") and not n.startswith("__")]
     assert not bad, bad
+    assert len(names) > 500  # the scan reads the from-imports at all
 
 
 def test_no_module_class_assignment():

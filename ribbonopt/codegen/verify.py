@@ -16,10 +16,11 @@
 from __future__ import annotations
 
 import dataclasses
-
 import math
 
-
+from ribbonopt.codegen.recorded import (MAX_DESIGN_SCENARIOS, REVERIFY_TOLERANCE, finite_number, recorded_force_loop,
+                                        recorded_scenario)
+from ribbonopt.codegen.verify_multimode import check_multimode_content, reverify_multimode
 from ribbonopt.control.plant_variants import NOMINAL, variant_from_record
 from ribbonopt.errors import ProblemError
 from ribbonopt.problem.schema import PedestrianScenario, Problem
@@ -27,25 +28,14 @@ from ribbonopt.problem.schema import PedestrianScenario, Problem
 __all__ = ["check_tuning_content", "reverify", "recorded_scenarios", "load_verified_controller", "verified_choice",
            "REVERIFY_TOLERANCE"]
 
-#: ζ₁ of the rebuilt loop against the tuning's record, relative.
-REVERIFY_TOLERANCE = 0.01
-
-
-def _num(d: dict, key: str, source: str, where: str = ""):
-    v = d.get(key) if isinstance(d, dict) else None
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-        raise ProblemError(f"value {v!r} must be a finite number", file=source, key=where + key)
-    return float(v)
-
-
 def check_tuning_content(problem: Problem, tuning: dict, source: str) -> None:
     sp = problem.tuning
     for k in ("gain_Ns_per_m", "sign", "delay_s", "sample_time_s"):
-        _num(tuning, k, source)
+        finite_number(tuning, k, source)
     f = tuning.get("filter")
     if not isinstance(f, dict):
         raise ProblemError(f"value {f!r} must be a table", file=source, key="filter")
-    hp, lp, ref = (_num(f, k, source, "filter.") for k in ("highpass_hz", "lowpass_hz", "reference_hz"))
+    hp, lp, ref = (finite_number(f, k, source, "filter.") for k in ("highpass_hz", "lowpass_hz", "reference_hz"))
     Ts = float(tuning["sample_time_s"])
     if abs(Ts - sp.sample_time_s) > 1e-12:
         raise ProblemError(f"value {Ts!r} s is not the problem's sample time {sp.sample_time_s!r} s", file=source,
@@ -77,29 +67,10 @@ def check_tuning_content(problem: Problem, tuning: dict, source: str) -> None:
                     for x in w["masses_kg"] + w["positions_m"])):
         raise ProblemError("worst_scenario must hold masses_kg and positions_m, lists of numbers of one length",
                            file=source, key="worst_scenario")
-    _num(tuning, "worst_case_zeta1", source)
+    finite_number(tuning, "worst_case_zeta1", source)
     fl = tuning.get("force_loop_model")
     for k in ("a_s", "b_s", "c_s2", "delay_s"):
-        _num(fl, k, source, "force_loop_model.")
-
-
-#: More design scenarios than this in a tuning file are refused (the tuner writes tens).
-MAX_DESIGN_SCENARIOS = 2000
-
-
-def _scenario(d, L: float, source: str, key: str) -> PedestrianScenario:
-    ok = (isinstance(d, dict) and isinstance(d.get("masses_kg"), list) and isinstance(d.get("positions_m"), list)
-          and len(d["masses_kg"]) == len(d["positions_m"])
-          and all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
-                  for x in d["masses_kg"] + d["positions_m"]))
-    if not ok:
-        raise ProblemError("a scenario must hold masses_kg and positions_m, lists of finite numbers of one length",
-                           file=source, key=key)
-    if any(not (0 <= x <= L) for x in d["positions_m"]) or any(not (0 <= m <= 1000) for m in d["masses_kg"]):
-        raise ProblemError(f"a pedestrian is off the deck (0 … {L:g} m) or has a mass outside 0 … 1000 kg",
-                           file=source, key=key)
-    return PedestrianScenario(str(d.get("name", "worst")), tuple(map(float, d["masses_kg"])),
-                              tuple(map(float, d["positions_m"])))
+        finite_number(fl, k, source, "force_loop_model.")
 
 
 def _corner(d: dict, source: str, key: str) -> tuple[int, float]:
@@ -129,7 +100,7 @@ def recorded_scenarios(problem: Problem, tuning: dict, source: str) -> list[tupl
             raise ProblemError("zeta_per_scenario must have one row per design scenario", file=source,
                                key="zeta_per_scenario")
         for i, d in enumerate(design):
-            sc = _scenario(d, L, source, f"design_scenarios[{i}]")
+            sc = recorded_scenario(d, L, source, f"design_scenarios[{i}]")
             try:
                 z1 = float(zs[i][0])
             except (TypeError, ValueError, IndexError):
@@ -143,23 +114,10 @@ def recorded_scenarios(problem: Problem, tuning: dict, source: str) -> list[tupl
         except (TypeError, ValueError, IndexError):
             raise ProblemError("zeta_per_scenario does not match scenarios", file=source,
                                key="zeta_per_scenario") from None
-    out.append((_scenario(tuning["worst_scenario"], L, source, "worst_scenario"), float(tuning["worst_case_zeta1"]),
-                "worst_case_zeta1", _corner(tuning["worst_scenario"], source, "worst_scenario"),
+    out.append((recorded_scenario(tuning["worst_scenario"], L, source, "worst_scenario"),
+                float(tuning["worst_case_zeta1"]), "worst_case_zeta1", _corner(tuning["worst_scenario"], source, "worst_scenario"),
                 variant_from_record(tuning["worst_scenario"], source, "worst_scenario")))
     return out
-
-
-def recorded_force_loop(tuning: dict, source: str):
-    """The tuning file's force-loop model (its numbers checked by the content check), if
-    it is a plausible force loop; ProblemError otherwise."""
-    from ribbonopt.actuator.pneumatics import LoopModel
-
-    fl = tuning["force_loop_model"]
-    loop = LoopModel(float(fl["a_s"]), float(fl["b_s"]), float(fl["c_s2"]), float(fl["delay_s"]))
-    if not (0 <= loop.delay_s <= 1 and loop.b_s > 0 and loop.c_s2 >= 0 and abs(loop.a_s) <= 10):
-        raise ProblemError("force_loop_model is not a plausible force loop (delay 0 … 1 s, b_s > 0, c_s2 ≥ 0)",
-                           file=source, key="force_loop_model")
-    return loop
 
 
 def reverify(problem: Problem, tuning: dict, choice, source: str, progress=None) -> dict:
@@ -220,8 +178,6 @@ def verified_choice(problem: Problem, tc, progress=None):
     tc.check_problem(problem)
     choice = tc.choice(problem)
     if choice.multimode is not None:
-        from ribbonopt.codegen.verify_multimode import check_multimode_content, reverify_multimode
-
         check_multimode_content(problem, tc.document, choice.multimode, tc.source)
         reverify_multimode(problem, tc.document, choice, tc.source, progress=progress)
         return choice

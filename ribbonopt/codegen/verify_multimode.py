@@ -15,14 +15,14 @@ from __future__ import annotations
 
 import numpy as np
 
+from ribbonopt.codegen.recorded import (MAX_DESIGN_SCENARIOS, REVERIFY_TOLERANCE, finite_number, recorded_force_loop,
+                                        recorded_scenario)
 from ribbonopt.errors import ProblemError
 
 __all__ = ["check_multimode_content", "reverify_multimode"]
 
 
 def check_multimode_content(problem, tuning: dict, mm, source: str) -> None:
-    from ribbonopt.codegen.verify import MAX_DESIGN_SCENARIOS, _num
-
     sp = problem.tuning
     Ts = mm.sample_time_s
     if abs(Ts - sp.sample_time_s) > 1e-12:
@@ -40,7 +40,7 @@ def check_multimode_content(problem, tuning: dict, mm, source: str) -> None:
                                    key=f"controller.channels[{j}].{key}")
     fl = tuning.get("force_loop_model")
     for k in ("a_s", "b_s", "c_s2", "delay_s"):
-        _num(fl, k, source, "force_loop_model.")
+        finite_number(fl, k, source, "force_loop_model.")
     design, zs = tuning.get("design_scenarios"), tuning.get("zeta_per_scenario")
     if not (isinstance(design, list) and 0 < len(design) <= MAX_DESIGN_SCENARIOS):
         raise ProblemError(f"design_scenarios must be a list of 1 … {MAX_DESIGN_SCENARIOS} scenarios", file=source,
@@ -58,7 +58,6 @@ def reverify_multimode(problem, tuning: dict, choice, source: str, progress=None
 
     from ribbonopt.codegen.config import runtime_config
     from ribbonopt.codegen.runtime_loop import runtime_controller_ss
-    from ribbonopt.codegen.verify import REVERIFY_TOLERANCE, _scenario, recorded_force_loop
     from ribbonopt.control.closed_loop import close_loop, damping_of, z_to_s
     from ribbonopt.control.plant import continuous_plant, sample_plant
     from ribbonopt.model.analysis import analyse_model, build_chain
@@ -72,7 +71,7 @@ def reverify_multimode(problem, tuning: dict, choice, source: str, progress=None
     todo = tuning["design_scenarios"]
     checked = []
     for i, d in enumerate(todo):
-        sc = _scenario(d, L, source, f"design_scenarios[{i}]")
+        sc = recorded_scenario(d, L, source, f"design_scenarios[{i}]")
         plant = sample_plant(continuous_plant(analyse_model(problem, sc, chain=chain), loop), cfg.sample_time_s)
         cl = close_loop(plant, ctrl, np.eye(cfg.n_sensors))
         lam, V = np.linalg.eig(cl.A)
