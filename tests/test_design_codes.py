@@ -14,7 +14,8 @@ import pytest
 from ribbonopt.errors import ProblemError
 from ribbonopt.model.analysis import analyse_model
 from ribbonopt.problem.schema import PedestrianScenario
-from ribbonopt.simulate import design_codes as dc
+from ribbonopt import codes as dc
+from ribbonopt.codes import hivoss, setra, uk_na, young
 from ribbonopt.simulate.case import Simulator
 from ribbonopt.simulate.loads import LoadCase, load_cases
 
@@ -28,20 +29,20 @@ def _with_code(problem, code, **options):
 @pytest.mark.parametrize("f, psi", [(1.0, 0.0), (1.25, 0.0), (1.475, 0.5), (1.7, 1.0), (2.1, 1.0), (2.2, 0.5),
                                     (2.3, 0.0), (2.5, 0.0), (3.4, 0.25), (4.2, 0.25), (4.4, 0.125), (4.6, 0.0)])
 def test_hivoss_psi_is_the_guideline_trapezoids(f, psi):
-    assert dc.hivoss_psi(f) == pytest.approx(psi, abs=1e-12)
+    assert hivoss.hivoss_psi(f) == pytest.approx(psi, abs=1e-12)
 
 
 def test_hivoss_equivalent_number_below_and_from_one_person_per_m2():
     # n′ = 10.8 √(ζ n)/S for d < 1 P/m², 1.85 √n/S from 1 P/m²; TC1 is 15 persons
-    assert dc.equivalent_pedestrians("TC2", 100.0, 0.005) == pytest.approx((20.0, 10.8 * math.sqrt(0.1) / 100))
-    assert dc.equivalent_pedestrians("TC4", 100.0, 0.005) == pytest.approx((100.0, 0.185))
-    assert dc.equivalent_pedestrians("TC1", 50.0, 0.01)[0] == 15.0
+    assert hivoss.equivalent_pedestrians("TC2", 100.0, 0.005) == pytest.approx((20.0, 10.8 * math.sqrt(0.1) / 100))
+    assert hivoss.equivalent_pedestrians("TC4", 100.0, 0.005) == pytest.approx((100.0, 0.185))
+    assert hivoss.equivalent_pedestrians("TC1", 50.0, 0.01)[0] == 15.0
 
 
 @pytest.mark.parametrize("f, psi, harmonic", [(1.0, 0.0, 1), (1.35, 0.5, 1), (1.9, 1.0, 1), (2.35, 0.5, 1),
                                               (2.6, 0.0, 1), (3.0, 0.5, 2), (3.8, 1.0, 2), (4.6, 0.5, 2), (5.0, 0.0, 2)])
 def test_setra_psi_over_its_frequency_ranges(f, psi, harmonic):
-    assert dc.setra_psi(f) == pytest.approx((psi, harmonic), abs=1e-12)
+    assert setra.setra_psi(f) == pytest.approx((psi, harmonic), abs=1e-12)
 
 
 def test_setra_cases_by_footbridge_class():
@@ -62,20 +63,20 @@ def test_setra_cases_by_footbridge_class():
 
 
 def test_uk_na_tables_and_figures():
-    assert {c: v[:2] for c, v in dc.UK_BRIDGE_CLASSES.items()} == {"A": (2, 0), "B": (4, 1), "C": (8, 2), "D": (16, 4)}
-    assert [v[2] for v in dc.UK_BRIDGE_CLASSES.values()] == [0.0, 0.4, 0.8, 1.5]
-    assert dc.UK_F0_N == {"walk": 280.0, "run": 910.0} and dc.UK_SPEED_M_PER_S == {"walk": 1.7, "run": 3.0}
+    assert {c: v[:2] for c, v in uk_na.UK_BRIDGE_CLASSES.items()} == {"A": (2, 0), "B": (4, 1), "C": (8, 2), "D": (16, 4)}
+    assert [v[2] for v in uk_na.UK_BRIDGE_CLASSES.values()] == [0.0, 0.4, 0.8, 1.5]
+    assert uk_na.UK_F0_N == {"walk": 280.0, "run": 910.0} and uk_na.UK_SPEED_M_PER_S == {"walk": 1.7, "run": 3.0}
     # Figure NA.8: walkers peak at 1.0 near 1.8–2.0 Hz, joggers at about 1.16 near 2.4 Hz
     f = np.linspace(0.5, 8.0, 1501)
-    kw = np.array([dc.uk_k_factor(x, "walk") for x in f])
-    kj = np.array([dc.uk_k_factor(x, "run") for x in f])
+    kw = np.array([uk_na.uk_k_factor(x, "walk") for x in f])
+    kj = np.array([uk_na.uk_k_factor(x, "run") for x in f])
     assert kw.max() == pytest.approx(1.0) and 1.8 <= f[kw.argmax()] <= 2.0
     assert kj.max() == pytest.approx(1.16) and f[kj.argmax()] == pytest.approx(2.4)
     # Figure NA.9: γ grows with damping and falls with span; at the figure's nodes it is the reading
-    assert dc.uk_gamma_group(0.0, 10.0) == pytest.approx(0.68)
-    assert dc.uk_gamma_group(0.2, 300.0) == pytest.approx(0.513)
-    assert dc.uk_gamma_group(0.1, 13.0) > dc.uk_gamma_group(0.02, 13.0) > dc.uk_gamma_group(0.02, 30.0)
-    assert dc.uk_gamma_crowd(0.1) == pytest.approx(0.115)
+    assert uk_na.uk_gamma_group(0.0, 10.0) == pytest.approx(0.68)
+    assert uk_na.uk_gamma_group(0.2, 300.0) == pytest.approx(0.513)
+    assert uk_na.uk_gamma_group(0.1, 13.0) > uk_na.uk_gamma_group(0.02, 13.0) > uk_na.uk_gamma_group(0.02, 30.0)
+    assert uk_na.uk_gamma_crowd(0.1) == pytest.approx(0.115)
 
 
 @pytest.mark.parametrize("k, limit", [((1.0, 1.0, 1.0, 1.0), 1.0), ((1.3, 1.0, 1.0, 1.0), 1.3),
@@ -88,10 +89,10 @@ def test_uk_na_comfort_limit_is_bounded(k, limit):
 
 def test_young_coefficients():
     # mean α₁ = 0.37 (f − 0.95): the issue's ≈ 0.14 at this bridge's 1.33 Hz; capped at 0.5
-    assert dc.young_alpha(1, 1.33) == pytest.approx(0.37 * 0.38)
-    assert dc.young_alpha(1, 2.8) == 0.5 and dc.young_alpha(1, 2.8, "design") == 0.56
-    assert dc.young_alpha(2, 4.0) == pytest.approx(0.054 + 0.0044 * 4.0)
-    assert dc.young_alpha(4, 8.0, "design") == pytest.approx(0.013 + 0.0065 * 8.0)
+    assert young.young_alpha(1, 1.33) == pytest.approx(0.37 * 0.38)
+    assert young.young_alpha(1, 2.8) == 0.5 and young.young_alpha(1, 2.8, "design") == 0.56
+    assert young.young_alpha(2, 4.0) == pytest.approx(0.054 + 0.0044 * 4.0)
+    assert young.young_alpha(4, 8.0, "design") == pytest.approx(0.013 + 0.0065 * 8.0)
 
 
 @pytest.mark.parametrize("code, peak, cls, passes", [
@@ -122,8 +123,8 @@ def test_uk_na_class_a_has_no_joggers_and_no_crowd():
 
 def test_effective_span_of_one_and_two_half_waves():
     x = (np.arange(200) + 0.5) * 13.0 / 200
-    assert dc.effective_span_m(np.sin(np.pi * x / 13.0), x) == pytest.approx(13.0)
-    assert dc.effective_span_m(np.sin(2 * np.pi * x / 13.0), x) == pytest.approx(6.5)
+    assert uk_na.effective_span_m(np.sin(np.pi * x / 13.0), x) == pytest.approx(13.0)
+    assert uk_na.effective_span_m(np.sin(2 * np.pi * x / 13.0), x) == pytest.approx(6.5)
 
 
 def test_the_docs_figures_of_the_default_bridge(default_problem):
@@ -139,10 +140,10 @@ def test_the_docs_figures_of_the_default_bridge(default_problem):
     drop = 1 - load.pacing_hz / f0
     assert round(100 * drop, 1) == 3.5 and round(drop / z1) == 16
     G = 75.0 * default_problem.bridge.gravity_m_per_s2
-    assert round(280.0 * dc.hivoss_psi(f0)) == 52 and round(0.4 * G) == 294
+    assert round(280.0 * hivoss.hivoss_psi(f0)) == 52 and round(0.4 * G) == 294
     x = (np.arange(200) + 0.5) * 13.0 / 200
     shape = sim.model.chain.layout.interpolation_matrix(x) @ sim.model.modes.shapes[:, 0]
-    assert dc.effective_span_m(shape, x) == pytest.approx(13.0)
+    assert uk_na.effective_span_m(shape, x) == pytest.approx(13.0)
 
 
 # --- the simulated response -----------------------------------------------------------------
@@ -185,9 +186,9 @@ def test_crowd_builds_up_as_the_single_mode_formula_says(default_problem, code):
 
 
 @pytest.mark.parametrize("code, first_harmonic", [
-    ("hivoss", lambda f, G: 280.0 * dc.hivoss_psi(f)),
-    ("young", lambda f, G: dc.young_alpha(1, f) * G),
-    ("uk_na", lambda f, G: 280.0 * dc.uk_k_factor(f, "walk") * math.sqrt(1 + dc.uk_gamma_group(2 * math.pi * 0.0022, 13.0) * 3))])
+    ("hivoss", lambda f, G: 280.0 * hivoss.hivoss_psi(f)),
+    ("young", lambda f, G: young.young_alpha(1, f) * G),
+    ("uk_na", lambda f, G: 280.0 * uk_na.uk_k_factor(f, "walk") * math.sqrt(1 + uk_na.uk_gamma_group(2 * math.pi * 0.0022, 13.0) * 3))])
 def test_walking_on_the_spot_builds_up_with_the_codes_first_harmonic(default_problem, code, first_harmonic):
     """Walkers on the spot at midspan at the occupied deck's f₁ (UK NA: class B's group of
     four): the envelope of a_ss = (c·φ)² A₁ / (2ζ) with the code's first-harmonic
@@ -211,14 +212,15 @@ def test_walking_on_the_spot_builds_up_with_the_codes_first_harmonic(default_pro
 # --- problem file and command line ------------------------------------------------------------
 
 def test_problem_file_choices_are_the_codes_tables():
-    from ribbonopt.problem import schema
-
-    assert schema.DESIGN_CODES == dc.DESIGN_CODES == tuple(dc.CODE_KINDS)
-    assert schema.HIVOSS_TRAFFIC_CLASSES == tuple(dc.TRAFFIC_CLASSES)
-    assert schema.SETRA_CLASSES == tuple(dc.SETRA_CLASSES)
-    assert schema.UK_BRIDGE_CLASSES == tuple(dc.UK_BRIDGE_CLASSES)
-    assert schema.HIVOSS_COMFORT_CLASSES == tuple(n for n, _ in dc.COMFORT_LIMITS_M_PER_S2[:3])
-    assert schema.SETRA_COMFORT_LEVELS == tuple(n for n, _ in dc.SETRA_LEVELS_M_PER_S2[:3])
+    """The loader's choices are the registry's: every code, and each code's classes as the
+    code's own tables define them (defined once, in ribbonopt.codes)."""
+    assert tuple(dc.DESIGN_CODES) == ("bachmann_ammann", "hivoss", "setra", "uk_na", "young")
+    opts = dc.option_keys()
+    assert opts["hivoss_traffic_class"].choices == tuple(hivoss.TRAFFIC_CLASSES)
+    assert opts["setra_class"].choices == tuple(setra.SETRA_CLASSES) == ("I", "II", "III")
+    assert opts["uk_bridge_class"].choices == tuple(uk_na.UK_BRIDGE_CLASSES) == ("A", "B", "C", "D")
+    assert opts["hivoss_required_class"].choices == tuple(n for n, _ in hivoss.COMFORT_LIMITS_M_PER_S2[:3])
+    assert opts["setra_required_comfort"].choices == tuple(n for n, _ in setra.SETRA_LEVELS_M_PER_S2[:3])
 
 
 def test_standard_set_is_what_the_code_defines(default_problem):
@@ -244,7 +246,7 @@ def test_problem_file_names_the_code_and_bad_values_are_refused(tmp_path):
     good.write_text(text.replace("[simulation]\n", '[simulation]\ndesign_code = "uk_na"\nuk_bridge_class = "C"\n'
                                                     'uk_site_factors = [1.3, 1.0, 1.1, 1.0]\n'))
     sim = load_problem(str(good)).simulation
-    assert (sim.code_options().code, sim.uk_bridge_class, sim.uk_site_factors) == ("uk_na", "C", (1.3, 1.0, 1.1, 1.0))
+    assert (sim.code_options().design_code, sim.uk_bridge_class, sim.uk_site_factors) == ("uk_na", "C", (1.3, 1.0, 1.1, 1.0))
     for key, value, words in [("design_code", '"eurocode"', "'eurocode' is not one of"),
                               ("setra_class", '"IV"', "'IV' is not one of 'I', 'II', 'III'"),
                               ("uk_site_factors", "[1.0, 1.0]", "expected 4 values, got 2"),

@@ -13,7 +13,7 @@ import json
 import pytest
 
 from report_check import check_report, section_headings
-from ribbonopt.problem.schema import CodeOptions
+from ribbonopt.codes import CodeOptions
 from ribbonopt.simulate.verdict import STROKE_RANGE_PCT, comfort_goal, study_verdict
 
 from conftest import DEFAULT_PROBLEM, ROOT

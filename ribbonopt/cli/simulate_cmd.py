@@ -16,9 +16,9 @@ def _loads():
 
 
 def _codes():
-    from ribbonopt.simulate.design_codes import DESIGN_CODES
+    from ribbonopt.codes import DESIGN_CODES
 
-    return DESIGN_CODES
+    return tuple(DESIGN_CODES)
 
 
 def register(sub) -> None:

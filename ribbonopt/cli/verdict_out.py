@@ -11,10 +11,10 @@ def print_verdict(con, v) -> None:
     """One row per load case: limit, peaks, the code's classes, the goal and the actuator."""
     from rich.table import Table
 
-    from ribbonopt.simulate.design_codes import CODE_TITLES
+    from ribbonopt.codes import code_title
 
     g = v.goal
-    t = Table(title=f"verdict: {CODE_TITLES.get(v.design_code, v.design_code)}; goal {g.name}, "
+    t = Table(title=f"verdict: {code_title(v.design_code)}; goal {g.name}, "
                     f"{'≤' if g.inclusive else '<'} {g.limit_m_per_s2:g} m/s²")
     for c in ("case", "limit", "peak uncontrolled", "peak controlled", "class", "comfort goal", "actuator", "verdict"):
         t.add_column(c, justify="left" if c in ("case", "actuator") else "right")

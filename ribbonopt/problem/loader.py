@@ -11,6 +11,7 @@ from pathlib import Path
 from ribbonopt.actuator.force_control import ForceControlSpec
 from ribbonopt.actuator.families import FAMILIES as FORCE_MAP_FAMILIES
 from ribbonopt.actuator.pneumatics import MuscleSpec
+from ribbonopt.codes import DESIGN_CODES, option_keys
 from ribbonopt.errors import ProblemError
 from ribbonopt.io.names import check_identifier, check_plain_name
 from ribbonopt.io.read import read_user_text
@@ -19,14 +20,6 @@ from ribbonopt.problem.limits import (BRIDGE_LIMITS, LIMITS, MAX_PLATES, MUSCLE_
 from ribbonopt.problem.reader import TableReader
 from ribbonopt.problem.tuning_reader import read_tuning as _tuning
 from ribbonopt.problem.schema import (
-    CODE_GOAL_CLASSES,
-    DESIGN_CODES,
-    HIVOSS_COMFORT_CLASSES,
-    HIVOSS_TRAFFIC_CLASSES,
-    SETRA_CLASSES,
-    SETRA_COMFORT_LEVELS,
-    UK_BRIDGE_CLASSES,
-    YOUNG_COEFFICIENTS,
     ActuatorSpec,
     StudySpec,
     BridgeSpec,
@@ -327,6 +320,18 @@ def _identification(r: TableReader, configs: list[str]) -> IdentificationSpec:
     return spec
 
 
+def _code_options(r: TableReader) -> dict:
+    """The options every registered design code reads (ribbonopt.codes), whichever code is chosen."""
+    out = {}
+    for key, opt in option_keys().items():
+        if opt.choices:
+            out[key] = r.string(key, _d(SimulationSpec, key), choices=opt.choices)
+        else:
+            out[key] = r.numbers(key, list(_d(SimulationSpec, key)), length=opt.length, positive=True,
+                                 maximum=opt.maximum)
+    return out
+
+
 def _simulation(r: TableReader) -> SimulationSpec:
 
     spec = SimulationSpec(
@@ -335,21 +340,8 @@ def _simulation(r: TableReader) -> SimulationSpec:
         pedestrian_mass_kg=r.number("pedestrian_mass_kg", _d(SimulationSpec, "pedestrian_mass_kg"), minimum=20.0, maximum=200.0),
         duration_s=r.number("duration_s", _d(SimulationSpec, "duration_s"), positive=True, maximum=3600.0),
         seed=r.integer("seed", _d(SimulationSpec, "seed"), minimum=0, maximum=LIMITS["seed"]),
-        design_code=r.string("design_code", _d(SimulationSpec, "design_code"), choices=DESIGN_CODES),
-        hivoss_traffic_class=r.string("hivoss_traffic_class", _d(SimulationSpec, "hivoss_traffic_class"),
-                                      choices=HIVOSS_TRAFFIC_CLASSES),
-        hivoss_required_class=r.string("hivoss_required_class", _d(SimulationSpec, "hivoss_required_class"),
-                                       choices=HIVOSS_COMFORT_CLASSES),
-        setra_class=r.string("setra_class", _d(SimulationSpec, "setra_class"), choices=SETRA_CLASSES),
-        setra_required_comfort=r.string("setra_required_comfort", _d(SimulationSpec, "setra_required_comfort"),
-                                        choices=SETRA_COMFORT_LEVELS),
-        uk_bridge_class=r.string("uk_bridge_class", _d(SimulationSpec, "uk_bridge_class"),
-                                 choices=UK_BRIDGE_CLASSES),
-        # Table NA.9 ranges k1 0.6–1.6, k2 0.7–1.6, k3 0.7–1.1; k4 (exposure) is the designer's
-        uk_site_factors=r.numbers("uk_site_factors", list(_d(SimulationSpec, "uk_site_factors")), length=4,
-                                  positive=True, maximum=2.0),
-        young_coefficients=r.string("young_coefficients", _d(SimulationSpec, "young_coefficients"),
-                                    choices=YOUNG_COEFFICIENTS),
+        design_code=r.string("design_code", _d(SimulationSpec, "design_code"), choices=tuple(DESIGN_CODES)),
+        **_code_options(r),
     )
     r.finish()
     return spec
@@ -359,7 +351,7 @@ def _study(r: TableReader, simulation: SimulationSpec) -> StudySpec:
     goal = r.raw("comfort_goal", None)
     if goal is not None:
         code = simulation.design_code
-        classes = CODE_GOAL_CLASSES[code]
+        classes = tuple(n for n, _ in DESIGN_CODES[code].goal_classes)
         if isinstance(goal, str):
             if goal not in classes:
                 allowed = (f"a class of {code} ({', '.join(classes)}) or " if classes else "") + "a peak limit in m/s²"

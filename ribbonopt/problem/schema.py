@@ -12,6 +12,7 @@ from typing import Literal
 from ribbonopt.actuator.force_control import ForceControlSpec
 from ribbonopt.actuator.forcemap import PhysicsMap, SarosiMap
 from ribbonopt.actuator.pneumatics import MuscleSpec
+from ribbonopt.codes.base import CodeOptions
 
 __all__ = [
     "BridgeSpec",
@@ -235,57 +236,21 @@ class ManualController:
     sensor: str | None = None
 
 
-#: Design codes for pedestrian loads and verdicts (ribbonopt.simulate.design_codes has their figures).
-DESIGN_CODES = ("bachmann_ammann", "hivoss", "setra", "uk_na", "young")
-HIVOSS_TRAFFIC_CLASSES = ("TC1", "TC2", "TC3", "TC4", "TC5")
-HIVOSS_COMFORT_CLASSES = ("CL1", "CL2", "CL3")  # a requirement; CL4 is 'unacceptable'
-SETRA_CLASSES = ("I", "II", "III")  # class IV needs no calculation
-SETRA_COMFORT_LEVELS = ("maximum", "mean", "minimum")
-UK_BRIDGE_CLASSES = ("A", "B", "C", "D")
-YOUNG_COEFFICIENTS = ("mean", "design")
-#: The classes a ``[study] comfort_goal`` may name under each code (the UK NA and EN 1990
-#: give a limit, not classes: a goal there is a number).
-CODE_GOAL_CLASSES = {"bachmann_ammann": HIVOSS_COMFORT_CLASSES, "hivoss": HIVOSS_COMFORT_CLASSES,
-                     "setra": SETRA_COMFORT_LEVELS, "uk_na": (), "young": ()}
-
-
 @dataclass(frozen=True)
-class CodeOptions:
-    """The design code and what it needs to know about the bridge's use (``[simulation]``)."""
-
-    code: str = "bachmann_ammann"
-    hivoss_traffic_class: str = "TC3"
-    hivoss_required_class: str = "CL2"
-    setra_class: str = "II"
-    setra_required_comfort: str = "mean"
-    uk_bridge_class: str = "B"
-    uk_site_factors: tuple[float, float, float, float] = (1.0, 1.0, 1.0, 1.0)  # k1 (usage), k2 (route), k3 (height), k4 (exposure)
-    young_values: str = "mean"
-
-
-@dataclass(frozen=True)
-class SimulationSpec:
-    """Defaults of the simulation stage (docs/simulate.md)."""
+class SimulationSpec(CodeOptions):
+    """Defaults of the simulation stage (docs/simulate.md); the design code and its options
+    are the fields of :class:`~ribbonopt.codes.base.CodeOptions` (``[simulation]``
+    design_code, hivoss_traffic_class, …), their choices in :data:`ribbonopt.codes.DESIGN_CODES`."""
 
     deck_width_m: float | None = None  # the HiVoSS deck area's width; default: [bridge] deck_width_m
     sensor_noise_m_per_s2: float = 0.0  # rms of white noise on the accelerometers
     pedestrian_mass_kg: float = 75.0
     duration_s: float | None = None  # default per load: crossing time + 10 s, or 30 s
     seed: int = 0
-    design_code: str = "bachmann_ammann"  # loads and verdicts: bachmann_ammann, hivoss, setra, uk_na, young
-    hivoss_traffic_class: str = "TC3"
-    hivoss_required_class: str = "CL2"
-    setra_class: str = "II"
-    setra_required_comfort: str = "mean"
-    uk_bridge_class: str = "B"
-    uk_site_factors: tuple[float, float, float, float] = (1.0, 1.0, 1.0, 1.0)  # k1 … k4 of NA.2.44.6
-    young_coefficients: str = "mean"
 
-    def code_options(self) -> "CodeOptions":
-        """The design code and its options."""
-        return CodeOptions(self.design_code, self.hivoss_traffic_class, self.hivoss_required_class, self.setra_class,
-                           self.setra_required_comfort, self.uk_bridge_class, self.uk_site_factors,
-                           self.young_coefficients)
+    def code_options(self) -> CodeOptions:
+        """The design code and its options alone."""
+        return CodeOptions(**{k: getattr(self, k) for k in CodeOptions.__dataclass_fields__})
 
 
 @dataclass(frozen=True)

@@ -31,7 +31,7 @@ def code_comparison_rows(problem_path: str = "problems/tub_setup_a.toml", durati
     from ribbonopt.control.tuning import tune
     from ribbonopt.problem.loader import load_problem
     from ribbonopt.simulate.case import Simulator
-    from ribbonopt.simulate.design_codes import DESIGN_CODES
+    from ribbonopt.codes import DESIGN_CODES
     from ribbonopt.simulate.loads import load_cases
 
     problem = load_problem(problem_path)

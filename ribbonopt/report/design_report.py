@@ -135,12 +135,12 @@ def design_report(problem, folder: Path, *, study_folder: Path | None = None) ->
                          f"{c.get('reduction_peak_percent', 0):.0f} %", f"{u['comfort_class']} → {k['comfort_class']}",
                          f"{k['muscle_force_min_N']:.0f}–{k['muscle_force_max_N']:.0f}",
                          "yes" if k.get("within_model_range", True) and u.get("within_model_range", True) else "no"])
-        from ribbonopt.simulate.design_codes import CODE_TITLES
+        from ribbonopt.codes import code_title
 
         code = problem.simulation.design_code
         secs.append(("Simulation and comfort", (
             "<p>Nonlinear plate chain with the muscles, their air and valves, and the generated controller at 1 kHz "
-            f"(docs/simulate.md); loads and verdicts by <code>{esc(code)}</code>: {esc(CODE_TITLES[code])}. Peak "
+            f"(docs/simulate.md); loads and verdicts by <code>{esc(code)}</code>: {esc(code_title(code))}. Peak "
             "midspan acceleration (m/s²) and HiVoSS comfort classes (shown under every code, for comparison; the "
             "verdict above is the code's):</p>"
             + table(["load case", "uncontrolled", "controlled", "reduction", "HiVoSS class", "muscle force (N)",

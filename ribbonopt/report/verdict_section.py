@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
+from ribbonopt.codes import code_title
 from ribbonopt.report.html import esc, table
-from ribbonopt.simulate.design_codes import CODE_TITLES
 from ribbonopt.simulate.verdict import CaseVerdict, Verdict
 
 __all__ = ["verdict_section", "VERDICT_HEADING"]
@@ -35,7 +35,7 @@ def _actuator(c: CaseVerdict) -> list[str]:
 def verdict_section(v: Verdict, *, uncertainty: str = "") -> tuple[str, str]:
     """(heading, HTML) of the verdict table; ``uncertainty`` says what the peak ranges cover."""
     g = v.goal
-    head = (f"<p>Design code <code>{esc(v.design_code)}</code>: {esc(CODE_TITLES.get(v.design_code, v.design_code))}. "
+    head = (f"<p>Design code <code>{esc(v.design_code)}</code>: {esc(code_title(v.design_code))}. "
             f"Goal: a controlled peak midspan acceleration {'at or below' if g.inclusive else 'below'} "
             f"{g.limit_m_per_s2:g} m/s² ({esc(g.name)}, {'the design code’s own requirement' if g.source == 'design code' else 'set by [study] comfort_goal'}) "
             "in every load case the code defines, with the muscles within their force, pressure and stroke "

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ribbonopt.simulate.design_codes import COMFORT_LIMITS_M_PER_S2, CodeOptions, verdict
-from ribbonopt.simulate.design_codes import hivoss_class as comfort_class
+from ribbonopt.codes import CodeOptions, verdict
+from ribbonopt.codes.hivoss import COMFORT_LIMITS_M_PER_S2
+from ribbonopt.codes.hivoss import hivoss_class as comfort_class
 
 __all__ = ["comfort_class", "running_rms", "assess", "COMFORT_LIMITS_M_PER_S2"]
 

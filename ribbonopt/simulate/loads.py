@@ -6,7 +6,7 @@ Every load returns a :class:`LoadHistory` at the controller's sample times:
 and inertia; see :mod:`ribbonopt.model.pedestrians`). The static weight therefore lives
 in ``m_ped``; ``force`` carries the dynamic part only.
 
-Which load a kind is follows the problem's design code (:mod:`ribbonopt.simulate.design_codes`,
+Which load a kind is follows the problem's design code (:mod:`ribbonopt.codes`,
 sources in docs/simulate.md); here is how each is placed on the chain:
 
 * walk / run: a pulsating point load F(t) = Σ A_h sin(2π h f t − φ_h) moving at
@@ -31,11 +31,13 @@ import numpy as np
 
 from ribbonopt.errors import ProblemError
 from ribbonopt.model.pedestrians import pedestrian_moments
-from ribbonopt.simulate.design_codes import (BACHMANN_DLF, CODE_KINDS, TRAFFIC_CLASSES, CodeOptions, crowd_load,
-                                             effective_span_m, equivalent_pedestrians, hivoss_psi, person_load)
+from ribbonopt.codes import CodeOptions, case_label, crowd_load, design_code, person_load
+from ribbonopt.codes.bachmann_ammann import BACHMANN_DLF
+from ribbonopt.codes.hivoss import TRAFFIC_CLASSES
+from ribbonopt.codes.uk_na import effective_span_m
 
-__all__ = ["LoadCase", "load_cases", "LOAD_KINDS", "MIN_DURATION_S", "STANDARD_LOADS", "DEFAULT_DURATION_S", "LoadHistory", "load_history", "standard_loads", "crowd_label", "case_label", "hivoss_psi", "equivalent_pedestrians",
-           "TRAFFIC_CLASSES", "PACING_RANGES_HZ", "DLF"]
+__all__ = ["LoadCase", "load_cases", "LOAD_KINDS", "MIN_DURATION_S", "STANDARD_LOADS", "DEFAULT_DURATION_S", "LoadHistory", "load_history", "standard_loads", "case_label",
+           "PACING_RANGES_HZ", "DLF"]
 
 LoadKind = Literal["free", "walk", "run", "jump", "crowd"]
 #: Every load kind (the CLI, the sweep and the validation read this).
@@ -83,33 +85,7 @@ DEFAULT_DURATION_S = {"free": 20.0, "walk": 40.0, "run": 25.0, "jump": 20.0, "cr
 
 def standard_loads(code: CodeOptions) -> tuple[str, ...]:
     """The standard set under a design code: the kinds it defines, in :data:`LOAD_KINDS` order."""
-    return tuple(k for k in LOAD_KINDS if k in CODE_KINDS[code.code])
-
-
-def crowd_label(code: CodeOptions, traffic_class: str | None = None) -> str:
-    """A crowd case's name: its class under the code (crowd_TC3, crowd_setra_II, crowd_uk_na_B)."""
-    if code.code == "setra":
-        return f"crowd_setra_{code.setra_class}"
-    if code.code == "uk_na":
-        return f"crowd_uk_na_{code.uk_bridge_class}"
-    return f"crowd_{traffic_class or code.hivoss_traffic_class}"
-
-
-def case_label(code: CodeOptions, kind: str, traffic_class: str | None = None) -> str:
-    """A case's name, and its folder under ``simulation/``: the load and the code that
-    defined it, so cases of two codes never share a folder. Bachmann & Ammann's, the
-    default code's, are the bare kind (walk, run, jump); the others say their code and
-    what sets their load (walk_hivoss, walk_uk_na_B, run_uk_na_C, walk_young_mean). The
-    free decay is no code's; a crowd is named by :func:`crowd_label`."""
-    if kind == "crowd":
-        return crowd_label(code, traffic_class)
-    if kind == "free" or code.code == "bachmann_ammann":
-        return kind
-    if code.code == "uk_na":
-        return f"{kind}_uk_na_{code.uk_bridge_class}"
-    if code.code == "young":
-        return f"{kind}_young_{code.young_values}"
-    return f"{kind}_{code.code}"
+    return tuple(k for k in LOAD_KINDS if k in design_code(code.design_code).kinds)
 
 
 def load_cases(problem, kinds=None, *, duration_s: float | None = None, traffic_class: str | None = None,

@@ -9,7 +9,7 @@ failed). The study's report opens with it, ``study --json`` and ``simulate --jso
 carry it, and both commands exit 1 when a case fails it (:func:`failures`).
 
 The goal (``[study] comfort_goal``) is a class of the code or a peak limit in m/s²; by
-default the code's own requirement (:func:`ribbonopt.simulate.design_codes.verdict`). A
+default the code's own requirement (:func:`ribbonopt.codes.verdict`). A
 class is a half-open band (HiVoSS CL2 is 0.5 ≤ a < 1.0 m/s²), so a class goal needs a
 peak below its upper end; a limit in m/s² (the UK a_lim, EN 1990's 0.7 m/s², a number
 given by the user) is met at equality.
@@ -23,8 +23,7 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass
 
-from ribbonopt.problem.schema import CodeOptions
-from ribbonopt.simulate.design_codes import COMFORT_LIMITS_M_PER_S2, SETRA_LEVELS_M_PER_S2, verdict
+from ribbonopt.codes import CodeOptions, design_code, verdict
 
 __all__ = ["ComfortGoal", "comfort_goal", "ActuatorCheck", "actuator_check", "CaseVerdict", "Verdict",
            "study_verdict", "STROKE_RANGE_PCT"]
@@ -53,16 +52,15 @@ class ComfortGoal:
 
 def comfort_goal(code: CodeOptions, goal: str | float | None = None) -> ComfortGoal:
     """The goal under ``code``: ``goal`` a class of the code, a limit in m/s², or None (the code's own)."""
+    dc = design_code(code.design_code)
     if goal is None:
         v = verdict(code, 0.0)
-        inclusive = code.code in ("uk_na", "young")
-        where = {"bachmann_ammann": "HiVoSS", "hivoss": "HiVoSS", "setra": "Sétra", "uk_na": "UK NA"}.get(code.code, "")
-        name = f"{where} {v['required']}".strip()
-        return ComfortGoal(float(v["limit_m_per_s2"]), name, inclusive, "design code")
+        name = f"{dc.goal_source} {v['required']}".strip()
+        return ComfortGoal(float(v["limit_m_per_s2"]), name, dc.limit_inclusive, "design code")
     if isinstance(goal, str):
-        bands = dict(SETRA_LEVELS_M_PER_S2) if code.code == "setra" else dict(COMFORT_LIMITS_M_PER_S2)
-        where = "Sétra" if code.code == "setra" else "HiVoSS"
-        return ComfortGoal(float(bands[goal]), f"{where} {goal}", False, "[study] comfort_goal")
+        # a class the loader accepted for this code ([study] comfort_goal)
+        return ComfortGoal(float(dict(dc.goal_classes)[goal]), f"{dc.goal_source} {goal}", False,
+                           "[study] comfort_goal")
     return ComfortGoal(float(goal), f"{float(goal):g} m/s²", True, "[study] comfort_goal")
 
 
@@ -208,7 +206,7 @@ def study_verdict(summaries: list[dict], code: CodeOptions, goal: str | float | 
             g.met_by(pc) if judged else None, g.met_by(pu) if judged else None, actuator_check(c),
             bool(u.get("within_model_range", True) and c.get("within_model_range", True)),
             _range(s, "uncontrolled"), _range(s, "controlled")))
-    return Verdict(code.code, g, tuple(rows))
+    return Verdict(code.design_code, g, tuple(rows))
 
 
 def _range(summary: dict, run: str):
