@@ -74,7 +74,8 @@ def identify(problem, records=(), **options):
     ----------
     problem : Problem
     records : sequence of str or Path
-        Hammer, release or ambient records (CSV, LabVIEW .lvm/.tdms, UFF 58).
+        Hammer, release or ambient records, each in a format of
+        :data:`ribbonopt.identify.readers.FORMATS` (recognised by content).
     **options
         ``configuration``, ``channel`` (any quantity: a strain channel is analysed by
         SSI), ``band_hz`` (low, high) in Hz, ``method`` ("auto", "decay" or "ssi"),

@@ -75,3 +75,21 @@ def test_api_functions_win_over_their_packages_in_a_fresh_interpreter():
             "assert sorted(ro.__all__) == sorted(n for n in dir(ro) if n in ro.__all__)\n")
     r = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True)
     assert r.returncode == 0, r.stderr[-2000:]
+
+
+def test_architecture_page_shows_the_current_import_graph():
+    """docs/architecture.md's mermaid picture is what tests/tools/import_graph.py draws now."""
+    g = _graph()
+    edges, _ = g.module_imports()
+    text = (ROOT / "docs" / "architecture.md").read_text()
+    block = text.split("```mermaid\n", 1)[1].split("```", 1)[0].rstrip("\n")
+    assert block == g.mermaid(g.package_edges(edges)), "stale: regenerate with python tests/tools/import_graph.py"
+    # and the layers table names every layer of the contract, in its order
+    import tomllib
+
+    layers = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["importlinter"]["contracts"][0]["layers"]
+    rows = [ln for ln in text.splitlines() if re.match(r"^\| \d+ \|", ln)]
+    assert len(rows) == len(layers)
+    for row, layer in zip(rows, layers):
+        names = {p.strip().removeprefix("ribbonopt.") for p in layer.split("|")}
+        assert names == set(re.findall(r"`(\w+)`", row.split("|")[2])), (row, layer)

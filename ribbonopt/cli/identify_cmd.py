@@ -19,11 +19,17 @@ def _kinds():
     return tuple(KINDS)
 
 
+def _formats() -> str:
+    from ribbonopt.identify.readers import formats_summary
+
+    return formats_summary()
+
+
 def register(sub) -> None:
     p = sub.add_parser("identify", help="fit stiffness to measured frequencies and damping to free-decay records")
     p.add_argument("problem")
     p.add_argument("--record", "--decay", dest="decay", nargs="+", default=[], metavar="FILE",
-                   help="measurement records: hammer, release, forced or ambient (CSV, LabVIEW .lvm/.tdms, UFF 58)")
+                   help=f"measurement records: hammer, release, forced or ambient ({_formats()})")
     p.add_argument("--band", metavar="LOW:HIGH", type=_band,
                    help="band (Hz) the modes are looked for in (default: [identification] band_hz, 0.5:40)")
     p.add_argument("--method", choices=_methods(),

@@ -276,7 +276,8 @@ def identify(problem: Problem, record_files=(), *, configuration: str | None = N
     ----------
     problem : Problem
     record_files : sequence of path
-        Measurement records (CSV, LabVIEW .lvm/.tdms, UFF 58), hammer, release or ambient.
+        Measurement records, hammer, release or ambient, each in a format of
+        :data:`ribbonopt.identify.readers.FORMATS`.
     configuration : str, optional
         Which measured frequencies to fit (default ``[identification] configuration``).
     channel : str, optional
