@@ -175,3 +175,16 @@ def test_adding_a_design_code_touches_the_files_docs_say():
         assert len(files) == _stated_files("design code"), (code.name, files)
         assert all(o.key in CodeOptions.__dataclass_fields__ for o in code.options)
     assert math.isclose(DESIGN_CODES["young"].verdict(CodeOptions("young"), 0.7)["limit_m_per_s2"], 0.7)
+
+
+def test_the_docs_name_every_registered_kind():
+    """docs/simulate.md names every design code; docs/identify.md's reading table every
+    format's extensions and the pip extra its reader needs."""
+    simulate = (ROOT / "docs" / "simulate.md").read_text()
+    assert all(f"`{name}`" in simulate for name in DESIGN_CODES)
+    identify = (ROOT / "docs" / "identify.md").read_text()
+    table = identify.split("### Reading (`ribbonopt/identify/readers/`)", 1)[1].split("\n\n**", 1)[0]
+    for fmt in FORMATS.values():
+        if fmt.extra is not None:
+            assert f"optional extra `{fmt.extra.name}`, {fmt.extra.distribution}" in table, fmt.name
+    assert {".lvm", ".tdms"} <= {e for f in FORMATS.values() for e in f.extensions if f"`{e}`" in table}
