@@ -15,8 +15,7 @@ packages stay reachable by every ``from ribbonopt.identify... import`` and throu
 ``sys.modules`` (docs/python-api.md, "Names").
 """
 
-import ribbonopt.identify  # noqa: F401  (loaded before the function of the same name is bound)
-import ribbonopt.simulate  # noqa: F401
+from ribbonopt import identify, simulate  # noqa: F401  (the subpackages, loaded before the functions replace them)
 from ribbonopt.api import (analyse, control_loops, export, identify, load_problem, read_tuning, simulate, tune,
                            tuned_controller, write_mat)
 from ribbonopt.errors import DesignGoalError, ProblemError

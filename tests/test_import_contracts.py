@@ -71,7 +71,7 @@ def test_api_functions_win_over_their_packages_in_a_fresh_interpreter():
     does) still leaves ``ro.simulate`` and ``ro.identify`` the API functions."""
     code = ("import ribbonopt.simulate.case, ribbonopt.identify.stage\n"
             "import ribbonopt as ro, ribbonopt.api as api\n"
-            "assert ro.simulate is api.simulate and ro.identify is api.identify\n"
+            "assert ro.simulate is api.simulate and ro.identify is api.identify and not hasattr(ro, 'ribbonopt')\n"
             "assert sorted(ro.__all__) == sorted(n for n in dir(ro) if n in ro.__all__)\n")
     r = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True)
     assert r.returncode == 0, r.stderr[-2000:]
