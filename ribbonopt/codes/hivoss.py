@@ -67,11 +67,11 @@ def hivoss_verdict(opts: CodeOptions, peak_m_per_s2: float) -> dict:
             "required": opts.hivoss_required_class, "limit_m_per_s2": limit, "passes": bool(peak_m_per_s2 < limit)}
 
 
-def crowd_suffix(opts: CodeOptions, kind: str, traffic_class: str | None) -> str:
+def _suffix(opts: CodeOptions, kind: str, traffic_class: str | None) -> str:
     """A HiVoSS crowd is named by its traffic class (crowd_TC3), a walker by the code."""
     return traffic_class or opts.hivoss_traffic_class if kind == "crowd" else opts.design_code
 
 
 CODE = DesignCode("hivoss", "HiVoSS (2008) loads and comfort classes", ("free", "walk", "crowd"), OPTIONS,
                   hivoss_verdict, _person, hivoss_crowd, goal_classes=COMFORT_LIMITS_M_PER_S2[:-1],
-                  goal_source="HiVoSS", limit_inclusive=False, case_suffix=crowd_suffix)
+                  goal_source="HiVoSS", limit_inclusive=False, case_suffix=_suffix)
