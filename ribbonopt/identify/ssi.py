@@ -29,7 +29,7 @@ import numpy as np
 import scipy.linalg as la
 from scipy import stats
 
-__all__ = ["SSIPoles", "SSIMode", "SSIResult", "ssi_cov", "correlations", "mac"]
+__all__ = ["SSIPoles", "SSIMode", "SSIResult", "ssi_cov", "block_rows_for", "correlations", "mac"]
 
 
 @dataclass(frozen=True)
@@ -158,9 +158,7 @@ def ssi_cov(y: np.ndarray, fs: float, *, band_hz: tuple[float, float], block_row
     y = y - y.mean(axis=0)
     n, l = y.shape
     orders = tuple(orders or range(2, 81, 2))
-    # half a period of the band's lower edge (Peeters & De Roeck's rule), within 20-100
-    # rows: past 100 the SVD dominates the run time and modes below 0.5 fs/100 Hz suffer
-    i = block_rows or max(min(100, int(math.ceil(0.5 * fs / band_hz[0]))), 20, int(math.ceil((max(orders) + l) / l)))
+    i = block_rows or block_rows_for(fs, band_hz[0], l, max(orders))
     i = min(i, max(2, (n // 4) // 2))
     if l * (i - 1) < max(orders):
         orders = tuple(o for o in orders if o <= l * (i - 1)) or (2,)
@@ -186,6 +184,15 @@ def ssi_cov(y: np.ndarray, fs: float, *, band_hz: tuple[float, float], block_row
     poles = SSIPoles(orders, tuple(F), tuple(Z), tuple(P), tuple(ST))
     modes = _select(poles, min_fraction, f_tol, y, fs, i, blocks, band_hz, max_zeta)
     return SSIResult(poles, tuple(modes), i, fs, blocks)
+
+
+def block_rows_for(fs: float, f_low_hz: float, channels: int, max_order: int = 80) -> int:
+    """Block rows for SSI-cov: the samples in half a period of ``f_low_hz`` (Peeters & De
+    Roeck's rule), within 20 to 100 and never fewer than ``max_order`` needs.
+
+    Past 100 rows the SVD dominates the run time, and modes below 0.5 fs/100 Hz suffer.
+    """
+    return max(min(100, int(math.ceil(0.5 * fs / f_low_hz))), 20, int(math.ceil((max_order + channels) / channels)))
 
 
 def _select(poles: SSIPoles, min_fraction, f_tol, y, fs, i, blocks, band_hz, max_zeta) -> list[SSIMode]:

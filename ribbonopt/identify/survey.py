@@ -43,7 +43,7 @@ from ribbonopt.identify.classify import KINDS, RecordKind, classify_record
 from ribbonopt.identify.impacts import Excitation, noise_floor
 from ribbonopt.identify.records import NOTCH_Q, Record
 from ribbonopt.identify.spectra import SpectralMatrix, SpectralPeak, decimate_to_band, fdd_peaks, mains_lines, spectral_matrix
-from ribbonopt.identify.ssi import SSIMode, SSIResult, mac, ssi_cov
+from ribbonopt.identify.ssi import SSIMode, SSIResult, block_rows_for, mac, ssi_cov
 from ribbonopt.problem.schema import IDENTIFICATION_METHODS, IdentificationSpec
 
 __all__ = ["mode_band", "DecayEstimate", "MeasuredMode", "RecordAnalysis", "analyse_record", "METHODS", "DEFAULT_BAND_HZ",
@@ -191,7 +191,13 @@ def analyse_record(rec: Record, *, band_hz=DEFAULT_BAND_HZ, method: str = "auto"
         spec_w = spectral_matrix(yd, fsd, (lo, hi), resolution_hz=16.0 * fsd / yd.shape[0])
         peaks_w = tuple(fdd_peaks(spec_w, min_prominence_db=6.0, exclude_hz=mains))
         ssi_w = ssi_cov(yd, fsd, band_hz=(lo, hi), blocks=8)
-        whole = (spec_w, peaks_w, ssi_w, _modes_of(ssi_w, mains, rec, notes, spec_w, peaks_w))
+        said: list = []  # the notes of the SSI run whose modes are kept
+        found = _modes_of(ssi_w, mains, rec, said, spec_w, peaks_w)
+        if kind == "forced" and found:
+            ssi_w, found, said = _forced_rows(ssi_w, found, said, yd, fsd, (lo, hi), mains, rec, spec_w, peaks_w)
+        for text in said:
+            _note(notes, text)
+        whole = (spec_w, peaks_w, ssi_w, found)
     if method == "fdd":  # the SSI above stays for the stabilisation diagram of the report
         from ribbonopt.identify.half_power import half_power_modes
 
@@ -227,6 +233,31 @@ def analyse_record(rec: Record, *, band_hz=DEFAULT_BAND_HZ, method: str = "auto"
     return RecordAnalysis(rec, kind, primary, (lo, hi), exc, start / fs, spec, peaks, ssi, tuple(out), mains, noise_src,
                           tuple(notes), cls, methods, None if part is None or whole is None else
                           (whole[2] if primary == "decay" else part[2]))
+
+
+def _forced_rows(ssi_w, found, said, yd, fsd, band, mains, rec, spec, peaks):
+    """SSI-cov of a forced record again, its block rows from the lowest mode found rather
+    than the band's lower edge.
+
+    A machine's drive of a long record: at the band's rule (100 rows, 1.2 s of lags) the
+    shaker record of :mod:`ribbonopt.labdata.hard` split each mode into two stable poles
+    over a fifth to a half of the orders, and the median over them put ζ up to 29 % off
+    (f 0.35 %) with spurious modes beside the true ones; half a period of the lowest mode
+    (28 rows for three channels) gave a scatter of 4.3 % rms over 18 records, the
+    1/√(2πζfT) the record's length allows (docs/identify.md, "The hard cases").
+    """
+    rows = block_rows_for(fsd, found[0][0], yd.shape[1])
+    if rows >= ssi_w.block_rows:
+        return ssi_w, found, said
+    again_said: list = []
+    again = ssi_cov(yd, fsd, band_hz=band, blocks=8, block_rows=rows)
+    kept = _modes_of(again, mains, rec, again_said, spec, peaks)
+    if not kept:
+        return ssi_w, found, said
+    again_said.append(f"forced record: SSI-cov with {rows} block rows (half a period of the lowest mode found, "
+                      f"{found[0][0]:.4g} Hz, and what order {max(again.poles.orders)} needs) instead of "
+                      f"{ssi_w.block_rows}")
+    return again, kept, again_said
 
 
 def _from_ssi(m: SSIMode, fdd) -> MeasuredMode:

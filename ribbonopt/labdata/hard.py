@@ -10,9 +10,9 @@ Each case is a row of the accuracy table in docs/identify.md
 * ``shaker`` — 10 min at 1024 Hz: a shaker's broadband random drive with the harmonics of
   its motor (1.6 Hz and five multiples) until one second before the end, then the free
   decay of that last second. A random drive is, for SSI-cov, an ambient excitation: its
-  damping scatters as an ambient record's (about 1/√(2πζfT) and measured up to 2-3
-  times that: ±25 % over seeds at four minutes), so the table allows 30 % as for the
-  10-minute ambient records; a 16 s roller crossing could not give 20 %.
+  damping scatters as an ambient record's, about 1/√(2πζfT) (4.5 % for the first mode in
+  ten minutes; measured 4.3 % rms over 6 seeds × 3 SNR), so the table allows 20 %; 50 %
+  for shorter versions (±25 % over seeds at four minutes).
 * ``ambient_one_channel`` — 10 min at 512 Hz from one accelerometer; the strongest mode is
   at 33 Hz; the excitation's level varies as traffic does (by about 2× over a minute),
   and three sensor glitches (single-sample spikes) stand out of it.
@@ -99,7 +99,7 @@ def shaker(snr_db: float, seed: int, *, duration_s: float = 600.0) -> HardCase:
     y = add_mess(t, y, Mess(snr_db=snr_db, seed=seed))
     rec = clean_record(f"shaker {snr_db:g} dB #{seed}", t, y, list(s.channels), ["m/s^2"] * 3)
     return HardCase(f"shaker ({T / 60:.3g} min, harmonics), free decay in the last 1 s", "forced", rec, tuple(f),
-                    tuple(z), tuple((x, x) for x in f), off, 0.30 if T >= 600 else 0.5)
+                    tuple(z), tuple((x, x) for x in f), off, 0.20 if T >= 600 else 0.5)
 
 
 def ambient_one_channel(snr_db: float, seed: int, *, duration_s: float = 600.0) -> HardCase:
