@@ -8,6 +8,7 @@ import math
 import numpy as np
 import pytest
 
+from conftest import ROOT
 from ribbonopt.errors import ProblemError
 from ribbonopt.identify.survey import MeasuredMode, analyse_record, excitation_lines, merge_estimates
 from ribbonopt.labdata.accuracy import hammer_case, hard_accuracy, hard_markdown, small_system
@@ -149,7 +150,45 @@ def test_the_hard_case_table(name):
 
     rows = hard_table([name])
     print(hard_markdown(rows))
+    # the issue's figures: 20 %, the ten-minute random records (ambient, strain) 30 %
+    assert rows[0].zeta_tolerance <= (0.30 if name in ("ambient_one_channel", "strain_monitoring") else 0.20)
     for r in rows:
         assert r.kinds_right == r.seeds and r.needed > 0, r
         assert r.found == r.needed and r.forced_decays == 0, r
         assert r.max_f_error <= 0.005 and r.max_zeta_error <= r.zeta_tolerance, r
+
+
+def test_the_kind_in_the_problem_file_and_the_flag_over_it(tmp_path, hammer, capsys):
+    """``[identification] kind`` is the records' kind unless ``--kind`` names another; a
+    kind it does not know is refused naming the file, the key, the value and the kinds."""
+    from ribbonopt.cli.main import main
+    from ribbonopt.identify.stage import identify
+    from ribbonopt.labdata.files import write_record
+    from ribbonopt.problem.loader import load_problem
+
+    src = (ROOT / "problems" / "tub_setup_a.toml").read_text(encoding="utf-8")
+    assert "[identification]" in src
+
+    def problem(kind):
+        f = tmp_path / f"kind_{kind}.toml"
+        f.write_text(src.replace("[identification]", f'[identification]\nkind = "{kind}"', 1), encoding="utf-8")
+        return f
+
+    rec = tmp_path / "hammer.csv"
+    write_record(rec, hammer.record.t_s, np.column_stack([hammer.record.channel(c) for c in hammer.record.channels]),
+                 hammer.record.channels, "csv-comma")
+    given = load_problem(problem("ambient"))
+    assert given.identification.kind == "ambient"
+    assert load_problem(ROOT / "problems" / "tub_setup_a.toml").identification.kind == "auto"
+    an, = identify(given, [rec]).analyses
+    assert an.kind == "ambient" and an.classification.source == "given" and an.methods == ("ssi",)
+    an, = identify(given, [rec], kind="auto").analyses  # the flag wins over the file
+    assert an.kind == "hammer" and an.classification.source == "signal"
+    bad = problem("impact")
+    with pytest.raises(ProblemError) as err:
+        load_problem(bad)
+    text = str(err.value)
+    assert "identification.kind" in text and "'impact'" in text and str(bad.name) in text
+    assert "'auto', 'hammer', 'release', 'forced', 'ambient'" in text
+    assert main(["identify", str(bad), "--results", str(tmp_path / "out")]) == 2
+    assert "Traceback" not in capsys.readouterr().err

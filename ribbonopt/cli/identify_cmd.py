@@ -29,8 +29,9 @@ def register(sub) -> None:
     p.add_argument("--method", choices=_methods(),
                    help="decay analysis, SSI-cov, or auto: both where both apply, per mode the one the record's kind calls for "
                         "(default: [identification])")
-    p.add_argument("--kind", choices=("auto", *_kinds()), default="auto",
-                   help="record kind: told from the signal (auto, the default), or hammer, release, forced, ambient")
+    p.add_argument("--kind", choices=("auto", *_kinds()),
+                   help="record kind: told from the signal (auto), or hammer, release, forced, ambient "
+                        "(default: [identification] kind, else auto)")
     p.add_argument("--configuration", help="measured frequencies to fit (default: [identification] or compare_with)")
     p.add_argument("--channel", help="analyse only this channel of each record (any quantity: a strain, force or "
                                      "inclination channel is analysed by SSI)")

@@ -268,7 +268,7 @@ def _channel_positions(problem: Problem, rec: Record) -> list[float] | None:
 
 def identify(problem: Problem, record_files=(), *, configuration: str | None = None, channel: str | None = None,
              band_hz=None, method: str | None = None, modes=None, units=None, resample: bool | None = None,
-             progress=None, kind: str = "auto") -> IdentificationResult:
+             progress=None, kind: str | None = None) -> IdentificationResult:
     """Fit stiffness to the problem's measured frequencies and find, estimate and pair
     the modes of every record.
 
@@ -294,12 +294,14 @@ def identify(problem: Problem, record_files=(), *, configuration: str | None = N
         Interpolate jittered time stamps onto a uniform grid (default ``[identification] resample``).
     progress : callable(str), optional
     kind : {"auto", "hammer", "release", "forced", "ambient"}, optional
-        The records' kind; "auto" tells it from each record's signal.
+        The records' kind (``--kind``; default ``[identification] kind``, else "auto");
+        "auto" tells it from each record's signal.
     """
     say = progress or (lambda s: None)
     spec = problem.identification
     band = tuple(band_hz or spec.band_hz)
     how = method or spec.method
+    kind = kind or spec.kind
     warnings: list[str] = []
     chain = build_chain(problem)
     u0 = np.array([a.pretension_N for a in problem.actuators], float)

@@ -22,7 +22,7 @@ __all__ = [
     "FrequencyMeasurement",
     "PedestrianScenario",
     "MuscleSetup",
-    "TuningSpec", "RuntimeSpec", "ManualController", "SimulationSpec", "IdentificationSpec", "IDENTIFICATION_METHODS",
+    "TuningSpec", "RuntimeSpec", "ManualController", "SimulationSpec", "IdentificationSpec", "IDENTIFICATION_METHODS", "IDENTIFICATION_KINDS",
     "Problem",
 ]
 
@@ -303,6 +303,9 @@ class StudySpec:
 
 #: How records are analysed: ``auto`` (a decay where the record holds one, SSI where it is ambient).
 IDENTIFICATION_METHODS = ("auto", "decay", "ssi", "fdd")
+#: What kind of test the records are (``[identification] kind``, ``--kind``): ``auto`` tells
+#: it from each record's signal; the others are ribbonopt.identify.classify.KINDS.
+IDENTIFICATION_KINDS = ("auto", "hammer", "release", "forced", "ambient")
 
 
 #: Relative standard deviation of each fitted parameter's prior about the problem's value.
@@ -329,6 +332,7 @@ class IdentificationSpec:
     mode_types: tuple[str, ...] | None = None  # symmetric/antisymmetric per measured mode, if known
     band_hz: tuple[float, float] = (0.5, 40.0)  # records: modes are looked for in this band
     method: str = "auto"  # records: auto (decay where there is one, else SSI), decay, ssi
+    kind: str = "auto"  # records: auto (told from the signal), hammer, release, forced, ambient
     mains_hz: float | None = None  # None: look for 50 and 60 Hz
     pairing_tolerance: float = 0.05  # measured ↔ model frequency, relative, on frequency alone
     pairing_tolerance_with_shape: float = 0.15  # … where the shapes agree (MAC ≥ min_mac)
