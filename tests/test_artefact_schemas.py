@@ -65,6 +65,65 @@ def test_each_stage_writes_what_its_schema_says(artefacts, schema_name):
         jsonschema.validate({**doc, "not_in_the_schema": 1}, schema)
 
 
+def _undescribed(doc, schema: dict, path: str = "") -> list[str]:
+    """Keys of ``doc`` its schema does not name: an object's keys must be among its
+    ``properties``, unless the schema types its values as a map (``additionalProperties``
+    a schema: the keys are data, mode numbers or parameter names)."""
+    alts = [a for a in schema.get("anyOf", [schema]) if a.get("type") != "null"]
+    if isinstance(doc, dict):
+        sub = next((a for a in alts if a.get("type") == "object"), {})
+        props, extra = sub.get("properties", {}), sub.get("additionalProperties")
+        out = []
+        for k, v in doc.items():
+            if k in props:
+                out += _undescribed(v, props[k], f"{path}/{k}")
+            elif isinstance(extra, dict) and extra:
+                out += _undescribed(v, extra, f"{path}/{k}")
+            else:
+                out.append(f"{path}/{k}")
+        return out
+    if isinstance(doc, list):
+        sub = next((a for a in alts if a.get("type") == "array"), {})
+        return [x for v in doc for x in _undescribed(v, sub.get("items", {}), f"{path}[]")]
+    return []
+
+
+def test_an_identification_of_records_is_described_key_by_key(tmp_path, default_problem):
+    """identification.json of a hammer record and of a monitoring export split at a gap:
+    valid, and every key of every record (kind and its figures, per mode the method, the
+    other method and the reason, the pairing table, the match, warnings, the time base)
+    is one the schema names, not one an open object lets through."""
+    import numpy as np
+
+    from ribbonopt.labdata.files import write_record
+    from ribbonopt.labdata.hard import short_hammer
+    from ribbonopt.labdata.monitoring import MonitoringRecord, monitoring_record, write_monitoring
+    from ribbonopt.stages.identify import write_identification
+
+    h = short_hammer(20, 0).record
+    hammer = write_record(tmp_path / "hammer.csv", h.t_s, np.column_stack([h.channel(c) for c in h.channels]),
+                          h.channels, "csv-comma")
+    mon = monitoring_record(duration_s=120.0, fs=100.0, seed=4)
+    keep = (mon.t_s < 40.0) | (mon.t_s >= 42.5)
+    mon = MonitoringRecord(mon.t_s[keep], tuple((n, u, v[keep]) for n, u, v in mon.columns), mon.frequencies_hz,
+                           mon.damping_ratios)
+    export = write_monitoring(tmp_path / "export.csv", mon, time="iso-z", dialect="excel")
+    write_identification(default_problem, tmp_path, [hammer, export], figures=False)
+    doc = json.loads((tmp_path / "identification" / "identification.json").read_text())
+    jsonschema.validate(doc, ARTEFACT_SCHEMAS["identification.schema.json"])
+    assert _undescribed(doc, ARTEFACT_SCHEMAS["identification.schema.json"]) == []
+    recs = doc["records"]
+    assert len(recs) == 3 and recs[0]["analysis"]["kind"] == "hammer" and recs[0]["analysis"]["modes"]
+    assert recs[1]["time_base"]["gaps"] and recs[1]["time_base"]["start"] and recs[1]["skipped_channels"]
+    assert all(r["pairing"] and "match" in r for r in recs)
+    assert any(m["other_method"] for r in recs for m in r["analysis"]["modes"])
+    assert any(d["damped_sine_fit"] for m in recs[0]["analysis"]["modes"] for d in m["decays"])
+    # the check itself: a key the serialiser might add inside a record is caught
+    recs[0]["analysis"]["modes"][0]["not_described"] = 1
+    assert _undescribed(doc, ARTEFACT_SCHEMAS["identification.schema.json"]) == \
+        ["/records[]/analysis/modes[]/not_described"]
+
+
 def test_the_readers_give_the_numbers_the_stages_computed(artefacts, default_problem):
     from ribbonopt.codegen.manifest import read_manifest
     from ribbonopt.identify.artefact import read_identification_record
