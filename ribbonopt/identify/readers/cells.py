@@ -157,6 +157,7 @@ def parse_numbers(cells: Cells, cols, source: str, names, point: str = ".") -> n
     # a cell at the very start of the text (a headerless file) has no byte before it: one is put there
     lead = 1 if int(cells.start[0, cols].min()) == 0 else 0
     src = cells.buf if not lead else np.concatenate([np.array([_NL], np.uint8), cells.buf])
+    places = np.arange(width, dtype=cells.end.dtype)[:, None]
     for a in range(0, nrows, step):  # a block of rows at a time: no file-sized index arrays
         s = cells.start[a:a + step, cols].ravel() + lead
         e = cells.end[a:a + step, cols].ravel() + lead
@@ -164,11 +165,9 @@ def parse_numbers(cells: Cells, cols, source: str, names, point: str = ".") -> n
         # every cell right-aligned in ``width`` bytes, a byte position at a time; the places
         # before a cell read the byte before it (a separator, newline, blank or quote: no
         # digit, point or sign), so nothing outside a cell needs masking
-        before = s - 1
-        base = e - width
-        m = np.empty((width, s.size), np.uint8)
-        for k in range(width):
-            np.take(src, np.maximum(base + k, before), out=m[k])
+        at = places + (e - width)[None, :]  # (width, cells): a cell's bytes down a column
+        np.maximum(at, (s - 1)[None, :], out=at)
+        m = src.take(at)
         val, bad = _decimals(m, length, width, src[s], ord(point))
         val[length == 0] = np.nan
         for i in np.flatnonzero(bad & (length > 0)):  # the few cells that are not plain decimals
@@ -253,6 +252,17 @@ def _horner(digits: np.ndarray, d: np.ndarray) -> np.ndarray:
     return mant
 
 
+def _remainder(x: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """x mod p for non-negative integers x below 2^53 and powers of ten p: the quotient
+    from one rounded division is off by at most one, which one step puts right, and every
+    product and difference is exact (a tenth of the time of np.fmod)."""
+    with np.errstate(invalid="ignore"):  # a cell too long for the sum (inf) is not plain: its value comes from float()
+        b = x - np.floor(x / p) * p
+        b += np.where(b < 0, p, 0.0)
+        b -= np.where(b >= p, p, 0.0)
+    return b
+
+
 def _plain(d, dig, dot, minus, width, first, exp=None):
     """Cells of digits, at most one point and a leading minus. Every byte but the point
     counts as a digit (those before the first digit add nothing); the point's place is
@@ -270,7 +280,7 @@ def _plain(d, dig, dot, minus, width, first, exp=None):
         seen |= dot[j]
     n_dot = dot.view(u8).sum(axis=0, dtype=u8)
     p = _P10[np.minimum(frac, 22)]
-    b = np.fmod(x, p)
+    b = _remainder(x, p)
     mant = np.where(n_dot > 0, (x - b) / 10.0 + b, x)
     n_mant = dig.view(u8).sum(axis=0, dtype=u8)
     neg = first == 45
