@@ -79,8 +79,8 @@ def identify(problem, records=(), **options):
         ``configuration``, ``channel`` (any quantity: a strain channel is analysed by
         SSI), ``band_hz`` (low, high) in Hz, ``method`` ("auto", "decay" or "ssi"),
         ``modes`` (the modes identified, 1-based), ``kind`` ("auto", "hammer", "release",
-        "forced" or "ambient"), ``units`` (every column's unit, time first, for headerless
-        text records), ``resample`` (interpolate jittered time stamps onto a uniform grid;
+        "forced" or "ambient"; default ``[identification] kind``), ``units`` (every
+        column's unit, time first, for headerless text records), ``resample`` (interpolate jittered time stamps onto a uniform grid;
         default ``[identification] resample``), ``progress`` (callable taking a str).
 
     Returns

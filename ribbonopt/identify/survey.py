@@ -240,11 +240,11 @@ def _forced_rows(ssi_w, found, said, yd, fsd, band, mains, rec, spec, peaks):
     than the band's lower edge.
 
     A machine's drive of a long record: at the band's rule (100 rows, 1.2 s of lags) the
-    shaker record of :mod:`ribbonopt.labdata.hard` split each mode into two stable poles
-    over a fifth to a half of the orders, and the median over them put ζ up to 29 % off
+    shaker record of :mod:`ribbonopt.labdata.hard` split a mode into two stable poles
+    over a sixth to a half of the orders, and the median over them put ζ up to 29 % off
     (f 0.35 %) with spurious modes beside the true ones; half a period of the lowest mode
-    (28 rows for three channels) gave a scatter of 4.3 % rms over 18 records, the
-    1/√(2πζfT) the record's length allows (docs/identify.md, "The hard cases").
+    (28 rows for three channels) gave a scatter of 4.3 % rms over 18 records, about
+    the 1/√(2πζfT) the record's length allows (docs/identify.md, "The hard cases").
     """
     rows = block_rows_for(fsd, found[0][0], yd.shape[1])
     if rows >= ssi_w.block_rows:

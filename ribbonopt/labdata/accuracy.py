@@ -21,7 +21,7 @@ from ribbonopt.identify.survey import analyse_record
 from ribbonopt.labdata.mess import Mess, add_mess
 from ribbonopt.labdata.modal import ModalSystem, ambient_record, hammer_record
 
-__all__ = ["small_system", "hammer_case", "ambient_case", "Accuracy", "accuracy", "HardRow", "hard_accuracy", "main"]
+__all__ = ["small_system", "hammer_case", "ambient_case", "Accuracy", "accuracy", "HardRow", "hard_accuracy", "damping_scatter", "main"]
 
 SHAPES = np.array([[1.0, 0.6, 0.3], [0.7, -0.8, 0.9], [0.4, 0.5, -1.0]])
 
@@ -171,12 +171,46 @@ def hard_markdown(rows) -> str:
     return "\n".join(out)
 
 
+def damping_scatter(name: str, snrs=(40, 20, 10), seeds=range(6)) -> list[tuple[float, float, float, float]]:
+    """Per true mode of a hard case, ``auto``'s relative damping errors over SNRs and
+    seeds: (f Hz, rms, largest, the 1/√(2πζfT) a record of that length allows)."""
+    from ribbonopt.labdata.hard import hard_case
+
+    errs: dict[int, list[float]] = {}
+    case = None
+    for snr in snrs:
+        for seed in seeds:
+            case = hard_case(name, snr, seed)
+            an = analyse_record(case.record, band_hz=case.band_hz)
+            for k, (z0, rng_hz) in enumerate(zip(case.truth_zeta, case.truth_range_hz)):
+                m = _nearest(an, *rng_hz)
+                if m is not None:
+                    errs.setdefault(k, []).append(m.zeta / z0 - 1)
+    out = []
+    for k, e in sorted(errs.items()):
+        f, z = case.truth_hz[k], case.truth_zeta[k]
+        e = np.asarray(e)
+        out.append((f, float(np.sqrt(np.mean(e**2))), float(np.max(np.abs(e))),
+                    1 / math.sqrt(2 * math.pi * z * f * case.record.duration_s)))
+    return out
+
+
 def main(argv=None) -> None:
     import sys
 
     args = sys.argv[1:] if argv is None else argv
     if "--hard" in args:
         print(hard_markdown(hard_table()))
+        return
+    if "--scatter" in args:  # --scatter NAME: auto's damping errors over 6 seeds x 3 SNR
+        name = args[args.index("--scatter") + 1]
+        rows = damping_scatter(name)
+        print("| mode (Hz) | rms ζ error | largest | 1/√(2πζfT) |\n|---|---|---|---|")
+        for f, rms, big, bound in rows:
+            print(f"| {f:g} | {100 * rms:.1f} % | {100 * big:.1f} % | {100 * bound:.1f} % |")
+        allv = [r[1] for r in rows]
+        print(f"\nall modes: rms {100 * math.sqrt(np.mean(np.square(allv))):.1f} %, largest "
+              f"{100 * max(r[2] for r in rows):.1f} %")
         return
     _main_simple()
 
