@@ -162,7 +162,7 @@ def parse_numbers(cells: Cells, cols, source: str, names, point: str = ".") -> n
         s = cells.start[a:a + step, cols].ravel() + lead
         e = cells.end[a:a + step, cols].ravel() + lead
         length = e - s
-        # every cell right-aligned in ``width`` bytes, a byte position at a time; the places
+        # every cell right-aligned in ``width`` bytes, all of them in one take; the places
         # before a cell read the byte before it (a separator, newline, blank or quote: no
         # digit, point or sign), so nothing outside a cell needs masking
         at = places + (e - width)[None, :]  # (width, cells): a cell's bytes down a column
