@@ -89,32 +89,37 @@ def _undescribed(doc, schema: dict, path: str = "") -> list[str]:
 
 
 def test_an_identification_of_records_is_described_key_by_key(tmp_path, default_problem):
-    """identification.json of a hammer record and of a monitoring export split at a gap:
-    valid, and every key of every record (kind and its figures, per mode the method, the
-    other method and the reason, the pairing table, the match, warnings, the time base)
-    is one the schema names, not one an open object lets through."""
+    """identification.json of a hammer record, a shaker record with a free tail and a
+    monitoring export split at a gap: valid, and every key of every record (kind and its
+    figures, per mode the method, the other method and the reason, the pairing table,
+    the match, warnings, the time base) is one the schema names, not one an open object
+    lets through."""
     import numpy as np
 
     from ribbonopt.labdata.files import write_record
-    from ribbonopt.labdata.hard import short_hammer
+    from ribbonopt.labdata.hard import shaker, short_hammer
     from ribbonopt.labdata.monitoring import MonitoringRecord, monitoring_record, write_monitoring
     from ribbonopt.stages.identify import write_identification
 
-    h = short_hammer(20, 0).record
-    hammer = write_record(tmp_path / "hammer.csv", h.t_s, np.column_stack([h.channel(c) for c in h.channels]),
-                          h.channels, "csv-comma")
+    def written(name, rec):
+        return write_record(tmp_path / name, rec.t_s, np.column_stack([rec.channel(c) for c in rec.channels]),
+                            rec.channels, "csv-comma")
+
+    hammer = written("hammer.csv", short_hammer(20, 0).record)
+    forced = written("shaker.csv", shaker(20, 0, duration_s=60.0).record)  # its free tail's figures
     mon = monitoring_record(duration_s=120.0, fs=100.0, seed=4)
     keep = (mon.t_s < 40.0) | (mon.t_s >= 42.5)
     mon = MonitoringRecord(mon.t_s[keep], tuple((n, u, v[keep]) for n, u, v in mon.columns), mon.frequencies_hz,
                            mon.damping_ratios)
     export = write_monitoring(tmp_path / "export.csv", mon, time="iso-z", dialect="excel")
-    write_identification(default_problem, tmp_path, [hammer, export], figures=False)
+    write_identification(default_problem, tmp_path, [hammer, forced, export], figures=False)
     doc = json.loads((tmp_path / "identification" / "identification.json").read_text())
     jsonschema.validate(doc, ARTEFACT_SCHEMAS["identification.schema.json"])
     assert _undescribed(doc, ARTEFACT_SCHEMAS["identification.schema.json"]) == []
     recs = doc["records"]
-    assert len(recs) == 3 and recs[0]["analysis"]["kind"] == "hammer" and recs[0]["analysis"]["modes"]
-    assert recs[1]["time_base"]["gaps"] and recs[1]["time_base"]["start"] and recs[1]["skipped_channels"]
+    assert len(recs) == 4 and recs[0]["analysis"]["kind"] == "hammer" and recs[0]["analysis"]["modes"]
+    assert recs[1]["analysis"]["kind"] == "forced" and "free_tail_s" in recs[1]["analysis"]["kind_from"]["figures"]
+    assert recs[2]["time_base"]["gaps"] and recs[2]["time_base"]["start"] and recs[2]["skipped_channels"]
     assert all(r["pairing"] and "match" in r for r in recs)
     assert any(m["other_method"] for r in recs for m in r["analysis"]["modes"])
     assert any(d["damped_sine_fit"] for m in recs[0]["analysis"]["modes"] for d in m["decays"])

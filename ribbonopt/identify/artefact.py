@@ -61,7 +61,9 @@ _KIND_FIGURES = closed(
      "release_stretch": _STRETCH,
      "free_tail_s": {**NUMBER, "description": "length of the free tail (a forced record's end)"},
      "free_tail_slope_per_s": NUMBER, "free_tail_r2": NUMBER,
-     "free_tail_end_to_start": {**NUMBER, "description": "the tail's last level over its first"}},
+     "free_tail_end_to_start": {**NUMBER, "description": "the tail's last level over its first"},
+     "above_band_after_stop": {**NUMBER, "description": "the level above the band in the tail over its level "
+                                                        "before the drive stopped"}},
     "impulsiveness, envelope decay after each impulse and stationarity (docs/identify.md)")
 
 _KIND_FROM = closed(["kind", "from", "reason", "figures", "free_stretches_s"], {
