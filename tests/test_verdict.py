@@ -148,6 +148,115 @@ def test_the_report_opens_with_the_verdict_and_holds_together(default_problem, t
     assert "Met</b> in all 1 cases" in design_report(default_problem, folder)
 
 
+def test_without_declared_uncertainty_the_table_says_so_rather_than_leaving_blanks(default_problem, tmp_path):
+    from ribbonopt.report.design_report import design_report
+
+    folder = tmp_path / "tub_setup_a"
+    _results_with(folder, STUDY_A)
+    verdict = design_report(default_problem, folder).split("<h2>The bridge")[0]
+    assert verdict.count("<td>no declared uncertainty</td>") == len(STUDY_A)
+    assert study_verdict(STUDY_A, CodeOptions()).to_json()["uncertainty"] == "no declared uncertainty"
+
+
+def test_the_worst_vertex_decides_the_goal_the_classes_and_the_actuator(default_problem):
+    """On a constructed record (instant): ranges, envelope and worst vertex as the verdict reads them."""
+    from ribbonopt.control.plant_variants import PlantVariant
+    from ribbonopt.simulate.uncertainty import uncertainty_record
+
+    pr = _with_prestress_range(default_problem, 0.2)
+    model = _case("walk", "walk", 4.2, 0.9)
+    soft = {"uncontrolled": _run(3.2), "controlled": _run(1.3, fmax=950.0)}
+    stiff = {"uncontrolled": _run(3.9), "controlled": _run(0.7, p=4.9)}
+    unc = uncertainty_record(pr, model["runs"], [(PlantVariant(240e3), soft, 1.29), (PlantVariant(360e3), stiff, 1.39)])
+    assert unc["peak_range_uncontrolled_m_per_s2"] == [3.2, 4.2] and unc["peak_range_controlled_m_per_s2"] == [0.7, 1.3]
+    assert unc["worst_vertex"] == "prestress 240 kN" and unc["covers"] == "prestress 240–360 kN (2 vertices and the model)"
+    v = study_verdict([{**model, "uncertainty": unc}], CodeOptions())
+    c = v.cases[0]
+    assert (c.meets_goal, c.class_controlled, c.worst_vertex) == (False, "CL3", "prestress 240 kN")  # 1.3, not 0.9
+    assert not c.actuator.within_force and c.actuator.force_max_N == 950.0  # the soft bridge's muscle
+    assert "controlled peak 1.30 m/s² (model 0.90; prestress 240 kN) not below 1 m/s²" in v.message()
+    assert v.uncertainty_text == "prestress 240–360 kN (2 vertices and the model)"
+    # nothing of the bridge declared, the loop's box declared: said, and not simulated
+    import dataclasses
+
+    loop = dataclasses.replace(default_problem, tuning=dataclasses.replace(default_problem.tuning,
+                                                                          actuator_gain_range=(0.8, 1.2)))
+    from ribbonopt.simulate.uncertainty import not_simulated, simulated_variants
+
+    assert simulated_variants(loop) == [] and not_simulated(loop) == ["actuator gain"]
+    assert simulated_variants(pr) == [PlantVariant(240e3), PlantVariant(360e3)]
+
+
+def _with_prestress_range(problem, fraction):
+    import dataclasses
+
+    P = problem.bridge.prestress_N
+    return dataclasses.replace(problem, tuning=dataclasses.replace(
+        problem.tuning, prestress_range_N=(P * (1 - fraction), P * (1 + fraction))))
+
+
+@pytest.mark.slow  # 14 s: four vertex bridges, each plant built and its loops compiled (cached) afresh
+def test_a_declared_prestress_range_gives_peak_ranges_that_widen_with_it_and_the_worst_vertex_decides(
+        default_problem, tmp_path):
+    """A walker on the spot at midspan, pacing at the model's f1: the model's bridge is at
+    resonance, a vertex's is not (tension stiffens the ribbon, so f1 rises with the
+    prestress), and a wider range detunes further, so the uncontrolled peak is the
+    model's at the top of the range and the wider range's vertices lie below the
+    narrower one's. The goal is held to the worst vertex, the actuator to every run's
+    extremes. (Each vertex compiles its loops once: the build cache keeps them.)"""
+    from ribbonopt.model.analysis import analyse_model
+    from ribbonopt.report.verdict_section import verdict_section
+    from ribbonopt.simulate.loads import LoadCase
+    from ribbonopt.stages.simulate import write_simulations
+
+    from ribbonopt.control.tuned_controller import ControllerChoice
+    from test_simulate import DESIGN
+
+    f1 = float(analyse_model(default_problem).modes.frequencies_hz[0])
+    case = LoadCase("walk", 8.0, pacing_hz=f1, speed_m_per_s=0.0, position_m=6.52, name="walk_at_f1")
+    choice = ControllerChoice(DESIGN, 0, 0, "test")
+    said, out = [], {}
+    for frac in (0.1, 0.2):
+        [s] = write_simulations(_with_prestress_range(default_problem, frac), tmp_path / str(frac), [case], choice,
+                                "test", figures=False, noise_rms_m_per_s2=0.0, progress=said.append)
+        out[frac] = s
+    for frac, s in out.items():
+        unc, nominal = s["uncertainty"], s["runs"]
+        rows = unc["vertices"]
+        P = [r["variant"]["prestress_N"] for r in rows]
+        assert P == pytest.approx([300e3 * (1 - frac), 300e3 * (1 + frac)])
+        assert rows[0]["f1_hz"] < f1 < rows[1]["f1_hz"]  # stiffer with more tension
+        pu = nominal["uncontrolled"]["peak_acceleration_m_per_s2"]
+        assert all(r["peak_uncontrolled_m_per_s2"] < pu for r in rows)  # detuned from the pacing
+        for run in ("uncontrolled", "controlled"):
+            peaks = [nominal[run]["peak_acceleration_m_per_s2"]] + [r[f"peak_{run}_m_per_s2"] for r in rows]
+            assert unc[f"peak_range_{run}_m_per_s2"] == [min(peaks), max(peaks)]
+        assert unc["covers"] == f"prestress {300 * (1 - frac):g}–{300 * (1 + frac):g} kN (2 vertices and the model)"
+        env = unc["controlled_actuator_envelope"]
+        assert env["muscle_force_max_N"] == max([nominal["controlled"]["muscle_force_max_N"]]
+                                                + [r["controlled_actuator"]["muscle_force_max_N"] for r in rows])
+    narrow = [r["peak_uncontrolled_m_per_s2"] for r in out[0.1]["uncertainty"]["vertices"]]
+    wide = [r["peak_uncontrolled_m_per_s2"] for r in out[0.2]["uncertainty"]["vertices"]]
+    assert max(wide) < min(narrow)  # every wide vertex further from resonance than every narrow one
+    assert out[0.2]["uncertainty"]["peak_range_uncontrolled_m_per_s2"][0] < \
+        out[0.1]["uncertainty"]["peak_range_uncontrolled_m_per_s2"][0]
+    assert sum("vertex 2 of 2 of the declared uncertainty (prestress 360 kN)" in s for s in said) == 1
+
+    # a goal the model meets and the worst vertex does not fails the case, naming the vertex
+    s = out[0.1]  # the controller, tuned at the model's f1, does worse on the softer bridge
+    pc, worst = s["runs"]["controlled"]["peak_acceleration_m_per_s2"], s["uncertainty"]["peak_range_controlled_m_per_s2"][1]
+    assert worst > pc
+    v = study_verdict([s], CodeOptions(), (pc + worst) / 2)
+    c = v.cases[0]
+    assert c.meets_goal is False and c.worst_peak_controlled_m_per_s2 == worst
+    assert f"controlled peak {worst:.2f} m/s² (model {pc:.2f}; {s['uncertainty']['worst_vertex']})" in v.message()
+    assert v.to_json()["judged_on"].startswith("the worst of the model and every vertex")
+    html = verdict_section(v)[1]
+    ru, rc = s["uncertainty"]["peak_range_uncontrolled_m_per_s2"], s["uncertainty"]["peak_range_controlled_m_per_s2"]
+    assert f"<td>{ru[0]:.2f}–{ru[1]:.2f} → {rc[0]:.2f}–{rc[1]:.2f}</td>" in html and "prestress 270–330 kN" in html
+    assert study_verdict([s], CodeOptions(), worst).cases[0].meets_goal  # a limit is met at equality
+
+
 def test_the_report_check_finds_what_is_broken(tmp_path):
     bad = ("<figure><img alt='x' src='data:image/png;base64,AAAA'></figure><img alt='y' src='gone.png'>"
            "<a href='missing.html'>m</a><a href='https://example.org'>e</a>")

@@ -41,6 +41,9 @@ def register(sub) -> None:
     p.add_argument("--no-noise", action="store_true", help="switch the accelerometer noise off")
     p.add_argument("--backend", choices=("c", "python"), default="c", help="compiled loop (default) or the Python reference")
     p.add_argument("--no-figures", action="store_true", help="write no figures (the JSON results only; faster)")
+    p.add_argument("--nominal-only", action="store_true",
+                   help="simulate the model only, not also every vertex of the bridge's declared uncertainty "
+                        "([tuning] prestress, bearing stiffness, mass ranges; the verdict is then the model's)")
     add_common(p)
     p.set_defaults(run=run)
 
@@ -111,7 +114,8 @@ def run(args) -> int:
         task = prog.add_task("compiling the closed loop", total=None)
         summaries = write_simulations(problem, folder, cases, choice, where, backend=args.backend,
                                       noise_rms_m_per_s2=0.0 if args.no_noise else None, figures=not args.no_figures,
-                                      progress=lambda s: prog.update(task, description=s))
+                                      progress=lambda s: prog.update(task, description=s),
+                                      uncertainty=not args.nominal_only)
     from ribbonopt.cli.verdict_out import print_verdict, verdict_status
     from ribbonopt.simulate.verdict import study_verdict
 

@@ -11,22 +11,25 @@ def print_verdict(con, v) -> None:
     """One row per load case: limit, peaks, the code's classes, the goal and the actuator."""
     from rich.table import Table
 
+    from ribbonopt.report.verdict_section import peak_range_text
     from ribbonopt.simulate.design_codes import CODE_TITLES
 
     g = v.goal
     t = Table(title=f"verdict: {CODE_TITLES.get(v.design_code, v.design_code)}; goal {g.name}, "
                     f"{'≤' if g.inclusive else '<'} {g.limit_m_per_s2:g} m/s²")
-    for c in ("case", "limit", "peak uncontrolled", "peak controlled", "class", "comfort goal", "actuator", "verdict"):
+    for c in ("case", "limit", "peak uncontrolled", "peak controlled", "range over the uncertainty", "class",
+              "comfort goal", "actuator", "verdict"):
         t.add_column(c, justify="left" if c in ("case", "actuator") else "right")
     for c in v.cases:
-        rng = c.peak_range_controlled_m_per_s2
         t.add_row(c.case, f"{c.limit_m_per_s2:g} m/s²", f"{c.peak_uncontrolled_m_per_s2:.3f} m/s²",
-                  f"{c.peak_controlled_m_per_s2:.3f} m/s²" + (f" ({rng[0]:.2f}–{rng[1]:.2f})" if rng else ""),
+                  f"{c.peak_controlled_m_per_s2:.3f} m/s²", peak_range_text(c, "none declared"),
                   f"{c.class_uncontrolled} → {c.class_controlled}",
                   "not judged" if c.meets_goal is None else ("meets" if c.meets_goal else "fails"),
                   "within its limits" if c.actuator.within else "; ".join(c.actuator.exceeded()),
                   "[green]pass[/green]" if c.passes else "[red]FAIL[/red]")
     con.print(t)
+    con.print(f"uncertainty: {v.uncertainty_text}" + ("; judged on the worst of the model and every vertex"
+                                                     if v.uncertainty else ""))
 
 
 def verdict_status(v) -> int:

@@ -6,13 +6,17 @@ from ribbonopt.report.html import esc, table
 from ribbonopt.simulate.design_codes import CODE_TITLES
 from ribbonopt.simulate.verdict import CaseVerdict, Verdict
 
-__all__ = ["verdict_section", "VERDICT_HEADING"]
+__all__ = ["verdict_section", "VERDICT_HEADING", "peak_range_text"]
 
 VERDICT_HEADING = "Verdict: is the bridge comfortable?"
 
 
-def _peak(value: float, rng) -> str:
-    return f"{value:.2f}" if rng is None else f"{value:.2f} ({rng[0]:.2f}–{rng[1]:.2f})"
+def peak_range_text(c: CaseVerdict, none: str = "no declared uncertainty") -> str:
+    """'4.10–5.02 → 1.21–1.60' (uncontrolled → controlled, m/s²), or ``none``."""
+    ru, rc = c.peak_range_uncontrolled_m_per_s2, c.peak_range_controlled_m_per_s2
+    if ru is None or rc is None:
+        return none
+    return f"{ru[0]:.2f}–{ru[1]:.2f} → {rc[0]:.2f}–{rc[1]:.2f}"
 
 
 def _comfort(c: CaseVerdict) -> str:
@@ -32,8 +36,8 @@ def _actuator(c: CaseVerdict) -> list[str]:
             "within" if a.within else "EXCEEDED"]
 
 
-def verdict_section(v: Verdict, *, uncertainty: str = "") -> tuple[str, str]:
-    """(heading, HTML) of the verdict table; ``uncertainty`` says what the peak ranges cover."""
+def verdict_section(v: Verdict) -> tuple[str, str]:
+    """(heading, HTML) of the verdict table."""
     g = v.goal
     head = (f"<p>Design code <code>{esc(v.design_code)}</code>: {esc(CODE_TITLES.get(v.design_code, v.design_code))}. "
             f"Goal: a controlled peak midspan acceleration {'at or below' if g.inclusive else 'below'} "
@@ -46,16 +50,19 @@ def verdict_section(v: Verdict, *, uncertainty: str = "") -> tuple[str, str]:
                    + esc("; ".join(f"{k}: {', '.join(w)}" for k, w in fails.items())) + ".</p>")
     else:
         verdict = (f"<p class='ok'><b>Met</b> in all {len(v.cases)} cases, the actuator within its limits.</p>")
-    rows = [[c.case, f"{c.limit_m_per_s2:g}" if c.judged else "–", _peak(c.peak_uncontrolled_m_per_s2, c.peak_range_uncontrolled_m_per_s2),
-             _peak(c.peak_controlled_m_per_s2, c.peak_range_controlled_m_per_s2),
+    rows = [[c.case, f"{c.limit_m_per_s2:g}" if c.judged else "–", f"{c.peak_uncontrolled_m_per_s2:.2f}",
+             f"{c.peak_controlled_m_per_s2:.2f}", peak_range_text(c),
              f"{c.class_uncontrolled} → {c.class_controlled}", _comfort(c), *_actuator(c),
              "pass" if c.passes else "FAIL"] for c in v.cases]
     ranged = any(c.peak_range_controlled_m_per_s2 for c in v.cases)
-    note = ("<p>Peaks in m/s² at midspan" + (f"; in brackets their range over {esc(uncertainty)}" if ranged else
-                                               "; the nominal model only (no declared uncertainty was simulated)")
+    note = ("<p>Peaks in m/s² at midspan, of the model as fitted; "
+            + (f"their range over the declared uncertainty, uncontrolled → controlled: the model and every vertex of "
+               f"{esc(v.uncertainty_text)}. The comfort goal, the classes and the actuator are judged on the worst "
+               "of them" if ranged else f"{esc(v.uncertainty_text)}: the model only")
             + ". Muscle force in N (lowest–highest of the limit at full pressure), pressure in bar gauge, "
               "contraction in % of the nominal length (the stroke the muscle allows); ✗ marks a limit exceeded. "
               "The free decay is the paper's 10 mm test, not a code load: only its actuator is judged.</p>")
     return VERDICT_HEADING, head + verdict + table(
-        ["load case", "limit (m/s²)", "peak uncontrolled", "peak controlled", "class", "comfort goal",
+        ["load case", "limit (m/s²)", "peak uncontrolled", "peak controlled", "peak range over the uncertainty",
+         "class", "comfort goal",
          "muscle force (N)", "pressure (bar)", "contraction (%)", "actuator", "verdict"], rows) + note

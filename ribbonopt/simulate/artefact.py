@@ -45,6 +45,21 @@ _CASE_BODY = {
     "reduction_peak_percent": NUMBER, "reduction_rms_percent": NUMBER,
     "reduction_peak_by_sensor_percent": open_object("per sensor, by its name", NUMBER),
     "reduction_peak_over_sensors_percent": {**NUMBER, "description": "of the largest peak of any sensor"},
+    "uncertainty": {
+        "type": "object", "description": "the case at every vertex of the bridge's declared uncertainty "
+                                         "(ribbonopt/simulate/uncertainty.py): peaks, their range over the model "
+                                         "and the vertices, the controlled muscles' envelope",
+        "required": ["covers", "vertices", "not_simulated"],
+        "properties": {
+            "covers": {**STRING, "description": "the declared intervals simulated, in words ('' : none)"},
+            "vertices": {"type": "array", "items": open_object("one vertex: its parameters, f1 and peaks")},
+            "peak_range_uncontrolled_m_per_s2": NUMBERS, "peak_range_controlled_m_per_s2": NUMBERS,
+            "worst_vertex": {"type": ["string", "null"]},
+            "controlled_actuator_envelope": open_object("the muscles' extremes over the model and every vertex"),
+            "within_model_range": {"type": "boolean"},
+            "not_simulated": {"type": "array", "items": STRING,
+                              "description": "declared uncertainty left to the tuner's linear certificates"}},
+        "additionalProperties": False},
 }
 _REQUIRED = ["problem", "controller", "case", "load", "runs"]
 

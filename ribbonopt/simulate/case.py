@@ -88,6 +88,7 @@ class Simulator:
                 backend = "python"
         self.problem, self.choice, self.backend = problem, choice, backend
         self.noise_rms, self.seed = noise_rms_m_per_s2, seed
+        self.variant = None  # the bridge as modelled (at_variant: a PlantVariant of its parameters)
         self.model = analyse_model(problem, PedestrianScenario("empty"))
         self.Ts = problem.muscle.control.sample_time_s
         self.plant = bridge_plant(problem, self.model.chain, self.model.C, self.model.p, self.model.op.q)
@@ -98,6 +99,20 @@ class Simulator:
         self.packages = {k: e.files for k, e in exports.items()}
         self._loops: dict[tuple, CompiledLoop] = {}
         self._plants: dict[bytes, object] = {}
+
+    def at_variant(self, variant) -> "Simulator":
+        """The same controllers on the bridge at ``variant`` (a
+        :class:`~ribbonopt.control.plant_variants.PlantVariant`): its equilibrium, sag,
+        modes and damping matrix solved afresh at the variant's parameters, the loads
+        placed on it as on the model (a resonant pacing follows its f1)."""
+        other = Simulator.__new__(Simulator)
+        other.__dict__.update(self.__dict__)
+        other.variant = variant
+        other.model = analyse_model(self.problem, PedestrianScenario("empty"), chain=self.model.chain,
+                                    p=variant.parameters(self.problem.bridge))
+        other.plant = bridge_plant(self.problem, other.model.chain, other.model.C, other.model.p, other.model.op.q)
+        other._loops, other._plants = {}, {}
+        return other
 
     def loop(self, label: str, plant=None) -> CompiledLoop:
         plant = plant or self.plant

@@ -14,6 +14,11 @@ class is a half-open band (HiVoSS CL2 is 0.5 ≤ a < 1.0 m/s²), so a class goal
 peak below its upper end; a limit in m/s² (the UK a_lim, EN 1990's 0.7 m/s², a number
 given by the user) is met at equality.
 
+When the problem declares the bridge's parameters as intervals, each case was also
+simulated at the box's vertices (:mod:`ribbonopt.simulate.uncertainty`): the peaks are
+then ranges over the model and the vertices, the goal is held to the worst of them (the
+largest controlled peak) and the actuator to the muscles' extremes over all of them.
+
 The free decay is no load of any code (a 10 mm initial deflection, the paper's test):
 its comfort is not judged, its actuator is.
 """
@@ -132,15 +137,22 @@ class CaseVerdict:
     limit_m_per_s2: float
     peak_uncontrolled_m_per_s2: float
     peak_controlled_m_per_s2: float
-    class_uncontrolled: str  # the design code's class
+    class_uncontrolled: str  # the design code's class (of the worst peak, when ranged)
     class_controlled: str
     meets_goal: bool | None  # None: not judged
     meets_goal_uncontrolled: bool | None
     actuator: ActuatorCheck
     within_model_range: bool
-    #: (low, high) of each peak over the declared uncertainty's corners, when simulated
+    #: (low, high) of each peak over the model and the declared uncertainty's vertices, when simulated
     peak_range_uncontrolled_m_per_s2: tuple[float, float] | None = None
     peak_range_controlled_m_per_s2: tuple[float, float] | None = None
+    worst_vertex: str | None = None  # the vertex with the largest controlled peak
+
+    @property
+    def worst_peak_controlled_m_per_s2(self) -> float:
+        """What the goal is held to: the largest controlled peak over the model and the vertices."""
+        r = self.peak_range_controlled_m_per_s2
+        return self.peak_controlled_m_per_s2 if r is None else max(self.peak_controlled_m_per_s2, r[1])
 
     @property
     def passes(self) -> bool:
@@ -150,7 +162,10 @@ class CaseVerdict:
         out = []
         if self.meets_goal is False:
             limit = f"{goal.limit_m_per_s2:g} m/s²"
-            out.append(f"controlled peak {self.peak_controlled_m_per_s2:.2f} m/s² "
+            worst = self.worst_peak_controlled_m_per_s2
+            at = (f" (model {self.peak_controlled_m_per_s2:.2f}; {self.worst_vertex})"
+                  if worst > self.peak_controlled_m_per_s2 and self.worst_vertex else "")
+            out.append(f"controlled peak {worst:.2f} m/s²{at} "
                        f"{'above' if goal.inclusive else 'not below'} {limit}"
                        + (f" ({goal.name})" if goal.name != limit else ""))
         return out + self.actuator.exceeded()
@@ -167,6 +182,19 @@ class Verdict:
     design_code: str
     goal: ComfortGoal
     cases: tuple[CaseVerdict, ...]
+    #: what the peak ranges cover, in words; "" when no uncertainty of the bridge was simulated
+    uncertainty: str = ""
+    #: declared uncertainty not simulated (the loop's; the tuner certifies it on the linear loop)
+    not_simulated: tuple[str, ...] = ()
+
+    @property
+    def uncertainty_text(self) -> str:
+        """What the ranges cover, or that nothing was declared: said, never left blank."""
+        rest = (f"; declared and not simulated (the tuner's linear certificates cover them): "
+                f"{', '.join(self.not_simulated)}" if self.not_simulated else "")
+        if self.uncertainty:
+            return self.uncertainty + rest
+        return ("no declared uncertainty of the bridge" + rest) if self.not_simulated else "no declared uncertainty"
 
     @property
     def passes(self) -> bool:
@@ -182,7 +210,9 @@ class Verdict:
 
     def to_json(self) -> dict:
         return {"design_code": self.design_code, "goal": asdict(self.goal), "passes": self.passes,
-                "failures": self.failures(), "cases": [c.to_json() for c in self.cases]}
+                "failures": self.failures(), "uncertainty": self.uncertainty_text,
+                "judged_on": "the worst of the model and every vertex of the declared uncertainty" if self.uncertainty
+                else "the model", "cases": [c.to_json() for c in self.cases]}
 
 
 def _kind(summary: dict) -> str:
@@ -197,20 +227,28 @@ def study_verdict(summaries: list[dict], code: CodeOptions, goal: str | float | 
     ``simulation/summary.json``'s cases) under ``code`` and ``goal``."""
     g = comfort_goal(code, goal)
     rows = []
+    covers, left = "", ()
     for s in summaries:
         u, c = s["runs"]["uncontrolled"], s["runs"]["controlled"]
+        unc = s.get("uncertainty") or {}
+        covers, left = covers or str(unc.get("covers") or ""), left or tuple(unc.get("not_simulated") or ())
         kind = _kind(s)
         judged = kind not in _UNJUDGED
         pu, pc = float(u["peak_acceleration_m_per_s2"]), float(c["peak_acceleration_m_per_s2"])
+        ru, rc = _range(unc, "uncontrolled"), _range(unc, "controlled")
+        # the goal and the classes on the worst of the model and the vertices
+        wu, wc = max(pu, ru[1]) if ru else pu, max(pc, rc[1]) if rc else pc
         label = s["case"]["name"] or kind if isinstance(s["case"], dict) else str(s["case"])
         rows.append(CaseVerdict(
-            label, kind, judged, g.limit_m_per_s2, pu, pc, verdict(code, pu)["class"], verdict(code, pc)["class"],
-            g.met_by(pc) if judged else None, g.met_by(pu) if judged else None, actuator_check(c),
-            bool(u.get("within_model_range", True) and c.get("within_model_range", True)),
-            _range(s, "uncontrolled"), _range(s, "controlled")))
-    return Verdict(code.code, g, tuple(rows))
+            label, kind, judged, g.limit_m_per_s2, pu, pc, verdict(code, wu)["class"], verdict(code, wc)["class"],
+            g.met_by(wc) if judged else None, g.met_by(wu) if judged else None,
+            actuator_check({**c, **(unc.get("controlled_actuator_envelope") or {})}),
+            bool(u.get("within_model_range", True) and c.get("within_model_range", True)
+                 and unc.get("within_model_range", True)),
+            ru, rc, unc.get("worst_vertex")))
+    return Verdict(code.code, g, tuple(rows), covers, left)
 
 
-def _range(summary: dict, run: str):
-    r = (summary.get("uncertainty") or {}).get(f"peak_range_{run}_m_per_s2")
+def _range(unc: dict, run: str):
+    r = unc.get(f"peak_range_{run}_m_per_s2")
     return None if r is None else (float(r[0]), float(r[1]))

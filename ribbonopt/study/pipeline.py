@@ -221,7 +221,9 @@ def run_study(problem_path: str, results_base: str = "results", *, decay_files=(
 
         path = dfolder / TUNING_FILE
         choice, _ = load_verified_controller(design, path)
-        write_simulations(design, dfolder, load_cases(design), choice, f"tuning {path}", figures=figures)
+        # each case also at every vertex of the declared uncertainty of the bridge (a line per vertex)
+        write_simulations(design, dfolder, load_cases(design), choice, f"tuning {path}", figures=figures,
+                          progress=lambda s: say("simulate", f"running: {s}"))
 
     def do_tune():
         if design is not problem:  # the report shows the fitted model's modes
