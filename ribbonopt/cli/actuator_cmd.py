@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ribbonopt.cli.common import add_common, add_verbose, console, emit_json, number_in, results_dir, problem_results, results_path
+from ribbonopt.cli.common import add_common, add_figure_format, add_verbose, console, emit_json, number_in, results_dir, problem_results, results_path
 
 __all__ = ["register"]
 
@@ -24,10 +24,12 @@ def register(sub) -> None:
     f.add_argument("--model", choices=_families(), default="sarosi")
     f.add_argument("--nominal-length-m", type=number_in(0, 10, lo_open=True), default=None,
                    help="needed when the CSV gives length_m")
+    add_figure_format(f)
     add_common(f)
     f.set_defaults(run=run_fit)
     r = verbs.add_parser("response", help="force-loop frequency and step response for a problem's muscles")
     r.add_argument("problem")
+    add_figure_format(r)
     add_common(r)
     r.set_defaults(run=run_response)
     s = verbs.add_parser("synth", help="write a seeded synthetic multi-pressure dataset from the published map")
@@ -54,7 +56,7 @@ def run_fit(args) -> int:
                     **fit.to_json()})
     fig = fit_figure(data, fit)
     write_json(out / f"fit_{args.model}.json", js)
-    save_figure(out / f"fit_{args.model}.png", fig)
+    save_figure(out / f"fit_{args.model}.png", fig, fmt=args.figure_format)
     if args.json:
         emit_json(js)
         return 0
@@ -91,7 +93,7 @@ def run_response(args) -> int:
 
     problem = load_problem(args.problem)
     with console().status("simulating the force loop …"):
-        js = write_force_loop_response(problem, problem_results(args, problem))
+        js = write_force_loop_response(problem, problem_results(args, problem), figures=args.figure_format)
     out = problem_results(args, problem) / "actuator"
     if args.json:
         emit_json(js)

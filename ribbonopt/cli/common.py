@@ -30,6 +30,20 @@ def add_common(p) -> None:
                    help="folder under which results/<problem>/ is written (default: results)")
 
 
+def add_figure_format(p) -> None:
+    """``--figure-format``, on every command that draws figures (:func:`figures_arg` reads it)."""
+    from ribbonopt.io.atomic import FIGURE_FORMATS
+
+    p.add_argument("--figure-format", choices=FIGURE_FORMATS, default="png",
+                   help="the figures' format: png (default), svg (vector; both embedded in the reports) or pdf "
+                        "(vector, for print; the reports link the files)")
+
+
+def figures_arg(args):
+    """What a stage's ``figures`` takes: False under ``--no-figures``, else the ``--figure-format``."""
+    return False if getattr(args, "no_figures", False) else args.figure_format
+
+
 def results_path(args, problem_name: str) -> Path:
     """results/<problem> as a path, checked but not created (a stage creates what it writes,
     so a stage that fails on its input leaves no empty folder)."""

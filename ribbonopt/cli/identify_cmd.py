@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from ribbonopt.cli.common import add_common, console, emit_json, number_in, problem_results, results_path, progress_console, progress_off
+from ribbonopt.cli.common import add_figure_format, figures_arg, add_common, console, emit_json, number_in, problem_results, results_path, progress_console, progress_off
 
 __all__ = ["register"]
 
@@ -43,6 +43,7 @@ def register(sub) -> None:
                    help="the modes to identify, like 1,2,3 or 1-3: the measured frequencies fitted and the model modes "
                         "whose damping is written (default: [identification] modes, else all)")
     p.add_argument("--no-figures", action="store_true", help="write no figures (the JSON results only; faster)")
+    add_figure_format(p)
     p.add_argument("--synthetic-decay", metavar="OUT.csv",
                    help="instead: write a synthetic free-decay record of the problem's model (60 s, 3 channels) and stop")
     p.add_argument("--snr", type=number_in(-20, 200), default=30.0, help="signal-to-noise ratio (dB) of --synthetic-decay")
@@ -69,7 +70,7 @@ def run(args) -> int:
     with Progress(SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(), console=progress_console(),
                   transient=True, disable=progress_off(args)) as prog:
         task = prog.add_task("identification", total=None)
-        res = write_identification(problem, folder, args.decay, figures=not args.no_figures,
+        res = write_identification(problem, folder, args.decay, figures=figures_arg(args),
                                    progress=lambda s: prog.update(task, description=s), configuration=args.configuration,
                                    channel=args.channel, band_hz=args.band, method=args.method, units=args.units,
                                    resample=args.resample, modes=modes, kind=args.kind)

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from ribbonopt.cli.common import add_common, console, emit_json, problem_results, results_path
+from ribbonopt.cli.common import add_common, add_figure_format, console, emit_json, problem_results, results_path
 
 __all__ = ["register", "run"]
 
@@ -11,6 +11,7 @@ def register(sub) -> None:
     p = sub.add_parser("model", help="build the plate-chain model: sag, modes, actuator participation")
     p.add_argument("problem", help="problem file (TOML)")
     p.add_argument("--scenario", help="pedestrian scenario by name (default: the first one)")
+    add_figure_format(p)
     add_common(p)
     p.set_defaults(run=run)
 
@@ -21,15 +22,15 @@ def run(args) -> int:
 
     problem = load_problem(args.problem)
     out = problem_results(args, problem)
-    res = write_model(problem, out, args.scenario)
+    res = write_model(problem, out, args.scenario, figures=args.figure_format)
     if args.json:
         emit_json(res.to_json())
     else:
-        _print_table(res, out)
+        _print_table(res, out, args.figure_format)
     return 0
 
 
-def _print_table(res, out) -> None:
+def _print_table(res, out, fmt: str) -> None:
     from rich.table import Table
 
     cmp = res.comparison()
@@ -59,4 +60,4 @@ def _print_table(res, out) -> None:
     c.print(t)
     c.print(f"midspan sag {res.op.midspan_sag_m:.4f} m, horizontal force {res.op.horizontal_force_N / 1e3:.1f} kN, "
             f"chain shortening {1e3 * res.op.shortening_m:.2f} mm")
-    c.print(f"wrote {out / 'model.json'} and {out / 'mode_shapes.png'}")
+    c.print(f"wrote {out / 'model.json'} and {out / f'mode_shapes.{fmt}'}")

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ribbonopt.cli.common import add_common, console, emit_json, problem_results, results_path, progress_console, progress_off
+from ribbonopt.cli.common import add_figure_format, figures_arg, add_common, console, emit_json, problem_results, results_path, progress_console, progress_off
 
 __all__ = ["register", "resolve_controller"]
 
@@ -41,6 +41,7 @@ def register(sub) -> None:
     p.add_argument("--no-noise", action="store_true", help="switch the accelerometer noise off")
     p.add_argument("--backend", choices=("c", "python"), default="c", help="compiled loop (default) or the Python reference")
     p.add_argument("--no-figures", action="store_true", help="write no figures (the JSON results only; faster)")
+    add_figure_format(p)
     p.add_argument("--nominal-only", action="store_true",
                    help="simulate the model only, not also every vertex of the bridge's declared uncertainty "
                         "([tuning] prestress, bearing stiffness, mass ranges; the verdict is then the model's)")
@@ -113,7 +114,7 @@ def run(args) -> int:
                   transient=True, disable=progress_off(args)) as prog:
         task = prog.add_task("compiling the closed loop", total=None)
         summaries = write_simulations(problem, folder, cases, choice, where, backend=args.backend,
-                                      noise_rms_m_per_s2=0.0 if args.no_noise else None, figures=not args.no_figures,
+                                      noise_rms_m_per_s2=0.0 if args.no_noise else None, figures=figures_arg(args),
                                       progress=lambda s: prog.update(task, description=s),
                                       uncertainty=not args.nominal_only)
     from ribbonopt.cli.verdict_out import print_verdict, verdict_status

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from ribbonopt.cli.common import add_common, console, emit_json
+from ribbonopt.cli.common import add_figure_format, figures_arg, add_common, console, emit_json
 
 __all__ = ["register"]
 
@@ -15,6 +15,7 @@ def register(sub) -> None:
                         "name)")
     p.add_argument("--no-figures", action="store_true",
                    help="write no figures (the JSON results and a report without them; faster)")
+    add_figure_format(p)
     p.add_argument("--force", action="store_true", help="recompute every stage, cached or not")
     add_common(p)
     p.set_defaults(run=run)
@@ -49,7 +50,7 @@ def run(args) -> int:
 
     try:
         res = run_study(args.problem, args.results, decay_files=args.decay, force=args.force, progress=progress,
-                        figures=not args.no_figures)
+                        figures=figures_arg(args))
     finally:
         if status.get("ctx") is not None:
             status["ctx"].__exit__(*sys.exc_info())

@@ -5,7 +5,7 @@ from __future__ import annotations
 import hashlib
 import json
 
-from ribbonopt.cli.common import add_common, console, emit_json, number_in, problem_results, results_dir, progress_console, progress_off
+from ribbonopt.cli.common import add_common, add_figure_format, console, emit_json, number_in, problem_results, results_dir, progress_console, progress_off
 
 __all__ = ["register", "readable_header", "display_value"]
 
@@ -39,6 +39,7 @@ def register(sub) -> None:
     p.add_argument("--name", help="sweep folder name (default: a hash of the overrides)")
     p.add_argument("--resume", action="store_true",
                    help="keep the cases that succeeded in the folder's rows.jsonl and run only the rest")
+    add_figure_format(p)
     add_common(p)
     p.set_defaults(run=run)
 
@@ -117,7 +118,7 @@ def run(args) -> int:
         return 130
     fig = _figure(res)
     if fig is not None:
-        save_figure(out / "sweep.png", fig)
+        save_figure(out / "sweep.png", fig, fmt=args.figure_format)
     if args.json:
         emit_json({"folder": str(out), **res.to_json()})
         return _failed(res)

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from ribbonopt.cli.common import add_common, console, emit_json, stage_line, problem_results, results_path, progress_console, progress_off
+from ribbonopt.cli.common import add_figure_format, figures_arg, add_common, console, emit_json, stage_line, problem_results, results_path, progress_console, progress_off
 
 __all__ = ["register"]
 
@@ -12,6 +12,7 @@ def register(sub) -> None:
     p.add_argument("problem")
     p.add_argument("--no-certify", action="store_true", help="skip held-out verification and the LMI certificate")
     p.add_argument("--no-figures", action="store_true", help="write no figures (the JSON results only; faster)")
+    add_figure_format(p)
     add_common(p)
     p.set_defaults(run=run)
 
@@ -31,7 +32,7 @@ def run(args) -> int:
 
     problem = load_problem(args.problem)
     con = console()
-    figures, certify = not args.no_figures, not args.no_certify
+    figures, certify = figures_arg(args), not args.no_certify
     plan = tuning_plan(problem, figures=figures, certify=certify)
     counter = StageCounter(plan, tuning_weights(problem, plan))
     t0 = time.perf_counter()

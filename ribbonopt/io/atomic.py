@@ -8,7 +8,13 @@ import os
 import tempfile
 from pathlib import Path
 
-__all__ = ["OutputError", "write_bytes", "write_text", "write_json", "save_figure", "close_figure", "json_safe", "jsonable"]
+__all__ = ["OutputError", "write_bytes", "write_text", "write_json", "save_figure", "close_figure", "json_safe", "jsonable",
+           "FIGURE_FORMATS", "figure_format", "figure_file", "render_figure"]
+
+#: The formats a stage draws its figures in (``--figure-format``): PNG (the default, what
+#: the reports embed), SVG (vector, embedded in the reports as an image) and PDF (vector,
+#: for print and LaTeX; the reports link it, browsers embed a PDF poorly).
+FIGURE_FORMATS = ("png", "svg", "pdf")
 
 
 class OutputError(OSError):
@@ -93,8 +99,41 @@ def close_figure(fig) -> None:
         plt.close(fig)
 
 
-def save_figure(path: str | Path, fig, dpi: int = 120) -> Path:
+def figure_format(figures) -> str | None:
+    """A stage's ``figures`` argument as a format: None for no figures (False, None),
+    png for True, else one of :data:`FIGURE_FORMATS`."""
+    if figures is True:
+        return "png"
+    if not figures:
+        return None
+    if figures not in FIGURE_FORMATS:
+        raise ValueError(f"figure format {figures!r}; allowed: {', '.join(FIGURE_FORMATS)}")
+    return str(figures)
+
+
+def figure_file(path: str | Path, fmt: str | None) -> Path:
+    """``path`` (a figure's name, e.g. ``mode_shapes.png``) in format ``fmt`` (None: as named)."""
+    path = Path(path)
+    return path if fmt is None else path.with_suffix("." + fmt)
+
+
+#: no creation date in a vector figure, so that drawing it again writes the same bytes
+_NO_DATE = {"svg": {"Date": None}, "pdf": {"CreationDate": None}}
+
+
+def render_figure(fig, fmt: str, dpi: int = 120) -> bytes:
+    """``fig`` as the bytes of a ``fmt`` file; drawing the same figure again gives the same
+    bytes (no date; SVG element ids from a fixed salt, not random)."""
+    from matplotlib import rc_context
+
     buf = io.BytesIO()
-    fig.savefig(buf, format=Path(path).suffix.lstrip(".") or "png", dpi=dpi, bbox_inches="tight")
+    with rc_context({"svg.hashsalt": "ribbonopt"}):
+        fig.savefig(buf, format=fmt, dpi=dpi, bbox_inches="tight", **({"metadata": _NO_DATE[fmt]} if fmt in _NO_DATE else {}))
     close_figure(fig)  # a pyplot figure is written once; keeping it open only holds memory
-    return write_bytes(path, buf.getvalue())
+    return buf.getvalue()
+
+
+def save_figure(path: str | Path, fig, dpi: int = 120, fmt: str | None = None) -> Path:
+    """Write ``fig`` to ``path``, in ``fmt`` when given (the suffix replaced), else in its suffix's format."""
+    path = figure_file(path, fmt)
+    return write_bytes(path, render_figure(fig, path.suffix.lstrip(".") or "png", dpi))

@@ -1,10 +1,11 @@
-"""The design report of a study: one self-contained HTML from the files under
-``results/<problem>/`` (the figures embedded), readable without running anything."""
+"""The design report of a study: one HTML from the files under ``results/<problem>/``,
+readable without running anything: PNG and SVG figures embedded (self-contained), PDF
+figures linked to their files beside it (browsers embed a PDF poorly)."""
 
 from __future__ import annotations
 
-import base64
 import json
+import os
 from pathlib import Path
 
 from ribbonopt.actuator.artefact import read_force_loop_response
@@ -13,18 +14,28 @@ from ribbonopt.control.margins import describe_instability_margins, describe_tol
 from ribbonopt.control.tuned_controller import read_tuned_controller
 from ribbonopt.identify.artefact import read_identification_record
 from ribbonopt.model.artefact import read_model_record
-from ribbonopt.report.html import esc, page, table
+from ribbonopt.report.html import embedded_figure, esc, linked_figure, page, table
 from ribbonopt.simulate.artefact import read_simulation_summary
 
 __all__ = ["design_report"]
 
 
-def _img(path: Path, caption: str) -> str:
-    if not path.exists():
-        return ""
-    data = base64.b64encode(path.read_bytes()).decode()
-    return (f'<figure><img alt="{esc(caption)}" src="data:image/png;base64,{data}">'
-            f"<figcaption>{esc(caption)}</figcaption></figure>")
+class _Figures:
+    """A stage's figure (named as its PNG) in the format the study drew it in: embedded,
+    or for a PDF linked relative to the report's folder; nothing when it was not drawn."""
+
+    def __init__(self, fmt: str, report_folder: Path):
+        self.fmt, self.base = fmt, Path(report_folder)
+
+    def __call__(self, path: Path, caption: str) -> str:
+        from ribbonopt.io.atomic import figure_file
+
+        f = figure_file(path, self.fmt)
+        if not f.exists():
+            return ""
+        if self.fmt == "pdf":
+            return linked_figure(Path(os.path.relpath(f, self.base)).as_posix(), caption)
+        return embedded_figure(f.read_bytes(), self.fmt, caption)
 
 
 def _doc(record) -> dict:
@@ -39,13 +50,15 @@ def _js(path: Path) -> dict:
         return {}
 
 
-def design_report(problem, folder: Path, *, study_folder: Path | None = None) -> str:
+def design_report(problem, folder: Path, *, study_folder: Path | None = None, figure_format: str = "png") -> str:
     """The report of ``problem``'s results in ``folder``; a study that identified the bridge
     passes its own folder as ``study_folder`` (the identification and the model as first
     built are there; ``folder`` holds the design's: the fitted model, tuning, simulations,
-    package)."""
+    package). The report is written to ``study_folder`` (else ``folder``): a PDF figure's
+    link is relative to it. ``figure_format``: the format the stages drew their figures in."""
     folder = Path(folder)
     home = Path(study_folder) if study_folder is not None else folder
+    _img = _Figures(figure_format, home)
     secs = []
     m = _doc(read_model_record(folder, missing_ok=True)) or _doc(read_model_record(home, missing_ok=True))
     b = problem.bridge
@@ -58,8 +71,7 @@ def design_report(problem, folder: Path, *, study_folder: Path | None = None) ->
                 [[i + 1, t, f"{f:.3f}", f"{mm:.0f}", f"{100 * z:.2f}"] for i, (f, t, mm, z) in
                  enumerate(zip(m.get("frequencies_hz", []), m.get("mode_types", []), m.get("modal_masses_kg", []),
                                m.get("damping_ratios", [])))])
-        + _img(folder / "mode_shapes.png" if (folder / "mode_shapes.png").exists() else home / "mode_shapes.png",
-               "mode shapes"))))
+        + (_img(folder / "mode_shapes.png", "mode shapes") or _img(home / "mode_shapes.png", "mode shapes")))))
     ident = _doc(read_identification_record(home, missing_ok=True))
     if ident:
         ff = ident.get("frequency_fit") or {}

@@ -1,13 +1,15 @@
-"""Self-contained HTML reports: figures embedded as base64 PNG, no external files."""
+"""Self-contained HTML reports: figures embedded as base64 PNG or SVG; a PDF figure is
+linked beside the report (browsers embed a PDF poorly)."""
 
 from __future__ import annotations
 
 import base64
 import html
-import io
 from datetime import datetime, timezone
 
-__all__ = ["figure_tag", "table", "page", "esc"]
+__all__ = ["figure_tag", "embedded_figure", "linked_figure", "table", "page", "esc"]
+
+_MIME = {"png": "image/png", "svg": "image/svg+xml"}
 
 _CSS = """
 body{font-family:system-ui,-apple-system,Segoe UI,Helvetica,Arial,sans-serif;max-width:1000px;margin:2em auto;
@@ -29,15 +31,30 @@ def esc(x) -> str:
     return html.escape(escape_hidden(x, keep="\n\t"))
 
 
-def figure_tag(fig, caption: str = "", dpi: int = 110) -> str:
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=dpi, bbox_inches="tight")
-    from ribbonopt.io.atomic import close_figure
+def figure_tag(fig, caption: str = "", dpi: int = 110, *, fmt: str = "png", href: str | None = None) -> str:
+    """``fig`` embedded (png, svg), or for a pdf a link to ``href``, the file beside the report."""
+    if fmt == "pdf":
+        if href is None:
+            raise ValueError("a PDF figure is linked: give its href")
+        return linked_figure(href, caption)
+    from ribbonopt.io.atomic import render_figure
 
-    close_figure(fig)  # a pyplot figure is written once; keeping it open only holds memory
-    data = base64.b64encode(buf.getvalue()).decode()
+    return embedded_figure(render_figure(fig, fmt, dpi), fmt, caption)
+
+
+def embedded_figure(data: bytes, fmt: str, caption: str = "") -> str:
+    """A figure's file (png or svg bytes) as an ``<img>`` in a ``<figure>`` with its caption."""
+    src = f"data:{_MIME[fmt]};base64,{base64.b64encode(data).decode()}"
     cap = f"<figcaption>{esc(caption)}</figcaption>" if caption else ""
-    return f'<figure><img alt="{esc(caption)}" src="data:image/png;base64,{data}">{cap}</figure>'
+    return f'<figure><img alt="{esc(caption)}" src="{src}">{cap}</figure>'
+
+
+def linked_figure(href: str, caption: str) -> str:
+    """A PDF figure: a link to its file (``href``, relative to the report) with its caption."""
+    from urllib.parse import quote
+
+    return (f'<figure><a href="{esc(quote(href))}">{esc(caption)} (PDF)</a>'
+            f"<figcaption>{esc(caption)}</figcaption></figure>")
 
 
 def table(header, rows) -> str:

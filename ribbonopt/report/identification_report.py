@@ -65,7 +65,14 @@ def _other(m) -> str:
     return f"{o['method']}: {o['frequency_hz']:.4f} / {100 * o['zeta']:.3f}"
 
 
-def _record_section(i, an, pr, figs) -> str:
+def _tag(figs: dict, name: str, caption: str, fmt: str) -> str:
+    """Figure ``name`` of ``figs`` in the report: embedded, or for a PDF a link to the file beside it."""
+    from ribbonopt.io.atomic import figure_file
+
+    return figure_tag(figs[name], caption, fmt=fmt, href=figure_file(name, fmt).name)
+
+
+def _record_section(i, an, pr, figs, fmt: str = "png") -> str:
     rec = an.record
     kind = _kind_words(an)
     method = {"decay": "decay analysis: per mode, channel and free stretch, the paper's log decrement and a damped-sine "
@@ -100,7 +107,7 @@ def _record_section(i, an, pr, figs) -> str:
                       "(shaded) and the fitted envelope.",
             "amplitude": "Frequency and damping in sliding six-period windows against amplitude; where they drift the "
                          "reported interval (shaded) is widened to cover the drift."}
-    figs_html = "".join(figure_tag(figs[f"record{i}_{k}.png"], f"Figure: {c}") for k, c in caps.items()
+    figs_html = "".join(_tag(figs, f"record{i}_{k}.png", f"Figure: {c}", fmt) for k, c in caps.items()
                         if f"record{i}_{k}.png" in figs)
     notes = "<p>Cleaning: " + esc("; ".join(rec.notes) or "nothing") + "</p>"
     return head + notes + tab + figs_html
@@ -165,9 +172,9 @@ def _parameter_rows(res) -> list[list]:
     return rows
 
 
-def identification_html(res, figs: dict, updated_toml: str | None = None) -> str:
+def identification_html(res, figs: dict, updated_toml: str | None = None, figure_format: str = "png") -> str:
     """The report; ``updated_toml``: the identified file's text as written (default: as if
-    beside the original)."""
+    beside the original); ``figure_format``: the figures' (png, svg embedded; pdf linked)."""
     p = res.problem
     secs = []
     if res.refused:
@@ -228,11 +235,11 @@ def identification_html(res, figs: dict, updated_toml: str | None = None) -> str
                      f"Solver: {fit.iterations} residual evaluations, {'converged' if fit.converged else 'NOT converged'}.</p>" +
                      table(["mode", "type", "measured (Hz)", "model start (Hz)", "posterior (Hz)", "written (Hz)",
                             "start (%)", "posterior (%)", "written (%)", "in fit"], mode_rows) +
-                     "".join(figure_tag(figs[k], c) for k, c in (("frequencies.png", "Figure: measured and model frequencies"),
+                     "".join(_tag(figs, k, c, figure_format) for k, c in (("frequencies.png", "Figure: measured and model frequencies"),
                                                                  ("correlation.png", "Figure: correlation of the fitted parameters"))
                              if k in figs)))
     for i, (an, pr) in enumerate(zip(res.analyses, res.pairings), start=1):
-        secs.append((f"Record {i}: modes found", _record_section(i, an, pr, figs)))
+        secs.append((f"Record {i}: modes found", _record_section(i, an, pr, figs, figure_format)))
     if res.analyses:
         secs.append(("Pairing with the model", _pairing_section(res)))
     if res.unpaired:
@@ -246,7 +253,7 @@ def identification_html(res, figs: dict, updated_toml: str | None = None) -> str
         secs.append(("Modal damping written into the problem file",
                      "<p>Per model mode, the inverse-variance mean over the records of the paired estimates.</p>" +
                      table(["model mode", "f (Hz)", "f 95 %", "ζ (%)", "ζ 95 % (%)", "records", "estimators"], comb) +
-                     (figure_tag(figs["damping_estimates.png"], "Figure: damping estimates per record and combined")
+                     (_tag(figs, "damping_estimates.png", "Figure: damping estimates per record and combined", figure_format)
                       if "damping_estimates.png" in figs else "")))
     if res.rejected_damping:
         rows = [[k, f"{100 * v['zeta']:.3f}", _ci(v["ci95"], 100, 3), v["why_not_written"]]

@@ -9,11 +9,11 @@ import numpy as np
 __all__ = ["write_force_loop_response"]
 
 
-def write_force_loop_response(problem, folder: Path, *, figures: bool = True) -> dict:
+def write_force_loop_response(problem, folder: Path, *, figures: bool | str = True) -> dict:
     """The force loop at the operating point (``response.json``'s content)."""
     from ribbonopt.actuator.force_control import (ForceController, force_loop_response, operating_force_N,
                                                   simulate_force_loop)
-    from ribbonopt.io.atomic import json_safe, save_figure, write_json
+    from ribbonopt.io.atomic import figure_format, json_safe, save_figure, write_json
     from ribbonopt.model.analysis import analyse_model
 
     ms = problem.muscle
@@ -34,10 +34,11 @@ def write_force_loop_response(problem, folder: Path, *, figures: bool = True) ->
           "mode_frequencies_hz": modes.tolist(), "phase_lag_at_modes_deg": lag.tolist(),
           "max_muscle_force_N": f_max, "step_overshoot_N": float(cases[0][2]["force_N"][:, 0].max() - (F0 + 200.0))}
     js = json_safe(js)  # a bandwidth above the analysed range is written as null
-    if figures:
+    fmt = figure_format(figures)
+    if fmt:
         from ribbonopt.report.actuator_figures import response_figure, step_figure
 
-        save_figure(out / "force_loop_frf.png", response_figure(resp, modes[:3]))
-        save_figure(out / "force_loop_steps.png", step_figure(t, cases))
+        save_figure(out / "force_loop_frf.png", response_figure(resp, modes[:3]), fmt=fmt)
+        save_figure(out / "force_loop_steps.png", step_figure(t, cases), fmt=fmt)
     write_json(out / "response.json", js)
     return js

@@ -13,25 +13,27 @@ from pathlib import Path
 __all__ = ["write_identification"]
 
 
-def write_identification(problem, folder: Path, records=(), *, figures: bool = True, progress=None, **options):
+def write_identification(problem, folder: Path, records=(), *, figures: bool | str = True, progress=None, **options):
     """:class:`~ribbonopt.identify.stage.IdentificationResult`; ``options`` go to
     :func:`ribbonopt.identify.stage.identify` (configuration, channel, band_hz, method, kind)."""
     from ribbonopt.identify.stage import identify
-    from ribbonopt.io.atomic import json_safe, save_figure, write_json, write_text
+    from ribbonopt.io.atomic import figure_format, json_safe, save_figure, write_json, write_text
 
     say = progress or (lambda s: None)
     res = identify(problem, list(records or ()), progress=say, **options)
     out = Path(folder) / "identification"
     text = None if res.refused else res.updated_toml_in(out)
     html = None
-    if figures:
+    fmt = figure_format(figures)
+    if fmt:
         from ribbonopt.report.identification_report import identification_figures, identification_html
 
         say("figures and report")
         figs = identification_figures(res)
-        html = identification_html(res, figs, updated_toml=text)  # before any file: a report that fails leaves none
+        # before any file: a report that fails leaves none
+        html = identification_html(res, figs, updated_toml=text, figure_format=fmt)
         for name, fig in figs.items():
-            save_figure(out / name, fig)
+            save_figure(out / name, fig, fmt=fmt)
     identified = out / f"{problem.name}_identified.toml"
     if res.refused:
         identified.unlink(missing_ok=True)

@@ -18,16 +18,17 @@ def _npz(series) -> bytes:
 
 
 def write_simulations(problem, folder: Path, cases, choice, controller_label: str, *, backend: str = "c",
-                      noise_rms_m_per_s2: float | None = None, figures: bool = True, progress=None,
+                      noise_rms_m_per_s2: float | None = None, figures: bool | str = True, progress=None,
                       uncertainty: bool = True) -> list[dict]:
     """One summary per load case (what ``simulation.json`` holds, with ``case``).
 
     ``uncertainty``: each case also at every vertex of the bridge's declared uncertainty
     (:mod:`ribbonopt.simulate.uncertainty`), its peaks' range in the case's ``uncertainty``."""
-    from ribbonopt.io.atomic import save_figure, write_bytes, write_json
+    from ribbonopt.io.atomic import figure_format, save_figure, write_bytes, write_json
     from ribbonopt.simulate.case import Simulator
 
     say = progress or (lambda s: None)
+    fmt = figure_format(figures)
     out_base = Path(folder) / "simulation"
     noise = problem.simulation.sensor_noise_m_per_s2 if noise_rms_m_per_s2 is None else noise_rms_m_per_s2
     sim = Simulator(problem, choice, backend=backend, noise_rms_m_per_s2=noise, seed=problem.simulation.seed)
@@ -58,20 +59,20 @@ def write_simulations(problem, folder: Path, cases, choice, controller_label: st
             series[f"{r.label}_spool"] = r.series.spool
             series[f"{r.label}_force_ref_N"] = r.series.force_ref_N
             series[f"{r.label}_status"] = r.series.status
-        if figures:
+        if fmt:
             from ribbonopt.report.simulation_figures import acceleration_figure, actuator_figure, spectrum_figure
 
             say(f"{case.label}: figures")
-            save_figure(d / "acceleration.png", acceleration_figure(res))
-            save_figure(d / "spectrum.png", spectrum_figure(res))
-            save_figure(d / "actuator.png", actuator_figure(res, problem))
+            save_figure(d / "acceleration.png", acceleration_figure(res), fmt=fmt)
+            save_figure(d / "spectrum.png", spectrum_figure(res), fmt=fmt)
+            save_figure(d / "actuator.png", actuator_figure(res, problem), fmt=fmt)
         write_bytes(d / "timeseries.npz", _npz(series))
         write_json(d / "simulation.json", js)
         summaries.append({**js, "case": case.label})
     if len(summaries) > 1:
-        if figures:
+        if fmt:
             from ribbonopt.report.simulation_figures import comfort_figure
 
-            save_figure(out_base / "comfort_summary.png", comfort_figure(summaries))
+            save_figure(out_base / "comfort_summary.png", comfort_figure(summaries), fmt=fmt)
         write_json(out_base / "summary.json", {"problem": problem.name, "cases": summaries})
     return summaries

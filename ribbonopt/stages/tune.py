@@ -12,7 +12,7 @@ MARGINS_FIGURE = "margins.png"  # with the certificates only
 LOOP_FIGURE = "loop_margins.png"  # with the certificates only
 
 
-def tuning_plan(problem, *, figures: bool = True, certify: bool = True) -> tuple[str, ...]:
+def tuning_plan(problem, *, figures: bool | str = True, certify: bool = True) -> tuple[str, ...]:
     """The stages :func:`write_tuning` announces through ``progress``, in order."""
     from ribbonopt.control.progress import stage_plan
 
@@ -33,24 +33,26 @@ def tuning_weights(problem, plan: tuple[str, ...]) -> tuple[float, ...]:
     return stage_weights(plan, problem)
 
 
-def write_tuning(problem, folder: Path, *, figures: bool = True, certify: bool = True, progress=None):
-    """(:class:`~ribbonopt.control.tuning.TuningResult`, the document written to tuning.json)."""
+def write_tuning(problem, folder: Path, *, figures: bool | str = True, certify: bool = True, progress=None):
+    """(:class:`~ribbonopt.control.tuning.TuningResult`, the document written to tuning.json);
+    ``figures``: False, True (png) or a format of :data:`~ribbonopt.io.atomic.FIGURE_FORMATS`."""
     from ribbonopt.actuator.force_control import equivalent_loop
     from ribbonopt.control.continuous_check import continuous_mode1
     from ribbonopt.control.tuned_controller import TUNING_FILE, tuning_document
     from ribbonopt.control.tuning import tune
-    from ribbonopt.io.atomic import save_figure, write_json
+    from ribbonopt.io.atomic import figure_format, save_figure, write_json
 
     say = progress or (lambda s: None)
+    fmt = figure_format(figures)
     say("force loop of the muscles")
     loop = equivalent_loop(problem).equivalent
     if problem.tuning.multimode:
-        return _write_multimode(problem, Path(folder), loop, figures=figures, certify=certify, say=say)
+        return _write_multimode(problem, Path(folder), loop, fmt=fmt, certify=certify, say=say)
     res = tune(problem, loop, progress=say, certify=certify)
     say("continuous-time check")
     cc = continuous_mode1(res.plants.sampled[0].cont, res.params)
     figs = {}
-    if figures:
+    if fmt:
         from ribbonopt.report.tuning_figures import (damping_figure, loop_figure, margins_figure, plane_figure,
                                                      root_locus_figure)
 
@@ -62,7 +64,7 @@ def write_tuning(problem, folder: Path, *, figures: bool = True, certify: bool =
             figs[LOOP_FIGURE] = loop_figure(res)
     js = tuning_document(problem, res, cc)
     for name, fig in figs.items():
-        save_figure(Path(folder) / name, fig)
+        save_figure(Path(folder) / name, fig, fmt=fmt)
     write_json(Path(folder) / TUNING_FILE, js)
     return res, js
 
@@ -70,7 +72,7 @@ def write_tuning(problem, folder: Path, *, figures: bool = True, certify: bool =
 PARETO_FIGURE, PARETO_TABLE, MULTIMODE_DAMPING_FIGURE = "pareto.png", "pareto.md", "damping_per_mode.png"
 
 
-def _write_multimode(problem, folder: Path, loop, *, figures: bool, certify: bool, say):
+def _write_multimode(problem, folder: Path, loop, *, fmt: str | None, certify: bool, say):
     """Several target modes (control/multimode): tuning.json with loop.kind = multimode,
     the Pareto front as a figure and a table, and the damping of every mode."""
     from ribbonopt.control.multimode.document import multimode_document
@@ -80,13 +82,13 @@ def _write_multimode(problem, folder: Path, loop, *, figures: bool, certify: boo
 
     res = tune_multimode(problem, loop, progress=say, pareto=True, heldout=True, full_check=certify)
     js = multimode_document(problem, res, loop)
-    if figures:
+    if fmt:
         from ribbonopt.report.multimode_figures import multimode_damping_figure, pareto_figure
 
         say("figures")
-        save_figure(folder / MULTIMODE_DAMPING_FIGURE, multimode_damping_figure(res))
+        save_figure(folder / MULTIMODE_DAMPING_FIGURE, multimode_damping_figure(res), fmt=fmt)
         if res.pareto is not None:
-            save_figure(folder / PARETO_FIGURE, pareto_figure(js))
+            save_figure(folder / PARETO_FIGURE, pareto_figure(js), fmt=fmt)
     if res.pareto is not None:
         from ribbonopt.report.multimode_figures import pareto_table
 

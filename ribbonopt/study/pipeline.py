@@ -120,12 +120,18 @@ def design_raw(raw: dict, identified: dict, declared: dict | None = None) -> dic
 
 
 def run_study(problem_path: str, results_base: str = "results", *, decay_files=(), force: bool = False,
-              progress=None, figures: bool = True) -> StudyResult:
+              progress=None, figures: bool | str = True) -> StudyResult:
+    """Run (or resume) the study of ``problem_path``; ``figures``: False, True (png) or a
+    format of :data:`~ribbonopt.io.atomic.FIGURE_FORMATS` (a figure-less run, or another
+    format, is cached apart)."""
     from ribbonopt.io.results_owner import check_owner, claim
     from ribbonopt.problem.hashing import problem_hash
     from ribbonopt.problem.loader import load_problem
 
+    from ribbonopt.io.atomic import figure_file, figure_format
+
     say = progress or (lambda stage, status: None)
+    fmt = figure_format(figures)
     problem = load_problem(problem_path)
     if problem.tuning.multimode:
         raise ProblemError(f"value {list(problem.tuning.target_modes)}: the study does not yet run several target "
@@ -145,8 +151,10 @@ def run_study(problem_path: str, results_base: str = "results", *, decay_files=(
     where = {"folder": folder}  # the design's results folder, once known
 
     def stage(name: str, key: str, action, outputs_of) -> None:
-        if not figures:  # a figure-less run is cached apart, so the next full run draws them
+        if fmt is None:  # a figure-less run is cached apart, so the next full run draws them
             key = stage_key(name, key, "no figures")
+        elif fmt != "png":  # so is another format (png's keys stay what they were)
+            key = stage_key(name, key, f"figures {fmt}")
         keys[name] = key
         if not force and cache.fresh(name, key):
             res.stages[name] = {"status": "cached", "seconds": 0.0}
@@ -160,6 +168,9 @@ def run_study(problem_path: str, results_base: str = "results", *, decay_files=(
         cache.record(name, key, outputs_of(), summary)
         res.stages[name] = {"status": "computed", "seconds": time.perf_counter() - t0}
         say(name, "done")
+
+    def _named(name: str) -> str:  # a stage's file, a figure in the run's format
+        return str(figure_file(name, fmt)) if fmt and name.endswith(".png") else name
 
     raw = problem.raw
     from ribbonopt.io.read import MAX_RECORD_BYTES, check_user_file
@@ -175,7 +186,7 @@ def run_study(problem_path: str, results_base: str = "results", *, decay_files=(
     from ribbonopt.stages.tune import TUNING_FIGURES, write_tuning
 
     stage("model", stage_key("model", _sections(raw, _READS["model"])), lambda: write_model(problem, folder, figures=figures),
-          lambda: [f for f in MODEL_FILES if (folder / f).is_file()])
+          lambda: [f for f in map(_named, MODEL_FILES) if (folder / f).is_file()])
 
     design, dfolder = problem, folder
     if problem.frequency_measurements or decay_files:
@@ -212,7 +223,7 @@ def run_study(problem_path: str, results_base: str = "results", *, decay_files=(
             design = load_problem(design_file)
     where["folder"] = dfolder
     draw = design.raw
-    rel = (lambda names: [os.path.relpath(dfolder / n, folder) for n in names if (dfolder / n).is_file()])
+    rel = (lambda names: [os.path.relpath(dfolder / n, folder) for n in map(_named, names) if (dfolder / n).is_file()])
 
     def do_simulate():
         from ribbonopt.codegen.verify import load_verified_controller
@@ -249,7 +260,7 @@ def run_study(problem_path: str, results_base: str = "results", *, decay_files=(
           lambda: _export_and_time(design, dfolder),
           lambda: _outputs(dfolder, "controller", folder) + rel([HOST_CHECK_FILE]))
     stage("report", stage_key("report", *[keys[k] for k in keys], _sections(draw, _READS["report"])),
-          lambda: _write_report(design, dfolder, folder), lambda: ["report.html"])
+          lambda: _write_report(design, dfolder, folder, fmt or "png"), lambda: ["report.html"])
     if log:
         write_text(folder / "study" / "study.log", "\n".join(log) + "\n")
     res.summary = {s: cache.summary(s) for s in STAGES if s in cache.entries}
@@ -349,7 +360,7 @@ def _host_check(folder: Path) -> dict:
         return {}
 
 
-def _write_report(design, design_folder: Path, folder: Path) -> None:
+def _write_report(design, design_folder: Path, folder: Path, fmt: str) -> None:
     from ribbonopt.report.design_report import design_report
 
-    write_text(folder / "report.html", design_report(design, design_folder, study_folder=folder))
+    write_text(folder / "report.html", design_report(design, design_folder, study_folder=folder, figure_format=fmt))
