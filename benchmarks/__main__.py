@@ -16,7 +16,7 @@ import time
 from pathlib import Path
 
 MODULES = ["bench_model", "bench_identify", "bench_tuning", "bench_multimode", "bench_codegen", "bench_simulate",
-           "bench_inputs"]
+           "bench_inputs", "bench_study"]
 
 
 def write_figures(path: Path, records: list[dict], smoke: bool, total_s: float) -> None:

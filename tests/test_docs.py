@@ -56,6 +56,26 @@ def test_some_documents_carry_runnable_examples():
     assert {"getting-started.md", "study.md", "example-setup-b.md"} <= names
 
 
+def test_getting_started_quotes_the_model_s_modes_and_a_time_range_its_measurements_fit():
+    """The guide's first command's modes at its three decimals; its study time a range
+    ('It takes one to three minutes', what ``python -m benchmarks bench_study`` holds the
+    study to) that the measurements it quotes beside it lie in."""
+    from benchmarks.bench_study import stated_range_s
+    from ribbonopt.model.analysis import analyse_model
+    from ribbonopt.problem.loader import load_problem
+
+    text = " ".join((ROOT / "docs" / "getting-started.md").read_text().split())  # lines joined
+    quoted = re.search(r"It prints the modes \(([0-9.]+), ([0-9.]+), ([0-9.]+) … Hz\)", text)
+    assert quoted, "getting-started no longer quotes the modes"
+    f = analyse_model(load_problem(ROOT / "problems" / "tub_setup_a.toml")).modes.frequencies_hz
+    assert list(quoted.groups()) == [f"{v:.3f}" for v in f[:3]]
+    lo, hi = stated_range_s(text)
+    measured = re.search(r"measured: (\d+) s on an idle machine with an empty build cache, (\d+) s on a loaded", text)
+    assert measured, "getting-started no longer says what the study took"
+    assert all(lo <= float(v) <= hi for v in measured.groups()), (measured.groups(), (lo, hi))
+    assert "first run also compiles" in text
+
+
 def test_cli_reference_is_current():
     from ribbonopt.cli.reference import cli_reference
 
