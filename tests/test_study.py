@@ -99,6 +99,19 @@ def test_the_study_exits_1_because_walking_is_above_1_m_per_s2_with_every_file_w
     assert a["pressure_max_bar"] == pytest.approx(6.35, abs=0.01) and not a["within_stroke"]
     assert a["contraction_range_pct"][1] == pytest.approx(29.4, abs=0.1)
     assert cases["crowd_TC3"]["passes"] and cases["free"]["meets_goal"] is None
+    # each peak over the identified prestress interval's ends, the goal held to the worst
+    # (docs/study.md and docs/getting-started.md quote the walk's)
+    assert v["uncertainty"] == "prestress 310.1–432.2 kN (2 vertices and the model)"
+    assert v["judged_on"] == "the worst of the model and every vertex of the declared uncertainty"
+    assert walk["peak_range_uncontrolled_m_per_s2"] == pytest.approx([4.03, 5.23], abs=0.01)
+    assert walk["peak_range_controlled_m_per_s2"] == pytest.approx([1.31, 1.65], abs=0.01)
+    assert walk["worst_vertex"] == "prestress 432.2 kN"
+    assert v["failures"]["walk"] == ["controlled peak 1.65 m/s² (model 1.44; prestress 432.2 kN) not below 1 m/s² "
+                                     "(HiVoSS CL2)"]
+    guide = " ".join((ROOT / "docs" / "getting-started.md").read_text().split())
+    (ru, rc) = walk["peak_range_uncontrolled_m_per_s2"], walk["peak_range_controlled_m_per_s2"]
+    assert (f"from {walk['peak_uncontrolled_m_per_s2']:.2f} to {walk['peak_controlled_m_per_s2']:.2f} m/s² (CL4 → CL3; "
+            f"{rc[0]:.2f}–{rc[1]:.2f} m/s²") in guide
     # every file written: the report, the package, each case's results
     assert json.loads((folder / "study" / "summary.json").read_text())["verdict"] == v
     assert (folder / "report.html").is_file()
@@ -109,6 +122,8 @@ def test_the_study_exits_1_because_walking_is_above_1_m_per_s2_with_every_file_w
     html = (folder / "report.html").read_text()
     verdict = html[:html.index("<h2>The bridge")]
     assert "bachmann_ammann" in verdict and "below 1 m/s²" in verdict and verdict.count("<td>FAIL</td>") == 3
+    assert f"<td>{ru[0]:.2f}–{ru[1]:.2f} → {rc[0]:.2f}–{rc[1]:.2f}</td>" in verdict
+    assert "prestress 310.1–432.2 kN" in verdict and "no declared uncertainty" not in verdict
 
 
 @pytest.mark.slow  # a whole study, then a tuning of the original problem (about a minute)

@@ -56,7 +56,7 @@ def verdict_section(v: Verdict) -> tuple[str, str]:
              "pass" if c.passes else "FAIL"] for c in v.cases]
     ranged = any(c.peak_range_controlled_m_per_s2 for c in v.cases)
     note = ("<p>Peaks in m/s² at midspan, of the model as fitted; "
-            + (f"their range over the declared uncertainty, uncontrolled → controlled: the model and every vertex of "
+            + (f"their range (uncontrolled → controlled) over the model and each vertex of the declared uncertainty, "
                f"{esc(v.uncertainty_text)}. The comfort goal, the classes and the actuator are judged on the worst "
                "of them" if ranged else f"{esc(v.uncertainty_text)}: the model only")
             + ". Muscle force in N (lowest–highest of the limit at full pressure), pressure in bar gauge, "
