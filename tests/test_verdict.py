@@ -184,6 +184,17 @@ def test_the_worst_vertex_decides_the_goal_the_classes_and_the_actuator(default_
     from ribbonopt.simulate.uncertainty import not_simulated, simulated_variants
 
     assert simulated_variants(loop) == [] and not_simulated(loop) == ["actuator gain"]
+    from types import SimpleNamespace
+
+    from ribbonopt.simulate.uncertainty import VertexRuns
+
+    rec = VertexRuns(SimpleNamespace(problem=loop), []).record(SimpleNamespace(label="walk"), model["runs"])
+    assert rec == {"covers": "", "vertices": [], "not_simulated": ["actuator gain"]}
+    lv = study_verdict([{**model, "uncertainty": rec}], CodeOptions())
+    assert lv.cases[0].peak_range_controlled_m_per_s2 is None and lv.cases[0].meets_goal  # the model's 0.9
+    assert lv.uncertainty_text == ("no declared uncertainty of the bridge; declared and not simulated (the tuner's "
+                                   "linear certificates cover them): actuator gain")
+    assert VertexRuns(SimpleNamespace(problem=default_problem), []).record(None, model["runs"]) is None
     assert simulated_variants(pr) == [PlantVariant(240e3), PlantVariant(360e3)]
 
 

@@ -28,7 +28,8 @@ import dataclasses
 
 from ribbonopt.control.plant_variants import PlantVariant, declared_ranges, plant_variants
 
-__all__ = ["simulated_variants", "not_simulated", "box_text", "uncertainty_record", "SIMULATED_DIMENSIONS"]
+__all__ = ["simulated_variants", "not_simulated", "box_text", "uncertainty_record", "SIMULATED_DIMENSIONS",
+           "VertexRuns"]
 
 #: The PlantVariant fields a simulation can put on the nonlinear bridge.
 SIMULATED_DIMENSIONS = ("prestress_N", "bearing_stiffness_N_per_m", "mass_scale")
@@ -107,3 +108,30 @@ def uncertainty_record(problem, nominal_runs: dict, vertices: list[tuple[PlantVa
                                           max(a["contraction_range_pct"][1] for a in acts)]},
             "within_model_range": all(r["within_model_range"] for r in both),
             "not_simulated": not_simulated(problem)}
+
+
+class VertexRuns:
+    """The load cases of one simulator (the model's bridge) on every vertex of the
+    declared box: each vertex's simulator built once, for every case (its loops compiled
+    once, kept by the build cache)."""
+
+    def __init__(self, sim, variants):
+        self.sim, self.variants = sim, list(variants)
+        self._at: dict = {}
+
+    def record(self, case, nominal_runs: dict, progress=None) -> dict | None:
+        """The case's ``uncertainty`` (:func:`uncertainty_record`) with ``nominal_runs``, the
+        model's metrics; a line per vertex to ``progress``; None when nothing is declared."""
+        say = progress or (lambda s: None)
+        pr, n = self.sim.problem, len(self.variants)
+        if not self.variants:
+            left = not_simulated(pr)
+            return {"covers": "", "vertices": [], "not_simulated": left} if left else None
+        rows = []
+        for i, v in enumerate(self.variants):
+            say(f"{case.label}: vertex {i + 1} of {n} of the declared uncertainty ({v.label()})")
+            if v not in self._at:
+                self._at[v] = self.sim.at_variant(v)
+            res = self._at[v].simulate(case, progress=lambda s, i=i: say(f"{s} at vertex {i + 1} of {n}"))
+            rows.append((v, {r.label: r.metrics for r in res.runs}, float(self._at[v].model.modes.frequencies_hz[0])))
+        return uncertainty_record(pr, nominal_runs, rows)

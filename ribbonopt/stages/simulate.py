@@ -32,25 +32,16 @@ def write_simulations(problem, folder: Path, cases, choice, controller_label: st
     out_base = Path(folder) / "simulation"
     noise = problem.simulation.sensor_noise_m_per_s2 if noise_rms_m_per_s2 is None else noise_rms_m_per_s2
     sim = Simulator(problem, choice, backend=backend, noise_rms_m_per_s2=noise, seed=problem.simulation.seed)
-    from ribbonopt.simulate.uncertainty import not_simulated, simulated_variants, uncertainty_record
+    from ribbonopt.simulate.uncertainty import VertexRuns, simulated_variants
 
-    variants = simulated_variants(problem) if uncertainty and choice is not None else []
-    at = {}  # vertex → its simulator, built once for every case (its loops compiled once, cached on disk)
+    vertices = VertexRuns(sim, simulated_variants(problem) if uncertainty and choice is not None else [])
     summaries = []
     for case in cases:
         res = sim.simulate(case, progress=say)
         js = {"problem": problem.name, "controller": controller_label, **res.to_json()}
-        rows = []
-        for i, v in enumerate(variants):
-            say(f"{case.label}: vertex {i + 1} of {len(variants)} of the declared uncertainty ({v.label()})")
-            if v not in at:
-                at[v] = sim.at_variant(v)
-            vr = at[v].simulate(case, progress=lambda s, i=i: say(f"{s} at vertex {i + 1} of {len(variants)}"))
-            rows.append((v, {r.label: r.metrics for r in vr.runs}, float(at[v].model.modes.frequencies_hz[0])))
-        if rows:
-            js["uncertainty"] = uncertainty_record(problem, js["runs"], rows)
-        elif uncertainty and not_simulated(problem):
-            js["uncertainty"] = {"covers": "", "vertices": [], "not_simulated": not_simulated(problem)}
+        unc = vertices.record(case, js["runs"], say) if uncertainty else None
+        if unc is not None:
+            js["uncertainty"] = unc
         d = out_base / case.label
         series = {"t_s": res.runs[0].series.t_s}
         for r in res.runs:
