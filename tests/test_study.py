@@ -151,6 +151,32 @@ def test_after_a_study_the_stage_commands_on_the_original_work_and_leave_its_des
     assert rc == 1 and {v["status"] for v in js["stages"].values()} == {"cached"}
 
 
+@pytest.mark.slow  # a whole study in SVG (about three minutes on two cores)
+def test_a_study_in_svg_embeds_every_figure_as_xml_that_parses(tmp_path, capsys):
+    import xml.etree.ElementTree as ET
+
+    from report_check import check_report
+
+    prob = tmp_path / "tub_setup_a.toml"
+    shutil.copy(ROOT / "problems" / "tub_setup_a.toml", prob)
+    argv = ["study", str(prob), "--results", str(tmp_path / "results"), "--figure-format", "svg", "--json"]
+    rc = main(argv)
+    capsys.readouterr()
+    assert rc == 1
+    folder = tmp_path / "results" / "tub_setup_a"
+    html = (folder / "report.html").read_text()
+    assert check_report(html, folder) == [] and "data:image/png" not in html
+    assert html.count("data:image/svg+xml;base64,") >= 8
+    assert not list(tmp_path.rglob("*.png"))
+    svgs = list(folder.rglob("*.svg")) + list(_design(folder).rglob("*.svg"))
+    assert len(svgs) >= 20
+    for p in svgs:
+        assert ET.parse(p).getroot().tag == "{http://www.w3.org/2000/svg}svg", p
+    # and the same format again is taken from the cache
+    rc = main(argv)
+    assert rc == 1 and {v["status"] for v in json.loads(capsys.readouterr().out)["stages"].values()} == {"cached"}
+
+
 def _complete(path: Path) -> bool:
     data = path.read_bytes()
     if path.suffix == ".json":

@@ -123,7 +123,7 @@ def run_study(problem_path: str, results_base: str = "results", *, decay_files=(
               progress=None, figures: bool | str = True) -> StudyResult:
     """Run (or resume) the study of ``problem_path``; ``figures``: False, True (png) or a
     format of :data:`~ribbonopt.io.atomic.FIGURE_FORMATS` (a figure-less run, or another
-    format, is cached apart)."""
+    format, has keys of its own: its stages are recomputed)."""
     from ribbonopt.io.results_owner import check_owner, claim
     from ribbonopt.problem.hashing import problem_hash
     from ribbonopt.problem.loader import load_problem
