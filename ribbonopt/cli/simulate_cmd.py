@@ -128,9 +128,11 @@ def run(args) -> int:
     from rich.table import Table
 
     code = problem.simulation.design_code
-    t = Table(title=f"{problem.name}: simulation ({where}; loads and verdicts: {code})")
+    ranged = verdict.uncertainty != ""  # then this table is the model's, the verdict below the worst vertex's
+    t = Table(title=f"{problem.name}: simulation ({where}; loads and verdicts: {code})"
+                    + ("; the model, the verdict below holds every vertex" if ranged else ""))
     for c in ("case", "peak uncontrolled", "peak controlled", "reduction", f"{code} class before → after",
-              "controlled meets", "muscle force range", "wall time"):
+              "model meets" if ranged else "controlled meets", "muscle force range", "wall time"):
         t.add_column(c, justify="left" if c == "case" else "right")
     for s in summaries:
         u, c = s["runs"]["uncontrolled"], s["runs"]["controlled"]
