@@ -195,6 +195,13 @@ def test_the_worst_vertex_decides_the_goal_the_classes_and_the_actuator(default_
     assert lv.uncertainty_text == ("no declared uncertainty of the bridge; declared and not simulated (the tuner's "
                                    "linear certificates cover them): actuator gain")
     assert VertexRuns(SimpleNamespace(problem=default_problem), []).record(None, model["runs"]) is None
+    # asked not to run the declared vertices (simulate --nominal-only): said, not taken for "none declared"
+    rec = VertexRuns(SimpleNamespace(problem=pr), [], skipped="prestress 240–360 kN").record(None, model["runs"])
+    sv = study_verdict([{**model, "uncertainty": rec}], CodeOptions())
+    assert sv.uncertainty_text == "the model only: prestress 240–360 kN declared, its vertices not simulated (--nominal-only)"
+    from ribbonopt.report.verdict_section import verdict_section
+
+    assert "<td>not simulated (--nominal-only)</td>" in verdict_section(sv)[1]
     assert simulated_variants(pr) == [PlantVariant(240e3), PlantVariant(360e3)]
 
 

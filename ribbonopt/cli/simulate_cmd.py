@@ -129,7 +129,10 @@ def run(args) -> int:
 
     code = problem.simulation.design_code
     ranged = verdict.uncertainty != ""  # then this table is the model's, the verdict below the worst vertex's
-    t = Table(title=f"{problem.name}: simulation ({where}; loads and verdicts: {code})"
+    from rich.markup import escape
+
+    # escaped: rich would take "[controller] of …" for markup and drop it
+    t = Table(title=escape(f"{problem.name}: simulation ({where}; loads and verdicts: {code})")
                     + ("; the model, the verdict below holds every vertex" if ranged else ""))
     for c in ("case", "peak uncontrolled", "peak controlled", "reduction", f"{code} class before → after",
               "model meets" if ranged else "controlled meets", "muscle force range", "wall time"):

@@ -22,7 +22,7 @@ def print_verdict(con, v) -> None:
         t.add_column(c, justify="left" if c in ("case", "actuator") else "right")
     for c in v.cases:
         t.add_row(c.case, f"{c.limit_m_per_s2:g} m/s²", f"{c.peak_uncontrolled_m_per_s2:.3f} m/s²",
-                  f"{c.peak_controlled_m_per_s2:.3f} m/s²", peak_range_text(c, "none declared"),
+                  f"{c.peak_controlled_m_per_s2:.3f} m/s²", peak_range_text(c, "not simulated" if v.skipped else "none declared"),
                   f"{c.class_uncontrolled} → {c.class_controlled}",
                   "not judged" if c.meets_goal is None else ("meets" if c.meets_goal else "fails"),
                   "within its limits" if c.actuator.within else "; ".join(c.actuator.exceeded()),

@@ -44,6 +44,7 @@ def verdict_section(v: Verdict) -> tuple[str, str]:
             f"{g.limit_m_per_s2:g} m/s² ({esc(g.name)}, {'the design code’s own requirement' if g.source == 'design code' else 'set by [study] comfort_goal'}) "
             "in every load case the code defines, with the muscles within their force, pressure and stroke "
             "limits.</p>")
+    none = "not simulated (--nominal-only)" if v.skipped else "no declared uncertainty"
     fails = v.failures()
     if fails:
         verdict = (f"<p class='warn'><b>Not met</b> in {len(fails)} of {len(v.cases)} cases: "
@@ -51,7 +52,7 @@ def verdict_section(v: Verdict) -> tuple[str, str]:
     else:
         verdict = (f"<p class='ok'><b>Met</b> in all {len(v.cases)} cases, the actuator within its limits.</p>")
     rows = [[c.case, f"{c.limit_m_per_s2:g}" if c.judged else "–", f"{c.peak_uncontrolled_m_per_s2:.2f}",
-             f"{c.peak_controlled_m_per_s2:.2f}", peak_range_text(c),
+             f"{c.peak_controlled_m_per_s2:.2f}", peak_range_text(c, none),
              f"{c.class_uncontrolled} → {c.class_controlled}", _comfort(c), *_actuator(c),
              "pass" if c.passes else "FAIL"] for c in v.cases]
     ranged = any(c.peak_range_controlled_m_per_s2 for c in v.cases)

@@ -57,6 +57,7 @@ _CASE_BODY = {
             "worst_vertex": {"type": ["string", "null"]},
             "controlled_actuator_envelope": open_object("the muscles' extremes over the model and every vertex"),
             "within_model_range": {"type": "boolean"},
+            "skipped": {**STRING, "description": "the bridge's declared box, not simulated on request (--nominal-only)"},
             "not_simulated": {"type": "array", "items": STRING,
                               "description": "declared uncertainty left to the tuner's linear certificates"}},
         "additionalProperties": False},

@@ -67,13 +67,14 @@ def _interval(key: str, lo: float, hi: float) -> str:
     return f"deck mass ×{lo:.4g}–{hi:.4g}"
 
 
-def box_text(problem) -> str:
-    """What the ranges cover, in words ('' when nothing of the bridge is declared)."""
+def box_text(problem, *, counted: bool = True) -> str:
+    """What the ranges cover, in words ('' when nothing of the bridge is declared);
+    ``counted``: with how many bridges were simulated."""
     r = declared_ranges(_bridge_only(problem.tuning), problem.bridge)
     if not r:
         return ""
-    n = len(simulated_variants(problem))
-    return f"{', '.join(_interval(k, *r[k]) for k in r)} ({n} vertices and the model)"
+    text = ", ".join(_interval(k, *r[k]) for k in r)
+    return f"{text} ({len(simulated_variants(problem))} vertices and the model)" if counted else text
 
 
 def _peaks(runs: dict) -> dict:
@@ -115,8 +116,10 @@ class VertexRuns:
     declared box: each vertex's simulator built once, for every case (its loops compiled
     once, kept by the build cache)."""
 
-    def __init__(self, sim, variants):
-        self.sim, self.variants = sim, list(variants)
+    def __init__(self, sim, variants, *, skipped: str = ""):
+        """``skipped``: the declared box in words when its vertices are deliberately not run
+        (``simulate --nominal-only``), so the record says so instead of "none declared"."""
+        self.sim, self.variants, self.skipped = sim, list(variants), skipped
         self._at: dict = {}
 
     def record(self, case, nominal_runs: dict, progress=None) -> dict | None:
@@ -126,6 +129,8 @@ class VertexRuns:
         pr, n = self.sim.problem, len(self.variants)
         if not self.variants:
             left = not_simulated(pr)
+            if self.skipped:
+                return {"covers": "", "vertices": [], "not_simulated": left, "skipped": self.skipped}
             return {"covers": "", "vertices": [], "not_simulated": left} if left else None
         rows = []
         for i, v in enumerate(self.variants):

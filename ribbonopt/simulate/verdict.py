@@ -186,6 +186,8 @@ class Verdict:
     uncertainty: str = ""
     #: declared uncertainty not simulated (the loop's; the tuner certifies it on the linear loop)
     not_simulated: tuple[str, ...] = ()
+    #: the bridge's declared box when its vertices were not run on request (simulate --nominal-only)
+    skipped: str = ""
 
     @property
     def uncertainty_text(self) -> str:
@@ -194,6 +196,8 @@ class Verdict:
                 f"{', '.join(self.not_simulated)}" if self.not_simulated else "")
         if self.uncertainty:
             return self.uncertainty + rest
+        if self.skipped:
+            return f"the model only: {self.skipped} declared, its vertices not simulated (--nominal-only)" + rest
         return ("no declared uncertainty of the bridge" + rest) if self.not_simulated else "no declared uncertainty"
 
     @property
@@ -227,11 +231,12 @@ def study_verdict(summaries: list[dict], code: CodeOptions, goal: str | float | 
     ``simulation/summary.json``'s cases) under ``code`` and ``goal``."""
     g = comfort_goal(code, goal)
     rows = []
-    covers, left = "", ()
+    covers, left, skipped = "", (), ""
     for s in summaries:
         u, c = s["runs"]["uncontrolled"], s["runs"]["controlled"]
         unc = s.get("uncertainty") or {}
         covers, left = covers or str(unc.get("covers") or ""), left or tuple(unc.get("not_simulated") or ())
+        skipped = skipped or str(unc.get("skipped") or "")
         kind = _kind(s)
         judged = kind not in _UNJUDGED
         pu, pc = float(u["peak_acceleration_m_per_s2"]), float(c["peak_acceleration_m_per_s2"])
@@ -246,7 +251,7 @@ def study_verdict(summaries: list[dict], code: CodeOptions, goal: str | float | 
             bool(u.get("within_model_range", True) and c.get("within_model_range", True)
                  and unc.get("within_model_range", True)),
             ru, rc, unc.get("worst_vertex")))
-    return Verdict(code.code, g, tuple(rows), covers, left)
+    return Verdict(code.code, g, tuple(rows), covers, left, skipped)
 
 
 def _range(unc: dict, run: str):

@@ -32,14 +32,15 @@ def write_simulations(problem, folder: Path, cases, choice, controller_label: st
     out_base = Path(folder) / "simulation"
     noise = problem.simulation.sensor_noise_m_per_s2 if noise_rms_m_per_s2 is None else noise_rms_m_per_s2
     sim = Simulator(problem, choice, backend=backend, noise_rms_m_per_s2=noise, seed=problem.simulation.seed)
-    from ribbonopt.simulate.uncertainty import VertexRuns, simulated_variants
+    from ribbonopt.simulate.uncertainty import VertexRuns, box_text, simulated_variants
 
-    vertices = VertexRuns(sim, simulated_variants(problem) if uncertainty and choice is not None else [])
+    vertices = VertexRuns(sim, simulated_variants(problem) if uncertainty and choice is not None else [],
+                          skipped="" if uncertainty else box_text(problem, counted=False))
     summaries = []
     for case in cases:
         res = sim.simulate(case, progress=say)
         js = {"problem": problem.name, "controller": controller_label, **res.to_json()}
-        unc = vertices.record(case, js["runs"], say) if uncertainty else None
+        unc = vertices.record(case, js["runs"], say)
         if unc is not None:
             js["uncertainty"] = unc
         d = out_base / case.label
