@@ -316,6 +316,21 @@ def test_simulate_exits_1_naming_the_case_after_writing_everything(tmp_path, cap
             assert "design goal" not in cap.err
 
 
+def test_simulate_nominal_only_says_the_declared_vertices_were_not_simulated(tmp_path, capsys):
+    from ribbonopt.cli.main import main
+
+    p = tmp_path / "ranged.toml"
+    p.write_text(DEFAULT_PROBLEM.read_text() + "\n[tuning]\nprestress_range_N = [270000, 330000]\n\n[controller]\n"
+                 "gain_Ns_per_m = 6800.0\ndelay_s = 0.157\nvariant = \"acceleration\"\nlowpass_hz = 1.0\nsign = -1\n")
+    rc = main(["simulate", str(p), "--load", "free", "--duration", "2", "--no-figures", "--no-noise", "--nominal-only",
+               "--results", str(tmp_path), "--json"])
+    js = json.loads(capsys.readouterr().out)
+    assert rc == 0
+    assert js["verdict"]["uncertainty"] == ("the model only: prestress 270–330 kN declared, its vertices not simulated "
+                                            "(--nominal-only)")
+    assert js["uncertainty"] == {"covers": "", "vertices": [], "not_simulated": [], "skipped": "prestress 270–330 kN"}
+
+
 def test_every_exit_status_main_returns_is_documented():
     """docs/cli.md's table (ribbonopt.cli.reference) lists exactly the statuses the CLI returns."""
     import ast
