@@ -99,6 +99,19 @@ def test_the_study_exits_1_because_walking_is_above_1_m_per_s2_with_every_file_w
     assert a["pressure_max_bar"] == pytest.approx(6.35, abs=0.01) and not a["within_stroke"]
     assert a["contraction_range_pct"][1] == pytest.approx(29.4, abs=0.1)
     assert cases["crowd_TC3"]["passes"] and cases["free"]["meets_goal"] is None
+    # each peak over the identified prestress interval's ends, the goal held to the worst
+    # (docs/study.md and docs/getting-started.md quote the walk's)
+    assert v["uncertainty"] == "prestress 310.1–432.2 kN (2 vertices and the model)"
+    assert v["judged_on"] == "the worst of the model and every vertex of the declared uncertainty"
+    assert walk["peak_range_uncontrolled_m_per_s2"] == pytest.approx([4.03, 5.23], abs=0.01)
+    assert walk["peak_range_controlled_m_per_s2"] == pytest.approx([1.31, 1.65], abs=0.01)
+    assert walk["worst_vertex"] == "prestress 432.2 kN"
+    assert v["failures"]["walk"] == ["controlled peak 1.65 m/s² (model 1.44; prestress 432.2 kN) not below 1 m/s² "
+                                     "(HiVoSS CL2)"]
+    guide = " ".join((ROOT / "docs" / "getting-started.md").read_text().split())
+    (ru, rc) = walk["peak_range_uncontrolled_m_per_s2"], walk["peak_range_controlled_m_per_s2"]
+    assert (f"from {walk['peak_uncontrolled_m_per_s2']:.2f} to {walk['peak_controlled_m_per_s2']:.2f} m/s² (CL4 → CL3; "
+            f"{rc[0]:.2f}–{rc[1]:.2f} m/s²") in guide
     # every file written: the report, the package, each case's results
     assert json.loads((folder / "study" / "summary.json").read_text())["verdict"] == v
     assert (folder / "report.html").is_file()
@@ -109,6 +122,8 @@ def test_the_study_exits_1_because_walking_is_above_1_m_per_s2_with_every_file_w
     html = (folder / "report.html").read_text()
     verdict = html[:html.index("<h2>The bridge")]
     assert "bachmann_ammann" in verdict and "below 1 m/s²" in verdict and verdict.count("<td>FAIL</td>") == 3
+    assert f"<td>{ru[0]:.2f}–{ru[1]:.2f} → {rc[0]:.2f}–{rc[1]:.2f}</td>" in verdict
+    assert "prestress 310.1–432.2 kN" in verdict and "no declared uncertainty" not in verdict
 
 
 @pytest.mark.slow  # a whole study, then a tuning of the original problem (about a minute)
@@ -134,6 +149,32 @@ def test_after_a_study_the_stage_commands_on_the_original_work_and_leave_its_des
     # and the study still finds everything cached
     rc, js = _study(prob, results, capsys)
     assert rc == 1 and {v["status"] for v in js["stages"].values()} == {"cached"}
+
+
+@pytest.mark.slow  # a whole study in SVG (about three minutes on two cores)
+def test_a_study_in_svg_embeds_every_figure_as_xml_that_parses(tmp_path, capsys):
+    import xml.etree.ElementTree as ET
+
+    from report_check import check_report
+
+    prob = tmp_path / "tub_setup_a.toml"
+    shutil.copy(ROOT / "problems" / "tub_setup_a.toml", prob)
+    argv = ["study", str(prob), "--results", str(tmp_path / "results"), "--figure-format", "svg", "--json"]
+    rc = main(argv)
+    capsys.readouterr()
+    assert rc == 1
+    folder = tmp_path / "results" / "tub_setup_a"
+    html = (folder / "report.html").read_text()
+    assert check_report(html, folder) == [] and "data:image/png" not in html
+    assert html.count("data:image/svg+xml;base64,") >= 8
+    assert not list(tmp_path.rglob("*.png"))
+    svgs = list(folder.rglob("*.svg")) + list(_design(folder).rglob("*.svg"))
+    assert len(svgs) >= 20
+    for p in svgs:
+        assert ET.parse(p).getroot().tag == "{http://www.w3.org/2000/svg}svg", p
+    # and the same format again is taken from the cache
+    rc = main(argv)
+    assert rc == 1 and {v["status"] for v in json.loads(capsys.readouterr().out)["stages"].values()} == {"cached"}
 
 
 def _complete(path: Path) -> bool:

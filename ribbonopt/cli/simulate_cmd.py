@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ribbonopt.cli.common import add_common, console, emit_json, problem_results, results_path, progress_console, progress_off
+from ribbonopt.cli.common import add_figure_format, figures_arg, add_common, console, emit_json, problem_results, results_path, progress_console, progress_off
 
 __all__ = ["register", "resolve_controller"]
 
@@ -41,6 +41,10 @@ def register(sub) -> None:
     p.add_argument("--no-noise", action="store_true", help="switch the accelerometer noise off")
     p.add_argument("--backend", choices=("c", "python"), default="c", help="compiled loop (default) or the Python reference")
     p.add_argument("--no-figures", action="store_true", help="write no figures (the JSON results only; faster)")
+    add_figure_format(p)
+    p.add_argument("--nominal-only", action="store_true",
+                   help="simulate the model only, not also every vertex of the bridge's declared uncertainty "
+                        "([tuning] prestress, bearing stiffness, mass ranges; the verdict is then the model's)")
     add_common(p)
     p.set_defaults(run=run)
 
@@ -110,8 +114,9 @@ def run(args) -> int:
                   transient=True, disable=progress_off(args)) as prog:
         task = prog.add_task("compiling the closed loop", total=None)
         summaries = write_simulations(problem, folder, cases, choice, where, backend=args.backend,
-                                      noise_rms_m_per_s2=0.0 if args.no_noise else None, figures=not args.no_figures,
-                                      progress=lambda s: prog.update(task, description=s))
+                                      noise_rms_m_per_s2=0.0 if args.no_noise else None, figures=figures_arg(args),
+                                      progress=lambda s: prog.update(task, description=s),
+                                      uncertainty=not args.nominal_only)
     from ribbonopt.cli.verdict_out import print_verdict, verdict_status
     from ribbonopt.simulate.verdict import study_verdict
 
@@ -123,9 +128,14 @@ def run(args) -> int:
     from rich.table import Table
 
     code = problem.simulation.design_code
-    t = Table(title=f"{problem.name}: simulation ({where}; loads and verdicts: {code})")
+    ranged = verdict.uncertainty != ""  # then this table is the model's, the verdict below the worst vertex's
+    from rich.markup import escape
+
+    # escaped: rich would take "[controller] of …" for markup and drop it
+    t = Table(title=escape(f"{problem.name}: simulation ({where}; loads and verdicts: {code})")
+                    + ("; the model, the verdict below holds every vertex" if ranged else ""))
     for c in ("case", "peak uncontrolled", "peak controlled", "reduction", f"{code} class before → after",
-              "controlled meets", "muscle force range", "wall time"):
+              "model meets" if ranged else "controlled meets", "muscle force range", "wall time"):
         t.add_column(c, justify="left" if c == "case" else "right")
     for s in summaries:
         u, c = s["runs"]["uncontrolled"], s["runs"]["controlled"]
