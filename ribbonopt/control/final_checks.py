@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 
 from ribbonopt.control.bank import build_plants
+from ribbonopt.control.closed_loop import closed_loop
 from ribbonopt.control.evaluate import evaluate
 from ribbonopt.control.jitter import jitter_margin
 from ribbonopt.control.plant_refine import interior_search
@@ -61,9 +62,22 @@ def evidence_scan(problem: Problem, space: ScenarioSpace, params: ControllerPara
     scs = densest_groups(space, range(1, n + 1), centres, space.mass_range_kg[1])
     pl = build_plants(problem, scs, loop, problem.tuning.sample_time_s, chain=chain, directions=dirs)
     ev = evaluate(pl.bank, params)
-    z1 = np.where(ev.converged[:, 0], ev.zeta[:, 0], -np.inf)  # a lost mode-1 pole counts as the worst
+    z1 = np.array(ev.zeta[:, 0], float)
+    for k in np.nonzero(~ev.converged[:, 0])[0]:
+        z1[k] = _mode1_by_lapack(pl.sampled[k], params, ev.z[k, 0])
     i = int(np.argmin(z1))
     return {"method": f"densest group of every head-count 1..{n} at {space.mass_range_kg[1]:g} kg, "
                       f"centres every {EVIDENCE_STEP_M:g} m", "count": len(scs),
             "worst_zeta1": float(z1[i]), "worst_scenario": {"name": scs[i].name, "masses_kg": list(scs[i].masses_kg),
                                                               "positions_m": list(scs[i].positions_m)}}
+
+
+def _mode1_by_lapack(sp, params: ControllerParams, z_last: complex) -> float:
+    """ζ₁ of one scenario whose mode-1 continuation gave up (it stops rather than risk a
+    jump to another root): the loop's eigenvalue nearest the continuation's last estimate,
+    or −inf when the loop is unstable (then the scan's worst case is a violation)."""
+    lam = np.linalg.eigvals(closed_loop(sp, params, (0,)).A)
+    if np.abs(lam).max() >= 1:
+        return -np.inf
+    s1 = np.log(lam[np.argmin(np.abs(lam - z_last))]) / sp.Ts
+    return float(-s1.real / abs(s1))

@@ -28,10 +28,13 @@ __all__ = ["FittedParameter", "judge_parameters", "declared_uncertainty", "too_w
 RANGE_KEYS = {"prestress_N": "prestress_range_N", "bearing_stiffness_N_per_m": "bearing_stiffness_range_N_per_m",
               "mass_scale": "mass_scale_range"}
 #: The widest posterior interval declared as plant uncertainty, as a half-width relative
-#: to the posterior: the tuner's box of plants starts every vertex's poles from the
-#: nominal design's, and on set-up B a bearing stiffness of ±43 % (4.1–10.1 MN/m) left
-#: the closing scan with a continuation that did not converge and no design; ±10 % of
-#: prestress tuned as before. A wider interval is a warning and is not declared.
+#: to the posterior. On set-up B's seven frequencies the bearing stiffness comes out at
+#: ±42 % (4.10–10.1 MN/m); declared, its vertex at 256 kN and 10.1 MN/m with two groups of
+#: 15 people has a mode-5 pole (6.04 Hz) whose continuation in the tuner never converges,
+#: for any design (LAPACK finds it at 6.02 Hz, ζ 0.80 %, for the final one), so every
+#: design scores −inf and the tuner writes none. ±10 % of prestress tunes as before. A
+#: wider interval is a warning and is not declared, until the tuner's continuation is
+#: made to recover such a pole (issue 39).
 MAX_DECLARED_HALF_WIDTH = 0.25
 
 

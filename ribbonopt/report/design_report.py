@@ -239,11 +239,11 @@ def _evidence_text(ev, ho) -> str:
     """How the worst case was found and how much worse an unseen scenario came out."""
     if not ev or not ev.get("count"):
         return "adversarial search only (no closing scan)"
-    # a scenario whose mode-1 pole the continuation did not converge on has ζ₁ = −inf in the
-    # scan, which the JSON holds as null: said as such, not as a number
+    # a scan scenario whose loop LAPACK finds unstable (where the mode-1 continuation gave
+    # up) has ζ₁ = −inf, which the JSON holds as null: said as such, not as a number
     unconverged = ev.get("shortfall_pp") is None or ev.get("worst_zeta1") is None
-    tail = ("on at least one scenario the continuation did not converge on mode 1, so its damping is unknown "
-            "(VIOLATED until shown otherwise)" if unconverged else
+    tail = ("on at least one scenario the closed loop is unstable (its eigenvalues by LAPACK, where the "
+            "continuation gave up on mode 1): VIOLATED" if unconverged else
             "nowhere below the reported worst case" if ev["shortfall_pp"] == 0 else
             f"{ev['shortfall_pp']:.3f} pp below the reported worst case")
     worst = "not computed" if unconverged else f"{100 * ev['worst_zeta1']:.2f} %"
