@@ -85,32 +85,33 @@ def test_keys_the_identification_removes_are_removed_with_their_table_kept(tmp_p
     assert tomllib.loads(text) == want and "# the ribbon" in text
 
 
+
 @pytest.mark.slow
-def test_the_reason_for_the_declared_width_cap_still_holds(tmp_path, capsys):
-    """docs/identify.md: set-up B's bearing stiffness is identified at ±42 %, wider than
-    MAX_DECLARED_HALF_WIDTH, so it is a warning and not declared; declared by hand, the
-    tuner's continuation loses a mode-5 pole at one vertex for every design and no design
-    is written. When the tuner recovers such poles this test fails: then the cap goes."""
+def test_set_up_bs_identified_intervals_are_declared_and_tuned_over(tmp_path):
+    """Issue 33's must-show on seven measured modes (docs/identify.md, "Identified or not"):
+    both identified intervals, the bearing stiffness's at ±42 % too, become the identified
+    file's declared uncertainty, and `tune` designs over them; its closing scan finds no
+    scenario below the reported worst case."""
     import json
 
     from ribbonopt.cli.main import main
-    from ribbonopt.identify.parameters import MAX_DECLARED_HALF_WIDTH
 
     assert main(["identify", str(ROOT / "problems" / "tub_setup_b.toml"), "--no-figures", "-q",
                  "--results", str(tmp_path)]) == 0
     folder = tmp_path / "tub_setup_b" / "identification"
     ident = json.loads((folder / "identification.json").read_text())
-    k = {q["name"]: q for q in ident["parameters"]}["bearing_stiffness_N_per_m"]
-    lo, hi = k["ci95"]
-    assert k["identified"] and (hi - lo) / 2 > MAX_DECLARED_HALF_WIDTH * k["posterior"]
-    assert any(w.startswith("bearing_stiffness_N_per_m: identified") for w in ident["warnings"])
-    written = folder / "tub_setup_b_identified.toml"
-    upd = load_problem(written)
-    assert upd.tuning.bearing_stiffness_range_N_per_m is None and upd.tuning.prestress_range_N is not None
-    text = written.read_text(encoding="utf-8")
-    declared = tmp_path / "declared.toml"
-    declared.write_text(text.replace("\n[tuning]\n", f"\n[tuning]\nbearing_stiffness_range_N_per_m = [{lo!r}, {hi!r}]\n", 1),
-                        encoding="utf-8")
-    capsys.readouterr()
-    assert main(["tune", str(declared), "--no-figures", "-q", "--results", str(tmp_path / "t")]) == 1
-    assert "no useful design: worst-case ζ1 -inf %" in capsys.readouterr().err
+    upd = load_problem(folder / "tub_setup_b_identified.toml")
+    par = {q["name"]: q for q in ident["parameters"]}
+    for name, declared in (("prestress_N", upd.tuning.prestress_range_N),
+                           ("bearing_stiffness_N_per_m", upd.tuning.bearing_stiffness_range_N_per_m)):
+        assert par[name]["identified"] and declared == pytest.approx(par[name]["ci95"])
+    lo, hi = upd.tuning.bearing_stiffness_range_N_per_m
+    assert (hi - lo) / 2 > 0.4 * upd.bridge.bearing_stiffness_N_per_m  # docs: ±42 %
+    assert main(["tune", str(folder / "tub_setup_b_identified.toml"), "--no-figures", "-q",
+                 "--results", str(tmp_path)]) == 0
+    tun = json.loads((tmp_path / "tub_setup_b_identified" / "tuning.json").read_text())
+    assert tun["uncertainty"]["bearing_stiffness_range_N_per_m"] == pytest.approx([lo, hi])
+    assert tun["worst_case_zeta1"] == pytest.approx(0.0608, abs=5e-5)  # docs/identify.md: 6.08 %
+    ev = tun["worst_case_evidence"]
+    assert ev["worst_zeta1"] == pytest.approx(0.0659, abs=5e-5)  # docs/identify.md: no lower than 6.59 %
+    assert ev["worst_zeta1"] >= tun["worst_case_zeta1"]

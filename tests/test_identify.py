@@ -255,8 +255,6 @@ def test_identify_cli_writes_report_and_updated_problem(decay, tmp_path, capsys)
     assert abs(js["modal_damping"]["1"]["zeta"] / 0.0022 - 1) < 0.05
     html = (out / "report.html").read_text()
     assert html.count("data:image/png;base64,") >= 6 and "Data provenance" in html and "stabilisation" in html
-    from ribbonopt.identify.parameters import MAX_DECLARED_HALF_WIDTH
-
     upd = load_problem(out / "tub_setup_a_identified.toml")
     # a fitted parameter the data identify (its 95 % interval clear of 0 and within ±50 %)
     # is written and its interval declared as the tuning's plant uncertainty; one they do
@@ -270,10 +268,7 @@ def test_identify_cli_writes_report_and_updated_problem(decay, tmp_path, capsys)
         (lo, hi), v = q["ci95"], q["posterior"]
         if 0 < lo and max(v - lo, hi - v) <= 0.5 * v:
             assert q["identified"] and written == pytest.approx(q["written"])
-            if (hi - lo) / 2 <= MAX_DECLARED_HALF_WIDTH * v:  # declared only where the tuner's box takes it
-                assert declared == pytest.approx((lo, hi))
-            else:
-                assert declared is None and any(w.startswith(f"{name}: identified") for w in js["warnings"])
+            assert declared == pytest.approx((lo, hi))
         else:
             assert not q["identified"] and declared is None and written == getattr(shipped, name)
             assert name in (out / "tub_setup_a_identified.toml").read_text().split("[bridge]")[0]

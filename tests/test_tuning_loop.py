@@ -149,3 +149,22 @@ def test_the_closing_scans_lapack_fallback_is_the_continuations_mode_1(nominal):
         assert _mode1_by_lapack(sp, p, ev.z[0, 0]) == pytest.approx(ev.zeta[0, 0], abs=2e-8)
     unstable = DESIGN.with_(gains_Ns_per_m=(40 * DESIGN.gains_Ns_per_m[0],), signs=(1,))
     assert _mode1_by_lapack(sp, unstable, evaluate(nominal.bank, DESIGN).z[0, 0]) == -np.inf
+
+
+def test_a_start_on_a_plant_pole_bit_for_bit_is_not_a_lost_pole(nominal):
+    """e^{sTs} of an open-loop mode can equal LAPACK's eigenvalue of A_d bit for bit (set-up
+    B's identified bridge at one vertex, mode 5); P is infinite there. The continuation
+    starts just off it and finds the same closed-loop poles as from the rounding-off start:
+    every pole converged, ζ equal to 1e-9."""
+    import dataclasses
+
+    from ribbonopt.control.evaluate import start_poles
+
+    b = nominal.bank
+    j = np.argmin(np.abs(b.poles[0][None, :] - b.structural_z[0][:, None]), axis=1)
+    exact = dataclasses.replace(b, structural_z=b.poles[:, j].copy())
+    assert np.all(start_poles(exact) != exact.structural_z) and np.all(start_poles(b) == b.structural_z)
+    for p in (DESIGN, DESIGN.with_(variant="velocity", lowpass_hz=4.0, delay_s=0.01)):
+        ev, ref = evaluate(exact, p), evaluate(b, p)
+        assert ev.converged.all() and ref.converged.all()
+        np.testing.assert_allclose(ev.zeta, ref.zeta, atol=1e-9)

@@ -234,7 +234,7 @@ def evaluate_near(bank: PlantBank, params: ControllerParams, z_near: np.ndarray,
     z_near = np.asarray(z_near, complex)
     finite = np.all(np.isfinite(z_near), axis=-1)
     with np.errstate(all="ignore"):
-        z, ok = _newton_rows(bank, params, np.where(finite[:, None], z_near, bank.structural_z), newton)
+        z, ok = _newton_rows(bank, params, np.where(finite[:, None], z_near, start_poles(bank)), newton)
     ok &= finite
     s = np.log(z) / bank.Ts
     out = {"z": z, "zeta": -s.real / np.abs(s), "frequency_hz": np.abs(s) / (2 * np.pi),
@@ -245,6 +245,18 @@ def evaluate_near(bank: PlantBank, params: ControllerParams, z_near: np.ndarray,
         for k, v in out.items():
             v[bad] = getattr(rest, k)
     return Evaluation(**out)
+
+
+def start_poles(bank: PlantBank) -> np.ndarray:
+    """Where the continuation starts at g = 0: the open-loop structural poles, each moved
+    by 1e-13 of its modulus towards the origin where it is bit for bit one of the plant's
+    poles. There P(z) is infinite and the first Newton step nan, so the pole was lost for
+    every design (set-up B's identified bridge at 256 kN and 10.1 MN/m, mode 5: e^{sTs}
+    and LAPACK's eigenvalue of A_d came out equal); elsewhere they differ by rounding and
+    the start is unchanged."""
+    zs = bank.structural_z
+    on_a_pole = np.any(zs[..., None] == bank.poles[:, None, :], axis=-1)
+    return np.where(on_a_pole, zs * (1 - 1e-13), zs)
 
 
 def evaluate_batch(bank: PlantBank, params: ControllerParams, gains, delays_s, lowpass_hz, steps: int = 6,
@@ -268,7 +280,7 @@ def _evaluate(bank: PlantBank, params: ControllerParams, gains, delays_s, lowpas
     g = col(gains) * params.signs[0]
     d = col(delays_s) / params.sample_time_s
     lp = col(lowpass_hz)
-    z0 = np.broadcast_to(bank.structural_z, (B,) + bank.structural_z.shape)
+    z0 = np.broadcast_to(start_poles(bank), (B,) + bank.structural_z.shape)
     z = z0.copy()
     live = np.broadcast_to(bank.coupled, z.shape).copy()
     lost_any = np.zeros(z.shape, bool)

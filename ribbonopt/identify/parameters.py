@@ -21,22 +21,12 @@ import numpy as np
 
 from ribbonopt.identify.determined import why_undetermined
 
-__all__ = ["FittedParameter", "judge_parameters", "declared_uncertainty", "too_wide_to_declare", "join_ranges",
-           "RANGE_KEYS", "MAX_DECLARED_HALF_WIDTH"]
+__all__ = ["FittedParameter", "judge_parameters", "declared_uncertainty", "join_ranges",
+           "RANGE_KEYS"]
 
 #: fitted parameter → the [tuning] key that declares its uncertainty (docs/control.md)
 RANGE_KEYS = {"prestress_N": "prestress_range_N", "bearing_stiffness_N_per_m": "bearing_stiffness_range_N_per_m",
               "mass_scale": "mass_scale_range"}
-#: The widest posterior interval declared as plant uncertainty, as a half-width relative
-#: to the posterior. On set-up B's seven frequencies the bearing stiffness comes out at
-#: ±42 % (4.10–10.1 MN/m); declared, its vertex at 256 kN and 10.1 MN/m with two groups of
-#: 15 people has a mode-5 pole (6.04 Hz) whose continuation in the tuner never converges,
-#: for any design (LAPACK finds it at 6.02 Hz, ζ 0.80 %, for the final one), so every
-#: design scores −inf and the tuner writes none. ±10 % of prestress tunes as before. A
-#: wider interval is a warning and is not declared, until the tuner's continuation is
-#: made to recover such a pole (issue 39).
-MAX_DECLARED_HALF_WIDTH = 0.25
-
 
 @dataclass(frozen=True)
 class FittedParameter:
@@ -87,7 +77,7 @@ def declared_uncertainty(params, existing=None) -> dict:
     out = {}
     for p in params:
         key = RANGE_KEYS.get(p.name)
-        if key is None or not p.identified or too_wide_to_declare(p):
+        if key is None or not p.identified:
             continue
         lo, hi = min(p.ci95[0], p.written), max(p.ci95[1], p.written)
         had = existing.get(key) if isinstance(existing, dict) else getattr(existing, key, None)
@@ -97,12 +87,6 @@ def declared_uncertainty(params, existing=None) -> dict:
             lo, hi = lo / p.written, hi / p.written
         out[key] = [float(lo), float(hi)]
     return out
-
-
-def too_wide_to_declare(p: FittedParameter) -> bool:
-    """An identified parameter whose 95 % interval is wider than ±MAX_DECLARED_HALF_WIDTH."""
-    half = 0.5 * (p.ci95[1] - p.ci95[0])
-    return bool(p.identified and half > MAX_DECLARED_HALF_WIDTH * abs(p.posterior))
 
 
 def join_ranges(declared: dict, tuning: dict) -> dict:

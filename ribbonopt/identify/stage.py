@@ -25,8 +25,7 @@ from ribbonopt.geometry.parameters import PARAMETER_NAMES
 from ribbonopt.identify.determined import why_undetermined
 from ribbonopt.identify.frequencies import FrequencyFit, fit_frequencies
 from ribbonopt.identify.pairing import Pairing, RecordMatch, match_record, pair_modes
-from ribbonopt.identify.parameters import (MAX_DECLARED_HALF_WIDTH, FittedParameter, declared_uncertainty,
-                                          judge_parameters, too_wide_to_declare)
+from ribbonopt.identify.parameters import FittedParameter, declared_uncertainty, judge_parameters
 from ribbonopt.identify.records import Record, read_records
 from ribbonopt.identify.survey import MeasuredMode, RecordAnalysis, analyse_record
 from ribbonopt.io.toml_write import dumps
@@ -436,13 +435,6 @@ def identify(problem: Problem, record_files=(), *, configuration: str | None = N
             warnings.append(f"mode {mode}: the estimates of ζ spread by {100 * v['spread']:.3g} % of critical across "
                             "records (more than 30 % of the mean)")
     declared = declared_uncertainty(params)  # the data's own; the problem's ranges are joined when written
-    for q in params:
-        if too_wide_to_declare(q):
-            half = 50 * (q.ci95[1] - q.ci95[0]) / abs(q.posterior)
-            warnings.append(f"{q.name}: identified ({q.posterior:.5g}, 95 % [{q.ci95[0]:.5g}, {q.ci95[1]:.5g}], "
-                            f"±{half:.0f} %), but wider than the ±{100 * MAX_DECLARED_HALF_WIDTH:.0f} % the tuner's box "
-                            "of plants is declared for: not declared as plant uncertainty, the design takes its point "
-                            "value; more measured modes narrow it")
     declare_note = ""
     if declared and problem.tuning.multimode:
         # the multivariable tuning refuses declared plant uncertainty (problem/tuning_reader.py)
