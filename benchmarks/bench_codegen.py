@@ -14,7 +14,7 @@ from pathlib import Path
 
 from benchmarks.common import Row
 from ribbonopt.codegen.build import STRICT_FLAGS, compiler
-from ribbonopt.control.tuned_controller import ControllerChoice
+from ribbonopt.control.controller import Controller
 from ribbonopt.codegen.export import export_controller
 from ribbonopt.codegen.package import write_package
 from ribbonopt.codegen.twin import ControllerTwin
@@ -37,7 +37,7 @@ def _twin_step_ns(problem, cfg) -> float:
 
 def run(smoke: bool = False) -> list[Row]:  # already small: smoke runs it whole
     problem = load_problem(Path(__file__).parents[1] / "problems" / "tub_setup_a.toml")
-    pkg = export_controller(problem, ControllerChoice(PARAMS, 0, 0, "benchmark"), None)
+    pkg = export_controller(problem, Controller.single_loop(PARAMS, problem, source="benchmark"), None)
     from ribbonopt.codegen.timing import median_step_ns
 
     step_ns = median_step_ns(pkg.files)
@@ -70,7 +70,7 @@ def _cortex_m4f(problem) -> list:
     tools, qemu = cross_tools(t), find_qemu()
     if tools is None or qemu is None:
         return []
-    pkg = export_controller(problem, ControllerChoice(PARAMS, 0, 0, "benchmark"), None, target=t.name)
+    pkg = export_controller(problem, Controller.single_loop(PARAMS, problem, source="benchmark"), None, target=t.name)
     fig = target_figures(pkg.files, problem, t, tools, qemu)
     ins = fig["instructions_per_step"]
     return [Row("ro_step on Cortex-M4F (QEMU), instructions, mean", ins["mean"], "instructions"),
@@ -87,4 +87,4 @@ def _float_1s(problem, ring_format: str) -> int:
     from ribbonopt.codegen.export import state_bytes
 
     p1 = replace(problem, runtime=replace(problem.runtime, max_delay_s=1.0))
-    return state_bytes(runtime_config(p1, ControllerChoice(PARAMS, 0, 0, "benchmark"), ring_format), 4)
+    return state_bytes(runtime_config(p1, Controller.single_loop(PARAMS, p1, source="benchmark"), ring_format), 4)

@@ -21,7 +21,7 @@ from scipy.integrate import solve_ivp
 from benchmarks.common import Row, spread
 from ribbonopt.codegen.twin import ControllerTwin
 from ribbonopt.control.structure import ControllerParams
-from ribbonopt.control.tuned_controller import ControllerChoice
+from ribbonopt.control.controller import Controller
 from ribbonopt.problem.loader import load_problem
 from ribbonopt.simulate.case import Simulator
 from ribbonopt.simulate.loads import LoadCase
@@ -55,7 +55,7 @@ def _per_sample_ivp(sim: Simulator, load, x0, n: int, method: str, rtol: float, 
 
 def run(smoke: bool = False) -> list[Row]:
     problem = load_problem(Path(__file__).parents[1] / "problems" / "tub_setup_a.toml")
-    sim = Simulator(problem, ControllerChoice(PARAMS, 0, 0, "benchmark"))
+    sim = Simulator(problem, Controller.single_loop(PARAMS, problem, source="benchmark"))
     seconds = 2.0 if smoke else 60.0
     case = LoadCase("walk", seconds, pacing_hz=1.33)
     import tempfile

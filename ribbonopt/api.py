@@ -137,7 +137,7 @@ def tuned_controller(problem, result):
         ``.choice(problem)`` gives the loop on the problem's pairs and sensors;
         ``.document`` is the JSON written to tuning.json; ``.content_sha256``.
     """
-    from ribbonopt.control.tuned_controller import TunedController, tuning_document
+    from ribbonopt.control.controller import TunedController, tuning_document
 
     return TunedController.from_json(tuning_document(problem, result), "ribbonopt.api")
 
@@ -157,7 +157,7 @@ def read_tuning(path: str | Path):
         As :func:`tuned_controller` returns it; ``.check_problem(problem)`` says whether it
         was tuned for ``problem``, ``.document`` holds every figure the file records.
     """
-    from ribbonopt.control.tuned_controller import read_tuned_controller
+    from ribbonopt.control.controller import read_tuned_controller
 
     return read_tuned_controller(path)[0]
 
@@ -169,7 +169,7 @@ def simulate(problem, controller=None, load: str = "walk", *, backend: str = "c"
     Parameters
     ----------
     problem : Problem
-    controller : TunedController or ControllerChoice or None
+    controller : TunedController or Controller or None
         None simulates the passive controller (pre-tension only) as "controlled".
     load : {"free", "walk", "run", "jump", "crowd"}
     backend : {"c", "python"}
@@ -186,7 +186,7 @@ def simulate(problem, controller=None, load: str = "walk", *, backend: str = "c"
         ``.run("uncontrolled")`` and ``.run("controlled")`` with ``.metrics``
         (peak acceleration m/s², comfort class, muscle force range) and ``.series``.
     """
-    from ribbonopt.control.tuned_controller import TunedController
+    from ribbonopt.control.controller import TunedController
     from ribbonopt.simulate.case import Simulator
     from ribbonopt.simulate.loads import load_cases, validate
 
@@ -265,15 +265,7 @@ def control_loops(problem, controller, scenario: str | None = None):
     """
     from ribbonopt.interop.python_control import control_loops as _loops
 
-    return _loops(problem, controller.choice(problem), _force_loop_model(controller), scenario)
-
-
-def _force_loop_model(controller):
-    """The force-loop model a tuning was designed with (tuning.json's force_loop_model)."""
-    from ribbonopt.actuator.pneumatics import LoopModel
-
-    fl = controller.document["force_loop_model"]
-    return LoopModel(fl["a_s"], fl["b_s"], fl["c_s2"], fl["delay_s"])
+    return _loops(problem, controller.choice(problem), controller.force_loop, scenario)
 
 
 def write_mat(path: str | Path, problem, controller, scenario: str | None = None) -> Path:
@@ -298,4 +290,4 @@ def write_mat(path: str | Path, problem, controller, scenario: str | None = None
     from ribbonopt.interop.matlab import write_mat as _write
     from ribbonopt.interop.python_control import loop_matrices
 
-    return _write(path, loop_matrices(problem, controller.choice(problem), _force_loop_model(controller), scenario))
+    return _write(path, loop_matrices(problem, controller.choice(problem), controller.force_loop, scenario))

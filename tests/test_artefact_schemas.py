@@ -28,7 +28,7 @@ def artefacts(default_problem, tmp_path_factory):
     """Each stage run once on the shipped problem (short loads, no figures)."""
     from ribbonopt.codegen.export import export_controller
     from ribbonopt.control.structure import ControllerParams
-    from ribbonopt.control.tuned_controller import ControllerChoice
+    from ribbonopt.control.controller import Controller
     from ribbonopt.simulate.loads import LoadCase
     from ribbonopt.stages.actuator import write_force_loop_response
     from ribbonopt.stages.identify import write_identification
@@ -41,7 +41,7 @@ def artefacts(default_problem, tmp_path_factory):
     write_force_loop_response(p, d, figures=False)
     write_identification(p, d, figures=False)
     design = ControllerParams((6403.053,), 0.15774, 0.2, 1.0, variant="acceleration", signs=(-1.0,), sample_time_s=1e-3)
-    write_simulations(p, d, [LoadCase("free", 2.0), LoadCase("walk", 2.0)], ControllerChoice(design, 0, 0, "test"),
+    write_simulations(p, d, [LoadCase("free", 2.0), LoadCase("walk", 2.0)], Controller.single_loop(design, p, source="test"),
                       "test", backend="python", figures=False)
     (d / "controller").mkdir()
     (d / "controller" / "manifest.json").write_text(export_controller(p, None, None).files["manifest.json"])

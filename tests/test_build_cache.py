@@ -19,12 +19,12 @@ pytestmark = pytest.mark.skipif(shutil.which("gcc") is None and shutil.which("cc
 
 @pytest.fixture(scope="module")
 def package(default_problem):
-    from ribbonopt.control.tuned_controller import ControllerChoice
+    from ribbonopt.control.controller import Controller
     from ribbonopt.codegen.export import export_controller
     from ribbonopt.control.structure import ControllerParams
 
     params = ControllerParams((6800.0,), 0.157, 0.2, 1.0, "acceleration", 1.33, (-1.0,), 1e-3)
-    return export_controller(default_problem, ControllerChoice(params, 0, 0, "test"), None).files
+    return export_controller(default_problem, Controller.single_loop(params, default_problem, source="test"), None).files
 
 
 def _plant(path, marker):

@@ -15,7 +15,7 @@ from tuning_files import tuning_json
 
 from ribbonopt.codegen.build import STRICT_FLAGS, HostController, compile_shared, compiler
 from ribbonopt.codegen.config import STATUS_BITS
-from ribbonopt.control.tuned_controller import ControllerChoice
+from ribbonopt.control.controller import Controller
 from ribbonopt.problem.hashing import problem_hash
 from ribbonopt.codegen.export import export_controller
 from ribbonopt.codegen.muscle_terms import muscle_terms_function
@@ -30,7 +30,7 @@ B = STATUS_BITS
 
 @pytest.fixture(scope="module")
 def package(default_problem):
-    return export_controller(default_problem, ControllerChoice(PARAMS, 0, 0, "test"), None)
+    return export_controller(default_problem, Controller.single_loop(PARAMS, default_problem, source="test"), None)
 
 
 @pytest.fixture(scope="module")

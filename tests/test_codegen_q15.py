@@ -13,7 +13,7 @@ from test_codegen import PARAMS, random_inputs, realistic_inputs, run_twin
 from ribbonopt.codegen.build import HostController, compile_shared
 from ribbonopt.codegen.export import export_controller
 from ribbonopt.codegen.twin import ControllerTwin
-from ribbonopt.control.tuned_controller import ControllerChoice
+from ribbonopt.control.controller import Controller
 
 
 @pytest.fixture(scope="module")
@@ -23,11 +23,11 @@ def one_second(default_problem):
 
 @pytest.fixture(scope="module")
 def q15(one_second):
-    return export_controller(one_second, ControllerChoice(PARAMS, 0, 0, "test"), None, ring_format="q15")
+    return export_controller(one_second, Controller.single_loop(PARAMS, one_second, source="test"), None, ring_format="q15")
 
 
 def test_a_one_second_line_fits_four_kib_of_float_state(one_second, q15):
-    real = export_controller(one_second, ControllerChoice(PARAMS, 0, 0, "test"), None)
+    real = export_controller(one_second, Controller.single_loop(PARAMS, one_second, source="test"), None)
     assert real.config.ring_length == q15.config.ring_length == 1005
     assert real.manifest["state_bytes_float"] > 4096 >= q15.manifest["state_bytes_float"]
     # the ring is half of what it was: 1005 × (4 − 2) B, less what the two quanta add
@@ -52,7 +52,7 @@ def test_the_q15_line_moves_the_force_reference_by_at_most_its_bound(one_second,
     """Rounding is at most half a quantum per stored sample; the rate limit and the clip
     that follow do not widen a difference. The bound is the docs' figure (0.044 N on the
     default design)."""
-    real = export_controller(one_second, ControllerChoice(PARAMS, 0, 0, "test"), None)
+    real = export_controller(one_second, Controller.single_loop(PARAMS, one_second, source="test"), None)
     bound = q15.config.ring_force_error_bound_N
     assert 0 < bound < 0.1  # docs/codegen.md: below the float build's 0.1 N
     inputs = realistic_inputs(40_000, 13)

@@ -69,7 +69,7 @@ def test_a_tampered_tuning_is_refused(tuned, tmp_path, capsys, case):
 
 
 def test_an_untouched_tuning_exports_and_reproduces_its_damping(tuned, tmp_path, default_problem):
-    from ribbonopt.control.tuned_controller import controller_for
+    from ribbonopt.control.controller import controller_for
     from ribbonopt.codegen.verify import reverify
 
     f = tmp_path / "tuning.json"

@@ -80,7 +80,7 @@ def test_a_defect_in_the_package_fails_the_check(default_problem, exported, defe
 def test_a_controlled_nonlinear_decay_read_off_by_identification(default_problem, exported):
     """The nonlinear closed loop (the twin of the exported controller, muscles and all),
     released from a 5 mm mode-1 deflection; the decay analysis of identify reads ζ₁."""
-    from ribbonopt.control.tuned_controller import controller_for
+    from ribbonopt.control.controller import controller_for
     from ribbonopt.identify.records import clean_record
     from ribbonopt.identify.survey import analyse_record
     from ribbonopt.simulate.case import Simulator

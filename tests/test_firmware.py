@@ -22,7 +22,7 @@ from ribbonopt.codegen.export import export_controller
 from ribbonopt.codegen.firmware import (ICOUNT_SHIFT, build_firmware, cross_tools, double_operations, find_qemu,
                                         run_replay, stack_from_callgraph)
 from ribbonopt.codegen.targets import TARGETS
-from ribbonopt.control.tuned_controller import ControllerChoice
+from ribbonopt.control.controller import Controller
 
 EMBEDDED = [t for t in TARGETS.values() if t.embedded]
 TOOLS = cross_tools(EMBEDDED[0])
@@ -55,7 +55,7 @@ def built(request, one_second, tmp_path_factory):
     if TOOLS is None:
         pytest.skip("no arm-none-eabi-gcc (apt-get install gcc-arm-none-eabi libnewlib-arm-none-eabi)")
     t = TARGETS[request.param]
-    res = export_controller(one_second, ControllerChoice(PARAMS, 0, 0, "test"), None, target=t.name)
+    res = export_controller(one_second, Controller.single_loop(PARAMS, one_second, source="test"), None, target=t.name)
     return t, res, build_firmware(res.files, t, TOOLS, tmp_path_factory.mktemp(t.name))
 
 

@@ -36,10 +36,10 @@ def _graph():
 def test_no_import_cycle_inside_ribbonopt():
     """No two modules import each other, directly or round a longer way, counting the
     imports inside functions too (issue 37: codegen.verify and codegen.verify_multimode
-    did)."""
+    did; now one module re-verifies the typed controller of control.controller)."""
     g = _graph()
     edges, _ = g.module_imports()
-    assert len(edges) > 100 and "ribbonopt.codegen.recorded" in edges["ribbonopt.codegen.verify_multimode"]
+    assert len(edges) > 100 and "ribbonopt.control.controller" in edges["ribbonopt.codegen.verify"]
     assert g.cycles(edges) == []
     # the detector sees a cycle when there is one, also a long one
     assert g.cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]

@@ -11,7 +11,7 @@ from ribbonopt.control.bank import build_plants
 from ribbonopt.control.directions import single_loop
 from ribbonopt.control.evaluate import evaluate
 from ribbonopt.control.structure import ControllerParams
-from ribbonopt.control.tuned_controller import ControllerChoice
+from ribbonopt.control.controller import Controller
 from ribbonopt.problem.schema import PedestrianScenario
 
 control = pytest.importorskip("control", reason="python-control is the optional extra 'control'")
@@ -26,7 +26,7 @@ def test_control_feedback_of_the_exported_loop_gives_the_tuners_damping(default_
 
     ev = evaluate(build_plants(default_problem, SCENARIOS, LOOP, 1e-3, directions=single_loop(1, 1, 0, 0)).bank, PARAMS)
     for i, sc in enumerate(SCENARIOS):
-        loops = control_loops(default_problem, ControllerChoice(PARAMS, 0, 0, "test"), LOOP, sc)
+        loops = control_loops(default_problem, Controller.single_loop(PARAMS, default_problem, source="test"), LOOP, sc)
         assert loops.closed.dt == pytest.approx(1e-3) and loops.plant.input_labels == ["dF_midspan"]
         assert loops.controller.input_labels == ["acc_midspan"]
         z = loops.closed.poles()
@@ -69,7 +69,7 @@ def test_control_margin_of_the_open_loop_gives_the_reported_margins_to_instabili
 def control_loops_of(problem, scenario):
     from ribbonopt.interop.python_control import control_loops
 
-    return control_loops(problem, ControllerChoice(PARAMS, 0, 0, "test"), LOOP, scenario)
+    return control_loops(problem, Controller.single_loop(PARAMS, problem, source="test"), LOOP, scenario)
 
 
 def test_the_mat_file_holds_the_same_matrices(default_problem, tmp_path):
@@ -78,7 +78,7 @@ def test_the_mat_file_holds_the_same_matrices(default_problem, tmp_path):
     from ribbonopt.interop.matlab import write_mat
     from ribbonopt.interop.python_control import loop_matrices
 
-    m = loop_matrices(default_problem, ControllerChoice(PARAMS, 0, 0, "test"), LOOP)
+    m = loop_matrices(default_problem, Controller.single_loop(PARAMS, default_problem, source="test"), LOOP)
     f = write_mat(tmp_path / "loops.mat", m)
     back = loadmat(f, squeeze_me=True, struct_as_record=False)
     for key, sys in m.items():

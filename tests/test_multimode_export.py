@@ -24,7 +24,7 @@ from ribbonopt.control.multimode.bank import channel_bank
 from ribbonopt.control.multimode.channels import modal_channels
 from ribbonopt.control.multimode.evaluate import evaluate_multi
 from ribbonopt.control.multimode.structure import Channel, MultiModeController
-from ribbonopt.control.tuned_controller import ControllerChoice
+from ribbonopt.control.controller import Controller
 from ribbonopt.model.analysis import analyse_model
 from ribbonopt.problem.loader import parse_problem
 from ribbonopt.problem.schema import PedestrianScenario
@@ -57,8 +57,7 @@ def controller(problem):
 
 @pytest.fixture(scope="module")
 def package(problem, controller):
-    return export_controller(problem, ControllerChoice(controller.channel_params(0), 0, 0, "test",
-                                                       multimode=controller), None)
+    return export_controller(problem, Controller.of_modes(controller, "test"), None)
 
 
 @pytest.fixture(scope="module")
@@ -173,7 +172,7 @@ def test_a_channel_delay_beyond_the_line_is_refused(problem, controller):
 
     long = replace(controller, channels=(replace(controller.channels[0], delay_s=0.6),) + controller.channels[1:])
     with pytest.raises(ProblemError, match=r"channels\[0\]\.delay_s|delay line"):
-        runtime_config(problem, ControllerChoice(long.channel_params(0), 0, 0, "t.json", multimode=long))
+        runtime_config(problem, Controller.of_modes(long, "t.json"))
 
 
 def test_a_weak_enough_loop_is_certified_for_the_saturations(problem, controller):

@@ -15,7 +15,7 @@ import pytest
 from ribbonopt.actuator.pneumatics import LoopModel
 from ribbonopt.control.multimode.document import multimode_document
 from ribbonopt.control.multimode.tuning import tune_multimode
-from ribbonopt.control.tuned_controller import TUNING_SCHEMA, TunedController
+from ribbonopt.control.controller import TUNING_SCHEMA, Controller, TunedController
 from ribbonopt.errors import DesignGoalError, ProblemError
 from ribbonopt.problem.loader import parse_problem
 
@@ -162,7 +162,7 @@ def test_export_re_verifies_the_file_and_refuses_an_edited_gain(quick):
     pr, r = quick
     js = json.loads(json.dumps(multimode_document(pr, r, LOOP)))
     choice = verified_choice(pr, TunedController.from_json(js, "tuning.json"))
-    assert choice.multimode == r.controller
+    assert choice == Controller.of_modes(r.controller, choice.source)
     bad = copy.deepcopy(js)
     bad["controller"]["channels"][1]["gain_Ns_per_m"] *= 1.3
     with pytest.raises(ProblemError, match="re-verification|unstable"):

@@ -184,13 +184,14 @@ def tuning(default_problem):
 def test_tuning_reader_gives_a_controller_or_a_problem_error(default_problem, tuning, data):
     """The reader and the content check; the re-verification (which builds plants) is
     exercised by test_fuzz and test_export_reverify."""
-    from ribbonopt.control.tuned_controller import controller_for
-    from ribbonopt.codegen.verify import check_tuning_content
+    from ribbonopt.control.controller import TunedController
 
     js = data.draw(mutated(tuning))
     try:
-        choice = controller_for(default_problem, js, "t.json")
-        check_tuning_content(default_problem, js, "t.json")
+        tc = TunedController.from_json(js, "t.json")
+        tc.check_problem(default_problem)
+        choice = tc.choice(default_problem)
+        tc.checked_design(default_problem)
     except ProblemError as exc:
         assert str(exc).startswith("t.json")
         return

@@ -16,7 +16,7 @@ import pytest
 
 from ribbonopt.codegen.config import _pad4, ring_length, runtime_config
 from ribbonopt.control.structure import ControllerParams
-from ribbonopt.control.tuned_controller import ControllerChoice
+from ribbonopt.control.controller import Controller
 from ribbonopt.errors import ProblemError
 
 PARAMS = ControllerParams((6000.0,), 0.1204, 0.2, 8.0, "velocity", 1.33, (-1.0,), 1e-3)
@@ -36,7 +36,7 @@ def edited(default_problem):
 
 
 def test_every_number_comes_from_its_key_in_its_unit(edited):
-    cfg = runtime_config(edited, ControllerChoice(PARAMS, 0, 0, "test"))
+    cfg = runtime_config(edited, Controller.single_loop(PARAMS, edited, source="test"))
     ms = edited.muscle
     assert cfg.sample_time_s == 1e-3 and (cfg.n_sensors, cfg.n_pairs, cfg.n_muscles) == (1, 1, 2)
     # pressures are absolute in the controller: gauge bar × 1e5 + the atmosphere
@@ -73,7 +73,7 @@ def test_the_manifest_gives_back_the_configuration_it_was_written_from(edited):
 
     from ribbonopt.codegen.config import RuntimeConfig
 
-    for choice in (None, ControllerChoice(PARAMS, 0, 0, "test")):
+    for choice in (None, Controller.single_loop(PARAMS, edited, source="test")):
         cfg = runtime_config(edited, choice)
         back = RuntimeConfig.from_json(json.loads(json.dumps(cfg.to_json())))
         assert back == cfg and isinstance(back.gain_Ns_per_m[0], tuple)
@@ -82,7 +82,7 @@ def test_the_manifest_gives_back_the_configuration_it_was_written_from(edited):
 def test_the_filter_is_the_tuned_one_normalised_and_padded_to_order_three(edited):
     from ribbonopt.control.structure import filter_discrete
 
-    cfg = runtime_config(edited, ControllerChoice(PARAMS, 0, 0, "test"))
+    cfg = runtime_config(edited, Controller.single_loop(PARAMS, edited, source="test"))
     b, a = (np.asarray(x, float) for x in filter_discrete(PARAMS))
     assert len(cfg.filter_b) == len(cfg.filter_a) == 4 and cfg.filter_a[0] == 1.0
     z = np.exp(1j * 2 * np.pi * np.array([0.5, 1.33, 7.0]) * 1e-3)
@@ -105,12 +105,13 @@ def test_the_delay_line_holds_the_longest_delay_plus_five_samples(edited, max_de
 
 def test_a_delay_that_needs_the_last_sample_of_the_line_is_refused(edited):
     p = replace(edited, runtime=replace(edited.runtime, max_delay_s=0.1))  # 105 samples
-    ok = runtime_config(p, ControllerChoice(PARAMS.with_(delay_s=0.1005), 0, 0, "t.json"))
+    ok = runtime_config(p, Controller.single_loop(PARAMS.with_(delay_s=0.1005), p, source="t.json"))
     assert ok.delay_n0 + 3 < ok.ring_length == 105
     # taps n0 … n0 + 3 must lie inside the line; n0 + 3 = 105 does not
     n0 = 102
     with pytest.raises(ProblemError, match="does not fit the delay line of 105 samples") as e:
-        runtime_config(p, ControllerChoice(PARAMS.with_(delay_s=(n0 + 1.5) * 1e-3), 0, 0, "t.json"))
+        runtime_config(p, Controller.single_loop(PARAMS.with_(delay_s=(n0 + 1.5) * 1e-3), p,
+                                                 source="t.json"))
     assert e.value.key == "delay_s" and str(e.value.file) == "t.json"
 
 
@@ -123,5 +124,5 @@ def test_what_the_controller_cannot_run_is_named(edited):
             runtime_config(replace(edited, **{field: ()}), None)
         assert e.value.key == key and e.value.file == edited.source_file
     with pytest.raises(ProblemError, match="tuned at Ts = 0.001001 s") as e:
-        runtime_config(edited, ControllerChoice(PARAMS.with_(sample_time_s=1.001e-3), 0, 0, "t.json"))
+        runtime_config(edited, Controller.single_loop(PARAMS.with_(sample_time_s=1.001e-3), edited, source="t.json"))
     assert e.value.key == "sample_time_s" and str(e.value.file) == "t.json"

@@ -15,7 +15,7 @@ import pytest
 
 from ribbonopt.actuator.pneumatics import LoopModel
 from ribbonopt.codegen.config import runtime_config
-from ribbonopt.control.tuned_controller import ControllerChoice
+from ribbonopt.control.controller import Controller
 from ribbonopt.codegen.runtime_loop import runtime_controller_ss, runtime_loop_poles
 from ribbonopt.control.bank import build_plants
 from ribbonopt.control.directions import single_loop
@@ -38,7 +38,7 @@ DESIGNS = {
 def _both(problem, params):
     tuner = evaluate(build_plants(problem, SCENARIOS, LOOP, 1e-3, directions=single_loop(1, 1, 0, 0)).bank,
                      params).zeta
-    cfg = runtime_config(problem, ControllerChoice(params, 0, 0, "test"))
+    cfg = runtime_config(problem, Controller.single_loop(params, problem, source="test"))
     runtime = [runtime_loop_poles(sample_plant(continuous_plant(analyse_model(problem, sc), LOOP), 1e-3), cfg)
                for sc in SCENARIOS]
     return tuner, runtime

@@ -10,7 +10,7 @@ import pytest
 import scipy.linalg as sla
 
 from ribbonopt.codegen.config import STATUS_BITS
-from ribbonopt.control.tuned_controller import ControllerChoice
+from ribbonopt.control.controller import Controller
 from ribbonopt.codegen.twin import ControllerTwin
 from ribbonopt.control.structure import ControllerParams
 from ribbonopt.model.analysis import analyse_model
@@ -29,7 +29,7 @@ def model(default_problem):
 
 @pytest.fixture(scope="module")
 def sim(default_problem):
-    return Simulator(default_problem, ControllerChoice(DESIGN, 0, 0, "test"))
+    return Simulator(default_problem, Controller.single_loop(DESIGN, default_problem, source="test"))
 
 
 def _free_run(plant, x0, n):
@@ -124,14 +124,14 @@ def test_c_loop_controller_is_the_python_twin(default_problem, sim):
         o = twin.step(k, r.series.acc_measured[k], y[k, sl["force"]], y[k, sl["pressure"]], y[k, sl["kappa"]])
         assert o.status == r.series.status[k]
         assert np.array_equal(np.array(o.spool), r.series.spool[k])
-    py = Simulator(default_problem, ControllerChoice(DESIGN, 0, 0, "test"), backend="python")
+    py = Simulator(default_problem, Controller.single_loop(DESIGN, default_problem, source="test"), backend="python")
     out_py = py.simulate(LoadCase("walk", 0.6, pacing_hz=1.8, speed_m_per_s=1.3), controlled_only=True)
     np.testing.assert_allclose(out_py.run("controlled").series.y, y[:600], rtol=1e-9, atol=1e-12)
 
 
 def test_muscle_limits_saturation_and_no_residual_force(default_problem):
     strong = ControllerParams((60000.0,), 0.157, 0.2, 1.0, "acceleration", 1.33, (-1.0,), 1e-3)
-    s = Simulator(default_problem, ControllerChoice(strong, 0, 0, "test"))
+    s = Simulator(default_problem, Controller.single_loop(strong, default_problem, source="test"))
     out = s.simulate(LoadCase("free", 4.0, initial_amplitude_m=0.01), controlled_only=True)
     r = out.run("controlled")
     F = r.series.y[:, slice(*out.slices["force"])]

@@ -12,7 +12,7 @@ import pytest
 from conftest import PROBLEMS
 from ribbonopt.cli.main import main
 from ribbonopt.control.structure import ControllerParams
-from ribbonopt.control.tuned_controller import TunedController
+from ribbonopt.control.controller import TunedController
 from ribbonopt.problem.loader import load_problem
 
 B_PARAMS = ControllerParams((2900.0,), 0.0358, 0.2, 7.88, "velocity", 1.33, (1.0,), 1e-3)
@@ -32,7 +32,7 @@ def b_tuning(setup_b):
 
 def test_a_modal_tuning_gives_the_modal_gain_matrix(setup_b, b_tuning):
     choice = TunedController.from_json(b_tuning, "t.json").choice(setup_b)
-    K = choice.gain_matrix(3, 3)
+    K = choice.gain_matrix()
     b, w = (np.array(b_tuning["loop"][k]) for k in ("input_weights", "output_weights"))
     assert np.allclose(K, 2900.0 * np.outer(b, w), rtol=1e-15)
     assert np.count_nonzero(K) == 9  # every pair reads every sensor, not pair 0 ← sensor 0
@@ -63,18 +63,18 @@ def test_a_set_up_b_sweep_simulates_with_the_modal_loop(tmp_path, capsys, setup_
     peak = js["runs"]["controlled"]["peak_acceleration_m_per_s2"]
     assert row["metrics"]["peak_controlled_m_per_s2"] == pytest.approx(peak, rel=1e-9)
 
-    from ribbonopt.control.tuned_controller import ControllerChoice
+    from ribbonopt.control.controller import Controller
     from ribbonopt.simulate.case import Simulator
     from ribbonopt.simulate.loads import LoadCase
 
-    single = Simulator(setup_b, ControllerChoice(B_PARAMS, 0, 0, "old sweep"), noise_rms_m_per_s2=0.0)
+    single = Simulator(setup_b, Controller.single_loop(B_PARAMS, setup_b, source="old sweep"), noise_rms_m_per_s2=0.0)
     old = single.simulate(LoadCase("walk", 6.0)).run("controlled").metrics["peak_acceleration_m_per_s2"]
     assert abs(old - peak) > 0.01 * peak
 
 
 def test_the_published_schema_is_current_and_the_tuning_files_follow_it(b_tuning):
     from conftest import ROOT
-    from ribbonopt.control.tuned_controller import TUNING_SCHEMA
+    from ribbonopt.control.controller import TUNING_SCHEMA
 
     jsonschema = pytest.importorskip("jsonschema")
     doc = ROOT / "docs" / "schemas" / "tuning.schema.json"

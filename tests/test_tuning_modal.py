@@ -7,7 +7,7 @@ import pytest
 
 from ribbonopt.actuator.pneumatics import LoopModel
 from ribbonopt.codegen.config import runtime_config
-from ribbonopt.control.tuned_controller import ControllerChoice
+from ribbonopt.control.controller import Controller
 from ribbonopt.control.directions import modal_loop, reduce_sampled
 from ribbonopt.control.plant import continuous_plant, sample_plant
 from ribbonopt.control.structure import ControllerParams
@@ -52,7 +52,7 @@ def test_runtime_gain_matrix_is_sigma_g_b_w(setup_b):
     pr, res = setup_b
     d = modal_loop(res)
     p = ControllerParams((4000.0,), 0.25, 0.2, 1.0, "velocity", 1.33, (-1.0,), 1e-3)
-    cfg = runtime_config(pr, ControllerChoice(p, 0, 0, "test", d.input_weights, d.output_weights))
+    cfg = runtime_config(pr, Controller.modal(p, d.input_weights, d.output_weights, "test"))
     K = np.asarray(cfg.gain_Ns_per_m)
     np.testing.assert_allclose(K, -4000.0 * np.outer(d.input_weights, d.output_weights), rtol=1e-15)
     assert K.shape == (3, 3)

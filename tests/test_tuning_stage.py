@@ -139,7 +139,7 @@ def test_nyquist_margins_are_the_eigenvalue_margins(result):
 def test_margins_name_what_binds(result, default_problem):
     """The default design's tolerance is reported with the mode and scenario that bind it;
     where it is short of ±20 ms or ±30 % (issue: robustness), that is what the report says."""
-    from ribbonopt.control.tuned_controller import tuning_document
+    from ribbonopt.control.controller import tuning_document
 
     tol = tuning_document(default_problem, result)["margins"]["tolerated"]
     for key, bind in (("extra_delay_ms", "extra_delay_binding"), ("less_delay_ms", "less_delay_binding"),

@@ -97,7 +97,7 @@ def test_every_design_scenario_on_every_vertex_of_the_plant_box_keeps_the_floors
     from ribbonopt.control.bank import build_plants
     from ribbonopt.control.certify import verify_design
     from ribbonopt.control.plant_variants import plant_variants
-    from ribbonopt.control.tuned_controller import read_tuned_controller
+    from ribbonopt.control.controller import read_tuned_controller
     from ribbonopt.control.tuning import _directions
     from ribbonopt.model.analysis import build_chain
     from ribbonopt.problem.loader import load_problem

@@ -37,12 +37,12 @@ def register(sub) -> None:
 
 
 def load_controller_choice(problem, tuning_path: str | None, results_base: str, show_progress: bool = True):
-    """(ControllerChoice, sha256 of the tuning file) from an explicit or the default tuning.json,
+    """(Controller, sha256 of the tuning file) from an explicit or the default tuning.json,
     its content checked and its closed loop rebuilt and compared (:mod:`ribbonopt.codegen.verify`)."""
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
 
     from ribbonopt.codegen.verify import load_verified_controller
-    from ribbonopt.control.tuned_controller import TUNING_FILE
+    from ribbonopt.control.controller import TUNING_FILE
     from ribbonopt.errors import ProblemError
 
     path = Path(tuning_path) if tuning_path else Path(results_base) / problem.name / TUNING_FILE
@@ -99,10 +99,10 @@ def run(args) -> int:
     con = console()
     if choice is None:
         kind = "passive (pre-tension only)"
-    elif choice.multimode is not None:
-        kind = f"{len(choice.multimode.channels)} channels, " + "; ".join(
-            f"mode {c.mode}: {c.variant}, {c.gain_Ns_per_m:.0f} N s/m, {1e3 * c.delay_s:.1f} ms"
-            for c in choice.multimode.channels)
+    elif len(choice.channels) > 1:
+        kind = f"{len(choice.channels)} channels, " + "; ".join(
+            f"mode {c.mode}: {c.params.variant}, {c.params.gains_Ns_per_m[0]:.0f} N s/m, {1e3 * c.params.delay_s:.1f} ms"
+            for c in choice.channels)
     else:
         kind = (f"{choice.params.variant} feedback, gain {choice.params.gains_Ns_per_m[0]:.0f} N s/m, delay "
                 f"{1e3 * choice.params.delay_s:.1f} ms")

@@ -46,9 +46,9 @@ def register(sub) -> None:
 
 
 def resolve_controller(problem, path: str | None, results_base: str, show_progress: bool = True):
-    """(ControllerChoice, description): explicit tuning file, default tuning.json, or [controller]."""
+    """(Controller, description): explicit tuning file, default tuning.json, or [controller]."""
     from ribbonopt.cli.export_cmd import load_controller_choice
-    from ribbonopt.control.tuned_controller import ControllerChoice
+    from ribbonopt.control.controller import Controller
     from ribbonopt.control.structure import ControllerParams
     from ribbonopt.errors import ProblemError
 
@@ -66,8 +66,8 @@ def resolve_controller(problem, path: str | None, results_base: str, show_progre
     names_a, names_s = [a.name for a in problem.actuators], [s.name for s in problem.sensors]
     params = ControllerParams((mc.gain_Ns_per_m,), mc.delay_s, mc.highpass_hz, mc.lowpass_hz, mc.variant,
                               sign_ref_hz(problem), (mc.sign,), problem.muscle.control.sample_time_s)
-    return (ControllerChoice(params, names_a.index(mc.actuator) if mc.actuator else 0,
-                             names_s.index(mc.sensor) if mc.sensor else 0, problem.source_file),
+    return (Controller.single_loop(params, problem, names_a.index(mc.actuator) if mc.actuator else 0,
+                                   names_s.index(mc.sensor) if mc.sensor else 0, problem.source_file),
             f"[controller] of {problem.source_file}")
 
 

@@ -60,7 +60,7 @@ def run(args) -> int:
         if path is None:
             raise ProblemError("--stage simulate needs --tuning results/<problem>/tuning.json (one controller for all cases)",
                                key="--tuning")
-        from ribbonopt.control.tuned_controller import read_tuned_controller
+        from ribbonopt.control.controller import read_tuned_controller
 
         from ribbonopt.simulate.loads import LoadCase, validate
 

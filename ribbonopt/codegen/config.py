@@ -2,7 +2,7 @@
 (problem + tuned controller) and the two implementations (the Python twin and the C code).
 
 ``runtime_config(problem, choice)`` is pure. The tuning file is read by
-:mod:`ribbonopt.control.tuned_controller`, nowhere else.
+:mod:`ribbonopt.control.controller`, nowhere else.
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ import numpy as np
 
 from ribbonopt.actuator.pneumatics import R_AIR
 from ribbonopt.control.structure import LAGRANGE_ORDER, filter_discrete, lagrange_taps
-from ribbonopt.control.tuned_controller import ControllerChoice
+from ribbonopt.control.controller import Controller
 from ribbonopt.errors import ProblemError
 from ribbonopt.problem.schema import Problem
 
@@ -170,9 +170,13 @@ def q15_quanta(gain_Ns_per_m, pretension_pair_N, min_force_N: float, max_force_N
     return tuple(out)
 
 
-def runtime_config(problem: Problem, choice: ControllerChoice | None, ring_format: str = "real") -> RuntimeConfig:
-    """The controller's numbers; ``choice=None`` gives the passive controller (holds the
-    pre-tension, no vibration feedback). ``ring_format``: one of :data:`RING_FORMATS`."""
+def runtime_config(problem: Problem, controller: Controller | None, ring_format: str = "real") -> RuntimeConfig:
+    """The controller's numbers; ``controller=None`` gives the passive controller (holds the
+    pre-tension, no vibration feedback). ``ring_format``: one of :data:`RING_FORMATS`.
+
+    One channel runs as one filter and delay line per sensor ahead of the gain matrix
+    σ g b wᵀ (the filter is linear, so this is the channel's w·a filtered once); several
+    channels mix the sensors first, each channel its own filter and delay taps."""
     if ring_format not in RING_FORMATS:
         raise ProblemError(f"delay-line format {ring_format!r} is not one of {', '.join(RING_FORMATS)}",
                            key="ring_format")
@@ -185,58 +189,39 @@ def runtime_config(problem: Problem, choice: ControllerChoice | None, ring_forma
         raise ProblemError(f"the controller needs at least one sensor and one actuator pair; the problem has {n_s} "
                            f"sensor(s) and {n_a} actuator(s)", file=problem.source_file,
                            key="sensors" if n_s == 0 else "actuators")
-    K = np.zeros((n_a, n_s))
-    if choice is not None and choice.multimode is not None:
-        return _multimode_config(problem, choice, ring_format)
-    if choice is None:
-        b, a, n0, w = (0.0,), (1.0,), 0, (1.0, 0.0, 0.0, 0.0)
-    else:
-        p = choice.params
-        if abs(p.sample_time_s - Ts) > 1e-12:
-            raise ProblemError(f"the controller was tuned at Ts = {p.sample_time_s:g} s but the force loop runs at "
-                               f"{Ts:g} s; re-tune with force_control.sample_time_s = tuning.sample_time_s",
-                               file=choice.source, key="sample_time_s")
-        b, a = filter_discrete(p)
-        n0, w = lagrange_taps(p.delay_s / Ts)
-        K = choice.gain_matrix(n_a, n_s)
     L = ring_length(problem, Ts)
-    if n0 + LAGRANGE_ORDER >= L:
-        raise ProblemError(f"delay {choice.params.delay_s:g} s does not fit the delay line of {L} samples; "
-                           "raise runtime.max_delay_s", file=choice.source, key="delay_s")
-    b, a = _normalised(b, a)
-    return _config(problem, ring_format, K, _pad4(b), _pad4(a), int(n0), _pad4(w), L)
+    if controller is None:
+        cfg = _config(problem, ring_format, np.zeros((n_a, n_s)), _pad4((0.0,)), _pad4((1.0,)), 0,
+                      (1.0, 0.0, 0.0, 0.0), L)
+        return cfg
+    if abs(controller.sample_time_s - Ts) > 1e-12:
+        raise ProblemError(f"the controller was tuned at Ts = {controller.sample_time_s:g} s but the force loop runs "
+                           f"at {Ts:g} s; re-tune with force_control.sample_time_s = tuning.sample_time_s",
+                           file=controller.source, key=controller.sample_time_key)
+    bs, as_, n0s, ws = [], [], [], []
+    for j, ch in enumerate(controller.channels):
+        p = ch.params
+        b, a = _normalised(*filter_discrete(p))
+        n0, w = lagrange_taps(p.delay_s / Ts)
+        if n0 + LAGRANGE_ORDER >= L:
+            of = f" of channel {j} (mode {ch.mode})" if len(controller.channels) > 1 else ""
+            raise ProblemError(f"delay {p.delay_s:g} s{of} does not fit the delay line of {L} samples; "
+                               "raise runtime.max_delay_s", file=controller.source, key=ch.key_prefix + "delay_s")
+        bs.append(_pad4(b)), as_.append(_pad4(a)), n0s.append(int(n0)), ws.append(_pad4(w))
+    if len(controller.channels) == 1:
+        return _config(problem, ring_format, controller.gain_matrix(), bs[0], as_[0], n0s[0], ws[0], L)
+    K = np.array([c.force_distribution for c in controller.channels], float).T * np.array(
+        [c.signed_gain_Ns_per_m for c in controller.channels])[None, :]
+    cfg = _config(problem, ring_format, K, bs[0], as_[0], n0s[0], ws[0], L)
+    return dataclasses.replace(cfg, channel_input=tuple(tuple(float(v) for v in c.modal_filter)
+                                                        for c in controller.channels),
+                               channel_filter_b=tuple(bs), channel_filter_a=tuple(as_),
+                               channel_delay_n0=tuple(n0s), channel_delay_weights=tuple(ws))
 
 
 def _normalised(b, a):
     a0 = float(np.asarray(a, float)[0])
     return np.asarray(b, float) / a0, np.asarray(a, float) / a0
-
-
-def _multimode_config(problem: Problem, choice: ControllerChoice, ring_format: str) -> RuntimeConfig:
-    """One channel per target mode: its modal-filter row, filter, delay taps, and the
-    gain matrix K[:, j] = σ_j g_j b_j (pairs × channels)."""
-    mm = choice.multimode
-    Ts = problem.muscle.control.sample_time_s
-    if abs(mm.sample_time_s - Ts) > 1e-12:
-        raise ProblemError(f"the controller was tuned at Ts = {mm.sample_time_s:g} s but the force loop runs at "
-                           f"{Ts:g} s; re-tune with force_control.sample_time_s = tuning.sample_time_s",
-                           file=choice.source, key="controller.sample_time_s")
-    L = ring_length(problem, Ts)
-    bs, as_, n0s, ws = [], [], [], []
-    for j, ch in enumerate(mm.channels):
-        p = mm.channel_params(j)
-        b, a = _normalised(*filter_discrete(p))
-        n0, w = lagrange_taps(p.delay_s / Ts)
-        if n0 + LAGRANGE_ORDER >= L:
-            raise ProblemError(f"delay {p.delay_s:g} s of channel {j} (mode {ch.mode}) does not fit the delay line "
-                               f"of {L} samples; raise runtime.max_delay_s", file=choice.source,
-                               key=f"controller.channels[{j}].delay_s")
-        bs.append(_pad4(b)), as_.append(_pad4(a)), n0s.append(int(n0)), ws.append(_pad4(w))
-    K = mm.B * np.array([c.sign * c.gain_Ns_per_m for c in mm.channels])[None, :]
-    cfg = _config(problem, ring_format, K, bs[0], as_[0], n0s[0], ws[0], L)
-    return dataclasses.replace(cfg, channel_input=tuple(tuple(float(v) for v in row) for row in mm.W),
-                               channel_filter_b=tuple(bs), channel_filter_a=tuple(as_),
-                               channel_delay_n0=tuple(n0s), channel_delay_weights=tuple(ws))
 
 
 def _config(problem: Problem, ring_format: str, K, b, a, n0: int, w, L: int) -> RuntimeConfig:

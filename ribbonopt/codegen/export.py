@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 from ribbonopt.version import __version__
 from ribbonopt.codegen.config import RuntimeConfig, runtime_config
-from ribbonopt.control.tuned_controller import ControllerChoice
+from ribbonopt.control.controller import Controller
 from ribbonopt.problem.hashing import problem_hash
 from ribbonopt.codegen.render import render_package
 from ribbonopt.codegen.targets import target_named
@@ -45,7 +45,7 @@ def state_bytes(cfg: RuntimeConfig, real_bytes: int) -> int:
     return ctypes.sizeof(type("ro_state", (ctypes.Structure,), {"_fields_": state}))
 
 
-def export_controller(problem, choice: ControllerChoice | None, tuning_sha256: str | None, *,
+def export_controller(problem, choice: Controller | None, tuning_sha256: str | None, *,
                       ring_format: str | None = None, target: str = "host", figures: dict | None = None) -> ExportResult:
     """The package for ``target`` (:data:`ribbonopt.codegen.targets.TARGETS`); the delay
     line's format defaults to the target's; ``figures``: what was measured on the target
@@ -53,7 +53,7 @@ def export_controller(problem, choice: ControllerChoice | None, tuning_sha256: s
     tgt = target_named(target)
     cfg = runtime_config(problem, choice, ring_format or tgt.ring_format)
     p = None if choice is None else choice.params
-    mm = None if choice is None else choice.multimode
+    several = choice is not None and len(choice.channels) > 1
     manifest = {
         "generator": f"ribbonopt {__version__}",
         "problem": problem.name,
@@ -67,7 +67,8 @@ def export_controller(problem, choice: ControllerChoice | None, tuning_sha256: s
             "highpass_hz": 0.0 if p is None else p.highpass_hz,
             "lowpass_hz": 0.0 if p is None else p.lowpass_hz,
             "sample_time_s": cfg.sample_time_s,
-            **({} if mm is None else {"target_modes": list(mm.modes), "channels": mm.to_json()["channels"]}),
+            **({"target_modes": list(choice.modes), "channels": [c.to_json() for c in choice.channels]}
+               if several else {}),
         },
         "runtime": json.loads(json.dumps(cfg.to_json())),
         "state_bytes_double": state_bytes(cfg, 8),

@@ -1,5 +1,5 @@
 """The tuning stage's result and its one serialiser (``tuning.json``, read back by
-:mod:`ribbonopt.control.tuned_controller`)."""
+:mod:`ribbonopt.control.controller`)."""
 
 from __future__ import annotations
 

@@ -72,21 +72,20 @@ class ControlLoops:
     closed: object  # the plant under the controller, as the runtime closes it
 
 
-def _channel_response(plant, choice, w_rad_per_sample):
-    """G(e^{iω}) of the loop broken at the controller's one channel (positive feedback):
-    −σ g H(z) D(z) wᵀP(z)b, the single loop being b = e_pair, w = e_sensor."""
+def _channel_response(plant, channel, w_rad_per_sample):
+    """G(e^{iω}) of the loop broken at a channel (positive feedback): −σ g H(z) D(z) wᵀP(z)b,
+    the single loop being b = e_pair, w = e_sensor."""
     import numpy as np
 
     from ribbonopt.control.certify import channel_controller_response
     from ribbonopt.control.loop_tf import residue_plant
 
     n_p, n_s = plant.G0.shape[1], plant.C.shape[0]
-    b = np.eye(n_p)[choice.actuator] if choice.input_weights is None else np.asarray(choice.input_weights, float)
-    wt = np.eye(n_s)[choice.sensor] if choice.output_weights is None else np.asarray(choice.output_weights, float)
+    b, wt = np.asarray(channel.force_distribution, float), np.asarray(channel.modal_filter, float)
     z = np.exp(1j * np.asarray(w_rad_per_sample))
     P = sum(b[i] * wt[j] * residue_plant(plant, i, j).value(z) for i in range(n_p) for j in range(n_s)
             if b[i] != 0 and wt[j] != 0)
-    return channel_controller_response(choice.params, z) * P
+    return channel_controller_response(channel.params, z) * P
 
 
 def control_loops(problem, choice, loop_model, scenario=None) -> ControlLoops:
@@ -100,9 +99,9 @@ def control_loops(problem, choice, loop_model, scenario=None) -> ControlLoops:
     bridge, plant, ctrl = (to_statespace(m[k]) for k in ("bridge", "plant", "controller"))
     open_ss = -ct.series(plant, ctrl)
     frd = None
-    if choice.multimode is None:
+    if len(choice.channels) == 1:  # one loop to break; several channels make a MIMO loop
         sp = sample_plant(continuous_plant(analyse_model(problem, scenario), loop_model),
                           runtime_config(problem, choice).sample_time_s)
         w = frequency_grid(sp, 20000)  # the grid of tuning.json's loop_margins
-        frd = ct.frd(-_channel_response(sp, choice, w), w / sp.Ts, name="open_loop")
+        frd = ct.frd(-_channel_response(sp, choice.channels[0], w), w / sp.Ts, name="open_loop")
     return ControlLoops(bridge, plant, ctrl, frd, open_ss, ct.feedback(plant, ctrl, sign=1))

@@ -27,7 +27,7 @@ def _what(kind: str, load: dict) -> str:
 def code_comparison_rows(problem_path: str = "problems/tub_setup_a.toml", duration_s: float = 40.0) -> list[dict]:
     """One row per (code, load kind): the load, peaks (m/s²) and verdicts."""
     from ribbonopt.actuator.force_control import equivalent_loop
-    from ribbonopt.control.tuned_controller import TunedController, tuning_document
+    from ribbonopt.control.controller import TunedController, tuning_document
     from ribbonopt.control.tuning import tune
     from ribbonopt.problem.loader import load_problem
     from ribbonopt.simulate.case import Simulator

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ribbonopt.actuator.force_control import equilibrium_pressure
-from ribbonopt.control.tuned_controller import ControllerChoice
+from ribbonopt.control.controller import Controller
 from ribbonopt.codegen.export import export_controller
 from ribbonopt.codegen.twin import ControllerTwin
 from ribbonopt.errors import ProblemError
@@ -73,7 +73,7 @@ def _reduction(before: float, after: float) -> float:
 class Simulator:
     """Everything that does not change between load cases of one problem and controller."""
 
-    def __init__(self, problem, choice: ControllerChoice | None, *, backend: str = "c", noise_rms_m_per_s2: float = 0.0,
+    def __init__(self, problem, choice: Controller | None, *, backend: str = "c", noise_rms_m_per_s2: float = 0.0,
                  seed: int = 0):
         if problem.muscle is None:
             raise ProblemError("simulation needs the [muscle] section (the actuators are muscles)", file=problem.source_file)

@@ -9,7 +9,7 @@ from pathlib import Path
 
 from ribbonopt.actuator.artefact import RESPONSE_SCHEMA
 from ribbonopt.codegen.manifest import MANIFEST_SCHEMA
-from ribbonopt.control.tuned_controller import TUNING_SCHEMA
+from ribbonopt.control.controller import TUNING_SCHEMA
 from ribbonopt.identify.artefact import IDENTIFICATION_SCHEMA
 from ribbonopt.model.artefact import MODEL_SCHEMA
 from ribbonopt.simulate.artefact import SIMULATION_SCHEMA, SUMMARY_SCHEMA

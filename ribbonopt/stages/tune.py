@@ -1,4 +1,4 @@
-"""The tune stage: ``tuning.json`` (the tuned controller, :mod:`ribbonopt.control.tuned_controller`)
+"""The tune stage: ``tuning.json`` (the tuned controller, :mod:`ribbonopt.control.controller`)
 and its figures."""
 
 from __future__ import annotations
@@ -37,7 +37,7 @@ def write_tuning(problem, folder: Path, *, figures: bool = True, certify: bool =
     """(:class:`~ribbonopt.control.tuning.TuningResult`, the document written to tuning.json)."""
     from ribbonopt.actuator.force_control import equivalent_loop
     from ribbonopt.control.continuous_check import continuous_mode1
-    from ribbonopt.control.tuned_controller import TUNING_FILE, tuning_document
+    from ribbonopt.control.controller import TUNING_FILE, tuning_document
     from ribbonopt.control.tuning import tune
     from ribbonopt.io.atomic import save_figure, write_json
 
@@ -75,7 +75,7 @@ def _write_multimode(problem, folder: Path, loop, *, figures: bool, certify: boo
     the Pareto front as a figure and a table, and the damping of every mode."""
     from ribbonopt.control.multimode.document import multimode_document
     from ribbonopt.control.multimode.tuning import tune_multimode
-    from ribbonopt.control.tuned_controller import TUNING_FILE
+    from ribbonopt.control.controller import TUNING_FILE
     from ribbonopt.io.atomic import save_figure, write_json, write_text
 
     res = tune_multimode(problem, loop, progress=say, pareto=True, heldout=True, full_check=certify)

@@ -22,7 +22,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ribbonopt.control.tuned_controller import read_tuned_controller
+from ribbonopt.control.controller import read_tuned_controller
 from ribbonopt.errors import DesignGoalError, ProblemError
 from ribbonopt.identify.artefact import read_identification_record
 from ribbonopt.io.atomic import write_text
@@ -216,7 +216,7 @@ def run_study(problem_path: str, results_base: str = "results", *, decay_files=(
 
     def do_simulate():
         from ribbonopt.codegen.verify import load_verified_controller
-        from ribbonopt.control.tuned_controller import TUNING_FILE
+        from ribbonopt.control.controller import TUNING_FILE
         from ribbonopt.simulate.loads import load_cases
 
         path = dfolder / TUNING_FILE
@@ -273,7 +273,7 @@ def _export_and_time(design, folder: Path) -> None:
     from ribbonopt.codegen.timing import median_step_ns
     from ribbonopt.codegen.twin import ControllerTwin
     from ribbonopt.codegen.verify import load_verified_controller
-    from ribbonopt.control.tuned_controller import TUNING_FILE
+    from ribbonopt.control.controller import TUNING_FILE
     from ribbonopt.io.atomic import write_json
     from ribbonopt.stages.export import write_export
 

@@ -166,7 +166,7 @@ def _metrics(problem, stage: str, options: dict) -> dict:
         return {"worst_case_zeta1": r.worst_case_zeta1, "nominal_zeta1": r.nominal_zeta1,
                 "gain_Ns_per_m": r.params.gains_Ns_per_m[0], "delay_s": r.params.delay_s}
     if stage == "simulate":
-        from ribbonopt.control.tuned_controller import TunedController
+        from ribbonopt.control.controller import TunedController
         from ribbonopt.simulate.case import Simulator
         from ribbonopt.simulate.loads import LoadCase
 
