@@ -69,14 +69,15 @@ def test_a_tampered_tuning_is_refused(tuned, tmp_path, capsys, case):
 
 
 def test_an_untouched_tuning_exports_and_reproduces_its_damping(tuned, tmp_path, default_problem):
-    from ribbonopt.control.controller import controller_for
+    from ribbonopt.control.controller import TunedController
     from ribbonopt.codegen.verify import reverify
 
     f = tmp_path / "tuning.json"
     f.write_text(json.dumps(tuned))
     assert main(["export", "problems/tub_setup_a.toml", "--tuning", str(f), "--out", str(tmp_path / "pkg"),
                  "--no-compile-check"]) == 0
-    got = reverify(default_problem, tuned, controller_for(default_problem, tuned, str(f)), str(f))["scenarios"]
+    tc = TunedController.from_json(tuned, str(f))
+    got = reverify(default_problem, tc.checked_design(default_problem), tc.choice(default_problem))["scenarios"]
     # every design scenario and the worst case, each rebuilt from the runtime numbers
     assert len(got) == len(tuned["design_scenarios"]) + 1
     for row, recorded in zip(got, tuned["zeta_per_scenario"]):

@@ -82,3 +82,54 @@ def test_the_published_schema_is_current_and_the_tuning_files_follow_it(b_tuning
     jsonschema.validate(b_tuning, TUNING_SCHEMA)
     with pytest.raises(jsonschema.ValidationError):
         jsonschema.validate({**b_tuning, "gain_Ns_per_m": True}, TUNING_SCHEMA)
+
+
+def _one_channel_file(modal: dict) -> dict:
+    """The modal loop of ``modal`` written as a multimode file of one channel (mode 1)."""
+    f = modal["filter"]
+    channel = {"mode": 1, "gain_Ns_per_m": modal["gain_Ns_per_m"], "delay_s": modal["delay_s"],
+               "lowpass_hz": f["lowpass_hz"], "variant": f["variant"], "sign": modal["sign"],
+               "reference_hz": f["reference_hz"], "modal_filter": modal["loop"]["output_weights"],
+               "force_distribution": modal["loop"]["input_weights"]}
+    return {"problem_sha256": modal["problem_sha256"], "sample_time_s": modal["sample_time_s"],
+            "loop": {"kind": "multimode", "target_modes": [1]},
+            "controller": {"highpass_hz": f["highpass_hz"], "sample_time_s": modal["sample_time_s"],
+                           "channels": [channel]}}
+
+
+def test_the_modal_loop_is_the_one_channel_case(setup_b, b_tuning):
+    """A modal loop and the same numbers as one channel of a multimode file are one
+    controller: the same channel, and the same C package byte for byte; the single
+    midspan loop with the same parameters is another (its rows are unit vectors)."""
+    from ribbonopt.codegen.export import export_controller
+    from ribbonopt.control.controller import Controller
+
+    modal = TunedController.from_json(b_tuning, "t.json").choice(setup_b)
+    channel = TunedController.from_json(_one_channel_file(b_tuning), "t.json").choice(setup_b)
+    (a,), (b,) = modal.channels, channel.channels
+    assert (a.params, a.modal_filter, a.force_distribution) == (b.params, b.modal_filter, b.force_distribution)
+    assert export_controller(setup_b, modal, None).files == export_controller(setup_b, channel, None).files
+    single = Controller.single_loop(B_PARAMS, setup_b, pair=0, sensor=0)
+    assert single.channels[0].modal_filter == (1.0, 0.0, 0.0) and single.channels[0].force_distribution == (1.0, 0.0, 0.0)
+    K = Controller.single_loop(B_PARAMS.with_(signs=(-1.0,)), setup_b).gain_matrix()
+    # where the loop does not act the gain is +0, as the C code has always written it, not −0
+    assert K[0, 0] == -2900.0 and np.count_nonzero(K) == 1 and np.signbit(K).sum() == 1
+    assert export_controller(setup_b, single, None).files != export_controller(setup_b, modal, None).files
+
+
+def test_the_file_is_checked_once_without_and_once_with_the_problem(setup_b, b_tuning):
+    """from_json checks what needs no problem; checked_design the problem's bounds and
+    returns the typed design record (every design row, then the worst case; the force loop)."""
+    from ribbonopt.errors import ProblemError
+
+    tc = TunedController.from_json(b_tuning, "t.json")
+    rec = tc.checked_design(setup_b)
+    assert [r.scenario.name for r in rec.rows][-1] == b_tuning["worst_scenario"]["name"]
+    assert rec.rows[-1].zeta == (b_tuning["worst_case_zeta1"],) and rec.checked_modes == (1,)
+    assert rec.force_loop.b_s == b_tuning["force_loop_model"]["b_s"]
+    hi = setup_b.tuning.gain_bounds_Ns_per_m[1]
+    loud = TunedController.from_json({**b_tuning, "gain_Ns_per_m": 2 * hi}, "t.json")  # a number: read
+    with pytest.raises(ProblemError, match=r"t\.json.*gain_Ns_per_m.*outside the problem's bounds"):
+        loud.checked_design(setup_b)
+    with pytest.raises(ProblemError, match=r"t\.json.*sign"):
+        TunedController.from_json({**b_tuning, "sign": 0.5}, "t.json")

@@ -21,6 +21,7 @@ exported for (its bounds, sample time, target modes, the deck) and returns the t
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import math
@@ -261,8 +262,6 @@ class Controller:
         """The one channel with other parameters (an uncertainty corner's loop)."""
         if len(self.channels) != 1:
             raise ValueError("with_params is for a controller of one channel")
-        import dataclasses
-
         return dataclasses.replace(self, channels=(dataclasses.replace(self.channels[0], params=params),))
 
 

@@ -87,15 +87,17 @@ def design_report(problem, folder: Path, *, study_folder: Path | None = None) ->
             f"c = {1e6 * act['equivalent_c_s2']:.1f} ms², θ = {1e3 * act['equivalent_delay_s']:.2f} ms; maximum muscle force "
             f"{act.get('max_muscle_force_N', float('nan')):.0f} N.</p>"
             + _img(folder / "actuator" / "force_loop_frf.png", "force-loop frequency response"))))
-    tun = _doc(read_tuned_controller(folder / "tuning.json")[0]) if (folder / "tuning.json").is_file() else {}
+    tc = read_tuned_controller(folder / "tuning.json")[0] if (folder / "tuning.json").is_file() else None
+    tun = _doc(tc)  # the figures the tuning reports; the controller itself is tc's, typed
     if tun:
+        p = tc.params
         cert = tun.get("certificate") or {}
         ho = tun.get("heldout") or {}
         secs.append(("The tuned controller and its certificates", (
             table(["quantity", "value"], [
-                ["variant", tun["variant"]], ["gain", f"{tun['gain_Ns_per_m']:.0f} N s/m (sign {tun['sign']:+.0f})"],
-                ["delay", f"{1e3 * tun['delay_s']:.1f} ms"],
-                ["filter", f"{tun['filter']['highpass_hz']:g}–{tun['filter']['lowpass_hz']:.3g} Hz"],
+                ["variant", p.variant], ["gain", f"{p.gains_Ns_per_m[0]:.0f} N s/m (sign {p.signs[0]:+.0f})"],
+                ["delay", f"{1e3 * p.delay_s:.1f} ms"],
+                ["filter", f"{p.highpass_hz:g}–{p.lowpass_hz:.3g} Hz"],
                 ["loop", (tun.get("loop") or {}).get("kind", "single")],
                 ["objective", _objective_text(tun.get("objective"))],
                 ["mode-1 damping, open loop", f"{100 * tun['open_loop_zeta1']:.2f} %"],
