@@ -185,8 +185,6 @@ TUNING_SCHEMA = {
 }
 
 
-
-
 @dataclass(frozen=True)
 class Channel:
     """One channel: its modal-filter row (a weight per sensor), its filter, delay line,
