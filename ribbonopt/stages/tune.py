@@ -1,4 +1,4 @@
-"""The tune stage: ``tuning.json`` (the tuned controller, :mod:`ribbonopt.control.tuned_controller`)
+"""The tune stage: ``tuning.json`` (the tuned controller, :mod:`ribbonopt.control.controller`)
 and its figures."""
 
 from __future__ import annotations
@@ -38,7 +38,7 @@ def write_tuning(problem, folder: Path, *, figures: bool | str = True, certify: 
     ``figures``: False, True (png) or a format of :data:`~ribbonopt.io.atomic.FIGURE_FORMATS`."""
     from ribbonopt.actuator.force_control import equivalent_loop
     from ribbonopt.control.continuous_check import continuous_mode1
-    from ribbonopt.control.tuned_controller import TUNING_FILE, tuning_document
+    from ribbonopt.control.controller import TUNING_FILE, tuning_document
     from ribbonopt.control.tuning import tune
     from ribbonopt.io.atomic import figure_format, save_figure, write_json
 
@@ -77,7 +77,7 @@ def _write_multimode(problem, folder: Path, loop, *, fmt: str | None, certify: b
     the Pareto front as a figure and a table, and the damping of every mode."""
     from ribbonopt.control.multimode.document import multimode_document
     from ribbonopt.control.multimode.tuning import tune_multimode
-    from ribbonopt.control.tuned_controller import TUNING_FILE
+    from ribbonopt.control.controller import TUNING_FILE
     from ribbonopt.io.atomic import save_figure, write_json, write_text
 
     res = tune_multimode(problem, loop, progress=say, pareto=True, heldout=True, full_check=certify)
