@@ -69,13 +69,16 @@ def test_continuation_equals_full_eigenvalues(nominal):
 
 
 def test_discrete_approaches_continuous_as_Ts_shrinks(default_problem):
+    # the continuous loop is one loop whatever the sampling: its DDE's ζ₁ (the 4 s of this
+    # test) is solved once, on the plant the sampled ones are all made from
+    pls = {Ts: build_plants(default_problem, [PedestrianScenario("empty")], LOOP, Ts) for Ts in (2e-3, 1e-3, 5e-4)}
+    cont = pls[1e-3].sampled[0].cont
+    z_c = continuous_mode1(cont, DESIGN)["zeta1_continuous"]
     errs = []
-    for Ts in (2e-3, 1e-3, 5e-4):
-        pl = build_plants(default_problem, [PedestrianScenario("empty")], LOOP, Ts)
-        p = DESIGN.with_(sample_time_s=Ts)
-        z_d = evaluate(pl.bank, p).zeta[0, 0]
-        z_c = continuous_mode1(pl.sampled[0].cont, p)["zeta1_continuous"]
-        errs.append(abs(z_d - z_c))
+    for Ts, pl in pls.items():
+        c = pl.sampled[0].cont
+        assert c.delay_s == cont.delay_s and all(np.array_equal(getattr(c, k), getattr(cont, k)) for k in "ABCD")
+        errs.append(abs(evaluate(pl.bank, DESIGN.with_(sample_time_s=Ts)).zeta[0, 0] - z_c))
     assert errs[0] > errs[1] > errs[2]
     assert errs[2] < 0.3 * errs[0]  # about first order in Ts
     assert errs[1] < 2e-3  # at the default 1 kHz within 0.2 percentage points
