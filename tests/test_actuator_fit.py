@@ -19,9 +19,14 @@ def test_noise_free_fit_recovers_sarosi_coefficients():
 
 
 def test_noisy_fit_confidence_intervals_cover_truth():
-    """95 % intervals from the Jacobian cover the true coefficients at about their rate."""
+    """95 % intervals from the Jacobian cover the true coefficients at about their rate.
+
+    36 intervals (6 seeds × 6 coefficients; a fit is 1 CPU s): a correct 95 % rate scatters
+    by 0.036 there, so the bound 0.8 is four of those below it, while intervals half their
+    width (about 0.68 for a Gaussian error) reach it with a chance of a few per cent.
+    Measured: 34 of 36 (12 seeds gave 68 of 72)."""
     covered, total = 0, 0
-    for seed in range(12):
+    for seed in range(6):
         fit = fit_static_map(synthetic_static_map(SAROSI, seed=100 + seed, noise_N=10.0), "sarosi")
         inside = np.abs(fit.values - np.array(SAROSI.parameters)) <= fit.ci95
         covered += int(inside.sum())
