@@ -156,11 +156,22 @@ def test_a_damaged_file_is_refused_naming_the_field(quick, path, value, says):
     assert str(path[-2]) in str(e.value) or "channels" in str(e.value)
 
 
+def _on_binding_scenarios(js: dict) -> dict:
+    """The file with its design record cut to the empty deck and each target mode's worst
+    scenario: a file of the same design, which export re-verifies on those rows. Every row
+    costs a full eigen-decomposition with vectors (0.25 s, 43 of them in this design);
+    that every design scenario's poles are LAPACK's is the full check's test above."""
+    z = np.array(js["zeta_per_scenario"])
+    rows = sorted({0, *map(int, z[:, :3].argmin(axis=0))})
+    return {**js, "design_scenarios": [js["design_scenarios"][i] for i in rows],
+            "zeta_per_scenario": [js["zeta_per_scenario"][i] for i in rows]}
+
+
 def test_export_re_verifies_the_file_and_refuses_an_edited_gain(quick):
     from ribbonopt.codegen.verify import verified_choice
 
     pr, r = quick
-    js = json.loads(json.dumps(multimode_document(pr, r, LOOP)))
+    js = _on_binding_scenarios(json.loads(json.dumps(multimode_document(pr, r, LOOP))))
     choice = verified_choice(pr, TunedController.from_json(js, "tuning.json"))
     assert choice.multimode == r.controller
     bad = copy.deepcopy(js)
