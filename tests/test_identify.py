@@ -75,11 +75,13 @@ def _coverage(decay, seeds: int):
 
 
 def test_confidence_intervals_cover_the_truth(decay):
-    """95 % intervals over 16 seeds × 3 modes × (f, ζ) = 96 intervals: the coverage must
-    be at least 0.85 and the intervals no wider than needed (coverage ≤ 1 with the
-    width checked): a 15 % narrowing of the intervals lowers the measured rate below
-    the bound (shown by the second assertion)."""
-    hits, hits_narrow, _ = _coverage(decay, 16)
+    """95 % intervals over 8 seeds × 3 modes × (f, ζ) = 48 intervals: the coverage must
+    be at least 0.85 (a correct rate scatters by 0.03 over 48, so that is 3.5 of those
+    below 0.95) and the intervals no wider than needed (coverage ≤ 1 with the width
+    checked): a 15 % narrowing of the intervals lowers the measured rate (shown by the
+    second assertion). Measured 0.979, narrowed 0.958 (16 seeds: 0.969 and 0.927); the
+    slow test below holds the rate to ±0.02 over 1200 intervals."""
+    hits, hits_narrow, _ = _coverage(decay, 8)
     assert np.mean(hits) >= 0.85, np.mean(hits)
     assert np.mean(hits_narrow) < np.mean(hits)
 
