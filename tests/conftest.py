@@ -54,6 +54,33 @@ def _one_blas_thread():
         yield
 
 
+#: The default set's costliest files, most CPU seconds first (RIBBONOPT_TEST_CPU, summed per
+#: file, docs/testing.md): run on several processes (``-n auto --dist loadfile``) they start
+#: first, so that the run does not end with one of them alone on one core while the other
+#: cores idle. xdist would order files by their number of tests (test_fuzz.py's 508 cases
+#: of 0.05 s first, a tuning of 40 s among the last). A file not listed runs after them,
+#: in collection order; refresh the list when the durations table is re-measured.
+HEAVY_FILES_FIRST = (
+    "test_multimode_tuning.py", "test_tuning_stage.py", "test_identify.py", "test_fuzz.py", "test_simulate.py",
+    "test_identify_figures.py", "test_plant_uncertainty.py", "test_identify_modes.py", "test_identify_pairing.py",
+    "test_study.py", "test_multimode_export.py", "test_docs.py", "test_evaluate_paths.py", "test_actuator_fit.py",
+    "test_fuzz_families.py", "test_tuning_loop.py", "test_codegen.py", "test_no_pyplot.py", "test_artefact_schemas.py",
+)
+
+
+def pytest_configure(config):
+    # the file order of pytest_collection_modifyitems is the order files are handed out
+    if getattr(config.option, "dist", "no") == "loadfile" and hasattr(config.option, "loadscopereorder"):
+        config.option.loadscopereorder = False
+
+
+def pytest_collection_modifyitems(config, items):
+    if getattr(config.option, "dist", "no") != "loadfile" and not os.environ.get("PYTEST_XDIST_WORKER"):
+        return  # one process: the order of the files changes nothing
+    rank = {name: i for i, name in enumerate(HEAVY_FILES_FIRST)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))  # stable: tests keep their order in a file
+
+
 @pytest.fixture(scope="session")
 def default_problem():
     from ribbonopt.problem.loader import load_problem
