@@ -95,12 +95,28 @@ def default_model(default_problem):
     return analyse_model(default_problem)
 
 
+_FORCE_LOOPS: dict = {}
+
+
+def force_loop(problem):
+    """``equivalent_loop(problem).equivalent``, the force loop the tuner uses, once per
+    muscle set-up and test process: it is fitted to the muscle's simulated step response
+    (2 CPU s), and a dozen test files asked for the same one again and again. It depends on
+    the muscle section and the operating force only (``actuator/force_control.py``)."""
+    from ribbonopt.actuator.force_control import equivalent_loop, operating_force_N
+
+    key = (problem.muscle, operating_force_N(problem))
+    if key not in _FORCE_LOOPS:
+        _FORCE_LOOPS[key] = equivalent_loop(problem).equivalent
+    return _FORCE_LOOPS[key]
+
+
 @pytest.fixture
 def rng():
     return np.random.default_rng(20110524)
 
 
-__all__ = ["uniform_bridge", "midspan_actuator", "HandrailSpec", "SensorSpec", "DEFAULT_PROBLEM", "PROBLEMS", "ROOT"]
+__all__ = ["uniform_bridge", "midspan_actuator", "force_loop", "HandrailSpec", "SensorSpec", "DEFAULT_PROBLEM", "PROBLEMS", "ROOT"]
 
 
 @pytest.hookimpl(hookwrapper=True)

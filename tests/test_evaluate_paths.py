@@ -77,10 +77,10 @@ def test_rows_with_different_transport_delays_keep_them_when_stacked_and_subset(
     """Plants whose loop delays fall in different samples (a timing variant across a
     sample boundary) share one bank through its per-row extra delay: each row must give
     the poles of its plant built alone, and so must any subset of rows."""
-    from ribbonopt.actuator.force_control import equivalent_loop
+    from conftest import force_loop
     from ribbonopt.control.plant_variants import PlantVariant
 
-    loop = equivalent_loop(default_problem).equivalent
+    loop = force_loop(default_problem)
     Ts = 1e-3
     # offsets that put the loop's delay on either side of a sample boundary
     k = int(loop.delay_s // Ts)
@@ -122,7 +122,7 @@ JUMPING_DESIGNS_B = [
 
 @pytest.fixture(scope="module")
 def bank_b():
-    from ribbonopt.actuator.force_control import equivalent_loop
+    from conftest import force_loop
     from ribbonopt.control.bank import build_plants
     from ribbonopt.control.scenarios import ScenarioSpace, design_scenarios
     from ribbonopt.control.tuning import _directions
@@ -134,7 +134,7 @@ def bank_b():
     p = load_problem(DEFAULT_PROBLEM.parent / "tub_setup_b.toml")
     ch = build_chain(p)
     space = ScenarioSpace(p.bridge.length_m, p.tuning.max_pedestrians, p.tuning.pedestrian_mass_range_kg)
-    return p.tuning, build_plants(p, design_scenarios(space, n_random=4, seed=3), equivalent_loop(p).equivalent,
+    return p.tuning, build_plants(p, design_scenarios(space, n_random=4, seed=3), force_loop(p),
                                   p.tuning.sample_time_s, chain=ch, directions=_directions(p, ch, 0, 0)).bank
 
 

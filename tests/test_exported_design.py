@@ -30,11 +30,11 @@ TOLERANCE = 0.005
 def exported(default_problem, tmp_path_factory):
     from tuning_files import tuning_json
 
-    from ribbonopt.actuator.force_control import equivalent_loop
+    from conftest import force_loop
 
     d = tmp_path_factory.mktemp("exported")
     # the force-loop model the tuner uses: the muscles' own loop, reduced
-    tuning = tuning_json(default_problem, PARAMS, loop_model=equivalent_loop(default_problem).equivalent)
+    tuning = tuning_json(default_problem, PARAMS, loop_model=force_loop(default_problem))
     (d / "t.json").write_text(json.dumps(tuning))
     assert main(["export", str(default_problem.source_file), "--tuning", str(d / "t.json"), "--out", str(d / "pkg"),
                  "--no-compile-check"]) == 0

@@ -8,7 +8,7 @@ import typing
 import numpy as np
 import pytest
 
-from ribbonopt.actuator.force_control import equivalent_loop
+from conftest import force_loop
 from ribbonopt.control.bank import build_plants
 from ribbonopt.control.design_set import DesignSet
 from ribbonopt.control.evaluate import evaluate
@@ -37,7 +37,7 @@ def seeded_design_plants(p):
     dirs = _directions(p, chain, 0, 0)
     space = ScenarioSpace(p.bridge.length_m, p.tuning.max_pedestrians, p.tuning.pedestrian_mass_range_kg)
     scs = design_scenarios(space, n_random=4, seed=3)
-    return build_plants(p, scs, equivalent_loop(p).equivalent, p.tuning.sample_time_s, chain=chain,
+    return build_plants(p, scs, force_loop(p), p.tuning.sample_time_s, chain=chain,
                         directions=dirs), dirs
 
 

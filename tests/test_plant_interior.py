@@ -12,7 +12,7 @@ import pytest
 
 from test_plant_uncertainty import DESIGN, SCENARIOS
 
-from ribbonopt.actuator.force_control import equivalent_loop
+from conftest import force_loop
 from ribbonopt.control.bank import build_plants
 from ribbonopt.control.evaluate import evaluate
 from ribbonopt.control.tuning import mode_floors
@@ -32,7 +32,7 @@ def boxed(default_problem):
     p = dataclasses.replace(default_problem, tuning=t)
     ch = build_chain(p)
     dirs = _directions(p, ch, 0, 0)
-    loop = equivalent_loop(p).equivalent
+    loop = force_loop(p)
     pool = VariantPool(lambda s, v: build_plants(p, s, loop, 1e-3, chain=ch, directions=dirs, variants=v))
     plants = build_plants(p, SCENARIOS, loop, 1e-3, chain=ch, directions=dirs)
     return p, plants, pool, mode_floors(t, plants.open_loop_zeta)
@@ -63,7 +63,7 @@ def test_no_grid_plant_inside_the_box_is_worse_than_the_search_found(boxed, obje
 
 def test_without_a_declared_box_there_is_no_search(default_problem):
     ch = build_chain(default_problem)
-    loop = equivalent_loop(default_problem).equivalent
+    loop = force_loop(default_problem)
     plants = build_plants(default_problem, SCENARIOS[:1], loop, 1e-3, chain=ch,
                           directions=_directions(default_problem, ch, 0, 0))
     assert interior_search(plants, DESIGN, [], default_problem.tuning, default_problem.bridge,

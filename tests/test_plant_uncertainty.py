@@ -12,8 +12,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from conftest import DEFAULT_PROBLEM
-from ribbonopt.actuator.force_control import equivalent_loop
+from conftest import DEFAULT_PROBLEM, force_loop
 from ribbonopt.control.bank import build_plants
 from ribbonopt.control.certify import loop_realisation, verify_design
 from ribbonopt.control.evaluate import evaluate
@@ -34,7 +33,7 @@ SCENARIOS = [PedestrianScenario("empty"), PedestrianScenario("group", (80.0,) * 
 
 def _plants(problem, variants=None, loop=None):
     ch = build_chain(problem)
-    return build_plants(problem, SCENARIOS, loop or equivalent_loop(problem).equivalent, 1e-3, chain=ch,
+    return build_plants(problem, SCENARIOS, loop or force_loop(problem), 1e-3, chain=ch,
                         directions=_directions(problem, ch, 0, 0), variants=variants)
 
 
@@ -55,7 +54,7 @@ def test_a_variant_is_the_problem_file_edited_by_hand(default_problem, tmp_path,
     """The variant's parameters enter the model where the edited file's do: the same
     open-loop frequencies and the same closed-loop poles. The loop is the same (the
     force loop is fitted to the muscle, not to the bridge)."""
-    loop = equivalent_loop(default_problem).equivalent
+    loop = force_loop(default_problem)
     by_variant = _plants(default_problem, [variant] * len(SCENARIOS), loop)
     by_hand = _plants(_edited(tmp_path, old, new), None, loop)
     np.testing.assert_allclose(by_variant.open_loop_hz, by_hand.open_loop_hz, rtol=1e-10)
@@ -70,7 +69,7 @@ def test_a_variant_is_the_problem_file_edited_by_hand(default_problem, tmp_path,
 def test_a_slower_force_loop_is_the_fitted_one_at_a_lower_frequency(default_problem):
     """Time constants ×λ: the loop's response at f is the fitted loop's at λ f (the
     transport delay aside, which is the timing's dimension)."""
-    loop = equivalent_loop(default_problem).equivalent
+    loop = force_loop(default_problem)
     slow = PlantVariant(force_loop_time_scale=1.5).loop(loop)
     f = np.linspace(0.5, 60, 50)
     no_delay = dataclasses.replace(loop, delay_s=0.0)
@@ -83,7 +82,7 @@ def test_a_timing_offset_across_a_sample_boundary_is_one_loop_by_two_routes(defa
     that plant's input delay is one sample longer. Joined with the nominal plants the
     bank shares the shorter delay and carries the extra sample per row; the continuation
     on it finds eigenvalues LAPACK finds on the variant's own sampled loop."""
-    loop = equivalent_loop(default_problem).equivalent
+    loop = force_loop(default_problem)
     assert 0 < loop.delay_s < 1e-3 < loop.delay_s + 4e-4
     late = _plants(default_problem, [PlantVariant(loop_delay_offset_s=4e-4)] * len(SCENARIOS))
     nominal = _plants(default_problem)

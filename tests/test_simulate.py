@@ -99,10 +99,10 @@ def test_controlled_free_decay_damping_matches_the_tuning(default_problem, sim):
     tuning's predicted ζ₁ (empty deck) within 10 %."""
     from ribbonopt.control.bank import build_plants
     from ribbonopt.control.evaluate import evaluate
-    from ribbonopt.actuator.force_control import equivalent_loop
+    from conftest import force_loop
     from ribbonopt.identify.decay import damped_sine_fit
 
-    loop = equivalent_loop(default_problem).equivalent
+    loop = force_loop(default_problem)
     plants = build_plants(default_problem, [PedestrianScenario("empty")], loop, 1e-3)
     predicted = float(evaluate(plants.bank, DESIGN).zeta[0, 0])
     out = sim.simulate(LoadCase("free", 12.0, initial_amplitude_m=0.003), controlled_only=True)
@@ -195,12 +195,12 @@ def _standing_crowd_decay(problem, duration_s: float, n: int = 10, mass: float =
     acceleration of the nonlinear free decay with them standing there, its peak indices)."""
     from scipy.signal import butter, find_peaks, sosfiltfilt
 
-    from ribbonopt.actuator.force_control import equivalent_loop
+    from conftest import force_loop
     from ribbonopt.control.bank import build_plants
 
     x = problem.bridge.length_m / 2
     crowd = PedestrianScenario("crowd", (mass,) * n, (x,) * n)
-    plants = build_plants(problem, [crowd], equivalent_loop(problem).equivalent, problem.tuning.sample_time_s)
+    plants = build_plants(problem, [crowd], force_loop(problem), problem.tuning.sample_time_s)
     out = Simulator(problem, None).simulate(LoadCase("free", duration_s, initial_mode=1, initial_amplitude_m=0.005,
                                                      standing_count=n, pedestrian_mass_kg=mass, position_m=x))
     run = out.run("uncontrolled")

@@ -7,7 +7,7 @@ from dataclasses import replace
 
 import pytest
 
-from ribbonopt.actuator.force_control import equivalent_loop
+from conftest import force_loop
 from ribbonopt.control.progress import StageCounter, stage_plan
 from ribbonopt.control.tuning import tune
 from ribbonopt.stages.tune import tuning_plan
@@ -24,7 +24,7 @@ def test_the_counter_follows_repeats_and_jumps_over_rounds_not_needed(default_pr
 
 def test_a_tuning_announces_only_planned_stages_in_plan_order(default_problem):
     said = []
-    tune(default_problem, equivalent_loop(default_problem).equivalent, compare_nominal=False, certify=False,
+    tune(default_problem, force_loop(default_problem), compare_nominal=False, certify=False,
          progress=said.append)
     c = StageCounter(stage_plan(default_problem.tuning, certify=False, compare_nominal=False))
     # "<stage>: <detail>" says where inside the current stage it is (which of the scan's

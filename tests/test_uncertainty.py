@@ -10,7 +10,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from ribbonopt.actuator.force_control import equivalent_loop
+from conftest import force_loop
 from ribbonopt.control.bank import at_corners, build_plants
 from ribbonopt.control.certify import verify_design
 from ribbonopt.control.structure import ControllerParams
@@ -39,7 +39,7 @@ def test_the_box_has_its_structured_corners(default_problem):
 def plants(default_problem):
     ch = build_chain(default_problem)
     scs = [PedestrianScenario("empty"), PedestrianScenario("group", (80.0,) * 6, (5.5, 6.0, 6.5, 7.0, 7.5, 8.0))]
-    return build_plants(default_problem, scs, equivalent_loop(default_problem).equivalent, 1e-3, chain=ch,
+    return build_plants(default_problem, scs, force_loop(default_problem), 1e-3, chain=ch,
                         directions=_directions(default_problem, ch, 0, 0))
 
 
