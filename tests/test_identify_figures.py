@@ -59,7 +59,11 @@ RECORDS = {"hammer": (_hammer, "hammer"), "release": (_release, "release"), "amb
            "forced": (_forced, None)}  # what a forced record is taken for is the classifier's business
 
 
-@pytest.mark.parametrize("kind", sorted(RECORDS))
+# the release (a 60 s record, the costliest of the five: 7.6 CPU s) runs in the slow set;
+# the default run has a release with every figure in test_identify.py
+# (test_identify_cli_writes_report_and_updated_problem, six or more images in the report)
+@pytest.mark.parametrize("kind", [pytest.param(k, marks=pytest.mark.slow) if k == "release" else k
+                                  for k in sorted(RECORDS)])
 def test_identify_with_figures_writes_the_report_and_every_figure(default_problem, tmp_path, capsys, kind):
     make, expected_kind = RECORDS[kind]
     t, y, channels = make(default_problem)

@@ -50,7 +50,7 @@ def bridge_system(default_problem):
     return system_from_problem(default_problem, (2.3, 4.9, 8.1, 10.9))
 
 
-@pytest.mark.parametrize("seed", [1, 2])
+@pytest.mark.parametrize("seed", [1, pytest.param(2, marks=pytest.mark.slow)])  # one path; the second seed is slow
 def test_ambient_ssi_finds_all_seven_bridge_modes(bridge_system, seed):
     """The issue's target: ambient SSI on the default bridge at 20 dB finds all 7 modes,
     frequency within 0.1 %, damping within 15 %. Four hours at 50 Hz: a record of T
