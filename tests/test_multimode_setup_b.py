@@ -95,7 +95,7 @@ def test_further_scenarios_keep_the_floors(tuned):
     puts a mode below its floor; where the continuation does not converge on a pole (it
     stops rather than risk a jump to another root), LAPACK on the exact loop finds every
     pole inside the unit circle and the continuation's among its eigenvalues."""
-    from conftest import force_loop
+    from ribbonopt.actuator.force_control import equivalent_loop
     from ribbonopt.control.bank import build_plants
     from ribbonopt.control.final_checks import heldout_scenarios
     from ribbonopt.control.multimode.bank import channel_bank
@@ -108,7 +108,7 @@ def test_further_scenarios_keep_the_floors(tuned):
     pr, res, _, _ = tuned
     sp, ctrl = pr.tuning, res.controller
     scs = heldout_scenarios(scenario_space(pr), 2000, sp.seed + 1)
-    pl = build_plants(pr, scs, force_loop(pr), sp.sample_time_s, chain=build_chain(pr))
+    pl = build_plants(pr, scs, equivalent_loop(pr).equivalent, sp.sample_time_s, chain=build_chain(pr))
     ev = evaluate_multi(channel_bank(pl.sampled, ctrl.W, ctrl.B), ctrl)
     floors = _floors(sp, pl.open_loop_zeta, tuple(m - 1 for m in sp.target_modes), design=False)
     ok = ev.converged.all(axis=1)
