@@ -101,7 +101,7 @@ _FORCE_LOOPS: dict = {}
 def force_loop(problem):
     """``equivalent_loop(problem).equivalent``, the force loop the tuner uses, once per
     muscle set-up and test process: it is fitted to the muscle's simulated step response
-    (2 CPU s), and a dozen test files asked for the same one again and again. It depends on
+    (2 CPU s), and eight test files asked for the same one again and again. It depends on
     the muscle section and the operating force only (``actuator/force_control.py``); the
     problem's hash is in the key too, so that problems whose files differ never share one."""
     from ribbonopt.actuator.force_control import equivalent_loop, operating_force_N
