@@ -54,6 +54,33 @@ def _one_blas_thread():
         yield
 
 
+#: The default set's costliest files, most CPU seconds first (RIBBONOPT_TEST_CPU, summed per
+#: file, docs/testing.md): run on several processes (``-n auto --dist loadfile``) they start
+#: first, so that the run does not end with one of them alone on one core while the other
+#: cores idle. xdist would order files by their number of tests (test_fuzz.py's 508 cases
+#: of 0.05 s first, a tuning of 40 s among the last). A file not listed runs after them,
+#: in collection order; refresh the list when the durations table is re-measured.
+HEAVY_FILES_FIRST = (
+    "test_multimode_tuning.py", "test_tuning_stage.py", "test_identify.py", "test_fuzz.py", "test_simulate.py",
+    "test_identify_figures.py", "test_plant_uncertainty.py", "test_identify_modes.py", "test_identify_pairing.py",
+    "test_study.py", "test_multimode_export.py", "test_docs.py", "test_evaluate_paths.py", "test_actuator_fit.py",
+    "test_fuzz_families.py", "test_tuning_loop.py", "test_codegen.py", "test_no_pyplot.py", "test_artefact_schemas.py",
+)
+
+
+def pytest_configure(config):
+    # the file order of pytest_collection_modifyitems is the order files are handed out
+    if getattr(config.option, "dist", "no") == "loadfile" and hasattr(config.option, "loadscopereorder"):
+        config.option.loadscopereorder = False
+
+
+def pytest_collection_modifyitems(config, items):
+    if getattr(config.option, "dist", "no") != "loadfile" and not os.environ.get("PYTEST_XDIST_WORKER"):
+        return  # one process: the order of the files changes nothing
+    rank = {name: i for i, name in enumerate(HEAVY_FILES_FIRST)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))  # stable: tests keep their order in a file
+
+
 @pytest.fixture(scope="session")
 def default_problem():
     from ribbonopt.problem.loader import load_problem
@@ -68,12 +95,30 @@ def default_model(default_problem):
     return analyse_model(default_problem)
 
 
+_FORCE_LOOPS: dict = {}
+
+
+def force_loop(problem):
+    """``equivalent_loop(problem).equivalent``, the force loop the tuner uses, once per
+    muscle set-up and test process: it is fitted to the muscle's simulated step response
+    (2 CPU s), and eight test files asked for the same one again and again. It depends on
+    the muscle section and the operating force only (``actuator/force_control.py``); the
+    problem's hash is in the key too, so that problems whose files differ never share one."""
+    from ribbonopt.actuator.force_control import equivalent_loop, operating_force_N
+    from ribbonopt.problem.hashing import problem_hash
+
+    key = (problem.muscle, operating_force_N(problem), problem_hash(problem))
+    if key not in _FORCE_LOOPS:
+        _FORCE_LOOPS[key] = equivalent_loop(problem).equivalent
+    return _FORCE_LOOPS[key]
+
+
 @pytest.fixture
 def rng():
     return np.random.default_rng(20110524)
 
 
-__all__ = ["uniform_bridge", "midspan_actuator", "HandrailSpec", "SensorSpec", "DEFAULT_PROBLEM", "PROBLEMS", "ROOT"]
+__all__ = ["uniform_bridge", "midspan_actuator", "force_loop", "HandrailSpec", "SensorSpec", "DEFAULT_PROBLEM", "PROBLEMS", "ROOT"]
 
 
 @pytest.hookimpl(hookwrapper=True)
