@@ -227,15 +227,15 @@ def test_a_declared_prestress_range_gives_peak_ranges_that_widen_with_it_and_the
     from ribbonopt.simulate.loads import LoadCase
     from ribbonopt.stages.simulate import write_simulations
 
-    from ribbonopt.control.tuned_controller import ControllerChoice
+    from ribbonopt.control.controller import Controller
     from test_simulate import DESIGN
 
     f1 = float(analyse_model(default_problem).modes.frequencies_hz[0])
     case = LoadCase("walk", 8.0, pacing_hz=f1, speed_m_per_s=0.0, position_m=6.52, name="walk_at_f1")
-    choice = ControllerChoice(DESIGN, 0, 0, "test")
     said, out = [], {}
     for frac in (0.1, 0.2):
-        [s] = write_simulations(_with_prestress_range(default_problem, frac), tmp_path / str(frac), [case], choice,
+        ranged = _with_prestress_range(default_problem, frac)
+        [s] = write_simulations(ranged, tmp_path / str(frac), [case], Controller.single_loop(DESIGN, ranged, source="test"),
                                 "test", figures=False, noise_rms_m_per_s2=0.0, progress=said.append)
         out[frac] = s
     for frac, s in out.items():
