@@ -596,7 +596,7 @@ class TunedController:
                 sc = _scenario(d, L, source, f"design_scenarios[{i}]")
                 try:
                     z1 = float(zs[i][0])
-                except (TypeError, ValueError, IndexError):
+                except (TypeError, ValueError, IndexError, KeyError):
                     raise ProblemError(f"row {i} is not a list of numbers", file=source,
                                        key="zeta_per_scenario") from None
                 rows.append(DesignRow(sc, (z1,), f"zeta_per_scenario[{i}]", _corner(d, source, f"design_scenarios[{i}]"),
@@ -605,7 +605,7 @@ class TunedController:
             try:
                 rows.append(DesignRow(PedestrianScenario("empty"), (float(zs[names.index("empty")][0]),),
                                       "zeta_per_scenario"))
-            except (TypeError, ValueError, IndexError):
+            except (TypeError, ValueError, IndexError, KeyError):  # a row that is a table, not a list
                 raise ProblemError("zeta_per_scenario does not match scenarios", file=source,
                                    key="zeta_per_scenario") from None
         rows.append(DesignRow(_scenario(w, L, source, "worst_scenario"), (worst_zeta1,), "worst_case_zeta1",
