@@ -111,9 +111,12 @@ def tune(problem, *, certify: bool = True, progress=None):
 
     Returns
     -------
-    TuningResult
-        ``.params`` (gain N s/m, delay s, filter corners Hz), ``.worst_case_zeta1``,
-        ``.zeta`` (scenarios × modes), ``.worst_scenario``, ``.loop`` (the force-loop model).
+    TuningResult or MultiModeResult
+        The single loop's (``TuningResult``): ``.params`` (gain N s/m, delay s, filter
+        corners Hz), ``.worst_case_zeta1``, ``.zeta`` (scenarios × modes),
+        ``.worst_scenario``, ``.loop`` (the force-loop model). With several
+        ``target_modes``, the joint tuner's (``MultiModeResult``: ``.controller``,
+        ``.worst_per_mode``; docs/multimode.md).
     """
     from ribbonopt.actuator.force_control import equivalent_loop
     from ribbonopt.control.tuning import tune as _tune

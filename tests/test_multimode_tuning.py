@@ -195,6 +195,40 @@ def test_the_study_refuses_several_target_modes_with_exit_2(tmp_path, capsys):
     assert "target_modes" in err and "Traceback" not in err
 
 
+def test_a_decay_rate_objective_with_several_target_modes_is_refused_not_ignored(tmp_path, capsys):
+    """The joint tuner maximises ζ; another ``[tuning] objective`` is refused before any
+    work (exit 2, naming the key, the value and what is allowed), and with mode 1 alone
+    the single loop takes it."""
+    from ribbonopt.cli.main import main
+    from ribbonopt.control.tuning import tuning_strategy
+
+    problem = _problem({"target_modes": [1, 2], "objective": "worst_decay_rate"})
+    with pytest.raises(ProblemError, match=r"t\.toml: \[tuning\.objective\] value 'worst_decay_rate'") as e:
+        tuning_strategy(problem)
+    assert "allowed: 'worst_zeta1'" in str(e.value)
+    assert tuning_strategy(_problem({"objective": "worst_decay_rate"})).name == "single"
+    assert tuning_strategy(_problem({"target_modes": [1, 2]})).name == "joint"
+    path = tmp_path / "p.toml"
+    text = (ROOT / "problems" / "tub_setup_b_three_modes.toml").read_text()
+    path.write_text(text.replace("\n[tuning]\n", '\n[tuning]\nobjective = "worst_decay_rate"\n'), encoding="utf-8")
+    rc = main(["tune", str(path), "--results", str(tmp_path), "--no-figures", "-q"])
+    err = capsys.readouterr().err
+    assert rc == 2 and "[tuning.objective]" in err and "Traceback" not in err
+    assert not list(tmp_path.rglob("tuning.json"))
+
+
+def test_every_tuning_strategy_is_written_and_summarised():
+    """A strategy behind ``tune()`` needs the stage's writer and the CLI's summary; the
+    single loop honours every objective of the registry."""
+    from ribbonopt.cli.tune_cmd import _SUMMARIES
+    from ribbonopt.control.objectives import OBJECTIVES
+    from ribbonopt.control.tuning import STRATEGIES
+    from ribbonopt.stages.tune import _OUTPUTS
+
+    assert set(STRATEGIES) == set(_OUTPUTS) == set(_SUMMARIES) == {"single", "joint"}
+    assert set(STRATEGIES["single"].objectives) == set(OBJECTIVES)
+
+
 def test_a_sweep_tunes_several_target_modes_with_the_joint_tuner():
     from ribbonopt.study.sweep import _metrics
 

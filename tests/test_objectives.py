@@ -128,7 +128,7 @@ def test_a_design_on_its_bound_comes_back_on_it_not_a_hair_outside(design_set):
     """IPOPT relaxes bounds by 1e-8; export refuses a filter corner below the problem's
     bound, so the solver's answer is put back on the bound (found by a study of set-up B)."""
     P = design_set("worst_zeta1")
-    P.spec = dataclasses.replace(P.spec, lowpass_bounds_hz=(2.0, 30.0))
+    P = dataclasses.replace(P, spec=dataclasses.replace(P.spec, lowpass_bounds_hz=(2.0, 30.0)))
     best, _, sols = _solve(P, [DESIGN.with_(gains_Ns_per_m=(5738.7,), delay_s=0.1594, lowpass_hz=2.0)])
     for s in sols:
         lo, hi = P.spec.lowpass_bounds_hz

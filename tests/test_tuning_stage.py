@@ -197,7 +197,7 @@ def test_incremental_evaluation_equals_a_fresh_one(result, default_problem):
     first = dataclasses.replace(pl, bank=pl.bank.subset(np.arange(len(pl.bank) - 3)))
     P = DesignSet(default_problem.tuning, first, result.design_floors, np.ones(len(pl.bank)), 1.0)
     part = P.evaluation(result.params)
-    P.plants = pl
+    P = P.grown(pl, P.floors)  # a new set, the scores seen so far carried over
     whole = P.evaluation(result.params)
     assert len(part.z) == len(pl.bank) - 3 and len(whole.z) == len(pl.bank)
     np.testing.assert_array_equal(whole.z[: len(part.z)], part.z)

@@ -27,6 +27,7 @@ def run(args) -> int:
     import time
 
     from ribbonopt.control.progress import StageCounter, remaining_estimate_s
+    from ribbonopt.control.tuning import tuning_strategy
     from ribbonopt.problem.loader import load_problem
     from ribbonopt.stages.tune import tuning_plan, tuning_weights, write_tuning
 
@@ -55,9 +56,11 @@ def run(args) -> int:
     if args.json:
         emit_json(js)
         return 0
-    if problem.tuning.multimode:
-        _print_multimode(con, res, js, out)
-        return 0
+    _SUMMARIES[tuning_strategy(problem).name](con, res, js, out)
+    return 0
+
+
+def _print_single(con, res, js, out) -> None:
     p = res.params
     con.print(f"[bold]{p.variant} feedback[/bold]: gain {p.gains_Ns_per_m[0]:.0f} N s/m (sign {p.signs[0]:+.0f}), "
               f"delay {1e3 * p.delay_s:.1f} ms, filter {p.highpass_hz:g}–{p.lowpass_hz:.2f} Hz")
@@ -108,10 +111,9 @@ def run(args) -> int:
     cc = js["continuous_check"]
     con.print(f"continuous loop with exact delay: ζ₁ {100 * cc['zeta1_continuous']:.3f} % (discrete {100 * res.nominal_zeta1:.3f} %)")
     con.print(f"wrote {out / 'tuning.json'}")
-    return 0
 
 
-def _print_multimode(con, res, js, out) -> None:
+def _print_joint(con, res, js, out) -> None:
     for c in res.controller.channels:
         con.print(f"[bold]mode {c.mode}[/bold]: {c.variant} feedback, gain {c.gain_Ns_per_m:.0f} N s/m (sign "
                   f"{c.sign:+.0f}), delay {1e3 * c.delay_s:.1f} ms, filter {res.controller.highpass_hz:g}–"
@@ -141,3 +143,7 @@ def _print_multimode(con, res, js, out) -> None:
     if js.get("pareto"):
         con.print(f"Pareto front ζ1 / ζ2: {len(js['pareto']['points'])} designs, see {out / 'pareto.md'}")
     con.print(f"wrote {out / 'tuning.json'}")
+
+
+#: the summary printed per :data:`~ribbonopt.control.tuning.STRATEGIES` name
+_SUMMARIES = {"single": _print_single, "joint": _print_joint}

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -17,11 +17,11 @@ from ribbonopt.problem.schema import TuningSpec
 __all__ = ["DesignSet"]
 
 
-@dataclass
+@dataclass(frozen=True)
 class DesignSet:
     """Everything the inner solves share: the design scenarios' plants, the floors the
     other modes must keep, ω₁ per scenario and the force range; and the full scores of
-    the designs seen so far."""
+    the designs seen so far. A grown set is a new one (:meth:`grown`)."""
 
     spec: TuningSpec
     plants: ScenarioPlants
@@ -38,7 +38,14 @@ class DesignSet:
 
     def __post_init__(self):
         if self.objective is None:
-            self.objective = objective_for(self.spec, self.plants)
+            object.__setattr__(self, "objective", objective_for(self.spec, self.plants))
+
+    def grown(self, plants: ScenarioPlants, floors: np.ndarray) -> "DesignSet":
+        """The set on ``plants`` (this set's rows with more appended) and its design
+        ``floors``; ω₁ follows the plants, and the scores seen so far carry over (the
+        rows they cover are unchanged)."""
+        return replace(self, plants=plants, floors=floors, omega1=2 * np.pi * plants.open_loop_hz[:, 0],
+                       _evaluations=self._evaluations)
 
     def evaluation(self, params: ControllerParams) -> Evaluation:
         """Full continuation on the design set. Scenarios are only ever appended and each is

@@ -1,26 +1,36 @@
-"""The tuning stage: robust delayed feedback over pedestrian scenarios.
+"""The tuning stage: one :func:`tune`, two strategies (:data:`STRATEGIES`).
 
-1. Scenario design set (problem scenarios + corners + seeded random), their sampled
-   plants with the actuator's equivalent force loop.
-2. Coarse scan on the corner scenarios for start points (both signs, both variants when
-   ``variant = "auto"``).
-3. IPOPT from the best starts on the whole set (:mod:`ribbonopt.control.nlp`).
-4. Adversarial rounds (:mod:`ribbonopt.control.adversary`): search the scenario space
-   for the scenario that violates the design most; add it and re-tune until none is
-   worse than the tolerance.
-5. Certificates (:mod:`ribbonopt.control.certify`): exact closed loop with full
-   eigenvalues on design and held-out scenarios, and absolute stability under saturation.
+The single loop (one channel, this module) and the joint tuner of several target modes
+(:mod:`ribbonopt.control.multimode.tuning`) sit behind one :func:`tune`;
+:func:`tuning_strategy` picks one from the problem and refuses a ``[tuning] objective``
+it does not honour. The single loop's phases, each a function below:
+
+1. the design set (:func:`_initial_design_set`): problem scenarios + corners + seeded
+   random, their sampled plants with the actuator's equivalent force loop;
+2. starts (:func:`_starts`): a coarse scan on the corner scenarios (both signs, both
+   variants when ``variant = "auto"``);
+3. solve (:func:`_solve`): IPOPT from the best starts on the whole set
+   (:mod:`ribbonopt.control.nlp`);
+4. adversarial rounds (:func:`_adversarial_rounds`, :mod:`ribbonopt.control.adversary`):
+   search the scenario space for the scenario that violates the design most; a grown
+   design set (a new :class:`DesignSet`, the old one unchanged) and a re-solve, until none
+   is worse than the tolerance;
+5. final checks (:func:`_final_checks`, :mod:`ribbonopt.control.certify`): exact closed
+   loop with full eigenvalues on design and held-out scenarios, the declared boxes,
+   absolute stability under saturation, the closing scan and the margins;
+6. the result (:func:`_result`).
 """
 
 from __future__ import annotations
 
 import logging
 import time
+from dataclasses import dataclass, field
+from typing import Callable
 
 import numpy as np
 
 from ribbonopt import interrupt
-from ribbonopt.actuator.pair import MusclePair
 from ribbonopt.actuator.pneumatics import LoopModel
 from ribbonopt.control.bank import ScenarioPlants, at_corners, build_plants, extend_plants
 from ribbonopt.control.directions import LoopDirections, modal_loop, single_loop
@@ -30,8 +40,11 @@ from ribbonopt.control.binding_rows import solve_on_binding_rows
 from ribbonopt.control.design_set import DesignSet
 from ribbonopt.control.evaluate import evaluate, evaluate_batch
 from ribbonopt.control.loop_margins import loop_margins
+from ribbonopt.control.multimode.tuning import stage_plan_multimode, tune_multimode
 from ribbonopt.control.margins import design_margins
+from ribbonopt.control.floors import available_force_N, design_floors, mode_floors
 from ribbonopt.control.final_checks import evidence_scan, heldout_scenarios, interior_record, jitter_record
+from ribbonopt.control.objectives import OBJECTIVES
 from ribbonopt.control.plant_refine import interior_violations
 from ribbonopt.control.tuning_result import TuningResult
 from ribbonopt.control.plant_variants import plant_variants, random_variants
@@ -40,6 +53,7 @@ from ribbonopt.control.uncertainty import (VariantPool, corner_box_check, corner
                                            uncertainty_record as _uncertainty_record,
                                            with_realisable_delay as _with_realisable_delay)
 from ribbonopt.control.nlp import NlpSolution, force_amplitude_N
+from ribbonopt.control.progress import stage_plan
 from ribbonopt.control.scenarios import design_scenarios, scenario_space
 from ribbonopt.control.structure import ControllerParams
 from ribbonopt.errors import DesignGoalError, ProblemError
@@ -47,7 +61,8 @@ from ribbonopt.model.analysis import analyse_model, build_chain
 from ribbonopt.problem.schema import PedestrianScenario, Problem, TuningSpec
 from ribbonopt.threads import with_blas_limit
 
-__all__ = ["TuningResult", "tune", "mode_floors", "design_floors", "available_force_N"]
+__all__ = ["TuningResult", "TuningStrategy", "STRATEGIES", "tuning_strategy", "tune", "mode_floors", "design_floors",
+           "available_force_N"]
 
 log = logging.getLogger(__name__)
 
@@ -70,32 +85,6 @@ FRESH_SCAN_RERANK = 12
 
 #: A design must add at least this much worst-case damping to mode 1 to count as useful.
 MIN_USEFUL_GAIN_IN_DAMPING = 0.002
-
-
-def available_force_N(problem: Problem, actuator: int) -> float:
-    m = problem.muscle
-    act = problem.actuators[actuator]
-    pair = MusclePair(m.force_map, m.muscle, act.pretension_N, m.operating_contraction_pct, m.control.min_force_N)
-    lo, hi = pair.control_range_N()
-    return float(min(-lo, hi))
-
-
-#: Design the other modes this far above their floors (capped at their open-loop damping):
-#: the optimum sits on the floors of the design set, and unseen scenarios must not cross them.
-FLOOR_BACKOFF = 0.001
-
-
-def design_floors(spec: TuningSpec, open_loop_zeta: np.ndarray) -> np.ndarray:
-    f = mode_floors(spec, open_loop_zeta)
-    return np.minimum(f + FLOOR_BACKOFF, np.maximum(f, open_loop_zeta.min(axis=0)))
-
-
-def mode_floors(spec: TuningSpec, open_loop_zeta: np.ndarray) -> np.ndarray:
-    """Per mode: the damping no scenario may fall below (mode 1 is the objective)."""
-    ol = open_loop_zeta.min(axis=0)
-    if spec.other_mode_margin is not None:
-        return np.maximum(ol - spec.other_mode_margin, 0.0)
-    return np.minimum(ol, spec.min_other_damping)
 
 
 def _index(names, name):
@@ -207,14 +196,168 @@ def _solve(P: DesignSet, starts: list[ControllerParams], say=None) -> tuple[Cont
     return best, best_z, sols
 
 
+@dataclass(frozen=True)
+class TuningStrategy:
+    """One optimiser behind :func:`tune`: which problems it takes, the stages it announces
+    and the run itself."""
+
+    name: str
+    #: what it maximises and how (for messages and docs)
+    optimiser: str
+    #: the ``[tuning] objective`` values it honours
+    objectives: tuple[str, ...]
+    #: ``plan(spec, certify=...)``: the stages it announces through ``progress``, in order
+    plan: Callable[..., tuple[str, ...]]
+    #: ``run(problem, loop, progress=..., certify=..., **options)``: its result
+    run: Callable
+
+
+def _run_joint(problem: Problem, loop: LoopModel, *, progress=None, certify: bool = True, **options):
+    return tune_multimode(problem, loop, progress=progress, full_check=certify, **options)
+
+
+#: The strategies by name: the single loop (one channel, IPOPT on the worst case of the
+#: objective) and the joint one (a channel per target mode, SLSQP, docs/multimode.md).
+STRATEGIES: dict[str, TuningStrategy] = {s.name: s for s in (
+    TuningStrategy("single", "IPOPT on the worst case of the objective over the design scenarios",
+                   tuple(OBJECTIVES), lambda spec, certify=True: stage_plan(spec, certify=certify),
+                   lambda problem, loop, **kw: _tune_single(problem, loop, **kw)),
+    # the joint NLP's epigraph, screening, held-out check and Pareto front are in the
+    # target modes' damping ratios (docs/multimode.md): the decay rate is not honoured there
+    TuningStrategy("joint", "SLSQP on the worst weighted target-mode damping min_s min_j w_j ζ_j",
+                   ("worst_zeta1",), stage_plan_multimode, _run_joint),
+)}
+
+
+def tuning_strategy(problem: Problem) -> TuningStrategy:
+    """The strategy that tunes ``problem``: the joint one with several target modes, else
+    the single loop; a ``[tuning] objective`` it does not honour is refused here, before
+    any work."""
+    sp = problem.tuning
+    strategy = STRATEGIES["joint" if sp.multimode else "single"]
+    if sp.objective not in strategy.objectives:
+        raise ProblemError(
+            f"value {sp.objective!r}: with target_modes = {list(sp.target_modes)} the {strategy.name} tuner "
+            f"runs {strategy.optimiser}; allowed: {', '.join(repr(o) for o in strategy.objectives)} (or leave "
+            "objective out); tune mode 1 alone (target_modes = [1]) for another objective",
+            file=problem.source_file, key="tuning.objective")
+    return strategy
+
+
+def tune(problem: Problem, loop: LoopModel, *, progress=None, certify: bool = True, **options):
+    """Tune ``problem``'s controller with its strategy (:func:`tuning_strategy`): a
+    :class:`TuningResult` for the single loop, a
+    :class:`~ribbonopt.control.multimode.tuning.MultiModeResult` for several target modes.
+
+    ``progress(stage: str)`` is called as each stage starts; ``certify`` runs the checks
+    after the design; ``options`` are the strategy's own (single: ``compare_nominal``;
+    joint: ``pareto``, ``heldout``, ``saturation``)."""
+    return tuning_strategy(problem).run(problem, loop, progress=progress, certify=certify, **options)
+
+
+@dataclass(frozen=True)
+class _Setting:
+    """What every phase of the single loop's tuning reads and none changes: the problem,
+    its loop, the spec with a realisable delay, the declared boxes and the plant builder."""
+
+    problem: Problem
+    loop: LoopModel
+    spec: TuningSpec
+    actuator: int
+    sensor: int
+    chain: object
+    directions: LoopDirections
+    space: object
+    box: tuple
+    plant_box: tuple
+    plant_pool: VariantPool
+    variants: tuple[str, ...]
+
+    def plants(self, scenarios, variants=None) -> ScenarioPlants:
+        return build_plants(self.problem, scenarios, self.loop, self.spec.sample_time_s, chain=self.chain,
+                            directions=self.directions, variants=variants)
+
+
+@dataclass(frozen=True)
+class _Solved:
+    """A design and what reached it: its worst objective and every IPOPT answer so far."""
+
+    params: ControllerParams | None
+    objective: float
+    solutions: tuple[NlpSolution, ...]
+
+
+@dataclass(frozen=True)
+class _Rounds:
+    """The adversarial rounds' outcome: the grown design set, its design, how many rounds
+    changed the set and the scenarios they added."""
+
+    design_set: DesignSet
+    solved: _Solved
+    rounds: int
+    added: tuple[PedestrianScenario, ...]
+
+
+@dataclass(frozen=True)
+class _Checks:
+    """The checks after the design (:func:`_final_checks`); empty without certificates."""
+
+    heldout: object = None
+    design_check: object = None
+    certificate: object = None
+    margins: object = None
+    box_check: dict | None = None
+    plant_check: dict | None = None
+    loop_margins: dict = field(default_factory=dict)
+    jitter: dict = field(default_factory=dict)
+    evidence: dict = field(default_factory=dict)
+    ok: bool = True
+
+
 @with_blas_limit
-def tune(problem: Problem, loop: LoopModel, *, progress=None, compare_nominal: bool = True,
-         certify: bool = True) -> TuningResult:
-    """Run the tuning stage; ``progress(stage: str)`` is called as each stage starts."""
+def _tune_single(problem: Problem, loop: LoopModel, *, progress=None, compare_nominal: bool = True,
+                 certify: bool = True) -> TuningResult:
+    """The single loop's tuning, phase by phase (the module's docstring)."""
     say = progress or (lambda s: None)
+    t0 = time.perf_counter()
+    ia, isen, chain, dirs = _the_loop(problem)
+    say("scenarios")
+    s = _setting(problem, loop, ia, isen, chain, dirs)
+    P = _initial_design_set(s)
+    say("scan")
+    t_scan = time.perf_counter()
+    starts = _starts(P, _scan_scenarios(P.plants), s.variants, n_best=2, say=say)
+    t_scan = time.perf_counter() - t_scan
+    if not starts:
+        raise DesignGoalError(_infeasible_reason(P, s.variants))
+    nominal_design = None
+    if compare_nominal:
+        say("nominal comparison")
+        nominal_design = _nominal_only(P, problem, loop, chain, ia, isen, s.variants)
+        if nominal_design is not None:
+            starts = starts + [nominal_design]
+    say("optimise")
+    best, best_z, sols = _solve(P, starts, say)
+    if best is None:
+        raise DesignGoalError(_infeasible_reason(P, s.variants))
+    done = _adversarial_rounds(s, P, _Solved(best, best_z, tuple(sols)), tuple(starts), say)
+    t_opt = time.perf_counter() - t0
+    P, best = done.design_set, done.solved.params
+    _check_useful(P, best)
+    nominal_score = None if nominal_design is None else _nominal_score(P, nominal_design)
+    checks = _final_checks(s, P, best, say) if certify else _Checks()
+    stats = {"scenarios": len(P.plants.scenarios), "adversarial_added": [x.name for x in done.added],
+             "adversarial_rounds": done.rounds, "starts": len(starts),
+             "ipopt": [{"status": x.status, "iterations": x.iterations, "evaluations": x.evaluations}
+                       for x in done.solved.solutions],
+             "time_scan_s": t_scan, "time_optimisation_s": t_opt, "time_total_s": time.perf_counter() - t0}
+    return _result(s, P, best, checks, nominal_design, nominal_score, stats)
+
+
+def _the_loop(problem: Problem):
+    """(actuator index, sensor index, model chain, loop directions), the bounds checked."""
     sp = problem.tuning
     _check_bounds(sp)
-    t0 = time.perf_counter()
     acts, sens = [a.name for a in problem.actuators], [s.name for s in problem.sensors]
     if not acts or not sens:
         raise ProblemError(f"tuning needs at least one actuator and one sensor; the problem has {len(acts)} "
@@ -222,187 +365,221 @@ def tune(problem: Problem, loop: LoopModel, *, progress=None, compare_nominal: b
                            key="actuators" if not acts else "sensors")
     ia, isen = _index(acts, sp.actuator), _index(sens, sp.sensor)
     chain = build_chain(problem)
-    dirs = _directions(problem, chain, ia, isen)
-    say("scenarios")
-    space = scenario_space(problem)
-    scs = design_scenarios(space, tuple(problem.scenarios), seed=sp.seed, n_random=sp.random_scenarios)
-    sp = _with_realisable_delay(sp, problem)
-    box = uncertainty_corners(sp)
+    return ia, isen, chain, _directions(problem, chain, ia, isen)
+
+
+def _setting(problem: Problem, loop: LoopModel, ia: int, isen: int, chain, dirs: LoopDirections) -> _Setting:
+    sp = _with_realisable_delay(problem.tuning, problem)
     plant_box = plant_variants(sp, problem.bridge)
-    plant_pool = VariantPool(lambda s, v: build_plants(problem, s, loop, sp.sample_time_s, chain=chain,
-                                                       directions=dirs, variants=v))
-    plants = build_plants(problem, scs, loop, sp.sample_time_s, chain=chain, directions=dirs)
-    if box:  # the empty deck (the first scenario) at every corner of the declared box, from the start
-        plants = plants.join(at_corners(plants, [0] * len(box), box))
-    if plant_box:  # and at every vertex of the declared box of plants
-        plants = plants.join(plant_pool.get([(plants.scenarios[0], v) for v in plant_box]))
-    scs = list(plants.scenarios)
-    f_avail = _available_force_along(problem, dirs)
-    floors = mode_floors(sp, plants.open_loop_zeta)
-    P = DesignSet(sp, plants, design_floors(sp, plants.open_loop_zeta), 2 * np.pi * plants.open_loop_hz[:, 0], f_avail,
-                 ia, isen, dirs)
+    pool = VariantPool(lambda scs, v: build_plants(problem, scs, loop, sp.sample_time_s, chain=chain,
+                                                   directions=dirs, variants=v))
     variants = ("velocity", "acceleration") if sp.variant == "auto" else (sp.variant,)
-    corners = _scan_scenarios(plants)
-    say("scan")
-    t_scan = time.perf_counter()
-    starts = _starts(P, corners, variants, n_best=2, say=say)
-    t_scan = time.perf_counter() - t_scan
-    if not starts:
-        raise DesignGoalError(_infeasible_reason(P, variants))
-    nominal_design, nominal_score = None, None
-    if compare_nominal:
-        say("nominal comparison")
-        nominal_design = _nominal_only(P, problem, loop, chain, ia, isen, variants)
-        if nominal_design is not None:
-            starts = starts + [nominal_design]
-    say("optimise")
-    first_starts = list(starts)
-    best, best_z, sols = _solve(P, starts, say)
-    if best is None:
-        raise DesignGoalError(_infeasible_reason(P, variants))
+    return _Setting(problem, loop, sp, ia, isen, chain, dirs, scenario_space(problem), uncertainty_corners(sp),
+                    plant_box, pool, variants)
+
+
+def _initial_design_set(s: _Setting) -> DesignSet:
+    """The problem's scenarios, the corners of the space and seeded random ones; with a box
+    declared, the empty deck at its every corner and on every vertex of the plants' box."""
+    sp = s.spec
+    plants = s.plants(design_scenarios(s.space, tuple(s.problem.scenarios), seed=sp.seed, n_random=sp.random_scenarios))
+    if s.box:
+        plants = plants.join(at_corners(plants, [0] * len(s.box), s.box))
+    if s.plant_box:
+        plants = plants.join(s.plant_pool.get([(plants.scenarios[0], v) for v in s.plant_box]))
+    return DesignSet(sp, plants, design_floors(sp, plants.open_loop_zeta), 2 * np.pi * plants.open_loop_hz[:, 0],
+                     _available_force_along(s.problem, s.directions), s.actuator, s.sensor, s.directions)
+
+
+def _adversarial_rounds(s: _Setting, P: DesignSet, solved: _Solved, first_starts: tuple, say) -> _Rounds:
+    """Each round searches the scenario space (and the declared boxes) for what breaks the
+    design most, adds it to the design set and solves again, until nothing does."""
+    sp = s.spec
     rng = np.random.default_rng(sp.seed + 7)
-    rounds, added, pool = 0, [], None
+    rounds, added, pool = 0, (), None
     for rounds in range(1, sp.adversarial_rounds + 1):
         interrupt.check()
         say(f"adversarial search (round {rounds})")
-        pool = pool or screening_pool(P, problem, chain, rng, loop)
-        worst = adversary(P, problem, chain, best, best_z, pool, loop)
-        bad = [s for m, s in worst if m < -sp.adversarial_tolerance]
-        bad_rows, bad_corners = corner_violations(P, best, best_z, box, sp.adversarial_tolerance) if box else ([], [])
-        bad_plants = variant_violations(P, best, best_z, plant_box, sp.adversarial_tolerance, plant_pool) if plant_box else None
-        # and between the vertices: the plants the compass searches reach (plant_refine.py),
-        # once the vertices hold (a round that adds vertices re-solves anyway, and the
-        # search from their least-margin rows is only meaningful for a design they accept)
-        inside = interior_violations(plants, best, plant_box, sp, problem.bridge, P.floors,
-                                     plant_pool) if plant_box and bad_plants is None else None
-        if inside is not None:
-            bad_plants = inside if bad_plants is None else bad_plants.join(inside)
-        if not bad and not bad_rows and bad_plants is None:
+        pool = pool or screening_pool(P, s.problem, s.chain, rng, s.loop)
+        found = _violations(s, P, solved, pool)
+        if found is None:
             rounds -= 1
             break
-        if bad_rows:
-            more = at_corners(plants, bad_rows, bad_corners)
-            added += list(more.scenarios)
-            plants = plants.join(more)
-        if bad_plants is not None:
-            added += list(bad_plants.scenarios)
-            plants = plants.join(bad_plants)
-            bad_rows = bad_rows + list(bad_plants.scenarios)  # counted among the new rows below
-        added += bad
-        if bad:
-            plants = extend_plants(plants, problem, bad, loop, sp.sample_time_s, chain=chain, directions=dirs)
-        scs = list(plants.scenarios)
-        P.plants, P.omega1 = plants, 2 * np.pi * plants.open_loop_hz[:, 0]
-        floors = mode_floors(sp, plants.open_loop_zeta)
-        P.floors = design_floors(sp, plants.open_loop_zeta)
-        say("optimise")
-        best2, z2, more = _solve(P, [best], say)
-        sols += more
-        repaired = best2 is not None and more[0].success
-        if not repaired or z2 < REPAIR_KEEPS * best_z:
-            # the old design was not repaired on the larger set (IPOPT from an infeasible
-            # start can wander to a poor corner of the plane: set-up B once went from
-            # 7.07 % to 2.76 % so): start afresh on it, and from the first round's starts
-            n = len(scs)
-            fresh = _starts(P, _scan_scenarios(plants, _worst_new_rows(P, best, best_z, n - len(bad) - len(bad_rows))),
-                            variants, n_best=2, rerank=FRESH_SCAN_RERANK)
-            again = fresh + [q for q in first_starts if all(_distinct(q, f) for f in fresh)]
-            if repaired:
-                # repaired, but the worst case fell by more than a tenth (a box's corners do
-                # that by right): a second opinion from the start that scores best on the
-                # larger set, which is where the best fresh solve began on every box and
-                # set-up tried (docs/control.md)
-                again = [max(again, key=lambda q: P.score(q)[0])]
-            b3, z3, more = _solve(P, again, say)
-            sols += more
-            if b3 is not None and (best2 is None or z3 > z2):
-                best2, z2 = b3, z3
-        if best2 is not None:
-            best, best_z = best2, z2
-    t_opt = time.perf_counter() - t0
-    j_worst, marg, fr, ev = P.score(best)
+        P, more, new_rows = _grown(s, P, *found)
+        added += more
+        solved = _resolve(s, P, solved, first_starts, new_rows, say)
+    return _Rounds(P, solved, rounds, added)
+
+
+def _violations(s: _Setting, P: DesignSet, solved: _Solved, pool):
+    """(scenarios, loop-box rows and their corners, plant rows) that break ``solved`` by more
+    than the tolerance; None when nothing does."""
+    sp, best, best_z = s.spec, solved.params, solved.objective
+    worst = adversary(P, s.problem, s.chain, best, best_z, pool, s.loop)
+    bad = [x for m, x in worst if m < -sp.adversarial_tolerance]
+    bad_rows, bad_corners = corner_violations(P, best, best_z, s.box, sp.adversarial_tolerance) if s.box else ([], [])
+    bad_plants = variant_violations(P, best, best_z, s.plant_box, sp.adversarial_tolerance,
+                                    s.plant_pool) if s.plant_box else None
+    # and between the vertices: the plants the compass searches reach (plant_refine.py),
+    # once the vertices hold (a round that adds vertices re-solves anyway, and the
+    # search from their least-margin rows is only meaningful for a design they accept)
+    inside = interior_violations(P.plants, best, s.plant_box, sp, s.problem.bridge, P.floors,
+                                 s.plant_pool) if s.plant_box and bad_plants is None else None
+    if inside is not None:
+        bad_plants = inside if bad_plants is None else bad_plants.join(inside)
+    if not bad and not bad_rows and bad_plants is None:
+        return None
+    return bad, bad_rows, bad_corners, bad_plants
+
+
+def _grown(s: _Setting, P: DesignSet, bad, bad_rows, bad_corners, bad_plants):
+    """(the design set with a round's violations appended, the scenarios added, the count
+    of new rows)."""
+    plants, added = P.plants, ()
+    if bad_rows:
+        more = at_corners(plants, bad_rows, bad_corners)
+        added += tuple(more.scenarios)
+        plants = plants.join(more)
+    if bad_plants is not None:
+        added += tuple(bad_plants.scenarios)
+        plants = plants.join(bad_plants)
+        bad_rows = bad_rows + list(bad_plants.scenarios)  # counted among the new rows
+    added += tuple(bad)
+    if bad:
+        plants = extend_plants(plants, s.problem, bad, s.loop, s.spec.sample_time_s, chain=s.chain,
+                               directions=s.directions)
+    return P.grown(plants, design_floors(s.spec, plants.open_loop_zeta)), added, len(bad) + len(bad_rows)
+
+
+def _resolve(s: _Setting, P: DesignSet, solved: _Solved, first_starts: tuple, new_rows: int, say) -> _Solved:
+    """The design re-solved on the grown set from the last one; from fresh starts as well
+    when that repair fails or loses too much."""
+    say("optimise")
+    best, best_z = solved.params, solved.objective
+    best2, z2, more = _solve(P, [best], say)
+    sols = solved.solutions + tuple(more)
+    repaired = best2 is not None and more[0].success
+    if not repaired or z2 < REPAIR_KEEPS * best_z:
+        # the old design was not repaired on the larger set (IPOPT from an infeasible
+        # start can wander to a poor corner of the plane: set-up B once went from
+        # 7.07 % to 2.76 % so): start afresh on it, and from the first round's starts
+        n = len(P.plants.scenarios)
+        fresh = _starts(P, _scan_scenarios(P.plants, _worst_new_rows(P, best, best_z, n - new_rows)),
+                        s.variants, n_best=2, rerank=FRESH_SCAN_RERANK)
+        again = fresh + [q for q in first_starts if all(_distinct(q, f) for f in fresh)]
+        if repaired:
+            # repaired, but the worst case fell by more than a tenth (a box's corners do
+            # that by right): a second opinion from the start that scores best on the
+            # larger set, which is where the best fresh solve began on every box and
+            # set-up tried (docs/control.md)
+            again = [max(again, key=lambda q: P.score(q)[0])]
+        b3, z3, more = _solve(P, again, say)
+        sols += tuple(more)
+        if b3 is not None and (best2 is None or z3 > z2):
+            best2, z2 = b3, z3
+    if best2 is not None:
+        return _Solved(best2, z2, sols)
+    return _Solved(best, best_z, sols)
+
+
+def _check_useful(P: DesignSet, best: ControllerParams) -> None:
+    """Refuse a design that adds less than :data:`MIN_USEFUL_GAIN_IN_DAMPING` to mode 1."""
+    _, marg, fr, ev = P.score(best)
     z1 = P.worst_zeta1(ev)
-    z_ol = float(plants.open_loop_zeta[:, 0].min())
+    z_ol = float(P.plants.open_loop_zeta[:, 0].min())
     if z1 - z_ol < MIN_USEFUL_GAIN_IN_DAMPING:
         binding = ("the force demand (the pair's force range at the design response)" if fr > 0.99 else
                    "spillover: another mode at its damping floor" if marg < 1e-4 else "the parameter bounds")
         raise DesignGoalError(f"no useful design: worst-case ζ1 {100 * z1:.3f} % against {100 * z_ol:.3f} % open loop; "
                               f"the binding constraint is {binding}")
-    i_worst = int(np.argmin(ev.zeta[:, 0]))
-    live = plants.bank.other_modes
-    if nominal_design is not None:
-        _, nmarg, nfr, nev = P.score(nominal_design)
-        nominal_score = {"worst_case_zeta1": P.worst_zeta1(nev), "min_margin_other_modes": nmarg, "force_ratio": nfr,
-                         "meets_constraints": bool(nmarg >= -1e-7 and nfr <= 1 + 1e-7)}
-        nominal_score.update(_scaled_to_feasible(P, nominal_design))
-    heldout = design_check = cert = margins = box_check = plant_check = None
-    loop_m: dict = {}
-    jitter: dict = {}
-    evidence: dict = {}
+
+
+def _nominal_score(P: DesignSet, nominal_design: ControllerParams) -> dict:
+    """The design tuned on the empty deck alone, judged on the design set."""
+    _, nmarg, nfr, nev = P.score(nominal_design)
+    out = {"worst_case_zeta1": P.worst_zeta1(nev), "min_margin_other_modes": nmarg, "force_ratio": nfr,
+           "meets_constraints": bool(nmarg >= -1e-7 and nfr <= 1 + 1e-7)}
+    out.update(_scaled_to_feasible(P, nominal_design))
+    return out
+
+
+def _final_checks(s: _Setting, P: DesignSet, best: ControllerParams, say) -> _Checks:
+    """The design's certificates: exact eigenvalues on the design and held-out scenarios,
+    every corner and vertex of the declared boxes, the saturation, the closing scan, the
+    delay and gain margins and the jitter margin."""
+    sp, problem, plants = s.spec, s.problem, P.plants
+    floors = mode_floors(sp, plants.open_loop_zeta)
+    z1 = P.worst_zeta1(P.score(best)[3])
+    heldout = box_check = plant_check = None
     ok = True
-    if certify:
-        say("certificates")
-        design_check = verify_design(list(plants.sampled), best, (0,), corners=plants.corners)
-        if sp.heldout_scenarios:
-            ho = heldout_scenarios(space, sp.heldout_scenarios, sp.seed)
-            # with a box of plants declared, each held-out scenario on a seeded draw from it
-            hp = build_plants(problem, ho, loop, sp.sample_time_s, chain=chain, directions=dirs,
-                              variants=random_variants(sp, problem.bridge, len(ho), sp.seed + 13) if plant_box else None)
-            ho_corners = random_corners(sp, len(ho), sp.seed + 11) if box else None
-            heldout = verify_design(list(hp.sampled), best, (0,), corners=ho_corners)
-            hfloors = np.minimum(floors, hp.open_loop_zeta.min(axis=0))
-            ok = bool(np.all(heldout.spectral_radius < 1) and np.all(heldout.zeta[:, 1:] >= hfloors[None, 1:] - 1e-6)
-                      and heldout.max_mismatch < 1e-6)
-        if box:
+    say("certificates")
+    design_check = verify_design(list(plants.sampled), best, (0,), corners=plants.corners)
+    if sp.heldout_scenarios:
+        ho = heldout_scenarios(s.space, sp.heldout_scenarios, sp.seed)
+        # with a box of plants declared, each held-out scenario on a seeded draw from it
+        hp = s.plants(ho, random_variants(sp, problem.bridge, len(ho), sp.seed + 13) if s.plant_box else None)
+        ho_corners = random_corners(sp, len(ho), sp.seed + 11) if s.box else None
+        heldout = verify_design(list(hp.sampled), best, (0,), corners=ho_corners)
+        hfloors = np.minimum(floors, hp.open_loop_zeta.min(axis=0))
+        ok = bool(np.all(heldout.spectral_radius < 1) and np.all(heldout.zeta[:, 1:] >= hfloors[None, 1:] - 1e-6)
+                  and heldout.max_mismatch < 1e-6)
+    if s.box:
+        say("every corner of the declared uncertainty")
+        box_check = corner_box_check(plants, best, s.box, floors)
+        ok = ok and box_check["all_floors_hold"]
+    if s.plant_box:
+        if not s.box:
             say("every corner of the declared uncertainty")
-            box_check = corner_box_check(plants, best, box, floors)
-            ok = ok and box_check["all_floors_hold"]
-        if plant_box:
-            if not box:
-                say("every corner of the declared uncertainty")
-            plant_check = product_check(plants, best, plant_box, box, floors, plant_pool)
-            plant_check["interior_search"] = interior_record(plants, best, plant_box, sp, problem.bridge, floors, plant_pool)
-            inside = plant_check["interior_search"]
-            if inside and min(s["worst_margin_other_modes"] for s in inside.values()) < -1e-6:
-                plant_check["all_floors_hold"] = False
-            ok = ok and plant_check["all_floors_hold"]
-        cert = circle_certificate(plants.sampled[0], best, sensor=0)
-        say("closing scan of the scenario space")
-        evidence = evidence_scan(problem, space, best, loop, chain, dirs)
-        found = [evidence.get("worst_zeta1", np.inf)]
-        if heldout is not None:
-            found.append(float(heldout.zeta[:, 0].min()))
-        evidence["worst_seen_outside_design_set_zeta1"] = float(min(found))
-        evidence["shortfall_pp"] = float(max(0.0, 100 * (z1 - min(found))))
-        say("delay and gain margins")
-        nom = plants.subset(plants.nominal_rows)
-        margins = design_margins(nom.bank, best, floors, tuple(s.name for s in nom.scenarios))
-        i_nom = int(np.argmin(P.evaluation(best).zeta[plants.nominal_rows, 0]))
-        loop_m = {f"{nom.scenarios[0].name}": loop_margins(nom.sampled[0], best)}
-        if i_nom != 0:
-            loop_m[f"worst: {nom.scenarios[i_nom].name}"] = loop_margins(nom.sampled[i_nom], best)
-        jitter = jitter_record(nom, best, sp)
-        ok = ok and jitter["declared_jitter_covered"]
-    stats = {"scenarios": len(scs), "adversarial_added": [s.name for s in added], "adversarial_rounds": rounds,
-             "starts": len(starts), "ipopt": [{"status": s.status, "iterations": s.iterations, "evaluations": s.evaluations}
-                                              for s in sols],
-             "time_scan_s": t_scan, "time_optimisation_s": t_opt, "time_total_s": time.perf_counter() - t0}
+        plant_check = product_check(plants, best, s.plant_box, s.box, floors, s.plant_pool)
+        plant_check["interior_search"] = interior_record(plants, best, s.plant_box, sp, problem.bridge, floors,
+                                                         s.plant_pool)
+        inside = plant_check["interior_search"]
+        if inside and min(x["worst_margin_other_modes"] for x in inside.values()) < -1e-6:
+            plant_check["all_floors_hold"] = False
+        ok = ok and plant_check["all_floors_hold"]
+    cert = circle_certificate(plants.sampled[0], best, sensor=0)
+    say("closing scan of the scenario space")
+    evidence = evidence_scan(problem, s.space, best, s.loop, s.chain, s.directions)
+    found = [evidence.get("worst_zeta1", np.inf)]
+    if heldout is not None:
+        found.append(float(heldout.zeta[:, 0].min()))
+    evidence["worst_seen_outside_design_set_zeta1"] = float(min(found))
+    evidence["shortfall_pp"] = float(max(0.0, 100 * (z1 - min(found))))
+    say("delay and gain margins")
+    nom = plants.subset(plants.nominal_rows)
+    margins = design_margins(nom.bank, best, floors, tuple(x.name for x in nom.scenarios))
+    i_nom = int(np.argmin(P.evaluation(best).zeta[plants.nominal_rows, 0]))
+    loop_m = {f"{nom.scenarios[0].name}": loop_margins(nom.sampled[0], best)}
+    if i_nom != 0:
+        loop_m[f"worst: {nom.scenarios[i_nom].name}"] = loop_margins(nom.sampled[i_nom], best)
+    jitter = jitter_record(nom, best, sp)
+    ok = ok and jitter["declared_jitter_covered"]
+    return _Checks(heldout, design_check, cert, margins, box_check, plant_check, loop_m, jitter, evidence, ok)
+
+
+def _result(s: _Setting, P: DesignSet, best: ControllerParams, c: _Checks, nominal_design, nominal_score,
+            stats: dict) -> TuningResult:
+    sp, plants = s.spec, P.plants
+    j_worst, _, _, ev = P.score(best)
+    space = s.space
     declared = {"max_count": space.max_count_admissible, "mass_range_kg": list(space.mass_range_kg),
                 "min_spacing_m": space.min_spacing_m, "max_crowd_density_per_m2": sp.max_crowd_density_per_m2,
-                "deck_width_m": problem.bridge.deck_width_m}
+                "deck_width_m": s.problem.bridge.deck_width_m}
     return TuningResult(
-        params=best, worst_case_zeta1=z1, nominal_zeta1=float(ev.zeta[0, 0]),
+        params=best, worst_case_zeta1=P.worst_zeta1(ev), nominal_zeta1=float(ev.zeta[0, 0]),
         open_loop_zeta1=float(plants.open_loop_zeta[0, 0]),
-        min_other_zeta=float(np.where(live, ev.zeta, np.inf).min()), worst_scenario=plants.scenarios[i_worst],
-        scenario_names=tuple(s.name for s in scs), zeta=ev.zeta, open_loop_zeta=plants.open_loop_zeta,
-        mode_types=plants.mode_types, floors=floors,
+        min_other_zeta=float(np.where(plants.bank.other_modes, ev.zeta, np.inf).min()),
+        worst_scenario=plants.scenarios[int(np.argmin(ev.zeta[:, 0]))],
+        scenario_names=tuple(x.name for x in plants.scenarios), zeta=ev.zeta, open_loop_zeta=plants.open_loop_zeta,
+        mode_types=plants.mode_types, floors=mode_floors(sp, plants.open_loop_zeta),
         force_amplitude_N=float(np.max(force_amplitude_N(best, P.omega1, sp.design_acceleration_m_per_s2))),
-        force_available_N=f_avail, heldout=heldout, design_check=design_check, heldout_ok=ok, certificate=cert,
-        nominal_design=nominal_design, nominal_score=nominal_score, loop=loop, stats=stats, plants=plants,
-        directions=dirs, design_floors=P.floors.copy(), objective=P.objective.name, worst_case_objective=j_worst,
-        objective_reference_rad_s=P.objective.w_ref_rad_s, scenario_space=declared, evidence=evidence,
-        margins=margins, uncertainty=_uncertainty_record(sp, box, box_check, plant_box, plant_check),
-        loop_margins=loop_m, jitter=jitter)
+        force_available_N=P.f_avail, heldout=c.heldout, design_check=c.design_check, heldout_ok=c.ok,
+        certificate=c.certificate, nominal_design=nominal_design, nominal_score=nominal_score, loop=s.loop,
+        stats=stats, plants=plants, directions=s.directions, design_floors=P.floors.copy(),
+        objective=P.objective.name, worst_case_objective=j_worst, objective_reference_rad_s=P.objective.w_ref_rad_s,
+        scenario_space=declared, evidence=c.evidence, margins=c.margins,
+        uncertainty=_uncertainty_record(sp, s.box, c.box_check, s.plant_box, c.plant_check),
+        loop_margins=c.loop_margins, jitter=c.jitter)
 
 
 def _worst_new_rows(P: DesignSet, design: ControllerParams, target: float, first_new: int) -> np.ndarray:

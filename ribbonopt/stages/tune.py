@@ -3,7 +3,9 @@ and its figures."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Callable
 
 __all__ = ["write_tuning", "tuning_plan", "tuning_weights", "TUNING_FIGURES", "MARGINS_FIGURE", "LOOP_FIGURE"]
 
@@ -14,16 +16,11 @@ LOOP_FIGURE = "loop_margins.png"  # with the certificates only
 
 def tuning_plan(problem, *, figures: bool | str = True, certify: bool = True) -> tuple[str, ...]:
     """The stages :func:`write_tuning` announces through ``progress``, in order."""
-    from ribbonopt.control.progress import stage_plan
+    from ribbonopt.control.tuning import tuning_strategy
 
-    if problem.tuning.multimode:
-        from ribbonopt.control.multimode.tuning import stage_plan_multimode
-
-        return ("force loop of the muscles",) + stage_plan_multimode(problem.tuning, certify=certify) + \
-            (("figures",) if figures else ())
-
-    return (("force loop of the muscles",) + stage_plan(problem.tuning, certify=certify) + ("continuous-time check",)
-            + (("figures",) if figures else ()))
+    strategy = tuning_strategy(problem)
+    return (("force loop of the muscles",) + strategy.plan(problem.tuning, certify=certify)
+            + _OUTPUTS[strategy.name].after_tuning + (("figures",) if figures else ()))
 
 
 def tuning_weights(problem, plan: tuple[str, ...]) -> tuple[float, ...]:
@@ -34,21 +31,29 @@ def tuning_weights(problem, plan: tuple[str, ...]) -> tuple[float, ...]:
 
 
 def write_tuning(problem, folder: Path, *, figures: bool | str = True, certify: bool = True, progress=None):
-    """(:class:`~ribbonopt.control.tuning.TuningResult`, the document written to tuning.json);
-    ``figures``: False, True (png) or a format of :data:`~ribbonopt.io.atomic.FIGURE_FORMATS`."""
+    """(the tuner's result, the document written to tuning.json): the result a
+    :class:`~ribbonopt.control.tuning.TuningResult` or, with several target modes, a
+    :class:`~ribbonopt.control.multimode.tuning.MultiModeResult`; ``figures``: False, True
+    (png) or a format of :data:`~ribbonopt.io.atomic.FIGURE_FORMATS`."""
     from ribbonopt.actuator.force_control import equivalent_loop
-    from ribbonopt.control.continuous_check import continuous_mode1
-    from ribbonopt.control.controller import TUNING_FILE, tuning_document
-    from ribbonopt.control.tuning import tune
-    from ribbonopt.io.atomic import figure_format, save_figure, write_json
+    from ribbonopt.control.tuning import tune, tuning_strategy
+    from ribbonopt.io.atomic import figure_format
 
     say = progress or (lambda s: None)
     fmt = figure_format(figures)
+    output = _OUTPUTS[tuning_strategy(problem).name]
     say("force loop of the muscles")
     loop = equivalent_loop(problem).equivalent
-    if problem.tuning.multimode:
-        return _write_multimode(problem, Path(folder), loop, fmt=fmt, certify=certify, say=say)
     res = tune(problem, loop, progress=say, certify=certify)
+    return res, output.write(problem, Path(folder), res, loop, fmt=fmt, say=say)
+
+
+def _write_single(problem, folder: Path, res, loop, *, fmt: str | None, say) -> dict:
+    """One channel: the continuous-time check, tuning.json and the tuning's figures."""
+    from ribbonopt.control.continuous_check import continuous_mode1
+    from ribbonopt.control.controller import TUNING_FILE, tuning_document
+    from ribbonopt.io.atomic import save_figure, write_json
+
     say("continuous-time check")
     cc = continuous_mode1(res.plants.sampled[0].cont, res.params)
     figs = {}
@@ -64,23 +69,21 @@ def write_tuning(problem, folder: Path, *, figures: bool | str = True, certify: 
             figs[LOOP_FIGURE] = loop_figure(res)
     js = tuning_document(problem, res, cc)
     for name, fig in figs.items():
-        save_figure(Path(folder) / name, fig, fmt=fmt)
-    write_json(Path(folder) / TUNING_FILE, js)
-    return res, js
+        save_figure(folder / name, fig, fmt=fmt)
+    write_json(folder / TUNING_FILE, js)
+    return js
 
 
 PARETO_FIGURE, PARETO_TABLE, MULTIMODE_DAMPING_FIGURE = "pareto.png", "pareto.md", "damping_per_mode.png"
 
 
-def _write_multimode(problem, folder: Path, loop, *, fmt: str | None, certify: bool, say):
+def _write_joint(problem, folder: Path, res, loop, *, fmt: str | None, say) -> dict:
     """Several target modes (control/multimode): tuning.json with loop.kind = multimode,
     the Pareto front as a figure and a table, and the damping of every mode."""
     from ribbonopt.control.multimode.document import multimode_document
-    from ribbonopt.control.multimode.tuning import tune_multimode
     from ribbonopt.control.controller import TUNING_FILE
     from ribbonopt.io.atomic import save_figure, write_json, write_text
 
-    res = tune_multimode(problem, loop, progress=say, pareto=True, heldout=True, full_check=certify)
     js = multimode_document(problem, res, loop)
     if fmt:
         from ribbonopt.report.multimode_figures import multimode_damping_figure, pareto_figure
@@ -94,4 +97,17 @@ def _write_multimode(problem, folder: Path, loop, *, fmt: str | None, certify: b
 
         write_text(folder / PARETO_TABLE, pareto_table(js))
     write_json(folder / TUNING_FILE, js)
-    return res, js
+    return js
+
+
+@dataclass(frozen=True)
+class _Output:
+    """What the stage does with a strategy's result: the stages it adds after the tuner's
+    and ``write(problem, folder, result, loop, fmt=, say=)`` → the tuning.json document."""
+
+    after_tuning: tuple[str, ...]
+    write: Callable[..., dict]
+
+
+#: per :data:`~ribbonopt.control.tuning.STRATEGIES` name
+_OUTPUTS = {"single": _Output(("continuous-time check",), _write_single), "joint": _Output((), _write_joint)}

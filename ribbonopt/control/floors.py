@@ -1,0 +1,39 @@
+"""The damping floors the tuners keep every other mode above, and each pair's force range
+(shared by the single loop's tuner and the joint one, :mod:`ribbonopt.control.multimode`)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ribbonopt.actuator.pair import MusclePair
+from ribbonopt.problem.schema import Problem, TuningSpec
+
+__all__ = ["available_force_N", "mode_floors", "design_floors", "FLOOR_BACKOFF"]
+
+
+def available_force_N(problem: Problem, actuator: int) -> float:
+    """The force a pair can add or take away around its pre-tension (N), the smaller side."""
+    m = problem.muscle
+    act = problem.actuators[actuator]
+    pair = MusclePair(m.force_map, m.muscle, act.pretension_N, m.operating_contraction_pct, m.control.min_force_N)
+    lo, hi = pair.control_range_N()
+    return float(min(-lo, hi))
+
+
+#: Design the other modes this far above their floors (capped at their open-loop damping):
+#: the optimum sits on the floors of the design set, and unseen scenarios must not cross them.
+FLOOR_BACKOFF = 0.001
+
+
+def design_floors(spec: TuningSpec, open_loop_zeta: np.ndarray) -> np.ndarray:
+    """Per mode: the floor the design set holds, :data:`FLOOR_BACKOFF` above :func:`mode_floors`."""
+    f = mode_floors(spec, open_loop_zeta)
+    return np.minimum(f + FLOOR_BACKOFF, np.maximum(f, open_loop_zeta.min(axis=0)))
+
+
+def mode_floors(spec: TuningSpec, open_loop_zeta: np.ndarray) -> np.ndarray:
+    """Per mode: the damping no scenario may fall below (mode 1 is the objective)."""
+    ol = open_loop_zeta.min(axis=0)
+    if spec.other_mode_margin is not None:
+        return np.maximum(ol - spec.other_mode_margin, 0.0)
+    return np.minimum(ol, spec.min_other_damping)
