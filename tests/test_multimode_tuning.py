@@ -218,14 +218,17 @@ def test_a_decay_rate_objective_with_several_target_modes_is_refused_not_ignored
 
 
 def test_every_tuning_strategy_is_written_and_summarised():
-    """A strategy behind ``tune()`` needs the stage's writer and the CLI's summary; the
-    single loop honours every objective of the registry."""
+    """A strategy behind ``tune()`` needs the stage's writer, the CLI's summary and the
+    sweep's quick options and metrics; the single loop honours every objective of the
+    registry."""
     from ribbonopt.cli.tune_cmd import _SUMMARIES
     from ribbonopt.control.objectives import OBJECTIVES
     from ribbonopt.control.tuning import STRATEGIES
     from ribbonopt.stages.tune import _OUTPUTS
+    from ribbonopt.study.sweep import _QUICK_TUNING, _TUNE_METRICS
 
-    assert set(STRATEGIES) == set(_OUTPUTS) == set(_SUMMARIES) == {"single", "joint"}
+    assert set(STRATEGIES) == set(_OUTPUTS) == set(_SUMMARIES) == set(_QUICK_TUNING) == set(_TUNE_METRICS) \
+        == {"single", "joint"}
     assert set(STRATEGIES["single"].objectives) == set(OBJECTIVES)
 
 

@@ -143,6 +143,26 @@ def transient(row: dict) -> bool:
     return not row["ok"] and (row.get("timed_out", False) or row.get("error", "").startswith("worker failed"))
 
 
+#: per tuning strategy (control/tuning.py, STRATEGIES): a sweep's quick run leaves out the
+#: certificates and, beyond them, the nominal comparison or the held-out check and the Pareto front
+_QUICK_TUNING = {"single": {"compare_nominal": False}, "joint": {"pareto": False, "heldout": False}}
+
+
+def _single_metrics(r) -> dict:
+    return {"worst_case_zeta1": r.worst_case_zeta1, "nominal_zeta1": r.nominal_zeta1,
+            "gain_Ns_per_m": r.params.gains_Ns_per_m[0], "delay_s": r.params.delay_s}
+
+
+def _joint_metrics(m) -> dict:
+    """Several target modes (docs/multimode.md): the objective and each target mode's worst case."""
+    return {"worst_objective": m.score.objective,
+            **{f"worst_case_zeta{k}": float(m.worst_per_mode[k - 1]) for k in m.controller.modes}}
+
+
+#: … and the metrics it reports
+_TUNE_METRICS = {"single": _single_metrics, "joint": _joint_metrics}
+
+
 def _metrics(problem, stage: str, options: dict) -> dict:
     from ribbonopt.model.analysis import analyse_model
 
@@ -153,18 +173,11 @@ def _metrics(problem, stage: str, options: dict) -> dict:
                 "midspan_sag_m": float(res.op.midspan_sag_m), "zeta1": float(res.damping_ratios[0])}
     if stage == "tune":
         from ribbonopt.actuator.force_control import equivalent_loop
-        from ribbonopt.control.tuning import tune
+        from ribbonopt.control.tuning import tune, tuning_strategy
 
-        if problem.tuning.multimode:  # several target modes: the joint tuner (docs/multimode.md)
-            from ribbonopt.control.multimode.tuning import tune_multimode
-
-            m = tune_multimode(problem, equivalent_loop(problem).equivalent, pareto=False, heldout=False,
-                               full_check=False)
-            return {"worst_objective": m.score.objective,
-                    **{f"worst_case_zeta{k}": float(m.worst_per_mode[k - 1]) for k in m.controller.modes}}
-        r = tune(problem, equivalent_loop(problem).equivalent, compare_nominal=False, certify=False)
-        return {"worst_case_zeta1": r.worst_case_zeta1, "nominal_zeta1": r.nominal_zeta1,
-                "gain_Ns_per_m": r.params.gains_Ns_per_m[0], "delay_s": r.params.delay_s}
+        name = tuning_strategy(problem).name
+        res = tune(problem, equivalent_loop(problem).equivalent, certify=False, **_QUICK_TUNING[name])
+        return _TUNE_METRICS[name](res)
     if stage == "simulate":
         from ribbonopt.control.controller import TunedController
         from ribbonopt.simulate.case import Simulator
