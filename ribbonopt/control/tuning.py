@@ -244,6 +244,7 @@ def tuning_strategy(problem: Problem) -> TuningStrategy:
     return strategy
 
 
+@with_blas_limit  # both strategies: a joint tuning called from Python is a stage too
 def tune(problem: Problem, loop: LoopModel, *, progress=None, certify: bool = True, **options):
     """Tune ``problem``'s controller with its strategy (:func:`tuning_strategy`): a
     :class:`TuningResult` for the single loop, a
