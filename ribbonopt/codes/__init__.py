@@ -16,6 +16,7 @@ from __future__ import annotations
 from ribbonopt.codes import bachmann_ammann, hivoss, setra, uk_na, young
 from ribbonopt.codes.base import CodeOption, CodeOptions, CrowdLoad, DesignCode, PersonLoad, refuse_kind
 from ribbonopt.errors import ProblemError
+from ribbonopt.registry import register
 
 __all__ = ["DESIGN_CODES", "DesignCode", "CodeOption", "CodeOptions", "PersonLoad", "CrowdLoad", "register_code",
            "design_code", "person_load", "crowd_load", "verdict", "option_keys", "case_label", "code_title"]
@@ -26,10 +27,7 @@ DESIGN_CODES: dict[str, DesignCode] = {}
 
 def register_code(code: DesignCode) -> DesignCode:
     """Add a design code; the loader, the CLI, the schema and the simulation take it from here."""
-    if code.name in DESIGN_CODES:
-        raise ValueError(f"design code {code.name!r} is registered already")
-    DESIGN_CODES[code.name] = code
-    return code
+    return register(DESIGN_CODES, code.name, code, "design code")
 
 
 for _module in (bachmann_ammann, hivoss, setra, uk_na, young):

@@ -23,6 +23,7 @@ from ribbonopt.identify.readers.lvm import is_lvm, read_lvm
 from ribbonopt.identify.readers.raw import RawRecord, printable, split_header
 from ribbonopt.identify.readers.tdms import is_tdms, read_tdms
 from ribbonopt.identify.readers.uff import is_uff, read_uff58
+from ribbonopt.registry import register
 
 __all__ = ["RawRecord", "read_raw", "printable", "split_header", "detect_format", "RecordFormat", "Extra", "FORMATS",
            "register_format", "formats_summary"]
@@ -141,10 +142,7 @@ FORMATS: dict[str, RecordFormat] = {}
 
 def register_format(fmt: RecordFormat) -> RecordFormat:
     """Add a record format; reading, the refusals and the help texts take it from here."""
-    if fmt.name in FORMATS:
-        raise ValueError(f"record format {fmt.name!r} is registered already")
-    FORMATS[fmt.name] = fmt
-    return fmt
+    return register(FORMATS, fmt.name, fmt, "record format")
 
 
 for _fmt in (RecordFormat("text", "CSV", _is_text, _read_text, (".csv", ".txt", ".tsv", ".dat"), own_units=False,
