@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ribbonopt.cli.common import add_figure_format, figures_arg, add_common, console, emit_json, problem_results, results_path, progress_console, progress_off
+from ribbonopt.cli.common import add_figure_format, figures_arg, add_common, console, emit_json, problem_results, progress_console, progress_off
 
 __all__ = ["register", "resolve_controller"]
 

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from ribbonopt.cli.common import add_figure_format, figures_arg, add_common, console, emit_json, stage_line, problem_results, results_path, progress_console, progress_off
+from ribbonopt.cli.common import add_figure_format, figures_arg, add_common, console, emit_json, stage_line, problem_results, progress_console, progress_off
 
 __all__ = ["register"]
 
