@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import math
 
-from ribbonopt.codes import hivoss
+from ribbonopt.codes.hivoss import COMFORT_LIMITS_M_PER_S2, OPTIONS as HIVOSS_OPTIONS, hivoss_crowd, hivoss_verdict
 from ribbonopt.codes.base import CodeOptions, DesignCode, PersonLoad
 
 __all__ = ["CODE", "BACHMANN_DLF", "BACHMANN_PHASES"]
@@ -29,6 +29,6 @@ def _suffix(opts: CodeOptions, kind: str, traffic_class: str | None) -> str:
 
 
 CODE = DesignCode("bachmann_ammann", "Bachmann & Ammann (1987) loads, HiVoSS (2008) comfort classes",
-                  ("free", "walk", "run", "jump", "crowd"), hivoss.OPTIONS, hivoss.hivoss_verdict, _person,
-                  hivoss.hivoss_crowd, goal_classes=hivoss.COMFORT_LIMITS_M_PER_S2[:-1], goal_source="HiVoSS",
+                  ("free", "walk", "run", "jump", "crowd"), HIVOSS_OPTIONS, hivoss_verdict, _person,
+                  hivoss_crowd, goal_classes=COMFORT_LIMITS_M_PER_S2[:-1], goal_source="HiVoSS",
                   limit_inclusive=False, case_suffix=_suffix)
