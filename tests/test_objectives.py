@@ -16,7 +16,8 @@ from ribbonopt.control.objectives import OBJECTIVES
 from ribbonopt.control.scenarios import ScenarioSpace, design_scenarios
 from ribbonopt.control.sensitivity import pole_gradient
 from ribbonopt.control.structure import ControllerParams
-from ribbonopt.control.tuning import _available_force_along, _directions, _solve, design_floors
+from ribbonopt.control.scan_starts import solve_from_starts
+from ribbonopt.control.tuning import _available_force_along, _directions, design_floors
 from ribbonopt.model.analysis import build_chain
 from ribbonopt.problem.schema import TuningSpec
 
@@ -94,8 +95,8 @@ def test_objective_gradient_matches_finite_differences(design_set, name):
 
 def test_each_design_is_the_better_one_for_its_own_objective(design_set):
     Pz, Pd = design_set("worst_zeta1"), design_set("worst_decay_rate")
-    best_z, jz, _ = _solve(Pz, [DESIGN])
-    best_d, jd, _ = _solve(Pd, [DESIGN])
+    best_z, jz, _ = solve_from_starts(Pz, [DESIGN])
+    best_d, jd, _ = solve_from_starts(Pd, [DESIGN])
     assert best_z is not None and best_d is not None
     # both meet every floor and the force range on the same scenarios
     for P, b in ((Pz, best_z), (Pd, best_d)):
@@ -129,7 +130,7 @@ def test_a_design_on_its_bound_comes_back_on_it_not_a_hair_outside(design_set):
     bound, so the solver's answer is put back on the bound (found by a study of set-up B)."""
     P = design_set("worst_zeta1")
     P = dataclasses.replace(P, spec=dataclasses.replace(P.spec, lowpass_bounds_hz=(2.0, 30.0)))
-    best, _, sols = _solve(P, [DESIGN.with_(gains_Ns_per_m=(5738.7,), delay_s=0.1594, lowpass_hz=2.0)])
+    best, _, sols = solve_from_starts(P, [DESIGN.with_(gains_Ns_per_m=(5738.7,), delay_s=0.1594, lowpass_hz=2.0)])
     for s in sols:
         lo, hi = P.spec.lowpass_bounds_hz
         assert lo <= s.params.lowpass_hz <= hi

@@ -7,9 +7,9 @@ it does not honour. The single loop's phases, each a function below:
 
 1. the design set (:func:`_initial_design_set`): problem scenarios + corners + seeded
    random, their sampled plants with the actuator's equivalent force loop;
-2. starts (:func:`_starts`): a coarse scan on the corner scenarios (both signs, both
+2. starts (:func:`~ribbonopt.control.scan_starts.scan_starts`): a coarse scan on the corner scenarios (both signs, both
    variants when ``variant = "auto"``);
-3. solve (:func:`_solve`): IPOPT from the best starts on the whole set
+3. solve (:func:`~ribbonopt.control.scan_starts.solve_from_starts`): IPOPT from the best starts on the whole set
    (:mod:`ribbonopt.control.nlp`);
 4. adversarial rounds (:func:`_adversarial_rounds`, :mod:`ribbonopt.control.adversary`):
    search the scenario space for the scenario that violates the design most; a grown
@@ -36,9 +36,7 @@ from ribbonopt.control.bank import ScenarioPlants, at_corners, build_plants, ext
 from ribbonopt.control.directions import LoopDirections, modal_loop, single_loop
 from ribbonopt.control.certify import circle_certificate, verify_design
 from ribbonopt.control.adversary import adversary, screening_pool
-from ribbonopt.control.binding_rows import solve_on_binding_rows
 from ribbonopt.control.design_set import DesignSet
-from ribbonopt.control.evaluate import evaluate, evaluate_batch
 from ribbonopt.control.loop_margins import loop_margins
 from ribbonopt.control.multimode.tuning import stage_plan_multimode, tune_multimode
 from ribbonopt.control.margins import design_margins
@@ -54,6 +52,7 @@ from ribbonopt.control.uncertainty import (VariantPool, corner_box_check, corner
                                            with_realisable_delay as _with_realisable_delay)
 from ribbonopt.control.nlp import NlpSolution, force_amplitude_N
 from ribbonopt.control.progress import stage_plan
+from ribbonopt.control.scan_starts import distinct_starts, scan_starts, solve_from_starts
 from ribbonopt.control.scenarios import design_scenarios, scenario_space
 from ribbonopt.control.structure import ControllerParams
 from ribbonopt.errors import DesignGoalError, ProblemError
@@ -65,14 +64,6 @@ __all__ = ["TuningResult", "TuningStrategy", "STRATEGIES", "tuning_strategy", "t
            "available_force_N"]
 
 log = logging.getLogger(__name__)
-
-#: The start scan: low-pass corners per variant and sign, delays per corner, gains per
-#: delay, and how many of the best candidates are re-ranked on every scenario (IPOPT
-#: refines the starts).
-SCAN_LOWPASS = 3
-SCAN_DELAYS = 9
-SCAN_GAINS = 5
-SCAN_RERANK = 24
 
 #: A repair that keeps less than this fraction of the previous round's worst case is
 #: checked against fresh starts: a new scenario rarely costs more than a tenth of it.
@@ -101,99 +92,6 @@ def _check_bounds(spec: TuningSpec) -> None:
     if spec.lowpass_bounds_hz[0] <= spec.highpass_hz:
         raise DesignGoalError(f"contradictory bounds: tuning.lowpass_bounds_hz starts at {spec.lowpass_bounds_hz[0]:g} Hz, "
                               f"not above highpass_hz = {spec.highpass_hz:g} Hz")
-
-
-def _starts(P: DesignSet, corner_idx: np.ndarray, variants, n_best: int = 3, say=None,
-            rerank: int = SCAN_RERANK) -> list[ControllerParams]:
-    """Coarse scan of (variant, sign, low-pass, delay, gain) on a few scenarios, batched;
-    ``say(text)`` is told how many of the scan's designs are done (a detail of the stage)."""
-    sub = P.plants.bank.subset(corner_idx)
-    w1 = P.omega1[corner_idx]
-    sp = P.spec
-    live = sub.other_modes
-    found = []
-    delays = np.linspace(*sp.delay_bounds_s, SCAN_DELAYS)
-    # the most the scan can try (a low-pass corner without force to spare is left out)
-    planned, done = len(variants) * 2 * SCAN_LOWPASS * SCAN_DELAYS * SCAN_GAINS, 0
-    for variant in variants:
-        for sign in (-1.0, 1.0):
-            base = ControllerParams((1.0,), 0.0, sp.highpass_hz, 1.0, variant=variant, signs=(sign,),
-                                    sample_time_s=sp.sample_time_s)
-            G, D, L = [], [], []
-            for lp in np.geomspace(*sp.lowpass_bounds_hz, SCAN_LOWPASS):
-                unit = float(np.max(force_amplitude_N(base.with_(lowpass_hz=float(lp)), w1, sp.design_acceleration_m_per_s2)))
-                g_hi = min(sp.gain_bounds_Ns_per_m[1], P.f_avail / unit)
-                g_lo = max(sp.gain_bounds_Ns_per_m[0], 0.05 * g_hi)
-                if g_hi <= 0:
-                    continue
-                for tau in delays:
-                    interrupt.check()
-                    for g in np.geomspace(max(g_lo, 1e-9), g_hi, SCAN_GAINS):
-                        G.append(g), D.append(tau), L.append(lp)
-            if not G:
-                continue
-            if say is not None:
-                say(f"scan: designs {done + 1}–{done + len(G)} of at most {planned} on {len(corner_idx)} scenarios")
-            done += len(G)
-            # start points only: IPOPT refines and every result is re-verified
-            ev = evaluate_batch(sub, base, G, D, L, steps=4, newton=3, refinements=0)
-            marg = np.where(live[None], ev.zeta - P.floors[None, None, :], np.inf).min(axis=(1, 2))
-            z1 = P.objective.of(ev).min(axis=1)
-            good = ev.converged.all(axis=(1, 2)) & (marg >= 0)
-            for i in np.nonzero(good)[0]:
-                found.append((float(z1[i]), base.with_(gains_Ns_per_m=(float(G[i]),), delay_s=float(D[i]),
-                                                       lowpass_hz=float(L[i]))))
-    found.sort(key=lambda t: -t[0])
-    if say is not None and found:
-        say(f"scan: the best {min(len(found), rerank)} of {done} on all {P.plants.bank.poles.shape[0]} design scenarios")
-    found = _rerank(P, found[:rerank])
-    picks: list[ControllerParams] = []
-    for z1, p in found:
-        if all(_distinct(p, q) for q in picks):
-            picks.append(p)
-        if len(picks) >= n_best:
-            break
-    return picks
-
-
-def _distinct(p: ControllerParams, q: ControllerParams) -> bool:
-    """Two starts worth solving from both: another variant or sign, or delays 30 ms apart
-    (IPOPT from closer ones has ended at the same design)."""
-    return abs(p.delay_s - q.delay_s) > 0.03 or p.variant != q.variant or p.signs != q.signs
-
-
-def _rerank(P: DesignSet, found):
-    """Score scan candidates on every design scenario; feasible ones first, best ζ1 first."""
-    out = []
-    for z1, p in found:
-        ev = evaluate(P.plants.bank, p, steps=4, newton=3)
-        marg = float(P.floor_margins(ev).min())
-        ok = bool(ev.converged.all())
-        out.append(((ok and marg >= 0), float(P.objective.of(ev).min()) if ok else -np.inf, p))
-    out.sort(key=lambda t: (not t[0], -t[1]))
-    return [(z, p) for _, z, p in out]
-
-
-def _solve(P: DesignSet, starts: list[ControllerParams], say=None) -> tuple[ControllerParams, float, list[NlpSolution]]:
-    """The best design IPOPT reaches from ``starts``; ``say(text)`` is told which start and
-    which IPOPT evaluation runs (a detail of the current stage, not a stage)."""
-    sp = P.spec
-    bounds = {"gain": sp.gain_bounds_Ns_per_m,
-              "delay_samples": tuple(b / sp.sample_time_s for b in sp.delay_bounds_s),
-              "lowpass_hz": sp.lowpass_bounds_hz}
-    best, best_z, sols = None, -np.inf, []
-    for i, st in enumerate(starts):
-        tell = None if say is None else \
-            (lambda k, i=i: say(f"optimise: start {i + 1} of {len(starts)}, IPOPT evaluation {k}"))
-        sol = solve_on_binding_rows(P, st, bounds, on_evaluation=tell)
-        sols.append(sol)
-        for cand in (sol.params, st):  # the start is feasible: never return worse than it
-            z1, marg, fr, ev = P.score(cand)
-            # mode 1 must stay damped in every scenario: a candidate that drives it unstable
-            # somewhere is no design, however its other constraints look
-            if marg >= -1e-7 and fr <= 1 + 1e-7 and P.worst_zeta1(ev) > 0 and z1 > best_z:
-                best, best_z = cand, z1
-    return best, best_z, sols
 
 
 @dataclass(frozen=True)
@@ -327,7 +225,7 @@ def _tune_single(problem: Problem, loop: LoopModel, *, progress=None, compare_no
     P = _initial_design_set(s)
     say("scan")
     t_scan = time.perf_counter()
-    starts = _starts(P, _scan_scenarios(P.plants), s.variants, n_best=2, say=say)
+    starts = scan_starts(P, _scan_scenarios(P.plants), s.variants, n_best=2, say=say)
     t_scan = time.perf_counter() - t_scan
     if not starts:
         raise DesignGoalError(_infeasible_reason(P, s.variants))
@@ -338,7 +236,7 @@ def _tune_single(problem: Problem, loop: LoopModel, *, progress=None, compare_no
         if nominal_design is not None:
             starts = starts + [nominal_design]
     say("optimise")
-    best, best_z, sols = _solve(P, starts, say)
+    best, best_z, sols = solve_from_starts(P, starts, say)
     if best is None:
         raise DesignGoalError(_infeasible_reason(P, s.variants))
     done = _adversarial_rounds(s, P, _Solved(best, best_z, tuple(sols)), tuple(starts), say)
@@ -457,7 +355,7 @@ def _resolve(s: _Setting, P: DesignSet, solved: _Solved, first_starts: tuple, ne
     when that repair fails or loses too much."""
     say("optimise")
     best, best_z = solved.params, solved.objective
-    best2, z2, more = _solve(P, [best], say)
+    best2, z2, more = solve_from_starts(P, [best], say)
     sols = solved.solutions + tuple(more)
     repaired = best2 is not None and more[0].success
     if not repaired or z2 < REPAIR_KEEPS * best_z:
@@ -465,16 +363,16 @@ def _resolve(s: _Setting, P: DesignSet, solved: _Solved, first_starts: tuple, ne
         # start can wander to a poor corner of the plane: set-up B once went from
         # 7.07 % to 2.76 % so): start afresh on it, and from the first round's starts
         n = len(P.plants.scenarios)
-        fresh = _starts(P, _scan_scenarios(P.plants, _worst_new_rows(P, best, best_z, n - new_rows)),
+        fresh = scan_starts(P, _scan_scenarios(P.plants, _worst_new_rows(P, best, best_z, n - new_rows)),
                         s.variants, n_best=2, rerank=FRESH_SCAN_RERANK)
-        again = fresh + [q for q in first_starts if all(_distinct(q, f) for f in fresh)]
+        again = fresh + [q for q in first_starts if all(distinct_starts(q, f) for f in fresh)]
         if repaired:
             # repaired, but the worst case fell by more than a tenth (a box's corners do
             # that by right): a second opinion from the start that scores best on the
             # larger set, which is where the best fresh solve began on every box and
             # set-up tried (docs/control.md)
             again = [max(again, key=lambda q: P.score(q)[0])]
-        b3, z3, more = _solve(P, again, say)
+        b3, z3, more = solve_from_starts(P, again, say)
         sols += tuple(more)
         if b3 is not None and (best2 is None or z3 > z2):
             best2, z2 = b3, z3
@@ -641,10 +539,10 @@ def _nominal_only(P: DesignSet, problem, loop, chain, ia, isen, variants):
                        directions=P.directions)
     Q = DesignSet(P.spec, nom, design_floors(P.spec, nom.open_loop_zeta), 2 * np.pi * nom.open_loop_hz[:, 0], P.f_avail,
                  P.actuator, P.sensor, P.directions)
-    st = _starts(Q, np.array([0]), variants, n_best=2)
+    st = scan_starts(Q, np.array([0]), variants, n_best=2)
     if not st:
         return None
-    best, _, _ = _solve(Q, st)
+    best, _, _ = solve_from_starts(Q, st)
     return best
 
 
