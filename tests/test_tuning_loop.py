@@ -140,18 +140,18 @@ def test_antinode_crowd_lowers_its_mode_below_random_crowds(default_problem):
 
 def test_the_closing_scans_lapack_fallback_is_the_continuations_mode_1(nominal):
     """Where the mode-1 continuation gives up, the closing scan takes ζ₁ from the loop's
-    eigenvalues (LAPACK) nearest the continuation's last estimate; on a loop where the
-    continuation did converge, that route gives the continuation's ζ₁ (two independent
-    computations of one pole), and an unstable loop is −inf (a violation, never a number)."""
-    from ribbonopt.control.final_checks import _mode1_by_lapack
+    eigenvalues (LAPACK) nearest the tracked pole; on a loop where the continuation did
+    converge, that route gives the continuation's ζ₁ (two independent computations of one
+    pole), and an unstable loop is −inf (a violation, never a number)."""
+    from ribbonopt.control.final_checks import lapack_mode1_zeta
 
     sp = nominal.sampled[0]
     for p in (DESIGN, DESIGN.with_(delay_s=0.1634)):
         ev = evaluate(nominal.bank, p)
         assert ev.converged[0, 0]
-        assert _mode1_by_lapack(sp, p, ev.z[0, 0]) == pytest.approx(ev.zeta[0, 0], abs=2e-8)
+        assert lapack_mode1_zeta([sp], p)[0] == pytest.approx(ev.zeta[0, 0], abs=2e-8)
     unstable = DESIGN.with_(gains_Ns_per_m=(40 * DESIGN.gains_Ns_per_m[0],), signs=(1,))
-    assert _mode1_by_lapack(sp, unstable, evaluate(nominal.bank, DESIGN).z[0, 0]) == -np.inf
+    assert lapack_mode1_zeta([sp], unstable)[0] == -np.inf
 
 
 def test_a_start_on_a_plant_pole_bit_for_bit_is_not_a_lost_pole(nominal):

@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 
 from ribbonopt.control.bank import build_plants
-from ribbonopt.control.closed_loop import closed_loop
+from ribbonopt.control.certify import verify_design
 from ribbonopt.control.evaluate import evaluate
 from ribbonopt.control.jitter import jitter_margin
 from ribbonopt.control.plant_refine import interior_search
@@ -63,8 +63,9 @@ def evidence_scan(problem: Problem, space: ScenarioSpace, params: ControllerPara
     pl = build_plants(problem, scs, loop, problem.tuning.sample_time_s, chain=chain, directions=dirs)
     ev = evaluate(pl.bank, params)
     z1 = np.array(ev.zeta[:, 0], float)
-    for k in np.nonzero(~ev.converged[:, 0])[0]:
-        z1[k] = _mode1_by_lapack(pl.sampled[k], params, ev.z[k, 0])
+    lost = np.nonzero(~ev.converged[:, 0])[0]
+    if lost.size:
+        z1[lost] = lapack_mode1_zeta([pl.sampled[k] for k in lost], params)
     i = int(np.argmin(z1))
     return {"method": f"densest group of every head-count 1..{n} at {space.mass_range_kg[1]:g} kg, "
                       f"centres every {EVIDENCE_STEP_M:g} m", "count": len(scs),
@@ -72,12 +73,10 @@ def evidence_scan(problem: Problem, space: ScenarioSpace, params: ControllerPara
                                                               "positions_m": list(scs[i].positions_m)}}
 
 
-def _mode1_by_lapack(sp, params: ControllerParams, z_last: complex) -> float:
-    """ζ₁ of one scenario whose mode-1 continuation gave up (it stops rather than risk a
-    jump to another root): the loop's eigenvalue nearest the continuation's last estimate,
-    or −inf when the loop is unstable (then the scan's worst case is a violation)."""
-    lam = np.linalg.eigvals(closed_loop(sp, params, (0,)).A)
-    if np.abs(lam).max() >= 1:
-        return -np.inf
-    s1 = np.log(lam[np.argmin(np.abs(lam - z_last))]) / sp.Ts
-    return float(-s1.real / abs(s1))
+def lapack_mode1_zeta(plants, params: ControllerParams) -> np.ndarray:
+    """ζ₁ of each plant's loop from its eigenvalues (LAPACK, :func:`verify_design`: the
+    eigenvalue nearest the tracked mode-1 pole), for scenarios whose mode-1 continuation
+    gave up (it stops rather than risk a jump to another root); −inf where the loop is
+    unstable, so that the scan's worst case is then a violation, never a number."""
+    chk = verify_design(list(plants), params, (0,))
+    return np.where(chk.spectral_radius < 1, chk.zeta[:, 0], -np.inf)
