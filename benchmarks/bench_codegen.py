@@ -18,7 +18,7 @@ from ribbonopt.control.controller import Controller
 from ribbonopt.codegen.export import export_controller
 from ribbonopt.codegen.package import write_package
 from ribbonopt.codegen.twin import ControllerTwin
-from ribbonopt.control.structure import ControllerParams
+from ribbonopt.control.loop.structure import ControllerParams
 from ribbonopt.problem.loader import load_problem
 
 PARAMS = ControllerParams((6800.0,), 0.157, 0.2, 1.0, "acceleration", 1.33, (-1.0,), 1e-3)

@@ -20,7 +20,7 @@ from scipy.integrate import solve_ivp
 
 from benchmarks.common import Row, spread
 from ribbonopt.codegen.twin import ControllerTwin
-from ribbonopt.control.structure import ControllerParams
+from ribbonopt.control.loop.structure import ControllerParams
 from ribbonopt.control.controller import Controller
 from ribbonopt.problem.loader import load_problem
 from ribbonopt.simulate.case import Simulator

@@ -21,9 +21,9 @@ import numpy as np
 
 from benchmarks.common import Row, alternate, spread
 from ribbonopt.actuator.force_control import equivalent_loop
-from ribbonopt.control.evaluate import evaluate
-from ribbonopt.control.nlp import force_amplitude_N
-from ribbonopt.control.tuning import tune
+from ribbonopt.control.loop.evaluate import evaluate
+from ribbonopt.control.tuner.nlp import force_amplitude_N
+from ribbonopt.control.tuner.tuning import tune
 from ribbonopt.problem.loader import load_problem
 
 

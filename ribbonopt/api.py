@@ -119,7 +119,7 @@ def tune(problem, *, certify: bool = True, progress=None):
         ``.worst_per_mode``; docs/multimode.md).
     """
     from ribbonopt.actuator.force_control import equivalent_loop
-    from ribbonopt.control.tuning import tune as _tune
+    from ribbonopt.control.tuner.tuning import tune as _tune
 
     return _tune(problem, equivalent_loop(problem).equivalent, progress=progress, certify=certify)
 

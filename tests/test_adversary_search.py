@@ -1,10 +1,10 @@
-"""The adversary's batched compass search (ribbonopt.control.adversary.pattern_search)."""
+"""The adversary's batched compass search (ribbonopt.control.tuner.adversary.pattern_search)."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from ribbonopt.control.adversary import pattern_search
+from ribbonopt.control.tuner.adversary import pattern_search
 
 
 def _counting(f):

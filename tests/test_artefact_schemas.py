@@ -27,7 +27,7 @@ def test_docs_hold_the_current_schemas_and_each_is_a_valid_schema():
 def artefacts(default_problem, tmp_path_factory):
     """Each stage run once on the shipped problem (short loads, no figures)."""
     from ribbonopt.codegen.export import export_controller
-    from ribbonopt.control.structure import ControllerParams
+    from ribbonopt.control.loop.structure import ControllerParams
     from ribbonopt.control.controller import Controller
     from ribbonopt.simulate.loads import LoadCase
     from ribbonopt.stages.actuator import write_force_loop_response

@@ -1,4 +1,4 @@
-"""IPOPT on the rows that can bind (control/binding_rows.py) and the corners' warm start
+"""IPOPT on the rows that can bind (control/tuner/binding_rows.py) and the corners' warm start
 (evaluate_near): each must give what the whole computation gives. The NLP posed on a
 few rows, with the rows its answer breaks added pass by pass, reaches the design and the
 bound of the NLP over every row; the corners' poles from the nominal ones are the poles a
@@ -14,11 +14,11 @@ import pytest
 from test_objectives import design_set_on, seeded_design_plants
 from test_plant_uncertainty import DESIGN
 
-import ribbonopt.control.binding_rows as BR
-import ribbonopt.control.evaluate as E
-from ribbonopt.control.bank import at_corners
-from ribbonopt.control.design_set import DesignSet
-from ribbonopt.control.evaluate import evaluate, evaluate_near
+import ribbonopt.control.tuner.binding_rows as BR
+import ribbonopt.control.loop.evaluate as E
+from ribbonopt.control.plant.bank import at_corners
+from ribbonopt.control.tuner.design_set import DesignSet
+from ribbonopt.control.loop.evaluate import evaluate, evaluate_near
 
 #: The loop box of the benchmark, in samples of 1 ms and gain factors.
 BOX = [(-5, 0.8), (-5, 1.0), (-5, 1.2), (0, 0.8), (0, 1.2), (10, 0.8), (10, 1.0), (10, 1.2)]

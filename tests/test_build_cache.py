@@ -21,7 +21,7 @@ pytestmark = pytest.mark.skipif(shutil.which("gcc") is None and shutil.which("cc
 def package(default_problem):
     from ribbonopt.control.controller import Controller
     from ribbonopt.codegen.export import export_controller
-    from ribbonopt.control.structure import ControllerParams
+    from ribbonopt.control.loop.structure import ControllerParams
 
     params = ControllerParams((6800.0,), 0.157, 0.2, 1.0, "acceleration", 1.33, (-1.0,), 1e-3)
     return export_controller(default_problem, Controller.single_loop(params, default_problem, source="test"), None).files

@@ -35,7 +35,7 @@ def test_progress_goes_to_stderr_and_quiet_switches_it_off(tmp_path, capsys, mon
     import rich.console
 
     from ribbonopt.cli import common
-    from ribbonopt.control.structure import ControllerParams
+    from ribbonopt.control.loop.structure import ControllerParams
     from ribbonopt.problem.loader import load_problem
     from tuning_files import tuning_json
 

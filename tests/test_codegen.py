@@ -22,7 +22,7 @@ from ribbonopt.codegen.muscle_terms import muscle_terms_function
 from ribbonopt.codegen.package import write_package
 from ribbonopt.codegen.sx_emit import python_function
 from ribbonopt.codegen.twin import ControllerTwin
-from ribbonopt.control.structure import ControllerParams
+from ribbonopt.control.loop.structure import ControllerParams
 
 PARAMS = ControllerParams((6800.0,), 0.157, 0.2, 1.0, "acceleration", 1.33, (-1.0,), 1e-3)
 B = STATUS_BITS

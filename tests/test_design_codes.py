@@ -260,7 +260,7 @@ def test_problem_file_names_the_code_and_bad_values_are_refused(tmp_path):
 
 def test_cli_design_code_option_writes_the_codes_verdict(tmp_path, default_problem, capsys):
     from ribbonopt.cli.main import main
-    from ribbonopt.control.structure import ControllerParams
+    from ribbonopt.control.loop.structure import ControllerParams
     from tuning_files import tuning_json
 
     t = tmp_path / "t.json"

@@ -1,4 +1,4 @@
-"""The continuation's pieces by value (mutation testing of control/evaluate.py found them
+"""The continuation's pieces by value (mutation testing of control/loop/evaluate.py found them
 unheld, issue 17): the plant's derivative, which Newton and the NLP's pole gradients use,
 against finite differences and the plant's closed form at every transport delay; and
 the warm-started evaluation against a fresh one in every field it returns."""
@@ -12,7 +12,7 @@ import pytest
 
 from test_plant_uncertainty import DESIGN, SCENARIOS, _plants
 
-from ribbonopt.control.evaluate import evaluate, evaluate_from
+from ribbonopt.control.loop.evaluate import evaluate, evaluate_from
 
 
 @pytest.fixture(scope="module")
@@ -61,7 +61,7 @@ def test_a_warm_start_gives_what_a_fresh_evaluation_gives(bank):
 def test_a_batch_of_designs_is_each_design_evaluated_alone(bank):
     """The start scan and the grid benchmark evaluate many (gain, delay, low-pass) at once;
     each row must be that design's own poles."""
-    from ribbonopt.control.evaluate import evaluate_batch
+    from ribbonopt.control.loop.evaluate import evaluate_batch
 
     gains, delays, lowpass = [4000.0, 5737.0, 7000.0], [0.150, 0.1595, 0.170], [1.2, 1.6, 2.4]
     batch = evaluate_batch(bank, DESIGN, gains, delays, lowpass)
@@ -78,7 +78,7 @@ def test_rows_with_different_transport_delays_keep_them_when_stacked_and_subset(
     sample boundary) share one bank through its per-row extra delay: each row must give
     the poles of its plant built alone, and so must any subset of rows."""
     from conftest import force_loop
-    from ribbonopt.control.plant_variants import PlantVariant
+    from ribbonopt.control.plant.variants import PlantVariant
 
     loop = force_loop(default_problem)
     Ts = 1e-3
@@ -86,8 +86,8 @@ def test_rows_with_different_transport_delays_keep_them_when_stacked_and_subset(
     k = int(loop.delay_s // Ts)
     offsets = [(k + 0.3) * Ts - loop.delay_s, (k + 1.3) * Ts - loop.delay_s]
     variants = [PlantVariant(loop_delay_offset_s=o) for o in offsets]
-    from ribbonopt.control.bank import build_plants
-    from ribbonopt.control.tuning import _directions
+    from ribbonopt.control.plant.bank import build_plants
+    from ribbonopt.control.tuner.tuning import _directions
     from ribbonopt.model.analysis import build_chain
 
     ch = build_chain(default_problem)
@@ -123,9 +123,9 @@ JUMPING_DESIGNS_B = [
 @pytest.fixture(scope="module")
 def bank_b():
     from conftest import force_loop
-    from ribbonopt.control.bank import build_plants
-    from ribbonopt.control.scenarios import ScenarioSpace, design_scenarios
-    from ribbonopt.control.tuning import _directions
+    from ribbonopt.control.plant.bank import build_plants
+    from ribbonopt.control.plant.scenarios import ScenarioSpace, design_scenarios
+    from ribbonopt.control.tuner.tuning import _directions
     from ribbonopt.model.analysis import build_chain
     from ribbonopt.problem.loader import load_problem
 
@@ -144,8 +144,8 @@ def test_the_step_control_keeps_each_pole_on_its_own_root(bank_b, variant, sign,
     converged one: the residual test cannot tell), the tuner's continuation does not. The
     reference is the same path in 240 steps without step control, where no step comes
     near another root (it agrees with 120 steps to 1e-12)."""
-    from ribbonopt.control.evaluate import evaluate_batch
-    from ribbonopt.control.structure import ControllerParams
+    from ribbonopt.control.loop.evaluate import evaluate_batch
+    from ribbonopt.control.loop.structure import ControllerParams
 
     spec, bank = bank_b
     base = ControllerParams((1.0,), 0.1, spec.highpass_hz, 2.0, variant=variant, signs=(sign,),

@@ -16,8 +16,8 @@ from ribbonopt.actuator.pneumatics import LoopModel
 from ribbonopt.cli.main import main
 from ribbonopt.codegen.manifest import read_manifest
 from ribbonopt.codegen.runtime_loop import runtime_mode_damping
-from ribbonopt.control.plant import continuous_plant, sample_plant
-from ribbonopt.control.structure import ControllerParams
+from ribbonopt.control.plant.sampled import continuous_plant, sample_plant
+from ribbonopt.control.loop.structure import ControllerParams
 from ribbonopt.model.analysis import analyse_model
 from ribbonopt.problem.schema import PedestrianScenario
 

@@ -57,7 +57,7 @@ def _rc(argv):
 def test_the_stages_draw_in_the_format_and_the_report_holds_together(tmp_path, capsys, default_problem, fmt):
     """model, the force loop and a short simulation in ``fmt``, then the design report on
     them: every figure of the format and none in PNG; SVG embedded, PDF linked."""
-    from ribbonopt.control.structure import ControllerParams
+    from ribbonopt.control.loop.structure import ControllerParams
     from ribbonopt.report.design_report import design_report
 
     from tuning_files import tuning_json

@@ -347,7 +347,7 @@ def test_bad_muscle_data(tmp_path, capsys, monkeypatch, case):
 def good_tuning(default_problem):
     from tuning_files import tuning_json
 
-    from ribbonopt.control.structure import ControllerParams
+    from ribbonopt.control.loop.structure import ControllerParams
 
     params = ControllerParams((6800.0,), 0.157, 0.2, 1.0, "acceleration", 1.33, (-1.0,), 1e-3)
     return tuning_json(default_problem, params)

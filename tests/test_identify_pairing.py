@@ -271,7 +271,7 @@ def seven_modes(tmp_path_factory, default_problem):
 
 
 def test_seven_modes_give_posterior_intervals_that_the_identified_file_declares(seven_modes):
-    from ribbonopt.control.plant_variants import declared_ranges
+    from ribbonopt.control.plant.variants import declared_ranges
 
     problem, truth, tmp, res = seven_modes
     assert not res.refused

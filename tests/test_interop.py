@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 
 from ribbonopt.actuator.pneumatics import LoopModel
-from ribbonopt.control.bank import build_plants
-from ribbonopt.control.directions import single_loop
-from ribbonopt.control.evaluate import evaluate
-from ribbonopt.control.structure import ControllerParams
+from ribbonopt.control.plant.bank import build_plants
+from ribbonopt.control.loop.directions import single_loop
+from ribbonopt.control.loop.evaluate import evaluate
+from ribbonopt.control.loop.structure import ControllerParams
 from ribbonopt.control.controller import Controller
 from ribbonopt.problem.schema import PedestrianScenario
 
@@ -41,7 +41,7 @@ def test_control_margin_of_the_open_loop_gives_the_reported_margins_to_instabili
     and control.margin(open) the loop_margins that tuning.json reports, within 1 %."""
     import warnings
 
-    from ribbonopt.control.loop_margins import loop_margins
+    from ribbonopt.control.checks.classical_margins import loop_margins
 
     plants = build_plants(default_problem, SCENARIOS, LOOP, 1e-3, directions=single_loop(1, 1, 0, 0))
     for i, sc in enumerate(SCENARIOS):

@@ -21,8 +21,8 @@ def test_an_interrupt_inside_ipopt_ends_the_tune(default_problem, monkeypatch):
     does); the tune must end with KeyboardInterrupt after at most a few more evaluations,
     not carry on to a result."""
     from ribbonopt.actuator.pneumatics import LoopModel
-    from ribbonopt.control import nlp
-    from ribbonopt.control.tuning import tune
+    from ribbonopt.control.tuner import nlp
+    from ribbonopt.control.tuner.tuning import tune
 
     calls = {"n": 0, "after": 0}
     real = nlp._Constraints.compute

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ribbonopt.control.loop_tf import power
+from ribbonopt.control.loop.transfer import power
 
 
 @pytest.mark.parametrize("shape", [(7,), (1, 150, 7), (135, 4, 7)])

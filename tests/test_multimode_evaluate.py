@@ -7,11 +7,11 @@ import numpy as np
 import pytest
 
 from ribbonopt.actuator.pneumatics import LoopModel
-from ribbonopt.control.bank import build_plants
-from ribbonopt.control.closed_loop import close_loop, damping_of, z_to_s
-from ribbonopt.control.directions import LoopDirections
-from ribbonopt.control.evaluate import evaluate
-from ribbonopt.control.loop_tf import loop_at
+from ribbonopt.control.plant.bank import build_plants
+from ribbonopt.control.loop.closed_loop import close_loop, damping_of, z_to_s
+from ribbonopt.control.loop.directions import LoopDirections
+from ribbonopt.control.loop.evaluate import evaluate
+from ribbonopt.control.loop.transfer import loop_at
 from ribbonopt.control.multimode.bank import channel_bank
 from ribbonopt.control.multimode.channels import modal_channels
 from ribbonopt.control.multimode.evaluate import evaluate_multi, evaluate_multi_from, multi_gradient

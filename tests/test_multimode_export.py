@@ -18,8 +18,8 @@ from ribbonopt.codegen.export import export_controller, state_bytes
 from ribbonopt.codegen.package import write_package
 from ribbonopt.codegen.runtime_loop import runtime_controller_ss
 from ribbonopt.codegen.twin import ControllerTwin
-from ribbonopt.control.bank import build_plants
-from ribbonopt.control.closed_loop import close_loop
+from ribbonopt.control.plant.bank import build_plants
+from ribbonopt.control.loop.closed_loop import close_loop
 from ribbonopt.control.multimode.bank import channel_bank
 from ribbonopt.control.multimode.channels import modal_channels
 from ribbonopt.control.multimode.evaluate import evaluate_multi

@@ -96,13 +96,13 @@ def test_further_scenarios_keep_the_floors(tuned):
     stops rather than risk a jump to another root), LAPACK on the exact loop finds every
     pole inside the unit circle and the continuation's among its eigenvalues."""
     from ribbonopt.actuator.force_control import equivalent_loop
-    from ribbonopt.control.bank import build_plants
-    from ribbonopt.control.final_checks import heldout_scenarios
+    from ribbonopt.control.plant.bank import build_plants
+    from ribbonopt.control.checks.final import heldout_scenarios
     from ribbonopt.control.multimode.bank import channel_bank
     from ribbonopt.control.multimode.evaluate import evaluate_multi
     from ribbonopt.control.multimode.full_check import full_check
     from ribbonopt.control.multimode.tuning import _floors
-    from ribbonopt.control.scenarios import scenario_space
+    from ribbonopt.control.plant.scenarios import scenario_space
     from ribbonopt.model.analysis import build_chain
 
     pr, res, _, _ = tuned

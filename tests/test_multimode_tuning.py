@@ -211,7 +211,7 @@ def test_a_decay_rate_objective_with_several_target_modes_is_refused_not_ignored
     work (exit 2, naming the key, the value and what is allowed), and with mode 1 alone
     the single loop takes it."""
     from ribbonopt.cli.main import main
-    from ribbonopt.control.tuning import tuning_strategy
+    from ribbonopt.control.tuner.tuning import tuning_strategy
 
     problem = _problem({"target_modes": [1, 2], "objective": "worst_decay_rate"})
     with pytest.raises(ProblemError, match=r"t\.toml: \[tuning\.objective\] value 'worst_decay_rate'") as e:
@@ -233,8 +233,8 @@ def test_every_tuning_strategy_is_written_and_summarised():
     sweep's quick options and metrics; the single loop honours every objective of the
     registry."""
     from ribbonopt.cli.tune_cmd import _SUMMARIES
-    from ribbonopt.control.objectives import OBJECTIVES
-    from ribbonopt.control.tuning import STRATEGIES
+    from ribbonopt.control.tuner.objectives import OBJECTIVES
+    from ribbonopt.control.tuner.tuning import STRATEGIES
     from ribbonopt.stages.tune import _OUTPUTS
     from ribbonopt.study.sweep import _QUICK_TUNING, _TUNE_METRICS
 

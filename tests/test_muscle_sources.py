@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from ribbonopt.actuator.data import published_dmsp20_points, published_sarosi_dmsp20
-from ribbonopt.control.tuning import available_force_N
+from ribbonopt.control.tuner.tuning import available_force_N
 
 
 def test_published_coefficients_lie_above_the_measured_points():

@@ -9,15 +9,15 @@ import numpy as np
 import pytest
 
 from conftest import force_loop
-from ribbonopt.control.bank import build_plants
-from ribbonopt.control.design_set import DesignSet
-from ribbonopt.control.evaluate import evaluate
-from ribbonopt.control.objectives import OBJECTIVES
-from ribbonopt.control.scenarios import ScenarioSpace, design_scenarios
-from ribbonopt.control.sensitivity import pole_gradient
-from ribbonopt.control.structure import ControllerParams
-from ribbonopt.control.scan_starts import solve_from_starts
-from ribbonopt.control.tuning import _available_force_along, _directions, design_floors
+from ribbonopt.control.plant.bank import build_plants
+from ribbonopt.control.tuner.design_set import DesignSet
+from ribbonopt.control.loop.evaluate import evaluate
+from ribbonopt.control.tuner.objectives import OBJECTIVES
+from ribbonopt.control.plant.scenarios import ScenarioSpace, design_scenarios
+from ribbonopt.control.loop.sensitivity import pole_gradient
+from ribbonopt.control.loop.structure import ControllerParams
+from ribbonopt.control.tuner.starts import solve_from_starts
+from ribbonopt.control.tuner.tuning import _available_force_along, _directions, design_floors
 from ribbonopt.model.analysis import build_chain
 from ribbonopt.problem.schema import TuningSpec
 
@@ -140,7 +140,7 @@ def test_a_design_on_its_bound_comes_back_on_it_not_a_hair_outside(design_set):
 
 def test_on_bounds_puts_a_hair_outside_back_on_the_bound():
     """What IPOPT's bound relaxation returned for set-up B's identified bridge (0.99999999 Hz)."""
-    from ribbonopt.control.nlp import on_bounds
+    from ribbonopt.control.tuner.nlp import on_bounds
 
     bounds = {"gain": (0.0, 15000.0), "delay_samples": (0.0, 400.0), "lowpass_hz": (1.0, 30.0)}
     p = on_bounds(DESIGN.with_(lowpass_hz=0.9999999901366093, gains_Ns_per_m=(15000.0000001,), delay_s=0.4000000001),

@@ -13,13 +13,13 @@ import pytest
 from test_plant_uncertainty import DESIGN, SCENARIOS
 
 from conftest import force_loop
-from ribbonopt.control.bank import build_plants
-from ribbonopt.control.evaluate import evaluate
-from ribbonopt.control.tuning import mode_floors
-from ribbonopt.control.plant_refine import _variant, interior_search
-from ribbonopt.control.plant_variants import declared_ranges, plant_variants
-from ribbonopt.control.tuning import _directions
-from ribbonopt.control.uncertainty import VariantPool
+from ribbonopt.control.plant.bank import build_plants
+from ribbonopt.control.loop.evaluate import evaluate
+from ribbonopt.control.tuner.tuning import mode_floors
+from ribbonopt.control.checks.plant_box import _variant, interior_search
+from ribbonopt.control.plant.variants import declared_ranges, plant_variants
+from ribbonopt.control.tuner.tuning import _directions
+from ribbonopt.control.plant.uncertainty import VariantPool
 from ribbonopt.model.analysis import build_chain
 
 

@@ -13,14 +13,14 @@ import numpy as np
 import pytest
 
 from conftest import DEFAULT_PROBLEM, force_loop
-from ribbonopt.control.bank import build_plants
-from ribbonopt.control.certify import loop_realisation, verify_design
-from ribbonopt.control.evaluate import evaluate
-from ribbonopt.control.jitter import jitter_margin
-from ribbonopt.control.margins import design_margins
-from ribbonopt.control.plant_variants import NOMINAL, PlantVariant, plant_variants, random_variants, variant_from_record
-from ribbonopt.control.structure import ControllerParams
-from ribbonopt.control.tuning import _directions
+from ribbonopt.control.plant.bank import build_plants
+from ribbonopt.control.checks.certify import loop_realisation, verify_design
+from ribbonopt.control.loop.evaluate import evaluate
+from ribbonopt.control.checks.jitter import jitter_margin
+from ribbonopt.control.checks.margins import design_margins
+from ribbonopt.control.plant.variants import NOMINAL, PlantVariant, plant_variants, random_variants, variant_from_record
+from ribbonopt.control.loop.structure import ControllerParams
+from ribbonopt.control.tuner.tuning import _directions
 from ribbonopt.errors import ProblemError
 from ribbonopt.model.analysis import build_chain
 from ribbonopt.problem.loader import load_problem
@@ -181,7 +181,7 @@ def nominal(default_problem):
 def test_the_jitter_margin_never_exceeds_the_constant_delay_that_destabilises(nominal):
     """A constant extra delay of N samples is one of the patterns the criterion covers,
     so the margin N* cannot exceed the extra delay at which the eigenvalue scan of
-    control/margins.py puts a mode at zero damping (on the default design the two are
+    control/checks/margins.py puts a mode at zero damping (on the default design the two are
     8.8 and 9.9 samples on the empty deck: the criterion is not loose here)."""
     floors = np.zeros(nominal.open_loop_zeta.shape[1])
     scan = design_margins(nominal.bank, DESIGN, floors, tuple(s.name for s in nominal.scenarios))

@@ -172,7 +172,7 @@ def test_muscle_data_reader_gives_points_or_a_problem_error(data):
 def tuning(default_problem):
     from tuning_files import tuning_json
 
-    from ribbonopt.control.structure import ControllerParams
+    from ribbonopt.control.loop.structure import ControllerParams
 
     params = ControllerParams((6800.0,), 0.157, 0.2, 1.0, "acceleration", 1.33, (-1.0,), 1e-3)
     return json.loads(json.dumps(tuning_json(default_problem, params)))

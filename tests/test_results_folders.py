@@ -61,7 +61,7 @@ def test_the_design_has_a_name_and_a_folder_of_its_own():
 
 def test_a_tuning_of_another_problem_file_is_not_fixed_by_retuning_this_one(tmp_path, capsys, default_problem):
     """The refusal names the problem the tuning belongs to instead of advising a re-tune."""
-    from ribbonopt.control.structure import ControllerParams
+    from ribbonopt.control.loop.structure import ControllerParams
     from ribbonopt.io.results_owner import claim
 
     from tuning_files import tuning_json

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from ribbonopt.codegen.config import _pad4, ring_length, runtime_config
-from ribbonopt.control.structure import ControllerParams
+from ribbonopt.control.loop.structure import ControllerParams
 from ribbonopt.control.controller import Controller
 from ribbonopt.errors import ProblemError
 
@@ -80,7 +80,7 @@ def test_the_manifest_gives_back_the_configuration_it_was_written_from(edited):
 
 
 def test_the_filter_is_the_tuned_one_normalised_and_padded_to_order_three(edited):
-    from ribbonopt.control.structure import filter_discrete
+    from ribbonopt.control.loop.structure import filter_discrete
 
     cfg = runtime_config(edited, Controller.single_loop(PARAMS, edited, source="test"))
     b, a = (np.asarray(x, float) for x in filter_discrete(PARAMS))

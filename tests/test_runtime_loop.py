@@ -17,11 +17,11 @@ from ribbonopt.actuator.pneumatics import LoopModel
 from ribbonopt.codegen.config import runtime_config
 from ribbonopt.control.controller import Controller
 from ribbonopt.codegen.runtime_loop import runtime_controller_ss, runtime_loop_poles
-from ribbonopt.control.bank import build_plants
-from ribbonopt.control.directions import single_loop
-from ribbonopt.control.evaluate import evaluate
-from ribbonopt.control.plant import continuous_plant, sample_plant
-from ribbonopt.control.structure import ControllerParams
+from ribbonopt.control.plant.bank import build_plants
+from ribbonopt.control.loop.directions import single_loop
+from ribbonopt.control.loop.evaluate import evaluate
+from ribbonopt.control.plant.sampled import continuous_plant, sample_plant
+from ribbonopt.control.loop.structure import ControllerParams
 from ribbonopt.model.analysis import analyse_model
 from ribbonopt.problem.schema import PedestrianScenario
 

@@ -8,10 +8,10 @@ import dataclasses
 import numpy as np
 import pytest
 
-from ribbonopt.control.adversary import structured_extremes
-from ribbonopt.control.scenarios import (ScenarioSpace, group_scenario, random_groups, random_scenarios,
+from ribbonopt.control.tuner.adversary import structured_extremes
+from ribbonopt.control.plant.scenarios import (ScenarioSpace, group_scenario, random_groups, random_scenarios,
                                          scenario_space, two_groups)
-from ribbonopt.control.final_checks import heldout_scenarios
+from ribbonopt.control.checks.final import heldout_scenarios
 
 
 def _gaps(sc):

@@ -12,7 +12,7 @@ import scipy.linalg as sla
 from ribbonopt.codegen.config import STATUS_BITS
 from ribbonopt.control.controller import Controller
 from ribbonopt.codegen.twin import ControllerTwin
-from ribbonopt.control.structure import ControllerParams
+from ribbonopt.control.loop.structure import ControllerParams
 from ribbonopt.model.analysis import analyse_model
 from ribbonopt.problem.schema import PedestrianScenario
 from ribbonopt.simulate.case import Simulator
@@ -97,8 +97,8 @@ def test_walking_at_f1_builds_up_as_the_linear_formula_predicts(default_problem)
 def test_controlled_free_decay_damping_matches_the_tuning(default_problem, sim):
     """The damping the identification code reads off a simulated controlled decay is the
     tuning's predicted ζ₁ (empty deck) within 10 %."""
-    from ribbonopt.control.bank import build_plants
-    from ribbonopt.control.evaluate import evaluate
+    from ribbonopt.control.plant.bank import build_plants
+    from ribbonopt.control.loop.evaluate import evaluate
     from conftest import force_loop
     from ribbonopt.identify.decay import damped_sine_fit
 
@@ -169,7 +169,7 @@ def test_cli_writes_summary_series_and_figures(tmp_path, default_problem):
 
     from tuning_files import tuning_json
 
-    from ribbonopt.control.structure import ControllerParams
+    from ribbonopt.control.loop.structure import ControllerParams
 
     t = tmp_path / "t.json"
     params = ControllerParams((6800.0,), 0.157, 0.2, 1.0, "acceleration", 1.33, (-1.0,), 1e-3)
@@ -196,7 +196,7 @@ def _standing_crowd_decay(problem, duration_s: float, n: int = 10, mass: float =
     from scipy.signal import butter, find_peaks, sosfiltfilt
 
     from conftest import force_loop
-    from ribbonopt.control.bank import build_plants
+    from ribbonopt.control.plant.bank import build_plants
 
     x = problem.bridge.length_m / 2
     crowd = PedestrianScenario("crowd", (mass,) * n, (x,) * n)

@@ -59,6 +59,6 @@ def test_the_test_session_runs_blas_on_one_thread():
 
 
 def test_tune_is_a_limited_stage():
-    from ribbonopt.control.tuning import tune
+    from ribbonopt.control.tuner.tuning import tune
 
     assert getattr(tune, "__wrapped__", None) is not None  # functools.wraps of with_blas_limit

@@ -8,8 +8,8 @@ from dataclasses import replace
 import pytest
 
 from conftest import force_loop
-from ribbonopt.control.progress import StageCounter, stage_plan
-from ribbonopt.control.tuning import tune
+from ribbonopt.control.tuner.progress import StageCounter, stage_plan
+from ribbonopt.control.tuner.tuning import tune
 from ribbonopt.stages.tune import tuning_plan
 
 
@@ -65,7 +65,7 @@ def test_the_stage_plan_names_the_write_stage_around_the_tuner(default_problem):
 def test_the_estimate_weighs_each_stage_and_forgets_the_rounds_not_run(default_problem):
     """A stage's share is its time on the default problem; the certificates grow with the
     held-out count; rounds jumped over are taken out of the work, not counted as done."""
-    from ribbonopt.control.progress import STAGE_SECONDS, remaining_estimate_s, stage_weights
+    from ribbonopt.control.tuner.progress import STAGE_SECONDS, remaining_estimate_s, stage_weights
 
     plan = tuning_plan(default_problem)
     w = stage_weights(plan, default_problem)

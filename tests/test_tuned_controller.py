@@ -11,7 +11,7 @@ import pytest
 
 from conftest import PROBLEMS
 from ribbonopt.cli.main import main
-from ribbonopt.control.structure import ControllerParams
+from ribbonopt.control.loop.structure import ControllerParams
 from ribbonopt.control.controller import TunedController
 from ribbonopt.problem.loader import load_problem
 

@@ -6,12 +6,12 @@ import pytest
 from scipy.optimize import fsolve
 
 from ribbonopt.actuator.pneumatics import LoopModel
-from ribbonopt.control.bank import build_plants
-from ribbonopt.control.closed_loop import track_modes
-from ribbonopt.control.continuous import dde_roots
-from ribbonopt.control.continuous_check import continuous_mode1
-from ribbonopt.control.evaluate import evaluate
-from ribbonopt.control.structure import ControllerParams, lagrange_taps
+from ribbonopt.control.plant.bank import build_plants
+from ribbonopt.control.loop.closed_loop import track_modes
+from ribbonopt.control.loop.continuous import dde_roots
+from ribbonopt.control.checks.continuous import continuous_mode1
+from ribbonopt.control.loop.evaluate import evaluate
+from ribbonopt.control.loop.structure import ControllerParams, lagrange_taps
 from ribbonopt.problem.schema import PedestrianScenario
 
 LOOP = LoopModel(0.008, 0.008, 2.4e-5, 0.002)
@@ -103,8 +103,8 @@ def test_filter_pole_near_mode1_does_not_fool_tracking(nominal):
 def test_warm_start_along_parameter_path_equals_continuation(default_problem, monkeypatch):
     """When IPOPT's trial point is too far for one Newton jump, the poles follow the
     line in (g, τ, f_lp) in checked steps, and land on the continuation's poles."""
-    import ribbonopt.control.evaluate as E
-    from ribbonopt.control.scenarios import ScenarioSpace, random_scenarios
+    import ribbonopt.control.loop.evaluate as E
+    from ribbonopt.control.plant.scenarios import ScenarioSpace, random_scenarios
 
     space = ScenarioSpace(default_problem.bridge.length_m, 15, (70.0, 80.0))
     pl = build_plants(default_problem, [PedestrianScenario("empty")] + random_scenarios(space, 4, 5), LOOP, 1e-3)
@@ -121,8 +121,8 @@ def test_warm_start_along_parameter_path_equals_continuation(default_problem, mo
 def test_antinode_crowd_lowers_its_mode_below_random_crowds(default_problem):
     """The adversary's antinode crowds: for modes 2–7, the heaviest full crowd at a mode's
     antinodes lowers that mode's frequency below 100 random full crowds (seeded)."""
-    from ribbonopt.control.scenarios import ScenarioSpace
-    from ribbonopt.control.adversary import antinode_crowds
+    from ribbonopt.control.plant.scenarios import ScenarioSpace
+    from ribbonopt.control.tuner.adversary import antinode_crowds
     from ribbonopt.model.analysis import analyse_model, build_chain
 
     chain = build_chain(default_problem)
@@ -143,7 +143,7 @@ def test_the_closing_scans_lapack_fallback_is_the_continuations_mode_1(nominal):
     eigenvalues (LAPACK) nearest the tracked pole; on a loop where the continuation did
     converge, that route gives the continuation's ζ₁ (two independent computations of one
     pole), and an unstable loop is −inf (a violation, never a number)."""
-    from ribbonopt.control.final_checks import lapack_mode1_zeta
+    from ribbonopt.control.checks.final import lapack_mode1_zeta
 
     sp = nominal.sampled[0]
     for p in (DESIGN, DESIGN.with_(delay_s=0.1634)):
@@ -161,7 +161,7 @@ def test_a_start_on_a_plant_pole_bit_for_bit_is_not_a_lost_pole(nominal):
     every pole converged, ζ equal to 1e-9."""
     import dataclasses
 
-    from ribbonopt.control.evaluate import start_poles
+    from ribbonopt.control.loop.evaluate import start_poles
 
     b = nominal.bank
     j = np.argmin(np.abs(b.poles[0][None, :] - b.structural_z[0][:, None]), axis=1)

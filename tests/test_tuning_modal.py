@@ -8,9 +8,9 @@ import pytest
 from ribbonopt.actuator.pneumatics import LoopModel
 from ribbonopt.codegen.config import runtime_config
 from ribbonopt.control.controller import Controller
-from ribbonopt.control.directions import modal_loop, reduce_sampled
-from ribbonopt.control.plant import continuous_plant, sample_plant
-from ribbonopt.control.structure import ControllerParams
+from ribbonopt.control.loop.directions import modal_loop, reduce_sampled
+from ribbonopt.control.plant.sampled import continuous_plant, sample_plant
+from ribbonopt.control.loop.structure import ControllerParams
 from ribbonopt.model.analysis import analyse_model
 from ribbonopt.problem.loader import load_problem
 from ribbonopt.problem.schema import PedestrianScenario
@@ -62,9 +62,9 @@ def test_nearly_uncoupled_mode_does_not_break_the_continuation(setup_b):
     """With one walker at 9.78 m the modal filter leaves mode 4 a residue 1e-9 of the
     strongest. Tracked, its root sat within round-off of the plant pole and the
     continuation reported a good design as not converged; it keeps its open-loop pole."""
-    from ribbonopt.control.bank import build_plants
-    from ribbonopt.control.evaluate import evaluate
-    from ribbonopt.control.loop_tf import COUPLING_THRESHOLD
+    from ribbonopt.control.plant.bank import build_plants
+    from ribbonopt.control.loop.evaluate import evaluate
+    from ribbonopt.control.loop.transfer import COUPLING_THRESHOLD
 
     pr, res = setup_b
     d = modal_loop(res)
@@ -76,7 +76,7 @@ def test_nearly_uncoupled_mode_does_not_break_the_continuation(setup_b):
     assert not pl.bank.coupled[1, 3] and pl.bank.coupled[1, 0]
     np.testing.assert_allclose(ev.z[1, 3], pl.bank.structural_z[1, 3])  # the open-loop pole
     sp = pl.sampled[1]
-    from ribbonopt.control.loop_tf import residue_plant
+    from ribbonopt.control.loop.transfer import residue_plant
     rp = residue_plant(sp, 0, 0)
     res_all = np.abs(rp.r0 + rp.r1 / rp.poles)
     i4 = int(np.argmin(np.abs(rp.poles - rp.structural_z[3])))

@@ -10,9 +10,9 @@ import pytest
 from conftest import PROBLEMS
 from ribbonopt.actuator.pneumatics import LoopModel
 from ribbonopt.cli.main import main
-from ribbonopt.control.evaluate import evaluate_batch
-from ribbonopt.control.nlp import force_amplitude_N
-from ribbonopt.control.tuning import tune
+from ribbonopt.control.loop.evaluate import evaluate_batch
+from ribbonopt.control.tuner.nlp import force_amplitude_N
+from ribbonopt.control.tuner.tuning import tune
 from ribbonopt.errors import DesignGoalError
 
 LOOP = LoopModel(0.008, 0.008, 2.4e-5, 0.002)  # a reduced force loop like the default muscles'
@@ -77,7 +77,7 @@ def test_certificate_is_reported(result):
 
 
 def _lapack_zeta(result, s: int, mode: int, shift_samples: int):
-    from ribbonopt.control.certify import verify_design
+    from ribbonopt.control.checks.certify import verify_design
 
     p = result.params
     v = verify_design([result.plants.sampled[s]], p.with_(delay_s=p.delay_s + shift_samples * p.sample_time_s))
@@ -110,7 +110,7 @@ def test_delay_margins_are_where_the_eigenvalues_cross_the_floors(result):
 
 
 def test_gain_margin_is_where_the_eigenvalues_cross_the_floor(result):
-    from ribbonopt.control.certify import verify_design
+    from ribbonopt.control.checks.certify import verify_design
 
     m, p = result.margins, result.params
     s, j = np.unravel_index(int(np.argmin(m.gain_up_to_floor)), m.gain_up_to_floor.shape)
@@ -190,8 +190,8 @@ def test_tune_cli_json(tmp_path, capsys):
 def test_incremental_evaluation_equals_a_fresh_one(result, default_problem):
     """Scores are kept per design and extended to appended scenarios only: the result
     must be the continuation on the whole set."""
-    from ribbonopt.control.evaluate import evaluate
-    from ribbonopt.control.design_set import DesignSet
+    from ribbonopt.control.loop.evaluate import evaluate
+    from ribbonopt.control.tuner.design_set import DesignSet
 
     pl = result.plants
     first = dataclasses.replace(pl, bank=pl.bank.subset(np.arange(len(pl.bank) - 3)))
@@ -208,8 +208,8 @@ def test_the_root_locus_runs_through_the_design_in_every_scenario_it_shows(resul
     """The figure's data: at gain 0 the open-loop poles, at the design gain the poles the
     tuning reports for those scenarios (and LAPACK finds), across the empty deck, the
     worst scenario and the ones whose other modes bind."""
-    from ribbonopt.control.certify import verify_design
-    from ribbonopt.control.closed_loop import z_to_s
+    from ribbonopt.control.checks.certify import verify_design
+    from ribbonopt.control.loop.closed_loop import z_to_s
     from ribbonopt.report.tuning_figures import locus_scenarios, root_locus_data
 
     rows = locus_scenarios(result)

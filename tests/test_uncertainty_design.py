@@ -94,11 +94,11 @@ def test_every_design_scenario_on_every_vertex_of_the_plant_box_keeps_the_floors
     """The tuner's product check runs the continuation on every (scenario, vertex) and
     LAPACK on the least-margin dozen; here LAPACK closes every one of them."""
     from ribbonopt.actuator.force_control import equivalent_loop
-    from ribbonopt.control.bank import build_plants
-    from ribbonopt.control.certify import verify_design
-    from ribbonopt.control.plant_variants import plant_variants
+    from ribbonopt.control.plant.bank import build_plants
+    from ribbonopt.control.checks.certify import verify_design
+    from ribbonopt.control.plant.variants import plant_variants
     from ribbonopt.control.controller import read_tuned_controller
-    from ribbonopt.control.tuning import _directions
+    from ribbonopt.control.tuner.tuning import _directions
     from ribbonopt.model.analysis import build_chain
     from ribbonopt.problem.loader import load_problem
     from ribbonopt.problem.schema import PedestrianScenario

@@ -160,7 +160,7 @@ def test_without_declared_uncertainty_the_table_says_so_rather_than_leaving_blan
 
 def test_the_worst_vertex_decides_the_goal_the_classes_and_the_actuator(default_problem):
     """On a constructed record (instant): ranges, envelope and worst vertex as the verdict reads them."""
-    from ribbonopt.control.plant_variants import PlantVariant
+    from ribbonopt.control.plant.variants import PlantVariant
     from ribbonopt.simulate.uncertainty import uncertainty_record
 
     pr = _with_prestress_range(default_problem, 0.2)
@@ -287,7 +287,7 @@ def test_the_report_check_finds_what_is_broken(tmp_path):
 def test_simulate_exits_1_naming_the_case_after_writing_everything(tmp_path, capsys, default_problem):
     """The goal decides: the same run exits 1 under 0.05 m/s² and 0 under 9 m/s²."""
     from ribbonopt.cli.main import main
-    from ribbonopt.control.structure import ControllerParams
+    from ribbonopt.control.loop.structure import ControllerParams
 
     from tuning_files import tuning_json
 

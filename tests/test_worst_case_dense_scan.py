@@ -10,11 +10,11 @@ import pytest
 import ribbonopt as ro
 from conftest import ROOT
 from ribbonopt.actuator.force_control import equivalent_loop
-from ribbonopt.control.bank import build_plants
-from ribbonopt.control.closed_loop import closed_loop
-from ribbonopt.control.evaluate import evaluate
-from ribbonopt.control.scenarios import group_scenario, scenario_space
-from ribbonopt.control.tuning import _directions
+from ribbonopt.control.plant.bank import build_plants
+from ribbonopt.control.loop.closed_loop import closed_loop
+from ribbonopt.control.loop.evaluate import evaluate
+from ribbonopt.control.plant.scenarios import group_scenario, scenario_space
+from ribbonopt.control.tuner.tuning import _directions
 from ribbonopt.model.analysis import build_chain
 
 pytestmark = pytest.mark.slow

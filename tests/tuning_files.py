@@ -9,9 +9,9 @@ def tuning_json(problem, params, loop_model=None, **over):
     of the worst scenario)."""
     from ribbonopt.actuator.pneumatics import LoopModel
     from ribbonopt.problem.hashing import problem_hash
-    from ribbonopt.control.bank import build_plants
-    from ribbonopt.control.directions import single_loop
-    from ribbonopt.control.evaluate import evaluate
+    from ribbonopt.control.plant.bank import build_plants
+    from ribbonopt.control.loop.directions import single_loop
+    from ribbonopt.control.loop.evaluate import evaluate
     from ribbonopt.problem.schema import PedestrianScenario
 
     loop = loop_model or LoopModel(0.008, 0.008, 2.4e-5, 0.002)
@@ -35,9 +35,9 @@ def modal_tuning_json(problem, params, loop_model=None):
     pairs driven in proportion to their mode-1 participation) as the tuner writes it for
     set-up B, with the design record of the empty deck and one walker."""
     from ribbonopt.actuator.pneumatics import LoopModel
-    from ribbonopt.control.bank import build_plants
-    from ribbonopt.control.directions import modal_loop
-    from ribbonopt.control.evaluate import evaluate
+    from ribbonopt.control.plant.bank import build_plants
+    from ribbonopt.control.loop.directions import modal_loop
+    from ribbonopt.control.loop.evaluate import evaluate
     from ribbonopt.model.analysis import analyse_model
     from ribbonopt.problem.hashing import problem_hash
     from ribbonopt.problem.schema import PedestrianScenario

@@ -53,7 +53,7 @@ def resolve_controller(problem, path: str | None, results_base: str, show_progre
     """(Controller, description): explicit tuning file, default tuning.json, or [controller]."""
     from ribbonopt.cli.export_cmd import load_controller_choice
     from ribbonopt.control.controller import Controller
-    from ribbonopt.control.structure import ControllerParams
+    from ribbonopt.control.loop.structure import ControllerParams
     from ribbonopt.errors import ProblemError
 
     default = Path(results_base) / problem.name / "tuning.json"

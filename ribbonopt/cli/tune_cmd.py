@@ -26,8 +26,8 @@ def run(args) -> int:
 
     import time
 
-    from ribbonopt.control.progress import StageCounter, remaining_estimate_s
-    from ribbonopt.control.tuning import tuning_strategy
+    from ribbonopt.control.tuner.progress import StageCounter, remaining_estimate_s
+    from ribbonopt.control.tuner.tuning import tuning_strategy
     from ribbonopt.problem.loader import load_problem
     from ribbonopt.stages.tune import tuning_plan, tuning_weights, write_tuning
 
@@ -102,7 +102,7 @@ def _print_single(con, res, js, out) -> None:
                   + (f"; declared jitter ±{jm['declared_jitter_ms']:g} ms "
                      f"{'covered' if jm['declared_jitter_covered'] else '[red]NOT covered[/red]'}"
                      if jm["declared_jitter_ms"] else ""))
-    from ribbonopt.control.margins import describe_instability_margins, describe_tolerance
+    from ribbonopt.control.checks.margins import describe_instability_margins, describe_tolerance
 
     if js.get("margins"):
         con.print(f"margin to the floor: {describe_tolerance(js['margins'])}")
@@ -145,5 +145,5 @@ def _print_joint(con, res, js, out) -> None:
     con.print(f"wrote {out / 'tuning.json'}")
 
 
-#: the summary printed per :data:`~ribbonopt.control.tuning.STRATEGIES` name
+#: the summary printed per :data:`~ribbonopt.control.tuner.tuning.STRATEGIES` name
 _SUMMARIES = {"single": _print_single, "joint": _print_joint}

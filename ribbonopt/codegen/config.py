@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ribbonopt.actuator.pneumatics import R_AIR
-from ribbonopt.control.structure import LAGRANGE_ORDER, filter_discrete, lagrange_taps
+from ribbonopt.control.loop.structure import LAGRANGE_ORDER, filter_discrete, lagrange_taps
 from ribbonopt.control.controller import Controller
 from ribbonopt.errors import ProblemError
 from ribbonopt.problem.schema import Problem

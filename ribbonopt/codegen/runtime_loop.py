@@ -23,8 +23,8 @@ import numpy as np
 import scipy.linalg as sla
 
 from ribbonopt.codegen.config import RuntimeConfig
-from ribbonopt.control.closed_loop import close_loop, damping_of, z_to_s
-from ribbonopt.control.plant import SampledPlant
+from ribbonopt.control.loop.closed_loop import close_loop, damping_of, z_to_s
+from ribbonopt.control.plant.sampled import SampledPlant
 
 __all__ = ["runtime_controller_ss", "runtime_loop_poles", "RuntimeLoopPoles", "runtime_mode_damping"]
 

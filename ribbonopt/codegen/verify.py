@@ -51,7 +51,7 @@ def reverify(problem: Problem, record: DesignRecord, controller: Controller, pro
     is unstable or a checked mode's ζ differs from the record by more than 1 %.
     ``progress(done, total)`` is called after each row."""
     from ribbonopt.codegen.config import runtime_config
-    from ribbonopt.control.plant import continuous_plant, sample_plant
+    from ribbonopt.control.plant.sampled import continuous_plant, sample_plant
     from ribbonopt.model.analysis import analyse_model, build_chain
 
     cfg = runtime_config(problem, controller)
@@ -76,7 +76,7 @@ def _one_channel(problem, controller: Controller, cfg):
     """ζ₁ of the runtime loop, at the row's uncertainty corner (its loop shifted, as the tuner did)."""
     from ribbonopt.codegen.config import runtime_config
     from ribbonopt.codegen.runtime_loop import runtime_loop_poles
-    from ribbonopt.control.certify import at_corner
+    from ribbonopt.control.checks.certify import at_corner
 
     def check(plant, row) -> dict:
         k, g = row.corner
@@ -99,7 +99,7 @@ def _by_mode_shape(controller: Controller, record: DesignRecord, cfg):
     from scipy.optimize import linear_sum_assignment
 
     from ribbonopt.codegen.runtime_loop import runtime_controller_ss
-    from ribbonopt.control.closed_loop import close_loop, damping_of, z_to_s
+    from ribbonopt.control.loop.closed_loop import close_loop, damping_of, z_to_s
 
     ctrl = runtime_controller_ss(cfg)
     modes = [m - 1 for m in record.checked_modes]

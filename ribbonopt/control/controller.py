@@ -32,8 +32,8 @@ import numpy as np
 
 from ribbonopt.actuator.pneumatics import LoopModel
 from ribbonopt.control.controller_schema import REQUIRED_KEYS, TUNING_SCHEMA
-from ribbonopt.control.plant_variants import NOMINAL, PlantVariant, variant_from_record
-from ribbonopt.control.structure import ControllerParams
+from ribbonopt.control.plant.variants import NOMINAL, PlantVariant, variant_from_record
+from ribbonopt.control.loop.structure import ControllerParams
 from ribbonopt.errors import ProblemError
 from ribbonopt.io.names import printable
 from ribbonopt.problem.schema import PedestrianScenario

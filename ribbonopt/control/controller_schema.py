@@ -92,14 +92,14 @@ TUNING_SCHEMA = {
                            "worst_scenario": _SCENARIO, "worst_seen_outside_design_set_zeta1": _NUMBER,
                            "shortfall_pp": {"type": "number", "minimum": 0}}}]},
         "objective": {"type": "object", "required": ["kind"],
-                      "description": "what the tuner maximised in the worst case (control/objectives.py)",
+                      "description": "what the tuner maximised in the worst case (control/tuner/objectives.py)",
                       "properties": {"kind": {"enum": ["worst_zeta1", "worst_decay_rate"]},
                                      "worst_value": {"type": ["number", "null"]},
                                      "reference_rad_s": {"type": ["number", "null"],
                                                          "description": "the empty deck's ω₁ the decay rate is divided by"}}},
         "margins": {"anyOf": [{"type": "null"}, {
             "type": "object", "description": "how much extra or less loop delay, or gain, the design bears before a "
-                                             "mode reaches its floor or zero damping (control/margins.py; null "
+                                             "mode reaches its floor or zero damping (control/checks/margins.py; null "
                                              "entries: no crossing within the scan)",
             "required": ["tolerated", "per_mode_worst", "per_scenario"],
             "properties": {"method": {"type": "string"}, "scan": {"type": "object"},
@@ -120,7 +120,7 @@ TUNING_SCHEMA = {
                            "sample_jitter_ms": _NUMBER, "plant_variants": {"type": "array"},
                            "plant_check": {"type": ["object", "null"]}}}]},
         "jitter_margin": {"anyOf": [{"type": "null"}, {
-            "type": "object", "description": "the time-varying loop delay the design bears (control/jitter.py): "
+            "type": "object", "description": "the time-varying loop delay the design bears (control/checks/jitter.py): "
                                              "every pattern of delays of 0 … certified_whole_samples samples is "
                                              "stable, on every nominal design scenario",
             "properties": {"margin_samples": _NUMBER, "margin_ms": _NUMBER,

@@ -41,7 +41,7 @@ def bridge_matrices(model) -> Matrices:
 
 
 def sampled_plant_matrices(plant, inputs, outputs, name: str = "plant") -> Matrices:
-    """A :class:`~ribbonopt.control.plant.SampledPlant` (bridge + force loops, exact ZOH with
+    """A :class:`~ribbonopt.control.plant.sampled.SampledPlant` (bridge + force loops, exact ZOH with
     the force loop's delay θ = (m + f) Ts) as one discrete state space; the delayed inputs
     u[k−1] … u[k−m−1] are states."""
     n, na = plant.Ad.shape[0], plant.G0.shape[1]

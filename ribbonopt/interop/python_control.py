@@ -34,7 +34,7 @@ def loop_matrices(problem, choice, loop_model, scenario=None) -> dict[str, Matri
     """Matrices of the bridge, the sampled plant and the runtime controller of ``choice``
     on ``scenario`` (default: the problem's first), sampled at the controller's rate."""
     from ribbonopt.codegen.config import runtime_config
-    from ribbonopt.control.plant import continuous_plant, sample_plant
+    from ribbonopt.control.plant.sampled import continuous_plant, sample_plant
     from ribbonopt.model.analysis import analyse_model
 
     model = analyse_model(problem, scenario)
@@ -77,8 +77,8 @@ def _channel_response(plant, channel, w_rad_per_sample):
     the single loop being b = e_pair, w = e_sensor."""
     import numpy as np
 
-    from ribbonopt.control.certify import channel_controller_response
-    from ribbonopt.control.loop_tf import residue_plant
+    from ribbonopt.control.checks.certify import channel_controller_response
+    from ribbonopt.control.loop.transfer import residue_plant
 
     n_p, n_s = plant.G0.shape[1], plant.C.shape[0]
     b, wt = np.asarray(channel.force_distribution, float), np.asarray(channel.modal_filter, float)
@@ -90,8 +90,8 @@ def _channel_response(plant, channel, w_rad_per_sample):
 
 def control_loops(problem, choice, loop_model, scenario=None) -> ControlLoops:
     from ribbonopt.codegen.config import runtime_config
-    from ribbonopt.control.certify import frequency_grid
-    from ribbonopt.control.plant import continuous_plant, sample_plant
+    from ribbonopt.control.checks.certify import frequency_grid
+    from ribbonopt.control.plant.sampled import continuous_plant, sample_plant
     from ribbonopt.model.analysis import analyse_model
 
     ct = _control()

@@ -140,7 +140,7 @@ class TuningSpec:
     """Robust tuning of the delayed feedback (see docs/control.md)."""
 
     variant: Literal["velocity", "acceleration", "auto"] = "auto"
-    #: what the tuner maximises in the worst case (control/objectives.py has one entry per kind)
+    #: what the tuner maximises in the worst case (control/tuner/objectives.py has one entry per kind)
     objective: Literal["worst_zeta1", "worst_decay_rate"] = "worst_zeta1"
     loop: Literal["single", "modal"] = "single"  # modal: all sensors (modal filter) and all pairs
     actuator: str | None = None  # default: the first actuator
@@ -169,7 +169,7 @@ class TuningSpec:
     #: hold over the box × the scenario space. Default: none declared.
     extra_loop_delay_s: tuple[float, float] = (0.0, 0.0)
     actuator_gain_range: tuple[float, float] = (1.0, 1.0)
-    #: declared uncertainty of the plant (control/plant_variants.py): each a [low, high]
+    #: declared uncertainty of the plant (control/plant/variants.py): each a [low, high]
     #: containing the model; None / (1, 1) / 0: not declared. The prestress and bearing
     #: stiffness are absolute (an identified 95 % interval), the mass and the force loop's
     #: time constants factors, the jitter the largest offset of an actuation instant (s).

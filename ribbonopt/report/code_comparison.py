@@ -28,7 +28,7 @@ def code_comparison_rows(problem_path: str = "problems/tub_setup_a.toml", durati
     """One row per (code, load kind): the load, peaks (m/s²) and verdicts."""
     from ribbonopt.actuator.force_control import equivalent_loop
     from ribbonopt.control.controller import TunedController, tuning_document
-    from ribbonopt.control.tuning import tune
+    from ribbonopt.control.tuner.tuning import tune
     from ribbonopt.problem.loader import load_problem
     from ribbonopt.simulate.case import Simulator
     from ribbonopt.codes import DESIGN_CODES

@@ -10,7 +10,7 @@ from pathlib import Path
 
 from ribbonopt.actuator.artefact import read_force_loop_response
 from ribbonopt.codegen.manifest import read_manifest
-from ribbonopt.control.margins import describe_instability_margins, describe_tolerance
+from ribbonopt.control.checks.margins import describe_instability_margins, describe_tolerance
 from ribbonopt.control.controller import read_tuned_controller
 from ribbonopt.identify.artefact import read_identification_record
 from ribbonopt.model.artefact import read_model_record

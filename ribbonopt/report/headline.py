@@ -15,7 +15,7 @@ __all__ = ["headline_figure"]
 def headline_figure(problem_path: str = "problems/tub_setup_a.toml"):
     from ribbonopt.actuator.force_control import equivalent_loop
     from ribbonopt.control.controller import TunedController, tuning_document
-    from ribbonopt.control.tuning import tune
+    from ribbonopt.control.tuner.tuning import tune
     from ribbonopt.problem.loader import load_problem
     from ribbonopt.report.simulation_figures import acceleration_figure
     from ribbonopt.simulate.case import Simulator

@@ -18,7 +18,7 @@ DELAYS_MS = (0.0, 10.0, 20.0, 40.0)
 
 def tradeoff_rows(problem_path: str = "problems/tub_setup_a.toml", delays_ms=DELAYS_MS) -> list[dict]:
     from ribbonopt.actuator.force_control import equivalent_loop
-    from ribbonopt.control.tuning import tune
+    from ribbonopt.control.tuner.tuning import tune
     from ribbonopt.errors import DesignGoalError
     from ribbonopt.problem.loader import load_problem
 

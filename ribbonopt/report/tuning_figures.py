@@ -5,8 +5,8 @@ from __future__ import annotations
 import matplotlib
 import numpy as np
 
-from ribbonopt.control.closed_loop import z_to_s
-from ribbonopt.control.evaluate import evaluate_batch
+from ribbonopt.control.loop.closed_loop import z_to_s
+from ribbonopt.control.loop.evaluate import evaluate_batch
 from ribbonopt.report.figure import subplots
 
 __all__ = ["plane_figure", "root_locus_figure", "damping_figure", "worst_case_plane", "root_locus_data",

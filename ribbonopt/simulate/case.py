@@ -102,7 +102,7 @@ class Simulator:
 
     def at_variant(self, variant) -> "Simulator":
         """The same controllers on the bridge at ``variant`` (a
-        :class:`~ribbonopt.control.plant_variants.PlantVariant`): its equilibrium, sag,
+        :class:`~ribbonopt.control.plant.variants.PlantVariant`): its equilibrium, sag,
         modes and damping matrix solved afresh at the variant's parameters, the loads
         placed on it as on the model (a resonant pacing follows its f1)."""
         other = Simulator.__new__(Simulator)

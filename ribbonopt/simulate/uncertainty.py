@@ -3,7 +3,7 @@
 The problem's ``[tuning]`` may declare the bridge's parameters as intervals (the
 prestress and the bearing stiffness, absolute; the deck's mass, a factor), as a study's
 design does from the identification. The tuner holds its damping floors over the box's
-vertices (:func:`ribbonopt.control.plant_variants.plant_variants`); here the same
+vertices (:func:`ribbonopt.control.plant.variants.plant_variants`); here the same
 vertices are simulated, each a bridge with its own equilibrium, sag, modes and damping
 matrix solved afresh (:meth:`ribbonopt.simulate.case.Simulator.at_variant`), with the
 same load case as the code places it on that bridge (a resonant pacing follows its f1)
@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import dataclasses
 
-from ribbonopt.control.plant_variants import PlantVariant, declared_ranges, plant_variants
+from ribbonopt.control.plant.variants import PlantVariant, declared_ranges, plant_variants
 
 __all__ = ["simulated_variants", "not_simulated", "box_text", "uncertainty_record", "SIMULATED_DIMENSIONS",
            "VertexRuns"]

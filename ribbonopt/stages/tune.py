@@ -16,7 +16,7 @@ LOOP_FIGURE = "loop_margins.png"  # with the certificates only
 
 def tuning_plan(problem, *, figures: bool | str = True, certify: bool = True) -> tuple[str, ...]:
     """The stages :func:`write_tuning` announces through ``progress``, in order."""
-    from ribbonopt.control.tuning import tuning_strategy
+    from ribbonopt.control.tuner.tuning import tuning_strategy
 
     strategy = tuning_strategy(problem)
     return (("force loop of the muscles",) + strategy.plan(problem.tuning, certify=certify)
@@ -25,18 +25,18 @@ def tuning_plan(problem, *, figures: bool | str = True, certify: bool = True) ->
 
 def tuning_weights(problem, plan: tuple[str, ...]) -> tuple[float, ...]:
     """The expected share of each stage of :func:`tuning_plan` (for a time estimate)."""
-    from ribbonopt.control.progress import stage_weights
+    from ribbonopt.control.tuner.progress import stage_weights
 
     return stage_weights(plan, problem)
 
 
 def write_tuning(problem, folder: Path, *, figures: bool | str = True, certify: bool = True, progress=None):
     """(the tuner's result, the document written to tuning.json): the result a
-    :class:`~ribbonopt.control.tuning.TuningResult` or, with several target modes, a
+    :class:`~ribbonopt.control.tuner.tuning.TuningResult` or, with several target modes, a
     :class:`~ribbonopt.control.multimode.tuning.MultiModeResult`; ``figures``: False, True
     (png) or a format of :data:`~ribbonopt.io.atomic.FIGURE_FORMATS`."""
     from ribbonopt.actuator.force_control import equivalent_loop
-    from ribbonopt.control.tuning import tune, tuning_strategy
+    from ribbonopt.control.tuner.tuning import tune, tuning_strategy
     from ribbonopt.io.atomic import figure_format
 
     say = progress or (lambda s: None)
@@ -50,7 +50,7 @@ def write_tuning(problem, folder: Path, *, figures: bool | str = True, certify: 
 
 def _write_single(problem, folder: Path, res, loop, *, fmt: str | None, say) -> dict:
     """One channel: the continuous-time check, tuning.json and the tuning's figures."""
-    from ribbonopt.control.continuous_check import continuous_mode1
+    from ribbonopt.control.checks.continuous import continuous_mode1
     from ribbonopt.control.controller import TUNING_FILE, tuning_document
     from ribbonopt.io.atomic import save_figure, write_json
 
@@ -109,5 +109,5 @@ class _Output:
     write: Callable[..., dict]
 
 
-#: per :data:`~ribbonopt.control.tuning.STRATEGIES` name
+#: per :data:`~ribbonopt.control.tuner.tuning.STRATEGIES` name
 _OUTPUTS = {"single": _Output(("continuous-time check",), _write_single), "joint": _Output((), _write_joint)}

@@ -243,7 +243,7 @@ def run_study(problem_path: str, results_base: str = "results", *, decay_files=(
 
     stage("actuator", stage_key("actuator", _sections(draw, _READS["actuator"])),
           lambda: write_force_loop_response(design, dfolder, figures=figures), lambda: _outputs(dfolder, "actuator", folder))
-    from ribbonopt.control.progress import StageCounter
+    from ribbonopt.control.tuner.progress import StageCounter
     from ribbonopt.stages.tune import tuning_plan
 
     tune_counter = StageCounter(tuning_plan(design))

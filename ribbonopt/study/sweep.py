@@ -143,7 +143,7 @@ def transient(row: dict) -> bool:
     return not row["ok"] and (row.get("timed_out", False) or row.get("error", "").startswith("worker failed"))
 
 
-#: per tuning strategy (control/tuning.py, STRATEGIES): a sweep's quick run leaves out the
+#: per tuning strategy (control/tuner/tuning.py, STRATEGIES): a sweep's quick run leaves out the
 #: certificates and, beyond them, the nominal comparison or the held-out check and the Pareto front
 _QUICK_TUNING = {"single": {"compare_nominal": False}, "joint": {"pareto": False, "heldout": False}}
 
@@ -173,7 +173,7 @@ def _metrics(problem, stage: str, options: dict) -> dict:
                 "midspan_sag_m": float(res.op.midspan_sag_m), "zeta1": float(res.damping_ratios[0])}
     if stage == "tune":
         from ribbonopt.actuator.force_control import equivalent_loop
-        from ribbonopt.control.tuning import tune, tuning_strategy
+        from ribbonopt.control.tuner.tuning import tune, tuning_strategy
 
         name = tuning_strategy(problem).name
         res = tune(problem, equivalent_loop(problem).equivalent, certify=False, **_QUICK_TUNING[name])

@@ -2,7 +2,7 @@
 multivariable evaluation needs them: reduced to the controller's channels.
 
 Per scenario x_{k+1} = A_d x_k + G₀ u_{k−m} + G₁ u_{k−m−1}, y_k = C x_k + D u_{k−j}
-(:mod:`ribbonopt.control.plant`; j = m + 1 when the loop delay has a fractional part).
+(:mod:`ribbonopt.control.plant.sampled`; j = m + 1 when the loop delay has a fractional part).
 With the channels' modal filter W and force distribution B the loop sees the c × c
 transfer matrix from the channels' outputs to their inputs,
 
@@ -21,8 +21,8 @@ from functools import cached_property
 
 import numpy as np
 
-from ribbonopt.control.evaluate import frequency_gap
-from ribbonopt.control.plant import SampledPlant
+from ribbonopt.control.loop.evaluate import frequency_gap
+from ribbonopt.control.plant.sampled import SampledPlant
 
 __all__ = ["ChannelBank", "channel_bank"]
 

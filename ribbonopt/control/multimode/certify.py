@@ -32,10 +32,10 @@ from dataclasses import dataclass
 import cvxpy as cp
 import numpy as np
 
-from ribbonopt.control.loop_tf import filter_at
+from ribbonopt.control.loop.transfer import filter_at
 from ribbonopt.control.multimode.structure import MultiModeController
-from ribbonopt.control.plant import SampledPlant
-from ribbonopt.control.structure import lagrange_taps
+from ribbonopt.control.plant.sampled import SampledPlant
+from ribbonopt.control.loop.structure import lagrange_taps
 
 __all__ = ["MultiSectorCertificate", "multi_circle_certificate", "loop_frequency_response_multi", "frequency_grid"]
 

@@ -1,6 +1,6 @@
 """Per target mode, a modal-filter row over the sensors and a force distribution over
 the pairs, from the empty bridge's model (the multivariable form of
-:func:`ribbonopt.control.directions.modal_loop`).
+:func:`ribbonopt.control.loop.directions.modal_loop`).
 
 The sensors see the S lowest modes through Φ (sensors × modes); w_j = row j of Φ⁻¹
 gives w_j · φ_k = δ_jk, so channel j reads mode j and none of the other S − 1. Its

@@ -1,7 +1,7 @@
 """The multivariable design against the continuous loop with its exact delays (as Ts → 0):
 one delay per channel (the channel's own plus the force loop's), so the characteristic
 roots of x'(t) = A₀ x(t) + Σ_j A_j x(t − τ_j) by the Chebyshev spectral discretisation of
-:mod:`ribbonopt.control.continuous`, with each delayed state read off the collocation
+:mod:`ribbonopt.control.loop.continuous`, with each delayed state read off the collocation
 polynomial at −τ_j (barycentric interpolation). No Padé approximation is involved.
 """
 
@@ -10,10 +10,10 @@ from __future__ import annotations
 import numpy as np
 import scipy.signal as sig
 
-from ribbonopt.control.continuous import cheb
+from ribbonopt.control.loop.continuous import cheb
 from ribbonopt.control.multimode.structure import MultiModeController
-from ribbonopt.control.plant import ContinuousPlant
-from ribbonopt.control.structure import filter_tf
+from ribbonopt.control.plant.sampled import ContinuousPlant
+from ribbonopt.control.loop.structure import filter_tf
 
 __all__ = ["multi_dde", "multi_dde_roots", "continuous_check_multi"]
 

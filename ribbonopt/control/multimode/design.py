@@ -3,7 +3,7 @@ scores and constraint rows the joint solve (:mod:`.nlp`) and the tuner share.
 
 The objective is the worst case over the scenarios of the weighted smallest target-mode
 damping, min_s min_j w_j ζ_{j,s}; every mode that is not a target keeps its floor
-(:func:`ribbonopt.control.tuning.mode_floors`), a target mode its declared floor if any.
+(:func:`ribbonopt.control.tuner.tuning.mode_floors`), a target mode its declared floor if any.
 A pair's force demand is the sum over the channels of |b_aj| g_j |H_j(iω_j)| a_design:
 each target mode responding at the design acceleration, all at once (the safe reading).
 """
@@ -14,11 +14,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ribbonopt.control.evaluate import Evaluation
+from ribbonopt.control.loop.evaluate import Evaluation
 from ribbonopt.control.multimode.bank import ChannelBank
 from ribbonopt.control.multimode.evaluate import evaluate_multi, evaluate_multi_from, multi_gradient
 from ribbonopt.control.multimode.structure import MultiModeController
-from ribbonopt.control.structure import filter_tf
+from ribbonopt.control.loop.structure import filter_tf
 
 __all__ = ["MultiDesignSet", "channel_amplitude", "Score"]
 

@@ -2,7 +2,7 @@
 continuation, and its exact gradient.
 
 With the channels' gains Λ(z) = diag(−σ_j g_j H_j(z) z^{−d_j}) (the ideal fractional
-delay, as :mod:`ribbonopt.control.loop_tf`; the Lagrange line differs by < 1e-9 at the
+delay, as :mod:`ribbonopt.control.loop.transfer`; the Lagrange line differs by < 1e-9 at the
 bridge's frequencies) and the channels' loop M(z) (:mod:`.bank`), the closed-loop poles
 are the roots of
 
@@ -15,7 +15,7 @@ followed from there by Newton on log f as every gain grows from 0 to the design'
     (log f)' = Σ_k 1/(z − λ_k) + tr(R⁻¹ R'),   R = I − Λ M,
 
 only c × c matrices (c channels) however long the delays are. No eigenvector matching
-is involved, as in the single loop (:mod:`ribbonopt.control.evaluate`). The first step
+is involved, as in the single loop (:mod:`ribbonopt.control.loop.evaluate`). The first step
 leaves the open-loop pole p along its residue: dz/dt = tr(Λ(p) Res_p M) at t = 0.
 
 The gradient follows from the implicit function theorem:
@@ -26,8 +26,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ribbonopt.control.evaluate import Evaluation
-from ribbonopt.control.loop_tf import power
+from ribbonopt.control.loop.evaluate import Evaluation
+from ribbonopt.control.loop.transfer import power
 from ribbonopt.control.multimode.bank import ChannelBank
 from ribbonopt.control.multimode.structure import MultiModeController
 
@@ -36,7 +36,7 @@ __all__ = ["evaluate_multi", "evaluate_multi_from", "multi_gradient", "to_evalua
 
 def _channel_terms(ctrl: MultiModeController, z):
     """K_j(z) = H_j z^{−d_j} and its z-derivative, stacked on a last channel axis: every
-    channel at once, the filters H(s(z)) of :func:`ribbonopt.control.loop_tf.filter_at`
+    channel at once, the filters H(s(z)) of :func:`ribbonopt.control.loop.transfer.filter_at`
     (the tests hold the two equal)."""
     Ts = ctrl.sample_time_s
     zc = np.asarray(z, complex)[..., None]

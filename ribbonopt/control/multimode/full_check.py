@@ -9,8 +9,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from ribbonopt.control.closed_loop import close_loop, damping_of, z_to_s
-from ribbonopt.control.evaluate import Evaluation
+from ribbonopt.control.loop.closed_loop import close_loop, damping_of, z_to_s
+from ribbonopt.control.loop.evaluate import Evaluation
 from ribbonopt.control.multimode.structure import MultiModeController
 
 __all__ = ["FullCheck", "full_check"]

@@ -1,7 +1,7 @@
 """Start points of the joint solve: each channel scanned alone, on its own loop.
 
 With the other gains at zero, channel j is the single loop (b_j, w_j), so the single
-loop's batched continuation (:func:`ribbonopt.control.evaluate.evaluate_batch`) scans
+loop's batched continuation (:func:`ribbonopt.control.loop.evaluate.evaluate_batch`) scans
 its (variant, sign, low-pass, delay, gain) on a few scenarios: the best ζ_j that keeps
 every non-target mode above its floor, at gains within a 1/c share of the force range.
 """
@@ -13,9 +13,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from ribbonopt import interrupt
-from ribbonopt.control.evaluate import PlantBank, evaluate_batch
+from ribbonopt.control.loop.evaluate import PlantBank, evaluate_batch
 from ribbonopt.control.multimode.structure import Channel
-from ribbonopt.control.structure import ControllerParams
+from ribbonopt.control.loop.structure import ControllerParams
 
 __all__ = ["ChannelStart", "scan_channel"]
 
@@ -36,7 +36,7 @@ def scan_channel(bank: PlantBank, mode_index: int, floors: np.ndarray, f_share_N
                  reference_hz: float, design_acc: float) -> ChannelStart | None:
     """``bank`` the channel's single loop on the scan scenarios, ``omega`` (S,) its mode's ω
     there; ``floors`` per mode (−inf: free). None when no design of the scan is admissible."""
-    from ribbonopt.control.nlp import force_amplitude_N
+    from ribbonopt.control.tuner.nlp import force_amplitude_N
 
     live = np.isfinite(floors)[None, :] & bank.coupled
     best, tried = None, 0

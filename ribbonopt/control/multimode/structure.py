@@ -7,7 +7,7 @@ with the force distribution b_j:
     δF_ref = −Σ_j b_j σ_j g_j H_j(z) z^{−d_j} (w_j · a).
 
 So the controller is K(z) = −B diag(σ_j g_j H_j z^{−d_j}) W, pairs × sensors. With one
-channel it is the modal loop of :mod:`ribbonopt.control.directions`. Every channel
+channel it is the modal loop of :mod:`ribbonopt.control.loop.directions`. Every channel
 shares the high-pass corner and the sample time; each has its own variant, sign,
 gain, delay and low-pass corner.
 """
@@ -19,7 +19,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 import scipy.linalg as sla
 
-from ribbonopt.control.structure import ControllerParams, controller_ss
+from ribbonopt.control.loop.structure import ControllerParams, controller_ss
 
 __all__ = ["Channel", "MultiModeController", "PARAMS_PER_CHANNEL"]
 

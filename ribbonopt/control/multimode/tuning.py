@@ -24,9 +24,9 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ribbonopt import interrupt
-from ribbonopt.control.bank import build_plants
-from ribbonopt.control.directions import LoopDirections
-from ribbonopt.control.final_checks import heldout_scenarios
+from ribbonopt.control.plant.bank import build_plants
+from ribbonopt.control.loop.directions import LoopDirections
+from ribbonopt.control.checks.final import heldout_scenarios
 from ribbonopt.control.multimode.bank import channel_bank
 from ribbonopt.control.multimode.channels import modal_channels
 from ribbonopt.control.multimode.design import MultiDesignSet, Score
@@ -38,9 +38,9 @@ from ribbonopt.control.multimode.nlp import restore_floors, solve_joint
 from ribbonopt.control.multimode.pareto import ParetoFront, pareto_front
 from ribbonopt.control.multimode.starts import scan_channel
 from ribbonopt.control.multimode.structure import MultiModeController
-from ribbonopt.control.scenarios import (densest_groups, design_scenarios, random_groups, random_scenarios,
+from ribbonopt.control.plant.scenarios import (densest_groups, design_scenarios, random_groups, random_scenarios,
                                         scenario_space)
-from ribbonopt.control.floors import available_force_N, design_floors, mode_floors
+from ribbonopt.control.tuner.floors import available_force_N, design_floors, mode_floors
 from ribbonopt.errors import DesignGoalError
 from ribbonopt.model.analysis import analyse_model, build_chain
 from ribbonopt.problem.schema import PedestrianScenario, Problem

@@ -17,10 +17,10 @@ from dataclasses import replace
 
 import numpy as np
 
-from ribbonopt.control.design_set import DesignSet
-from ribbonopt.control.evaluate import Evaluation
-from ribbonopt.control.nlp import NlpSolution, solve_tuning_nlp
-from ribbonopt.control.structure import ControllerParams
+from ribbonopt.control.tuner.design_set import DesignSet
+from ribbonopt.control.loop.evaluate import Evaluation
+from ribbonopt.control.tuner.nlp import NlpSolution, solve_tuning_nlp
+from ribbonopt.control.loop.structure import ControllerParams
 
 __all__ = ["binding_rows", "solve_on_binding_rows", "OBJECTIVE_BAND", "OBJECTIVE_BAND_MIN", "FLOOR_BAND", "MAX_PASSES"]
 

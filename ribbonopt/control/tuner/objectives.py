@@ -13,7 +13,7 @@ while every other mode keeps its damping floor. Each kind is one entry of
   asks for the same decay time in every scenario (the free-vibration view).
 
 Both act on the pole z (``ln z = s Ts``) through ``value`` and on its derivative
-``dz/dθ`` (from :mod:`ribbonopt.control.sensitivity`) through ``gradient``; adding an
+``dz/dθ`` (from :mod:`ribbonopt.control.loop.sensitivity`) through ``gradient``; adding an
 objective is one entry here and its name in the schema.
 """
 

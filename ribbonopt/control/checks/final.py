@@ -6,13 +6,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from ribbonopt.control.bank import build_plants
-from ribbonopt.control.certify import verify_design
-from ribbonopt.control.evaluate import evaluate
-from ribbonopt.control.jitter import jitter_margin
-from ribbonopt.control.plant_refine import interior_search
-from ribbonopt.control.scenarios import ScenarioSpace, densest_groups, random_groups, random_scenarios
-from ribbonopt.control.structure import ControllerParams
+from ribbonopt.control.plant.bank import build_plants
+from ribbonopt.control.checks.certify import verify_design
+from ribbonopt.control.loop.evaluate import evaluate
+from ribbonopt.control.checks.jitter import jitter_margin
+from ribbonopt.control.checks.plant_box import interior_search
+from ribbonopt.control.plant.scenarios import ScenarioSpace, densest_groups, random_groups, random_scenarios
+from ribbonopt.control.loop.structure import ControllerParams
 from ribbonopt.problem.schema import PedestrianScenario, Problem, TuningSpec
 
 __all__ = ["heldout_scenarios", "evidence_scan", "interior_record", "jitter_record", "EVIDENCE_STEP_M"]
@@ -20,7 +20,7 @@ __all__ = ["heldout_scenarios", "evidence_scan", "interior_record", "jitter_reco
 
 def interior_record(plants, params: ControllerParams, vertices, spec: TuningSpec, bridge, floors, pool) -> dict:
     """The compass searches into the box of plants from the worst vertices, for ζ₁ and
-    for the other modes' floors (:func:`~ribbonopt.control.plant_refine.interior_search`)."""
+    for the other modes' floors (:func:`~ribbonopt.control.checks.plant_box.interior_search`)."""
     out = {}
     for what in ("zeta1", "margin"):
         found = interior_search(plants, params, vertices, spec, bridge, floors, pool, objective=what)
@@ -36,7 +36,7 @@ def jitter_record(nom, params: ControllerParams, spec: TuningSpec) -> dict:
     out = ms[i].to_json()
     out.update({"scenario": nom.scenarios[i].name, "scenarios": len(ms),
                 "declared_jitter_ms": 1e3 * spec.sample_jitter_s,
-                # sub-sample jitter varying in time scales the one-sample perturbation (control/jitter.py)
+                # sub-sample jitter varying in time scales the one-sample perturbation (control/checks/jitter.py)
                 "declared_jitter_covered": bool(spec.sample_jitter_s == 0 or ms[i].samples >= 1)})
     return out
 

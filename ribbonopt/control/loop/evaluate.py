@@ -7,7 +7,7 @@ few steps, so it is the continuation of a structural mode by construction. No
 nearest-frequency matching is involved. Modes the loop cannot see (zero residue, e.g.
 antisymmetric modes in a symmetric loop) keep their open-loop poles. All scenarios are
 evaluated at once (stacked residues). The full-eigenvalue check is in
-:mod:`ribbonopt.control.certify`.
+:mod:`ribbonopt.control.checks.certify`.
 """
 
 from __future__ import annotations
@@ -18,8 +18,8 @@ from functools import cached_property
 
 import numpy as np
 
-from ribbonopt.control.loop_tf import ResiduePlant, loop_at, power
-from ribbonopt.control.structure import ControllerParams
+from ribbonopt.control.loop.transfer import ResiduePlant, loop_at, power
+from ribbonopt.control.loop.structure import ControllerParams
 
 __all__ = ["Evaluation", "PlantBank", "evaluate", "evaluate_batch", "evaluate_from", "evaluate_near"]
 

@@ -1,6 +1,6 @@
 """The single loop's starts and solves: a coarse batched scan of (variant, sign,
 low-pass, delay, gain) on a few scenarios gives distinct start points, re-ranked on the
-whole design set; IPOPT (on the binding rows, :mod:`ribbonopt.control.binding_rows`)
+whole design set; IPOPT (on the binding rows, :mod:`ribbonopt.control.tuner.binding_rows`)
 refines each, and the best feasible design it reaches, or its start, is kept."""
 
 from __future__ import annotations
@@ -8,11 +8,11 @@ from __future__ import annotations
 import numpy as np
 
 from ribbonopt import interrupt
-from ribbonopt.control.binding_rows import solve_on_binding_rows
-from ribbonopt.control.design_set import DesignSet
-from ribbonopt.control.evaluate import evaluate, evaluate_batch
-from ribbonopt.control.nlp import NlpSolution, force_amplitude_N
-from ribbonopt.control.structure import ControllerParams
+from ribbonopt.control.tuner.binding_rows import solve_on_binding_rows
+from ribbonopt.control.tuner.design_set import DesignSet
+from ribbonopt.control.loop.evaluate import evaluate, evaluate_batch
+from ribbonopt.control.tuner.nlp import NlpSolution, force_amplitude_N
+from ribbonopt.control.loop.structure import ControllerParams
 
 __all__ = ["scan_starts", "distinct_starts", "solve_from_starts", "SCAN_RERANK"]
 

@@ -7,15 +7,15 @@ it does not honour. The single loop's phases, each a function below:
 
 1. the design set (:func:`_initial_design_set`): problem scenarios + corners + seeded
    random, their sampled plants with the actuator's equivalent force loop;
-2. starts (:func:`~ribbonopt.control.scan_starts.scan_starts`): a coarse scan on the corner scenarios (both signs, both
+2. starts (:func:`~ribbonopt.control.tuner.starts.scan_starts`): a coarse scan on the corner scenarios (both signs, both
    variants when ``variant = "auto"``);
-3. solve (:func:`~ribbonopt.control.scan_starts.solve_from_starts`): IPOPT from the best starts on the whole set
-   (:mod:`ribbonopt.control.nlp`);
-4. adversarial rounds (:func:`_adversarial_rounds`, :mod:`ribbonopt.control.adversary`):
+3. solve (:func:`~ribbonopt.control.tuner.starts.solve_from_starts`): IPOPT from the best starts on the whole set
+   (:mod:`ribbonopt.control.tuner.nlp`);
+4. adversarial rounds (:func:`_adversarial_rounds`, :mod:`ribbonopt.control.tuner.adversary`):
    search the scenario space for the scenario that violates the design most; a grown
    design set (a new :class:`DesignSet`, the old one unchanged) and a re-solve, until none
    is worse than the tolerance;
-5. final checks (:func:`_final_checks`, :mod:`ribbonopt.control.certify`): exact closed
+5. final checks (:func:`_final_checks`, :mod:`ribbonopt.control.checks.certify`): exact closed
    loop with full eigenvalues on design and held-out scenarios, the declared boxes,
    absolute stability under saturation, the closing scan and the margins;
 6. the result (:func:`_result`).
@@ -32,29 +32,29 @@ import numpy as np
 
 from ribbonopt import interrupt
 from ribbonopt.actuator.pneumatics import LoopModel
-from ribbonopt.control.bank import ScenarioPlants, at_corners, build_plants, extend_plants
-from ribbonopt.control.directions import LoopDirections, modal_loop, single_loop
-from ribbonopt.control.certify import circle_certificate, verify_design
-from ribbonopt.control.adversary import adversary, screening_pool
-from ribbonopt.control.design_set import DesignSet
-from ribbonopt.control.loop_margins import loop_margins
+from ribbonopt.control.plant.bank import ScenarioPlants, at_corners, build_plants, extend_plants
+from ribbonopt.control.loop.directions import LoopDirections, modal_loop, single_loop
+from ribbonopt.control.checks.certify import circle_certificate, verify_design
+from ribbonopt.control.tuner.adversary import adversary, screening_pool
+from ribbonopt.control.tuner.design_set import DesignSet
+from ribbonopt.control.checks.classical_margins import loop_margins
 from ribbonopt.control.multimode.tuning import stage_plan_multimode, tune_multimode
-from ribbonopt.control.margins import design_margins
-from ribbonopt.control.floors import available_force_N, design_floors, mode_floors
-from ribbonopt.control.final_checks import evidence_scan, heldout_scenarios, interior_record, jitter_record
-from ribbonopt.control.objectives import OBJECTIVES
-from ribbonopt.control.plant_refine import interior_violations
-from ribbonopt.control.tuning_result import TuningResult
-from ribbonopt.control.plant_variants import plant_variants, random_variants
-from ribbonopt.control.uncertainty import (VariantPool, corner_box_check, corner_violations, product_check,
+from ribbonopt.control.checks.margins import design_margins
+from ribbonopt.control.tuner.floors import available_force_N, design_floors, mode_floors
+from ribbonopt.control.checks.final import evidence_scan, heldout_scenarios, interior_record, jitter_record
+from ribbonopt.control.tuner.objectives import OBJECTIVES
+from ribbonopt.control.checks.plant_box import interior_violations
+from ribbonopt.control.tuner.result import TuningResult
+from ribbonopt.control.plant.variants import plant_variants, random_variants
+from ribbonopt.control.plant.uncertainty import (VariantPool, corner_box_check, corner_violations, product_check,
                                            random_corners, uncertainty_corners, variant_violations,
                                            uncertainty_record as _uncertainty_record,
                                            with_realisable_delay as _with_realisable_delay)
-from ribbonopt.control.nlp import NlpSolution, force_amplitude_N
-from ribbonopt.control.progress import stage_plan
-from ribbonopt.control.scan_starts import distinct_starts, scan_starts, solve_from_starts
-from ribbonopt.control.scenarios import design_scenarios, scenario_space
-from ribbonopt.control.structure import ControllerParams
+from ribbonopt.control.tuner.nlp import NlpSolution, force_amplitude_N
+from ribbonopt.control.tuner.progress import stage_plan
+from ribbonopt.control.tuner.starts import distinct_starts, scan_starts, solve_from_starts
+from ribbonopt.control.plant.scenarios import design_scenarios, scenario_space
+from ribbonopt.control.loop.structure import ControllerParams
 from ribbonopt.errors import DesignGoalError, ProblemError
 from ribbonopt.model.analysis import analyse_model, build_chain
 from ribbonopt.problem.schema import PedestrianScenario, Problem, TuningSpec

@@ -5,7 +5,7 @@ interval: the prestress and the bearing stiffness (absolute, N and N/m), the mas
 deck (a factor), the force loop's time constants (a factor: a slower or faster valve and
 muscle, bandwidth divided by it) and the loop's timing (a sub-sample offset of the
 actuation instant, the frozen extremes of sample-time jitter). Unlike an extra whole
-sample of delay or a gain factor (:mod:`ribbonopt.control.uncertainty`), none of these is
+sample of delay or a gain factor (:mod:`ribbonopt.control.plant.uncertainty`), none of these is
 exact on the residue plant, so a variant's plant is built afresh: the model at the
 variant's parameters, sampled with the variant's loop (the delay by the modified
 z-transform, exact at any fraction of a sample).

@@ -18,8 +18,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from ribbonopt.control.plant import SampledPlant
-from ribbonopt.control.structure import ControllerParams, controller_ss
+from ribbonopt.control.plant.sampled import SampledPlant
+from ribbonopt.control.loop.structure import ControllerParams, controller_ss
 
 __all__ = ["ClosedLoop", "closed_loop", "close_loop", "ModeDamping", "track_modes", "z_to_s", "damping_of"]
 

@@ -17,9 +17,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ribbonopt.control.evaluate import evaluate
-from ribbonopt.control.plant_variants import PlantVariant, declared_ranges
-from ribbonopt.control.structure import ControllerParams
+from ribbonopt.control.loop.evaluate import evaluate
+from ribbonopt.control.plant.variants import PlantVariant, declared_ranges
+from ribbonopt.control.loop.structure import ControllerParams
 
 __all__ = ["InteriorSearch", "interior_search", "interior_violations", "REFINE_STEP", "REFINE_MIN_STEP"]
 

@@ -13,8 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ribbonopt.control.plant import SampledPlant
-from ribbonopt.control.structure import ControllerParams
+from ribbonopt.control.plant.sampled import SampledPlant
+from ribbonopt.control.loop.structure import ControllerParams
 
 __all__ = ["ResiduePlant", "residue_plant", "filter_at", "loop_at", "power"]
 

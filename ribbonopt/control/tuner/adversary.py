@@ -8,12 +8,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ribbonopt.control.bank import ScenarioPlants, build_plants
-from ribbonopt.control.design_set import DesignSet
-from ribbonopt.control.evaluate import evaluate
-from ribbonopt.control.scenarios import (ScenarioSpace, antinode_scenario, densest_groups, group_scenario,
+from ribbonopt.control.plant.bank import ScenarioPlants, build_plants
+from ribbonopt.control.tuner.design_set import DesignSet
+from ribbonopt.control.loop.evaluate import evaluate
+from ribbonopt.control.plant.scenarios import (ScenarioSpace, antinode_scenario, densest_groups, group_scenario,
                                          random_scenarios, scenario_space, two_groups)
-from ribbonopt.control.structure import ControllerParams
+from ribbonopt.control.loop.structure import ControllerParams
 from ribbonopt.model.analysis import analyse_model
 from ribbonopt.problem.schema import PedestrianScenario, Problem
 

@@ -11,9 +11,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ribbonopt.control.evaluate import Evaluation, PlantBank, evaluate, evaluate_from
-from ribbonopt.control.loop_tf import filter_at, power
-from ribbonopt.control.structure import ControllerParams
+from ribbonopt.control.loop.evaluate import Evaluation, PlantBank, evaluate, evaluate_from
+from ribbonopt.control.loop.transfer import filter_at, power
+from ribbonopt.control.loop.structure import ControllerParams
 
 __all__ = ["damping_gradient", "pole_gradient"]
 

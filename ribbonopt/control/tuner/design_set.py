@@ -6,12 +6,12 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from ribbonopt.control.bank import ScenarioPlants
-from ribbonopt.control.directions import LoopDirections
-from ribbonopt.control.evaluate import Evaluation, evaluate
-from ribbonopt.control.nlp import force_amplitude_N
-from ribbonopt.control.objectives import BoundObjective, objective_for
-from ribbonopt.control.structure import ControllerParams
+from ribbonopt.control.plant.bank import ScenarioPlants
+from ribbonopt.control.loop.directions import LoopDirections
+from ribbonopt.control.loop.evaluate import Evaluation, evaluate
+from ribbonopt.control.tuner.nlp import force_amplitude_N
+from ribbonopt.control.tuner.objectives import BoundObjective, objective_for
+from ribbonopt.control.loop.structure import ControllerParams
 from ribbonopt.problem.schema import TuningSpec
 
 __all__ = ["DesignSet"]

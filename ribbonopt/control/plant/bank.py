@@ -7,11 +7,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from ribbonopt.actuator.pneumatics import LoopModel
-from ribbonopt.control.directions import LoopDirections, reduce_continuous
-from ribbonopt.control.evaluate import PlantBank
-from ribbonopt.control.loop_tf import residue_plant
-from ribbonopt.control.plant import SampledPlant, continuous_plant, sample_plant
-from ribbonopt.control.plant_variants import NOMINAL, PlantVariant
+from ribbonopt.control.loop.directions import LoopDirections, reduce_continuous
+from ribbonopt.control.loop.evaluate import PlantBank
+from ribbonopt.control.loop.transfer import residue_plant
+from ribbonopt.control.plant.sampled import SampledPlant, continuous_plant, sample_plant
+from ribbonopt.control.plant.variants import NOMINAL, PlantVariant
 from ribbonopt.model.analysis import analyse_model, build_chain
 from ribbonopt.problem.schema import PedestrianScenario, Problem
 
@@ -29,7 +29,7 @@ class ScenarioPlants:
     #: per scenario, the uncertainty corner it is evaluated at: (extra loop delay in samples,
     #: gain factor); None: every scenario at the nominal loop (0, 1)
     corners: np.ndarray | None = None
-    #: per scenario, the plant it was built for (control/plant_variants.py); None: all the model
+    #: per scenario, the plant it was built for (control/plant/variants.py); None: all the model
     variants: tuple[PlantVariant, ...] | None = None
 
     @property
@@ -116,7 +116,7 @@ def build_plants(problem: Problem, scenarios, loop: LoopModel, Ts: float, actuat
                  variants=None) -> ScenarioPlants:
     """With ``directions`` the plants are reduced to that single loop (one input, one
     output; ``actuator``/``sensor`` are then ignored). ``variants`` (one per scenario,
-    :class:`~ribbonopt.control.plant_variants.PlantVariant`) builds each at another plant;
+    :class:`~ribbonopt.control.plant.variants.PlantVariant`) builds each at another plant;
     a variant's scenario is named '<scenario> @ <variant>'."""
     chain = chain or build_chain(problem)
     scenarios = tuple(scenarios)

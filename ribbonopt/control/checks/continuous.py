@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ribbonopt.control.continuous import closed_loop_dde, dde_roots
-from ribbonopt.control.plant import ContinuousPlant
-from ribbonopt.control.structure import ControllerParams
+from ribbonopt.control.loop.continuous import closed_loop_dde, dde_roots
+from ribbonopt.control.plant.sampled import ContinuousPlant
+from ribbonopt.control.loop.structure import ControllerParams
 
 __all__ = ["continuous_mode1"]
 

@@ -1,7 +1,7 @@
 """Classical margins of the sampled loop from its frequency response (Bode, Nyquist).
 
 The loop is G(e^{iω}): applied force change → commanded force change, positive feedback
-(:func:`~ribbonopt.control.certify.loop_frequency_response`); the closed loop is unstable
+(:func:`~ribbonopt.control.checks.certify.loop_frequency_response`); the closed loop is unstable
 where 1 − γ e^{−iωΔ} G = 0. Plotted as L = −G, the usual negative-feedback loop, so the
 critical point is −1 and the phase margin is measured from −180°:
 
@@ -13,7 +13,7 @@ critical point is −1 and the phase margin is measured from −180°:
   onto +1.
 
 These are the **margins to instability** (a pole on the unit circle); the margins of
-:mod:`ribbonopt.control.margins` are the **margins to the floor** (every mode's damping
+:mod:`ribbonopt.control.checks.margins` are the **margins to the floor** (every mode's damping
 kept above its floor), the smaller of the two. Its eigenvalue scans to zero damping give
 the same first crossings as this frequency response by another route (tested), and
 python-control's ``margin`` of ``ro.control_loops(...).open`` gives :meth:`LoopMargins.
@@ -26,9 +26,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ribbonopt.control.certify import frequency_grid, loop_frequency_response
-from ribbonopt.control.plant import SampledPlant
-from ribbonopt.control.structure import ControllerParams
+from ribbonopt.control.checks.certify import frequency_grid, loop_frequency_response
+from ribbonopt.control.plant.sampled import SampledPlant
+from ribbonopt.control.loop.structure import ControllerParams
 
 __all__ = ["LoopMargins", "loop_margins"]
 

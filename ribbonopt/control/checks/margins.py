@@ -18,8 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ribbonopt.control.evaluate import PlantBank, evaluate, evaluate_from
-from ribbonopt.control.structure import LAGRANGE_ORDER, ControllerParams
+from ribbonopt.control.loop.evaluate import PlantBank, evaluate, evaluate_from
+from ribbonopt.control.loop.structure import LAGRANGE_ORDER, ControllerParams
 
 __all__ = ["describe_instability_margins", "Margins", "design_margins", "describe_tolerance", "DELAY_SCAN_S", "GAIN_SCAN", "GAIN_STEP"]
 

@@ -3,8 +3,8 @@ share of the work, for a progress bar and an estimate of the time left."""
 
 from __future__ import annotations
 
-from ribbonopt.control.plant_variants import plant_variants
-from ribbonopt.control.uncertainty import uncertainty_corners
+from ribbonopt.control.plant.variants import plant_variants
+from ribbonopt.control.plant.uncertainty import uncertainty_corners
 from ribbonopt.problem.schema import Problem, TuningSpec
 
 __all__ = ["stage_plan", "StageCounter", "stage_weights", "remaining_estimate_s", "STAGE_SECONDS"]

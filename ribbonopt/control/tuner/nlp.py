@@ -1,12 +1,12 @@
 """Robust tuning as a smooth NLP in CasADi, solved by IPOPT.
 
     maximise t  over θ = (g, d, f_lp), t
-    subject to  J_s(θ) ≥ t (the objective: ζ₁ by default, see control/objectives.py),
+    subject to  J_s(θ) ≥ t (the objective: ζ₁ by default, see control/tuner/objectives.py),
                 ζ_{s,j}(θ) ≥ bound_j (j ≥ 2),  for every scenario s,
                 g |H(iω₁ₛ)| a_design ≤ F_available,  bounds on θ.
 
 The damping ratios and their exact gradients come from root continuation plus implicit
-differentiation (:mod:`ribbonopt.control.sensitivity`). They enter IPOPT as a CasADi
+differentiation (:mod:`ribbonopt.control.loop.sensitivity`). They enter IPOPT as a CasADi
 Callback with its Jacobian; the Hessian is L-BFGS. Because every evaluation re-tracks
 the poles from g = 0, a pole cannot be swapped for another root during the iterations.
 """
@@ -19,10 +19,10 @@ import casadi as ca
 import numpy as np
 
 from ribbonopt import interrupt
-from ribbonopt.control.evaluate import PlantBank
-from ribbonopt.control.objectives import OBJECTIVES, BoundObjective
-from ribbonopt.control.sensitivity import pole_gradient
-from ribbonopt.control.structure import ControllerParams, filter_tf
+from ribbonopt.control.loop.evaluate import PlantBank
+from ribbonopt.control.tuner.objectives import OBJECTIVES, BoundObjective
+from ribbonopt.control.loop.sensitivity import pole_gradient
+from ribbonopt.control.loop.structure import ControllerParams, filter_tf
 
 __all__ = ["NlpSolution", "solve_tuning_nlp", "force_amplitude_N", "on_bounds"]
 

@@ -5,7 +5,7 @@ from sample to sample in any pattern (an output written one tick late after an o
 a bus that sometimes misses a slot). Write the delayed input as u + δv with v the
 input's first difference, v_k = u_k − u_{k−1}: then |(δv)_k| ≤ |v_k| + … + |v_{k−N+1}|,
 so the operator δ has ℓ₂ gain at most N. The loop around δ is (1 − z⁻¹) G/(1 − G), with
-G the positive-feedback loop of :func:`~ribbonopt.control.certify.loop_frequency_response`,
+G the positive-feedback loop of :func:`~ribbonopt.control.checks.certify.loop_frequency_response`,
 so by the small-gain theorem the closed loop is stable for every such pattern when
 
     N · max_ω |(e^{iω} − 1) G(e^{iω}) / (1 − G(e^{iω}))| < 1
@@ -16,7 +16,7 @@ most ⌈N*⌉ − 1 whole samples is certified. It is sufficient, not necessary;
 delay of N samples is one such pattern, so N* can never exceed the constant extra delay
 that puts a pole on the unit circle (tested). Sub-sample jitter of the actuation
 instant moves the input by a fraction of a sample: its frozen extremes are exact
-plants (:mod:`ribbonopt.control.plant_variants`); while it varies it scales the
+plants (:mod:`ribbonopt.control.plant.variants`); while it varies it scales the
 one-sample perturbation by that fraction to within e^{Aσ} ≈ I over a sample, so
 N* ≥ 1 covers it to that approximation.
 """
@@ -28,9 +28,9 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import minimize_scalar
 
-from ribbonopt.control.certify import frequency_grid, loop_frequency_response
-from ribbonopt.control.plant import SampledPlant
-from ribbonopt.control.structure import ControllerParams
+from ribbonopt.control.checks.certify import frequency_grid, loop_frequency_response
+from ribbonopt.control.plant.sampled import SampledPlant
+from ribbonopt.control.loop.structure import ControllerParams
 
 __all__ = ["JitterMargin", "jitter_margin"]
 

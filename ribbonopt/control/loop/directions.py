@@ -15,7 +15,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ribbonopt.control.plant import ContinuousPlant, SampledPlant
+from ribbonopt.control.plant.sampled import ContinuousPlant, SampledPlant
 
 __all__ = ["LoopDirections", "single_loop", "modal_loop", "reduce_continuous", "reduce_sampled"]
 

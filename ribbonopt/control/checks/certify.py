@@ -22,9 +22,9 @@ import cvxpy as cp
 import numpy as np
 import scipy.linalg as sla
 
-from ribbonopt.control.closed_loop import closed_loop
-from ribbonopt.control.plant import SampledPlant
-from ribbonopt.control.structure import ControllerParams, controller_ss
+from ribbonopt.control.loop.closed_loop import closed_loop
+from ribbonopt.control.plant.sampled import SampledPlant
+from ribbonopt.control.loop.structure import ControllerParams, controller_ss
 
 __all__ = ["Verification", "channel_controller_response", "frequency_grid", "verify_design", "SectorCertificate", "circle_certificate", "loop_realisation",
            "loop_frequency_response", "at_corner"]
@@ -56,8 +56,8 @@ def verify_design(plants: list[SampledPlant], params: ControllerParams, sensor_o
     With ``corners`` ((extra delay samples, gain factor) per plant) the continuation runs on
     the shifted plant (:meth:`PlantBank.at_corners`) and LAPACK on the nominal plant closed
     by the shifted controller (:func:`at_corner`): two independent routes to one loop."""
-    from ribbonopt.control.evaluate import PlantBank, evaluate
-    from ribbonopt.control.loop_tf import residue_plant
+    from ribbonopt.control.loop.evaluate import PlantBank, evaluate
+    from ribbonopt.control.loop.transfer import residue_plant
 
     bank = PlantBank.stack([residue_plant(sp, 0, sensor_of_actuator[0]) for sp in plants])
     if corners is not None:
@@ -109,7 +109,7 @@ def loop_realisation(sp: SampledPlant, params: ControllerParams, sensor: int = 0
 def loop_frequency_response(sp: SampledPlant, params: ControllerParams, w_rad_per_sample: np.ndarray, sensor: int = 0):
     """G(e^{iω}) from transfer functions: the controller (filter, exact Lagrange line,
     gain) times the plant's residue form. Cheap and free of the delay line's Jordan block."""
-    from ribbonopt.control.loop_tf import residue_plant
+    from ribbonopt.control.loop.transfer import residue_plant
 
     z = np.exp(1j * np.asarray(w_rad_per_sample))
     return channel_controller_response(params, z) * residue_plant(sp, 0, sensor).value(z)
@@ -118,7 +118,7 @@ def loop_frequency_response(sp: SampledPlant, params: ControllerParams, w_rad_pe
 def channel_controller_response(params: ControllerParams, z: np.ndarray) -> np.ndarray:
     """−σ g H(z) D(z): the channel's filter, exact Lagrange delay line and signed gain at z, so
     that the positive-feedback loop is this times the plant's channel response."""
-    from ribbonopt.control.structure import filter_discrete, lagrange_taps
+    from ribbonopt.control.loop.structure import filter_discrete, lagrange_taps
 
     bz, az = filter_discrete(params)
     zi = 1 / z

@@ -1,9 +1,9 @@
 """The declared uncertainty of the loop: extra (or less) loop delay and the actuator's gain.
 
 A corner of the box is (k, γ): k whole samples more loop delay, the plant's gain times γ.
-Both are exact on the residue plant (:meth:`~ribbonopt.control.evaluate.PlantBank.at_corners`)
+Both are exact on the residue plant (:meth:`~ribbonopt.control.loop.evaluate.PlantBank.at_corners`)
 and, for the LAPACK check, the same loop as the nominal plant closed by the controller
-with k samples more delay and γ times the gain (:func:`~ribbonopt.control.certify.at_corner`).
+with k samples more delay and γ times the gain (:func:`~ribbonopt.control.checks.certify.at_corner`).
 The tuner starts with the empty deck at every corner; each adversarial round evaluates
 every design scenario at every corner and adds the worst violations, so the floors hold
 over scenarios × box without carrying every product row into the optimisation.
@@ -16,10 +16,10 @@ import itertools
 
 import numpy as np
 
-from ribbonopt.control.bank import ScenarioPlants, corner_label
-from ribbonopt.control.design_set import DesignSet
-from ribbonopt.control.evaluate import evaluate, evaluate_near
-from ribbonopt.control.structure import LAGRANGE_ORDER, ControllerParams
+from ribbonopt.control.plant.bank import ScenarioPlants, corner_label
+from ribbonopt.control.tuner.design_set import DesignSet
+from ribbonopt.control.loop.evaluate import evaluate, evaluate_near
+from ribbonopt.control.loop.structure import LAGRANGE_ORDER, ControllerParams
 from ribbonopt.errors import ProblemError
 from ribbonopt.problem.schema import Problem, TuningSpec
 
@@ -30,7 +30,7 @@ __all__ = ["uncertainty_corners", "with_realisable_delay", "corner_violations", 
 #: Each adversarial round adds at most this many (scenario, corner) rows, the worst first.
 MAX_CORNER_ROWS_PER_ROUND = 8
 #: Each round builds the empty deck and this many of the design scenarios with the least
-#: margin at every variant of the plant (control/plant_variants.py) not yet in the set.
+#: margin at every variant of the plant (control/plant/variants.py) not yet in the set.
 VARIANT_SCENARIOS_PER_ROUND = 3
 
 
@@ -111,7 +111,7 @@ def random_corners(spec: TuningSpec, count: int, seed: int) -> np.ndarray:
 
 class VariantPool:
     """Plants of scenarios at plant variants, each built once and kept across rounds:
-    ``build(scenarios, variants)`` gives a :class:`~ribbonopt.control.bank.ScenarioPlants`."""
+    ``build(scenarios, variants)`` gives a :class:`~ribbonopt.control.plant.bank.ScenarioPlants`."""
 
     def __init__(self, build):
         self._build, self._rows = build, {}
@@ -164,7 +164,7 @@ def product_check(plants, params: ControllerParams, variants, box, floors: np.nd
     """Every nominal design scenario at every plant variant and every corner of the loop
     box, by the continuation (exact on each rebuilt plant); the ``lapack_rows`` rows with
     the least margin, and every row that breaks a floor, again by LAPACK."""
-    from ribbonopt.control.certify import verify_design
+    from ribbonopt.control.checks.certify import verify_design
 
     nom = plants.nominal_rows
     built = pool.get([(plants.scenarios[i], w) for i in nom for w in variants])
@@ -192,8 +192,8 @@ def product_check(plants, params: ControllerParams, variants, box, floors: np.nd
 
 def corner_box_check(plants, params: ControllerParams, box, floors: np.ndarray) -> dict:
     """Every nominal design scenario at every corner of the box, by LAPACK
-    (:func:`~ribbonopt.control.certify.verify_design`): do all floors hold?"""
-    from ribbonopt.control.certify import verify_design
+    (:func:`~ribbonopt.control.checks.certify.verify_design`): do all floors hold?"""
+    from ribbonopt.control.checks.certify import verify_design
 
     nom = plants.nominal_rows
     rows = np.repeat(nom, len(box))

@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ribbonopt.control.plant import ContinuousPlant
-from ribbonopt.control.structure import ControllerParams, filter_tf
+from ribbonopt.control.plant.sampled import ContinuousPlant
+from ribbonopt.control.loop.structure import ControllerParams, filter_tf
 
 __all__ = ["dde_roots", "closed_loop_dde", "cheb"]
 

@@ -8,11 +8,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ribbonopt.actuator.pneumatics import LoopModel
-from ribbonopt.control.bank import ScenarioPlants
-from ribbonopt.control.certify import SectorCertificate, Verification
-from ribbonopt.control.directions import LoopDirections
-from ribbonopt.control.margins import Margins
-from ribbonopt.control.structure import ControllerParams
+from ribbonopt.control.plant.bank import ScenarioPlants
+from ribbonopt.control.checks.certify import SectorCertificate, Verification
+from ribbonopt.control.loop.directions import LoopDirections
+from ribbonopt.control.checks.margins import Margins
+from ribbonopt.control.loop.structure import ControllerParams
 from ribbonopt.problem.schema import PedestrianScenario
 
 __all__ = ["TuningResult"]
@@ -46,7 +46,7 @@ class TuningResult:
     #: the floors the optimiser designed to: ``floors`` plus FLOOR_BACKOFF (capped at the
     #: open-loop damping), so unseen scenarios do not cross the real ones
     design_floors: np.ndarray | None = None
-    #: what was maximised (control/objectives.py), its worst value over the design set,
+    #: what was maximised (control/tuner/objectives.py), its worst value over the design set,
     #: and the reference frequency it is measured against
     objective: str = "worst_zeta1"
     worst_case_objective: float | None = None
@@ -61,7 +61,7 @@ class TuningResult:
     uncertainty: dict = field(default_factory=dict)
     #: classical margins of the sampled loop (Bode, Nyquist) on the empty deck and the worst scenario
     loop_margins: dict = field(default_factory=dict, repr=False, compare=False)
-    #: the time-varying delay the loop bears (control/jitter.py), the least over the nominal rows
+    #: the time-varying delay the loop bears (control/checks/jitter.py), the least over the nominal rows
     jitter: dict = field(default_factory=dict)
 
     @property
