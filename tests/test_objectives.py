@@ -147,3 +147,59 @@ def test_on_bounds_puts_a_hair_outside_back_on_the_bound():
                   bounds)
     assert (p.lowpass_hz, p.gains_Ns_per_m[0], p.delay_s) == (1.0, 15000.0, 0.4)
     assert on_bounds(DESIGN, bounds) == DESIGN
+
+
+def _log_decrement(z, zeta, Ts, w_ref):
+    return 2 * np.pi * zeta / np.sqrt(1 - zeta ** 2)
+
+
+def _log_decrement_gradient(z, dzeta, dz, Ts, w_ref):
+    zeta = np.abs(np.log(np.abs(z))) / np.abs(np.log(z))  # ζ = −Re s / |s|, s = ln z / Ts
+    return 2 * np.pi * (1 - zeta ** 2)[..., None] ** -1.5 * dzeta
+
+
+def test_a_registered_objective_is_loaded_and_tuned_for_touching_the_files_its_recipe_names(
+        design_set, default_problem, tmp_path, monkeypatch):
+    """A dummy objective, the logarithmic decrement δ = 2πζ/√(1−ζ²) of mode 1: registered
+    in the objectives' registry alone, the loader still refuses it (the schema's Literal is
+    the second file of the recipe); with both, the tuner maximises it. δ rises with ζ, so
+    the max–min design for δ is the one for ζ₁ and its worst δ is δ(worst ζ₁)."""
+    import inspect
+
+    from ribbonopt.control.tuner import objectives
+    from ribbonopt.errors import ProblemError
+    from ribbonopt.problem.loader import load_problem
+    from ribbonopt.registry import RECIPES
+
+    monkeypatch.setattr(objectives, "OBJECTIVES", dict(objectives.OBJECTIVES))
+    objectives.register_objective(objectives.Objective("worst_log_decrement", "worst-case logarithmic decrement of "
+                                                       "mode 1", _log_decrement, _log_decrement_gradient))
+    with pytest.raises(ValueError, match="registered already"):
+        objectives.register_objective(objectives.OBJECTIVES["worst_zeta1"])
+    f = tmp_path / "delta.toml"
+    f.write_text(open(default_problem.source_file, encoding="utf-8").read()
+                 + '\n[tuning]\nobjective = "worst_log_decrement"\n', encoding="utf-8")
+    with pytest.raises(ProblemError, match="worst_log_decrement"):
+        load_problem(f)  # one file is not enough
+    names = typing.get_args(typing.get_type_hints(TuningSpec)["objective"])
+    monkeypatch.setitem(TuningSpec.__annotations__, "objective", typing.Literal[(*names, "worst_log_decrement")])
+    assert load_problem(f).tuning.objective == "worst_log_decrement"
+    touched = {inspect.getsourcefile(objectives.register_objective), inspect.getsourcefile(TuningSpec)}
+    root = inspect.getsourcefile(objectives).split("ribbonopt/control/")[0] + "ribbonopt/"
+    assert {t.removeprefix(root) for t in touched} == set(RECIPES["tuning objective"].files)
+
+    Pz, Pd = design_set("worst_zeta1"), design_set("worst_log_decrement")
+    bank = Pd.plants.bank.subset([0, 1, 2])
+    ev, dz, dzeta = pole_gradient(bank, DESIGN)
+    zeta = ev.zeta[:, 0]
+    np.testing.assert_allclose(Pd.objective.of(ev), 2 * np.pi * zeta / np.sqrt(1 - zeta ** 2), rtol=1e-12)
+    # its gradient, through the registry's entry, against central differences in the gain
+    g, h = DESIGN.gains_Ns_per_m[0], 1e-3
+    jp, jm = (Pd.objective.of(evaluate(bank, DESIGN.with_(gains_Ns_per_m=(g * (1 + s),)), steps=12, newton=8))
+              for s in (h, -h))
+    np.testing.assert_allclose(Pd.objective.gradient(ev, dzeta, dz)[:, 0], (jp - jm) / (2 * g * h), rtol=2e-4)
+    best_z, _, _ = solve_from_starts(Pz, [DESIGN])
+    best_d, _, _ = solve_from_starts(Pd, [DESIGN])
+    worst_z, worst_d = Pz.score(best_z)[0], Pd.score(best_d)[0]
+    # IPOPT's tolerance on the scaled problem is 1e-7 in ζ; δ ≈ 2πζ scales it by 2π
+    assert abs(worst_d - _log_decrement(None, worst_z, None, None)) < 2 * np.pi * 1e-6

@@ -18,11 +18,30 @@ from ribbonopt.identify.readers import FORMATS, RawRecord, RecordFormat, detect_
 
 
 def _stated_files(kind: str) -> int:
-    """The 'files' column of docs/architecture.md's registry table for ``kind``."""
+    """The 'files' column of docs/architecture.md's registry table for ``kind``, which is
+    the count of the registry's own recipe (the table is generated from it)."""
+    from ribbonopt.registry import RECIPES
+
     text = (ROOT / "docs" / "architecture.md").read_text()
-    m = re.search(rf"^\| {re.escape(kind)} \|[^|]*\|[^|]*\| (\d+) \|", text, re.M)
+    m = re.search(rf"^\| {re.escape(kind)} \|[^|]*\|[^|]*\|[^|]*\| (\d+) \|", text, re.M)
     assert m, f"docs/architecture.md has no registry row for {kind!r}"
+    assert int(m.group(1)) == len(RECIPES[kind].files)
     return int(m.group(1))
+
+
+def test_the_docs_registry_tables_are_generated_from_the_recipes():
+    """docs/architecture.md's and docs/where-to-change-what.md's tables are what the
+    registries' recipes say now (python tests/tools/registry_docs.py regenerates them), and
+    every registry has a recipe."""
+    import sys
+
+    sys.path.insert(0, str(ROOT / "tests" / "tools"))
+    import registry_docs
+
+    assert registry_docs.main(["--check"]) == 0, "stale: run python tests/tools/registry_docs.py"
+    kinds = {r.kind for r in registry_docs.recipes()}
+    assert {"record format", "design code", "tuning objective", "export target", "force-map family",
+            "pedestrian load kind", "identification method"} <= kinds
 
 
 @pytest.fixture

@@ -6,6 +6,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from ribbonopt.actuator.forcemap import PhysicsMap, SarosiMap
+from ribbonopt.registry import KindRecipe, recipe
 
 __all__ = ["ForceMapFamily", "FAMILIES", "family"]
 
@@ -27,3 +28,12 @@ FAMILIES = {
 
 def family(name: str) -> ForceMapFamily:
     return FAMILIES[name]
+
+
+recipe(KindRecipe(
+    "force-map family", "actuator/families.py: FAMILIES",
+    "ForceMapFamily: map class, coefficient keys, sign rule, fitted parameters",
+    ("actuator/forcemap.py", "actuator/families.py", "actuator/fitting.py"), ("docs/actuator.md",),
+    "the map (force and its derivatives), its registry entry, and its constrained least-squares form",
+    "the loader ([muscle] family, [muscle.coefficients]) and actuator fit --model; the C code and the "
+    "twin use the map through its CasADi form"))

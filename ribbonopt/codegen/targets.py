@@ -6,6 +6,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from ribbonopt.registry import KindRecipe, recipe
+
 __all__ = ["Target", "TARGETS", "target_named", "WARNING_FLAGS"]
 
 #: Every build of the controller: no silent double arithmetic on a single-precision FPU
@@ -67,3 +69,11 @@ def target_named(name: str) -> Target:
         return TARGETS[name]
     except KeyError:
         raise ProblemError(f"target {name!r} is not one of {', '.join(TARGETS)}", key="--target") from None
+
+
+recipe(KindRecipe(
+    "export target", "codegen/targets.py: TARGETS",
+    "Target: compiler, flags, precision, delay-line storage, memory map, QEMU board, budgets",
+    ("codegen/targets.py",), ("docs/codegen.md",),
+    "its Target entry",
+    "export --target's choices, the cross build, the QEMU replay and the budget report"))

@@ -16,7 +16,7 @@ from __future__ import annotations
 from ribbonopt.codes import bachmann_ammann, hivoss, setra, uk_na, young
 from ribbonopt.codes.base import CodeOption, CodeOptions, CrowdLoad, DesignCode, PersonLoad, refuse_kind
 from ribbonopt.errors import ProblemError
-from ribbonopt.registry import register
+from ribbonopt.registry import KindRecipe, recipe, register
 
 __all__ = ["DESIGN_CODES", "DesignCode", "CodeOption", "CodeOptions", "PersonLoad", "CrowdLoad", "register_code",
            "design_code", "person_load", "crowd_load", "verdict", "option_keys", "case_label", "code_title"]
@@ -32,6 +32,17 @@ def register_code(code: DesignCode) -> DesignCode:
 
 for _module in (bachmann_ammann, hivoss, setra, uk_na, young):
     register_code(_module.CODE)
+
+recipe(KindRecipe(
+    "design code", "codes/__init__.py: DESIGN_CODES",
+    "DesignCode: title, load kinds, [simulation] options with their choices, person and crowd models, "
+    "verdict, goal classes, case names",
+    ("codes/<name>.py", "codes/__init__.py"), ("docs/simulate.md",),
+    "the code's figures, load models, verdict and CODE = DesignCode(...) in its module, and its name "
+    "in the registration line",
+    "the loader's design_code and option choices, simulate --design-code, the JSON Schema, the standard "
+    "load set, case names, goals and report titles",
+    optional="codes/base.py, when the code brings a new [simulation] option (a CodeOptions field)"))
 
 
 def design_code(name: str) -> DesignCode:

@@ -13,6 +13,7 @@ from ribbonopt.actuator.force_control import ForceControlSpec
 from ribbonopt.actuator.forcemap import PhysicsMap, SarosiMap
 from ribbonopt.actuator.pneumatics import MuscleSpec
 from ribbonopt.codes.base import CodeOptions
+from ribbonopt.registry import KindRecipe, recipe
 
 __all__ = [
     "BridgeSpec",
@@ -268,6 +269,13 @@ class StudySpec:
 
 #: How records are analysed: ``auto`` (a decay where the record holds one, SSI where it is ambient).
 IDENTIFICATION_METHODS = ("auto", "decay", "ssi", "fdd")
+recipe(KindRecipe(
+    "identification method", "problem/schema.py: IDENTIFICATION_METHODS",
+    "a method's name",
+    ("identify/<name>.py", "identify/survey.py", "problem/schema.py"), ("docs/identify.md",),
+    "the estimator in its own module, one branch of the survey choosing it, and its name here",
+    "the CLI's --method, the problem file's method and ro.identify(method=...)",
+    evidence="fdd (half-power FDD) touched exactly these three files, its test and the docs"))
 #: What kind of test the records are (``[identification] kind``, ``--kind``): ``auto`` tells
 #: it from each record's signal; the others are ribbonopt.identify.classify.KINDS.
 IDENTIFICATION_KINDS = ("auto", "hammer", "release", "forced", "ambient")

@@ -35,6 +35,7 @@ from ribbonopt.codes import CodeOptions, case_label, crowd_load, design_code, pe
 from ribbonopt.codes.bachmann_ammann import BACHMANN_DLF
 from ribbonopt.codes.hivoss import TRAFFIC_CLASSES
 from ribbonopt.codes.uk_na import effective_span_m
+from ribbonopt.registry import KindRecipe, recipe
 
 __all__ = ["LoadCase", "load_cases", "LOAD_KINDS", "MIN_DURATION_S", "STANDARD_LOADS", "DEFAULT_DURATION_S", "LoadHistory", "load_history", "standard_loads", "case_label",
            "PACING_RANGES_HZ", "DLF"]
@@ -42,6 +43,16 @@ __all__ = ["LoadCase", "load_cases", "LOAD_KINDS", "MIN_DURATION_S", "STANDARD_L
 LoadKind = Literal["free", "walk", "run", "jump", "crowd"]
 #: Every load kind (the CLI, the sweep and the validation read this).
 LOAD_KINDS: tuple[str, ...] = get_args(LoadKind)
+
+recipe(KindRecipe(
+    "pedestrian load kind", "simulate/loads.py: LOAD_KINDS",
+    "a name of LoadKind, with its pacing range, default duration and placement",
+    ("simulate/loads.py", "codes/<code>.py"), ("docs/simulate.md",),
+    "the kind in LoadKind with its pacing range, default duration and a branch of load_history; in each "
+    "design code that defines it, the kind in its DesignCode.kinds and its load in the person or crowd model",
+    "simulate --load, sweep --load, ro.simulate and the validation; a code that does not list the kind "
+    "refuses it, naming the codes that do",
+    optional="simulate/case.py, for a load that changes the initial state (like free)"))
 
 #: Bachmann & Ammann dynamic load factors (vertical) for harmonics 1–3.
 DLF = BACHMANN_DLF

@@ -25,8 +25,9 @@ from typing import Callable
 import numpy as np
 
 from ribbonopt.problem.schema import TuningSpec
+from ribbonopt.registry import KindRecipe, recipe, register
 
-__all__ = ["Objective", "BoundObjective", "OBJECTIVES", "objective_for"]
+__all__ = ["Objective", "BoundObjective", "OBJECTIVES", "objective_for", "register_objective"]
 
 
 def _zeta_value(z: np.ndarray, zeta: np.ndarray, Ts: float, w_ref: float) -> np.ndarray:
@@ -86,6 +87,22 @@ OBJECTIVES: dict[str, Objective] = {o.name: o for o in (
     Objective("worst_decay_rate", "worst-case decay rate of mode 1, as a damping ratio at the empty deck's ω₁",
               _decay_value, _decay_gradient),
 )}
+
+
+recipe(KindRecipe(
+    "tuning objective", "control/tuner/objectives.py: OBJECTIVES",
+    "Objective: its value from mode 1's pole and its gradient from dz/dθ",
+    ("control/tuner/objectives.py", "problem/schema.py"), ("docs/control.md",),
+    "its Objective entry, and its name in TuningSpec.objective's Literal (the problem layer sits below "
+    "the tuner, so the loader's choices come from the Literal)",
+    "the loader's [tuning] objective, the NLP, the start scan, the re-ranking and the adversary (all ask the "
+    "design set's bound objective)",
+    evidence="worst_decay_rate was added this way; tests/test_registries.py registers a dummy objective"))
+
+
+def register_objective(obj: Objective) -> Objective:
+    """Add an objective; the tuner takes it from here once its name is in the schema's Literal."""
+    return register(OBJECTIVES, obj.name, obj, "tuning objective")
 
 def objective_for(spec: TuningSpec, plants) -> BoundObjective:
     """The problem's objective, referred to the design set's first scenario (the empty deck)."""

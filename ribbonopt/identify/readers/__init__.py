@@ -23,7 +23,7 @@ from ribbonopt.identify.readers.lvm import is_lvm, read_lvm
 from ribbonopt.identify.readers.raw import RawRecord, printable, split_header
 from ribbonopt.identify.readers.tdms import is_tdms, read_tdms
 from ribbonopt.identify.readers.uff import is_uff, read_uff58
-from ribbonopt.registry import register
+from ribbonopt.registry import KindRecipe, recipe, register
 
 __all__ = ["RawRecord", "read_raw", "printable", "split_header", "detect_format", "RecordFormat", "Extra", "FORMATS",
            "register_format", "formats_summary"]
@@ -143,6 +143,16 @@ FORMATS: dict[str, RecordFormat] = {}
 def register_format(fmt: RecordFormat) -> RecordFormat:
     """Add a record format; reading, the refusals and the help texts take it from here."""
     return register(FORMATS, fmt.name, fmt, "record format")
+
+
+recipe(KindRecipe(
+    "record format", "identify/readers/__init__.py: FORMATS",
+    "RecordFormat: name, label, detect, read, extensions, optional pip extra, own units",
+    ("identify/readers/<name>.py", "identify/readers/__init__.py"), ("docs/identify.md",),
+    "the reader in its own module, and its RecordFormat entry (how it is recognised from the "
+    "content, never the name; how it is read; its usual extensions; the pip extra it needs)",
+    "detection, the --units refusal, the missing-extra refusal, identify --record's help and the "
+    "refusal of an unknown binary"))
 
 
 for _fmt in (RecordFormat("text", "CSV", _is_text, _read_text, (".csv", ".txt", ".tsv", ".dat"), own_units=False,
