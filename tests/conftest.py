@@ -68,6 +68,18 @@ HEAVY_FILES_FIRST = (
 )
 
 
+def pytest_xdist_auto_num_workers(config):
+    """``-n auto``: one worker more than the machine has cores. The kernel shares the CPU
+    between runnable processes, so beside one other CPU-bound job n workers get n/(n+1) of
+    the cores: 2/3 with two workers on two cores (the suite takes at least 1.5× its idle
+    time), 3/4 with three. Alone, the third worker fills the time another spends waiting
+    on a compiler or a CLI subprocess. Measured in docs/testing.md (tests/measure_suite.sh);
+    RIBBONOPT_TEST_WORKERS overrides it."""
+    if os.environ.get("RIBBONOPT_TEST_WORKERS"):
+        return int(os.environ["RIBBONOPT_TEST_WORKERS"])
+    return len(os.sched_getaffinity(0)) + 1
+
+
 def pytest_configure(config):
     # the file order of pytest_collection_modifyitems is the order files are handed out
     if getattr(config.option, "dist", "no") == "loadfile" and hasattr(config.option, "loadscopereorder"):

@@ -197,13 +197,43 @@ def test_a_shared_delay_is_one_delay(quick):
     assert (r.worst_per_mode[:3] > 5 * r.open_loop_worst[:3]).all()
 
 
-def test_the_study_refuses_several_target_modes_with_exit_2(tmp_path, capsys):
-    from ribbonopt.cli.main import main
+@pytest.mark.slow
+def test_the_study_runs_several_target_modes_end_to_end(tmp_path, capsys):
+    """``ribbonopt study`` on the three-mode problem, figures on: the joint tuning, the
+    simulation, the C package held against its twin and a report whose controller section
+    is the typed controller's channels and each target mode's worst case, as tuning.json has them."""
+    import json
 
-    rc = main(["study", str(ROOT / "problems" / "tub_setup_b_three_modes.toml"), "--results", str(tmp_path)])
-    assert rc == 2
-    err = capsys.readouterr().err
-    assert "target_modes" in err and "Traceback" not in err
+    from ribbonopt.cli.main import main
+    from ribbonopt.control.controller import read_tuned_controller
+    from ribbonopt.problem.loader import load_problem
+    from ribbonopt.report.verdict_section import VERDICT_HEADING
+
+    src = ROOT / "problems" / "tub_setup_b_three_modes.toml"
+    rc = main(["study", str(src), "--results", str(tmp_path)])
+    out, err = capsys.readouterr()
+    assert rc in (0, 1) and "Traceback" not in err  # 1: the verdict says not comfortable
+    summary = json.loads(next(tmp_path.glob("*/study/summary.json")).read_text())
+    design = Path(summary["design_folder"])
+    tc = read_tuned_controller(design / "tuning.json")[0]
+    doc = tc.document
+    assert doc["loop"]["kind"] == "multimode" and doc["loop"]["target_modes"] == [1, 2, 3]
+    tune = summary["summary"]["tune"]
+    targets = doc["loop"]["target_modes"]  # tuning.json's per-mode lists hold every mode
+    assert tune["worst_case_zeta_per_target_mode"] == [doc["worst_case"]["per_mode"][m - 1] for m in targets]
+    assert all(w > 5 * o for w, o in zip(tune["worst_case_zeta_per_target_mode"], tune["open_loop_zeta_per_target_mode"]))
+    host = json.loads((design / "host_check.json").read_text())
+    assert host["max_spool_difference"] <= 1e-12 and host["twin_steps"] == 20000
+    report = next(tmp_path.glob("*/report.html")).read_text()
+    assert "several target modes" in report and VERDICT_HEADING in report
+    ctrl = tc.choice(load_problem(summary["design_file"]))
+    for c in ctrl.channels:  # each channel's gain and delay, as the report prints them
+        assert (f"<td>{c.mode}</td><td>{c.params.gains_Ns_per_m[0]:.0f}</td><td>{c.params.signs[0]:+.0f}</td>"
+                f"<td>{1e3 * c.params.delay_s:.1f}</td>") in report, c
+    for m in targets:
+        assert f"<td>{m}</td><td>{100 * doc['worst_case']['open_loop_per_mode'][m - 1]:.2f} %</td>" \
+               f"<td>{100 * doc['worst_case']['per_mode'][m - 1]:.2f} %</td>" in report, m
+    assert (design / "damping_per_mode.png").is_file()
 
 
 def test_a_decay_rate_objective_with_several_target_modes_is_refused_not_ignored(tmp_path, capsys):

@@ -90,6 +90,9 @@ def _describe(stage: str, d: dict) -> str:
         if md:
             out += "; ζ " + ", ".join(f"mode {k}: {100 * v['zeta']:.3f} %" for k, v in md.items())
         return out
+    if stage == "tune" and "target_modes" in d:
+        return "; ".join(f"mode {m}: ζ {100 * o:.2f} % → worst {100 * w:.2f} %" for m, o, w in
+                         zip(d["target_modes"], d["open_loop_zeta_per_target_mode"], d["worst_case_zeta_per_target_mode"]))
     if stage == "tune":
         return (f"{d.get('variant')} g = {d.get('gain_Ns_per_m', 0):.0f} N s/m, τ = {1e3 * d.get('delay_s', 0):.0f} ms; "
                 f"ζ₁ {100 * d.get('open_loop_zeta1', 0):.2f} % → {100 * d.get('nominal_zeta1', 0):.2f} % "

@@ -11,10 +11,11 @@ from pathlib import Path
 from ribbonopt.actuator.artefact import read_force_loop_response
 from ribbonopt.codegen.manifest import read_manifest
 from ribbonopt.control.checks.margins import describe_instability_margins, describe_tolerance
-from ribbonopt.control.controller import read_tuned_controller
+from ribbonopt.control.controller import MULTIMODE_KIND, read_tuned_controller
 from ribbonopt.identify.artefact import read_identification_record
 from ribbonopt.model.artefact import read_model_record
 from ribbonopt.report.html import embedded_figure, esc, linked_figure, page, table
+from ribbonopt.report.multimode_section import multimode_controller_section
 from ribbonopt.simulate.artefact import read_simulation_summary
 
 __all__ = ["design_report"]
@@ -101,7 +102,9 @@ def design_report(problem, folder: Path, *, study_folder: Path | None = None, fi
             + _img(folder / "actuator" / "force_loop_frf.png", "force-loop frequency response"))))
     tc = read_tuned_controller(folder / "tuning.json")[0] if (folder / "tuning.json").is_file() else None
     tun = _doc(tc)  # the figures the tuning reports; the controller itself is tc's, typed
-    if tun:
+    if tun and (tun.get("loop") or {}).get("kind") == MULTIMODE_KIND:
+        secs.append(multimode_controller_section(tc.choice(problem), tun, _img, folder))
+    elif tun:
         p = tc.params
         cert = tun.get("certificate") or {}
         ho = tun.get("heldout") or {}

@@ -63,7 +63,7 @@ def spectrum_figure(res):
         ax.semilogy(f[keep], np.maximum(A[keep], 1e-6), color=_COLORS.get(r.label), lw=0.8, label=r.label)
     ax.set_xlabel("frequency (Hz)")
     ax.set_ylabel("amplitude (m/s²)")
-    ax.legend(fontsize=8)
+    ax.legend(loc="upper right", fontsize=8)
     ax.grid(alpha=0.3, which="both")
     fig.tight_layout()
     return fig
@@ -83,7 +83,7 @@ def actuator_figure(res, problem):
         a3.plot(t, r.series.spool[:, m], lw=0.5, label=f"muscle {m}")
     a1.axhline(ms.control.min_force_N, color="k", lw=0.6, ls=":")
     a1.set_ylabel(f"force (N), {r.label}")
-    a1.legend(fontsize=7, ncol=2)
+    a1.legend(loc="upper right", fontsize=7, ncol=2)  # "best" searches every sample of every line
     a2.axhline(ms.muscle.max_pressure_bar, color="k", lw=0.6, ls=":")
     a2.set_ylabel("pressure (bar g)")
     a3.set_ylabel("spool command")

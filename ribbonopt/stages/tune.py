@@ -7,7 +7,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
-__all__ = ["write_tuning", "tuning_plan", "tuning_weights", "TUNING_FIGURES", "MARGINS_FIGURE", "LOOP_FIGURE"]
+__all__ = ["write_tuning", "tuning_plan", "tuning_weights", "tuning_outputs", "TUNING_FIGURES", "MARGINS_FIGURE", "LOOP_FIGURE"]
 
 TUNING_FIGURES = ("tuning_plane.png", "root_locus.png", "damping_per_mode.png")
 MARGINS_FIGURE = "margins.png"  # with the certificates only
@@ -107,7 +107,18 @@ class _Output:
 
     after_tuning: tuple[str, ...]
     write: Callable[..., dict]
+    #: the files it writes beside tuning.json (figures as their PNG name; those drawn only
+    #: with some results may be missing)
+    files: tuple[str, ...]
 
 
 #: per :data:`~ribbonopt.control.tuner.tuning.STRATEGIES` name
-_OUTPUTS = {"single": _Output(("continuous-time check",), _write_single), "joint": _Output((), _write_joint)}
+_OUTPUTS = {"single": _Output(("continuous-time check",), _write_single, (*TUNING_FIGURES, MARGINS_FIGURE, LOOP_FIGURE)),
+            "joint": _Output((), _write_joint, (MULTIMODE_DAMPING_FIGURE, PARETO_FIGURE, PARETO_TABLE))}
+
+
+def tuning_outputs(problem) -> tuple[str, ...]:
+    """The files :func:`write_tuning` may write beside tuning.json for ``problem``'s strategy."""
+    from ribbonopt.control.tuner.tuning import tuning_strategy
+
+    return _OUTPUTS[tuning_strategy(problem).name].files

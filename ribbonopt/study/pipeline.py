@@ -133,11 +133,6 @@ def run_study(problem_path: str, results_base: str = "results", *, decay_files=(
     say = progress or (lambda stage, status: None)
     fmt = figure_format(figures)
     problem = load_problem(problem_path)
-    if problem.tuning.multimode:
-        raise ProblemError(f"value {list(problem.tuning.target_modes)}: the study does not yet run several target "
-                           "modes (its report is the single loop's); run 'ribbonopt tune', 'ribbonopt export' and "
-                           "'ribbonopt simulate' on it (docs/multimode.md)", file=problem.source_file,
-                           key="tuning.target_modes")
     folder = Path(results_base) / problem.name
     check_owner(folder, problem.name, problem.source_file)
     try:
@@ -183,7 +178,7 @@ def run_study(problem_path: str, results_base: str = "results", *, decay_files=(
     from ribbonopt.stages.identify import write_identification
     from ribbonopt.stages.model import MODEL_FILES, write_model
     from ribbonopt.stages.simulate import write_simulations
-    from ribbonopt.stages.tune import TUNING_FIGURES, write_tuning
+    from ribbonopt.stages.tune import tuning_outputs, write_tuning
 
     stage("model", stage_key("model", _sections(raw, _READS["model"])), lambda: write_model(problem, folder, figures=figures),
           lambda: [f for f in map(_named, MODEL_FILES) if (folder / f).is_file()])
@@ -253,7 +248,7 @@ def run_study(problem_path: str, results_base: str = "results", *, decay_files=(
         say("tune", f"running: {inner} ({k} of {n})")
 
     stage("tune", stage_key("tune", problem_hash(design), keys["actuator"]), do_tune,
-          lambda: rel(["tuning.json", *TUNING_FIGURES, *(MODEL_FILES if design is not problem else ())]))
+          lambda: rel(["tuning.json", *tuning_outputs(design), *(MODEL_FILES if design is not problem else ())]))
     stage("simulate", stage_key("simulate", keys["tune"], _sections(draw, _READS["simulate"])), do_simulate,
           lambda: _outputs(dfolder, "simulation", folder))
     stage("export", stage_key("export", keys["tune"], _sections(draw, _READS["export"])),
@@ -338,6 +333,12 @@ def _summarise(stage: str, folder: Path) -> dict:
         if not (folder / "tuning.json").is_file():
             return {}
         t = read_tuned_controller(folder / "tuning.json")[0].document
+        if "worst_case" in t:  # several target modes: each target's worst case
+            w, modes = t["worst_case"], t["loop"]["target_modes"]  # per_mode: every mode, 1-based
+            return {"target_modes": modes, "worst_case_zeta_per_target_mode": [w["per_mode"][m - 1] for m in modes],
+                    "open_loop_zeta_per_target_mode": [w["open_loop_per_mode"][m - 1] for m in modes],
+                    "channels": [{k: c.get(k) for k in ("mode", "gain_Ns_per_m", "delay_s", "variant")}
+                                 for c in t["controller"]["channels"]]}
         return {k: t.get(k) for k in ("gain_Ns_per_m", "delay_s", "variant", "open_loop_zeta1", "nominal_zeta1",
                                        "worst_case_zeta1", "certified_sector")}
     if stage == "simulate":
