@@ -32,10 +32,16 @@ import numpy as np
 
 from ribbonopt.actuator.pneumatics import LoopModel
 from ribbonopt.control.controller_schema import REQUIRED_KEYS, TUNING_SCHEMA
+from ribbonopt.control.multimode.structure import Channel as ModeChannel
+from ribbonopt.control.multimode.structure import MultiModeController
 from ribbonopt.control.plant.variants import NOMINAL, PlantVariant, variant_from_record
 from ribbonopt.control.loop.structure import ControllerParams
 from ribbonopt.errors import ProblemError
+from ribbonopt.io.atomic import json_safe
 from ribbonopt.io.names import printable
+from ribbonopt.io.read import parse_user_json, read_user_bytes
+from ribbonopt.io.results_owner import owner_of
+from ribbonopt.problem.hashing import problem_hash
 from ribbonopt.problem.schema import PedestrianScenario
 
 __all__ = ["Channel", "Controller", "DesignRow", "DesignRecord", "TunedController", "TUNING_SCHEMA", "TUNING_FILE",
@@ -180,9 +186,6 @@ def _numbers(d, key, source, where) -> tuple[float, ...]:
 def _parse_channels(js: dict, source: str):
     """The channels of a multimode tuning file; ProblemError naming the field for anything
     missing, mistyped or out of range."""
-    from ribbonopt.control.multimode.structure import Channel as ModeChannel
-    from ribbonopt.control.multimode.structure import MultiModeController
-
     c = js.get("controller")
     if not isinstance(c, dict):
         raise ProblemError("a multimode tuning needs a 'controller' table; re-run 'ribbonopt tune'", file=source,
@@ -370,12 +373,8 @@ class TunedController:
 
     def check_problem(self, problem) -> None:
         """ProblemError unless this controller was tuned for ``problem`` (its content hash)."""
-        from ribbonopt.problem.hashing import problem_hash
-
         want = problem_hash(problem)
         if self.problem_sha256 != want:
-            from ribbonopt.io.results_owner import owner_of
-
             owner = owner_of(Path(self.source).parent)
             if owner is not None and Path(owner).is_file() and Path(owner).resolve() != Path(problem.source_file).resolve():
                 # the tuning belongs to another problem file: re-tuning this one would not repair it
@@ -511,8 +510,6 @@ class TunedController:
 
 def read_tuned_controller(path: str | Path) -> tuple[TunedController, str]:
     """(controller, SHA-256 of the file's bytes) of a tuning file."""
-    from ribbonopt.io.read import parse_user_json, read_user_bytes
-
     raw = read_user_bytes(path, "tuning file")
     return TunedController.from_json(parse_user_json(raw, path, "tuning file"), str(path)), \
         hashlib.sha256(raw).hexdigest()
@@ -520,9 +517,6 @@ def read_tuned_controller(path: str | Path) -> tuple[TunedController, str]:
 
 def tuning_document(problem, result, continuous_check: dict | None = None) -> dict:
     """The tune stage's file: the controller with the problem's hash and the design record."""
-    from ribbonopt.io.atomic import json_safe
-    from ribbonopt.problem.hashing import problem_hash
-
     acts, sens = problem.actuators, problem.sensors
     modal = problem.tuning.loop == "modal"
     js = {"problem": problem.name, "problem_sha256": problem_hash(problem),

@@ -16,15 +16,20 @@
 from __future__ import annotations
 
 import logging
+import warnings
 from dataclasses import dataclass
 
 import cvxpy as cp
 import numpy as np
 import scipy.linalg as sla
+import scipy.sparse as sps
+from scipy.optimize import minimize_scalar
 
 from ribbonopt.control.loop.closed_loop import closed_loop
+from ribbonopt.control.loop.evaluate import PlantBank, evaluate
+from ribbonopt.control.loop.transfer import residue_plant
 from ribbonopt.control.plant.sampled import SampledPlant
-from ribbonopt.control.loop.structure import ControllerParams, controller_ss
+from ribbonopt.control.loop.structure import ControllerParams, controller_ss, filter_discrete, lagrange_taps
 
 __all__ = ["Verification", "channel_controller_response", "frequency_grid", "verify_design", "SectorCertificate", "circle_certificate", "loop_realisation",
            "loop_frequency_response", "at_corner"]
@@ -56,9 +61,6 @@ def verify_design(plants: list[SampledPlant], params: ControllerParams, sensor_o
     With ``corners`` ((extra delay samples, gain factor) per plant) the continuation runs on
     the shifted plant (:meth:`PlantBank.at_corners`) and LAPACK on the nominal plant closed
     by the shifted controller (:func:`at_corner`): two independent routes to one loop."""
-    from ribbonopt.control.loop.evaluate import PlantBank, evaluate
-    from ribbonopt.control.loop.transfer import residue_plant
-
     bank = PlantBank.stack([residue_plant(sp, 0, sensor_of_actuator[0]) for sp in plants])
     if corners is not None:
         c = np.asarray(corners, float).reshape(-1, 2)
@@ -109,8 +111,6 @@ def loop_realisation(sp: SampledPlant, params: ControllerParams, sensor: int = 0
 def loop_frequency_response(sp: SampledPlant, params: ControllerParams, w_rad_per_sample: np.ndarray, sensor: int = 0):
     """G(e^{iω}) from transfer functions: the controller (filter, exact Lagrange line,
     gain) times the plant's residue form. Cheap and free of the delay line's Jordan block."""
-    from ribbonopt.control.loop.transfer import residue_plant
-
     z = np.exp(1j * np.asarray(w_rad_per_sample))
     return channel_controller_response(params, z) * residue_plant(sp, 0, sensor).value(z)
 
@@ -118,8 +118,6 @@ def loop_frequency_response(sp: SampledPlant, params: ControllerParams, w_rad_pe
 def channel_controller_response(params: ControllerParams, z: np.ndarray) -> np.ndarray:
     """−σ g H(z) D(z): the channel's filter, exact Lagrange delay line and signed gain at z, so
     that the positive-feedback loop is this times the plant's channel response."""
-    from ribbonopt.control.loop.structure import filter_discrete, lagrange_taps
-
     bz, az = filter_discrete(params)
     zi = 1 / z
     H = np.polyval(bz[::-1], zi) / np.polyval(az[::-1], zi)
@@ -168,8 +166,6 @@ def frequency_grid(sp: SampledPlant, n: int = 6000) -> np.ndarray:
 
 def _tsypkin_sector(G: np.ndarray, w: np.ndarray) -> tuple[float, float]:
     """Best η ≥ 0 and the sector it proves: 1/k = max_ω Re[(1 + η(1 − e^{-iω})) G]."""
-    from scipy.optimize import minimize_scalar
-
     zi = np.exp(-1j * w)
     f = lambda eta: float(np.max(((1 + eta * (1 - zi)) * G).real))  # noqa: E731
     best_eta, best = 0.0, f(0.0)
@@ -211,8 +207,6 @@ class _KypLmi:
     parameter so a bisection re-solves without re-canonicalising."""
 
     def __init__(self, A, B, C, modal: bool = True):
-        import scipy.sparse as sps
-
         if modal:  # sparse and fast, but only as well conditioned as the eigenvectors
             A, B, C = _real_modal(A, B, C)
             A = sps.csr_matrix(A)
@@ -231,8 +225,6 @@ class _KypLmi:
         self.inv_k.value = inv_k
         self.solves += 1
         try:
-            import warnings
-
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
                 self.prob.solve(solver=cp.CLARABEL)

@@ -7,6 +7,7 @@ spectrally in the number of nodes; no Padé approximation is involved.
 from __future__ import annotations
 
 import numpy as np
+import scipy.signal as sig
 
 from ribbonopt.control.plant.sampled import ContinuousPlant
 from ribbonopt.control.loop.structure import ControllerParams, filter_tf
@@ -42,8 +43,6 @@ def dde_roots(A0: np.ndarray, A1: np.ndarray, tau: float, N: int = 30) -> np.nda
 def closed_loop_dde(cont: ContinuousPlant, params: ControllerParams, sensor: int = 0):
     """(A0, A1, τ_total) of the continuous loop: plant, continuous filter H(s), gain, and
     the controller's delay in series with the force loop's delay θ."""
-    import scipy.signal as sig
-
     num, den = filter_tf(params)
     Af, Bf, Cf, Df = sig.tf2ss(num, den)
     n, nf = cont.A.shape[0], Af.shape[0]

@@ -19,6 +19,7 @@ from dataclasses import dataclass, replace
 from typing import Literal
 
 import numpy as np
+import scipy.linalg as sla
 import scipy.signal as sig
 
 __all__ = ["ControllerParams", "filter_tf", "lagrange_taps", "controller_ss", "LAGRANGE_ORDER"]
@@ -108,7 +109,5 @@ def controller_ss(p: ControllerParams, n_taps: int | None = None):
             else:
                 C[0, nf + j - 1] += wj
         blocks.append((A, B, -s * g * C, -s * g * D))
-    import scipy.linalg as sla
-
     return (sla.block_diag(*[b[0] for b in blocks]), sla.block_diag(*[b[1] for b in blocks]),
             sla.block_diag(*[b[2] for b in blocks]), sla.block_diag(*[b[3] for b in blocks]))

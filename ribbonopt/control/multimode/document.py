@@ -12,14 +12,13 @@ from __future__ import annotations
 import math
 
 from ribbonopt.control.controller import MULTIMODE_KIND
+from ribbonopt.io.atomic import json_safe
+from ribbonopt.problem.hashing import problem_hash
 
 __all__ = ["multimode_document"]
 
 
 def multimode_document(problem, result, loop) -> dict:
-    from ribbonopt.io.atomic import json_safe
-    from ribbonopt.problem.hashing import problem_hash
-
     P, sc = result.design, result.score
     ev = sc.evaluation
     sp = problem.tuning

@@ -16,6 +16,7 @@ from ribbonopt import interrupt
 from ribbonopt.control.loop.evaluate import PlantBank, evaluate_batch
 from ribbonopt.control.multimode.structure import Channel
 from ribbonopt.control.loop.structure import ControllerParams
+from ribbonopt.control.tuner.nlp import force_amplitude_N
 
 __all__ = ["ChannelStart", "scan_channel"]
 
@@ -36,8 +37,6 @@ def scan_channel(bank: PlantBank, mode_index: int, floors: np.ndarray, f_share_N
                  reference_hz: float, design_acc: float) -> ChannelStart | None:
     """``bank`` the channel's single loop on the scan scenarios, ``omega`` (S,) its mode's ω
     there; ``floors`` per mode (−inf: free). None when no design of the scan is admissible."""
-    from ribbonopt.control.tuner.nlp import force_amplitude_N
-
     live = np.isfinite(floors)[None, :] & bank.coupled
     best, tried = None, 0
     period = 2 * np.pi / float(omega.min())

@@ -16,6 +16,7 @@ import itertools
 
 import numpy as np
 
+from ribbonopt.control.checks.certify import verify_design
 from ribbonopt.control.plant.bank import ScenarioPlants, corner_label
 from ribbonopt.control.tuner.design_set import DesignSet
 from ribbonopt.control.loop.evaluate import evaluate, evaluate_near
@@ -164,8 +165,6 @@ def product_check(plants, params: ControllerParams, variants, box, floors: np.nd
     """Every nominal design scenario at every plant variant and every corner of the loop
     box, by the continuation (exact on each rebuilt plant); the ``lapack_rows`` rows with
     the least margin, and every row that breaks a floor, again by LAPACK."""
-    from ribbonopt.control.checks.certify import verify_design
-
     nom = plants.nominal_rows
     built = pool.get([(plants.scenarios[i], w) for i in nom for w in variants])
     corners = [(0, 1.0)] + list(box)
@@ -193,8 +192,6 @@ def product_check(plants, params: ControllerParams, variants, box, floors: np.nd
 def corner_box_check(plants, params: ControllerParams, box, floors: np.ndarray) -> dict:
     """Every nominal design scenario at every corner of the box, by LAPACK
     (:func:`~ribbonopt.control.checks.certify.verify_design`): do all floors hold?"""
-    from ribbonopt.control.checks.certify import verify_design
-
     nom = plants.nominal_rows
     rows = np.repeat(nom, len(box))
     cs = np.tile(np.asarray(box, float), (len(nom), 1))
