@@ -73,9 +73,11 @@ class Channel:
 
     @property
     def signed_gain_Ns_per_m(self) -> float:
+        """σ g (N s/m): the gain with the channel's sign, as it enters K = Σ_j σ_j g_j b_j w_jᵀ."""
         return self.params.signs[0] * self.params.gains_Ns_per_m[0]
 
     def to_json(self) -> dict:
+        """The channel's numbers under the keys of an entry of a tuning file's ``controller.channels``."""
         p = self.params
         return {"mode": self.mode, "gain_Ns_per_m": p.gains_Ns_per_m[0], "delay_s": p.delay_s,
                 "lowpass_hz": p.lowpass_hz, "variant": p.variant, "sign": p.signs[0], "reference_hz": p.reference_hz,
@@ -113,6 +115,7 @@ class Controller:
 
     @property
     def sample_time_s(self) -> float:
+        """The sample time (s): the first channel's (a tuning file holds one, at ``sample_time_key``)."""
         return self.channels[0].params.sample_time_s
 
     @property
@@ -122,6 +125,7 @@ class Controller:
 
     @property
     def modes(self) -> tuple[int, ...]:
+        """The target mode of each channel (1-based), in channel order."""
         return tuple(c.mode for c in self.channels)
 
     def gain_matrix(self) -> np.ndarray:

@@ -141,6 +141,9 @@ def _balanced_truncation(A, B, C, order):
 
 @dataclass(frozen=True)
 class SectorCertificate:
+    """The absolute-stability certificate of one loop under the force saturation
+    (:func:`circle_certificate`): the sector [0, k] the KYP LMI proves, and how it was reached."""
+
     certified_sector: float  # k: the LMI proves absolute stability for the sector [0, k]; 0 if none
     certified: bool  # k ≥ 1, the sector of a saturation
     method: str
@@ -151,6 +154,7 @@ class SectorCertificate:
     message: str
 
     def to_json(self) -> dict:
+        """Every field as ``tuning.json``'s ``certificate`` table holds it (numpy floats as float)."""
         return {k: (float(v) if isinstance(v, (float, np.floating)) else v) for k, v in self.__dict__.items()}
 
 

@@ -35,6 +35,9 @@ __all__ = ["LoopMargins", "loop_margins"]
 
 @dataclass(frozen=True)
 class LoopMargins:
+    """Gain, phase and delay margins of one scenario's sampled loop at each of its crossovers
+    (Hz), with the loop G on the frequency grid (rad/sample) they were read from."""
+
     w_rad_per_sample: np.ndarray
     G: np.ndarray  # positive-feedback loop on the grid
     Ts: float
@@ -47,19 +50,25 @@ class LoopMargins:
 
     @property
     def min_delay_margin_s(self) -> float:
+        """The least extra loop delay (s) that puts a pole on the unit circle; inf without a gain crossover."""
         return float(self.delay_margin_s.min()) if self.delay_margin_s.size else float("inf")
 
     @property
     def min_less_delay_margin_s(self) -> float:
+        """The least cut of the loop delay (s) that puts a pole on the unit circle; inf without a
+        gain crossover."""
         return float(self.less_delay_margin_s.min()) if self.less_delay_margin_s.size else float("inf")
 
     @property
     def gain_margin_up(self) -> float:
+        """The least factor > 1 on the gain that puts a pole on the unit circle; inf if none does."""
         up = self.gain_margin[self.gain_margin > 1]
         return float(up.min()) if up.size else float("inf")
 
     @property
     def gain_margin_down(self) -> float:
+        """The factor < 1 nearest 1 that puts a pole on the unit circle (the gain must stay above
+        it); 0 when no cut of the gain does."""
         dn = self.gain_margin[self.gain_margin < 1]
         return float(dn.max()) if dn.size else 0.0
 
@@ -79,6 +88,8 @@ class LoopMargins:
         return float(self.phase_margin_deg[i]), float(self.gain_crossover_hz[i])
 
     def to_json(self) -> dict:
+        """The margins as an entry of ``tuning.json``'s ``loop_margins``: delays in ms, frequencies in
+        Hz, None where a margin is infinite or there is no crossover."""
         f = lambda v: None if not np.isfinite(v) else float(v)  # noqa: E731
         (gm, gm_hz), (pm, pm_hz) = self.nearest_gain_margin(), self.nearest_phase_margin()
         return {"gain_margin": f(gm), "gain_margin_hz": f(gm_hz), "phase_margin_deg": f(pm),
@@ -102,6 +113,9 @@ def _crossings(w, y):
 
 
 def loop_margins(sp: SampledPlant, params: ControllerParams, n: int = 20000) -> LoopMargins:
+    """The classical margins of the loop ``params`` closes on ``sp`` (its first input and output:
+    the reduced loop's), read off ``n`` points of
+    :func:`~ribbonopt.control.checks.certify.frequency_grid`, crossings interpolated between them."""
     w = frequency_grid(sp, n)
     G = loop_frequency_response(sp, params, w)
     Ts = sp.Ts

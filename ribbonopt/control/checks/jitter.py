@@ -37,6 +37,9 @@ __all__ = ["JitterMargin", "jitter_margin"]
 
 @dataclass(frozen=True)
 class JitterMargin:
+    """The small-gain jitter margin of one scenario's loop: the peak of |(e^{iω} − 1) G/(1 − G)|,
+    where it is reached (Hz), and the sample time (s) that turns samples into time."""
+
     peak: float  # max over ω of |(e^{iω} − 1) G / (1 − G)|
     peak_hz: float  # where it is reached
     Ts: float
@@ -53,6 +56,8 @@ class JitterMargin:
         return int(np.ceil(n) - 1) if np.isfinite(n) else 1000
 
     def to_json(self) -> dict:
+        """The margin in samples and ms with its peak: the core of ``tuning.json``'s ``jitter_margin``
+        (:func:`~ribbonopt.control.checks.final.jitter_record` adds the scenario)."""
         return {"method": "small gain on the first difference (discrete-time Kao–Lincoln)",
                 "margin_samples": self.samples, "margin_ms": 1e3 * self.samples * self.Ts,
                 "certified_whole_samples": self.certified_whole_samples, "peak": self.peak,

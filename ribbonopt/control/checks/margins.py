@@ -68,6 +68,8 @@ class Margins:
         return out
 
     def to_json(self) -> dict:
+        """The margins as ``tuning.json``'s ``margins`` table: delays in ms, gains as factors, the worst
+        per mode and every scenario's; None where the scan found no crossing."""
         ms = lambda a: [[None if not np.isfinite(v) else 1e3 * float(v) for v in row] for row in a]  # noqa: E731
         fac = lambda a: [[None if not np.isfinite(v) else float(v) for v in row] for row in a]  # noqa: E731
         tol = self.tolerated()

@@ -31,6 +31,9 @@ ROUND_MIN_STEP = 1 / 8
 
 @dataclass(frozen=True)
 class InteriorSearch:
+    """What the compass search inside the box of plants found (:func:`interior_search`): where it
+    started and ended, ζ₁ and the least floor margin there, and what it cost."""
+
     start: str  # the worst vertex row the search began from
     found: str  # the worst plant it reached
     worst_zeta1: float  # ζ₁ there
@@ -41,6 +44,7 @@ class InteriorSearch:
     row: tuple = field(default=(), repr=False, compare=False)  # (scenario, variant) of the plant found
 
     def to_json(self) -> dict:
+        """The search as one entry (``zeta1`` or ``margin``) of ``tuning.json``'s ``interior_search``."""
         return {"start": self.start, "found": self.found, "worst_zeta1": self.worst_zeta1,
                 "worst_margin_other_modes": self.worst_margin, "evaluations": self.evaluations, "polls": self.polls,
                 "starts": self.starts}

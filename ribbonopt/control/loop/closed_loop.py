@@ -31,11 +31,16 @@ def z_to_s(z, Ts):
 
 
 def damping_of(s):
+    """Damping ratio ζ = −Re s / |s| of continuous poles ``s`` (any shape); negative when unstable."""
     return -s.real / np.abs(s)
 
 
 @dataclass(frozen=True)
 class ClosedLoop:
+    """The exact sampled closed loop x_{k+1} = A x_k. The state is the plant's (``n_bridge``
+    bridge states, then the force loops: ``n_plant`` in all), the controller's, then the
+    stored past inputs, so the eigenvalues of A are every pole of the loop."""
+
     A: np.ndarray
     n_plant: int  # plant states (bridge first, then force loops)
     n_bridge: int
@@ -98,6 +103,10 @@ def close_loop(plant: SampledPlant, controller, S: np.ndarray) -> ClosedLoop:
 
 @dataclass(frozen=True)
 class ModeDamping:
+    """Every structural mode's closed-loop pole at the design gain, tracked by eigenvector
+    (:func:`track_modes`): continuous-equivalent pole, ζ, frequency (Hz); every pole of the
+    loop, its spectral radius, and per mode the weakest step-to-step MAC of the path."""
+
     s: np.ndarray  # continuous-equivalent pole of each structural mode (tracked)
     zeta: np.ndarray
     frequency_hz: np.ndarray

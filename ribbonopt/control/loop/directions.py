@@ -22,15 +22,26 @@ __all__ = ["LoopDirections", "single_loop", "modal_loop", "reduce_continuous", "
 
 @dataclass(frozen=True)
 class LoopDirections:
+    """How the one loop spreads over the pairs and sensors: the force distribution b (a weight
+    per pair) and the sensor weights w (one per sensor) that reduce the plant to one input and one output."""
+
     kind: str  # "single" | "modal"
     input_weights: tuple[float, ...]  # b, one per actuator pair
     output_weights: tuple[float, ...]  # w, one per sensor
 
     def to_json(self) -> dict:
+        """The directions as ``tuning.json``'s ``loop`` table."""
         return {"kind": self.kind, "input_weights": list(self.input_weights), "output_weights": list(self.output_weights)}
 
 
 def single_loop(n_actuators: int, n_sensors: int, actuator: int, sensor: int) -> LoopDirections:
+    """Pair ``actuator`` driven from sensor ``sensor`` (0-based): unit rows b and w.
+
+    Raises
+    ------
+    IndexError
+        If either index is out of range (numpy's rules: −1 is the last).
+    """
     b = np.zeros(n_actuators)
     w = np.zeros(n_sensors)
     b[actuator], w[sensor] = 1.0, 1.0
@@ -55,10 +66,13 @@ def modal_loop(model) -> LoopDirections:
 
 
 def reduce_continuous(cont: ContinuousPlant, d: LoopDirections) -> ContinuousPlant:
+    """The continuous plant seen through ``d``: input B b, output w C (exact: the reduction is linear)."""
     b, w = np.asarray(d.input_weights)[:, None], np.asarray(d.output_weights)[None, :]
     return replace(cont, B=cont.B @ b, C=w @ cont.C, D=w @ cont.D @ b)
 
 
 def reduce_sampled(sp: SampledPlant, d: LoopDirections) -> SampledPlant:
+    """The sampled plant seen through ``d``, its continuous plant reduced alike (exact: the
+    reduction is linear)."""
     b, w = np.asarray(d.input_weights)[:, None], np.asarray(d.output_weights)[None, :]
     return replace(sp, G0=sp.G0 @ b, G1=sp.G1 @ b, C=w @ sp.C, D=w @ sp.D @ b, cont=reduce_continuous(sp.cont, d))

@@ -69,9 +69,18 @@ class PlantBank:
 
     @property
     def delay_shift(self) -> np.ndarray:
+        """Per row, the whole samples of loop delay beyond the shared ``m`` (zeros when none is set)."""
         return np.zeros(len(self), int) if self.extra_delay is None else self.extra_delay
 
     def concat(self, other: "PlantBank") -> "PlantBank":
+        """This bank's rows, then ``other``'s; with different shared delays both are rebased to the
+        smaller first.
+
+        Raises
+        ------
+        ValueError
+            If the two are not the same loop (pole count or sample time differ).
+        """
         if other.poles.shape[1:] != self.poles.shape[1:] or other.Ts != self.Ts:
             raise ValueError("banks of different loops cannot be joined")
         if other.m != self.m:
@@ -120,6 +129,7 @@ class PlantBank:
         return frequency_gap(self.structural_z)
 
     def subset(self, idx) -> "PlantBank":
+        """The rows ``idx`` (indices, a mask or a slice) as a bank of their own."""
         return PlantBank(self.poles[idx], self.r0[idx], self.r1[idx], self.m, self.Ts, self.structural_z[idx],
                          self.coupled[idx], None if self.extra_delay is None else self.extra_delay[idx])
 
@@ -148,6 +158,9 @@ class PlantBank:
 
 @dataclass(frozen=True)
 class Evaluation:
+    """The closed-loop structural poles of one design in every scenario, arrays (S, n_modes):
+    z (sampled), ζ, natural frequency |s|/2π (Hz), and whether each root's continuation converged."""
+
     z: np.ndarray  # (n_scenarios, n_modes) closed-loop structural poles
     zeta: np.ndarray
     frequency_hz: np.ndarray

@@ -29,6 +29,10 @@ LAGRANGE_ORDER = 3
 
 @dataclass(frozen=True)
 class ControllerParams:
+    """The sampled controller's numbers (see the module docstring): per actuator a gain (N s/m)
+    and a sign, the delay τ (s), the filter's corners (Hz), its variant and the acceleration
+    variant's reference frequency (Hz), and the sample time (s)."""
+
     gains_Ns_per_m: tuple[float, ...]
     delay_s: float
     highpass_hz: float
@@ -39,6 +43,7 @@ class ControllerParams:
     sample_time_s: float = 1e-3
 
     def with_(self, **kw) -> "ControllerParams":
+        """A copy with the fields ``kw`` replaced (TypeError for a field it does not have)."""
         return replace(self, **kw)
 
 

@@ -21,6 +21,9 @@ __all__ = ["ResiduePlant", "residue_plant", "filter_at", "loop_at", "power"]
 
 @dataclass(frozen=True)
 class ResiduePlant:
+    """One actuator–sensor loop's sampled plant P(z) = z^{−m} Σ_k (r0_k + r1_k z⁻¹)/(z − λ_k) as
+    poles and residues, with the open-loop structural poles and which of them the loop sees."""
+
     poles: np.ndarray  # eigenvalues of A_d
     r0: np.ndarray  # residues of the G₀ part
     r1: np.ndarray  # residues of the G₁ part (times z⁻¹)
@@ -30,6 +33,7 @@ class ResiduePlant:
     coupled: np.ndarray  # bool per structural mode: the loop sees it (non-zero residue)
 
     def value(self, z):
+        """P(z) at ``z`` (complex, any shape; the result has its shape)."""
         z = np.asarray(z, complex)
         zz = z[..., None]
         terms = (self.r0 + self.r1 / zz) / (zz - self.poles)
@@ -41,6 +45,9 @@ COUPLING_THRESHOLD = 1e-6
 
 
 def residue_plant(plant: SampledPlant, actuator: int, sensor: int) -> ResiduePlant:
+    """The residue form of ``plant`` from pair ``actuator`` to sensor ``sensor`` (0-based), by an
+    eigendecomposition of A_d; a mode whose residue is below :data:`COUPLING_THRESHOLD` of the
+    strongest is not coupled (the comment in the body says why)."""
     lam, V = np.linalg.eig(plant.Ad)
     Vi = np.linalg.inv(V)
     c = plant.C[sensor] @ V

@@ -29,6 +29,9 @@ __all__ = ["ChannelBank", "channel_bank"]
 
 @dataclass(frozen=True)
 class ChannelBank:
+    """The plants of many scenarios reduced to the controller's c channels (M(z) of the module
+    docstring): state matrices, the poles λ of A_d and c × c residues, scenario on the first axis."""
+
     Ad: np.ndarray  # (S, n, n)
     Gb0: np.ndarray  # (S, n, c)
     Gb1: np.ndarray  # (S, n, c)
@@ -47,11 +50,20 @@ class ChannelBank:
         return self.Ad.shape[0]
 
     def subset(self, rows) -> "ChannelBank":
+        """The scenarios ``rows`` (indices) as a bank of their own."""
         r = np.asarray(rows, int)
         return ChannelBank(self.Ad[r], self.Gb0[r], self.Gb1[r], self.Cw[r], self.Q[r], self.m, self.j_d, self.Ts,
                            self.structural_z[r], self.lam[r], self.a[r], self.c0[r], self.struct_index[r])
 
     def concat(self, other: "ChannelBank") -> "ChannelBank":
+        """This bank's scenarios, then ``other``'s.
+
+        Raises
+        ------
+        ValueError
+            If the two are not the same loop (input or feedthrough delay, sample time or state
+            size differ).
+        """
         if (other.m, other.j_d, other.Ts) != (self.m, self.j_d, self.Ts) or other.Ad.shape[1:] != self.Ad.shape[1:]:
             raise ValueError("banks of different loops cannot be joined")
         cat = lambda k: np.concatenate([getattr(self, k), getattr(other, k)])  # noqa: E731

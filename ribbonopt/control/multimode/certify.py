@@ -72,6 +72,10 @@ def loop_frequency_response_multi(sp: SampledPlant, ctrl: MultiModeController, w
 
 @dataclass(frozen=True)
 class MultiSectorCertificate:
+    """The multivariable circle criterion's verdict (:func:`multi_circle_certificate`): the
+    sector [0, k] shown on the frequency grid for every pair's saturation, the diagonal
+    multiplier that shows it, and how it was found."""
+
     certified_sector: float  # k: the test holds for every pair's nonlinearity in [0, k]
     certified: bool  # k ≥ 1: the saturations
     method: str
@@ -83,6 +87,7 @@ class MultiSectorCertificate:
     message: str
 
     def to_json(self) -> dict:
+        """Every field as the multimode tuning file's ``certificate`` table holds it (tuples as lists)."""
         return {k: (list(v) if isinstance(v, tuple) else v) for k, v in self.__dict__.items()}
 
 

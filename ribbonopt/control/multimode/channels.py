@@ -18,6 +18,9 @@ __all__ = ["ModalChannels", "modal_channels"]
 
 @dataclass(frozen=True)
 class ModalChannels:
+    """Per target mode (1-based), its modal-filter row over the sensors and its force distribution
+    over the pairs (:func:`modal_channels`)."""
+
     modes: tuple[int, ...]  # 1-based
     modal_filter: tuple[tuple[float, ...], ...]  # per mode, over the sensors
     force_distribution: tuple[tuple[float, ...], ...]  # per mode, over the pairs

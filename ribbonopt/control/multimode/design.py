@@ -35,6 +35,9 @@ def channel_amplitude(ctrl: MultiModeController, j: int, w: np.ndarray):
 
 @dataclass(frozen=True)
 class Score:
+    """How one multimode design stands: the worst weighted target damping, the least floor margin,
+    the largest force ratio, and the evaluation they come from."""
+
     objective: float  # worst weighted target damping (fraction); −inf when a pole was lost
     floor_margin: float  # least margin of a constrained mode to its floor
     force_ratio: float  # largest pair demand over its range
@@ -42,11 +45,15 @@ class Score:
 
     @property
     def feasible(self) -> bool:
+        """Every floor and force range kept (to 1e-7) and no pole lost."""
         return bool(self.floor_margin >= -1e-7 and self.force_ratio <= 1 + 1e-7 and np.isfinite(self.objective))
 
 
 @dataclass
 class MultiDesignSet:
+    """The joint solve's design set: the channel bank, targets and weights, floors, open-loop ω
+    and force ranges, with a small cache of evaluations per controller."""
+
     bank: ChannelBank
     targets: tuple[int, ...]  # 0-based mode indices, one per channel, in channel order
     weights: np.ndarray  # per target
@@ -97,6 +104,8 @@ class MultiDesignSet:
         return F @ np.abs(self.B).T / self.f_avail_N[None, :]
 
     def score(self, ctrl: MultiModeController, z_near=None) -> Score:
+        """The :class:`Score` of ``ctrl``, its poles warm-started from ``z_near`` if given; objective
+        and floor margin −inf when a continuation did not converge."""
         ev = self.evaluation(ctrl, z_near)
         fr = float(self.force_ratios(ctrl).max())
         if not ev.converged.all():
@@ -104,4 +113,6 @@ class MultiDesignSet:
         return Score(float(self.objective_rows(ev).min()), float(self.floor_rows(ev).min()), fr, ev)
 
     def gradient(self, ctrl: MultiModeController, ev: Evaluation):
+        """(dz/dθ, dζ/dθ) of ``ctrl`` at its evaluation ``ev``, each (S, n_modes, 3 c)
+        (:func:`~ribbonopt.control.multimode.evaluate.multi_gradient`)."""
         return multi_gradient(self.bank, ctrl, ev)

@@ -19,6 +19,9 @@ __all__ = ["multimode_document"]
 
 
 def multimode_document(problem, result, loop) -> dict:
+    """The multimode tuning file's content: the controller, the design record export re-verifies
+    (the design scenarios as built, ζ per scenario and mode, the force-loop model ``loop``)
+    and the reports; non-finite numbers as None."""
     P, sc = result.design, result.score
     ev = sc.evaluation
     sp = problem.tuning

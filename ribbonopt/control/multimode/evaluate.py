@@ -132,6 +132,8 @@ def _leaving_open_loop(bank: ChannelBank, ctrl: MultiModeController, rows) -> np
 
 
 def to_evaluation(z: np.ndarray, Ts: float, converged: np.ndarray) -> Evaluation:
+    """An :class:`~ribbonopt.control.loop.evaluate.Evaluation` of sampled poles ``z``: ζ and natural
+    frequency (Hz) from s = ln(z)/Ts."""
     s = np.log(z) / Ts
     return Evaluation(z, -s.real / np.abs(s), np.abs(s) / (2 * np.pi), converged)
 

@@ -18,6 +18,9 @@ __all__ = ["FullCheck", "full_check"]
 
 @dataclass(frozen=True)
 class FullCheck:
+    """The full-eigenvalue check's verdict: the largest spectral radius over the scenarios, and
+    how far the continuation's structural poles (and their ζ) lie from LAPACK's eigenvalues."""
+
     scenarios: int
     spectral_radius: float  # the largest over the scenarios; < 1 is stable
     largest_pole_distance: float  # |z_continuation − z_eig|, the largest
@@ -26,15 +29,19 @@ class FullCheck:
 
     @property
     def stable(self) -> bool:
+        """Every scenario's closed loop has its eigenvalues inside the unit circle."""
         return self.spectral_radius < 1.0
 
     def to_json(self) -> dict:
+        """The check as the multimode tuning file's ``full_eigenvalue_check`` table."""
         return {"scenarios": self.scenarios, "spectral_radius": self.spectral_radius, "stable": self.stable,
                 "largest_pole_distance": self.largest_pole_distance, "zeta_difference": self.zeta_difference,
                 "controller_states": self.controller_states}
 
 
 def full_check(sampled, ctrl: MultiModeController, ev: Evaluation) -> FullCheck:
+    """Each plant of ``sampled`` closed by ``ctrl`` as it runs (every sensor in), all its eigenvalues
+    by LAPACK, matched one-to-one (Hungarian) to the continuation's poles in ``ev``."""
     ss = ctrl.state_space()
     n_sens = ss[1].shape[1]
     rho, dist, dzeta = 0.0, 0.0, 0.0

@@ -33,6 +33,9 @@ PCT = 100.0
 
 @dataclass(frozen=True)
 class JointSolution:
+    """What :func:`solve_joint` returns: the controller, the worst weighted target damping it
+    reached (a fraction), SLSQP's success flag, iterations, evaluations and message."""
+
     controller: MultiModeController
     objective: float
     success: bool

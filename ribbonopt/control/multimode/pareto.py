@@ -29,6 +29,9 @@ EPSILON_TOLERANCE = 5e-5
 
 @dataclass(frozen=True)
 class ParetoPoint:
+    """One solved design of the front: its ε on worst ζ₂ (None at an end), the worst ζ₁ and ζ₂ it
+    reaches, whether it keeps its constraints and its ε (to EPSILON_TOLERANCE), and its controller."""
+
     epsilon_zeta2: float | None  # the ε-constraint on worst ζ₂ (None: an end)
     zeta1: float  # worst-case ζ₁ of the design
     zeta2: float
@@ -36,16 +39,20 @@ class ParetoPoint:
     controller: MultiModeController
 
     def to_json(self) -> dict:
+        """The point as an entry of the multimode tuning file's ``pareto.points``."""
         return {"epsilon_zeta2": self.epsilon_zeta2, "worst_zeta1": self.zeta1, "worst_zeta2": self.zeta2,
                 "feasible": self.feasible, "controller": self.controller.to_json()}
 
 
 @dataclass(frozen=True)
 class ParetoFront:
+    """The ζ₁–ζ₂ front by increasing ζ₂, with the tuned design's (ζ₁, ζ₂) to compare."""
+
     points: tuple[ParetoPoint, ...]  # by increasing ζ₂
     design: tuple[float, float]  # (ζ₁, ζ₂) of the tuned design
 
     def to_json(self) -> dict:
+        """The front as the multimode tuning file's ``pareto`` table."""
         return {"points": [p.to_json() for p in self.points], "design": {"worst_zeta1": self.design[0],
                                                                           "worst_zeta2": self.design[1]}}
 

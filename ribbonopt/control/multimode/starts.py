@@ -27,6 +27,9 @@ SCAN_GAINS = 6
 
 @dataclass(frozen=True)
 class ChannelStart:
+    """One channel's scan (:func:`scan_channel`): the best admissible channel, its mode's worst ζ on
+    the scan's scenarios with this channel alone, and how many designs were tried."""
+
     channel: Channel
     zeta: float  # worst ζ of its mode on the scan's scenarios, this channel alone
     designs: int  # how many the scan tried

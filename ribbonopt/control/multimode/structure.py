@@ -29,6 +29,9 @@ PARAMS_PER_CHANNEL = 3
 
 @dataclass(frozen=True)
 class Channel:
+    """One channel's tuned numbers: its target mode (1-based), gain (N s/m), delay (s), low-pass
+    corner (Hz), filter variant, sign, and the acceleration variant's reference frequency (Hz)."""
+
     mode: int  # the target mode, 1-based
     gain_Ns_per_m: float
     delay_s: float
@@ -40,6 +43,9 @@ class Channel:
 
 @dataclass(frozen=True)
 class MultiModeController:
+    """K(z) = −B diag(σ_j g_j H_j z^{−d_j}) W: the channels, the modal filter W, the force
+    distribution Bᵀ, and the high-pass corner (Hz) and sample time (s) they share."""
+
     channels: tuple[Channel, ...]
     modal_filter: tuple[tuple[float, ...], ...]  # W: per channel, a weight per sensor
     force_distribution: tuple[tuple[float, ...], ...]  # Bᵀ: per channel, a weight per pair
@@ -48,6 +54,7 @@ class MultiModeController:
 
     @property
     def W(self) -> np.ndarray:
+        """The modal filter W, channels × sensors."""
         return np.array(self.modal_filter, float)
 
     @property
@@ -57,6 +64,7 @@ class MultiModeController:
 
     @property
     def modes(self) -> tuple[int, ...]:
+        """The target mode of each channel (1-based), in channel order."""
         return tuple(c.mode for c in self.channels)
 
     def channel_params(self, j: int) -> ControllerParams:
@@ -70,6 +78,8 @@ class MultiModeController:
         return np.array([v for c in self.channels for v in (c.gain_Ns_per_m, c.delay_s, c.lowpass_hz)], float)
 
     def with_vector(self, x) -> "MultiModeController":
+        """A copy with the tuned parameters ``x`` = (g_1, τ_1, f_1, g_2, …) as :meth:`vector` gives
+        them (ValueError unless there are three per channel)."""
         x = np.asarray(x, float).reshape(len(self.channels), PARAMS_PER_CHANNEL)
         return replace(self, channels=tuple(replace(c, gain_Ns_per_m=float(g), delay_s=float(d), lowpass_hz=float(f))
                                             for c, (g, d, f) in zip(self.channels, x)))
@@ -94,6 +104,7 @@ class MultiModeController:
         return A, Bc, Cc, Dc
 
     def to_json(self) -> dict:
+        """The controller as the multimode tuning file's ``controller`` table."""
         return {"highpass_hz": self.highpass_hz, "sample_time_s": self.sample_time_s,
                 "channels": [{"mode": c.mode, "gain_Ns_per_m": c.gain_Ns_per_m, "delay_s": c.delay_s,
                               "lowpass_hz": c.lowpass_hz, "variant": c.variant, "sign": c.sign,

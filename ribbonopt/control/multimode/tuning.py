@@ -53,6 +53,11 @@ ADD_PER_ROUND = 8
 
 @dataclass(frozen=True)
 class MultiModeResult:
+    """What the multimode tuner returns: the controller, its design set and score, each mode's
+    worst case, the checks (held-out, full eigenvalues, circle criterion, continuous time,
+    Pareto front) and the solve's record, written by
+    :func:`~ribbonopt.control.multimode.document.multimode_document`."""
+
     controller: MultiModeController
     design: MultiDesignSet
     score: Score

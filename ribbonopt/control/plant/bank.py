@@ -20,6 +20,10 @@ __all__ = ["ScenarioPlants", "build_plants", "extend_plants", "at_corners", "cor
 
 @dataclass(frozen=True)
 class ScenarioPlants:
+    """The plants of a set of scenarios for one loop: the scenarios, their sampled plants, the
+    stacked residue bank, the open-loop damping and frequency (Hz), and per row its
+    uncertainty corner and plant variant."""
+
     scenarios: tuple[PedestrianScenario, ...]
     sampled: tuple[SampledPlant, ...]
     bank: PlantBank
@@ -34,6 +38,7 @@ class ScenarioPlants:
 
     @property
     def variant_of(self) -> tuple[PlantVariant, ...]:
+        """Per row, the plant variant it was built for (NOMINAL where none is recorded)."""
         return self.variants if self.variants is not None else (NOMINAL,) * len(self.scenarios)
 
     @property
@@ -56,6 +61,7 @@ class ScenarioPlants:
         return np.array([i for i in self.base_rows if v[i].nominal], int)
 
     def subset(self, rows) -> "ScenarioPlants":
+        """The rows ``rows`` (indices) as a set of their own, corners and variants kept."""
         rows = np.asarray(rows, int)
         return ScenarioPlants(tuple(self.scenarios[i] for i in rows), tuple(self.sampled[i] for i in rows),
                               self.bank.subset(rows), self.open_loop_zeta[rows], self.open_loop_hz[rows],
@@ -75,6 +81,13 @@ class ScenarioPlants:
                               parts[0].mode_types, corners, variants)
 
     def join(self, other: "ScenarioPlants") -> "ScenarioPlants":
+        """These rows, then ``other``'s, as one set.
+
+        Raises
+        ------
+        ValueError
+            If the two are not the same loop (:meth:`PlantBank.concat`).
+        """
         corners = None if self.corners is None and other.corners is None else \
             np.vstack([self.corner_of, other.corner_of])
         variants = None if self.variants is None and other.variants is None else self.variant_of + other.variant_of
@@ -84,6 +97,7 @@ class ScenarioPlants:
 
 
 def corner_label(shift_samples: int, gain: float, Ts: float) -> str:
+    """A corner of the loop box for a reader, e.g. '+2 ms, gain ×0.8'; '' for the nominal (0, 1)."""
     parts = []
     if shift_samples:
         parts.append(f"{1e3 * shift_samples * Ts:+g} ms")

@@ -41,6 +41,9 @@ def _loop_ss(m: LoopModel):
 
 
 def continuous_plant(res: ModelResult, loop: LoopModel | None) -> ContinuousPlant:
+    """The bridge of ``res`` with the force loop ``loop`` in front of every pair (states: bridge,
+    then force loops) and the loop's delay as input delay; ``loop`` None: the bridge alone, no
+    delay. The structural poles are the bridge's, sorted by frequency."""
     ss = res.state_space
     Ab, Bb, Cb, Db = ss.A, ss.B, ss.C, ss.D
     nb, na = Ab.shape[0], Bb.shape[1]

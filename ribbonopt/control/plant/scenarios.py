@@ -23,6 +23,9 @@ __all__ = ["ScenarioSpace", "scenario_space", "design_scenarios", "random_scenar
 
 @dataclass(frozen=True)
 class ScenarioSpace:
+    """The declared pedestrian space on a deck of ``deck_length_m``: up to ``max_count`` people
+    of mass in ``mass_range_kg`` (kg), neighbours at least ``min_spacing_m`` apart."""
+
     deck_length_m: float
     max_count: int = 15
     mass_range_kg: tuple[float, float] = (70.0, 80.0)
@@ -34,6 +37,8 @@ class ScenarioSpace:
         return min(max(n - 1, 0) * self.min_spacing_m, self.deck_length_m)
 
     def clip(self, centre: float, width: float, n: int = 1) -> tuple[float, float]:
+        """(centre_m, width_m) of a stretch moved and resized to fit: at least as wide as a group of
+        ``n`` needs, at most the deck, and wholly on it."""
         L = self.deck_length_m
         width = float(np.clip(width, self.min_width_m(n), L))
         centre = float(np.clip(centre, width / 2, L - width / 2))
@@ -56,6 +61,8 @@ def scenario_space(problem) -> ScenarioSpace:
 
 def group_scenario(space: ScenarioSpace, n: int, mass_kg: float, centre_m: float, width_m: float,
                    name: str | None = None) -> PedestrianScenario:
+    """``n`` pedestrians of ``mass_kg`` spread evenly over a stretch of the deck (clipped by
+    :meth:`ScenarioSpace.clip`); n = 0 is the empty deck. Named by its numbers unless ``name``."""
     c, w = space.clip(centre_m, width_m, n)
     if n == 0:
         return PedestrianScenario(name or "empty")
@@ -67,6 +74,9 @@ def group_scenario(space: ScenarioSpace, n: int, mass_kg: float, centre_m: float
 
 def design_scenarios(space: ScenarioSpace, extra: tuple[PedestrianScenario, ...] = (), seed: int = 1,
                      n_random: int = 20) -> list[PedestrianScenario]:
+    """The seeded design set: the empty deck; at up to four head-counts and both extreme masses,
+    a group packed at midspan, one spread over the deck and one on each quarter; ``extra``;
+    ``n_random`` random scenarios (``seed``); duplicates dropped."""
     L, nmax = space.deck_length_m, space.max_count_admissible
     lo, hi = space.mass_range_kg
     out = [PedestrianScenario("empty")]

@@ -128,6 +128,7 @@ class VariantPool:
 
     @property
     def built(self) -> int:
+        """How many (scenario, variant) plants the pool has built so far."""
         return len(self._rows)
 
 

@@ -40,6 +40,7 @@ class PlantVariant:
 
     @property
     def nominal(self) -> bool:
+        """Whether this is the modelled plant (every field as modelled)."""
         return self == NOMINAL
 
     def parameters(self, bridge) -> np.ndarray:
@@ -53,11 +54,15 @@ class PlantVariant:
         return p
 
     def loop(self, loop: LoopModel) -> LoopModel:
+        """The force loop ``loop`` at this variant: a, b times the time scale, c times its square,
+        and the timing offset added to its delay (not below 0 s)."""
         lam = self.force_loop_time_scale
         return LoopModel(loop.a_s * lam, loop.b_s * lam, loop.c_s2 * lam * lam,
                          max(0.0, loop.delay_s + self.loop_delay_offset_s))
 
     def label(self) -> str:
+        """What differs from the model, for a reader (e.g. 'prestress 95 kN, mass ×1.05'); '' for
+        the nominal plant."""
         parts = []
         if self.prestress_N is not None:
             parts.append(f"prestress {self.prestress_N / 1e3:.4g} kN")

@@ -67,6 +67,9 @@ def structured_extremes(space: ScenarioSpace, positions: int = EXTREME_POSITIONS
 
 
 def screening_pool(P: DesignSet, problem: Problem, chain, rng, loop) -> ScreeningPool:
+    """The adversary's candidates, drawn from the declared space with ``rng`` and built once for
+    the design set's loop: random groups, the structured extremes, random individuals and
+    each mode's antinode crowd."""
     sp = P.spec
     space = scenario_space(problem)
     lo, hi = sp.pedestrian_mass_range_kg

@@ -34,6 +34,9 @@ OBJECTIVE_SCALE = 3.0
 
 @dataclass(frozen=True)
 class NlpSolution:
+    """What :func:`solve_tuning_nlp` returns: the design (on its bounds), the worst objective value
+    t it reached, IPOPT's status and success flag, its iterations and the pole evaluations."""
+
     params: ControllerParams
     t: float
     status: str

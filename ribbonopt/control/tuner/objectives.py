@@ -72,9 +72,11 @@ class BoundObjective:
 
     @property
     def name(self) -> str:
+        """The objective's name, its key in :data:`OBJECTIVES`."""
         return self.kind.name
 
     def of(self, ev) -> np.ndarray:
+        """The objective of mode 1 in every row of ``ev`` (shape ``ev.z.shape[:-1]``)."""
         return self.kind.value(ev.z[..., 0], ev.zeta[..., 0], self.Ts, self.w_ref_rad_s)
 
     def gradient(self, ev, dzeta: np.ndarray, dz: np.ndarray) -> np.ndarray:

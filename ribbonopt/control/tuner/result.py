@@ -20,6 +20,9 @@ __all__ = ["TuningResult"]
 
 @dataclass(frozen=True)
 class TuningResult:
+    """What the single-loop tuner returns: the design, its worst cases, its checks and everything
+    ``tuning.json`` records (:meth:`to_json`)."""
+
     params: ControllerParams
     worst_case_zeta1: float
     nominal_zeta1: float
@@ -66,6 +69,7 @@ class TuningResult:
 
     @property
     def worst_row(self) -> int | None:
+        """The design-set row with the least ζ₁ (None without the plants)."""
         return None if self.plants is None else int(np.argmin(self.zeta[:, 0]))
 
     def _corner_fields(self, row: int | None) -> dict:
@@ -80,6 +84,8 @@ class TuningResult:
         return out
 
     def to_json(self) -> dict:
+        """The result as ``tuning.json`` holds it, less the problem's name and hash and the loop's
+        pair and sensor (:func:`~ribbonopt.control.controller.tuning_document` adds them)."""
         p = self.params
         w = self.worst_scenario
         js = {
