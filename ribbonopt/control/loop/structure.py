@@ -19,6 +19,7 @@ from dataclasses import dataclass, replace
 from typing import Literal
 
 import numpy as np
+import scipy.linalg as sla
 import scipy.signal as sig
 
 __all__ = ["ControllerParams", "filter_tf", "lagrange_taps", "controller_ss", "LAGRANGE_ORDER"]
@@ -28,6 +29,10 @@ LAGRANGE_ORDER = 3
 
 @dataclass(frozen=True)
 class ControllerParams:
+    """The sampled controller's numbers (see the module docstring): per actuator a gain (N s/m)
+    and a sign, the delay τ (s), the filter's corners (Hz), its variant and the acceleration
+    variant's reference frequency (Hz), and the sample time (s)."""
+
     gains_Ns_per_m: tuple[float, ...]
     delay_s: float
     highpass_hz: float
@@ -38,6 +43,7 @@ class ControllerParams:
     sample_time_s: float = 1e-3
 
     def with_(self, **kw) -> "ControllerParams":
+        """A copy with the fields ``kw`` replaced (TypeError for a field it does not have)."""
         return replace(self, **kw)
 
 
@@ -108,7 +114,5 @@ def controller_ss(p: ControllerParams, n_taps: int | None = None):
             else:
                 C[0, nf + j - 1] += wj
         blocks.append((A, B, -s * g * C, -s * g * D))
-    import scipy.linalg as sla
-
     return (sla.block_diag(*[b[0] for b in blocks]), sla.block_diag(*[b[1] for b in blocks]),
             sla.block_diag(*[b[2] for b in blocks]), sla.block_diag(*[b[3] for b in blocks]))
