@@ -299,7 +299,7 @@ class TunedController:
     source: str
     #: the whole file as read (the figures it reports; the design record is :meth:`checked_design`)
     document: dict = field(default_factory=dict, repr=False, compare=False)
-    multimode: "object | None" = None  # several target modes: the MultiModeController of its channels
+    multimode: MultiModeController | None = None  # several target modes: the MultiModeController of its channels
 
     @property
     def content_sha256(self) -> str:
