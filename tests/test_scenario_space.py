@@ -78,3 +78,14 @@ def test_the_density_is_read_from_the_problem(default_problem, tmp_path):
     assert "max_crowd_density_per_m2" in str(err.value)
     q = dataclasses.replace(p, bridge=dataclasses.replace(p.bridge, deck_width_m=2.4))
     assert scenario_space(q).min_spacing_m == pytest.approx(1 / 7.2)
+
+
+def test_a_space_that_admits_nobody_designs_for_the_empty_deck_alone():
+    """max_pedestrians = 0 (the loader allows it): no group of one is slipped into the
+    design set; with people admitted, the head-counts are 1, n/3, 2n/3 and n."""
+    from ribbonopt.control.plant.scenarios import ScenarioSpace, design_scenarios
+
+    nobody = design_scenarios(ScenarioSpace(13.0, max_count=0), n_random=5, seed=2)
+    assert [s.name for s in nobody] == ["empty"] and nobody[0].masses_kg == ()
+    some = design_scenarios(ScenarioSpace(13.0, max_count=15), n_random=0)
+    assert sorted({len(s.masses_kg) for s in some}) == [0, 1, 5, 10, 15]

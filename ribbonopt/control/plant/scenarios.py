@@ -80,7 +80,8 @@ def design_scenarios(space: ScenarioSpace, extra: tuple[PedestrianScenario, ...]
     L, nmax = space.deck_length_m, space.max_count_admissible
     lo, hi = space.mass_range_kg
     out = [PedestrianScenario("empty")]
-    counts = sorted({1, max(1, nmax // 3), max(1, (2 * nmax) // 3), nmax})
+    # a space that admits nobody (max_pedestrians = 0) is the empty deck alone
+    counts = sorted({n for n in (1, nmax // 3, (2 * nmax) // 3, nmax) if 1 <= n <= nmax})
     for n in counts:
         for m in (lo, hi):
             out.append(group_scenario(space, n, m, L / 2, 0.0 if n == 1 else min(L, n * 0.6)))
