@@ -10,7 +10,7 @@ import pytest
 
 from ribbonopt.control.tuner.adversary import structured_extremes
 from ribbonopt.control.plant.scenarios import (ScenarioSpace, group_scenario, random_groups, random_scenarios,
-                                         scenario_space, two_groups)
+                                               scenario_space, two_groups)
 from ribbonopt.control.checks.final import heldout_scenarios
 
 

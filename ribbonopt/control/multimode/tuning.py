@@ -39,7 +39,7 @@ from ribbonopt.control.multimode.pareto import ParetoFront, pareto_front
 from ribbonopt.control.multimode.starts import scan_channel
 from ribbonopt.control.multimode.structure import MultiModeController
 from ribbonopt.control.plant.scenarios import (densest_groups, design_scenarios, random_groups, random_scenarios,
-                                        scenario_space)
+                                               scenario_space)
 from ribbonopt.control.tuner.floors import available_force_N, design_floors, mode_floors
 from ribbonopt.errors import DesignGoalError
 from ribbonopt.model.analysis import analyse_model, build_chain

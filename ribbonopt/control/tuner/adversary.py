@@ -12,7 +12,7 @@ from ribbonopt.control.plant.bank import ScenarioPlants, build_plants
 from ribbonopt.control.tuner.design_set import DesignSet
 from ribbonopt.control.loop.evaluate import evaluate
 from ribbonopt.control.plant.scenarios import (ScenarioSpace, antinode_scenario, densest_groups, group_scenario,
-                                         random_scenarios, scenario_space, two_groups)
+                                               random_scenarios, scenario_space, two_groups)
 from ribbonopt.control.loop.structure import ControllerParams
 from ribbonopt.model.analysis import analyse_model
 from ribbonopt.problem.schema import PedestrianScenario, Problem

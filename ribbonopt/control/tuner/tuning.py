@@ -47,9 +47,9 @@ from ribbonopt.control.checks.plant_box import interior_violations
 from ribbonopt.control.tuner.result import TuningResult
 from ribbonopt.control.plant.variants import plant_variants, random_variants
 from ribbonopt.control.plant.uncertainty import (VariantPool, corner_box_check, corner_violations, product_check,
-                                           random_corners, uncertainty_corners, variant_violations,
-                                           uncertainty_record as _uncertainty_record,
-                                           with_realisable_delay as _with_realisable_delay)
+                                                 random_corners, uncertainty_corners, variant_violations,
+                                                 uncertainty_record as _uncertainty_record,
+                                                 with_realisable_delay as _with_realisable_delay)
 from ribbonopt.control.tuner.nlp import NlpSolution, force_amplitude_N
 from ribbonopt.control.tuner.progress import stage_plan
 from ribbonopt.control.tuner.starts import distinct_starts, scan_starts, solve_from_starts
