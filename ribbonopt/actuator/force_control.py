@@ -20,6 +20,7 @@ import casadi as ca
 import numpy as np
 
 from ribbonopt.actuator.forcemap import PhysicsMap, SarosiMap
+from ribbonopt.actuator.inertial import amplifier_loop
 from ribbonopt.actuator.pneumatics import (
     R_AIR,
     LoopModel,
@@ -252,7 +253,14 @@ def operating_force_N(problem) -> float:
 
 
 def equivalent_loop(problem) -> ForceLoopResponse:
-    """The force loop of a problem's muscles at the pair pre-tension (what tuning uses)."""
+    """The force loop of a problem's muscles at the pair pre-tension (what tuning uses);
+    for inertial actuators their amplifier, exactly the model (no simulation to fit)."""
+    if problem.inertial is not None:
+        m = amplifier_loop(problem.inertial)
+        f = np.geomspace(0.5, 80.0, 22)
+        G = m.response(f)
+        return ForceLoopResponse(f, np.abs(G), np.degrees(np.unwrap(np.angle(G))),
+                                 problem.inertial.amplifier_bandwidth_hz, m, 0.0, 0.0, 0.0)
     ms = problem.muscle
     ctrl = ForceController(ms.force_map, ms.muscle, ms.control)
     return force_loop_response(ctrl, operating_force_N(problem), ms.operating_contraction_pct)

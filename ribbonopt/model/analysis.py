@@ -11,10 +11,12 @@ from ribbonopt.errors import ProblemError
 from ribbonopt.model.chain import PARAMETER_NAMES, PlateChain, nominal_parameters, plate_chain
 from ribbonopt.model.equilibrium import OperatingPoint, operating_point
 from ribbonopt.model.linear import LinearModel, Modes, StateSpace, damping_matrix, linearise, modal_analysis, state_space
+from ribbonopt.model.modal import ModalBridge, modal_bridge, modal_linear, normalise_to_deck_peak
 from ribbonopt.model.pedestrians import pedestrian_moments
 from ribbonopt.problem.schema import PedestrianScenario, Problem
 
-__all__ = ["ModelResult", "build_chain", "analyse_model", "scenario_moments", "structural_damping"]
+__all__ = ["ModelResult", "build_chain", "analyse_model", "scenario_moments", "structural_damping", "BRIDGE_KINDS",
+           "BridgeKind"]
 
 
 @dataclass(frozen=True)
@@ -22,10 +24,10 @@ class ModelResult:
     """Everything the model stage knows about one pedestrian scenario."""
 
     problem: Problem
-    chain: PlateChain
+    chain: PlateChain | ModalBridge  # the built bridge of its kind (BRIDGE_KINDS)
     scenario: PedestrianScenario
     p: np.ndarray
-    op: OperatingPoint
+    op: OperatingPoint | None  # the sagged equilibrium; None: a modal bridge has no static model
     linear: LinearModel
     modes: Modes
     damping_ratios: np.ndarray
@@ -47,20 +49,20 @@ class ModelResult:
     def to_json(self) -> dict:
         names = [a.name for a in self.problem.actuators]
         ss = self.state_space
+        b = self.problem.bridge
+        kind = {"plate_count": b.plate_count, "geometry": b.geometry,
+                "parameters": dict(zip(PARAMETER_NAMES, map(float, self.p))),
+                "midspan_sag_m": self.op.midspan_sag_m, "horizontal_force_N": self.op.horizontal_force_N,
+                "shortening_m": self.op.shortening_m, "operating_point_q_m": self.op.q.tolist()} \
+            if self.op is not None else {"bridge_kind": b.kind, "midspan_sag_m": None}
         return {
             "problem": self.problem.name,
             "scenario": self.scenario.name,
-            "plate_count": self.problem.bridge.plate_count,
-            "geometry": self.problem.bridge.geometry,
-            "parameters": dict(zip(PARAMETER_NAMES, map(float, self.p))),
+            **kind,
             "frequencies_hz": self.modes.frequencies_hz.tolist(),
             "mode_types": list(self.modes.types),
             "modal_masses_kg": self.modes.modal_masses_kg.tolist(),
             "damping_ratios": self.damping_ratios.tolist(),
-            "midspan_sag_m": self.op.midspan_sag_m,
-            "horizontal_force_N": self.op.horizontal_force_N,
-            "shortening_m": self.op.shortening_m,
-            "operating_point_q_m": self.op.q.tolist(),
             "actuator_participation": {
                 n: self.modes.participation[:, j].tolist() for j, n in enumerate(names)
             },
@@ -73,11 +75,57 @@ class ModelResult:
         }
 
 
-def build_chain(problem: Problem) -> PlateChain:
+def _build_plate_chain(problem: Problem) -> PlateChain:
     try:
         return plate_chain(problem.bridge, problem.handrail, problem.actuators, problem.sensors)
     except ValueError as exc:  # geometry that the loader could not check alone
         raise ProblemError(str(exc), file=problem.source_file) from None
+
+
+def _plate_chain_linear(problem: Problem, chain: PlateChain, sc: PedestrianScenario, p: np.ndarray | None):
+    p = nominal_parameters(problem.bridge) if p is None else np.asarray(p, float)
+    m_ped = scenario_moments(problem, chain, sc)
+    u0 = np.array([a.pretension_N for a in problem.actuators])
+    op = operating_point(chain, p, m_ped, u0)
+    lin = linearise(chain, op)
+    modes = modal_analysis(lin)
+    return p, op, lin, modes, structural_damping(problem, chain, p, m_ped, u0, lin, modes)
+
+
+def _build_modal(problem: Problem) -> ModalBridge:
+    return modal_bridge(problem.bridge, problem.actuators, problem.sensors)
+
+
+def _modal_linear(problem: Problem, model: ModalBridge, sc: PedestrianScenario, p: np.ndarray | None):
+    """``p`` is not used: the modes are given, with no parameters of a physical model behind them."""
+    lin = modal_linear(model, sc.masses_kg, sc.positions_m)
+    modes = normalise_to_deck_peak(modal_analysis(lin), lin)
+    d = problem.damping
+    if sc.masses_kg and d.pedestrians == "mass_only":  # the empty deck's diagonal damping, people add mass only
+        C = np.diag(2 * np.asarray(d.ratios) * model.modal_masses_kg * model.omega_rad_s)
+    else:
+        C = damping_matrix(lin, modes, d.ratios, d.model, d.rayleigh_modes)
+    return np.zeros(0), None, lin, modes, C
+
+
+@dataclass(frozen=True)
+class BridgeKind:
+    """A kind of bridge model: how it is built from a problem, and how one scenario's
+    linear model, modes and damping matrix follow (``linear(problem, model, scenario, p)
+    -> (p, operating point or None, LinearModel, Modes, C)``)."""
+
+    build: object
+    linear: object
+
+
+#: ``[bridge] kind`` → its model (docs/modal-bridge.md).
+BRIDGE_KINDS = {"plate_chain": BridgeKind(_build_plate_chain, _plate_chain_linear),
+                "modal": BridgeKind(_build_modal, _modal_linear)}
+
+
+def build_chain(problem: Problem) -> PlateChain | ModalBridge:
+    """The problem's bridge model, of its kind (:data:`BRIDGE_KINDS`)."""
+    return BRIDGE_KINDS[problem.bridge.kind].build(problem)
 
 
 def scenario_moments(problem: Problem, chain: PlateChain, scenario: PedestrianScenario) -> np.ndarray:
@@ -146,14 +194,8 @@ def analyse_model(
     """Run the model stage for one scenario (default: the first, usually the empty deck)."""
     chain = chain or build_chain(problem)
     sc = scenario if isinstance(scenario, PedestrianScenario) else _scenario(problem, scenario)
-    p = nominal_parameters(problem.bridge) if p is None else np.asarray(p, float)
-    m_ped = scenario_moments(problem, chain, sc)
-    u0 = np.array([a.pretension_N for a in problem.actuators])
-    op = operating_point(chain, p, m_ped, u0)
-    lin = linearise(chain, op)
-    modes = modal_analysis(lin)
+    p, op, lin, modes, C = BRIDGE_KINDS[problem.bridge.kind].linear(problem, chain, sc, p)
     n = lin.M.shape[0]
-    C = structural_damping(problem, chain, p, m_ped, u0, lin, modes)
     Phi = modes.mass_normalised
     zeta = np.diag(Phi.T @ C @ Phi) / (2 * modes.omega_rad_s)
     ss = state_space(

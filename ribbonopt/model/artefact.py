@@ -25,7 +25,9 @@ MODEL_SCHEMA = schema_document(MODEL_FILE, "ribbonopt model of one pedestrian sc
         "mode_types": {**array({"enum": ["symmetric", "antisymmetric"]})},
         "modal_masses_kg": {**NUMBERS, "description": "per mode, for unit-peak vertical deck shapes (kg)"},
         "damping_ratios": {**NUMBERS, "description": "modal damping ratios (fraction of critical)"},
-        "midspan_sag_m": {**NUMBER, "description": "sag at midspan at the operating point (m)"},
+        "midspan_sag_m": {**nullable(NUMBER), "description": "sag at midspan at the operating point (m); null: a modal "
+                                                             "bridge, which has no static model"},
+        "bridge_kind": {"enum": ["plate_chain", "modal"]},
         "horizontal_force_N": NUMBER,
         "shortening_m": NUMBER,
         "operating_point_q_m": NUMBERS,
@@ -48,14 +50,14 @@ class ModelRecord:
     mode_types: tuple[str, ...]
     modal_masses_kg: tuple[float, ...]
     damping_ratios: tuple[float, ...]
-    midspan_sag_m: float
+    midspan_sag_m: float | None
     document: dict = field(default_factory=dict, repr=False, compare=False)
 
     @staticmethod
     def from_json(doc: dict) -> "ModelRecord":
         return ModelRecord(str(doc["problem"]), str(doc["scenario"]), tuple(map(float, doc["frequencies_hz"])),
                            tuple(map(str, doc["mode_types"])), tuple(map(float, doc["modal_masses_kg"])),
-                           tuple(map(float, doc["damping_ratios"])), float(doc["midspan_sag_m"]), doc)
+                           tuple(map(float, doc["damping_ratios"])), None if doc["midspan_sag_m"] is None else float(doc["midspan_sag_m"]), doc)
 
 
 def read_model_record(folder: str | Path, *, missing_ok: bool = False) -> ModelRecord | None:

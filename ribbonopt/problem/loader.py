@@ -17,12 +17,16 @@ from ribbonopt.io.names import check_identifier, check_plain_name
 from ribbonopt.io.read import read_user_text
 from ribbonopt.problem.limits import (BRIDGE_LIMITS, LIMITS, MAX_PLATES, MUSCLE_LIMITS, default_of as _d,
                                       kinds_of as _kinds, one_of as _one_of)
+from ribbonopt.actuator.inertial import InertialActuatorSpec
+from ribbonopt.problem.inertial_reader import read_inertial
+from ribbonopt.problem.modal_reader import read_modal_bridge
 from ribbonopt.problem.reader import TableReader
 from ribbonopt.problem.tuning_reader import read_tuning as _tuning
 from ribbonopt.problem.schema import (
     ActuatorSpec,
     StudySpec,
     BridgeSpec,
+    ModalBridgeSpec,
     DampingSpec,
     FrequencyMeasurement,
     HandrailSpec,
@@ -57,7 +61,13 @@ def load_problem(path: str | Path) -> Problem:
     return problem
 
 
-def _bridge(r: TableReader) -> BridgeSpec:
+def _bridge(r: TableReader) -> BridgeSpec | ModalBridgeSpec:
+    """``[bridge]`` by its kind (:data:`BRIDGE_READERS`)."""
+    kind = r.string("kind", "plate_chain", choices=tuple(BRIDGE_READERS))
+    return BRIDGE_READERS[kind](r)
+
+
+def _plate_chain(r: TableReader) -> BridgeSpec:
     _one_of(r, ("plate_lengths_m", "plate_length_m", "length_m"))
     _one_of(r, ("total_mass_kg", "plate_masses_kg"))
     lim = BRIDGE_LIMITS
@@ -130,6 +140,30 @@ def _bridge(r: TableReader) -> BridgeSpec:
     return bridge
 
 
+#: ``[bridge] kind`` → its reader (docs/modal-bridge.md); the plate chain is the default.
+BRIDGE_READERS = {"plate_chain": _plate_chain, "modal": read_modal_bridge}
+
+
+def _actuator_kind(r: TableReader, bridge) -> InertialActuatorSpec | None:
+    """``[actuator]``: ``muscle_pair`` ([muscle]; the plate chain's default) or ``inertial``
+    (its keys here; a modal bridge's default)."""
+    kind = r.string("kind", "muscle_pair" if bridge.kind == "plate_chain" else "inertial", choices=ACTUATOR_KINDS)
+    if kind == "muscle_pair":
+        r.finish()
+        if bridge.kind != "plate_chain":
+            raise r.error("kind", f"muscle pairs pull along the handrail of a plate chain; a bridge of kind "
+                                  f"{bridge.kind!r} takes kind = 'inertial' actuators (point forces)")
+        return None
+    if bridge.kind == "plate_chain":
+        raise r.error("kind", "inertial actuators act as point forces on a modal bridge ([bridge] kind = 'modal'); "
+                              "the plate chain's actuators are muscle pairs along the handrail")
+    return read_inertial(r)
+
+
+#: ``[actuator] kind`` values.
+ACTUATOR_KINDS = ("muscle_pair", "inertial")
+
+
 def _check_sag(r: TableReader, prestress_N: float, k_N_per_m: float, weight_N: float, span_m: float) -> None:
     """The prestress must hold the deck within the sag the model describes (problem/sag.py)."""
     from ribbonopt.problem.sag import MAX_SAG_RATIO, minimum_prestress_N, parabolic_tension_N
@@ -142,7 +176,19 @@ def _check_sag(r: TableReader, prestress_N: float, k_N_per_m: float, weight_N: f
                       f"{MAX_SAG_RATIO:g}: allowed from {least:.4g} N up to {BRIDGE_LIMITS['prestress_N']:g} N")
 
 
-def _damping(r: TableReader, n_modes: int) -> DampingSpec:
+def _damping(r: TableReader, bridge) -> DampingSpec:
+    n_modes = bridge.mode_count
+    if bridge.kind == "modal":  # each mode's damping is in its table entry
+        for key in ("model", "ratios_percent", "rayleigh_modes"):
+            if r.has(key):
+                raise r.error(key, "a modal bridge's damping is each mode's damping_percent in [[bridge.modes]]")
+        spec = DampingSpec(model="modal", ratios=tuple(m.damping_ratio for m in bridge.modes),
+                           rayleigh_modes=(1, 2) if n_modes > 1 else (1, 1),
+                           pedestrians=r.string("pedestrians", _d(DampingSpec, "pedestrians"),
+                                                choices=_kinds(DampingSpec, "pedestrians")),
+                           source=r.string("source", bridge.source))
+        r.finish()
+        return spec
     model = r.string("model", _d(DampingSpec, "model"), choices=_kinds(DampingSpec, "model"))
     ratios = tuple(x / 100 for x in r.numbers("ratios_percent", [], minimum=0.0, maximum=100.0))
     modes = r.numbers("rayleigh_modes", _d(DampingSpec, "rayleigh_modes"), length=2)
@@ -402,7 +448,8 @@ def parse_problem(data: dict, *, file: str = "<problem>", default_name: str = "p
         raise top.error("name", why)
     bridge = _bridge(top.sub("bridge", default_empty=False))
     L = bridge.length_m
-    damping = _damping(top.sub("damping"), bridge.plate_count - 1)
+    inertial = _actuator_kind(top.sub("actuator"), bridge)
+    damping = _damping(top.sub("damping"), bridge)
     handrail = _handrail(top.sub("handrail"))
 
     actuators = []
@@ -422,6 +469,11 @@ def parse_problem(data: dict, *, file: str = "<problem>", default_name: str = "p
         r.finish()
         actuators.append(act)
     _names_unique(actuators, file, "actuators")
+    if inertial is not None:
+        for i, a in enumerate(actuators):
+            if a.transmission != "handrail" or a.anchors_m is not None or a.pretension_N:
+                raise ProblemError("an inertial actuator is a point force at position_m; transmission, anchors_m "
+                                   "and pretension_N belong to muscle pairs", file=file, key=f"actuators[{i}]")
 
     sensors = []
     for r in top.tables("sensors"):
@@ -440,8 +492,8 @@ def parse_problem(data: dict, *, file: str = "<problem>", default_name: str = "p
         vals = r.numbers("values_hz", positive=True)
         if list(vals) != sorted(vals):
             raise r.error("values_hz", f"values {list(vals)} must be in increasing order (mode 1 first)")
-        if len(vals) > bridge.plate_count - 1:
-            raise r.error("values_hz", f"{len(vals)} frequencies given but the model has only {bridge.plate_count - 1} modes")
+        if len(vals) > bridge.mode_count:
+            raise r.error("values_hz", f"{len(vals)} frequencies given but the model has only {bridge.mode_count} modes")
         freqs.append(FrequencyMeasurement(
             configuration=r.string("configuration"),
             values_hz=vals,
@@ -496,6 +548,7 @@ def parse_problem(data: dict, *, file: str = "<problem>", default_name: str = "p
         scenarios=tuple(scenarios),
         description=top.string("description", ""),
         raw=data,
+        inertial=inertial,
     )
     top.finish()
     _check_geometry(problem)
@@ -504,6 +557,8 @@ def parse_problem(data: dict, *, file: str = "<problem>", default_name: str = "p
 
 def _check_geometry(problem: Problem) -> None:
     """Build-free checks that need the chain layout (actuator between posts, etc.)."""
+    if problem.bridge.kind != "plate_chain":  # point actuators: on the deck is all (checked above)
+        return
     from ribbonopt.geometry.layout import ChainLayout
     from ribbonopt.geometry.tendons import tendon_members
 

@@ -33,6 +33,8 @@ def _sag_ratio(mass_kg: float, g: float, prestress_N: float) -> float:
 def plausibility_warnings(raw: dict, bridge, source: str) -> list[str]:
     """What looks like a slip in a loaded problem (``raw`` its TOML, ``bridge`` its BridgeSpec)."""
     out = []
+    if bridge.kind != "plate_chain":
+        return out + _modal_damping(raw, source)
     H, L, m, g = bridge.prestress_N, bridge.length_m, bridge.total_mass_kg, bridge.gravity_m_per_s2
     ratio = _sag_ratio(m, g, H)
     lo, hi = SAG_RATIO_RANGE
@@ -50,6 +52,16 @@ def plausibility_warnings(raw: dict, bridge, source: str) -> list[str]:
             out.append(f"{source}: damping.ratios_percent[{i}] = {v:g} % of critical is far below a footbridge's "
                        f"structural damping (0.1–5 %); likely a fraction typed as a percentage: {v:g} as a fraction "
                        f"is {100 * v:.3g} %")
+    return out
+
+
+def _modal_damping(raw: dict, source: str) -> list[str]:
+    out = []
+    for i, m in enumerate((raw.get("bridge") or {}).get("modes") or []):
+        v = m.get("damping_percent") if isinstance(m, dict) else None
+        if isinstance(v, (int, float)) and 0 < v < MIN_DAMPING_PERCENT:
+            out.append(f"{source}: bridge.modes[{i}].damping_percent = {v:g} % of critical is far below a "
+                       f"footbridge's structural damping (0.1–5 %); likely a fraction typed as a percentage")
     return out
 
 

@@ -11,11 +11,13 @@ from typing import Literal
 
 from ribbonopt.actuator.force_control import ForceControlSpec
 from ribbonopt.actuator.forcemap import PhysicsMap, SarosiMap
+from ribbonopt.actuator.inertial import InertialActuatorSpec
 from ribbonopt.actuator.pneumatics import MuscleSpec
 from ribbonopt.codes.base import CodeOptions
 
 __all__ = [
     "BridgeSpec",
+    "ModalBridgeSpec", "ModeSpec", "SHAPE_INTERPOLATIONS",
     "DampingSpec",
     "HandrailSpec",
     "ActuatorSpec",
@@ -48,6 +50,11 @@ class BridgeSpec:
     #: walkable width (m); with the crowd density it sets how close people can stand, and
     #: the HiVoSS deck area. Reconstructed for the TU Berlin bridge: the paper gives none.
     deck_width_m: float = 1.2
+    kind: str = "plate_chain"
+
+    @property
+    def mode_count(self) -> int:
+        return self.plate_count - 1
 
     @property
     def plate_count(self) -> int:
@@ -60,6 +67,43 @@ class BridgeSpec:
     @property
     def total_mass_kg(self) -> float:
         return float(sum(self.plate_masses_kg))
+
+
+#: How a modal bridge's shapes are read between its stations (docs/modal-bridge.md).
+SHAPE_INTERPOLATIONS = ("cubic_spline", "linear")
+
+
+@dataclass(frozen=True)
+class ModeSpec:
+    """One retained mode of a modal bridge: its shape at the stations, as given (any
+    scaling), and the modal mass φᵀ M φ of that shape."""
+
+    frequency_hz: float
+    damping_ratio: float  # fraction of critical
+    modal_mass_kg: float
+    shape: tuple[float, ...]  # vertical deck displacement at each station
+
+
+@dataclass(frozen=True)
+class ModalBridgeSpec:
+    """A bridge given by its retained modes (``[bridge] kind = "modal"``, docs/modal-bridge.md).
+
+    Stations are deck positions (m from the left end, covering 0 … length); between them a
+    shape is read by ``interpolation``. Pedestrians add mass exactly in the retained modes'
+    basis (ribbonopt/model/modal.py).
+    """
+
+    length_m: float
+    stations_m: tuple[float, ...]
+    modes: tuple[ModeSpec, ...]
+    interpolation: str = "cubic_spline"
+    deck_width_m: float = 2.0
+    source: str = ""
+    kind: str = "modal"
+
+    @property
+    def mode_count(self) -> int:
+        return len(self.modes)
 
 
 @dataclass(frozen=True)
@@ -316,7 +360,7 @@ class IdentificationSpec:
 class Problem:
     name: str
     source_file: str
-    bridge: BridgeSpec
+    bridge: BridgeSpec | ModalBridgeSpec
     damping: DampingSpec
     handrail: HandrailSpec
     actuators: tuple[ActuatorSpec, ...]
@@ -333,6 +377,13 @@ class Problem:
     study: StudySpec = field(default_factory=StudySpec)
     description: str = ""
     raw: dict = field(default_factory=dict, compare=False, repr=False)
+    #: ``[actuator] kind = "inertial"``: every actuator is this proof-mass shaker, a point
+    #: force; None: muscle pairs along the handrail (``[muscle]``)
+    inertial: InertialActuatorSpec | None = None
+
+    @property
+    def actuator_kind(self) -> str:
+        return "muscle_pair" if self.inertial is None else "inertial"
 
     def measurement(self, configuration: str) -> FrequencyMeasurement:
         for m in self.frequency_measurements:

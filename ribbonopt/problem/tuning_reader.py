@@ -80,7 +80,12 @@ def read_tuning(r: TableReader, problem_actuators, problem_sensors, bridge) -> T
     glo, ghi = spec.actuator_gain_range
     if not glo <= 1 <= ghi:
         raise r.error("actuator_gain_range", f"value {[glo, ghi]} must be [low ≤ 1, high ≥ 1] around the modelled gain")
-    for key, rng, nominal, what in (
+    if bridge.kind != "plate_chain":
+        for key in ("prestress_range_N", "bearing_stiffness_range_N_per_m", "mass_scale_range"):
+            if r.has(key):
+                raise r.error(key, f"a bridge of kind {bridge.kind!r} has no prestress, bearings or plate masses to "
+                                   "vary; declare the loop's uncertainty (extra_loop_delay_ms, actuator_gain_range)")
+    for key, rng, nominal, what in () if bridge.kind != "plate_chain" else (
             ("prestress_range_N", spec.prestress_range_N, bridge.prestress_N, "[bridge] prestress_N"),
             ("bearing_stiffness_range_N_per_m", spec.bearing_stiffness_range_N_per_m, bridge.bearing_stiffness_N_per_m,
              "the bearing stiffness of [bridge]"),

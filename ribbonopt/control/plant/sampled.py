@@ -12,9 +12,9 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg as sla
-import scipy.signal as sig
 
 from ribbonopt.actuator.pneumatics import LoopModel
+from ribbonopt.control.plant.actuation import ACTUATION
 from ribbonopt.model.analysis import ModelResult
 
 __all__ = ["ContinuousPlant", "SampledPlant", "continuous_plant", "sample_plant"]
@@ -35,28 +35,16 @@ class ContinuousPlant:
     mode_types: tuple[str, ...]
 
 
-def _loop_ss(m: LoopModel):
-    A, B, C, D = sig.tf2ss([m.a_s, 1.0], [m.c_s2, m.b_s, 1.0]) if m.c_s2 > 0 else sig.tf2ss([m.a_s, 1.0], [m.b_s, 1.0])
-    return A, B, C, D
-
-
 def continuous_plant(res: ModelResult, loop: LoopModel | None) -> ContinuousPlant:
+    """The bridge with its actuators' loops (:data:`~ribbonopt.control.plant.actuation.ACTUATION`,
+    by the problem's actuator kind); ``loop`` None: the bare bridge, point forces or tensions in."""
     ss = res.state_space
-    Ab, Bb, Cb, Db = ss.A, ss.B, ss.C, ss.D
-    nb, na = Ab.shape[0], Bb.shape[1]
+    Ab = ss.A
+    nb = Ab.shape[0]
     if loop is None:
-        A, B, C, D, delay = Ab, Bb, Cb, Db, 0.0
+        A, B, C, D, delay = Ab, ss.B, ss.C, ss.D, 0.0
     else:
-        Al, Bl, Cl, Dl = _loop_ss(loop)
-        nl = Al.shape[0]
-        Aa = np.kron(np.eye(na), Al)  # block-diagonal, one force loop per pair
-        Ba = np.kron(np.eye(na), Bl)
-        Ca = np.kron(np.eye(na), Cl)
-        Da = np.kron(np.eye(na), Dl)
-        A = np.block([[Ab, Bb @ Ca], [np.zeros((nl * na, nb)), Aa]])
-        B = np.vstack([Bb @ Da, Ba])
-        C = np.hstack([Cb, Db @ Ca])
-        D = Db @ Da
+        A, B, C, D = ACTUATION[res.problem.actuator_kind](res, loop)
         delay = loop.delay_s
     lam, V = np.linalg.eig(Ab)
     up = np.nonzero(lam.imag > 0)[0]

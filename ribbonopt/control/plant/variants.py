@@ -43,7 +43,9 @@ class PlantVariant:
         return self == NOMINAL
 
     def parameters(self, bridge) -> np.ndarray:
-        """The model's parameter vector ``p`` at this variant."""
+        """The model's parameter vector ``p`` at this variant (None: a bridge kind without one)."""
+        if bridge.kind != "plate_chain":
+            return None
         p = nominal_parameters(bridge).copy()
         if self.prestress_N is not None:
             p[0] = self.prestress_N
@@ -87,11 +89,12 @@ def declared_ranges(spec, bridge) -> dict:
     """Per declared dimension (a :class:`PlantVariant` field), (low, high); dimensions not
     declared are left out."""
     out = {}
-    if spec.prestress_range_N is not None and spec.prestress_range_N != (bridge.prestress_N,) * 2:
-        out["prestress_N"] = spec.prestress_range_N
-    k = bridge.bearing_stiffness_N_per_m
-    if spec.bearing_stiffness_range_N_per_m is not None and spec.bearing_stiffness_range_N_per_m != (k, k):
-        out["bearing_stiffness_N_per_m"] = spec.bearing_stiffness_range_N_per_m
+    if bridge.kind == "plate_chain":  # other kinds have no such parameters (refused by the loader)
+        if spec.prestress_range_N is not None and spec.prestress_range_N != (bridge.prestress_N,) * 2:
+            out["prestress_N"] = spec.prestress_range_N
+        k = bridge.bearing_stiffness_N_per_m
+        if spec.bearing_stiffness_range_N_per_m is not None and spec.bearing_stiffness_range_N_per_m != (k, k):
+            out["bearing_stiffness_N_per_m"] = spec.bearing_stiffness_range_N_per_m
     if spec.mass_scale_range != (1.0, 1.0):
         out["mass_scale"] = spec.mass_scale_range
     if spec.force_loop_time_scale != (1.0, 1.0):
@@ -118,8 +121,9 @@ def plant_variants(spec, bridge) -> list[PlantVariant]:
 
 
 def _same_plant(v: PlantVariant, bridge) -> bool:
-    return ((v.prestress_N is None or v.prestress_N == bridge.prestress_N)
-            and (v.bearing_stiffness_N_per_m is None or v.bearing_stiffness_N_per_m == bridge.bearing_stiffness_N_per_m)
+    return ((v.prestress_N is None or v.prestress_N == getattr(bridge, "prestress_N", None))
+            and (v.bearing_stiffness_N_per_m is None
+                 or v.bearing_stiffness_N_per_m == getattr(bridge, "bearing_stiffness_N_per_m", None))
             and v.mass_scale == 1 and v.force_loop_time_scale == 1 and v.loop_delay_offset_s == 0)
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ribbonopt.actuator.inertial import available_force_N as inertial_force_N
 from ribbonopt.actuator.pair import MusclePair
 from ribbonopt.problem.schema import Problem, TuningSpec
 
@@ -12,7 +13,10 @@ __all__ = ["available_force_N", "mode_floors", "design_floors", "FLOOR_BACKOFF"]
 
 
 def available_force_N(problem: Problem, actuator: int) -> float:
-    """The force a pair can add or take away around its pre-tension (N), the smaller side."""
+    """The force a pair can add or take away around its pre-tension (N), the smaller side;
+    an inertial actuator's force amplitude at the bridge's first mode (coil or stroke limit)."""
+    if problem.inertial is not None:
+        return inertial_force_N(problem.inertial, 2 * np.pi * problem.bridge.modes[0].frequency_hz)
     m = problem.muscle
     act = problem.actuators[actuator]
     pair = MusclePair(m.force_map, m.muscle, act.pretension_N, m.operating_contraction_pct, m.control.min_force_N)

@@ -1,0 +1,74 @@
+"""Write a plate-chain problem's own modes as a modal problem (``[bridge] kind = "modal"``).
+
+The stations are the chain's joints and the interpolation piecewise linear: a rigid
+plate moves as the straight line between its joints, so at the empty deck's operating
+point the modal bridge carries a pedestrian exactly as the chain does. What it does not
+carry is the chain's geometric stiffening under extra weight (a crowd sags the ribbon and
+raises its horizontal force): a modal bridge adds mass only (docs/modal-bridge.md).
+
+``python -m ribbonopt.model.modal_export problems/tub_setup_a.toml OUT.toml`` writes it.
+"""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+
+from ribbonopt.model.analysis import ModelResult, analyse_model
+from ribbonopt.problem.schema import PedestrianScenario, Problem
+
+__all__ = ["modal_problem_text"]
+
+
+def _list(xs) -> str:
+    return "[" + ", ".join(f"{float(x):.10g}" for x in xs) + "]"
+
+
+def modal_problem_text(problem: Problem, res: ModelResult | None = None, n_modes: int | None = None) -> str:
+    """The TOML of ``problem`` with its bridge replaced by the empty deck's modes (all, or
+    the first ``n_modes``); actuators become inertial at the same positions, sensors stay."""
+    res = res or analyse_model(problem, PedestrianScenario("empty"))
+    n = res.modes.shapes.shape[1] if n_modes is None else n_modes
+    x = res.chain.layout.joint_positions_m
+    deck = res.chain.layout.interpolation_matrix(x) @ res.modes.shapes[:, :n]  # unit-peak shapes at the joints
+    b = problem.bridge
+    out = ["#:schema ../docs/schemas/problem.schema.json",
+           f"# {problem.name} written as a modal bridge by ribbonopt.model.modal_export: the plate chain's",
+           "# own empty-deck modes (shapes at its joints, unit peak; modal masses of those shapes).",
+           f'name = "{problem.name}_modal"',
+           f'description = "{problem.description} — as its own {n} modes (modal bridge)"',
+           "", "[bridge]", 'kind = "modal"', f"length_m = {b.length_m:.10g}", f"deck_width_m = {b.deck_width_m:g}",
+           'interpolation = "linear"            # rigid plates: straight between joints',
+           f"stations_m = {_list(x)}",
+           f'source = "modes of the plate-chain model of {problem.name} (ribbonopt.model.modal_export)"']
+    for j in range(n):
+        out += ["", "[[bridge.modes]]", f"frequency_hz = {res.modes.frequencies_hz[j]:.10g}",
+                f"damping_percent = {100 * res.damping_ratios[j]:.10g}",
+                f"modal_mass_kg = {res.modes.modal_masses_kg[j]:.10g}", f"shape = {_list(deck[:, j])}"]
+    out += ["", "[actuator]", 'kind = "inertial"']
+    for a in problem.actuators:
+        out += ["", "[[actuators]]", f'name = "{a.name}"', f"position_m = {a.position_m:.10g}"]
+    for s in problem.sensors:
+        out += ["", "[[sensors]]", f'name = "{s.name}"', f"position_m = {s.position_m:.10g}", f'kind = "{s.kind}"']
+    for sc in problem.scenarios:
+        out += ["", "[[scenarios]]", f'name = "{sc.name}"']
+        if sc.masses_kg:
+            out += [f"masses_kg = {_list(sc.masses_kg)}", f"positions_m = {_list(sc.positions_m)}"]
+    return "\n".join(out) + "\n"
+
+
+def main(argv=None) -> int:
+    from ribbonopt.io.atomic import write_text
+    from ribbonopt.problem.loader import load_problem
+
+    args = sys.argv[1:] if argv is None else argv
+    if len(args) != 2:
+        print("usage: python -m ribbonopt.model.modal_export PROBLEM.toml OUT.toml", file=sys.stderr)
+        return 2
+    write_text(args[1], modal_problem_text(load_problem(args[0])))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
