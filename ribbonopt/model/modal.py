@@ -5,7 +5,7 @@ scaled to unit peak at the stations (its modal mass rescaled to match, m/a² for
 divided by a). The deck's vertical displacement at x is φ(x)ᵀ η with φ(x) read between
 stations by a not-a-knot cubic spline (``interpolation = "cubic_spline"``, the default: a
 bending shape is smooth, C², and a spline through 9 stations of a half sine is within
-3e-4 of it where piecewise-linear is 1.6e-2 off, tests/test_modal_bridge.py) or piecewise
+3e-4 of it where piecewise-linear is 1.9e-2 off, tests/test_modal_bridge.py) or piecewise
 linear (``"linear"``: for shapes with kinks, e.g. at a hinge or an intermediate support).
 
 Pedestrians add point masses, kinetic energy ½ Σ m (φ(x)ᵀ η̇)², so in the retained basis

@@ -32,7 +32,7 @@ ROOT = Path(__file__).resolve().parents[2]
 #: where the schema is written (the first ships in the package)
 SCHEMA_PATHS = (Path(__file__).resolve().parents[1] / "data" / "problem.schema.json",
                 ROOT / "docs" / "schemas" / "problem.schema.json")
-_SHIPPED = ("tub_setup_a.toml", "tub_setup_b.toml")
+_SHIPPED = ("tub_setup_a.toml", "tub_setup_b.toml", "generic_steel_footbridge.toml")
 _TYPED = ("number", "integer", "string", "numbers", "number_or_list", "sub", "tables")
 _PROBES = (1.0, [1.0, 1.0], "x", True, 1, {}, [{}])
 
@@ -139,11 +139,17 @@ _MODE_NUMBERS = {"type": "array", "items": {"type": "integer", "minimum": 1}, "m
 #: with what the loader checks them for.
 BY_HAND = {
     "bridge": {"plate_lengths_m": {"type": "array", "items": _POSITIVE, "description": "one per plate (m)"},
-               "length_m": _POSITIVE | {"description": "the bridge length; with plate_count"},
+               "length_m": _POSITIVE | {"description": "the bridge length (m): a plate chain's with plate_count; a modal bridge's deck"},
                "plate_masses_kg": {"anyOf": [_POSITIVE, {"type": "array", "items": _POSITIVE}],
                                    "description": "one for all plates, or one per plate; or total_mass_kg"},
-               "ribbon_EA_N": _POSITIVE | {"description": "instead of bearing_stiffness_N_per_m"}},
+               "ribbon_EA_N": _POSITIVE | {"description": "instead of bearing_stiffness_N_per_m"},
+               "shapes_csv": {"type": "string", "description": "kind = 'modal': a CSV of stations × modes beside "
+                                                               "the problem file, instead of stations_m and shape"},
+               "stations_m": {"type": "array", "items": {"type": "number", "minimum": 0},
+                              "description": "kind = 'modal': deck positions of the shapes (m), 0 … length_m"}},
     "force_control": {"feedforward": {"type": "boolean", "default": True}},
+    "bridge.modes[]": {"shape": {"type": "array", "items": {"type": "number"},
+                                 "description": "a modal bridge's shape at stations_m (any scaling); or shapes_csv"}},
     "identification": {"configuration": {"type": "string", "description": "a [[measurements.frequencies]] "
                                                                            "configuration"},
                        "fit": {"type": "array", "minItems": 1, "items": {"enum": [

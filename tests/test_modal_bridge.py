@@ -1,0 +1,252 @@
+"""A bridge given by its modes and an inertial actuator (issue 40; docs/modal-bridge.md).
+
+Physics checked against independent paths: the plate chain's own CasADi mass matrix, a
+half sine's exact values, and the closed-form characteristic polynomial of one mode with
+a proof-mass actuator under direct velocity feedback.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import scipy.linalg as sla
+
+from ribbonopt.actuator.force_control import equivalent_loop
+from ribbonopt.control.loop.continuous import dde_roots
+from ribbonopt.control.plant.sampled import continuous_plant
+from ribbonopt.errors import ProblemError
+from ribbonopt.model.analysis import analyse_model, scenario_moments
+from ribbonopt.model.modal_export import modal_problem_text
+from ribbonopt.problem.loader import load_problem, parse_problem
+
+ROOT = Path(__file__).resolve().parents[1]
+P = np.polynomial.polynomial
+
+
+@pytest.fixture(scope="module")
+def pair(tmp_path_factory):
+    """The default bridge and the same bridge written as its own seven modes."""
+    chain = load_problem(ROOT / "problems" / "tub_setup_a.toml")
+    path = tmp_path_factory.mktemp("modal") / "tub_modal.toml"
+    path.write_text(modal_problem_text(chain))
+    return chain, load_problem(path)
+
+
+def test_the_default_bridge_as_its_own_modes_has_its_modes(pair):
+    chain, modal = pair
+    a, b = analyse_model(chain), analyse_model(modal)
+    np.testing.assert_allclose(b.modes.frequencies_hz, a.modes.frequencies_hz, rtol=1e-9)
+    np.testing.assert_allclose(b.modes.modal_masses_kg, a.modes.modal_masses_kg, rtol=1e-9)
+    np.testing.assert_allclose(b.damping_ratios, a.damping_ratios, rtol=1e-9)
+    assert b.modes.types == a.modes.types
+    xs = np.linspace(0, chain.bridge.length_m, 97)  # the shapes along the deck, not only at the joints
+    np.testing.assert_allclose(b.chain.layout.interpolation_matrix(xs) @ b.modes.shapes,
+                               a.chain.layout.interpolation_matrix(xs) @ a.modes.shapes, atol=1e-9)
+
+
+def test_pedestrians_add_the_mass_the_chain_gives_them(pair):
+    """The design scenarios' loaded frequencies against the chain's own mass matrix with the
+    same people, at the empty deck's stiffness. What the modal bridge leaves out is the
+    people's horizontal motion on the sagged chain: ~(4 s/L)² = 2.7e-3 of their vertical
+    kinetic energy (sag s = 0.17 m on 13.04 m), times their share of the modal mass (≤ 0.35
+    at 15 people), half of it in frequency: ≤ 0.05 %."""
+    chain, modal = pair
+    empty = analyse_model(chain)
+    worst = 0.0
+    for sc in chain.scenarios:
+        M = np.asarray(empty.chain.mass_matrix(empty.op.q, empty.p, scenario_moments(chain, empty.chain, sc)))
+        f_chain = np.sqrt(sla.eigh(empty.linear.K, 0.5 * (M + M.T), eigvals_only=True)) / (2 * np.pi)
+        f_modal = analyse_model(modal, sc.name).modes.frequencies_hz
+        worst = max(worst, float(np.max(np.abs(f_modal / f_chain - 1))))
+    assert worst < 5e-4
+
+
+def test_a_crowd_stiffens_the_ribbon_which_a_modal_bridge_does_not_model(pair):
+    """The stress ribbon's weight raises its horizontal force: the chain's loaded mode 1
+    is above the mass-only modal bridge's (docs/modal-bridge.md states the gap)."""
+    chain, modal = pair
+    f_chain = analyse_model(chain, "tc1_15_spread").modes.frequencies_hz[0]
+    f_modal = analyse_model(modal, "tc1_15_spread").modes.frequencies_hz[0]
+    assert f_modal < f_chain * (1 - 0.01)
+
+
+def test_fewer_retained_modes_bound_the_loaded_frequencies_from_above(pair, tmp_path):
+    """Rayleigh–Ritz: three retained modes give loaded frequencies at or above all seven's."""
+    chain, full = pair
+    path = tmp_path / "three.toml"
+    path.write_text(modal_problem_text(chain, n_modes=3))
+    three = load_problem(path)
+    for sc in chain.scenarios:
+        f3 = analyse_model(three, sc.name).modes.frequencies_hz
+        f7 = analyse_model(full, sc.name).modes.frequencies_hz[:3]
+        assert np.all(f3 >= f7 * (1 - 1e-12))
+        assert np.all(f3 <= f7 * 1.01)  # and close: the people couple the low modes little to the high
+
+
+def _beam(interpolation="cubic_spline", n_stations=9, L=30.0, **extra):
+    x = np.linspace(0, L, n_stations)
+    b = {"kind": "modal", "length_m": L, "stations_m": list(x), "interpolation": interpolation,
+         "modes": [{"frequency_hz": 2.0, "damping_percent": 0.5, "modal_mass_kg": 15000.0,
+                    "shape": list(np.sin(np.pi * x / L))}]}
+    b.update(extra)
+    return b
+
+
+def test_the_documented_interpolation_errors_of_a_half_sine():
+    """docs/modal-bridge.md: 9 stations of a half sine, spline within 3e-4, linear 1.9e-2 off
+    (the chord below the arc in the bays beside the peak: sin(7π/16) − (sin(3π/8) + 1)/2)."""
+    xs = np.linspace(0, 30.0, 601)
+    exact = np.sin(np.pi * xs / 30.0)
+    err = {}
+    for kind in ("cubic_spline", "linear"):
+        res = analyse_model(parse_problem({"bridge": _beam(kind)}))
+        err[kind] = np.max(np.abs(res.chain.layout.interpolation_matrix(xs)[:, 0] - exact))
+    assert err["cubic_spline"] < 3e-4
+    chord = np.sin(7 * np.pi / 16) - (np.sin(3 * np.pi / 8) + 1) / 2
+    assert err["linear"] == pytest.approx(chord, rel=1e-3)
+
+
+def test_one_pedestrian_on_a_one_mode_beam_is_the_rayleigh_quotient():
+    res = analyse_model(parse_problem({"bridge": _beam(), "scenarios": [
+        {"name": "one", "masses_kg": [80.0], "positions_m": [10.0]}]}), "one")
+    phi = np.sin(np.pi * 10.0 / 30.0)
+    expected = 2.0 / np.sqrt(1 + 80.0 * phi**2 / 15000.0)
+    np.testing.assert_allclose(res.modes.frequencies_hz[0], expected, rtol=1e-4)  # spline ≈ sine at x = 10 m
+
+
+def test_a_csv_of_stations_by_modes_gives_the_table_s_bridge(tmp_path):
+    x = np.linspace(0, 30.0, 7)
+    s1, s2 = np.sin(np.pi * x / 30), np.sin(2 * np.pi * x / 30)
+    rows = ["position (m); mode 1; mode 2  # exported by an FE program"]
+    rows += [f"{a:.6f}; {b:.9f}; {c:.9f}".replace(".", ",") for a, b, c in zip(x, s1, s2)]
+    (tmp_path / "shapes.csv").write_text("\n".join(rows) + "\n\n")
+    modes = [{"frequency_hz": 2.0, "damping_percent": 0.5, "modal_mass_kg": 15000.0},
+             {"frequency_hz": 7.9, "damping_percent": 0.6, "modal_mass_kg": 15000.0}]
+    from_csv = parse_problem({"bridge": {"kind": "modal", "length_m": 30.0, "shapes_csv": "shapes.csv",
+                                         "modes": modes}}, file=str(tmp_path / "p.toml"))
+    table = parse_problem({"bridge": {"kind": "modal", "length_m": 30.0, "stations_m": list(x),
+                                      "modes": [dict(m, shape=list(s)) for m, s in zip(modes, (s1, s2))]}})
+    a, b = analyse_model(from_csv), analyse_model(table)
+    np.testing.assert_allclose(a.modes.frequencies_hz, b.modes.frequencies_hz, rtol=1e-12)
+    np.testing.assert_allclose(a.chain.layout.shapes, b.chain.layout.shapes, atol=1e-8)
+    assert a.modes.types == ("symmetric", "antisymmetric")
+
+
+@pytest.mark.parametrize("bridge, key, words", [
+    (_beam(stations_m=[1.0, 15.0, 30.0]), "bridge.stations_m", "from 0 to length_m"),
+    (_beam(stations_m=[0.0, 20.0, 10.0, 30.0]), "bridge.stations_m", "increasing"),
+    ({**_beam(), "modes": [{"frequency_hz": 2.0, "damping_percent": 0.5, "modal_mass_kg": 1.0,
+                             "shape": [0, 1, 0]}]}, "bridge.modes[0].shape", "expected 9 values"),
+    ({**_beam(), "modes": []}, "bridge.modes", "at least one"),
+    ({**_beam(), "interpolation": "quintic"}, "bridge.interpolation", "cubic_spline"),
+    ({**_beam(), "kind": "truss"}, "bridge.kind", "plate_chain"),
+])
+def test_a_bad_modal_bridge_is_refused_naming_the_key(bridge, key, words):
+    with pytest.raises(ProblemError) as exc:
+        parse_problem({"bridge": bridge}, file="bad.toml")
+    assert exc.value.key == key and words in str(exc.value) and "bad.toml" in str(exc.value)
+
+
+def test_a_ragged_csv_is_refused_naming_the_line(tmp_path):
+    (tmp_path / "s.csv").write_text("0,0\n15,1\n30\n")
+    with pytest.raises(ProblemError, match="line 3: 1 columns"):
+        parse_problem({"bridge": {"kind": "modal", "length_m": 30.0, "shapes_csv": "s.csv",
+                                  "modes": [{"frequency_hz": 2.0, "damping_percent": 0.5, "modal_mass_kg": 1e4}]}},
+                      file=str(tmp_path / "p.toml"))
+
+
+def test_actuator_kinds_belong_to_their_bridges():
+    with pytest.raises(ProblemError, match="point forces on a modal bridge") as exc:
+        parse_problem({"bridge": load_problem(ROOT / "problems" / "tub_setup_a.toml").raw["bridge"],
+                       "actuator": {"kind": "inertial"}}, file="x.toml")
+    assert exc.value.key == "actuator.kind"
+    with pytest.raises(ProblemError, match="handrail"):
+        parse_problem({"bridge": _beam(), "actuator": {"kind": "muscle_pair"}})
+    with pytest.raises(ProblemError, match="pretension_N belong to muscle pairs"):
+        parse_problem({"bridge": _beam(), "actuators": [{"name": "a", "position_m": 15.0, "pretension_N": 600.0}]})
+
+
+# --- one mode, one inertial actuator, direct velocity feedback --------------------------------
+
+def _one_mode_dvf(latency_s=0.0):
+    pr = parse_problem({"bridge": _beam(), "actuator": {"kind": "inertial", "latency_s": latency_s},
+                        "actuators": [{"name": "mid", "position_m": 15.0}],
+                        "sensors": [{"name": "v", "position_m": 15.0, "kind": "velocity"}]})
+    loop = equivalent_loop(pr).equivalent
+    return pr, loop, continuous_plant(analyse_model(pr), loop)
+
+
+def _characteristic(pr, loop, g):
+    """D0(s)(1 + τ s) and g m s³: bridge mode (M1, C1, K1) and proof mass (m, c, k) on the
+    deck, coil force f = −g v G(s) with G = e^{−sθ}/(1 + τ s). Eliminating the mass gives
+    (M1 s² + (C1+c) s + K1+k + g s G)(m s² + c s + k) − (c s + k)(c s + k + g s G) = 0, whose
+    g terms are g s G m s²: so D0 (1 + τ s) + g m s³ e^{−sθ} = 0 with D0 the passive pair's."""
+    a = pr.inertial
+    M1, w1 = 15000.0, 2 * np.pi * 2.0
+    K1, C1 = M1 * w1**2, 2 * 0.005 * M1 * w1
+    m, k, c = a.moving_mass_kg, a.suspension_stiffness_N_per_m, a.suspension_damping_Ns_per_m
+    D0 = P.polysub(P.polymul([K1 + k, C1 + c, M1], [k, c, m]), P.polymul([k, c], [k, c]))
+    return P.polymul(D0, [1.0, loop.b_s]), np.array([0.0, 0.0, 0.0, g * m])
+
+
+@pytest.mark.parametrize("gain", [0.0, 800.0, 3000.0, 20000.0])
+def test_direct_velocity_feedback_poles_are_the_two_dof_polynomial_s_roots(gain):
+    pr, loop, cont = _one_mode_dvf()
+    assert cont.delay_s == 0.0
+    lead, fb = _characteristic(pr, loop, gain)
+    expected = np.sort_complex(P.polyroots(P.polyadd(lead, fb)))
+    got = np.sort_complex(np.linalg.eigvals(cont.A - gain * cont.B @ cont.C))
+    np.testing.assert_allclose(got, expected, rtol=1e-6)
+
+
+@pytest.mark.parametrize("gain", [800.0, 3000.0])
+def test_direct_velocity_feedback_poles_with_the_exact_delay(gain):
+    """θ = 20 ms: the state-space DDE x' = A x − g B C x(t − θ), its roots by spectral
+    collocation refined by Newton on det(sI − A + g B C e^{−sθ}), are roots of the analytic
+    quasi-polynomial D0(s)(1 + τ s) + g m s³ e^{−sθ} to 1e-6."""
+    theta = 0.02
+    pr, loop, cont = _one_mode_dvf(theta)
+    assert cont.delay_s == theta
+    lead, fb = _characteristic(pr, loop, gain)
+    A, A1 = cont.A, -gain * cont.B @ cont.C
+    I = np.eye(A.shape[0])
+
+    def chi(s):
+        return P.polyval(s, lead) + np.exp(-s * theta) * P.polyval(s, fb)
+
+    roots = dde_roots(A, A1, theta, 40)
+    low = roots[(np.abs(roots) < 2 * np.pi * 5) & (roots.imag > 0)]  # the structure's and the mass's modes
+    assert len(low) >= 2
+    for s in low:
+        for _ in range(30):  # Newton on the state-space determinant, independent of chi
+            T = s * I - A - A1 * np.exp(-s * theta)
+            dT = I + theta * A1 * np.exp(-s * theta)
+            step = 1.0 / np.trace(np.linalg.solve(T, dT))
+            s = s - step
+            if abs(step) < 1e-13 * abs(s):
+                break
+        scale = abs(P.polyval(s, lead)) + abs(P.polyval(s, fb))
+        assert abs(chi(s)) < 1e-9 * scale
+        s2 = s
+        for _ in range(5):  # and Newton on chi from there does not move it
+            h = 1e-7 * abs(s2)
+            s2 = s2 - chi(s2) / ((chi(s2 + h) - chi(s2 - h)) / (2 * h))
+        assert abs(s2 - s) < 1e-6 * abs(s)
+    # the delay matters: mode 1's root moved from the undelayed one by 100× the tolerance or more
+    undelayed = P.polyroots(P.polyadd(lead, fb))
+    s1 = min(low, key=lambda r: abs(abs(r) - 2 * np.pi * 2.0))
+    assert np.min(np.abs(undelayed - s1)) > 1e-4 * abs(s1)
+
+
+def test_the_available_force_is_the_coil_or_the_stroke_limit():
+    from ribbonopt.actuator.inertial import InertialActuatorSpec, available_force_N, stroke_limited_force_N
+
+    a = InertialActuatorSpec()
+    w = 2 * np.pi * 2.0
+    # far above the suspension the mass is nearly free: F ≈ m ω² s_max
+    assert stroke_limited_force_N(a, 2 * np.pi * 50) == pytest.approx(
+        a.moving_mass_kg * (2 * np.pi * 50) ** 2 * a.stroke_limit_m, rel=0.01)
+    assert available_force_N(a, w) == min(a.force_limit_N, stroke_limited_force_N(a, w))
+    assert available_force_N(a, 2 * np.pi * a.suspension_frequency_hz) < a.force_limit_N  # resonance: stroke rules
