@@ -67,9 +67,21 @@ def test_a_crowd_stiffens_the_ribbon_which_a_modal_bridge_does_not_model(pair):
     """The stress ribbon's weight raises its horizontal force: the chain's loaded mode 1
     is above the mass-only modal bridge's (docs/modal-bridge.md states the gap)."""
     chain, modal = pair
-    f_chain = analyse_model(chain, "tc1_15_spread").modes.frequencies_hz[0]
-    f_modal = analyse_model(modal, "tc1_15_spread").modes.frequencies_hz[0]
-    assert f_modal < f_chain * (1 - 0.01)
+    gap = {}
+    for name in ("one_pedestrian_midspan", "tc1_15_spread"):
+        f_chain = analyse_model(chain, name).modes.frequencies_hz[0]
+        gap[name] = 100 * (1 - analyse_model(modal, name).modes.frequencies_hz[0] / f_chain)
+    assert gap["one_pedestrian_midspan"] == pytest.approx(0.56, abs=0.005)  # the figures docs/modal-bridge.md gives
+    assert gap["tc1_15_spread"] == pytest.approx(5.1, abs=0.05)
+
+
+def test_the_generic_footbridge_s_stroke_limited_force():
+    """docs/modal-bridge.md: at 2.0 Hz the default actuator's stroke allows 281 N of its 445 N."""
+    from ribbonopt.control.tuner.floors import available_force_N
+
+    pr = load_problem(ROOT / "problems" / "generic_steel_footbridge.toml")
+    assert analyse_model(pr).modes.frequencies_hz[0] == pytest.approx(2.0, rel=1e-9)
+    assert available_force_N(pr, 0) == pytest.approx(281.0, abs=0.5)
 
 
 def test_fewer_retained_modes_bound_the_loaded_frequencies_from_above(pair, tmp_path):

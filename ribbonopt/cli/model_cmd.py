@@ -58,6 +58,9 @@ def _print_table(res, out, fmt: str) -> None:
         t.add_row(*row)
     c = console()
     c.print(t)
-    c.print(f"midspan sag {res.op.midspan_sag_m:.4f} m, horizontal force {res.op.horizontal_force_N / 1e3:.1f} kN, "
-            f"chain shortening {1e3 * res.op.shortening_m:.2f} mm")
+    if res.op is not None:
+        c.print(f"midspan sag {res.op.midspan_sag_m:.4f} m, horizontal force {res.op.horizontal_force_N / 1e3:.1f} kN, "
+                f"chain shortening {1e3 * res.op.shortening_m:.2f} mm")
+    else:
+        c.print(f"modal bridge: {res.modes.shapes.shape[1]} retained modes ({res.problem.bridge.source or 'no source given'})")
     c.print(f"wrote {out / 'model.json'} and {out / f'mode_shapes.{fmt}'}")

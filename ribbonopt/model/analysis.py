@@ -66,7 +66,8 @@ class ModelResult:
             "actuator_participation": {
                 n: self.modes.participation[:, j].tolist() for j, n in enumerate(names)
             },
-            "actuator_participation_unit": "modal force (N) per newton of pair tension, unit-peak mode shapes",
+            "actuator_participation_unit": ("modal force (N) per newton of pair tension" if self.op is not None else
+                                            "modal force (N) per newton of point force") + ", unit-peak mode shapes",
             "comparison": self.comparison(),
             "state_space": {
                 "A": ss.A.tolist(), "B": ss.B.tolist(), "C": ss.C.tolist(), "D": ss.D.tolist(),
