@@ -262,3 +262,27 @@ def test_the_available_force_is_the_coil_or_the_stroke_limit():
         a.moving_mass_kg * (2 * np.pi * 50) ** 2 * a.stroke_limit_m, rel=0.01)
     assert available_force_N(a, w) == min(a.force_limit_N, stroke_limited_force_N(a, w))
     assert available_force_N(a, 2 * np.pi * a.suspension_frequency_hz) < a.force_limit_N  # resonance: stroke rules
+
+
+def test_tuning_a_modal_footbridge_with_an_inertial_actuator():
+    """The single-loop tuner on the generic footbridge (a few scenarios): the design damps
+    mode 1 well above its open loop within the stroke-limited force, and the discrete
+    design's ζ₁ is the continuous loop's with the exact delay (an independent path: the
+    delay equation's roots with the continuous filter) to 0.05 pp."""
+    import tomllib
+
+    from ribbonopt.control.checks.continuous import continuous_mode1
+    from ribbonopt.control.tuner.tuning import tune
+
+    raw = tomllib.loads((ROOT / "problems" / "generic_steel_footbridge.toml").read_text())
+    raw["tuning"] = {"random_scenarios": 2, "adversarial_rounds": 1, "adversarial_samples": 4,
+                     "heldout_scenarios": 0, "variant": "velocity", "seed": 3}
+    pr = parse_problem(raw, file="generic.toml")
+    res = tune(pr, equivalent_loop(pr).equivalent, certify=False)
+    assert res.open_loop_zeta1 == pytest.approx(0.004, rel=1e-6)
+    assert res.worst_case_zeta1 > res.open_loop_zeta1 + 0.005
+    assert res.force_amplitude_N <= res.force_available_N * (1 + 1e-6)
+    assert res.force_available_N == pytest.approx(281.0, abs=0.5)
+    cc = continuous_mode1(res.plants.sampled[0].cont, res.params)
+    assert cc["zeta1_continuous"] == pytest.approx(res.nominal_zeta1, abs=5e-4)
+    assert cc["rightmost_real_part"] < 0  # the proof mass's own mode stays stable too

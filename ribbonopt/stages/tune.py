@@ -42,7 +42,7 @@ def write_tuning(problem, folder: Path, *, figures: bool | str = True, certify: 
     say = progress or (lambda s: None)
     fmt = figure_format(figures)
     output = _OUTPUTS[tuning_strategy(problem).name]
-    say("force loop of the muscles")
+    say("force loop of the muscles" if problem.inertial is None else "the inertial actuator's amplifier")
     loop = equivalent_loop(problem).equivalent
     res = tune(problem, loop, progress=say, certify=certify)
     return res, output.write(problem, Path(folder), res, loop, fmt=fmt, say=say)
