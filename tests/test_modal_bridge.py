@@ -286,3 +286,64 @@ def test_tuning_a_modal_footbridge_with_an_inertial_actuator():
     cc = continuous_mode1(res.plants.sampled[0].cont, res.params)
     assert cc["zeta1_continuous"] == pytest.approx(res.nominal_zeta1, abs=5e-4)
     assert cc["rightmost_real_part"] < 0  # the proof mass's own mode stays stable too
+
+
+# --- simulation with the actuator's limits ------------------------------------------------------
+
+def _generic_design():
+    from ribbonopt.control.loop.structure import ControllerParams
+
+    # a design of the tuner for the generic footbridge (test above; velocity feedback)
+    return ControllerParams(gains_Ns_per_m=(3450.0,), delay_s=0.2979, highpass_hz=0.2, lowpass_hz=30.0,
+                            variant="velocity", signs=(-1.0,), sample_time_s=0.001)
+
+
+def test_a_simulated_free_decay_has_the_tuner_s_closed_loop_damping():
+    """The time simulation (RK4, its own equations of the proof mass) and the tuner's exact
+    discrete closed loop (tracked eigenvalue) are independent paths to mode 1's damping."""
+    from scipy.signal import find_peaks
+
+    from ribbonopt.control.loop.closed_loop import track_modes
+    from ribbonopt.control.plant.sampled import sample_plant
+    from ribbonopt.simulate.modal import simulate_modal
+
+    pr = load_problem(ROOT / "problems" / "generic_steel_footbridge.toml")
+    params = _generic_design()
+    zeta_eig = track_modes(sample_plant(_cont(pr), params.sample_time_s), params).zeta[0]
+    run = simulate_modal(pr, params, 8.0, eta0_m=[1e-3, 0, 0])
+    e, t = run.modal_m[:, 0], run.t_s
+    pk, _ = find_peaks(e)
+    pk = pk[t[pk] > 3.0]  # the proof mass's own transient (ζ 25 %) gone
+    slope = np.polyfit(t[pk], np.log(e[pk]), 1)[0]
+    f_d = 1 / np.mean(np.diff(t[pk]))
+    zeta_sim = -slope / (2 * np.pi * f_d)
+    assert zeta_eig > 0.012  # a design that damps
+    assert zeta_sim == pytest.approx(zeta_eig, abs=2e-4)
+    assert not run.summary()["stroke_exceeded"] and run.stroke_saturated_s == 0.0
+
+
+def _cont(pr):
+    return continuous_plant(analyse_model(pr), equivalent_loop(pr).equivalent)
+
+
+def test_a_load_beyond_the_stroke_is_reported_with_its_peak_and_time():
+    """A resonant point load at midspan: 200 N stays within the 75 mm stroke; 2 kN drives
+    the command past the coil's 445 N and the mass into its end stops."""
+    from ribbonopt.simulate.modal import simulate_modal
+
+    pr = load_problem(ROOT / "problems" / "generic_steel_footbridge.toml")
+    params = _generic_design()
+    f1 = 2.0
+
+    def load(amplitude_N):
+        return lambda t: amplitude_N * np.sin(2 * np.pi * f1 * t)
+
+    small = simulate_modal(pr, params, 5.0, force_N=load(200.0)).summary()
+    assert not small["stroke_exceeded"] and small["stroke_saturated_s"] == 0.0
+    assert not small["force_saturated"] and small["peak_stroke_m"] < 0.075
+    big = simulate_modal(pr, params, 5.0, force_N=load(2000.0))
+    s = big.summary()
+    assert s["stroke_exceeded"] and s["peak_stroke_m"] > 0.075
+    assert 0.0 < s["stroke_saturated_s"] < 5.0
+    assert s["force_saturated"] and s["peak_command_N"] > 445.0 and s["force_saturated_s"] > 0.0
+    assert np.max(np.abs(big.coil_force_N)) <= 445.0 * (1 + 1e-9)  # the clip acts before the coil
