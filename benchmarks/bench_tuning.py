@@ -112,6 +112,7 @@ def run(smoke: bool = False) -> list[Row]:
         rows.append(Row(f"  the tuning with one BLAS thread, the default ({spread(one)})", float(np.median(one)), "s",
                         baseline=float(np.median(many)),
                         baseline_what=f"BLAS threads unlimited, RIBBONOPT_BLAS_THREADS=0 ({spread(many)})"))
+    rows += _generic_footbridge(n_grid, repeat)
     if not smoke:  # a minute of certificates: not what a smoke run is for
         t0 = time.perf_counter()
         full = tune(problem, loop)
@@ -119,3 +120,30 @@ def run(smoke: bool = False) -> list[Row]:
                      time.perf_counter() - t0, "s"),
                  Row("    its worst-case ζ1 (the same design)", 100 * full.worst_case_zeta1, "%")]
     return rows
+
+
+def _generic_footbridge(n_grid: int, repeat: int) -> list[Row]:
+    """Issue 40: a modal footbridge with an inertial actuator, the tuning beside the same
+    grid over (g, τ) on its own scenarios, alternating."""
+    problem = load_problem("problems/generic_steel_footbridge.toml")
+    loop = equivalent_loop(problem).equivalent
+    out: dict = {}
+
+    def tuning():
+        out["res"] = tune(problem, loop, compare_nominal=False, certify=False)
+
+    def grid():
+        out["grid"] = _grid(problem, out["res"], n_grid)
+
+    t_tune, t_grid = alternate(tuning, grid, repeat=repeat)
+    res, best = out["res"], out["grid"]
+    t_opt = float(np.median(t_tune))
+    return [
+        Row(f"robust tuning, generic steel footbridge (modal, inertial actuator), {spread(t_tune)}", t_opt, "s",
+            baseline=float(np.median(t_grid)),
+            baseline_what=f"{n_grid}×{n_grid} (g, τ) grid, same scenarios, evaluator and constraints ({spread(t_grid)})",
+            target="< 5 s", met=t_opt < 5),
+        Row(f"  its worst-case ζ1 over {len(res.scenario_names)} scenarios", 100 * res.worst_case_zeta1, "%",
+            baseline=100 * best, baseline_what=f"best on the {n_grid}×{n_grid} grid", target="≥ grid − 0.05 pp",
+            met=res.worst_case_zeta1 >= best - 0.0005),
+    ]
