@@ -46,10 +46,8 @@ def _grid(problem, res, n: int) -> float:
     return best
 
 
-def run(smoke: bool = False) -> list[Row]:
-    problem = load_problem("problems/tub_setup_a.toml")
-    loop = equivalent_loop(problem).equivalent
-    n_grid, repeat = (5, 1) if smoke else (50, 3)
+def _tuning_beside_grid(problem, loop, n_grid: int, repeat: int):
+    """(tuning times, grid times, the tuning's result, the grid's best worst-case ζ1), alternating."""
     out: dict = {}
 
     def tuning():
@@ -59,7 +57,15 @@ def run(smoke: bool = False) -> list[Row]:
         out["grid"] = _grid(problem, out["res"], n_grid)
 
     t_tune, t_grid = alternate(tuning, grid, repeat=repeat)
-    res, best = out["res"], out["grid"]
+    return t_tune, t_grid, out["res"], out["grid"]
+
+
+def run(smoke: bool = False) -> list[Row]:
+    problem = load_problem("problems/tub_setup_a.toml")
+    loop = equivalent_loop(problem).equivalent
+    n_grid, repeat = (5, 1) if smoke else (50, 3)
+    out: dict = {}
+    t_tune, t_grid, res, best = _tuning_beside_grid(problem, loop, n_grid, repeat)
     t_opt, t_base = float(np.median(t_tune)), float(np.median(t_grid))
     grid_what = f"{n_grid}×{n_grid} (g, τ) grid, same scenarios, evaluator and constraints ({spread(t_grid)})"
     rows = [
@@ -126,17 +132,7 @@ def _generic_footbridge(n_grid: int, repeat: int) -> list[Row]:
     """Issue 40: a modal footbridge with an inertial actuator, the tuning beside the same
     grid over (g, τ) on its own scenarios, alternating."""
     problem = load_problem("problems/generic_steel_footbridge.toml")
-    loop = equivalent_loop(problem).equivalent
-    out: dict = {}
-
-    def tuning():
-        out["res"] = tune(problem, loop, compare_nominal=False, certify=False)
-
-    def grid():
-        out["grid"] = _grid(problem, out["res"], n_grid)
-
-    t_tune, t_grid = alternate(tuning, grid, repeat=repeat)
-    res, best = out["res"], out["grid"]
+    t_tune, t_grid, res, best = _tuning_beside_grid(problem, equivalent_loop(problem).equivalent, n_grid, repeat)
     t_opt = float(np.median(t_tune))
     return [
         Row(f"robust tuning, generic steel footbridge (modal, inertial actuator), {spread(t_tune)}", t_opt, "s",
