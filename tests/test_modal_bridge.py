@@ -347,3 +347,63 @@ def test_a_load_beyond_the_stroke_is_reported_with_its_peak_and_time():
     assert 0.0 < s["stroke_saturated_s"] < 5.0
     assert s["force_saturated"] and s["peak_command_N"] > 445.0 and s["force_saturated_s"] > 0.0
     assert np.max(np.abs(big.coil_force_N)) <= 445.0 * (1 + 1e-9)  # the clip acts before the coil
+
+
+# --- a universal file (UFF 55 with 2411 nodes) -------------------------------------------------
+
+def _uff_text(L=30.0, n=7, masses=(15000.0, 0.0), zetas=(0.005, 0.006), freqs=(2.0, 7.9)):
+    """Nodes on both edges of the deck (y = ±1.25 m) at n positions from x = 100 m; mode 2 a
+    bending shape with an edge-to-edge twist that averaging must cancel; fields that touch."""
+    x = np.linspace(0, L, n)
+    lines = ["    -1", "  2411"]
+    label = {}
+    for i, xi in enumerate(x):
+        for side, y in enumerate((-1.25, 1.25)):
+            nid = 1001 + 2 * i + side
+            label[nid] = (xi, y)
+            lines += [f"{nid:10d}{1:10d}{1:10d}{11:10d}", f"{100 + xi:25.16E}{y:25.16E}{0.0:25.16E}"]
+    lines.append("    -1")
+    for k, (f, m, z) in enumerate(zip(freqs, masses, zetas), 1):
+        lines += ["    -1", "    55", "mode shapes", "FE model", "NONE", "NONE", "NONE",
+                  f"{1:10d}{2:10d}{2:10d}{8:10d}{2:10d}{3:10d}", f"{2:10d}{4:10d}{1:10d}{k:10d}",
+                  f"{f:13.5E}{m:13.5E}{z:13.5E}{0.0:13.5E}"]
+        for nid, (xi, y) in label.items():
+            w = np.sin(k * np.pi * xi / L) + (0.3 * y * np.sin(np.pi * xi / L) if k == 2 else 0.0)
+            lines += [f"{nid:10d}", f"{1e-3 * xi:.5E}{-0.02:.5E}{w:13.5E}"]  # x, y, z touching; z is vertical
+        lines.append("    -1")
+    return "\n".join(lines) + "\n"
+
+
+def test_a_universal_file_s_modes_are_the_table_s(tmp_path):
+    (tmp_path / "modes.unv").write_text(_uff_text())
+    uff = parse_problem({"bridge": {"kind": "modal", "length_m": 30.0, "uff_file": "modes.unv", "uff_origin_m": 100.0}},
+                        file=str(tmp_path / "p.toml"))
+    x = np.linspace(0, 30.0, 7)
+    table = parse_problem({"bridge": {"kind": "modal", "length_m": 30.0, "stations_m": list(x), "modes": [
+        {"frequency_hz": 2.0, "damping_percent": 0.5, "modal_mass_kg": 15000.0, "shape": list(np.sin(np.pi * x / 30))},
+        {"frequency_hz": 7.9, "damping_percent": 0.6, "modal_mass_kg": 1.0,  # 0 in the file: unit modal mass
+         "shape": list(np.sin(2 * np.pi * x / 30))}]}})
+    a, b = analyse_model(uff), analyse_model(table)
+    np.testing.assert_allclose(a.modes.frequencies_hz, b.modes.frequencies_hz, rtol=1e-12)
+    np.testing.assert_allclose(a.modes.modal_masses_kg, b.modes.modal_masses_kg, rtol=1e-5)  # 6 digits in the file
+    np.testing.assert_allclose(a.damping_ratios, [0.005, 0.006], rtol=1e-9)
+    np.testing.assert_allclose(a.chain.layout.shapes, b.chain.layout.shapes, atol=1e-5)  # the twist averaged out
+
+
+def test_a_universal_file_without_what_is_needed_is_refused(tmp_path):
+    text = _uff_text()
+    (tmp_path / "nodes_missing.unv").write_text(text[text.index("    -1\n    55"):])
+    with pytest.raises(ProblemError, match="no node coordinates"):
+        parse_problem({"bridge": {"kind": "modal", "length_m": 30.0, "uff_file": "nodes_missing.unv"}},
+                      file=str(tmp_path / "p.toml"))
+    (tmp_path / "m.unv").write_text(text)
+    with pytest.raises(ProblemError, match="must run from 0 to length_m"):  # the origin left at 0: x from 100 m
+        parse_problem({"bridge": {"kind": "modal", "length_m": 30.0, "uff_file": "m.unv"}},
+                      file=str(tmp_path / "p.toml"))
+    with pytest.raises(ProblemError, match="mode 5 is not in the file"):
+        parse_problem({"bridge": {"kind": "modal", "length_m": 30.0, "uff_file": "m.unv", "uff_origin_m": 100.0,
+                                  "uff_modes": [1, 5]}}, file=str(tmp_path / "p.toml"))
+    (tmp_path / "z.unv").write_text(_uff_text(zetas=(0.0, 0.0)))
+    with pytest.raises(ProblemError, match="gives no damping"):
+        parse_problem({"bridge": {"kind": "modal", "length_m": 30.0, "uff_file": "z.unv", "uff_origin_m": 100.0}},
+                      file=str(tmp_path / "p.toml"))

@@ -112,6 +112,7 @@ def recorded_keys(bases: list[dict] | None = None) -> dict[str, dict[str, tuple]
     loading ``bases`` (default: the shipped problems) and probes of them."""
     bases = copy.deepcopy(bases) if bases is not None else shipped_bases()
     bases.append(dict(copy.deepcopy(bases[0]), controller=dict(_CONTROLLER)))
+    bases.append(copy.deepcopy(_UFF_PROBE))
     seen: dict[str, dict] = {}
     for raw in bases:
         _load(raw, seen)
@@ -143,6 +144,11 @@ BY_HAND = {
                "plate_masses_kg": {"anyOf": [_POSITIVE, {"type": "array", "items": _POSITIVE}],
                                    "description": "one for all plates, or one per plate; or total_mass_kg"},
                "ribbon_EA_N": _POSITIVE | {"description": "instead of bearing_stiffness_N_per_m"},
+               "uff_modes": {"type": "array", "minItems": 1, "items": {"type": "integer", "minimum": 1},
+                             "description": "kind = 'modal', uff_file: the file's modes to retain (default all)"},
+               "damping_percent": {"type": "array", "items": {"type": "number", "minimum": 0, "maximum": 100},
+                                   "description": "kind = 'modal', uff_file: per retained mode, instead of the "
+                                                  "file's damping"},
                "shapes_csv": {"type": "string", "description": "kind = 'modal': a CSV of stations × modes beside "
                                                                "the problem file, instead of stations_m and shape"},
                "stations_m": {"type": "array", "items": {"type": "number", "minimum": 0},
@@ -183,6 +189,8 @@ BY_HAND = {
 }
 #: Keys the loader reads only to refuse them with a message (an older spelling).
 REFUSED = {("identification", "max_frequency_hz")}
+#: A modal bridge from a universal file (absent: the keys before the file are read all the same).
+_UFF_PROBE = {"bridge": {"kind": "modal", "length_m": 30.0, "uff_file": "<schema probe>.unv"}}
 #: A shipped problem with a [controller] table, so that table's keys are read too.
 _CONTROLLER = {"gain_Ns_per_m": 1000.0, "delay_s": 0.1}
 

@@ -1,5 +1,6 @@
-"""Read ``[bridge] kind = "modal"``: retained modes from a table in the problem file or
-from a CSV of stations × modes beside it (docs/modal-bridge.md).
+"""Read ``[bridge] kind = "modal"``: retained modes from a table in the problem file, from
+a CSV of stations × modes beside it, or from a universal file's dataset 55
+(``uff_file``, :mod:`ribbonopt.problem.uff_reader`; docs/modal-bridge.md).
 
 A table::
 
@@ -28,6 +29,7 @@ from ribbonopt.io.read import read_user_text
 from ribbonopt.problem.limits import BRIDGE_LIMITS
 from ribbonopt.problem.reader import TableReader
 from ribbonopt.problem.schema import SHAPE_INTERPOLATIONS, ModalBridgeSpec, ModeSpec
+from ribbonopt.problem.uff_reader import AXES, read_uff_modes
 
 __all__ = ["read_modal_bridge", "read_shape_csv", "MAX_MODES"]
 
@@ -77,6 +79,8 @@ def read_shape_csv(path: Path, key: str) -> tuple[tuple[float, ...], tuple[tuple
 def read_modal_bridge(r: TableReader) -> ModalBridgeSpec:
     """The modal bridge of ``[bridge]`` (``kind`` already read)."""
     L = r.number("length_m", positive=True, maximum=BRIDGE_LIMITS["length_m"])
+    if r.has("uff_file"):
+        return _from_uff(r, L)
     tables = r.tables("modes")
     if not tables:
         raise r.error("modes", "a modal bridge needs at least one [[bridge.modes]] entry")
@@ -97,11 +101,7 @@ def read_modal_bridge(r: TableReader) -> ModalBridgeSpec:
         stations = r.numbers("stations_m", minimum=0.0, maximum=L + _END_TOLERANCE_M)
         csv_shapes = None
         key_st = "stations_m"
-    if len(stations) < 2 or any(b <= a for a, b in zip(stations, stations[1:])):
-        raise r.error(key_st, f"stations {list(stations)} must be at least two increasing deck positions (m)")
-    if stations[0] > _END_TOLERANCE_M or abs(stations[-1] - L) > _END_TOLERANCE_M or stations[-1] > L + _END_TOLERANCE_M:
-        raise r.error(key_st, f"stations {stations[0]:g} … {stations[-1]:g} m must run from 0 to length_m "
-                              f"{L:g} m: people stand anywhere on the deck, and a shape is not extrapolated")
+    _check_stations(r, L, stations, key_st)
     modes = []
     for i, t in enumerate(tables):
         if csv_shapes is None:
@@ -119,9 +119,52 @@ def read_modal_bridge(r: TableReader) -> ModalBridgeSpec:
             shape=tuple(shape),
         ))
         t.finish()
+    return _spec(r, L, stations, modes, key_st)
+
+
+def _check_stations(r: TableReader, L: float, stations, key: str) -> None:
+    if len(stations) < 2 or any(b <= a for a, b in zip(stations, stations[1:])):
+        raise r.error(key, f"stations {list(stations)} must be at least two increasing deck positions (m)")
+    if stations[0] > _END_TOLERANCE_M or abs(stations[-1] - L) > _END_TOLERANCE_M or stations[-1] > L + _END_TOLERANCE_M:
+        raise r.error(key, f"stations {stations[0]:g} … {stations[-1]:g} m must run from 0 to length_m "
+                           f"{L:g} m: people stand anywhere on the deck, and a shape is not extrapolated")
+
+
+def _from_uff(r: TableReader, L: float) -> ModalBridgeSpec:
+    """``uff_file``: frequencies, modal masses, damping and shapes from dataset 55."""
+    for key in ("modes", "stations_m", "shapes_csv"):
+        if r.has(key):
+            raise r.error(key, "the universal file (uff_file) gives the modes; leave this out")
+    name = r.string("uff_file")
+    path = Path(name) if Path(name).is_absolute() else Path(r.file).parent / name
+    wanted = r.raw("uff_modes", None)
+    if wanted is not None and (not isinstance(wanted, list) or not wanted or any(
+            isinstance(m, bool) or not isinstance(m, int) or m < 1 for m in wanted)):
+        raise r.error("uff_modes", f"value {wanted!r} must be a list of the file's mode numbers ≥ 1")
+    override = r.raw("damping_percent", None)  # read before the file, so a missing file still names its keys
+    u = read_uff_modes(path, r.key("uff_file"), vertical=r.string("uff_vertical", "z", choices=AXES),
+                       deck_axis=r.string("uff_deck_axis", "x", choices=AXES),
+                       origin_m=r.number("uff_origin_m", 0.0, minimum=-1e6, maximum=1e6),
+                       modes=None if wanted is None else tuple(wanted))
+    zeta = u.damping_ratios
+    if override is not None:
+        zeta = tuple(z / 100 for z in r.numbers("damping_percent", length=len(u.numbers), minimum=0.0, maximum=100.0))
+    elif not any(zeta):
+        raise r.error("uff_file", f"{name} gives no damping (record 8's viscous ratio is 0 in every mode); give "
+                                  f"damping_percent, one per mode ({len(u.numbers)})")
+    _check_stations(r, L, u.stations_m, "uff_file")
+    modes = [ModeSpec(f, z, m, s) for f, z, m, s in zip(u.frequencies_hz, zeta, u.modal_masses_kg, u.shapes)]
+    for i, m in enumerate(modes):
+        if max(abs(x) for x in m.shape) == 0:
+            raise r.error("uff_file", f"mode {u.numbers[i]}'s vertical shape is zero at every node")
+    return _spec(r, L, u.stations_m, modes, "uff_file")
+
+
+def _spec(r: TableReader, L: float, stations, modes, key_st: str) -> ModalBridgeSpec:
     f = [m.frequency_hz for m in modes]
     if f != sorted(f):
-        raise r.error("modes", f"frequencies {f} Hz must be in increasing order (mode 1 first)")
+        raise r.error(key_st if key_st == "uff_file" else "modes",
+                      f"frequencies {f} Hz must be in increasing order (mode 1 first)")
     spec = ModalBridgeSpec(
         length_m=L,
         stations_m=tuple(float(x) for x in stations),
