@@ -407,3 +407,13 @@ def test_a_universal_file_without_what_is_needed_is_refused(tmp_path):
     with pytest.raises(ProblemError, match="gives no damping"):
         parse_problem({"bridge": {"kind": "modal", "length_m": 30.0, "uff_file": "z.unv", "uff_origin_m": 100.0}},
                       file=str(tmp_path / "p.toml"))
+
+
+@pytest.mark.parametrize("argv", [["actuator", "response"], ["study"], ["identify"]])
+def test_stages_written_for_the_plate_chain_refuse_a_modal_bridge_with_exit_2(argv, tmp_path, capsys):
+    from ribbonopt.cli.main import main
+
+    rc = main([*argv, str(ROOT / "problems" / "generic_steel_footbridge.toml"), "--results", str(tmp_path)])
+    err = capsys.readouterr().err
+    assert rc == 2 and "[bridge.kind]" in err and "modal" in err and "Traceback" not in err
+    assert not any(tmp_path.rglob("*.json"))  # nothing half-written

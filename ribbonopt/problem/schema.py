@@ -385,6 +385,16 @@ class Problem:
     def actuator_kind(self) -> str:
         return "muscle_pair" if self.inertial is None else "inertial"
 
+    def require_plate_chain(self, what: str) -> None:
+        """Refuse ``what`` (a stage written for the plate chain and its muscle pairs) on another bridge kind."""
+        if self.bridge.kind != "plate_chain":
+            from ribbonopt.errors import ProblemError
+
+            raise ProblemError(f"{what} is written for the plate chain and its muscle pairs; on a bridge of kind "
+                               f"{self.bridge.kind!r} 'ribbonopt model' and 'ribbonopt tune' run, and the time "
+                               "simulation is ribbonopt.simulate.modal.simulate_modal (docs/modal-bridge.md)",
+                               file=self.source_file, key="bridge.kind")
+
     def measurement(self, configuration: str) -> FrequencyMeasurement:
         for m in self.frequency_measurements:
             if m.configuration == configuration:

@@ -75,6 +75,7 @@ class Simulator:
 
     def __init__(self, problem, choice: Controller | None, *, backend: str = "c", noise_rms_m_per_s2: float = 0.0,
                  seed: int = 0):
+        problem.require_plate_chain("the simulator of the design codes' load cases")
         if problem.muscle is None:
             raise ProblemError("simulation needs the [muscle] section (the actuators are muscles)", file=problem.source_file)
         if not problem.actuators or not problem.sensors:

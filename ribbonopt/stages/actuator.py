@@ -16,6 +16,7 @@ def write_force_loop_response(problem, folder: Path, *, figures: bool | str = Tr
     from ribbonopt.io.atomic import figure_format, json_safe, save_figure, write_json
     from ribbonopt.model.analysis import analyse_model
 
+    problem.require_plate_chain("the muscles' force loop ('actuator response')")
     ms = problem.muscle
     ctrl = ForceController(ms.force_map, ms.muscle, ms.control)
     F0 = operating_force_N(problem)

@@ -16,6 +16,7 @@ def write_export(problem, out: Path, choice, tuning_sha256: str | None, *, compi
     to ``out`` as one folder swap and compared with its manifest afterwards. For an
     embedded ``target`` the compile check is the cross build, measured
     (:func:`ribbonopt.codegen.firmware.target_figures`), and run in QEMU when it is there."""
+    problem.require_plate_chain("the C export")
     from ribbonopt.codegen.build import CompileError, compile_shared, find_compiler
     from ribbonopt.codegen.export import export_controller
     from ribbonopt.codegen.package import check_package, write_package

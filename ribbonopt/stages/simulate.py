@@ -27,6 +27,7 @@ def write_simulations(problem, folder: Path, cases, choice, controller_label: st
     from ribbonopt.io.atomic import figure_format, save_figure, write_bytes, write_json
     from ribbonopt.simulate.case import Simulator
 
+    problem.require_plate_chain("'ribbonopt simulate' (the design codes' load cases)")
     say = progress or (lambda s: None)
     fmt = figure_format(figures)
     out_base = Path(folder) / "simulation"

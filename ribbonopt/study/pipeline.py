@@ -133,6 +133,7 @@ def run_study(problem_path: str, results_base: str = "results", *, decay_files=(
     say = progress or (lambda stage, status: None)
     fmt = figure_format(figures)
     problem = load_problem(problem_path)
+    problem.require_plate_chain("the study (identify, simulate, export, report)")
     if problem.tuning.multimode:
         raise ProblemError(f"value {list(problem.tuning.target_modes)}: the study does not yet run several target "
                            "modes (its report is the single loop's); run 'ribbonopt tune', 'ribbonopt export' and "
