@@ -7,6 +7,7 @@ a proof-mass actuator under direct velocity feedback.
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -417,3 +418,67 @@ def test_stages_written_for_the_plate_chain_refuse_a_modal_bridge_with_exit_2(ar
     err = capsys.readouterr().err
     assert rc == 2 and "[bridge.kind]" in err and "modal" in err and "Traceback" not in err
     assert not any(tmp_path.rglob("*.json"))  # nothing half-written
+
+
+# --- the HiVoSS comfort question in steady state ----------------------------------------------
+
+def test_the_steady_state_of_one_mode_with_a_passive_proof_mass_is_the_two_dof_receptance():
+    from ribbonopt.simulate.modal_comfort import crowd_steady_state
+    from ribbonopt.problem.schema import PedestrianScenario
+
+    pr, _, _ = _one_mode_dvf()
+    a = pr.inertial
+    M1, w1 = 15000.0, 2 * np.pi * 2.0
+    K1, C1 = M1 * w1**2, 2 * 0.005 * M1 * w1
+    m, k, c = a.moving_mass_kg, a.suspension_stiffness_N_per_m, a.suspension_damping_Ns_per_m
+    for f in (1.7, 2.0, 2.3):
+        w = 2 * np.pi * f
+        ks = k + 1j * c * w
+        det = (K1 + ks - M1 * w**2 + 1j * C1 * w) * (ks - m * w**2) - ks**2
+        X = 100.0 * (ks - m * w**2) / det  # 100 N at the antinode (shape 1 there)
+        Z = ks * X / (ks - m * w**2)
+        ss = crowd_steady_state(pr, None, PedestrianScenario("empty"), np.array([100.0]), f)
+        assert ss["midspan_acceleration_m_per_s2"] == pytest.approx(w**2 * abs(X), rel=1e-9)
+        assert ss["stroke_m"][0] == pytest.approx(abs(Z - X), rel=1e-9)
+
+
+def test_the_generic_footbridge_answers_the_hivoss_comfort_question():
+    """TC1–TC3 without and with the design: the crowd (HiVoSS: 15 persons for TC1 and, on
+    75 m² at 0.2 P/m², TC2; 0.5 P/m² for TC3), the comfort classes, and the stroke the
+    controlled steady state would need (docs/modal-bridge.md quotes these)."""
+    from ribbonopt.simulate.modal_comfort import hivoss_comfort
+
+    pr = load_problem(ROOT / "problems" / "generic_steel_footbridge.toml")
+    rows = {r["traffic_class"]: r for r in hivoss_comfort(pr, _generic_design())}
+    assert [rows[t]["persons"] for t in ("TC1", "TC2", "TC3")] == [15.0, 15.0, 37.5]
+    for r in rows.values():
+        assert r["controlled"]["midspan_acceleration_m_per_s2"] < 0.5 * r["uncontrolled"]["midspan_acceleration_m_per_s2"]
+        assert r["uncontrolled"]["verdict"]["class"] == "CL4"
+    assert rows["TC1"]["uncontrolled"]["midspan_acceleration_m_per_s2"] == pytest.approx(3.44, abs=0.01)
+    assert rows["TC1"]["controlled"]["midspan_acceleration_m_per_s2"] == pytest.approx(0.96, abs=0.01)
+    assert rows["TC1"]["controlled"]["verdict"]["class"] == "CL2"
+    assert rows["TC3"]["controlled"]["verdict"]["class"] == "CL3"
+    assert rows["TC1"]["controlled"]["stroke_exceeded"] and rows["TC3"]["controlled"]["stroke_exceeded"]
+    assert rows["TC1"]["controlled"]["stroke_m"][0] == pytest.approx(0.078, abs=0.001)
+
+
+@pytest.mark.slow
+def test_the_steady_state_is_what_the_time_simulation_settles_to():
+    """TC1's crowd on the generic footbridge, controlled, the stroke limit lifted: the time
+    run's last cycles have the frequency-domain amplitude within 1 % (the steady state
+    needs ~5 time constants of ζ₁ = 1.65 %: 25 s)."""
+    from ribbonopt.problem.schema import PedestrianScenario
+    from ribbonopt.simulate.modal import simulate_modal
+    from ribbonopt.simulate.modal_comfort import crowd_load_vector, crowd_steady_state, hivoss_comfort
+
+    pr = load_problem(ROOT / "problems" / "generic_steel_footbridge.toml")
+    pr = dataclasses.replace(pr, inertial=dataclasses.replace(pr.inertial, stroke_limit_m=1.0, force_limit_N=1e4))
+    tc1 = hivoss_comfort(pr, _generic_design(), ("TC1",))[0]
+    crowd = PedestrianScenario("c", (75.0,) * 15, tuple((np.arange(15) + 0.5) * 2.0))
+    f, amp = tc1["load_frequency_hz"], tc1["load_amplitude_N_per_m2"]
+    ss = crowd_steady_state(pr, _generic_design(), crowd, amp * crowd_load_vector(pr), f)
+    run = simulate_modal(pr, _generic_design(), 25.0, force_N=lambda t: amp * np.cos(2 * np.pi * f * t),
+                         load_vector=crowd_load_vector(pr), scenario=crowd)
+    tail = run.midspan_acceleration_m_per_s2[run.t_s > 23.0]
+    assert np.max(np.abs(tail)) == pytest.approx(ss["midspan_acceleration_m_per_s2"], rel=0.01)
+    assert np.max(np.abs(run.stroke_m[run.t_s > 23.0])) == pytest.approx(ss["stroke_m"][0], rel=0.01)

@@ -80,7 +80,7 @@ class ModalRun:
 
 
 def simulate_modal(problem: Problem, params: ControllerParams | None, duration_s: float, *,
-                   force_N=None, force_position_m: float | None = None, eta0_m=None,
+                   force_N=None, force_position_m: float | None = None, load_vector=None, eta0_m=None,
                    scenario: PedestrianScenario | None = None, substeps: int = 2) -> ModalRun:
     """Simulate ``duration_s`` of the closed loop (``params`` None: actuators installed,
     no feedback).
@@ -88,7 +88,9 @@ def simulate_modal(problem: Problem, params: ControllerParams | None, duration_s
     Parameters
     ----------
     force_N : callable t → N, or None
-        a vertical point load (positive up) at ``force_position_m`` (default midspan).
+        a vertical point load (positive up) at ``force_position_m`` (default midspan), or
+        the factor of ``load_vector`` (generalised forces per unit, one per mode: a
+        distributed load such as a code's crowd).
     eta0_m : (modes,) initial modal amplitudes (unit-peak shapes, m), the rest at rest.
     scenario : people standing on the deck (their mass; the damping as the model's).
     """
@@ -105,7 +107,8 @@ def simulate_modal(problem: Problem, params: ControllerParams | None, duration_s
     k_stop = m_a * (2 * math.pi * END_STOP_HZ) ** 2
     tau = 1.0 / (2 * math.pi * a.amplifier_bandwidth_hz)
     L = problem.bridge.length_m
-    row_load = res.chain.layout.interpolation_row(L / 2 if force_position_m is None else force_position_m)
+    row_load = np.asarray(load_vector, float) if load_vector is not None else \
+        res.chain.layout.interpolation_row(L / 2 if force_position_m is None else force_position_m)
     mid = res.chain.midspan_row
     Ts = problem.tuning.sample_time_s if params is None else params.sample_time_s
     lag = int(round(a.latency_s / Ts))
