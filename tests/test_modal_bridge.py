@@ -482,3 +482,9 @@ def test_the_steady_state_is_what_the_time_simulation_settles_to():
     tail = run.midspan_acceleration_m_per_s2[run.t_s > 23.0]
     assert np.max(np.abs(tail)) == pytest.approx(ss["midspan_acceleration_m_per_s2"], rel=0.01)
     assert np.max(np.abs(run.stroke_m[run.t_s > 23.0])) == pytest.approx(ss["stroke_m"][0], rel=0.01)
+
+
+def test_the_shipped_modal_default_bridge_is_what_modal_export_writes():
+    chain = load_problem(ROOT / "problems" / "tub_setup_a.toml")
+    assert (ROOT / "problems" / "tub_setup_a_modal.toml").read_text() == modal_problem_text(chain), \
+        "regenerate: python -m ribbonopt.model.modal_export problems/tub_setup_a.toml problems/tub_setup_a_modal.toml"
