@@ -175,8 +175,6 @@ def test_actuator_kinds_belong_to_their_bridges():
         parse_problem({"bridge": load_problem(ROOT / "problems" / "tub_setup_a.toml").raw["bridge"],
                        "actuator": {"kind": "inertial"}}, file="x.toml")
     assert exc.value.key == "actuator.kind"
-    with pytest.raises(ProblemError, match="handrail"):
-        parse_problem({"bridge": _beam(), "actuator": {"kind": "muscle_pair"}})
     with pytest.raises(ProblemError, match="pretension_N belong to muscle pairs"):
         parse_problem({"bridge": _beam(), "actuators": [{"name": "a", "position_m": 15.0, "pretension_N": 600.0}]})
 
@@ -488,3 +486,51 @@ def test_the_shipped_modal_default_bridge_is_what_modal_export_writes():
     chain = load_problem(ROOT / "problems" / "tub_setup_a.toml")
     assert (ROOT / "problems" / "tub_setup_a_modal.toml").read_text() == modal_problem_text(chain), \
         "regenerate: python -m ribbonopt.model.modal_export problems/tub_setup_a.toml problems/tub_setup_a_modal.toml"
+
+
+def test_the_same_muscle_pairs_on_the_default_bridge_s_modes_give_the_chain_s_plant():
+    """Muscle pairs on the modal bridge by their modal forces (modal_export): the tuner's
+    continuous plant, command to the midspan accelerometer with the force loop, is the
+    plate chain's at the empty deck (to 1e-6 over 0.5-12 Hz). With a crowd the two part
+    by the ribbon's weight stiffening, which the modal bridge leaves out."""
+    chain = load_problem(ROOT / "problems" / "tub_setup_a.toml")
+    modal = parse_problem(__import__("tomllib").loads(modal_problem_text(chain, actuator="muscle_pair")),
+                          file="m.toml")
+    assert modal.inertial is None and modal.bridge.kind == "modal"
+    loop = equivalent_loop(chain).equivalent
+
+    def response(pr, f):
+        c = continuous_plant(analyse_model(pr), loop)
+        s = 2j * np.pi * f
+        return (c.C[0] @ np.linalg.solve(s * np.eye(c.A.shape[0]) - c.A, c.B[:, 0])) + c.D[0, 0]
+
+    for f in (0.5, 1.33, 2.48, 3.85, 7.0, 12.0):
+        assert response(modal, f) == pytest.approx(response(chain, f), rel=1e-6)
+
+
+def test_a_muscle_pair_on_a_modal_bridge_needs_its_modal_forces():
+    with pytest.raises(ProblemError, match="needs modal_forces_N_per_N") as exc:
+        parse_problem({"bridge": _beam(), "actuator": {"kind": "muscle_pair"},
+                       "actuators": [{"name": "a", "position_m": 15.0, "pretension_N": 600.0}]})
+    assert exc.value.key == "actuators[0].modal_forces_N_per_N"
+    with pytest.raises(ProblemError, match="1 modes; give one per mode"):
+        parse_problem({"bridge": _beam(), "actuator": {"kind": "muscle_pair"},
+                       "actuators": [{"name": "a", "position_m": 15.0, "pretension_N": 600.0,
+                                      "modal_forces_N_per_N": [0.5, 0.1]}]})
+
+
+@pytest.mark.slow
+def test_the_tuned_worst_case_damping_of_the_modal_default_bridge_is_the_chain_s():
+    """The issue's test: the default bridge as its own modes, the same muscle pairs (by their
+    modal forces), tuned with the default [tuning]: worst-case ζ₁ within 0.2 pp of the
+    plate chain's design (measured 4.747 % against 4.760 %, docs/modal-bridge.md)."""
+    import tomllib
+
+    from ribbonopt.control.tuner.tuning import tune
+
+    chain = load_problem(ROOT / "problems" / "tub_setup_a.toml")
+    modal = parse_problem(tomllib.loads(modal_problem_text(chain, actuator="muscle_pair")), file="m.toml")
+    loop = equivalent_loop(chain).equivalent
+    a = tune(chain, loop, certify=False, compare_nominal=False)
+    b = tune(modal, loop, certify=False, compare_nominal=False)
+    assert abs(b.worst_case_zeta1 - a.worst_case_zeta1) < 0.002

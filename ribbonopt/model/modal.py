@@ -101,10 +101,21 @@ def modal_bridge(bridge: ModalBridgeSpec, actuators, sensors) -> ModalBridge:
         bridge=bridge, actuators=tuple(actuators), sensors=tuple(sensors), layout=layout,
         omega_rad_s=2 * np.pi * np.array([m.frequency_hz for m in bridge.modes]),
         modal_masses_kg=masses,
-        actuator_rows=rows([a.position_m for a in actuators]),
+        actuator_rows=_actuator_rows(actuators, rows, a),
         sensor_rows=rows([s.position_m for s in sensors]),
         midspan_row=layout.interpolation_row(bridge.length_m / 2),
     )
+
+
+def _actuator_rows(actuators, rows, a: np.ndarray) -> np.ndarray:
+    """Per actuator, its generalised forces per newton for the unit-peak shapes: given
+    (``modal_forces_N_per_N``, for the shapes as given, so divided by their scaling a) or
+    a point force's φ(x)."""
+    out = rows([x.position_m for x in actuators])
+    for j, x in enumerate(actuators):
+        if x.modal_forces_N_per_N is not None:
+            out[j] = np.asarray(x.modal_forces_N_per_N, float) / a
+    return out
 
 
 def modal_linear(model: ModalBridge, masses_kg, positions_m) -> LinearModel:

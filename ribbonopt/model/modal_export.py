@@ -25,9 +25,13 @@ def _list(xs) -> str:
     return "[" + ", ".join(f"{float(x):.10g}" for x in xs) + "]"
 
 
-def modal_problem_text(problem: Problem, res: ModelResult | None = None, n_modes: int | None = None) -> str:
+def modal_problem_text(problem: Problem, res: ModelResult | None = None, n_modes: int | None = None,
+                       actuator: str = "inertial") -> str:
     """The TOML of ``problem`` with its bridge replaced by the empty deck's modes (all, or
-    the first ``n_modes``); actuators become inertial at the same positions, sensors stay."""
+    the first ``n_modes``); sensors and scenarios stay. ``actuator = "inertial"``: the
+    actuators become inertial at the same positions; ``"muscle_pair"``: the same muscle
+    pairs, each by its modal forces (participation φᵀB at the empty deck), with the
+    problem's [muscle], [force_control], [tuning] and [simulation] tables."""
     res = res or analyse_model(problem, PedestrianScenario("empty"))
     n = res.modes.shapes.shape[1] if n_modes is None else n_modes
     x = res.chain.layout.joint_positions_m
@@ -46,16 +50,25 @@ def modal_problem_text(problem: Problem, res: ModelResult | None = None, n_modes
         out += ["", "[[bridge.modes]]", f"frequency_hz = {res.modes.frequencies_hz[j]:.10g}",
                 f"damping_percent = {100 * res.damping_ratios[j]:.10g}",
                 f"modal_mass_kg = {res.modes.modal_masses_kg[j]:.10g}", f"shape = {_list(deck[:, j])}"]
-    out += ["", "[actuator]", 'kind = "inertial"']
-    for a in problem.actuators:
+    out += ["", "[actuator]", f'kind = "{actuator}"']
+    for j, a in enumerate(problem.actuators):
         out += ["", "[[actuators]]", f'name = "{a.name}"', f"position_m = {a.position_m:.10g}"]
+        if actuator == "muscle_pair":
+            out += [f"pretension_N = {a.pretension_N:.10g}",
+                    f"modal_forces_N_per_N = {_list(res.modes.participation[:n, j])}  # per unit-peak mode"]
     for s in problem.sensors:
         out += ["", "[[sensors]]", f'name = "{s.name}"', f"position_m = {s.position_m:.10g}", f'kind = "{s.kind}"']
     for sc in problem.scenarios:
         out += ["", "[[scenarios]]", f'name = "{sc.name}"']
         if sc.masses_kg:
             out += [f"masses_kg = {_list(sc.masses_kg)}", f"positions_m = {_list(sc.positions_m)}"]
-    return "\n".join(out) + "\n"
+    text = "\n".join(out) + "\n"
+    if actuator == "muscle_pair":
+        from ribbonopt.io.toml_write import dumps
+
+        keep = {k: problem.raw[k] for k in ("muscle", "force_control", "tuning", "simulation") if k in problem.raw}
+        text += "\n" + dumps(keep)
+    return text
 
 
 def main(argv=None) -> int:

@@ -150,9 +150,6 @@ def _actuator_kind(r: TableReader, bridge) -> InertialActuatorSpec | None:
     kind = r.string("kind", "muscle_pair" if bridge.kind == "plate_chain" else "inertial", choices=ACTUATOR_KINDS)
     if kind == "muscle_pair":
         r.finish()
-        if bridge.kind != "plate_chain":
-            raise r.error("kind", f"muscle pairs pull along the handrail of a plate chain; a bridge of kind "
-                                  f"{bridge.kind!r} takes kind = 'inertial' actuators (point forces)")
         return None
     if bridge.kind == "plate_chain":
         raise r.error("kind", "inertial actuators act as point forces on a modal bridge ([bridge] kind = 'modal'); "
@@ -465,10 +462,24 @@ def parse_problem(data: dict, *, file: str = "<problem>", default_name: str = "p
             transmission=r.string("transmission", _d(ActuatorSpec, "transmission"), choices=_kinds(ActuatorSpec, "transmission")),
             anchors_m=anchors,
             pretension_N=r.number("pretension_N", _d(ActuatorSpec, "pretension_N"), minimum=0.0, maximum=LIMITS["force_N"]),
+            modal_forces_N_per_N=r.numbers("modal_forces_N_per_N", minimum=-1e3, maximum=1e3)
+            if r.has("modal_forces_N_per_N") else None,
         )
         r.finish()
         actuators.append(act)
     _names_unique(actuators, file, "actuators")
+    for i, a in enumerate(actuators):
+        if bridge.kind == "plate_chain" and a.modal_forces_N_per_N is not None:
+            raise ProblemError("modal_forces_N_per_N belongs to a modal bridge; the plate chain computes its pairs' "
+                               "forces from the handrail", file=file, key=f"actuators[{i}].modal_forces_N_per_N")
+        if bridge.kind != "plate_chain" and inertial is None and a.modal_forces_N_per_N is None:
+            raise ProblemError("a muscle pair on a modal bridge needs modal_forces_N_per_N, its generalised force "
+                               f"per newton in each of the {bridge.mode_count} modes (the handrail is not modelled; "
+                               "python -m ribbonopt.model.modal_export writes them for a plate chain's pairs)",
+                               file=file, key=f"actuators[{i}].modal_forces_N_per_N")
+        if a.modal_forces_N_per_N is not None and len(a.modal_forces_N_per_N) != bridge.mode_count:
+            raise ProblemError(f"{len(a.modal_forces_N_per_N)} values for {bridge.mode_count} modes; give one per "
+                               "mode", file=file, key=f"actuators[{i}].modal_forces_N_per_N")
     if inertial is not None:
         for i, a in enumerate(actuators):
             if a.transmission != "handrail" or a.anchors_m is not None or a.pretension_N:
@@ -557,8 +568,13 @@ def parse_problem(data: dict, *, file: str = "<problem>", default_name: str = "p
 
 def _check_geometry(problem: Problem) -> None:
     """Build-free checks that need the chain layout (actuator between posts, etc.)."""
-    if problem.bridge.kind != "plate_chain":  # point actuators: on the deck is all (checked above)
-        return
+    if problem.bridge.kind == "plate_chain":
+        _check_tendons(problem)
+    if problem.inertial is None:
+        _check_pairs(problem)
+
+
+def _check_tendons(problem: Problem) -> None:
     from ribbonopt.geometry.layout import ChainLayout
     from ribbonopt.geometry.tendons import tendon_members
 
@@ -569,6 +585,9 @@ def _check_geometry(problem: Problem) -> None:
             tendon_members(posts, act, layout.length_m)
         except ValueError as exc:
             raise ProblemError(str(exc), file=problem.source_file, key=f"actuators[{i}].position_m") from None
+
+
+def _check_pairs(problem: Problem) -> None:
     from ribbonopt.actuator.pair import MusclePair
 
     m = problem.muscle

@@ -142,6 +142,10 @@ class ActuatorSpec:
     transmission: Transmission = "handrail"
     anchors_m: tuple[float, float] | None = None
     pretension_N: float = 0.0
+    #: on a modal bridge: the generalised force per newton of this actuator's command, one
+    #: per mode as its shape is given (a handrail pair's modal participation); None: a
+    #: point force at position_m
+    modal_forces_N_per_N: tuple[float, ...] | None = None
 
 
 @dataclass(frozen=True)
