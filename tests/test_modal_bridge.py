@@ -28,10 +28,11 @@ P = np.polynomial.polynomial
 
 @pytest.fixture(scope="module")
 def pair(tmp_path_factory):
-    """The default bridge and the same bridge written as its own seven modes."""
+    """The default bridge and the same bridge written as its own seven modes, its people
+    adding mass only (no weight stiffening)."""
     chain = load_problem(ROOT / "problems" / "tub_setup_a.toml")
     path = tmp_path_factory.mktemp("modal") / "tub_modal.toml"
-    path.write_text(modal_problem_text(chain))
+    path.write_text(modal_problem_text(chain, stiffening=False))
     return chain, load_problem(path)
 
 
@@ -64,7 +65,19 @@ def test_pedestrians_add_the_mass_the_chain_gives_them(pair):
     assert worst < 5e-4
 
 
-def test_a_crowd_stiffens_the_ribbon_which_a_modal_bridge_does_not_model(pair):
+def test_with_its_weight_stiffening_the_modal_default_bridge_has_the_chain_s_loaded_frequencies():
+    """The issue's test: every mode of the design scenarios within 0.5 % of the plate
+    chain's, the shipped modal problem carrying the chain's stiffening per kg at its joints."""
+    chain = load_problem(ROOT / "problems" / "tub_setup_a.toml")
+    modal = load_problem(ROOT / "problems" / "tub_setup_a_modal.toml")
+    assert modal.bridge.weight_stiffening_N_per_m_per_kg is not None
+    for sc in chain.scenarios:
+        f_chain = analyse_model(chain, sc.name).modes.frequencies_hz
+        f_modal = analyse_model(modal, sc.name).modes.frequencies_hz
+        assert np.max(np.abs(f_modal / f_chain - 1)) < 0.002, sc.name  # docs/modal-bridge.md: within 0.2 %
+
+
+def test_a_crowd_stiffens_the_ribbon_which_mass_alone_misses(pair):
     """The stress ribbon's weight raises its horizontal force: the chain's loaded mode 1
     is above the mass-only modal bridge's (docs/modal-bridge.md states the gap)."""
     chain, modal = pair
@@ -89,7 +102,7 @@ def test_fewer_retained_modes_bound_the_loaded_frequencies_from_above(pair, tmp_
     """Rayleigh–Ritz: three retained modes give loaded frequencies at or above all seven's."""
     chain, full = pair
     path = tmp_path / "three.toml"
-    path.write_text(modal_problem_text(chain, n_modes=3))
+    path.write_text(modal_problem_text(chain, n_modes=3, stiffening=False))
     three = load_problem(path)
     for sc in chain.scenarios:
         f3 = analyse_model(three, sc.name).modes.frequencies_hz
@@ -160,6 +173,12 @@ def test_a_bad_modal_bridge_is_refused_naming_the_key(bridge, key, words):
     with pytest.raises(ProblemError) as exc:
         parse_problem({"bridge": bridge}, file="bad.toml")
     assert exc.value.key == key and words in str(exc.value) and "bad.toml" in str(exc.value)
+
+
+def test_a_weight_stiffening_of_the_wrong_shape_is_refused():
+    with pytest.raises(ProblemError, match="one 1 × 1 matrix of finite numbers per station") as exc:
+        parse_problem({"bridge": {**_beam(), "weight_stiffening_N_per_m_per_kg": [[[1.0]]] * 8}})
+    assert exc.value.key == "bridge.weight_stiffening_N_per_m_per_kg"
 
 
 def test_a_ragged_csv_is_refused_naming_the_line(tmp_path):
@@ -523,7 +542,7 @@ def test_a_muscle_pair_on_a_modal_bridge_needs_its_modal_forces():
 def test_the_tuned_worst_case_damping_of_the_modal_default_bridge_is_the_chain_s():
     """The issue's test: the default bridge as its own modes, the same muscle pairs (by their
     modal forces), tuned with the default [tuning]: worst-case ζ₁ within 0.2 pp of the
-    plate chain's design (measured 4.747 % against 4.760 %, docs/modal-bridge.md)."""
+    plate chain's design (measured 4.742 % against 4.760 %, docs/modal-bridge.md)."""
     import tomllib
 
     from ribbonopt.control.tuner.tuning import tune

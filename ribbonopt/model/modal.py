@@ -14,6 +14,10 @@ Pedestrians add point masses, kinetic energy ½ Σ m (φ(x)ᵀ η̇)², so in th
 
 and the loaded modes are the generalised eigenproblem of that pair: exact within the
 retained modes (Rayleigh–Ritz), the modes not retained being the only approximation.
+A cable-supported deck also stiffens under weight; where the problem gives that
+(``weight_stiffening_N_per_m_per_kg``: per station, the modal stiffness added per kg
+standing there), K gains Σ_p m_p G(x_p), G linear between stations: first order in the
+weight, and for rigid plates exact in how a point's weight splits between two joints.
 A point force F at x_a is the generalised force φ(x_a) F; a sensor at x_s reads φ(x_s)ᵀ η.
 """
 
@@ -40,6 +44,14 @@ class ModalLayout:
     shapes: np.ndarray  # (n_stations, n_modes), unit peak at the stations
     interpolation: str
     length_m: float
+    stiffening: np.ndarray | None = None  # (n_stations, n, n) N/m per kg, for the unit-peak shapes
+
+    def stiffening_at(self, positions_m) -> np.ndarray:
+        """(people, n, n): the stiffness added per kg at each position, linear between stations."""
+        x = np.clip(np.asarray(positions_m, float), 0.0, self.length_m)
+        i = np.clip(np.searchsorted(self.stations_m, x, side="right") - 1, 0, len(self.stations_m) - 2)
+        xi = (x - self.stations_m[i]) / (self.stations_m[i + 1] - self.stations_m[i])
+        return (1 - xi)[:, None, None] * self.stiffening[i] + xi[:, None, None] * self.stiffening[i + 1]
 
     @cached_property
     def _spline(self):
@@ -94,7 +106,10 @@ def modal_bridge(bridge: ModalBridgeSpec, actuators, sensors) -> ModalBridge:
     a = raw[peak_idx, np.arange(raw.shape[1])]  # signed peak: the largest entry becomes +1
     shapes = raw / a
     masses = np.array([m.modal_mass_kg for m in bridge.modes]) / a**2
-    layout = ModalLayout(np.asarray(bridge.stations_m, float), shapes, bridge.interpolation, bridge.length_m)
+    G = None
+    if bridge.weight_stiffening_N_per_m_per_kg is not None:  # the shapes divided by a: G_ij / (a_i a_j)
+        G = np.asarray(bridge.weight_stiffening_N_per_m_per_kg, float) / np.outer(a, a)[None]
+    layout = ModalLayout(np.asarray(bridge.stations_m, float), shapes, bridge.interpolation, bridge.length_m, G)
     n = shapes.shape[1]
     rows = lambda xs: layout.interpolation_matrix(xs) if len(xs) else np.zeros((0, n))  # noqa: E731
     return ModalBridge(
@@ -127,6 +142,8 @@ def modal_linear(model: ModalBridge, masses_kg, positions_m) -> LinearModel:
         Phi = model.layout.interpolation_matrix(positions_m)  # (people, n)
         M = M + Phi.T @ (np.asarray(masses_kg, float)[:, None] * Phi)
     K = np.diag(model.modal_masses_kg * model.omega_rad_s**2)
+    if len(masses_kg) and model.layout.stiffening is not None:
+        K = K + np.einsum("p,pij->ij", np.asarray(masses_kg, float), model.layout.stiffening_at(positions_m))
     return LinearModel(M=0.5 * (M + M.T), K=K, B=model.actuator_rows.T.copy(), sensor_rows=model.sensor_rows,
                        midspan_row=model.midspan_row, mirror_rows=model.layout.mirror_rows(), op=None)
 

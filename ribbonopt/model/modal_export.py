@@ -25,13 +25,32 @@ def _list(xs) -> str:
     return "[" + ", ".join(f"{float(x):.10g}" for x in xs) + "]"
 
 
+#: The small mass (kg) whose effect on the chain's stiffness gives its first-order
+#: stiffening per kg: 1.8 % of a plate, linear to 0.2 % in frequency up to TC1's 1125 kg
+#: (tests/test_modal_bridge.py)
+_PROBE_KG = 10.0
+
+
+def weight_stiffening(problem: Problem, res: ModelResult, n: int) -> np.ndarray:
+    """Per joint, the modal stiffness (N/m per kg, n × n, unit-peak shapes) a mass standing
+    there adds to the plate chain: the sag and horizontal force it changes, to first order."""
+    Phi = res.modes.shapes[:, :n]
+    K0 = Phi.T @ res.linear.K @ Phi
+    out = []
+    for x in res.chain.layout.joint_positions_m:
+        r = analyse_model(problem, PedestrianScenario("probe", (_PROBE_KG,), (float(x),)), chain=res.chain)
+        out.append((Phi.T @ r.linear.K @ Phi - K0) / _PROBE_KG)
+    return np.array(out)
+
+
 def modal_problem_text(problem: Problem, res: ModelResult | None = None, n_modes: int | None = None,
-                       actuator: str = "inertial") -> str:
+                       actuator: str = "inertial", stiffening: bool = True) -> str:
     """The TOML of ``problem`` with its bridge replaced by the empty deck's modes (all, or
     the first ``n_modes``); sensors and scenarios stay. ``actuator = "inertial"``: the
     actuators become inertial at the same positions; ``"muscle_pair"``: the same muscle
     pairs, each by its modal forces (participation φᵀB at the empty deck), with the
-    problem's [muscle], [force_control], [tuning] and [simulation] tables."""
+    problem's [muscle], [force_control], [tuning] and [simulation] tables. ``stiffening``:
+    the chain's first-order stiffening under weight at each joint (:func:`weight_stiffening`)."""
     res = res or analyse_model(problem, PedestrianScenario("empty"))
     n = res.modes.shapes.shape[1] if n_modes is None else n_modes
     x = res.chain.layout.joint_positions_m
@@ -46,6 +65,12 @@ def modal_problem_text(problem: Problem, res: ModelResult | None = None, n_modes
            'interpolation = "linear"            # rigid plates: straight between joints',
            f"stations_m = {_list(x)}",
            f'source = "modes of the plate-chain model of {problem.name} (ribbonopt.model.modal_export)"']
+    if stiffening:
+        G = weight_stiffening(problem, res, n)
+        out += ["# per joint, the modal stiffness a kg standing there adds (the ribbon's sag and force change)",
+                "weight_stiffening_N_per_m_per_kg = ["]
+        out += ["  [" + ", ".join(_list(row) for row in Gs) + "]," for Gs in G]
+        out += ["]"]
     for j in range(n):
         out += ["", "[[bridge.modes]]", f"frequency_hz = {res.modes.frequencies_hz[j]:.10g}",
                 f"damping_percent = {100 * res.damping_ratios[j]:.10g}",

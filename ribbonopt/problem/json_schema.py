@@ -144,6 +144,10 @@ BY_HAND = {
                "plate_masses_kg": {"anyOf": [_POSITIVE, {"type": "array", "items": _POSITIVE}],
                                    "description": "one for all plates, or one per plate; or total_mass_kg"},
                "ribbon_EA_N": _POSITIVE | {"description": "instead of bearing_stiffness_N_per_m"},
+               "weight_stiffening_N_per_m_per_kg": {
+                   "type": "array", "items": {"type": "array", "items": {"type": "array", "items": {"type": "number"}}},
+                   "description": "kind = 'modal': per station an n × n symmetric matrix, the modal stiffness a kg "
+                                  "standing there adds (N/m per kg)"},
                "uff_modes": {"type": "array", "minItems": 1, "items": {"type": "integer", "minimum": 1},
                              "description": "kind = 'modal', uff_file: the file's modes to retain (default all)"},
                "damping_percent": {"type": "array", "items": {"type": "number", "minimum": 0, "maximum": 100},

@@ -25,6 +25,8 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+import numpy as np
+
 from ribbonopt.io.read import read_user_text
 from ribbonopt.problem.limits import BRIDGE_LIMITS
 from ribbonopt.problem.reader import TableReader
@@ -160,6 +162,23 @@ def _from_uff(r: TableReader, L: float) -> ModalBridgeSpec:
     return _spec(r, L, u.stations_m, modes, "uff_file")
 
 
+def _stiffening(r: TableReader, n_stations: int, n_modes: int):
+    key = "weight_stiffening_N_per_m_per_kg"
+    v = r.raw(key, None)
+    if v is None:
+        return None
+    try:
+        a = np.array(v, float)
+    except (TypeError, ValueError):
+        a = None
+    if a is None or a.shape != (n_stations, n_modes, n_modes) or not np.isfinite(a).all():
+        raise r.error(key, f"must be one {n_modes} × {n_modes} matrix of finite numbers per station "
+                           f"({n_stations} stations): a list of {n_stations} lists of {n_modes} lists of {n_modes}")
+    if np.max(np.abs(a - a.transpose(0, 2, 1))) > 1e-9 * max(1.0, np.max(np.abs(a))):
+        raise r.error(key, "each station's matrix must be symmetric (a stiffness)")
+    return tuple(tuple(tuple(float(x) for x in row) for row in m) for m in 0.5 * (a + a.transpose(0, 2, 1)))
+
+
 def _spec(r: TableReader, L: float, stations, modes, key_st: str) -> ModalBridgeSpec:
     f = [m.frequency_hz for m in modes]
     if f != sorted(f):
@@ -172,6 +191,7 @@ def _spec(r: TableReader, L: float, stations, modes, key_st: str) -> ModalBridge
         interpolation=r.string("interpolation", "cubic_spline", choices=SHAPE_INTERPOLATIONS),
         deck_width_m=r.number("deck_width_m", 2.0, positive=True, maximum=100.0),
         source=r.string("source", ""),
+        weight_stiffening_N_per_m_per_kg=_stiffening(r, len(stations), len(modes)),
     )
     r.finish()
     return spec

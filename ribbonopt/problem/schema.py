@@ -100,6 +100,9 @@ class ModalBridgeSpec:
     deck_width_m: float = 2.0
     source: str = ""
     kind: str = "modal"
+    #: per station, the modal stiffness added per kg standing there (N/m per kg, n × n in the
+    #: shapes as given): a cable-supported deck stiffening under weight; None: mass only
+    weight_stiffening_N_per_m_per_kg: tuple[tuple[tuple[float, ...], ...], ...] | None = None
 
     @property
     def mode_count(self) -> int:
