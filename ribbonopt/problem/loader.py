@@ -144,21 +144,25 @@ def _plate_chain(r: TableReader) -> BridgeSpec:
 BRIDGE_READERS = {"plate_chain": _plate_chain, "modal": read_modal_bridge}
 
 
+def _muscle_pairs(r: TableReader) -> None:
+    """Muscle pairs take their keys from [muscle] and [force_control]: none here."""
+    r.finish()
+    return None
+
+
+#: ``[actuator] kind`` → its reader: the spec of the problem's actuators, None for muscle pairs.
+ACTUATOR_READERS = {"muscle_pair": _muscle_pairs, "inertial": read_inertial}
+
+
 def _actuator_kind(r: TableReader, bridge) -> InertialActuatorSpec | None:
     """``[actuator]``: ``muscle_pair`` ([muscle]; the plate chain's default) or ``inertial``
     (its keys here; a modal bridge's default)."""
-    kind = r.string("kind", "muscle_pair" if bridge.kind == "plate_chain" else "inertial", choices=ACTUATOR_KINDS)
-    if kind == "muscle_pair":
-        r.finish()
-        return None
-    if bridge.kind == "plate_chain":
+    kind = r.string("kind", "muscle_pair" if bridge.kind == "plate_chain" else "inertial",
+                    choices=tuple(ACTUATOR_READERS))
+    if kind == "inertial" and bridge.kind == "plate_chain":
         raise r.error("kind", "inertial actuators act as point forces on a modal bridge ([bridge] kind = 'modal'); "
                               "the plate chain's actuators are muscle pairs along the handrail")
-    return read_inertial(r)
-
-
-#: ``[actuator] kind`` values.
-ACTUATOR_KINDS = ("muscle_pair", "inertial")
+    return ACTUATOR_READERS[kind](r)
 
 
 def _check_sag(r: TableReader, prestress_N: float, k_N_per_m: float, weight_N: float, span_m: float) -> None:
