@@ -553,3 +553,13 @@ def test_the_tuned_worst_case_damping_of_the_modal_default_bridge_is_the_chain_s
     a = tune(chain, loop, certify=False, compare_nominal=False)
     b = tune(modal, loop, certify=False, compare_nominal=False)
     assert abs(b.worst_case_zeta1 - a.worst_case_zeta1) < 0.002
+
+
+def test_a_spreadsheet_s_csv_with_a_byte_order_mark_and_tabs_keeps_its_first_station(tmp_path):
+    x = np.linspace(0, 30.0, 5)
+    body = "\n".join(f"{a:g}\t{np.sin(np.pi * a / 30):.9f}".replace(".", ",") for a in x)
+    (tmp_path / "s.csv").write_text("\ufeff" + body + "\n# end of export\n", encoding="utf-8")
+    pr = parse_problem({"bridge": {"kind": "modal", "length_m": 30.0, "shapes_csv": "s.csv",
+                                   "modes": [{"frequency_hz": 2.0, "damping_percent": 0.5, "modal_mass_kg": 1e4}]}},
+                       file=str(tmp_path / "p.toml"))
+    assert pr.bridge.stations_m == tuple(x)

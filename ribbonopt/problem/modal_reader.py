@@ -45,7 +45,7 @@ def read_shape_csv(path: Path, key: str) -> tuple[tuple[float, ...], tuple[tuple
     """(stations, shapes per mode) of a stations × modes CSV; ProblemError naming line and column."""
     from ribbonopt.errors import ProblemError
 
-    text = read_user_text(path, "mode-shape CSV")
+    text = read_user_text(path, "mode-shape CSV").lstrip("\ufeff")  # a spreadsheet's byte-order mark
     rows = []
     for lineno, line in enumerate(text.splitlines(), 1):
         line = line.split("#", 1)[0].strip()
