@@ -32,7 +32,7 @@ ROOT = Path(__file__).resolve().parents[2]
 #: where the schema is written (the first ships in the package)
 SCHEMA_PATHS = (Path(__file__).resolve().parents[1] / "data" / "problem.schema.json",
                 ROOT / "docs" / "schemas" / "problem.schema.json")
-_SHIPPED = ("tub_setup_a.toml", "tub_setup_b.toml")
+_SHIPPED = ("tub_setup_a.toml", "tub_setup_b.toml", "generic_steel_footbridge.toml")
 _TYPED = ("number", "integer", "string", "numbers", "number_or_list", "sub", "tables")
 _PROBES = (1.0, [1.0, 1.0], "x", True, 1, {}, [{}])
 
@@ -112,6 +112,7 @@ def recorded_keys(bases: list[dict] | None = None) -> dict[str, dict[str, tuple]
     loading ``bases`` (default: the shipped problems) and probes of them."""
     bases = copy.deepcopy(bases) if bases is not None else shipped_bases()
     bases.append(dict(copy.deepcopy(bases[0]), controller=dict(_CONTROLLER)))
+    bases.append(copy.deepcopy(_UFF_PROBE))
     seen: dict[str, dict] = {}
     for raw in bases:
         _load(raw, seen)
@@ -139,11 +140,26 @@ _MODE_NUMBERS = {"type": "array", "items": {"type": "integer", "minimum": 1}, "m
 #: with what the loader checks them for.
 BY_HAND = {
     "bridge": {"plate_lengths_m": {"type": "array", "items": _POSITIVE, "description": "one per plate (m)"},
-               "length_m": _POSITIVE | {"description": "the bridge length; with plate_count"},
+               "length_m": _POSITIVE | {"description": "the bridge length (m): a plate chain's with plate_count; a modal bridge's deck"},
                "plate_masses_kg": {"anyOf": [_POSITIVE, {"type": "array", "items": _POSITIVE}],
                                    "description": "one for all plates, or one per plate; or total_mass_kg"},
-               "ribbon_EA_N": _POSITIVE | {"description": "instead of bearing_stiffness_N_per_m"}},
+               "ribbon_EA_N": _POSITIVE | {"description": "instead of bearing_stiffness_N_per_m"},
+               "weight_stiffening_N_per_m_per_kg": {
+                   "type": "array", "items": {"type": "array", "items": {"type": "array", "items": {"type": "number"}}},
+                   "description": "kind = 'modal': per station an n × n symmetric matrix, the modal stiffness a kg "
+                                  "standing there adds (N/m per kg)"},
+               "uff_modes": {"type": "array", "minItems": 1, "items": {"type": "integer", "minimum": 1},
+                             "description": "kind = 'modal', uff_file: the file's modes to retain (default all)"},
+               "damping_percent": {"type": "array", "items": {"type": "number", "minimum": 0, "maximum": 100},
+                                   "description": "kind = 'modal', uff_file: per retained mode, instead of the "
+                                                  "file's damping"},
+               "shapes_csv": {"type": "string", "description": "kind = 'modal': a CSV of stations × modes beside "
+                                                               "the problem file, instead of stations_m and shape"},
+               "stations_m": {"type": "array", "items": {"type": "number", "minimum": 0},
+                              "description": "kind = 'modal': deck positions of the shapes (m), 0 … length_m"}},
     "force_control": {"feedforward": {"type": "boolean", "default": True}},
+    "bridge.modes[]": {"shape": {"type": "array", "items": {"type": "number"},
+                                 "description": "a modal bridge's shape at stations_m (any scaling); or shapes_csv"}},
     "identification": {"configuration": {"type": "string", "description": "a [[measurements.frequencies]] "
                                                                            "configuration"},
                        "fit": {"type": "array", "minItems": 1, "items": {"enum": [
@@ -177,6 +193,8 @@ BY_HAND = {
 }
 #: Keys the loader reads only to refuse them with a message (an older spelling).
 REFUSED = {("identification", "max_frequency_hz")}
+#: A modal bridge from a universal file (absent: the keys before the file are read all the same).
+_UFF_PROBE = {"bridge": {"kind": "modal", "length_m": 30.0, "uff_file": "<schema probe>.unv"}}
 #: A shipped problem with a [controller] table, so that table's keys are read too.
 _CONTROLLER = {"gain_Ns_per_m": 1000.0, "delay_s": 0.1}
 

@@ -11,12 +11,14 @@ from typing import Literal
 
 from ribbonopt.actuator.force_control import ForceControlSpec
 from ribbonopt.actuator.forcemap import PhysicsMap, SarosiMap
+from ribbonopt.actuator.inertial import InertialActuatorSpec
 from ribbonopt.actuator.pneumatics import MuscleSpec
 from ribbonopt.codes.base import CodeOptions
 from ribbonopt.registry import KindRecipe, recipe
 
 __all__ = [
     "BridgeSpec",
+    "ModalBridgeSpec", "ModeSpec", "SHAPE_INTERPOLATIONS",
     "DampingSpec",
     "HandrailSpec",
     "ActuatorSpec",
@@ -49,6 +51,11 @@ class BridgeSpec:
     #: walkable width (m); with the crowd density it sets how close people can stand, and
     #: the HiVoSS deck area. Reconstructed for the TU Berlin bridge: the paper gives none.
     deck_width_m: float = 1.2
+    kind: str = "plate_chain"
+
+    @property
+    def mode_count(self) -> int:
+        return self.plate_count - 1
 
     @property
     def plate_count(self) -> int:
@@ -61,6 +68,46 @@ class BridgeSpec:
     @property
     def total_mass_kg(self) -> float:
         return float(sum(self.plate_masses_kg))
+
+
+#: How a modal bridge's shapes are read between its stations (docs/modal-bridge.md).
+SHAPE_INTERPOLATIONS = ("cubic_spline", "linear")
+
+
+@dataclass(frozen=True)
+class ModeSpec:
+    """One retained mode of a modal bridge: its shape at the stations, as given (any
+    scaling), and the modal mass φᵀ M φ of that shape."""
+
+    frequency_hz: float
+    damping_ratio: float  # fraction of critical
+    modal_mass_kg: float
+    shape: tuple[float, ...]  # vertical deck displacement at each station
+
+
+@dataclass(frozen=True)
+class ModalBridgeSpec:
+    """A bridge given by its retained modes (``[bridge] kind = "modal"``, docs/modal-bridge.md).
+
+    Stations are deck positions (m from the left end, covering 0 … length); between them a
+    shape is read by ``interpolation``. Pedestrians add mass exactly in the retained modes'
+    basis (ribbonopt/model/modal.py).
+    """
+
+    length_m: float
+    stations_m: tuple[float, ...]
+    modes: tuple[ModeSpec, ...]
+    interpolation: str = "cubic_spline"
+    deck_width_m: float = 2.0
+    source: str = ""
+    kind: str = "modal"
+    #: per station, the modal stiffness added per kg standing there (N/m per kg, n × n in the
+    #: shapes as given): a cable-supported deck stiffening under weight; None: mass only
+    weight_stiffening_N_per_m_per_kg: tuple[tuple[tuple[float, ...], ...], ...] | None = None
+
+    @property
+    def mode_count(self) -> int:
+        return len(self.modes)
 
 
 @dataclass(frozen=True)
@@ -99,6 +146,10 @@ class ActuatorSpec:
     transmission: Transmission = "handrail"
     anchors_m: tuple[float, float] | None = None
     pretension_N: float = 0.0
+    #: on a modal bridge: the generalised force per newton of this actuator's command, one
+    #: per mode as its shape is given (a handrail pair's modal participation); None: a
+    #: point force at position_m
+    modal_forces_N_per_N: tuple[float, ...] | None = None
 
 
 @dataclass(frozen=True)
@@ -324,7 +375,7 @@ class IdentificationSpec:
 class Problem:
     name: str
     source_file: str
-    bridge: BridgeSpec
+    bridge: BridgeSpec | ModalBridgeSpec
     damping: DampingSpec
     handrail: HandrailSpec
     actuators: tuple[ActuatorSpec, ...]
@@ -341,6 +392,23 @@ class Problem:
     study: StudySpec = field(default_factory=StudySpec)
     description: str = ""
     raw: dict = field(default_factory=dict, compare=False, repr=False)
+    #: ``[actuator] kind = "inertial"``: every actuator is this proof-mass shaker, a point
+    #: force; None: muscle pairs along the handrail (``[muscle]``)
+    inertial: InertialActuatorSpec | None = None
+
+    @property
+    def actuator_kind(self) -> str:
+        return "muscle_pair" if self.inertial is None else "inertial"
+
+    def require_plate_chain(self, what: str) -> None:
+        """Refuse ``what`` (a stage written for the plate chain and its muscle pairs) on another bridge kind."""
+        if self.bridge.kind != "plate_chain":
+            from ribbonopt.errors import ProblemError
+
+            raise ProblemError(f"{what} is written for the plate chain and its muscle pairs; on a bridge of kind "
+                               f"{self.bridge.kind!r} 'ribbonopt model' and 'ribbonopt tune' run, and the time "
+                               "simulation is ribbonopt.simulate.modal.simulate_modal (docs/modal-bridge.md)",
+                               file=self.source_file, key="bridge.kind")
 
     def measurement(self, configuration: str) -> FrequencyMeasurement:
         for m in self.frequency_measurements:

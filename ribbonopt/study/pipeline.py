@@ -133,6 +133,7 @@ def run_study(problem_path: str, results_base: str = "results", *, decay_files=(
     say = progress or (lambda stage, status: None)
     fmt = figure_format(figures)
     problem = load_problem(problem_path)
+    problem.require_plate_chain("the study (identify, simulate, export, report)")
     folder = Path(results_base) / problem.name
     check_owner(folder, problem.name, problem.source_file)
     try:
