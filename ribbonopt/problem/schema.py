@@ -150,6 +150,9 @@ class TuningSpec:
     gain_bounds_Ns_per_m: tuple[float, float] = (0.0, 15000.0)
     delay_bounds_s: tuple[float, float] = (0.0, 0.4)
     lowpass_bounds_hz: tuple[float, float] = (1.0, 30.0)
+    #: the filter structures to tune (control/loop/filters.py, docs/control.md): one, or
+    #: several, each tuned over the same scenarios and uncertainty and the best kept
+    structure: tuple[str, ...] = ("first_order",)
     min_other_damping: float = 0.001  # fraction; floor for every other mode (or its open-loop value if lower)
     other_mode_margin: float | None = None  # fraction; if set, floor = open loop − margin
     design_acceleration_m_per_s2: float = 1.0

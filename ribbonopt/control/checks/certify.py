@@ -118,11 +118,13 @@ def loop_frequency_response(sp: SampledPlant, params: ControllerParams, w_rad_pe
 def channel_controller_response(params: ControllerParams, z: np.ndarray) -> np.ndarray:
     """−σ g H(z) D(z): the channel's filter, exact Lagrange delay line and signed gain at z, so
     that the positive-feedback loop is this times the plant's channel response."""
-    from ribbonopt.control.loop.structure import filter_discrete, lagrange_taps
+    from ribbonopt.control.loop.structure import filter_sections, lagrange_taps
 
-    bz, az = filter_discrete(params)
     zi = 1 / z
+    (bz, az), *more = filter_sections(params)  # section by section: the product is ill-conditioned
     H = np.polyval(bz[::-1], zi) / np.polyval(az[::-1], zi)
+    for bz, az in more:
+        H = H * (np.polyval(bz[::-1], zi) / np.polyval(az[::-1], zi))
     n0, wts = lagrange_taps(params.delay_s / params.sample_time_s)
     D = sum(wj * zi ** (n0 + j) for j, wj in enumerate(wts))
     return -params.signs[0] * params.gains_Ns_per_m[0] * H * D

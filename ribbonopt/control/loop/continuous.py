@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from ribbonopt.control.plant.sampled import ContinuousPlant
-from ribbonopt.control.loop.structure import ControllerParams, filter_tf
+from ribbonopt.control.loop.structure import ControllerParams, filter_ss_continuous
 
 __all__ = ["dde_roots", "closed_loop_dde", "cheb"]
 
@@ -42,10 +42,7 @@ def dde_roots(A0: np.ndarray, A1: np.ndarray, tau: float, N: int = 30) -> np.nda
 def closed_loop_dde(cont: ContinuousPlant, params: ControllerParams, sensor: int = 0):
     """(A0, A1, τ_total) of the continuous loop: plant, continuous filter H(s), gain, and
     the controller's delay in series with the force loop's delay θ."""
-    import scipy.signal as sig
-
-    num, den = filter_tf(params)
-    Af, Bf, Cf, Df = sig.tf2ss(num, den)
+    Af, Bf, Cf, Df = filter_ss_continuous(params)
     n, nf = cont.A.shape[0], Af.shape[0]
     Cy = cont.C[sensor:sensor + 1]
     if np.any(cont.D):

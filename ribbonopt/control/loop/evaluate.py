@@ -167,7 +167,7 @@ def evaluate_from(bank: PlantBank, params: ControllerParams, z_prev: np.ndarray,
     A pole that does not converge, or that moves more than a quarter of the gap to its
     neighbouring modes (so it could have been exchanged for another root), rejects the
     jump. With ``params_prev`` (the design ``z_prev`` belongs to) the jump is then made
-    in 4, then 16 steps along the straight line in (g, τ, f_lp), each step held to the
+    in 4, then 16 steps along the straight line in (g, τ, f_lp, filter values), each step held to the
     same test; only if that fails too do the poles start again from g = 0.
     """
     with np.errstate(all="ignore"):
@@ -188,11 +188,14 @@ def evaluate_from(bank: PlantBank, params: ControllerParams, z_prev: np.ndarray,
 
 
 def _same_structure(a: ControllerParams, b: ControllerParams) -> bool:
-    return (a.variant, a.signs, a.highpass_hz, a.sample_time_s, a.reference_hz) == \
-        (b.variant, b.signs, b.highpass_hz, b.sample_time_s, b.reference_hz)
+    return (a.variant, a.signs, a.highpass_hz, a.sample_time_s, a.reference_hz, a.lowpass_kind,
+            [st.kind for st in a.stages]) == \
+        (b.variant, b.signs, b.highpass_hz, b.sample_time_s, b.reference_hz, b.lowpass_kind, [st.kind for st in b.stages])
 
 
 def _between(a: ControllerParams, b: ControllerParams, t: float) -> ControllerParams:
+    if not b.default_filter:  # the further filter values along the same line
+        b = b.with_filter_values([(1 - t) * x + t * y for x, y in zip(a.filter_values, b.filter_values)])
     return b.with_(gains_Ns_per_m=((1 - t) * a.gains_Ns_per_m[0] + t * b.gains_Ns_per_m[0],),
                    delay_s=(1 - t) * a.delay_s + t * b.delay_s, lowpass_hz=(1 - t) * a.lowpass_hz + t * b.lowpass_hz)
 

@@ -4,7 +4,8 @@ Each pole solves f(z; θ) = 1/P(z) + σ g H(z; ω_l) z^{-d} = 0. The implicit fu
 theorem gives dz/dθ = −(∂f/∂θ)/(∂f/∂z) exactly (the analytic eigenvalue derivative
 of the closed loop). With L = ln z = u + i v and ζ = −u/|L|:
 ∂ζ/∂u = −v²/|L|³ and ∂ζ/∂v = u v/|L|³. θ = (g, d, f_lp): gain (N s/m), delay (samples),
-low-pass corner (Hz).
+low-pass corner (Hz), then, for a structure beyond today's, its further filter values
+(:attr:`~ribbonopt.control.loop.structure.ControllerParams.filter_values`).
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from ribbonopt.control.loop.evaluate import Evaluation, PlantBank, evaluate, evaluate_from
-from ribbonopt.control.loop.transfer import filter_at, power
+from ribbonopt.control.loop.transfer import filter_at, filter_log_gradient, power
 from ribbonopt.control.loop.structure import ControllerParams
 
 __all__ = ["damping_gradient", "pole_gradient"]
@@ -28,7 +29,8 @@ def damping_gradient(bank: PlantBank, params: ControllerParams, ev: Evaluation |
 
 def pole_gradient(bank: PlantBank, params: ControllerParams, ev: Evaluation | None = None,
                   z_prev: np.ndarray | None = None, params_prev: ControllerParams | None = None):
-    """Returns (evaluation, dz/dθ, dζ/dθ), the derivatives with shape (S, n_modes, 3)."""
+    """Returns (evaluation, dz/dθ, dζ/dθ), the derivatives with shape (S, n_modes, n_θ):
+    n_θ = 3 for today's structure, 3 + len(params.filter_values) otherwise."""
     if ev is None:
         ev = evaluate(bank, params) if z_prev is None else evaluate_from(bank, params, z_prev,
                                                                              params_prev=params_prev)
@@ -44,9 +46,13 @@ def pole_gradient(bank: PlantBank, params: ControllerParams, ev: Evaluation | No
     df_dz = -dP / P**2 + sg * g * dK
     Ts = params.sample_time_s
     s = 2 / Ts * (z - 1) / (z + 1)
-    wl = 2 * np.pi * params.lowpass_hz
-    dH_dwl = H * (1 / wl - 1 / (s + wl))
-    df = np.stack([sg * K, -sg * g * K * np.log(z), sg * g * zd * dH_dwl * 2 * np.pi], axis=-1)
+    if params.default_filter:
+        wl = 2 * np.pi * params.lowpass_hz
+        dH_dwl = H * (1 / wl - 1 / (s + wl))
+        df = np.stack([sg * K, -sg * g * K * np.log(z), sg * g * zd * dH_dwl * 2 * np.pi], axis=-1)
+    else:
+        dfilt = (sg * g * K)[..., None] * filter_log_gradient(params, z)
+        df = np.concatenate([np.stack([sg * K, -sg * g * K * np.log(z)], axis=-1), dfilt], axis=-1)
     dz = -df / df_dz[..., None]
     dz = np.where(bank.coupled[..., None], dz, 0.0)
     L = np.log(z)

@@ -14,9 +14,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from ribbonopt.control.plant.sampled import SampledPlant
-from ribbonopt.control.loop.structure import ControllerParams
+from ribbonopt.control.loop.filters import stage_response
+from ribbonopt.control.loop.structure import ControllerParams, filter_stages
 
-__all__ = ["ResiduePlant", "residue_plant", "filter_at", "loop_at", "power"]
+__all__ = ["ResiduePlant", "residue_plant", "filter_at", "filter_log_gradient", "loop_at", "power"]
 
 
 @dataclass(frozen=True)
@@ -69,6 +70,9 @@ def filter_at(params: ControllerParams, z, lowpass_hz=None):
     Ts = params.sample_time_s
     s = 2 / Ts * (z - 1) / (z + 1)
     ds_dz = 4 / Ts / (z + 1) ** 2
+    if not params.default_filter:
+        H, dlog = _general_filter(params, s, lowpass_hz)
+        return H, H * dlog * ds_dz
     wh = 2 * np.pi * params.highpass_hz
     wl = 2 * np.pi * (params.lowpass_hz if lowpass_hz is None else lowpass_hz)
     if params.variant == "velocity":  # s ω_l / ((s + ω_h)² (s + ω_l))
@@ -78,6 +82,35 @@ def filter_at(params: ControllerParams, z, lowpass_hz=None):
         H = wl / (2 * np.pi * params.reference_hz) * s / ((s + wh) * (s + wl))
         dlog = 1 / s - 1 / (s + wh) - 1 / (s + wl)
     return H, H * dlog * ds_dz
+
+
+def _core(params: ControllerParams, s):
+    """The variant's integrator without its low-pass, and d ln/ds."""
+    wh = 2 * np.pi * params.highpass_hz
+    if params.variant == "velocity":
+        return s / (s + wh) ** 2, 1 / s - 2 / (s + wh)
+    return s / (2 * np.pi * params.reference_hz) / (s + wh), 1 / s - 1 / (s + wh)
+
+
+def _general_filter(params: ControllerParams, s, lowpass_hz=None):
+    H, dlog = _core(params, s)
+    for i, (kind, values) in enumerate(filter_stages(params)):
+        if i == 0 and lowpass_hz is not None:
+            values = (lowpass_hz, *values[1:])
+        Hk, dk, _ = stage_response(kind, values, s, grad=False)
+        H, dlog = H * Hk, dlog + dk
+    return H, dlog
+
+
+def filter_log_gradient(params: ControllerParams, z) -> np.ndarray:
+    """d ln H(z)/dθ for θ = (low-pass corner (Hz), *params.filter_values), on the last axis:
+    exact (each stage's closed form; its dimensionless parameters by complex step)."""
+    s = _s_of_z(np.asarray(z, complex), params.sample_time_s)
+    out = []
+    for kind, values in filter_stages(params):
+        _, _, grads = stage_response(kind, values, s)
+        out += grads
+    return np.stack(out, axis=-1)
 
 
 def power(z: np.ndarray, d) -> np.ndarray:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 
 import numpy as np
 
@@ -12,6 +13,7 @@ from ribbonopt.control.loop.evaluate import Evaluation, evaluate
 from ribbonopt.control.tuner.nlp import force_amplitude_N
 from ribbonopt.control.tuner.objectives import BoundObjective, objective_for
 from ribbonopt.control.loop.structure import ControllerParams
+from ribbonopt.control.tuner.structures import StructureBase, structure_base
 from ribbonopt.problem.schema import TuningSpec
 
 __all__ = ["DesignSet"]
@@ -39,6 +41,21 @@ class DesignSet:
     def __post_init__(self):
         if self.objective is None:
             object.__setattr__(self, "objective", objective_for(self.spec, self.plants))
+
+    @cached_property
+    def structure(self) -> StructureBase:
+        """The filter structure every design of this set has (``spec.structure``'s one),
+        its stages placed at the first scenario's open-loop modes."""
+        return structure_base(self.spec.structure[0], self.plants.open_loop_hz[0])
+
+    def bounds(self) -> dict:
+        """The bounds of every tuned parameter (the NLP's, control/tuner/nlp.py)."""
+        sp = self.spec
+        out = {"gain": sp.gain_bounds_Ns_per_m, "delay_samples": tuple(b / sp.sample_time_s for b in sp.delay_bounds_s),
+               "lowpass_hz": sp.lowpass_bounds_hz}
+        if self.structure.filter_bounds:
+            out["filter_values"] = self.structure.filter_bounds
+        return out
 
     def grown(self, plants: ScenarioPlants, floors: np.ndarray) -> "DesignSet":
         """The set on ``plants`` (this set's rows with more appended) and its design

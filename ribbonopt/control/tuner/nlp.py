@@ -1,6 +1,6 @@
 """Robust tuning as a smooth NLP in CasADi, solved by IPOPT.
 
-    maximise t  over θ = (g, d, f_lp), t
+    maximise t  over θ = (g, d, f_lp[, filter values]), t
     subject to  J_s(θ) ≥ t (the objective: ζ₁ by default, see control/tuner/objectives.py),
                 ζ_{s,j}(θ) ≥ bound_j (j ≥ 2),  for every scenario s,
                 g |H(iω₁ₛ)| a_design ≤ F_available,  bounds on θ.
@@ -9,6 +9,8 @@ The damping ratios and their exact gradients come from root continuation plus im
 differentiation (:mod:`ribbonopt.control.loop.sensitivity`). They enter IPOPT as a CasADi
 Callback with its Jacobian; the Hessian is L-BFGS. Because every evaluation re-tracks
 the poles from g = 0, a pole cannot be swapped for another root during the iterations.
+A structure beyond today's (:mod:`ribbonopt.control.loop.filters`) adds its further
+values to θ, each with its bounds (``bounds["filter_values"]``; equal bounds fix one).
 """
 
 from __future__ import annotations
@@ -49,6 +51,22 @@ def force_amplitude_N(params: ControllerParams, omega1: np.ndarray, design_acc: 
     return params.gains_Ns_per_m[0] * np.abs(H) * design_acc
 
 
+def _force_filter_gradient(p: ControllerParams, omega1: np.ndarray, F: np.ndarray) -> list[np.ndarray]:
+    """d F/dθ for the further filter values: F ∝ |H(iω₁)| and d|H|/dθ = |H| Re(d ln H/dθ),
+    exact from the stages' closed forms."""
+    if p.default_filter:
+        return []
+    from ribbonopt.control.loop.filters import stage_response
+    from ribbonopt.control.loop.structure import filter_stages
+
+    s = 1j * np.asarray(omega1, float)
+    grads = []
+    for i, (kind, values) in enumerate(filter_stages(p)):
+        _, _, g = stage_response(kind, values, s)
+        grads += g[1:] if i == 0 else g  # the corner's is the finite difference above
+    return [F * gj.real for gj in grads]
+
+
 class _Constraints:
     """c(x) and its Jacobian with a one-point cache (IPOPT asks for both at the same x)."""
 
@@ -67,9 +85,11 @@ class _Constraints:
         self.on_evaluation = None  # called with the count at each new design (progress)
 
     def params(self, x) -> ControllerParams:
-        g, d, lp = x[:3] * self.scale
-        return self.base.with_(gains_Ns_per_m=(float(g),), delay_s=float(d) * self.base.sample_time_s,
-                               lowpass_hz=float(lp))
+        xs = np.asarray(x[:len(self.scale)], float) * self.scale
+        g, d, lp = xs[:3]
+        p = self.base.with_(gains_Ns_per_m=(float(g),), delay_s=float(d) * self.base.sample_time_s,
+                            lowpass_hz=float(lp))
+        return p if len(xs) == 3 else p.with_filter_values(xs[3:])
 
     def compute(self, x):
         key = np.asarray(x, float).tobytes()
@@ -83,7 +103,7 @@ class _Constraints:
             ev, dpole, dz = pole_gradient(self.bank, p, z_prev=self._z, params_prev=self._p)
         if ev.converged.all():
             self._z, self._p = ev.z, p
-        t = x[3]
+        t = x[len(self.scale)]
         c1 = self.objective.of(ev) - t
         J1 = np.hstack([self.objective.gradient(ev, dz, dpole) * self.scale, -np.ones((len(c1), 1))])
         mask = self.live & ~self.first
@@ -93,8 +113,9 @@ class _Constraints:
         F = force_amplitude_N(p, self.w1, self.acc) / self.fa
         h = 1e-6
         Fp = force_amplitude_N(p.with_(lowpass_hz=p.lowpass_hz * (1 + h)), self.w1, self.acc) / self.fa
-        dF = np.column_stack([F / max(x[0], 1e-12), np.zeros_like(F), (Fp - F) / (p.lowpass_hz * h) * self.scale[2],
-                              np.zeros_like(F)])
+        dF = np.column_stack([F / max(x[0], 1e-12), np.zeros_like(F), (Fp - F) / (p.lowpass_hz * h) * self.scale[2]]
+                             + [dFj * sj for dFj, sj in zip(_force_filter_gradient(p, self.w1, F), self.scale[3:])]
+                             + [np.zeros_like(F)])
         c = np.concatenate([c1, c2, 1 - F])
         J = np.vstack([J1, J2, -dF])
         ok = bool(ev.converged.all()) and np.all(np.isfinite(c)) and np.all(np.isfinite(J))
@@ -174,22 +195,29 @@ def solve_tuning_nlp(bank: PlantBank, base: ControllerParams, *, bounds: dict, m
     ``objective`` is what t bounds (default: ζ₁); ``on_evaluation(k)`` is called as IPOPT
     asks for its k-th design (for progress)."""
     x0g, x0d, x0l = base.gains_Ns_per_m[0], base.delay_s / base.sample_time_s, base.lowpass_hz
-    scale = (max(abs(x0g), 100.0), max(x0d, 10.0), max(x0l, 1.0))
+    fv = np.asarray(base.filter_values, float)
+    fb = np.asarray(bounds.get("filter_values", [(v, v) for v in fv]), float).reshape(len(fv), 2)
+    scale = (max(abs(x0g), 100.0), max(x0d, 10.0), max(x0l, 1.0), *np.maximum(np.abs(fb[:, 1]), 1e-6))
+    nt = len(scale)  # the index of t
+    sc = np.asarray(scale)
     con = _Constraints(bank, base, scale, mode_bounds, omega1, design_acc, force_available_N, start_poles, objective)
-    nc = len(con.compute(np.r_[x0g / scale[0], x0d / scale[1], x0l / scale[2], 0.0])[0])
+    x_start = np.r_[x0g, x0d, x0l, fv] / sc
+    nc = len(con.compute(np.r_[x_start, 0.0])[0])
     keep: list = []
-    cb = _callbacks(con, 4, nc, keep)
-    x = ca.MX.sym("x", 4)
-    solver = ca.nlpsol("robust_tuning", "ipopt", {"x": x, "f": -OBJECTIVE_SCALE * x[3], "g": cb(x)},
+    cb = _callbacks(con, nt + 1, nc, keep)
+    x = ca.MX.sym("x", nt + 1)
+    solver = ca.nlpsol("robust_tuning", "ipopt", {"x": x, "f": -OBJECTIVE_SCALE * x[nt], "g": cb(x)},
                        {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
                         "ipopt.hessian_approximation": "limited-memory", "ipopt.max_iter": max_iter,
                         "ipopt.tol": 1e-7, "ipopt.acceptable_tol": 1e-5, "ipopt.acceptable_iter": 3})
-    lbx = [bounds["gain"][0] / scale[0], bounds["delay_samples"][0] / scale[1], bounds["lowpass_hz"][0] / scale[2], -1.0]
-    ubx = [bounds["gain"][1] / scale[0], bounds["delay_samples"][1] / scale[1], bounds["lowpass_hz"][1] / scale[2], 1.0]
-    c0, _, ev0 = con.compute(np.r_[x0g / scale[0], x0d / scale[1], x0l / scale[2], 0.0])
+    lbx = [bounds["gain"][0] / scale[0], bounds["delay_samples"][0] / scale[1], bounds["lowpass_hz"][0] / scale[2],
+           *(fb[:, 0] / sc[3:]), -1.0]
+    ubx = [bounds["gain"][1] / scale[0], bounds["delay_samples"][1] / scale[1], bounds["lowpass_hz"][1] / scale[2],
+           *(fb[:, 1] / sc[3:]), 1.0]
+    c0, _, ev0 = con.compute(np.r_[x_start, 0.0])
     con.on_evaluation = on_evaluation
     t0 = float(con.objective.of(ev0).min())
-    xinit = np.r_[x0g / scale[0], x0d / scale[1], x0l / scale[2], t0]
+    xinit = np.r_[x_start, t0]
     interrupt.check()
     sol = solver(x0=xinit, lbx=lbx, ubx=ubx, lbg=0.0, ubg=np.inf)
     interrupt.check()  # Ctrl-C inside IPOPT ended it early: the tune ends, nothing is kept
@@ -197,13 +225,15 @@ def solve_tuning_nlp(bank: PlantBank, base: ControllerParams, *, bounds: dict, m
     # IPOPT relaxes bounds by 1e-8 relative (bound_relax_factor): a design on its bound
     # can come back a hair outside it, which export rightly refuses; put it on the bound
     xv = np.asarray(sol["x"]).ravel()
-    return NlpSolution(on_bounds(con.params(xv), bounds), float(xv[3]), st["return_status"], int(st["iter_count"]),
+    return NlpSolution(on_bounds(con.params(xv), bounds), float(xv[nt]), st["return_status"], int(st["iter_count"]),
                        con.count, bool(st["success"]))
 
 
 def on_bounds(p: ControllerParams, bounds: dict) -> ControllerParams:
     """``p`` with gain, delay (in samples) and low-pass corner clipped to ``bounds``."""
     Ts = p.sample_time_s
+    if "filter_values" in bounds and not p.default_filter:
+        p = p.with_filter_values([float(np.clip(v, lo, hi)) for v, (lo, hi) in zip(p.filter_values, bounds["filter_values"])])
     return p.with_(gains_Ns_per_m=(float(np.clip(p.gains_Ns_per_m[0], *bounds["gain"])),),
                    delay_s=float(np.clip(p.delay_s / Ts, *bounds["delay_samples"])) * Ts,
                    lowpass_hz=float(np.clip(p.lowpass_hz, *bounds["lowpass_hz"])))

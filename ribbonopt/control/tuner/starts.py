@@ -39,8 +39,8 @@ def scan_starts(P: DesignSet, corner_idx: np.ndarray, variants, n_best: int = 3,
     planned, done = len(variants) * 2 * SCAN_LOWPASS * SCAN_DELAYS * SCAN_GAINS, 0
     for variant in variants:
         for sign in (-1.0, 1.0):
-            base = ControllerParams((1.0,), 0.0, sp.highpass_hz, 1.0, variant=variant, signs=(sign,),
-                                    sample_time_s=sp.sample_time_s)
+            base = P.structure.apply(ControllerParams((1.0,), 0.0, sp.highpass_hz, 1.0, variant=variant,
+                                                      signs=(sign,), sample_time_s=sp.sample_time_s))
             G, D, L = [], [], []
             for lp in np.geomspace(*sp.lowpass_bounds_hz, SCAN_LOWPASS):
                 unit = float(np.max(force_amplitude_N(base.with_(lowpass_hz=float(lp)), w1, sp.design_acceleration_m_per_s2)))
@@ -99,10 +99,7 @@ def _rerank(P: DesignSet, found):
 def solve_from_starts(P: DesignSet, starts: list[ControllerParams], say=None) -> tuple[ControllerParams, float, list[NlpSolution]]:
     """The best design IPOPT reaches from ``starts``; ``say(text)`` is told which start and
     which IPOPT evaluation runs (a detail of the current stage, not a stage)."""
-    sp = P.spec
-    bounds = {"gain": sp.gain_bounds_Ns_per_m,
-              "delay_samples": tuple(b / sp.sample_time_s for b in sp.delay_bounds_s),
-              "lowpass_hz": sp.lowpass_bounds_hz}
+    bounds = P.bounds()
     best, best_z, sols = None, -np.inf, []
     for i, st in enumerate(starts):
         tell = None if say is None else \

@@ -548,8 +548,8 @@ def _nominal_only(P: DesignSet, problem, loop, chain, ia, isen, variants):
 
 def _infeasible_reason(P: DesignSet, variants) -> str:
     sp = P.spec
-    base = ControllerParams((1.0,), 0.0, sp.highpass_hz, sp.lowpass_bounds_hz[1], variant=variants[0],
-                            sample_time_s=sp.sample_time_s)
+    base = P.structure.apply(ControllerParams((1.0,), 0.0, sp.highpass_hz, sp.lowpass_bounds_hz[1],
+                                              variant=variants[0], sample_time_s=sp.sample_time_s))
     per_gain = float(np.max(force_amplitude_N(base, P.omega1, sp.design_acceleration_m_per_s2)))
     g_force = P.f_avail / per_gain if per_gain > 0 else np.inf
     if P.f_avail <= 1.0:

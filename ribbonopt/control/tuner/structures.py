@@ -1,0 +1,94 @@
+"""A structure string made into the tuner's start and bounds, and what a structure costs in C.
+
+:func:`structure_base` places each stage (a mode's open-loop frequency, or the stage's
+own) and gives the ControllerParams fields every start carries and the bounds of the
+further filter values (a fixed value has equal bounds). :func:`c_cost` counts the
+filter's work per sample and its memory in the generated C code.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ribbonopt.control.loop.filters import AUTO_STRUCTURES, FILTER_KINDS, FilterStage, StructureError, parse_structure
+from ribbonopt.control.loop.structure import ControllerParams, filter_sections
+from ribbonopt.errors import ProblemError
+
+__all__ = ["StructureBase", "structure_base", "c_cost", "candidate_structures"]
+
+
+@dataclass(frozen=True)
+class StructureBase:
+    """The fields of a structure's designs and the bounds of their further filter values."""
+
+    text: str
+    fields: dict
+    filter_bounds: tuple[tuple[float, float], ...]
+
+    def apply(self, p: ControllerParams) -> ControllerParams:
+        return p.with_(**self.fields)
+
+
+def structure_base(text: str, mode_frequencies_hz) -> StructureBase:
+    """The structure ``text`` at the model's open-loop ``mode_frequencies_hz`` (mode 1
+    first); an unknown kind, parameter or mode raises StructureError."""
+    spec = parse_structure(text)
+    f = np.asarray(mode_frequencies_hz, float)
+    bounds: list[tuple[float, float]] = []
+
+    def values(st):
+        fk = FILTER_KINDS[st.kind]
+        fixed = dict(st.fixed)
+        out = []
+        for ps in fk.params[1:]:
+            v = fixed.get(ps.name, ps.default)
+            out.append(v)
+            bounds.append((v, v) if ps.name in fixed else ps.bounds_at(v))
+        return out
+
+    lp_args = tuple(values(spec.lowpass))
+    stages = []
+    for st in spec.stages:
+        if st.mode is not None:
+            if st.mode > len(f):
+                raise StructureError(f"stage {st.kind}@{st.mode} of {text!r}: the model has {len(f)} modes")
+            f0 = float(f[st.mode - 1])
+        else:
+            f0 = float(st.frequency_hz)
+        lo, hi = FILTER_KINDS[st.kind].params[0].bounds_at(f0)
+        bounds.append((lo, hi))
+        stages.append(FilterStage(st.kind, (f0, *values(st))))
+    fields = {"lowpass_kind": spec.lowpass.kind, "lowpass_args": lp_args, "stages": tuple(stages)}
+    return StructureBase(spec.text, fields, tuple(bounds))  # filter_values order
+
+
+def candidate_structures(problem) -> tuple[str, ...]:
+    """``[tuning] structure`` checked: "auto" becomes the candidates of AUTO_STRUCTURES;
+    a bad string is a ProblemError naming the file and key."""
+    items = problem.tuning.structure
+    if items == ("auto",):
+        items = AUTO_STRUCTURES
+    for x in items:
+        try:
+            parse_structure(x)
+        except StructureError as exc:
+            raise ProblemError(f"{exc} (kinds: {', '.join(FILTER_KINDS)}; docs/control.md)",
+                               file=problem.source_file, key="tuning.structure") from None
+    return tuple(items)
+
+
+def c_cost(p: ControllerParams, real_bytes: int = 4) -> dict:
+    """The filter's cost per channel in the generated C code: multiplications and
+    additions per sample (direct form II transposed, per section) and the bytes of its
+    coefficients and state in ``real_bytes`` reals."""
+    mults = adds = coeffs = states = 0
+    for i, (b, a) in enumerate(filter_sections(p)):
+        n = 3 if i == 0 else 2  # the head runs at order 3 always (zero padded), biquads at 2
+        mults += 2 * n + 1
+        adds += 2 * n
+        coeffs += 2 * (n + 1)
+        states += n
+    return {"sections": len(filter_sections(p)), "multiplications": mults, "additions": adds,
+            "operations": mults + adds, "bytes": real_bytes * (coeffs + states)}
