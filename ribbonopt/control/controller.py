@@ -33,7 +33,8 @@ import numpy as np
 from ribbonopt.actuator.pneumatics import LoopModel
 from ribbonopt.control.controller_schema import REQUIRED_KEYS, TUNING_SCHEMA
 from ribbonopt.control.plant.variants import NOMINAL, PlantVariant, variant_from_record
-from ribbonopt.control.loop.structure import ControllerParams
+from ribbonopt.control.loop.filters import FILTER_KINDS, LOWPASS_KINDS, FilterStage
+from ribbonopt.control.loop.structure import ControllerParams, structure_json
 from ribbonopt.errors import ProblemError
 from ribbonopt.io.names import printable
 from ribbonopt.problem.schema import PedestrianScenario
@@ -177,6 +178,44 @@ def _numbers(d, key, source, where) -> tuple[float, ...]:
     return tuple(float(x) for x in v)
 
 
+def _structure_fields(f: dict, source: str) -> dict:
+    """The filter's structure (control/loop/filters.py) from tuning.json's ``filter``: none
+    given, today's; each stage's kind known and its values the kind's count, finite, the
+    frequencies positive."""
+    if "lowpass_kind" not in f and "stages" not in f:
+        return {}
+    kind = f.get("lowpass_kind", "first_order")
+    if kind not in LOWPASS_KINDS:
+        raise ProblemError(f"value {printable(repr(kind))} is not one of {', '.join(map(repr, LOWPASS_KINDS))}",
+                           file=source, key="filter.lowpass_kind")
+
+    def values(v, k, key, lead):
+        n = len(FILTER_KINDS[k].params) - (0 if lead else 1)
+        if not (isinstance(v, list) and len(v) == n and all(
+                isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in v)):
+            raise ProblemError(f"value {printable(repr(v))}: a {k} takes {n} finite number(s) "
+                               f"({', '.join(p.name for p in FILTER_KINDS[k].params[0 if lead else 1:])})",
+                               file=source, key=key)
+        if lead and v[0] <= 0:
+            raise ProblemError(f"value {v[0]!r}: a stage's frequency must be > 0 Hz", file=source, key=key)
+        return tuple(float(x) for x in v)
+
+    args = values(f.get("lowpass_args", []), kind, "filter.lowpass_args", False)
+    stages = f.get("stages", [])
+    if not isinstance(stages, list):
+        raise ProblemError("must be a list of {kind, values} tables", file=source, key="filter.stages")
+    out = []
+    for i, st in enumerate(stages):
+        key = f"filter.stages[{i}]"
+        k = st.get("kind") if isinstance(st, dict) else None
+        if k not in FILTER_KINDS or k in LOWPASS_KINDS:
+            allowed = [x for x in FILTER_KINDS if x not in LOWPASS_KINDS]
+            raise ProblemError(f"value {printable(repr(k))} is not one of {', '.join(map(repr, allowed))}",
+                               file=source, key=key + ".kind")
+        out.append(FilterStage(k, values(st.get("values"), k, key + ".values", True)))
+    return {"lowpass_kind": kind, "lowpass_args": args, "stages": tuple(out)}
+
+
 def _parse_channels(js: dict, source: str):
     """The channels of a multimode tuning file; ProblemError naming the field for anything
     missing, mistyped or out of range."""
@@ -305,7 +344,7 @@ class TunedController:
                 "highpass_hz": p.highpass_hz, "lowpass_hz": p.lowpass_hz, "variant": p.variant,
                 "reference_hz": p.reference_hz, "sample_time_s": p.sample_time_s, "actuator": self.actuator,
                 "sensor": self.sensor, "input_weights": self.input_weights, "output_weights": self.output_weights,
-                "problem_sha256": self.problem_sha256}
+                "problem_sha256": self.problem_sha256, **structure_json(p)}
         return hashlib.sha256(json.dumps(core, sort_keys=True).encode()).hexdigest()
 
     @property
@@ -365,7 +404,7 @@ class TunedController:
         params = ControllerParams(gains_Ns_per_m=(num["gain_Ns_per_m"],), delay_s=num["delay_s"],
                                   highpass_hz=num["highpass_hz"], lowpass_hz=num["lowpass_hz"], variant=variant,
                                   reference_hz=num["reference_hz"], signs=(num["sign"],),
-                                  sample_time_s=num["sample_time_s"])
+                                  sample_time_s=num["sample_time_s"], **_structure_fields(f, source))
         return TunedController(params, actuator, sensor, *weights, js["problem_sha256"], source, js)
 
     def check_problem(self, problem) -> None:

@@ -52,7 +52,14 @@ TUNING_SCHEMA = {
                                   "highpass_hz": {"type": "number", "exclusiveMinimum": 0},
                                   "lowpass_hz": {"type": "number", "exclusiveMinimum": 0},
                                   "reference_hz": {"type": "number", "exclusiveMinimum": 0},
-                                  "discretisation": {"const": "tustin"}}},
+                                  "discretisation": {"const": "tustin"},
+                                  # a structure beyond today's (control/loop/filters.py); absent: today's
+                                  "structure": {"type": "string"},
+                                  "lowpass_kind": {"type": "string"},
+                                  "lowpass_args": _NUMBERS,
+                                  "stages": {"type": "array", "items": {
+                                      "type": "object", "required": ["kind", "values"],
+                                      "properties": {"kind": {"type": "string"}, "values": _NUMBERS}}}}},
         "actuator": {"type": "string", "description": "the pair driven, or 'modal'"},
         "sensor": {"type": "string", "description": "the sensor read, or 'modal'"},
         "loop": {"anyOf": [{"type": "null"}, {

@@ -30,7 +30,7 @@ import scipy.signal as sig
 
 from ribbonopt.control.loop.filters import FilterStage, stage_sections
 
-__all__ = ["ControllerParams", "filter_tf", "filter_discrete", "filter_sections", "filter_stages", "filter_ss_continuous",
+__all__ = ["ControllerParams", "filter_tf", "filter_discrete", "filter_sections", "filter_stages", "filter_ss_continuous", "structure_json",
            "lagrange_taps",
            "controller_ss", "LAGRANGE_ORDER"]
 
@@ -82,6 +82,15 @@ class ControllerParams:
         """The structure's name as a structure string (docs/control.md)."""
         parts = [self.lowpass_kind] + [f"{st.kind}@{st.values[0]:.4g}hz" for st in self.stages]
         return "+".join(parts)
+
+
+def structure_json(p: ControllerParams) -> dict:
+    """The structure's fields of tuning.json's ``filter`` (none for today's structure, whose
+    file is unchanged)."""
+    if p.default_filter:
+        return {}
+    return {"structure": p.structure, "lowpass_kind": p.lowpass_kind, "lowpass_args": list(p.lowpass_args),
+            "stages": [{"kind": st.kind, "values": list(st.values)} for st in p.stages]}
 
 
 def filter_stages(p: ControllerParams) -> list[tuple[str, tuple]]:

@@ -12,7 +12,7 @@ from ribbonopt.control.plant.bank import ScenarioPlants
 from ribbonopt.control.checks.certify import SectorCertificate, Verification
 from ribbonopt.control.loop.directions import LoopDirections
 from ribbonopt.control.checks.margins import Margins
-from ribbonopt.control.loop.structure import ControllerParams
+from ribbonopt.control.loop.structure import ControllerParams, structure_json
 from ribbonopt.problem.schema import PedestrianScenario
 
 __all__ = ["TuningResult"]
@@ -63,6 +63,8 @@ class TuningResult:
     loop_margins: dict = field(default_factory=dict, repr=False, compare=False)
     #: the time-varying delay the loop bears (control/checks/jitter.py), the least over the nominal rows
     jitter: dict = field(default_factory=dict)
+    #: with several ``[tuning] structure`` candidates: one row per structure tuned (structures.py)
+    structure_search: tuple = ()
 
     @property
     def worst_row(self) -> int | None:
@@ -88,7 +90,7 @@ class TuningResult:
             "delay_s": p.delay_s,
             "variant": p.variant,
             "filter": {"variant": p.variant, "highpass_hz": p.highpass_hz, "lowpass_hz": p.lowpass_hz,
-                       "reference_hz": p.reference_hz, "discretisation": "tustin"},
+                       "reference_hz": p.reference_hz, "discretisation": "tustin", **structure_json(p)},
             "sample_time_s": p.sample_time_s,
             "worst_case_zeta1": self.worst_case_zeta1,
             "nominal_zeta1": self.nominal_zeta1,
@@ -134,4 +136,6 @@ class TuningResult:
             "loop_margins": {k: v.to_json() for k, v in self.loop_margins.items()} or None,
             "jitter_margin": self.jitter or None,
         }
+        if self.structure_search:  # absent for one structure: today's files are unchanged
+            js["structure_search"] = [dict(r) for r in self.structure_search]
         return js

@@ -8,15 +8,20 @@ filter's work per sample and its memory in the generated C code.
 
 from __future__ import annotations
 
+import dataclasses
+import logging
+import time
 from dataclasses import dataclass
 
 import numpy as np
 
 from ribbonopt.control.loop.filters import AUTO_STRUCTURES, FILTER_KINDS, FilterStage, StructureError, parse_structure
 from ribbonopt.control.loop.structure import ControllerParams, filter_sections
-from ribbonopt.errors import ProblemError
+from ribbonopt.errors import DesignGoalError, ProblemError
 
-__all__ = ["StructureBase", "structure_base", "c_cost", "candidate_structures"]
+__all__ = ["StructureBase", "structure_base", "c_cost", "candidate_structures", "search_structures", "search_row"]
+
+log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -92,3 +97,51 @@ def c_cost(p: ControllerParams, real_bytes: int = 4) -> dict:
         states += n
     return {"sections": len(filter_sections(p)), "multiplications": mults, "additions": adds,
             "operations": mults + adds, "bytes": real_bytes * (coeffs + states)}
+
+
+def search_row(text: str, result, seconds: float) -> dict:
+    """One row of the structure table (tuning.json ``structure_search``, the design report)."""
+    p = result.params
+    tol = result.margins.tolerated() if result.margins is not None else {}
+    val = lambda k: None if k not in tol else tol[k]["value"]  # noqa: E731
+    return {"structure": text, "feasible": True, "worst_case_zeta1": result.worst_case_zeta1,
+            "nominal_zeta1": result.nominal_zeta1, "worst_scenario": result.worst_scenario.name,
+            "gain_Ns_per_m": p.gains_Ns_per_m[0], "delay_s": p.delay_s, "variant": p.variant,
+            "lowpass_hz": p.lowpass_hz, "filter_values": list(p.filter_values),
+            "checks_hold": bool(result.heldout_ok),
+            "extra_delay_margin_ms": None if val("extra_delay_s") is None else 1e3 * val("extra_delay_s"),
+            "less_delay_margin_ms": None if val("less_delay_s") is None else 1e3 * val("less_delay_s"),
+            "gain_up_margin": val("gain_up"), "gain_down_margin": val("gain_down"),
+            "c_cost": c_cost(p), "time_s": seconds}
+
+
+def search_structures(problem, candidates, tune_one, say=None):
+    """Tune ``problem`` with each structure of ``candidates`` by ``tune_one(problem, say)``
+    (the same scenarios and declared uncertainty: only ``[tuning] structure`` differs) and
+    return (the best result, the table). The best is the largest worst-case ζ₁ among the
+    designs whose checks hold (any design if none does); a structure without a useful
+    design is a row saying why."""
+    rows, results = [], []
+    for i, text in enumerate(candidates):
+        one = dataclasses.replace(problem, tuning=dataclasses.replace(problem.tuning, structure=(text,)))
+        tell = None if say is None else (lambda d, i=i, text=text: say(f"structure {i + 1} of {len(candidates)} "
+                                                                      f"({text}): {d}"))
+        t0 = time.perf_counter()
+        try:
+            r = tune_one(one, tell)
+        except DesignGoalError as exc:
+            rows.append({"structure": text, "feasible": False, "reason": str(exc), "c_cost": None,
+                         "time_s": time.perf_counter() - t0})
+            log.info("structure %s: no useful design (%s)", text, exc)
+            continue
+        rows.append(search_row(text, r, time.perf_counter() - t0))
+        results.append((text, r))
+        log.info("structure %s: worst-case zeta1 %.4f", text, r.worst_case_zeta1)
+    if not results:
+        raise DesignGoalError("no structure of " + ", ".join(candidates) + " has a useful design: "
+                              + "; ".join(f"{r['structure']}: {r['reason']}" for r in rows))
+    ok = [(t, r) for t, r in results if r.heldout_ok] or results
+    best_text, best = max(ok, key=lambda tr: tr[1].worst_case_zeta1)
+    for row in rows:
+        row["chosen"] = row["structure"] == best_text
+    return best, tuple(rows)

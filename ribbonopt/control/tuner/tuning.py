@@ -23,6 +23,7 @@ it does not honour. The single loop's phases, each a function below:
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import time
 from dataclasses import dataclass, field
@@ -52,6 +53,7 @@ from ribbonopt.control.plant.uncertainty import (VariantPool, corner_box_check, 
                                            with_realisable_delay as _with_realisable_delay)
 from ribbonopt.control.tuner.nlp import NlpSolution, force_amplitude_N
 from ribbonopt.control.tuner.progress import stage_plan
+from ribbonopt.control.tuner.structures import candidate_structures, search_structures
 from ribbonopt.control.tuner.starts import distinct_starts, scan_starts, solve_from_starts
 from ribbonopt.control.plant.scenarios import design_scenarios, scenario_space
 from ribbonopt.control.loop.structure import ControllerParams
@@ -119,7 +121,7 @@ def _run_joint(problem: Problem, loop: LoopModel, *, progress=None, certify: boo
 STRATEGIES: dict[str, TuningStrategy] = {s.name: s for s in (
     TuningStrategy("single", "IPOPT on the worst case of the objective over the design scenarios",
                    tuple(OBJECTIVES), lambda spec, certify=True: stage_plan(spec, certify=certify),
-                   lambda problem, loop, **kw: _tune_single(problem, loop, **kw)),
+                   lambda problem, loop, **kw: _tune_structures(problem, loop, **kw)),
     # the joint NLP's epigraph, screening, held-out check and Pareto front are in the
     # target modes' damping ratios (docs/multimode.md): the decay rate is not honoured there
     TuningStrategy("joint", "SLSQP on the worst weighted target-mode damping min_s min_j w_j ζ_j",
@@ -211,6 +213,27 @@ class _Checks:
     jitter: dict = field(default_factory=dict)
     evidence: dict = field(default_factory=dict)
     ok: bool = True
+
+
+def _tune_structures(problem: Problem, loop: LoopModel, *, progress=None, compare_nominal: bool = True,
+                     certify: bool = True) -> TuningResult:
+    """The single loop with its one structure, or the best of several (``[tuning]
+    structure``, control/tuner/structures.py), each tuned in full."""
+    cands = candidate_structures(problem)
+    if len(cands) == 1:
+        return _tune_single(problem, loop, progress=progress, compare_nominal=compare_nominal, certify=certify)
+    say = progress or (lambda s: None)
+    first = [True]
+
+    def one(pr, tell):
+        # the first structure drives the stages; the others report as details of the last one
+        if first[0]:
+            first[0] = False
+            return _tune_single(pr, loop, progress=say, compare_nominal=compare_nominal, certify=certify)
+        return _tune_single(pr, loop, progress=tell, compare_nominal=compare_nominal, certify=certify)
+
+    best, rows = search_structures(problem, cands, one, say=say)
+    return dataclasses.replace(best, structure_search=rows)
 
 
 @with_blas_limit
