@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ribbonopt.actuator.pneumatics import R_AIR
-from ribbonopt.control.loop.structure import LAGRANGE_ORDER, filter_discrete, lagrange_taps
+from ribbonopt.control.loop.structure import LAGRANGE_ORDER, filter_sections, lagrange_taps
 from ribbonopt.control.controller import Controller
 from ribbonopt.errors import ProblemError
 from ribbonopt.problem.schema import Problem
@@ -82,6 +82,9 @@ class RuntimeConfig:
     channel_filter_a: tuple[tuple[float, float, float, float], ...] = ()
     channel_delay_n0: tuple[int, ...] = ()
     channel_delay_weights: tuple[tuple[float, float, float, float], ...] = ()
+    #: a structure beyond today's (control/loop/filters.py): biquad sections after the filter
+    #: head, each (b0, b1, b2, 1, a1, a2), every channel the same (one channel, or one per sensor)
+    filter_sos: tuple[tuple[float, ...], ...] = ()
 
     @property
     def n_muscles(self) -> int:
@@ -123,7 +126,10 @@ class RuntimeConfig:
     def to_json(self) -> dict:
         from dataclasses import asdict
 
-        return asdict(self)
+        out = asdict(self)
+        if not self.filter_sos:  # today's structure: the manifest as it was
+            del out["filter_sos"]
+        return out
 
     @staticmethod
     def from_json(js: dict) -> "RuntimeConfig":
@@ -199,9 +205,15 @@ def runtime_config(problem: Problem, controller: Controller | None, ring_format:
                            f"at {Ts:g} s; re-tune with force_control.sample_time_s = tuning.sample_time_s",
                            file=controller.source, key=controller.sample_time_key)
     bs, as_, n0s, ws = [], [], [], []
+    if len(controller.channels) > 1 and not all(ch.params.default_filter for ch in controller.channels):
+        raise ProblemError("the channels of several target modes run today's filter structure only (first_order); "
+                           "re-tune with [tuning] structure = \"first_order\"", file=controller.source, key="channels")
+    sos = ()
     for j, ch in enumerate(controller.channels):
         p = ch.params
-        b, a = _normalised(*filter_discrete(p))
+        (b, a), *more = filter_sections(p)
+        b, a = _normalised(b, a)
+        sos = tuple(tuple(float(v) for v in (*qb, *qa)) for qb, qa in (_normalised(*q) for q in more))
         n0, w = lagrange_taps(p.delay_s / Ts)
         if n0 + LAGRANGE_ORDER >= L:
             of = f" of channel {j} (mode {ch.mode})" if len(controller.channels) > 1 else ""
@@ -209,7 +221,8 @@ def runtime_config(problem: Problem, controller: Controller | None, ring_format:
                                "raise runtime.max_delay_s", file=controller.source, key=ch.key_prefix + "delay_s")
         bs.append(_pad4(b)), as_.append(_pad4(a)), n0s.append(int(n0)), ws.append(_pad4(w))
     if len(controller.channels) == 1:
-        return _config(problem, ring_format, controller.gain_matrix(), bs[0], as_[0], n0s[0], ws[0], L)
+        cfg = _config(problem, ring_format, controller.gain_matrix(), bs[0], as_[0], n0s[0], ws[0], L)
+        return dataclasses.replace(cfg, filter_sos=sos) if sos else cfg
     K = np.array([c.force_distribution for c in controller.channels], float).T * np.array(
         [c.signed_gain_Ns_per_m for c in controller.channels])[None, :]
     cfg = _config(problem, ring_format, K, bs[0], as_[0], n0s[0], ws[0], L)

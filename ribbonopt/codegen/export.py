@@ -32,12 +32,15 @@ def state_bytes(cfg: RuntimeConfig, real_bytes: int) -> int:
     i32, u32 = ctypes.c_int32, ctypes.c_uint32
     S, M, P, L, C = cfg.n_sensors, cfg.n_muscles, cfg.n_pairs, cfg.ring_length, cfg.n_channels
     q15 = cfg.ring_format == "q15"
-    params = [("sample_time_s", R), ("filter_b", R * 4 * C), ("filter_a", R * 4 * C), ("delay_n0", i32 * C),
+    Q = len(cfg.filter_sos)
+    params = [("sample_time_s", R), ("filter_b", R * 4 * C), ("filter_a", R * 4 * C), ("sos", R * 6 * Q * C),
+              ("delay_n0", i32 * C),
               ("delay_w", R * 4 * C), ("gain", R * C * P), ("pretension", R * P), ("reals", R * 9),
               ("feedforward", i32), ("ranges", R * 6), ("counts", i32 * 2)] + \
         ([("quanta", R * C * 2)] if q15 else []) + ([("channel_input", R * S * C)] if cfg.mixed else [])
     ring = ctypes.c_int16 if q15 else R
     state = [("par", type("ro_params", (ctypes.Structure,), {"_fields_": params})), ("z", R * 3 * C),
+             ("sos_z", R * 2 * Q * C),
              ("ring", ring * L * C), ("head", i32), ("offset", R * S), ("offset_sum", R * S), ("settle_count", i32),
              ("prev_acc", R * S), ("same_count", i32 * S), ("integral", R * M), ("prev_ref", R * M),
              ("kappa_prev", R * M), ("kappa_rate", R * M), ("kappa_valid", i32 * M), ("last_tick", u32),

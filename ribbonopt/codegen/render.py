@@ -84,6 +84,46 @@ Measured at export ({f['compiler']}):
 """
 
 
+#: the biquad sections after the filter head (a structure beyond today's, control/loop/filters.py):
+#: each placeholder sits at the end of a line of the templates, so without sections (today's
+#: structure) they are empty and the package is byte for byte what it was
+_SOS_STEP = """
+                ro_real yq = y; /* the biquad sections in series, each direct form II transposed */
+                for (j = 0; j < RO_N_SOS; ++j) {
+                    const ro_real *qb = c->sos_b[s][j];
+                    const ro_real *qa = c->sos_a[s][j];
+                    ro_real *w = st->sos_z[s][j];
+                    const ro_real u = yq;
+                    yq = qb[0] * u + w[0];
+                    w[0] = qb[1] * u - qa[1] * yq + w[1];
+                    w[1] = qb[2] * u - qa[2] * yq;
+                }"""
+_SOS_CHECK = """
+        for (j = 0; j < RO_N_SOS; ++j) {
+            int32_t q;
+            if (!(p->sos_a[ch][j][0] == RO_R(1.0))) {
+                return 0;
+            }
+            for (q = 0; q < 3; ++q) {
+                if (!isfinite(p->sos_b[ch][j][q]) || !isfinite(p->sos_a[ch][j][q])) {
+                    return 0;
+                }
+            }
+        }"""
+
+
+def _sos_subs(cfg: RuntimeConfig) -> dict:
+    n = len(cfg.filter_sos)
+    if n == 0:
+        return dict.fromkeys(("sos_define", "sos_params", "sos_state", "sos_check", "sos_reset", "sos_step", "sos_out"), "")
+    return {"sos_define": f"\n#define RO_N_SOS {n}          /* biquad sections after each channel's filter head */",
+            "sos_params": "\n    ro_real sos_b[RO_N_CHANNELS][RO_N_SOS][3]; /* the sections, powers of z^-1 */"
+                          "\n    ro_real sos_a[RO_N_CHANNELS][RO_N_SOS][3]; /* a[0] = 1 */",
+            "sos_state": "\n    ro_real sos_z[RO_N_CHANNELS][RO_N_SOS][2];",
+            "sos_check": _SOS_CHECK, "sos_reset": "\n    memset(st->sos_z, 0, sizeof st->sos_z);",
+            "sos_step": _SOS_STEP, "sos_out": "q"}
+
+
 def _lit(x: float) -> str:
     return f"RO_R({float(x)!r})"
 
@@ -97,6 +137,10 @@ def _assignments(cfg: RuntimeConfig) -> str:
             out.append(f"    par->filter_a[{c}][{j}] = {_lit(a[j])};")
             out.append(f"    par->delay_w[{c}][{j}] = {_lit(w[j])};")
         out.append(f"    par->delay_n0[{c}] = {int(n0)};")
+        for q, sec in enumerate(cfg.filter_sos):
+            for j in range(3):
+                out.append(f"    par->sos_b[{c}][{q}][{j}] = {_lit(sec[j])};")
+                out.append(f"    par->sos_a[{c}][{q}][{j}] = {_lit(sec[3 + j])};")
         for s, v in enumerate(cfg.channel_input[c] if cfg.mixed else ()):
             out.append(f"    par->channel_input[{c}][{s}] = {_lit(v)};")
     for i, row in enumerate(cfg.gain_Ns_per_m):
@@ -213,7 +257,7 @@ def render_package(problem, cfg: RuntimeConfig, manifest: dict, target=None) -> 
             "sensor_names": ", ".join(emit_identifier(s.name, "a sensor name") for s in problem.sensors) or "(none)",
             "pair_names": ", ".join(emit_identifier(a.name, "an actuator name") for a in problem.actuators) or "(none)",
             "muscle_terms": emit_c(muscle_terms_function(problem.muscle), "ro_muscle_terms"),
-            "param_assignments": _assignments(cfg)}
+            "param_assignments": _assignments(cfg), **_sos_subs(cfg)}
     files = {name: _template(name).substitute(subs) for name in SOURCE_FILES}
     readme = _readme(problem, cfg, manifest)
     if target is not None and target.embedded:

@@ -45,7 +45,7 @@ def runtime_controller_ss(cfg: RuntimeConfig):
     r = int(np.sum(sv > 1e-12 * max(sv.max(initial=0.0), 1e-300)))
     if r == 0:  # no feedback: no channel
         return np.zeros((0, 0)), np.zeros((0, S)), np.zeros((P, 0)), np.zeros((P, S))
-    parts = [_channel_ss(cfg.filter_b, cfg.filter_a, cfg.delay_n0, cfg.delay_weights)] * r
+    parts = [_channel_ss(cfg.filter_b, cfg.filter_a, cfg.delay_n0, cfg.delay_weights, cfg.filter_sos)] * r
     mix_out = U[:, :r] * sv[:r]  # P × r
     Cv = sla.block_diag(*[p[2] for p in parts])  # delayed filter output per channel
     Dv = sla.block_diag(*[p[3] for p in parts])
@@ -53,25 +53,38 @@ def runtime_controller_ss(cfg: RuntimeConfig):
             -mix_out @ Cv, -mix_out @ Dv @ Vt[:r])
 
 
-def _channel_ss(b, a, n0: int, w):
-    """One channel's filter (direct form II transposed) and delay line: (A, B, C, D), one in, one out."""
+def _channel_ss(b, a, n0: int, w, sos=()):
+    """One channel's filter (direct form II transposed, then its biquad sections ``sos``,
+    each (b0, b1, b2, 1, a1, a2)) and delay line: (A, B, C, D), one in, one out."""
     b, a, w = np.asarray(b, float), np.asarray(a, float), np.asarray(w, float)
+    Af = np.array([[-a[1], 1.0, 0.0], [-a[2], 0.0, 1.0], [-a[3], 0.0, 0.0]])
+    Bf = np.array([b[1] - a[1] * b[0], b[2] - a[2] * b[0], b[3] - a[3] * b[0]])
+    Cf, Df = np.array([1.0, 0.0, 0.0]), float(b[0])  # y = z0 + b0 x
+    for q in sos:  # in series: the section reads y = Cf s + Df x
+        qb, qa = np.asarray(q[:3], float), np.asarray(q[3:], float)
+        nf = len(Af)
+        Aq = np.array([[-qa[1], 1.0], [-qa[2], 0.0]])
+        Bq = np.array([qb[1] - qa[1] * qb[0], qb[2] - qa[2] * qb[0]])
+        Af = np.block([[Af, np.zeros((nf, 2))], [np.outer(Bq, Cf), Aq]])
+        Bf = np.concatenate([Bf, Bq * Df])
+        Cf, Df = np.concatenate([qb[0] * Cf, [1.0, 0.0]]), qb[0] * Df
+    nf = len(Af)
     L = n0 + len(w) - 1
-    n = 3 + L
+    n = nf + L
     A, B, C, D = np.zeros((n, n)), np.zeros((n, 1)), np.zeros((1, n)), np.zeros((1, 1))
-    A[:3, :3] = [[-a[1], 1.0, 0.0], [-a[2], 0.0, 1.0], [-a[3], 0.0, 0.0]]
-    B[:3, 0] = [b[1] - a[1] * b[0], b[2] - a[2] * b[0], b[3] - a[3] * b[0]]
+    A[:nf, :nf] = Af
+    B[:nf, 0] = Bf
     if L > 0:
-        A[3, 0], B[3, 0] = 1.0, b[0]
+        A[nf, :nf], B[nf, 0] = Cf, Df
         for i in range(1, L):
-            A[3 + i, 3 + i - 1] = 1.0
+            A[nf + i, nf + i - 1] = 1.0
     for j, wj in enumerate(w):
         lag = n0 + j
         if lag == 0:
-            C[0, 0] += wj
-            D[0, 0] += wj * b[0]
+            C[0, :nf] += wj * Cf
+            D[0, 0] += wj * Df
         else:
-            C[0, 3 + lag - 1] += wj
+            C[0, nf + lag - 1] += wj
     return A, B, C, D
 
 

@@ -8,7 +8,7 @@ behaviour. One step, per sample (docs/codegen.md has the same list for the C sid
    accelerometer is stuck; any fault resets the vibration path and starts settling;
 2. settle: average ``settle_samples`` readings as the accelerometer offsets;
 3. velocity estimate: the tuned filter (direct form II transposed) of the offset-free
-   acceleration;
+   acceleration, then its biquad sections in series, if the structure has any;
 4. delay line: a ring buffer of the filter outputs, read with 4-tap Lagrange weights;
    (steps 3–4 run per channel: one per sensor, or with several target modes one per
    mode, reading its modal-filter row of the offset-free accelerations, with its own
@@ -70,6 +70,7 @@ class ControllerTwin:
         c = self.cfg
         S, M, L, C = c.n_sensors, c.n_muscles, c.ring_length, c.n_channels
         self.z = [[0.0, 0.0, 0.0] for _ in range(C)]
+        self.sz = [[[0.0, 0.0] for _ in c.filter_sos] for _ in range(C)]
         self.ring = [[0.0] * L for _ in range(C)]
         self.head = 0
         self.offset = [0.0] * S
@@ -89,6 +90,7 @@ class ControllerTwin:
         S, L = self.cfg.n_sensors, self.cfg.ring_length
         for ch in range(self.cfg.n_channels):
             self.z[ch] = [0.0, 0.0, 0.0]
+            self.sz[ch] = [[0.0, 0.0] for _ in self.cfg.filter_sos]
             self.ring[ch] = [0.0] * L
         for s in range(S):
             self.offset_sum[s] = 0.0
@@ -161,6 +163,11 @@ class ControllerTwin:
                     z[0] = b[1] * x - a[1] * y + z[1]
                     z[1] = b[2] * x - a[2] * y + z[2]
                     z[2] = b[3] * x - a[3] * y
+                    for sec, q in zip(c.filter_sos, self.sz[s]):  # the biquads, as the C code's sos loop
+                        u = y
+                        y = sec[0] * u + q[0]
+                        q[0] = sec[1] * u - sec[4] * y + q[1]
+                        q[1] = sec[2] * u - sec[5] * y
                     ring = self.ring[s]
                     ring[self.head] = _q15(y * self._ring_inv[s]) if q15 else y
                     qs = c.ring_quantum[s] if q15 else None  # the C code's RO_RING_LOAD
