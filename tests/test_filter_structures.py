@@ -154,3 +154,43 @@ def test_a_structure_without_a_low_pass_gets_todays():
                                  "notch", "bandpass"}
     with pytest.raises(StructureError, match="7 modes"):
         structure_base("notch@9", MODES_HZ)
+
+
+def _problem_with(tmp_path, extra: str):
+    from conftest import ROOT
+
+    from ribbonopt.problem.loader import load_problem
+
+    p = tmp_path / "p.toml"
+    p.write_text((ROOT / "problems" / "tub_setup_a.toml").read_text() + extra)
+    return load_problem(str(p))
+
+
+def test_a_hand_given_controller_takes_a_structure(tmp_path):
+    from ribbonopt.cli.simulate_cmd import resolve_controller
+    from ribbonopt.errors import ProblemError
+
+    pr = _problem_with(tmp_path, '\n[controller]\ngain_Ns_per_m = 3000.0\ndelay_s = 0.03\nlowpass_hz = 1.3\n'
+                                 'structure = "second_order(damping=0.3)+notch@5(depth=0.1)"\n')
+    ctrl, _ = resolve_controller(pr, None, str(tmp_path / "none"), show_progress=False)
+    p = ctrl.params
+    assert p.lowpass_kind == "second_order" and p.lowpass_args == (0.3,)
+    # at the model's mode 5, the kind's default width, the fixed depth
+    assert p.stages[0].kind == "notch" and 5.0 < p.stages[0].values[0] < 8.0 and p.stages[0].values[1:] == (0.2, 0.1)
+    bad = _problem_with(tmp_path, '\n[controller]\ngain_Ns_per_m = 3000.0\ndelay_s = 0.03\nstructure = "notch"\n')
+    with pytest.raises(ProblemError, match="needs a place") as e:
+        resolve_controller(bad, None, str(tmp_path / "none"), show_progress=False)
+    assert e.value.key == "controller.structure"
+
+
+def test_a_bad_tuning_structure_is_refused_before_any_work_naming_the_key(tmp_path):
+    from ribbonopt.control.tuner.structures import candidate_structures
+    from ribbonopt.errors import ProblemError
+
+    pr = _problem_with(tmp_path, '\n[tuning]\nstructure = ["first_order", "butterworth9"]\n')
+    with pytest.raises(ProblemError, match="unknown filter kind 'butterworth9'") as e:
+        candidate_structures(pr)
+    assert e.value.key == "tuning.structure"
+    assert candidate_structures(_problem_with(tmp_path, '\n[tuning]\nstructure = "auto"\n')) == AUTO_STRUCTURES
+    with pytest.raises(ProblemError, match="structure"):
+        _problem_with(tmp_path, '\n[tuning]\nstructure = 3\n')

@@ -70,6 +70,15 @@ def resolve_controller(problem, path: str | None, results_base: str, show_progre
     names_a, names_s = [a.name for a in problem.actuators], [s.name for s in problem.sensors]
     params = ControllerParams((mc.gain_Ns_per_m,), mc.delay_s, mc.highpass_hz, mc.lowpass_hz, mc.variant,
                               sign_ref_hz(problem), (mc.sign,), problem.muscle.control.sample_time_s)
+    if mc.structure != "first_order":
+        from ribbonopt.control.loop.filters import StructureError
+        from ribbonopt.control.tuner.structures import structure_base
+        from ribbonopt.model.analysis import analyse_model
+
+        try:
+            params = structure_base(mc.structure, analyse_model(problem).modes.frequencies_hz).apply(params)
+        except StructureError as exc:
+            raise ProblemError(str(exc), file=problem.source_file, key="controller.structure") from None
     return (Controller.single_loop(params, problem, names_a.index(mc.actuator) if mc.actuator else 0,
                                    names_s.index(mc.sensor) if mc.sensor else 0, problem.source_file),
             f"[controller] of {problem.source_file}")

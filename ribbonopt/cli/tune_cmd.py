@@ -63,7 +63,12 @@ def run(args) -> int:
 def _print_single(con, res, js, out) -> None:
     p = res.params
     con.print(f"[bold]{p.variant} feedback[/bold]: gain {p.gains_Ns_per_m[0]:.0f} N s/m (sign {p.signs[0]:+.0f}), "
-              f"delay {1e3 * p.delay_s:.1f} ms, filter {p.highpass_hz:g}–{p.lowpass_hz:.2f} Hz")
+              f"delay {1e3 * p.delay_s:.1f} ms, filter {p.highpass_hz:g}–{p.lowpass_hz:.2f} Hz"
+              + ("" if p.default_filter else f", structure {p.structure}"))
+    for r in js.get("structure_search") or ():
+        con.print(f"  structure {r['structure']}: " + (
+            f"worst case ζ₁ {100 * r['worst_case_zeta1']:.2f} %, {r['c_cost']['operations']} operations per sample"
+            + (" [bold](chosen)[/bold]" if r.get("chosen") else "") if r["feasible"] else "no useful design"))
     con.print(f"mode-1 damping: open loop {100 * res.open_loop_zeta1:.2f} %, nominal {100 * res.nominal_zeta1:.2f} %, "
               f"worst case {100 * res.worst_case_zeta1:.2f} % ({res.worst_scenario.name}) over {len(res.scenario_names)} scenarios")
     con.print(f"other modes ≥ {100 * res.min_other_zeta:.3f} %; force {res.force_amplitude_N:.0f} N of {res.force_available_N:.0f} N "

@@ -161,7 +161,12 @@ BY_HAND = {
                                 "items": {"type": "integer", "minimum": 1}, "default": [1],
                                 "description": "the modes to damp, one channel each (docs/multimode.md)"},
                "shared_delay": {"type": "boolean", "default": False,
-                                "description": "one delay for every channel of a multimode tuning"}},
+                                "description": "one delay for every channel of a multimode tuning"},
+               "structure": {"anyOf": [{"type": "string"}, {"type": "array", "minItems": 1, "uniqueItems": True,
+                                                             "items": {"type": "string"}}],
+                             "default": "first_order",
+                             "description": "the filter structure, e.g. 'butterworth3+notch@5', a list of them "
+                                            "or 'auto': the tuner keeps the best (docs/control.md)"}},
     "controller": {"actuator": {"type": "string", "description": "one of the problem's [[actuators]] names"},
                    "sensor": {"type": "string", "description": "one of the problem's [[sensors]] names"}},
     "measurements": {"compare_with": {"type": "string", "description": "a [[measurements.frequencies]] configuration"}},

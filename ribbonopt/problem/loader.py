@@ -251,6 +251,7 @@ def _controller(r: TableReader, acts, sens) -> ManualController | None:
         highpass_hz=r.number("highpass_hz", _d(ManualController, "highpass_hz"), positive=True, maximum=LIMITS["filter_hz"]),
         lowpass_hz=r.number("lowpass_hz", _d(ManualController, "lowpass_hz"), positive=True, maximum=LIMITS["filter_hz"]),
         sign=r.number("sign", _d(ManualController, "sign")),
+        structure=r.string("structure", _d(ManualController, "structure")),
         actuator=act, sensor=sen,
     )
     if spec.sign not in (-1.0, 1.0):

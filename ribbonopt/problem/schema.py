@@ -234,6 +234,8 @@ class ManualController:
     variant: Literal["velocity", "acceleration"] = "velocity"
     highpass_hz: float = 0.2
     lowpass_hz: float = 5.0
+    #: the filter structure (docs/control.md); values not fixed in it take the kinds' defaults
+    structure: str = "first_order"
     sign: float = 1.0
     actuator: str | None = None
     sensor: str | None = None

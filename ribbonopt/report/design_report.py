@@ -109,7 +109,8 @@ def design_report(problem, folder: Path, *, study_folder: Path | None = None, fi
             table(["quantity", "value"], [
                 ["variant", p.variant], ["gain", f"{p.gains_Ns_per_m[0]:.0f} N s/m (sign {p.signs[0]:+.0f})"],
                 ["delay", f"{1e3 * p.delay_s:.1f} ms"],
-                ["filter", f"{p.highpass_hz:g}–{p.lowpass_hz:.3g} Hz"],
+                ["filter", f"{p.highpass_hz:g}–{p.lowpass_hz:.3g} Hz"
+                 + ("" if p.default_filter else f", structure {esc(p.structure)}")],
                 ["loop", (tun.get("loop") or {}).get("kind", "single")],
                 ["objective", _objective_text(tun.get("objective"))],
                 ["mode-1 damping, open loop", f"{100 * tun['open_loop_zeta1']:.2f} %"],
@@ -127,6 +128,7 @@ def design_report(problem, folder: Path, *, study_folder: Path | None = None, fi
                 ["declared uncertainty", esc(_uncertainty_text(tun.get("uncertainty")))],
                 ["jitter margin", esc(_jitter_text(tun.get("jitter_margin")))],
             ])
+            + _structure_search_table(tun.get("structure_search"))
             + _img(folder / "tuning_plane.png", "worst-case mode-1 damping over gain and delay")
             + _img(folder / "loop_margins.png", "the loop's Bode plot with its margins to instability, and its "
                                                 "Nyquist plot with the saturation certificate's sector line")
@@ -177,6 +179,32 @@ def design_report(problem, folder: Path, *, study_folder: Path | None = None, fi
             + table(["file", "SHA-256"], [[k, v] for k, v in man["files"].items()]))))
     where = f" Its results: {folder}." if study_folder is not None and home != folder else ""
     return page(f"Design report: {problem.name}", secs, subtitle=f"Problem file {problem.source_file}.{where}")
+
+
+def _structure_search_table(rows) -> str:
+    """The structures the tuner chose among (tuning.json ``structure_search``), the chosen one marked."""
+    if not rows:
+        return ""
+
+    def fmt(v, spec, scale=1.0):
+        return "–" if v is None else format(scale * v, spec)
+
+    body = []
+    for r in rows:
+        cost = r.get("c_cost") or {}
+        if not r.get("feasible"):
+            body.append([esc(r["structure"]), "no useful design", "–", "–", "–", "–", esc(r.get("reason", ""))])
+            continue
+        body.append([esc(r["structure"]) + (" (chosen)" if r.get("chosen") else ""),
+                     f"{100 * r['worst_case_zeta1']:.2f} %",
+                     f"+{fmt(r.get('extra_delay_margin_ms'), '.1f')} / −{fmt(r.get('less_delay_margin_ms'), '.1f')} ms",
+                     f"×{fmt(r.get('gain_up_margin'), '.2f')}",
+                     f"{cost.get('operations', '–')} ops, {cost.get('bytes', '–')} B",
+                     f"{r['time_s']:.0f} s", "checks hold" if r.get("checks_hold") else "checks VIOLATED"])
+    return ("<p>Filter structures tuned over the same scenarios and declared uncertainty (margins: extra "
+            "and less loop delay, and gain, every mode above its floor on the nominal rows; C cost: the "
+            "filter's operations per sample and its coefficients and state in float):</p>"
+            + table(["structure", "worst-case ζ₁", "delay margin", "gain margin", "C cost", "time", "checks"], body))
 
 
 def _objective_text(obj) -> str:

@@ -4,6 +4,10 @@ Tunes the default problem with a declared loop-delay uncertainty of ±0, 10, 20 
 (``[tuning] extra_loop_delay_ms``) and prints one Markdown row per box: the design, its
 worst-case ζ₁ over scenarios × box and its ζ₁ on the empty deck at the nominal loop, or
 why no useful design exists. With a path to a PNG, also draws it.
+
+``python -m ribbonopt.report.robustness_tradeoff --structures [MS]`` tunes the default
+problem with ±MS ms (default 20) declared, once per filter structure of
+:data:`~ribbonopt.control.loop.filters.AUTO_STRUCTURES`, and prints one row per structure.
 """
 
 from __future__ import annotations
@@ -11,7 +15,7 @@ from __future__ import annotations
 import dataclasses
 import sys
 
-__all__ = ["tradeoff_rows", "markdown_table", "tradeoff_figure", "DELAYS_MS"]
+__all__ = ["tradeoff_rows", "markdown_table", "tradeoff_figure", "DELAYS_MS", "structure_rows", "structure_table"]
 
 DELAYS_MS = (0.0, 10.0, 20.0, 40.0)
 
@@ -53,6 +57,39 @@ def markdown_table(rows: list[dict]) -> str:
     return "\n".join(out)
 
 
+def structure_rows(problem_path: str = "problems/tub_setup_a.toml", delay_ms: float = 20.0, structures=None) -> list[dict]:
+    """Per filter structure, the design for ±``delay_ms`` of declared loop delay
+    (without the certificates: the worst case is over the design set, as in the table above)."""
+    from ribbonopt.actuator.force_control import equivalent_loop
+    from ribbonopt.control.loop.filters import AUTO_STRUCTURES
+    from ribbonopt.control.tuner.structures import search_structures
+    from ribbonopt.control.tuner.tuning import tune
+    from ribbonopt.problem.loader import load_problem
+
+    problem = load_problem(problem_path)
+    loop = equivalent_loop(problem).equivalent
+    p = dataclasses.replace(problem, tuning=dataclasses.replace(problem.tuning,
+                                                                extra_loop_delay_s=(-delay_ms / 1e3, delay_ms / 1e3)))
+    _, rows = search_structures(p, tuple(structures or AUTO_STRUCTURES),
+                                lambda pr, say: tune(pr, loop, compare_nominal=False, certify=False))
+    return [dict(r, delay_ms=delay_ms) for r in rows]
+
+
+def structure_table(rows: list[dict]) -> str:
+    out = ["| structure | gain | delay | low-pass | further filter values | worst-case ζ₁ | empty deck ζ₁ | "
+           "C: operations / bytes | binding row |", "|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        c = r.get("c_cost")
+        if not r["feasible"]:
+            out.append(f"| {r['structure']} | – | – | – | – | no useful design | – | – | {r['reason']} |")
+            continue
+        vals = ", ".join(f"{v:.3g}" for v in r["filter_values"]) or "–"
+        out.append(f"| {r['structure']} | {r['gain_Ns_per_m']:.0f} N s/m | {1e3 * r['delay_s']:.1f} ms | "
+                   f"{r['lowpass_hz']:.2f} Hz | {vals} | {100 * r['worst_case_zeta1']:.2f} % | "
+                   f"{100 * r['nominal_zeta1']:.2f} % | {c['operations']} / {c['bytes']} B | {r['worst_scenario']} |")
+    return "\n".join(out)
+
+
 def tradeoff_figure(rows: list[dict]):
     from matplotlib.figure import Figure
 
@@ -71,6 +108,10 @@ def tradeoff_figure(rows: list[dict]):
 
 
 if __name__ == "__main__":
+    if "--structures" in sys.argv:
+        rest = [a for a in sys.argv[sys.argv.index("--structures") + 1:] if not a.startswith("-")]
+        print(structure_table(structure_rows(delay_ms=float(rest[0]) if rest else 20.0)))
+        sys.exit(0)
     rows = tradeoff_rows(sys.argv[1] if len(sys.argv) > 1 and sys.argv[1].endswith(".toml") else "problems/tub_setup_a.toml")
     print(markdown_table(rows))
     png = [a for a in sys.argv[1:] if a.endswith(".png")]
