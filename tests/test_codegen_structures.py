@@ -15,11 +15,13 @@ import scipy.signal as sig
 from test_codegen import PARAMS, _c_against_twin, realistic_inputs, run_twin
 
 from ribbonopt.codegen.build import STRICT_FLAGS, HostController, compile_shared, compiler
+from ribbonopt.codegen.config import STATUS_BITS
 from ribbonopt.codegen.export import export_controller
 from ribbonopt.codegen.package import write_package
 from ribbonopt.codegen.runtime_loop import runtime_controller_ss
 from ribbonopt.codegen.twin import ControllerTwin
 from ribbonopt.control.controller import Controller
+from ribbonopt.control.loop.filters import FilterStage
 from ribbonopt.control.loop.transfer import filter_at
 from ribbonopt.control.tuner.structures import structure_base
 
@@ -119,3 +121,75 @@ def test_todays_structure_writes_no_section_code(default_problem):
     b, a = pkg.config.filter_b, pkg.config.filter_a
     z = np.exp(2j * np.pi * np.array([1.33, 7.0]) * 1e-3)
     np.testing.assert_allclose(sig.freqz(b, a, worN=np.angle(z))[1], filter_at(PARAMS, z)[0], rtol=1e-9)
+
+
+#: the best set-up A structure with −5 … +20 ms and gain ×0.7 … 1.3 declared (docs/control.md),
+#: as the tuner left it
+BEST_A = PARAMS.with_(gains_Ns_per_m=(6885.4,), delay_s=0.17060, variant="velocity", signs=(1.0,),
+                      lowpass_hz=1.1936, lowpass_kind="butterworth2", stages=(FilterStage("notch", (5.2389, 1.0, 0.0)),))
+
+
+def test_the_best_structure_exports_from_its_tuning_file_for_the_cortex_m4f(default_problem, tmp_path, capsys):
+    """Through the CLI: tuning.json's structure read back, the design re-verified, the
+    package cross-compiled within 16 KiB of code and 4 KiB of state, replayed in QEMU."""
+    import json
+
+    from tuning_files import tuning_json
+
+    from ribbonopt.cli.main import main
+    from ribbonopt.codegen.firmware import cross_tools, find_qemu
+    from ribbonopt.codegen.targets import TARGETS
+    from ribbonopt.control.loop.structure import structure_json
+
+    t = TARGETS["cortex-m4f"]
+    if cross_tools(t) is None or find_qemu() is None:
+        pytest.skip("no arm-none-eabi-gcc or qemu-system-arm")
+    js = tuning_json(default_problem, BEST_A)
+    js["filter"].update(structure_json(BEST_A))
+    f = tmp_path / "tuning.json"
+    f.write_text(json.dumps(js))
+    out = tmp_path / "fw"
+    assert main(["export", default_problem.source_file, "--tuning", str(f), "--out", str(out), "--target",
+                 "cortex-m4f", "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    fig = summary["target"]["figures"]
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert len(manifest["runtime"]["filter_sos"]) == 2  # the Butterworth's biquad and the notch
+    assert fig["double_operations"] == 0 and 0 < fig["text_bytes"] <= 16 * 1024 == t.text_budget
+    assert fig["state_bytes"] == summary["state_bytes_float"] <= 4096 == t.state_budget
+    assert fig["instructions_per_step"]["mean"] > 0
+    print(f"\nbest set-up A structure on {t.name}: .text {fig['text_bytes']} B, state {fig['state_bytes']} B, "
+          f"{fig['instructions_per_step']['mean']:.0f} instructions per step")
+
+
+def test_the_target_answers_as_the_host_float_build_with_sections(default_problem, tmp_path):
+    """10^5 steps in QEMU (half realistic, half adversarial) against the host's float build
+    of the same package: every status word bit for bit, and every force reference the
+    vibration path (head, biquads, q15 line, gain) sets."""
+    from test_codegen import random_inputs
+    from test_firmware import SPOOL_ULPS
+
+    from ribbonopt.codegen.firmware import build_firmware, cross_tools, find_qemu, run_replay
+    from ribbonopt.codegen.targets import TARGETS
+
+    t = TARGETS["cortex-m4f"]
+    tools, qemu = cross_tools(t), find_qemu()
+    if tools is None or qemu is None:
+        pytest.skip("no arm-none-eabi-gcc or qemu-system-arm")
+    res = export_controller(default_problem, Controller.single_loop(BEST_A, default_problem, source="test"), None,
+                            target=t.name)
+    b = build_firmware(res.files, t, tools, tmp_path)
+    lib = compile_shared(res.files, use_float=True)
+    for inputs in (realistic_inputs(50_000, 21), random_inputs(50_000, 22)):
+        tick, *rest = inputs
+        f32 = [np.asarray(x, np.float32).astype(np.float64) for x in rest]
+        run = run_replay(b, t, tick, *f32, qemu=qemu)
+        s_h, r_h, st_h = HostController(lib, 1, 2).run(tick, *f32)
+        np.testing.assert_array_equal(run.status, st_h)
+        # a reference clipped to F(p_max, κ) takes the muscle terms' value, from the two C
+        # libraries' powf and expf (docs/codegen.md): a few float ulps; every other one is exact
+        clipped = (st_h & STATUS_BITS["FORCE_LIMITED"]) != 0
+        np.testing.assert_array_equal(run.force_ref_N[~clipped], r_h[~clipped])
+        ulp = np.spacing(np.abs(r_h).astype(np.float32)).astype(np.float64)
+        assert np.all(np.abs(run.force_ref_N - r_h) <= 16 * ulp)
+        assert np.max(np.abs(run.spool - s_h)) <= SPOOL_ULPS
