@@ -193,3 +193,23 @@ def test_the_target_answers_as_the_host_float_build_with_sections(default_proble
         ulp = np.spacing(np.abs(r_h).astype(np.float32)).astype(np.float64)
         assert np.all(np.abs(run.force_ref_N - r_h) <= 16 * ulp)
         assert np.max(np.abs(run.spool - s_h)) <= SPOOL_ULPS
+
+
+def test_python_control_closes_the_exported_structure_with_the_tuners_damping(default_problem):
+    """The python-control form of an exported structure (the runtime's sections) closed
+    with control.feedback: every mode's pole is the continuation's (interop/python_control.py)."""
+    pytest.importorskip("control", reason="python-control is the optional extra 'control'")
+    from test_interop import LOOP
+
+    from ribbonopt.control.loop.directions import single_loop
+    from ribbonopt.control.loop.evaluate import evaluate
+    from ribbonopt.control.plant.bank import build_plants
+    from ribbonopt.interop.python_control import control_loops
+    from ribbonopt.problem.schema import PedestrianScenario
+
+    sc = PedestrianScenario("empty")
+    ev = evaluate(build_plants(default_problem, [sc], LOOP, 1e-3, directions=single_loop(1, 1, 0, 0)).bank, BEST_A)
+    z = control_loops(default_problem, Controller.single_loop(BEST_A, default_problem, source="test"), LOOP, sc).closed.poles()
+    for zk in ev.z[0]:
+        assert np.min(np.abs(z - zk)) < 1e-8 * abs(zk)
+    assert np.max(np.abs(z)) < 1

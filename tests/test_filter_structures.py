@@ -194,3 +194,20 @@ def test_a_bad_tuning_structure_is_refused_before_any_work_naming_the_key(tmp_pa
     assert candidate_structures(_problem_with(tmp_path, '\n[tuning]\nstructure = "auto"\n')) == AUTO_STRUCTURES
     with pytest.raises(ProblemError, match="structure"):
         _problem_with(tmp_path, '\n[tuning]\nstructure = 3\n')
+
+
+@pytest.mark.parametrize("text", ["butterworth2+notch@5", "second_order+bandpass@1"])
+def test_the_lapack_check_finds_every_continued_pole_of_a_structure(default_problem, text):
+    """The certificates' route (the exact sampled loop with its delay line and the
+    sections in series, every eigenvalue by LAPACK) against the continuation, also at an
+    uncertainty corner (+20 samples, gain ×1.3)."""
+    from ribbonopt.control.checks.certify import verify_design
+
+    plants = _plants(default_problem)
+    p = _design(text, DESIGN.with_(gains_Ns_per_m=(3000.0,), lowpass_hz=1.5))
+    for corners in (None, [(20, 1.3)] * len(plants.sampled)):
+        v = verify_design(list(plants.sampled), p, corners=corners)
+        assert v.max_mismatch < 1e-8
+        np.testing.assert_allclose(v.zeta, evaluate(plants.bank if corners is None else plants.bank.at_corners(
+            np.arange(len(plants.sampled)), [20] * len(plants.sampled), [1.3] * len(plants.sampled)), p).zeta,
+            atol=1e-9)
