@@ -211,3 +211,36 @@ def test_the_lapack_check_finds_every_continued_pole_of_a_structure(default_prob
         np.testing.assert_allclose(v.zeta, evaluate(plants.bank if corners is None else plants.bank.at_corners(
             np.arange(len(plants.sampled)), [20] * len(plants.sampled), [1.3] * len(plants.sampled)), p).zeta,
             atol=1e-9)
+
+
+@pytest.mark.slow  # nine tunings (about 2 min)
+def test_docs_structure_table_at_20_ms_is_what_the_command_prints():
+    from conftest import ROOT
+
+    from ribbonopt.report.robustness_tradeoff import structure_rows, structure_table
+
+    table = structure_table(structure_rows(str(ROOT / "problems" / "tub_setup_a.toml")))
+    assert table in (ROOT / "docs" / "control.md").read_text(encoding="utf-8"), \
+        "docs/control.md's structure table is stale: python -m ribbonopt.report.robustness_tradeoff --structures 20"
+
+
+@pytest.mark.slow  # nine tunings with their certificates (about 10 min)
+def test_docs_structure_table_of_the_box_is_what_the_command_prints():
+    from conftest import ROOT
+
+    from ribbonopt.report.robustness_tradeoff import structure_rows, structure_table
+
+    rows = structure_rows(str(ROOT / "problems" / "tub_setup_a.toml"), (-5.0, 20.0), (0.7, 1.3), certify=True)
+    assert structure_table(rows) in (ROOT / "docs" / "control.md").read_text(encoding="utf-8"), \
+        "docs/control.md's box table is stale: python -m ribbonopt.report.robustness_tradeoff --structures-box"
+    best = max((r for r in rows if r["feasible"]), key=lambda r: r["worst_case_zeta1"])
+    # the margins the box asks for: every mode above its floor for 20 ms more and gain ×1.3
+    assert best["extra_delay_margin_ms"] >= 20.0 - 0.1 and best["gain_up_margin"] >= 1.3 and best["checks_hold"]
+
+
+def test_several_target_modes_refuse_a_structure(tmp_path):
+    from ribbonopt.errors import ProblemError
+
+    with pytest.raises(ProblemError, match="today's filter structure only") as e:
+        _problem_with(tmp_path, '\n[tuning]\nstructure = "butterworth2"\ntarget_modes = [1, 2]\n')
+    assert e.value.key == "tuning.structure"

@@ -67,6 +67,10 @@ def read_tuning(r: TableReader, problem_actuators, problem_sensors, bridge) -> T
     if spec.multimode and spec.loop != "single":
         raise r.error("loop", f"value {spec.loop!r}: with target_modes = {list(targets)} every pair and sensor is "
                               "used, one channel per mode; leave loop out (or 'single')")
+    if spec.multimode and spec.structure != ("first_order",):
+        raise r.error("structure", f"value {list(spec.structure)}: the multivariable tuning of target_modes = "
+                                   f"{list(targets)} runs today's filter structure only; leave structure out "
+                                   "(or 'first_order'), or tune mode 1 alone")
     if spec.multimode and spec.uncertain:
         raise r.error("target_modes", f"value {list(targets)}: the multivariable tuning does not yet take the "
                                       "declared loop or plant uncertainty (extra_loop_delay_ms, actuator_gain_range, "

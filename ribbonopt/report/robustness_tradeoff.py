@@ -7,7 +7,9 @@ why no useful design exists. With a path to a PNG, also draws it.
 
 ``python -m ribbonopt.report.robustness_tradeoff --structures [MS]`` tunes the default
 problem with ±MS ms (default 20) declared, once per filter structure of
-:data:`~ribbonopt.control.loop.filters.AUTO_STRUCTURES`, and prints one row per structure.
+:data:`~ribbonopt.control.loop.filters.AUTO_STRUCTURES`, and prints one row per structure;
+``--structures-box`` does so for −5 … +20 ms and gain ×0.7 … 1.3, with the certificates
+and the margins.
 """
 
 from __future__ import annotations
@@ -57,9 +59,11 @@ def markdown_table(rows: list[dict]) -> str:
     return "\n".join(out)
 
 
-def structure_rows(problem_path: str = "problems/tub_setup_a.toml", delay_ms: float = 20.0, structures=None) -> list[dict]:
-    """Per filter structure, the design for ±``delay_ms`` of declared loop delay
-    (without the certificates: the worst case is over the design set, as in the table above)."""
+def structure_rows(problem_path: str = "problems/tub_setup_a.toml", delay_ms=(-20.0, 20.0), gain_range=(1.0, 1.0),
+                   structures=None, certify: bool = False) -> list[dict]:
+    """Per filter structure, the design for the declared loop delay ``delay_ms`` (less,
+    more) and ``gain_range``; without the certificates the worst case is over the design
+    set (as in the table above) and the margins are not computed."""
     from ribbonopt.actuator.force_control import equivalent_loop
     from ribbonopt.control.loop.filters import AUTO_STRUCTURES
     from ribbonopt.control.tuner.structures import search_structures
@@ -68,25 +72,36 @@ def structure_rows(problem_path: str = "problems/tub_setup_a.toml", delay_ms: fl
 
     problem = load_problem(problem_path)
     loop = equivalent_loop(problem).equivalent
-    p = dataclasses.replace(problem, tuning=dataclasses.replace(problem.tuning,
-                                                                extra_loop_delay_s=(-delay_ms / 1e3, delay_ms / 1e3)))
+    p = dataclasses.replace(problem, tuning=dataclasses.replace(
+        problem.tuning, extra_loop_delay_s=tuple(d / 1e3 for d in delay_ms), actuator_gain_range=tuple(gain_range)))
     _, rows = search_structures(p, tuple(structures or AUTO_STRUCTURES),
-                                lambda pr, say: tune(pr, loop, compare_nominal=False, certify=False))
-    return [dict(r, delay_ms=delay_ms) for r in rows]
+                                lambda pr, say: tune(pr, loop, compare_nominal=False, certify=certify))
+    return list(rows)
 
 
 def structure_table(rows: list[dict]) -> str:
-    out = ["| structure | gain | delay | low-pass | further filter values | worst-case ζ₁ | empty deck ζ₁ | "
-           "C: operations / bytes | binding row |", "|---|---|---|---|---|---|---|---|---|"]
+    """Markdown, one row per structure; with the margins when they were computed."""
+    margins = any(r.get("extra_delay_margin_ms") is not None for r in rows)
+    head = ["structure", "gain", "delay", "low-pass", "further filter values", "worst-case ζ₁", "empty deck ζ₁"]
+    head += ["delay margin + / −", "gain margin"] if margins else []
+    head += ["C: operations / bytes", "binding row"]
+    out = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    ms = lambda v: "–" if v is None else f"{v:.1f}"  # noqa: E731
     for r in rows:
         c = r.get("c_cost")
         if not r["feasible"]:
-            out.append(f"| {r['structure']} | – | – | – | – | no useful design | – | – | {r['reason']} |")
+            out.append(f"| {r['structure']} | " + " | ".join(["–"] * 4) + " | no useful design | – | "
+                       + ("– | – | " if margins else "") + f"– | {r['reason'].removeprefix('no useful design: ')} |")
             continue
         vals = ", ".join(f"{v:.3g}" for v in r["filter_values"]) or "–"
-        out.append(f"| {r['structure']} | {r['gain_Ns_per_m']:.0f} N s/m | {1e3 * r['delay_s']:.1f} ms | "
-                   f"{r['lowpass_hz']:.2f} Hz | {vals} | {100 * r['worst_case_zeta1']:.2f} % | "
-                   f"{100 * r['nominal_zeta1']:.2f} % | {c['operations']} / {c['bytes']} B | {r['worst_scenario']} |")
+        row = [r["structure"], f"{r['gain_Ns_per_m']:.0f} N s/m", f"{1e3 * r['delay_s']:.1f} ms", f"{r['lowpass_hz']:.2f} Hz",
+               vals, f"{100 * r['worst_case_zeta1']:.2f} %", f"{100 * r['nominal_zeta1']:.2f} %"]
+        if margins:
+            g = r.get("gain_up_margin")
+            row += [f"{ms(r.get('extra_delay_margin_ms'))} / {ms(r.get('less_delay_margin_ms'))} ms",
+                    "–" if g is None else f"×{g:.2f}"]
+        row += [f"{c['operations']} / {c['bytes']} B", r["worst_scenario"]]
+        out.append("| " + " | ".join(row) + " |")
     return "\n".join(out)
 
 
@@ -110,7 +125,11 @@ def tradeoff_figure(rows: list[dict]):
 if __name__ == "__main__":
     if "--structures" in sys.argv:
         rest = [a for a in sys.argv[sys.argv.index("--structures") + 1:] if not a.startswith("-")]
-        print(structure_table(structure_rows(delay_ms=float(rest[0]) if rest else 20.0)))
+        d = float(rest[0]) if rest else 20.0
+        print(structure_table(structure_rows(delay_ms=(-d, d))))
+        sys.exit(0)
+    if "--structures-box" in sys.argv:  # set-up A's realistic box, with the certificates
+        print(structure_table(structure_rows(delay_ms=(-5.0, 20.0), gain_range=(0.7, 1.3), certify=True)))
         sys.exit(0)
     rows = tradeoff_rows(sys.argv[1] if len(sys.argv) > 1 and sys.argv[1].endswith(".toml") else "problems/tub_setup_a.toml")
     print(markdown_table(rows))
