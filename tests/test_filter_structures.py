@@ -244,3 +244,42 @@ def test_several_target_modes_refuse_a_structure(tmp_path):
     with pytest.raises(ProblemError, match="today's filter structure only") as e:
         _problem_with(tmp_path, '\n[tuning]\nstructure = "butterworth2"\ntarget_modes = [1, 2]\n')
     assert e.value.key == "tuning.structure"
+
+
+def test_a_tuning_file_gives_back_its_structure_and_refuses_a_bad_stage(default_problem):
+    import copy
+
+    from tuning_files import tuning_json
+
+    from ribbonopt.control.controller import TunedController
+    from ribbonopt.control.loop.structure import structure_json
+    from ribbonopt.errors import ProblemError
+
+    p = _design("second_order(damping=0.3)+notch@5", DESIGN)
+    js = tuning_json(default_problem, p)
+    js["filter"].update(structure_json(p))
+    tc = TunedController.from_json(js, "t.json")
+    assert tc.params == p
+    plain = TunedController.from_json(tuning_json(default_problem, DESIGN), "t.json")
+    assert plain.params == DESIGN and plain.content_sha256 != tc.content_sha256
+    for stage, key in (({"kind": "bandstop", "values": [1.0]}, "filter.stages[0].kind"),
+                       ({"kind": "notch", "values": [7.0, 0.2]}, "filter.stages[0].values"),
+                       ({"kind": "notch", "values": [-7.0, 0.2, 0.1]}, "filter.stages[0].values")):
+        bad = copy.deepcopy(js)
+        bad["filter"]["stages"] = [stage]
+        with pytest.raises(ProblemError) as e:
+            TunedController.from_json(bad, "t.json")
+        assert e.value.key == key
+
+
+def test_the_design_report_tabulates_the_structures_tuned():
+    from ribbonopt.report.design_report import _structure_search_table
+
+    rows = [{"structure": "first_order", "feasible": False, "reason": "no useful design: spillover", "c_cost": None,
+             "time_s": 3.0},
+            {"structure": "second_order", "feasible": True, "worst_case_zeta1": 0.0501, "extra_delay_margin_ms": 21.6,
+             "less_delay_margin_ms": None, "gain_up_margin": 1.21, "c_cost": {"operations": 22, "bytes": 76},
+             "time_s": 67.0, "checks_hold": True, "chosen": True}]
+    html = _structure_search_table(rows)
+    assert "second_order (chosen)" in html and "5.01 %" in html and "+21.6 ms" in html and "×1.21" in html
+    assert "22 ops, 76 B" in html and "no useful design" in html and _structure_search_table(None) == ""

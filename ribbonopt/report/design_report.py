@@ -197,7 +197,8 @@ def _structure_search_table(rows) -> str:
             continue
         body.append([esc(r["structure"]) + (" (chosen)" if r.get("chosen") else ""),
                      f"{100 * r['worst_case_zeta1']:.2f} %",
-                     f"+{fmt(r.get('extra_delay_margin_ms'), '.1f')} / −{fmt(r.get('less_delay_margin_ms'), '.1f')} ms",
+                     f"+{fmt(r.get('extra_delay_margin_ms'), '.1f')} ms, −{fmt(r.get('less_delay_margin_ms'), '.1f')} ms"
+                     if r.get("less_delay_margin_ms") is not None else f"+{fmt(r.get('extra_delay_margin_ms'), '.1f')} ms",
                      f"×{fmt(r.get('gain_up_margin'), '.2f')}",
                      f"{cost.get('operations', '–')} ops, {cost.get('bytes', '–')} B",
                      f"{r['time_s']:.0f} s", "checks hold" if r.get("checks_hold") else "checks VIOLATED"])
