@@ -103,6 +103,9 @@ def test_todays_structure_is_the_closed_form_bit_for_bit():
     figure and every byte of C comes out as before."""
     p = DESIGN.with_(variant="velocity", signs=(1.0,))
     assert p.default_filter and p.filter_values == ()
+    from ribbonopt.control.loop.structure import structure_json
+
+    assert structure_json(p) == {}  # tuning.json's filter table as before: no new keys
     (head_b, head_a), = filter_sections(p)
     b0, a0 = filter_discrete(p)
     assert head_b.tolist() == b0.tolist() and head_a.tolist() == a0.tolist()
@@ -236,6 +239,9 @@ def test_docs_structure_table_of_the_box_is_what_the_command_prints():
     best = max((r for r in rows if r["feasible"]), key=lambda r: r["worst_case_zeta1"])
     # the margins the box asks for: every mode above its floor for 20 ms more and gain ×1.3
     assert best["extra_delay_margin_ms"] >= 20.0 - 0.1 and best["gain_up_margin"] >= 1.3 and best["checks_hold"]
+    text = (ROOT / "docs" / "control.md").read_text(encoding="utf-8")
+    assert f"keeps {100 * best['worst_case_zeta1']:.2f} % (held-out: {100 * best['heldout_worst_zeta1']:.2f} %" in text
+    assert f"+{best['extra_delay_margin_ms']:.1f} ms and gain ×{best['gain_up_margin']:.2f}" in text
 
 
 def test_several_target_modes_refuse_a_structure(tmp_path):

@@ -109,6 +109,7 @@ def search_row(text: str, result, seconds: float) -> dict:
             "gain_Ns_per_m": p.gains_Ns_per_m[0], "delay_s": p.delay_s, "variant": p.variant,
             "lowpass_hz": p.lowpass_hz, "filter_values": list(p.filter_values),
             "checks_hold": bool(result.heldout_ok),
+            "heldout_worst_zeta1": None if result.heldout is None else float(result.heldout.zeta[:, 0].min()),
             "extra_delay_margin_ms": None if val("extra_delay_s") is None else 1e3 * val("extra_delay_s"),
             "less_delay_margin_ms": None if val("less_delay_s") is None else 1e3 * val("less_delay_s"),
             "gain_up_margin": val("gain_up"), "gain_down_margin": val("gain_down"),
