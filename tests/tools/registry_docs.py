@@ -20,7 +20,8 @@ sys.path.insert(0, str(ROOT))
 #: every module that holds a registry (importing it registers its recipe)
 REGISTRY_MODULES = ("ribbonopt.identify.readers", "ribbonopt.codes", "ribbonopt.control.tuner.objectives",
                     "ribbonopt.codegen.targets", "ribbonopt.actuator.families", "ribbonopt.simulate.loads",
-                    "ribbonopt.problem.schema", "ribbonopt.model.analysis", "ribbonopt.control.plant.actuation")
+                    "ribbonopt.problem.schema", "ribbonopt.model.analysis", "ribbonopt.control.plant.actuation",
+                    "ribbonopt.control.loop.filters")
 BEGIN, END = "<!-- registries:begin -->", "<!-- registries:end -->"
 
 
