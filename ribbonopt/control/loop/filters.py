@@ -52,6 +52,8 @@ class ParamSpec:
     relative: bool = False
 
     def bounds_at(self, start: float) -> tuple[float, float]:
+        """The (lower, upper) bounds of this parameter for a stage placed at ``start``: its
+        bounds times ``start`` when they are relative (a frequency at ±25 % of a mode), else as given."""
         return (self.bounds[0] * start, self.bounds[1] * start) if self.relative else self.bounds
 
 
@@ -70,6 +72,7 @@ class FilterKind:
 
     @property
     def order(self) -> int:
+        """The stage's order in s (the sum of its sections' denominator degrees)."""
         return sum(len(d) - 1 for _, d in self.sections(tuple(p.default for p in self.params[1:])))
 
 
@@ -148,6 +151,8 @@ class StructureSpec:
 
     @property
     def is_default(self) -> bool:
+        """True for today's structure (a tuned first-order low-pass, nothing after it), which
+        keeps its closed forms and the C code's bytes."""
         return self.lowpass.kind == "first_order" and not self.stages and not self.lowpass.fixed
 
 

@@ -33,6 +33,7 @@ class StructureBase:
     filter_bounds: tuple[tuple[float, float], ...]
 
     def apply(self, p: ControllerParams) -> ControllerParams:
+        """``p`` with this structure's fields (its stages and their fixed values) set."""
         return p.with_(**self.fields)
 
 
