@@ -14,9 +14,11 @@ def _methods():
 
 
 def _kinds():
-    from ribbonopt.identify.classify import KINDS
+    # the schema's copy, not identify.classify.KINDS: that module pulls in scipy.signal,
+    # about 1.0 s of the 1.6 s `ribbonopt --help` took (tests/test_cli_startup.py keeps them equal)
+    from ribbonopt.problem.schema import IDENTIFICATION_KINDS
 
-    return tuple(KINDS)
+    return IDENTIFICATION_KINDS
 
 
 def _formats() -> str:
@@ -35,7 +37,7 @@ def register(sub) -> None:
     p.add_argument("--method", choices=_methods(),
                    help="decay analysis, SSI-cov, or auto: both where both apply, per mode the one the record's kind calls for "
                         "(default: [identification])")
-    p.add_argument("--kind", choices=("auto", *_kinds()),
+    p.add_argument("--kind", choices=_kinds(),
                    help="record kind: told from the signal (auto), or hammer, release, forced, ambient "
                         "(default: [identification] kind, else auto)")
     p.add_argument("--configuration", help="measured frequencies to fit (default: [identification] or compare_with)")
