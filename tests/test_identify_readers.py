@@ -193,3 +193,29 @@ def test_large_csv_reads_within_memory(tmp_path):
     p = write_record(tmp_path / "big.csv", t, y, ["a", "b", "c"], "csv-semicolon-decimal-comma", unit="m/s^2")
     r = read_record(p)
     assert r.t_s.size == n and r.sample_rate_hz == pytest.approx(7300.0, rel=1e-6)
+
+
+def test_lvm_samples_end_where_the_line_rule_says():
+    """The .lvm reader finds the end of a segment's samples with one regex search (issue
+    39); on texts made of separators, Unicode spaces, line separators other than LF and
+    header words, it ends exactly where testing every line in turn does."""
+    import random
+
+    from ribbonopt.identify.readers import lvm
+
+    def line_by_line(lines, first, sep):
+        i = first
+        while i < len(lines) and not (not lines[i].replace(sep, "").strip()
+                                      or lvm._key(lines[i]) in ("Channels", lvm._MAGIC)):
+            i += 1
+        return i
+
+    rng = random.Random(39)
+    words = ["1.0", "-2e-3", ",", "\t", " ", "\u00a0", "\u3000", "\x0b", "\x1c", "\x85", "\u2028", "\n", "\n",
+             "Channels", "LabVIEW Measurement", "Chan", "x"]
+    for _ in range(3000):
+        text = "".join(rng.choice(words) for _ in range(rng.randint(0, 30)))
+        L = lvm._Lines(text)
+        for sep in ("\t", ","):
+            for first in range(len(L.lines) + 1):
+                assert lvm._block_end(L, first, sep) == line_by_line(L.lines, first, sep), (text, sep, first)

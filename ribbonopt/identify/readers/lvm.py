@@ -149,16 +149,8 @@ def _segment(L: _Lines, i: int, sep: str, dec: str, xcols: str, source: str, num
     if xcols == "Multi" and len(x_idx) != len(ch_idx):
         raise ProblemError(f"segment {number}: X_Columns is Multi but the column line has {len(x_idx)} X_Value columns "
                            f"for {len(ch_idx)} channels", file=source, key="X_Columns")
-    i += 1
-    first = i
-    while i < len(lines):
-        ln = lines[i]
-        if not ln.replace(sep, "").strip():
-            break
-        k = _key(ln)
-        if k in ("Channels", _MAGIC):
-            break
-        i += 1
+    first = i + 1
+    i = _block_end(L, first, sep)
     if i == first:
         raise ProblemError(f"segment {number}: the channel header is followed by no samples", file=source,
                            key=f"segment {number}")
@@ -209,6 +201,35 @@ def _segment(L: _Lines, i: int, sep: str, dec: str, xcols: str, source: str, num
     return RawRecord(t, data, names, tuple(printable(u) for u in units), f"lvm (X_Columns={xcols}, separator "
                      f"{'tab' if sep == chr(9) else 'comma'}, decimal {'comma' if dec == ',' else 'point'})",
                      tuple(notes), resolution), i
+
+
+def _ends_block(line: str, sep: str) -> bool:
+    """A blank line (separators and spaces only) or a new channel or file header ends a
+    segment's samples."""
+    return not line.replace(sep, "").strip() or _key(line) in ("Channels", _MAGIC)
+
+
+#: Lines that may end a segment's samples (a superset of :func:`_ends_block`, which has the
+#: last word), by separator: ``\s`` and ``str.strip`` agree on what is a space.
+_STOP = {sep: re.compile(rf"^(?:[^\S\n]|{re.escape(sep)})*$|^[^\S\n]*(?:Channels|{re.escape(_MAGIC)})[^\S\n]*(?:[\t,]|$)", re.M)
+         for sep in ("\t", ",")}
+
+
+def _block_end(L: _Lines, first: int, sep: str) -> int:
+    """The index of the first line from ``first`` on that ends the samples (len(lines) if
+    none does). A regex search over the text finds the candidates: testing each of a 12 s
+    7.3 kHz record's 87 600 lines in Python took 0.35 s, 40 % of reading the file."""
+    if first >= len(L.lines):
+        return len(L.lines)
+    pos = int(L.offsets[first])
+    while True:
+        m = _STOP[sep].search(L.text, pos)
+        if m is None:
+            return len(L.lines)
+        k = int(np.searchsorted(L.offsets, m.start(), side="right")) - 1
+        if _ends_block(L.lines[k], sep):
+            return k
+        pos = int(L.offsets[k + 1])
 
 
 def _first_cell(line: str, sep: str, k: int) -> str:
