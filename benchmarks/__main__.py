@@ -16,7 +16,7 @@ import time
 from pathlib import Path
 
 MODULES = ["bench_model", "bench_identify", "bench_tuning", "bench_multimode", "bench_codegen", "bench_simulate",
-           "bench_inputs", "bench_study"]
+           "bench_inputs", "bench_study", "bench_issue39"]
 
 
 def write_figures(path: Path, records: list[dict], smoke: bool, total_s: float) -> None:
@@ -40,6 +40,8 @@ def main(argv=None) -> int:
     from rich.console import Console
     from rich.table import Table
 
+    from ribbonopt.threads import limit_blas_threads
+
     console = Console(width=160 if not sys.stdout.isatty() else None)
     t = Table(title="ribbonopt benchmarks" + (" (smoke: targets not judged)" if args.smoke else ""))
     for c in ("figure", "value", "baseline (same run)", "ratio", "target", "met"):
@@ -49,7 +51,9 @@ def main(argv=None) -> int:
     for name in mods:
         mod = importlib.import_module(f"benchmarks.{name}")
         kw = {"smoke": True} if args.smoke and "smoke" in inspect.signature(mod.run).parameters else {}
-        with console.status(f"running {name} …"):
+        # one BLAS thread, as every command runs (ribbonopt/threads.py): on a shared machine
+        # OpenBLAS's thread per core waits for the others, and the figures collapse
+        with console.status(f"running {name} …"), limit_blas_threads():
             rows = mod.run(**kw)
         for r in rows:
             met_val = None if args.smoke else r.met

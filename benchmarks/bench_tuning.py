@@ -101,10 +101,13 @@ def run(smoke: bool = False) -> list[Row]:
     if not smoke:  # issue 18: what one BLAS thread (ribbonopt/threads.py) is worth, alternating
         import os
 
+        from threadpoolctl import threadpool_limits
+
         def unlimited():
             os.environ["RIBBONOPT_BLAS_THREADS"] = "0"
-            try:
-                tune(problem, loop, compare_nominal=False, certify=False)
+            try:  # and the limit benchmarks/__main__.py sets for every module lifted
+                with threadpool_limits(limits=os.cpu_count(), user_api="blas"):
+                    tune(problem, loop, compare_nominal=False, certify=False)
             finally:
                 os.environ.pop("RIBBONOPT_BLAS_THREADS")
 

@@ -1,0 +1,194 @@
+"""Fast where the user waits (issue 39): each figure of the issue's Benchmark list beside
+its baseline, measured in the same run.
+
+The commands (``ribbonopt --help``, ``identify`` on the 12 s × 3 ch × 7.3 kHz hammer
+record, ``tune`` of set-up A with everything on but the figures, a ``study`` with an
+empty build cache) run as subprocesses, alternating with the previous code: the tree of
+:data:`BASELINE_COMMIT` unpacked by ``git archive`` (``RIBBONOPT_BENCH_BASELINE=DIR``
+names another checkout). Beside the tune command, the 50 × 50 grid over the same
+evaluator (benchmarks/bench_tuning.py), once. The simulation and the model have the
+issue's stated baselines (217× real time; the textbook route, run alternately here as
+bench_model does). Every subprocess gets one BLAS thread (ribbonopt/threads.py), as the
+command line sets for itself. The machine's load (``os.getloadavg``) is printed with the
+figures: on a shared machine the ratio is the figure to read.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import statistics
+import subprocess
+import sys
+import tarfile
+import tempfile
+import time
+from pathlib import Path
+
+from benchmarks.common import Row, alternate, spread
+
+ROOT = Path(__file__).parents[1]
+#: main before issue 39
+BASELINE_COMMIT = "3171ec8"
+PROBLEM = "problems/tub_setup_a.toml"
+
+
+def _load() -> str:
+    return "load {:.1f}/{:.1f}/{:.1f}".format(*os.getloadavg())
+
+
+def _baseline_tree(tmp: Path) -> Path | None:
+    """The previous code: RIBBONOPT_BENCH_BASELINE, else ``git archive`` of the commit."""
+    given = os.environ.get("RIBBONOPT_BENCH_BASELINE")
+    if given:
+        return Path(given)
+    if shutil.which("git") is None:
+        return None
+    tar = tmp / "baseline.tar"
+    with open(tar, "wb") as fh:
+        r = subprocess.run(["git", "-C", str(ROOT), "archive", BASELINE_COMMIT], stdout=fh, stderr=subprocess.DEVNULL)
+    if r.returncode != 0:
+        return None
+    out = tmp / "baseline"
+    with tarfile.open(tar) as t:
+        t.extractall(out, filter="data")
+    return out
+
+
+def _command(tree: Path, argv: list[str], cache: Path | None = None) -> float:
+    """Wall time of ``ribbonopt ARGV`` run from ``tree`` (its code, its problem files)."""
+    env = {**os.environ, "PYTHONPATH": str(tree), "MPLBACKEND": "Agg", "RIBBONOPT_BLAS_THREADS": "1"}
+    if cache is not None:
+        env["RIBBONOPT_CACHE_DIR"] = str(cache)
+    t0 = time.perf_counter()
+    subprocess.run([sys.executable, "-m", "ribbonopt.cli.main", *argv], cwd=tree, env=env, capture_output=True,
+                   check=False)
+    return time.perf_counter() - t0
+
+
+def _hammer(path: Path) -> Path:
+    from ribbonopt.labdata.accuracy import hammer_case, small_system
+    from ribbonopt.labdata.files import write_record
+
+    h = hammer_case(small_system(), 20, 0)
+    return write_record(path, h.t_s, h.data, h.channels, "lvm-comma-one")
+
+
+def _pair(name: str, now: list[float], before: list[float] | None, target_s: float, stated_s: float,
+          stated: str) -> Row:
+    """The figure against the previous code run alternately, else against the stated figure."""
+    v = statistics.median(now)
+    base = statistics.median(before) if before else stated_s
+    what = f"the previous code ({BASELINE_COMMIT}), {spread(before)} s" if before else stated
+    return Row(f"{name} ({spread(now)} s; {_load()})", v, "s", base, what, f"≤ {target_s:g} s", v <= target_s)
+
+
+def run(smoke: bool = False) -> list[Row]:
+    """``smoke``: --help and identify once each, no baseline tree, no tune, no study."""
+    rows = []
+    with tempfile.TemporaryDirectory(prefix="ribbonopt-bench-39-") as tmp:
+        tmp = Path(tmp)
+        base = None if smoke else _baseline_tree(tmp)
+        sides = [ROOT] + ([base] if base else [])
+        reps = 1 if smoke else 5
+
+        def both(argv_of, repeat):
+            if len(sides) == 1:
+                return [_command(ROOT, argv_of(ROOT, "now")) for _ in range(repeat)], None
+            return alternate(lambda: _command(ROOT, argv_of(ROOT, "now")), lambda: _command(base, argv_of(base, "base")),
+                             repeat=repeat)
+
+        now, before = both(lambda tree, side: ["--help"], reps)
+        rows.append(_pair("`ribbonopt --help`", now, before, 1.0, 3.5, "stated: 3.5 s (the brief)"))
+
+        record = _hammer(tmp / "hammer.lvm")
+        now, before = both(lambda tree, side: ["identify", PROBLEM, "--record", str(record), "--no-figures", "--results",
+                                               str(tmp / f"identify-{side}")], 1 if smoke else 3)
+        rows.append(_pair("`ribbonopt identify`, 12 s × 3 ch × 7.3 kHz hammer record, as a command", now, before, 2.0,
+                          2.28, "stated: 2.28 s on an idle machine (the issue)"))
+        if smoke:
+            return rows
+
+        now, before = both(lambda tree, side: ["-q", "tune", PROBLEM, "--no-figures", "--results",
+                                               str(tmp / f"tune-{side}")], 3)
+        row = _pair("`ribbonopt tune` set-up A as a command, everything on (--no-figures)", now, before, 4.0,
+                    24.1, "stated: 24.1 s on an idle machine (the issue)")
+        rows.append(row)
+        rows.append(_grid_row(row.value))
+
+        for_study = []
+        for tree, side in ((ROOT, "now"), (base, "base")) if base else ((ROOT, "now"),):
+            cache = tmp / f"cache-{side}"  # empty: every simulator and the C controller compiled
+            for_study.append(_command(tree, ["-q", "study", PROBLEM, "--results", str(tmp / f"study-{side}")], cache))
+        from ribbonopt.codegen.build import find_compiler
+
+        compiler = "compiler present" if find_compiler() else "NO compiler: nothing compiled"
+        rows.append(_pair(f"`ribbonopt study` set-up A, empty build cache, {compiler}", for_study[:1],
+                          for_study[1:] or None, 30.0, 63.7, "stated: 63.7 s on an idle machine (the issue)"))
+    rows += _simulation_rows() + _model_rows()
+    return rows
+
+
+def _grid_row(tune_s: float) -> Row:
+    """The 50 × 50 grid of bench_tuning over the same evaluator, once, against the command."""
+    from benchmarks.bench_tuning import _grid
+    from ribbonopt.actuator.force_control import equivalent_loop
+    from ribbonopt.control.tuner.tuning import tune
+    from ribbonopt.problem.loader import load_problem
+    from ribbonopt.threads import limit_blas_threads
+
+    problem = load_problem(ROOT / PROBLEM)
+    with limit_blas_threads():
+        res = tune(problem, equivalent_loop(problem).equivalent, compare_nominal=False, certify=False)
+        t0 = time.perf_counter()
+        _grid(problem, res, 50)
+        grid_s = time.perf_counter() - t0
+    return Row(f"  the same command against the 50 × 50 grid over the same evaluator ({_load()})", tune_s, "s", grid_s,
+               "the grid, once, in this run", "≥ 10× faster", grid_s / tune_s >= 10)
+
+
+def _simulation_rows() -> list[Row]:
+    """60 s of the default problem (bench_simulate's case): real-time factor, ≥ 1000×."""
+    import numpy as np
+
+    from benchmarks.bench_simulate import PARAMS
+    from ribbonopt.control.controller import Controller
+    from ribbonopt.problem.loader import load_problem
+    from ribbonopt.simulate.case import Simulator
+    from ribbonopt.simulate.loads import LoadCase
+    from ribbonopt.threads import limit_blas_threads
+
+    problem = load_problem(ROOT / PROBLEM)
+    with limit_blas_threads():
+        sim = Simulator(problem, Controller.single_loop(PARAMS, problem, source="benchmark"))
+        case = LoadCase("walk", 60.0, pacing_hz=1.33)
+        load = sim.load(case)
+        x0 = sim.initial_state(case, load)
+        noise = np.zeros((load.force.shape[0], 1))
+        loop = sim.loop("controlled")
+        loop.run(x0, load, noise)  # built and warm
+        ts = []
+        for _ in range(5):
+            t0 = time.perf_counter()
+            loop.run(x0, load, noise)
+            ts.append(time.perf_counter() - t0)
+    t = statistics.median(ts)
+    return [Row(f"simulate 60 s, nonlinear, muscles, 1 kHz C controller: real-time factor ({spread(ts)} s; {_load()})",
+                60.0 / t, "×", 217.0, "the issue's figure (a loaded run)", "≥ 1000×", 60.0 / t >= 1000)]
+
+
+def _model_rows() -> list[Row]:
+    """Model build + sag + modes against the textbook route, alternating (bench_model)."""
+    from benchmarks.bench_model import _pipeline, _textbook
+    from ribbonopt.threads import limit_blas_threads
+
+    rows = []
+    for n, need in ((8, 2.0), (64, 5.0)):
+        with limit_blas_threads():
+            _pipeline(n)
+            ours, theirs = alternate(lambda: _pipeline(n), lambda: _textbook(n), repeat=5 if n == 8 else 3)
+        o, b = statistics.median(ours), statistics.median(theirs)
+        rows.append(Row(f"model build + sag + modes, N = {n} ({spread([1e3 * x for x in ours])} ms; {_load()})",
+                        1e3 * o, "ms", 1e3 * b, "the textbook route, alternating", f"≥ {need:g}× faster",
+                        b / o >= need))
+    return rows
