@@ -14,8 +14,9 @@ from __future__ import annotations
 import contextlib
 import functools
 import os
+import threading
 
-__all__ = ["blas_threads", "limit_blas_threads", "with_blas_limit"]
+__all__ = ["blas_threads", "limit_blas_threads", "with_blas_limit", "Background", "thread_map"]
 
 
 def blas_threads() -> int | None:
@@ -45,3 +46,48 @@ def with_blas_limit(fn):
         with limit_blas_threads():
             return fn(*args, **kwargs)
     return run
+
+
+class Background:
+    """``fn(*args, **kwargs)`` on a thread of its own, for native work that releases the
+    GIL (a Clarabel solve, LAPACK) beside other work; :meth:`result` waits for it and
+    returns its value or raises what it raised. The thread is a daemon: Ctrl-C in the
+    main thread ends the process without waiting for it. The BLAS limit is process-wide,
+    so it holds in the thread too."""
+
+    def __init__(self, fn, /, *args, **kwargs):
+        self._out: list = []
+
+        def work():
+            try:
+                self._out.append((True, fn(*args, **kwargs)))
+            except BaseException as exc:  # handed to the caller by result()
+                self._out.append((False, exc))
+
+        self._thread = threading.Thread(target=work, name=f"ribbonopt-{getattr(fn, '__name__', 'work')}", daemon=True)
+        self._thread.start()
+
+    def result(self):
+        self._thread.join()
+        ok, value = self._out[0]
+        if not ok:
+            raise value
+        return value
+
+
+def thread_map(fn, items, workers: int | None = None) -> list:
+    """``[fn(x) for x in items]`` on up to ``workers`` threads (default: one per core), in
+    order: for work that spends its time in LAPACK with the GIL released (the exact
+    closed loop's eigenvalues), each call on one BLAS thread as before, so every result is
+    the one the plain loop gives. An error or Ctrl-C cancels what has not started."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    items = list(items)
+    n = min(workers or os.cpu_count() or 1, len(items))
+    if n <= 1:
+        return [fn(x) for x in items]
+    pool = ThreadPoolExecutor(n, thread_name_prefix="ribbonopt-map")
+    try:
+        return list(pool.map(fn, items))
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)

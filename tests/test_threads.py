@@ -62,3 +62,59 @@ def test_tune_is_a_limited_stage():
     from ribbonopt.control.tuner.tuning import tune
 
     assert getattr(tune, "__wrapped__", None) is not None  # functools.wraps of with_blas_limit
+
+
+def test_background_work_runs_beside_the_caller_and_hands_back_its_value():
+    """The worker starts at once (it waits for the caller's signal, which comes before
+    result() is asked for) and result() returns its value; BLAS keeps the caller's limit."""
+    import threading
+
+    from ribbonopt.threads import Background
+
+    go = threading.Event()
+
+    def work(x, *, y):
+        assert go.wait(10), "the caller's signal never came: the work did not run beside it"
+        return x + y, _blas_threads_now()
+
+    with limit_blas_threads():
+        job = Background(work, 2, y=3)
+        go.set()
+        value, threads = job.result()
+    assert value == 5 and threads == {1}
+
+
+def test_background_work_raises_its_error_in_the_caller():
+    from ribbonopt.threads import Background
+
+    def fail():
+        raise ValueError("from the worker")
+
+    with pytest.raises(ValueError, match="from the worker"):
+        Background(fail).result()
+
+
+def test_thread_map_gives_the_plain_loop_s_results_in_order():
+    """Eigenvalues on several threads are those of the loop one after the other, bit for
+    bit and in the items' order (each call on one BLAS thread, as before)."""
+    from ribbonopt.threads import thread_map
+
+    rng = np.random.default_rng(39)
+    mats = [rng.standard_normal((60, 60)) for _ in range(9)]
+    with limit_blas_threads():
+        plain = [np.linalg.eigvals(a) for a in mats]
+        mapped = thread_map(np.linalg.eigvals, mats, workers=3)
+    assert all(np.array_equal(p, m) for p, m in zip(plain, mapped))
+    assert thread_map(lambda x: x, []) == []
+
+
+def test_thread_map_raises_the_first_error_in_the_caller():
+    from ribbonopt.threads import thread_map
+
+    def f(x):
+        if x == 3:
+            raise ValueError("item 3")
+        return x
+
+    with pytest.raises(ValueError, match="item 3"):
+        thread_map(f, range(8), workers=2)

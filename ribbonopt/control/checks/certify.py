@@ -25,9 +25,10 @@ import scipy.linalg as sla
 from ribbonopt.control.loop.closed_loop import closed_loop
 from ribbonopt.control.plant.sampled import SampledPlant
 from ribbonopt.control.loop.structure import ControllerParams, controller_ss
+from ribbonopt.threads import thread_map
 
 __all__ = ["Verification", "channel_controller_response", "frequency_grid", "verify_design", "SectorCertificate", "circle_certificate", "loop_realisation",
-           "loop_frequency_response", "at_corner"]
+           "loop_frequency_response", "loop_response", "at_corner"]
 
 log = logging.getLogger(__name__)
 
@@ -64,10 +65,17 @@ def verify_design(plants: list[SampledPlant], params: ControllerParams, sensor_o
         c = np.asarray(corners, float).reshape(-1, 2)
         bank = bank.at_corners(np.arange(len(plants)), c[:, 0].astype(int), c[:, 1])
     ev = evaluate(bank, params)
-    Z, R, mis = [], [], 0.0
-    for i, sp in enumerate(plants):
+
+    def eigenvalues(i: int) -> np.ndarray:
         p_i = params if corners is None else at_corner(params, int(c[i, 0]), float(c[i, 1]))
-        lam = np.linalg.eigvals(closed_loop(sp, p_i, sensor_of_actuator).A)
+        return np.linalg.eigvals(closed_loop(sp_of[i], p_i, sensor_of_actuator).A)
+
+    sp_of = list(plants)
+    # one LAPACK call per plant, on every core: 255 of 181 x 181 for set-up A's design and
+    # held-out scenarios
+    lams = thread_map(eigenvalues, range(len(sp_of)))
+    Z, R, mis = [], [], 0.0
+    for i, (sp, lam) in enumerate(zip(sp_of, lams)):
         R.append(float(np.max(np.abs(lam))))
         zt = ev.z[i]
         j = np.argmin(np.abs(lam[None, :] - zt[:, None]), axis=1)
@@ -109,23 +117,44 @@ def loop_realisation(sp: SampledPlant, params: ControllerParams, sensor: int = 0
 def loop_frequency_response(sp: SampledPlant, params: ControllerParams, w_rad_per_sample: np.ndarray, sensor: int = 0):
     """G(e^{iω}) from transfer functions: the controller (filter, exact Lagrange line,
     gain) times the plant's residue form. Cheap and free of the delay line's Jordan block."""
+    return loop_response(sp, params, sensor)(w_rad_per_sample)
+
+
+def loop_response(sp: SampledPlant, params: ControllerParams, sensor: int = 0):
+    """ω (rad/sample) ↦ G(e^{iω}) of :func:`loop_frequency_response`, its pieces (the plant's
+    residue form, the Tustin filter, the delay line's taps) formed once: for a search that
+    asks for one frequency at a time (the jitter margin's refinement)."""
     from ribbonopt.control.loop.transfer import residue_plant
 
-    z = np.exp(1j * np.asarray(w_rad_per_sample))
-    return channel_controller_response(params, z) * residue_plant(sp, 0, sensor).value(z)
+    controller, plant = _controller_response(params), residue_plant(sp, 0, sensor)
+
+    def G(w_rad_per_sample):
+        z = np.exp(1j * np.asarray(w_rad_per_sample))
+        return controller(z) * plant.value(z)
+
+    return G
 
 
 def channel_controller_response(params: ControllerParams, z: np.ndarray) -> np.ndarray:
     """−σ g H(z) D(z): the channel's filter, exact Lagrange delay line and signed gain at z, so
     that the positive-feedback loop is this times the plant's channel response."""
+    return _controller_response(params)(z)
+
+
+def _controller_response(params: ControllerParams):
+    """z ↦ :func:`channel_controller_response` (params, z), the filter and taps formed once."""
     from ribbonopt.control.loop.structure import filter_discrete, lagrange_taps
 
     bz, az = filter_discrete(params)
-    zi = 1 / z
-    H = np.polyval(bz[::-1], zi) / np.polyval(az[::-1], zi)
     n0, wts = lagrange_taps(params.delay_s / params.sample_time_s)
-    D = sum(wj * zi ** (n0 + j) for j, wj in enumerate(wts))
-    return -params.signs[0] * params.gains_Ns_per_m[0] * H * D
+
+    def response(z):
+        zi = 1 / z
+        H = np.polyval(bz[::-1], zi) / np.polyval(az[::-1], zi)
+        D = sum(wj * zi ** (n0 + j) for j, wj in enumerate(wts))
+        return -params.signs[0] * params.gains_Ns_per_m[0] * H * D
+
+    return response
 
 
 def _balanced_truncation(A, B, C, order):

@@ -14,6 +14,7 @@ from ribbonopt.control.checks.plant_box import interior_search
 from ribbonopt.control.plant.scenarios import ScenarioSpace, densest_groups, random_groups, random_scenarios
 from ribbonopt.control.loop.structure import ControllerParams
 from ribbonopt.problem.schema import PedestrianScenario, Problem, TuningSpec
+from ribbonopt.threads import thread_map
 
 __all__ = ["heldout_scenarios", "evidence_scan", "interior_record", "jitter_record", "EVIDENCE_STEP_M"]
 
@@ -31,7 +32,8 @@ def interior_record(plants, params: ControllerParams, vertices, spec: TuningSpec
 
 def jitter_record(nom, params: ControllerParams, spec: TuningSpec) -> dict:
     """The jitter margin of every nominal design scenario; ``tuning.json``'s ``jitter_margin``."""
-    ms = [jitter_margin(sp, params, n=6000) for sp in nom.sampled]
+    # one scenario per core: the grid's complex powers (numpy, GIL released) are most of it
+    ms = thread_map(lambda sp: jitter_margin(sp, params, n=6000), nom.sampled)
     i = int(np.argmin([m.samples for m in ms]))
     out = ms[i].to_json()
     out.update({"scenario": nom.scenarios[i].name, "scenarios": len(ms),

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import minimize_scalar
 
-from ribbonopt.control.checks.certify import frequency_grid, loop_frequency_response
+from ribbonopt.control.checks.certify import frequency_grid, loop_response
 from ribbonopt.control.plant.sampled import SampledPlant
 from ribbonopt.control.loop.structure import ControllerParams
 
@@ -59,8 +59,8 @@ class JitterMargin:
                 "peak_hz": self.peak_hz}
 
 
-def _level(sp, params, w):
-    G = loop_frequency_response(sp, params, np.atleast_1d(w))
+def _level(loop, w):
+    G = loop(np.atleast_1d(w))
     return np.abs((np.exp(1j * np.atleast_1d(w)) - 1) * G / (1 - G))
 
 
@@ -68,12 +68,13 @@ def jitter_margin(sp: SampledPlant, params: ControllerParams, n: int = 20000) ->
     """The margin of one scenario's closed loop (which must be stable: the criterion
     perturbs a stable loop)."""
     w = frequency_grid(sp, n)
-    y = _level(sp, params, w)
+    loop = loop_response(sp, params)
+    y = _level(loop, w)
     i = int(np.argmax(y))
     lo, hi = w[max(i - 1, 0)], w[min(i + 1, len(w) - 1)]
     best_w, best = w[i], y[i]
     if hi > lo:  # the grid's best, refined between its neighbours
-        r = minimize_scalar(lambda x: -_level(sp, params, x)[0], bounds=(lo, hi), method="bounded",
+        r = minimize_scalar(lambda x: -_level(loop, x)[0], bounds=(lo, hi), method="bounded",
                             options={"xatol": 1e-10 * max(hi, 1e-9)})
         if -r.fun > best:
             best_w, best = float(r.x), float(-r.fun)

@@ -58,7 +58,7 @@ from ribbonopt.control.loop.structure import ControllerParams
 from ribbonopt.errors import DesignGoalError, ProblemError
 from ribbonopt.model.analysis import analyse_model, build_chain
 from ribbonopt.problem.schema import PedestrianScenario, Problem, TuningSpec
-from ribbonopt.threads import with_blas_limit
+from ribbonopt.threads import Background, with_blas_limit
 
 __all__ = ["TuningResult", "TuningStrategy", "STRATEGIES", "tuning_strategy", "tune", "mode_floors", "design_floors",
            "available_force_N"]
@@ -412,6 +412,9 @@ def _final_checks(s: _Setting, P: DesignSet, best: ControllerParams, say) -> _Ch
     heldout = box_check = plant_check = None
     ok = True
     say("certificates")
+    # the saturation certificate's SDP (Clarabel, which releases the GIL) on a thread of its
+    # own, beside the checks below: on two cores it costs the command none of its 7 s then
+    cert_job = Background(circle_certificate, plants.sampled[0], best, sensor=0)
     design_check = verify_design(list(plants.sampled), best, (0,), corners=plants.corners)
     if sp.heldout_scenarios:
         ho = heldout_scenarios(s.space, sp.heldout_scenarios, sp.seed)
@@ -436,7 +439,6 @@ def _final_checks(s: _Setting, P: DesignSet, best: ControllerParams, say) -> _Ch
         if inside and min(x["worst_margin_other_modes"] for x in inside.values()) < -1e-6:
             plant_check["all_floors_hold"] = False
         ok = ok and plant_check["all_floors_hold"]
-    cert = circle_certificate(plants.sampled[0], best, sensor=0)
     say("closing scan of the scenario space")
     evidence = evidence_scan(problem, s.space, best, s.loop, s.chain, s.directions)
     found = [evidence.get("worst_zeta1", np.inf)]
@@ -453,6 +455,7 @@ def _final_checks(s: _Setting, P: DesignSet, best: ControllerParams, say) -> _Ch
         loop_m[f"worst: {nom.scenarios[i_nom].name}"] = loop_margins(nom.sampled[i_nom], best)
     jitter = jitter_record(nom, best, sp)
     ok = ok and jitter["declared_jitter_covered"]
+    cert = cert_job.result()
     return _Checks(heldout, design_check, cert, margins, box_check, plant_check, loop_m, jitter, evidence, ok)
 
 
