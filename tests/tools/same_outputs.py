@@ -26,7 +26,8 @@ from pathlib import Path
 
 #: keys whose values are wall-clock times or paths of the run, not figures of the design
 VOLATILE = {"time_scan_s", "time_optimisation_s", "time_total_s", "elapsed_s", "created", "written_at", "source_file",
-            "problem_file", "results", "folder", "path", "timing_s", "hostname", "version", "ribbonopt_version"}
+            "problem_file", "results", "folder", "path", "timing_s", "hostname", "version", "ribbonopt_version",
+            "wall_time_s", "seconds"}
 
 #: (name, problem, extra arguments) per command; {out} is the run's folder
 CASES = [
