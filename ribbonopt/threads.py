@@ -34,6 +34,11 @@ def limit_blas_threads():
     n = blas_threads()
     if n is None:
         return contextlib.nullcontext()
+    # threadpoolctl limits the libraries loaded when the limit is set, and scipy carries an
+    # OpenBLAS of its own that its first linalg import loads: a command that imports scipy
+    # only in its stage ran it on every core (identify: 0.4 s more CPU, issue 39), so load
+    # it first (0.2 s, which every stage pays for scipy anyway)
+    import scipy.linalg  # noqa: F401
     from threadpoolctl import threadpool_limits
 
     return threadpool_limits(limits=n, user_api="blas")

@@ -118,3 +118,22 @@ def test_thread_map_raises_the_first_error_in_the_caller():
 
     with pytest.raises(ValueError, match="item 3"):
         thread_map(f, range(8), workers=2)
+
+
+def test_the_limit_holds_for_scipy_s_blas_imported_after_the_command_started():
+    """scipy's OpenBLAS is a library of its own; a command whose parser does not import
+    scipy (issue 39) loads it inside its stage, and it must run on one thread there too."""
+    import json
+    import os
+    import subprocess
+    import sys
+
+    code = ("import json, numpy\nfrom ribbonopt.threads import limit_blas_threads\n"
+            "from threadpoolctl import threadpool_info\n"
+            "with limit_blas_threads():\n    import scipy.linalg\n"
+            "    print(json.dumps([p['num_threads'] for p in threadpool_info() if p['user_api'] == 'blas']))")
+    env = {k: v for k, v in os.environ.items() if k != "RIBBONOPT_BLAS_THREADS"}
+    env["PYTHONPATH"] = os.getcwd()
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True).stdout
+    threads = json.loads(out.splitlines()[-1])
+    assert len(threads) >= 2 and set(threads) == {1}, threads  # numpy's and scipy's, both limited
