@@ -16,6 +16,7 @@ figures: on a shared machine the ratio is the figure to read.
 from __future__ import annotations
 
 import os
+import resource
 import shutil
 import statistics
 import subprocess
@@ -55,15 +56,28 @@ def _baseline_tree(tmp: Path) -> Path | None:
     return out
 
 
+#: CPU seconds (user + system) of each command, by tree: on a loaded machine the wall time
+#: mostly measures the others, the CPU time less so (threads add theirs to it)
+CPU_S: dict[str, list[float]] = {}
+
+
+def _children_cpu_s() -> float:
+    ru = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return ru.ru_utime + ru.ru_stime
+
+
 def _command(tree: Path, argv: list[str], cache: Path | None = None) -> float:
-    """Wall time of ``ribbonopt ARGV`` run from ``tree`` (its code, its problem files)."""
+    """Wall time of ``ribbonopt ARGV`` run from ``tree`` (its code, its problem files);
+    its CPU time goes to :data:`CPU_S`."""
     env = {**os.environ, "PYTHONPATH": str(tree), "MPLBACKEND": "Agg", "RIBBONOPT_BLAS_THREADS": "1"}
     if cache is not None:
         env["RIBBONOPT_CACHE_DIR"] = str(cache)
-    t0 = time.perf_counter()
+    c0, t0 = _children_cpu_s(), time.perf_counter()
     subprocess.run([sys.executable, "-m", "ribbonopt.cli.main", *argv], cwd=tree, env=env, capture_output=True,
                    check=False)
-    return time.perf_counter() - t0
+    wall = time.perf_counter() - t0
+    CPU_S.setdefault(str(tree), []).append(_children_cpu_s() - c0)
+    return wall
 
 
 def _hammer(path: Path) -> Path:
@@ -79,8 +93,13 @@ def _pair(name: str, now: list[float], before: list[float] | None, target_s: flo
     """The figure against the previous code run alternately, else against the stated figure."""
     v = statistics.median(now)
     base = statistics.median(before) if before else stated_s
+    cpu = {tree: statistics.median(ts[-len(now):]) for tree, ts in CPU_S.items()}
+    now_cpu, base_cpu = cpu.get(str(ROOT)), [c for t, c in cpu.items() if t != str(ROOT)]
+    cpu_text = "" if now_cpu is None else f"; CPU {now_cpu:.3g} s" + (f" against {base_cpu[0]:.3g} s" if base_cpu and before
+                                                                       else "")
     what = f"the previous code ({BASELINE_COMMIT}), {spread(before)} s" if before else stated
-    return Row(f"{name} ({spread(now)} s; {_load()})", v, "s", base, what, f"≤ {target_s:g} s", v <= target_s)
+    return Row(f"{name} ({spread(now)} s{cpu_text}; {_load()})", v, "s", base, what, f"≤ {target_s:g} s",
+               v <= target_s)
 
 
 def run(smoke: bool = False) -> list[Row]:
@@ -173,8 +192,9 @@ def _simulation_rows() -> list[Row]:
             loop.run(x0, load, noise)
             ts.append(time.perf_counter() - t0)
     t = statistics.median(ts)
-    return [Row(f"simulate 60 s, nonlinear, muscles, 1 kHz C controller: real-time factor ({spread(ts)} s; {_load()})",
-                60.0 / t, "×", 217.0, "the issue's figure (a loaded run)", "≥ 1000×", 60.0 / t >= 1000)]
+    return [Row(f"simulate 60 s, nonlinear, muscles, 1 kHz C controller ({spread(ts)} s: {60.0 / t:.0f}× real time; "
+                f"{_load()})", t, "s", 0.277, "the issue's figure, 217× real time (a loaded run)", "≤ 0.06 s (≥ 1000×)",
+                60.0 / t >= 1000)]
 
 
 def _model_rows() -> list[Row]:
