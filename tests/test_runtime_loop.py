@@ -77,7 +77,7 @@ def test_the_rank_reduction_is_exact():
 
     fields = {f: 0 for f in RuntimeConfig.__dataclass_fields__}
     b, w = rng.standard_normal(3), rng.standard_normal(3)
-    cfg = RuntimeConfig(**{**fields, "sample_time_s": 1e-3, "n_sensors": 3, "n_pairs": 3,
+    cfg = RuntimeConfig(**{**fields, "sample_time_s": 1e-3, "n_sensors": 3, "n_pairs": 3, "filter_sos": (),
                            "filter_b": (0.1, 0.0, -0.1, 0.0), "filter_a": (1.0, -1.9, 0.905, 0.0), "delay_n0": 4,
                            "delay_weights": (0.1, 0.7, 0.3, -0.1), "gain_Ns_per_m": tuple(map(tuple, np.outer(b, w)))})
     A, B, C, D = runtime_controller_ss(cfg)
