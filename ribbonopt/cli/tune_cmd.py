@@ -108,6 +108,10 @@ def _print_single(con, res, js, out) -> None:
         con.print(f"margin to the floor: {describe_tolerance(js['margins'])}")
     if js.get("loop_margins"):
         con.print(f"margin to instability: {describe_instability_margins(js['loop_margins'])}")
+    if js.get("margin_goal"):
+        from ribbonopt.control.checks.margin_goal import describe_margin_goal
+
+        con.print(f"margin goal: {describe_margin_goal(js['margin_goal'])}")
     cc = js["continuous_check"]
     con.print(f"continuous loop with exact delay: ζ₁ {100 * cc['zeta1_continuous']:.3f} % (discrete {100 * res.nominal_zeta1:.3f} %)")
     con.print(f"wrote {out / 'tuning.json'}")

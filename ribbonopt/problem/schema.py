@@ -178,6 +178,11 @@ class TuningSpec:
     mass_scale_range: tuple[float, float] = (1.0, 1.0)
     force_loop_time_scale: tuple[float, float] = (1.0, 1.0)
     sample_jitter_s: float = 0.0
+    #: design goals on the margins (docs/control.md, "Margins as a design goal"): every mode
+    #: of every nominal design scenario above its floor with this much more loop delay (s,
+    #: rounded up to whole samples) and with the loop's gain times this factor; 0 / 1: none
+    min_delay_margin_s: float = 0.0
+    min_gain_margin: float = 1.0
     #: the modes the controller damps (1-based; docs/multimode.md): (1,) is the single
     #: mode-1 loop of today; more build one channel per mode over every pair and sensor
     target_modes: tuple[int, ...] = (1,)
@@ -203,6 +208,11 @@ class TuningSpec:
         return (self.prestress_range_N is not None or self.bearing_stiffness_range_N_per_m is not None
                 or self.mass_scale_range != (1.0, 1.0) or self.force_loop_time_scale != (1.0, 1.0)
                 or self.sample_jitter_s > 0)
+
+    @property
+    def margin_goal(self) -> bool:
+        """A delay or gain margin is a design goal."""
+        return self.min_delay_margin_s > 0 or self.min_gain_margin > 1
 
     @property
     def uncertain(self) -> bool:

@@ -59,6 +59,10 @@ def read_tuning(r: TableReader, problem_actuators, problem_sensors, bridge) -> T
         force_loop_time_scale=_pair(r, "force_loop_time_scale", _d(TuningSpec, "force_loop_time_scale"),
                                     minimum=0.2, maximum=5.0),
         sample_jitter_s=r.number("sample_jitter_ms", _d(TuningSpec, "sample_jitter_s", 1000), minimum=0.0, maximum=20.0) / 1000,
+        # a goal beyond the margins' scans (control/checks/margins.py: +60 ms, gain × 10) could not be checked
+        min_delay_margin_s=r.number("min_delay_margin_ms", _d(TuningSpec, "min_delay_margin_s", 1000), minimum=0.0,
+                                    maximum=60.0) / 1000,
+        min_gain_margin=r.number("min_gain_margin", _d(TuningSpec, "min_gain_margin"), minimum=1.0, maximum=10.0),
         target_modes=targets, target_mode_weights=weights, target_mode_floors=tfloors,
         shared_delay=_flag(r, "shared_delay", _d(TuningSpec, "shared_delay")),
         pareto_points=r.integer("pareto_points", _d(TuningSpec, "pareto_points"), minimum=0, maximum=50),
@@ -70,6 +74,10 @@ def read_tuning(r: TableReader, problem_actuators, problem_sensors, bridge) -> T
         raise r.error("target_modes", f"value {list(targets)}: the multivariable tuning does not yet take the "
                                       "declared loop or plant uncertainty (extra_loop_delay_ms, actuator_gain_range, "
                                       "*_range*, sample_jitter_ms); tune for mode 1 alone, or remove them")
+    if spec.multimode and spec.margin_goal:
+        raise r.error("min_delay_margin_ms" if spec.min_delay_margin_s > 0 else "min_gain_margin",
+                      f"with target_modes = {list(targets)}: the multivariable tuning does not yet take a margin "
+                      "goal; tune for mode 1 alone, or remove it")
     lo, hi = spec.pedestrian_mass_range_kg
     if lo > hi:
         raise r.error("pedestrian_mass_range_kg", f"value {[lo, hi]} must be [lighter, heavier]")

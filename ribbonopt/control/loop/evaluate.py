@@ -48,6 +48,9 @@ class PlantBank:
     #: per scenario, whole samples of loop delay beyond the plant's (an uncertainty corner;
     #: may be negative down to −m − the controller's delay); None: all zero
     extra_delay: np.ndarray | None = None
+    #: per scenario, True where the row holds floors only (a margin goal's shifted loop,
+    #: control/plant/uncertainty.py): mode 1 keeps its floor there, not the objective; None: none
+    floor_only: np.ndarray | None = None
 
     @staticmethod
     def stack(plants: list[ResiduePlant]) -> "PlantBank":
@@ -71,6 +74,16 @@ class PlantBank:
     def delay_shift(self) -> np.ndarray:
         return np.zeros(len(self), int) if self.extra_delay is None else self.extra_delay
 
+    @property
+    def floor_only_rows(self) -> np.ndarray:
+        """(S,) True where a row holds floors only (never the objective)."""
+        return np.zeros(len(self), bool) if self.floor_only is None else self.floor_only
+
+    @property
+    def objective_rows(self) -> np.ndarray:
+        """(S,) True where the objective (ζ₁ ≥ t) holds: every row but the floor-only ones."""
+        return ~self.floor_only_rows
+
     def concat(self, other: "PlantBank") -> "PlantBank":
         if other.poles.shape[1:] != self.poles.shape[1:] or other.Ts != self.Ts:
             raise ValueError("banks of different loops cannot be joined")
@@ -79,9 +92,11 @@ class PlantBank:
             return self.rebased(m).concat(other.rebased(m))
         extra = None if self.extra_delay is None and other.extra_delay is None else \
             np.concatenate([self.delay_shift, other.delay_shift])
+        fo = None if self.floor_only is None and other.floor_only is None else \
+            np.concatenate([self.floor_only_rows, other.floor_only_rows])
         return PlantBank(*(np.concatenate([getattr(self, k), getattr(other, k)]) for k in ("poles", "r0", "r1")),
                          self.m, self.Ts, np.concatenate([self.structural_z, other.structural_z]),
-                         np.concatenate([self.coupled, other.coupled]), extra)
+                         np.concatenate([self.coupled, other.coupled]), extra, fo)
 
     @staticmethod
     def concat_all(banks: list["PlantBank"]) -> "PlantBank":
@@ -91,18 +106,21 @@ class PlantBank:
         if any(b.poles.shape[1:] != bs[0].poles.shape[1:] or b.Ts != bs[0].Ts for b in bs):
             raise ValueError("banks of different loops cannot be joined")
         extra = None if all(b.extra_delay is None for b in bs) else np.concatenate([b.delay_shift for b in bs])
+        fo = None if all(b.floor_only is None for b in bs) else np.concatenate([b.floor_only_rows for b in bs])
         cat = lambda k: np.concatenate([getattr(b, k) for b in bs])  # noqa: E731
-        return PlantBank(cat("poles"), cat("r0"), cat("r1"), m, bs[0].Ts, cat("structural_z"), cat("coupled"), extra)
+        return PlantBank(cat("poles"), cat("r0"), cat("r1"), m, bs[0].Ts, cat("structural_z"), cat("coupled"), extra,
+                         fo)
 
-    def at_corners(self, rows, shifts, gains) -> "PlantBank":
+    def at_corners(self, rows, shifts, gains, floor_only=None) -> "PlantBank":
         """Rows ``rows`` again with ``shifts`` more samples of loop delay and the plant's gain
         times ``gains``: exact, as a pure delay multiplies P by z^−k and a gain scales its
-        residues."""
+        residues. ``floor_only`` (per new row, default none) marks a margin goal's rows."""
         rows = np.asarray(rows, int)
         g = np.asarray(gains, float)[:, None]
+        fo = self.floor_only_rows[rows] | (False if floor_only is None else np.asarray(floor_only, bool))
         return PlantBank(self.poles[rows], self.r0[rows] * g, self.r1[rows] * g, self.m, self.Ts,
                          self.structural_z[rows], self.coupled[rows],
-                         self.delay_shift[rows] + np.asarray(shifts, int))
+                         self.delay_shift[rows] + np.asarray(shifts, int), fo if fo.any() else None)
 
     def __len__(self) -> int:
         return self.poles.shape[0]
@@ -114,6 +132,14 @@ class PlantBank:
         live[:, 0] = False
         return live
 
+    @property
+    def floor_modes(self) -> np.ndarray:
+        """The coupled modes held to a floor, (S, n_modes): the other modes, and mode 1 too
+        on the floor-only rows."""
+        live = self.other_modes
+        live[:, 0] = self.coupled[:, 0] & self.floor_only_rows
+        return live
+
     @cached_property
     def frequency_gap(self) -> np.ndarray:
         """Per mode, the distance in ω·Ts to the nearest neighbouring mode, (S, n_modes)."""
@@ -121,7 +147,8 @@ class PlantBank:
 
     def subset(self, idx) -> "PlantBank":
         return PlantBank(self.poles[idx], self.r0[idx], self.r1[idx], self.m, self.Ts, self.structural_z[idx],
-                         self.coupled[idx], None if self.extra_delay is None else self.extra_delay[idx])
+                         self.coupled[idx], None if self.extra_delay is None else self.extra_delay[idx],
+                         None if self.floor_only is None else self.floor_only[idx])
 
     @cached_property
     def _partial_fractions(self):

@@ -15,7 +15,7 @@ from ribbonopt.control.plant.variants import NOMINAL, PlantVariant
 from ribbonopt.model.analysis import analyse_model, build_chain
 from ribbonopt.problem.schema import PedestrianScenario, Problem
 
-__all__ = ["ScenarioPlants", "build_plants", "extend_plants", "at_corners", "corner_label"]
+__all__ = ["ScenarioPlants", "build_plants", "extend_plants", "at_corners", "corner_label", "MARGIN_ROW_SUFFIX"]
 
 
 @dataclass(frozen=True)
@@ -48,6 +48,11 @@ class ScenarioPlants:
         """Rows at the nominal loop (no corner), whatever plant they were built for."""
         c = self.corner_of
         return np.nonzero((c[:, 0] == 0) & (c[:, 1] == 1))[0]
+
+    @property
+    def objective_rows(self) -> np.ndarray:
+        """Rows where the objective holds (all but a margin goal's floor-only rows)."""
+        return np.nonzero(self.bank.objective_rows)[0]
 
     @property
     def nominal_rows(self) -> np.ndarray:
@@ -92,21 +97,28 @@ def corner_label(shift_samples: int, gain: float, Ts: float) -> str:
     return ", ".join(parts)
 
 
-def at_corners(plants: ScenarioPlants, rows, corners) -> ScenarioPlants:
+#: The name's end of a margin goal's row (floors only, control/plant/uncertainty.py).
+MARGIN_ROW_SUFFIX = " (margin goal)"
+
+
+def at_corners(plants: ScenarioPlants, rows, corners, floor_only=None) -> ScenarioPlants:
     """Base rows ``rows`` of ``plants`` (no corner yet) again, row i at ``corners[i]`` =
     (extra loop delay in samples, gain factor): the same people, the same plant, the loop
-    shifted. Named '<scenario> @ <corner>'."""
+    shifted. Named '<scenario> @ <corner>'; ``floor_only`` (per row) marks a margin goal's
+    rows, which hold the floors only and are named with :data:`MARGIN_ROW_SUFFIX`."""
     rows = np.asarray(rows, int)
     c = np.asarray(corners, float).reshape(-1, 2)
+    fo = np.zeros(len(rows), bool) if floor_only is None else np.broadcast_to(np.asarray(floor_only, bool), len(rows))
     base = plants.corner_of[rows]
     if np.any(base[:, 0] != 0) or np.any(base[:, 1] != 1):
         raise ValueError("corners are taken of base rows only")
     Ts = plants.bank.Ts
-    scs = tuple(PedestrianScenario(f"{plants.scenarios[i].name} @ {corner_label(int(k), g, Ts)}",
+    scs = tuple(PedestrianScenario(f"{plants.scenarios[i].name} @ {corner_label(int(k), g, Ts)}"
+                                   + (MARGIN_ROW_SUFFIX if f else ""),
                                    plants.scenarios[i].masses_kg, plants.scenarios[i].positions_m)
-                for i, (k, g) in zip(rows, c))
+                for i, (k, g), f in zip(rows, c, fo))
     return ScenarioPlants(scs, tuple(plants.sampled[i] for i in rows),
-                          plants.bank.at_corners(rows, c[:, 0].astype(int), c[:, 1]),
+                          plants.bank.at_corners(rows, c[:, 0].astype(int), c[:, 1], fo),
                           plants.open_loop_zeta[rows], plants.open_loop_hz[rows], plants.mode_types, c.copy(),
                           None if plants.variants is None else tuple(plants.variants[i] for i in rows))
 

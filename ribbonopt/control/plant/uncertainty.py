@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 import itertools
+import math
 
 import numpy as np
 
@@ -25,7 +26,7 @@ from ribbonopt.problem.schema import Problem, TuningSpec
 
 __all__ = ["uncertainty_corners", "with_realisable_delay", "corner_violations", "random_corners", "corner_box_check",
            "uncertainty_record", "MAX_CORNER_ROWS_PER_ROUND", "VariantPool", "variant_violations", "product_check",
-           "VARIANT_SCENARIOS_PER_ROUND"]
+           "VARIANT_SCENARIOS_PER_ROUND", "margin_corners", "MARGIN_DELAY_STEP_S", "MARGIN_GAIN_STEP"]
 
 #: Each adversarial round adds at most this many (scenario, corner) rows, the worst first.
 MAX_CORNER_ROWS_PER_ROUND = 8
@@ -50,6 +51,31 @@ def uncertainty_corners(spec: TuningSpec) -> list[tuple[int, float]]:
     return [(int(k), float(g)) for k, g in pts if (k, g) != (0, 1.0)]
 
 
+#: A margin goal (``min_delay_margin_ms``, ``min_gain_margin``) is held at whole-sample
+#: delay shifts at most this far apart, from the design's up to the goal, and at gain
+#: factors at most this ratio apart: a spillover mode's damping turns with the loop's
+#: phase (72° per 20 ms at 10 Hz), so its least value may lie between the design and the goal.
+MARGIN_DELAY_STEP_S = 0.004
+MARGIN_GAIN_STEP = 1.15
+
+
+def margin_corners(spec: TuningSpec) -> list[tuple[int, float]]:
+    """The loop shifts (k samples more delay, gain × γ) at which a margin goal holds every
+    mode above its floor: up to the goal's delay (rounded up to whole samples) and gain,
+    in steps of :data:`MARGIN_DELAY_STEP_S` and :data:`MARGIN_GAIN_STEP`; a corner of the
+    declared box is left out (the box holds its floors there, and the objective too)."""
+    out = []
+    if spec.min_delay_margin_s > 0:
+        k = math.ceil(spec.min_delay_margin_s / spec.sample_time_s - 1e-9)
+        n = max(1, math.ceil(k * spec.sample_time_s / MARGIN_DELAY_STEP_S - 1e-9))
+        out += [(kk, 1.0) for kk in sorted({int(round(k * (i + 1) / n)) for i in range(n)}) if kk > 0]
+    if spec.min_gain_margin > 1:
+        n = max(1, math.ceil(math.log(spec.min_gain_margin) / math.log(MARGIN_GAIN_STEP) - 1e-9))
+        out += [(0, float(spec.min_gain_margin ** ((i + 1) / n))) for i in range(n)]
+    box = set(uncertainty_corners(spec))
+    return [c for c in out if c not in box]
+
+
 def with_realisable_delay(spec: TuningSpec, problem: Problem) -> TuningSpec:
     """Less loop delay than modelled is realised by a shorter controller delay, so the
     controller keeps at least the declared reduction (plus its interpolation stencil):
@@ -67,20 +93,22 @@ def with_realisable_delay(spec: TuningSpec, problem: Problem) -> TuningSpec:
 
 
 def _margins(P: DesignSet, ev, bank, target: float) -> np.ndarray:
-    m1 = P.objective.of(ev) - target
+    m1 = P.objective_values(ev, bank) - target
     mo = P.floor_margins(ev, bank)
     return np.where(ev.converged.all(axis=1), np.minimum(m1, mo), -np.inf)
 
 
-def corner_violations(P: DesignSet, params: ControllerParams, target: float, box, tolerance: float):
-    """(rows, corners) of the design set's nominal scenarios whose loop at a corner of the
-    box breaks a guarantee by more than ``tolerance``, the worst first (at most
-    :data:`MAX_CORNER_ROWS_PER_ROUND`), leaving out those already in the set."""
+def corner_violations(P: DesignSet, params: ControllerParams, target: float, box, tolerance: float,
+                      rows=None, floor_only: bool = False):
+    """(rows, corners) of the design set's base rows (or ``rows``) whose loop at a corner of
+    the box breaks a guarantee by more than ``tolerance``, the worst first (at most
+    :data:`MAX_CORNER_ROWS_PER_ROUND`), leaving out those already in the set. With
+    ``floor_only`` (a margin goal's corners) the floors alone are guarantees there."""
     pl = P.plants
-    nom = pl.base_rows
+    nom = pl.base_rows if rows is None else np.asarray(rows, int)
     rows = np.repeat(nom, len(box))
     cs = np.tile(np.asarray(box, float), (len(nom), 1))
-    bank = pl.bank.at_corners(rows, cs[:, 0].astype(int), cs[:, 1])
+    bank = pl.bank.at_corners(rows, cs[:, 0].astype(int), cs[:, 1], np.full(len(rows), floor_only))
     # from the design's poles on the nominal rows: a corner moves them little, and a row
     # whose jump is refused is continued from g = 0 (evaluate_near)
     nominal = P.evaluation(params)

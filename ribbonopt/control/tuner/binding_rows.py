@@ -46,7 +46,7 @@ def binding_rows(P: DesignSet, ev: Evaluation, params: ControllerParams) -> np.n
     n = len(P.plants.bank)
     if not ev.converged.all():
         return np.arange(n)
-    J = P.objective.of(ev)
+    J = P.objective_values(ev)
     near = J <= J.min() + max(OBJECTIVE_BAND * abs(J.min()), OBJECTIVE_BAND_MIN)
     near |= P.floor_margins(ev) <= FLOOR_BAND
     near[int(np.argmax(P.force_ratios(params)))] = True
@@ -61,7 +61,7 @@ def _violated_rows(P: DesignSet, params: ControllerParams, t: float, posed: np.n
     if not ev.converged.all():
         out |= ~ev.converged.all(axis=1)
     else:
-        out |= P.objective.of(ev) < t - SLACK
+        out |= P.objective_values(ev) < t - SLACK
         out |= P.floor_margins(ev) < -SLACK
     out |= P.force_ratios(params) > 1 + SLACK
     out[posed] = False

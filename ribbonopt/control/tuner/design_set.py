@@ -64,9 +64,16 @@ class DesignSet:
 
     def floor_margins(self, ev: Evaluation, bank=None) -> np.ndarray:
         """Per row of ``ev``, the least margin of another mode to its floor (inf where no
-        other mode is constrained); ``bank`` the rows ``ev`` is of (default: the set's)."""
-        live = (self.plants.bank if bank is None else bank).other_modes
+        other mode is constrained; mode 1 too on a margin goal's floor-only rows);
+        ``bank`` the rows ``ev`` is of (default: the set's)."""
+        live = (self.plants.bank if bank is None else bank).floor_modes
         return np.where(live, ev.zeta - self.floors[None, :], np.inf).min(axis=1)
+
+    def objective_values(self, ev: Evaluation, bank=None) -> np.ndarray:
+        """Per row of ``ev``, the objective; +inf on a margin goal's floor-only rows, which
+        hold the floors only. ``bank`` the rows ``ev`` is of (default: the set's)."""
+        obj = (self.plants.bank if bank is None else bank).objective_rows
+        return np.where(obj, self.objective.of(ev), np.inf)
 
     def force_ratios(self, params: ControllerParams) -> np.ndarray:
         """Per row, the force demand at the design response over the force range."""
@@ -80,9 +87,15 @@ class DesignSet:
         fr = float(np.max(self.force_ratios(params)))
         if not ev.converged.all():
             return -np.inf, -np.inf, fr, ev
-        return float(self.objective.of(ev).min()), float(marg), fr, ev
+        return float(self.objective_values(ev).min()), float(marg), fr, ev
 
-    @staticmethod
-    def worst_zeta1(ev: Evaluation) -> float:
-        """Worst ζ₁ of an evaluation (−inf when a pole was lost), whatever the objective."""
-        return float(ev.zeta[:, 0].min()) if ev.converged.all() else -np.inf
+    def worst_zeta1(self, ev: Evaluation) -> float:
+        """Worst ζ₁ of an evaluation of the set (−inf when a pole was lost), whatever the
+        objective, over the rows the objective holds on."""
+        if not ev.converged.all():
+            return -np.inf
+        return float(self.zeta1_over_objective_rows(ev).min())
+
+    def zeta1_over_objective_rows(self, ev: Evaluation) -> np.ndarray:
+        """ζ₁ per row of the set's evaluation ``ev``, +inf on the floor-only rows."""
+        return np.where(self.plants.bank.objective_rows, ev.zeta[:, 0], np.inf)

@@ -57,9 +57,9 @@ class _Constraints:
         self.bank, self.base, self.scale = bank, base, np.asarray(scale, float)
         self.objective = objective or OBJECTIVES["worst_zeta1"].bind(bank.structural_z[0, 0], base.sample_time_s)
         self.mb, self.w1, self.acc, self.fa = mode_bounds, omega1, design_acc, f_avail
-        self.live = bank.coupled
-        self.first = np.zeros_like(self.live)
-        self.first[:, 0] = True
+        # a margin goal's rows hold the floors (mode 1's too), never the objective
+        self.obj = bank.objective_rows
+        self.mask = bank.floor_modes
         self._key, self._val = None, None
         # the last good design and its poles, to warm-start the next
         self._z, self._p = (None, None) if start_poles is None else (start_poles, base)
@@ -84,9 +84,9 @@ class _Constraints:
         if ev.converged.all():
             self._z, self._p = ev.z, p
         t = x[3]
-        c1 = self.objective.of(ev) - t
-        J1 = np.hstack([self.objective.gradient(ev, dz, dpole) * self.scale, -np.ones((len(c1), 1))])
-        mask = self.live & ~self.first
+        c1 = (self.objective.of(ev) - t)[self.obj]
+        J1 = np.hstack([self.objective.gradient(ev, dz, dpole)[self.obj] * self.scale, -np.ones((len(c1), 1))])
+        mask = self.mask
         c2 = (ev.zeta - self.mb[None, :])[mask]
         J2 = np.hstack([dz[mask] * self.scale, np.zeros((int(mask.sum()), 1))])
         # force demand, normalised: g |H(iω₁)| a / F_avail - 1 ≤ 0 → written as 1 - (...) ≥ 0
@@ -188,7 +188,7 @@ def solve_tuning_nlp(bank: PlantBank, base: ControllerParams, *, bounds: dict, m
     ubx = [bounds["gain"][1] / scale[0], bounds["delay_samples"][1] / scale[1], bounds["lowpass_hz"][1] / scale[2], 1.0]
     c0, _, ev0 = con.compute(np.r_[x0g / scale[0], x0d / scale[1], x0l / scale[2], 0.0])
     con.on_evaluation = on_evaluation
-    t0 = float(con.objective.of(ev0).min())
+    t0 = float(con.objective.of(ev0)[con.obj].min()) if con.obj.any() else 0.0
     xinit = np.r_[x0g / scale[0], x0d / scale[1], x0l / scale[2], t0]
     interrupt.check()
     sol = solver(x0=xinit, lbx=lbx, ubx=ubx, lbg=0.0, ubg=np.inf)

@@ -63,10 +63,15 @@ class TuningResult:
     loop_margins: dict = field(default_factory=dict, repr=False, compare=False)
     #: the time-varying delay the loop bears (control/checks/jitter.py), the least over the nominal rows
     jitter: dict = field(default_factory=dict)
+    #: the margin goal and its checks (control/checks/margin_goal.py); empty without a goal
+    margin_goal: dict = field(default_factory=dict)
 
     @property
     def worst_row(self) -> int | None:
-        return None if self.plants is None else int(np.argmin(self.zeta[:, 0]))
+        if self.plants is None:
+            return None
+        # a margin goal's rows hold floors only: never the worst case of ζ₁
+        return int(np.argmin(np.where(self.plants.bank.objective_rows, self.zeta[:, 0], np.inf)))
 
     def _corner_fields(self, row: int | None) -> dict:
         """A row at an uncertainty corner or on another plant says which (the nominal rows
@@ -133,5 +138,6 @@ class TuningResult:
             "uncertainty": self.uncertainty or None,
             "loop_margins": {k: v.to_json() for k, v in self.loop_margins.items()} or None,
             "jitter_margin": self.jitter or None,
+            "margin_goal": self.margin_goal or None,
         }
         return js

@@ -32,7 +32,8 @@ def scan_starts(P: DesignSet, corner_idx: np.ndarray, variants, n_best: int = 3,
     sub = P.plants.bank.subset(corner_idx)
     w1 = P.omega1[corner_idx]
     sp = P.spec
-    live = sub.other_modes
+    live = sub.floor_modes
+    obj = sub.objective_rows
     found = []
     delays = np.linspace(*sp.delay_bounds_s, SCAN_DELAYS)
     # the most the scan can try (a low-pass corner without force to spare is left out)
@@ -60,7 +61,7 @@ def scan_starts(P: DesignSet, corner_idx: np.ndarray, variants, n_best: int = 3,
             # start points only: IPOPT refines and every result is re-verified
             ev = evaluate_batch(sub, base, G, D, L, steps=4, newton=3, refinements=0)
             marg = np.where(live[None], ev.zeta - P.floors[None, None, :], np.inf).min(axis=(1, 2))
-            z1 = P.objective.of(ev).min(axis=1)
+            z1 = np.where(obj[None], P.objective.of(ev), np.inf).min(axis=1)
             good = ev.converged.all(axis=(1, 2)) & (marg >= 0)
             for i in np.nonzero(good)[0]:
                 found.append((float(z1[i]), base.with_(gains_Ns_per_m=(float(G[i]),), delay_s=float(D[i]),
@@ -91,7 +92,7 @@ def _rerank(P: DesignSet, found):
         ev = evaluate(P.plants.bank, p, steps=4, newton=3)
         marg = float(P.floor_margins(ev).min())
         ok = bool(ev.converged.all())
-        out.append(((ok and marg >= 0), float(P.objective.of(ev).min()) if ok else -np.inf, p))
+        out.append(((ok and marg >= 0), float(P.objective_values(ev).min()) if ok else -np.inf, p))
     out.sort(key=lambda t: (not t[0], -t[1]))
     return [(z, p) for _, z, p in out]
 

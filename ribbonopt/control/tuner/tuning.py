@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import logging
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Callable
 
 import numpy as np
@@ -46,8 +46,9 @@ from ribbonopt.control.tuner.objectives import OBJECTIVES
 from ribbonopt.control.checks.plant_box import interior_violations
 from ribbonopt.control.tuner.result import TuningResult
 from ribbonopt.control.plant.variants import plant_variants, random_variants
-from ribbonopt.control.plant.uncertainty import (VariantPool, corner_box_check, corner_violations, product_check,
-                                           random_corners, uncertainty_corners, variant_violations,
+from ribbonopt.control.checks.margin_goal import margin_goal_record
+from ribbonopt.control.plant.uncertainty import (VariantPool, corner_box_check, corner_violations, margin_corners,
+                                           product_check, random_corners, uncertainty_corners, variant_violations,
                                            uncertainty_record as _uncertainty_record,
                                            with_realisable_delay as _with_realisable_delay)
 from ribbonopt.control.tuner.nlp import NlpSolution, force_amplitude_N
@@ -171,6 +172,8 @@ class _Setting:
     plant_box: tuple
     plant_pool: VariantPool
     variants: tuple[str, ...]
+    #: the margin goal's loop shifts (floors only; control/plant/uncertainty.py)
+    margin_box: tuple = ()
 
     def plants(self, scenarios, variants=None) -> ScenarioPlants:
         return build_plants(self.problem, scenarios, self.loop, self.spec.sample_time_s, chain=self.chain,
@@ -211,6 +214,7 @@ class _Checks:
     jitter: dict = field(default_factory=dict)
     evidence: dict = field(default_factory=dict)
     ok: bool = True
+    margin_goal: dict = field(default_factory=dict)
 
 
 @with_blas_limit
@@ -222,10 +226,20 @@ def _tune_single(problem: Problem, loop: LoopModel, *, progress=None, compare_no
     ia, isen, chain, dirs = _the_loop(problem)
     say("scenarios")
     s = _setting(problem, loop, ia, isen, chain, dirs)
+    try:
+        return _design_and_check(s, problem, loop, chain, ia, isen, t0, say, compare_nominal, certify)
+    except DesignGoalError as exc:
+        if not s.spec.margin_goal or interrupt.stopping():
+            raise
+        raise DesignGoalError(_margin_goal_failure(s, str(exc))) from None
+
+
+def _design_and_check(s: _Setting, problem: Problem, loop: LoopModel, chain, ia: int, isen: int, t0: float, say,
+                      compare_nominal: bool, certify: bool) -> TuningResult:
     P = _initial_design_set(s)
     say("scan")
     t_scan = time.perf_counter()
-    starts = scan_starts(P, _scan_scenarios(P.plants), s.variants, n_best=2, say=say)
+    starts = scan_starts(P, _scan_scenarios(P.plants, _goal_rows(P)), s.variants, n_best=2, say=say)
     t_scan = time.perf_counter() - t_scan
     if not starts:
         raise DesignGoalError(_infeasible_reason(P, s.variants))
@@ -245,6 +259,8 @@ def _tune_single(problem: Problem, loop: LoopModel, *, progress=None, compare_no
     _check_useful(P, best)
     nominal_score = None if nominal_design is None else _nominal_score(P, nominal_design)
     checks = _final_checks(s, P, best, say) if certify else _Checks()
+    if checks.margin_goal and not checks.margin_goal["met"]:
+        raise DesignGoalError(_margin_goal_unmet(s, checks.margin_goal))
     stats = {"scenarios": len(P.plants.scenarios), "adversarial_added": [x.name for x in done.added],
              "adversarial_rounds": done.rounds, "starts": len(starts),
              "ipopt": [{"status": x.status, "iterations": x.iterations, "evaluations": x.evaluations}
@@ -274,7 +290,7 @@ def _setting(problem: Problem, loop: LoopModel, ia: int, isen: int, chain, dirs:
                                                    directions=dirs, variants=v))
     variants = ("velocity", "acceleration") if sp.variant == "auto" else (sp.variant,)
     return _Setting(problem, loop, sp, ia, isen, chain, dirs, scenario_space(problem), uncertainty_corners(sp),
-                    plant_box, pool, variants)
+                    plant_box, pool, variants, tuple(margin_corners(sp)))
 
 
 def _initial_design_set(s: _Setting) -> DesignSet:
@@ -284,6 +300,8 @@ def _initial_design_set(s: _Setting) -> DesignSet:
     plants = s.plants(design_scenarios(s.space, tuple(s.problem.scenarios), seed=sp.seed, n_random=sp.random_scenarios))
     if s.box:
         plants = plants.join(at_corners(plants, [0] * len(s.box), s.box))
+    if s.margin_box:
+        plants = plants.join(at_corners(plants, [0] * len(s.margin_box), s.margin_box, floor_only=True))
     if s.plant_box:
         plants = plants.join(s.plant_pool.get([(plants.scenarios[0], v) for v in s.plant_box]))
     return DesignSet(sp, plants, design_floors(sp, plants.open_loop_zeta), 2 * np.pi * plants.open_loop_hz[:, 0],
@@ -317,6 +335,9 @@ def _violations(s: _Setting, P: DesignSet, solved: _Solved, pool):
     worst = adversary(P, s.problem, s.chain, best, best_z, pool, s.loop)
     bad = [x for m, x in worst if m < -sp.adversarial_tolerance]
     bad_rows, bad_corners = corner_violations(P, best, best_z, s.box, sp.adversarial_tolerance) if s.box else ([], [])
+    # the margin goal's shifts: floors only, on the model's own design scenarios
+    m_rows, m_corners = corner_violations(P, best, best_z, s.margin_box, sp.adversarial_tolerance,
+                                          rows=P.plants.nominal_rows, floor_only=True) if s.margin_box else ([], [])
     bad_plants = variant_violations(P, best, best_z, s.plant_box, sp.adversarial_tolerance,
                                     s.plant_pool) if s.plant_box else None
     # and between the vertices: the plants the compass searches reach (plant_refine.py),
@@ -326,19 +347,21 @@ def _violations(s: _Setting, P: DesignSet, solved: _Solved, pool):
                                  s.plant_pool) if s.plant_box and bad_plants is None else None
     if inside is not None:
         bad_plants = inside if bad_plants is None else bad_plants.join(inside)
-    if not bad and not bad_rows and bad_plants is None:
+    if not bad and not bad_rows and bad_plants is None and not m_rows:
         return None
-    return bad, bad_rows, bad_corners, bad_plants
+    return bad, bad_rows, bad_corners, bad_plants, m_rows, m_corners
 
 
-def _grown(s: _Setting, P: DesignSet, bad, bad_rows, bad_corners, bad_plants):
+def _grown(s: _Setting, P: DesignSet, bad, bad_rows, bad_corners, bad_plants, m_rows=(), m_corners=()):
     """(the design set with a round's violations appended, the scenarios added, the count
     of new rows)."""
     plants, added = P.plants, ()
-    if bad_rows:
-        more = at_corners(plants, bad_rows, bad_corners)
+    if bad_rows or m_rows:
+        more = at_corners(plants, list(bad_rows) + list(m_rows), list(bad_corners) + list(m_corners),
+                          floor_only=[False] * len(bad_rows) + [True] * len(m_rows))
         added += tuple(more.scenarios)
         plants = plants.join(more)
+        bad_rows = list(bad_rows) + list(m_rows)
     if bad_plants is not None:
         added += tuple(bad_plants.scenarios)
         plants = plants.join(bad_plants)
@@ -381,6 +404,100 @@ def _resolve(s: _Setting, P: DesignSet, solved: _Solved, first_starts: tuple, ne
     return _Solved(best, best_z, sols)
 
 
+#: Bisection steps over the margin goal when it cannot be met: the largest goal met is
+#: found to 1/64 of the goal's delay and of its gain factor's logarithm.
+MARGIN_BISECTIONS = 6
+
+
+def _goal_rows(P: DesignSet) -> list[int]:
+    """The empty deck's rows at the margin goal itself (its largest delay and gain shifts):
+    the start scan sees what the goal asks."""
+    pl = P.plants
+    fo = np.nonzero(pl.bank.floor_only_rows)[0]
+    if not fo.size:
+        return []
+    c = pl.corner_of[fo]
+    return sorted({int(fo[np.argmax(c[:, 0])]), int(fo[np.argmax(c[:, 1])])})
+
+
+def _goal_text(sp: TuningSpec, frac: float = 1.0, keys: bool = False) -> str:
+    """The margin goal (``frac`` of it) in words, or with ``keys`` as the problem's keys."""
+    d, g = 1e3 * frac * sp.min_delay_margin_s, sp.min_gain_margin ** frac
+    parts = [(f"tuning.min_delay_margin_ms = {d:g}" if keys else f"+{d:.3g} ms more loop delay") if d > 0 else None,
+             (f"tuning.min_gain_margin = {g:g}" if keys else f"gain × {g:.3g}") if g > 1 else None]
+    return (", " if keys else " and ").join(p for p in parts if p)
+
+
+def _quick_design(s: _Setting, frac: float):
+    """(design, design set) for ``frac`` of the margin goal (the gain factor's logarithm
+    scaled), from the start scan and IPOPT on the initial design set (no adversarial
+    rounds); (None, set) when no useful design meets it there."""
+    sp = s.spec
+    spec = replace(sp, min_delay_margin_s=frac * sp.min_delay_margin_s, min_gain_margin=sp.min_gain_margin ** frac)
+    q = replace(s, spec=spec, margin_box=tuple(margin_corners(spec)))
+    P = _initial_design_set(q)
+    starts = scan_starts(P, _scan_scenarios(P.plants, _goal_rows(P)), s.variants, n_best=2)
+    best = solve_from_starts(P, starts)[0] if starts else None
+    if best is not None:
+        try:
+            _check_useful(P, best)
+        except DesignGoalError:
+            best = None
+    return best, P
+
+
+def _margins_text(P: DesignSet, design: ControllerParams) -> str:
+    """What a design bears on the set's nominal rows, with the modes that bind."""
+    nom = P.plants.subset(P.plants.nominal_rows)
+    m = design_margins(nom.bank, design, mode_floors(P.spec, P.plants.open_loop_zeta),
+                       tuple(x.name for x in nom.scenarios)).tolerated()
+    d, g = m["extra_delay_s"], m["gain_up"]
+    dt = (f"+{1e3 * d['value']:.1f} ms (mode {d['mode']} binds, {d['scenario']!r})" if d["value"] is not None
+          else "more than the scan's +60 ms")
+    gt = (f"gain × {g['value']:.2f} (mode {g['mode']} binds, {g['scenario']!r})" if g["value"] is not None
+          else "gain × more than 10")
+    return f"{dt} and {gt}"
+
+
+def _margin_goal_failure(s: _Setting, reason: str) -> str:
+    """The message of a margin goal no design meets: the largest part of it that one does
+    (bisection over the goal on the initial design set) and the margins of that design,
+    with the modes that bind."""
+    sp = s.spec
+    lo, hi, best, P = 0.0, 1.0, None, None
+    for _ in range(MARGIN_BISECTIONS):
+        interrupt.check()
+        mid = 0.5 * (lo + hi)
+        d, Pm = _quick_design(s, mid)
+        lo, hi, best, P = (mid, hi, d, Pm) if d is not None else (lo, mid, best, P)
+    head = f"margin goal not met: no design keeps every mode above its floor with {_goal_text(sp)} ({_goal_text(sp, keys=True)}; {reason})"
+    if best is None:
+        best, P = _quick_design(s, 0.0)
+        if best is None:
+            return head + "; no useful design exists without the goal either"
+        return (head + f"; the largest goal met is below {_goal_text(sp, hi)} (bisection over the goal); the design "
+                "without the goal bears " + _margins_text(P, best))
+    return (head + f"; the largest goal met is {_goal_text(sp, lo)} (bisection over the goal, to 1/"
+            f"{2 ** MARGIN_BISECTIONS} of it, on the initial design set); its design bears " + _margins_text(P, best))
+
+
+def _margin_goal_unmet(s: _Setting, doc: dict) -> str:
+    """The message when the tuned design fails the goal's independent checks."""
+    r, lap = doc["reported"], doc["lapack_check"]
+    parts = []
+    if r["extra_delay_ms"] is not None:
+        b = r["extra_delay_binding"]
+        parts.append(f"+{r['extra_delay_ms']:.1f} ms (mode {b['mode']} binds, {b['scenario']!r})")
+    if r["gain_up_factor"] is not None:
+        b = r["gain_up_binding"]
+        parts.append(f"gain × {r['gain_up_factor']:.2f} (mode {b['mode']} binds, {b['scenario']!r})")
+    ho = doc.get("heldout_check") or {}
+    return (f"margin goal not met: the design tuned for {_goal_text(s.spec)} ({_goal_text(s.spec, keys=True)}) bears "
+            + " and ".join(parts or ["the whole scans"]) + f" on the design scenarios; LAPACK at the goal: least "
+            f"{lap['least_margin_pp']:+.4f} pp ({lap['least_row']})"
+            + (f"; held-out: least {ho['least_margin_pp']:+.4f} pp ({ho['least_row']})" if ho else ""))
+
+
 def _check_useful(P: DesignSet, best: ControllerParams) -> None:
     """Refuse a design that adds less than :data:`MIN_USEFUL_GAIN_IN_DAMPING` to mode 1."""
     _, marg, fr, ev = P.score(best)
@@ -409,7 +526,7 @@ def _final_checks(s: _Setting, P: DesignSet, best: ControllerParams, say) -> _Ch
     sp, problem, plants = s.spec, s.problem, P.plants
     floors = mode_floors(sp, plants.open_loop_zeta)
     z1 = P.worst_zeta1(P.score(best)[3])
-    heldout = box_check = plant_check = None
+    heldout = box_check = plant_check = hp = None
     ok = True
     say("certificates")
     design_check = verify_design(list(plants.sampled), best, (0,), corners=plants.corners)
@@ -453,7 +570,13 @@ def _final_checks(s: _Setting, P: DesignSet, best: ControllerParams, say) -> _Ch
         loop_m[f"worst: {nom.scenarios[i_nom].name}"] = loop_margins(nom.sampled[i_nom], best)
     jitter = jitter_record(nom, best, sp)
     ok = ok and jitter["declared_jitter_covered"]
-    return _Checks(heldout, design_check, cert, margins, box_check, plant_check, loop_m, jitter, evidence, ok)
+    goal = {}
+    if sp.margin_goal:
+        # the goal is the model's: held-out scenarios on the modelled plant, not a draw from the box
+        ho_nom = None if hp is None else (s.plants(heldout_scenarios(s.space, sp.heldout_scenarios, sp.seed))
+                                          if s.plant_box else hp)
+        goal = margin_goal_record(nom, ho_nom, best, sp, floors, margins, s.margin_box)
+    return _Checks(heldout, design_check, cert, margins, box_check, plant_check, loop_m, jitter, evidence, ok, goal)
 
 
 def _result(s: _Setting, P: DesignSet, best: ControllerParams, c: _Checks, nominal_design, nominal_score,
@@ -468,7 +591,7 @@ def _result(s: _Setting, P: DesignSet, best: ControllerParams, c: _Checks, nomin
         params=best, worst_case_zeta1=P.worst_zeta1(ev), nominal_zeta1=float(ev.zeta[0, 0]),
         open_loop_zeta1=float(plants.open_loop_zeta[0, 0]),
         min_other_zeta=float(np.where(plants.bank.other_modes, ev.zeta, np.inf).min()),
-        worst_scenario=plants.scenarios[int(np.argmin(ev.zeta[:, 0]))],
+        worst_scenario=plants.scenarios[int(np.argmin(P.zeta1_over_objective_rows(ev)))],
         scenario_names=tuple(x.name for x in plants.scenarios), zeta=ev.zeta, open_loop_zeta=plants.open_loop_zeta,
         mode_types=plants.mode_types, floors=mode_floors(sp, plants.open_loop_zeta),
         force_amplitude_N=float(np.max(force_amplitude_N(best, P.omega1, sp.design_acceleration_m_per_s2))),
@@ -478,7 +601,7 @@ def _result(s: _Setting, P: DesignSet, best: ControllerParams, c: _Checks, nomin
         objective=P.objective.name, worst_case_objective=j_worst, objective_reference_rad_s=P.objective.w_ref_rad_s,
         scenario_space=declared, evidence=c.evidence, margins=c.margins,
         uncertainty=_uncertainty_record(sp, s.box, c.box_check, s.plant_box, c.plant_check),
-        loop_margins=c.loop_margins, jitter=c.jitter)
+        loop_margins=c.loop_margins, jitter=c.jitter, margin_goal=c.margin_goal)
 
 
 def _worst_new_rows(P: DesignSet, design: ControllerParams, target: float, first_new: int) -> np.ndarray:
@@ -488,7 +611,7 @@ def _worst_new_rows(P: DesignSet, design: ControllerParams, target: float, first
     the re-ranking on every scenario judges what the scan found."""
     ev = P.evaluation(design)
     new = np.arange(first_new, len(P.plants.bank))
-    margin = np.minimum(P.objective.of(ev)[new] - target, P.floor_margins(ev)[new])
+    margin = np.minimum(P.objective_values(ev)[new] - target, P.floor_margins(ev)[new])
     margin = np.where(ev.converged[new].all(axis=1), margin, -np.inf)
     return new[np.argsort(margin, kind="stable")[:FRESH_SCAN_NEW_ROWS]]
 
