@@ -1,4 +1,6 @@
-"""Robust tuning of the default problem against a 50 × 50 grid over (g, τ) (issues 16, 17).
+"""Robust tuning of the default problem as fitted (its declared uncertainty left out, as
+the targets were set) against a 50 × 50 grid over (g, τ) (issues 16, 17); the shipped
+default with its declared box is timed once beside it (issue 38).
 
 Both use the same scenario set, the same evaluator (root continuation, full accuracy:
 6 steps, Newton to 1e-9) and the same constraints (the design floors and the force
@@ -46,8 +48,15 @@ def _grid(problem, res, n: int) -> float:
     return best
 
 
+#: The shipped set-up A's declared uncertainty left out: the model as fitted, which the
+#: targets below (and docs/control.md's Speed section) were set on.
+NOTHING_DECLARED = dict(extra_loop_delay_s=(0.0, 0.0), actuator_gain_range=(1.0, 1.0), prestress_range_N=None,
+                        bearing_stiffness_range_N_per_m=None)
+
+
 def run(smoke: bool = False) -> list[Row]:
-    problem = load_problem("problems/tub_setup_a.toml")
+    shipped = load_problem("problems/tub_setup_a.toml")
+    problem = replace(shipped, tuning=replace(shipped.tuning, **NOTHING_DECLARED))
     loop = equivalent_loop(problem).equivalent
     n_grid, repeat = (5, 1) if smoke else (50, 3)
     out: dict = {}
@@ -98,6 +107,13 @@ def run(smoke: bool = False) -> list[Row]:
                         f"±0.2 ms jitter; worst ζ1 {100 * out['plants'].worst_case_zeta1:.2f} %), {spread(t_pl)}",
                         float(np.median(t_pl)), "s", baseline=t_opt, baseline_what=per_nominal,
                         target="< 10 s", met=float(np.median(t_pl)) < 10))
+    if not smoke:  # issue 38: the shipped default, its declared box, as `ribbonopt tune --no-certify` designs it
+        t0 = time.perf_counter()
+        res_shipped = tune(shipped, loop, compare_nominal=False, certify=False)
+        t_shipped = time.perf_counter() - t0
+        rows.append(Row(f"  the shipped default with its declared uncertainty (−5 … +20 ms, gain 0.7–1.3, prestress "
+                        f"and bearings; worst ζ1 {100 * res_shipped.worst_case_zeta1:.2f} %), once", t_shipped, "s",
+                        baseline=t_opt, baseline_what=per_nominal))
     if not smoke:  # issue 18: what one BLAS thread (ribbonopt/threads.py) is worth, alternating
         import os
 

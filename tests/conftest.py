@@ -11,6 +11,37 @@ from ribbonopt.problem.schema import ActuatorSpec, BridgeSpec, HandrailSpec, Sen
 ROOT = Path(__file__).resolve().parents[1]
 PROBLEMS = ROOT / "problems"
 DEFAULT_PROBLEM = PROBLEMS / "tub_setup_a.toml"
+#: The keys a shipped problem's [tuning] may hold for undeclared_text to drop it whole.
+DECLARED_UNCERTAINTY_KEYS = {"extra_loop_delay_ms", "actuator_gain_range", "prestress_range_N",
+                             "bearing_stiffness_range_N_per_m", "mass_scale_range", "force_loop_time_scale",
+                             "sample_jitter_ms"}
+
+
+def undeclared_text(path=DEFAULT_PROBLEM) -> str:
+    """A shipped problem's text without its declared uncertainty (the keys of
+    :data:`DECLARED_UNCERTAINTY_KEYS` in ``[tuning]``, with their comment lines), and
+    without the ``[tuning]`` table when nothing else is left in it: the model as fitted,
+    for tests that write a ``[tuning]`` of their own (TOML allows one table of a name)."""
+    import re
+
+    text = Path(path).read_text(encoding="utf-8")
+    if "\n[tuning]\n" not in text:
+        return text
+    head, tail = text.split("\n[tuning]\n", 1)
+    nxt = re.search(r"^\[", tail, re.M)
+    body, rest = (tail, "") if nxt is None else (tail[:nxt.start()], tail[nxt.start():])
+    kept, skipping = [], False
+    for line in body.splitlines(keepends=True):
+        key = re.match(r"^(\w+)\s*=", line)
+        if key:
+            skipping = key.group(1) in DECLARED_UNCERTAINTY_KEYS
+        elif not re.match(r"^\s+#", line):
+            skipping = False  # a comment of its own or a blank line: not a key's continuation
+        if not skipping and not line.startswith(("# Declared uncertainty", "# floor over all of it")):
+            kept.append(line)
+    body = "".join(kept)
+    table = "\n[tuning]\n" + body if re.search(r"^\w+\s*=", body, re.M) else "\n"
+    return head + table + rest
 
 
 def uniform_bridge(n: int, *, length=13.04, mass=4336.0, thickness=0.10, prestress=3e5, k=7.356e6,
@@ -89,6 +120,18 @@ def default_problem():
 
 
 @pytest.fixture(scope="session")
+def fitted_problem(tmp_path_factory):
+    """The default problem as fitted: its declared uncertainty left out (:func:`undeclared_text`),
+    for the tests of the tuner's mechanics and of the figures docs quote for the model alone."""
+    from ribbonopt.problem.loader import load_problem
+
+    f = tmp_path_factory.mktemp("fitted") / DEFAULT_PROBLEM.name
+    f.write_text(undeclared_text(DEFAULT_PROBLEM).replace("#:schema ../docs/", f"#:schema {ROOT}/docs/"),
+                 encoding="utf-8")
+    return load_problem(f)
+
+
+@pytest.fixture(scope="session")
 def default_model(default_problem):
     from ribbonopt.model.analysis import analyse_model
 
@@ -118,7 +161,8 @@ def rng():
     return np.random.default_rng(20110524)
 
 
-__all__ = ["uniform_bridge", "midspan_actuator", "force_loop", "HandrailSpec", "SensorSpec", "DEFAULT_PROBLEM", "PROBLEMS", "ROOT"]
+__all__ = ["uniform_bridge", "midspan_actuator", "force_loop", "HandrailSpec", "SensorSpec", "DEFAULT_PROBLEM", "PROBLEMS", "ROOT",
+           "undeclared_text", "DECLARED_UNCERTAINTY_KEYS"]
 
 
 @pytest.hookimpl(hookwrapper=True)

@@ -258,22 +258,23 @@ def test_problem_file_names_the_code_and_bad_values_are_refused(tmp_path):
         assert key in str(e.value) and str(bad) in str(e.value)
 
 
-def test_cli_design_code_option_writes_the_codes_verdict(tmp_path, default_problem, capsys):
+def test_cli_design_code_option_writes_the_codes_verdict(tmp_path, fitted_problem, capsys):
     from ribbonopt.cli.main import main
     from ribbonopt.control.loop.structure import ControllerParams
     from tuning_files import tuning_json
 
+    # the model's bridge alone: the shipped file's declared vertices would each be simulated too
     t = tmp_path / "t.json"
-    t.write_text(json.dumps(tuning_json(default_problem, ControllerParams((6800.0,), 0.157, 0.2, 1.0, "acceleration",
+    t.write_text(json.dumps(tuning_json(fitted_problem, ControllerParams((6800.0,), 0.157, 0.2, 1.0, "acceleration",
                                                                           1.33, (-1.0,), 1e-3))))
-    rc = main(["simulate", "problems/tub_setup_a.toml", "--load", "crowd", "--design-code", "setra", "--duration", "6",
+    rc = main(["simulate", fitted_problem.source_file, "--load", "crowd", "--design-code", "setra", "--duration", "6",
                "--controller", str(t), "--results", str(tmp_path), "--json", "--no-figures"])
     assert rc == 0
     js = json.loads((tmp_path / "tub_setup_a" / "simulation" / "crowd_setra_II" / "simulation.json").read_text())
     v = js["runs"]["controlled"]["verdict"]
     assert js["load"]["design_code"] == "setra" and js["load"]["case"] == 1
     assert v["design_code"] == "setra" and v["limit_m_per_s2"] == 1.0
-    rc = main(["simulate", "problems/tub_setup_a.toml", "--load", "jump", "--design-code", "hivoss",
+    rc = main(["simulate", fitted_problem.source_file, "--load", "jump", "--design-code", "hivoss",
                "--controller", str(t), "--results", str(tmp_path), "--no-figures"])
     err = capsys.readouterr().err
     assert rc == 2 and "jump loads are defined by bachmann_ammann" in err and "Traceback" not in err

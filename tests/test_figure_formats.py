@@ -54,7 +54,7 @@ def _rc(argv):
 
 
 @pytest.mark.parametrize("fmt", ["svg", "pdf"])
-def test_the_stages_draw_in_the_format_and_the_report_holds_together(tmp_path, capsys, default_problem, fmt):
+def test_the_stages_draw_in_the_format_and_the_report_holds_together(tmp_path, capsys, fitted_problem, fmt):
     """model, the force loop and a short simulation in ``fmt``, then the design report on
     them: every figure of the format and none in PNG; SVG embedded, PDF linked."""
     from ribbonopt.control.loop.structure import ControllerParams
@@ -64,11 +64,11 @@ def test_the_stages_draw_in_the_format_and_the_report_holds_together(tmp_path, c
 
     t = tmp_path / "t.json"
     params = ControllerParams((6800.0,), 0.157, 0.2, 1.0, "acceleration", 1.33, (-1.0,), 1e-3)
-    t.write_text(json.dumps(tuning_json(default_problem, params)))
+    t.write_text(json.dumps(tuning_json(fitted_problem, params)))
     common = ["--results", str(tmp_path), "--figure-format", fmt, "--json"]
-    assert main(["model", str(DEFAULT_PROBLEM), *common]) == 0
-    assert main(["actuator", "response", str(DEFAULT_PROBLEM), *common]) == 0
-    rc = main(["simulate", str(DEFAULT_PROBLEM), "--load", "walk", "--duration", "3", "--no-noise", "--tuning", str(t),
+    assert main(["model", str(fitted_problem.source_file), *common]) == 0
+    assert main(["actuator", "response", str(fitted_problem.source_file), *common]) == 0
+    rc = main(["simulate", str(fitted_problem.source_file), "--load", "walk", "--duration", "3", "--no-noise", "--tuning", str(t),
                *common])
     assert rc in (0, 1), capsys.readouterr().err  # 1: the goal is not met, everything written
     capsys.readouterr()
@@ -89,7 +89,7 @@ def test_the_stages_draw_in_the_format_and_the_report_holds_together(tmp_path, c
 
     case = json.loads((folder / "simulation" / "walk" / "simulation.json").read_text())
     write_json(folder / "simulation" / "summary.json", {"problem": "tub_setup_a", "cases": [{**case, "case": "walk"}]})
-    html = design_report(default_problem, folder, figure_format=fmt)
+    html = design_report(fitted_problem, folder, figure_format=fmt)
     (folder / "report.html").write_text(html)
     assert check_report(html, folder) == []
     if fmt == "svg":

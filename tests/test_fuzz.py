@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import DEFAULT_PROBLEM
+from conftest import DEFAULT_PROBLEM, undeclared_text
 from fuzz_common import BASE, GOOD, GOOD_LINES, ROOT
 from fuzz_common import assert_refused as _assert_refused
 from fuzz_common import hammer_csv as _hammer_csv
@@ -75,11 +75,11 @@ PROBLEM_CASES.update({
     "scenario mass 1e6": (lambda: BASE.replace("masses_kg = [75.0]", "masses_kg = [1e6]"), "masses_kg"),
     "damping 200 %": (lambda: BASE.replace("ratios_percent = [0.22,", "ratios_percent = [200.0,"), "ratios_percent"),
     "frequencies decreasing": (lambda: BASE.replace("[1.33, 2.54,", "[2.54, 1.33,"), "values_hz"),
-    "gain bound 1e300": (lambda: BASE + "\n[tuning]\ngain_bounds_Ns_per_m = [0.0, 1e300]\n", "gain_bounds_Ns_per_m"),
-    "delay bound 1e308": (lambda: BASE + "\n[tuning]\ndelay_bounds_s = [0.0, 1e308]\n", "delay_bounds_s"),
-    "lowpass bound 0": (lambda: BASE + "\n[tuning]\nlowpass_bounds_hz = [0.0, 30.0]\n", "lowpass_bounds_hz"),
-    "max_pedestrians 1e9": (lambda: BASE + "\n[tuning]\nmax_pedestrians = 1000000000\n", "max_pedestrians"),
-    "heldout 1e9": (lambda: BASE + "\n[tuning]\nheldout_scenarios = 1000000000\n", "heldout_scenarios"),
+    "gain bound 1e300": (lambda: undeclared_text() + "\n[tuning]\ngain_bounds_Ns_per_m = [0.0, 1e300]\n", "gain_bounds_Ns_per_m"),
+    "delay bound 1e308": (lambda: undeclared_text() + "\n[tuning]\ndelay_bounds_s = [0.0, 1e308]\n", "delay_bounds_s"),
+    "lowpass bound 0": (lambda: undeclared_text() + "\n[tuning]\nlowpass_bounds_hz = [0.0, 30.0]\n", "lowpass_bounds_hz"),
+    "max_pedestrians 1e9": (lambda: undeclared_text() + "\n[tuning]\nmax_pedestrians = 1000000000\n", "max_pedestrians"),
+    "heldout 1e9": (lambda: undeclared_text() + "\n[tuning]\nheldout_scenarios = 1000000000\n", "heldout_scenarios"),
     "controller delay 1e308": (lambda: BASE + "\n[controller]\ngain_Ns_per_m = 5000.0\ndelay_s = 1e308\n", "delay_s"),
     "controller lowpass 0": (lambda: BASE + "\n[controller]\ngain_Ns_per_m = 5000.0\ndelay_s = 0.1\nlowpass_hz = 0.0\n",
                              "lowpass_hz"),

@@ -13,7 +13,7 @@ import re
 import numpy as np
 import pytest
 
-from conftest import ROOT
+from conftest import ROOT, undeclared_text
 from ribbonopt.cli.main import main
 from ribbonopt.identify.frequencies import ParameterSensitivity, fit_frequencies
 from ribbonopt.identify.pairing import Pairing, match_record
@@ -195,7 +195,8 @@ def test_modes_writes_only_the_modes_asked_for_and_is_checked(bridge_record, tmp
 def test_the_default_problem_keeps_the_priors_the_data_do_not_identify(tmp_path, capsys):
     """Set-up A's modes 1-3 pin the prestress (within ±50 %) but not the bearing stiffness
     (its interval reaches below zero): the bearing stiffness keeps the problem's value, a
-    warning says so on the console and in the report, only the prestress is declared."""
+    warning says so on the console and in the report, only the prestress's interval is
+    added, joined with the range the shipped file declares; the file's bearing range stays."""
     rc, out, _ = _run(["identify", str(SHIPPED), "--results", str(tmp_path)], capsys)
     assert rc == 0
     folder = tmp_path / "tub_setup_a" / "identification"
@@ -206,9 +207,11 @@ def test_the_default_problem_keeps_the_priors_the_data_do_not_identify(tmp_path,
     assert par["prestress_N"]["identified"]
     upd = load_problem(folder / "tub_setup_a_identified.toml")
     assert upd.bridge.bearing_stiffness_N_per_m == pytest.approx(7356000.0)
-    assert upd.tuning.bearing_stiffness_range_N_per_m is None
+    shipped = load_problem(SHIPPED).tuning
+    assert upd.tuning.bearing_stiffness_range_N_per_m == shipped.bearing_stiffness_range_N_per_m
     lo, hi = par["prestress_N"]["ci95"]
-    assert upd.tuning.prestress_range_N == pytest.approx((lo, hi))
+    assert upd.tuning.prestress_range_N == pytest.approx((min(lo, shipped.prestress_range_N[0]),
+                                                         max(hi, shipped.prestress_range_N[1])))
     assert lo <= upd.bridge.prestress_N <= hi
     assert "bearing_stiffness_N_per_m is not identified" in " ".join(out.split())
     html = (folder / "report.html").read_text()
@@ -255,7 +258,7 @@ def seven_modes(tmp_path_factory, default_problem):
     f = ParameterSensitivity(chain, np.array([600.0]), np.zeros(3 * chain.layout.n_plates)).evaluate(truth)[0]
     f = f * (1 + 0.003 * np.random.default_rng(7).standard_normal(f.size))
     tmp = tmp_path_factory.mktemp("seven")
-    text = SHIPPED.read_text().replace("#:schema ../docs/", "#:schema " + str(ROOT / "docs") + "/")
+    text = undeclared_text(SHIPPED).replace("#:schema ../docs/", "#:schema " + str(ROOT / "docs") + "/")
     ident = '[identification]\nconfiguration = "set_up_a"'
     assert ident in text
     text = text.replace('modes = [1, 2, 3]', 'frequency_sd_percent = 0.5').replace(

@@ -9,7 +9,7 @@ import json
 import numpy as np
 import pytest
 
-from conftest import ROOT, force_loop
+from conftest import ROOT, force_loop, undeclared_text
 
 #: A small problem on set-up A's bridge: one walker at most, few random and held-out
 #: scenarios; its design without a goal bears +0.4 ms and gain × 1.01 (mode 5 binds).
@@ -18,11 +18,9 @@ SMALL = ("\n[tuning]\nmax_pedestrians = 1\nrandom_scenarios = 2\nheldout_scenari
 
 
 def _small_problem(tmp_path, extra: str):
-    text = (ROOT / "problems" / "tub_setup_a.toml").read_text(encoding="utf-8")
+    text = undeclared_text(ROOT / "problems" / "tub_setup_a.toml")  # the model as fitted
     text = text.split("[[scenarios]]")[0] + text[text.index("[simulation]"):]  # the file's own scenarios left out
     text = text.replace("#:schema ../docs/", f"#:schema {ROOT}/docs/")
-    if "[tuning]" in text:  # the shipped file's own [tuning]: the small problem replaces it
-        text = text[:text.index("[tuning]")]
     p = tmp_path / "small.toml"
     p.write_text(text + SMALL + extra, encoding="utf-8")
     return p

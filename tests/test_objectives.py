@@ -112,8 +112,10 @@ def test_the_problem_file_names_the_objective(tmp_path, default_problem):
     from ribbonopt.errors import ProblemError
     from ribbonopt.problem.loader import load_problem
 
-    text = open(default_problem.source_file, encoding="utf-8").read()
-    assert "[tuning]" not in text  # the shipped problem takes the defaults
+    from conftest import undeclared_text
+
+    text = undeclared_text(default_problem.source_file)
+    assert "[tuning]" not in text
     bad = tmp_path / "bad.toml"
     bad.write_text(text + '\n[tuning]\nobjective = "fastest"\n', encoding="utf-8")
     with pytest.raises(ProblemError) as err:

@@ -12,7 +12,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from conftest import DEFAULT_PROBLEM, force_loop
+from conftest import force_loop, undeclared_text
 from ribbonopt.control.plant.bank import build_plants
 from ribbonopt.control.checks.certify import loop_realisation, verify_design
 from ribbonopt.control.loop.evaluate import evaluate
@@ -38,7 +38,7 @@ def _plants(problem, variants=None, loop=None):
 
 
 def _edited(tmp_path, old: str, new: str):
-    text = DEFAULT_PROBLEM.read_text()
+    text = undeclared_text()
     assert old in text
     f = tmp_path / "edited.toml"
     f.write_text(text.replace(old, new))
@@ -97,15 +97,15 @@ def test_a_timing_offset_across_a_sample_boundary_is_one_loop_by_two_routes(defa
     assert not np.allclose(ev.zeta[:3], ev.zeta[3:], atol=1e-5)  # 0.4 ms does move the poles
 
 
-def test_the_box_of_plants_has_its_vertices_and_seeded_draws(default_problem):
-    assert plant_variants(default_problem.tuning, default_problem.bridge) == []  # nothing declared
-    spec = dataclasses.replace(default_problem.tuning, prestress_range_N=(270e3, 330e3), mass_scale_range=(1.0, 1.05),
+def test_the_box_of_plants_has_its_vertices_and_seeded_draws(fitted_problem):
+    assert plant_variants(fitted_problem.tuning, fitted_problem.bridge) == []  # nothing declared
+    spec = dataclasses.replace(fitted_problem.tuning, prestress_range_N=(270e3, 330e3), mass_scale_range=(1.0, 1.05),
                                sample_jitter_s=2e-4)
-    v = plant_variants(spec, default_problem.bridge)
+    v = plant_variants(spec, fitted_problem.bridge)
     # prestress {270, 330} kN × mass {1, 1.05} × timing {−0.2, +0.2} ms: 8 vertices, none the model
     assert len(v) == 8 and NOMINAL not in v and len(set(v)) == 8
     assert {w.prestress_N for w in v} == {270e3, 330e3} and {w.loop_delay_offset_s for w in v} == {-2e-4, 2e-4}
-    d1, d2 = (random_variants(spec, default_problem.bridge, 50, 3) for _ in range(2))
+    d1, d2 = (random_variants(spec, fitted_problem.bridge, 50, 3) for _ in range(2))
     assert d1 == d2  # seeded
     p = np.array([w.prestress_N for w in d1])
     assert p.min() >= 270e3 and p.max() <= 330e3 and p.std() > 10e3
@@ -124,7 +124,7 @@ def test_a_recorded_variant_is_read_back_and_checked():
 
 
 def test_problem_file_declares_the_box_of_plants(tmp_path):
-    text = DEFAULT_PROBLEM.read_text()
+    text = undeclared_text()
     good = tmp_path / "plants.toml"
     good.write_text(text + "\n[tuning]\nprestress_range_N = [270000, 330000]\nbearing_stiffness_range_N_per_m = "
                     "[5e6, 9e6]\nmass_scale_range = [0.95, 1.05]\nforce_loop_time_scale = [0.8, 1.5]\n"
@@ -147,7 +147,7 @@ def test_problem_file_declares_the_box_of_plants(tmp_path):
         assert key in str(e.value)
 
 
-def test_narrow_identified_intervals_are_declared_in_the_identified_file(default_problem):
+def test_narrow_identified_intervals_are_declared_in_the_identified_file(fitted_problem):
     """A fit that pins the prestress to ±5 % and the mass to ±2 % declares both; the
     bearing stiffness, known to ±80 %, keeps its prior value, is not declared, and is named."""
     from ribbonopt.identify.parameters import declared_uncertainty, judge_parameters
@@ -160,8 +160,8 @@ def test_narrow_identified_intervals_are_declared_in_the_identified_file(default
     fit.values = np.array([2.9e5, 7e6, 1.1])
     fit.ci95 = np.array([[2.9e5 * 0.95, 2.9e5 * 1.05], [7e6 * 0.2, 7e6 * 1.8], [1.1 * 0.98, 1.1 * 1.02]])
     params = judge_parameters(fit)
-    declared = declared_uncertainty(params, default_problem.tuning)
-    raw, header = updated_problem(default_problem, params, {}, configuration="test", declared=declared)
+    declared = declared_uncertainty(params, fitted_problem.tuning)
+    raw, header = updated_problem(fitted_problem, params, {}, configuration="test", declared=declared)
     t = raw["tuning"]
     assert t["prestress_range_N"] == pytest.approx([2.755e5, 3.045e5])
     assert t["mass_scale_range"] == pytest.approx([0.98, 1.02])  # relative to the masses written scaled

@@ -6,7 +6,7 @@ import sys
 
 import pytest
 
-from conftest import DEFAULT_PROBLEM
+from conftest import DEFAULT_PROBLEM, undeclared_text
 from ribbonopt.cli.main import main
 from ribbonopt.errors import ProblemError
 from ribbonopt.problem.loader import load_problem
@@ -90,7 +90,7 @@ def test_console_script_reports_without_traceback(tmp_path):
 def test_a_value_far_outside_its_physical_range_warns_with_the_key_and_the_likely_slip(tmp_path, caplog, edit,
                                                                                        words):
     p = tmp_path / "p.toml"
-    text = DEFAULT_PROBLEM.read_text()
+    text = undeclared_text()  # a prestress of 300 N is outside the declared prestress range
     assert edit[0] in text
     p.write_text(text.replace(edit[0], edit[1]))
     with caplog.at_level("WARNING", logger="ribbonopt.problem.plausibility"):

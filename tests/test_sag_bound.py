@@ -7,7 +7,7 @@ import re
 
 import pytest
 
-from conftest import DEFAULT_PROBLEM
+from conftest import DEFAULT_PROBLEM, undeclared_text
 from ribbonopt.errors import ProblemError
 from ribbonopt.problem.sag import MAX_SAG_RATIO, minimum_prestress_N, parabolic_tension_N
 
@@ -17,7 +17,7 @@ K_N_PER_M = 7.356e6
 
 
 def _problem(tmp_path, prestress="300000", k="7.356e6"):
-    text = DEFAULT_PROBLEM.read_text()
+    text = undeclared_text()  # the prestress is edited far outside the declared range
     text = re.sub(r"^(prestress_N\s*=\s*)[^#\n]+", rf"\g<1>{prestress} ", text, count=1, flags=re.M)
     text = re.sub(r"^(bearing_stiffness_N_per_m\s*=\s*)[^#\n]+", rf"\g<1>{k} ", text, count=1, flags=re.M)
     f = tmp_path / "p.toml"

@@ -67,7 +67,9 @@ def test_the_density_is_read_from_the_problem(default_problem, tmp_path):
     from ribbonopt.errors import ProblemError
     from ribbonopt.problem.loader import load_problem
 
-    text = open(default_problem.source_file, encoding="utf-8").read()
+    from conftest import undeclared_text
+
+    text = undeclared_text(default_problem.source_file)
     f = tmp_path / "p.toml"
     f.write_text(text + "\n[tuning]\nmax_crowd_density_per_m2 = 3.0\n", encoding="utf-8")
     p = load_problem(f)

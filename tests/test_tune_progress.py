@@ -13,8 +13,8 @@ from ribbonopt.control.tuner.tuning import tune
 from ribbonopt.stages.tune import tuning_plan
 
 
-def test_the_counter_follows_repeats_and_jumps_over_rounds_not_needed(default_problem):
-    plan = stage_plan(replace(default_problem.tuning, adversarial_rounds=3), certify=True, compare_nominal=False)
+def test_the_counter_follows_repeats_and_jumps_over_rounds_not_needed(fitted_problem):
+    plan = stage_plan(replace(fitted_problem.tuning, adversarial_rounds=3), certify=True, compare_nominal=False)
     c = StageCounter(plan)
     seen = [c(s)[0] for s in ("scenarios", "scan", "optimise", "adversarial search (round 1)", "optimise",
                               "certificates", "closing scan of the scenario space", "delay and gain margins")]
@@ -54,12 +54,11 @@ def test_a_tuning_announces_only_planned_stages_in_plan_order(default_problem):
     assert stages[:2] == ["scenarios", "scan"]
 
 
-def test_the_stage_plan_names_the_write_stage_around_the_tuner(default_problem):
+def test_the_stage_plan_names_the_write_stage_around_the_tuner(default_problem, fitted_problem):
     plan = tuning_plan(default_problem, figures=True, certify=True)
     assert plan[0] == "force loop of the muscles" and plan[-2:] == ("continuous-time check", "figures")
-    assert "every corner of the declared uncertainty" not in plan  # the default declares no box
-    boxed = replace(default_problem, tuning=replace(default_problem.tuning, extra_loop_delay_s=(-0.005, 0.01)))
-    assert "every corner of the declared uncertainty" in tuning_plan(boxed)
+    assert "every corner of the declared uncertainty" in plan  # the shipped default declares a box
+    assert "every corner of the declared uncertainty" not in tuning_plan(fitted_problem)  # nothing declared
 
 
 def test_the_estimate_weighs_each_stage_and_forgets_the_rounds_not_run(default_problem):

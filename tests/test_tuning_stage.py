@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from conftest import PROBLEMS
+from conftest import PROBLEMS, undeclared_text
 from ribbonopt.actuator.pneumatics import LoopModel
 from ribbonopt.cli.main import main
 from ribbonopt.control.loop.evaluate import evaluate_batch
@@ -19,8 +19,10 @@ LOOP = LoopModel(0.008, 0.008, 2.4e-5, 0.002)  # a reduced force loop like the d
 
 
 @pytest.fixture(scope="module")
-def result(default_problem):
-    return tune(default_problem, LOOP)
+def result(fitted_problem):
+    """The default problem as fitted (nothing declared): the mechanics and docs/control.md's
+    figures of the model alone; the shipped box's design is tests/test_shipped_uncertainty.py's."""
+    return tune(fitted_problem, LOOP)
 
 
 @pytest.mark.slow  # 2 min: 576 designs on every scenario; the benchmark makes the same comparison
@@ -136,12 +138,12 @@ def test_nyquist_margins_are_the_eigenvalue_margins(result):
             assert abs(lm.min_less_delay_margin_s - np.min(m.less_delay_to_zero_s[s])) < 1e-3
 
 
-def test_margins_name_what_binds(result, default_problem):
+def test_margins_name_what_binds(result, fitted_problem):
     """The default design's tolerance is reported with the mode and scenario that bind it;
     where it is short of ±20 ms or ±30 % (issue: robustness), that is what the report says."""
     from ribbonopt.control.controller import tuning_document
 
-    tol = tuning_document(default_problem, result)["margins"]["tolerated"]
+    tol = tuning_document(fitted_problem, result)["margins"]["tolerated"]
     for key, bind in (("extra_delay_ms", "extra_delay_binding"), ("less_delay_ms", "less_delay_binding"),
                       ("gain_up_factor", "gain_up_binding")):
         if tol[key] is not None:
@@ -159,7 +161,7 @@ def test_force_range_too_small_is_a_clear_failure(default_problem):
 
 
 def _write(tmp_path, old, new):
-    text = (PROBLEMS / "tub_setup_a.toml").read_text()
+    text = undeclared_text(PROBLEMS / "tub_setup_a.toml")
     if "[tuning]" not in text:
         text += "\n[tuning]\n"
     f = tmp_path / "p.toml"
@@ -174,8 +176,10 @@ def test_contradictory_bounds_exit_1(tmp_path, capsys):
     assert "delay_bounds_s" in err and "lower > upper" in err and "Traceback" not in err
 
 
-def test_tune_cli_json(tmp_path, capsys):
-    rc = main(["tune", str(PROBLEMS / "tub_setup_a.toml"), "--json", "--results", str(tmp_path), "--no-certify"])
+def test_tune_cli_json(tmp_path, capsys, fitted_problem):
+    # the model as fitted: the shipped box's tune is test_tune_progress.py's (fast) and
+    # test_shipped_uncertainty.py's (slow), and costs twice the time
+    rc = main(["tune", fitted_problem.source_file, "--json", "--results", str(tmp_path), "--no-certify"])
     assert rc == 0
     js = json.loads(capsys.readouterr().out)
     for k in ("gain_Ns_per_m", "delay_s", "filter", "worst_case_zeta1", "nominal_zeta1", "open_loop_zeta1",
@@ -187,7 +191,7 @@ def test_tune_cli_json(tmp_path, capsys):
         assert (tmp_path / "tub_setup_a" / f).exists()
 
 
-def test_incremental_evaluation_equals_a_fresh_one(result, default_problem):
+def test_incremental_evaluation_equals_a_fresh_one(result, fitted_problem):
     """Scores are kept per design and extended to appended scenarios only: the result
     must be the continuation on the whole set."""
     from ribbonopt.control.loop.evaluate import evaluate
@@ -195,7 +199,7 @@ def test_incremental_evaluation_equals_a_fresh_one(result, default_problem):
 
     pl = result.plants
     first = dataclasses.replace(pl, bank=pl.bank.subset(np.arange(len(pl.bank) - 3)))
-    P = DesignSet(default_problem.tuning, first, result.design_floors, np.ones(len(pl.bank)), 1.0)
+    P = DesignSet(fitted_problem.tuning, first, result.design_floors, np.ones(len(pl.bank)), 1.0)
     part = P.evaluation(result.params)
     P = P.grown(pl, P.floors)  # a new set, the scores seen so far carried over
     whole = P.evaluation(result.params)

@@ -28,11 +28,11 @@ def _spec(problem, delay_ms=(0.0, 0.0), gains=(1.0, 1.0), **kw):
                                actuator_gain_range=gains, **kw)
 
 
-def test_the_box_has_its_structured_corners(default_problem):
-    assert uncertainty_corners(default_problem.tuning) == []  # nothing declared: the nominal loop only
-    c = uncertainty_corners(_spec(default_problem, (-5.0, 10.0), (0.8, 1.2)))
+def test_the_box_has_its_structured_corners(fitted_problem):
+    assert uncertainty_corners(fitted_problem.tuning) == []  # nothing declared: the nominal loop only
+    c = uncertainty_corners(_spec(fitted_problem, (-5.0, 10.0), (0.8, 1.2)))
     assert sorted(c) == sorted((k, g) for k in (-5, 0, 10) for g in (0.8, 1.0, 1.2) if (k, g) != (0, 1.0))
-    assert uncertainty_corners(_spec(default_problem, (0.0, 20.0))) == [(20, 1.0)]
+    assert uncertainty_corners(_spec(fitted_problem, (0.0, 20.0))) == [(20, 1.0)]
 
 
 @pytest.fixture(scope="module")
@@ -73,8 +73,10 @@ def test_less_delay_keeps_the_controller_delay_long_enough(default_problem):
 def test_problem_file_declares_the_box(tmp_path):
     from ribbonopt.problem.loader import load_problem
 
-    text = open("problems/tub_setup_a.toml").read()
-    assert "[tuning]" not in text  # the shipped problem leaves [tuning] at its defaults
+    from conftest import undeclared_text
+
+    text = undeclared_text("problems/tub_setup_a.toml")
+    assert "[tuning]" not in text
     good = tmp_path / "box.toml"
     good.write_text(text + "\n[tuning]\nextra_loop_delay_ms = [-5, 10]\nactuator_gain_range = [0.8, 1.2]\n")
     t = load_problem(str(good)).tuning

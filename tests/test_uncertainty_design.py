@@ -11,7 +11,7 @@ import numpy as np
 
 import pytest
 
-from conftest import ROOT
+from conftest import ROOT, undeclared_text
 
 pytestmark = pytest.mark.slow
 
@@ -22,7 +22,7 @@ def boxed(tmp_path_factory):
 
     d = tmp_path_factory.mktemp("box")
     prob = d / "box.toml"
-    prob.write_text((ROOT / "problems" / "tub_setup_a.toml").read_text()
+    prob.write_text(undeclared_text(ROOT / "problems" / "tub_setup_a.toml")
                     + "\n[tuning]\nextra_loop_delay_ms = [-5, 10]\nactuator_gain_range = [0.8, 1.2]\n")
     assert main(["tune", str(prob), "--results", str(d), "--no-figures"]) == 0
     return d, prob, json.loads((d / "tub_setup_a" / "tuning.json").read_text())
@@ -85,7 +85,7 @@ def plant_boxed(tmp_path_factory):
 
     d = tmp_path_factory.mktemp("plantbox")
     prob = d / "plants.toml"
-    prob.write_text((ROOT / "problems" / "tub_setup_a.toml").read_text() + PLANT_BOX)
+    prob.write_text(undeclared_text(ROOT / "problems" / "tub_setup_a.toml") + PLANT_BOX)
     assert main(["tune", str(prob), "--results", str(d), "--no-figures"]) == 0
     return d, prob, json.loads((d / "tub_setup_a" / "tuning.json").read_text())
 

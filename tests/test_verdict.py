@@ -16,7 +16,7 @@ from report_check import check_report, section_headings
 from ribbonopt.codes import CodeOptions
 from ribbonopt.simulate.verdict import STROKE_RANGE_PCT, comfort_goal, study_verdict
 
-from conftest import DEFAULT_PROBLEM, ROOT
+from conftest import DEFAULT_PROBLEM, ROOT, undeclared_text
 
 
 def _run(peak, *, fmin=200.0, fmax=600.0, flim=933.6, p=4.3, k=(8.4, 11.6)):
@@ -158,12 +158,12 @@ def test_without_declared_uncertainty_the_table_says_so_rather_than_leaving_blan
     assert study_verdict(STUDY_A, CodeOptions()).to_json()["uncertainty"] == "no declared uncertainty"
 
 
-def test_the_worst_vertex_decides_the_goal_the_classes_and_the_actuator(default_problem):
+def test_the_worst_vertex_decides_the_goal_the_classes_and_the_actuator(fitted_problem):
     """On a constructed record (instant): ranges, envelope and worst vertex as the verdict reads them."""
     from ribbonopt.control.plant.variants import PlantVariant
     from ribbonopt.simulate.uncertainty import uncertainty_record
 
-    pr = _with_prestress_range(default_problem, 0.2)
+    pr = _with_prestress_range(fitted_problem, 0.2)
     model = _case("walk", "walk", 4.2, 0.9)
     soft = {"uncontrolled": _run(3.2), "controlled": _run(1.3, fmax=950.0)}
     stiff = {"uncontrolled": _run(3.9), "controlled": _run(0.7, p=4.9)}
@@ -179,7 +179,7 @@ def test_the_worst_vertex_decides_the_goal_the_classes_and_the_actuator(default_
     # nothing of the bridge declared, the loop's box declared: said, and not simulated
     import dataclasses
 
-    loop = dataclasses.replace(default_problem, tuning=dataclasses.replace(default_problem.tuning,
+    loop = dataclasses.replace(fitted_problem, tuning=dataclasses.replace(fitted_problem.tuning,
                                                                           actuator_gain_range=(0.8, 1.2)))
     from ribbonopt.simulate.uncertainty import not_simulated, simulated_variants
 
@@ -194,7 +194,7 @@ def test_the_worst_vertex_decides_the_goal_the_classes_and_the_actuator(default_
     assert lv.cases[0].peak_range_controlled_m_per_s2 is None and lv.cases[0].meets_goal  # the model's 0.9
     assert lv.uncertainty_text == ("no declared uncertainty of the bridge; declared and not simulated (the tuner's "
                                    "linear certificates cover them): actuator gain")
-    assert VertexRuns(SimpleNamespace(problem=default_problem), []).record(None, model["runs"]) is None
+    assert VertexRuns(SimpleNamespace(problem=fitted_problem), []).record(None, model["runs"]) is None
     # asked not to run the declared vertices (simulate --nominal-only): said, not taken for "none declared"
     rec = VertexRuns(SimpleNamespace(problem=pr), [], skipped="prestress 240–360 kN").record(None, model["runs"])
     sv = study_verdict([{**model, "uncertainty": rec}], CodeOptions())
@@ -284,7 +284,7 @@ def test_the_report_check_finds_what_is_broken(tmp_path):
     assert "an image outside a figure" in found and not any("example.org" in f for f in found)
 
 
-def test_simulate_exits_1_naming_the_case_after_writing_everything(tmp_path, capsys, default_problem):
+def test_simulate_exits_1_naming_the_case_after_writing_everything(tmp_path, capsys, fitted_problem):
     """The goal decides: the same run exits 1 under 0.05 m/s² and 0 under 9 m/s²."""
     from ribbonopt.cli.main import main
     from ribbonopt.control.loop.structure import ControllerParams
@@ -293,11 +293,11 @@ def test_simulate_exits_1_naming_the_case_after_writing_everything(tmp_path, cap
 
     t = tmp_path / "t.json"
     params = ControllerParams((6800.0,), 0.157, 0.2, 1.0, "acceleration", 1.33, (-1.0,), 1e-3)
-    t.write_text(json.dumps(tuning_json(default_problem, params)))
+    t.write_text(json.dumps(tuning_json(fitted_problem, params)))
     for goal, status in ((0.05, 1), (9.0, 0)):
         p = tmp_path / f"goal_{goal:g}" / "tub_setup_a.toml"
         p.parent.mkdir()
-        p.write_text(DEFAULT_PROBLEM.read_text() + f"\n[study]\ncomfort_goal = {goal}\n")
+        p.write_text(undeclared_text() + f"\n[study]\ncomfort_goal = {goal}\n")  # the model's bridge alone
         out = tmp_path / f"out_{goal:g}"
         rc = main(["simulate", str(p), "--load", "walk", "--duration", "3", "--no-noise", "--controller", str(t),
                    "--results", str(out), "--json"])
@@ -320,7 +320,7 @@ def test_simulate_nominal_only_says_the_declared_vertices_were_not_simulated(tmp
     from ribbonopt.cli.main import main
 
     p = tmp_path / "ranged.toml"
-    p.write_text(DEFAULT_PROBLEM.read_text() + "\n[tuning]\nprestress_range_N = [270000, 330000]\n\n[controller]\n"
+    p.write_text(undeclared_text() + "\n[tuning]\nprestress_range_N = [270000, 330000]\n\n[controller]\n"
                  "gain_Ns_per_m = 6800.0\ndelay_s = 0.157\nvariant = \"acceleration\"\nlowpass_hz = 1.0\nsign = -1\n")
     rc = main(["simulate", str(p), "--load", "free", "--duration", "2", "--no-figures", "--no-noise", "--nominal-only",
                "--results", str(tmp_path), "--json"])

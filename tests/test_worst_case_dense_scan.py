@@ -1,6 +1,7 @@
 """The reported worst case is the worst of the declared space (issue 16, slow): a dense
 scan (centres every 0.25 m × group lengths × every head-count) finds no scenario more
-than 0.05 pp (the adversary's tolerance) below it, on set-ups A and B."""
+than 0.05 pp (the adversary's tolerance) below it, on set-ups A and B as fitted (their
+declared uncertainty left out: the scan is of the scenario space, on the model's loop)."""
 
 from __future__ import annotations
 
@@ -8,7 +9,7 @@ import numpy as np
 import pytest
 
 import ribbonopt as ro
-from conftest import ROOT
+from conftest import ROOT, undeclared_text
 from ribbonopt.actuator.force_control import equivalent_loop
 from ribbonopt.control.plant.bank import build_plants
 from ribbonopt.control.loop.closed_loop import closed_loop
@@ -44,8 +45,10 @@ MARGINS = {"tub_setup_a.toml": (1.7, 5.0, 1.08, 6), "tub_setup_b.toml": (2.8, 5.
 
 
 @pytest.mark.parametrize("name", ["tub_setup_a.toml", "tub_setup_b.toml"])
-def test_no_scenario_of_the_declared_space_is_worse_than_reported(name):
-    problem = ro.load_problem(ROOT / "problems" / name)
+def test_no_scenario_of_the_declared_space_is_worse_than_reported(name, tmp_path):
+    f = tmp_path / name
+    f.write_text(undeclared_text(ROOT / "problems" / name), encoding="utf-8")
+    problem = ro.load_problem(f)
     res = ro.tune(problem)
     assert res.heldout_ok and res.evidence["shortfall_pp"] == 0
     assert (round(100 * res.worst_case_zeta1, 2), round(100 * res.evidence["worst_zeta1"], 2),
