@@ -7,7 +7,7 @@ import tomllib
 
 import pytest
 
-from conftest import ROOT
+from conftest import ROOT, undeclared_text
 from ribbonopt.identify.stage import identify
 from ribbonopt.io.toml_edit import edited_toml
 from ribbonopt.problem.loader import load_problem
@@ -96,8 +96,12 @@ def test_set_up_bs_identified_intervals_are_declared_and_tuned_over(tmp_path):
 
     from ribbonopt.cli.main import main
 
-    assert main(["identify", str(ROOT / "problems" / "tub_setup_b.toml"), "--no-figures", "-q",
-                 "--results", str(tmp_path)]) == 0
+    # the shipped file's own declared ranges left out: the identified file then declares
+    # exactly what the data leave open (the shipped ranges would be joined with them)
+    shipped = tmp_path / "tub_setup_b.toml"
+    shipped.write_text(undeclared_text(ROOT / "problems" / "tub_setup_b.toml").replace(
+        "#:schema ../docs/", f"#:schema {ROOT}/docs/"), encoding="utf-8")
+    assert main(["identify", str(shipped), "--no-figures", "-q", "--results", str(tmp_path)]) == 0
     folder = tmp_path / "tub_setup_b" / "identification"
     ident = json.loads((folder / "identification.json").read_text())
     upd = load_problem(folder / "tub_setup_b_identified.toml")

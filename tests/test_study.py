@@ -240,7 +240,7 @@ def test_study_of_setup_b(tmp_path):
             assert lm["gain_margin_up"] == pytest.approx(min(gains), rel=0.01)
 
 
-SWEEP = ["--over", "bridge.prestress_N=2.6e5,-1,3e5,3.4e5", "--stage", "model", "--name", "t", "--json"]
+SWEEP = ["--over", "bridge.prestress_N=3e5,-1,3.2e5,3.4e5", "--stage", "model", "--name", "t", "--json"]
 
 
 def test_sweep_contains_a_failing_case_and_dask_agrees(tmp_path, capsys):
@@ -294,7 +294,7 @@ def test_unwritable_output_folder(tmp_path, capsys):
 def test_a_sweep_journals_each_row_and_resume_runs_only_what_is_missing(tmp_path, capsys, monkeypatch):
     import ribbonopt.study.sweep as sweep_mod
 
-    args = ["sweep", str(ROOT / "problems" / "tub_setup_a.toml"), "--over", "bridge.prestress_N=2.6e5,-1,3e5",
+    args = ["sweep", str(ROOT / "problems" / "tub_setup_a.toml"), "--over", "bridge.prestress_N=3e5,-1,3.4e5",
             "--stage", "model", "--name", "j", "--workers", "1", "--results", str(tmp_path), "--json"]
     assert main(args) == 1  # the -1 case fails
     first = json.loads(capsys.readouterr().out)
@@ -358,7 +358,7 @@ def test_a_sweep_runs_on_an_executor_the_caller_owns_and_on_a_scheduler_file(tmp
     from ribbonopt.study.sweep import parse_override, run_sweep
 
     problem = load_problem(ROOT / "problems" / "tub_setup_a.toml")
-    over = [parse_override("bridge.prestress_N=2.6e5,3e5")]
+    over = [parse_override("bridge.prestress_N=3e5,3.4e5")]
     with ThreadPoolExecutor(2) as ex:
         res = run_sweep(problem.raw, problem.source_file, over, "model", executor=ex)
         assert not ex._shutdown  # the caller's executor is left running
@@ -464,7 +464,7 @@ def test_a_sweep_runs_on_dask_jobqueue_workers_started_as_batch_jobs(tmp_path, c
         with distributed.Client(cluster) as client:
             client.wait_for_workers(2, timeout=120)
             client.write_scheduler_file(str(sched))
-            args = ["sweep", str(ROOT / "problems" / "tub_setup_a.toml"), "--over", "bridge.prestress_N=2.6e5,3e5",
+            args = ["sweep", str(ROOT / "problems" / "tub_setup_a.toml"), "--over", "bridge.prestress_N=3e5,3.4e5",
                     "--scheduler-file", str(sched), "--results", str(tmp_path), "--json"]
             assert main(args) == 0
     js = json.loads(capsys.readouterr().out)
