@@ -126,6 +126,15 @@ TUNING_SCHEMA = {
             "properties": {"margin_samples": _NUMBER, "margin_ms": _NUMBER,
                            "certified_whole_samples": {"type": "integer"}, "scenario": {"type": "string"},
                            "declared_jitter_ms": _NUMBER, "declared_jitter_covered": {"type": "boolean"}}}]},
+        "margin_goal": {"anyOf": [{"type": "null"}, {
+            "type": "object", "description": "the problem's margin goal ([tuning] min_delay_margin_ms, "
+                                             "min_gain_margin) and its checks (control/checks/margin_goal.py): the "
+                                             "reported margins, LAPACK at the goal, the held-out scenarios at "
+                                             "every margin shift; met when all hold",
+            "required": ["min_delay_margin_ms", "min_gain_margin", "met"],
+            "properties": {"min_delay_margin_ms": _NUMBER, "min_gain_margin": _NUMBER, "met": {"type": "boolean"},
+                           "design_corners": {"type": "array"}, "reported": {"type": "object"},
+                           "lapack_check": {"type": "object"}, "heldout_check": {"type": "object"}}}]},
         "loop_margins": {"anyOf": [{"type": "null"}, {
             "type": "object", "description": "classical margins of the sampled loop from its frequency response, "
                                              "per scenario (the empty deck, the worst): gain margins at phase "
