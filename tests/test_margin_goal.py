@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from conftest import ROOT, force_loop, undeclared_text
+from margin_lapack import assert_margins_where_lapack_crosses
 
 #: A small problem on set-up A's bridge: one walker at most, few random and held-out
 #: scenarios; its design without a goal bears +0.4 ms and gain × 1.01 (mode 5 binds).
@@ -78,14 +79,6 @@ def met(tmp_path_factory):
     return tune(prob, force_loop(prob))
 
 
-def _lapack(res, row, params):
-    from ribbonopt.control.checks.certify import verify_design
-
-    v = verify_design([res.plants.sampled[row]], params)
-    assert v.max_mismatch < 1e-6  # the continued poles are eigenvalues of the full loop
-    return v.zeta[0], float(v.spectral_radius[0])
-
-
 @pytest.mark.slow  # a tuning with its certificates, 15 CPU s
 def test_a_met_goal_is_where_lapack_puts_every_mode_at_its_floor(met):
     """The tuned design bears the goal; each mode's reported margin is where the closed
@@ -102,29 +95,7 @@ def test_a_met_goal_is_where_lapack_puts_every_mode_at_its_floor(met):
     assert tol["gain_up"]["value"] == pytest.approx(1.43, abs=0.005)
     assert 100 * res.worst_case_zeta1 == pytest.approx(6.75, abs=0.005)
     assert tol["extra_delay_s"]["mode"] == tol["gain_up"]["mode"] == 5
-    m, p = res.margins, res.params
-    nom = res.plants.nominal_rows
-    Ts, g0 = p.sample_time_s, p.gains_Ns_per_m[0]
-    checked = 0
-    for j in range(m.floors.size):
-        if np.isfinite(m.extra_delay_to_floor_s[:, j]).any():
-            s = int(np.argmin(m.extra_delay_to_floor_s[:, j]))
-            d = float(m.extra_delay_to_floor_s[s, j])
-            assert d >= 0.010 - 1e-12
-            k = int(np.floor(d / Ts))
-            above, _ = _lapack(res, nom[s], p.with_(delay_s=p.delay_s + k * Ts))
-            below, _ = _lapack(res, nom[s], p.with_(delay_s=p.delay_s + (k + 1) * Ts))
-            assert above[j] >= m.floors[j] - 1e-9 and below[j] < m.floors[j] + 1e-9, (j, s, d)
-            checked += 1
-        if np.isfinite(m.gain_up_to_floor[:, j]).any():
-            s = int(np.argmin(m.gain_up_to_floor[:, j]))
-            f = float(m.gain_up_to_floor[s, j])
-            assert f >= 1.3
-            above, _ = _lapack(res, nom[s], p.with_(gains_Ns_per_m=(g0 * f / 1.03,)))
-            below, _ = _lapack(res, nom[s], p.with_(gains_Ns_per_m=(g0 * f * 1.03,)))
-            assert above[j] >= m.floors[j] - 1e-9 and below[j] < m.floors[j] + 1e-9, (j, s, f)
-            checked += 1
-    assert checked >= 4
+    assert assert_margins_where_lapack_crosses(res, 0.010, 1.3) >= 4
     # the goal's rows hold floors only: the reported worst case is not one of them
     assert "(margin goal)" not in res.worst_scenario.name
     js = res.to_json()

@@ -9,6 +9,7 @@ import pytest
 
 import ribbonopt as ro
 from conftest import PROBLEMS, undeclared_text
+from margin_lapack import assert_margins_where_lapack_crosses
 
 pytestmark = pytest.mark.slow
 
@@ -50,6 +51,8 @@ def test_the_default_tune_designs_for_the_declared_box(name):
     tol = res.margins.tolerated()
     assert (round(1e3 * tol["extra_delay_s"]["value"], 1), tol["extra_delay_s"]["mode"],
             round(tol["gain_up"]["value"], 2), tol["gain_up"]["mode"]) == doc["margins"]
+    # issue 38's must-show: every mode bears +20 ms and gain × 1.3, where LAPACK says (1 ms, 3 %)
+    assert assert_margins_where_lapack_crosses(res, 0.020, 1.3) >= 2
     if name == "tub_setup_a.toml":  # what binds: mode 5 on its design floor at +20 ms, gain × 1.3
         m = res.zeta[:, 4] - res.design_floors[4]
         i = int(np.argmin(m))
