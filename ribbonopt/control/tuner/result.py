@@ -68,11 +68,16 @@ class TuningResult:
     jitter: dict = field(default_factory=dict)
     #: with several ``[tuning] structure`` candidates: one row per structure tuned (structures.py)
     structure_search: tuple = ()
+    #: the margin goal and its checks (control/checks/margin_goal.py); empty without a goal
+    margin_goal: dict = field(default_factory=dict)
 
     @property
     def worst_row(self) -> int | None:
-        """The design-set row with the least ζ₁ (None without the plants)."""
-        return None if self.plants is None else int(np.argmin(self.zeta[:, 0]))
+        """The design-set row with the least ζ₁ (None without the plants); a margin goal's
+        rows hold floors only, never the worst case of ζ₁."""
+        if self.plants is None:
+            return None
+        return int(np.argmin(np.where(self.plants.bank.objective_rows, self.zeta[:, 0], np.inf)))
 
     def _corner_fields(self, row: int | None) -> dict:
         """A row at an uncertainty corner or on another plant says which (the nominal rows
@@ -141,6 +146,7 @@ class TuningResult:
             "uncertainty": self.uncertainty or None,
             "loop_margins": {k: v.to_json() for k, v in self.loop_margins.items()} or None,
             "jitter_margin": self.jitter or None,
+            "margin_goal": self.margin_goal or None,
         }
         if self.structure_search:  # absent for one structure: today's files are unchanged
             js["structure_search"] = [dict(r) for r in self.structure_search]
