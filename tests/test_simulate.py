@@ -164,7 +164,7 @@ def test_bad_load_definitions_exit_2(tmp_path, capsys, argv, words):
     assert not (tmp_path / "tub_setup_a" / "simulation").exists()
 
 
-def test_cli_writes_summary_series_and_figures(tmp_path, default_problem):
+def test_cli_writes_summary_series_and_figures(tmp_path, fitted_problem):
     from ribbonopt.cli.main import main
 
     from tuning_files import tuning_json
@@ -173,8 +173,8 @@ def test_cli_writes_summary_series_and_figures(tmp_path, default_problem):
 
     t = tmp_path / "t.json"
     params = ControllerParams((6800.0,), 0.157, 0.2, 1.0, "acceleration", 1.33, (-1.0,), 1e-3)
-    t.write_text(json.dumps(tuning_json(default_problem, params)))
-    rc = main(["simulate", "problems/tub_setup_a.toml", "--load", "crowd", "--class", "TC2", "--duration", "8",
+    t.write_text(json.dumps(tuning_json(fitted_problem, params)))
+    rc = main(["simulate", fitted_problem.source_file, "--load", "crowd", "--class", "TC2", "--duration", "8",
                "--controller", str(t), "--results", str(tmp_path), "--json"])
     assert rc == 0
     d = tmp_path / "tub_setup_a" / "simulation" / "crowd_TC2"

@@ -9,7 +9,7 @@ import json
 import numpy as np
 import pytest
 
-from conftest import PROBLEMS
+from conftest import PROBLEMS, ROOT, undeclared_text
 from ribbonopt.cli.main import main
 from ribbonopt.control.loop.structure import ControllerParams
 from ribbonopt.control.controller import TunedController
@@ -19,8 +19,12 @@ B_PARAMS = ControllerParams((2900.0,), 0.0358, 0.2, 7.88, "velocity", 1.33, (1.0
 
 
 @pytest.fixture(scope="module")
-def setup_b():
-    return load_problem(PROBLEMS / "tub_setup_b.toml")
+def setup_b(tmp_path_factory):
+    """Set-up B as fitted: simulating its declared vertices too would only slow the sweep test."""
+    f = tmp_path_factory.mktemp("setup_b") / "tub_setup_b.toml"
+    f.write_text(undeclared_text(PROBLEMS / "tub_setup_b.toml").replace("#:schema ../docs/", f"#:schema {ROOT}/docs/"),
+                 encoding="utf-8")
+    return load_problem(f)
 
 
 @pytest.fixture(scope="module")
@@ -50,7 +54,7 @@ def test_a_set_up_b_sweep_simulates_with_the_modal_loop(tmp_path, capsys, setup_
     the single midspan loop the sweep used to build (pair 0 ← sensor 0)."""
     t = tmp_path / "t.json"
     t.write_text(json.dumps(b_tuning))
-    prob = str(PROBLEMS / "tub_setup_b.toml")
+    prob = setup_b.source_file
     assert main(["sweep", prob, "--over", "simulation.sensor_noise_m_per_s2=0.0", "--stage", "simulate",
                  "--load", "walk", "--duration", "6", "--controller", str(t), "--workers", "1", "--name", "m",
                  "--results", str(tmp_path / "sw")]) == 0
