@@ -262,7 +262,11 @@ def test_identify_cli_writes_report_and_updated_problem(decay, tmp_path, capsys)
     # is written and its interval declared as the tuning's plant uncertainty; one they do
     # not identify keeps the problem's value, declares nothing, and the file says so
     par = {q["name"]: q for q in js["parameters"]}
-    shipped = load_problem("problems/tub_setup_a.toml").bridge
+    shipped_problem = load_problem("problems/tub_setup_a.toml")
+    shipped = shipped_problem.bridge
+    # the shipped file declares its own ranges: an identified interval is joined with them
+    own = {"prestress_N": shipped_problem.tuning.prestress_range_N,
+           "bearing_stiffness_N_per_m": shipped_problem.tuning.bearing_stiffness_range_N_per_m}
     for name, declared, written in (
             ("prestress_N", upd.tuning.prestress_range_N, upd.bridge.prestress_N),
             ("bearing_stiffness_N_per_m", upd.tuning.bearing_stiffness_range_N_per_m, upd.bridge.bearing_stiffness_N_per_m)):
@@ -270,8 +274,9 @@ def test_identify_cli_writes_report_and_updated_problem(decay, tmp_path, capsys)
         (lo, hi), v = q["ci95"], q["posterior"]
         if 0 < lo and max(v - lo, hi - v) <= 0.5 * v:
             assert q["identified"] and written == pytest.approx(q["written"])
-            assert declared == pytest.approx((lo, hi))
+            mine = own[name]
+            assert declared == pytest.approx((lo, hi) if mine is None else (min(lo, mine[0]), max(hi, mine[1])))
         else:
-            assert not q["identified"] and declared is None and written == getattr(shipped, name)
+            assert not q["identified"] and declared == own[name] and written == getattr(shipped, name)
             assert name in (out / "tub_setup_a_identified.toml").read_text().split("[bridge]")[0]
     assert upd.damping.ratios[0] == pytest.approx(js["modal_damping"]["1"]["zeta"], rel=1e-3)

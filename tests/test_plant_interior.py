@@ -24,12 +24,12 @@ from ribbonopt.model.analysis import build_chain
 
 
 @pytest.fixture(scope="module")
-def boxed(default_problem):
+def boxed(fitted_problem):
     """docs/control.md's box: prestress 270–330 kN, mass × 0.95–1.05, force loop × 0.8–1.5,
     ±0.2 ms of timing."""
-    t = dataclasses.replace(default_problem.tuning, prestress_range_N=(270e3, 330e3), mass_scale_range=(0.95, 1.05),
+    t = dataclasses.replace(fitted_problem.tuning, prestress_range_N=(270e3, 330e3), mass_scale_range=(0.95, 1.05),
                             force_loop_time_scale=(0.8, 1.5), sample_jitter_s=2e-4)
-    p = dataclasses.replace(default_problem, tuning=t)
+    p = dataclasses.replace(fitted_problem, tuning=t)
     ch = build_chain(p)
     dirs = _directions(p, ch, 0, 0)
     loop = force_loop(p)
@@ -61,10 +61,10 @@ def test_no_grid_plant_inside_the_box_is_worse_than_the_search_found(boxed, obje
     assert grid_worst >= reported - 5e-4
 
 
-def test_without_a_declared_box_there_is_no_search(default_problem):
-    ch = build_chain(default_problem)
-    loop = force_loop(default_problem)
-    plants = build_plants(default_problem, SCENARIOS[:1], loop, 1e-3, chain=ch,
-                          directions=_directions(default_problem, ch, 0, 0))
-    assert interior_search(plants, DESIGN, [], default_problem.tuning, default_problem.bridge,
+def test_without_a_declared_box_there_is_no_search(fitted_problem):
+    ch = build_chain(fitted_problem)
+    loop = force_loop(fitted_problem)
+    plants = build_plants(fitted_problem, SCENARIOS[:1], loop, 1e-3, chain=ch,
+                          directions=_directions(fitted_problem, ch, 0, 0))
+    assert interior_search(plants, DESIGN, [], fitted_problem.tuning, fitted_problem.bridge,
                            np.zeros(8), None) is None
