@@ -120,3 +120,22 @@ def test_a_goal_too_high_is_exit_1_naming_the_binding_mode(tmp_path, capsys):
     mode = int(re.search(r"its design bears \+[0-9.]+ ms \(mode (\d) binds", err).group(1))
     assert (largest, bears, mode) == (39.4, 40.0, 7)  # docs/control.md
     assert not (tmp_path / "small" / "tuning.json").exists()
+
+
+@pytest.mark.slow  # a tuning with its certificates, 15 CPU s
+def test_a_design_that_fails_the_goals_checks_is_exit_1_with_its_margins(tmp_path, monkeypatch):
+    """When the checks after the design find the goal unmet (here made to), the tuning is
+    a DesignGoalError giving the design's own margins and the checks' least figures, not a
+    bisection that would claim the goal can be met."""
+    import ribbonopt.control.tuner.tuning as tuning
+    from ribbonopt.errors import DesignGoalError
+    from ribbonopt.problem.loader import load_problem
+
+    real = tuning.margin_goal_record
+    monkeypatch.setattr(tuning, "margin_goal_record", lambda *a, **k: {**real(*a, **k), "met": False})
+    prob = load_problem(_small_problem(tmp_path, "min_delay_margin_ms = 10\n"))
+    with pytest.raises(DesignGoalError) as e:
+        tuning.tune(prob, force_loop(prob))
+    msg = str(e.value)
+    assert "the design tuned for +10 ms more loop delay" in msg and "LAPACK at the goal: least" in msg
+    assert "bisection" not in msg and "binds" in msg

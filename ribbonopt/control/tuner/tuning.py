@@ -229,7 +229,9 @@ def _tune_single(problem: Problem, loop: LoopModel, *, progress=None, compare_no
     try:
         return _design_and_check(s, problem, loop, chain, ia, isen, t0, say, compare_nominal, certify)
     except DesignGoalError as exc:
-        if not s.spec.margin_goal or interrupt.stopping():
+        # a design that failed the goal's checks says so itself; a design set with no
+        # design at all is where the bisection finds what can be met
+        if not s.spec.margin_goal or isinstance(exc, _GoalChecksFailed) or interrupt.stopping():
             raise
         raise DesignGoalError(_margin_goal_failure(s, str(exc))) from None
 
@@ -260,7 +262,7 @@ def _design_and_check(s: _Setting, problem: Problem, loop: LoopModel, chain, ia:
     nominal_score = None if nominal_design is None else _nominal_score(P, nominal_design)
     checks = _final_checks(s, P, best, say) if certify else _Checks()
     if checks.margin_goal and not checks.margin_goal["met"]:
-        raise DesignGoalError(_margin_goal_unmet(s, checks.margin_goal))
+        raise _GoalChecksFailed(_margin_goal_unmet(s, checks.margin_goal))
     stats = {"scenarios": len(P.plants.scenarios), "adversarial_added": [x.name for x in done.added],
              "adversarial_rounds": done.rounds, "starts": len(starts),
              "ipopt": [{"status": x.status, "iterations": x.iterations, "evaluations": x.evaluations}
@@ -402,6 +404,10 @@ def _resolve(s: _Setting, P: DesignSet, solved: _Solved, first_starts: tuple, ne
     if best2 is not None:
         return _Solved(best2, z2, sols)
     return _Solved(best, best_z, sols)
+
+
+class _GoalChecksFailed(DesignGoalError):
+    """The design tuned for the margin goal failed the goal's checks after it."""
 
 
 #: Bisection steps over the margin goal when it cannot be met: the largest goal met is
