@@ -1,7 +1,9 @@
 """What robustness to loop delay costs: ``python -m ribbonopt.report.robustness_tradeoff``.
 
 Tunes the default problem with a declared loop-delay uncertainty of ±0, 10, 20 and 40 ms
-(``[tuning] extra_loop_delay_ms``) and prints one Markdown row per box: the design, its
+(``[tuning] extra_loop_delay_ms``) alone, whatever else the file declares (the shipped
+set-up A declares a gain range and the bridge's intervals too: left out here, so that
+each row is the price of the delay), and prints one Markdown row per box: the design, its
 worst-case ζ₁ over scenarios × box and its ζ₁ on the empty deck at the nominal loop, or
 why no useful design exists. With a path to a PNG, also draws it.
 """
@@ -11,9 +13,12 @@ from __future__ import annotations
 import dataclasses
 import sys
 
-__all__ = ["tradeoff_rows", "markdown_table", "tradeoff_figure", "DELAYS_MS"]
+__all__ = ["tradeoff_rows", "markdown_table", "tradeoff_figure", "DELAYS_MS", "DELAY_ALONE"]
 
 DELAYS_MS = (0.0, 10.0, 20.0, 40.0)
+#: Every other declared uncertainty of ``[tuning]`` at "not declared".
+DELAY_ALONE = dict(actuator_gain_range=(1.0, 1.0), prestress_range_N=None, bearing_stiffness_range_N_per_m=None,
+                   mass_scale_range=(1.0, 1.0), force_loop_time_scale=(1.0, 1.0), sample_jitter_s=0.0)
 
 
 def tradeoff_rows(problem_path: str = "problems/tub_setup_a.toml", delays_ms=DELAYS_MS) -> list[dict]:
@@ -26,7 +31,7 @@ def tradeoff_rows(problem_path: str = "problems/tub_setup_a.toml", delays_ms=DEL
     loop = equivalent_loop(problem).equivalent
     rows = []
     for d in delays_ms:
-        p = dataclasses.replace(problem, tuning=dataclasses.replace(problem.tuning,
+        p = dataclasses.replace(problem, tuning=dataclasses.replace(problem.tuning, **DELAY_ALONE,
                                                                     extra_loop_delay_s=(-d / 1e3, d / 1e3)))
         try:
             r = tune(p, loop, compare_nominal=False, certify=False)
