@@ -29,14 +29,13 @@ def test_verbose_and_quiet_together_is_a_usage_error(capsys):
     assert e.value.code == 2 and "-v and -q" in capsys.readouterr().err
 
 
-def test_progress_goes_to_stderr_and_quiet_switches_it_off(tmp_path, capsys, monkeypatch):
+def test_progress_goes_to_stderr_and_quiet_switches_it_off(fitted_problem, tmp_path, capsys, monkeypatch):
     """A tuning result exists; simulate draws its progress on stderr (stdout: results only),
     and -q draws none."""
     import rich.console
 
     from ribbonopt.cli import common
     from ribbonopt.control.loop.structure import ControllerParams
-    from ribbonopt.problem.loader import load_problem
     from tuning_files import tuning_json
 
     made = []
@@ -52,9 +51,10 @@ def test_progress_goes_to_stderr_and_quiet_switches_it_off(tmp_path, capsys, mon
 
     monkeypatch.setattr(sc, "progress_console", spy)
     t = tmp_path / "t.json"
-    t.write_text(json.dumps(tuning_json(load_problem("problems/tub_setup_a.toml"),
+    t.write_text(json.dumps(tuning_json(fitted_problem,
                                         ControllerParams((6800.0,), 0.157, 0.2, 1.0, "acceleration", 1.33, (-1.0,), 1e-3))))
-    argv = ["simulate", "problems/tub_setup_a.toml", "--load", "free", "--duration", "1", "--controller", str(t),
+    argv = ["simulate", fitted_problem.source_file,  # the model alone: no vertex simulated
+            "--load", "free", "--duration", "1", "--controller", str(t),
             "--results", str(tmp_path), "--no-figures"]
     assert main(argv) == 0
     assert made and all(isinstance(c, rich.console.Console) and c.stderr for c in made)
