@@ -1,7 +1,9 @@
 """What robustness to loop delay costs: ``python -m ribbonopt.report.robustness_tradeoff``.
 
 Tunes the default problem with a declared loop-delay uncertainty of ±0, 10, 20 and 40 ms
-(``[tuning] extra_loop_delay_ms``) and prints one Markdown row per box: the design, its
+(``[tuning] extra_loop_delay_ms``) alone, whatever else the file declares (the shipped
+set-up A declares a gain range and the bridge's intervals too: left out here, so that
+each row is the price of the delay), and prints one Markdown row per box: the design, its
 worst-case ζ₁ over scenarios × box and its ζ₁ on the empty deck at the nominal loop, or
 why no useful design exists. With a path to a PNG, also draws it.
 
@@ -17,9 +19,13 @@ from __future__ import annotations
 import dataclasses
 import sys
 
-__all__ = ["tradeoff_rows", "markdown_table", "tradeoff_figure", "DELAYS_MS", "structure_rows", "structure_table"]
+__all__ = ["tradeoff_rows", "markdown_table", "tradeoff_figure", "DELAYS_MS", "DELAY_ALONE", "structure_rows",
+           "structure_table"]
 
 DELAYS_MS = (0.0, 10.0, 20.0, 40.0)
+#: Every other declared uncertainty of ``[tuning]`` at "not declared".
+DELAY_ALONE = dict(actuator_gain_range=(1.0, 1.0), prestress_range_N=None, bearing_stiffness_range_N_per_m=None,
+                   mass_scale_range=(1.0, 1.0), force_loop_time_scale=(1.0, 1.0), sample_jitter_s=0.0)
 
 
 def tradeoff_rows(problem_path: str = "problems/tub_setup_a.toml", delays_ms=DELAYS_MS) -> list[dict]:
@@ -32,7 +38,7 @@ def tradeoff_rows(problem_path: str = "problems/tub_setup_a.toml", delays_ms=DEL
     loop = equivalent_loop(problem).equivalent
     rows = []
     for d in delays_ms:
-        p = dataclasses.replace(problem, tuning=dataclasses.replace(problem.tuning,
+        p = dataclasses.replace(problem, tuning=dataclasses.replace(problem.tuning, **DELAY_ALONE,
                                                                     extra_loop_delay_s=(-d / 1e3, d / 1e3)))
         try:
             r = tune(p, loop, compare_nominal=False, certify=False)
@@ -62,7 +68,7 @@ def markdown_table(rows: list[dict]) -> str:
 def structure_rows(problem_path: str = "problems/tub_setup_a.toml", delay_ms=(-20.0, 20.0), gain_range=(1.0, 1.0),
                    structures=None, certify: bool = False) -> list[dict]:
     """Per filter structure, the design for the declared loop delay ``delay_ms`` (less,
-    more) and ``gain_range``; without the certificates the worst case is over the design
+    more) and ``gain_range``, the problem's other declared uncertainty left out; without the certificates the worst case is over the design
     set (as in the table above) and the margins are not computed."""
     from ribbonopt.actuator.force_control import equivalent_loop
     from ribbonopt.control.loop.filters import AUTO_STRUCTURES
@@ -72,8 +78,10 @@ def structure_rows(problem_path: str = "problems/tub_setup_a.toml", delay_ms=(-2
 
     problem = load_problem(problem_path)
     loop = equivalent_loop(problem).equivalent
+    # the loop's box alone, as the table above: the file's bridge intervals left out
     p = dataclasses.replace(problem, tuning=dataclasses.replace(
-        problem.tuning, extra_loop_delay_s=tuple(d / 1e3 for d in delay_ms), actuator_gain_range=tuple(gain_range)))
+        problem.tuning, **{**DELAY_ALONE, "extra_loop_delay_s": tuple(d / 1e3 for d in delay_ms),
+                           "actuator_gain_range": tuple(gain_range)}))
     _, rows = search_structures(p, tuple(structures or AUTO_STRUCTURES),
                                 lambda pr, say: tune(pr, loop, compare_nominal=False, certify=certify))
     return list(rows)
