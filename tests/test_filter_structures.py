@@ -160,12 +160,12 @@ def test_a_structure_without_a_low_pass_gets_todays():
 
 
 def _problem_with(tmp_path, extra: str):
-    from conftest import ROOT
+    from conftest import undeclared_text
 
     from ribbonopt.problem.loader import load_problem
 
-    p = tmp_path / "p.toml"
-    p.write_text((ROOT / "problems" / "tub_setup_a.toml").read_text() + extra)
+    p = tmp_path / "p.toml"  # the shipped [tuning] left out: TOML allows one table of a name
+    p.write_text(undeclared_text() + extra)
     return load_problem(str(p))
 
 

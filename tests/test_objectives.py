@@ -8,7 +8,7 @@ import typing
 import numpy as np
 import pytest
 
-from conftest import force_loop
+from conftest import force_loop, undeclared_text
 from ribbonopt.control.plant.bank import build_plants
 from ribbonopt.control.tuner.design_set import DesignSet
 from ribbonopt.control.loop.evaluate import evaluate
@@ -179,8 +179,7 @@ def test_a_registered_objective_is_loaded_and_tuned_for_touching_the_files_its_r
     with pytest.raises(ValueError, match="registered already"):
         objectives.register_objective(objectives.OBJECTIVES["worst_zeta1"])
     f = tmp_path / "delta.toml"
-    f.write_text(open(default_problem.source_file, encoding="utf-8").read()
-                 + '\n[tuning]\nobjective = "worst_log_decrement"\n', encoding="utf-8")
+    f.write_text(undeclared_text() + '\n[tuning]\nobjective = "worst_log_decrement"\n', encoding="utf-8")
     with pytest.raises(ProblemError, match="worst_log_decrement"):
         load_problem(f)  # one file is not enough
     names = typing.get_args(typing.get_type_hints(TuningSpec)["objective"])

@@ -43,6 +43,10 @@ def weight_stiffening(problem: Problem, res: ModelResult, n: int) -> np.ndarray:
     return np.array(out)
 
 
+#: [tuning] ranges of the plate chain's own parameters, which a modal bridge refuses
+_PLATE_CHAIN_RANGES = ("prestress_range_N", "bearing_stiffness_range_N_per_m", "mass_scale_range")
+
+
 def modal_problem_text(problem: Problem, res: ModelResult | None = None, n_modes: int | None = None,
                        actuator: str = "inertial", stiffening: bool = True) -> str:
     """The TOML of ``problem`` with its bridge replaced by the empty deck's modes (all, or
@@ -92,6 +96,8 @@ def modal_problem_text(problem: Problem, res: ModelResult | None = None, n_modes
         from ribbonopt.io.toml_write import dumps
 
         keep = {k: problem.raw[k] for k in ("muscle", "force_control", "tuning", "simulation") if k in problem.raw}
+        if "tuning" in keep:  # a modal bridge has no prestress, bearings or plates to vary: the loop's box stays
+            keep["tuning"] = {k: v for k, v in keep["tuning"].items() if k not in _PLATE_CHAIN_RANGES}
         text += "\n" + dumps(keep)
     return text
 
