@@ -173,8 +173,14 @@ def test_float_build_stays_within_its_documented_tolerance(default_problem, pack
 
 
 def test_adversarial_inputs_under_sanitizers(package, tmp_path, default_problem):
-    write_package(package.files, tmp_path)
-    ms = default_problem.muscle
+    adversarial_run_under_sanitizers(package.files, tmp_path, default_problem)
+
+
+def adversarial_run_under_sanitizers(files, tmp_path, problem) -> None:
+    """tests/c/adversarial_main.c against the package ``files`` (10⁶ steps of hostile
+    inputs), built with ASan and UBSan in double and in single precision: no runtime error."""
+    write_package(files, tmp_path)
+    ms = problem.muscle
     ref_max = float(ms.force_map.force(ms.muscle.max_pressure_bar, -5.0))
     exe = tmp_path / "adv"
     src = __import__("pathlib").Path(__file__).parent / "c" / "adversarial_main.c"

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 import scipy.signal as sig
 
-from test_codegen import PARAMS, _c_against_twin, realistic_inputs, run_twin
+from test_codegen import PARAMS, _c_against_twin, adversarial_run_under_sanitizers, realistic_inputs, run_twin
 
 from ribbonopt.codegen.build import STRICT_FLAGS, HostController, compile_shared, compiler
 from ribbonopt.codegen.config import STATUS_BITS
@@ -83,20 +83,7 @@ def test_the_state_is_what_the_manifest_says_and_fits_the_target(case):
 
 def test_adversarial_inputs_under_sanitizers(case, tmp_path, default_problem):
     _, pkg, _ = case
-    write_package(pkg.files, tmp_path)
-    ms = default_problem.muscle
-    ref_max = float(ms.force_map.force(ms.muscle.max_pressure_bar, -5.0))
-    exe = tmp_path / "adv"
-    src = Path(__file__).parent / "c" / "adversarial_main.c"
-    for extra in ([], ["-DRIBBONOPT_USE_FLOAT"]):
-        r = subprocess.run([*compiler(), *STRICT_FLAGS, "-g", "-O1", "-fsanitize=address,undefined",
-                            "-fno-sanitize-recover=all", f"-DRO_TEST_REF_MAX={ref_max!r}", *extra,
-                            f"-I{tmp_path}", str(src), str(tmp_path / "ribbonopt_ctrl.c"), "-o", str(exe), "-lm"],
-                           capture_output=True, text=True)
-        assert r.returncode == 0, r.stderr
-        run = subprocess.run([str(exe)], capture_output=True, text=True, timeout=120)
-        assert run.returncode == 0, run.stdout + run.stderr
-        assert "ok 1000000 steps" in run.stdout and "runtime error" not in run.stderr
+    adversarial_run_under_sanitizers(pkg.files, tmp_path, default_problem)
 
 
 def test_the_float_build_runs_the_sections_to_single_precision(default_problem, case):
