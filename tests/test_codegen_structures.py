@@ -5,19 +5,15 @@ today's structure's package unchanged."""
 
 from __future__ import annotations
 
-import subprocess
-from pathlib import Path
-
 import numpy as np
 import pytest
 import scipy.signal as sig
 
 from test_codegen import PARAMS, _c_against_twin, adversarial_run_under_sanitizers, realistic_inputs, run_twin
 
-from ribbonopt.codegen.build import STRICT_FLAGS, HostController, compile_shared, compiler
+from ribbonopt.codegen.build import HostController, compile_shared
 from ribbonopt.codegen.config import STATUS_BITS
 from ribbonopt.codegen.export import export_controller
-from ribbonopt.codegen.package import write_package
 from ribbonopt.codegen.runtime_loop import runtime_controller_ss
 from ribbonopt.codegen.twin import ControllerTwin
 from ribbonopt.control.controller import Controller
