@@ -67,7 +67,7 @@ def test_ctrl_c_on_a_sweep_cancels_the_rest_and_keeps_the_finished_rows(tmp_path
     import json
 
     env = dict(os.environ, PYTHONUNBUFFERED="1")
-    values = ",".join(str(2.5e5 + 10.0 * i) for i in range(4000))  # minutes of work: never done in 15 s
+    values = ",".join(str(3.0e5 + 10.0 * i) for i in range(4000))  # inside the declared 300–432 kN; minutes of work
     p = subprocess.Popen([sys.executable, "-m", "ribbonopt.cli.main", "sweep", str(ROOT / "problems" / "tub_setup_a.toml"),
                           "--over", f"bridge.prestress_N={values}", "--stage", "model", "--workers", "1",
                           "--name", "s", "--results", str(tmp_path)],

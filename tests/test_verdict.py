@@ -215,13 +215,14 @@ def _with_prestress_range(problem, fraction):
 
 @pytest.mark.slow  # 14 s: four vertex bridges, each plant built and its loops compiled (cached) afresh
 def test_a_declared_prestress_range_gives_peak_ranges_that_widen_with_it_and_the_worst_vertex_decides(
-        default_problem, tmp_path):
+        fitted_problem, tmp_path):
     """A walker on the spot at midspan, pacing at the model's f1: the model's bridge is at
     resonance, a vertex's is not (tension stiffens the ribbon, so f1 rises with the
     prestress), and a wider range detunes further, so the uncontrolled peak is the
     model's at the top of the range and the wider range's vertices lie below the
     narrower one's. The goal is held to the worst vertex, the actuator to every run's
-    extremes. (Each vertex compiles its loops once: the build cache keeps them.)"""
+    extremes. (Each vertex compiles its loops once: the build cache keeps them.) The problem
+    as fitted: the shipped file's own declared intervals would add their vertices."""
     from ribbonopt.model.analysis import analyse_model
     from ribbonopt.report.verdict_section import verdict_section
     from ribbonopt.simulate.loads import LoadCase
@@ -230,11 +231,11 @@ def test_a_declared_prestress_range_gives_peak_ranges_that_widen_with_it_and_the
     from ribbonopt.control.controller import Controller
     from test_simulate import DESIGN
 
-    f1 = float(analyse_model(default_problem).modes.frequencies_hz[0])
+    f1 = float(analyse_model(fitted_problem).modes.frequencies_hz[0])
     case = LoadCase("walk", 8.0, pacing_hz=f1, speed_m_per_s=0.0, position_m=6.52, name="walk_at_f1")
     said, out = [], {}
     for frac in (0.1, 0.2):
-        ranged = _with_prestress_range(default_problem, frac)
+        ranged = _with_prestress_range(fitted_problem, frac)
         [s] = write_simulations(ranged, tmp_path / str(frac), [case], Controller.single_loop(DESIGN, ranged, source="test"),
                                 "test", figures=False, noise_rms_m_per_s2=0.0, progress=said.append)
         out[frac] = s
