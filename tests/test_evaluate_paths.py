@@ -87,7 +87,7 @@ def test_rows_with_different_transport_delays_keep_them_when_stacked_and_subset(
     offsets = [(k + 0.3) * Ts - loop.delay_s, (k + 1.3) * Ts - loop.delay_s]
     variants = [PlantVariant(loop_delay_offset_s=o) for o in offsets]
     from ribbonopt.control.plant.bank import build_plants
-    from ribbonopt.control.tuner.tuning import _directions
+    from ribbonopt.control.loop.directions import loop_directions as _directions
     from ribbonopt.model.analysis import build_chain
 
     ch = build_chain(default_problem)
@@ -125,7 +125,7 @@ def bank_b():
     from conftest import force_loop
     from ribbonopt.control.plant.bank import build_plants
     from ribbonopt.control.plant.scenarios import ScenarioSpace, design_scenarios
-    from ribbonopt.control.tuner.tuning import _directions
+    from ribbonopt.control.loop.directions import loop_directions as _directions
     from ribbonopt.model.analysis import build_chain
     from ribbonopt.problem.loader import load_problem
 

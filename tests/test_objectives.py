@@ -17,7 +17,8 @@ from ribbonopt.control.plant.scenarios import ScenarioSpace, design_scenarios
 from ribbonopt.control.loop.sensitivity import pole_gradient
 from ribbonopt.control.loop.structure import ControllerParams
 from ribbonopt.control.tuner.starts import solve_from_starts
-from ribbonopt.control.tuner.tuning import _available_force_along, _directions, design_floors
+from ribbonopt.control.loop.directions import loop_directions as _directions
+from ribbonopt.control.tuner.floors import available_force_along as _available_force_along, design_floors
 from ribbonopt.model.analysis import build_chain
 from ribbonopt.problem.schema import TuningSpec
 

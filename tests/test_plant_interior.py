@@ -18,7 +18,7 @@ from ribbonopt.control.loop.evaluate import evaluate
 from ribbonopt.control.tuner.tuning import mode_floors
 from ribbonopt.control.checks.plant_box import _variant, interior_search
 from ribbonopt.control.plant.variants import declared_ranges, plant_variants
-from ribbonopt.control.tuner.tuning import _directions
+from ribbonopt.control.loop.directions import loop_directions as _directions
 from ribbonopt.control.plant.uncertainty import VariantPool
 from ribbonopt.model.analysis import build_chain
 

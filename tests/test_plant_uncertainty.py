@@ -20,7 +20,7 @@ from ribbonopt.control.checks.jitter import jitter_margin
 from ribbonopt.control.checks.margins import design_margins
 from ribbonopt.control.plant.variants import NOMINAL, PlantVariant, plant_variants, random_variants, variant_from_record
 from ribbonopt.control.loop.structure import ControllerParams
-from ribbonopt.control.tuner.tuning import _directions
+from ribbonopt.control.loop.directions import loop_directions as _directions
 from ribbonopt.errors import ProblemError
 from ribbonopt.model.analysis import build_chain
 from ribbonopt.problem.loader import load_problem

@@ -14,7 +14,7 @@ from conftest import force_loop
 from ribbonopt.control.plant.bank import at_corners, build_plants
 from ribbonopt.control.checks.certify import verify_design
 from ribbonopt.control.loop.structure import ControllerParams
-from ribbonopt.control.tuner.tuning import _directions
+from ribbonopt.control.loop.directions import loop_directions as _directions
 from ribbonopt.control.plant.uncertainty import uncertainty_corners, with_realisable_delay
 from ribbonopt.errors import ProblemError
 from ribbonopt.model.analysis import build_chain

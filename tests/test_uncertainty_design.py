@@ -98,7 +98,7 @@ def test_every_design_scenario_on_every_vertex_of_the_plant_box_keeps_the_floors
     from ribbonopt.control.checks.certify import verify_design
     from ribbonopt.control.plant.variants import plant_variants
     from ribbonopt.control.controller import read_tuned_controller
-    from ribbonopt.control.tuner.tuning import _directions
+    from ribbonopt.control.loop.directions import loop_directions as _directions
     from ribbonopt.model.analysis import build_chain
     from ribbonopt.problem.loader import load_problem
     from ribbonopt.problem.schema import PedestrianScenario

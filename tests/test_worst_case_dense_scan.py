@@ -15,7 +15,7 @@ from ribbonopt.control.plant.bank import build_plants
 from ribbonopt.control.loop.closed_loop import closed_loop
 from ribbonopt.control.loop.evaluate import evaluate
 from ribbonopt.control.plant.scenarios import group_scenario, scenario_space
-from ribbonopt.control.tuner.tuning import _directions
+from ribbonopt.control.loop.directions import loop_directions as _directions
 from ribbonopt.model.analysis import build_chain
 
 pytestmark = pytest.mark.slow

@@ -16,8 +16,11 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ribbonopt.control.plant.sampled import ContinuousPlant, SampledPlant
+from ribbonopt.errors import DesignGoalError
+from ribbonopt.model.analysis import analyse_model
+from ribbonopt.problem.schema import PedestrianScenario, Problem
 
-__all__ = ["LoopDirections", "single_loop", "modal_loop", "reduce_continuous", "reduce_sampled"]
+__all__ = ["LoopDirections", "single_loop", "modal_loop", "loop_directions", "reduce_continuous", "reduce_sampled"]
 
 
 @dataclass(frozen=True)
@@ -76,3 +79,15 @@ def reduce_sampled(sp: SampledPlant, d: LoopDirections) -> SampledPlant:
     reduction is linear)."""
     b, w = np.asarray(d.input_weights)[:, None], np.asarray(d.output_weights)[None, :]
     return replace(sp, G0=sp.G0 @ b, G1=sp.G1 @ b, C=w @ sp.C, D=w @ sp.D @ b, cont=reduce_continuous(sp.cont, d))
+
+
+def loop_directions(problem: Problem, chain, ia: int, isen: int) -> LoopDirections:
+    """The problem's loop (``tuning.loop``): pair ``ia`` ← sensor ``isen`` alone, or the modal
+    loop over every pair and sensor from the empty deck's modes (DesignGoalError when the
+    sensors cannot separate them)."""
+    if problem.tuning.loop == "single":
+        return single_loop(len(problem.actuators), len(problem.sensors), ia, isen)
+    try:
+        return modal_loop(analyse_model(problem, PedestrianScenario("empty"), chain=chain))
+    except ValueError as exc:
+        raise DesignGoalError(f"tuning.loop = 'modal': {exc}") from None

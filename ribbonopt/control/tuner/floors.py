@@ -9,7 +9,7 @@ from ribbonopt.actuator.inertial import available_force_N as inertial_force_N
 from ribbonopt.actuator.pair import MusclePair
 from ribbonopt.problem.schema import Problem, TuningSpec
 
-__all__ = ["available_force_N", "mode_floors", "design_floors", "FLOOR_BACKOFF"]
+__all__ = ["available_force_N", "available_force_along", "mode_floors", "design_floors", "FLOOR_BACKOFF"]
 
 
 def available_force_N(problem: Problem, actuator: int) -> float:
@@ -41,3 +41,10 @@ def mode_floors(spec: TuningSpec, open_loop_zeta: np.ndarray) -> np.ndarray:
     if spec.other_mode_margin is not None:
         return np.maximum(ol - spec.other_mode_margin, 0.0)
     return np.minimum(ol, spec.min_other_damping)
+
+
+def available_force_along(problem: Problem, d) -> float:
+    """The virtual command's range (N) along the loop's force distribution ``d``
+    (:class:`~ribbonopt.control.loop.directions.LoopDirections`): the pair that reaches its
+    limit first decides."""
+    return float(min(available_force_N(problem, a) / abs(b) for a, b in enumerate(d.input_weights) if b != 0))

@@ -34,14 +34,14 @@ import numpy as np
 from ribbonopt import interrupt
 from ribbonopt.actuator.pneumatics import LoopModel
 from ribbonopt.control.plant.bank import ScenarioPlants, at_corners, build_plants, extend_plants
-from ribbonopt.control.loop.directions import LoopDirections, modal_loop, single_loop
+from ribbonopt.control.loop.directions import LoopDirections, loop_directions
 from ribbonopt.control.checks.certify import circle_certificate, verify_design
 from ribbonopt.control.tuner.adversary import adversary, screening_pool
 from ribbonopt.control.tuner.design_set import DesignSet
 from ribbonopt.control.checks.classical_margins import loop_margins
 from ribbonopt.control.multimode.tuning import stage_plan_multimode, tune_multimode
 from ribbonopt.control.checks.margins import design_margins
-from ribbonopt.control.tuner.floors import available_force_N, design_floors, mode_floors
+from ribbonopt.control.tuner.floors import available_force_along, available_force_N, design_floors, mode_floors
 from ribbonopt.control.checks.final import evidence_scan, heldout_scenarios, interior_record, jitter_record
 from ribbonopt.control.tuner.objectives import OBJECTIVES
 from ribbonopt.control.checks.plant_box import interior_violations
@@ -52,6 +52,7 @@ from ribbonopt.control.plant.uncertainty import (VariantPool, corner_box_check, 
                                                  product_check, random_corners, uncertainty_corners,
                                                  variant_violations, uncertainty_record as _uncertainty_record,
                                                  with_realisable_delay as _with_realisable_delay)
+from ribbonopt.control.tuner.goal_messages import goal_rows, goal_text, margins_text, unmet_goal_message
 from ribbonopt.control.tuner.nlp import NlpSolution, force_amplitude_N
 from ribbonopt.control.tuner.progress import stage_plan
 from ribbonopt.control.tuner.structures import candidate_structures, search_structures
@@ -59,7 +60,7 @@ from ribbonopt.control.tuner.starts import distinct_starts, scan_starts, solve_f
 from ribbonopt.control.plant.scenarios import design_scenarios, scenario_space
 from ribbonopt.control.loop.structure import ControllerParams
 from ribbonopt.errors import DesignGoalError, ProblemError
-from ribbonopt.model.analysis import analyse_model, build_chain
+from ribbonopt.model.analysis import build_chain
 from ribbonopt.problem.schema import PedestrianScenario, Problem, TuningSpec
 from ribbonopt.threads import Background, with_blas_limit
 
@@ -264,7 +265,7 @@ def _design_and_check(s: _Setting, problem: Problem, loop: LoopModel, chain, ia:
     P = _initial_design_set(s)
     say("scan")
     t_scan = time.perf_counter()
-    starts = scan_starts(P, _scan_scenarios(P.plants, _goal_rows(P)), s.variants, n_best=2, say=say)
+    starts = scan_starts(P, _scan_scenarios(P.plants, goal_rows(P)), s.variants, n_best=2, say=say)
     t_scan = time.perf_counter() - t_scan
     if not starts:
         raise DesignGoalError(_infeasible_reason(P, s.variants))
@@ -285,7 +286,7 @@ def _design_and_check(s: _Setting, problem: Problem, loop: LoopModel, chain, ia:
     nominal_score = None if nominal_design is None else _nominal_score(P, nominal_design)
     checks = _final_checks(s, P, best, say) if certify else _Checks()
     if checks.margin_goal and not checks.margin_goal["met"]:
-        raise _GoalChecksFailed(_margin_goal_unmet(s, checks.margin_goal))
+        raise _GoalChecksFailed(unmet_goal_message(s.spec, checks.margin_goal))
     stats = {"scenarios": len(P.plants.scenarios), "adversarial_added": [x.name for x in done.added],
              "adversarial_rounds": done.rounds, "starts": len(starts),
              "ipopt": [{"status": x.status, "iterations": x.iterations, "evaluations": x.evaluations}
@@ -305,7 +306,7 @@ def _the_loop(problem: Problem):
                            key="actuators" if not acts else "sensors")
     ia, isen = _index(acts, sp.actuator), _index(sens, sp.sensor)
     chain = build_chain(problem)
-    return ia, isen, chain, _directions(problem, chain, ia, isen)
+    return ia, isen, chain, loop_directions(problem, chain, ia, isen)
 
 
 def _setting(problem: Problem, loop: LoopModel, ia: int, isen: int, chain, dirs: LoopDirections) -> _Setting:
@@ -330,7 +331,7 @@ def _initial_design_set(s: _Setting) -> DesignSet:
     if s.plant_box:
         plants = plants.join(s.plant_pool.get([(plants.scenarios[0], v) for v in s.plant_box]))
     return DesignSet(sp, plants, design_floors(sp, plants.open_loop_zeta), 2 * np.pi * plants.open_loop_hz[:, 0],
-                     _available_force_along(s.problem, s.directions), s.actuator, s.sensor, s.directions)
+                     available_force_along(s.problem, s.directions), s.actuator, s.sensor, s.directions)
 
 
 def _adversarial_rounds(s: _Setting, P: DesignSet, solved: _Solved, first_starts: tuple, say) -> _Rounds:
@@ -438,25 +439,6 @@ class _GoalChecksFailed(DesignGoalError):
 MARGIN_BISECTIONS = 6
 
 
-def _goal_rows(P: DesignSet) -> list[int]:
-    """The empty deck's rows at the margin goal itself (its largest delay and gain shifts):
-    the start scan sees what the goal asks."""
-    pl = P.plants
-    fo = np.nonzero(pl.bank.floor_only_rows)[0]
-    if not fo.size:
-        return []
-    c = pl.corner_of[fo]
-    return sorted({int(fo[np.argmax(c[:, 0])]), int(fo[np.argmax(c[:, 1])])})
-
-
-def _goal_text(sp: TuningSpec, frac: float = 1.0, keys: bool = False) -> str:
-    """The margin goal (``frac`` of it) in words, or with ``keys`` as the problem's keys."""
-    d, g = 1e3 * frac * sp.min_delay_margin_s, sp.min_gain_margin ** frac
-    parts = [(f"tuning.min_delay_margin_ms = {d:g}" if keys else f"+{d:.3g} ms more loop delay") if d > 0 else None,
-             (f"tuning.min_gain_margin = {g:g}" if keys else f"gain × {g:.3g}") if g > 1 else None]
-    return (", " if keys else " and ").join(p for p in parts if p)
-
-
 def _quick_design(s: _Setting, frac: float):
     """(design, design set) for ``frac`` of the margin goal (the gain factor's logarithm
     scaled), from the start scan and IPOPT on the initial design set (no adversarial
@@ -465,7 +447,7 @@ def _quick_design(s: _Setting, frac: float):
     spec = replace(sp, min_delay_margin_s=frac * sp.min_delay_margin_s, min_gain_margin=sp.min_gain_margin ** frac)
     q = replace(s, spec=spec, margin_box=tuple(margin_corners(spec)))
     P = _initial_design_set(q)
-    starts = scan_starts(P, _scan_scenarios(P.plants, _goal_rows(P)), s.variants, n_best=2)
+    starts = scan_starts(P, _scan_scenarios(P.plants, goal_rows(P)), s.variants, n_best=2)
     best = solve_from_starts(P, starts)[0] if starts else None
     if best is not None:
         try:
@@ -473,19 +455,6 @@ def _quick_design(s: _Setting, frac: float):
         except DesignGoalError:
             best = None
     return best, P
-
-
-def _margins_text(P: DesignSet, design: ControllerParams) -> str:
-    """What a design bears on the set's nominal rows, with the modes that bind."""
-    nom = P.plants.subset(P.plants.nominal_rows)
-    m = design_margins(nom.bank, design, mode_floors(P.spec, P.plants.open_loop_zeta),
-                       tuple(x.name for x in nom.scenarios)).tolerated()
-    d, g = m["extra_delay_s"], m["gain_up"]
-    dt = (f"+{1e3 * d['value']:.1f} ms (mode {d['mode']} binds, {d['scenario']!r})" if d["value"] is not None
-          else "more than the scan's +60 ms")
-    gt = (f"gain × {g['value']:.2f} (mode {g['mode']} binds, {g['scenario']!r})" if g["value"] is not None
-          else "gain × more than 10")
-    return f"{dt} and {gt}"
 
 
 def _margin_goal_failure(s: _Setting, reason: str) -> str:
@@ -499,32 +468,15 @@ def _margin_goal_failure(s: _Setting, reason: str) -> str:
         mid = 0.5 * (lo + hi)
         d, Pm = _quick_design(s, mid)
         lo, hi, best, P = (mid, hi, d, Pm) if d is not None else (lo, mid, best, P)
-    head = f"margin goal not met: no design keeps every mode above its floor with {_goal_text(sp)} ({_goal_text(sp, keys=True)}; {reason})"
+    head = f"margin goal not met: no design keeps every mode above its floor with {goal_text(sp)} ({goal_text(sp, keys=True)}; {reason})"
     if best is None:
         best, P = _quick_design(s, 0.0)
         if best is None:
             return head + "; no useful design exists without the goal either"
-        return (head + f"; the largest goal met is below {_goal_text(sp, hi)} (bisection over the goal); the design "
-                "without the goal bears " + _margins_text(P, best))
-    return (head + f"; the largest goal met is {_goal_text(sp, lo)} (bisection over the goal, to 1/"
-            f"{2 ** MARGIN_BISECTIONS} of it, on the initial design set); its design bears " + _margins_text(P, best))
-
-
-def _margin_goal_unmet(s: _Setting, doc: dict) -> str:
-    """The message when the tuned design fails the goal's independent checks."""
-    r, lap = doc["reported"], doc["lapack_check"]
-    parts = []
-    if r["extra_delay_ms"] is not None:
-        b = r["extra_delay_binding"]
-        parts.append(f"+{r['extra_delay_ms']:.1f} ms (mode {b['mode']} binds, {b['scenario']!r})")
-    if r["gain_up_factor"] is not None:
-        b = r["gain_up_binding"]
-        parts.append(f"gain × {r['gain_up_factor']:.2f} (mode {b['mode']} binds, {b['scenario']!r})")
-    ho = doc.get("heldout_check") or {}
-    return (f"margin goal not met: the design tuned for {_goal_text(s.spec)} ({_goal_text(s.spec, keys=True)}) bears "
-            + " and ".join(parts or ["the whole scans"]) + f" on the design scenarios; LAPACK at the goal: least "
-            f"{lap['least_margin_pp']:+.4f} pp ({lap['least_row']})"
-            + (f"; held-out: least {ho['least_margin_pp']:+.4f} pp ({ho['least_row']})" if ho else ""))
+        return (head + f"; the largest goal met is below {goal_text(sp, hi)} (bisection over the goal); the design "
+                "without the goal bears " + margins_text(P, best))
+    return (head + f"; the largest goal met is {goal_text(sp, lo)} (bisection over the goal, to 1/"
+            f"{2 ** MARGIN_BISECTIONS} of it, on the initial design set); its design bears " + margins_text(P, best))
 
 
 def _check_useful(P: DesignSet, best: ControllerParams) -> None:
@@ -654,20 +606,6 @@ def _scan_scenarios(plants: ScenarioPlants, extra=()) -> np.ndarray:
     on every scenario catches what these miss; more of them only slowed the scan."""
     return np.unique(np.r_[0, np.argsort(plants.open_loop_hz[:, 0])[:2], 1 if len(plants.bank) > 1 else 0,
                            np.asarray(extra, int)]).astype(int)
-
-
-def _directions(problem: Problem, chain, ia: int, isen: int) -> LoopDirections:
-    if problem.tuning.loop == "single":
-        return single_loop(len(problem.actuators), len(problem.sensors), ia, isen)
-    try:
-        return modal_loop(analyse_model(problem, PedestrianScenario("empty"), chain=chain))
-    except ValueError as exc:
-        raise DesignGoalError(f"tuning.loop = 'modal': {exc}") from None
-
-
-def _available_force_along(problem: Problem, d: LoopDirections) -> float:
-    """The virtual command's range: the pair that reaches its limit first decides."""
-    return float(min(available_force_N(problem, a) / abs(b) for a, b in enumerate(d.input_weights) if b != 0))
 
 
 def _scaled_to_feasible(P: DesignSet, design: ControllerParams) -> dict:
