@@ -22,7 +22,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ribbonopt.control.controller import read_tuned_controller
+from ribbonopt.control.controller import MULTIMODE_KIND, read_tuned_controller
 from ribbonopt.errors import DesignGoalError, ProblemError
 from ribbonopt.identify.artefact import read_identification_record
 from ribbonopt.io.atomic import write_text
@@ -334,7 +334,7 @@ def _summarise(stage: str, folder: Path) -> dict:
         if not (folder / "tuning.json").is_file():
             return {}
         t = read_tuned_controller(folder / "tuning.json")[0].document
-        if "worst_case" in t:  # several target modes: each target's worst case
+        if (t.get("loop") or {}).get("kind") == MULTIMODE_KIND:  # several target modes: each target's worst case
             w, modes = t["worst_case"], t["loop"]["target_modes"]  # per_mode: every mode, 1-based
             return {"target_modes": modes, "worst_case_zeta_per_target_mode": [w["per_mode"][m - 1] for m in modes],
                     "open_loop_zeta_per_target_mode": [w["open_loop_per_mode"][m - 1] for m in modes],
