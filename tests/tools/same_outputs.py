@@ -5,7 +5,9 @@ for example ``git archive 3171ec8`` unpacked), run the commands of :data:`CASES`
 subprocesses into OUT: ``tune`` on set-ups A and B and the three-mode problem (everything
 on but the figures), ``identify`` on a 12 s × 3 ch × 7.3 kHz hammer record (LabVIEW
 .lvm) and on the model's own synthetic free decay, and ``simulate`` of set-up A's tuned
-design walking and crowded.
+design walking and crowded, and ``export`` of set-up A's and the three-mode design (their
+C sources compare with ``diff -r``; the manifests here, whose ``tuning_sha256`` is the hash
+of tuning.json's bytes, run times included).
 
 ``python tests/tools/same_outputs.py compare OUT_A OUT_B``: every JSON file the two runs
 wrote, field by field; exit 1 on any difference. Numbers are compared bitwise (the JSON
@@ -39,6 +41,10 @@ CASES = [
     ("identify_decay", ["identify", "problems/tub_setup_a.toml", "--record", "{out}/decay.csv", "--no-figures"]),
     ("simulate_walk", ["simulate", "problems/tub_setup_a.toml", "--load", "walk", "--duration", "20", "--no-figures",
                        "--tuning", "{out}/tune_a/tub_setup_a/tuning.json"]),
+    ("export_a", ["export", "problems/tub_setup_a.toml", "--tuning", "{out}/tune_a/tub_setup_a/tuning.json",
+                  "--out", "{out}/export_a_pkg"]),
+    ("export_b3", ["export", "problems/tub_setup_b_three_modes.toml", "--tuning",
+                   "{out}/tune_b3/tub_setup_b_three_modes/tuning.json", "--out", "{out}/export_b3_pkg"]),
     ("simulate_crowd", ["simulate", "problems/tub_setup_a.toml", "--load", "crowd", "--duration", "20", "--no-figures",
                         "--tuning", "{out}/tune_a/tub_setup_a/tuning.json"]),
 ]
@@ -60,7 +66,8 @@ def run(root: Path, out: Path) -> None:
     for name, argv in CASES:
         argv = [a.format(out=out) for a in argv]
         t0 = time.perf_counter()
-        r = subprocess.run([sys.executable, "-m", "ribbonopt.cli.main", "-q", *argv, "--results", str(out / name)],
+        place = [] if argv[0] == "export" else ["--results", str(out / name)]  # export writes to its --out
+        r = subprocess.run([sys.executable, "-m", "ribbonopt.cli.main", "-q", *argv, *place],
                            env=env, cwd=root, capture_output=True, text=True)
         (out / f"{name}.rc").write_text(f"{r.returncode}\n")
         print(f"{name}: exit {r.returncode}, {time.perf_counter() - t0:.1f} s", flush=True)
