@@ -25,6 +25,11 @@ MODES_HZ = (1.33, 2.54, 3.85, 5.34, 6.98, 8.67, 10.09)
 #: structure → its biquads: a Butterworth 3 (a real pole in the head) with a notch, and a
 #: second-order low-pass with two notches (biquads only)
 STRUCTURES = {"butterworth3+notch@5": 2, "second_order+notch@5+notch@7": 3}
+#: the long replays (10^5 twin steps, the sanitizer build) on the first structure in the
+#: default run, which passes both code paths (the head's real pole and a biquad); the
+#: biquads-only one in the slow set: the bit-for-bit force references below hold both
+LONG_REPLAY_CASES = [pytest.param("butterworth3+notch@5"),
+                     pytest.param("second_order+notch@5+notch@7", marks=pytest.mark.slow)]
 
 
 def _params(text):
@@ -39,6 +44,7 @@ def case(request, default_problem):
     return p, pkg, compile_shared(pkg.files)
 
 
+@pytest.mark.parametrize("case", LONG_REPLAY_CASES, indirect=True)
 def test_c_matches_the_twin(default_problem, case):
     """10^5 steps, half realistic and half random readings, every status path."""
     _, pkg, lib = case
@@ -77,6 +83,7 @@ def test_the_state_is_what_the_manifest_says_and_fits_the_target(case):
     assert pkg.manifest["state_bytes_float"] <= 4096
 
 
+@pytest.mark.parametrize("case", LONG_REPLAY_CASES, indirect=True)
 def test_adversarial_inputs_under_sanitizers(case, tmp_path, default_problem):
     _, pkg, _ = case
     adversarial_run_under_sanitizers(pkg.files, tmp_path, default_problem)
