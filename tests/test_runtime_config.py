@@ -109,7 +109,8 @@ def test_a_delay_that_needs_the_last_sample_of_the_line_is_refused(edited):
     assert ok.delay_n0 + 3 < ok.ring_length == 105
     # taps n0 … n0 + 3 must lie inside the line; n0 + 3 = 105 does not
     n0 = 102
-    with pytest.raises(ProblemError, match="does not fit the delay line of 105 samples") as e:
+    with pytest.raises(ProblemError, match=r"\] delay 0\.1035 s does not fit the delay line of 105 samples; "
+                                           r"raise runtime\.max_delay_s") as e:
         runtime_config(p, Controller.single_loop(PARAMS.with_(delay_s=(n0 + 1.5) * 1e-3), p,
                                                  source="t.json"))
     assert e.value.key == "delay_s" and str(e.value.file) == "t.json"
@@ -204,7 +205,16 @@ def test_several_channels_mix_the_sensors_then_filter_delay_and_distribute_each(
         assert cfg.channel_delay_n0[j] == n0 and cfg.channel_delay_weights[j] == pytest.approx(tuple(w), abs=0)
     assert cfg.channel_delay_n0 == (161, 72)
     # the head (filter_b/a, delay_n0) is the first channel's, as the one-channel fields are read
-    assert (cfg.filter_b, cfg.delay_n0) == (cfg.channel_filter_b[0], cfg.channel_delay_n0[0])
+    assert (cfg.filter_b, cfg.filter_a, cfg.delay_n0, cfg.delay_weights) == (
+        cfg.channel_filter_b[0], cfg.channel_filter_a[0], cfg.channel_delay_n0[0], cfg.channel_delay_weights[0])
+    assert cfg.ring_length == ring_length(setup_b, 1e-3) and cfg.ring_format == "real"
+    # the 16-bit line: one quantum per channel, from the channel's column of K
+    from ribbonopt.codegen.config import q15_quanta
+
+    q = runtime_config(setup_b, ctrl, "q15")
+    assert q.ring_format == "q15" and len(q.ring_quantum) == 2
+    assert q.ring_quantum == q15_quanta(K, q.pretension_pair_N, q.min_force_N, setup_b.muscle.force_map.force(
+        setup_b.muscle.muscle.max_pressure_bar, 0.0))
 
 
 def test_a_channels_delay_past_the_line_names_the_channel_and_its_key(setup_b):
@@ -218,7 +228,8 @@ def test_an_unknown_delay_line_format_is_named_with_the_allowed_ones(edited):
     with pytest.raises(ProblemError, match=r"delay-line format 'int8' is not one of real, q15") as e:
         runtime_config(edited, None, "int8")
     assert e.value.key == "ring_format"
-    assert runtime_config(edited, None, "q15").ring_format == "q15"
+    q = runtime_config(edited, Controller.single_loop(PARAMS, edited, source="test"), "q15")
+    assert q.ring_format == "q15" and len(q.ring_quantum) == 1 and q.ring_quantum[0] > 0
     assert runtime_config(edited, None).ring_format == "real" and runtime_config(edited, None).ring_quantum == ()
 
 
