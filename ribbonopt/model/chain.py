@@ -34,6 +34,7 @@ import numpy as np
 from ribbonopt.geometry.layout import ChainLayout
 from ribbonopt.geometry.parameters import PARAMETER_NAMES
 from ribbonopt.geometry.tendons import tendon_members
+from ribbonopt.model.statics import ChainStatics, chain_statics
 from ribbonopt.problem.schema import ActuatorSpec, BridgeSpec, HandrailSpec, SensorSpec
 
 __all__ = ["PARAMETER_NAMES", "PlateChain", "plate_chain", "nominal_parameters"]
@@ -48,6 +49,11 @@ def nominal_parameters(bridge: BridgeSpec) -> np.ndarray:
             bridge.railing_stiffness_Nm_per_rad,
         ]
     )
+
+
+def _symbolic(name: str) -> property:
+    """One of the chain's CasADi Functions, built (all together) on first use."""
+    return property(lambda self: self._functions[name], doc=f"the chain's ``{name}`` casadi.Function (built on first use)")
 
 
 @dataclass(frozen=True)
@@ -76,22 +82,31 @@ class PlateChain:
     actuators: tuple[ActuatorSpec, ...]
     sensors: tuple[SensorSpec, ...]
     layout: ChainLayout
-    potential: ca.Function
-    kinetic: ca.Function
-    mass_matrix: ca.Function
-    rhs: ca.Function
-    forward_dynamics: ca.Function
-    gradient: ca.Function
-    stiffness: ca.Function
-    #: (q, u, p, m_ped) → (∂V/∂q, K) in one call: the equilibrium's Newton needs both at
-    #: every iterate, and a call's overhead is most of its cost at this size
-    gradient_and_stiffness: ca.Function
-    handrail_length: ca.Function
-    handrail_jacobian: ca.Function
-    horizontal_force: ca.Function
-    shortening: ca.Function
     sensor_rows: np.ndarray
     post_positions_m: np.ndarray
+    #: the static model in closed form (sag, stiffness, mass at rest, tendons): what the
+    #: model stage needs, without the symbolic build below
+    statics: ChainStatics
+
+    @cached_property
+    def _functions(self) -> dict[str, ca.Function]:
+        # built on first use: the symbolic build costs more than the sag, the linear model
+        # and the modes together, and only the simulator and identification need it
+        return _symbolic_functions(self.bridge, self.handrail, self.actuators, self.layout)
+
+    potential = _symbolic("potential")
+    kinetic = _symbolic("kinetic")
+    mass_matrix = _symbolic("mass_matrix")
+    rhs = _symbolic("rhs")
+    forward_dynamics = _symbolic("forward_dynamics")
+    gradient = _symbolic("gradient")
+    stiffness = _symbolic("stiffness")
+    #: (q, u, p, m_ped) → (∂V/∂q, K) in one call
+    gradient_and_stiffness = _symbolic("gradient_and_stiffness")
+    handrail_length = _symbolic("handrail_length")
+    handrail_jacobian = _symbolic("handrail_jacobian")
+    horizontal_force = _symbolic("horizontal_force")
+    shortening = _symbolic("shortening")
 
     @property
     def n_dof(self) -> int:
@@ -128,15 +143,26 @@ def plate_chain(
     actuators: tuple[ActuatorSpec, ...] = (),
     sensors: tuple[SensorSpec, ...] = (),
 ) -> PlateChain:
-    """Build the symbolic plate-chain model.
+    """Build the plate-chain model: its static model now, its symbolic Functions on first use.
 
     Raises ``ValueError`` for an actuator or sensor that does not fit on the chain
     (the loader turns it into a :class:`ProblemError` naming the key).
     """
+    layout = ChainLayout(tuple(np.asarray(bridge.plate_lengths_m, dtype=float)))
+    nq = layout.n_plates - 1
+    statics = chain_statics(layout, bridge, handrail, actuators)  # checks each actuator's tendon
+    sensor_rows = np.array([layout.interpolation_row(s.position_m) for s in sensors]).reshape(len(sensors), nq)
+    return PlateChain(bridge=bridge, handrail=handrail, actuators=tuple(actuators), sensors=tuple(sensors),
+                      layout=layout, sensor_rows=sensor_rows,
+                      post_positions_m=layout.post_positions_m(handrail.post_fractions), statics=statics)
+
+
+def _symbolic_functions(bridge: BridgeSpec, handrail: HandrailSpec, actuators: tuple[ActuatorSpec, ...],
+                        layout: ChainLayout) -> dict[str, ca.Function]:
+    """The chain's named CasADi Functions (see :class:`PlateChain`)."""
     L = np.asarray(bridge.plate_lengths_m, dtype=float)
     N = len(L)
     nq = N - 1
-    layout = ChainLayout(tuple(L))
     x_joint0 = layout.joint_positions_m
     m_plate0 = np.asarray(bridge.plate_masses_kg, dtype=float)
     I_plate0 = np.asarray(bridge.plate_inertias_kgm2, dtype=float)
@@ -232,15 +258,7 @@ def plate_chain(
         "forward_dynamics", [qm, qdm, um, pm, mm], [qdd_mx], ["q", "qd", "u", "p", "m_ped"], ["qdd"]
     )
 
-    sensor_rows = np.array([layout.interpolation_row(s.position_m) for s in sensors]).reshape(
-        len(sensors), nq
-    )
-    return PlateChain(
-        bridge=bridge,
-        handrail=handrail,
-        actuators=tuple(actuators),
-        sensors=tuple(sensors),
-        layout=layout,
+    return dict(
         potential=ca.Function("potential", [q, u, p, m_ped], [V_total], ["q", "u", "p", "m_ped"], ["V"]),
         kinetic=ca.Function("kinetic", [q, qd, p, m_ped], [T], ["q", "qd", "p", "m_ped"], ["T"]),
         mass_matrix=mass_matrix,
@@ -256,6 +274,4 @@ def plate_chain(
             "horizontal_force", [q, p], [prestress + k_bearing * delta / 2], ["q", "p"], ["H"]
         ),
         shortening=ca.Function("shortening", [q], [delta], ["q"], ["delta"]),
-        sensor_rows=sensor_rows,
-        post_positions_m=post_x0,
     )

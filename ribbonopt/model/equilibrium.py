@@ -73,9 +73,10 @@ def operating_point(
     q = _initial_guess(chain, p, m_ped)
     scale = max(1.0, chain.bridge.total_mass_kg * chain.bridge.gravity_m_per_s2)
 
+    st = chain.statics  # closed form: no symbolic build, a few microseconds per iterate
+
     def residual_and_stiffness(qv):
-        g, K = chain.gradient_and_stiffness(qv, u, p, m_ped)
-        return np.asarray(g).ravel(), np.asarray(K)
+        return st.gradient_and_stiffness(qv, u, p, m_ped)
 
     r, K = residual_and_stiffness(q)
     it = 0
@@ -102,8 +103,8 @@ def operating_point(
         p=np.asarray(p, float),
         m_ped=np.asarray(m_ped, float),
         midspan_sag_m=-mid,
-        horizontal_force_N=float(chain.horizontal_force(q, p)),
-        shortening_m=float(chain.shortening(q)),
+        horizontal_force_N=st.horizontal_force_N(q, p),
+        shortening_m=st.shortening_m(q),
         iterations=it,
         residual_N=float(np.linalg.norm(r)),
     )

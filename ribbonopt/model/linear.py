@@ -65,10 +65,11 @@ class Modes:
 
 
 def linearise(chain: PlateChain, op: OperatingPoint) -> LinearModel:
-    M = np.asarray(chain.mass_matrix(op.q, op.p, op.m_ped))
-    K = np.asarray(chain.stiffness(op.q, op.u, op.p, op.m_ped))
+    st = chain.statics  # the closed-form static model: the same matrices as the symbolic ones, built in microseconds
+    M = st.mass_matrix(op.q, op.p, op.m_ped)
+    _, K = st.gradient_and_stiffness(op.q, op.u, op.p, op.m_ped)
     K = 0.5 * (K + K.T)
-    B = -np.asarray(chain.handrail_jacobian(op.q)).reshape(chain.n_actuators, chain.n_dof).T
+    B = -st.handrail_jacobian(op.q).reshape(chain.n_actuators, chain.n_dof).T
     return LinearModel(
         M=0.5 * (M + M.T),
         K=K,
