@@ -97,6 +97,8 @@ class PlateChain:
     potential = _symbolic("potential")
     kinetic = _symbolic("kinetic")
     mass_matrix = _symbolic("mass_matrix")
+    #: (q, v, p, m_ped) → M(q) v, in O(N) operations
+    mass_times = _symbolic("mass_times")
     rhs = _symbolic("rhs")
     forward_dynamics = _symbolic("forward_dynamics")
     gradient = _symbolic("gradient")
@@ -239,7 +241,8 @@ def _symbolic_functions(bridge: BridgeSpec, handrail: HandrailSpec, actuators: t
     K = ca.jacobian(grad, q)
 
     # Lagrange's equations for T = 1/2 Σ m |J q̇|² + ...: d/dt ∂T/∂q̇ - ∂T/∂q = M q̈ + b
-    bias = ca.mtimes(J_x.T, ca.mtimes(Mj, gamma_x)) + ca.mtimes(J_t.T, I_plate * gamma_t)
+    # Jᵀ w by reverse mode through X and θ: O(N), where the dense Jacobians' products are O(N²)
+    bias = ca.jtimes(X, q, ca.mtimes(Mj, gamma_x), True) + ca.jtimes(theta, q, I_plate * gamma_t, True)
     rhs = -grad - bias
 
     Mq = Mj[1:-1, 1:-1]
@@ -250,6 +253,13 @@ def _symbolic_functions(bridge: BridgeSpec, handrail: HandrailSpec, actuators: t
     Mq_m, Jx_m, Mj_m, Jt_m, I_m = fn_kin(qm, pm, mm)
     M_mx = Mq_m + ca.mtimes(Jx_m.T, ca.mtimes(Mj_m, Jx_m)) + ca.mtimes(Jt_m.T, ca.mtimes(ca.diag(I_m), Jt_m))
     mass_matrix = ca.Function("mass_matrix", [qm, pm, mm], [M_mx], ["q", "p", "m_ped"], ["M"])
+    # M(q) v without forming M: forward then reverse through the horizontal motion and the
+    # angles, O(N) where forming M is O(N²) and solving with it O(N³) (the simulator's
+    # stages refine a solve with the sample's first M by it)
+    v = ca.SX.sym("v", nq)
+    Mv = (ca.mtimes(Mj, ca.vertcat(0, v, 0))[1:-1] + ca.jtimes(X, q, ca.mtimes(Mj, ca.jtimes(X, q, v)), True)
+          + ca.jtimes(theta, q, I_plate * ca.jtimes(theta, q, v), True))
+    mass_times = ca.Function("mass_times", [q, v, p, m_ped], [Mv], ["q", "v", "p", "m_ped"], ["Mv"])
     rhs_fn = ca.Function("rhs", [q, qd, u, p, m_ped], [rhs], ["q", "qd", "u", "p", "m_ped"], ["rhs"])
     qdm = ca.MX.sym("qd", nq)
     um = ca.MX.sym("u", len(actuators))
@@ -262,6 +272,7 @@ def _symbolic_functions(bridge: BridgeSpec, handrail: HandrailSpec, actuators: t
         potential=ca.Function("potential", [q, u, p, m_ped], [V_total], ["q", "u", "p", "m_ped"], ["V"]),
         kinetic=ca.Function("kinetic", [q, qd, p, m_ped], [T], ["q", "qd", "p", "m_ped"], ["T"]),
         mass_matrix=mass_matrix,
+        mass_times=mass_times,
         rhs=rhs_fn,
         forward_dynamics=forward,
         gradient=ca.Function("gradient", [q, u, p, m_ped], [grad], ["q", "u", "p", "m_ped"], ["g"]),

@@ -82,7 +82,8 @@ class CompiledLoop:
                    "ribbonopt_ctrl.c": ctrl_files["ribbonopt_ctrl.c"], "ribbonopt_ctrl.h": ctrl_files["ribbonopt_ctrl.h"]}
         cc = compiler()
         # -march=native is safe here: the cache key holds the CPU (ribbonopt.io.build_cache)
-        flags = ["-O3", "-march=native", "-fPIC", "-shared", "-std=c99", "-ffp-contract=off"]
+        # -fno-math-errno: sqrt inline, without a call kept for errno (the values are the same)
+        flags = ["-O3", "-march=native", "-fPIC", "-shared", "-std=c99", "-ffp-contract=off", "-fno-math-errno"]
 
         def build(work: Path, out: Path) -> None:
             r = subprocess.run([*cc, *flags, str(work / "plant.c"), str(work / "sim_driver.c"), str(work / "ribbonopt_ctrl.c"),

@@ -49,8 +49,13 @@ class BridgePlant:
 
 def bridge_plant(problem, chain, C_damp: np.ndarray, p_nominal: np.ndarray, q0: np.ndarray, *,
                  muscles: bool = True, substeps: int = 4, structure_substeps: int = 1,
-                 damping: bool = True) -> BridgePlant:
-    """Build the sampled plant. ``q0``: the operating point whose handrail lengths define κ₀."""
+                 damping: bool = True, refine_mass: bool = True) -> BridgePlant:
+    """Build the sampled plant. ``q0``: the operating point whose handrail lengths define κ₀.
+
+    ``refine_mass=False``: every Runge–Kutta stage forms and solves its own M(q), as the
+    engine did before issue 39 (about 1.5× the operations); the tests' and the
+    benchmark's reference for the refined solve.
+    """
     n, A = chain.n_dof, chain.n_actuators
     M_ = 2 * A
     Ts = problem.muscle.control.sample_time_s if problem.muscle else problem.tuning.sample_time_s
@@ -86,6 +91,26 @@ def bridge_plant(problem, chain, C_damp: np.ndarray, p_nominal: np.ndarray, q0: 
         b = rhs(qq, qqd, pair, p_nominal, mm) + ff - ca.mtimes(Cd, qqd)
         return ca.solve(mass(qq, p_nominal, mm), b)
 
+    # In the sampled step, M(q) is factored once per sample, at its start (LDLᵀ; the
+    # sensors' accelerations there are that exact solve); a later stage solves with that
+    # factor and one refinement by its own M(q) v, which costs O(N) (chain.mass_times)
+    # where forming and solving M costs O(N³). Over one 1 ms sample ‖I - M(q₀)⁻¹ M(q)‖ is
+    # about 1e-4 at 5 cm/s (the horizontal joint motion is second order in the angles), so
+    # the refined stage is exact to about 1e-8 of the acceleration: far inside the step's
+    # own error (1e-4 of the peak, docs/simulate.md), the RK4 order unchanged.
+    mass_times = chain.mass_times
+    q_first = x[:n]
+    factor0 = _ldl(_structured_mass(mass_times, q_first, n, p_nominal, mp))
+
+    def accel_sample(qq, qqd, pair, ff, mm, first: bool):
+        if not refine_mass:
+            return accel(qq, qqd, pair, ff, mm)
+        b = rhs(qq, qqd, pair, p_nominal, mm) + ff - ca.mtimes(Cd, qqd)
+        a = _ldl_solve(factor0, b)
+        if not first:
+            a = a + _ldl_solve(factor0, b - mass_times(qq, a, p_nominal, mm))
+        return a
+
     # Split step: the air (fast, cheap) takes RK4 substeps with the contraction and its rate
     # frozen at the start of the sample; the structure takes RK4 steps in which each
     # muscle's force follows the stage's contraction and a pressure interpolated linearly
@@ -114,7 +139,7 @@ def bridge_plant(problem, chain, C_damp: np.ndarray, p_nominal: np.ndarray, q0: 
         qq, qqd = zz[:n], zz[n:]
         pp = pr + frac * (p_end - pr) if muscles else None
         pair, _, _, _ = forces(qq, qqd, pp)
-        return ca.vertcat(qqd, accel(qq, qqd, pair, f, mp))
+        return ca.vertcat(qqd, accel_sample(qq, qqd, pair, f, mp, first=False))
 
     qdd_given = ca.SX.sym("qdd0", n)
 
@@ -124,7 +149,10 @@ def bridge_plant(problem, chain, C_damp: np.ndarray, p_nominal: np.ndarray, q0: 
             t0 = j / structure_substeps
             dt = 1.0 / structure_substeps
             # the first stage's acceleration is what the sensors read: the loop passes it in
-            k1 = ca.vertcat(zz[n:], qdd_given) if (first_given and j == 0) else None
+            k1 = None
+            if j == 0:  # at the sample's start: the factored M is M(q) itself
+                k1 = ca.vertcat(zz[n:], qdd_given if first_given else accel_sample(
+                    zz[:n], zz[n:], forces(zz[:n], zz[n:], pr if muscles else None)[0], f, mp, first=True))
             zz = rk4_step(mech_rate, zz, hs, t0, dt, k1)
         return ca.vertcat(zz, air) if muscles else zz
 
@@ -136,7 +164,7 @@ def bridge_plant(problem, chain, C_damp: np.ndarray, p_nominal: np.ndarray, q0: 
     qq, qqd = x[:n], x[n:2 * n]
     pp = x[2 * n:2 * n + M_] if muscles else None
     pair, kap, _, Fm = forces(qq, qqd, pp)
-    a = accel(qq, qqd, pair, f, mp)
+    a = accel_sample(qq, qqd, pair, f, mp, first=True)
     rows = ca.DM(np.asarray(chain.sensor_rows).reshape(len(problem.sensors), n))
     mid = ca.DM(np.asarray(chain.midspan_row).reshape(1, n))
     if muscles:
@@ -149,7 +177,7 @@ def bridge_plant(problem, chain, C_damp: np.ndarray, p_nominal: np.ndarray, q0: 
     T = chain.kinetic(qq, qqd, p_nominal, mp)
     V = chain.potential(qq, ca.DM(pre), p_nominal, mp)
     energy = ca.Function("energy", [x, mp], [T + V], ["x", "m_ped"], ["E"])
-    parts = [qqd, a]
+    parts = [qqd, accel(qq, qqd, pair, f, mp)]
     if muscles:
         _, kapc, kdc, _ = forces(qq, qqd, pp)
         ss = x[2 * n + M_:]
@@ -158,3 +186,35 @@ def bridge_plant(problem, chain, C_damp: np.ndarray, p_nominal: np.ndarray, q0: 
                   (u - ss) / ms.muscle.valve_time_constant_s]
     xdot = ca.Function("plant_xdot", [x, u, f, mp], [ca.vertcat(*parts)], ["x", "u", "f", "m_ped"], ["xdot"])
     return BridgePlant(step, outputs, energy, xdot, n, len(problem.sensors), M_, muscles, Ts, substeps, step_given)
+
+
+def _structured_mass(mass_times, q, n: int, p, mp):
+    """M(q) column by column from M(q) eⱼ: about 40 % fewer operations than the product
+    of the dense Jacobians (zeros of the unit vectors fold away)."""
+    return ca.horzcat(*[mass_times(q, ca.DM(np.eye(n)[:, j]), p, mp) for j in range(n)])
+
+
+def _ldl(M):
+    """LDLᵀ of a symmetric positive definite SX matrix (no pivoting: M is a mass matrix),
+    as (L's rows, 1/D)."""
+    n = M.size1()
+    L = [[None] * n for _ in range(n)]
+    d = [None] * n
+    for j in range(n):
+        d[j] = M[j, j] - sum((L[j][k] ** 2 * d[k] for k in range(j)), ca.SX(0))
+        for i in range(j + 1, n):
+            L[i][j] = (M[i, j] - sum((L[i][k] * L[j][k] * d[k] for k in range(j)), ca.SX(0))) / d[j]
+    # the stages multiply by 1/d: a division's latency is on every stage's critical path
+    return L, [1 / dj for dj in d]
+
+
+def _ldl_solve(factor, b):
+    L, dinv = factor
+    n = len(dinv)
+    y = [None] * n
+    for i in range(n):
+        y[i] = b[i] - sum((L[i][k] * y[k] for k in range(i)), ca.SX(0))
+    x = [None] * n
+    for i in reversed(range(n)):
+        x[i] = y[i] * dinv[i] - sum((L[k][i] * x[k] for k in range(i + 1, n)), ca.SX(0))
+    return ca.vertcat(*x)
