@@ -170,7 +170,7 @@ def _simulation_rows() -> list[Row]:
     """60 s of the default problem (bench_simulate's case): real-time factor, ≥ 1000×."""
     import numpy as np
 
-    from benchmarks.bench_simulate import PARAMS
+    from benchmarks.bench_simulate import PARAMS, previous_engine
     from ribbonopt.control.controller import Controller
     from ribbonopt.problem.loader import load_problem
     from ribbonopt.simulate.case import Simulator
@@ -184,17 +184,14 @@ def _simulation_rows() -> list[Row]:
         load = sim.load(case)
         x0 = sim.initial_state(case, load)
         noise = np.zeros((load.force.shape[0], 1))
-        loop = sim.loop("controlled")
+        loop, before = sim.loop("controlled"), previous_engine(sim)
         loop.run(x0, load, noise)  # built and warm
-        ts = []
-        for _ in range(5):
-            t0 = time.perf_counter()
-            loop.run(x0, load, noise)
-            ts.append(time.perf_counter() - t0)
-    t = statistics.median(ts)
+        before.run(x0, load, noise)
+        ts, tb = alternate(lambda: loop.run(x0, load, noise), lambda: before.run(x0, load, noise), repeat=5)
+    t, b = statistics.median(ts), statistics.median(tb)
     return [Row(f"simulate 60 s, nonlinear, muscles, 1 kHz C controller ({spread(ts)} s: {60.0 / t:.0f}× real time; "
-                f"{_load()})", t, "s", 0.277, "the issue's figure, 217× real time (a loaded run)", "≤ 0.06 s (≥ 1000×)",
-                60.0 / t >= 1000)]
+                f"{_load()})", t, "s", b, f"the previous engine, alternating ({60.0 / b:.0f}×; the issue: 217×, loaded)",
+                "≤ 0.06 s (≥ 1000×)", 60.0 / t >= 1000)]
 
 
 def _model_rows() -> list[Row]:

@@ -23,6 +23,8 @@ from ribbonopt.model.pedestrians import no_pedestrians
 from ribbonopt.problem.schema import ActuatorSpec, BridgeSpec, HandrailSpec, SensorSpec
 
 TARGETS_MS = {8: 20.0, 64: 300.0}
+#: issue 39: so many times faster than the textbook route, same run, alternating
+TARGET_RATIOS = {8: 2.0, 64: 5.0}
 
 
 def _bridge(n: int) -> BridgeSpec:
@@ -89,14 +91,16 @@ def run(smoke: bool = False) -> list[Row]:
             _pipeline(n)
             ours.append(time.perf_counter() - t0)
             times[n], label = statistics.median(ours), f"{spread([1e3 * t for t in ours])} ms; textbook once"
-        target = TARGETS_MS.get(n)
+        target, need = TARGETS_MS.get(n), TARGET_RATIOS.get(n)
+        text = ([f"< {target:g} ms"] if target else []) + ([f"≥ {need:g}× the textbook"] if need else [])
         rows.append(Row(
             figure=f"model build+equilibrium+modes, N={n} ({label})",
             value=1e3 * times[n], unit="ms",
             baseline=None if base is None else 1e3 * base,
             baseline_what="textbook ∂²T/∂q̇², ∇V, ∂²V/∂q², Newton, eigh",
-            target=f"< {target:g} ms" if target else "",
-            met=None if target is None else 1e3 * times[n] < target,
+            target=", ".join(text),
+            met=None if not text else bool((target is None or 1e3 * times[n] < target)
+                                           and (need is None or base / times[n] >= need)),
         ))
     rows.append(Row("  largest frequency difference between the two routes, modes 1–10", agree, "", target="< 1e-9",
                     met=bool(agree < 1e-9)))

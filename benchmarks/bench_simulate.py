@@ -18,6 +18,8 @@ from pathlib import Path
 import numpy as np
 from scipy.integrate import solve_ivp
 
+import os
+
 from benchmarks.common import Row, spread
 from ribbonopt.codegen.twin import ControllerTwin
 from ribbonopt.control.loop.structure import ControllerParams
@@ -30,6 +32,10 @@ PARAMS = ControllerParams((6800.0,), 0.157, 0.2, 1.0, "acceleration", 1.33, (-1.
 #: seconds of the accuracy comparison (the reference costs about as much per second as
 #: the baseline does)
 ACCURACY_WINDOW_S = 3.0
+
+
+def _load() -> str:
+    return "load {:.1f}/{:.1f}/{:.1f}".format(*os.getloadavg())
 
 
 def _per_sample_ivp(sim: Simulator, load, x0, n: int, method: str, rtol: float, atol: float) -> np.ndarray:
@@ -53,6 +59,17 @@ def _per_sample_ivp(sim: Simulator, load, x0, n: int, method: str, rtol: float, 
     return acc
 
 
+def previous_engine(sim: Simulator, name: str = "controlled"):
+    """The compiled loop as before issue 39: every Runge–Kutta stage forms and solves its
+    own M(q) (``refine_mass=False``); the same controller package, the same flags."""
+    from ribbonopt.simulate.engine import CompiledLoop
+    from ribbonopt.simulate.plant import bridge_plant
+
+    md = sim.model
+    plant = bridge_plant(sim.problem, md.chain, md.C, md.p, md.op.q, refine_mass=False)
+    return CompiledLoop(plant, sim.packages[name])
+
+
 def run(smoke: bool = False) -> list[Row]:
     problem = load_problem(Path(__file__).parents[1] / "problems" / "tub_setup_a.toml")
     sim = Simulator(problem, Controller.single_loop(PARAMS, problem, source="benchmark"))
@@ -69,8 +86,8 @@ def run(smoke: bool = False) -> list[Row]:
     load = sim.load(case)
     x0 = sim.initial_state(case, load)
     noise = np.zeros((load.force.shape[0], 1))
-    loop = sim.loop("controlled")
-    ours_s, out = [], None
+    loop, before = sim.loop("controlled"), previous_engine(sim)
+    ours_s, before_s, out = [], [], None
 
     def ours():
         nonlocal out
@@ -78,7 +95,14 @@ def run(smoke: bool = False) -> list[Row]:
         out = loop.run(x0, load, noise)
         ours_s.append(time.perf_counter() - t0)
 
+    def previous():
+        t0 = time.perf_counter()
+        ref_out = before.run(x0, load, noise)
+        before_s.append(time.perf_counter() - t0)
+        return ref_out
+
     ours()
+    peak_change = abs(float(np.max(np.abs(out.y[:, -1]))) / float(np.max(np.abs(previous().y[:, -1]))) - 1)
     n_acc = int(round((0.05 if smoke else ACCURACY_WINDOW_S) / sim.Ts))
     ref = _per_sample_ivp(sim, load, x0, n_acc, "DOP853", 1e-11, 1e-13)
     scale = float(np.max(np.abs(ref))) or 1.0
@@ -91,17 +115,22 @@ def run(smoke: bool = False) -> list[Row]:
     t0 = time.perf_counter()
     _per_sample_ivp(sim, load, x0, n_base, "RK45", rtol, 1e-2 * rtol)
     base_s = (time.perf_counter() - t0) * seconds / (n_base * sim.Ts)
-    ours()
-    if not smoke:
+    for _ in range(1 if smoke else 3):  # ours and the previous engine, alternating
         ours()
-    best = float(np.median(ours_s))
+        previous()
+    best, prev_s = float(np.median(ours_s)), float(np.median(before_s))
     if smoke:  # 2 s simulated: the figures are per 60 s as in the full run
         best *= 30.0
+        prev_s *= 30.0
     what = f"solve_ivp RK45 rtol {rtol:g}, " + ("scaled from 0.05 s" if smoke else "the same 60 s, run between ours")
     return [
-        Row(f"simulate 60 s (nonlinear + muscles + 1 kHz controller), {spread(ours_s)}", best, "s", base_s, what,
-            "≤ 0.3 s (≥ 200× real time)", best <= 0.3),
-        Row("  real-time factor", 60.0 / best, "×"),
+        Row(f"simulate 60 s (nonlinear + muscles + 1 kHz controller), {spread(ours_s)}; {_load()}", best, "s",
+            base_s, what),
+        Row(f"  against the previous engine (each stage's own M solved), alternating, {spread(before_s)}", best, "s",
+            prev_s, "every stage forms and solves M(q)"),
+        Row("  real-time factor", 60.0 / best, "×", target="≥ 1000× (issue 39)", met=60.0 / best >= 1000),
+        Row("  midspan peak, relative change against the previous engine", peak_change, "",
+            target="< 1e-8 (the refinement's bound)", met=peak_change < 1e-8),
         Row(f"  midspan acceleration error against DOP853 1e-11, first {n_acc * sim.Ts:g} s (of its peak)",
             err_ours, "", err_base, f"solve_ivp RK45 rtol {rtol:g}"),
         Row("  one-off build of the compiled loop (cached after)", compile_s, "s"),

@@ -35,9 +35,9 @@ def _run(plant, sim, case: LoadCase, n: int) -> np.ndarray:
     out = np.empty(n)
     for k in range(n):
         fk, mk = load.force[k], load.m_ped_at(k)
-        y, qdd = plant.outputs(x, u, fk, mk)
+        y, *handed = plant.outputs(x, u, fk, mk)  # the exact-solve plant hands no factor
         out[k] = float(y[-1])
-        x = np.asarray(plant.step_given_qdd(x, u, fk, mk, qdd)).ravel()
+        x = np.asarray(plant.step_given_qdd(x, u, fk, mk, *handed)).ravel()
     return out
 
 

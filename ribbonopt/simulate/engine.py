@@ -55,14 +55,14 @@ def run_python(plant: BridgePlant, twin: ControllerTwin | None, x0, load, noise:
     sl = plant.y_slices()
     for k in range(n):
         fk, mk = load.force[k], load.m_ped_at(k)
-        yv, qdd = plant.outputs(x, u, fk, mk)
+        yv, *handed = plant.outputs(x, u, fk, mk)  # handed: the accelerations (and M's factor) the step reuses
         y = np.asarray(yv).ravel()
         Y[k] = y
         if twin is not None:
             o = twin.step(tick0 + k, y[sl["acc"]] + noise[k], y[sl["force"]], y[sl["pressure"]], y[sl["kappa"]])
             u = np.array(o.spool)
             U[k], R[k], ST[k] = u, o.force_ref_N, o.status
-        x = np.asarray(plant.step_given_qdd(x, u, fk, mk, qdd)).ravel()
+        x = np.asarray(plant.step_given_qdd(x, u, fk, mk, *handed)).ravel()
         if not np.isfinite(x).all():
             t = np.arange(n) * plant.sample_time_s
             return _truncate(TimeSeries(t, Y, U, R, ST, x, Y[:, sl["acc"]] + noise), k + 1)
@@ -83,7 +83,8 @@ class CompiledLoop:
         cc = compiler()
         # -march=native is safe here: the cache key holds the CPU (ribbonopt.io.build_cache)
         # -fno-math-errno: sqrt inline, without a call kept for errno (the values are the same)
-        flags = ["-O3", "-march=native", "-fPIC", "-shared", "-std=c99", "-ffp-contract=off", "-fno-math-errno"]
+        flags = ["-O3", "-march=native", "-fPIC", "-shared", "-std=c99", "-ffp-contract=off", "-fno-math-errno",
+                 "-fno-semantic-interposition"]  # the generated helpers (sq, fmin, fmax) inline
 
         def build(work: Path, out: Path) -> None:
             r = subprocess.run([*cc, *flags, str(work / "plant.c"), str(work / "sim_driver.c"), str(work / "ribbonopt_ctrl.c"),

@@ -35,7 +35,9 @@ class BridgePlant:
     muscles: bool
     sample_time_s: float
     substeps: int
-    step_given_qdd: ca.Function  # (x, u, f, m_ped, qdd0) -> x_next, reusing the outputs' accelerations
+    #: (x, u, f, m_ped, qdd0[, ldl0]) -> x_next, reusing the outputs' accelerations and (with
+    #: ``refine_mass``) their factor of M(q₀): ``outputs`` then returns (y, qdd, ldl0)
+    step_given_qdd: ca.Function
 
     @property
     def n_state(self) -> int:
@@ -98,17 +100,19 @@ def bridge_plant(problem, chain, C_damp: np.ndarray, p_nominal: np.ndarray, q0: 
     # about 1e-4 at 5 cm/s (the horizontal joint motion is second order in the angles), so
     # the refined stage is exact to about 1e-8 of the acceleration: far inside the step's
     # own error (1e-4 of the peak, docs/simulate.md), the RK4 order unchanged.
+    # The outputs hand the factor to the step with the accelerations (the loop passes both).
     mass_times = chain.mass_times
-    q_first = x[:n]
-    factor0 = _ldl(_structured_mass(mass_times, q_first, n, p_nominal, mp))
+    factor_own = _ldl(_structured_mass(mass_times, x[:n], n, p_nominal, mp))
+    ldl_given = ca.SX.sym("ldl0", n * (n + 1) // 2)
+    factor_given = _unpack(ldl_given, n)
 
-    def accel_sample(qq, qqd, pair, ff, mm, first: bool):
+    def accel_sample(qq, qqd, pair, ff, mm, first: bool, factor=factor_own):
         if not refine_mass:
             return accel(qq, qqd, pair, ff, mm)
         b = rhs(qq, qqd, pair, p_nominal, mm) + ff - ca.mtimes(Cd, qqd)
-        a = _ldl_solve(factor0, b)
+        a = _ldl_solve(factor, b)
         if not first:
-            a = a + _ldl_solve(factor0, b - mass_times(qq, a, p_nominal, mm))
+            a = a + _ldl_solve(factor, b - mass_times(qq, a, p_nominal, mm))
         return a
 
     # Split step: the air (fast, cheap) takes RK4 substeps with the contraction and its rate
@@ -135,16 +139,19 @@ def bridge_plant(problem, chain, C_damp: np.ndarray, p_nominal: np.ndarray, q0: 
     hs = Ts / structure_substeps
     z = ca.vertcat(qq0, qqd0)
 
-    def mech_rate(zz, frac):
-        qq, qqd = zz[:n], zz[n:]
-        pp = pr + frac * (p_end - pr) if muscles else None
-        pair, _, _, _ = forces(qq, qqd, pp)
-        return ca.vertcat(qqd, accel_sample(qq, qqd, pair, f, mp, first=False))
+    def mech_rate_with(factor):
+        def mech_rate(zz, frac):
+            qq, qqd = zz[:n], zz[n:]
+            pp = pr + frac * (p_end - pr) if muscles else None
+            pair, _, _, _ = forces(qq, qqd, pp)
+            return ca.vertcat(qqd, accel_sample(qq, qqd, pair, f, mp, first=False, factor=factor))
+        return mech_rate
 
     qdd_given = ca.SX.sym("qdd0", n)
 
     def mech_steps(first_given: bool):
         zz = z
+        mech_rate = mech_rate_with(factor_given if first_given else factor_own)
         for j in range(structure_substeps):
             t0 = j / structure_substeps
             dt = 1.0 / structure_substeps
@@ -159,8 +166,10 @@ def bridge_plant(problem, chain, C_damp: np.ndarray, p_nominal: np.ndarray, q0: 
     xs, xs_given = mech_steps(False), mech_steps(True)
     # common subexpressions across the RK stages: about a fifth fewer operations
     step = ca.Function("plant_step", [x, u, f, mp], [ca.cse(xs)], ["x", "u", "f", "m_ped"], ["x_next"])
-    step_given = ca.Function("plant_step_qdd", [x, u, f, mp, qdd_given], [ca.cse(xs_given)],
-                             ["x", "u", "f", "m_ped", "qdd0"], ["x_next"])
+    given_in, given_names = [x, u, f, mp, qdd_given], ["x", "u", "f", "m_ped", "qdd0"]
+    if refine_mass:
+        given_in, given_names = given_in + [ldl_given], given_names + ["ldl0"]
+    step_given = ca.Function("plant_step_qdd", given_in, [ca.cse(xs_given)], given_names, ["x_next"])
     qq, qqd = x[:n], x[n:2 * n]
     pp = x[2 * n:2 * n + M_] if muscles else None
     pair, kap, _, Fm = forces(qq, qqd, pp)
@@ -172,8 +181,10 @@ def bridge_plant(problem, chain, C_damp: np.ndarray, p_nominal: np.ndarray, q0: 
     else:
         z = ca.DM.zeros(M_)
         y = ca.vertcat(ca.mtimes(rows, a), ca.DM(np.repeat(pre / 2, 2)), z, z, ca.mtimes(mid, a))
-    y, a_out = ca.cse([y, a])
-    outputs = ca.Function("plant_outputs", [x, u, f, mp], [y, a_out], ["x", "u", "f", "m_ped"], ["y", "qdd"])
+    out, out_names = [y, a], ["y", "qdd"]
+    if refine_mass:
+        out, out_names = out + [_pack(factor_own)], out_names + ["ldl0"]
+    outputs = ca.Function("plant_outputs", [x, u, f, mp], ca.cse(out), ["x", "u", "f", "m_ped"], out_names)
     T = chain.kinetic(qq, qqd, p_nominal, mp)
     V = chain.potential(qq, ca.DM(pre), p_nominal, mp)
     energy = ca.Function("energy", [x, mp], [T + V], ["x", "m_ped"], ["E"])
@@ -206,6 +217,22 @@ def _ldl(M):
             L[i][j] = (M[i, j] - sum((L[i][k] * L[j][k] * d[k] for k in range(j)), ca.SX(0))) / d[j]
     # the stages multiply by 1/d: a division's latency is on every stage's critical path
     return L, [1 / dj for dj in d]
+
+
+def _pack(factor):
+    """L's strict lower triangle row by row, then 1/D: n (n + 1) / 2 numbers."""
+    L, dinv = factor
+    return ca.vertcat(*[L[i][k] for i in range(len(dinv)) for k in range(i)], *dinv)
+
+
+def _unpack(v, n: int):
+    L = [[None] * n for _ in range(n)]
+    j = 0
+    for i in range(n):
+        for k in range(i):
+            L[i][k] = v[j]
+            j += 1
+    return L, [v[j + i] for i in range(n)]
 
 
 def _ldl_solve(factor, b):

@@ -33,7 +33,7 @@ int ro_sim_run(ro_state *st, int64_t n, int64_t nx, int64_t nd, int64_t nm, int6
                double *y_out, double *spool_out, double *ref_out, uint32_t *status_out)
 {
     casadi_int a1, r1, i1, w1, a2, r2, i2, w2;
-    double *w, *xn, *y, *qdd;
+    double *w, *xn, *y, *qdd, *ldl;
     casadi_int *iw;
     const double *arg[8];
     double *res[4];
@@ -52,8 +52,9 @@ int ro_sim_run(ro_state *st, int64_t n, int64_t nx, int64_t nd, int64_t nm, int6
     xn = (double *)malloc(sizeof(double) * (size_t)nx);
     y = (double *)malloc(sizeof(double) * (size_t)ny);
     qdd = (double *)malloc(sizeof(double) * (size_t)nx);
-    if (w == NULL || iw == NULL || xn == NULL || y == NULL || qdd == NULL) {
-        free(w); free(iw); free(xn); free(y); free(qdd);
+    ldl = (double *)malloc(sizeof(double) * (size_t)(nx * nx)); /* M's factor, n (n + 1) / 2 < nx² */
+    if (w == NULL || iw == NULL || xn == NULL || y == NULL || qdd == NULL || ldl == NULL) {
+        free(w); free(iw); free(xn); free(y); free(qdd); free(ldl);
         return -1;
     }
     memset(u, 0, sizeof u);
@@ -63,6 +64,7 @@ int ro_sim_run(ro_state *st, int64_t n, int64_t nx, int64_t nd, int64_t nm, int6
         arg[0] = x; arg[1] = u; arg[2] = fk; arg[3] = mk;
         res[0] = y;
         res[1] = qdd; /* the accelerations the sensors read are the step's first RK stage */
+        res[2] = ldl; /* and, if the plant has it, its factor of M(q) for the later stages */
         plant_outputs(arg, res, iw, w, 0);
         in.tick = (uint32_t)(tick0 + k);
         for (j = 0; j < RO_N_SENSORS; ++j) {
@@ -80,17 +82,17 @@ int ro_sim_run(ro_state *st, int64_t n, int64_t nx, int64_t nd, int64_t nm, int6
             ref_out[k * RO_N_MUSCLES + j] = (double)out.force_ref_N[j];
         }
         memcpy(y_out + k * ny, y, sizeof(double) * (size_t)ny);
-        arg[0] = x; arg[1] = u; arg[2] = fk; arg[3] = mk; arg[4] = qdd;
+        arg[0] = x; arg[1] = u; arg[2] = fk; arg[3] = mk; arg[4] = qdd; arg[5] = ldl;
         res[0] = xn;
         plant_step_qdd(arg, res, iw, w, 0);
         for (j = 0; j < nx; ++j) {
             if (!isfinite(xn[j])) {
-                free(w); free(iw); free(xn); free(y); free(qdd);
+                free(w); free(iw); free(xn); free(y); free(qdd); free(ldl);
                 return k + 1;
             }
         }
         memcpy(x, xn, sizeof(double) * (size_t)nx);
     }
-    free(w); free(iw); free(xn); free(y); free(qdd);
+    free(w); free(iw); free(xn); free(y); free(qdd); free(ldl);
     return n;
 }
