@@ -70,6 +70,16 @@ def run_python(plant: BridgePlant, twin: ControllerTwin | None, x0, load, noise:
     return TimeSeries(t, Y, U, R, ST, x, Y[:, sl["acc"]] + noise)
 
 
+#: the plant's fmax/fmin inline, with C99's answers but for the sign of a zero result:
+#: without -ffinite-math-only the compiler calls libm for them, 7 % of the plant's time
+_INLINE_MINMAX = """#include <math.h>
+static inline double ro_fmax(double x, double y) { return (x > y || y != y) ? x : y; }
+static inline double ro_fmin(double x, double y) { return (x < y || y != y) ? x : y; }
+#define fmax ro_fmax
+#define fmin ro_fmin
+"""
+
+
 class CompiledLoop:
     """The compiled closed loop of one plant and one controller package."""
 
@@ -78,7 +88,7 @@ class CompiledLoop:
         cg = ca.CodeGenerator("plant.c", {"with_header": False})
         cg.add(plant.step_given_qdd)
         cg.add(plant.outputs)
-        sources = {"plant.c": cg.dump(), "sim_driver.c": resources.files("ribbonopt.simulate").joinpath("sim_driver.c").read_text(),
+        sources = {"plant.c": _INLINE_MINMAX + cg.dump(), "sim_driver.c": resources.files("ribbonopt.simulate").joinpath("sim_driver.c").read_text(),
                    "ribbonopt_ctrl.c": ctrl_files["ribbonopt_ctrl.c"], "ribbonopt_ctrl.h": ctrl_files["ribbonopt_ctrl.h"]}
         cc = compiler()
         # -march=native is safe here: the cache key holds the CPU (ribbonopt.io.build_cache)
