@@ -187,11 +187,24 @@ def _simulation_rows() -> list[Row]:
         loop, before = sim.loop("controlled"), previous_engine(sim)
         loop.run(x0, load, noise)  # built and warm
         before.run(x0, load, noise)
-        ts, tb = alternate(lambda: loop.run(x0, load, noise), lambda: before.run(x0, load, noise), repeat=5)
+        cpu = {"now": [], "before": []}
+
+        def timed(side, lp):
+            def run():
+                c0 = time.thread_time()
+                lp.run(x0, load, noise)
+                cpu[side].append(time.thread_time() - c0)
+            return run
+
+        ts, tb = alternate(timed("now", loop), timed("before", before), repeat=5)
     t, b = statistics.median(ts), statistics.median(tb)
+    c, cb = statistics.median(cpu["now"]), statistics.median(cpu["before"])
+    # the CPU time is the figure a loaded machine leaves least disturbed (the loop is one thread)
     return [Row(f"simulate 60 s, nonlinear, muscles, 1 kHz C controller ({spread(ts)} s: {60.0 / t:.0f}× real time; "
                 f"{_load()})", t, "s", b, f"the previous engine, alternating ({60.0 / b:.0f}×; the issue: 217×, loaded)",
-                "≤ 0.06 s (≥ 1000×)", 60.0 / t >= 1000)]
+                "≤ 0.06 s (≥ 1000×)", 60.0 / t >= 1000),
+            Row(f"  its CPU time ({60.0 / c:.0f}× real time)", c, "s", cb,
+                f"the previous engine's ({60.0 / cb:.0f}×)", "≤ 0.06 s (≥ 1000×)", 60.0 / c >= 1000)]
 
 
 def _model_rows() -> list[Row]:

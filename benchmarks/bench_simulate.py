@@ -8,6 +8,11 @@ zero-order hold: one solve_ivp call per sample), at the loosest tolerance (rtol 
 1e-11, per sample, the same twin) over the first seconds: the largest error of the
 midspan acceleration, relative to its peak. Ours runs before and after the baseline
 (which is minutes long, so it runs once).
+
+Second baseline (issue 39), alternating with ours: the engine before it, every
+Runge–Kutta stage forming and solving its own M(q) (``refine_mass=False``), the same
+controller and flags; the two runs' midspan peaks compared, and the real-time factor
+against the issue's ≥ 1000×.
 """
 
 from __future__ import annotations
@@ -70,6 +75,10 @@ def previous_engine(sim: Simulator, name: str = "controlled"):
     return CompiledLoop(plant, sim.packages[name])
 
 
+def _ops(plant) -> float:
+    return float(plant.outputs.n_instructions() + plant.step_given_qdd.n_instructions())
+
+
 def run(smoke: bool = False) -> list[Row]:
     problem = load_problem(Path(__file__).parents[1] / "problems" / "tub_setup_a.toml")
     sim = Simulator(problem, Controller.single_loop(PARAMS, problem, source="benchmark"))
@@ -129,6 +138,8 @@ def run(smoke: bool = False) -> list[Row]:
         Row(f"  against the previous engine (each stage's own M solved), alternating, {spread(before_s)}", best, "s",
             prev_s, "every stage forms and solves M(q)"),
         Row("  real-time factor", 60.0 / best, "×", target="≥ 1000× (issue 39)", met=60.0 / best >= 1000),
+        Row("  operations per sample (CasADi instructions of the outputs and the step)", _ops(loop.plant), "",
+            _ops(before.plant), "the previous engine's"),
         Row("  midspan peak, relative change against the previous engine", peak_change, "",
             target="< 1e-8 (the refinement's bound)", met=peak_change < 1e-8),
         Row(f"  midspan acceleration error against DOP853 1e-11, first {n_acc * sim.Ts:g} s (of its peak)",
