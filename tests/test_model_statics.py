@@ -54,11 +54,14 @@ def test_statics_are_the_symbolic_model(label, chain):
         q = -0.3 * rng.random(chain.n_dof)
         u = 2000 * rng.random(chain.n_actuators)
         p = nominal_parameters(chain.bridge) * (1 + 0.2 * rng.random(4))
+        p[3] = 2e4 * (1 + rng.random())  # railing springs (the set-ups have none)
         m = 80 * rng.random(3 * chain.layout.n_plates)
         g, K = (np.asarray(a) for a in chain.gradient_and_stiffness(q, u, p, m))
         g2, K2 = st.gradient_and_stiffness(q, u, p, m)
         assert _rel(g2, g.ravel()) < REL and _rel(K2, K) < REL
         assert _rel(st.mass_matrix(q, p, m), chain.mass_matrix(q, p, m)) < REL
+        v = rng.standard_normal(chain.n_dof)  # the simulator's O(N) product
+        assert _rel(np.asarray(chain.mass_times(q, v, p, m)).ravel(), np.asarray(chain.mass_matrix(q, p, m)) @ v) < REL
         assert _rel(st.handrail_length_m(q), np.asarray(chain.handrail_length(q)).ravel()) < REL
         assert _rel(st.handrail_jacobian(q), chain.handrail_jacobian(q)) < REL
         assert abs(st.shortening_m(q) / float(chain.shortening(q)) - 1) < REL
@@ -85,6 +88,7 @@ def _symbolic_route(chain, p, m_ped, u):
 def test_sag_and_modes_unchanged(label, chain):
     rng = np.random.default_rng(7)
     p = nominal_parameters(chain.bridge)
+    p[3] = 3e4
     m = 70 * rng.random(3 * chain.layout.n_plates)
     u = np.full(chain.n_actuators, 500.0)
     op = operating_point(chain, p, m, u)
