@@ -6,6 +6,8 @@ independent integrator (DOP853 at 1e-11 on the unsplit continuous model)."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
@@ -28,6 +30,14 @@ def sim(default_problem):
     return Simulator(default_problem, None, backend="python")
 
 
+@pytest.fixture(scope="module")
+def sim_b():
+    """Set-up B: two more pairs on anchored tendons (the three-mode problem's bridge too)."""
+    from ribbonopt.problem.loader import load_problem
+
+    return Simulator(load_problem(Path(__file__).parents[1] / "problems" / "tub_setup_b.toml"), None, backend="python")
+
+
 def _run(plant, sim, case: LoadCase, n: int) -> np.ndarray:
     """Midspan acceleration at each sample of ``case``, the valves shut (no controller)."""
     load = sim.load(case)
@@ -44,8 +54,10 @@ def _run(plant, sim, case: LoadCase, n: int) -> np.ndarray:
 CASES = (LoadCase("free", 2.0, initial_amplitude_m=0.02), LoadCase("walk", 2.0, pacing_hz=1.33))
 
 
+@pytest.mark.parametrize("setup", ["a", "b"])
 @pytest.mark.parametrize("case", CASES, ids=[c.kind for c in CASES])
-def test_refined_solve_keeps_the_peaks_of_the_exact_one(sim, case):
+def test_refined_solve_keeps_the_peaks_of_the_exact_one(request, setup, case):
+    sim = request.getfixturevalue("sim" if setup == "a" else "sim_b")
     md = sim.model
     exact = bridge_plant(sim.problem, md.chain, md.C, md.p, md.op.q, refine_mass=False)
     a_new, a_old = (_run(p, sim, case, 1500) for p in (sim.plant, exact))
