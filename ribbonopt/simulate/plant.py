@@ -55,7 +55,7 @@ def bridge_plant(problem, chain, C_damp: np.ndarray, p_nominal: np.ndarray, q0: 
     """Build the sampled plant. ``q0``: the operating point whose handrail lengths define κ₀.
 
     ``refine_mass=False``: every Runge–Kutta stage forms and solves its own M(q), as the
-    engine did before issue 39 (about 1.5× the operations); the tests' and the
+    engine did before issue 39 (about 1.8× the operations); the tests' and the
     benchmark's reference for the refined solve.
     """
     n, A = chain.n_dof, chain.n_actuators
