@@ -69,7 +69,8 @@ def resolve_controller(problem, path: str | None, results_base: str, show_progre
                            file=problem.source_file, key="controller")
     names_a, names_s = [a.name for a in problem.actuators], [s.name for s in problem.sensors]
     params = ControllerParams((mc.gain_Ns_per_m,), mc.delay_s, mc.highpass_hz, mc.lowpass_hz, mc.variant,
-                              sign_ref_hz(problem), (mc.sign,), problem.muscle.control.sample_time_s)
+                              sign_ref_hz(problem), (mc.sign,),
+                              problem.tuning.sample_time_s if problem.muscle is None else problem.muscle.control.sample_time_s)
     if mc.structure != "first_order":
         from ribbonopt.control.loop.filters import StructureError
         from ribbonopt.control.tuner.structures import structure_base
@@ -97,6 +98,13 @@ def _cases(args, problem):
                       traffic_class=args.traffic_class, pacing_hz=args.pacing_hz, speed_m_per_s=args.speed,
                       position_m=args.position, group_size=args.group_size, initial_mode=args.mode,
                       initial_amplitude_m=args.amplitude)
+
+
+def _actuator_cell(run: dict) -> str:
+    if run.get("actuator_kind") == "inertial":  # a proof mass: its travel and the coil's command, with the limits
+        return (f"{1e3 * run['peak_stroke_m']:.1f}/{1e3 * run['stroke_limit_m']:.0f} mm, "
+                f"{run['peak_command_N']:.0f}/{run['force_limit_N']:.0f} N")
+    return f"{run['muscle_force_min_N']:.0f}–{run['muscle_force_max_N']:.0f} N"
 
 
 def run(args) -> int:
@@ -144,14 +152,15 @@ def run(args) -> int:
     t = Table(title=escape(f"{problem.name}: simulation ({where}; loads and verdicts: {code})")
                     + ("; the model, the verdict below holds every vertex" if ranged else ""))
     for c in ("case", "peak uncontrolled", "peak controlled", "reduction", f"{code} class before → after",
-              "model meets" if ranged else "controlled meets", "muscle force range", "wall time"):
+              "model meets" if ranged else "controlled meets",
+              "peak stroke, command" if problem.inertial is not None else "muscle force range", "wall time"):
         t.add_column(c, justify="left" if c == "case" else "right")
     for s in summaries:
         u, c = s["runs"]["uncontrolled"], s["runs"]["controlled"]
         t.add_row(s["case"], f"{u['peak_acceleration_m_per_s2']:.3f} m/s²", f"{c['peak_acceleration_m_per_s2']:.3f} m/s²",
                   f"{s['reduction_peak_percent']:.0f} %", f"{u['verdict']['class']} → {c['verdict']['class']}",
                   ("yes" if c["verdict"]["passes"] else "no") + f" (limit {c['verdict']['limit_m_per_s2']:g} m/s²)",
-                  f"{c['muscle_force_min_N']:.0f}–{c['muscle_force_max_N']:.0f} N", f"{s['wall_time_s']:.2f} s")
+                  _actuator_cell(c), f"{s['wall_time_s']:.2f} s")
     con.print(t)
     if len(problem.sensors) > 1:  # the table's peak is the midspan's; a mode with a node there peaks elsewhere
         for s in summaries:

@@ -109,6 +109,12 @@ class ModalBridgeSpec:
     def mode_count(self) -> int:
         return len(self.modes)
 
+    @property
+    def gravity_m_per_s2(self) -> float:
+        """The pedestrians' weight per kg in the codes' loads (the plate chain's default; a
+        modal bridge carries no static sag to which another value would matter)."""
+        return 9.81
+
 
 @dataclass(frozen=True)
 class DampingSpec:
@@ -421,8 +427,8 @@ class Problem:
             from ribbonopt.errors import ProblemError
 
             raise ProblemError(f"{what} is written for the plate chain and its muscle pairs; on a bridge of kind "
-                               f"{self.bridge.kind!r} 'ribbonopt model' and 'ribbonopt tune' run, and the time "
-                               "simulation is ribbonopt.simulate.modal.simulate_modal (docs/modal-bridge.md)",
+                               f"{self.bridge.kind!r} 'ribbonopt model', 'tune' and 'simulate' run "
+                               "(docs/modal-bridge.md)",
                                file=self.source_file, key="bridge.kind")
 
     def measurement(self, configuration: str) -> FrequencyMeasurement:

@@ -33,7 +33,16 @@ RUN_SCHEMA = {
         "contraction_range_pct": NUMBERS, "valve_saturated_s": NUMBER, "force_limited_s": NUMBER,
         "safe_state_s": NUMBER, "final_pair_tension_N": NUMBERS,
         "peak_by_sensor_m_per_s2": open_object("peak |a| at each sensor, by its name (m/s²): a mode with a node at "
-                                               "midspan peaks elsewhere", {**NUMBER, "minimum": 0})},
+                                               "midspan peaks elsewhere", {**NUMBER, "minimum": 0}),
+        # an inertial actuator's (a modal bridge, ribbonopt/simulate/modal_case.py)
+        "actuator_kind": {"enum": ["inertial"], "description": "absent: the muscle pairs' keys above"},
+        "peak_stroke_m": {**NUMBER, "minimum": 0, "description": "the proof mass's peak travel relative to the deck"},
+        "stroke_limit_m": NUMBER, "stroke_saturated_s": {**NUMBER, "description": "time beyond the stroke (on the "
+                                                                                   "end stops)"},
+        "peak_command_N": {**NUMBER, "description": "the controller's peak output, before the coil's limit"},
+        "force_limit_N": NUMBER, "force_saturated_s": {**NUMBER, "description": "time the command was clipped"},
+        "peak_coil_force_N": NUMBER,
+        "peak_stroke_by_actuator_m": open_object("peak travel of each actuator, by its name (m)", NUMBER)},
     "additionalProperties": False,
 }
 

@@ -81,7 +81,8 @@ class ModalRun:
 
 def simulate_modal(problem: Problem, params: ControllerParams | None, duration_s: float, *,
                    force_N=None, force_position_m: float | None = None, load_vector=None, eta0_m=None,
-                   scenario: PedestrianScenario | None = None, substeps: int = 2) -> ModalRun:
+                   scenario: PedestrianScenario | None = None, substeps: int = 2, modal_force_N=None,
+                   moving=None, noise=None) -> ModalRun:
     """Simulate ``duration_s`` of the closed loop (``params`` None: actuators installed,
     no feedback).
 
@@ -90,41 +91,78 @@ def simulate_modal(problem: Problem, params: ControllerParams | None, duration_s
     force_N : callable t → N, or None
         a vertical point load (positive up) at ``force_position_m`` (default midspan), or
         the factor of ``load_vector`` (generalised forces per unit, one per mode: a
-        distributed load such as a code's crowd).
+        distributed load such as a code's crowd), evaluated within each sample.
+    modal_force_N : (samples, modes) array, or None
+        generalised forces held over each sample (the design codes' loads as
+        :mod:`ribbonopt.simulate.modal_loads` samples them); instead of ``force_N``.
+    moving : (mass_kg, positions_m) or None
+        one mass moving along the deck, its position per sample (NaN: off the deck), added
+        to the mass matrix (and the weight stiffening) at its place each sample.
+    noise : (samples, sensors) array added to what the sensors read, or None.
     eta0_m : (modes,) initial modal amplitudes (unit-peak shapes, m), the rest at rest.
     scenario : people standing on the deck (their mass; the damping as the model's).
+
+    While the travel stays inside the stroke the step is the linear system's exact
+    zero-order-hold transition over the sample (the load and the command held, as the
+    tuner's sampled plant); a sample that starts or ends beyond it, where the end stops
+    act, is integrated by ``substeps`` RK4 steps instead, as is every sample of a
+    ``force_N`` callable and every sample a moving mass is on the deck.
     """
     if problem.bridge.kind != "modal" or problem.inertial is None:
         raise ValueError("simulate_modal needs a modal bridge with inertial actuators")
+    if force_N is not None and modal_force_N is not None:
+        raise ValueError("give force_N or modal_force_N, not both")
     sc = scenario or PedestrianScenario("empty")
     res = analyse_model(problem, sc)
     lin, a = res.linear, problem.inertial
     n, na = lin.M.shape[0], lin.B.shape[1]
-    Minv = np.linalg.inv(lin.M)
-    K, Cd, Bp = lin.K, res.C, lin.B  # Bp: (n, na) point-force columns = attachment rows transposed
+    K0, Cd, Bp = lin.K, res.C, lin.B  # Bp: (n, na) point-force columns = attachment rows transposed
     W = Bp.T
+    layout = res.chain.layout
     k_s, c_s, m_a = a.suspension_stiffness_N_per_m, a.suspension_damping_Ns_per_m, a.moving_mass_kg
     k_stop = m_a * (2 * math.pi * END_STOP_HZ) ** 2
     tau = 1.0 / (2 * math.pi * a.amplifier_bandwidth_hz)
     L = problem.bridge.length_m
     row_load = np.asarray(load_vector, float) if load_vector is not None else \
-        res.chain.layout.interpolation_row(L / 2 if force_position_m is None else force_position_m)
+        layout.interpolation_row(L / 2 if force_position_m is None else force_position_m)
     mid = res.chain.midspan_row
     Ts = problem.tuning.sample_time_s if params is None else params.sample_time_s
     lag = int(round(a.latency_s / Ts))
     steps = int(round(duration_s / Ts))
     h = Ts / substeps
+    N = 2 * n + 3 * na
 
-    def rates(x, u, t):
+    def matrices(k):
+        """M⁻¹ and K at sample k (the moving mass where it stands then)."""
+        if moving is None or not np.isfinite(moving[1][k]):
+            return Minv0, K0
+        phi = layout.interpolation_row(float(moving[1][k]))
+        K = K0 if layout.stiffening is None else K0 + moving[0] * layout.stiffening_at([moving[1][k]])[0]
+        return np.linalg.inv(lin.M + moving[0] * np.outer(phi, phi)), K
+
+    def rates(x, u, g, Minv, K, stops=True):
         eta, deta = x[:n], x[n:2 * n]
         z, dz, f = x[2 * n:2 * n + na], x[2 * n + na:2 * n + 2 * na], x[2 * n + 2 * na:]
         r, dr = z - W @ eta, dz - W @ deta
-        stop = k_stop * (np.sign(r) * np.maximum(np.abs(r) - a.stroke_limit_m, 0.0))
+        stop = k_stop * (np.sign(r) * np.maximum(np.abs(r) - a.stroke_limit_m, 0.0)) if stops else 0.0
         on_deck = f + k_s * r + c_s * dr + stop  # the actuator's force on the deck (up)
-        load = (force_N(t) if force_N is not None else 0.0) * row_load
-        ddeta = Minv @ (-K @ eta - Cd @ deta + Bp @ on_deck + load)
+        ddeta = Minv @ (-K @ eta - Cd @ deta + Bp @ on_deck + g)
         return np.concatenate([deta, ddeta, dz, (-(k_s * r + c_s * dr + stop) - f) / m_a, (u - f) / tau]), ddeta
 
+    def transition(Minv, K):  # rates() is affine without the end stops: its columns are A's
+        """Exact ZOH step of the linear system (no end stop): x⁺ = Φ x + Γ [u; g]."""
+        from scipy.linalg import expm
+
+        cols = [rates(e, np.zeros(na), np.zeros(n), Minv, K, False)[0] for e in np.eye(N)]
+        cols += [rates(np.zeros(N), e, np.zeros(n), Minv, K, False)[0] for e in np.eye(na)]
+        cols += [rates(np.zeros(N), np.zeros(na), e, Minv, K, False)[0] for e in np.eye(n)]
+        big = np.zeros((N + na + n,) * 2)
+        big[:N] = np.column_stack(cols)
+        E = expm(big * Ts)
+        return E[:N, :N], E[:N, N:]
+
+    Minv0 = np.linalg.inv(lin.M)
+    exact0 = transition(Minv0, K0) if force_N is None else None
     names_a, names_s = [x.name for x in problem.actuators], [x.name for x in problem.sensors]
     ia = names_a.index(problem.tuning.actuator) if problem.tuning.actuator else 0
     isen = names_s.index(problem.tuning.sensor) if problem.tuning.sensor else 0
@@ -133,7 +171,7 @@ def simulate_modal(problem: Problem, params: ControllerParams | None, duration_s
             raise ValueError("simulate_modal runs the single loop (one channel)")
         Ac, Bc, Cc, Dc = controller_ss(params)
     xc = np.zeros(Ac.shape[0]) if params is not None else None
-    x = np.zeros(2 * n + 3 * na)
+    x = np.zeros(N)
     if eta0_m is not None:
         x[:n] = np.asarray(eta0_m, float)
         x[2 * n:2 * n + na] = W @ x[:n]  # the masses start at rest on their suspensions, relative travel 0
@@ -143,11 +181,18 @@ def simulate_modal(problem: Problem, params: ControllerParams | None, duration_s
     out_eta, out_y, out_mid = np.zeros((steps, n)), np.zeros((steps, len(kinds))), np.zeros(steps)
     out_r, out_u, out_f = np.zeros((steps, na)), np.zeros((steps, na)), np.zeros((steps, na))
     u_held = np.zeros(na)
+    zero_g = np.zeros(n)
+    travel = lambda x: x[2 * n:2 * n + na] - W @ x[:n]  # noqa: E731
     for k in range(steps):
         t = k * Ts
-        _, ddeta = rates(x, u_held, t)
+        Minv, K = matrices(k)
+        g = modal_force_N[k] if modal_force_N is not None else (force_N(t) * row_load if force_N is not None
+                                                                else zero_g)
+        _, ddeta = rates(x, u_held, g, Minv, K)
         y = np.array([r @ (x[:n] if kd == "displacement" else x[n:2 * n] if kd == "velocity" else ddeta)
                       for r, kd in zip(rows, kinds)])
+        if noise is not None:
+            y = y + noise[k]
         cmd = np.zeros(na)
         if params is not None:  # the tuning's loop: its sensor drives its actuator
             yin = y[isen:isen + 1]
@@ -156,13 +201,20 @@ def simulate_modal(problem: Problem, params: ControllerParams | None, duration_s
         queue.append(np.clip(cmd, -a.force_limit_N, a.force_limit_N))
         u_held = queue.pop(0)
         out_eta[k], out_y[k], out_mid[k] = x[:n], y, mid @ ddeta
-        out_r[k], out_u[k], out_f[k] = x[2 * n:2 * n + na] - W @ x[:n], cmd, x[2 * n + 2 * na:]
-        for j in range(substeps):  # RK4, the command held
+        out_r[k], out_u[k], out_f[k] = travel(x), cmd, x[2 * n + 2 * na:]
+        if force_N is None and Minv is Minv0:  # a moving mass: RK4, cheaper than a transition per sample
+            Phi, Gam = exact0
+            x_next = Phi @ x + Gam @ np.concatenate([u_held, g])
+            if np.all(np.abs(out_r[k]) <= a.stroke_limit_m) and np.all(np.abs(travel(x_next)) <= a.stroke_limit_m):
+                x = x_next
+                continue
+        for j in range(substeps):  # RK4, the command held; the end stops act
             tj = t + j * h
-            k1, _ = rates(x, u_held, tj)
-            k2, _ = rates(x + 0.5 * h * k1, u_held, tj + 0.5 * h)
-            k3, _ = rates(x + 0.5 * h * k2, u_held, tj + 0.5 * h)
-            k4, _ = rates(x + h * k3, u_held, tj + h)
+            gj = (lambda s: force_N(s) * row_load) if force_N is not None else (lambda s: g)
+            k1, _ = rates(x, u_held, gj(tj), Minv, K)
+            k2, _ = rates(x + 0.5 * h * k1, u_held, gj(tj + 0.5 * h), Minv, K)
+            k3, _ = rates(x + 0.5 * h * k2, u_held, gj(tj + 0.5 * h), Minv, K)
+            k4, _ = rates(x + h * k3, u_held, gj(tj + h), Minv, K)
             x = x + (h / 6) * (k1 + 2 * k2 + 2 * k3 + k4)
     return ModalRun(np.arange(steps) * Ts, out_eta, out_y, out_mid, out_r, out_u, out_f, a.stroke_limit_m,
                     a.force_limit_N)

@@ -30,7 +30,7 @@ from dataclasses import asdict, dataclass
 
 from ribbonopt.codes import CodeOptions, design_code, verdict
 
-__all__ = ["ComfortGoal", "comfort_goal", "ActuatorCheck", "actuator_check", "CaseVerdict", "Verdict",
+__all__ = ["ComfortGoal", "comfort_goal", "ActuatorCheck", "InertialCheck", "actuator_check", "CaseVerdict", "Verdict",
            "study_verdict", "STROKE_RANGE_PCT"]
 
 #: The muscle's usable stroke as contraction of its nominal length (%): the Festo DMSP
@@ -119,8 +119,50 @@ class ActuatorCheck:
                 "within_stroke": self.within_stroke, "within_limits": self.within}
 
 
-def actuator_check(run: dict) -> ActuatorCheck:
+@dataclass(frozen=True)
+class InertialCheck:
+    """A proof-mass actuator's extremes in one run against its limits: the stroke (beyond it
+    the mass is on its end stops) and the command (beyond the coil's force it is clipped)."""
+
+    peak_stroke_m: float
+    stroke_limit_m: float
+    stroke_saturated_s: float
+    peak_command_N: float
+    force_limit_N: float
+    force_saturated_s: float
+
+    @property
+    def within_stroke(self) -> bool:
+        return self.peak_stroke_m <= self.stroke_limit_m
+
+    @property
+    def within_force(self) -> bool:
+        return self.peak_command_N <= self.force_limit_N
+
+    @property
+    def within(self) -> bool:
+        return self.within_stroke and self.within_force
+
+    def exceeded(self) -> list[str]:
+        out = []
+        if not self.within_stroke:
+            out.append(f"stroke {1e3 * self.peak_stroke_m:.1f} mm beyond its {1e3 * self.stroke_limit_m:.1f} mm "
+                       f"(on the end stops for {self.stroke_saturated_s:.2f} s)")
+        if not self.within_force:
+            out.append(f"command {self.peak_command_N:.0f} N clipped at the coil's {self.force_limit_N:.0f} N "
+                       f"for {self.force_saturated_s:.2f} s")
+        return out
+
+    def to_json(self) -> dict:
+        return {**asdict(self), "within_force": self.within_force, "within_stroke": self.within_stroke,
+                "within_limits": self.within}
+
+
+def actuator_check(run: dict) -> ActuatorCheck | InertialCheck:
     """From one run's metrics (``simulation.json`` runs.controlled)."""
+    if run.get("actuator_kind") == "inertial":
+        return InertialCheck(*(float(run[k]) for k in ("peak_stroke_m", "stroke_limit_m", "stroke_saturated_s",
+                                                       "peak_command_N", "force_limit_N", "force_saturated_s")))
     k = run.get("contraction_range_pct") or [math.nan, math.nan]
     return ActuatorCheck(float(run["muscle_force_max_N"]), float(run["muscle_force_limit_N"]),
                          float(run["muscle_force_min_N"]), float(run["min_force_N"]), float(run["pressure_max_bar"]),
@@ -139,7 +181,7 @@ class CaseVerdict:
     class_controlled: str
     meets_goal: bool | None  # None: not judged
     meets_goal_uncontrolled: bool | None
-    actuator: ActuatorCheck
+    actuator: ActuatorCheck | InertialCheck
     within_model_range: bool
     #: (low, high) of each peak over the model and the declared uncertainty's vertices, when simulated
     peak_range_uncontrolled_m_per_s2: tuple[float, float] | None = None

@@ -27,6 +27,11 @@ def write_simulations(problem, folder: Path, cases, choice, controller_label: st
     from ribbonopt.io.atomic import figure_format, save_figure, write_bytes, write_json
     from ribbonopt.simulate.case import Simulator
 
+    if problem.bridge.kind == "modal":
+        from ribbonopt.stages.simulate_modal import write_modal_simulations
+
+        return write_modal_simulations(problem, folder, cases, choice, controller_label,
+                                       noise_rms_m_per_s2=noise_rms_m_per_s2, figures=figures, progress=progress)
     problem.require_plate_chain("'ribbonopt simulate' (the design codes' load cases)")
     say = progress or (lambda s: None)
     fmt = figure_format(figures)

@@ -1,0 +1,59 @@
+"""The simulate stage on a modal bridge with inertial actuators: the same files as the
+plate chain's (``simulation/<case>/`` summary, time series, figures; ``summary.json``
+over several cases), the actuators' stroke and force in place of the muscles'."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from ribbonopt.io.atomic import figure_format, save_figure, write_bytes, write_json
+from ribbonopt.simulate.modal_case import ModalSimulator
+from ribbonopt.simulate.uncertainty import not_simulated
+
+__all__ = ["write_modal_simulations"]
+
+
+def write_modal_simulations(problem, folder: Path, cases, choice, controller_label: str, *,
+                            noise_rms_m_per_s2: float | None = None, figures: bool | str = True,
+                            progress=None) -> list[dict]:
+    """One summary per load case (``simulation.json`` with ``case``), as ``write_simulations``.
+
+    A modal bridge declares no uncertainty of its own (its ranges are refused); the loop's
+    declared delay and gain are the tuner's certificates' and said as not simulated."""
+    from ribbonopt.stages.simulate import _npz
+
+    say = progress or (lambda s: None)
+    fmt = figure_format(figures)
+    out_base = Path(folder) / "simulation"
+    noise = problem.simulation.sensor_noise_m_per_s2 if noise_rms_m_per_s2 is None else noise_rms_m_per_s2
+    sim = ModalSimulator(problem, choice, noise_rms_m_per_s2=noise, seed=problem.simulation.seed)
+    left = not_simulated(problem) if choice is not None else []
+    summaries = []
+    for case in cases:
+        res = sim.simulate(case, progress=say)
+        js = {"problem": problem.name, "controller": controller_label, **res.to_json()}
+        if left:
+            js["uncertainty"] = {"covers": "", "vertices": [], "not_simulated": left}
+        d = out_base / case.label
+        series = {"t_s": res.runs[0].series.t_s}
+        for r in res.runs:
+            for k, (lo, hi) in res.slices.items():
+                series[f"{r.label}_{k}"] = r.series.y[:, lo:hi]
+        if fmt:
+            from ribbonopt.report.modal_figures import inertial_actuator_figure
+            from ribbonopt.report.simulation_figures import acceleration_figure, spectrum_figure
+
+            say(f"{case.label}: figures")
+            save_figure(d / "acceleration.png", acceleration_figure(res), fmt=fmt)
+            save_figure(d / "spectrum.png", spectrum_figure(res), fmt=fmt)
+            save_figure(d / "actuator.png", inertial_actuator_figure(res, problem), fmt=fmt)
+        write_bytes(d / "timeseries.npz", _npz(series))
+        write_json(d / "simulation.json", js)
+        summaries.append({**js, "case": case.label})
+    if len(summaries) > 1:
+        if fmt:
+            from ribbonopt.report.simulation_figures import comfort_figure
+
+            save_figure(out_base / "comfort_summary.png", comfort_figure(summaries), fmt=fmt)
+        write_json(out_base / "summary.json", {"problem": problem.name, "cases": summaries})
+    return summaries
