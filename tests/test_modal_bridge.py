@@ -427,11 +427,14 @@ def test_a_universal_file_without_what_is_needed_is_refused(tmp_path):
                       file=str(tmp_path / "p.toml"))
 
 
-@pytest.mark.parametrize("argv", [["actuator", "response"], ["study"], ["identify"]])
+@pytest.mark.parametrize("argv", [["actuator", "response", "P"], ["export", "P"], ["identify", "P"],
+                                  ["study", "P", "--record", "r.csv"]])
 def test_stages_written_for_the_plate_chain_refuse_a_modal_bridge_with_exit_2(argv, tmp_path, capsys):
     from ribbonopt.cli.main import main
 
-    rc = main([*argv, str(ROOT / "problems" / "generic_steel_footbridge.toml"), "--results", str(tmp_path)])
+    (tmp_path / "r.csv").write_text("t,a\n0,0\n0.001,0\n")
+    where = {"P": str(ROOT / "problems" / "generic_steel_footbridge.toml"), "r.csv": str(tmp_path / "r.csv")}
+    rc = main([where.get(x, x) for x in argv] + ["--results", str(tmp_path)])
     err = capsys.readouterr().err
     assert rc == 2 and "[bridge.kind]" in err and "modal" in err and "Traceback" not in err
     assert not any(tmp_path.rglob("*.json"))  # nothing half-written

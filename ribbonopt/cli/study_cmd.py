@@ -46,7 +46,8 @@ def run(args) -> int:
             if status.get("ctx") is not None and state == "done":
                 status["ctx"].__exit__(None, None, None)
                 status["ctx"] = None
-            err.print(f"{stage:9s} {'[green]computed[/green]' if state == 'done' else '[dim]cached[/dim]'}")
+            word = {"done": "[green]computed[/green]", "skipped": "[dim]skipped[/dim]"}.get(state, "[dim]cached[/dim]")
+            err.print(f"{stage:9s} {word}")
 
     try:
         res = run_study(args.problem, args.results, decay_files=args.decay, force=args.force, progress=progress,
@@ -70,7 +71,7 @@ def run(args) -> int:
             continue
         info = res.stages[st]
         t.add_row(st, info["status"] + (f" ({info['seconds']:.1f} s)" if info["status"] == "computed" else ""),
-                  _describe(st, s.get(st, {})))
+                  info.get("reason") or _describe(st, s.get(st, {})))
     con.print(t)
     if res.verdict is not None:
         print_verdict(con, res.verdict)

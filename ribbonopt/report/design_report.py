@@ -14,6 +14,7 @@ from ribbonopt.control.checks.margins import describe_instability_margins, descr
 from ribbonopt.control.controller import MULTIMODE_KIND, read_tuned_controller
 from ribbonopt.identify.artefact import read_identification_record
 from ribbonopt.model.artefact import read_model_record
+from ribbonopt.report import modal_section as ms
 from ribbonopt.report.html import embedded_figure, esc, linked_figure, page, table
 from ribbonopt.report.multimode_section import multimode_controller_section
 from ribbonopt.simulate.artefact import read_simulation_summary
@@ -63,16 +64,21 @@ def design_report(problem, folder: Path, *, study_folder: Path | None = None, fi
     secs = []
     m = _doc(read_model_record(folder, missing_ok=True)) or _doc(read_model_record(home, missing_ok=True))
     b = problem.bridge
-    secs.append(("The bridge and its model", (
-        f"<p>{esc(problem.description)}</p>"
-        f"<p>{b.plate_count} rigid plates, span {b.length_m:.2f} m, mass {b.total_mass_kg:.0f} kg, prestress "
-        f"{b.prestress_N / 1e3:.1f} kN, bearing stiffness {b.bearing_stiffness_N_per_m / 1e6:.3g} MN/m; midspan sag "
-        f"{m.get('midspan_sag_m', float('nan')):.4f} m. Problem file <code>{esc(problem.source_file)}</code>.</p>"
-        + table(["mode", "type", "frequency (Hz)", "modal mass (kg)", "damping (%)"],
-                [[i + 1, t, f"{f:.3f}", f"{mm:.0f}", f"{100 * z:.2f}"] for i, (f, t, mm, z) in
-                 enumerate(zip(m.get("frequencies_hz", []), m.get("mode_types", []), m.get("modal_masses_kg", []),
-                               m.get("damping_ratios", [])))])
-        + (_img(folder / "mode_shapes.png", "mode shapes") or _img(home / "mode_shapes.png", "mode shapes")))))
+    modal = b.kind == "modal"
+    if modal:
+        secs.append(ms.modal_bridge_section(problem, m, lambda name: _img(folder / name, "mode shapes")
+                                            or _img(home / name, "mode shapes")))
+    else:
+        secs.append(("The bridge and its model", (
+            f"<p>{esc(problem.description)}</p>"
+            f"<p>{b.plate_count} rigid plates, span {b.length_m:.2f} m, mass {b.total_mass_kg:.0f} kg, prestress "
+            f"{b.prestress_N / 1e3:.1f} kN, bearing stiffness {b.bearing_stiffness_N_per_m / 1e6:.3g} MN/m; midspan sag "
+            f"{m.get('midspan_sag_m', float('nan')):.4f} m. Problem file <code>{esc(problem.source_file)}</code>.</p>"
+            + table(["mode", "type", "frequency (Hz)", "modal mass (kg)", "damping (%)"],
+                    [[i + 1, t, f"{f:.3f}", f"{mm:.0f}", f"{100 * z:.2f}"] for i, (f, t, mm, z) in
+                     enumerate(zip(m.get("frequencies_hz", []), m.get("mode_types", []), m.get("modal_masses_kg", []),
+                                   m.get("damping_ratios", [])))])
+            + (_img(folder / "mode_shapes.png", "mode shapes") or _img(home / "mode_shapes.png", "mode shapes")))))
     ident = _doc(read_identification_record(home, missing_ok=True))
     if ident:
         ff = ident.get("frequency_fit") or {}
@@ -92,7 +98,9 @@ def design_report(problem, folder: Path, *, study_folder: Path | None = None, fi
                "<code>identification/report.html</code></a>.</p>"
                if (home / "identification" / "report.html").is_file() else ""))))
     act = read_force_loop_response(folder, missing_ok=True) or {}
-    if act:
+    if problem.inertial is not None:
+        secs.append(ms.inertial_actuator_section(problem))
+    elif act:
         secs.append(("The actuator", (
             f"<p>Two pneumatic muscles per pair, exact-linearisation force loop: −3 dB bandwidth "
             f"{act.get('bandwidth_hz', float('nan')):.1f} Hz; reduced model (1 + a s)/(1 + b s + c s²)·e^(−sθ) with "
@@ -152,22 +160,29 @@ def design_report(problem, folder: Path, *, study_folder: Path | None = None, fi
             u, k = c["runs"]["uncontrolled"], c["runs"]["controlled"]
             rows.append([c["case"], f"{u['peak_acceleration_m_per_s2']:.3f}", f"{k['peak_acceleration_m_per_s2']:.3f}",
                          f"{c.get('reduction_peak_percent', 0):.0f} %", f"{u['comfort_class']} → {k['comfort_class']}",
-                         f"{k['muscle_force_min_N']:.0f}–{k['muscle_force_max_N']:.0f}",
+                         ms.inertial_run_cell(k) if modal else f"{k['muscle_force_min_N']:.0f}–{k['muscle_force_max_N']:.0f}",
                          "yes" if k.get("within_model_range", True) and u.get("within_model_range", True) else "no"])
         from ribbonopt.codes import code_title
 
         code = problem.simulation.design_code
+        what = ("The retained modes with the proof-mass actuators, their stroke and force limits acting, and the "
+                "designed controller at its sample rate (docs/modal-bridge.md)" if modal else
+                "Nonlinear plate chain with the muscles, their air and valves, and the generated controller at 1 kHz "
+                "(docs/simulate.md)")
         secs.append(("Simulation and comfort", (
-            "<p>Nonlinear plate chain with the muscles, their air and valves, and the generated controller at 1 kHz "
-            f"(docs/simulate.md); loads and verdicts by <code>{esc(code)}</code>: {esc(code_title(code))}. Peak "
+            f"<p>{what}; loads and verdicts by <code>{esc(code)}</code>: {esc(code_title(code))}. Peak "
             "midspan acceleration (m/s²) and HiVoSS comfort classes (shown under every code, for comparison; the "
             "verdict above is the code's):</p>"
-            + table(["load case", "uncontrolled", "controlled", "reduction", "HiVoSS class", "muscle force (N)",
-                     "within model range"], rows)
+            + table(["load case", "uncontrolled", "controlled", "reduction", "HiVoSS class",
+                     "actuator" if modal else "muscle force (N)", "within model range"], rows)
             + _img(folder / "simulation" / "comfort_summary.png", "peak acceleration per load case")
             + "".join(_img(folder / "simulation" / c["case"] / "acceleration.png", f"{c['case']}: midspan acceleration")
                       for c in sim.get("cases", [])))))
+    if modal and problem.inertial is not None and tc is not None and len(tc.choice(problem).channels) == 1:
+        secs.append(ms.hivoss_steady_state_section(problem, tc.params))
     man = _doc(read_manifest(folder / "controller", missing_ok=True))
+    if problem.inertial is not None and not man:
+        secs.append(("Generated code", f"<p>Not written: {esc(ms.INERTIAL_EXPORT_MISSING)}.</p>"))
     if man:
         hc = _js(folder / "host_check.json")  # the study's C-against-twin run (study/pipeline.py)
         secs.append(("Generated code", (

@@ -33,7 +33,7 @@ from ribbonopt.study.cache import StageCache, file_digest, stage_key
 
 log = logging.getLogger(__name__)
 
-__all__ = ["StudyResult", "run_study", "STAGES", "design_name", "design_raw", "IDENTIFIED_TUNING_KEYS", "HOST_CHECK_FILE"]
+__all__ = ["StudyResult", "run_study", "study_cases", "STAGES", "design_name", "design_raw", "IDENTIFIED_TUNING_KEYS", "HOST_CHECK_FILE"]
 
 #: The study's record of the exported C run against its twin (beside controller/, not in the package).
 HOST_CHECK_FILE = "host_check.json"
@@ -133,7 +133,11 @@ def run_study(problem_path: str, results_base: str = "results", *, decay_files=(
     say = progress or (lambda stage, status: None)
     fmt = figure_format(figures)
     problem = load_problem(problem_path)
-    problem.require_plate_chain("the study (identify, simulate, export, report)")
+    modal = problem.bridge.kind == "modal"
+    if modal and (problem.frequency_measurements or decay_files):
+        raise ProblemError("the study's identification is written for the plate chain; on a bridge of kind 'modal' "
+                           "give the identified modes in [bridge] and run the study without records (docs/modal-bridge.md)",
+                           file=problem.source_file, key="bridge.kind")
     folder = Path(results_base) / problem.name
     check_owner(folder, problem.name, problem.source_file)
     try:
@@ -164,6 +168,11 @@ def run_study(problem_path: str, results_base: str = "results", *, decay_files=(
         cache.record(name, key, outputs_of(), summary)
         res.stages[name] = {"status": "computed", "seconds": time.perf_counter() - t0}
         say(name, "done")
+
+    def skip(name: str, why: str) -> None:  # a stage that does not apply to this bridge or actuator
+        res.stages[name] = {"status": "skipped", "seconds": 0.0, "reason": why}
+        keys[name] = stage_key(name, "skipped", why)
+        say(name, "skipped")
 
     def _named(name: str) -> str:  # a stage's file, a figure in the run's format
         return str(figure_file(name, fmt)) if fmt and name.endswith(".png") else name
@@ -224,12 +233,11 @@ def run_study(problem_path: str, results_base: str = "results", *, decay_files=(
     def do_simulate():
         from ribbonopt.codegen.verify import load_verified_controller
         from ribbonopt.control.controller import TUNING_FILE
-        from ribbonopt.simulate.loads import load_cases
 
         path = dfolder / TUNING_FILE
         choice, _ = load_verified_controller(design, path)
         # each case also at every vertex of the declared uncertainty of the bridge (a line per vertex)
-        write_simulations(design, dfolder, load_cases(design), choice, f"tuning {path}", figures=figures,
+        write_simulations(design, dfolder, study_cases(design), choice, f"tuning {path}", figures=figures,
                           progress=lambda s: say("simulate", f"running: {s}"))
 
     def do_tune():
@@ -237,8 +245,12 @@ def run_study(problem_path: str, results_base: str = "results", *, decay_files=(
             write_model(design, dfolder, figures=figures)
         write_tuning(design, dfolder, progress=tune_progress, figures=figures)
 
-    stage("actuator", stage_key("actuator", _sections(draw, _READS["actuator"])),
-          lambda: write_force_loop_response(design, dfolder, figures=figures), lambda: _outputs(dfolder, "actuator", folder))
+    if design.inertial is not None:
+        skip("actuator", "an inertial actuator: no force loop to measure (its model is the tuner's plant)")
+    else:
+        stage("actuator", stage_key("actuator", _sections(draw, _READS["actuator"])),
+              lambda: write_force_loop_response(design, dfolder, figures=figures),
+              lambda: _outputs(dfolder, "actuator", folder))
     from ribbonopt.control.tuner.progress import StageCounter
     from ribbonopt.stages.tune import tuning_plan
 
@@ -252,9 +264,14 @@ def run_study(problem_path: str, results_base: str = "results", *, decay_files=(
           lambda: rel(["tuning.json", *tuning_outputs(design), *(MODEL_FILES if design is not problem else ())]))
     stage("simulate", stage_key("simulate", keys["tune"], _sections(draw, _READS["simulate"])), do_simulate,
           lambda: _outputs(dfolder, "simulation", folder))
-    stage("export", stage_key("export", keys["tune"], _sections(draw, _READS["export"])),
-          lambda: _export_and_time(design, dfolder),
-          lambda: _outputs(dfolder, "controller", folder) + rel([HOST_CHECK_FILE]))
+    if design.inertial is not None:
+        from ribbonopt.report.modal_section import INERTIAL_EXPORT_MISSING
+
+        skip("export", INERTIAL_EXPORT_MISSING)
+    else:
+        stage("export", stage_key("export", keys["tune"], _sections(draw, _READS["export"])),
+              lambda: _export_and_time(design, dfolder),
+              lambda: _outputs(dfolder, "controller", folder) + rel([HOST_CHECK_FILE]))
     stage("report", stage_key("report", *[keys[k] for k in keys], _sections(draw, _READS["report"])),
           lambda: _write_report(design, dfolder, folder, fmt or "png"), lambda: ["report.html"])
     if log:
@@ -272,6 +289,20 @@ def run_study(problem_path: str, results_base: str = "results", *, decay_files=(
     claim(folder, problem.name, problem.source_file)
     claim(dfolder, design.name, design.source_file)
     return res
+
+
+def study_cases(design) -> list:
+    """The load cases a study simulates: the design code's standard set; on a modal bridge
+    under HiVoSS the crowd of each traffic class TC1–TC3, the comfort question a designer
+    of a new footbridge asks (the plate chain keeps its file's one class)."""
+    from ribbonopt.simulate.loads import load_cases
+    from ribbonopt.simulate.modal_comfort import TRAFFIC_CLASSES_CHECKED
+
+    cases = load_cases(design)
+    if design.bridge.kind != "modal" or design.simulation.design_code != "hivoss":
+        return cases
+    rest = [c for c in cases if c.kind != "crowd"]
+    return rest + [c for tc in TRAFFIC_CLASSES_CHECKED for c in load_cases(design, ("crowd",), traffic_class=tc)]
 
 
 def _export_and_time(design, folder: Path) -> None:
