@@ -37,7 +37,7 @@ from ribbonopt.codes.hivoss import TRAFFIC_CLASSES
 from ribbonopt.codes.uk_na import effective_span_m
 from ribbonopt.registry import KindRecipe, recipe
 
-__all__ = ["LoadCase", "load_cases", "LOAD_KINDS", "MIN_DURATION_S", "STANDARD_LOADS", "DEFAULT_DURATION_S", "LoadHistory", "load_history", "standard_loads", "case_label",
+__all__ = ["LoadCase", "load_cases", "LOAD_KINDS", "MIN_DURATION_S", "STANDARD_LOADS", "DEFAULT_DURATION_S", "LoadHistory", "load_history", "standard_loads", "case_label", "harmonic_series",
            "PACING_RANGES_HZ", "DLF"]
 
 LoadKind = Literal["free", "walk", "run", "jump", "crowd"]
@@ -180,7 +180,8 @@ def _moving_moments(layout, mass_kg: float, x: np.ndarray, on: np.ndarray) -> np
     return out.reshape(x.size, -1)
 
 
-def _series(harmonics, f: float, t: np.ndarray) -> np.ndarray:
+def harmonic_series(harmonics, f: float, t: np.ndarray) -> np.ndarray:
+    """Σ A_h sin(2π h f t − φ_h) of a code's harmonics ((h, A_h, φ_h), N) at times t."""
     return sum(a * np.sin(2 * np.pi * h * f * t - phi) for h, a, phi in harmonics)
 
 
@@ -220,7 +221,7 @@ def load_history(case: LoadCase, layout, Ts: float, *, f1_hz: float, mode1_deck=
         x0 = (0.0 if v > 0 else 0.5 * L) if case.position_m is None else case.position_m
         x = x0 + v * t
         on = (x >= 0) & (x <= L)
-        dyn = _series(pl.harmonics, f, t)
+        dyn = harmonic_series(pl.harmonics, f, t)
         rows = layout.interpolation_matrix(np.clip(x, 0, L))  # (n_s, nd)
         F = rows * (dyn * on)[:, None]
         mass = case.pedestrian_mass_kg * pl.persons
@@ -235,7 +236,7 @@ def load_history(case: LoadCase, layout, Ts: float, *, f1_hz: float, mode1_deck=
         pl = person_load(code, "jump", f, G, zeta=zeta1, effective_span=s_eff)
         x0 = 0.5 * L if case.position_m is None else case.position_m
         row = layout.interpolation_matrix([x0])[0]
-        dyn = case.group_size * _series(pl.harmonics, f, t)
+        dyn = case.group_size * harmonic_series(pl.harmonics, f, t)
         F = dyn[:, None] * row[None, :]
         m_ped = pedestrian_moments(layout, [case.pedestrian_mass_kg] * case.group_size, [x0] * case.group_size)[None, :]
         return LoadHistory(F, m_ped, {"kind": "jump", "pacing_hz": f, "group_size": case.group_size, "position_m": x0,

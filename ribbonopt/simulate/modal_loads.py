@@ -20,7 +20,7 @@ from ribbonopt.codes import crowd_load, person_load
 from ribbonopt.codes.uk_na import effective_span_m
 from ribbonopt.model.analysis import analyse_model
 from ribbonopt.problem.schema import PedestrianScenario
-from ribbonopt.simulate.loads import DEFAULT_JUMP_HZ, STEP_LENGTH_M, LoadCase, _series
+from ribbonopt.simulate.loads import DEFAULT_JUMP_HZ, STEP_LENGTH_M, LoadCase, harmonic_series
 
 __all__ = ["ModalLoad", "modal_load"]
 
@@ -67,7 +67,7 @@ def modal_load(case: LoadCase, problem, Ts: float) -> ModalLoad:
         pl = person_load(code, case.kind, f, G, zeta=zeta1, effective_span=s_eff)
         if case.kind == "jump":
             x0 = 0.5 * L if case.position_m is None else case.position_m
-            F = (case.group_size * _series(pl.harmonics, f, t))[:, None] * layout.interpolation_row(x0)[None, :]
+            F = (case.group_size * harmonic_series(pl.harmonics, f, t))[:, None] * layout.interpolation_row(x0)[None, :]
             sc = PedestrianScenario("jumping", (case.pedestrian_mass_kg,) * case.group_size, (x0,) * case.group_size)
             return ModalLoad(F, sc, None, {"kind": "jump", "pacing_hz": f, "group_size": case.group_size,
                                            "position_m": x0, "weight_N": G, **pl.description}, f)
@@ -76,7 +76,7 @@ def modal_load(case: LoadCase, problem, Ts: float) -> ModalLoad:
         x0 = (0.0 if v > 0 else 0.5 * L) if case.position_m is None else case.position_m
         x = x0 + v * t
         on = (x >= 0) & (x <= L)
-        F = layout.interpolation_matrix(np.clip(x, 0, L)) * (_series(pl.harmonics, f, t) * on)[:, None]
+        F = layout.interpolation_matrix(np.clip(x, 0, L)) * (harmonic_series(pl.harmonics, f, t) * on)[:, None]
         mass = case.pedestrian_mass_kg * pl.persons
         desc = {"kind": case.kind, "pacing_hz": f, "speed_m_per_s": v, "start_m": x0,
                 "time_on_deck_s": float(on.sum() * Ts), "weight_N": G, "persons": pl.persons, **pl.description}

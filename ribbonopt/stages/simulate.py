@@ -3,18 +3,11 @@ and ``simulation/summary.json`` over several cases."""
 
 from __future__ import annotations
 
-import io
 from pathlib import Path
 
+from ribbonopt.stages.series import npz_bytes
+
 __all__ = ["write_simulations"]
-
-
-def _npz(series) -> bytes:
-    import numpy as np
-
-    buf = io.BytesIO()
-    np.savez_compressed(buf, **series)
-    return buf.getvalue()
 
 
 def write_simulations(problem, folder: Path, cases, choice, controller_label: str, *, backend: str = "c",
@@ -64,7 +57,7 @@ def write_simulations(problem, folder: Path, cases, choice, controller_label: st
             save_figure(d / "acceleration.png", acceleration_figure(res), fmt=fmt)
             save_figure(d / "spectrum.png", spectrum_figure(res), fmt=fmt)
             save_figure(d / "actuator.png", actuator_figure(res, problem), fmt=fmt)
-        write_bytes(d / "timeseries.npz", _npz(series))
+        write_bytes(d / "timeseries.npz", npz_bytes(series))
         write_json(d / "simulation.json", js)
         summaries.append({**js, "case": case.label})
     if len(summaries) > 1:

@@ -9,6 +9,7 @@ from pathlib import Path
 from ribbonopt.io.atomic import figure_format, save_figure, write_bytes, write_json
 from ribbonopt.simulate.modal_case import ModalSimulator
 from ribbonopt.simulate.uncertainty import not_simulated
+from ribbonopt.stages.series import npz_bytes
 
 __all__ = ["write_modal_simulations"]
 
@@ -20,8 +21,6 @@ def write_modal_simulations(problem, folder: Path, cases, choice, controller_lab
 
     A modal bridge declares no uncertainty of its own (its ranges are refused); the loop's
     declared delay and gain are the tuner's certificates' and said as not simulated."""
-    from ribbonopt.stages.simulate import _npz
-
     say = progress or (lambda s: None)
     fmt = figure_format(figures)
     out_base = Path(folder) / "simulation"
@@ -47,7 +46,7 @@ def write_modal_simulations(problem, folder: Path, cases, choice, controller_lab
             save_figure(d / "acceleration.png", acceleration_figure(res), fmt=fmt)
             save_figure(d / "spectrum.png", spectrum_figure(res), fmt=fmt)
             save_figure(d / "actuator.png", inertial_actuator_figure(res, problem), fmt=fmt)
-        write_bytes(d / "timeseries.npz", _npz(series))
+        write_bytes(d / "timeseries.npz", npz_bytes(series))
         write_json(d / "simulation.json", js)
         summaries.append({**js, "case": case.label})
     if len(summaries) > 1:
