@@ -1,7 +1,7 @@
 """`ribbonopt study` on a bridge given by its modes with an inertial actuator (issue 40).
 
-The generic footbridge end to end (model → tune → simulate → report; no records, so no
-identification; no force loop and, for now, no C export for a proof mass, both said):
+The generic footbridge end to end (model → tune → simulate → export → report; no records,
+so no identification, and no force loop for a proof mass, both said):
 its report answers the comfort question under HiVoSS for TC1–TC3, in the time
 simulation's verdict (limits acting) and in steady state. The fast test tunes with few
 scenarios and no certificates and simulates 2 s; the slow one runs the shipped file.
@@ -39,8 +39,10 @@ def _check_answer(folder: Path, res) -> None:
     """What the report must say: every class's verdict, the steady state, the skipped stages."""
     cases = {c.case: c for c in res.verdict.cases}
     assert {"crowd_TC1", "crowd_TC2", "crowd_TC3", "walk_hivoss", "free"} == set(cases)
-    assert res.stages["actuator"]["status"] == res.stages["export"]["status"] == "skipped"
-    assert not (folder / "controller").exists()
+    assert res.stages["actuator"]["status"] == "skipped"
+    assert (folder / "controller" / "manifest.json").is_file()
+    check = json.loads((folder / "host_check.json").read_text())  # the C package against its twin
+    assert check["max_command_difference_N"] == 0.0 and check["twin_steps"] == 20000
     text = _text(folder / "report.html")
     assert "Verdict: is the bridge comfortable?" in text
     for tc in ("TC1", "TC2", "TC3"):
@@ -53,7 +55,7 @@ def _check_answer(folder: Path, res) -> None:
         # the steady state of the same class: persons, load frequency, both peaks with their classes
         assert re.search(rf"{tc} [0-9.]+ [0-9.]+ [0-9.]+ \(CL\d\) [0-9.]+ \(CL\d\)", text), f"steady state of {tc}"
     assert "HiVoSS traffic classes TC1–TC3 in steady state" in text
-    assert "Not written: the C export" in text
+    assert "max command difference 0 N" in text
 
 
 def test_the_generic_footbridge_s_study_answers_hivoss_tc1_to_tc3(tmp_path, monkeypatch):
@@ -82,7 +84,7 @@ def test_the_generic_footbridge_s_study_answers_hivoss_tc1_to_tc3(tmp_path, monk
     assert summary["stages"]["tune"]["status"] == "computed"
     again = run_study(str(path), str(tmp_path / "results"), figures=False)  # resumable: nothing recomputed
     assert {k: v["status"] for k, v in again.stages.items()} == {
-        "model": "cached", "actuator": "skipped", "tune": "cached", "simulate": "cached", "export": "skipped",
+        "model": "cached", "actuator": "skipped", "tune": "cached", "simulate": "cached", "export": "cached",
         "report": "cached"}
 
 

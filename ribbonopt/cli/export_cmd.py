@@ -62,7 +62,8 @@ def run(args) -> int:
     from ribbonopt.stages.export import write_export
 
     problem = load_problem(args.problem)
-    problem.require_plate_chain("the C export")  # before the tuning file is looked for: the kind is the reason
+    if problem.inertial is None:  # before the tuning file is looked for: the kind is the reason
+        problem.require_plate_chain("the C export")
     out = Path(args.out) if args.out else problem_results(args, problem) / "controller"
     choice, tsha = (None, None) if args.passive else load_controller_choice(problem, args.tuning, args.results, not progress_off(args))
     if args.check:

@@ -101,5 +101,7 @@ def _describe(stage: str, d: dict) -> str:
     if stage == "simulate":
         return "; ".join(f"{c}: {v['uncontrolled']}→{v['controlled']}" for c, v in (d.get("cases") or {}).items())
     if stage == "export":
-        return f"C step {d.get('median_step_ns', float('nan')):.0f} ns, state {d.get('state_bytes_double')} B, twin diff {d.get('max_spool_difference', 0):.1g}"
+        diff = (f"{d['max_command_difference_N']:.1g} N" if "max_command_difference_N" in d
+                else f"{d.get('max_spool_difference', 0):.1g}")
+        return f"C step {d.get('median_step_ns', float('nan')):.0f} ns, state {d.get('state_bytes_double')} B, twin diff {diff}"
     return ""

@@ -121,6 +121,18 @@ class HostController:
     def state_bytes(self) -> int:
         return int(self.lib.ro_host_state_size())
 
+    def run_inertial(self, tick, acc, n_actuators: int):
+        """A package for inertial actuators: (n,), (n, S) → command (n, A), current (n, A), status (n,)."""
+        n = len(tick)
+        d = np.ctypeslib.ndpointer(np.float64, flags="C_CONTIGUOUS")
+        u = np.ctypeslib.ndpointer(np.uint32, flags="C_CONTIGUOUS")
+        self.lib.ro_host_run.argtypes = [ctypes.c_void_p, ctypes.c_int64, u, d, d, d, u]
+        cmd, cur = np.empty((n, n_actuators)), np.empty((n, n_actuators))
+        status = np.empty(n, np.uint32)
+        self.lib.ro_host_run(ctypes.addressof(self.state), n, np.ascontiguousarray(tick, np.uint32),
+                             np.ascontiguousarray(np.asarray(acc, np.float64).reshape(n, self.S)), cmd, cur, status)
+        return cmd, cur, status
+
     def run(self, tick, acc, force, pressure, kappa):
         """Arrays of shape (n,), (n, S), (n, M) ×3 → spool (n, M), ref (n, M), status (n,)."""
         n = len(tick)

@@ -85,6 +85,16 @@ class RuntimeConfig:
     #: a structure beyond today's (control/loop/filters.py): biquad sections after the filter
     #: head, each (b0, b1, b2, 1, a1, a2), every channel the same (one channel, or one per sensor)
     filter_sos: tuple[tuple[float, ...], ...] = ()
+    #: "inertial": proof-mass actuators (``[actuator] kind``); the output is each one's coil
+    #: force command, clipped to ± coil_force_limit_N, and its current; the muscle fields are
+    #: then unused (zero)
+    actuator_kind: str = "muscle_pair"
+    coil_force_limit_N: float = 0.0
+    force_constant_N_per_A: float = 0.0
+
+    @property
+    def inertial(self) -> bool:
+        return self.actuator_kind == "inertial"
 
     @property
     def n_muscles(self) -> int:
@@ -129,6 +139,9 @@ class RuntimeConfig:
         out = asdict(self)
         if not self.filter_sos:  # today's structure: the manifest as it was
             del out["filter_sos"]
+        if not self.inertial:  # the muscles' manifest as it was
+            for k in ("actuator_kind", "coil_force_limit_N", "force_constant_N_per_A"):
+                del out[k]
         return out
 
     @staticmethod
@@ -186,10 +199,9 @@ def runtime_config(problem: Problem, controller: Controller | None, ring_format:
     if ring_format not in RING_FORMATS:
         raise ProblemError(f"delay-line format {ring_format!r} is not one of {', '.join(RING_FORMATS)}",
                            key="ring_format")
-    if problem.muscle is None:
+    if problem.muscle is None and problem.inertial is None:
         raise ProblemError("the problem has no [muscle] section; the controller drives muscles", file=problem.source_file)
-    ms = problem.muscle
-    Ts = ms.control.sample_time_s
+    Ts = problem.tuning.sample_time_s if problem.inertial is not None else problem.muscle.control.sample_time_s
     n_s, n_a = len(problem.sensors), len(problem.actuators)
     if n_s == 0 or n_a == 0:
         raise ProblemError(f"the controller needs at least one sensor and one actuator pair; the problem has {n_s} "
@@ -201,8 +213,10 @@ def runtime_config(problem: Problem, controller: Controller | None, ring_format:
                       (1.0, 0.0, 0.0, 0.0), L)
         return cfg
     if abs(controller.sample_time_s - Ts) > 1e-12:
-        raise ProblemError(f"the controller was tuned at Ts = {controller.sample_time_s:g} s but the force loop runs "
-                           f"at {Ts:g} s; re-tune with force_control.sample_time_s = tuning.sample_time_s",
+        raise ProblemError(f"the controller was tuned at Ts = {controller.sample_time_s:g} s but the "
+                           + ("problem's [tuning] sample time is" if problem.inertial is not None else
+                              "force loop runs at") + f" {Ts:g} s; re-tune with force_control.sample_time_s = "
+                           "tuning.sample_time_s",
                            file=controller.source, key=controller.sample_time_key)
     bs, as_, n0s, ws = [], [], [], []
     if len(controller.channels) > 1 and not all(ch.params.default_filter for ch in controller.channels):
@@ -238,6 +252,8 @@ def _normalised(b, a):
 
 
 def _config(problem: Problem, ring_format: str, K, b, a, n0: int, w, L: int) -> RuntimeConfig:
+    if problem.inertial is not None:
+        return _inertial_config(problem, ring_format, K, b, a, n0, w, L)
     ms, rt = problem.muscle, problem.runtime
     Ts = ms.control.sample_time_s
     m = ms.muscle
@@ -261,3 +277,24 @@ def _config(problem: Problem, ring_format: str, K, b, a, n0: int, w, L: int) -> 
         stuck_samples=rt.stuck_samples, settle_samples=rt.settle_samples,
         ring_format=ring_format, ring_quantum=quanta,
     )
+
+
+def _inertial_config(problem: Problem, ring_format: str, K, b, a, n0: int, w, L: int) -> RuntimeConfig:
+    """Proof-mass actuators: the vibration path as for the muscles, the output each
+    actuator's command (no pre-tension, no force loop: those fields zero)."""
+    act, rt = problem.inertial, problem.runtime
+    n_a = len(problem.actuators)
+    limit = act.force_limit_N
+    # the q15 full scale: the command at which a channel alone asks twice the coil's limit
+    quanta = q15_quanta(K, (0.0,) * n_a, -limit, limit) if ring_format == "q15" else ()
+    return RuntimeConfig(
+        sample_time_s=problem.tuning.sample_time_s, n_sensors=len(problem.sensors), n_pairs=n_a,
+        filter_b=b, filter_a=a, delay_n0=n0, delay_weights=w, ring_length=L,
+        gain_Ns_per_m=tuple(tuple(float(v) for v in row) for row in np.asarray(K, float)),
+        pretension_pair_N=(0.0,) * n_a, min_force_N=0.0, force_rate_limit_N_per_s=0.0, k_p_per_s=0.0,
+        k_i_per_s2=0.0, feedforward=False, kappa_rate_alpha=0.0, max_pressure_abs_Pa=0.0, polytropic_index=0.0,
+        gas_RT_J_per_kg=0.0, acceleration_limit_m_per_s2=rt.acceleration_limit_m_per_s2,
+        force_range_N=(0.0, 0.0), pressure_range_abs_Pa=(0.0, 0.0), contraction_range_pct=(0.0, 0.0),
+        stuck_samples=rt.stuck_samples, settle_samples=rt.settle_samples, ring_format=ring_format,
+        ring_quantum=quanta, actuator_kind="inertial", coil_force_limit_N=limit,
+        force_constant_N_per_A=act.force_constant_N_per_A)

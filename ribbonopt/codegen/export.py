@@ -37,7 +37,8 @@ def state_bytes(cfg: RuntimeConfig, real_bytes: int) -> int:
               ("delay_n0", i32 * C),
               ("delay_w", R * 4 * C), ("gain", R * C * P), ("pretension", R * P), ("reals", R * 9),
               ("feedforward", i32), ("ranges", R * 6), ("counts", i32 * 2)] + \
-        ([("quanta", R * C * 2)] if q15 else []) + ([("channel_input", R * S * C)] if cfg.mixed else [])
+        ([("quanta", R * C * 2)] if q15 else []) + ([("channel_input", R * S * C)] if cfg.mixed else []) + \
+        ([("coil", R * 2)] if cfg.inertial else [])
     ring = ctypes.c_int16 if q15 else R
     state = [("par", type("ro_params", (ctypes.Structure,), {"_fields_": params})), ("z", R * 3 * C),
              ("sos_z", R * 2 * Q * C),

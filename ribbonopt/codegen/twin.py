@@ -17,6 +17,10 @@ behaviour. One step, per sample (docs/codegen.md has the same list for the C sid
 6. per muscle: rate limit, then clip to [F_min, F(p_max, κ)];
 7. force loop by exact linearisation (Ḟ = ν), inverse valve map, relief at p_max,
    conditional integration as anti-windup; spool command in [−1, 1].
+
+With inertial (proof-mass) actuators steps 5–7 are one: each actuator's command is
+F = −K v̂ itself, clipped to the coil's ± limit, and its current F / k_F; there are no
+muscle readings.
 """
 
 from __future__ import annotations
@@ -38,6 +42,8 @@ class TwinOutput:
     spool: tuple[float, ...]  # valve command per muscle, [-1, 1]
     force_ref_N: tuple[float, ...]  # force reference per muscle
     status: int
+    command_N: tuple[float, ...] = ()  # inertial actuators: coil force command per actuator
+    current_A: tuple[float, ...] = ()  # inertial actuators: the same as current
 
 
 def _q15(x: float) -> int:
@@ -59,9 +65,9 @@ def _sgn(x: float) -> int:
 class ControllerTwin:
     """One controller instance. ``step`` mutates this instance's state only."""
 
-    def __init__(self, cfg: RuntimeConfig, muscle_setup):
+    def __init__(self, cfg: RuntimeConfig, muscle_setup=None):
         self.cfg = cfg
-        self._terms = python_function(muscle_terms_function(muscle_setup), "muscle_terms")
+        self._terms = None if cfg.inertial else python_function(muscle_terms_function(muscle_setup), "muscle_terms")
         self._ring_inv = cfg.ring_inv_quantum  # derived once, not per sample
         self._channels = [cfg.channel(ch) for ch in range(cfg.n_channels)]
         self.reset()
@@ -97,9 +103,10 @@ class ControllerTwin:
         self.head = 0
         self.settle_count = 0
 
-    def step(self, tick: int, acc, force_N, pressure_abs_Pa, contraction_pct) -> TwinOutput:
+    def step(self, tick: int, acc, force_N=(), pressure_abs_Pa=(), contraction_pct=()) -> TwinOutput:
+        """One sample; inertial actuators take the accelerations only."""
         c = self.cfg
-        S, M = c.n_sensors, c.n_muscles
+        S, M = c.n_sensors, (0 if c.inertial else c.n_muscles)
         status = 0
         tick &= 0xFFFFFFFF
         if self.started and tick != ((self.last_tick + 1) & 0xFFFFFFFF):
@@ -191,6 +198,8 @@ class ControllerTwin:
                 for s in range(C):
                     acc_sum += row[s] * vd[s]
                 dF[i] = -acc_sum
+        if c.inertial:
+            return self._inertial_output(dF, status)
         Ts = c.sample_time_s
         spools, refs = [0.0] * M, [0.0] * M
         for m in range(M):
@@ -251,3 +260,21 @@ class ControllerTwin:
             self.prev_ref[m] = target
             spools[m], refs[m] = spool, target
         return TwinOutput(tuple(spools), tuple(refs), status)
+
+    def _inertial_output(self, dF: list[float], status: int) -> TwinOutput:
+        """Each proof-mass actuator's command, clipped to the coil's limit, as the C code's RO_INERTIAL branch."""
+        c = self.cfg
+        cmd, cur = [], []
+        for u in dF:
+            if not math.isfinite(u):
+                u = 0.0
+                status |= _B["NUMERIC"]
+            if u > c.coil_force_limit_N:
+                u = c.coil_force_limit_N
+                status |= _B["FORCE_LIMITED"]
+            elif u < -c.coil_force_limit_N:
+                u = -c.coil_force_limit_N
+                status |= _B["FORCE_LIMITED"]
+            cmd.append(u)
+            cur.append(u / c.force_constant_N_per_A)
+        return TwinOutput((), (), status, tuple(cmd), tuple(cur))

@@ -427,8 +427,8 @@ class Problem:
             from ribbonopt.errors import ProblemError
 
             raise ProblemError(f"{what} is written for the plate chain and its muscle pairs; on a bridge of kind "
-                               f"{self.bridge.kind!r} 'ribbonopt model', 'tune', 'simulate', 'sweep' and 'study' "
-                               "(without records) run (docs/modal-bridge.md)",
+                               f"{self.bridge.kind!r} 'ribbonopt model', 'tune', 'simulate', 'sweep', 'export' "
+                               "(inertial actuators) and 'study' (without records) run (docs/modal-bridge.md)",
                                file=self.source_file, key="bridge.kind")
 
     def measurement(self, configuration: str) -> FrequencyMeasurement:

@@ -181,8 +181,6 @@ def design_report(problem, folder: Path, *, study_folder: Path | None = None, fi
     if modal and problem.inertial is not None and tc is not None and len(tc.choice(problem).channels) == 1:
         secs.append(ms.hivoss_steady_state_section(problem, tc.params))
     man = _doc(read_manifest(folder / "controller", missing_ok=True))
-    if problem.inertial is not None and not man:
-        secs.append(("Generated code", f"<p>Not written: {esc(ms.INERTIAL_EXPORT_MISSING)}.</p>"))
     if man:
         hc = _js(folder / "host_check.json")  # the study's C-against-twin run (study/pipeline.py)
         secs.append(("Generated code", (
@@ -191,12 +189,17 @@ def design_report(problem, folder: Path, *, study_folder: Path | None = None, fi
                                       ["state (double / float)", f"{man['state_bytes_double']} / {man['state_bytes_float']} B"],
                                       ["median step (host)", f"{hc['median_step_ns']:.0f} ns" if hc else
                                        "not measured: no C compiler where the study ran"],
-                                      ["C vs Python twin", f"{hc['twin_steps']} steps, max spool difference "
-                                                           f"{hc['max_spool_difference']:.2g}" if hc else
+                                      ["C vs Python twin", _twin_text(hc) if hc else
                                        "not run: no C compiler where the study ran"]])
             + table(["file", "SHA-256"], [[k, v] for k, v in man["files"].items()]))))
     where = f" Its results: {folder}." if study_folder is not None and home != folder else ""
     return page(f"Design report: {problem.name}", secs, subtitle=f"Problem file {problem.source_file}.{where}")
+
+
+def _twin_text(hc: dict) -> str:
+    if "max_command_difference_N" in hc:  # inertial actuators: the coil commands
+        return f"{hc['twin_steps']} steps, max command difference {hc['max_command_difference_N']:.2g} N"
+    return f"{hc['twin_steps']} steps, max spool difference {hc['max_spool_difference']:.2g}"
 
 
 def _structure_search_table(rows) -> str:

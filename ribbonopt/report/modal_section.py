@@ -7,12 +7,7 @@ from ribbonopt.report.html import esc, table
 from ribbonopt.simulate.modal_comfort import TRAFFIC_CLASSES_CHECKED, hivoss_comfort
 
 __all__ = ["modal_bridge_section", "inertial_actuator_section", "hivoss_steady_state_section",
-           "INERTIAL_EXPORT_MISSING", "inertial_run_cell"]
-
-#: Why a study of inertial actuators writes no C package yet (the study skips its export).
-INERTIAL_EXPORT_MISSING = ("the C export, its twin and the firmware packages are written for the muscle pairs; "
-                           "an inertial actuator's are not yet")
-
+           "inertial_run_cell"]
 
 def modal_bridge_section(problem, model: dict, figure) -> tuple[str, str]:
     b = problem.bridge

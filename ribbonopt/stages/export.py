@@ -16,13 +16,19 @@ def write_export(problem, out: Path, choice, tuning_sha256: str | None, *, compi
     to ``out`` as one folder swap and compared with its manifest afterwards. For an
     embedded ``target`` the compile check is the cross build, measured
     (:func:`ribbonopt.codegen.firmware.target_figures`), and run in QEMU when it is there."""
-    problem.require_plate_chain("the C export")
+    if problem.inertial is None:
+        problem.require_plate_chain("the C export")
     from ribbonopt.codegen.build import CompileError, compile_shared, find_compiler
     from ribbonopt.codegen.export import export_controller
     from ribbonopt.codegen.package import check_package, write_package
     from ribbonopt.codegen.targets import target_named
+    from ribbonopt.errors import ProblemError
 
     tgt = target_named(target)
+    if problem.inertial is not None and tgt.embedded:
+        raise ProblemError(f"the {tgt.name} package (its replay harness and firmware figures) is written for the "
+                           "muscle pairs; for inertial actuators export the host package (--target host)",
+                           key="--target")
     res = export_controller(problem, choice, tuning_sha256, ring_format=ring_format, target=target)
     if compile_check:
         try:

@@ -264,14 +264,9 @@ def run_study(problem_path: str, results_base: str = "results", *, decay_files=(
           lambda: rel(["tuning.json", *tuning_outputs(design), *(MODEL_FILES if design is not problem else ())]))
     stage("simulate", stage_key("simulate", keys["tune"], _sections(draw, _READS["simulate"])), do_simulate,
           lambda: _outputs(dfolder, "simulation", folder))
-    if design.inertial is not None:
-        from ribbonopt.report.modal_section import INERTIAL_EXPORT_MISSING
-
-        skip("export", INERTIAL_EXPORT_MISSING)
-    else:
-        stage("export", stage_key("export", keys["tune"], _sections(draw, _READS["export"])),
-              lambda: _export_and_time(design, dfolder),
-              lambda: _outputs(dfolder, "controller", folder) + rel([HOST_CHECK_FILE]))
+    stage("export", stage_key("export", keys["tune"], _sections(draw, _READS["export"])),
+          lambda: _export_and_time(design, dfolder),
+          lambda: _outputs(dfolder, "controller", folder) + rel([HOST_CHECK_FILE]))
     stage("report", stage_key("report", *[keys[k] for k in keys], _sections(draw, _READS["report"])),
           lambda: _write_report(design, dfolder, folder, fmt or "png"), lambda: ["report.html"])
     if log:
@@ -333,6 +328,9 @@ def _export_and_time(design, folder: Path) -> None:
     rng = np.random.default_rng(0)
     t = np.arange(n) * cfg.sample_time_s
     acc = 0.5 * np.sin(2 * np.pi * 1.33 * t)[:, None] + 0.01 * rng.standard_normal((n, cfg.n_sensors))
+    if cfg.inertial:
+        _inertial_host_check(folder, files, man, twin, host, acc)
+        return
     F = np.full((n, cfg.n_muscles), 0.5 * cfg.pretension_pair_N[0]) + rng.standard_normal((n, cfg.n_muscles))
     P = np.full((n, cfg.n_muscles), 2.4e5) + 100 * rng.standard_normal((n, cfg.n_muscles))
     K = np.full((n, cfg.n_muscles), design.muscle.operating_contraction_pct)
@@ -349,6 +347,29 @@ def _export_and_time(design, folder: Path) -> None:
     # beside the package, not in it: export --check holds the package to its manifest
     write_json(folder / HOST_CHECK_FILE,
                {"twin_steps": n, "max_spool_difference": worst, "median_step_ns": median_step_ns(files),
+                "state_bytes_double": man["state_bytes_double"]})
+
+
+def _inertial_host_check(folder: Path, files, man: dict, twin, host, acc) -> None:
+    """The C package of inertial actuators against its twin: every command bit for bit."""
+    import numpy as np
+
+    from ribbonopt.codegen.timing import median_step_ns
+    from ribbonopt.io.atomic import write_json
+
+    n = acc.shape[0]
+    tick = np.arange(n, dtype=np.uint32)
+    cmd, _, st = host.run_inertial(tick, acc, len(twin.cfg.gain_Ns_per_m))
+    worst = 0.0
+    for k in range(n):
+        o = twin.step(int(tick[k]), acc[k])
+        worst = max(worst, float(np.max(np.abs(np.array(o.command_N) - cmd[k]))))
+        if o.status != st[k]:
+            raise RuntimeError(f"the C controller and its twin disagree on the status at step {k}")
+    if worst != 0.0:
+        raise RuntimeError(f"the C controller and its twin differ by {worst:.3g} N on the command")
+    write_json(folder / HOST_CHECK_FILE,
+               {"twin_steps": n, "max_command_difference_N": worst, "median_step_ns": median_step_ns(files),
                 "state_bytes_double": man["state_bytes_double"]})
 
 

@@ -34,6 +34,10 @@ int main(void)
             for (j = 0; j < RO_N_SENSORS; ++j) {
                 in.acceleration[j] = (ro_real)(0.5 * sin(8.357 * t) + 1e-3 * (double)(k % 7));
             }
+#if RO_INERTIAL
+            ro_step(&st, &in, &out);
+            sink += out.command_N[0];
+#else
             for (j = 0; j < RO_N_MUSCLES; ++j) {
                 in.force_N[j] = (ro_real)(300.0 + 20.0 * sin(8.357 * t));
                 in.pressure_abs_Pa[j] = (ro_real)(2.4e5 + 1e4 * sin(8.357 * t));
@@ -41,6 +45,7 @@ int main(void)
             }
             ro_step(&st, &in, &out);
             sink += out.spool[0];
+#endif
         }
         clock_gettime(CLOCK_MONOTONIC, &t1);
         per_step[b] = ((double)(t1.tv_sec - t0.tv_sec) * 1e9 + (double)(t1.tv_nsec - t0.tv_nsec)) / 1000.0;

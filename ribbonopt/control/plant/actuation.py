@@ -55,5 +55,8 @@ recipe(KindRecipe(
     ("docs/modal-bridge.md", "docs/problem-format.md"),
     "its spec and physics in its own module and its ACTUATION entry; its [actuator] reader in its own module, "
     "named in problem/loader.py's ACTUATOR_READERS; its force range in floors.py",
-    "the tuner's plants, the scenario bank and the checks; the C export and the twin are still the muscles'",
+    "the tuner's plants, the scenario bank and the checks",
+    optional="for the C export, its output in codegen/config.py (RuntimeConfig.actuator_kind), the templates' "
+             "branch (RO_INERTIAL is the inertial one's), codegen/twin.py and codegen/build.py's host run; for the "
+             "time simulation, simulate/modal.py (a modal bridge)",
     evidence="inertial was added this way beside muscle_pair"))
