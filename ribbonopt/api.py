@@ -176,7 +176,8 @@ def simulate(problem, controller=None, load: str = "walk", *, backend: str = "c"
         None simulates the passive controller (pre-tension only) as "controlled".
     load : {"free", "walk", "run", "jump", "crowd"}
     backend : {"c", "python"}
-        The compiled loop (needs a C compiler) or the Python reference.
+        The compiled loop (needs a C compiler) or the Python reference (a modal bridge with
+        inertial actuators is simulated in Python, its actuators' stroke and force in the metrics).
     noise_rms_m_per_s2 : float, optional
         Accelerometer noise; default the problem's ``[simulation]``.
     **case
@@ -190,16 +191,16 @@ def simulate(problem, controller=None, load: str = "walk", *, backend: str = "c"
         (peak acceleration m/s², comfort class, muscle force range) and ``.series``.
     """
     from ribbonopt.control.controller import TunedController
-    from ribbonopt.simulate.case import Simulator
     from ribbonopt.simulate.loads import load_cases, validate
+    from ribbonopt.simulate.simulators import simulator_for
 
     choice = controller.choice(problem) if isinstance(controller, TunedController) else controller
     duration = case.pop("duration_s", None)
     lc = load_cases(problem, (load,), duration_s=duration, **case)[0]
     validate(lc, problem.bridge.length_m, source="ribbonopt.api.simulate")
     noise = problem.simulation.sensor_noise_m_per_s2 if noise_rms_m_per_s2 is None else noise_rms_m_per_s2
-    return Simulator(problem, choice, backend=backend, noise_rms_m_per_s2=noise,
-                     seed=problem.simulation.seed).simulate(lc)
+    return simulator_for(problem, choice, backend=backend, noise_rms_m_per_s2=noise,
+                         seed=problem.simulation.seed).simulate(lc)
 
 
 def export(problem, controller=None, *, out: str | Path | None = None, verify: bool = True, target: str = "host",

@@ -144,3 +144,22 @@ def test_simulate_all_writes_the_code_s_cases_with_figures(tmp_path, capsys):
     for case in summary.cases:
         assert (folder / "simulation" / case / "actuator.png").stat().st_size > 0
         assert summary.cases[case]["runs"]["controlled"]["actuator_kind"] == "inertial"
+
+
+def test_the_api_and_the_sweep_take_the_modal_simulator():
+    """`ro.simulate` (and `sweep --stage simulate`, through the same factory) on a modal
+    bridge: the proof mass's metrics, and the run equals simulate_modal's own."""
+    import ribbonopt.api as ro
+    from ribbonopt.control.controller import Controller
+    from ribbonopt.simulate.modal import simulate_modal
+    from ribbonopt.simulate.simulators import simulator_for
+    from ribbonopt.simulate.modal_case import ModalSimulator
+
+    pr = load_problem(GENERIC)
+    res = ro.simulate(pr, Controller.single_loop(_params(), pr), "free", duration_s=1.5, noise_rms_m_per_s2=0.0,
+                      initial_amplitude_m=0.002)
+    c = res.run("controlled").metrics
+    assert c["actuator_kind"] == "inertial" and 0 < c["peak_stroke_m"] < 0.075
+    direct = simulate_modal(pr, _params(), 1.5, eta0_m=[0.002, 0.0, 0.0])
+    assert c["peak_stroke_m"] == pytest.approx(direct.peak_stroke_m, rel=1e-12)
+    assert isinstance(simulator_for(pr, None), ModalSimulator)

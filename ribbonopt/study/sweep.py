@@ -180,13 +180,13 @@ def _metrics(problem, stage: str, options: dict) -> dict:
         return _TUNE_METRICS[name](res)
     if stage == "simulate":
         from ribbonopt.control.controller import TunedController
-        from ribbonopt.simulate.case import Simulator
         from ribbonopt.simulate.loads import LoadCase
+        from ribbonopt.simulate.simulators import simulator_for
 
         # one controller for every variant: its hash is the base problem's, so it is not checked here
         choice = TunedController.from_json(options["tuning"], options.get("tuning_source", "tuning")).choice(problem)
-        sim = Simulator(problem, choice, noise_rms_m_per_s2=problem.simulation.sensor_noise_m_per_s2,
-                        seed=problem.simulation.seed)
+        sim = simulator_for(problem, choice, noise_rms_m_per_s2=problem.simulation.sensor_noise_m_per_s2,
+                            seed=problem.simulation.seed)
         case = LoadCase(options.get("load", "walk"), float(options.get("duration_s", 30.0)),
                         traffic_class=options.get("traffic_class"),
                         pedestrian_mass_kg=problem.simulation.pedestrian_mass_kg)
