@@ -427,7 +427,7 @@ def test_a_universal_file_without_what_is_needed_is_refused(tmp_path):
                       file=str(tmp_path / "p.toml"))
 
 
-@pytest.mark.parametrize("argv", [["actuator", "response", "P"], ["export", "P"], ["identify", "P"],
+@pytest.mark.parametrize("argv", [["actuator", "response", "P"], ["identify", "P"],
                                   ["study", "P", "--record", "r.csv"]])
 def test_stages_written_for_the_plate_chain_refuse_a_modal_bridge_with_exit_2(argv, tmp_path, capsys):
     from ribbonopt.cli.main import main

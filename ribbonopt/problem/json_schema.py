@@ -113,6 +113,7 @@ def recorded_keys(bases: list[dict] | None = None) -> dict[str, dict[str, tuple]
     bases = copy.deepcopy(bases) if bases is not None else shipped_bases()
     bases.append(dict(copy.deepcopy(bases[0]), controller=dict(_CONTROLLER)))
     bases.append(copy.deepcopy(_UFF_PROBE))
+    bases.append(copy.deepcopy(_IDENTIFIED_PROBE))
     seen: dict[str, dict] = {}
     for raw in bases:
         _load(raw, seen)
@@ -156,7 +157,28 @@ BY_HAND = {
                "shapes_csv": {"type": "string", "description": "kind = 'modal': a CSV of stations × modes beside "
                                                                "the problem file, instead of stations_m and shape"},
                "stations_m": {"type": "array", "items": {"type": "number", "minimum": 0},
-                              "description": "kind = 'modal': deck positions of the shapes (m), 0 … length_m"}},
+                              "description": "kind = 'modal': deck positions of the shapes (m), 0 … length_m"},
+               # a modal bridge from identify's result (problem/identified_reader.py)
+               "identification": {"type": "string", "description": "kind = 'modal': an identification.json of "
+                                                                   "'ribbonopt identify', instead of the modes table"},
+               "identification_record": {"type": "string", "description": "kind = 'modal', identification: which "
+                                                                          "record (default: the only one)"},
+               "channel_positions_m": {"type": "object", "additionalProperties": {"type": "number", "minimum": 0},
+                                       "description": "kind = 'modal', identification: channel name = its deck "
+                                                      "position (m); channels not given are left out"},
+               "identified_modes": {"type": "array", "minItems": 1, "items": {"type": "integer", "minimum": 1},
+                                    "description": "kind = 'modal', identification: the record's modes to retain"},
+               "supported_ends": {"type": "boolean", "default": True,
+                                  "description": "kind = 'modal', identification: the shapes are 0 at both ends"},
+               "modal_mass_kg": {"type": "array", "items": _POSITIVE,
+                                 "description": "kind = 'modal', identification: per retained mode, of the unit-peak "
+                                                "shape (or added_mass)"},
+               "added_mass": {"type": "object", "description": "kind = 'modal', identification: an added-mass test "
+                                                               "scales the shapes",
+                              "properties": {"mass_kg": _POSITIVE, "position_m": {"type": "number", "minimum": 0},
+                                             "identification": {"type": "string"},
+                                             "identification_record": {"type": "string"}},
+                              "required": ["mass_kg", "position_m", "identification"], "additionalProperties": False}},
     "force_control": {"feedforward": {"type": "boolean", "default": True}},
     "bridge.modes[]": {"shape": {"type": "array", "items": {"type": "number"},
                                  "description": "a modal bridge's shape at stations_m (any scaling); or shapes_csv"}},
@@ -200,6 +222,9 @@ BY_HAND = {
 REFUSED = {("identification", "max_frequency_hz")}
 #: A modal bridge from a universal file (absent: the keys before the file are read all the same).
 _UFF_PROBE = {"bridge": {"kind": "modal", "length_m": 30.0, "uff_file": "<schema probe>.unv"}}
+#: A modal bridge from identify's result (its keys are read before the file is opened).
+_IDENTIFIED_PROBE = {"bridge": {"kind": "modal", "length_m": 30.0, "identification": "<schema probe>.json",
+                                "channel_positions_m": {}}}
 #: A shipped problem with a [controller] table, so that table's keys are read too.
 _CONTROLLER = {"gain_Ns_per_m": 1000.0, "delay_s": 0.1}
 

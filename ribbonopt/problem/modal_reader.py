@@ -1,6 +1,8 @@
 """Read ``[bridge] kind = "modal"``: retained modes from a table in the problem file, from
-a CSV of stations × modes beside it, or from a universal file's dataset 55
-(``uff_file``, :mod:`ribbonopt.problem.uff_reader`; docs/modal-bridge.md).
+a CSV of stations × modes beside it, from a universal file's dataset 55
+(``uff_file``, :mod:`ribbonopt.problem.uff_reader`) or from ``identify``'s result with the
+channels' positions (``identification``, :mod:`ribbonopt.problem.identified_reader`;
+docs/modal-bridge.md).
 
 A table::
 
@@ -33,7 +35,7 @@ from ribbonopt.problem.reader import TableReader
 from ribbonopt.problem.schema import SHAPE_INTERPOLATIONS, ModalBridgeSpec, ModeSpec
 from ribbonopt.problem.uff_reader import AXES, read_uff_modes
 
-__all__ = ["read_modal_bridge", "read_shape_csv", "MAX_MODES"]
+__all__ = ["read_modal_bridge", "read_shape_csv", "check_stations", "modal_spec", "MAX_MODES"]
 
 #: More retained modes than any footbridge design needs (a typo must not build a huge model).
 MAX_MODES = 100
@@ -83,6 +85,12 @@ def read_modal_bridge(r: TableReader) -> ModalBridgeSpec:
     L = r.number("length_m", positive=True, maximum=BRIDGE_LIMITS["length_m"])
     if r.has("uff_file"):
         return _from_uff(r, L)
+    if r.has("identification"):
+        from ribbonopt.problem.identified_reader import identified_modes
+
+        stations, modes = identified_modes(r, L)
+        check_stations(r, L, stations, "identification")
+        return modal_spec(r, L, stations, modes, "identification")
     tables = r.tables("modes")
     if not tables:
         raise r.error("modes", "a modal bridge needs at least one [[bridge.modes]] entry")
@@ -103,7 +111,7 @@ def read_modal_bridge(r: TableReader) -> ModalBridgeSpec:
         stations = r.numbers("stations_m", minimum=0.0, maximum=L + _END_TOLERANCE_M)
         csv_shapes = None
         key_st = "stations_m"
-    _check_stations(r, L, stations, key_st)
+    check_stations(r, L, stations, key_st)
     modes = []
     for i, t in enumerate(tables):
         if csv_shapes is None:
@@ -121,10 +129,10 @@ def read_modal_bridge(r: TableReader) -> ModalBridgeSpec:
             shape=tuple(shape),
         ))
         t.finish()
-    return _spec(r, L, stations, modes, key_st)
+    return modal_spec(r, L, stations, modes, key_st)
 
 
-def _check_stations(r: TableReader, L: float, stations, key: str) -> None:
+def check_stations(r: TableReader, L: float, stations, key: str) -> None:
     if len(stations) < 2 or any(b <= a for a, b in zip(stations, stations[1:])):
         raise r.error(key, f"stations {list(stations)} must be at least two increasing deck positions (m)")
     if stations[0] > _END_TOLERANCE_M or abs(stations[-1] - L) > _END_TOLERANCE_M or stations[-1] > L + _END_TOLERANCE_M:
@@ -154,12 +162,12 @@ def _from_uff(r: TableReader, L: float) -> ModalBridgeSpec:
     elif not any(zeta):
         raise r.error("uff_file", f"{name} gives no damping (record 8's viscous ratio is 0 in every mode); give "
                                   f"damping_percent, one per mode ({len(u.numbers)})")
-    _check_stations(r, L, u.stations_m, "uff_file")
+    check_stations(r, L, u.stations_m, "uff_file")
     modes = [ModeSpec(f, z, m, s) for f, z, m, s in zip(u.frequencies_hz, zeta, u.modal_masses_kg, u.shapes)]
     for i, m in enumerate(modes):
         if max(abs(x) for x in m.shape) == 0:
             raise r.error("uff_file", f"mode {u.numbers[i]}'s vertical shape is zero at every node")
-    return _spec(r, L, u.stations_m, modes, "uff_file")
+    return modal_spec(r, L, u.stations_m, modes, "uff_file")
 
 
 def _stiffening(r: TableReader, n_stations: int, n_modes: int):
@@ -179,7 +187,7 @@ def _stiffening(r: TableReader, n_stations: int, n_modes: int):
     return tuple(tuple(tuple(float(x) for x in row) for row in m) for m in 0.5 * (a + a.transpose(0, 2, 1)))
 
 
-def _spec(r: TableReader, L: float, stations, modes, key_st: str) -> ModalBridgeSpec:
+def modal_spec(r: TableReader, L: float, stations, modes, key_st: str) -> ModalBridgeSpec:
     f = [m.frequency_hz for m in modes]
     if f != sorted(f):
         raise r.error(key_st if key_st == "uff_file" else "modes",
