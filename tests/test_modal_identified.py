@@ -89,6 +89,8 @@ def test_an_added_mass_test_scales_the_modes(tmp_path):
         phi_true = math.sin((k + 1) * math.pi * 10.0 / L) / max(abs(v) for v in _shape(k + 1))
         assert m.modal_mass_kg == pytest.approx(M_KG * (phi_read / phi_true) ** 2, rel=1e-9)
     assert pr.bridge.modes[0].modal_mass_kg == pytest.approx(M_KG, rel=0.01)  # mode 1 is read well between sensors
+    # a full sine through three sensors is not (docs/modal-bridge.md: 17 % low)
+    assert 1 - pr.bridge.modes[1].modal_mass_kg / M_KG == pytest.approx(0.17, abs=0.01)
 
 
 @pytest.mark.parametrize("bridge, key, words", [
