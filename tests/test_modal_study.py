@@ -111,3 +111,17 @@ def test_the_shipped_generic_footbridge_study_runs_end_to_end(tmp_path, capsys):
     _check_answer(folder, res)
     c3 = {c.case: c for c in res.verdict.cases}["crowd_TC3"]
     assert not c3.actuator.within_stroke  # TC3 needs more stroke than one 30 kg shaker has (steady state: 128 mm)
+
+
+def test_a_modal_bridge_with_muscle_pairs_is_refused_before_anything_is_written(tmp_path, capsys):
+    from ribbonopt.cli.main import main
+
+    from ribbonopt.model.modal_export import modal_problem_text
+    from ribbonopt.problem.loader import load_problem
+
+    path = tmp_path / "muscles_on_modes.toml"
+    path.write_text(modal_problem_text(load_problem(ROOT / "problems" / "tub_setup_a.toml"), actuator="muscle_pair"))
+    rc = main(["study", str(path), "--results", str(tmp_path)])
+    err = capsys.readouterr().err
+    assert rc == 2 and "[actuator.kind]" in err and "inertial" in err and "Traceback" not in err
+    assert not any(tmp_path.rglob("*.json"))

@@ -134,6 +134,10 @@ def run_study(problem_path: str, results_base: str = "results", *, decay_files=(
     fmt = figure_format(figures)
     problem = load_problem(problem_path)
     modal = problem.bridge.kind == "modal"
+    if modal and problem.inertial is None:
+        raise ProblemError("the study of a modal bridge is written for inertial actuators ([actuator] kind = "
+                           "\"inertial\"); muscle pairs on a modal bridge run 'ribbonopt model' and 'tune'",
+                           file=problem.source_file, key="actuator.kind")
     if modal and (problem.frequency_measurements or decay_files):
         raise ProblemError("the study's identification is written for the plate chain; on a bridge of kind 'modal' "
                            "give the identified modes in [bridge] and run the study without records (docs/modal-bridge.md)",
