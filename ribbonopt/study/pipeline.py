@@ -33,7 +33,7 @@ from ribbonopt.study.cache import StageCache, file_digest, stage_key
 
 log = logging.getLogger(__name__)
 
-__all__ = ["StudyResult", "run_study", "STAGES", "design_name", "design_raw", "IDENTIFIED_TUNING_KEYS", "HOST_CHECK_FILE"]
+__all__ = ["StudyResult", "run_study", "study_cases", "STAGES", "design_name", "design_raw", "IDENTIFIED_TUNING_KEYS", "HOST_CHECK_FILE"]
 
 #: The study's record of the exported C run against its twin (beside controller/, not in the package).
 HOST_CHECK_FILE = "host_check.json"
@@ -133,7 +133,15 @@ def run_study(problem_path: str, results_base: str = "results", *, decay_files=(
     say = progress or (lambda stage, status: None)
     fmt = figure_format(figures)
     problem = load_problem(problem_path)
-    problem.require_plate_chain("the study (identify, simulate, export, report)")
+    modal = problem.bridge.kind == "modal"
+    if modal and problem.inertial is None:
+        raise ProblemError("the study of a modal bridge is written for inertial actuators ([actuator] kind = "
+                           "\"inertial\"); muscle pairs on a modal bridge run 'ribbonopt model' and 'tune'",
+                           file=problem.source_file, key="actuator.kind")
+    if modal and (problem.frequency_measurements or decay_files):
+        raise ProblemError("the study's identification is written for the plate chain; on a bridge of kind 'modal' "
+                           "give the identified modes in [bridge] and run the study without records (docs/modal-bridge.md)",
+                           file=problem.source_file, key="bridge.kind")
     folder = Path(results_base) / problem.name
     check_owner(folder, problem.name, problem.source_file)
     try:
@@ -164,6 +172,11 @@ def run_study(problem_path: str, results_base: str = "results", *, decay_files=(
         cache.record(name, key, outputs_of(), summary)
         res.stages[name] = {"status": "computed", "seconds": time.perf_counter() - t0}
         say(name, "done")
+
+    def skip(name: str, why: str) -> None:  # a stage that does not apply to this bridge or actuator
+        res.stages[name] = {"status": "skipped", "seconds": 0.0, "reason": why}
+        keys[name] = stage_key(name, "skipped", why)
+        say(name, "skipped")
 
     def _named(name: str) -> str:  # a stage's file, a figure in the run's format
         return str(figure_file(name, fmt)) if fmt and name.endswith(".png") else name
@@ -224,12 +237,11 @@ def run_study(problem_path: str, results_base: str = "results", *, decay_files=(
     def do_simulate():
         from ribbonopt.codegen.verify import load_verified_controller
         from ribbonopt.control.controller import TUNING_FILE
-        from ribbonopt.simulate.loads import load_cases
 
         path = dfolder / TUNING_FILE
         choice, _ = load_verified_controller(design, path)
         # each case also at every vertex of the declared uncertainty of the bridge (a line per vertex)
-        write_simulations(design, dfolder, load_cases(design), choice, f"tuning {path}", figures=figures,
+        write_simulations(design, dfolder, study_cases(design), choice, f"tuning {path}", figures=figures,
                           progress=lambda s: say("simulate", f"running: {s}"))
 
     def do_tune():
@@ -237,8 +249,12 @@ def run_study(problem_path: str, results_base: str = "results", *, decay_files=(
             write_model(design, dfolder, figures=figures)
         write_tuning(design, dfolder, progress=tune_progress, figures=figures)
 
-    stage("actuator", stage_key("actuator", _sections(draw, _READS["actuator"])),
-          lambda: write_force_loop_response(design, dfolder, figures=figures), lambda: _outputs(dfolder, "actuator", folder))
+    if design.inertial is not None:
+        skip("actuator", "an inertial actuator: no force loop to measure (its model is the tuner's plant)")
+    else:
+        stage("actuator", stage_key("actuator", _sections(draw, _READS["actuator"])),
+              lambda: write_force_loop_response(design, dfolder, figures=figures),
+              lambda: _outputs(dfolder, "actuator", folder))
     from ribbonopt.control.tuner.progress import StageCounter
     from ribbonopt.stages.tune import tuning_plan
 
@@ -274,6 +290,20 @@ def run_study(problem_path: str, results_base: str = "results", *, decay_files=(
     return res
 
 
+def study_cases(design) -> list:
+    """The load cases a study simulates: the design code's standard set; on a modal bridge
+    under HiVoSS the crowd of each traffic class TC1–TC3, the comfort question a designer
+    of a new footbridge asks (the plate chain keeps its file's one class)."""
+    from ribbonopt.simulate.loads import load_cases
+    from ribbonopt.simulate.modal_comfort import TRAFFIC_CLASSES_CHECKED
+
+    cases = load_cases(design)
+    if design.bridge.kind != "modal" or design.simulation.design_code != "hivoss":
+        return cases
+    rest = [c for c in cases if c.kind != "crowd"]
+    return rest + [c for tc in TRAFFIC_CLASSES_CHECKED for c in load_cases(design, ("crowd",), traffic_class=tc)]
+
+
 def _export_and_time(design, folder: Path) -> None:
     """Export, then compile the package and hold it against its twin and time its step."""
     import numpy as np
@@ -302,6 +332,9 @@ def _export_and_time(design, folder: Path) -> None:
     rng = np.random.default_rng(0)
     t = np.arange(n) * cfg.sample_time_s
     acc = 0.5 * np.sin(2 * np.pi * 1.33 * t)[:, None] + 0.01 * rng.standard_normal((n, cfg.n_sensors))
+    if cfg.inertial:
+        _inertial_host_check(folder, files, man, twin, host, acc)
+        return
     F = np.full((n, cfg.n_muscles), 0.5 * cfg.pretension_pair_N[0]) + rng.standard_normal((n, cfg.n_muscles))
     P = np.full((n, cfg.n_muscles), 2.4e5) + 100 * rng.standard_normal((n, cfg.n_muscles))
     K = np.full((n, cfg.n_muscles), design.muscle.operating_contraction_pct)
@@ -318,6 +351,29 @@ def _export_and_time(design, folder: Path) -> None:
     # beside the package, not in it: export --check holds the package to its manifest
     write_json(folder / HOST_CHECK_FILE,
                {"twin_steps": n, "max_spool_difference": worst, "median_step_ns": median_step_ns(files),
+                "state_bytes_double": man["state_bytes_double"]})
+
+
+def _inertial_host_check(folder: Path, files, man: dict, twin, host, acc) -> None:
+    """The C package of inertial actuators against its twin: every command bit for bit."""
+    import numpy as np
+
+    from ribbonopt.codegen.timing import median_step_ns
+    from ribbonopt.io.atomic import write_json
+
+    n = acc.shape[0]
+    tick = np.arange(n, dtype=np.uint32)
+    cmd, _, st = host.run_inertial(tick, acc, len(twin.cfg.gain_Ns_per_m))
+    worst = 0.0
+    for k in range(n):
+        o = twin.step(int(tick[k]), acc[k])
+        worst = max(worst, float(np.max(np.abs(np.array(o.command_N) - cmd[k]))))
+        if o.status != st[k]:
+            raise RuntimeError(f"the C controller and its twin disagree on the status at step {k}")
+    if worst != 0.0:
+        raise RuntimeError(f"the C controller and its twin differ by {worst:.3g} N on the command")
+    write_json(folder / HOST_CHECK_FILE,
+               {"twin_steps": n, "max_command_difference_N": worst, "median_step_ns": median_step_ns(files),
                 "state_bytes_double": man["state_bytes_double"]})
 
 
