@@ -94,7 +94,11 @@ def modal_analysis(lin: LinearModel) -> Modes:
     shapes = np.empty_like(V)
     for j in range(V.shape[1]):
         phi = V[:, j]
-        k = int(np.argmax(np.abs(phi)))
+        # unit peak, positive: the first joint within 1e-9 of the largest |φ|, as an
+        # antisymmetric mode has two mirrored peaks of one size, and argmax's pick between
+        # them would follow the matrices' last bits (a sign flip from a 1e-13 change)
+        mag = np.abs(phi)
+        k = int(np.flatnonzero(mag >= (1.0 - 1e-9) * mag.max())[0])
         shapes[:, j] = phi / phi[k]
     mm = np.einsum("ij,ik,kj->j", shapes, lin.M, shapes)
     types = tuple(mode_type(fwd, back, shapes[:, j]) for j in range(V.shape[1]))

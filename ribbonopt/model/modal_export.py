@@ -21,8 +21,20 @@ from ribbonopt.problem.schema import PedestrianScenario, Problem
 __all__ = ["modal_problem_text"]
 
 
-def _list(xs) -> str:
+def _list(xs, quantum: float = 0.0) -> str:
+    """Ten significant digits; with ``quantum``, rounded to its multiples first, so that
+    what is rounding (an eigenvector's 1e-16 at a node, a finite difference's 1e-12) is
+    written as 0 and the file does not change with the last bits of a solve."""
+    xs = np.asarray(xs, float)
+    if quantum > 0:
+        xs = np.round(xs / quantum) * quantum + 0.0  # + 0.0: no "-0"
     return "[" + ", ".join(f"{float(x):.10g}" for x in xs) + "]"
+
+
+#: unit-peak shapes and modal forces per newton: digits below this are the solver's rounding
+_SHAPE_QUANTUM = 1e-12
+#: the weight stiffening, relative to its largest entry (the probe's sag solve converges to ~1e-12)
+_STIFFENING_RELATIVE_QUANTUM = 1e-9
 
 
 #: The small mass (kg) whose effect on the chain's stiffness gives its first-order
@@ -73,18 +85,19 @@ def modal_problem_text(problem: Problem, res: ModelResult | None = None, n_modes
         G = weight_stiffening(problem, res, n)
         out += ["# per joint, the modal stiffness a kg standing there adds (the ribbon's sag and force change)",
                 "weight_stiffening_N_per_m_per_kg = ["]
-        out += ["  [" + ", ".join(_list(row) for row in Gs) + "]," for Gs in G]
+        q = _STIFFENING_RELATIVE_QUANTUM * float(np.max(np.abs(G)))
+        out += ["  [" + ", ".join(_list(row, q) for row in Gs) + "]," for Gs in G]
         out += ["]"]
     for j in range(n):
         out += ["", "[[bridge.modes]]", f"frequency_hz = {res.modes.frequencies_hz[j]:.10g}",
                 f"damping_percent = {100 * res.damping_ratios[j]:.10g}",
-                f"modal_mass_kg = {res.modes.modal_masses_kg[j]:.10g}", f"shape = {_list(deck[:, j])}"]
+                f"modal_mass_kg = {res.modes.modal_masses_kg[j]:.10g}", f"shape = {_list(deck[:, j], _SHAPE_QUANTUM)}"]
     out += ["", "[actuator]", f'kind = "{actuator}"']
     for j, a in enumerate(problem.actuators):
         out += ["", "[[actuators]]", f'name = "{a.name}"', f"position_m = {a.position_m:.10g}"]
         if actuator == "muscle_pair":
             out += [f"pretension_N = {a.pretension_N:.10g}",
-                    f"modal_forces_N_per_N = {_list(res.modes.participation[:n, j])}  # per unit-peak mode"]
+                    f"modal_forces_N_per_N = {_list(res.modes.participation[:n, j], _SHAPE_QUANTUM)}  # per unit-peak mode"]
     for s in problem.sensors:
         out += ["", "[[sensors]]", f'name = "{s.name}"', f"position_m = {s.position_m:.10g}", f'kind = "{s.kind}"']
     for sc in problem.scenarios:
