@@ -244,11 +244,15 @@ def test_docs_structure_table_of_the_box_is_what_the_command_prints():
     assert f"+{best['extra_delay_margin_ms']:.1f} ms and gain ×{best['gain_up_margin']:.2f}" in text
 
 
-def test_several_target_modes_refuse_a_structure(tmp_path):
+def test_several_target_modes_take_a_structure_per_channel_but_no_search(tmp_path):
+    """One structure for every channel, or one per target mode (tests/test_multimode_structures.py);
+    the structure search is the single loop's."""
     from ribbonopt.errors import ProblemError
 
-    with pytest.raises(ProblemError, match="today's filter structure only") as e:
-        _problem_with(tmp_path, '\n[tuning]\nstructure = "butterworth2"\ntarget_modes = [1, 2]\n')
+    pr = _problem_with(tmp_path, '\n[tuning]\nstructure = "butterworth2"\ntarget_modes = [1, 2]\n')
+    assert pr.tuning.structure == ("butterworth2",)
+    with pytest.raises(ProblemError, match="does not search among structures") as e:
+        _problem_with(tmp_path, '\n[tuning]\nstructure = "auto"\ntarget_modes = [1, 2]\n')
     assert e.value.key == "tuning.structure"
 
 

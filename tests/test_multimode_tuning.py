@@ -51,11 +51,13 @@ def test_weights_and_floors_need_one_entry_per_target_mode():
         _problem({"target_modes": [1, 2], "shared_delay": "yes"})
 
 
-def test_the_modal_loop_key_and_declared_uncertainty_are_refused_with_several_modes():
+def test_the_modal_loop_key_and_the_plant_s_uncertainty_are_refused_with_several_modes():
+    """The loop box is taken (tests/test_multimode_structures.py); the plant's is not yet."""
     with pytest.raises(ProblemError, match=r"\[tuning.loop\].*one channel per mode"):
         _problem({"target_modes": [1, 2], "loop": "modal"})
-    with pytest.raises(ProblemError, match="uncertainty"):
-        _problem({"target_modes": [1, 2], "extra_loop_delay_ms": [0, 5]})
+    with pytest.raises(ProblemError, match=r"\[tuning.mass_scale_range\].*plant's uncertainty"):
+        _problem({"target_modes": [1, 2], "mass_scale_range": [0.9, 1.1]})
+    assert _problem({"target_modes": [1, 2], "extra_loop_delay_ms": [0, 5]}).tuning.loop_uncertain
 
 
 def test_mode_1_alone_is_the_single_loop_of_today():

@@ -85,6 +85,10 @@ class RuntimeConfig:
     #: a structure beyond today's (control/loop/filters.py): biquad sections after the filter
     #: head, each (b0, b1, b2, 1, a1, a2), every channel the same (one channel, or one per sensor)
     filter_sos: tuple[tuple[float, ...], ...] = ()
+    #: several target modes whose structures go beyond today's: per channel its own biquad
+    #: sections (as filter_sos), every channel padded to the same count with the identity
+    #: section (1, 0, 0, 1, 0, 0), which passes its input through exactly
+    channel_sos: tuple[tuple[tuple[float, ...], ...], ...] = ()
 
     @property
     def n_muscles(self) -> int:
@@ -98,6 +102,15 @@ class RuntimeConfig:
     @property
     def n_channels(self) -> int:
         return len(self.channel_input) if self.mixed else self.n_sensors
+
+    def sections(self, c: int) -> tuple[tuple[float, ...], ...]:
+        """Channel c's biquad sections, each (b0, b1, b2, 1, a1, a2)."""
+        return self.channel_sos[c] if self.channel_sos else self.filter_sos
+
+    @property
+    def n_sos(self) -> int:
+        """Biquad sections per channel (every channel has as many)."""
+        return len(self.sections(0)) if self.n_channels else 0
 
     def channel(self, c: int):
         """(filter b, filter a, delay n0, delay weights) of channel c."""
@@ -129,6 +142,8 @@ class RuntimeConfig:
         out = asdict(self)
         if not self.filter_sos:  # today's structure: the manifest as it was
             del out["filter_sos"]
+        if not self.channel_sos:
+            del out["channel_sos"]
         return out
 
     @staticmethod
@@ -204,10 +219,7 @@ def runtime_config(problem: Problem, controller: Controller | None, ring_format:
         raise ProblemError(f"the controller was tuned at Ts = {controller.sample_time_s:g} s but the force loop runs "
                            f"at {Ts:g} s; re-tune with force_control.sample_time_s = tuning.sample_time_s",
                            file=controller.source, key=controller.sample_time_key)
-    bs, as_, n0s, ws = [], [], [], []
-    if len(controller.channels) > 1 and not all(ch.params.default_filter for ch in controller.channels):
-        raise ProblemError("the channels of several target modes run today's filter structure only (first_order); "
-                           "re-tune with [tuning] structure = \"first_order\"", file=controller.source, key="channels")
+    bs, as_, n0s, ws, per_channel = [], [], [], [], []
     sos = ()
     for j, ch in enumerate(controller.channels):
         p = ch.params
@@ -220,16 +232,23 @@ def runtime_config(problem: Problem, controller: Controller | None, ring_format:
             raise ProblemError(f"delay {p.delay_s:g} s{of} does not fit the delay line of {L} samples; "
                                "raise runtime.max_delay_s", file=controller.source, key=ch.key_prefix + "delay_s")
         bs.append(_pad4(b)), as_.append(_pad4(a)), n0s.append(int(n0)), ws.append(_pad4(w))
+        per_channel.append(sos)
     if len(controller.channels) == 1:
         cfg = _config(problem, ring_format, controller.gain_matrix(), bs[0], as_[0], n0s[0], ws[0], L)
         return dataclasses.replace(cfg, filter_sos=sos) if sos else cfg
     K = np.array([c.force_distribution for c in controller.channels], float).T * np.array(
         [c.signed_gain_Ns_per_m for c in controller.channels])[None, :]
     cfg = _config(problem, ring_format, K, bs[0], as_[0], n0s[0], ws[0], L)
+    n_sos = max(len(q) for q in per_channel)
+    channel_sos = () if n_sos == 0 else tuple(q + (IDENTITY_SECTION,) * (n_sos - len(q)) for q in per_channel)
     return dataclasses.replace(cfg, channel_input=tuple(tuple(float(v) for v in c.modal_filter)
                                                         for c in controller.channels),
                                channel_filter_b=tuple(bs), channel_filter_a=tuple(as_),
-                               channel_delay_n0=tuple(n0s), channel_delay_weights=tuple(ws))
+                               channel_delay_n0=tuple(n0s), channel_delay_weights=tuple(ws), channel_sos=channel_sos)
+
+
+#: a biquad section that passes its input through: y = u, its states stay zero
+IDENTITY_SECTION = (1.0, 0.0, 0.0, 1.0, 0.0, 0.0)
 
 
 def _normalised(b, a):

@@ -32,7 +32,7 @@ def state_bytes(cfg: RuntimeConfig, real_bytes: int) -> int:
     i32, u32 = ctypes.c_int32, ctypes.c_uint32
     S, M, P, L, C = cfg.n_sensors, cfg.n_muscles, cfg.n_pairs, cfg.ring_length, cfg.n_channels
     q15 = cfg.ring_format == "q15"
-    Q = len(cfg.filter_sos)
+    Q = cfg.n_sos
     params = [("sample_time_s", R), ("filter_b", R * 4 * C), ("filter_a", R * 4 * C), ("sos", R * 6 * Q * C),
               ("delay_n0", i32 * C),
               ("delay_w", R * 4 * C), ("gain", R * C * P), ("pretension", R * P), ("reals", R * 9),

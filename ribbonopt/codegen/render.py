@@ -113,7 +113,7 @@ _SOS_CHECK = """
 
 
 def _sos_subs(cfg: RuntimeConfig) -> dict:
-    n = len(cfg.filter_sos)
+    n = cfg.n_sos
     if n == 0:
         return dict.fromkeys(("sos_define", "sos_params", "sos_state", "sos_check", "sos_reset", "sos_step", "sos_out"), "")
     return {"sos_define": f"\n#define RO_N_SOS {n}          /* biquad sections after each channel's filter head */",
@@ -137,7 +137,7 @@ def _assignments(cfg: RuntimeConfig) -> str:
             out.append(f"    par->filter_a[{c}][{j}] = {_lit(a[j])};")
             out.append(f"    par->delay_w[{c}][{j}] = {_lit(w[j])};")
         out.append(f"    par->delay_n0[{c}] = {int(n0)};")
-        for q, sec in enumerate(cfg.filter_sos):
+        for q, sec in enumerate(cfg.sections(c)):
             for j in range(3):
                 out.append(f"    par->sos_b[{c}][{q}][{j}] = {_lit(sec[j])};")
                 out.append(f"    par->sos_a[{c}][{q}][{j}] = {_lit(sec[3 + j])};")

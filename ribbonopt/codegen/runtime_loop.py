@@ -91,7 +91,7 @@ def _channel_ss(b, a, n0: int, w, sos=()):
 def _mixed_controller_ss(cfg: RuntimeConfig):
     """Channels that mix the sensors (several target modes): channel c reads
     channel_input[c] · a through its own filter and delay line; δF = −K v̂ (pairs × channels)."""
-    parts = [_channel_ss(*cfg.channel(c)) for c in range(cfg.n_channels)]
+    parts = [_channel_ss(*cfg.channel(c), cfg.sections(c)) for c in range(cfg.n_channels)]
     W = np.asarray(cfg.channel_input, float)
     K = np.asarray(cfg.gain_Ns_per_m, float)
     A = sla.block_diag(*[p[0] for p in parts])

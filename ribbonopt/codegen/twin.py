@@ -70,7 +70,8 @@ class ControllerTwin:
         c = self.cfg
         S, M, L, C = c.n_sensors, c.n_muscles, c.ring_length, c.n_channels
         self.z = [[0.0, 0.0, 0.0] for _ in range(C)]
-        self.sz = [[[0.0, 0.0] for _ in c.filter_sos] for _ in range(C)]
+        self._sos = [c.sections(ch) for ch in range(C)]
+        self.sz = [[[0.0, 0.0] for _ in self._sos[ch]] for ch in range(C)]
         self.ring = [[0.0] * L for _ in range(C)]
         self.head = 0
         self.offset = [0.0] * S
@@ -90,7 +91,7 @@ class ControllerTwin:
         S, L = self.cfg.n_sensors, self.cfg.ring_length
         for ch in range(self.cfg.n_channels):
             self.z[ch] = [0.0, 0.0, 0.0]
-            self.sz[ch] = [[0.0, 0.0] for _ in self.cfg.filter_sos]
+            self.sz[ch] = [[0.0, 0.0] for _ in self._sos[ch]]
             self.ring[ch] = [0.0] * L
         for s in range(S):
             self.offset_sum[s] = 0.0
@@ -163,7 +164,7 @@ class ControllerTwin:
                     z[0] = b[1] * x - a[1] * y + z[1]
                     z[1] = b[2] * x - a[2] * y + z[2]
                     z[2] = b[3] * x - a[3] * y
-                    for sec, q in zip(c.filter_sos, self.sz[s]):  # the biquads, as the C code's sos loop
+                    for sec, q in zip(self._sos[s], self.sz[s]):  # the biquads, as the C code's sos loop
                         u = y
                         y = sec[0] * u + q[0]
                         q[0] = sec[1] * u - sec[4] * y + q[1]

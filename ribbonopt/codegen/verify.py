@@ -58,7 +58,7 @@ def reverify(problem: Problem, record: DesignRecord, controller: Controller, pro
     chain = build_chain(problem)
     # one channel damping mode 1: ζ₁ at each row's corner; target modes: each mode's ζ by its shape
     one = len(controller.channels) == 1 and record.checked_modes == (1,)
-    check = _one_channel(problem, controller, cfg) if one else _by_mode_shape(controller, record, cfg)
+    check = _one_channel(problem, controller, cfg) if one else _by_mode_shape(problem, controller, record, cfg)
     checked = []
     for row in record.rows:
         v = row.variant
@@ -94,18 +94,31 @@ def _one_channel(problem, controller: Controller, cfg):
     return check
 
 
-def _by_mode_shape(controller: Controller, record: DesignRecord, cfg):
-    """Every target mode's ζ: the closed-loop poles matched to the modes by their shapes (MAC), one to one."""
+def _by_mode_shape(problem, controller: Controller, record: DesignRecord, cfg):
+    """Every target mode's ζ: the closed-loop poles matched to the modes by their shapes (MAC),
+    one to one; a row at a corner of the loop box closed by every channel at that corner."""
+    import dataclasses
+
     from scipy.optimize import linear_sum_assignment
 
+    from ribbonopt.codegen.config import runtime_config
     from ribbonopt.codegen.runtime_loop import runtime_controller_ss
+    from ribbonopt.control.checks.certify import at_corner
     from ribbonopt.control.loop.closed_loop import close_loop, damping_of, z_to_s
 
-    ctrl = runtime_controller_ss(cfg)
+    by_corner = {(0, 1.0): runtime_controller_ss(cfg)}
     modes = [m - 1 for m in record.checked_modes]
 
+    def at(corner):
+        if corner not in by_corner:
+            k, g = corner
+            shifted = dataclasses.replace(controller, channels=tuple(
+                dataclasses.replace(c, params=at_corner(c.params, k, g)) for c in controller.channels))
+            by_corner[corner] = runtime_controller_ss(runtime_config(problem, shifted))
+        return by_corner[corner]
+
     def check(plant, row) -> dict:
-        cl = close_loop(plant, ctrl, np.eye(cfg.n_sensors))
+        cl = close_loop(plant, at(row.corner), np.eye(cfg.n_sensors))
         lam, V = np.linalg.eig(cl.A)
         rho = float(np.abs(lam).max())
         where = _where(row.scenario)

@@ -188,16 +188,16 @@ def _numbers(d, key, source, where) -> tuple[float, ...]:
     return tuple(float(x) for x in v)
 
 
-def _structure_fields(f: dict, source: str) -> dict:
-    """The filter's structure (control/loop/filters.py) from tuning.json's ``filter``: none
-    given, today's; each stage's kind known and its values the kind's count, finite, the
-    frequencies positive."""
+def _structure_fields(f: dict, source: str, prefix: str = "filter.") -> dict:
+    """The filter's structure (control/loop/filters.py) from tuning.json's ``filter`` (or a
+    multimode channel's table, its keys under ``prefix``): none given, today's; each
+    stage's kind known and its values the kind's count, finite, the frequencies positive."""
     if "lowpass_kind" not in f and "stages" not in f:
         return {}
     kind = f.get("lowpass_kind", "first_order")
     if kind not in LOWPASS_KINDS:
         raise ProblemError(f"value {printable(repr(kind))} is not one of {', '.join(map(repr, LOWPASS_KINDS))}",
-                           file=source, key="filter.lowpass_kind")
+                           file=source, key=prefix + "lowpass_kind")
 
     def values(v, k, key, lead):
         n = len(FILTER_KINDS[k].params) - (0 if lead else 1)
@@ -210,13 +210,13 @@ def _structure_fields(f: dict, source: str) -> dict:
             raise ProblemError(f"value {v[0]!r}: a stage's frequency must be > 0 Hz", file=source, key=key)
         return tuple(float(x) for x in v)
 
-    args = values(f.get("lowpass_args", []), kind, "filter.lowpass_args", False)
+    args = values(f.get("lowpass_args", []), kind, prefix + "lowpass_args", False)
     stages = f.get("stages", [])
     if not isinstance(stages, list):
-        raise ProblemError("must be a list of {kind, values} tables", file=source, key="filter.stages")
+        raise ProblemError("must be a list of {kind, values} tables", file=source, key=prefix + "stages")
     out = []
     for i, st in enumerate(stages):
-        key = f"filter.stages[{i}]"
+        key = f"{prefix}stages[{i}]"
         k = st.get("kind") if isinstance(st, dict) else None
         if k not in FILTER_KINDS or k in LOWPASS_KINDS:
             allowed = [x for x in FILTER_KINDS if x not in LOWPASS_KINDS]
@@ -260,7 +260,8 @@ def _parse_channels(js: dict, source: str):
                                file=source, key=w + "lowpass_hz")
         out.append(ModeChannel(mode, _bounded(ch, "gain_Ns_per_m", source, w, minimum=0.0),
                                _bounded(ch, "delay_s", source, w, minimum=0.0), lp, variant, sign,
-                               _bounded(ch, "reference_hz", source, w, positive=True)))
+                               _bounded(ch, "reference_hz", source, w, positive=True),
+                               **_structure_fields(ch, source, w)))
         W.append(_numbers(ch, "modal_filter", source, w))
         B.append(_numbers(ch, "force_distribution", source, w))
     if len({len(x) for x in W}) != 1 or len({len(x) for x in B}) != 1:
@@ -547,7 +548,8 @@ class TunedController:
         loop = self.force_loop
         L = problem.bridge.length_m
         rows = tuple(DesignRow(_scenario(d, L, source, f"design_scenarios[{i}]"), tuple(float(x) for x in zs[i]),
-                               f"zeta_per_scenario[{i}]") for i, d in enumerate(design))
+                               f"zeta_per_scenario[{i}]", _corner(d, source, f"design_scenarios[{i}]"))
+                     for i, d in enumerate(design))
         return DesignRecord(rows, loop, tuple(mm.modes))
 
 

@@ -71,14 +71,20 @@ def read_tuning(r: TableReader, problem_actuators, problem_sensors, bridge) -> T
     if spec.multimode and spec.loop != "single":
         raise r.error("loop", f"value {spec.loop!r}: with target_modes = {list(targets)} every pair and sensor is "
                               "used, one channel per mode; leave loop out (or 'single')")
-    if spec.multimode and spec.structure != ("first_order",):
-        raise r.error("structure", f"value {list(spec.structure)}: the multivariable tuning of target_modes = "
-                                   f"{list(targets)} runs today's filter structure only; leave structure out "
-                                   "(or 'first_order'), or tune mode 1 alone")
-    if spec.multimode and spec.uncertain:
-        raise r.error("target_modes", f"value {list(targets)}: the multivariable tuning does not yet take the "
-                                      "declared loop or plant uncertainty (extra_loop_delay_ms, actuator_gain_range, "
-                                      "*_range*, sample_jitter_ms); tune for mode 1 alone, or remove them")
+    if spec.multimode and (spec.structure == ("auto",) or len(spec.structure) not in (1, len(targets))):
+        raise r.error("structure", f"value {list(spec.structure)}: with target_modes = {list(targets)} write one "
+                                   f"structure for every channel or a list of {len(targets)}, one per target mode in "
+                                   "their order (the multivariable tuning does not search among structures)")
+    if spec.multimode and spec.plant_uncertain:
+        key = next(k for k, on in (("prestress_range_N", spec.prestress_range_N is not None),
+                                   ("bearing_stiffness_range_N_per_m", spec.bearing_stiffness_range_N_per_m is not None),
+                                   ("mass_scale_range", spec.mass_scale_range != (1.0, 1.0)),
+                                   ("force_loop_time_scale", spec.force_loop_time_scale != (1.0, 1.0)),
+                                   ("sample_jitter_ms", spec.sample_jitter_s > 0)) if on)
+        raise r.error(key, f"with target_modes = {list(targets)}: the multivariable tuning takes the declared loop "
+                           "box (extra_loop_delay_ms, actuator_gain_range) but not yet the plant's uncertainty "
+                           "(prestress_range_N, bearing_stiffness_range_N_per_m, mass_scale_range, "
+                           "force_loop_time_scale, sample_jitter_ms); tune for mode 1 alone, or remove it")
     if spec.multimode and spec.margin_goal:
         raise r.error("min_delay_margin_ms" if spec.min_delay_margin_s > 0 else "min_gain_margin",
                       f"with target_modes = {list(targets)}: the multivariable tuning does not yet take a margin "

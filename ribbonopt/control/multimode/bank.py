@@ -12,6 +12,12 @@ transfer matrix from the channels' outputs to their inputs,
 kept as poles λ_k of A_d and c × c residues (a_k = A0_k + A1_k / λ_k, c₀ = Σ A1_k / λ_k
 from the partial fractions of (A0_k + A1_k z⁻¹)/(z − λ_k)), so M and M' cost O(n c²)
 at any point. The state matrices are kept too, for the full-eigenvalue check.
+
+A row at a corner of the declared loop box (k whole samples more loop delay, the
+actuators' gain times γ; control/plant/uncertainty.py) is the same plant with M times
+γ z^{−k}: exact, its residues scaled and its delay exponents moved by k
+(:meth:`ChannelBank.at_corners`). The state matrices stay the nominal plant's: the
+full-eigenvalue check closes them with the shifted controller instead.
 """
 
 from __future__ import annotations
@@ -45,6 +51,31 @@ class ChannelBank:
     a: np.ndarray  # (S, n, c, c) residues
     c0: np.ndarray  # (S, c, c)
     struct_index: np.ndarray  # (S, n_modes): which λ each structural pole is
+    #: per row, whole samples of loop delay beyond m (a corner of the loop box); None: all zero
+    shift: np.ndarray | None = None
+
+    @property
+    def delay_shift(self) -> np.ndarray:
+        """(S,) whole samples of loop delay beyond ``m`` per row (zeros when none is set)."""
+        return np.zeros(len(self), int) if self.shift is None else self.shift
+
+    def exponents(self, rows=None):
+        """(m, j_d) of rows ``rows`` (all by default): scalars without a shift, else per row
+        as (R, 1) arrays, to broadcast against poles (R, M)."""
+        if self.shift is None:
+            return self.m, self.j_d
+        k = self.shift if rows is None else self.shift[rows]
+        return (self.m + k)[:, None], (self.j_d + k)[:, None]
+
+    def at_corners(self, rows, shifts, gains) -> "ChannelBank":
+        """Rows ``rows`` again with ``shifts`` more samples of loop delay and the actuators'
+        gain times ``gains`` (one each per new row)."""
+        r = np.asarray(rows, int)
+        g = np.asarray(gains, float)
+        g3, g4 = g[:, None, None], g[:, None, None, None]
+        return ChannelBank(self.Ad[r], self.Gb0[r] * g3, self.Gb1[r] * g3, self.Cw[r], self.Q[r] * g3, self.m,
+                           self.j_d, self.Ts, self.structural_z[r], self.lam[r], self.a[r] * g4, self.c0[r] * g3,
+                           self.struct_index[r], self.delay_shift[r] + np.asarray(shifts, int))
 
     def __len__(self) -> int:
         return self.Ad.shape[0]
@@ -53,7 +84,8 @@ class ChannelBank:
         """The scenarios ``rows`` (indices) as a bank of their own."""
         r = np.asarray(rows, int)
         return ChannelBank(self.Ad[r], self.Gb0[r], self.Gb1[r], self.Cw[r], self.Q[r], self.m, self.j_d, self.Ts,
-                           self.structural_z[r], self.lam[r], self.a[r], self.c0[r], self.struct_index[r])
+                           self.structural_z[r], self.lam[r], self.a[r], self.c0[r], self.struct_index[r],
+                           None if self.shift is None else self.shift[r])
 
     def concat(self, other: "ChannelBank") -> "ChannelBank":
         """This bank's scenarios, then ``other``'s.
@@ -67,8 +99,10 @@ class ChannelBank:
         if (other.m, other.j_d, other.Ts) != (self.m, self.j_d, self.Ts) or other.Ad.shape[1:] != self.Ad.shape[1:]:
             raise ValueError("banks of different loops cannot be joined")
         cat = lambda k: np.concatenate([getattr(self, k), getattr(other, k)])  # noqa: E731
+        shift = None if self.shift is None and other.shift is None else \
+            np.concatenate([self.delay_shift, other.delay_shift])
         return ChannelBank(cat("Ad"), cat("Gb0"), cat("Gb1"), cat("Cw"), cat("Q"), self.m, self.j_d, self.Ts,
-                           cat("structural_z"), cat("lam"), cat("a"), cat("c0"), cat("struct_index"))
+                           cat("structural_z"), cat("lam"), cat("a"), cat("c0"), cat("struct_index"), shift)
 
     @cached_property
     def frequency_gap(self) -> np.ndarray:
@@ -76,8 +110,10 @@ class ChannelBank:
         return frequency_gap(self.structural_z)
 
 
-def channel_bank(sampled: list[SampledPlant] | tuple[SampledPlant, ...], W: np.ndarray, B: np.ndarray) -> ChannelBank:
-    """``W`` channels × sensors, ``B`` pairs × channels."""
+def channel_bank(sampled: list[SampledPlant] | tuple[SampledPlant, ...], W: np.ndarray, B: np.ndarray,
+                 corners=None) -> ChannelBank:
+    """``W`` channels × sensors, ``B`` pairs × channels; ``corners`` (per plant (extra delay
+    samples, gain factor), as :attr:`ScenarioPlants.corners`) puts each row at its corner."""
     sp0 = sampled[0]
     m = sp0.m
     frac = sp0.cont.delay_s / sp0.Ts - m > 1e-12
@@ -95,5 +131,11 @@ def channel_bank(sampled: list[SampledPlant] | tuple[SampledPlant, ...], W: np.n
     a = np.einsum("sik,skj->skij", Cv, V0) + A1 / lam[:, :, None, None]  # A_d = e^{A Ts}: λ ≠ 0
     c0 = (A1 / lam[:, :, None, None]).sum(axis=1)
     idx = np.abs(zs[:, :, None] - lam[:, None, :]).argmin(axis=2)
-    return ChannelBank(Ad, Gb0, Gb1, Cw, np.array([W @ s.D @ B for s in sampled]), m, m + 1 if frac else m, sp0.Ts,
+    bank = ChannelBank(Ad, Gb0, Gb1, Cw, np.array([W @ s.D @ B for s in sampled]), m, m + 1 if frac else m, sp0.Ts,
                        zs, lam, a, c0, idx)
+    if corners is None:
+        return bank
+    c = np.asarray(corners, float).reshape(-1, 2)
+    if np.all(c[:, 0] == 0) and np.all(c[:, 1] == 1):
+        return bank
+    return bank.at_corners(np.arange(len(bank)), c[:, 0].astype(int), c[:, 1])

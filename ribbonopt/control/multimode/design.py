@@ -18,19 +18,25 @@ from ribbonopt.control.loop.evaluate import Evaluation
 from ribbonopt.control.multimode.bank import ChannelBank
 from ribbonopt.control.multimode.evaluate import evaluate_multi, evaluate_multi_from, multi_gradient
 from ribbonopt.control.multimode.structure import MultiModeController
-from ribbonopt.control.loop.structure import filter_tf
+from ribbonopt.control.loop.filters import stage_response
+from ribbonopt.control.loop.structure import filter_stages, filter_tf
 
 __all__ = ["MultiDesignSet", "channel_amplitude", "Score"]
 
 
 def channel_amplitude(ctrl: MultiModeController, j: int, w: np.ndarray):
-    """(|H_j(iω)|, d|H_j|/df_lp per Hz) of channel j's continuous filter at ω (rad/s)."""
+    """(|H_j(iω)|, d|H_j|/dθ) of channel j's continuous filter at ω (rad/s), θ its low-pass
+    corner (Hz) and further filter values (a last axis of 1 + their count): d|H|/dθ =
+    |H| Re(d ln H/dθ), each stage's closed form."""
     p = ctrl.channel_params(j)
     num, den = filter_tf(p)
     s = 1j * np.asarray(w, float)
-    H = np.polyval(num, s) / np.polyval(den, s)
-    wl = 2 * np.pi * p.lowpass_hz
-    return np.abs(H), np.abs(H) * (1 / wl - 1 / (s + wl)).real * 2 * np.pi
+    H = np.abs(np.polyval(num, s) / np.polyval(den, s))
+    if p.default_filter:
+        wl = 2 * np.pi * p.lowpass_hz
+        return H, (H * (1 / wl - 1 / (s + wl)).real * 2 * np.pi)[..., None]
+    grads = [g for kind, values in filter_stages(p) for g in stage_response(kind, values, s)[2]]
+    return H, np.stack([H * g.real for g in grads], -1)
 
 
 @dataclass(frozen=True)
@@ -87,15 +93,16 @@ class MultiDesignSet:
         return np.where(np.isfinite(self.floors)[None, :], ev.zeta - self.floors[None, :], np.inf)
 
     def channel_forces(self, ctrl: MultiModeController):
-        """(F (S, c), dF/dθ (S, c, 3 c)): each channel's command amplitude at its mode."""
+        """(F (S, c), dF/dθ (S, c, n_θ)): each channel's command amplitude at its mode, θ =
+        ``ctrl.vector()``."""
         S, c = self.omega.shape[0], len(ctrl.channels)
         F = np.zeros((S, c))
-        dF = np.zeros((S, c, 3 * c))
-        for j, ch in enumerate(ctrl.channels):
+        dF = np.zeros((S, c, sum(ctrl.sizes)))
+        for j, (ch, o) in enumerate(zip(ctrl.channels, ctrl.offsets)):
             H, dH = channel_amplitude(ctrl, j, self.omega[:, self.targets[j]])
             F[:, j] = ch.gain_Ns_per_m * H * self.design_acc
-            dF[:, j, 3 * j] = H * self.design_acc
-            dF[:, j, 3 * j + 2] = ch.gain_Ns_per_m * dH * self.design_acc
+            dF[:, j, o] = H * self.design_acc
+            dF[:, j, o + 2:o + 2 + dH.shape[-1]] = ch.gain_Ns_per_m * dH * self.design_acc
         return F, dF
 
     def force_ratios(self, ctrl: MultiModeController) -> np.ndarray:
@@ -113,6 +120,6 @@ class MultiDesignSet:
         return Score(float(self.objective_rows(ev).min()), float(self.floor_rows(ev).min()), fr, ev)
 
     def gradient(self, ctrl: MultiModeController, ev: Evaluation):
-        """(dz/dθ, dζ/dθ) of ``ctrl`` at its evaluation ``ev``, each (S, n_modes, 3 c)
+        """(dz/dθ, dζ/dθ) of ``ctrl`` at its evaluation ``ev``, each (S, n_modes, n_θ)
         (:func:`~ribbonopt.control.multimode.evaluate.multi_gradient`)."""
         return multi_gradient(self.bank, ctrl, ev)

@@ -27,8 +27,11 @@ def multimode_document(problem, result, loop) -> dict:
     sp = problem.tuning
     names = P.scenario_names
     # the scenarios as built, so that a re-verification rebuilds the same plants
-    scen = [{"name": s.name, "masses_kg": list(s.masses_kg), "positions_m": list(s.positions_m)}
-            for s in result.scenarios]
+    # and the corner of the declared loop box each was designed at (the re-verification's loop)
+    corners = [(0, 1.0)] * len(result.scenarios) if result.corners is None else result.corners
+    scen = [{"name": s.name, "masses_kg": list(s.masses_kg), "positions_m": list(s.positions_m),
+             **({} if (k, g) == (0, 1) else {"extra_delay_samples": int(k), "gain_factor": float(g)})}
+            for s, (k, g) in zip(result.scenarios, corners)]
     js = {"problem": problem.name, "problem_sha256": problem_hash(problem),
           "loop": {"kind": MULTIMODE_KIND, "target_modes": list(sp.target_modes),
                    "weights": list(P.weights), "shared_delay": sp.shared_delay},
@@ -41,7 +44,7 @@ def multimode_document(problem, result, loop) -> dict:
           "force_ratio_per_pair": [float(x) for x in P.force_ratios(result.controller).max(axis=0)],
           "force_available_per_pair_N": list(P.f_avail_N),
           "scenarios": names, "design_scenarios": scen, "zeta_per_scenario": ev.zeta.tolist(),
-          "heldout": result.heldout, "full_eigenvalue_check": None if result.full is None else result.full.to_json(),
+          "heldout": result.heldout, "uncertainty": result.uncertainty, "full_eigenvalue_check": None if result.full is None else result.full.to_json(),
           "certificate": None if result.certificate is None else result.certificate.to_json(),
           "continuous_check": result.continuous,
           "pareto": None if result.pareto is None else result.pareto.to_json(),

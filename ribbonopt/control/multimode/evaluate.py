@@ -27,7 +27,7 @@ from __future__ import annotations
 import numpy as np
 
 from ribbonopt.control.loop.evaluate import Evaluation
-from ribbonopt.control.loop.transfer import power
+from ribbonopt.control.loop.transfer import filter_log_gradient, loop_at, power
 from ribbonopt.control.multimode.bank import ChannelBank
 from ribbonopt.control.multimode.structure import MultiModeController
 
@@ -37,7 +37,11 @@ __all__ = ["evaluate_multi", "evaluate_multi_from", "multi_gradient", "to_evalua
 def _channel_terms(ctrl: MultiModeController, z):
     """K_j(z) = H_j z^{−d_j} and its z-derivative, stacked on a last channel axis: every
     channel at once, the filters H(s(z)) of :func:`ribbonopt.control.loop.transfer.filter_at`
-    (the tests hold the two equal)."""
+    (the tests hold the two equal). A channel of another structure is the single loop's
+    :func:`~ribbonopt.control.loop.transfer.loop_at` of its parameters."""
+    if not ctrl.default_filters:
+        parts = [loop_at(ctrl.channel_params(j), z) for j in range(len(ctrl.channels))]
+        return np.stack([k for k, _ in parts], -1), np.stack([dk for _, dk in parts], -1)
     Ts = ctrl.sample_time_s
     zc = np.asarray(z, complex)[..., None]
     s = 2 / Ts * (zc - 1) / (zc + 1)
@@ -78,7 +82,9 @@ class _Loop:
         a2 = a.reshape(a.shape[0], a.shape[1], c * c)
         base = (inv @ a2).reshape(z.shape + (c, c)) - c0 / zz
         dbase = -((inv * inv) @ a2).reshape(z.shape + (c, c)) + c0 / zz**2
-        m, jd = bank.m, bank.j_d
+        m, jd = bank.exponents(rows)
+        if not np.isscalar(m):  # per row (corners of the loop box): (R, 1) → (R, 1, 1, 1)
+            m, jd = m[..., None, None], jd[..., None, None]
         zm = zz ** -m
         Q = bank.Q[r][:, None]
         self.M = base * zm + Q * zz ** -jd
@@ -127,7 +133,8 @@ def _leaving_open_loop(bank: ChannelBank, ctrl: MultiModeController, rows) -> np
     K, _ = _channel_terms(ctrl, p)
     lam = -_signed_gains(ctrl) * K  # (R, M, c)
     idx = bank.struct_index[rows]
-    res = np.take_along_axis(bank.a[rows], idx[:, :, None, None], axis=1) * (p ** -bank.m)[..., None, None]
+    m, _ = bank.exponents(rows)
+    res = np.take_along_axis(bank.a[rows], idx[:, :, None, None], axis=1) * (p ** -m)[..., None, None]
     return np.einsum("rmi,rmii->rm", lam, res)
 
 
@@ -256,7 +263,10 @@ def _jump(bank: ChannelBank, ctrl: MultiModeController, z_prev: np.ndarray, newt
 
 
 def multi_gradient(bank: ChannelBank, ctrl: MultiModeController, ev: Evaluation):
-    """(dz/dθ, dζ/dθ), each (S, n_modes, 3 c) over θ = (g_1 N s/m, τ_1 s, f_lp,1 Hz, g_2, …)."""
+    """(dz/dθ, dζ/dθ), each (S, n_modes, n_θ) over θ = ctrl.vector() = (g_1 N s/m, τ_1 s,
+    f_lp,1 Hz, the further filter values of channel 1, g_2, …): a filter value's column
+    from d ln H_j/dθ of :func:`~ribbonopt.control.loop.transfer.filter_log_gradient`
+    (exact: each stage's closed form)."""
     z = ev.z
     with np.errstate(all="ignore"):
         lp = _Loop(bank, ctrl, z)
@@ -268,9 +278,14 @@ def multi_gradient(bank: ChannelBank, ctrl: MultiModeController, ev: Evaluation)
         for j, c in enumerate(ctrl.channels):
             K = lp.K[..., j]
             sg = c.sign
-            wl = 2 * np.pi * c.lowpass_hz
-            dlam = (-sg * K, sg * c.gain_Ns_per_m * K * np.log(z) / Ts,
-                    -sg * c.gain_Ns_per_m * K * (1 / wl - 1 / (s + wl)) * 2 * np.pi)
+            dlam = [-sg * K, sg * c.gain_Ns_per_m * K * np.log(z) / Ts]
+            p = ctrl.channel_params(j)
+            if p.default_filter:
+                wl = 2 * np.pi * c.lowpass_hz
+                dlam.append(-sg * c.gain_Ns_per_m * K * (1 / wl - 1 / (s + wl)) * 2 * np.pi)
+            else:  # the corner, then the further values
+                dln = filter_log_gradient(p, z)
+                dlam += [-sg * c.gain_Ns_per_m * K * dln[..., k] for k in range(dln.shape[-1])]
             cols += [dzl[..., j] * d for d in dlam]
         dz = np.stack(cols, -1)
     L = np.log(z)

@@ -1,6 +1,9 @@
 """The multivariable design checked the independent way: the exact closed loop with the
 controller as it runs (Lagrange delay lines, every channel's filter), all its
-eigenvalues by LAPACK, against the continuation's structural poles."""
+eigenvalues by LAPACK, against the continuation's structural poles. A row at a corner of
+the declared loop box is the nominal plant closed by the shifted controller
+(:meth:`~ribbonopt.control.multimode.structure.MultiModeController.shifted`), while the
+continuation ran on the shifted plant: two routes to one loop."""
 
 from __future__ import annotations
 
@@ -39,18 +42,24 @@ class FullCheck:
                 "controller_states": self.controller_states}
 
 
-def full_check(sampled, ctrl: MultiModeController, ev: Evaluation) -> FullCheck:
+def full_check(sampled, ctrl: MultiModeController, ev: Evaluation, corners=None) -> FullCheck:
     """Each plant of ``sampled`` closed by ``ctrl`` as it runs (every sensor in), all its eigenvalues
-    by LAPACK, matched one-to-one (Hungarian) to the continuation's poles in ``ev``."""
+    by LAPACK, matched one-to-one (Hungarian) to the continuation's poles in ``ev``; ``corners``
+    (per plant (extra delay samples, gain factor)) closes each by the controller of its corner."""
     ss = ctrl.state_space()
     n_sens = ss[1].shape[1]
     rho, dist, dzeta = 0.0, 0.0, 0.0
+    cs = None if corners is None else np.asarray(corners, float).reshape(-1, 2)
+    n_states = ss[0].shape[0]
     for i, sp in enumerate(sampled):
-        cl = close_loop(sp, ss, np.eye(n_sens))
+        ss_i = ss if cs is None or (cs[i, 0] == 0 and cs[i, 1] == 1) else \
+            ctrl.shifted(int(cs[i, 0]), float(cs[i, 1])).state_space()
+        n_states = max(n_states, ss_i[0].shape[0])
+        cl = close_loop(sp, ss_i, np.eye(n_sens))
         lam = np.linalg.eigvals(cl.A)
         rho = max(rho, float(np.abs(lam).max()))
         cost = np.abs(ev.z[i][:, None] - lam[None, :])
         r, c = linear_sum_assignment(cost)
         dist = max(dist, float(cost[r, c].max()))
         dzeta = max(dzeta, float(np.abs(damping_of(z_to_s(lam[c], sp.Ts)) - ev.zeta[i][r]).max()))
-    return FullCheck(len(sampled), rho, dist, dzeta, int(ss[0].shape[0]))
+    return FullCheck(len(sampled), rho, dist, dzeta, int(n_states))

@@ -1,6 +1,6 @@
 """The joint solve: SLSQP on the epigraph of the worst weighted target damping.
 
-    max t   over θ = (g_j, τ_j, f_lp,j) per channel and t
+    max t   over θ = (g_j, τ_j, f_lp,j, further filter values) per channel and t
     s.t.    w_j ζ_{j,s}(θ) ≥ t        every target mode j, scenario s
             ζ_{k,s}(θ) ≥ floor_k      every constrained mode k, scenario s
             F_{a,s}(θ) ≤ F_avail,a    every pair a, scenario s
@@ -24,7 +24,7 @@ from scipy.optimize import minimize
 from ribbonopt.control.multimode.design import MultiDesignSet
 from ribbonopt.control.multimode.structure import MultiModeController
 
-__all__ = ["JointSolution", "restore_floors", "solve_joint"]
+__all__ = ["JointSolution", "restore_floors", "solve_joint", "channel_bounds"]
 
 #: constraint rows in percent of critical damping, the force in per cent of the range:
 #: SLSQP's tolerances are absolute
@@ -44,23 +44,44 @@ class JointSolution:
     message: str
 
 
+def channel_bounds(bounds, ctrl: MultiModeController) -> list[list[tuple[float, float]]]:
+    """Per channel, the (lower, upper) bound of each of its parameters in ``ctrl.vector()``'s
+    order. ``bounds`` is ((g_lo, g_hi), (τ_lo, τ_hi), (f_lo, f_hi)) for every channel, with
+    an optional fourth entry: per channel, the bounds of its further filter values (equal
+    bounds: a value the structure fixes)."""
+    common = [tuple(map(float, b)) for b in bounds[:3]]
+    extra = bounds[3] if len(bounds) > 3 else [()] * len(ctrl.channels)
+    out = []
+    for ch, fb in zip(ctrl.channels, extra):
+        if len(fb) != len(ch.filter_values):
+            raise ValueError(f"channel of mode {ch.mode}: {len(fb)} filter bounds for {len(ch.filter_values)} values")
+        out.append(common + [tuple(map(float, b)) for b in fb])
+    return out
+
+
 class _Problem:
     def __init__(self, P: MultiDesignSet, start: MultiModeController, bounds, shared_delay: bool, floors: np.ndarray,
                  objective_modes: list[int], objective_weights: np.ndarray, restore: bool = False):
         self.P, self.start, self.shared = P, start, shared_delay
         c = len(start.channels)
         self.c = c
-        (glo, ghi), (dlo, dhi), (llo, lhi) = bounds
-        self.scale = np.tile([max(ghi, 1.0), 0.1, 10.0], c)
-        lo = np.tile([glo, dlo, llo], c) / self.scale
-        hi = np.tile([ghi, dhi, lhi], c) / self.scale
-        # θ = M y + θ_fixed: with a shared delay, every channel's τ is one variable; in
-        # the restoration the gains are fixed (free, they would fall to zero, where the
-        # delays and low-passes no longer act and the target modes are open loop)
-        cols = [("delay",) if (k == 1 and shared_delay) else (j, k) for j in range(c) for k in range(3)]
-        fixed = [restore and k == 0 for j in range(c) for k in range(3)]
+        lo, hi, scale, cols, fixed = [], [], [], [], []
+        for j, fb in enumerate(channel_bounds(bounds, start)):
+            for k, (a, b) in enumerate(fb):
+                lo.append(a), hi.append(b)
+                # gains in their upper bound, delays in 0.1 s, corners in 10 Hz, further
+                # values in their bounds' size (a notch's Hz, a width or depth of order 1)
+                scale.append(max(b, 1.0) if k == 0 else 0.1 if k == 1 else 10.0 if k == 2 else max(abs(a), abs(b), 1e-3))
+                cols.append(("delay",) if (k == 1 and shared_delay) else (j, k))
+                # in the restoration the gains are fixed (free, they would fall to zero, where
+                # the delays and low-passes no longer act and the target modes are open loop);
+                # a value the structure fixes (equal bounds) is never a variable
+                fixed.append((restore and k == 0) or (k > 2 and a == b))
+        self.scale = np.array(scale)
+        lo, hi = np.array(lo) / self.scale, np.array(hi) / self.scale
+        # θ = M y + θ_fixed: with a shared delay, every channel's τ is one variable
         keys = list(dict.fromkeys(col for col, f in zip(cols, fixed) if not f))
-        self.M = np.zeros((3 * c, len(keys)))
+        self.M = np.zeros((len(cols), len(keys)))
         self.theta_fixed = np.where(fixed, start.vector() / self.scale, 0.0)
         for r, key in enumerate(cols):
             if not fixed[r]:
@@ -127,7 +148,8 @@ class _Problem:
 def solve_joint(P: MultiDesignSet, start: MultiModeController, bounds, *, shared_delay: bool = False,
                 extra_floors: dict[int, float] | None = None, objective_weights=None, max_iter: int = 80,
                 ) -> JointSolution:
-    """``bounds`` ((g_lo, g_hi), (τ_lo, τ_hi), (f_lo, f_hi)); ``objective_weights`` per
+    """``bounds`` ((g_lo, g_hi), (τ_lo, τ_hi), (f_lo, f_hi)[, per channel its filter values'],
+    :func:`channel_bounds`); ``objective_weights`` per
     target (default the set's weights; a zero drops a target from the objective, which
     the Pareto front uses with ``extra_floors``)."""
     floors = P.floors.copy()

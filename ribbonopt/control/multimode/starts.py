@@ -4,6 +4,8 @@ With the other gains at zero, channel j is the single loop (b_j, w_j), so the si
 loop's batched continuation (:func:`ribbonopt.control.loop.evaluate.evaluate_batch`) scans
 its (variant, sign, low-pass, delay, gain) on a few scenarios: the best ζ_j that keeps
 every non-target mode above its floor, at gains within a 1/c share of the force range.
+A channel of another structure is scanned with its stages at their starting values
+(:func:`~ribbonopt.control.tuner.structures.structure_base`), its corner, delay and gain swept.
 """
 
 from __future__ import annotations
@@ -37,9 +39,11 @@ class ChannelStart:
 
 def scan_channel(bank: PlantBank, mode_index: int, floors: np.ndarray, f_share_N: float, omega: np.ndarray,
                  variants, highpass_hz: float, Ts: float, gain_bounds, delay_bounds, lowpass_bounds,
-                 reference_hz: float, design_acc: float) -> ChannelStart | None:
+                 reference_hz: float, design_acc: float, structure=None) -> ChannelStart | None:
     """``bank`` the channel's single loop on the scan scenarios, ``omega`` (S,) its mode's ω
-    there; ``floors`` per mode (−inf: free). None when no design of the scan is admissible."""
+    there; ``floors`` per mode (−inf: free); ``structure`` a
+    :class:`~ribbonopt.control.tuner.structures.StructureBase` (None: today's). None when no
+    design of the scan is admissible."""
     live = np.isfinite(floors)[None, :] & bank.coupled
     best, tried = None, 0
     period = 2 * np.pi / float(omega.min())
@@ -48,6 +52,8 @@ def scan_channel(bank: PlantBank, mode_index: int, floors: np.ndarray, f_share_N
         for sign in (-1.0, 1.0):
             base = ControllerParams((1.0,), 0.0, highpass_hz, 1.0, variant=variant, reference_hz=reference_hz,
                                     signs=(sign,), sample_time_s=Ts)
+            if structure is not None:
+                base = structure.apply(base)
             G, D, L = [], [], []
             for lp in np.geomspace(*lowpass_bounds, SCAN_LOWPASS):
                 unit = float(np.max(force_amplitude_N(base.with_(lowpass_hz=float(lp)), omega, design_acc)))
@@ -68,5 +74,5 @@ def scan_channel(bank: PlantBank, mode_index: int, floors: np.ndarray, f_share_N
             i = int(np.argmax(zj))
             if np.isfinite(zj[i]) and (best is None or zj[i] > best[0]):
                 best = (float(zj[i]), Channel(mode_index + 1, float(G[i]), float(D[i]), float(L[i]), variant, sign,
-                                              reference_hz))
+                                              reference_hz, base.lowpass_kind, base.lowpass_args, base.stages))
     return None if best is None else ChannelStart(best[1], best[0], tried)

@@ -2,16 +2,18 @@
 
 1. channels from the empty bridge (modal-filter rows, force distributions);
 2. the design scenarios of the declared space (as the single loop's tuner), their
-   plants with every pair and sensor;
+   plants with every pair and sensor, and the empty deck at every corner of the declared
+   loop box (extra loop delay, actuator gain; :mod:`.box`);
 3. each channel scanned alone on its own loop (:mod:`.starts`), then every channel
    solved jointly (:mod:`.nlp`) with exact delays, spillover floors and every pair's
    force range;
 4. screening rounds: a pool drawn from the space once (individuals, clustered groups,
    the densest group of every head-count slid along the deck), screened against each
-   round's design; the scenarios that break it most join the design set and the design
-   is solved again;
+   round's design, and every nominal design scenario at every corner of the box; the
+   rows that break it most join the design set and the design is solved again;
 5. held-out verification on a separate draw, the full-eigenvalue check (the exact
-   closed loop with the Lagrange delay lines, every pole of it), the multivariable
+   closed loop with the Lagrange delay lines, every pole of it), the box's product
+   (every nominal design scenario at every corner, LAPACK on the closest), the multivariable
    circle criterion for the pairs' saturations (:mod:`.certify`), and the Pareto front
    between mode 1's and mode 2's worst-case damping (:mod:`.pareto`).
 """
@@ -24,10 +26,13 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ribbonopt import interrupt
-from ribbonopt.control.plant.bank import build_plants
+from ribbonopt.control.plant.bank import at_corners, build_plants
+from ribbonopt.control.plant.uncertainty import random_corners, uncertainty_corners, with_realisable_delay
 from ribbonopt.control.loop.directions import LoopDirections
 from ribbonopt.control.checks.final import heldout_scenarios
 from ribbonopt.control.multimode.bank import channel_bank
+from ribbonopt.control.multimode.box import box_check, corner_violators, row_margins
+from ribbonopt.control.multimode.channel_structures import channel_structures
 from ribbonopt.control.multimode.channels import modal_channels
 from ribbonopt.control.multimode.design import MultiDesignSet, Score
 from ribbonopt.control.multimode.evaluate import evaluate_multi, evaluate_multi_from
@@ -76,6 +81,8 @@ class MultiModeResult:
     solver: dict
     seconds: float
     scenarios: tuple[PedestrianScenario, ...] = ()  # the design set's, as built
+    corners: np.ndarray | None = None  # the design set's rows' (extra delay samples, gain factor)
+    uncertainty: dict | None = None  # the declared loop box, its corners and the box check
 
 
 def stage_plan_multimode(spec, *, certify: bool = True) -> tuple[str, ...]:
@@ -85,6 +92,8 @@ def stage_plan_multimode(spec, *, certify: bool = True) -> tuple[str, ...]:
         plan += [f"adversarial search (round {r})", "optimise"]
     if certify and spec.heldout_scenarios:
         plan.append("held-out scenarios")
+    if certify and spec.loop_uncertain:
+        plan.append("every corner of the declared uncertainty")
     if certify:
         plan += ["full-eigenvalue check", "continuous-time check", "saturation certificate"]
     if spec.pareto_points:
@@ -98,7 +107,8 @@ def tune_multimode(problem: Problem, loop, *, progress=None, pareto: bool = True
     leave those records empty (a quick run)."""
     say = progress or (lambda s: None)
     t0 = time.perf_counter()
-    sp = problem.tuning
+    sp = with_realisable_delay(problem.tuning, problem)
+    box = uncertainty_corners(sp)
     targets = tuple(m - 1 for m in sp.target_modes)
     c = len(targets)
     chain = build_chain(problem)
@@ -112,21 +122,24 @@ def tune_multimode(problem: Problem, loop, *, progress=None, pareto: bool = True
     scs = design_scenarios(space, tuple(problem.scenarios), seed=sp.seed, n_random=sp.random_scenarios)
     Ts = sp.sample_time_s
     plants = build_plants(problem, scs, loop, Ts, chain=chain)
+    if box:
+        plants = plants.join(at_corners(plants, [0] * len(box), box))
     n_modes = plants.open_loop_zeta.shape[1]
     if max(targets) >= n_modes:
         raise DesignGoalError(f"tuning.target_modes = {list(sp.target_modes)}: the model has {n_modes} modes")
     floors = _floors(sp, plants.open_loop_zeta, targets, design=True)
     f_avail = np.array([available_force_N(problem, a) for a in range(len(problem.actuators))])
     weights = np.ones(c) if sp.target_mode_weights is None else np.asarray(sp.target_mode_weights, float)
-    P = MultiDesignSet(channel_bank(plants.sampled, W, B), targets, weights, floors,
+    structs = channel_structures(problem, plants.open_loop_hz[0])
+    P = MultiDesignSet(channel_bank(plants.sampled, W, B, plants.corner_of), targets, weights, floors,
                        2 * np.pi * plants.open_loop_hz, f_avail, B, sp.design_acceleration_m_per_s2,
                        [s.name for s in plants.scenarios])
     say("scan")
-    starts = _channel_starts(problem, P, plants, ch, loop, chain)
+    starts = _channel_starts(problem, sp, P, plants, ch, loop, chain, structs, box)
     start = MultiModeController(tuple(s.channel for s in starts), ch.modal_filter, ch.force_distribution,
                                 sp.highpass_hz, Ts)
     start = _within_range(P, start)
-    bounds = (sp.gain_bounds_Ns_per_m, sp.delay_bounds_s, sp.lowpass_bounds_hz)
+    bounds = (sp.gain_bounds_Ns_per_m, sp.delay_bounds_s, sp.lowpass_bounds_hz, tuple(b.filter_bounds for b in structs))
     say("optimise")
     sols = _solve(P, start, bounds, sp.shared_delay)
     best = _best(P, sols, lambda: _within_force(P, start))
@@ -140,14 +153,19 @@ def tune_multimode(problem: Problem, loop, *, progress=None, pareto: bool = True
             screen = _Screen(build_plants(problem, _screening_pool(space, sp.adversarial_samples, rng_seed), loop, Ts,
                                           chain=chain), W, B)
         rows = screen.violators(P, best, sp.adversarial_tolerance)
-        if rows.size == 0:
+        c_rows, c_corners = corner_violators(P, plants, best, box, sp.adversarial_tolerance, FLOOR_TOLERANCE) \
+            if box else ([], [])
+        if rows.size == 0 and not c_rows:
             rounds -= 1
             break
         more = screen.plants.subset(rows)
         screen.drop(rows)
+        if c_rows:
+            more = more.join(at_corners(plants, c_rows, c_corners)) if len(rows) else at_corners(plants, c_rows,
+                                                                                                  c_corners)
         plants = plants.join(more)
         added += [s.name for s in more.scenarios]
-        P = MultiDesignSet(P.bank.concat(channel_bank(more.sampled, W, B)), targets, weights,
+        P = MultiDesignSet(P.bank.concat(channel_bank(more.sampled, W, B, more.corner_of)), targets, weights,
                            _floors(sp, plants.open_loop_zeta, targets, design=True), 2 * np.pi * plants.open_loop_hz,
                            f_avail, B, P.design_acc, [s.name for s in plants.scenarios])
         say("optimise")
@@ -170,11 +188,15 @@ def tune_multimode(problem: Problem, loop, *, progress=None, pareto: bool = True
     out = {}
     if heldout and full_check and sp.heldout_scenarios:
         say("held-out scenarios")
-        out = _heldout(problem, P, best, space, loop, chain, W, B, floors=_floors(sp, z_ol, targets, design=False))
-    full = cert = None
+        out = _heldout(problem, sp, P, best, space, loop, chain, W, B,
+                       floors=_floors(sp, z_ol, targets, design=False), box=bool(box))
+    full = cert = boxed = None
+    if full_check and box:
+        say("every corner of the declared uncertainty")
+        boxed = box_check(P, plants, best, box, _floors(sp, z_ol, targets, design=False), W, B)
     if full_check:
         say("full-eigenvalue check")
-        full = check_all_poles(plants.sampled, best, ev)
+        full = check_all_poles(plants.sampled, best, ev, corners=plants.corner_of)
         if not full.stable:  # a root that is no structural mode, which the continuation does not follow
             raise DesignGoalError(f"the exact closed loop of the design has a pole outside the unit circle "
                                   f"(spectral radius {full.spectral_radius:.6f}) that is no structural mode: "
@@ -199,7 +221,17 @@ def tune_multimode(problem: Problem, loop, *, progress=None, pareto: bool = True
         tuple({"mode": s.channel.mode, "zeta_alone": s.zeta, "designs": s.designs} for s in starts),
         {"solves": len(sols), "iterations": sum(s.iterations for s in sols),
          "evaluations": sum(s.evaluations for s in sols), "messages": [s.message for s in sols]},
-        time.perf_counter() - t0, tuple(plants.scenarios))
+        time.perf_counter() - t0, tuple(plants.scenarios), plants.corner_of.copy(),
+        _uncertainty_record(sp, box, boxed))
+
+
+def _uncertainty_record(sp, box, boxed) -> dict | None:
+    """The multimode tuning file's ``uncertainty``: what was declared, its corners, the box check."""
+    if not box:
+        return None
+    return {"extra_loop_delay_ms": [1e3 * v for v in sp.extra_loop_delay_s],
+            "actuator_gain_range": list(sp.actuator_gain_range),
+            "corners": [{"extra_delay_samples": k, "gain_factor": g} for k, g in box], "box_check": boxed}
 
 
 def _floors(sp, open_loop_zeta: np.ndarray, targets, design: bool) -> np.ndarray:
@@ -211,9 +243,13 @@ def _floors(sp, open_loop_zeta: np.ndarray, targets, design: bool) -> np.ndarray
     return f
 
 
-def _channel_starts(problem, P: MultiDesignSet, plants, ch, loop, chain):
-    sp = problem.tuning
-    rows = np.unique(np.r_[0, np.argsort(plants.open_loop_hz[:, 0])[:2], 1 if len(plants.scenarios) > 1 else 0])
+def _channel_starts(problem, sp, P: MultiDesignSet, plants, ch, loop, chain, structs, box):
+    """Each channel scanned alone on a few nominal scenarios (the empty deck, the two
+    lowest mode-1 frequencies, the second scenario) and the empty deck at every corner of
+    the box, its structure's stages at their starting values."""
+    nominal = np.nonzero((plants.corner_of[:, 0] == 0) & (plants.corner_of[:, 1] == 1))[0]
+    lowest = nominal[np.argsort(plants.open_loop_hz[nominal, 0])[:2]]
+    rows = np.unique(np.r_[0, lowest, 1 if len(nominal) > 1 else 0])
     variants = ("velocity", "acceleration") if sp.variant == "auto" else (sp.variant,)
     free = P.floors.copy()
     free[list(P.targets)] = -np.inf
@@ -222,11 +258,15 @@ def _channel_starts(problem, P: MultiDesignSet, plants, ch, loop, chain):
         d = LoopDirections("modal", ch.force_distribution[j], ch.modal_filter[j])
         sub = build_plants(problem, [plants.scenarios[i] for i in rows], loop, sp.sample_time_s, chain=chain,
                            directions=d)
+        omega = P.omega[rows, t]
+        if box:
+            sub = sub.join(at_corners(sub, [0] * len(box), box))
+            omega = np.r_[omega, np.full(len(box), omega[0])]
         b = np.abs(np.asarray(ch.force_distribution[j]))
         share = float(min(P.f_avail_N[a] / b[a] for a in range(len(b)) if b[a] > 0)) / len(P.targets)
-        st = scan_channel(sub.bank, t, free, share, P.omega[rows, t], variants, sp.highpass_hz, sp.sample_time_s,
+        st = scan_channel(sub.bank, t, free, share, omega, variants, sp.highpass_hz, sp.sample_time_s,
                           sp.gain_bounds_Ns_per_m, sp.delay_bounds_s, sp.lowpass_bounds_hz,
-                          float(round(plants.open_loop_hz[0, t], 2)), sp.design_acceleration_m_per_s2)
+                          float(round(plants.open_loop_hz[0, t], 2)), sp.design_acceleration_m_per_s2, structs[j])
         if st is None:
             raise DesignGoalError(f"no design of channel {t + 1} alone keeps every other mode above its floor "
                                   f"({100 * sp.min_other_damping:g} %): the binding constraint is spillover")
@@ -371,21 +411,31 @@ class _Screen:
         self.z = None if self.z is None else self.z[keep]
 
 
-def _heldout(problem, P: MultiDesignSet, ctrl, space, loop, chain, W, B, floors) -> dict:
-    sp = problem.tuning
+def _heldout(problem, sp, P: MultiDesignSet, ctrl, space, loop, chain, W, B, floors, box: bool = False) -> dict:
+    """A separate draw of the space (with a declared box, each at a seeded random point of
+    it, as the single loop's held-out check) by continuation; the :data:`.box.LAPACK_ROWS`
+    rows with the least margin again by LAPACK (:func:`.full_check.full_check`)."""
     scs = heldout_scenarios(space, sp.heldout_scenarios, sp.seed)
     pl = build_plants(problem, scs, loop, P.bank.Ts, chain=chain)
-    ev = evaluate_multi(channel_bank(pl.sampled, W, B), ctrl)
+    corners = random_corners(sp, len(scs), sp.seed + 11) if box else None
+    ev = evaluate_multi(channel_bank(pl.sampled, W, B, corners), ctrl)
     zt = np.where(ev.converged, ev.zeta, -np.inf)
     obj = (zt[:, list(P.targets)] * P.weights[None, :]).min(axis=1)
     fl = np.where(np.isfinite(floors)[None, :], zt - floors[None, :], np.inf).min(axis=1)
     i = int(np.argmin(obj))
+    pick = np.argsort(row_margins(P, ev, floors, float(obj[i]), 0.0, 0.0))[:LAPACK_HELDOUT]
+    sub = type(ev)(ev.z[pick], ev.zeta[pick], ev.frequency_hz[pick], ev.converged[pick])
+    lap = check_all_poles([pl.sampled[k] for k in pick], ctrl, sub, corners=None if corners is None else corners[pick])
     # the force demand at the held-out scenarios' own frequencies (no loop evaluation: no cache)
     fr = replace(P, omega=2 * np.pi * pl.open_loop_hz, _cache={}).force_ratios(ctrl).max()
     return {"count": len(scs), "worst_objective": float(obj[i]), "worst_scenario": scs[i].name,
             "worst_per_mode": [float(v) for v in zt.min(axis=0)], "least_floor_margin": float(fl.min()),
             "floors_hold": bool(fl.min() >= 0), "all_converged": bool(ev.converged.all()),
-            "largest_force_ratio": float(fr)}
+            "largest_force_ratio": float(fr), "at_random_corners": corners is not None, "lapack": lap.to_json()}
+
+
+#: the held-out rows with the least margin that LAPACK checks again
+LAPACK_HELDOUT = 12
 
 
 def _binding(P: MultiDesignSet, ctrl: MultiModeController, sc: Score) -> tuple[str, ...]:
