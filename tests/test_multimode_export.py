@@ -200,3 +200,37 @@ def test_saturation_certificate_scales_with_the_loop_gain(problem, controller):
     # the optimised multiplier proves at least what Λ = I shows on the same grid
     assert full.certified_sector >= 0.98 * full.unit_multiplier_sector
     assert "not certified" in full.message and f"{full.certified_sector:.3g}" in full.message
+
+
+@pytest.fixture(scope="module")
+def structured(problem, controller):
+    """The same channels, each with a structure of its own (control/loop/filters.py): a
+    tuned-damping low-pass with a notch at mode 5 (two biquads), a Butterworth (one, padded
+    with the identity section), a first-order low-pass with a band-pass at mode 3 (one)."""
+    from dataclasses import replace
+
+    from ribbonopt.control.tuner.structures import structure_base
+
+    f = analyse_model(problem, PedestrianScenario("empty")).modes.frequencies_hz
+    texts = ("second_order+notch@5", "butterworth2", "first_order+bandpass@3")
+    ctrl = replace(controller, channels=tuple(replace(c, **structure_base(t, f).fields)
+                                              for c, t in zip(controller.channels, texts)))
+    pkg = export_controller(problem, Controller.of_modes(ctrl, "test"), None)
+    return ctrl, pkg, compile_shared(pkg.files)
+
+
+def test_structured_channels_run_their_own_biquads_in_c_as_in_the_twin(problem, structured):
+    """Each channel's sections as written are the design's filter (its transfer matrix), and
+    the C code equals the twin bit for bit on the same inputs."""
+    ctrl, pkg, lib = structured
+    assert pkg.config.n_sos == 2 and "#define RO_N_SOS 2" in pkg.files["ribbonopt_ctrl.h"]
+    assert len({pkg.config.sections(c) for c in range(3)}) == 3
+    A1, B1, C1, D1 = runtime_controller_ss(pkg.config)
+    A2, B2, C2, D2 = ctrl.state_space()
+    for f in (0.7, 1.33, 2.49, 3.86, 7.0, 10.0):
+        z = np.exp(2j * np.pi * f * 1e-3)
+        G1 = C1 @ np.linalg.solve(z * np.eye(A1.shape[0]) - A1, B1) + D1
+        G2 = C2 @ np.linalg.solve(z * np.eye(A2.shape[0]) - A2, B2) + D2
+        np.testing.assert_allclose(G1, G2, rtol=1e-9, atol=1e-9 * np.abs(G2).max())
+    assert HostController(lib, 3, 6).state_bytes == state_bytes(pkg.config, 8)
+    _compare(problem, pkg, lib, 50_000)

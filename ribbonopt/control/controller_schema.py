@@ -85,7 +85,15 @@ TUNING_SCHEMA = {
                                                          "sign": {"enum": [-1, 1, -1.0, 1.0]},
                                                          "reference_hz": {"type": "number", "exclusiveMinimum": 0},
                                                          "modal_filter": _NUMBERS,
-                                                         "force_distribution": _NUMBERS}}}}},
+                                                         "force_distribution": _NUMBERS,
+                                                         # the channel's structure, as filter's; absent: today's
+                                                         "structure": {"type": "string"},
+                                                         "lowpass_kind": {"type": "string"},
+                                                         "lowpass_args": _NUMBERS,
+                                                         "stages": {"type": "array", "items": {
+                                                             "type": "object", "required": ["kind", "values"],
+                                                             "properties": {"kind": {"type": "string"},
+                                                                            "values": _NUMBERS}}}}}}}},
         "worst_case_zeta1": {"type": "number"},
         "worst_scenario": _SCENARIO,
         "scenario_space": {"type": "object", "description": "the declared pedestrian space the tuner searched",
