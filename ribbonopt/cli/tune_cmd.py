@@ -124,9 +124,10 @@ def _print_single(con, res, js, out) -> None:
 
 def _print_joint(con, res, js, out) -> None:
     for c in res.controller.channels:
+        p = res.controller.channel_params(res.controller.modes.index(c.mode))
         con.print(f"[bold]mode {c.mode}[/bold]: {c.variant} feedback, gain {c.gain_Ns_per_m:.0f} N s/m (sign "
                   f"{c.sign:+.0f}), delay {1e3 * c.delay_s:.1f} ms, filter {res.controller.highpass_hz:g}–"
-                  f"{c.lowpass_hz:.2f} Hz")
+                  f"{c.lowpass_hz:.2f} Hz" + ("" if p.default_filter else f", {p.structure}"))
     wc = js["worst_case"]
     per = ", ".join(f"ζ{m} {100 * wc['per_mode'][m - 1]:.2f} % (open loop {100 * wc['open_loop_per_mode'][m - 1]:.2f} %)"
                     for m in res.controller.modes)
@@ -136,8 +137,15 @@ def _print_joint(con, res, js, out) -> None:
     con.print(f"force demand per pair at the design response: {forces} of the range")
     ho = js.get("heldout") or {}
     if ho:
-        con.print(f"held-out: {ho['count']} scenarios (half of them groups), worst target-mode ζ "
-                  f"{100 * ho['worst_objective']:.2f} %, floors {'hold' if ho['floors_hold'] else '[red]VIOLATED[/red]'}")
+        con.print(f"held-out: {ho['count']} scenarios (half of them groups"
+                  f"{', each at a random point of the loop box' if ho.get('at_random_corners') else ''}), worst "
+                  f"target-mode ζ {100 * ho['worst_objective']:.2f} %, floors "
+                  f"{'hold' if ho['floors_hold'] else '[red]VIOLATED[/red]'}")
+    box = (js.get("uncertainty") or {}).get("box_check")
+    if box:
+        con.print(f"every design scenario at every corner of the loop box ({box['checks']}): worst target-mode ζ "
+                  f"{100 * box['worst_objective']:.2f} % ({box['worst_row']}), floors "
+                  f"{'hold' if box['all_floors_hold'] else '[red]VIOLATED[/red]'}")
     fc = js.get("full_eigenvalue_check")
     if fc:
         con.print(f"full eigenvalues of the exact closed loop ({fc['controller_states']} controller states): "

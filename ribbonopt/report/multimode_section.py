@@ -34,7 +34,8 @@ def multimode_controller_section(controller, tun: dict, img, folder) -> tuple[st
         ["channel", "target mode", "gain (N s/m)", "sign", "delay (ms)", "filter", "modal filter (per sensor)",
          "force distribution (per pair)"],
         [[j + 1, c.mode, f"{c.params.gains_Ns_per_m[0]:.0f}", f"{c.params.signs[0]:+.0f}",
-          f"{1e3 * c.params.delay_s:.1f}", f"{c.params.variant}, {c.params.highpass_hz:g}–{c.params.lowpass_hz:.3g} Hz",
+          f"{1e3 * c.params.delay_s:.1f}", f"{c.params.variant}, {c.params.highpass_hz:g}–{c.params.lowpass_hz:.3g} Hz"
+          + ("" if c.params.default_filter else f", {c.params.structure}"),
           ", ".join(map(_weight, c.modal_filter)), ", ".join(map(_weight, c.force_distribution))]
          for j, c in enumerate(controller.channels)])
     per_mode = wc.get("per_mode") or []
