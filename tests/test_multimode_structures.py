@@ -217,3 +217,25 @@ def test_a_structure_naming_a_mode_the_model_lacks_is_a_problem_error():
 
     with pytest.raises(ProblemError, match=r"\[tuning.structure\].*the model has 7 modes"):
         tune_multimode(_problem({"target_modes": [1, 2], "structure": "butterworth2+notch@9"}), LOOP)
+
+
+def test_the_joint_solve_keeps_a_fixed_value_and_its_bounds(setup_b):
+    """A value the structure string fixes (``(depth=0.1)``) is no variable of the solve;
+    the tuned ones stay in their bounds (a notch's frequency within ±25 % of mode 5)."""
+    from ribbonopt.control.multimode.nlp import solve_joint
+
+    *_, model, ch, plants = setup_b
+    f = model.modes.frequencies_hz
+    texts = ("butterworth2+notch@5(depth=0.1)",) * 3
+    ctrl = _controller(ch, f, structures=texts, gains=(1500.0, 1000.0, 500.0), lp=(4.0, 5.0, 6.0))
+    P = MultiDesignSet(channel_bank(plants.sampled, ctrl.W, ctrl.B), (0, 1, 2), np.ones(3),
+                       np.where(np.arange(7) < 3, -np.inf, 0.0), 2 * np.pi * plants.open_loop_hz, np.full(3, 900.0),
+                       ctrl.B, 1.0, [])
+    fb = tuple(structure_base(t, f).filter_bounds for t in texts)
+    sol = solve_joint(P, ctrl, ((0.0, 8000.0), (0.012, 0.3), (1.0, 6.0), fb), max_iter=4)
+    assert sol.evaluations > 1
+    for c, c0 in zip(sol.controller.channels, ctrl.channels):
+        freq, width, depth = c.stages[0].values
+        assert depth == 0.1 and 0.75 * f[4] - 1e-9 <= freq <= 1.25 * f[4] + 1e-9 and 0.02 <= width <= 1.0
+        assert 1.0 <= c.lowpass_hz <= 6.0
+    assert sol.controller.vector().tolist() != ctrl.vector().tolist()
