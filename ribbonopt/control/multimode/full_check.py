@@ -51,9 +51,12 @@ def full_check(sampled, ctrl: MultiModeController, ev: Evaluation, corners=None)
     rho, dist, dzeta = 0.0, 0.0, 0.0
     cs = None if corners is None else np.asarray(corners, float).reshape(-1, 2)
     n_states = ss[0].shape[0]
+    by_corner = {(0, 1.0): ss}
     for i, sp in enumerate(sampled):
-        ss_i = ss if cs is None or (cs[i, 0] == 0 and cs[i, 1] == 1) else \
-            ctrl.shifted(int(cs[i, 0]), float(cs[i, 1])).state_space()
+        key = (0, 1.0) if cs is None else (int(cs[i, 0]), float(cs[i, 1]))
+        if key not in by_corner:
+            by_corner[key] = ctrl.shifted(*key).state_space()
+        ss_i = by_corner[key]
         n_states = max(n_states, ss_i[0].shape[0])
         cl = close_loop(sp, ss_i, np.eye(n_sens))
         lam = np.linalg.eigvals(cl.A)
