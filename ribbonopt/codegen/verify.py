@@ -11,7 +11,8 @@
    the tuning records (all sensors and pairs, the recorded force-loop model, the row's
    uncertainty corner and plant variant), and each loop must be stable and each checked
    mode's ζ equal the record within 1 % (one channel: ζ₁; several: every target mode's ζ,
-   the closed-loop pole whose eigenvector matches the mode's shape best, one to one). A
+   the closed-loop pole nearest the recorded one, or in a file without the poles'
+   frequencies the one whose eigenvector matches the mode's shape best, one to one). A
    one-character edit that flips the feedback sign, a gain pasted from elsewhere, or a
    defect between the tuner's parameters and the runtime numbers fails here with exit 2.
 """
@@ -95,8 +96,9 @@ def _one_channel(problem, controller: Controller, cfg):
 
 
 def _by_mode_shape(problem, controller: Controller, record: DesignRecord, cfg):
-    """Every target mode's ζ: the closed-loop poles matched to the modes by their shapes (MAC),
-    one to one; a row at a corner of the loop box closed by every channel at that corner."""
+    """Every target mode's ζ: the closed-loop pole nearest the one the tuning recorded (its ζ and
+    frequency), or where the file has no frequencies the poles matched to the modes by their
+    shapes (MAC), one to one; a row at a corner of the loop box closed by every channel there."""
     import dataclasses
 
     from scipy.optimize import linear_sum_assignment
@@ -133,6 +135,16 @@ def _by_mode_shape(problem, controller: Controller, record: DesignRecord, cfg):
         mac[:, lam.imag <= 0] = -1.0
         r, c = linear_sum_assignment(-mac)
         zeta = damping_of(z_to_s(lam[c[np.argsort(r)]], plant.Ts))
+        if row.frequency_hz is not None:
+            # the recorded pole by its place: a strongly damped target mode and a filter pole
+            # can share its shape (set-up B's mode 3 at 35 % beside a Butterworth pole at 27 %,
+            # MAC 0.76 and 0.84), and the shape alone then names the wrong one
+            zeta = zeta.copy()
+            s_all = z_to_s(lam, plant.Ts)
+            for m in modes:
+                w = 2 * np.pi * row.frequency_hz[m]
+                s_rec = w * (-row.zeta[m] + 1j * np.sqrt(max(0.0, 1 - row.zeta[m] ** 2)))
+                zeta[m] = damping_of(s_all[np.argmin(np.abs(s_all - s_rec))])
         for m in modes:
             if abs(zeta[m] - row.zeta[m]) > REVERIFY_TOLERANCE * abs(row.zeta[m]):
                 raise _differs(f"ζ{m + 1}", zeta[m], row.zeta[m], where, controller.source, row.key)

@@ -151,6 +151,9 @@ class DesignRow:
     key: str  # where its ζ is in the tuning file
     corner: tuple[int, float] = (0, 1.0)
     variant: PlantVariant = NOMINAL
+    #: the structural poles' natural frequencies (Hz), per mode, where the tuning records them
+    #: (several target modes): the re-verification then finds each target mode's pole by place
+    frequency_hz: tuple[float, ...] | None = None
 
 
 @dataclass(frozen=True)
@@ -547,8 +550,16 @@ class TunedController:
                                "scenario", file=source, key="zeta_per_scenario")
         loop = self.force_loop
         L = problem.bridge.length_m
+        fs = tuning.get("frequency_hz_per_scenario")
+        if fs is not None and not (isinstance(fs, list) and len(fs) == len(design) and all(
+                isinstance(r, list) and len(r) == len(zs[i]) and all(
+                    isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) and x > 0 for x in r)
+                for i, r in enumerate(fs))):
+            raise ProblemError("frequency_hz_per_scenario must have one row of positive numbers per design scenario, "
+                               "as long as its zeta_per_scenario row", file=source, key="frequency_hz_per_scenario")
         rows = tuple(DesignRow(_scenario(d, L, source, f"design_scenarios[{i}]"), tuple(float(x) for x in zs[i]),
-                               f"zeta_per_scenario[{i}]", _corner(d, source, f"design_scenarios[{i}]"))
+                               f"zeta_per_scenario[{i}]", _corner(d, source, f"design_scenarios[{i}]"),
+                               frequency_hz=None if fs is None else tuple(float(x) for x in fs[i]))
                      for i, d in enumerate(design))
         return DesignRecord(rows, loop, tuple(mm.modes))
 

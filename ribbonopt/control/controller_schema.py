@@ -157,6 +157,9 @@ TUNING_SCHEMA = {
             "additionalProperties": {"type": "object"}}]},
         "scenarios": {"type": "array", "items": {"type": "string"}},
         "zeta_per_scenario": {"type": "array", "items": _NUMBERS, "description": "ζ per design scenario and mode"},
+        "frequency_hz_per_scenario": {"type": "array", "items": _NUMBERS,
+                                      "description": "multimode: the structural poles' natural frequency (Hz) per "
+                                                     "design scenario and mode"},
         "design_scenarios": {"anyOf": [{"type": "null"}, {"type": "array", "items": _SCENARIO}]},
         "force_loop_model": {"type": "object", "required": ["a_s", "b_s", "c_s2", "delay_s"],
                              "properties": {k: _NUMBER for k in ("a_s", "b_s", "c_s2", "delay_s")},

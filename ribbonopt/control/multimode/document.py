@@ -44,6 +44,7 @@ def multimode_document(problem, result, loop) -> dict:
           "force_ratio_per_pair": [float(x) for x in P.force_ratios(result.controller).max(axis=0)],
           "force_available_per_pair_N": list(P.f_avail_N),
           "scenarios": names, "design_scenarios": scen, "zeta_per_scenario": ev.zeta.tolist(),
+          "frequency_hz_per_scenario": ev.frequency_hz.tolist(),
           "heldout": result.heldout, "uncertainty": result.uncertainty, "full_eigenvalue_check": None if result.full is None else result.full.to_json(),
           "certificate": None if result.certificate is None else result.certificate.to_json(),
           "continuous_check": result.continuous,
