@@ -61,12 +61,12 @@ def test_every_target_mode_keeps_5_percent_over_the_box(tuned):
 def test_the_documented_figures_are_the_tuning_s(tuned):
     _, _, js, _ = tuned
     doc = _doc()
-    nums = [float(x) for x in re.findall(r"ζ₁ ([0-9.]+) %, ζ₂ ([0-9.]+) %, ζ₃ ([0-9.]+) %", doc)[0]]
+    nums = [float(x) for x in re.findall(r"ζ₁ ([0-9.]+) %,\s+ζ₂ ([0-9.]+) %,\s+ζ₃ ([0-9.]+) %", doc)[0]]
     for got, want in zip(js["worst_case"]["per_mode"][:3], nums):
         assert 100 * got == pytest.approx(want, abs=0.05)
-    ho = float(re.search(r"held-out[^:]*: worst target-mode ζ ([0-9.]+) %", doc).group(1))
+    ho = float(re.search(r"held-out[^:]*:\s+worst target-mode ζ ([0-9.]+) %", doc).group(1))
     assert 100 * js["heldout"]["worst_objective"] == pytest.approx(ho, abs=0.05)
-    box = float(re.search(r"box's product[^:]*: worst target-mode ζ ([0-9.]+) %", doc).group(1))
+    box = float(re.search(r"box's product[^:]*:\s+worst target-mode ζ ([0-9.]+) %", doc).group(1))
     assert 100 * js["uncertainty"]["box_check"]["worst_objective"] == pytest.approx(box, abs=0.05)
 
 

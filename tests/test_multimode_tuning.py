@@ -166,7 +166,8 @@ def _on_binding_scenarios(js: dict) -> dict:
     z = np.array(js["zeta_per_scenario"])
     rows = sorted({0, *map(int, z[:, :3].argmin(axis=0))})
     return {**js, "design_scenarios": [js["design_scenarios"][i] for i in rows],
-            "zeta_per_scenario": [js["zeta_per_scenario"][i] for i in rows]}
+            "zeta_per_scenario": [js["zeta_per_scenario"][i] for i in rows],
+            "frequency_hz_per_scenario": [js["frequency_hz_per_scenario"][i] for i in rows]}
 
 
 def test_export_re_verifies_the_file_and_refuses_an_edited_gain(quick):
