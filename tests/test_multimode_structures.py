@@ -202,6 +202,11 @@ def test_the_loop_box_is_taken_and_what_is_not_is_refused_naming_its_key():
                    "actuator_gain_range": [0.8, 1.2], "structure": "butterworth2"}).tuning
     assert sp.loop_uncertain and sp.structure == ("butterworth2",)
     assert _problem({"target_modes": [1, 2], "structure": ["butterworth2", "first_order+notch@5"]}).tuning.multimode
+    # one per channel may repeat (a candidate list of the single loop may not)
+    assert _problem({"target_modes": [1, 2, 3], "structure": ["butterworth2", "butterworth2", "second_order"]}
+                    ).tuning.structure == ("butterworth2", "butterworth2", "second_order")
+    with pytest.raises(ProblemError, match="names a structure twice"):
+        _problem({"structure": ["butterworth2", "butterworth2"]})
     with pytest.raises(ProblemError, match=r"\[tuning.structure\].*one structure for every channel or a list of 2"):
         _problem({"target_modes": [1, 2], "structure": "auto"})
     with pytest.raises(ProblemError, match=r"\[tuning.structure\].*a list of 3"):

@@ -178,11 +178,13 @@ BY_HAND = {
                                 "description": "the modes to damp, one channel each (docs/multimode.md)"},
                "shared_delay": {"type": "boolean", "default": False,
                                 "description": "one delay for every channel of a multimode tuning"},
-               "structure": {"anyOf": [{"type": "string"}, {"type": "array", "minItems": 1, "uniqueItems": True,
+               "structure": {"anyOf": [{"type": "string"}, {"type": "array", "minItems": 1,
                                                              "items": {"type": "string"}}],
                              "default": "first_order",
                              "description": "the filter structure, e.g. 'butterworth3+notch@5', a list of them "
-                                            "or 'auto': the tuner keeps the best (docs/control.md)"}},
+                                            "or 'auto': the tuner keeps the best (docs/control.md); with "
+                                            "target_modes one for every channel or a list of one per target "
+                                            "mode (docs/multimode.md)"}},
     "controller": {"actuator": {"type": "string", "description": "one of the problem's [[actuators]] names"},
                    "sensor": {"type": "string", "description": "one of the problem's [[sensors]] names"}},
     "measurements": {"compare_with": {"type": "string", "description": "a [[measurements.frequencies]] configuration"}},

@@ -31,7 +31,7 @@ def read_tuning(r: TableReader, problem_actuators, problem_sensors, bridge) -> T
         gain_bounds_Ns_per_m=_pair(r, "gain_bounds_Ns_per_m", _d(TuningSpec, "gain_bounds_Ns_per_m"), minimum=0.0, maximum=LIMITS["gain_Ns_per_m"]),
         delay_bounds_s=_pair(r, "delay_bounds_s", _d(TuningSpec, "delay_bounds_s"), minimum=0.0, maximum=2.0),
         lowpass_bounds_hz=_pair(r, "lowpass_bounds_hz", _d(TuningSpec, "lowpass_bounds_hz"), positive=True, maximum=LIMITS["filter_hz"]),
-        structure=_structures(r),
+        structure=_structures(r, per_channel=targets != (1,)),
         min_other_damping=r.number("min_other_damping_percent", _d(TuningSpec, "min_other_damping", 100), minimum=0.0, maximum=100.0) / 100,
         other_mode_margin=None if margin is None else r.number("other_mode_margin_percent", minimum=0.0, maximum=100.0) / 100,
         design_acceleration_m_per_s2=r.number("design_acceleration_m_per_s2", _d(TuningSpec, "design_acceleration_m_per_s2"), positive=True, maximum=100.0),
@@ -120,15 +120,16 @@ def read_tuning(r: TableReader, problem_actuators, problem_sensors, bridge) -> T
     return spec
 
 
-def _structures(r: TableReader) -> tuple[str, ...]:
-    """``structure``: a structure string, a list of them, or "auto" (kept as ("auto",)).
+def _structures(r: TableReader, per_channel: bool = False) -> tuple[str, ...]:
+    """``structure``: a structure string, a list of them, or "auto" (kept as ("auto",)); with
+    several target modes (``per_channel``) a list names each channel's and may repeat one.
     The strings' grammar is the tuner's (control/loop/filters.py, a layer above): it
     checks them, naming this key, before any work."""
     v = r.raw("structure", "first_order")
     items = [v] if isinstance(v, str) else v
     if not isinstance(items, list) or not items or not all(isinstance(x, str) for x in items):
         raise r.error("structure", f"expected a structure string, a non-empty list of them or 'auto', got {v!r}")
-    if len(set(items)) != len(items):
+    if not per_channel and len(set(items)) != len(items):
         raise r.error("structure", f"value {items!r} names a structure twice")
     return tuple(items)
 
