@@ -244,3 +244,28 @@ def test_the_joint_solve_keeps_a_fixed_value_and_its_bounds(setup_b):
         assert depth == 0.1 and 0.75 * f[4] - 1e-9 <= freq <= 1.25 * f[4] + 1e-9 and 0.02 <= width <= 1.0
         assert 1.0 <= c.lowpass_hz <= 6.0
     assert sol.controller.vector().tolist() != ctrl.vector().tolist()
+
+
+def test_the_rounds_add_the_corners_that_break_the_design_and_no_row_twice(setup_b):
+    """corner_violators: the nominal rows at the corners where the objective falls below
+    the design set's, worst first, none already in the set; each one checked again on a
+    bank built at that corner from its plant alone."""
+    from ribbonopt.control.multimode.box import corner_violators, row_margins
+
+    *_, model, ch, plants = setup_b
+    ctrl = _controller(ch, model.modes.frequencies_hz, delays=(0.0605, 0.0407, 0.0313))
+    box = list(CORNERS)
+    have = plants.join(at_corners(plants, [0], [box[0]]))  # the empty deck at the first corner is in the set
+    floors = np.full(7, -np.inf)
+    P = MultiDesignSet(channel_bank(have.sampled, ctrl.W, ctrl.B, have.corner_of), (0, 1, 2), np.ones(3), floors,
+                       2 * np.pi * have.open_loop_hz, np.full(3, 900.0), ctrl.B, 1.0, [])
+    rows, corners = corner_violators(P, have, ctrl, box, 0.0, 0.0)
+    assert rows and len(rows) == len(corners)
+    assert (0, box[0]) not in list(zip(rows, corners))
+    j_set = P.score(ctrl).objective
+    m = []
+    for r, c in zip(rows, corners):
+        one = at_corners(have, [r], [c])
+        ev = evaluate_multi(channel_bank(one.sampled, ctrl.W, ctrl.B, one.corner_of), ctrl)
+        m.append(float(row_margins(P, ev, floors, j_set, 0.0, 0.0)[0]))
+    assert max(m) < 0 and m == sorted(m)
