@@ -85,7 +85,15 @@ TUNING_SCHEMA = {
                                                          "sign": {"enum": [-1, 1, -1.0, 1.0]},
                                                          "reference_hz": {"type": "number", "exclusiveMinimum": 0},
                                                          "modal_filter": _NUMBERS,
-                                                         "force_distribution": _NUMBERS}}}}},
+                                                         "force_distribution": _NUMBERS,
+                                                         # the channel's structure, as filter's; absent: today's
+                                                         "structure": {"type": "string"},
+                                                         "lowpass_kind": {"type": "string"},
+                                                         "lowpass_args": _NUMBERS,
+                                                         "stages": {"type": "array", "items": {
+                                                             "type": "object", "required": ["kind", "values"],
+                                                             "properties": {"kind": {"type": "string"},
+                                                                            "values": _NUMBERS}}}}}}}},
         "worst_case_zeta1": {"type": "number"},
         "worst_scenario": _SCENARIO,
         "scenario_space": {"type": "object", "description": "the declared pedestrian space the tuner searched",
@@ -149,6 +157,9 @@ TUNING_SCHEMA = {
             "additionalProperties": {"type": "object"}}]},
         "scenarios": {"type": "array", "items": {"type": "string"}},
         "zeta_per_scenario": {"type": "array", "items": _NUMBERS, "description": "ζ per design scenario and mode"},
+        "frequency_hz_per_scenario": {"type": "array", "items": _NUMBERS,
+                                      "description": "multimode: the structural poles' natural frequency (Hz) per "
+                                                     "design scenario and mode"},
         "design_scenarios": {"anyOf": [{"type": "null"}, {"type": "array", "items": _SCENARIO}]},
         "force_loop_model": {"type": "object", "required": ["a_s", "b_s", "c_s2", "delay_s"],
                              "properties": {k: _NUMBER for k in ("a_s", "b_s", "c_s2", "delay_s")},
