@@ -5,7 +5,9 @@
     and on held-out random ones. Each pole that root continuation tracked must be an
     eigenvalue, and none may lie outside the unit circle.
 (b) Absolute stability under the muscle's force saturation: discrete circle criterion
-    for the sector [0, k], as a KYP-lemma LMI in cvxpy solved by Clarabel. The
+    for the sector [0, k], as a KYP-lemma LMI, each answer proved by a checked Riccati
+    solution or a frequency that rules the LMI out (control/checks/kyp.py), else solved by
+    Clarabel through cvxpy. The
     saturation sits between the commanded and the applied force change; the linear part
     G (applied → commanded) has a state dimension of several hundred with a long delay
     line. So the LMI is posed on a balanced truncation G_r, and the truncation error
@@ -19,12 +21,12 @@ import logging
 import warnings
 from dataclasses import dataclass
 
-import cvxpy as cp
 import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sps
 from scipy.optimize import minimize_scalar
 
+from ribbonopt.control.checks.kyp import KYP_EPS, infeasibility_witness, riccati_certificate
 from ribbonopt.control.loop.closed_loop import closed_loop
 from ribbonopt.control.loop.evaluate import PlantBank, evaluate
 from ribbonopt.control.loop.transfer import residue_plant
@@ -243,13 +245,18 @@ class _KypLmi:
     parameter so a bisection re-solves without re-canonicalising."""
 
     def __init__(self, A, B, C, modal: bool = True):
+        # imported here: cvxpy costs the command 1–3 s to import, and the LMI is solved only
+        # where control/checks/kyp.py neither proves nor rules out a sector
+        import cvxpy as cp
+
+        self._cp = cp
         if modal:  # sparse and fast, but only as well conditioned as the eigenvectors
             A, B, C = _real_modal(A, B, C)
             A = sps.csr_matrix(A)
         n = A.shape[0]
         self.P = cp.Variable((n, n), symmetric=True)
         self.inv_k = cp.Parameter(nonneg=True)
-        eps = 1e-8
+        eps = KYP_EPS
         M = cp.bmat([[A.T @ self.P @ A - self.P, A.T @ self.P @ B + C.T],
                      [B.T @ self.P @ A + C, B.T @ self.P @ B - 2 * cp.reshape(self.inv_k, (1, 1), order="C")]])
         self.prob = cp.Problem(cp.Minimize(0), [self.P >> eps * np.eye(n), 0.5 * (M + M.T) << -eps * np.eye(n + 1)])
@@ -258,6 +265,7 @@ class _KypLmi:
     def feasible(self, inv_k: float) -> bool:
         if inv_k <= 0:
             return False
+        cp = self._cp
         self.inv_k.value = inv_k
         self.solves += 1
         try:
@@ -273,7 +281,8 @@ def circle_certificate(sp: SampledPlant, params: ControllerParams, order: int = 
     """Absolute stability with the saturation: Tsypkin (discrete Popov) multiplier, found
     on the frequency grid; proved by the KYP LMI on a balanced truncation of the loop."""
     A, B, C, D = loop_realisation(sp, params, sensor)
-    method = "Tsypkin/circle criterion, KYP LMI (cvxpy + Clarabel) on a balanced truncation"
+    method = ("Tsypkin/circle criterion, KYP LMI on a balanced truncation: a checked Riccati solution or a frequency "
+              "that rules it out, else cvxpy + Clarabel")
     if np.max(np.abs(np.linalg.eigvals(A))) >= 1:
         return SectorCertificate(0.0, False, method, 0.0, 0, np.inf, 0.0,
                                  "not certified: the loop with the saturation removed (open) is not stable")
@@ -291,10 +300,20 @@ def circle_certificate(sp: SampledPlant, params: ControllerParams, order: int = 
     Aa = np.block([[Ar, np.zeros((n, 1))], [Cr, np.zeros((1, 1))]])
     Ba = np.vstack([Br, [[0.0]]])
     Ca = np.hstack([(1 + eta) * Cr, [[-eta]]])
-    lmis = [_KypLmi(Aa, Ba, Ca, modal=True)]
+    lmis: list[_KypLmi] = []
 
     def feasible(inv_k: float) -> bool:
-        """Fast modal form first; balanced (dense, well conditioned) when it says no."""
+        """Each answer proved in milliseconds (control/checks/kyp.py) where it can be; else
+        the SDP: the fast modal form first, balanced (dense, well conditioned) when it says no."""
+        if inv_k <= 0:
+            return False
+        if riccati_certificate(Aa, Ba, Ca, inv_k) is not None:
+            return True
+        if infeasibility_witness(Aa, Ba, Ca, inv_k, w) is not None:
+            return False
+        log.info("saturation certificate: 1/k = %.6g neither proved nor ruled out directly; solving the LMI", inv_k)
+        if not lmis:
+            lmis.append(_KypLmi(Aa, Ba, Ca, modal=True))
         if lmis[0].feasible(inv_k):
             return True
         if len(lmis) == 1:
