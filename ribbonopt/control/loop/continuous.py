@@ -11,7 +11,7 @@ import numpy as np
 from ribbonopt.control.plant.sampled import ContinuousPlant
 from ribbonopt.control.loop.structure import ControllerParams, filter_ss_continuous
 
-__all__ = ["dde_roots", "closed_loop_dde", "cheb"]
+__all__ = ["dde_roots", "dde_generator", "closed_loop_dde", "cheb"]
 
 
 def cheb(N: int):
@@ -27,16 +27,21 @@ def cheb(N: int):
 
 def dde_roots(A0: np.ndarray, A1: np.ndarray, tau: float, N: int = 30) -> np.ndarray:
     """Approximate characteristic roots of det(sI − A0 − A1 e^{-sτ}) = 0."""
-    n = A0.shape[0]
     if tau <= 0:
         return np.linalg.eigvals(A0 + A1)
+    return np.linalg.eigvals(dde_generator(A0, A1, tau, N))
+
+
+def dde_generator(A0: np.ndarray, A1: np.ndarray, tau: float, N: int = 30) -> np.ndarray:
+    """The (N + 1) n × (N + 1) n matrix whose eigenvalues :func:`dde_roots` returns (τ > 0)."""
+    n = A0.shape[0]
     x, D = cheb(N)
     Dt = D * (2 / tau)  # nodes θ_j = τ (x_j − 1)/2 on [−τ, 0], θ_0 = 0
     G = np.kron(Dt, np.eye(n))
     G[:n, :] = 0.0
     G[:n, :n] = A0
     G[:n, N * n:] = A1  # x(−τ) is the last node
-    return np.linalg.eigvals(G)
+    return G
 
 
 def closed_loop_dde(cont: ContinuousPlant, params: ControllerParams, sensor: int = 0):
