@@ -5,7 +5,8 @@ The commands (``ribbonopt --help``, ``identify`` on the 12 s × 3 ch × 7.3 kHz 
 record, ``tune`` of set-up A with everything on but the figures, a ``study`` with an
 empty build cache) run as subprocesses, alternating with the previous code: the tree of
 :data:`BASELINE_COMMIT` unpacked by ``git archive`` (``RIBBONOPT_BENCH_BASELINE=DIR``
-names another checkout). Beside the tune command, the 50 × 50 grid over the same
+names another checkout, e.g. a ``git worktree`` of that commit). ``RIBBONOPT_BENCH39_CASES``
+(comma-separated, of help, identify, tune, study, simulate, model) runs those cases only. Beside the tune command, the 50 × 50 grid over the same
 evaluator (benchmarks/bench_tuning.py), once. The simulation and the model have the
 issue's stated baselines (217× real time; the textbook route, run alternately here as
 bench_model does). Every subprocess gets one BLAS thread (ribbonopt/threads.py), as the
@@ -29,9 +30,15 @@ from pathlib import Path
 from benchmarks.common import Row, alternate, spread
 
 ROOT = Path(__file__).parents[1]
-#: main before issue 39
-BASELINE_COMMIT = "3171ec8"
+#: main before this session's work on issue 39 (3171ec8 before the issue itself)
+BASELINE_COMMIT = "b6861e5"
 PROBLEM = "problems/tub_setup_a.toml"
+
+
+def _wanted(case: str) -> bool:
+    """Is ``case`` among RIBBONOPT_BENCH39_CASES (every case when it is unset)?"""
+    cases = os.environ.get("RIBBONOPT_BENCH39_CASES", "").strip()
+    return not cases or case in {c.strip() for c in cases.split(",")}
 
 
 def _load() -> str:
@@ -117,34 +124,38 @@ def run(smoke: bool = False) -> list[Row]:
             return alternate(lambda: _command(ROOT, argv_of(ROOT, "now")), lambda: _command(base, argv_of(base, "base")),
                              repeat=repeat)
 
-        now, before = both(lambda tree, side: ["--help"], reps)
-        rows.append(_pair("`ribbonopt --help`", now, before, 1.0, 3.5, "stated: 3.5 s (the brief)"))
+        if _wanted("help"):
+            now, before = both(lambda tree, side: ["--help"], reps)
+            rows.append(_pair("`ribbonopt --help`", now, before, 1.0, 3.5, "stated: 3.5 s (the brief)"))
 
-        record = _hammer(tmp / "hammer.lvm")
-        now, before = both(lambda tree, side: ["identify", PROBLEM, "--record", str(record), "--no-figures", "--results",
-                                               str(tmp / f"identify-{side}")], 1 if smoke else 3)
-        rows.append(_pair("`ribbonopt identify`, 12 s × 3 ch × 7.3 kHz hammer record, as a command", now, before, 2.0,
-                          2.28, "stated: 2.28 s on an idle machine (the issue)"))
+        if _wanted("identify"):
+            record = _hammer(tmp / "hammer.lvm")
+            now, before = both(lambda tree, side: ["identify", PROBLEM, "--record", str(record), "--no-figures",
+                                                   "--results", str(tmp / f"identify-{side}")], 1 if smoke else 3)
+            rows.append(_pair("`ribbonopt identify`, 12 s × 3 ch × 7.3 kHz hammer record, as a command", now, before,
+                              2.0, 2.28, "stated: 2.28 s on an idle machine (the issue)"))
         if smoke:
             return rows
 
-        now, before = both(lambda tree, side: ["-q", "tune", PROBLEM, "--no-figures", "--results",
-                                               str(tmp / f"tune-{side}")], 3)
-        row = _pair("`ribbonopt tune` set-up A as a command, everything on (--no-figures)", now, before, 4.0,
-                    24.1, "stated: 24.1 s on an idle machine (the issue)")
-        rows.append(row)
-        rows.append(_grid_row(row.value))
+        if _wanted("tune"):
+            now, before = both(lambda tree, side: ["-q", "tune", PROBLEM, "--no-figures", "--results",
+                                                   str(tmp / f"tune-{side}")], 3)
+            row = _pair("`ribbonopt tune` set-up A as a command, everything on (--no-figures)", now, before, 4.0,
+                        24.1, "stated: 24.1 s on an idle machine (the issue)")
+            rows.append(row)
+            rows.append(_grid_row(row.value))
 
-        for_study = []
-        for tree, side in ((ROOT, "now"), (base, "base")) if base else ((ROOT, "now"),):
+        for_study = [] if _wanted("study") else None
+        for tree, side in (((ROOT, "now"), (base, "base")) if base else ((ROOT, "now"),)) if _wanted("study") else ():
             cache = tmp / f"cache-{side}"  # empty: every simulator and the C controller compiled
             for_study.append(_command(tree, ["-q", "study", PROBLEM, "--results", str(tmp / f"study-{side}")], cache))
         from ribbonopt.codegen.build import find_compiler
 
         compiler = "compiler present" if find_compiler() else "NO compiler: nothing compiled"
-        rows.append(_pair(f"`ribbonopt study` set-up A, empty build cache, {compiler}", for_study[:1],
-                          for_study[1:] or None, 30.0, 63.7, "stated: 63.7 s on an idle machine (the issue)"))
-    rows += _simulation_rows() + _model_rows()
+        if for_study:
+            rows.append(_pair(f"`ribbonopt study` set-up A, empty build cache, {compiler}", for_study[:1],
+                              for_study[1:] or None, 30.0, 63.7, "stated: 63.7 s on an idle machine (the issue)"))
+    rows += (_simulation_rows() if _wanted("simulate") else []) + (_model_rows() if _wanted("model") else [])
     return rows
 
 

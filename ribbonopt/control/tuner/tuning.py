@@ -39,7 +39,6 @@ from ribbonopt.control.checks.certify import circle_certificate, verify_design
 from ribbonopt.control.tuner.adversary import adversary, screening_pool
 from ribbonopt.control.tuner.design_set import DesignSet
 from ribbonopt.control.checks.classical_margins import loop_margins
-from ribbonopt.control.multimode.tuning import stage_plan_multimode, tune_multimode
 from ribbonopt.control.checks.margins import design_margins
 from ribbonopt.control.tuner.floors import available_force_along, available_force_N, design_floors, mode_floors
 from ribbonopt.control.checks.final import evidence_scan, heldout_scenarios, interior_record, jitter_record
@@ -114,7 +113,17 @@ class TuningStrategy:
     run: Callable
 
 
+# the joint strategy's module imported where it is used: it pulls in cvxpy (its LMIs), which
+# cost every single-loop tune command 1.2 s of a loaded start-up (issue 39, -X importtime)
+def _plan_joint(spec, *, certify: bool = True) -> tuple[str, ...]:
+    from ribbonopt.control.multimode.tuning import stage_plan_multimode
+
+    return stage_plan_multimode(spec, certify=certify)
+
+
 def _run_joint(problem: Problem, loop: LoopModel, *, progress=None, certify: bool = True, **options):
+    from ribbonopt.control.multimode.tuning import tune_multimode
+
     return tune_multimode(problem, loop, progress=progress, full_check=certify, **options)
 
 
@@ -127,7 +136,7 @@ STRATEGIES: dict[str, TuningStrategy] = {s.name: s for s in (
     # the joint NLP's epigraph, screening, held-out check and Pareto front are in the
     # target modes' damping ratios (docs/multimode.md): the decay rate is not honoured there
     TuningStrategy("joint", "SLSQP on the worst weighted target-mode damping min_s min_j w_j ζ_j",
-                   ("worst_zeta1",), stage_plan_multimode, _run_joint),
+                   ("worst_zeta1",), _plan_joint, _run_joint),
 )}
 
 
