@@ -211,13 +211,49 @@ def _crossing_hz(f: np.ndarray, gain: np.ndarray, level: float) -> float:
     return float(np.exp(np.log(f[j - 1]) + x * (np.log(f[j]) - np.log(f[j - 1]))))
 
 
+#: responses already simulated in this process, by :func:`_response_key` (a study's actuator
+#: stage and its tune stage ask for the same one: 4000 steps of the nonlinear loop, 1–2 s)
+_RESPONSES: dict[str, ForceLoopResponse] = {}
+_RESPONSES_KEPT = 8
+
+
+def _response_key(*inputs) -> str | None:
+    """A digest of everything the response depends on; None if it cannot be pickled."""
+    import hashlib
+    import pickle
+
+    try:
+        return hashlib.sha256(pickle.dumps(inputs, protocol=4)).hexdigest()
+    except (pickle.PicklingError, TypeError, AttributeError):
+        return None
+
+
+def _copied(r: ForceLoopResponse) -> ForceLoopResponse:
+    return ForceLoopResponse(r.frequencies_hz.copy(), r.gain.copy(), r.phase_deg.copy(), r.bandwidth_hz, r.equivalent,
+                             r.operating_force_N, r.operating_contraction_pct, r.amplitude_N)
+
+
 def force_loop_response(ctrl: ForceController, F0_N: float, kappa_pct: float, amplitude_N: float = 20.0,
                         frequencies_hz=None, duration_s: float = 4.0) -> ForceLoopResponse:
     """Sine tracking at each frequency (one batched simulation), gain and phase by
-    least squares over the settled second half, then a fit of :class:`LoopModel`."""
+    least squares over the settled second half, then a fit of :class:`LoopModel`.
+    Simulated once per process for the same inputs (a copy of the first result after)."""
+    f = np.asarray(frequencies_hz if frequencies_hz is not None else np.geomspace(0.5, 80.0, 22), float)
+    key = _response_key(ctrl, float(F0_N), float(kappa_pct), float(amplitude_N), f, float(duration_s))
+    if key is not None and key in _RESPONSES:
+        return _copied(_RESPONSES[key])
+    r = _simulated_response(ctrl, F0_N, kappa_pct, amplitude_N, f, duration_s)
+    if key is not None:
+        if len(_RESPONSES) >= _RESPONSES_KEPT:
+            _RESPONSES.pop(next(iter(_RESPONSES)))
+        _RESPONSES[key] = _copied(r)
+    return r
+
+
+def _simulated_response(ctrl: ForceController, F0_N: float, kappa_pct: float, amplitude_N: float, f: np.ndarray,
+                        duration_s: float) -> ForceLoopResponse:
     from scipy.optimize import least_squares
 
-    f = np.asarray(frequencies_hz if frequencies_hz is not None else np.geomspace(0.5, 80.0, 22), float)
     Ts = ctrl.spec.sample_time_s
     t = np.arange(0.0, duration_s, Ts)
     ref = F0_N + amplitude_N * np.sin(2 * np.pi * np.outer(t, f))
