@@ -9,7 +9,8 @@ import pytest
 from ribbonopt.actuator.pneumatics import LoopModel
 from ribbonopt.control.checks import certify
 from ribbonopt.control.checks.continuous import continuous_mode1, nearest_dde_root
-from ribbonopt.control.checks.kyp import KYP_EPS, infeasibility_witness, lmi_holds, riccati_certificate
+from ribbonopt.control.checks.kyp import (KYP_EPS, infeasibility_witness, lmi_holds, riccati_certificate,
+                                         rules_out_every_p)
 from ribbonopt.control.loop.continuous import closed_loop_dde, dde_roots
 from ribbonopt.control.loop.structure import ControllerParams
 from ribbonopt.control.plant.bank import build_plants
@@ -69,6 +70,18 @@ def test_the_sdp_agrees_with_each_proof(ratio):
     if P is not None:
         assert lmi_holds(A, B, C, P, inv_k)
     assert certify._KypLmi(A, B, C, modal=False).feasible(inv_k) == (P is not None)
+
+
+def test_an_unstable_truncation_rules_out_every_sector():
+    """One mode of the two outside the unit circle (|λ| = 1.001, as set-up B's truncation
+    had it): no P at any 1/k, the SDP agrees; the stable pair is not ruled out so."""
+    A, B, C = _two_modes()
+    assert not rules_out_every_p(A)
+    A[:2, :2] *= 1.001 / np.exp(-0.01 * 0.05)
+    assert rules_out_every_p(A)
+    for inv_k in (1.0, 100.0):
+        assert riccati_certificate(A, B, C, inv_k) is None
+        assert not certify._KypLmi(A, B, C, modal=False).feasible(inv_k)
 
 
 @pytest.fixture(scope="module")

@@ -26,7 +26,7 @@ import scipy.linalg as sla
 import scipy.sparse as sps
 from scipy.optimize import minimize_scalar
 
-from ribbonopt.control.checks.kyp import KYP_EPS, infeasibility_witness, riccati_certificate
+from ribbonopt.control.checks.kyp import KYP_EPS, infeasibility_witness, riccati_certificate, rules_out_every_p
 from ribbonopt.control.loop.closed_loop import closed_loop
 from ribbonopt.control.loop.evaluate import PlantBank, evaluate
 from ribbonopt.control.loop.transfer import residue_plant
@@ -281,8 +281,8 @@ def circle_certificate(sp: SampledPlant, params: ControllerParams, order: int = 
     """Absolute stability with the saturation: Tsypkin (discrete Popov) multiplier, found
     on the frequency grid; proved by the KYP LMI on a balanced truncation of the loop."""
     A, B, C, D = loop_realisation(sp, params, sensor)
-    method = ("Tsypkin/circle criterion, KYP LMI on a balanced truncation: a checked Riccati solution or a frequency "
-              "that rules it out, else cvxpy + Clarabel")
+    method = ("Tsypkin/circle criterion, KYP LMI on a balanced truncation: a checked Riccati solution, or an unstable "
+              "truncation or a frequency that rules it out, else cvxpy + Clarabel")
     if np.max(np.abs(np.linalg.eigvals(A))) >= 1:
         return SectorCertificate(0.0, False, method, 0.0, 0, np.inf, 0.0,
                                  "not certified: the loop with the saturation removed (open) is not stable")
@@ -301,11 +301,12 @@ def circle_certificate(sp: SampledPlant, params: ControllerParams, order: int = 
     Ba = np.vstack([Br, [[0.0]]])
     Ca = np.hstack([(1 + eta) * Cr, [[-eta]]])
     lmis: list[_KypLmi] = []
+    unstable_reduced = rules_out_every_p(Aa)
 
     def feasible(inv_k: float) -> bool:
         """Each answer proved in milliseconds (control/checks/kyp.py) where it can be; else
         the SDP: the fast modal form first, balanced (dense, well conditioned) when it says no."""
-        if inv_k <= 0:
+        if inv_k <= 0 or unstable_reduced:
             return False
         if riccati_certificate(Aa, Ba, Ca, inv_k) is not None:
             return True

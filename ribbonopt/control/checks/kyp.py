@@ -14,7 +14,10 @@ milliseconds where Clarabel's interior point took 9–28 s per solve on set-up A
   stabilising solution is then *checked*: the eigenvalues of P and of M(P), computed
   from P as the LMI states them, must clear ±ε. The answer stands on that check alone,
   whatever the Riccati solver did.
-* **infeasible**: a frequency. For |z| = 1 and u = (zI − A)⁻¹B, [u; 1]* M(P) [u; 1] =
+* **infeasible**: an unstable A, or a frequency. M(P) ≺ 0 holds AᵀPA − P ≺ 0 with P ≻ 0,
+  which no A with an eigenvalue on or outside the unit circle admits (Lyapunov); a
+  balanced truncation can be so where the loop is not (set-up B's: spectral radius
+  1.001, the full loop's 0.99998). And for |z| = 1 and u = (zI − A)⁻¹B, [u; 1]* M(P) [u; 1] =
   2 Re C u − 2/k for every P, so a z with Re G(z) ≥ 1/k, G(z) = C(zI − A)⁻¹B, rules
   every P out. The peaks of Re G on the certificate's frequency grid are refined to
   find one.
@@ -29,7 +32,7 @@ import numpy as np
 import scipy.linalg as sla
 from scipy.optimize import minimize_scalar
 
-__all__ = ["lmi_holds", "riccati_certificate", "infeasibility_witness", "KYP_EPS"]
+__all__ = ["lmi_holds", "riccati_certificate", "infeasibility_witness", "rules_out_every_p", "KYP_EPS"]
 
 #: the margins the LMI asks for (P ⪰ ε I, M ⪯ −ε I), as the SDP poses them
 KYP_EPS = 1e-8
@@ -40,6 +43,8 @@ KYP_EPS = 1e-8
 RICCATI_Q = (1e-6, 1e-7)
 #: peaks of Re G on the grid refined for a witness
 N_PEAKS = 32
+#: a spectral radius this far above 1 is an eigenvalue outside the circle, rounding aside
+UNSTABLE_BY = 1e-9
 
 
 def lmi_matrix(A: np.ndarray, B: np.ndarray, C: np.ndarray, P: np.ndarray, inv_k: float) -> np.ndarray:
@@ -102,3 +107,9 @@ def infeasibility_witness(A: np.ndarray, B: np.ndarray, C: np.ndarray, inv_k: fl
             if G(x).real >= inv_k:
                 return x
     return None
+
+
+def rules_out_every_p(A: np.ndarray) -> bool:
+    """Is A's spectral radius above 1 (by :data:`UNSTABLE_BY`), so that no P satisfies
+    the LMI at any 1/k?"""
+    return bool(np.max(np.abs(np.linalg.eigvals(A))) >= 1 + UNSTABLE_BY)
