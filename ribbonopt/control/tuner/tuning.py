@@ -519,8 +519,8 @@ def _final_checks(s: _Setting, P: DesignSet, best: ControllerParams, say) -> _Ch
     heldout = box_check = plant_check = hp = None
     ok = True
     say("certificates")
-    # the saturation certificate's SDP (Clarabel, which releases the GIL) on a thread of its
-    # own, beside the checks below: on two cores it costs the command none of its 7 s then
+    # the saturation certificate on a thread of its own, beside the checks below: its LAPACK
+    # work releases the GIL, and so does Clarabel where the LMI still needs it (control/checks/kyp.py)
     cert_job = Background(circle_certificate, plants.sampled[0], best, sensor=0)
     design_check = verify_design(list(plants.sampled), best, (0,), corners=plants.corners)
     if sp.heldout_scenarios:
