@@ -1,6 +1,8 @@
 """Robust tuning of the default problem as fitted (its declared uncertainty left out, as
 the targets were set) against a 50 × 50 grid over (g, τ) (issues 16, 17); the shipped
-default with its declared box is timed once beside it (issue 38).
+default with its declared box is timed once beside it, and its structure search
+(``structure = "auto"``) beside a grid over the chosen structure on the same design set,
+alternating (issue 38: ≤ 15 s, the grid's best not above the search's).
 
 Both use the same scenario set, the same evaluator (root continuation, full accuracy:
 6 steps, Newton to 1e-9) and the same constraints (the design floors and the force
@@ -137,6 +139,7 @@ def run(smoke: bool = False) -> list[Row]:
         rows.append(Row(f"  the tuning with one BLAS thread, the default ({spread(one)})", float(np.median(one)), "s",
                         baseline=float(np.median(many)),
                         baseline_what=f"BLAS threads unlimited, RIBBONOPT_BLAS_THREADS=0 ({spread(many)})"))
+    rows += _structure_search(shipped, loop, smoke)
     rows += _generic_footbridge(n_grid, repeat)
     if not smoke:  # a minute of certificates: not what a smoke run is for
         t0 = time.perf_counter()
@@ -145,6 +148,39 @@ def run(smoke: bool = False) -> list[Row]:
                      time.perf_counter() - t0, "s"),
                  Row("    its worst-case ζ1 (the same design)", 100 * full.worst_case_zeta1, "%")]
     return rows
+
+
+#: Issue 38's target: the shipped default's tuning with its declared uncertainty and the
+#: structure search, as `ribbonopt tune --no-certify` runs it.
+SEARCH_TARGET_S = 15.0
+#: The smoke run's candidates (two, one of them the search's usual winner): the code path,
+#: not the figure.
+SMOKE_STRUCTURES = ("first_order+bandpass@1", "butterworth2+notch@5")
+
+
+def _structure_search(shipped, loop, smoke: bool) -> list[Row]:
+    """Issue 38: the shipped set-up A, its declared uncertainty (−5 … +20 ms, gain
+    ×0.7–1.3, prestress and bearings) and ``structure = "auto"``, beside a (g, τ) grid with
+    the chosen structure's filter values fixed, on the search's design set (the same
+    structure and box), alternating."""
+    structures = SMOKE_STRUCTURES if smoke else ("auto",)
+    problem = replace(shipped, tuning=replace(shipped.tuning, structure=structures))
+    n_grid, repeat = (3, 1) if smoke else (12, 2)
+    t_tune, t_grid, res, best = _tuning_beside_grid(problem, loop, n_grid, repeat)
+    t = float(np.median(t_tune))
+    chosen = next(r for r in res.structure_search if r["chosen"])["structure"]
+    ranked = len(res.structure_search)
+    full = sum(bool(r.get("tuned_in_full")) for r in res.structure_search)
+    return [
+        Row(f"structure search, shipped set-up A with its declared uncertainty ({ranked} ranked, {full} tuned in "
+            f"full; chosen {chosen}), {spread(t_tune)}", t, "s", baseline=float(np.median(t_grid)),
+            baseline_what=f"{n_grid}×{n_grid} (g, τ) grid, {chosen}'s filter fixed, the search's "
+                          f"{len(res.scenario_names)} design rows ({spread(t_grid)})",
+            target=f"≤ {SEARCH_TARGET_S:g} s", met=t <= SEARCH_TARGET_S),
+        Row("  its worst-case ζ1 over the design set", 100 * res.worst_case_zeta1, "%", baseline=100 * best,
+            baseline_what=f"best on the {n_grid}×{n_grid} grid", target="≥ the grid's best",
+            met=res.worst_case_zeta1 >= best),
+    ]
 
 
 def _generic_footbridge(n_grid: int, repeat: int) -> list[Row]:

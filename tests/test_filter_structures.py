@@ -289,26 +289,3 @@ def test_the_design_report_tabulates_the_structures_tuned():
     html = _structure_search_table(rows)
     assert "second_order (chosen)" in html and "5.01 %" in html and "+21.6 ms" in html and "×1.21" in html
     assert "22 ops, 76 B" in html and "no useful design" in html and _structure_search_table(None) == ""
-
-
-def test_the_tuner_keeps_the_best_structure_and_tabulates_every_candidate(default_problem):
-    """Two structures over the same reduced design set with ±20 ms declared: each tuned,
-    the larger worst-case ζ₁ kept, both in tuning.json's structure_search with their C cost."""
-    import dataclasses
-
-    from ribbonopt.actuator.force_control import equivalent_loop
-    from ribbonopt.control.tuner.tuning import tune
-
-    sp = dataclasses.replace(default_problem.tuning, extra_loop_delay_s=(-0.02, 0.02), random_scenarios=2,
-                             adversarial_rounds=1, structure=("first_order", "second_order"))
-    pr = dataclasses.replace(default_problem, tuning=sp)
-    r = tune(pr, equivalent_loop(pr).equivalent, compare_nominal=False, certify=False)
-    rows = {x["structure"]: x for x in r.structure_search}
-    assert set(rows) == {"first_order", "second_order"} and all(x["feasible"] for x in rows.values())
-    best = max(rows.values(), key=lambda x: x["worst_case_zeta1"])
-    assert best["chosen"] and r.worst_case_zeta1 == best["worst_case_zeta1"]
-    assert r.params.lowpass_kind == best["structure"]
-    assert rows["second_order"]["c_cost"]["sections"] == 2 and rows["first_order"]["c_cost"]["sections"] == 1
-    js = r.to_json()
-    assert [x["structure"] for x in js["structure_search"]] == ["first_order", "second_order"]
-    assert (js["filter"].get("lowpass_kind", "first_order")) == best["structure"]

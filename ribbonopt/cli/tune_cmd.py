@@ -66,9 +66,15 @@ def _print_single(con, res, js, out) -> None:
               f"delay {1e3 * p.delay_s:.1f} ms, filter {p.highpass_hz:g}–{p.lowpass_hz:.2f} Hz"
               + ("" if p.default_filter else f", structure {p.structure}"))
     for r in js.get("structure_search") or ():
-        con.print(f"  structure {r['structure']}: " + (
-            f"worst case ζ₁ {100 * r['worst_case_zeta1']:.2f} %, {r['c_cost']['operations']} operations per sample"
-            + (" [bold](chosen)[/bold]" if r.get("chosen") else "") if r["feasible"] else "no useful design"))
+        if not r["feasible"]:
+            con.print(f"  structure {r['structure']}: no useful design")
+        elif r.get("worst_case_zeta1") is None:
+            con.print(f"  structure {r['structure']}: ranked at ζ₁ {100 * r['ranking_worst_case_zeta1']:.2f} % on the "
+                      f"initial design set, not a finalist, {r['c_cost']['operations']} operations per sample")
+        else:
+            con.print(f"  structure {r['structure']}: worst case ζ₁ {100 * r['worst_case_zeta1']:.2f} %, "
+                      f"{r['c_cost']['operations']} operations per sample"
+                      + (" [bold](chosen)[/bold]" if r.get("chosen") else ""))
     con.print(f"mode-1 damping: open loop {100 * res.open_loop_zeta1:.2f} %, nominal {100 * res.nominal_zeta1:.2f} %, "
               f"worst case {100 * res.worst_case_zeta1:.2f} % ({res.worst_scenario.name}) over {len(res.scenario_names)} scenarios")
     con.print(f"other modes ≥ {100 * res.min_other_zeta:.3f} %; force {res.force_amplitude_N:.0f} N of {res.force_available_N:.0f} N "

@@ -196,19 +196,28 @@ def _structure_search_table(rows) -> str:
     for r in rows:
         cost = r.get("c_cost") or {}
         if not r.get("feasible"):
-            body.append([esc(r["structure"]), "no useful design", "–", "–", "–", "–", esc(r.get("reason", ""))])
+            body.append([esc(r["structure"]), "no useful design", "–", "–", "–", "–", "–", esc(r.get("reason", ""))])
+            continue
+        ranking = "–" if r.get("ranking_worst_case_zeta1") is None else f"{100 * r['ranking_worst_case_zeta1']:.2f} %"
+        if r.get("worst_case_zeta1") is None:  # ranked, not among the finalists tuned in full
+            body.append([esc(r["structure"]), "not a finalist", ranking, "–", "–",
+                         f"{cost.get('operations', '–')} ops, {cost.get('bytes', '–')} B", f"{r['time_s']:.0f} s",
+                         "not run"])
             continue
         body.append([esc(r["structure"]) + (" (chosen)" if r.get("chosen") else ""),
-                     f"{100 * r['worst_case_zeta1']:.2f} %",
+                     f"{100 * r['worst_case_zeta1']:.2f} %", ranking,
                      f"+{fmt(r.get('extra_delay_margin_ms'), '.1f')} ms, −{fmt(r.get('less_delay_margin_ms'), '.1f')} ms"
                      if r.get("less_delay_margin_ms") is not None else f"+{fmt(r.get('extra_delay_margin_ms'), '.1f')} ms",
                      f"×{fmt(r.get('gain_up_margin'), '.2f')}",
                      f"{cost.get('operations', '–')} ops, {cost.get('bytes', '–')} B",
                      f"{r['time_s']:.0f} s", "checks hold" if r.get("checks_hold") else "checks VIOLATED"])
-    return ("<p>Filter structures tuned over the same scenarios and declared uncertainty (margins: extra "
+    return ("<p>Filter structures over the same scenarios and declared uncertainty: each ranked by its "
+            "quick design on the initial design set (ranking ζ₁: the start scan and IPOPT, no adversarial "
+            "rounds), the finalists tuned in full (worst-case ζ₁ over the grown design set, margins: extra "
             "and less loop delay, and gain, every mode above its floor on the nominal rows; C cost: the "
             "filter's operations per sample and its coefficients and state in float):</p>"
-            + table(["structure", "worst-case ζ₁", "delay margin", "gain margin", "C cost", "time", "checks"], body))
+            + table(["structure", "worst-case ζ₁", "ranking ζ₁", "delay margin", "gain margin", "C cost", "time",
+                     "checks"], body))
 
 
 def _objective_text(obj) -> str:

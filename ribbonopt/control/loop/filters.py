@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import re
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Callable
 
 import numpy as np
@@ -229,6 +230,28 @@ def stage_polys(kind: str, rest) -> tuple[np.ndarray, np.ndarray]:
     return num, den
 
 
+def _frozen(*arrays):
+    for a in arrays:
+        a.setflags(write=False)
+    return arrays
+
+
+@lru_cache(maxsize=4096)
+def _stage_coefficients(kind: str, rest: tuple[float, ...]):
+    """(N, D, N', D') of a stage and, per dimensionless parameter, (dN/dθ, dD/dθ) by complex
+    step. A tuning asks for the same values at every scenario's every pole, thousands of
+    times per IPOPT evaluation: the polynomial products were a third of a tuning's time."""
+    num, den = stage_polys(kind, rest)
+    out = _frozen(num, den, np.polyder(num), np.polyder(den))
+    grads = []
+    for j in range(len(rest)):
+        shifted = list(rest)
+        shifted[j] = complex(rest[j], _COMPLEX_STEP)
+        cn, cd = stage_polys(kind, shifted)
+        grads.append(_frozen(cn.imag / _COMPLEX_STEP, cd.imag / _COMPLEX_STEP))
+    return out, tuple(grads)
+
+
 def stage_response(kind: str, values, s, grad: bool = True):
     """H(s) of one stage, d ln H/ds and, with ``grad``, d ln H/dθ for each of its values
     (a list, the frequency first). ``values[0]`` (Hz) may be an array broadcasting
@@ -237,18 +260,14 @@ def stage_response(kind: str, values, s, grad: bool = True):
     rest = tuple(float(v) for v in values[1:])
     w0 = 2 * np.pi * np.asarray(f, float)
     x = s / w0
-    num, den = stage_polys(kind, rest)
+    (num, den, dnum, dden), dparams = _stage_coefficients(kind, rest)
     N, D = np.polyval(num, x), np.polyval(den, x)
-    dlx = np.polyval(np.polyder(num), x) / N - np.polyval(np.polyder(den), x) / D  # d ln H / dx
+    dlx = np.polyval(dnum, x) / N - np.polyval(dden, x) / D  # d ln H / dx
     H = N / D
     dls = dlx / w0
     if not grad:
         return H, dls, None
     grads = [-dlx * x / np.asarray(f, float)]
-    for j in range(len(rest)):
-        shifted = list(rest)
-        shifted[j] = complex(rest[j], _COMPLEX_STEP)
-        cn, cd = stage_polys(kind, shifted)
-        dn, dd = cn.imag / _COMPLEX_STEP, cd.imag / _COMPLEX_STEP
+    for dn, dd in dparams:
         grads.append(np.polyval(dn, x) / N - np.polyval(dd, x) / D)
     return H, dls, grads

@@ -31,6 +31,8 @@ __all__ = ["uncertainty_corners", "with_realisable_delay", "corner_violations", 
 
 #: Each adversarial round adds at most this many (scenario, corner) rows, the worst first.
 MAX_CORNER_ROWS_PER_ROUND = 8
+#: A floor breached by less than this is the solver's tolerance (the final checks' 1e-6).
+FLOOR_SLACK = 1e-6
 #: Each round builds the empty deck and this many of the design scenarios with the least
 #: margin at every variant of the plant (control/plant/variants.py) not yet in the set.
 VARIANT_SCENARIOS_PER_ROUND = 3
@@ -93,9 +95,14 @@ def with_realisable_delay(spec: TuningSpec, problem: Problem) -> TuningSpec:
     return dataclasses.replace(spec, delay_bounds_s=(max(lo, need), hi)) if need > lo else spec
 
 
-def _margins(P: DesignSet, ev, bank, target: float) -> np.ndarray:
-    m1 = P.objective_values(ev, bank) - target
-    mo = P.floor_margins(ev, bank)
+def _margins(P: DesignSet, ev, bank, target: float, tolerance: float) -> np.ndarray:
+    """Per row, what is left of the guarantees beyond what is tolerated (negative: add the
+    row): ζ₁ may fall ``tolerance`` below the design's worst case, a floor only by
+    :data:`FLOOR_SLACK`. The final checks test every corner of every design row and every
+    vertex against the floors to that slack: a floor breached within the adversarial
+    tolerance left set-up A's design VIOLATED there by 0.016 and 0.031 pp."""
+    m1 = P.objective_values(ev, bank) - target + tolerance
+    mo = P.floor_margins(ev, bank) + FLOOR_SLACK
     return np.where(ev.converged.all(axis=1), np.minimum(m1, mo), -np.inf)
 
 
@@ -114,13 +121,13 @@ def corner_violations(P: DesignSet, params: ControllerParams, target: float, box
     # whose jump is refused is continued from g = 0 (evaluate_near)
     nominal = P.evaluation(params)
     z_near = np.where(nominal.converged[rows], nominal.z[rows], np.nan)
-    m = _margins(P, evaluate_near(bank, params, z_near), bank, target)
+    m = _margins(P, evaluate_near(bank, params, z_near), bank, target, tolerance)
     v = pl.variant_of
     have = {(pl.scenarios[i].masses_kg, pl.scenarios[i].positions_m, tuple(pl.corner_of[i]), v[i])
             for i in range(len(pl.scenarios))}
     out_r, out_c = [], []
     for j in np.argsort(m):
-        if m[j] >= -tolerance or len(out_r) >= MAX_CORNER_ROWS_PER_ROUND:
+        if m[j] >= 0 or len(out_r) >= MAX_CORNER_ROWS_PER_ROUND:
             break
         sc = pl.scenarios[rows[j]]
         if (sc.masses_kg, sc.positions_m, (cs[j, 0], cs[j, 1]), v[rows[j]]) in have:
@@ -175,7 +182,7 @@ def variant_violations(P: DesignSet, params: ControllerParams, target: float, va
     looks at every base row)."""
     pl = P.plants
     nom = pl.nominal_rows
-    m = _margins(P, P.evaluation(params), pl.bank, target)
+    m = _margins(P, P.evaluation(params), pl.bank, target, tolerance)
     picks = list(dict.fromkeys([int(nom[0])] + [int(i) for i in nom[np.argsort(m[nom])][:VARIANT_SCENARIOS_PER_ROUND]]))
     v = pl.variant_of
     have = {(pl.scenarios[i].masses_kg, pl.scenarios[i].positions_m, v[i]) for i in pl.base_rows}
@@ -184,8 +191,8 @@ def variant_violations(P: DesignSet, params: ControllerParams, target: float, va
     if not pairs:
         return None
     built = pool.get(pairs)
-    mm = _margins(P, evaluate(built.bank, params), built.bank, target)
-    order = [int(j) for j in np.argsort(mm) if mm[j] < -tolerance][:MAX_CORNER_ROWS_PER_ROUND]
+    mm = _margins(P, evaluate(built.bank, params), built.bank, target, tolerance)
+    order = [int(j) for j in np.argsort(mm) if mm[j] < 0][:MAX_CORNER_ROWS_PER_ROUND]
     return built.subset(order) if order else None
 
 

@@ -19,7 +19,8 @@ from ribbonopt.control.loop.filters import AUTO_STRUCTURES, FILTER_KINDS, Filter
 from ribbonopt.control.loop.structure import ControllerParams, filter_sections
 from ribbonopt.errors import DesignGoalError, ProblemError
 
-__all__ = ["StructureBase", "structure_base", "c_cost", "candidate_structures", "search_structures", "search_row"]
+__all__ = ["StructureBase", "StructureRank", "structure_base", "c_cost", "candidate_structures", "search_structures",
+           "search_row", "finalists_of"]
 
 log = logging.getLogger(__name__)
 
@@ -117,33 +118,86 @@ def search_row(text: str, result, seconds: float) -> dict:
             "c_cost": c_cost(p), "time_s": seconds}
 
 
-def search_structures(problem, candidates, tune_one, say=None):
+@dataclass(frozen=True)
+class StructureRank:
+    """A structure's quick design (the tuner's ``rank_structures``): its worst objective
+    and ζ₁ on the initial design set, or why it has no useful design (``reason``)."""
+
+    structure: str
+    objective: float | None
+    worst_case_zeta1: float | None
+    params: ControllerParams | None
+    reason: str | None
+    seconds: float
+
+
+def finalists_of(ranks: dict, tolerance: float, most: int) -> tuple[str, ...]:
+    """The structures of ``ranks`` worth tuning in full: the best ranked and those whose
+    objective is within ``tolerance`` (a fraction of the best's) of it, at most ``most``,
+    best first (a tie kept in the candidates' order)."""
+    ok = [r for r in ranks.values() if r.reason is None]
+    if not ok:
+        return ()
+    ordered = sorted(ok, key=lambda r: -r.objective)
+    top = ordered[0].objective
+    return tuple(r.structure for r in ordered[:most] if r.objective >= top - tolerance * abs(top))
+
+
+def _ranked_row(r: StructureRank) -> dict:
+    """The table's row of a structure ranked but not tuned in full (its quick design's figures)."""
+    if r.reason is not None:
+        return {"structure": r.structure, "feasible": False, "reason": r.reason, "c_cost": None, "time_s": r.seconds,
+                "tuned_in_full": False}
+    p = r.params
+    return {"structure": r.structure, "feasible": True, "tuned_in_full": False, "worst_case_zeta1": None,
+            "ranking_objective": r.objective, "ranking_worst_case_zeta1": r.worst_case_zeta1,
+            "gain_Ns_per_m": p.gains_Ns_per_m[0], "delay_s": p.delay_s, "variant": p.variant,
+            "lowpass_hz": p.lowpass_hz, "filter_values": list(p.filter_values), "c_cost": c_cost(p),
+            "time_s": r.seconds}
+
+
+def search_structures(problem, candidates, tune_one, say=None, ranks=None, tolerance: float = 0.0,
+                      finalists: int = 1):
     """Tune ``problem`` with each structure of ``candidates`` by ``tune_one(problem, say)``
     (the same scenarios and declared uncertainty: only ``[tuning] structure`` differs) and
-    return (the best result, the table). The best is the largest worst-case ζ₁ among the
-    designs whose checks hold (any design if none does); a structure without a useful
-    design is a row saying why."""
-    rows, results = [], []
-    for i, text in enumerate(candidates):
+    return (the best result, the table). With ``ranks`` (``{text: StructureRank}``) only
+    the :func:`finalists_of` them are tuned, the others are rows of their ranking. The best
+    is the largest worst-case ζ₁ among the designs whose checks hold (any design if none
+    does); a structure without a useful design is a row saying why."""
+    tuned = candidates if ranks is None else finalists_of(ranks, tolerance, finalists)
+    if ranks is not None and not tuned:
+        raise DesignGoalError("no structure of " + ", ".join(candidates) + " has a useful design: "
+                              + "; ".join(f"{r.structure}: {r.reason}" for r in ranks.values()))
+    rows, results = {}, []
+    for i, text in enumerate(tuned):
         one = dataclasses.replace(problem, tuning=dataclasses.replace(problem.tuning, structure=(text,)))
-        tell = None if say is None else (lambda d, i=i, text=text: say(f"structure {i + 1} of {len(candidates)} "
+        tell = None if say is None else (lambda d, i=i, text=text: say(f"structure {i + 1} of {len(tuned)} "
                                                                       f"({text}): {d}"))
         t0 = time.perf_counter()
         try:
             r = tune_one(one, tell)
         except DesignGoalError as exc:
-            rows.append({"structure": text, "feasible": False, "reason": str(exc), "c_cost": None,
-                         "time_s": time.perf_counter() - t0})
+            rows[text] = {"structure": text, "feasible": False, "reason": str(exc), "c_cost": None,
+                          "time_s": time.perf_counter() - t0}
             log.info("structure %s: no useful design (%s)", text, exc)
             continue
-        rows.append(search_row(text, r, time.perf_counter() - t0))
+        rows[text] = search_row(text, r, time.perf_counter() - t0)
         results.append((text, r))
         log.info("structure %s: worst-case zeta1 %.4f", text, r.worst_case_zeta1)
+    if ranks is not None:
+        for text in candidates:
+            rk = ranks[text]
+            if text in rows:
+                rows[text].update(tuned_in_full=True, ranking_objective=rk.objective,
+                                  ranking_worst_case_zeta1=rk.worst_case_zeta1, time_s=rows[text]["time_s"] + rk.seconds)
+            else:
+                rows[text] = _ranked_row(rk)
     if not results:
-        raise DesignGoalError("no structure of " + ", ".join(candidates) + " has a useful design: "
-                              + "; ".join(f"{r['structure']}: {r['reason']}" for r in rows))
+        raise DesignGoalError("no structure of " + ", ".join(tuned) + " has a useful design: "
+                              + "; ".join(f"{rows[t]['structure']}: {rows[t]['reason']}" for t in tuned))
     ok = [(t, r) for t, r in results if r.heldout_ok] or results
     best_text, best = max(ok, key=lambda tr: tr[1].worst_case_zeta1)
-    for row in rows:
+    table = tuple(rows[t] for t in candidates)
+    for row in table:
         row["chosen"] = row["structure"] == best_text
-    return best, tuple(rows)
+    return best, table

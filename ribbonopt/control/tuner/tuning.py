@@ -55,7 +55,7 @@ from ribbonopt.control.plant.uncertainty import (VariantPool, corner_box_check, 
 from ribbonopt.control.tuner.goal_messages import goal_rows, goal_text, margins_text, unmet_goal_message
 from ribbonopt.control.tuner.nlp import NlpSolution, force_amplitude_N
 from ribbonopt.control.tuner.progress import stage_plan
-from ribbonopt.control.tuner.structures import candidate_structures, search_structures
+from ribbonopt.control.tuner.structures import StructureRank, candidate_structures, search_structures
 from ribbonopt.control.tuner.starts import distinct_starts, scan_starts, solve_from_starts
 from ribbonopt.control.plant.scenarios import design_scenarios, scenario_space
 from ribbonopt.control.loop.structure import ControllerParams
@@ -220,10 +220,22 @@ class _Checks:
     margin_goal: dict = field(default_factory=dict)
 
 
+#: The structure search tunes in full the candidates whose ranking objective (their quick
+#: design on the shared initial design set) is within this fraction of the best one's, at
+#: most :data:`SEARCH_FINALISTS` of them: the adversarial rounds cost a structure its
+#: worst case on the rows they add, and two candidates this close can swap places there.
+RANK_TOLERANCE = 0.05
+SEARCH_FINALISTS = 2
+#: The ranking's start scan re-ranks this many of its best on every design scenario (the
+#: full tuning: :data:`~ribbonopt.control.tuner.starts.SCAN_RERANK`).
+RANK_RERANK = 8
+
+
 def _tune_structures(problem: Problem, loop: LoopModel, *, progress=None, compare_nominal: bool = True,
                      certify: bool = True) -> TuningResult:
     """The single loop with its one structure, or the best of several (``[tuning]
-    structure``, control/tuner/structures.py), each tuned in full."""
+    structure``, control/tuner/structures.py): every candidate ranked by its quick design,
+    the finalists tuned in full, each as it would be alone."""
     cands = candidate_structures(problem)
     if len(cands) == 1:
         return _tune_single(problem, loop, progress=progress, compare_nominal=compare_nominal, certify=certify)
@@ -231,14 +243,55 @@ def _tune_structures(problem: Problem, loop: LoopModel, *, progress=None, compar
     first = [True]
 
     def one(pr, tell):
-        # the first structure drives the stages; the others report as details of the last one
+        # the first finalist drives the stages; another reports as details of the last one
         if first[0]:
             first[0] = False
             return _tune_single(pr, loop, progress=say, compare_nominal=compare_nominal, certify=certify)
         return _tune_single(pr, loop, progress=tell, compare_nominal=compare_nominal, certify=certify)
 
-    best, rows = search_structures(problem, cands, one, say=say)
+    say("structure ranking")
+    ranks = rank_structures(problem, loop, cands, say)
+    best, rows = search_structures(problem, cands, one, say=say, ranks=ranks, tolerance=RANK_TOLERANCE,
+                                   finalists=SEARCH_FINALISTS)
     return dataclasses.replace(best, structure_search=rows)
+
+
+@with_blas_limit
+def rank_structures(problem: Problem, loop: LoopModel, candidates, say=None) -> dict:
+    """Per structure of ``candidates``, its quick design on the initial design set (built
+    once, the same plants for all): the start scan (:data:`RANK_RERANK` re-ranked) and one
+    IPOPT solve from the better of its best start and the previous candidate's design in
+    this structure; ``{text: StructureRank}``, a candidate without a useful design giving
+    its reason. No adversarial rounds and no checks: the finalists get those."""
+    say = say or (lambda s: None)
+    ia, isen, chain, dirs = _the_loop(problem)
+    s = _setting(problem, loop, ia, isen, chain, dirs)
+    P0 = _initial_design_set(s)
+    rows = _scan_scenarios(P0.plants, goal_rows(P0))
+    out, warm = {}, None
+    for i, text in enumerate(candidates):
+        interrupt.check()
+        say(f"structure ranking: {i + 1} of {len(candidates)} ({text})")
+        t0 = time.perf_counter()
+        P = replace(P0, spec=replace(s.spec, structure=(text,)), _evaluations={})
+        starts = scan_starts(P, rows, s.variants, n_best=1, rerank=RANK_RERANK)
+        if warm is not None:
+            w = P.structure.apply(warm)
+            _, marg, fr, _ = P.score(w)
+            if marg >= -1e-7 and fr <= 1 + 1e-7 and (not starts or P.score(w)[0] > P.score(starts[0])[0]):
+                starts = [w]
+        best = solve_from_starts(P, starts)[0] if starts else None
+        try:
+            if best is None:
+                raise DesignGoalError(_infeasible_reason(P, s.variants))
+            _check_useful(P, best)
+        except DesignGoalError as exc:
+            out[text] = StructureRank(text, None, None, None, str(exc), time.perf_counter() - t0)
+            continue
+        j, _, _, ev = P.score(best)
+        out[text] = StructureRank(text, j, P.worst_zeta1(ev), best, None, time.perf_counter() - t0)
+        warm = best
+    return out
 
 
 @with_blas_limit
