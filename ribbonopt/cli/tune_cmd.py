@@ -75,6 +75,8 @@ def _print_single(con, res, js, out) -> None:
             con.print(f"  structure {r['structure']}: worst case ζ₁ {100 * r['worst_case_zeta1']:.2f} %, "
                       f"{r['c_cost']['operations']} operations per sample"
                       + (" [bold](chosen)[/bold]" if r.get("chosen") else ""))
+    if js.get("binding"):
+        con.print("binding: " + "; ".join(js["binding"]))
     con.print(f"mode-1 damping: open loop {100 * res.open_loop_zeta1:.2f} %, nominal {100 * res.nominal_zeta1:.2f} %, "
               f"worst case {100 * res.worst_case_zeta1:.2f} % ({res.worst_scenario.name}) over {len(res.scenario_names)} scenarios")
     con.print(f"other modes ≥ {100 * res.min_other_zeta:.3f} %; force {res.force_amplitude_N:.0f} N of {res.force_available_N:.0f} N "

@@ -131,7 +131,7 @@ def design_report(problem, folder: Path, *, study_folder: Path | None = None, fi
                 ["declared uncertainty", esc(_uncertainty_text(tun.get("uncertainty")))],
                 ["jitter margin", esc(_jitter_text(tun.get("jitter_margin")))],
             ])
-            + _structure_search_table(tun.get("structure_search"))
+            + _structure_search_table(tun.get("structure_search"), tun.get("binding"))
             + _img(folder / "tuning_plane.png", "worst-case mode-1 damping over gain and delay")
             + _img(folder / "loop_margins.png", "the loop's Bode plot with its margins to instability, and its "
                                                 "Nyquist plot with the saturation certificate's sector line")
@@ -184,8 +184,9 @@ def design_report(problem, folder: Path, *, study_folder: Path | None = None, fi
     return page(f"Design report: {problem.name}", secs, subtitle=f"Problem file {problem.source_file}.{where}")
 
 
-def _structure_search_table(rows) -> str:
-    """The structures the tuner chose among (tuning.json ``structure_search``), the chosen one marked."""
+def _structure_search_table(rows, binding=None) -> str:
+    """The structures the tuner chose among (tuning.json ``structure_search``), the chosen one
+    marked, and what binds the chosen design (``binding``)."""
     if not rows:
         return ""
 
@@ -217,7 +218,8 @@ def _structure_search_table(rows) -> str:
             "and less loop delay, and gain, every mode above its floor on the nominal rows; C cost: the "
             "filter's operations per sample and its coefficients and state in float):</p>"
             + table(["structure", "worst-case ζ₁", "ranking ζ₁", "delay margin", "gain margin", "C cost", "time",
-                     "checks"], body))
+                     "checks"], body)
+            + ("<p>What binds the chosen design: " + esc("; ".join(binding)) + ".</p>" if binding else ""))
 
 
 def _objective_text(obj) -> str:

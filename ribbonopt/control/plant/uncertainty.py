@@ -172,26 +172,45 @@ def _key(sc, v):
 
 
 def variant_violations(P: DesignSet, params: ControllerParams, target: float, variants, tolerance: float,
-                       pool: VariantPool):
+                       pool: VariantPool, box=()):
     """Plants (base rows, at variants of the plant) that break a guarantee by more than
-    ``tolerance``, the worst first (at most :data:`MAX_CORNER_ROWS_PER_ROUND`), or None.
+    ``tolerance`` at the nominal loop or at a corner of the loop ``box``, the worst first
+    (at most :data:`MAX_CORNER_ROWS_PER_ROUND`), or None.
 
     Tried: the empty deck and the :data:`VARIANT_SCENARIOS_PER_ROUND` nominal design
-    scenarios with the least margin at ``params``, each at every variant not yet in the
-    set. Their corners of the loop box follow in later rounds (:func:`corner_violations`
-    looks at every base row)."""
+    scenarios with the least margin at ``params`` (over their rows in the set: every corner
+    and variant of them there) that miss a variant, each at every variant not yet in the
+    set, and each of those at every corner of ``box``: the product check after the design
+    tests that product, and a plant fine at the nominal loop but not at a corner was left
+    for it to find (set-up A's Butterworth with a notch failed it by 0.014 pp so). The
+    corners of a plant added follow in later rounds (:func:`corner_violations` looks at
+    every base row)."""
     pl = P.plants
     nom = pl.nominal_rows
     m = _margins(P, P.evaluation(params), pl.bank, target, tolerance)
-    picks = list(dict.fromkeys([int(nom[0])] + [int(i) for i in nom[np.argsort(m[nom])][:VARIANT_SCENARIOS_PER_ROUND]]))
     v = pl.variant_of
     have = {(pl.scenarios[i].masses_kg, pl.scenarios[i].positions_m, v[i]) for i in pl.base_rows}
-    base = {i: pl.scenarios[i] for i in picks}
-    pairs = [(base[i], w) for i in picks for w in variants if _key(base[i], w) not in have]
+    people = lambda i: (pl.scenarios[i].masses_kg, pl.scenarios[i].positions_m)  # noqa: E731
+    least: dict = {}
+    for i in range(len(pl.scenarios)):
+        least[people(i)] = min(least.get(people(i), np.inf), float(m[i]))
+    missing = [int(i) for i in nom if any(_key(pl.scenarios[i], w) not in have for w in variants)]
+    ranked = sorted(missing, key=lambda i: least[people(i)])[:VARIANT_SCENARIOS_PER_ROUND]
+    picks = list(dict.fromkeys(([int(nom[0])] if int(nom[0]) in missing else []) + ranked))
+    pairs = [(pl.scenarios[i], w) for i in picks for w in variants if _key(pl.scenarios[i], w) not in have]
     if not pairs:
         return None
     built = pool.get(pairs)
-    mm = _margins(P, evaluate(built.bank, params), built.bank, target, tolerance)
+    ev = evaluate(built.bank, params)
+    mm = _margins(P, ev, built.bank, target, tolerance)
+    if len(box):
+        n, k = len(built.scenarios), len(box)
+        rows = np.repeat(np.arange(n), k)
+        cs = np.tile(np.asarray(box, float), (n, 1))
+        bank = built.bank.at_corners(rows, cs[:, 0].astype(int), cs[:, 1], np.zeros(len(rows), bool))
+        z_near = np.where(ev.converged[rows], ev.z[rows], np.nan)
+        mc = _margins(P, evaluate_near(bank, params, z_near), bank, target, tolerance)
+        mm = np.minimum(mm, mc.reshape(n, k).min(axis=1))
     order = [int(j) for j in np.argsort(mm) if mm[j] < 0][:MAX_CORNER_ROWS_PER_ROUND]
     return built.subset(order) if order else None
 

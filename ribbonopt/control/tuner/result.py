@@ -18,6 +18,10 @@ from ribbonopt.problem.schema import PedestrianScenario
 __all__ = ["TuningResult"]
 
 
+#: Another mode within this much damping of its design floor is on it (binds the design).
+ON_FLOOR = 1e-5
+
+
 @dataclass(frozen=True)
 class TuningResult:
     """What the single-loop tuner returns: the design, its worst cases, its checks and everything
@@ -150,4 +154,24 @@ class TuningResult:
         }
         if self.structure_search:  # absent for one structure: today's files are unchanged
             js["structure_search"] = [dict(r) for r in self.structure_search]
+            js["binding"] = self.binding()
         return js
+
+    def binding(self, most: int = 4) -> list[str]:
+        """What binds the design on its design set, as sentences: mode 1's worst row, the
+        other modes on their design floors (within :data:`ON_FLOOR` of damping, the tightest
+        ``most`` rows) and the force range when the demand is at it."""
+        if self.plants is None or self.design_floors is None:
+            return []
+        out = [f"mode 1: worst-case ζ1 {100 * self.worst_case_zeta1:.2f} % at {self.scenario_names[self.worst_row]}"]
+        live = self.plants.bank.floor_modes
+        m = np.where(live, self.zeta - self.design_floors[None, :], np.inf)
+        m[:, 0] = np.inf  # mode 1 is the objective, its floor rows aside
+        rows, modes = np.nonzero(m <= ON_FLOOR)
+        for k in np.argsort(m[rows, modes], kind="stable")[:most]:
+            i, j = int(rows[k]), int(modes[k])
+            out.append(f"mode {j + 1} on its floor ({100 * self.design_floors[j]:.3g} %) at {self.scenario_names[i]}")
+        if self.force_amplitude_N >= 0.99 * self.force_available_N:
+            out.append(f"the force range: {self.force_amplitude_N:.0f} N of {self.force_available_N:.0f} N at the "
+                       "design response")
+        return out

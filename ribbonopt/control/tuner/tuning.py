@@ -418,7 +418,7 @@ def _violations(s: _Setting, P: DesignSet, solved: _Solved, pool):
     m_rows, m_corners = corner_violations(P, best, best_z, s.margin_box, sp.adversarial_tolerance,
                                           rows=P.plants.nominal_rows, floor_only=True) if s.margin_box else ([], [])
     bad_plants = variant_violations(P, best, best_z, s.plant_box, sp.adversarial_tolerance,
-                                    s.plant_pool) if s.plant_box else None
+                                    s.plant_pool, s.box) if s.plant_box else None
     # and between the vertices: the plants the compass searches reach (plant_refine.py),
     # once the vertices hold (a round that adds vertices re-solves anyway, and the
     # search from their least-margin rows is only meaningful for a design they accept)
