@@ -7,6 +7,7 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+import pytest
 
 from ribbonopt.control.plant.uncertainty import FLOOR_SLACK, _margins
 from ribbonopt.control.tuner.structures import StructureRank, finalists_of
@@ -96,3 +97,29 @@ def test_the_design_report_shows_a_ranked_structure_as_not_a_finalist():
              "chosen": True}]
     html = _structure_search_table(rows)
     assert "not a finalist" in html and "3.21 %" in html and "4.01 %" in html and "4.52 %" in html
+
+
+#: docs/control.md, "The shipped set-up A with the structure search": the chosen structure
+#: and its worst-case ζ₁ (%) over the design set (`robustness_tradeoff --shipped-search`).
+SHIPPED_SEARCH = {"structure": None, "worst": None}
+
+
+@pytest.mark.slow  # the search on the shipped set-up A with its certificates (minutes)
+def test_the_shipped_search_design_keeps_every_floor_and_bears_20_ms_and_1_3():
+    """Issue 38's must-show on set-up A with all its declared uncertainty: every mode above
+    its floor at every corner, vertex and held-out draw (LAPACK path), each mode's delay
+    and gain margin ≥ 20 ms / ×1.3 where LAPACK puts its floor crossing (1 ms / 3 %), and
+    the figure docs/control.md quotes."""
+    from margin_lapack import assert_margins_where_lapack_crosses
+
+    from ribbonopt.report.robustness_tradeoff import shipped_search
+
+    res = shipped_search()
+    unc = res.uncertainty
+    assert unc["box_check"]["all_floors_hold"] and unc["plant_check"]["all_floors_hold"] and res.heldout_ok
+    ho = res.heldout  # the held-out draws by LAPACK: every pole inside the unit circle, every mode damped
+    assert ho.spectral_radius.max() < 1 and ho.max_mismatch < 1e-6 and ho.zeta.min() > 0
+    assert assert_margins_where_lapack_crosses(res, 0.020, 1.3) >= 2
+    assert res.params.structure == SHIPPED_SEARCH["structure"]
+    assert round(100 * res.worst_case_zeta1, 2) == SHIPPED_SEARCH["worst"]
+    assert res.binding()[0].startswith("mode 1: worst-case ζ1")

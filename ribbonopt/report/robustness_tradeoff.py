@@ -11,7 +11,10 @@ why no useful design exists. With a path to a PNG, also draws it.
 problem with ±MS ms (default 20) declared, once per filter structure of
 :data:`~ribbonopt.control.loop.filters.AUTO_STRUCTURES`, and prints one row per structure;
 ``--structures-box`` does so for −5 … +20 ms and gain ×0.7 … 1.3, with the certificates
-and the margins.
+and the margins. ``--shipped-search`` tunes the shipped set-up A with all its declared
+uncertainty and ``structure = "auto"`` as ``ribbonopt tune`` searches (ranking, finalists
+in full, certificates) and prints the table, the chosen design, what binds and each
+mode's margins against 20 ms and ×1.3.
 """
 
 from __future__ import annotations
@@ -20,7 +23,7 @@ import dataclasses
 import sys
 
 __all__ = ["tradeoff_rows", "markdown_table", "tradeoff_figure", "DELAYS_MS", "DELAY_ALONE", "structure_rows",
-           "structure_table"]
+           "structure_table", "shipped_search", "margins_lines"]
 
 DELAYS_MS = (0.0, 10.0, 20.0, 40.0)
 #: Every other declared uncertainty of ``[tuning]`` at "not declared".
@@ -87,6 +90,37 @@ def structure_rows(problem_path: str = "problems/tub_setup_a.toml", delay_ms=(-2
     return list(rows)
 
 
+def shipped_search(problem_path: str = "problems/tub_setup_a.toml"):
+    """The shipped file with all its declared uncertainty and ``structure = "auto"``, as
+    ``ribbonopt tune`` searches it (ranking, finalists in full, certificates): its result."""
+    from ribbonopt.actuator.force_control import equivalent_loop
+    from ribbonopt.control.tuner.tuning import tune
+    from ribbonopt.problem.loader import load_problem
+
+    problem = load_problem(problem_path)
+    p = dataclasses.replace(problem, tuning=dataclasses.replace(problem.tuning, structure=("auto",)))
+    return tune(p, equivalent_loop(p).equivalent, compare_nominal=False)
+
+
+def margins_lines(res, delay_goal_ms: float = 20.0, gain_goal: float = 1.3) -> list[str]:
+    """Per mode, its extra-delay and gain margin (least over the nominal design scenarios)
+    against ``delay_goal_ms`` and ``gain_goal``, as Markdown list items."""
+    import numpy as np
+
+    m = res.margins
+    out = []
+    for j in range(m.floors.size):
+        d = m.extra_delay_to_floor_s[:, j]
+        g = m.gain_up_to_floor[:, j]
+        dm, gm = float(np.min(d)), float(np.min(g))
+        dt = "beyond the scan" if not np.isfinite(dm) else f"{1e3 * dm:.1f} ms"
+        gt = "beyond the scan" if not np.isfinite(gm) else f"×{gm:.2f}"
+        ok = (not np.isfinite(dm) or dm >= delay_goal_ms / 1e3) and (not np.isfinite(gm) or gm >= gain_goal)
+        out.append(f"* mode {j + 1}: extra delay {dt}, gain {gt} ({'meets' if ok else 'misses'} "
+                   f"{delay_goal_ms:g} ms / ×{gain_goal:g})")
+    return out
+
+
 def structure_table(rows: list[dict]) -> str:
     """Markdown, one row per structure; with the margins when they were computed."""
     margins = any(r.get("extra_delay_margin_ms") is not None for r in rows)
@@ -102,7 +136,13 @@ def structure_table(rows: list[dict]) -> str:
                        + ("– | – | " if margins else "") + f"– | {r['reason'].removeprefix('no useful design: ')} |")
             continue
         vals = ", ".join(f"{v:.3g}" for v in r["filter_values"]) or "–"
-        row = [r["structure"], f"{r['gain_Ns_per_m']:.0f} N s/m", f"{1e3 * r['delay_s']:.1f} ms", f"{r['lowpass_hz']:.2f} Hz",
+        if r.get("worst_case_zeta1") is None:  # the search ranked it and did not tune it in full
+            row = [r["structure"], f"{r['gain_Ns_per_m']:.0f} N s/m", f"{1e3 * r['delay_s']:.1f} ms",
+                   f"{r['lowpass_hz']:.2f} Hz", vals, f"not a finalist (ranked {100 * r['ranking_worst_case_zeta1']:.2f} %)",
+                   "–"] + (["–", "–"] if margins else []) + [f"{c['operations']} / {c['bytes']} B", "–"]
+            out.append("| " + " | ".join(row) + " |")
+            continue
+        row = [r["structure"] + (" (chosen)" if r.get("chosen") else ""), f"{r['gain_Ns_per_m']:.0f} N s/m", f"{1e3 * r['delay_s']:.1f} ms", f"{r['lowpass_hz']:.2f} Hz",
                vals, f"{100 * r['worst_case_zeta1']:.2f} %", f"{100 * r['nominal_zeta1']:.2f} %"]
         if margins:
             g = r.get("gain_up_margin")
@@ -135,6 +175,14 @@ if __name__ == "__main__":
         rest = [a for a in sys.argv[sys.argv.index("--structures") + 1:] if not a.startswith("-")]
         d = float(rest[0]) if rest else 20.0
         print(structure_table(structure_rows(delay_ms=(-d, d))))
+        sys.exit(0)
+    if "--shipped-search" in sys.argv:  # the shipped set-up A, all its declared uncertainty, the search
+        res = shipped_search()
+        print(structure_table(list(res.structure_search)))
+        print(f"\nchosen: {res.params.structure}, worst-case ζ₁ {100 * res.worst_case_zeta1:.2f} %, held-out worst "
+              f"{100 * res.heldout.zeta[:, 0].min():.2f} %, checks {'hold' if res.heldout_ok else 'VIOLATED'}")
+        print("binding: " + "; ".join(res.binding()))
+        print("\n".join(margins_lines(res)))
         sys.exit(0)
     if "--structures-box" in sys.argv:  # set-up A's realistic box, with the certificates
         print(structure_table(structure_rows(delay_ms=(-5.0, 20.0), gain_range=(0.7, 1.3), certify=True)))

@@ -274,16 +274,18 @@ def rank_structures(problem: Problem, loop: LoopModel, candidates, say=None) -> 
         say(f"structure ranking: {i + 1} of {len(candidates)} ({text})")
         t0 = time.perf_counter()
         P = replace(P0, spec=replace(s.spec, structure=(text,)), _evaluations={})
-        starts = scan_starts(P, rows, s.variants, n_best=1, rerank=RANK_RERANK)
+        # a start that breaks a floor on the whole set sends IPOPT on a long walk (8 s for
+        # set-up A's third-order Butterworth, to no design): the ranking takes feasible ones
+        starts = [q for q in scan_starts(P, rows, s.variants, n_best=1, rerank=RANK_RERANK) if _feasible(P, q)]
         if warm is not None:
             w = P.structure.apply(warm)
-            _, marg, fr, _ = P.score(w)
-            if marg >= -1e-7 and fr <= 1 + 1e-7 and (not starts or P.score(w)[0] > P.score(starts[0])[0]):
+            if _feasible(P, w) and (not starts or P.score(w)[0] > P.score(starts[0])[0]):
                 starts = [w]
         best = solve_from_starts(P, starts)[0] if starts else None
         try:
             if best is None:
-                raise DesignGoalError(_infeasible_reason(P, s.variants))
+                raise DesignGoalError(_infeasible_reason(P, s.variants) if starts else
+                                      "no start of the ranking's scan keeps every floor on the initial design set")
             _check_useful(P, best)
         except DesignGoalError as exc:
             out[text] = StructureRank(text, None, None, None, str(exc), time.perf_counter() - t0)
@@ -530,6 +532,12 @@ def _margin_goal_failure(s: _Setting, reason: str) -> str:
                 "without the goal bears " + margins_text(P, best))
     return (head + f"; the largest goal met is {goal_text(sp, lo)} (bisection over the goal, to 1/"
             f"{2 ** MARGIN_BISECTIONS} of it, on the initial design set); its design bears " + margins_text(P, best))
+
+
+def _feasible(P: DesignSet, q: ControllerParams) -> bool:
+    """``q`` keeps every floor and the force range on the whole set (the solver's slack)."""
+    _, marg, fr, _ = P.score(q)
+    return marg >= -1e-7 and fr <= 1 + 1e-7
 
 
 def _check_useful(P: DesignSet, best: ControllerParams) -> None:
