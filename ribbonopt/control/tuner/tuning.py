@@ -274,9 +274,10 @@ def rank_structures(problem: Problem, loop: LoopModel, candidates, say=None) -> 
         say(f"structure ranking: {i + 1} of {len(candidates)} ({text})")
         t0 = time.perf_counter()
         P = replace(P0, spec=replace(s.spec, structure=(text,)), _evaluations={})
-        # a start that breaks a floor on the whole set sends IPOPT on a long walk (8 s for
-        # set-up A's third-order Butterworth, to no design): the ranking takes feasible ones
-        starts = [q for q in scan_starts(P, rows, s.variants, n_best=1, rerank=RANK_RERANK) if _feasible(P, q)]
+        # a scan start may break a floor on the whole set: IPOPT from it is kept (set-up A's
+        # Butterworth with a notch at mode 5 ranks 4.78 % so, and none without it), at the
+        # price of a long walk where it finds nothing (8 s for the third-order Butterworth)
+        starts = scan_starts(P, rows, s.variants, n_best=1, rerank=RANK_RERANK)
         if warm is not None:
             w = P.structure.apply(warm)
             if _feasible(P, w) and (not starts or P.score(w)[0] > P.score(starts[0])[0]):
@@ -284,8 +285,7 @@ def rank_structures(problem: Problem, loop: LoopModel, candidates, say=None) -> 
         best = solve_from_starts(P, starts)[0] if starts else None
         try:
             if best is None:
-                raise DesignGoalError(_infeasible_reason(P, s.variants) if starts else
-                                      "no start of the ranking's scan keeps every floor on the initial design set")
+                raise DesignGoalError(_infeasible_reason(P, s.variants))
             _check_useful(P, best)
         except DesignGoalError as exc:
             out[text] = StructureRank(text, None, None, None, str(exc), time.perf_counter() - t0)
