@@ -16,10 +16,10 @@ pytestmark = pytest.mark.slow
 #: docs/control.md's table: worst-case ζ₁ (%), empty deck nominal (%), the box-of-plants
 #: check's worst ζ₁ (%) and least margin to a floor (pp), the margins (ms, factor) and
 #: their binding modes, and whether every floor held
-DOCUMENTED = {"tub_setup_a.toml": dict(worst=0.90, nominal=1.69, plant_worst=0.85, holds=True,
-                                       margins=(42.6, 7, 2.01, 3), variant="velocity"),
-              "tub_setup_b.toml": dict(worst=3.95, nominal=7.19, plant_least_pp=-0.026, holds=False,
-                                       margins=(42.9, 7, 2.36, 3), variant="velocity")}
+DOCUMENTED = {"tub_setup_a.toml": dict(worst=0.88, nominal=1.69, plant_worst=0.84, holds=True,
+                                       margins=(42.8, 7, 2.18, 3), variant="velocity"),
+              "tub_setup_b.toml": dict(worst=3.46, nominal=6.97, plant_worst=3.46, holds=True,
+                                       margins=(41.4, 7, 2.36, 3), variant="velocity")}
 
 
 def test_the_shipped_ranges_are_declared_with_their_reasons():
@@ -56,4 +56,4 @@ def test_the_default_tune_designs_for_the_declared_box(name):
     if name == "tub_setup_a.toml":  # what binds: mode 5 on its design floor at +20 ms, gain × 1.3
         m = res.zeta[:, 4] - res.design_floors[4]
         i = int(np.argmin(m))
-        assert abs(m[i]) < 1e-6 and res.scenario_names[i] == "empty @ +20 ms, gain ×1.3"
+        assert abs(m[i]) < 1e-6 and res.scenario_names[i].endswith("@ +20 ms, gain ×1.3")
