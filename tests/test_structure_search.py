@@ -101,7 +101,7 @@ def test_the_design_report_shows_a_ranked_structure_as_not_a_finalist():
 
 #: docs/control.md, "The shipped set-up A with the structure search": the chosen structure
 #: and its worst-case ζ₁ (%) over the design set (`robustness_tradeoff --shipped-search`).
-SHIPPED_SEARCH = {"structure": None, "worst": None}
+SHIPPED_SEARCH = {"structure": "first_order+bandpass@1.332hz", "worst": 2.41}
 
 
 @pytest.mark.slow  # the search on the shipped set-up A with its certificates (minutes)
