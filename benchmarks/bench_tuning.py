@@ -163,8 +163,10 @@ def _structure_search(shipped, loop, smoke: bool) -> list[Row]:
     ×0.7–1.3, prestress and bearings) and ``structure = "auto"``, beside a (g, τ) grid with
     the chosen structure's filter values fixed, on the search's design set (the same
     structure and box), alternating."""
-    structures = SMOKE_STRUCTURES if smoke else ("auto",)
-    problem = replace(shipped, tuning=replace(shipped.tuning, structure=structures))
+    tuning = replace(shipped.tuning, structure=("auto",))
+    if smoke:  # two candidates, a small design set and one round: the code path in seconds
+        tuning = replace(tuning, structure=SMOKE_STRUCTURES, random_scenarios=2, adversarial_rounds=1)
+    problem = replace(shipped, tuning=tuning)
     n_grid, repeat = (3, 1) if smoke else (12, 2)
     t_tune, t_grid, res, best = _tuning_beside_grid(problem, loop, n_grid, repeat)
     t = float(np.median(t_tune))
