@@ -123,3 +123,17 @@ def test_the_shipped_search_design_keeps_every_floor_and_bears_20_ms_and_1_3():
     assert res.params.structure == SHIPPED_SEARCH["structure"]
     assert round(100 * res.worst_case_zeta1, 2) == SHIPPED_SEARCH["worst"]
     assert res.binding()[0].startswith("mode 1: worst-case ζ1")
+
+
+def test_the_tune_summary_names_each_structure_as_ranked_tuned_or_without_design():
+    from ribbonopt.cli.tune_cmd import structure_lines
+
+    rows = [{"structure": "butterworth3", "feasible": False, "reason": "spillover"},
+            {"structure": "butterworth4", "feasible": True, "worst_case_zeta1": None, "ranking_worst_case_zeta1": 0.0372,
+             "c_cost": {"operations": 31}},
+            {"structure": "first_order+bandpass@1", "feasible": True, "worst_case_zeta1": 0.0241,
+             "c_cost": {"operations": 22}, "chosen": True}]
+    lines = structure_lines(rows)
+    assert "no useful design" in lines[0]
+    assert "ranked at ζ₁ 3.72 %" in lines[1] and "not a finalist" in lines[1]
+    assert "worst case ζ₁ 2.41 %" in lines[2] and "(chosen)" in lines[2]

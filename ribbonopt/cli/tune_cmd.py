@@ -60,21 +60,29 @@ def run(args) -> int:
     return 0
 
 
+def structure_lines(rows) -> list[str]:
+    """The structure search's rows (tuning.json ``structure_search``) as the summary's lines."""
+    out = []
+    for r in rows:
+        if not r["feasible"]:
+            out.append(f"  structure {r['structure']}: no useful design")
+        elif r.get("worst_case_zeta1") is None:
+            out.append(f"  structure {r['structure']}: ranked at ζ₁ {100 * r['ranking_worst_case_zeta1']:.2f} % on the "
+                       f"initial design set, not a finalist, {r['c_cost']['operations']} operations per sample")
+        else:
+            out.append(f"  structure {r['structure']}: worst case ζ₁ {100 * r['worst_case_zeta1']:.2f} %, "
+                       f"{r['c_cost']['operations']} operations per sample"
+                       + (" [bold](chosen)[/bold]" if r.get("chosen") else ""))
+    return out
+
+
 def _print_single(con, res, js, out) -> None:
     p = res.params
     con.print(f"[bold]{p.variant} feedback[/bold]: gain {p.gains_Ns_per_m[0]:.0f} N s/m (sign {p.signs[0]:+.0f}), "
               f"delay {1e3 * p.delay_s:.1f} ms, filter {p.highpass_hz:g}–{p.lowpass_hz:.2f} Hz"
               + ("" if p.default_filter else f", structure {p.structure}"))
-    for r in js.get("structure_search") or ():
-        if not r["feasible"]:
-            con.print(f"  structure {r['structure']}: no useful design")
-        elif r.get("worst_case_zeta1") is None:
-            con.print(f"  structure {r['structure']}: ranked at ζ₁ {100 * r['ranking_worst_case_zeta1']:.2f} % on the "
-                      f"initial design set, not a finalist, {r['c_cost']['operations']} operations per sample")
-        else:
-            con.print(f"  structure {r['structure']}: worst case ζ₁ {100 * r['worst_case_zeta1']:.2f} %, "
-                      f"{r['c_cost']['operations']} operations per sample"
-                      + (" [bold](chosen)[/bold]" if r.get("chosen") else ""))
+    for line in structure_lines(js.get("structure_search") or ()):
+        con.print(line)
     if js.get("binding"):
         con.print("binding: " + "; ".join(js["binding"]))
     con.print(f"mode-1 damping: open loop {100 * res.open_loop_zeta1:.2f} %, nominal {100 * res.nominal_zeta1:.2f} %, "
