@@ -95,14 +95,15 @@ def with_realisable_delay(spec: TuningSpec, problem: Problem) -> TuningSpec:
     return dataclasses.replace(spec, delay_bounds_s=(max(lo, need), hi)) if need > lo else spec
 
 
-def _margins(P: DesignSet, ev, bank, target: float, tolerance: float) -> np.ndarray:
+def _margins(P: DesignSet, ev, bank, target: float, tolerance: float, floor_slack: float = FLOOR_SLACK) -> np.ndarray:
     """Per row, what is left of the guarantees beyond what is tolerated (negative: add the
     row): ζ₁ may fall ``tolerance`` below the design's worst case, a floor only by
     :data:`FLOOR_SLACK`. The final checks test every corner of every design row and every
     vertex against the floors to that slack: a floor breached within the adversarial
-    tolerance left set-up A's design VIOLATED there by 0.016 and 0.031 pp."""
+    tolerance left set-up A's design VIOLATED there by 0.016 and 0.031 pp. ``floor_slack``
+    = ``tolerance`` is the old rule (:func:`variant_violations` at the nominal loop)."""
     m1 = P.objective_values(ev, bank) - target + tolerance
-    mo = P.floor_margins(ev, bank) + FLOOR_SLACK
+    mo = P.floor_margins(ev, bank) + floor_slack
     return np.where(ev.converged.all(axis=1), np.minimum(m1, mo), -np.inf)
 
 
@@ -178,31 +179,29 @@ def variant_violations(P: DesignSet, params: ControllerParams, target: float, va
     (at most :data:`MAX_CORNER_ROWS_PER_ROUND`), or None.
 
     Tried: the empty deck and the :data:`VARIANT_SCENARIOS_PER_ROUND` nominal design
-    scenarios with the least margin at ``params`` (over their rows in the set: every corner
-    and variant of them there) that miss a variant, each at every variant not yet in the
-    set, and each of those at every corner of ``box``: the product check after the design
+    scenarios with the least margin at ``params``, each at every variant not yet in the
+    set, and each of those at every corner of ``box`` (there the floors to
+    :data:`FLOOR_SLACK`): the product check after the design
     tests that product, and a plant fine at the nominal loop but not at a corner was left
-    for it to find (set-up A's Butterworth with a notch failed it by 0.014 pp so). The
+    for it to find (set-up A's Butterworth with a notch failed it by 0.014 pp so; it still does, the
+    scenarios tried being too few). The
     corners of a plant added follow in later rounds (:func:`corner_violations` looks at
     every base row)."""
     pl = P.plants
     nom = pl.nominal_rows
-    m = _margins(P, P.evaluation(params), pl.bank, target, tolerance)
+    m = _margins(P, P.evaluation(params), pl.bank, target, tolerance, floor_slack=tolerance)
+    picks = list(dict.fromkeys([int(nom[0])] + [int(i) for i in nom[np.argsort(m[nom])][:VARIANT_SCENARIOS_PER_ROUND]]))
     v = pl.variant_of
     have = {(pl.scenarios[i].masses_kg, pl.scenarios[i].positions_m, v[i]) for i in pl.base_rows}
-    people = lambda i: (pl.scenarios[i].masses_kg, pl.scenarios[i].positions_m)  # noqa: E731
-    least: dict = {}
-    for i in range(len(pl.scenarios)):
-        least[people(i)] = min(least.get(people(i), np.inf), float(m[i]))
-    missing = [int(i) for i in nom if any(_key(pl.scenarios[i], w) not in have for w in variants)]
-    ranked = sorted(missing, key=lambda i: least[people(i)])[:VARIANT_SCENARIOS_PER_ROUND]
-    picks = list(dict.fromkeys(([int(nom[0])] if int(nom[0]) in missing else []) + ranked))
     pairs = [(pl.scenarios[i], w) for i in picks for w in variants if _key(pl.scenarios[i], w) not in have]
     if not pairs:
         return None
     built = pool.get(pairs)
     ev = evaluate(built.bank, params)
-    mm = _margins(P, ev, built.bank, target, tolerance)
+    # at the nominal loop the old rule: held to the slack there, docs/control.md's box of
+    # plants (set-up A as fitted) was steered to a design that broke the product check by
+    # 0.9 pp (a 4.61 % worst case instead of 2.98 %); why is not yet understood
+    mm = _margins(P, ev, built.bank, target, tolerance, floor_slack=tolerance)
     if len(box):
         n, k = len(built.scenarios), len(box)
         rows = np.repeat(np.arange(n), k)
