@@ -16,10 +16,10 @@ pytestmark = pytest.mark.slow
 #: docs/control.md's table: worst-case ζ₁ (%), empty deck nominal (%), the box-of-plants
 #: check's worst ζ₁ (%) and least margin to a floor (pp), the margins (ms, factor) and
 #: their binding modes, and whether every floor held
-DOCUMENTED = {"tub_setup_a.toml": dict(worst=0.88, nominal=1.69, plant_worst=0.84, holds=True,
-                                       margins=(42.8, 7, 2.18, 3), variant="velocity"),
-              "tub_setup_b.toml": dict(worst=3.46, nominal=6.97, plant_worst=3.46, holds=True,
-                                       margins=(41.4, 7, 2.36, 3), variant="velocity")}
+DOCUMENTED = {"tub_setup_a.toml": dict(worst=0.89, nominal=1.71, plant_worst=0.85, holds=True,
+                                       margins=(42.9, 7, 2.18, 3), variant="velocity"),
+              "tub_setup_b.toml": dict(worst=3.57, nominal=7.07, plant_worst=3.50, holds=True,
+                                       margins=(39.9, 7, 2.40, 3), variant="velocity")}
 
 
 def test_the_shipped_ranges_are_declared_with_their_reasons():
