@@ -60,15 +60,31 @@ def run(args) -> int:
     return 0
 
 
+def structure_lines(rows) -> list[str]:
+    """The structure search's rows (tuning.json ``structure_search``) as the summary's lines."""
+    out = []
+    for r in rows:
+        if not r["feasible"]:
+            out.append(f"  structure {r['structure']}: no useful design")
+        elif r.get("worst_case_zeta1") is None:
+            out.append(f"  structure {r['structure']}: ranked at ζ₁ {100 * r['ranking_worst_case_zeta1']:.2f} % on the "
+                       f"initial design set, not a finalist, {r['c_cost']['operations']} operations per sample")
+        else:
+            out.append(f"  structure {r['structure']}: worst case ζ₁ {100 * r['worst_case_zeta1']:.2f} %, "
+                       f"{r['c_cost']['operations']} operations per sample"
+                       + (" [bold](chosen)[/bold]" if r.get("chosen") else ""))
+    return out
+
+
 def _print_single(con, res, js, out) -> None:
     p = res.params
     con.print(f"[bold]{p.variant} feedback[/bold]: gain {p.gains_Ns_per_m[0]:.0f} N s/m (sign {p.signs[0]:+.0f}), "
               f"delay {1e3 * p.delay_s:.1f} ms, filter {p.highpass_hz:g}–{p.lowpass_hz:.2f} Hz"
               + ("" if p.default_filter else f", structure {p.structure}"))
-    for r in js.get("structure_search") or ():
-        con.print(f"  structure {r['structure']}: " + (
-            f"worst case ζ₁ {100 * r['worst_case_zeta1']:.2f} %, {r['c_cost']['operations']} operations per sample"
-            + (" [bold](chosen)[/bold]" if r.get("chosen") else "") if r["feasible"] else "no useful design"))
+    for line in structure_lines(js.get("structure_search") or ()):
+        con.print(line)
+    if js.get("binding"):
+        con.print("binding: " + "; ".join(js["binding"]))
     con.print(f"mode-1 damping: open loop {100 * res.open_loop_zeta1:.2f} %, nominal {100 * res.nominal_zeta1:.2f} %, "
               f"worst case {100 * res.worst_case_zeta1:.2f} % ({res.worst_scenario.name}) over {len(res.scenario_names)} scenarios")
     con.print(f"other modes ≥ {100 * res.min_other_zeta:.3f} %; force {res.force_amplitude_N:.0f} N of {res.force_available_N:.0f} N "

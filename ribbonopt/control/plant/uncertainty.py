@@ -31,6 +31,8 @@ __all__ = ["uncertainty_corners", "with_realisable_delay", "corner_violations", 
 
 #: Each adversarial round adds at most this many (scenario, corner) rows, the worst first.
 MAX_CORNER_ROWS_PER_ROUND = 8
+#: A floor breached by less than this is the solver's tolerance (the final checks' 1e-6).
+FLOOR_SLACK = 1e-6
 #: Each round builds the empty deck and this many of the design scenarios with the least
 #: margin at every variant of the plant (control/plant/variants.py) not yet in the set.
 VARIANT_SCENARIOS_PER_ROUND = 3
@@ -93,9 +95,15 @@ def with_realisable_delay(spec: TuningSpec, problem: Problem) -> TuningSpec:
     return dataclasses.replace(spec, delay_bounds_s=(max(lo, need), hi)) if need > lo else spec
 
 
-def _margins(P: DesignSet, ev, bank, target: float) -> np.ndarray:
-    m1 = P.objective_values(ev, bank) - target
-    mo = P.floor_margins(ev, bank)
+def _margins(P: DesignSet, ev, bank, target: float, tolerance: float, floor_slack: float = FLOOR_SLACK) -> np.ndarray:
+    """Per row, what is left of the guarantees beyond what is tolerated (negative: add the
+    row): ζ₁ may fall ``tolerance`` below the design's worst case, a floor only by
+    :data:`FLOOR_SLACK`. The final checks test every corner of every design row and every
+    vertex against the floors to that slack: a floor breached within the adversarial
+    tolerance left set-up A's design VIOLATED there by 0.016 and 0.031 pp. ``floor_slack``
+    = ``tolerance`` is the old rule (:func:`variant_violations` at the nominal loop)."""
+    m1 = P.objective_values(ev, bank) - target + tolerance
+    mo = P.floor_margins(ev, bank) + floor_slack
     return np.where(ev.converged.all(axis=1), np.minimum(m1, mo), -np.inf)
 
 
@@ -114,13 +122,13 @@ def corner_violations(P: DesignSet, params: ControllerParams, target: float, box
     # whose jump is refused is continued from g = 0 (evaluate_near)
     nominal = P.evaluation(params)
     z_near = np.where(nominal.converged[rows], nominal.z[rows], np.nan)
-    m = _margins(P, evaluate_near(bank, params, z_near), bank, target)
+    m = _margins(P, evaluate_near(bank, params, z_near), bank, target, tolerance)
     v = pl.variant_of
     have = {(pl.scenarios[i].masses_kg, pl.scenarios[i].positions_m, tuple(pl.corner_of[i]), v[i])
             for i in range(len(pl.scenarios))}
     out_r, out_c = [], []
     for j in np.argsort(m):
-        if m[j] >= -tolerance or len(out_r) >= MAX_CORNER_ROWS_PER_ROUND:
+        if m[j] >= 0 or len(out_r) >= MAX_CORNER_ROWS_PER_ROUND:
             break
         sc = pl.scenarios[rows[j]]
         if (sc.masses_kg, sc.positions_m, (cs[j, 0], cs[j, 1]), v[rows[j]]) in have:
@@ -165,27 +173,44 @@ def _key(sc, v):
 
 
 def variant_violations(P: DesignSet, params: ControllerParams, target: float, variants, tolerance: float,
-                       pool: VariantPool):
+                       pool: VariantPool, box=()):
     """Plants (base rows, at variants of the plant) that break a guarantee by more than
-    ``tolerance``, the worst first (at most :data:`MAX_CORNER_ROWS_PER_ROUND`), or None.
+    ``tolerance`` at the nominal loop or at a corner of the loop ``box``, the worst first
+    (at most :data:`MAX_CORNER_ROWS_PER_ROUND`), or None.
 
     Tried: the empty deck and the :data:`VARIANT_SCENARIOS_PER_ROUND` nominal design
     scenarios with the least margin at ``params``, each at every variant not yet in the
-    set. Their corners of the loop box follow in later rounds (:func:`corner_violations`
-    looks at every base row)."""
+    set, and each of those at every corner of ``box`` (there the floors to
+    :data:`FLOOR_SLACK`): the product check after the design
+    tests that product, and a plant fine at the nominal loop but not at a corner was left
+    for it to find (set-up A's Butterworth with a notch failed it by 0.014 pp so; it still does, the
+    scenarios tried being too few). The
+    corners of a plant added follow in later rounds (:func:`corner_violations` looks at
+    every base row)."""
     pl = P.plants
     nom = pl.nominal_rows
-    m = _margins(P, P.evaluation(params), pl.bank, target)
+    m = _margins(P, P.evaluation(params), pl.bank, target, tolerance, floor_slack=tolerance)
     picks = list(dict.fromkeys([int(nom[0])] + [int(i) for i in nom[np.argsort(m[nom])][:VARIANT_SCENARIOS_PER_ROUND]]))
     v = pl.variant_of
     have = {(pl.scenarios[i].masses_kg, pl.scenarios[i].positions_m, v[i]) for i in pl.base_rows}
-    base = {i: pl.scenarios[i] for i in picks}
-    pairs = [(base[i], w) for i in picks for w in variants if _key(base[i], w) not in have]
+    pairs = [(pl.scenarios[i], w) for i in picks for w in variants if _key(pl.scenarios[i], w) not in have]
     if not pairs:
         return None
     built = pool.get(pairs)
-    mm = _margins(P, evaluate(built.bank, params), built.bank, target)
-    order = [int(j) for j in np.argsort(mm) if mm[j] < -tolerance][:MAX_CORNER_ROWS_PER_ROUND]
+    ev = evaluate(built.bank, params)
+    # at the nominal loop the old rule: held to the slack there, docs/control.md's box of
+    # plants (set-up A as fitted) was steered to a design that broke the product check by
+    # 0.9 pp (a 4.61 % worst case instead of 2.98 %); why is not yet understood
+    mm = _margins(P, ev, built.bank, target, tolerance, floor_slack=tolerance)
+    if len(box):
+        n, k = len(built.scenarios), len(box)
+        rows = np.repeat(np.arange(n), k)
+        cs = np.tile(np.asarray(box, float), (n, 1))
+        bank = built.bank.at_corners(rows, cs[:, 0].astype(int), cs[:, 1], np.zeros(len(rows), bool))
+        z_near = np.where(ev.converged[rows], ev.z[rows], np.nan)
+        mc = _margins(P, evaluate_near(bank, params, z_near), bank, target, tolerance)
+        mm = np.minimum(mm, mc.reshape(n, k).min(axis=1))
+    order = [int(j) for j in np.argsort(mm) if mm[j] < 0][:MAX_CORNER_ROWS_PER_ROUND]
     return built.subset(order) if order else None
 
 
