@@ -427,8 +427,7 @@ def test_a_universal_file_without_what_is_needed_is_refused(tmp_path):
                       file=str(tmp_path / "p.toml"))
 
 
-@pytest.mark.parametrize("argv", [["actuator", "response", "P"], ["identify", "P"],
-                                  ["study", "P", "--record", "r.csv"]])
+@pytest.mark.parametrize("argv", [["actuator", "response", "P"]])  # identify and study: test_modal_identify.py
 def test_stages_written_for_the_plate_chain_refuse_a_modal_bridge_with_exit_2(argv, tmp_path, capsys):
     from ribbonopt.cli.main import main
 

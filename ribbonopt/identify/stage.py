@@ -205,7 +205,9 @@ def updated_problem(problem: Problem, params, modal: dict, *, configuration: str
                          + ", ".join(declared) + ")")
         if declare_note:
             notes.append(declare_note)
-    if modal:
+    if modal and problem.bridge.kind == "modal":
+        notes.append(_write_modal_damping(raw, problem, modal))
+    elif modal:
         dm = raw.setdefault("damping", {})
         if dm.get("model", "modal") == "modal":
             ratios = list(dm.get("ratios_percent", []))
@@ -222,6 +224,40 @@ def updated_problem(problem: Problem, params, modal: dict, *, configuration: str
     header = (f"{problem.name} with identified parameters, written by 'ribbonopt identify'.\n"
               f"From {problem.source_file}: " + "; ".join(notes or ["nothing identified"]) + ".")
     return raw, header
+
+
+#: [bridge] keys of a modal bridge that name a file, relative to the problem file
+_MODAL_FILE_KEYS = ("shapes_csv", "uff_file", "identification")
+
+
+def _write_modal_damping(raw: dict, problem: Problem, modal: dict) -> str:
+    """Each paired mode's identified damping into the modal ``[bridge]`` (the retained
+    modes' ``damping_percent``: per ``[[bridge.modes]]`` entry, or the bridge's list where
+    a universal file or an identification gives the modes); the frequencies stay the
+    bridge's own. The files the bridge names are made absolute: the identified problem is
+    written elsewhere. Returns the note for the file's header."""
+    br = raw["bridge"]
+    base = Path(problem.source_file).parent if problem.source_file else Path.cwd()
+    for k in _MODAL_FILE_KEYS:
+        if isinstance(br.get(k), str) and not Path(br[k]).is_absolute():
+            br[k] = str((base / br[k]).resolve())
+    mass = br.get("added_mass")
+    if isinstance(mass, dict) and isinstance(mass.get("identification"), str) and not Path(mass["identification"]).is_absolute():
+        mass["identification"] = str((base / mass["identification"]).resolve())
+    percent = [100 * m.damping_ratio for m in problem.bridge.modes]
+    for mode, v in modal.items():
+        percent[mode - 1] = round(100 * v["zeta"], 5)
+    if isinstance(br.get("modes"), list) and not any(k in br for k in ("uff_file", "identification")):
+        for entry, value in zip(br["modes"], percent):
+            entry["damping_percent"] = value
+    else:
+        br["damping_percent"] = percent
+    methods = sorted({x for v in modal.values() for x in v.get("methods", [])})
+    done = ", ".join(str(m) for m in sorted(modal))
+    br["source"] = (str(br.get("source", "")) + "; " if br.get("source") else "") + (
+        f"damping of mode(s) {done} by ribbonopt identify ({', '.join(methods) or 'records'})")
+    return (f"modal damping of mode(s) {done} from measurement records (damping_percent); the frequencies, modal "
+            "masses and shapes kept as the bridge gives them (no prestress or stiffness is fitted on a modal bridge)")
 
 
 def parse_modes(text: str) -> tuple[int, ...]:
@@ -261,8 +297,26 @@ def _visibility(layout, shapes_at_channels: np.ndarray, all_shapes: np.ndarray) 
 def _channel_positions(problem: Problem, rec: Record) -> list[float] | None:
     known = dict(problem.identification.channel_positions_m)
     known.update({sn.name: sn.position_m for sn in problem.sensors if sn.name not in known})
+    if problem.bridge.kind == "modal":  # a bridge made from an identification names its channels' places
+        given = (problem.raw.get("bridge") or {}).get("channel_positions_m") or {}
+        known.update({c: float(x) for c, x in given.items() if c not in known and isinstance(x, (int, float))})
     pos = [known.get(c) for c in rec.channels]
     return None if any(p is None for p in pos) else pos
+
+
+def _modal_configuration(problem: Problem, asked: str | None, record_files) -> None:
+    """A modal bridge's frequencies are data (an FE model's, or an earlier identification's):
+    nothing is fitted to measured frequencies, only records' modes are paired and their
+    damping written. Asking for a fit is refused; so is an identification with no records."""
+    if asked is not None:
+        raise ProblemError(f"configuration {asked!r}: a bridge of kind 'modal' has no prestress or stiffness to "
+                           "fit to measured frequencies (its frequencies are the retained modes' own); identify "
+                           "its damping from records and leave [identification] configuration out",
+                           file=problem.source_file, key="identification.configuration")
+    if not record_files:
+        raise ProblemError("nothing to identify: a bridge of kind 'modal' is identified from records (its modes' "
+                           "damping); give at least one record", file=problem.source_file, key="records")
+    return None
 
 
 def identify(problem: Problem, record_files=(), *, configuration: str | None = None, channel: str | None = None,
@@ -304,13 +358,17 @@ def identify(problem: Problem, record_files=(), *, configuration: str | None = N
     kind = kind or spec.kind
     warnings: list[str] = []
     chain = build_chain(problem)
-    u0 = np.array([a.pretension_N for a in problem.actuators], float)
-    m0 = np.zeros(3 * chain.layout.n_plates)
-    p0 = nominal_parameters(problem.bridge)
+    modal_bridge = problem.bridge.kind == "modal"
     conf = configuration or spec.configuration or problem.compare_with
     key = "--modes" if modes is not None else "identification.modes"
     modes = modes if modes is not None else spec.modes
     fit, params = None, ()
+    if modal_bridge:
+        conf = _modal_configuration(problem, configuration or spec.configuration, record_files)
+    else:
+        u0 = np.array([a.pretension_N for a in problem.actuators], float)
+        m0 = np.zeros(3 * chain.layout.n_plates)
+        p0 = nominal_parameters(problem.bridge)
     if conf is not None:
         try:
             meas = problem.measurement(conf)
@@ -350,7 +408,7 @@ def identify(problem: Problem, record_files=(), *, configuration: str | None = N
                            file=problem.source_file, key="measurements")
     else:
         asked_model = _asked_modes(problem, modes, key, None, chain.n_dof)
-        p_fit = p0
+        p_fit = None if modal_bridge else p0
     res = analyse_model(problem, PedestrianScenario("empty"), chain=chain, p=p_fit)
     model_hz = np.asarray(res.modes.frequencies_hz, float)
     for k in spec.damping_modes or ():
@@ -442,6 +500,14 @@ def identify(problem: Problem, record_files=(), *, configuration: str | None = N
                         + ") are not declared: the multivariable tuning (target_modes) does not yet take plant "
                         "uncertainty")
         warnings.append(declare_note)
+    if modal_bridge:
+        for mode, v in modal.items():
+            given = problem.bridge.modes[mode - 1].frequency_hz
+            if abs(v["frequency_hz"] / given - 1) > 0.01:
+                warnings.append(f"mode {mode}: the records give {v['frequency_hz']:.4g} Hz against the bridge's "
+                                f"{given:.4g} Hz ({100 * (v['frequency_hz'] / given - 1):+.2g} %); the identified "
+                                "problem keeps the bridge's frequencies (a modal bridge's frequencies are its data: "
+                                "update [bridge] from the record if the record is the better source)")
     raw, header = updated_problem(problem, params, modal, configuration=conf,
                                   declared=None if declare_note else declared_uncertainty(params, problem.tuning),
                                   declare_note=declare_note)

@@ -428,7 +428,7 @@ class Problem:
 
             raise ProblemError(f"{what} is written for the plate chain and its muscle pairs; on a bridge of kind "
                                f"{self.bridge.kind!r} 'ribbonopt model', 'tune', 'simulate', 'sweep', 'export' "
-                               "(inertial actuators) and 'study' (without records) run (docs/modal-bridge.md)",
+                               "(inertial actuators), 'identify' and 'study' run (docs/modal-bridge.md)",
                                file=self.source_file, key="bridge.kind")
 
     def measurement(self, configuration: str) -> FrequencyMeasurement:

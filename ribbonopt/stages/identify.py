@@ -19,7 +19,6 @@ def write_identification(problem, folder: Path, records=(), *, figures: bool | s
     from ribbonopt.identify.stage import identify
     from ribbonopt.io.atomic import figure_format, json_safe, save_figure, write_json, write_text
 
-    problem.require_plate_chain("identification against the model")
     say = progress or (lambda s: None)
     res = identify(problem, list(records or ()), progress=say, **options)
     out = Path(folder) / "identification"

@@ -112,8 +112,9 @@ def design_raw(raw: dict, identified: dict, declared: dict | None = None) -> dic
             tuning.update({k: v for k, v in (identified.get("tuning") or {}).items() if k in IDENTIFIED_TUNING_KEYS})
         else:
             tuning = join_ranges(declared, tuning)
-    out = {**raw, "name": design_name(str(raw.get("name", "problem"))), "bridge": identified["bridge"],
-           "damping": identified["damping"]}
+    out = {**raw, "name": design_name(str(raw.get("name", "problem"))), "bridge": identified["bridge"]}
+    if "damping" in identified:  # a modal bridge's damping is in its [bridge]
+        out["damping"] = identified["damping"]
     if tuning:
         out["tuning"] = tuning
     return out
@@ -138,10 +139,6 @@ def run_study(problem_path: str, results_base: str = "results", *, decay_files=(
         raise ProblemError("the study of a modal bridge is written for inertial actuators ([actuator] kind = "
                            "\"inertial\"); muscle pairs on a modal bridge run 'ribbonopt model' and 'tune'",
                            file=problem.source_file, key="actuator.kind")
-    if modal and (problem.frequency_measurements or decay_files):
-        raise ProblemError("the study's identification is written for the plate chain; on a bridge of kind 'modal' "
-                           "give the identified modes in [bridge] and run the study without records (docs/modal-bridge.md)",
-                           file=problem.source_file, key="bridge.kind")
     folder = Path(results_base) / problem.name
     check_owner(folder, problem.name, problem.source_file)
     try:
@@ -198,7 +195,8 @@ def run_study(problem_path: str, results_base: str = "results", *, decay_files=(
           lambda: [f for f in map(_named, MODEL_FILES) if (folder / f).is_file()])
 
     design, dfolder = problem, folder
-    if problem.frequency_measurements or decay_files:
+    # a modal bridge's measured frequencies are only compared: it identifies damping, from records
+    if decay_files or (problem.frequency_measurements and not modal):
         conf = problem.identification.configuration or problem.compare_with
         if conf is not None or decay_files:
             key = stage_key("identify", _sections(raw, _READS["identify"]), decay_digests)
