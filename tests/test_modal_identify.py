@@ -35,15 +35,15 @@ ZETA_RTOL = 0.05
 IDENTIFICATION = "[identification]\nchannel_positions_m = { " + ", ".join(f"{c} = {x}" for c, x in CHANNELS.items()) + " }\n"
 
 
-def _hammer(path: Path, freqs, zetas, shapes, seed: int = 0) -> Path:
+def _hammer(path: Path, freqs, zetas, shapes, seed: int = 0, channels=CHANNELS) -> Path:
     """A hammer record at the channels: modes ``shapes(k, x)``, 30 dB noise, 50 Hz hum."""
     from ribbonopt.labdata.files import write_record
     from ribbonopt.labdata.modal import ModalSystem, hammer_record
 
-    xs = list(CHANNELS.values())
+    xs = list(channels.values())
     phi = np.array([[shapes(k, x) for k in range(len(freqs))] for x in xs])
     system = ModalSystem(np.array(freqs, float), np.array(zetas, float), phi,
-                         np.array([[shapes(k, HAMMER_M) for k in range(len(freqs))]]), tuple(CHANNELS), None)
+                         np.array([[shapes(k, HAMMER_M) for k in range(len(freqs))]]), tuple(channels), None)
     h = hammer_record(system, fs=200.0, duration_s=60.0, impacts_s=(1.0,), force_N=2000.0)
     rms = np.sqrt(np.mean(h.data**2, axis=0))
     rng = np.random.default_rng(seed)
@@ -91,6 +91,36 @@ def test_the_records_damping_is_written_into_the_modal_bridge_and_its_frequencie
     assert "damping of mode(s)" in ident.bridge.source
     doc = json.loads((tmp_path / "out" / "identification" / "identification.json").read_text())
     assert doc["refused"] is False and doc["model_frequencies_hz"] == pytest.approx([2.0, 8.0, 18.0], rel=1e-9)
+
+
+def test_a_bridge_made_from_an_identification_is_re_identified_from_its_own_channels(tmp_path):
+    """A modal bridge built from identify's result (shapes at a1–a3, 7.5/15/22.5 m, damping
+    1.2 % and 0.8 % there) and a later hammer record of the same channels: the record
+    pairs through the bridge's own channel positions (no [identification] positions), the
+    new damping goes into the bridge's damping_percent list, and the identified file,
+    written in another folder, still finds the identification it is made from."""
+    from ribbonopt.stages.identify import write_identification
+
+    three = {"a1": 7.5, "a2": 15.0, "a3": 22.5}
+    modes = [{"frequency_hz": f, "zeta": z, "shape": [_beam(k, x) for x in three.values()], "method": "damped_sine_fit"}
+             for k, (f, z) in enumerate(((2.0, 0.012), (8.0, 0.008)))]
+    (tmp_path / "id.json").write_text(json.dumps({"problem": "x", "records": [
+        {"file": "first.csv", "channels": list(three), "analysis": {"modes": modes}}]}))
+    problem = tmp_path / "beam.toml"
+    problem.write_text('name = "beam"\n[bridge]\nkind = "modal"\nlength_m = 30.0\nidentification = "id.json"\n'
+                       'channel_positions_m = { a1 = 7.5, a2 = 15.0, a3 = 22.5 }\nmodal_mass_kg = [15000, 15000]\n'
+                       '[actuator]\nkind = "inertial"\n[[actuators]]\nname = "mid"\nposition_m = 15.0\n'
+                       '[[sensors]]\nname = "acc"\nposition_m = 15.0\nkind = "acceleration"\n')
+    rec = _hammer(tmp_path / "second.csv", (2.0, 8.0), ZETA[:2], _beam, channels=three)
+    res = write_identification(load_problem(problem), tmp_path / "out", [rec], figures=False)
+    assert not res.refused and [p.model_mode for p in res.pairings[0]] == [1, 2]
+    assert min(p.mac for p in res.pairings[0]) > 0.99  # paired by shape too: the positions were found
+    ident = load_problem(tmp_path / "out" / "identification" / "beam_identified.toml")
+    for mode, v in res.modal_damping.items():
+        assert v["zeta"] == pytest.approx(ZETA[mode - 1], rel=ZETA_RTOL)
+        assert ident.bridge.modes[mode - 1].damping_ratio == pytest.approx(v["zeta"], abs=5e-8)
+    assert 1 in res.modal_damping
+    assert [m.frequency_hz for m in ident.bridge.modes] == [2.0, 8.0]
 
 
 def test_a_record_of_another_structure_is_refused_naming_what_does_not_pair(tmp_path):
