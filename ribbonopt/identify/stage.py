@@ -8,7 +8,9 @@ in each record first (:mod:`ribbonopt.identify.survey`), then paired with the mo
 only from records that match the model as a set. A record that does not match refuses
 the whole identification: nothing of it is written (``IdentificationResult.refused``).
 The fitted stiffness takes the problem's values as priors; what the data do not
-identify keeps its prior (:mod:`ribbonopt.identify.parameters`).
+identify keeps its prior (:mod:`ribbonopt.identify.parameters`). A modal bridge
+(``[bridge] kind = "modal"``) has nothing to fit: its records' modes pair with its
+retained modes and only their damping is written (docs/modal-bridge.md).
 """
 
 from __future__ import annotations
