@@ -93,6 +93,22 @@ def test_the_records_damping_is_written_into_the_modal_bridge_and_its_frequencie
     assert doc["refused"] is False and doc["model_frequencies_hz"] == pytest.approx([2.0, 8.0, 18.0], rel=1e-9)
 
 
+def test_asked_for_the_records_frequencies_replace_the_bridge_s(tmp_path):
+    """``modal_frequencies = "identified"``: the paired modes' frequencies are the record's
+    (hammer: within 0.1 %, docs/identify.md), the modal masses and shapes stay."""
+    from ribbonopt.stages.identify import write_identification
+
+    freqs = (2.04, 8.16, 18.36)
+    rec = _hammer(tmp_path / "hammer.csv", freqs, ZETA, _beam)
+    pr = load_problem(_problem(tmp_path, 'modal_frequencies = "identified"\n'))
+    res = write_identification(pr, tmp_path / "out", [rec], figures=False)
+    ident = load_problem(tmp_path / "out" / "identification" / "generic_steel_footbridge_identified.toml")
+    np.testing.assert_allclose([m.frequency_hz for m in ident.bridge.modes], freqs, rtol=1e-3)
+    assert [m.modal_mass_kg for m in ident.bridge.modes] == [15000.0] * 3
+    assert [m.shape for m in ident.bridge.modes] == [m.shape for m in pr.bridge.modes]
+    assert not any("keeps the bridge's frequencies" in w for w in res.warnings)
+
+
 def test_a_bridge_made_from_an_identification_is_re_identified_from_its_own_channels(tmp_path):
     """A modal bridge built from identify's result (shapes at a1–a3, 7.5/15/22.5 m, damping
     1.2 % and 0.8 % there) and a later hammer record of the same channels: the record
@@ -143,15 +159,31 @@ def test_a_record_of_another_structure_is_refused_naming_what_does_not_pair(tmp_
     assert sorted(round(u["frequency_hz"], 1) for u in doc["unpaired_modes"]) == [12.1, 27.0]
 
 
-@pytest.mark.parametrize("argv, key, words", [
-    (["--configuration", "x"], "identification.configuration", "no prestress or stiffness to fit"),
-    ([], "records", "is identified from records"),
+@pytest.mark.parametrize("argv, extra, key, words", [
+    (["--configuration", "x"], "", "identification.configuration", "no prestress or stiffness to fit"),
+    ([], "", "records", "is identified from records"),
+    (["--record"], '[bridge]\nkind = "modal"\nlength_m = 30.0\nidentification = "id.json"\n'
+                   'channel_positions_m = { a1 = 6.0 }\nmodal_mass_kg = [15000]\n',
+     "identification.modal_frequencies", "the modes come from [bridge] identification"),
+    (["--record"], "plate chain", "identification.modal_frequencies", "only a bridge of kind 'modal'"),
 ])
-def test_what_a_modal_bridge_cannot_identify_is_refused_with_exit_2(tmp_path, capsys, argv, key, words):
+def test_what_a_modal_bridge_cannot_identify_is_refused_with_exit_2(tmp_path, capsys, argv, extra, key, words):
     from ribbonopt.cli.main import main
 
+    problem = _problem(tmp_path)
+    if extra == "plate chain":
+        problem.write_text((ROOT / "problems" / "tub_setup_a.toml").read_text().replace(
+            "#:schema ../docs", f"#:schema {ROOT}/docs").replace(
+            "\n[identification]\n", '\n[identification]\nmodal_frequencies = "identified"\n', 1))
+        assert 'modal_frequencies = "identified"' in problem.read_text()
+    elif extra:
+        (tmp_path / "id.json").write_text(json.dumps({"problem": "x", "records": [{"file": "h.csv", "channels": ["a1"], "analysis": {
+            "modes": [{"frequency_hz": 2.0, "zeta": 0.01, "shape": [1.0], "method": "damped_sine_fit"}]}}]}))
+        text = problem.read_text().split("[bridge]")[0] + extra + "[actuator]" + problem.read_text().split("[actuator]")[1]
+        problem.write_text(text.replace("[identification]\n", '[identification]\nmodal_frequencies = "identified"\n'))
     rec = [] if not argv else ["--record", str(_hammer(tmp_path / "h.csv", (2.0, 8.0, 18.0), ZETA, _beam))]
-    rc = main(["identify", str(_problem(tmp_path)), *rec, *argv, "--results", str(tmp_path / "r"), "--no-figures"])
+    argv = [a for a in argv if a != "--record"]
+    rc = main(["identify", str(problem), *rec, *argv, "--results", str(tmp_path / "r"), "--no-figures"])
     err = capsys.readouterr().err
     assert rc == 2 and f"[{key}]" in err and words in err and "Traceback" not in err
     assert not any((tmp_path / "r").rglob("*.toml"))

@@ -171,10 +171,12 @@ def _sd(ci, v) -> float:
 
 
 def updated_problem(problem: Problem, params, modal: dict, *, configuration: str | None = None,
-                    declared: dict | None = None, declare_note: str = "") -> tuple[dict, str]:
+                    declared: dict | None = None, declare_note: str = "",
+                    frequencies_hz: dict | None = None) -> tuple[dict, str]:
     """(parsed TOML, header) of the problem with the written parameter values
     (:class:`~ribbonopt.identify.parameters.FittedParameter`), the modal damping and the
-    ``declared`` ``[tuning]`` ranges (``declare_note``: why some were not declared)."""
+    ``declared`` ``[tuning]`` ranges (``declare_note``: why some were not declared);
+    ``frequencies_hz`` (a modal bridge's mode → Hz) replaces those modes' frequencies."""
     raw = copy.deepcopy(problem.raw)
     br = raw.setdefault("bridge", {})
     notes = []
@@ -207,8 +209,8 @@ def updated_problem(problem: Problem, params, modal: dict, *, configuration: str
                          + ", ".join(declared) + ")")
         if declare_note:
             notes.append(declare_note)
-    if modal and problem.bridge.kind == "modal":
-        notes.append(_write_modal_damping(raw, problem, modal))
+    if problem.bridge.kind == "modal" and (modal or frequencies_hz):
+        notes.append(_write_modal_damping(raw, problem, modal, frequencies_hz or {}))
     elif modal:
         dm = raw.setdefault("damping", {})
         if dm.get("model", "modal") == "modal":
@@ -232,12 +234,14 @@ def updated_problem(problem: Problem, params, modal: dict, *, configuration: str
 _MODAL_FILE_KEYS = ("shapes_csv", "uff_file", "identification")
 
 
-def _write_modal_damping(raw: dict, problem: Problem, modal: dict) -> str:
+def _write_modal_damping(raw: dict, problem: Problem, modal: dict, frequencies_hz: dict) -> str:
     """Each paired mode's identified damping into the modal ``[bridge]`` (the retained
     modes' ``damping_percent``: per ``[[bridge.modes]]`` entry, or the bridge's list where
     a universal file or an identification gives the modes); the frequencies stay the
-    bridge's own. The files the bridge names are made absolute: the identified problem is
-    written elsewhere. Returns the note for the file's header."""
+    bridge's own unless ``frequencies_hz`` gives some (then the modal masses and shapes
+    stay, so the modal stiffness follows the frequency). The files the bridge names are
+    made absolute: the identified problem is written elsewhere. Returns the note for the
+    file's header."""
     br = raw["bridge"]
     base = Path(problem.source_file).parent if problem.source_file else Path.cwd()
     for k in _MODAL_FILE_KEYS:
@@ -249,17 +253,24 @@ def _write_modal_damping(raw: dict, problem: Problem, modal: dict) -> str:
     percent = [100 * m.damping_ratio for m in problem.bridge.modes]
     for mode, v in modal.items():
         percent[mode - 1] = round(100 * v["zeta"], 5)
-    if isinstance(br.get("modes"), list) and not any(k in br for k in ("uff_file", "identification")):
-        for entry, value in zip(br["modes"], percent):
+    table = isinstance(br.get("modes"), list) and not any(k in br for k in ("uff_file", "identification"))
+    if table:
+        for k, (entry, value) in enumerate(zip(br["modes"], percent)):
             entry["damping_percent"] = value
+            if k + 1 in frequencies_hz:  # only a table's modes: a file's frequencies are refused before
+                entry["frequency_hz"] = round(float(frequencies_hz[k + 1]), 6)
     else:
         br["damping_percent"] = percent
     methods = sorted({x for v in modal.values() for x in v.get("methods", [])})
-    done = ", ".join(str(m) for m in sorted(modal))
+    done = ", ".join(str(m) for m in sorted(modal)) or "none"
+    tuned = ", ".join(str(m) for m in sorted(frequencies_hz))
+    what = f"damping of mode(s) {done}" + (f", frequencies of mode(s) {tuned}" if tuned else "")
     br["source"] = (str(br.get("source", "")) + "; " if br.get("source") else "") + (
-        f"damping of mode(s) {done} by ribbonopt identify ({', '.join(methods) or 'records'})")
-    return (f"modal damping of mode(s) {done} from measurement records (damping_percent); the frequencies, modal "
-            "masses and shapes kept as the bridge gives them (no prestress or stiffness is fitted on a modal bridge)")
+        f"{what} by ribbonopt identify ({', '.join(methods) or 'records'})")
+    kept = "modal masses and shapes" if tuned else "frequencies, modal masses and shapes"
+    return (f"modal damping of mode(s) {done} from measurement records (damping_percent)"
+            + (f" and the records' frequencies of mode(s) {tuned} ([identification] modal_frequencies)" if tuned else "")
+            + f"; the {kept} kept as the bridge gives them (no prestress or stiffness is fitted on a modal bridge)")
 
 
 def parse_modes(text: str) -> tuple[int, ...]:
@@ -309,7 +320,15 @@ def _channel_positions(problem: Problem, rec: Record) -> list[float] | None:
 def _modal_configuration(problem: Problem, asked: str | None, record_files) -> None:
     """A modal bridge's frequencies are data (an FE model's, or an earlier identification's):
     nothing is fitted to measured frequencies, only records' modes are paired and their
-    damping written. Asking for a fit is refused; so is an identification with no records."""
+    damping (and, asked for, their frequencies) written. Asking for a fit is refused; so
+    is an identification with no records, and frequencies for modes a file gives."""
+    br = problem.raw.get("bridge") or {}
+    given_by = next((k for k in ("uff_file", "identification") if k in br), None)
+    if problem.identification.modal_frequencies == "identified" and given_by:
+        raise ProblemError(f"value 'identified': the modes come from [bridge] {given_by}, which gives their "
+                           "frequencies; allowed here: 'keep' (or make the bridge from this identification, "
+                           "[bridge] identification = …, which takes the records' frequencies with their shapes)",
+                           file=problem.source_file, key="identification.modal_frequencies")
     if asked is not None:
         raise ProblemError(f"configuration {asked!r}: a bridge of kind 'modal' has no prestress or stiffness to "
                            "fit to measured frequencies (its frequencies are the retained modes' own); identify "
@@ -367,6 +386,10 @@ def identify(problem: Problem, record_files=(), *, configuration: str | None = N
     fit, params = None, ()
     if modal_bridge:
         conf = _modal_configuration(problem, configuration or spec.configuration, record_files)
+    elif spec.modal_frequencies != "keep":
+        raise ProblemError(f"value {spec.modal_frequencies!r}: only a bridge of kind 'modal' takes its frequencies "
+                           "as data; the plate chain's follow from the fitted stiffness; allowed: 'keep'",
+                           file=problem.source_file, key="identification.modal_frequencies")
     else:
         u0 = np.array([a.pretension_N for a in problem.actuators], float)
         m0 = np.zeros(3 * chain.layout.n_plates)
@@ -502,15 +525,23 @@ def identify(problem: Problem, record_files=(), *, configuration: str | None = N
                         + ") are not declared: the multivariable tuning (target_modes) does not yet take plant "
                         "uncertainty")
         warnings.append(declare_note)
-    if modal_bridge:
+    frequencies = None
+    if modal_bridge and spec.modal_frequencies == "identified":
+        frequencies = {k: v["frequency_hz"] for k, v in combined.items()}  # a wide ζ interval leaves f narrow
+        new = [frequencies.get(k + 1, m.frequency_hz) for k, m in enumerate(problem.bridge.modes)]
+        if any(b <= a for a, b in zip(new, new[1:])):
+            warnings.append("the records' frequencies (" + ", ".join(f"{f:.4g}" for f in new) + " Hz with the "
+                            "bridge's for modes not identified) do not increase; the bridge's frequencies are kept")
+            frequencies = None
+    elif modal_bridge:
         for mode, v in modal.items():
             given = problem.bridge.modes[mode - 1].frequency_hz
             if abs(v["frequency_hz"] / given - 1) > 0.01:
                 warnings.append(f"mode {mode}: the records give {v['frequency_hz']:.4g} Hz against the bridge's "
                                 f"{given:.4g} Hz ({100 * (v['frequency_hz'] / given - 1):+.2g} %); the identified "
-                                "problem keeps the bridge's frequencies (a modal bridge's frequencies are its data: "
-                                "update [bridge] from the record if the record is the better source)")
-    raw, header = updated_problem(problem, params, modal, configuration=conf,
+                                "problem keeps the bridge's frequencies (a modal bridge's frequencies are its data; "
+                                "[identification] modal_frequencies = \"identified\" writes the records')")
+    raw, header = updated_problem(problem, params, modal, configuration=conf, frequencies_hz=frequencies,
                                   declared=None if declare_note else declared_uncertainty(params, problem.tuning),
                                   declare_note=declare_note)
     return IdentificationResult(problem, fit, tuple(analyses), tuple(pairings), modal, tuple(unpaired), model_hz,

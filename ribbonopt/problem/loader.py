@@ -33,6 +33,7 @@ from ribbonopt.problem.schema import (
     MuscleSetup,
     IDENTIFICATION_METHODS,
     IDENTIFICATION_KINDS,
+    MODAL_FREQUENCIES,
     IdentificationSpec,
     ManualController,
     RuntimeSpec,
@@ -280,6 +281,8 @@ def _identification(r: TableReader, configs: list[str]) -> IdentificationSpec:
         min_mac=r.number("min_mac", _d(IdentificationSpec, "min_mac"), minimum=0.0, maximum=1.0),
         channel_positions_m=positions,
         damping_modes=None if dmodes is None else tuple(dmodes),
+        modal_frequencies=r.string("modal_frequencies", _d(IdentificationSpec, "modal_frequencies"),
+                                   choices=MODAL_FREQUENCIES),
     )
     r.finish()
     return spec

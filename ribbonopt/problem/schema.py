@@ -351,6 +351,8 @@ recipe(KindRecipe(
 #: What kind of test the records are (``[identification] kind``, ``--kind``): ``auto`` tells
 #: it from each record's signal; the others are ribbonopt.identify.classify.KINDS.
 IDENTIFICATION_KINDS = ("auto", "hammer", "release", "forced", "ambient")
+#: a modal bridge's frequencies after identify: kept as its data, or the records' (docs/modal-bridge.md)
+MODAL_FREQUENCIES = ("keep", "identified")
 
 
 #: Relative standard deviation of each fitted parameter's prior about the problem's value.
@@ -390,6 +392,7 @@ class IdentificationSpec:
     #: relative standard deviation of a measured frequency about the model's
     frequency_sd: float = FREQUENCY_SD_DEFAULT
     resample: bool = False  # records: interpolate jittered time stamps onto a uniform grid (else taken as uniform)
+    modal_frequencies: str = "keep"  # a modal bridge: keep its frequencies, or write the records' ("identified")
 
 
 @dataclass(frozen=True)
