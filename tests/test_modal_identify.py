@@ -215,3 +215,17 @@ def test_the_study_with_records_identifies_then_designs_on_the_identified_modal_
     assert {c.case for c in res.verdict.cases} >= {"crowd_TC1", "crowd_TC2", "crowd_TC3"}
     raw = tomllib.loads(Path(res.design_file).read_text())
     assert "damping" not in raw or "ratios_percent" not in raw["damping"]  # a modal bridge's damping is per mode
+
+
+def test_the_study_stops_at_identify_on_a_record_of_another_structure(tmp_path, capsys):
+    """`ribbonopt study --record` with the other footbridge's record: exit 1 at the
+    identify stage, naming the missing modes; nothing is tuned or designed."""
+    from ribbonopt.cli.main import main
+
+    rec = _hammer(tmp_path / "other.csv", (12.1, 27.0), (0.014, 0.012), _beam)
+    rc = main(["study", str(_problem(tmp_path)), "--record", str(rec), "--results", str(tmp_path / "res"),
+               "--no-figures"])
+    err = capsys.readouterr().err
+    assert rc == 1 and "identification refused" in err and "mode(s) 1 (2 Hz)" in err and "Traceback" not in err
+    assert not (tmp_path / "res" / "generic_steel_footbridge_study").exists()
+    assert not list((tmp_path / "res").rglob("tuning.json"))
