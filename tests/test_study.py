@@ -59,7 +59,7 @@ def test_study_produces_report_and_c_code_that_passes_its_twin(study_a, tmp_path
     summary = json.loads((folder / "study" / "summary.json").read_text())
     assert set(summary["stages"]) == {"model", "identify", "actuator", "tune", "simulate", "export", "report"}
     sim = summary["summary"]["simulate"]["cases"]
-    # the shipped design bears its declared box (0.90 % worst-case ζ1, docs/control.md): it
+    # the shipped design bears its declared box (0.89 % worst-case ζ1, docs/control.md): it
     # takes the resonant walker down, by less than the model-alone design did
     assert sim["walk"]["peak_controlled"] < 0.9 * sim["walk"]["peak_uncontrolled"]
 
@@ -92,17 +92,17 @@ def test_the_study_exits_1_because_walking_is_above_1_m_per_s2_with_every_file_w
     assert list(v["failures"]) == ["walk", "run", "jump", "crowd_TC3"]
     walk, run, jump = cases["walk"], cases["run"], cases["jump"]
     assert walk["peak_uncontrolled_m_per_s2"] == pytest.approx(4.46, abs=0.01)
-    assert walk["peak_controlled_m_per_s2"] == pytest.approx(3.88, abs=0.01)
+    assert walk["peak_controlled_m_per_s2"] == pytest.approx(3.89, abs=0.01)
     assert (walk["class_uncontrolled"], walk["class_controlled"]) == ("CL4", "CL4")
     assert run["peak_uncontrolled_m_per_s2"] == pytest.approx(3.02, abs=0.01)
-    assert run["peak_controlled_m_per_s2"] == pytest.approx(3.02, abs=0.01)
+    assert run["peak_controlled_m_per_s2"] == pytest.approx(3.03, abs=0.01)
     a = jump["actuator"]
     assert a["force_max_N"] == pytest.approx(2131, abs=10) and a["force_limit_N"] == pytest.approx(934, abs=1)
-    assert a["pressure_max_bar"] == pytest.approx(6.20, abs=0.01) and not a["within_stroke"]
+    assert a["pressure_max_bar"] == pytest.approx(6.22, abs=0.01) and not a["within_stroke"]
     assert a["contraction_range_pct"][1] == pytest.approx(29.3, abs=0.1)
     crowd = cases["crowd_TC3"]
-    assert crowd["peak_controlled_m_per_s2"] == pytest.approx(0.55, abs=0.01) and not crowd["passes"]
-    assert crowd["peak_range_controlled_m_per_s2"][1] == pytest.approx(1.50, abs=0.01)
+    assert crowd["peak_controlled_m_per_s2"] == pytest.approx(0.56, abs=0.01) and not crowd["passes"]
+    assert crowd["peak_range_controlled_m_per_s2"][1] == pytest.approx(1.54, abs=0.01)
     assert cases["free"]["meets_goal"] is None
     # each peak over the declared bridge intervals' vertices, the goal held to the worst
     # (docs/study.md and docs/getting-started.md quote the walk's)
@@ -110,8 +110,8 @@ def test_the_study_exits_1_because_walking_is_above_1_m_per_s2_with_every_file_w
                                        "the model)")
     assert v["judged_on"] == "the worst of the model and every vertex of the declared uncertainty"
     assert walk["peak_range_uncontrolled_m_per_s2"] == pytest.approx([4.22, 5.08], abs=0.01)
-    assert walk["peak_range_controlled_m_per_s2"] == pytest.approx([2.89, 3.88], abs=0.01)
-    assert v["failures"]["walk"] == ["controlled peak 3.88 m/s² not below 1 m/s² (HiVoSS CL2)"]
+    assert walk["peak_range_controlled_m_per_s2"] == pytest.approx([2.95, 3.89], abs=0.01)
+    assert v["failures"]["walk"] == ["controlled peak 3.89 m/s² not below 1 m/s² (HiVoSS CL2)"]
     guide = " ".join((ROOT / "docs" / "getting-started.md").read_text().split())
     (ru, rc) = walk["peak_range_uncontrolled_m_per_s2"], walk["peak_range_controlled_m_per_s2"]
     assert (f"from {walk['peak_uncontrolled_m_per_s2']:.2f} to {walk['peak_controlled_m_per_s2']:.2f} m/s² (CL4 → CL4; "
