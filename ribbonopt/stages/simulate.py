@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ribbonopt.stages.series import npz_bytes
+from ribbonopt.stages.simulation_files import case_series, write_case, write_summary
 
 __all__ = ["write_simulations"]
 
@@ -17,7 +17,7 @@ def write_simulations(problem, folder: Path, cases, choice, controller_label: st
 
     ``uncertainty``: each case also at every vertex of the bridge's declared uncertainty
     (:mod:`ribbonopt.simulate.uncertainty`), its peaks' range in the case's ``uncertainty``."""
-    from ribbonopt.io.atomic import figure_format, save_figure, write_bytes, write_json
+    from ribbonopt.io.atomic import figure_format
     from ribbonopt.simulate.case import Simulator
 
     if problem.bridge.kind == "modal":
@@ -42,28 +42,17 @@ def write_simulations(problem, folder: Path, cases, choice, controller_label: st
         unc = vertices.record(case, js["runs"], say)
         if unc is not None:
             js["uncertainty"] = unc
-        d = out_base / case.label
-        series = {"t_s": res.runs[0].series.t_s}
+        series = case_series(res)
         for r in res.runs:
-            for k, (lo, hi) in res.slices.items():
-                series[f"{r.label}_{k}"] = r.series.y[:, lo:hi]
             series[f"{r.label}_spool"] = r.series.spool
             series[f"{r.label}_force_ref_N"] = r.series.force_ref_N
             series[f"{r.label}_status"] = r.series.status
-        if fmt:
-            from ribbonopt.report.simulation_figures import acceleration_figure, actuator_figure, spectrum_figure
 
-            say(f"{case.label}: figures")
-            save_figure(d / "acceleration.png", acceleration_figure(res), fmt=fmt)
-            save_figure(d / "spectrum.png", spectrum_figure(res), fmt=fmt)
-            save_figure(d / "actuator.png", actuator_figure(res, problem), fmt=fmt)
-        write_bytes(d / "timeseries.npz", npz_bytes(series))
-        write_json(d / "simulation.json", js)
-        summaries.append({**js, "case": case.label})
-    if len(summaries) > 1:
-        if fmt:
-            from ribbonopt.report.simulation_figures import comfort_figure
+        def muscles_figure(res):
+            from ribbonopt.report.simulation_figures import actuator_figure
 
-            save_figure(out_base / "comfort_summary.png", comfort_figure(summaries), fmt=fmt)
-        write_json(out_base / "summary.json", {"problem": problem.name, "cases": summaries})
+            return actuator_figure(res, problem)
+
+        summaries.append(write_case(out_base / case.label, res, js, series, fmt, muscles_figure, say))
+    write_summary(out_base, problem.name, summaries, fmt)
     return summaries

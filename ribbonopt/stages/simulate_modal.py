@@ -6,10 +6,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ribbonopt.io.atomic import figure_format, save_figure, write_bytes, write_json
+from ribbonopt.io.atomic import figure_format
 from ribbonopt.simulate.modal_case import ModalSimulator
 from ribbonopt.simulate.uncertainty import not_simulated
-from ribbonopt.stages.series import npz_bytes
+from ribbonopt.stages.simulation_files import case_series, write_case, write_summary
 
 __all__ = ["write_modal_simulations"]
 
@@ -33,26 +33,12 @@ def write_modal_simulations(problem, folder: Path, cases, choice, controller_lab
         js = {"problem": problem.name, "controller": controller_label, **res.to_json()}
         if left:
             js["uncertainty"] = {"covers": "", "vertices": [], "not_simulated": left}
-        d = out_base / case.label
-        series = {"t_s": res.runs[0].series.t_s}
-        for r in res.runs:
-            for k, (lo, hi) in res.slices.items():
-                series[f"{r.label}_{k}"] = r.series.y[:, lo:hi]
-        if fmt:
+
+        def proof_mass_figure(res):
             from ribbonopt.report.modal_figures import inertial_actuator_figure
-            from ribbonopt.report.simulation_figures import acceleration_figure, spectrum_figure
 
-            say(f"{case.label}: figures")
-            save_figure(d / "acceleration.png", acceleration_figure(res), fmt=fmt)
-            save_figure(d / "spectrum.png", spectrum_figure(res), fmt=fmt)
-            save_figure(d / "actuator.png", inertial_actuator_figure(res, problem), fmt=fmt)
-        write_bytes(d / "timeseries.npz", npz_bytes(series))
-        write_json(d / "simulation.json", js)
-        summaries.append({**js, "case": case.label})
-    if len(summaries) > 1:
-        if fmt:
-            from ribbonopt.report.simulation_figures import comfort_figure
+            return inertial_actuator_figure(res, problem)
 
-            save_figure(out_base / "comfort_summary.png", comfort_figure(summaries), fmt=fmt)
-        write_json(out_base / "summary.json", {"problem": problem.name, "cases": summaries})
+        summaries.append(write_case(out_base / case.label, res, js, case_series(res), fmt, proof_mass_figure, say))
+    write_summary(out_base, problem.name, summaries, fmt)
     return summaries
