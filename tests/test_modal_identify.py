@@ -189,6 +189,7 @@ def test_what_a_modal_bridge_cannot_identify_is_refused_with_exit_2(tmp_path, ca
     assert not any((tmp_path / "r").rglob("*.toml"))
 
 
+@pytest.mark.slow  # the whole study, 14 CPU s; the default run has identify on a modal bridge here and the study without records (test_modal_study.py)
 def test_the_study_with_records_identifies_then_designs_on_the_identified_modal_bridge(tmp_path, monkeypatch):
     """identify → tune → simulate → export → report (fast representative: a small tuning
     without certificates, 2 s load cases): the design the study tunes carries the records'

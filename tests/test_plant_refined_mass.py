@@ -54,8 +54,14 @@ def _run(plant, sim, case: LoadCase, n: int) -> np.ndarray:
 CASES = (LoadCase("free", 2.0, initial_amplitude_m=0.02), LoadCase("walk", 2.0, pacing_hz=1.33))
 
 
-@pytest.mark.parametrize("setup", ["a", "b"])
-@pytest.mark.parametrize("case", CASES, ids=[c.kind for c in CASES])
+#: set-up A's free decay and B's walk by default (each bridge, each kind of load once);
+#: the other two pairs in the slow set
+PAIRS = [pytest.param("a", CASES[0], id="free-a"), pytest.param("b", CASES[1], id="walk-b"),
+         pytest.param("a", CASES[1], id="walk-a", marks=pytest.mark.slow),
+         pytest.param("b", CASES[0], id="free-b", marks=pytest.mark.slow)]
+
+
+@pytest.mark.parametrize("setup, case", PAIRS)
 def test_refined_solve_keeps_the_peaks_of_the_exact_one(request, setup, case):
     sim = request.getfixturevalue("sim" if setup == "a" else "sim_b")
     md = sim.model

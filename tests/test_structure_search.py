@@ -56,6 +56,7 @@ def test_a_floor_breach_within_the_adversarial_tolerance_is_still_a_violation():
     assert m[2] > 0  # within the solver's slack: not one
 
 
+@pytest.mark.slow  # a whole search, then the winner tuned alone: 16 CPU s (the ranking and finalist rules above are the default run's)
 def test_the_search_writes_the_winner_exactly_as_tuning_it_alone_gives(default_problem):
     """Two structures over a reduced design set with ±20 ms declared: both ranked, the
     finalist(s) tuned in full, and the chosen design (params, worst case, design set)
