@@ -26,7 +26,12 @@ TS = 1e-3
 
 @pytest.fixture(scope="module")
 def setup_b():
-    pr = load_problem("problems/tub_setup_b.toml")
+    return setup_b_plants(load_problem("problems/tub_setup_b.toml"))
+
+
+def setup_b_plants(pr):
+    """(problem, chain, empty-deck model, modes 1–3's channels, sampled plants of the
+    problem's scenarios and a six-person group on the left half)."""
     chain = build_chain(pr)
     model = analyse_model(pr, PedestrianScenario("empty"), chain=chain)
     ch = modal_channels(model, [1, 2, 3])
@@ -98,14 +103,19 @@ def test_gradient_equals_central_differences(setup_b):
     _, dzeta = multi_gradient(bank, ctrl, ev)
     x = ctrl.vector()
     for k in range(9):
-        h = (1.0, 1e-5, 1e-4)[k % 3]
-        up, dn = x.copy(), x.copy()
-        up[k] += h
-        dn[k] -= h
-        fd = (evaluate_multi_from(bank, ctrl.with_vector(up), ev.z).zeta
-              - evaluate_multi_from(bank, ctrl.with_vector(dn), ev.z).zeta) / (2 * h)
+        fd = central_difference_zeta(bank, ctrl, ev.z, k, (1.0, 1e-5, 1e-4)[k % 3])
         # central differences: O(h²) truncation and 1e-16/h round-off
         np.testing.assert_allclose(dzeta[..., k], fd, rtol=1e-5, atol=1e-6 * np.abs(fd).max() + 1e-13)
+
+
+def central_difference_zeta(bank, ctrl, z, k: int, h: float) -> np.ndarray:
+    """dζ/dx_k by central differences, each side continued from the poles ``z``."""
+    x = ctrl.vector()
+    up, dn = x.copy(), x.copy()
+    up[k] += h
+    dn[k] -= h
+    return (evaluate_multi_from(bank, ctrl.with_vector(up), z).zeta
+            - evaluate_multi_from(bank, ctrl.with_vector(dn), z).zeta) / (2 * h)
 
 
 def test_one_channel_alone_is_the_single_modal_loop(setup_b):

@@ -6,12 +6,12 @@ refusals of what the joint tuner does not take."""
 
 from __future__ import annotations
 
-import dataclasses
 import tomllib
 from pathlib import Path
 
 import numpy as np
 import pytest
+from test_multimode_evaluate import central_difference_zeta, setup_b_plants
 
 from ribbonopt.actuator.pneumatics import LoopModel
 from ribbonopt.codegen.config import IDENTITY_SECTION, runtime_config
@@ -20,18 +20,15 @@ from ribbonopt.control.controller import Controller, TunedController
 from ribbonopt.control.loop.directions import LoopDirections
 from ribbonopt.control.loop.evaluate import evaluate
 from ribbonopt.control.multimode.bank import channel_bank
-from ribbonopt.control.multimode.channels import modal_channels
 from ribbonopt.control.multimode.design import MultiDesignSet
-from ribbonopt.control.multimode.evaluate import evaluate_multi, evaluate_multi_from, multi_gradient
+from ribbonopt.control.multimode.evaluate import evaluate_multi, multi_gradient
 from ribbonopt.control.multimode.full_check import full_check
 from ribbonopt.control.multimode.nlp import channel_bounds
 from ribbonopt.control.multimode.structure import Channel, MultiModeController
 from ribbonopt.control.plant.bank import at_corners, build_plants
 from ribbonopt.control.tuner.structures import structure_base
 from ribbonopt.errors import ProblemError
-from ribbonopt.model.analysis import analyse_model, build_chain
 from ribbonopt.problem.loader import parse_problem
-from ribbonopt.problem.schema import PedestrianScenario
 
 ROOT = Path(__file__).resolve().parents[1]
 LOOP = LoopModel(0.008, 0.008, 2.4e-5, 0.002)
@@ -51,13 +48,7 @@ def _problem(tuning: dict, name="tub_setup_b.toml"):
 
 @pytest.fixture(scope="module")
 def setup_b():
-    pr = _problem({"target_modes": [1, 2, 3]})
-    chain = build_chain(pr)
-    model = analyse_model(pr, PedestrianScenario("empty"), chain=chain)
-    ch = modal_channels(model, [1, 2, 3])
-    scs = list(pr.scenarios) + [PedestrianScenario("group_left", (80.0,) * 6, (1.0, 1.6, 2.2, 2.8, 3.4, 4.0))]
-    plants = build_plants(pr, scs, LOOP, TS, chain=chain)
-    return pr, chain, model, ch, plants
+    return setup_b_plants(_problem({"target_modes": [1, 2, 3]}))
 
 
 def _controller(ch, freqs, structures=STRUCTURES, gains=(3000.0, 2000.0, 1000.0), delays=(0.0505, 0.0307, 0.0213),
@@ -89,11 +80,7 @@ def test_a_structured_channel_s_gradient_equals_central_differences(setup_b):
     assert dzeta.shape[-1] == len(x) == sum(ctrl.sizes) == (3 + 1 + 3) + 3 + (3 + 2)
     for k in range(len(x)):
         h = 1.0 if x[k] > 100 else 1e-6 if x[k] < 0.1 else 1e-5 * max(1.0, abs(x[k]))
-        up, dn = x.copy(), x.copy()
-        up[k] += h
-        dn[k] -= h
-        fd = (evaluate_multi_from(bank, ctrl.with_vector(up), ev.z).zeta
-              - evaluate_multi_from(bank, ctrl.with_vector(dn), ev.z).zeta) / (2 * h)
+        fd = central_difference_zeta(bank, ctrl, ev.z, k, h)
         # central differences: O(h²) truncation and 1e-16/h round-off
         np.testing.assert_allclose(dzeta[..., k], fd, rtol=1e-4, atol=1e-5 * np.abs(fd).max() + 1e-12)
 
