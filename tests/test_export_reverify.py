@@ -41,10 +41,11 @@ TAMPER = {
     "low-pass above Nyquist": ("filter.lowpass_hz", 900.0, "filter"),
     "loop as a string": ("loop", "modal", "loop"),
     "sign flipped": ("sign", lambda v: -v, "unstable"),
-    # tripled, the shipped design is unstable on the empty deck (its margin to instability,
-    # which `ribbonopt tune` prints, is below 3 there); 5 % more is stable but not what the
-    # tuning records
-    "gain tripled": ("gain_Ns_per_m", lambda v: 3 * v, "unstable"),
+    # five times, the shipped design is unstable on the empty deck (its margin to
+    # instability there, which `ribbonopt tune` prints, is between 3 and 4 for the design of
+    # 1902 N s/m) and still within the gain bound of 15 000 N s/m; 5 % more is stable but
+    # not what the tuning records
+    "gain five times": ("gain_Ns_per_m", lambda v: 5 * v, "unstable"),
     "gain 5 % high": ("gain_Ns_per_m", lambda v: 1.05 * v, "re-verification"),
     "sample time": ("sample_time_s", 2e-3, "sample_time_s"),
     "one design scenario's record": ("zeta_per_scenario", lambda v: v[:5] + [[1.05 * v[5][0]] + v[5][1:]] + v[6:],
