@@ -13,8 +13,9 @@ from ribbonopt.control.tuner.design_set import DesignSet
 from ribbonopt.control.loop.evaluate import evaluate, evaluate_batch
 from ribbonopt.control.tuner.nlp import NlpSolution, force_amplitude_N
 from ribbonopt.control.loop.structure import ControllerParams
+from ribbonopt.control.plant.bank import ScenarioPlants
 
-__all__ = ["scan_starts", "distinct_starts", "solve_from_starts", "SCAN_RERANK"]
+__all__ = ["scan_starts", "scan_scenarios", "distinct_starts", "solve_from_starts", "SCAN_RERANK"]
 
 #: The start scan: low-pass corners per variant and sign, delays per corner, gains per
 #: delay, and how many of the best candidates are re-ranked on every scenario (IPOPT
@@ -114,3 +115,11 @@ def solve_from_starts(P: DesignSet, starts: list[ControllerParams], say=None) ->
             if marg >= -1e-7 and fr <= 1 + 1e-7 and P.worst_zeta1(ev) > 0 and z1 > best_z:
                 best, best_z = cand, z1
     return best, best_z, sols
+
+
+def scan_scenarios(plants: ScenarioPlants, extra=()) -> np.ndarray:
+    """The start scan's scenarios: the empty deck, the two lowest mode-1 frequencies (the
+    heaviest crowds) and the first corner (one light walker at midspan). The re-ranking
+    on every scenario catches what these miss; more of them only slowed the scan."""
+    return np.unique(np.r_[0, np.argsort(plants.open_loop_hz[:, 0])[:2], 1 if len(plants.bank) > 1 else 0,
+                           np.asarray(extra, int)]).astype(int)

@@ -11,7 +11,7 @@ it does not honour. The single loop's phases, each a function below:
    variants when ``variant = "auto"``);
 3. solve (:func:`~ribbonopt.control.tuner.starts.solve_from_starts`): IPOPT from the best starts on the whole set
    (:mod:`ribbonopt.control.tuner.nlp`);
-4. adversarial rounds (:func:`_adversarial_rounds`, :mod:`ribbonopt.control.tuner.adversary`):
+4. adversarial rounds (:mod:`ribbonopt.control.tuner.rounds`, :mod:`ribbonopt.control.tuner.adversary`):
    search the scenario space for the scenario that violates the design most; a grown
    design set (a new :class:`DesignSet`, the old one unchanged) and a re-solve, until none
    is worse than the tolerance;
@@ -33,29 +33,29 @@ import numpy as np
 
 from ribbonopt import interrupt
 from ribbonopt.actuator.pneumatics import LoopModel
-from ribbonopt.control.plant.bank import ScenarioPlants, at_corners, build_plants, extend_plants
+from ribbonopt.control.plant.bank import at_corners, build_plants
 from ribbonopt.control.loop.directions import LoopDirections, loop_directions
 from ribbonopt.control.checks.certify import circle_certificate, verify_design
-from ribbonopt.control.tuner.adversary import adversary, screening_pool
 from ribbonopt.control.tuner.design_set import DesignSet
 from ribbonopt.control.checks.classical_margins import loop_margins
 from ribbonopt.control.checks.margins import design_margins
 from ribbonopt.control.tuner.floors import available_force_along, available_force_N, design_floors, mode_floors
 from ribbonopt.control.checks.final import evidence_scan, heldout_scenarios, interior_record, jitter_record
 from ribbonopt.control.tuner.objectives import OBJECTIVES
-from ribbonopt.control.checks.plant_box import interior_violations
 from ribbonopt.control.tuner.result import TuningResult
 from ribbonopt.control.plant.variants import plant_variants, random_variants
 from ribbonopt.control.checks.margin_goal import margin_goal_record
-from ribbonopt.control.plant.uncertainty import (VariantPool, corner_box_check, corner_violations, margin_corners,
+from ribbonopt.control.plant.uncertainty import (VariantPool, corner_box_check, margin_corners,
                                                  product_check, random_corners, uncertainty_corners,
-                                                 variant_violations, uncertainty_record as _uncertainty_record,
+                                                 uncertainty_record as _uncertainty_record,
                                                  with_realisable_delay as _with_realisable_delay)
 from ribbonopt.control.tuner.goal_messages import goal_rows, goal_text, margins_text, unmet_goal_message
-from ribbonopt.control.tuner.nlp import NlpSolution, force_amplitude_N
+from ribbonopt.control.tuner.nlp import force_amplitude_N
 from ribbonopt.control.tuner.progress import stage_plan
 from ribbonopt.control.tuner.structures import StructureRank, candidate_structures, search_structures
-from ribbonopt.control.tuner.starts import distinct_starts, scan_starts, solve_from_starts
+from ribbonopt.control.tuner.rounds import adversarial_rounds
+from ribbonopt.control.tuner.setting import Solved, TuningSetting
+from ribbonopt.control.tuner.starts import scan_scenarios, scan_starts, solve_from_starts
 from ribbonopt.control.plant.scenarios import design_scenarios, scenario_space
 from ribbonopt.control.loop.structure import ControllerParams
 from ribbonopt.errors import DesignGoalError, ProblemError
@@ -67,15 +67,6 @@ __all__ = ["TuningResult", "TuningStrategy", "STRATEGIES", "tuning_strategy", "t
            "available_force_N"]
 
 log = logging.getLogger(__name__)
-
-#: A repair that keeps less than this fraction of the previous round's worst case is
-#: checked against fresh starts: a new scenario rarely costs more than a tenth of it.
-REPAIR_KEEPS = 0.9
-
-#: The fresh scan after a round adds the round's rows that break the design most, this many.
-FRESH_SCAN_NEW_ROWS = 2
-#: … and re-ranks this many of its best on every scenario.
-FRESH_SCAN_RERANK = 12
 
 #: A design must add at least this much worst-case damping to mode 1 to count as useful.
 MIN_USEFUL_GAIN_IN_DAMPING = 0.002
@@ -168,51 +159,6 @@ def tune(problem: Problem, loop: LoopModel, *, progress=None, certify: bool = Tr
 
 
 @dataclass(frozen=True)
-class _Setting:
-    """What every phase of the single loop's tuning reads and none changes: the problem,
-    its loop, the spec with a realisable delay, the declared boxes and the plant builder."""
-
-    problem: Problem
-    loop: LoopModel
-    spec: TuningSpec
-    actuator: int
-    sensor: int
-    chain: object
-    directions: LoopDirections
-    space: object
-    box: tuple
-    plant_box: tuple
-    plant_pool: VariantPool
-    variants: tuple[str, ...]
-    #: the margin goal's loop shifts (floors only; control/plant/uncertainty.py)
-    margin_box: tuple = ()
-
-    def plants(self, scenarios, variants=None) -> ScenarioPlants:
-        return build_plants(self.problem, scenarios, self.loop, self.spec.sample_time_s, chain=self.chain,
-                            directions=self.directions, variants=variants)
-
-
-@dataclass(frozen=True)
-class _Solved:
-    """A design and what reached it: its worst objective and every IPOPT answer so far."""
-
-    params: ControllerParams | None
-    objective: float
-    solutions: tuple[NlpSolution, ...]
-
-
-@dataclass(frozen=True)
-class _Rounds:
-    """The adversarial rounds' outcome: the grown design set, its design, how many rounds
-    changed the set and the scenarios they added."""
-
-    design_set: DesignSet
-    solved: _Solved
-    rounds: int
-    added: tuple[PedestrianScenario, ...]
-
-
-@dataclass(frozen=True)
 class _Checks:
     """The checks after the design (:func:`_final_checks`); empty without certificates."""
 
@@ -276,7 +222,7 @@ def rank_structures(problem: Problem, loop: LoopModel, candidates, say=None) -> 
     ia, isen, chain, dirs = _the_loop(problem)
     s = _setting(problem, loop, ia, isen, chain, dirs)
     P0 = _initial_design_set(s)
-    rows = _scan_scenarios(P0.plants, goal_rows(P0))
+    rows = scan_scenarios(P0.plants, goal_rows(P0))
     out, warm = {}, None
     for i, text in enumerate(candidates):
         interrupt.check()
@@ -324,12 +270,12 @@ def _tune_single(problem: Problem, loop: LoopModel, *, progress=None, compare_no
         raise DesignGoalError(_margin_goal_failure(s, str(exc))) from None
 
 
-def _design_and_check(s: _Setting, problem: Problem, loop: LoopModel, chain, ia: int, isen: int, t0: float, say,
+def _design_and_check(s: TuningSetting, problem: Problem, loop: LoopModel, chain, ia: int, isen: int, t0: float, say,
                       compare_nominal: bool, certify: bool) -> TuningResult:
     P = _initial_design_set(s)
     say("scan")
     t_scan = time.perf_counter()
-    starts = scan_starts(P, _scan_scenarios(P.plants, goal_rows(P)), s.variants, n_best=2, say=say)
+    starts = scan_starts(P, scan_scenarios(P.plants, goal_rows(P)), s.variants, n_best=2, say=say)
     t_scan = time.perf_counter() - t_scan
     if not starts:
         raise DesignGoalError(_infeasible_reason(P, s.variants))
@@ -343,7 +289,7 @@ def _design_and_check(s: _Setting, problem: Problem, loop: LoopModel, chain, ia:
     best, best_z, sols = solve_from_starts(P, starts, say)
     if best is None:
         raise DesignGoalError(_infeasible_reason(P, s.variants))
-    done = _adversarial_rounds(s, P, _Solved(best, best_z, tuple(sols)), tuple(starts), say)
+    done = adversarial_rounds(s, P, Solved(best, best_z, tuple(sols)), tuple(starts), say)
     t_opt = time.perf_counter() - t0
     P, best = done.design_set, done.solved.params
     _check_useful(P, best)
@@ -373,17 +319,17 @@ def _the_loop(problem: Problem):
     return ia, isen, chain, loop_directions(problem, chain, ia, isen)
 
 
-def _setting(problem: Problem, loop: LoopModel, ia: int, isen: int, chain, dirs: LoopDirections) -> _Setting:
+def _setting(problem: Problem, loop: LoopModel, ia: int, isen: int, chain, dirs: LoopDirections) -> TuningSetting:
     sp = _with_realisable_delay(problem.tuning, problem)
     plant_box = plant_variants(sp, problem.bridge)
     pool = VariantPool(lambda scs, v: build_plants(problem, scs, loop, sp.sample_time_s, chain=chain,
                                                    directions=dirs, variants=v))
     variants = ("velocity", "acceleration") if sp.variant == "auto" else (sp.variant,)
-    return _Setting(problem, loop, sp, ia, isen, chain, dirs, scenario_space(problem), uncertainty_corners(sp),
+    return TuningSetting(problem, loop, sp, ia, isen, chain, dirs, scenario_space(problem), uncertainty_corners(sp),
                     plant_box, pool, variants, tuple(margin_corners(sp)))
 
 
-def _initial_design_set(s: _Setting) -> DesignSet:
+def _initial_design_set(s: TuningSetting) -> DesignSet:
     """The problem's scenarios, the corners of the space and seeded random ones; with a box
     declared, the empty deck at its every corner and on every vertex of the plants' box."""
     sp = s.spec
@@ -398,102 +344,6 @@ def _initial_design_set(s: _Setting) -> DesignSet:
                      available_force_along(s.problem, s.directions), s.actuator, s.sensor, s.directions)
 
 
-def _adversarial_rounds(s: _Setting, P: DesignSet, solved: _Solved, first_starts: tuple, say) -> _Rounds:
-    """Each round searches the scenario space (and the declared boxes) for what breaks the
-    design most, adds it to the design set and solves again, until nothing does."""
-    sp = s.spec
-    rng = np.random.default_rng(sp.seed + 7)
-    rounds, added, pool = 0, (), None
-    for rounds in range(1, sp.adversarial_rounds + 1):
-        interrupt.check()
-        say(f"adversarial search (round {rounds})")
-        pool = pool or screening_pool(P, s.problem, s.chain, rng, s.loop)
-        found = _violations(s, P, solved, pool)
-        if found is None:
-            rounds -= 1
-            break
-        P, more, new_rows = _grown(s, P, *found)
-        added += more
-        solved = _resolve(s, P, solved, first_starts, new_rows, say)
-    return _Rounds(P, solved, rounds, added)
-
-
-def _violations(s: _Setting, P: DesignSet, solved: _Solved, pool):
-    """(scenarios, loop-box rows and their corners, plant rows) that break ``solved`` by more
-    than the tolerance; None when nothing does."""
-    sp, best, best_z = s.spec, solved.params, solved.objective
-    worst = adversary(P, s.problem, s.chain, best, best_z, pool, s.loop)
-    bad = [x for m, x in worst if m < -sp.adversarial_tolerance]
-    bad_rows, bad_corners = corner_violations(P, best, best_z, s.box, sp.adversarial_tolerance) if s.box else ([], [])
-    # the margin goal's shifts: floors only, on the model's own design scenarios
-    m_rows, m_corners = corner_violations(P, best, best_z, s.margin_box, sp.adversarial_tolerance,
-                                          rows=P.plants.nominal_rows, floor_only=True) if s.margin_box else ([], [])
-    bad_plants = variant_violations(P, best, best_z, s.plant_box, sp.adversarial_tolerance,
-                                    s.plant_pool, s.box) if s.plant_box else None
-    # and between the vertices: the plants the compass searches reach (plant_refine.py),
-    # once the vertices hold (a round that adds vertices re-solves anyway, and the
-    # search from their least-margin rows is only meaningful for a design they accept)
-    inside = interior_violations(P.plants, best, s.plant_box, sp, s.problem.bridge, P.floors,
-                                 s.plant_pool) if s.plant_box and bad_plants is None else None
-    if inside is not None:
-        bad_plants = inside if bad_plants is None else bad_plants.join(inside)
-    if not bad and not bad_rows and bad_plants is None and not m_rows:
-        return None
-    return bad, bad_rows, bad_corners, bad_plants, m_rows, m_corners
-
-
-def _grown(s: _Setting, P: DesignSet, bad, bad_rows, bad_corners, bad_plants, m_rows=(), m_corners=()):
-    """(the design set with a round's violations appended, the scenarios added, the count
-    of new rows)."""
-    plants, added = P.plants, ()
-    if bad_rows or m_rows:
-        more = at_corners(plants, list(bad_rows) + list(m_rows), list(bad_corners) + list(m_corners),
-                          floor_only=[False] * len(bad_rows) + [True] * len(m_rows))
-        added += tuple(more.scenarios)
-        plants = plants.join(more)
-        bad_rows = list(bad_rows) + list(m_rows)
-    if bad_plants is not None:
-        added += tuple(bad_plants.scenarios)
-        plants = plants.join(bad_plants)
-        bad_rows = bad_rows + list(bad_plants.scenarios)  # counted among the new rows
-    added += tuple(bad)
-    if bad:
-        plants = extend_plants(plants, s.problem, bad, s.loop, s.spec.sample_time_s, chain=s.chain,
-                               directions=s.directions)
-    return P.grown(plants, design_floors(s.spec, plants.open_loop_zeta)), added, len(bad) + len(bad_rows)
-
-
-def _resolve(s: _Setting, P: DesignSet, solved: _Solved, first_starts: tuple, new_rows: int, say) -> _Solved:
-    """The design re-solved on the grown set from the last one; from fresh starts as well
-    when that repair fails or loses too much."""
-    say("optimise")
-    best, best_z = solved.params, solved.objective
-    best2, z2, more = solve_from_starts(P, [best], say)
-    sols = solved.solutions + tuple(more)
-    repaired = best2 is not None and more[0].success
-    if not repaired or z2 < REPAIR_KEEPS * best_z:
-        # the old design was not repaired on the larger set (IPOPT from an infeasible
-        # start can wander to a poor corner of the plane: set-up B once went from
-        # 7.07 % to 2.76 % so): start afresh on it, and from the first round's starts
-        n = len(P.plants.scenarios)
-        fresh = scan_starts(P, _scan_scenarios(P.plants, _worst_new_rows(P, best, best_z, n - new_rows)),
-                        s.variants, n_best=2, rerank=FRESH_SCAN_RERANK)
-        again = fresh + [q for q in first_starts if all(distinct_starts(q, f) for f in fresh)]
-        if repaired:
-            # repaired, but the worst case fell by more than a tenth (a box's corners do
-            # that by right): a second opinion from the start that scores best on the
-            # larger set, which is where the best fresh solve began on every box and
-            # set-up tried (docs/control.md)
-            again = [max(again, key=lambda q: P.score(q)[0])]
-        b3, z3, more = solve_from_starts(P, again, say)
-        sols += tuple(more)
-        if b3 is not None and (best2 is None or z3 > z2):
-            best2, z2 = b3, z3
-    if best2 is not None:
-        return _Solved(best2, z2, sols)
-    return _Solved(best, best_z, sols)
-
-
 class _GoalChecksFailed(DesignGoalError):
     """The design tuned for the margin goal failed the goal's checks after it."""
 
@@ -503,7 +353,7 @@ class _GoalChecksFailed(DesignGoalError):
 MARGIN_BISECTIONS = 6
 
 
-def _quick_design(s: _Setting, frac: float):
+def _quick_design(s: TuningSetting, frac: float):
     """(design, design set) for ``frac`` of the margin goal (the gain factor's logarithm
     scaled), from the start scan and IPOPT on the initial design set (no adversarial
     rounds); (None, set) when no useful design meets it there."""
@@ -511,7 +361,7 @@ def _quick_design(s: _Setting, frac: float):
     spec = replace(sp, min_delay_margin_s=frac * sp.min_delay_margin_s, min_gain_margin=sp.min_gain_margin ** frac)
     q = replace(s, spec=spec, margin_box=tuple(margin_corners(spec)))
     P = _initial_design_set(q)
-    starts = scan_starts(P, _scan_scenarios(P.plants, goal_rows(P)), s.variants, n_best=2)
+    starts = scan_starts(P, scan_scenarios(P.plants, goal_rows(P)), s.variants, n_best=2)
     best = solve_from_starts(P, starts)[0] if starts else None
     if best is not None:
         try:
@@ -521,7 +371,7 @@ def _quick_design(s: _Setting, frac: float):
     return best, P
 
 
-def _margin_goal_failure(s: _Setting, reason: str) -> str:
+def _margin_goal_failure(s: TuningSetting, reason: str) -> str:
     """The message of a margin goal no design meets: the largest part of it that one does
     (bisection over the goal on the initial design set) and the margins of that design,
     with the modes that bind."""
@@ -570,7 +420,7 @@ def _nominal_score(P: DesignSet, nominal_design: ControllerParams) -> dict:
     return out
 
 
-def _final_checks(s: _Setting, P: DesignSet, best: ControllerParams, say) -> _Checks:
+def _final_checks(s: TuningSetting, P: DesignSet, best: ControllerParams, say) -> _Checks:
     """The design's certificates: exact eigenvalues on the design and held-out scenarios,
     every corner and vertex of the declared boxes, the saturation, the closing scan, the
     delay and gain margins and the jitter margin."""
@@ -633,7 +483,7 @@ def _final_checks(s: _Setting, P: DesignSet, best: ControllerParams, say) -> _Ch
     return _Checks(heldout, design_check, cert, margins, box_check, plant_check, loop_m, jitter, evidence, ok, goal)
 
 
-def _result(s: _Setting, P: DesignSet, best: ControllerParams, c: _Checks, nominal_design, nominal_score,
+def _result(s: TuningSetting, P: DesignSet, best: ControllerParams, c: _Checks, nominal_design, nominal_score,
             stats: dict) -> TuningResult:
     sp, plants = s.spec, P.plants
     j_worst, _, _, ev = P.score(best)
@@ -656,26 +506,6 @@ def _result(s: _Setting, P: DesignSet, best: ControllerParams, c: _Checks, nomin
         scenario_space=declared, evidence=c.evidence, margins=c.margins,
         uncertainty=_uncertainty_record(sp, s.box, c.box_check, s.plant_box, c.plant_check),
         loop_margins=c.loop_margins, jitter=c.jitter, margin_goal=c.margin_goal)
-
-
-def _worst_new_rows(P: DesignSet, design: ControllerParams, target: float, first_new: int) -> np.ndarray:
-    """Of the rows from ``first_new`` on (a round's additions), the :data:`FRESH_SCAN_NEW_ROWS`
-    that ``design`` breaks most (objective below ``target`` or another mode below its floor):
-    the fresh scan's extra scenarios. The scan's cost grows faster than its row count, and
-    the re-ranking on every scenario judges what the scan found."""
-    ev = P.evaluation(design)
-    new = np.arange(first_new, len(P.plants.bank))
-    margin = np.minimum(P.objective_values(ev)[new] - target, P.floor_margins(ev)[new])
-    margin = np.where(ev.converged[new].all(axis=1), margin, -np.inf)
-    return new[np.argsort(margin, kind="stable")[:FRESH_SCAN_NEW_ROWS]]
-
-
-def _scan_scenarios(plants: ScenarioPlants, extra=()) -> np.ndarray:
-    """The start scan's scenarios: the empty deck, the two lowest mode-1 frequencies (the
-    heaviest crowds) and the first corner (one light walker at midspan). The re-ranking
-    on every scenario catches what these miss; more of them only slowed the scan."""
-    return np.unique(np.r_[0, np.argsort(plants.open_loop_hz[:, 0])[:2], 1 if len(plants.bank) > 1 else 0,
-                           np.asarray(extra, int)]).astype(int)
 
 
 def _scaled_to_feasible(P: DesignSet, design: ControllerParams) -> dict:
