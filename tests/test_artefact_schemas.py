@@ -25,7 +25,8 @@ def test_docs_hold_the_current_schemas_and_each_is_a_valid_schema():
 
 @pytest.fixture(scope="module")
 def artefacts(default_problem, tmp_path_factory):
-    """Each stage run once on the shipped problem (short loads, no figures)."""
+    """Each stage run once on the shipped problem (half-second loads: the files, not the
+    peaks, are under test here; no figures)."""
     from ribbonopt.codegen.export import export_controller
     from ribbonopt.control.loop.structure import ControllerParams
     from ribbonopt.control.controller import Controller
@@ -41,7 +42,7 @@ def artefacts(default_problem, tmp_path_factory):
     write_force_loop_response(p, d, figures=False)
     write_identification(p, d, figures=False)
     design = ControllerParams((6403.053,), 0.15774, 0.2, 1.0, variant="acceleration", signs=(-1.0,), sample_time_s=1e-3)
-    write_simulations(p, d, [LoadCase("free", 2.0), LoadCase("walk", 2.0)], Controller.single_loop(design, p, source="test"),
+    write_simulations(p, d, [LoadCase("free", 0.5), LoadCase("walk", 0.5)], Controller.single_loop(design, p, source="test"),
                       "test", backend="python", figures=False)
     (d / "controller").mkdir()
     (d / "controller" / "manifest.json").write_text(export_controller(p, None, None).files["manifest.json"])

@@ -88,5 +88,5 @@ def test_identify_with_figures_writes_the_report_and_every_figure(default_proble
     for p in pngs:
         assert p.read_bytes()[:8] == PNG, p.name
     embedded = re.findall(r'src="data:image/png;base64,([^"]+)"', html)
-    assert len(embedded) == len(pngs)  # the report shows exactly the figures written beside it
-    assert all(base64.b64decode(e)[:8] == PNG for e in embedded)
+    # the report shows exactly the figures written beside it, drawn once: the same bytes
+    assert sorted(base64.b64decode(e) for e in embedded) == sorted(p.read_bytes() for p in pngs)

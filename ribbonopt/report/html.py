@@ -7,7 +7,7 @@ import base64
 import html
 from datetime import datetime, timezone
 
-__all__ = ["figure_tag", "embedded_figure", "linked_figure", "table", "page", "esc"]
+__all__ = ["embedded_figure", "linked_figure", "table", "page", "esc"]
 
 _MIME = {"png": "image/png", "svg": "image/svg+xml"}
 
@@ -29,17 +29,6 @@ def esc(x) -> str:
     from ribbonopt.io.names import escape_hidden
 
     return html.escape(escape_hidden(x, keep="\n\t"))
-
-
-def figure_tag(fig, caption: str = "", dpi: int = 110, *, fmt: str = "png", href: str | None = None) -> str:
-    """``fig`` embedded (png, svg), or for a pdf a link to ``href``, the file beside the report."""
-    if fmt == "pdf":
-        if href is None:
-            raise ValueError("a PDF figure is linked: give its href")
-        return linked_figure(href, caption)
-    from ribbonopt.io.atomic import render_figure
-
-    return embedded_figure(render_figure(fig, fmt, dpi), fmt, caption)
 
 
 def embedded_figure(data: bytes, fmt: str, caption: str = "") -> str:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from ribbonopt.report.html import esc, figure_tag, page, table
+from ribbonopt.report.html import embedded_figure, esc, linked_figure, page, table
 
 __all__ = ["identification_html", "identification_figures"]
 
@@ -66,10 +66,13 @@ def _other(m) -> str:
 
 
 def _tag(figs: dict, name: str, caption: str, fmt: str) -> str:
-    """Figure ``name`` of ``figs`` in the report: embedded, or for a PDF a link to the file beside it."""
+    """Figure ``name`` of ``figs`` (its file's bytes) in the report: embedded, or for a PDF a
+    link to the file beside it."""
     from ribbonopt.io.atomic import figure_file
 
-    return figure_tag(figs[name], caption, fmt=fmt, href=figure_file(name, fmt).name)
+    if fmt == "pdf":
+        return linked_figure(figure_file(name, fmt).name, caption)
+    return embedded_figure(figs[name], fmt, caption)
 
 
 def _record_section(i, an, pr, figs, fmt: str = "png") -> str:
@@ -173,8 +176,9 @@ def _parameter_rows(res) -> list[list]:
 
 
 def identification_html(res, figs: dict, updated_toml: str | None = None, figure_format: str = "png") -> str:
-    """The report; ``updated_toml``: the identified file's text as written (default: as if
-    beside the original); ``figure_format``: the figures' (png, svg embedded; pdf linked)."""
+    """The report; ``figs``: name.png → the bytes of that figure's file in ``figure_format``
+    (png, svg embedded; pdf linked), the files the stage writes beside it, each drawn once;
+    ``updated_toml``: the identified file's text as written (default: as if beside the original)."""
     p = res.problem
     secs = []
     if res.refused:

@@ -17,7 +17,8 @@ def write_identification(problem, folder: Path, records=(), *, figures: bool | s
     """:class:`~ribbonopt.identify.stage.IdentificationResult`; ``options`` go to
     :func:`ribbonopt.identify.stage.identify` (configuration, channel, band_hz, method, kind)."""
     from ribbonopt.identify.stage import identify
-    from ribbonopt.io.atomic import figure_format, json_safe, save_figure, write_json, write_text
+    from ribbonopt.io.atomic import (figure_file, figure_format, json_safe, render_figure, write_bytes, write_json,
+                                     write_text)
 
     say = progress or (lambda s: None)
     res = identify(problem, list(records or ()), progress=say, **options)
@@ -29,11 +30,12 @@ def write_identification(problem, folder: Path, records=(), *, figures: bool | s
         from ribbonopt.report.identification_report import identification_figures, identification_html
 
         say("figures and report")
-        figs = identification_figures(res)
+        # each figure drawn once: the report embeds the bytes of the file written beside it
+        drawn = {name: render_figure(fig, fmt) for name, fig in identification_figures(res).items()}
         # before any file: a report that fails leaves none
-        html = identification_html(res, figs, updated_toml=text, figure_format=fmt)
-        for name, fig in figs.items():
-            save_figure(out / name, fig, fmt=fmt)
+        html = identification_html(res, drawn, updated_toml=text, figure_format=fmt)
+        for name, data in drawn.items():
+            write_bytes(figure_file(out / name, fmt), data)
     identified = out / f"{problem.name}_identified.toml"
     if res.refused:
         identified.unlink(missing_ok=True)
