@@ -19,9 +19,10 @@ VARIANTS = ("csv-comma", "csv-semicolon-decimal-comma", "csv-tab", "csv-tab-deci
             "lvm-tab-no", "lvm-segments", "lvm-as-txt", "uff58", "tdms")
 
 
-def _num(v: np.ndarray, fmt: str, comma: bool) -> np.ndarray:
-    s = np.char.mod(fmt, v)
-    return np.char.replace(s, ".", ",") if comma else s
+def _num(v: np.ndarray, fmt: str, comma: bool) -> list[str]:
+    # Python's %-format on a list of floats: np.char.mod gives the same text at twice the time
+    s = [fmt % x for x in v.tolist()]
+    return [x.replace(".", ",") for x in s] if comma else s
 
 
 def _csv(path, t, y, names, unit, sep, comma, ms=False):
