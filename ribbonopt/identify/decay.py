@@ -210,13 +210,16 @@ def damped_sine_fit(t: np.ndarray, y: np.ndarray, f0_hz, *, window: tuple[int, i
     def Rf(theta):
         return _model_and_jacobian(theta, td, jacobian=False)[0] - yd
 
-    def J(theta):
-        return _model_and_jacobian(theta, td)[1]
+    def RJ(theta):  # the residual and its Jacobian from one evaluation of the exponentials
+        y_model, Jm = _model_and_jacobian(theta, td)
+        return y_model - yd, Jm
     lam = 1e-3
-    cost = float(np.sum(np.asarray(Rf(th)) ** 2))
-    for _ in range(max_iter):
-        r = np.asarray(Rf(th)).ravel()
-        Jm = np.asarray(J(th))
+    r, Jm = RJ(th)
+    cost = float(np.sum(r ** 2))
+    improved = False
+    for it in range(max_iter):
+        if it:
+            r, Jm = RJ(th)
         H = Jm.T @ Jm
         g = Jm.T @ r
         improved = False
@@ -234,8 +237,8 @@ def damped_sine_fit(t: np.ndarray, y: np.ndarray, f0_hz, *, window: tuple[int, i
             lam *= 4
         if not improved or done:
             break
-    r = np.asarray(Rf(th)).ravel()
-    Jm = np.asarray(J(th))
+    if improved:  # else r and Jm are still those of θ
+        r, Jm = RJ(th)
     dof = max(1, r.size - th.size)
     s2 = float(r @ r) / dof
     cov = _hac_covariance(Jm, r, dof)
