@@ -22,6 +22,7 @@ Steps (Peeters & De Roeck 1999):
 
 from __future__ import annotations
 
+import bisect
 import math
 from dataclasses import dataclass
 
@@ -203,14 +204,20 @@ def _select(poles: SSIPoles, min_fraction, f_tol, y, fs, i, blocks, band_hz, max
         return []
     rows.sort(key=lambda r: r[0])
     groups: list[list] = []
+    sorted_f: list[list[float]] = []  # each group's frequencies in order, for its median
+    median_f: list[float] = []  # kept as the group grows: recomputing it per pole was most of the time
     for r in rows:
-        for g in groups:
-            fm = np.median([x[0] for x in g])
+        for k, g in enumerate(groups):
+            fm = median_f[k]
             if abs(r[0] - fm) / fm < 2 * f_tol and mac(r[3][:, None], g[0][3][:, None])[0, 0] > 0.9:
                 g.append(r)
+                bisect.insort(sorted_f[k], r[0])
+                median_f[k] = _median_of_sorted(sorted_f[k])
                 break
         else:
             groups.append([r])
+            sorted_f.append([r[0]])
+            median_f.append(r[0])
     need = max(3, int(math.ceil(min_fraction * len(poles.orders))))
     modes = []
     for g in groups:
@@ -233,6 +240,12 @@ def _select(poles: SSIPoles, min_fraction, f_tol, y, fs, i, blocks, band_hz, max
     for (fm, zm, best, cnt), (hf, hz) in zip(merged, ci):
         out.append(SSIMode(fm, zm, _real(best[3]), (fm - hf, fm + hf), (zm - hz, zm + hz), cnt, best[2], _mpc(best[3])))
     return out
+
+
+def _median_of_sorted(v: list[float]) -> float:
+    """np.median of the ascending ``v``, the same float (the mean of the middle two)."""
+    h = len(v) // 2
+    return v[h] if len(v) % 2 else (v[h - 1] + v[h]) / 2
 
 
 def _block_intervals(y, fs, i, targets, blocks, band_hz, max_zeta):
