@@ -15,7 +15,6 @@ import warnings
 from dataclasses import dataclass, field
 
 import casadi as ca
-import cvxpy as cp
 import numpy as np
 from scipy import stats
 
@@ -128,6 +127,8 @@ class _ConvexFit:
     """The constrained least-squares problem at a fixed exponent, compiled once (DPP)."""
 
     def __init__(self, family: str, data: StaticMapData, grid: ShapeGrid):
+        import cvxpy as cp  # 1.2 s to import: only where a force map is fitted
+
         self.family, self.data, self.grid = family, data, grid
         n_lin = 5 if family == "sarosi" else 2
         n, m = len(data), len(grid.p_bar)
@@ -148,6 +149,8 @@ class _ConvexFit:
         self.fscale = fscale
 
     def solve(self, x: float) -> tuple[float, np.ndarray]:
+        import cvxpy as cp
+
         Phi, _, _ = _grad_rows(self.family, x, self.data.p_bar, self.data.kappa_pct)
         GF, Gp, Gk = _grad_rows(self.family, x, self.grid.p_bar, self.grid.kappa_pct)
         col = np.linalg.norm(Phi, axis=0)
