@@ -130,6 +130,4 @@ def test_export_cli_re_verifies_the_design_and_writes_the_package(tmp_path, caps
     bad.write_text(json.dumps(doc))
     rc = main(["export", str(GENERIC), "--tuning", str(bad), "--out", str(tmp_path / "pkg2")])
     assert rc == 2 and not (tmp_path / "pkg2").exists()
-    rc = main(["export", str(GENERIC), "--tuning", str(t), "--out", str(tmp_path / "pkg3"), "--target", "cortex-m4f"])
-    err = capsys.readouterr().err
-    assert rc == 2 and "--target host" in err and not (tmp_path / "pkg3").exists()
+    capsys.readouterr()  # the Cortex-M packages: tests/test_modal_firmware.py

@@ -22,6 +22,7 @@ from ribbonopt.codegen.targets import Target
 
 __all__ = ["CrossTools", "cross_tools", "find_qemu", "FirmwareBuild", "build_firmware", "ReplayRun", "run_replay",
            "double_operations", "stack_from_callgraph", "replay_record_dtype", "design_replay_inputs",
+           "run_replay_inertial", "design_replay_accelerations",
            "target_figures", "ICOUNT_SHIFT", "TOOLCHAIN_HINT", "QEMU_HINT"]
 
 TOOLCHAIN_HINT = "install the Arm GNU toolchain (Debian/Ubuntu: apt-get install gcc-arm-none-eabi libnewlib-arm-none-eabi)"
@@ -153,7 +154,7 @@ def replay_record_dtype(n_sensors: int, n_muscles: int, real=np.float32):
 
 @dataclass(frozen=True)
 class ReplayRun:
-    spool: np.ndarray  # (n, M), as the target computed it
+    spool: np.ndarray  # (n, M), as the target computed it (inertial actuators: (n, 0))
     force_ref_N: np.ndarray
     status: np.ndarray  # (n,) uint32
     instructions: np.ndarray  # (n,) per ro_step call, from SysTick under QEMU's -icount
@@ -161,6 +162,10 @@ class ReplayRun:
     state_bytes: int  # sizeof(ro_state) on the target
     ticks_per_instruction: float  # measured by the harness's calibration loop
     console: str
+    #: inertial actuators: each one's coil force command and current, (n, A), as the target's
+    #: float (kept as float32 so that a comparison with a float twin is bit for bit)
+    command_N: np.ndarray | None = None
+    current_A: np.ndarray | None = None
 
 
 def run_replay(build: FirmwareBuild, target: Target, tick, acc, force, pressure, contraction,
@@ -171,17 +176,42 @@ def run_replay(build: FirmwareBuild, target: Target, tick, acc, force, pressure,
     S, M = np.shape(acc)[1], np.shape(force)[1]
     rec = np.zeros(n, replay_record_dtype(S, M))
     rec["tick"], rec["acc"], rec["force"], rec["pressure"], rec["contraction"] = tick, acc, force, pressure, contraction
+    out, stats = _replay(build, target, rec, S, M, M, qemu, timeout_s)
+    return ReplayRun(out["a"].astype(np.float64), out["b"].astype(np.float64), out["status"].copy(),
+                     out["ticks"] / stats[2], *stats)
+
+
+def run_replay_inertial(build: FirmwareBuild, target: Target, tick, acc, n_actuators: int, qemu: str,
+                        timeout_s: float = 600.0) -> ReplayRun:
+    """:func:`run_replay` for a package of inertial actuators: the readings are the ticks
+    and accelerations only; the run's ``command_N`` and ``current_A`` are the answers."""
+    n = len(tick)
+    S = np.shape(acc)[1]
+    rec = np.zeros(n, np.dtype([("tick", "<u4"), ("acc", np.float32, (S,))]))
+    rec["tick"], rec["acc"] = tick, acc
+    out, stats = _replay(build, target, rec, S, 0, n_actuators, qemu, timeout_s)
+    empty = np.zeros((n, 0))
+    return ReplayRun(empty, empty, out["status"].copy(), out["ticks"] / stats[2], *stats,
+                     command_N=out["a"].copy(), current_A=out["b"].copy())
+
+
+def _replay(build: FirmwareBuild, target: Target, rec: np.ndarray, S: int, readings: int, outputs: int, qemu: str,
+            timeout_s: float):
+    """QEMU's run of the harness on ``rec`` (the records after the header): its output
+    records (fields a, b, status, ticks) and (stack bytes, state bytes, ticks per
+    instruction, console)."""
+    n = len(rec)
     with tempfile.TemporaryDirectory(prefix="ribbonopt-replay-") as tmp:
         t = Path(tmp)
         with open(t / "replay_in.bin", "wb") as fh:
-            fh.write(b"ROR1" + np.array([n, S, M], "<u4").tobytes() + rec.tobytes())
+            fh.write(b"ROR1" + np.array([n, S, readings], "<u4").tobytes() + rec.tobytes())
         argv = [qemu, "-machine", target.qemu_machine, "-cpu", target.qemu_cpu, "-nographic", "-monitor", "none",
                 "-serial", "none", "-semihosting-config", "enable=on,target=native",
                 "-icount", f"shift={ICOUNT_SHIFT},align=off,sleep=off", "-kernel", str(build.folder / _ELF)]
         res = subprocess.run(argv, cwd=t, capture_output=True, text=True, timeout=timeout_s)
         if res.returncode != 0:
             raise RuntimeError(f"the replay failed in QEMU (exit {res.returncode}): {(res.stdout + res.stderr).strip()}")
-        out = np.fromfile(t / "replay_out.bin", np.dtype([("spool", "<f4", (M,)), ("ref", "<f4", (M,)),
+        out = np.fromfile(t / "replay_out.bin", np.dtype([("a", "<f4", (outputs,)), ("b", "<f4", (outputs,)),
                                                          ("status", "<u4"), ("ticks", "<u4")]))
     console = (res.stdout + res.stderr).strip()  # QEMU writes the semihosting console to either
     m = re.search(r"ro_replay ok steps=(\d+) stack_bytes=(\d+) state_bytes=(\d+) calib_instructions=(\d+) "
@@ -189,8 +219,7 @@ def run_replay(build: FirmwareBuild, target: Target, tick, acc, force, pressure,
     if m is None or int(m.group(1)) != n or len(out) != n:
         raise RuntimeError(f"the replay did not finish its {n} steps: {console}")
     per = int(m.group(5)) / int(m.group(4))
-    return ReplayRun(out["spool"].astype(np.float64), out["ref"].astype(np.float64), out["status"].copy(),
-                     out["ticks"] / per, int(m.group(2)), int(m.group(3)), per, console)
+    return out, (int(m.group(2)), int(m.group(3)), per, console)
 
 
 def design_replay_inputs(problem, n: int = 3000, seed: int = 0):
@@ -216,6 +245,28 @@ def design_replay_inputs(problem, n: int = 3000, seed: int = 0):
     return np.arange(n, dtype=np.uint32), acc, F, pressure, K
 
 
+def design_replay_accelerations(problem, n: int = 3000, seed: int = 0):
+    """The ticks and accelerations of a working bridge for a package of inertial
+    actuators: the model's mode-1 frequency as a decaying acceleration with sensor noise
+    (there are no muscle readings)."""
+    from ribbonopt.model.analysis import analyse_model
+
+    rng = np.random.default_rng(seed)
+    f1 = float(analyse_model(problem).modes.frequencies_hz[0])
+    t = np.arange(n) * problem.tuning.sample_time_s
+    S = len(problem.sensors)
+    acc = (0.8 * np.exp(-0.3 * t)[:, None] * np.sin(2 * np.pi * f1 * t)[:, None] * np.ones(S)
+           + 0.02 * rng.standard_normal((n, S)))
+    return np.arange(n, dtype=np.uint32), acc
+
+
+def _design_run(b: FirmwareBuild, problem, target: Target, qemu: str, steps: int) -> ReplayRun:
+    if problem.inertial is not None:
+        return run_replay_inertial(b, target, *design_replay_accelerations(problem, steps),
+                                   n_actuators=len(problem.actuators), qemu=qemu)
+    return run_replay(b, target, *design_replay_inputs(problem, steps), qemu=qemu)
+
+
 def target_figures(files: dict[str, str], problem, target: Target, tools: CrossTools, qemu: str | None,
                    steps: int = 3000) -> dict:
     """What a firmware engineer needs to know of the package on ``target``: sizes, state,
@@ -232,7 +283,7 @@ def target_figures(files: dict[str, str], problem, target: Target, tools: CrossT
                "library_callees": list(b.library_callees), "double_operations": 0,
                "state_bytes": None, "measured_stack_bytes": None, "instructions_per_step": None}
         if qemu is not None:
-            run = run_replay(b, target, *design_replay_inputs(problem, steps), qemu=qemu)
+            run = _design_run(b, problem, target, qemu, steps)
             active = run.instructions[(run.status & 0x30) == 0]  # feedback on: not settling, not safe
             fig.update(state_bytes=run.state_bytes, measured_stack_bytes=run.stack_bytes,
                        instructions_per_step={"mean": float(np.mean(active if active.size else run.instructions)),

@@ -171,8 +171,9 @@ def _ring_words(cfg: RuntimeConfig) -> str:
     if cfg.ring_format != "q15":
         return ""
     q = ", ".join(f"{v:.4g}" for v in cfg.ring_quantum)
-    return (f" in 16-bit fixed point (quantum {q} per channel, in the filter output's unit); it moves a "
-            f"muscle's force reference by at most {cfg.ring_force_error_bound_N:.3g} N from a delay line of reals")
+    moved = "an actuator's command" if cfg.inertial else "a muscle's force reference"
+    return (f" in 16-bit fixed point (quantum {q} per channel, in the filter output's unit); it moves "
+            f"{moved} by at most {cfg.ring_force_error_bound_N:.3g} N from a delay line of reals")
 
 
 def _status_defines() -> str:

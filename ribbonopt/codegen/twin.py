@@ -1,5 +1,7 @@
 """The Python twin of the generated C controller: the same sampled algorithm, operation
-for operation, on Python floats (IEEE double, like the C double build).
+for operation, on Python floats (IEEE double, like the C double build), or for inertial
+actuators also on float32 (``real="float"``, like the float build of a Cortex-M package:
+every constant rounded to float as ``RO_R`` does, every operation rounded to float).
 
 This is the controller the simulator runs, so design, simulation and target share one
 behaviour. One step, per sample (docs/codegen.md has the same list for the C side):
@@ -27,6 +29,8 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+
+import numpy as np
 
 from ribbonopt.codegen.config import FAULT_MASK, Q15_MAX, STATUS_BITS, RuntimeConfig
 from ribbonopt.codegen.muscle_terms import muscle_terms_function
@@ -65,25 +69,42 @@ def _sgn(x: float) -> int:
 class ControllerTwin:
     """One controller instance. ``step`` mutates this instance's state only."""
 
-    def __init__(self, cfg: RuntimeConfig, muscle_setup=None):
+    def __init__(self, cfg: RuntimeConfig, muscle_setup=None, *, real: str = "double"):
+        if real not in ("double", "float"):
+            raise ValueError(f"real must be 'double' or 'float', not {real!r}")
+        if real == "float" and not cfg.inertial:
+            # the muscles' terms call expf, whose last bit is the C library's, not IEEE's
+            raise ValueError("a float twin is for inertial actuators only (the muscles' terms call expf)")
         self.cfg = cfg
+        self.real = real
+        r = self._r = float if real == "double" else np.float32
+        self._zero = r(0.0)
         self._terms = None if cfg.inertial else python_function(muscle_terms_function(muscle_setup), "muscle_terms")
-        self._ring_inv = cfg.ring_inv_quantum  # derived once, not per sample
-        self._channels = [cfg.channel(ch) for ch in range(cfg.n_channels)]
+        # the constants the vibration path and the inertial output read, in the build's real
+        # (derived once, not per sample)
+        self._ring_inv = tuple(r(v) for v in cfg.ring_inv_quantum)
+        self._ring_q = tuple(r(v) for v in cfg.ring_quantum)
+        self._channels = [(tuple(r(v) for v in b), tuple(r(v) for v in a), int(n0), tuple(r(v) for v in w))
+                          for b, a, n0, w in (cfg.channel(ch) for ch in range(cfg.n_channels))]
+        self._channel_input = tuple(tuple(r(v) for v in row) for row in cfg.channel_input)
+        self._gain = tuple(tuple(r(v) for v in row) for row in cfg.gain_Ns_per_m)
+        self._acc_limit = r(cfg.acceleration_limit_m_per_s2)
+        self._coil_limit, self._kF = r(cfg.coil_force_limit_N), r(cfg.force_constant_N_per_A)
         self.reset()
 
     def reset(self) -> None:
         c = self.cfg
         S, M, L, C = c.n_sensors, c.n_muscles, c.ring_length, c.n_channels
-        self.z = [[0.0, 0.0, 0.0] for _ in range(C)]
-        self._sos = [c.sections(ch) for ch in range(C)]
-        self.sz = [[[0.0, 0.0] for _ in self._sos[ch]] for ch in range(C)]
-        self.ring = [[0.0] * L for _ in range(C)]
+        o = self._zero
+        self.z = [[o, o, o] for _ in range(C)]
+        self._sos = [tuple(tuple(self._r(v) for v in sec) for sec in c.sections(ch)) for ch in range(C)]
+        self.sz = [[[o, o] for _ in self._sos[ch]] for ch in range(C)]
+        self.ring = [[o] * L for _ in range(C)]
         self.head = 0
-        self.offset = [0.0] * S
-        self.offset_sum = [0.0] * S
+        self.offset = [o] * S
+        self.offset_sum = [o] * S
         self.settle_count = 0
-        self.prev_acc = [0.0] * S
+        self.prev_acc = [o] * S
         self.same_count = [0] * S
         self.integral = [0.0] * M
         self.prev_ref = [0.5 * c.pretension_pair_N[m // 2] for m in range(M)]
@@ -94,13 +115,13 @@ class ControllerTwin:
         self.started = False
 
     def _reset_vibration_path(self) -> None:
-        S, L = self.cfg.n_sensors, self.cfg.ring_length
+        S, L, o = self.cfg.n_sensors, self.cfg.ring_length, self._zero
         for ch in range(self.cfg.n_channels):
-            self.z[ch] = [0.0, 0.0, 0.0]
-            self.sz[ch] = [[0.0, 0.0] for _ in self._sos[ch]]
-            self.ring[ch] = [0.0] * L
+            self.z[ch] = [o, o, o]
+            self.sz[ch] = [[o, o] for _ in self._sos[ch]]
+            self.ring[ch] = [o] * L
         for s in range(S):
-            self.offset_sum[s] = 0.0
+            self.offset_sum[s] = o
         self.head = 0
         self.settle_count = 0
 
@@ -113,10 +134,10 @@ class ControllerTwin:
         if self.started and tick != ((self.last_tick + 1) & 0xFFFFFFFF):
             status |= _B["MISSED_STEP"]
         self.last_tick, self.started = tick, True
-        acc = [float(a) for a in acc]
+        acc = [self._r(a) for a in acc]
         for s in range(S):
             a = acc[s]
-            if not math.isfinite(a) or abs(a) > c.acceleration_limit_m_per_s2:
+            if not math.isfinite(a) or abs(a) > self._acc_limit:
                 status |= _B["ACC_INVALID"]
                 self.same_count[s] = 0
                 continue
@@ -142,7 +163,7 @@ class ControllerTwin:
         if fault:
             self._reset_vibration_path()
         C = c.n_channels
-        vd = [0.0] * C
+        vd = [self._zero] * C
         active = False
         if not fault:
             if self.settle_count < c.settle_samples:
@@ -160,8 +181,8 @@ class ControllerTwin:
                 for s in range(C):
                     b, a, n0, w = self._channels[s]
                     if c.mixed:  # the channel's modal-filter row, summed in sensor order (as the C code)
-                        x = 0.0
-                        row = c.channel_input[s]
+                        x = self._zero
+                        row = self._channel_input[s]
                         for k in range(S):
                             x += row[k] * (acc[k] - self.offset[k])
                     else:
@@ -178,8 +199,8 @@ class ControllerTwin:
                         q[1] = sec[2] * u - sec[5] * y
                     ring = self.ring[s]
                     ring[self.head] = _q15(y * self._ring_inv[s]) if q15 else y
-                    qs = c.ring_quantum[s] if q15 else None  # the C code's RO_RING_LOAD
-                    v = 0.0
+                    qs = self._ring_q[s] if q15 else None  # the C code's RO_RING_LOAD
+                    v = self._zero
                     for j in range(4):
                         idx = self.head - (n0 + j)
                         if idx < 0:
@@ -191,11 +212,11 @@ class ControllerTwin:
                     self.head = 0
         if not active:
             status |= _B["SAFE_STATE"]
-        dF = [0.0] * c.n_pairs
+        dF = [self._zero] * c.n_pairs
         if active:
             for i in range(c.n_pairs):
-                acc_sum = 0.0
-                row = c.gain_Ns_per_m[i]
+                acc_sum = self._zero
+                row = self._gain[i]
                 for s in range(C):
                     acc_sum += row[s] * vd[s]
                 dF[i] = -acc_sum
@@ -264,18 +285,17 @@ class ControllerTwin:
 
     def _inertial_output(self, dF: list[float], status: int) -> TwinOutput:
         """Each proof-mass actuator's command, clipped to the coil's limit, as the C code's RO_INERTIAL branch."""
-        c = self.cfg
         cmd, cur = [], []
         for u in dF:
             if not math.isfinite(u):
-                u = 0.0
+                u = self._zero
                 status |= _B["NUMERIC"]
-            if u > c.coil_force_limit_N:
-                u = c.coil_force_limit_N
+            if u > self._coil_limit:
+                u = self._coil_limit
                 status |= _B["FORCE_LIMITED"]
-            elif u < -c.coil_force_limit_N:
-                u = -c.coil_force_limit_N
+            elif u < -self._coil_limit:
+                u = -self._coil_limit
                 status |= _B["FORCE_LIMITED"]
             cmd.append(u)
-            cur.append(u / c.force_constant_N_per_A)
+            cur.append(u / self._kF)
         return TwinOutput((), (), status, tuple(cmd), tuple(cur))

@@ -22,13 +22,7 @@ def write_export(problem, out: Path, choice, tuning_sha256: str | None, *, compi
     from ribbonopt.codegen.export import export_controller
     from ribbonopt.codegen.package import check_package, write_package
     from ribbonopt.codegen.targets import target_named
-    from ribbonopt.errors import ProblemError
-
     tgt = target_named(target)
-    if problem.inertial is not None and tgt.embedded:
-        raise ProblemError(f"the {tgt.name} package (its replay harness and firmware figures) is written for the "
-                           "muscle pairs; for inertial actuators export the host package (--target host)",
-                           key="--target")
     res = export_controller(problem, choice, tuning_sha256, ring_format=ring_format, target=target)
     if compile_check:
         try:

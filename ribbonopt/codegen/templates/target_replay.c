@@ -5,6 +5,9 @@
  * muscles, then per step uint32 tick and ro_real acceleration[sensors], force_N,
  * pressure_abs_Pa, contraction_pct[muscles]. Output replay_out.bin, per step: ro_real
  * spool[muscles], force_ref_N[muscles], uint32 status, uint32 SysTick ticks of the call.
+ * For inertial actuators (RO_INERTIAL) the header's muscles are 0 and a step's input is its
+ * tick and accelerations; its output ro_real command_N[actuators], current_A[actuators],
+ * status and ticks.
  * The last console line says how many steps ran, the deepest stack ro_step used, the
  * state's size and a calibration of SysTick ticks against a loop of known length. */
 #include <stdint.h>
@@ -14,8 +17,15 @@
 #include "target_semihost.h"
 
 #define RO_CHUNK 64
-#define RO_IN_BYTES (4u + (uint32_t)sizeof(ro_real) * (RO_N_SENSORS + 3u * RO_N_MUSCLES))
-#define RO_OUT_BYTES ((uint32_t)sizeof(ro_real) * 2u * RO_N_MUSCLES + 8u)
+#if RO_INERTIAL
+#define RO_READINGS 0u             /* muscle readings per step in replay_in.bin */
+#define RO_OUTPUTS RO_N_PAIRS      /* command_N and current_A per actuator */
+#else
+#define RO_READINGS RO_N_MUSCLES
+#define RO_OUTPUTS RO_N_MUSCLES    /* spool and force_ref_N per muscle */
+#endif
+#define RO_IN_BYTES (4u + (uint32_t)sizeof(ro_real) * (RO_N_SENSORS + 3u * RO_READINGS))
+#define RO_OUT_BYTES ((uint32_t)sizeof(ro_real) * 2u * RO_OUTPUTS + 8u)
 #define RO_PAINT 0xA5A5A5A5u
 
 extern uint32_t _sstack;
@@ -81,7 +91,7 @@ int main(void)
     fin = ro_sh_open("replay_in.bin", 13u, 1);
     fout = ro_sh_open("replay_out.bin", 14u, 5);
     if (fin < 0 || fout < 0 || ro_sh_read(fin, header, 16u) != 0 || memcmp(header, "ROR1", 4u) != 0
-        || header[2] != RO_N_SENSORS || header[3] != RO_N_MUSCLES) {
+        || header[2] != RO_N_SENSORS || header[3] != RO_READINGS) {
         ro_sh_write0("ro_replay: cannot read replay_in.bin (or it is for another controller)\n");
         return 2;
     }
@@ -112,20 +122,29 @@ int main(void)
             memcpy(&in.tick, r, 4u);
             r += 4;
             memcpy(in.acceleration, r, sizeof in.acceleration);
+#if !RO_INERTIAL
             r += sizeof in.acceleration;
             memcpy(in.force_N, r, sizeof in.force_N);
             r += sizeof in.force_N;
             memcpy(in.pressure_abs_Pa, r, sizeof in.pressure_abs_Pa);
             r += sizeof in.pressure_abs_Pa;
             memcpy(in.contraction_pct, r, sizeof in.contraction_pct);
+#endif
             t0 = *ro_syst_cvr;
             st = ro_step(&ro_the_state, &in, &out);
             t1 = *ro_syst_cvr;
             t1 = (t0 - t1) & 0xFFFFFFu;
+#if RO_INERTIAL
+            memcpy(o, out.command_N, sizeof out.command_N);
+            o += sizeof out.command_N;
+            memcpy(o, out.current_A, sizeof out.current_A);
+            o += sizeof out.current_A;
+#else
             memcpy(o, out.spool, sizeof out.spool);
             o += sizeof out.spool;
             memcpy(o, out.force_ref_N, sizeof out.force_ref_N);
             o += sizeof out.force_ref_N;
+#endif
             memcpy(o, &st, 4u);
             memcpy(o + 4, &t1, 4u);
         }
