@@ -284,7 +284,8 @@ def test_the_available_force_is_the_coil_or_the_stroke_limit():
 
 def test_tuning_a_modal_footbridge_with_an_inertial_actuator():
     """The single-loop tuner on the generic footbridge (a few scenarios): the design damps
-    mode 1 well above its open loop within the stroke-limited force, and the discrete
+    mode 1 well above its open loop within the coil's force and the proof mass's stroke
+    at the design response (tests/test_modal_stroke.py checks that constraint), and the discrete
     design's ζ₁ is the continuous loop's with the exact delay (an independent path: the
     delay equation's roots with the continuous filter) to 0.05 pp."""
     import tomllib
@@ -300,7 +301,7 @@ def test_tuning_a_modal_footbridge_with_an_inertial_actuator():
     assert res.open_loop_zeta1 == pytest.approx(0.004, rel=1e-6)
     assert res.worst_case_zeta1 > res.open_loop_zeta1 + 0.005
     assert res.force_amplitude_N <= res.force_available_N * (1 + 1e-6)
-    assert res.force_available_N == pytest.approx(281.0, abs=0.5)
+    assert res.force_available_N == 445.0 and res.stroke_ratio <= 1 + 1e-6
     cc = continuous_mode1(res.plants.sampled[0].cont, res.params)
     assert cc["zeta1_continuous"] == pytest.approx(res.nominal_zeta1, abs=5e-4)
     assert cc["rightmost_real_part"] < 0  # the proof mass's own mode stays stable too

@@ -42,7 +42,7 @@ SLACK = 1e-7
 def binding_rows(P: DesignSet, ev: Evaluation, params: ControllerParams) -> np.ndarray:
     """The rows near binding at ``params`` (``ev`` its evaluation on the whole set):
     objective within the band of the worst, another mode within the floor band, or the
-    largest force demand; every row when a pole of ``ev`` was lost."""
+    largest force demand (and stroke); every row when a pole of ``ev`` was lost."""
     n = len(P.plants.bank)
     if not ev.converged.all():
         return np.arange(n)
@@ -50,6 +50,8 @@ def binding_rows(P: DesignSet, ev: Evaluation, params: ControllerParams) -> np.n
     near = J <= J.min() + max(OBJECTIVE_BAND * abs(J.min()), OBJECTIVE_BAND_MIN)
     near |= P.floor_margins(ev) <= FLOOR_BAND
     near[int(np.argmax(P.force_ratios(params)))] = True
+    if P.stroke is not None:
+        near[int(np.argmax(P.stroke_ratios(params)))] = True
     return np.nonzero(near)[0]
 
 
@@ -63,7 +65,7 @@ def _violated_rows(P: DesignSet, params: ControllerParams, t: float, posed: np.n
     else:
         out |= P.objective_values(ev) < t - SLACK
         out |= P.floor_margins(ev) < -SLACK
-    out |= P.force_ratios(params) > 1 + SLACK
+    out |= P.actuator_ratios(params) > 1 + SLACK
     out[posed] = False
     return np.nonzero(out)[0]
 
@@ -85,7 +87,7 @@ def solve_on_binding_rows(P: DesignSet, start: ControllerParams, bounds: dict, o
                                omega1=P.omega1[rows], force_available_N=P.f_avail,
                                design_acc=sp.design_acceleration_m_per_s2,
                                start_poles=None if poles is None else poles[rows], objective=P.objective,
-                               on_evaluation=on_evaluation)
+                               on_evaluation=on_evaluation, stroke=P.stroke)
         iterations, evaluations = iterations + sol.iterations, evaluations + sol.evaluations
         if len(rows) == n:
             break

@@ -13,6 +13,7 @@ from ribbonopt.control.loop.evaluate import Evaluation, evaluate
 from ribbonopt.control.tuner.nlp import force_amplitude_N
 from ribbonopt.control.tuner.objectives import BoundObjective, objective_for
 from ribbonopt.control.loop.structure import ControllerParams
+from ribbonopt.control.tuner.stroke import StrokeDemand
 from ribbonopt.control.tuner.structures import StructureBase, structure_base
 from ribbonopt.problem.schema import TuningSpec
 
@@ -35,6 +36,8 @@ class DesignSet:
     directions: LoopDirections | None = None
     #: what is maximised (default: the problem's ``tuning.objective``)
     objective: BoundObjective | None = None
+    #: inertial actuators: the proof mass's stroke at the design response (control/tuner/stroke.py)
+    stroke: StrokeDemand | None = None
 
     _evaluations: dict = field(default_factory=dict)
 
@@ -96,12 +99,24 @@ class DesignSet:
         """Per row, the force demand at the design response over the force range."""
         return force_amplitude_N(params, self.omega1, self.spec.design_acceleration_m_per_s2) / self.f_avail
 
+    def stroke_ratios(self, params: ControllerParams) -> np.ndarray:
+        """Per row, the proof mass's stroke at the design response over its limit (zero
+        without inertial actuators)."""
+        if self.stroke is None:
+            return np.zeros(len(self.omega1))
+        return self.stroke.ratios(params, self.omega1)
+
+    def actuator_ratios(self, params: ControllerParams) -> np.ndarray:
+        """Per row, the larger of the force and the stroke ratio: what the actuator's limits allow."""
+        return np.maximum(self.force_ratios(params), self.stroke_ratios(params))
+
     def score(self, params: ControllerParams):
-        """(worst objective, worst margin of the other modes, force ratio, evaluation) on
-        the set; the objective is ζ₁ unless the problem names another."""
+        """(worst objective, worst margin of the other modes, actuator ratio, evaluation) on
+        the set; the objective is ζ₁ unless the problem names another; the actuator ratio is
+        the force ratio, or the stroke's where that is larger (inertial actuators)."""
         ev = self.evaluation(params)
         marg = self.floor_margins(ev).min()
-        fr = float(np.max(self.force_ratios(params)))
+        fr = float(np.max(self.actuator_ratios(params)))
         if not ev.converged.all():
             return -np.inf, -np.inf, fr, ev
         return float(self.objective_values(ev).min()), float(marg), fr, ev

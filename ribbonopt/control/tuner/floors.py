@@ -12,10 +12,14 @@ from ribbonopt.problem.schema import Problem, TuningSpec
 __all__ = ["available_force_N", "available_force_along", "mode_floors", "design_floors", "FLOOR_BACKOFF"]
 
 
-def available_force_N(problem: Problem, actuator: int) -> float:
+def available_force_N(problem: Problem, actuator: int, *, stroke_constrained: bool = False) -> float:
     """The force a pair can add or take away around its pre-tension (N), the smaller side;
-    an inertial actuator's force amplitude at the bridge's first mode (coil or stroke limit)."""
+    an inertial actuator's force amplitude at the bridge's first mode (coil or stroke limit,
+    the deck held still), or its coil's limit alone where the tuner holds its stroke as a
+    constraint of its own (``stroke_constrained``, control/tuner/stroke.py)."""
     if problem.inertial is not None:
+        if stroke_constrained:
+            return float(problem.inertial.force_limit_N)
         return inertial_force_N(problem.inertial, 2 * np.pi * problem.bridge.modes[0].frequency_hz)
     m = problem.muscle
     act = problem.actuators[actuator]
@@ -43,8 +47,9 @@ def mode_floors(spec: TuningSpec, open_loop_zeta: np.ndarray) -> np.ndarray:
     return np.minimum(ol, spec.min_other_damping)
 
 
-def available_force_along(problem: Problem, d) -> float:
+def available_force_along(problem: Problem, d, *, stroke_constrained: bool = False) -> float:
     """The virtual command's range (N) along the loop's force distribution ``d``
     (:class:`~ribbonopt.control.loop.directions.LoopDirections`): the pair that reaches its
     limit first decides."""
-    return float(min(available_force_N(problem, a) / abs(b) for a, b in enumerate(d.input_weights) if b != 0))
+    return float(min(available_force_N(problem, a, stroke_constrained=stroke_constrained) / abs(b)
+                     for a, b in enumerate(d.input_weights) if b != 0))

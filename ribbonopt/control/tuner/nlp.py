@@ -3,7 +3,8 @@
     maximise t  over θ = (g, d, f_lp[, filter values]), t
     subject to  J_s(θ) ≥ t (the objective: ζ₁ by default, see control/tuner/objectives.py),
                 ζ_{s,j}(θ) ≥ bound_j (j ≥ 2),  for every scenario s,
-                g |H(iω₁ₛ)| a_design ≤ F_available,  bounds on θ.
+                g |H(iω₁ₛ)| a_design ≤ F_available,
+                stroke_s(θ) ≤ stroke limit (inertial actuators, control/tuner/stroke.py),  bounds on θ.
 
 The damping ratios and their exact gradients come from root continuation plus implicit
 differentiation (:mod:`ribbonopt.control.loop.sensitivity`). They enter IPOPT as a CasADi
@@ -26,7 +27,7 @@ from ribbonopt.control.tuner.objectives import OBJECTIVES, BoundObjective
 from ribbonopt.control.loop.sensitivity import pole_gradient
 from ribbonopt.control.loop.structure import ControllerParams, filter_tf
 
-__all__ = ["NlpSolution", "solve_tuning_nlp", "force_amplitude_N", "on_bounds"]
+__all__ = ["NlpSolution", "solve_tuning_nlp", "force_amplitude_N", "log_filter_gradients", "on_bounds"]
 
 #: The objective is −OBJECTIVE_SCALE·t. The constraints' gradients are O(0.1) in the
 #: scaled variables; a weight near theirs keeps the multipliers O(1). With 100 the L-BFGS
@@ -54,9 +55,9 @@ def force_amplitude_N(params: ControllerParams, omega1: np.ndarray, design_acc: 
     return params.gains_Ns_per_m[0] * np.abs(H) * design_acc
 
 
-def _force_filter_gradient(p: ControllerParams, omega1: np.ndarray, F: np.ndarray) -> list[np.ndarray]:
-    """d F/dθ for the further filter values: F ∝ |H(iω₁)| and d|H|/dθ = |H| Re(d ln H/dθ),
-    exact from the stages' closed forms."""
+def log_filter_gradients(p: ControllerParams, omega1: np.ndarray) -> list[np.ndarray]:
+    """d ln H(iω₁)/dθ for the further filter values (complex, per scenario), exact from the
+    stages' closed forms; the low-pass corner's is left to the callers' difference."""
     if p.default_filter:
         return []
     from ribbonopt.control.loop.filters import stage_response
@@ -66,18 +67,24 @@ def _force_filter_gradient(p: ControllerParams, omega1: np.ndarray, F: np.ndarra
     grads = []
     for i, (kind, values) in enumerate(filter_stages(p)):
         _, _, g = stage_response(kind, values, s)
-        grads += g[1:] if i == 0 else g  # the corner's is the finite difference above
-    return [F * gj.real for gj in grads]
+        grads += g[1:] if i == 0 else g
+    return grads
+
+
+def _force_filter_gradient(p: ControllerParams, omega1: np.ndarray, F: np.ndarray) -> list[np.ndarray]:
+    """d F/dθ for the further filter values: F ∝ |H(iω₁)| and d|H|/dθ = |H| Re(d ln H/dθ)."""
+    return [F * gj.real for gj in log_filter_gradients(p, omega1)]
 
 
 class _Constraints:
     """c(x) and its Jacobian with a one-point cache (IPOPT asks for both at the same x)."""
 
     def __init__(self, bank, base: ControllerParams, scale, mode_bounds, omega1, design_acc, f_avail,
-                 start_poles: np.ndarray | None = None, objective: BoundObjective | None = None):
+                 start_poles: np.ndarray | None = None, objective: BoundObjective | None = None, stroke=None):
         self.bank, self.base, self.scale = bank, base, np.asarray(scale, float)
         self.objective = objective or OBJECTIVES["worst_zeta1"].bind(bank.structural_z[0, 0], base.sample_time_s)
         self.mb, self.w1, self.acc, self.fa = mode_bounds, omega1, design_acc, f_avail
+        self.stroke = stroke  # a StrokeDemand (inertial actuators) or None
         # a margin goal's rows hold the floors (mode 1's too), never the objective
         self.obj = bank.objective_rows
         self.mask = bank.floor_modes
@@ -121,6 +128,10 @@ class _Constraints:
                              + [np.zeros_like(F)])
         c = np.concatenate([c1, c2, 1 - F])
         J = np.vstack([J1, J2, -dF])
+        if self.stroke is not None:  # the proof mass's stroke, normalised as the force: 1 - S/S_max ≥ 0
+            R, dR = self.stroke.ratio_gradient(p, self.w1, log_filter_gradients(p, self.w1))
+            JR = np.column_stack([dj * sj for dj, sj in zip(dR, self.scale)] + [np.zeros_like(R)])
+            c, J = np.concatenate([c, 1 - R]), np.vstack([J, -JR])
         ok = bool(ev.converged.all()) and np.all(np.isfinite(c)) and np.all(np.isfinite(J))
         if not ok:  # a root that ran away counts as a violated constraint
             c = np.where(np.isfinite(c), np.minimum(c, -1.0), -1.0)
@@ -192,8 +203,10 @@ def _callbacks(con: _Constraints, nx: int, nc: int, keep: list):
 def solve_tuning_nlp(bank: PlantBank, base: ControllerParams, *, bounds: dict, mode_bounds: np.ndarray,
                      omega1: np.ndarray, force_available_N: float, design_acc: float,
                      max_iter: int = 40, start_poles: np.ndarray | None = None,
-                     objective: BoundObjective | None = None, on_evaluation=None) -> NlpSolution:
+                     objective: BoundObjective | None = None, on_evaluation=None, stroke=None) -> NlpSolution:
     """``base`` carries the start point and the fixed parts (variant, sign, high-pass, Ts);
+    ``stroke`` (:class:`~ribbonopt.control.tuner.stroke.StrokeDemand`) adds the inertial
+    actuators' stroke at the design response as one constraint per scenario;
     ``start_poles``, the continuation's poles at ``base``, spare the first evaluation's;
     ``objective`` is what t bounds (default: ζ₁); ``on_evaluation(k)`` is called as IPOPT
     asks for its k-th design (for progress)."""
@@ -203,7 +216,8 @@ def solve_tuning_nlp(bank: PlantBank, base: ControllerParams, *, bounds: dict, m
     scale = (max(abs(x0g), 100.0), max(x0d, 10.0), max(x0l, 1.0), *np.maximum(np.abs(fb[:, 1]), 1e-6))
     nt = len(scale)  # the index of t
     sc = np.asarray(scale)
-    con = _Constraints(bank, base, scale, mode_bounds, omega1, design_acc, force_available_N, start_poles, objective)
+    con = _Constraints(bank, base, scale, mode_bounds, omega1, design_acc, force_available_N, start_poles, objective,
+                       stroke)
     x_start = np.r_[x0g, x0d, x0l, fv] / sc
     nc = len(con.compute(np.r_[x_start, 0.0])[0])
     keep: list = []

@@ -74,6 +74,17 @@ class TuningResult:
     structure_search: tuple = ()
     #: the margin goal and its checks (control/checks/margin_goal.py); empty without a goal
     margin_goal: dict = field(default_factory=dict)
+    #: inertial actuators: the proof mass's stroke at the design response (the largest over the
+    #: design set, control/tuner/stroke.py) and its limit; None for muscle pairs
+    stroke_at_design_response_m: float | None = None
+    stroke_limit_m: float | None = None
+
+    @property
+    def stroke_ratio(self) -> float | None:
+        """The stroke at the design response over its limit (None for muscle pairs)."""
+        if self.stroke_at_design_response_m is None:
+            return None
+        return self.stroke_at_design_response_m / self.stroke_limit_m
 
     @property
     def worst_row(self) -> int | None:
@@ -152,6 +163,10 @@ class TuningResult:
             "jitter_margin": self.jitter or None,
             "margin_goal": self.margin_goal or None,
         }
+        if self.stroke_limit_m is not None:  # inertial actuators only: the muscles' files are unchanged
+            js.update(force_ratio=self.force_amplitude_N / self.force_available_N,
+                      stroke_at_design_response_m=self.stroke_at_design_response_m, stroke_limit_m=self.stroke_limit_m,
+                      stroke_ratio=self.stroke_ratio)
         if self.structure_search:  # absent for one structure: today's files are unchanged
             js["structure_search"] = [dict(r) for r in self.structure_search]
             js["binding"] = self.binding()
@@ -174,4 +189,7 @@ class TuningResult:
         if self.force_amplitude_N >= 0.99 * self.force_available_N:
             out.append(f"the force range: {self.force_amplitude_N:.0f} N of {self.force_available_N:.0f} N at the "
                        "design response")
+        if self.stroke_ratio is not None and self.stroke_ratio >= 0.99:
+            out.append(f"the stroke: {1e3 * self.stroke_at_design_response_m:.1f} mm of "
+                       f"{1e3 * self.stroke_limit_m:.0f} mm at the design response")
         return out

@@ -40,6 +40,7 @@ from ribbonopt.control.tuner.design_set import DesignSet
 from ribbonopt.control.checks.classical_margins import loop_margins
 from ribbonopt.control.checks.margins import design_margins
 from ribbonopt.control.tuner.floors import available_force_along, available_force_N, design_floors, mode_floors
+from ribbonopt.control.tuner.stroke import stroke_demand
 from ribbonopt.control.checks.final import evidence_scan, heldout_scenarios, interior_record, jitter_record
 from ribbonopt.control.tuner.objectives import OBJECTIVES
 from ribbonopt.control.tuner.result import TuningResult
@@ -340,8 +341,10 @@ def _initial_design_set(s: TuningSetting) -> DesignSet:
         plants = plants.join(at_corners(plants, [0] * len(s.margin_box), s.margin_box, floor_only=True))
     if s.plant_box:
         plants = plants.join(s.plant_pool.get([(plants.scenarios[0], v) for v in s.plant_box]))
+    stroke = stroke_demand(s.problem, s.loop, s.directions, sp.design_acceleration_m_per_s2)
     return DesignSet(sp, plants, design_floors(sp, plants.open_loop_zeta), 2 * np.pi * plants.open_loop_hz[:, 0],
-                     available_force_along(s.problem, s.directions), s.actuator, s.sensor, s.directions)
+                     available_force_along(s.problem, s.directions, stroke_constrained=stroke is not None),
+                     s.actuator, s.sensor, s.directions, stroke=stroke)
 
 
 class _GoalChecksFailed(DesignGoalError):
@@ -405,7 +408,10 @@ def _check_useful(P: DesignSet, best: ControllerParams) -> None:
     z1 = P.worst_zeta1(ev)
     z_ol = float(P.plants.open_loop_zeta[:, 0].min())
     if z1 - z_ol < MIN_USEFUL_GAIN_IN_DAMPING:
-        binding = ("the force demand (the pair's force range at the design response)" if fr > 0.99 else
+        stroke_binds = P.stroke is not None and float(np.max(P.stroke_ratios(best))) > 0.99
+        binding = (f"the proof mass's stroke ({1e3 * P.stroke.stroke_limit_m:.0f} mm at the design response)"
+                   if stroke_binds else
+                   "the force demand (the pair's force range at the design response)" if fr > 0.99 else
                    "spillover: another mode at its damping floor" if marg < 1e-4 else "the parameter bounds")
         raise DesignGoalError(f"no useful design: worst-case ζ1 {100 * z1:.3f} % against {100 * z_ol:.3f} % open loop; "
                               f"the binding constraint is {binding}")
@@ -499,7 +505,9 @@ def _result(s: TuningSetting, P: DesignSet, best: ControllerParams, c: _Checks, 
         scenario_names=tuple(x.name for x in plants.scenarios), zeta=ev.zeta, open_loop_zeta=plants.open_loop_zeta,
         mode_types=plants.mode_types, floors=mode_floors(sp, plants.open_loop_zeta),
         force_amplitude_N=float(np.max(force_amplitude_N(best, P.omega1, sp.design_acceleration_m_per_s2))),
-        force_available_N=P.f_avail, heldout=c.heldout, design_check=c.design_check, heldout_ok=c.ok,
+        force_available_N=P.f_avail,
+        stroke_at_design_response_m=(None if P.stroke is None else float(np.max(P.stroke.strokes_m(best, P.omega1)))),
+        stroke_limit_m=None if P.stroke is None else P.stroke.stroke_limit_m, heldout=c.heldout, design_check=c.design_check, heldout_ok=c.ok,
         certificate=c.certificate, nominal_design=nominal_design, nominal_score=nominal_score, loop=s.loop,
         stats=stats, plants=plants, directions=s.directions, design_floors=P.floors.copy(),
         objective=P.objective.name, worst_case_objective=j_worst, objective_reference_rad_s=P.objective.w_ref_rad_s,
@@ -531,7 +539,7 @@ def _nominal_only(P: DesignSet, problem, loop, chain, ia, isen, variants):
     nom = build_plants(problem, [PedestrianScenario("empty")], loop, P.spec.sample_time_s, chain=chain,
                        directions=P.directions)
     Q = DesignSet(P.spec, nom, design_floors(P.spec, nom.open_loop_zeta), 2 * np.pi * nom.open_loop_hz[:, 0], P.f_avail,
-                 P.actuator, P.sensor, P.directions)
+                 P.actuator, P.sensor, P.directions, stroke=P.stroke)
     st = scan_starts(Q, np.array([0]), variants, n_best=2)
     if not st:
         return None
@@ -545,6 +553,18 @@ def _infeasible_reason(P: DesignSet, variants) -> str:
                                               variant=variants[0], sample_time_s=sp.sample_time_s))
     per_gain = float(np.max(force_amplitude_N(base, P.omega1, sp.design_acceleration_m_per_s2)))
     g_force = P.f_avail / per_gain if per_gain > 0 else np.inf
+    if P.stroke is not None:
+        lim = P.stroke.stroke_limit_m
+        free = float(np.max(P.stroke.strokes_m(base.with_(gains_Ns_per_m=(0.0,)), P.omega1)))
+        if free >= lim:
+            return (f"the binding constraint is the proof mass's stroke: at the design response "
+                    f"({sp.design_acceleration_m_per_s2:g} m/s², tuning.design_acceleration_m_per_s2) the deck's motion "
+                    f"alone would move the mass {1e3 * free:.1f} mm on its suspension, beyond its {1e3 * lim:.0f} mm "
+                    "stroke, and no design found holds it within while keeping every mode above its floor: a lower "
+                    "design response, or an actuator with more stroke or a stiffer suspension")
+        return (f"no design in the bounds keeps the proof mass within its {1e3 * lim:.0f} mm stroke at the design "
+                f"response ({sp.design_acceleration_m_per_s2:g} m/s²) and every other mode above its floor; the "
+                "binding constraint is the stroke or spillover into the other modes")
     if P.f_avail <= 1.0:
         return (f"the muscle pair has no force range left around its pre-tension (available {P.f_avail:.4g} N): "
                 "the binding constraint is the actuator force limit")
