@@ -27,6 +27,7 @@ from benchmarks.common import Row, alternate, spread
 from ribbonopt.actuator.force_control import equivalent_loop
 from ribbonopt.control.loop.evaluate import evaluate
 from ribbonopt.control.tuner.nlp import force_amplitude_N
+from ribbonopt.control.tuner.stroke import stroke_demand
 from ribbonopt.control.tuner.tuning import tune
 from ribbonopt.problem.loader import load_problem
 
@@ -35,6 +36,8 @@ def _grid(problem, res, n: int) -> float:
     p, pl = res.params, res.plants
     live = pl.bank.other_modes
     w1 = 2 * np.pi * pl.open_loop_hz[:, 0]
+    # inertial actuators: the proof mass's stroke at the design response, as the tuner holds it
+    stroke = stroke_demand(problem, res.loop, res.directions, problem.tuning.design_acceleration_m_per_s2)
     best = -np.inf
     for tau in np.linspace(*problem.tuning.delay_bounds_s, n):
         for g in np.linspace(problem.tuning.gain_bounds_Ns_per_m[0] + 1.0, problem.tuning.gain_bounds_Ns_per_m[1], n):
@@ -45,6 +48,8 @@ def _grid(problem, res, n: int) -> float:
             if np.where(live, ev.zeta - res.design_floors[None, :], np.inf).min() < 0:
                 continue
             if np.max(force_amplitude_N(q, w1, 1.0)) > res.force_available_N:
+                continue
+            if stroke is not None and np.max(stroke.ratios(q, w1)) > 1.0:
                 continue
             best = max(best, float(ev.zeta[:, 0].min()))
     return best

@@ -146,8 +146,9 @@ class InertialCheck:
     def exceeded(self) -> list[str]:
         out = []
         if not self.within_stroke:
-            out.append(f"stroke {1e3 * self.peak_stroke_m:.1f} mm beyond its {1e3 * self.stroke_limit_m:.1f} mm "
-                       f"(on the end stops for {self.stroke_saturated_s:.2f} s)")
+            # two decimals and ms: a design held at its stroke touches the stops by a hair
+            out.append(f"stroke {1e3 * self.peak_stroke_m:.2f} mm beyond its {1e3 * self.stroke_limit_m:.1f} mm "
+                       f"(on the end stops for {self.stroke_saturated_s:.3f} s)")
         if not self.within_force:
             out.append(f"command {self.peak_command_N:.0f} N clipped at the coil's {self.force_limit_N:.0f} N "
                        f"for {self.force_saturated_s:.2f} s")
