@@ -149,3 +149,40 @@ def test_a_stroke_too_short_for_a_useful_design_is_refused_naming_it(tmp_path, c
     err = capsys.readouterr().err
     assert "no useful design" in err and "the binding constraint is the proof mass's stroke (5 mm" in err
     assert not (tmp_path / "r" / "generic_steel_footbridge" / "tuning.json").exists()
+
+
+@pytest.mark.parametrize("text", ["butterworth3+notch@2", "second_order+bandpass@1"])
+def test_the_stroke_s_gradient_in_every_filter_value_is_its_central_difference(generic, text):
+    """A structure beyond today's: the stroke's gradient in each further filter value
+    (d ln H/dθ of the stage) and in the corner, against central differences."""
+    from ribbonopt.control.tuner.structures import structure_base
+
+    pr, sd = generic
+    p = structure_base(text, (2.0, 8.0, 18.0)).apply(PARAMS.with_(gains_Ns_per_m=(2000.0,), lowpass_hz=6.0))
+    assert not p.default_filter and p.filter_values
+    w = 2 * np.pi * np.array([2.0, 1.95])
+    R, dR = sd.ratio_gradient(p, w, log_filter_gradients(p, w))
+    theta = np.r_[p.lowpass_hz, p.filter_values]
+    assert len(dR) == 3 + len(p.filter_values)
+
+    def at(th):
+        return sd.ratios(p.with_(lowpass_hz=th[0]).with_filter_values(th[1:]), w)
+
+    for j, grad in enumerate(dR[2:]):
+        h = 1e-6 * max(abs(theta[j]), 1e-2)
+        e = np.zeros_like(theta)
+        e[j] = h
+        fd = (at(theta + e) - at(theta - e)) / (2 * h)
+        np.testing.assert_allclose(grad, fd, rtol=1e-5, atol=1e-9, err_msg=f"value {j} of {text}")
+
+
+def test_a_sensor_away_from_the_actuator_scales_the_deck_s_motion_by_mode_1(tmp_path):
+    """ρ: the deck at the actuator (15 m) over the sensor's reading (10 m) in mode 1, a
+    half sine read by the spline between its stations: 1/sin(π/3) within the spline's
+    3e-4 on a half sine (docs/modal-bridge.md)."""
+    text = GENERIC.read_text().replace('name = "acc_midspan"\nposition_m = 15.0', 'name = "acc_10m"\nposition_m = 10.0')
+    f = tmp_path / "off.toml"
+    f.write_text(text)
+    pr = load_problem(f)
+    sd = stroke_demand(pr, equivalent_loop(pr).equivalent, single_loop(1, 1, 0, 0), 1.0)
+    assert sd.deck_ratios[0] == pytest.approx(1 / math.sin(math.pi / 3), rel=4e-4)
