@@ -98,7 +98,7 @@ class Simulator:
             exports["controlled"] = export_controller(problem, choice, None)
         self.configs = {k: e.config for k, e in exports.items()}
         self.packages = {k: e.files for k, e in exports.items()}
-        self._loops: dict[tuple, CompiledLoop] = {}
+        self._loops: dict[str, CompiledLoop] = {}
         self._plants: dict[bytes, object] = {}
 
     def at_variant(self, variant) -> "Simulator":
@@ -111,16 +111,17 @@ class Simulator:
         other.variant = variant
         other.model = analyse_model(self.problem, PedestrianScenario("empty"), chain=self.model.chain,
                                     p=variant.parameters(self.problem.bridge))
-        other.plant = bridge_plant(self.problem, other.model.chain, other.model.C, other.model.p, other.model.op.q)
-        other._loops, other._plants = {}, {}
+        # the same plant structure at the variant's parameters: the compiled loops are shared
+        other.plant = self.plant.at(self.problem, other.model.chain, other.model.C, other.model.p, other.model.op.q)
+        other._plants = {}
         return other
 
-    def loop(self, label: str, plant=None) -> CompiledLoop:
-        plant = plant or self.plant
-        key = (label, id(plant))
-        if key not in self._loops:
-            self._loops[key] = CompiledLoop(plant, self.packages[label])
-        return self._loops[key]
+    def loop(self, label: str) -> CompiledLoop:
+        """The compiled loop of controller ``label``: one for the plant's structure, which
+        every bridge of this simulator (its variants, its damping matrices) shares."""
+        if label not in self._loops:
+            self._loops[label] = CompiledLoop(self.plant, self.packages[label])
+        return self._loops[label]
 
     def plant_for(self, load: LoadHistory):
         """The plant damped as ``[damping] pedestrians`` says for the case's pedestrians.
@@ -139,7 +140,7 @@ class Simulator:
             md = self.model
             u0 = np.array([a.pretension_N for a in self.problem.actuators])
             C = structural_damping(self.problem, md.chain, md.p, m[0], u0)
-            self._plants[key] = bridge_plant(self.problem, md.chain, C, md.p, md.op.q)
+            self._plants[key] = self.plant.at(self.problem, md.chain, C, md.p, md.op.q)
         return self._plants[key]
 
     def initial_state(self, case: LoadCase, load: LoadHistory) -> np.ndarray:
@@ -190,7 +191,7 @@ class Simulator:
         plant = self.plant_for(load)
         if self.backend == "python":
             return run_python(plant, ControllerTwin(self.configs[label], self.problem.muscle), x0, load, noise)
-        return self.loop(label, plant).run(x0, load, noise)
+        return self.loop(label).run(x0, load, noise, parameters=plant.parameters)
 
     def simulate(self, case: LoadCase, *, controlled_only: bool = False, progress=None) -> SimulationResult:
         say = progress or (lambda s: None)

@@ -2,8 +2,9 @@
 
 Two back ends with one behaviour: ``python`` (CasADi's virtual machine for the plant,
 the Python twin for the controller) and ``c`` (the CasADi-generated plant and the
-generated C controller in one compiled loop, built once per problem and cached). The
-tests hold them to each other; the C one is what makes design studies affordable.
+generated C controller in one compiled loop; the plant compiled once per problem
+structure, with the bridge's parameters an input, and cached). The tests hold them to
+each other; the C one is what makes design studies affordable.
 """
 
 from __future__ import annotations
@@ -20,9 +21,9 @@ import numpy as np
 from ribbonopt.codegen.build import CompileError, compiler
 from ribbonopt.codegen.twin import ControllerTwin
 from ribbonopt.io.build_cache import cached_library
-from ribbonopt.simulate.plant import BridgePlant
+from ribbonopt.simulate.plant import BridgePlant, PlantStructure
 
-__all__ = ["TimeSeries", "run_python", "CompiledLoop"]
+__all__ = ["TimeSeries", "run_python", "CompiledLoop", "plant_library"]
 
 
 @dataclass(frozen=True)
@@ -80,46 +81,77 @@ static inline double ro_fmin(double x, double y) { return (x < y || y != y) ? x 
 """
 
 
+#: -march=native is safe here: the cache key holds the CPU (ribbonopt.io.build_cache);
+#: -fno-math-errno: sqrt inline, without a call kept for errno (the values are the same);
+#: -fno-semantic-interposition: the generated helpers (sq, fmin, fmax) inline
+_FLAGS = ("-O3", "-march=native", "-fPIC", "-shared", "-std=c99", "-ffp-contract=off", "-fno-math-errno",
+          "-fno-semantic-interposition")
+
+
+def plant_library(structure: PlantStructure, cache_dir: Path | None = None) -> Path:
+    """The compiled plant of ``structure`` (its functions with the bridge's parameters an
+    input): one per problem structure, whatever the bridge's parameters, kept by the build
+    cache."""
+    cg = ca.CodeGenerator("plant.c", {"with_header": False})
+    cg.add(structure.step_given_qdd)
+    cg.add(structure.outputs)
+    cc = compiler()
+
+    def build(work: Path, out: Path) -> None:
+        _compile(cc, [work / "plant.c"], out, "the simulator's plant")
+
+    return cached_library("libplant", {"plant.c": _INLINE_MINMAX + cg.dump()}, build, cc=cc, flags=_FLAGS,
+                          root=cache_dir)
+
+
+def _compile(cc, sources: list[Path], out: Path, what: str) -> None:
+    r = subprocess.run([*cc, *_FLAGS, *map(str, sources), "-o", str(out), "-lm"], capture_output=True, text=True)
+    if r.returncode != 0:
+        raise CompileError(f"compiling {what} failed:\n{r.stderr[-3000:]}")
+
+
 class CompiledLoop:
-    """The compiled closed loop of one plant and one controller package."""
+    """The compiled closed loop of one plant structure and one controller package: the
+    plant's library (:func:`plant_library`, shared by every loop of the structure) and the
+    controller's with the driver; each bridge's parameters are handed in at :meth:`run`."""
 
     def __init__(self, plant: BridgePlant, ctrl_files: dict[str, str], cache_dir: Path | None = None):
+        """``plant``: its structure is compiled, its parameters are :meth:`run`'s default."""
         self.plant = plant
-        cg = ca.CodeGenerator("plant.c", {"with_header": False})
-        cg.add(plant.step_given_qdd)
-        cg.add(plant.outputs)
-        sources = {"plant.c": _INLINE_MINMAX + cg.dump(), "sim_driver.c": resources.files("ribbonopt.simulate").joinpath("sim_driver.c").read_text(),
+        self.plant_lib = ctypes.CDLL(str(plant_library(plant.structure, cache_dir)))
+        sources = {"sim_driver.c": resources.files("ribbonopt.simulate").joinpath("sim_driver.c").read_text(),
                    "ribbonopt_ctrl.c": ctrl_files["ribbonopt_ctrl.c"], "ribbonopt_ctrl.h": ctrl_files["ribbonopt_ctrl.h"]}
         cc = compiler()
-        # -march=native is safe here: the cache key holds the CPU (ribbonopt.io.build_cache)
-        # -fno-math-errno: sqrt inline, without a call kept for errno (the values are the same)
-        flags = ["-O3", "-march=native", "-fPIC", "-shared", "-std=c99", "-ffp-contract=off", "-fno-math-errno",
-                 "-fno-semantic-interposition"]  # the generated helpers (sq, fmin, fmax) inline
 
         def build(work: Path, out: Path) -> None:
-            r = subprocess.run([*cc, *flags, str(work / "plant.c"), str(work / "sim_driver.c"), str(work / "ribbonopt_ctrl.c"),
-                                "-o", str(out), "-lm"], capture_output=True, text=True)
-            if r.returncode != 0:
-                raise CompileError(f"compiling the closed loop failed:\n{r.stderr[-3000:]}")
+            _compile(cc, [work / "sim_driver.c", work / "ribbonopt_ctrl.c"], out, "the closed loop")
 
-        lib = cached_library("libsim", sources, build, cc=cc, flags=flags, root=cache_dir)
+        lib = cached_library("libsimloop", sources, build, cc=cc, flags=_FLAGS, root=cache_dir)
         self.lib = ctypes.CDLL(str(lib))
         self.lib.ro_sim_state_size.restype = ctypes.c_size_t
         d = np.ctypeslib.ndpointer(np.float64, flags="C_CONTIGUOUS")
         u32 = np.ctypeslib.ndpointer(np.uint32, flags="C_CONTIGUOUS")
-        i64 = ctypes.c_int64
-        self.lib.ro_sim_run.argtypes = [ctypes.c_void_p, i64, i64, i64, i64, i64, i64, d, d, d, d, i64, d, d, d, u32]
+        i64, fn = ctypes.c_int64, ctypes.c_void_p
+        self.lib.ro_sim_run.argtypes = [ctypes.c_void_p, fn, fn, fn, fn, d, i64, i64, i64, i64, i64, i64, d, d, d, d, i64,
+                                        d, d, d, u32]
         self.lib.ro_sim_run.restype = ctypes.c_int
+        self._plant_fns = [ctypes.cast(getattr(self.plant_lib, name), ctypes.c_void_p) for name in
+                           ("plant_outputs", "plant_outputs_work", "plant_step_qdd", "plant_step_qdd_work")]
 
     def new_state(self):
         st = ctypes.create_string_buffer(self.lib.ro_sim_state_size())
         self.lib.ro_sim_init(st)
         return st
 
-    def run(self, x0, load, noise: np.ndarray, state=None, tick0: int = 0) -> TimeSeries:
+    def run(self, x0, load, noise: np.ndarray, state=None, tick0: int = 0, parameters: np.ndarray | None = None) -> TimeSeries:
+        """``parameters``: the bridge's (:meth:`~ribbonopt.simulate.plant.PlantStructure.parameters`),
+        by default the plant's the loop was built with."""
         pl = self.plant
+        par = np.ascontiguousarray(pl.parameters if parameters is None else parameters, float)
+        if par.shape != (pl.structure.n_par,):
+            raise ValueError(f"the plant takes {pl.structure.n_par} parameters, not an array of shape {par.shape}")
         n = load.force.shape[0]
-        ny = pl.outputs.size1_out(0)
+        ny = pl.structure.outputs.size1_out(0)
         st = state if state is not None else self.new_state()
         x = np.ascontiguousarray(np.asarray(x0, float).copy())
         F = np.ascontiguousarray(load.force, float)
@@ -127,10 +159,9 @@ class CompiledLoop:
         nz = np.ascontiguousarray(np.asarray(noise, float).reshape(n, pl.n_sensors))
         Y, U, R = np.empty((n, ny)), np.empty((n, pl.n_muscles)), np.empty((n, pl.n_muscles))
         ST = np.empty(n, np.uint32)
-        rc = self.lib.ro_sim_run(ctypes.addressof(st), n, x.size, F.shape[1], mp.shape[1], ny, mp.shape[0],
-                                 x, F, mp, nz, tick0, Y, U, R, ST)
+        rc = self.lib.ro_sim_run(ctypes.addressof(st), *self._plant_fns, par, n, x.size, F.shape[1], mp.shape[1], ny,
+                                 mp.shape[0], x, F, mp, nz, tick0, Y, U, R, ST)
         if rc < 0:
             raise MemoryError("the compiled loop could not allocate its work arrays")
         t = np.arange(n) * pl.sample_time_s
         return _truncate(TimeSeries(t, Y, U, R, ST, x, Y[:, :pl.n_sensors] + nz), rc)
-

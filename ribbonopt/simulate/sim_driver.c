@@ -1,5 +1,9 @@
 /* Host-side closed-loop driver: the CasADi-generated plant and the generated controller,
- * one sample at a time, in one compiled loop. Not target code. */
+ * one sample at a time, in one compiled loop. Not target code.
+ *
+ * The plant is a library of its own, compiled once per problem structure with the
+ * bridge's parameters an input (par); the caller hands its functions in as pointers, so
+ * one plant serves every controller and every bridge of a study. */
 #include <math.h>
 #include <stdint.h>
 #include <stdlib.h>
@@ -8,10 +12,8 @@
 #include "ribbonopt_ctrl.h"
 
 typedef long long int casadi_int;
-int plant_step_qdd(const double **arg, double **res, casadi_int *iw, double *w, int mem);
-int plant_step_qdd_work(casadi_int *sz_arg, casadi_int *sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-int plant_outputs(const double **arg, double **res, casadi_int *iw, double *w, int mem);
-int plant_outputs_work(casadi_int *sz_arg, casadi_int *sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+typedef int (*plant_eval)(const double **arg, double **res, casadi_int *iw, double *w, int mem);
+typedef int (*plant_work)(casadi_int *sz_arg, casadi_int *sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 
 size_t ro_sim_state_size(void)
 {
@@ -25,10 +27,13 @@ int ro_sim_init(ro_state *st)
     return ro_init(st, &par);
 }
 
-/* x: (nx) in/out. f: (n, nd). mped: (n_mped, nm) with n_mped 1 or n. noise: (n, S).
+/* outputs, step: the plant's plant_outputs and plant_step_qdd with their _work functions;
+ * par: the bridge's parameters, the plant's input after m_ped.
+ * x: (nx) in/out. f: (n, nd). mped: (n_mped, nm) with n_mped 1 or n. noise: (n, S).
  * y_out: (n, ny); spool_out, ref_out: (n, M); status_out: (n). Returns the number of samples
  * completed (n, or fewer if the state stopped being finite), or -1 on no memory. */
-int ro_sim_run(ro_state *st, int64_t n, int64_t nx, int64_t nd, int64_t nm, int64_t ny, int64_t n_mped,
+int ro_sim_run(ro_state *st, plant_eval plant_outputs, plant_work plant_outputs_work, plant_eval plant_step_qdd,
+               plant_work plant_step_qdd_work, const double *par, int64_t n, int64_t nx, int64_t nd, int64_t nm, int64_t ny, int64_t n_mped,
                double *x, const double *f, const double *mped, const double *noise, int64_t tick0,
                double *y_out, double *spool_out, double *ref_out, uint32_t *status_out)
 {
@@ -61,7 +66,7 @@ int ro_sim_run(ro_state *st, int64_t n, int64_t nx, int64_t nd, int64_t nm, int6
     for (k = 0; k < n; ++k) {
         const double *fk = f + k * nd;
         const double *mk = mped + (n_mped > 1 ? k : 0) * nm;
-        arg[0] = x; arg[1] = u; arg[2] = fk; arg[3] = mk;
+        arg[0] = x; arg[1] = u; arg[2] = fk; arg[3] = mk; arg[4] = par;
         res[0] = y;
         res[1] = qdd; /* the accelerations the sensors read are the step's first RK stage */
         res[2] = ldl; /* and, if the plant has it, its factor of M(q) for the later stages */
@@ -82,7 +87,7 @@ int ro_sim_run(ro_state *st, int64_t n, int64_t nx, int64_t nd, int64_t nm, int6
             ref_out[k * RO_N_MUSCLES + j] = (double)out.force_ref_N[j];
         }
         memcpy(y_out + k * ny, y, sizeof(double) * (size_t)ny);
-        arg[0] = x; arg[1] = u; arg[2] = fk; arg[3] = mk; arg[4] = qdd; arg[5] = ldl;
+        arg[0] = x; arg[1] = u; arg[2] = fk; arg[3] = mk; arg[4] = par; arg[5] = qdd; arg[6] = ldl;
         res[0] = xn;
         plant_step_qdd(arg, res, iw, w, 0);
         for (j = 0; j < nx; ++j) {
