@@ -6,6 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from ribbonopt.stages.simulation_files import case_series, write_case, write_summary
+from ribbonopt.threads import Background
 
 __all__ = ["write_simulations"]
 
@@ -35,24 +36,32 @@ def write_simulations(problem, folder: Path, cases, choice, controller_label: st
 
     vertices = VertexRuns(sim, simulated_variants(problem) if uncertainty and choice is not None else [],
                           skipped="" if uncertainty else box_text(problem, counted=False))
-    summaries = []
-    for case in cases:
+    def simulated(case) -> tuple:
         res = sim.simulate(case, progress=say)
         js = {"problem": problem.name, "controller": controller_label, **res.to_json()}
         unc = vertices.record(case, js["runs"], say)
         if unc is not None:
             js["uncertainty"] = unc
+        return res, js
+
+    def muscles_figure(res):
+        from ribbonopt.report.simulation_figures import actuator_figure
+
+        return actuator_figure(res, problem)
+
+    # the next case simulates on a thread of its own while this one's figures are drawn:
+    # the compiled loop releases the GIL, so on two cores the two overlap (each case's
+    # numbers are those of the plain loop: the simulator is used by that thread alone)
+    summaries = []
+    pending = Background(simulated, cases[0]) if cases else None
+    for i, case in enumerate(cases):
+        res, js = pending.result()
+        pending = Background(simulated, cases[i + 1]) if i + 1 < len(cases) else None
         series = case_series(res)
         for r in res.runs:
             series[f"{r.label}_spool"] = r.series.spool
             series[f"{r.label}_force_ref_N"] = r.series.force_ref_N
             series[f"{r.label}_status"] = r.series.status
-
-        def muscles_figure(res):
-            from ribbonopt.report.simulation_figures import actuator_figure
-
-            return actuator_figure(res, problem)
-
         summaries.append(write_case(out_base / case.label, res, js, series, fmt, muscles_figure, say))
     write_summary(out_base, problem.name, summaries, fmt)
     return summaries
