@@ -146,17 +146,46 @@ def run(smoke: bool = False) -> list[Row]:
             rows.append(_grid_row(row.value))
 
         for_study = [] if _wanted("study") else None
+        study_parts = {}
         for tree, side in (((ROOT, "now"), (base, "base")) if base else ((ROOT, "now"),)) if _wanted("study") else ():
             cache = tmp / f"cache-{side}"  # empty: every simulator and the C controller compiled
             for_study.append(_command(tree, ["-q", "study", PROBLEM, "--results", str(tmp / f"study-{side}")], cache))
+            study_parts[side] = _study_parts(tmp / f"study-{side}", cache)
         from ribbonopt.codegen.build import find_compiler
 
         compiler = "compiler present" if find_compiler() else "NO compiler: nothing compiled"
         if for_study:
             rows.append(_pair(f"`ribbonopt study` set-up A, empty build cache, {compiler}", for_study[:1],
                               for_study[1:] or None, 30.0, 63.7, "stated: 63.7 s on an idle machine (the issue)"))
+            rows += _study_part_rows(study_parts)
     rows += (_simulation_rows() if _wanted("simulate") else []) + (_model_rows() if _wanted("model") else [])
     return rows
+
+
+def _study_parts(results: Path, cache: Path) -> dict:
+    """The simulate stage's seconds (the study's own summary) and the simulator's libraries
+    the run compiled into its empty build cache."""
+    import json
+
+    try:
+        stages = json.loads((results / "tub_setup_a" / "study" / "summary.json").read_text())["stages"]
+        simulate_s = float(stages["simulate"]["seconds"])
+    except (OSError, KeyError, ValueError):
+        simulate_s = float("nan")
+    sims = [p for p in cache.rglob("*.so") if p.name.startswith(("libsim", "libplant"))]  # not the export's libro
+    return {"simulate_s": simulate_s, "libraries": len(sims)}
+
+
+def _study_part_rows(parts: dict) -> list[Row]:
+    now, base = parts.get("now"), parts.get("base")
+    if now is None:
+        return []
+    what = f"the previous code ({BASELINE_COMMIT})" if base else "no baseline run"
+    b = base or {"simulate_s": float("nan"), "libraries": float("nan")}
+    return [Row("  its simulate stage (every case at the model and every vertex)", now["simulate_s"], "s",
+                b["simulate_s"], what),
+            Row("  simulator libraries compiled (the plant once, a loop per controller)", now["libraries"], "",
+                b["libraries"], what, "≤ 3 (one plant, two loops)", now["libraries"] <= 3)]
 
 
 def _grid_row(tune_s: float) -> Row:
