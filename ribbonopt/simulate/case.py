@@ -98,7 +98,7 @@ class Simulator:
             exports["controlled"] = export_controller(problem, choice, None)
         self.configs = {k: e.config for k, e in exports.items()}
         self.packages = {k: e.files for k, e in exports.items()}
-        self._loops: dict[str, CompiledLoop] = {}
+        self._loops: dict[tuple, CompiledLoop] = {}
         self._plants: dict[bytes, object] = {}
 
     def at_variant(self, variant) -> "Simulator":
@@ -111,17 +111,19 @@ class Simulator:
         other.variant = variant
         other.model = analyse_model(self.problem, PedestrianScenario("empty"), chain=self.model.chain,
                                     p=variant.parameters(self.problem.bridge))
-        # the same plant structure at the variant's parameters: the compiled loops are shared
-        other.plant = self.plant.at(self.problem, other.model.chain, other.model.C, other.model.p, other.model.op.q)
-        other._plants = {}
+        other.plant = bridge_plant(self.problem, other.model.chain, other.model.C, other.model.p, other.model.op.q)
+        other._plants = {}  # the compiled loops stay shared: the variant's plant lifts to the same functions
         return other
 
-    def loop(self, label: str) -> CompiledLoop:
-        """The compiled loop of controller ``label``: one for the plant's structure, which
-        every bridge of this simulator (its variants, its damping matrices) shares."""
-        if label not in self._loops:
-            self._loops[label] = CompiledLoop(self.plant, self.packages[label])
-        return self._loops[label]
+    def loop(self, label: str, plant=None) -> CompiledLoop:
+        """The compiled loop of controller ``label`` for ``plant`` (default: the model's):
+        one for every plant that lifts to the same functions, which the bridges of this
+        simulator (its variants, its damping matrices) do."""
+        plant = plant or self.plant
+        key = (label, plant.lifted.key)
+        if key not in self._loops:
+            self._loops[key] = CompiledLoop(plant, self.packages[label])
+        return self._loops[key]
 
     def plant_for(self, load: LoadHistory):
         """The plant damped as ``[damping] pedestrians`` says for the case's pedestrians.
@@ -140,7 +142,7 @@ class Simulator:
             md = self.model
             u0 = np.array([a.pretension_N for a in self.problem.actuators])
             C = structural_damping(self.problem, md.chain, md.p, m[0], u0)
-            self._plants[key] = self.plant.at(self.problem, md.chain, C, md.p, md.op.q)
+            self._plants[key] = bridge_plant(self.problem, md.chain, C, md.p, md.op.q)
         return self._plants[key]
 
     def initial_state(self, case: LoadCase, load: LoadHistory) -> np.ndarray:
@@ -191,7 +193,7 @@ class Simulator:
         plant = self.plant_for(load)
         if self.backend == "python":
             return run_python(plant, ControllerTwin(self.configs[label], self.problem.muscle), x0, load, noise)
-        return self.loop(label).run(x0, load, noise, parameters=plant.parameters)
+        return self.loop(label, plant).run(x0, load, noise, plant=plant)
 
     def simulate(self, case: LoadCase, *, controlled_only: bool = False, progress=None) -> SimulationResult:
         say = progress or (lambda s: None)

@@ -2,8 +2,8 @@
 
 Two back ends with one behaviour: ``python`` (CasADi's virtual machine for the plant,
 the Python twin for the controller) and ``c`` (the CasADi-generated plant and the
-generated C controller in one compiled loop; the plant compiled once per problem
-structure, with the bridge's parameters an input, and cached). The tests hold them to
+generated C controller in one compiled loop; the plant compiled once for every bridge
+of a problem, with its constants an input (:mod:`ribbonopt.simulate.lift`), and cached). The tests hold them to
 each other; the C one is what makes design studies affordable.
 """
 
@@ -21,7 +21,7 @@ import numpy as np
 from ribbonopt.codegen.build import CompileError, compiler
 from ribbonopt.codegen.twin import ControllerTwin
 from ribbonopt.io.build_cache import cached_library
-from ribbonopt.simulate.plant import BridgePlant, PlantStructure
+from ribbonopt.simulate.plant import BridgePlant
 
 __all__ = ["TimeSeries", "run_python", "CompiledLoop", "plant_library"]
 
@@ -88,13 +88,14 @@ _FLAGS = ("-O3", "-march=native", "-fPIC", "-shared", "-std=c99", "-ffp-contract
           "-fno-semantic-interposition")
 
 
-def plant_library(structure: PlantStructure, cache_dir: Path | None = None) -> Path:
-    """The compiled plant of ``structure`` (its functions with the bridge's parameters an
-    input): one per problem structure, whatever the bridge's parameters, kept by the build
-    cache."""
+def plant_library(plant: BridgePlant, cache_dir: Path | None = None) -> Path:
+    """The compiled plant of ``plant`` with its constants an input (:attr:`BridgePlant.lifted`):
+    one library for every bridge whose plant lifts to the same functions (the vertices of
+    the declared uncertainty, the damping matrices of the cases), kept by the build cache."""
+    lifted = plant.lifted
     cg = ca.CodeGenerator("plant.c", {"with_header": False})
-    cg.add(structure.step_given_qdd)
-    cg.add(structure.outputs)
+    for fn in lifted.functions:
+        cg.add(fn)
     cc = compiler()
 
     def build(work: Path, out: Path) -> None:
@@ -111,14 +112,16 @@ def _compile(cc, sources: list[Path], out: Path, what: str) -> None:
 
 
 class CompiledLoop:
-    """The compiled closed loop of one plant structure and one controller package: the
-    plant's library (:func:`plant_library`, shared by every loop of the structure) and the
-    controller's with the driver; each bridge's parameters are handed in at :meth:`run`."""
+    """The compiled closed loop of one plant's lifted functions and one controller
+    package: the plant's library (:func:`plant_library`, shared by every bridge whose plant
+    lifts alike) and the controller's with the driver; a bridge's constants are handed in
+    at :meth:`run`."""
 
     def __init__(self, plant: BridgePlant, ctrl_files: dict[str, str], cache_dir: Path | None = None):
-        """``plant``: its structure is compiled, its parameters are :meth:`run`'s default."""
+        """``plant``: its lifted functions are compiled; it is :meth:`run`'s default bridge."""
         self.plant = plant
-        self.plant_lib = ctypes.CDLL(str(plant_library(plant.structure, cache_dir)))
+        self.key = plant.lifted.key
+        self.plant_lib = ctypes.CDLL(str(plant_library(plant, cache_dir)))
         sources = {"sim_driver.c": resources.files("ribbonopt.simulate").joinpath("sim_driver.c").read_text(),
                    "ribbonopt_ctrl.c": ctrl_files["ribbonopt_ctrl.c"], "ribbonopt_ctrl.h": ctrl_files["ribbonopt_ctrl.h"]}
         cc = compiler()
@@ -143,15 +146,15 @@ class CompiledLoop:
         self.lib.ro_sim_init(st)
         return st
 
-    def run(self, x0, load, noise: np.ndarray, state=None, tick0: int = 0, parameters: np.ndarray | None = None) -> TimeSeries:
-        """``parameters``: the bridge's (:meth:`~ribbonopt.simulate.plant.PlantStructure.parameters`),
-        by default the plant's the loop was built with."""
-        pl = self.plant
-        par = np.ascontiguousarray(pl.parameters if parameters is None else parameters, float)
-        if par.shape != (pl.structure.n_par,):
-            raise ValueError(f"the plant takes {pl.structure.n_par} parameters, not an array of shape {par.shape}")
+    def run(self, x0, load, noise: np.ndarray, state=None, tick0: int = 0, plant: BridgePlant | None = None) -> TimeSeries:
+        """``plant``: the bridge to run (by default the loop's own), one whose plant lifts to
+        the loop's functions (:attr:`key`)."""
+        pl = self.plant if plant is None else plant
+        if pl.lifted.key != self.key:
+            raise ValueError("this plant lifts to other functions than the compiled loop's: it needs a loop of its own")
+        par = np.ascontiguousarray(pl.lifted.constants, float)
         n = load.force.shape[0]
-        ny = pl.structure.outputs.size1_out(0)
+        ny = pl.lifted.functions[1].size1_out(0)
         st = state if state is not None else self.new_state()
         x = np.ascontiguousarray(np.asarray(x0, float).copy())
         F = np.ascontiguousarray(load.force, float)

@@ -20,94 +20,34 @@ import numpy as np
 
 from ribbonopt.actuator.pneumatics import pressure_rate_Pa_s, valve_mass_flow_kg_s
 from ribbonopt.integrate import rk4_step
+from ribbonopt.simulate.lift import Lifted, lift_constants
 
-__all__ = ["BridgePlant", "PlantStructure", "bridge_plant", "plant_at", "plant_structure"]
-
-
-@dataclass(frozen=True)
-class PlantStructure:
-    """The sampled plant of one problem structure (its chain, actuators, sensors, muscles,
-    sample time and integrator), with the bridge's parameters a runtime input ``par``
-    (:meth:`parameters`): the prestress, bearing stiffness, masses and railing stiffness
-    ``p``, the damping matrix, the handrail lengths at the operating point and the pairs'
-    pre-tensions. One compiled plant then serves every vertex of a declared uncertainty
-    and every damping matrix of the load cases, where baking them in compiled one each.
-
-    The functions take ``par`` after ``m_ped``; :class:`BridgePlant` binds it.
-    """
-
-    step: ca.Function  # (x, u, f, m_ped, par) -> x_next
-    outputs: ca.Function  # (x, u, f, m_ped, par) -> y, qdd[, ldl0]
-    energy: ca.Function  # (x, m_ped, par) -> mechanical energy T + V (J), constant-tension model
-    xdot: ca.Function  # (x, u, f, m_ped, par) -> dx/dt, the unsplit continuous model (reference integrators)
-    #: (x, u, f, m_ped, par, qdd0[, ldl0]) -> x_next, reusing the outputs' accelerations and (with
-    #: ``refine_mass``) their factor of M(q₀)
-    step_given_qdd: ca.Function
-    n_dof: int
-    n_sensors: int
-    n_muscles: int
-    n_p: int  # the chain's parameter vector p
-    muscles: bool
-    damping: bool
-    sample_time_s: float
-    substeps: int
-
-    @property
-    def n_par(self) -> int:
-        return self.n_p + self.n_dof ** 2 + self.n_muscles
-
-    def parameters(self, chain, C_damp: np.ndarray, p: np.ndarray, q0: np.ndarray, pretension_N: np.ndarray) -> np.ndarray:
-        """``par`` of one bridge: [p, C (column-major), ℓ(q₀) per pair, pre-tension per pair]."""
-        n = self.n_dof
-        C = np.asarray(C_damp, float) if self.damping else np.zeros((n, n))
-        par = np.concatenate([np.asarray(p, float).ravel(), C.ravel(order="F"),
-                              np.asarray(chain.handrail_length(q0), float).ravel(), np.asarray(pretension_N, float).ravel()])
-        if par.size != self.n_par:
-            raise ValueError(f"the plant's parameters have {par.size} numbers where its structure takes {self.n_par}")
-        return par
+__all__ = ["BridgePlant", "bridge_plant"]
 
 
 @dataclass(frozen=True)
 class BridgePlant:
-    """One bridge: a :class:`PlantStructure` and its ``parameters``. The functions below
-    have the parameters folded in (CasADi's virtual machine evaluates them as the plant
-    was built before the parameters became inputs); the compiled loop takes the
-    structure's functions and the parameters at run time."""
-
-    structure: PlantStructure
-    parameters: np.ndarray
-
-    n_dof = property(lambda self: self.structure.n_dof)
-    n_sensors = property(lambda self: self.structure.n_sensors)
-    n_muscles = property(lambda self: self.structure.n_muscles)
-    muscles = property(lambda self: self.structure.muscles)
-    sample_time_s = property(lambda self: self.structure.sample_time_s)
-    substeps = property(lambda self: self.structure.substeps)
-
-    @functools.cached_property
-    def step(self) -> ca.Function:
-        """(x, u, f, m_ped) -> x_next"""
-        return _bind(self.structure.step, self.parameters)
+    step: ca.Function  # (x, u, f, m_ped) -> x_next
+    outputs: ca.Function  # (x, u, f, m_ped) -> y
+    energy: ca.Function  # (x, m_ped) -> mechanical energy T + V (J), constant-tension model
+    xdot: ca.Function  # (x, u, f, m_ped) -> dx/dt, the unsplit continuous model (reference integrators)
+    n_dof: int
+    n_sensors: int
+    n_muscles: int
+    muscles: bool
+    sample_time_s: float
+    substeps: int
+    #: (x, u, f, m_ped, qdd0[, ldl0]) -> x_next, reusing the outputs' accelerations and (with
+    #: ``refine_mass``) their factor of M(q₀): ``outputs`` then returns (y, qdd, ldl0)
+    step_given_qdd: ca.Function
 
     @functools.cached_property
-    def outputs(self) -> ca.Function:
-        """(x, u, f, m_ped) -> y, qdd[, ldl0]"""
-        return _bind(self.structure.outputs, self.parameters)
-
-    @functools.cached_property
-    def energy(self) -> ca.Function:
-        """(x, m_ped) -> E"""
-        return _bind(self.structure.energy, self.parameters)
-
-    @functools.cached_property
-    def xdot(self) -> ca.Function:
-        """(x, u, f, m_ped) -> xdot"""
-        return _bind(self.structure.xdot, self.parameters)
-
-    @functools.cached_property
-    def step_given_qdd(self) -> ca.Function:
-        """(x, u, f, m_ped, qdd0[, ldl0]) -> x_next"""
-        return _bind(self.structure.step_given_qdd, self.parameters)
+    def lifted(self) -> Lifted:
+        """``step_given_qdd`` and ``outputs`` with their constants (this bridge's numbers,
+        folded in as built) an input ``k`` after ``m_ped`` (:mod:`ribbonopt.simulate.lift`):
+        what the compiled loop runs, one library for every bridge of the problem, each
+        bridge's arithmetic exactly its own."""
+        return lift_constants([self.step_given_qdd, self.outputs], position=4)
 
     @property
     def n_state(self) -> int:
@@ -117,21 +57,6 @@ class BridgePlant:
         S, M = self.n_sensors, self.n_muscles
         return {"acc": slice(0, S), "force": slice(S, S + M), "pressure": slice(S + M, S + 2 * M),
                 "kappa": slice(S + 2 * M, S + 3 * M), "midspan": slice(S + 3 * M, S + 3 * M + 1)}
-
-    def at(self, problem, chain, C_damp: np.ndarray, p_nominal: np.ndarray, q0: np.ndarray) -> "BridgePlant":
-        """The same structure on another bridge (a vertex of the uncertainty, another damping matrix)."""
-        return plant_at(self.structure, problem, chain, C_damp, p_nominal, q0)
-
-
-def _bind(fn: ca.Function, par: np.ndarray) -> ca.Function:
-    """``fn`` with its input ``par`` fixed: evaluated on symbols, so the numbers fold into
-    the expressions as constants, as they were before ``par`` was an input."""
-    names = [fn.name_in(i) for i in range(fn.n_in())]
-    ins = [ca.SX.sym(nm, fn.sparsity_in(i)) for i, nm in enumerate(names) if nm != "par"]
-    it = iter(ins)
-    outs = fn.call([ca.DM(par) if nm == "par" else next(it) for nm in names])
-    return ca.Function(fn.name(), ins, outs, [nm for nm in names if nm != "par"],
-                       [fn.name_out(i) for i in range(fn.n_out())])
 
 
 def bridge_plant(problem, chain, C_damp: np.ndarray, p_nominal: np.ndarray, q0: np.ndarray, *,
@@ -143,23 +68,6 @@ def bridge_plant(problem, chain, C_damp: np.ndarray, p_nominal: np.ndarray, q0: 
     engine did before issue 39 (about 1.8× the operations); the tests' and the
     benchmark's reference for the refined solve.
     """
-    st = plant_structure(problem, chain, muscles=muscles, substeps=substeps, structure_substeps=structure_substeps,
-                         damping=damping, refine_mass=refine_mass)
-    return plant_at(st, problem, chain, C_damp, p_nominal, q0)
-
-
-def plant_at(structure: PlantStructure, problem, chain, C_damp: np.ndarray, p_nominal: np.ndarray,
-             q0: np.ndarray) -> BridgePlant:
-    """The bridge with damping ``C_damp``, parameters ``p_nominal`` and operating point ``q0``
-    on ``structure``."""
-    pre = np.array([a.pretension_N for a in problem.actuators], float)
-    return BridgePlant(structure, structure.parameters(chain, C_damp, p_nominal, q0, pre))
-
-
-def plant_structure(problem, chain, *, muscles: bool = True, substeps: int = 4, structure_substeps: int = 1,
-                    damping: bool = True, refine_mass: bool = True) -> PlantStructure:
-    """The plant's functions with the bridge's parameters as the input ``par``
-    (:class:`PlantStructure`); ``damping=False`` leaves the damping term out."""
     n, A = chain.n_dof, chain.n_actuators
     M_ = 2 * A
     Ts = problem.muscle.control.sample_time_s if problem.muscle else problem.tuning.sample_time_s
@@ -174,17 +82,14 @@ def plant_structure(problem, chain, *, muscles: bool = True, substeps: int = 4, 
     rhs = chain.rhs.expand() if hasattr(chain.rhs, "expand") else chain.rhs
     ell = chain.handrail_length.expand() if hasattr(chain.handrail_length, "expand") else chain.handrail_length
     jac = chain.handrail_jacobian.expand() if hasattr(chain.handrail_jacobian, "expand") else chain.handrail_jacobian
-    n_p = chain.mass_matrix.size1_in(1)
-    par = ca.SX.sym("par", n_p + n * n + 2 * A)
-    p_nominal = par[:n_p]
-    Cd = ca.reshape(par[n_p:n_p + n * n], n, n) if damping else ca.DM.zeros(n, n)
-    ell0 = par[n_p + n * n:n_p + n * n + A]
-    pre = par[n_p + n * n + A:]
+    ell0 = np.asarray(chain.handrail_length(q0)).ravel()
+    pre = np.array([a.pretension_N for a in problem.actuators], float)
+    Cd = ca.DM(C_damp if damping else np.zeros((n, n)))
 
     def forces(qq, qqd, pp):
         """Pair tensions (N), per-muscle contraction (%) and its rate (%/s), per-muscle forces."""
         if not muscles:
-            return pre, None, None, None
+            return ca.DM(pre), None, None, None
         L0 = ms.muscle.nominal_length_m
         kap_pair = ms.operating_contraction_pct + 100 * (ell0 - ell(qq)) / L0
         kd_pair = -100 * ca.mtimes(jac(qq), qqd) / L0
@@ -270,8 +175,8 @@ def plant_structure(problem, chain, *, muscles: bool = True, substeps: int = 4, 
 
     xs, xs_given = mech_steps(False), mech_steps(True)
     # common subexpressions across the RK stages: about a fifth fewer operations
-    step = ca.Function("plant_step", [x, u, f, mp, par], [ca.cse(xs)], ["x", "u", "f", "m_ped", "par"], ["x_next"])
-    given_in, given_names = [x, u, f, mp, par, qdd_given], ["x", "u", "f", "m_ped", "par", "qdd0"]
+    step = ca.Function("plant_step", [x, u, f, mp], [ca.cse(xs)], ["x", "u", "f", "m_ped"], ["x_next"])
+    given_in, given_names = [x, u, f, mp, qdd_given], ["x", "u", "f", "m_ped", "qdd0"]
     if refine_mass:
         given_in, given_names = given_in + [ldl_given], given_names + ["ldl0"]
     step_given = ca.Function("plant_step_qdd", given_in, [ca.cse(xs_given)], given_names, ["x_next"])
@@ -285,14 +190,14 @@ def plant_structure(problem, chain, *, muscles: bool = True, substeps: int = 4, 
         y = ca.vertcat(ca.mtimes(rows, a), Fm, pp, kap, ca.mtimes(mid, a))
     else:
         z = ca.DM.zeros(M_)
-        y = ca.vertcat(ca.mtimes(rows, a), ca.vertcat(*[pre[i // 2] / 2 for i in range(M_)]), z, z, ca.mtimes(mid, a))
+        y = ca.vertcat(ca.mtimes(rows, a), ca.DM(np.repeat(pre / 2, 2)), z, z, ca.mtimes(mid, a))
     out, out_names = [y, a], ["y", "qdd"]
     if refine_mass:
         out, out_names = out + [_pack(factor_own)], out_names + ["ldl0"]
-    outputs = ca.Function("plant_outputs", [x, u, f, mp, par], ca.cse(out), ["x", "u", "f", "m_ped", "par"], out_names)
+    outputs = ca.Function("plant_outputs", [x, u, f, mp], ca.cse(out), ["x", "u", "f", "m_ped"], out_names)
     T = chain.kinetic(qq, qqd, p_nominal, mp)
-    V = chain.potential(qq, pre, p_nominal, mp)
-    energy = ca.Function("energy", [x, mp, par], [T + V], ["x", "m_ped", "par"], ["E"])
+    V = chain.potential(qq, ca.DM(pre), p_nominal, mp)
+    energy = ca.Function("energy", [x, mp], [T + V], ["x", "m_ped"], ["E"])
     parts = [qqd, accel(qq, qqd, pair, f, mp)]
     if muscles:
         _, kapc, kdc, _ = forces(qq, qqd, pp)
@@ -300,9 +205,8 @@ def plant_structure(problem, chain, *, muscles: bool = True, substeps: int = 4, 
         mdot = ca.vertcat(*[valve_mass_flow_kg_s(ms.muscle, ss[i], pp[i]) for i in range(M_)])
         parts += [ca.vertcat(*[pressure_rate_Pa_s(ms.muscle, pp[i], mdot[i], kapc[i], kdc[i]) for i in range(M_)]),
                   (u - ss) / ms.muscle.valve_time_constant_s]
-    xdot = ca.Function("plant_xdot", [x, u, f, mp, par], [ca.vertcat(*parts)], ["x", "u", "f", "m_ped", "par"], ["xdot"])
-    return PlantStructure(step, outputs, energy, xdot, step_given, n, len(problem.sensors), M_, n_p, muscles, damping,
-                          Ts, substeps)
+    xdot = ca.Function("plant_xdot", [x, u, f, mp], [ca.vertcat(*parts)], ["x", "u", "f", "m_ped"], ["xdot"])
+    return BridgePlant(step, outputs, energy, xdot, n, len(problem.sensors), M_, muscles, Ts, substeps, step_given)
 
 
 def _structured_mass(mass_times, q, n: int, p, mp):

@@ -1,9 +1,9 @@
 /* Host-side closed-loop driver: the CasADi-generated plant and the generated controller,
  * one sample at a time, in one compiled loop. Not target code.
  *
- * The plant is a library of its own, compiled once per problem structure with the
- * bridge's parameters an input (par); the caller hands its functions in as pointers, so
- * one plant serves every controller and every bridge of a study. */
+ * The plant is a library of its own, compiled with its constants an input (par, after
+ * m_ped); the caller hands its functions in as pointers, so one plant serves every
+ * controller and every bridge of a study. */
 #include <math.h>
 #include <stdint.h>
 #include <stdlib.h>
@@ -28,7 +28,7 @@ int ro_sim_init(ro_state *st)
 }
 
 /* outputs, step: the plant's plant_outputs and plant_step_qdd with their _work functions;
- * par: the bridge's parameters, the plant's input after m_ped.
+ * par: the bridge's constants, the plant's input after m_ped.
  * x: (nx) in/out. f: (n, nd). mped: (n_mped, nm) with n_mped 1 or n. noise: (n, S).
  * y_out: (n, ny); spool_out, ref_out: (n, M); status_out: (n). Returns the number of samples
  * completed (n, or fewer if the state stopped being finite), or -1 on no memory. */
