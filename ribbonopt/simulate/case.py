@@ -21,11 +21,11 @@ from ribbonopt.errors import ProblemError
 from ribbonopt.model.analysis import analyse_model, structural_damping
 from ribbonopt.problem.schema import PedestrianScenario
 from ribbonopt.simulate.assess import assess
-from ribbonopt.simulate.engine import CompiledLoop, TimeSeries, run_python
+from ribbonopt.simulate.engine import CompiledLoop, TimeSeries, prebuild, run_python
 from ribbonopt.simulate.loads import LoadCase, LoadHistory, load_history, validate
 from ribbonopt.simulate.plant import bridge_plant
 
-__all__ = ["SimulationResult", "CaseRun", "Simulator"]
+__all__ = ["SimulationResult", "CaseRun", "Simulator", "prebuild_simulator"]
 
 log = logging.getLogger(__name__)
 
@@ -247,3 +247,20 @@ class Simulator:
         })
         return m
 
+
+
+def prebuild_simulator(problem):
+    """Start compiling the simulator of ``problem`` (its plant, which every bridge of the
+    problem shares, and the passive loop) on a thread of its own
+    (:func:`~ribbonopt.simulate.engine.prebuild`), before the controller is known; None
+    where nothing would be compiled (no compiler, a bridge or actuator the simulator does
+    not take)."""
+    from ribbonopt.codegen.build import find_compiler
+
+    if problem.bridge.kind != "plate_chain" or problem.muscle is None or find_compiler() is None:
+        return None
+    try:
+        sim = Simulator(problem, None)
+    except ProblemError:
+        return None  # the simulate stage says why
+    return prebuild(sim.plant, sim.packages.values())

@@ -10,6 +10,7 @@ each other; the C one is what makes design studies affordable.
 from __future__ import annotations
 
 import ctypes
+import logging
 import subprocess
 from dataclasses import dataclass
 from importlib import resources
@@ -22,8 +23,11 @@ from ribbonopt.codegen.build import CompileError, compiler
 from ribbonopt.codegen.twin import ControllerTwin
 from ribbonopt.io.build_cache import cached_library
 from ribbonopt.simulate.plant import BridgePlant
+from ribbonopt.threads import Background
 
-__all__ = ["TimeSeries", "run_python", "CompiledLoop", "plant_library"]
+__all__ = ["TimeSeries", "run_python", "CompiledLoop", "plant_library", "prebuild"]
+
+log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -92,17 +96,51 @@ def plant_library(plant: BridgePlant, cache_dir: Path | None = None) -> Path:
     """The compiled plant of ``plant`` with its constants an input (:attr:`BridgePlant.lifted`):
     one library for every bridge whose plant lifts to the same functions (the vertices of
     the declared uncertainty, the damping matrices of the cases), kept by the build cache."""
-    lifted = plant.lifted
+    return cached_library(*_plant_recipe(plant), cc=compiler(), flags=_FLAGS, root=cache_dir)
+
+
+def _plant_recipe(plant: BridgePlant) -> tuple:
+    """(prefix, sources, build) of the plant's library."""
     cg = ca.CodeGenerator("plant.c", {"with_header": False})
-    for fn in lifted.functions:
+    for fn in plant.lifted.functions:
         cg.add(fn)
     cc = compiler()
 
     def build(work: Path, out: Path) -> None:
         _compile(cc, [work / "plant.c"], out, "the simulator's plant")
 
-    return cached_library("libplant", {"plant.c": _INLINE_MINMAX + cg.dump()}, build, cc=cc, flags=_FLAGS,
-                          root=cache_dir)
+    return "libplant", {"plant.c": _INLINE_MINMAX + cg.dump()}, build
+
+
+def _loop_recipe(ctrl_files: dict[str, str]) -> tuple:
+    """(prefix, sources, build) of a controller package's loop library (the driver with it)."""
+    sources = {"sim_driver.c": resources.files("ribbonopt.simulate").joinpath("sim_driver.c").read_text(),
+               "ribbonopt_ctrl.c": ctrl_files["ribbonopt_ctrl.c"], "ribbonopt_ctrl.h": ctrl_files["ribbonopt_ctrl.h"]}
+    cc = compiler()
+
+    def build(work: Path, out: Path) -> None:
+        _compile(cc, [work / "sim_driver.c", work / "ribbonopt_ctrl.c"], out, "the closed loop")
+
+    return "libsimloop", sources, build
+
+
+def prebuild(plant: BridgePlant, packages, cache_dir: Path | None = None) -> Background:
+    """Start compiling ``plant``'s library and the loops of ``packages`` (controller
+    packages' files) into the build cache on a thread of their own, for the simulations
+    a later stage runs: the sources are generated here (CasADi stays on the calling
+    thread), only the compilers run beside the caller's work. Its result is None; a
+    failure is left for the stage that needs the libraries to meet and report."""
+    recipes = [_plant_recipe(plant)] + [_loop_recipe(files) for files in packages]
+    cc = compiler()
+
+    def build_all() -> None:
+        for prefix, sources, build in recipes:
+            try:
+                cached_library(prefix, sources, build, cc=cc, flags=_FLAGS, root=cache_dir)
+            except (CompileError, OSError) as exc:
+                log.debug("building %s ahead failed (%s); the simulation builds it", prefix, exc)
+
+    return Background(build_all)
 
 
 def _compile(cc, sources: list[Path], out: Path, what: str) -> None:
@@ -122,14 +160,7 @@ class CompiledLoop:
         self.plant = plant
         self.key = plant.lifted.key
         self.plant_lib = ctypes.CDLL(str(plant_library(plant, cache_dir)))
-        sources = {"sim_driver.c": resources.files("ribbonopt.simulate").joinpath("sim_driver.c").read_text(),
-                   "ribbonopt_ctrl.c": ctrl_files["ribbonopt_ctrl.c"], "ribbonopt_ctrl.h": ctrl_files["ribbonopt_ctrl.h"]}
-        cc = compiler()
-
-        def build(work: Path, out: Path) -> None:
-            _compile(cc, [work / "sim_driver.c", work / "ribbonopt_ctrl.c"], out, "the closed loop")
-
-        lib = cached_library("libsimloop", sources, build, cc=cc, flags=_FLAGS, root=cache_dir)
+        lib = cached_library(*_loop_recipe(ctrl_files), cc=compiler(), flags=_FLAGS, root=cache_dir)
         self.lib = ctypes.CDLL(str(lib))
         self.lib.ro_sim_state_size.restype = ctypes.c_size_t
         d = np.ctypeslib.ndpointer(np.float64, flags="C_CONTIGUOUS")

@@ -13,7 +13,8 @@ acceleration: y = [a_sensors (S), F (M), p_abs (M), κ (M), a_midspan].
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import Callable
 
 import casadi as ca
 import numpy as np
@@ -27,10 +28,7 @@ __all__ = ["BridgePlant", "bridge_plant"]
 
 @dataclass(frozen=True)
 class BridgePlant:
-    step: ca.Function  # (x, u, f, m_ped) -> x_next
     outputs: ca.Function  # (x, u, f, m_ped) -> y
-    energy: ca.Function  # (x, m_ped) -> mechanical energy T + V (J), constant-tension model
-    xdot: ca.Function  # (x, u, f, m_ped) -> dx/dt, the unsplit continuous model (reference integrators)
     n_dof: int
     n_sensors: int
     n_muscles: int
@@ -40,6 +38,28 @@ class BridgePlant:
     #: (x, u, f, m_ped, qdd0[, ldl0]) -> x_next, reusing the outputs' accelerations and (with
     #: ``refine_mass``) their factor of M(q₀): ``outputs`` then returns (y, qdd, ldl0)
     step_given_qdd: ca.Function
+    #: () -> (step, energy, xdot), built on first use: the loops need only the two above, and
+    #: a study builds a plant for every vertex and damping matrix
+    _others: Callable = field(repr=False, compare=False)
+
+    @functools.cached_property
+    def _built(self) -> tuple:
+        return self._others()
+
+    @property
+    def step(self) -> ca.Function:
+        """(x, u, f, m_ped) -> x_next"""
+        return self._built[0]
+
+    @property
+    def energy(self) -> ca.Function:
+        """(x, m_ped) -> mechanical energy T + V (J), constant-tension model"""
+        return self._built[1]
+
+    @property
+    def xdot(self) -> ca.Function:
+        """(x, u, f, m_ped) -> dx/dt, the unsplit continuous model (reference integrators)"""
+        return self._built[2]
 
     @functools.cached_property
     def lifted(self) -> Lifted:
@@ -173,9 +193,8 @@ def bridge_plant(problem, chain, C_damp: np.ndarray, p_nominal: np.ndarray, q0: 
             zz = rk4_step(mech_rate, zz, hs, t0, dt, k1)
         return ca.vertcat(zz, air) if muscles else zz
 
-    xs, xs_given = mech_steps(False), mech_steps(True)
+    xs_given = mech_steps(True)
     # common subexpressions across the RK stages: about a fifth fewer operations
-    step = ca.Function("plant_step", [x, u, f, mp], [ca.cse(xs)], ["x", "u", "f", "m_ped"], ["x_next"])
     given_in, given_names = [x, u, f, mp, qdd_given], ["x", "u", "f", "m_ped", "qdd0"]
     if refine_mass:
         given_in, given_names = given_in + [ldl_given], given_names + ["ldl0"]
@@ -189,24 +208,29 @@ def bridge_plant(problem, chain, C_damp: np.ndarray, p_nominal: np.ndarray, q0: 
     if muscles:
         y = ca.vertcat(ca.mtimes(rows, a), Fm, pp, kap, ca.mtimes(mid, a))
     else:
-        z = ca.DM.zeros(M_)
-        y = ca.vertcat(ca.mtimes(rows, a), ca.DM(np.repeat(pre / 2, 2)), z, z, ca.mtimes(mid, a))
+        nil = ca.DM.zeros(M_)
+        y = ca.vertcat(ca.mtimes(rows, a), ca.DM(np.repeat(pre / 2, 2)), nil, nil, ca.mtimes(mid, a))
     out, out_names = [y, a], ["y", "qdd"]
     if refine_mass:
         out, out_names = out + [_pack(factor_own)], out_names + ["ldl0"]
     outputs = ca.Function("plant_outputs", [x, u, f, mp], ca.cse(out), ["x", "u", "f", "m_ped"], out_names)
-    T = chain.kinetic(qq, qqd, p_nominal, mp)
-    V = chain.potential(qq, ca.DM(pre), p_nominal, mp)
-    energy = ca.Function("energy", [x, mp], [T + V], ["x", "m_ped"], ["E"])
-    parts = [qqd, accel(qq, qqd, pair, f, mp)]
-    if muscles:
-        _, kapc, kdc, _ = forces(qq, qqd, pp)
-        ss = x[2 * n + M_:]
-        mdot = ca.vertcat(*[valve_mass_flow_kg_s(ms.muscle, ss[i], pp[i]) for i in range(M_)])
-        parts += [ca.vertcat(*[pressure_rate_Pa_s(ms.muscle, pp[i], mdot[i], kapc[i], kdc[i]) for i in range(M_)]),
-                  (u - ss) / ms.muscle.valve_time_constant_s]
-    xdot = ca.Function("plant_xdot", [x, u, f, mp], [ca.vertcat(*parts)], ["x", "u", "f", "m_ped"], ["xdot"])
-    return BridgePlant(step, outputs, energy, xdot, n, len(problem.sensors), M_, muscles, Ts, substeps, step_given)
+
+    def others():
+        step = ca.Function("plant_step", [x, u, f, mp], [ca.cse(mech_steps(False))], ["x", "u", "f", "m_ped"], ["x_next"])
+        T = chain.kinetic(qq, qqd, p_nominal, mp)
+        V = chain.potential(qq, ca.DM(pre), p_nominal, mp)
+        energy = ca.Function("energy", [x, mp], [T + V], ["x", "m_ped"], ["E"])
+        parts = [qqd, accel(qq, qqd, pair, f, mp)]
+        if muscles:
+            _, kapc, kdc, _ = forces(qq, qqd, pp)
+            ss = x[2 * n + M_:]
+            mdot = ca.vertcat(*[valve_mass_flow_kg_s(ms.muscle, ss[i], pp[i]) for i in range(M_)])
+            parts += [ca.vertcat(*[pressure_rate_Pa_s(ms.muscle, pp[i], mdot[i], kapc[i], kdc[i]) for i in range(M_)]),
+                      (u - ss) / ms.muscle.valve_time_constant_s]
+        xdot = ca.Function("plant_xdot", [x, u, f, mp], [ca.vertcat(*parts)], ["x", "u", "f", "m_ped"], ["xdot"])
+        return step, energy, xdot
+
+    return BridgePlant(outputs, n, len(problem.sensors), M_, muscles, Ts, substeps, step_given, others)
 
 
 def _structured_mass(mass_times, q, n: int, p, mp):

@@ -151,11 +151,15 @@ def run_study(problem_path: str, results_base: str = "results", *, decay_files=(
     keys: dict[str, str] = {}
     where = {"folder": folder}  # the design's results folder, once known
 
-    def stage(name: str, key: str, action, outputs_of) -> None:
+    def final_key(name: str, key: str) -> str:
         if fmt is None:  # a figure-less run is cached apart, so the next full run draws them
-            key = stage_key(name, key, "no figures")
-        elif fmt != "png":  # so is another format (png's keys stay what they were)
-            key = stage_key(name, key, f"figures {fmt}")
+            return stage_key(name, key, "no figures")
+        if fmt != "png":  # so is another format (png's keys stay what they were)
+            return stage_key(name, key, f"figures {fmt}")
+        return key
+
+    def stage(name: str, key: str, action, outputs_of) -> None:
+        key = final_key(name, key)
         keys[name] = key
         if not force and cache.fresh(name, key):
             res.stages[name] = {"status": "cached", "seconds": 0.0}
@@ -238,6 +242,8 @@ def run_study(problem_path: str, results_base: str = "results", *, decay_files=(
 
         path = dfolder / TUNING_FILE
         choice, _ = load_verified_controller(design, path)
+        if ahead is not None:
+            ahead.result()  # the simulator's libraries, compiled while the tune stage ran
         # each case also at every vertex of the declared uncertainty of the bridge (a line per vertex)
         write_simulations(design, dfolder, study_cases(design), choice, f"tuning {path}", figures=figures,
                           progress=lambda s: say("simulate", f"running: {s}"))
@@ -262,7 +268,15 @@ def run_study(problem_path: str, results_base: str = "results", *, decay_files=(
         k, n = tune_counter(inner)
         say("tune", f"running: {inner} ({k} of {n})")
 
-    stage("tune", stage_key("tune", problem_hash(design), keys["actuator"]), do_tune,
+    tune_key = stage_key("tune", problem_hash(design), keys["actuator"])
+    # a tuning to run means simulations to run after it: compile their plant and the
+    # passive loop on the second core meanwhile (a first study's longest wait after the tuning)
+    ahead = None
+    if not modal and (force or not cache.fresh("tune", final_key("tune", tune_key))):
+        from ribbonopt.simulate.case import prebuild_simulator
+
+        ahead = prebuild_simulator(design)
+    stage("tune", tune_key, do_tune,
           lambda: rel(["tuning.json", *tuning_outputs(design), *(MODEL_FILES if design is not problem else ())]))
     stage("simulate", stage_key("simulate", keys["tune"], _sections(draw, _READS["simulate"])), do_simulate,
           lambda: _outputs(dfolder, "simulation", folder))
