@@ -93,3 +93,32 @@ def test_every_vertex_and_damping_matrix_shares_one_compiled_plant(default_probl
     assert len(set(plants)) == 1 and len(plants) == 2  # one source, asked by the two loops
     assert built.count("libplant") <= 1
     assert len({k for k in asked if k[0] == "libsimloop"}) == 2  # uncontrolled and controlled
+
+
+def test_lifted_constants_keep_each_bridges_own_folding():
+    """CasADi folds c1*(c2*x) into (c1*c2)*x and shares a node between equal integer
+    constants, so the arithmetic depends on the numbers; the lifted function of one set
+    of numbers, handed another set's constants, is that set's folded function bit for
+    bit, and both lift to the same key whether or not their constants coincide. Numbers
+    that fold to another graph ((3*x)/3 becomes x) lift to another key: a library of
+    their own, never the wrong one."""
+    import casadi as ca
+
+    from ribbonopt.simulate.lift import lift_constants
+
+    x = ca.SX.sym("x", 2)
+
+    def built(a: float, b: float) -> ca.Function:
+        # a and b as a bridge's numbers enter a plant: folded while the graph is built
+        y = a * (b * x[0]) + 3.0 * x[1] / b - a * x[1] + ca.sin(a * x[0]) * b
+        return ca.Function("f", [x], [y, x[0] * a], ["x"], ["y", "z"])
+
+    one, other = built(0.1, 0.7), built(3.0, 5.0)  # the second: integers, 3 shared with the 3.0
+    lo, lt = lift_constants([one]), lift_constants([other])
+    assert lo.key == lt.key
+    rng = np.random.default_rng(7)
+    for xv in rng.standard_normal((20, 2)) * 3:
+        want = [np.asarray(v) for v in other(xv)]
+        got = [np.asarray(v) for v in lo.functions[0](xv, lt.constants)]
+        assert all(np.array_equal(g, w) for g, w in zip(got, want))
+    assert lift_constants([built(3.0, 3.0)]).key != lo.key
