@@ -21,11 +21,11 @@ from ribbonopt.errors import ProblemError
 from ribbonopt.model.analysis import analyse_model, structural_damping
 from ribbonopt.problem.schema import PedestrianScenario
 from ribbonopt.simulate.assess import assess
-from ribbonopt.simulate.engine import CompiledLoop, TimeSeries, run_python
+from ribbonopt.simulate.engine import CompiledLoop, TimeSeries, prebuild, run_python
 from ribbonopt.simulate.loads import LoadCase, LoadHistory, load_history, validate
 from ribbonopt.simulate.plant import bridge_plant
 
-__all__ = ["SimulationResult", "CaseRun", "Simulator"]
+__all__ = ["SimulationResult", "CaseRun", "Simulator", "prebuild_simulator"]
 
 log = logging.getLogger(__name__)
 
@@ -112,12 +112,15 @@ class Simulator:
         other.model = analyse_model(self.problem, PedestrianScenario("empty"), chain=self.model.chain,
                                     p=variant.parameters(self.problem.bridge))
         other.plant = bridge_plant(self.problem, other.model.chain, other.model.C, other.model.p, other.model.op.q)
-        other._loops, other._plants = {}, {}
+        other._plants = {}  # the compiled loops stay shared: the variant's plant lifts to the same functions
         return other
 
     def loop(self, label: str, plant=None) -> CompiledLoop:
+        """The compiled loop of controller ``label`` for ``plant`` (default: the model's):
+        one for every plant that lifts to the same functions, which the bridges of this
+        simulator (its variants, its damping matrices) do."""
         plant = plant or self.plant
-        key = (label, id(plant))
+        key = (label, plant.lifted.key)
         if key not in self._loops:
             self._loops[key] = CompiledLoop(plant, self.packages[label])
         return self._loops[key]
@@ -190,7 +193,7 @@ class Simulator:
         plant = self.plant_for(load)
         if self.backend == "python":
             return run_python(plant, ControllerTwin(self.configs[label], self.problem.muscle), x0, load, noise)
-        return self.loop(label, plant).run(x0, load, noise)
+        return self.loop(label, plant).run(x0, load, noise, plant=plant)
 
     def simulate(self, case: LoadCase, *, controlled_only: bool = False, progress=None) -> SimulationResult:
         say = progress or (lambda s: None)
@@ -244,3 +247,20 @@ class Simulator:
         })
         return m
 
+
+
+def prebuild_simulator(problem):
+    """Start compiling the simulator of ``problem`` (its plant, which every bridge of the
+    problem shares, and the passive loop) on a thread of its own
+    (:func:`~ribbonopt.simulate.engine.prebuild`), before the controller is known; None
+    where nothing would be compiled (no compiler, a bridge or actuator the simulator does
+    not take)."""
+    from ribbonopt.codegen.build import find_compiler
+
+    if problem.bridge.kind != "plate_chain" or problem.muscle is None or find_compiler() is None:
+        return None
+    try:
+        sim = Simulator(problem, None)
+    except ProblemError:
+        return None  # the simulate stage says why
+    return prebuild(sim.plant, sim.packages.values())
