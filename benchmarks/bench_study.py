@@ -26,7 +26,7 @@ from benchmarks.common import Row
 
 ROOT = Path(__file__).parents[1]
 GUIDE = ROOT / "docs" / "getting-started.md"
-_WORDS = {"one": 1, "two": 2, "three": 3, "four": 4, "five": 5, "six": 6, "seven": 7, "eight": 8, "nine": 9, "ten": 10}
+_WORDS = {"half a": 0.5, "one": 1, "two": 2, "three": 3, "four": 4, "five": 5, "six": 6, "seven": 7, "eight": 8, "nine": 9, "ten": 10}
 #: a rerun with every stage cached: loading the problem and checking the keys
 CACHED_RERUN_S = 10.0
 
@@ -34,7 +34,7 @@ CACHED_RERUN_S = 10.0
 def stated_range_s(text: str | None = None) -> tuple[float, float]:
     """(low, high) seconds of the guide's "It takes A to B minutes" sentence."""
     text = " ".join((GUIDE.read_text() if text is None else text).split())  # a sentence across lines
-    m = re.search(r"It takes (\w+) to (\w+) minutes", text)
+    m = re.search(r"It takes (half a|\w+) (?:minute )?to (\w+) minutes", text)
     if m is None:
         raise ValueError(f"{GUIDE}: no 'It takes … to … minutes' sentence: the study's time is no longer stated")
     lo, hi = (_WORDS.get(w, None) or float(w) for w in m.groups())
