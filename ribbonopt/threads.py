@@ -16,7 +16,7 @@ import functools
 import os
 import threading
 
-__all__ = ["blas_threads", "limit_blas_threads", "with_blas_limit", "Background", "thread_map"]
+__all__ = ["blas_threads", "limit_blas_threads", "with_blas_limit", "Background", "Forked", "thread_map"]
 
 
 def blas_threads() -> int | None:
@@ -78,6 +78,87 @@ class Background:
         if not ok:
             raise value
         return value
+
+
+class Forked:
+    """``fn(*args, **kwargs)`` in a forked child process, for work that holds the GIL (the
+    plants of a few hundred scenarios: small numpy arrays, Python loops) beside the main
+    thread's; :meth:`result` waits for it and returns its value, pickled back (numpy arrays
+    bit for bit), or raises what it raised. The child runs the parent's code on the
+    parent's inputs with one BLAS thread, so the value is the one ``fn`` gives here.
+
+    Where a fork is not safe or not possible (no ``fork`` start method; not the main
+    thread, whose locks other threads may hold; a daemonic worker, which may not have
+    children) or the child dies, ``fn`` runs in :meth:`result` instead, in this process:
+    the same value, later. The child ignores Ctrl-C (the parent handles it) and is
+    terminated when the parent exits."""
+
+    def __init__(self, fn, /, *args, **kwargs):
+        import multiprocessing as mp
+
+        self._call = (fn, args, kwargs)
+        self._proc = self._conn = None
+        if "fork" not in mp.get_all_start_methods() or threading.current_thread() is not threading.main_thread() \
+                or mp.current_process().daemon:
+            return
+        ctx = mp.get_context("fork")
+        receive, send = ctx.Pipe(duplex=False)
+
+        def child():
+            import signal
+
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
+            try:
+                with limit_blas_threads():
+                    out = (True, fn(*args, **kwargs))
+            except BaseException as exc:  # handed to the parent by result()
+                out = (False, exc)
+            try:
+                send.send(out)
+            except Exception as exc:  # an unpicklable value or error: the parent computes it itself
+                send.send((False, _Unsent(repr(exc))))
+
+        try:
+            self._proc = ctx.Process(target=child, name=f"ribbonopt-{getattr(fn, '__name__', 'work')}", daemon=True)
+            self._proc.start()
+        except (OSError, AssertionError):  # no process to be had (limits; a daemon's): the work is done in result()
+            self._proc = None
+            receive.close()
+        else:
+            self._conn = receive
+        send.close()
+
+    def result(self):
+        fn, args, kwargs = self._call
+        if self._proc is None:
+            return fn(*args, **kwargs)
+        try:
+            ok, value = self._conn.recv()
+        except (EOFError, OSError):  # the child died before it answered
+            ok, value = False, _Unsent("no answer")
+        except BaseException:  # Ctrl-C while waiting: the child's work is not wanted
+            self._proc.terminate()
+            raise
+        finally:
+            self._conn.close()
+            self._proc.join()
+        if not ok:
+            if isinstance(value, _Unsent):
+                return fn(*args, **kwargs)
+            raise value
+        return value
+
+
+    def cancel(self) -> None:
+        """The result is not wanted (the work ended before it): end the child, if any."""
+        if self._proc is not None and self._conn is not None and not self._conn.closed:
+            self._proc.terminate()
+            self._conn.close()
+            self._proc.join()
+
+
+class _Unsent(Exception):
+    """The child could not hand its result over (:class:`Forked`)."""
 
 
 def thread_map(fn, items, workers: int | None = None) -> list:

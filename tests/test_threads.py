@@ -137,3 +137,58 @@ def test_the_limit_holds_for_scipy_s_blas_imported_after_the_command_started():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True).stdout
     threads = json.loads(out.splitlines()[-1])
     assert len(threads) >= 2 and set(threads) == {1}, threads  # numpy's and scipy's, both limited
+
+
+def _pid_and_eigenvalues(seed: int):
+    import os
+
+    a = np.random.default_rng(seed).standard_normal((40, 40))
+    return os.getpid(), np.linalg.eigvals(a), _blas_threads_now()
+
+
+def test_forked_work_runs_in_another_process_and_hands_back_the_same_bits():
+    """The child computes what the caller would (eigenvalues bit for bit, one BLAS thread)
+    and is another process; where a fork is not available the caller computes it."""
+    import multiprocessing as mp
+    import os
+
+    from ribbonopt.threads import Forked
+
+    with limit_blas_threads():
+        pid, lam, threads = Forked(_pid_and_eigenvalues, 7).result()
+        _, here, _ = _pid_and_eigenvalues(7)
+    assert np.array_equal(lam, here) and threads == {1}
+    assert (pid != os.getpid()) == ("fork" in mp.get_all_start_methods())
+
+
+def test_forked_work_raises_its_error_in_the_caller():
+    from ribbonopt.threads import Forked
+
+    def fail():
+        raise ValueError("from the child")
+
+    with pytest.raises(ValueError, match="from the child"):
+        Forked(fail).result()
+
+
+def test_forked_work_from_another_thread_is_done_by_the_caller():
+    """Off the main thread (a Dask worker's), other threads may hold locks a child would
+    inherit locked: no fork; result() computes the value itself."""
+    import os
+
+    from ribbonopt.threads import Background, Forked
+
+    pid = Background(lambda: Forked(_pid_and_eigenvalues, 3).result()[0]).result()
+    assert pid == os.getpid()
+
+
+def test_a_cancelled_child_is_ended():
+    import time
+
+    from ribbonopt.threads import Forked
+
+    job = Forked(time.sleep, 60)
+    t0 = time.perf_counter()
+    job.cancel()
+    assert time.perf_counter() - t0 < 10
+    assert job._proc is None or not job._proc.is_alive()

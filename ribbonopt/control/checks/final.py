@@ -16,7 +16,7 @@ from ribbonopt.control.loop.structure import ControllerParams
 from ribbonopt.problem.schema import PedestrianScenario, Problem, TuningSpec
 from ribbonopt.threads import thread_map
 
-__all__ = ["heldout_scenarios", "evidence_scan", "interior_record", "jitter_record", "EVIDENCE_STEP_M"]
+__all__ = ["heldout_scenarios", "evidence_scenarios", "evidence_plants", "evidence_scan", "interior_record", "jitter_record", "EVIDENCE_STEP_M"]
 
 
 def interior_record(plants, params: ControllerParams, vertices, spec: TuningSpec, bridge, floors, pool) -> dict:
@@ -53,16 +53,36 @@ def heldout_scenarios(space: ScenarioSpace, count: int, seed: int) -> list[Pedes
 EVIDENCE_STEP_M = 0.5
 
 
-def evidence_scan(problem: Problem, space: ScenarioSpace, params: ControllerParams, loop, chain, dirs) -> dict:
+def evidence_scenarios(space: ScenarioSpace) -> list[PedestrianScenario]:
+    """The closing scan's scenarios (:func:`evidence_scan`): every admissible head-count,
+    packed as densely as declared, at the heaviest mass, every EVIDENCE_STEP_M."""
+    n = space.max_count_admissible
+    if n == 0:
+        return []
+    L = space.deck_length_m
+    centres = np.linspace(0, L, int(np.ceil(L / EVIDENCE_STEP_M)) + 1)
+    return densest_groups(space, range(1, n + 1), centres, space.mass_range_kg[1])
+
+
+def evidence_plants(problem: Problem, space: ScenarioSpace, loop, chain, dirs):
+    """The plants of :func:`evidence_scenarios` (None for the empty deck alone): they do
+    not depend on the design, so the tuner builds them beside its optimisation."""
+    scs = evidence_scenarios(space)
+    if not scs:
+        return None
+    return build_plants(problem, scs, loop, problem.tuning.sample_time_s, chain=chain, directions=dirs)
+
+
+def evidence_scan(problem: Problem, space: ScenarioSpace, params: ControllerParams, loop, chain, dirs,
+                  plants=None) -> dict:
     """ζ₁ of the design over a structured scan of the declared space (every head-count,
-    packed as densely as declared, at the heaviest mass, every EVIDENCE_STEP_M)."""
+    packed as densely as declared, at the heaviest mass, every EVIDENCE_STEP_M);
+    ``plants``: those of :func:`evidence_plants`, when already built."""
     n = space.max_count_admissible
     if n == 0:
         return {"method": "none: the scenario space holds the empty deck only", "count": 0}
-    L = space.deck_length_m
-    centres = np.linspace(0, L, int(np.ceil(L / EVIDENCE_STEP_M)) + 1)
-    scs = densest_groups(space, range(1, n + 1), centres, space.mass_range_kg[1])
-    pl = build_plants(problem, scs, loop, problem.tuning.sample_time_s, chain=chain, directions=dirs)
+    pl = plants if plants is not None else evidence_plants(problem, space, loop, chain, dirs)
+    scs = pl.scenarios
     ev = evaluate(pl.bank, params)
     z1 = np.array(ev.zeta[:, 0], float)
     lost = np.nonzero(~ev.converged[:, 0])[0]

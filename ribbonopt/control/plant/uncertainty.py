@@ -162,6 +162,23 @@ class VariantPool:
                 self._rows[_key(sc, v)] = built.subset([j])
         return ScenarioPlants.join_all([self._rows[_key(sc, v)] for sc, v in pairs])
 
+    def build_apart(self, pairs):
+        """(the pairs of ``pairs`` not built yet, their plants), built but not kept: for a
+        child process (:class:`~ribbonopt.threads.Forked`), whose pool is a copy; the
+        parent keeps them with :meth:`adopt`. (None, None) when every pair is built."""
+        new = [(sc, v) for sc, v in dict.fromkeys((sc, v) for sc, v in pairs) if _key(sc, v) not in self._rows]
+        if not new:
+            return None, None
+        return new, self._build([sc for sc, _ in new], [v for _, v in new])
+
+    def adopt(self, pairs, built) -> None:
+        """Keep ``built`` (:meth:`build_apart`'s plants of ``pairs``, row j of pair j); a
+        pair built meanwhile here keeps its own (the same plant)."""
+        if pairs is None:
+            return
+        for j, (sc, v) in enumerate(pairs):
+            self._rows.setdefault(_key(sc, v), built.subset([j]))
+
     @property
     def built(self) -> int:
         """How many (scenario, variant) plants the pool has built so far."""

@@ -40,7 +40,8 @@ from ribbonopt.control.tuner.design_set import DesignSet
 from ribbonopt.control.checks.classical_margins import loop_margins
 from ribbonopt.control.checks.margins import design_margins
 from ribbonopt.control.tuner.floors import available_force_along, available_force_N, design_floors, mode_floors
-from ribbonopt.control.checks.final import evidence_scan, heldout_scenarios, interior_record, jitter_record
+from ribbonopt.control.checks.final import (evidence_plants, evidence_scan, heldout_scenarios, interior_record,
+                                            jitter_record)
 from ribbonopt.control.tuner.objectives import OBJECTIVES
 from ribbonopt.control.tuner.result import TuningResult
 from ribbonopt.control.plant.variants import plant_variants, random_variants
@@ -61,7 +62,7 @@ from ribbonopt.control.loop.structure import ControllerParams
 from ribbonopt.errors import DesignGoalError, ProblemError
 from ribbonopt.model.analysis import build_chain
 from ribbonopt.problem.schema import PedestrianScenario, Problem, TuningSpec
-from ribbonopt.threads import Background, with_blas_limit
+from ribbonopt.threads import Background, Forked, with_blas_limit
 
 __all__ = ["TuningResult", "TuningStrategy", "STRATEGIES", "tuning_strategy", "tune", "mode_floors", "design_floors",
            "available_force_N"]
@@ -273,6 +274,18 @@ def _tune_single(problem: Problem, loop: LoopModel, *, progress=None, compare_no
 def _design_and_check(s: TuningSetting, problem: Problem, loop: LoopModel, chain, ia: int, isen: int, t0: float, say,
                       compare_nominal: bool, certify: bool) -> TuningResult:
     P = _initial_design_set(s)
+    # the checks' plants that do not depend on the design, built in a child process while
+    # this one optimises (both hold the GIL: a thread would not run beside it)
+    prebuilt = Forked(_check_plants, s, P) if certify else None
+    try:
+        return _design_then_check(s, P, problem, loop, chain, ia, isen, t0, say, compare_nominal, prebuilt)
+    finally:
+        if prebuilt is not None:
+            prebuilt.cancel()  # the design failed before its checks: the plants are not wanted
+
+
+def _design_then_check(s: TuningSetting, P: DesignSet, problem: Problem, loop: LoopModel, chain, ia: int, isen: int,
+                       t0: float, say, compare_nominal: bool, prebuilt: Forked | None) -> TuningResult:
     say("scan")
     t_scan = time.perf_counter()
     starts = scan_starts(P, scan_scenarios(P.plants, goal_rows(P)), s.variants, n_best=2, say=say)
@@ -294,7 +307,7 @@ def _design_and_check(s: TuningSetting, problem: Problem, loop: LoopModel, chain
     P, best = done.design_set, done.solved.params
     _check_useful(P, best)
     nominal_score = None if nominal_design is None else _nominal_score(P, nominal_design)
-    checks = _final_checks(s, P, best, say) if certify else _Checks()
+    checks = _final_checks(s, P, best, say, prebuilt.result()) if prebuilt is not None else _Checks()
     if checks.margin_goal and not checks.margin_goal["met"]:
         raise _GoalChecksFailed(unmet_goal_message(s.spec, checks.margin_goal))
     stats = {"scenarios": len(P.plants.scenarios), "adversarial_added": [x.name for x in done.added],
@@ -420,10 +433,41 @@ def _nominal_score(P: DesignSet, nominal_design: ControllerParams) -> dict:
     return out
 
 
-def _final_checks(s: TuningSetting, P: DesignSet, best: ControllerParams, say) -> _Checks:
+@dataclass(frozen=True)
+class _CheckPlants:
+    """The plants of the checks after the design that do not depend on it
+    (:func:`_check_plants`)."""
+
+    heldout: object = None  # ScenarioPlants of the held-out scenarios, None without them
+    evidence: object = None  # ScenarioPlants of the closing scan, None for the empty deck alone
+    #: (pairs, plants) of the initial design set's nominal rows at every vertex of the box
+    #: of plants not yet in the pool (VariantPool.build_apart), for the product check
+    variants: tuple = (None, None)
+
+
+def _check_plants(s: TuningSetting, P0: DesignSet) -> _CheckPlants:
+    """The held-out scenarios' plants (each on its seeded draw from the box of plants when
+    one is declared), the closing scan's, and those of the product check's rows known
+    before the design (the initial set's nominal rows at every vertex): the same plants
+    the checks would build, built before they run."""
+    sp = s.spec
+    hp = None
+    if sp.heldout_scenarios:
+        ho = heldout_scenarios(s.space, sp.heldout_scenarios, sp.seed)
+        hp = s.plants(ho, random_variants(sp, s.problem.bridge, len(ho), sp.seed + 13) if s.plant_box else None)
+    pl = P0.plants
+    variants = s.plant_pool.build_apart([(pl.scenarios[i], w) for i in pl.nominal_rows for w in s.plant_box]) \
+        if s.plant_box else (None, None)
+    return _CheckPlants(hp, evidence_plants(s.problem, s.space, s.loop, s.chain, s.directions), variants)
+
+
+def _final_checks(s: TuningSetting, P: DesignSet, best: ControllerParams, say,
+                  pre: _CheckPlants | None = None) -> _Checks:
     """The design's certificates: exact eigenvalues on the design and held-out scenarios,
     every corner and vertex of the declared boxes, the saturation, the closing scan, the
-    delay and gain margins and the jitter margin."""
+    delay and gain margins and the jitter margin; ``pre``: the plants of
+    :func:`_check_plants`, already built."""
+    pre = pre or _check_plants(s, P)
     sp, problem, plants = s.spec, s.problem, P.plants
     floors = mode_floors(sp, plants.open_loop_zeta)
     z1 = P.worst_zeta1(P.score(best)[3])
@@ -436,8 +480,8 @@ def _final_checks(s: TuningSetting, P: DesignSet, best: ControllerParams, say) -
     design_check = verify_design(list(plants.sampled), best, (0,), corners=plants.corners)
     if sp.heldout_scenarios:
         ho = heldout_scenarios(s.space, sp.heldout_scenarios, sp.seed)
-        # with a box of plants declared, each held-out scenario on a seeded draw from it
-        hp = s.plants(ho, random_variants(sp, problem.bridge, len(ho), sp.seed + 13) if s.plant_box else None)
+        # with a box of plants declared, each held-out scenario on a seeded draw from it (_check_plants)
+        hp = pre.heldout
         ho_corners = random_corners(sp, len(ho), sp.seed + 11) if s.box else None
         heldout = verify_design(list(hp.sampled), best, (0,), corners=ho_corners)
         hfloors = np.minimum(floors, hp.open_loop_zeta.min(axis=0))
@@ -450,6 +494,7 @@ def _final_checks(s: TuningSetting, P: DesignSet, best: ControllerParams, say) -
     if s.plant_box:
         if not s.box:
             say("every corner of the declared uncertainty")
+        s.plant_pool.adopt(*pre.variants)
         plant_check = product_check(plants, best, s.plant_box, s.box, floors, s.plant_pool)
         plant_check["interior_search"] = interior_record(plants, best, s.plant_box, sp, problem.bridge, floors,
                                                          s.plant_pool)
@@ -458,7 +503,7 @@ def _final_checks(s: TuningSetting, P: DesignSet, best: ControllerParams, say) -
             plant_check["all_floors_hold"] = False
         ok = ok and plant_check["all_floors_hold"]
     say("closing scan of the scenario space")
-    evidence = evidence_scan(problem, s.space, best, s.loop, s.chain, s.directions)
+    evidence = evidence_scan(problem, s.space, best, s.loop, s.chain, s.directions, pre.evidence)
     found = [evidence.get("worst_zeta1", np.inf)]
     if heldout is not None:
         found.append(float(heldout.zeta[:, 0].min()))
