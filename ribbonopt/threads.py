@@ -134,8 +134,8 @@ class Forked:
             return fn(*args, **kwargs)
         try:
             ok, value = self._conn.recv()
-        except (EOFError, OSError):  # the child died before it answered
-            ok, value = False, _Unsent("no answer")
+        except Exception as exc:  # the child died before it answered, or its answer does not unpickle
+            ok, value = False, _Unsent(repr(exc))
         except BaseException:  # Ctrl-C while waiting: the child's work is not wanted
             self._proc.terminate()
             raise

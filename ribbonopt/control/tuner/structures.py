@@ -18,6 +18,7 @@ import numpy as np
 from ribbonopt.control.loop.filters import AUTO_STRUCTURES, FILTER_KINDS, FilterStage, StructureError, parse_structure
 from ribbonopt.control.loop.structure import ControllerParams, filter_sections
 from ribbonopt.errors import DesignGoalError, ProblemError
+from ribbonopt.threads import Forked
 
 __all__ = ["StructureBase", "StructureRank", "structure_base", "c_cost", "candidate_structures", "search_structures",
            "search_row", "finalists_of"]
@@ -156,34 +157,52 @@ def _ranked_row(r: StructureRank) -> dict:
             "time_s": r.seconds}
 
 
+def _tuned_one(tune_one, problem, tell):
+    """(result, None, seconds) of ``tune_one(problem, tell)``, or (None, the reason, seconds)
+    when the structure has no useful design."""
+    t0 = time.perf_counter()
+    try:
+        return tune_one(problem, tell), None, time.perf_counter() - t0
+    except DesignGoalError as exc:
+        return None, str(exc), time.perf_counter() - t0
+
+
 def search_structures(problem, candidates, tune_one, say=None, ranks=None, tolerance: float = 0.0,
-                      finalists: int = 1):
+                      finalists: int = 1, aside: bool = False):
     """Tune ``problem`` with each structure of ``candidates`` by ``tune_one(problem, say)``
     (the same scenarios and declared uncertainty: only ``[tuning] structure`` differs) and
     return (the best result, the table). With ``ranks`` (``{text: StructureRank}``) only
     the :func:`finalists_of` them are tuned, the others are rows of their ranking. The best
     is the largest worst-case ζ₁ among the designs whose checks hold (any design if none
-    does); a structure without a useful design is a row saying why."""
+    does); a structure without a useful design is a row saying why. ``aside``: the
+    structures after the first are tuned in forked children beside it
+    (:class:`~ribbonopt.threads.Forked`), their ``say`` None: each tuning is independent of
+    the others, so its result is the one it has alone."""
     tuned = candidates if ranks is None else finalists_of(ranks, tolerance, finalists)
     if ranks is not None and not tuned:
         raise DesignGoalError("no structure of " + ", ".join(candidates) + " has a useful design: "
                               + "; ".join(f"{r.structure}: {r.reason}" for r in ranks.values()))
-    rows, results = {}, []
-    for i, text in enumerate(tuned):
-        one = dataclasses.replace(problem, tuning=dataclasses.replace(problem.tuning, structure=(text,)))
-        tell = None if say is None else (lambda d, i=i, text=text: say(f"structure {i + 1} of {len(tuned)} "
-                                                                      f"({text}): {d}"))
-        t0 = time.perf_counter()
-        try:
-            r = tune_one(one, tell)
-        except DesignGoalError as exc:
-            rows[text] = {"structure": text, "feasible": False, "reason": str(exc), "c_cost": None,
-                          "time_s": time.perf_counter() - t0}
-            log.info("structure %s: no useful design (%s)", text, exc)
-            continue
-        rows[text] = search_row(text, r, time.perf_counter() - t0)
-        results.append((text, r))
-        log.info("structure %s: worst-case zeta1 %.4f", text, r.worst_case_zeta1)
+    rows, results, jobs = {}, [], {}
+    ones = {text: dataclasses.replace(problem, tuning=dataclasses.replace(problem.tuning, structure=(text,)))
+            for text in tuned}
+    if aside:
+        jobs = {text: Forked(_tuned_one, tune_one, ones[text], None) for text in tuned[1:]}
+    try:
+        for i, text in enumerate(tuned):
+            tell = None if say is None else (lambda d, i=i, text=text: say(f"structure {i + 1} of {len(tuned)} "
+                                                                          f"({text}): {d}"))
+            r, reason, seconds = jobs[text].result() if text in jobs else _tuned_one(tune_one, ones[text], tell)
+            if r is None:
+                rows[text] = {"structure": text, "feasible": False, "reason": reason, "c_cost": None,
+                              "time_s": seconds}
+                log.info("structure %s: no useful design (%s)", text, reason)
+                continue
+            rows[text] = search_row(text, r, seconds)
+            results.append((text, r))
+            log.info("structure %s: worst-case zeta1 %.4f", text, r.worst_case_zeta1)
+    finally:
+        for job in jobs.values():
+            job.cancel()  # an error or Ctrl-C in the first: the others are not wanted
     if ranks is not None:
         for text in candidates:
             rk = ranks[text]

@@ -199,7 +199,9 @@ def _tune_structures(problem: Problem, loop: LoopModel, *, progress=None, compar
     first = [True]
 
     def one(pr, tell):
-        # the first finalist drives the stages; another reports as details of the last one
+        # the first finalist drives the stages; the others, tuned aside, are silent
+        if tell is None:
+            return _tune_single(pr, loop, progress=None, compare_nominal=compare_nominal, certify=certify)
         if first[0]:
             first[0] = False
             return _tune_single(pr, loop, progress=say, compare_nominal=compare_nominal, certify=certify)
@@ -208,7 +210,7 @@ def _tune_structures(problem: Problem, loop: LoopModel, *, progress=None, compar
     say("structure ranking")
     ranks = rank_structures(problem, loop, cands, say)
     best, rows = search_structures(problem, cands, one, say=say, ranks=ranks, tolerance=RANK_TOLERANCE,
-                                   finalists=SEARCH_FINALISTS)
+                                   finalists=SEARCH_FINALISTS, aside=True)
     return dataclasses.replace(best, structure_search=rows)
 
 
