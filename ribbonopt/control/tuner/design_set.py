@@ -79,6 +79,25 @@ class DesignSet:
         self._evaluations[params] = ev
         return ev
 
+    def evaluations_seen(self) -> dict:
+        """{design: rows evaluated} of the scores kept so far (for :meth:`evaluations_since`)."""
+        return {k: len(v.z) for k, v in self._evaluations.items()}
+
+    def evaluations_since(self, seen: dict) -> list:
+        """The (design, evaluation) pairs kept since :meth:`evaluations_seen` gave ``seen``
+        (new designs, or designs evaluated on more rows): what a solve in a child process
+        (control/tuner/starts.py) hands back with its answer."""
+        return [(k, v) for k, v in self._evaluations.items() if seen.get(k) != len(v.z)]
+
+    def adopt_evaluations(self, pairs) -> None:
+        """Keep the scores of ``pairs`` (:meth:`evaluations_since` of a child), but where this
+        set has evaluated a design on as many rows already: the first evaluation is kept,
+        as in one process. Each is the one :meth:`evaluation` would give here."""
+        for k, v in pairs:
+            old = self._evaluations.get(k)
+            if old is None or len(old.z) < len(v.z):
+                self._evaluations[k] = v
+
     def floor_margins(self, ev: Evaluation, bank=None) -> np.ndarray:
         """Per row of ``ev``, the least margin of another mode to its floor (inf where no
         other mode is constrained; mode 1 too on a margin goal's floor-only rows);

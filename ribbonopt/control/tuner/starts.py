@@ -14,6 +14,7 @@ from ribbonopt.control.loop.evaluate import evaluate, evaluate_batch
 from ribbonopt.control.tuner.nlp import NlpSolution, force_amplitude_N
 from ribbonopt.control.loop.structure import ControllerParams
 from ribbonopt.control.plant.bank import ScenarioPlants
+from ribbonopt.threads import Forked
 
 __all__ = ["scan_starts", "scan_scenarios", "distinct_starts", "solve_from_starts", "SCAN_RERANK"]
 
@@ -98,22 +99,43 @@ def _rerank(P: DesignSet, found):
     return [(z, p) for _, z, p in out]
 
 
+def _solved_apart(P: DesignSet, start: ControllerParams, bounds: dict):
+    """(IPOPT's answer from ``start``, the scores it kept): a solve in a child process."""
+    seen = P.evaluations_seen()
+    sol = solve_on_binding_rows(P, start, bounds)
+    return sol, P.evaluations_since(seen)
+
+
 def solve_from_starts(P: DesignSet, starts: list[ControllerParams], say=None) -> tuple[ControllerParams, float, list[NlpSolution]]:
     """The best design IPOPT reaches from ``starts``; ``say(text)`` is told which start and
-    which IPOPT evaluation runs (a detail of the current stage, not a stage)."""
+    which IPOPT evaluation runs (a detail of the current stage, not a stage). The starts
+    after the first are solved in forked children beside it (:class:`~ribbonopt.threads.Forked`;
+    each solve is independent of the others), and the scores they kept join the set's, so
+    what follows sees the set one process would have left."""
     bounds = P.bounds()
     best, best_z, sols = None, -np.inf, []
-    for i, st in enumerate(starts):
-        tell = None if say is None else \
-            (lambda k, i=i: say(f"optimise: start {i + 1} of {len(starts)}, IPOPT evaluation {k}"))
-        sol = solve_on_binding_rows(P, st, bounds, on_evaluation=tell)
-        sols.append(sol)
-        for cand in (sol.params, st):  # the start is feasible: never return worse than it
-            z1, marg, fr, ev = P.score(cand)
-            # mode 1 must stay damped in every scenario: a candidate that drives it unstable
-            # somewhere is no design, however its other constraints look
-            if marg >= -1e-7 and fr <= 1 + 1e-7 and P.worst_zeta1(ev) > 0 and z1 > best_z:
-                best, best_z = cand, z1
+    jobs = [Forked(_solved_apart, P, st, bounds) for st in starts[1:]]
+    try:
+        for i, st in enumerate(starts):
+            if i == 0:
+                tell = None if say is None else \
+                    (lambda k: say(f"optimise: start 1 of {len(starts)}, IPOPT evaluation {k}"))
+                sol = solve_on_binding_rows(P, st, bounds, on_evaluation=tell)
+            else:
+                sol, kept = jobs[i - 1].result()
+                P.adopt_evaluations(kept)
+                if say is not None:  # solved aside: its last evaluation, when its answer is in
+                    say(f"optimise: start {i + 1} of {len(starts)}, IPOPT evaluation {sol.evaluations}")
+            sols.append(sol)
+            for cand in (sol.params, st):  # the start is feasible: never return worse than it
+                z1, marg, fr, ev = P.score(cand)
+                # mode 1 must stay damped in every scenario: a candidate that drives it unstable
+                # somewhere is no design, however its other constraints look
+                if marg >= -1e-7 and fr <= 1 + 1e-7 and P.worst_zeta1(ev) > 0 and z1 > best_z:
+                    best, best_z = cand, z1
+    finally:
+        for job in jobs:
+            job.cancel()  # an error or Ctrl-C: the other solves are not wanted
     return best, best_z, sols
 
 
