@@ -90,8 +90,8 @@ class Forked:
     Where a fork is not safe or not possible (no ``fork`` start method; not the main
     thread, whose locks other threads may hold; a daemonic worker, which may not have
     children) or the child dies, ``fn`` runs in :meth:`result` instead, in this process:
-    the same value, later. The child ignores Ctrl-C (the parent handles it) and is
-    terminated when the parent exits."""
+    the same value, later. The child ignores Ctrl-C (the parent handles it), logs nothing,
+    and is terminated when the parent exits."""
 
     def __init__(self, fn, /, *args, **kwargs):
         import multiprocessing as mp
@@ -105,9 +105,13 @@ class Forked:
         receive, send = ctx.Pipe(duplex=False)
 
         def child():
+            import logging
             import signal
 
             signal.signal(signal.SIGINT, signal.SIG_IGN)
+            # the parent's handlers may write to a console whose lock another of its threads
+            # (a progress bar's) held at the fork: the child logs nothing
+            logging.disable(logging.CRITICAL)
             try:
                 with limit_blas_threads():
                     out = (True, fn(*args, **kwargs))
@@ -117,6 +121,9 @@ class Forked:
                 send.send(out)
             except Exception as exc:  # an unpicklable value or error: the parent computes it itself
                 send.send((False, _Unsent(repr(exc))))
+            # no exit handlers, no flush: the parent's unwritten output copied at the fork
+            # would be written twice, and a stream's lock may be held by a thread not copied
+            os._exit(0)
 
         try:
             self._proc = ctx.Process(target=child, name=f"ribbonopt-{getattr(fn, '__name__', 'work')}", daemon=True)

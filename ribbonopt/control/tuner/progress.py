@@ -18,9 +18,9 @@ def stage_plan(spec: TuningSpec, *, certify: bool = True, compare_nominal: bool 
     plan = ["scenarios", "scan"] + (["nominal comparison"] if compare_nominal else []) + ["optimise"]
     for r in range(1, spec.adversarial_rounds + 1):
         plan += [f"adversarial search (round {r})", "optimise"]
-    if certify:
-        plan += ["certificates"] + (["every corner of the declared uncertainty"] if spec.uncertain else [])
-        plan += ["closing scan of the scenario space", "delay and gain margins"]
+    if certify:  # the declared boxes' checks run beside the others and are collected last
+        plan += ["certificates", "closing scan of the scenario space", "delay and gain margins"]
+        plan += ["every corner of the declared uncertainty"] if spec.uncertain else []
     return tuple(plan)
 
 

@@ -463,6 +463,24 @@ def _check_plants(s: TuningSetting, P0: DesignSet) -> _CheckPlants:
     return _CheckPlants(hp, evidence_plants(s.problem, s.space, s.loop, s.chain, s.directions), variants)
 
 
+def _box_checks(s: TuningSetting, plants, best: ControllerParams, floors: np.ndarray):
+    """(the loop box's check, the box of plants' check) of :func:`_final_checks`, None where
+    nothing is declared: every design scenario at every corner of the loop box by LAPACK,
+    at every vertex of the box of plants and every corner by the continuation, and the
+    compass searches inside the box of plants."""
+    box_check = plant_check = None
+    if s.box:
+        box_check = corner_box_check(plants, best, s.box, floors)
+    if s.plant_box:
+        plant_check = product_check(plants, best, s.plant_box, s.box, floors, s.plant_pool)
+        plant_check["interior_search"] = interior_record(plants, best, s.plant_box, s.spec, s.problem.bridge, floors,
+                                                         s.plant_pool)
+        inside = plant_check["interior_search"]
+        if inside and min(x["worst_margin_other_modes"] for x in inside.values()) < -1e-6:
+            plant_check["all_floors_hold"] = False
+    return box_check, plant_check
+
+
 def _final_checks(s: TuningSetting, P: DesignSet, best: ControllerParams, say,
                   pre: _CheckPlants | None = None) -> _Checks:
     """The design's certificates: exact eigenvalues on the design and held-out scenarios,
@@ -473,9 +491,13 @@ def _final_checks(s: TuningSetting, P: DesignSet, best: ControllerParams, say,
     sp, problem, plants = s.spec, s.problem, P.plants
     floors = mode_floors(sp, plants.open_loop_zeta)
     z1 = P.worst_zeta1(P.score(best)[3])
-    heldout = box_check = plant_check = hp = None
+    heldout = hp = None
     ok = True
     say("certificates")
+    s.plant_pool.adopt(*pre.variants)
+    # the declared boxes' checks in a child process beside those below (forked before the
+    # certificate's thread starts: a fork copies no thread)
+    box_job = Forked(_box_checks, s, plants, best, floors) if s.box or s.plant_box else None
     # the saturation certificate on a thread of its own, beside the checks below: its LAPACK
     # work releases the GIL, and so does Clarabel where the LMI still needs it (control/checks/kyp.py)
     cert_job = Background(circle_certificate, plants.sampled[0], best, sensor=0)
@@ -489,21 +511,6 @@ def _final_checks(s: TuningSetting, P: DesignSet, best: ControllerParams, say,
         hfloors = np.minimum(floors, hp.open_loop_zeta.min(axis=0))
         ok = bool(np.all(heldout.spectral_radius < 1) and np.all(heldout.zeta[:, 1:] >= hfloors[None, 1:] - 1e-6)
                   and heldout.max_mismatch < 1e-6)
-    if s.box:
-        say("every corner of the declared uncertainty")
-        box_check = corner_box_check(plants, best, s.box, floors)
-        ok = ok and box_check["all_floors_hold"]
-    if s.plant_box:
-        if not s.box:
-            say("every corner of the declared uncertainty")
-        s.plant_pool.adopt(*pre.variants)
-        plant_check = product_check(plants, best, s.plant_box, s.box, floors, s.plant_pool)
-        plant_check["interior_search"] = interior_record(plants, best, s.plant_box, sp, problem.bridge, floors,
-                                                         s.plant_pool)
-        inside = plant_check["interior_search"]
-        if inside and min(x["worst_margin_other_modes"] for x in inside.values()) < -1e-6:
-            plant_check["all_floors_hold"] = False
-        ok = ok and plant_check["all_floors_hold"]
     say("closing scan of the scenario space")
     evidence = evidence_scan(problem, s.space, best, s.loop, s.chain, s.directions, pre.evidence)
     found = [evidence.get("worst_zeta1", np.inf)]
@@ -520,6 +527,11 @@ def _final_checks(s: TuningSetting, P: DesignSet, best: ControllerParams, say,
         loop_m[f"worst: {nom.scenarios[i_nom].name}"] = loop_margins(nom.sampled[i_nom], best)
     jitter = jitter_record(nom, best, sp)
     ok = ok and jitter["declared_jitter_covered"]
+    box_check = plant_check = None
+    if box_job is not None:
+        say("every corner of the declared uncertainty")
+        box_check, plant_check = box_job.result()
+        ok = ok and all(c["all_floors_hold"] for c in (box_check, plant_check) if c is not None)
     cert = cert_job.result()
     goal = {}
     if sp.margin_goal:
