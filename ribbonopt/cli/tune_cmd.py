@@ -26,12 +26,16 @@ def run(args) -> int:
 
     import time
 
-    from ribbonopt.control.tuner.progress import StageCounter, remaining_estimate_s
-    from ribbonopt.control.tuner.tuning import tuning_strategy
     from ribbonopt.problem.loader import load_problem
-    from ribbonopt.stages.tune import tuning_plan, tuning_weights, write_tuning
+    from ribbonopt.stages.tune import start_force_loop
 
     problem = load_problem(args.problem)
+    force_loop = start_force_loop(problem)  # beside the tuner's imports below
+
+    from ribbonopt.control.tuner.progress import StageCounter, remaining_estimate_s
+    from ribbonopt.control.tuner.tuning import tuning_strategy
+    from ribbonopt.stages.tune import tuning_plan, tuning_weights, write_tuning
+
     con = console()
     figures, certify = figures_arg(args), not args.no_certify
     plan = tuning_plan(problem, figures=figures, certify=certify)
@@ -51,7 +55,7 @@ def run(args) -> int:
                         eta="" if left is None else f"about {_duration(left)} left")
 
         res, js = write_tuning(problem, problem_results(args, problem), figures=figures, certify=certify,
-                               progress=say)
+                               progress=say, force_loop=force_loop)
     out = problem_results(args, problem)
     if args.json:
         emit_json(js)

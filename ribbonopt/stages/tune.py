@@ -7,7 +7,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
-__all__ = ["write_tuning", "tuning_plan", "tuning_weights", "tuning_outputs", "TUNING_FIGURES", "MARGINS_FIGURE", "LOOP_FIGURE"]
+__all__ = ["write_tuning", "start_force_loop", "tuning_plan", "tuning_weights", "tuning_outputs", "TUNING_FIGURES", "MARGINS_FIGURE", "LOOP_FIGURE"]
 
 TUNING_FIGURES = ("tuning_plane.png", "root_locus.png", "damping_per_mode.png")
 MARGINS_FIGURE = "margins.png"  # with the certificates only
@@ -30,11 +30,25 @@ def tuning_weights(problem, plan: tuple[str, ...]) -> tuple[float, ...]:
     return stage_weights(plan, problem)
 
 
-def write_tuning(problem, folder: Path, *, figures: bool | str = True, certify: bool = True, progress=None):
+def start_force_loop(problem):
+    """The muscles' force loop the tuning closes (:func:`~ribbonopt.actuator.force_control.equivalent_loop`:
+    4000 steps of the nonlinear loop, 1-2 s), started in a forked child
+    (:class:`~ribbonopt.threads.Forked`) for :func:`write_tuning`'s ``force_loop``: a
+    command starts it before it imports the tuner, whose second of imports then runs
+    beside it. None for an inertial actuator (its amplifier is the model itself)."""
+    from ribbonopt.actuator.force_control import equivalent_loop
+    from ribbonopt.threads import Forked
+
+    return None if problem.inertial is not None else Forked(equivalent_loop, problem)
+
+
+def write_tuning(problem, folder: Path, *, figures: bool | str = True, certify: bool = True, progress=None,
+                 force_loop=None):
     """(the tuner's result, the document written to tuning.json): the result a
     :class:`~ribbonopt.control.tuner.tuning.TuningResult` or, with several target modes, a
     :class:`~ribbonopt.control.multimode.tuning.MultiModeResult`; ``figures``: False, True
-    (png) or a format of :data:`~ribbonopt.io.atomic.FIGURE_FORMATS`."""
+    (png) or a format of :data:`~ribbonopt.io.atomic.FIGURE_FORMATS`; ``force_loop``: the
+    job of :func:`start_force_loop`, when started."""
     from ribbonopt.actuator.force_control import equivalent_loop
     from ribbonopt.control.tuner.tuning import tune, tuning_strategy
     from ribbonopt.io.atomic import figure_format
@@ -43,7 +57,7 @@ def write_tuning(problem, folder: Path, *, figures: bool | str = True, certify: 
     fmt = figure_format(figures)
     output = _OUTPUTS[tuning_strategy(problem).name]
     say("force loop of the muscles" if problem.inertial is None else "the inertial actuator's amplifier")
-    loop = equivalent_loop(problem).equivalent
+    loop = (force_loop.result() if force_loop is not None else equivalent_loop(problem)).equivalent
     res = tune(problem, loop, progress=say, certify=certify)
     return res, output.write(problem, Path(folder), res, loop, fmt=fmt, say=say)
 
