@@ -45,6 +45,11 @@ def _load() -> str:
     return "load {:.1f}/{:.1f}/{:.1f}".format(*os.getloadavg())
 
 
+def baseline_name() -> str:
+    """What the previous code is: RIBBONOPT_BENCH_BASELINE's folder, else the commit."""
+    return os.environ.get("RIBBONOPT_BENCH_BASELINE") or BASELINE_COMMIT
+
+
 def _baseline_tree(tmp: Path) -> Path | None:
     """The previous code: RIBBONOPT_BENCH_BASELINE, else ``git archive`` of the commit."""
     given = os.environ.get("RIBBONOPT_BENCH_BASELINE")
@@ -73,16 +78,19 @@ def _children_cpu_s() -> float:
     return ru.ru_utime + ru.ru_stime
 
 
-def _command(tree: Path, argv: list[str], cache: Path | None = None) -> float:
+def _command(tree: Path, argv: list[str], cache: Path | None = None, check: bool = False) -> float:
     """Wall time of ``ribbonopt ARGV`` run from ``tree`` (its code, its problem files);
-    its CPU time goes to :data:`CPU_S`."""
+    its CPU time goes to :data:`CPU_S`; ``check``: a command that fails is an error, not a
+    time."""
     env = {**os.environ, "PYTHONPATH": str(tree), "MPLBACKEND": "Agg", "RIBBONOPT_BLAS_THREADS": "1"}
     if cache is not None:
         env["RIBBONOPT_CACHE_DIR"] = str(cache)
     c0, t0 = _children_cpu_s(), time.perf_counter()
-    subprocess.run([sys.executable, "-m", "ribbonopt.cli.main", *argv], cwd=tree, env=env, capture_output=True,
-                   check=False)
+    r = subprocess.run([sys.executable, "-m", "ribbonopt.cli.main", *argv], cwd=tree, env=env, capture_output=True,
+                       check=False)
     wall = time.perf_counter() - t0
+    if check and r.returncode != 0:
+        raise RuntimeError(f"ribbonopt {' '.join(argv)} in {tree}: exit {r.returncode}: {r.stderr.decode()[-800:]}")
     CPU_S.setdefault(str(tree), []).append(_children_cpu_s() - c0)
     return wall
 
@@ -104,7 +112,7 @@ def _pair(name: str, now: list[float], before: list[float] | None, target_s: flo
     now_cpu, base_cpu = cpu.get(str(ROOT)), [c for t, c in cpu.items() if t != str(ROOT)]
     cpu_text = "" if now_cpu is None else f"; CPU {now_cpu:.3g} s" + (f" against {base_cpu[0]:.3g} s" if base_cpu and before
                                                                        else "")
-    what = f"the previous code ({BASELINE_COMMIT}), {spread(before)} s" if before else stated
+    what = f"the previous code ({baseline_name()}), {spread(before)} s" if before else stated
     return Row(f"{name} ({spread(now)} s{cpu_text}; {_load()})", v, "s", base, what, f"≤ {target_s:g} s",
                v <= target_s)
 

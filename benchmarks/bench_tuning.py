@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 
@@ -147,6 +148,55 @@ def run(smoke: bool = False) -> list[Row]:
         rows += [Row("  as `ribbonopt tune` runs it (certificates, held-out, closing scan, margins)",
                      time.perf_counter() - t0, "s"),
                  Row("    its worst-case ζ1 (the same design)", 100 * full.worst_case_zeta1, "%")]
+        rows += _command_rows(t_base, n_grid)
+    return rows
+
+
+def _search_problem(tree: Path, folder: Path) -> Path:
+    """``tree``'s set-up A with ``structure = "auto"`` in its [tuning] (the search of
+    :func:`_structure_search` as a problem file)."""
+    text = (tree / "problems/tub_setup_a.toml").read_text()
+    head, sep, tail = text.partition("\n[tuning]\n")
+    if not sep:
+        raise RuntimeError("problems/tub_setup_a.toml has no [tuning] table to put the structure search in")
+    out = folder / f"search-{abs(hash(str(tree)))}.toml"
+    out.write_text(head + sep + 'structure = "auto"\n' + tail)
+    return out
+
+
+def _command_rows(grid_s: float, n_grid: int) -> list[Row]:
+    """Issues 39 and 38 as a user runs them: ``ribbonopt tune`` of the shipped set-up A as
+    a command, everything on but the figures, and its structure search as ``ribbonopt tune
+    --no-certify`` runs it, each alternating with the previous code (bench_issue39's tree:
+    RIBBONOPT_BENCH_BASELINE, else its commit), three and two times; the command beside
+    this run's grid too (issue 39: ≥ 10× faster than it)."""
+    import tempfile
+
+    from benchmarks.bench_issue39 import ROOT, _baseline_tree, _command, _pair
+
+    rows = []
+    with tempfile.TemporaryDirectory(prefix="ribbonopt-bench-tuning-") as tmp:
+        tmp = Path(tmp)
+        base = _baseline_tree(tmp)
+        sides = [(ROOT, "now")] + ([(base, "base")] if base else [])
+
+        def both(argv_of, repeat):
+            runs = {side: [] for _, side in sides}
+            for _ in range(repeat):
+                for tree, side in sides:
+                    runs[side].append(_command(tree, argv_of(tree, side), check=True))
+            return runs["now"], runs.get("base")
+
+        now, before = both(lambda tree, side: ["-q", "tune", "problems/tub_setup_a.toml", "--no-figures", "--results",
+                                               str(tmp / f"tune-{side}")], 3)
+        row = _pair("`ribbonopt tune` set-up A as a command, everything on (--no-figures)", now, before, 4.0, 24.1,
+                    "stated: 24.1 s on an idle machine (issue 39)")
+        rows += [row, Row(f"    the same command against this run's {n_grid} × {n_grid} grid", row.value, "s", grid_s,
+                          "the grid's median above", "≥ 10× faster", grid_s / row.value >= 10)]
+        now, before = both(lambda tree, side: ["-q", "tune", str(_search_problem(tree, tmp)), "--no-certify",
+                                               "--no-figures", "--results", str(tmp / f"search-{side}")], 2)
+        rows.append(_pair("the structure search as `ribbonopt tune --no-certify` runs it (structure = \"auto\")", now,
+                          before, SEARCH_TARGET_S, 35.2, "stated: 35.2 s at load 2.5-5 (docs/control.md)"))
     return rows
 
 

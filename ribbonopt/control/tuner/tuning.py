@@ -226,32 +226,49 @@ def rank_structures(problem: Problem, loop: LoopModel, candidates, say=None) -> 
     s = _setting(problem, loop, ia, isen, chain, dirs)
     P0 = _initial_design_set(s)
     rows = scan_scenarios(P0.plants, goal_rows(P0))
-    out, warm = {}, None
-    for i, text in enumerate(candidates):
-        interrupt.check()
-        say(f"structure ranking: {i + 1} of {len(candidates)} ({text})")
-        t0 = time.perf_counter()
-        P = replace(P0, spec=replace(s.spec, structure=(text,)), _evaluations={})
-        # a scan start may break a floor on the whole set: IPOPT from it is kept (set-up A's
-        # Butterworth with a notch at mode 5 ranks 4.78 % so, and none without it), at the
-        # price of a long walk where it finds nothing (8 s for the third-order Butterworth)
-        starts = scan_starts(P, rows, s.variants, n_best=1, rerank=RANK_RERANK)
-        if warm is not None:
-            w = P.structure.apply(warm)
-            if _feasible(P, w) and (not starts or P.score(w)[0] > P.score(starts[0])[0]):
-                starts = [w]
-        best = solve_from_starts(P, starts)[0] if starts else None
-        try:
-            if best is None:
-                raise DesignGoalError(_infeasible_reason(P, s.variants))
-            _check_useful(P, best)
-        except DesignGoalError as exc:
-            out[text] = StructureRank(text, None, None, None, str(exc), time.perf_counter() - t0)
-            continue
-        j, _, _, ev = P.score(best)
-        out[text] = StructureRank(text, j, P.worst_zeta1(ev), best, None, time.perf_counter() - t0)
-        warm = best
+    sets = [replace(P0, spec=replace(s.spec, structure=(text,)), _evaluations={}) for text in candidates]
+
+    def scan(k):  # a candidate's start scan: its design set's alone, so it may run in a child
+        return scan_starts(sets[k], rows, s.variants, n_best=1, rerank=RANK_RERANK)
+
+    out, warm, ahead = {}, None, None
+    try:
+        for i, text in enumerate(candidates):
+            interrupt.check()
+            say(f"structure ranking: {i + 1} of {len(candidates)} ({text})")
+            t0 = time.perf_counter()
+            P = sets[i]
+            # a scan start may break a floor on the whole set: IPOPT from it is kept (set-up A's
+            # Butterworth with a notch at mode 5 ranks 4.78 % so, and none without it), at the
+            # price of a long walk where it finds nothing (8 s for the third-order Butterworth)
+            starts = scan(i) if ahead is None else ahead.result()
+            # the next candidate's scan beside this one's solve, which waits for the last design
+            ahead = Forked(scan, i + 1) if i + 1 < len(candidates) else None
+            warm = _rank_one(P, text, starts, warm, s, out, t0)
+    finally:
+        if ahead is not None:
+            ahead.cancel()
     return out
+
+
+def _rank_one(P: DesignSet, text: str, starts, warm, s: TuningSetting, out: dict, t0: float):
+    """The ranking's IPOPT solve of one candidate (:func:`rank_structures`) into ``out``;
+    the design the next candidate may start from (``warm`` when this one has none)."""
+    if warm is not None:
+        w = P.structure.apply(warm)
+        if _feasible(P, w) and (not starts or P.score(w)[0] > P.score(starts[0])[0]):
+            starts = [w]
+    best = solve_from_starts(P, starts)[0] if starts else None
+    try:
+        if best is None:
+            raise DesignGoalError(_infeasible_reason(P, s.variants))
+        _check_useful(P, best)
+    except DesignGoalError as exc:
+        out[text] = StructureRank(text, None, None, None, str(exc), time.perf_counter() - t0)
+        return warm
+    j, _, _, ev = P.score(best)
+    out[text] = StructureRank(text, j, P.worst_zeta1(ev), best, None, time.perf_counter() - t0)
+    return best
 
 
 @with_blas_limit
