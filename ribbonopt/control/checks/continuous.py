@@ -9,6 +9,7 @@ import scipy.sparse.linalg as spla
 from ribbonopt.control.loop.continuous import closed_loop_dde, dde_generator, dde_roots
 from ribbonopt.control.plant.sampled import ContinuousPlant
 from ribbonopt.control.loop.structure import ControllerParams
+from ribbonopt.threads import Background
 
 __all__ = ["continuous_mode1", "nearest_dde_root"]
 
@@ -36,14 +37,16 @@ def continuous_mode1(cont: ContinuousPlant, params: ControllerParams, nodes: int
     """Damping of the closed-loop root nearest the open-loop mode 1 (continuous, exact
     delay), with the discrete design's value beside it."""
     A0, A1, tau = closed_loop_dde(cont, params, sensor)
-    # the whole spectrum once, for the rightmost root and the last step of the continuation
-    r = dde_roots(A0, A1, tau, nodes)
+    # the whole spectrum once, for the rightmost root and the last step of the continuation,
+    # on a thread beside the continuation (LAPACK releases the GIL)
+    whole = Background(dde_roots, A0, A1, tau, nodes)
     # continuation in the gain keeps the identification unambiguous: follow mode 1 from
     # the open loop, each step needing only the root nearest the last one
     s = cont.open_loop_poles[0]
     for frac in np.linspace(0.1, 1.0, 10)[:-1]:
         A0f, A1f, _ = closed_loop_dde(cont, params.with_(gains_Ns_per_m=(params.gains_Ns_per_m[0] * frac,)), sensor)
         s = nearest_dde_root(A0f, A1f, tau, nodes, s)
+    r = whole.result()
     s = r[np.argmin(np.abs(r - s))]  # the full gain: the design's own loop, from the whole spectrum
     return {"zeta1_continuous": float(-s.real / abs(s)), "frequency1_hz": float(abs(s) / (2 * np.pi)),
             "rightmost_real_part": float(np.max(r.real)), "nodes": nodes, "total_delay_s": tau}

@@ -21,7 +21,7 @@ from ribbonopt.control.tuner.setting import Solved, TuningSetting
 from ribbonopt.control.tuner.starts import distinct_starts, scan_scenarios, scan_starts, solve_from_starts
 from ribbonopt.problem.schema import PedestrianScenario
 
-__all__ = ["Rounds", "adversarial_rounds"]
+__all__ = ["rounds_pool", "Rounds", "adversarial_rounds"]
 
 #: A repair that keeps less than this fraction of the previous round's worst case is
 #: checked against fresh starts: a new scenario rarely costs more than a tenth of it.
@@ -44,16 +44,23 @@ class Rounds:
     added: tuple[PedestrianScenario, ...]
 
 
-def adversarial_rounds(s: TuningSetting, P: DesignSet, solved: Solved, first_starts: tuple, say) -> Rounds:
+def rounds_pool(s: TuningSetting, P: DesignSet):
+    """The adversary's screening pool of the rounds on ``P`` (seeded; it does not depend on
+    the design, so the tuner builds it beside its first solves)."""
+    return screening_pool(P, s.problem, s.chain, np.random.default_rng(s.spec.seed + 7), s.loop)
+
+
+def adversarial_rounds(s: TuningSetting, P: DesignSet, solved: Solved, first_starts: tuple, say,
+                       screening=None) -> Rounds:
     """Each round searches the scenario space (and the declared boxes) for what breaks the
-    design most, adds it to the design set and solves again, until nothing does."""
+    design most, adds it to the design set and solves again, until nothing does;
+    ``screening``: a job whose ``result()`` is :func:`rounds_pool` of ``P``, when started."""
     sp = s.spec
-    rng = np.random.default_rng(sp.seed + 7)
     rounds, added, pool = 0, (), None
     for rounds in range(1, sp.adversarial_rounds + 1):
         interrupt.check()
         say(f"adversarial search (round {rounds})")
-        pool = pool or screening_pool(P, s.problem, s.chain, rng, s.loop)
+        pool = pool or (screening.result() if screening is not None else rounds_pool(s, P))
         found = _violations(s, P, solved, pool)
         if found is None:
             rounds -= 1

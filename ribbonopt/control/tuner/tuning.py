@@ -54,7 +54,7 @@ from ribbonopt.control.tuner.goal_messages import goal_rows, goal_text, margins_
 from ribbonopt.control.tuner.nlp import force_amplitude_N
 from ribbonopt.control.tuner.progress import stage_plan
 from ribbonopt.control.tuner.structures import StructureRank, candidate_structures, search_structures
-from ribbonopt.control.tuner.rounds import adversarial_rounds
+from ribbonopt.control.tuner.rounds import adversarial_rounds, rounds_pool
 from ribbonopt.control.tuner.setting import Solved, TuningSetting
 from ribbonopt.control.tuner.starts import scan_scenarios, scan_starts, solve_from_starts
 from ribbonopt.control.plant.scenarios import design_scenarios, scenario_space
@@ -293,18 +293,23 @@ def _tune_single(problem: Problem, loop: LoopModel, *, progress=None, compare_no
 def _design_and_check(s: TuningSetting, problem: Problem, loop: LoopModel, chain, ia: int, isen: int, t0: float, say,
                       compare_nominal: bool, certify: bool) -> TuningResult:
     P = _initial_design_set(s)
-    # the checks' plants that do not depend on the design, built in a child process while
-    # this one optimises (both hold the GIL: a thread would not run beside it)
+    # the adversary's screening pool, which the first round needs, and the checks' plants
+    # that do not depend on the design, each built in a child process while this one scans
+    # and optimises (all hold the GIL: a thread would not run beside it)
+    screening = Forked(rounds_pool, s, P) if s.spec.adversarial_rounds else None
     prebuilt = Forked(_check_plants, s, P) if certify else None
     try:
-        return _design_then_check(s, P, problem, loop, chain, ia, isen, t0, say, compare_nominal, prebuilt)
+        return _design_then_check(s, P, problem, loop, chain, ia, isen, t0, say, compare_nominal, prebuilt,
+                                  screening)
     finally:
-        if prebuilt is not None:
-            prebuilt.cancel()  # the design failed before its checks: the plants are not wanted
+        for job in (prebuilt, screening):
+            if job is not None:
+                job.cancel()  # the design failed before it was wanted
 
 
 def _design_then_check(s: TuningSetting, P: DesignSet, problem: Problem, loop: LoopModel, chain, ia: int, isen: int,
-                       t0: float, say, compare_nominal: bool, prebuilt: Forked | None) -> TuningResult:
+                       t0: float, say, compare_nominal: bool, prebuilt: Forked | None,
+                       screening: Forked | None = None) -> TuningResult:
     say("scan")
     t_scan = time.perf_counter()
     starts = scan_starts(P, scan_scenarios(P.plants, goal_rows(P)), s.variants, n_best=2, say=say)
@@ -321,7 +326,7 @@ def _design_then_check(s: TuningSetting, P: DesignSet, problem: Problem, loop: L
     best, best_z, sols = solve_from_starts(P, starts, say)
     if best is None:
         raise DesignGoalError(_infeasible_reason(P, s.variants))
-    done = adversarial_rounds(s, P, Solved(best, best_z, tuple(sols)), tuple(starts), say)
+    done = adversarial_rounds(s, P, Solved(best, best_z, tuple(sols)), tuple(starts), say, screening)
     t_opt = time.perf_counter() - t0
     P, best = done.design_set, done.solved.params
     _check_useful(P, best)
