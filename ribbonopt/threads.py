@@ -7,6 +7,10 @@ reports a closed-loop scan about 70× slower so; here the tuning took 13.8 s aga
 with one thread, both cores busy), and in a sweep every worker process multiplies them.
 One BLAS thread is the default; ``RIBBONOPT_BLAS_THREADS=n`` sets another number, and 0
 leaves BLAS alone.
+
+Work beside work: :class:`Background` (a thread, for native work that releases the GIL),
+:func:`thread_map` (LAPACK on every core) and :class:`Forked` (a forked child process, for
+Python work that holds the GIL; ``RIBBONOPT_FORK=0`` keeps it in the process).
 """
 
 from __future__ import annotations
@@ -16,7 +20,7 @@ import functools
 import os
 import threading
 
-__all__ = ["blas_threads", "limit_blas_threads", "with_blas_limit", "Background", "Forked", "thread_map"]
+__all__ = ["blas_threads", "limit_blas_threads", "with_blas_limit", "Background", "Forked", "forking", "thread_map"]
 
 
 def blas_threads() -> int | None:
@@ -80,6 +84,15 @@ class Background:
         return value
 
 
+def forking() -> bool:
+    """Whether :class:`Forked` work goes to a child process: on Linux (macOS's system
+    libraries are not safe to use in a forked child), unless RIBBONOPT_FORK=0 keeps it in
+    this process (a profile then sees all of it; the figures are the same)."""
+    import sys
+
+    return sys.platform.startswith("linux") and os.environ.get("RIBBONOPT_FORK", "1").strip() != "0"
+
+
 class Forked:
     """``fn(*args, **kwargs)`` in a forked child process, for work that holds the GIL (the
     plants of a few hundred scenarios: small numpy arrays, Python loops) beside the main
@@ -87,9 +100,9 @@ class Forked:
     bit for bit), or raises what it raised. The child runs the parent's code on the
     parent's inputs with one BLAS thread, so the value is the one ``fn`` gives here.
 
-    Where a fork is not safe or not possible (no ``fork`` start method; not the main
-    thread, whose locks other threads may hold; a daemonic worker, which may not have
-    children) or the child dies, ``fn`` runs in :meth:`result` instead, in this process:
+    Where a fork is not wanted or not safe (:func:`forking`; not the main thread, whose
+    locks other threads may hold; a daemonic worker, which may not have children) or the
+    child dies, ``fn`` runs in :meth:`result` instead, in this process:
     the same value, later. The child ignores Ctrl-C (the parent handles it), logs nothing,
     and is terminated when the parent exits."""
 
@@ -98,8 +111,7 @@ class Forked:
 
         self._call = (fn, args, kwargs)
         self._proc = self._conn = None
-        if "fork" not in mp.get_all_start_methods() or threading.current_thread() is not threading.main_thread() \
-                or mp.current_process().daemon:
+        if not forking() or threading.current_thread() is not threading.main_thread() or mp.current_process().daemon:
             return
         ctx = mp.get_context("fork")
         receive, send = ctx.Pipe(duplex=False)

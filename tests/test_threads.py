@@ -149,16 +149,25 @@ def _pid_and_eigenvalues(seed: int):
 def test_forked_work_runs_in_another_process_and_hands_back_the_same_bits():
     """The child computes what the caller would (eigenvalues bit for bit, one BLAS thread)
     and is another process; where a fork is not available the caller computes it."""
-    import multiprocessing as mp
     import os
 
-    from ribbonopt.threads import Forked
+    from ribbonopt.threads import Forked, forking
 
     with limit_blas_threads():
         pid, lam, threads = Forked(_pid_and_eigenvalues, 7).result()
         _, here, _ = _pid_and_eigenvalues(7)
     assert np.array_equal(lam, here) and threads == {1}
-    assert (pid != os.getpid()) == ("fork" in mp.get_all_start_methods())
+    assert (pid != os.getpid()) == forking()
+
+
+def test_ribbonopt_fork_0_keeps_the_work_in_this_process(monkeypatch):
+    import os
+
+    from ribbonopt.threads import Forked
+
+    monkeypatch.setenv("RIBBONOPT_FORK", "0")
+    pid, lam, _ = Forked(_pid_and_eigenvalues, 7).result()
+    assert pid == os.getpid() and np.array_equal(lam, _pid_and_eigenvalues(7)[1])
 
 
 def test_forked_work_raises_its_error_in_the_caller():
