@@ -103,8 +103,8 @@ class Forked:
     Where a fork is not wanted or not safe (:func:`forking`; not the main thread, whose
     locks other threads may hold; a daemonic worker, which may not have children) or the
     child dies, ``fn`` runs in :meth:`result` instead, in this process:
-    the same value, later. The child ignores Ctrl-C (the parent handles it), logs nothing,
-    and is terminated when the parent exits."""
+    the same value, later. The child ignores Ctrl-C (the parent handles it), logs, warns
+    and prints nothing, and is terminated when the parent exits."""
 
     def __init__(self, fn, /, *args, **kwargs):
         import multiprocessing as mp
@@ -119,11 +119,16 @@ class Forked:
         def child():
             import logging
             import signal
+            import sys
+            import warnings
 
             signal.signal(signal.SIGINT, signal.SIG_IGN)
-            # the parent's handlers may write to a console whose lock another of its threads
-            # (a progress bar's) held at the fork: the child logs nothing
+            # the parent's handlers and streams may be guarded by locks another of its threads
+            # (a progress bar's, a notebook's output thread) held at the fork: the child logs,
+            # warns and prints nothing
             logging.disable(logging.CRITICAL)
+            warnings.simplefilter("ignore")
+            sys.stdout = sys.stderr = open(os.devnull, "w")
             try:
                 with limit_blas_threads():
                     out = (True, fn(*args, **kwargs))
