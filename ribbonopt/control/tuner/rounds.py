@@ -20,6 +20,7 @@ from ribbonopt.control.tuner.floors import design_floors
 from ribbonopt.control.tuner.setting import Solved, TuningSetting
 from ribbonopt.control.tuner.starts import distinct_starts, scan_scenarios, scan_starts, solve_from_starts
 from ribbonopt.problem.schema import PedestrianScenario
+from ribbonopt.threads import Forked
 
 __all__ = ["rounds_pool", "Rounds", "adversarial_rounds"]
 
@@ -75,8 +76,25 @@ def _violations(s: TuningSetting, P: DesignSet, solved: Solved, pool):
     """(scenarios, loop-box rows and their corners, plant rows) that break ``solved`` by more
     than the tolerance; None when nothing does."""
     sp, best, best_z = s.spec, solved.params, solved.objective
-    worst = adversary(P, s.problem, s.chain, best, best_z, pool, s.loop)
+    # the adversary's search (it reads the set, it writes nothing) in a child beside the
+    # boxes' searches below
+    job = Forked(adversary, P, s.problem, s.chain, best, best_z, pool, s.loop)
+    try:
+        found = _box_violations(s, P, best, best_z)
+        worst = job.result()
+    finally:
+        job.cancel()
     bad = [x for m, x in worst if m < -sp.adversarial_tolerance]
+    bad_rows, bad_corners, m_rows, m_corners, bad_plants = found
+    if not bad and not bad_rows and bad_plants is None and not m_rows:
+        return None
+    return bad, bad_rows, bad_corners, bad_plants, m_rows, m_corners
+
+
+def _box_violations(s: TuningSetting, P: DesignSet, best, best_z: float):
+    """(loop-box rows and their corners, the margin goal's rows and shifts, plant rows) that
+    break the design by more than the tolerance (:func:`_violations`)."""
+    sp = s.spec
     bad_rows, bad_corners = corner_violations(P, best, best_z, s.box, sp.adversarial_tolerance) if s.box else ([], [])
     # the margin goal's shifts: floors only, on the model's own design scenarios
     m_rows, m_corners = corner_violations(P, best, best_z, s.margin_box, sp.adversarial_tolerance,
@@ -90,9 +108,7 @@ def _violations(s: TuningSetting, P: DesignSet, solved: Solved, pool):
                                  s.plant_pool) if s.plant_box and bad_plants is None else None
     if inside is not None:
         bad_plants = inside if bad_plants is None else bad_plants.join(inside)
-    if not bad and not bad_rows and bad_plants is None and not m_rows:
-        return None
-    return bad, bad_rows, bad_corners, bad_plants, m_rows, m_corners
+    return bad_rows, bad_corners, m_rows, m_corners, bad_plants
 
 
 def _grown(s: TuningSetting, P: DesignSet, bad, bad_rows, bad_corners, bad_plants, m_rows=(), m_corners=()):
