@@ -14,6 +14,12 @@ three times each, so a change in the machine's speed (this one varies by 1.5× w
 minutes) hits both alike. The tuning target is the optimisation the issue names (scan,
 IPOPT, adversarial rounds); the run as ``ribbonopt tune`` does it, with certificates,
 held-out check, closing scan and margins, is timed once beside it.
+
+Then as a user runs them (issues 39 and 38): ``ribbonopt tune`` of the shipped set-up A
+as a command, everything on but the figures, and its structure search as ``ribbonopt
+tune --no-certify`` runs it, each alternating with the previous code (bench_issue39's
+baseline tree: ``RIBBONOPT_BENCH_BASELINE=DIR``, else its commit unpacked), with their
+CPU seconds and the machine's load; the command beside this run's grid too (≥ 10×).
 """
 
 from __future__ import annotations
