@@ -7,6 +7,10 @@ reports a closed-loop scan about 70× slower so; here the tuning took 13.8 s aga
 with one thread, both cores busy), and in a sweep every worker process multiplies them.
 One BLAS thread is the default; ``RIBBONOPT_BLAS_THREADS=n`` sets another number, and 0
 leaves BLAS alone.
+
+Work beside work: :class:`Background` (a thread, for native work that releases the GIL),
+:func:`thread_map` (LAPACK on every core) and :class:`Forked` (a forked child process, for
+Python work that holds the GIL; ``RIBBONOPT_FORK=0`` keeps it in the process).
 """
 
 from __future__ import annotations
@@ -16,7 +20,7 @@ import functools
 import os
 import threading
 
-__all__ = ["blas_threads", "limit_blas_threads", "with_blas_limit", "Background", "thread_map"]
+__all__ = ["blas_threads", "limit_blas_threads", "with_blas_limit", "Background", "Forked", "forking", "thread_map"]
 
 
 def blas_threads() -> int | None:
@@ -78,6 +82,107 @@ class Background:
         if not ok:
             raise value
         return value
+
+
+def forking() -> bool:
+    """Whether :class:`Forked` work goes to a child process: on Linux (macOS's system
+    libraries are not safe to use in a forked child), unless RIBBONOPT_FORK=0 keeps it in
+    this process (a profile then sees all of it; the figures are the same)."""
+    import sys
+
+    return sys.platform.startswith("linux") and os.environ.get("RIBBONOPT_FORK", "1").strip() != "0"
+
+
+class Forked:
+    """``fn(*args, **kwargs)`` in a forked child process, for work that holds the GIL (the
+    plants of a few hundred scenarios: small numpy arrays, Python loops) beside the main
+    thread's; :meth:`result` waits for it and returns its value, pickled back (numpy arrays
+    bit for bit), or raises what it raised. The child runs the parent's code on the
+    parent's inputs with one BLAS thread, so the value is the one ``fn`` gives here.
+
+    Where a fork is not wanted or not safe (:func:`forking`; not the main thread, whose
+    locks other threads may hold; a daemonic worker, which may not have children) or the
+    child dies, ``fn`` runs in :meth:`result` instead, in this process:
+    the same value, later. The child ignores Ctrl-C (the parent handles it), logs, warns
+    and prints nothing, and is terminated when the parent exits."""
+
+    def __init__(self, fn, /, *args, **kwargs):
+        import multiprocessing as mp
+
+        self._call = (fn, args, kwargs)
+        self._proc = self._conn = None
+        if not forking() or threading.current_thread() is not threading.main_thread() or mp.current_process().daemon:
+            return
+        ctx = mp.get_context("fork")
+        receive, send = ctx.Pipe(duplex=False)
+
+        def child():
+            import logging
+            import signal
+            import sys
+            import warnings
+
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
+            # the parent's handlers and streams may be guarded by locks another of its threads
+            # (a progress bar's, a notebook's output thread) held at the fork: the child logs,
+            # warns and prints nothing
+            logging.disable(logging.CRITICAL)
+            warnings.simplefilter("ignore")
+            sys.stdout = sys.stderr = open(os.devnull, "w")
+            try:
+                with limit_blas_threads():
+                    out = (True, fn(*args, **kwargs))
+            except BaseException as exc:  # handed to the parent by result()
+                out = (False, exc)
+            try:
+                send.send(out)
+            except Exception as exc:  # an unpicklable value or error: the parent computes it itself
+                send.send((False, _Unsent(repr(exc))))
+            # no exit handlers, no flush: the parent's unwritten output copied at the fork
+            # would be written twice, and a stream's lock may be held by a thread not copied
+            os._exit(0)
+
+        try:
+            self._proc = ctx.Process(target=child, name=f"ribbonopt-{getattr(fn, '__name__', 'work')}", daemon=True)
+            self._proc.start()
+        except (OSError, AssertionError):  # no process to be had (limits; a daemon's): the work is done in result()
+            self._proc = None
+            receive.close()
+        else:
+            self._conn = receive
+        send.close()
+
+    def result(self):
+        fn, args, kwargs = self._call
+        if self._proc is None:
+            return fn(*args, **kwargs)
+        try:
+            ok, value = self._conn.recv()
+        except Exception as exc:  # the child died before it answered, or its answer does not unpickle
+            ok, value = False, _Unsent(repr(exc))
+        except BaseException:  # Ctrl-C while waiting: the child's work is not wanted
+            self._proc.terminate()
+            raise
+        finally:
+            self._conn.close()
+            self._proc.join()
+        if not ok:
+            if isinstance(value, _Unsent):
+                return fn(*args, **kwargs)
+            raise value
+        return value
+
+
+    def cancel(self) -> None:
+        """The result is not wanted (the work ended before it): end the child, if any."""
+        if self._proc is not None and self._conn is not None and not self._conn.closed:
+            self._proc.terminate()
+            self._conn.close()
+            self._proc.join()
+
+
+class _Unsent(Exception):
+    """The child could not hand its result over (:class:`Forked`)."""
 
 
 def thread_map(fn, items, workers: int | None = None) -> list:

@@ -20,8 +20,9 @@ from ribbonopt.control.tuner.floors import design_floors
 from ribbonopt.control.tuner.setting import Solved, TuningSetting
 from ribbonopt.control.tuner.starts import distinct_starts, scan_scenarios, scan_starts, solve_from_starts
 from ribbonopt.problem.schema import PedestrianScenario
+from ribbonopt.threads import Forked
 
-__all__ = ["Rounds", "adversarial_rounds"]
+__all__ = ["rounds_pool", "Rounds", "adversarial_rounds"]
 
 #: A repair that keeps less than this fraction of the previous round's worst case is
 #: checked against fresh starts: a new scenario rarely costs more than a tenth of it.
@@ -44,16 +45,23 @@ class Rounds:
     added: tuple[PedestrianScenario, ...]
 
 
-def adversarial_rounds(s: TuningSetting, P: DesignSet, solved: Solved, first_starts: tuple, say) -> Rounds:
+def rounds_pool(s: TuningSetting, P: DesignSet):
+    """The adversary's screening pool of the rounds on ``P`` (seeded; it does not depend on
+    the design, so the tuner builds it beside its first solves)."""
+    return screening_pool(P, s.problem, s.chain, np.random.default_rng(s.spec.seed + 7), s.loop)
+
+
+def adversarial_rounds(s: TuningSetting, P: DesignSet, solved: Solved, first_starts: tuple, say,
+                       screening=None) -> Rounds:
     """Each round searches the scenario space (and the declared boxes) for what breaks the
-    design most, adds it to the design set and solves again, until nothing does."""
+    design most, adds it to the design set and solves again, until nothing does;
+    ``screening``: a job whose ``result()`` is :func:`rounds_pool` of ``P``, when started."""
     sp = s.spec
-    rng = np.random.default_rng(sp.seed + 7)
     rounds, added, pool = 0, (), None
     for rounds in range(1, sp.adversarial_rounds + 1):
         interrupt.check()
         say(f"adversarial search (round {rounds})")
-        pool = pool or screening_pool(P, s.problem, s.chain, rng, s.loop)
+        pool = pool or (screening.result() if screening is not None else rounds_pool(s, P))
         found = _violations(s, P, solved, pool)
         if found is None:
             rounds -= 1
@@ -68,8 +76,25 @@ def _violations(s: TuningSetting, P: DesignSet, solved: Solved, pool):
     """(scenarios, loop-box rows and their corners, plant rows) that break ``solved`` by more
     than the tolerance; None when nothing does."""
     sp, best, best_z = s.spec, solved.params, solved.objective
-    worst = adversary(P, s.problem, s.chain, best, best_z, pool, s.loop)
+    # the adversary's search (it reads the set, it writes nothing) in a child beside the
+    # boxes' searches below
+    job = Forked(adversary, P, s.problem, s.chain, best, best_z, pool, s.loop)
+    try:
+        found = _box_violations(s, P, best, best_z)
+        worst = job.result()
+    finally:
+        job.cancel()
     bad = [x for m, x in worst if m < -sp.adversarial_tolerance]
+    bad_rows, bad_corners, m_rows, m_corners, bad_plants = found
+    if not bad and not bad_rows and bad_plants is None and not m_rows:
+        return None
+    return bad, bad_rows, bad_corners, bad_plants, m_rows, m_corners
+
+
+def _box_violations(s: TuningSetting, P: DesignSet, best, best_z: float):
+    """(loop-box rows and their corners, the margin goal's rows and shifts, plant rows) that
+    break the design by more than the tolerance (:func:`_violations`)."""
+    sp = s.spec
     bad_rows, bad_corners = corner_violations(P, best, best_z, s.box, sp.adversarial_tolerance) if s.box else ([], [])
     # the margin goal's shifts: floors only, on the model's own design scenarios
     m_rows, m_corners = corner_violations(P, best, best_z, s.margin_box, sp.adversarial_tolerance,
@@ -83,9 +108,7 @@ def _violations(s: TuningSetting, P: DesignSet, solved: Solved, pool):
                                  s.plant_pool) if s.plant_box and bad_plants is None else None
     if inside is not None:
         bad_plants = inside if bad_plants is None else bad_plants.join(inside)
-    if not bad and not bad_rows and bad_plants is None and not m_rows:
-        return None
-    return bad, bad_rows, bad_corners, bad_plants, m_rows, m_corners
+    return bad_rows, bad_corners, m_rows, m_corners, bad_plants
 
 
 def _grown(s: TuningSetting, P: DesignSet, bad, bad_rows, bad_corners, bad_plants, m_rows=(), m_corners=()):

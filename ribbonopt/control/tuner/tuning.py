@@ -41,7 +41,8 @@ from ribbonopt.control.checks.classical_margins import loop_margins
 from ribbonopt.control.checks.margins import design_margins
 from ribbonopt.control.tuner.floors import available_force_along, available_force_N, design_floors, mode_floors
 from ribbonopt.control.tuner.stroke import stroke_demand
-from ribbonopt.control.checks.final import evidence_scan, heldout_scenarios, interior_record, jitter_record
+from ribbonopt.control.checks.final import (evidence_plants, evidence_scan, heldout_scenarios, interior_record,
+                                            jitter_record)
 from ribbonopt.control.tuner.objectives import OBJECTIVES
 from ribbonopt.control.tuner.result import TuningResult
 from ribbonopt.control.plant.variants import plant_variants, random_variants
@@ -54,7 +55,7 @@ from ribbonopt.control.tuner.goal_messages import goal_rows, goal_text, margins_
 from ribbonopt.control.tuner.nlp import force_amplitude_N
 from ribbonopt.control.tuner.progress import stage_plan
 from ribbonopt.control.tuner.structures import StructureRank, candidate_structures, search_structures
-from ribbonopt.control.tuner.rounds import adversarial_rounds
+from ribbonopt.control.tuner.rounds import adversarial_rounds, rounds_pool
 from ribbonopt.control.tuner.setting import Solved, TuningSetting
 from ribbonopt.control.tuner.starts import scan_scenarios, scan_starts, solve_from_starts
 from ribbonopt.control.plant.scenarios import design_scenarios, scenario_space
@@ -62,7 +63,7 @@ from ribbonopt.control.loop.structure import ControllerParams
 from ribbonopt.errors import DesignGoalError, ProblemError
 from ribbonopt.model.analysis import build_chain
 from ribbonopt.problem.schema import PedestrianScenario, Problem, TuningSpec
-from ribbonopt.threads import Background, with_blas_limit
+from ribbonopt.threads import Background, Forked, with_blas_limit
 
 __all__ = ["TuningResult", "TuningStrategy", "STRATEGIES", "tuning_strategy", "tune", "mode_floors", "design_floors",
            "available_force_N"]
@@ -199,7 +200,9 @@ def _tune_structures(problem: Problem, loop: LoopModel, *, progress=None, compar
     first = [True]
 
     def one(pr, tell):
-        # the first finalist drives the stages; another reports as details of the last one
+        # the first finalist drives the stages; the others, tuned aside, are silent
+        if tell is None:
+            return _tune_single(pr, loop, progress=None, compare_nominal=compare_nominal, certify=certify)
         if first[0]:
             first[0] = False
             return _tune_single(pr, loop, progress=say, compare_nominal=compare_nominal, certify=certify)
@@ -208,7 +211,7 @@ def _tune_structures(problem: Problem, loop: LoopModel, *, progress=None, compar
     say("structure ranking")
     ranks = rank_structures(problem, loop, cands, say)
     best, rows = search_structures(problem, cands, one, say=say, ranks=ranks, tolerance=RANK_TOLERANCE,
-                                   finalists=SEARCH_FINALISTS)
+                                   finalists=SEARCH_FINALISTS, aside=True)
     return dataclasses.replace(best, structure_search=rows)
 
 
@@ -224,32 +227,49 @@ def rank_structures(problem: Problem, loop: LoopModel, candidates, say=None) -> 
     s = _setting(problem, loop, ia, isen, chain, dirs)
     P0 = _initial_design_set(s)
     rows = scan_scenarios(P0.plants, goal_rows(P0))
-    out, warm = {}, None
-    for i, text in enumerate(candidates):
-        interrupt.check()
-        say(f"structure ranking: {i + 1} of {len(candidates)} ({text})")
-        t0 = time.perf_counter()
-        P = replace(P0, spec=replace(s.spec, structure=(text,)), _evaluations={})
-        # a scan start may break a floor on the whole set: IPOPT from it is kept (set-up A's
-        # Butterworth with a notch at mode 5 ranks 4.78 % so, and none without it), at the
-        # price of a long walk where it finds nothing (8 s for the third-order Butterworth)
-        starts = scan_starts(P, rows, s.variants, n_best=1, rerank=RANK_RERANK)
-        if warm is not None:
-            w = P.structure.apply(warm)
-            if _feasible(P, w) and (not starts or P.score(w)[0] > P.score(starts[0])[0]):
-                starts = [w]
-        best = solve_from_starts(P, starts)[0] if starts else None
-        try:
-            if best is None:
-                raise DesignGoalError(_infeasible_reason(P, s.variants))
-            _check_useful(P, best)
-        except DesignGoalError as exc:
-            out[text] = StructureRank(text, None, None, None, str(exc), time.perf_counter() - t0)
-            continue
-        j, _, _, ev = P.score(best)
-        out[text] = StructureRank(text, j, P.worst_zeta1(ev), best, None, time.perf_counter() - t0)
-        warm = best
+    sets = [replace(P0, spec=replace(s.spec, structure=(text,)), _evaluations={}) for text in candidates]
+
+    def scan(k):  # a candidate's start scan: its design set's alone, so it may run in a child
+        return scan_starts(sets[k], rows, s.variants, n_best=1, rerank=RANK_RERANK)
+
+    out, warm, ahead = {}, None, None
+    try:
+        for i, text in enumerate(candidates):
+            interrupt.check()
+            say(f"structure ranking: {i + 1} of {len(candidates)} ({text})")
+            t0 = time.perf_counter()
+            P = sets[i]
+            # a scan start may break a floor on the whole set: IPOPT from it is kept (set-up A's
+            # Butterworth with a notch at mode 5 ranks 4.78 % so, and none without it), at the
+            # price of a long walk where it finds nothing (8 s for the third-order Butterworth)
+            starts = scan(i) if ahead is None else ahead.result()
+            # the next candidate's scan beside this one's solve, which waits for the last design
+            ahead = Forked(scan, i + 1) if i + 1 < len(candidates) else None
+            warm = _rank_one(P, text, starts, warm, s, out, t0)
+    finally:
+        if ahead is not None:
+            ahead.cancel()
     return out
+
+
+def _rank_one(P: DesignSet, text: str, starts, warm, s: TuningSetting, out: dict, t0: float):
+    """The ranking's IPOPT solve of one candidate (:func:`rank_structures`) into ``out``;
+    the design the next candidate may start from (``warm`` when this one has none)."""
+    if warm is not None:
+        w = P.structure.apply(warm)
+        if _feasible(P, w) and (not starts or P.score(w)[0] > P.score(starts[0])[0]):
+            starts = [w]
+    best = solve_from_starts(P, starts)[0] if starts else None
+    try:
+        if best is None:
+            raise DesignGoalError(_infeasible_reason(P, s.variants))
+        _check_useful(P, best)
+    except DesignGoalError as exc:
+        out[text] = StructureRank(text, None, None, None, str(exc), time.perf_counter() - t0)
+        return warm
+    j, _, _, ev = P.score(best)
+    out[text] = StructureRank(text, j, P.worst_zeta1(ev), best, None, time.perf_counter() - t0)
+    return best
 
 
 @with_blas_limit
@@ -274,6 +294,23 @@ def _tune_single(problem: Problem, loop: LoopModel, *, progress=None, compare_no
 def _design_and_check(s: TuningSetting, problem: Problem, loop: LoopModel, chain, ia: int, isen: int, t0: float, say,
                       compare_nominal: bool, certify: bool) -> TuningResult:
     P = _initial_design_set(s)
+    # the adversary's screening pool, which the first round needs, and the checks' plants
+    # that do not depend on the design, each built in a child process while this one scans
+    # and optimises (all hold the GIL: a thread would not run beside it)
+    screening = Forked(rounds_pool, s, P) if s.spec.adversarial_rounds else None
+    prebuilt = Forked(_check_plants, s, P) if certify else None
+    try:
+        return _design_then_check(s, P, problem, loop, chain, ia, isen, t0, say, compare_nominal, prebuilt,
+                                  screening)
+    finally:
+        for job in (prebuilt, screening):
+            if job is not None:
+                job.cancel()  # the design failed before it was wanted
+
+
+def _design_then_check(s: TuningSetting, P: DesignSet, problem: Problem, loop: LoopModel, chain, ia: int, isen: int,
+                       t0: float, say, compare_nominal: bool, prebuilt: Forked | None,
+                       screening: Forked | None = None) -> TuningResult:
     say("scan")
     t_scan = time.perf_counter()
     starts = scan_starts(P, scan_scenarios(P.plants, goal_rows(P)), s.variants, n_best=2, say=say)
@@ -290,12 +327,12 @@ def _design_and_check(s: TuningSetting, problem: Problem, loop: LoopModel, chain
     best, best_z, sols = solve_from_starts(P, starts, say)
     if best is None:
         raise DesignGoalError(_infeasible_reason(P, s.variants))
-    done = adversarial_rounds(s, P, Solved(best, best_z, tuple(sols)), tuple(starts), say)
+    done = adversarial_rounds(s, P, Solved(best, best_z, tuple(sols)), tuple(starts), say, screening)
     t_opt = time.perf_counter() - t0
     P, best = done.design_set, done.solved.params
     _check_useful(P, best)
     nominal_score = None if nominal_design is None else _nominal_score(P, nominal_design)
-    checks = _final_checks(s, P, best, say) if certify else _Checks()
+    checks = _final_checks(s, P, best, say, prebuilt.result()) if prebuilt is not None else _Checks()
     if checks.margin_goal and not checks.margin_goal["met"]:
         raise _GoalChecksFailed(unmet_goal_message(s.spec, checks.margin_goal))
     stats = {"scenarios": len(P.plants.scenarios), "adversarial_added": [x.name for x in done.added],
@@ -426,45 +463,84 @@ def _nominal_score(P: DesignSet, nominal_design: ControllerParams) -> dict:
     return out
 
 
-def _final_checks(s: TuningSetting, P: DesignSet, best: ControllerParams, say) -> _Checks:
+@dataclass(frozen=True)
+class _CheckPlants:
+    """The plants of the checks after the design that do not depend on it
+    (:func:`_check_plants`)."""
+
+    heldout: object = None  # ScenarioPlants of the held-out scenarios, None without them
+    evidence: object = None  # ScenarioPlants of the closing scan, None for the empty deck alone
+    #: (pairs, plants) of the initial design set's nominal rows at every vertex of the box
+    #: of plants not yet in the pool (VariantPool.build_apart), for the product check
+    variants: tuple = (None, None)
+
+
+def _check_plants(s: TuningSetting, P0: DesignSet) -> _CheckPlants:
+    """The held-out scenarios' plants (each on its seeded draw from the box of plants when
+    one is declared), the closing scan's, and those of the product check's rows known
+    before the design (the initial set's nominal rows at every vertex): the same plants
+    the checks would build, built before they run."""
+    sp = s.spec
+    hp = None
+    if sp.heldout_scenarios:
+        ho = heldout_scenarios(s.space, sp.heldout_scenarios, sp.seed)
+        hp = s.plants(ho, random_variants(sp, s.problem.bridge, len(ho), sp.seed + 13) if s.plant_box else None)
+    pl = P0.plants
+    variants = s.plant_pool.build_apart([(pl.scenarios[i], w) for i in pl.nominal_rows for w in s.plant_box]) \
+        if s.plant_box else (None, None)
+    return _CheckPlants(hp, evidence_plants(s.problem, s.space, s.loop, s.chain, s.directions), variants)
+
+
+def _box_checks(s: TuningSetting, plants, best: ControllerParams, floors: np.ndarray):
+    """(the loop box's check, the box of plants' check) of :func:`_final_checks`, None where
+    nothing is declared: every design scenario at every corner of the loop box by LAPACK,
+    at every vertex of the box of plants and every corner by the continuation, and the
+    compass searches inside the box of plants."""
+    box_check = plant_check = None
+    if s.box:
+        box_check = corner_box_check(plants, best, s.box, floors)
+    if s.plant_box:
+        plant_check = product_check(plants, best, s.plant_box, s.box, floors, s.plant_pool)
+        plant_check["interior_search"] = interior_record(plants, best, s.plant_box, s.spec, s.problem.bridge, floors,
+                                                         s.plant_pool)
+        inside = plant_check["interior_search"]
+        if inside and min(x["worst_margin_other_modes"] for x in inside.values()) < -1e-6:
+            plant_check["all_floors_hold"] = False
+    return box_check, plant_check
+
+
+def _final_checks(s: TuningSetting, P: DesignSet, best: ControllerParams, say,
+                  pre: _CheckPlants | None = None) -> _Checks:
     """The design's certificates: exact eigenvalues on the design and held-out scenarios,
     every corner and vertex of the declared boxes, the saturation, the closing scan, the
-    delay and gain margins and the jitter margin."""
+    delay and gain margins and the jitter margin; ``pre``: the plants of
+    :func:`_check_plants`, already built."""
+    pre = pre or _check_plants(s, P)
     sp, problem, plants = s.spec, s.problem, P.plants
     floors = mode_floors(sp, plants.open_loop_zeta)
     z1 = P.worst_zeta1(P.score(best)[3])
-    heldout = box_check = plant_check = hp = None
+    heldout = hp = None
     ok = True
     say("certificates")
+    s.plant_pool.adopt(*pre.variants)
+    # the declared boxes' checks in a child process beside those below (forked before the
+    # certificate's thread starts: a fork copies no thread)
+    box_job = Forked(_box_checks, s, plants, best, floors) if s.box or s.plant_box else None
     # the saturation certificate on a thread of its own, beside the checks below: its LAPACK
     # work releases the GIL, and so does Clarabel where the LMI still needs it (control/checks/kyp.py)
     cert_job = Background(circle_certificate, plants.sampled[0], best, sensor=0)
     design_check = verify_design(list(plants.sampled), best, (0,), corners=plants.corners)
     if sp.heldout_scenarios:
         ho = heldout_scenarios(s.space, sp.heldout_scenarios, sp.seed)
-        # with a box of plants declared, each held-out scenario on a seeded draw from it
-        hp = s.plants(ho, random_variants(sp, problem.bridge, len(ho), sp.seed + 13) if s.plant_box else None)
+        # with a box of plants declared, each held-out scenario on a seeded draw from it (_check_plants)
+        hp = pre.heldout
         ho_corners = random_corners(sp, len(ho), sp.seed + 11) if s.box else None
         heldout = verify_design(list(hp.sampled), best, (0,), corners=ho_corners)
         hfloors = np.minimum(floors, hp.open_loop_zeta.min(axis=0))
         ok = bool(np.all(heldout.spectral_radius < 1) and np.all(heldout.zeta[:, 1:] >= hfloors[None, 1:] - 1e-6)
                   and heldout.max_mismatch < 1e-6)
-    if s.box:
-        say("every corner of the declared uncertainty")
-        box_check = corner_box_check(plants, best, s.box, floors)
-        ok = ok and box_check["all_floors_hold"]
-    if s.plant_box:
-        if not s.box:
-            say("every corner of the declared uncertainty")
-        plant_check = product_check(plants, best, s.plant_box, s.box, floors, s.plant_pool)
-        plant_check["interior_search"] = interior_record(plants, best, s.plant_box, sp, problem.bridge, floors,
-                                                         s.plant_pool)
-        inside = plant_check["interior_search"]
-        if inside and min(x["worst_margin_other_modes"] for x in inside.values()) < -1e-6:
-            plant_check["all_floors_hold"] = False
-        ok = ok and plant_check["all_floors_hold"]
     say("closing scan of the scenario space")
-    evidence = evidence_scan(problem, s.space, best, s.loop, s.chain, s.directions)
+    evidence = evidence_scan(problem, s.space, best, s.loop, s.chain, s.directions, pre.evidence)
     found = [evidence.get("worst_zeta1", np.inf)]
     if heldout is not None:
         found.append(float(heldout.zeta[:, 0].min()))
@@ -479,6 +555,11 @@ def _final_checks(s: TuningSetting, P: DesignSet, best: ControllerParams, say) -
         loop_m[f"worst: {nom.scenarios[i_nom].name}"] = loop_margins(nom.sampled[i_nom], best)
     jitter = jitter_record(nom, best, sp)
     ok = ok and jitter["declared_jitter_covered"]
+    box_check = plant_check = None
+    if box_job is not None:
+        say("every corner of the declared uncertainty")
+        box_check, plant_check = box_job.result()
+        ok = ok and all(c["all_floors_hold"] for c in (box_check, plant_check) if c is not None)
     cert = cert_job.result()
     goal = {}
     if sp.margin_goal:
