@@ -59,7 +59,7 @@ def test_the_c_package_and_its_twin_give_the_same_commands_bit_for_bit(package):
     host = HostController(compile_shared(exp.files), cfg.n_sensors, cfg.n_muscles)
     assert host.state_bytes == exp.manifest["state_bytes_double"]  # the manifest's layout is the compiler's
     # docs/codegen.md's figures of the generic footbridge's package
-    assert (exp.manifest["state_bytes_double"], exp.manifest["state_bytes_float"], cfg.ring_length) == (3672, 1848, 405)
+    assert (exp.manifest["state_bytes_double"], exp.manifest["state_bytes_float"], cfg.ring_length) == (3904, 1964, 405)
     n = 6000
     acc = _messy(n, cfg.stuck_samples)
     tick = np.arange(n, dtype=np.uint32)
@@ -97,8 +97,12 @@ def test_the_twin_s_command_is_the_designed_discrete_controller(package):
 
 
 def test_the_coil_s_limit_clips_the_command_and_says_so(package):
+    """Without the stroke limiter (a 20 m/s² deck alone would move the mass 160 mm, so the
+    limiter would hold the command at zero, tests/test_stroke_limiter.py)."""
+    import dataclasses
+
     pr, exp = package
-    twin = ControllerTwin(exp.config)
+    twin = ControllerTwin(dataclasses.replace(exp.config, stroke_limiter=False))
     settle = exp.config.settle_samples
     t = np.arange(settle + 3000) * 1e-3
     acc = np.where(t < settle * 1e-3, 0.0, 20.0 * np.sin(2 * np.pi * 2.0 * t))

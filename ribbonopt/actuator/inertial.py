@@ -52,6 +52,14 @@ class InertialActuatorSpec:
     stroke_limit_m: float = 0.075  # peak relative displacement of the mass either way
     force_limit_N: float = 445.0  # peak coil force
     source: str = INERTIAL_DEFAULTS_SOURCE
+    #: the controller's stroke limiter (docs/modal-bridge.md, "The stroke limiter"): as the
+    #: observer's predicted peak travel goes from start_fraction to end_fraction of
+    #: ``stroke_limit_m`` the command is blended into a brake of brake_fraction of
+    #: ``force_limit_N`` against the mass's velocity; below the start it is untouched
+    stroke_limiter: bool = True
+    stroke_limiter_start_fraction: float = 0.7
+    stroke_limiter_end_fraction: float = 0.95
+    stroke_limiter_brake_fraction: float = 0.8
 
     @property
     def suspension_stiffness_N_per_m(self) -> float:

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ribbonopt.actuator.pneumatics import R_AIR
+from ribbonopt.codegen.stroke_limiter import StrokeLimiterConstants, stroke_limiter_constants
 from ribbonopt.control.loop.structure import LAGRANGE_ORDER, filter_sections, lagrange_taps
 from ribbonopt.control.controller import Controller
 from ribbonopt.errors import ProblemError
@@ -37,6 +38,7 @@ STATUS_BITS = {
     "RATE_LIMITED": 1 << 7,    # a force reference was rate limited
     "VALVE_SATURATED": 1 << 8,  # a spool command reached ±1
     "NUMERIC": 1 << 9,         # a non-finite intermediate was replaced by the safe command
+    "STROKE_LIMITED": 1 << 10,  # inertial actuators: the stroke limiter scaled a command down
 }
 FAULT_MASK = STATUS_BITS["ACC_INVALID"] | STATUS_BITS["ACC_STUCK"] | STATUS_BITS["MUSCLE_INVALID"] | STATUS_BITS["MISSED_STEP"]
 
@@ -95,6 +97,25 @@ class RuntimeConfig:
     actuator_kind: str = "muscle_pair"
     coil_force_limit_N: float = 0.0
     force_constant_N_per_A: float = 0.0
+    #: inertial actuators' stroke limiter (codegen/stroke_limiter.py): the observer's step
+    #: (Φ, Γ with columns u_prev, a_prev, a_now), the deck's acceleration at each actuator
+    #: from the sensors, and the amplitudes where the gain starts falling and reaches zero
+    stroke_limiter: bool = False
+    stroke_phi: tuple[tuple[float, ...], ...] = ()
+    stroke_gamma: tuple[tuple[float, ...], ...] = ()
+    stroke_deck_weights: tuple[tuple[float, ...], ...] = ()
+    stroke_start_m: float = 0.0
+    stroke_end_m: float = 0.0
+    stroke_brake_N: float = 0.0
+    stroke_moving_mass_kg: float = 0.0
+
+    @property
+    def limiter_constants(self) -> StrokeLimiterConstants | None:
+        if not self.stroke_limiter:
+            return None
+        return StrokeLimiterConstants(self.stroke_phi, self.stroke_gamma, self.stroke_deck_weights,
+                                      self.stroke_start_m, self.stroke_end_m, self.stroke_brake_N,
+                                      self.stroke_moving_mass_kg)
 
     @property
     def inertial(self) -> bool:
@@ -154,6 +175,9 @@ class RuntimeConfig:
             del out["filter_sos"]
         if not self.inertial:  # the muscles' manifest as it was
             for k in ("actuator_kind", "coil_force_limit_N", "force_constant_N_per_A"):
+                del out[k]
+        if not self.stroke_limiter:  # the manifest as it was before the limiter
+            for k in [k for k in out if k.startswith("stroke_")]:
                 del out[k]
         if not self.channel_sos:
             del out["channel_sos"]
@@ -316,4 +340,13 @@ def _inertial_config(problem: Problem, ring_format: str, K, b, a, n0: int, w, L:
         force_range_N=(0.0, 0.0), pressure_range_abs_Pa=(0.0, 0.0), contraction_range_pct=(0.0, 0.0),
         stuck_samples=rt.stuck_samples, settle_samples=rt.settle_samples, ring_format=ring_format,
         ring_quantum=quanta, actuator_kind="inertial", coil_force_limit_N=limit,
-        force_constant_N_per_A=act.force_constant_N_per_A)
+        force_constant_N_per_A=act.force_constant_N_per_A, **_limiter_fields(problem))
+
+
+def _limiter_fields(problem: Problem) -> dict:
+    lim = stroke_limiter_constants(problem, problem.tuning.sample_time_s)
+    if lim is None:
+        return {}
+    return {"stroke_limiter": True, "stroke_phi": lim.phi, "stroke_gamma": lim.gamma,
+            "stroke_deck_weights": lim.deck_weights, "stroke_start_m": lim.start_m, "stroke_end_m": lim.end_m,
+            "stroke_brake_N": lim.brake_N, "stroke_moving_mass_kg": lim.moving_mass_kg}

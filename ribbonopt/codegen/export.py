@@ -38,14 +38,16 @@ def state_bytes(cfg: RuntimeConfig, real_bytes: int) -> int:
               ("delay_w", R * 4 * C), ("gain", R * C * P), ("pretension", R * P), ("reals", R * 9),
               ("feedforward", i32), ("ranges", R * 6), ("counts", i32 * 2)] + \
         ([("quanta", R * C * 2)] if q15 else []) + ([("channel_input", R * S * C)] if cfg.mixed else []) + \
-        ([("coil", R * 2)] if cfg.inertial else [])
+        ([("coil", R * 2)] if cfg.inertial else []) + \
+        ([("stroke_obs", R * 18), ("stroke_deck_w", R * S * P), ("stroke_reals", R * 5)] if cfg.stroke_limiter else [])
     ring = ctypes.c_int16 if q15 else R
     state = [("par", type("ro_params", (ctypes.Structure,), {"_fields_": params})), ("z", R * 3 * C),
              ("sos_z", R * 2 * Q * C),
              ("ring", ring * L * C), ("head", i32), ("offset", R * S), ("offset_sum", R * S), ("settle_count", i32),
              ("prev_acc", R * S), ("same_count", i32 * S), ("integral", R * M), ("prev_ref", R * M),
-             ("kappa_prev", R * M), ("kappa_rate", R * M), ("kappa_valid", i32 * M), ("last_tick", u32),
-             ("started", i32)]
+             ("kappa_prev", R * M), ("kappa_rate", R * M), ("kappa_valid", i32 * M)] + \
+        ([("stroke_x", R * 3 * P), ("stroke_u_prev", R * P), ("stroke_a_prev", R * P)] if cfg.stroke_limiter else []) + \
+        [("last_tick", u32), ("started", i32)]
     return ctypes.sizeof(type("ro_state", (ctypes.Structure,), {"_fields_": state}))
 
 

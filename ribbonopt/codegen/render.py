@@ -159,6 +159,14 @@ def _assignments(cfg: RuntimeConfig) -> str:
     if cfg.inertial:
         out.append(f"    par->coil_force_limit_N = {_lit(cfg.coil_force_limit_N)};")
         out.append(f"    par->force_constant_N_per_A = {_lit(cfg.force_constant_N_per_A)};")
+    lim = cfg.limiter_constants
+    if lim is not None:
+        for name, M in (("stroke_phi", lim.phi), ("stroke_gamma", lim.gamma), ("stroke_deck_w", lim.deck_weights)):
+            out += [f"    par->{name}[{i}][{j}] = {_lit(v)};" for i, row in enumerate(M) for j, v in enumerate(row)]
+        for name, v in (("stroke_start_m", lim.start_m), ("stroke_inv_span_per_m", lim.inv_span_per_m),
+                        ("stroke_stop_s2_per_m", lim.stop_s2_per_m), ("stroke_brake_N", lim.brake_N),
+                        ("stroke_inv_brake_speed_s_per_m", lim.inv_brake_speed_s_per_m)):
+            out.append(f"    par->{name} = {_lit(v)};")
     out.append(f"    par->stuck_samples = {int(cfg.stuck_samples)};")
     out.append(f"    par->settle_samples = {int(cfg.settle_samples)};")
     for s, (q, inv) in enumerate(zip(cfg.ring_quantum, cfg.ring_inv_quantum)):
@@ -303,7 +311,7 @@ def render_package(problem, cfg: RuntimeConfig, manifest: dict, target=None) -> 
             "sensor_names": ", ".join(emit_identifier(s.name, "a sensor name") for s in problem.sensors) or "(none)",
             "pair_names": ", ".join(emit_identifier(a.name, "an actuator name") for a in problem.actuators) or "(none)",
             "muscle_terms": "" if cfg.inertial else emit_c(muscle_terms_function(problem.muscle), "ro_muscle_terms"),
-            "inertial": 1 if cfg.inertial else 0,
+            "inertial": 1 if cfg.inertial else 0, "stroke_limiter": 1 if cfg.stroke_limiter else 0,
             "param_assignments": _assignments(cfg), **_sos_subs(cfg)}
     files = {name: _template(name).substitute(subs) for name in SOURCE_FILES}
     readme = _inertial_readme(problem, cfg, manifest) if cfg.inertial else _readme(problem, cfg, manifest)

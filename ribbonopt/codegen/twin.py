@@ -21,8 +21,9 @@ behaviour. One step, per sample (docs/codegen.md has the same list for the C sid
    conditional integration as anti-windup; spool command in [−1, 1].
 
 With inertial (proof-mass) actuators steps 5–7 are one: each actuator's command is
-F = −K v̂ itself, clipped to the coil's ± limit, and its current F / k_F; there are no
-muscle readings.
+F = −K v̂ itself, blended into a brake by the stroke limiter where the observer's
+predicted peak of the proof mass's travel nears the stroke (codegen/stroke_limiter.py), clipped to the coil's
+± limit, and its current F / k_F; there are no muscle readings.
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ import numpy as np
 
 from ribbonopt.codegen.config import FAULT_MASK, Q15_MAX, STATUS_BITS, RuntimeConfig
 from ribbonopt.codegen.muscle_terms import muscle_terms_function
+from ribbonopt.codegen.stroke_limiter import StrokeLimiter
 from ribbonopt.codegen.sx_emit import python_function
 
 __all__ = ["ControllerTwin", "TwinOutput"]
@@ -48,6 +50,7 @@ class TwinOutput:
     status: int
     command_N: tuple[float, ...] = ()  # inertial actuators: coil force command per actuator
     current_A: tuple[float, ...] = ()  # inertial actuators: the same as current
+    stroke_estimate_m: tuple[float, ...] = ()  # with the stroke limiter: the observer's predicted peak travel per actuator
 
 
 def _q15(x: float) -> int:
@@ -90,6 +93,8 @@ class ControllerTwin:
         self._gain = tuple(tuple(r(v) for v in row) for row in cfg.gain_Ns_per_m)
         self._acc_limit = r(cfg.acceleration_limit_m_per_s2)
         self._coil_limit, self._kF = r(cfg.coil_force_limit_N), r(cfg.force_constant_N_per_A)
+        lim = cfg.limiter_constants
+        self.limiter = StrokeLimiter(lim, r) if lim is not None else None
         self.reset()
 
     def reset(self) -> None:
@@ -113,6 +118,8 @@ class ControllerTwin:
         self.kappa_valid = [False] * M
         self.last_tick = 0
         self.started = False
+        if self.limiter is not None:
+            self.limiter.reset()
 
     def _reset_vibration_path(self) -> None:
         S, L, o = self.cfg.n_sensors, self.cfg.ring_length, self._zero
@@ -221,7 +228,7 @@ class ControllerTwin:
                     acc_sum += row[s] * vd[s]
                 dF[i] = -acc_sum
         if c.inertial:
-            return self._inertial_output(dF, status)
+            return self._inertial_output(dF, status, acc, active)
         Ts = c.sample_time_s
         spools, refs = [0.0] * M, [0.0] * M
         for m in range(M):
@@ -283,19 +290,32 @@ class ControllerTwin:
             spools[m], refs[m] = spool, target
         return TwinOutput(tuple(spools), tuple(refs), status)
 
-    def _inertial_output(self, dF: list[float], status: int) -> TwinOutput:
-        """Each proof-mass actuator's command, clipped to the coil's limit, as the C code's RO_INERTIAL branch."""
-        cmd, cur = [], []
-        for u in dF:
+    def _inertial_output(self, dF: list[float], status: int, acc, active: bool) -> TwinOutput:
+        """Each proof-mass actuator's command, scaled by the stroke limiter and clipped to
+        the coil's limit, as the C code's RO_INERTIAL branch."""
+        cmd, cur, est = [], [], []
+        lim = self.limiter
+        for i, u in enumerate(dF):
+            if lim is not None:
+                amp, restarted = lim.advance(i, acc, self.offset, active)
+                if restarted:
+                    status |= _B["NUMERIC"]
+                est.append(amp)
             if not math.isfinite(u):
                 u = self._zero
                 status |= _B["NUMERIC"]
+            if lim is not None:
+                u, limited = lim.scale(i, u, amp)
+                if limited:
+                    status |= _B["STROKE_LIMITED"]
             if u > self._coil_limit:
                 u = self._coil_limit
                 status |= _B["FORCE_LIMITED"]
             elif u < -self._coil_limit:
                 u = -self._coil_limit
                 status |= _B["FORCE_LIMITED"]
+            if lim is not None:
+                lim.applied(i, u)
             cmd.append(u)
             cur.append(u / self._kF)
-        return TwinOutput((), (), status, tuple(cmd), tuple(cur))
+        return TwinOutput((), (), status, tuple(cmd), tuple(cur), tuple(est))

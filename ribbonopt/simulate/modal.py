@@ -24,6 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ribbonopt.codegen.stroke_limiter import StrokeLimiter, stroke_limiter_constants
 from ribbonopt.control.loop.structure import ControllerParams, controller_ss
 from ribbonopt.model.analysis import analyse_model
 from ribbonopt.problem.schema import PedestrianScenario, Problem
@@ -48,6 +49,14 @@ class ModalRun:
     coil_force_N: np.ndarray  # (n, actuators)
     stroke_limit_m: float
     force_limit_N: float
+    #: (n, actuators) the stroke limiter's predicted peak travel (None: no limiter ran)
+    stroke_estimate_m: np.ndarray | None = None
+    limiter_start_m: float = math.inf  # the limiter's s₀ (inf: none)
+
+    @property
+    def stroke_limited_s(self) -> float:
+        """Time the limiter changed a command (its predicted peak above the start)."""
+        return 0.0 if self.stroke_estimate_m is None else self._time(self.stroke_estimate_m > self.limiter_start_m)
 
     @property
     def peak_stroke_m(self) -> float:
@@ -75,7 +84,7 @@ class ModalRun:
                 "stroke_saturated_s": self.stroke_saturated_s,
                 "peak_command_N": self.peak_command_N, "force_limit_N": self.force_limit_N,
                 "force_saturated": self.peak_command_N > self.force_limit_N,
-                "force_saturated_s": self.force_saturated_s,
+                "force_saturated_s": self.force_saturated_s, "stroke_limited_s": self.stroke_limited_s,
                 "peak_midspan_acceleration_m_per_s2": float(np.max(np.abs(self.midspan_acceleration_m_per_s2)))}
 
 
@@ -171,6 +180,10 @@ def simulate_modal(problem: Problem, params: ControllerParams | None, duration_s
             raise ValueError("simulate_modal runs the single loop (one channel)")
         Ac, Bc, Cc, Dc = controller_ss(params)
     xc = np.zeros(Ac.shape[0]) if params is not None else None
+    lim_consts = stroke_limiter_constants(problem, Ts) if params is not None else None
+    limiter = StrokeLimiter(lim_consts) if lim_consts is not None else None
+    zero_off = np.zeros(len(problem.sensors))
+    out_est = np.zeros((steps, na)) if limiter is not None else None
     x = np.zeros(N)
     if eta0_m is not None:
         x[:n] = np.asarray(eta0_m, float)
@@ -198,7 +211,14 @@ def simulate_modal(problem: Problem, params: ControllerParams | None, duration_s
             yin = y[isen:isen + 1]
             cmd[ia] = (Cc @ xc + Dc @ yin)[0]
             xc = Ac @ xc + Bc @ yin
+        if limiter is not None:  # as the runtime: observe, scale, then the coil's clip
+            for i in range(na):
+                out_est[k, i], _ = limiter.advance(i, y, zero_off, True)
+                cmd[i] = limiter.scale(i, cmd[i], out_est[k, i])[0]
         queue.append(np.clip(cmd, -a.force_limit_N, a.force_limit_N))
+        if limiter is not None:
+            for i in range(na):
+                limiter.applied(i, float(queue[-1][i]))
         u_held = queue.pop(0)
         out_eta[k], out_y[k], out_mid[k] = x[:n], y, mid @ ddeta
         out_r[k], out_u[k], out_f[k] = travel(x), cmd, x[2 * n + 2 * na:]
@@ -217,4 +237,4 @@ def simulate_modal(problem: Problem, params: ControllerParams | None, duration_s
             k4, _ = rates(x + h * k3, u_held, gj(tj + h), Minv, K)
             x = x + (h / 6) * (k1 + 2 * k2 + 2 * k3 + k4)
     return ModalRun(np.arange(steps) * Ts, out_eta, out_y, out_mid, out_r, out_u, out_f, a.stroke_limit_m,
-                    a.force_limit_N)
+                    a.force_limit_N, out_est, lim_consts.start_m if lim_consts is not None else math.inf)

@@ -41,7 +41,8 @@ def inertial_metrics(run: ModalRun, names: list[str]) -> dict:
     """The proof-mass actuators' extremes in one run (``simulation.json``'s run keys)."""
     s = run.summary()
     return {"actuator_kind": "inertial", "peak_stroke_m": s["peak_stroke_m"], "stroke_limit_m": s["stroke_limit_m"],
-            "stroke_saturated_s": s["stroke_saturated_s"], "peak_command_N": s["peak_command_N"],
+            "stroke_saturated_s": s["stroke_saturated_s"],
+            "stroke_limited_s": s["stroke_limited_s"], "peak_command_N": s["peak_command_N"],
             "force_limit_N": s["force_limit_N"], "force_saturated_s": s["force_saturated_s"],
             "peak_coil_force_N": float(np.max(np.abs(run.coil_force_N))) if run.coil_force_N.size else 0.0,
             "peak_stroke_by_actuator_m": {nm: float(np.max(np.abs(r))) if r.size else 0.0
