@@ -52,6 +52,8 @@ class ModalRun:
     #: (n, actuators) the stroke limiter's predicted peak travel (None: no limiter ran)
     stroke_estimate_m: np.ndarray | None = None
     limiter_start_m: float = math.inf  # the limiter's s₀ (inf: none)
+    #: (n, actuators) the observer's travel r̂ (None: no limiter ran), against ``stroke_m``
+    stroke_observed_m: np.ndarray | None = None
 
     @property
     def stroke_limited_s(self) -> float:
@@ -184,6 +186,7 @@ def simulate_modal(problem: Problem, params: ControllerParams | None, duration_s
     limiter = StrokeLimiter(lim_consts) if lim_consts is not None else None
     zero_off = np.zeros(len(problem.sensors))
     out_est = np.zeros((steps, na)) if limiter is not None else None
+    out_obs = np.zeros((steps, na)) if limiter is not None else None
     x = np.zeros(N)
     if eta0_m is not None:
         x[:n] = np.asarray(eta0_m, float)
@@ -214,6 +217,7 @@ def simulate_modal(problem: Problem, params: ControllerParams | None, duration_s
         if limiter is not None:  # as the runtime: observe, scale, then the coil's clip
             for i in range(na):
                 out_est[k, i], _ = limiter.advance(i, y, zero_off, True)
+                out_obs[k, i] = limiter.x[i][1]
                 cmd[i] = limiter.scale(i, cmd[i], out_est[k, i])[0]
         queue.append(np.clip(cmd, -a.force_limit_N, a.force_limit_N))
         if limiter is not None:
@@ -237,4 +241,4 @@ def simulate_modal(problem: Problem, params: ControllerParams | None, duration_s
             k4, _ = rates(x + h * k3, u_held, gj(tj + h), Minv, K)
             x = x + (h / 6) * (k1 + 2 * k2 + 2 * k3 + k4)
     return ModalRun(np.arange(steps) * Ts, out_eta, out_y, out_mid, out_r, out_u, out_f, a.stroke_limit_m,
-                    a.force_limit_N, out_est, lim_consts.start_m if lim_consts is not None else math.inf)
+                    a.force_limit_N, out_est, lim_consts.start_m if lim_consts is not None else math.inf, out_obs)
