@@ -81,7 +81,7 @@ def test_a_value_past_a_bound_of_the_schema_is_refused_by_the_loader_naming_the_
                 parse_problem(raw, file="t.toml", default_name="t")
             assert key in str(e.value), (section, key, v, str(e.value))
             checked += 1
-    assert checked == 148, checked  # docs/problem-format.md gives this count
+    assert checked == 154, checked  # docs/problem-format.md gives this count
 
 
 def test_no_enum_holds_a_name_of_the_shipped_problems(schema):

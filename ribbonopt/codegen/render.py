@@ -285,8 +285,7 @@ On a NaN, ±Inf or implausible acceleration (|a| > {cfg.acceleration_limit_m_per
 accelerometer ({cfg.stuck_samples} identical samples) or a missed step, the feedback is switched
 off (command 0); when the readings are sane again the controller re-measures the offsets for
 {cfg.settle_samples} samples and resumes. The command never exceeds the coil's limit
-(`FORCE_LIMITED` when it was clipped). The stroke is not measured: keeping the mass off its
-end stops is the design's (docs/modal-bridge.md).
+(`FORCE_LIMITED` when it was clipped). {_limiter_words(cfg)}
 
 ## Memory
 
@@ -294,6 +293,18 @@ All state lives in one caller-owned `ro_state` ({manifest['state_bytes_double']}
 build, {manifest['state_bytes_float']} in float); the delay line holds {cfg.ring_length} samples per
 channel{_ring_words(cfg)}. No dynamic memory, no recursion, no mutable globals.
 """
+
+
+def _limiter_words(cfg: RuntimeConfig) -> str:
+    lim = cfg.limiter_constants
+    if lim is None:
+        return ("There is no stroke limiter in this package (`[actuator] stroke_limiter = false`): keeping "
+                "the mass off its end stops is the design's (docs/modal-bridge.md).")
+    return (f"The stroke limiter observes each proof mass from the command and the deck's acceleration "
+            f"(`stroke_estimate_m[i]`, its predicted peak travel) and above {1e3 * lim.start_m:.4g} mm blends "
+            f"the command into a {lim.brake_N:.4g} N brake against the mass's outward flight, the brake alone "
+            f"from {1e3 * lim.end_m:.4g} mm on (`STROKE_LIMITED`); below the start the command is the "
+            "designed law's, untouched (docs/modal-bridge.md, \"The stroke limiter\").")
 
 
 def render_package(problem, cfg: RuntimeConfig, manifest: dict, target=None) -> dict[str, str]:

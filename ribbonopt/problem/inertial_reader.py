@@ -47,7 +47,8 @@ def _read_limiter(r: TableReader) -> dict:
     if not start < end:
         raise r.error("stroke_limiter_end_fraction",
                       f"value {end:g} must be above stroke_limiter_start_fraction ({start:g}): the command "
-                      "falls from full at the start fraction of the stroke to zero at the end fraction")
+                      "blends from the linear law at the start fraction of the stroke into the brake alone "
+                      "at the end fraction")
     brake = r.number("stroke_limiter_brake_fraction", d.stroke_limiter_brake_fraction, positive=True, maximum=1.0)
     return {"stroke_limiter": on, "stroke_limiter_start_fraction": start, "stroke_limiter_end_fraction": end,
             "stroke_limiter_brake_fraction": brake}

@@ -180,6 +180,9 @@ BY_HAND = {
                                              "identification_record": {"type": "string"}},
                               "required": ["mass_kg", "position_m", "identification"], "additionalProperties": False}},
     "force_control": {"feedforward": {"type": "boolean", "default": True}},
+    "actuator": {"stroke_limiter": {"type": "boolean", "default": True,
+                                    "description": "kind = 'inertial': the controller's stroke limiter "
+                                                   "(docs/modal-bridge.md)"}},
     "bridge.modes[]": {"shape": {"type": "array", "items": {"type": "number"},
                                  "description": "a modal bridge's shape at stations_m (any scaling); or shapes_csv"}},
     "identification": {"configuration": {"type": "string", "description": "a [[measurements.frequencies]] "
