@@ -29,8 +29,8 @@ def inertial_actuator_section(problem) -> tuple[str, str]:
     where = ", ".join(f"{esc(x.name)} at {x.position_m:g} m" for x in problem.actuators)
     return ("The actuator", (
         f"<p>Inertial (proof-mass) actuators, a point force on the deck each: {where}. The controller's output is "
-        "the coil force command (N), clipped at the coil's limit; beyond the stroke the mass meets its end stops "
-        "(the simulation; the tuner's plant is linear).</p>"
+        "the coil force command (N), through the controller's stroke limiter and clipped at the coil's limit; "
+        "beyond the stroke the mass meets its end stops (the simulation; the tuner's plant is linear).</p>"
         + table(["quantity", "value"], [
             ["moving mass", f"{a.moving_mass_kg:g} kg"],
             ["suspension", f"{a.suspension_frequency_hz:g} Hz, ζ {100 * a.suspension_damping_ratio:g} %"],
@@ -38,6 +38,10 @@ def inertial_actuator_section(problem) -> tuple[str, str]:
             ["amplifier", f"{a.amplifier_bandwidth_hz:g} Hz, latency {1e3 * a.latency_s:g} ms"],
             ["stroke limit", f"±{1e3 * a.stroke_limit_m:g} mm"],
             ["force limit", f"±{a.force_limit_N:g} N ({a.current_limit_A:.1f} A)"],
+            ["stroke limiter", (f"from {100 * a.stroke_limiter_start_fraction:g} % of the stroke (predicted peak) "
+                                f"blending into a {a.stroke_limiter_brake_fraction * a.force_limit_N:g} N brake, "
+                                f"the brake alone from {100 * a.stroke_limiter_end_fraction:g} %"
+                                if a.stroke_limiter else "off")],
             ["values", esc(a.source)]])))
 
 

@@ -11,8 +11,11 @@ sample. Unlike the tuner's linear plant, the limits act:
   a stiff spring (``END_STOP_HZ`` with the moving mass) between mass and deck, so an
   exceeding run shows the impacts in the deck's response instead of passing unnoticed.
 
-Each run reports the peak stroke and command, whether either limit was reached, and the
-time spent there. The structure takes RK4 substeps with the command held over the sample
+The controller runs with its stroke limiter (:mod:`ribbonopt.codegen.stroke_limiter`, the
+C package's own arithmetic in double) between the linear law and the clip, observing the
+mass from the command and the loop's sensor as the runtime does. Each run reports the peak
+stroke and command, whether either limit was reached, the time spent there and the time
+the limiter acted. The structure takes RK4 substeps with the command held over the sample
 (zero-order hold, as the tuner's sampled plant); a whole-sample amplifier latency is a
 queue (a fraction of a sample is rounded, unlike the tuner's exact treatment).
 """
