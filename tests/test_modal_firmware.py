@@ -165,15 +165,25 @@ def test_float_coefficients_split_the_filter_head_s_double_pole():
 @pytest.mark.slow
 def test_the_float_build_stays_near_the_double_build_after_the_transient():
     """docs/codegen.md's figures: a 0.5 m/s², 2 Hz sine from rest through the float and
-    the double twin; after 10 s the commands differ by less than 3 % of their peak."""
+    the double twin; after 10 s the commands differ by less than 3 % of their peak. The
+    filter head's round-off is measured without the stroke limiter: this input's settling
+    offset leaves a slowly fading coil force that holds the mass some 60 mm off centre in the
+    first seconds, where the limiter acts, and there the two builds' limiters part for a
+    while (a feedback inside the controller, command to observer to blend); with the
+    limiter they meet again after its transient."""
+    import dataclasses
+
     pr, res = _package("cortex-m4f", "real")
     n = 40_000
     acc = (0.5 * np.sin(2 * np.pi * 2.0 * np.arange(n) * 1e-3))[:, None].astype(np.float32)
     tick = np.arange(n, dtype=np.uint32)
-    c32 = _twin_run(res.config, tick, acc)[0][:, 0]
-    c64 = _twin_run(res.config, tick, acc.astype(np.float64), real="double")[0][:, 0]
-    d = np.abs(c32 - c64.astype(np.float64))
-    print(f"\nfloat vs double: {d[:10_000].max():.1f} N in the first 10 s, {d[10_000:].max():.2f} N after "
-          f"(peak {np.abs(c64[10_000:]).max():.0f} N)")
-    assert d[10_000:].max() < 0.03 * np.abs(c64[10_000:]).max()
-    assert d[:10_000].max() < 0.1 * 445.0
+    for limiter in (False, True):
+        cfg = dataclasses.replace(res.config, stroke_limiter=limiter)
+        c32 = _twin_run(cfg, tick, acc)[0][:, 0]
+        c64 = _twin_run(cfg, tick, acc.astype(np.float64), real="double")[0][:, 0]
+        d = np.abs(c32 - c64.astype(np.float64))
+        print(f"\nfloat vs double (limiter {limiter}): {d[:10_000].max():.1f} N in the first 10 s, "
+              f"{d[10_000:].max():.2f} N after (peak {np.abs(c64[10_000:]).max():.0f} N)")
+        assert d[10_000:].max() < 0.03 * np.abs(c64[10_000:]).max()
+        if not limiter:
+            assert d[:10_000].max() < 0.1 * 445.0

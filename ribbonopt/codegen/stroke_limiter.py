@@ -17,16 +17,20 @@ Scaling the command alone does not keep a mass off its stops: above the suspensi
 frequency the mass is mass-controlled, the coil's force is what turns it round, and a
 command cut while the mass flies outward leaves only the soft suspension to stop it (on
 the generic footbridge's free decay a gain scheduled on the travel's amplitude still hit
-the stops at 82 mm). So the limiter acts on the **predicted peak**, the travel plus the
-distance the brake force F_b stops the mass in while it moves outward,
+the stops at 82 mm). So the limiter acts on the **predicted peak**, the distance from the centre of the
+point where the brake force F_b would stop the mass,
 
-    p = |r| + m ṙ² / (2 F_b)  if r ṙ > 0,   p = |r|  otherwise,
+    r_stop = r + ṙ |ṙ| m / (2 F_b),   p = |r_stop|,
 
-and above s₀ blends the linear command into a brake against the mass's velocity,
+(continuous in r and ṙ: moving outward it is the travel plus the stopping distance, moving
+inward fast it is where the mass would come to rest beyond the centre), and above s₀ blends
+the linear command into a brake against the mass's velocity while it moves towards that
+point's side,
 
-    u = g u_lin + (1 − g) F_b sat(ṙ / v_b) [r ṙ > 0],   g = 1 − 3t² + 2t³,  t = (p − s₀)/(s₁ − s₀) in [0, 1],
+    u = g u_lin + (1 − g) F_b sat(ṙ / v_b) [r_stop ṙ > 0],   g = 1 − 3t² + 2t³,  t = (p − s₀)/(s₁ − s₀) in [0, 1],
 
-(C¹ in p; g = 1 below s₀ and the command is then not touched at all, g = 0 from s₁ on),
+(g is C¹ in p, and the brake's switch at r_stop = 0 lies where g = 1, so the command is
+continuous; g = 1 below s₀ and the command is then not touched at all, g = 0 from s₁ on),
 v_b = √(2 F_b β (s₁ − s₀)/m) the speed the brake stops from within a fraction β = 0.1 of
 the limiter's band (:data:`BRAKE_BAND_FRACTION`), so the brake is at full force over nearly
 all of a stop, as p assumes. The brake
@@ -158,6 +162,7 @@ class StrokeLimiter:
         self.x = [[o, o, o] for _ in range(na)]
         self.u_prev = [o] * na
         self.a_prev = [o] * na
+        self.r_stop = [o] * na  # where the brake would stop the mass (this sample's)
 
     def advance(self, i: int, acc, offset, active: bool) -> tuple[float, bool]:
         """Actuator i's observer from the previous sample to this one; returns (the
@@ -175,9 +180,10 @@ class StrokeLimiter:
         self.x[i] = new
         self.a_prev[i] = ad
         r, v = new[1], new[2]
-        peak = abs(r) + (v * v * self._stop if r * v > o else o)
+        self.r_stop[i] = r_stop = r + v * abs(v) * self._stop
+        peak = abs(r_stop)
         if not math.isfinite(peak):
-            self.x[i], self.a_prev[i], self.u_prev[i] = [o, o, o], o, o
+            self.x[i], self.a_prev[i], self.u_prev[i], self.r_stop[i] = [o, o, o], o, o, o
             return o, True
         return peak, False
 
@@ -187,8 +193,8 @@ class StrokeLimiter:
             return u, False
         t = (peak - self._start) * self._inv_span
         g = self._zero if t >= self._one else self._one - t * t * (self._three - self._two * t)
-        r, v = self.x[i][1], self.x[i][2]
-        b = v * self._inv_vb if r * v > self._zero else self._zero  # braking only while it flies outward
+        v = self.x[i][2]
+        b = v * self._inv_vb if self.r_stop[i] * v > self._zero else self._zero  # towards the stop point's side
         if b > self._one:
             b = self._one
         elif b < -self._one:
