@@ -59,7 +59,7 @@ def test_the_c_package_and_its_twin_give_the_same_commands_bit_for_bit(package):
     host = HostController(compile_shared(exp.files), cfg.n_sensors, cfg.n_muscles)
     assert host.state_bytes == exp.manifest["state_bytes_double"]  # the manifest's layout is the compiler's
     # docs/codegen.md's figures of the generic footbridge's package
-    assert (exp.manifest["state_bytes_double"], exp.manifest["state_bytes_float"], cfg.ring_length) == (3904, 1964, 405)
+    assert (exp.manifest["state_bytes_double"], exp.manifest["state_bytes_float"], cfg.ring_length) == (3912, 1968, 405)
     n = 6000
     acc = _messy(n, cfg.stuck_samples)
     tick = np.arange(n, dtype=np.uint32)

@@ -167,3 +167,27 @@ def test_the_limiter_can_be_switched_off_and_the_package_is_then_as_before(tmp_p
     assert not exp.config.stroke_limiter and "RO_STROKE_LIMITER 0" in exp.files["ribbonopt_ctrl.h"]
     assert (exp.manifest["state_bytes_double"], exp.manifest["state_bytes_float"]) == (3672, 1848)
     assert not any(k.startswith("stroke_") for k in exp.manifest["runtime"])
+
+
+def test_the_observer_follows_the_amplifier_s_latency(problem):
+    """With a 3 ms latency the amplifier acts on the command of three samples before: the
+    observer, holding that many commands, still follows the simulated travel within the
+    first-order hold's 2e-4; replayed on the same commands and readings as if the command
+    acted at once it is off by far more (the test can fail)."""
+    from ribbonopt.codegen.stroke_limiter import StrokeLimiter, stroke_limiter_constants
+
+    late = dataclasses.replace(problem, inertial=dataclasses.replace(problem.inertial, latency_s=0.003))
+    run = simulate_modal(late, TUNED, 4.0, force_N=lambda t: 150.0 * np.sin(2 * np.pi * 1.99 * t))
+    r = run.stroke_m[:, 0]
+    assert 0.01 < np.max(np.abs(r)) < 0.075 * 0.7  # inside the stroke, the limiter idle: command = linear law
+    consts = stroke_limiter_constants(late, 1e-3)
+    assert consts.lag_samples == 3
+    assert np.max(np.abs(run.stroke_observed_m[:, 0] - r)) <= 2e-4 * np.max(np.abs(r))
+    at_once = StrokeLimiter(dataclasses.replace(consts, lag_samples=0))
+    est = np.zeros_like(r)
+    for k in range(r.size):
+        at_once.advance(0, run.sensors[k], (0.0,), True)
+        est[k] = at_once.x[0][1]
+        at_once.applied(0, float(run.command_N[k, 0]))
+        at_once.end_sample()
+    assert np.max(np.abs(est - r)) > 5e-3 * np.max(np.abs(r))

@@ -108,6 +108,7 @@ class RuntimeConfig:
     stroke_end_m: float = 0.0
     stroke_brake_N: float = 0.0
     stroke_moving_mass_kg: float = 0.0
+    stroke_lag_samples: int = 0
 
     @property
     def limiter_constants(self) -> StrokeLimiterConstants | None:
@@ -115,7 +116,7 @@ class RuntimeConfig:
             return None
         return StrokeLimiterConstants(self.stroke_phi, self.stroke_gamma, self.stroke_deck_weights,
                                       self.stroke_start_m, self.stroke_end_m, self.stroke_brake_N,
-                                      self.stroke_moving_mass_kg)
+                                      self.stroke_moving_mass_kg, self.stroke_lag_samples)
 
     @property
     def inertial(self) -> bool:
@@ -349,4 +350,5 @@ def _limiter_fields(problem: Problem) -> dict:
         return {}
     return {"stroke_limiter": True, "stroke_phi": lim.phi, "stroke_gamma": lim.gamma,
             "stroke_deck_weights": lim.deck_weights, "stroke_start_m": lim.start_m, "stroke_end_m": lim.end_m,
-            "stroke_brake_N": lim.brake_N, "stroke_moving_mass_kg": lim.moving_mass_kg}
+            "stroke_brake_N": lim.brake_N, "stroke_moving_mass_kg": lim.moving_mass_kg,
+            "stroke_lag_samples": lim.lag_samples}

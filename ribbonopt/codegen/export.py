@@ -46,7 +46,8 @@ def state_bytes(cfg: RuntimeConfig, real_bytes: int) -> int:
              ("ring", ring * L * C), ("head", i32), ("offset", R * S), ("offset_sum", R * S), ("settle_count", i32),
              ("prev_acc", R * S), ("same_count", i32 * S), ("integral", R * M), ("prev_ref", R * M),
              ("kappa_prev", R * M), ("kappa_rate", R * M), ("kappa_valid", i32 * M)] + \
-        ([("stroke_x", R * 3 * P), ("stroke_u_prev", R * P), ("stroke_a_prev", R * P)] if cfg.stroke_limiter else []) + \
+        ([("stroke_x", R * 3 * P), ("stroke_u_hist", R * (cfg.stroke_lag_samples + 1) * P), ("stroke_a_prev", R * P),
+          ("stroke_head", i32)] if cfg.stroke_limiter else []) + \
         [("last_tick", u32), ("started", i32)]
     return ctypes.sizeof(type("ro_state", (ctypes.Structure,), {"_fields_": state}))
 

@@ -323,6 +323,7 @@ def render_package(problem, cfg: RuntimeConfig, manifest: dict, target=None) -> 
             "pair_names": ", ".join(emit_identifier(a.name, "an actuator name") for a in problem.actuators) or "(none)",
             "muscle_terms": "" if cfg.inertial else emit_c(muscle_terms_function(problem.muscle), "ro_muscle_terms"),
             "inertial": 1 if cfg.inertial else 0, "stroke_limiter": 1 if cfg.stroke_limiter else 0,
+            "stroke_hist": cfg.stroke_lag_samples + 1,
             "param_assignments": _assignments(cfg), **_sos_subs(cfg)}
     files = {name: _template(name).substitute(subs) for name in SOURCE_FILES}
     readme = _inertial_readme(problem, cfg, manifest) if cfg.inertial else _readme(problem, cfg, manifest)

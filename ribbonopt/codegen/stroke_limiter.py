@@ -3,7 +3,8 @@ travel and a command gain scheduled on it (docs/modal-bridge.md, "The stroke lim
 
 The observer runs the actuator's own linear model (:mod:`ribbonopt.actuator.inertial`) on
 what the controller knows without an extra sensor: the command it gave (held over the
-sample, as the amplifier receives it) and the deck's acceleration at the actuator,
+sample, as the amplifier receives it, after the amplifier's latency in whole samples) and the deck's acceleration
+at the actuator,
 estimated from the loop's accelerometer by the empty deck's mode 1 (ρ, as the tuner's
 stroke constraint) and taken as linear between samples. With x = [f, r, ṙ] (the coil
 force, the mass's travel relative to the deck and its rate)::
@@ -72,6 +73,9 @@ class StrokeLimiterConstants:
     end_m: float  # s₁: the command is the brake alone from this predicted peak on
     brake_N: float  # F_b
     moving_mass_kg: float
+    #: the amplifier's latency in whole samples: the observer's command is the one given
+    #: this many samples before the last (a fraction of a sample is rounded, as the simulation does)
+    lag_samples: int = 0
 
     @property
     def stop_s2_per_m(self) -> float:
@@ -132,7 +136,8 @@ def stroke_limiter_constants(problem, sample_time_s: float) -> StrokeLimiterCons
     tup = lambda A: tuple(tuple(float(v) for v in row) for row in np.asarray(A))  # noqa: E731
     return StrokeLimiterConstants(tup(Phi), tup(Gam), tup(W), spec.stroke_limiter_start_fraction * spec.stroke_limit_m,
                                   spec.stroke_limiter_end_fraction * spec.stroke_limit_m,
-                                  spec.stroke_limiter_brake_fraction * spec.force_limit_N, spec.moving_mass_kg)
+                                  spec.stroke_limiter_brake_fraction * spec.force_limit_N, spec.moving_mass_kg,
+                                  int(round(spec.latency_s / sample_time_s)))
 
 
 def limiter_gain(peak_m: float, start_m: float, end_m: float) -> float:
@@ -160,7 +165,9 @@ class StrokeLimiter:
         o = self._r(0.0)
         na = len(self._w)
         self.x = [[o, o, o] for _ in range(na)]
-        self.u_prev = [o] * na
+        # the commands given, the oldest (the one the amplifier held over the last sample) at head
+        self.u_hist = [[o] * (self.consts.lag_samples + 1) for _ in range(na)]
+        self.head = 0
         self.a_prev = [o] * na
         self.r_stop = [o] * na  # where the brake would stop the mass (this sample's)
 
@@ -174,7 +181,7 @@ class StrokeLimiter:
             for s, w in enumerate(self._w[i]):
                 ad += w * (acc[s] - offset[s])
         x, P, G = self.x[i], self._phi, self._gam
-        up, ap = self.u_prev[i], self.a_prev[i]
+        up, ap = self.u_hist[i][self.head], self.a_prev[i]
         new = [P[j][0] * x[0] + P[j][1] * x[1] + P[j][2] * x[2] + G[j][0] * up + G[j][1] * ap + G[j][2] * ad
                for j in range(3)]
         self.x[i] = new
@@ -183,7 +190,8 @@ class StrokeLimiter:
         self.r_stop[i] = r_stop = r + v * abs(v) * self._stop
         peak = abs(r_stop)
         if not math.isfinite(peak):
-            self.x[i], self.a_prev[i], self.u_prev[i], self.r_stop[i] = [o, o, o], o, o, o
+            self.x[i], self.a_prev[i], self.r_stop[i] = [o, o, o], o, o
+            self.u_hist[i] = [o] * len(self.u_hist[i])
             return o, True
         return peak, False
 
@@ -202,5 +210,11 @@ class StrokeLimiter:
         return g * u + (self._one - g) * (self._brake * b), True
 
     def applied(self, i: int, u) -> None:
-        """The command actuator i's amplifier holds until the next sample."""
-        self.u_prev[i] = u
+        """The command given to actuator i's amplifier this sample (after the clip)."""
+        self.u_hist[i][self.head] = u
+
+    def end_sample(self) -> None:
+        """After every actuator's :meth:`applied`: the history moves on by one sample."""
+        self.head += 1
+        if self.head == self.consts.lag_samples + 1:
+            self.head = 0

@@ -318,4 +318,6 @@ class ControllerTwin:
                 lim.applied(i, u)
             cmd.append(u)
             cur.append(u / self._kF)
+        if lim is not None:
+            lim.end_sample()
         return TwinOutput((), (), status, tuple(cmd), tuple(cur), tuple(est))

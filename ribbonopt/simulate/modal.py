@@ -226,6 +226,7 @@ def simulate_modal(problem: Problem, params: ControllerParams | None, duration_s
         if limiter is not None:
             for i in range(na):
                 limiter.applied(i, float(queue[-1][i]))
+            limiter.end_sample()
         u_held = queue.pop(0)
         out_eta[k], out_y[k], out_mid[k] = x[:n], y, mid @ ddeta
         out_r[k], out_u[k], out_f[k] = travel(x), cmd, x[2 * n + 2 * na:]
