@@ -347,10 +347,14 @@ def _cont(pr):
 
 def test_a_load_beyond_the_stroke_is_reported_with_its_peak_and_time():
     """A resonant point load at midspan: 200 N stays within the 75 mm stroke; 2 kN drives
-    the command past the coil's 445 N and the mass into its end stops."""
+    the command past the coil's 445 N and the mass into its end stops. Without the stroke
+    limiter (tests/test_stroke_limiter.py): this is the report of a run beyond the stroke."""
+    import dataclasses
+
     from ribbonopt.simulate.modal import simulate_modal
 
-    pr = load_problem(ROOT / "problems" / "generic_steel_footbridge.toml")
+    shipped = load_problem(ROOT / "problems" / "generic_steel_footbridge.toml")
+    pr = dataclasses.replace(shipped, inertial=dataclasses.replace(shipped.inertial, stroke_limiter=False))
     params = _generic_design()
     f1 = 2.0
 
@@ -366,6 +370,8 @@ def test_a_load_beyond_the_stroke_is_reported_with_its_peak_and_time():
     assert 0.0 < s["stroke_saturated_s"] < 5.0
     assert s["force_saturated"] and s["peak_command_N"] > 445.0 and s["force_saturated_s"] > 0.0
     assert np.max(np.abs(big.coil_force_N)) <= 445.0 * (1 + 1e-9)  # the clip acts before the coil
+    held = simulate_modal(shipped, params, 5.0, force_N=load(2000.0)).summary()  # the limiter keeps it inside
+    assert held["peak_stroke_m"] < 0.075 and held["stroke_saturated_s"] == 0.0 and held["stroke_limited_s"] > 0
 
 
 # --- a universal file (UFF 55 with 2411 nodes) -------------------------------------------------

@@ -33,9 +33,11 @@ def _params() -> ControllerParams:
                             2.0, (float(d["sign"]),), 1e-3)
 
 
-def with_controller(tmp_path: Path) -> Path:
+def with_controller(tmp_path: Path, limiter: bool = True) -> Path:
     """The generic footbridge with the design as its ``[controller]`` (no tuning run)."""
     text = GENERIC.read_text().replace("#:schema ../docs", f"#:schema {ROOT}/docs")
+    if not limiter:
+        text = text.replace('kind = "inertial"', 'kind = "inertial"\nstroke_limiter = false', 1)
     body = "\n".join(f"{k} = {json.dumps(v)}" for k, v in DESIGN.items())
     path = tmp_path / "generic_steel_footbridge.toml"
     path.write_text(text + f"\n[controller]\n{body}\n")
@@ -97,10 +99,11 @@ def test_a_walker_s_mass_moves_with_them():
 def test_simulate_reports_a_case_beyond_the_stroke_with_its_peak_and_time(tmp_path, capsys):
     """The CLI on the modal bridge: a free decay of 20 mm drives the proof mass into its end
     stops; the run says so (peak stroke, time on the stops), the verdict fails it (exit 1)
-    naming the stroke. 2 mm stays inside and passes."""
+    naming the stroke (without the stroke limiter; with it the same decay stays inside).
+    2 mm stays inside and passes."""
     from ribbonopt.cli.main import main
 
-    path = with_controller(tmp_path)
+    path = with_controller(tmp_path, limiter=False)
     res = tmp_path / "res"
     rc = main(["simulate", str(path), "--load", "free", "--amplitude", "0.02", "--duration", "4", "--no-figures",
                "--results", str(res), "--json"])
@@ -114,6 +117,15 @@ def test_simulate_reports_a_case_beyond_the_stroke_with_its_peak_and_time(tmp_pa
     why = out["verdict"]["failures"]["free"]
     assert any("stroke" in w and "end stops" in w for w in why)
     assert out["verdict"]["cases"][0]["actuator"]["within_stroke"] is False
+
+    limited = tmp_path / "limited"
+    limited.mkdir()
+    rc = main(["simulate", str(with_controller(limited)), "--load", "free", "--amplitude", "0.02", "--duration",
+               "4", "--no-figures", "--results", str(limited / "res"), "--json"])
+    out = json.loads(capsys.readouterr().out)
+    c = out["runs"]["controlled"]
+    assert c["peak_stroke_m"] < 0.075 and c["stroke_saturated_s"] == 0.0 and c["stroke_limited_s"] > 0.0
+    assert out["verdict"]["cases"][0]["actuator"]["within_stroke"] is True
 
     rc = main(["simulate", str(path), "--load", "free", "--amplitude", "0.002", "--duration", "4", "--no-figures",
                "--results", str(tmp_path / "small"), "--json"])
