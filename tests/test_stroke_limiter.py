@@ -191,3 +191,19 @@ def test_the_observer_follows_the_amplifier_s_latency(problem):
         at_once.applied(0, float(run.command_N[k, 0]))
         at_once.end_sample()
     assert np.max(np.abs(est - r)) > 5e-3 * np.max(np.abs(r))
+
+
+def test_a_modal_run_s_metrics_are_what_the_simulation_schema_says(problem):
+    """The inertial keys of simulation.json, the limiter's time among them, are in the
+    schema's closed run object (the artefact tests write a plate chain's)."""
+    import jsonschema
+
+    from ribbonopt.simulate.artefact import RUN_SCHEMA
+    from ribbonopt.simulate.loads import load_cases
+    from ribbonopt.simulate.modal_case import ModalSimulator
+
+    (case,) = load_cases(problem, ("free",), duration_s=0.6)
+    res = ModalSimulator(problem, Controller.single_loop(TUNED, problem)).simulate(case)
+    for run in res.runs:
+        assert "stroke_limited_s" in run.metrics
+        jsonschema.validate(run.metrics, RUN_SCHEMA)

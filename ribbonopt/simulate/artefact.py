@@ -39,6 +39,7 @@ RUN_SCHEMA = {
         "peak_stroke_m": {**NUMBER, "minimum": 0, "description": "the proof mass's peak travel relative to the deck"},
         "stroke_limit_m": NUMBER, "stroke_saturated_s": {**NUMBER, "description": "time beyond the stroke (on the "
                                                                                    "end stops)"},
+        "stroke_limited_s": {**NUMBER, "description": "time the controller's stroke limiter changed the command"},
         "peak_command_N": {**NUMBER, "description": "the controller's peak output, before the coil's limit"},
         "force_limit_N": NUMBER, "force_saturated_s": {**NUMBER, "description": "time the command was clipped"},
         "peak_coil_force_N": NUMBER,
