@@ -49,6 +49,7 @@ def _bursts(n: int, stuck: int, seed: int = 11) -> np.ndarray:
     t = np.arange(n) * 1e-3
     amp = np.where((np.arange(n) // 1500) % 3 == 1, 1.5, np.where((np.arange(n) // 1500) % 3 == 2, 3.0, 0.0))
     acc[:, 0] += amp * np.sin(2 * np.pi * 2.0 * t)
+    acc[2500:2500 + stuck + 20] = acc[2500]  # the stuck stretch inside a burst
     return acc
 
 
@@ -93,6 +94,9 @@ def test_the_c_package_equals_the_twins_bit_for_bit_where_the_limiter_acts(packa
             o = twin.step(int(tick[k]), readings[k])
             assert o.command_N[0] == cmd[k, 0] and o.current_A[0] == cur[k, 0] and o.status == status[k], (real, k)
         assert np.sum((status & LIMITED) != 0) > 500, real  # the limiter acted, often
+        seen = int(np.bitwise_or.reduce(status))
+        for bit in ("ACC_INVALID", "ACC_STUCK", "MISSED_STEP", "FORCE_LIMITED"):
+            assert seen & STATUS_BITS[bit], (real, bit)
         assert np.all(np.abs(cmd) <= 445.0)
 
 
