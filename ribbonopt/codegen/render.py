@@ -159,6 +159,14 @@ def _assignments(cfg: RuntimeConfig) -> str:
     if cfg.inertial:
         out.append(f"    par->coil_force_limit_N = {_lit(cfg.coil_force_limit_N)};")
         out.append(f"    par->force_constant_N_per_A = {_lit(cfg.force_constant_N_per_A)};")
+    lim = cfg.limiter_constants
+    if lim is not None:
+        for name, M in (("stroke_phi", lim.phi), ("stroke_gamma", lim.gamma), ("stroke_deck_w", lim.deck_weights)):
+            out += [f"    par->{name}[{i}][{j}] = {_lit(v)};" for i, row in enumerate(M) for j, v in enumerate(row)]
+        for name, v in (("stroke_start_m", lim.start_m), ("stroke_inv_span_per_m", lim.inv_span_per_m),
+                        ("stroke_stop_s2_per_m", lim.stop_s2_per_m), ("stroke_brake_N", lim.brake_N),
+                        ("stroke_inv_brake_speed_s_per_m", lim.inv_brake_speed_s_per_m)):
+            out.append(f"    par->{name} = {_lit(v)};")
     out.append(f"    par->stuck_samples = {int(cfg.stuck_samples)};")
     out.append(f"    par->settle_samples = {int(cfg.settle_samples)};")
     for s, (q, inv) in enumerate(zip(cfg.ring_quantum, cfg.ring_inv_quantum)):
@@ -277,8 +285,7 @@ On a NaN, ±Inf or implausible acceleration (|a| > {cfg.acceleration_limit_m_per
 accelerometer ({cfg.stuck_samples} identical samples) or a missed step, the feedback is switched
 off (command 0); when the readings are sane again the controller re-measures the offsets for
 {cfg.settle_samples} samples and resumes. The command never exceeds the coil's limit
-(`FORCE_LIMITED` when it was clipped). The stroke is not measured: keeping the mass off its
-end stops is the design's (docs/modal-bridge.md).
+(`FORCE_LIMITED` when it was clipped). {_limiter_words(cfg)}
 
 ## Memory
 
@@ -286,6 +293,18 @@ All state lives in one caller-owned `ro_state` ({manifest['state_bytes_double']}
 build, {manifest['state_bytes_float']} in float); the delay line holds {cfg.ring_length} samples per
 channel{_ring_words(cfg)}. No dynamic memory, no recursion, no mutable globals.
 """
+
+
+def _limiter_words(cfg: RuntimeConfig) -> str:
+    lim = cfg.limiter_constants
+    if lim is None:
+        return ("There is no stroke limiter in this package (`[actuator] stroke_limiter = false`): keeping "
+                "the mass off its end stops is the design's (docs/modal-bridge.md).")
+    return (f"The stroke limiter observes each proof mass from the command and the deck's acceleration "
+            f"(`stroke_estimate_m[i]`, its predicted peak travel) and above {1e3 * lim.start_m:.4g} mm blends "
+            f"the command into a {lim.brake_N:.4g} N brake against the mass's outward flight, the brake alone "
+            f"from {1e3 * lim.end_m:.4g} mm on (`STROKE_LIMITED`); below the start the command is the "
+            "designed law's, untouched (docs/modal-bridge.md, \"The stroke limiter\").")
 
 
 def render_package(problem, cfg: RuntimeConfig, manifest: dict, target=None) -> dict[str, str]:
@@ -303,7 +322,8 @@ def render_package(problem, cfg: RuntimeConfig, manifest: dict, target=None) -> 
             "sensor_names": ", ".join(emit_identifier(s.name, "a sensor name") for s in problem.sensors) or "(none)",
             "pair_names": ", ".join(emit_identifier(a.name, "an actuator name") for a in problem.actuators) or "(none)",
             "muscle_terms": "" if cfg.inertial else emit_c(muscle_terms_function(problem.muscle), "ro_muscle_terms"),
-            "inertial": 1 if cfg.inertial else 0,
+            "inertial": 1 if cfg.inertial else 0, "stroke_limiter": 1 if cfg.stroke_limiter else 0,
+            "stroke_hist": cfg.stroke_lag_samples + 1,
             "param_assignments": _assignments(cfg), **_sos_subs(cfg)}
     files = {name: _template(name).substitute(subs) for name in SOURCE_FILES}
     readme = _inertial_readme(problem, cfg, manifest) if cfg.inertial else _readme(problem, cfg, manifest)
