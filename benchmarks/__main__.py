@@ -16,6 +16,7 @@ import time
 from pathlib import Path
 
 MODULES = ["bench_model", "bench_identify", "bench_tuning", "bench_multimode", "bench_codegen", "bench_simulate",
+           "bench_simulate_split",
            "bench_inputs", "bench_study", "bench_issue39"]
 
 

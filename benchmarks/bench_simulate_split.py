@@ -1,0 +1,106 @@
+"""Where the compiled simulation's time goes (issue 39: ≥ 1000× real time for the 60 s case).
+
+The same plant C and loop (driver and controller) the simulator compiles, linked into one
+program (benchmarks/simulate_split.c) that times, in CPU seconds, the whole 60 s loop and
+then the plant's outputs alone and its step alone over the same 60 000 samples; the
+controller and the driver are the rest. Built twice, the simulator's flags (-O3) and the
+same with -O2, run alternating; each program's outputs are checked bit for bit against
+the simulator's own run. The step's CasADi operations are split into the air's (the
+muscles' pressure and spool, four RK4 substeps) and the rest (the structure's stages).
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import tempfile
+import time
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from benchmarks.bench_simulate import PARAMS
+from benchmarks.common import Row, spread
+from ribbonopt.codegen.build import compiler
+from ribbonopt.control.controller import Controller
+from ribbonopt.problem.loader import load_problem
+from ribbonopt.simulate import engine
+from ribbonopt.simulate.case import Simulator
+from ribbonopt.simulate.loads import LoadCase
+
+_HERE = Path(__file__).parent
+
+
+def _load() -> str:
+    return "load {:.1f}/{:.1f}/{:.1f}".format(*os.getloadavg())
+
+
+def _program(work: Path, flags: tuple[str, ...], name: str) -> Path:
+    out = work / name
+    srcs = [_HERE / "simulate_split.c", work / "plant.c", work / "sim_driver.c", work / "ribbonopt_ctrl.c"]
+    cmd = [*compiler(), *flags, "-D_POSIX_C_SOURCE=200809L", f"-I{work}", *map(str, srcs), "-o", str(out), "-lm"]
+    subprocess.run(cmd, check=True, capture_output=True, text=True)
+    return out
+
+
+def _step_operations(plant) -> tuple[int, int]:
+    """(the air's, the whole step's) CasADi operations of the step, constants folded."""
+    f = plant.step_given_qdd
+    ins = [ca.SX.sym(f.name_in(i), f.sparsity_in(i)) for i in range(f.n_in())]
+    xn = f.call(ins)[0]
+    air = ca.Function("air", ins, [ca.cse(xn[2 * plant.n_dof:])])
+    return air.n_instructions(), f.n_instructions()
+
+
+def run(smoke: bool = False) -> list[Row]:
+    problem = load_problem(_HERE.parent / "problems" / "tub_setup_a.toml")
+    sim = Simulator(problem, Controller.single_loop(PARAMS, problem, source="benchmark"))
+    pl = sim.plant
+    case = LoadCase("walk", 2.0 if smoke else 60.0, pacing_hz=1.33)
+    load = sim.load(case)
+    x0 = np.asarray(sim.initial_state(case, load), float)
+    n = load.force.shape[0]
+    ts = sim.loop("controlled").run(x0, load, np.zeros((n, pl.n_sensors)))
+    ny = ts.y.shape[1]
+    scale = 60.0 / (n * pl.sample_time_s)
+    link = tuple(f for f in engine._FLAGS if f not in ("-shared", "-fPIC"))
+    o2 = tuple("-O2" if f == "-O3" else f for f in link)
+    times: dict[str, list[np.ndarray]] = {"-O3": [], "-O2": []}
+    same = True
+    with tempfile.TemporaryDirectory() as tmp:
+        work = Path(tmp)
+        for sources in (engine._plant_recipe(pl)[1], engine._loop_recipe(sim.packages["controlled"])[1]):
+            for name, text in sources.items():
+                (work / name).write_text(text)
+        np.ascontiguousarray(pl.lifted.constants, float).tofile(work / "par.bin")
+        np.ascontiguousarray(load.force, float).tofile(work / "f.bin")
+        np.ascontiguousarray(load.m_ped, float).tofile(work / "mped.bin")
+        x0.tofile(work / "x0.bin")
+        progs = {"-O3": _program(work, link, "split_o3"), "-O2": _program(work, o2, "split_o2")}
+        argv = [str(work), str(x0.size), str(load.force.shape[1]), str(load.m_ped.shape[1]), str(ny),
+                "1" if smoke else "3"]
+        for _ in range(1 if smoke else 3):  # the two builds alternating
+            for key, prog in progs.items():
+                r = subprocess.run([str(prog), *argv], check=True, capture_output=True, text=True)
+                times[key].append(np.array([float(v) for v in r.stdout.split()]) * scale)
+                got = np.fromfile(work / "y.bin")
+                same &= bool(np.array_equal(got[:n * ny].reshape(n, ny), ts.y) and
+                             np.array_equal(got[n * ny:], ts.x_final))
+    o3, o2m = np.median(times["-O3"], axis=0), np.median(times["-O2"], axis=0)
+    loop_s, outputs_s, step_s = o3
+    air_ops, step_ops = _step_operations(pl)
+    loops = [t[0] for t in times["-O3"]]
+    return [
+        Row(f"compiled loop, 60 s, CPU s ({spread(loops)}; {_load()})", loop_s, "s", o2m[0],
+            "the same built with -O2, alternating"),
+        Row("  real-time factor (CPU)", 60.0 / loop_s, "×", target="≥ 1000× (issue 39)", met=60.0 / loop_s >= 1000),
+        Row("  the plant's outputs alone (sensors, M's factor)", outputs_s, "s", o2m[1], "-O2"),
+        Row("  the plant's step alone (air substeps + structure's stages)", step_s, "s", o2m[2], "-O2"),
+        Row("  controller and driver (loop - outputs - step)", loop_s - outputs_s - step_s, "s",
+            o2m[0] - o2m[1] - o2m[2], "-O2"),
+        Row("  the step's operations in the air (four RK4 substeps, both valve branches)", air_ops, "", step_ops,
+            "the whole step's (constants folded)"),
+        Row("  both builds' outputs bit for bit the simulator's (1 = yes)", float(same), "", target="1",
+            met=same),
+    ]
