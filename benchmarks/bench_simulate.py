@@ -97,17 +97,20 @@ def run(smoke: bool = False) -> list[Row]:
     noise = np.zeros((load.force.shape[0], 1))
     loop, before = sim.loop("controlled"), previous_engine(sim)
     ours_s, before_s, out = [], [], None
+    ours_cpu_s, before_cpu_s = [], []  # under load the wall time counts the other jobs' turns too
 
     def ours():
         nonlocal out
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         out = loop.run(x0, load, noise)
         ours_s.append(time.perf_counter() - t0)
+        ours_cpu_s.append(time.process_time() - c0)
 
     def previous():
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         ref_out = before.run(x0, load, noise)
         before_s.append(time.perf_counter() - t0)
+        before_cpu_s.append(time.process_time() - c0)
         return ref_out
 
     ours()
@@ -128,9 +131,12 @@ def run(smoke: bool = False) -> list[Row]:
         ours()
         previous()
     best, prev_s = float(np.median(ours_s)), float(np.median(before_s))
+    cpu_s, prev_cpu_s = float(np.median(ours_cpu_s)), float(np.median(before_cpu_s))
     if smoke:  # 2 s simulated: the figures are per 60 s as in the full run
         best *= 30.0
         prev_s *= 30.0
+        cpu_s *= 30.0
+        prev_cpu_s *= 30.0
     what = f"solve_ivp RK45 rtol {rtol:g}, " + ("scaled from 0.05 s" if smoke else "the same 60 s, run between ours")
     return [
         Row(f"simulate 60 s (nonlinear + muscles + 1 kHz controller), {spread(ours_s)}; {_load()}", best, "s",
@@ -138,6 +144,9 @@ def run(smoke: bool = False) -> list[Row]:
         Row(f"  against the previous engine (each stage's own M solved), alternating, {spread(before_s)}", best, "s",
             prev_s, "every stage forms and solves M(q)"),
         Row("  real-time factor", 60.0 / best, "×", target="≥ 1000× (issue 39)", met=60.0 / best >= 1000),
+        Row(f"  CPU seconds of the same runs, {spread(ours_cpu_s)}", cpu_s, "s", prev_cpu_s,
+            "the previous engine's"),
+        Row("  real-time factor in CPU seconds", 60.0 / cpu_s, "×"),
         Row("  operations per sample (CasADi instructions of the outputs and the step)", _ops(loop.plant), "",
             _ops(before.plant), "the previous engine's"),
         Row("  midspan peak, relative change against the previous engine", peak_change, "",

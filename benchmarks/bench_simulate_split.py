@@ -2,8 +2,8 @@
 
 The same plant C and loop (driver and controller) the simulator compiles, linked into one
 program (benchmarks/simulate_split.c) that times, in CPU seconds, the whole 60 s loop and
-then the plant's outputs alone and its step alone over the same 60 000 samples; the
-controller and the driver are the rest. Built twice, the simulator's flags (-O3) and the
+then the plant's outputs alone, its step alone and the controller alone over the same
+60 000 samples. Built twice, the simulator's flags (-O3) and the
 same with -O2, run alternating; each program's outputs are checked bit for bit against
 the simulator's own run. The step's CasADi operations are split into the air's (the
 muscles' pressure and spool, four RK4 substeps) and the rest (the structure's stages).
@@ -21,7 +21,7 @@ import casadi as ca
 import numpy as np
 
 from benchmarks.bench_simulate import PARAMS
-from benchmarks.common import Row, spread
+from benchmarks.common import Row
 from ribbonopt.codegen.build import compiler
 from ribbonopt.control.controller import Controller
 from ribbonopt.problem.loader import load_problem
@@ -83,22 +83,25 @@ def run(smoke: bool = False) -> list[Row]:
         for _ in range(1 if smoke else 3):  # the two builds alternating
             for key, prog in progs.items():
                 r = subprocess.run([str(prog), *argv], check=True, capture_output=True, text=True)
-                times[key].append(np.array([float(v) for v in r.stdout.split()]) * scale)
+                times[key].append(np.array([float(v) for v in r.stdout.split()[:4]]) * scale)
                 got = np.fromfile(work / "y.bin")
                 same &= bool(np.array_equal(got[:n * ny].reshape(n, ny), ts.y) and
                              np.array_equal(got[n * ny:], ts.x_final))
-    o3, o2m = np.median(times["-O3"], axis=0), np.median(times["-O2"], axis=0)
-    loop_s, outputs_s, step_s = o3
+    # the least of each: under load a run's CPU seconds grow with the other jobs' cache
+    # and core sharing, never shrink (the program takes each part's best of its repeats too)
+    o3, o2m = np.min(times["-O3"], axis=0), np.min(times["-O2"], axis=0)
+    loop_s, outputs_s, step_s, ctrl_s = o3
     air_ops, step_ops = _step_operations(pl)
     loops = [t[0] for t in times["-O3"]]
     return [
-        Row(f"compiled loop, 60 s, CPU s ({spread(loops)}; {_load()})", loop_s, "s", o2m[0],
+        Row(f"compiled loop, 60 s, CPU s (least of {len(loops)}, {min(loops):.3g}–{max(loops):.3g}; {_load()})", loop_s, "s", o2m[0],
             "the same built with -O2, alternating"),
         Row("  real-time factor (CPU)", 60.0 / loop_s, "×", target="≥ 1000× (issue 39)", met=60.0 / loop_s >= 1000),
         Row("  the plant's outputs alone (sensors, M's factor)", outputs_s, "s", o2m[1], "-O2"),
         Row("  the plant's step alone (air substeps + structure's stages)", step_s, "s", o2m[2], "-O2"),
-        Row("  controller and driver (loop - outputs - step)", loop_s - outputs_s - step_s, "s",
-            o2m[0] - o2m[1] - o2m[2], "-O2"),
+        Row("  the controller alone (on the inputs the loop fed it)", ctrl_s, "s", o2m[3], "-O2"),
+        Row("  the three apart, of the loop (over 1: the loop overlaps them)", (outputs_s + step_s + ctrl_s) / loop_s, "",
+            (o2m[1] + o2m[2] + o2m[3]) / o2m[0], "-O2"),
         Row("  the step's operations in the air (four RK4 substeps, both valve branches)", air_ops, "", step_ops,
             "the whole step's (constants folded)"),
         Row("  both builds' outputs bit for bit the simulator's (1 = yes)", float(same), "", target="1",

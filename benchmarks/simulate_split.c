@@ -5,7 +5,7 @@
  *
  * usage: simulate_split DIR NX ND NM NY REPEATS
  * DIR holds par.bin, f.bin (n, ND), mped.bin (n, NM), x0.bin (NX) as float64; writes
- * DIR/y.bin (n, NY) and the final state after it; prints "loop_s outputs_s step_s". */
+ * DIR/y.bin (n, NY) and the final state after it; prints "loop_s outputs_s step_s controller_s". */
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -62,7 +62,11 @@ int main(int argc, char **argv)
     size_t c;
     int64_t nx, nd, nm, ny, n, k, r, reps;
     double *par, *f, *mp, *x0, *x, *Y, *U, *R, *nz, *y, *qdd, *ldl, *xn, *w, u[RO_N_MUSCLES];
-    double loop = 1e300, outs = 1e300, step = 1e300, t0;
+    double loop = 1e300, outs = 1e300, step = 1e300, ctrl = 1e300, t0;
+    ro_inputs in;
+    ro_outputs out;
+    int64_t j;
+    uint32_t sum = 0;
     casadi_int *iw, a1, r1, i1, w1, a2, r2, i2, w2;
     const double *arg[8];
     double *res[4];
@@ -136,6 +140,24 @@ int main(int argc, char **argv)
         t0 = cpu_s() - t0;
         step = t0 < step ? t0 : step;
     }
-    printf("%.6f %.6f %.6f\n", loop, outs, step);
+    for (r = 0; r < reps; ++r) {
+        ro_sim_init(st);
+        t0 = cpu_s();
+        for (k = 0; k < n; ++k) { /* as sim_driver.c feeds it (no noise) */
+            in.tick = (uint32_t)k;
+            for (j = 0; j < RO_N_SENSORS; ++j) {
+                in.acceleration[j] = (ro_real)Y[k * ny + j];
+            }
+            for (j = 0; j < RO_N_MUSCLES; ++j) {
+                in.force_N[j] = (ro_real)Y[k * ny + RO_N_SENSORS + j];
+                in.pressure_abs_Pa[j] = (ro_real)Y[k * ny + RO_N_SENSORS + RO_N_MUSCLES + j];
+                in.contraction_pct[j] = (ro_real)Y[k * ny + RO_N_SENSORS + 2 * RO_N_MUSCLES + j];
+            }
+            sum += ro_step(st, &in, &out);
+        }
+        t0 = cpu_s() - t0;
+        ctrl = t0 < ctrl ? t0 : ctrl;
+    }
+    printf("%.6f %.6f %.6f %.6f %u\n", loop, outs, step, ctrl, (unsigned)(sum & 1u));
     return 0;
 }
