@@ -3,7 +3,7 @@
 The same plant C and loop (driver and controller) the simulator compiles, linked into one
 program (benchmarks/simulate_split.c) that times, in CPU seconds, the whole 60 s loop and
 then the plant's outputs alone, its step alone and the controller alone over the same
-60 000 samples. Built twice, the simulator's flags (-O3) and the
+60 000 samples, and the step's air part alone (its own function). Built twice, the simulator's flags (-O3) and the
 same with -O2, run alternating; each program's outputs are checked bit for bit against
 the simulator's own run. The step's CasADi operations are split into the air's (the
 muscles' pressure and spool, four RK4 substeps) and the rest (the structure's stages).
@@ -38,19 +38,22 @@ def _load() -> str:
 
 def _program(work: Path, flags: tuple[str, ...], name: str) -> Path:
     out = work / name
-    srcs = [_HERE / "simulate_split.c", work / "plant.c", work / "sim_driver.c", work / "ribbonopt_ctrl.c"]
+    srcs = [_HERE / "simulate_split.c", work / "plant.c", work / "split_air.c", work / "sim_driver.c",
+            work / "ribbonopt_ctrl.c"]
     cmd = [*compiler(), *flags, "-D_POSIX_C_SOURCE=200809L", f"-I{work}", *map(str, srcs), "-o", str(out), "-lm"]
     subprocess.run(cmd, check=True, capture_output=True, text=True)
     return out
 
 
+def _air_part(step: ca.Function, n_dof: int, name: str) -> ca.Function:
+    """``step``'s air part alone (the pressures and spools of x_next), on its inputs."""
+    ins = [ca.SX.sym(step.name_in(i), step.sparsity_in(i)) for i in range(step.n_in())]
+    return ca.Function(name, ins, [ca.cse(step.call(ins)[0][2 * n_dof:])])
+
+
 def _step_operations(plant) -> tuple[int, int]:
     """(the air's, the whole step's) CasADi operations of the step, constants folded."""
-    f = plant.step_given_qdd
-    ins = [ca.SX.sym(f.name_in(i), f.sparsity_in(i)) for i in range(f.n_in())]
-    xn = f.call(ins)[0]
-    air = ca.Function("air", ins, [ca.cse(xn[2 * plant.n_dof:])])
-    return air.n_instructions(), f.n_instructions()
+    return _air_part(plant.step_given_qdd, plant.n_dof, "air").n_instructions(), plant.step_given_qdd.n_instructions()
 
 
 def run(smoke: bool = False) -> list[Row]:
@@ -73,6 +76,9 @@ def run(smoke: bool = False) -> list[Row]:
         for sources in (engine._plant_recipe(pl)[1], engine._loop_recipe(sim.packages["controlled"])[1]):
             for name, text in sources.items():
                 (work / name).write_text(text)
+        cg = ca.CodeGenerator("split_air.c", {"with_header": False})
+        cg.add(_air_part(pl.lifted.functions[0], pl.n_dof, "split_air"))  # the lifted step's: its constants read alike
+        (work / "split_air.c").write_text(engine._INLINE_MINMAX + cg.dump())
         np.ascontiguousarray(pl.lifted.constants, float).tofile(work / "par.bin")
         np.ascontiguousarray(load.force, float).tofile(work / "f.bin")
         np.ascontiguousarray(load.m_ped, float).tofile(work / "mped.bin")
@@ -83,14 +89,14 @@ def run(smoke: bool = False) -> list[Row]:
         for _ in range(1 if smoke else 3):  # the two builds alternating
             for key, prog in progs.items():
                 r = subprocess.run([str(prog), *argv], check=True, capture_output=True, text=True)
-                times[key].append(np.array([float(v) for v in r.stdout.split()[:4]]) * scale)
+                times[key].append(np.array([float(v) for v in r.stdout.split()[:5]]) * scale)
                 got = np.fromfile(work / "y.bin")
                 same &= bool(np.array_equal(got[:n * ny].reshape(n, ny), ts.y) and
                              np.array_equal(got[n * ny:], ts.x_final))
     # the least of each: under load a run's CPU seconds grow with the other jobs' cache
     # and core sharing, never shrink (the program takes each part's best of its repeats too)
     o3, o2m = np.min(times["-O3"], axis=0), np.min(times["-O2"], axis=0)
-    loop_s, outputs_s, step_s, ctrl_s = o3
+    loop_s, outputs_s, step_s, ctrl_s, air_s = o3
     air_ops, step_ops = _step_operations(pl)
     loops = [t[0] for t in times["-O3"]]
     return [
@@ -99,10 +105,12 @@ def run(smoke: bool = False) -> list[Row]:
         Row("  real-time factor (CPU)", 60.0 / loop_s, "×", target="≥ 1000× (issue 39)", met=60.0 / loop_s >= 1000),
         Row("  the plant's outputs alone (sensors, M's factor)", outputs_s, "s", o2m[1], "-O2"),
         Row("  the plant's step alone (air substeps + structure's stages)", step_s, "s", o2m[2], "-O2"),
+        Row("    of it, the air part alone (two muscles' pressure and spool, four RK4 substeps)", air_s, "s",
+            o2m[4], "-O2"),
         Row("  the controller alone (on the inputs the loop fed it)", ctrl_s, "s", o2m[3], "-O2"),
         Row("  the three apart, of the loop (over 1: the loop overlaps them)", (outputs_s + step_s + ctrl_s) / loop_s, "",
             (o2m[1] + o2m[2] + o2m[3]) / o2m[0], "-O2"),
-        Row("  the step's operations in the air (four RK4 substeps, both valve branches)", air_ops, "", step_ops,
+        Row("  the step's operations in the air (both valve branches evaluated)", air_ops, "", step_ops,
             "the whole step's (constants folded)"),
         Row("  both builds' outputs bit for bit the simulator's (1 = yes)", float(same), "", target="1",
             met=same),

@@ -5,7 +5,7 @@
  *
  * usage: simulate_split DIR NX ND NM NY REPEATS
  * DIR holds par.bin, f.bin (n, ND), mped.bin (n, NM), x0.bin (NX) as float64; writes
- * DIR/y.bin (n, NY) and the final state after it; prints "loop_s outputs_s step_s controller_s". */
+ * DIR/y.bin (n, NY) and the final state after it; prints "loop_s outputs_s step_s controller_s air_s". */
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -21,6 +21,9 @@ int plant_outputs(const double **arg, double **res, casadi_int *iw, double *w, i
 int plant_outputs_work(casadi_int *, casadi_int *, casadi_int *, casadi_int *);
 int plant_step_qdd(const double **arg, double **res, casadi_int *iw, double *w, int mem);
 int plant_step_qdd_work(casadi_int *, casadi_int *, casadi_int *, casadi_int *);
+/* the step's air part alone (its outputs' last 2 M entries), the step's inputs */
+int split_air(const double **arg, double **res, casadi_int *iw, double *w, int mem);
+int split_air_work(casadi_int *, casadi_int *, casadi_int *, casadi_int *);
 size_t ro_sim_state_size(void);
 int ro_sim_init(ro_state *st);
 int ro_sim_run(ro_state *st, plant_eval, plant_work, plant_eval, plant_work, const double *par, int64_t n,
@@ -62,12 +65,12 @@ int main(int argc, char **argv)
     size_t c;
     int64_t nx, nd, nm, ny, n, k, r, reps;
     double *par, *f, *mp, *x0, *x, *Y, *U, *R, *nz, *y, *qdd, *ldl, *xn, *w, u[RO_N_MUSCLES];
-    double loop = 1e300, outs = 1e300, step = 1e300, ctrl = 1e300, t0;
+    double loop = 1e300, outs = 1e300, step = 1e300, ctrl = 1e300, air = 1e300, t0;
     ro_inputs in;
     ro_outputs out;
     int64_t j;
     uint32_t sum = 0;
-    casadi_int *iw, a1, r1, i1, w1, a2, r2, i2, w2;
+    casadi_int *iw, a1, r1, i1, w1, a2, r2, i2, w2, a3, r3, i3, w3;
     const double *arg[8];
     double *res[4];
     uint32_t *ST;
@@ -86,8 +89,11 @@ int main(int argc, char **argv)
     x0 = slurp(argv[1], "x0.bin", &c);
     plant_step_qdd_work(&a1, &r1, &i1, &w1);
     plant_outputs_work(&a2, &r2, &i2, &w2);
-    w = malloc(sizeof(double) * (size_t)(w1 > w2 ? w1 : w2) + 8);
-    iw = malloc(sizeof(casadi_int) * (size_t)(i1 > i2 ? i1 : i2) + 8);
+    split_air_work(&a3, &r3, &i3, &w3);
+    w1 = w1 > w2 ? w1 : w2;
+    i1 = i1 > i2 ? i1 : i2;
+    w = malloc(sizeof(double) * (size_t)(w1 > w3 ? w1 : w3) + 8);
+    iw = malloc(sizeof(casadi_int) * (size_t)(i1 > i3 ? i1 : i3) + 8);
     x = malloc(sizeof(double) * (size_t)nx); xn = malloc(sizeof(double) * (size_t)nx);
     qdd = malloc(sizeof(double) * (size_t)nx); ldl = malloc(sizeof(double) * (size_t)(nx * nx));
     y = malloc(sizeof(double) * (size_t)ny); Y = malloc(sizeof(double) * (size_t)(n * ny));
@@ -139,6 +145,14 @@ int main(int argc, char **argv)
         }
         t0 = cpu_s() - t0;
         step = t0 < step ? t0 : step;
+        t0 = cpu_s();
+        for (k = 0; k < n; ++k) {
+            arg[0] = x; arg[1] = u; arg[2] = f + k * nd; arg[3] = mp + k * nm; arg[4] = par; arg[5] = qdd; arg[6] = ldl;
+            res[0] = xn;
+            split_air(arg, res, iw, w, 0);
+        }
+        t0 = cpu_s() - t0;
+        air = t0 < air ? t0 : air;
     }
     for (r = 0; r < reps; ++r) {
         ro_sim_init(st);
@@ -158,6 +172,6 @@ int main(int argc, char **argv)
         t0 = cpu_s() - t0;
         ctrl = t0 < ctrl ? t0 : ctrl;
     }
-    printf("%.6f %.6f %.6f %.6f %u\n", loop, outs, step, ctrl, (unsigned)(sum & 1u));
+    printf("%.6f %.6f %.6f %.6f %.6f %u\n", loop, outs, step, ctrl, air, (unsigned)(sum & 1u));
     return 0;
 }
