@@ -1,12 +1,18 @@
 """Where the compiled simulation's time goes (issue 39: ≥ 1000× real time for the 60 s case).
 
 The same plant C and loop (driver and controller) the simulator compiles, linked into one
-program (benchmarks/simulate_split.c) that times, in CPU seconds, the whole 60 s loop and
-then the plant's outputs alone, its step alone and the controller alone over the same
-60 000 samples, and the step's air part alone (its own function). Built twice, the simulator's flags (-O3) and the
-same with -O2, run alternating; each program's outputs are checked bit for bit against
-the simulator's own run. The step's CasADi operations are split into the air's (the
-muscles' pressure and spool, four RK4 substeps) and the rest (the structure's stages).
+program (benchmarks/simulate_split.c) that times, in CPU seconds, the whole 60 s loop,
+then over the same 60 000 samples the plant's outputs alone, its step alone, the step's
+air part alone (its own function) and the controller alone. Built twice, the
+simulator's flags (-O3) and the same with -O2, run alternating; each program's outputs
+are checked bit for bit against the simulator's own run. The step's CasADi operations
+are split into the air's (the muscles' pressure and spool, four RK4 substeps) and the
+rest (the structure's stages).
+
+The step's critical path (:func:`critical_path_cycles`: its longest chain of dependent
+operations, in modelled latencies) bounds it from below however the code is ordered or
+compiled: what it costs at the CPU's clock is the floor for any change that keeps the
+arithmetic, and so the figures, bit for bit.
 """
 
 from __future__ import annotations
@@ -14,7 +20,6 @@ from __future__ import annotations
 import os
 import subprocess
 import tempfile
-import time
 from pathlib import Path
 
 import casadi as ca
@@ -54,6 +59,40 @@ def _air_part(step: ca.Function, n_dof: int, name: str) -> ca.Function:
 def _step_operations(plant) -> tuple[int, int]:
     """(the air's, the whole step's) CasADi operations of the step, constants folded."""
     return _air_part(plant.step_given_qdd, plant.n_dof, "air").n_instructions(), plant.step_given_qdd.n_instructions()
+
+
+#: cycles from an operand to the result, about a current x86 core's (divsd, sqrtsd, mulsd,
+#: addsd; an input is a load from L1; fmin/fmax the compare-and-select the plant inlines)
+_LATENCY_CYCLES = {ca.OP_DIV: 13, ca.OP_INV: 13, ca.OP_SQRT: 20, ca.OP_EXP: 40, ca.OP_INPUT: 4, ca.OP_CONST: 0,
+                   ca.OP_FMIN: 2, ca.OP_FMAX: 2, ca.OP_LE: 2, ca.OP_LT: 2, ca.OP_NOT: 1, ca.OP_IF_ELSE_ZERO: 1,
+                   ca.OP_NEG: 1, ca.OP_OUTPUT: 0}
+
+
+def critical_path_cycles(f: ca.Function) -> float:
+    """The longest chain of dependent operations through ``f``, in cycles of
+    :data:`_LATENCY_CYCLES` (3 for the rest: add, sub, mul, sq, twice): however many
+    units a core has, one call takes at least this long, whatever the order of the code."""
+    ready = [0.0] * f.sz_w()
+    longest = 0.0
+    for i in range(f.n_instructions()):
+        op, a, o = f.instruction_id(i), f.instruction_input(i), f.instruction_output(i)
+        start = 0.0 if op in (ca.OP_INPUT, ca.OP_CONST) else max((ready[j] for j in a), default=0.0)
+        done = start + _LATENCY_CYCLES.get(op, 3)
+        if op == ca.OP_OUTPUT:
+            longest = max(longest, done)
+        else:
+            ready[o[0]] = done
+    return longest
+
+
+def _clock_hz() -> float | None:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("cpu MHz"):
+                return float(line.split(":")[1]) * 1e6
+    except OSError:
+        pass
+    return None
 
 
 def run(smoke: bool = False) -> list[Row]:
@@ -98,6 +137,12 @@ def run(smoke: bool = False) -> list[Row]:
     o3, o2m = np.min(times["-O3"], axis=0), np.min(times["-O2"], axis=0)
     loop_s, outputs_s, step_s, ctrl_s, air_s = o3
     air_ops, step_ops = _step_operations(pl)
+    step_fn, outputs_fn = pl.lifted.functions
+    cp_step = critical_path_cycles(step_fn)
+    cp_air = critical_path_cycles(_air_part(step_fn, pl.n_dof, "air"))
+    cp_outputs = critical_path_cycles(outputs_fn)
+    hz = _clock_hz()
+    floor_s = (cp_step + cp_outputs) * 60.0 / pl.sample_time_s / hz if hz else float("nan")
     loops = [t[0] for t in times["-O3"]]
     return [
         Row(f"compiled loop, 60 s, CPU s (least of {len(loops)}, {min(loops):.3g}–{max(loops):.3g}; {_load()})", loop_s, "s", o2m[0],
@@ -112,6 +157,11 @@ def run(smoke: bool = False) -> list[Row]:
             (o2m[1] + o2m[2] + o2m[3]) / o2m[0], "-O2"),
         Row("  the step's operations in the air (both valve branches evaluated)", air_ops, "", step_ops,
             "the whole step's (constants folded)"),
+        Row("  the step's critical path, cycles a sample (modelled latencies; div 13, sqrt 20)", cp_step, "",
+            step_s * pl.sample_time_s / 60.0 * hz if hz else None, "the step's measured cycles a sample"),
+        Row("    of it, the air's four substeps (the structure's stages wait for its end pressure)", cp_air, ""),
+        Row("  the plant's floor for 60 s (both critical paths at /proc/cpuinfo's clock; 1000× needs the loop in 0.06 s)",
+            floor_s, "s"),
         Row("  both builds' outputs bit for bit the simulator's (1 = yes)", float(same), "", target="1",
             met=same),
     ]
