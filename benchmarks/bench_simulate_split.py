@@ -145,23 +145,23 @@ def run(smoke: bool = False) -> list[Row]:
     floor_s = (cp_step + cp_outputs) * 60.0 / pl.sample_time_s / hz if hz else float("nan")
     loops = [t[0] for t in times["-O3"]]
     return [
-        Row(f"compiled loop, 60 s, CPU s (least of {len(loops)}, {min(loops):.3g}–{max(loops):.3g}; {_load()})", loop_s, "s", o2m[0],
-            "the same built with -O2, alternating"),
+        Row(f"compiled loop, 60 s, CPU s (least of {len(loops)}, {min(loops):.3g}–{max(loops):.3g}; {_load()})",
+            loop_s, "s", o2m[0], "the same built with -O2, alternating"),
         Row("  real-time factor (CPU)", 60.0 / loop_s, "×", target="≥ 1000× (issue 39)", met=60.0 / loop_s >= 1000),
         Row("  the plant's outputs alone (sensors, M's factor)", outputs_s, "s", o2m[1], "-O2"),
         Row("  the plant's step alone (air substeps + structure's stages)", step_s, "s", o2m[2], "-O2"),
-        Row("    of it, the air part alone (two muscles' pressure and spool, four RK4 substeps)", air_s, "s",
-            o2m[4], "-O2"),
+        Row(f"    of it, the air part alone ({pl.n_muscles} muscles' pressure and spool, {pl.substeps} RK4 substeps)",
+            air_s, "s", o2m[4], "-O2"),
         Row("  the controller alone (on the inputs the loop fed it)", ctrl_s, "s", o2m[3], "-O2"),
-        Row("  the three apart, of the loop (over 1: the loop overlaps them)", (outputs_s + step_s + ctrl_s) / loop_s, "",
-            (o2m[1] + o2m[2] + o2m[3]) / o2m[0], "-O2"),
+        Row("  the three apart, of the loop (over 1: the loop overlaps them)", (outputs_s + step_s + ctrl_s) / loop_s,
+            "", (o2m[1] + o2m[2] + o2m[3]) / o2m[0], "-O2"),
         Row("  the step's operations in the air (both valve branches evaluated)", air_ops, "", step_ops,
             "the whole step's (constants folded)"),
         Row("  the step's critical path, cycles a sample (modelled latencies; div 13, sqrt 20)", cp_step, "",
             step_s * pl.sample_time_s / 60.0 * hz if hz else None, "the step's measured cycles a sample"),
-        Row("    of it, the air's four substeps (the structure's stages wait for its end pressure)", cp_air, ""),
-        Row("  the plant's floor for 60 s (both critical paths at /proc/cpuinfo's clock; 1000× needs the loop in 0.06 s)",
-            floor_s, "s"),
+        Row("    of it, the air's substeps (the structure's stages wait for its end pressure)", cp_air, ""),
+        Row("  the plant's floor for 60 s (both critical paths at /proc/cpuinfo's clock; 1000× needs the loop in "
+            "0.06 s)", floor_s, "s"),
         Row("  both builds' outputs bit for bit the simulator's (1 = yes)", float(same), "", target="1",
             met=same),
     ]
