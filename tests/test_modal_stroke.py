@@ -100,35 +100,70 @@ def test_the_stroke_s_gradient_is_its_central_difference(generic):
         np.testing.assert_allclose(grad, fd, rtol=1e-5)
 
 
-def test_a_tuned_design_whose_stroke_binds_keeps_it():
+def _with_actuator(**keys):
+    raw = tomllib.loads(GENERIC.read_text())
+    raw["actuator"].update(keys)
+    return raw
+
+
+@pytest.mark.parametrize("keys, held", [({}, 0.7 * 0.075),
+                                        ({"stroke_limiter_start_fraction": 0.6}, 0.6 * 0.075),
+                                        ({"stroke_limiter": False, "stroke_limiter_start_fraction": 0.6}, 0.075),
+                                        ({"stroke_limit_m": 0.05, "stroke_limiter_start_fraction": 0.8}, 0.8 * 0.05)])
+def test_the_stroke_held_is_the_limiter_s_start_or_the_full_stroke_without_it(generic, keys, held):
+    """The stroke limiter brakes from its start fraction of the stroke on, so the tuner
+    holds the design response there (the linear law it designs is then what runs at the
+    design load); with the limiter off nothing brakes before the stops, so the full stroke.
+    The stroke itself does not depend on the keys, only its ratio to the limit held."""
+    pr = parse_problem(_with_actuator(**keys), file="generic.toml")
+    sd = stroke_demand(pr, equivalent_loop(pr).equivalent, single_loop(1, 1, 0, 0), 1.0)
+    assert sd.stroke_limit_m == pytest.approx(held, rel=1e-15)
+    assert sd.full_stroke_m == pr.inertial.stroke_limit_m
+    assert ("stroke limiter's start" in sd.limit_reason) == pr.inertial.stroke_limiter
+    w = 2 * np.pi * np.array([2.0, 1.95])
+    np.testing.assert_allclose(sd.strokes_m(PARAMS, w), generic[1].strokes_m(PARAMS, w), rtol=1e-15)
+    np.testing.assert_allclose(sd.ratios(PARAMS, w), sd.strokes_m(PARAMS, w) / held, rtol=1e-14)
+    R, dR = sd.ratio_gradient(PARAMS, w, log_filter_gradients(PARAMS, w))
+    R0, dR0 = generic[1].ratio_gradient(PARAMS, w, log_filter_gradients(PARAMS, w))
+    for g, g0 in zip(dR, dR0):  # the gradient scales with 1/limit as the ratio does
+        np.testing.assert_allclose(g * held, g0 * generic[1].stroke_limit_m, rtol=1e-12)
+
+
+@pytest.mark.parametrize("limiter", [True, False])
+def test_a_tuned_design_whose_stroke_binds_keeps_it(limiter):
     """The generic footbridge with a 50 mm stroke (a few scenarios, no certificates): the
-    stroke binds (at its limit at the design response, the force well inside the coil's),
-    the steady state of the discrete loop agrees, and tune's record says so."""
+    stroke binds at the limit held (the limiter's start, 35 mm, with the limiter; the full
+    50 mm without), the force well inside the coil's, the steady state of the discrete loop
+    agrees, and tune's record says which limit it held and why."""
     from ribbonopt.control.tuner.tuning import tune
 
-    raw = tomllib.loads(GENERIC.read_text())
-    raw["actuator"]["stroke_limit_m"] = 0.05
+    raw = _with_actuator(stroke_limit_m=0.05, stroke_limiter=limiter)
     raw["tuning"] = {"random_scenarios": 2, "adversarial_rounds": 1, "adversarial_samples": 4,
                      "heldout_scenarios": 0, "variant": "velocity", "seed": 3}
     pr = parse_problem(raw, file="generic.toml")
     res = tune(pr, equivalent_loop(pr).equivalent, certify=False)
-    assert res.stroke_limit_m == 0.05
+    held = 0.7 * 0.05 if limiter else 0.05
+    assert res.stroke_limit_m == pytest.approx(held, rel=1e-15) and res.stroke_full_m == 0.05
     assert 0.99 <= res.stroke_ratio <= 1 + 1e-6
+    assert res.stroke_at_design_response_m <= held * (1 + 1e-6)
     assert res.force_amplitude_N < 0.9 * res.force_available_N and res.force_available_N == 445.0
     assert any(b.startswith("the stroke:") for b in res.binding())
     js = res.to_json()
     assert js["stroke_ratio"] == res.stroke_ratio and js["force_ratio"] < 0.9
+    assert js["stroke_limit_m"] == res.stroke_limit_m and js["stroke_full_m"] == 0.05
+    assert ("stroke_limiter_start_fraction" if limiter else "stroke_limiter = false") in js["stroke_limit_reason"]
     # the binding row by the independent path, at its first frequency
     steady = [_steady_stroke_per_acc(pr, res.params, sc, f) for sc, f in zip(res.plants.scenarios,
                                                                               res.plants.open_loop_hz[:, 0])]
-    assert max(steady) * pr.tuning.design_acceleration_m_per_s2 == pytest.approx(
-        res.stroke_at_design_response_m, rel=2 * (2 * np.pi * 2.0 * TS) ** 2)
+    tol = 2 * (2 * np.pi * 2.0 * TS) ** 2
+    assert max(steady) * pr.tuning.design_acceleration_m_per_s2 == pytest.approx(res.stroke_at_design_response_m, rel=tol)
+    assert max(steady) * pr.tuning.design_acceleration_m_per_s2 <= held * (1 + tol)
     assert res.worst_case_zeta1 > res.open_loop_zeta1 + 0.003
 
 
 @pytest.mark.slow
 def test_a_stroke_too_short_for_a_useful_design_is_refused_naming_it(tmp_path, capsys):
-    """5 mm of stroke: at 1 m/s² the deck alone would move the 30 kg mass
+    """5 mm of stroke (3.5 mm held, the stroke limiter's start): at 1 m/s² the deck alone would move the 30 kg mass
     m a / |k − m ω² + i c ω| = 8 mm on its suspension; the coil can hold it closer (its
     force against the mass's inertia), but then it hardly damps the deck: tune exits 1
     and says the stroke binds."""
@@ -147,7 +182,8 @@ def test_a_stroke_too_short_for_a_useful_design_is_refused_naming_it(tmp_path, c
     f.write_text(text)
     assert main(["tune", str(f), "--no-certify", "--no-figures", "--results", str(tmp_path / "r")]) == 1
     err = capsys.readouterr().err
-    assert "no useful design" in err and "the binding constraint is the proof mass's stroke (5 mm" in err
+    assert "no useful design" in err and "the binding constraint is the proof mass's stroke (3.5 mm" in err
+    assert "the stroke limiter's start: 70 % of the 5 mm stroke" in err
     assert not (tmp_path / "r" / "generic_steel_footbridge" / "tuning.json").exists()
 
 

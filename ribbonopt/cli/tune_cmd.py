@@ -92,8 +92,8 @@ def _print_single(con, res, js, out) -> None:
     con.print(f"mode-1 damping: open loop {100 * res.open_loop_zeta1:.2f} %, nominal {100 * res.nominal_zeta1:.2f} %, "
               f"worst case {100 * res.worst_case_zeta1:.2f} % ({res.worst_scenario.name}) over {len(res.scenario_names)} scenarios")
     stroke = ("" if res.stroke_ratio is None else
-              f", stroke {1e3 * res.stroke_at_design_response_m:.1f} mm of {1e3 * res.stroke_limit_m:.0f} mm "
-              f"({100 * res.stroke_ratio:.0f} %)")
+              f", stroke {1e3 * res.stroke_at_design_response_m:.1f} mm of the {1e3 * res.stroke_limit_m:g} mm held "
+              f"({100 * res.stroke_ratio:.0f} %; {res.stroke_limit_reason})")
     con.print(f"other modes ≥ {100 * res.min_other_zeta:.3f} %; force {res.force_amplitude_N:.0f} N of {res.force_available_N:.0f} N "
               f"({100 * res.force_amplitude_N / res.force_available_N:.0f} %){stroke} at the design response")
     if res.heldout is not None:

@@ -75,9 +75,13 @@ class TuningResult:
     #: the margin goal and its checks (control/checks/margin_goal.py); empty without a goal
     margin_goal: dict = field(default_factory=dict)
     #: inertial actuators: the proof mass's stroke at the design response (the largest over the
-    #: design set, control/tuner/stroke.py) and its limit; None for muscle pairs
+    #: design set, control/tuner/stroke.py) and the limit held there (the stroke limiter's
+    #: start with the limiter on, the full stroke with it off), the actuator's full stroke
+    #: and why the limit is what it is; None for muscle pairs
     stroke_at_design_response_m: float | None = None
     stroke_limit_m: float | None = None
+    stroke_full_m: float | None = None
+    stroke_limit_reason: str | None = None
 
     @property
     def stroke_ratio(self) -> float | None:
@@ -166,7 +170,8 @@ class TuningResult:
         if self.stroke_limit_m is not None:  # inertial actuators only: the muscles' files are unchanged
             js.update(force_ratio=self.force_amplitude_N / self.force_available_N,
                       stroke_at_design_response_m=self.stroke_at_design_response_m, stroke_limit_m=self.stroke_limit_m,
-                      stroke_ratio=self.stroke_ratio)
+                      stroke_ratio=self.stroke_ratio, stroke_full_m=self.stroke_full_m,
+                      stroke_limit_reason=self.stroke_limit_reason)
         if self.structure_search:  # absent for one structure: today's files are unchanged
             js["structure_search"] = [dict(r) for r in self.structure_search]
             js["binding"] = self.binding()
@@ -191,5 +196,5 @@ class TuningResult:
                        "design response")
         if self.stroke_ratio is not None and self.stroke_ratio >= 0.99:
             out.append(f"the stroke: {1e3 * self.stroke_at_design_response_m:.1f} mm of "
-                       f"{1e3 * self.stroke_limit_m:.0f} mm at the design response")
+                       f"{1e3 * self.stroke_limit_m:.1f} mm at the design response")
         return out

@@ -18,6 +18,12 @@ controller is its continuous H here, as for the force range (O((ωTs)²), 1.6e-4
 and 1 ms). Gradients: in g and τ exact; in the filter's values through d ln H/dθ
 (:func:`ribbonopt.control.tuner.nlp.log_filter_gradients`); in the low-pass corner by a
 central difference of H.
+
+The limit held is the stroke the controller's law runs linear to (:func:`held_stroke_limit_m`):
+with the stroke limiter on (``[actuator] stroke_limiter``, codegen/stroke_limiter.py) the
+limiter starts braking at ``stroke_limiter_start_fraction`` of the stroke, so the design
+load is held there and the linear design, the one tuned, is what runs at the design load;
+with the limiter off, the full stroke.
 """
 
 from __future__ import annotations
@@ -29,12 +35,27 @@ import numpy as np
 from ribbonopt.actuator.pneumatics import LoopModel
 from ribbonopt.control.loop.structure import ControllerParams, filter_tf
 
-__all__ = ["StrokeDemand", "stroke_demand"]
+__all__ = ["StrokeDemand", "stroke_demand", "held_stroke_limit_m"]
 
 
 def _H(p: ControllerParams, s: np.ndarray) -> np.ndarray:
     num, den = filter_tf(p)
     return np.polyval(num, s) / np.polyval(den, s)
+
+
+def held_stroke_limit_m(spec) -> tuple[float, str]:
+    """(the stroke the tuner holds at the design response (m), why) for an
+    :class:`~ribbonopt.actuator.inertial.InertialActuatorSpec`: the stroke limiter's start
+    (its ``stroke_limiter_start_fraction`` of the stroke) when the limiter is on, where the
+    controller stops being the linear law the tuner designed; the full stroke when it is off."""
+    full = spec.stroke_limit_m
+    if spec.stroke_limiter:
+        frac = spec.stroke_limiter_start_fraction
+        return frac * full, (f"the stroke limiter's start: {100 * frac:g} % of the {1e3 * full:g} mm stroke "
+                             "([actuator] stroke_limiter_start_fraction), so the linear design runs at the "
+                             "design response")
+    return full, (f"the full {1e3 * full:g} mm stroke ([actuator] stroke_limiter = false: nothing brakes "
+                  "before the end stops)")
 
 
 @dataclass(frozen=True)
@@ -45,11 +66,13 @@ class StrokeDemand:
     moving_mass_kg: float
     stiffness_N_per_m: float
     damping_Ns_per_m: float
-    stroke_limit_m: float
+    stroke_limit_m: float  # the stroke held at the design response (held_stroke_limit_m)
     loop: LoopModel  # command to coil force (the amplifier)
     input_weights: tuple[float, ...]  # b_j of the actuators the loop drives (non-zero)
     deck_ratios: tuple[float, ...]  # ρ_j: the deck's acceleration at each over the measured one
     design_acc_m_per_s2: float
+    full_stroke_m: float  # the actuator's stroke (its end stops)
+    limit_reason: str  # why stroke_limit_m is what it is (held_stroke_limit_m)
 
     def _parts(self, p: ControllerParams, omega: np.ndarray):
         w = np.asarray(omega, float)
@@ -99,7 +122,8 @@ class StrokeDemand:
 
 def stroke_demand(problem, loop: LoopModel, directions, design_acc_m_per_s2: float) -> StrokeDemand | None:
     """The problem's stroke constraint (None unless its actuators are inertial): the
-    deck ratios from the empty deck's mode 1 at the actuators and the loop's sensors."""
+    deck ratios from the empty deck's mode 1 at the actuators and the loop's sensors, the
+    limit from :func:`held_stroke_limit_m`."""
     spec = problem.inertial
     if spec is None:
         return None
@@ -111,6 +135,8 @@ def stroke_demand(problem, loop: LoopModel, directions, design_acc_m_per_s2: flo
     measured = float(np.asarray(directions.output_weights, float) @ (np.asarray(empty.linear.sensor_rows) @ phi))
     at_actuators = np.asarray(empty.linear.B).T @ phi
     used = [j for j, bj in enumerate(directions.input_weights) if bj != 0]
+    limit_m, reason = held_stroke_limit_m(spec)
     return StrokeDemand(spec.moving_mass_kg, spec.suspension_stiffness_N_per_m, spec.suspension_damping_Ns_per_m,
-                        spec.stroke_limit_m, loop, tuple(float(directions.input_weights[j]) for j in used),
-                        tuple(float(at_actuators[j] / measured) for j in used), float(design_acc_m_per_s2))
+                        limit_m, loop, tuple(float(directions.input_weights[j]) for j in used),
+                        tuple(float(at_actuators[j] / measured) for j in used), float(design_acc_m_per_s2),
+                        float(spec.stroke_limit_m), reason)

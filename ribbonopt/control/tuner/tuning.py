@@ -446,7 +446,8 @@ def _check_useful(P: DesignSet, best: ControllerParams) -> None:
     z_ol = float(P.plants.open_loop_zeta[:, 0].min())
     if z1 - z_ol < MIN_USEFUL_GAIN_IN_DAMPING:
         stroke_binds = P.stroke is not None and float(np.max(P.stroke_ratios(best))) > 0.99
-        binding = (f"the proof mass's stroke ({1e3 * P.stroke.stroke_limit_m:.0f} mm at the design response)"
+        binding = (f"the proof mass's stroke ({1e3 * P.stroke.stroke_limit_m:g} mm at the design response, "
+                   f"{P.stroke.limit_reason})"
                    if stroke_binds else
                    "the force demand (the pair's force range at the design response)" if fr > 0.99 else
                    "spillover: another mode at its damping floor" if marg < 1e-4 else "the parameter bounds")
@@ -588,7 +589,9 @@ def _result(s: TuningSetting, P: DesignSet, best: ControllerParams, c: _Checks, 
         force_amplitude_N=float(np.max(force_amplitude_N(best, P.omega1, sp.design_acceleration_m_per_s2))),
         force_available_N=P.f_avail,
         stroke_at_design_response_m=(None if P.stroke is None else float(np.max(P.stroke.strokes_m(best, P.omega1)))),
-        stroke_limit_m=None if P.stroke is None else P.stroke.stroke_limit_m, heldout=c.heldout, design_check=c.design_check, heldout_ok=c.ok,
+        stroke_limit_m=None if P.stroke is None else P.stroke.stroke_limit_m,
+        stroke_full_m=None if P.stroke is None else P.stroke.full_stroke_m,
+        stroke_limit_reason=None if P.stroke is None else P.stroke.limit_reason, heldout=c.heldout, design_check=c.design_check, heldout_ok=c.ok,
         certificate=c.certificate, nominal_design=nominal_design, nominal_score=nominal_score, loop=s.loop,
         stats=stats, plants=plants, directions=s.directions, design_floors=P.floors.copy(),
         objective=P.objective.name, worst_case_objective=j_worst, objective_reference_rad_s=P.objective.w_ref_rad_s,
@@ -635,15 +638,15 @@ def _infeasible_reason(P: DesignSet, variants) -> str:
     per_gain = float(np.max(force_amplitude_N(base, P.omega1, sp.design_acceleration_m_per_s2)))
     g_force = P.f_avail / per_gain if per_gain > 0 else np.inf
     if P.stroke is not None:
-        lim = P.stroke.stroke_limit_m
+        lim, why = P.stroke.stroke_limit_m, P.stroke.limit_reason
         free = float(np.max(P.stroke.strokes_m(base.with_(gains_Ns_per_m=(0.0,)), P.omega1)))
         if free >= lim:
             return (f"the binding constraint is the proof mass's stroke: at the design response "
                     f"({sp.design_acceleration_m_per_s2:g} m/s², tuning.design_acceleration_m_per_s2) the deck's motion "
-                    f"alone would move the mass {1e3 * free:.1f} mm on its suspension, beyond its {1e3 * lim:.0f} mm "
-                    "stroke, and no design found holds it within while keeping every mode above its floor: a lower "
+                    f"alone would move the mass {1e3 * free:.1f} mm on its suspension, beyond the {1e3 * lim:g} mm "
+                    f"held ({why}), and no design found holds it within while keeping every mode above its floor: a lower "
                     "design response, or an actuator with more stroke or a stiffer suspension")
-        return (f"no design in the bounds keeps the proof mass within its {1e3 * lim:.0f} mm stroke at the design "
+        return (f"no design in the bounds keeps the proof mass within {1e3 * lim:g} mm ({why}) at the design "
                 f"response ({sp.design_acceleration_m_per_s2:g} m/s²) and every other mode above its floor; the "
                 "binding constraint is the stroke or spillover into the other modes")
     if P.f_avail <= 1.0:
