@@ -90,12 +90,20 @@ def test_a_crowd_stiffens_the_ribbon_which_mass_alone_misses(pair):
 
 
 def test_the_generic_footbridge_s_stroke_limited_force():
-    """docs/modal-bridge.md: at 2.0 Hz the default actuator's stroke allows 281 N of its 445 N."""
+    """docs/modal-bridge.md: at 2.0 Hz the default actuator's 75 mm stroke allows 281 N of
+    its 445 N, the deck held still; the joint tuner's stand-in holds the stroke limiter's
+    start (70 %, 197 N), the full stroke with the limiter off; the single loop, which holds
+    the stroke itself, the coil's 445 N."""
+    import dataclasses
+
     from ribbonopt.control.tuner.floors import available_force_N
 
     pr = load_problem(ROOT / "problems" / "generic_steel_footbridge.toml")
     assert analyse_model(pr).modes.frequencies_hz[0] == pytest.approx(2.0, rel=1e-9)
-    assert available_force_N(pr, 0) == pytest.approx(281.0, abs=0.5)
+    assert available_force_N(pr, 0) == pytest.approx(0.7 * 281.0, abs=0.5)
+    off = dataclasses.replace(pr, inertial=dataclasses.replace(pr.inertial, stroke_limiter=False))
+    assert available_force_N(off, 0) == pytest.approx(281.0, abs=0.5)
+    assert available_force_N(pr, 0, stroke_constrained=True) == 445.0
 
 
 def test_fewer_retained_modes_bound_the_loaded_frequencies_from_above(pair, tmp_path):

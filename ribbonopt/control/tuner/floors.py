@@ -3,10 +3,13 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from ribbonopt.actuator.inertial import available_force_N as inertial_force_N
 from ribbonopt.actuator.pair import MusclePair
+from ribbonopt.control.tuner.stroke import held_stroke_limit_m
 from ribbonopt.problem.schema import Problem, TuningSpec
 
 __all__ = ["available_force_N", "available_force_along", "mode_floors", "design_floors", "FLOOR_BACKOFF"]
@@ -15,12 +18,14 @@ __all__ = ["available_force_N", "available_force_along", "mode_floors", "design_
 def available_force_N(problem: Problem, actuator: int, *, stroke_constrained: bool = False) -> float:
     """The force a pair can add or take away around its pre-tension (N), the smaller side;
     an inertial actuator's force amplitude at the bridge's first mode (coil or stroke limit,
-    the deck held still), or its coil's limit alone where the tuner holds its stroke as a
-    constraint of its own (``stroke_constrained``, control/tuner/stroke.py)."""
+    the deck held still; the stroke the one the single-loop tuner holds, the stroke
+    limiter's start with the limiter on), or its coil's limit alone where the tuner holds
+    its stroke as a constraint of its own (``stroke_constrained``, control/tuner/stroke.py)."""
     if problem.inertial is not None:
         if stroke_constrained:
             return float(problem.inertial.force_limit_N)
-        return inertial_force_N(problem.inertial, 2 * np.pi * problem.bridge.modes[0].frequency_hz)
+        held = replace(problem.inertial, stroke_limit_m=held_stroke_limit_m(problem.inertial)[0])
+        return inertial_force_N(held, 2 * np.pi * problem.bridge.modes[0].frequency_hz)
     m = problem.muscle
     act = problem.actuators[actuator]
     pair = MusclePair(m.force_map, m.muscle, act.pretension_N, m.operating_contraction_pct, m.control.min_force_N)
