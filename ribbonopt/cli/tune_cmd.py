@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from rich.markup import escape
+
 from ribbonopt.cli.common import add_figure_format, figures_arg, add_common, console, emit_json, stage_line, problem_results, progress_console, progress_off
 
 __all__ = ["register"]
@@ -93,7 +95,7 @@ def _print_single(con, res, js, out) -> None:
               f"worst case {100 * res.worst_case_zeta1:.2f} % ({res.worst_scenario.name}) over {len(res.scenario_names)} scenarios")
     stroke = ("" if res.stroke_ratio is None else
               f", stroke {1e3 * res.stroke_at_design_response_m:.1f} mm of the {1e3 * res.stroke_limit_m:g} mm held "
-              f"({100 * res.stroke_ratio:.0f} %; {res.stroke_limit_reason})")
+              f"({100 * res.stroke_ratio:.0f} %; {escape(res.stroke_limit_reason)})")
     con.print(f"other modes ≥ {100 * res.min_other_zeta:.3f} %; force {res.force_amplitude_N:.0f} N of {res.force_available_N:.0f} N "
               f"({100 * res.force_amplitude_N / res.force_available_N:.0f} %){stroke} at the design response")
     if res.heldout is not None:

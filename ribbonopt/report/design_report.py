@@ -133,7 +133,7 @@ def design_report(problem, folder: Path, *, study_folder: Path | None = None, fi
                 ["force at the design response", f"{tun['force_amplitude_at_design_response_N']:.0f} of {tun['force_available_N']:.0f} N"],
                 *([["stroke at the design response", f"{1e3 * tun['stroke_at_design_response_m']:.1f} of "
                     f"{1e3 * tun['stroke_limit_m']:g} mm held ({100 * tun['stroke_ratio']:.0f} %)"
-                    + (f"; held at {esc(tun['stroke_limit_reason'])}" if tun.get("stroke_limit_reason") else "")]]
+                    + (f"; held at {tun['stroke_limit_reason']}" if tun.get("stroke_limit_reason") else "")]]
                   if tun.get("stroke_limit_m") else []),
                 ["held-out scenarios", f"{ho.get('count', 0)}, constraints {'hold' if ho.get('all_constraints_hold') else 'VIOLATED'}"
                  if ho else "not checked"],
