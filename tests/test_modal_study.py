@@ -110,7 +110,7 @@ def test_the_shipped_generic_footbridge_study_runs_end_to_end(tmp_path, capsys):
                       verdict=study_verdict(list(sim.cases.values()), pr.simulation.code_options()))
     _check_answer(folder, res)
     c3 = {c.case: c for c in res.verdict.cases}["crowd_TC3"]
-    # TC3 needs more stroke than one 30 kg shaker has (the linear loop's steady state: 123 mm);
+    # TC3 needs more stroke than one 30 kg shaker has (the linear loop's steady state: 109 mm);
     # the stroke limiter keeps the mass off its stops and the deck calmer than uncontrolled
     assert c3.actuator.within_stroke and c3.peak_controlled_m_per_s2 < c3.peak_uncontrolled_m_per_s2
 

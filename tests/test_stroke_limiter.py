@@ -27,7 +27,9 @@ from ribbonopt.simulate.modal import simulate_modal
 
 from test_modal_export import GENERIC, _messy
 
-#: the stroke-aware design `ribbonopt tune` finds for the generic footbridge (docs/modal-bridge.md)
+#: the stroke-aware design `ribbonopt tune` found for the generic footbridge while it held the full
+#: stroke at the design response (docs/modal-bridge.md): kept because it drives the limiter harder
+#: than today's design, which holds the limiter's start there
 TUNED = ControllerParams((3064.568,), 0.28474, 0.2, 15.978, "velocity", 1.33, (-1.0,), 1e-3)
 LIMITED = STATUS_BITS["STROKE_LIMITED"]
 
