@@ -222,3 +222,57 @@ def test_a_sensor_away_from_the_actuator_scales_the_deck_s_motion_by_mode_1(tmp_
     pr = load_problem(f)
     sd = stroke_demand(pr, equivalent_loop(pr).equivalent, single_loop(1, 1, 0, 0), 1.0)
     assert sd.deck_ratios[0] == pytest.approx(1 / math.sin(math.pi / 3), rel=4e-4)
+
+
+def _limiter_acts_at(cfg, acc_m_per_s2: float, f_hz: float) -> tuple[bool, float]:
+    """(whether the controller's stroke limiter acted in the steady state, its observer's
+    largest predicted peak there) under a harmonic sensor reading of ``acc_m_per_s2`` at f:
+    faded in over 8 s after the offsets settled (a faster start overshoots on the 1 Hz
+    suspension and the high-pass), the last 6 s of 20 judged: the loop's steady state at
+    that response, whatever load drives it (the command depends on the reading alone)."""
+    from ribbonopt.codegen.config import STATUS_BITS
+    from ribbonopt.codegen.twin import ControllerTwin
+
+    twin, n, judged = ControllerTwin(cfg), 20000, 14000
+    t = np.arange(n) * TS
+    acc = acc_m_per_s2 * np.clip((t - cfg.settle_samples * TS) / 8.0, 0.0, 1.0) * np.sin(2 * np.pi * f_hz * t)
+    acted, peak = False, 0.0
+    for k in range(n):
+        o = twin.step(k, acc[k:k + 1])
+        if k >= judged:
+            acted |= bool(o.status & STATUS_BITS["STROKE_LIMITED"])
+            peak = max(peak, o.stroke_estimate_m[0])
+    return acted, peak
+
+
+def test_at_the_design_response_the_tuned_design_runs_linear_and_beyond_it_the_limiter_acts():
+    """The point of holding the limiter's start: the controller exported from a tuned
+    design (few scenarios, no certificates) leaves its linear law untouched in the steady
+    state of 95 % of the design response at the binding row's frequency, its observer's
+    peak there 95 % of the stroke the tuner reports (within 2 (ωTs)², the tuner's
+    continuous H and the observer's first-order hold; the predicted peak is the travel's
+    amplitude while (2πf)² s m / (2 F_b) < 1/2, 0.33 here); at 110 % the limiter acts. The
+    design that held the full stroke (test_stroke_limiter.TUNED) had it acting at 95 %."""
+    from ribbonopt.codegen.export import export_controller
+    from ribbonopt.control.controller import Controller
+    from ribbonopt.control.tuner.tuning import tune
+
+    from test_stroke_limiter import TUNED
+
+    raw = tomllib.loads(GENERIC.read_text())
+    raw["tuning"] = {"random_scenarios": 2, "adversarial_rounds": 1, "adversarial_samples": 4,
+                     "heldout_scenarios": 0, "variant": "velocity", "seed": 3}
+    pr = parse_problem(raw, file="generic.toml")
+    res = tune(pr, equivalent_loop(pr).equivalent, certify=False)
+    assert res.stroke_limit_m == pytest.approx(0.0525, rel=1e-12) and res.stroke_ratio >= 0.99
+    f_rows = res.plants.open_loop_hz[:, 0]
+    row = int(np.argmax([_steady_stroke_per_acc(pr, res.params, sc, f) for sc, f in zip(res.plants.scenarios, f_rows)]))
+    f1 = float(f_rows[row])  # the binding row's: its stroke the largest
+    a = pr.tuning.design_acceleration_m_per_s2
+    cfg = export_controller(pr, Controller.single_loop(res.params, pr), None).config
+    assert cfg.stroke_limiter and cfg.stroke_start_m == pytest.approx(res.stroke_limit_m, rel=1e-12)
+    acted, peak = _limiter_acts_at(cfg, 0.95 * a, f1)
+    assert not acted and peak == pytest.approx(0.95 * res.stroke_at_design_response_m, rel=2 * (2 * np.pi * f1 * TS) ** 2)
+    assert _limiter_acts_at(cfg, 1.10 * a, f1)[0]
+    old = export_controller(pr, Controller.single_loop(TUNED, pr), None).config
+    assert _limiter_acts_at(old, 0.95 * a, f1)[0]
