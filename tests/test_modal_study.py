@@ -56,6 +56,9 @@ def _check_answer(folder: Path, res) -> None:
         assert re.search(rf"{tc} [0-9.]+ [0-9.]+ [0-9.]+ \(CL\d\) [0-9.]+ \(CL\d\)", text), f"steady state of {tc}"
     assert "HiVoSS traffic classes TC1–TC3 in steady state" in text
     assert "max command difference 0 N" in text
+    # the design table says which stroke the tuner held at the design response and why
+    assert re.search(r"stroke at the design response [0-9.]+ of 52\.5 mm held \(\d+ %\); held at the stroke "
+                     r"limiter's start: 70 % of the 75 mm stroke", text), "the stroke held"
 
 
 def test_the_generic_footbridge_s_study_answers_hivoss_tc1_to_tc3(tmp_path, monkeypatch):
