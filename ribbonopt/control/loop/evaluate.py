@@ -18,7 +18,7 @@ from functools import cached_property
 
 import numpy as np
 
-from ribbonopt.control.loop.transfer import ResiduePlant, loop_at, power
+from ribbonopt.control.loop.transfer import ResiduePlant, loop_at, polar, power
 from ribbonopt.control.loop.structure import ControllerParams
 
 __all__ = ["Evaluation", "PlantBank", "evaluate", "evaluate_batch", "evaluate_from", "evaluate_near"]
@@ -168,8 +168,9 @@ class PlantBank:
         m = self.m if self.extra_delay is None else (self.m + self.extra_delay)[:, None]
         return (self.r0 + r1p)[:, None, :], r1p.sum(-1)[:, None], self.poles[:, None, :], m
 
-    def value_and_derivative(self, z):
-        """P(z) and dP/dz for z of shape (..., S, modes)."""
+    def value_and_derivative(self, z, polar_z=None):
+        """P(z) and dP/dz for z of shape (..., S, modes); ``polar_z``: :func:`~ribbonopt.control.loop.transfer.polar`
+        of ``z``, when the caller has it for the controller's delay too."""
         a, c, pol, m = self._partial_fractions
         inv_den = 1.0 / (z[..., None] - pol)
         t = a * inv_den
@@ -179,7 +180,7 @@ class PlantBank:
         dbase = ciz * iz - (t * inv_den).sum(-1)
         if np.isscalar(m) and m == 0:
             return base, dbase
-        zm = power(z, m)
+        zm = power(z, m, polar_z)
         return base * zm, (dbase - m * base * iz) * zm
 
 
@@ -254,15 +255,17 @@ def _newton_rows(bank: PlantBank, params: ControllerParams, z_prev: np.ndarray, 
     z = z_prev.copy()
     live = bank.coupled
     for _ in range(newton):
-        P, dP = bank.value_and_derivative(z)
-        K, dK = loop_at(params, z, d)
+        pz = polar(z)
+        P, dP = bank.value_and_derivative(z, pz)
+        K, dK = loop_at(params, z, d, polar_z=pz)
         f = 1 / P + g * K
         dz = np.where(live, f / (-dP / P**2 + g * dK), 0.0)
         z = z - dz
         if np.all(~live | (np.abs(dz) <= 1e-12 * np.abs(z))):
             break
-    P, dP = bank.value_and_derivative(z)
-    K, dK = loop_at(params, z, d)
+    pz = polar(z)
+    P, dP = bank.value_and_derivative(z, pz)
+    K, dK = loop_at(params, z, d, polar_z=pz)
     f = 1 / P + g * K
     moved = np.abs(np.log(z) - np.log(z_prev)) > 0.25 * bank.frequency_gap
     ok = ~live | ((np.abs(dz) <= 1e-9 * np.abs(z)) & (np.abs(f) <= 1e-6 * (np.abs(1 / P) + np.abs(g * K))))
@@ -346,16 +349,18 @@ def _evaluate(bank: PlantBank, params: ControllerParams, gains, delays_s, lowpas
         ga, da, lpa = g[act], d[act], lp[act]
         gk_prev, gk = ga * ta[:, None, None], ga * tn[:, None, None]
         # tangent predictor: dz/dg = -K / f_z at the last accepted point
-        P, dP = bank.value_and_derivative(za)
-        K, dK = loop_at(params, za, da, lpa)
+        pz = polar(za)
+        P, dP = bank.value_and_derivative(za, pz)
+        K, dK = loop_at(params, za, da, lpa, pz)
         live_t = live[act]
         pred = np.where(live_t, -K / (-dP / P**2 + gk_prev * dK) * (gk - gk_prev), 0.0)
         z_pred = za + pred
         zt = z_pred
         lost_t, suspect = np.zeros(za.shape, bool), np.zeros(za.shape, bool)
         for it in range(newton + (4 if np.any(tn == 1.0) else 0)):
-            P, dP = bank.value_and_derivative(zt)
-            K, dK = loop_at(params, zt, da, lpa)
+            pz = polar(zt)
+            P, dP = bank.value_and_derivative(zt, pz)
+            K, dK = loop_at(params, zt, da, lpa, pz)
             f = 1 / P + gk * K
             dz = np.where(live_t, f / (-dP / P**2 + gk * dK), 0.0)
             az = np.abs(zt)

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from ribbonopt.control.loop.evaluate import Evaluation, PlantBank, evaluate, evaluate_from
-from ribbonopt.control.loop.transfer import filter_at, filter_log_gradient, power
+from ribbonopt.control.loop.transfer import filter_at, filter_log_gradient, polar, power
 from ribbonopt.control.loop.structure import ControllerParams
 
 __all__ = ["damping_gradient", "pole_gradient"]
@@ -38,24 +38,25 @@ def pole_gradient(bank: PlantBank, params: ControllerParams, ev: Evaluation | No
     sg = params.signs[0]
     g = params.gains_Ns_per_m[0]
     d = params.delay_s / params.sample_time_s
-    P, dP = bank.value_and_derivative(z)
+    pz = polar(z)
+    P, dP = bank.value_and_derivative(z, pz)
     H, dH = filter_at(params, z)
-    zd = power(z, d)
+    zd = power(z, d, pz)
     K = H * zd
     dK = dH * zd - d * K / z
     df_dz = -dP / P**2 + sg * g * dK
     Ts = params.sample_time_s
     s = 2 / Ts * (z - 1) / (z + 1)
+    L = np.log(z)
     if params.default_filter:
         wl = 2 * np.pi * params.lowpass_hz
         dH_dwl = H * (1 / wl - 1 / (s + wl))
-        df = np.stack([sg * K, -sg * g * K * np.log(z), sg * g * zd * dH_dwl * 2 * np.pi], axis=-1)
+        df = np.stack([sg * K, -sg * g * K * L, sg * g * zd * dH_dwl * 2 * np.pi], axis=-1)
     else:
         dfilt = (sg * g * K)[..., None] * filter_log_gradient(params, z)
-        df = np.concatenate([np.stack([sg * K, -sg * g * K * np.log(z)], axis=-1), dfilt], axis=-1)
+        df = np.concatenate([np.stack([sg * K, -sg * g * K * L], axis=-1), dfilt], axis=-1)
     dz = -df / df_dz[..., None]
     dz = np.where(bank.coupled[..., None], dz, 0.0)
-    L = np.log(z)
     u, v = L.real, L.imag
     n3 = np.abs(L) ** 3
     dL = dz / z[..., None]

@@ -17,7 +17,7 @@ from ribbonopt.control.plant.sampled import SampledPlant
 from ribbonopt.control.loop.filters import stage_response
 from ribbonopt.control.loop.structure import ControllerParams, filter_stages
 
-__all__ = ["ResiduePlant", "residue_plant", "filter_at", "filter_log_gradient", "loop_at", "power"]
+__all__ = ["ResiduePlant", "residue_plant", "filter_at", "filter_log_gradient", "loop_at", "polar", "power"]
 
 
 @dataclass(frozen=True)
@@ -75,19 +75,21 @@ def filter_at(params: ControllerParams, z, lowpass_hz=None):
 
     ``lowpass_hz`` may be an array broadcasting against ``z`` (a batch of designs)."""
     Ts = params.sample_time_s
-    s = 2 / Ts * (z - 1) / (z + 1)
-    ds_dz = 4 / Ts / (z + 1) ** 2
+    zp1 = z + 1  # the common sums computed once: the same operations, so the same bits
+    s = 2 / Ts * (z - 1) / zp1
+    ds_dz = 4 / Ts / zp1 ** 2
     if not params.default_filter:
         H, dlog = _general_filter(params, s, lowpass_hz)
         return H, H * dlog * ds_dz
     wh = 2 * np.pi * params.highpass_hz
     wl = 2 * np.pi * (params.lowpass_hz if lowpass_hz is None else lowpass_hz)
+    sh, sl = s + wh, s + wl
     if params.variant == "velocity":  # s ω_l / ((s + ω_h)² (s + ω_l))
-        H = wl * s / ((s + wh) ** 2 * (s + wl))
-        dlog = 1 / s - 2 / (s + wh) - 1 / (s + wl)
+        H = wl * s / (sh ** 2 * sl)
+        dlog = 1 / s - 2 / sh - 1 / sl
     else:  # (ω_l/ω_ref) s / ((s + ω_h)(s + ω_l))
-        H = wl / (2 * np.pi * params.reference_hz) * s / ((s + wh) * (s + wl))
-        dlog = 1 / s - 1 / (s + wh) - 1 / (s + wl)
+        H = wl / (2 * np.pi * params.reference_hz) * s / (sh * sl)
+        dlog = 1 / s - 1 / sh - 1 / sl
     return H, H * dlog * ds_dz
 
 
@@ -120,8 +122,20 @@ def filter_log_gradient(params: ControllerParams, z) -> np.ndarray:
     return np.stack(out, axis=-1)
 
 
-def power(z: np.ndarray, d) -> np.ndarray:
-    """z**(−d) for complex z and real d (broadcast), the delay's factor.
+def polar(z) -> tuple[np.ndarray, np.ndarray] | None:
+    """ln|z|² and arg z, the parts of :func:`power` that do not depend on the exponent:
+    the plant's delay and the controller's at the same points share them (two of its five
+    transcendental calls). None for the small arrays :func:`power` leaves to numpy."""
+    z = np.asarray(z, complex)
+    if z.size < 64:
+        return None
+    re, im = z.real, z.imag
+    return np.log(re * re + im * im), np.arctan2(im, re)
+
+
+def power(z: np.ndarray, d, polar_z=None) -> np.ndarray:
+    """z**(−d) for complex z and real d (broadcast), the delay's factor; ``polar_z`` is
+    :func:`polar` of ``z`` when the caller has it already (the same bits either way).
 
     numpy's complex power costs about 0.35 µs an element, most of a scan's continuation;
     on the real and imaginary parts with real exp, log, atan2, cos and sin it costs a
@@ -130,20 +144,21 @@ def power(z: np.ndarray, d) -> np.ndarray:
     z = np.asarray(z, complex)
     if z.size < 64:
         return z ** (-np.asarray(d))
-    re, im = z.real, z.imag
+    log_r2, arg = polar(z) if polar_z is None else polar_z
     d = np.asarray(d, float)
-    r = np.exp(-0.5 * d * np.log(re * re + im * im))
-    ph = d * np.arctan2(im, re)
+    r = np.exp(-0.5 * d * log_r2)
+    ph = d * arg
     out = np.empty(np.broadcast_shapes(z.shape, d.shape), complex)
     out.real = r * np.cos(ph)
     out.imag = -r * np.sin(ph)
     return out
 
 
-def loop_at(params: ControllerParams, z, delay_samples=None, lowpass_hz=None):
-    """K(z) = H(z) z^{-d} (without the gain) and its derivative; batchable like filter_at."""
+def loop_at(params: ControllerParams, z, delay_samples=None, lowpass_hz=None, polar_z=None):
+    """K(z) = H(z) z^{-d} (without the gain) and its derivative; batchable like filter_at;
+    ``polar_z`` as for :func:`power`."""
     z = np.asarray(z, complex)
     d = params.delay_s / params.sample_time_s if delay_samples is None else delay_samples
     H, dH = filter_at(params, z, lowpass_hz)
-    zd = power(z, d)
+    zd = power(z, d, polar_z)
     return H * zd, dH * zd - d * H * zd / z
