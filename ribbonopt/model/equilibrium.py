@@ -86,7 +86,8 @@ def operating_point(
         while t > 1e-6:
             q_try = q + t * step
             r_try, K_try = residual_and_stiffness(q_try)
-            if np.linalg.norm(r_try) < rn or np.linalg.norm(r_try) <= tol_N * scale:
+            rn_try = np.linalg.norm(r_try)
+            if rn_try < rn or rn_try <= tol_N * scale:
                 break
             t *= 0.5
         q, r, K = q_try, r_try, K_try

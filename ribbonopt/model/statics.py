@@ -15,6 +15,7 @@ model at 1e-12 by tests/test_model_statics.py.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -87,21 +88,44 @@ class ChainStatics:
     def horizontal_force_N(self, q: np.ndarray, p: np.ndarray) -> float:
         return float(p[0] + p[1] * self.shortening_m(q) / 2)
 
+    @cached_property
+    def _member_constants(self):
+        """The members' fixed factors: (fa − across, across − fa, −fb) with across = 1 where
+        the two posts stand on neighbouring plates (the same values each Newton step)."""
+        i, j = self.member_plates[:, 0], self.member_plates[:, 1]
+        fa, fb = self.member_fractions[:, 0], self.member_fractions[:, 1]
+        across = (j != i).astype(float)
+        out = fa - across, across - fa, -fb
+        for a in out:
+            a.setflags(write=False)  # shared by every call
+        return out
+
+    @cached_property
+    def _rail_coupling(self) -> np.ndarray:
+        """EᵀE of the railing's angle differences, (N, N)."""
+        N = self.n_plates
+        EtE = 2 * np.eye(N) - np.eye(N, k=1) - np.eye(N, k=-1)
+        EtE[0, 0] = EtE[-1, -1] = 1.0
+        EtE.setflags(write=False)  # shared by every call
+        return EtE
+
     def _members(self, dz: np.ndarray, pt: _PlateTerms):
         """Each member's length, its gradient (n_m, 2) and Hessian (n_m, 2, 2) in its two
         plates' Δz (the two may be one plate: a caller adds the entries up)."""
         i, j = self.member_plates[:, 0], self.member_plates[:, 1]
-        fa, fb = self.member_fractions[:, 0], self.member_fractions[:, 1]
+        fb = self.member_fractions[:, 1]
+        fa_across, across_fa, minus_fb = self._member_constants
         h = self.handrail_height_m
-        across = (j != i).astype(float)  # the posts stand on neighbouring plates
         sh, s, c = pt.short, pt.s, pt.c
         # post top: x = x0 + X_i - f short_i - h s_i, z = z_i + f Δz_i + h c_i, X_{i+1} = X_i - short_i
-        dx = self.member_dx0_m + (fa - across) * sh[0][i] + h * s[0][i] - fb * sh[0][j] - h * s[0][j]
-        dzm = (across - fa) * dz[i] - h * c[0][i] + fb * dz[j] + h * c[0][j]
-        gx = np.stack([(fa - across) * sh[1][i] + h * s[1][i], -fb * sh[1][j] - h * s[1][j]], axis=1)
-        hx = np.stack([(fa - across) * sh[2][i] + h * s[2][i], -fb * sh[2][j] - h * s[2][j]], axis=1)
-        gz = np.stack([across - fa - h * c[1][i], fb + h * c[1][j]], axis=1)
-        hz = np.stack([-h * c[2][i], h * c[2][j]], axis=1)
+        dx = self.member_dx0_m + fa_across * sh[0][i] + h * s[0][i] - fb * sh[0][j] - h * s[0][j]
+        dzm = across_fa * dz[i] - h * c[0][i] + fb * dz[j] + h * c[0][j]
+        # columns filled in place (np.stack's overhead was a fifth of a Newton step here)
+        gx, hx, gz, hz = (np.empty((i.size, 2)) for _ in range(4))
+        gx[:, 0], gx[:, 1] = fa_across * sh[1][i] + h * s[1][i], minus_fb * sh[1][j] - h * s[1][j]
+        hx[:, 0], hx[:, 1] = fa_across * sh[2][i] + h * s[2][i], minus_fb * sh[2][j] - h * s[2][j]
+        gz[:, 0], gz[:, 1] = across_fa - h * c[1][i], fb + h * c[1][j]
+        hz[:, 0], hz[:, 1] = -h * c[2][i], h * c[2][j]
         ell = np.sqrt(dx**2 + dzm**2)
         g = (dx[:, None] * gx + dzm[:, None] * gz) / ell[:, None]
         H = (np.einsum("ma,mb->mab", gx, gx) + np.einsum("ma,mb->mab", gz, gz)
@@ -148,9 +172,7 @@ class ChainStatics:
             d = np.diff(th[0])
             Ed = np.concatenate([[0.0], d]) - np.concatenate([d, [0.0]])  # ∂/∂θ of ½ Σ (θ_{i+1} - θ_i)²
             g_dz = g_dz + k_rail * th[1] * Ed
-            EtE = 2 * np.eye(N) - np.eye(N, k=1) - np.eye(N, k=-1)
-            EtE[0, 0] = EtE[-1, -1] = 1.0
-            H_dz = H_dz + k_rail * (th[1][:, None] * EtE * th[1][None, :] + np.diag(th[2] * Ed))
+            H_dz = H_dz + k_rail * (th[1][:, None] * self._rail_coupling * th[1][None, :] + np.diag(th[2] * Ed))
         u = np.asarray(u, float).ravel()
         if u.size:
             _, g, H = self._members(dz, pt)
