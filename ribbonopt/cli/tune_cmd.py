@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from rich.markup import escape
-
 from ribbonopt.cli.common import add_figure_format, figures_arg, add_common, console, emit_json, stage_line, problem_results, progress_console, progress_off
 
 __all__ = ["register"]
@@ -83,6 +81,8 @@ def structure_lines(rows) -> list[str]:
 
 
 def _print_single(con, res, js, out) -> None:
+    from rich.markup import escape  # rich loads in the commands that print, not with the parser
+
     p = res.params
     con.print(f"[bold]{p.variant} feedback[/bold]: gain {p.gains_Ns_per_m[0]:.0f} N s/m (sign {p.signs[0]:+.0f}), "
               f"delay {1e3 * p.delay_s:.1f} ms, filter {p.highpass_hz:g}–{p.lowpass_hz:.2f} Hz"
