@@ -8,6 +8,14 @@ import pytest
 
 from ribbonopt.problem.schema import ActuatorSpec, BridgeSpec, HandrailSpec, SensorSpec
 
+#: The tuner's forked children (ribbonopt/threads.py) buy a user the second core; the test
+#: run has a worker per core and one more, so there they buy nothing and cost the forks:
+#: test_tuning_stage.py and test_tune_progress.py took 30.0 CPU s with them against 22.4
+#: without, and 23.2 s wall against 21.5 (idle, 2 cores, one process). The work stays in the
+#: process here (CLI subprocesses inherit it), and test_threads.py and
+#: test_tuning_in_children.py fork on purpose, holding the two routes to the same bits.
+os.environ.setdefault("RIBBONOPT_FORK", "0")
+
 ROOT = Path(__file__).resolve().parents[1]
 PROBLEMS = ROOT / "problems"
 DEFAULT_PROBLEM = PROBLEMS / "tub_setup_a.toml"

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import sys
+
 import numpy as np
 import pytest
 from threadpoolctl import threadpool_info, threadpool_limits
@@ -146,12 +148,20 @@ def _pid_and_eigenvalues(seed: int):
     return os.getpid(), np.linalg.eigvals(a), _blas_threads_now()
 
 
-def test_forked_work_runs_in_another_process_and_hands_back_the_same_bits():
+@pytest.fixture
+def fork_on(monkeypatch):
+    """Forked work forks (the test run keeps it in the process, conftest.py)."""
+    monkeypatch.setenv("RIBBONOPT_FORK", "1")
+
+
+def test_forked_work_runs_in_another_process_and_hands_back_the_same_bits(fork_on):
     """The child computes what the caller would (eigenvalues bit for bit, one BLAS thread)
     and is another process; where a fork is not available the caller computes it."""
     import os
 
     from ribbonopt.threads import Forked, forking
+
+    assert forking() == sys.platform.startswith("linux")
 
     with limit_blas_threads():
         pid, lam, threads = Forked(_pid_and_eigenvalues, 7).result()
@@ -170,7 +180,7 @@ def test_ribbonopt_fork_0_keeps_the_work_in_this_process(monkeypatch):
     assert pid == os.getpid() and np.array_equal(lam, _pid_and_eigenvalues(7)[1])
 
 
-def test_forked_work_raises_its_error_in_the_caller():
+def test_forked_work_raises_its_error_in_the_caller(fork_on):
     from ribbonopt.threads import Forked
 
     def fail():
@@ -180,7 +190,7 @@ def test_forked_work_raises_its_error_in_the_caller():
         Forked(fail).result()
 
 
-def test_forked_work_from_another_thread_is_done_by_the_caller():
+def test_forked_work_from_another_thread_is_done_by_the_caller(fork_on):
     """Off the main thread (a Dask worker's), other threads may hold locks a child would
     inherit locked: no fork; result() computes the value itself."""
     import os
@@ -191,7 +201,7 @@ def test_forked_work_from_another_thread_is_done_by_the_caller():
     assert pid == os.getpid()
 
 
-def test_a_cancelled_child_is_ended():
+def test_a_cancelled_child_is_ended(fork_on):
     import time
 
     from ribbonopt.threads import Forked

@@ -5,6 +5,7 @@ needed, the declared boxes' checks and the structure search's later finalists.""
 from __future__ import annotations
 
 import json
+import sys
 
 import numpy as np
 import pytest
@@ -12,11 +13,11 @@ import pytest
 from ribbonopt.control.tuner import tuning as T
 from ribbonopt.control.tuner.starts import scan_scenarios, scan_starts, solve_from_starts
 from ribbonopt.control.tuner.goal_messages import goal_rows
-from ribbonopt.threads import forking
 
 from conftest import force_loop
 
-pytestmark = pytest.mark.skipif(not forking(), reason="no forked children here (not Linux, or RIBBONOPT_FORK=0)")
+# the run keeps the work in one process (conftest.py); these tests fork where a fork is had
+pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="no forked children here (not Linux)")
 
 
 def _design_set(problem):
@@ -57,6 +58,7 @@ def test_the_plants_built_aside_are_the_ones_the_checks_build(fitted_problem, mo
     s, P = _design_set(fitted_problem)
     from ribbonopt.threads import Forked
 
+    monkeypatch.setenv("RIBBONOPT_FORK", "1")
     aside = Forked(T._check_plants, s, P).result()
     monkeypatch.setenv("RIBBONOPT_FORK", "0")
     here = T._check_plants(s, P)
