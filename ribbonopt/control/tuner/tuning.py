@@ -43,6 +43,7 @@ from ribbonopt.control.tuner.floors import available_force_along, available_forc
 from ribbonopt.control.tuner.stroke import stroke_demand
 from ribbonopt.control.checks.final import (evidence_plants, evidence_scan, heldout_scenarios, interior_record,
                                             jitter_record)
+from ribbonopt.control.tuner.judgement import check_useful, feasible, infeasible_reason, nominal_score
 from ribbonopt.control.tuner.objectives import OBJECTIVES
 from ribbonopt.control.tuner.result import TuningResult
 from ribbonopt.control.plant.variants import plant_variants, random_variants
@@ -70,8 +71,6 @@ __all__ = ["TuningResult", "TuningStrategy", "STRATEGIES", "tuning_strategy", "t
 
 log = logging.getLogger(__name__)
 
-#: A design must add at least this much worst-case damping to mode 1 to count as useful.
-MIN_USEFUL_GAIN_IN_DAMPING = 0.002
 
 
 def _index(names, name):
@@ -257,13 +256,13 @@ def _rank_one(P: DesignSet, text: str, starts, warm, s: TuningSetting, out: dict
     the design the next candidate may start from (``warm`` when this one has none)."""
     if warm is not None:
         w = P.structure.apply(warm)
-        if _feasible(P, w) and (not starts or P.score(w)[0] > P.score(starts[0])[0]):
+        if feasible(P, w) and (not starts or P.score(w)[0] > P.score(starts[0])[0]):
             starts = [w]
     best = solve_from_starts(P, starts)[0] if starts else None
     try:
         if best is None:
-            raise DesignGoalError(_infeasible_reason(P, s.variants))
-        _check_useful(P, best)
+            raise DesignGoalError(infeasible_reason(P, s.variants))
+        check_useful(P, best)
     except DesignGoalError as exc:
         out[text] = StructureRank(text, None, None, None, str(exc), time.perf_counter() - t0)
         return warm
@@ -316,7 +315,7 @@ def _design_then_check(s: TuningSetting, P: DesignSet, problem: Problem, loop: L
     starts = scan_starts(P, scan_scenarios(P.plants, goal_rows(P)), s.variants, n_best=2, say=say)
     t_scan = time.perf_counter() - t_scan
     if not starts:
-        raise DesignGoalError(_infeasible_reason(P, s.variants))
+        raise DesignGoalError(infeasible_reason(P, s.variants))
     nominal_design = None
     if compare_nominal:
         say("nominal comparison")
@@ -326,12 +325,12 @@ def _design_then_check(s: TuningSetting, P: DesignSet, problem: Problem, loop: L
     say("optimise")
     best, best_z, sols = solve_from_starts(P, starts, say)
     if best is None:
-        raise DesignGoalError(_infeasible_reason(P, s.variants))
+        raise DesignGoalError(infeasible_reason(P, s.variants))
     done = adversarial_rounds(s, P, Solved(best, best_z, tuple(sols)), tuple(starts), say, screening)
     t_opt = time.perf_counter() - t0
     P, best = done.design_set, done.solved.params
-    _check_useful(P, best)
-    nominal_score = None if nominal_design is None else _nominal_score(P, nominal_design)
+    check_useful(P, best)
+    nominal = None if nominal_design is None else nominal_score(P, nominal_design)
     checks = _final_checks(s, P, best, say, prebuilt.result()) if prebuilt is not None else _Checks()
     if checks.margin_goal and not checks.margin_goal["met"]:
         raise _GoalChecksFailed(unmet_goal_message(s.spec, checks.margin_goal))
@@ -340,7 +339,7 @@ def _design_then_check(s: TuningSetting, P: DesignSet, problem: Problem, loop: L
              "ipopt": [{"status": x.status, "iterations": x.iterations, "evaluations": x.evaluations}
                        for x in done.solved.solutions],
              "time_scan_s": t_scan, "time_optimisation_s": t_opt, "time_total_s": time.perf_counter() - t0}
-    return _result(s, P, best, checks, nominal_design, nominal_score, stats)
+    return _result(s, P, best, checks, nominal_design, nominal, stats)
 
 
 def _the_loop(problem: Problem):
@@ -405,7 +404,7 @@ def _quick_design(s: TuningSetting, frac: float):
     best = solve_from_starts(P, starts)[0] if starts else None
     if best is not None:
         try:
-            _check_useful(P, best)
+            check_useful(P, best)
         except DesignGoalError:
             best = None
     return best, P
@@ -431,37 +430,6 @@ def _margin_goal_failure(s: TuningSetting, reason: str) -> str:
                 "without the goal bears " + margins_text(P, best))
     return (head + f"; the largest goal met is {goal_text(sp, lo)} (bisection over the goal, to 1/"
             f"{2 ** MARGIN_BISECTIONS} of it, on the initial design set); its design bears " + margins_text(P, best))
-
-
-def _feasible(P: DesignSet, q: ControllerParams) -> bool:
-    """``q`` keeps every floor and the force range on the whole set (the solver's slack)."""
-    _, marg, fr, _ = P.score(q)
-    return marg >= -1e-7 and fr <= 1 + 1e-7
-
-
-def _check_useful(P: DesignSet, best: ControllerParams) -> None:
-    """Refuse a design that adds less than :data:`MIN_USEFUL_GAIN_IN_DAMPING` to mode 1."""
-    _, marg, fr, ev = P.score(best)
-    z1 = P.worst_zeta1(ev)
-    z_ol = float(P.plants.open_loop_zeta[:, 0].min())
-    if z1 - z_ol < MIN_USEFUL_GAIN_IN_DAMPING:
-        stroke_binds = P.stroke is not None and float(np.max(P.stroke_ratios(best))) > 0.99
-        binding = (f"the proof mass's stroke ({1e3 * P.stroke.stroke_limit_m:g} mm at the design response, "
-                   f"{P.stroke.limit_reason})"
-                   if stroke_binds else
-                   "the force demand (the pair's force range at the design response)" if fr > 0.99 else
-                   "spillover: another mode at its damping floor" if marg < 1e-4 else "the parameter bounds")
-        raise DesignGoalError(f"no useful design: worst-case ζ1 {100 * z1:.3f} % against {100 * z_ol:.3f} % open loop; "
-                              f"the binding constraint is {binding}")
-
-
-def _nominal_score(P: DesignSet, nominal_design: ControllerParams) -> dict:
-    """The design tuned on the empty deck alone, judged on the design set."""
-    _, nmarg, nfr, nev = P.score(nominal_design)
-    out = {"worst_case_zeta1": P.worst_zeta1(nev), "min_margin_other_modes": nmarg, "force_ratio": nfr,
-           "meets_constraints": bool(nmarg >= -1e-7 and nfr <= 1 + 1e-7)}
-    out.update(_scaled_to_feasible(P, nominal_design))
-    return out
 
 
 @dataclass(frozen=True)
@@ -600,24 +568,6 @@ def _result(s: TuningSetting, P: DesignSet, best: ControllerParams, c: _Checks, 
         loop_margins=c.loop_margins, jitter=c.jitter, margin_goal=c.margin_goal)
 
 
-def _scaled_to_feasible(P: DesignSet, design: ControllerParams) -> dict:
-    """The largest fraction of a design's gain that meets every constraint on the set."""
-    def feasible(f):
-        _, marg, fr, ev = P.score(design.with_(gains_Ns_per_m=(design.gains_Ns_per_m[0] * f,)))
-        return marg >= -1e-7 and fr <= 1 + 1e-7, P.worst_zeta1(ev)
-
-    ok, z1 = feasible(1.0)
-    z_open = float(P.plants.open_loop_zeta[:, 0].min())  # zero gain: the open loop
-    lo, z_lo = (1.0, z1) if ok else (0.0, z_open)
-    hi = 1.0
-    if not ok:
-        for _ in range(20):
-            mid = 0.5 * (lo + hi)
-            okm, zm = feasible(mid)
-            lo, hi, z_lo = (mid, hi, zm) if okm else (lo, mid, z_lo)
-    return {"feasible_gain_fraction": lo, "feasible_worst_case_zeta1": z_lo}
-
-
 def _nominal_only(P: DesignSet, problem, loop, chain, ia, isen, variants):
     """Tune on the empty bridge alone, then judge that design on all scenarios."""
     nom = build_plants(problem, [PedestrianScenario("empty")], loop, P.spec.sample_time_s, chain=chain,
@@ -629,31 +579,3 @@ def _nominal_only(P: DesignSet, problem, loop, chain, ia, isen, variants):
         return None
     best, _, _ = solve_from_starts(Q, st)
     return best
-
-
-def _infeasible_reason(P: DesignSet, variants) -> str:
-    sp = P.spec
-    base = P.structure.apply(ControllerParams((1.0,), 0.0, sp.highpass_hz, sp.lowpass_bounds_hz[1],
-                                              variant=variants[0], sample_time_s=sp.sample_time_s))
-    per_gain = float(np.max(force_amplitude_N(base, P.omega1, sp.design_acceleration_m_per_s2)))
-    g_force = P.f_avail / per_gain if per_gain > 0 else np.inf
-    if P.stroke is not None:
-        lim, why = P.stroke.stroke_limit_m, P.stroke.limit_reason
-        free = float(np.max(P.stroke.strokes_m(base.with_(gains_Ns_per_m=(0.0,)), P.omega1)))
-        if free >= lim:
-            return (f"the binding constraint is the proof mass's stroke: at the design response "
-                    f"({sp.design_acceleration_m_per_s2:g} m/s², tuning.design_acceleration_m_per_s2) the deck's motion "
-                    f"alone would move the mass {1e3 * free:.1f} mm on its suspension, beyond the {1e3 * lim:g} mm "
-                    f"held ({why}), and no design found holds it within while keeping every mode above its floor: a lower "
-                    "design response, or an actuator with more stroke or a stiffer suspension")
-        return (f"no design in the bounds keeps the proof mass within {1e3 * lim:g} mm ({why}) at the design "
-                f"response ({sp.design_acceleration_m_per_s2:g} m/s²) and every other mode above its floor; the "
-                "binding constraint is the stroke or spillover into the other modes")
-    if P.f_avail <= 1.0:
-        return (f"the muscle pair has no force range left around its pre-tension (available {P.f_avail:.4g} N): "
-                "the binding constraint is the actuator force limit")
-    if g_force < 0.02 * max(sp.gain_bounds_Ns_per_m[1], 1.0):
-        return (f"the binding constraint is the force demand: at {sp.design_acceleration_m_per_s2:g} m/s² the pair "
-                f"can give {P.f_avail:.4g} N, which allows gains up to {g_force:.3g} N s/m only")
-    return ("no design in the bounds keeps every other mode above its floor "
-            f"({100 * sp.min_other_damping:g} %); the binding constraint is spillover into the other modes")
