@@ -101,7 +101,6 @@ def test_gradient_equals_central_differences(setup_b):
     bank = channel_bank(plants.sampled, ctrl.W, ctrl.B)
     ev = evaluate_multi(bank, ctrl)
     _, dzeta = multi_gradient(bank, ctrl, ev)
-    x = ctrl.vector()
     for k in range(9):
         fd = central_difference_zeta(bank, ctrl, ev.z, k, (1.0, 1e-5, 1e-4)[k % 3])
         # central differences: O(h²) truncation and 1e-16/h round-off
